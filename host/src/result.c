@@ -18,6 +18,13 @@ const char *fc_result_message(fc_result r)
     case FC_ERR_FORMAT: return "malformed input data";
     case FC_ERR_TIMEOUT: return "operation timed out";
     case FC_ERR_DEVICE: return "device error";
+    case FC_ERR_NO_DEVICE: return "no such device, or it is not connected";
+    case FC_ERR_ACCESS: return "permission denied";
+    case FC_ERR_BUSY: return "the device is in use by another program";
+    case FC_ERR_DISCONNECTED: return "the device was disconnected";
+    case FC_ERR_INTERRUPTED: return "interrupted";
+    case FC_ERR_STATE: return "not allowed in the current state";
+    case FC_ERR_NO_SPACE: return "no space left on the device";
     case FC_RESULT_COUNT_: break;
     }
     return "unknown result code";

@@ -27,6 +27,13 @@ typedef enum fc_result {
     FC_ERR_FORMAT = 10,         /**< malformed input data (file or message) */
     FC_ERR_TIMEOUT = 11,        /**< an operation did not complete in time */
     FC_ERR_DEVICE = 12,         /**< the device reported an error or behaved unexpectedly */
+    FC_ERR_NO_DEVICE = 13,      /**< the device (camera, GPIO chip, controller) does not exist or is not connected */
+    FC_ERR_ACCESS = 14,         /**< permission denied opening a device or file */
+    FC_ERR_BUSY = 15,           /**< the device is in use by another program */
+    FC_ERR_DISCONNECTED = 16,   /**< the device went away (unplugged, driver removed) during the call */
+    FC_ERR_INTERRUPTED = 17,    /**< the call was cancelled (a signal, an interrupt or wake call) */
+    FC_ERR_STATE = 18,          /**< the object is not in a state that allows this call (e.g. not streaming) */
+    FC_ERR_NO_SPACE = 19,       /**< no space left on the device being written */
     FC_RESULT_COUNT_            /**< number of codes (not a code) */
 } fc_result;
 
