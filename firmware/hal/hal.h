@@ -80,6 +80,9 @@ extern "C" {
 #define HAL_FLAG_SIMULATED  (1u << 1)
 /** flash_* store to non-volatile memory (protocol capability PERSISTENT_CONFIG); else the slots are RAM. */
 #define HAL_FLAG_PERSISTENT (1u << 2)
+/** The link is a UART (no packet boundaries, no session end): a partial frame with no new byte for 100 ms is
+ *  discarded (PROTOCOL.md 2.3 rule 5). Without it (USB, socket) a partial frame waits for its bytes indefinitely. */
+#define HAL_FLAG_UART_LINK  (1u << 3)
 
 /* ---- Output indices of set_output() and bits of hal_ops.outputs_present --------------------------------------- */
 /** The outputs a port can drive. The index is also the bit number in hal_ops.outputs_present. */

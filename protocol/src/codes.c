@@ -10,13 +10,13 @@ typedef struct code_text {
 } code_text_t;
 
 static const code_text_t k_errors[] = {
-#define FCP_ERROR(v, NAME, wire, meaning, remedy) [v] = {#NAME, meaning, remedy, wire},
+#define FCP_ERROR(v, NAME, wire, meaning, remedy, field, detail) [v] = {#NAME, meaning, remedy, wire},
 #include "fcproto/errors.def"
 #undef FCP_ERROR
 };
 
 static const code_text_t k_faults[] = {
-#define FCP_FAULT(v, NAME, meaning, remedy) [v] = {#NAME, meaning, remedy, 0},
+#define FCP_FAULT(v, NAME, meaning, remedy, detail) [v] = {#NAME, meaning, remedy, 0},
 #include "fcproto/faults.def"
 #undef FCP_FAULT
 };

@@ -4,7 +4,8 @@
  * Invariant: s->buf[0..n) is empty or starts with FCP_SYNC0 and is a prefix of a candidate frame. Bytes that
  * cannot start a frame are counted in s->garbage and reported as one GARBAGE verdict when the next sync pair
  * appears, except bytes within a candidate that was already reported as bad (s->protect). A rejected
- * candidate is rescanned from its second byte, so a frame that starts inside it is still found. */
+ * candidate is rescanned from its second byte, so a frame that starts inside it is still found; a delivered frame
+ * is removed from the front of the buffer only, so further frames inside the same rejected candidate follow. */
 #include "fcproto/stream.h"
 
 #include <string.h>
@@ -26,6 +27,16 @@ static void drop_front(fcp_stream_t *s, size_t k)
     s->bytes_skipped += (uint32_t)k;
     s->n -= k;
     if (s->n > 0) memmove(s->buf, s->buf + k, s->n);
+}
+
+/* Remove the frame returned by the previous call; the bytes behind it (the rest of a rejected candidate) stay. */
+static void consume_frame(fcp_stream_t *s)
+{
+    size_t k = s->shift;
+    s->protect = s->protect > k ? s->protect - k : 0;
+    s->n -= k;
+    if (s->n > 0) memmove(s->buf, s->buf + k, s->n);
+    s->shift = 0;
 }
 
 /* Reject the current candidate: its bytes are covered by this verdict, rescan from its second byte. */
@@ -87,7 +98,6 @@ static fcp_err_t examine(fcp_stream_t *s, fcp_frame_t *frame, size_t *need)
         (void)fcp_rd_uint16_t(s->buf, 5, &frame->seq);
         frame->crc = want;
         frame->payload = s->buf + FCP_HEADER_SIZE;
-        s->protect = 0;
         s->shift = total;
         s->frames_ok++;
         return FCP_ERR_OK;
@@ -98,8 +108,7 @@ fcp_err_t fcp_stream_feed(fcp_stream_t *s, const uint8_t *data, size_t len, size
 {
     size_t i = 0;
     if (s->shift > 0) { /* the frame returned by the previous call is consumed now */
-        s->n = 0;
-        s->shift = 0;
+        consume_frame(s);
     }
     for (;;) {
         size_t need = 0;
@@ -130,7 +139,7 @@ fcp_err_t fcp_stream_feed(fcp_stream_t *s, const uint8_t *data, size_t len, size
 fcp_err_t fcp_stream_flush(fcp_stream_t *s)
 {
     fcp_err_t v = FCP_ERR_AGAIN;
-    if (s->shift > 0) s->n = 0;
+    if (s->shift > 0) consume_frame(s);
     if (s->n >= 2) {
         v = FCP_ERR_TRUNCATED; /* a sync pair and more: an incomplete frame */
         s->frames_bad++;

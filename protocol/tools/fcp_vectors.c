@@ -262,6 +262,9 @@ static void gen_stream(fcp_msg_t *move, fcp_msg_t *ident)
     CAT({junk, 6}); stream("only_garbage", s, n);
     CAT({junk + 2, 1}); stream("lone_sync", s, n);
     CAT({a, na}, {b, nb}, {a, na}); s[na + 20] ^= 0xFF; stream("corrupt_middle", s, n);
+    /* a MOVE header whose 49-byte candidate holds two whole frames: both are delivered after the BAD_CRC */
+    CAT({b, FCP_HEADER_SIZE}, {a, na}, {a, na}, {b + FCP_HEADER_SIZE + 2 * na, nb - FCP_HEADER_SIZE - 2 * na});
+    stream("two_frames_inside_rejected", s, n);
     uint8_t u[FCP_MAX_FRAME];
     size_t nu = raw(u, 0x3E, 77, NULL, 0);
     CAT({u, nu}, {a, na}); stream("unknown_id_is_a_valid_frame", s, n);

@@ -53,8 +53,8 @@ class Message:
 class Tables:
     messages: list[Message]
     states: list[tuple[int, str, str]]
-    errors: list[tuple[int, str, int, str, str]]
-    faults: list[tuple[int, str, str, str]]
+    errors: list[tuple[int, str, int, str, str, str, str]]  # value, name, wire, meaning, remedy, field, detail
+    faults: list[tuple[int, str, str, str, str]]  # value, name, meaning, remedy, axis and detail
     bits: list[tuple[str, str, int, str, str]]  # (kind BIT/ENUM, group, value, NAME, doc)
     config: list[tuple[int, str, str, int, int, int, str]]
     version: tuple[int, int]
@@ -150,8 +150,9 @@ def load() -> Tables:
         accept = [] if a[4] == "0" else [s.strip().removeprefix("FCP_SB_") for s in a[4].split("|")]
         msgs.append(Message(_int(a[0]), a[1], a[2], a[3], accept, a[5], _int(a[6]), _str(a[7]), _fields(a[8])))
     states = [(_int(a[0]), a[1], _str(a[2])) for a in _calls(_read("states.def"), "FCP_STATE")]
-    errors = [(_int(a[0]), a[1], _int(a[2]), _str(a[3]), _str(a[4])) for a in _calls(_read("errors.def"), "FCP_ERROR")]
-    faults = [(_int(a[0]), a[1], _str(a[2]), _str(a[3])) for a in _calls(_read("faults.def"), "FCP_FAULT")]
+    errors = [(_int(a[0]), a[1], _int(a[2]), _str(a[3]), _str(a[4]), _str(a[5]), _str(a[6]))
+              for a in _calls(_read("errors.def"), "FCP_ERROR")]
+    faults = [(_int(a[0]), a[1], _str(a[2]), _str(a[3]), _str(a[4])) for a in _calls(_read("faults.def"), "FCP_FAULT")]
     bits_text = _read("bits.def")
     bits = [("BIT", a[0], _int(a[1]), a[2], _str(a[3])) for a in _calls(bits_text, "FCP_BIT")]
     bits += [("ENUM", a[0], _int(a[1]), a[2], _str(a[3])) for a in _calls(bits_text, "FCP_ENUM")]

@@ -80,12 +80,18 @@ def sec_states(t: fcpdefs.Tables) -> str:
 def sec_errors(t: fcpdefs.Tables) -> str:
     return "\n".join(["| Code | Error | In ERROR responses | Meaning | Remedy shown to the user |", "|---|---|---|---|---|"] +
                      [f"| {v} | `{n}` | {'yes' if w else 'no (local)'} | {md(m)} | {md(r)} |"
-                      for v, n, w, m, r in t.errors])
+                      for v, n, w, m, r, *_ in t.errors])
+
+
+def sec_error_fields(t: fcpdefs.Tables) -> str:
+    return "\n".join(["| Code | Error | `ERROR.field` | `ERROR.detail` |", "|---|---|---|---|"] +
+                     [f"| {v} | `{n}` | {md(f)} | {md(d)} |" for v, n, w, _, _, f, d in t.errors if w])
 
 
 def sec_faults(t: fcpdefs.Tables) -> str:
-    return "\n".join(["| Code | Fault | Meaning | Remedy shown to the user |", "|---|---|---|---|"] +
-                     [f"| {v} | `{n}` | {md(m)} | {md(r)} |" for v, n, m, r in t.faults])
+    return "\n".join(["| Code | Fault | Meaning | Remedy shown to the user | `FAULT.axis` and `FAULT.detail` |",
+                      "|---|---|---|---|---|"] +
+                     [f"| {v} | `{n}` | {md(m)} | {md(r)} | {md(d)} |" for v, n, m, r, d in t.faults])
 
 
 def sec_bits(t: fcpdefs.Tables) -> str:
@@ -106,7 +112,7 @@ def sec_config(t: fcpdefs.Tables) -> str:
 
 
 SECTIONS = {"summary": sec_summary, "layouts": sec_layouts, "acceptance": sec_acceptance, "states": sec_states,
-            "errors": sec_errors, "faults": sec_faults, "bits": sec_bits, "config": sec_config}
+            "errors": sec_errors, "error_fields": sec_error_fields, "faults": sec_faults, "bits": sec_bits, "config": sec_config}
 
 
 def render_doc(t: fcpdefs.Tables, text: str) -> str:

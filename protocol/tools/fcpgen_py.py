@@ -47,10 +47,14 @@ def render(t: fcpdefs.Tables) -> str:
     L += enum_block("MsgId", "IntEnum", "Message ids.", [(m.NAME, m.id) for m in t.messages])
     L += ["STATE_DOC: dict[int, str] = {"] + [f"    {v}: {d!r}," for v, _, d in t.states] + ["}", ""]
     L += ["ERROR_TEXT: dict[int, tuple[str, str]] = {"]
-    L += [f"    {v}: ({m!r}, {r!r})," for v, _, _, m, r in t.errors] + ["}", ""]
+    L += [f"    {v}: ({m!r}, {r!r})," for v, _, _, m, r, *_ in t.errors] + ["}", ""]
+    L += ["ERROR_FIELDS: dict[int, tuple[str, str]] = {  # what ERROR.field and ERROR.detail carry"]
+    L += [f"    {v}: ({f!r}, {d!r})," for v, _, w, _, _, f, d in t.errors if w] + ["}", ""]
     L += ["ERROR_ON_WIRE: frozenset[int] = frozenset({" + ", ".join(str(v) for v, _, w, *_ in t.errors if w) + "})", ""]
     L += ["FAULT_TEXT: dict[int, tuple[str, str]] = {"]
-    L += [f"    {v}: ({m!r}, {r!r})," for v, _, m, r in t.faults] + ["}", "", ""]
+    L += [f"    {v}: ({m!r}, {r!r})," for v, _, m, r, _ in t.faults] + ["}", ""]
+    L += ["FAULT_DETAIL: dict[int, str] = {  # what FAULT.axis and FAULT.detail carry"]
+    L += [f"    {v}: {d!r}," for v, _, _, _, d in t.faults] + ["}", "", ""]
     L += ["def config_axis_key(axis: int, field: int) -> int:",
           '    """Configuration key of CONFIGURE_AXIS field `field` (1..12) of axis `axis` (0..3)."""',
           "    return 0x1000 + 0x100 * axis + field", "", ""]

@@ -42,13 +42,13 @@ void tdev_collect(struct tdev *d)
 {
     size_t off = 0;
     struct thal *t = &d->hal;
-    while (off < t->host_len) {
+    for (;;) { /* until AGAIN: frames may remain in the decoder after the input is used up */
         size_t used = 0;
         fcp_frame_t f;
         fcp_err_t e = fcp_stream_feed(&d->rx, t->host + off, t->host_len - off, &used, &f);
         off += used;
         if (e == FCP_ERR_AGAIN) {
-            continue;
+            break;
         }
         fcp_msg_t m;
         if (e != FCP_ERR_OK || fcp_msg_from_frame(&f, &m, NULL) != FCP_ERR_OK) {

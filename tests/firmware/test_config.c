@@ -82,6 +82,8 @@ static void test_defaults_and_keys(void)
     EXPECT_EQ(rsp.u.config_value.value, 0);
     EXPECT_EQ(cfg_read(d, 0x0999, &rsp), FCP_MSG_ERROR);
     EXPECT_EQ(rsp.u.error.error, FCP_ERR_UNKNOWN_KEY);
+    EXPECT_EQ(rsp.u.error.field, 0);          /* PROTOCOL.md 6.1: field key, detail the key */
+    EXPECT_EQ(rsp.u.error.detail, 0x0999);
     EXPECT_EQ(cfg_write(d, 0x1400 + 1, 0, &rsp), FCP_MSG_ERROR); /* axis 4 does not exist */
     EXPECT_EQ(rsp.u.error.error, FCP_ERR_UNKNOWN_KEY);
     EXPECT_EQ(rsp.u.error.detail, 0x1401);
@@ -150,6 +152,25 @@ static void test_save_reload(void)
     EXPECT_EQ(d->core.store.current, 0);
     EXPECT_EQ(tdev_reboot(d), FW_CORE_INIT_OK);
     EXPECT_EQ(d->core.cfg.dev[FW_DK_QUEUE_LOW_MARK], 9);
+    tdev_free(d);
+}
+
+/* A board without persistent storage refuses CONFIG_SAVE (NOT_SUPPORTED, detail = the capability) instead of
+ * acknowledging a save that a power cycle would lose; the RAM configuration stays in effect. */
+static void test_save_unsupported(void)
+{
+    struct tdev *d = tdev_new(3, HZ, 0);
+    d->hal.ops.flags &= ~HAL_FLAG_PERSISTENT;
+    EXPECT_EQ(tdev_configure(d, 0, NULL), FCP_MSG_ACK);
+    fcp_msg_t req, rsp;
+    fcp_msg_init(&req, FCP_MSG_CONFIG_SAVE, 0);
+    EXPECT_EQ(tdev_request(d, &req, &rsp), FCP_MSG_ERROR);
+    EXPECT_EQ(rsp.u.error.error, FCP_ERR_NOT_SUPPORTED);
+    EXPECT_EQ(rsp.u.error.detail, FCP_CAP_PERSISTENT_CONFIG);
+    EXPECT_EQ(d->hal.erases, 0);
+    EXPECT_EQ(d->core.cfg.configured, 1);
+    EXPECT_EQ(tdev_reboot(d), FW_CORE_INIT_OK);
+    EXPECT_EQ(d->core.cfg.configured, 0);
     tdev_free(d);
 }
 
@@ -325,6 +346,7 @@ int main(void)
     test_field_indices();
     test_defaults_and_keys();
     test_save_reload();
+    test_save_unsupported();
     test_power_cut();
     test_first_save_cut();
     test_corrupt();

@@ -62,10 +62,10 @@ static size_t exchange(struct tdev *d, const uint8_t *bytes, size_t n, fcp_msg_t
         thal_run(&d->hal, d->hal.poll_ticks);
         /* collect responses one poll at a time (tdev_collect keeps only the last one) */
         size_t off = 0;
-        while (off < d->hal.host_len) {
+        for (fcp_err_t e = FCP_ERR_OK; e != FCP_ERR_AGAIN;) {
             size_t used;
             fcp_frame_t f;
-            fcp_err_t e = fcp_stream_feed(&d->rx, d->hal.host + off, d->hal.host_len - off, &used, &f);
+            e = fcp_stream_feed(&d->rx, d->hal.host + off, d->hal.host_len - off, &used, &f);
             off += used;
             fcp_msg_t m;
             if (e == FCP_ERR_OK && fcp_msg_from_frame(&f, &m, NULL) == FCP_ERR_OK &&
@@ -84,10 +84,10 @@ static size_t frames_in(const uint8_t *bytes, size_t n, fcp_frame_t *out, uint8_
     fcp_stream_t s;
     fcp_stream_init(&s);
     size_t k = 0, off = 0;
-    while (off < n) {
+    for (fcp_err_t e = FCP_ERR_OK; e != FCP_ERR_AGAIN;) {
         size_t used;
         fcp_frame_t f;
-        fcp_err_t e = fcp_stream_feed(&s, bytes + off, n - off, &used, &f);
+        e = fcp_stream_feed(&s, bytes + off, n - off, &used, &f);
         off += used;
         if (e == FCP_ERR_OK && k < cap) {
             memcpy(store[k], f.payload, f.len);
@@ -401,6 +401,35 @@ static void test_identify_and_events(void)
     tdev_free(d);
 }
 
+/* PROTOCOL.md 2.3 rule 5: on USB and the socket a frame split across two transfers is one frame however long the
+ * pause between them; only a UART port (HAL_FLAG_UART_LINK) discards a partial frame after 100 ms of silence. */
+static bool split_request_answered(bool uart, uint64_t pause_us)
+{
+    struct tdev *d = tdev_new(3, HZ, 0);
+    if (uart) d->hal.ops.flags |= HAL_FLAG_UART_LINK;
+    fcp_msg_t req;
+    fcp_msg_init(&req, FCP_MSG_GET_STATUS, 77);
+    uint8_t frame[FCP_MAX_FRAME];
+    size_t len = 0;
+    EXPECT_EQ(fcp_msg_encode(&req, frame, sizeof frame, &len, NULL), FCP_ERR_OK);
+    d->have_rsp = false;
+    tdev_send_raw(d, frame, 5);
+    tdev_run(d, pause_us);
+    tdev_send_raw(d, frame + 5, len - 5);
+    tdev_run(d, 10000);
+    bool answered = d->have_rsp && d->rsp.id == FCP_MSG_STATUS_RSP && d->rsp.seq == 77;
+    tdev_free(d);
+    return answered;
+}
+
+static void test_split_frames(void)
+{
+    EXPECT(split_request_answered(false, 10000));
+    EXPECT(split_request_answered(false, 500000)); /* USB/TCP: no timeout */
+    EXPECT(split_request_answered(true, 10000));
+    EXPECT(!split_request_answered(true, 500000)); /* UART: stale partial frame discarded */
+}
+
 int main(int argc, char **argv)
 {
     if (argc > 1) g_vectors = argv[1];
@@ -408,5 +437,6 @@ int main(int argc, char **argv)
     test_every_state();
     test_duplicates();
     test_identify_and_events();
+    test_split_frames();
     TEST_DONE();
 }

@@ -40,10 +40,34 @@ def test_demo_reconstructs_exactly_and_pinholes_alias(tmp_path: Path) -> None:
 
 
 def test_demo_rejects_bad_input(tmp_path: Path) -> None:
-    with pytest.raises(InputError, match="does not exist"):
-        run_demo(tmp_path / "missing", SMALL)
-    with pytest.raises(InputError, match="at least 3"):
-        run_demo(tmp_path, DemoConfig(grid=2))
+    for cfg, message in ((DemoConfig(grid=2), "--grid must be 3 … 25"), (DemoConfig(grid=1000), "--grid must be 3"),
+                         (DemoConfig(seed=-1), "--seed must be 0")):
+        with pytest.raises(InputError, match=message):
+            run_demo(tmp_path / "new", cfg)
+    assert not list(tmp_path.iterdir())  # refused before anything was written
+    (tmp_path / "mine.txt").write_text("not the demo's")
+    with pytest.raises(InputError, match="holds files this command did not write"):
+        run_demo(tmp_path, SMALL)
+    assert [p.name for p in tmp_path.iterdir()] == ["mine.txt"]
+
+
+def test_demo_replaces_its_previous_set_and_an_interrupted_run_keeps_it(tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    import filtercam.demo as demo_mod
+
+    out = tmp_path / "out"
+    run_demo(out, SMALL)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert "lightfield_exact.npz" in before and "filtercam-outputs.txt" in before
+
+    def interrupted(*_: object, **__: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(demo_mod, "_save_lightfield", interrupted)  # Ctrl-C while the new set is being written
+    with pytest.raises(KeyboardInterrupt):
+        run_demo(out, SMALL)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # the previous complete set, untouched
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]            # no temporary folder left
 
 
 def test_cli_demo_bad_grid_is_one_line_error(tmp_path: Path) -> None:
@@ -51,5 +75,40 @@ def test_cli_demo_bad_grid_is_one_line_error(tmp_path: Path) -> None:
     run = subprocess.run([str(exe), "demo", "--out", str(tmp_path), "--grid", "1"], capture_output=True, text=True,
                          env={**os.environ, "PYTHONWARNINGS": "ignore"}, timeout=120)
     assert run.returncode == 2
-    assert run.stderr.strip().splitlines()[-1].startswith("error: the grid needs at least 3")
+    assert run.stderr.strip().splitlines()[-1].startswith("error: --grid must be 3 … 25 positions per axis, got 1")
     assert "Traceback" not in run.stderr
+
+
+def test_ctrl_c_in_the_ground_truth_phase_stops_within_a_second(tmp_path: Path) -> None:
+    import signal
+    import threading
+    import time
+
+    exe = Path(sys.executable).with_name("filtercam")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([str(exe), "demo", "--out", str(out), "--grid", "3"], stderr=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    assert proc.stderr is not None
+    seen, err = threading.Event(), bytearray()
+
+    def read() -> None:
+        assert proc.stderr is not None
+        while chunk := proc.stderr.read1(4096):
+            err.extend(chunk)
+            if b"ground truth" in err:
+                seen.set()
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    try:
+        assert seen.wait(120), err.decode(errors="replace")  # the progress bar names the phase
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=10)
+        stopped_s = time.monotonic() - t0
+    finally:
+        proc.kill()
+    reader.join(5)
+    assert rc == 130 and stopped_s < 1.0, (rc, stopped_s)
+    assert "Traceback" not in err.decode(errors="replace")
+    assert not out.exists() and not list(tmp_path.iterdir())  # no partial set, no temporary folder

@@ -93,7 +93,7 @@ def test_bin_and_missing_files_are_refused_with_the_reason(tmp_path: Path) -> No
     (tmp_path / "fw.bin").write_bytes(fixture_flat())
     with pytest.raises(FirmwareFileError, match="flash the .dfu"):
         load_firmware(str(tmp_path / "fw.bin"))
-    with pytest.raises(FirmwareFileError, match="cannot read"):
+    with pytest.raises(FirmwareFileError, match=r"does not exist\. Build the firmware with `cmake --preset firmware"):
         load_firmware(str(tmp_path / "nope.dfu"))
 
 
@@ -145,3 +145,24 @@ def test_tools_use_the_package_implementation() -> None:
     assert fcdfuse.parse is dfuse_file.parse and fcdfuse.build is dfuse_file.build
     assert fcimage.verify is image_header.verify and fcimage.Header is image_header.Header
     assert fcdfuse.DfuseError is DfuseError and fcimage.ImageError is ImageError
+
+
+def test_an_image_without_header_is_not_flashable(tmp_path: Path) -> None:
+    flat = bytearray(fixture_flat())
+    flat[0x200:0x200 + image_header.HDR_SIZE] = b"\xff" * image_header.HDR_SIZE  # what a test image links
+    path = tmp_path / "test-image.dfu"
+    path.write_bytes(dfu_of(bytes(flat)))
+    with pytest.raises(FirmwareFileError, match="not a flashable filtercam firmware image"):
+        load_firmware(str(path))
+
+
+def test_the_built_test_image_carries_no_header() -> None:
+    """The QEMU smoke image of the firmware build: same startup and linker script, but no image header, no .dfu."""
+    stem = REPO / "build" / "firmware" / "firmware" / "ports" / "stm32f411" / "fc-qemu-smoke"
+    if not stem.with_suffix(".bin").exists():
+        pytest.skip("firmware not built (cmake --preset firmware && cmake --build --preset firmware)")
+    assert not stem.with_suffix(".dfu").exists()
+    with pytest.raises(ImageError, match="no image header"):
+        image_header.parse_header(stem.with_suffix(".bin").read_bytes())
+    with pytest.raises(FirmwareFileError, match="not a DfuSe file"):
+        load_firmware(str(stem.with_suffix(".bin")))

@@ -4,6 +4,7 @@ the real .dfu end to end, configuration sectors untouched, every injected fault 
 every interrupted update finished by running the same command again."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -168,3 +169,13 @@ def test_no_device_at_all(tmp_path: Path, fw: tuple[Path, bytes]) -> None:
     assert p.returncode == 4, p.stderr
     assert p.stderr.startswith("error: no filtercam controller and no STM32 bootloader (0483:df11) found")
     assert p.stderr.count("\n") == 1
+
+
+def test_devices_lists_a_board_waiting_in_its_bootloader(tmp_path: Path, fw: tuple[Path, bytes]) -> None:
+    w = run_world(tmp_path, [cli("devices"), cli("devices", "--json")], flash=board_flash(None))
+    assert w.statuses == [0, 0], w.err
+    assert "waiting in its ROM DFU bootloader" in w.out and "filtercam firmware flash" in w.out
+    assert "no filtercam controller found" not in w.out
+    listing = json.loads(w.out[w.out.index("{"):])
+    assert listing["controllers"] == [] and len(listing["bootloaders"]) == 1
+    assert listing["bootloaders"][0]["mcu"] == "STM32F411CE"

@@ -64,7 +64,7 @@ def test_cli_errors_without_a_device(tmp_path: Path) -> None:
     r = run("gantry", "--device", "0123", "status")  # USB, nothing attached here
     assert r.returncode in (4, 5) and "Traceback" not in r.stderr
     r = run("devices", "--json")
-    assert r.returncode == 0 and json.loads(r.stdout) == []
+    assert r.returncode == 0 and json.loads(r.stdout) == {"controllers": [], "bootloaders": []}
 
 
 def test_filtercam_sim_starts_the_daemon(tmp_path: Path) -> None:

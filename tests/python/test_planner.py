@@ -113,7 +113,7 @@ def test_scan_time_composition() -> None:
 
 def test_single_position_has_no_moves() -> None:
     # a box filter (support ±h/2) close to a tiny source: only the position under the source receives light
-    box = replace(FILTER, basis="box", dual="box", dual_support=(-0.5, 0.5), spacing_mm=100.0, distance_mm=50.0)
+    box = replace(FILTER, basis="box", dual="exact", dual_support=(-0.5, 0.5), spacing_mm=100.0, distance_mm=50.0)
     res = P.evaluate(make_plan(source=P.SourceSpec(0.1, 0.1, 0.01), filter=box))
     assert (res.x.count, res.y.count) == (1, 1) and res.move_s == 0.0
     # any dual reaching ±2h lights at least the positions -2..2 around the source

@@ -53,10 +53,10 @@ void sh_pump(struct simhost *h, uint64_t max_us) {
     }
     if (n < 0) return;
     size_t off = 0;
-    while (off < (size_t)n) {
+    for (fcp_err_t e = FCP_ERR_OK; e != FCP_ERR_AGAIN;) { /* until AGAIN (fcproto/stream.h) */
       size_t used = 0;
       fcp_frame_t f;
-      fcp_err_t e = fcp_stream_feed(&h->rx, buf + off, (size_t)n - off, &used, &f);
+      e = fcp_stream_feed(&h->rx, buf + off, (size_t)n - off, &used, &f);
       off += used;
       if (e == FCP_ERR_OK) take_frame(h, &f);
       else if (e != FCP_ERR_AGAIN) h->bad_frames++;

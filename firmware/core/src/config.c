@@ -183,6 +183,7 @@ fcp_err_t config_set(struct fw_config *cfg, const struct hal_ops *hal, uint16_t 
     unsigned a = 0, field = 0; /* set by axis_key() whenever they are read; zeroed for -O2's flow analysis */
     int i = dev_index(key);
     *axis_changed = -1;
+    diag->field = 0; /* UNKNOWN_KEY: field key, detail the key */
     diag->detail = key;
     if (!fcp_cfg_lookup(key, &info) || (i < 0 && !axis_key(key, &a, &field))) {
         return FCP_ERR_UNKNOWN_KEY;

@@ -132,7 +132,7 @@ bool fw_core_idle(const struct fw_core *c, uint64_t *next_us)
         }
     }
     bool settling = (c->in.raw ^ c->in.debounced) != 0; /* a debounce must run to its end */
-    if (c->link.stream.n != 0) {
+    if (link_rx_times_out(c) && c->link.stream.n != 0) {
         uint64_t t = c->link.rx_last_us + LINK_RX_TIMEOUT_US; /* a partial frame times out */
         next = t < next ? t : next;
     }

@@ -155,9 +155,10 @@ static fcp_err_t config_write(struct fw_core *c, const fcp_config_write_msg_t *m
     return config_get(&c->cfg, m->key, &r->value);
 }
 
-static fcp_err_t reboot(struct fw_core *c, uint8_t kind)
+static fcp_err_t reboot(struct fw_core *c, uint8_t kind, int32_t *missing_cap)
 {
     if (kind == MACHINE_REBOOT_BOOTLOADER && !(c->hal->flags & HAL_FLAG_DFU)) {
+        *missing_cap = FCP_CAP_DFU_DETACH;
         return FCP_ERR_NOT_SUPPORTED;
     }
     c->sm.reboot = kind;
@@ -189,8 +190,11 @@ fcp_err_t dispatch_request(void *ctx, const fcp_msg_t *req, fcp_msg_t *rsp, fcp_
         return FCP_ERR_OK;
     case FCP_MSG_CLEAR_FAULT:
         return machine_clear_fault(c, &diag->detail);
-    case FCP_MSG_TRIGGER:
-        return motion_trigger(c, &req->u.trigger);
+    case FCP_MSG_TRIGGER: {
+        fcp_err_t e = motion_trigger(c, &req->u.trigger);
+        diag->detail = e == FCP_ERR_NOT_SUPPORTED ? (int32_t)FCP_CAP_CAMERA_TRIGGER : 0;
+        return e;
+    }
     case FCP_MSG_SET_AUX: {
         fcp_err_t e = set_aux(c, &req->u.set_aux, diag);
         rsp->u.aux_state.outputs = c->sm.aux_out;
@@ -206,18 +210,24 @@ fcp_err_t dispatch_request(void *ctx, const fcp_msg_t *req, fcp_msg_t *rsp, fcp_
         return FCP_ERR_OK;
     case FCP_MSG_CONFIG_READ:
         rsp->u.config_value.key = req->u.config_read.key;
+        diag->field = 0; /* UNKNOWN_KEY names the key (PROTOCOL.md 6.1) */
+        diag->detail = req->u.config_read.key;
         return config_get(&c->cfg, req->u.config_read.key, &rsp->u.config_value.value);
     case FCP_MSG_CONFIG_WRITE:
         return config_write(c, &req->u.config_write, &rsp->u.config_value, diag);
     case FCP_MSG_CONFIG_SAVE:
+        if (!(c->hal->flags & HAL_FLAG_PERSISTENT)) {
+            diag->detail = FCP_CAP_PERSISTENT_CONFIG; /* nothing would survive a power cycle: refuse, do not pretend */
+            return FCP_ERR_NOT_SUPPORTED;
+        }
         return stepper_busy(&c->st) ? FCP_ERR_BUSY : store_save(&c->store, c->hal, &c->cfg);
     case FCP_MSG_CLOCK_QUERY:
         rsp->u.clock.time_us = c->hal->clock_us(c->hal->ctx);
         return FCP_ERR_OK;
     case FCP_MSG_REBOOT:
-        return reboot(c, MACHINE_REBOOT_RESET);
+        return reboot(c, MACHINE_REBOOT_RESET, &diag->detail);
     case FCP_MSG_DETACH:
-        return reboot(c, MACHINE_REBOOT_BOOTLOADER);
+        return reboot(c, MACHINE_REBOOT_BOOTLOADER, &diag->detail);
     default:
         return FCP_ERR_UNKNOWN_ID; /* a request of the table this firmware does not implement */
     }

@@ -26,6 +26,11 @@ uint32_t link_rx_pending(const struct link *l)
     return l->rx_head - l->rx_tail;
 }
 
+bool link_rx_times_out(const struct fw_core *c)
+{
+    return (c->hal->flags & HAL_FLAG_UART_LINK) != 0;
+}
+
 static uint32_t tx_free(const struct link *l)
 {
     return LINK_TX_SIZE - link_tx_pending(l);
@@ -188,7 +193,7 @@ void link_poll(struct fw_core *c)
     }
     flush_events(l);
     rx_poll(c);
-    if (l->stream.n != 0 && link_rx_pending(l) == 0 &&
+    if (link_rx_times_out(c) && l->stream.n != 0 && link_rx_pending(l) == 0 &&
         c->hal->clock_us(c->hal->ctx) - l->rx_last_us >= LINK_RX_TIMEOUT_US) {
         (void)fcp_stream_flush(&l->stream); /* a stale partial frame: discard (TRUNCATED), resynchronise */
         l->frames_bad++;

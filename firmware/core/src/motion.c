@@ -242,6 +242,7 @@ fcp_err_t motion_submit(struct fw_core *c, const fcp_move_msg_t *m, fcp_move_que
     diag->detail = 0;
     if ((m->flags & FCP_MOVE_FLAG_TRIGGER) && !(c->hal->outputs_present & (1u << HAL_OUT_TRIGGER))) {
         diag->field = MV_FLAGS;
+        diag->detail = FCP_CAP_CAMERA_TRIGGER;
         return FCP_ERR_NOT_SUPPORTED;
     }
     if (mo->stage == MOTION_TRIGGER) {

@@ -4,7 +4,7 @@
 set(FC_PORT_LD ${CMAKE_CURRENT_SOURCE_DIR}/stm32f411ce.ld)
 
 add_library(fcport_stm32f411 OBJECT
-  startup.c boot.c clock.c fault.c flash_cfg.c gpio.c image_header.c iwdg.c pins.c timer.c
+  startup.c boot.c clock.c fault.c flash_cfg.c gpio.c iwdg.c pins.c timer.c
   usb/dcd_otgfs.c usb/usb_lock.c usb/usbd.c usb/usbd_dfu.c usb/usbd_vendor.c)
 target_include_directories(fcport_stm32f411 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/firmware/hal)
 target_link_libraries(fcport_stm32f411 PUBLIC fcproto)
@@ -13,24 +13,37 @@ target_compile_definitions(fcport_stm32f411 PRIVATE
   FC_FW_VERSION_PATCH=${PROJECT_VERSION_PATCH})
 filtercam_warnings(fcport_stm32f411)
 
-# Links `target` with the memory map, stamps the image header, writes .bin/.hex/.dfu, prints the memory use
-# and fails the build if the image is over budget.
+# Links `target` with the memory map, writes .bin/.hex, prints the memory use and fails the build if the image is
+# over budget. Only a FLASHABLE image links the image header (image_header.c: board, version, CRC), gets it stamped
+# and gets a .dfu: the host flashes nothing without that header, so a test image cannot pass for firmware.
 function(fc_firmware_image target)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "FLASHABLE" "" "")
   set(elf $<TARGET_FILE:${target}>)
   set(stem ${CMAKE_CURRENT_BINARY_DIR}/${target})
   set_target_properties(${target} PROPERTIES SUFFIX ".elf" LINK_DEPENDS ${FC_PORT_LD})
   target_link_options(${target} PRIVATE -T${FC_PORT_LD} -Wl,--enable-non-contiguous-regions
     -Wl,-Map=${stem}.map -Wl,--print-memory-usage)
   filtercam_warnings(${target})
+  set(stamp_cmd)
+  set(dfu_cmd)
+  set(dfu_file)
+  if(arg_FLASHABLE)
+    target_sources(${target} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/image_header.c)
+    target_compile_definitions(${target} PRIVATE FC_FW_VERSION_MAJOR=${PROJECT_VERSION_MAJOR}
+      FC_FW_VERSION_MINOR=${PROJECT_VERSION_MINOR} FC_FW_VERSION_PATCH=${PROJECT_VERSION_PATCH})
+    set(stamp_cmd COMMAND ${Python3_EXECUTABLE} ${FC_FW_TOOLS}/fcimage.py stamp ${elf})
+    set(dfu_cmd COMMAND ${Python3_EXECUTABLE} ${FC_FW_TOOLS}/fcdfuse.py make ${elf} ${stem}.dfu)
+    set(dfu_file ${stem}.dfu)
+  endif()
   add_custom_command(TARGET ${target} POST_BUILD
-    COMMAND ${Python3_EXECUTABLE} ${FC_FW_TOOLS}/fcimage.py stamp ${elf}
+    ${stamp_cmd}
     COMMAND ${CMAKE_OBJCOPY} -O binary --gap-fill 0xFF ${elf} ${stem}.bin
     COMMAND ${CMAKE_OBJCOPY} -O ihex ${elf} ${stem}.hex
-    COMMAND ${Python3_EXECUTABLE} ${FC_FW_TOOLS}/fcdfuse.py make ${elf} ${stem}.dfu
+    ${dfu_cmd}
     COMMAND ${CMAKE_SIZE} ${elf}
     COMMAND ${Python3_EXECUTABLE} ${FC_FW_TOOLS}/fcsize.py ${elf}
             --flash-max ${FC_FW_FLASH_MAX} --ram-max ${FC_FW_RAM_MAX}
-    BYPRODUCTS ${stem}.bin ${stem}.hex ${stem}.dfu ${stem}.map
+    BYPRODUCTS ${stem}.bin ${stem}.hex ${dfu_file} ${stem}.map
     VERBATIM)
 endfunction()
 
@@ -45,10 +58,11 @@ target_link_libraries(filtercam-fw PRIVATE fcport_stm32f411 fwcore)
 target_compile_definitions(filtercam-fw PRIVATE FC_BUILD_ID=0x${FC_GIT_ID}u
   FC_FW_VERSION_MAJOR=${PROJECT_VERSION_MAJOR} FC_FW_VERSION_MINOR=${PROJECT_VERSION_MINOR}
   FC_FW_VERSION_PATCH=${PROJECT_VERSION_PATCH})
-fc_firmware_image(filtercam-fw)
+fc_firmware_image(filtercam-fw FLASHABLE)
 
 # QEMU smoke image: the same startup, linker script, clock, timer and USB init paths, with a test main
 # that checks .data/.bss/vector table and exits through semihosting (tests/firmware_port/qemu_smoke.sh).
+# Not FLASHABLE: no image header, no .dfu (`filtercam firmware flash` refuses its .bin/.elf).
 add_executable(fc-qemu-smoke qemu/smoke_main.c qemu/semihost.c hal_stm32.c)
 target_link_libraries(fc-qemu-smoke PRIVATE fcport_stm32f411 fwcore)
 fc_firmware_image(fc-qemu-smoke)

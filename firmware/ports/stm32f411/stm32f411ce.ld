@@ -24,6 +24,7 @@ SECTIONS
 
   .fc_header ORIGIN(FLASH_S0) + 0x200 :
   {
+    __fc_header_start = .; /* keeps the section (and its address) in test images, which have no header */
     KEEP(*(.fc_header))
   } > FLASH_S0
 

@@ -61,3 +61,80 @@ def _fsync_directory(directory: Path) -> None:
         pass
     finally:
         os.close(dfd)
+
+
+SET_MARKER = "filtercam-outputs.txt"
+
+
+class OutputSet:
+    """A folder of output files written as one set: files go to a hidden temporary folder next to `target`, and
+    commit() puts the complete set in place. An interrupted or failed run leaves the previous complete set (or
+    nothing) and no temporary folder. An existing `target` is replaced only if it is empty or holds exactly a set
+    this class wrote (listed in its SET_MARKER file), so a folder of unrelated files is never deleted.
+
+    with OutputSet(out) as s:       # InputError at once if `out` cannot be written
+        write(s.path / "a.npz")     # any number of files in s.path
+        s.commit()                  # without commit() the temporary folder is removed"""
+
+    def __init__(self, target: str | os.PathLike[str]) -> None:
+        self.target = Path(target)
+        self.parent = self.target.parent if str(self.target.parent) else Path(".")
+        self._check_replaceable()
+        try:
+            self.parent.mkdir(parents=True, exist_ok=True)
+            self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.", suffix=".tmp", dir=self.parent))
+        except OSError as e:
+            raise InputError(f"cannot write the output folder {self.target}: {e.strerror}") from e
+        self._committed = False
+
+    def _check_replaceable(self) -> None:
+        if not self.target.exists():
+            return
+        if not self.target.is_dir():
+            raise InputError(f"{self.target} exists and is not a folder: choose another output folder")
+        present = {p.name for p in self.target.iterdir()}
+        marker = self.target / SET_MARKER
+        listed = set(marker.read_text(encoding="utf-8").split("\n")) | {SET_MARKER} if marker.is_file() else set()
+        if present and not present <= listed:
+            other = sorted(present - listed)[:3]
+            raise InputError(f"the output folder {self.target} holds files this command did not write "
+                             f"({', '.join(other)}): choose an empty or new folder")
+
+    def __enter__(self) -> "OutputSet":
+        return self
+
+    def commit(self) -> Path:
+        """Fsync every file, then swap the set into place (signals deferred for the two renames)."""
+        import shutil
+        import signal
+
+        names = sorted(p.name for p in self.path.iterdir())
+        (self.path / SET_MARKER).write_text("\n".join(names), encoding="utf-8")
+        for p in self.path.iterdir():
+            with open(p, "rb") as f:
+                os.fsync(f.fileno())
+        _fsync_directory(self.path)
+        old = self.parent / f".{self.target.name}.old-{os.getpid()}"
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        try:
+            had_old = self.target.exists()
+            if had_old:
+                os.rename(self.target, old)
+            try:
+                os.rename(self.path, self.target)
+            except OSError as e:
+                if had_old:
+                    os.rename(old, self.target)
+                raise InputError(f"cannot put the output folder {self.target} in place: {e.strerror}") from e
+            self._committed = True
+            _fsync_directory(self.parent)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        shutil.rmtree(old, ignore_errors=True)
+        return self.target
+
+    def __exit__(self, *exc: object) -> None:
+        if not self._committed:
+            import shutil
+
+            shutil.rmtree(self.path, ignore_errors=True)

@@ -20,14 +20,16 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from filtercam.atomic import atomic_write_bytes, atomic_write_text
+from filtercam.atomic import OutputSet, atomic_write_bytes, atomic_write_text
 from filtercam.errors import InputError
 from filtercam.gantry import Gantry
+from filtercam.interruptible import interruptible
 from filtercam.optics import bases, forward
 from filtercam.optics.bases import BasisName
 from filtercam.optics.reconstruct import LightField, ScanGeometry, reconstruct
 
 AXIS_X, AXIS_Y = 0, 1
+MAX_GRID = 25  # positions per axis: (MAX_GRID - 1)·h fits the simulated travel around origin_mm, and runs in minutes
 RENDER: dict[str, Any] = {"pixel": "average", "order": 4, "sub_order": 2}  # forward-model accuracy ~1e-3
 
 
@@ -177,13 +179,28 @@ def _save_lightfield(path: Path, lf: LightField, truth: npt.NDArray[np.float64],
     atomic_write_bytes(path, buf.getvalue())
 
 
-def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: Callable[[int, int], None] | None = None
-             ) -> DemoSummary:
-    """Scan, reconstruct, compare; write lightfield_exact.npz, lightfield_approx.npz and summary.json."""
-    if not out_dir.is_dir():
-        raise InputError(f"output directory does not exist: {out_dir} (create it first)")
-    if cfg.grid < 3:
-        raise InputError(f"the grid needs at least 3 positions per axis, not {cfg.grid}")
+def check_config(cfg: DemoConfig) -> None:
+    """InputError for a configuration the demo cannot run (before anything is computed or written)."""
+    if not 3 <= cfg.grid <= MAX_GRID:
+        raise InputError(f"--grid must be 3 … {MAX_GRID} positions per axis, got {cfg.grid}")
+    if not 0 <= cfg.seed < 2**63:
+        raise InputError(f"--seed must be 0 … 2^63-1, got {cfg.seed}")
+
+
+Progress = Callable[[str, int, int], None]  # (phase, done, total)
+
+
+def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: Progress | None = None) -> DemoSummary:
+    """Scan, reconstruct, compare; write lightfield_exact.npz, lightfield_approx.npz and summary.json as one set
+    (OutputSet: an interrupted run leaves the previous complete set or none)."""
+    check_config(cfg)
+    with OutputSet(out_dir) as out:
+        summary = _run(out.path, cfg, progress)
+        out.commit()
+    return summary
+
+
+def _run(out_dir: Path, cfg: DemoConfig, progress: Progress | None) -> DemoSummary:
     t_start = time.monotonic()
     geom = cfg.geometry()
     scene = demo_scene(cfg.source_z)
@@ -203,13 +220,19 @@ def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: Callable[[
         pinhole[c.m, c.n] = forward.irradiance(scene, head, forward.Filter.pinhole(), sensor, **RENDER)
         done += 1
         if progress is not None:
-            progress(done, total)
+            progress("scan", done, total)
 
     acquire(cfg, on_capture)
     t_scan = time.monotonic() - t_start
     noisy, variance = add_sensor_noise(clean, cfg.noise, np.random.default_rng(cfg.seed))
     # L̃ from its true coefficients (docs/theory.md §5: for the exact Ψ the coefficients are the pixel samples)
-    coefficients = forward.ground_truth_scan(scene, geom, cfg.grid, cfg.grid, measuring, sensor, order=RENDER["order"])
+    coefficients = np.zeros(shape, np.float64)
+    for k, (m, n) in enumerate(np.ndindex(cfg.grid, cfg.grid)):  # head by head: progress, and Ctrl-C between heads
+        head = forward.Head(h=cfg.h, d=cfg.d, x=geom.x0 + m * cfg.h, y=geom.y0 + n * cfg.h)
+        coefficients[m, n] = interruptible(forward.ground_truth, scene, head, measuring, sensor,
+                                           order=RENDER["order"])
+        if progress is not None:
+            progress("ground truth", k + 1, total)
     truth = reconstruct(coefficients, geom, basis=cfg.basis, mode="exact").values.astype(np.float64)
 
     exact = reconstruct(noisy, geom, basis=cfg.basis, mode="exact", variance=variance)

@@ -244,6 +244,23 @@ ERROR_TEXT: dict[int, tuple[str, str]] = {
     23: ('Internal error in the firmware', 'Reboot the controller; report the firmware build id and what led to it'),
 }
 
+ERROR_FIELDS: dict[int, tuple[str, str]] = {  # what ERROR.field and ERROR.detail carry
+    4: ('255 (none)', '0'),
+    5: ('255 (none)', 'the payload length the message requires, bytes'),
+    8: ('index of the offending field (CONFIG_WRITE: 1 = value; MOVE: the velocity or acceleration cap too low for the step rate)', "the violated limit in the field's unit: the range bound, the other field of a cross-field rule (section 4.3), the key's bound for CONFIG_WRITE, the valid output mask for SET_AUX, 0 for a too-low MOVE cap"),
+    9: ('255 (none)', 'the current state (FCP_STATE_*)'),
+    10: ('255 (none)', '0'),
+    11: ('the axis_mask field (MOVE 1, HOME 0)', 'the axis index'),
+    12: ('the target_um field (MOVE 3)', 'the violated soft limit, um (travel_min_um or travel_max_um of the first axis out of travel)'),
+    13: ('0 (key)', 'the key'),
+    14: ('255 (none)', 'the inputs still active: bit 2a / 2a+1 min / max limit switch of axis a, bit 8 e-stop pressed, bit 9 interlock open, bit 12 driver fault, bit 13 motor power missing'),
+    15: ('255 (none)', '0'),
+    16: ('the field needing it (MOVE flags 2, SET_AUX mask 0), else 255', 'the missing capability (FCP_CAP_*); SET_AUX: the mask of outputs present'),
+    17: ('255 (none)', '0'),
+    22: ('255 (none)', '0'),
+    23: ('255 (none)', 'the id of the invalid response the firmware produced, else 0'),
+}
+
 ERROR_ON_WIRE: frozenset[int] = frozenset({4, 5, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 22, 23})
 
 FAULT_TEXT: dict[int, tuple[str, str]] = {
@@ -258,6 +275,20 @@ FAULT_TEXT: dict[int, tuple[str, str]] = {
     8: ('The step generator could not keep up with the commanded speed', 'Lower max_velocity_um_s or steps_per_mm, then CLEAR_FAULT and HOME'),
     9: ('Firmware assertion or stack overflow', 'Reboot the controller and report the firmware build id'),
     10: ('The motor supply voltage dropped out', 'Check the motor power supply, then CLEAR_FAULT and HOME'),
+}
+
+FAULT_DETAIL: dict[int, str] = {  # what FAULT.axis and FAULT.detail carry
+    0: '-',
+    1: 'axis = the axis; detail = the side, 0 min switch, 1 max switch',
+    2: 'axis = the axis; detail = the phase that failed: 1 switch still pressed after moving away from it at the start, 2 not found within travel + 10 %, 3 still pressed after the back-off, 4 not found during the slow approach, 5 released at rest after the slow touch (bounce), 6 still pressed after the final back-off',
+    3: 'axis 255; detail = the timeout that expired, ms',
+    4: 'axis 255; detail 0',
+    5: 'axis 255; detail 0',
+    6: 'axis 255; detail 0',
+    7: 'axis 255; detail 0',
+    8: "axis 255; detail = how late the step interrupt ran, in ticks of the port's step timer",
+    9: 'axis = the axis being homed, else 255; detail = diagnostic for the firmware developers (lost notices, or the homing target in steps)',
+    10: 'axis 255; detail 0',
 }
 
 

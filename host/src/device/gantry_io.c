@@ -108,12 +108,13 @@ static void on_frame(fc_gantry *g, const fcp_frame_t *f, int64_t now)
         on_event(g, &m, now);
 }
 
+/* Until AGAIN, not until the input is used up: a rejected candidate can leave whole frames in the decoder. */
 static void feed(fc_gantry *g, const uint8_t *data, size_t len, int64_t now)
 {
-    while (len) {
+    for (fcp_err_t e = FCP_ERR_OK; e != FCP_ERR_AGAIN;) {
         size_t used = 0;
         fcp_frame_t f;
-        fcp_err_t e = fcp_stream_feed(&g->stream, data, len, &used, &f);
+        e = fcp_stream_feed(&g->stream, data, len, &used, &f);
         if (e == FCP_ERR_OK)
             on_frame(g, &f, now);
         else if (e != FCP_ERR_AGAIN && e != FCP_ERR_GARBAGE) {

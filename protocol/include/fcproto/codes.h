@@ -29,7 +29,7 @@ extern "C" {
 
 /** Error codes (errors.def); also the return type of every codec function. */
 typedef enum fcp_err {
-#define FCP_ERROR(v, NAME, wire, meaning, remedy) FCP_ERR_##NAME = (v),
+#define FCP_ERROR(v, NAME, wire, meaning, remedy, field, detail) FCP_ERR_##NAME = (v),
 #include "fcproto/errors.def"
 #undef FCP_ERROR
     FCP_ERR_COUNT_
@@ -53,7 +53,7 @@ enum {
 
 /** Fault codes (faults.def). */
 typedef enum fcp_fault {
-#define FCP_FAULT(v, NAME, meaning, remedy) FCP_FAULT_##NAME = (v),
+#define FCP_FAULT(v, NAME, meaning, remedy, detail) FCP_FAULT_##NAME = (v),
 #include "fcproto/faults.def"
 #undef FCP_FAULT
     FCP_FAULT_COUNT_

@@ -29,7 +29,7 @@
 #define LINK_FRAMES_PER_POLL 8u    /**< requests handled per fw_core_poll at most */
 #define LINK_EVENTS 24u            /**< events queued while the transmit ring is full (protocol: >= 16) */
 #define LINK_EVENT_MAX 40u         /**< longest event frame (MOVE_DONE: 28 + 11 bytes) */
-#define LINK_RX_TIMEOUT_US 100000u /**< a partial frame with no new byte for this long is discarded (PROTOCOL 2.3) */
+#define LINK_RX_TIMEOUT_US 100000u /**< UART only: a partial frame with no new byte this long is discarded (PROTOCOL 2.3) */
 
 /** Host link state. */
 struct link {
@@ -63,6 +63,8 @@ void link_event(struct fw_core *c, fcp_msg_t *ev);
 uint32_t link_tx_pending(const struct link *l);
 /** Bytes waiting in the receive ring. */
 uint32_t link_rx_pending(const struct link *l);
+/** The link discards a stale partial frame after LINK_RX_TIMEOUT_US (a UART port, HAL_FLAG_UART_LINK). */
+bool link_rx_times_out(const struct fw_core *c);
 /** Events waiting for room in the transmit ring. */
 uint32_t link_events_pending(const struct link *l);
 

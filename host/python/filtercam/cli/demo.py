@@ -9,12 +9,11 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
-from filtercam.errors import InputError
-
 
 @click.command()
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("demo-output"),
-              show_default=True, help="Folder for the light fields and summary.json (created if missing).")
+              show_default=True, help="Folder for the light fields and summary.json (created if missing; replaced "
+              "as a whole when the run completes).")
 @click.option("--grid", type=int, default=7, show_default=True, help="Head positions per axis.")
 @click.option("--seed", type=int, default=1, show_default=True, help="Seed of the sensor noise.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
@@ -27,13 +26,20 @@ def demo(out_dir: Path, grid: int, seed: int, as_json: bool) -> None:
     """
     from filtercam.demo import DemoConfig, run_demo, summary_lines
 
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise InputError(f"cannot create the output folder {out_dir}: {e.strerror}") from e
     cfg = DemoConfig(grid=grid, seed=seed)
-    with tqdm(total=grid * grid, unit="position", desc="scan", disable=as_json, leave=False) as bar:
-        summary = run_demo(out_dir, cfg, progress=lambda done, total: bar.update(done - bar.n))
+    bars: dict[str, tqdm] = {}
+
+    def progress(phase: str, done: int, total: int) -> None:
+        bar = bars.get(phase)
+        if bar is None:
+            bar = bars[phase] = tqdm(total=total, unit="position", desc=phase, disable=as_json, leave=False)
+        bar.update(done - bar.n)
+
+    try:
+        summary = run_demo(out_dir, cfg, progress=progress)
+    finally:
+        for bar in bars.values():
+            bar.close()
     if as_json:
         click.echo(json.dumps(dataclasses.asdict(summary), indent=2))
     else:

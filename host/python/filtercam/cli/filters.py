@@ -47,22 +47,24 @@ def design(basis: str, dual: str, support: float | None, degree: int | None, ref
            tolerance: float, spacing_mm: float, dpi: float | None, pixel_um: float | None, split: str, snap: bool,
            common_scale: bool, svg_mode: str, out_dir: Path, as_json: bool) -> None:
     """Sample the 2D dual filter on the film grid, split it into non-negative passes and export them."""
+    from filtercam.atomic import OutputSet
     from filtercam.optics import masks, masks_export
     from filtercam.optics.dual_filters import resolve_dual
 
-    no_resolution = dpi is None and pixel_um is None
-    pixel_mm = masks.pixel_pitch_mm(dpi=2400.0 if no_resolution else dpi, pixel_um=pixel_um)
-    split_t = cast(masks.Split, split)
-    df = resolve_dual(basis, dual, support, degree=degree, refine=refine, objective=objective, tolerance=tolerance)
-    ms = masks.design_masks(df.phi, df.support, basis=df.basis, dual=df.label, spacing_mm=spacing_mm,
-                            pixel_mm=pixel_mm, split=split_t, common_scale=common_scale,
-                            breakpoints=df.breakpoints, snap=snap)
-    film_err = masks.film_biorth_error(ms.profile, ms.pixel_mm / ms.spacing_mm, df.basis_phi, df.basis_support,
-                                       df.basis_breakpoints)
-    checks: dict[str, object] = {"dual_label": df.label, "biorth_error_design": df.biorth_error,
-                                 "biorth_error_film": film_err, "dual_l2_norm": df.l2_norm}
-    manifest = masks_export.export_all(ms, out_dir, stem=f"{df.basis}-{df.kind}-{split}",
-                                       svg_mode=cast(masks_export.SvgMode, svg_mode), extra=checks)
+    pixel_mm = masks.pixel_pitch_mm(dpi=2400.0 if dpi is None and pixel_um is None else dpi, pixel_um=pixel_um)
+    with OutputSet(out_dir) as out:  # checked before the design; the whole set of files or the previous one
+        split_t = cast(masks.Split, split)
+        df = resolve_dual(basis, dual, support, degree=degree, refine=refine, objective=objective, tolerance=tolerance)
+        ms = masks.design_masks(df.phi, df.support, basis=df.basis, dual=df.label, spacing_mm=spacing_mm,
+                                pixel_mm=pixel_mm, split=split_t, common_scale=common_scale,
+                                breakpoints=df.breakpoints, snap=snap)
+        film_err = masks.film_biorth_error(ms.profile, ms.pixel_mm / ms.spacing_mm, df.basis_phi, df.basis_support,
+                                           df.basis_breakpoints)
+        checks: dict[str, object] = {"dual_label": df.label, "biorth_error_design": df.biorth_error,
+                                     "biorth_error_film": film_err, "dual_l2_norm": df.l2_norm}
+        written = masks_export.export_all(ms, out.path, stem=f"{df.basis}-{df.kind}-{split}",
+                                          svg_mode=cast(masks_export.SvgMode, svg_mode), extra=checks)
+        manifest = out.commit() / written.name
     other_split: masks.Split = "offset" if split == "posneg" else "posneg"
     other_passes, other_c = masks.split_mask(ms.filter2d, other_split)
     other = masks.MaskSet(basis=ms.basis, dual=ms.dual, split=other_split, spacing_mm=ms.spacing_mm,

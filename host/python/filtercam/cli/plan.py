@@ -135,6 +135,7 @@ def plan(from_file: Path | None, sensor: str | None, pitch_um: str | None, basis
         if missing:
             raise InputError(f"missing option(s): {', '.join(missing)} (or give --from PLAN.toml)")
         assert sensor is not None and basis is not None and source_size is not None
+        planner.check_names(basis, dual)
         width, height = parse_numbers(source_size, "--source-size", 2, "x")
         doc = {
             "sensor": sensor_table(sensor, pitch_um),
@@ -145,8 +146,8 @@ def plan(from_file: Path | None, sensor: str | None, pitch_um: str | None, basis
             "gantry": {"speed_mm_s": parse_numbers(speed, "--speed", 2),
                        "accel_mm_s2": parse_numbers(accel, "--accel", 2), "settle_ms": settle_ms},
             "exposure": {"times_us": parse_numbers(exposures, "--exposures"), "frames": frames,
-                         "readout_us": readout_us, "passes": passes if passes is not None else
-                         (1 if basis == "box" else 2)},
+                         "readout_us": readout_us,
+                         "passes": passes if passes is not None else planner.default_passes(basis)},
         }
         the_plan = planner_io.plan_from_dict(doc)
     if out_file is not None:

@@ -88,11 +88,18 @@ def parse_firmware(data: bytes, path: str = "<bytes>") -> FirmwareFile:
     return FirmwareFile(path, len(data), int.from_bytes(data[-4:], "little"), tuple(elements), h, b)
 
 
+BUILD_HINT = ("Build the firmware with `cmake --preset firmware && cmake --build --preset firmware` "
+              "(needs gcc-arm-none-eabi, installed by scripts/install-deps.sh); the image is "
+              "build/firmware/firmware/ports/stm32f411/filtercam-fw.dfu")
+
+
 def load_firmware(path: str) -> FirmwareFile:
     """Reads and checks a .dfu file; FirmwareFileError (an InputError) for anything wrong with it."""
     try:
         with open(path, "rb") as fh:
             data = fh.read()
+    except FileNotFoundError as e:
+        raise FirmwareFileError(f"{path} does not exist. {BUILD_HINT}") from e
     except OSError as e:
         raise FirmwareFileError(f"cannot read {path}: {e.strerror}") from e
     if data[:4] == b"\x7fELF" or path.endswith(".bin") or path.endswith(".hex"):

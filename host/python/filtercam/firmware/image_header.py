@@ -90,7 +90,8 @@ def parse_header(image: bytes) -> Header:
         raise ImageError("image too short to hold the header")
     h = Header(*struct.unpack_from(HDR_FORMAT, image, HDR_OFFSET))
     if h.magic != MAGIC:
-        raise ImageError(f"bad header magic 0x{h.magic:08x}: not a filtercam firmware image")
+        raise ImageError(f"no image header (magic 0x{h.magic:08x}): not a flashable filtercam firmware image "
+                         "(test images such as fc-qemu-smoke are built without one); flash filtercam-fw.dfu")
     if h.hdr_version < 1 or h.hdr_size < HDR_SIZE:
         raise ImageError(f"unsupported header version {h.hdr_version} / size {h.hdr_size}")
     if h.hole_size and (h.hole_offset < HDR_OFFSET + HDR_SIZE or

@@ -19,6 +19,7 @@ the exact average of Φ′ over the pixel, so the film's integral matches the fi
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
@@ -165,10 +166,13 @@ def pixel_averages(phi_dual: DualFunction, n: int, pixel_units: float,
     return np.add.reduceat(pieces, starts) / pixel_units
 
 
-def sample_profile(phi_dual: DualFunction, support: tuple[float, float], spacing_mm: float,
-                   pixel_mm: float, breakpoints: npt.ArrayLike | None = None) -> FloatArray:
-    """Φ′(ξ/h) averaged over the film pixels of one row; the grid is centred on the filter and covers the support.
-    The 2D film is the outer product of this profile with itself (the exact average of the tensor product)."""
+# Full-size float64 arrays alive at the peak of a design: the 2D filter, the passes of both splits and the
+# temporaries of the split (the CLI reports the other split too); PNG encoding adds 16-bit copies.
+PEAK_ARRAYS = 7
+
+
+def film_pixels(support: tuple[float, float], spacing_mm: float, pixel_mm: float) -> int:
+    """Pixels per side of the film grid: centred on the filter, covering the support; InputError if unusable."""
     lo, hi = support
     if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
         raise InputError(f"dual support must be a finite interval, got [{lo}, {hi}]")
@@ -181,6 +185,35 @@ def sample_profile(phi_dual: DualFunction, support: tuple[float, float], spacing
                          f"({n} pixels; need ≥ 8)")
     if n > 20000:
         raise InputError(f"mask would be {n} × {n} pixels; choose a coarser resolution (≤ 20000 per side)")
+    return n
+
+
+def available_memory_bytes() -> int:
+    """MemAvailable of /proc/meminfo (what can be allocated without swapping), else the free physical pages."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def check_memory(n: int, pixel_mm: float, available: int | None = None) -> None:
+    """InputError before allocating if an n × n design needs more memory than is available."""
+    need = PEAK_ARRAYS * 8 * n * n
+    have = available_memory_bytes() if available is None else available
+    if need > have:
+        raise InputError(f"a {n} × {n} pixel mask ({25.4 / pixel_mm:.0f} dpi) needs about {need / 1e9:.1f} GB of "
+                         f"memory, {have / 1e9:.1f} GB are available: lower --dpi (or raise --pixel-um)")
+
+
+def sample_profile(phi_dual: DualFunction, support: tuple[float, float], spacing_mm: float,
+                   pixel_mm: float, breakpoints: npt.ArrayLike | None = None) -> FloatArray:
+    """Φ′(ξ/h) averaged over the film pixels of one row; the grid is centred on the filter and covers the support.
+    The 2D film is the outer product of this profile with itself (the exact average of the tensor product)."""
+    n = film_pixels(support, spacing_mm, pixel_mm)
     return pixel_averages(phi_dual, n, pixel_mm / spacing_mm, breakpoints)
 
 
@@ -240,6 +273,7 @@ def design_masks(phi_dual: DualFunction, support: tuple[float, float], *, basis:
     `snap` first shrinks the pitch so that the support ends lie on pixel edges (snapped_pixel_mm)."""
     if snap:
         pixel_mm = snapped_pixel_mm(support, spacing_mm, pixel_mm)
+    check_memory(film_pixels(support, spacing_mm, pixel_mm), pixel_mm)
     profile = sample_profile(phi_dual, support, spacing_mm, pixel_mm, breakpoints)
     f2 = np.outer(profile, profile)
     passes, c = split_mask(f2, split, common_scale)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from filtercam.errors import InputError
+from filtercam.optics.bases import BASES
 from filtercam.optics.error_analysis import bounds_at_points
 
 # name: (columns, rows, pixel pitch in µm)
@@ -19,6 +20,21 @@ SENSOR_PRESETS: dict[str, tuple[int, int, float]] = {
     "imx174": (1936, 1216, 5.86),  # machine-vision global shutter
 }
 MAX_POSITIONS = 1_000_000
+DUALS = ("exact", "compact")
+
+
+def check_names(basis: object, dual: object) -> None:
+    """InputError unless `basis` and `dual` name a basis and a dual kind the project implements."""
+    if basis not in BASES:
+        raise InputError(f"unknown basis {basis!r}: choose one of {', '.join(BASES)}")
+    if dual not in DUALS:
+        raise InputError(f"unknown dual {dual!r}: choose one of {', '.join(DUALS)}")
+
+
+def default_passes(basis: str) -> int:
+    """Mask passes a scan needs: the box's dual is the box itself (non-negative, one film); every other basis has a
+    signed dual, realised as two non-negative passes (docs/masks.md)."""
+    return 1 if basis == "box" else 2
 
 
 @dataclass(frozen=True)
@@ -163,6 +179,10 @@ def _positive_int(name: str, value: int, limit: int = 1 << 20) -> None:
 def validate(plan: Plan) -> None:
     """Raise InputError naming the first invalid field."""
     s, f, src, g, e = plan.sensor, plan.filter, plan.source, plan.gantry, plan.exposure
+    check_names(f.basis, f.dual)
+    if e.passes < default_passes(f.basis):
+        raise InputError(f"exposure.passes = {e.passes}, but the {f.dual} dual of the {f.basis} basis is signed and "
+                         f"needs {default_passes(f.basis)} mask passes (docs/masks.md)")
     _positive_int("sensor.width_px", s.width_px)
     _positive_int("sensor.height_px", s.height_px)
     _positive("sensor.pitch_x_um", s.pitch_x_um)

@@ -24,6 +24,7 @@ from filtercam.optics.planner import (
     PlanResult,
     SensorSpec,
     SourceSpec,
+    default_passes,
     evaluate,
     validate,
 )
@@ -129,7 +130,7 @@ def plan_from_dict(doc: dict[str, Any]) -> Plan:
                           _num(g, "gantry", "settle_ms", gd.settle_ms)),
         exposure=ExposureSpec(tuple(float(x) for x in times), _int(e, "exposure", "frames", ed.frames),
                               _num(e, "exposure", "readout_us", ed.readout_us),
-                              _int(e, "exposure", "passes", ed.passes),
+                              _int(e, "exposure", "passes", default_passes(_str(f, "filter", "basis"))),
                               _int(e, "exposure", "bits_per_pixel", ed.bits_per_pixel)),
     )
     validate(plan)
@@ -145,6 +146,8 @@ def load_plan(path: str | os.PathLike[str]) -> Plan:
         raise InputError(f"cannot read plan {path}: {exc.strerror}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"plan {path} is not valid TOML: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"plan {path} is not UTF-8 text (byte {exc.start}): save it as UTF-8") from exc
     return plan_from_dict(doc)
 
 
