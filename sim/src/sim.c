@@ -221,11 +221,36 @@ int fcsim_bulk_in_run(struct fcsim *sim, uint8_t *buf, size_t cap) {
   return rc;
 }
 
+/* The safety channel (fcproto/usb.h): STOP/ESTOP and a status read on endpoint 0, handed to the firmware core as the
+ * board's USB interrupt would; a request is carried out by a main-loop pass at once. Returns 1 when not one. */
+static int safety_control(struct board *b, const struct fcsim_setup *s, uint8_t *data) {
+  bool stop = s->bmRequestType == FCP_USB_RT_VENDOR_OUT && s->bRequest == FCP_USB_REQ_SAFETY;
+  bool status = s->bmRequestType == FCP_USB_RT_VENDOR_IN && s->bRequest == FCP_USB_REQ_STATUS;
+  if (!stop && !status) return 1;
+  if (!b->usb.attached) return FCSIM_ERR_NODEV;
+  if (s->wIndex != 0) return FCSIM_ERR_STALL;
+  if (status) {
+    if (s->wLength < FW_STATUS_PAYLOAD) return FCSIM_ERR_STALL;
+    memcpy(data, fw_core_status_snapshot(&b->core), FW_STATUS_PAYLOAD);
+    return (int)FW_STATUS_PAYLOAD;
+  }
+  if (s->wLength != 0 || s->wValue > 0xFF || !fw_core_safety_request(&b->core, (uint8_t)s->wValue))
+    return FCSIM_ERR_STALL;
+  board_kick(b);
+  board_run_to(b, b->clock.now_ns);
+  return 0;
+}
+
 int fcsim_control(struct fcsim *sim, const struct fcsim_setup *setup, uint8_t *data) {
   if (!sim || !setup || (!data && setup->wLength)) return FCSIM_ERR_INVAL;
   lock(sim);
   struct board *b = &sim->b;
   catch_up(b);
+  int handled = safety_control(b, setup, data);
+  if (handled != 1) {
+    unlock(sim);
+    return handled;
+  }
   uint8_t config_before = b->usb.configuration;
   int rc = usb_device_control(&b->usb, setup, data);
   if (rc >= 0 && b->usb.configuration != config_before) {

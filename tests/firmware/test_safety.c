@@ -300,6 +300,45 @@ static void test_overrun(void)
     tdev_free(d);
 }
 
+static fcp_status_rsp_msg_t snapshot(const struct tdev *d)
+{
+    fcp_msg_t m;
+    EXPECT_ERR(fcp_msg_unpack(FCP_MSG_STATUS_RSP, fw_core_status_snapshot(&d->core), FW_STATUS_PAYLOAD, &m, NULL),
+               FCP_ERR_OK);
+    return m.u.status_rsp;
+}
+
+/* The second channel (USB vendor control requests): another program stops a move and reads the status without
+ * the protocol link. STOP decelerates like the request (MOVE_DONE STOPPED, position valid), ESTOP stops at once. */
+static void test_second_channel(void)
+{
+    struct tdev *d = setup();
+    EXPECT(!fw_core_safety_request(&d->core, FCP_MSG_MOVE)); /* only STOP and ESTOP */
+    start_cruise(d, 300000);
+    fcp_status_rsp_msg_t st = snapshot(d);
+    EXPECT_EQ(st.state, FCP_STATE_MOVING);
+    EXPECT(st.position_um[0] > 0 && st.moving_mask == 1);
+    EXPECT(fw_core_safety_request(&d->core, FCP_MSG_STOP));
+    EXPECT(tdev_run_idle(d, 5000000));
+    const fcp_msg_t *done = tdev_event(d, FCP_MSG_MOVE_DONE, 0);
+    EXPECT(done && done->u.move_done.result == FCP_MOVE_STOPPED);
+    st = snapshot(d);
+    EXPECT_EQ(st.state, FCP_STATE_IDLE);
+    EXPECT(done && st.position_um[0] == done->u.move_done.position_um[0] && st.position_um[0] < 300000);
+    EXPECT_EQ(st.homed_mask, 3); /* a STOP keeps the positions */
+    tdev_clear_events(d);
+    uint64_t period = start_cruise(d, 300000);
+    uint64_t t_req = d->hal.now;
+    EXPECT(fw_core_safety_request(&d->core, FCP_MSG_ESTOP));
+    fw_core_poll(&d->core);
+    EXPECT_EQ(fw_core_state(&d->core), FCP_STATE_ESTOP);
+    tdev_run(d, 100000);
+    EXPECT(d->hal.stop_tick - t_req <= period);
+    EXPECT_EQ(snapshot(d).state, FCP_STATE_ESTOP);
+    EXPECT_EQ(snapshot(d).homed_mask, 0);
+    tdev_free(d);
+}
+
 int main(void)
 {
     test_hard_limit();
@@ -309,5 +348,6 @@ int main(void)
     test_watchdog();
     test_interlock_driver_power();
     test_overrun();
+    test_second_channel();
     TEST_DONE();
 }

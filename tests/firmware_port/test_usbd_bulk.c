@@ -24,7 +24,7 @@ static size_t rx(void *ctx, const uint8_t *d, size_t n)
 static void fresh(struct usbd *dev)
 {
     static const uint32_t uid[3] = {1, 2, 3};
-    const struct usbd_app app = {NULL, rx, NULL, NULL};
+    const struct usbd_app app = {NULL, rx, NULL, NULL, NULL, NULL};
     got_len = 0;
     accept_limit = (size_t)-1;
     usbd_init(dev, uid, &app);

@@ -5,9 +5,28 @@
 
 #include "check.h"
 #include "fake_dcd.h"
+#include "fcproto/codes.h"
 
 static const uint32_t uid[3] = {0x00360025u, 0x3235510Au, 0x31333732u};
 static unsigned detach_calls, config_on, config_off;
+static uint8_t safety_ids[8];
+static unsigned safety_calls;
+static const uint8_t status_payload[36] = {3, 0, 1, 1, 0, 1, 0, 0, 0, 0, 7, 0, 0x20, 0x4E};
+
+static bool on_safety(void *ctx, uint8_t request_id)
+{
+    (void)ctx;
+    if (safety_calls < sizeof safety_ids) safety_ids[safety_calls] = request_id;
+    safety_calls++;
+    return request_id == FCP_MSG_STOP || request_id == FCP_MSG_ESTOP;
+}
+
+static const uint8_t *on_status(void *ctx, uint16_t *len)
+{
+    (void)ctx;
+    *len = sizeof status_payload;
+    return status_payload;
+}
 
 static size_t take_all(void *ctx, const uint8_t *d, size_t n)
 {
@@ -34,8 +53,8 @@ static void on_configured(void *ctx, bool on)
 
 static void fresh(struct usbd *dev)
 {
-    const struct usbd_app app = {NULL, take_all, on_detach, on_configured};
-    detach_calls = config_on = config_off = 0;
+    const struct usbd_app app = {NULL, take_all, on_detach, on_configured, on_safety, on_status};
+    detach_calls = config_on = config_off = safety_calls = 0;
     usbd_init(dev, uid, &app);
     EXPECT(dcd_init(dev));
     usbd_on_bus_reset(dev);
@@ -257,6 +276,33 @@ static void test_bus_reset(void)
     EXPECT_EQ(detach_calls, 2);
 }
 
+/* The safety channel: device-recipient vendor requests (no interface needed, so no claim on the host side). */
+static void test_safety_channel(void)
+{
+    static struct usbd dev;
+    fresh(&dev);
+    struct ctrl_result r = control(&dev, FCP_USB_RT_VENDOR_OUT, FCP_USB_REQ_SAFETY, FCP_MSG_ESTOP, 0, 0);
+    EXPECT(r.acked && !r.stalled);
+    r = control(&dev, FCP_USB_RT_VENDOR_OUT, FCP_USB_REQ_SAFETY, FCP_MSG_STOP, 0, 0);
+    EXPECT(r.acked);
+    EXPECT(safety_calls == 2 && safety_ids[0] == FCP_MSG_ESTOP && safety_ids[1] == FCP_MSG_STOP);
+    r = control(&dev, FCP_USB_RT_VENDOR_OUT, FCP_USB_REQ_SAFETY, FCP_MSG_MOVE, 0, 0); /* refused by the app */
+    EXPECT(r.stalled);
+    r = control(&dev, FCP_USB_RT_VENDOR_OUT, FCP_USB_REQ_SAFETY, 0x0107, 0, 0); /* not a message id */
+    EXPECT(r.stalled);
+    r = control(&dev, 0x41, FCP_USB_REQ_SAFETY, FCP_MSG_STOP, 0, 0); /* interface recipient */
+    EXPECT(r.stalled);
+    EXPECT_EQ(safety_calls, 3);
+    r = control(&dev, FCP_USB_RT_VENDOR_IN, FCP_USB_REQ_STATUS, 0, 0, 64);
+    EXPECT(!r.stalled);
+    EXPECT_EQ(r.len, sizeof status_payload);
+    EXPECT(memcmp(r.data, status_payload, sizeof status_payload) == 0);
+    r = control(&dev, FCP_USB_RT_VENDOR_IN, FCP_USB_REQ_STATUS, 0, 0, 8); /* too short for the whole status */
+    EXPECT(r.stalled);
+    /* the safety channel works before SET_CONFIGURATION too: it does not depend on interface 0 */
+    EXPECT_EQ(dev.configuration, 0);
+}
+
 int main(void)
 {
     test_descriptors();
@@ -266,5 +312,6 @@ int main(void)
     test_status_and_halt();
     test_dfu_runtime();
     test_bus_reset();
+    test_safety_channel();
     TEST_DONE();
 }

@@ -4,6 +4,7 @@
 
 #include <string.h>
 
+#include "fwcore/dispatch.h"
 #include "fwcore/events.h"
 
 size_t fw_core_sizeof(void)
@@ -25,6 +26,14 @@ static bool hal_valid(const struct hal_ops *h)
     bool align = h->flash_align == 1 || h->flash_align == 2 || h->flash_align == 4 || h->flash_align == 8;
     return fns && align && h->axis_count >= 2 && h->axis_count <= HAL_MAX_AXES && h->step_timer_hz >= 1000000u &&
            h->step_timer_hz <= 100000000u && h->config_slot_size >= 512u && h->config_slot_size % h->flash_align == 0;
+}
+
+/* Write the other snapshot buffer, then publish it: a reader interrupting this sees the previous one whole. */
+static void refresh_status(struct fw_core *c)
+{
+    uint8_t next = (uint8_t)(c->status_cur ^ 1u);
+    dispatch_status_payload(c, c->status_snap[next]);
+    c->status_cur = next;
 }
 
 int fw_core_init(struct fw_core *c, const struct hal_ops *ops)
@@ -49,6 +58,7 @@ int fw_core_init(struct fw_core *c, const struct hal_ops *ops)
         machine_fault(c, FCP_FAULT_CONFIG_CORRUPT, FCP_NONE_U8, 0, true);
     }
     c->ready = true;
+    refresh_status(c);
     return FW_CORE_INIT_OK;
 }
 
@@ -94,6 +104,13 @@ void fw_core_poll(struct fw_core *c)
         c->halt_req = 0;
         machine_estop(c, true);
     }
+    if (c->safety_req) {
+        uint32_t irq = h->irq_save(h->ctx);
+        uint8_t req = c->safety_req;
+        c->safety_req = 0;
+        h->irq_restore(h->ctx, irq);
+        dispatch_safety(c, req);
+    }
     struct stepper_notice n;
     while (stepper_take(&c->st, &n)) {
         on_notice(c, &n);
@@ -108,6 +125,24 @@ void fw_core_poll(struct fw_core *c)
     if (machine_poll(c)) {
         (void)fw_core_init(c, h);
     }
+    refresh_status(c);
+}
+
+bool fw_core_safety_request(struct fw_core *c, uint8_t request_id)
+{
+    uint8_t bit = request_id == FCP_MSG_ESTOP ? FW_SAFETY_ESTOP : request_id == FCP_MSG_STOP ? FW_SAFETY_STOP : 0u;
+    if (bit == 0u || !c->ready) {
+        return false;
+    }
+    uint32_t irq = c->hal->irq_save(c->hal->ctx);
+    c->safety_req = (uint8_t)(c->safety_req | bit);
+    c->hal->irq_restore(c->hal->ctx, irq);
+    return true;
+}
+
+const uint8_t *fw_core_status_snapshot(const struct fw_core *c)
+{
+    return c->status_snap[c->status_cur];
 }
 
 void fw_core_input_isr(struct fw_core *c)
@@ -131,7 +166,7 @@ bool fw_core_idle(const struct fw_core *c, uint64_t *next_us)
             next = t < next ? t : next;
         }
     }
-    bool settling = (c->in.raw ^ c->in.debounced) != 0; /* a debounce must run to its end */
+    bool settling = (c->in.raw ^ c->in.debounced) != 0 || c->safety_req != 0; /* a debounce must run to its end */
     if (link_rx_times_out(c) && c->link.stream.n != 0) {
         uint64_t t = c->link.rx_last_us + LINK_RX_TIMEOUT_US; /* a partial frame times out */
         next = t < next ? t : next;

@@ -2,6 +2,8 @@
  * SPDX-License-Identifier: MIT */
 #include "fwcore/dispatch.h"
 
+#include <string.h>
+
 #include "fwcore/config_fields.h"
 #include "fwcore/core.h"
 
@@ -116,6 +118,26 @@ static void stop(struct fw_core *c)
         homing_abort(c, true);
     }
     motion_stop(c);
+}
+
+void dispatch_safety(struct fw_core *c, uint8_t bits)
+{
+    if (bits & FW_SAFETY_ESTOP) {
+        machine_estop(c, false);
+    } else if ((bits & FW_SAFETY_STOP) && fcp_state_accepts((fcp_state_t)c->sm.state, FCP_MSG_STOP)) {
+        stop(c);
+    }
+}
+
+void dispatch_status_payload(const struct fw_core *c, uint8_t *out)
+{
+    fcp_msg_t m;
+    size_t len = 0;
+    fcp_msg_init(&m, FCP_MSG_STATUS_RSP, 0);
+    status(c, &m.u.status_rsp);
+    if (fcp_msg_pack(&m, out, FW_STATUS_PAYLOAD, &len, NULL) != FCP_ERR_OK || len != FW_STATUS_PAYLOAD) {
+        memset(out, 0, FW_STATUS_PAYLOAD); /* cannot happen: status() fills every field within its range */
+    }
 }
 
 static fcp_err_t set_aux(struct fw_core *c, const fcp_set_aux_msg_t *m, fcp_diag_t *diag)

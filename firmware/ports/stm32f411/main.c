@@ -46,6 +46,17 @@ static void on_configured(void *ctx, bool on)
     fw_core_link_reset((struct fw_core *)ctx); /* a new host session starts with a clean decoder */
 }
 
+static bool on_safety(void *ctx, uint8_t request_id)
+{
+    return fw_core_safety_request((struct fw_core *)ctx, request_id);
+}
+
+static const uint8_t *on_status(void *ctx, uint16_t *len)
+{
+    *len = FW_STATUS_PAYLOAD;
+    return fw_core_status_snapshot((struct fw_core *)ctx);
+}
+
 int main(void)
 {
     clock_info_t clk = clock_init();
@@ -58,7 +69,7 @@ int main(void)
     if (fw_core_init(&core, &ops) != FW_CORE_INIT_OK) {
         fault_reset(FAULT_CORE_INIT);
     }
-    const struct usbd_app app = {&core, on_rx, on_detach, on_configured};
+    const struct usbd_app app = {&core, on_rx, on_detach, on_configured, on_safety, on_status};
     usbd_init(&usb, ops.board_uid, &app);
     bool usb_up = clk.usb_ok && dcd_init(&usb);
 

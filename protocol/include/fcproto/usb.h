@@ -48,6 +48,18 @@ extern "C" {
 #define FCP_USB_MS_OS_20_DESCRIPTOR_INDEX 0x0007u
 #define FCP_USB_DEVICE_INTERFACE_GUID "{6149691F-581A-4EDE-A532-9240086C4AD3}"
 
+/* The safety channel (PROTOCOL.md 1.2): vendor requests to the *device* on EP0, which need no claim of interface 0,
+ * so a second program can stop the gantry and read its status while another holds the protocol interface.
+ *   bmRequestType 0x40, bRequest FCP_USB_REQ_SAFETY, wValue = FCP_MSG_STOP or FCP_MSG_ESTOP, wIndex 0, wLength 0:
+ *     the request is executed as if it came over the protocol link; the status stage completes once it is queued.
+ *   bmRequestType 0xC0, bRequest FCP_USB_REQ_STATUS, wValue 0, wIndex 0, wLength >= 36:
+ *     the STATUS_RSP payload (section 4.2 layout) as of the device's last main-loop pass.
+ * Anything else (another wValue, a data stage on the OUT request) is STALLed. */
+#define FCP_USB_REQ_SAFETY 0x02u
+#define FCP_USB_REQ_STATUS 0x03u
+#define FCP_USB_RT_VENDOR_OUT 0x40u /* host-to-device, vendor, device recipient */
+#define FCP_USB_RT_VENDOR_IN 0xC0u  /* device-to-host, vendor, device recipient */
+
 /* Strings (US English, langid 0x0409); index 3 is the serial number: 24 hex digits of the 96-bit unique id. */
 #define FCP_USB_LANGID 0x0409u
 #define FCP_USB_STR_MANUFACTURER "filtercam project"

@@ -9,7 +9,10 @@
  *   fw_core_step_isr(core)           from the step-timer interrupt whenever the armed time is reached;
  *   fw_core_link_rx(core, data, n)   with bytes the host sent (USB OUT callback: interrupt context is fine);
  *   fw_core_input_isr(core)          optionally from an input-change (EXTI) interrupt, for instant e-stop;
- *   fw_core_link_reset(core)         optionally when the link was reset or re-enumerated (drops partial frames).
+ *   fw_core_link_reset(core)         optionally when the link was reset or re-enumerated (drops partial frames);
+ *   fw_core_safety_request(core, id) and fw_core_status_snapshot(core) from a second channel (USB: vendor control
+ *                                    requests on EP0), so another program can stop the gantry and read its status
+ *                                    while one holds the protocol interface (PROTOCOL.md 1.2).
  *
  * The core holds no global or static mutable data and never allocates: everything is in the struct, so its size
  * is the core's RAM (fw_core_sizeof() reports it to ports printing a memory map).
@@ -43,6 +46,9 @@ extern "C" {
 #define FW_VERSION_MINOR 1
 #define FW_VERSION_PATCH 0
 
+/** Bytes of a STATUS_RSP payload (PROTOCOL.md 4.2), the size of fw_core_status_snapshot(). */
+#define FW_STATUS_PAYLOAD 36u
+
 /** Result of fw_core_init. */
 enum fw_core_init_result {
     FW_CORE_INIT_OK = 0,
@@ -63,6 +69,9 @@ struct fw_core {
     struct inputs in;           /**< debounced inputs (main loop) */
     struct machine sm;          /**< device state, fault latch, homed axes, host watchdog, aux outputs (main) */
     volatile uint8_t halt_req;  /**< set by fw_core_input_isr (e-stop seen), consumed by fw_core_poll */
+    volatile uint8_t safety_req;/**< FW_SAFETY_* bits set by fw_core_safety_request, consumed by fw_core_poll */
+    uint8_t status_snap[2][FW_STATUS_PAYLOAD]; /**< STATUS_RSP payloads written by the main loop, alternately */
+    volatile uint8_t status_cur;/**< the snapshot readers use (the main loop writes the other, then flips) */
     uint32_t lost_seen;         /**< st.lost already reported (main loop) */
     bool ready;                 /**< fw_core_init succeeded */
 };
@@ -94,6 +103,16 @@ void fw_core_link_reset(struct fw_core *core);
 /** An input changed (optional EXTI hook): if the e-stop input is asserted, stepping stops now; the state change
  *  follows in fw_core_poll. [ISR below the step timer, or MAIN] */
 void fw_core_input_isr(struct fw_core *core);
+
+/** A STOP or ESTOP request (FCP_MSG_STOP, FCP_MSG_ESTOP) from outside the protocol link: executed at the next
+ *  fw_core_poll exactly as the request would be (a STOP that the state does not accept is dropped), announced by
+ *  the usual events on the link; it does not answer and does not feed the host watchdog. Returns false for any
+ *  other id (the port refuses it, e.g. with a STALL). [ISR below the step timer, or MAIN] */
+bool fw_core_safety_request(struct fw_core *core, uint8_t request_id);
+
+/** The status as a STATUS_RSP payload (FW_STATUS_PAYLOAD bytes, little-endian, PROTOCOL.md 4.2) as of the end of
+ *  the last fw_core_poll (its time_us says when). Valid until the next fw_core_poll. [ANY] */
+const uint8_t *fw_core_status_snapshot(const struct fw_core *core);
 
 /** Current device state (enum fcp_state). [ANY] */
 uint8_t fw_core_state(const struct fw_core *core);

@@ -272,8 +272,21 @@ void usbd_on_setup(struct usbd *dev, const uint8_t s[8])
     case RT_VENDOR: {
         const uint8_t *data = NULL;
         uint16_t len = 0u;
-        if ((rt & RT_DIR_IN) != 0u && RT_RECIPIENT(rt) == RT_DEVICE &&
-            fcp_usb_vendor_request(s[1], index, &data, &len)) {
+        if (RT_RECIPIENT(rt) != RT_DEVICE) {
+            break;
+        }
+        if ((rt & RT_DIR_IN) != 0u && fcp_usb_vendor_request(s[1], index, &data, &len)) {
+            usbd_control_send(dev, data, len, length);
+            return;
+        }
+        uint16_t value = get16(s + 2);
+        if (rt == FCP_USB_RT_VENDOR_OUT && s[1] == FCP_USB_REQ_SAFETY && index == 0u && value <= 0xFFu &&
+            dev->app.safety != NULL && dev->app.safety(dev->app.ctx, (uint8_t)value)) {
+            usbd_control_ack(dev);
+            return;
+        }
+        if (rt == FCP_USB_RT_VENDOR_IN && s[1] == FCP_USB_REQ_STATUS && index == 0u && dev->app.status != NULL &&
+            (data = dev->app.status(dev->app.ctx, &len)) != NULL && length >= len) {
             usbd_control_send(dev, data, len, length);
             return;
         }

@@ -21,6 +21,11 @@ struct usbd_app {
     void (*dfu_detach)(void *ctx);
     /* The configuration was set (true) or lost by SET_CONFIGURATION 0 or a bus reset (false). May be NULL. */
     void (*configured)(void *ctx, bool on);
+    /* The safety channel (fcproto/usb.h): queue protocol request `request_id` (STOP or ESTOP); false refuses it
+       (STALL). May be NULL (the requests are STALLed). */
+    bool (*safety)(void *ctx, uint8_t request_id);
+    /* The safety channel's status read: the STATUS_RSP payload and its length. May be NULL (STALL). */
+    const uint8_t *(*status)(void *ctx, uint16_t *len);
 };
 
 /* The control pipe's phases (USB 2.0 §8.5.3). */
