@@ -66,7 +66,7 @@ static void phase_boot(void)
     static struct hal_ops ops;
     static struct fw_core core;
     const uint32_t uid[3] = {1u, 2u, 3u}; /* QEMU has no signature area: reading the real UID would fault */
-    const struct usbd_app app = {0, no_rx, 0, 0};
+    const struct usbd_app app = {0, no_rx, 0, 0, 0, 0};
     usbd_init(&dev, uid, &app);
     check(!dcd_init(&dev), 13, "dcd_init gives up on a controller that never reports idle");
 
