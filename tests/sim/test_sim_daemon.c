@@ -197,6 +197,21 @@ static void test_serving(void) {
   CHECK(fcsim_client_control(b, 0, &setup, buf) == 18 && memcmp(buf, fcp_usb_device_desc, 18) == 0,
         "control transfer over the socket");
   CHECK(fcsim_client_control(b, 1, &setup, buf) == FCSIM_ERR_NODEV, "no control to an unplugged device");
+  /* B holds no claim on controller 0, yet the safety channel (vendor requests to the device) reaches it. */
+  struct fcsim_setup get_status = {FCP_USB_RT_VENDOR_IN, FCP_USB_REQ_STATUS, 0, 0, 64};
+  struct fcsim_setup estop = {FCP_USB_RT_VENDOR_OUT, FCP_USB_REQ_SAFETY, FCP_MSG_ESTOP, 0, 0};
+  struct fcsim_setup move = {FCP_USB_RT_VENDOR_OUT, FCP_USB_REQ_SAFETY, FCP_MSG_MOVE, 0, 0};
+  fcp_msg_t status;
+  CHECK(fcsim_client_control(b, 0, &get_status, buf) == 36 &&
+            fcp_msg_unpack(FCP_MSG_STATUS_RSP, buf, 36, &status, NULL) == FCP_ERR_OK &&
+            status.u.status_rsp.state == FCP_STATE_UNHOMED,
+        "status of a claimed controller through the safety channel");
+  CHECK(fcsim_client_control(b, 0, &move, buf) == FCSIM_ERR_STALL, "only STOP and ESTOP");
+  CHECK(fcsim_client_control(b, 0, &estop, buf) == 0, "ESTOP from the second client");
+  CHECK(fcsim_client_control(b, 0, &get_status, buf) == 36 &&
+            fcp_msg_unpack(FCP_MSG_STATUS_RSP, buf, 36, &status, NULL) == FCP_ERR_OK &&
+            status.u.status_rsp.state == FCP_STATE_ESTOP,
+        "executed at once: ESTOP");
   fcsim_client_close(a); /* releases its claim */
   CHECK(fcsim_client_claim(b, 0) == FCSIM_OK, "the claim died with its connection");
 
