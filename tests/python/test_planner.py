@@ -184,3 +184,14 @@ def test_load_errors(tmp_path: Path) -> None:
 def test_too_many_positions() -> None:
     with pytest.raises(InputError, match="positions"):
         P.evaluate(make_plan(filter=replace(FILTER, spacing_mm=0.01)))
+
+
+def test_travel_check_names_the_axis_and_what_fits() -> None:
+    res = P.evaluate(make_plan())
+    span_x = res.x.last_mm - res.x.first_mm
+    P.check_travel(res, {0: (0.0, span_x), 1: (0.0, 1e6)})  # exactly the span: fits
+    with pytest.raises(InputError, match=r"axis 0 travels only 0 … "):
+        P.check_travel(res, {0: (0.0, span_x - 0.5), 1: (0.0, 1e6)})
+    P.check_travel(res, {0: (0.0, span_x), 1: (0.0, 1e6)}, origin_mm=(-res.x.first_mm, 5e5))
+    with pytest.raises(InputError, match="outside axis 0's travel"):
+        P.check_travel(res, {0: (0.0, span_x), 1: (0.0, 1e6)}, origin_mm=(0.0, 5e5))

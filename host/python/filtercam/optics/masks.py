@@ -188,16 +188,29 @@ def film_pixels(support: tuple[float, float], spacing_mm: float, pixel_mm: float
     return n
 
 
-def available_memory_bytes() -> int:
-    """MemAvailable of /proc/meminfo (what can be allocated without swapping), else the free physical pages."""
+def _proc_kib(path: str, key: str) -> int | None:
     try:
-        with open("/proc/meminfo", encoding="ascii") as f:
+        with open(path, encoding="ascii") as f:
             for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
+                if line.startswith(key):
+                    return int(line.split()[1])
     except OSError:
         pass
-    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    return None
+
+
+def available_memory_bytes() -> int:
+    """What this process can still allocate: MemAvailable of /proc/meminfo (no swapping), and no more than its
+    address-space limit (ulimit -v) minus what it already maps."""
+    kib = _proc_kib("/proc/meminfo", "MemAvailable:")
+    have = kib * 1024 if kib is not None else os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    import resource
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        mapped = (_proc_kib("/proc/self/status", "VmSize:") or 0) * 1024
+        have = min(have, max(0, soft - mapped))
+    return have
 
 
 def check_memory(n: int, pixel_mm: float, available: int | None = None) -> None:

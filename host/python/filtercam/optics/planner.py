@@ -274,3 +274,23 @@ def evaluate(plan: Plan) -> PlanResult:
         x=cov[0], y=cov[1], fast_axis=fast_axis, move_s=move_s, settle_s=settle_s, exposure_s=exposure_s,
         readout_s=readout_s, pass_s=pass_s, total_s=e.passes * pass_s, data_bytes=data,
     )
+
+
+def check_travel(result: PlanResult, travel_mm: dict[int, tuple[float, float]],
+                 origin_mm: tuple[float, float] | None = None) -> None:
+    """InputError unless the gantry can reach every head position of the plan: axis 0 carries x, axis 1 y, each
+    with its soft limits travel_mm[axis] = (min, max). Without `origin_mm` (the gantry coordinate of S's origin)
+    only the span is checked, which no origin can fix; with it, every position itself."""
+    for axis, cov, name in ((0, result.x, "x"), (1, result.y, "y")):
+        lo, hi = travel_mm[axis]
+        span = cov.last_mm - cov.first_mm
+        if span > hi - lo + 1e-9:
+            raise InputError(f"the plan's {name} positions span {cov.first_mm:g} … {cov.last_mm:g} mm ({span:g} mm), "
+                             f"but axis {axis} travels only {lo:g} … {hi:g} mm ({hi - lo:g} mm): increase the spacing "
+                             "or reduce the source or the filter distance")
+        if origin_mm is not None:
+            first, last = origin_mm[axis] + cov.first_mm, origin_mm[axis] + cov.last_mm
+            if first < lo - 1e-9 or last > hi + 1e-9:
+                raise InputError(f"with S's origin at {origin_mm[axis]:g} mm, the {name} positions lie at {first:g} … "
+                                 f"{last:g} mm, outside axis {axis}'s travel {lo:g} … {hi:g} mm: move the origin to "
+                                 f"{lo - cov.first_mm:g} … {hi - cov.last_mm:g} mm")
