@@ -10,4 +10,5 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/gantry_session.c
   ${CMAKE_CURRENT_SOURCE_DIR}/gantry_wait.c
   ${CMAKE_CURRENT_SOURCE_DIR}/gantry_cmds.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/safety.c
 )

@@ -2,12 +2,17 @@
 /* The gantry client against the simulated controller over one path (argv[1]: inproc | socket | usb): every
  * command and event, homing / moves / trigger timing against the simulated head, unplug and replug mid-move,
  * reset, watchdog expiry, and a lossy link with execution counting. */
+#define _POSIX_C_SOURCE 200809L /* nanosleep */
+#include <math.h>
 #include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "check.h"
 #include "fcproto/fcproto.h"
+#include "filtercam/safety.h"
 #include "simpath.h"
 
 enum { AXES = 3, STEPS_PER_MM = 80 };
@@ -220,6 +225,50 @@ static void test_stop_estop_clear(fc_gantry *g)
     EXPECT_RC(fc_gantry_clear_fault(g, &ack), FC_DEV_OK);
     EXPECT_EQ(ack.state, FCP_STATE_UNHOMED);
     EXPECT_RC(fc_gantry_move(g, &m, NULL), FCP_ERR_BAD_STATE); /* refused until homed again */
+    home_all(g);
+}
+
+/* A second client (the safety channel: no claim, PROTOCOL.md 1.2) reads the status of a long move another session
+ * drives, then STOPs it (a controlled deceleration: positions stay valid) and, on the next move, ESTOPs it. The
+ * deceleration distance itself is checked against the real-time simulator in tests/python/test_gantry_stop.py. */
+static void test_second_client(fc_gantry *g)
+{
+    char spec[128];
+    snprintf(spec, sizeof spec, "socket:%s", P.sock);
+    fc_safety *s = NULL;
+    EXPECT_RC(P.kind == PATH_INPROC ? fc_safety_open_sim(P.sim, &s) : fc_safety_open(P.kind == PATH_USB ? "usb" : spec,
+                                                                                     NULL, &s),
+              FC_DEV_OK);
+    if (!s)
+        return;
+    for (uint16_t id = 40; id <= 41; id++) {
+        drain(g);
+        double from = sim_mm(0), to = 290.0;
+        fcp_move_msg_t m = move_to(id, to, 2.0, 2.0);
+        m.max_velocity_um_s = 5000; /* 5 mm/s: a move of a minute of device time */
+        EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_DEV_OK);
+        fcp_status_rsp_msg_t st = {0};
+        for (int i = 0; i < 6000 && !(st.state == FCP_STATE_MOVING && fabs(st.position_um[0] / 1000.0 - from) > 5);
+             i++) { /* at most 30 s of wall time: over USB the emulated device answers from a Python loop */
+            EXPECT_RC(fc_safety_status(s, &st), FC_DEV_OK);
+            nanosleep(&(struct timespec){0, 5000000}, NULL);
+        }
+        EXPECT_EQ(st.state, FCP_STATE_MOVING);
+        EXPECT_RC(fc_safety_send(s, id == 40 ? FCP_MSG_STOP : FCP_MSG_ESTOP), FC_DEV_OK);
+        fcp_move_done_msg_t d;
+        EXPECT_RC(fc_gantry_wait_move(g, id, 10000, &d), FC_DEV_OK);
+        EXPECT_EQ(d.result, id == 40 ? FCP_MOVE_STOPPED : FCP_MOVE_ABORTED);
+        EXPECT(fabs(d.position_um[0] / 1000.0 - to) > 10.0); /* stopped on the way */
+        fcp_status_rsp_msg_t after;
+        EXPECT_RC(fc_safety_status(s, &after), FC_DEV_OK);
+        EXPECT_EQ(after.state, id == 40 ? FCP_STATE_IDLE : FCP_STATE_ESTOP);
+        EXPECT_EQ(after.position_um[0], d.position_um[0]);
+        if (id == 40)
+            expect_positions_match(g);
+    }
+    EXPECT_RC(fc_safety_send(s, FCP_MSG_MOVE), FC_DEV_E_INVALID);
+    fc_safety_close(s);
+    EXPECT_RC(fc_gantry_clear_fault(g, NULL), FC_DEV_OK);
     home_all(g);
 }
 
@@ -492,6 +541,8 @@ int main(int argc, char **argv)
             test_reset(g);
         else if (only && strcmp(only, "unplug") == 0)
             test_unplug_mid_move(g);
+        else if (only && strcmp(only, "second") == 0)
+            test_second_client(g);
         else if (only && strcmp(only, "estop") == 0)
             test_estop_input(g);
         else if (only && strcmp(only, "limit+estop") == 0) {
@@ -501,6 +552,7 @@ int main(int argc, char **argv)
         else if (!only) {
         test_moves_and_trigger(g);
         test_stop_estop_clear(g);
+        test_second_client(g);
         test_aux_config_clock(g);
         test_limit(g);
         test_estop_input(g);

@@ -61,7 +61,8 @@ static int is_controller(const struct libusb_device_descriptor *d)
     return d->idVendor == FCP_USB_VID && d->idProduct == FCP_USB_PID;
 }
 
-int fc_usb_find_open(libusb_context *ctx, const char *serial, libusb_device_handle **hout, fc_device_info *info)
+static int find_open(libusb_context *ctx, const char *serial, int claim, libusb_device_handle **hout,
+                     fc_device_info *info)
 {
     libusb_device **list = NULL;
     ssize_t n = libusb_get_device_list(ctx, &list);
@@ -86,7 +87,7 @@ int fc_usb_find_open(libusb_context *ctx, const char *serial, libusb_device_hand
         }
         rc = libusb_set_auto_detach_kernel_driver(h, 1);
         (void)rc; /* LIBUSB_ERROR_NOT_SUPPORTED off Linux: nothing to detach then */
-        rc = libusb_claim_interface(h, FCP_USB_IF_PROTOCOL);
+        rc = claim ? libusb_claim_interface(h, FCP_USB_IF_PROTOCOL) : LIBUSB_SUCCESS;
         if (rc != LIBUSB_SUCCESS) {
             libusb_close(h);
             result = fc_usb_map_err(rc);
@@ -98,6 +99,17 @@ int fc_usb_find_open(libusb_context *ctx, const char *serial, libusb_device_hand
     }
     libusb_free_device_list(list, 1);
     return result;
+}
+
+int fc_usb_find_open(libusb_context *ctx, const char *serial, libusb_device_handle **hout, fc_device_info *info)
+{
+    return find_open(ctx, serial, 1, hout, info);
+}
+
+int fc_usb_find_open_unclaimed(libusb_context *ctx, const char *serial, libusb_device_handle **hout,
+                               fc_device_info *info)
+{
+    return find_open(ctx, serial, 0, hout, info);
 }
 
 void fc_usb_release_close(libusb_device_handle *h)

@@ -1,0 +1,185 @@
+/* SPDX-License-Identifier: MIT */
+/* The safety channel (filtercam/safety.h): PROTOCOL.md 1.2's vendor requests on EP0, over libusb without an
+ * interface claim, over the simulator daemon without a claim, or straight to an in-process simulator. */
+#include "filtercam/safety.h"
+
+#include <errno.h>
+#include <libusb.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fcproto/usb.h"
+#include "fcsim/client.h"
+#include "fcsim/sim.h"
+#include "transport/libusb/usb_internal.h"
+
+#define CONTROL_TIMEOUT_MS 1000 /* one control transfer; the device answers within a main-loop pass */
+#define SOCKET_TIMEOUT_MS 2000u
+
+struct fc_safety {
+    pthread_mutex_t mu;             /* one transfer at a time */
+    libusb_context *ctx;            /* usb */
+    libusb_device_handle *h;
+    struct fcsim_client *client;    /* socket */
+    unsigned idx;
+    struct fcsim *sim;              /* in-process (borrowed) */
+    char serial[64];
+    char describe[224];
+};
+
+static int from_sim(int st)
+{
+    switch (st) {
+    case FCSIM_ERR_STALL: return FC_DEV_E_UNSUPPORTED;
+    case FCSIM_ERR_NODEV: return FC_DEV_E_DISCONNECTED;
+    case FCSIM_ERR_INVAL:
+    case FCSIM_ERR_RANGE: return FC_DEV_E_INVALID;
+    default: return st < 0 ? FC_DEV_E_IO : st;
+    }
+}
+
+static int from_usb(int rc)
+{
+    return rc == LIBUSB_ERROR_PIPE ? FC_DEV_E_UNSUPPORTED : rc < 0 ? fc_usb_map_err(rc) : rc;
+}
+
+static int alloc(fc_safety **out)
+{
+    fc_safety *s = calloc(1, sizeof *s);
+    if (!s)
+        return FC_DEV_E_NOMEM;
+    pthread_mutex_init(&s->mu, NULL);
+    *out = s;
+    return FC_DEV_OK;
+}
+
+static int open_usb(fc_safety *s, const char *serial)
+{
+    int rc = libusb_init(&s->ctx);
+    if (rc != LIBUSB_SUCCESS)
+        return fc_usb_map_err(rc);
+    fc_device_info info;
+    rc = fc_usb_find_open_unclaimed(s->ctx, serial, &s->h, &info);
+    if (rc != FC_DEV_OK)
+        return rc;
+    snprintf(s->serial, sizeof s->serial, "%s", info.serial);
+    snprintf(s->describe, sizeof s->describe, "usb bus %03u device %03u serial %s (safety channel)", info.bus,
+             info.address, info.serial);
+    return FC_DEV_OK;
+}
+
+static int open_socket(fc_safety *s, const char *path, const char *serial)
+{
+    int st = fcsim_client_connect(path, SOCKET_TIMEOUT_MS, &s->client);
+    if (st != FCSIM_OK)
+        return errno == EACCES ? FC_DEV_E_ACCESS : FC_DEV_E_NO_DEVICE;
+    for (unsigned i = 0; i < fcsim_client_count(s->client); i++) {
+        char sn[64];
+        struct fcsim_info info;
+        if (fcsim_client_info(s->client, i, &info, sn, sizeof sn) < 0 || (serial && *serial && strcmp(sn, serial)))
+            continue;
+        s->idx = i;
+        snprintf(s->serial, sizeof s->serial, "%s", sn);
+        snprintf(s->describe, sizeof s->describe, "socket %.100s #%u serial %s (safety channel)", path, i, sn);
+        return FC_DEV_OK;
+    }
+    return FC_DEV_E_NO_DEVICE;
+}
+
+int fc_safety_open(const char *spec, const char *serial, fc_safety **out)
+{
+    if (!out)
+        return FC_DEV_E_INVALID;
+    *out = NULL;
+    const char *sock = spec && strncmp(spec, "socket:", 7) == 0 ? spec + 7 : NULL;
+    if (!(spec == NULL || *spec == 0 || strcmp(spec, "usb") == 0 || (sock && *sock)))
+        return FC_DEV_E_INVALID;
+    fc_safety *s;
+    int rc = alloc(&s);
+    if (rc != FC_DEV_OK)
+        return rc;
+    rc = sock ? open_socket(s, sock, serial) : open_usb(s, serial);
+    if (rc != FC_DEV_OK) {
+        fc_safety_close(s);
+        return rc;
+    }
+    *out = s;
+    return FC_DEV_OK;
+}
+
+int fc_safety_open_sim(struct fcsim *sim, fc_safety **out)
+{
+    if (!sim || !out)
+        return FC_DEV_E_INVALID;
+    int rc = alloc(out);
+    if (rc != FC_DEV_OK)
+        return rc;
+    (*out)->sim = sim;
+    snprintf((*out)->describe, sizeof (*out)->describe, "in-process simulator (safety channel)");
+    return FC_DEV_OK;
+}
+
+/* One vendor request to the device; returns the data-stage length or an error. */
+static int control(fc_safety *s, uint8_t rt, uint8_t req, uint16_t value, uint8_t *data, uint16_t len)
+{
+    pthread_mutex_lock(&s->mu);
+    int rc;
+    if (s->h) {
+        rc = from_usb(libusb_control_transfer(s->h, rt, req, value, 0, data, len, CONTROL_TIMEOUT_MS));
+    } else {
+        struct fcsim_setup setup = {rt, req, value, 0, len};
+        uint8_t none[1];
+        rc = from_sim(s->client ? fcsim_client_control(s->client, s->idx, &setup, data ? data : none)
+                                : fcsim_control(s->sim, &setup, data ? data : none));
+    }
+    pthread_mutex_unlock(&s->mu);
+    return rc;
+}
+
+int fc_safety_send(fc_safety *s, uint8_t request_id)
+{
+    if (!s || (request_id != FCP_MSG_STOP && request_id != FCP_MSG_ESTOP))
+        return FC_DEV_E_INVALID;
+    int rc = control(s, FCP_USB_RT_VENDOR_OUT, FCP_USB_REQ_SAFETY, request_id, NULL, 0);
+    return rc < 0 ? rc : FC_DEV_OK;
+}
+
+int fc_safety_status(fc_safety *s, fcp_status_rsp_msg_t *out)
+{
+    if (!s || !out)
+        return FC_DEV_E_INVALID;
+    uint8_t buf[64];
+    int n = control(s, FCP_USB_RT_VENDOR_IN, FCP_USB_REQ_STATUS, 0, buf, sizeof buf);
+    if (n < 0)
+        return n;
+    fcp_msg_t m;
+    if (fcp_msg_unpack(FCP_MSG_STATUS_RSP, buf, (size_t)n, &m, NULL) != FCP_ERR_OK)
+        return FC_DEV_E_PROTOCOL;
+    *out = m.u.status_rsp;
+    return FC_DEV_OK;
+}
+
+const char *fc_safety_serial(const fc_safety *s)
+{
+    return s ? s->serial : "";
+}
+
+const char *fc_safety_describe(const fc_safety *s)
+{
+    return s ? s->describe : "";
+}
+
+void fc_safety_close(fc_safety *s)
+{
+    if (!s)
+        return;
+    if (s->h)
+        libusb_close(s->h);
+    if (s->ctx)
+        libusb_exit(s->ctx);
+    fcsim_client_close(s->client);
+    pthread_mutex_destroy(&s->mu);
+    free(s);
+}
