@@ -4,7 +4,13 @@ add_library(filtercam STATIC)
 target_include_directories(filtercam PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(filtercam PUBLIC fcproto Threads::Threads m)
 filtercam_warnings(filtercam)
-target_sources(filtercam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/result.c)
+
+# fcresult: the one result-code table (filtercam/result.h), shared by libfiltercam and the simulator.
+add_library(fcresult STATIC src/result.c)
+target_include_directories(fcresult PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(fcresult PUBLIC fcproto)
+filtercam_warnings(fcresult)
+target_link_libraries(filtercam PUBLIC fcresult)
 
 add_subdirectory(src/optics)
 add_subdirectory(src/transport)

@@ -21,7 +21,7 @@ add_library(fcsim STATIC
   src/client.c
 )
 target_include_directories(fcsim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(fcsim PUBLIC fcproto Threads::Threads PRIVATE fwcore m)
+target_link_libraries(fcsim PUBLIC fcproto fcresult Threads::Threads PRIVATE fwcore m)
 filtercam_warnings(fcsim)
 
 add_executable(filtercam-sim
@@ -39,7 +39,18 @@ filtercam_warnings(filtercam-sim)
 # into an uninstrumented interpreter.
 add_library(fcsim_client SHARED src/client.c src/sockwire.c)
 set_target_properties(fcsim_client PROPERTIES OUTPUT_NAME fcsimclient C_VISIBILITY_PRESET default)
-target_include_directories(fcsim_client PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_include_directories(fcsim_client PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src
+                           $<TARGET_PROPERTY:fcresult,INTERFACE_INCLUDE_DIRECTORIES>
+                           $<TARGET_PROPERTY:fcproto,INTERFACE_INCLUDE_DIRECTORIES>)
+# The result table (fc_result_name, used by fcsim_client.py to map codes by name) and the protocol table behind it,
+# compiled again without sanitizers: this library is loaded into Debian's python3.
+get_target_property(fcsim_client_table_src fcresult SOURCES)
+get_target_property(fcsim_client_table_dir fcresult SOURCE_DIR)
+get_target_property(fcsim_client_proto_src fcproto SOURCES)
+get_target_property(fcsim_client_proto_dir fcproto SOURCE_DIR)
+list(TRANSFORM fcsim_client_table_src PREPEND ${fcsim_client_table_dir}/)
+list(TRANSFORM fcsim_client_proto_src PREPEND ${fcsim_client_proto_dir}/)
+target_sources(fcsim_client PRIVATE ${fcsim_client_table_src} ${fcsim_client_proto_src})
 target_link_libraries(fcsim_client PRIVATE Threads::Threads)
 target_compile_options(fcsim_client PRIVATE -fno-sanitize=all)
 target_link_options(fcsim_client PRIVATE -fno-sanitize=all)

@@ -38,13 +38,13 @@ static int raw_echo(fc_transport *t, uint16_t seq)
     uint8_t frame[FCP_MAX_FRAME], buf[1024];
     size_t len;
     if (fcp_msg_encode(&m, frame, sizeof frame, &len, NULL) != FCP_ERR_OK ||
-        fc_transport_write(t, frame, len, 1000) != FC_DEV_OK)
+        fc_transport_write(t, frame, len, 1000) != FC_OK)
         return -1;
     fcp_stream_t s;
     fcp_stream_init(&s);
     for (;;) {
         size_t got = 0;
-        if (fc_transport_read(t, buf, sizeof buf, &got, 1000) != FC_DEV_OK)
+        if (fc_transport_read(t, buf, sizeof buf, &got, 1000) != FC_OK)
             return -1;
         for (size_t off = 0; off < got;) {
             size_t used;
@@ -76,7 +76,7 @@ static void *pipeline(void *arg)
 {
     pipe_arg *a = arg;
     for (int i = 0; i < a->n; i++)
-        a->fails += fc_gantry_clock_query(a->g, NULL) != FC_DEV_OK;
+        a->fails += fc_gantry_clock_query(a->g, NULL) != FC_OK;
     return NULL;
 }
 
@@ -93,7 +93,7 @@ int main(int argc, char **argv)
     }
     int64_t *rtt = calloc((size_t)n, sizeof *rtt);
     fc_transport *t = NULL;
-    if (!rtt || open_transport(&p, &t) != FC_DEV_OK)
+    if (!rtt || open_transport(&p, &t) != FC_OK)
         return 1;
     int64_t t0 = fc_mono_us();
     for (int i = 0; i < n; i++) {
@@ -110,12 +110,12 @@ int main(int argc, char **argv)
     o.heartbeat_ms = 0;
     o.clock_sync_ms = 0;
     fc_gantry *g = NULL;
-    if (open_transport(&p, &t) != FC_DEV_OK || fc_gantry_open_transport(t, &o, &g) != FC_DEV_OK)
+    if (open_transport(&p, &t) != FC_OK || fc_gantry_open_transport(t, &o, &g) != FC_OK)
         return 1;
     t0 = fc_mono_us();
     for (int i = 0; i < n; i++) {
         int64_t a = fc_mono_us();
-        if (fc_gantry_clock_query(g, NULL) != FC_DEV_OK)
+        if (fc_gantry_clock_query(g, NULL) != FC_OK)
             return 1;
         rtt[i] = fc_mono_us() - a;
     }

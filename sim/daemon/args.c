@@ -95,7 +95,7 @@ enum args_result args_parse(int argc, char **argv, struct args *a) {
       case O_SERIAL: {
         uint32_t uid[3];
         if (a->n_serial >= ARGS_MAX_CONTROLLERS) return bad("--serial: more than %u given", ARGS_MAX_CONTROLLERS);
-        if (fcsim_uid_from_serial(optarg, uid) != FCSIM_OK)
+        if (fcsim_uid_from_serial(optarg, uid) != FC_OK)
           return bad("--serial: '%s' is not 1 to 24 hexadecimal digits", optarg);
         a->serial[a->n_serial++] = optarg;
         break;
@@ -107,7 +107,7 @@ enum args_result args_parse(int argc, char **argv, struct args *a) {
         struct fcsim_fault f[64];
         size_t n;
         char err[200];
-        if (fcsim_parse_faults(optarg, f, 64, &n, err, sizeof err) != FCSIM_OK) return bad("--faults: %s", err);
+        if (fcsim_parse_faults(optarg, f, 64, &n, err, sizeof err) != FC_OK) return bad("--faults: %s", err);
         a->faults = optarg;
         break;
       }
@@ -141,7 +141,7 @@ enum args_result args_parse(int argc, char **argv, struct args *a) {
   for (unsigned i = 0; i < a->n_flash; i++)
     for (unsigned j = 0; j < i; j++)
       if (strcmp(a->flash[i], a->flash[j]) == 0) return bad("--flash '%s' given for two controllers", a->flash[i]);
-  if (!have_socket && fcsim_client_default_path(a->socket, sizeof a->socket) != FCSIM_OK)
+  if (!have_socket && fcsim_client_default_path(a->socket, sizeof a->socket) != FC_OK)
     return bad("the default socket path is too long; give --socket");
   return ARGS_RUN;
 }

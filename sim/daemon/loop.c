@@ -103,7 +103,7 @@ static struct timespec *next_timeout(struct fcsim **sims, unsigned count, bool r
   uint64_t earliest = 0;
   for (unsigned i = 0; i < count; i++) {
     uint64_t at;
-    if (fcsim_next_deadline(sims[i], &at) != FCSIM_OK) continue;
+    if (fcsim_next_deadline(sims[i], &at) != FC_OK) continue;
     if (!any || at < earliest) earliest = at;
     any = true;
   }

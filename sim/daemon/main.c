@@ -27,7 +27,7 @@ static int create_sims(const struct args *a, struct fcsim **sims) {
     cfg.flash_path = i < a->n_flash ? a->flash[i] : NULL;
     cfg.faults = a->faults;
     cfg.seed = a->seed + i;
-    if (i < a->n_serial && fcsim_uid_from_serial(a->serial[i], cfg.uid) != FCSIM_OK) return -1;
+    if (i < a->n_serial && fcsim_uid_from_serial(a->serial[i], cfg.uid) != FC_OK) return -1;
     memcpy(uids[i], cfg.uid, sizeof uids[i]);
     for (unsigned j = 0; j < i; j++) {
       if (memcmp(uids[i], uids[j], sizeof uids[i]) != 0) continue;
@@ -36,10 +36,10 @@ static int create_sims(const struct args *a, struct fcsim **sims) {
       return -1;
     }
     int rc = fcsim_create(&cfg, &sims[i]);
-    if (rc == FCSIM_OK) continue;
-    bool sys = rc == FCSIM_ERR_IO;
+    if (rc == FC_OK) continue;
+    bool sys = rc == FC_ERR_IO;
     fprintf(stderr, "filtercam-sim: error: controller %u%s%s%s: %s%s%s\n", i, cfg.flash_path ? " (flash '" : "",
-            cfg.flash_path ? cfg.flash_path : "", cfg.flash_path ? "')" : "", fcsim_strerror(rc), sys ? ": " : "",
+            cfg.flash_path ? cfg.flash_path : "", cfg.flash_path ? "')" : "", fc_result_message(rc), sys ? ": " : "",
             sys ? strerror(errno) : "");
     return -1;
   }

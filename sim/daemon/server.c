@@ -11,7 +11,7 @@ struct reply {
 };
 
 static int need_claim(struct server *s, const struct server_conn *c, unsigned idx) {
-  return s->owner[idx] == c->id ? FCSIM_OK : FCSIM_ERR_BUSY;
+  return s->owner[idx] == c->id ? FC_OK : FC_ERR_BUSY;
 }
 
 static int op_control(struct fcsim *sim, struct sockwire_r *r, struct sockwire_w *w) {
@@ -22,14 +22,14 @@ static int op_control(struct fcsim *sim, struct sockwire_r *r, struct sockwire_w
   st.wIndex = sockwire_get_u16(r);
   st.wLength = sockwire_get_u16(r);
   bool in = (st.bmRequestType & 0x80u) != 0;
-  if (!r->ok || st.wLength > WIRE_MAX_CONTROL) return FCSIM_ERR_INVAL;
+  if (!r->ok || st.wLength > WIRE_MAX_CONTROL) return FC_ERR_INVALID_ARGUMENT;
   uint8_t data[WIRE_MAX_CONTROL];
   if (!in) {
     const uint8_t *p = sockwire_get_bytes(r, st.wLength);
-    if (!p || sockwire_left(r) != 0) return FCSIM_ERR_INVAL;
+    if (!p || sockwire_left(r) != 0) return FC_ERR_INVALID_ARGUMENT;
     memcpy(data, p, st.wLength);
   } else if (sockwire_left(r) != 0) {
-    return FCSIM_ERR_INVAL;
+    return FC_ERR_INVALID_ARGUMENT;
   }
   int rc = fcsim_control(sim, &st, data);
   if (rc > 0 && in) sockwire_put_bytes(w, data, (size_t)rc);
@@ -39,7 +39,7 @@ static int op_control(struct fcsim *sim, struct sockwire_r *r, struct sockwire_w
 static int op_trigger_log(struct fcsim *sim, struct sockwire_r *r, struct sockwire_w *w) {
   uint64_t first = sockwire_get_u64(r);
   uint32_t cap = sockwire_get_u32(r);
-  if (!r->ok || sockwire_left(r) != 0 || cap > WIRE_MAX_PULSES) return FCSIM_ERR_INVAL;
+  if (!r->ok || sockwire_left(r) != 0 || cap > WIRE_MAX_PULSES) return FC_ERR_INVALID_ARGUMENT;
   static struct fcsim_trigger_pulse pulses[WIRE_MAX_PULSES]; /* the daemon is single-threaded */
   int n = fcsim_trigger_log(sim, first, pulses, cap);
   if (n < 0) return n;
@@ -51,11 +51,11 @@ static int op_trigger_log(struct fcsim *sim, struct sockwire_r *r, struct sockwi
 static int op_fault(struct fcsim *sim, const uint8_t *payload, size_t len, struct sockwire_w *w) {
   char spec[1024];
   char err[256] = "";
-  if (len >= sizeof spec || memchr(payload, 0, len)) return FCSIM_ERR_INVAL;
+  if (len >= sizeof spec || memchr(payload, 0, len)) return FC_ERR_INVALID_ARGUMENT;
   memcpy(spec, payload, len);
   spec[len] = '\0';
   int rc = fcsim_inject_spec(sim, spec, err, sizeof err);
-  if (rc == FCSIM_ERR_INVAL) sockwire_put_bytes(w, err, strlen(err));
+  if (rc == FC_ERR_INVALID_ARGUMENT) sockwire_put_bytes(w, err, strlen(err));
   return rc;
 }
 
@@ -68,32 +68,32 @@ static int dispatch(struct server *s, struct server_conn *c, unsigned idx, uint1
   int rc;
   switch (op) {
     case WIRE_INFO: {
-      if (len != 0) return FCSIM_ERR_INVAL;
+      if (len != 0) return FC_ERR_INVALID_ARGUMENT;
       struct fcsim_info info;
       char serial[64];
       rc = fcsim_info(sim, &info);
-      if (rc == FCSIM_OK) rc = fcsim_serial(sim, serial, sizeof serial) < 0 ? FCSIM_ERR_INVAL : FCSIM_OK;
-      if (rc == FCSIM_OK) sockwire_put_info(w, &info, serial);
+      if (rc == FC_OK) rc = fcsim_serial(sim, serial, sizeof serial) < 0 ? FC_ERR_INVALID_ARGUMENT : FC_OK;
+      if (rc == FC_OK) sockwire_put_info(w, &info, serial);
       return rc;
     }
     case WIRE_CLAIM:
-      if (len != 0) return FCSIM_ERR_INVAL;
-      if (s->owner[idx] >= 0 && s->owner[idx] != c->id) return FCSIM_ERR_BUSY;
+      if (len != 0) return FC_ERR_INVALID_ARGUMENT;
+      if (s->owner[idx] >= 0 && s->owner[idx] != c->id) return FC_ERR_BUSY;
       s->owner[idx] = c->id;
-      return FCSIM_OK;
+      return FC_OK;
     case WIRE_RELEASE:
-      if (len != 0) return FCSIM_ERR_INVAL;
-      if (s->owner[idx] != c->id) return FCSIM_ERR_BUSY;
+      if (len != 0) return FC_ERR_INVALID_ARGUMENT;
+      if (s->owner[idx] != c->id) return FC_ERR_BUSY;
       s->owner[idx] = -1;
-      return FCSIM_OK;
+      return FC_OK;
     case WIRE_BULK_OUT:
-      if (len > WIRE_MAX_BULK) return FCSIM_ERR_INVAL;
+      if (len > WIRE_MAX_BULK) return FC_ERR_INVALID_ARGUMENT;
       rc = need_claim(s, c, idx);
       return rc ? rc : fcsim_bulk_out(sim, payload, len);
     case WIRE_BULK_IN: {
       uint32_t cap = sockwire_get_u32(&r);
       uint8_t run = sockwire_get_u8(&r);
-      if (!r.ok || sockwire_left(&r) != 0 || cap > WIRE_MAX_BULK || run > 1) return FCSIM_ERR_INVAL;
+      if (!r.ok || sockwire_left(&r) != 0 || cap > WIRE_MAX_BULK || run > 1) return FC_ERR_INVALID_ARGUMENT;
       rc = need_claim(s, c, idx);
       if (rc) return rc;
       static uint8_t buf[WIRE_MAX_BULK];
@@ -105,7 +105,7 @@ static int dispatch(struct server *s, struct server_conn *c, unsigned idx, uint1
       return op_control(sim, &r, w);
     case WIRE_DESCRIPTORS: {
       uint32_t cap = sockwire_get_u32(&r);
-      if (!r.ok || sockwire_left(&r) != 0 || cap > WIRE_MAX_BULK) return FCSIM_ERR_INVAL;
+      if (!r.ok || sockwire_left(&r) != 0 || cap > WIRE_MAX_BULK) return FC_ERR_INVALID_ARGUMENT;
       uint8_t buf[256];
       rc = fcsim_descriptors(sim, buf, sizeof buf);
       size_t n = rc > 0 ? (size_t)rc : 0;
@@ -118,49 +118,49 @@ static int dispatch(struct server *s, struct server_conn *c, unsigned idx, uint1
     case WIRE_ADVANCE:
     case WIRE_RUN_IDLE: {
       uint64_t arg = sockwire_get_u64(&r);
-      if (!r.ok || sockwire_left(&r) != 0) return FCSIM_ERR_INVAL;
+      if (!r.ok || sockwire_left(&r) != 0) return FC_ERR_INVALID_ARGUMENT;
       if (op == WIRE_RUN) return fcsim_run(sim, arg);
       if (op == WIRE_ADVANCE) {
         rc = fcsim_advance(sim, arg);
-        if (rc == FCSIM_OK) sockwire_put_u64(w, fcsim_now_us(sim));
+        if (rc == FC_OK) sockwire_put_u64(w, fcsim_now_us(sim));
         return rc;
       }
       uint64_t ran = 0;
       rc = fcsim_run_until_idle(sim, arg, &ran);
-      if (rc == FCSIM_OK || rc == FCSIM_ERR_AGAIN) sockwire_put_u64(w, ran);
+      if (rc == FC_OK || rc == FC_ERR_AGAIN) sockwire_put_u64(w, ran);
       return rc;
     }
     case WIRE_AXIS: {
       uint8_t axis = sockwire_get_u8(&r);
-      if (!r.ok || sockwire_left(&r) != 0) return FCSIM_ERR_INVAL;
+      if (!r.ok || sockwire_left(&r) != 0) return FC_ERR_INVALID_ARGUMENT;
       struct fcsim_axis_state a;
       rc = fcsim_axis(sim, axis, &a);
-      if (rc == FCSIM_OK) sockwire_put_axis(w, &a);
+      if (rc == FC_OK) sockwire_put_axis(w, &a);
       return rc;
     }
     case WIRE_TRIGGER_COUNT:
-      if (len != 0) return FCSIM_ERR_INVAL;
+      if (len != 0) return FC_ERR_INVALID_ARGUMENT;
       sockwire_put_u64(w, fcsim_trigger_count(sim));
-      return FCSIM_OK;
+      return FC_OK;
     case WIRE_TRIGGER_LOG:
       return op_trigger_log(sim, &r, w);
     case WIRE_IO: {
-      if (len != 0) return FCSIM_ERR_INVAL;
+      if (len != 0) return FC_ERR_INVALID_ARGUMENT;
       struct fcsim_io_state io;
       rc = fcsim_io(sim, &io);
-      if (rc == FCSIM_OK) sockwire_put_io(w, &io);
+      if (rc == FC_OK) sockwire_put_io(w, &io);
       return rc;
     }
     case WIRE_SET_INPUT: {
       uint8_t input = sockwire_get_u8(&r);
       uint8_t value = sockwire_get_u8(&r);
-      if (!r.ok || sockwire_left(&r) != 0 || value > 1) return FCSIM_ERR_INVAL;
+      if (!r.ok || sockwire_left(&r) != 0 || value > 1) return FC_ERR_INVALID_ARGUMENT;
       return fcsim_set_input(sim, input, value != 0);
     }
     case WIRE_FAULT:
       return op_fault(sim, payload, len, w);
     default:
-      return FCSIM_ERR_PROTO;
+      return FC_ERR_PROTOCOL;
   }
 }
 
@@ -173,9 +173,9 @@ static int hello(struct server *s, struct server_conn *c, const uint8_t *payload
   sockwire_put_u16(w, WIRE_MAJOR);
   sockwire_put_u16(w, WIRE_MINOR);
   sockwire_put_u16(w, (uint16_t)s->count);
-  if (!r.ok || sockwire_left(&r) != 0 || magic != WIRE_MAGIC || major != WIRE_MAJOR) return FCSIM_ERR_PROTO;
+  if (!r.ok || sockwire_left(&r) != 0 || magic != WIRE_MAGIC || major != WIRE_MAJOR) return FC_ERR_PROTOCOL;
   c->hello = true;
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 size_t server_handle(struct server *s, struct server_conn *conn, const struct sockwire_header *h, const uint8_t *payload,
@@ -186,20 +186,20 @@ size_t server_handle(struct server *s, struct server_conn *conn, const struct so
   *close_after = false;
   if (h->op == WIRE_HELLO) {
     rc = hello(s, conn, payload, h->len, &w);
-    *close_after = rc != FCSIM_OK;
+    *close_after = rc != FC_OK;
   } else if (!conn->hello) {
-    rc = FCSIM_ERR_PROTO;
+    rc = FC_ERR_PROTOCOL;
     *close_after = true;
   } else if (h->ctrl >= s->count) {
-    rc = FCSIM_ERR_RANGE;
+    rc = FC_ERR_RANGE;
   } else {
     rc = dispatch(s, conn, h->ctrl, h->op, payload, h->len, &w);
   }
   if (!w.ok) { /* cannot happen with the documented limits; answer without a payload rather than truncate */
     w.n = 0;
-    rc = FCSIM_ERR_NOMEM;
+    rc = FC_ERR_NO_MEMORY;
   }
-  if (rc < 0 && rc != FCSIM_ERR_INVAL && h->op != WIRE_HELLO && h->op != WIRE_RUN_IDLE) w.n = 0;
+  if (rc < 0 && rc != FC_ERR_INVALID_ARGUMENT && h->op != WIRE_HELLO && h->op != WIRE_RUN_IDLE) w.n = 0;
   struct sockwire_header rh = {.len = (uint32_t)(4 + w.n), .op = (uint16_t)(h->op | WIRE_RESPONSE), .ctrl = h->ctrl,
                            .tag = h->tag};
   sockwire_put_header(out, &rh);

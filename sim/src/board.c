@@ -161,8 +161,8 @@ void board_input_changed(struct board *b) {
 }
 
 static int flash_status(int rc) {
-  if (rc == FLASH_FILE_ERANGE) return FCSIM_ERR_FLASH;
-  return FCSIM_ERR_IO;
+  if (rc == FLASH_FILE_ERANGE) return FC_ERR_FORMAT;
+  return FC_ERR_IO;
 }
 
 int board_init(struct board *b, const struct fcsim_config *cfg) {
@@ -184,7 +184,7 @@ int board_init(struct board *b, const struct fcsim_config *cfg) {
   if (rc != FLASH_FILE_OK) return flash_status(rc);
   if (!trigger_log_init(&b->triggers)) {
     (void)flash_file_close(&b->flash);
-    return FCSIM_ERR_NOMEM;
+    return FC_ERR_NO_MEMORY;
   }
   usb_device_init(&b->usb, cfg->uid);
   hal_sim_setup(b);
@@ -194,9 +194,9 @@ int board_init(struct board *b, const struct fcsim_config *cfg) {
   board_run_to(b, b->clock.now_ns);
   if (b->init_rc != FW_CORE_INIT_OK) {
     board_free(b);
-    return FCSIM_ERR_FIRMWARE;
+    return FC_ERR_DEVICE;
   }
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 void board_free(struct board *b) {

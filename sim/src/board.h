@@ -93,7 +93,7 @@ struct board {
 
 /* board.c — lifetime, power, CPU state */
 /** Set up from cfg (validated by the caller) and power on; the firmware has booted and USB is attached when it
- *  returns FCSIM_OK. Errors: FCSIM_ERR_NOMEM, FCSIM_ERR_FLASH / FCSIM_ERR_IO (flash file), FCSIM_ERR_FIRMWARE. */
+ *  returns FC_OK. Errors: FC_ERR_NO_MEMORY, FC_ERR_FORMAT / FC_ERR_IO (flash file), FC_ERR_DEVICE. */
 int board_init(struct board *b, const struct fcsim_config *cfg);
 /** Free resources (flash persisted). */
 void board_free(struct board *b);
@@ -137,9 +137,9 @@ void board_link_reset(struct board *b);
 void board_deliver_out(struct board *b);
 
 /* board_faults.c — fault injection */
-/** Check a fault (axis, probabilities, kind); FCSIM_OK or FCSIM_ERR_INVAL / FCSIM_ERR_RANGE. */
+/** Check a fault (axis, probabilities, kind); FC_OK or FC_ERR_INVALID_ARGUMENT / FC_ERR_RANGE. */
 int board_check_fault(const struct board *b, const struct fcsim_fault *f);
-/** Apply a checked fault now, or schedule it if its time is in the future. FCSIM_ERR_NOMEM if the schedule is full. */
+/** Apply a checked fault now, or schedule it if its time is in the future. FC_ERR_NO_MEMORY if the schedule is full. */
 int board_inject(struct board *b, const struct fcsim_fault *f);
 /** Apply every scheduled fault due at or before now. */
 void board_apply_due(struct board *b);

@@ -7,31 +7,31 @@
 static bool prob_ok(double p) { return p >= 0.0 && p <= 1.0; }
 
 int board_check_fault(const struct board *b, const struct fcsim_fault *f) {
-  if (f->at_us != FCSIM_NOW && f->at_us > UINT64_MAX / 1000u) return FCSIM_ERR_INVAL;
+  if (f->at_us != FCSIM_NOW && f->at_us > UINT64_MAX / 1000u) return FC_ERR_INVALID_ARGUMENT;
   switch (f->kind) {
     case FCSIM_FAULT_LINK_DROP:
     case FCSIM_FAULT_LINK_CORRUPT:
-      if (f->dir < FCSIM_DIR_OUT || f->dir > FCSIM_DIR_BOTH) return FCSIM_ERR_INVAL;
-      return prob_ok(f->probability) ? FCSIM_OK : FCSIM_ERR_INVAL;
+      if (f->dir < FCSIM_DIR_OUT || f->dir > FCSIM_DIR_BOTH) return FC_ERR_INVALID_ARGUMENT;
+      return prob_ok(f->probability) ? FC_OK : FC_ERR_INVALID_ARGUMENT;
     case FCSIM_FAULT_MISSED_STEPS:
-      if (f->axis >= b->cfg.axes) return FCSIM_ERR_RANGE;
-      return prob_ok(f->probability) ? FCSIM_OK : FCSIM_ERR_INVAL;
+      if (f->axis >= b->cfg.axes) return FC_ERR_RANGE;
+      return prob_ok(f->probability) ? FC_OK : FC_ERR_INVALID_ARGUMENT;
     case FCSIM_FAULT_SWITCH:
-      if (f->axis >= b->cfg.axes) return FCSIM_ERR_RANGE;
-      if ((f->end != FCSIM_END_MIN && f->end != FCSIM_END_MAX) || f->sw > FCSIM_SWITCH_MISSING) return FCSIM_ERR_INVAL;
-      return FCSIM_OK;
+      if (f->axis >= b->cfg.axes) return FC_ERR_RANGE;
+      if ((f->end != FCSIM_END_MIN && f->end != FCSIM_END_MAX) || f->sw > FCSIM_SWITCH_MISSING) return FC_ERR_INVALID_ARGUMENT;
+      return FC_OK;
     case FCSIM_FAULT_POWER_LOSS_FLASH:
-      return f->value <= INT64_MAX ? FCSIM_OK : FCSIM_ERR_INVAL;
+      return f->value <= INT64_MAX ? FC_OK : FC_ERR_INVALID_ARGUMENT;
     case FCSIM_FAULT_POWER_LOSS_ERASE:
-      return f->value >= 1 && f->value <= INT64_MAX ? FCSIM_OK : FCSIM_ERR_INVAL;
+      return f->value >= 1 && f->value <= INT64_MAX ? FC_OK : FC_ERR_INVALID_ARGUMENT;
     case FCSIM_FAULT_SEED:
     case FCSIM_FAULT_UNPLUG:
     case FCSIM_FAULT_REPLUG:
     case FCSIM_FAULT_RESET:
     case FCSIM_FAULT_POWER_LOSS:
-      return FCSIM_OK;
+      return FC_OK;
   }
-  return FCSIM_ERR_INVAL;
+  return FC_ERR_INVALID_ARGUMENT;
 }
 
 static void set_link(struct board *b, const struct fcsim_fault *f) {
@@ -88,9 +88,9 @@ static void arm_next(struct board *b) {
 int board_inject(struct board *b, const struct fcsim_fault *f) {
   if (f->at_us == FCSIM_NOW || f->at_us <= b->clock.now_ns / 1000u) {
     apply(b, f);
-    return FCSIM_OK;
+    return FC_OK;
   }
-  if (b->n_sched >= BOARD_MAX_SCHEDULED) return FCSIM_ERR_NOMEM;
+  if (b->n_sched >= BOARD_MAX_SCHEDULED) return FC_ERR_NO_MEMORY;
   size_t i = b->n_sched;
   while (i > 0 && b->sched[i - 1].at_us > f->at_us) { /* stable: equal times keep their order */
     b->sched[i] = b->sched[i - 1];
@@ -99,7 +99,7 @@ int board_inject(struct board *b, const struct fcsim_fault *f) {
   b->sched[i] = *f;
   b->n_sched++;
   arm_next(b);
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 void board_apply_due(struct board *b) {

@@ -83,21 +83,21 @@ static int recv_all(struct fcsim_client *c, uint8_t *p, size_t n, uint64_t deadl
  * response payload after the status word and *rsp_len is its length. Returns the status, or IO / PROTO. */
 static int round_trip(struct fcsim_client *c, uint16_t op, unsigned idx, const uint8_t *req, size_t req_len,
                       const uint8_t **rsp, size_t *rsp_len) {
-  if (req_len > WIRE_MAX_PAYLOAD || idx > 0xFFFFu) return FCSIM_ERR_INVAL;
+  if (req_len > WIRE_MAX_PAYLOAD || idx > 0xFFFFu) return FC_ERR_INVALID_ARGUMENT;
   uint64_t deadline = mono_ms() + c->timeout_ms;
   struct sockwire_header h = {.len = (uint32_t)req_len, .op = op, .ctrl = (uint16_t)idx, .tag = ++c->tag};
   uint8_t hdr[WIRE_HEADER];
   sockwire_put_header(hdr, &h);
-  if (send_all(c, hdr, sizeof hdr, deadline) != 0) return FCSIM_ERR_IO;
-  if (req_len && send_all(c, req, req_len, deadline) != 0) return FCSIM_ERR_IO;
+  if (send_all(c, hdr, sizeof hdr, deadline) != 0) return FC_ERR_IO;
+  if (req_len && send_all(c, req, req_len, deadline) != 0) return FC_ERR_IO;
   struct sockwire_header rh;
-  if (recv_all(c, c->buf, WIRE_HEADER, deadline) != 0) return FCSIM_ERR_IO;
+  if (recv_all(c, c->buf, WIRE_HEADER, deadline) != 0) return FC_ERR_IO;
   sockwire_get_header(c->buf, &rh);
   if (rh.len < 4 || rh.len > WIRE_MAX_PAYLOAD || rh.op != (op | WIRE_RESPONSE) || rh.tag != h.tag) {
     errno = EPROTO;
-    return FCSIM_ERR_PROTO;
+    return FC_ERR_PROTOCOL;
   }
-  if (recv_all(c, c->buf + WIRE_HEADER, rh.len, deadline) != 0) return FCSIM_ERR_IO;
+  if (recv_all(c, c->buf + WIRE_HEADER, rh.len, deadline) != 0) return FC_ERR_IO;
   struct sockwire_r r;
   sockwire_r_init(&r, c->buf + WIRE_HEADER, rh.len);
   int32_t status = (int32_t)sockwire_get_u32(&r);
@@ -133,7 +133,7 @@ static int call_end(struct call *k) {
   int status = k->status;
   if (status >= 0 && !k->r.ok) {
     errno = EPROTO;
-    status = FCSIM_ERR_PROTO;
+    status = FC_ERR_PROTOCOL;
   }
   pthread_mutex_unlock(&k->c->lock);
   return status;
@@ -147,8 +147,8 @@ int fcsim_client_default_path(char *buf, size_t cap) {
   else if (xdg && *xdg) n = snprintf(buf, cap, "%s/filtercam-sim.sock", xdg);
   else n = snprintf(buf, cap, "/tmp/filtercam-sim-%u.sock", (unsigned)getuid());
   struct sockaddr_un addr;
-  if (n < 0 || (size_t)n >= cap || (size_t)n >= sizeof addr.sun_path) return FCSIM_ERR_INVAL;
-  return FCSIM_OK;
+  if (n < 0 || (size_t)n >= cap || (size_t)n >= sizeof addr.sun_path) return FC_ERR_INVALID_ARGUMENT;
+  return FC_OK;
 }
 
 int fcsim_client_connect(const char *path, uint32_t timeout_ms, struct fcsim_client **out) {
@@ -156,11 +156,11 @@ int fcsim_client_connect(const char *path, uint32_t timeout_ms, struct fcsim_cli
   struct sockaddr_un addr = {.sun_family = AF_UNIX};
   if (!path || strlen(path) >= sizeof addr.sun_path) {
     errno = ENAMETOOLONG;
-    return FCSIM_ERR_INVAL;
+    return FC_ERR_INVALID_ARGUMENT;
   }
   strcpy(addr.sun_path, path);
   struct fcsim_client *c = calloc(1, sizeof *c);
-  if (!c) return FCSIM_ERR_NOMEM;
+  if (!c) return FC_ERR_NO_MEMORY;
   c->timeout_ms = timeout_ms ? timeout_ms : 5000u;
   pthread_mutex_init(&c->lock, NULL);
   c->fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -168,7 +168,7 @@ int fcsim_client_connect(const char *path, uint32_t timeout_ms, struct fcsim_cli
     int saved = errno;
     fcsim_client_close(c);
     errno = saved;
-    return FCSIM_ERR_IO;
+    return FC_ERR_IO;
   }
   struct call k;
   call_begin(&k, c);
@@ -180,15 +180,15 @@ int fcsim_client_connect(const char *path, uint32_t timeout_ms, struct fcsim_cli
   (void)sockwire_get_u16(&k.r);
   c->count = sockwire_get_u16(&k.r);
   int rc = call_end(&k);
-  if (rc >= 0 && major != WIRE_MAJOR) rc = FCSIM_ERR_PROTO;
+  if (rc >= 0 && major != WIRE_MAJOR) rc = FC_ERR_PROTOCOL;
   if (rc < 0) {
     int saved = errno;
     fcsim_client_close(c);
     errno = saved;
-    return rc == FCSIM_ERR_IO ? rc : FCSIM_ERR_PROTO;
+    return rc == FC_ERR_IO ? rc : FC_ERR_PROTOCOL;
   }
   *out = c;
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 void fcsim_client_close(struct fcsim_client *c) {
@@ -221,7 +221,7 @@ int fcsim_client_claim(struct fcsim_client *c, unsigned idx) { return simple(c, 
 int fcsim_client_release(struct fcsim_client *c, unsigned idx) { return simple(c, WIRE_RELEASE, idx); }
 
 int fcsim_client_bulk_out(struct fcsim_client *c, unsigned idx, const uint8_t *data, size_t len) {
-  if (len > WIRE_MAX_BULK) return FCSIM_ERR_INVAL;
+  if (len > WIRE_MAX_BULK) return FC_ERR_INVALID_ARGUMENT;
   const uint8_t *rsp = NULL;
   size_t rlen = 0;
   pthread_mutex_lock(&c->lock);
@@ -253,7 +253,7 @@ int fcsim_client_bulk_in(struct fcsim_client *c, unsigned idx, uint8_t *buf, siz
 int fcsim_client_control(struct fcsim_client *c, unsigned idx, const struct fcsim_setup *s, uint8_t *data) {
   bool in = (s->bmRequestType & 0x80u) != 0;
   uint8_t req[8 + WIRE_MAX_CONTROL];
-  if (s->wLength > WIRE_MAX_CONTROL) return FCSIM_ERR_INVAL;
+  if (s->wLength > WIRE_MAX_CONTROL) return FC_ERR_INVALID_ARGUMENT;
   struct sockwire_w w;
   sockwire_w_init(&w, req, sizeof req);
   sockwire_put_u8(&w, s->bmRequestType);
@@ -266,7 +266,7 @@ int fcsim_client_control(struct fcsim_client *c, unsigned idx, const struct fcsi
   size_t rlen = 0;
   pthread_mutex_lock(&c->lock);
   int rc = round_trip(c, WIRE_CONTROL, idx, req, w.n, &rsp, &rlen);
-  if (rc >= 0 && in && ((size_t)rc != rlen || rlen > s->wLength)) rc = FCSIM_ERR_PROTO;
+  if (rc >= 0 && in && ((size_t)rc != rlen || rlen > s->wLength)) rc = FC_ERR_PROTOCOL;
   else if (rc >= 0 && in && rlen) memcpy(data, rsp, rlen);
   pthread_mutex_unlock(&c->lock);
   return rc;
@@ -302,13 +302,13 @@ int fcsim_client_run_until_idle(struct fcsim_client *c, unsigned idx, uint64_t m
   sockwire_put_u64(&k.w, max_us);
   call_do(&k, WIRE_RUN_IDLE, idx);
   uint64_t ran = sockwire_get_u64(&k.r); /* present for OK and AGAIN */
-  if (ran_us && (k.status == FCSIM_OK || k.status == FCSIM_ERR_AGAIN)) *ran_us = ran;
+  if (ran_us && (k.status == FC_OK || k.status == FC_ERR_AGAIN)) *ran_us = ran;
   if (k.status < 0) k.r.ok = true;
   return call_end(&k);
 }
 
 int fcsim_client_axis(struct fcsim_client *c, unsigned idx, unsigned axis, struct fcsim_axis_state *out) {
-  if (axis > 255) return FCSIM_ERR_RANGE;
+  if (axis > 255) return FC_ERR_RANGE;
   struct call k;
   call_begin(&k, c);
   sockwire_put_u8(&k.w, (uint8_t)axis);
@@ -346,7 +346,7 @@ int fcsim_client_io(struct fcsim_client *c, unsigned idx, struct fcsim_io_state 
 }
 
 int fcsim_client_set_input(struct fcsim_client *c, unsigned idx, unsigned input, bool value) {
-  if (input > 255) return FCSIM_ERR_RANGE;
+  if (input > 255) return FC_ERR_RANGE;
   struct call k;
   call_begin(&k, c);
   sockwire_put_u8(&k.w, (uint8_t)input);
@@ -362,7 +362,7 @@ int fcsim_client_inject_spec(struct fcsim_client *c, unsigned idx, const char *s
   pthread_mutex_lock(&c->lock);
   int rc = round_trip(c, WIRE_FAULT, idx, (const uint8_t *)spec, n, &rsp, &rlen);
   if (err && errlen > 0) {
-    size_t m = rc == FCSIM_ERR_INVAL ? (rlen < errlen - 1 ? rlen : errlen - 1) : 0;
+    size_t m = rc == FC_ERR_INVALID_ARGUMENT ? (rlen < errlen - 1 ? rlen : errlen - 1) : 0;
     if (m) memcpy(err, rsp, m);
     err[m] = '\0';
   }

@@ -18,7 +18,7 @@ static int fail(char *err, size_t errlen, const char *fmt, ...) {
     vsnprintf(err, errlen, fmt, ap);
     va_end(ap);
   }
-  return FCSIM_ERR_INVAL;
+  return FC_ERR_INVALID_ARGUMENT;
 }
 
 /* A time: digits with an optional fraction and unit us (default), ms or s; into µs. */
@@ -113,7 +113,7 @@ static int parse_token(char *tok, struct fcsim_fault *f, char *err, size_t errle
     if (strcmp(tok, event_keys[i].name) != 0) continue;
     if (eq) return fail(err, errlen, "fault '%s' takes no value (use %s@TIME)", tok, tok);
     f->kind = event_keys[i].kind;
-    return FCSIM_OK;
+    return FC_OK;
   }
   if (!eq) return fail(err, errlen, "unknown fault '%s'", tok);
   for (size_t i = 0; i < sizeof link_keys / sizeof link_keys[0]; i++) {
@@ -121,7 +121,7 @@ static int parse_token(char *tok, struct fcsim_fault *f, char *err, size_t errle
     f->kind = link_keys[i].kind;
     f->dir = link_keys[i].dir;
     if (parse_prob(val, &f->probability) != 0) return fail(err, errlen, "%s needs a probability 0..1, got '%s'", tok, val);
-    return FCSIM_OK;
+    return FC_OK;
   }
   for (size_t i = 0; i < sizeof switch_keys / sizeof switch_keys[0]; i++) {
     if (strcmp(tok, switch_keys[i].name) != 0) continue;
@@ -131,14 +131,14 @@ static int parse_token(char *tok, struct fcsim_fault *f, char *err, size_t errle
     if (parse_axis(val, &f->axis, &rest) != 0 || (strcmp(rest, "min") != 0 && strcmp(rest, "max") != 0))
       return fail(err, errlen, "%s needs AXIS:min or AXIS:max (axis 0..%u), got '%s'", tok, FCSIM_MAX_AXES - 1, val);
     f->end = strcmp(rest, "min") == 0 ? FCSIM_END_MIN : FCSIM_END_MAX;
-    return FCSIM_OK;
+    return FC_OK;
   }
   if (strcmp(tok, "missed-steps") == 0) {
     const char *rest = NULL;
     f->kind = FCSIM_FAULT_MISSED_STEPS;
     if (parse_axis(val, &f->axis, &rest) != 0 || parse_prob(rest, &f->probability) != 0)
       return fail(err, errlen, "missed-steps needs AXIS:FRACTION (fraction 0..1), got '%s'", val);
-    return FCSIM_OK;
+    return FC_OK;
   }
   struct { const char *name; enum fcsim_fault_kind kind; } numeric[] = {
       {"seed", FCSIM_FAULT_SEED}, {"power-loss-flash", FCSIM_FAULT_POWER_LOSS_FLASH},
@@ -149,14 +149,14 @@ static int parse_token(char *tok, struct fcsim_fault *f, char *err, size_t errle
     if (parse_u64(val, &f->value) != 0) return fail(err, errlen, "%s needs a non-negative integer, got '%s'", tok, val);
     if (f->kind == FCSIM_FAULT_POWER_LOSS_ERASE && f->value == 0)
       return fail(err, errlen, "power-loss-erase counts from 1 (the next erase)");
-    return FCSIM_OK;
+    return FC_OK;
   }
   return fail(err, errlen, "unknown fault '%s'", tok);
 }
 
 int fcsim_parse_faults(const char *spec, struct fcsim_fault *out, size_t cap, size_t *n, char *err, size_t errlen) {
   *n = 0;
-  if (!spec) return FCSIM_OK;
+  if (!spec) return FC_OK;
   const char *p = spec;
   while (*p) {
     const char *comma = strchr(p, ',');
@@ -168,7 +168,7 @@ int fcsim_parse_faults(const char *spec, struct fcsim_fault *out, size_t cap, si
     tok[len] = '\0';
     if (*n >= cap) return fail(err, errlen, "too many faults (at most %zu)", cap);
     int rc = parse_token(tok, &out[*n], err, errlen);
-    if (rc != FCSIM_OK) return rc;
+    if (rc != FC_OK) return rc;
     (*n)++;
     p += len;
     if (*p == ',') {
@@ -176,5 +176,5 @@ int fcsim_parse_faults(const char *spec, struct fcsim_fault *out, size_t cap, si
       if (*p == '\0') return fail(err, errlen, "fault plan '%s' ends with a comma", spec);
     }
   }
-  return FCSIM_OK;
+  return FC_OK;
 }

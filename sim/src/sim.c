@@ -18,26 +18,6 @@ struct fcsim {
   struct board b;
 };
 
-const char *fcsim_strerror(int status) {
-  switch (status) {
-    case FCSIM_OK: return "ok";
-    case FCSIM_ERR_INVAL: return "invalid argument";
-    case FCSIM_ERR_NODEV: return "no device (unplugged, off or in its bootloader)";
-    case FCSIM_ERR_BUSY: return "interface claimed by another client";
-    case FCSIM_ERR_STALL: return "stall (request not supported)";
-    case FCSIM_ERR_AGAIN: return "nothing now, try again";
-    case FCSIM_ERR_OVERFLOW: return "packet does not fit the buffer";
-    case FCSIM_ERR_IO: return "input/output error";
-    case FCSIM_ERR_NOMEM: return "out of memory";
-    case FCSIM_ERR_PROTO: return "simulator protocol error";
-    case FCSIM_ERR_RANGE: return "index out of range";
-    case FCSIM_ERR_STATE: return "not possible in this mode or state";
-    case FCSIM_ERR_FLASH: return "flash file unusable (wrong size or not a regular file)";
-    case FCSIM_ERR_FIRMWARE: return "the firmware core refused to start";
-    default: return status >= 0 ? "ok" : "unknown error";
-  }
-}
-
 void fcsim_config_default(struct fcsim_config *cfg, uint32_t index) {
   memset(cfg, 0, sizeof *cfg);
   cfg->axes = 3;
@@ -62,7 +42,7 @@ void fcsim_config_default(struct fcsim_config *cfg, uint32_t index) {
 
 int fcsim_uid_from_serial(const char *serial, uint32_t uid[3]) {
   size_t n = serial ? strlen(serial) : 0;
-  if (n == 0 || n > 24) return FCSIM_ERR_INVAL;
+  if (n == 0 || n > 24) return FC_ERR_INVALID_ARGUMENT;
   uint32_t w[3] = {0, 0, 0};
   for (size_t i = 0; i < 24; i++) {
     char ch = i < 24 - n ? '0' : serial[i - (24 - n)];
@@ -70,37 +50,37 @@ int fcsim_uid_from_serial(const char *serial, uint32_t uid[3]) {
     if (ch >= '0' && ch <= '9') v = (unsigned)(ch - '0');
     else if (ch >= 'a' && ch <= 'f') v = (unsigned)(ch - 'a' + 10);
     else if (ch >= 'A' && ch <= 'F') v = (unsigned)(ch - 'A' + 10);
-    else return FCSIM_ERR_INVAL;
+    else return FC_ERR_INVALID_ARGUMENT;
     w[i / 8] = (w[i / 8] << 4) | v;
   }
   memcpy(uid, w, sizeof w);
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 static bool finite_pos(double v) { return isfinite(v) && v > 0.0; }
 
 static int check_config(const struct fcsim_config *c) {
-  if (c->axes < 2 || c->axes > FCSIM_MAX_AXES) return FCSIM_ERR_INVAL;
-  if (c->clock != FCSIM_CLOCK_FAST && c->clock != FCSIM_CLOCK_REALTIME) return FCSIM_ERR_INVAL;
-  if (c->loop_period_us < 1 || c->loop_period_us > 100000) return FCSIM_ERR_INVAL;
-  if (c->step_timer_hz < 1000000u || c->step_timer_hz > 100000000u) return FCSIM_ERR_INVAL;
+  if (c->axes < 2 || c->axes > FCSIM_MAX_AXES) return FC_ERR_INVALID_ARGUMENT;
+  if (c->clock != FCSIM_CLOCK_FAST && c->clock != FCSIM_CLOCK_REALTIME) return FC_ERR_INVALID_ARGUMENT;
+  if (c->loop_period_us < 1 || c->loop_period_us > 100000) return FC_ERR_INVALID_ARGUMENT;
+  if (c->step_timer_hz < 1000000u || c->step_timer_hz > 100000000u) return FC_ERR_INVALID_ARGUMENT;
   for (unsigned a = 0; a < c->axes; a++) {
     const struct fcsim_axis_cfg *x = &c->axis[a];
-    if (!finite_pos(x->steps_per_mm) || x->steps_per_mm > 1e6) return FCSIM_ERR_INVAL;
-    if (!isfinite(x->stop_min_mm) || !isfinite(x->stop_max_mm) || !isfinite(x->start_mm)) return FCSIM_ERR_INVAL;
+    if (!finite_pos(x->steps_per_mm) || x->steps_per_mm > 1e6) return FC_ERR_INVALID_ARGUMENT;
+    if (!isfinite(x->stop_min_mm) || !isfinite(x->stop_max_mm) || !isfinite(x->start_mm)) return FC_ERR_INVALID_ARGUMENT;
     if (!(x->stop_min_mm < x->stop_max_mm) || x->start_mm < x->stop_min_mm || x->start_mm > x->stop_max_mm)
-      return FCSIM_ERR_INVAL;
+      return FC_ERR_INVALID_ARGUMENT;
     if (fabs(x->stop_min_mm) * x->steps_per_mm > 1e15 || fabs(x->stop_max_mm) * x->steps_per_mm > 1e15)
-      return FCSIM_ERR_INVAL;
+      return FC_ERR_INVALID_ARGUMENT;
     for (unsigned e = 0; e < 2; e++) {
       const struct fcsim_switch_cfg *s = &x->limit[e];
-      if (s->type != FCSIM_SWITCH_NO && s->type != FCSIM_SWITCH_NC) return FCSIM_ERR_INVAL;
-      if (!isfinite(s->position_mm) || fabs(s->position_mm) * x->steps_per_mm > 1e15) return FCSIM_ERR_INVAL;
-      if (s->bounce_us > 1000000u) return FCSIM_ERR_INVAL;
+      if (s->type != FCSIM_SWITCH_NO && s->type != FCSIM_SWITCH_NC) return FC_ERR_INVALID_ARGUMENT;
+      if (!isfinite(s->position_mm) || fabs(s->position_mm) * x->steps_per_mm > 1e15) return FC_ERR_INVALID_ARGUMENT;
+      if (s->bounce_us > 1000000u) return FC_ERR_INVALID_ARGUMENT;
     }
   }
-  if (c->inputs >> FCSIM_IN_COUNT) return FCSIM_ERR_INVAL;
-  return FCSIM_OK;
+  if (c->inputs >> FCSIM_IN_COUNT) return FC_ERR_INVALID_ARGUMENT;
+  return FC_OK;
 }
 
 static void lock(struct fcsim *s) { pthread_mutex_lock(&s->lock); }
@@ -110,35 +90,35 @@ static void unlock(struct fcsim *s) { pthread_mutex_unlock(&s->lock); }
 static int inject_all(struct board *b, const struct fcsim_fault *f, size_t n) {
   for (size_t i = 0; i < n; i++) {
     int rc = board_check_fault(b, &f[i]);
-    if (rc != FCSIM_OK) return rc;
+    if (rc != FC_OK) return rc;
   }
-  if (n > BOARD_MAX_SCHEDULED - b->n_sched) return FCSIM_ERR_NOMEM;
+  if (n > BOARD_MAX_SCHEDULED - b->n_sched) return FC_ERR_NO_MEMORY;
   for (size_t i = 0; i < n; i++) (void)board_inject(b, &f[i]);
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 int fcsim_create(const struct fcsim_config *cfg, struct fcsim **out) {
-  if (!cfg || !out) return FCSIM_ERR_INVAL;
+  if (!cfg || !out) return FC_ERR_INVALID_ARGUMENT;
   *out = NULL;
   int rc = check_config(cfg);
-  if (rc != FCSIM_OK) return rc;
+  if (rc != FC_OK) return rc;
   struct fcsim_fault faults[FAULTS_MAX];
   size_t nf = 0;
-  if (fcsim_parse_faults(cfg->faults, faults, FAULTS_MAX, &nf, NULL, 0) != FCSIM_OK) return FCSIM_ERR_INVAL;
+  if (fcsim_parse_faults(cfg->faults, faults, FAULTS_MAX, &nf, NULL, 0) != FC_OK) return FC_ERR_INVALID_ARGUMENT;
   struct fcsim *s = calloc(1, sizeof *s);
-  if (!s) return FCSIM_ERR_NOMEM;
+  if (!s) return FC_ERR_NO_MEMORY;
   rc = board_init(&s->b, cfg);
-  if (rc == FCSIM_OK) {
+  if (rc == FC_OK) {
     rc = inject_all(&s->b, faults, nf);
-    if (rc != FCSIM_OK) board_free(&s->b);
+    if (rc != FC_OK) board_free(&s->b);
   }
-  if (rc != FCSIM_OK) {
+  if (rc != FC_OK) {
     free(s);
     return rc;
   }
   pthread_mutex_init(&s->lock, NULL);
   *out = s;
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 void fcsim_destroy(struct fcsim *sim) {
@@ -159,16 +139,16 @@ static void to_out_fifo(void *arg, const uint8_t *data, size_t n) {
 }
 
 int fcsim_bulk_out(struct fcsim *sim, const uint8_t *data, size_t len) {
-  if (!sim || (!data && len)) return FCSIM_ERR_INVAL;
-  if (len > INT32_MAX) return FCSIM_ERR_INVAL;
+  if (!sim || (!data && len)) return FC_ERR_INVALID_ARGUMENT;
+  if (len > INT32_MAX) return FC_ERR_INVALID_ARGUMENT;
   lock(sim);
   struct board *b = &sim->b;
   catch_up(b);
   int rc = (int)len;
   size_t space = byte_fifo_space(&b->usb.out);
-  if (!b->usb.attached || b->usb.configuration == 0) rc = FCSIM_ERR_NODEV;
-  else if (b->usb.halt_out) rc = FCSIM_ERR_STALL;
-  else if (len > (space > b->link_out.n ? space - b->link_out.n : 0)) rc = FCSIM_ERR_AGAIN;
+  if (!b->usb.attached || b->usb.configuration == 0) rc = FC_ERR_NO_DEVICE;
+  else if (b->usb.halt_out) rc = FC_ERR_STALL;
+  else if (len > (space > b->link_out.n ? space - b->link_out.n : 0)) rc = FC_ERR_AGAIN;
   if (rc >= 0) {
     link_faults_feed(&b->link_out, &b->prng, data, len, to_out_fifo, b);
     board_deliver_out(b);
@@ -186,7 +166,7 @@ static int bulk_in_locked(struct board *b, uint8_t *buf, size_t cap) {
 }
 
 int fcsim_bulk_in(struct fcsim *sim, uint8_t *buf, size_t cap) {
-  if (!sim || (!buf && cap)) return FCSIM_ERR_INVAL;
+  if (!sim || (!buf && cap)) return FC_ERR_INVALID_ARGUMENT;
   if (cap > INT32_MAX) cap = INT32_MAX;
   lock(sim);
   int rc = bulk_in_locked(&sim->b, buf, cap);
@@ -209,11 +189,11 @@ static void run_locked(struct board *b, uint64_t max_us) {
 }
 
 int fcsim_bulk_in_run(struct fcsim *sim, uint8_t *buf, size_t cap) {
-  if (!sim || (!buf && cap)) return FCSIM_ERR_INVAL;
+  if (!sim || (!buf && cap)) return FC_ERR_INVALID_ARGUMENT;
   if (cap > INT32_MAX) cap = INT32_MAX;
   lock(sim);
   int rc = bulk_in_locked(&sim->b, buf, cap);
-  if (rc == FCSIM_ERR_AGAIN) {
+  if (rc == FC_ERR_AGAIN) {
     run_locked(&sim->b, 0);
     rc = bulk_in_locked(&sim->b, buf, cap);
   }
@@ -222,7 +202,7 @@ int fcsim_bulk_in_run(struct fcsim *sim, uint8_t *buf, size_t cap) {
 }
 
 int fcsim_control(struct fcsim *sim, const struct fcsim_setup *setup, uint8_t *data) {
-  if (!sim || !setup || (!data && setup->wLength)) return FCSIM_ERR_INVAL;
+  if (!sim || !setup || (!data && setup->wLength)) return FC_ERR_INVALID_ARGUMENT;
   lock(sim);
   struct board *b = &sim->b;
   catch_up(b);
@@ -240,20 +220,20 @@ int fcsim_control(struct fcsim *sim, const struct fcsim_setup *setup, uint8_t *d
 }
 
 int fcsim_descriptors(struct fcsim *sim, uint8_t *buf, size_t cap) {
-  if (!sim || (!buf && cap)) return FCSIM_ERR_INVAL;
+  if (!sim || (!buf && cap)) return FC_ERR_INVALID_ARGUMENT;
   return usb_device_descriptors(buf, cap);
 }
 
 int fcsim_serial(struct fcsim *sim, char *buf, size_t cap) {
-  if (!sim || !buf) return FCSIM_ERR_INVAL;
+  if (!sim || !buf) return FC_ERR_INVALID_ARGUMENT;
   size_t n = strlen(sim->b.usb.serial); /* fixed at creation: no lock needed */
-  if (cap <= n) return FCSIM_ERR_INVAL;
+  if (cap <= n) return FC_ERR_INVALID_ARGUMENT;
   memcpy(buf, sim->b.usb.serial, n + 1);
   return (int)n;
 }
 
 int fcsim_info(struct fcsim *sim, struct fcsim_info *info) {
-  if (!sim || !info) return FCSIM_ERR_INVAL;
+  if (!sim || !info) return FC_ERR_INVALID_ARGUMENT;
   lock(sim);
   struct board *b = &sim->b;
   catch_up(b);
@@ -272,39 +252,39 @@ int fcsim_info(struct fcsim *sim, struct fcsim_info *info) {
       .corrupted_in = b->link_in.corrupted,
   };
   unlock(sim);
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 int fcsim_run(struct fcsim *sim, uint64_t max_us) {
-  if (!sim) return FCSIM_ERR_INVAL;
+  if (!sim) return FC_ERR_INVALID_ARGUMENT;
   lock(sim);
   run_locked(&sim->b, max_us);
   unlock(sim);
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 int fcsim_advance(struct fcsim *sim, uint64_t us) {
-  if (!sim) return FCSIM_ERR_INVAL;
+  if (!sim) return FC_ERR_INVALID_ARGUMENT;
   lock(sim);
   struct board *b = &sim->b;
-  int rc = FCSIM_OK;
-  if (b->clock.realtime) rc = FCSIM_ERR_STATE;
-  else if (us > (UINT64_MAX - b->clock.now_ns) / 1000u) rc = FCSIM_ERR_INVAL;
+  int rc = FC_OK;
+  if (b->clock.realtime) rc = FC_ERR_STATE;
+  else if (us > (UINT64_MAX - b->clock.now_ns) / 1000u) rc = FC_ERR_INVALID_ARGUMENT;
   else board_run_to(b, b->clock.now_ns + us * 1000u);
   unlock(sim);
   return rc;
 }
 
 int fcsim_run_until_idle(struct fcsim *sim, uint64_t max_us, uint64_t *ran_us) {
-  if (!sim) return FCSIM_ERR_INVAL;
+  if (!sim) return FC_ERR_INVALID_ARGUMENT;
   lock(sim);
   struct board *b = &sim->b;
   int rc;
   if (b->clock.realtime) {
-    rc = FCSIM_ERR_STATE;
+    rc = FC_ERR_STATE;
   } else {
     uint64_t start = b->clock.now_ns;
-    rc = board_run_busy(b, after_us(start, max_us), false) ? FCSIM_OK : FCSIM_ERR_AGAIN;
+    rc = board_run_busy(b, after_us(start, max_us), false) ? FC_OK : FC_ERR_AGAIN;
     if (ran_us) *ran_us = (b->clock.now_ns - start) / 1000u;
   }
   unlock(sim);
@@ -321,27 +301,27 @@ uint64_t fcsim_now_us(struct fcsim *sim) {
 }
 
 int fcsim_next_deadline(struct fcsim *sim, uint64_t *monotonic_ns) {
-  if (!sim || !monotonic_ns) return FCSIM_ERR_INVAL;
+  if (!sim || !monotonic_ns) return FC_ERR_INVALID_ARGUMENT;
   lock(sim);
   struct board *b = &sim->b;
   enum vclock_timer t;
   uint64_t at;
-  int rc = FCSIM_ERR_AGAIN;
+  int rc = FC_ERR_AGAIN;
   if (b->clock.realtime && vclock_next(&b->clock, &t, &at)) {
     *monotonic_ns = b->clock.wall_epoch_ns + at;
-    rc = FCSIM_OK;
+    rc = FC_OK;
   } else if (!b->clock.realtime) {
-    rc = FCSIM_ERR_STATE;
+    rc = FC_ERR_STATE;
   }
   unlock(sim);
   return rc;
 }
 
 int fcsim_axis(struct fcsim *sim, unsigned axis, struct fcsim_axis_state *out) {
-  if (!sim || !out) return FCSIM_ERR_INVAL;
+  if (!sim || !out) return FC_ERR_INVALID_ARGUMENT;
   lock(sim);
   struct board *b = &sim->b;
-  int rc = FCSIM_ERR_RANGE;
+  int rc = FC_ERR_RANGE;
   if (axis < b->cfg.axes) {
     catch_up(b);
     const struct motor *m = &b->axis[axis];
@@ -351,7 +331,7 @@ int fcsim_axis(struct fcsim *sim, unsigned axis, struct fcsim_axis_state *out) {
       out->pressed[e] = b->sw[axis][e].pressed;
       out->level[e] = limit_switch_level(&b->sw[axis][e], b->clock.now_ns);
     }
-    rc = FCSIM_OK;
+    rc = FC_OK;
   }
   unlock(sim);
   return rc;
@@ -367,7 +347,7 @@ uint64_t fcsim_trigger_count(struct fcsim *sim) {
 }
 
 int fcsim_trigger_log(struct fcsim *sim, uint64_t first, struct fcsim_trigger_pulse *out, size_t cap) {
-  if (!sim || (!out && cap)) return FCSIM_ERR_INVAL;
+  if (!sim || (!out && cap)) return FC_ERR_INVALID_ARGUMENT;
   if (cap > INT32_MAX) cap = INT32_MAX;
   lock(sim);
   catch_up(&sim->b);
@@ -377,19 +357,19 @@ int fcsim_trigger_log(struct fcsim *sim, uint64_t first, struct fcsim_trigger_pu
 }
 
 int fcsim_io(struct fcsim *sim, struct fcsim_io_state *out) {
-  if (!sim || !out) return FCSIM_ERR_INVAL;
+  if (!sim || !out) return FC_ERR_INVALID_ARGUMENT;
   lock(sim);
   struct board *b = &sim->b;
   catch_up(b);
   *out = (struct fcsim_io_state){.trigger = b->trigger_pin, .aux_on = b->aux_on, .enabled = b->enabled,
                                  .aux_changes = b->aux_changes, .inputs = b->inputs, .pins = board_pins(b)};
   unlock(sim);
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 int fcsim_set_input(struct fcsim *sim, unsigned input, bool value) {
-  if (!sim) return FCSIM_ERR_INVAL;
-  if (input >= FCSIM_IN_COUNT) return FCSIM_ERR_RANGE;
+  if (!sim) return FC_ERR_INVALID_ARGUMENT;
+  if (input >= FCSIM_IN_COUNT) return FC_ERR_RANGE;
   lock(sim);
   struct board *b = &sim->b;
   catch_up(b);
@@ -399,32 +379,32 @@ int fcsim_set_input(struct fcsim *sim, unsigned input, bool value) {
     board_input_changed(b);
   }
   unlock(sim);
-  return FCSIM_OK;
+  return FC_OK;
 }
 
 int fcsim_inject(struct fcsim *sim, const struct fcsim_fault *fault) {
-  if (!sim || !fault) return FCSIM_ERR_INVAL;
+  if (!sim || !fault) return FC_ERR_INVALID_ARGUMENT;
   lock(sim);
   catch_up(&sim->b);
   int rc = board_check_fault(&sim->b, fault);
-  if (rc == FCSIM_OK) rc = board_inject(&sim->b, fault);
+  if (rc == FC_OK) rc = board_inject(&sim->b, fault);
   unlock(sim);
   return rc;
 }
 
 int fcsim_inject_spec(struct fcsim *sim, const char *spec, char *err, size_t errlen) {
-  if (!sim || !spec) return FCSIM_ERR_INVAL;
+  if (!sim || !spec) return FC_ERR_INVALID_ARGUMENT;
   struct fcsim_fault faults[FAULTS_MAX];
   size_t n = 0;
   int rc = fcsim_parse_faults(spec, faults, FAULTS_MAX, &n, err, errlen);
-  if (rc != FCSIM_OK) return rc;
+  if (rc != FC_OK) return rc;
   lock(sim);
   catch_up(&sim->b);
   rc = inject_all(&sim->b, faults, n);
   unlock(sim);
-  if (rc != FCSIM_OK && err && errlen) {
-    const char *why = rc == FCSIM_ERR_RANGE ? "axis out of range for this controller" : fcsim_strerror(rc);
+  if (rc != FC_OK && err && errlen) {
+    const char *why = rc == FC_ERR_RANGE ? "axis out of range for this controller" : fc_result_message(rc);
     snprintf(err, errlen, "fault plan '%s': %s", spec, why);
   }
-  return rc == FCSIM_ERR_RANGE ? FCSIM_ERR_INVAL : rc;
+  return rc == FC_ERR_RANGE ? FC_ERR_INVALID_ARGUMENT : rc;
 }

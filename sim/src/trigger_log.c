@@ -37,7 +37,7 @@ void trigger_log_end(struct trigger_log *t, uint64_t now_us, const double *mm, u
 
 int trigger_log_copy(const struct trigger_log *t, uint64_t first, struct fcsim_trigger_pulse *out, size_t cap) {
   uint64_t oldest = t->count > TRIGGER_LOG_KEEP ? t->count - TRIGGER_LOG_KEEP : 0;
-  if (first < oldest || first > t->count) return FCSIM_ERR_RANGE;
+  if (first < oldest || first > t->count) return FC_ERR_RANGE;
   size_t n = 0;
   for (uint64_t i = first; i < t->count && n < cap; i++) out[n++] = t->ring[i % TRIGGER_LOG_KEEP];
   return (int)n;

@@ -77,79 +77,79 @@ static int standard(struct usb_device *u, const struct fcsim_setup *s, uint8_t *
       uint16_t len = 0;
       if (!in || rcpt != RCPT_DEVICE ||
           !fcp_usb_get_descriptor((uint8_t)(s->wValue >> 8), (uint8_t)s->wValue, u->serial_desc, &desc, &len))
-        return FCSIM_ERR_STALL;
+        return FC_ERR_STALL;
       return reply(data, s->wLength, desc, len);
     }
     case GET_STATUS: {
-      if (!in) return FCSIM_ERR_STALL;
+      if (!in) return FC_ERR_STALL;
       uint8_t st[2] = {0, 0};
       if (rcpt == RCPT_DEVICE) {
         st[0] = (fcp_usb_config_desc[7] & CONFIG_ATTR_SELF_POWERED) ? 1u : 0u;
       } else if (rcpt == RCPT_ENDPOINT) {
         bool *h = halt_flag(u, s->wIndex);
-        if (!h && s->wIndex != 0) return FCSIM_ERR_STALL;
+        if (!h && s->wIndex != 0) return FC_ERR_STALL;
         st[0] = h && *h ? 1u : 0u;
       } else if (rcpt != RCPT_INTERFACE || s->wIndex > FCP_USB_IF_DFU) {
-        return FCSIM_ERR_STALL;
+        return FC_ERR_STALL;
       }
       return reply(data, s->wLength, st, sizeof st);
     }
     case CLEAR_FEATURE:
     case SET_FEATURE: {
       bool *h = rcpt == RCPT_ENDPOINT ? halt_flag(u, s->wIndex) : NULL;
-      if (in || !h || s->wValue != FEATURE_ENDPOINT_HALT) return FCSIM_ERR_STALL;
+      if (in || !h || s->wValue != FEATURE_ENDPOINT_HALT) return FC_ERR_STALL;
       *h = s->bRequest == SET_FEATURE;
       return 0;
     }
     case SET_ADDRESS:
-      return in ? FCSIM_ERR_STALL : 0;
+      return in ? FC_ERR_STALL : 0;
     case GET_CONFIGURATION:
-      if (!in || rcpt != RCPT_DEVICE) return FCSIM_ERR_STALL;
+      if (!in || rcpt != RCPT_DEVICE) return FC_ERR_STALL;
       return reply(data, s->wLength, &u->configuration, 1);
     case SET_CONFIGURATION:
-      if (in || rcpt != RCPT_DEVICE || s->wValue > 1) return FCSIM_ERR_STALL;
+      if (in || rcpt != RCPT_DEVICE || s->wValue > 1) return FC_ERR_STALL;
       u->configuration = (uint8_t)s->wValue;
       u->halt_in = u->halt_out = false;
       return 0;
     case GET_INTERFACE: {
       uint8_t alt = 0;
-      if (!in || rcpt != RCPT_INTERFACE || u->configuration == 0 || s->wIndex > FCP_USB_IF_DFU) return FCSIM_ERR_STALL;
+      if (!in || rcpt != RCPT_INTERFACE || u->configuration == 0 || s->wIndex > FCP_USB_IF_DFU) return FC_ERR_STALL;
       return reply(data, s->wLength, &alt, 1);
     }
     case SET_INTERFACE:
       if (in || rcpt != RCPT_INTERFACE || u->configuration == 0 || s->wIndex > FCP_USB_IF_DFU || s->wValue != 0)
-        return FCSIM_ERR_STALL;
+        return FC_ERR_STALL;
       if (s->wIndex == FCP_USB_IF_PROTOCOL) u->halt_in = u->halt_out = false;
       return 0;
     default:
-      return FCSIM_ERR_STALL;
+      return FC_ERR_STALL;
   }
 }
 
 /* DFU 1.1 run-time requests on interface 1 (DFU 1.1 §5.1, §6.1.2). */
 static int dfu(struct usb_device *u, const struct fcsim_setup *s, uint8_t *data) {
-  if (RT_RECIPIENT(s->bmRequestType) != RCPT_INTERFACE || s->wIndex != FCP_USB_IF_DFU) return FCSIM_ERR_STALL;
+  if (RT_RECIPIENT(s->bmRequestType) != RCPT_INTERFACE || s->wIndex != FCP_USB_IF_DFU) return FC_ERR_STALL;
   const bool in = (s->bmRequestType & RT_IN) != 0;
   switch (s->bRequest) {
     case FCP_DFU_REQ_DETACH:
-      if (in) return FCSIM_ERR_STALL;
+      if (in) return FC_ERR_STALL;
       u->dfu_state = FCP_DFU_STATE_APP_DETACH;
       u->detach_requested = true;
       return 0;
     case FCP_DFU_REQ_GETSTATUS: {
       /* bStatus OK, bwPollTimeout 0 (3 bytes), bState, iString 0. */
       const uint8_t st[6] = {0, 0, 0, 0, u->dfu_state, 0};
-      return in ? reply(data, s->wLength, st, sizeof st) : FCSIM_ERR_STALL;
+      return in ? reply(data, s->wLength, st, sizeof st) : FC_ERR_STALL;
     }
     case FCP_DFU_REQ_GETSTATE:
-      return in ? reply(data, s->wLength, &u->dfu_state, 1) : FCSIM_ERR_STALL;
+      return in ? reply(data, s->wLength, &u->dfu_state, 1) : FC_ERR_STALL;
     default:
-      return FCSIM_ERR_STALL;
+      return FC_ERR_STALL;
   }
 }
 
 int usb_device_control(struct usb_device *u, const struct fcsim_setup *s, uint8_t *data) {
-  if (!u->attached) return FCSIM_ERR_NODEV;
+  if (!u->attached) return FC_ERR_NO_DEVICE;
   switch (RT_TYPE(s->bmRequestType)) {
     case RT_STANDARD:
       return standard(u, s, data);
@@ -159,19 +159,19 @@ int usb_device_control(struct usb_device *u, const struct fcsim_setup *s, uint8_
       const uint8_t *desc = NULL;
       uint16_t len = 0;
       if (!(s->bmRequestType & RT_IN) || !fcp_usb_vendor_request(s->bRequest, s->wIndex, &desc, &len))
-        return FCSIM_ERR_STALL;
+        return FC_ERR_STALL;
       return reply(data, s->wLength, desc, len);
     }
     default:
-      return FCSIM_ERR_STALL;
+      return FC_ERR_STALL;
   }
 }
 
 int usb_device_bulk_in(struct usb_device *u, uint8_t *buf, size_t cap) {
-  if (!u->attached || u->configuration == 0) return FCSIM_ERR_NODEV;
-  if (u->halt_in) return FCSIM_ERR_STALL;
+  if (!u->attached || u->configuration == 0) return FC_ERR_NO_DEVICE;
+  if (u->halt_in) return FC_ERR_STALL;
   if (u->in.n == 0) {
-    if (!u->zlp_pending) return FCSIM_ERR_AGAIN;
+    if (!u->zlp_pending) return FC_ERR_AGAIN;
     u->zlp_pending = false;
     return 0;
   }
@@ -179,7 +179,7 @@ int usb_device_bulk_in(struct usb_device *u, uint8_t *buf, size_t cap) {
   while (u->in.n > 0) {
     size_t pkt = u->in.n < FCSIM_PACKET_SIZE ? u->in.n : FCSIM_PACKET_SIZE;
     if (pkt > cap - got) {
-      if (got == 0) return FCSIM_ERR_OVERFLOW;
+      if (got == 0) return FC_ERR_CAPACITY;
       return (int)got; /* the host buffer is full: the transfer ends, the packet waits for the next one */
     }
     got += byte_fifo_peek(&u->in, buf + got, pkt);

@@ -48,12 +48,6 @@ USB_SPEED_FULL = 2
 NUM_INTERFACES = 2     # vendor protocol interface 0, DFU run-time interface 1
 
 
-def _status_errno(rc: int) -> int:
-    """The URB status / errno the kernel would report for an fcsim status."""
-    return {fc.ERR_STALL: errno.EPIPE, fc.ERR_NODEV: errno.ENODEV, fc.ERR_BUSY: errno.EBUSY,
-            fc.ERR_OVERFLOW: errno.EOVERFLOW, fc.ERR_INVAL: errno.EINVAL}.get(rc, errno.EIO)
-
-
 @dataclass
 class Urb:
     """A submitted URB: the client's struct and buffer (umockdev IoctlData) and what it carries."""
@@ -157,13 +151,13 @@ class UsbHandler(UMockdev.IoctlBase):
         while self.pending_out:
             urb = self.pending_out[0]
             rc = self.client.bulk_out(self.st.idx, urb.payload)
-            if rc == fc.ERR_AGAIN:
+            if rc == -errno.EAGAIN:
                 break
             if not self.pending_out or self.pending_out[0] is not urb:
                 break  # the device went away during the call and its queues were flushed (URBs finished there)
             self.pending_out.pop(0)
             if rc < 0:
-                self._finish(urb, -_status_errno(rc))
+                self._finish(urb, rc)
             else:
                 urb.data.update(4, struct.pack("<i", 0))  # type: ignore[attr-defined]
                 urb.data.update(28, struct.pack("<i", urb.length))  # type: ignore[attr-defined]
@@ -171,12 +165,12 @@ class UsbHandler(UMockdev.IoctlBase):
         while self.pending_in:
             urb = self.pending_in[0]
             rc, data = self.client.bulk_in(self.st.idx, urb.length, True)
-            if rc == fc.ERR_AGAIN:
+            if rc == -errno.EAGAIN:
                 break
             if not self.pending_in or self.pending_in[0] is not urb:
                 break  # flushed by a removal during the call, as above
             self.pending_in.pop(0)
-            self._finish(urb, 0 if rc >= 0 else -_status_errno(rc), data)
+            self._finish(urb, 0 if rc >= 0 else rc, data)
             if rc < 0:
                 break
 
@@ -194,7 +188,7 @@ class UsbHandler(UMockdev.IoctlBase):
             content = bytes(buf.retrieve())  # type: ignore[union-attr]
             rc, data = self._control(content[:8], content[8:])
             if rc < 0:
-                self._finish(urb, -_status_errno(rc))
+                self._finish(urb, rc)
             else:
                 self._finish(urb, 0, data, 8)
                 if not content[0] & 0x80:
@@ -237,7 +231,7 @@ class UsbHandler(UMockdev.IoctlBase):
         if iface == 0 and 0 not in self.st.claimed:
             rc = self.client.claim(self.st.idx)
             if rc < 0:
-                return -1, _status_errno(rc)
+                return -1, -rc
         self.st.claimed.add(iface)
         return 0, 0
 
@@ -251,7 +245,7 @@ class UsbHandler(UMockdev.IoctlBase):
 
     def _simple_control(self, rt: int, req: int, value: int, index: int) -> tuple[int, int]:
         rc, _ = self.client.control(self.st.idx, rt, req, value, index, b"")
-        return (0, 0) if rc >= 0 else (-1, _status_errno(rc))
+        return (0, 0) if rc >= 0 else (-1, -rc)
 
     def _sync_control(self, arg: object) -> tuple[int, int]:
         ct = arg.resolve(0, 24)  # type: ignore[attr-defined]
@@ -261,7 +255,7 @@ class UsbHandler(UMockdev.IoctlBase):
         out = b"" if rt & 0x80 or data is None else bytes(data.retrieve())
         rc, got = self.client.control(self.st.idx, rt, req, value, index, length if rt & 0x80 else out)
         if rc < 0:
-            return -1, _status_errno(rc)
+            return -1, -rc
         if got and data is not None:
             data.update(0, got)
         return rc, 0

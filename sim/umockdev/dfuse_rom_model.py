@@ -17,12 +17,12 @@ Faults (one-shot, counted in data blocks from 1): verify, stall, corrupt (silent
 """
 from __future__ import annotations
 
+import errno
 import struct
 import time
 from dataclasses import dataclass
 from typing import Callable
 
-import fcsim_client as fc
 from model_usb import ModelDevice, string_descriptor
 from stm32_flash import BASE, LAYOUT, SECTOR_SIZES, SIZE, Flash, sector_bases
 
@@ -102,7 +102,7 @@ class DfuseRom(ModelDevice):
     def _error(self, status: int, why: str) -> tuple[int, bytes]:
         self.state, self.status = ERROR, status
         self.log("rom_error", status=status, why=why)
-        return fc.ERR_STALL, b""
+        return -errno.EPIPE, b""
 
     def _fault(self, block_index: int) -> Fault | None:
         for f in self.faults:
@@ -124,7 +124,7 @@ class DfuseRom(ModelDevice):
                                                    "bwPollTimeout ran out")
             self.state, self.status = self.result
         if index != 0:
-            return fc.ERR_STALL, b""
+            return -errno.EPIPE, b""
         if rt & 0x80:
             length = int(data_or_len)
             if req == GETSTATUS:
@@ -160,7 +160,7 @@ class DfuseRom(ModelDevice):
                 return self._error(ERR_STALLEDPKT, "injected stall")
             if fault and fault.kind == "disconnect":
                 self.gone, self.replug_ms = True, fault.replug_ms
-                return fc.ERR_NODEV, b""
+                return -errno.ENODEV, b""
             if fault and fault.kind == "interrupt":
                 self.on_interrupt()
             kind = fault.kind if fault and fault.kind in ("verify", "corrupt") else "write"

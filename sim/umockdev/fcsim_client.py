@@ -7,31 +7,47 @@ The protocol has one implementation, sim/src/client.c; this module only calls it
 from __future__ import annotations
 
 import ctypes
+import errno
 import os
 from typing import Optional, Sequence
 
-# enum fcsim_status (sim/include/fcsim/sim.h)
-OK = 0
-ERR_INVAL = -1
-ERR_NODEV = -2
-ERR_BUSY = -3
-ERR_STALL = -4
-ERR_AGAIN = -5
-ERR_OVERFLOW = -6
-ERR_IO = -7
-ERR_PROTO = -9
-ERR_RANGE = -10
-ERR_STATE = -11
+# fc_result codes (filtercam/result.h) by name, read from the library's one table when it is loaded
+_codes: dict[str, int] = {}
+
+
+# What the kernel would report for a failed USB operation of the simulated device (the USB-facing calls claim,
+# release, bulk_out, bulk_in and control return these as negative errno values, like the pure-Python device models)
+_ERRNO = {"FC_ERR_STALL": errno.EPIPE, "FC_ERR_NO_DEVICE": errno.ENODEV, "FC_ERR_BUSY": errno.EBUSY,
+          "FC_ERR_CAPACITY": errno.EOVERFLOW, "FC_ERR_INVALID_ARGUMENT": errno.EINVAL, "FC_ERR_AGAIN": errno.EAGAIN}
+
+
+def _usb_status(rc: int) -> int:
+    """A count (>= 0) unchanged; a failure as -errno."""
+    return rc if rc >= 0 else -_ERRNO.get(_name(rc), errno.EIO)
+
+
+def _name(status: int) -> str:
+    return next((n for n, c in _codes.items() if c == status), f"status {status}")
+
+
+def _read_codes(lib: ctypes.CDLL) -> None:
+    lib.fc_result_name.restype = ctypes.c_char_p
+    lib.fc_result_name.argtypes = [ctypes.c_int32]
+    rc = 0
+    while (name := lib.fc_result_name(rc).decode()) != "UNKNOWN":
+        _codes[name] = rc
+        rc -= 1
+
 
 MAX_AXES = 4
 
 
 class SimError(Exception):
-    """A negative fcsim status from the daemon or the connection."""
+    """A negative status (an fc_result) from the daemon or the connection."""
 
     def __init__(self, status: int, what: str, detail: str = "") -> None:
         self.status = status
-        super().__init__(f"{what}: fcsim status {status}{': ' + detail if detail else ''}")
+        super().__init__(f"{what}: {_name(status)}{': ' + detail if detail else ''}")
 
 
 class Info(ctypes.Structure):
@@ -134,6 +150,7 @@ def _load(path: str) -> ctypes.CDLL:
         fn = getattr(lib, name)
         fn.restype = res
         fn.argtypes = args
+    _read_codes(lib)
     return lib
 
 
@@ -159,7 +176,7 @@ class Client:
         self._lib = _load(find_library(lib_path, near))
         self._h = ctypes.c_void_p()
         rc = self._lib.fcsim_client_connect(socket_path.encode(), timeout_ms, ctypes.byref(self._h))
-        if rc != OK:
+        if rc != _codes["FC_OK"]:
             raise SimError(rc, f"connect {socket_path}")
 
     def close(self) -> None:
@@ -188,24 +205,24 @@ class Client:
         return info, buf.value.decode()
 
     def claim(self, idx: int) -> int:
-        """Claim interface 0; returns the status (ERR_BUSY when another connection holds it) without raising."""
-        return int(self._lib.fcsim_client_claim(self._h, idx))
+        """Claim interface 0; returns 0 or -errno (-EBUSY when another connection holds it) without raising."""
+        return _usb_status(int(self._lib.fcsim_client_claim(self._h, idx)))
 
     def release(self, idx: int) -> int:
-        return int(self._lib.fcsim_client_release(self._h, idx))
+        return _usb_status(int(self._lib.fcsim_client_release(self._h, idx)))
 
     def bulk_out(self, idx: int, data: bytes) -> int:
-        """Status: len(data), or a negative code (AGAIN, NODEV, STALL, BUSY) — not raised."""
-        return int(self._lib.fcsim_client_bulk_out(self._h, idx, data, len(data)))
+        """len(data), or -errno (-EAGAIN, -ENODEV, -EPIPE for a stall, -EBUSY) — not raised."""
+        return _usb_status(int(self._lib.fcsim_client_bulk_out(self._h, idx, data, len(data))))
 
     def bulk_in(self, idx: int, cap: int, run: bool = True) -> tuple[int, bytes]:
-        """(status, data): status = len(data) >= 0, or a negative code (AGAIN when nothing) — not raised."""
+        """(status, data): status = len(data) >= 0, or -errno (-EAGAIN when nothing) — not raised."""
         buf = ctypes.create_string_buffer(max(cap, 1))
-        rc = int(self._lib.fcsim_client_bulk_in(self._h, idx, buf, cap, run))
+        rc = _usb_status(int(self._lib.fcsim_client_bulk_in(self._h, idx, buf, cap, run)))
         return rc, buf.raw[: rc if rc > 0 else 0]
 
     def control(self, idx: int, rt: int, req: int, value: int, index: int, data_or_len: bytes | int) -> tuple[int, bytes]:
-        """(status, data): device-to-host when rt & 0x80 (data_or_len = wLength), else data_or_len = the data."""
+        """(count or -errno, data): device-to-host when rt & 0x80 (data_or_len = wLength), else data_or_len = the data."""
         if rt & 0x80:
             length = int(data_or_len)  # type: ignore[arg-type]
             buf = ctypes.create_string_buffer(max(length, 1))
@@ -214,7 +231,7 @@ class Client:
             length = len(payload)
             buf = ctypes.create_string_buffer(payload, max(length, 1))
         setup = Setup(rt, req, value, index, length)
-        rc = int(self._lib.fcsim_client_control(self._h, idx, ctypes.byref(setup), buf))
+        rc = _usb_status(int(self._lib.fcsim_client_control(self._h, idx, ctypes.byref(setup), buf)))
         return rc, buf.raw[: rc if (rc > 0 and rt & 0x80) else 0]
 
     def descriptors(self, idx: int) -> bytes:

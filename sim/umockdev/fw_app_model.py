@@ -11,9 +11,9 @@ GETSTATE and DETACH. Anything else gets ERROR NOT_SUPPORTED: the motion firmware
 """
 from __future__ import annotations
 
+import errno
 from typing import Any
 
-import fcsim_client as fc
 from model_usb import ModelDevice
 from stm32_flash import BASE, Flash
 
@@ -59,7 +59,7 @@ class FirmwareApp(ModelDevice):
 
     def class_request(self, rt: int, req: int, value: int, index: int, data_or_len: bytes | int) -> tuple[int, bytes]:
         if index != DFU_IF:
-            return fc.ERR_STALL, b""
+            return -errno.EPIPE, b""
         if rt & 0x80 and req == DFU_GETSTATUS:
             return 6, bytes([0, 0, 0, 0, self.dfu_state, 0])
         if rt & 0x80 and req == DFU_GETSTATE:
@@ -68,14 +68,14 @@ class FirmwareApp(ModelDevice):
             self.dfu_state = APP_DETACH
             self.detach_via = "dfu"  # bitWillDetach: once the status stage has gone out the board detaches
             return 0, b""
-        return fc.ERR_STALL, b""
+        return -errno.EPIPE, b""
 
     def _reply(self, msg: Any, seq: int) -> None:
         self.tx += self.p.encode(msg, seq)
 
     def bulk_out(self, idx: int, data: bytes) -> int:
         if self.gone:
-            return fc.ERR_NODEV
+            return -errno.ENODEV
         p = self.p
         for v in self.decoder.feed(data):
             if v.message is None or v.seq is None:
@@ -98,9 +98,9 @@ class FirmwareApp(ModelDevice):
 
     def bulk_in(self, idx: int, cap: int, run: bool = True) -> tuple[int, bytes]:
         if self.gone:
-            return fc.ERR_NODEV, b""
+            return -errno.ENODEV, b""
         if not self.tx:
-            return fc.ERR_AGAIN, b""
+            return -errno.EAGAIN, b""
         n = min(cap, len(self.tx), 64)
         out = bytes(self.tx[:n])
         del self.tx[:n]

@@ -1,12 +1,13 @@
 # SPDX-License-Identifier: MIT
 """Base of the Python device models behind the umockdev bridge: the duck-typed "client" that
-bridge.UsbHandler forwards usbdevfs traffic to (control, bulk_out, bulk_in, claim, release, with fcsim status
-codes), plus the USB 2.0 chapter 9 standard requests every device answers from its descriptor tables."""
+bridge.UsbHandler forwards usbdevfs traffic to (control, bulk_out, bulk_in, claim, release, failing with -errno
+like fcsim_client.Client), plus the USB 2.0 chapter 9 standard requests every device answers from its
+descriptor tables."""
 from __future__ import annotations
 
+import errno
 import struct
 
-import fcsim_client as fc
 
 GET_STATUS, CLEAR_FEATURE, SET_FEATURE, SET_ADDRESS, GET_DESCRIPTOR = 0, 1, 3, 5, 6
 GET_CONFIGURATION, SET_CONFIGURATION, GET_INTERFACE, SET_INTERFACE = 8, 9, 10, 11
@@ -36,29 +37,29 @@ class ModelDevice:
     def control(self, idx: int, rt: int, req: int, value: int, index: int,
                 data_or_len: bytes | int) -> tuple[int, bytes]:
         if self.gone:
-            return fc.ERR_NODEV, b""
+            return -errno.ENODEV, b""
         if rt & 0x60 == TYPE_STANDARD:
             return self.standard_request(rt, req, value, index, data_or_len)
         if rt & 0x60 == TYPE_CLASS:
             return self.class_request(rt, req, value, index, data_or_len)
-        return fc.ERR_STALL, b""
+        return -errno.EPIPE, b""
 
     def bulk_out(self, idx: int, data: bytes) -> int:
-        return fc.ERR_NODEV if self.gone else fc.ERR_STALL
+        return -errno.ENODEV if self.gone else -errno.EPIPE
 
     def bulk_in(self, idx: int, cap: int, run: bool = True) -> tuple[int, bytes]:
-        return (fc.ERR_NODEV if self.gone else fc.ERR_STALL), b""
+        return (-errno.ENODEV if self.gone else -errno.EPIPE), b""
 
     def claim(self, idx: int) -> int:
-        return fc.ERR_NODEV if self.gone else fc.OK
+        return -errno.ENODEV if self.gone else 0
 
     def release(self, idx: int) -> int:
-        return fc.OK
+        return 0
 
     # ---- requests
     def class_request(self, rt: int, req: int, value: int, index: int, data_or_len: bytes | int) -> tuple[int, bytes]:
         """Class requests: STALL unless a subclass answers them."""
-        return fc.ERR_STALL, b""
+        return -errno.EPIPE, b""
 
     def descriptors(self) -> bytes:
         """Device + configuration descriptors, as Linux's sysfs `descriptors` file holds them."""
@@ -74,25 +75,25 @@ class ModelDevice:
                 table = {DT_DEVICE: self.device_desc if i == 0 else None,
                          DT_CONFIGURATION: self.config_desc if i == 0 else None,
                          DT_STRING: self.strings.get(i)}.get(kind)
-                return (fc.ERR_STALL, b"") if table is None else (min(length, len(table)), table[:length])
+                return (-errno.EPIPE, b"") if table is None else (min(length, len(table)), table[:length])
             if req == GET_CONFIGURATION:
                 return 1, bytes([self.configuration])
             if req == GET_INTERFACE:
                 return 1, bytes([self.alt.get(index, 0)])
             if req == GET_STATUS:
                 return 2, struct.pack("<H", 0)
-            return fc.ERR_STALL, b""
+            return -errno.EPIPE, b""
         if req == SET_CONFIGURATION:
             self.configuration = value
             return 0, b""
         if req == SET_INTERFACE:
             if not self.set_interface(index, value):
-                return fc.ERR_STALL, b""
+                return -errno.EPIPE, b""
             self.alt[index] = value
             return 0, b""
         if req in (CLEAR_FEATURE, SET_FEATURE, SET_ADDRESS):
             return 0, b""
-        return fc.ERR_STALL, b""
+        return -errno.EPIPE, b""
 
     def set_interface(self, interface: int, alt: int) -> bool:
         """Whether interface `interface` has alternate setting `alt` (default: only alt 0)."""

@@ -8,6 +8,8 @@ function(fc_host_test name)
   filtercam_warnings(${name})
 endfunction()
 
+fc_host_test(test_result test_result.c)
+add_test(NAME host.result COMMAND test_result)
 fc_host_test(test_clocksync device/test_clocksync.c)
 add_test(NAME host.device.clocksync COMMAND test_clocksync)
 fc_host_test(test_evqueue device/test_evqueue.c)

@@ -7,14 +7,14 @@
 #include "../common/check.h"
 #include "filtercam/device.h"
 
-/* A device-layer call must give `want` (0, an FC_DEV_E_*, or a protocol error code). */
+/* A device-layer call must give `want` (FC_OK, an FC_ERR_*, or a protocol error code). */
 #define EXPECT_RC(expr, want)                                                                           \
     do {                                                                                                \
         int er_ = (expr), ew_ = (want);                                                                 \
         if (er_ != ew_) {                                                                               \
             g_failures++;                                                                               \
             fprintf(stderr, "%s:%d: %s gave %s (%d), expected %s\n", __FILE__, __LINE__, #expr,         \
-                    fc_dev_errname(er_), er_, fc_dev_errname(ew_));                                     \
+                    fc_result_name(er_), er_, fc_result_name(ew_));                                     \
         }                                                                                               \
     } while (0)
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 import pytest
 
 from filtercam import _core
-from filtercam.device_errors import (BadStateError, DeviceError, DevicePermissionError, DeviceRejectedError,
-                                     NoDeviceError, OutOfTravelError, VersionMismatchError, error_class,
-                                     fault_error, raise_device_error)
-from filtercam.errors import FiltercamError
+from filtercam.errors import (BadStateError, DeviceError, DevicePermissionError, DeviceRejectedError, FiltercamError,
+                              NoDeviceError, OutOfTravelError, VersionMismatchError, error_class, fault_error,
+                              raise_result)
 
 
 def _code(name: str) -> int:
@@ -22,7 +21,7 @@ def test_wire_errors_map_to_classes_with_remedies() -> None:
         cls = error_class(code)
         assert issubclass(cls, DeviceRejectedError) and issubclass(cls, FiltercamError)
         with pytest.raises(cls) as ei:
-            raise_device_error(code, {"message": meaning, "request": "MOVE", "state": "IDLE", "field": None,
+            raise_result(code, {"message": meaning, "request": "MOVE", "state": "IDLE", "field": None,
                                       "detail": 5})
         assert ei.value.code == code and ei.value.name == name and ei.value.remedy == remedy
         assert remedy in str(ei.value)
@@ -31,12 +30,12 @@ def test_wire_errors_map_to_classes_with_remedies() -> None:
 
 
 def test_host_errors() -> None:
-    codes = {name: rc for rc in range(-1, -15, -1) for name in [_core.dev_error_info(rc)[0]]}
-    assert error_class(codes["FC_DEV_E_NO_DEVICE"]) is NoDeviceError
-    assert error_class(codes["FC_DEV_E_ACCESS"]) is DevicePermissionError
-    assert error_class(codes["FC_DEV_E_VERSION"]) is VersionMismatchError
+    codes = {name: rc for rc, name, _message, _remedy in _core.result_codes()}
+    assert error_class(codes["FC_ERR_NO_DEVICE"]) is NoDeviceError
+    assert error_class(codes["FC_ERR_ACCESS"]) is DevicePermissionError
+    assert error_class(codes["FC_ERR_VERSION"]) is VersionMismatchError
     with pytest.raises(DevicePermissionError) as ei:
-        raise_device_error(codes["FC_DEV_E_ACCESS"], {"message": "permission denied"})
+        raise_result(codes["FC_ERR_ACCESS"], {"message": "permission denied"})
     assert "70-filtercam.rules" in str(ei.value) and "plugdev" in str(ei.value)
     assert ei.value.exit_code == 5
 

@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from filtercam import Gantry
-from filtercam.device_errors import BadStateError, BadValueError, OutOfTravelError, UnknownKeyError
-from filtercam.errors import InputError
+from filtercam.errors import BadStateError, BadValueError, InputError, OutOfTravelError, UnknownKeyError
 from gantry_support import configure
 
 

@@ -7,8 +7,7 @@ from pathlib import Path
 import pytest
 
 from filtercam import Gantry
-from filtercam.device_errors import (BadStateError, DeviceBusyRetryError, DeviceTimeoutError, DisconnectedError,
-                                     NoDeviceError)
+from filtercam.errors import BadStateError, DeviceBusyRetryError, DeviceTimeoutError, DisconnectedError, NoDeviceError
 from gantry_support import configure, daemon
 
 

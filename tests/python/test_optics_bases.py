@@ -7,9 +7,8 @@ import pytest
 
 pytest.importorskip("filtercam._core")
 
-from filtercam.errors import InputError  # noqa: E402
+from filtercam.errors import InputError, NoSolutionError  # noqa: E402
 from filtercam.optics import bases  # noqa: E402
-from filtercam.optics._result import NoSolutionError  # noqa: E402
 from filtercam.optics.reconstruct import phi_numpy  # noqa: E402
 
 

@@ -9,9 +9,8 @@ import pytest
 
 pytest.importorskip("filtercam._core")
 
-from filtercam.errors import InputError  # noqa: E402
+from filtercam.errors import InputError, UnsupportedError  # noqa: E402
 from filtercam.optics import bases, forward  # noqa: E402
-from filtercam.optics._result import UnsupportedError  # noqa: E402
 from filtercam.optics.reconstruct import ScanGeometry, reconstruct  # noqa: E402
 
 HEAD = forward.Head(h=4.0, d=30.0)

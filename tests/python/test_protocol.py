@@ -12,6 +12,7 @@ import zlib
 import pytest
 
 from filtercam import protocol as P
+from filtercam.errors import VersionMismatchError, result_code
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 VECTORS = ROOT / "protocol" / "vectors"
@@ -204,12 +205,12 @@ def test_round_trip_random_messages() -> None:
 
 def test_version_check() -> None:
     P.check_version(P.PROTO_MAJOR, P.PROTO_MINOR + 5)
-    with pytest.raises(P.VersionMismatch) as info:
+    with pytest.raises(VersionMismatchError) as info:
         P.check_version(P.PROTO_MAJOR + 1, 2)
     text = str(info.value)
     assert f"{P.PROTO_MAJOR + 1}.2" in text and f"{P.PROTO_MAJOR}.{P.PROTO_MINOR}" in text
     assert "update the host software" in text
-    assert isinstance(info.value, P.ProtocolError) and info.value.code == P.ErrorCode.VERSION
+    assert info.value.name == "FC_ERR_VERSION" and info.value.code == result_code("FC_ERR_VERSION")
 
 
 def test_raise_for_error() -> None:

@@ -73,7 +73,7 @@ static void pause_ms(long ms) {
  * address, found by a fresh libusb context: the harness sends no uevents) and answers. *h and *ctx are replaced. */
 static void test_unplug_replug(libusb_context **ctx, libusb_device_handle **h, struct fcsim_client *c) {
   uint8_t old_addr = libusb_get_device_address(libusb_get_device(*h));
-  CHECK(fcsim_client_inject_spec(c, 0, "unplug", NULL, 0) == FCSIM_OK, "unplug");
+  CHECK(fcsim_client_inject_spec(c, 0, "unplug", NULL, 0) == FC_OK, "unplug");
   int rc = 0;
   for (int i = 0; i < 300; i++) { /* the harness notices within its 10 ms poll */
     uint8_t buf[64];
@@ -84,7 +84,7 @@ static void test_unplug_replug(libusb_context **ctx, libusb_device_handle **h, s
   CHECK(rc == LIBUSB_ERROR_NO_DEVICE, "transfer after unplug: %s", libusb_error_name(rc));
   libusb_close(*h);
   *h = NULL;
-  CHECK(fcsim_client_inject_spec(c, 0, "replug", NULL, 0) == FCSIM_OK, "replug");
+  CHECK(fcsim_client_inject_spec(c, 0, "replug", NULL, 0) == FC_OK, "replug");
   for (int i = 0; i < 300 && !*h; i++) { /* until the re-enumerated device (a new address) is there */
     libusb_exit(*ctx);
     if (libusb_init(ctx) != 0) return;
@@ -124,9 +124,9 @@ int main(void) {
   /* The serial the simulator reports for controller 0 over its socket must be the one USB shows. */
   const char *sock = getenv("FILTERCAM_SIM_SOCKET");
   struct fcsim_client *c = NULL;
-  CHECK(sock && fcsim_client_connect(sock, 0, &c) == FCSIM_OK, "connect to the daemon");
+  CHECK(sock && fcsim_client_connect(sock, 0, &c) == FC_OK, "connect to the daemon");
   char sim_serial[32] = "";
-  if (c) CHECK(fcsim_client_info(c, 0, NULL, sim_serial, sizeof sim_serial) == FCSIM_OK, "info");
+  if (c) CHECK(fcsim_client_info(c, 0, NULL, sim_serial, sizeof sim_serial) == FC_OK, "info");
   CHECK(strcmp(sim_serial, (char *)serial) == 0, "serial %s vs simulator %s", serial, sim_serial);
 
   struct libusb_config_descriptor *cfg = NULL;
@@ -156,7 +156,7 @@ int main(void) {
   CHECK(strcmp(uid_hex, (char *)serial) == 0, "IDENTIFY uid %s vs USB serial %s", uid_hex, serial);
   CHECK(rsp.u.identify_rsp.board_type == FCP_BOARD_SIMULATOR, "board type %u", rsp.u.identify_rsp.board_type);
   /* A second client of the daemon cannot take the interface this process claimed. */
-  if (c) CHECK(fcsim_client_claim(c, 0) == FCSIM_ERR_BUSY, "claim held by the USB side");
+  if (c) CHECK(fcsim_client_claim(c, 0) == FC_ERR_BUSY, "claim held by the USB side");
   if (c) test_unplug_replug(&ctx, &h, c);
   libusb_release_interface(h, FCP_USB_IF_PROTOCOL);
   fcsim_client_close(c);

@@ -42,12 +42,12 @@ void sh_pump(struct simhost *h, uint64_t max_us) {
   bool ran = false;
   for (;;) {
     int n = fcsim_bulk_in(h->sim, buf, sizeof buf);
-    if (n == FCSIM_ERR_AGAIN) {
-      if (ran || fcsim_run(h->sim, max_us) != FCSIM_OK) return; /* let it run once, then take what came */
+    if (n == FC_ERR_AGAIN) {
+      if (ran || fcsim_run(h->sim, max_us) != FC_OK) return; /* let it run once, then take what came */
       ran = true;
       continue;
     }
-    if (n == FCSIM_ERR_NODEV) { /* gone (rebooting, unplugged): time still passes for the device */
+    if (n == FC_ERR_NO_DEVICE) { /* gone (rebooting, unplugged): time still passes for the device */
       (void)fcsim_run(h->sim, max_us);
       return;
     }
@@ -97,7 +97,7 @@ bool sh_wait_event(struct simhost *h, uint8_t id, uint64_t max_us, fcp_msg_t *ev
     if (h->n_events == before && fcsim_now_us(h->sim) == now) {
       /* idle and nothing came: let time pass explicitly (watchdogs, timeouts) */
       uint64_t step = max_us - (now - start) < 1000 ? max_us - (now - start) : 1000;
-      if (fcsim_advance(h->sim, step) != FCSIM_OK) return false;
+      if (fcsim_advance(h->sim, step) != FC_OK) return false;
     }
   }
 }
@@ -180,7 +180,7 @@ bool sh_status(struct simhost *h, fcp_status_rsp_msg_t *st) {
 
 double sh_head_mm(struct simhost *h, unsigned axis) {
   struct fcsim_axis_state a;
-  if (fcsim_axis(h->sim, axis, &a) != FCSIM_OK) return -1e9;
+  if (fcsim_axis(h->sim, axis, &a) != FC_OK) return -1e9;
   return a.mm;
 }
 

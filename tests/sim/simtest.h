@@ -39,7 +39,7 @@ struct simhost {
   uint32_t bad_frames;          /**< frames the host's decoder rejected */
 };
 
-/** Create a controller from cfg and attach the host. Returns FCSIM_OK or the fcsim_create error. */
+/** Create a controller from cfg and attach the host. Returns FC_OK or the fcsim_create error. */
 int sh_open(struct simhost *h, const struct fcsim_config *cfg);
 /** Destroy the controller. */
 void sh_close(struct simhost *h);

@@ -160,21 +160,21 @@ static void test_serving(void) {
         (unsigned)(st.st_mode & 0777));
 
   struct fcsim_client *a = NULL, *b = NULL;
-  CHECK(fcsim_client_connect(sock, 0, &a) == FCSIM_OK && fcsim_client_connect(sock, 0, &b) == FCSIM_OK, "two clients");
+  CHECK(fcsim_client_connect(sock, 0, &a) == FC_OK && fcsim_client_connect(sock, 0, &b) == FC_OK, "two clients");
   CHECK(a && b && fcsim_client_count(a) == 2, "two controllers");
   if (!a || !b) return;
   char s0[32], s1[32];
   struct fcsim_info info;
-  CHECK(fcsim_client_info(a, 0, &info, s0, sizeof s0) == FCSIM_OK && fcsim_client_info(b, 1, NULL, s1, sizeof s1) ==
-            FCSIM_OK && strcmp(s0, s1) != 0,
+  CHECK(fcsim_client_info(a, 0, &info, s0, sizeof s0) == FC_OK && fcsim_client_info(b, 1, NULL, s1, sizeof s1) ==
+            FC_OK && strcmp(s0, s1) != 0,
         "distinct serials %s %s", s0, s1);
   CHECK(info.attached && info.axes == 3, "attached, 3 axes");
-  CHECK(fcsim_client_claim(a, 0) == FCSIM_OK, "A claims 0");
-  CHECK(fcsim_client_claim(b, 0) == FCSIM_ERR_BUSY, "B cannot claim 0");
-  CHECK(fcsim_client_claim(b, 1) == FCSIM_OK, "B claims 1");
+  CHECK(fcsim_client_claim(a, 0) == FC_OK, "A claims 0");
+  CHECK(fcsim_client_claim(b, 0) == FC_ERR_BUSY, "B cannot claim 0");
+  CHECK(fcsim_client_claim(b, 1) == FC_OK, "B claims 1");
   uint8_t buf[256];
-  CHECK(fcsim_client_bulk_out(b, 0, buf, 1) == FCSIM_ERR_BUSY && fcsim_client_bulk_in(b, 0, buf, 64, true) ==
-            FCSIM_ERR_BUSY,
+  CHECK(fcsim_client_bulk_out(b, 0, buf, 1) == FC_ERR_BUSY && fcsim_client_bulk_in(b, 0, buf, 64, true) ==
+            FC_ERR_BUSY,
         "no bulk traffic without the claim");
   /* A does a protocol round trip on controller 0 while B watches its head. */
   fcp_msg_t m, r = {0};
@@ -182,23 +182,23 @@ static void test_serving(void) {
   m.u.identify.host_major = FCP_PROTO_MAJOR;
   CHECK(socket_call(a, 0, &m, &r) && r.id == FCP_MSG_IDENTIFY_RSP, "IDENTIFY answered through the daemon");
   struct fcsim_axis_state ax;
-  CHECK(fcsim_client_axis(b, 0, 0, &ax) == FCSIM_OK && ax.mm == 100.0, "B observes controller 0's head: %.3f", ax.mm);
-  CHECK(fcsim_client_axis(b, 0, 3, &ax) == FCSIM_ERR_RANGE, "axis 3 of 3");
-  CHECK(fcsim_client_info(b, 2, NULL, NULL, 0) == FCSIM_ERR_RANGE, "controller 2 of 2");
+  CHECK(fcsim_client_axis(b, 0, 0, &ax) == FC_OK && ax.mm == 100.0, "B observes controller 0's head: %.3f", ax.mm);
+  CHECK(fcsim_client_axis(b, 0, 3, &ax) == FC_ERR_RANGE, "axis 3 of 3");
+  CHECK(fcsim_client_info(b, 2, NULL, NULL, 0) == FC_ERR_RANGE, "controller 2 of 2");
   uint64_t now = 0;
-  CHECK(fcsim_client_advance(b, 1, 5000, &now) == FCSIM_OK && now >= 5000, "advance controller 1: %llu",
+  CHECK(fcsim_client_advance(b, 1, 5000, &now) == FC_OK && now >= 5000, "advance controller 1: %llu",
         (unsigned long long)now);
   char err[128] = "";
-  CHECK(fcsim_client_inject_spec(b, 0, "drop=7", err, sizeof err) == FCSIM_ERR_INVAL && strstr(err, "drop"),
+  CHECK(fcsim_client_inject_spec(b, 0, "drop=7", err, sizeof err) == FC_ERR_INVALID_ARGUMENT && strstr(err, "drop"),
         "fault error message over the socket: %s", err);
-  CHECK(fcsim_client_inject_spec(b, 1, "unplug", err, sizeof err) == FCSIM_OK, "unplug 1");
-  CHECK(fcsim_client_info(b, 1, &info, NULL, 0) == FCSIM_OK && !info.attached, "1 unplugged");
+  CHECK(fcsim_client_inject_spec(b, 1, "unplug", err, sizeof err) == FC_OK, "unplug 1");
+  CHECK(fcsim_client_info(b, 1, &info, NULL, 0) == FC_OK && !info.attached, "1 unplugged");
   struct fcsim_setup setup = {0x80, 6, 0x0100, 0, 18};
   CHECK(fcsim_client_control(b, 0, &setup, buf) == 18 && memcmp(buf, fcp_usb_device_desc, 18) == 0,
         "control transfer over the socket");
-  CHECK(fcsim_client_control(b, 1, &setup, buf) == FCSIM_ERR_NODEV, "no control to an unplugged device");
+  CHECK(fcsim_client_control(b, 1, &setup, buf) == FC_ERR_NO_DEVICE, "no control to an unplugged device");
   fcsim_client_close(a); /* releases its claim */
-  CHECK(fcsim_client_claim(b, 0) == FCSIM_OK, "the claim died with its connection");
+  CHECK(fcsim_client_claim(b, 0) == FC_OK, "the claim died with its connection");
 
   /* Session rules on a raw connection: the first request must be HELLO. */
   int fd = socket(AF_UNIX, SOCK_STREAM, 0);
@@ -210,7 +210,7 @@ static void test_serving(void) {
   uint8_t rsp[32];
   ssize_t k = read(fd, rsp, sizeof rsp);
   CHECK(k == 16 && rsp[4] == 0x02 && rsp[5] == 0x80 && rsp[8] == 9 && (int32_t)(rsp[12] | rsp[13] << 8 |
-        rsp[14] << 16 | (uint32_t)rsp[15] << 24) == FCSIM_ERR_PROTO, "PROTO answer (%zd bytes)", k);
+        rsp[14] << 16 | (uint32_t)rsp[15] << 24) == FC_ERR_PROTOCOL, "PROTO answer (%zd bytes)", k);
   CHECK(read(fd, rsp, sizeof rsp) == 0, "then the daemon closes the connection");
   close(fd);
 
@@ -220,7 +220,7 @@ static void test_serving(void) {
   char line[256] = "";
   CHECK(read_line(d2.err, line, sizeof line, 5000) > 0 && strstr(line, "in use"), "refused: %s", line);
   CHECK(wait_exit(&d2) == 1, "second daemon exits 1");
-  CHECK(fcsim_client_info(b, 0, NULL, NULL, 0) == FCSIM_OK, "the first still serves");
+  CHECK(fcsim_client_info(b, 0, NULL, NULL, 0) == FC_OK, "the first still serves");
 
   fcsim_client_close(b);
   kill(d.pid, SIGTERM);
@@ -239,7 +239,7 @@ static void test_socket_files(void) {
   struct proc d;
   CHECK(spawn(&d, (const char *const[]){"--socket", path, "--quiet", NULL}) == 0, "spawn --quiet");
   struct fcsim_client *c = NULL;
-  for (int i = 0; i < 500 && fcsim_client_connect(path, 0, &c) != FCSIM_OK; i++) {
+  for (int i = 0; i < 500 && fcsim_client_connect(path, 0, &c) != FC_OK; i++) {
     struct timespec ts = {0, 10000000};
     nanosleep(&ts, NULL);
   }
@@ -271,7 +271,7 @@ static void test_flash_restart(void) {
     struct proc d;
     CHECK(start(&d, (const char *const[]){"--socket", sock, "--flash", flash, NULL}) == 0, "daemon %d", round);
     struct fcsim_client *c = NULL;
-    CHECK(fcsim_client_connect(sock, 0, &c) == FCSIM_OK && fcsim_client_claim(c, 0) == FCSIM_OK, "connect");
+    CHECK(fcsim_client_connect(sock, 0, &c) == FC_OK && fcsim_client_claim(c, 0) == FC_OK, "connect");
     fcp_msg_t m;
     if (round == 0) {
       fcp_msg_init(&m, FCP_MSG_CONFIG_WRITE, 1);

@@ -10,7 +10,7 @@
 static void ready(struct simhost *h, uint32_t index) {
   struct fcsim_config cfg;
   fcsim_config_default(&cfg, index);
-  CHECK(sh_open(h, &cfg) == FCSIM_OK, "create");
+  CHECK(sh_open(h, &cfg) == FC_OK, "create");
   CHECK(sh_identify(h, NULL) && sh_configure(h, 0, 5000) && sh_configure(h, 1, 5000), "configure");
   CHECK(sh_home(h, 0x3), "home");
   sh_clear_events(h);
@@ -26,7 +26,7 @@ static void test_missed_steps(void) {
   ready(&h, 0);
   double start = sh_head_mm(&h, 0);
   int32_t p0 = firmware_pos(&h, 0);
-  CHECK(fcsim_inject_spec(h.sim, "missed-steps=0:0.2", NULL, 0) == FCSIM_OK, "inject");
+  CHECK(fcsim_inject_spec(h.sim, "missed-steps=0:0.2", NULL, 0) == FC_OK, "inject");
   int32_t t[4] = {p0 + 100000, 0, 0, 0};
   CHECK(sh_move(&h, 1, 0x1, t, 0, 0, 0), "move");
   fcp_msg_t ev;
@@ -51,8 +51,8 @@ static void test_switch_faults(void) {
   struct fcsim_config cfg;
   fcsim_config_default(&cfg, 1);
   /* Missing home switch: the seek runs the whole span, the head stalls at the hard stop, homing fails. */
-  CHECK(sh_open(&h, &cfg) == FCSIM_OK && sh_identify(&h, NULL) && sh_configure(&h, 0, 0), "setup");
-  CHECK(fcsim_inject_spec(h.sim, "missing=0:min", NULL, 0) == FCSIM_OK, "inject missing");
+  CHECK(sh_open(&h, &cfg) == FC_OK && sh_identify(&h, NULL) && sh_configure(&h, 0, 0), "setup");
+  CHECK(fcsim_inject_spec(h.sim, "missing=0:min", NULL, 0) == FC_OK, "inject missing");
   fcp_msg_t m;
   fcp_msg_init(&m, FCP_MSG_HOME, 0);
   m.u.home.axis_mask = 1;
@@ -65,8 +65,8 @@ static void test_switch_faults(void) {
   sh_close(&h);
 
   /* Stuck home switch: homing cannot move off it. */
-  CHECK(sh_open(&h, &cfg) == FCSIM_OK && sh_identify(&h, NULL) && sh_configure(&h, 0, 0), "setup");
-  CHECK(fcsim_inject_spec(h.sim, "stuck=0:min", NULL, 0) == FCSIM_OK, "inject stuck");
+  CHECK(sh_open(&h, &cfg) == FC_OK && sh_identify(&h, NULL) && sh_configure(&h, 0, 0), "setup");
+  CHECK(fcsim_inject_spec(h.sim, "stuck=0:min", NULL, 0) == FC_OK, "inject stuck");
   CHECK(sh_call(&h, &m, NULL) == FCP_MSG_ACK, "home accepted");
   CHECK(wait_fault(&h, 60000000) == FCP_FAULT_HOMING_FAILED, "stuck switch fails homing");
   sh_close(&h);
@@ -75,14 +75,14 @@ static void test_switch_faults(void) {
   ready(&h, 2);
   int32_t t[4] = {250000, 0, 0, 0};
   CHECK(sh_move(&h, 2, 0x1, t, 0, 0, 0), "long move");
-  CHECK(fcsim_advance(h.sim, 300000) == FCSIM_OK, "part of the way");
+  CHECK(fcsim_advance(h.sim, 300000) == FC_OK, "part of the way");
   double at = sh_head_mm(&h, 0);
-  CHECK(fcsim_inject_spec(h.sim, "stuck=0:max", NULL, 0) == FCSIM_OK, "inject stuck max");
+  CHECK(fcsim_inject_spec(h.sim, "stuck=0:max", NULL, 0) == FC_OK, "inject stuck max");
   fcp_msg_t ev;
   CHECK(sh_wait_event(&h, FCP_MSG_LIMIT_HIT, 1000000, &ev, NULL) && ev.u.limit_hit.side == 1, "limit hit (max)");
   CHECK(wait_fault(&h, 1000000) == FCP_FAULT_LIMIT, "fault LIMIT");
   double stop = sh_head_mm(&h, 0);
-  CHECK(fcsim_advance(h.sim, 1000000) == FCSIM_OK && sh_head_mm(&h, 0) == stop, "no step after the stop");
+  CHECK(fcsim_advance(h.sim, 1000000) == FC_OK && sh_head_mm(&h, 0) == stop, "no step after the stop");
   CHECK(stop - at < 5.0, "stopped within a few mm (%.3f)", stop - at);
   sh_close(&h);
 }
@@ -92,7 +92,7 @@ static void test_link_faults(void) {
   ready(&h, 3);
   struct fcsim_info before, after;
   fcsim_info(h.sim, &before);
-  CHECK(fcsim_inject_spec(h.sim, "drop-out=1", NULL, 0) == FCSIM_OK, "drop everything host->device");
+  CHECK(fcsim_inject_spec(h.sim, "drop-out=1", NULL, 0) == FC_OK, "drop everything host->device");
   fcp_msg_t m;
   fcp_msg_init(&m, FCP_MSG_CONFIG_WRITE, 0);
   m.u.config_write.key = FCP_CFG_QUEUE_LOW_MARK;
@@ -100,15 +100,15 @@ static void test_link_faults(void) {
   CHECK(sh_call(&h, &m, NULL) == -1, "no answer to a lost request");
   fcsim_info(h.sim, &after);
   CHECK(after.dropped_out == before.dropped_out + 1, "counted: %llu", (unsigned long long)after.dropped_out);
-  CHECK(fcsim_inject_spec(h.sim, "drop-out=0,drop-in=1", NULL, 0) == FCSIM_OK, "now lose the answers");
+  CHECK(fcsim_inject_spec(h.sim, "drop-out=0,drop-in=1", NULL, 0) == FC_OK, "now lose the answers");
   CHECK(sh_call(&h, &m, NULL) == -1, "answer lost");
-  CHECK(fcsim_inject_spec(h.sim, "drop-in=0", NULL, 0) == FCSIM_OK, "clean link");
+  CHECK(fcsim_inject_spec(h.sim, "drop-in=0", NULL, 0) == FC_OK, "clean link");
   fcp_msg_t r;
   fcp_msg_init(&m, FCP_MSG_CONFIG_READ, 0);
   m.u.config_read.key = FCP_CFG_QUEUE_LOW_MARK;
   CHECK(sh_call(&h, &m, &r) == FCP_MSG_CONFIG_VALUE && r.u.config_value.value == 7,
         "the request whose answer was lost was executed (value %d)", (int)r.u.config_value.value);
-  CHECK(fcsim_inject_spec(h.sim, "corrupt-in=1", NULL, 0) == FCSIM_OK, "corrupt answers");
+  CHECK(fcsim_inject_spec(h.sim, "corrupt-in=1", NULL, 0) == FC_OK, "corrupt answers");
   uint32_t bad = h.bad_frames;
   fcsim_info(h.sim, &before);
   CHECK(sh_call(&h, &m, NULL) == -1, "no valid answer");
@@ -116,9 +116,9 @@ static void test_link_faults(void) {
   fcsim_info(h.sim, &after);
   CHECK(after.corrupted_in > before.corrupted_in && h.bad_frames > bad,
         "corrupted answer (%llu) rejected by the host's decoder", (unsigned long long)after.corrupted_in);
-  CHECK(fcsim_inject_spec(h.sim, "corrupt-in=0,corrupt-out=1", NULL, 0) == FCSIM_OK, "corrupt requests");
+  CHECK(fcsim_inject_spec(h.sim, "corrupt-in=0,corrupt-out=1", NULL, 0) == FC_OK, "corrupt requests");
   CHECK(sh_call(&h, &m, NULL) == -1, "corrupted request not answered as valid");
-  CHECK(fcsim_inject_spec(h.sim, "corrupt-out=0", NULL, 0) == FCSIM_OK, "clean");
+  CHECK(fcsim_inject_spec(h.sim, "corrupt-out=0", NULL, 0) == FC_OK, "clean");
   fcp_stream_init(&h.rx);
   CHECK(sh_call(&h, &m, &r) == FCP_MSG_CONFIG_VALUE, "works again");
   sh_close(&h);
@@ -134,19 +134,19 @@ static void test_unplug_replug(void) {
   char spec[96];
   snprintf(spec, sizeof spec, "unplug@%lluus,replug@%lluus", (unsigned long long)(now + 200000),
            (unsigned long long)(now + 600000));
-  CHECK(fcsim_inject_spec(h.sim, spec, NULL, 0) == FCSIM_OK, "schedule %s", spec);
+  CHECK(fcsim_inject_spec(h.sim, spec, NULL, 0) == FC_OK, "schedule %s", spec);
   int32_t t[4] = {200000, 0, 0, 0};
   CHECK(sh_move(&h, 3, 0x1, t, 0, 0, 0), "move");
-  CHECK(fcsim_advance(h.sim, 250000) == FCSIM_OK, "to 250 ms");
+  CHECK(fcsim_advance(h.sim, 250000) == FC_OK, "to 250 ms");
   fcsim_info(h.sim, &info);
   CHECK(!info.attached, "unplugged at its time");
   uint8_t buf[64];
-  CHECK(fcsim_bulk_in(h.sim, buf, sizeof buf) == FCSIM_ERR_NODEV && fcsim_bulk_out(h.sim, buf, 3) == FCSIM_ERR_NODEV,
+  CHECK(fcsim_bulk_in(h.sim, buf, sizeof buf) == FC_ERR_NO_DEVICE && fcsim_bulk_out(h.sim, buf, 3) == FC_ERR_NO_DEVICE,
         "no USB traffic while unplugged");
   double mid = sh_head_mm(&h, 0);
-  CHECK(fcsim_advance(h.sim, 300000) == FCSIM_OK, "to 550 ms");
+  CHECK(fcsim_advance(h.sim, 300000) == FC_OK, "to 550 ms");
   CHECK(sh_head_mm(&h, 0) > mid + 10.0, "the firmware keeps moving while unplugged");
-  CHECK(fcsim_advance(h.sim, 100000) == FCSIM_OK, "to 650 ms");
+  CHECK(fcsim_advance(h.sim, 100000) == FC_OK, "to 650 ms");
   fcsim_info(h.sim, &info);
   CHECK(info.attached && info.usb_generation == gen + 1, "replugged: enumerated again (generation %u)",
         info.usb_generation);
@@ -158,8 +158,8 @@ static void test_unplug_replug(void) {
   CHECK(sh_wait_event(&h, FCP_MSG_MOVE_DONE, 10000000, &ev, NULL) && ev.u.move_done.position_um[0] == 200000,
         "the move finished");
   /* An idle board, cable out and in with nothing in between: the first request after the replug is answered. */
-  CHECK(fcsim_run_until_idle(h.sim, 1000000, NULL) == FCSIM_OK, "idle");
-  CHECK(fcsim_inject_spec(h.sim, "unplug,replug", NULL, 0) == FCSIM_OK, "unplug + replug");
+  CHECK(fcsim_run_until_idle(h.sim, 1000000, NULL) == FC_OK, "idle");
+  CHECK(fcsim_inject_spec(h.sim, "unplug,replug", NULL, 0) == FC_OK, "unplug + replug");
   fcp_stream_init(&h.rx);
   CHECK(sh_identify(&h, NULL), "answered right after the replug");
   sh_close(&h);
@@ -180,7 +180,7 @@ static void test_reset_and_power_loss(void) {
   struct fcsim_info info;
   fcsim_info(h.sim, &info);
   uint32_t boots = info.boots;
-  CHECK(fcsim_inject_spec(h.sim, "reset", NULL, 0) == FCSIM_OK, "reset");
+  CHECK(fcsim_inject_spec(h.sim, "reset", NULL, 0) == FC_OK, "reset");
   fcsim_io(h.sim, &io);
   CHECK(io.aux_on == 0 && io.enabled == 0, "outputs dropped at reset");
   sh_pump(&h, 10000);
@@ -203,10 +203,10 @@ static void test_reset_and_power_loss(void) {
   CHECK(sh_configure(&h, 0, 0) && sh_configure(&h, 1, 0) && sh_home(&h, 0x3), "home again");
   int32_t far[4] = {250000, 0, 0, 0};
   CHECK(sh_move(&h, 4, 0x1, far, 0, 0, 0), "move");
-  CHECK(fcsim_advance(h.sim, 500000) == FCSIM_OK, "moving");
-  CHECK(fcsim_inject_spec(h.sim, "power-loss", NULL, 0) == FCSIM_OK, "power loss");
+  CHECK(fcsim_advance(h.sim, 500000) == FC_OK, "moving");
+  CHECK(fcsim_inject_spec(h.sim, "power-loss", NULL, 0) == FC_OK, "power loss");
   double cut_at = sh_head_mm(&h, 0);
-  CHECK(fcsim_advance(h.sim, 2000000) == FCSIM_OK && sh_head_mm(&h, 0) == cut_at, "no step after the power cut");
+  CHECK(fcsim_advance(h.sim, 2000000) == FC_OK && sh_head_mm(&h, 0) == cut_at, "no step after the power cut");
   fcsim_info(h.sim, &info);
   CHECK(info.boots == boots + 2 && info.attached, "back after the power cut");
   sh_close(&h);
@@ -215,12 +215,12 @@ static void test_reset_and_power_loss(void) {
 static void test_inputs(void) {
   struct simhost h;
   ready(&h, 6);
-  CHECK(fcsim_set_input(h.sim, FCSIM_IN_ESTOP_PRESSED, true) == FCSIM_OK, "press e-stop");
+  CHECK(fcsim_set_input(h.sim, FCSIM_IN_ESTOP_PRESSED, true) == FC_OK, "press e-stop");
   CHECK(wait_fault(&h, 200000) == FCP_FAULT_ESTOP_INPUT, "e-stop input fault");
   fcp_status_rsp_msg_t st;
   CHECK(sh_status(&h, &st) && st.state == FCP_STATE_ESTOP, "state %u", st.state);
-  CHECK(fcsim_set_input(h.sim, FCSIM_IN_ESTOP_PRESSED, false) == FCSIM_OK, "release");
-  CHECK(fcsim_set_input(h.sim, 99, true) == FCSIM_ERR_RANGE, "bad input");
+  CHECK(fcsim_set_input(h.sim, FCSIM_IN_ESTOP_PRESSED, false) == FC_OK, "release");
+  CHECK(fcsim_set_input(h.sim, 99, true) == FC_ERR_RANGE, "bad input");
   sh_close(&h);
 
   ready(&h, 7);
@@ -229,7 +229,7 @@ static void test_inputs(void) {
   m.u.config_write.key = FCP_CFG_INTERLOCK_REQUIRED;
   m.u.config_write.value = 1;
   CHECK(sh_call(&h, &m, NULL) == FCP_MSG_CONFIG_VALUE, "require the interlock");
-  CHECK(fcsim_set_input(h.sim, FCSIM_IN_INTERLOCK_CLOSED, false) == FCSIM_OK, "open it");
+  CHECK(fcsim_set_input(h.sim, FCSIM_IN_INTERLOCK_CLOSED, false) == FC_OK, "open it");
   CHECK(wait_fault(&h, 200000) == FCP_FAULT_INTERLOCK, "interlock fault");
   sh_close(&h);
 }

@@ -50,7 +50,7 @@ static void test_survives_restart(const char *path) {
   fcsim_config_default(&cfg, 0);
   cfg.flash_path = path;
   struct simhost h;
-  CHECK(sh_open(&h, &cfg) == FCSIM_OK, "create with a new flash file");
+  CHECK(sh_open(&h, &cfg) == FC_OK, "create with a new flash file");
   CHECK(sh_identify(&h, NULL) && sh_configure(&h, 0, 1234), "configure");
   CHECK(config_write(&h, FCP_CFG_QUEUE_LOW_MARK, 5) == 0, "write");
   CHECK(config_save(&h) == FCP_MSG_ACK, "save");
@@ -58,7 +58,7 @@ static void test_survives_restart(const char *path) {
   struct stat st;
   CHECK(stat(path, &st) == 0 && st.st_size == 2 * 16384 && (st.st_mode & 0777) == 0600, "file: size %lld mode %o",
         (long long)st.st_size, (unsigned)(st.st_mode & 0777));
-  CHECK(sh_open(&h, &cfg) == FCSIM_OK, "create again from the file");
+  CHECK(sh_open(&h, &cfg) == FC_OK, "create again from the file");
   CHECK(sh_identify(&h, NULL), "identify");
   int32_t v = 0;
   CHECK(config_read(&h, FCP_CFG_QUEUE_LOW_MARK, &v) && v == 5, "device key survived: %d", (int)v);
@@ -75,7 +75,7 @@ static bool cut_save(struct simhost *h, uint64_t cut, int32_t base, int32_t next
   char spec[64];
   snprintf(spec, sizeof spec, erase ? "power-loss-erase=%llu" : "power-loss-flash=%llu", (unsigned long long)cut);
   CHECK(config_write(h, FCP_CFG_QUEUE_LOW_MARK, next) == 0, "write %d", (int)next);
-  CHECK(fcsim_inject_spec(h->sim, spec, NULL, 0) == FCSIM_OK, "arm %s", spec);
+  CHECK(fcsim_inject_spec(h->sim, spec, NULL, 0) == FC_OK, "arm %s", spec);
   uint32_t before = boots(h);
   int rsp = config_save(h);
   bool cut_happened = boots(h) != before;
@@ -101,7 +101,7 @@ static bool cut_save(struct simhost *h, uint64_t cut, int32_t base, int32_t next
   } else if (!cut_happened) {
     /* The cut is still armed for the bytes the save did not reach: move it out of the way (re-arming replaces). */
     CHECK(fcsim_inject_spec(h->sim, erase ? "power-loss-erase=1000000" : "power-loss-flash=1000000000", NULL, 0) ==
-              FCSIM_OK, "re-arm far away");
+              FC_OK, "re-arm far away");
     CHECK(config_write(h, FCP_CFG_QUEUE_LOW_MARK, base) == 0 && config_save(h) == FCP_MSG_ACK, "restore base");
   }
   return cut_happened;
@@ -112,7 +112,7 @@ static void test_power_cut_every_offset(const char *path) {
   fcsim_config_default(&cfg, 1);
   cfg.flash_path = path;
   struct simhost h;
-  CHECK(sh_open(&h, &cfg) == FCSIM_OK, "create");
+  CHECK(sh_open(&h, &cfg) == FC_OK, "create");
   CHECK(sh_identify(&h, NULL) && sh_configure(&h, 0, 1234), "configure");
   CHECK(config_write(&h, FCP_CFG_QUEUE_LOW_MARK, 3) == 0 && config_save(&h) == FCP_MSG_ACK, "baseline");
   uint64_t k = 0;
@@ -128,7 +128,7 @@ static void test_power_cut_every_offset(const char *path) {
   for (int i = 0; i < 2; i++) CHECK(cut_save(&h, 1, 3, 11, true), "erase cut, save %d", i);
   sh_close(&h);
   /* And the file still holds a valid configuration for a fresh start. */
-  CHECK(sh_open(&h, &cfg) == FCSIM_OK && sh_identify(&h, NULL), "restart");
+  CHECK(sh_open(&h, &cfg) == FC_OK && sh_identify(&h, NULL), "restart");
   int32_t v = -1;
   CHECK(config_read(&h, FCP_CFG_QUEUE_LOW_MARK, &v) && (v == 3 || v == 11), "after restart %d", (int)v);
   sh_close(&h);

@@ -13,7 +13,7 @@ static void test_identify(void) {
   struct fcsim_config cfg;
   fcsim_config_default(&cfg, 5);
   struct simhost h;
-  CHECK(sh_open(&h, &cfg) == FCSIM_OK, "create");
+  CHECK(sh_open(&h, &cfg) == FC_OK, "create");
   fcp_msg_t r;
   CHECK(sh_identify(&h, &r), "identify");
   CHECK(r.u.identify_rsp.proto_major == FCP_PROTO_MAJOR, "major %u", r.u.identify_rsp.proto_major);
@@ -34,7 +34,7 @@ static void test_home_and_move(void) {
   struct fcsim_config cfg;
   fcsim_config_default(&cfg, 0);
   struct simhost h;
-  CHECK(sh_open(&h, &cfg) == FCSIM_OK, "create");
+  CHECK(sh_open(&h, &cfg) == FC_OK, "create");
   CHECK(sh_identify(&h, NULL), "identify");
   CHECK(sh_configure(&h, 0, 10000), "configure 0");
   CHECK(sh_configure(&h, 1, 10000), "configure 1");
@@ -79,7 +79,7 @@ static void test_trigger_timing(void) {
   fcsim_config_default(&cfg, 0);
   struct simhost h;
   const uint32_t settle = 25000, width = 1500, interval = 8000;
-  CHECK(sh_open(&h, &cfg) == FCSIM_OK, "create");
+  CHECK(sh_open(&h, &cfg) == FC_OK, "create");
   CHECK(sh_identify(&h, NULL) && sh_configure(&h, 0, settle) && sh_configure(&h, 1, settle), "setup");
   CHECK(sh_home(&h, 0x3), "home");
   fcp_status_rsp_msg_t st;

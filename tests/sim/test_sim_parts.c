@@ -219,31 +219,31 @@ static void test_usb_packets(void) {
   usb_device_init(&u, uid);
   CHECK(strcmp(u.serial, "00360025123456789ABCDEF0") == 0, "serial %s", u.serial);
   uint8_t buf[256];
-  CHECK(usb_device_bulk_in(&u, buf, sizeof buf) == FCSIM_ERR_NODEV, "detached");
+  CHECK(usb_device_bulk_in(&u, buf, sizeof buf) == FC_ERR_NO_DEVICE, "detached");
   usb_device_attach(&u);
-  CHECK(usb_device_bulk_in(&u, buf, sizeof buf) == FCSIM_ERR_AGAIN, "empty");
+  CHECK(usb_device_bulk_in(&u, buf, sizeof buf) == FC_ERR_AGAIN, "empty");
   uint8_t data[200];
   for (int i = 0; i < 200; i++) data[i] = (uint8_t)i;
   byte_fifo_put(&u.in, data, 128);
   CHECK(usb_device_bulk_in(&u, buf, 64) == 64, "buffer full ends the transfer");
   CHECK(usb_device_bulk_in(&u, buf, 256) == 64 && buf[0] == 64, "last full packet: its ZLP ends the transfer");
-  CHECK(usb_device_bulk_in(&u, buf, 256) == FCSIM_ERR_AGAIN, "ZLP consumed with it");
+  CHECK(usb_device_bulk_in(&u, buf, 256) == FC_ERR_AGAIN, "ZLP consumed with it");
   byte_fifo_put(&u.in, data, 64);
   CHECK(usb_device_bulk_in(&u, buf, 64) == 64, "exactly one packet into a 64-byte buffer");
   CHECK(usb_device_bulk_in(&u, buf, 64) == 0, "then the zero-length packet");
   byte_fifo_put(&u.in, data, 100);
-  CHECK(usb_device_bulk_in(&u, buf, 10) == FCSIM_ERR_OVERFLOW, "packet larger than the buffer");
+  CHECK(usb_device_bulk_in(&u, buf, 10) == FC_ERR_CAPACITY, "packet larger than the buffer");
   CHECK(usb_device_bulk_in(&u, buf, 256) == 100, "64 + short 36 in one transfer");
   struct fcsim_setup halt = {0x02, 3, 0, FCP_USB_EP_IN, 0};
   CHECK(usb_device_control(&u, &halt, NULL) == 0, "SET_FEATURE(HALT)");
   byte_fifo_put(&u.in, data, 3);
-  CHECK(usb_device_bulk_in(&u, buf, 64) == FCSIM_ERR_STALL, "halted endpoint stalls");
+  CHECK(usb_device_bulk_in(&u, buf, 64) == FC_ERR_STALL, "halted endpoint stalls");
   halt.bRequest = 1;
   CHECK(usb_device_control(&u, &halt, NULL) == 0 && usb_device_bulk_in(&u, buf, 64) == 3, "CLEAR_FEATURE(HALT)");
   struct fcsim_setup bad = {0x80, 0x06, 0x0700, 0, 10};
-  CHECK(usb_device_control(&u, &bad, buf) == FCSIM_ERR_STALL, "unknown descriptor stalls");
+  CHECK(usb_device_control(&u, &bad, buf) == FC_ERR_STALL, "unknown descriptor stalls");
   usb_device_detach(&u);
-  CHECK(u.in.n == 0 && usb_device_control(&u, &bad, buf) == FCSIM_ERR_NODEV, "detach loses buffers");
+  CHECK(u.in.n == 0 && usb_device_control(&u, &bad, buf) == FC_ERR_NO_DEVICE, "detach loses buffers");
 }
 
 static void test_fault_spec(void) {
@@ -252,7 +252,7 @@ static void test_fault_spec(void) {
   char err[128];
   CHECK(fcsim_parse_faults("seed=7,drop=0.05,corrupt-in=0.01,missed-steps=1:0.1,stuck=0:min,missing=2:max,"
                            "unplug@2s,replug@2500ms,reset@100,power-loss,power-loss-flash=37,power-loss-erase=1",
-                           f, 16, &n, err, sizeof err) == FCSIM_OK,
+                           f, 16, &n, err, sizeof err) == FC_OK,
         "valid plan: %s", err);
   CHECK(n == 12, "items %zu", n);
   CHECK(f[0].kind == FCSIM_FAULT_SEED && f[0].value == 7, "seed");
@@ -268,14 +268,14 @@ static void test_fault_spec(void) {
                        "reset@soon", "frobnicate=1", "seed=-1", "drop=0.1,", ",drop=0.1", "power-loss-erase=0"};
   for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
     err[0] = '\0';
-    CHECK(fcsim_parse_faults(bad[i], f, 16, &n, err, sizeof err) == FCSIM_ERR_INVAL && err[0], "'%s' refused", bad[i]);
+    CHECK(fcsim_parse_faults(bad[i], f, 16, &n, err, sizeof err) == FC_ERR_INVALID_ARGUMENT && err[0], "'%s' refused", bad[i]);
   }
-  CHECK(fcsim_parse_faults("drop=0.1,drop=0.2,drop=0.3", f, 2, &n, err, sizeof err) == FCSIM_ERR_INVAL, "capacity");
+  CHECK(fcsim_parse_faults("drop=0.1,drop=0.2,drop=0.3", f, 2, &n, err, sizeof err) == FC_ERR_INVALID_ARGUMENT, "capacity");
   uint32_t uid[3];
-  CHECK(fcsim_uid_from_serial("1F", uid) == FCSIM_OK && uid[0] == 0 && uid[1] == 0 && uid[2] == 0x1F, "short serial");
-  CHECK(fcsim_uid_from_serial("0053494D4643000000000001", uid) == FCSIM_OK && uid[0] == 0x0053494D, "full serial");
-  CHECK(fcsim_uid_from_serial("XYZ", uid) == FCSIM_ERR_INVAL && fcsim_uid_from_serial("", uid) == FCSIM_ERR_INVAL &&
-            fcsim_uid_from_serial("0123456789ABCDEF012345678", uid) == FCSIM_ERR_INVAL,
+  CHECK(fcsim_uid_from_serial("1F", uid) == FC_OK && uid[0] == 0 && uid[1] == 0 && uid[2] == 0x1F, "short serial");
+  CHECK(fcsim_uid_from_serial("0053494D4643000000000001", uid) == FC_OK && uid[0] == 0x0053494D, "full serial");
+  CHECK(fcsim_uid_from_serial("XYZ", uid) == FC_ERR_INVALID_ARGUMENT && fcsim_uid_from_serial("", uid) == FC_ERR_INVALID_ARGUMENT &&
+            fcsim_uid_from_serial("0123456789ABCDEF012345678", uid) == FC_ERR_INVALID_ARGUMENT,
         "bad serials");
 }
 

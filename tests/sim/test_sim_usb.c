@@ -13,9 +13,9 @@ static int ctl(struct fcsim *s, uint8_t rt, uint8_t req, uint16_t value, uint16_
 static void test_descriptors(void) {
   struct fcsim_config cfg;
   fcsim_config_default(&cfg, 0);
-  CHECK(fcsim_uid_from_serial("00360025DEADBEEF01234567", cfg.uid) == FCSIM_OK, "uid");
+  CHECK(fcsim_uid_from_serial("00360025DEADBEEF01234567", cfg.uid) == FC_OK, "uid");
   struct fcsim *s;
-  CHECK(fcsim_create(&cfg, &s) == FCSIM_OK, "create");
+  CHECK(fcsim_create(&cfg, &s) == FC_OK, "create");
   uint8_t d[512];
   CHECK(ctl(s, 0x80, 6, 0x0100, 0, 64, d) == 18 && memcmp(d, fcp_usb_device_desc, 18) == 0, "device descriptor");
   CHECK(ctl(s, 0x80, 6, 0x0100, 0, 8, d) == 8, "short read of the device descriptor (first 8 bytes)");
@@ -35,30 +35,30 @@ static void test_descriptors(void) {
   CHECK(ctl(s, 0xC0, FCP_USB_MS_VENDOR_CODE, 0, FCP_USB_MS_OS_20_DESCRIPTOR_INDEX, 255, d) == FCP_USB_MSOS20_SET_LEN &&
             memcmp(d, fcp_usb_msos20_set, FCP_USB_MSOS20_SET_LEN) == 0,
         "MS OS 2.0 descriptor set");
-  CHECK(ctl(s, 0xC0, FCP_USB_MS_VENDOR_CODE, 0, 5, 255, d) == FCSIM_ERR_STALL, "other vendor index stalls");
-  CHECK(ctl(s, 0x80, 6, 0x0600, 0, 10, d) == FCSIM_ERR_STALL, "device qualifier stalls (full speed only)");
+  CHECK(ctl(s, 0xC0, FCP_USB_MS_VENDOR_CODE, 0, 5, 255, d) == FC_ERR_STALL, "other vendor index stalls");
+  CHECK(ctl(s, 0x80, 6, 0x0600, 0, 10, d) == FC_ERR_STALL, "device qualifier stalls (full speed only)");
   CHECK(ctl(s, 0x80, 0, 0, 0, 2, d) == 2 && d[0] == 0 && d[1] == 0, "GET_STATUS: bus powered");
   CHECK(ctl(s, 0x80, 8, 0, 0, 1, d) == 1 && d[0] == 1, "configured");
   CHECK(ctl(s, 0x81, 10, 0, FCP_USB_IF_DFU, 1, d) == 1 && d[0] == 0, "GET_INTERFACE");
-  CHECK(ctl(s, 0x01, 11, 1, 0, 0, d) == FCSIM_ERR_STALL, "no alternate setting 1");
+  CHECK(ctl(s, 0x01, 11, 1, 0, 0, d) == FC_ERR_STALL, "no alternate setting 1");
   CHECK(ctl(s, 0x00, 9, 0, 0, 0, d) == 0, "unconfigure");
-  CHECK(fcsim_bulk_in(s, d, 64) == FCSIM_ERR_NODEV && fcsim_bulk_out(s, d, 1) == FCSIM_ERR_NODEV,
+  CHECK(fcsim_bulk_in(s, d, 64) == FC_ERR_NO_DEVICE && fcsim_bulk_out(s, d, 1) == FC_ERR_NO_DEVICE,
         "no bulk endpoints unconfigured");
-  CHECK(ctl(s, 0x00, 9, 2, 0, 0, d) == FCSIM_ERR_STALL, "no configuration 2");
+  CHECK(ctl(s, 0x00, 9, 2, 0, 0, d) == FC_ERR_STALL, "no configuration 2");
   CHECK(ctl(s, 0x00, 9, 1, 0, 0, d) == 0, "configure");
   CHECK(ctl(s, 0xA1, FCP_DFU_REQ_GETSTATE, 0, FCP_USB_IF_DFU, 1, d) == 1 && d[0] == FCP_DFU_STATE_APP_IDLE, "appIDLE");
   CHECK(ctl(s, 0xA1, FCP_DFU_REQ_GETSTATUS, 0, FCP_USB_IF_DFU, 6, d) == 6 && d[0] == 0 && d[4] == FCP_DFU_STATE_APP_IDLE,
         "DFU_GETSTATUS");
-  CHECK(ctl(s, 0xA1, FCP_DFU_REQ_GETSTATE, 0, FCP_USB_IF_PROTOCOL, 1, d) == FCSIM_ERR_STALL, "DFU only on interface 1");
+  CHECK(ctl(s, 0xA1, FCP_DFU_REQ_GETSTATE, 0, FCP_USB_IF_PROTOCOL, 1, d) == FC_ERR_STALL, "DFU only on interface 1");
   struct fcsim_info info;
   CHECK(ctl(s, 0x21, FCP_DFU_REQ_DETACH, 1000, FCP_USB_IF_DFU, 0, d) == 0, "DFU_DETACH");
   fcsim_info(s, &info);
   CHECK(!info.attached && info.bootloader, "left for the bootloader");
-  CHECK(ctl(s, 0x80, 6, 0x0100, 0, 18, d) == FCSIM_ERR_NODEV, "gone from the bus");
-  CHECK(fcsim_run(s, 0) == FCSIM_OK && fcsim_advance(s, 1000000) == FCSIM_OK, "time passes");
+  CHECK(ctl(s, 0x80, 6, 0x0100, 0, 18, d) == FC_ERR_NO_DEVICE, "gone from the bus");
+  CHECK(fcsim_run(s, 0) == FC_OK && fcsim_advance(s, 1000000) == FC_OK, "time passes");
   fcsim_info(s, &info);
   CHECK(info.bootloader && !info.attached, "stays in the bootloader");
-  CHECK(fcsim_inject_spec(s, "power-loss", NULL, 0) == FCSIM_OK && fcsim_advance(s, 10000) == FCSIM_OK, "power cycle");
+  CHECK(fcsim_inject_spec(s, "power-loss", NULL, 0) == FC_OK && fcsim_advance(s, 10000) == FC_OK, "power cycle");
   fcsim_info(s, &info);
   CHECK(!info.bootloader && info.attached && info.boots == 2, "back in the application");
   fcsim_destroy(s);
@@ -68,7 +68,7 @@ static void test_reboot_and_detach_commands(void) {
   struct fcsim_config cfg;
   fcsim_config_default(&cfg, 1);
   struct simhost h;
-  CHECK(sh_open(&h, &cfg) == FCSIM_OK && sh_identify(&h, NULL), "create");
+  CHECK(sh_open(&h, &cfg) == FC_OK && sh_identify(&h, NULL), "create");
   struct fcsim_info info;
   fcsim_info(h.sim, &info);
   uint32_t gen = info.usb_generation;
@@ -96,27 +96,27 @@ static void test_bad_config(void) {
   struct fcsim *s = NULL;
   fcsim_config_default(&cfg, 0);
   cfg.axes = 5;
-  CHECK(fcsim_create(&cfg, &s) == FCSIM_ERR_INVAL && !s, "5 axes refused");
+  CHECK(fcsim_create(&cfg, &s) == FC_ERR_INVALID_ARGUMENT && !s, "5 axes refused");
   fcsim_config_default(&cfg, 0);
   cfg.axis[1].steps_per_mm = 0;
-  CHECK(fcsim_create(&cfg, &s) == FCSIM_ERR_INVAL, "zero steps/mm refused");
+  CHECK(fcsim_create(&cfg, &s) == FC_ERR_INVALID_ARGUMENT, "zero steps/mm refused");
   fcsim_config_default(&cfg, 0);
   cfg.axis[0].start_mm = 400;
-  CHECK(fcsim_create(&cfg, &s) == FCSIM_ERR_INVAL, "start outside the stops refused");
+  CHECK(fcsim_create(&cfg, &s) == FC_ERR_INVALID_ARGUMENT, "start outside the stops refused");
   fcsim_config_default(&cfg, 0);
   cfg.faults = "drop=2";
-  CHECK(fcsim_create(&cfg, &s) == FCSIM_ERR_INVAL, "bad fault plan refused");
+  CHECK(fcsim_create(&cfg, &s) == FC_ERR_INVALID_ARGUMENT, "bad fault plan refused");
   fcsim_config_default(&cfg, 0);
   cfg.flash_path = "/nonexistent-dir/x.flash";
-  CHECK(fcsim_create(&cfg, &s) == FCSIM_ERR_IO && !s, "flash file in a missing directory refused at once");
+  CHECK(fcsim_create(&cfg, &s) == FC_ERR_IO && !s, "flash file in a missing directory refused at once");
   cfg.flash_path = "/dev/null";
-  CHECK(fcsim_create(&cfg, &s) == FCSIM_ERR_FLASH, "a flash 'file' that is not one is refused");
+  CHECK(fcsim_create(&cfg, &s) == FC_ERR_FORMAT, "a flash 'file' that is not one is refused");
   fcsim_config_default(&cfg, 0);
-  CHECK(fcsim_create(&cfg, &s) == FCSIM_OK, "create");
+  CHECK(fcsim_create(&cfg, &s) == FC_OK, "create");
   char err[128] = "";
-  CHECK(fcsim_inject_spec(s, "missed-steps=3:0.5", err, sizeof err) == FCSIM_ERR_INVAL && strstr(err, "axis"),
+  CHECK(fcsim_inject_spec(s, "missed-steps=3:0.5", err, sizeof err) == FC_ERR_INVALID_ARGUMENT && strstr(err, "axis"),
         "axis 3 of a 3-axis controller: %s", err);
-  CHECK(fcsim_inject_spec(s, "drop=0.5,bogus", err, sizeof err) == FCSIM_ERR_INVAL && strstr(err, "bogus"),
+  CHECK(fcsim_inject_spec(s, "drop=0.5,bogus", err, sizeof err) == FC_ERR_INVALID_ARGUMENT && strstr(err, "bogus"),
         "unknown item named: %s", err);
   struct fcsim_info info;
   fcsim_info(s, &info);
@@ -124,7 +124,7 @@ static void test_bad_config(void) {
   uint8_t b[1];
   CHECK(fcsim_bulk_out(s, b, 1) == 1, "link clean");
   char small[8];
-  CHECK(fcsim_serial(s, small, sizeof small) == FCSIM_ERR_INVAL, "small buffer");
+  CHECK(fcsim_serial(s, small, sizeof small) == FC_ERR_INVALID_ARGUMENT, "small buffer");
   fcsim_destroy(s);
 }
 

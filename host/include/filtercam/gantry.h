@@ -23,7 +23,7 @@ extern "C" {
  * Reliability (PROTOCOL.md, fcproto/client.h): each request gets the next sequence number; the response is
  * matched by it; a request unanswered within its table timeout + FCP_LINK_MARGIN_US is retransmitted byte for
  * byte up to FCP_MAX_RETRIES times (the device answers a retransmission from its replay cache, never executing
- * it twice); then the call fails with FC_DEV_E_TIMEOUT. At most FCP_MAX_OUTSTANDING requests are in flight;
+ * it twice); then the call fails with FC_ERR_TIMEOUT. At most FCP_MAX_OUTSTANDING requests are in flight;
  * further callers wait for a free slot.
  *
  * Threads. fc_gantry_open starts two threads per handle:
@@ -35,12 +35,12 @@ extern "C" {
  * library lock held). fc_gantry_close must not race other calls on the same handle and must not be called from
  * a callback. Different handles share nothing.
  *
- * Results: 0 success; < 0 an fc_dev_err; > 0 the protocol error code the device answered with (ERROR
+ * Results (fc_result): 0 success; < 0 an FC_ERR_*; > 0 the protocol error code the device answered with (ERROR
  * response; nothing was executed). fc_gantry_last_error() gives the details of the calling thread's last
  * failure (ERROR fields, version-mismatch text).
  *
  * Unplug and replug. When the transport reports the device gone, every call in flight and every later call
- * fails with FC_DEV_E_DISCONNECTED and an FC_EVENT_DISCONNECTED event is queued. The I/O thread keeps trying
+ * fails with FC_ERR_DISCONNECTED and an FC_EVENT_DISCONNECTED event is queued. The I/O thread keeps trying
  * to reopen the controller with the same serial number; once it is back the worker re-identifies it and reads
  * its status, queues FC_EVENT_RECONNECTED carrying that STATUS_RSP (homed_mask 0 after a reset or power loss:
  * positions are lost and moves are refused until HOME), and calls work again. fc_gantry_wait_connected waits
@@ -97,15 +97,15 @@ void fc_gantry_options_init(fc_gantry_options *o);
 
 /**
  * Open a session: open the transport named in o (NULL: defaults), IDENTIFY (version and capability
- * negotiation: a different protocol major fails with FC_DEV_E_VERSION and fc_gantry_last_error()->message names
+ * negotiation: a different protocol major fails with FC_ERR_VERSION and fc_gantry_last_error()->message names
  * both versions and what to do), seed the clock mapping, read the status, start heartbeats.
- * Errors: those of the transport open (FC_DEV_E_NO_DEVICE, FC_DEV_E_ACCESS, ...), FC_DEV_E_VERSION,
- * FC_DEV_E_TIMEOUT, FC_DEV_E_NOMEM.
+ * Errors: those of the transport open (FC_ERR_NO_DEVICE, FC_ERR_ACCESS, ...), FC_ERR_VERSION,
+ * FC_ERR_TIMEOUT, FC_ERR_NO_MEMORY.
  */
-int fc_gantry_open(const fc_gantry_options *o, fc_gantry **out);
+fc_result fc_gantry_open(const fc_gantry_options *o, fc_gantry **out);
 
 /** As fc_gantry_open, over a transport the caller opened; the handle takes ownership of t (closed on failure too). */
-int fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *o, fc_gantry **out);
+fc_result fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *o, fc_gantry **out);
 
 /** End the session: stop threads, close the transport, free everything. Pending calls must have returned. NULL ok. */
 void fc_gantry_close(fc_gantry *g);
@@ -126,7 +126,7 @@ const fc_gantry_error *fc_gantry_last_error(void);
 /* ------------------------------------------------------------------ session information */
 
 /** The IDENTIFY_RSP of the current session (versions, capabilities, queue size, board uid). */
-int fc_gantry_identity(fc_gantry *g, fcp_identify_rsp_msg_t *out);
+fc_result fc_gantry_identity(fc_gantry *g, fcp_identify_rsp_msg_t *out);
 
 /** The transport's description and serial number (valid until close). */
 const char *fc_gantry_describe(fc_gantry *g);
@@ -135,19 +135,19 @@ const char *fc_gantry_serial(fc_gantry *g);
 /** 1 while a session is established (not disconnected, re-identified after a replug). */
 int fc_gantry_connected(fc_gantry *g);
 
-/** Wait up to timeout_ms (< 0 forever) until connected. Returns 0, FC_DEV_E_TIMEOUT, or FC_DEV_E_VERSION /
+/** Wait up to timeout_ms (< 0 forever) until connected. Returns 0, FC_ERR_TIMEOUT, or FC_ERR_VERSION /
  *  the resynchronisation error if the device came back but could not be used. */
-int fc_gantry_wait_connected(fc_gantry *g, int timeout_ms);
+fc_result fc_gantry_wait_connected(fc_gantry *g, int timeout_ms);
 
 /** The current clock mapping (device µs -> host CLOCK_MONOTONIC µs). */
 fc_clock_estimate fc_gantry_clock(fc_gantry *g);
 
-/** Map a device time to host CLOCK_MONOTONIC µs with its error bound; FC_DEV_E_EMPTY before any sample. */
-int fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *host_us, double *bound_us);
+/** Map a device time to host CLOCK_MONOTONIC µs with its error bound; FC_ERR_AGAIN before any sample. */
+fc_result fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *host_us, double *bound_us);
 
 /** Change the keep-alive: interval_ms (0 stops heartbeats, so a device watchdog will expire), watchdog_ms as in
  *  fc_gantry_options. Sends one HEARTBEAT at once when watchdog_ms >= 0. */
-int fc_gantry_set_heartbeat(fc_gantry *g, int interval_ms, int watchdog_ms);
+fc_result fc_gantry_set_heartbeat(fc_gantry *g, int interval_ms, int watchdog_ms);
 
 /** Client statistics. */
 typedef struct fc_gantry_stats {
@@ -165,50 +165,50 @@ void fc_gantry_get_stats(fc_gantry *g, fc_gantry_stats *out);
  * command; req->seq is assigned. *rsp (may be NULL) receives the response: the table's reply message, or ERROR
  * when the result is > 0. Blocks for at most the protocol's retransmission budget of that command.
  */
-int fc_gantry_request(fc_gantry *g, fcp_msg_t *req, fcp_msg_t *rsp);
+fc_result fc_gantry_request(fc_gantry *g, fcp_msg_t *req, fcp_msg_t *rsp);
 
 /** IDENTIFY again (also re-checks the version); *out may be NULL. */
-int fc_gantry_identify(fc_gantry *g, fcp_identify_rsp_msg_t *out);
+fc_result fc_gantry_identify(fc_gantry *g, fcp_identify_rsp_msg_t *out);
 /** GET_STATUS: state, fault, homed/moving masks, switches, positions (µm), device time. */
-int fc_gantry_get_status(fc_gantry *g, fcp_status_rsp_msg_t *out);
+fc_result fc_gantry_get_status(fc_gantry *g, fcp_status_rsp_msg_t *out);
 /** CONFIGURE_AXIS: the mechanics of one axis (RAM; CONFIG_SAVE persists). ack may be NULL (so for all below). */
-int fc_gantry_configure_axis(fc_gantry *g, const fcp_configure_axis_msg_t *cfg, fcp_ack_msg_t *ack);
+fc_result fc_gantry_configure_axis(fc_gantry *g, const fcp_configure_axis_msg_t *cfg, fcp_ack_msg_t *ack);
 /** HOME the axes in axis_mask; completion arrives as HOMED events and STATE_CHANGED (see fc_gantry_wait_state). */
-int fc_gantry_home(fc_gantry *g, uint8_t axis_mask, fcp_ack_msg_t *ack);
+fc_result fc_gantry_home(fc_gantry *g, uint8_t axis_mask, fcp_ack_msg_t *ack);
 /** MOVE (absolute, µm); completion arrives as MOVE_DONE with the move_id (see fc_gantry_wait_move). */
-int fc_gantry_move(fc_gantry *g, const fcp_move_msg_t *move, fcp_move_queued_msg_t *out);
+fc_result fc_gantry_move(fc_gantry *g, const fcp_move_msg_t *move, fcp_move_queued_msg_t *out);
 /** STOP: decelerate, flush the queue; positions stay valid. */
-int fc_gantry_stop(fc_gantry *g, fcp_ack_msg_t *ack);
+fc_result fc_gantry_stop(fc_gantry *g, fcp_ack_msg_t *ack);
 /** ESTOP: immediate stop, outputs off, positions invalid. */
-int fc_gantry_estop(fc_gantry *g, fcp_ack_msg_t *ack);
+fc_result fc_gantry_estop(fc_gantry *g, fcp_ack_msg_t *ack);
 /** CLEAR_FAULT: leave FAULT/ESTOP for UNHOMED once the cause is gone (else FCP_ERR_CAUSE_PERSISTS). */
-int fc_gantry_clear_fault(fc_gantry *g, fcp_ack_msg_t *ack);
+fc_result fc_gantry_clear_fault(fc_gantry *g, fcp_ack_msg_t *ack);
 /** TRIGGER: count pulses of width_us, interval_us apart; TRIGGER_FIRED events report each edge. */
-int fc_gantry_trigger(fc_gantry *g, uint32_t width_us, uint16_t count, uint32_t interval_us, fcp_ack_msg_t *ack);
+fc_result fc_gantry_trigger(fc_gantry *g, uint32_t width_us, uint16_t count, uint32_t interval_us, fcp_ack_msg_t *ack);
 /** SET_AUX: outputs = (outputs & ~mask) | (value & mask); *out (may be NULL) gets the levels now. */
-int fc_gantry_set_aux(fc_gantry *g, uint8_t mask, uint8_t value, fcp_aux_state_msg_t *out);
+fc_result fc_gantry_set_aux(fc_gantry *g, uint8_t mask, uint8_t value, fcp_aux_state_msg_t *out);
 /** GET_AUX: auxiliary outputs and inputs. */
-int fc_gantry_get_aux(fc_gantry *g, fcp_aux_state_msg_t *out);
+fc_result fc_gantry_get_aux(fc_gantry *g, fcp_aux_state_msg_t *out);
 /** HEARTBEAT with a watchdog timeout (0 = off); normally sent by the I/O thread (fc_gantry_set_heartbeat). */
-int fc_gantry_heartbeat(fc_gantry *g, uint16_t timeout_ms, fcp_ack_msg_t *ack);
+fc_result fc_gantry_heartbeat(fc_gantry *g, uint16_t timeout_ms, fcp_ack_msg_t *ack);
 /** CONFIG_READ one key (fcproto/config.def or FCP_CFG_AXIS) into *value. */
-int fc_gantry_config_read(fc_gantry *g, uint16_t key, int32_t *value);
+fc_result fc_gantry_config_read(fc_gantry *g, uint16_t key, int32_t *value);
 /** CONFIG_WRITE one key (RAM); *in_effect (may be NULL) gets the value the device now uses. */
-int fc_gantry_config_write(fc_gantry *g, uint16_t key, int32_t value, int32_t *in_effect);
+fc_result fc_gantry_config_write(fc_gantry *g, uint16_t key, int32_t value, int32_t *in_effect);
 /** CONFIG_SAVE: persist the RAM configuration to flash (slow: up to 2 s). */
-int fc_gantry_config_save(fc_gantry *g, fcp_ack_msg_t *ack);
+fc_result fc_gantry_config_save(fc_gantry *g, fcp_ack_msg_t *ack);
 /** CLOCK_QUERY: the device clock (µs since boot); also adds a clock-sync sample. */
-int fc_gantry_clock_query(fc_gantry *g, uint64_t *device_us);
+fc_result fc_gantry_clock_query(fc_gantry *g, uint64_t *device_us);
 /** REBOOT the controller (the session ends with a disconnect; the client reconnects). */
-int fc_gantry_reboot(fc_gantry *g, fcp_ack_msg_t *ack);
+fc_result fc_gantry_reboot(fc_gantry *g, fcp_ack_msg_t *ack);
 /** DETACH into the DFU bootloader (the session ends; the device re-enumerates as a DFU device). */
-int fc_gantry_detach(fc_gantry *g, fcp_ack_msg_t *ack);
+fc_result fc_gantry_detach(fc_gantry *g, fcp_ack_msg_t *ack);
 
 /* ------------------------------------------------------------------ events and waits */
 
-/** Take the oldest queued event, waiting up to timeout_ms (< 0 forever, 0 poll). Returns 0, FC_DEV_E_EMPTY on
- *  timeout, FC_DEV_E_INTERRUPTED after fc_gantry_interrupt, FC_DEV_E_CLOSED when closing. */
-int fc_gantry_next_event(fc_gantry *g, fc_gantry_event *ev, int timeout_ms);
+/** Take the oldest queued event, waiting up to timeout_ms (< 0 forever, 0 poll). Returns 0, FC_ERR_AGAIN on
+ *  timeout, FC_ERR_INTERRUPTED after fc_gantry_interrupt, FC_ERR_CLOSED when closing. */
+fc_result fc_gantry_next_event(fc_gantry *g, fc_gantry_event *ev, int timeout_ms);
 
 /** Set or clear (cb NULL) the event callback. Takes effect for the next event. */
 void fc_gantry_set_callback(fc_gantry *g, fc_gantry_event_cb cb, void *user);
@@ -216,18 +216,18 @@ void fc_gantry_set_callback(fc_gantry *g, fc_gantry_event_cb cb, void *user);
 /**
  * Wait until the device state (as last reported by ACK, ERROR, STATUS_RSP or STATE_CHANGED) is in state_mask
  * (FCP_SB_* bits), up to timeout_ms. *state (may be NULL) gets the state. Independent of the event queue.
- * Returns 0, FC_DEV_E_EMPTY (timeout), FC_DEV_E_INTERRUPTED, FC_DEV_E_DISCONNECTED.
+ * Returns 0, FC_ERR_AGAIN (timeout), FC_ERR_INTERRUPTED, FC_ERR_DISCONNECTED.
  */
-int fc_gantry_wait_state(fc_gantry *g, unsigned state_mask, int timeout_ms, uint8_t *state);
+fc_result fc_gantry_wait_state(fc_gantry *g, unsigned state_mask, int timeout_ms, uint8_t *state);
 
 /**
  * Wait for the MOVE_DONE of move_id (the client remembers the last 32 MOVE_DONEs, so a move that already ended
  * is found), up to timeout_ms; *out (may be NULL) gets the event. Independent of the event queue.
- * Returns 0, FC_DEV_E_EMPTY (timeout), FC_DEV_E_INTERRUPTED, FC_DEV_E_DISCONNECTED.
+ * Returns 0, FC_ERR_AGAIN (timeout), FC_ERR_INTERRUPTED, FC_ERR_DISCONNECTED.
  */
-int fc_gantry_wait_move(fc_gantry *g, uint16_t move_id, int timeout_ms, fcp_move_done_msg_t *out);
+fc_result fc_gantry_wait_move(fc_gantry *g, uint16_t move_id, int timeout_ms, fcp_move_done_msg_t *out);
 
-/** Make current waits (next_event, wait_state, wait_move, wait_connected) return FC_DEV_E_INTERRUPTED. */
+/** Make current waits (next_event, wait_state, wait_move, wait_connected) return FC_ERR_INTERRUPTED. */
 void fc_gantry_interrupt(fc_gantry *g);
 
 #ifdef __cplusplus

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "bindings.hpp"
+#include "result.hpp"
 
 extern "C" {
 #include "fcproto/fcproto.h"
@@ -17,11 +18,11 @@ extern "C" {
 
 namespace {
 
-// Raise the Python exception for a failed call: filtercam.device_errors chooses the class.
+// Raise the Python exception for a failed call, with the handle's last-error details.
 [[noreturn]] void raise_rc(int rc) {
     const fc_gantry_error *e = fc_gantry_last_error();
     nb::dict info;
-    info["message"] = e->rc == rc && e->message[0] ? std::string(e->message) : std::string(fc_dev_strerror(rc));
+    info["message"] = e->rc == rc && e->message[0] ? std::string(e->message) : std::string(fc_result_message(rc));
     if (rc > 0) {
         const fcp_msg_info_t *ri = fcp_msg_info(e->request_id);
         info["request"] = ri ? ri->name : "";
@@ -29,12 +30,11 @@ namespace {
         info["field"] = ri && e->field < ri->field_count ? nb::object(nb::str(ri->fields[e->field].name)) : nb::none();
         info["detail"] = e->detail;
     }
-    nb::module_::import_("filtercam.device_errors").attr("raise_device_error")(rc, info);
-    throw nb::python_error();
+    fc_bind::raise_result(rc, info);
 }
 
 void check(int rc) {
-    if (rc != FC_DEV_OK)
+    if (rc != FC_OK)
         raise_rc(rc);
 }
 
@@ -117,8 +117,7 @@ fcp_msg_t dict_to_request(const fcp_msg_info_t *mi, const nb::dict &fields) {
         info["state"] = "";
         info["field"] = field;
         info["detail"] = diag.detail;
-        nb::module_::import_("filtercam.device_errors").attr("raise_device_error")(static_cast<int>(e), info);
-        throw nb::python_error();
+        fc_bind::raise_result(static_cast<int>(e), info);
     }
     return m;
 }
@@ -211,7 +210,7 @@ class GantryHandle {
             nb::gil_scoped_release unlocked;
             rc = fc_gantry_next_event(g, &ev, timeout_ms);
         }
-        if (rc == FC_DEV_E_EMPTY || rc == FC_DEV_E_INTERRUPTED)
+        if (rc == FC_ERR_AGAIN || rc == FC_ERR_INTERRUPTED)
             return std::nullopt;
         check(rc);
         return event_to_dict(ev);
@@ -225,7 +224,7 @@ class GantryHandle {
             nb::gil_scoped_release unlocked;
             rc = fc_gantry_wait_state(g, mask, timeout_ms, nullptr);
         }
-        if (rc == FC_DEV_E_EMPTY || rc == FC_DEV_E_INTERRUPTED)
+        if (rc == FC_ERR_AGAIN || rc == FC_ERR_INTERRUPTED)
             return false;
         check(rc);
         return true;
@@ -239,7 +238,7 @@ class GantryHandle {
             nb::gil_scoped_release unlocked;
             rc = fc_gantry_wait_move(g, move_id, timeout_ms, &d);
         }
-        if (rc == FC_DEV_E_EMPTY || rc == FC_DEV_E_INTERRUPTED)
+        if (rc == FC_ERR_AGAIN || rc == FC_ERR_INTERRUPTED)
             return std::nullopt;
         check(rc);
         fcp_msg_t m;
@@ -255,7 +254,7 @@ class GantryHandle {
             nb::gil_scoped_release unlocked;
             rc = fc_gantry_wait_connected(g, timeout_ms);
         }
-        if (rc == FC_DEV_E_TIMEOUT || rc == FC_DEV_E_INTERRUPTED)
+        if (rc == FC_ERR_TIMEOUT || rc == FC_ERR_INTERRUPTED)
             return false;
         check(rc);
         return true;
@@ -381,9 +380,6 @@ void bind_gantry(nb::module_ &m) {
         d["doc"] = ci.doc;
         return d;
     }, "Metadata of a configuration key (device keys and FCP_CFG_AXIS keys), or None.");
-    m.def("dev_error_info", [](int rc) {
-        return nb::make_tuple(fc_dev_errname(rc), fc_dev_strerror(rc), fc_dev_remedy(rc));
-    }, "(name, message, remedy) of a device-layer result code (< 0) or protocol error code (> 0).");
     m.def("device_list", [] {
         fc_device_info buf[32];
         size_t n = 0;
@@ -430,7 +426,7 @@ void bind_gantry(nb::module_ &m) {
         .def("device_to_host", [](GantryHandle &h, uint64_t dev) -> std::optional<nb::tuple> {
             int64_t host;
             double bound;
-            if (fc_gantry_device_to_host(h.get(), dev, &host, &bound) != FC_DEV_OK)
+            if (fc_gantry_device_to_host(h.get(), dev, &host, &bound) != FC_OK)
                 return std::nullopt;
             return nb::make_tuple(host, bound);
         }, nb::arg("device_us"))

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "bindings.hpp"
-#include "optics_common.hpp"
+#include "result.hpp"
 
 extern "C" {
 #include "filtercam/basis.h"
@@ -19,7 +19,7 @@ extern "C" {
 
 namespace {
 
-using fc_optics_bind::check;
+using fc_bind::check;
 using Array1d = nb::ndarray<nb::numpy, double, nb::ndim<1>>;
 
 // A fresh 1-D numpy array owning a copy of v.

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "bindings.hpp"
-#include "optics_common.hpp"
+#include "result.hpp"
 
 extern "C" {
 #include "filtercam/forward.h"
@@ -25,7 +25,7 @@ extern "C" {
 
 namespace {
 
-using fc_optics_bind::check;
+using fc_bind::check;
 using Data = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
 using Leaf = std::tuple<std::string, std::vector<double>, std::optional<Data>, int>;
 using Geometry = std::tuple<double, double, double, double, int32_t, int32_t, double, double, int32_t, int32_t>;

@@ -11,7 +11,7 @@
 #include <string>
 
 #include "bindings.hpp"
-#include "optics_common.hpp"
+#include "result.hpp"
 
 extern "C" {
 #include "filtercam/reconstruct.h"
@@ -19,7 +19,7 @@ extern "C" {
 
 namespace {
 
-using fc_optics_bind::check;
+using fc_bind::check;
 using Input4 = nb::ndarray<const float, nb::ndim<4>, nb::device::cpu>;
 using Output4 = nb::ndarray<nb::numpy, float, nb::ndim<4>>;
 using Given4 = nb::ndarray<float, nb::ndim<4>, nb::device::cpu>;

@@ -22,8 +22,7 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from filtercam.device_errors import DeviceError, fault_error
-from filtercam.errors import InputError
+from filtercam.errors import DeviceError, InputError, fault_error
 
 SLICE_MS = 100  # longest uninterruptible wait inside a blocking Python call
 MAX_AXES = 4

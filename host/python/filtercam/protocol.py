@@ -16,7 +16,7 @@ from collections.abc import Iterable
 from typing import NamedTuple
 
 from filtercam import _core
-from filtercam.errors import FiltercamError
+from filtercam.errors import FiltercamError, VersionMismatchError, result_code
 from filtercam.protocol_table import (  # noqa: F401 - re-exported API
     ERROR_ON_WIRE, ERROR_TEXT, FAULT_TEXT, MESSAGES, PROTO_MAJOR, PROTO_MINOR, STATE_DOC, Ack, AuxIn, AuxOut,
     AuxState, AxisFlag, BoardType, Cap, ClearFault, Clock, ClockQuery, ConfigKey, ConfigRead, ConfigSave,
@@ -61,25 +61,14 @@ class ProtocolError(FiltercamError):
     """A codec verdict or an ERROR response: `code` (ErrorCode), `field` (name or None), `detail`, `remedy`."""
 
     def __init__(self, code: int, field: str | None = None, detail: int = 0, context: str = "") -> None:
-        self.code = _code(code)
-        self.field = field
-        self.detail = detail
-        self.remedy = error_remedy(code)
-        name = self.code.name if isinstance(self.code, ErrorCode) else f"error {code}"
+        verdict = _code(code)
+        name = verdict.name if isinstance(verdict, ErrorCode) else f"error {code}"
         where = f" (field {field}, limit {detail})" if field else ""
         prefix = f"{context}: " if context else ""
-        super().__init__(f"{prefix}{name}: {error_meaning(code)}{where}. {self.remedy}")
-
-
-class VersionMismatch(ProtocolError):
-    """The device's protocol major version differs from this host's; the message names both and what to do."""
-
-    def __init__(self, message: str) -> None:
-        FiltercamError.__init__(self, message)
-        self.code = ErrorCode.VERSION
-        self.field = None
-        self.detail = 0
-        self.remedy = error_remedy(ErrorCode.VERSION)
+        super().__init__(f"{prefix}{name}: {error_meaning(code)}{where}", name=name, remedy=error_remedy(code))
+        self.code: ErrorCode | int = verdict
+        self.field = field
+        self.detail = detail
 
 
 class Decoded(NamedTuple):
@@ -193,10 +182,11 @@ def crc32(data: bytes) -> int:
 
 
 def check_version(major: int, minor: int) -> None:
-    """Raise VersionMismatch (naming both versions and what to do) unless the device's major equals ours."""
+    """Raise VersionMismatchError (naming both versions and what to do) unless the device's major equals ours."""
     err, message = _core.protocol_version_check(int(major), int(minor))
     if err != ErrorCode.OK:
-        raise VersionMismatch(message)
+        code = result_code("FC_ERR_VERSION")
+        raise VersionMismatchError(message, code=code, name="FC_ERR_VERSION", remedy=_core.result_info(code)[2])
 
 
 def raise_for_error(response: Message, request: str = "") -> None:

@@ -13,18 +13,18 @@ int fc_evq_init(fc_evq *q, size_t elem, size_t cap)
 {
     memset(q, 0, sizeof *q);
     if (!elem || !cap)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     q->buf = calloc(cap, elem);
     if (!q->buf)
-        return FC_DEV_E_NOMEM;
+        return FC_ERR_NO_MEMORY;
     q->elem = elem;
     q->cap = cap;
     if (pthread_mutex_init(&q->mu, NULL) || fc_cond_init_mono(&q->cv)) {
         free(q->buf);
         q->buf = NULL;
-        return FC_DEV_E_NOMEM;
+        return FC_ERR_NO_MEMORY;
     }
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 void fc_evq_destroy(fc_evq *q)
@@ -54,23 +54,23 @@ void fc_evq_push(fc_evq *q, const void *e)
 int fc_evq_pop(fc_evq *q, void *e, int timeout_ms)
 {
     int64_t deadline = fc_deadline_us(timeout_ms);
-    int rc = FC_DEV_E_EMPTY;
+    int rc = FC_ERR_AGAIN;
     pthread_mutex_lock(&q->mu);
     for (;;) {
         if (q->count) {
             memcpy(e, q->buf + q->head * q->elem, q->elem);
             q->head = (q->head + 1) % q->cap;
             q->count--;
-            rc = FC_DEV_OK;
+            rc = FC_OK;
             break;
         }
         if (q->woken) {
             q->woken = 0;
-            rc = FC_DEV_E_INTERRUPTED;
+            rc = FC_ERR_INTERRUPTED;
             break;
         }
         if (q->closed) {
-            rc = FC_DEV_E_CLOSED;
+            rc = FC_ERR_CLOSED;
             break;
         }
         if (fc_cond_wait_until(&q->cv, &q->mu, deadline) == ETIMEDOUT)

@@ -21,7 +21,7 @@ typedef struct fc_evq {
     int woken, closed;
 } fc_evq;
 
-/* Allocate a queue of `cap` elements of `elem` bytes. Returns 0 or FC_DEV_E_NOMEM / FC_DEV_E_INVALID. */
+/* Allocate a queue of `cap` elements of `elem` bytes. Returns 0 or FC_ERR_NO_MEMORY / FC_ERR_INVALID_ARGUMENT. */
 int fc_evq_init(fc_evq *q, size_t elem, size_t cap);
 
 /* Free the queue's storage (no call may be in progress). */
@@ -32,14 +32,14 @@ void fc_evq_push(fc_evq *q, const void *e);
 
 /*
  * Remove the oldest element into *e, waiting up to timeout_ms (< 0 forever, 0 poll).
- * Returns 0, FC_DEV_E_EMPTY on timeout, FC_DEV_E_INTERRUPTED after fc_evq_wake, FC_DEV_E_CLOSED once closed and empty.
+ * Returns 0, FC_ERR_AGAIN on timeout, FC_ERR_INTERRUPTED after fc_evq_wake, FC_ERR_CLOSED once closed and empty.
  */
 int fc_evq_pop(fc_evq *q, void *e, int timeout_ms);
 
-/* Make one blocked (or the next) pop return FC_DEV_E_INTERRUPTED. */
+/* Make one blocked (or the next) pop return FC_ERR_INTERRUPTED. */
 void fc_evq_wake(fc_evq *q);
 
-/* Mark closed: pops return what is left, then FC_DEV_E_CLOSED. */
+/* Mark closed: pops return what is left, then FC_ERR_CLOSED. */
 void fc_evq_close(fc_evq *q);
 
 /* Number of elements dropped by overflow since init. */

@@ -56,7 +56,7 @@ static void on_response(fc_gantry *g, const fcp_msg_t *m, int64_t now)
     uint8_t st;
     if (rsp_state(m, &st))
         gantry_note_state(g, st, gs->epoch);
-    gantry_finish(g, slot, m->id == FCP_MSG_ERROR ? m->u.error.error : FC_DEV_OK, m);
+    gantry_finish(g, slot, m->id == FCP_MSG_ERROR ? m->u.error.error : FC_OK, m);
     pthread_mutex_unlock(&g->mu);
 }
 
@@ -139,7 +139,7 @@ static void poll_retransmit(fc_gantry *g)
         fcp_err_t e = fcp_client_poll(&g->pc, (uint64_t)fc_mono_us(), &slot, &seq, &fp, &len);
         if (e == FCP_ERR_TIMEOUT) {
             g->st.timeouts++;
-            gantry_finish(g, slot, FC_DEV_E_TIMEOUT, NULL);
+            gantry_finish(g, slot, FC_ERR_TIMEOUT, NULL);
             pthread_mutex_unlock(&g->mu);
             continue;
         }
@@ -198,7 +198,7 @@ static void on_disconnect(fc_gantry *g)
     g->link_up = 0;
     g->connected = 0;
     g->resync_rc = 0;
-    gantry_fail_waiters(g, FC_DEV_E_DISCONNECTED);
+    gantry_fail_waiters(g, FC_ERR_DISCONNECTED);
     fcp_client_init(&g->pc, gantry_random_seq(), g->link_margin_us);
     fc_clocksync_reset(&g->cs);
     if (was)
@@ -213,7 +213,7 @@ static void on_disconnect(fc_gantry *g)
 /* Reopen by serial; on success hand the re-identification to the worker. */
 static void try_reopen(fc_gantry *g)
 {
-    if (fc_transport_reopen(g->t, REOPEN_SLICE_MS) != FC_DEV_OK)
+    if (fc_transport_reopen(g->t, REOPEN_SLICE_MS) != FC_OK)
         return;
     fcp_stream_init(&g->stream);
     pthread_mutex_lock(&g->mu);
@@ -239,9 +239,9 @@ void *gantry_io_main(void *arg)
         int64_t now = fc_mono_us();
         size_t got = 0;
         int rc = fc_transport_read(g->t, buf, sizeof buf, &got, read_timeout_ms(g, now));
-        if (rc == FC_DEV_OK)
+        if (rc == FC_OK)
             feed(g, buf, got, fc_mono_us());
-        else if (rc == FC_DEV_E_DISCONNECTED || rc == FC_DEV_E_IO) {
+        else if (rc == FC_ERR_DISCONNECTED || rc == FC_ERR_IO) {
             on_disconnect(g);
             continue;
         }

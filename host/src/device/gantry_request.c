@@ -37,7 +37,7 @@ int gantry_fail(int rc, const fcp_msg_t *er, const char *msg)
                  fcp_state_name((fcp_state_t)tl_err.state), field ? ", field " : "", field ? field : "",
                  (long)tl_err.detail);
     } else
-        snprintf(tl_err.message, sizeof tl_err.message, "%s", fc_dev_strerror(rc));
+        snprintf(tl_err.message, sizeof tl_err.message, "%s", fc_result_message(rc));
     return rc;
 }
 
@@ -98,9 +98,9 @@ static int submit_locked(fc_gantry *g, fcp_msg_t *req, int internal, gantry_wait
 {
     for (;;) {
         if (atomic_load(&g->closing))
-            return FC_DEV_E_CLOSED;
+            return FC_ERR_CLOSED;
         if (!(g->connected || (internal && g->link_up)))
-            return g->resync_rc && g->link_up ? g->resync_rc : FC_DEV_E_DISCONNECTED;
+            return g->resync_rc && g->link_up ? g->resync_rc : FC_ERR_DISCONNECTED;
         if (!gantry_window_open(g)) {
             pthread_cond_wait(&g->cv, &g->mu); /* an old request is still unanswered: let it finish first */
             continue;
@@ -113,7 +113,7 @@ static int submit_locked(fc_gantry *g, fcp_msg_t *req, int internal, gantry_wait
             g->slot[*slot] = (gantry_slot){.waiter = w, .sent_us = fc_mono_us(), .epoch = g->state_epoch,
                                            .ordinal = ++g->submitted};
             g->st.requests++;
-            return FC_DEV_OK;
+            return FC_OK;
         }
         if (e != FCP_ERR_BUSY) {
             fcp_msg_t er;
@@ -135,13 +135,13 @@ int gantry_request(fc_gantry *g, fcp_msg_t *req, fcp_msg_t *rsp, int internal)
     size_t len = 0;
     unsigned slot = 0;
     pthread_mutex_lock(&g->mu);
-    int rc = internal ? FC_DEV_OK : precheck_locked(g, req);
-    if (rc != FC_DEV_OK) {
+    int rc = internal ? FC_OK : precheck_locked(g, req);
+    if (rc != FC_OK) {
         pthread_mutex_unlock(&g->mu);
         return rc;
     }
     rc = submit_locked(g, req, internal, &w, &slot, frame, &len);
-    if (rc != FC_DEV_OK) {
+    if (rc != FC_OK) {
         pthread_mutex_unlock(&g->mu);
         return rc > 0 ? rc : gantry_fail(rc, NULL, NULL);
     }
@@ -156,14 +156,14 @@ int gantry_request(fc_gantry *g, fcp_msg_t *req, fcp_msg_t *rsp, int internal)
     if (!w.done) {
         if (g->slot[slot].waiter == &w)
             g->slot[slot].waiter = NULL;
-        w.rc = FC_DEV_E_TIMEOUT;
+        w.rc = FC_ERR_TIMEOUT;
     }
     pthread_mutex_unlock(&g->mu);
-    if (rsp && (w.rc == FC_DEV_OK || w.rc > 0))
+    if (rsp && (w.rc == FC_OK || w.rc > 0))
         *rsp = w.rsp;
-    if (w.rc != FC_DEV_OK)
+    if (w.rc != FC_OK)
         return gantry_fail(w.rc, w.rc > 0 ? &w.rsp : NULL, NULL);
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 void gantry_request_async(fc_gantry *g, uint8_t id, uint16_t heartbeat_timeout_ms)
@@ -220,7 +220,7 @@ static int precheck_locked(fc_gantry *g, const fcp_msg_t *req)
     const char *what = "";
     uint32_t cap = needed_cap(req, &what);
     if (cap && !(g->ident.capabilities & cap))
-        return gantry_fail(FC_DEV_E_UNSUPPORTED, NULL, what);
+        return gantry_fail(FC_ERR_UNSUPPORTED, NULL, what);
     if (req->id == FCP_MSG_MOVE) { /* forget an older MOVE_DONE with this tag: wait_move must see this move's */
         size_t keep = 0;
         for (size_t i = 0; i < g->done_count; i++) {
@@ -230,15 +230,15 @@ static int precheck_locked(fc_gantry *g, const fcp_msg_t *req)
         }
         g->done_count = keep;
     }
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
-int fc_gantry_request(fc_gantry *g, fcp_msg_t *req, fcp_msg_t *rsp)
+fc_result fc_gantry_request(fc_gantry *g, fcp_msg_t *req, fcp_msg_t *rsp)
 {
     if (!g || !req)
-        return gantry_fail(FC_DEV_E_INVALID, NULL, NULL);
+        return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
     const fcp_msg_info_t *mi = fcp_msg_info(req->id);
     if (!mi || mi->dir != FCP_DIR_REQUEST)
-        return gantry_fail(FC_DEV_E_INVALID, NULL, "not a request message id");
+        return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, "not a request message id");
     return gantry_request(g, req, rsp, 0);
 }

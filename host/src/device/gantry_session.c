@@ -45,19 +45,19 @@ int gantry_setup_session(fc_gantry *g, fcp_status_rsp_msg_t *status)
     fcp_msg_init(&req, FCP_MSG_IDENTIFY, 0);
     req.u.identify = (fcp_identify_msg_t){.host_major = FCP_PROTO_MAJOR, .host_minor = FCP_PROTO_MINOR};
     int rc = gantry_request(g, &req, &rsp, 1);
-    if (rc != FC_DEV_OK)
+    if (rc != FC_OK)
         return rc;
     if (rsp.id != FCP_MSG_IDENTIFY_RSP)
-        return gantry_fail(FC_DEV_E_PROTOCOL, NULL, "IDENTIFY was not answered with IDENTIFY_RSP");
+        return gantry_fail(FC_ERR_PROTOCOL, NULL, "IDENTIFY was not answered with IDENTIFY_RSP");
     char msg[256];
     if (fcp_version_check(rsp.u.identify_rsp.proto_major, rsp.u.identify_rsp.proto_minor, msg, sizeof msg) != FCP_ERR_OK)
-        return gantry_fail(FC_DEV_E_VERSION, NULL, msg);
+        return gantry_fail(FC_ERR_VERSION, NULL, msg);
     pthread_mutex_lock(&g->mu);
     g->ident = rsp.u.identify_rsp;
     pthread_mutex_unlock(&g->mu);
     for (int i = 0; i < CLOCK_SEED_SAMPLES; i++) {
         fcp_msg_init(&req, FCP_MSG_CLOCK_QUERY, 0);
-        if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_DEV_OK)
+        if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_OK)
             return rc;
     }
     pthread_mutex_lock(&g->mu);
@@ -66,11 +66,11 @@ int gantry_setup_session(fc_gantry *g, fcp_status_rsp_msg_t *status)
     if (wd >= 0) { /* arm the watchdog before the session is handed out (also after every reconnect) */
         fcp_msg_init(&req, FCP_MSG_HEARTBEAT, 0);
         req.u.heartbeat.timeout_ms = (uint16_t)wd;
-        if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_DEV_OK)
+        if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_OK)
             return rc;
     }
     fcp_msg_init(&req, FCP_MSG_GET_STATUS, 0);
-    if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_DEV_OK)
+    if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_OK)
         return rc;
     int64_t now = fc_mono_us();
     pthread_mutex_lock(&g->mu);
@@ -84,7 +84,7 @@ int gantry_setup_session(fc_gantry *g, fcp_status_rsp_msg_t *status)
     pthread_mutex_unlock(&g->mu);
     if (status)
         *status = rsp.u.status_rsp;
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 /* After a replug: re-identify and report the true state (or why the device cannot be used). */
@@ -93,7 +93,7 @@ static void resync(fc_gantry *g)
     fcp_status_rsp_msg_t st;
     int rc = gantry_setup_session(g, &st);
     fc_gantry_event ev = {.received_us = fc_mono_us(), .rc = rc};
-    if (rc == FC_DEV_OK) {
+    if (rc == FC_OK) {
         ev.kind = FC_EVENT_RECONNECTED;
         fcp_msg_init(&ev.msg, FCP_MSG_STATUS_RSP, 0);
         ev.msg.u.status_rsp = st;
@@ -131,9 +131,9 @@ static void *worker_main(void *arg)
         }
         fc_gantry_event ev;
         int rc = fc_evq_pop(&g->cbq, &ev, IO_POLL_MS);
-        if (rc == FC_DEV_E_CLOSED)
+        if (rc == FC_ERR_CLOSED)
             break;
-        if (rc == FC_DEV_OK && cb)
+        if (rc == FC_OK && cb)
             cb(&ev, user);
     }
     return NULL;
@@ -143,7 +143,7 @@ static void destroy(fc_gantry *g)
 {
     atomic_store(&g->closing, 1);
     pthread_mutex_lock(&g->mu);
-    gantry_fail_waiters(g, FC_DEV_E_CLOSED);
+    gantry_fail_waiters(g, FC_ERR_CLOSED);
     pthread_mutex_unlock(&g->mu);
     fc_transport_wake(g->t);
     fc_evq_close(&g->cbq);
@@ -160,7 +160,7 @@ static void destroy(fc_gantry *g)
     free(g);
 }
 
-int fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *o, fc_gantry **out)
+fc_result fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *o, fc_gantry **out)
 {
     fc_gantry_options def;
     if (!o) {
@@ -170,22 +170,22 @@ int fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *o, fc_gan
     if (!t || !out || o->size != sizeof *o || o->event_queue_len == 0 || o->heartbeat_ms < 0 || o->watchdog_ms < -1 ||
         o->watchdog_ms > 60000 || o->clock_sync_ms < 0 || o->link_margin_ms < -1 || o->link_margin_ms > 60000) {
         fc_transport_close(t);
-        return gantry_fail(FC_DEV_E_INVALID, NULL, NULL);
+        return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
     }
     *out = NULL;
     fc_gantry *g = calloc(1, sizeof *g);
-    if (!g || fc_evq_init(&g->q, sizeof(fc_gantry_event), o->event_queue_len) != FC_DEV_OK) {
+    if (!g || fc_evq_init(&g->q, sizeof(fc_gantry_event), o->event_queue_len) != FC_OK) {
         free(g);
         fc_transport_close(t);
-        return gantry_fail(FC_DEV_E_NOMEM, NULL, NULL);
+        return gantry_fail(FC_ERR_NO_MEMORY, NULL, NULL);
     }
     g->t = t;
-    if (fc_evq_init(&g->cbq, sizeof(fc_gantry_event), o->event_queue_len) != FC_DEV_OK ||
+    if (fc_evq_init(&g->cbq, sizeof(fc_gantry_event), o->event_queue_len) != FC_OK ||
         pthread_mutex_init(&g->mu, NULL) || fc_cond_init_mono(&g->cv)) {
         fc_evq_destroy(&g->q);
         free(g);
         fc_transport_close(t);
-        return gantry_fail(FC_DEV_E_NOMEM, NULL, NULL);
+        return gantry_fail(FC_ERR_NO_MEMORY, NULL, NULL);
     }
     g->heartbeat_ms = o->heartbeat_ms;
     g->watchdog_ms = o->watchdog_ms;
@@ -199,25 +199,25 @@ int fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *o, fc_gan
     fc_clocksync_reset(&g->cs);
     if (pthread_create(&g->io, NULL, gantry_io_main, g)) {
         destroy(g);
-        return gantry_fail(FC_DEV_E_NOMEM, NULL, NULL);
+        return gantry_fail(FC_ERR_NO_MEMORY, NULL, NULL);
     }
     g->io_started = 1;
     int rc = gantry_setup_session(g, NULL);
-    if (rc != FC_DEV_OK) {
+    if (rc != FC_OK) {
         fc_gantry_error keep = *fc_gantry_last_error();
         destroy(g);
         return gantry_fail(rc, NULL, keep.message);
     }
     if (pthread_create(&g->worker, NULL, worker_main, g)) {
         destroy(g);
-        return gantry_fail(FC_DEV_E_NOMEM, NULL, NULL);
+        return gantry_fail(FC_ERR_NO_MEMORY, NULL, NULL);
     }
     g->worker_started = 1;
     *out = g;
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
-int fc_gantry_open(const fc_gantry_options *o, fc_gantry **out)
+fc_result fc_gantry_open(const fc_gantry_options *o, fc_gantry **out)
 {
     fc_gantry_options def;
     if (!o) {
@@ -225,12 +225,12 @@ int fc_gantry_open(const fc_gantry_options *o, fc_gantry **out)
         o = &def;
     }
     if (!out || o->size != sizeof *o)
-        return gantry_fail(FC_DEV_E_INVALID, NULL, NULL);
+        return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
     fc_transport *t = NULL;
     int rc = fc_transport_open_spec(o->transport, o->serial, &t);
-    if (rc != FC_DEV_OK) {
+    if (rc != FC_OK) {
         char msg[320];
-        snprintf(msg, sizeof msg, "%s (transport %s%s%s)", fc_dev_strerror(rc), o->transport ? o->transport : "usb",
+        snprintf(msg, sizeof msg, "%s (transport %s%s%s)", fc_result_message(rc), o->transport ? o->transport : "usb",
                  o->serial && *o->serial ? ", serial " : "", o->serial && *o->serial ? o->serial : "");
         return gantry_fail(rc, NULL, msg);
     }

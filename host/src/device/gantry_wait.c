@@ -5,14 +5,14 @@
 #include "device/gantry_internal.h"
 #include "device/monotime.h"
 
-int fc_gantry_identity(fc_gantry *g, fcp_identify_rsp_msg_t *out)
+fc_result fc_gantry_identity(fc_gantry *g, fcp_identify_rsp_msg_t *out)
 {
     if (!g || !out)
-        return gantry_fail(FC_DEV_E_INVALID, NULL, NULL);
+        return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
     pthread_mutex_lock(&g->mu);
     *out = g->ident;
     pthread_mutex_unlock(&g->mu);
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 const char *fc_gantry_describe(fc_gantry *g)
@@ -42,15 +42,15 @@ static int wait_for(fc_gantry *g, gantry_pred pred, const void *arg, int timeout
     uint32_t gen = g->interrupt_gen;
     for (;;) {
         if (pred(g, arg))
-            return FC_DEV_OK;
+            return FC_OK;
         if (g->interrupt_gen != gen)
-            return FC_DEV_E_INTERRUPTED;
+            return FC_ERR_INTERRUPTED;
         if (atomic_load(&g->closing))
-            return FC_DEV_E_CLOSED;
+            return FC_ERR_CLOSED;
         if (fail_disconnected && !g->connected)
-            return FC_DEV_E_DISCONNECTED;
+            return FC_ERR_DISCONNECTED;
         if (fc_mono_us() >= deadline)
-            return FC_DEV_E_EMPTY;
+            return FC_ERR_AGAIN;
         fc_cond_wait_until(&g->cv, &g->mu, deadline);
     }
 }
@@ -60,16 +60,16 @@ static int pred_connected(fc_gantry *g, const void *arg)
     return g->connected || (g->link_up && g->resync_rc);
 }
 
-int fc_gantry_wait_connected(fc_gantry *g, int timeout_ms)
+fc_result fc_gantry_wait_connected(fc_gantry *g, int timeout_ms)
 {
     pthread_mutex_lock(&g->mu);
     int rc = wait_for(g, pred_connected, NULL, timeout_ms, 0);
-    if (rc == FC_DEV_OK && !g->connected)
+    if (rc == FC_OK && !g->connected)
         rc = g->resync_rc;
     pthread_mutex_unlock(&g->mu);
-    if (rc == FC_DEV_E_EMPTY)
-        rc = FC_DEV_E_TIMEOUT;
-    return rc ? gantry_fail(rc, NULL, NULL) : FC_DEV_OK;
+    if (rc == FC_ERR_AGAIN)
+        rc = FC_ERR_TIMEOUT;
+    return rc ? gantry_fail(rc, NULL, NULL) : FC_OK;
 }
 
 fc_clock_estimate fc_gantry_clock(fc_gantry *g)
@@ -80,26 +80,26 @@ fc_clock_estimate fc_gantry_clock(fc_gantry *g)
     return e;
 }
 
-int fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *host_us, double *bound_us)
+fc_result fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *host_us, double *bound_us)
 {
     if (!g || !host_us)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     pthread_mutex_lock(&g->mu);
     int rc = fc_clocksync_to_host(&g->cs, device_us, host_us, bound_us);
     pthread_mutex_unlock(&g->mu);
-    return rc ? FC_DEV_E_EMPTY : FC_DEV_OK;
+    return rc ? FC_ERR_AGAIN : FC_OK;
 }
 
-int fc_gantry_set_heartbeat(fc_gantry *g, int interval_ms, int watchdog_ms)
+fc_result fc_gantry_set_heartbeat(fc_gantry *g, int interval_ms, int watchdog_ms)
 {
     if (!g || interval_ms < 0 || watchdog_ms < -1 || watchdog_ms > 60000)
-        return gantry_fail(FC_DEV_E_INVALID, NULL, NULL);
+        return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
     pthread_mutex_lock(&g->mu);
     g->heartbeat_ms = interval_ms;
     g->watchdog_ms = watchdog_ms;
     g->next_heartbeat_us = fc_mono_us() + (int64_t)interval_ms * 1000;
     pthread_mutex_unlock(&g->mu);
-    return watchdog_ms >= 0 ? fc_gantry_heartbeat(g, (uint16_t)watchdog_ms, NULL) : FC_DEV_OK;
+    return watchdog_ms >= 0 ? fc_gantry_heartbeat(g, (uint16_t)watchdog_ms, NULL) : FC_OK;
 }
 
 void fc_gantry_get_stats(fc_gantry *g, fc_gantry_stats *out)
@@ -110,10 +110,10 @@ void fc_gantry_get_stats(fc_gantry *g, fc_gantry_stats *out)
     pthread_mutex_unlock(&g->mu);
 }
 
-int fc_gantry_next_event(fc_gantry *g, fc_gantry_event *ev, int timeout_ms)
+fc_result fc_gantry_next_event(fc_gantry *g, fc_gantry_event *ev, int timeout_ms)
 {
     if (!g || !ev)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     return fc_evq_pop(&g->q, ev, timeout_ms);
 }
 
@@ -130,10 +130,10 @@ static int pred_state(fc_gantry *g, const void *arg)
     return g->connected && ((1u << g->state) & *(const unsigned *)arg);
 }
 
-int fc_gantry_wait_state(fc_gantry *g, unsigned state_mask, int timeout_ms, uint8_t *state)
+fc_result fc_gantry_wait_state(fc_gantry *g, unsigned state_mask, int timeout_ms, uint8_t *state)
 {
     if (!g || !state_mask)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     pthread_mutex_lock(&g->mu);
     int rc = wait_for(g, pred_state, &state_mask, timeout_ms, 1);
     if (state)
@@ -161,10 +161,10 @@ static int pred_move(fc_gantry *g, const void *arg)
     return 0;
 }
 
-int fc_gantry_wait_move(fc_gantry *g, uint16_t move_id, int timeout_ms, fcp_move_done_msg_t *out)
+fc_result fc_gantry_wait_move(fc_gantry *g, uint16_t move_id, int timeout_ms, fcp_move_done_msg_t *out)
 {
     if (!g)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     move_query q = {move_id, out};
     pthread_mutex_lock(&g->mu);
     int rc = wait_for(g, pred_move, &q, timeout_ms, 1);

@@ -11,7 +11,7 @@ typedef struct fc_linkflags {
     pthread_mutex_t mu;
     pthread_cond_t cv;
     int connected; /* the device is believed attached */
-    int woken;     /* fc_transport_wake: the blocked read/reopen returns FC_DEV_E_INTERRUPTED */
+    int woken;     /* fc_transport_wake: the blocked read/reopen returns FC_ERR_INTERRUPTED */
     int kicked;    /* a write happened: a polling reader should poll at once */
 } fc_linkflags;
 

@@ -26,8 +26,8 @@ struct fc_transport {
 };
 
 /* Backend constructors (transport.c dispatches the public opens to these). */
-int fc_transport_usb_open(const char *serial, fc_transport **out);
-int fc_transport_socket_open(const char *path, const char *serial, fc_transport **out);
-int fc_transport_sim_open_owned(int realtime, fc_transport **out);
+fc_result fc_transport_usb_open(const char *serial, fc_transport **out);
+fc_result fc_transport_socket_open(const char *path, const char *serial, fc_transport **out);
+fc_result fc_transport_sim_open_owned(int realtime, fc_transport **out);
 
 #endif

@@ -4,7 +4,7 @@
  *
  * Each call is one request/response round trip on a Unix stream socket; `idx` selects the daemon's controller
  * (0-based). The calls mirror the in-process API of fcsim/sim.h and return the same codes: >= 0 on success,
- * a negative enum fcsim_status on failure (the daemon's verdict, or FCSIM_ERR_IO / FCSIM_ERR_PROTO for a broken
+ * a negative fc_result code on failure (the daemon's verdict, or FC_ERR_IO / FC_ERR_PROTOCOL for a broken
  * connection or an unintelligible reply; errno is then set).
  *
  * Thread safety: a client handle holds one connection and a mutex serialising round trips, so it may be shared by
@@ -27,11 +27,11 @@ struct fcsim_client;
 
 /** The socket path used when none is given, by the daemon and by clients alike: $FILTERCAM_SIM_SOCKET if set and
  *  non-empty, else $XDG_RUNTIME_DIR/filtercam-sim.sock, else /tmp/filtercam-sim-<uid>.sock. Writes it into
- *  buf[cap]; returns FCSIM_OK or FCSIM_ERR_INVAL if it does not fit (or is too long for a Unix socket address). */
+ *  buf[cap]; returns FC_OK or FC_ERR_INVALID_ARGUMENT if it does not fit (or is too long for a Unix socket address). */
 int fcsim_client_default_path(char *buf, size_t cap);
 
 /** Connect to the daemon at `path` and check its protocol version. `timeout_ms` bounds every later round trip
- *  (0: 5000). Returns FCSIM_OK, FCSIM_ERR_IO (no daemon; errno from connect), or FCSIM_ERR_PROTO (not an
+ *  (0: 5000). Returns FC_OK, FC_ERR_IO (no daemon; errno from connect), or FC_ERR_PROTOCOL (not an
  *  fcsim daemon or an incompatible major version). */
 int fcsim_client_connect(const char *path, uint32_t timeout_ms, struct fcsim_client **out);
 
@@ -44,7 +44,7 @@ unsigned fcsim_client_count(const struct fcsim_client *c);
 /** State of controller `idx` and its serial string (NUL-terminated into serial[cap]; serial may be NULL). */
 int fcsim_client_info(struct fcsim_client *c, unsigned idx, struct fcsim_info *info, char *serial, size_t cap);
 
-/** Claim interface 0 of controller `idx` for this connection (bulk transfers need it). FCSIM_ERR_BUSY if another
+/** Claim interface 0 of controller `idx` for this connection (bulk transfers need it). FC_ERR_BUSY if another
  *  connection holds it. */
 int fcsim_client_claim(struct fcsim_client *c, unsigned idx);
 

@@ -23,7 +23,8 @@
  * handle may be shared by several threads (calls are serialised); different handles share no state and run in
  * parallel. fcsim_destroy() must not race other calls on the same handle. There is no global state.
  *
- * Errors. Functions return FCSIM_OK (0) or a count (>= 0) on success and a negative enum fcsim_status on failure.
+ * Errors. Functions return FC_OK (0) or a count (>= 0) on success and a negative fc_result code (filtercam/result.h:
+ * one table for the host library and the simulator; fc_result_message() describes it) on failure.
  */
 #ifndef FCSIM_SIM_H
 #define FCSIM_SIM_H
@@ -32,6 +33,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "filtercam/result.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -39,27 +42,6 @@ extern "C" {
 #define FCSIM_MAX_AXES 4u            /**< the firmware drives 2..4 axes */
 #define FCSIM_PACKET_SIZE 64u        /**< full-speed bulk max packet size */
 #define FCSIM_NOW UINT64_MAX         /**< fault time meaning "immediately" */
-
-/** Status codes (negative); fcsim_strerror() names them. */
-enum fcsim_status {
-  FCSIM_OK = 0,
-  FCSIM_ERR_INVAL = -1,    /**< bad argument or configuration */
-  FCSIM_ERR_NODEV = -2,    /**< device unplugged, powered off or in its bootloader */
-  FCSIM_ERR_BUSY = -3,     /**< interface claimed by another client (socket) */
-  FCSIM_ERR_STALL = -4,    /**< control request not supported: the endpoint stalls */
-  FCSIM_ERR_AGAIN = -5,    /**< nothing to read / endpoint NAKs now; try again after fcsim_run() */
-  FCSIM_ERR_OVERFLOW = -6, /**< bulk IN: a packet did not fit the buffer (libusb LIBUSB_ERROR_OVERFLOW) */
-  FCSIM_ERR_IO = -7,       /**< file or socket I/O failed (errno kept) */
-  FCSIM_ERR_NOMEM = -8,    /**< allocation failed */
-  FCSIM_ERR_PROTO = -9,    /**< malformed message on the simulator socket */
-  FCSIM_ERR_RANGE = -10,   /**< index out of range (axis, trigger log entry no longer kept) */
-  FCSIM_ERR_STATE = -11,   /**< not possible in this mode / state (e.g. fcsim_advance in real-time mode) */
-  FCSIM_ERR_FLASH = -12,   /**< flash file unusable (wrong size, unreadable) */
-  FCSIM_ERR_FIRMWARE = -13,/**< the firmware core refused to start (fw_core_init failed) */
-};
-
-/** A short fixed English name of a status code ("stall", "no device", …); never NULL. */
-const char *fcsim_strerror(int status);
 
 /** Clock modes (see the file comment). */
 enum fcsim_clock_mode { FCSIM_CLOCK_FAST = 0, FCSIM_CLOCK_REALTIME = 1 };
@@ -143,7 +125,7 @@ struct fcsim_config {
 };
 
 /** Set `uid` from a serial-number string of 1..24 hex digits (left-padded with zeros to 24, the protocol's serial
- *  layout: uid[0] first, most significant nibble first). FCSIM_ERR_INVAL for anything else. */
+ *  layout: uid[0] first, most significant nibble first). FC_ERR_INVALID_ARGUMENT for anything else. */
 int fcsim_uid_from_serial(const char *serial, uint32_t uid[3]);
 
 /** Fill `cfg` with defaults: 3 axes, 80 steps/mm, travel 0..300 mm with NO min and max switches at 0 and 300,
@@ -163,14 +145,14 @@ void fcsim_destroy(struct fcsim *sim);
 /* ---------------------------------------------------------------- USB device */
 
 /** Host→device bulk OUT transfer of `len` bytes (split into 64-byte packets; a short packet ends it). Returns `len`
- *  when accepted, FCSIM_ERR_AGAIN if the endpoint NAKs (receive buffer full: run, then retry),
- *  FCSIM_ERR_NODEV when not attached. An injected link fault may drop or corrupt the transfer silently. */
+ *  when accepted, FC_ERR_AGAIN if the endpoint NAKs (receive buffer full: run, then retry),
+ *  FC_ERR_NO_DEVICE when not attached. An injected link fault may drop or corrupt the transfer silently. */
 int fcsim_bulk_out(struct fcsim *sim, const uint8_t *data, size_t len);
 
 /** Device→host bulk IN transfer into `buf` (non-blocking): takes whole packets queued by the firmware until a
- *  short packet or `cap` bytes. Returns the byte count (0 for a zero-length packet), FCSIM_ERR_AGAIN when nothing
- *  is queued, FCSIM_ERR_OVERFLOW if a packet does not fit the remaining space (nothing taken),
- *  FCSIM_ERR_NODEV when not attached. */
+ *  short packet or `cap` bytes. Returns the byte count (0 for a zero-length packet), FC_ERR_AGAIN when nothing
+ *  is queued, FC_ERR_CAPACITY if a packet does not fit the remaining space (nothing taken),
+ *  FC_ERR_NO_DEVICE when not attached. */
 int fcsim_bulk_in(struct fcsim *sim, uint8_t *buf, size_t cap);
 
 /** fcsim_bulk_in(), but if nothing is queued, fcsim_run(sim, 0) first and try once more: what a host transport
@@ -190,14 +172,14 @@ struct fcsim_setup {
  *  GET/SET_CONFIGURATION, GET/SET_INTERFACE, GET_STATUS, CLEAR/SET_FEATURE), the DFU runtime requests
  *  (DFU_DETACH, DFU_GETSTATUS, DFU_GETSTATE) and the MS OS 2.0 vendor request. Device-to-host: up to wLength
  *  bytes are written to `data` (which must hold wLength) and the count is returned. Host-to-device: wLength
- *  bytes are read from `data`; returns wLength. Unsupported: FCSIM_ERR_STALL. */
+ *  bytes are read from `data`; returns wLength. Unsupported: FC_ERR_STALL. */
 int fcsim_control(struct fcsim *sim, const struct fcsim_setup *setup, uint8_t *data);
 
 /** The device descriptor followed by the full configuration descriptor, as Linux's sysfs `descriptors` file
  *  holds them. Copies up to `cap` bytes; returns the total length (even if larger than cap). */
 int fcsim_descriptors(struct fcsim *sim, uint8_t *buf, size_t cap);
 
-/** The serial-number string (NUL-terminated, ASCII) into `buf`. Returns its length or FCSIM_ERR_INVAL if cap is small. */
+/** The serial-number string (NUL-terminated, ASCII) into `buf`. Returns its length or FC_ERR_INVALID_ARGUMENT if cap is small. */
 int fcsim_serial(struct fcsim *sim, char *buf, size_t cap);
 
 /** Overall state. */
@@ -220,23 +202,23 @@ int fcsim_info(struct fcsim *sim, struct fcsim_info *info);
 
 /** Let the device run. Fast mode: process events until the machine is idle, or until the firmware has queued
  *  bulk IN data, or `max_us` of virtual time has passed (0: a default of 1 s), whichever is first. Real-time mode:
- *  process every event up to the wall clock (max_us ignored). Returns FCSIM_OK. */
+ *  process every event up to the wall clock (max_us ignored). Returns FC_OK. */
 int fcsim_run(struct fcsim *sim, uint64_t max_us);
 
 /** Fast mode only: advance virtual time by exactly `us`, processing every event on the way (busy or idle).
- *  Real-time mode: FCSIM_ERR_STATE. */
+ *  Real-time mode: FC_ERR_STATE. */
 int fcsim_advance(struct fcsim *sim, uint64_t us);
 
 /** Fast mode only: run until idle or `max_us` passed; `*ran_us` (may be NULL) gets the virtual time used.
- *  Returns FCSIM_OK if idle was reached, FCSIM_ERR_AGAIN if max_us ran out first. */
+ *  Returns FC_OK if idle was reached, FC_ERR_AGAIN if max_us ran out first. */
 int fcsim_run_until_idle(struct fcsim *sim, uint64_t max_us, uint64_t *ran_us);
 
 /** Virtual time now, µs. */
 uint64_t fcsim_now_us(struct fcsim *sim);
 
 /** Real-time mode: the CLOCK_MONOTONIC time (ns) at which the next event is due, so a caller can sleep until
- *  then and call fcsim_run(). Returns FCSIM_OK, FCSIM_ERR_AGAIN when nothing is scheduled (sleep until input),
- *  or FCSIM_ERR_STATE in fast mode (time there is not the wall's). */
+ *  then and call fcsim_run(). Returns FC_OK, FC_ERR_AGAIN when nothing is scheduled (sleep until input),
+ *  or FC_ERR_STATE in fast mode (time there is not the wall's). */
 int fcsim_next_deadline(struct fcsim *sim, uint64_t *monotonic_ns);
 
 /* ---------------------------------------------------------------- observation */
@@ -254,7 +236,7 @@ struct fcsim_axis_state {
   uint64_t stalled;          /**< pulses lost against a hard stop */
 };
 
-/** Physical state of axis `axis` (0-based). FCSIM_ERR_RANGE for a bad axis. */
+/** Physical state of axis `axis` (0-based). FC_ERR_RANGE for a bad axis. */
 int fcsim_axis(struct fcsim *sim, unsigned axis, struct fcsim_axis_state *out);
 
 /** One camera trigger pulse seen on the trigger output. */
@@ -269,7 +251,7 @@ struct fcsim_trigger_pulse {
 uint64_t fcsim_trigger_count(struct fcsim *sim);
 
 /** Copy pulses with absolute index first, first+1, … (at most `cap`) into `out`; returns the count copied.
- *  FCSIM_ERR_RANGE if `first` is older than the kept window. */
+ *  FC_ERR_RANGE if `first` is older than the kept window. */
 int fcsim_trigger_log(struct fcsim *sim, uint64_t first, struct fcsim_trigger_pulse *out, size_t cap);
 
 /** Inputs other than the limit switches, by meaning (the simulator applies the HAL's fixed pin polarities). */
@@ -296,7 +278,7 @@ struct fcsim_io_state {
 /** Current I/O state. */
 int fcsim_io(struct fcsim *sim, struct fcsim_io_state *out);
 
-/** Set input `input` (enum fcsim_input) to `value`. FCSIM_ERR_RANGE for a bad input. */
+/** Set input `input` (enum fcsim_input) to `value`. FC_ERR_RANGE for a bad input. */
 int fcsim_set_input(struct fcsim *sim, unsigned input, bool value);
 
 /* ---------------------------------------------------------------- faults */
@@ -309,7 +291,7 @@ int fcsim_inject(struct fcsim *sim, const struct fcsim_fault *fault);
  *    missed-steps=AXIS:P  stuck=AXIS:min|max  missing=AXIS:min|max  working=AXIS:min|max
  *    unplug[@T]  replug[@T]  reset[@T]  power-loss[@T]  power-loss-flash=BYTES  power-loss-erase=N
  *  e.g. "seed=7,drop=0.05,corrupt-in=0.01,unplug@2s,replug@3s". All or nothing: on a syntax error nothing is
- *  applied, FCSIM_ERR_INVAL is returned and `err` (may be NULL) gets a one-line message. */
+ *  applied, FC_ERR_INVALID_ARGUMENT is returned and `err` (may be NULL) gets a one-line message. */
 int fcsim_inject_spec(struct fcsim *sim, const char *spec, char *err, size_t errlen);
 
 /** Parse a fault plan without applying it (same syntax); used to check command-line options. */

@@ -130,9 +130,9 @@ static int fake_write(fc_transport *t, const uint8_t *data, size_t len, int time
 {
     fakedev *d = ((fake_t *)t)->d;
     pthread_mutex_lock(&d->mu);
-    int rc = FC_DEV_OK;
+    int rc = FC_OK;
     if (!live(d, (fake_t *)t)) {
-        rc = FC_DEV_E_DISCONNECTED;
+        rc = FC_ERR_DISCONNECTED;
     } else if (rnd(d) < d->cfg.drop_out) {
         d->dropped++;
     } else {
@@ -158,11 +158,11 @@ static int fake_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int
 {
     fakedev *d = ((fake_t *)t)->d;
     int64_t deadline = fc_deadline_us(timeout_ms);
-    int rc = FC_DEV_E_EMPTY;
+    int rc = FC_ERR_AGAIN;
     pthread_mutex_lock(&d->mu);
     for (;;) {
         if (!live(d, (fake_t *)t)) {
-            rc = FC_DEV_E_DISCONNECTED;
+            rc = FC_ERR_DISCONNECTED;
             break;
         }
         if (d->rx_count) {
@@ -171,12 +171,12 @@ static int fake_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int
             d->rx_count--;
             *got = d->rx[i].len < cap ? d->rx[i].len : cap;
             memcpy(buf, d->rx[i].data, *got);
-            rc = FC_DEV_OK;
+            rc = FC_OK;
             break;
         }
         if (d->woken) {
             d->woken = 0;
-            rc = FC_DEV_E_INTERRUPTED;
+            rc = FC_ERR_INTERRUPTED;
             break;
         }
         if (fc_cond_wait_until(&d->cv, &d->mu, deadline) == ETIMEDOUT)
@@ -190,17 +190,17 @@ static int fake_reopen(fc_transport *t, int timeout_ms)
 {
     fakedev *d = ((fake_t *)t)->d;
     int64_t deadline = fc_deadline_us(timeout_ms);
-    int rc = FC_DEV_E_NO_DEVICE;
+    int rc = FC_ERR_NO_DEVICE;
     pthread_mutex_lock(&d->mu);
     while (!d->plugged && !d->woken && fc_cond_wait_until(&d->cv, &d->mu, deadline) != ETIMEDOUT) {
     }
     if (d->woken) {
         d->woken = 0;
-        rc = FC_DEV_E_INTERRUPTED;
+        rc = FC_ERR_INTERRUPTED;
     } else if (d->plugged) {
         d->seen_generation = d->generation;
         d->rx_count = 0;
-        rc = FC_DEV_OK;
+        rc = FC_OK;
     }
     pthread_mutex_unlock(&d->mu);
     return rc;

@@ -31,7 +31,7 @@ uint64_t fakedev_triggers_executed(fakedev *d);
 uint64_t fakedev_aux_executed(fakedev *d);
 uint64_t fakedev_frames_dropped(fakedev *d);
 
-/* Unplug (reads and writes fail with FC_DEV_E_DISCONNECTED) or replug (reopen succeeds, a new session). */
+/* Unplug (reads and writes fail with FC_ERR_DISCONNECTED) or replug (reopen succeeds, a new session). */
 void fakedev_set_plugged(fakedev *d, int plugged);
 
 #endif

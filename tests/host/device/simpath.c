@@ -52,7 +52,7 @@ int simpath_start(simpath *p, simpath_kind kind, const char *daemon)
         struct fcsim_config cfg;
         fcsim_config_default(&cfg, 0);
         cfg.flash_path = p->flash;
-        return fcsim_create(&cfg, &p->sim) == FCSIM_OK ? 0 : -1;
+        return fcsim_create(&cfg, &p->sim) == FC_OK ? 0 : -1;
     }
     if (kind == PATH_SOCKET) {
         snprintf(p->sock, sizeof p->sock, "/tmp/fctest-%d.sock", (int)getpid());
@@ -64,7 +64,7 @@ int simpath_start(simpath *p, simpath_kind kind, const char *daemon)
             return -1;
         snprintf(p->sock, sizeof p->sock, "%s", s);
     }
-    return fcsim_client_connect(p->sock, 5000, &p->cli) == FCSIM_OK ? 0 : -1;
+    return fcsim_client_connect(p->sock, 5000, &p->cli) == FC_OK ? 0 : -1;
 }
 
 int simpath_open(simpath *p, int hb_ms, fc_gantry **g)

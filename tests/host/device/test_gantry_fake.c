@@ -18,7 +18,7 @@ static fc_gantry *open_fake(const fakedev_cfg *cfg, fakedev **d)
     o.heartbeat_ms = 20;
     fc_gantry *g = NULL;
     int rc = fc_gantry_open_transport(t, &o, &g);
-    EXPECT_RC(rc, FC_DEV_OK);
+    EXPECT_RC(rc, FC_OK);
     return g;
 }
 
@@ -31,11 +31,11 @@ static void test_basic(void)
     if (!g)
         return;
     fcp_identify_rsp_msg_t id;
-    EXPECT_RC(fc_gantry_identity(g, &id), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_identity(g, &id), FC_OK);
     EXPECT_EQ(id.proto_major, FCP_PROTO_MAJOR);
     EXPECT(fc_gantry_connected(g));
     fcp_status_rsp_msg_t st;
-    EXPECT_RC(fc_gantry_get_status(g, &st), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_get_status(g, &st), FC_OK);
     EXPECT_EQ(st.state, FCP_STATE_UNHOMED);
     /* Device refusals come back as the protocol code with the ERROR details. */
     EXPECT_RC(fc_gantry_home(g, 1, NULL), FCP_ERR_NOT_SUPPORTED);
@@ -45,11 +45,11 @@ static void test_basic(void)
     EXPECT_EQ(fakedev_triggers_executed(d), 0);
     /* Trigger events are mapped to host time within the stated bound. */
     int64_t before = fc_mono_us();
-    EXPECT_RC(fc_gantry_trigger(g, 100, 3, 1000, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_trigger(g, 100, 3, 1000, NULL), FC_OK);
     int64_t after = fc_mono_us();
     int seen = 0;
     fc_gantry_event ev;
-    while (seen < 3 && fc_gantry_next_event(g, &ev, 500) == FC_DEV_OK) {
+    while (seen < 3 && fc_gantry_next_event(g, &ev, 500) == FC_OK) {
         if (ev.kind != FC_EVENT_DEVICE || ev.msg.id != FCP_MSG_TRIGGER_FIRED)
             continue;
         EXPECT_EQ(ev.msg.u.trigger_fired.index, seen);
@@ -75,8 +75,8 @@ typedef struct lossy_worker {
 
 static void count(lossy_worker *w, int rc)
 {
-    w->ok += rc == FC_DEV_OK;
-    w->timeouts += rc == FC_DEV_E_TIMEOUT;
+    w->ok += rc == FC_OK;
+    w->timeouts += rc == FC_ERR_TIMEOUT;
 }
 
 /* One of four concurrent callers (so up to FCP_MAX_OUTSTANDING requests are in flight). */
@@ -136,17 +136,17 @@ static void test_unplug(void)
     fakedev_set_plugged(d, 0);
     fc_gantry_event ev;
     int rc;
-    while ((rc = fc_gantry_next_event(g, &ev, 1000)) == FC_DEV_OK && ev.kind != FC_EVENT_DISCONNECTED) {
+    while ((rc = fc_gantry_next_event(g, &ev, 1000)) == FC_OK && ev.kind != FC_EVENT_DISCONNECTED) {
     }
-    EXPECT_RC(rc, FC_DEV_OK);
-    EXPECT_RC(fc_gantry_get_status(g, NULL), FC_DEV_E_DISCONNECTED);
+    EXPECT_RC(rc, FC_OK);
+    EXPECT_RC(fc_gantry_get_status(g, NULL), FC_ERR_DISCONNECTED);
     fakedev_set_plugged(d, 1);
-    EXPECT_RC(fc_gantry_wait_connected(g, 3000), FC_DEV_OK);
-    while ((rc = fc_gantry_next_event(g, &ev, 1000)) == FC_DEV_OK && ev.kind != FC_EVENT_RECONNECTED) {
+    EXPECT_RC(fc_gantry_wait_connected(g, 3000), FC_OK);
+    while ((rc = fc_gantry_next_event(g, &ev, 1000)) == FC_OK && ev.kind != FC_EVENT_RECONNECTED) {
     }
-    EXPECT_RC(rc, FC_DEV_OK);
+    EXPECT_RC(rc, FC_OK);
     EXPECT_EQ(ev.msg.id, FCP_MSG_STATUS_RSP);
-    EXPECT_RC(fc_gantry_get_status(g, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_get_status(g, NULL), FC_OK);
     fc_gantry_close(g);
     fakedev_destroy(d);
 }
@@ -158,7 +158,7 @@ static void test_version(void)
     fc_transport *t = NULL;
     fakedev *d = fakedev_create(&cfg, &t);
     fc_gantry *g = NULL;
-    EXPECT_RC(fc_gantry_open_transport(t, NULL, &g), FC_DEV_E_VERSION);
+    EXPECT_RC(fc_gantry_open_transport(t, NULL, &g), FC_ERR_VERSION);
     EXPECT(g == NULL);
     const char *msg = fc_gantry_last_error()->message;
     char dev[8], host[8];

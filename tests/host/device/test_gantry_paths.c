@@ -19,7 +19,7 @@ static int wait_ev(fc_gantry *g, int kind, uint8_t id, int timeout_ms, fc_gantry
 {
     fc_gantry_event tmp;
     ev = ev ? ev : &tmp;
-    while (fc_gantry_next_event(g, ev, timeout_ms) == FC_DEV_OK)
+    while (fc_gantry_next_event(g, ev, timeout_ms) == FC_OK)
         if (ev->kind == kind && (kind != FC_EVENT_DEVICE || ev->msg.id == id))
             return 0;
     return -1;
@@ -28,7 +28,7 @@ static int wait_ev(fc_gantry *g, int kind, uint8_t id, int timeout_ms, fc_gantry
 static void drain(fc_gantry *g)
 {
     fc_gantry_event ev;
-    while (fc_gantry_next_event(g, &ev, 0) == FC_DEV_OK) {
+    while (fc_gantry_next_event(g, &ev, 0) == FC_OK) {
     }
 }
 
@@ -43,7 +43,7 @@ static double sim_mm(unsigned axis)
 static void expect_positions_match(fc_gantry *g)
 {
     fcp_status_rsp_msg_t st;
-    EXPECT_RC(fc_gantry_get_status(g, &st), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_get_status(g, &st), FC_OK);
     for (unsigned a = 0; a < AXES; a++)
         EXPECT_NEAR(st.position_um[a] / 1000.0, sim_mm(a), 0.05);
 }
@@ -55,7 +55,7 @@ static struct fcsim_trigger_pulse pulse_done(fc_gantry *g, uint64_t last)
     for (int i = 0; i < 1000; i++) {
         if (sp_trigger_log(&P, last, &p, 1) == 1 && p.end_us != 0)
             return p;
-        EXPECT_RC(fc_gantry_get_status(g, NULL), FC_DEV_OK);
+        EXPECT_RC(fc_gantry_get_status(g, NULL), FC_OK);
         EXPECT_RC(sp_advance(&P, 1000), 0);
     }
     EXPECT(p.end_us != 0);
@@ -81,7 +81,7 @@ static void configure(fc_gantry *g)
                                       .max_accel_um_s2 = 500000, .home_fast_um_s = 20000, .home_slow_um_s = 2000,
                                       .home_backoff_um = 2000, .home_position_um = 0, .backlash_um = 0,
                                       .settle_us = 1000};
-        EXPECT_RC(fc_gantry_configure_axis(g, &c, NULL), FC_DEV_OK);
+        EXPECT_RC(fc_gantry_configure_axis(g, &c, NULL), FC_OK);
     }
 }
 
@@ -89,7 +89,7 @@ static void home_all(fc_gantry *g)
 {
     drain(g);
     fcp_ack_msg_t ack;
-    EXPECT_RC(fc_gantry_home(g, (1u << AXES) - 1, &ack), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_home(g, (1u << AXES) - 1, &ack), FC_OK);
     for (unsigned a = 0; a < AXES; a++) {
         fc_gantry_event ev;
         EXPECT_EQ(wait_ev(g, FC_EVENT_DEVICE, FCP_MSG_HOMED, 5000, &ev), 0);
@@ -97,9 +97,9 @@ static void home_all(fc_gantry *g)
         EXPECT_EQ(ev.msg.u.homed.result, 0);
     }
     uint8_t st;
-    EXPECT_RC(fc_gantry_wait_state(g, FCP_SB_IDLE, 5000, &st), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_wait_state(g, FCP_SB_IDLE, 5000, &st), FC_OK);
     fcp_status_rsp_msg_t s;
-    EXPECT_RC(fc_gantry_get_status(g, &s), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_get_status(g, &s), FC_OK);
     EXPECT_EQ(s.homed_mask, (1u << AXES) - 1);
     for (unsigned a = 0; a < AXES; a++)
         EXPECT_NEAR(sim_mm(a), 2.0, 0.05); /* switch at 0 mm, backed off 2 mm, coordinate 0 at the switch */
@@ -117,10 +117,10 @@ static void test_moves_and_trigger(fc_gantry *g)
 {
     fcp_move_msg_t m = move_to(1, 120.0, 40.0, 10.0);
     fcp_move_queued_msg_t q;
-    EXPECT_RC(fc_gantry_move(g, &m, &q), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_move(g, &m, &q), FC_OK);
     EXPECT_EQ(q.move_id, 1);
     fcp_move_done_msg_t d;
-    EXPECT_RC(fc_gantry_wait_move(g, 1, 10000, &d), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_wait_move(g, 1, 10000, &d), FC_OK);
     EXPECT_EQ(d.result, FCP_MOVE_REACHED);
     EXPECT_NEAR(sim_mm(0), 120.0, 1.0 / STEPS_PER_MM);
     EXPECT_NEAR(sim_mm(1), 40.0, 1.0 / STEPS_PER_MM);
@@ -135,11 +135,11 @@ static void test_moves_and_trigger(fc_gantry *g)
     m.flags = FCP_MOVE_FLAG_TRIGGER;
     m.trigger_width_us = 2000;
     m.trigger_count = 1;
-    EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_OK);
     fc_gantry_event ev;
     EXPECT_EQ(wait_ev(g, FC_EVENT_DEVICE, FCP_MSG_TRIGGER_FIRED, 10000, &ev), 0);
     EXPECT_EQ(ev.msg.u.trigger_fired.move_id, 2);
-    EXPECT_RC(fc_gantry_wait_move(g, 2, 10000, &d), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_wait_move(g, 2, 10000, &d), FC_OK);
     struct fcsim_trigger_pulse pulse = pulse_done(g, n0);
     EXPECT_EQ(pulse.device_start_us, ev.msg.u.trigger_fired.time_us);
     EXPECT_NEAR(pulse.start_mm[0], 60.0, 1.0 / STEPS_PER_MM);
@@ -149,7 +149,7 @@ static void test_moves_and_trigger(fc_gantry *g)
     /* TRIGGER request: a bracket of 3 pulses 20 ms apart, times identical to the simulator's edges. */
     drain(g);
     EXPECT_RC(sp_trigger_count(&P, &n0), 0);
-    EXPECT_RC(fc_gantry_trigger(g, 5000, 3, 20000, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_trigger(g, 5000, 3, 20000, NULL), FC_OK);
     uint64_t t[3] = {0};
     for (int i = 0; i < 3; i++) {
         EXPECT_EQ(wait_ev(g, FC_EVENT_DEVICE, FCP_MSG_TRIGGER_FIRED, 5000, &ev), 0);
@@ -170,11 +170,11 @@ static void test_moves_and_trigger(fc_gantry *g)
     /* Queue several moves: MOVE_QUEUED depths, QUEUE_LOW, STATE_CHANGED back to IDLE. */
     drain(g);
     int32_t mark = 0;
-    EXPECT_RC(fc_gantry_config_read(g, FCP_CFG_QUEUE_LOW_MARK, &mark), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_config_read(g, FCP_CFG_QUEUE_LOW_MARK, &mark), FC_OK);
     unsigned deepest = 0;
     for (uint16_t i = 0; i < 5; i++) {
         m = move_to((uint16_t)(10 + i), 30.0 + 40.0 * i, 30.0, 5.0);
-        EXPECT_RC(fc_gantry_move(g, &m, &q), FC_DEV_OK);
+        EXPECT_RC(fc_gantry_move(g, &m, &q), FC_OK);
         deepest = q.queue_depth > deepest ? q.queue_depth : deepest;
     }
     /* QUEUE_LOW is due once the queue drains to the mark from above. With the fast clock the device may finish
@@ -184,8 +184,8 @@ static void test_moves_and_trigger(fc_gantry *g)
     else
         fprintf(stderr, "[%s] queue never deeper than the low mark (%u): QUEUE_LOW not expected\n",
                 simpath_name(&P), deepest);
-    EXPECT_RC(fc_gantry_wait_move(g, 14, 20000, &d), FC_DEV_OK);
-    EXPECT_RC(fc_gantry_wait_state(g, FCP_SB_IDLE, 5000, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_wait_move(g, 14, 20000, &d), FC_OK);
+    EXPECT_RC(fc_gantry_wait_state(g, FCP_SB_IDLE, 5000, NULL), FC_OK);
     EXPECT_NEAR(sim_mm(0), 190.0, 1.0 / STEPS_PER_MM);
 
     /* Out of travel is refused with the protocol code and nothing moves. */
@@ -199,25 +199,25 @@ static void test_moves_and_trigger(fc_gantry *g)
 static void test_stop_estop_clear(fc_gantry *g)
 {
     fcp_move_msg_t m = move_to(30, 290.0, 30.0, 5.0);
-    EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_DEV_OK);
-    EXPECT_RC(fc_gantry_stop(g, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_OK);
+    EXPECT_RC(fc_gantry_stop(g, NULL), FC_OK);
     fcp_move_done_msg_t d;
-    EXPECT_RC(fc_gantry_wait_move(g, 30, 10000, &d), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_wait_move(g, 30, 10000, &d), FC_OK);
     EXPECT(d.result == FCP_MOVE_STOPPED || d.result == FCP_MOVE_REACHED);
-    EXPECT_RC(fc_gantry_wait_state(g, FCP_SB_IDLE, 5000, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_wait_state(g, FCP_SB_IDLE, 5000, NULL), FC_OK);
     expect_positions_match(g); /* positions stay valid after STOP */
 
     drain(g);
     fcp_ack_msg_t ack;
-    EXPECT_RC(fc_gantry_estop(g, &ack), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_estop(g, &ack), FC_OK);
     EXPECT_EQ(ack.state, FCP_STATE_ESTOP);
     fcp_status_rsp_msg_t st;
-    EXPECT_RC(fc_gantry_get_status(g, &st), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_get_status(g, &st), FC_OK);
     EXPECT_EQ(st.homed_mask, 0);
     m = move_to(31, 100.0, 100.0, 10.0);
     EXPECT_RC(fc_gantry_move(g, &m, NULL), FCP_ERR_BAD_STATE);
     EXPECT_EQ(fc_gantry_last_error()->state, FCP_STATE_ESTOP);
-    EXPECT_RC(fc_gantry_clear_fault(g, &ack), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_clear_fault(g, &ack), FC_OK);
     EXPECT_EQ(ack.state, FCP_STATE_UNHOMED);
     EXPECT_RC(fc_gantry_move(g, &m, NULL), FCP_ERR_BAD_STATE); /* refused until homed again */
     home_all(g);
@@ -227,27 +227,27 @@ static void test_aux_config_clock(fc_gantry *g)
 {
     fcp_aux_state_msg_t aux;
     EXPECT_RC(fc_gantry_set_aux(g, FCP_AUX_OUT_LIGHT_POWER | FCP_AUX_OUT_FILTER_SLIDE, FCP_AUX_OUT_FILTER_SLIDE, &aux),
-              FC_DEV_OK);
+              FC_OK);
     EXPECT_EQ(aux.outputs & 3, FCP_AUX_OUT_FILTER_SLIDE);
     struct fcsim_io_state io;
     EXPECT_RC(sp_io(&P, &io), 0);
     EXPECT_EQ(io.aux_on & 3, 2);
-    EXPECT_RC(fc_gantry_get_aux(g, &aux), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_get_aux(g, &aux), FC_OK);
     EXPECT_EQ(aux.outputs & 3, FCP_AUX_OUT_FILTER_SLIDE);
 
     int32_t v = 0;
-    EXPECT_RC(fc_gantry_config_write(g, FCP_CFG_QUEUE_LOW_MARK, 3, &v), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_config_write(g, FCP_CFG_QUEUE_LOW_MARK, 3, &v), FC_OK);
     EXPECT_EQ(v, 3);
-    EXPECT_RC(fc_gantry_config_read(g, FCP_CFG_QUEUE_LOW_MARK, &v), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_config_read(g, FCP_CFG_QUEUE_LOW_MARK, &v), FC_OK);
     EXPECT_EQ(v, 3);
-    EXPECT_RC(fc_gantry_config_read(g, FCP_CFG_AXIS(0, 2), &v), FC_DEV_OK); /* steps_per_mm_milli */
+    EXPECT_RC(fc_gantry_config_read(g, FCP_CFG_AXIS(0, 2), &v), FC_OK); /* steps_per_mm_milli */
     EXPECT_EQ(v, STEPS_PER_MM * 1000);
     EXPECT_RC(fc_gantry_config_read(g, 0x0999, &v), FCP_ERR_UNKNOWN_KEY);
-    EXPECT_RC(fc_gantry_config_save(g, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_config_save(g, NULL), FC_OK);
 
     uint64_t d0 = 0, d1 = 0;
-    EXPECT_RC(fc_gantry_clock_query(g, &d0), FC_DEV_OK);
-    EXPECT_RC(fc_gantry_clock_query(g, &d1), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_clock_query(g, &d0), FC_OK);
+    EXPECT_RC(fc_gantry_clock_query(g, &d1), FC_OK);
     EXPECT(d1 >= d0);
     fc_clock_estimate ce = fc_gantry_clock(g);
     EXPECT(ce.valid);
@@ -269,9 +269,9 @@ static void test_unplug_mid_move(fc_gantry *g)
     /* The device starts the move at once; its MOVE_QUEUED may be lost with the unplug (over the umockdev bridge
      * the fast clock can run past the unplug before the host has read it): then the call says so. */
     int rc = fc_gantry_move(g, &m, NULL);
-    EXPECT(rc == FC_DEV_OK || rc == FC_DEV_E_DISCONNECTED);
+    EXPECT(rc == FC_OK || rc == FC_ERR_DISCONNECTED);
     EXPECT_EQ(wait_ev(g, FC_EVENT_DISCONNECTED, 0, 10000, NULL), 0);
-    EXPECT_RC(fc_gantry_get_status(g, NULL), FC_DEV_E_DISCONNECTED);
+    EXPECT_RC(fc_gantry_get_status(g, NULL), FC_ERR_DISCONNECTED);
     double at_unplug = sim_mm(0);
     EXPECT(at_unplug > start + 1.0 && at_unplug < 279.0); /* unplugged mid-move */
     EXPECT_RC(sp_inject(&P, "replug"), 0);
@@ -279,7 +279,7 @@ static void test_unplug_mid_move(fc_gantry *g)
     EXPECT_EQ(wait_ev(g, FC_EVENT_RECONNECTED, 0, 10000, &ev), 0);
     EXPECT_EQ(ev.msg.id, FCP_MSG_STATUS_RSP);
     EXPECT_EQ(ev.msg.u.status_rsp.homed_mask, (1u << AXES) - 1); /* an unplug loses nothing on the device */
-    EXPECT_RC(fc_gantry_wait_state(g, FCP_SB_IDLE, 10000, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_wait_state(g, FCP_SB_IDLE, 10000, NULL), FC_OK);
     EXPECT_NEAR(sim_mm(0), 280.0, 1.0 / STEPS_PER_MM);
     expect_positions_match(g);
     fc_gantry_stats s;
@@ -300,26 +300,26 @@ static void test_reset(fc_gantry *g)
     fcp_move_msg_t m = move_to(50, 100.0, 100.0, 10.0);
     EXPECT_RC(fc_gantry_move(g, &m, NULL), FCP_ERR_BAD_STATE);
     int32_t v = 0;
-    EXPECT_RC(fc_gantry_config_read(g, FCP_CFG_QUEUE_LOW_MARK, &v), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_config_read(g, FCP_CFG_QUEUE_LOW_MARK, &v), FC_OK);
     EXPECT_EQ(v, 3); /* saved before the reset: loaded from flash at boot */
     home_all(g);
-    EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_DEV_OK);
-    EXPECT_RC(fc_gantry_wait_move(g, 50, 10000, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_OK);
+    EXPECT_RC(fc_gantry_wait_move(g, 50, 10000, NULL), FC_OK);
 }
 
 /* Heartbeats stop: the device watchdog expires (virtual time advanced by the test). */
 static void test_watchdog(fc_gantry *g)
 {
     drain(g);
-    EXPECT_RC(fc_gantry_set_heartbeat(g, 0, 300), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_set_heartbeat(g, 0, 300), FC_OK);
     EXPECT_RC(sp_advance(&P, 1000000), 0);
     fc_gantry_event ev;
     EXPECT_EQ(wait_ev(g, FC_EVENT_DEVICE, FCP_MSG_WATCHDOG_EXPIRED, 5000, &ev), 0);
     EXPECT_EQ(ev.msg.u.watchdog_expired.timeout_ms, 300);
     EXPECT_EQ(wait_ev(g, FC_EVENT_DEVICE, FCP_MSG_FAULT, 5000, &ev), 0);
     EXPECT_EQ(ev.msg.u.fault.fault, FCP_FAULT_WATCHDOG);
-    EXPECT_RC(fc_gantry_heartbeat(g, 0, NULL), FC_DEV_OK);
-    EXPECT_RC(fc_gantry_clear_fault(g, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_heartbeat(g, 0, NULL), FC_OK);
+    EXPECT_RC(fc_gantry_clear_fault(g, NULL), FC_OK);
     home_all(g);
 }
 
@@ -332,7 +332,7 @@ static void clear_once_released(fc_gantry *g)
         EXPECT_RC(sp_advance(&P, 10000), 0);
         rc = fc_gantry_clear_fault(g, NULL);
     }
-    EXPECT_RC(rc, FC_DEV_OK);
+    EXPECT_RC(rc, FC_OK);
 }
 
 /* A limit switch stuck closed during a move: LIMIT_HIT, FAULT LIMIT, the abort in MOVE_DONE; CLEAR_FAULT works
@@ -346,7 +346,7 @@ static void test_limit(fc_gantry *g)
     snprintf(spec, sizeof spec, "stuck=0:max@%lluus", (unsigned long long)(info.now_us + 500000));
     EXPECT_RC(sp_inject(&P, spec), 0); /* the switch closes half a second into the move */
     fcp_move_msg_t m = move_to(60, 200.0, 100.0, 10.0);
-    EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_OK);
     fc_gantry_event ev;
     EXPECT_EQ(wait_ev(g, FC_EVENT_DEVICE, FCP_MSG_LIMIT_HIT, 10000, &ev), 0);
     EXPECT_EQ(ev.msg.u.limit_hit.axis, 0);
@@ -354,7 +354,7 @@ static void test_limit(fc_gantry *g)
     EXPECT_EQ(wait_ev(g, FC_EVENT_DEVICE, FCP_MSG_FAULT, 5000, &ev), 0);
     EXPECT_EQ(ev.msg.u.fault.fault, FCP_FAULT_LIMIT);
     fcp_move_done_msg_t d;
-    EXPECT_RC(fc_gantry_wait_move(g, 60, 5000, &d), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_wait_move(g, 60, 5000, &d), FC_OK);
     EXPECT_EQ(d.result, FCP_MOVE_ABORTED);
     EXPECT_RC(sp_inject(&P, "working=0:max"), 0);
     clear_once_released(g);
@@ -389,13 +389,13 @@ static void *lossy_main(void *arg)
         int rc, tries = 0;
         while ((rc = fc_gantry_trigger(w->g, 10, 1, 0, NULL)) == FCP_ERR_BUSY && tries++ < 50)
             fc_gantry_get_status(w->g, NULL); /* lets the other thread's pulse end */
-        w->ok += rc == FC_DEV_OK;
-        w->timeouts += rc == FC_DEV_E_TIMEOUT;
+        w->ok += rc == FC_OK;
+        w->timeouts += rc == FC_ERR_TIMEOUT;
         w->busy += tries + (rc == FCP_ERR_BUSY); /* another thread's pulse still high: refused, not executed */
-        w->other += rc != FC_DEV_OK && rc != FC_DEV_E_TIMEOUT && rc != FCP_ERR_BUSY;
+        w->other += rc != FC_OK && rc != FC_ERR_TIMEOUT && rc != FCP_ERR_BUSY;
         rc = fc_gantry_get_status(w->g, NULL);
-        w->timeouts += rc == FC_DEV_E_TIMEOUT;
-        w->other += rc != FC_DEV_OK && rc != FC_DEV_E_TIMEOUT;
+        w->timeouts += rc == FC_ERR_TIMEOUT;
+        w->other += rc != FC_OK && rc != FC_ERR_TIMEOUT;
     }
     return NULL;
 }
@@ -422,7 +422,7 @@ static void test_lossy(fc_gantry *g)
     }
     EXPECT_RC(sp_inject(&P, "drop=0,corrupt=0"), 0);
     for (int i = 0; i < 10; i++) { /* an ACKed TRIGGER has started: let its pulse reach the output */
-        EXPECT_RC(fc_gantry_get_status(g, NULL), FC_DEV_OK);
+        EXPECT_RC(fc_gantry_get_status(g, NULL), FC_OK);
         EXPECT_RC(sp_advance(&P, 1000), 0);
     }
     EXPECT_RC(sp_trigger_count(&P, &n1), 0);
@@ -447,22 +447,22 @@ static void test_lossy(fc_gantry *g)
 static void test_reboot_detach(fc_gantry *g)
 {
     drain(g);
-    EXPECT_RC(fc_gantry_reboot(g, NULL), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_reboot(g, NULL), FC_OK);
     EXPECT_EQ(wait_ev(g, FC_EVENT_DISCONNECTED, 0, 10000, NULL), 0);
     let_it_boot();
     fc_gantry_event ev;
     EXPECT_EQ(wait_ev(g, FC_EVENT_RECONNECTED, 0, 10000, &ev), 0);
     EXPECT_EQ(ev.msg.u.status_rsp.homed_mask, 0);
     fcp_identify_rsp_msg_t id;
-    EXPECT_RC(fc_gantry_identity(g, &id), FC_DEV_OK);
+    EXPECT_RC(fc_gantry_identity(g, &id), FC_OK);
     if (id.capabilities & FCP_CAP_DFU_DETACH) {
-        EXPECT_RC(fc_gantry_detach(g, NULL), FC_DEV_OK);
+        EXPECT_RC(fc_gantry_detach(g, NULL), FC_OK);
         EXPECT_EQ(wait_ev(g, FC_EVENT_DISCONNECTED, 0, 5000, NULL), 0);
         struct fcsim_info info;
         EXPECT_RC(sp_info(&P, &info), 0);
         EXPECT(info.bootloader);
     } else {
-        EXPECT_RC(fc_gantry_detach(g, NULL), FC_DEV_E_UNSUPPORTED);
+        EXPECT_RC(fc_gantry_detach(g, NULL), FC_ERR_UNSUPPORTED);
     }
 }
 
@@ -478,10 +478,10 @@ int main(int argc, char **argv)
     }
     fc_gantry *g = NULL;
     int rc = simpath_open(&P, 50, &g);
-    EXPECT_RC(rc, FC_DEV_OK);
-    if (rc == FC_DEV_OK) {
+    EXPECT_RC(rc, FC_OK);
+    if (rc == FC_OK) {
         fcp_identify_rsp_msg_t id;
-        EXPECT_RC(fc_gantry_identity(g, &id), FC_DEV_OK);
+        EXPECT_RC(fc_gantry_identity(g, &id), FC_OK);
         EXPECT_EQ(id.proto_major, FCP_PROTO_MAJOR);
         EXPECT(id.capabilities & FCP_CAP_SIMULATED);
         EXPECT_EQ(id.axis_count, AXES);

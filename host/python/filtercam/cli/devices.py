@@ -15,7 +15,7 @@ def devices(as_json: bool) -> None:
 
     found = _core.device_list()
     for d in found:
-        name, message, remedy = _core.dev_error_info(int(d["access"]))
+        name, message, remedy = _core.result_info(int(d["access"]))
         d["access_error"] = None if d["access"] == 0 else name
         d["remedy"] = remedy if d["access"] else ""
     if as_json:

@@ -9,8 +9,7 @@ from typing import Any, Callable
 import click
 import numpy as np
 
-from filtercam.device_errors import DeviceFaultError, DeviceRejectedError, fault_error
-from filtercam.errors import InputError
+from filtercam.errors import DeviceFaultError, DeviceRejectedError, InputError, fault_error
 
 AXES = "xyzw"
 

@@ -1,14 +1,13 @@
 # SPDX-License-Identifier: MIT
 """Exceptions of the firmware-update tool: one class per failure the user can act on.
 
-The device failures are filtercam.device_errors classes as well (a caller catching DeviceError, NoDeviceError
+The device failures are filtercam.errors classes as well (a caller catching DeviceError, NoDeviceError
 or DevicePermissionError catches these too), so the exit codes are the device layer's: 2 bad input, 3 device
 failure, 4 no device, 5 permission denied; an interrupted update exits 130 like any Ctrl-C.
 """
 from __future__ import annotations
 
-from filtercam.device_errors import DeviceError, DevicePermissionError, DisconnectedError, NoDeviceError
-from filtercam.errors import InputError
+from filtercam.errors import DeviceError, DevicePermissionError, DisconnectedError, InputError, NoDeviceError
 
 UDEV_REMEDY = ("install the udev rules: sudo cp host/udev/70-filtercam.rules host/udev/71-stm32-dfu.rules "
                "/etc/udev/rules.d/ && sudo udevadm control --reload && sudo udevadm trigger, "

@@ -106,7 +106,7 @@ def dual(
     kind="exact": the dual in the span of the basis shifts, truncated so that the proven biorthogonality error
     bound is ≤ `tolerance`. kind="compact": a spline of `degree` on knots −half_width + j/refine supported in
     [−half_width, half_width], minimising ∫Φ′² ("min_l2") or its roughness ("smooth") among all duals there;
-    raises :class:`filtercam.optics._result.NoSolutionError` if no dual exists in that space.
+    raises :class:`filtercam.errors.NoSolutionError` if no dual exists in that space.
     """
     _check_basis(name)
     if kind not in ("exact", "compact"):

@@ -13,7 +13,7 @@ from typing import cast
 import numpy as np
 import numpy.typing as npt
 
-from filtercam.errors import FiltercamError, InputError
+from filtercam.errors import FiltercamError, InputError, NoSolutionError
 
 OBJECTIVES = {"min-l2": "min_l2", "min_l2": "min_l2", "smooth": "smooth"}
 
@@ -54,7 +54,6 @@ def resolve_dual(basis: str, dual: str, support: float | None, *, degree: int | 
     try:
         from filtercam import _core  # noqa: F401  (the bases library is compiled C)
         from filtercam.optics import bases
-        from filtercam.optics._result import NoSolutionError
     except ImportError as exc:
         raise FiltercamError(f"the bases library is not available in this installation: {exc}") from exc
     name = cast(bases.BasisName, basis)  # validated by the bases library

@@ -8,16 +8,16 @@
 int fc_usb_map_err(int e)
 {
     switch (e) {
-    case LIBUSB_SUCCESS: return FC_DEV_OK;
-    case LIBUSB_ERROR_ACCESS: return FC_DEV_E_ACCESS;
+    case LIBUSB_SUCCESS: return FC_OK;
+    case LIBUSB_ERROR_ACCESS: return FC_ERR_ACCESS;
     case LIBUSB_ERROR_NO_DEVICE:
-    case LIBUSB_ERROR_NOT_FOUND: return FC_DEV_E_DISCONNECTED;
-    case LIBUSB_ERROR_BUSY: return FC_DEV_E_BUSY;
-    case LIBUSB_ERROR_TIMEOUT: return FC_DEV_E_TIMEOUT;
-    case LIBUSB_ERROR_NO_MEM: return FC_DEV_E_NOMEM;
-    case LIBUSB_ERROR_INTERRUPTED: return FC_DEV_E_INTERRUPTED;
-    case LIBUSB_ERROR_NOT_SUPPORTED: return FC_DEV_E_UNSUPPORTED;
-    default: return FC_DEV_E_IO;
+    case LIBUSB_ERROR_NOT_FOUND: return FC_ERR_DISCONNECTED;
+    case LIBUSB_ERROR_BUSY: return FC_ERR_BUSY;
+    case LIBUSB_ERROR_TIMEOUT: return FC_ERR_TIMEOUT;
+    case LIBUSB_ERROR_NO_MEM: return FC_ERR_NO_MEMORY;
+    case LIBUSB_ERROR_INTERRUPTED: return FC_ERR_INTERRUPTED;
+    case LIBUSB_ERROR_NOT_SUPPORTED: return FC_ERR_UNSUPPORTED;
+    default: return FC_ERR_IO;
     }
 }
 
@@ -43,17 +43,17 @@ static int probe(libusb_device *dev, const struct libusb_device_descriptor *d, f
     libusb_device_handle *h = NULL;
     int rc = libusb_open(dev, &h);
     if (rc != LIBUSB_SUCCESS) {
-        info->access = rc == LIBUSB_ERROR_NO_DEVICE ? FC_DEV_E_DISCONNECTED : fc_usb_map_err(rc);
+        info->access = rc == LIBUSB_ERROR_NO_DEVICE ? FC_ERR_DISCONNECTED : fc_usb_map_err(rc);
         return info->access;
     }
     read_string(h, d->iSerialNumber, info->serial, sizeof info->serial);
     read_string(h, d->iProduct, info->product, sizeof info->product);
-    info->access = FC_DEV_OK;
+    info->access = FC_OK;
     if (hout)
         *hout = h;
     else
         libusb_close(h);
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 static int is_controller(const struct libusb_device_descriptor *d)
@@ -67,15 +67,15 @@ int fc_usb_find_open(libusb_context *ctx, const char *serial, libusb_device_hand
     ssize_t n = libusb_get_device_list(ctx, &list);
     if (n < 0)
         return fc_usb_map_err((int)n);
-    int result = FC_DEV_E_NO_DEVICE;
+    int result = FC_ERR_NO_DEVICE;
     for (ssize_t i = 0; i < n; i++) {
         struct libusb_device_descriptor d;
         if (libusb_get_device_descriptor(list[i], &d) != LIBUSB_SUCCESS || !is_controller(&d))
             continue;
         libusb_device_handle *h = NULL;
         int rc = probe(list[i], &d, info, &h);
-        if (rc != FC_DEV_OK) {
-            if (rc == FC_DEV_E_ACCESS || (rc != FC_DEV_E_DISCONNECTED && result == FC_DEV_E_NO_DEVICE))
+        if (rc != FC_OK) {
+            if (rc == FC_ERR_ACCESS || (rc != FC_ERR_DISCONNECTED && result == FC_ERR_NO_DEVICE))
                 result = rc;
             continue;
         }
@@ -93,7 +93,7 @@ int fc_usb_find_open(libusb_context *ctx, const char *serial, libusb_device_hand
             continue;
         }
         *hout = h;
-        result = FC_DEV_OK;
+        result = FC_OK;
         break;
     }
     libusb_free_device_list(list, 1);
@@ -109,10 +109,10 @@ void fc_usb_release_close(libusb_device_handle *h)
     libusb_close(h);
 }
 
-int fc_device_list(fc_device_info *out, size_t cap, size_t *count)
+fc_result fc_device_list(fc_device_info *out, size_t cap, size_t *count)
 {
     if (!count || (!out && cap))
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     *count = 0;
     libusb_context *ctx = NULL;
     int rc = libusb_init(&ctx);
@@ -130,7 +130,7 @@ int fc_device_list(fc_device_info *out, size_t cap, size_t *count)
             continue;
         fc_device_info info;
         int prc = probe(list[i], &d, &info, NULL);
-        if (prc == FC_DEV_E_DISCONNECTED || (prc == FC_DEV_OK && strcmp(info.product, FCP_USB_STR_PRODUCT) != 0))
+        if (prc == FC_ERR_DISCONNECTED || (prc == FC_OK && strcmp(info.product, FCP_USB_STR_PRODUCT) != 0))
             continue; /* gone, or another project's device on the shared test PID */
         if (*count < cap)
             out[*count] = info;
@@ -138,5 +138,5 @@ int fc_device_list(fc_device_info *out, size_t cap, size_t *count)
     }
     libusb_free_device_list(list, 1);
     libusb_exit(ctx);
-    return FC_DEV_OK;
+    return FC_OK;
 }

@@ -7,13 +7,13 @@
 
 #include "filtercam/device.h"
 
-/* Map a libusb error to an fc_dev_err. */
+/* Map a libusb error to an fc_result. */
 int fc_usb_map_err(int libusb_err);
 
 /*
  * Find the first controller (protocol VID/PID) whose serial equals `serial` (any if NULL/""), open it and
  * claim the protocol interface. On success *h is the handle and *info describes the device.
- * Returns FC_DEV_E_ACCESS when a candidate could not be opened for lack of permission and no other matched.
+ * Returns FC_ERR_ACCESS when a candidate could not be opened for lack of permission and no other matched.
  */
 int fc_usb_find_open(libusb_context *ctx, const char *serial, libusb_device_handle **h, fc_device_info *info);
 

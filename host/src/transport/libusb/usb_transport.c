@@ -123,7 +123,7 @@ static int submit_ins(usb_t *u)
             return fc_usb_map_err(rc);
         u->in_flight++;
     }
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 /* Cancel every transfer, wait for their completions, close the handle; called with mu held (reader thread). */
@@ -161,14 +161,14 @@ static int attach(usb_t *u, const char *serial)
     pthread_mutex_unlock(&u->mu);
     int rc = fc_usb_find_open(u->ctx, serial, &h, &info);
     pthread_mutex_lock(&u->mu);
-    if (rc != FC_DEV_OK)
+    if (rc != FC_OK)
         return rc;
     u->h = h;
     u->connected = 1;
     u->rx_count = 0;
     set_identity(u, &info);
     rc = submit_ins(u);
-    if (rc != FC_DEV_OK)
+    if (rc != FC_OK)
         drop_handle(u);
     return rc;
 }
@@ -193,10 +193,10 @@ static int ctx_start(usb_t *u)
             libusb_hotplug_deregister_callback(u->ctx, u->hotplug);
         libusb_exit(u->ctx);
         u->ctx = NULL;
-        return FC_DEV_E_NOMEM;
+        return FC_ERR_NO_MEMORY;
     }
     u->ev_started = 1;
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 /* Stop the event thread and destroy the context (no handle may be open). Called with mu NOT held. */
@@ -219,18 +219,18 @@ static int usb_write(fc_transport *t, const uint8_t *data, size_t len, int timeo
 {
     usb_t *u = (usb_t *)t;
     if (len > (size_t)INT32_MAX)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     pthread_mutex_lock(&u->wmu);
     pthread_mutex_lock(&u->mu);
-    int rc = FC_DEV_OK;
+    int rc = FC_OK;
     if (!u->connected || !u->h) {
-        rc = FC_DEV_E_DISCONNECTED;
+        rc = FC_ERR_DISCONNECTED;
         goto out;
     }
     if (len > u->outcap) {
         uint8_t *nb = realloc(u->outbuf, len);
         if (!nb) {
-            rc = FC_DEV_E_NOMEM;
+            rc = FC_ERR_NO_MEMORY;
             goto out;
         }
         u->outbuf = nb;
@@ -243,8 +243,8 @@ static int usb_write(fc_transport *t, const uint8_t *data, size_t len, int timeo
     u->out_done = 0;
     int e = libusb_submit_transfer(u->out);
     if (e != LIBUSB_SUCCESS) {
-        rc = e == LIBUSB_ERROR_NO_DEVICE ? FC_DEV_E_DISCONNECTED : fc_usb_map_err(e);
-        if (rc == FC_DEV_E_DISCONNECTED)
+        rc = e == LIBUSB_ERROR_NO_DEVICE ? FC_ERR_DISCONNECTED : fc_usb_map_err(e);
+        if (rc == FC_ERR_DISCONNECTED)
             u->connected = 0;
         goto out;
     }
@@ -253,11 +253,11 @@ static int usb_write(fc_transport *t, const uint8_t *data, size_t len, int timeo
         pthread_cond_wait(&u->cv, &u->mu);
     switch (u->out_status) {
     case LIBUSB_TRANSFER_COMPLETED:
-        rc = (size_t)u->out_actual == len ? FC_DEV_OK : FC_DEV_E_IO;
+        rc = (size_t)u->out_actual == len ? FC_OK : FC_ERR_IO;
         break;
-    case LIBUSB_TRANSFER_TIMED_OUT: rc = FC_DEV_E_TIMEOUT; break;
-    case LIBUSB_TRANSFER_NO_DEVICE: rc = FC_DEV_E_DISCONNECTED; break;
-    default: rc = FC_DEV_E_IO; break;
+    case LIBUSB_TRANSFER_TIMED_OUT: rc = FC_ERR_TIMEOUT; break;
+    case LIBUSB_TRANSFER_NO_DEVICE: rc = FC_ERR_DISCONNECTED; break;
+    default: rc = FC_ERR_IO; break;
     }
 out:
     pthread_mutex_unlock(&u->mu);
@@ -269,7 +269,7 @@ static int usb_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int 
 {
     usb_t *u = (usb_t *)t;
     int64_t deadline = fc_deadline_us(timeout_ms);
-    int rc = FC_DEV_E_EMPTY;
+    int rc = FC_ERR_AGAIN;
     pthread_mutex_lock(&u->mu);
     for (;;) {
         if (u->rx_count) {
@@ -277,21 +277,21 @@ static int usb_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int 
             u->rx_head = (u->rx_head + 1) % RX_SLOTS;
             u->rx_count--;
             if (s->len > cap) {
-                rc = FC_DEV_E_IO;
+                rc = FC_ERR_IO;
                 break;
             }
             memcpy(buf, s->data, s->len);
             *got = s->len;
-            rc = FC_DEV_OK;
+            rc = FC_OK;
             break;
         }
         if (u->woken) {
             u->woken = 0;
-            rc = FC_DEV_E_INTERRUPTED;
+            rc = FC_ERR_INTERRUPTED;
             break;
         }
         if (!u->connected) {
-            rc = FC_DEV_E_DISCONNECTED;
+            rc = FC_ERR_DISCONNECTED;
             break;
         }
         if (fc_cond_wait_until(&u->cv, &u->mu, deadline) == ETIMEDOUT)
@@ -309,13 +309,13 @@ static int usb_control(fc_transport *t, uint8_t rt, uint8_t req, uint16_t value,
     libusb_device_handle *h = u->connected ? u->h : NULL;
     pthread_mutex_unlock(&u->mu);
     if (!h)
-        return FC_DEV_E_DISCONNECTED;
+        return FC_ERR_DISCONNECTED;
     /* The handle cannot be closed under us: only the reader thread (reopen/close) closes it. */
     int n = libusb_control_transfer(h, rt, req, value, index, data, len, timeout_ms < 0 ? 0 : (unsigned)timeout_ms);
     if (n < 0)
         return fc_usb_map_err(n);
     *got = (size_t)n;
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 static int usb_reopen(fc_transport *t, int timeout_ms)
@@ -335,17 +335,17 @@ static int usb_reopen(fc_transport *t, int timeout_ms)
         rc = ctx_start(u);
         pthread_mutex_lock(&u->mu);
         u->arrived = 0;
-        if (rc == FC_DEV_OK)
+        if (rc == FC_OK)
             rc = attach(u, serial);
-        if (rc == FC_DEV_OK)
+        if (rc == FC_OK)
             break;
         if (u->woken) {
             u->woken = 0;
-            rc = FC_DEV_E_INTERRUPTED;
+            rc = FC_ERR_INTERRUPTED;
             break;
         }
         if (fc_mono_us() >= deadline) {
-            rc = rc == FC_DEV_E_ACCESS || rc == FC_DEV_E_BUSY ? rc : FC_DEV_E_NO_DEVICE;
+            rc = rc == FC_ERR_ACCESS || rc == FC_ERR_BUSY ? rc : FC_ERR_NO_DEVICE;
             break;
         }
         /* Hotplug (where libusb has it) wakes us on arrival; the poll covers systems without it. */
@@ -410,30 +410,30 @@ static int usb_destroy_err(usb_t *u, int rc)
     return rc;
 }
 
-int fc_transport_usb_open(const char *serial, fc_transport **out)
+fc_result fc_transport_usb_open(const char *serial, fc_transport **out)
 {
     usb_t *u = calloc(1, sizeof *u);
     if (!u)
-        return FC_DEV_E_NOMEM;
+        return FC_ERR_NO_MEMORY;
     u->base.ops = &usb_ops;
     u->base.kind = FC_TRANSPORT_USB;
     pthread_mutex_init(&u->mu, NULL);
     pthread_mutex_init(&u->wmu, NULL);
     if (fc_cond_init_mono(&u->cv))
-        return usb_destroy_err(u, FC_DEV_E_NOMEM);
+        return usb_destroy_err(u, FC_ERR_NO_MEMORY);
     for (int i = 0; i < N_IN; i++)
         if (!(u->in[i] = libusb_alloc_transfer(0)))
-            return usb_destroy_err(u, FC_DEV_E_NOMEM);
+            return usb_destroy_err(u, FC_ERR_NO_MEMORY);
     if (!(u->out = libusb_alloc_transfer(0)))
-        return usb_destroy_err(u, FC_DEV_E_NOMEM);
+        return usb_destroy_err(u, FC_ERR_NO_MEMORY);
     int rc = ctx_start(u);
-    if (rc != FC_DEV_OK)
+    if (rc != FC_OK)
         return usb_destroy_err(u, rc);
     pthread_mutex_lock(&u->mu);
     rc = attach(u, serial);
     pthread_mutex_unlock(&u->mu);
-    if (rc != FC_DEV_OK)
-        return usb_destroy_err(u, rc == FC_DEV_E_DISCONNECTED ? FC_DEV_E_NO_DEVICE : rc);
+    if (rc != FC_OK)
+        return usb_destroy_err(u, rc == FC_ERR_DISCONNECTED ? FC_ERR_NO_DEVICE : rc);
     *out = &u->base;
-    return FC_DEV_OK;
+    return FC_OK;
 }

@@ -25,7 +25,7 @@ typedef struct simt {
 static int still_attached(simt *s)
 {
     struct fcsim_info info;
-    if (fcsim_info(s->sim, &info) != FCSIM_OK)
+    if (fcsim_info(s->sim, &info) != FC_OK)
         return 0;
     return info.attached && !info.bootloader && info.usb_generation == s->generation;
 }
@@ -39,7 +39,7 @@ static void idle_wait(simt *s, int64_t until_us, int64_t deadline_us)
 static int mark_gone(simt *s)
 {
     fc_linkflags_set_connected(&s->fl, 0);
-    return FC_DEV_E_DISCONNECTED;
+    return FC_ERR_DISCONNECTED;
 }
 
 static int sim_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int timeout_ms)
@@ -53,27 +53,27 @@ static int sim_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int 
         int n = fcsim_bulk_in(s->sim, buf, cap);
         if (n > 0) {
             *got = (size_t)n;
-            return FC_DEV_OK;
+            return FC_OK;
         }
-        if (n == FCSIM_ERR_NODEV)
+        if (n == FC_ERR_NO_DEVICE)
             return mark_gone(s);
-        if (n < 0 && n != FCSIM_ERR_AGAIN)
-            return FC_DEV_E_IO; /* OVERFLOW: cap smaller than a packet */
+        if (n < 0 && n != FC_ERR_AGAIN)
+            return FC_ERR_IO; /* OVERFLOW: cap smaller than a packet */
         if (fc_linkflags_take_wake(&s->fl))
-            return FC_DEV_E_INTERRUPTED;
+            return FC_ERR_INTERRUPTED;
         if (n == 0)
             continue; /* a zero-length packet carries no bytes */
         if (idle) {
             if (fc_mono_us() >= deadline)
-                return FC_DEV_E_EMPTY;
+                return FC_ERR_AGAIN;
             idle_wait(s, until, deadline); /* only new input (or, real time, the next event) changes anything */
         }
         uint64_t before = fcsim_now_us(s->sim);
-        if (fcsim_run(s->sim, RUN_SLICE_US) != FCSIM_OK)
-            return FC_DEV_E_IO;
+        if (fcsim_run(s->sim, RUN_SLICE_US) != FC_OK)
+            return FC_ERR_IO;
         if (s->realtime) {
             uint64_t ns;
-            until = fcsim_next_deadline(s->sim, &ns) == FCSIM_OK ? (int64_t)(ns / 1000) : INT64_MAX;
+            until = fcsim_next_deadline(s->sim, &ns) == FC_OK ? (int64_t)(ns / 1000) : INT64_MAX;
             idle = 1;
         } else {
             idle = fcsim_now_us(s->sim) == before; /* fast clock: time moves only while the machine is busy */
@@ -91,17 +91,17 @@ static int sim_write(fc_transport *t, const uint8_t *data, size_t len, int timeo
         int n = fcsim_bulk_out(s->sim, data, len);
         if (n >= 0)
             break;
-        if (n == FCSIM_ERR_NODEV)
+        if (n == FC_ERR_NO_DEVICE)
             return mark_gone(s);
-        if (n != FCSIM_ERR_AGAIN)
-            return FC_DEV_E_IO;
+        if (n != FC_ERR_AGAIN)
+            return FC_ERR_IO;
         if (fc_mono_us() >= deadline)
-            return FC_DEV_E_TIMEOUT;
-        if (fcsim_run(s->sim, RUN_SLICE_US) != FCSIM_OK) /* endpoint NAKs: let the firmware drain it */
-            return FC_DEV_E_IO;
+            return FC_ERR_TIMEOUT;
+        if (fcsim_run(s->sim, RUN_SLICE_US) != FC_OK) /* endpoint NAKs: let the firmware drain it */
+            return FC_ERR_IO;
     }
     fc_linkflags_kick(&s->fl);
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 static int sim_control(fc_transport *t, uint8_t rt, uint8_t req, uint16_t value, uint16_t index, uint8_t *data,
@@ -113,19 +113,19 @@ static int sim_control(fc_transport *t, uint8_t rt, uint8_t req, uint16_t value,
     struct fcsim_setup setup = {.bmRequestType = rt, .bRequest = req, .wValue = value, .wIndex = index, .wLength = len};
     uint8_t scratch[1];
     int n = fcsim_control(s->sim, &setup, data ? data : scratch);
-    if (n == FCSIM_ERR_NODEV)
+    if (n == FC_ERR_NO_DEVICE)
         return mark_gone(s);
     if (n < 0)
-        return FC_DEV_E_IO;
+        return FC_ERR_IO;
     *got = (size_t)n;
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 /* Record the device's identity after an (re)attach. */
 static void identify_sim(simt *s)
 {
     struct fcsim_info info;
-    if (fcsim_info(s->sim, &info) == FCSIM_OK)
+    if (fcsim_info(s->sim, &info) == FC_OK)
         s->generation = info.usb_generation;
     if (fcsim_serial(s->sim, s->base.serial, sizeof s->base.serial) < 0)
         s->base.serial[0] = 0;
@@ -139,21 +139,21 @@ static int sim_reopen(fc_transport *t, int timeout_ms)
     int64_t deadline = fc_deadline_us(timeout_ms);
     for (;;) {
         struct fcsim_info info;
-        if (fcsim_info(s->sim, &info) != FCSIM_OK)
-            return FC_DEV_E_IO;
+        if (fcsim_info(s->sim, &info) != FC_OK)
+            return FC_ERR_IO;
         if (info.attached && !info.bootloader) {
             identify_sim(s);
             while (fcsim_bulk_in(s->sim, (uint8_t[FCSIM_PACKET_SIZE]){0}, FCSIM_PACKET_SIZE) >= 0) {
             } /* discard what the old connection left queued */
             fc_linkflags_set_connected(&s->fl, 1);
-            return FC_DEV_OK;
+            return FC_OK;
         }
         if (fc_linkflags_take_wake(&s->fl))
-            return FC_DEV_E_INTERRUPTED;
+            return FC_ERR_INTERRUPTED;
         if (fc_mono_us() >= deadline)
-            return FC_DEV_E_NO_DEVICE;
-        if (fcsim_run(s->sim, RUN_SLICE_US) != FCSIM_OK) /* a scheduled replug happens in virtual time */
-            return FC_DEV_E_IO;
+            return FC_ERR_NO_DEVICE;
+        if (fcsim_run(s->sim, RUN_SLICE_US) != FC_OK) /* a scheduled replug happens in virtual time */
+            return FC_ERR_IO;
         idle_wait(s, fc_mono_us() + REOPEN_POLL_MS * 1000, deadline);
     }
 }
@@ -196,41 +196,41 @@ static int wrap(struct fcsim *sim, int owned, fc_transport **out)
         free(s);
         if (owned)
             fcsim_destroy(sim);
-        return FC_DEV_E_NOMEM;
+        return FC_ERR_NO_MEMORY;
     }
     s->base.ops = &sim_ops;
     s->base.kind = FC_TRANSPORT_SIM;
     s->sim = sim;
     s->owned = owned;
     struct fcsim_info info;
-    s->realtime = fcsim_advance(sim, 0) == FCSIM_ERR_STATE; /* advancing is refused only in real-time mode */
-    if (fcsim_info(sim, &info) != FCSIM_OK || !info.attached || info.bootloader) {
+    s->realtime = fcsim_advance(sim, 0) == FC_ERR_STATE; /* advancing is refused only in real-time mode */
+    if (fcsim_info(sim, &info) != FC_OK || !info.attached || info.bootloader) {
         sim_destroy(&s->base);
-        return FC_DEV_E_NO_DEVICE;
+        return FC_ERR_NO_DEVICE;
     }
     fc_linkflags_set_connected(&s->fl, 1);
     identify_sim(s);
     *out = &s->base;
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
-int fc_transport_open_sim(struct fcsim *sim, fc_transport **out)
+fc_result fc_transport_open_sim(struct fcsim *sim, fc_transport **out)
 {
     if (!sim || !out)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     *out = NULL;
     return wrap(sim, 0, out);
 }
 
-int fc_transport_sim_open_owned(int realtime, fc_transport **out)
+fc_result fc_transport_sim_open_owned(int realtime, fc_transport **out)
 {
     struct fcsim_config cfg;
     fcsim_config_default(&cfg, 0);
     cfg.clock = realtime ? FCSIM_CLOCK_REALTIME : FCSIM_CLOCK_FAST;
     struct fcsim *sim = NULL;
     int rc = fcsim_create(&cfg, &sim);
-    if (rc != FCSIM_OK)
-        return rc == FCSIM_ERR_NOMEM ? FC_DEV_E_NOMEM : FC_DEV_E_IO;
+    if (rc != FC_OK)
+        return rc == FC_ERR_NO_MEMORY ? FC_ERR_NO_MEMORY : FC_ERR_IO;
     return wrap(sim, 1, out);
 }
 

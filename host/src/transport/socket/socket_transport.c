@@ -29,19 +29,19 @@ typedef struct sockt {
 static int map(int st)
 {
     switch (st) {
-    case FCSIM_ERR_NODEV: return FC_DEV_E_DISCONNECTED;
-    case FCSIM_ERR_BUSY: return FC_DEV_E_BUSY;
-    case FCSIM_ERR_NOMEM: return FC_DEV_E_NOMEM;
-    case FCSIM_ERR_STALL: return FC_DEV_E_IO;
-    case FCSIM_ERR_IO:
-    case FCSIM_ERR_PROTO: return FC_DEV_E_DISCONNECTED; /* the daemon went away: reopen reconnects */
-    default: return FC_DEV_E_IO;
+    case FC_ERR_NO_DEVICE: return FC_ERR_DISCONNECTED;
+    case FC_ERR_BUSY: return FC_ERR_BUSY;
+    case FC_ERR_NO_MEMORY: return FC_ERR_NO_MEMORY;
+    case FC_ERR_STALL: return FC_ERR_IO;
+    case FC_ERR_IO:
+    case FC_ERR_PROTOCOL: return FC_ERR_DISCONNECTED; /* the daemon went away: reopen reconnects */
+    default: return FC_ERR_IO;
     }
 }
 
 static int mark_gone(sockt *s, int rc)
 {
-    if (rc == FC_DEV_E_DISCONNECTED)
+    if (rc == FC_ERR_DISCONNECTED)
         fc_linkflags_set_connected(&s->fl, 0);
     return rc;
 }
@@ -51,9 +51,9 @@ static int attach(sockt *s)
 {
     struct fcsim_client *c = NULL;
     int st = fcsim_client_connect(s->path, RPC_TIMEOUT_MS, &c);
-    if (st != FCSIM_OK)
-        return errno == EACCES ? FC_DEV_E_ACCESS : FC_DEV_E_NO_DEVICE;
-    int rc = FC_DEV_E_NO_DEVICE;
+    if (st != FC_OK)
+        return errno == EACCES ? FC_ERR_ACCESS : FC_ERR_NO_DEVICE;
+    int rc = FC_ERR_NO_DEVICE;
     for (unsigned i = 0; i < fcsim_client_count(c); i++) {
         struct fcsim_info info;
         char serial[64];
@@ -69,7 +69,7 @@ static int attach(sockt *s)
             continue;
         }
         st = fcsim_client_claim(c, i);
-        if (st != FCSIM_OK) {
+        if (st != FC_OK) {
             rc = map(st);
             continue;
         }
@@ -81,7 +81,7 @@ static int attach(sockt *s)
         s->c = c;
         s->fl.connected = 1;
         pthread_mutex_unlock(&s->fl.mu);
-        return FC_DEV_OK;
+        return FC_OK;
     }
     fcsim_client_close(c);
     return rc;
@@ -118,28 +118,28 @@ static int sock_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int
 {
     sockt *s = (sockt *)t;
     if (!s->c)
-        return FC_DEV_E_DISCONNECTED;
+        return FC_ERR_DISCONNECTED;
     int64_t deadline = fc_deadline_us(timeout_ms);
     int64_t pause = POLL_MIN_US, next_check = fc_mono_us() + GENERATION_CHECK_US;
     for (;;) {
         int n = fcsim_client_bulk_in(s->c, s->idx, buf, cap, true);
         if (n > 0) {
             *got = (size_t)n;
-            return FC_DEV_OK;
+            return FC_OK;
         }
-        if (n < 0 && n != FCSIM_ERR_AGAIN)
+        if (n < 0 && n != FC_ERR_AGAIN)
             return mark_gone(s, map(n));
         if (fc_linkflags_take_wake(&s->fl))
-            return FC_DEV_E_INTERRUPTED;
+            return FC_ERR_INTERRUPTED;
         if (n == 0)
             continue;
         if (fc_mono_us() >= next_check) { /* an unplug shows as NODEV; a re-enumeration (reset) only here */
             if (!still_attached(s))
-                return mark_gone(s, FC_DEV_E_DISCONNECTED);
+                return mark_gone(s, FC_ERR_DISCONNECTED);
             next_check = fc_mono_us() + GENERATION_CHECK_US;
         }
         if (fc_mono_us() >= deadline)
-            return FC_DEV_E_EMPTY;
+            return FC_ERR_AGAIN;
         /* The daemon answers each poll at once: poll again when a request went out, else back off while the
          * device stays quiet (it may still send events: moves, triggers). */
         if (fc_linkflags_nap(&s->fl, fc_mono_us() + pause))
@@ -154,18 +154,18 @@ static int sock_write(fc_transport *t, const uint8_t *data, size_t len, int time
     sockt *s = (sockt *)t;
     struct fcsim_client *c = live_client(s);
     if (!c)
-        return FC_DEV_E_DISCONNECTED;
+        return FC_ERR_DISCONNECTED;
     int64_t deadline = fc_deadline_us(timeout_ms);
     for (;;) {
         int n = fcsim_client_bulk_out(c, s->idx, data, len);
         if (n >= 0) {
             fc_linkflags_kick(&s->fl);
-            return FC_DEV_OK;
+            return FC_OK;
         }
-        if (n != FCSIM_ERR_AGAIN)
+        if (n != FC_ERR_AGAIN)
             return mark_gone(s, map(n));
         if (fc_mono_us() >= deadline)
-            return FC_DEV_E_TIMEOUT;
+            return FC_ERR_TIMEOUT;
         struct timespec ts = {0, POLL_MAX_US * 1000L}; /* endpoint NAKs until the firmware drained its buffer */
         nanosleep(&ts, NULL);
     }
@@ -177,14 +177,14 @@ static int sock_control(fc_transport *t, uint8_t rt, uint8_t req, uint16_t value
     sockt *s = (sockt *)t;
     struct fcsim_client *c = live_client(s);
     if (!c)
-        return FC_DEV_E_DISCONNECTED;
+        return FC_ERR_DISCONNECTED;
     struct fcsim_setup setup = {.bmRequestType = rt, .bRequest = req, .wValue = value, .wIndex = index, .wLength = len};
     uint8_t scratch[1];
     int n = fcsim_client_control(c, s->idx, &setup, data ? data : scratch);
     if (n < 0)
         return mark_gone(s, map(n));
     *got = (size_t)n;
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 static int sock_reopen(fc_transport *t, int timeout_ms)
@@ -195,12 +195,12 @@ static int sock_reopen(fc_transport *t, int timeout_ms)
     detach(s);
     for (;;) {
         int rc = attach(s);
-        if (rc == FC_DEV_OK || rc == FC_DEV_E_ACCESS)
+        if (rc == FC_OK || rc == FC_ERR_ACCESS)
             return rc;
         if (fc_linkflags_take_wake(&s->fl))
-            return FC_DEV_E_INTERRUPTED;
+            return FC_ERR_INTERRUPTED;
         if (fc_mono_us() >= deadline)
-            return FC_DEV_E_NO_DEVICE;
+            return FC_ERR_NO_DEVICE;
         (void)fc_linkflags_nap(&s->fl, fc_mono_us() + REOPEN_POLL_MS * 1000);
     }
 }
@@ -233,26 +233,26 @@ static const fc_transport_ops sock_ops = {
     .destroy = sock_destroy,
 };
 
-int fc_transport_socket_open(const char *path, const char *serial, fc_transport **out)
+fc_result fc_transport_socket_open(const char *path, const char *serial, fc_transport **out)
 {
     if (strlen(path) >= sizeof ((sockt *)0)->path)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     sockt *s = calloc(1, sizeof *s);
     if (!s)
-        return FC_DEV_E_NOMEM;
+        return FC_ERR_NO_MEMORY;
     if (fc_linkflags_init(&s->fl)) {
         free(s);
-        return FC_DEV_E_NOMEM;
+        return FC_ERR_NO_MEMORY;
     }
     s->base.ops = &sock_ops;
     s->base.kind = FC_TRANSPORT_SOCKET;
     snprintf(s->path, sizeof s->path, "%s", path);
     snprintf(s->want_serial, sizeof s->want_serial, "%s", serial ? serial : "");
     int rc = attach(s);
-    if (rc != FC_DEV_OK) {
+    if (rc != FC_OK) {
         sock_destroy(&s->base);
         return rc;
     }
     *out = &s->base;
-    return FC_DEV_OK;
+    return FC_OK;
 }
