@@ -10,7 +10,6 @@ add_library(fcproto STATIC
   src/replay.c
   src/server.c
   src/client.c
-  src/clock.c
   src/version.c
   src/usb_descriptors.c
 )

@@ -17,7 +17,6 @@ fcp_test(test_frame)
 fcp_test(test_stream)
 fcp_test(test_messages)
 fcp_test(test_reliability)
-fcp_test(test_clock)
 fcp_test(test_codes)
 fcp_test(test_usb)
 

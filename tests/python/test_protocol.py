@@ -221,15 +221,6 @@ def test_raise_for_error() -> None:
     assert "MOVE" in str(info.value) and "300000" in str(info.value)
 
 
-def test_clock_map_bound() -> None:
-    clock = P.ClockMap()
-    assert clock.add(1000, 50, 1400)
-    host, err = clock.to_host(50)
-    assert abs(host - 1200) <= err and err == 201  # ceil(400 / 2) + 1 us quantisation
-    with pytest.raises(ValueError):
-        clock.add(10, 0, 5)
-
-
 def test_usb_descriptors() -> None:
     d = P.usb_descriptors()
     dev = d["device"]

@@ -7,7 +7,6 @@
 #include <stdint.h>
 
 #include "fcproto/messages.h"
-#include "filtercam/clocksync.h"
 #include "filtercam/device.h"
 #include "filtercam/transport.h"
 
@@ -58,6 +57,20 @@ typedef enum fc_event_kind {
     FC_EVENT_RESYNC_FAILED = 4 /**< the device came back but re-identification failed (rc says why) */
 } fc_event_kind;
 
+/** The clock mapping of a session (device µs -> host CLOCK_MONOTONIC µs, fitted from CLOCK_QUERY round trips,
+ *  PROTOCOL.md §7); valid == 0 until the first sample. */
+typedef struct fc_clock_estimate {
+    int valid;
+    size_t samples_used;    /**< samples in the fit */
+    uint64_t dev_ref_us;    /**< device time the fit is centred on */
+    uint64_t dev_min_us, dev_max_us; /**< span of the fitted samples' device times */
+    double host_ref_us;     /**< host time at dev_ref_us */
+    double rate;            /**< host µs per device µs (1 + drift) */
+    double best_rtt_us;     /**< shortest round trip among the fitted samples */
+    double residual_us;     /**< largest |residual| of the fitted samples */
+    double bound_us;        /**< best_rtt/2 + residual: stated error of a mapped time within the span */
+} fc_clock_estimate;
+
 /** One event, as delivered by the queue and to callbacks. */
 typedef struct fc_gantry_event {
     int kind;                /**< fc_event_kind */
@@ -67,7 +80,7 @@ typedef struct fc_gantry_event {
     uint64_t device_us;      /**< that device time */
     int time_mapped;         /**< 1 if device_us could be mapped to host time */
     int64_t host_us;         /**< device_us on host CLOCK_MONOTONIC µs (the clock estimate at receipt) */
-    double host_bound_us;    /**< stated error bound of host_us (see filtercam/clocksync.h) */
+    double host_bound_us;    /**< stated error bound of host_us (see fc_clock_estimate) */
     uint32_t lost;           /**< FC_EVENT_LOST: number of events missed */
     int rc;                  /**< FC_EVENT_RESYNC_FAILED: the failure */
 } fc_gantry_event;

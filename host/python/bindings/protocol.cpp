@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // filtercam._core bindings of the protocol codec fcproto (protocol/include/fcproto): encode/decode through the C
-// codec, the stream decoder, metadata, code texts, version check, clock mapping and the USB descriptor tables.
+// codec, the stream decoder, metadata, code texts, version check and the USB descriptor tables.
 // Codec verdicts are returned as codes; filtercam.protocol turns them into exceptions.
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/string.h>
@@ -135,21 +135,6 @@ private:
     fcp_stream_t s_;
 };
 
-class ClockMap {
-public:
-    ClockMap() { fcp_clock_init(&m_); }
-    int add(int64_t t0, int64_t dev, int64_t t1) { return fcp_clock_add(&m_, t0, dev, t1); }
-    std::tuple<int64_t, uint32_t> to_host(int64_t dev) const {
-        uint32_t err = 0;
-        int64_t h = fcp_clock_to_host(&m_, dev, &err);
-        return {h, err};
-    }
-    int64_t skew_ppb() const { return m_.skew_ppb; }
-
-private:
-    fcp_clock_map_t m_;
-};
-
 // Metadata of every message: (id, name, dir, accept mask, reply id, timeout_ms, payload_len,
 // [(name, ctype, count, unit, min, max, doc)]).
 nb::list messages() {
@@ -232,11 +217,4 @@ void bind_protocol(nb::module_ &m) {
         .def_prop_ro("frames_ok", &Stream::frames_ok)
         .def_prop_ro("frames_bad", &Stream::frames_bad)
         .def_prop_ro("bytes_skipped", &Stream::bytes_skipped);
-
-    nb::class_<ClockMap>(m, "ProtocolClockMap", "Device-to-host clock mapping (fcp_clock).")
-        .def(nb::init<>())
-        .def("add", &ClockMap::add, "t0_us"_a, "dev_us"_a, "t1_us"_a,
-             "Add a CLOCK_QUERY round trip: 1 if it became the reference, 0 if not, -1 if rejected.")
-        .def("to_host", &ClockMap::to_host, "dev_us"_a, "(host_us, error_bound_us) of a device timestamp.")
-        .def_prop_ro("skew_ppb", &ClockMap::skew_ppb);
 }

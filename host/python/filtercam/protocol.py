@@ -202,24 +202,6 @@ def state_accepts(state: State | int, msg_id: MsgId | int) -> bool:
     return bool(_core.protocol_state_accepts(int(state), int(msg_id)))
 
 
-class ClockMap:
-    """Maps device timestamps (µs) to host monotonic µs from CLOCK_QUERY round trips, with an error bound."""
-
-    def __init__(self) -> None:
-        self._m = _core.ProtocolClockMap()
-
-    def add(self, t0_us: int, device_us: int, t1_us: int) -> bool:
-        """Add a round trip (host time before sending, device clock, host time after receiving)."""
-        r = self._m.add(int(t0_us), int(device_us), int(t1_us))
-        if r < 0:
-            raise ValueError("clock sample with t1 < t0")
-        return r == 1
-
-    def to_host(self, device_us: int) -> tuple[int, int]:
-        """(host time, error bound) in µs of a device timestamp."""
-        return self._m.to_host(int(device_us))
-
-
 def usb_descriptors() -> dict[str, bytes]:
     """The USB descriptor tables the controller serves (device, configuration, bos, msos20, string0..5)."""
     return dict(_core.protocol_usb_descriptors())

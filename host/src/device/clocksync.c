@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* Minimum-RTT sample selection and a least-squares offset + drift fit of device time to host time. */
-#include "filtercam/clocksync.h"
+#include "device/clocksync.h"
 
 #include <math.h>
 #include <string.h>
@@ -109,6 +109,6 @@ int fc_clocksync_to_host(const fc_clocksync *cs, uint64_t dev_us, int64_t *host_
     double outside = dev_us < e->dev_min_us ? (double)(e->dev_min_us - dev_us)
                      : dev_us > e->dev_max_us ? (double)(dev_us - e->dev_max_us) : 0.0;
     if (bound_us)
-        *bound_us = e->bound_us + outside * FC_CLOCKSYNC_DRIFT_PPM * 1e-6;
+        *bound_us = e->bound_us + outside * FCP_CLOCK_DRIFT_PPM * 1e-6;
     return 0;
 }

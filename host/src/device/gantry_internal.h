@@ -6,6 +6,7 @@
 #include <pthread.h>
 #include <stdatomic.h>
 
+#include "device/clocksync.h"
 #include "device/evqueue.h"
 #include "fcproto/fcproto.h"
 #include "filtercam/gantry.h"

@@ -15,6 +15,10 @@ extern "C" {
 #define FCP_PROTO_MAJOR 1
 #define FCP_PROTO_MINOR 0
 
+/** Largest rate difference between the device clock and a host clock a host must allow for (parts per million:
+ *  the crystal tolerance of both sides, PROTOCOL.md §7). */
+#define FCP_CLOCK_DRIFT_PPM 100u
+
 /** Axes addressable by the protocol (arrays in messages have this many elements). */
 #define FCP_MAX_AXES 4
 /** Value of a field index / axis meaning "none". */

@@ -11,7 +11,6 @@
 #include "fcproto/replay.h"
 #include "fcproto/server.h"
 #include "fcproto/client.h"
-#include "fcproto/clock.h"
 #include "fcproto/version.h"
 #include "fcproto/usb.h"
 

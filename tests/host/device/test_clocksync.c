@@ -3,7 +3,7 @@
 #include <stdlib.h>
 
 #include "check.h"
-#include "filtercam/clocksync.h"
+#include "device/clocksync.h"
 
 /* Ground truth: device µs = (host µs - H0) * RATE_DEV, i.e. host = H0 + dev / RATE_DEV. */
 static const double H0 = 5.0e9, RATE_DEV = 1.0 + 73e-6;
@@ -69,7 +69,7 @@ static void test_drift_and_bound(void)
         int64_t h;
         double bound;
         EXPECT_EQ(fc_clocksync_to_host(&cs, dev, &h, &bound), 0);
-        EXPECT(bound >= e.bound_us + 0.9 * 600.0e6 * FC_CLOCKSYNC_DRIFT_PPM * 1e-6);
+        EXPECT(bound >= e.bound_us + 0.9 * 600.0e6 * FCP_CLOCK_DRIFT_PPM * 1e-6);
         EXPECT(fabs((double)h - t) <= bound);
     }
     /* Device times inside the window map within the bound. */

@@ -1,14 +1,15 @@
 /* SPDX-License-Identifier: MIT */
-/* Clock synchronisation: map the controller's microsecond clock to host CLOCK_MONOTONIC with an error bound. */
-#ifndef FILTERCAM_CLOCKSYNC_H
-#define FILTERCAM_CLOCKSYNC_H
+/* Clock synchronisation (internal to the device layer): map the controller's microsecond clock to host
+ * CLOCK_MONOTONIC with an error bound. The one clock estimator of the project; PROTOCOL.md §7 states what it must do.
+ */
+#ifndef FILTERCAM_SRC_DEVICE_CLOCKSYNC_H
+#define FILTERCAM_SRC_DEVICE_CLOCKSYNC_H
 
 #include <stddef.h>
 #include <stdint.h>
 
-#ifdef __cplusplus
-extern "C" {
-#endif
+#include "fcproto/codes.h"
+#include "filtercam/gantry.h"
 
 /*
  * Model. Each request/response round trip gives a sample: the host sent at h0, received at h1 (both host
@@ -18,7 +19,7 @@ extern "C" {
  * squares over the samples whose rtt is at most twice the window's minimum (queueing only ever adds delay,
  * so the fastest round trips are the most faithful), and states the error bound of a mapped time as
  *     bound = rtt_best / 2 + max |residual of the fitted samples|
- * for device times inside the span of the fitted samples; outside it the bound grows by FC_CLOCKSYNC_DRIFT_PPM
+ * for device times inside the span of the fitted samples; outside it the bound grows by FCP_CLOCK_DRIFT_PPM
  * of the distance to the span (the crystals' tolerance, PROTOCOL.md §7), since the rate is known no better.
  * The rate (drift) is fitted only once the fitted samples span at least FC_CLOCKSYNC_MIN_SPAN_US of device
  * time and is clamped to 1 ± FC_CLOCKSYNC_MAX_DRIFT; before that rate = 1 and the offset comes from the best
@@ -29,26 +30,12 @@ extern "C" {
 #define FC_CLOCKSYNC_WINDOW 32
 #define FC_CLOCKSYNC_MIN_SPAN_US 200000
 #define FC_CLOCKSYNC_MAX_DRIFT 1e-3
-#define FC_CLOCKSYNC_DRIFT_PPM 100.0
 
 /** One round-trip sample (µs): host send time, host receive time, device clock in the response. */
 typedef struct fc_clock_sample {
     int64_t host_send_us, host_recv_us;
     uint64_t dev_us;
 } fc_clock_sample;
-
-/** The current mapping; valid == 0 until the first sample. */
-typedef struct fc_clock_estimate {
-    int valid;
-    size_t samples_used;    /**< samples in the fit */
-    uint64_t dev_ref_us;    /**< device time the fit is centred on */
-    uint64_t dev_min_us, dev_max_us; /**< span of the fitted samples' device times */
-    double host_ref_us;     /**< host time at dev_ref_us */
-    double rate;            /**< host µs per device µs (1 + drift) */
-    double best_rtt_us;     /**< shortest round trip among the fitted samples */
-    double residual_us;     /**< largest |residual| of the fitted samples */
-    double bound_us;        /**< best_rtt/2 + residual: stated error of a mapped time within the span */
-} fc_clock_estimate;
 
 /** The estimator's state (treat as opaque). */
 typedef struct fc_clocksync {
@@ -73,7 +60,4 @@ fc_clock_estimate fc_clocksync_estimate(const fc_clocksync *cs);
  */
 int fc_clocksync_to_host(const fc_clocksync *cs, uint64_t dev_us, int64_t *host_us, double *bound_us);
 
-#ifdef __cplusplus
-}
-#endif
 #endif
