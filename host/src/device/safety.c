@@ -29,52 +29,50 @@ struct fc_safety {
     char describe[224];
 };
 
-static int from_sim(int st)
+static fc_result from_sim(int st)
 {
     switch (st) {
-    case FCSIM_ERR_STALL: return FC_DEV_E_UNSUPPORTED;
-    case FCSIM_ERR_NODEV: return FC_DEV_E_DISCONNECTED;
-    case FCSIM_ERR_INVAL:
-    case FCSIM_ERR_RANGE: return FC_DEV_E_INVALID;
-    default: return st < 0 ? FC_DEV_E_IO : st;
+    case FC_ERR_STALL: return FC_ERR_UNSUPPORTED;
+    case FC_ERR_NO_DEVICE: return FC_ERR_DISCONNECTED;
+    default: return st;
     }
 }
 
-static int from_usb(int rc)
+static fc_result from_usb(int rc)
 {
-    return rc == LIBUSB_ERROR_PIPE ? FC_DEV_E_UNSUPPORTED : rc < 0 ? fc_usb_map_err(rc) : rc;
+    return rc == LIBUSB_ERROR_PIPE ? FC_ERR_UNSUPPORTED : rc < 0 ? fc_usb_map_err(rc) : rc;
 }
 
-static int alloc(fc_safety **out)
+static fc_result alloc(fc_safety **out)
 {
     fc_safety *s = calloc(1, sizeof *s);
     if (!s)
-        return FC_DEV_E_NOMEM;
+        return FC_ERR_NO_MEMORY;
     pthread_mutex_init(&s->mu, NULL);
     *out = s;
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
-static int open_usb(fc_safety *s, const char *serial)
+static fc_result open_usb(fc_safety *s, const char *serial)
 {
     int rc = libusb_init(&s->ctx);
     if (rc != LIBUSB_SUCCESS)
         return fc_usb_map_err(rc);
     fc_device_info info;
     rc = fc_usb_find_open_unclaimed(s->ctx, serial, &s->h, &info);
-    if (rc != FC_DEV_OK)
+    if (rc != FC_OK)
         return rc;
     snprintf(s->serial, sizeof s->serial, "%s", info.serial);
     snprintf(s->describe, sizeof s->describe, "usb bus %03u device %03u serial %s (safety channel)", info.bus,
              info.address, info.serial);
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
-static int open_socket(fc_safety *s, const char *path, const char *serial)
+static fc_result open_socket(fc_safety *s, const char *path, const char *serial)
 {
     int st = fcsim_client_connect(path, SOCKET_TIMEOUT_MS, &s->client);
-    if (st != FCSIM_OK)
-        return errno == EACCES ? FC_DEV_E_ACCESS : FC_DEV_E_NO_DEVICE;
+    if (st != FC_OK)
+        return errno == EACCES ? FC_ERR_ACCESS : FC_ERR_NO_DEVICE;
     for (unsigned i = 0; i < fcsim_client_count(s->client); i++) {
         char sn[64];
         struct fcsim_info info;
@@ -83,49 +81,49 @@ static int open_socket(fc_safety *s, const char *path, const char *serial)
         s->idx = i;
         snprintf(s->serial, sizeof s->serial, "%s", sn);
         snprintf(s->describe, sizeof s->describe, "socket %.100s #%u serial %s (safety channel)", path, i, sn);
-        return FC_DEV_OK;
+        return FC_OK;
     }
-    return FC_DEV_E_NO_DEVICE;
+    return FC_ERR_NO_DEVICE;
 }
 
-int fc_safety_open(const char *spec, const char *serial, fc_safety **out)
+fc_result fc_safety_open(const char *spec, const char *serial, fc_safety **out)
 {
     if (!out)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     *out = NULL;
     const char *sock = spec && strncmp(spec, "socket:", 7) == 0 ? spec + 7 : NULL;
     if (!(spec == NULL || *spec == 0 || strcmp(spec, "usb") == 0 || (sock && *sock)))
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     fc_safety *s;
     int rc = alloc(&s);
-    if (rc != FC_DEV_OK)
+    if (rc != FC_OK)
         return rc;
     rc = sock ? open_socket(s, sock, serial) : open_usb(s, serial);
-    if (rc != FC_DEV_OK) {
+    if (rc != FC_OK) {
         fc_safety_close(s);
         return rc;
     }
     *out = s;
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
-int fc_safety_open_sim(struct fcsim *sim, fc_safety **out)
+fc_result fc_safety_open_sim(struct fcsim *sim, fc_safety **out)
 {
     if (!sim || !out)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     int rc = alloc(out);
-    if (rc != FC_DEV_OK)
+    if (rc != FC_OK)
         return rc;
     (*out)->sim = sim;
     snprintf((*out)->describe, sizeof (*out)->describe, "in-process simulator (safety channel)");
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 /* One vendor request to the device; returns the data-stage length or an error. */
-static int control(fc_safety *s, uint8_t rt, uint8_t req, uint16_t value, uint8_t *data, uint16_t len)
+static fc_result control(fc_safety *s, uint8_t rt, uint8_t req, uint16_t value, uint8_t *data, uint16_t len)
 {
     pthread_mutex_lock(&s->mu);
-    int rc;
+    fc_result rc;
     if (s->h) {
         rc = from_usb(libusb_control_transfer(s->h, rt, req, value, 0, data, len, CONTROL_TIMEOUT_MS));
     } else {
@@ -138,27 +136,27 @@ static int control(fc_safety *s, uint8_t rt, uint8_t req, uint16_t value, uint8_
     return rc;
 }
 
-int fc_safety_send(fc_safety *s, uint8_t request_id)
+fc_result fc_safety_send(fc_safety *s, uint8_t request_id)
 {
     if (!s || (request_id != FCP_MSG_STOP && request_id != FCP_MSG_ESTOP))
-        return FC_DEV_E_INVALID;
-    int rc = control(s, FCP_USB_RT_VENDOR_OUT, FCP_USB_REQ_SAFETY, request_id, NULL, 0);
-    return rc < 0 ? rc : FC_DEV_OK;
+        return FC_ERR_INVALID_ARGUMENT;
+    fc_result rc = control(s, FCP_USB_RT_VENDOR_OUT, FCP_USB_REQ_SAFETY, request_id, NULL, 0);
+    return rc < 0 ? rc : FC_OK;
 }
 
-int fc_safety_status(fc_safety *s, fcp_status_rsp_msg_t *out)
+fc_result fc_safety_status(fc_safety *s, fcp_status_rsp_msg_t *out)
 {
     if (!s || !out)
-        return FC_DEV_E_INVALID;
+        return FC_ERR_INVALID_ARGUMENT;
     uint8_t buf[64];
-    int n = control(s, FCP_USB_RT_VENDOR_IN, FCP_USB_REQ_STATUS, 0, buf, sizeof buf);
+    fc_result n = control(s, FCP_USB_RT_VENDOR_IN, FCP_USB_REQ_STATUS, 0, buf, sizeof buf);
     if (n < 0)
         return n;
     fcp_msg_t m;
     if (fcp_msg_unpack(FCP_MSG_STATUS_RSP, buf, (size_t)n, &m, NULL) != FCP_ERR_OK)
-        return FC_DEV_E_PROTOCOL;
+        return FC_ERR_PROTOCOL;
     *out = m.u.status_rsp;
-    return FC_DEV_OK;
+    return FC_OK;
 }
 
 const char *fc_safety_serial(const fc_safety *s)
