@@ -14,6 +14,7 @@
 extern "C" {
 #include "fcproto/fcproto.h"
 #include "filtercam/gantry.h"
+#include "filtercam/safety.h"
 }
 
 namespace {
@@ -90,13 +91,34 @@ fcp_msg_t dict_to_request(const fcp_msg_info_t *mi, const nb::dict &fields) {
         if (f == mi->field_count)
             throw nb::value_error(("unknown field '" + key + "' of " + mi->name).c_str());
         const fcp_field_info_t &fi = mi->fields[f];
+        // Checked here, before the value is narrowed to the wire type: a float, a bool or an integer beyond the
+        // field's range (4294967296 would wrap to 0 in a uint32 field) is refused with the range and the unit.
         auto put = [&](unsigned e, nb::handle x) {
-            int64_t iv = nb::cast<int64_t>(x);
+            int overflow = 0;
+            long long iv = PyLong_Check(x.ptr()) && !PyBool_Check(x.ptr())
+                               ? PyLong_AsLongLongAndOverflow(x.ptr(), &overflow) : 0;
+            bool integer = PyLong_Check(x.ptr()) && !PyBool_Check(x.ptr());
+            bool in_range = integer && overflow == 0 && iv >= fi.min &&
+                            (iv < 0 || static_cast<uint64_t>(iv) <= fi.max);
+            if (!in_range) {
+                nb::dict info;
+                info["message"] = std::string(mi->name) + "." + key + " must be " +
+                                  (integer ? "" : "an integer ") + "in " + std::to_string(fi.min) + " … " +
+                                  std::to_string(fi.max) + " " + fi.unit + ", got " +
+                                  nb::cast<std::string>(nb::repr(x));
+                fc_bind::raise_result(FC_ERR_INVALID_ARGUMENT, info);
+            }
             fcp_field_set(payload, mi, f, e, static_cast<uint64_t>(iv));
         };
         if (fi.count == 1) {
             put(0, v);
         } else {
+            if (!PySequence_Check(v.ptr()) || PyUnicode_Check(v.ptr())) {
+                nb::dict info;
+                info["message"] = std::string(mi->name) + "." + key + " needs a list of " +
+                                  std::to_string(fi.count) + " integers";
+                fc_bind::raise_result(FC_ERR_INVALID_ARGUMENT, info);
+            }
             nb::sequence seq = nb::borrow<nb::sequence>(v);
             if (nb::len(seq) != fi.count)
                 throw nb::value_error((key + " needs " + std::to_string(fi.count) + " values").c_str());
@@ -121,6 +143,58 @@ fcp_msg_t dict_to_request(const fcp_msg_info_t *mi, const nb::dict &fields) {
     }
     return m;
 }
+
+// The safety channel's two calls, shared by SafetyHandle and the in-process GantryHandle.
+void safety_send(fc_safety *s, const std::string &what) {
+    uint8_t id = what == "stop" ? FCP_MSG_STOP : what == "estop" ? FCP_MSG_ESTOP : 0;
+    if (!id)
+        throw nb::value_error("the safety channel sends 'stop' or 'estop'");
+    fc_result rc;
+    {
+        nb::gil_scoped_release unlocked;
+        rc = fc_safety_send(s, id);
+    }
+    fc_bind::check(rc, what == "stop" ? "STOP over the safety channel" : "ESTOP over the safety channel");
+}
+
+
+nb::dict safety_status(fc_safety *s) {
+    fcp_msg_t m;
+    fcp_msg_init(&m, FCP_MSG_STATUS_RSP, 0);
+    fc_result rc;
+    {
+        nb::gil_scoped_release unlocked;
+        rc = fc_safety_status(s, &m.u.status_rsp);
+    }
+    fc_bind::check(rc, "status over the safety channel");
+    return msg_to_dict(m);
+}
+
+// A safety channel of its own (usb, socket:PATH): no claim, so it works while another program holds the controller.
+class SafetyHandle {
+  public:
+    SafetyHandle(const std::string &spec, const std::optional<std::string> &serial) {
+        fc_result rc;
+        {
+            nb::gil_scoped_release unlocked;
+            rc = fc_safety_open(spec.c_str(), serial ? serial->c_str() : nullptr, &s_);
+        }
+        fc_bind::check(rc, ("safety channel to " + spec).c_str());
+    }
+    ~SafetyHandle() { close(); }
+    void close() {
+        fc_safety_close(s_);
+        s_ = nullptr;
+    }
+    fc_safety *get() {
+        if (!s_)
+            throw nb::value_error("the safety channel is closed");
+        return s_;
+    }
+
+  private:
+    fc_safety *s_ = nullptr;
+};
 
 const char *kind_name(int kind) {
     switch (kind) {
@@ -162,17 +236,38 @@ class GantryHandle {
         int rc;
         {
             nb::gil_scoped_release unlocked;
-            rc = fc_gantry_open(&o, &g_);
+            fc_transport *t = nullptr;
+            if (transport.rfind("sim", 0) == 0 && fc_transport_open_spec(o.transport, o.serial, &t) == FC_OK) {
+                sim_ = fc_transport_sim_handle(t); // the in-process simulator, owned by t: its safety channel
+                rc = fc_gantry_open_transport(t, &o, &g_);
+            } else {
+                rc = fc_gantry_open(&o, &g_);
+            }
         }
         check(rc);
     }
     ~GantryHandle() { close(); }
+
+    // The safety channel of an in-process simulator (the second client of a private simulator lives here).
+    bool has_sim() const { return sim_ != nullptr; }
+
+    fc_safety *sim_safety() {
+        get();
+        if (!sim_)
+            throw nb::value_error("only an in-process simulator has its safety channel on the session handle");
+        if (!safety_)
+            check(fc_safety_open_sim(sim_, &safety_));
+        return safety_;
+    }
 
     void close() {
         if (!g_)
             return;
         fc_gantry *g = g_;
         g_ = nullptr;
+        fc_safety_close(safety_); // before the simulator it talks to goes with the session
+        safety_ = nullptr;
+        sim_ = nullptr;
         {
             nb::gil_scoped_release unlocked; // the worker may be inside a Python callback waiting for the GIL
             fc_gantry_close(g);
@@ -311,6 +406,8 @@ class GantryHandle {
     }
 
   private:
+    struct fcsim *sim_ = nullptr;
+    fc_safety *safety_ = nullptr;
     static void trampoline(const fc_gantry_event *ev, void *user) {
         nb::gil_scoped_acquire locked;
         nb::object cb = *static_cast<nb::object *>(user);
@@ -432,5 +529,20 @@ void bind_gantry(nb::module_ &m) {
         }, nb::arg("device_us"))
         .def_prop_ro("connected", [](GantryHandle &h) { return fc_gantry_connected(h.get()) != 0; })
         .def_prop_ro("describe", [](GantryHandle &h) { return std::string(fc_gantry_describe(h.get())); })
-        .def_prop_ro("serial", [](GantryHandle &h) { return std::string(fc_gantry_serial(h.get())); });
+        .def_prop_ro("serial", [](GantryHandle &h) { return std::string(fc_gantry_serial(h.get())); })
+        .def_prop_ro("in_process", [](GantryHandle &h) { h.get(); return h.has_sim(); })
+        .def("safety_send", [](GantryHandle &h, const std::string &what) { safety_send(h.sim_safety(), what); },
+             nb::arg("what"), "In-process simulator: 'stop' or 'estop' over its safety channel.")
+        .def("safety_status", [](GantryHandle &h) { return safety_status(h.sim_safety()); },
+             "In-process simulator: the status over its safety channel.");
+
+    nb::class_<SafetyHandle>(m, "SafetyHandle",
+                             "The safety channel to a controller (PROTOCOL.md 1.2): STOP, ESTOP, status; no claim.")
+        .def(nb::init<const std::string &, const std::optional<std::string> &>(), nb::arg("spec"),
+             nb::arg("serial").none())
+        .def("close", &SafetyHandle::close)
+        .def("send", [](SafetyHandle &h, const std::string &what) { safety_send(h.get(), what); }, nb::arg("what"))
+        .def("status", [](SafetyHandle &h) { return safety_status(h.get()); })
+        .def_prop_ro("serial", [](SafetyHandle &h) { return std::string(fc_safety_serial(h.get())); })
+        .def_prop_ro("describe", [](SafetyHandle &h) { return std::string(fc_safety_describe(h.get())); });
 }

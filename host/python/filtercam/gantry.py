@@ -22,7 +22,9 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from filtercam.errors import DeviceError, InputError, fault_error
+from filtercam import gantry_input as gi
+from filtercam.errors import DeviceError, FiltercamError, InputError, fault_error
+from filtercam.protocol_table import ConfigureAxis, Move, SetAux, Trigger
 
 SLICE_MS = 100  # longest uninterruptible wait inside a blocking Python call
 MAX_AXES = 4
@@ -105,8 +107,9 @@ class Gantry:
     run on the library's worker thread.
     """
 
-    def __init__(self, handle: Any) -> None:
+    def __init__(self, handle: Any, watchdog_armed: bool = False) -> None:
         self._h = handle
+        self._watchdog_armed = watchdog_armed
         self._move_ids = itertools.count(1)
         self._lock = threading.Lock()
         self._callbacks: list[Callable[[Event], None]] = []
@@ -117,15 +120,22 @@ class Gantry:
              watchdog_ms: int | None = None, clock_sync_ms: int = 1000, queue_len: int = 256) -> "Gantry":
         """Open a controller: ``transport`` is "usb", "socket:PATH" (the filtercam-sim daemon) or "sim"
         (an in-process simulator); ``serial`` selects one controller (None: the first). ``watchdog_ms``
-        arms the device watchdog with every heartbeat (None: leave it as configured on the device)."""
+        arms the device watchdog with every heartbeat (None: leave it as configured on the device); a clean
+        :meth:`close` disarms it again (HEARTBEAT 0), so only a program that dies leaves it to expire."""
         if transport not in ("usb", "sim", "sim:realtime") and not transport.startswith("socket:"):
             raise InputError(f"unknown transport {transport!r}: use usb, socket:PATH or sim")
         handle = _core().GantryHandle(transport, serial, heartbeat_ms, -1 if watchdog_ms is None else watchdog_ms,
                                       clock_sync_ms, queue_len)
-        return cls(handle)
+        return cls(handle, watchdog_armed=bool(watchdog_ms))
 
     def close(self) -> None:
-        """End the session (idempotent)."""
+        """End the session (idempotent); disarm the watchdog this session armed."""
+        if self._watchdog_armed:
+            self._watchdog_armed = False
+            try:
+                self._h.set_heartbeat(0, 0)
+            except (FiltercamError, ValueError):
+                pass  # gone or closed already: nothing left to disarm here
         self._h.close()
 
     def __enter__(self) -> "Gantry":
@@ -199,23 +209,64 @@ class Gantry:
                        max_velocity_mm_s: float, max_accel_mm_s2: float, home_fast_mm_s: float,
                        home_slow_mm_s: float, home_backoff_mm: float = 2.0, home_position_mm: float = 0.0,
                        backlash_mm: float = 0.0, settle_us: int = 0, flags: int = 0) -> None:
-        """CONFIGURE_AXIS: the mechanics of one axis (RAM; :meth:`config_save` persists)."""
-        um = lambda mm: int(round(mm * 1000.0))  # noqa: E731
-        self._req("configure_axis", axis=axis, flags=flags, steps_per_mm_milli=int(round(steps_per_mm * 1000)),
-                  travel_min_um=um(travel_mm[0]), travel_max_um=um(travel_mm[1]),
-                  max_velocity_um_s=um(max_velocity_mm_s), max_accel_um_s2=um(max_accel_mm_s2),
-                  home_fast_um_s=um(home_fast_mm_s), home_slow_um_s=um(home_slow_mm_s),
-                  home_backoff_um=um(home_backoff_mm), home_position_um=um(home_position_mm),
-                  backlash_um=um(backlash_mm), settle_us=settle_us)
+        """CONFIGURE_AXIS: the mechanics of one axis (RAM; :meth:`config_save` persists). Every value is checked
+        against its protocol range (name, range and unit in the error) before anything is sent."""
+        self._req("configure_axis", **axis_fields(axis, steps_per_mm=steps_per_mm, travel_mm=travel_mm,
+                                                  max_velocity_mm_s=max_velocity_mm_s,
+                                                  max_accel_mm_s2=max_accel_mm_s2, home_fast_mm_s=home_fast_mm_s,
+                                                  home_slow_mm_s=home_slow_mm_s, home_backoff_mm=home_backoff_mm,
+                                                  home_position_mm=home_position_mm, backlash_mm=backlash_mm,
+                                                  settle_us=settle_us, flags=flags))
 
-    def home(self, axes: Sequence[int] | None = None, *, wait: bool = True, timeout: float | None = 120.0) -> Status:
-        """HOME the given axes (None: all the controller has); with wait, until homing ends. Raises
-        DeviceFaultError if homing fails."""
+    def axis_config(self, axis: int) -> dict[str, Any] | None:
+        """The axis's configuration as the device holds it (mm and mm/s), None if it was never configured."""
+        gi.integer(axis, "axis", gi.spec(ConfigureAxis, "axis"))
+        raw = {f.name: self.config_read(0x1000 + 0x100 * axis + i) for i, f in enumerate(ConfigureAxis.FIELDS)
+               if i > 0}
+        if raw["steps_per_mm_milli"] == 0:
+            return None
+        out: dict[str, Any] = {"axis": axis, "flags": raw["flags"], "steps_per_mm": raw["steps_per_mm_milli"] / 1000,
+                               "settle_us": raw["settle_us"]}
+        for name, v in raw.items():
+            if name.endswith(("_um", "_um_s", "_um_s2")):
+                out[name.replace("_um", "_mm")] = v / 1000.0
+        return out
+
+    def config_list(self) -> list[dict[str, Any]]:
+        """Every device key and the keys of the configured axes: name, value, unit, range, default."""
+        core = _core()
+        ident = self.identity()
+        keys = [k for k in range(1, 0x100) if core.config_key_info(k)]
+        for axis in range(int(ident["axis_count"])):
+            if self.config_read(0x1000 + 0x100 * axis + 2):  # steps_per_mm_milli is 0 until configured
+                keys += [0x1000 + 0x100 * axis + f for f in range(1, len(ConfigureAxis.FIELDS))]
+        rows = []
+        for k in keys:
+            info = dict(core.config_key_info(k))
+            name = info["name"] if k < 0x1000 else f"axis{(k >> 8) & 0xF}.{info['name']}"
+            rows.append({"key": k, "name": name, "value": self.config_read(k), "unit": info["unit"],
+                         "min": info["min"], "max": info["max"], "default": info["default"], "doc": info["doc"]})
+        return rows
+
+    def home(self, axes: Sequence[int] | None = None, *, wait: bool = True, timeout: float | None = 120.0,
+             progress: Callable[[Event], None] | None = None) -> Status:
+        """HOME the given axes (None: all the controller has); with wait, until homing ends, calling
+        `progress(event)` with each HOMED event as an axis finishes. Raises DeviceFaultError if homing fails."""
         n = int(self.identity()["axis_count"]) if axes is None else 0
-        mask = sum(1 << a for a in (range(n) if axes is None else axes))
-        self._req("home", axis_mask=mask)
+        chosen = list(range(n) if axes is None else axes)
+        for a in chosen:
+            gi.integer(a, "axis", gi.spec(ConfigureAxis, "axis"), hi=MAX_AXES - 1)
+        self._req("home", axis_mask=sum(1 << a for a in set(chosen)))
         if wait:
-            self._wait_not({"HOMING"}, timeout)
+            deadline = None if timeout is None else time.monotonic() + timeout
+            while self.status().state == "HOMING":
+                left = None if deadline is None else deadline - time.monotonic()
+                if left is not None and left <= 0:
+                    raise DeviceError(f"homing did not finish within {timeout} s")
+                ev = self.next_event(min(0.25, left) if left is not None else 0.25)
+                if ev is not None and ev.name == "HOMED" and progress is not None:
+                    progress(ev)
+            self._wait_not({"HOMING"}, 1.0)
         return self.status()
 
     def move(self, target_mm: Mapping[int, float] | Sequence[float], *, move_id: int | None = None,
@@ -226,24 +277,28 @@ class Gantry:
         the camera trigger after the move settled. With wait, returns the MOVE_DONE fields (result, position);
         else the MOVE_QUEUED fields. Raises DeviceFaultError if the move was aborted by a fault."""
         targets = dict(target_mm) if isinstance(target_mm, Mapping) else dict(enumerate(target_mm))
-        if not targets or any(not 0 <= a < MAX_AXES for a in targets):
+        if not targets or any(isinstance(a, bool) or not isinstance(a, int) or not 0 <= a < MAX_AXES
+                              for a in targets):
             raise InputError(f"axes must be 0..{MAX_AXES - 1}")
         with self._lock:
             mid = next(self._move_ids) % 0xFFFF if move_id is None else move_id
+        gi.integer(mid, "move_id", gi.spec(Move, "move_id"))
         um = [0] * MAX_AXES
         for a, mm in targets.items():
-            um[a] = int(round(float(mm) * 1000.0))
+            um[a] = gi.mm_to_um(mm, f"target {AXIS_NAMES[a]}", gi.spec(Move, "target_um"))
+        fields = trigger_fields(trigger, trigger_width_us, trigger_count, trigger_interval_us)
         q = self._req("move", move_id=mid, axis_mask=sum(1 << a for a in targets), flags=1 if trigger else 0,
-                      target_um=um, max_velocity_um_s=int(round(max_velocity_mm_s * 1000)),
-                      max_accel_um_s2=int(round(max_accel_mm_s2 * 1000)),
-                      trigger_width_us=trigger_width_us if trigger else 0,
-                      trigger_count=trigger_count if trigger else 0,
-                      trigger_interval_us=trigger_interval_us if trigger else 0)
+                      target_um=um,
+                      max_velocity_um_s=gi.mm_to_um(max_velocity_mm_s, "speed", gi.spec(Move, "max_velocity_um_s"),
+                                                    zero_means="the axis limit"),
+                      max_accel_um_s2=gi.mm_to_um(max_accel_mm_s2, "acceleration", gi.spec(Move, "max_accel_um_s2"),
+                                                  zero_means="the axis limit"),
+                      **fields)
         if not wait:
             return {k: v for k, v in q.items() if k not in ("name", "seq")}
         done = self._slices(timeout, lambda ms: self._h.wait_move(mid, ms))
         if done is None:
-            raise DeviceError(f"move {mid} did not finish within {timeout} s")
+            raise MoveTimeoutError(f"move {mid} did not finish within {timeout} s")
         if done["result"] == 2:
             st = self.status()
             raise fault_error(int(st.raw["fault"]), st.state)
@@ -261,13 +316,34 @@ class Gantry:
         """CLEAR_FAULT (raises CausePersistsError while the cause is present)."""
         self._req("clear_fault")
 
+    def jog(self, delta_mm: Mapping[int, float], **move_args: Any) -> dict[str, Any]:
+        """MOVE relative to the commanded position (mm per axis); the target is checked against the axis's
+        soft limits here, so the error names the axis and its travel."""
+        st = self.status()
+        target = {}
+        for a, d in delta_mm.items():
+            gi.integer(a, "axis", gi.spec(ConfigureAxis, "axis"), hi=MAX_AXES - 1)
+            cfg = self.axis_config(a)
+            if cfg is None:
+                raise InputError(f"axis {AXIS_NAMES[a]} is not configured: `filtercam gantry axis configure` first")
+            t = float(st.position_mm[a]) + gi.number(d, f"jog {AXIS_NAMES[a]}")
+            lo, hi = cfg["travel_min_mm"], cfg["travel_max_mm"]
+            if not lo <= t <= hi:
+                raise InputError(f"jog {AXIS_NAMES[a]} {d:+g} mm from {st.position_mm[a]:.3f} mm would end at "
+                                 f"{t:.3f} mm, outside the travel {lo:g} … {hi:g} mm")
+            target[a] = t
+        return self.move(target, **move_args)
+
     def trigger(self, width_us: int = 1000, count: int = 1, interval_us: int = 0) -> None:
         """TRIGGER: fire the camera trigger now (count pulses)."""
-        self._req("trigger", width_us=width_us, count=count, interval_us=interval_us)
+        self._req("trigger", width_us=gi.integer(width_us, "width_us", gi.spec(Trigger, "width_us")),
+                  count=gi.integer(count, "count", gi.spec(Trigger, "count")),
+                  interval_us=gi.integer(interval_us, "interval_us", gi.spec(Trigger, "interval_us")))
 
     def set_aux(self, mask: int, value: int) -> dict[str, int]:
         """SET_AUX: outputs = (outputs & ~mask) | (value & mask); returns outputs and inputs."""
-        r = self._req("set_aux", mask=mask, value=value)
+        r = self._req("set_aux", mask=gi.integer(mask, "mask", gi.spec(SetAux, "mask")),
+                      value=gi.integer(value, "value", gi.spec(SetAux, "value")))
         return {"outputs": int(r["outputs"]), "inputs": int(r["inputs"])}
 
     def get_aux(self) -> dict[str, int]:
@@ -284,12 +360,23 @@ class Gantry:
         return int(self._req("config_read", key=config_key(key))["value"])
 
     def config_write(self, key: int | str, value: int) -> int:
-        """CONFIG_WRITE (RAM); returns the value now in effect."""
-        return int(self._req("config_write", key=config_key(key), value=value)["value"])
+        """CONFIG_WRITE (RAM); returns the value now in effect. The value is checked against the key's range (and
+        unit) first: nothing out of range, fractional or overflowing is sent."""
+        k = config_key(key)
+        info = _core().config_key_info(k)
+        if info is None:
+            raise InputError(f"unknown configuration key {key!r} (see `filtercam gantry config list`)")
+        v = gi.config_value(str(key), value, dict(info))
+        return int(self._req("config_write", key=k, value=v)["value"])
 
     def config_save(self) -> None:
         """CONFIG_SAVE: persist the configuration to flash."""
         self._req("config_save")
+
+    def safety(self) -> SafetyChannel:
+        """The safety channel of this session's in-process simulator (a second client in this process); for USB
+        and the daemon open one with :meth:`SafetyChannel.open` (any process)."""
+        return SafetyChannel(self._h.safety_send, self._h.safety_status, "in-process simulator (safety channel)")
 
     def clock_query(self) -> int:
         """CLOCK_QUERY: the device clock in µs since boot."""
@@ -352,6 +439,88 @@ class Gantry:
                 return r
             if deadline is not None and time.monotonic() >= deadline:
                 return r
+
+
+AXIS_NAMES = "xyzw"
+
+
+class MoveTimeoutError(DeviceError):
+    """A move did not finish within the caller's timeout (the motion may still be running: see MotionGuard)."""
+
+
+def trigger_fields(trigger: bool, width_us: int, count: int, interval_us: int) -> dict[str, int]:
+    """The MOVE trigger fields, checked (all 0 without the trigger flag, PROTOCOL.md 4.3)."""
+    if not trigger:
+        return {"trigger_width_us": 0, "trigger_count": 0, "trigger_interval_us": 0}
+    return {"trigger_width_us": gi.integer(width_us, "trigger width_us", gi.spec(Move, "trigger_width_us"), lo=1),
+            "trigger_count": gi.integer(count, "trigger count", gi.spec(Move, "trigger_count"), lo=1),
+            "trigger_interval_us": gi.integer(interval_us, "trigger interval_us", gi.spec(Move, "trigger_interval_us"))}
+
+
+def axis_fields(axis: int, *, steps_per_mm: float, travel_mm: tuple[float, float], max_velocity_mm_s: float,
+                max_accel_mm_s2: float, home_fast_mm_s: float, home_slow_mm_s: float, home_backoff_mm: float,
+                home_position_mm: float, backlash_mm: float, settle_us: int, flags: int) -> dict[str, int]:
+    """CONFIGURE_AXIS fields from millimetres, each checked against its protocol range."""
+    f = lambda name: gi.spec(ConfigureAxis, name)  # noqa: E731
+    if not isinstance(travel_mm, (tuple, list)) or len(travel_mm) != 2:
+        raise InputError(f"travel must be (min, max) in mm, got {travel_mm!r}")
+    spm = gi.number(steps_per_mm, "steps_per_mm")
+    out = {"axis": gi.integer(axis, "axis", f("axis")), "flags": gi.integer(flags, "flags", f("flags")),
+           "steps_per_mm_milli": gi.integer(round(spm * 1000), "steps_per_mm × 1000", f("steps_per_mm_milli")),
+           "travel_min_um": gi.mm_to_um(travel_mm[0], "travel min", f("travel_min_um")),
+           "travel_max_um": gi.mm_to_um(travel_mm[1], "travel max", f("travel_max_um")),
+           "max_velocity_um_s": gi.mm_to_um(max_velocity_mm_s, "max velocity", f("max_velocity_um_s")),
+           "max_accel_um_s2": gi.mm_to_um(max_accel_mm_s2, "max acceleration", f("max_accel_um_s2")),
+           "home_fast_um_s": gi.mm_to_um(home_fast_mm_s, "homing fast speed", f("home_fast_um_s")),
+           "home_slow_um_s": gi.mm_to_um(home_slow_mm_s, "homing slow speed", f("home_slow_um_s")),
+           "home_backoff_um": gi.mm_to_um(home_backoff_mm, "homing back-off", f("home_backoff_um")),
+           "home_position_um": gi.mm_to_um(home_position_mm, "home position", f("home_position_um")),
+           "backlash_um": gi.mm_to_um(backlash_mm, "backlash", f("backlash_um")),
+           "settle_us": gi.integer(settle_us, "settle_us", f("settle_us"))}
+    if out["travel_max_um"] <= out["travel_min_um"]:
+        raise InputError(f"travel max {travel_mm[1]:g} mm must be above travel min {travel_mm[0]:g} mm")
+    if out["home_slow_um_s"] > out["home_fast_um_s"]:
+        raise InputError(f"homing slow speed {home_slow_mm_s:g} mm/s must not exceed the fast one "
+                         f"{home_fast_mm_s:g} mm/s")
+    return out
+
+
+class SafetyChannel:
+    """STOP, ESTOP and the status of a controller another program may hold (PROTOCOL.md 1.2: vendor requests on
+    endpoint 0, no claim). ``SafetyChannel.open("usb")`` or ``("socket:PATH")``; for an in-process simulator,
+    ``Gantry.safety()``."""
+
+    def __init__(self, send: Callable[[str], None], status: Callable[[], dict[str, Any]], describe: str,
+                 close: Callable[[], None] = lambda: None) -> None:
+        self._send, self._status, self.description, self._close = send, status, describe, close
+
+    @classmethod
+    def open(cls, transport: str = "usb", serial: str | None = None) -> "SafetyChannel":
+        """The safety channel to the controller behind `transport` ("usb" or "socket:PATH")."""
+        h = _core().SafetyHandle(transport, serial)
+        return cls(h.send, h.status, str(h.describe), h.close)
+
+    def stop(self) -> None:
+        """STOP: decelerate to rest, flush the queue (positions stay valid)."""
+        self._send("stop")
+
+    def estop(self) -> None:
+        """ESTOP: stop at once, outputs off, positions lost."""
+        self._send("estop")
+
+    def status(self) -> Status:
+        """The controller's status as of its last main-loop pass."""
+        return Status._from(self._status())
+
+    def close(self) -> None:
+        """Close the channel (idempotent)."""
+        self._close()
+
+    def __enter__(self) -> "SafetyChannel":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def config_key(key: int | str) -> int:

@@ -23,7 +23,8 @@ def spec(msg: type[Message], field: str) -> FieldSpec:
     return next(f for f in msg.FIELDS if f.name == field)
 
 
-def _number(value: Any, what: str) -> float:
+def number(value: Any, what: str) -> float:
+    """`value` as a finite float; InputError naming `what` for anything else (bool, str, NaN, inf)."""
     if isinstance(value, bool) or not isinstance(value, Real):
         raise InputError(f"{what} must be a number, got {value!r}")
     v = float(value)
@@ -39,7 +40,7 @@ def mm_to_um(value: Any, what: str, field: FieldSpec, *, zero_means: str | None 
     unit = MM_UNITS.get(field.unit, field.unit)
     lo = field.min if lo_um is None else max(field.min, lo_um)
     hi = field.max if hi_um is None else min(field.max, hi_um)
-    v = _number(value, what)
+    v = number(value, what)
     if zero_means is not None and v == 0.0:
         return 0
     um = round(v * 1000.0)
@@ -64,15 +65,19 @@ def integer(value: Any, what: str, field: FieldSpec, *, lo: int | None = None, h
     return v
 
 
-def config_value(key_name: str, text: str, info: dict[str, Any]) -> int:
-    """A CONFIG_WRITE value given as text for the key described by `info` (_core.config_key_info): an integer
-    in the key's unit and range (hex with 0x); refused with the key, its unit and range otherwise."""
-    unit = info["unit"]
-    where = f"{key_name} takes a whole number in {unit} ({info['min']} … {info['max']})"
-    try:
-        v = int(text.strip(), 0)
-    except ValueError:
-        raise InputError(f"{where}, got {text!r}") from None
+def config_value(key_name: str, value: Any, info: dict[str, Any]) -> int:
+    """A CONFIG_WRITE value (an int, or text: decimal or 0x hex) for the key described by `info`
+    (_core.config_key_info): an integer in the key's unit and range; refused with the key, unit and range."""
+    where = f"{key_name} takes a whole number in {info['unit']} ({info['min']} … {info['max']})"
+    if isinstance(value, str):
+        try:
+            v = int(value.strip(), 0)
+        except ValueError:
+            raise InputError(f"{where}, got {value!r}") from None
+    elif isinstance(value, int) and not isinstance(value, bool):
+        v = value
+    else:
+        raise InputError(f"{where}, got {value!r}")
     if not info["min"] <= v <= info["max"]:
         raise InputError(f"{where}, got {v}")
     return v

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from filtercam.errors import InputError
+from filtercam.errors import InputError, NoDeviceError
 
 SPECS = "usb, socket, socket:PATH or sim"
 
@@ -95,7 +95,7 @@ def autodetect(usb_serials: Callable[[], list[str]], sim_socket: str) -> str:
         return "socket:" + sim_socket
     if usb:
         return "usb"
-    raise InputError("no controller found: none on USB, and no simulator listening on "
+    raise NoDeviceError("no controller found: none on USB, and no simulator listening on "
                      f"{sim_socket} (start one with `filtercam sim`)")
 
 
