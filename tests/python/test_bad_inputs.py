@@ -43,6 +43,8 @@ def test_bad_input(case: dict[str, Any], tmp_path: Path) -> None:
     before = _tree(tmp_path)
     env = {**os.environ, "PYTHONWARNINGS": "ignore", "FILTERCAM_CONFIG": str(tmp_path / "no-config.toml")}
     env.pop("FILTERCAM_TRANSPORT", None)
+    env.update({k: str(work / v) if k in ("FILTERCAM_CONFIG", "FILTERCAM_SIM_SOCKET") else v
+                for k, v in case.get("env", {}).items()})
     run = subprocess.run([str(ENTRY), *case["argv"]], cwd=work, capture_output=True, text=True, timeout=120,
                          env=env, preexec_fn=_limit(case.get("rlimit_as_mb")))
     assert "Traceback" not in run.stderr, run.stderr

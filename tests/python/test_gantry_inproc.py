@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from filtercam import Gantry
-from filtercam.errors import BadStateError, BadValueError, InputError, OutOfTravelError, UnknownKeyError
+from filtercam.errors import BadStateError, InputError, OutOfTravelError, UnknownKeyError
 from gantry_support import configure
 
 
@@ -57,7 +57,7 @@ def test_refusals_raise_specific_errors(g: Gantry) -> None:
     g.home()
     with pytest.raises(OutOfTravelError):
         g.move({0: 299.5})
-    with pytest.raises(BadValueError):
+    with pytest.raises(InputError, match=r"target x must be -2000 … 2000 mm, got 2500"):
         g.move({0: 2500.0})  # outside the message's range: refused before sending
     with pytest.raises(InputError):
         g.move({7: 1.0})

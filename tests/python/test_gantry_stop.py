@@ -96,9 +96,10 @@ def test_daemon_ctrl_c_sigterm_and_second_client(tmp_path: Path) -> None:
             for sig, code, word in ((signal.SIGINT, 130, "Ctrl-C"), (signal.SIGTERM, 143, "SIGTERM")):
                 start = float(safety.status().position_mm[0])
                 target = 290.0 if start < 150 else 10.0
-                mover = subprocess.Popen(_cli(sock, "move", "-x", str(target)), stdout=subprocess.PIPE,
-                                         stderr=subprocess.PIPE, text=True)
+                mover = subprocess.Popen(_cli(sock, "--watchdog-ms", "1000", "move", "-x", str(target)),
+                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                 at = cruising(safety.status, start)
+                assert safety.status().watchdog_ms == 1000  # a moving session arms the watchdog ...
                 mover.send_signal(sig)
                 out, err = mover.communicate(timeout=30)
                 assert mover.returncode == code, err
@@ -108,6 +109,7 @@ def test_daemon_ctrl_c_sigterm_and_second_client(tmp_path: Path) -> None:
                 end = float(m.group(1))
                 assert end == pytest.approx(float(safety.status().position_mm[0]), abs=0.001)  # what it says is true
                 assert 0 <= (end - at) * (1 if target > start else -1) <= BRAKE_MM + LATENCY_MM
+                assert safety.status().watchdog_ms == 0  # ... and disarms it when it ends
             # the second terminal's ESTOP while the first CLI holds the controller
             start = float(safety.status().position_mm[0])
             mover = subprocess.Popen(_cli(sock, "move", "-x", str(290.0 if start < 150 else 10.0)),

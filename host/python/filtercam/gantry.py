@@ -185,8 +185,11 @@ class Gantry:
         return dict(self._h.stats())
 
     def set_heartbeat(self, interval_ms: int, watchdog_ms: int | None = None) -> None:
-        """Change the keep-alive (interval 0 stops it, so an armed device watchdog will expire)."""
+        """Change the keep-alive (interval 0 stops it, so an armed device watchdog will expire). A watchdog armed
+        here is disarmed by a clean :meth:`close`."""
         self._h.set_heartbeat(interval_ms, -1 if watchdog_ms is None else watchdog_ms)
+        if watchdog_ms is not None:
+            self._watchdog_armed = watchdog_ms > 0
 
     def wait_connected(self, timeout: float | None = None) -> bool:
         """Wait until the session is re-established after a replug; False on timeout."""

@@ -24,8 +24,10 @@ HEARTBEAT_MS = 250   # a third of it, and then some (PROTOCOL.md §3)
 class Ctx:
     """Options shared by the gantry subcommands."""
 
-    def __init__(self, device: str | None, transport: str | None, as_json: bool, verbose: bool) -> None:
+    def __init__(self, device: str | None, transport: str | None, as_json: bool, verbose: bool,
+                 watchdog_ms: int | None) -> None:
         self.device, self.transport, self.as_json, self.verbose = device, transport, as_json, verbose
+        self.watchdog_ms = watchdog_ms
 
     def choice(self) -> Any:
         from filtercam.transport_choice import choose
@@ -33,11 +35,17 @@ class Ctx:
         return choose(self.transport, self.device)
 
     def open(self, moving: bool = False) -> Any:
+        """A session; one that moves arms the watchdog — on a simulator only if --watchdog-ms was given, since
+        the simulator's default fast clock races through virtual time while the host's heartbeat keeps wall time."""
         from filtercam.gantry import Gantry
 
         c = self.choice()
-        return Gantry.open(serial=c.serial, transport=c.transport, heartbeat_ms=HEARTBEAT_MS,
-                           watchdog_ms=WATCHDOG_MS if moving else None)
+        g = Gantry.open(serial=c.serial, transport=c.transport, heartbeat_ms=HEARTBEAT_MS)
+        ms = self.watchdog_ms if self.watchdog_ms is not None else (
+            0 if "SIMULATED" in g.capabilities() else WATCHDOG_MS)
+        if moving and ms:
+            g.set_heartbeat(min(HEARTBEAT_MS, ms // 3), ms)
+        return g
 
     def emit(self, data: Any, human: Callable[[], None]) -> None:
         if self.as_json:
@@ -143,10 +151,13 @@ def _axis(spec: str) -> int:
                    "$FILTERCAM_TRANSPORT, the config file (~/.config/filtercam/config.toml), else the only one found.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output (errors too, with protocol detail).")
 @click.option("-v", "--verbose", is_flag=True, help="Add the protocol's fields to error messages.")
+@click.option("--watchdog-ms", type=click.IntRange(0, 60000), default=None,
+              help="Watchdog armed while a command moves (default 1000 on hardware; off on a simulator unless given).")
 @click.pass_context
-def gantry(cc: click.Context, device: str | None, transport: str | None, as_json: bool, verbose: bool) -> None:
+def gantry(cc: click.Context, device: str | None, transport: str | None, as_json: bool, verbose: bool,
+           watchdog_ms: int | None) -> None:
     """Set up, query and drive the gantry controller."""
-    cc.obj = Ctx(device, transport, as_json, verbose)
+    cc.obj = Ctx(device, transport, as_json, verbose, watchdog_ms)
 
 
 @gantry.command("info")
@@ -226,7 +237,6 @@ def home(ctx: Ctx, axes: str | None, timeout: float) -> None:
 
     def body(g: Any) -> None:
         chosen = None if axes is None else _axes(axes)
-        ctx.say(f"homing {'all axes' if chosen is None else ', '.join(AXES[a] for a in chosen)} …")
         st = g.home(chosen, timeout=timeout, progress=progress)
         ctx.emit(_status_dict(st), lambda: _print_status(st))
     _run(ctx, body, moving=True)
