@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -10,9 +11,9 @@ from pathlib import Path
 from gantry_support import daemon
 
 
-def run(*args: str) -> subprocess.CompletedProcess[str]:
+def run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-c", "from filtercam.cli import main; main()", *args],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120, env={**os.environ, **(env or {})})
 
 
 def test_cli_drives_the_simulator(tmp_path: Path) -> None:
@@ -80,3 +81,23 @@ def test_filtercam_sim_starts_the_daemon(tmp_path: Path) -> None:
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_plan_is_checked_against_the_connected_gantry(tmp_path: Path) -> None:
+    from filtercam.gantry import Gantry
+    from gantry_support import configure
+
+    readme = ["plan", "--sensor", "imx477", "--basis", "bell", "--support", "4", "--spacing", "10", "--distance", "30",
+              "--source-size", "100x100", "--source-distance", "200"]
+    with daemon(tmp_path) as (sock, _sim):
+        with Gantry.open(transport=f"socket:{sock}") as g:
+            configure(g)
+        env = {"FILTERCAM_TRANSPORT": f"socket:{sock}"}
+        r = run(*readme, "--check-gantry", "--out", str(tmp_path / "plan.toml"), env=env)
+        assert r.returncode == 2 and "but axis 0 travels only 1 … 299 mm (298 mm)" in r.stderr, r.stderr
+        assert not (tmp_path / "plan.toml").exists()
+        small = [{"100x100": "20x20", "200": "20"}.get(a, a) for a in readme]  # a small source close to S
+        r = run(*small, "--check-gantry", "--origin-mm", "150,150", env=env)
+        assert r.returncode == 0, r.stderr
+        r = run(*small, "--check-gantry", "--origin-mm", "0,0", env=env)
+        assert r.returncode == 2 and "outside axis 0's travel" in r.stderr and "move the origin to" in r.stderr

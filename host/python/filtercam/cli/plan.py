@@ -91,6 +91,22 @@ def human_report(plan: Plan, res: PlanResult) -> list[str]:
     ]
 
 
+def gantry_travel() -> dict[int, tuple[float, float]]:
+    """Soft limits (mm) of axes 0 and 1 of the connected controller."""
+    from filtercam.gantry import Gantry
+    from filtercam.transport_choice import choose
+
+    c = choose(None, None)
+    with Gantry.open(serial=c.serial, transport=c.transport) as g:
+        travel = {}
+        for axis in (0, 1):
+            cfg = g.axis_config(axis)
+            if cfg is None:
+                raise InputError(f"axis {axis} of the controller is not configured: `filtercam gantry axis configure`")
+            travel[axis] = (cfg["travel_min_mm"], cfg["travel_max_mm"])
+        return travel
+
+
 @click.command("plan")
 @click.option("--from", "from_file", type=click.Path(dir_okay=False, path_type=Path),
               help="Read the plan from a TOML file (other options are then not allowed).")
@@ -112,13 +128,17 @@ def human_report(plan: Plan, res: PlanResult) -> list[str]:
 @click.option("--frames", type=int, default=1, show_default=True, help="Frames per exposure.")
 @click.option("--readout-us", type=float, default=50000.0, show_default=True, help="Readout time per frame.")
 @click.option("--passes", type=int, help="Mask passes per position (default: 1 for box, else 2).")
+@click.option("--check-gantry", is_flag=True,
+              help="Check the positions against the travel of the connected controller (found like `filtercam "
+                   "gantry`: $FILTERCAM_TRANSPORT, the config file, else the only one).")
+@click.option("--origin-mm", default=None, help="With --check-gantry: gantry coordinate X,Y of S's origin (mm).")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the plan as TOML.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
 def plan(from_file: Path | None, sensor: str | None, pitch_um: str | None, basis: str | None, dual: str,
          support: float | None, spacing: float | None, distance: float | None, source_size: str | None,
          source_distance: float | None, source_depth: float, source_centre: str, speed: str, accel: str,
-         settle_ms: float, exposures: str, frames: int, readout_us: float, passes: int | None,
-         out_file: Path | None, as_json: bool) -> None:
+         settle_ms: float, exposures: str, frames: int, readout_us: float, passes: int | None, check_gantry: bool,
+         origin_mm: str | None, out_file: Path | None, as_json: bool) -> None:
     """Plan a scan: FOV, theta_max, error bound, the positions covering the source, and the scan time."""
     from filtercam.optics import planner, planner_io
 
@@ -150,6 +170,11 @@ def plan(from_file: Path | None, sensor: str | None, pitch_um: str | None, basis
                          "passes": passes if passes is not None else planner.default_passes(basis)},
         }
         the_plan = planner_io.plan_from_dict(doc)
+    origin = None if origin_mm is None else tuple(parse_numbers(origin_mm, "--origin-mm", 2))
+    if origin is not None and not check_gantry:
+        raise InputError("--origin-mm needs --check-gantry")
+    if check_gantry:
+        planner.check_travel(planner.evaluate(the_plan), gantry_travel(), origin)  # before anything is written
     if out_file is not None:
         written, result = planner_io.write_plan(out_file, the_plan)
     else:
