@@ -120,7 +120,16 @@ static int submit_locked(fc_gantry *g, fcp_msg_t *req, int internal, gantry_wait
             fcp_msg_init(&er, FCP_MSG_ERROR, 0);
             er.u.error = (fcp_error_msg_t){.request_id = req->id, .error = (uint8_t)e, .state = g->state,
                                            .field = diag.field, .detail = diag.detail};
-            return gantry_fail((int)e, &er, NULL); /* rejected by the codec's range check: nothing was sent */
+            /* rejected by the codec's range check: nothing was sent; the message names the field and its range */
+            const fcp_msg_info_t *mi = fcp_msg_info(req->id);
+            char msg[200] = "";
+            if (e == FCP_ERR_BAD_VALUE && mi && diag.field < mi->field_count) {
+                const fcp_field_info_t *fi = &mi->fields[diag.field];
+                snprintf(msg, sizeof msg, "%s.%s must be %lld … %llu %s and obey PROTOCOL.md 4.3 (violated limit "
+                         "%ld): nothing was sent", mi->name, fi->name, (long long)fi->min,
+                         (unsigned long long)fi->max, fi->unit, (long)diag.detail);
+            }
+            return gantry_fail((int)e, &er, msg[0] ? msg : NULL);
         }
         pthread_cond_wait(&g->cv, &g->mu); /* all slots busy: a completion or timeout frees one */
     }

@@ -241,6 +241,9 @@ static void test_second_client(fc_gantry *g)
               FC_OK);
     if (!s)
         return;
+    fcp_move_msg_t far = move_to(39, 3000.0, 2.0, 2.0); /* beyond the protocol's range: refused, nothing sent */
+    EXPECT_RC(fc_gantry_move(g, &far, NULL), FCP_ERR_BAD_VALUE);
+    EXPECT(strstr(fc_gantry_last_error()->message, "MOVE.target_um must be -2000000") != NULL);
     for (uint16_t id = 40; id <= 41; id++) {
         drain(g);
         double from = sim_mm(0), to = 290.0;
