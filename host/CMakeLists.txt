@@ -12,6 +12,36 @@ target_link_libraries(fcresult PUBLIC fcproto)
 filtercam_warnings(fcresult)
 target_link_libraries(filtercam PUBLIC fcresult)
 
+add_subdirectory(src/common)
 add_subdirectory(src/optics)
 add_subdirectory(src/transport)
 add_subdirectory(src/device)
+
+# Public vs internal: only FC_API functions (filtercam/export.h) are visible outside the library.
+set_target_properties(filtercam fcresult PROPERTIES C_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+
+# libfiltercam.so: the installed library (the static archives above, whole, with the protocol codec fcproto, whose
+# fcp_* functions are part of the API through gantry.h); built beside the static one, which the tree links.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/filtercam_shared.c "/* made of the archives linked whole */\ntypedef int fc_shared_unit_;\n")
+add_library(filtercam_shared SHARED ${CMAKE_CURRENT_BINARY_DIR}/filtercam_shared.c)
+set_target_properties(filtercam_shared PROPERTIES OUTPUT_NAME filtercam VERSION ${PROJECT_VERSION}
+                      SOVERSION ${PROJECT_VERSION_MAJOR})
+target_link_libraries(filtercam_shared PRIVATE -Wl,--whole-archive $<TARGET_FILE:filtercam> $<TARGET_FILE:fcresult>
+                      $<TARGET_FILE:fcproto> $<TARGET_FILE:fcsim_wire> -Wl,--no-whole-archive
+                      PkgConfig::LIBUSB Threads::Threads m)
+add_dependencies(filtercam_shared filtercam fcresult fcproto fcsim_wire)
+target_link_options(filtercam_shared PRIVATE -Wl,--no-undefined)
+
+# Install rules (not in the Python wheel, which scikit-build installs from the same tree): the shared library, the
+# public headers (filtercam/ and the protocol's fcproto/, which gantry.h uses) and a pkg-config file.
+if(NOT SKBUILD)
+  include(GNUInstallDirs)
+  install(TARGETS filtercam_shared LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT devel)
+  install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/filtercam ${PROJECT_SOURCE_DIR}/protocol/include/fcproto
+          DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT devel)
+  # relocatable: the prefix is found from the .pc file's own place, so `cmake --install --prefix DIR` works anywhere
+  file(RELATIVE_PATH FILTERCAM_PC_TO_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
+  configure_file(${CMAKE_CURRENT_SOURCE_DIR}/filtercam.pc.in ${CMAKE_CURRENT_BINARY_DIR}/filtercam.pc @ONLY)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/filtercam.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig
+          COMPONENT devel)
+endif()

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: MIT
-# Simulator: the unchanged firmware core (fwcore) on a simulated HAL. Library fcsim (in-process API and socket
-# client), daemon filtercam-sim, and libfcsimclient.so (the socket client alone, for the umockdev bridge's ctypes).
+# Simulator: the unchanged firmware core (fwcore) on a simulated HAL. Library fcsim (in-process API), fcsim_wire (the
+# daemon's socket protocol and client), daemon filtercam-sim, libfcsimclient.so (the socket client alone, for the
+# umockdev bridge's ctypes) and fcsim_harness (the three paths to a simulated controller, for tests and benches).
 add_library(fcsim STATIC
   src/sim.c
   src/board.c
@@ -17,12 +18,18 @@ add_library(fcsim STATIC
   src/trigger_log.c
   src/fault_spec.c
   src/sim_prng.c
-  src/sockwire.c
-  src/client.c
 )
 target_include_directories(fcsim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(fcsim PUBLIC fcproto fcresult Threads::Threads PRIVATE fwcore m)
+target_link_libraries(fcsim PUBLIC fcproto fcresult fcsim_wire Threads::Threads PRIVATE fwcore m)
 filtercam_warnings(fcsim)
+
+# fcsim_wire: the socket protocol of the filtercam-sim daemon (sim/SOCKET.md), its framing and its client; what
+# libfiltercam's socket transport needs, without the simulator itself.
+add_library(fcsim_wire STATIC src/client.c src/sockwire.c)
+target_include_directories(fcsim_wire PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(fcsim_wire PUBLIC fcresult Threads::Threads)
+set_target_properties(fcsim_wire PROPERTIES C_VISIBILITY_PRESET hidden)  # internal to libfiltercam.so
+filtercam_warnings(fcsim_wire)
 
 add_executable(filtercam-sim
   daemon/main.c
@@ -57,6 +64,8 @@ target_link_options(fcsim_client PRIVATE -fno-sanitize=all)
 filtercam_warnings(fcsim_client)
 
 # The wheel carries the daemon (for `filtercam sim`) and the umockdev harness next to the package.
+add_subdirectory(harness)
+
 install(TARGETS filtercam-sim RUNTIME DESTINATION filtercam/_sim)
 install(TARGETS fcsim_client LIBRARY DESTINATION filtercam/_sim)
 install(FILES umockdev/run.py umockdev/bridge.py umockdev/fcsim_client.py DESTINATION filtercam/_sim/umockdev)

@@ -8,9 +8,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "device/monotime.h"
+#include "common/monotime.h"
 #include "fcproto/fcproto.h"
 #include "filtercam/gantry.h"
+#include "filtercam/transport_sim.h"
 #include "simpath.h"
 
 static int cmp_i64(const void *a, const void *b)

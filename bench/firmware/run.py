@@ -98,7 +98,7 @@ def arm(build: Path) -> list[dict[str, float]]:
     out = run(["qemu-system-arm", "-M", "netduinoplus2", "-display", "none", "-monitor", "none", "-serial", "null",
                "-semihosting-config", "enable=on,target=native", "-icount", "shift=3,sleep=off", "-kernel", str(elf)],
               both=True, timeout=600)  # semihosting output may come on either stream
-    lines = [kv(l) for l in out.splitlines() if "=" in l]
+    lines = [kv(line) for line in out.splitlines() if "=" in line]
     per_instr = int(lines[0]["calib_ticks_per_1000_instr"]) / 1000.0
     res = []
     for d in lines[1:]:
@@ -138,7 +138,8 @@ def main() -> int:
         size = "full" if d["scale"] == 1 else f"1/{d['scale']:.0f}"
         rows.append((f"Cortex-M4 QEMU    {d['scenario']:10s} {size}", d))
     print("Step interrupt (fw_core_step_isr via the bench HAL), instructions per call, -Os as the firmware build")
-    print(f"{'':36s} {'mean':>6s} {'median':>6s} {'p99':>6s} {'worst':>6s} {'base':>5s} {'mean/base':>9s} {'steps/call':>10s}")
+    print(f"{'':36s} {'mean':>6s} {'median':>6s} {'p99':>6s} {'worst':>6s} {'base':>5s} {'mean/base':>9s} "
+          f"{'steps/call':>10s}")
     for name, r in rows:
         print(f"{name:36s} {fmt(r['mean']):>6s} {fmt(r.get('median')):>6s} {fmt(r.get('p99')):>6s} "
               f"{fmt(r.get('worst')):>6s} {fmt(r['baseline']):>5s} {r['mean'] / r['baseline']:9.1f} "
@@ -148,7 +149,8 @@ def main() -> int:
         print(f"\nImplied aggregate step rate at {CPU_HZ / 1e6:.0f} MHz if the CPU did nothing else "
               f"(cycles/call = CPI x Cortex-M4 instructions + {IRQ_OVERHEAD_CYCLES}):")
         for r in m4:
-            rates = ", ".join(f"CPI {c}: {rate(r['mean'], r['steps_per_call'], c) / 1e3:.0f} kHz" for c in (1.0, 1.5, 2.0))
+            rates = ", ".join(f"CPI {c}: {rate(r['mean'], r['steps_per_call'], c) / 1e3:.0f} kHz"
+                              for c in (1.0, 1.5, 2.0))
             print(f"  {r['scenario']:10s} (mean {r['mean']:.0f} instr, {r['steps_per_call']:.2f} steps/call): {rates}")
         st = next((r for r in m4 if r["scenario"] == "staggered"), m4[0])
         load = 100_000 / rate(st["mean"], st["steps_per_call"], 1.5) * 100

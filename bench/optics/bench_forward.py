@@ -18,8 +18,8 @@ import math
 import os
 
 import numpy as np
-
 from bench_reconstruct import best_of  # the same folder (sys.path[0] when run as a script)
+
 from filtercam.optics import bases, forward
 
 

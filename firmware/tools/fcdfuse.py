@@ -17,9 +17,23 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, _HERE)
 sys.path.insert(0, os.path.join(_HERE, "..", "..", "host", "python"))  # the filtercam package, standard library only
 import fcelf  # noqa: E402
-from filtercam.firmware.dfuse_file import (BCD_DFUSE, ELEMENT, PREFIX, ST_DFU_PID, ST_VID, SUFFIX,  # noqa: E402,F401
-                                           TARGET, DfuseFile, Target, build, dfu_crc, flat_image, parse)
+
 from filtercam.errors import FiltercamError  # noqa: E402
+from filtercam.firmware.dfuse_file import (  # noqa: E402,F401
+    BCD_DFUSE,
+    ELEMENT,
+    PREFIX,
+    ST_DFU_PID,
+    ST_VID,
+    SUFFIX,
+    TARGET,
+    DfuseFile,
+    Target,
+    build,
+    dfu_crc,
+    flat_image,
+    parse,
+)
 from filtercam.firmware.errors import DfuseError  # noqa: E402,F401
 
 

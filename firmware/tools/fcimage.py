@@ -18,12 +18,24 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, _HERE)
 sys.path.insert(0, os.path.join(_HERE, "..", "..", "host", "python"))  # the filtercam package, standard library only
 import fcelf  # noqa: E402
+
 from filtercam.atomic import atomic_write_bytes  # noqa: E402
 from filtercam.errors import FiltercamError  # noqa: E402
 from filtercam.firmware.dfuse_file import DfuseFile, Target, flat_image, parse  # noqa: E402
 from filtercam.firmware.errors import ImageError  # noqa: E402,F401
-from filtercam.firmware.image_header import (CRC_FIELD, HDR_FORMAT, HDR_OFFSET, HDR_SIZE, HDR_VERSION,  # noqa: E402,F401
-                                             MAGIC, Header, board_name, image_crc, parse_header, verify)
+from filtercam.firmware.image_header import (  # noqa: E402,F401
+    CRC_FIELD,
+    HDR_FORMAT,
+    HDR_OFFSET,
+    HDR_SIZE,
+    HDR_VERSION,
+    MAGIC,
+    Header,
+    board_name,
+    image_crc,
+    parse_header,
+    verify,
+)
 
 
 def elf_flat_image(elf: fcelf.Elf32, load_addr: int) -> bytes:

@@ -14,7 +14,7 @@ nanobind_add_module(_core NB_STATIC
   bindings/gantry.cpp
   bindings/result.cpp
 )
-target_link_libraries(_core PRIVATE filtercam)
+target_link_libraries(_core PRIVATE filtercam filtercam_sim)
 # stubgen imports filtercam._core from the build tree, so the module must sit in a folder named filtercam
 set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/filtercam)
 install(TARGETS _core LIBRARY DESTINATION filtercam)

@@ -9,13 +9,14 @@ typedef struct result_text {
     const char *name, *message, *remedy;
 } result_text;
 
-#define UDEV_RULE "70-filtercam.rules"
+#define UDEV_RULE                   "70-filtercam.rules"
 #define CODE(code, message, remedy) [-(code)] = {#code, message, remedy}
 
 static const result_text k_results[-FC_ERR_LAST_ + 1] = {
     CODE(FC_OK, "success", ""),
     CODE(FC_ERR_NULL_ARGUMENT, "a required pointer argument is NULL", "Pass every required argument."),
-    CODE(FC_ERR_INVALID_ARGUMENT, "an argument is out of range or inconsistent", "Check the values passed to the call."),
+    CODE(FC_ERR_INVALID_ARGUMENT, "an argument is out of range or inconsistent",
+         "Check the values passed to the call."),
     CODE(FC_ERR_CAPACITY, "a buffer or fixed-capacity structure is too small", "Pass a larger buffer."),
     CODE(FC_ERR_NO_MEMORY, "out of memory", "Free memory and retry."),
     CODE(FC_ERR_NO_SOLUTION, "the system has no solution", "Choose other parameters (e.g. a wider support)."),
@@ -23,7 +24,8 @@ static const result_text k_results[-FC_ERR_LAST_ + 1] = {
     CODE(FC_ERR_UNSUPPORTED, "not supported (by this combination of options, controller or transport)",
          "Choose a supported combination; for a controller check its capabilities (`filtercam gantry info`)."),
     CODE(FC_ERR_THREAD, "creating or joining a worker thread failed", "Lower the thread count or free resources."),
-    CODE(FC_ERR_IO, "input/output error (file, USB or socket)", "Replug the device, restart the simulator or check "
+    CODE(FC_ERR_IO, "input/output error (file, USB or socket)",
+         "Replug the device, restart the simulator or check "
          "the file."),
     CODE(FC_ERR_FORMAT, "malformed input data", "Check that the file or message is the one expected and not damaged."),
     CODE(FC_ERR_TIMEOUT, "the operation timed out (the device did not answer)",
@@ -50,7 +52,8 @@ static const result_text k_results[-FC_ERR_LAST_ + 1] = {
     CODE(FC_ERR_CLOSED, "the handle is closing", ""),
     CODE(FC_ERR_AGAIN, "nothing available yet", ""),
     CODE(FC_ERR_STALL, "the USB endpoint stalled (request not supported or endpoint halted)", ""),
-    CODE(FC_ERR_RANGE, "an index is out of range", "Use an index below the number of items (axes, inputs, "
+    CODE(FC_ERR_RANGE, "an index is out of range",
+         "Use an index below the number of items (axes, inputs, "
          "controllers)."),
 };
 
@@ -58,8 +61,9 @@ static const result_text k_unknown = {"UNKNOWN", "unknown result code", ""};
 
 static const result_text *host_text(fc_result r)
 {
-    if (r > 0 || r < FC_ERR_LAST_ || !k_results[-r].name)
+    if (r > 0 || r < FC_ERR_LAST_ || !k_results[-r].name) {
         return &k_unknown;
+    }
     return &k_results[-r];
 }
 

@@ -78,7 +78,8 @@ def sec_states(t: fcpdefs.Tables) -> str:
 
 
 def sec_errors(t: fcpdefs.Tables) -> str:
-    return "\n".join(["| Code | Error | In ERROR responses | Meaning | Remedy shown to the user |", "|---|---|---|---|---|"] +
+    head = ["| Code | Error | In ERROR responses | Meaning | Remedy shown to the user |", "|---|---|---|---|---|"]
+    return "\n".join(head +
                      [f"| {v} | `{n}` | {'yes' if w else 'no (local)'} | {md(m)} | {md(r)} |"
                       for v, n, w, m, r in t.errors])
 
@@ -102,7 +103,8 @@ def sec_config(t: fcpdefs.Tables) -> str:
     axis = next(m for m in t.messages if m.NAME == "CONFIGURE_AXIS")
     rows += [f"| 0x1{a}{i:02X} | axis {a} `{f.name}` | {md(f.unit)} | {f.min} … {f.max} | 0 | CONFIGURE_AXIS field |"
              for a in range(1) for i, f in enumerate(axis.fields) if i > 0]
-    return "\n".join(rows) + "\n\nAxis keys repeat for axes 1–3 at 0x11xx, 0x12xx, 0x13xx (`FCP_CFG_AXIS(axis, field)`)."
+    return "\n".join(rows) + ("\n\nAxis keys repeat for axes 1–3 at 0x11xx, 0x12xx, 0x13xx "
+                              "(`FCP_CFG_AXIS(axis, field)`).")
 
 
 SECTIONS = {"summary": sec_summary, "layouts": sec_layouts, "acceptance": sec_acceptance, "states": sec_states,

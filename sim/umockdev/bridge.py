@@ -16,9 +16,8 @@ from typing import Optional
 import gi
 
 gi.require_version("UMockdev", "1.0")
-from gi.repository import UMockdev  # noqa: E402
-
 import fcsim_client as fc  # noqa: E402
+from gi.repository import UMockdev  # noqa: E402
 
 # usbdevfs ioctl numbers (linux/usbdevice_fs.h, x86_64 and every other 64-bit Linux ABI).
 USBDEVFS_CONTROL = 0xC0185500

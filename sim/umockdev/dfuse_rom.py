@@ -32,13 +32,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 sys.path.append(os.path.join(HERE, "..", "..", "host", "python"))  # only if filtercam is not installed
 
-import run  # noqa: E402  (the simulator engineer's harness: gi / UMockdev imports, Harness, daemon helpers)
 import fcsim_client as fc  # noqa: E402
+import run  # noqa: E402  (the simulator engineer's harness: gi / UMockdev imports, Harness, daemon helpers)
 from dfuse_world import Board, ModelWorld, SimWorld  # noqa: E402
+from gi.repository import GLib, UMockdev  # noqa: E402
 from model_nodes import Nodes  # noqa: E402
 from stm32_flash import Flash  # noqa: E402
-
-from gi.repository import GLib, UMockdev  # noqa: E402
 
 TICK_MS = 5
 DEFAULT_SERIAL = "003600253234510F37383530"

@@ -221,8 +221,10 @@ class Client:
         rc = _usb_status(int(self._lib.fcsim_client_bulk_in(self._h, idx, buf, cap, run)))
         return rc, buf.raw[: rc if rc > 0 else 0]
 
-    def control(self, idx: int, rt: int, req: int, value: int, index: int, data_or_len: bytes | int) -> tuple[int, bytes]:
-        """(count or -errno, data): device-to-host when rt & 0x80 (data_or_len = wLength), else data_or_len = the data."""
+    def control(self, idx: int, rt: int, req: int, value: int, index: int,
+                data_or_len: bytes | int) -> tuple[int, bytes]:
+        """(count or -errno, data): device-to-host when rt & 0x80 (data_or_len = wLength), else data_or_len = the
+        data."""
         if rt & 0x80:
             length = int(data_or_len)  # type: ignore[arg-type]
             buf = ctypes.create_string_buffer(max(length, 1))

@@ -7,9 +7,8 @@ from __future__ import annotations
 from typing import Callable
 
 import bridge
-from model_usb import ModelDevice
-
 from gi.repository import UMockdev
+from model_usb import ModelDevice
 
 BUSNUM = 1
 

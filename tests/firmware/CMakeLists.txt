@@ -24,3 +24,5 @@ fw_test(test_dispatch)
 # The core may call nothing from the C library but memcpy/memset/memmove (no stdio, no malloc).
 add_test(NAME firmware.freestanding
   COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DLIB=$<TARGET_FILE:fwcore> -P ${CMAKE_CURRENT_SOURCE_DIR}/freestanding.cmake)
+# Long motion-profile sweeps: the integration tier.
+set_tests_properties(firmware.test_profile firmware.test_motion PROPERTIES LABELS integration)

@@ -12,7 +12,6 @@ import struct
 import subprocess
 import tempfile
 import unittest
-import zlib
 
 import fcdfuse
 import fcelf

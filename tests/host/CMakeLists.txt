@@ -17,7 +17,8 @@ add_test(NAME host.device.evqueue COMMAND test_evqueue)
 fc_host_test(test_gantry_fake device/test_gantry_fake.c device/fakedev.c)
 add_test(NAME host.device.gantry_fake COMMAND test_gantry_fake)
 
-fc_host_test(test_gantry_paths device/test_gantry_paths.c device/simpath.c)
+fc_host_test(test_gantry_paths device/test_gantry_paths.c)
+target_link_libraries(test_gantry_paths PRIVATE fcsim_harness)
 add_test(NAME host.gantry.inproc COMMAND test_gantry_paths inproc)
 add_test(NAME host.gantry.socket COMMAND test_gantry_paths socket $<TARGET_FILE:filtercam-sim>)
 # libusb's real code path against the simulated controller presented as a USB device by umockdev.
@@ -30,3 +31,5 @@ add_test(NAME host.gantry.usb
 set_tests_properties(host.gantry.usb PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT FILTERCAM_LINK_MARGIN_MS=250)
 set_tests_properties(host.gantry.inproc host.gantry.socket host.gantry.usb host.device.gantry_fake
                      PROPERTIES TIMEOUT 300)
+# Whole sessions against the simulator over each path: the integration tier.
+set_tests_properties(host.gantry.inproc host.gantry.socket host.gantry.usb PROPERTIES LABELS integration)

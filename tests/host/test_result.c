@@ -13,8 +13,9 @@ int main(void)
         EXPECT(strncmp(name, "FC_ERR_", 7) == 0);
         EXPECT(fc_result_message(r)[0] != '\0');
         EXPECT(fc_result_remedy(r) != NULL);
-        for (fc_result q = r + 1; q < 0; q++)
+        for (fc_result q = r + 1; q < 0; q++) {
             EXPECT(strcmp(name, fc_result_name(q)) != 0);
+        }
     }
     EXPECT(strcmp(fc_result_name(FC_ERR_TIMEOUT), "FC_ERR_TIMEOUT") == 0);
     EXPECT(strstr(fc_result_remedy(FC_ERR_ACCESS), "70-filtercam.rules") != NULL);

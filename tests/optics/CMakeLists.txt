@@ -18,3 +18,6 @@ fc_optics_test(test_forward_groundtruth)
 fc_optics_test(test_recon_forward)
 fc_optics_test(test_forward_linearity)
 fc_optics_test(test_forward_aliasing)
+# The long sweeps against ground truth: the integration tier (`ctest -LE integration` leaves them out).
+set_tests_properties(optics.test_reconstruct optics.test_forward_groundtruth optics.test_recon_forward
+                     optics.test_forward_linearity optics.test_forward_aliasing PROPERTIES LABELS integration)

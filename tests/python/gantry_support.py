@@ -2,12 +2,12 @@
 """Helpers of the gantry tests: the installed simulator (daemon, ctypes client), a private daemon, axis setup."""
 from __future__ import annotations
 
+import contextlib
 import subprocess
 import sys
 from pathlib import Path
 from types import ModuleType
 from typing import Any, Iterator
-import contextlib
 
 import pytest
 

@@ -14,6 +14,8 @@ import pytest
 from filtercam.demo import DemoConfig, run_demo, snake
 from filtercam.errors import InputError
 
+pytestmark = pytest.mark.integration  # a simulated session or device: the integration tier
+
 SMALL = DemoConfig(grid=3, width=16, height=12, pitch=0.3)
 
 

@@ -11,18 +11,29 @@ import pytest
 import usb.core
 import usb.util
 from click.testing import CliRunner
+from firmware_support import SECTORS, dfu_of, firmware_dfu, fixture_flat
 
 from filtercam.cli.firmware import firmware
-
 from filtercam.firmware import discovery, parse_firmware
 from filtercam.firmware.boards import BOARDS
-from filtercam.firmware.dfu_defs import (DfuStatus, MemoryLayout, Sector, find_functional_descriptor, parse_layout,
-                                         state_name, status_text)
-from filtercam.firmware.errors import (BoardMismatchError, DfuDisconnectedError, DfuProtocolError,
-                                       NoDfuDeviceError, UsbPermissionError)
+from filtercam.firmware.dfu_defs import (
+    DfuStatus,
+    MemoryLayout,
+    Sector,
+    find_functional_descriptor,
+    parse_layout,
+    state_name,
+    status_text,
+)
+from filtercam.firmware.errors import (
+    BoardMismatchError,
+    DfuDisconnectedError,
+    DfuProtocolError,
+    NoDfuDeviceError,
+    UsbPermissionError,
+)
 from filtercam.firmware.plan import make_plan
 from filtercam.firmware.usb_io import StallError, map_usb_error
-from firmware_support import SECTORS, dfu_of, firmware_dfu, fixture_flat
 
 F411_LAYOUT = "@Internal Flash  /0x08000000/04*016Kg,01*064Kg,03*128Kg"
 

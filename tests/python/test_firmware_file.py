@@ -13,12 +13,23 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from firmware_support import (
+    BOARD_F411,
+    FLASH_BASE,
+    HOLE_OFF,
+    HOLE_SIZE,
+    REPO,
+    cli,
+    dfu_of,
+    firmware_dfu,
+    fixture_flat,
+    header_crc,
+    restamp,
+)
 
 from filtercam.cli.firmware import firmware
 from filtercam.firmware import dfuse_file, image_header, load_firmware, parse_firmware
 from filtercam.firmware.errors import BoardMismatchError, DfuseError, FirmwareFileError, ImageError
-from firmware_support import (BOARD_F411, FLASH_BASE, HOLE_OFF, HOLE_SIZE, REPO, cli, dfu_of, firmware_dfu,
-                              fixture_flat, header_crc, restamp)
 
 
 def refix_suffix(data: bytes) -> bytes:

@@ -7,12 +7,25 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from firmware_support import (
+    BOARD_SIM,
+    CONFIG_PATTERN,
+    FLASH_BASE,
+    HOLE_OFF,
+    HOLE_SIZE,
+    World,
+    board_flash,
+    cli,
+    dfu_of,
+    firmware_dfu,
+    needs_umockdev,
+    restamp,
+    run_world,
+)
 
 from filtercam.firmware import dfuse_file
-from firmware_support import (BOARD_SIM, CONFIG_PATTERN, FLASH_BASE, HOLE_OFF, HOLE_SIZE, World, board_flash, cli,
-                              dfu_of, firmware_dfu, needs_umockdev, restamp, run_world)
 
-pytestmark = needs_umockdev
+pytestmark = [needs_umockdev, pytest.mark.integration]
 OLD = 0x000009  # version 0.0.9 of the image already on the board
 
 

@@ -9,9 +9,16 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from firmware_support import CONFIG_PATTERN, HOLE_OFF, HOLE_SIZE, board_flash, cli, firmware_dfu, needs_umockdev, \
-    run_world
+from firmware_support import (
+    CONFIG_PATTERN,
+    HOLE_OFF,
+    HOLE_SIZE,
+    board_flash,
+    cli,
+    firmware_dfu,
+    needs_umockdev,
+    run_world,
+)
 
 pytestmark = needs_umockdev
 HERE = Path(__file__).resolve().parent

@@ -9,10 +9,9 @@ import json
 from pathlib import Path
 
 import pytest
-
 from firmware_support import BOARD_SIM, cli, dfu_of, firmware_dfu, fixture_flat, needs_umockdev, run_world
 
-pytestmark = needs_umockdev
+pytestmark = [needs_umockdev, pytest.mark.integration]
 
 
 def sim_args(*extra: str) -> tuple[str, ...]:

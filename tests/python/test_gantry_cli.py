@@ -7,7 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from gantry_support import daemon
+
+pytestmark = pytest.mark.integration  # a simulated session or device: the integration tier
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:

@@ -5,9 +5,19 @@ from __future__ import annotations
 import pytest
 
 from filtercam import _core
-from filtercam.errors import (BadStateError, DeviceError, DevicePermissionError, DeviceRejectedError, FiltercamError,
-                              NoDeviceError, OutOfTravelError, VersionMismatchError, error_class, fault_error,
-                              raise_result)
+from filtercam.errors import (
+    BadStateError,
+    DeviceError,
+    DevicePermissionError,
+    DeviceRejectedError,
+    FiltercamError,
+    NoDeviceError,
+    OutOfTravelError,
+    VersionMismatchError,
+    error_class,
+    fault_error,
+    raise_result,
+)
 
 
 def _code(name: str) -> int:

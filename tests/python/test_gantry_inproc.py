@@ -8,10 +8,12 @@ import time
 
 import numpy as np
 import pytest
+from gantry_support import configure
 
 from filtercam import Gantry
 from filtercam.errors import BadStateError, BadValueError, InputError, OutOfTravelError, UnknownKeyError
-from gantry_support import configure
+
+pytestmark = pytest.mark.integration  # a simulated session or device: the integration tier
 
 
 @pytest.fixture()

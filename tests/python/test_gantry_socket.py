@@ -5,10 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from gantry_support import configure, daemon
 
 from filtercam import Gantry
 from filtercam.errors import BadStateError, DeviceBusyRetryError, DeviceTimeoutError, DisconnectedError, NoDeviceError
-from gantry_support import configure, daemon
+
+pytestmark = pytest.mark.integration  # a simulated session or device: the integration tier
 
 
 def _events_until(g: Gantry, kind: str, timeout: float = 10.0) -> list:

@@ -9,14 +9,16 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from gantry_support import sim_dir
+
+pytestmark = pytest.mark.integration  # a simulated session or device: the integration tier
 
 CHILD = r"""
 import json
 from filtercam import Gantry, _core
 from gantry_support import configure, sim_client_module, sim_dir
 import os
+
 fc = sim_client_module()
 sim = fc.Client(os.environ["FILTERCAM_SIM_SOCKET"], near=[str(sim_dir())])
 out = {"devices": _core.device_list()}

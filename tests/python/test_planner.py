@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from filtercam.errors import InputError
-from filtercam.optics import error_analysis, planner as P, planner_io
+from filtercam.optics import error_analysis, planner_io
+from filtercam.optics import planner as P
 
 SENSOR = P.SensorSpec(640, 480, 5.0, 5.0)  # 3.2 x 2.4 mm
 FILTER = P.FilterSpec("bell", "compact", (-2.0, 2.0), 4.0, 20.0)

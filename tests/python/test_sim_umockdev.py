@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.integration  # a simulated session or device: the integration tier
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 

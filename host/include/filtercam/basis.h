@@ -97,67 +97,67 @@ typedef struct fc_dual_info {
 } fc_dual_info;
 
 /** Write the basis Φ of `kind` (unit spacing) into *out. */
-fc_result fc_basis_filter(fc_basis_kind kind, fc_filter1d *out);
+FC_API fc_result fc_basis_filter(fc_basis_kind kind, fc_filter1d *out);
 
 /** Short lower-case name of a basis ("box", "hat", "bell", "bspline2", "bspline3"); NULL for an invalid kind. */
-const char *fc_basis_name(fc_basis_kind kind);
+FC_API const char *fc_basis_name(fc_basis_kind kind);
 
 /** Parse a name as returned by fc_basis_name() into *kind; FC_ERR_INVALID_ARGUMENT if unknown. */
-fc_result fc_basis_from_name(const char *name, fc_basis_kind *kind);
+FC_API fc_result fc_basis_from_name(const char *name, fc_basis_kind *kind);
 
 /** Whether Φ(j) = δ_j0 at the integers (box, hat, bell: yes; B-splines of degree ≥ 2: no) into *interpolating. */
-fc_result fc_basis_is_interpolating(fc_basis_kind kind, int *interpolating);
+FC_API fc_result fc_basis_is_interpolating(fc_basis_kind kind, int *interpolating);
 
 /** Write the centred B-spline of degree `degree` (0..FC_FILTER_MAX_DEGREE) on unit knots into *out. */
-fc_result fc_bspline_filter(int32_t degree, fc_filter1d *out);
+FC_API fc_result fc_bspline_filter(int32_t degree, fc_filter1d *out);
 
 /** Evaluate f at x: O(1), branch-light, no checks beyond the support test (f must be valid — see
  *  fc_filter_validate()). Returns 0 outside [x0, x0 + npieces·step). The one function that returns a value,
  *  not an fc_result, because it sits in the forward model's innermost loops. */
-double fc_filter_eval(const fc_filter1d *f, double x);
+FC_API double fc_filter_eval(const fc_filter1d *f, double x);
 
 /** Evaluate f at n points: out[i·out_stride] = f(x[i·x_stride]) (strides in elements, ≥ 1). */
-fc_result fc_filter_eval_n(const fc_filter1d *f, const double *x, int64_t x_stride, size_t n,
+FC_API fc_result fc_filter_eval_n(const fc_filter1d *f, const double *x, int64_t x_stride, size_t n,
                            double *out, int64_t out_stride);
 
 /** Check that f is well formed (finite fields, step > 0, counts in range) — FC_ERR_INVALID_ARGUMENT if not. */
-fc_result fc_filter_validate(const fc_filter1d *f);
+FC_API fc_result fc_filter_validate(const fc_filter1d *f);
 
 /** Support [*lo, *hi) of f (the piece range; f may vanish on a sub-range). */
-fc_result fc_filter_support(const fc_filter1d *f, double *lo, double *hi);
+FC_API fc_result fc_filter_support(const fc_filter1d *f, double *lo, double *hi);
 
 /** The npieces + 1 knots of f, ascending, into out[0..cap); *n receives npieces + 1 even when it exceeds cap
  *  (then FC_ERR_CAPACITY and nothing beyond cap is written). f is one polynomial between consecutive knots. */
-fc_result fc_filter_breakpoints(const fc_filter1d *f, double *out, size_t cap, size_t *n);
+FC_API fc_result fc_filter_breakpoints(const fc_filter1d *f, double *out, size_t cap, size_t *n);
 
 /** ∫ f(x)·g(x − shift) dx, exact up to rounding (Gauss–Legendre of sufficient order on every interval between
  *  the merged knots of f and of g shifted by `shift`), into *out. */
-fc_result fc_filter_integrate_product(const fc_filter1d *f, const fc_filter1d *g, double shift, double *out);
+FC_API fc_result fc_filter_integrate_product(const fc_filter1d *f, const fc_filter1d *g, double shift, double *out);
 
 /** ∫ f(x) dx (exact) into *out. */
-fc_result fc_filter_integral(const fc_filter1d *f, double *out);
+FC_API fc_result fc_filter_integral(const fc_filter1d *f, double *out);
 
 /** n-point Gauss–Legendre rule on [−1, 1] (1 ≤ n ≤ 64): nodes ascending into nodes[0..n), weights into
  *  weights[0..n). Exact for polynomials of degree ≤ 2n − 1; nodes/weights accurate to a few ulp. */
-fc_result fc_gauss_legendre(int32_t n, double *nodes, double *weights);
+FC_API fc_result fc_gauss_legendre(int32_t n, double *nodes, double *weights);
 
 /** Construct a dual Φ′ of basis `kind` as specified; *info (may be NULL) receives the coefficients and bounds.
  *  FC_ERR_NO_SOLUTION if no compact dual exists in the requested spline space (then *dual is untouched and
  *  info->biorth_bound holds the least-squares residual); FC_ERR_CAPACITY if the result needs more than
  *  FC_FILTER_MAX_PIECES pieces or FC_DUAL_MAX_COEFS coefficients. */
-fc_result fc_dual_design(fc_basis_kind kind, const fc_dual_spec *spec, fc_filter1d *dual, fc_dual_info *info);
+FC_API fc_result fc_dual_design(fc_basis_kind kind, const fc_dual_spec *spec, fc_filter1d *dual, fc_dual_info *info);
 
 /** The default dual used when a caller does not choose one: box → box; hat, bell, B-splines → the exact dual in
  *  the span truncated at tolerance 1e-13. Writes *spec. */
-fc_result fc_dual_default_spec(fc_basis_kind kind, fc_dual_spec *spec);
+FC_API fc_result fc_dual_default_spec(fc_basis_kind kind, fc_dual_spec *spec);
 
 /** Measured biorthogonality of a pair: *max_err = max over all integer shifts j with overlapping supports of
  *  |∫dual(x)·basis(x − j) dx − δ_j0| (exact quadrature). */
-fc_result fc_biorth_error(const fc_filter1d *basis, const fc_filter1d *dual, double *max_err);
+FC_API fc_result fc_biorth_error(const fc_filter1d *basis, const fc_filter1d *dual, double *max_err);
 
 /** The Gram (autocorrelation) sequence a_k = ∫Φ(x)Φ(x − k) dx for k = 0..cap−1 of basis `kind` into out;
  *  *n receives the number of non-zero terms (k ≥ 0), FC_ERR_CAPACITY if cap < *n. */
-fc_result fc_basis_gram(fc_basis_kind kind, double *out, size_t cap, size_t *n);
+FC_API fc_result fc_basis_gram(fc_basis_kind kind, double *out, size_t cap, size_t *n);
 
 #ifdef __cplusplus
 }

@@ -32,7 +32,7 @@ typedef struct fc_device_info {
  * Fills at most `cap` entries of `out` and stores the number found (which may exceed cap) in *count.
  * Devices that cannot be opened are still listed, with `access` set. Thread-safe (uses its own libusb context).
  */
-fc_result fc_device_list(fc_device_info *out, size_t cap, size_t *count);
+FC_API fc_result fc_device_list(fc_device_info *out, size_t cap, size_t *count);
 
 #ifdef __cplusplus
 }

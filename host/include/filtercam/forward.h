@@ -78,45 +78,45 @@ typedef enum fc_gt_mode {
 } fc_gt_mode;
 
 /** Defaults: order 6, pixel centre, sub_order 3, tol 0, max_depth 12, threads 1. */
-fc_result fc_forward_options_default(fc_forward_options *opt);
+FC_API fc_result fc_forward_options_default(fc_forward_options *opt);
 
 /** An open aperture profile: 1 on [−half_width, half_width) (unit spacing, > 0), one piece, into *out. */
-fc_result fc_filter_open(double half_width, fc_filter1d *out);
+FC_API fc_result fc_filter_open(double half_width, fc_filter1d *out);
 
 /** Check a head filter (profiles valid; TRANSMISSION: κ > 0 and κ·fx·fy within [0, 1] at 9 points per piece
  *  pair of extremes): FC_OK, FC_ERR_NULL_ARGUMENT or FC_ERR_INVALID_ARGUMENT. */
-fc_result fc_head_filter_validate(const fc_head_filter *filter);
+FC_API fc_result fc_head_filter_validate(const fc_head_filter *filter);
 
 /** E_mn at the sensor point (s, t) (mm, sensor-local) of head (m, n) into *irradiance (pixel mode ignored).
  *  FC_ERR_UNSUPPORTED for a point source seen through a PINHOLE (a delta on the sensor). */
-fc_result fc_forward_irradiance_at(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
+FC_API fc_result fc_forward_irradiance_at(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
                                    const fc_head_filter *filter, const fc_forward_options *opt, double s, double t,
                                    double *irradiance);
 
 /** The sensor image of head (m, n) (0 ≤ m < nx, 0 ≤ n < ny) into out[0 .. width·height) (out_len ≥ that, else
  *  FC_ERR_CAPACITY). PINHOLE with a point source needs FC_PIXEL_AVERAGE (the delta lands in one pixel). */
-fc_result fc_forward_image(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
+FC_API fc_result fc_forward_image(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
                            const fc_head_filter *filter, const fc_forward_options *opt, double *out, size_t out_len);
 
 /** Every head of the scan: out[((m·ny + n)·height + j)·width + i] — shape (nx, ny, height, width), the input
  *  layout of fc_reconstruct() — with out_len ≥ nx·ny·width·height. */
-fc_result fc_forward_scan(const fc_source *src, const fc_scan_geometry *geom, const fc_head_filter *filter,
+FC_API fc_result fc_forward_scan(const fc_source *src, const fc_scan_geometry *geom, const fc_head_filter *filter,
                           const fc_forward_options *opt, double *out, size_t out_len);
 
 /** Ground-truth coefficients L_mnkl of head (m, n) for every pixel (k, l) into out (layout of fc_forward_image).
  *  The filter must be DUAL (the paper's coefficients) or TRANSMISSION (the same, scaled by κh²); the pixel
  *  functional is always the box average; options: order, tol, max_depth, threads. */
-fc_result fc_ground_truth_image(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
+FC_API fc_result fc_ground_truth_image(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
                                 const fc_head_filter *filter, fc_gt_mode mode, const fc_forward_options *opt,
                                 double *out, size_t out_len);
 
 /** Ground truth of every head of the scan, layout of fc_forward_scan(). */
-fc_result fc_ground_truth_scan(const fc_source *src, const fc_scan_geometry *geom, const fc_head_filter *filter,
+FC_API fc_result fc_ground_truth_scan(const fc_source *src, const fc_scan_geometry *geom, const fc_head_filter *filter,
                                fc_gt_mode mode, const fc_forward_options *opt, double *out, size_t out_len);
 
 /** The geometric term two ways for the ray from sensor point q (z = −d) to filter point p (z = 0): *g_cos4 =
  *  cos⁴θ/d² and *g_two_cos = cosθ_S·cosθ_M/R² computed from the vectors (mm⁻²) — they agree for parallel planes. */
-fc_result fc_geometric_term(const double p[3], const double q[3], double *g_cos4, double *g_two_cos);
+FC_API fc_result fc_geometric_term(const double p[3], const double q[3], double *g_cos4, double *g_two_cos);
 
 #ifdef __cplusplus
 }

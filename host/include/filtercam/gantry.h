@@ -88,9 +88,10 @@ typedef struct fc_gantry_event {
 /** Event callback; runs on the handle's worker thread (see above). */
 typedef void (*fc_gantry_event_cb)(const fc_gantry_event *ev, void *user);
 
-/** Open parameters. Fill with fc_gantry_options_init, then change fields. */
+/** Open parameters. Fill with fc_gantry_options_init, then change fields. New fields are only ever appended; a
+ *  caller built against an older, smaller layout passes its own size and gets the defaults for the rest. */
 typedef struct fc_gantry_options {
-    size_t size;              /**< sizeof(fc_gantry_options), set by fc_gantry_options_init */
+    size_t size;              /**< sizeof(fc_gantry_options) of the caller's headers, set by fc_gantry_options_init */
     const char *transport;    /**< "usb" (default), "socket:PATH", "sim", "sim:realtime" (fc_transport_open_spec) */
     const char *serial;       /**< open the controller with this serial (NULL/"": the first found) */
     int heartbeat_ms;         /**< keep-alive interval; 0 = none (default 250) */
@@ -105,8 +106,11 @@ typedef struct fc_gantry_options {
     void *user;               /**< passed to on_event */
 } fc_gantry_options;
 
+/** The size of the first published layout of fc_gantry_options (through `user`): the smallest `size` accepted. */
+#define FC_GANTRY_OPTIONS_SIZE_1_0 (offsetof(fc_gantry_options, user) + sizeof(void *))
+
 /** Fill *o with the defaults listed above. */
-void fc_gantry_options_init(fc_gantry_options *o);
+FC_API void fc_gantry_options_init(fc_gantry_options *o);
 
 /**
  * Open a session: open the transport named in o (NULL: defaults), IDENTIFY (version and capability
@@ -115,13 +119,13 @@ void fc_gantry_options_init(fc_gantry_options *o);
  * Errors: those of the transport open (FC_ERR_NO_DEVICE, FC_ERR_ACCESS, ...), FC_ERR_VERSION,
  * FC_ERR_TIMEOUT, FC_ERR_NO_MEMORY.
  */
-fc_result fc_gantry_open(const fc_gantry_options *o, fc_gantry **out);
+FC_API fc_result fc_gantry_open(const fc_gantry_options *o, fc_gantry **out);
 
 /** As fc_gantry_open, over a transport the caller opened; the handle takes ownership of t (closed on failure too). */
-fc_result fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *o, fc_gantry **out);
+FC_API fc_result fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *o, fc_gantry **out);
 
 /** End the session: stop threads, close the transport, free everything. Pending calls must have returned. NULL ok. */
-void fc_gantry_close(fc_gantry *g);
+FC_API void fc_gantry_close(fc_gantry *g);
 
 /** Details of the calling thread's most recent failed fc_gantry_* call (thread-local, never NULL). */
 typedef struct fc_gantry_error {
@@ -134,33 +138,33 @@ typedef struct fc_gantry_error {
 } fc_gantry_error;
 
 /** The calling thread's last failure (rc == 0 before any). */
-const fc_gantry_error *fc_gantry_last_error(void);
+FC_API const fc_gantry_error *fc_gantry_last_error(void);
 
 /* ------------------------------------------------------------------ session information */
 
 /** The IDENTIFY_RSP of the current session (versions, capabilities, queue size, board uid). */
-fc_result fc_gantry_identity(fc_gantry *g, fcp_identify_rsp_msg_t *out);
+FC_API fc_result fc_gantry_identity(fc_gantry *g, fcp_identify_rsp_msg_t *out);
 
 /** The transport's description and serial number (valid until close). */
-const char *fc_gantry_describe(fc_gantry *g);
-const char *fc_gantry_serial(fc_gantry *g);
+FC_API const char *fc_gantry_describe(fc_gantry *g);
+FC_API const char *fc_gantry_serial(fc_gantry *g);
 
 /** 1 while a session is established (not disconnected, re-identified after a replug). */
-int fc_gantry_connected(fc_gantry *g);
+FC_API int fc_gantry_connected(fc_gantry *g);
 
 /** Wait up to timeout_ms (< 0 forever) until connected. Returns 0, FC_ERR_TIMEOUT, or FC_ERR_VERSION /
  *  the resynchronisation error if the device came back but could not be used. */
-fc_result fc_gantry_wait_connected(fc_gantry *g, int timeout_ms);
+FC_API fc_result fc_gantry_wait_connected(fc_gantry *g, int timeout_ms);
 
 /** The current clock mapping (device µs -> host CLOCK_MONOTONIC µs). */
-fc_clock_estimate fc_gantry_clock(fc_gantry *g);
+FC_API fc_clock_estimate fc_gantry_clock(fc_gantry *g);
 
 /** Map a device time to host CLOCK_MONOTONIC µs with its error bound; FC_ERR_AGAIN before any sample. */
-fc_result fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *host_us, double *bound_us);
+FC_API fc_result fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *host_us, double *bound_us);
 
 /** Change the keep-alive: interval_ms (0 stops heartbeats, so a device watchdog will expire), watchdog_ms as in
  *  fc_gantry_options. Sends one HEARTBEAT at once when watchdog_ms >= 0. */
-fc_result fc_gantry_set_heartbeat(fc_gantry *g, int interval_ms, int watchdog_ms);
+FC_API fc_result fc_gantry_set_heartbeat(fc_gantry *g, int interval_ms, int watchdog_ms);
 
 /** Client statistics. */
 typedef struct fc_gantry_stats {
@@ -169,7 +173,7 @@ typedef struct fc_gantry_stats {
 } fc_gantry_stats;
 
 /** A copy of the statistics. */
-void fc_gantry_get_stats(fc_gantry *g, fc_gantry_stats *out);
+FC_API void fc_gantry_get_stats(fc_gantry *g, fc_gantry_stats *out);
 
 /* ------------------------------------------------------------------ requests, one call per command */
 
@@ -178,70 +182,70 @@ void fc_gantry_get_stats(fc_gantry *g, fc_gantry_stats *out);
  * command; req->seq is assigned. *rsp (may be NULL) receives the response: the table's reply message, or ERROR
  * when the result is > 0. Blocks for at most the protocol's retransmission budget of that command.
  */
-fc_result fc_gantry_request(fc_gantry *g, fcp_msg_t *req, fcp_msg_t *rsp);
+FC_API fc_result fc_gantry_request(fc_gantry *g, fcp_msg_t *req, fcp_msg_t *rsp);
 
 /** IDENTIFY again (also re-checks the version); *out may be NULL. */
-fc_result fc_gantry_identify(fc_gantry *g, fcp_identify_rsp_msg_t *out);
+FC_API fc_result fc_gantry_identify(fc_gantry *g, fcp_identify_rsp_msg_t *out);
 /** GET_STATUS: state, fault, homed/moving masks, switches, positions (µm), device time. */
-fc_result fc_gantry_get_status(fc_gantry *g, fcp_status_rsp_msg_t *out);
+FC_API fc_result fc_gantry_get_status(fc_gantry *g, fcp_status_rsp_msg_t *out);
 /** CONFIGURE_AXIS: the mechanics of one axis (RAM; CONFIG_SAVE persists). ack may be NULL (so for all below). */
-fc_result fc_gantry_configure_axis(fc_gantry *g, const fcp_configure_axis_msg_t *cfg, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_configure_axis(fc_gantry *g, const fcp_configure_axis_msg_t *cfg, fcp_ack_msg_t *ack);
 /** HOME the axes in axis_mask; completion arrives as HOMED events and STATE_CHANGED (see fc_gantry_wait_state). */
-fc_result fc_gantry_home(fc_gantry *g, uint8_t axis_mask, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_home(fc_gantry *g, uint8_t axis_mask, fcp_ack_msg_t *ack);
 /** MOVE (absolute, µm); completion arrives as MOVE_DONE with the move_id (see fc_gantry_wait_move). */
-fc_result fc_gantry_move(fc_gantry *g, const fcp_move_msg_t *move, fcp_move_queued_msg_t *out);
+FC_API fc_result fc_gantry_move(fc_gantry *g, const fcp_move_msg_t *move, fcp_move_queued_msg_t *out);
 /** STOP: decelerate, flush the queue; positions stay valid. */
-fc_result fc_gantry_stop(fc_gantry *g, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_stop(fc_gantry *g, fcp_ack_msg_t *ack);
 /** ESTOP: immediate stop, outputs off, positions invalid. */
-fc_result fc_gantry_estop(fc_gantry *g, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_estop(fc_gantry *g, fcp_ack_msg_t *ack);
 /** CLEAR_FAULT: leave FAULT/ESTOP for UNHOMED once the cause is gone (else FCP_ERR_CAUSE_PERSISTS). */
-fc_result fc_gantry_clear_fault(fc_gantry *g, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_clear_fault(fc_gantry *g, fcp_ack_msg_t *ack);
 /** TRIGGER: count pulses of width_us, interval_us apart; TRIGGER_FIRED events report each edge. */
-fc_result fc_gantry_trigger(fc_gantry *g, uint32_t width_us, uint16_t count, uint32_t interval_us, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_trigger(fc_gantry *g, uint32_t width_us, uint16_t count, uint32_t interval_us, fcp_ack_msg_t *ack);
 /** SET_AUX: outputs = (outputs & ~mask) | (value & mask); *out (may be NULL) gets the levels now. */
-fc_result fc_gantry_set_aux(fc_gantry *g, uint8_t mask, uint8_t value, fcp_aux_state_msg_t *out);
+FC_API fc_result fc_gantry_set_aux(fc_gantry *g, uint8_t mask, uint8_t value, fcp_aux_state_msg_t *out);
 /** GET_AUX: auxiliary outputs and inputs. */
-fc_result fc_gantry_get_aux(fc_gantry *g, fcp_aux_state_msg_t *out);
+FC_API fc_result fc_gantry_get_aux(fc_gantry *g, fcp_aux_state_msg_t *out);
 /** HEARTBEAT with a watchdog timeout (0 = off); normally sent by the I/O thread (fc_gantry_set_heartbeat). */
-fc_result fc_gantry_heartbeat(fc_gantry *g, uint16_t timeout_ms, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_heartbeat(fc_gantry *g, uint16_t timeout_ms, fcp_ack_msg_t *ack);
 /** CONFIG_READ one key (fcproto/config.def or FCP_CFG_AXIS) into *value. */
-fc_result fc_gantry_config_read(fc_gantry *g, uint16_t key, int32_t *value);
+FC_API fc_result fc_gantry_config_read(fc_gantry *g, uint16_t key, int32_t *value);
 /** CONFIG_WRITE one key (RAM); *in_effect (may be NULL) gets the value the device now uses. */
-fc_result fc_gantry_config_write(fc_gantry *g, uint16_t key, int32_t value, int32_t *in_effect);
+FC_API fc_result fc_gantry_config_write(fc_gantry *g, uint16_t key, int32_t value, int32_t *in_effect);
 /** CONFIG_SAVE: persist the RAM configuration to flash (slow: up to 2 s). */
-fc_result fc_gantry_config_save(fc_gantry *g, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_config_save(fc_gantry *g, fcp_ack_msg_t *ack);
 /** CLOCK_QUERY: the device clock (µs since boot); also adds a clock-sync sample. */
-fc_result fc_gantry_clock_query(fc_gantry *g, uint64_t *device_us);
+FC_API fc_result fc_gantry_clock_query(fc_gantry *g, uint64_t *device_us);
 /** REBOOT the controller (the session ends with a disconnect; the client reconnects). */
-fc_result fc_gantry_reboot(fc_gantry *g, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_reboot(fc_gantry *g, fcp_ack_msg_t *ack);
 /** DETACH into the DFU bootloader (the session ends; the device re-enumerates as a DFU device). */
-fc_result fc_gantry_detach(fc_gantry *g, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_detach(fc_gantry *g, fcp_ack_msg_t *ack);
 
 /* ------------------------------------------------------------------ events and waits */
 
 /** Take the oldest queued event, waiting up to timeout_ms (< 0 forever, 0 poll). Returns 0, FC_ERR_AGAIN on
  *  timeout, FC_ERR_INTERRUPTED after fc_gantry_interrupt, FC_ERR_CLOSED when closing. */
-fc_result fc_gantry_next_event(fc_gantry *g, fc_gantry_event *ev, int timeout_ms);
+FC_API fc_result fc_gantry_next_event(fc_gantry *g, fc_gantry_event *ev, int timeout_ms);
 
 /** Set or clear (cb NULL) the event callback. Takes effect for the next event. */
-void fc_gantry_set_callback(fc_gantry *g, fc_gantry_event_cb cb, void *user);
+FC_API void fc_gantry_set_callback(fc_gantry *g, fc_gantry_event_cb cb, void *user);
 
 /**
  * Wait until the device state (as last reported by ACK, ERROR, STATUS_RSP or STATE_CHANGED) is in state_mask
  * (FCP_SB_* bits), up to timeout_ms. *state (may be NULL) gets the state. Independent of the event queue.
  * Returns 0, FC_ERR_AGAIN (timeout), FC_ERR_INTERRUPTED, FC_ERR_DISCONNECTED.
  */
-fc_result fc_gantry_wait_state(fc_gantry *g, unsigned state_mask, int timeout_ms, uint8_t *state);
+FC_API fc_result fc_gantry_wait_state(fc_gantry *g, unsigned state_mask, int timeout_ms, uint8_t *state);
 
 /**
  * Wait for the MOVE_DONE of move_id (the client remembers the last 32 MOVE_DONEs, so a move that already ended
  * is found), up to timeout_ms; *out (may be NULL) gets the event. Independent of the event queue.
  * Returns 0, FC_ERR_AGAIN (timeout), FC_ERR_INTERRUPTED, FC_ERR_DISCONNECTED.
  */
-fc_result fc_gantry_wait_move(fc_gantry *g, uint16_t move_id, int timeout_ms, fcp_move_done_msg_t *out);
+FC_API fc_result fc_gantry_wait_move(fc_gantry *g, uint16_t move_id, int timeout_ms, fcp_move_done_msg_t *out);
 
 /** Make current waits (next_event, wait_state, wait_move, wait_connected) return FC_ERR_INTERRUPTED. */
-void fc_gantry_interrupt(fc_gantry *g);
+FC_API void fc_gantry_interrupt(fc_gantry *g);
 
 #ifdef __cplusplus
 }

@@ -32,13 +32,13 @@ typedef struct fc_scan_geometry {
 } fc_scan_geometry;
 
 /** FC_OK if every field is finite and in range, else FC_ERR_INVALID_ARGUMENT (FC_ERR_NULL_ARGUMENT for NULL). */
-fc_result fc_geometry_validate(const fc_scan_geometry *g);
+FC_API fc_result fc_geometry_validate(const fc_scan_geometry *g);
 
 /** Sensor-local centre (s, t) in mm of pixel (col i, row j) into *s, *t (i, j may be outside the sensor). */
-fc_result fc_geometry_pixel_centre(const fc_scan_geometry *g, double i, double j, double *s, double *t);
+FC_API fc_result fc_geometry_pixel_centre(const fc_scan_geometry *g, double i, double j, double *s, double *t);
 
 /** The geometric term G = cos⁴θ/d² (mm⁻²) of the ray with slopes (a, b), into *out. */
-fc_result fc_geometry_term(const fc_scan_geometry *g, double a, double b, double *out);
+FC_API fc_result fc_geometry_term(const fc_scan_geometry *g, double a, double b, double *out);
 
 #ifdef __cplusplus
 }

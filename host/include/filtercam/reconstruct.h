@@ -83,16 +83,16 @@ typedef struct fc_lightfield_meta {
 
 /** Defaults for geometry g: exact mode, hat basis with its default dual, box sensor basis, 1 thread, NaN edges,
  *  output positions = the head grid. */
-fc_result fc_recon_default_params(const fc_scan_geometry *g, fc_recon_params *p);
+FC_API fc_result fc_recon_default_params(const fc_scan_geometry *g, fc_recon_params *p);
 
 /** Fill *meta for a reconstruction of g with p (checks both). */
-fc_result fc_recon_meta(const fc_scan_geometry *g, const fc_recon_params *p, fc_lightfield_meta *meta);
+FC_API fc_result fc_recon_meta(const fc_scan_geometry *g, const fc_recon_params *p, fc_lightfield_meta *meta);
 
 /** Reconstruct the light field. e: shape (nx, ny, height, width); e_var: NULL or same shape (per-pixel variance,
  *  pixels independent); out: shape (out_nx, out_ny, height, width); out_var: NULL, or same shape as out, receives
  *  Var L̃ = Σ w²σ² (requires e_var; marginal variances only — covariances between output samples are not
  *  reported; a non-box sensor basis with variance is FC_ERR_UNSUPPORTED). Output memory must not overlap input. */
-fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, const fc_view4f *e,
+FC_API fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, const fc_view4f *e,
                          const fc_view4f *e_var, fc_view4f_mut *out, fc_view4f_mut *out_var);
 
 #ifdef __cplusplus

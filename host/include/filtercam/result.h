@@ -15,6 +15,8 @@
 
 #include <stdint.h>
 
+#include "filtercam/export.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -54,13 +56,13 @@ enum fc_result_code {
 };
 
 /** Symbolic name of a result code ("FC_ERR_ACCESS", or the protocol's name such as "OUT_OF_TRAVEL"); never NULL. */
-const char *fc_result_name(fc_result r);
+FC_API const char *fc_result_name(fc_result r);
 
 /** A static, human-readable, one-line English message for a result code; never NULL. */
-const char *fc_result_message(fc_result r);
+FC_API const char *fc_result_message(fc_result r);
 
 /** What the user should do about a result code, one or two sentences; "" when there is nothing to do. */
-const char *fc_result_remedy(fc_result r);
+FC_API const char *fc_result_remedy(fc_result r);
 
 #ifdef __cplusplus
 }

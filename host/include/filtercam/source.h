@@ -98,50 +98,50 @@ typedef struct fc_source_flux_info {
 } fc_source_flux_info;
 
 /** Isotropic point source at pos (z > 0) of intensity `intensity` W/sr (≥ 0). */
-fc_result fc_source_point(fc_source *out, const double pos[3], double intensity);
+FC_API fc_result fc_source_point(fc_source *out, const double pos[3], double intensity);
 
 /** Lambertian disk of radius `radius` mm (> 0) and exitance `exitance` W/m² (≥ 0) at `pose`. */
-fc_result fc_source_disk(fc_source *out, const fc_pose *pose, double radius, double exitance);
+FC_API fc_result fc_source_disk(fc_source *out, const fc_pose *pose, double radius, double exitance);
 
 /** Lambertian rectangle of `width` × `height` mm along e1 × e2 (> 0), exitance W/m² (≥ 0), at `pose`. */
-fc_result fc_source_rect(fc_source *out, const fc_pose *pose, double width, double height, double exitance);
+FC_API fc_result fc_source_rect(fc_source *out, const fc_pose *pose, double width, double height, double exitance);
 
 /** Textured emitting panel `width` × `height` mm at `pose`: radiance scale·tex(α, β) with tex the cols × rows
  *  array `texels` (finite, ≥ 0) covering the panel, texel (0, 0) at the (−α, −β) corner, interpolated by `interp`. */
-fc_result fc_source_panel(fc_source *out, const fc_pose *pose, double width, double height, const double *texels,
+FC_API fc_result fc_source_panel(fc_source *out, const fc_pose *pose, double width, double height, const double *texels,
                           int32_t cols, int32_t rows, fc_interp interp, double scale);
 
 /** LED: disk of radius `radius` mm at `pose` with radiance L0·cos^(n−1)θ′ (θ′ from the normal), n = `exponent`
  *  ≥ 1, so that its intensity is I0·cosⁿθ′ — normalised by the AXIAL intensity I0 = `axial_intensity` W/sr (≥ 0),
  *  L0 = I0/(πr²). Its total flux is 2π·I0/(n + 1) (fc_led_axial_intensity converts from flux). */
-fc_result fc_source_led(fc_source *out, const fc_pose *pose, double radius, double exponent, double axial_intensity);
+FC_API fc_result fc_source_led(fc_source *out, const fc_pose *pose, double radius, double exponent, double axial_intensity);
 
 /** The axial intensity I0 (W/sr) of a cosⁿ LED of total flux `flux_w` W: I0 = flux·(n + 1)/(2π), into *i0. */
-fc_result fc_led_axial_intensity(double flux_w, double exponent, double *i0);
+FC_API fc_result fc_led_axial_intensity(double flux_w, double exponent, double *i0);
 
 /** Sampled light field on S: radiance samples `data` (finite, ≥ 0; layout in fc_source.u.lf) at
  *  (x, y, a, b) = origin + index·step, counts n[0..3] ≥ 1, interpolated by `interp`; zero outside the sampled
  *  box [origin − step/2, origin + (n − ½)·step] in every coordinate. */
-fc_result fc_source_lightfield(fc_source *out, const double *data, const int32_t n[4], const double origin[4],
+FC_API fc_result fc_source_lightfield(fc_source *out, const double *data, const int32_t n[4], const double origin[4],
                                const double step[4], fc_interp interp);
 
 /** Sum Σ weights[i]·parts[i] of `count` ≥ 1 valid sources (weights NULL = all 1; weights finite). */
-fc_result fc_source_sum(fc_source *out, const fc_source *const *parts, const double *weights, size_t count);
+FC_API fc_result fc_source_sum(fc_source *out, const fc_source *const *parts, const double *weights, size_t count);
 
 /** Check a source (recursively, depth ≤ FC_SOURCE_MAX_DEPTH): FC_OK or FC_ERR_INVALID_ARGUMENT. */
-fc_result fc_source_validate(const fc_source *src);
+FC_API fc_result fc_source_validate(const fc_source *src);
 
 /** Radiance (W·m⁻²·sr⁻¹) of the ray (x, y, a, b) into *radiance. A point source's radiance is a delta: it
  *  contributes 0 here (the forward model handles its single ray analytically, fc_source_point_ray()). */
-fc_result fc_source_radiance(const fc_source *src, double x, double y, double a, double b, double *radiance);
+FC_API fc_result fc_source_radiance(const fc_source *src, double x, double y, double a, double b, double *radiance);
 
 /** The one ray of a point source that reaches the world point q (z < 0): its crossing (x, y) of S and slopes
  *  (a, b) into out[0..3], and the irradiance I·cosθ/r² it produces at q on a plane parallel to S (W/m²) into
  *  *irradiance (may be NULL). FC_ERR_INVALID_ARGUMENT unless src is a point source and q_z < 0. */
-fc_result fc_source_point_ray(const fc_source *src, const double q[3], double out[4], double *irradiance);
+FC_API fc_result fc_source_point_ray(const fc_source *src, const double q[3], double out[4], double *irradiance);
 
 /** Flux of a source (sums: weighted sums of their parts) into *out. */
-fc_result fc_source_flux(const fc_source *src, fc_source_flux_info *out);
+FC_API fc_result fc_source_flux(const fc_source *src, fc_source_flux_info *out);
 
 #ifdef __cplusplus
 }

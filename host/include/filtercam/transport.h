@@ -21,7 +21,8 @@ extern "C" {
  * Backends, one folder each under host/src/transport/:
  *   usb     libusb-1.0, asynchronous bulk transfers serviced by an event thread, hotplug-assisted reconnection;
  *   socket  the filtercam-sim daemon's Unix socket (the same USB-level traffic, framed per transfer);
- *   sim     an in-process simulator (fcsim), for fast tests.
+ *   sim     an in-process simulator (fcsim), for fast tests: a separate library, filtercam_sim
+ *           (filtercam/transport_sim.h), so that libfiltercam itself carries no simulator.
  *
  * Thread-safety: fc_transport_write may be called from any number of threads (writes are serialised);
  * fc_transport_read and fc_transport_reopen must be called from one thread at a time (the reader);
@@ -43,40 +44,27 @@ typedef enum fc_transport_kind {
  * Errors: FC_ERR_NO_DEVICE (none present / none with that serial), FC_ERR_ACCESS (permission denied:
  * fc_result_remedy names the udev rule), FC_ERR_BUSY (claimed elsewhere), FC_ERR_IO, FC_ERR_NO_MEMORY.
  */
-fc_result fc_transport_open_usb(const char *serial, fc_transport **out);
+FC_API fc_result fc_transport_open_usb(const char *serial, fc_transport **out);
 
 /**
  * Connect to the filtercam-sim daemon listening on the Unix socket `path`.
  * Errors: FC_ERR_NO_DEVICE (nothing listening), FC_ERR_ACCESS (socket not ours), FC_ERR_IO.
  */
-fc_result fc_transport_open_socket(const char *path, fc_transport **out);
-
-struct fcsim;
+FC_API fc_result fc_transport_open_socket(const char *path, fc_transport **out);
 
 /**
- * Attach to an in-process simulated controller created by the caller (fcsim_create), which stays the
- * caller's: it must outlive the transport. The transport drives the simulator (fcsim_run) from its read
- * and write calls; the caller may observe it and inject faults concurrently (fcsim serialises calls).
- * Errors: FC_ERR_NO_DEVICE (simulated device not attached), FC_ERR_NO_MEMORY.
- */
-fc_result fc_transport_open_sim(struct fcsim *sim, fc_transport **out);
-
-/** The simulator behind a sim transport (owned or borrowed), NULL for other backends. */
-struct fcsim *fc_transport_sim_handle(fc_transport *t);
-
-/**
- * Open a transport from a spec string: "usb" (or NULL/""), "socket:PATH", "sim" (a new in-process simulator
- * owned by the transport, virtual clock faster than real time) or "sim:realtime" (the same, clock following
- * CLOCK_MONOTONIC). `serial` selects the controller for usb and socket (NULL: the first).
+ * Open a transport from a spec string: "usb" (or NULL/""), "socket:PATH", or a spec added by a transport
+ * library linked in addition, such as "sim" and "sim:realtime" (filtercam/transport_sim.h, library filtercam_sim,
+ * after fc_transport_sim_register()). `serial` selects the controller for usb and socket (NULL: the first).
  * Errors: as the backend's open, FC_ERR_INVALID_ARGUMENT for an unknown spec.
  */
-fc_result fc_transport_open_spec(const char *spec, const char *serial, fc_transport **out);
+FC_API fc_result fc_transport_open_spec(const char *spec, const char *serial, fc_transport **out);
 
 /**
  * Send `len` bytes as one bulk OUT transfer; waits at most timeout_ms (< 0: forever) for completion.
  * Errors: FC_ERR_TIMEOUT (transfer cancelled; nothing or part was sent), FC_ERR_DISCONNECTED, FC_ERR_IO.
  */
-fc_result fc_transport_write(fc_transport *t, const uint8_t *data, size_t len, int timeout_ms);
+FC_API fc_result fc_transport_write(fc_transport *t, const uint8_t *data, size_t len, int timeout_ms);
 
 /**
  * Receive the bytes of one bulk IN transfer into buf (at most cap bytes; a longer transfer is an
@@ -84,14 +72,14 @@ fc_result fc_transport_write(fc_transport *t, const uint8_t *data, size_t len, i
  * Errors: FC_ERR_AGAIN (nothing within the timeout), FC_ERR_INTERRUPTED (fc_transport_wake),
  * FC_ERR_DISCONNECTED (the device went away: call fc_transport_reopen), FC_ERR_IO.
  */
-fc_result fc_transport_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int timeout_ms);
+FC_API fc_result fc_transport_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int timeout_ms);
 
 /**
  * Perform a vendor control transfer (bmRequestType per USB 2.0 §9.3; direction from its bit 7). For an IN
  * request `data` receives up to `len` bytes and *got their number; for OUT *got is set to len.
  * Errors: FC_ERR_UNSUPPORTED (backend without control transfers), FC_ERR_DISCONNECTED, FC_ERR_IO.
  */
-fc_result fc_transport_control(fc_transport *t, uint8_t request_type, uint8_t request, uint16_t value,
+FC_API fc_result fc_transport_control(fc_transport *t, uint8_t request_type, uint8_t request, uint16_t value,
                          uint16_t index, uint8_t *data, uint16_t len, size_t *got, int timeout_ms);
 
 /**
@@ -99,25 +87,25 @@ fc_result fc_transport_control(fc_transport *t, uint8_t request_type, uint8_t re
  * (same serial; for socket the same path) to come back, then open it again. Buffered input is discarded.
  * Errors: FC_ERR_NO_DEVICE (not back within the timeout), FC_ERR_INTERRUPTED, others as open.
  */
-fc_result fc_transport_reopen(fc_transport *t, int timeout_ms);
+FC_API fc_result fc_transport_reopen(fc_transport *t, int timeout_ms);
 
 /** Make a read or reopen blocked in another thread return FC_ERR_INTERRUPTED now. Thread-safe. */
-void fc_transport_wake(fc_transport *t);
+FC_API void fc_transport_wake(fc_transport *t);
 
 /** True while the transport believes the device is connected (cleared on a detected unplug). Thread-safe. */
-int fc_transport_connected(const fc_transport *t);
+FC_API int fc_transport_connected(const fc_transport *t);
 
 /** The backend of this transport. */
-fc_transport_kind fc_transport_get_kind(const fc_transport *t);
+FC_API fc_transport_kind fc_transport_get_kind(const fc_transport *t);
 
 /** The connected controller's serial number ("" if the backend has none). Valid until close. */
-const char *fc_transport_serial(const fc_transport *t);
+FC_API const char *fc_transport_serial(const fc_transport *t);
 
 /** A human-readable description of the endpoint, e.g. "usb 1-4 serial FC0001" or "socket /tmp/fc.sock". */
-const char *fc_transport_describe(const fc_transport *t);
+FC_API const char *fc_transport_describe(const fc_transport *t);
 
 /** Close the connection and free the transport. NULL is ignored. */
-void fc_transport_close(fc_transport *t);
+FC_API void fc_transport_close(fc_transport *t);
 
 #ifdef __cplusplus
 }

@@ -14,6 +14,7 @@
 extern "C" {
 #include "fcproto/fcproto.h"
 #include "filtercam/gantry.h"
+#include "filtercam/transport_sim.h"
 }
 
 namespace {
@@ -330,6 +331,8 @@ class GantryHandle {
 } // namespace
 
 void bind_gantry(nb::module_ &m) {
+    // transport="sim" / "sim:realtime": the in-process simulator, which the extension links (filtercam_sim)
+    fc_bind::check(fc_transport_sim_register(), "register the in-process simulator transport");
     m.def("protocol_errors", [] {
         nb::list l;
         for (int c = 0; c < FCP_ERR_COUNT_; c++) {

@@ -18,12 +18,63 @@ from typing import NamedTuple
 from filtercam import _core
 from filtercam.errors import FiltercamError, VersionMismatchError, result_code
 from filtercam.protocol_table import (  # noqa: F401 - re-exported API
-    ERROR_ON_WIRE, ERROR_TEXT, FAULT_TEXT, MESSAGES, PROTO_MAJOR, PROTO_MINOR, STATE_DOC, Ack, AuxIn, AuxOut,
-    AuxState, AxisFlag, BoardType, Cap, ClearFault, Clock, ClockQuery, ConfigKey, ConfigRead, ConfigSave,
-    ConfigValue, ConfigWrite, ConfigureAxis, Detach, Direction, Error, ErrorCode, Estop, Fault, FaultCode,
-    FieldSpec, GetAux, GetStatus, Heartbeat, Home, Homed, Identify, IdentifyRsp, LimitHit, Message, Move,
-    MoveDone, MoveFlag, MoveQueued, MoveResult, MsgId, QueueLow, Reboot, SetAux, State, StateChanged, Stop,
-    StatusRsp, Trigger, TriggerFired, WatchdogExpired, config_axis_key,
+    ERROR_ON_WIRE,
+    ERROR_TEXT,
+    FAULT_TEXT,
+    MESSAGES,
+    PROTO_MAJOR,
+    PROTO_MINOR,
+    STATE_DOC,
+    Ack,
+    AuxIn,
+    AuxOut,
+    AuxState,
+    AxisFlag,
+    BoardType,
+    Cap,
+    ClearFault,
+    Clock,
+    ClockQuery,
+    ConfigKey,
+    ConfigRead,
+    ConfigSave,
+    ConfigureAxis,
+    ConfigValue,
+    ConfigWrite,
+    Detach,
+    Direction,
+    Error,
+    ErrorCode,
+    Estop,
+    Fault,
+    FaultCode,
+    FieldSpec,
+    GetAux,
+    GetStatus,
+    Heartbeat,
+    Home,
+    Homed,
+    Identify,
+    IdentifyRsp,
+    LimitHit,
+    Message,
+    Move,
+    MoveDone,
+    MoveFlag,
+    MoveQueued,
+    MoveResult,
+    MsgId,
+    QueueLow,
+    Reboot,
+    SetAux,
+    State,
+    StateChanged,
+    StatusRsp,
+    Stop,
+    Trigger,
+    TriggerFired,
+    WatchdogExpired,
+    config_axis_key,
 )
 
 MAX_PAYLOAD = 240
@@ -193,7 +244,8 @@ def raise_for_error(response: Message, request: str = "") -> None:
     """Raise ProtocolError for an ERROR response (the device refused the request); no-op for other responses."""
     if isinstance(response, Error):
         field = _field_name(response.request_id, response.field) if response.field != 255 else None
-        name = MESSAGES[response.request_id].NAME if response.request_id in MESSAGES else f"request 0x{response.request_id:02X}"
+        known = response.request_id in MESSAGES
+        name = MESSAGES[response.request_id].NAME if known else f"request 0x{response.request_id:02X}"
         raise ProtocolError(response.error, field, response.detail, request or f"device refused {name}")
 
 

@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: MIT
 # The device layer: controller client (sessions, requests, events, reconnection), event queue, clock mapping.
 target_sources(filtercam PRIVATE
-  ${CMAKE_CURRENT_SOURCE_DIR}/monotime.c
   ${CMAKE_CURRENT_SOURCE_DIR}/evqueue.c
   ${CMAKE_CURRENT_SOURCE_DIR}/clocksync.c
   ${CMAKE_CURRENT_SOURCE_DIR}/gantry_request.c

@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "device/monotime.h"
+#include "common/monotime.h"
 #include "filtercam/device.h"
 
 int fc_evq_init(fc_evq *q, size_t elem, size_t cap)

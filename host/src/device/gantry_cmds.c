@@ -1,7 +1,10 @@
 /* SPDX-License-Identifier: MIT */
-/* One typed call per request of the protocol's message table (checks before sending are in gantry_request.c). */
+/* One typed call per request of the protocol's message table (checks before sending are in gantry_request.c), and
+ * the heartbeat setting. Calls down only: requests (gantry_request.c); IDENTIFY, which starts a new session, is in
+ * gantry_session.c, the supervisor that calls these. */
 #include <string.h>
 
+#include "common/monotime.h"
 #include "device/gantry_internal.h"
 
 /* Send req; on success check that the reply has the expected id. */
@@ -28,16 +31,6 @@ static int call_ack(fc_gantry *g, fcp_msg_t *req, fcp_ack_msg_t *ack)
 #define REQ(var, ID) \
     fcp_msg_t var;   \
     fcp_msg_init(&var, FCP_MSG_##ID, 0)
-
-fc_result fc_gantry_identify(fc_gantry *g, fcp_identify_rsp_msg_t *out)
-{
-    if (!g)
-        return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
-    int rc = gantry_setup_session(g, NULL); /* a new IDENTIFY starts a new session on the device */
-    if (rc == FC_OK && out)
-        rc = fc_gantry_identity(g, out);
-    return rc;
-}
 
 fc_result fc_gantry_get_status(fc_gantry *g, fcp_status_rsp_msg_t *out)
 {
@@ -183,4 +176,16 @@ fc_result fc_gantry_detach(fc_gantry *g, fcp_ack_msg_t *ack)
     REQ(req, DETACH);
     req.u.detach.magic = FCP_DETACH_MAGIC;
     return call_ack(g, &req, ack);
+}
+
+fc_result fc_gantry_set_heartbeat(fc_gantry *g, int interval_ms, int watchdog_ms)
+{
+    if (!g || interval_ms < 0 || watchdog_ms < -1 || watchdog_ms > 60000)
+        return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
+    pthread_mutex_lock(&g->mu);
+    g->heartbeat_ms = interval_ms;
+    g->watchdog_ms = watchdog_ms;
+    g->next_heartbeat_us = fc_mono_us() + (int64_t)interval_ms * 1000;
+    pthread_mutex_unlock(&g->mu);
+    return watchdog_ms >= 0 ? fc_gantry_heartbeat(g, (uint16_t)watchdog_ms, NULL) : FC_OK;
 }

@@ -3,7 +3,7 @@
 #include <string.h>
 
 #include "device/gantry_internal.h"
-#include "device/monotime.h"
+#include "common/monotime.h"
 
 /* Device time carried by a response or event, if any. */
 static int msg_time(const fcp_msg_t *m, uint64_t *t)

@@ -6,7 +6,7 @@
 #include <sys/random.h>
 
 #include "device/gantry_internal.h"
-#include "device/monotime.h"
+#include "common/monotime.h"
 
 static _Thread_local fc_gantry_error tl_err;
 

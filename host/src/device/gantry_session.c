@@ -5,7 +5,7 @@
 #include <string.h>
 
 #include "device/gantry_internal.h"
-#include "device/monotime.h"
+#include "common/monotime.h"
 
 void fc_gantry_options_init(fc_gantry_options *o)
 {
@@ -160,14 +160,25 @@ static void destroy(fc_gantry *g)
     free(g);
 }
 
-fc_result fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *o, fc_gantry **out)
+/* The caller's options over the defaults: an older caller's smaller struct (size from FC_GANTRY_OPTIONS_SIZE_1_0 up
+ * to ours) gets the defaults for the fields it does not know; a size outside that range is rejected. */
+static int options_from_caller(const fc_gantry_options *o, fc_gantry_options *full)
 {
-    fc_gantry_options def;
-    if (!o) {
-        fc_gantry_options_init(&def);
-        o = &def;
-    }
-    if (!t || !out || o->size != sizeof *o || o->event_queue_len == 0 || o->heartbeat_ms < 0 || o->watchdog_ms < -1 ||
+    fc_gantry_options_init(full);
+    if (!o)
+        return 1;
+    if (o->size < FC_GANTRY_OPTIONS_SIZE_1_0 || o->size > sizeof *full)
+        return 0;
+    memcpy(full, o, o->size);
+    full->size = sizeof *full;
+    return 1;
+}
+
+fc_result fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *caller, fc_gantry **out)
+{
+    fc_gantry_options full;
+    const fc_gantry_options *o = &full;
+    if (!t || !out || !options_from_caller(caller, &full) || o->event_queue_len == 0 || o->heartbeat_ms < 0 || o->watchdog_ms < -1 ||
         o->watchdog_ms > 60000 || o->clock_sync_ms < 0 || o->link_margin_ms < -1 || o->link_margin_ms > 60000) {
         fc_transport_close(t);
         return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
@@ -217,14 +228,11 @@ fc_result fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *o, 
     return FC_OK;
 }
 
-fc_result fc_gantry_open(const fc_gantry_options *o, fc_gantry **out)
+fc_result fc_gantry_open(const fc_gantry_options *caller, fc_gantry **out)
 {
-    fc_gantry_options def;
-    if (!o) {
-        fc_gantry_options_init(&def);
-        o = &def;
-    }
-    if (!out || o->size != sizeof *o)
+    fc_gantry_options full;
+    const fc_gantry_options *o = &full;
+    if (!out || !options_from_caller(caller, &full))
         return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
     fc_transport *t = NULL;
     int rc = fc_transport_open_spec(o->transport, o->serial, &t);
@@ -235,6 +243,16 @@ fc_result fc_gantry_open(const fc_gantry_options *o, fc_gantry **out)
         return gantry_fail(rc, NULL, msg);
     }
     return fc_gantry_open_transport(t, o, out);
+}
+
+fc_result fc_gantry_identify(fc_gantry *g, fcp_identify_rsp_msg_t *out)
+{
+    if (!g)
+        return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
+    int rc = gantry_setup_session(g, NULL); /* a new IDENTIFY starts a new session on the device */
+    if (rc == FC_OK && out)
+        rc = fc_gantry_identity(g, out);
+    return rc;
 }
 
 void fc_gantry_close(fc_gantry *g)

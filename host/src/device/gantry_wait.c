@@ -3,7 +3,7 @@
 #include <string.h>
 
 #include "device/gantry_internal.h"
-#include "device/monotime.h"
+#include "common/monotime.h"
 
 fc_result fc_gantry_identity(fc_gantry *g, fcp_identify_rsp_msg_t *out)
 {
@@ -88,18 +88,6 @@ fc_result fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *ho
     int rc = fc_clocksync_to_host(&g->cs, device_us, host_us, bound_us);
     pthread_mutex_unlock(&g->mu);
     return rc ? FC_ERR_AGAIN : FC_OK;
-}
-
-fc_result fc_gantry_set_heartbeat(fc_gantry *g, int interval_ms, int watchdog_ms)
-{
-    if (!g || interval_ms < 0 || watchdog_ms < -1 || watchdog_ms > 60000)
-        return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
-    pthread_mutex_lock(&g->mu);
-    g->heartbeat_ms = interval_ms;
-    g->watchdog_ms = watchdog_ms;
-    g->next_heartbeat_us = fc_mono_us() + (int64_t)interval_ms * 1000;
-    pthread_mutex_unlock(&g->mu);
-    return watchdog_ms >= 0 ? fc_gantry_heartbeat(g, (uint16_t)watchdog_ms, NULL) : FC_OK;
 }
 
 void fc_gantry_get_stats(fc_gantry *g, fc_gantry_stats *out)

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: MIT
 # Optics: bases, dual filters, quadrature, scan geometry, reconstruction (and the forward model) — a plain list.
 target_sources(filtercam PRIVATE
+  ${CMAKE_CURRENT_SOURCE_DIR}/filter.c
   ${CMAKE_CURRENT_SOURCE_DIR}/basis.c
   ${CMAKE_CURRENT_SOURCE_DIR}/quadrature.c
   ${CMAKE_CURRENT_SOURCE_DIR}/dual.c

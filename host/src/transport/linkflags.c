@@ -2,7 +2,7 @@
 /* Shared connected / wake / kick flags of the polling transports. */
 #include "transport/linkflags.h"
 
-#include "device/monotime.h"
+#include "common/monotime.h"
 
 int fc_linkflags_init(fc_linkflags *f)
 {

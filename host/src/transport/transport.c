@@ -1,8 +1,49 @@
 /* SPDX-License-Identifier: MIT */
 /* Public transport calls: argument checks, then dispatch to the backend's ops table. */
+#include <pthread.h>
 #include <string.h>
 
 #include "transport/transport_impl.h"
+
+#define MAX_SPECS 4
+
+static struct {
+    pthread_mutex_t mu;
+    size_t count;
+    const char *spec[MAX_SPECS];
+    fc_transport_spec_open open[MAX_SPECS];
+} g_specs = {.mu = PTHREAD_MUTEX_INITIALIZER};
+
+fc_result fc_transport_add_spec(const char *spec, fc_transport_spec_open open)
+{
+    fc_result rc = FC_OK;
+    pthread_mutex_lock(&g_specs.mu);
+    size_t i = 0;
+    while (i < g_specs.count && strcmp(g_specs.spec[i], spec) != 0)
+        i++;
+    if (i < g_specs.count)
+        g_specs.open[i] = open;
+    else if (i == MAX_SPECS)
+        rc = FC_ERR_CAPACITY;
+    else {
+        g_specs.spec[i] = spec;
+        g_specs.open[i] = open;
+        g_specs.count++;
+    }
+    pthread_mutex_unlock(&g_specs.mu);
+    return rc;
+}
+
+static fc_transport_spec_open find_spec(const char *spec)
+{
+    fc_transport_spec_open open = NULL;
+    pthread_mutex_lock(&g_specs.mu);
+    for (size_t i = 0; i < g_specs.count && !open; i++)
+        if (strcmp(g_specs.spec[i], spec) == 0)
+            open = g_specs.open[i];
+    pthread_mutex_unlock(&g_specs.mu);
+    return open;
+}
 
 fc_result fc_transport_open_usb(const char *serial, fc_transport **out)
 {
@@ -29,11 +70,8 @@ fc_result fc_transport_open_spec(const char *spec, const char *serial, fc_transp
         return fc_transport_usb_open(serial, out);
     if (strncmp(spec, "socket:", 7) == 0 && spec[7])
         return fc_transport_socket_open(spec + 7, serial, out);
-    if (strcmp(spec, "sim") == 0)
-        return fc_transport_sim_open_owned(0, out);
-    if (strcmp(spec, "sim:realtime") == 0)
-        return fc_transport_sim_open_owned(1, out);
-    return FC_ERR_INVALID_ARGUMENT;
+    fc_transport_spec_open open = find_spec(spec);
+    return open ? open(spec, out) : FC_ERR_INVALID_ARGUMENT;
 }
 
 fc_result fc_transport_write(fc_transport *t, const uint8_t *data, size_t len, int timeout_ms)

@@ -28,6 +28,11 @@ struct fc_transport {
 /* Backend constructors (transport.c dispatches the public opens to these). */
 fc_result fc_transport_usb_open(const char *serial, fc_transport **out);
 fc_result fc_transport_socket_open(const char *path, const char *serial, fc_transport **out);
-fc_result fc_transport_sim_open_owned(int realtime, fc_transport **out);
+
+/* A transport library linked beside libfiltercam (filtercam_sim) adds the specs it opens: fc_transport_open_spec
+ * calls `open` for a spec equal to `spec` (a static string). Idempotent for the same pair; FC_ERR_CAPACITY when
+ * the table is full. */
+typedef fc_result (*fc_transport_spec_open)(const char *spec, fc_transport **out);
+fc_result fc_transport_add_spec(const char *spec, fc_transport_spec_open open);
 
 #endif

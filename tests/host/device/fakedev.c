@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "device/monotime.h"
+#include "common/monotime.h"
 #include "fcproto/fcproto.h"
 #include "transport/transport_impl.h"
 

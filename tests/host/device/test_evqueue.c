@@ -4,7 +4,7 @@
 
 #include "check.h"
 #include "device/evqueue.h"
-#include "device/monotime.h"
+#include "common/monotime.h"
 
 static void test_order_and_overflow(void)
 {

@@ -4,7 +4,7 @@
 #include <string.h>
 
 #include "check.h"
-#include "device/monotime.h"
+#include "common/monotime.h"
 #include "fakedev.h"
 #include "fcproto/fcproto.h"
 #include "filtercam/gantry.h"
@@ -169,8 +169,28 @@ static void test_version(void)
     fakedev_destroy(d);
 }
 
+/* The options' size rule: any layout from the first published one up to ours; nothing smaller or larger. A caller's
+ * struct of exactly the 1.0 size is read field by field, the rest defaulted. */
+static void test_options_size(void)
+{
+    fc_gantry_options sizes[3];
+    size_t want[3] = {FC_GANTRY_OPTIONS_SIZE_1_0 - 1, sizeof(fc_gantry_options) + 8, FC_GANTRY_OPTIONS_SIZE_1_0};
+    for (int i = 0; i < 3; i++) {
+        fc_gantry_options_init(&sizes[i]);
+        sizes[i].size = want[i];
+        fc_transport *t = NULL;
+        fakedev *d = fakedev_create(&clean, &t);
+        fc_gantry *g = NULL;
+        EXPECT_RC(fc_gantry_open_transport(t, &sizes[i], &g), i < 2 ? FC_ERR_INVALID_ARGUMENT : FC_OK);
+        EXPECT((g != NULL) == (i == 2));
+        fc_gantry_close(g);
+        fakedev_destroy(d);
+    }
+}
+
 int main(void)
 {
+    test_options_size();
     test_basic();
     test_lossy();
     test_unplug();

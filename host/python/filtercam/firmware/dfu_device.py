@@ -7,8 +7,14 @@ import usb.core
 import usb.util
 
 from filtercam.firmware import usb_io
-from filtercam.firmware.dfu_defs import RT_IN, RT_OUT, DfuStatus, FunctionalDescriptor, Request, \
-    find_functional_descriptor
+from filtercam.firmware.dfu_defs import (
+    RT_IN,
+    RT_OUT,
+    DfuStatus,
+    FunctionalDescriptor,
+    Request,
+    find_functional_descriptor,
+)
 from filtercam.firmware.errors import DfuProtocolError
 
 CONTROL_TIMEOUT_MS = 5000

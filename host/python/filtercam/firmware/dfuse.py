@@ -12,8 +12,18 @@ import usb.core
 import usb.util
 
 from filtercam.firmware import usb_io
-from filtercam.firmware.dfu_defs import (DFUSE_ERASE, DFUSE_FIRST_DATA_BLOCK, DFUSE_SET_ADDRESS, IF_PROTOCOL_DFU_MODE,
-                                         DfuStatus, MemoryLayout, State, Status, parse_layout, state_name)
+from filtercam.firmware.dfu_defs import (
+    DFUSE_ERASE,
+    DFUSE_FIRST_DATA_BLOCK,
+    DFUSE_SET_ADDRESS,
+    IF_PROTOCOL_DFU_MODE,
+    DfuStatus,
+    MemoryLayout,
+    State,
+    Status,
+    parse_layout,
+    state_name,
+)
 from filtercam.firmware.dfu_device import DfuInterface
 from filtercam.firmware.errors import DfuDisconnectedError, DfuProtocolError, DfuStatusError, FirmwareDeviceError
 

@@ -18,8 +18,16 @@ from filtercam.firmware.dfu_defs import IF_PROTOCOL_RUNTIME
 from filtercam.firmware.dfu_device import DfuInterface
 from filtercam.firmware.dfuse import Advance, DfuseSession
 from filtercam.firmware.discovery import Found
-from filtercam.firmware.errors import (RERUN, BoardMismatchError, DfuDisconnectedError, FirmwareDeviceError,
-                                       FlashInterrupted, ImageError, NoDfuDeviceError, VerifyError)
+from filtercam.firmware.errors import (
+    RERUN,
+    BoardMismatchError,
+    DfuDisconnectedError,
+    FirmwareDeviceError,
+    FlashInterrupted,
+    ImageError,
+    NoDfuDeviceError,
+    VerifyError,
+)
 from filtercam.firmware.firmware_file import FirmwareFile
 from filtercam.firmware.identify import Identity, identify, protocol_detach
 from filtercam.firmware.plan import FlashPlan, make_plan

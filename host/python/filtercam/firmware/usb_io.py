@@ -9,8 +9,13 @@ from typing import Any, Callable, TypeVar
 import usb.core
 import usb.util
 
-from filtercam.firmware.errors import (UDEV_REMEDY, DfuDisconnectedError, DfuProtocolError, FirmwareDeviceError,
-                                       UsbPermissionError)
+from filtercam.firmware.errors import (
+    UDEV_REMEDY,
+    DfuDisconnectedError,
+    DfuProtocolError,
+    FirmwareDeviceError,
+    UsbPermissionError,
+)
 
 T = TypeVar("T")
 

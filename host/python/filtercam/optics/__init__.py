@@ -30,7 +30,8 @@ _EXPORTS: dict[str, str] = {
     "irradiance": "forward",
     "ground_truth": "forward",
 }
-_ALIASES: dict[str, str] = {"reconstruct_scan": "reconstruct", "evaluate_plan": "evaluate"}  # exported name → attribute in its submodule
+# exported name → attribute in its submodule
+_ALIASES: dict[str, str] = {"reconstruct_scan": "reconstruct", "evaluate_plan": "evaluate"}
 
 
 def __getattr__(name: str) -> Any:

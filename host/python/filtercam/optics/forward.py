@@ -122,7 +122,8 @@ class Source:
             weights.append(w)
         return leaves, weights
 
-    def radiance(self, x: npt.ArrayLike, y: npt.ArrayLike, a: npt.ArrayLike, b: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    def radiance(self, x: npt.ArrayLike, y: npt.ArrayLike, a: npt.ArrayLike,
+                 b: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Radiance (W·m⁻²·sr⁻¹) of the rays crossing S at (x, y) with slopes (a, b) (broadcast; point sources
         contribute 0 — their radiance is a delta)."""
         bx, by, ba, bb = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (x, y, a, b)))
@@ -312,7 +313,8 @@ class Filter:
         return cls(_core().filter_open(0.5 * width_mm / h), None, "transmission", 1.0)
 
 
-def _options(pixel: str, order: int, sub_order: int, tol: float, max_depth: int, threads: int | None) -> tuple[Any, ...]:
+def _options(pixel: str, order: int, sub_order: int, tol: float, max_depth: int,
+             threads: int | None) -> tuple[Any, ...]:
     if pixel not in ("centre", "average"):
         raise InputError(f"pixel must be 'centre' or 'average', not {pixel!r}")
     n = threads if threads is not None else (os.cpu_count() or 1)

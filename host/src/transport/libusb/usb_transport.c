@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "device/monotime.h"
+#include "common/monotime.h"
 #include "fcproto/usb.h"
 #include "transport/libusb/usb_internal.h"
 #include "transport/transport_impl.h"

@@ -6,8 +6,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "device/monotime.h"
+#include "common/monotime.h"
 #include "fcsim/sim.h"
+#include "filtercam/transport_sim.h"
 #include "transport/linkflags.h"
 #include "transport/transport_impl.h"
 
@@ -222,11 +223,12 @@ fc_result fc_transport_open_sim(struct fcsim *sim, fc_transport **out)
     return wrap(sim, 0, out);
 }
 
-fc_result fc_transport_sim_open_owned(int realtime, fc_transport **out)
+/* The specs "sim" and "sim:realtime": a new simulator owned by the transport. */
+static fc_result open_owned(const char *spec, fc_transport **out)
 {
     struct fcsim_config cfg;
     fcsim_config_default(&cfg, 0);
-    cfg.clock = realtime ? FCSIM_CLOCK_REALTIME : FCSIM_CLOCK_FAST;
+    cfg.clock = strcmp(spec, "sim:realtime") == 0 ? FCSIM_CLOCK_REALTIME : FCSIM_CLOCK_FAST;
     struct fcsim *sim = NULL;
     int rc = fcsim_create(&cfg, &sim);
     if (rc != FC_OK)
@@ -237,4 +239,10 @@ fc_result fc_transport_sim_open_owned(int realtime, fc_transport **out)
 struct fcsim *fc_transport_sim_handle(fc_transport *t)
 {
     return t && t->kind == FC_TRANSPORT_SIM ? ((simt *)t)->sim : NULL;
+}
+
+fc_result fc_transport_sim_register(void)
+{
+    fc_result rc = fc_transport_add_spec("sim", open_owned);
+    return rc != FC_OK ? rc : fc_transport_add_spec("sim:realtime", open_owned);
 }

@@ -8,7 +8,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "device/monotime.h"
+#include "common/monotime.h"
 #include "fcsim/client.h"
 #include "transport/linkflags.h"
 #include "transport/transport_impl.h"

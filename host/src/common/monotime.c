@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /* CLOCK_MONOTONIC helpers shared by the transports and the controller client. */
 #define _POSIX_C_SOURCE 200809L
-#include "device/monotime.h"
+#include "common/monotime.h"
 
 #include <errno.h>
 #include <time.h>

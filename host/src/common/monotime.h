@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /* CLOCK_MONOTONIC time in microseconds and condition-variable waits against monotonic deadlines. */
-#ifndef FILTERCAM_MONOTIME_H
-#define FILTERCAM_MONOTIME_H
+#ifndef FILTERCAM_SRC_COMMON_MONOTIME_H
+#define FILTERCAM_SRC_COMMON_MONOTIME_H
 
 #include <pthread.h>
 #include <stdint.h>

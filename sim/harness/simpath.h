@@ -1,13 +1,14 @@
 /* SPDX-License-Identifier: MIT */
 /* One simulated controller reached over one of the three paths, with a side channel to observe and fault it. */
-#ifndef FILTERCAM_TESTS_SIMPATH_H
-#define FILTERCAM_TESTS_SIMPATH_H
+#ifndef FCSIM_HARNESS_SIMPATH_H
+#define FCSIM_HARNESS_SIMPATH_H
 
 #include <sys/types.h>
 
 #include "fcsim/client.h"
 #include "fcsim/sim.h"
 #include "filtercam/gantry.h"
+#include "filtercam/transport_sim.h"
 
 /*
  * inproc  fcsim in this process, gantry over fc_transport_open_sim;

@@ -1,0 +1,5 @@
+# SPDX-License-Identifier: MIT
+# Helpers shared by the transports and the device layer (below both).
+target_sources(filtercam PRIVATE
+  ${CMAKE_CURRENT_SOURCE_DIR}/monotime.c
+)

@@ -1,0 +1,42 @@
+/* A program that knows libfiltercam only through its installed headers and pkg-config file: every public header,
+ * a few calls from each area, linked against libfiltercam.so.
+ * SPDX-License-Identifier: MIT */
+#include <filtercam/basis.h>
+#include <filtercam/device.h>
+#include <filtercam/export.h>
+#include <filtercam/forward.h>
+#include <filtercam/gantry.h>
+#include <filtercam/geometry.h>
+#include <filtercam/reconstruct.h>
+#include <filtercam/result.h>
+#include <filtercam/source.h>
+#include <filtercam/transport.h>
+#include <stdio.h>
+#include <string.h>
+
+int main(void)
+{
+    int failures = 0;
+    if (strcmp(fc_result_name(FC_ERR_TIMEOUT), "FC_ERR_TIMEOUT") != 0) {
+        failures++;
+    }
+    fc_filter1d hat;
+    double v = 0.0;
+    if (fc_basis_filter(FC_BASIS_HAT, &hat) != FC_OK || fc_filter_integral(&hat, &v) != FC_OK || v < 0.999 ||
+        v > 1.001) {
+        failures++;
+    }
+    fc_gantry_options o;
+    fc_gantry_options_init(&o);
+    if (o.size != sizeof o || o.size < FC_GANTRY_OPTIONS_SIZE_1_0) {
+        failures++;
+    }
+    fc_transport *t = NULL;
+    if (fc_transport_open_spec("no-such-transport", NULL, &t) != FC_ERR_INVALID_ARGUMENT || t) {
+        failures++;
+    }
+    if (failures) {
+        fprintf(stderr, "%d check(s) failed\n", failures);
+    }
+    return failures != 0;
+}
