@@ -58,7 +58,9 @@ def render(t: fcpdefs.Tables) -> str:
           "    return 0x1000 + 0x100 * axis + field", "", ""]
     L += ["class FieldSpec(NamedTuple):",
           '    """One payload field: wire type, element count, unit and inclusive range."""', "",
-          "    name: str", "    ctype: str", "    count: int", "    unit: str", "    min: int", "    max: int",
+          "    name: str", "    ctype: str",
+          "    count: int  # type: ignore[assignment]  # a field named like tuple.count",
+          "    unit: str", "    min: int", "    max: int",
           "    doc: str", "", ""]
     L += ["@dataclasses.dataclass", "class Message:",
           '    """Base of all message classes (fields in wire order)."""', "",

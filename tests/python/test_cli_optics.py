@@ -31,6 +31,7 @@ def run_entry(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([str(ENTRY), *args], capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.integration  # a whole command or a long sweep
 def test_theory_figure3(tmp_path: Path) -> None:
     res = CliRunner().invoke(theory, ["figure3", "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
@@ -116,6 +117,7 @@ def test_filters_design_bad_input(tmp_path: Path) -> None:
     assert isinstance(res.exception, InputError) and "dpi" in str(res.exception)
 
 
+@pytest.mark.integration  # a whole command or a long sweep
 @pytest.mark.skipif(not ENTRY.exists(), reason=f"no installed entry point at {ENTRY}")
 def test_entry_point_subprocess(tmp_path: Path) -> None:
     res = run_entry("theory", "figure3", "--out", str(tmp_path / "fig"))
@@ -130,6 +132,7 @@ def test_entry_point_subprocess(tmp_path: Path) -> None:
     assert "SNR vs open" in res.stdout
 
 
+@pytest.mark.integration  # a whole command or a long sweep
 @pytest.mark.skipif(not ENTRY.exists(), reason=f"no installed entry point at {ENTRY}")
 def test_entry_point_bad_input_is_one_line_no_traceback(tmp_path: Path) -> None:
     for args in (["plan", *PLAN_ARGS[:-2], "--exposures", "-5"],

@@ -133,6 +133,7 @@ def test_bad_angle_raises_input_error() -> None:
         ea.bounds_at_angles(np.radians(95.0), 1.0, 1.0)
 
 
+@pytest.mark.integration  # a whole command or a long sweep
 def test_figure3_generation(tmp_path: Path) -> None:
     paths = figure3.generate(tmp_path / "fig")
     png = paths["png"].read_bytes()

@@ -133,6 +133,7 @@ def test_info_cli_human_and_json(tmp_path: Path) -> None:
     assert [e["address"] for e in info["elements"]] == ["0x08000000", "0x0800c000"]
 
 
+@pytest.mark.integration  # a whole command or a long sweep
 def test_info_errors_are_one_line_with_exit_code(tmp_path: Path) -> None:
     bad = tmp_path / "bad.dfu"
     data = bytearray(dfu_of(fixture_flat()))

@@ -20,7 +20,7 @@ from firmware_support import (
     run_world,
 )
 
-pytestmark = needs_umockdev
+pytestmark = [needs_umockdev, pytest.mark.integration]
 HERE = Path(__file__).resolve().parent
 
 

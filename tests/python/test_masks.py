@@ -120,6 +120,7 @@ def test_efficiency_and_snr_of_a_nonnegative_filter() -> None:
     assert offset.snr_relative == pytest.approx(offset.filter2d.sum() / np.sqrt(offset.filter2d.size * var))
 
 
+@pytest.mark.integration  # a whole command or a long sweep
 def test_png_round_trip(tmp_path: Path) -> None:
     pixel = masks.pixel_pitch_mm(dpi=2400)
     m = design("posneg", pixel_mm=pixel)
@@ -196,6 +197,7 @@ def test_bad_resolution_and_filter() -> None:
 
 @pytest.mark.parametrize("basis,kind,support", [("bell", "compact", 4.0), ("hat", "compact", 3.5),
                                                 ("bspline3", "compact", 6.0), ("bell", "exact", None)])
+@pytest.mark.integration  # a whole command or a long sweep
 def test_masks_of_the_real_duals(basis: str, kind: str, support: float | None) -> None:
     from filtercam.optics.dual_filters import resolve_dual
 

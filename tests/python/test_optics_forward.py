@@ -44,6 +44,7 @@ def test_point_source_inverse_square_cos3() -> None:
     np.testing.assert_allclose(img, 2.0 * cos**3 / dz**2 * 1e6, rtol=1e-13)
 
 
+@pytest.mark.integration  # a whole command or a long sweep
 def test_sources_compose_linearly() -> None:
     a = forward.LambertianDisk(forward.Pose((1.0, 0.0, 40.0), (0.2, 0.0, -1.0)), 3.0, 800.0)
     b = forward.TexturedPanel(forward.Pose((0.0, 1.0, 35.0), rotation=0.3), 6.0, 4.0,
@@ -57,6 +58,7 @@ def test_sources_compose_linearly() -> None:
     assert sum([a, b]).terms() == (a + b).terms()
 
 
+@pytest.mark.integration  # a whole command or a long sweep
 def test_irradiance_agrees_with_ground_truth() -> None:
     disk = forward.LambertianDisk(forward.Pose((0.5, -0.5, 45.0), (0.1, 0.2, -1.0)), 4.0, 1000.0)
     dual, _ = bases.dual("hat")
@@ -69,6 +71,7 @@ def test_irradiance_agrees_with_ground_truth() -> None:
     assert not np.allclose(approx, gt)  # a different basis: Ψ = Φ·Φ has no 1/G
 
 
+@pytest.mark.integration  # a whole command or a long sweep
 def test_scan_layout_and_reconstruction() -> None:
     geom = ScanGeometry(h=2.0, d=20.0, pitch_x=0.4, pitch_y=0.4, x0=-2.0, y0=0.0)
     sensor = forward.Sensor(6, 5, 0.4)

@@ -92,6 +92,11 @@ def test_fov_theta_max_and_error_bound() -> None:
     assert res.error_bound_theta_max == pytest.approx(float(corner))
     assert res.error_bound_centre == pytest.approx(error_analysis.theta0_closed_form_at_zero(16.0, 20.0, "square"))
     assert res.error_bound_worst >= res.error_bound_theta_max >= res.error_bound_centre
+    # the sharp worst case (docs/theory.md §6) beside the paper's bound: equal on the axis, smaller off it
+    sharp = error_analysis.bounds_at_points(np.linspace(0, sx, 65)[None, :], np.linspace(0, sy, 65)[:, None], 16.0,
+                                            20.0, "square").relative_one_sided
+    assert res.error_sharp_worst == pytest.approx(float(sharp.max()))
+    assert res.error_sharp_worst < res.error_bound_worst
 
 
 def test_scan_time_composition() -> None:

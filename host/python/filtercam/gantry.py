@@ -17,7 +17,7 @@ import itertools
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -26,6 +26,7 @@ from filtercam.errors import DeviceError, InputError, fault_error
 
 SLICE_MS = 100  # longest uninterruptible wait inside a blocking Python call
 MAX_AXES = 4
+_T = TypeVar("_T")
 
 
 def _core() -> Any:
@@ -200,7 +201,9 @@ class Gantry:
                        home_slow_mm_s: float, home_backoff_mm: float = 2.0, home_position_mm: float = 0.0,
                        backlash_mm: float = 0.0, settle_us: int = 0, flags: int = 0) -> None:
         """CONFIGURE_AXIS: the mechanics of one axis (RAM; :meth:`config_save` persists)."""
-        um = lambda mm: int(round(mm * 1000.0))  # noqa: E731
+        def um(mm: float) -> int:
+            return int(round(mm * 1000.0))
+
         self._req("configure_axis", axis=axis, flags=flags, steps_per_mm_milli=int(round(steps_per_mm * 1000)),
                   travel_min_um=um(travel_mm[0]), travel_max_um=um(travel_mm[1]),
                   max_velocity_um_s=um(max_velocity_mm_s), max_accel_um_s2=um(max_accel_mm_s2),
@@ -341,7 +344,7 @@ class Gantry:
             raise fault_error(int(st.raw["fault"]), st.state)
 
     @staticmethod
-    def _slices(timeout: float | None, step: Callable[[int], Any]) -> Any:
+    def _slices(timeout: float | None, step: Callable[[int], _T]) -> _T:
         """Run step(ms) in slices of at most SLICE_MS until it returns something truthy or time is up.
         Returning to Python between slices lets a pending KeyboardInterrupt be raised."""
         deadline = None if timeout is None else time.monotonic() + timeout

@@ -271,7 +271,7 @@ class FieldSpec(NamedTuple):
 
     name: str
     ctype: str
-    count: int
+    count: int  # type: ignore[assignment]  # a field named like tuple.count
     unit: str
     min: int
     max: int

@@ -169,7 +169,11 @@ def _simple(name: str, doc: str, call: Callable[[Any], None], done: str) -> None
     @gantry.command(name, help=doc)
     @click.pass_obj
     def cmd(ctx: Ctx) -> None:
-        _run(ctx, lambda g: (call(g), ctx.emit({"ok": True}, lambda: click.echo(done))))
+        def body(g: Any) -> None:
+            call(g)
+            ctx.emit({"ok": True}, lambda: click.echo(done))
+
+        _run(ctx, body)
 
 
 _simple("stop", "Decelerate to rest and flush the queue (positions stay valid).", lambda g: g.stop(), "stopped")
@@ -195,10 +199,14 @@ def trigger(ctx: Ctx, width_us: int, count: int, interval_us: int) -> None:
                               "host_bound_us": ev.host_bound_us})
                 if len(fired) == count:
                     break
-        ctx.emit({"pulses": fired}, lambda: [click.echo(
-            f"pulse {p['index']}: device {p['device_us']} us"
-            + (f", host {p['host_us']} us ± {p['host_bound_us']:.0f}" if p["host_us"] is not None else ""))
-            for p in fired] or click.echo("trigger sent (no TRIGGER_FIRED event seen)"))
+        def human() -> None:
+            for p in fired:
+                host = f", host {p['host_us']} us ± {p['host_bound_us']:.0f}" if p["host_us"] is not None else ""
+                click.echo(f"pulse {p['index']}: device {p['device_us']} us{host}")
+            if not fired:
+                click.echo("trigger sent (no TRIGGER_FIRED event seen)")
+
+        ctx.emit({"pulses": fired}, human)
     _run(ctx, body)
 
 
@@ -236,4 +244,8 @@ def config_set(ctx: Ctx, key: str, value: int) -> None:
 @click.pass_obj
 def config_save(ctx: Ctx) -> None:
     """Persist the configuration to flash."""
-    _run(ctx, lambda g: (g.config_save(), ctx.emit({"ok": True}, lambda: click.echo("configuration saved"))))
+    def body(g: Any) -> None:
+        g.config_save()
+        ctx.emit({"ok": True}, lambda: click.echo("configuration saved"))
+
+    _run(ctx, body)

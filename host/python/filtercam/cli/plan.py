@@ -81,7 +81,7 @@ def human_report(plan: Plan, res: PlanResult) -> list[str]:
         f"+-{res.acceptance_deg[1]:.1f} deg",
         f"approx. error E_r centre {100 * res.error_bound_centre:.2f}%, at theta_max "
         f"{100 * res.error_bound_theta_max:.2f}%, worst {100 * res.error_bound_worst:.2f}% "
-        "(approximate reconstruction only)",
+        f"(sharp worst case {100 * res.error_sharp_worst:.2f}%; approximate reconstruction only)",
         f"positions     {res.x.count} x {res.y.count} = {res.positions}: x {res.x.first_mm:g} .. {res.x.last_mm:g} mm, "
         f"y {res.y.first_mm:g} .. {res.y.last_mm:g} mm (step {f.spacing_mm:g} mm)",
         f"scan time     {_fmt_time(res.total_s)} for {plan.exposure.passes} pass(es): per pass moves "

@@ -16,29 +16,20 @@ Example::
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
+from filtercam import _core  # the compiled bases library: importing this module needs the extension
+from filtercam._core import Filter1D
 from filtercam.errors import InputError
-
-if TYPE_CHECKING:
-    from filtercam._core import Filter1D
-else:
-    Filter1D = Any
 
 BasisName = Literal["box", "hat", "bell", "bspline2", "bspline3"]
 DualKind = Literal["exact", "compact"]
 DualObjective = Literal["min_l2", "smooth"]
 
 BASES: tuple[BasisName, ...] = ("box", "hat", "bell", "bspline2", "bspline3")
-
-
-def _core() -> Any:
-    from filtercam import _core as core
-
-    return core
 
 
 def _check_basis(name: str) -> None:
@@ -71,24 +62,24 @@ class DualInfo:
 def basis(name: BasisName) -> Filter1D:
     """The basis Φ named `name` on unit spacing."""
     _check_basis(name)
-    return _core().basis_filter(name)
+    return _core.basis_filter(name)
 
 
 def bspline(degree: int) -> Filter1D:
     """The centred B-spline of `degree` (0..5) on unit knots."""
-    return _core().bspline_filter(int(degree))
+    return _core.bspline_filter(int(degree))
 
 
 def is_interpolating(name: BasisName) -> bool:
     """Whether Φ(j) = δ_j0 at the integers (box, hat, bell) — then output values at the nodes are coefficients."""
     _check_basis(name)
-    return bool(_core().basis_is_interpolating(name))
+    return bool(_core.basis_is_interpolating(name))
 
 
 def gram(name: BasisName) -> npt.NDArray[np.float64]:
     """The Gram sequence a_k = ∫Φ(x)Φ(x − k) dx for k = 0, 1, … (the non-zero terms)."""
     _check_basis(name)
-    return np.asarray(_core().basis_gram(name))
+    return np.asarray(_core.basis_gram(name))
 
 
 def dual(
@@ -111,16 +102,16 @@ def dual(
     _check_basis(name)
     if kind not in ("exact", "compact"):
         raise InputError(f"unknown dual kind {kind!r}; choose 'exact' or 'compact'")
-    f, info = _core().dual_design(name, kind, float(tolerance), float(half_width), int(degree), int(refine), objective)
+    f, info = _core.dual_design(name, kind, float(tolerance), float(half_width), int(degree), int(refine), objective)
     return f, DualInfo(**info)
 
 
 def biorth_error(basis_filter: Filter1D, dual_filter: Filter1D) -> float:
     """max over all integer shifts j of |∫dual(x)·basis(x − j) dx − δ_j0| (exact quadrature)."""
-    return float(_core().biorth_error(basis_filter, dual_filter))
+    return float(_core.biorth_error(basis_filter, dual_filter))
 
 
 def gauss_legendre(n: int) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """The n-point Gauss–Legendre rule on [−1, 1] (1 ≤ n ≤ 64): (nodes, weights)."""
-    x, w = _core().gauss_legendre(int(n))
+    x, w = _core.gauss_legendre(int(n))
     return np.asarray(x), np.asarray(w)

@@ -118,6 +118,7 @@ class PlanResult:
     error_bound_centre: float            # E_r at the centre pixel (2D square support)
     error_bound_theta_max: float         # E_r at the sensor corner (θ_max)
     error_bound_worst: float             # max E_r over the sensor
+    error_sharp_worst: float             # max over the sensor of the sharp (one-sided) worst case, theory.md §6
     x: AxisCoverage
     y: AxisCoverage
     fast_axis: str
@@ -206,15 +207,17 @@ def axis_coverage(centre: float, extent: float, z_near: float, z_far: float, sen
     return AxisCoverage(count, centre + k_lo * h, centre + k_hi * h, lo, hi)
 
 
-def _error_bounds(plan: Plan) -> tuple[float, float, float, float]:
-    """(filter width, E_r at centre, E_r at the corner, max E_r over the sensor) for the square support."""
+def _error_bounds(plan: Plan) -> tuple[float, float, float, float, float]:
+    """(filter width, E_r at centre, E_r at the corner, max E_r over the sensor, max of the sharp one-sided worst
+    case over the sensor) for the square support."""
     f = plan.filter
     half = max(-f.support_mm[0], f.support_mm[1])
     sx, sy = plan.sensor.half_size_mm
     u = np.linspace(0.0, 1.0, 65)
     ss, tt = np.meshgrid(u * sx, u * sy)
-    er = bounds_at_points(ss, tt, 2.0 * half, f.distance_mm, "square").relative
-    return 2.0 * half, float(er[0, 0]), float(er[-1, -1]), float(er.max())
+    b = bounds_at_points(ss, tt, 2.0 * half, f.distance_mm, "square")
+    er = b.relative
+    return 2.0 * half, float(er[0, 0]), float(er[-1, -1]), float(er.max()), float(b.relative_one_sided.max())
 
 
 def evaluate(plan: Plan) -> PlanResult:
@@ -231,7 +234,7 @@ def evaluate(plan: Plan) -> PlanResult:
         raise InputError(f"the plan needs {cov[0].count} x {cov[1].count} = {positions} positions "
                          f"(> {MAX_POSITIONS}); increase the spacing or reduce the source")
     half_w = max(-f.support_mm[0], f.support_mm[1])
-    width, er_c, er_corner, er_worst = _error_bounds(plan)
+    width, er_c, er_corner, er_worst, sharp_worst = _error_bounds(plan)
     # serpentine scan: along the fast axis within a row, one step of h on the slow axis between rows
     orders = []
     for fast, slow in ((0, 1), (1, 0)):
@@ -251,6 +254,7 @@ def evaluate(plan: Plan) -> PlanResult:
         acceptance_deg=(math.degrees(math.atan((sx + half_w) / d)), math.degrees(math.atan((sy + half_w) / d))),
         theta_max_deg=math.degrees(math.atan(math.hypot(sx, sy) / d)),
         filter_width_mm=width, error_bound_centre=er_c, error_bound_theta_max=er_corner, error_bound_worst=er_worst,
+        error_sharp_worst=sharp_worst,
         x=cov[0], y=cov[1], fast_axis=fast_axis, move_s=move_s, settle_s=settle_s, exposure_s=exposure_s,
         readout_s=readout_s, pass_s=pass_s, total_s=e.passes * pass_s, data_bytes=data,
     )

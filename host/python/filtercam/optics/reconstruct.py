@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -138,8 +138,8 @@ def reconstruct(
         sensor_basis, int(nthreads), edge, grid.x0, grid.y0, grid.step_x, grid.step_y, int(grid.nx), int(grid.ny),
         out, out_variance)
     return LightField(
-        values=values,
-        variance=out_var,
+        values=cast(npt.NDArray[np.float32], values),
+        variance=cast("npt.NDArray[np.float32] | None", out_var),
         positions_x=grid.x0 + np.arange(grid.nx) * grid.step_x,
         positions_y=grid.y0 + np.arange(grid.ny) * grid.step_y,
         directions_a=_directions(width, geometry.pitch_x, geometry.d),
@@ -158,7 +158,7 @@ def phi_numpy(name: BasisName, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
     if name == "box":
         return ((x >= -0.5) & (x < 0.5)).astype(np.float64)
     if name == "hat":
-        return np.clip(1.0 - ax, 0.0, None)
+        return np.asarray(np.clip(1.0 - ax, 0.0, None), dtype=np.float64)
     if name == "bell":
         return np.where(ax <= 0.5, 1.0 - 2.0 * x * x, np.where(ax <= 1.0, 2.0 * (1.0 - ax) ** 2, 0.0))
     if name == "bspline2":
