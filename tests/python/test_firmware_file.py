@@ -13,12 +13,23 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from firmware_support import (
+    BOARD_F411,
+    FLASH_BASE,
+    HOLE_OFF,
+    HOLE_SIZE,
+    REPO,
+    cli,
+    dfu_of,
+    firmware_dfu,
+    fixture_flat,
+    header_crc,
+    restamp,
+)
 
 from filtercam.cli.firmware import firmware
 from filtercam.firmware import dfuse_file, image_header, load_firmware, parse_firmware
 from filtercam.firmware.errors import BoardMismatchError, DfuseError, FirmwareFileError, ImageError
-from firmware_support import (BOARD_F411, FLASH_BASE, HOLE_OFF, HOLE_SIZE, REPO, cli, dfu_of, firmware_dfu,
-                              fixture_flat, header_crc, restamp)
 
 
 def refix_suffix(data: bytes) -> bytes:
@@ -122,6 +133,7 @@ def test_info_cli_human_and_json(tmp_path: Path) -> None:
     assert [e["address"] for e in info["elements"]] == ["0x08000000", "0x0800c000"]
 
 
+@pytest.mark.integration  # a whole command or a long sweep
 def test_info_errors_are_one_line_with_exit_code(tmp_path: Path) -> None:
     bad = tmp_path / "bad.dfu"
     data = bytearray(dfu_of(fixture_flat()))

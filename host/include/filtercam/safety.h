@@ -7,6 +7,7 @@
 #include <stdint.h>
 
 #include "fcproto/messages.h"
+#include "filtercam/export.h"
 #include "filtercam/result.h"
 
 #ifdef __cplusplus
@@ -27,30 +28,26 @@ extern "C" {
  */
 typedef struct fc_safety fc_safety;
 
-struct fcsim;
-
 /** Open the safety channel to the controller at `spec` ("usb" or NULL, "socket:PATH") with serial `serial`
  *  (NULL/"": the only one). Errors: FC_ERR_NO_DEVICE, FC_ERR_ACCESS, FC_ERR_INVALID_ARGUMENT (an unknown spec, or
- *  "sim": a private in-process simulator has no second client; use fc_safety_open_sim), FC_ERR_NO_MEMORY. */
-fc_result fc_safety_open(const char *spec, const char *serial, fc_safety **out);
-
-/** Open the safety channel to an in-process simulator the caller owns (it must outlive the channel). */
-fc_result fc_safety_open_sim(struct fcsim *sim, fc_safety **out);
+ *  "sim": a private in-process simulator has no second client; fc_safety_open_sim of filtercam/transport_sim.h
+ *  reaches one the caller owns), FC_ERR_NO_MEMORY. */
+FC_API fc_result fc_safety_open(const char *spec, const char *serial, fc_safety **out);
 
 /** Send FCP_MSG_STOP or FCP_MSG_ESTOP. Errors: FC_ERR_INVALID_ARGUMENT (another id), FC_ERR_UNSUPPORTED (the
  *  controller's firmware has no safety channel: it STALLed), FC_ERR_DISCONNECTED, FC_ERR_IO, FC_ERR_TIMEOUT. */
-fc_result fc_safety_send(fc_safety *s, uint8_t request_id);
+FC_API fc_result fc_safety_send(fc_safety *s, uint8_t request_id);
 
 /** Read the status (the controller's STATUS_RSP as of its last main-loop pass). Errors as fc_safety_send, and
  *  FC_ERR_PROTOCOL if the answer is not a valid STATUS_RSP payload. */
-fc_result fc_safety_status(fc_safety *s, fcp_status_rsp_msg_t *out);
+FC_API fc_result fc_safety_status(fc_safety *s, fcp_status_rsp_msg_t *out);
 
 /** The controller's serial number and a description ("usb 1-4 serial ...", "socket PATH #0 serial ..."). */
-const char *fc_safety_serial(const fc_safety *s);
-const char *fc_safety_describe(const fc_safety *s);
+FC_API const char *fc_safety_serial(const fc_safety *s);
+FC_API const char *fc_safety_describe(const fc_safety *s);
 
 /** Close the channel. NULL is ignored. */
-void fc_safety_close(fc_safety *s);
+FC_API void fc_safety_close(fc_safety *s);
 
 #ifdef __cplusplus
 }

@@ -17,7 +17,7 @@ import itertools
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -28,6 +28,7 @@ from filtercam.protocol_table import ConfigureAxis, Move, SetAux, Trigger
 
 SLICE_MS = 100  # longest uninterruptible wait inside a blocking Python call
 MAX_AXES = 4
+_T = TypeVar("_T")
 
 
 def _core() -> Any:
@@ -431,7 +432,7 @@ class Gantry:
             raise fault_error(int(st.raw["fault"]), st.state)
 
     @staticmethod
-    def _slices(timeout: float | None, step: Callable[[int], Any]) -> Any:
+    def _slices(timeout: float | None, step: Callable[[int], _T]) -> _T:
         """Run step(ms) in slices of at most SLICE_MS until it returns something truthy or time is up.
         Returning to Python between slices lets a pending KeyboardInterrupt be raised."""
         deadline = None if timeout is None else time.monotonic() + timeout

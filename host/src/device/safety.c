@@ -10,9 +10,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "device/safety_internal.h"
 #include "fcproto/usb.h"
 #include "fcsim/client.h"
-#include "fcsim/sim.h"
 #include "transport/libusb/usb_internal.h"
 
 #define CONTROL_TIMEOUT_MS 1000 /* one control transfer; the device answers within a main-loop pass */
@@ -24,7 +24,8 @@ struct fc_safety {
     libusb_device_handle *h;
     struct fcsim_client *client;    /* socket */
     unsigned idx;
-    struct fcsim *sim;              /* in-process (borrowed) */
+    fc_safety_control_fn control;   /* another backend (the in-process simulator, filtercam_sim) */
+    void *backend;
     char serial[64];
     char describe[224];
 };
@@ -107,15 +108,16 @@ fc_result fc_safety_open(const char *spec, const char *serial, fc_safety **out)
     return FC_OK;
 }
 
-fc_result fc_safety_open_sim(struct fcsim *sim, fc_safety **out)
+fc_result fc_safety_open_backend(fc_safety_control_fn control, void *ctx, const char *describe, fc_safety **out)
 {
-    if (!sim || !out)
+    if (!control || !out)
         return FC_ERR_INVALID_ARGUMENT;
-    int rc = alloc(out);
+    fc_result rc = alloc(out);
     if (rc != FC_OK)
         return rc;
-    (*out)->sim = sim;
-    snprintf((*out)->describe, sizeof (*out)->describe, "in-process simulator (safety channel)");
+    (*out)->control = control;
+    (*out)->backend = ctx;
+    snprintf((*out)->describe, sizeof (*out)->describe, "%s", describe);
     return FC_OK;
 }
 
@@ -126,11 +128,12 @@ static fc_result control(fc_safety *s, uint8_t rt, uint8_t req, uint16_t value, 
     fc_result rc;
     if (s->h) {
         rc = from_usb(libusb_control_transfer(s->h, rt, req, value, 0, data, len, CONTROL_TIMEOUT_MS));
-    } else {
+    } else if (s->client) {
         struct fcsim_setup setup = {rt, req, value, 0, len};
         uint8_t none[1];
-        rc = from_sim(s->client ? fcsim_client_control(s->client, s->idx, &setup, data ? data : none)
-                                : fcsim_control(s->sim, &setup, data ? data : none));
+        rc = from_sim(fcsim_client_control(s->client, s->idx, &setup, data ? data : none));
+    } else {
+        rc = from_sim(s->control(s->backend, rt, req, value, data, len));
     }
     pthread_mutex_unlock(&s->mu);
     return rc;

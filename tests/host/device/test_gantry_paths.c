@@ -13,6 +13,7 @@
 #include "check.h"
 #include "fcproto/fcproto.h"
 #include "filtercam/safety.h"
+#include "filtercam/transport_sim.h"
 #include "simpath.h"
 
 enum { AXES = 3, STEPS_PER_MM = 80 };
