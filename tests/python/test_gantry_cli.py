@@ -87,8 +87,9 @@ def test_filtercam_sim_starts_the_daemon(tmp_path: Path) -> None:
 
 
 def test_plan_is_checked_against_the_connected_gantry(tmp_path: Path) -> None:
-    from filtercam.gantry import Gantry
     from gantry_support import configure
+
+    from filtercam.gantry import Gantry
 
     readme = ["plan", "--sensor", "imx477", "--basis", "bell", "--support", "4", "--spacing", "10", "--distance", "30",
               "--source-size", "100x100", "--source-distance", "200"]

@@ -11,7 +11,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from gantry_support import daemon
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "gantry.md"

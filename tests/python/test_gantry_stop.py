@@ -19,11 +19,11 @@ import time
 from pathlib import Path
 
 import pytest
+from gantry_support import configure, daemon
 
 from filtercam.errors import DeviceFaultError
 from filtercam.gantry import Gantry, SafetyChannel
 from filtercam.motion_guard import MotionGuard, MotionStopped
-from gantry_support import configure, daemon
 
 V, A = 50.0, 500.0                  # configure(): mm/s, mm/s^2
 BRAKE_MM = V * V / (2 * A)          # 2.5 mm

@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from filtercam import gantry_input as gi
 from filtercam.errors import DeviceError, FiltercamError, InputError, fault_error
-from filtercam.protocol_table import ConfigureAxis, Move, SetAux, Trigger
+from filtercam.protocol_table import ConfigureAxis, FieldSpec, Move, SetAux, Trigger
 
 SLICE_MS = 100  # longest uninterruptible wait inside a blocking Python call
 MAX_AXES = 4
@@ -465,7 +465,9 @@ def axis_fields(axis: int, *, steps_per_mm: float, travel_mm: tuple[float, float
                 max_accel_mm_s2: float, home_fast_mm_s: float, home_slow_mm_s: float, home_backoff_mm: float,
                 home_position_mm: float, backlash_mm: float, settle_us: int, flags: int) -> dict[str, int]:
     """CONFIGURE_AXIS fields from millimetres, each checked against its protocol range."""
-    f = lambda name: gi.spec(ConfigureAxis, name)  # noqa: E731
+    def f(name: str) -> FieldSpec:
+        return gi.spec(ConfigureAxis, name)
+
     if not isinstance(travel_mm, (tuple, list)) or len(travel_mm) != 2:
         raise InputError(f"travel must be (min, max) in mm, got {travel_mm!r}")
     spm = gi.number(steps_per_mm, "steps_per_mm")

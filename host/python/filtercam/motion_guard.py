@@ -128,12 +128,12 @@ class MotionGuard:
         self.g.wait_state({st.name for st in State} - MOVING, REST_TIMEOUT_S)
         return self.g.status()
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: Any) -> bool:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: Any) -> None:
         try:
             if exc is None:
-                return False
+                return None
             if isinstance(exc, (MotionStopped, DeviceRejectedError, InputError)):
-                return False  # refused before anything moved (the controller executed nothing)
+                return None  # refused before anything moved (the controller executed nothing)
             if isinstance(exc, _Signalled) or isinstance(exc, KeyboardInterrupt):
                 signum = exc.signum if isinstance(exc, _Signalled) else signal.SIGINT
                 name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
@@ -144,10 +144,10 @@ class MotionGuard:
                 st = self._stop_and_wait()
             except FiltercamError as stop_error:  # the link itself failed: the original error says why
                 self.say(f"could not stop the gantry: {stop_error}")
-                return False
+                return None
             if st.state in MOVING:
                 raise MotionStopped(f"{exc}; STOP sent but the controller is still {st.state}", 1, st) from exc
             self.say(f"stopped in state {st.state} at {position_text(st)}")
-            return False
+            return None
         finally:
             self._restore()

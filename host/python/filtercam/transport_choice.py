@@ -58,7 +58,7 @@ def read_config(path: Path) -> dict[str, Any]:
     for key in ("transport", "device"):
         if key in table and not isinstance(table[key], str):
             raise InputError(f"{path}: gantry.{key} must be a string, got {table[key]!r}")
-    return table
+    return dict(table)
 
 
 def resolve_spec(spec: str) -> str:

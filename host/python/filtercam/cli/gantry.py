@@ -13,8 +13,14 @@ from typing import Any, Callable
 import click
 import numpy as np
 
-from filtercam.errors import (DeviceBusyError, DeviceFaultError, DeviceRejectedError, FiltercamError, InputError,
-                              fault_error)
+from filtercam.errors import (
+    DeviceBusyError,
+    DeviceFaultError,
+    DeviceRejectedError,
+    FiltercamError,
+    InputError,
+    fault_error,
+)
 
 AXES = "xyzw"
 WATCHDOG_MS = 1000   # moving sessions: the controller stops by itself 1 s after this program stops answering
@@ -67,7 +73,7 @@ def _jsonable(o: Any) -> Any:
 def _state_doc(state: str) -> str:
     from filtercam import _core
 
-    return next(d for _v, n, d in _core.protocol_states() if n == state)
+    return str(next(d for _v, n, d in _core.protocol_states() if n == state))
 
 
 def friendly(e: DeviceRejectedError, verbose: bool) -> str:
@@ -145,7 +151,8 @@ def _axis(spec: str) -> int:
 
 
 @click.group("gantry")
-@click.option("--device", metavar="SERIAL", default=None, help="Serial number of the controller (default: the only one).")
+@click.option("--device", metavar="SERIAL", default=None,
+              help="Serial number of the controller (default: the only one).")
 @click.option("--transport", default=None,
               help="usb, socket (the default simulator socket), socket:PATH or sim (in-process). Default: "
                    "$FILTERCAM_TRANSPORT, the config file (~/.config/filtercam/config.toml), else the only one found.")
@@ -204,7 +211,11 @@ def _safety(ctx: Ctx, act: Callable[[Any], None], done: str) -> None:
         act(s)
         st = s.status()
         ctx.say(f"(the controller is held by another program: sent through the safety channel, {s.description})")
-        ctx.emit({**_status_dict(st), "via": "safety channel"}, lambda: (click.echo(done), _print_status(st)))
+
+        def human() -> None:
+            click.echo(done)
+            _print_status(st)
+        ctx.emit({**_status_dict(st), "via": "safety channel"}, human)
 
 
 def _or_safety(ctx: Ctx, body: Callable[[Any], None], act: Callable[[Any], None], done: str) -> None:
@@ -312,8 +323,10 @@ def _stopper(name: str, doc: str, done: str) -> None:
     @gantry.command(name, help=doc + " Works while another program holds the controller (safety channel).")
     @click.pass_obj
     def cmd(ctx: Ctx) -> None:
-        _or_safety(ctx, lambda g: (getattr(g, name)(), ctx.emit({"ok": True}, lambda: click.echo(done))),
-                   lambda s: getattr(s, name)(), done)
+        def body(g: Any) -> None:
+            getattr(g, name)()
+            ctx.emit({"ok": True}, lambda: click.echo(done))
+        _or_safety(ctx, body, lambda s: getattr(s, name)(), done)
 
 
 _stopper("stop", "Decelerate to rest and flush the queue (positions stay valid).", "stopped")
@@ -386,8 +399,9 @@ def axis_configure(ctx: Ctx, name: str, steps_per_mm: float, travel: str, max_sp
     except ValueError:
         raise InputError(f"--travel takes MIN:MAX in mm, e.g. 1:299, got {travel!r}") from None
     flags = (1 if invert else 0) | (2 if home_to_max else 0) | (0 if no_limit_switches else 8)
-    kw = dict(steps_per_mm=steps_per_mm, travel_mm=(lo, hi), max_velocity_mm_s=max_speed, max_accel_mm_s2=max_accel,
-              home_fast_mm_s=home_fast, home_slow_mm_s=home_slow, home_backoff_mm=home_backoff,
+    kw: dict[str, Any] = dict(
+        steps_per_mm=steps_per_mm, travel_mm=(lo, hi), max_velocity_mm_s=max_speed, max_accel_mm_s2=max_accel,
+        home_fast_mm_s=home_fast, home_slow_mm_s=home_slow, home_backoff_mm=home_backoff,
               home_position_mm=home_position, backlash_mm=backlash, settle_us=settle_us, flags=flags)
     axis_fields(a, **kw)  # all checks, before the controller is opened
 
@@ -472,8 +486,12 @@ def config_list(ctx: Ctx) -> None:
     """Every key with its value, unit, range and default (axis keys of the configured axes)."""
     def body(g: Any) -> None:
         rows = g.config_list()
-        ctx.emit(rows, lambda: [click.echo(f"{r['name']:<28} {r['value']:>11} {r['unit']:<16} "
-                                           f"{r['min']} … {r['max']}, default {r['default']}") for r in rows])
+
+        def human() -> None:
+            for r in rows:
+                click.echo(f"{r['name']:<28} {r['value']:>11} {r['unit']:<16} {r['min']} … {r['max']}, "
+                           f"default {r['default']}")
+        ctx.emit(rows, human)
     _run(ctx, body)
 
 
@@ -495,7 +513,8 @@ def config_get(ctx: Ctx, key: str) -> None:
 @click.pass_obj
 def config_set(ctx: Ctx, key: str, value: str) -> None:
     """Write KEY = VALUE in RAM (use `config save` to keep it); VALUE is checked against the key's unit and range."""
-    from filtercam import _core, gantry_input as gi
+    from filtercam import _core
+    from filtercam import gantry_input as gi
     from filtercam.gantry import config_key
 
     k = config_key(key)

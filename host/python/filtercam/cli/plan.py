@@ -170,7 +170,8 @@ def plan(from_file: Path | None, sensor: str | None, pitch_um: str | None, basis
                          "passes": passes if passes is not None else planner.default_passes(basis)},
         }
         the_plan = planner_io.plan_from_dict(doc)
-    origin = None if origin_mm is None else tuple(parse_numbers(origin_mm, "--origin-mm", 2))
+    xy = None if origin_mm is None else parse_numbers(origin_mm, "--origin-mm", 2)
+    origin = None if xy is None else (xy[0], xy[1])
     if origin is not None and not check_gantry:
         raise InputError("--origin-mm needs --check-gantry")
     if check_gantry:
