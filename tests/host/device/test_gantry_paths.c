@@ -234,6 +234,14 @@ static void test_stop_estop_clear(fc_gantry *g)
  * deceleration distance itself is checked against the real-time simulator in tests/python/test_gantry_stop.py. */
 static void test_second_client(fc_gantry *g)
 {
+    if (P.kind == PATH_USB) {
+        /* The umockdev bridge serves each device node to one opener: a second libusb context on the node (the
+         * safety channel) makes its ioctl socket fail and the preload library abort. Over USB the channel is
+         * covered by the firmware's USB stack test (tests/firmware_port/test_usbd_control.c) and needs hardware
+         * end to end. */
+        fprintf(stderr, "[usb] second client skipped: the umockdev bridge serves one opener per device node\n");
+        return;
+    }
     char spec[128];
     snprintf(spec, sizeof spec, "socket:%s", P.sock);
     fc_safety *s = NULL;
