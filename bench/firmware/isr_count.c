@@ -1,5 +1,5 @@
 /* isr_count.c — runs the bench scenario natively, under callgrind, or single-stepped with ptrace to count the
- * instructions of every step interrupt exactly (x86-64 Linux); see run.sh and README.md.
+ * instructions of every step interrupt exactly (x86-64 Linux); see run.py and README.md.
  * SPDX-License-Identifier: MIT */
 #define _GNU_SOURCE /* siginfo_t, TRAP_TRACE, ptrace */
 #include <signal.h>

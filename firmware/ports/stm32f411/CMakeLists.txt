@@ -48,7 +48,7 @@ target_compile_definitions(filtercam-fw PRIVATE FC_BUILD_ID=0x${FC_GIT_ID}u
 fc_firmware_image(filtercam-fw)
 
 # QEMU smoke image: the same startup, linker script, clock, timer and USB init paths, with a test main
-# that checks .data/.bss/vector table and exits through semihosting (tests/firmware_port/qemu_smoke.sh).
+# that checks .data/.bss/vector table and exits through semihosting (the ctest firmware.qemu_smoke below).
 add_executable(fc-qemu-smoke qemu/smoke_main.c qemu/semihost.c hal_stm32.c)
 target_link_libraries(fc-qemu-smoke PRIVATE fcport_stm32f411 fwcore)
 fc_firmware_image(fc-qemu-smoke)

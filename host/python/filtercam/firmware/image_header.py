@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-"""The filtercam firmware image header: layout and CRC rule (the project's one implementation).
+"""The filtercam firmware image header: layout and CRC rule, as the host and the firmware tools read and write it.
 
 The header (36 bytes, little-endian) sits at flash offset 0x200, right after the vector table; the firmware
 defines it in firmware/ports/stm32f411/image_header.h and `firmware/tools/fcimage.py stamp` fills in
@@ -19,7 +19,9 @@ image_size and crc32 after linking:
   0x20  4  crc32        CRC-32 (zlib/IEEE) of image bytes [0, image_size) in address order,
                         the hole skipped and these four CRC bytes taken as zero
 
-Standard library only (firmware/tools/fcimage.py imports it).
+Standard library only (firmware/tools/fcimage.py imports it). The layout exists twice, the C struct the firmware
+links and the struct format here; tests/firmware_port/test_fwtools.py links the real image_header.c, stamps the
+image with this module and verifies it, so the two cannot drift apart unnoticed.
 """
 from __future__ import annotations
 
