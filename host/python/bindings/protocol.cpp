@@ -182,6 +182,13 @@ nb::bytes usb_serial(uint32_t a, uint32_t b, uint32_t c) {
 }  // namespace
 
 void bind_protocol(nb::module_ &m) {
+    m.def("protocol_frame", [](int msg_id, int seq, const nb::bytes &payload) {
+        uint8_t out[FCP_MAX_FRAME];
+        size_t n = 0;
+        fcp_err_t e = fcp_frame_encode(static_cast<uint8_t>(msg_id), static_cast<uint16_t>(seq), bytes_ptr(payload),
+                                       payload.size(), out, sizeof out, &n);
+        return nb::make_tuple(static_cast<int>(e), to_bytes(out, e == FCP_ERR_OK ? n : 0));
+    }, "msg_id"_a, "seq"_a, "payload"_a, "(error code, frame) around raw payload bytes (fcp_frame_encode).");
     m.def("protocol_crc32", [](const nb::bytes &b) { return fcp_crc32(bytes_ptr(b), b.size()); }, "data"_a,
           "CRC-32/ISO-HDLC of data (the frame trailer CRC).");
     m.def("protocol_encode", &encode, "msg_id"_a, "seq"_a, "values"_a,

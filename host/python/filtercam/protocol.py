@@ -220,11 +220,11 @@ class StreamDecoder:
 
 
 def encode_raw(msg_id: int, seq: int, payload: bytes) -> bytes:
-    """A frame around arbitrary payload bytes (no message checks): for tests and tools."""
-    if len(payload) > MAX_PAYLOAD:
-        raise ProtocolError(ErrorCode.OVERSIZE, None, len(payload), "cannot frame payload")
-    body = bytes([len(payload), len(payload) ^ 0xFF, msg_id & 0xFF, seq & 0xFF, (seq >> 8) & 0xFF]) + bytes(payload)
-    return b"\xfc\x5a" + body + _core.protocol_crc32(body).to_bytes(4, "little")
+    """A frame around arbitrary payload bytes (no message checks), built by the C codec: for tests and tools."""
+    err, frame = _core.protocol_frame(int(msg_id) & 0xFF, int(seq) & 0xFFFF, bytes(payload))
+    if err != ErrorCode.OK:
+        raise ProtocolError(err, None, len(payload), "cannot frame payload")
+    return bytes(frame)
 
 
 def crc32(data: bytes) -> int:
