@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-"""Plans as TOML (read with tomllib, written with filtercam.tomlwrite) and as plain dicts for --json.
+"""Plans as TOML (read with tomllib, written with tomli-w) and as plain dicts for --json.
 
 File layout: tables [sensor], [filter], [source], [gantry], [exposure] hold the inputs (docs/planner.md lists every
 key); [derived] holds the planner's results for humans and is ignored when a plan is read back."""
@@ -12,7 +12,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from filtercam import tomlwrite
+import tomli_w
+
 from filtercam.atomic import atomic_write_text
 from filtercam.errors import InputError
 from filtercam.optics.planner import (
@@ -172,4 +173,5 @@ def write_plan(path: str | os.PathLike[str], plan: Plan) -> tuple[Path, PlanResu
     result = evaluate(plan)
     header = ("filtercam scan plan (docs/planner.md). Inputs in [sensor] [filter] [source] [gantry] [exposure];\n"
               "[derived] is recomputed by `filtercam plan --from FILE` and ignored when read.")
-    return atomic_write_text(path, tomlwrite.dumps(plan_to_dict(plan, result), header)), result
+    comment = "".join(f"# {line}\n" for line in header.splitlines())
+    return atomic_write_text(path, comment + "\n" + tomli_w.dumps(plan_to_dict(plan, result))), result
