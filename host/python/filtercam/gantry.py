@@ -13,7 +13,6 @@ blocking call releases the GIL; long waits run in short slices so Ctrl-C (Keyboa
 """
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import threading
 import time
@@ -23,7 +22,6 @@ from typing import Any, Callable, Iterator, Mapping, Sequence, TypeVar
 import numpy as np
 import numpy.typing as npt
 
-from filtercam import protocol_table as P
 from filtercam.errors import DeviceError, InputError, fault_error
 
 SLICE_MS = 100  # longest uninterruptible wait inside a blocking Python call
@@ -38,14 +36,7 @@ def _core() -> Any:
 
 
 def _state_bits() -> dict[str, int]:
-    return {s.name: int(s) for s in P.State}
-
-
-def _name_of(enum_type: type[P.State] | type[P.FaultCode], value: int) -> str:
-    try:
-        return enum_type(value).name
-    except ValueError:
-        return str(value)
+    return {name: value for value, name, _doc in _core().protocol_states()}
 
 
 @dataclass(frozen=True)
@@ -92,9 +83,11 @@ class Status:
 
     @staticmethod
     def _from(d: Mapping[str, Any]) -> "Status":
+        states = {v: n for n, v in _state_bits().items()}
+        faults = {c: n for c, n, _m, _r in _core().protocol_faults()}
         return Status(
-            state=_name_of(P.State, d["state"]),
-            fault=_name_of(P.FaultCode, d["fault"]),
+            state=states.get(d["state"], str(d["state"])),
+            fault=faults.get(d["fault"], str(d["fault"])),
             homed=tuple(bool(d["homed_mask"] >> a & 1) for a in range(MAX_AXES)),
             moving=tuple(bool(d["moving_mask"] >> a & 1) for a in range(MAX_AXES)),
             limits=tuple((bool(d["limit_mask"] >> 2 * a & 1), bool(d["limit_mask"] >> (2 * a + 1) & 1))
@@ -191,18 +184,17 @@ class Gantry:
         return self._slices(timeout, lambda ms: bool(self._h.wait_connected(ms)))
 
     # ------------------------------------------------------------------ commands (one per protocol request)
-    def _req(self, request: P.Message) -> dict[str, Any]:
-        """Send one request, a generated message dataclass (fixed fields such as REBOOT's magic by default)."""
-        return dict(self._h.request(request.NAME.lower(), dataclasses.asdict(request)))
+    def _req(self, name: str, **fields: Any) -> dict[str, Any]:
+        return dict(self._h.request(name, fields))
 
     def identify(self) -> dict[str, Any]:
         """IDENTIFY again (new device session; re-checks the protocol version)."""
-        self._req(P.Identify(host_major=P.PROTO_MAJOR, host_minor=P.PROTO_MINOR))
+        self._req("identify", host_major=_core().protocol_version()[0], host_minor=_core().protocol_version()[1])
         return self.identity()
 
     def status(self) -> Status:
         """GET_STATUS."""
-        return Status._from(self._req(P.GetStatus()))
+        return Status._from(self._req("get_status"))
 
     def configure_axis(self, axis: int, *, steps_per_mm: float, travel_mm: tuple[float, float],
                        max_velocity_mm_s: float, max_accel_mm_s2: float, home_fast_mm_s: float,
@@ -212,19 +204,19 @@ class Gantry:
         def um(mm: float) -> int:
             return int(round(mm * 1000.0))
 
-        self._req(P.ConfigureAxis(axis=axis, flags=flags, steps_per_mm_milli=int(round(steps_per_mm * 1000)),
+        self._req("configure_axis", axis=axis, flags=flags, steps_per_mm_milli=int(round(steps_per_mm * 1000)),
                   travel_min_um=um(travel_mm[0]), travel_max_um=um(travel_mm[1]),
                   max_velocity_um_s=um(max_velocity_mm_s), max_accel_um_s2=um(max_accel_mm_s2),
                   home_fast_um_s=um(home_fast_mm_s), home_slow_um_s=um(home_slow_mm_s),
                   home_backoff_um=um(home_backoff_mm), home_position_um=um(home_position_mm),
-                  backlash_um=um(backlash_mm), settle_us=settle_us))
+                  backlash_um=um(backlash_mm), settle_us=settle_us)
 
     def home(self, axes: Sequence[int] | None = None, *, wait: bool = True, timeout: float | None = 120.0) -> Status:
         """HOME the given axes (None: all the controller has); with wait, until homing ends. Raises
         DeviceFaultError if homing fails."""
         n = int(self.identity()["axis_count"]) if axes is None else 0
         mask = sum(1 << a for a in (range(n) if axes is None else axes))
-        self._req(P.Home(axis_mask=mask))
+        self._req("home", axis_mask=mask)
         if wait:
             self._wait_not({"HOMING"}, timeout)
         return self.status()
@@ -244,12 +236,12 @@ class Gantry:
         um = [0] * MAX_AXES
         for a, mm in targets.items():
             um[a] = int(round(float(mm) * 1000.0))
-        q = self._req(P.Move(move_id=mid, axis_mask=sum(1 << a for a in targets), flags=1 if trigger else 0,
+        q = self._req("move", move_id=mid, axis_mask=sum(1 << a for a in targets), flags=1 if trigger else 0,
                       target_um=um, max_velocity_um_s=int(round(max_velocity_mm_s * 1000)),
                       max_accel_um_s2=int(round(max_accel_mm_s2 * 1000)),
                       trigger_width_us=trigger_width_us if trigger else 0,
                       trigger_count=trigger_count if trigger else 0,
-                      trigger_interval_us=trigger_interval_us if trigger else 0))
+                      trigger_interval_us=trigger_interval_us if trigger else 0)
         if not wait:
             return {k: v for k, v in q.items() if k not in ("name", "seq")}
         done = self._slices(timeout, lambda ms: self._h.wait_move(mid, ms))
@@ -262,57 +254,57 @@ class Gantry:
 
     def stop(self) -> None:
         """STOP: decelerate, flush the queue (positions stay valid)."""
-        self._req(P.Stop())
+        self._req("stop")
 
     def estop(self) -> None:
         """ESTOP: stop at once, outputs off, positions lost."""
-        self._req(P.Estop())
+        self._req("estop")
 
     def clear_fault(self) -> None:
         """CLEAR_FAULT (raises CausePersistsError while the cause is present)."""
-        self._req(P.ClearFault())
+        self._req("clear_fault")
 
     def trigger(self, width_us: int = 1000, count: int = 1, interval_us: int = 0) -> None:
         """TRIGGER: fire the camera trigger now (count pulses)."""
-        self._req(P.Trigger(width_us=width_us, count=count, interval_us=interval_us))
+        self._req("trigger", width_us=width_us, count=count, interval_us=interval_us)
 
     def set_aux(self, mask: int, value: int) -> dict[str, int]:
         """SET_AUX: outputs = (outputs & ~mask) | (value & mask); returns outputs and inputs."""
-        r = self._req(P.SetAux(mask=mask, value=value))
+        r = self._req("set_aux", mask=mask, value=value)
         return {"outputs": int(r["outputs"]), "inputs": int(r["inputs"])}
 
     def get_aux(self) -> dict[str, int]:
         """GET_AUX: auxiliary outputs and inputs."""
-        r = self._req(P.GetAux())
+        r = self._req("get_aux")
         return {"outputs": int(r["outputs"]), "inputs": int(r["inputs"])}
 
     def heartbeat(self, timeout_ms: int) -> None:
         """HEARTBEAT with a watchdog timeout (normally automatic; see set_heartbeat)."""
-        self._req(P.Heartbeat(timeout_ms=timeout_ms))
+        self._req("heartbeat", timeout_ms=timeout_ms)
 
     def config_read(self, key: int | str) -> int:
         """CONFIG_READ a key (number or name, e.g. "QUEUE_LOW_MARK" or "axis0.steps_per_mm_milli")."""
-        return int(self._req(P.ConfigRead(key=config_key(key)))["value"])
+        return int(self._req("config_read", key=config_key(key))["value"])
 
     def config_write(self, key: int | str, value: int) -> int:
         """CONFIG_WRITE (RAM); returns the value now in effect."""
-        return int(self._req(P.ConfigWrite(key=config_key(key), value=value))["value"])
+        return int(self._req("config_write", key=config_key(key), value=value)["value"])
 
     def config_save(self) -> None:
         """CONFIG_SAVE: persist the configuration to flash."""
-        self._req(P.ConfigSave())
+        self._req("config_save")
 
     def clock_query(self) -> int:
         """CLOCK_QUERY: the device clock in µs since boot."""
-        return int(self._req(P.ClockQuery())["time_us"])
+        return int(self._req("clock_query")["time_us"])
 
     def reboot(self) -> None:
         """REBOOT the controller (the session reconnects; positions are lost)."""
-        self._req(P.Reboot())
+        self._req("reboot", magic=0x54424F52)
 
     def detach(self) -> None:
         """DETACH into the DFU bootloader (for firmware updates)."""
-        self._req(P.Detach())
+        self._req("detach", magic=0x55464644)
 
     # ------------------------------------------------------------------ events
     def events(self, timeout: float | None = None) -> Iterator[Event]:
