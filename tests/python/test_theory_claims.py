@@ -61,3 +61,23 @@ def test_error_is_second_order_only_for_constant_radiance() -> None:
     assert abs(_order(0.0) - 2.0) < 0.05  # the first-order term ∫ξΦ'L vanishes only for L constant
     assert abs(_order(0.5) - 1.0) < 0.05  # a linear gradient across the filter keeps it: first order in w/d
 
+
+
+def test_pixel_average_kernels_are_not_the_point_samples() -> None:
+    """docs/bases.md §5: q_t = ∫ box(u) Φ^M(u - t) du, the pixel-average kernel, differs from the point samples
+    Φ^M(t) (δ for an interpolating basis) for every basis but the box."""
+    from filtercam.optics import bases
+
+    box = bases.basis("box")
+    stated = {"hat": [1 / 8, 3 / 4, 1 / 8], "bspline2": [1 / 6, 2 / 3, 1 / 6],
+              "bspline3": [v / 384 for v in (1, 76, 230, 76, 1)]}
+    for name, q in stated.items():
+        phi = bases.basis(name)  # type: ignore[arg-type]
+        r = len(q) // 2
+        measured = [box.integrate_product(phi, float(t)) for t in range(-r, r + 1)]
+        assert np.allclose(measured, q, atol=1e-12)
+        samples = np.asarray(phi.eval(np.arange(-r, r + 1, dtype=np.float64)))
+        assert not np.allclose(samples, q)
+    hat = bases.basis("hat")
+    assert np.array_equal(np.asarray(hat.eval(np.array([-1.0, 0.0, 1.0]))), [0.0, 1.0, 0.0])  # interpolating: δ
+    assert np.allclose([box.integrate_product(box, float(t)) for t in (-1, 0, 1)], [0, 1, 0])  # box: both δ
