@@ -8,9 +8,6 @@ add_library(fcport_stm32f411 OBJECT
   usb/dcd_otgfs.c usb/usb_lock.c usb/usbd.c usb/usbd_dfu.c usb/usbd_vendor.c)
 target_include_directories(fcport_stm32f411 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/firmware/hal)
 target_link_libraries(fcport_stm32f411 PUBLIC fcproto)
-target_compile_definitions(fcport_stm32f411 PRIVATE
-  FC_FW_VERSION_MAJOR=${PROJECT_VERSION_MAJOR} FC_FW_VERSION_MINOR=${PROJECT_VERSION_MINOR}
-  FC_FW_VERSION_PATCH=${PROJECT_VERSION_PATCH})
 filtercam_warnings(fcport_stm32f411)
 
 # Links `target` with the memory map, writes .bin/.hex, prints the memory use and fails the build if the image is
@@ -61,7 +58,7 @@ target_compile_definitions(filtercam-fw PRIVATE FC_BUILD_ID=0x${FC_GIT_ID}u
 fc_firmware_image(filtercam-fw FLASHABLE)
 
 # QEMU smoke image: the same startup, linker script, clock, timer and USB init paths, with a test main
-# that checks .data/.bss/vector table and exits through semihosting (tests/firmware_port/qemu_smoke.sh).
+# that checks .data/.bss/vector table and exits through semihosting (the ctest firmware.qemu_smoke below).
 # Not FLASHABLE: no image header, no .dfu (`filtercam firmware flash` refuses its .bin/.elf).
 add_executable(fc-qemu-smoke qemu/smoke_main.c qemu/semihost.c hal_stm32.c)
 target_link_libraries(fc-qemu-smoke PRIVATE fcport_stm32f411 fwcore)
