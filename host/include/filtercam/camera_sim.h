@@ -1,0 +1,87 @@
+/* The simulated camera: frames rendered through the forward model and the sensor model, when the simulated
+ * controller fires its trigger, at the head position the simulated steppers are at.
+ * SPDX-License-Identifier: MIT
+ *
+ * Not part of libfiltercam (it links the simulator): target filtercam_camera_sim. Linking it makes "sim:" URIs
+ * open in fc_camera_open(); without it they fail with FC_ERR_UNSUPPORTED.
+ *
+ * A frame: the head's filter centre on S is origin_mm + axis_sign·(axis position) of the simulated axes
+ * (axis_x, axis_y); the forward model renders E(s, t) there (filtercam/forward.h, one head of a 1 × 1 scan
+ * geometry centred at that point), times irradiance_scale (to W/m²: κh² for a DUAL filter, 1 for TRANSMISSION),
+ * and the sensor model (filtercam/sensor_model.h) turns it into raw DN.
+ *
+ * Trigger modes. FREE_RUN: each dequeue renders one frame at the current head position with the set exposure.
+ * EXTERNAL / PULSE_WIDTH (need a controller: fc_camera_attach_controller with a gantry on the in-process "sim"
+ * transport, or fc_camera_open_sim with the fcsim): every trigger pulse the controller fires becomes one frame,
+ * exposed for the set exposure (EXTERNAL) or for the pulse width (PULSE_WIDTH), at the head position of its rising
+ * edge. A pulse that finds every buffer held by the caller is dropped and reported, as a driver would.
+ *
+ * URI options of "sim:?k=v&k=v" (all optional):
+ *   width, height, pitch_um, d_mm                  sensor size, pixel pitch, filter-to-sensor distance
+ *   qe, full_well, k (DN/e⁻), read_noise, dark (e⁻/s), prnu, dsnu, black, bits, gamma, hot, hot_dark, dead, seed,
+ *   threads                                        the sensor model's fields
+ *   x_mm, y_mm                                     head position without a controller (default 0, 0)
+ *   output=raw|irradiance                          U16 raw DN (default) or F32 noise-free irradiance (W/m²)
+ *   order                                          forward-model quadrature order (default 4)
+ * The default scene is a cos-law LED of 1 mm radius, 200 mm in front of S, axial intensity 1 mW/sr, seen through an
+ * open 10 mm aperture (TRANSMISSION, κ = 1) 30 mm in front of the sensor.
+ */
+#ifndef FILTERCAM_CAMERA_SIM_H
+#define FILTERCAM_CAMERA_SIM_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "filtercam/camera.h"
+#include "filtercam/forward.h"
+#include "filtercam/sensor_model.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+struct fcsim;
+
+/** The scene and optics of a simulated camera (pointers are the caller's and must outlive the camera). */
+typedef struct fc_sim_scene {
+    const fc_source *source;     /**< NULL: the default LED */
+    const fc_head_filter *filter;/**< NULL: the default open aperture */
+    double filter_h_mm;          /**< the filter's spacing h (stretch of its unit profile) */
+    double d_mm;                 /**< filter to sensor distance */
+    fc_forward_options forward;
+    double irradiance_scale;     /**< multiplies the forward model's E to give W/m² */
+    uint32_t axis_x, axis_y;     /**< simulated axes that carry the head along x and y */
+    double origin_mm[2];         /**< filter centre on S when both axes read 0 mm */
+    double axis_sign[2];         /**< +1 or −1: direction of each axis in the world frame */
+} fc_sim_scene;
+
+/** Configuration of a simulated camera. */
+typedef struct fc_sim_camera_config {
+    fc_sensor_model sensor;
+    fc_sim_scene scene;
+    double head_mm[2];           /**< head position when no controller is attached */
+    uint32_t output_irradiance;  /**< 1: deliver F32 noise-free irradiance instead of raw DN */
+} fc_sim_camera_config;
+
+/** Defaults (the URI defaults above). */
+fc_result fc_sim_camera_config_default(fc_sim_camera_config *cfg);
+
+/** Parse the options part of a "sim:" URI (after '?', may be NULL or "") onto *cfg. */
+fc_result fc_sim_camera_config_parse(const char *options, fc_sim_camera_config *cfg, char *err, size_t errlen);
+
+/** Open a simulated camera; sim (may be NULL) is the simulated controller whose trigger and axes it follows
+ *  (the caller's; it must outlive the camera). */
+fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_config *cfg, fc_camera **out, char *err,
+                             size_t errlen);
+
+/** The sensor of a simulated camera (its patterns are the calibration's ground truth); NULL for other cameras. */
+const fc_sensor *fc_camera_sim_sensor(const fc_camera *cam);
+
+/** The noise-free irradiance (W/m², width·height) of the last frame dequeued; NULL for other cameras or before
+ *  the first frame. Valid until the next dequeue. */
+const double *fc_camera_sim_last_irradiance(const fc_camera *cam);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
