@@ -132,6 +132,9 @@ int fc_gantry_identity(fc_gantry *g, fcp_identify_rsp_msg_t *out);
 const char *fc_gantry_describe(fc_gantry *g);
 const char *fc_gantry_serial(fc_gantry *g);
 
+/** The transport of the session (owned by the handle; e.g. for fc_transport_sim_handle). */
+fc_transport *fc_gantry_transport(fc_gantry *g);
+
 /** 1 while a session is established (not disconnected, re-identified after a replug). */
 int fc_gantry_connected(fc_gantry *g);
 

@@ -25,6 +25,11 @@ const char *fc_gantry_serial(fc_gantry *g)
     return fc_transport_serial(g->t);
 }
 
+fc_transport *fc_gantry_transport(fc_gantry *g)
+{
+    return g->t;
+}
+
 int fc_gantry_connected(fc_gantry *g)
 {
     pthread_mutex_lock(&g->mu);

@@ -1,0 +1,653 @@
+/* The simulated camera: forward model + sensor model, frames made when the simulated controller fires its trigger.
+ * SPDX-License-Identifier: MIT */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <linux/videodev2.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "../camera_impl.h"
+#include "../format.h"
+#include "fcsim/sim.h"
+#include "filtercam/camera_sim.h"
+#include "filtercam/gantry.h"
+#include "filtercam/transport.h"
+
+enum slot_state { SLOT_FREE = 0, SLOT_READY, SLOT_HELD };
+
+typedef struct sim_slot {
+    enum slot_state state;
+    void *pixels;              /* uint8, uint16 or float samples */
+    double *irradiance;        /* the noise-free W/m² of this frame */
+    fc_camera_frame_info info;
+    uint64_t ready_order;
+} sim_slot;
+
+typedef struct sim_cam {
+    fc_sim_camera_config cfg;
+    fc_source default_source;
+    fc_filter1d default_profile;
+    fc_head_filter default_filter;
+    fc_sensor *sensor;
+    fc_camera_format fmt;
+    struct fcsim *sim;         /* the controller it follows (not owned); NULL: none */
+    struct fc_gantry *gantry;  /* for mapping trigger times to host time; NULL: none */
+    sim_slot *slots;
+    uint32_t nslots;
+    fc_trigger_mode trigger;
+    double exposure_us, gain;
+    uint64_t frames;           /* frames made since start (the sequence) */
+    uint64_t next_pulse;       /* the next trigger pulse to serve */
+    uint32_t dropped_pending;  /* pulses lost since the last frame made */
+    uint64_t ready_counter;
+    const double *last_irradiance;
+    volatile int woken;
+    pthread_mutex_t lock;      /* slot states: release may run on another thread than dequeue */
+} sim_cam;
+
+static sim_cam *impl(fc_camera *cam)
+{
+    return (sim_cam *)cam->impl;
+}
+
+fc_result fc_sim_camera_config_default(fc_sim_camera_config *cfg)
+{
+    if (!cfg) return FC_ERR_NULL_ARGUMENT;
+    memset(cfg, 0, sizeof *cfg);
+    fc_sensor_model_default(&cfg->sensor);
+    cfg->scene.filter_h_mm = 10.0;
+    cfg->scene.d_mm = 30.0;
+    fc_forward_options_default(&cfg->scene.forward);
+    cfg->scene.forward.order = 4;
+    cfg->scene.irradiance_scale = 1.0;
+    cfg->scene.axis_x = 0;
+    cfg->scene.axis_y = 1;
+    cfg->scene.axis_sign[0] = cfg->scene.axis_sign[1] = 1.0;
+    return FC_OK;
+}
+
+typedef struct parse_ctx {
+    fc_sim_camera_config *cfg;
+    fc_camera *cam;
+} parse_ctx;
+
+static fc_result sim_option(fc_camera *cam, const char *key, const char *value, void *ctx)
+{
+    fc_sim_camera_config *c = ((parse_ctx *)ctx)->cfg;
+    fc_sensor_model *m = &c->sensor;
+    uint32_t u = 0;
+    fc_result rc;
+    struct { const char *key; double *field; double scale; } doubles[] = {
+        {"pitch_um", &m->pitch_x_mm, 1e-3}, {"d_mm", &c->scene.d_mm, 1}, {"qe", &m->quantum_efficiency, 1},
+        {"full_well", &m->full_well_e, 1}, {"k", &m->conversion_dn_per_e, 1}, {"read_noise", &m->read_noise_e, 1},
+        {"dark", &m->dark_current_e_s, 1}, {"prnu", &m->prnu, 1}, {"dsnu", &m->dsnu, 1},
+        {"black", &m->black_level_dn, 1}, {"gamma", &m->gamma, 1}, {"hot", &m->hot_fraction, 1},
+        {"hot_dark", &m->hot_dark_e_s, 1}, {"dead", &m->dead_fraction, 1}, {"x_mm", &c->head_mm[0], 1},
+        {"y_mm", &c->head_mm[1], 1}, {"wavelength_nm", &m->wavelength_nm, 1}};
+    for (size_t i = 0; i < sizeof doubles / sizeof doubles[0]; i++) {
+        if (strcmp(key, doubles[i].key) != 0) continue;
+        double v;
+        if ((rc = fc_camera_option_double(cam, key, value, &v)) != FC_OK) return rc;
+        *doubles[i].field = v * doubles[i].scale;
+        if (doubles[i].field == &m->pitch_x_mm) m->pitch_y_mm = m->pitch_x_mm;
+        return FC_OK;
+    }
+    struct { const char *key; int32_t *field; } ints[] = {
+        {"width", &m->width}, {"height", &m->height}, {"bits", &m->adc_bits}, {"threads", &m->threads},
+        {"order", &c->scene.forward.order}};
+    for (size_t i = 0; i < sizeof ints / sizeof ints[0]; i++) {
+        if (strcmp(key, ints[i].key) != 0) continue;
+        if ((rc = fc_camera_option_u32(cam, key, value, &u)) != FC_OK) return rc;
+        if (u > INT32_MAX) return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "option %s=%s is too large", key, value);
+        *ints[i].field = (int32_t)u;
+        if (ints[i].field == &m->threads) c->scene.forward.threads = (int32_t)u;
+        return FC_OK;
+    }
+    if (strcmp(key, "seed") == 0) {
+        char *end = NULL;
+        errno = 0;
+        unsigned long long v = strtoull(value, &end, 10);
+        if (errno || end == value || *end || value[0] == '-')
+            return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "option seed=%s is not a non-negative integer", value);
+        m->seed = v;
+        return FC_OK;
+    }
+    if (strcmp(key, "output") == 0) {
+        if (strcmp(value, "raw") == 0) c->output_irradiance = 0;
+        else if (strcmp(value, "irradiance") == 0) c->output_irradiance = 1;
+        else return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "option output=%s: use raw or irradiance", value);
+        return FC_OK;
+    }
+    return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "unknown sim option '%s' (filtercam/camera_sim.h and "
+                                                        "docs/camera.md list them)", key);
+}
+
+fc_result fc_sim_camera_config_parse(const char *options, fc_sim_camera_config *cfg, char *err, size_t errlen)
+{
+    if (!cfg) return FC_ERR_NULL_ARGUMENT;
+    fc_camera *tmp = fc_camera_new(NULL, FC_CAMERA_SIM, "sim:");
+    if (!tmp) return FC_ERR_NO_MEMORY;
+    parse_ctx ctx = {cfg, tmp};
+    fc_result rc = fc_camera_parse_options(tmp, options, sim_option, &ctx);
+    fc_camera_copy_err(err, errlen, tmp->err);
+    fc_camera_free(tmp);
+    return rc;
+}
+
+static void free_slots(sim_cam *s)
+{
+    for (uint32_t i = 0; i < s->nslots; i++) {
+        free(s->slots[i].pixels);
+        free(s->slots[i].irradiance);
+    }
+    free(s->slots);
+    s->slots = NULL;
+    s->nslots = 0;
+}
+
+static void sim_destroy(fc_camera *cam)
+{
+    sim_cam *s = impl(cam);
+    if (!s) return;
+    free_slots(s);
+    fc_sensor_destroy(s->sensor);
+    pthread_mutex_destroy(&s->lock);
+    free(s);
+    cam->impl = NULL;
+}
+
+static fc_result sim_formats(fc_camera *cam, fc_camera_format *out, size_t cap, size_t *count)
+{
+    sim_cam *s = impl(cam);
+    if (cap > 0) out[0] = s->fmt;
+    *count = 1;
+    return FC_OK;
+}
+
+static fc_result sim_ranges(fc_camera *cam, fc_camera_ranges *out)
+{
+    memset(out, 0, sizeof *out);
+    out->exposure_min_us = 1;
+    out->exposure_max_us = 60e6;
+    out->exposure_step_us = 1;
+    out->gain_min = 1;
+    out->gain_max = 64;
+    out->trigger_modes = FC_TRIGGER_BIT(FC_TRIGGER_FREE_RUN) | FC_TRIGGER_BIT(FC_TRIGGER_EXTERNAL) |
+                         FC_TRIGGER_BIT(FC_TRIGGER_PULSE_WIDTH);
+    out->max_buffers = 64;
+    return FC_OK;
+}
+
+static fc_result check_range(fc_camera *cam, double exposure_us, double gain)
+{
+    fc_camera_ranges r;
+    sim_ranges(cam, &r);
+    if (exposure_us < r.exposure_min_us || exposure_us > r.exposure_max_us)
+        return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "exposure %g µs is outside the camera's range %g .. %g µs",
+                              exposure_us, r.exposure_min_us, r.exposure_max_us);
+    if (gain < r.gain_min || gain > r.gain_max)
+        return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "gain %g is outside the camera's range %g .. %g", gain,
+                              r.gain_min, r.gain_max);
+    return FC_OK;
+}
+
+static fc_result check_trigger(fc_camera *cam, fc_trigger_mode mode)
+{
+    if (mode != FC_TRIGGER_FREE_RUN && !impl(cam)->sim)
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "%s trigger mode needs a simulated controller: attach a gantry "
+                                                       "opened on the 'sim' transport first",
+                              fc_trigger_mode_name(mode));
+    return FC_OK;
+}
+
+static fc_result sim_configure(fc_camera *cam, const fc_camera_config *in, fc_camera_config *applied)
+{
+    sim_cam *s = impl(cam);
+    const fc_sensor_model *m = &s->cfg.sensor;
+    if (in->fourcc && in->fourcc != s->fmt.fourcc) {
+        char name[8];
+        fc_fourcc_name(in->fourcc, name);
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "format %s is not offered; this simulated sensor offers %s "
+                                                       "(its bits option chooses it)", name, s->fmt.name);
+    }
+    if ((in->width || in->height) && (in->width != (uint32_t)m->width || in->height != (uint32_t)m->height))
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "size %ux%u is not offered; this simulated sensor has "
+                                                       "%dx%d (its width and height options set it)",
+                              in->width, in->height, m->width, m->height);
+    fc_result rc = check_range(cam, in->exposure_us, in->gain);
+    if (rc == FC_OK) rc = check_trigger(cam, in->trigger);
+    if (rc != FC_OK) return rc;
+    free_slots(s);
+    const size_t n = (size_t)m->width * (size_t)m->height;
+    s->slots = calloc(in->buffers, sizeof *s->slots);
+    if (!s->slots) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+    s->nslots = in->buffers;
+    for (uint32_t i = 0; i < s->nslots; i++) {
+        s->slots[i].pixels = malloc(n * fc_format_sample_bytes(&s->fmt));
+        s->slots[i].irradiance = malloc(n * sizeof(double));
+        if (!s->slots[i].pixels || !s->slots[i].irradiance) {
+            free_slots(s);
+            return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory for %u frames of %dx%d", in->buffers,
+                                  m->width, m->height);
+        }
+    }
+    s->trigger = in->trigger;
+    s->exposure_us = in->exposure_us;
+    s->gain = in->gain;
+    applied->fourcc = s->fmt.fourcc;
+    applied->width = (uint32_t)m->width;
+    applied->height = (uint32_t)m->height;
+    return FC_OK;
+}
+
+static fc_result sim_set_exposure(fc_camera *cam, double exposure_us)
+{
+    fc_result rc = check_range(cam, exposure_us, impl(cam)->gain);
+    if (rc == FC_OK) impl(cam)->exposure_us = exposure_us;
+    return rc;
+}
+
+static fc_result sim_set_gain(fc_camera *cam, double gain)
+{
+    fc_result rc = check_range(cam, impl(cam)->exposure_us, gain);
+    if (rc == FC_OK) impl(cam)->gain = gain;
+    return rc;
+}
+
+static fc_result sim_set_trigger(fc_camera *cam, fc_trigger_mode mode)
+{
+    fc_result rc = check_trigger(cam, mode);
+    if (rc != FC_OK) return rc;
+    sim_cam *s = impl(cam);
+    if (s->trigger == FC_TRIGGER_FREE_RUN && mode != FC_TRIGGER_FREE_RUN && s->sim)
+        s->next_pulse = fcsim_trigger_count(s->sim); /* serve only pulses fired from now on */
+    s->trigger = mode;
+    return FC_OK;
+}
+
+static fc_result sim_start(fc_camera *cam)
+{
+    sim_cam *s = impl(cam);
+    s->frames = 0;
+    s->dropped_pending = 0;
+    s->woken = 0;
+    s->next_pulse = s->sim ? fcsim_trigger_count(s->sim) : 0;
+    for (uint32_t i = 0; i < s->nslots; i++)
+        if (s->slots[i].state == SLOT_READY) s->slots[i].state = SLOT_FREE;
+    return FC_OK;
+}
+
+static fc_result sim_stop(fc_camera *cam)
+{
+    sim_cam *s = impl(cam);
+    for (uint32_t i = 0; i < s->nslots; i++)
+        if (s->slots[i].state == SLOT_READY) s->slots[i].state = SLOT_FREE; /* made but not taken: discarded */
+    return FC_OK;
+}
+
+static int64_t mono_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+/* Render the frame of one exposure into slot i. */
+static fc_result render(fc_camera *cam, uint32_t i, const double head_mm[4], double exposure_us)
+{
+    sim_cam *s = impl(cam);
+    const fc_sim_camera_config *c = &s->cfg;
+    const fc_sensor_model *m = &c->sensor;
+    sim_slot *slot = &s->slots[i];
+    const size_t n = (size_t)m->width * (size_t)m->height;
+    const fc_scan_geometry g = {
+        .h = c->scene.filter_h_mm, .d = c->scene.d_mm,
+        .x0 = c->scene.origin_mm[0] + c->scene.axis_sign[0] * head_mm[c->scene.axis_x],
+        .y0 = c->scene.origin_mm[1] + c->scene.axis_sign[1] * head_mm[c->scene.axis_y],
+        .nx = 1, .ny = 1, .pitch_x = m->pitch_x_mm, .pitch_y = m->pitch_y_mm, .width = m->width, .height = m->height};
+    const fc_source *src = c->scene.source ? c->scene.source : &s->default_source;
+    const fc_head_filter *filter = c->scene.filter ? c->scene.filter : &s->default_filter;
+    fc_result rc = fc_forward_image(src, &g, 0, 0, filter, &c->scene.forward, slot->irradiance, n);
+    if (rc != FC_OK)
+        return fc_camera_fail(cam, rc, "the forward model failed at head (%g, %g) mm: %s", g.x0, g.y0,
+                              fc_result_message(rc));
+    if (c->scene.irradiance_scale != 1.0)
+        for (size_t p = 0; p < n; p++) slot->irradiance[p] *= c->scene.irradiance_scale;
+    if (c->output_irradiance) {
+        float *out = slot->pixels;
+        for (size_t p = 0; p < n; p++) out[p] = (float)slot->irradiance[p];
+    } else if (s->fmt.sample == FC_SAMPLE_U16) {
+        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, exposure_us, s->gain, s->frames, slot->pixels, n);
+    } else {
+        /* 8-bit ADC: expose into 16 bits in place, then narrow (values are < 256). */
+        uint16_t *wide = malloc(n * sizeof *wide);
+        if (!wide) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, exposure_us, s->gain, s->frames, wide, n);
+        uint8_t *out = slot->pixels;
+        for (size_t p = 0; p < n; p++) out[p] = (uint8_t)wide[p];
+        free(wide);
+    }
+    if (rc != FC_OK)
+        return fc_camera_fail(cam, rc, "the sensor model rejected the frame (irradiance not finite and >= 0?): %s",
+                              fc_result_message(rc));
+    fc_camera_frame_info *info = &slot->info;
+    memset(info, 0, sizeof *info);
+    info->sequence = s->frames++;
+    info->dropped_before = s->dropped_pending;
+    s->dropped_pending = 0;
+    info->exposure_us = exposure_us;
+    info->gain = s->gain;
+    info->gain_raw = (int64_t)llround(s->gain * 1000);
+    info->black_level = m->black_level_dn;
+    info->bits = c->output_irradiance ? 32 : (uint32_t)m->adc_bits;
+    info->white_level = c->output_irradiance ? 0 : (uint32_t)((1u << m->adc_bits) - 1u);
+    info->trigger_index = -1;
+    for (int a = 0; a < 4; a++) info->head_mm[a] = head_mm[a];
+    slot->state = SLOT_READY;
+    slot->ready_order = s->ready_counter++;
+    return FC_OK;
+}
+
+static int free_slot(const sim_cam *s)
+{
+    for (uint32_t i = 0; i < s->nslots; i++)
+        if (s->slots[i].state == SLOT_FREE) return (int)i;
+    return -1;
+}
+
+static void current_head(fc_camera *cam, double head_mm[4])
+{
+    sim_cam *s = impl(cam);
+    memset(head_mm, 0, 4 * sizeof *head_mm);
+    if (!s->sim) {
+        head_mm[s->cfg.scene.axis_x] = s->cfg.head_mm[0];
+        head_mm[s->cfg.scene.axis_y] = s->cfg.head_mm[1];
+        return;
+    }
+    for (unsigned a = 0; a < FCSIM_MAX_AXES; a++) {
+        struct fcsim_axis_state st;
+        if (fcsim_axis(s->sim, a, &st) == FCSIM_OK) head_mm[a] = st.mm;
+    }
+}
+
+/* Turn every finished trigger pulse not yet served into a frame (or a drop when no buffer is free). */
+static fc_result serve_pulses(fc_camera *cam)
+{
+    sim_cam *s = impl(cam);
+    const uint64_t fired = fcsim_trigger_count(s->sim);
+    while (s->next_pulse < fired) {
+        struct fcsim_trigger_pulse p;
+        int got = fcsim_trigger_log(s->sim, s->next_pulse, &p, 1);
+        if (got == FCSIM_ERR_RANGE) {
+            /* Older than the simulator keeps: lost. */
+            s->dropped_pending++;
+            s->next_pulse++;
+            continue;
+        }
+        if (got != 1 || p.end_us == 0) break; /* still high: the exposure has not ended yet */
+        const int i = free_slot(s);
+        if (i < 0) {
+            s->dropped_pending++;
+            s->next_pulse++;
+            continue;
+        }
+        const double exposure = s->trigger == FC_TRIGGER_PULSE_WIDTH ? (double)(p.end_us - p.start_us) : s->exposure_us;
+        double head[4] = {0};
+        for (unsigned a = 0; a < 4; a++) head[a] = p.start_mm[a];
+        fc_result rc = render(cam, (uint32_t)i, head, exposure);
+        if (rc != FC_OK) return rc;
+        fc_camera_frame_info *info = &s->slots[i].info;
+        info->trigger_index = (int64_t)s->next_pulse;
+        info->controller_time_valid = 1;
+        info->controller_us = p.device_start_us;
+        info->controller_bound_us = 0; /* the simulator knows the edge exactly */
+        int64_t host_us = 0;
+        if (s->gantry && fc_gantry_device_to_host(s->gantry, p.device_start_us, &host_us, NULL) == 0)
+            info->timestamp_ns = host_us * 1000;
+        else
+            info->timestamp_ns = mono_ns();
+        s->next_pulse++;
+    }
+    return FC_OK;
+}
+
+static int oldest_ready(const sim_cam *s)
+{
+    int best = -1;
+    for (uint32_t i = 0; i < s->nslots; i++)
+        if (s->slots[i].state == SLOT_READY && (best < 0 || s->slots[i].ready_order < s->slots[best].ready_order))
+            best = (int)i;
+    return best;
+}
+
+static void hand_out(fc_camera *cam, int i, fc_camera_frame *out)
+{
+    sim_cam *s = impl(cam);
+    const fc_sensor_model *m = &s->cfg.sensor;
+    sim_slot *slot = &s->slots[i];
+    slot->state = SLOT_HELD;
+    out->data = slot->pixels;
+    out->width = (uint32_t)m->width;
+    out->height = (uint32_t)m->height;
+    out->sample = s->fmt.sample;
+    out->stride = (size_t)m->width * fc_format_sample_bytes(&s->fmt);
+    out->bytes = out->stride * (size_t)m->height;
+    out->zero_copy = 1;
+    out->slot = (uint32_t)i;
+    out->format = s->fmt;
+    out->info = slot->info;
+    s->last_irradiance = slot->irradiance;
+}
+
+static fc_result dequeue_free_run(fc_camera *cam, fc_camera_frame *out)
+{
+    sim_cam *s = impl(cam);
+    int i = oldest_ready(s);
+    if (i < 0) {
+        i = free_slot(s);
+        if (i < 0)
+            return fc_camera_fail(cam, FC_ERR_STATE, "every buffer is held by the caller: release frames before "
+                                                     "waiting for more");
+        double head[4];
+        current_head(cam, head);
+        fc_result rc = render(cam, (uint32_t)i, head, s->exposure_us);
+        if (rc != FC_OK) return rc;
+        fc_camera_frame_info *info = &s->slots[i].info;
+        info->timestamp_ns = mono_ns();
+        if (s->gantry)
+            info->controller_time_valid = fc_camera_host_to_controller(s->gantry, info->timestamp_ns,
+                                                                       &info->controller_us,
+                                                                       &info->controller_bound_us) == 0;
+    }
+    hand_out(cam, i, out);
+    return FC_OK;
+}
+
+/* One look at the trigger log: FC_OK with a frame, FC_ERR_TIMEOUT when there is none yet, or a failure. */
+static fc_result dequeue_triggered_once(fc_camera *cam, fc_camera_frame *out)
+{
+    sim_cam *s = impl(cam);
+    fc_result rc = serve_pulses(cam);
+    if (rc != FC_OK) return rc;
+    const int i = oldest_ready(s);
+    if (i >= 0) {
+        hand_out(cam, i, out);
+        return FC_OK;
+    }
+    if (free_slot(s) < 0)
+        return fc_camera_fail(cam, FC_ERR_STATE, "every buffer is held by the caller: release frames before "
+                                                 "waiting for more");
+    return FC_ERR_TIMEOUT;
+}
+
+static fc_result sim_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
+{
+    sim_cam *s = impl(cam);
+    fc_result rc;
+    if (s->trigger == FC_TRIGGER_FREE_RUN) {
+        pthread_mutex_lock(&s->lock);
+        rc = dequeue_free_run(cam, out);
+        pthread_mutex_unlock(&s->lock);
+        return rc;
+    }
+    const int64_t deadline = timeout_ms < 0 ? INT64_MAX : mono_ns() + (int64_t)timeout_ms * 1000000;
+    for (;;) {
+        pthread_mutex_lock(&s->lock);
+        rc = dequeue_triggered_once(cam, out);
+        pthread_mutex_unlock(&s->lock);
+        if (rc != FC_ERR_TIMEOUT) return rc;
+        if (s->woken) {
+            s->woken = 0;
+            return fc_camera_fail(cam, FC_ERR_INTERRUPTED, "interrupted while waiting for a trigger");
+        }
+        if (mono_ns() >= deadline)
+            return fc_camera_fail(cam, FC_ERR_TIMEOUT, "no trigger pulse within %d ms: fire the controller's trigger "
+                                                       "(TRIGGER command, `filtercam gantry trigger`)", timeout_ms);
+        /* The controller runs on the gantry's I/O thread; look again shortly. */
+        const struct timespec pause = {0, 500000};
+        nanosleep(&pause, NULL);
+    }
+}
+
+static fc_result sim_release(fc_camera *cam, uint32_t slot)
+{
+    sim_cam *s = impl(cam);
+    pthread_mutex_lock(&s->lock);
+    fc_result rc = FC_OK;
+    if (slot >= s->nslots || s->slots[slot].state != SLOT_HELD)
+        rc = fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "buffer %u is not held by the caller", slot);
+    else
+        s->slots[slot].state = SLOT_FREE;
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+static void sim_interrupt(fc_camera *cam)
+{
+    impl(cam)->woken = 1;
+}
+
+static fc_result sim_attach(fc_camera *cam, struct fc_gantry *gantry)
+{
+    sim_cam *s = impl(cam);
+    if (!gantry) {
+        s->gantry = NULL;
+        return FC_OK;
+    }
+    struct fcsim *sim = fc_transport_sim_handle(fc_gantry_transport(gantry));
+    if (!sim)
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "the simulated camera follows only an in-process simulated "
+                                                       "controller: open the gantry with transport 'sim'");
+    s->sim = sim;
+    s->gantry = gantry;
+    s->next_pulse = fcsim_trigger_count(sim);
+    return FC_OK;
+}
+
+static const fc_camera_ops k_sim_ops = {
+    .destroy = sim_destroy,
+    .formats = sim_formats,
+    .ranges = sim_ranges,
+    .configure = sim_configure,
+    .set_exposure = sim_set_exposure,
+    .set_gain = sim_set_gain,
+    .set_trigger = sim_set_trigger,
+    .start = sim_start,
+    .stop = sim_stop,
+    .dequeue = sim_dequeue,
+    .release = sim_release,
+    .interrupt = sim_interrupt,
+    .attach = sim_attach,
+};
+
+/* The default scene: a cos-law LED 200 mm in front of S seen through an open 10 mm aperture. */
+static fc_result default_scene(sim_cam *s)
+{
+    const fc_pose pose = {.centre = {0, 0, 200}, .normal = {0, 0, -1}, .rotation = 0};
+    fc_result rc = fc_source_led(&s->default_source, &pose, 1.0, 2.0, 1e-3);
+    if (rc == FC_OK) rc = fc_filter_open(0.5, &s->default_profile);
+    s->default_filter = (fc_head_filter){.fx = &s->default_profile, .fy = NULL, .scaling = FC_FILTER_TRANSMISSION,
+                                         .kappa = 1.0};
+    return rc;
+}
+
+static fc_result open_sim(fc_camera *cam, struct fcsim *sim, const fc_sim_camera_config *cfg)
+{
+    sim_cam *s = calloc(1, sizeof *s);
+    if (!s) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+    if (pthread_mutex_init(&s->lock, NULL) != 0) {
+        free(s);
+        return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "cannot create a mutex");
+    }
+    cam->ops = &k_sim_ops;
+    cam->impl = s;
+    cam->backend_times_frames = 1;
+    s->cfg = *cfg;
+    s->sim = sim;
+    s->exposure_us = 10000;
+    s->gain = 1;
+    if (default_scene(s) != FC_OK) return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "default scene is invalid");
+    if (cfg->scene.axis_x >= FCSIM_MAX_AXES || cfg->scene.axis_y >= FCSIM_MAX_AXES)
+        return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "scene axes must be 0..%u", FCSIM_MAX_AXES - 1);
+    if (!(cfg->scene.filter_h_mm > 0) || !(cfg->scene.d_mm > 0) || !isfinite(cfg->scene.irradiance_scale) ||
+        cfg->scene.irradiance_scale <= 0)
+        return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "scene: filter_h_mm, d_mm and irradiance_scale must be "
+                                                            "positive");
+    char err[160] = "";
+    fc_result rc = fc_sensor_create(&cfg->sensor, &s->sensor, err, sizeof err);
+    if (rc != FC_OK) return fc_camera_fail(cam, rc, "%s", err[0] ? err : fc_result_message(rc));
+    const int bits = cfg->sensor.adc_bits;
+    const uint32_t fourcc = cfg->output_irradiance ? v4l2_fourcc('F', 'C', 'F', '1')
+                            : bits == 8 ? V4L2_PIX_FMT_GREY : bits == 10 ? V4L2_PIX_FMT_Y10
+                            : bits == 12 ? V4L2_PIX_FMT_Y12 : bits == 14 ? V4L2_PIX_FMT_Y14 : V4L2_PIX_FMT_Y16;
+    fc_format_lookup(fourcc, &s->fmt);
+    s->fmt.width_min = s->fmt.width_max = (uint32_t)cfg->sensor.width;
+    s->fmt.height_min = s->fmt.height_max = (uint32_t)cfg->sensor.height;
+    snprintf(cam->desc.name, sizeof cam->desc.name, "simulated %dx%d %d-bit sensor", cfg->sensor.width,
+             cfg->sensor.height, bits);
+    snprintf(cam->desc.driver, sizeof cam->desc.driver, "sim");
+    snprintf(cam->desc.bus, sizeof cam->desc.bus, "seed %llu", (unsigned long long)cfg->sensor.seed);
+    return FC_OK;
+}
+
+fc_result fc_camera_sim_open_uri(fc_camera *cam, const char *options)
+{
+    fc_sim_camera_config cfg;
+    fc_sim_camera_config_default(&cfg);
+    parse_ctx ctx = {&cfg, cam};
+    fc_result rc = fc_camera_parse_options(cam, options, sim_option, &ctx);
+    if (rc != FC_OK) return rc;
+    return open_sim(cam, NULL, &cfg);
+}
+
+fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_config *cfg, fc_camera **out, char *err,
+                             size_t errlen)
+{
+    if (!cfg || !out) return FC_ERR_NULL_ARGUMENT;
+    *out = NULL;
+    fc_camera *cam = fc_camera_new(NULL, FC_CAMERA_SIM, "sim:");
+    if (!cam) return FC_ERR_NO_MEMORY;
+    fc_result rc = open_sim(cam, sim, cfg);
+    if (rc != FC_OK) {
+        fc_camera_copy_err(err, errlen, cam->err);
+        if (cam->impl) sim_destroy(cam);
+        fc_camera_free(cam);
+        return rc;
+    }
+    *out = cam;
+    return FC_OK;
+}
+
+const fc_sensor *fc_camera_sim_sensor(const fc_camera *cam)
+{
+    return cam && cam->ops == &k_sim_ops ? ((const sim_cam *)cam->impl)->sensor : NULL;
+}
+
+const double *fc_camera_sim_last_irradiance(const fc_camera *cam)
+{
+    return cam && cam->ops == &k_sim_ops ? ((const sim_cam *)cam->impl)->last_irradiance : NULL;
+}
