@@ -28,3 +28,4 @@ add_test(NAME host.gantry.usb
 set_tests_properties(host.gantry.usb PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT FILTERCAM_LINK_MARGIN_MS=250)
 set_tests_properties(host.gantry.inproc host.gantry.socket host.gantry.usb host.device.gantry_fake
                      PROPERTIES TIMEOUT 300)
+add_subdirectory(camera)

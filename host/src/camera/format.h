@@ -8,6 +8,10 @@
 
 #include "filtercam/camera.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Look up a raw format by fourcc and fill *out (sizes zeroed); 0 on success, -1 if not a raw format we handle. */
 int fc_format_lookup(uint32_t fourcc, fc_camera_format *out);
 
@@ -32,4 +36,7 @@ void fc_unpack_mipi_row(uint32_t bits, const uint8_t *src, uint16_t *dst, uint32
 /* Printable name of a fourcc (4 characters, trailing spaces removed) into buf[8]. */
 void fc_fourcc_name(uint32_t fourcc, char buf[8]);
 
+#ifdef __cplusplus
+}
+#endif
 #endif
