@@ -1,0 +1,297 @@
+/* The simulated camera: URI options, frames through the forward model and the sensor model (bit-identical per
+ * seed), and triggered capture following the in-process simulated controller (pulse width = exposure, head
+ * position of the rising edge, controller time, drops when every buffer is held).
+ * SPDX-License-Identifier: MIT */
+#define _GNU_SOURCE
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "fcproto/fcproto.h"
+#include "fcsim/sim.h"
+#include "filtercam/camera_sim.h"
+#include "filtercam/gantry.h"
+#include "filtercam/transport.h"
+
+#define EXPECT_RESULT(expr, want)                                                                        \
+    do {                                                                                                \
+        fc_result er_ = (expr), ew_ = (want);                                                           \
+        if (er_ != ew_) {                                                                               \
+            g_failures++;                                                                               \
+            fprintf(stderr, "%s:%d: %s gave %s, expected %s\n", __FILE__, __LINE__, #expr,              \
+                    fc_result_message(er_), fc_result_message(ew_));                                    \
+        }                                                                                               \
+    } while (0)
+
+enum { W = 48, H = 32 };
+#define SMALL "width=48&height=32&pitch_um=20&order=3"
+
+static fc_camera *open_uri(const char *uri)
+{
+    fc_camera *cam = NULL;
+    char err[FC_CAMERA_ERR_MAX] = "";
+    if (fc_camera_open(uri, &cam, err, sizeof err) != FC_OK) {
+        fprintf(stderr, "open %s: %s\n", uri, err);
+        g_failures++;
+    }
+    return cam;
+}
+
+static void start(fc_camera *cam, fc_trigger_mode mode, uint32_t buffers, double exposure_us)
+{
+    fc_camera_config cfg;
+    fc_camera_config_init(&cfg);
+    cfg.trigger = mode;
+    cfg.buffers = buffers;
+    cfg.exposure_us = exposure_us;
+    EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
+    EXPECT_OK(fc_camera_start(cam));
+}
+
+/* The forward model's image at head position (x, y) for the URI's geometry and the default scene. */
+static void forward_at(double x, double y, double *out)
+{
+    fc_source led;
+    const fc_pose pose = {.centre = {0, 0, 200}, .normal = {0, 0, -1}, .rotation = 0};
+    EXPECT_OK(fc_source_led(&led, &pose, 1.0, 2.0, 1e-3));
+    fc_filter1d open;
+    EXPECT_OK(fc_filter_open(0.5, &open));
+    const fc_head_filter filter = {.fx = &open, .scaling = FC_FILTER_TRANSMISSION, .kappa = 1.0};
+    const fc_scan_geometry g = {.h = 10, .d = 30, .x0 = x, .y0 = y, .nx = 1, .ny = 1, .pitch_x = 0.02,
+                                .pitch_y = 0.02, .width = W, .height = H};
+    fc_forward_options opt;
+    fc_forward_options_default(&opt);
+    opt.order = 3;
+    EXPECT_OK(fc_forward_image(&led, &g, 0, 0, &filter, &opt, out, (size_t)W * H));
+}
+
+static void test_uri_and_free_run(void)
+{
+    fc_camera *cam = open_uri("sim:?" SMALL "&seed=5&x_mm=3&y_mm=-2");
+    if (!cam) return;
+    fc_camera_format f[4];
+    size_t n = 0;
+    EXPECT_OK(fc_camera_formats(cam, f, 4, &n));
+    EXPECT_EQ(n, 1);
+    EXPECT(strcmp(f[0].name, "Y12") == 0);
+    EXPECT_EQ(f[0].width_max, W);
+    start(cam, FC_TRIGGER_FREE_RUN, 2, 20000);
+    fc_camera_frame fr;
+    EXPECT_OK(fc_camera_dequeue(cam, 1000, &fr));
+    EXPECT_EQ(fr.width, W);
+    EXPECT_EQ(fr.sample, FC_SAMPLE_U16);
+    EXPECT_EQ(fr.info.bits, 12);
+    EXPECT_NEAR(fr.info.exposure_us, 20000, 0);
+    EXPECT_NEAR(fr.info.black_level, 60, 0);
+    EXPECT_NEAR(fr.info.head_mm[0], 3, 0);
+    EXPECT_NEAR(fr.info.head_mm[1], -2, 0);
+    /* The noise-free irradiance is the forward model's at the head position, bit for bit. */
+    double want[W * H];
+    forward_at(3, -2, want);
+    const double *irr = fc_camera_sim_last_irradiance(cam);
+    EXPECT(irr && memcmp(irr, want, sizeof want) == 0);
+    /* … and the raw frame is the sensor model applied to it (frame index = sequence). */
+    uint16_t raw[W * H];
+    EXPECT_OK(fc_sensor_expose(fc_camera_sim_sensor(cam), want, W * H, 20000, 1.0, fr.info.sequence, raw, W * H));
+    EXPECT(memcmp(raw, fr.data, sizeof raw) == 0);
+    double signal = 0;
+    for (size_t i = 0; i < W * H; i++) signal += ((const uint16_t *)fr.data)[i] - 60.0;
+    EXPECT(signal / (W * H) > 10); /* the LED is visible through the aperture */
+    EXPECT_OK(fc_camera_release(cam, &fr));
+    fc_camera_close(cam);
+}
+
+static void frames_of(const char *uri, uint16_t *out, int count)
+{
+    fc_camera *cam = open_uri(uri);
+    if (!cam) return;
+    start(cam, FC_TRIGGER_FREE_RUN, 2, 5000);
+    for (int k = 0; k < count; k++) {
+        fc_camera_frame fr;
+        EXPECT_OK(fc_camera_dequeue(cam, 1000, &fr));
+        memcpy(out + (size_t)k * W * H, fr.data, (size_t)W * H * sizeof *out);
+        EXPECT_OK(fc_camera_release(cam, &fr));
+    }
+    fc_camera_close(cam);
+}
+
+static void test_bit_identical(void)
+{
+    static uint16_t a[2 * W * H], b[2 * W * H], c[2 * W * H];
+    frames_of("sim:?" SMALL "&seed=11", a, 2);
+    frames_of("sim:?" SMALL "&seed=11&threads=3", b, 2);
+    frames_of("sim:?" SMALL "&seed=12", c, 2);
+    EXPECT(memcmp(a, b, sizeof a) == 0);
+    EXPECT(memcmp(a, a + W * H, W * H * sizeof *a) != 0); /* consecutive frames: fresh noise */
+    EXPECT(memcmp(a, c, sizeof a) != 0);
+}
+
+static void test_irradiance_output_and_bad_options(void)
+{
+    fc_camera *cam = open_uri("sim:?" SMALL "&output=irradiance");
+    if (!cam) return;
+    start(cam, FC_TRIGGER_FREE_RUN, 1, 1000);
+    fc_camera_frame fr;
+    EXPECT_OK(fc_camera_dequeue(cam, 1000, &fr));
+    EXPECT_EQ(fr.sample, FC_SAMPLE_F32);
+    double want[W * H];
+    forward_at(0, 0, want);
+    int same = 1;
+    for (size_t i = 0; i < W * H; i++) same &= ((const float *)fr.data)[i] == (float)want[i];
+    EXPECT(same);
+    EXPECT_OK(fc_camera_release(cam, &fr));
+    fc_camera_close(cam);
+
+    char err[FC_CAMERA_ERR_MAX];
+    EXPECT_RESULT(fc_camera_open("sim:?colour=blue", &cam, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(err, "colour") != NULL);
+    EXPECT_RESULT(fc_camera_open("sim:?qe=2", &cam, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(err, "quantum_efficiency") != NULL);
+    EXPECT_RESULT(fc_camera_open("sim:?width=ten", &cam, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(err, "width=ten") != NULL);
+    cam = open_uri("sim:?" SMALL);
+    if (!cam) return;
+    fc_camera_config cfg;
+    fc_camera_config_init(&cfg);
+    cfg.trigger = FC_TRIGGER_PULSE_WIDTH;
+    EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_UNSUPPORTED);
+    EXPECT(strstr(fc_camera_last_error(cam), "simulated controller") != NULL);
+    cfg.trigger = FC_TRIGGER_FREE_RUN;
+    cfg.exposure_us = 1e9;
+    EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(fc_camera_last_error(cam), "outside the camera's range") != NULL);
+    cfg.exposure_us = 1000;
+    cfg.width = 640;
+    cfg.height = 480;
+    EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_UNSUPPORTED);
+    fc_camera_close(cam);
+}
+
+/* ---------------------------------------------------------------- with the simulated controller */
+
+static fc_gantry *open_gantry(struct fcsim **sim_out)
+{
+    struct fcsim_config sc;
+    fcsim_config_default(&sc, 0);
+    struct fcsim *sim = NULL;
+    EXPECT_EQ(fcsim_create(&sc, &sim), FCSIM_OK);
+    fc_transport *t = NULL;
+    EXPECT_EQ(fc_transport_open_sim(sim, &t), 0);
+    fc_gantry_options o;
+    fc_gantry_options_init(&o);
+    fc_gantry *g = NULL;
+    EXPECT_EQ(fc_gantry_open_transport(t, &o, &g), 0);
+    *sim_out = sim;
+    return g;
+}
+
+static void home_and_move(fc_gantry *g, double x, double y)
+{
+    for (uint8_t a = 0; a < 3; a++) {
+        fcp_configure_axis_msg_t c = {.axis = a, .flags = FCP_AXIS_FLAG_LIMITS_FITTED, .steps_per_mm_milli = 80000,
+                                      .travel_min_um = 0, .travel_max_um = 299000, .max_velocity_um_s = 50000,
+                                      .max_accel_um_s2 = 500000, .home_fast_um_s = 20000, .home_slow_um_s = 2000,
+                                      .home_backoff_um = 2000, .home_position_um = 0, .backlash_um = 0,
+                                      .settle_us = 1000};
+        EXPECT_EQ(fc_gantry_configure_axis(g, &c, NULL), 0);
+    }
+    EXPECT_EQ(fc_gantry_home(g, 7, NULL), 0);
+    EXPECT_EQ(fc_gantry_wait_state(g, FCP_SB_IDLE, 20000, NULL), 0);
+    fcp_move_msg_t m = {.move_id = 1, .axis_mask = 3, .target_um = {(int32_t)(x * 1000), (int32_t)(y * 1000), 0, 0}};
+    EXPECT_EQ(fc_gantry_move(g, &m, NULL), 0);
+    EXPECT_EQ(fc_gantry_wait_move(g, 1, 20000, NULL), 0);
+}
+
+/* Let the controller run (a status query drives the in-process transport) until pulse `index` has ended. */
+static void wait_pulse_ended(fc_gantry *g, struct fcsim *sim, uint64_t index)
+{
+    struct fcsim_trigger_pulse p = {0};
+    for (int i = 0; i < 10000 && !(fcsim_trigger_log(sim, index, &p, 1) == 1 && p.end_us != 0); i++)
+        EXPECT_EQ(fc_gantry_get_status(g, NULL), 0);
+    EXPECT(p.end_us != 0);
+}
+
+static void test_triggered_by_controller(void)
+{
+    struct fcsim *sim = NULL;
+    fc_gantry *g = open_gantry(&sim);
+    if (!g) return;
+    home_and_move(g, 12.5, 7.0);
+    fc_camera *cam = open_uri("sim:?" SMALL "&seed=3");
+    if (!cam) return;
+    EXPECT_OK(fc_camera_attach_controller(cam, g));
+    start(cam, FC_TRIGGER_PULSE_WIDTH, 4, 10000);
+    const uint64_t first = fcsim_trigger_count(sim);
+    /* A bracket timed by the controller: 3 pulses of 2 ms, 20 ms apart; each pulse width is that frame's exposure. */
+    EXPECT_EQ(fc_gantry_trigger(g, 2000, 3, 20000, NULL), 0);
+    for (int k = 0; k < 3; k++) {
+        fc_camera_frame fr;
+        EXPECT_OK(fc_camera_dequeue(cam, 10000, &fr));
+        struct fcsim_trigger_pulse p;
+        EXPECT_EQ(fcsim_trigger_log(sim, first + (uint64_t)k, &p, 1), 1);
+        EXPECT_EQ(fr.info.trigger_index, (int64_t)(first + (uint64_t)k));
+        EXPECT_NEAR(fr.info.exposure_us, (double)(p.end_us - p.start_us), 0);
+        EXPECT_NEAR(fr.info.exposure_us, 2000, 50);
+        EXPECT_EQ(fr.info.controller_time_valid, 1);
+        EXPECT_EQ(fr.info.controller_us, p.device_start_us);
+        EXPECT_NEAR(fr.info.head_mm[0], p.start_mm[0], 0);
+        EXPECT_NEAR(fr.info.head_mm[0], 12.5, 1.0 / 80); /* where the head was moved to, within a step */
+        EXPECT_NEAR(fr.info.head_mm[1], 7.0, 1.0 / 80);
+        EXPECT_EQ(fr.info.sequence, (uint64_t)k);
+        EXPECT_EQ(fr.info.dropped_before, 0);
+        EXPECT(fr.info.timestamp_ns > 0);
+        if (k == 0) {
+            double at[W * H];
+            forward_at(p.start_mm[0], p.start_mm[1], at);
+            EXPECT(memcmp(fc_camera_sim_last_irradiance(cam), at, sizeof at) == 0);
+        }
+        EXPECT_OK(fc_camera_release(cam, &fr));
+    }
+
+    /* The caller holds both buffers of a 2-deep queue: of 4 pulses, 2 become frames, 2 are dropped, reported. */
+    EXPECT_OK(fc_camera_stop(cam));
+    fc_camera_config cfg;
+    fc_camera_config_init(&cfg);
+    cfg.trigger = FC_TRIGGER_EXTERNAL;
+    cfg.buffers = 2;
+    cfg.exposure_us = 777;
+    EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
+    EXPECT_OK(fc_camera_start(cam));
+    const uint64_t base = fcsim_trigger_count(sim);
+    EXPECT_EQ(fc_gantry_trigger(g, 500, 2, 5000, NULL), 0);
+    fc_camera_frame a, b, c;
+    EXPECT_OK(fc_camera_dequeue(cam, 10000, &a));
+    EXPECT_OK(fc_camera_dequeue(cam, 10000, &b));
+    EXPECT_NEAR(a.info.exposure_us, 777, 0); /* EXTERNAL: the set exposure, started by the edge */
+    EXPECT_EQ(fc_gantry_trigger(g, 500, 2, 5000, NULL), 0);
+    wait_pulse_ended(g, sim, base + 3);
+    fc_camera_frame none;
+    EXPECT_RESULT(fc_camera_dequeue(cam, 200, &none), FC_ERR_STATE); /* all held */
+    EXPECT_OK(fc_camera_release(cam, &a));
+    EXPECT_OK(fc_camera_release(cam, &b));
+    EXPECT_EQ(fc_gantry_trigger(g, 500, 1, 0, NULL), 0);
+    EXPECT_OK(fc_camera_dequeue(cam, 10000, &c));
+    EXPECT_EQ(c.info.trigger_index, (int64_t)(base + 4));
+    EXPECT_EQ(c.info.dropped_before, 2);
+    EXPECT_EQ(c.info.sequence, 2);
+    EXPECT_OK(fc_camera_release(cam, &c));
+    fc_camera_stats st;
+    EXPECT_OK(fc_camera_stats_get(cam, &st));
+    EXPECT_EQ(st.dropped, 2);
+    EXPECT_EQ(st.delivered, 3);
+    /* No pulse: a timeout that says what to do. */
+    EXPECT_RESULT(fc_camera_dequeue(cam, 50, &c), FC_ERR_TIMEOUT);
+    EXPECT(strstr(fc_camera_last_error(cam), "fire the controller's trigger") != NULL);
+    fc_camera_close(cam);
+    fc_gantry_close(g);
+    fcsim_destroy(sim);
+}
+
+int main(void)
+{
+    test_uri_and_free_run();
+    test_bit_identical();
+    test_irradiance_output_and_bad_options();
+    test_triggered_by_controller();
+    TEST_DONE();
+}
