@@ -12,8 +12,10 @@ nanobind_add_module(_core NB_STATIC
   bindings/optics_reconstruct.cpp
   bindings/optics_forward.cpp
   bindings/gantry.cpp
+  bindings/camera.cpp
 )
 target_link_libraries(_core PRIVATE filtercam)
+target_link_libraries(_core PRIVATE filtercam_camera_sim)  # "sim:" cameras
 # stubgen imports filtercam._core from the build tree, so the module must sit in a folder named filtercam
 set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/filtercam)
 install(TARGETS _core LIBRARY DESTINATION filtercam)

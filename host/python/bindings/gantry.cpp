@@ -436,5 +436,7 @@ void bind_gantry(nb::module_ &m) {
         }, nb::arg("device_us"))
         .def_prop_ro("connected", [](GantryHandle &h) { return fc_gantry_connected(h.get()) != 0; })
         .def_prop_ro("describe", [](GantryHandle &h) { return std::string(fc_gantry_describe(h.get())); })
-        .def_prop_ro("serial", [](GantryHandle &h) { return std::string(fc_gantry_serial(h.get())); });
+        .def_prop_ro("serial", [](GantryHandle &h) { return std::string(fc_gantry_serial(h.get())); })
+        .def_prop_ro("address", [](GantryHandle &h) { return reinterpret_cast<uintptr_t>(h.get()); },
+                     "The session's fc_gantry* (for CameraHandle.attach_controller).");
 }

@@ -10,4 +10,8 @@ def __getattr__(name: str) -> object:
         from filtercam.gantry import Gantry
 
         return Gantry
+    if name == "Camera":
+        from filtercam.camera import Camera
+
+        return Camera
     raise AttributeError(f"module 'filtercam' has no attribute {name!r}")

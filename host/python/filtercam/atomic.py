@@ -37,6 +37,32 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     return target
 
 
+def atomic_write_files(files: list[tuple[Path, bytes]]) -> None:
+    """Write several files all or nothing as far as a rename allows: every temporary file is written and synced
+    first, then all are renamed; a failure before the renames leaves no file behind."""
+    staged: list[tuple[str, Path]] = []
+    current: Path | None = None
+    try:
+        for target, data in files:
+            current = target
+            directory = target.parent if str(target.parent) else Path(".")
+            fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+            staged.append((tmp_name, target))
+            os.fchmod(fd, 0o666 & ~_current_umask())
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+    except OSError as e:
+        for tmp_name, _ in staged:
+            os.unlink(tmp_name)
+        raise InputError(f"cannot write {current}: {e.strerror}") from e
+    for tmp_name, target in staged:
+        os.replace(tmp_name, target)
+    for directory in {target.parent for _, target in staged}:
+        _fsync_directory(directory)
+
+
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     """Atomically replace `path` with UTF-8 `text`."""
     return atomic_write_bytes(path, text.encode("utf-8"))

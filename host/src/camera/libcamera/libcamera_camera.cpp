@@ -3,6 +3,7 @@
 // Builds against libcamera 0.0.3 (Debian bookworm) and newer.
 // SPDX-License-Identifier: MIT
 #include <fcntl.h>
+#include <stdlib.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -38,6 +39,8 @@ int shared_manager(std::shared_ptr<lc::CameraManager> &out)
     std::lock_guard<std::mutex> lock(g_manager_mutex);
     out = g_manager.lock();
     if (out) return 0;
+    // libcamera logs INFO lines to stderr by default; keep them out of command output unless asked for.
+    setenv("LIBCAMERA_LOG_LEVELS", "*:ERROR", 0);
     auto cm = std::shared_ptr<lc::CameraManager>(new lc::CameraManager(), [](lc::CameraManager *m) {
         m->stop();
         delete m;
