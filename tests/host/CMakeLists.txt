@@ -28,3 +28,7 @@ add_test(NAME host.gantry.usb
 set_tests_properties(host.gantry.usb PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT FILTERCAM_LINK_MARGIN_MS=250)
 set_tests_properties(host.gantry.inproc host.gantry.socket host.gantry.usb host.device.gantry_fake
                      PROPERTIES TIMEOUT 300)
+
+fc_host_test(test_exr exr/test_exr.c)
+add_test(NAME host.exr.roundtrip COMMAND test_exr)
+add_test(NAME host.exr.external_readers COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/exr/external_readers.sh $<TARGET_FILE:test_exr>)
