@@ -1,0 +1,110 @@
+# SPDX-License-Identifier: MIT
+"""OpenEXR images through libfiltercam's OpenEXR module (host/include/filtercam/exr.h, the OpenEXR C library):
+atomic writes of named float / half / uint channels with typed attributes, validated reads.
+
+Attribute types: "string", "int", "double", "v2i", "floatvector" (standard OpenEXR types) and "int64vector",
+"doublevector" (user types "int64Vector" / "doubleVector", little-endian, that every OpenEXR reader keeps)."""
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal, NoReturn
+
+import numpy as np
+import numpy.typing as npt
+
+from filtercam.errors import FiltercamError, InputError
+
+ChannelType = Literal["uint", "half", "float"]
+Compression = Literal["zip", "none", "rle", "zips", "piz"]
+AttrType = Literal["string", "int", "double", "v2i", "floatvector", "int64vector", "doublevector"]
+Attr = tuple[str, AttrType, Any]
+
+
+class ExrError(FiltercamError):
+    """An OpenEXR file could not be written or read (the message names the file and the reason)."""
+
+
+class ExrFormatError(ExrError, InputError):
+    """The file is not a complete OpenEXR image of the expected layout (truncated, corrupt, wrong channels)."""
+
+
+class DiskFullError(ExrError):
+    """No space left on the device; nothing was written (the previous file, if any, is unchanged)."""
+
+
+@dataclass(frozen=True)
+class ExrHeader:
+    width: int
+    height: int
+    compression: str
+    channels: dict[str, str]        # name → "uint" | "half" | "float", in the file's order
+    attrs: dict[str, tuple[str, Any]]  # name → (type, value)
+
+    def attr(self, name: str, kind: AttrType) -> Any:
+        """The value of attribute `name`, which must be of type `kind`; ExrFormatError otherwise."""
+        if name not in self.attrs:
+            raise ExrFormatError(f"attribute {name!r} ({kind}) is missing")
+        got, value = self.attrs[name]
+        if got != kind:
+            raise ExrFormatError(f"attribute {name!r} is a {got}, expected a {kind}")
+        return value
+
+
+def _raise(e: RuntimeError) -> NoReturn:
+    from filtercam import _core
+
+    code_text, _, message = str(e).partition("\t")
+    codes: dict[str, int] = _core.exr_result_codes
+    code = int(code_text) if code_text.lstrip("-").isdigit() else None
+    if code == codes["FC_ERR_NO_SPACE"]:
+        raise DiskFullError(message) from None
+    if code == codes["FC_ERR_FORMAT"]:
+        raise ExrFormatError(message) from None
+    if code in (codes["FC_ERR_INVALID_ARGUMENT"], codes["FC_ERR_NULL_ARGUMENT"]):
+        raise InputError(message) from None
+    raise ExrError(message or str(e)) from None
+
+
+def write(path: str | os.PathLike[str], channels: Sequence[tuple[str, ChannelType, npt.ArrayLike]],
+          attrs: Sequence[Attr] = (), compression: Compression = "zip") -> None:
+    """Write an image atomically; every channel is a 2-D array [height, width] (float32 for half/float,
+    uint32 for uint)."""
+    from filtercam import _core
+
+    planes = []
+    for name, kind, data in channels:
+        a = np.asarray(data)
+        want_int = kind == "uint"
+        if want_int != bool(np.issubdtype(a.dtype, np.integer)) or (want_int and a.size and a.min() < 0):
+            raise InputError(f"{os.fspath(path)}: channel {name!r} ({kind}) needs a "
+                             f"{'uint32' if want_int else 'float32'} array, not {a.dtype}")
+        planes.append((name, kind, np.ascontiguousarray(a, dtype=np.uint32 if want_int else np.float32)))
+    try:
+        _core.exr_write(os.fspath(path), planes, list(attrs), compression)
+    except RuntimeError as e:
+        _raise(e)
+
+
+def header(path: str | os.PathLike[str]) -> ExrHeader:
+    """Size, compression, channels and the free attributes of an image."""
+    from filtercam import _core
+
+    try:
+        w, h, comp, chans, attrs = _core.exr_header(os.fspath(path))
+    except RuntimeError as e:
+        _raise(e)
+    return ExrHeader(w, h, comp, dict(chans), {n: (t, v) for n, t, v in attrs})
+
+
+def read(path: str | os.PathLike[str], channels: Sequence[tuple[str, ChannelType]]
+         ) -> list[npt.NDArray[Any]]:
+    """The named channels (their types must match the file's) as arrays [height, width]; decodes every pixel, so a
+    truncated or corrupt file raises ExrFormatError."""
+    from filtercam import _core
+
+    try:
+        return list(_core.exr_read(os.fspath(path), list(channels)))
+    except RuntimeError as e:
+        _raise(e)
