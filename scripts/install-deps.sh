@@ -8,6 +8,8 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   # host library
   libusb-1.0-0-dev libv4l-dev v4l-utils libcamera-dev libopenexr-dev openexr libgpiod-dev gpiod
+  # the scan journal's CRC-32
+  zlib1g-dev
   # firmware cross-build and its emulator
   gcc-arm-none-eabi libnewlib-arm-none-eabi binutils-arm-none-eabi qemu-system-arm dfu-util
   # sanitizers and the fuzzer

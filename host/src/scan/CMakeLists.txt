@@ -1,0 +1,5 @@
+# SPDX-License-Identifier: MIT
+# Scans: the append-only journal that makes them resumable.
+find_package(ZLIB REQUIRED)
+target_sources(filtercam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/journal.c)
+target_link_libraries(filtercam PUBLIC ZLIB::ZLIB)
