@@ -13,6 +13,7 @@ nanobind_add_module(_core NB_STATIC
   bindings/optics_forward.cpp
   bindings/gantry.cpp
   bindings/camera.cpp
+  bindings/exr.cpp
 )
 target_link_libraries(_core PRIVATE filtercam)
 target_link_libraries(_core PRIVATE filtercam_camera_sim)  # "sim:" cameras

@@ -10,4 +10,5 @@ NB_MODULE(_core, m) {
     bind_optics_forward(m);
     bind_gantry(m);
     bind_camera(m);
+    bind_exr(m);
 }
