@@ -10,7 +10,7 @@ from typing import Iterator
 import numpy as np
 import pytest
 
-from filtercam.camera import Camera, list_cameras
+from filtercam.camera import Camera, Frame, list_cameras
 from filtercam.camera_errors import (CameraInputError, CameraStateError, CameraUnsupportedError, NoCameraError)
 from filtercam.gantry import Gantry
 from gantry_support import configure
@@ -100,7 +100,7 @@ def test_pulse_width_frames_from_the_controller(gantry: Gantry) -> None:
     with Camera.open(SMALL, gantry=gantry) as cam:
         cam.configure(trigger="pulse-width", buffers=4)
         cam.start()
-        got: list[object] = []
+        got: list[Frame] = []
 
         def reader() -> None:
             got.extend(cam.frames(3, timeout=20))
@@ -111,13 +111,13 @@ def test_pulse_width_frames_from_the_controller(gantry: Gantry) -> None:
         gantry.trigger(width_us=3000, count=3, interval_us=20000)
         t.join(30)
         assert len(got) == 3
-        frames = [f for f in got if hasattr(f, "info")]
-        assert [f.info.sequence for f in frames] == [0, 1, 2]  # type: ignore[attr-defined]
-        for f in frames:
-            info = f.info  # type: ignore[attr-defined]
+        assert [f.info.sequence for f in got] == [0, 1, 2]
+        for f in got:
+            info = f.info
             assert abs(info.exposure_us - 3000) < 50 and info.dropped_before == 0
             assert info.trigger_index is not None and info.controller_us is not None
             assert abs(info.head_mm[0] - 30.0) < 1 / 80 and abs(info.head_mm[1] - 20.0) < 1 / 80
-        times = [f.info.controller_us for f in frames]  # type: ignore[attr-defined]
-        assert [b - a for a, b in zip(times, times[1:])] == [20000, 20000]
-        del got, frames
+        times = [f.info.controller_us for f in got]
+        assert None not in times
+        assert [b - a for a, b in zip(times, times[1:])] == [20000, 20000]  # type: ignore[operator]
+        del got

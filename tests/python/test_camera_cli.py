@@ -40,7 +40,7 @@ def test_capture_tiff_and_png(tmp_path: Path) -> None:
     assert [f["sequence"] for f in meta["frames"]] == [0, 1, 2]
     assert meta["frames"][0]["exposure_us"] == 20000 and meta["applied"]["format"] == "Y12"
     with Image.open(out) as im:
-        assert im.n_frames == 3
+        assert getattr(im, "n_frames") == 3
         pages = []
         for k in range(3):
             im.seek(k)
@@ -87,3 +87,28 @@ def test_capture_bad_input_writes_nothing(tmp_path: Path) -> None:
     r = run("camera", "capture", SMALL, "--out", str(tmp_path / "x.jpg"))
     assert r.returncode == 2 and ".png, .tif" in r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_capture_irradiance_as_openexr(tmp_path: Path) -> None:
+    from filtercam import exr
+
+    out = tmp_path / "e.exr"
+    r = run("camera", "capture", SMALL + "&output=irradiance", "--frames", "2", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    header = exr.header(out)
+    assert list(header.channels) == ["E.0000", "E.0001"] and header.attr("filtercamUnits", "string") == "W/m^2"
+    from filtercam.camera import Camera
+
+    with Camera.open(SMALL) as cam:
+        cam.configure()
+        cam.start()
+        assert cam.read() is not None
+        truth = cam.sim_irradiance()
+    assert truth is not None
+    first, = exr.read(out, [("E.0000", "float")])
+    assert np.array_equal(first, truth.astype(np.float32))
+    r = run("camera", "capture", SMALL + "&output=irradiance", "--out", str(tmp_path / "e.png"))
+    assert r.returncode == 2 and "use .exr" in r.stderr
+    r = run("camera", "capture", SMALL, "--out", str(tmp_path / "r.exr"))
+    assert r.returncode == 2 and "16-bit PNG" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["e.exr", "e.exr.json"]

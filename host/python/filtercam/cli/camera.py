@@ -14,6 +14,7 @@ import numpy.typing as npt
 from filtercam.errors import InputError
 
 RAW_SUFFIXES = (".png", ".tif", ".tiff")
+FLOAT_FORMAT = "FCF1"  # the simulator's noise-free irradiance (output=irradiance)
 
 
 @click.group("camera")
@@ -45,7 +46,7 @@ def info_cmd(uri: str, as_json: bool) -> None:
     from filtercam.camera import Camera
 
     with Camera.open(uri) as cam:
-        out = {"camera": cam.describe(), "formats": cam.formats(), "ranges": cam.ranges()}
+        out: dict[str, Any] = {"camera": cam.describe(), "formats": cam.formats(), "ranges": cam.ranges()}
     if as_json:
         click.echo(json.dumps(out, indent=2))
         return
@@ -75,21 +76,26 @@ def _encode(array: npt.NDArray[Any], suffix: str, pages: list[npt.NDArray[Any]] 
     return buf.getvalue()
 
 
-def _outputs(out: Path, frames: list[npt.NDArray[Any]], is_float: bool) -> list[tuple[Path, bytes]]:
-    """The files to write: a TIFF holds every frame; PNG and EXR get one file per frame when there are several."""
+def _raw_outputs(out: Path, frames: list[npt.NDArray[Any]]) -> list[tuple[Path, bytes]]:
+    """The 16-bit files to write: a TIFF holds every frame; PNG gets one file per frame when there are several."""
     suffix = out.suffix.lower()
-    if is_float:
-        if suffix != ".exr":
-            raise InputError(f"{out}: float frames (the simulator's irradiance) are written as OpenEXR: use .exr")
-        raise InputError("OpenEXR output needs the exr module (filtercam/exr.h), which this build does not have yet; "
-                         "capture raw frames (.png/.tif) instead")
-    if suffix not in RAW_SUFFIXES:
-        raise InputError(f"{out}: raw frames are written as 16-bit PNG or TIFF: use .png, .tif or .tiff")
     if suffix != ".png":
         return [(out, _encode(frames[0], suffix, frames))]
     if len(frames) == 1:
         return [(out, _encode(frames[0], suffix))]
     return [(out.with_name(f"{out.stem}-{k:04d}{out.suffix}"), _encode(f, suffix)) for k, f in enumerate(frames)]
+
+
+def _write_exr(out: Path, uri: str, frames: list[npt.NDArray[Any]], infos: list[dict[str, Any]]) -> None:
+    """Float frames (the simulator's irradiance, W/m²) as one OpenEXR file, one FLOAT channel per frame."""
+    from filtercam import exr
+
+    channels: list[tuple[str, exr.ChannelType, npt.ArrayLike]] = [
+        (f"E.{k:04d}", "float", f) for k, f in enumerate(frames)]
+    attrs: list[exr.Attr] = [("filtercamCamera", "string", uri), ("filtercamUnits", "string", "W/m^2"),
+             ("filtercamSequence", "int64vector", [int(i["sequence"]) for i in infos]),
+             ("filtercamHeadMm", "doublevector", [float(v) for i in infos for v in i["head_mm"]])]
+    exr.write(out, channels, attrs)
 
 
 @camera.command("capture")
@@ -124,6 +130,8 @@ def capture_cmd(uri: str, out: Path, count: int, exposure_us: float, gain: float
         raise InputError(f"--trigger {trigger} needs --gantry: the controller fires the trigger")
     if not out.parent.is_dir():
         raise InputError(f"output directory does not exist: {out.parent}")
+    if out.suffix.lower() not in RAW_SUFFIXES + (".exr",):
+        raise InputError(f"{out}: use .png, .tif or .tiff (16-bit raw) or .exr (float)")
     gantry = None
     if gantry_transport is not None:
         from filtercam.gantry import Gantry
@@ -133,6 +141,11 @@ def capture_cmd(uri: str, out: Path, count: int, exposure_us: float, gain: float
         with Camera.open(uri, gantry=gantry) as cam:
             applied = cam.configure(format=fmt, width=width, height=height, buffers=buffers, trigger=trigger,
                                     exposure_us=exposure_us, gain=gain)
+            is_float = applied["format"] == FLOAT_FORMAT
+            if is_float != (out.suffix.lower() == ".exr"):
+                raise InputError(f"{out}: " + ("float frames (the simulator's irradiance) are written as OpenEXR: "
+                                               "use .exr" if is_float else "raw frames are written as 16-bit PNG "
+                                               "or TIFF: use .png, .tif or .tiff"))
             cam.start()
             arrays: list[npt.NDArray[Any]] = []
             infos: list[dict[str, Any]] = []
@@ -147,12 +160,20 @@ def capture_cmd(uri: str, out: Path, count: int, exposure_us: float, gain: float
     finally:
         if gantry is not None:
             gantry.close()
-    files = _outputs(out, arrays, arrays[0].dtype == np.float32)
-    sidecar = {"camera": uri, "applied": applied, "stats": stats, "frames": infos,
-               "files": [str(p) for p, _ in files]}
-    files.append((out.with_suffix(out.suffix + ".json"), json.dumps(sidecar, indent=2).encode()))
-    atomic_write_files(files)
+    sidecar_path = out.with_suffix(out.suffix + ".json")
+    files = [] if is_float else _raw_outputs(out, arrays)
+    sidecar: dict[str, Any] = {"camera": uri, "applied": applied, "stats": stats, "frames": infos,
+               "files": [str(out)] if is_float else [str(p) for p, _ in files]}
+    files.append((sidecar_path, json.dumps(sidecar, indent=2).encode()))
+    if is_float:
+        _write_exr(out, uri, arrays, infos)
+    try:
+        atomic_write_files(files)
+    except BaseException:
+        if is_float:
+            out.unlink(missing_ok=True)
+        raise
     lost = sum(int(i["dropped_before"]) for i in infos)
     click.echo(f"{count} frame(s) {applied['width']}x{applied['height']} {applied['format']} -> "
-               f"{', '.join(str(p) for p, _ in files[:-1])} (+ metadata {files[-1][0].name})"
+               f"{', '.join(sidecar['files'])} (+ metadata {sidecar_path.name})"
                + (f"; {lost} frame(s) dropped by the camera, listed in the metadata" if lost else ""))
