@@ -96,6 +96,30 @@ static void test_gain_read_noise_and_quantisation(void)
     free(v);
 }
 
+/* Read noise alone: Gaussian with σ_read (variance, and the fourth standardised moment 3 of a normal law, whose
+ * standard error is √(96/N)); a few samples beyond 4σ (two-sided rate 6.3e-5) show the tail is drawn. */
+static void test_read_noise_is_gaussian(void)
+{
+    fc_sensor_model m = plain();
+    m.read_noise_e = 50;
+    m.black_level_dn = 1000;
+    uint16_t *v = expose(&m, 0.0, 1000, 1, 2);
+    expect_moments(v, 1000, 0, 2500 + 1.0 / 12);
+    double m2 = 0, m4 = 0;
+    size_t beyond = 0;
+    for (size_t i = 0; i < N; i++) {
+        const double d = v[i] - 1000.0;
+        m2 += d * d;
+        m4 += d * d * d * d;
+        beyond += fabs(d) > 200;
+    }
+    m2 /= N;
+    m4 /= N;
+    EXPECT_NEAR(m4 / (m2 * m2), 3.0, 5 * sqrt(96.0 / N));
+    EXPECT_NEAR((double)beyond, 6.334e-5 * N, 5 * sqrt(6.334e-5 * N));
+    free(v);
+}
+
 static void test_dark_current_scales_with_exposure(void)
 {
     fc_sensor_model m = plain();
@@ -279,6 +303,7 @@ int main(void)
 {
     test_poisson_regimes();
     test_gain_read_noise_and_quantisation();
+    test_read_noise_is_gaussian();
     test_dark_current_scales_with_exposure();
     test_saturation();
     test_patterns_and_defects();

@@ -12,8 +12,16 @@
 #define PLANCK 6.62607015e-34   /* J·s */
 #define LIGHT_SPEED 299792458.0 /* m/s */
 
+/* Marsaglia & Tsang's ziggurat for N(0, 1) ("The Ziggurat Method for Generating Random Variables", 2000), 128
+ * layers; the layer index and the 32-bit abscissa come from disjoint bits of one 64-bit draw. */
+typedef struct ziggurat {
+    uint32_t k[128];
+    double w[128], f[128];
+} ziggurat;
+
 struct fc_sensor {
     fc_sensor_model m;
+    ziggurat zig;
     size_t n;
     double *response; /* QE-relative response 1 + PRNU (0: dead) */
     double *dark;     /* e⁻/s */
@@ -101,10 +109,49 @@ static double uniform(rng *r)
     return ((double)(next_u64(r) >> 11) + 0.5) * (1.0 / 9007199254740992.0);
 }
 
-static double normal(rng *r)
+#define ZIG_R 3.442619855899
+#define ZIG_V 9.91256303526217e-3
+
+static void ziggurat_init(ziggurat *z)
 {
-    const double u = uniform(r), v = uniform(r);
-    return sqrt(-2.0 * log(u)) * cos(2.0 * M_PI * v);
+    const double m1 = 2147483648.0;
+    double dn = ZIG_R, tn = dn;
+    const double q = ZIG_V / exp(-0.5 * dn * dn);
+    z->k[0] = (uint32_t)((dn / q) * m1);
+    z->k[1] = 0;
+    z->w[0] = q / m1;
+    z->w[127] = dn / m1;
+    z->f[0] = 1.0;
+    z->f[127] = exp(-0.5 * dn * dn);
+    for (int i = 126; i >= 1; i--) {
+        dn = sqrt(-2.0 * log(ZIG_V / dn + exp(-0.5 * dn * dn)));
+        z->k[i + 1] = (uint32_t)((dn / tn) * m1);
+        tn = dn;
+        z->f[i] = exp(-0.5 * dn * dn);
+        z->w[i] = dn / m1;
+    }
+}
+
+static double normal(const ziggurat *z, rng *r)
+{
+    for (;;) {
+        const uint64_t u = next_u64(r);
+        const int32_t hz = (int32_t)(uint32_t)(u >> 32);
+        const uint32_t iz = (uint32_t)u & 127u;
+        const uint32_t mag = hz < 0 ? (uint32_t)(-(int64_t)hz) : (uint32_t)hz;
+        const double x = hz * z->w[iz];
+        if (mag < z->k[iz]) return x; /* inside the layer's rectangle: ~99 % of draws */
+        if (iz == 0) {
+            /* The tail beyond R, by Marsaglia's exponential method. */
+            double xt, yt;
+            do {
+                xt = -log(uniform(r)) / ZIG_R;
+                yt = -log(uniform(r));
+            } while (yt + yt < xt * xt);
+            return hz > 0 ? ZIG_R + xt : -ZIG_R - xt;
+        }
+        if (z->f[iz] + uniform(r) * (z->f[iz - 1] - z->f[iz]) < exp(-0.5 * x * x)) return x;
+    }
 }
 
 /* Poisson(mu): inversion for small mu, Hörmann's transformed rejection (PTRS, 1993) otherwise; both exact. */
@@ -122,7 +169,7 @@ static double poisson(rng *r, double mu)
         return k;
     }
     const double smu = sqrt(mu), b = 0.931 + 2.53 * smu, a = -0.059 + 0.02483 * b;
-    const double inv_alpha = 1.1239 + 1.1328 / (b - 3.4), vr = 0.9277 - 3.6224 / (b - 2.0), log_mu = log(mu);
+    const double inv_alpha = 1.1239 + 1.1328 / (b - 3.4), vr = 0.9277 - 3.6224 / (b - 2.0);
     for (;;) {
         const double u = uniform(r) - 0.5, v = uniform(r);
         const double us = 0.5 - fabs(u);
@@ -130,7 +177,7 @@ static double poisson(rng *r, double mu)
         if (us >= 0.07 && v <= vr) return k;
         if (k < 0 || (us < 0.013 && v > us)) continue;
         int sign;
-        if (log(v) + log(inv_alpha) - log(a / (us * us) + b) <= -mu + k * log_mu - lgamma_r(k + 1.0, &sign))
+        if (log(v) + log(inv_alpha) - log(a / (us * us) + b) <= -mu + k * log(mu) - lgamma_r(k + 1.0, &sign))
             return k;
     }
 }
@@ -147,6 +194,7 @@ fc_result fc_sensor_create(const fc_sensor_model *m, fc_sensor **out, char *err,
     fc_sensor *s = calloc(1, sizeof *s);
     if (!s) return FC_ERR_NO_MEMORY;
     s->m = *m;
+    ziggurat_init(&s->zig);
     s->n = (size_t)m->width * (size_t)m->height;
     s->response = malloc(s->n * sizeof *s->response);
     s->dark = malloc(s->n * sizeof *s->dark);
@@ -161,9 +209,9 @@ fc_result fc_sensor_create(const fc_sensor_model *m, fc_sensor **out, char *err,
         const double u = uniform(&rx);
         s->defect[i] = u < m->dead_fraction ? FC_PIXEL_DEAD
                        : u < m->dead_fraction + m->hot_fraction ? FC_PIXEL_HOT : FC_PIXEL_OK;
-        s->response[i] = s->defect[i] == FC_PIXEL_DEAD ? 0.0 : fmax(0.0, 1.0 + m->prnu * normal(&rp));
+        s->response[i] = s->defect[i] == FC_PIXEL_DEAD ? 0.0 : fmax(0.0, 1.0 + m->prnu * normal(&s->zig, &rp));
         s->dark[i] = s->defect[i] == FC_PIXEL_HOT ? m->hot_dark_e_s
-                                                  : m->dark_current_e_s * fmax(0.0, 1.0 + m->dsnu * normal(&rd));
+                                                  : m->dark_current_e_s * fmax(0.0, 1.0 + m->dsnu * normal(&s->zig, &rd));
     }
     *out = s;
     return FC_OK;
@@ -231,7 +279,7 @@ static void *expose_range(void *arg)
         rng r = rng_for(m->seed, STREAM_FRAME0 + j->frame, i);
         const double mu = m->quantum_efficiency * j->s->response[i] * e * photons_per_e + j->s->dark[i] * j->exposure_s;
         const double electrons = fmin(poisson(&r, mu), m->full_well_e);
-        double y = k * (electrons + m->read_noise_e * normal(&r));
+        double y = k * (m->read_noise_e > 0 ? electrons + m->read_noise_e * normal(&j->s->zig, &r) : electrons);
         if (!linear && y > 0) y = range * pow(y / range, m->gamma);
         const double dn = nearbyint(black + y);
         j->out[i] = (uint16_t)(dn < 0 ? 0 : dn > top ? top : dn);
