@@ -4,10 +4,13 @@
  * URIs (docs/camera.md):
  *   v4l2:/dev/videoN[?opt=v&…]     a V4L2 capture node (kernel ioctls, mmap streaming); options:
  *                                  line_us=T (exposure line time when the driver exposes V4L2_CID_EXPOSURE in lines
- *                                  and no PIXEL_RATE/HBLANK), gain_unity=R (control value meaning gain 1.0),
+ *                                  and no PIXEL_RATE/HBLANK), gain_unity=R (control value meaning gain 1.0) or
+ *                                  gain_db=S (dB per control step), black=DN (the sensor's black level),
  *                                  trigger_param=PATH (sysfs file switching the sensor to external trigger, e.g.
- *                                  /sys/module/imx296/parameters/trigger_mode on the Raspberry Pi GS camera)
- *   libcamera:<id or index>        a libcamera camera (Raw stream), by its id string or its index in the list
+ *                                  /sys/module/imx296/parameters/trigger_mode on the Raspberry Pi GS camera),
+ *                                  pulse_offset_us=T (pulse-width mode: exposure = pulse width + T; imx296 14.26)
+ *   libcamera:<id or index>[?…]    a libcamera camera (Raw stream), by its id string or its index in the list;
+ *                                  options trigger_param and pulse_offset_us as for v4l2
  *   sim:[?opt=v&…]                 the simulated sensor (filtercam/camera_sim.h lists the options)
  *
  * Life cycle: open → (formats, ranges) → configure → start → { dequeue → use → release }* → stop → close.

@@ -414,10 +414,12 @@ static void test_controls(void)
     EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_UNSUPPORTED);
     EXPECT_MSG(cam, "trigger_param=");
     fc_camera_close(cam);
-    cam = open_uri("v4l2:" FAKE_V4L2_PATH "?trigger_param=" FAKE_V4L2_TRIGGER_PARAM);
+    cam = open_uri("v4l2:" FAKE_V4L2_PATH "?trigger_param=" FAKE_V4L2_TRIGGER_PARAM "&pulse_offset_us=14.26");
     if (!cam) return;
-    EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
+    cfg.exposure_us = 10000;
+    EXPECT_OK(fc_camera_configure(cam, &cfg, &got));
     EXPECT_EQ(fake_v4l2_get().sysfs_trigger, 1);
+    EXPECT_NEAR(got.exposure_us, 10014.26, 1e-9); /* the imx296's exposure: low pulse width + 14.26 µs */
     cfg.trigger = FC_TRIGGER_EXTERNAL; /* the imx296's parameter has no edge mode */
     EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_UNSUPPORTED);
     cfg.trigger = FC_TRIGGER_FREE_RUN;

@@ -79,6 +79,7 @@ struct LcCam {
     double exposure_us = 10000, gain = 1;
     fc_trigger_mode trigger = FC_TRIGGER_FREE_RUN;
     std::string trigger_param;
+    double pulse_offset_us = 0; // PULSE_WIDTH: exposure = pulse width + this (imx296: 14.26 µs)
     // Completion queue (filled on libcamera's thread).
     std::mutex mu;
     std::condition_variable cv;
@@ -420,7 +421,8 @@ fc_result lc_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
     auto ts = meta.get(lc::controls::SensorTimestamp);
     out->info.timestamp_ns = ts ? *ts : static_cast<int64_t>(md.timestamp);
     auto exp = meta.get(lc::controls::ExposureTime);
-    out->info.exposure_us = c->trigger == FC_TRIGGER_PULSE_WIDTH ? c->exposure_us : (exp ? *exp : c->exposure_us);
+    out->info.exposure_us = c->trigger == FC_TRIGGER_PULSE_WIDTH ? c->exposure_us + c->pulse_offset_us
+                                                                 : (exp ? *exp : c->exposure_us);
     auto gain = meta.get(lc::controls::AnalogueGain);
     out->info.gain = gain ? *gain : c->gain;
     auto black = meta.get(lc::controls::SensorBlackLevels);
@@ -485,6 +487,18 @@ fc_result manager_or_fail(fc_camera *cam, std::shared_ptr<lc::CameraManager> &cm
     return FC_OK;
 }
 
+fc_result parse_option(fc_camera *cam, const char *key, const char *value, void *ctx)
+{
+    LcCam *c = static_cast<LcCam *>(ctx);
+    if (std::strcmp(key, "trigger_param") == 0) {
+        c->trigger_param = value;
+        return FC_OK;
+    }
+    if (std::strcmp(key, "pulse_offset_us") == 0) return fc_camera_option_double(cam, key, value, &c->pulse_offset_us);
+    return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "unknown libcamera option '%s' (known: trigger_param, "
+                                                        "pulse_offset_us)", key);
+}
+
 } // namespace
 
 extern "C" fc_result fc_camera_libcamera_open(fc_camera *cam, const char *rest)
@@ -503,14 +517,9 @@ extern "C" fc_result fc_camera_libcamera_open(fc_camera *cam, const char *rest)
     if (!c) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
     cam->ops = &k_ops;
     cam->impl = c;
-    if (!options.empty()) {
-        const std::string key = "trigger_param=";
-        if (options.compare(0, key.size(), key) != 0 || options.find('&') != std::string::npos)
-            return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "unknown libcamera option '%s' (known: trigger_param)",
-                                  options.c_str());
-        c->trigger_param = options.substr(key.size());
-    }
-    fc_result rc = manager_or_fail(cam, c->manager);
+    fc_result rc = fc_camera_parse_options(cam, options.empty() ? nullptr : options.c_str(), parse_option, c);
+    if (rc != FC_OK) return rc;
+    rc = manager_or_fail(cam, c->manager);
     if (rc != FC_OK) return rc;
     std::vector<std::shared_ptr<lc::Camera>> cams = c->manager->cameras();
     const bool is_index = spec.find_first_not_of("0123456789") == std::string::npos;

@@ -290,6 +290,7 @@ static fc_result parse_option(fc_camera *cam, const char *key, const char *value
     if (strcmp(key, "gain_unity") == 0) return fc_camera_option_double(cam, key, value, &v->gain_unity);
     if (strcmp(key, "gain_db") == 0) return fc_camera_option_double(cam, key, value, &v->gain_db_step);
     if (strcmp(key, "black") == 0) return fc_camera_option_double(cam, key, value, &v->black_level);
+    if (strcmp(key, "pulse_offset_us") == 0) return fc_camera_option_double(cam, key, value, &v->pulse_offset_us);
     if (strcmp(key, "trigger_param") == 0) {
         if (strlen(value) >= sizeof v->trigger_param)
             return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "trigger_param path is too long");
@@ -297,7 +298,7 @@ static fc_result parse_option(fc_camera *cam, const char *key, const char *value
         return FC_OK;
     }
     return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "unknown v4l2 option '%s' (known: line_us, gain_unity, "
-                                                        "gain_db, black, trigger_param)", key);
+                                                        "gain_db, black, trigger_param, pulse_offset_us)", key);
 }
 
 static fc_result open_with(fc_camera *cam, const char *rest, const fc_v4l2_sys *sys)

@@ -221,7 +221,7 @@ fc_result v4l2_set_exposure(fc_camera *cam, double exposure_us)
     v4l2_cam *v = impl(cam);
     if (v->trigger == FC_TRIGGER_PULSE_WIDTH) {
         /* The pulse width is the exposure: the sensor's control is not used; record what the controller fires. */
-        v->exposure_applied_us = exposure_us;
+        v->exposure_applied_us = exposure_us + v->pulse_offset_us;
         return FC_OK;
     }
     if (v->exposure_kind == V4L2_EXPOSURE_NONE)

@@ -39,6 +39,7 @@ typedef struct v4l2_cam {
     char path[128];
     /* URI options */
     double line_us_option, gain_unity, gain_db_step, black_level;
+    double pulse_offset_us;   /* PULSE_WIDTH: exposure = pulse width + this (imx296: 14.26 µs) */
     char trigger_param[160];
     /* negotiated */
     fc_camera_format fmt;
