@@ -6,22 +6,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "check.h"
+#include "camera_check.h"
 #include "fcproto/fcproto.h"
 #include "fcsim/sim.h"
 #include "filtercam/camera_sim.h"
 #include "filtercam/gantry.h"
 #include "filtercam/transport.h"
-
-#define EXPECT_RESULT(expr, want)                                                                        \
-    do {                                                                                                \
-        fc_result er_ = (expr), ew_ = (want);                                                           \
-        if (er_ != ew_) {                                                                               \
-            g_failures++;                                                                               \
-            fprintf(stderr, "%s:%d: %s gave %s, expected %s\n", __FILE__, __LINE__, #expr,              \
-                    fc_result_message(er_), fc_result_message(ew_));                                    \
-        }                                                                                               \
-    } while (0)
 
 enum { W = 48, H = 32 };
 #define SMALL "width=48&height=32&pitch_um=20&order=3"

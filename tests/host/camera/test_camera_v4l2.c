@@ -16,19 +16,9 @@
 
 #include "camera/format.h"
 #include "camera/v4l2/v4l2_sys.h"
-#include "check.h"
+#include "camera_check.h"
 #include "fake_v4l2.h"
 #include "filtercam/camera.h"
-
-#define EXPECT_RESULT(expr, want)                                                                        \
-    do {                                                                                                \
-        fc_result er_ = (expr), ew_ = (want);                                                           \
-        if (er_ != ew_) {                                                                               \
-            g_failures++;                                                                               \
-            fprintf(stderr, "%s:%d: %s gave %s, expected %s\n", __FILE__, __LINE__, #expr,              \
-                    fc_result_message(er_), fc_result_message(ew_));                                    \
-        }                                                                                               \
-    } while (0)
 
 #define EXPECT_MSG(cam, needle)                                                                         \
     do {                                                                                                \
@@ -442,18 +432,26 @@ static void test_controls(void)
     fc_camera_close(cam);
 }
 
-static void test_drops_and_requeue(void)
+/* A fresh fake offering one format, opened, configured with `buffers` buffers and streaming; NULL on failure. */
+static fc_camera *streaming_fake(uint32_t fourcc, uint32_t buffers)
 {
-    fake_v4l2_config c = fake_config(V4L2_PIX_FMT_Y12);
+    fake_v4l2_config c = fake_config(fourcc);
     fake_v4l2_reset(&c);
     fc_camera *cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) return NULL;
     fc_camera_config cfg;
     fc_camera_config_init(&cfg);
-    cfg.buffers = 4;
+    cfg.buffers = buffers;
     EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
-    EXPECT_EQ(fake_v4l2_get().buffers, 4);
     EXPECT_OK(fc_camera_start(cam));
+    return cam;
+}
+
+static void test_drops_and_requeue(void)
+{
+    fc_camera *cam = streaming_fake(V4L2_PIX_FMT_Y12, 4);
+    if (!cam) return;
+    EXPECT_EQ(fake_v4l2_get().buffers, 4);
     EXPECT_EQ(fake_v4l2_get().queued, 4);
     fc_camera_frame a, b, x, y, none;
     produce(2);
@@ -502,15 +500,8 @@ static void test_drops_and_requeue(void)
 
 static void test_streamoff_mid_frame(void)
 {
-    fake_v4l2_config c = fake_config(V4L2_PIX_FMT_Y10P);
-    fake_v4l2_reset(&c);
-    fc_camera *cam = open_uri(g_uri);
+    fc_camera *cam = streaming_fake(V4L2_PIX_FMT_Y10P, 3);
     if (!cam) return;
-    fc_camera_config cfg;
-    fc_camera_config_init(&cfg);
-    cfg.buffers = 3;
-    EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
-    EXPECT_OK(fc_camera_start(cam));
     produce(1);
     fc_camera_frame held;
     EXPECT_OK(fc_camera_dequeue(cam, 1000, &held));
@@ -535,14 +526,10 @@ static void test_streamoff_mid_frame(void)
 
 static void test_removal_mid_stream(void)
 {
-    fake_v4l2_config c = fake_config(V4L2_PIX_FMT_Y16);
-    fake_v4l2_reset(&c);
-    fc_camera *cam = open_uri(g_uri);
+    fc_camera *cam = streaming_fake(V4L2_PIX_FMT_Y16, 4);
     if (!cam) return;
     fc_camera_config cfg;
     fc_camera_config_init(&cfg);
-    EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
-    EXPECT_OK(fc_camera_start(cam));
     produce(1);
     fc_camera_frame held, f;
     EXPECT_OK(fc_camera_dequeue(cam, 1000, &held));

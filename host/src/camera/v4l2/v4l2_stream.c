@@ -16,6 +16,17 @@ static v4l2_cam *impl(fc_camera *cam)
     return (v4l2_cam *)cam->impl;
 }
 
+/* A capture mmap buffer descriptor for slot `index`. */
+static struct v4l2_buffer buffer_of(uint32_t index)
+{
+    struct v4l2_buffer b;
+    memset(&b, 0, sizeof b);
+    b.index = index;
+    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    b.memory = V4L2_MEMORY_MMAP;
+    return b;
+}
+
 void v4l2_buffers_free(fc_camera *cam)
 {
     v4l2_cam *v = impl(cam);
@@ -44,11 +55,7 @@ fc_result v4l2_buffers_alloc(fc_camera *cam, uint32_t count, uint32_t *got)
     v->nslots = rb.count;
     const int packed = v->fmt.packing == FC_PACKING_MIPI;
     for (uint32_t i = 0; i < rb.count; i++) {
-        struct v4l2_buffer b;
-        memset(&b, 0, sizeof b);
-        b.index = i;
-        b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-        b.memory = V4L2_MEMORY_MMAP;
+        struct v4l2_buffer b = buffer_of(i);
         if (v4l2_xioctl(v, VIDIOC_QUERYBUF, &b) < 0) {
             fc_result rc = v4l2_fail_errno(cam, errno, "VIDIOC_QUERYBUF");
             v4l2_buffers_free(cam);
@@ -77,11 +84,7 @@ fc_result v4l2_buffers_alloc(fc_camera *cam, uint32_t count, uint32_t *got)
 static fc_result queue_slot(fc_camera *cam, uint32_t i)
 {
     v4l2_cam *v = impl(cam);
-    struct v4l2_buffer b;
-    memset(&b, 0, sizeof b);
-    b.index = i;
-    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    b.memory = V4L2_MEMORY_MMAP;
+    struct v4l2_buffer b = buffer_of(i);
     if (v4l2_xioctl(v, VIDIOC_QBUF, &b) < 0) {
         if (errno == ENODEV) v->gone = 1;
         return v4l2_fail_errno(cam, errno, "VIDIOC_QBUF");
@@ -199,10 +202,7 @@ fc_result v4l2_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
     struct timespec t0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     for (;;) {
-        struct v4l2_buffer b;
-        memset(&b, 0, sizeof b);
-        b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-        b.memory = V4L2_MEMORY_MMAP;
+        struct v4l2_buffer b = buffer_of(0);
         pthread_mutex_lock(&v->lock);
         int r = v4l2_xioctl(v, VIDIOC_DQBUF, &b);
         int err = errno;
@@ -247,11 +247,7 @@ fc_result v4l2_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
             if (queued == 0)
                 return fc_camera_fail(cam, FC_ERR_STATE, "every buffer is held by the caller: release frames "
                                                          "before waiting for more");
-            struct v4l2_buffer probe;
-            memset(&probe, 0, sizeof probe);
-            probe.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-            probe.memory = V4L2_MEMORY_MMAP;
-            probe.index = 0;
+            struct v4l2_buffer probe = buffer_of(0);
             if (v4l2_xioctl(v, VIDIOC_QUERYBUF, &probe) < 0 && (errno == ENODEV || errno == ENXIO)) return gone(cam);
         }
     }
