@@ -1,5 +1,6 @@
 /* The simulated camera at 1456 × 1088: a full frame (forward model + sensor model) against the forward model's own
- * rendering of the same frame, in the same process, interleaved; the sensor model alone for reference.
+ * rendering of the same frame, in the same process, interleaved; the sensor model alone for reference. Times are
+ * process CPU time (every thread), which a loaded machine disturbs far less than wall time.
  *   bench_sim_sensor [ROUNDS] [ORDER] [THREADS]      (defaults 5, 4, 1)
  * SPDX-License-Identifier: MIT */
 #define _GNU_SOURCE
@@ -56,19 +57,19 @@ int main(int argc, char **argv)
     double *t_sens = malloc((size_t)rounds * sizeof(double));
     if (!t_fwd || !t_cam || !t_sens) return 1;
     for (int r = 0; r < rounds; r++) {
-        double t0 = bench_seconds(CLOCK_MONOTONIC);
+        double t0 = bench_seconds(CLOCK_PROCESS_CPUTIME_ID);
         if (fc_forward_image(&led, &g, 0, 0, &filter, &sc.scene.forward, irr, n) != FC_OK) return 1;
-        double t1 = bench_seconds(CLOCK_MONOTONIC);
+        double t1 = bench_seconds(CLOCK_PROCESS_CPUTIME_ID);
         fc_camera_frame f;
         if (fc_camera_dequeue(cam, -1, &f) != FC_OK) {
             fprintf(stderr, "%s\n", fc_camera_last_error(cam));
             return 1;
         }
-        double t2 = bench_seconds(CLOCK_MONOTONIC);
+        double t2 = bench_seconds(CLOCK_PROCESS_CPUTIME_ID);
         fc_camera_release(cam, &f);
-        double t3 = bench_seconds(CLOCK_MONOTONIC);
+        double t3 = bench_seconds(CLOCK_PROCESS_CPUTIME_ID);
         if (fc_sensor_expose(sensor, irr, n, 10000, 1, (uint64_t)r, raw, n) != FC_OK) return 1;
-        double t4 = bench_seconds(CLOCK_MONOTONIC);
+        double t4 = bench_seconds(CLOCK_PROCESS_CPUTIME_ID);
         t_fwd[r] = t1 - t0;
         t_cam[r] = t2 - t1;
         t_sens[r] = t4 - t3;
@@ -76,9 +77,9 @@ int main(int argc, char **argv)
     const double best_fwd = bench_min(t_fwd, rounds), best_cam = bench_min(t_cam, rounds);
     printf("simulated camera 1456x1088, forward order %d, %d thread(s), %d interleaved rounds\n", order, threads,
            rounds);
-    printf("  forward model alone      best %.3f s\n", best_fwd);
-    printf("  full frame (fwd+sensor)  best %.3f s = %.2f frames/s\n", best_cam, 1.0 / best_cam);
-    printf("  sensor model alone       best %.4f s (%.1f ns/pixel)\n", bench_min(t_sens, rounds),
+    printf("  forward model alone      best %.3f s CPU\n", best_fwd);
+    printf("  full frame (fwd+sensor)  best %.3f s CPU = %.2f frames per CPU second\n", best_cam, 1.0 / best_cam);
+    printf("  sensor model alone       best %.4f s CPU (%.1f ns/pixel)\n", bench_min(t_sens, rounds),
            bench_min(t_sens, rounds) / (double)n * 1e9);
     printf("  frame / forward: best-of-%d %.4f, interleaved median %.4f (target <= 1.10)\n", rounds,
            best_cam / best_fwd, bench_interleaved_ratio(t_cam, t_fwd, rounds));

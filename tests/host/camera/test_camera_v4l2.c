@@ -422,6 +422,8 @@ static void test_controls(void)
     fake_v4l2_reset(&c);
     cam = open_uri(g_uri);
     if (!cam) return;
+    EXPECT_OK(fc_camera_ranges_get(cam, &r)); /* before configure: the current format's line */
+    EXPECT_NEAR(r.exposure_min_us, 1.64, 1e-12);
     fc_camera_config_init(&cfg);
     cfg.exposure_us = 1640;
     EXPECT_OK(fc_camera_configure(cam, &cfg, &got));

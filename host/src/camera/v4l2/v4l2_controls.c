@@ -137,10 +137,17 @@ fc_result v4l2_controls_discover(fc_camera *cam)
         /* Line time = (width + horizontal blanking) / pixel rate, as libcamera derives it. */
         int32_t hblank = 0;
         int64_t rate = get_ctrl64(v, V4L2_CID_PIXEL_RATE);
+        uint32_t width = v->width;
+        if (width == 0) { /* not configured yet: the line of the driver's current format */
+            struct v4l2_format cur;
+            memset(&cur, 0, sizeof cur);
+            cur.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+            if (v4l2_xioctl(v, VIDIOC_G_FMT, &cur) == 0) width = cur.fmt.pix.width;
+        }
         if (v->line_us_option > 0) {
             v->line_us = v->line_us_option;
-        } else if (rate > 0 && get_ctrl(v, V4L2_CID_HBLANK, &hblank) == 0 && v->width > 0) {
-            v->line_us = ((double)v->width + hblank) / (double)rate * 1e6;
+        } else if (rate > 0 && get_ctrl(v, V4L2_CID_HBLANK, &hblank) == 0 && width > 0) {
+            v->line_us = ((double)width + hblank) / (double)rate * 1e6;
         } else {
             return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "its exposure control counts sensor lines but the "
                                                            "driver gives no PIXEL_RATE/HBLANK to time them: add "
