@@ -18,7 +18,10 @@
 #include "camera/v4l2/v4l2_sys.h"
 #include "camera_check.h"
 #include "fake_v4l2.h"
+#include "fcsim/sim.h"
 #include "filtercam/camera.h"
+#include "filtercam/gantry.h"
+#include "filtercam/transport.h"
 
 #define EXPECT_MSG(cam, needle)                                                                         \
     do {                                                                                                \
@@ -595,6 +598,45 @@ static void test_interrupt_and_late(void)
     fc_camera_close(cam);
 }
 
+/* With a controller attached, each frame's CLOCK_MONOTONIC timestamp is also given on the controller's clock: mapping
+ * it back with the controller client's own device→host mapping returns the timestamp within the stated bound. */
+static void test_controller_clock(void)
+{
+    struct fcsim_config sc;
+    fcsim_config_default(&sc, 0);
+    struct fcsim *sim = NULL;
+    fc_transport *t = NULL;
+    fc_gantry *g = NULL;
+    fc_gantry_options o;
+    fc_gantry_options_init(&o);
+    EXPECT_EQ(fcsim_create(&sc, &sim), FCSIM_OK);
+    EXPECT_EQ(fc_transport_open_sim(sim, &t), 0);
+    EXPECT_EQ(fc_gantry_open_transport(t, &o, &g), 0);
+    fc_camera *cam = g ? streaming_fake(V4L2_PIX_FMT_Y10, 2) : NULL;
+    if (!cam) return;
+    fc_camera_frame f;
+    produce(1);
+    EXPECT_OK(fc_camera_dequeue(cam, 1000, &f));
+    EXPECT_EQ(f.info.controller_time_valid, 0); /* no controller yet */
+    EXPECT_OK(fc_camera_release(cam, &f));
+    EXPECT_OK(fc_camera_attach_controller(cam, g));
+    for (int k = 0; k < 3; k++) {
+        produce(1);
+        EXPECT_OK(fc_camera_dequeue(cam, 1000, &f));
+        EXPECT_EQ(f.info.controller_time_valid, 1);
+        int64_t host_us = 0;
+        double bound = 0;
+        EXPECT_EQ(fc_gantry_device_to_host(g, f.info.controller_us, &host_us, &bound), 0);
+        EXPECT_NEAR((double)host_us, (double)f.info.timestamp_ns / 1000.0, 1.0 + 1e-3 * bound);
+        EXPECT(f.info.controller_bound_us >= 0 && f.info.controller_bound_us < 1e6);
+        EXPECT_OK(fc_camera_release(cam, &f));
+    }
+    EXPECT_OK(fc_camera_attach_controller(cam, NULL));
+    fc_camera_close(cam);
+    fc_gantry_close(g);
+    fcsim_destroy(sim);
+}
+
 int main(int argc, char **argv)
 {
     if (argc > 1) {
@@ -621,5 +663,6 @@ int main(int argc, char **argv)
     test_streamoff_mid_frame();
     test_removal_mid_stream();
     test_interrupt_and_late();
+    test_controller_clock();
     TEST_DONE();
 }
