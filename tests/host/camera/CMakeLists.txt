@@ -4,6 +4,9 @@
 fc_host_test(test_camera_v4l2 test_camera_v4l2.c fake_v4l2.c)
 target_include_directories(test_camera_v4l2 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 add_test(NAME host.camera.v4l2_fake COMMAND test_camera_v4l2)
+# The same backend against a real driver (vivid, v4l2loopback): FILTERCAM_TEST_V4L2_DEVICE=/dev/videoN.
+add_test(NAME host.camera.v4l2_device COMMAND test_camera_v4l2 --env)
+set_tests_properties(host.camera.v4l2_device PROPERTIES SKIP_RETURN_CODE 77)
 fc_host_test(test_sensor_model test_sensor_model.c)
 target_include_directories(test_sensor_model PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 add_test(NAME host.camera.sensor_model COMMAND test_sensor_model)

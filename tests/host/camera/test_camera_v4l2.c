@@ -4,6 +4,7 @@
  *   test_camera_v4l2               every test, against the fake device (fake_v4l2.c)
  *   test_camera_v4l2 /dev/videoN   the device-independent part (formats, negotiation, controls' ranges, streaming
  *                                  and buffer bookkeeping) against a real driver, e.g. vivid or v4l2loopback in a VM
+ *   test_camera_v4l2 --env         the same for $FILTERCAM_TEST_V4L2_DEVICE; skipped (77) when it is not set
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -640,9 +641,14 @@ static void test_controller_clock(void)
 int main(int argc, char **argv)
 {
     if (argc > 1) {
+        const char *device = strcmp(argv[1], "--env") == 0 ? getenv("FILTERCAM_TEST_V4L2_DEVICE") : argv[1];
+        if (!device || !device[0]) {
+            fprintf(stderr, "SKIP: FILTERCAM_TEST_V4L2_DEVICE is not set\n");
+            return 77;
+        }
         g_sys = &fc_v4l2_sys_kernel;
         g_fake = 0;
-        snprintf(g_uri, sizeof g_uri, "v4l2:%s", argv[1]);
+        snprintf(g_uri, sizeof g_uri, "v4l2:%s", device);
         test_formats_listed();
         test_exposure_out_of_range();
         test_stream_bookkeeping();
