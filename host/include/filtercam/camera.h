@@ -208,7 +208,8 @@ const char *fc_camera_last_error(const fc_camera *cam);
 /** The description of the open camera (uri as opened). */
 fc_result fc_camera_describe(const fc_camera *cam, fc_camera_desc *out);
 
-/** The raw formats offered (one entry per format, with its size range), as fc_camera_list counts. */
+/** The raw formats offered: one entry per format and discrete size, or per format with its stepwise size range;
+ *  fills at most cap entries and stores the number offered in *count (may exceed cap). */
 fc_result fc_camera_formats(fc_camera *cam, fc_camera_format *out, size_t cap, size_t *count);
 
 /** Ranges of exposure, gain, trigger modes and queue depth (for the configured format once configured). */
