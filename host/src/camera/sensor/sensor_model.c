@@ -177,8 +177,7 @@ static double poisson(rng *r, double mu)
         if (us >= 0.07 && v <= vr) return k;
         if (k < 0 || (us < 0.013 && v > us)) continue;
         int sign;
-        if (log(v) + log(inv_alpha) - log(a / (us * us) + b) <= -mu + k * log(mu) - lgamma_r(k + 1.0, &sign))
-            return k;
+        if (log(v * inv_alpha / (a / (us * us) + b)) <= -mu + k * log(mu) - lgamma_r(k + 1.0, &sign)) return k;
     }
 }
 
@@ -278,11 +277,13 @@ static void *expose_range(void *arg)
         }
         rng r = rng_for(m->seed, STREAM_FRAME0 + j->frame, i);
         const double mu = m->quantum_efficiency * j->s->response[i] * e * photons_per_e + j->s->dark[i] * j->exposure_s;
-        const double electrons = fmin(poisson(&r, mu), m->full_well_e);
+        const double shot = poisson(&r, mu);
+        const double electrons = shot < m->full_well_e ? shot : m->full_well_e;
         double y = k * (m->read_noise_e > 0 ? electrons + m->read_noise_e * normal(&j->s->zig, &r) : electrons);
         if (!linear && y > 0) y = range * pow(y / range, m->gamma);
-        const double dn = nearbyint(black + y);
-        j->out[i] = (uint16_t)(dn < 0 ? 0 : dn > top ? top : dn);
+        /* Round to the nearest DN (halves up) and clip to the ADC's range. */
+        const double v = black + y + 0.5;
+        j->out[i] = (uint16_t)(v < 1.0 ? 0.0 : v >= top + 1.0 ? top : v);
     }
     return NULL;
 }
