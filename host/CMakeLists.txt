@@ -16,6 +16,9 @@ add_subdirectory(src/common)
 add_subdirectory(src/optics)
 add_subdirectory(src/transport)
 add_subdirectory(src/device)
+add_subdirectory(src/camera)
+add_subdirectory(src/exr)
+add_subdirectory(src/scan)
 
 # Public vs internal: only FC_API functions (filtercam/export.h) are visible outside the library.
 set_target_properties(filtercam fcresult PROPERTIES C_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)

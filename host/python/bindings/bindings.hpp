@@ -12,3 +12,5 @@ void bind_optics_reconstruct(nb::module_ &m);  // optics_reconstruct.cpp
 void bind_optics_forward(nb::module_ &m);      // optics_forward.cpp
 void bind_gantry(nb::module_ &m);             // gantry.cpp
 void bind_result(nb::module_ &m);             // result.cpp
+void bind_camera(nb::module_ &m);             // camera.cpp
+void bind_exr(nb::module_ &m);                // exr.cpp

@@ -534,6 +534,8 @@ void bind_gantry(nb::module_ &m) {
         .def_prop_ro("describe", [](GantryHandle &h) { return std::string(fc_gantry_describe(h.get())); })
         .def_prop_ro("serial", [](GantryHandle &h) { return std::string(fc_gantry_serial(h.get())); })
         .def_prop_ro("in_process", [](GantryHandle &h) { h.get(); return h.has_sim(); })
+        .def_prop_ro("address", [](GantryHandle &h) { return reinterpret_cast<uintptr_t>(h.get()); },
+                     "The session's fc_gantry* (for CameraHandle.attach_controller).")
         .def("safety_send", [](GantryHandle &h, const std::string &what) { safety_send(h.sim_safety(), what); },
              nb::arg("what"), "In-process simulator: 'stop' or 'estop' over its safety channel.")
         .def("safety_status", [](GantryHandle &h) { return safety_status(h.sim_safety()); },
