@@ -1,0 +1,9 @@
+# SPDX-License-Identifier: MIT
+# HDR per position: bracket merge, automatic bracket, response recovery.
+target_sources(filtercam PRIVATE
+  ${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/hdr_bracket.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/hdr_response.c
+)
+# The merge's block loops vectorise across pixels only at -O3 (GCC's -O2 cost model leaves them scalar).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge.c PROPERTIES COMPILE_OPTIONS "-O3")

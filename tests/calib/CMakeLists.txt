@@ -1,0 +1,10 @@
+# SPDX-License-Identifier: MIT
+# C tests of the camera calibration (fits from dark and flat frames, application) on the tests' sensor model.
+function(fc_calib_test name)
+  add_executable(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.c)
+  target_link_libraries(${name} PRIVATE filtercam)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
+  filtercam_warnings(${name})
+  add_test(NAME calib.${name} COMMAND ${name})
+endfunction()
+fc_calib_test(test_calib_fit)

@@ -1,0 +1,230 @@
+/* The bracket merge against the truth of the tests' seeded sensor model (tests/common/sensor_model.h): normalised
+ * residuals over 131072 pixels, saturated samples without influence, defects, threads, bad input.
+ * SPDX-License-Identifier: MIT */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "filtercam/hdr.h"
+#include "sensor_model.h"
+
+#define W 512
+#define H 256
+#define N (W * H)
+#define FRAMES 5
+
+typedef struct scene {
+    sm_sensor sensor;
+    fc_calibration cal;
+    float phi[N], black[N], dark_e[N], flat[N];
+    uint16_t raw[FRAMES][N];
+    double t[FRAMES];
+} scene;
+
+/* Truth: irradiance log-uniform over five decades, 1 % PRNU, ±6 DN DSNU, dark current ~ 20 e-/s; the calibration
+ * is the truth (σ_R² includes the 1/12 DN² of rounding to integer codes). */
+static void make_scene(scene *s, uint64_t seed)
+{
+    for (size_t j = 0; j < N; ++j) {
+        s->phi[j] = (float)pow(10.0, 3.0 + 5.0 * sm_unit(&seed));
+        s->black[j] = (float)(256.0 + 6.0 * sm_gauss(&seed));
+        s->dark_e[j] = (float)(20.0 * (0.5 + sm_unit(&seed)));
+        s->flat[j] = (float)(1.0 + 0.01 * sm_gauss(&seed));
+    }
+    s->sensor = (sm_sensor){.width = W, .height = H, .gain = 2.0, .read_noise = 3.0, .full_well = 30000,
+                            .black = s->black, .dark_e = s->dark_e, .flat = s->flat};
+    EXPECT_OK(fc_calibration_init(&s->cal, W, H, 0.0));
+    s->cal.gain = 2.0;
+    s->cal.read_noise = sqrt(9.0 + 1.0 / 12.0);
+    s->cal.saturation = 256.0 + 2.0 * 30000 - 200.0; /* below the full-well clip level of every pixel */
+    for (size_t j = 0; j < N; ++j) {
+        s->cal.black[j] = s->black[j];
+        s->cal.dark_rate[j] = (float)(2.0 * s->dark_e[j]);
+        s->cal.flat[j] = s->flat[j];
+    }
+    for (int i = 0; i < FRAMES; ++i) {
+        s->t[i] = 1e-4 * pow(8.0, i);
+        sm_frame(&s->sensor, s->phi, s->t[i], &seed, s->raw[i]);
+    }
+}
+
+static void frames_of(const scene *s, fc_hdr_frame *f)
+{
+    for (int i = 0; i < FRAMES; ++i) f[i] = (fc_hdr_frame){.data = s->raw[i], .stride = W, .exposure_s = s->t[i]};
+}
+
+/* The noise model's variance of the merge at the true irradiance, over the samples the merge could use. */
+static double predicted_var(const scene *s, size_t j)
+{
+    const fc_calibration *c = &s->cal;
+    const double ga = c->gain * c->flat[j], r2 = c->read_noise * c->read_noise;
+    double sum = 0;
+    for (int i = 0; i < FRAMES; ++i) {
+        const double sig = s->t[i] * (ga * s->phi[j] + c->dark_rate[j]), var = c->gain * sig + r2;
+        const double head = c->saturation - c->black[j] - sig;
+        if (s->raw[i][j] < c->saturation && head > 3.0 * sqrt(var)) sum += (ga * s->t[i]) * (ga * s->t[i]) / var;
+    }
+    return 1.0 / sum;
+}
+
+/* Normalised residuals, by the σ predicted at the truth (the estimator: mean 0 ± 0.01, variance 1 ± 0.05) and by
+ * the σ the merge reports, evaluated at its estimate (variance 1 ± 0.05; its mean is skewed by about −1/(2√N_e)
+ * for N_e electrons in the best frame, docs/hdr.md §2.4, so that mean is held to 0 ± 0.02). */
+static void test_residuals(scene *s, float *irr, float *var)
+{
+    fc_hdr_frame f[FRAMES];
+    frames_of(s, f);
+    fc_hdr_options opt;
+    fc_hdr_options_default(&opt);
+    fc_hdr_stats st;
+    char err[200] = "";
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, irr, var, W, &st, err, sizeof err));
+    EXPECT_EQ(st.pixels, N);
+    EXPECT_EQ(st.saturated, 0);
+    EXPECT_EQ(st.defective, 0);
+    double sum = 0, sum2 = 0, rsum = 0, rsum2 = 0;
+    for (size_t j = 0; j < N; ++j) {
+        const double r = (irr[j] - s->phi[j]) / sqrt(predicted_var(s, j));
+        sum += r;
+        sum2 += r * r;
+        const double rr = (irr[j] - s->phi[j]) / sqrt(var[j]);
+        rsum += rr;
+        rsum2 += rr * rr;
+    }
+    const double mean = sum / N, variance = sum2 / N - mean * mean;
+    const double rmean = rsum / N, rvariance = rsum2 / N - rmean * rmean;
+    fprintf(stderr, "normalised residuals over %d pixels: mean %.4f, variance %.4f (σ at the truth); "
+            "mean %.4f, variance %.4f (reported σ)\n", N, mean, variance, rmean, rvariance);
+    EXPECT_NEAR(mean, 0.0, 0.01);
+    EXPECT_NEAR(variance, 1.0, 0.05);
+    EXPECT_NEAR(rmean, 0.0, 0.02);
+    EXPECT_NEAR(rvariance, 1.0, 0.05);
+}
+
+/* Every sample at or above saturation rewritten with other values: the merge must not change by a single bit. */
+static void test_saturated_no_leak(scene *s, const float *irr, const float *var)
+{
+    size_t rewritten = 0;
+    uint64_t seed = 99;
+    for (int i = 0; i < FRAMES; ++i)
+        for (size_t j = 0; j < N; ++j)
+            if (s->raw[i][j] >= s->cal.saturation) {
+                s->raw[i][j] = (uint16_t)(s->cal.saturation + (65535 - s->cal.saturation) * sm_unit(&seed));
+                rewritten++;
+            }
+    EXPECT(rewritten > N / 2); /* the long frames are saturated over much of the image */
+    fc_hdr_frame f[FRAMES];
+    frames_of(s, f);
+    float *irr2 = malloc(N * sizeof *irr2), *var2 = malloc(N * sizeof *var2);
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr2, var2, W, NULL, NULL, 0));
+    EXPECT(memcmp(irr, irr2, N * sizeof *irr) == 0);
+    EXPECT(memcmp(var, var2, N * sizeof *var) == 0);
+    free(irr2);
+    free(var2);
+}
+
+static void test_threads_identical(const scene *s, const float *irr)
+{
+    fc_hdr_frame f[FRAMES];
+    frames_of(s, f);
+    fc_hdr_options opt;
+    fc_hdr_options_default(&opt);
+    opt.threads = 3;
+    float *irr3 = malloc(N * sizeof *irr3);
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, irr3, NULL, W, NULL, NULL, 0));
+    EXPECT(memcmp(irr, irr3, N * sizeof *irr) == 0);
+    free(irr3);
+}
+
+static void test_defects_and_all_saturated(scene *s)
+{
+    s->cal.defect[7] = FC_DEFECT_HOT;
+    for (int i = 0; i < FRAMES; ++i) s->raw[i][11] = 65535;
+    fc_hdr_frame f[FRAMES];
+    frames_of(s, f);
+    float *irr = malloc(N * sizeof *irr), *var = malloc(N * sizeof *var);
+    fc_hdr_stats st;
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, var, W, &st, NULL, 0));
+    EXPECT(isnan(irr[7]) && isinf(var[7]));
+    EXPECT(isnan(irr[11]) && isinf(var[11]));
+    EXPECT_EQ(st.defective, 1);
+    EXPECT_EQ(st.saturated, 1);
+    s->cal.defect[7] = 0;
+    free(irr);
+    free(var);
+}
+
+/* Underexposure is counted against the well-exposed floor, and not for pixels below the background. */
+static void test_underexposed(scene *s)
+{
+    fc_hdr_frame f[1] = {{.data = s->raw[0], .stride = W, .exposure_s = s->t[0]}};
+    float *irr = malloc(N * sizeof *irr);
+    fc_hdr_options opt;
+    fc_hdr_options_default(&opt);
+    fc_hdr_stats st;
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, 1, &opt, irr, NULL, W, &st, NULL, 0));
+    /* In the shortest frame alone, pixels below 0.02·range/(g·t) e-/s are underexposed. */
+    const double limit = 0.02 * (s->cal.saturation - 256.0) / (2.0 * s->t[0]);
+    size_t expect = 0, near = 0;
+    for (size_t j = 0; j < N; ++j) {
+        expect += s->phi[j] < limit;
+        near += fabs(s->phi[j] / limit - 1.0) < 0.1;
+    }
+    EXPECT(fabs((double)st.underexposed - (double)expect) <= (double)near);
+    opt.background = 1e12;
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, 1, &opt, irr, NULL, W, &st, NULL, 0));
+    EXPECT_EQ(st.underexposed, 0);
+    free(irr);
+}
+
+static void test_bad_input(scene *s)
+{
+    fc_hdr_frame f[FRAMES];
+    frames_of(s, f);
+    float *irr = malloc(N * sizeof *irr);
+    char err[200] = "";
+    EXPECT_EQ(fc_hdr_merge(&s->cal, f, 0, NULL, irr, NULL, W, NULL, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(err, "frames") != NULL);
+    f[2].exposure_s = 0;
+    EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, NULL, W, NULL, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(err, "frame 2") != NULL);
+    frames_of(s, f);
+    f[1].stride = W - 1;
+    EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, NULL, W, NULL, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    frames_of(s, f);
+    EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, NULL, W - 1, NULL, err, sizeof err),
+              FC_ERR_INVALID_ARGUMENT);
+    fc_hdr_options opt;
+    fc_hdr_options_default(&opt);
+    float table[1000];
+    for (int z = 0; z < 1000; ++z) table[z] = (float)z;
+    opt.response = table;
+    opt.response_size = 1000;
+    EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, &opt, irr, NULL, W, NULL, err, sizeof err), FC_ERR_FORMAT);
+    EXPECT(strstr(err, "response table") != NULL);
+    const double g = s->cal.gain;
+    s->cal.gain = 0;
+    EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, NULL, W, NULL, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(err, "gain") != NULL);
+    s->cal.gain = g;
+    free(irr);
+}
+
+int main(void)
+{
+    scene *s = malloc(sizeof *s);
+    float *irr = malloc(N * sizeof *irr), *var = malloc(N * sizeof *var);
+    make_scene(s, 12345);
+    test_residuals(s, irr, var);
+    test_threads_identical(s, irr);
+    test_saturated_no_leak(s, irr, var);
+    test_defects_and_all_saturated(s);
+    test_underexposed(s);
+    test_bad_input(s);
+    fc_calibration_free(&s->cal);
+    free(s);
+    free(irr);
+    free(var);
+    TEST_DONE();
+}
