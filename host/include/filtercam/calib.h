@@ -93,6 +93,26 @@ fc_result fc_calibration_fit_flat(fc_calibration *cal, const fc_calib_frame *fra
 fc_result fc_calibration_fit_saturation(fc_calibration *cal, const fc_calib_frame *overexposed, double margin_dn,
                                         char *err, size_t errlen);
 
+/** Version of the calibration file format written by fc_calibration_save (stored in the file). */
+#define FC_CALIBRATION_FORMAT 1
+
+/** Set cal->id to "cal-" followed by 16 hex digits of a hash of the maps and scalars: a content id, so that a
+ *  data set can record which calibration its frames were corrected with. */
+void fc_calibration_set_id(fc_calibration *cal);
+
+/** Store the calibration as an OpenEXR file (channels black, dark_rate, flat as FLOAT, defect as UINT; the scalars,
+ *  id and format version as header attributes — the file alone is complete) and a JSON sidecar next to it (the
+ *  path with ".json" for ".exr": id, format, size, scalars, and the members of `extra_json` — a JSON object's
+ *  text or NULL — such as the linearity check and where the frames came from). Both are written atomically; the
+ *  id is set first if empty. FC_ERR_INVALID_ARGUMENT if the path does not end in ".exr". */
+fc_result fc_calibration_save(fc_calibration *cal, const char *exr_path, const char *extra_json, char *err,
+                              size_t errlen);
+
+/** Load a calibration written by fc_calibration_save (allocates like fc_calibration_init; free with
+ *  fc_calibration_free). FC_ERR_FORMAT (message naming the file and what is wrong) for another kind of file, a
+ *  newer format version, or missing channels and attributes. */
+fc_result fc_calibration_load(fc_calibration *cal, const char *exr_path, char *err, size_t errlen);
+
 #ifdef __cplusplus
 }
 #endif
