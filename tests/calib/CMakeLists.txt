@@ -10,3 +10,7 @@ endfunction()
 fc_calib_test(test_calib_fit)
 fc_calib_test(test_calib_io)
 set_tests_properties(calib.test_calib_io PROPERTIES WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+# The capture sequence with the simulated camera (its target makes "sim:" cameras open).
+fc_calib_test(test_calib_run)
+target_link_libraries(test_calib_run PRIVATE filtercam_camera_sim)
+set_tests_properties(calib.test_calib_run PROPERTIES TIMEOUT 300)

@@ -89,7 +89,7 @@ fc_result fc_calibration_fit_flat(fc_calibration *cal, const fc_calib_frame *fra
                                   double dead_tolerance, fc_linearity *lin, char *err, size_t errlen);
 
 /** Saturation level from an overexposed frame: the lowest clip level among good pixels (the 0.1 % quantile of
- *  their values) less `margin_dn`. */
+ *  the values of those that respond — above half the median; dead pixels do not clip) less `margin_dn`. */
 fc_result fc_calibration_fit_saturation(fc_calibration *cal, const fc_calib_frame *overexposed, double margin_dn,
                                         char *err, size_t errlen);
 

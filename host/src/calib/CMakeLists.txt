@@ -4,4 +4,5 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/calib.c
   ${CMAKE_CURRENT_SOURCE_DIR}/calib_fit.c
   ${CMAKE_CURRENT_SOURCE_DIR}/calib_io.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/calib_run.c
 )

@@ -330,9 +330,15 @@ fc_result fc_calibration_fit_saturation(fc_calibration *cal, const fc_calib_fram
             hist[overexposed->data[(size_t)y * overexposed->stride + x]]++;
             good++;
         }
-    const uint64_t rank = good / 1000;
+    /* Dead or weak pixels (below half the median) do not clip: the quantile is taken among the others. */
     uint64_t seen = 0;
-    uint32_t q = 0;
+    uint32_t median = 0;
+    for (; median < 65535 && seen + hist[median] <= good / 2; ++median) seen += hist[median];
+    uint64_t responsive = 0;
+    for (uint32_t v = median / 2; v < 65536; ++v) responsive += hist[v];
+    const uint64_t rank = responsive / 1000;
+    seen = 0;
+    uint32_t q = median / 2;
     for (; q < 65535; ++q) {
         seen += hist[q];
         if (seen > rank) break;
