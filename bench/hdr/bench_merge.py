@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
+"""HDR merge speed: 5 frames of 12 MP 16-bit mono (4000 × 3000) merged by filtercam's C merge, as ratios against
+baselines measured in the same run: memcpy of the input bytes (np.copyto of the 5 frames, 120 MB), a plain numpy
+inverse-variance merge of the same frames with the same noise model, and OpenCV's MergeDebevec (8-bit input, which
+it requires, with a linear response).
+
+Run:  .venv/bin/python bench/hdr/bench_merge.py [--width 4000] [--height 3000] [--repeat 5] [--threads N]
+      (OpenCV: pip install '.[bench]'; without it that baseline is skipped and said so)
+
+Each figure is printed twice: best-of-N (the smallest time of N runs of each, then the ratio) and interleaved (the
+runs alternate baseline, merge, baseline, merge ..., and the median of the per-round ratios is printed), because
+the machine is shared and noisy.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from typing import Callable, Optional
+
+import numpy as np
+
+from filtercam import _core
+
+FRAMES = 5
+
+
+def timed(fn: Callable[[], object]) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def compare(name: str, base: Callable[[], object], fn: Callable[[], object], repeat: int) -> None:
+    """Print best-of-N and interleaved ratios of fn against base."""
+    base_t, fn_t = [], []
+    for _ in range(repeat):
+        base_t.append(timed(base))
+        fn_t.append(timed(fn))
+    best = min(fn_t) / min(base_t)
+    inter = statistics.median(f / b for f, b in zip(fn_t, base_t))
+    print(f"  {name:<46} best-of-{repeat}: {min(fn_t) * 1e3:8.1f} ms vs {min(base_t) * 1e3:8.1f} ms = {best:6.2f}x"
+          f"   interleaved median ratio {inter:6.2f}x")
+
+
+def numpy_merge(frames: list[np.ndarray], times: list[float], black: np.ndarray, dark: np.ndarray, flat: np.ndarray,
+                gain: float, r2: float, sat: float) -> tuple[np.ndarray, np.ndarray]:
+    """The same estimator written plainly in numpy: pass 0 (Poisson ML), one re-weighting at the estimate."""
+    ga = gain * flat
+    num = np.zeros(black.shape, np.float32)
+    den = np.zeros(black.shape, np.float32)
+    for f, t in zip(frames, times):
+        ok = f < sat
+        num += np.where(ok, f - black - dark * t, 0)
+        den += np.where(ok, t, 0)
+    phi = num / (ga * den)
+    num[:] = 0
+    den[:] = 0
+    for f, t in zip(frames, times):
+        ok = f < sat
+        s = np.maximum(t * (ga * phi + dark), 0)
+        inv = 1.0 / (gain * s + r2)
+        num += np.where(ok, t * (f - black - dark * t) * inv, 0)
+        den += np.where(ok, t * t * inv, 0)
+    return num / (ga * den), 1.0 / (ga * ga * den)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--width", type=int, default=4000)
+    ap.add_argument("--height", type=int, default=3000)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    args = ap.parse_args()
+    w, h = args.width, args.height
+    rng = np.random.default_rng(1)
+    gain, read, sat = 2.0, 3.0, 60000.0
+    phi = (10.0 ** rng.uniform(3, 8, (h, w))).astype(np.float32)
+    black = (256 + 6 * rng.standard_normal((h, w))).astype(np.float32)
+    dark = (2.0 * 20 * rng.uniform(0.5, 1.5, (h, w))).astype(np.float32)
+    flat = (1 + 0.01 * rng.standard_normal((h, w))).astype(np.float32)
+    times = [1e-4 * 8.0**i for i in range(FRAMES)]
+    frames = []
+    for t in times:
+        mean = flat * phi * t + dark / gain * t  # electrons; shot noise (normal approximation), then the full well
+        e = np.minimum(mean + np.sqrt(mean) * rng.standard_normal((h, w), np.float32), 30000)
+        v = black + gain * e + read * rng.standard_normal((h, w), np.float32)
+        frames.append(np.clip(np.rint(v), 0, 65535).astype(np.uint16))
+    cal = _core.Calibration(w, h, 0.0)
+    cal.black[:] = black
+    cal.dark_rate[:] = dark
+    cal.flat[:] = flat
+    cal.gain, cal.read_noise, cal.saturation = gain, read, sat
+    stack = np.stack(frames)
+    dst = np.empty_like(stack)
+    irr = np.empty((h, w), np.float32)
+    var = np.empty((h, w), np.float32)
+    print(f"HDR merge of {FRAMES} frames of {w} x {h} 16-bit ({stack.nbytes / 1e6:.0f} MB in), "
+          f"machine with {os.cpu_count()} cores")
+
+    def memcpy() -> None:
+        np.copyto(dst, stack)
+
+    def merge(threads: int) -> Callable[[], object]:
+        return lambda: _core.hdr_merge(cal, frames, times, threads=threads, out_irradiance=irr, out_variance=var)
+
+    compare("C merge, 1 thread / memcpy of the input", memcpy, merge(1), args.repeat)
+    if args.threads > 1:
+        compare(f"C merge, {args.threads} threads / memcpy of the input", memcpy, merge(args.threads), args.repeat)
+    ref_irr, ref_var = numpy_merge(frames, times, black, dark, flat, gain, read * read, sat)
+    merge(args.threads)()
+    agree = np.nanmax(np.abs(irr - ref_irr) / np.sqrt(ref_var))
+    print(f"  (numpy and C agree to {agree:.2g} sigma at worst)")
+    compare(f"C merge, {args.threads} threads / numpy merge", lambda: numpy_merge(
+        frames, times, black, dark, flat, gain, read * read, sat), merge(args.threads), max(2, args.repeat // 2))
+    compare("numpy merge / memcpy of the input", memcpy,
+            lambda: numpy_merge(frames, times, black, dark, flat, gain, read * read, sat), max(2, args.repeat // 2))
+    cv2: Optional[object]
+    try:
+        import cv2  # type: ignore[import-not-found, import-untyped]
+    except ImportError:
+        cv2 = None
+    if cv2 is None:
+        print("  OpenCV MergeDebevec: skipped (pip install '.[bench]' for opencv-python-headless)")
+        return
+    ldr = [np.ascontiguousarray((f >> 8).astype(np.uint8)) for f in frames]
+    response = np.linspace(1e-3, 1.0, 256, dtype=np.float32).reshape(256, 1, 1)
+    merger = cv2.createMergeDebevec()  # type: ignore[attr-defined]
+    ctimes = np.asarray(times, np.float32)
+    compare(f"C merge, {args.threads} threads / OpenCV MergeDebevec", lambda: merger.process(ldr, ctimes, response),
+            merge(args.threads), args.repeat)
+
+
+if __name__ == "__main__":
+    main()
