@@ -10,4 +10,6 @@ NB_MODULE(_core, m) {
     bind_optics_forward(m);
     bind_gantry(m);
     bind_hdr(m);
+    bind_camera(m);
+    bind_exr(m);
 }
