@@ -8,9 +8,10 @@ it requires, with a linear response).
 Run:  .venv/bin/python bench/hdr/bench_merge.py [--width 4000] [--height 3000] [--repeat 5] [--threads N]
       (OpenCV: pip install '.[bench]'; without it that baseline is skipped and said so)
 
-Each figure is printed twice: best-of-N (the smallest time of N runs of each, then the ratio) and interleaved (the
-runs alternate baseline, merge, baseline, merge ..., and the median of the per-round ratios is printed), because
-the machine is shared and noisy.
+Each figure is printed as best-of-N (the smallest time of N runs of each, then the ratio) and interleaved (the runs
+alternate baseline, merge, baseline, merge ..., and the median of the per-round ratios is printed), in wall time
+and in CPU time of the process: on a shared machine (load far above the core count) a long run is preempted far
+more often than a short one, which inflates wall-time ratios; for one thread the CPU-time ratio is the measure.
 """
 from __future__ import annotations
 
@@ -27,22 +28,26 @@ from filtercam import _core
 FRAMES = 5
 
 
-def timed(fn: Callable[[], object]) -> float:
-    t0 = time.perf_counter()
+def timed(fn: Callable[[], object]) -> tuple[float, float]:
+    """(wall, process CPU) seconds of one call."""
+    w0, c0 = time.perf_counter(), time.process_time()
     fn()
-    return time.perf_counter() - t0
+    return time.perf_counter() - w0, time.process_time() - c0
 
 
 def compare(name: str, base: Callable[[], object], fn: Callable[[], object], repeat: int) -> None:
-    """Print best-of-N and interleaved ratios of fn against base."""
+    """Print best-of-N and interleaved ratios of fn against base, wall and CPU time."""
     base_t, fn_t = [], []
     for _ in range(repeat):
         base_t.append(timed(base))
         fn_t.append(timed(fn))
-    best = min(fn_t) / min(base_t)
-    inter = statistics.median(f / b for f, b in zip(fn_t, base_t))
-    print(f"  {name:<46} best-of-{repeat}: {min(fn_t) * 1e3:8.1f} ms vs {min(base_t) * 1e3:8.1f} ms = {best:6.2f}x"
-          f"   interleaved median ratio {inter:6.2f}x")
+    print(f"  {name}")
+    for k, clock in enumerate(("wall", "cpu ")):
+        b = [t[k] for t in base_t]
+        f = [t[k] for t in fn_t]
+        inter = statistics.median(x / max(y, 1e-9) for x, y in zip(f, b))
+        print(f"    {clock} best-of-{repeat}: {min(f) * 1e3:8.1f} ms vs {min(b) * 1e3:7.1f} ms = "
+              f"{min(f) / max(min(b), 1e-9):6.2f}x   interleaved median {inter:6.2f}x")
 
 
 def numpy_merge(frames: list[np.ndarray], times: list[float], black: np.ndarray, dark: np.ndarray, flat: np.ndarray,

@@ -13,6 +13,7 @@ nanobind_add_module(_core NB_STATIC
   bindings/optics_forward.cpp
   bindings/gantry.cpp
   bindings/hdr.cpp
+  bindings/calib_run.cpp
   bindings/camera.cpp
   bindings/exr.cpp
 )

@@ -56,8 +56,6 @@ typedef struct fc_hdr_stats {
     uint64_t saturated;         /**< good pixels saturated in every frame (output NaN, variance +inf) */
     uint64_t underexposed;      /**< resolved pixels at or above the background whose best sample is below
                                      well_exposed_low */
-    double irradiance_min;      /**< smallest and largest merged irradiance over resolved pixels, e⁻/s */
-    double irradiance_max;
 } fc_hdr_stats;
 
 /** Merge n frames: irradiance Φ̂ (photo-electrons per second of a unit-response pixel) and its variance into

@@ -12,5 +12,6 @@ void bind_optics_reconstruct(nb::module_ &m);  // optics_reconstruct.cpp
 void bind_optics_forward(nb::module_ &m);      // optics_forward.cpp
 void bind_gantry(nb::module_ &m);             // gantry.cpp
 void bind_hdr(nb::module_ &m);              // hdr.cpp
+void bind_calib_run(nb::module_ &m);        // calib_run.cpp
 void bind_camera(nb::module_ &m);             // camera.cpp
 void bind_exr(nb::module_ &m);                // exr.cpp

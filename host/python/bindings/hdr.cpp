@@ -85,8 +85,6 @@ nb::dict stats_dict(const fc_hdr_stats &s) {
     d["defective"] = s.defective;
     d["saturated"] = s.saturated;
     d["underexposed"] = s.underexposed;
-    d["irradiance_min"] = s.irradiance_min;
-    d["irradiance_max"] = s.irradiance_max;
     return d;
 }
 

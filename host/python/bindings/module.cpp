@@ -10,6 +10,7 @@ NB_MODULE(_core, m) {
     bind_optics_forward(m);
     bind_gantry(m);
     bind_hdr(m);
+    bind_calib_run(m);
     bind_camera(m);
     bind_exr(m);
 }

@@ -25,6 +25,8 @@ cli.add_command(importlib.import_module("filtercam.cli.gantry").gantry)  # filte
 cli.add_command(importlib.import_module("filtercam.cli.sim").sim)  # filtercam sim (the simulator daemon)
 cli.add_command(importlib.import_module("filtercam.cli.firmware").firmware)  # filtercam firmware info|flash|detach
 cli.add_command(importlib.import_module("filtercam.cli.camera").camera)  # filtercam camera list|info|capture
+importlib.import_module("filtercam.cli.camera").camera.add_command(
+    importlib.import_module("filtercam.cli.camera_calibrate").calibrate)  # filtercam camera calibrate
 
 
 def main() -> None:
