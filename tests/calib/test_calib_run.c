@@ -30,6 +30,19 @@ static fc_result lamp_switch(void *user, int on)
     return FC_OK;
 }
 
+/* Counts the frames; stops the sequence at frame `stop_at` (0: never), as Ctrl-C would. */
+typedef struct counter {
+    uint32_t frames, total, stop_at;
+} counter;
+
+static fc_result count_frames(void *user, uint32_t done, uint32_t total)
+{
+    counter *c = user;
+    c->frames = done;
+    c->total = total;
+    return c->stop_at && done >= c->stop_at ? FC_ERR_INTERRUPTED : FC_OK;
+}
+
 static double mean_of(const double *v, size_t n)
 {
     double s = 0;
@@ -80,6 +93,9 @@ int main(void)
                           .flat_exposures_s = flat_t, .flat_count = 4, .flat_frames = 4,
                           .overexposed_s = 30000 / rate, .gain = 1.0, .hot_sigmas = 8, .dead_tolerance = 0.5,
                           .saturation_margin_dn = 4.0, .timeout_ms = 10000};
+    counter cnt = {0};
+    plan.progress = count_frames;
+    plan.progress_user = &cnt;
     fc_calibration cal;
     fc_linearity lin;
     EXPECT_OK(fc_calibrate_camera(cam, &plan, lamp_switch, &lp, &cal, &lin, err, sizeof err));
@@ -88,6 +104,7 @@ int main(void)
         return 1;
     }
     EXPECT(!lp.on && lp.switches == 3); /* off, on, off */
+    EXPECT(cnt.frames == 3 * 8 + 4 * 4 + 1 && cnt.total == cnt.frames);
     const double read_truth = sqrt(pow(m->conversion_dn_per_e * m->read_noise_e, 2) + 1.0 / 12.0);
     fprintf(stderr, "sim camera: gain %.4f (truth %.4f), read noise %.3f (truth %.3f), saturation %.0f, "
             "linearity %.2g, id %s\n", cal.gain, m->conversion_dn_per_e, cal.read_noise, read_truth, cal.saturation,
@@ -122,6 +139,13 @@ int main(void)
     EXPECT_EQ(missed, 0);
     EXPECT(false_def <= 1);
     fc_calibration_free(&cal);
+
+    /* Interrupted (the progress callback says so) among the flats: that result, nothing returned, the light off. */
+    cnt.stop_at = 30;
+    EXPECT_EQ(fc_calibrate_camera(cam, &plan, lamp_switch, &lp, &cal, NULL, err, sizeof err), FC_ERR_INTERRUPTED);
+    EXPECT(strstr(err, "30 of 41") != NULL);
+    EXPECT(cal.black == NULL && !lp.on);
+    cnt.stop_at = 0;
 
     /* A light that will not switch on: an error naming it, nothing returned, the light off. */
     lp.broken = 1;

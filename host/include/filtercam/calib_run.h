@@ -44,6 +44,10 @@ typedef struct fc_calib_plan {
     double dead_tolerance;           /**< dead-pixel threshold on |a − 1| (e.g. 0.5) */
     double saturation_margin_dn;     /**< below the lowest clip level (e.g. 4 read-noise σ) */
     int32_t timeout_ms;              /**< per frame */
+    /** Called after every frame (may be NULL) with the frames done and the total; a result other than FC_OK
+     *  (e.g. FC_ERR_INTERRUPTED for Ctrl-C) stops the sequence with that result, the light off. */
+    fc_result (*progress)(void *user, uint32_t done, uint32_t total);
+    void *progress_user;
 } fc_calib_plan;
 
 /** Capture the plan with the camera (configured, stopped; exposure and gain are set here, the applied values read

@@ -39,4 +39,14 @@ struct Calibration {
     Calibration &operator=(const Calibration &) = delete;
 };
 
+// The linearity check as a dict (levels, slope_dn_per_s, max_rel_deviation, gain).
+inline nb::dict linearity_dict(const fc_linearity &lin) {
+    nb::dict d;
+    d["levels"] = lin.levels;
+    d["slope_dn_per_s"] = lin.slope_dn_per_s;
+    d["max_rel_deviation"] = lin.max_rel_deviation;
+    d["gain"] = lin.gain;
+    return d;
+}
+
 }  // namespace fc_calib_bind

@@ -59,6 +59,19 @@ fc_result py_lamp_switch(void *user, int on) {
     }
 }
 
+// After every frame: a pending Ctrl-C (or other signal exception) stops the sequence, which switches the light off.
+struct Signals {
+    std::optional<nb::python_error> error;
+};
+
+fc_result check_signals(void *user, uint32_t, uint32_t) {
+    auto *s = static_cast<Signals *>(user);
+    nb::gil_scoped_acquire acquire;
+    if (PyErr_CheckSignals() == 0) return FC_OK;
+    s->error.emplace();  // takes the pending exception
+    return FC_ERR_INTERRUPTED;
+}
+
 // Open the camera: "sim:" with the switchable LED when asked, any URI otherwise.
 fc_camera *open_camera(const std::string &uri, SimLamp *lamp) {
     char err[512] = "";
@@ -142,10 +155,11 @@ void bind_calib_run(nb::module_ &m) {
             cc.exposure_us = dark_exposures.empty() ? 1000.0 : dark_exposures[0] * 1e6;
             fc_result rc = fc_camera_configure(cam, &cc, nullptr);
             if (rc != FC_OK) std::snprintf(err, sizeof err, "%s", fc_camera_last_error(cam));
+            Signals signals;
             const fc_calib_plan plan = {dark_exposures.data(), static_cast<uint32_t>(dark_exposures.size()),
                                         dark_frames, flat_exposures.data(), static_cast<uint32_t>(flat_exposures.size()),
                                         flat_frames, overexposed, gain, hot_sigmas, dead_tolerance,
-                                        saturation_margin_dn, timeout_ms};
+                                        saturation_margin_dn, timeout_ms, check_signals, &signals};
             auto *cal = new fc_calib_bind::Calibration();
             fc_linearity lin{};
             if (rc == FC_OK) {
@@ -156,15 +170,11 @@ void bind_calib_run(nb::module_ &m) {
             fc_gpio_close(gpio);
             if (rc != FC_OK) {
                 delete cal;
+                if (signals.error) throw *signals.error;
                 if (py_lamp.error) throw *py_lamp.error;
                 fc_calib_bind::fail(rc, std::string("calibrating ") + uri + ": " + err);
             }
-            nb::dict d;
-            d["levels"] = lin.levels;
-            d["slope_dn_per_s"] = lin.slope_dn_per_s;
-            d["max_rel_deviation"] = lin.max_rel_deviation;
-            d["gain"] = lin.gain;
-            return std::make_tuple(nb::cast(cal, nb::rv_policy::take_ownership), d);
+            return std::make_tuple(nb::cast(cal, nb::rv_policy::take_ownership), fc_calib_bind::linearity_dict(lin));
         },
         nb::arg("uri"), nb::arg("fourcc") = 0, nb::arg("width") = 0, nb::arg("height") = 0,
         nb::arg("dark_exposures"), nb::arg("dark_frames"), nb::arg("flat_exposures"), nb::arg("flat_frames"),

@@ -36,9 +36,11 @@ using fc_calib_bind::Calibration;
 using fc_calib_bind::check;
 using fc_calib_bind::fail;
 
-template <typename T> nb::ndarray<nb::numpy, T, nb::ndim<2>> map_view(Calibration &self, T *p, nb::handle owner) {
+// A map of the calibration as a numpy view owned by the Python Calibration object (zero copy, writable).
+template <typename T, T *fc_calibration::*Map> nb::ndarray<nb::numpy, T, nb::ndim<2>> map_prop(nb::handle h) {
+    Calibration &self = nb::cast<Calibration &>(h);
     const size_t shape[2] = {self.c.height, self.c.width};
-    return nb::ndarray<nb::numpy, T, nb::ndim<2>>(p, 2, shape, owner);
+    return nb::ndarray<nb::numpy, T, nb::ndim<2>>(self.c.*Map, 2, shape, h);
 }
 
 // Frames of the calibration's size as C views (the arrays stay referenced by the caller's list).
@@ -129,22 +131,10 @@ void bind_hdr(nb::module_ &m) {
                      [](Calibration &self, const std::string &v) {
                          std::snprintf(self.c.id, sizeof self.c.id, "%s", v.c_str());
                      })
-        .def_prop_ro("black", [](nb::handle h) {
-            Calibration &self = nb::cast<Calibration &>(h);
-            return map_view<float>(self, self.c.black, h);
-        })
-        .def_prop_ro("dark_rate", [](nb::handle h) {
-            Calibration &self = nb::cast<Calibration &>(h);
-            return map_view<float>(self, self.c.dark_rate, h);
-        })
-        .def_prop_ro("flat", [](nb::handle h) {
-            Calibration &self = nb::cast<Calibration &>(h);
-            return map_view<float>(self, self.c.flat, h);
-        })
-        .def_prop_ro("defect", [](nb::handle h) {
-            Calibration &self = nb::cast<Calibration &>(h);
-            return map_view<uint8_t>(self, self.c.defect, h);
-        })
+        .def_prop_ro("black", &map_prop<float, &fc_calibration::black>)
+        .def_prop_ro("dark_rate", &map_prop<float, &fc_calibration::dark_rate>)
+        .def_prop_ro("flat", &map_prop<float, &fc_calibration::flat>)
+        .def_prop_ro("defect", &map_prop<uint8_t, &fc_calibration::defect>)
         .def(
             "fit_dark",
             [](Calibration &self, const std::vector<Frame> &frames, const std::vector<double> &exposures,
@@ -174,12 +164,7 @@ void bind_hdr(nb::module_ &m) {
                                                  &lin, err, sizeof err);
                 }
                 check(rc, err);
-                nb::dict d;
-                d["levels"] = lin.levels;
-                d["slope_dn_per_s"] = lin.slope_dn_per_s;
-                d["max_rel_deviation"] = lin.max_rel_deviation;
-                d["gain"] = lin.gain;
-                return d;
+                return fc_calib_bind::linearity_dict(lin);
             },
             nb::arg("frames"), nb::arg("exposures"), nb::arg("dead_tolerance") = 0.5)
         .def(

@@ -38,11 +38,17 @@ static void series_free(series *s)
     free(s->frames);
 }
 
+/* Frames captured so far of the whole plan, for its progress callback. */
+typedef struct progress {
+    const fc_calib_plan *plan;
+    uint32_t done, total;
+} progress;
+
 /* `count` frames at exposure t: started, dequeued, copied (8-bit samples widened), released, stopped. The fits use
  * the exposure each frame says was applied. */
-static fc_result capture(fc_camera *cam, double t, uint32_t count, int32_t timeout_ms, series *s, char *err,
-                         size_t errlen)
+static fc_result capture(fc_camera *cam, double t, uint32_t count, progress *pg, series *s, char *err, size_t errlen)
 {
+    const int32_t timeout_ms = pg->plan->timeout_ms;
     fc_result r = fc_camera_set_exposure(cam, t * 1e6);
     if (r != FC_OK)
         return fc_fail(err, errlen, r, "exposure %g s: %s", t, fc_camera_last_error(cam));
@@ -73,6 +79,11 @@ static fc_result capture(fc_camera *cam, double t, uint32_t count, int32_t timeo
         }
         const fc_result rel = fc_camera_release(cam, &fr);
         if (r == FC_OK && rel != FC_OK) r = fc_fail(err, errlen, rel, "release: %s", fc_camera_last_error(cam));
+        pg->done++;
+        if (r == FC_OK && pg->plan->progress) {
+            r = pg->plan->progress(pg->plan->progress_user, pg->done, pg->total);
+            if (r != FC_OK) fc_fail(err, errlen, r, "stopped after %u of %u frames", pg->done, pg->total);
+        }
     }
     const fc_result st = fc_camera_stop(cam);
     if (r == FC_OK && st != FC_OK) r = fc_fail(err, errlen, st, "stop: %s", fc_camera_last_error(cam));
@@ -105,14 +116,15 @@ static fc_result run(fc_camera *cam, const fc_calib_plan *p, fc_light_fn light, 
     if (r == FC_OK) r = series_init(&flat, p->flat_count * p->flat_frames, w, h);
     if (r == FC_OK) r = series_init(&over, 1, w, h);
     if (r != FC_OK) r = fc_fail(err, errlen, r, "no memory for the calibration frames");
+    progress pg = {.plan = p, .total = p->dark_count * p->dark_frames + p->flat_count * p->flat_frames + 1};
     if (r == FC_OK && (r = light(user, 0)) != FC_OK) r = fc_fail(err, errlen, r, "cannot switch the light off");
     for (uint32_t i = 0; r == FC_OK && i < p->dark_count; ++i)
-        r = capture(cam, p->dark_exposures_s[i], p->dark_frames, p->timeout_ms, &dark, err, errlen);
+        r = capture(cam, p->dark_exposures_s[i], p->dark_frames, &pg, &dark, err, errlen);
     if (r == FC_OK && (r = light(user, 1)) != FC_OK)
         r = fc_fail(err, errlen, r, "cannot switch the light on (is the interlock closed?)");
     for (uint32_t i = 0; r == FC_OK && i < p->flat_count; ++i)
-        r = capture(cam, p->flat_exposures_s[i], p->flat_frames, p->timeout_ms, &flat, err, errlen);
-    if (r == FC_OK) r = capture(cam, p->overexposed_s, 1, p->timeout_ms, &over, err, errlen);
+        r = capture(cam, p->flat_exposures_s[i], p->flat_frames, &pg, &flat, err, errlen);
+    if (r == FC_OK) r = capture(cam, p->overexposed_s, 1, &pg, &over, err, errlen);
     if (r == FC_OK) r = fc_calibration_init(out, w, h, 0.0);
     if (r == FC_OK) r = fc_calibration_fit_dark(out, dark.frames, dark.count, p->hot_sigmas, err, errlen);
     if (r == FC_OK) r = fc_calibration_fit_saturation(out, over.frames, p->saturation_margin_dn, err, errlen);
