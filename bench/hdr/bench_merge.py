@@ -52,7 +52,8 @@ def compare(name: str, base: Callable[[], object], fn: Callable[[], object], rep
 
 def numpy_merge(frames: list[np.ndarray], times: list[float], black: np.ndarray, dark: np.ndarray, flat: np.ndarray,
                 gain: float, r2: float, sat: float) -> tuple[np.ndarray, np.ndarray]:
-    """The same estimator written plainly in numpy: pass 0 (Poisson ML), one re-weighting at the estimate."""
+    """The same estimator written plainly in numpy: pass 0 (Poisson ML), one re-weighting at the estimate that drops
+    samples predicted within 3 sigma of saturation unless no shorter one was kept (frames in ascending exposure)."""
     ga = gain * flat
     num = np.zeros(black.shape, np.float32)
     den = np.zeros(black.shape, np.float32)
@@ -64,11 +65,13 @@ def numpy_merge(frames: list[np.ndarray], times: list[float], black: np.ndarray,
     num[:] = 0
     den[:] = 0
     for f, t in zip(frames, times):
-        ok = f < sat
         s = np.maximum(t * (ga * phi + dark), 0)
-        inv = 1.0 / (gain * s + r2)
-        num += np.where(ok, t * (f - black - dark * t) * inv, 0)
-        den += np.where(ok, t * t * inv, 0)
+        var = gain * s + r2
+        head = sat - black - s
+        keep = (f < sat) & (((head > 0) & (head * head > 9.0 * var)) | (den == 0))
+        w = np.where(keep, 1.0 / var, 0)
+        num += t * (f - black - dark * t) * w
+        den += t * t * w
     return num / (ga * den), 1.0 / (ga * ga * den)
 
 
@@ -117,7 +120,7 @@ def main() -> None:
     ref_irr, ref_var = numpy_merge(frames, times, black, dark, flat, gain, read * read, sat)
     merge(args.threads)()
     agree = np.nanmax(np.abs(irr - ref_irr) / np.sqrt(ref_var))
-    print(f"  (numpy and C agree to {agree:.2g} sigma at worst)")
+    print(f"  (numpy and C results agree to {agree:.2g} sigma at worst: the same estimator)")
     compare(f"C merge, {args.threads} threads / numpy merge", lambda: numpy_merge(
         frames, times, black, dark, flat, gain, read * read, sat), merge(args.threads), max(2, args.repeat // 2))
     compare("numpy merge / memcpy of the input", memcpy,

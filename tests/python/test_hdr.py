@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -16,7 +17,7 @@ from filtercam.errors import InputError  # noqa: E402
 W, H = 64, 48
 
 
-def make_calibration() -> "_core.Calibration":
+def make_calibration() -> Any:
     cal = _core.Calibration(W, H, 100.0)
     cal.gain, cal.read_noise, cal.saturation = 2.0, 3.0, 60000.0
     return cal

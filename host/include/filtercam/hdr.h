@@ -37,7 +37,7 @@ typedef struct fc_hdr_options {
     int32_t threads;            /**< worker threads, 1..256 */
     int32_t refinements;        /**< re-weightings at the running estimate after the first pass, 1..8 */
     double saturation_sigmas;   /**< also drop a sample whose predicted value lies within this many σ of
-                                     saturation, when a shorter sample remains (avoids truncation bias), ≥ 0 */
+                                     saturation, unless no shorter sample was kept (avoids truncation bias), ≥ 0 */
     double well_exposed_low;    /**< a sample is well exposed if its signal v − b is at least this fraction of
                                      the range saturation − b (for the statistics and the bracket), (0, 1) */
     double background;          /**< pixels whose merged irradiance is below this (e⁻/s) are background: not

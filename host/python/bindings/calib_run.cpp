@@ -174,13 +174,13 @@ void bind_calib_run(nb::module_ &m) {
                 if (py_lamp.error) throw *py_lamp.error;
                 fc_calib_bind::fail(rc, std::string("calibrating ") + uri + ": " + err);
             }
-            return std::make_tuple(nb::cast(cal, nb::rv_policy::take_ownership), fc_calib_bind::linearity_dict(lin));
+            return std::make_tuple(cal, fc_calib_bind::linearity_dict(lin));
         },
-        nb::arg("uri"), nb::arg("fourcc") = 0, nb::arg("width") = 0, nb::arg("height") = 0,
+        nb::arg("uri"), nb::kw_only(), nb::arg("fourcc") = 0, nb::arg("width") = 0, nb::arg("height") = 0,
         nb::arg("dark_exposures"), nb::arg("dark_frames"), nb::arg("flat_exposures"), nb::arg("flat_frames"),
         nb::arg("overexposed"), nb::arg("gain") = 1.0, nb::arg("hot_sigmas") = 8.0, nb::arg("dead_tolerance") = 0.5,
         nb::arg("saturation_margin_dn") = 4.0, nb::arg("timeout_ms") = 10000, nb::arg("light") = nb::none(),
         nb::arg("sim_light") = false, nb::arg("gpio_relay") = nb::none(), nb::arg("gpio_interlock") = nb::none(),
-        nb::arg("gantry_address") = 0, nb::arg("aux_mask") = 0,
+        nb::arg("gantry_address") = 0, nb::arg("aux_mask") = 0, nb::rv_policy::take_ownership,
         "Run the calibration sequence (calib_run.h) and fit: (Calibration, linearity dict)");
 }

@@ -113,16 +113,17 @@ def calibrate(uri: str, out: Path, light: str, interlock: Optional[str], gantry_
     finally:
         if gantry is not None:
             gantry.close()
-    defects = np.asarray(cal.defect)
-    summary = {
+    bits = np.asarray(cal.defect)
+    defects = {"hot": int(np.count_nonzero(bits & 1)), "dead": int(np.count_nonzero(bits & 2)),
+               "noisy": int(np.count_nonzero(bits & 4))}
+    summary: dict[str, Any] = {
         "camera": uri,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "analogue_gain": gain,
         "dark_exposures_s": darks, "dark_frames": dark_frames,
         "flat_exposures_s": flats, "flat_frames": flat_frames, "overexposed_s": over,
         "linearity": {k: lin[k] for k in ("levels", "slope_dn_per_s", "max_rel_deviation")},
-        "defects": {"hot": int(np.count_nonzero(defects & 1)), "dead": int(np.count_nonzero(defects & 2)),
-                    "noisy": int(np.count_nonzero(defects & 4))},
+        "defects": defects,
     }
     cal.save(str(out), json.dumps(summary))
     result = {"file": str(out), "id": cal.id, "gain_dn_per_e": cal.gain, "read_noise_dn": cal.read_noise,
@@ -130,7 +131,7 @@ def calibrate(uri: str, out: Path, light: str, interlock: Optional[str], gantry_
     if as_json:
         click.echo(json.dumps(result, indent=2))
         return
-    d = summary["defects"]
+    d = defects
     click.echo(f"{out}: {cal.id}, {cal.width}x{cal.height}")
     click.echo(f"  gain {cal.gain:.4g} DN/e-, read noise {cal.read_noise:.3g} DN, saturation {cal.saturation:.0f} DN")
     click.echo(f"  linearity: {lin['max_rel_deviation'] * 100:.2f} % max deviation over {lin['levels']} levels")
