@@ -15,10 +15,11 @@
 #define N (W * H)
 #define HOT 20
 #define DEAD 15
+#define NOISY 10
 #define MAXF 48
 
 static float black[N], dark_e[N], flat[N], phi_dark[N], phi_flat[N];
-static uint8_t is_hot[N], is_dead[N];
+static uint8_t is_hot[N], is_dead[N], is_noisy[N];
 static uint16_t frames[MAXF][N];
 
 static void make_sensor(sm_sensor *sn, uint64_t *seed)
@@ -41,8 +42,12 @@ static void make_sensor(sm_sensor *sn, uint64_t *seed)
         is_dead[j] = 1;
         flat[j] = 0.2f;
     }
+    for (int k = 0; k < NOISY; ++k) {
+        const size_t j = (size_t)(sm_next(seed) % N);
+        if (!is_hot[j] && !is_dead[j]) is_noisy[j] = 1;
+    }
     *sn = (sm_sensor){.width = W, .height = H, .gain = 2.0, .read_noise = 3.0, .full_well = 30000, .black = black,
-                      .dark_e = dark_e, .flat = flat};
+                      .dark_e = dark_e, .flat = flat, .noisy = is_noisy, .noisy_sigma = 40.0};
 }
 
 /* Least-squares slope of residual on (pattern − mean pattern) over good pixels: 0 once the pattern is removed. */
@@ -113,20 +118,24 @@ int main(void)
     EXPECT(lin.max_rel_deviation < 0.005);
     EXPECT_NEAR(lin.slope_dn_per_s, 2.0 * 1e5, 0.01 * 2e5);
 
-    /* Defects: exactly the injected hot and dead pixels (no noisy ones were injected, 8 frames classify). */
-    size_t hot_found = 0, dead_found = 0, false_defects = 0;
+    /* Defects: exactly the injected hot, dead and noisy pixels (8 frames at the shortest dark classify noise). */
+    size_t hot_found = 0, dead_found = 0, noisy_found = 0, false_defects = 0;
     for (size_t j = 0; j < N; ++j) {
         if (is_hot[j]) hot_found += (cal.defect[j] & FC_DEFECT_HOT) != 0;
         else if (is_dead[j]) dead_found += (cal.defect[j] & FC_DEFECT_DEAD) != 0;
+        else if (is_noisy[j]) noisy_found += (cal.defect[j] & FC_DEFECT_NOISY) != 0;
         else false_defects += cal.defect[j] != 0;
     }
-    size_t hot_n = 0, dead_n = 0;
+    size_t hot_n = 0, dead_n = 0, noisy_n = 0;
     for (size_t j = 0; j < N; ++j) {
         hot_n += is_hot[j];
         dead_n += is_dead[j];
+        noisy_n += is_noisy[j];
     }
     EXPECT_EQ(hot_found, hot_n);
     EXPECT_EQ(dead_found, dead_n);
+    EXPECT_EQ(noisy_found, noisy_n);
+    EXPECT(noisy_n > 0);
     EXPECT(false_defects <= 2);
 
     /* Apply to a new flat frame at 15000 e-: the PRNU pattern is gone, the residual is the predicted noise. */

@@ -50,6 +50,8 @@ typedef struct sm_sensor {
     const float *black, *dark_e, *flat; /* DN, e-/s, relative response */
     const uint8_t *stuck;               /* non-NULL: pixel reads stuck_value whatever the light (a dead pixel) */
     uint16_t stuck_value;
+    const uint8_t *noisy;               /* non-NULL: these pixels add noisy_sigma DN of temporal noise (RTS-like) */
+    double noisy_sigma;
 } sm_sensor;
 
 /** One raw frame of irradiance phi (e-/s, row-major) exposed for t seconds. */
@@ -64,7 +66,8 @@ static inline void sm_frame(const sm_sensor *sn, const float *phi, double t, uin
         double e = sm_poisson(seed, (sn->flat ? sn->flat[j] : 1.0) * phi[j] * t) +
                    sm_poisson(seed, (sn->dark_e ? sn->dark_e[j] : 0.0) * t);
         if (e > sn->full_well) e = sn->full_well;
-        const double v = floor(sn->black[j] + sn->gain * e + sn->read_noise * sm_gauss(seed) + 0.5);
+        const double extra = sn->noisy && sn->noisy[j] ? sn->noisy_sigma * sm_gauss(seed) : 0.0;
+        const double v = floor(sn->black[j] + sn->gain * e + sn->read_noise * sm_gauss(seed) + extra + 0.5);
         out[j] = (uint16_t)(v < 0 ? 0 : v > 65535 ? 65535 : v);
     }
 }
