@@ -16,8 +16,12 @@ add_subdirectory(src/common)
 add_subdirectory(src/optics)
 add_subdirectory(src/transport)
 add_subdirectory(src/device)
-add_subdirectory(src/camera)
+target_sources(filtercam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/errmsg.c)
+add_subdirectory(src/calib)
+add_subdirectory(src/hdr)
+add_subdirectory(src/gpio)
 add_subdirectory(src/exr)
+add_subdirectory(src/camera)
 add_subdirectory(src/scan)
 
 # Public vs internal: only FC_API functions (filtercam/export.h) are visible outside the library.
