@@ -9,7 +9,7 @@
 #include <string.h>
 
 #include "optics/parallel.h"
-#include "optics/recon_plan.h"
+#include "optics/recon_kernel.h"
 
 #define RECON_MAX_THREADS 256
 #define RECON_MAX_EXTENT ((int64_t)1 << 31)
@@ -34,7 +34,7 @@ fc_result fc_recon_default_params(const fc_scan_geometry *g, fc_recon_params *p)
     return FC_OK;
 }
 
-static fc_result check_params(const fc_scan_geometry *g, const fc_recon_params *p)
+fc_result recon_check_params(const fc_scan_geometry *g, const fc_recon_params *p)
 {
     if (!p) return FC_ERR_NULL_ARGUMENT;
     fc_result r = fc_geometry_validate(g);
@@ -54,7 +54,7 @@ static fc_result check_params(const fc_scan_geometry *g, const fc_recon_params *
 fc_result fc_recon_meta(const fc_scan_geometry *g, const fc_recon_params *p, fc_lightfield_meta *meta)
 {
     if (!meta) return FC_ERR_NULL_ARGUMENT;
-    fc_result r = check_params(g, p);
+    fc_result r = recon_check_params(g, p);
     if (r != FC_OK) return r;
     memset(meta, 0, sizeof *meta);
     meta->pos_x0 = p->out_x0;
@@ -89,25 +89,6 @@ static fc_result check_view(const float *data, const int64_t *shape, const int64
     }
     return FC_OK;
 }
-
-/* Everything the row kernel needs, shared read-only by all threads (plus per-thread scratch). */
-typedef struct recon_ctx {
-    const fc_scan_geometry *g;
-    const fc_recon_params *p;
-    const float *c;          /* coefficient images (E itself for the box sensor basis, else scratch) */
-    int64_t cs[4];
-    const float *v;          /* variance images or NULL */
-    int64_t vs[4];
-    fc_view4f_mut *out, *out_var;
-    recon_axis ax, ay;
-    double *a2, *b2;         /* a_i², b_j² at the pixel centres */
-    int inline_g;            /* approximate mode with box sensor basis: divide by G0 of the source pixel */
-    double *scratch;         /* per worker: acc[W], accv[W] */
-    const float *e;          /* deconvolution input (non-box sensor basis) */
-    int64_t es[4];
-    float *cbuf;             /* deconvolution output: nx·ny·H·W */
-    recon_band bx, by;
-} recon_ctx;
 
 /* acc[j] += k·C[j + off] (·1/G0 of the source pixel in approximate box mode), accv[j] += k²·V[j + off] (·1/G0²),
  * for j in [jlo, jhi). Contiguous rows get a plain loop the compiler vectorises; other strides a generic one. */
@@ -171,9 +152,10 @@ static void store_row(float *o, int64_t stride, const double *restrict acc, cons
     }
 }
 
-static void recon_row(void *ctx, int64_t index, int32_t worker)
+void recon_row(void *ctx, int64_t index, int32_t worker)
 {
     const recon_ctx *x = ctx;
+    index += x->row0;
     const int32_t W = x->g->width, H = x->g->height, ny = x->p->out_ny;
     const int32_t row = (int32_t)(index % H), q = (int32_t)((index / H) % ny), pp = (int32_t)(index / H / ny);
     double *acc = x->scratch + (size_t)worker * 2 * (size_t)W, *accv = acc + W;
@@ -191,8 +173,9 @@ static void recon_row(void *ctx, int64_t index, int32_t worker)
                     if (nan_edge) { all_bad = 1; break; }
                     continue;
                 }
-                const float *crow = x->c + mx->head * x->cs[0] + my->head * x->cs[1] + r * x->cs[2];
-                const float *vrow = x->v ? x->v + mx->head * x->vs[0] + my->head * x->vs[1] + r * x->vs[2] : NULL;
+                const int64_t m = x->ring ? mx->head % x->ring : mx->head;
+                const float *crow = x->c + m * x->cs[0] + my->head * x->cs[1] + r * x->cs[2];
+                const float *vrow = x->v ? x->v + m * x->vs[0] + my->head * x->vs[1] + r * x->vs[2] : NULL;
                 for (int32_t ix = 0; ix < mx->ntaps; ++ix) {
                     const int32_t off = mx->tap_off[ix];
                     const int32_t lo = off < 0 ? -off : 0, hi = off > 0 ? W - off : W;
@@ -217,7 +200,7 @@ static void recon_row(void *ctx, int64_t index, int32_t worker)
 
 /* Non-box sensor basis: coefficients of head `index` by separable deconvolution, then (approximate mode) the
  * division by G0 at the coefficient nodes (Eq. 10: the geometric term is constant per sensor basis function). */
-static void deconvolve_head(void *ctx, int64_t index, int32_t worker)
+void recon_deconvolve_head(void *ctx, int64_t index, int32_t worker)
 {
     const recon_ctx *x = ctx;
     const int32_t W = x->g->width, H = x->g->height, n = (int32_t)(index % x->g->ny), m = (int32_t)(index / x->g->ny);
@@ -241,7 +224,7 @@ static void deconvolve_head(void *ctx, int64_t index, int32_t worker)
     }
 }
 
-static void ctx_free(recon_ctx *x)
+void recon_ctx_free(recon_ctx *x)
 {
     recon_axis_free(&x->ax);
     recon_axis_free(&x->ay);
@@ -253,7 +236,7 @@ static void ctx_free(recon_ctx *x)
     free(x->cbuf);
 }
 
-static fc_result ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon_params *p)
+fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon_params *p)
 {
     fc_filter1d phi, sensor;
     fc_result r = fc_basis_filter(p->basis, &phi);
@@ -286,7 +269,7 @@ fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, co
                          const fc_view4f *e_var, fc_view4f_mut *out, fc_view4f_mut *out_var)
 {
     if (!e || !out) return FC_ERR_NULL_ARGUMENT;
-    fc_result r = check_params(g, p);
+    fc_result r = recon_check_params(g, p);
     if (r != FC_OK) return r;
     const int64_t in_shape[4] = {g->nx, g->ny, g->height, g->width};
     const int64_t out_shape[4] = {p->out_nx, p->out_ny, g->height, g->width};
@@ -302,7 +285,7 @@ fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, co
     x.p = p;
     x.out = out;
     x.out_var = out_var;
-    r = ctx_init(&x, g, p);
+    r = recon_ctx_init(&x, g, p);
     if (r == FC_OK && p->sensor_basis != FC_BASIS_BOX) {
         const size_t img = (size_t)g->width * (size_t)g->height;
         x.cbuf = malloc(sizeof(float) * img * (size_t)g->nx * (size_t)g->ny);
@@ -310,7 +293,7 @@ fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, co
         else {
             x.e = e->data;
             memcpy(x.es, e->stride, sizeof x.es);
-            (void)parallel_for(p->threads, (int64_t)g->nx * g->ny, deconvolve_head, &x);
+            (void)parallel_for(p->threads, (int64_t)g->nx * g->ny, recon_deconvolve_head, &x);
             x.c = x.cbuf;
             x.cs[0] = (int64_t)g->ny * (int64_t)img;
             x.cs[1] = (int64_t)img;
@@ -327,6 +310,6 @@ fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, co
         const int64_t rows = (int64_t)p->out_nx * p->out_ny * g->height;
         (void)parallel_for(p->threads, rows, recon_row, &x);
     }
-    ctx_free(&x);
+    recon_ctx_free(&x);
     return r;
 }
