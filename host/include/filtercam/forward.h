@@ -69,6 +69,9 @@ typedef struct fc_forward_options {
     double tol;         /**< relative tolerance of adaptive refinement (filter and pixel), ≥ 0; 0 = off */
     int32_t max_depth;  /**< bisection depth limit of the refinement, 0..30 */
     int32_t threads;    /**< worker threads for images, 1..256 */
+    double image_tol;   /**< images (not PINHOLE): relative tolerance, against the image's largest value, of
+                             interpolating between exactly computed pixels with every interpolated cell checked
+                             against exact pixels (docs/forward-model.md §8), ≥ 0; 0 = every pixel computed */
 } fc_forward_options;
 
 /** Which basis {Ψ} the ground truth projects onto. */
@@ -77,7 +80,7 @@ typedef enum fc_gt_mode {
     FC_GT_APPROX = 1  /**< Ψ = Φ_mn(x, y)·Φ_kl(s, t) (paper Sec. 3.3) */
 } fc_gt_mode;
 
-/** Defaults: order 6, pixel centre, sub_order 3, tol 0, max_depth 12, threads 1. */
+/** Defaults: order 6, pixel centre, sub_order 3, tol 0, max_depth 12, threads 1, image_tol 1e-6. */
 fc_result fc_forward_options_default(fc_forward_options *opt);
 
 /** An open aperture profile: 1 on [−half_width, half_width) (unit spacing, > 0), one piece, into *out. */

@@ -29,7 +29,7 @@ using fc_optics_bind::check;
 using Data = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
 using Leaf = std::tuple<std::string, std::vector<double>, std::optional<Data>, int>;
 using Geometry = std::tuple<double, double, double, double, int32_t, int32_t, double, double, int32_t, int32_t>;
-using Options = std::tuple<int32_t, std::string, int32_t, double, int32_t, int32_t>;
+using Options = std::tuple<int32_t, std::string, int32_t, double, int32_t, int32_t, double>;
 
 // The C sources of a leaf list and their weighted sum; the leaves' arrays stay referenced by `leaves`.
 struct SourceSet {
@@ -121,7 +121,7 @@ fc_forward_options options_of(const Options &t) {
     fc_forward_options o;
     check(fc_forward_options_default(&o), "options");
     std::string pixel;
-    std::tie(o.order, pixel, o.sub_order, o.tol, o.max_depth, o.threads) = t;
+    std::tie(o.order, pixel, o.sub_order, o.tol, o.max_depth, o.threads, o.image_tol) = t;
     if (pixel == "centre") o.pixel = FC_PIXEL_CENTRE;
     else if (pixel == "average") o.pixel = FC_PIXEL_AVERAGE;
     else check(FC_ERR_INVALID_ARGUMENT, ("unknown pixel mode '" + pixel + "'").c_str());

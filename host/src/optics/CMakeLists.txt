@@ -9,6 +9,7 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/parallel.c
   ${CMAKE_CURRENT_SOURCE_DIR}/recon_plan.c
   ${CMAKE_CURRENT_SOURCE_DIR}/reconstruct.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/reconstruct_stream.c
   ${CMAKE_CURRENT_SOURCE_DIR}/source.c
   ${CMAKE_CURRENT_SOURCE_DIR}/source_planar.c
   ${CMAKE_CURRENT_SOURCE_DIR}/source_disk.c
@@ -16,6 +17,7 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/source_lightfield.c
   ${CMAKE_CURRENT_SOURCE_DIR}/slice.c
   ${CMAKE_CURRENT_SOURCE_DIR}/integrate.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/image_interp.c
   ${CMAKE_CURRENT_SOURCE_DIR}/forward_setup.c
   ${CMAKE_CURRENT_SOURCE_DIR}/forward_point.c
   ${CMAKE_CURRENT_SOURCE_DIR}/forward.c

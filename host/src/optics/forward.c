@@ -3,7 +3,6 @@
 #include <math.h>
 
 #include "optics/forward_internal.h"
-#include "optics/parallel.h"
 
 /* Bisection depth limit of the adaptive pixel average (each level splits a cell into four). */
 #define PIXEL_MAX_DEPTH 6
@@ -115,18 +114,10 @@ fc_result fc_forward_irradiance_at(const fc_source *src, const fc_scan_geometry 
     return FC_OK;
 }
 
-typedef struct image_job {
-    const fc_head_ctx *h;
-    double *out;
-} image_job;
-
-static void image_pixel(void *ctx, int64_t index, int32_t worker)
+static double image_pixel(const fc_head_ctx *h, const double r[4], const void *ctx)
 {
-    const image_job *job = ctx;
-    const int32_t w = job->h->g.width;
-    double r[4];
-    head_pixel_rect(job->h, (int32_t)(index % w), (int32_t)(index / w), r);
-    job->out[index] = pixel_value(job->h, r);
+    (void)ctx;
+    return pixel_value(h, r);
 }
 
 /* The image of a prepared head into out (width·height values). */
@@ -134,9 +125,7 @@ static fc_result render(const fc_head_ctx *h, double *out)
 {
     fc_result r = check_pinhole_points(h, h->opt.pixel == FC_PIXEL_CENTRE);
     if (r != FC_OK) return r;
-    image_job job = {h, out};
-    (void)parallel_for(h->opt.threads, (int64_t)h->g.width * h->g.height, image_pixel, &job);
-    return FC_OK;
+    return head_render(h, image_pixel, NULL, out);
 }
 
 fc_result fc_forward_image(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,

@@ -40,6 +40,20 @@ typedef fc_result (*fc_head_fn)(const void *ctx, int32_t m, int32_t n, double *i
  *  out + ((m·ny + n)·height·width). */
 fc_result scan_heads(const fc_scan_geometry *g, double *out, size_t out_len, fc_head_fn fn, const void *ctx);
 
+/** The value of one pixel, sensor rectangle r, of a prepared head. */
+typedef double (*head_pixel_fn)(const fc_head_ctx *h, const double r[4], const void *ctx);
+
+/** A head's image with its pixel function (the context of head_render()). */
+typedef struct head_image {
+    const fc_head_ctx *h;
+    head_pixel_fn fn;
+    const void *ctx;
+} head_image;
+
+/** The width × height image of fn into out: every pixel, or (h->opt.image_tol > 0, not a pinhole) adaptive
+ *  interpolation between exact pixels (image_interp.h), on h->opt.threads threads. */
+fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, const void *ctx, double *out);
+
 /** Filter value Φ′ (or T) at the filter-plane point (x, y). */
 double head_filter_value(const fc_head_ctx *h, double x, double y);
 

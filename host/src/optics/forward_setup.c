@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "optics/forward_internal.h"
+#include "optics/image_interp.h"
 
 fc_result fc_forward_options_default(fc_forward_options *opt)
 {
@@ -14,6 +15,7 @@ fc_result fc_forward_options_default(fc_forward_options *opt)
     opt->tol = 0.0;
     opt->max_depth = 12;
     opt->threads = 1;
+    opt->image_tol = 1e-6;
     return FC_OK;
 }
 
@@ -25,6 +27,7 @@ static fc_result options_validate(const fc_forward_options *o)
     if (o->pixel != FC_PIXEL_CENTRE && o->pixel != FC_PIXEL_AVERAGE) return FC_ERR_INVALID_ARGUMENT;
     if (!(o->tol >= 0.0) || !isfinite(o->tol) || o->max_depth < 0 || o->max_depth > 30) return FC_ERR_INVALID_ARGUMENT;
     if (o->threads < 1 || o->threads > 256) return FC_ERR_INVALID_ARGUMENT;
+    if (!(o->image_tol >= 0.0) || !isfinite(o->image_tol)) return FC_ERR_INVALID_ARGUMENT;
     return FC_OK;
 }
 
@@ -147,6 +150,26 @@ void head_pixel_rect(const fc_head_ctx *h, int32_t i, int32_t j, double r[4])
     r[1] = r[0] + px;
     r[2] = (j - 0.5 * h->g.height) * py;
     r[3] = r[2] + py;
+}
+
+static double pixel_value_at(const void *ctx, int32_t i, int32_t j)
+{
+    const head_image *im = ctx;
+    double r[4];
+    head_pixel_rect(im->h, i, j, r);
+    return im->fn(im->h, r, im->ctx);
+}
+
+fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, const void *ctx, double *out)
+{
+    /* lattice pixels at most one filter piece apart: the pieces' shadows are the scale of the image's kinks */
+    double span = INFINITY;
+    if (!h->pinhole)
+        span = fmin(h->kx.f->step * h->g.h / h->g.pitch_x, h->ky.f->step * h->g.h / h->g.pitch_y);
+    const double tol = h->pinhole ? 0.0 : h->opt.image_tol; /* a pinhole image is as sharp as the source */
+    const head_image im = {h, fn, ctx};
+    return image_interpolated(h->g.width, h->g.height, pixel_value_at, &im, tol,
+                              span >= 1e6 ? 1000000 : span >= 1.0 ? (int32_t)span : 1, h->opt.threads, out);
 }
 
 fc_result fc_geometric_term(const double p[3], const double q[3], double *g_cos4, double *g_two_cos)

@@ -6,29 +6,18 @@
  * inside (groundtruth_filter.c); neither uses the slicer or the family integral of the forward model.
  */
 #include "optics/forward_internal.h"
-#include "optics/parallel.h"
 
-typedef struct gt_job {
-    const fc_head_ctx *h;
-    int approx;
-    double *out;
-} gt_job;
-
-static void gt_pixel(void *ctx, int64_t index, int32_t worker)
+static double gt_pixel(const fc_head_ctx *h, const double r[4], const void *ctx)
 {
-    const gt_job *job = ctx;
-    const fc_head_ctx *h = job->h;
-    double r[4];
-    head_pixel_rect(h, (int32_t)(index % h->g.width), (int32_t)(index / h->g.width), r);
+    const int approx = *(const int *)ctx;
     double sum = 0.0;
     for (size_t k = 0; k < h->nleaves; ++k) {
         const fc_leaf *l = &h->leaves[k];
         if (l->w == 0.0) continue;
         const int on_filter = l->src->kind == FC_SOURCE_POINT || l->src->kind == FC_SOURCE_LIGHTFIELD;
-        sum += l->w * (on_filter ? gt_filter_pixel(h, l->src, r, job->approx)
-                                 : gt_emitter_pixel(h, l->src, r, job->approx));
+        sum += l->w * (on_filter ? gt_filter_pixel(h, l->src, r, approx) : gt_emitter_pixel(h, l->src, r, approx));
     }
-    job->out[index] = sum;
+    return sum;
 }
 
 fc_result fc_ground_truth_image(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
@@ -42,9 +31,8 @@ fc_result fc_ground_truth_image(const fc_source *src, const fc_scan_geometry *ge
     fc_result r = head_ctx_init(&h, src, geom, m, n, filter, opt);
     if (r != FC_OK) return r;
     if (out_len < (size_t)geom->width * (size_t)geom->height) return FC_ERR_CAPACITY;
-    gt_job job = {&h, mode == FC_GT_APPROX, out};
-    (void)parallel_for(opt->threads, (int64_t)geom->width * geom->height, gt_pixel, &job);
-    return FC_OK;
+    const int approx = mode == FC_GT_APPROX;
+    return head_render(&h, gt_pixel, &approx, out);
 }
 
 typedef struct gt_scan_job {

@@ -312,11 +312,18 @@ class Filter:
         return cls(_core().filter_open(0.5 * width_mm / h), None, "transmission", 1.0)
 
 
-def _options(pixel: str, order: int, sub_order: int, tol: float, max_depth: int, threads: int | None) -> tuple[Any, ...]:
+IMAGE_TOL = 1e-6  # default relative tolerance of interpolated images (docs/forward-model.md §8)
+
+
+def _options(pixel: str, order: int, sub_order: int, tol: float, max_depth: int, threads: int | None,
+             image_tol: float = IMAGE_TOL) -> tuple[Any, ...]:
     if pixel not in ("centre", "average"):
         raise InputError(f"pixel must be 'centre' or 'average', not {pixel!r}")
+    if not image_tol >= 0.0:
+        raise InputError(f"image_tol must be ≥ 0, not {image_tol}")
     n = threads if threads is not None else (os.cpu_count() or 1)
-    return (int(order), pixel, int(sub_order), float(tol), int(max_depth), int(min(max(n, 1), 256)))
+    return (int(order), pixel, int(sub_order), float(tol), int(max_depth), int(min(max(n, 1), 256)),
+            float(image_tol))
 
 
 def _call(source: Source, geometry: tuple[Any, ...], head: tuple[int, int] | None, flt: Filter,
@@ -335,11 +342,13 @@ def _head_geometry(head: Head, sensor: Sensor) -> tuple[Any, ...]:
 
 def irradiance(source: Source, head: Head, filter: Filter, sensor: Sensor, *, pixel: PixelMode = "centre",
                order: int = 6, sub_order: int = 3, tol: float = 0.0, max_depth: int = 12,
-               threads: int | None = None) -> npt.NDArray[np.float64]:
+               threads: int | None = None, image_tol: float = IMAGE_TOL) -> npt.NDArray[np.float64]:
     """The sensor image E(s, t) (height, width) of one head: irradiance at each pixel centre or averaged over each
     pixel. order / sub_order: Gauss–Legendre nodes per smooth piece on the filter / per pixel axis; tol > 0:
-    adaptive refinement to that relative tolerance (slow; for reference values). Accuracy: docs/forward-model.md §7."""
-    opts = _options(pixel, order, sub_order, tol, max_depth, threads)
+    adaptive refinement to that relative tolerance (slow; for reference values). image_tol: interpolate between
+    exactly computed pixels to that tolerance of the image's maximum, 0 = every pixel computed (§8). Accuracy:
+    docs/forward-model.md §7."""
+    opts = _options(pixel, order, sub_order, tol, max_depth, threads, image_tol)
     return _call(source, _head_geometry(head, sensor), (0, 0), filter, opts, "irradiance")
 
 
@@ -353,12 +362,13 @@ def irradiance_at(source: Source, head: Head, filter: Filter, s: float, t: float
 
 
 def ground_truth(source: Source, head: Head, filter: Filter, sensor: Sensor, *, mode: GroundTruthMode = "exact",
-                 order: int = 6, tol: float = 0.0, threads: int | None = None) -> npt.NDArray[np.float64]:
+                 order: int = 6, tol: float = 0.0, threads: int | None = None,
+                 image_tol: float = IMAGE_TOL) -> npt.NDArray[np.float64]:
     """Ground-truth coefficients L_mnkl (height, width) of the projection L̃ onto {Ψ} with the pixel box on M:
     'exact' Ψ = Φ·Φ/G (Eq. 5) or 'approx' Ψ = Φ·Φ (Sec. 3.3), computed independently of :func:`irradiance`."""
     if mode not in ("exact", "approx"):
         raise InputError(f"mode must be 'exact' or 'approx', not {mode!r}")
-    opts = _options("average", order, 3, tol, 12, threads)
+    opts = _options("average", order, 3, tol, 12, threads, image_tol)
     return _call(source, _head_geometry(head, sensor), (0, 0), filter, opts, f"gt_{mode}")
 
 
@@ -369,17 +379,18 @@ def _scan_geometry(geometry: ScanGeometry, nx: int, ny: int, sensor: Sensor) -> 
 
 def irradiance_scan(source: Source, geometry: ScanGeometry, nx: int, ny: int, filter: Filter, sensor: Sensor, *,
                     pixel: PixelMode = "average", order: int = 6, sub_order: int = 3, tol: float = 0.0,
-                    max_depth: int = 12, threads: int | None = None) -> npt.NDArray[np.float64]:
+                    max_depth: int = 12, threads: int | None = None, image_tol: float = IMAGE_TOL
+                    ) -> npt.NDArray[np.float64]:
     """Images of every head (nx, ny, height, width) of a scan (pixel pitch from `geometry`, size from `sensor`)."""
-    opts = _options(pixel, order, sub_order, tol, max_depth, threads)
+    opts = _options(pixel, order, sub_order, tol, max_depth, threads, image_tol)
     return _call(source, _scan_geometry(geometry, nx, ny, sensor), None, filter, opts, "irradiance")
 
 
 def ground_truth_scan(source: Source, geometry: ScanGeometry, nx: int, ny: int, filter: Filter, sensor: Sensor, *,
-                      mode: GroundTruthMode = "exact", order: int = 6, threads: int | None = None
-                      ) -> npt.NDArray[np.float64]:
+                      mode: GroundTruthMode = "exact", order: int = 6, threads: int | None = None,
+                      image_tol: float = IMAGE_TOL) -> npt.NDArray[np.float64]:
     """Ground-truth coefficients of every head (nx, ny, height, width)."""
     if mode not in ("exact", "approx"):
         raise InputError(f"mode must be 'exact' or 'approx', not {mode!r}")
-    opts = _options("average", order, 3, 0.0, 12, threads)
+    opts = _options("average", order, 3, 0.0, 12, threads, image_tol)
     return _call(source, _scan_geometry(geometry, nx, ny, sensor), None, filter, opts, f"gt_{mode}")

@@ -1,0 +1,213 @@
+/* Adaptive interpolation of images between exactly computed pixels (docs/forward-model.md §8).
+ * SPDX-License-Identifier: MIT
+ *
+ * A cell is a pixel rectangle with lattice ranges [i0, i1] × [j0, j1] (inclusive; neighbouring cells share their
+ * edge lattice lines) and owns the pixels [i0, ie) × [j0, je). Its NODES × NODES lattice pixels sit at rounded
+ * Chebyshev–Lobatto positions; the tensor Lagrange interpolant through them is accepted when it matches the exact
+ * value at CHECKS pixels halfway between lattice lines, else the cell is split into four.
+ */
+#include "optics/image_interp.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+#include "optics/parallel.h"
+
+#define NODES 7                          /* lattice pixels per axis of a cell: degree-6 interpolation */
+#define CHECKS (2 * (NODES - 1))         /* exact pixels compared with the interpolant per cell */
+#define MIN_EXTENT (3 * (NODES - 1))     /* cells narrower than this (in pixels) are computed pixel by pixel */
+#define TOP_EXTENT 192                   /* extent of the top-level cells, before the max_span limit */
+
+typedef struct cell {
+    int32_t i0, i1, ie, j0, j1, je;
+} cell;
+
+typedef struct interp_job {
+    int32_t w, h;
+    pixel_value_fn fn;
+    const void *ctx;
+    double tol_abs;
+    int32_t top, ncx, ncy;
+    double *lattice; /* NODES² values per top-level cell, from the first pass */
+    double *out;
+} interp_job;
+
+/* Lattice pixel k of [a0, a1] (Chebyshev–Lobatto, rounded; distinct for a1 − a0 ≥ MIN_EXTENT). */
+static int32_t node_pos(int32_t a0, int32_t a1, int k)
+{
+    const double pi = 3.14159265358979323846;
+    const double c = 0.5 * (1.0 - cos(pi * k / (NODES - 1)));
+    return a0 + (int32_t)lround(c * (a1 - a0));
+}
+
+static void cell_nodes(const cell *c, int32_t nx[NODES], int32_t ny[NODES])
+{
+    for (int k = 0; k < NODES; ++k) nx[k] = node_pos(c->i0, c->i1, k), ny[k] = node_pos(c->j0, c->j1, k);
+}
+
+static void eval_lattice(const interp_job *job, const cell *c, double f[NODES][NODES])
+{
+    int32_t nx[NODES], ny[NODES];
+    cell_nodes(c, nx, ny);
+    for (int b = 0; b < NODES; ++b)
+        for (int a = 0; a < NODES; ++a) f[b][a] = job->fn(job->ctx, nx[a], ny[b]);
+}
+
+/* Lagrange weights l_k(x) of the nodes at x (exactly δ at a node). */
+static void lagrange(const int32_t nodes[NODES], double x, double l[NODES])
+{
+    for (int k = 0; k < NODES; ++k) {
+        double v = 1.0;
+        for (int m = 0; m < NODES; ++m)
+            if (m != k) v *= (x - nodes[m]) / (double)(nodes[k] - nodes[m]);
+        l[k] = v;
+    }
+}
+
+static double interp_at(const int32_t nx[NODES], const int32_t ny[NODES], const double f[NODES][NODES], int32_t i,
+                        int32_t j)
+{
+    double lx[NODES], ly[NODES], v = 0.0;
+    lagrange(nx, i, lx);
+    lagrange(ny, j, ly);
+    for (int b = 0; b < NODES; ++b) {
+        double row = 0.0;
+        for (int a = 0; a < NODES; ++a) row += lx[a] * f[b][a];
+        v += ly[b] * row;
+    }
+    return v;
+}
+
+static void exact_cell(const interp_job *job, const cell *c)
+{
+    for (int32_t j = c->j0; j < c->je; ++j)
+        for (int32_t i = c->i0; i < c->ie; ++i) job->out[(int64_t)j * job->w + i] = job->fn(job->ctx, i, j);
+}
+
+/* Check pixel k: halfway between lattice lines k and k+1 along x, paired with two different intervals along y. */
+static void check_pixel(const int32_t nx[NODES], const int32_t ny[NODES], int k, int32_t *i, int32_t *j)
+{
+    const int kx = k % (NODES - 1);
+    const int ky = k < NODES - 1 ? NODES - 2 - kx : (kx + (NODES - 1) / 2) % (NODES - 1);
+    *i = (nx[kx] + nx[kx + 1]) / 2;
+    *j = (ny[ky] + ny[ky + 1]) / 2;
+}
+
+/* Write the accepted interpolant over the owned pixels, then the exact lattice values. */
+static void fill_cell(const interp_job *job, const cell *c, const int32_t nx[NODES], const int32_t ny[NODES],
+                      const double f[NODES][NODES])
+{
+    double lx[TOP_EXTENT + 1][NODES];
+    for (int32_t i = c->i0; i < c->ie; ++i) lagrange(nx, i, lx[i - c->i0]);
+    for (int32_t j = c->j0; j < c->je; ++j) {
+        double ly[NODES], g[NODES];
+        lagrange(ny, j, ly);
+        for (int a = 0; a < NODES; ++a) {
+            g[a] = 0.0;
+            for (int b = 0; b < NODES; ++b) g[a] += ly[b] * f[b][a];
+        }
+        double *row = job->out + (int64_t)j * job->w;
+        for (int32_t i = c->i0; i < c->ie; ++i) {
+            const double *l = lx[i - c->i0];
+            double v = 0.0;
+            for (int a = 0; a < NODES; ++a) v += l[a] * g[a];
+            row[i] = v;
+        }
+    }
+    for (int b = 0; b < NODES; ++b)
+        for (int a = 0; a < NODES; ++a)
+            if (nx[a] < c->ie && ny[b] < c->je) job->out[(int64_t)ny[b] * job->w + nx[a]] = f[b][a];
+}
+
+static void process(const interp_job *job, const cell *c, const double f[NODES][NODES])
+{
+    int32_t nx[NODES], ny[NODES];
+    cell_nodes(c, nx, ny);
+    int ok = 1;
+    for (int k = 0; k < CHECKS && ok; ++k) {
+        int32_t i, j;
+        check_pixel(nx, ny, k, &i, &j);
+        ok = fabs(job->fn(job->ctx, i, j) - interp_at(nx, ny, f, i, j)) <= job->tol_abs;
+    }
+    if (ok) {
+        fill_cell(job, c, nx, ny, f);
+        return;
+    }
+    const int32_t im = (c->i0 + c->i1) / 2, jm = (c->j0 + c->j1) / 2;
+    const cell q[4] = {{c->i0, im, im, c->j0, jm, jm},
+                       {im, c->i1, c->ie, c->j0, jm, jm},
+                       {c->i0, im, im, jm, c->j1, c->je},
+                       {im, c->i1, c->ie, jm, c->j1, c->je}};
+    for (int k = 0; k < 4; ++k) {
+        if (q[k].i1 - q[k].i0 < MIN_EXTENT || q[k].j1 - q[k].j0 < MIN_EXTENT) {
+            exact_cell(job, &q[k]);
+            continue;
+        }
+        double fq[NODES][NODES];
+        eval_lattice(job, &q[k], fq);
+        process(job, &q[k], fq);
+    }
+}
+
+static cell top_cell(const interp_job *job, int64_t index)
+{
+    const int32_t cx = (int32_t)(index % job->ncx), cy = (int32_t)(index / job->ncx);
+    cell c; /* equal shares of the lattice ranges [0, w − 1] and [0, h − 1] */
+    c.i0 = (int32_t)((int64_t)cx * (job->w - 1) / job->ncx), c.i1 = (int32_t)((int64_t)(cx + 1) * (job->w - 1) / job->ncx);
+    c.j0 = (int32_t)((int64_t)cy * (job->h - 1) / job->ncy), c.j1 = (int32_t)((int64_t)(cy + 1) * (job->h - 1) / job->ncy);
+    c.ie = c.i1 == job->w - 1 ? job->w : c.i1;
+    c.je = c.j1 == job->h - 1 ? job->h : c.j1;
+    return c;
+}
+
+static void first_pass(void *ctx, int64_t index, int32_t worker)
+{
+    (void)worker;
+    const interp_job *job = ctx;
+    const cell c = top_cell(job, index);
+    if (c.i1 - c.i0 < MIN_EXTENT || c.j1 - c.j0 < MIN_EXTENT) return;
+    eval_lattice(job, &c, (double(*)[NODES])(job->lattice + index * NODES * NODES));
+}
+
+static void second_pass(void *ctx, int64_t index, int32_t worker)
+{
+    (void)worker;
+    const interp_job *job = ctx;
+    const cell c = top_cell(job, index);
+    if (c.i1 - c.i0 < MIN_EXTENT || c.j1 - c.j0 < MIN_EXTENT)
+        exact_cell(job, &c);
+    else
+        process(job, &c, (const double(*)[NODES])(job->lattice + index * NODES * NODES));
+}
+
+static void exact_pixel(void *ctx, int64_t index, int32_t worker)
+{
+    (void)worker;
+    const interp_job *job = ctx;
+    job->out[index] = job->fn(job->ctx, (int32_t)(index % job->w), (int32_t)(index / job->w));
+}
+
+fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, const void *ctx, double tol_rel,
+                             int32_t max_span, int32_t threads, double *out)
+{
+    if (!fn || !out) return FC_ERR_NULL_ARGUMENT;
+    if (width < 1 || height < 1 || !(tol_rel >= 0.0) || max_span < 1) return FC_ERR_INVALID_ARGUMENT;
+    interp_job job = {.w = width, .h = height, .fn = fn, .ctx = ctx, .out = out};
+    /* the widest lattice gap of a cell is a quarter of its extent */
+    job.top = max_span < TOP_EXTENT / 4 ? 4 * max_span : TOP_EXTENT;
+    if (tol_rel == 0.0 || job.top < MIN_EXTENT || width - 1 < MIN_EXTENT || height - 1 < MIN_EXTENT) {
+        (void)parallel_for(threads, (int64_t)width * height, exact_pixel, &job);
+        return FC_OK;
+    }
+    job.ncx = (width - 1 + job.top - 1) / job.top, job.ncy = (height - 1 + job.top - 1) / job.top;
+    const int64_t ncells = (int64_t)job.ncx * job.ncy;
+    job.lattice = calloc((size_t)ncells * NODES * NODES, sizeof *job.lattice);
+    if (!job.lattice) return FC_ERR_NO_MEMORY;
+    (void)parallel_for(threads, ncells, first_pass, &job);
+    double scale = 0.0;
+    for (int64_t k = 0; k < ncells * NODES * NODES; ++k) scale = fmax(scale, fabs(job.lattice[k]));
+    job.tol_abs = tol_rel * scale;
+    (void)parallel_for(threads, ncells, second_pass, &job);
+    free(job.lattice);
+    return FC_OK;
+}

@@ -1,0 +1,22 @@
+/* Images of piecewise-smooth functions computed exactly at a few pixels and interpolated in between, with every
+ * interpolated cell checked against exact pixels (docs/forward-model.md §8).
+ * SPDX-License-Identifier: MIT */
+#ifndef FILTERCAM_OPTICS_IMAGE_INTERP_H
+#define FILTERCAM_OPTICS_IMAGE_INTERP_H
+
+#include <stdint.h>
+
+#include "filtercam/result.h"
+
+/** The exact value of pixel (column i, row j). */
+typedef double (*pixel_value_fn)(const void *ctx, int32_t i, int32_t j);
+
+/** Fill out[j·width + i] for the width × height image of fn: exactly at a tensor lattice of Chebyshev–Lobatto
+ *  pixels per cell, degree-6 interpolation in between, accepted per cell only when 12 further exact pixels agree
+ *  with the interpolant to tol_rel·max|lattice values|, else the cell is split, down to cells computed pixel by
+ *  pixel. max_span: largest allowed distance between lattice pixels (≥ 1; the scale of the function's pieces).
+ *  tol_rel = 0 computes every pixel. Deterministic for any thread count. FC_ERR_NO_MEMORY if scratch fails. */
+fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, const void *ctx, double tol_rel,
+                             int32_t max_span, int32_t threads, double *out);
+
+#endif
