@@ -15,6 +15,7 @@
 
 extern "C" {
 #include "filtercam/reconstruct.h"
+#include "filtercam/reconstruct_stream.h"
 }
 
 namespace {
@@ -74,6 +75,104 @@ void view_given(Given4 &a, const int64_t shape[4], fc_view4f_mut *view, const ch
     }
 }
 
+// Geometry and parameters of a reconstruction from the Python call's arguments.
+void setup_of(int32_t nx, int32_t ny, int32_t height, int32_t width, double h, double d, double x0, double y0,
+              double pitch_x, double pitch_y, const std::string &mode, const std::string &basis,
+              const std::string &sensor_basis, int32_t threads, const std::string &edge, double out_x0, double out_y0,
+              double out_step_x, double out_step_y, int32_t out_nx, int32_t out_ny, fc_scan_geometry *gp,
+              fc_recon_params *pp) {
+    static const char *const modes[] = {"exact", "approx"};
+    static const char *const edges[] = {"nan", "zero"};
+    fc_scan_geometry &g = *gp;
+    std::memset(&g, 0, sizeof g);
+    g.h = h;
+    g.d = d;
+    g.x0 = x0;
+    g.y0 = y0;
+    g.nx = nx;
+    g.ny = ny;
+    g.height = height;
+    g.width = width;
+    g.pitch_x = pitch_x;
+    g.pitch_y = pitch_y;
+    fc_recon_params &p = *pp;
+    check(fc_recon_default_params(&g, &p), "reconstruct: geometry");
+    p.mode = parse<fc_recon_mode>(mode, modes, 2, "mode");
+    p.basis = basis_kind(basis);
+    p.sensor_basis = basis_kind(sensor_basis);
+    p.edge = parse<fc_recon_edge>(edge, edges, 2, "edge policy");
+    p.threads = threads;
+    p.out_x0 = out_x0;
+    p.out_y0 = out_y0;
+    p.out_step_x = out_step_x;
+    p.out_step_y = out_step_y;
+    p.out_nx = out_nx;
+    p.out_ny = out_ny;
+}
+
+using Input3 = nb::ndarray<const float, nb::ndim<3>, nb::device::cpu>;
+using Given3 = nb::ndarray<float, nb::ndim<3>, nb::device::cpu>;
+
+template <typename V, typename A> V view3(A &a) {
+    V v;
+    v.data = a.data();
+    for (int k = 0; k < 3; ++k) {
+        v.shape[k] = static_cast<int64_t>(a.shape(k));
+        v.stride[k] = a.stride(k);
+    }
+    return v;
+}
+
+// The streaming reconstruction (reconstruct_stream.h): one C stream, closed with the object.
+class ReconStream {
+  public:
+    ReconStream(const fc_scan_geometry &g, const fc_recon_params &p, bool with_variance, int32_t row_begin,
+                int32_t row_end) {
+        char err[200] = "";
+        const int v = with_variance ? 1 : 0;
+        if (row_begin == 0 && row_end == p.out_nx) check(fc_recon_stream_open(&g, &p, v, &s_, err, sizeof err), err);
+        else check(fc_recon_stream_open_rows(&g, &p, v, row_begin, row_end, &s_, err, sizeof err), err);
+    }
+    ~ReconStream() { fc_recon_stream_close(s_); }
+    ReconStream(const ReconStream &) = delete;
+    ReconStream &operator=(const ReconStream &) = delete;
+
+    void push(Input3 e, std::optional<Input3> var) {
+        fc_view3f ev = view3<fc_view3f>(e), vv;
+        if (var) vv = view3<fc_view3f>(*var);
+        fc_result r;
+        {
+            nb::gil_scoped_release release;
+            r = fc_recon_stream_push(s_, &ev, var ? &vv : nullptr);
+        }
+        check(r, fc_recon_stream_error(s_));
+    }
+
+    int32_t pop(Given3 out, std::optional<Given3> out_var) {
+        fc_view3f_mut ov = view3<fc_view3f_mut>(out), ovv;
+        if (out_var) ovv = view3<fc_view3f_mut>(*out_var);
+        int32_t row = -1;
+        fc_result r;
+        {
+            nb::gil_scoped_release release;
+            r = fc_recon_stream_pop(s_, &ov, out_var ? &ovv : nullptr, &row);
+        }
+        check(r, fc_recon_stream_error(s_));
+        return row;
+    }
+
+    int32_t ring() const { return fc_recon_stream_ring(s_); }
+
+    std::tuple<int32_t, int32_t> heads() const {
+        int32_t first = 0, end = 0;
+        check(fc_recon_stream_heads(s_, &first, &end), "reconstruction stream");
+        return {first, end};
+    }
+
+  private:
+    fc_recon_stream *s_ = nullptr;
+};
+
 }  // namespace
 
 void bind_optics_reconstruct(nb::module_ &m) {
@@ -84,33 +183,12 @@ void bind_optics_reconstruct(nb::module_ &m) {
            int32_t threads, const std::string &edge, double out_x0, double out_y0, double out_step_x,
            double out_step_y, int32_t out_nx, int32_t out_ny, std::optional<Given4> out_given,
            std::optional<Given4> out_var_given) {
-            static const char *const modes[] = {"exact", "approx"};
-            static const char *const edges[] = {"nan", "zero"};
             fc_scan_geometry g;
-            std::memset(&g, 0, sizeof g);
-            g.h = h;
-            g.d = d;
-            g.x0 = x0;
-            g.y0 = y0;
-            g.nx = static_cast<int32_t>(e.shape(0));
-            g.ny = static_cast<int32_t>(e.shape(1));
-            g.height = static_cast<int32_t>(e.shape(2));
-            g.width = static_cast<int32_t>(e.shape(3));
-            g.pitch_x = pitch_x;
-            g.pitch_y = pitch_y;
             fc_recon_params p;
-            check(fc_recon_default_params(&g, &p), "reconstruct: geometry");
-            p.mode = parse<fc_recon_mode>(mode, modes, 2, "mode");
-            p.basis = basis_kind(basis);
-            p.sensor_basis = basis_kind(sensor_basis);
-            p.edge = parse<fc_recon_edge>(edge, edges, 2, "edge policy");
-            p.threads = threads;
-            p.out_x0 = out_x0;
-            p.out_y0 = out_y0;
-            p.out_step_x = out_step_x;
-            p.out_step_y = out_step_y;
-            p.out_nx = out_nx;
-            p.out_ny = out_ny;
+            setup_of(static_cast<int32_t>(e.shape(0)), static_cast<int32_t>(e.shape(1)),
+                     static_cast<int32_t>(e.shape(2)), static_cast<int32_t>(e.shape(3)), h, d, x0, y0, pitch_x,
+                     pitch_y, mode, basis, sensor_basis, threads, edge, out_x0, out_y0, out_step_x, out_step_y, out_nx,
+                     out_ny, &g, &p);
             fc_lightfield_meta meta;
             check(fc_recon_meta(&g, &p, &meta), "reconstruct: parameters");
             const int64_t shape[4] = {out_nx, out_ny, g.height, g.width};
@@ -143,4 +221,29 @@ void bind_optics_reconstruct(nb::module_ &m) {
         nb::arg("out_step_y"), nb::arg("out_nx"), nb::arg("out_ny"), nb::arg("out").none() = nb::none(),
         nb::arg("out_var").none() = nb::none(),
         "Reconstruct the light field (values, variance or None); see filtercam.optics.reconstruct");
+    nb::class_<ReconStream>(m, "ReconStream", "Streaming reconstruction; see filtercam.optics.reconstruct.stream")
+        .def("__init__",
+             [](ReconStream *self, int32_t nx, int32_t ny, int32_t height, int32_t width, double h, double d,
+                double x0, double y0, double pitch_x, double pitch_y, const std::string &mode,
+                const std::string &basis, const std::string &sensor_basis, int32_t threads, const std::string &edge,
+                double out_x0, double out_y0, double out_step_x, double out_step_y, int32_t out_nx, int32_t out_ny,
+                bool with_variance, std::optional<int32_t> row_begin, std::optional<int32_t> row_end) {
+                 fc_scan_geometry g;
+                 fc_recon_params p;
+                 setup_of(nx, ny, height, width, h, d, x0, y0, pitch_x, pitch_y, mode, basis, sensor_basis, threads,
+                          edge, out_x0, out_y0, out_step_x, out_step_y, out_nx, out_ny, &g, &p);
+                 new (self) ReconStream(g, p, with_variance, row_begin.value_or(0), row_end.value_or(out_nx));
+             },
+             nb::arg("nx"), nb::arg("ny"), nb::arg("height"), nb::arg("width"), nb::arg("h"), nb::arg("d"),
+             nb::arg("x0"), nb::arg("y0"), nb::arg("pitch_x"), nb::arg("pitch_y"), nb::arg("mode"), nb::arg("basis"),
+             nb::arg("sensor_basis"), nb::arg("threads"), nb::arg("edge"), nb::arg("out_x0"), nb::arg("out_y0"),
+             nb::arg("out_step_x"), nb::arg("out_step_y"), nb::arg("out_nx"), nb::arg("out_ny"),
+             nb::arg("with_variance"), nb::arg("row_begin").none() = nb::none(),
+             nb::arg("row_end").none() = nb::none())
+        .def("push", &ReconStream::push, nb::arg("e"), nb::arg("var").none() = nb::none(),
+             "Hand in the next head row (ny, rows, cols) and its variance")
+        .def("pop", &ReconStream::pop, nb::arg("out"), nb::arg("out_var").none() = nb::none(),
+             "Write the next finished output row into out (out_ny, rows, cols); its index, or -1 if none is ready")
+        .def_prop_ro("ring", &ReconStream::ring, "head rows held at most")
+        .def_prop_ro("heads", &ReconStream::heads, "the head rows [first, end) the stream takes");
 }

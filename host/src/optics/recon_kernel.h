@@ -26,7 +26,7 @@ typedef struct recon_ctx {
     float *cbuf;             /* deconvolution output: nx·ny·H·W */
     recon_band bx, by;
     int32_t ring;            /* streaming: head row m of c and v sits in slot m % ring (0: the whole scan) */
-    int64_t row0;            /* streaming: index of the first output row of the parallel loop */
+    int32_t p_begin, p_end;  /* output positions P of the parallel loop over sensor rows */
 } recon_ctx;
 
 /** Check the parameters against the geometry. */
@@ -38,7 +38,7 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
 /** Free what recon_ctx_init() allocated (safe on a zeroed or partly initialised context). */
 void recon_ctx_free(recon_ctx *x);
 
-/** parallel_fn: output row (P, Q, row) = row0 + index in the order (P, Q, row), row fastest. */
+/** parallel_fn: sensor row `index` of every output image (P, Q) with P in [p_begin, p_end). */
 void recon_row(void *ctx, int64_t index, int32_t worker);
 
 /** parallel_fn: sensor-basis coefficients of head index = m·ny + n from x->e (strides x->es) into

@@ -1,5 +1,5 @@
 /* Light-field reconstruction over a whole scan (exact Eq. 7 / approximate Eq. 11–12) with variance propagation.
- * Parallel over output rows (P, Q, j); every output element is computed by one thread in a fixed order, so the
+ * Parallel over sensor rows j (all P, Q of a row in one task); every output element is computed by one thread in a fixed order, so the
  * result is bit-identical for any thread count. Algorithm: docs/bases.md §5.
  * SPDX-License-Identifier: MIT */
 #include "filtercam/reconstruct.h"
@@ -152,12 +152,10 @@ static void store_row(float *o, int64_t stride, const double *restrict acc, cons
     }
 }
 
-void recon_row(void *ctx, int64_t index, int32_t worker)
+/* Output row (pp, q, row). */
+static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, int32_t worker)
 {
-    const recon_ctx *x = ctx;
-    index += x->row0;
-    const int32_t W = x->g->width, H = x->g->height, ny = x->p->out_ny;
-    const int32_t row = (int32_t)(index % H), q = (int32_t)((index / H) % ny), pp = (int32_t)(index / H / ny);
+    const int32_t W = x->g->width, H = x->g->height;
     double *acc = x->scratch + (size_t)worker * 2 * (size_t)W, *accv = acc + W;
     memset(acc, 0, sizeof(double) * 2 * (size_t)W);
     const int nan_edge = x->p->edge == FC_EDGE_NAN;
@@ -196,6 +194,14 @@ void recon_row(void *ctx, int64_t index, int32_t worker)
                     row * x->out_var->stride[2];
         store_row(ov, x->out_var->stride[3], accv, x->a2, x->b2[row], d2, exact, 2, jlo, jhi, W);
     }
+}
+
+void recon_row(void *ctx, int64_t index, int32_t worker)
+{
+    const recon_ctx *x = ctx;
+    /* all output rows of one sensor row together: the heads' sensor rows they read stay in cache across P, Q */
+    for (int32_t pp = x->p_begin; pp < x->p_end; ++pp)
+        for (int32_t q = 0; q < x->p->out_ny; ++q) recon_one(x, pp, q, (int32_t)index, worker);
 }
 
 /* Non-box sensor basis: coefficients of head `index` by separable deconvolution, then (approximate mode) the
@@ -307,8 +313,9 @@ fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, co
     }
     if (r == FC_OK) {
         if (out_var) { x.v = e_var->data; memcpy(x.vs, e_var->stride, sizeof x.vs); }
-        const int64_t rows = (int64_t)p->out_nx * p->out_ny * g->height;
-        (void)parallel_for(p->threads, rows, recon_row, &x);
+        x.p_begin = 0;
+        x.p_end = p->out_nx;
+        (void)parallel_for(p->threads, g->height, recon_row, &x);
     }
     recon_ctx_free(&x);
     return r;

@@ -256,8 +256,9 @@ fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_
                                    {0, out_var->stride[0], out_var->stride[1], out_var->stride[2]}};
         s->x.out_var = &s->outv4;
     }
-    s->x.row0 = (int64_t)P * s->p.out_ny * s->g.height;
-    (void)parallel_for(s->p.threads, (int64_t)s->p.out_ny * s->g.height, recon_row, &s->x);
+    s->x.p_begin = P;
+    s->x.p_end = P + 1;
+    (void)parallel_for(s->p.threads, s->g.height, recon_row, &s->x);
     s->next = P + 1;
     *row = P;
     return FC_OK;

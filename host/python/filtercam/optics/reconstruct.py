@@ -15,7 +15,8 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from typing import Any, Literal
+from collections.abc import Iterable, Iterator
+from typing import Any, Literal, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -149,6 +150,85 @@ def reconstruct(
         sensor_basis=sensor_basis,
         d=geometry.d,
     )
+
+
+HeadRow = Union[npt.ArrayLike, tuple[npt.ArrayLike, npt.ArrayLike]]
+
+
+@dataclass(frozen=True)
+class LightFieldRow:
+    """One finished output row of a streaming reconstruction: values[Q, j, i] = L̃(x_P, y_Q, a_i, b_j).
+
+    values / variance are views of buffers the stream reuses for the next row: copy them to keep them.
+    """
+
+    index: int
+    position_x: float
+    values: npt.NDArray[np.float32]
+    variance: npt.NDArray[np.float32] | None
+
+
+def _as_row(a: Any, name: str) -> npt.NDArray[np.float32]:
+    arr = np.asarray(a)
+    if arr.ndim != 3:
+        raise InputError(f"{name} must have 3 dimensions (n, rows, cols), not shape {arr.shape}")
+    return arr if arr.dtype == np.float32 else arr.astype(np.float32)
+
+
+def stream(
+    rows: Iterable[HeadRow],
+    geometry: ScanGeometry,
+    nx: int,
+    *,
+    basis: BasisName = "hat",
+    mode: Mode = "exact",
+    with_variance: bool = False,
+    sensor_basis: BasisName = "box",
+    edge: Edge = "nan",
+    output: OutputGrid | None = None,
+    threads: int | None = None,
+) -> Iterator[LightFieldRow]:
+    """Reconstruct a scan head row by head row (docs/reconstruction.md): bit-identical to :func:`reconstruct`.
+
+    rows: the nx head rows m = 0, 1, … in order, each images[m] of shape (ny, rows, cols) — or (images[m],
+    variance[m]) when with_variance — e.g. as a scan produces them or as read from disk. Yields each output row as
+    soon as the head rows its basis support needs have arrived; only those are held (memory independent of nx).
+    The yielded arrays are reused for the next row. Other arguments as for :func:`reconstruct`.
+    """
+    if basis not in BASES or sensor_basis not in BASES:
+        raise InputError(f"unknown basis {basis!r} / {sensor_basis!r}; choose from {', '.join(BASES)}")
+    from filtercam import _core
+
+    nthreads = threads if threads is not None else (os.cpu_count() or 1)
+    core: Any = None
+    grid = output
+    values = variance = None
+    count = 0
+    for item in rows:
+        if with_variance:
+            if not isinstance(item, tuple) or len(item) != 2:
+                raise InputError("with_variance: every head row must be a pair (images, variance)")
+            e, var = _as_row(item[0], "head row"), _as_row(item[1], "variance row")
+        else:
+            e, var = _as_row(item, "head row"), None
+        if core is None:
+            ny, height, width = e.shape
+            grid = grid or OutputGrid.heads(geometry, nx, ny)
+            core = _core.ReconStream(
+                int(nx), int(ny), int(height), int(width), geometry.h, geometry.d, geometry.x0, geometry.y0,
+                geometry.pitch_x, geometry.pitch_y, mode, basis, sensor_basis, int(nthreads), edge, grid.x0, grid.y0,
+                grid.step_x, grid.step_y, int(grid.nx), int(grid.ny), with_variance)
+            values = np.empty((grid.ny, height, width), np.float32)
+            variance = np.empty_like(values) if with_variance else None
+        if count >= nx:
+            raise InputError(f"more than nx = {nx} head rows")
+        core.push(e, var)
+        count += 1
+        while (index := core.pop(values, variance)) >= 0:
+            assert grid is not None and values is not None
+            yield LightFieldRow(index, grid.x0 + index * grid.step_x, values, variance)
+    if count != nx:
+        raise InputError(f"the scan has nx = {nx} head rows but {count} arrived")
 
 
 def phi_numpy(name: BasisName, x: npt.ArrayLike) -> npt.NDArray[np.float64]:

@@ -1,0 +1,115 @@
+# SPDX-License-Identifier: MIT
+"""Reconstruction of a stored scan in bounded memory: in this process, or over a dask.distributed cluster.
+
+The output rows are cut into slabs; a slab is reconstructed by the streaming C kernel from only the head rows its
+basis support needs (read from a :class:`~filtercam.optics.store.HeadRows`) and written to a
+:class:`~filtercam.optics.store.LightFieldRows`. Slabs are independent and idempotent, so a worker that dies
+mid-slab is harmless: the scheduler runs the slab again elsewhere and it rewrites the same bytes. Every output row
+is bit-identical to :func:`filtercam.optics.reconstruct.reconstruct`. docs/reconstruction.md.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from filtercam.errors import InputError
+from filtercam.optics.bases import BASES, BasisName
+from filtercam.optics.reconstruct import Edge, Mode, OutputGrid, ScanGeometry
+from filtercam.optics.store import HeadRows, LightFieldRows
+
+
+@dataclass(frozen=True)
+class Job:
+    """Everything a slab needs besides its store: scan geometry and size, reconstruction parameters."""
+
+    geometry: ScanGeometry
+    nx: int
+    ny: int
+    height: int
+    width: int
+    output: OutputGrid
+    basis: BasisName = "hat"
+    mode: Mode = "exact"
+    sensor_basis: BasisName = "box"
+    edge: Edge = "nan"
+    with_variance: bool = False
+    threads: int = 1
+
+    @classmethod
+    def of(cls, source: HeadRows, geometry: ScanGeometry, *, basis: BasisName = "hat", mode: Mode = "exact",
+           sensor_basis: BasisName = "box", edge: Edge = "nan", output: OutputGrid | None = None,
+           threads: int | None = None) -> Job:
+        if basis not in BASES or sensor_basis not in BASES:
+            raise InputError(f"unknown basis {basis!r} / {sensor_basis!r}; choose from {', '.join(BASES)}")
+        grid = output or OutputGrid.heads(geometry, source.nx, source.ny)
+        return cls(geometry, source.nx, source.ny, source.height, source.width, grid, basis, mode, sensor_basis,
+                   edge, bool(source.has_variance), int(threads or os.cpu_count() or 1))
+
+
+def reconstruct_rows(source: HeadRows, sink: LightFieldRows, job: Job, row_begin: int, row_end: int) -> int:
+    """Reconstruct output rows [row_begin, row_end) of `job` from `source` into `sink` here; the rows written."""
+    from filtercam import _core
+
+    g, o = job.geometry, job.output
+    core = _core.ReconStream(
+        job.nx, job.ny, job.height, job.width, g.h, g.d, g.x0, g.y0, g.pitch_x, g.pitch_y, job.mode, job.basis,
+        job.sensor_basis, job.threads, job.edge, o.x0, o.y0, o.step_x, o.step_y, o.nx, o.ny, job.with_variance,
+        row_begin, row_end)
+    values = np.empty((o.ny, job.height, job.width), np.float32)
+    variance = np.empty_like(values) if job.with_variance else None
+    first, end = core.heads
+    written = 0
+    for m in range(first, end):
+        e, v = source.read(m)
+        core.push(e, v if job.with_variance else None)
+        while (index := core.pop(values, variance)) >= 0:
+            sink.write(index, values, variance)
+            written += 1
+    return written
+
+
+def slabs(out_nx: int, count: int) -> list[tuple[int, int]]:
+    """Split output rows [0, out_nx) into about `count` contiguous slabs."""
+    size = max(1, math.ceil(out_nx / max(1, count)))
+    return [(b, min(b + size, out_nx)) for b in range(0, out_nx, size)]
+
+
+@contextlib.contextmanager
+def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler) as client:
+            yield client
+        return
+    with LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
+            Client(cl) as client:
+        yield client
+
+
+def reconstruct_dask(source: HeadRows, sink: LightFieldRows, job: Job, *, scheduler: str | None = None,
+                     workers: int | None = None, slab_count: int | None = None, client: Any = None) -> int:
+    """Reconstruct every output row of `job` over a dask.distributed cluster; the number of rows written.
+
+    scheduler: the address of a running scheduler ("tcp://host:8786"); without it a local cluster of `workers`
+    processes (default 1) is started and stopped. client: an existing dask Client (overrides both). slab_count:
+    how many slabs to cut (default 4 per worker). Each worker process runs the C kernel on `job.threads` threads;
+    source and sink must be reachable from every worker (a shared file system for the raw stores).
+    """
+    def run(c: Any) -> int:
+        nworkers = max(1, len(c.scheduler_info().get("workers", {})) or (workers or 1))
+        parts = slabs(job.output.nx, slab_count or 4 * nworkers)
+        futures = c.map(reconstruct_rows, [source] * len(parts), [sink] * len(parts), [job] * len(parts),
+                        [b for b, _ in parts], [e for _, e in parts], pure=False)
+        return int(sum(c.gather(futures)))
+
+    if client is not None:
+        return run(client)
+    with _client(scheduler, workers) as c:
+        return run(c)
