@@ -8,6 +8,7 @@
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "check.h"
 #include "filtercam/forward.h"
@@ -101,6 +102,7 @@ static void compare(const char *what, const scene *sc, const fc_head_filter *f, 
     r.image_tol = 0.0;
     const size_t n = (size_t)g->width * (size_t)g->height;
     const int32_t m = g->nx / 2, k = g->ny / 2;
+    const clock_t c0 = clock();
     if (gt) {
         const fc_gt_mode mode = gt == 1 ? FC_GT_EXACT : FC_GT_APPROX;
         EXPECT_OK(fc_ground_truth_image(sc->src, g, m, k, f, mode, &o, fast, n));
@@ -110,8 +112,9 @@ static void compare(const char *what, const scene *sc, const fc_head_filter *f, 
         EXPECT_OK(fc_forward_image(sc->src, g, m, k, f, &r, ref, n));
     }
     const double e = max_rel_diff(fast, ref, n);
-    fprintf(stderr, "%-26s %-22s %-8s %.2e\n", sc->name, what,
-            gt ? (gt == 1 ? "gt exact" : "gt appr") : pixel == FC_PIXEL_AVERAGE ? "average" : "centre", e);
+    fprintf(stderr, "%-26s %-22s %-8s %.2e  (%.1f s CPU)\n", sc->name, what,
+            gt ? (gt == 1 ? "gt exact" : "gt appr") : pixel == FC_PIXEL_AVERAGE ? "average" : "centre", e,
+            (double)(clock() - c0) / CLOCKS_PER_SEC);
     EXPECT(e <= 1e-4);
 }
 
@@ -160,8 +163,8 @@ static void test_forward(void)
     EXPECT(fast && ref);
     if (!fast || !ref) return;
     for (size_t s = 0; s < sizeof scenes / sizeof scenes[0]; ++s)
-        compare("bell compact dual", &scenes[s], &f_bell, &g, s % 2 ? FC_PIXEL_AVERAGE : FC_PIXEL_CENTRE, 0, fast,
-                ref);
+        compare("bell compact dual", &scenes[s], &f_bell, &g, s == 1 || s == 5 ? FC_PIXEL_AVERAGE : FC_PIXEL_CENTRE, 0,
+                fast, ref);
     compare("hat exact dual", &scenes[0], &f_hat, &g, FC_PIXEL_CENTRE, 0, fast, ref);
     compare("hat exact dual", &scenes[4], &f_hat, &g, FC_PIXEL_AVERAGE, 0, fast, ref);
     compare("box film", &scenes[0], &f_box, &g, FC_PIXEL_AVERAGE, 0, fast, ref);

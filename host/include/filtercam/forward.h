@@ -80,7 +80,7 @@ typedef enum fc_gt_mode {
     FC_GT_APPROX = 1  /**< Ψ = Φ_mn(x, y)·Φ_kl(s, t) (paper Sec. 3.3) */
 } fc_gt_mode;
 
-/** Defaults: order 6, pixel centre, sub_order 3, tol 0, max_depth 12, threads 1, image_tol 1e-6. */
+/** Defaults: order 6, pixel centre, sub_order 3, tol 0, max_depth 12, threads 1, image_tol 1e-5. */
 fc_result fc_forward_options_default(fc_forward_options *opt);
 
 /** An open aperture profile: 1 on [−half_width, half_width) (unit spacing, > 0), one piece, into *out. */

@@ -25,3 +25,9 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/groundtruth_emitter.c
   ${CMAKE_CURRENT_SOURCE_DIR}/groundtruth_filter.c
 )
+# The reconstruction and image-interpolation kernels are loops over pixel rows; GCC vectorises loops at -O2 only
+# under its "very cheap" cost model, which leaves them scalar (about 2× slower).
+if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/reconstruct.c ${CMAKE_CURRENT_SOURCE_DIR}/image_interp.c
+    PROPERTIES COMPILE_OPTIONS "-ftree-loop-vectorize;-fvect-cost-model=dynamic")
+endif()

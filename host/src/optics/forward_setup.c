@@ -15,7 +15,7 @@ fc_result fc_forward_options_default(fc_forward_options *opt)
     opt->tol = 0.0;
     opt->max_depth = 12;
     opt->threads = 1;
-    opt->image_tol = 1e-6;
+    opt->image_tol = 1e-5;
     return FC_OK;
 }
 

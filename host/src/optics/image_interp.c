@@ -4,7 +4,7 @@
  * A cell is a pixel rectangle with lattice ranges [i0, i1] × [j0, j1] (inclusive; neighbouring cells share their
  * edge lattice lines) and owns the pixels [i0, ie) × [j0, je). Its NODES × NODES lattice pixels sit at rounded
  * Chebyshev–Lobatto positions; the tensor Lagrange interpolant through them is accepted when it matches the exact
- * value at CHECKS pixels halfway between lattice lines, else the cell is split into four.
+ * value at CHECKS pixels halfway between lattice lines, else the cell is split across the axes that failed.
  */
 #include "optics/image_interp.h"
 
@@ -14,7 +14,7 @@
 #include "optics/parallel.h"
 
 #define NODES 7                          /* lattice pixels per axis of a cell: degree-6 interpolation */
-#define CHECKS (2 * (NODES - 1))         /* exact pixels compared with the interpolant per cell */
+#define CHECKS (2 * (NODES - 1) + 4)     /* exact pixels compared with the interpolant per cell */
 #define MIN_EXTENT (3 * (NODES - 1))     /* cells narrower than this (in pixels) are computed pixel by pixel */
 #define TOP_EXTENT 192                   /* extent of the top-level cells, before the max_span limit */
 
@@ -84,13 +84,70 @@ static void exact_cell(const interp_job *job, const cell *c)
         for (int32_t i = c->i0; i < c->ie; ++i) job->out[(int64_t)j * job->w + i] = job->fn(job->ctx, i, j);
 }
 
-/* Check pixel k: halfway between lattice lines k and k+1 along x, paired with two different intervals along y. */
-static void check_pixel(const int32_t nx[NODES], const int32_t ny[NODES], int k, int32_t *i, int32_t *j)
+/* The checks, by what they probe. Along x: pixel halfway between lattice columns k and k+1, on a lattice row
+ * (there the interpolant is exact in y, so a miss is an x error); along y likewise; across: halfway in both. */
+typedef enum check_kind { CHECK_X, CHECK_Y, CHECK_XY } check_kind;
+
+static check_kind check_pixel(const int32_t nx[NODES], const int32_t ny[NODES], int k, int32_t *i, int32_t *j)
 {
-    const int kx = k % (NODES - 1);
-    const int ky = k < NODES - 1 ? NODES - 2 - kx : (kx + (NODES - 1) / 2) % (NODES - 1);
-    *i = (nx[kx] + nx[kx + 1]) / 2;
-    *j = (ny[ky] + ny[ky + 1]) / 2;
+    const int n = NODES - 1;
+    if (k < n) { /* along x */
+        *i = (nx[k] + nx[k + 1]) / 2, *j = ny[(3 * k + 1) % NODES];
+        return CHECK_X;
+    }
+    if (k < 2 * n) { /* along y */
+        k -= n;
+        *i = nx[(3 * k + 1) % NODES], *j = (ny[k] + ny[k + 1]) / 2;
+        return CHECK_Y;
+    }
+    k -= 2 * n; /* across, four of them */
+    const int kx = (2 * k + 1) % n, ky = n - 1 - kx;
+    *i = (nx[kx] + nx[kx + 1]) / 2, *j = (ny[ky] + ny[ky + 1]) / 2;
+    return CHECK_XY;
+}
+
+/* Line by line, when the cell is as narrow as allowed across the lines but smooth along them: 1D interpolation
+ * through NODES pixels of each line (columns if along_y, else rows), checked at two pixels; a line that fails is
+ * computed pixel by pixel. */
+static double *line_pixel(const interp_job *job, int along_y, int32_t line, int32_t a)
+{
+    return job->out + (along_y ? (int64_t)a * job->w + line : (int64_t)line * job->w + a);
+}
+
+static double line_value(const interp_job *job, int along_y, int32_t line, int32_t a)
+{
+    return along_y ? job->fn(job->ctx, line, a) : job->fn(job->ctx, a, line);
+}
+
+static void fill_lines(const interp_job *job, const cell *c, int along_y)
+{
+    const int32_t a0 = along_y ? c->j0 : c->i0, a1 = along_y ? c->j1 : c->i1, ae = along_y ? c->je : c->ie;
+    const int32_t b0 = along_y ? c->i0 : c->j0, be = along_y ? c->ie : c->je;
+    int32_t nodes[NODES];
+    for (int k = 0; k < NODES; ++k) nodes[k] = node_pos(a0, a1, k);
+    double l[TOP_EXTENT + 1][NODES];
+    for (int32_t a = a0; a < ae; ++a) lagrange(nodes, a, l[a - a0]);
+    for (int32_t b = b0; b < be; ++b) {
+        double f[NODES];
+        for (int k = 0; k < NODES; ++k) f[k] = line_value(job, along_y, b, nodes[k]);
+        int ok = 1;
+        for (int k = 1; k < NODES - 1 && ok; k += 3) {
+            const int32_t a = (nodes[k] + nodes[k + 1]) / 2;
+            double v = 0.0;
+            for (int n = 0; n < NODES; ++n) v += l[a - a0][n] * f[n];
+            ok = fabs(line_value(job, along_y, b, a) - v) <= job->tol_abs;
+        }
+        for (int32_t a = a0; a < ae; ++a) {
+            double v = 0.0;
+            if (ok)
+                for (int n = 0; n < NODES; ++n) v += l[a - a0][n] * f[n];
+            else
+                v = line_value(job, along_y, b, a);
+            *line_pixel(job, along_y, b, a) = v;
+        }
+        for (int k = 0; k < NODES && ok; ++k)
+            if (nodes[k] < ae) *line_pixel(job, along_y, b, nodes[k]) = f[k];
+    }
 }
 
 /* Write the accepted interpolant over the owned pixels, then the exact lattice values. */
@@ -119,33 +176,58 @@ static void fill_cell(const interp_job *job, const cell *c, const int32_t nx[NOD
             if (nx[a] < c->ie && ny[b] < c->je) job->out[(int64_t)ny[b] * job->w + nx[a]] = f[b][a];
 }
 
+static void process(const interp_job *job, const cell *c, const double f[NODES][NODES]);
+
+/* Evaluate a child cell's lattice and process it (or compute it pixel by pixel if it is too small). */
+static void process_child(const interp_job *job, const cell *c)
+{
+    if (c->i1 - c->i0 < MIN_EXTENT || c->j1 - c->j0 < MIN_EXTENT) {
+        exact_cell(job, c);
+        return;
+    }
+    double f[NODES][NODES];
+    eval_lattice(job, c, f);
+    process(job, c, f);
+}
+
+/* Accept the interpolant, or split the cell along the axes whose checks failed (a shadow line of a filter knot
+ * is parallel to an axis: splitting across it only keeps the cells long along it). */
 static void process(const interp_job *job, const cell *c, const double f[NODES][NODES])
 {
     int32_t nx[NODES], ny[NODES];
     cell_nodes(c, nx, ny);
-    int ok = 1;
-    for (int k = 0; k < CHECKS && ok; ++k) {
+    int bad[3] = {0, 0, 0};
+    for (int k = 0; k < CHECKS; ++k) {
         int32_t i, j;
-        check_pixel(nx, ny, k, &i, &j);
-        ok = fabs(job->fn(job->ctx, i, j) - interp_at(nx, ny, f, i, j)) <= job->tol_abs;
+        const check_kind kind = check_pixel(nx, ny, k, &i, &j);
+        if (bad[kind]) continue;
+        bad[kind] = fabs(job->fn(job->ctx, i, j) - interp_at(nx, ny, f, i, j)) > job->tol_abs;
     }
-    if (ok) {
+    if (!bad[CHECK_X] && !bad[CHECK_Y] && !bad[CHECK_XY]) {
         fill_cell(job, c, nx, ny, f);
         return;
     }
+    const int split_x = bad[CHECK_X] || !bad[CHECK_Y], split_y = bad[CHECK_Y] || !bad[CHECK_X];
+    const int can_x = c->i1 - c->i0 >= 2 * MIN_EXTENT, can_y = c->j1 - c->j0 >= 2 * MIN_EXTENT;
     const int32_t im = (c->i0 + c->i1) / 2, jm = (c->j0 + c->j1) / 2;
-    const cell q[4] = {{c->i0, im, im, c->j0, jm, jm},
-                       {im, c->i1, c->ie, c->j0, jm, jm},
-                       {c->i0, im, im, jm, c->j1, c->je},
-                       {im, c->i1, c->ie, jm, c->j1, c->je}};
-    for (int k = 0; k < 4; ++k) {
-        if (q[k].i1 - q[k].i0 < MIN_EXTENT || q[k].j1 - q[k].j0 < MIN_EXTENT) {
-            exact_cell(job, &q[k]);
-            continue;
-        }
-        double fq[NODES][NODES];
-        eval_lattice(job, &q[k], fq);
-        process(job, &q[k], fq);
+    if (split_x && split_y && can_x && can_y) {
+        const cell q[4] = {{c->i0, im, im, c->j0, jm, jm},
+                           {im, c->i1, c->ie, c->j0, jm, jm},
+                           {c->i0, im, im, jm, c->j1, c->je},
+                           {im, c->i1, c->ie, jm, c->j1, c->je}};
+        for (int k = 0; k < 4; ++k) process_child(job, &q[k]);
+    } else if (split_x && can_x) {
+        const cell q[2] = {{c->i0, im, im, c->j0, c->j1, c->je}, {im, c->i1, c->ie, c->j0, c->j1, c->je}};
+        for (int k = 0; k < 2; ++k) process_child(job, &q[k]);
+    } else if (split_y && can_y) {
+        const cell q[2] = {{c->i0, c->i1, c->ie, c->j0, jm, jm}, {c->i0, c->i1, c->ie, jm, c->j1, c->je}};
+        for (int k = 0; k < 2; ++k) process_child(job, &q[k]);
+    } else if (!split_y) {
+        fill_lines(job, c, 1); /* narrow in x, smooth along y: columns */
+    } else if (!split_x) {
+        fill_lines(job, c, 0);
+    } else {
+        exact_cell(job, c);
     }
 }
 

@@ -12,7 +12,7 @@
 typedef double (*pixel_value_fn)(const void *ctx, int32_t i, int32_t j);
 
 /** Fill out[j·width + i] for the width × height image of fn: exactly at a tensor lattice of Chebyshev–Lobatto
- *  pixels per cell, degree-6 interpolation in between, accepted per cell only when 12 further exact pixels agree
+ *  pixels per cell, degree-6 interpolation in between, accepted per cell only when 16 further exact pixels agree
  *  with the interpolant to tol_rel·max|lattice values|, else the cell is split, down to cells computed pixel by
  *  pixel. max_span: largest allowed distance between lattice pixels (≥ 1; the scale of the function's pieces).
  *  tol_rel = 0 computes every pixel. Deterministic for any thread count. FC_ERR_NO_MEMORY if scratch fails. */

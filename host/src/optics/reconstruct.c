@@ -91,13 +91,27 @@ static fc_result check_view(const float *data, const int64_t *shape, const int64
 }
 
 /* acc[j] += k·C[j + off] (·1/G0 of the source pixel in approximate box mode), accv[j] += k²·V[j + off] (·1/G0²),
- * for j in [jlo, jhi). Contiguous rows get a plain loop the compiler vectorises; other strides a generic one. */
+ * for j in [jlo, jhi). Contiguous rows get a plain loop the compiler vectorises; other strides a generic one.
+ * fac: 1/G0 of the pixels of this source row when already tabulated (NULL: computed here). */
 static void accumulate_row(const recon_ctx *x, const float *crow, const float *vrow, double k, int32_t off,
-                           int32_t jlo, int32_t jhi, double b2, double *restrict acc, double *restrict accv)
+                           int32_t jlo, int32_t jhi, double b2, const double *fac, double *restrict acc,
+                           double *restrict accv)
 {
     const int64_t s3 = x->cs[3], v3 = x->vs[3];
     const double d2 = x->g->d * x->g->d, kk = k * k;
     const double *restrict a2 = x->a2 + off;
+    if (x->inline_g && fac && s3 == 1) {
+        const double *restrict gi = fac + off;
+        const float *restrict c = crow + off;
+        for (int32_t j = jlo; j < jhi; ++j) acc[j] += k * gi[j] * (double)c[j];
+        if (vrow && v3 == 1) {
+            const float *restrict v = vrow + off;
+            for (int32_t j = jlo; j < jhi; ++j) accv[j] += kk * gi[j] * gi[j] * (double)v[j];
+        } else if (vrow) {
+            for (int32_t j = jlo; j < jhi; ++j) accv[j] += kk * gi[j] * gi[j] * (double)vrow[(int64_t)(j + off) * v3];
+        }
+        return;
+    }
     if (x->inline_g) {
         for (int32_t j = jlo; j < jhi; ++j) {
             const double q = 1.0 + a2[j] + b2, gi = d2 * q * q; /* 1/G0 of the source pixel */
@@ -124,10 +138,10 @@ static void accumulate_row(const recon_ctx *x, const float *crow, const float *v
     }
 }
 
-/* Write one output row: out[j] = f_j·acc[j] for j in [jlo, jhi) (f_j = 1/G(a_j, b) in exact mode, else 1) and
- * NaN outside; `power` 2 for the variance (f_j²). */
-static void store_row(float *o, int64_t stride, const double *restrict acc, const double *restrict a2, double b2,
-                      double d2, int exact, int power, int32_t jlo, int32_t jhi, int32_t w)
+/* Write one output row: out[j] = f_j·acc[j] for j in [jlo, jhi) (f_j = fac[j] = 1/G(a_j, b) in exact mode, else
+ * 1) and NaN outside; `power` 2 for the variance (f_j²). */
+static void store_row(float *o, int64_t stride, const double *restrict acc, const double *restrict fac, int exact,
+                      int power, int32_t jlo, int32_t jhi, int32_t w)
 {
     for (int32_t j = 0; j < jlo; ++j) o[j * stride] = NAN;
     for (int32_t j = jhi > jlo ? jhi : jlo; j < w; ++j) o[j * stride] = NAN;
@@ -136,27 +150,28 @@ static void store_row(float *o, int64_t stride, const double *restrict acc, cons
         return;
     }
     if (stride == 1 && power == 1) {
-        for (int32_t j = jlo; j < jhi; ++j) { const double q = 1.0 + a2[j] + b2; o[j] = (float)(d2 * q * q * acc[j]); }
+        for (int32_t j = jlo; j < jhi; ++j) o[j] = (float)(fac[j] * acc[j]);
         return;
     }
     if (stride == 1) {
-        for (int32_t j = jlo; j < jhi; ++j) {
-            const double q = 1.0 + a2[j] + b2, f = d2 * q * q;
-            o[j] = (float)(f * f * acc[j]);
-        }
+        for (int32_t j = jlo; j < jhi; ++j) o[j] = (float)(fac[j] * fac[j] * acc[j]);
         return;
     }
-    for (int32_t j = jlo; j < jhi; ++j) {
-        const double q = 1.0 + a2[j] + b2, f = d2 * q * q;
-        o[j * stride] = (float)((power == 2 ? f * f : f) * acc[j]);
-    }
+    for (int32_t j = jlo; j < jhi; ++j) o[j * stride] = (float)((power == 2 ? fac[j] * fac[j] : fac[j]) * acc[j]);
 }
 
-/* Output row (pp, q, row). */
-static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, int32_t worker)
+/* Per-worker scratch: acc[W], accv[W], fac[W] (1/G of the current sensor row), or the deconvolution's buffer. */
+static double *worker_scratch(const recon_ctx *x, int32_t worker)
 {
     const int32_t W = x->g->width, H = x->g->height;
-    double *acc = x->scratch + (size_t)worker * 2 * (size_t)W, *accv = acc + W;
+    return x->scratch + (size_t)worker * 3 * (size_t)(W > H ? W : H);
+}
+
+/* Output row (pp, q, row); fac: 1/G0 of sensor row `row`. */
+static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, const double *fac, int32_t worker)
+{
+    const int32_t W = x->g->width, H = x->g->height;
+    double *acc = worker_scratch(x, worker), *accv = acc + W;
     memset(acc, 0, sizeof(double) * 2 * (size_t)W);
     const int nan_edge = x->p->edge == FC_EDGE_NAN;
     int all_bad = nan_edge && (x->ax.missing[pp] || x->ay.missing[q]);
@@ -179,20 +194,19 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
                     const int32_t lo = off < 0 ? -off : 0, hi = off > 0 ? W - off : W;
                     if (nan_edge) { if (lo > jlo) jlo = lo; if (hi < jhi) jhi = hi; }
                     accumulate_row(x, crow, vrow, mx->w * my->w * my->tap_w[iy] * mx->tap_w[ix], off,
-                                   lo, hi, x->b2[r], acc, accv);
+                                   lo, hi, x->b2[r], r == row ? fac : NULL, acc, accv);
                 }
             }
         }
     }
     if (all_bad) jlo = jhi = 0;
-    const double d2 = x->g->d * x->g->d;
     const int exact = x->p->mode == FC_RECON_EXACT;
     float *o = x->out->data + pp * x->out->stride[0] + q * x->out->stride[1] + row * x->out->stride[2];
-    store_row(o, x->out->stride[3], acc, x->a2, x->b2[row], d2, exact, 1, jlo, jhi, W);
+    store_row(o, x->out->stride[3], acc, fac, exact, 1, jlo, jhi, W);
     if (x->out_var) {
         float *ov = x->out_var->data + pp * x->out_var->stride[0] + q * x->out_var->stride[1] +
                     row * x->out_var->stride[2];
-        store_row(ov, x->out_var->stride[3], accv, x->a2, x->b2[row], d2, exact, 2, jlo, jhi, W);
+        store_row(ov, x->out_var->stride[3], accv, fac, exact, 2, jlo, jhi, W);
     }
 }
 
@@ -200,8 +214,15 @@ void recon_row(void *ctx, int64_t index, int32_t worker)
 {
     const recon_ctx *x = ctx;
     /* all output rows of one sensor row together: the heads' sensor rows they read stay in cache across P, Q */
+    const int32_t W = x->g->width, row = (int32_t)index;
+    double *fac = worker_scratch(x, worker) + 2 * (size_t)W;
+    const double d2 = x->g->d * x->g->d, b2 = x->b2[row];
+    for (int32_t j = 0; j < W; ++j) {
+        const double q = 1.0 + x->a2[j] + b2;
+        fac[j] = d2 * q * q;
+    }
     for (int32_t pp = x->p_begin; pp < x->p_end; ++pp)
-        for (int32_t q = 0; q < x->p->out_ny; ++q) recon_one(x, pp, q, (int32_t)index, worker);
+        for (int32_t q = 0; q < x->p->out_ny; ++q) recon_one(x, pp, q, row, fac, worker);
 }
 
 /* Non-box sensor basis: coefficients of head `index` by separable deconvolution, then (approximate mode) the
@@ -210,7 +231,7 @@ void recon_deconvolve_head(void *ctx, int64_t index, int32_t worker)
 {
     const recon_ctx *x = ctx;
     const int32_t W = x->g->width, H = x->g->height, n = (int32_t)(index % x->g->ny), m = (int32_t)(index / x->g->ny);
-    double *buf = x->scratch + (size_t)worker * 2 * (size_t)(W > H ? W : H);
+    double *buf = worker_scratch(x, worker);
     float *img = x->cbuf + (size_t)index * (size_t)W * (size_t)H;
     const float *src = x->e + m * x->es[0] + n * x->es[1];
     for (int32_t r = 0; r < H; ++r) {
@@ -258,7 +279,7 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
     const int32_t W = g->width, H = g->height, nmax = W > H ? W : H;
     x->a2 = malloc(sizeof(double) * (size_t)W);
     x->b2 = malloc(sizeof(double) * (size_t)H);
-    x->scratch = malloc(sizeof(double) * 2 * (size_t)nmax * (size_t)p->threads);
+    x->scratch = malloc(sizeof(double) * 3 * (size_t)nmax * (size_t)p->threads);
     if (!x->a2 || !x->b2 || !x->scratch) return FC_ERR_NO_MEMORY;
     for (int32_t i = 0; i < W; ++i) { const double a = (i + 0.5 - 0.5 * W) * g->pitch_x / g->d; x->a2[i] = a * a; }
     for (int32_t j = 0; j < H; ++j) { const double b = (j + 0.5 - 0.5 * H) * g->pitch_y / g->d; x->b2[j] = b * b; }

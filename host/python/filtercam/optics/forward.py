@@ -312,7 +312,7 @@ class Filter:
         return cls(_core().filter_open(0.5 * width_mm / h), None, "transmission", 1.0)
 
 
-IMAGE_TOL = 1e-6  # default relative tolerance of interpolated images (docs/forward-model.md §8)
+IMAGE_TOL = 1e-5  # default relative tolerance of interpolated images (docs/forward-model.md §8)
 
 
 def _options(pixel: str, order: int, sub_order: int, tol: float, max_depth: int, threads: int | None,
