@@ -1,15 +1,17 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: MIT
-"""Forward-model throughput: irradiance evaluations (pixels) per second and radiance lookups (rays) per second,
-each as a ratio against a numpy vectorised evaluation of the same quantity measured in the same run.
+"""Forward-model and ground-truth throughput: pixels per second of the interpolated images (the default,
+image_tol 1e-5) and of every pixel computed exactly (image_tol 0), each as a ratio against a numpy vectorised
+closed form of a disk measured interleaved with it in the same run; and radiance lookups (rays) per second.
 
-Run:  .venv/bin/python bench/optics/bench_forward.py [--width 160] [--height 120] [--rays 1000000] [--threads N]
+Run:  .venv/bin/python bench/optics/bench_forward.py [--width 640] [--height 480] [--pitch 0.01] [--threads N]
 
 Baselines: for irradiance, the closed-form configuration factor of a Lambertian disk to a parallel element,
 E = M·F(r, z, ρ), vectorised over the same pixel centres (what the open-aperture case computes by integration);
-for radiance, a vectorised ray–disk intersection of the same rays. The forward model's cases: the disk through an
-open aperture (closed form available: the ratio is the price of generality), through the exact dual of the hat
-(48 pieces), a compact bell dual, a box film with pixel averages, a tilted rectangle, a textured panel and an LED.
+for radiance, a vectorised ray–disk intersection of the same rays. Every time is best-of-N with the cases of one
+row interleaved (bench/optics/timing.py). The exact per-pixel model is timed on a crop of --crop pixels per axis
+(its cost per pixel does not depend on the image size); the interpolated one on the whole sensor. "max diff" is
+the largest difference between the two over the crop (same pitch, same pixels), relative to the image maximum.
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ import os
 
 import numpy as np
 
-from bench_reconstruct import best_of  # the same folder (sys.path[0] when run as a script)
+from timing import interleaved  # the same folder (sys.path[0] when run as a script)
 from filtercam.optics import bases, forward
 
 
@@ -31,56 +33,79 @@ def disk_closed_form(m: float, r: float, z: float, rho: np.ndarray) -> np.ndarra
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--width", type=int, default=160)
-    ap.add_argument("--height", type=int, default=120)
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=480)
+    ap.add_argument("--pitch", type=float, default=0.01, help="pixel pitch, mm")
+    ap.add_argument("--crop", type=int, default=48, help="pixels per axis of the exact per-pixel timing")
     ap.add_argument("--rays", type=int, default=1_000_000)
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    w, h, thr = args.width, args.height, args.threads
+    w, h, thr, pitch = args.width, args.height, args.threads, args.pitch
     head = forward.Head(h=4.0, d=30.0)
-    sensor = forward.Sensor(w, h, 0.1)
+    sensor = forward.Sensor(w, h, pitch)
+    crop = forward.Sensor(min(args.crop, w), min(args.crop, h), pitch)
     m, r, cz = 1000.0, 8.0, 70.0
     disk = forward.LambertianDisk(forward.Pose((1.0, -2.0, cz)), r, m)
-    npx = w * h
-    print(f"sensor {w}×{h} = {npx} pixels, pitch 0.1 mm, h = 4 mm, d = 30 mm; threads = {thr} of {os.cpu_count()} CPUs")
+    npx, ncrop = w * h, crop.width * crop.height
+    print(f"sensor {w}×{h} = {npx} pixels, pitch {pitch} mm, h = 4 mm, d = 30 mm; exact model on a "
+          f"{crop.width}×{crop.height} crop; threads = {thr} of {os.cpu_count()} CPUs; best of {args.repeat}, "
+          f"interleaved")
 
-    # baseline: numpy closed form over the same pixel centres
-    s = (np.arange(w) + 0.5 - 0.5 * w) * 0.1
-    t = (np.arange(h) + 0.5 - 0.5 * h) * 0.1
+    s = (np.arange(w) + 0.5 - 0.5 * w) * pitch
+    t = (np.arange(h) + 0.5 - 0.5 * h) * pitch
     rho = np.hypot(s[None, :] - 1.0, t[:, None] + 2.0)
-    t_np = best_of(lambda: disk_closed_form(m, r, cz + head.d, rho), args.repeat)
-    rate_np = npx / t_np
-    print(f"baseline numpy closed form (disk, per pixel): {rate_np / 1e6:.2f} M evaluations/s")
+
+    def numpy_disk() -> np.ndarray:
+        return disk_closed_form(m, r, cz + head.d, rho)
 
     open_ap = forward.Filter.open(4000.0, head.h)
     check = forward.irradiance(disk, head, open_ap, sensor, threads=thr)
-    err = float(np.abs(check / disk_closed_form(m, r, cz + head.d, rho) - 1.0).max())
-    print(f"(open aperture vs closed form: max relative difference {err:.1e} at order 6)")
+    err = float(np.abs(check / numpy_disk() - 1.0).max())
+    print(f"(open aperture, interpolated, vs closed form: max relative difference {err:.1e} at order 6)")
 
     hat_exact, _ = bases.dual("hat")
     bell_compact, _ = bases.dual("bell", kind="compact", half_width=1.0, degree=1, refine=2)
     box = bases.basis("box")
     rect = forward.LambertianRect(forward.Pose((0.0, 0.0, 50.0), (0.2, 0.1, -1.0), 0.3), 12.0, 8.0, 500.0)
-    panel = forward.TexturedPanel(forward.Pose((0.0, 0.0, 40.0)), 16.0, 12.0,
-                                  np.tile([[1.0, 0.2]], (12, 16)), scale=100.0)
+    stripes = np.tile([[1.0, 0.2]], (12, 16))
+    panel = forward.TexturedPanel(forward.Pose((0.0, 0.0, 40.0)), 16.0, 12.0, stripes, scale=100.0)
     led = forward.LED(forward.Pose((0.0, 0.0, 30.0), (0.1, 0.0, -1.0)), 2.0, 5.0, 0.5)
+    demo = panel + 40.0 * led
+    bell = forward.Filter.dual(bell_compact)
     cases: list[tuple[str, forward.Source, forward.Filter, str, int]] = [
         ("disk, open aperture", disk, open_ap, "centre", 6),
         ("disk, hat exact dual", disk, forward.Filter.dual(hat_exact), "centre", 6),
-        ("disk, bell compact dual", disk, forward.Filter.dual(bell_compact), "centre", 6),
-        ("disk, bell compact, avg", disk, forward.Filter.dual(bell_compact), "average", 6),
+        ("disk, bell compact dual", disk, bell, "centre", 6),
+        ("disk, bell compact, avg", disk, bell, "average", 6),
         ("disk, box film, average", disk, forward.Filter.transmission(box), "average", 6),
-        ("tilted rect, bell", rect, forward.Filter.dual(bell_compact), "centre", 6),
-        ("panel 32×12, bell", panel, forward.Filter.dual(bell_compact), "centre", 6),
-        ("LED n=5, bell, order 4", led, forward.Filter.dual(bell_compact), "centre", 4),
+        ("tilted rect, bell", rect, bell, "centre", 6),
+        ("panel 32×12, bell", panel, bell, "centre", 6),
+        ("LED n=5, bell, order 4", led, bell, "centre", 4),
+        ("panel + LED, bell, avg", demo, bell, "average", 4),
+        ("GT exact: disk, bell", disk, bell, "gt_exact", 6),
+        ("GT exact: panel+LED, bell", demo, bell, "gt_exact", 4),
+        ("GT approx: LED, bell", led, bell, "gt_approx", 4),
     ]
-    print(f"{'case':26s} {'ms':>9s} {'pixels/s':>11s} {'/numpy':>8s} {'1 thread':>11s}")
-    for name, src, flt, pixel, order in cases:
-        t_c = best_of(lambda: forward.irradiance(src, head, flt, sensor, pixel=pixel, order=order, threads=thr),
-                      args.repeat)
-        t_1 = best_of(lambda: forward.irradiance(src, head, flt, sensor, pixel=pixel, order=order, threads=1), 1)
-        print(f"{name:26s} {t_c * 1e3:9.1f} {npx / t_c:11.3g} {npx / t_c / rate_np:8.2g} {npx / t_1:11.3g}")
+    print(f"{'case':27s} {'interp px/s':>12s} {'/numpy':>8s} {'exact px/s':>11s} {'/numpy':>8s} {'speed-up':>9s}"
+          f" {'max diff':>9s}")
+    for name, src, flt, what, order in cases:
+        def run(sens: forward.Sensor, tol: float) -> np.ndarray:
+            if what.startswith("gt_"):
+                return forward.ground_truth(src, head, flt, sens, mode=what[3:], order=order,  # type: ignore[arg-type]
+                                            threads=thr, image_tol=tol)
+            return forward.irradiance(src, head, flt, sens, pixel=what, order=order, threads=thr,  # type: ignore[arg-type]
+                                      image_tol=tol)
+
+        best = interleaved({"numpy": numpy_disk, "interp": lambda: run(sensor, forward.IMAGE_TOL),
+                            "exact": lambda: run(crop, 0.0)}, args.repeat)
+        rate_np = npx / best["numpy"]
+        rate_i, rate_e = npx / best["interp"], ncrop / best["exact"]
+        ref = run(crop, 0.0)
+        diff = float(np.abs(run(crop, forward.IMAGE_TOL) - ref).max() / np.abs(ref).max())
+        print(f"{name:27s} {rate_i:12.3g} {rate_i / rate_np:8.3f} {rate_e:11.3g} {rate_e / rate_np:8.4f}"
+              f" {rate_i / rate_e:8.0f}x {diff:9.1e}")
+    print(f"(numpy closed form of the disk: {rate_np / 1e6:.1f} M pixels/s in the last row's run)")
 
     # radiance lookups: C per ray against numpy's vectorised ray–disk intersection on the same rays
     rng = np.random.default_rng(0)
@@ -88,18 +113,17 @@ def main() -> None:
     x, y = rng.uniform(-10, 10, n), rng.uniform(-10, 10, n)
     a, b = rng.uniform(-0.2, 0.2, n), rng.uniform(-0.2, 0.2, n)
 
-    def numpy_disk() -> np.ndarray:
+    def numpy_rays() -> np.ndarray:
         px, py = x - a * cz - 1.0, y - b * cz + 2.0
         return np.where(px * px + py * py <= r * r, m / math.pi, 0.0)
 
-    t_rn = best_of(numpy_disk, args.repeat)
-    t_rc = best_of(lambda: disk.radiance(x, y, a, b), args.repeat)
-    same = np.array_equal(disk.radiance(x, y, a, b), numpy_disk())
-    print(f"radiance lookups ({n} rays, disk): C {n / t_rc / 1e6:.1f} M rays/s, numpy {n / t_rn / 1e6:.1f} M rays/s, "
-          f"C/numpy {t_rn / t_rc:.2f} (identical results: {same})")
-    t_rp = best_of(lambda: panel.radiance(x, y, a, b), args.repeat)
-    print(f"radiance lookups ({n} rays, textured panel): C {n / t_rp / 1e6:.1f} M rays/s, "
-          f"{t_rn / t_rp:.2f} × the numpy disk baseline")
+    best = interleaved({"numpy": numpy_rays, "disk": lambda: disk.radiance(x, y, a, b),
+                        "panel": lambda: panel.radiance(x, y, a, b)}, args.repeat)
+    same = np.array_equal(disk.radiance(x, y, a, b), numpy_rays())
+    print(f"radiance lookups ({n} rays, disk): C {n / best['disk'] / 1e6:.1f} M rays/s, numpy "
+          f"{n / best['numpy'] / 1e6:.1f} M rays/s, C/numpy {best['numpy'] / best['disk']:.2f} (identical: {same})")
+    print(f"radiance lookups ({n} rays, textured panel): C {n / best['panel'] / 1e6:.1f} M rays/s, "
+          f"{best['numpy'] / best['panel']:.2f} × the numpy disk baseline")
 
 
 if __name__ == "__main__":

@@ -1,33 +1,26 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: MIT
-"""Reconstruction throughput: the C library against the plain-numpy transcription on the same data (ratio), and
-bytes processed per second against memcpy bandwidth (numpy.copyto of a same-sized buffer) measured in the same run.
+"""Reconstruction time per basis, mode and variance against the memcpy time of its input bytes and against the
+plain-numpy transcription, all measured interleaved (best-of-N) in the same run; plus the streaming path.
 
 Run:  .venv/bin/python bench/optics/bench_reconstruct.py [--heads 8] [--width 640] [--height 480] [--threads N]
-Bytes processed = input images (+ variance) read once + output written once; memcpy bandwidth counts read + write.
-"C" writes into preallocated output arrays (out=, as a pipeline would); "fresh" lets the call allocate them, which
-adds the kernel's page faults for ~80 MB per array and call.
+
+Columns: "C" writes into preallocated arrays (out=, as a pipeline would); "fresh" lets the call allocate them (page
+faults of a new array per call); "stream" is filtercam.optics.reconstruct.stream over the same head rows (rows
+copied into its ring, output rows written into one reused buffer); "memcpy" copies the input bytes (images, +
+variance) once with numpy.copyto; "/memcpy" = C time / memcpy time (the goal: ≤ 2); "numpy/C" = numpy time / C
+time. Every case is the best of --repeat rounds in which memcpy, C, fresh, stream and numpy run in turn.
 """
 from __future__ import annotations
 
 import argparse
 import os
-import time
 from collections.abc import Callable
 
 import numpy as np
 
-from filtercam.optics.reconstruct import ScanGeometry, reconstruct, reconstruct_numpy
-
-
-def best_of(fn: Callable[[], object], repeat: int) -> float:
-    """Best wall time of `repeat` calls, in seconds."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+from filtercam.optics.reconstruct import ScanGeometry, reconstruct, reconstruct_numpy, stream
+from timing import interleaved  # the same folder (sys.path[0] when run as a script)
 
 
 def main() -> None:
@@ -37,44 +30,59 @@ def main() -> None:
     ap.add_argument("--height", type=int, default=480)
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--bases", default="box,hat,bell,bspline2,bspline3")
+    ap.add_argument("--no-numpy", action="store_true", help="skip the (slow) numpy baseline")
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     shape = (args.heads, args.heads, args.height, args.width)
     e = rng.uniform(0.5, 1.5, size=shape).astype(np.float32)
     var = rng.uniform(1e-4, 2e-4, size=shape).astype(np.float32)
     geom = ScanGeometry(h=0.3, d=20.0, pitch_x=0.003, pitch_y=0.003)  # h/p = 100 pixels
-    nbytes = e.nbytes
-    dst = np.empty_like(e)
-    t_copy = best_of(lambda: np.copyto(dst, e), 5)
-    bw_copy = 2 * nbytes / t_copy
-    print(f"data: {shape} float32 = {nbytes / 1e6:.1f} MB per array; threads = {args.threads} of {os.cpu_count()} CPUs")
-    print(f"memcpy (numpy.copyto, read + write): {bw_copy / 1e9:.2f} GB/s")
-    out = np.empty_like(e)
-    out_v = np.empty_like(e)
-    out.fill(0)
-    out_v.fill(0)
-    print(f"{'case':22s} {'C [ms]':>8s} {'1 thr':>7s} {'fresh':>7s} {'numpy':>8s} {'numpy/C':>8s} {'C GB/s':>7s}"
-          f" {'/memcpy':>8s}")
-    for basis in ("hat", "bspline3"):
+    dst, dst_v = np.empty_like(e), np.empty_like(e)
+    dst.fill(0)
+    dst_v.fill(0)
+    out, out_v = np.zeros_like(e), np.zeros_like(e)
+    print(f"data: {shape} float32 = {e.nbytes / 1e6:.1f} MB per array; threads = {args.threads} of "
+          f"{os.cpu_count()} CPUs; best of {args.repeat}, interleaved")
+    print(f"{'case':20s} {'memcpy':>7s} {'C [ms]':>8s} {'/memcpy':>8s} {'1 thr':>7s} {'fresh':>7s} {'stream':>7s}"
+          f" {'numpy':>8s} {'numpy/C':>8s}")
+    for basis in args.bases.split(","):
         for mode in ("exact", "approx"):
             for with_var in (False, True):
                 v = var if with_var else None
                 ov = out_v if with_var else None
 
+                def memcpy() -> None:
+                    np.copyto(dst, e)
+                    if with_var:
+                        np.copyto(dst_v, var)
+
                 def run_c(threads: int) -> None:
-                    reconstruct(e, geom, basis=basis, mode=mode, variance=v, threads=threads, out=out,
+                    reconstruct(e, geom, basis=basis, mode=mode, variance=v, threads=threads, out=out,  # type: ignore[arg-type]
                                 out_variance=ov)
 
-                t_c = best_of(lambda: run_c(args.threads), args.repeat)
-                t_1 = best_of(lambda: run_c(1), args.repeat)
-                t_fresh = best_of(lambda: reconstruct(e, geom, basis=basis, mode=mode, variance=v,
-                                                      threads=args.threads), args.repeat)
-                t_np = best_of(lambda: reconstruct_numpy(e, geom, basis=basis, mode=mode, variance=v), 1)
-                moved = (2 if with_var else 1) * 2 * nbytes  # inputs read + outputs written
-                bw = moved / t_c
+                def run_stream() -> None:
+                    rows = zip(e, var) if with_var else iter(e)
+                    for row in stream(rows, geom, args.heads, basis=basis, mode=mode,  # type: ignore[arg-type]
+                                      with_variance=with_var, threads=args.threads):
+                        pass
+
+                cases: dict[str, Callable[[], object]] = {
+                    "memcpy": memcpy,
+                    "C": lambda: run_c(args.threads),
+                    "1 thr": lambda: run_c(1),
+                    "fresh": lambda: reconstruct(e, geom, basis=basis, mode=mode, variance=v,  # type: ignore[arg-type]
+                                                 threads=args.threads),
+                    "stream": run_stream,
+                }
+                if not args.no_numpy:
+                    cases["numpy"] = lambda: reconstruct_numpy(e, geom, basis=basis, mode=mode, variance=v)  # type: ignore[arg-type]
+                t = interleaved(cases, args.repeat)
+                t_np = t.get("numpy", float("nan"))
                 label = f"{basis} {mode}{' +var' if with_var else ''}"
-                print(f"{label:22s} {t_c * 1e3:8.1f} {t_1 * 1e3:7.1f} {t_fresh * 1e3:7.1f} {t_np * 1e3:8.1f}"
-                      f" {t_np / t_c:7.1f}x {bw / 1e9:7.2f} {bw / bw_copy:7.2f}x")
+                print(f"{label:20s} {t['memcpy'] * 1e3:7.1f} {t['C'] * 1e3:8.1f} {t['C'] / t['memcpy']:7.2f}x"
+                      f" {t['1 thr'] * 1e3:7.1f} {t['fresh'] * 1e3:7.1f} {t['stream'] * 1e3:7.1f}"
+                      f" {t_np * 1e3:8.1f} {t_np / t['C']:7.1f}x", flush=True)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,28 @@
+# SPDX-License-Identifier: MIT
+"""Timing helpers of the benchmarks: best-of-N, and best-of-N with the cases interleaved (the machine is shared
+and noisy: interleaving exposes every case to the same background load, best-of removes most of it)."""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+
+
+def best_of(fn: Callable[[], object], repeat: int) -> float:
+    """Best wall time of `repeat` calls, in seconds."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def interleaved(cases: Mapping[str, Callable[[], object]], repeat: int) -> dict[str, float]:
+    """Best wall time of each case over `repeat` rounds, each round running every case once in turn."""
+    best = {k: float("inf") for k in cases}
+    for _ in range(repeat):
+        for name, fn in cases.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return best
