@@ -35,7 +35,7 @@ set_target_properties(filtercam_shared PROPERTIES OUTPUT_NAME filtercam VERSION 
                       SOVERSION ${PROJECT_VERSION_MAJOR})
 target_link_libraries(filtercam_shared PRIVATE -Wl,--whole-archive $<TARGET_FILE:filtercam> $<TARGET_FILE:fcresult>
                       $<TARGET_FILE:fcproto> $<TARGET_FILE:fcsim_wire> -Wl,--no-whole-archive
-                      PkgConfig::LIBUSB Threads::Threads m)
+                      filtercam)  # again, normally: its own dependencies (libusb, libcamera, OpenEXR, …) and C++ linking
 add_dependencies(filtercam_shared filtercam fcresult fcproto fcsim_wire)
 target_link_options(filtercam_shared PRIVATE -Wl,--no-undefined)
 

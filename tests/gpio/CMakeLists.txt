@@ -5,9 +5,9 @@ include(${PROJECT_SOURCE_DIR}/cmake/Gpiod2Sdist.cmake)
 
 function(fc_gpio_variant gen gpiod)
   add_library(fcgpio_${gen} STATIC ${FILTERCAM_GPIO_COMMON} ${PROJECT_SOURCE_DIR}/host/src/gpio/gpio_${gen}.c
-              ${PROJECT_SOURCE_DIR}/host/src/result.c ${PROJECT_SOURCE_DIR}/host/src/errmsg.c)
+              ${PROJECT_SOURCE_DIR}/host/src/errmsg.c)
   target_include_directories(fcgpio_${gen} PUBLIC ${PROJECT_SOURCE_DIR}/host/include PRIVATE ${PROJECT_SOURCE_DIR}/host/src)
-  target_link_libraries(fcgpio_${gen} PUBLIC ${gpiod})
+  target_link_libraries(fcgpio_${gen} PUBLIC ${gpiod} fcresult)
   filtercam_warnings(fcgpio_${gen})
   add_executable(test_gpio_roles_${gen} ${CMAKE_CURRENT_SOURCE_DIR}/test_gpio_roles.c)
   target_link_libraries(test_gpio_roles_${gen} PRIVATE fcgpio_${gen})

@@ -22,5 +22,5 @@ else()
 endif()
 
 add_library(filtercam_camera_sim OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/sim/sim_camera.c)
-target_link_libraries(filtercam_camera_sim PUBLIC filtercam fcsim)
+target_link_libraries(filtercam_camera_sim PUBLIC filtercam filtercam_sim fcsim)
 filtercam_warnings(filtercam_camera_sim)

@@ -9,6 +9,7 @@
 #include <time.h>
 
 #include "camera_impl.h"
+#include "fcproto/codes.h"
 #include "filtercam/gantry.h"
 
 /* The simulator lives in its own target; without it "sim:" URIs are unsupported. */
@@ -407,7 +408,7 @@ int fc_camera_host_to_controller(struct fc_gantry *gantry, int64_t host_ns, uint
     *dev_us = (uint64_t)llround(dev);
     double outside = *dev_us < e.dev_min_us ? (double)(e.dev_min_us - *dev_us)
                      : *dev_us > e.dev_max_us ? (double)(*dev_us - e.dev_max_us) : 0.0;
-    *bound_us = e.bound_us + outside * FC_CLOCKSYNC_DRIFT_PPM * 1e-6;
+    *bound_us = e.bound_us + outside * FCP_CLOCK_DRIFT_PPM * 1e-6;
     return 0;
 }
 

@@ -3,6 +3,7 @@
 # driver when given its /dev/videoN), the libcamera shim without a camera, the sensor model and the simulated camera.
 fc_host_test(test_camera_v4l2 test_camera_v4l2.c fake_v4l2.c)
 target_include_directories(test_camera_v4l2 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(test_camera_v4l2 PRIVATE filtercam_sim fcsim)
 add_test(NAME host.camera.v4l2_fake COMMAND test_camera_v4l2)
 # The same backend against a real driver (vivid, v4l2loopback): FILTERCAM_TEST_V4L2_DEVICE=/dev/videoN.
 add_test(NAME host.camera.v4l2_device COMMAND test_camera_v4l2 --env)

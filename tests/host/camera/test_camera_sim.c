@@ -12,6 +12,7 @@
 #include "filtercam/camera_sim.h"
 #include "filtercam/gantry.h"
 #include "filtercam/transport.h"
+#include "filtercam/transport_sim.h"
 
 enum { W = 48, H = 32 };
 #define SMALL "width=48&height=32&pitch_um=20&order=3"
@@ -164,7 +165,7 @@ static fc_gantry *open_gantry(struct fcsim **sim_out)
     struct fcsim_config sc;
     fcsim_config_default(&sc, 0);
     struct fcsim *sim = NULL;
-    EXPECT_EQ(fcsim_create(&sc, &sim), FCSIM_OK);
+    EXPECT_EQ(fcsim_create(&sc, &sim), FC_OK);
     fc_transport *t = NULL;
     EXPECT_EQ(fc_transport_open_sim(sim, &t), 0);
     fc_gantry_options o;

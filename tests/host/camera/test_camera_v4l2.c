@@ -20,6 +20,7 @@
 #include "camera_check.h"
 #include "fake_v4l2.h"
 #include "fcsim/sim.h"
+#include "filtercam/transport_sim.h"
 #include "filtercam/camera.h"
 #include "filtercam/gantry.h"
 #include "filtercam/transport.h"
@@ -610,7 +611,7 @@ static void test_controller_clock(void)
     fc_gantry *g = NULL;
     fc_gantry_options o;
     fc_gantry_options_init(&o);
-    EXPECT_EQ(fcsim_create(&sc, &sim), FCSIM_OK);
+    EXPECT_EQ(fcsim_create(&sc, &sim), FC_OK);
     EXPECT_EQ(fc_transport_open_sim(sim, &t), 0);
     EXPECT_EQ(fc_gantry_open_transport(t, &o, &g), 0);
     fc_camera *cam = g ? streaming_fake(V4L2_PIX_FMT_Y10, 2) : NULL;

@@ -16,6 +16,7 @@
 #include "filtercam/camera_sim.h"
 #include "filtercam/gantry.h"
 #include "filtercam/transport.h"
+#include "filtercam/transport_sim.h"
 
 enum slot_state { SLOT_FREE = 0, SLOT_READY, SLOT_HELD };
 
@@ -370,7 +371,7 @@ static void current_head(fc_camera *cam, double head_mm[4])
     }
     for (unsigned a = 0; a < FCSIM_MAX_AXES; a++) {
         struct fcsim_axis_state st;
-        if (fcsim_axis(s->sim, a, &st) == FCSIM_OK) head_mm[a] = st.mm;
+        if (fcsim_axis(s->sim, a, &st) == FC_OK) head_mm[a] = st.mm;
     }
 }
 
@@ -382,7 +383,7 @@ static fc_result serve_pulses(fc_camera *cam)
     while (s->next_pulse < fired) {
         struct fcsim_trigger_pulse p;
         int got = fcsim_trigger_log(s->sim, s->next_pulse, &p, 1);
-        if (got == FCSIM_ERR_RANGE) {
+        if (got == FC_ERR_RANGE) {
             /* Older than the simulator keeps: lost. */
             s->dropped_pending++;
             s->next_pulse++;
