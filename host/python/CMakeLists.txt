@@ -13,6 +13,7 @@ nanobind_add_module(_core NB_STATIC
   bindings/optics_forward.cpp
   bindings/gantry.cpp
   bindings/exr.cpp
+  bindings/journal.cpp
 )
 target_link_libraries(_core PRIVATE filtercam)
 # stubgen imports filtercam._core from the build tree, so the module must sit in a folder named filtercam

@@ -12,3 +12,4 @@ void bind_optics_reconstruct(nb::module_ &m);  // optics_reconstruct.cpp
 void bind_optics_forward(nb::module_ &m);      // optics_forward.cpp
 void bind_gantry(nb::module_ &m);             // gantry.cpp
 void bind_exr(nb::module_ &m);                // exr.cpp
+void bind_journal(nb::module_ &m);            // journal.cpp

@@ -10,4 +10,5 @@ NB_MODULE(_core, m) {
     bind_optics_forward(m);
     bind_gantry(m);
     bind_exr(m);
+    bind_journal(m);
 }

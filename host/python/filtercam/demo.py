@@ -125,18 +125,20 @@ def acquire(cfg: DemoConfig, on_capture: Callable[[Capture], None]) -> None:
                                device_us, host_us))
 
 
-def add_sensor_noise(images: npt.NDArray[np.float32], noise: SensorNoise, rng: np.random.Generator
-                     ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
-    """Shot (Poisson) and read noise at a gain that puts the scan's brightest pixel at the full well; returns the
-    noisy images and their per-pixel variance (what the HDR stage reports for a real sensor), in image units.
+def add_sensor_noise(images: npt.NDArray[np.float32], noise: SensorNoise, rng: np.random.Generator,
+                     gain: float | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    """Shot (Poisson) and read noise at `gain` electrons per image unit (None: the gain that puts the brightest
+    pixel of `images` at the full well); returns the noisy images and their per-pixel variance (what the HDR stage
+    reports for a real sensor), in image units.
 
     A signed dual filter is measured as two non-negative passes (docs/masks.md); the simulation records the signed
     value directly, so its shot noise is drawn on |E| — the lower bound of the two-pass variance."""
     magnitude = np.abs(images).astype(np.float64)
-    peak = float(np.max(magnitude))
-    if not peak > 0:
-        raise InputError("the simulated scan recorded no light")
-    gain = noise.full_well_e / peak  # electrons per image unit
+    if gain is None:
+        peak = float(np.max(magnitude))
+        if not peak > 0:
+            raise InputError("the simulated scan recorded no light")
+        gain = noise.full_well_e / peak  # electrons per image unit
     electrons = rng.poisson(magnitude * gain) + rng.normal(0.0, noise.read_noise_e, images.shape)
     noisy = (np.sign(images) * electrons / gain).astype(np.float32)
     variance = ((magnitude * gain + noise.read_noise_e**2) / gain**2).astype(np.float32)

@@ -24,6 +24,9 @@ cli.add_command(importlib.import_module("filtercam.cli.devices").devices)  # fil
 cli.add_command(importlib.import_module("filtercam.cli.gantry").gantry)  # filtercam gantry info|status|home|...
 cli.add_command(importlib.import_module("filtercam.cli.sim").sim)  # filtercam sim (the simulator daemon)
 cli.add_command(importlib.import_module("filtercam.cli.firmware").firmware)  # filtercam firmware info|flash|detach
+cli.add_command(importlib.import_module("filtercam.cli.scan").scan)  # filtercam scan PLAN | --resume DIR
+cli.add_command(importlib.import_module("filtercam.cli.dataset").dataset)  # filtercam dataset info|check DIR
+cli.add_command(importlib.import_module("filtercam.cli.reconstruct").reconstruct)  # filtercam reconstruct DIR
 
 
 def main() -> None:

@@ -114,13 +114,22 @@ def human_report(plan: Plan, res: PlanResult) -> list[str]:
 @click.option("--passes", type=int, help="Mask passes per position (default: 1 for box, else 2).")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the plan as TOML.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
+@click.option("--check", "check_file", type=click.Path(dir_okay=False, path_type=Path),
+              help="Validate a scan plan (TOML with a [scan] table) and print what the scan does (docs/scans.md).")
 def plan(from_file: Path | None, sensor: str | None, pitch_um: str | None, basis: str | None, dual: str,
          support: float | None, spacing: float | None, distance: float | None, source_size: str | None,
          source_distance: float | None, source_depth: float, source_centre: str, speed: str, accel: str,
          settle_ms: float, exposures: str, frames: int, readout_us: float, passes: int | None,
-         out_file: Path | None, as_json: bool) -> None:
+         out_file: Path | None, as_json: bool, check_file: Path | None) -> None:
     """Plan a scan: FOV, theta_max, error bound, the positions covering the source, and the scan time."""
     from filtercam.optics import planner, planner_io
+
+    if check_file is not None:
+        from filtercam.scan.plan import check_lines, load
+
+        for line in check_lines(load(check_file)):
+            click.echo(line)
+        return
 
     if from_file is not None:
         given = [n for n, v in (("--sensor", sensor), ("--basis", basis), ("--spacing", spacing),

@@ -1,0 +1,270 @@
+# SPDX-License-Identifier: MIT
+"""The scan plan: the planner's TOML (docs/planner.md) plus a [scan] table that says how to run it (docs/scans.md).
+
+[scan] keys (all optional):
+  grid        [nx, ny] positions, centred on the source (default: the planner's covering grid)
+  order       "serpentine" | "raster"
+  approach_mm every move ends in +x and +y over this distance (backlash-free positioning); 0 disables
+  split       "offset" | "posneg": the film passes realising the signed dual (docs/masks.md)
+  pass_change "slide" (a filter slide on the controller's aux output) | "prompt" (the operator changes the film)
+  slide_output aux output index of the slide, 0..3
+  controller  "sim" (in-process simulator, virtual time) | "sim:realtime" | "usb" | "socket:PATH"
+  camera      camera URI; "sim:" is the simulated camera of the in-process simulator
+  calibration ["dark"] steps before the scan
+  output      the data set folder
+  origin_mm   [x, y] gantry coordinates of the grid centre
+  travel_mm   [x, y] axis travel (every position, approach included, must lie inside [1, travel])
+  raw_frames  true: also keep every raw frame in the data set
+  seed        the simulator's noise seed
+  full_well_e, read_noise_e  the simulated sensor's noise
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from filtercam.errors import InputError
+from filtercam.optics import planner, planner_io
+from filtercam.optics.planner import trapezoid_time
+from filtercam.optics.reconstruct import ScanGeometry
+
+ORDERS = ("serpentine", "raster")
+SPLITS = ("offset", "posneg")
+PASS_CHANGES = ("slide", "prompt")
+CALIBRATIONS = ("dark",)
+_SCAN_KEYS = {"grid", "order", "approach_mm", "split", "pass_change", "slide_output", "controller", "camera",
+              "calibration", "output", "origin_mm", "travel_mm", "raw_frames", "seed", "full_well_e", "read_noise_e"}
+
+
+@dataclass(frozen=True)
+class ScanSpec:
+    grid: tuple[int, int] | None = None
+    order: str = "serpentine"
+    approach_mm: float = 0.5
+    split: str = "offset"
+    pass_change: str = "slide"
+    slide_output: int = 0
+    controller: str = "sim"
+    camera: str = "sim:"
+    calibration: tuple[str, ...] = ("dark",)
+    output: str = "scan-output"
+    origin_mm: tuple[float, float] = (60.0, 60.0)
+    travel_mm: tuple[float, float] = (120.0, 120.0)
+    raw_frames: bool = False
+    seed: int = 1
+    full_well_e: float = 20000.0
+    read_noise_e: float = 5.0
+
+
+@dataclass(frozen=True)
+class Position:
+    """One visit: the pass, the grid index (m, n) and the filter centre (x, y) on S in mm (grid centre = 0)."""
+
+    pass_name: str
+    m: int
+    n: int
+    x_mm: float
+    y_mm: float
+
+    @property
+    def key(self) -> str:
+        return f"{self.pass_name}/m{self.m:03d}_n{self.n:03d}"
+
+
+@dataclass(frozen=True)
+class ScanPlan:
+    plan: planner.Plan
+    scan: ScanSpec
+    text: str  # the TOML as given (stored in the manifest: the data set says what was asked for)
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+
+    @property
+    def grid(self) -> tuple[int, int]:
+        if self.scan.grid is not None:
+            return self.scan.grid
+        res = planner.evaluate(self.plan)
+        return res.x.count, res.y.count
+
+    @property
+    def passes(self) -> tuple[str, ...]:
+        """The film passes in scan order (a box basis has a non-negative dual: one pass)."""
+        if self.plan.filter.basis == "box":
+            return ("positive",)
+        return ("offset", "open") if self.scan.split == "offset" else ("positive", "negative")
+
+    def geometry(self) -> ScanGeometry:
+        nx, ny = self.grid
+        h, s = self.plan.filter.spacing_mm, self.plan.sensor
+        return ScanGeometry(h=h, d=self.plan.filter.distance_mm, pitch_x=s.pitch_x_um * 1e-3,
+                            pitch_y=s.pitch_y_um * 1e-3, x0=-0.5 * (nx - 1) * h, y0=-0.5 * (ny - 1) * h)
+
+    def positions(self) -> Iterator[Position]:
+        """Every visit in the order the sequencer makes them: pass by pass, rows along x."""
+        nx, ny = self.grid
+        g = self.geometry()
+        for p in self.passes:
+            for n in range(ny):
+                backwards = self.scan.order == "serpentine" and n % 2 == 1
+                for i in range(nx):
+                    m = nx - 1 - i if backwards else i
+                    yield Position(p, m, n, g.x0 + m * g.h, g.y0 + n * g.h)
+
+
+def _table(doc: dict[str, Any]) -> ScanSpec:
+    t = doc.get("scan", {})
+    if not isinstance(t, dict):
+        raise InputError("plan: [scan] must be a table")
+    unknown = sorted(set(t) - _SCAN_KEYS)
+    if unknown:
+        raise InputError(f"plan: unknown key(s) in [scan]: {', '.join(unknown)} "
+                         f"(allowed: {', '.join(sorted(_SCAN_KEYS))})")
+    d = ScanSpec()
+
+    def choice(key: str, allowed: tuple[str, ...], default: str) -> str:
+        v = t.get(key, default)
+        if v not in allowed:
+            raise InputError(f"plan: scan.{key} must be one of {', '.join(map(repr, allowed))}, got {v!r}")
+        return str(v)
+
+    def number(key: str, default: float, lo: float, hi: float) -> float:
+        v = t.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+            raise InputError(f"plan: scan.{key} must be a number in [{lo:g}, {hi:g}], got {v!r}")
+        return float(v)
+
+    def integer(key: str, default: int, lo: int, hi: int) -> int:
+        v = t.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise InputError(f"plan: scan.{key} must be an integer in [{lo}, {hi}], got {v!r}")
+        return v
+
+    def string(key: str, default: str) -> str:
+        v = t.get(key, default)
+        if not isinstance(v, str) or not v:
+            raise InputError(f"plan: scan.{key} must be a non-empty string, got {v!r}")
+        return v
+
+    grid = t.get("grid")
+    if grid is not None and not (isinstance(grid, list) and len(grid) == 2 and
+                                 all(isinstance(g, int) and not isinstance(g, bool) and 2 <= g <= 1000 for g in grid)):
+        raise InputError(f"plan: scan.grid must be [nx, ny] with integers in [2, 1000], got {grid!r}")
+    def pair(key: str, default: tuple[float, float]) -> tuple[float, float]:
+        v = t.get(key, list(default))
+        if not (isinstance(v, list) and len(v) == 2 and
+                all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
+            raise InputError(f"plan: scan.{key} must be [x, y] in mm, got {v!r}")
+        return float(v[0]), float(v[1])
+
+    origin, travel = pair("origin_mm", d.origin_mm), pair("travel_mm", d.travel_mm)
+    cal = t.get("calibration", list(d.calibration))
+    if not isinstance(cal, list) or any(c not in CALIBRATIONS for c in cal):
+        raise InputError(f"plan: scan.calibration must be a list of steps from {', '.join(map(repr, CALIBRATIONS))},"
+                         f" got {cal!r}")
+    raw = t.get("raw_frames", d.raw_frames)
+    if not isinstance(raw, bool):
+        raise InputError(f"plan: scan.raw_frames must be true or false, got {raw!r}")
+    controller = string("controller", d.controller)
+    if controller not in ("sim", "sim:realtime", "usb") and not controller.startswith("socket:"):
+        raise InputError(f"plan: scan.controller must be 'sim', 'sim:realtime', 'usb' or 'socket:PATH', "
+                         f"got {controller!r}")
+    return ScanSpec(
+        grid=(grid[0], grid[1]) if grid is not None else None, order=choice("order", ORDERS, d.order),
+        approach_mm=number("approach_mm", d.approach_mm, 0.0, 50.0), split=choice("split", SPLITS, d.split),
+        pass_change=choice("pass_change", PASS_CHANGES, d.pass_change),
+        slide_output=integer("slide_output", d.slide_output, 0, 3), controller=controller,
+        camera=string("camera", d.camera), calibration=tuple(cal), output=string("output", d.output),
+        origin_mm=origin, travel_mm=travel, raw_frames=raw, seed=integer("seed", d.seed, 0, 2**31 - 1),
+        full_well_e=number("full_well_e", d.full_well_e, 1.0, 1e9),
+        read_noise_e=number("read_noise_e", d.read_noise_e, 0.0, 1e6))
+
+
+def parse(text: str, origin: str = "plan") -> ScanPlan:
+    """A scan plan from TOML text; InputError naming the bad key (and the allowed values) otherwise."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"{origin} is not valid TOML: {e}") from None
+    scan = _table(doc)
+    base = planner_io.plan_from_dict({k: v for k, v in doc.items() if k != "scan"})
+    sp = ScanPlan(base, scan, text)
+    if scan.camera != "sim:" or not scan.controller.startswith("sim"):
+        raise InputError(f"plan: this version scans with the in-process simulator only (scan.controller = 'sim' or "
+                         f"'sim:realtime', scan.camera = 'sim:'), got controller {scan.controller!r}, camera "
+                         f"{scan.camera!r}")
+    if scan.split == "posneg" and len(sp.passes) > 1:
+        raise InputError("plan: scan.split = 'posneg' cannot be simulated yet (the forward model has no clipped "
+                         "filter profile); use 'offset'")
+    nx, ny = sp.grid
+    if nx * ny > planner.MAX_POSITIONS:
+        raise InputError(f"plan: {nx} x {ny} positions exceed the limit of {planner.MAX_POSITIONS}")
+    g = sp.geometry()
+    for axis, first, count in ((0, g.x0, nx), (1, g.y0, ny)):
+        lo = scan.origin_mm[axis] + first - scan.approach_mm
+        hi = scan.origin_mm[axis] - first
+        if lo < 1.0 or hi > scan.travel_mm[axis]:
+            raise InputError(f"plan: the positions along {'xy'[axis]} span {lo:g} .. {hi:g} mm of the gantry "
+                             f"(scan.origin_mm, scan.grid, approach included), outside its travel 1 .. "
+                             f"{scan.travel_mm[axis]:g} mm (scan.travel_mm)")
+    return sp
+
+
+def load(path: str | Path) -> ScanPlan:
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as e:
+        raise InputError(f"cannot read plan {path}: {e.strerror}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"plan {path} is not UTF-8 text") from None
+    return parse(text, f"plan {path}")
+
+
+def physical_minimum_s(sp: ScanPlan, todo: list[Position]) -> float:
+    """Moves (approach moves included) + settle + exposures + readout for the visits `todo`, starting at the
+    grid's first position: the time no sequencer can beat on this gantry."""
+    g, e = sp.plan.gantry, sp.plan.exposure
+    total, here = 0.0, None
+    for p in todo:
+        if here is not None:
+            for axis, (a, b) in enumerate(zip(here, (p.x_mm, p.y_mm))):
+                if b < a and sp.scan.approach_mm > 0:
+                    total += trapezoid_time(a - b + sp.scan.approach_mm, g.speed_mm_s[axis], g.accel_mm_s2[axis])
+                    total += trapezoid_time(sp.scan.approach_mm, g.speed_mm_s[axis], g.accel_mm_s2[axis])
+                elif b != a:
+                    total += trapezoid_time(b - a, g.speed_mm_s[axis], g.accel_mm_s2[axis])
+        here = (p.x_mm, p.y_mm)
+        total += g.settle_ms * 1e-3 + e.frames * sum(t * 1e-6 + e.readout_us * 1e-6 for t in e.times_us)
+    return total
+
+
+def check_lines(sp: ScanPlan, folder: str | None = None) -> list[str]:
+    """What `filtercam plan --check` prints: what the scan does, its data volume and how long it should take."""
+    nx, ny = sp.grid
+    visits = list(sp.positions())
+    s, e, sc = sp.plan.sensor, sp.plan.exposure, sp.scan
+    per_file = s.width_px * s.height_px * 2 * 4  # E and var, float32, before compression
+    raw = len(visits) * e.frames * len(e.times_us) * s.width_px * s.height_px * e.bits_per_pixel // 8
+    minimum = physical_minimum_s(sp, visits)
+    change = (f"filter slide on aux output {sc.slide_output}" if sc.pass_change == "slide"
+              else "operator prompt (the scan waits)")
+    return [
+        f"grid          {nx} x {ny} positions, h = {sp.plan.filter.spacing_mm:g} mm, {sc.order} rows along x, "
+        f"each move ends approaching from -x/-y over {sc.approach_mm:g} mm",
+        f"passes        {', '.join(sp.passes)} ({sc.split} split of the {sp.plan.filter.basis} dual); film change by "
+        f"{change}",
+        f"per position  settle {sp.plan.gantry.settle_ms:g} ms, bracket {', '.join(f'{t:g}' for t in e.times_us)} us"
+        f" x {e.frames} frame(s), readout {e.readout_us:g} us",
+        f"devices       controller {sc.controller}, camera {sc.camera}, calibration {', '.join(sc.calibration) or 'none'}",
+        f"output        {folder or sc.output}: {len(visits)} OpenEXR files (E + variance, float, at most "
+        f"{len(visits) * per_file / 1e6:.2f} MB before compression)"
+        + (f" + raw frames {raw / 1e6:.2f} MB" if sc.raw_frames else ""),
+        f"duration      at least {minimum:.1f} s (moves, settle, exposures and readout; homing and film changes "
+        "not included)",
+    ]

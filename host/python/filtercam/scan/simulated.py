@@ -1,0 +1,91 @@
+# SPDX-License-Identifier: MIT
+"""The simulated camera behind the simulated filter: what the bare sensor records at a head position in each film
+pass, rendered by the forward model with shot and read noise (the demo's scene and dual filter).
+
+Offset split (docs/masks.md): Φ′⊗Φ′ = (Φ′⊗Φ′ + c·χ) − c·χ, c = −min Φ′⊗Φ′, χ the support's indicator (an open
+square, so both films are sums of separable filters and the forward model renders them by linearity):
+  film "offset": T = κ(Φ′⊗Φ′ + cχ), reading E_offset = κ(h²·E_dual + c·E_open), weight 1/κ, sign +1;
+  film "open":   T = χ,               reading E_open,                           weight c,   sign −1;
+and E_mn = (1/h²)·Σ_p σ_p w_p E_p. The noise of a reading is drawn from a generator seeded by (seed, pass, m, n):
+a position measured again (after a resume) gives the same bits."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from filtercam.demo import RENDER, SensorNoise, add_sensor_noise, demo_filter, demo_scene
+from filtercam.errors import InputError
+from filtercam.optics import forward
+from filtercam.scan.plan import Position, ScanPlan
+
+
+@dataclass(frozen=True)
+class PassInfo:
+    name: str
+    sign: int
+    weight: float
+    scale: float  # κ of the film
+
+
+def offset_split(profile: forward.Filter1D) -> tuple[float, float]:
+    """(c, κ) of the offset split of Φ′⊗Φ′ for a 1D dual profile (extremes on its knots and a dense sampling)."""
+    knots = np.asarray(profile.breakpoints(), dtype=np.float64)
+    xs = np.unique(np.concatenate([knots, np.linspace(knots[0], knots[-1], 64 * len(knots))]))
+    v = np.asarray(profile.eval(xs), dtype=np.float64)
+    prod = np.outer(v, v)
+    c = float(max(0.0, -prod.min()))
+    kappa = 1.0 / float((prod + c).max())
+    return c, kappa
+
+
+class SimulatedCamera:
+    """Renders one reading per (pass, position); `gain` (electrons per W/m²) is fixed for the whole scan."""
+
+    def __init__(self, sp: ScanPlan) -> None:
+        f, s = sp.plan.filter, sp.plan.sensor
+        if f.basis not in ("hat", "bell", "bspline2", "bspline3", "box"):
+            raise InputError(f"the simulator cannot render basis {f.basis!r}")
+        self.h, self.d = f.spacing_mm, f.distance_mm
+        self.scene = demo_scene(sp.plan.source.distance_mm)
+        self.dual = demo_filter(f.basis)  # type: ignore[arg-type]
+        profile = self.dual.profile
+        assert profile is not None
+        knots = np.asarray(profile.breakpoints())
+        self.open = forward.Filter.open(float(knots[-1] - knots[0]) * self.h, self.h)
+        self.sensor = forward.Sensor(s.width_px, s.height_px, s.pitch_x_um * 1e-3, s.pitch_y_um * 1e-3)
+        self.c, self.kappa = offset_split(profile)
+        self.noise = SensorNoise(sp.scan.full_well_e, sp.scan.read_noise_e)
+        self.seed = sp.scan.seed
+        self.pass_names = sp.passes
+        self.passes = {"offset": PassInfo("offset", +1, 1.0 / self.kappa, self.kappa),
+                       "open": PassInfo("open", -1, self.c, 1.0),
+                       "positive": PassInfo("positive", +1, 1.0, 1.0)}
+        centre = [self.clean(p, 0.0, 0.0) for p in sp.passes]
+        peak = max(float(np.max(np.abs(e))) for e in centre)
+        if not peak > 0:
+            raise InputError("the simulated source sends no light through the filter at the grid centre")
+        self.gain = self.noise.full_well_e / peak
+
+    def _render(self, flt: forward.Filter, x: float, y: float) -> npt.NDArray[np.float64]:
+        head = forward.Head(h=self.h, d=self.d, x=x, y=y)
+        return np.asarray(forward.irradiance(self.scene, head, flt, self.sensor, **RENDER), dtype=np.float64)
+
+    def clean(self, pass_name: str, x: float, y: float) -> npt.NDArray[np.float64]:
+        """The noise-free reading (W/m²) of one film at the filter centre (x, y)."""
+        if pass_name == "open":
+            return self._render(self.open, x, y)
+        dual = self._render(self.dual, x, y) * self.h**2
+        if pass_name == "positive":  # a non-negative dual (box): the film is Φ′ itself
+            return dual
+        return self.kappa * (dual + self.c * self._render(self.open, x, y))
+
+    def read(self, pos: Position, x: float, y: float
+             ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+        """The noisy reading and its variance at the head position (x, y) the gantry reports for `pos`."""
+        index = self.pass_names.index(pos.pass_name)
+        rng = np.random.default_rng([self.seed, index, pos.m, pos.n])
+        clean = self.clean(pos.pass_name, x, y).astype(np.float32)
+        noisy, variance = add_sensor_noise(clean[None], self.noise, rng, gain=self.gain)
+        return noisy[0], variance[0]
