@@ -36,7 +36,8 @@ size_t fc_journal_count(const fc_journal *j);
 const uint8_t *fc_journal_record(const fc_journal *j, size_t index, size_t *len);
 
 /** Append one record and make it durable (write, then fdatasync). On failure nothing of it counts: the file is cut
- * back to its previous length, and FC_ERR_NO_SPACE / FC_ERR_IO is returned. */
+ * back to its previous length, and FC_ERR_NO_SPACE / FC_ERR_IO is returned. Appends from several threads are
+ * serialised; fc_journal_count/fc_journal_record must not run concurrently with an append. */
 fc_result fc_journal_append(fc_journal *j, const void *payload, size_t len, char *err, size_t errlen);
 
 #ifdef __cplusplus

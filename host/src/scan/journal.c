@@ -5,6 +5,7 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <pthread.h>
 #include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
@@ -18,6 +19,7 @@
 static const char MAGIC[8] = {'F', 'C', 'J', 'R', 'N', 'L', '1', '\n'};
 
 struct fc_journal {
+    pthread_mutex_t lock; /* appends from several threads (a scan's writer and its sequencer) */
     int fd;
     char *path;
     uint64_t size;     /* bytes of good records (the append offset) */
@@ -138,6 +140,11 @@ fc_result fc_journal_open(const char *path, fc_journal **out, uint64_t *torn_byt
         free(j);
         return FC_ERR_NO_MEMORY;
     }
+    if (pthread_mutex_init(&j->lock, NULL) != 0) {
+        free(j->path);
+        free(j);
+        return FC_ERR_THREAD;
+    }
     fc_result rc = FC_OK;
     if (access(path, F_OK) != 0 && errno == ENOENT)
         rc = create_new(j, err, errlen);
@@ -184,6 +191,7 @@ void fc_journal_close(fc_journal *j)
     free(j->data);
     free(j->offsets);
     free(j->path);
+    pthread_mutex_destroy(&j->lock);
     free(j);
 }
 
@@ -200,7 +208,7 @@ const uint8_t *fc_journal_record(const fc_journal *j, size_t index, size_t *len)
     return j->data + j->offsets[index];
 }
 
-fc_result fc_journal_append(fc_journal *j, const void *payload, size_t len, char *err, size_t errlen)
+static fc_result append_locked(fc_journal *j, const void *payload, size_t len, char *err, size_t errlen)
 {
     if (err && errlen)
         err[0] = '\0';
@@ -237,4 +245,14 @@ fc_result fc_journal_append(fc_journal *j, const void *payload, size_t len, char
         return rc;
     j->size += 8 + len;
     return FC_OK;
+}
+
+fc_result fc_journal_append(fc_journal *j, const void *payload, size_t len, char *err, size_t errlen)
+{
+    if (!j)
+        return FC_ERR_NULL_ARGUMENT;
+    pthread_mutex_lock(&j->lock);
+    fc_result rc = append_locked(j, payload, len, err, errlen);
+    pthread_mutex_unlock(&j->lock);
+    return rc;
 }

@@ -3,6 +3,7 @@
  * SPDX-License-Identifier: MIT */
 #define _GNU_SOURCE /* mkdtemp */
 #include <errno.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -37,6 +38,46 @@ static int record_is(const fc_journal *j, size_t i, const char *want)
 static int fail_all(void *user, uint64_t offset, uint64_t size)
 {
     return ENOSPC;
+}
+
+enum { THREADS = 4, PER_THREAD = 100 };
+
+static char g_failed; /* its address is an appender's "failed" result */
+
+static void *appender(void *arg)
+{
+    fc_journal *j = arg;
+    char rec[48], err[256];
+    for (int i = 0; i < PER_THREAD; i++) {
+        int n = snprintf(rec, sizeof rec, "record %d of thread %p", i, (void *)&rec);
+        if (fc_journal_append(j, rec, (size_t)n, err, sizeof err) != FC_OK)
+            return &g_failed;
+    }
+    return NULL;
+}
+
+/* Appends from several threads (the scan's writer and its sequencer) never interleave inside a record. */
+static void test_concurrent_appends(const char *dir)
+{
+    char path[300], err[512];
+    snprintf(path, sizeof path, "%s/threads.fcj", dir);
+    fc_journal *j = NULL;
+    EXPECT_EQ(fc_journal_open(path, &j, NULL, err, sizeof err), FC_OK);
+    pthread_t t[THREADS];
+    for (int i = 0; i < THREADS; i++)
+        EXPECT_EQ(pthread_create(&t[i], NULL, appender, j), 0);
+    for (int i = 0; i < THREADS; i++) {
+        void *failed = NULL;
+        pthread_join(t[i], &failed);
+        EXPECT(failed == NULL);
+    }
+    fc_journal_close(j);
+    uint64_t torn = 1;
+    EXPECT_EQ(fc_journal_open(path, &j, &torn, err, sizeof err), FC_OK);
+    EXPECT_EQ(torn, 0);
+    EXPECT_EQ(fc_journal_count(j), THREADS * PER_THREAD);
+    fc_journal_close(j);
+    unlink(path);
 }
 
 int main(void)
@@ -111,6 +152,7 @@ int main(void)
     EXPECT_EQ(fc_journal_open(g_path, &j, &torn, err, sizeof err), FC_ERR_FORMAT);
     EXPECT(strstr(err, "bad magic") != NULL);
     unlink(g_path);
+    test_concurrent_appends(dir);
     rmdir(dir);
     TEST_DONE();
 }

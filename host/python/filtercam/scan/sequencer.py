@@ -114,6 +114,8 @@ def _prepare_folder(sp: ScanPlan, folder: Path, resume: bool) -> None:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise InputError(f"cannot create the output folder {folder}: {e.strerror}") from None
+    for stale in folder.glob(".*.tmp"):
+        stale.unlink()  # the manifest of a run that died before writing it
     if any(folder.iterdir()):
         raise InputError(f"the output folder {folder} is not empty and holds no scan; choose an empty folder")
 
@@ -156,25 +158,27 @@ class Sequencer:
     def run(self) -> None:
         _prepare_folder(self.sp, self.folder, self.resume_run)
         cam = SimulatedCamera(self.sp)
-        with Journal(self.folder / dataset.JOURNAL) as journal, Gantry.open(transport=self.sp.scan.controller) as g:
+        with Gantry.open(transport=self.sp.scan.controller) as g:
             config = self._configure(g)
-            identity = g.identity()
-            manifest = new_manifest(self.sp, cam, identity, config)
-            if self.resume_run:
-                if dataset.read_manifest(self.folder) != manifest:
-                    raise InputError(f"{self.folder}: the manifest does not match this run's setup (another "
-                                     "software version or controller); resume with the same setup")
-                journal.append("resume", software=manifest["provenance"]["software"])
-            else:
-                dataset.write_manifest(self.folder, manifest)
-                journal.append("start", plan_sha256=self.sp.sha256)
-            state = dataset.replay(journal)
-            if state.complete:
-                return
-            self._adopt_orphans(journal, state)
-            self.todo = [p for p in self.sp.positions() if p.key not in state.done]
-            g.home(axes=(AXIS_X, AXIS_Y))
-            self._scan(g, cam, journal)
+            manifest = new_manifest(self.sp, cam, g.identity(), config)
+            if self.resume_run and dataset.read_manifest(self.folder) != manifest:
+                raise InputError(f"{self.folder}: the manifest does not match this run's setup (another "
+                                 "software version or controller); resume with the same setup")
+            if not self.resume_run:
+                dataset.write_manifest(self.folder, manifest)  # first: a folder with a manifest is a data set
+            with Journal(self.folder / dataset.JOURNAL) as journal:
+                journal.append("resume" if self.resume_run else "start", plan_sha256=self.sp.sha256,
+                               software=manifest["provenance"]["software"])
+                self._run_journaled(g, cam, journal)
+
+    def _run_journaled(self, g: Gantry, cam: SimulatedCamera, journal: Journal) -> None:
+        state = dataset.replay(journal)
+        if state.complete:
+            return
+        self._adopt_orphans(journal, state)
+        self.todo = [p for p in self.sp.positions() if p.key not in state.done]
+        g.home(axes=(AXIS_X, AXIS_Y))
+        self._scan(g, cam, journal)
 
     def _configure(self, g: Gantry) -> dict[str, Any]:
         gs = self.sp.plan.gantry

@@ -1,0 +1,173 @@
+# SPDX-License-Identifier: MIT
+"""Scans on the in-process simulator: plan → sequencer → data set → light field; the propagated variance against
+the noise-free truth; bad input; a full disk."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scan_support import cli, dataset_bytes, plan_text
+
+from filtercam import exr
+from filtercam.errors import InputError
+from filtercam.optics.reconstruct import reconstruct
+from filtercam.scan import dataset, lightfield
+from filtercam.scan.plan import check_lines, parse
+from filtercam.scan.sequencer import ScanAborted, Sequencer
+from filtercam.scan.simulated import SimulatedCamera
+
+
+def _scan(folder: Path, text: str) -> Sequencer:
+    seq = Sequencer(parse(text), folder)
+    seq.run()
+    return seq
+
+
+def test_full_scan_matches_the_noise_free_truth_within_the_propagated_variance(tmp_path: Path) -> None:
+    text = plan_text(width=32, height=24, grid=5, seed=3)
+    _scan(tmp_path, text, )
+    rep = dataset.check(tmp_path)
+    assert rep.complete and not rep.problems and rep.positions_done == 50
+    lf = lightfield.reconstruct_dataset(tmp_path, "exact")
+    # the truth: the same simulated camera without noise, combined and reconstructed the same way
+    sp = parse(text)
+    cam = SimulatedCamera(sp)
+    manifest = dataset.read_manifest(tmp_path)
+    weights = {p["name"]: (p["sign"], p["weight"]) for p in manifest["passes"]}
+    clean = np.zeros((5, 5, 24, 32))
+    for pos in manifest["positions"]:
+        sign, w = weights[pos["pass"]]
+        x, y = exr.header(tmp_path / pos["file"]).attr("filtercam:head_mm", "doublevector")
+        clean[pos["m"], pos["n"]] += sign * w / 4.0 * cam.clean(pos["pass"], x, y)  # h = 2 mm
+    truth = reconstruct(clean.astype(np.float32), lightfield.geometry_of(manifest), basis="hat").values
+    assert lf.variance is not None
+    ok = np.isfinite(lf.values) & np.isfinite(truth)
+    r = (lf.values[ok].astype(np.float64) - truth[ok]) / np.sqrt(lf.variance[ok].astype(np.float64))
+    assert r.size >= 19000
+    assert abs(r.mean()) < 0.02, r.mean()
+    assert abs(r.var() - 1.0) < 0.1, r.var()
+
+
+def test_light_field_file_and_previews(tmp_path: Path) -> None:
+    data = tmp_path / "scan"
+    plan = tmp_path / "plan.toml"
+    plan.write_text(plan_text())
+    out = cli("scan", plan, "--out", data)
+    assert out.returncode == 0, out.stderr
+    out = cli("dataset", "check", data)
+    assert out.returncode == 0 and "18 of 18 position-passes verified; complete" in out.stdout
+    out = cli("reconstruct", data)
+    assert out.returncode == 0, out.stderr
+    h = exr.header(data / "lightfield_exact.exr")
+    assert (h.width, h.height) == (3 * 8, 3 * 6)
+    assert h.channels == {"L": "float", "var": "float"}
+    assert tuple(h.attr("filtercam:positions", "v2i")) == (3, 3)
+    assert h.attr("filtercam:positions_x_mm", "doublevector") == [-2.0, 0.0, 2.0]
+    lf = lightfield.reconstruct_dataset(data, "exact")
+    (mosaic,) = exr.read(data / "lightfield_exact.exr", [("L", "float")])
+    assert np.array_equal(mosaic[6 * 2 + 1, 8 * 1 + 5], lf.values[1, 2, 1, 5], equal_nan=True)
+    for png in ("preview_mosaic.png", "preview_view.png"):
+        assert (data / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    if shutil.which("exrheader"):
+        subprocess.run(["exrheader", str(data / "lightfield_exact.exr")], check=True, capture_output=True)
+
+
+def test_plan_check_prints_volume_and_duration(tmp_path: Path) -> None:
+    lines = "\n".join(check_lines(parse(plan_text())))
+    assert "3 x 3 positions" in lines and "offset, open" in lines
+    assert "18 OpenEXR files" in lines and "duration      at least" in lines
+
+
+@pytest.mark.parametrize("extra, message", [
+    ('order = "zigzag"', "scan.order must be one of 'serpentine', 'raster', got 'zigzag'"),
+    ('colour = 1', "unknown key(s) in [scan]: colour (allowed:"),
+    ('grid = [1, 5]', "scan.grid must be [nx, ny] with integers in [2, 1000]"),
+    ('origin_mm = [3, 60]', "outside its travel 1 .. 120 mm"),
+    ('travel_mm = [40, 120]', "outside its travel 1 .. 40 mm"),
+    ('camera = "v4l2:/dev/video0"', "in-process simulator only"),
+    ('split = "posneg"', "cannot be simulated yet"),
+])
+def test_bad_plans_name_the_key(extra: str, message: str) -> None:
+    text = plan_text().replace("[scan]\ngrid = [3, 3]\n", "[scan]\n") if extra.startswith("grid") else plan_text()
+    with pytest.raises(InputError) as e:
+        parse(text + extra + "\n")
+    assert message in str(e.value)
+
+
+def test_bad_input_on_the_command_line(tmp_path: Path) -> None:
+    plan = tmp_path / "plan.toml"
+    plan.write_text("[sensor\n")
+    out = cli("plan", "--check", plan)
+    assert out.returncode == 2 and "is not valid TOML" in out.stderr and "Traceback" not in out.stderr
+    plan.write_text(plan_text())
+    other = tmp_path / "other.toml"
+    other.write_text(plan_text(seed=2))
+    data = tmp_path / "scan"
+    assert cli("scan", plan, "--out", data).returncode == 0
+    before = dataset_bytes(data)
+    out = cli("scan", other, "--out", data)
+    assert out.returncode == 2 and "already holds another scan" in out.stderr
+    out = cli("scan", plan, "--out", data)
+    assert out.returncode == 2 and "filtercam scan --resume" in out.stderr
+    assert dataset_bytes(data) == before
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / "notes.txt").write_text("x")
+    out = cli("scan", plan, "--out", junk)
+    assert out.returncode == 2 and "not empty and holds no scan" in out.stderr
+    out = cli("dataset", "info", junk)
+    assert out.returncode == 2 and "not a filtercam data set" in out.stderr
+
+
+def test_damaged_file_is_found_by_check(tmp_path: Path) -> None:
+    _scan(tmp_path, plan_text())
+    victim = tmp_path / "positions" / "open" / "m001_n001.exr"
+    data = bytearray(victim.read_bytes())
+    data[-5] ^= 1
+    victim.write_bytes(bytes(data))
+    rep = dataset.check(tmp_path)
+    assert rep.problems == ["positions/open/m001_n001.exr: contents differ from what was written (SHA-256 mismatch)"]
+    out = cli("dataset", "check", tmp_path)
+    assert out.returncode != 0 and "SHA-256 mismatch" in out.stdout
+
+
+def test_abort_leaves_a_resumable_data_set(tmp_path: Path) -> None:
+    ref = tmp_path / "ref"
+    _scan(ref, plan_text())
+    data = tmp_path / "data"
+    seq = Sequencer(parse(plan_text()), data, progress=lambda p: seq.abort() if p.done == 5 else None)
+    with pytest.raises(ScanAborted, match=f"filtercam scan --resume {data}"):
+        seq.run()
+    rep = dataset.check(data)
+    assert not rep.problems and rep.positions_done == 5 and not rep.complete
+    Sequencer.resume(data).run()
+    assert dataset_bytes(data) == dataset_bytes(ref)
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="mounting a small tmpfs needs root")
+def test_full_disk_stops_cleanly_and_resumes(tmp_path: Path) -> None:
+    ref = tmp_path / "ref"
+    _scan(ref, plan_text())
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    need = sum(len(b) for b in dataset_bytes(ref).values())
+    subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={need // 2}", "tmpfs", str(mnt)], check=True)
+    try:
+        data = mnt / "scan"
+        plan = tmp_path / "plan.toml"
+        plan.write_text(plan_text())
+        out = cli("scan", plan, "--out", data)
+        assert out.returncode != 0 and "No space left on device" in out.stderr and "Traceback" not in out.stderr
+        rep = dataset.check(data)
+        assert not rep.problems and 0 < rep.positions_done < 18
+        assert not list(data.rglob(".*.tmp"))
+        subprocess.run(["mount", "-o", "remount,size=16m", str(mnt)], check=True)
+        out = cli("scan", "--resume", data)
+        assert out.returncode == 0, out.stderr
+        assert dataset_bytes(data) == dataset_bytes(ref)
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], check=False)

@@ -1,0 +1,68 @@
+# SPDX-License-Identifier: MIT
+"""20 seeded interruptions of a scan — SIGKILL of the host process at random moments, and Ctrl-C — each followed
+by `filtercam scan --resume`: every resumed data set is bit-identical (file contents) to the uninterrupted one,
+no position is lost and none is measured twice (the journal lists each exactly once)."""
+from __future__ import annotations
+
+import json
+import random
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from scan_support import CLI, cli, dataset_bytes, plan_text
+
+from filtercam.scan import dataset
+from filtercam.scan.journal import Journal
+
+SCANS = 5          # data sets
+KILLS_PER_SCAN = 4  # interruptions of each: 5 x 4 = 20
+
+
+def _records(folder: Path) -> list[dict[str, object]]:
+    with Journal(folder / dataset.JOURNAL) as j:
+        return j.records()
+
+
+def _interrupt(cmd: list[str], delay: float, sig: int) -> int:
+    """Run the CLI, send `sig` after `delay` seconds (if still running); its exit code."""
+    p = subprocess.Popen([*CLI, *cmd], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        p.wait(timeout=delay)
+    except subprocess.TimeoutExpired:
+        p.send_signal(sig)
+    p.wait(timeout=120)
+    return p.returncode
+
+
+def test_twenty_interruptions_resume_bit_identical(tmp_path: Path) -> None:
+    plan = tmp_path / "plan.toml"
+    plan.write_text(plan_text())
+    ref = tmp_path / "ref"
+    assert cli("scan", plan, "--out", ref).returncode == 0
+    want = dataset_bytes(ref)
+    # how long one uncut run takes here, so that the interruptions land anywhere in it (start-up included)
+    t0 = time.monotonic()
+    assert cli("scan", plan, "--out", tmp_path / "timing").returncode == 0
+    span = time.monotonic() - t0
+    rng = random.Random(12)
+    interruptions = 0
+    for k in range(SCANS):
+        data = tmp_path / f"scan{k}"
+        started = False
+        for _ in range(KILLS_PER_SCAN):
+            sig = signal.SIGINT if rng.random() < 0.25 else signal.SIGKILL
+            cmd = ["scan", "--resume", str(data)] if started else ["scan", str(plan), "--out", str(data)]
+            rc = _interrupt(cmd, rng.uniform(0.05, span), sig)
+            interruptions += 1
+            started = started or (data / dataset.MANIFEST).exists()
+        out = cli(*(["scan", "--resume", data] if started else ["scan", plan, "--out", data]))
+        assert out.returncode == 0, out.stderr
+        assert dataset_bytes(data) == want, f"scan {k} differs from the uninterrupted one"
+        positions = [r["key"] for r in _records(data) if r["event"] == "position"]
+        manifest = json.loads((data / "manifest.json").read_text())
+        assert sorted(positions) == sorted(p["key"] for p in manifest["positions"])  # none lost
+        assert len(positions) == len(set(positions))  # none measured (journaled) twice
+        assert dataset.check(data).complete
+    assert interruptions == 20
