@@ -14,7 +14,7 @@
   output      the data set folder
   origin_mm   [x, y] gantry coordinates of the grid centre
   travel_mm   [x, y] axis travel (every position, approach included, must lie inside [1, travel])
-  raw_frames  true: also keep every raw frame in the data set
+  raw_frames  true: also keep every raw frame in the data set (not with the simulated camera)
   seed        the simulator's noise seed
   full_well_e, read_noise_e  the simulated sensor's noise
 """
@@ -199,6 +199,9 @@ def parse(text: str, origin: str = "plan") -> ScanPlan:
         raise InputError(f"plan: this version scans with the in-process simulator only (scan.controller = 'sim' or "
                          f"'sim:realtime', scan.camera = 'sim:'), got controller {scan.controller!r}, camera "
                          f"{scan.camera!r}")
+    if scan.raw_frames:
+        raise InputError("plan: scan.raw_frames = true needs a camera that delivers raw frames; the simulated "
+                         "camera of this version records irradiance only")
     if scan.split == "posneg" and len(sp.passes) > 1:
         raise InputError("plan: scan.split = 'posneg' cannot be simulated yet (the forward model has no clipped "
                          "filter profile); use 'offset'")
@@ -226,11 +229,11 @@ def load(path: str | Path) -> ScanPlan:
     return parse(text, f"plan {path}")
 
 
-def physical_minimum_s(sp: ScanPlan, todo: list[Position]) -> float:
-    """Moves (approach moves included) + settle + exposures + readout for the visits `todo`, starting at the
-    grid's first position: the time no sequencer can beat on this gantry."""
+def physical_minimum_s(sp: ScanPlan, todo: list[Position], start: tuple[float, float] | None = None) -> float:
+    """Moves (approach moves included) + settle + exposures + readout for the visits `todo`, starting at `start`
+    (grid coordinates, mm; None: at the first visit): the time no sequencer can beat on this gantry."""
     g, e = sp.plan.gantry, sp.plan.exposure
-    total, here = 0.0, None
+    total, here = 0.0, start
     for p in todo:
         if here is not None:
             for axis, (a, b) in enumerate(zip(here, (p.x_mm, p.y_mm))):

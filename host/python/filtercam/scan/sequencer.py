@@ -135,6 +135,7 @@ class Sequencer:
         self.measured = 0
         self.elapsed_s = 0.0
         self.todo: list[Position] = []
+        self._here: list[float] | None = None  # head position (gantry mm) after the last move
 
     @classmethod
     def resume(cls, folder: Path, **kw: Any) -> "Sequencer":
@@ -219,16 +220,18 @@ class Sequencer:
         """Move to `pos` approaching from below, fire the bracket; returns MOVE_DONE and the move id."""
         ox, oy = self.sp.scan.origin_mm
         target = {AXIS_X: ox + pos.x_mm, AXIS_Y: oy + pos.y_mm}
-        here = g.status().position_mm
+        if self._here is None:
+            self._here = [float(v) for v in g.status().position_mm]
+        here = self._here
         a = self.sp.scan.approach_mm
         if a > 0 and any(target[ax] < here[ax] for ax in target):
             g.move({ax: t - a if t < here[ax] else t for ax, t in target.items()})
-        mid = self._next_id = (getattr(self, "_next_id", 0) + 1) % 0xFFFF
         count = len(width_us)
         interval = max(width_us) + int(self.sp.plan.exposure.readout_us) if count > 1 else 0
-        done = g.move(target, move_id=mid, trigger=True, trigger_width_us=width_us[0], trigger_count=count,
+        done = g.move(target, trigger=True, trigger_width_us=width_us[0], trigger_count=count,
                       trigger_interval_us=interval)
-        return done, mid
+        self._here = [um / 1000.0 for um in done["position_um"]]
+        return done, int(done["move_id"])
 
     def _triggers(self, g: Gantry, mid: int, count: int) -> list[int] | None:
         """The controller timestamps (µs) of pulses 0..count-1 of move `mid`; None if one is missing or repeated."""
@@ -276,8 +279,9 @@ class Sequencer:
                 um = done["position_um"]
                 x = um[AXIS_X] / 1000.0 - self.sp.scan.origin_mm[0]
                 y = um[AXIS_Y] / 1000.0 - self.sp.scan.origin_mm[1]
-                image, variance = cam.read(pos, x, y)
-                writes.put((pos, (image, variance, (x, y), exposures_us, stamps, mid)))
+                # the simulated camera's frame is rendered on the pipeline thread, like a camera delivering it
+                # while the gantry already moves on
+                writes.put((pos, (cam, (x, y), exposures_us, stamps, mid)))
                 self.measured += 1
                 if self.progress is not None:
                     el = time.monotonic() - t0
@@ -326,7 +330,8 @@ class Sequencer:
                 writes.task_done()
 
     def _write(self, journal: Journal, pos: Position, data: Any) -> None:
-        image, variance, (x, y), exposures_us, stamps, mid = data
+        cam, (x, y), exposures_us, stamps, mid = data
+        image, variance = cam.read(pos, x, y)
         rel = dataset.position_file(pos.key)
         path = self.folder / rel
         path.parent.mkdir(parents=True, exist_ok=True)

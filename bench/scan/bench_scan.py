@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
+"""Scan overhead and memory.
+
+1. Overhead: a scan on the simulator in real-time mode (controller "sim:realtime": the firmware core's moves,
+   settle and trigger pulses take their physical time) against (a) the physical minimum (moves incl. the same-side
+   approach moves, settle, exposures and readout, from the plan: filtercam.scan.plan.physical_minimum_s) and
+   (b) a baseline run in the same process: the same moves and trigger bursts on the same simulated gantry with no
+   capture, matching, writing or journaling. Best of N and interleaved (scan, baseline, scan, baseline, ...).
+2. Memory: peak RSS (ru_maxrss of the child, os.wait4) of `filtercam scan` and of `filtercam reconstruct` for two
+   grid sizes, the second with 4x the positions.
+
+Run:  .venv/bin/python bench/scan/bench_scan.py [--repeat 3] [--grid 4] [--sensor 32x24]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from filtercam.gantry import Gantry
+from filtercam.scan.plan import parse, physical_minimum_s
+from filtercam.scan.sequencer import AXIS_X, AXIS_Y, Sequencer
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "python"))
+from scan_support import CLI, plan_text  # noqa: E402  (the tests' plan template)
+
+
+def bare_gantry_s(text: str) -> float:
+    """The baseline: the scan's moves and trigger bursts, nothing else (timed like Sequencer.elapsed_s)."""
+    sp = parse(text)
+    seq = Sequencer(sp, Path("/nonexistent"))
+    ox, oy = sp.scan.origin_mm
+    with Gantry.open(transport=sp.scan.controller) as g:
+        seq._configure(g)
+        g.home(axes=(AXIS_X, AXIS_Y))
+        t0 = time.monotonic()
+        for pos in sp.positions():
+            done, mid = seq._move(g, pos, [int(t) for t in sp.plan.exposure.times_us])
+            assert seq._triggers(g, mid, len(sp.plan.exposure.times_us)) is not None
+        return time.monotonic() - t0
+
+
+def scan_s(text: str) -> float:
+    with tempfile.TemporaryDirectory() as d:
+        seq = Sequencer(parse(text), Path(d) / "scan")
+        seq.run()
+        return seq.elapsed_s
+
+
+def child_rss_mb(args: list[str]) -> float:
+    p = subprocess.Popen([*CLI, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(p.pid, 0)
+    if status != 0:
+        raise SystemExit(f"{args} failed: {p.stderr.read().decode() if p.stderr else ''}")
+    return usage.ru_maxrss / 1024.0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--grid", type=int, default=4)
+    ap.add_argument("--sensor", default="32x24")
+    args = ap.parse_args()
+    w, h = (int(v) for v in args.sensor.split("x"))
+
+    rt = plan_text(width=8, height=6, grid=args.grid, extra='controller = "sim:realtime"')
+    sp = parse(rt)
+    visits = list(sp.positions())
+    home = (1.0 - sp.scan.origin_mm[0], 1.0 - sp.scan.origin_mm[1])  # the head after homing (gantry 1 mm, 1 mm)
+    minimum = physical_minimum_s(sp, visits, start=home)
+    scans, bares = [], []
+    for _ in range(args.repeat):  # interleaved
+        scans.append(scan_s(rt))
+        bares.append(bare_gantry_s(rt))
+    print(f"real-time scan, {len(visits)} visits ({args.grid} x {args.grid} x {len(sp.passes)} passes), 8 x 6 px")
+    print(f"  physical minimum            {minimum:8.3f} s")
+    print(f"  bare gantry (baseline)      best {min(bares):8.3f} s   all {', '.join(f'{t:.3f}' for t in bares)}")
+    print(f"  scan                        best {min(scans):8.3f} s   all {', '.join(f'{t:.3f}' for t in scans)}")
+    print(f"  scan / physical minimum     best {min(scans) / minimum:8.4f}")
+    print(f"  scan / bare gantry          best {min(scans) / min(bares):8.4f}   interleaved pairs "
+          f"{', '.join(f'{s / b:.4f}' for s, b in zip(scans, bares))}")
+
+    with tempfile.TemporaryDirectory() as d:
+        for grid in (args.grid, 2 * args.grid):
+            plan = Path(d) / f"plan{grid}.toml"
+            plan.write_text(plan_text(width=w, height=h, pitch=150 * 8 / w, grid=grid))
+            out = Path(d) / f"scan{grid}"
+            scan_mb = child_rss_mb(["scan", str(plan), "--out", str(out)])
+            rec_mb = child_rss_mb(["reconstruct", str(out)])
+            print(f"peak RSS, {grid} x {grid} positions x 2 passes, {w} x {h} px: scan {scan_mb:7.1f} MB, "
+                  f"reconstruct {rec_mb:7.1f} MB")
+
+
+if __name__ == "__main__":
+    main()
