@@ -65,19 +65,27 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--grid", type=int, default=4)
     ap.add_argument("--sensor", default="32x24")
+    ap.add_argument("--part", choices=("all", "overhead", "memory"), default="all")
     args = ap.parse_args()
     w, h = (int(v) for v in args.sensor.split("x"))
 
-    rt = plan_text(width=8, height=6, grid=args.grid, extra='controller = "sim:realtime"')
+    if args.part != "memory":
+        overhead(args.grid, args.repeat)
+    if args.part != "overhead":
+        memory(args.grid, w, h)
+
+
+def overhead(grid: int, repeat: int) -> None:
+    rt = plan_text(width=8, height=6, grid=grid, extra='controller = "sim:realtime"')
     sp = parse(rt)
     visits = list(sp.positions())
     home = (1.0 - sp.scan.origin_mm[0], 1.0 - sp.scan.origin_mm[1])  # the head after homing (gantry 1 mm, 1 mm)
     minimum = physical_minimum_s(sp, visits, start=home)
     scans, bares = [], []
-    for _ in range(args.repeat):  # interleaved
+    for _ in range(repeat):  # interleaved
         scans.append(scan_s(rt))
         bares.append(bare_gantry_s(rt))
-    print(f"real-time scan, {len(visits)} visits ({args.grid} x {args.grid} x {len(sp.passes)} passes), 8 x 6 px")
+    print(f"real-time scan, {len(visits)} visits ({grid} x {grid} x {len(sp.passes)} passes), 8 x 6 px")
     print(f"  physical minimum            {minimum:8.3f} s")
     print(f"  bare gantry (baseline)      best {min(bares):8.3f} s   all {', '.join(f'{t:.3f}' for t in bares)}")
     print(f"  scan                        best {min(scans):8.3f} s   all {', '.join(f'{t:.3f}' for t in scans)}")
@@ -85,8 +93,10 @@ def main() -> None:
     print(f"  scan / bare gantry          best {min(scans) / min(bares):8.4f}   interleaved pairs "
           f"{', '.join(f'{s / b:.4f}' for s, b in zip(scans, bares))}")
 
+
+def memory(base: int, w: int, h: int) -> None:
     with tempfile.TemporaryDirectory() as d:
-        for grid in (args.grid, 2 * args.grid):
+        for grid in (base, 2 * base):
             plan = Path(d) / f"plan{grid}.toml"
             plan.write_text(plan_text(width=w, height=h, pitch=150 * 8 / w, grid=grid))
             out = Path(d) / f"scan{grid}"

@@ -11,16 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from filtercam.demo import DemoConfig, run_demo, snake
+from filtercam import exr
+from filtercam.demo import DemoConfig, run_demo
 from filtercam.errors import InputError
+from filtercam.scan import dataset
 
 SMALL = DemoConfig(grid=3, width=16, height=12, pitch=0.3)
-
-
-def test_snake_visits_every_position_once_with_unit_steps() -> None:
-    order = list(snake(4))
-    assert sorted(order) == [(m, n) for m in range(4) for n in range(4)]
-    assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(order, order[1:]))
 
 
 def test_demo_reconstructs_exactly_and_pinholes_alias(tmp_path: Path) -> None:
@@ -31,12 +27,15 @@ def test_demo_reconstructs_exactly_and_pinholes_alias(tmp_path: Path) -> None:
     assert summary.exact_error < 5 * summary.median_relative_sigma + 1e-3  # the noise is what the variance says
     saved = json.loads((tmp_path / "summary.json").read_text())
     assert saved["exact_error"] == summary.exact_error
-    with np.load(tmp_path / "lightfield_exact.npz") as lf:
-        assert lf["values"].shape == (3, 3, 12, 16)
-        assert lf["variance"].shape == lf["values"].shape
-        assert np.all(lf["variance"][np.isfinite(lf["values"])] > 0)
-        assert json.loads(str(lf["meta"]))["mode"] == "exact"
-    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary file left behind
+    (data,) = tmp_path.glob("dataset-*")
+    assert dataset.check(data).complete  # the demo went through a real data set
+    h = exr.header(data / "lightfield_exact.exr")
+    assert (h.width, h.height) == (3 * 16, 3 * 12) and h.attr("filtercam:mode", "string") == "exact"
+    lf, var = exr.read(data / "lightfield_exact.exr", [("L", "float"), ("var", "float")])
+    assert np.all(var[np.isfinite(lf)] > 0)
+    assert not [p.name for p in tmp_path.rglob(".*")]  # no temporary file left behind
+    again = run_demo(tmp_path, SMALL)  # a finished data set is reused, not scanned again
+    assert again.exact_error == summary.exact_error
 
 
 def test_demo_rejects_bad_input(tmp_path: Path) -> None:

@@ -1,47 +1,40 @@
 # SPDX-License-Identifier: MIT
-"""The README's main job: a simulated Setup-3 scan and its reconstruction, with no hardware.
+"""The README's main job: a simulated Setup-3 scan and its reconstruction, with no hardware, through the same path
+as a real scan (docs/scans.md).
 
-The simulated gantry controller (the real firmware core, in-process) is configured, homed and driven over the grid
-of filter positions; at each position it settles and fires the camera trigger. For every trigger the forward model
-renders the image the bare sensor behind the dual filter records there, and a sensor model adds shot and read noise.
-The scan is reconstructed exactly (paper Eq. 7) and approximately (Eq. 11–12) with the noise variance propagated,
-and compared — together with a pinhole (point-sampled) scan of the same source — with the ground-truth projection L̃.
+The demo writes a scan plan, runs it with the sequencer on the in-process simulator (the real firmware core: the
+gantry homes, visits every filter position of both film passes of the offset split and fires the camera trigger;
+the simulated camera renders what the bare sensor records behind each film, with shot and read noise) into a data
+set of OpenEXR files, reconstructs the light field from the data set exactly (paper Eq. 7) and approximately
+(Eq. 11–12) with the noise variance propagated, writes it as OpenEXR with previews, and compares it — together with
+a pinhole (point-sampled) scan and the noise-free measurement — with the ground-truth projection L̃.
 """
 from __future__ import annotations
 
-import io
 import json
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from filtercam.atomic import atomic_write_bytes, atomic_write_text
+from filtercam import exr
+from filtercam.atomic import atomic_write_text
 from filtercam.errors import InputError
-from filtercam.gantry import Gantry
-from filtercam.optics import bases, forward
+from filtercam.optics import forward
 from filtercam.optics.bases import BasisName
-from filtercam.optics.reconstruct import LightField, ScanGeometry, reconstruct
-
-AXIS_X, AXIS_Y = 0, 1
-RENDER: dict[str, Any] = {"pixel": "average", "order": 4, "sub_order": 2}  # forward-model accuracy ~1e-3
-
-
-@dataclass(frozen=True)
-class SensorNoise:
-    """A linear raw sensor: `full_well` electrons at the brightest pixel of the scan, Gaussian read noise."""
-
-    full_well_e: float = 20000.0
-    read_noise_e: float = 5.0
-
+from filtercam.optics.reconstruct import ScanGeometry, reconstruct
+from filtercam.scan import dataset, lightfield
+from filtercam.scan.plan import parse
+from filtercam.scan.sequencer import Progress, Sequencer
+from filtercam.scan.simulated import RENDER, SensorNoise, SimulatedCamera, demo_filter, demo_scene
 
 @dataclass(frozen=True)
 class DemoConfig:
-    """Geometry (mm) and choices of the demo scan; the defaults run in well under a minute."""
+    """Geometry (mm) and choices of the demo scan (the simulated sensor is small until the fast forward model of the
+    scale work is merged)."""
 
     grid: int = 7                 # head positions per axis
     h: float = 2.0                # position spacing on S
@@ -55,94 +48,43 @@ class DemoConfig:
     noise: SensorNoise = field(default_factory=SensorNoise)
     seed: int = 1
 
-    def geometry(self) -> ScanGeometry:
-        """The reconstruction geometry: head (0, 0) at the world origin of S, grid centred on the source."""
-        x0 = -0.5 * (self.grid - 1) * self.h
-        return ScanGeometry(h=self.h, d=self.d, pitch_x=self.pitch, pitch_y=self.pitch, x0=x0, y0=x0)
+    def plan_text(self) -> str:
+        """The scan plan of the demo (docs/scans.md): its sensor, filter, source distance, grid and noise."""
+        return f"""# filtercam demo: the simulated scan (filtercam demo writes this plan, then runs it)
+[sensor]
+width_px = {self.width}
+height_px = {self.height}
+pitch_um = {self.pitch * 1000:g}
 
+[filter]
+basis = "{self.basis}"
+dual = "compact"
+dual_support = [-2, 2]
+spacing_mm = {self.h:g}
+distance_mm = {self.d:g}
 
-@dataclass(frozen=True)
-class Capture:
-    """One trigger: grid index, where the gantry says the head was, when the camera was triggered."""
+[source]
+width_mm = 10
+height_mm = 6
+distance_mm = {self.source_z:g}
 
-    m: int
-    n: int
-    x_mm: float
-    y_mm: float
-    trigger_device_us: int
-    trigger_host_us: int | None
+[gantry]
+speed_mm_s = 40
+accel_mm_s2 = 400
+settle_ms = 20
 
+[exposure]
+times_us = [1000]
+readout_us = 1000
+passes = 2
 
-def demo_scene(z: float) -> forward.Source:
-    """A lamp with detail finer than the position spacing: a striped emitting panel (period 1.9 mm) and an LED."""
-    stripes = np.tile(0.5 + 0.5 * np.sign(np.sin(np.arange(16) * 2 * np.pi / 3.0)), (2, 1))
-    panel = forward.TexturedPanel(forward.Pose((0.0, 0.0, z)), width=10.0, height=6.0, texture=stripes, scale=200.0)
-    led = forward.LED.from_flux(forward.Pose((2.0, -1.0, z - 5.0)), radius=0.5, exponent=3.0, flux_w=0.05)
-    return panel + led
-
-
-def demo_filter(basis: BasisName) -> forward.Filter:
-    """The measurement filter Φ′: the compact dual of the basis (its mathematical normalisation, as simulated)."""
-    dual, _ = bases.dual(basis, kind="compact", half_width=2.0, degree=1, refine=2)
-    return forward.Filter.dual(dual)
-
-
-def snake(grid: int) -> Iterator[tuple[int, int]]:
-    """Boustrophedon order over the grid: the shortest travel, every row approached alternately."""
-    for n in range(grid):
-        for i in range(grid):
-            yield (i if n % 2 == 0 else grid - 1 - i), n
-
-
-def _configure(g: Gantry, travel_mm: float) -> None:
-    for axis in (AXIS_X, AXIS_Y):
-        g.configure_axis(axis, steps_per_mm=400, travel_mm=(1.0, travel_mm), max_velocity_mm_s=40,
-                         max_accel_mm_s2=400, home_fast_mm_s=20, home_slow_mm_s=2, home_backoff_mm=1,
-                         settle_us=20000, flags=8)  # 8: limit switches fitted
-
-
-def _trigger_event(g: Gantry, timeout: float) -> tuple[int, int | None]:
-    for ev in g.events(timeout=timeout):
-        if ev.name == "TRIGGER_FIRED":
-            return int(ev.device_us or 0), ev.host_us
-        if ev.name == "FAULT":
-            raise InputError(f"the simulated controller faulted during the scan: {ev.fields}")
-    raise InputError("the simulated controller fired no camera trigger after a move")
-
-
-def acquire(cfg: DemoConfig, on_capture: Callable[[Capture], None]) -> None:
-    """Home the simulated gantry and visit every grid position with a settled, triggered move."""
-    geom = cfg.geometry()
-    with Gantry.open(transport="sim") as g:
-        _configure(g, cfg.origin_mm * 2 + 10)
-        g.home(axes=(AXIS_X, AXIS_Y))
-        for m, n in snake(cfg.grid):
-            target = {AXIS_X: cfg.origin_mm + geom.x0 + m * cfg.h, AXIS_Y: cfg.origin_mm + geom.y0 + n * cfg.h}
-            done = g.move(target, trigger=True, trigger_width_us=1000)
-            device_us, host_us = _trigger_event(g, timeout=5.0)
-            pos = done["position_um"]
-            on_capture(Capture(m, n, pos[AXIS_X] / 1000.0 - cfg.origin_mm, pos[AXIS_Y] / 1000.0 - cfg.origin_mm,
-                               device_us, host_us))
-
-
-def add_sensor_noise(images: npt.NDArray[np.float32], noise: SensorNoise, rng: np.random.Generator,
-                     gain: float | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
-    """Shot (Poisson) and read noise at `gain` electrons per image unit (None: the gain that puts the brightest
-    pixel of `images` at the full well); returns the noisy images and their per-pixel variance (what the HDR stage
-    reports for a real sensor), in image units.
-
-    A signed dual filter is measured as two non-negative passes (docs/masks.md); the simulation records the signed
-    value directly, so its shot noise is drawn on |E| — the lower bound of the two-pass variance."""
-    magnitude = np.abs(images).astype(np.float64)
-    if gain is None:
-        peak = float(np.max(magnitude))
-        if not peak > 0:
-            raise InputError("the simulated scan recorded no light")
-        gain = noise.full_well_e / peak  # electrons per image unit
-    electrons = rng.poisson(magnitude * gain) + rng.normal(0.0, noise.read_noise_e, images.shape)
-    noisy = (np.sign(images) * electrons / gain).astype(np.float32)
-    variance = ((magnitude * gain + noise.read_noise_e**2) / gain**2).astype(np.float32)
-    return noisy, variance
+[scan]
+grid = [{self.grid}, {self.grid}]
+origin_mm = [{self.origin_mm:g}, {self.origin_mm:g}]
+seed = {self.seed}
+full_well_e = {self.noise.full_well_e:g}
+read_noise_e = {self.noise.read_noise_e:g}
+"""
 
 
 def relative_error(estimate: npt.NDArray[np.float32], truth: npt.NDArray[np.float64]) -> float:
@@ -168,63 +110,67 @@ class DemoSummary:
     outputs: list[str]
 
 
-def _save_lightfield(path: Path, lf: LightField, truth: npt.NDArray[np.float64], cfg: DemoConfig) -> None:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, values=lf.values, variance=lf.variance if lf.variance is not None else np.empty(0),
-                        ground_truth=truth.astype(np.float32), positions_x=lf.positions_x,
-                        positions_y=lf.positions_y, directions_a=lf.directions_a, directions_b=lf.directions_b,
-                        meta=json.dumps({"mode": lf.mode, "basis": lf.basis, "sensor_basis": lf.sensor_basis,
-                                         "d_mm": lf.d, "h_mm": cfg.h, "convention": "docs/theory.md",
-                                         "layout": "values[P, Q, j, i] = L(x_P, y_Q, a_i, b_j), W/(m^2 sr)"}))
-    atomic_write_bytes(path, buf.getvalue())
+def _clean_scans(folder: Path, manifest: dict[str, object], cfg: DemoConfig, cam: SimulatedCamera
+                 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    """The noise-free dual-filter scan and the pinhole scan at the head positions the gantry reported."""
+    shape = (cfg.grid, cfg.grid, cfg.height, cfg.width)
+    clean = np.zeros(shape, np.float32)
+    pinhole = np.zeros(shape, np.float32)
+    first_pass = cam.pass_names[0]
+    for pos in manifest["positions"]:  # type: ignore[attr-defined]
+        if pos["pass"] != first_pass:
+            continue
+        x, y = exr.header(folder / pos["file"]).attr("filtercam:head_mm", "doublevector")
+        head = forward.Head(h=cfg.h, d=cfg.d, x=x, y=y)
+        clean[pos["m"], pos["n"]] = forward.irradiance(cam.scene, head, cam.dual, cam.sensor, **RENDER)
+        pinhole[pos["m"], pos["n"]] = forward.irradiance(cam.scene, head, forward.Filter.pinhole(), cam.sensor,
+                                                         **RENDER)
+    return clean, pinhole
 
 
 def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: Callable[[int, int], None] | None = None
              ) -> DemoSummary:
-    """Scan, reconstruct, compare; write lightfield_exact.npz, lightfield_approx.npz and summary.json."""
+    """Plan, scan into a data set, reconstruct, compare. out_dir receives plan.toml, summary.json and the data set
+    folder dataset-<plan hash> (an interrupted demo resumes it; a finished one is reused)."""
     if not out_dir.is_dir():
         raise InputError(f"output directory does not exist: {out_dir} (create it first)")
     if cfg.grid < 3:
         raise InputError(f"the grid needs at least 3 positions per axis, not {cfg.grid}")
     t_start = time.monotonic()
-    geom = cfg.geometry()
-    scene = demo_scene(cfg.source_z)
-    measuring = demo_filter(cfg.basis)
-    sensor = forward.Sensor(cfg.width, cfg.height, cfg.pitch)
-    shape = (cfg.grid, cfg.grid, cfg.height, cfg.width)
-    clean = np.zeros(shape, np.float32)
-    pinhole = np.zeros(shape, np.float32)
-    total = cfg.grid * cfg.grid
-    done = 0
-
-    def on_capture(c: Capture) -> None:
-        nonlocal done
-        # The gantry lands on whole steps: render where it says the head is, not where it was asked to go.
-        head = forward.Head(h=cfg.h, d=cfg.d, x=c.x_mm, y=c.y_mm)
-        clean[c.m, c.n] = forward.irradiance(scene, head, measuring, sensor, **RENDER)
-        pinhole[c.m, c.n] = forward.irradiance(scene, head, forward.Filter.pinhole(), sensor, **RENDER)
-        done += 1
-        if progress is not None:
-            progress(done, total)
-
-    acquire(cfg, on_capture)
+    text = cfg.plan_text()
+    sp = parse(text, "the demo plan")
+    atomic_write_text(out_dir / "plan.toml", text)
+    data = out_dir / f"dataset-{sp.sha256[:12]}"
+    report: Callable[[Progress], None] | None = (
+        (lambda p: progress(p.done, p.total)) if progress is not None else None)  # type: ignore[misc]
+    seq = (Sequencer.resume(data, progress=report) if (data / dataset.MANIFEST).exists()
+           else Sequencer(sp, data, progress=report))
+    seq.run()
     t_scan = time.monotonic() - t_start
-    noisy, variance = add_sensor_noise(clean, cfg.noise, np.random.default_rng(cfg.seed))
-    # L̃ from its true coefficients (docs/theory.md §5: for the exact Ψ the coefficients are the pixel samples)
-    coefficients = forward.ground_truth_scan(scene, geom, cfg.grid, cfg.grid, measuring, sensor, order=RENDER["order"])
-    truth = reconstruct(coefficients, geom, basis=cfg.basis, mode="exact").values.astype(np.float64)
+    manifest = dataset.read_manifest(data)
+    exact = lightfield.reconstruct_dataset(data, "exact")
+    approx = lightfield.reconstruct_dataset(data, "approx")
+    lightfield.write_lightfield(data / "lightfield_exact.exr", exact, manifest)
+    lightfield.write_lightfield(data / "lightfield_approx.exr", approx, manifest)
+    images, _ = lightfield.combined_images(data, manifest)
+    lightfield.write_mosaic_png(data / "preview_mosaic.png", images)
+    lightfield.write_view_png(data / "preview_view.png", lightfield.render_view(exact, 0.0, 0.0, cfg.d))
 
-    exact = reconstruct(noisy, geom, basis=cfg.basis, mode="exact", variance=variance)
-    approx = reconstruct(noisy, geom, basis=cfg.basis, mode="approx")
+    cam = SimulatedCamera(sp)
+    geom: ScanGeometry = lightfield.geometry_of(manifest)
+    # L̃ from its true coefficients (docs/theory.md §5: for the exact Ψ the coefficients are the pixel samples)
+    coefficients = forward.ground_truth_scan(cam.scene, geom, cfg.grid, cfg.grid, cam.dual, cam.sensor,
+                                             order=RENDER["order"])
+    truth = reconstruct(coefficients, geom, basis=cfg.basis, mode="exact").values.astype(np.float64)
+    clean, pinhole = _clean_scans(data, manifest, cfg, cam)
     exact_clean = reconstruct(clean, geom, basis=cfg.basis, mode="exact")
     pin = reconstruct(pinhole, geom, basis=cfg.basis, mode="exact")
 
     sigma = np.sqrt(exact.variance) / np.abs(truth) if exact.variance is not None else np.array([np.nan])
-    outputs = ["lightfield_exact.npz", "lightfield_approx.npz", "summary.json"]
-    _save_lightfield(out_dir / outputs[0], exact, truth, cfg)
-    _save_lightfield(out_dir / outputs[1], approx, truth, cfg)
+    outputs = [f"{data.name}/lightfield_exact.exr", f"{data.name}/lightfield_approx.exr",
+               f"{data.name}/preview_mosaic.png", f"{data.name}/preview_view.png", "summary.json"]
     summary = DemoSummary(
-        positions=total, sensor=f"{cfg.width}x{cfg.height} px, {cfg.pitch} mm, d = {cfg.d} mm",
+        positions=cfg.grid * cfg.grid, sensor=f"{cfg.width}x{cfg.height} px, {cfg.pitch} mm, d = {cfg.d} mm",
         basis=cfg.basis, exact_error=relative_error(exact.values, truth),
         approx_error=relative_error(approx.values, truth),
         exact_error_noise_free=relative_error(exact_clean.values, truth),

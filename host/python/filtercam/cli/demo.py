@@ -14,16 +14,18 @@ from filtercam.errors import InputError
 
 @click.command()
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("demo-output"),
-              show_default=True, help="Folder for the light fields and summary.json (created if missing).")
+              show_default=True, help="Folder for the plan, the data set, the light fields and summary.json (created if missing).")
 @click.option("--grid", type=int, default=7, show_default=True, help="Head positions per axis.")
 @click.option("--seed", type=int, default=1, show_default=True, help="Seed of the sensor noise.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def demo(out_dir: Path, grid: int, seed: int, as_json: bool) -> None:
     """Scan a simulated lamp with the simulated gantry and reconstruct its light field.
 
-    The in-process simulator runs the real firmware core: the gantry homes, visits every filter position and fires
-    the camera trigger; the forward model renders each sensor image behind the dual filter, with shot and read
-    noise. Prints the error of the exact, approximate and pinhole reconstructions against the ground truth.
+    The demo writes a scan plan and runs it like a real scan (docs/scans.md): the in-process simulator runs the
+    real firmware core, the gantry homes and visits every filter position of both film passes, firing the camera
+    trigger; the simulated camera renders each sensor image behind the film, with shot and read noise; the data
+    set (OpenEXR) is reconstructed into a light field (OpenEXR) with previews. Prints the error of the exact,
+    approximate and pinhole reconstructions against the ground truth.
     """
     from filtercam.demo import DemoConfig, run_demo, summary_lines
 
@@ -32,8 +34,12 @@ def demo(out_dir: Path, grid: int, seed: int, as_json: bool) -> None:
     except OSError as e:
         raise InputError(f"cannot create the output folder {out_dir}: {e.strerror}") from e
     cfg = DemoConfig(grid=grid, seed=seed)
-    with tqdm(total=grid * grid, unit="position", desc="scan", disable=as_json, leave=False) as bar:
-        summary = run_demo(out_dir, cfg, progress=lambda done, total: bar.update(done - bar.n))
+    with tqdm(total=2 * grid * grid, unit="position", desc="scan", disable=as_json, leave=False) as bar:
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.update(done - bar.n)
+
+        summary = run_demo(out_dir, cfg, progress=progress)
     if as_json:
         click.echo(json.dumps(dataclasses.asdict(summary), indent=2))
     else:

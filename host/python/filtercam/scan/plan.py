@@ -230,19 +230,26 @@ def load(path: str | Path) -> ScanPlan:
 
 
 def physical_minimum_s(sp: ScanPlan, todo: list[Position], start: tuple[float, float] | None = None) -> float:
-    """Moves (approach moves included) + settle + exposures + readout for the visits `todo`, starting at `start`
-    (grid coordinates, mm; None: at the first visit): the time no sequencer can beat on this gantry."""
+    """Moves + settle + exposures + readout for the visits `todo`, starting at `start` (grid coordinates, mm; None:
+    at the first visit): the time no sequencer can beat on this gantry. Both axes move at once (a move lasts as
+    long as its slower axis); a visit that arrives moving in −x or −y first goes approach_mm beyond the target."""
     g, e = sp.plan.gantry, sp.plan.exposure
+    a = sp.scan.approach_mm
+
+    def move_s(frm: tuple[float, float], to: tuple[float, float]) -> float:
+        return max(trapezoid_time(abs(t - f), g.speed_mm_s[i], g.accel_mm_s2[i]) if t != f else 0.0
+                   for i, (f, t) in enumerate(zip(frm, to)))
+
     total, here = 0.0, start
     for p in todo:
+        target = (p.x_mm, p.y_mm)
         if here is not None:
-            for axis, (a, b) in enumerate(zip(here, (p.x_mm, p.y_mm))):
-                if b < a and sp.scan.approach_mm > 0:
-                    total += trapezoid_time(a - b + sp.scan.approach_mm, g.speed_mm_s[axis], g.accel_mm_s2[axis])
-                    total += trapezoid_time(sp.scan.approach_mm, g.speed_mm_s[axis], g.accel_mm_s2[axis])
-                elif b != a:
-                    total += trapezoid_time(b - a, g.speed_mm_s[axis], g.accel_mm_s2[axis])
-        here = (p.x_mm, p.y_mm)
+            if a > 0 and any(t < f for f, t in zip(here, target)):
+                pre = tuple(t - a if t < f else t for f, t in zip(here, target))
+                total += move_s(here, (pre[0], pre[1])) + move_s((pre[0], pre[1]), target)
+            else:
+                total += move_s(here, target)
+        here = target
         total += g.settle_ms * 1e-3 + e.frames * sum(t * 1e-6 + e.readout_us * 1e-6 for t in e.times_us)
     return total
 

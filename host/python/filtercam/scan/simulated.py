@@ -11,14 +11,60 @@ a position measured again (after a resume) gives the same bits."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from filtercam.demo import RENDER, SensorNoise, add_sensor_noise, demo_filter, demo_scene
 from filtercam.errors import InputError
-from filtercam.optics import forward
+from filtercam.optics import bases, forward
+from filtercam.optics.bases import BasisName
 from filtercam.scan.plan import Position, ScanPlan
+
+
+RENDER: dict[str, Any] = {"pixel": "average", "order": 4, "sub_order": 2}  # forward-model accuracy ~1e-3
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """A linear raw sensor: `full_well` electrons at the brightest pixel of the scan, Gaussian read noise."""
+
+    full_well_e: float = 20000.0
+    read_noise_e: float = 5.0
+
+
+def demo_scene(z: float) -> forward.Source:
+    """A lamp with detail finer than the position spacing: a striped emitting panel (period 1.9 mm) and an LED."""
+    stripes = np.tile(0.5 + 0.5 * np.sign(np.sin(np.arange(16) * 2 * np.pi / 3.0)), (2, 1))
+    panel = forward.TexturedPanel(forward.Pose((0.0, 0.0, z)), width=10.0, height=6.0, texture=stripes, scale=200.0)
+    led = forward.LED.from_flux(forward.Pose((2.0, -1.0, z - 5.0)), radius=0.5, exponent=3.0, flux_w=0.05)
+    return panel + led
+
+
+def demo_filter(basis: BasisName) -> forward.Filter:
+    """The measurement filter Φ′: the compact dual of the basis (its mathematical normalisation, as simulated)."""
+    dual, _ = bases.dual(basis, kind="compact", half_width=2.0, degree=1, refine=2)
+    return forward.Filter.dual(dual)
+
+
+def add_sensor_noise(images: npt.NDArray[np.float32], noise: SensorNoise, rng: np.random.Generator,
+                     gain: float | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    """Shot (Poisson) and read noise at `gain` electrons per image unit (None: the gain that puts the brightest
+    pixel of `images` at the full well); returns the noisy images and their per-pixel variance (what the HDR stage
+    reports for a real sensor), in image units.
+
+    A signed dual filter is measured as two non-negative passes (docs/masks.md); the simulation records the signed
+    value directly, so its shot noise is drawn on |E| — the lower bound of the two-pass variance."""
+    magnitude = np.abs(images).astype(np.float64)
+    if gain is None:
+        peak = float(np.max(magnitude))
+        if not peak > 0:
+            raise InputError("the simulated scan recorded no light")
+        gain = noise.full_well_e / peak  # electrons per image unit
+    electrons = rng.poisson(magnitude * gain) + rng.normal(0.0, noise.read_noise_e, images.shape)
+    noisy = (np.sign(images) * electrons / gain).astype(np.float32)
+    variance = ((magnitude * gain + noise.read_noise_e**2) / gain**2).astype(np.float32)
+    return noisy, variance
 
 
 @dataclass(frozen=True)
