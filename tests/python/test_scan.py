@@ -88,7 +88,7 @@ def test_plan_check_prints_volume_and_duration(tmp_path: Path) -> None:
     ('grid = [1, 5]', "scan.grid must be [nx, ny] with integers in [2, 1000]"),
     ('origin_mm = [3, 60]', "outside its travel 1 .. 120 mm"),
     ('travel_mm = [40, 120]', "outside its travel 1 .. 40 mm"),
-    ('camera = "v4l2:/dev/video0"', "in-process simulator only"),
+    ('camera = "v4l2:/dev/video0"', "and the simulated camera ('sim:') only"),
     ('split = "posneg"', "cannot be simulated yet"),
 ])
 def test_bad_plans_name_the_key(extra: str, message: str) -> None:

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 """20 seeded interruptions of a scan — SIGKILL of the host process at random moments, and Ctrl-C — each followed
-by `filtercam scan --resume`: every resumed data set is bit-identical (file contents) to the uninterrupted one,
+by `filtercam scan --resume`, and a controller unplugged and power-cycled mid-scan (the filtercam-sim daemon): every resumed data set is bit-identical (file contents) to the uninterrupted one,
 no position is lost and none is measured twice (the journal lists each exactly once)."""
 from __future__ import annotations
 
@@ -11,10 +11,16 @@ import subprocess
 import time
 from pathlib import Path
 
+import pytest
 from scan_support import CLI, cli, dataset_bytes, plan_text
 
+from gantry_support import daemon
+
+from filtercam.errors import FiltercamError
 from filtercam.scan import dataset
 from filtercam.scan.journal import Journal
+from filtercam.scan.plan import parse
+from filtercam.scan.sequencer import Progress, Sequencer
 
 SCANS = 5          # data sets
 KILLS_PER_SCAN = 4  # interruptions of each: 5 x 4 = 20
@@ -66,3 +72,40 @@ def test_twenty_interruptions_resume_bit_identical(tmp_path: Path) -> None:
         assert len(positions) == len(set(positions))  # none measured (journaled) twice
         assert dataset.check(data).complete
     assert interruptions == 20
+
+
+def test_unplugged_and_power_cycled_controller_resume_bit_identical(tmp_path: Path) -> None:
+    """The filtercam-sim daemon's USB cable pulled mid-scan, then its power cut mid-scan: each stops the run with
+    an error, and a resume after the controller is back completes a data set equal to an uninterrupted one."""
+    sock_dir = tmp_path / "sim"
+    sock_dir.mkdir()
+    text = plan_text(extra=f'controller = "socket:{sock_dir / "sim.sock"}"')
+    with daemon(sock_dir):
+        Sequencer(parse(text), tmp_path / "ref").run()
+    want = dataset_bytes(tmp_path / "ref")
+    data = tmp_path / "data"
+    with daemon(sock_dir) as (_, sim):
+        def unplug_after_4(p: Progress) -> None:
+            if p.done == 4:
+                sim.inject(0, "unplug")
+
+        with pytest.raises(FiltercamError):
+            Sequencer(parse(text), data, progress=unplug_after_4).run()
+        assert 3 <= dataset.check(data).positions_done < 18  # consistent and partial
+        sim.inject(0, "replug")
+
+        def power_cut_after_5(p: Progress) -> None:
+            if p.done == 5:
+                sim.inject(0, "power-loss")
+
+        with pytest.raises(FiltercamError):
+            Sequencer.resume(data, progress=power_cut_after_5).run()
+        assert 7 <= dataset.check(data).positions_done < 18
+        for _ in range(200):  # fast clock: let the firmware boot and the device enumerate again
+            if sim.info(0)[0].attached:
+                break
+            sim.advance(0, 10000)
+        Sequencer.resume(data).run()
+    assert dataset_bytes(data) == want
+    positions = [r["key"] for r in _records(data) if r["event"] == "position"]
+    assert len(positions) == len(set(positions)) == 18

@@ -195,10 +195,10 @@ def parse(text: str, origin: str = "plan") -> ScanPlan:
     scan = _table(doc)
     base = planner_io.plan_from_dict({k: v for k, v in doc.items() if k != "scan"})
     sp = ScanPlan(base, scan, text)
-    if scan.camera != "sim:" or not scan.controller.startswith("sim"):
-        raise InputError(f"plan: this version scans with the in-process simulator only (scan.controller = 'sim' or "
-                         f"'sim:realtime', scan.camera = 'sim:'), got controller {scan.controller!r}, camera "
-                         f"{scan.camera!r}")
+    if scan.camera != "sim:" or scan.controller == "usb":
+        raise InputError(f"plan: this version scans with a simulated controller ('sim', 'sim:realtime' or the "
+                         f"filtercam-sim daemon 'socket:PATH') and the simulated camera ('sim:') only, got "
+                         f"controller {scan.controller!r}, camera {scan.camera!r}")
     if scan.raw_frames:
         raise InputError("plan: scan.raw_frames = true needs a camera that delivers raw frames; the simulated "
                          "camera of this version records irradiance only")
