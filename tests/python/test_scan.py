@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ from filtercam.errors import InputError
 from filtercam.optics.reconstruct import reconstruct
 from filtercam.scan import dataset, lightfield
 from filtercam.scan.plan import check_lines, parse
-from filtercam.scan.sequencer import ScanAborted, Sequencer
+from filtercam.scan.sequencer import Progress, ScanAborted, Sequencer
 from filtercam.scan.simulated import SimulatedCamera
 
 
@@ -90,6 +91,8 @@ def test_plan_check_prints_volume_and_duration(tmp_path: Path) -> None:
     ('travel_mm = [40, 120]', "outside its travel 1 .. 40 mm"),
     ('camera = "v4l2:/dev/video0"', "and the simulated camera ('sim:') only"),
     ('split = "posneg"', "cannot be simulated yet"),
+    ('calibration = ["dark"]', "takes no calibration frames"),
+    ('raw_frames = true', "records irradiance only"),
 ])
 def test_bad_plans_name_the_key(extra: str, message: str) -> None:
     text = plan_text().replace("[scan]\ngrid = [3, 3]\n", "[scan]\n") if extra.startswith("grid") else plan_text()
@@ -171,3 +174,22 @@ def test_full_disk_stops_cleanly_and_resumes(tmp_path: Path) -> None:
         assert dataset_bytes(data) == dataset_bytes(ref)
     finally:
         subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def test_pause_holds_between_positions(tmp_path: Path) -> None:
+    seen: list[int] = []
+    seq: Sequencer
+
+    def unpause() -> None:
+        seen.append(seq.measured)  # still the count at the pause: the loop is holding
+        seq.unpause()
+
+    def on_progress(p: Progress) -> None:
+        if p.done == 2 and not seen:
+            seq.pause()
+            threading.Timer(0.3, unpause).start()
+
+    seq = Sequencer(parse(plan_text()), tmp_path, progress=on_progress)
+    seq.run()
+    assert seen == [2]
+    assert dataset.check(tmp_path).complete

@@ -10,7 +10,7 @@
   slide_output aux output index of the slide, 0..3
   controller  "sim" (in-process simulator, virtual time) | "sim:realtime" | "usb" | "socket:PATH"
   camera      camera URI; "sim:" is the simulated camera of the in-process simulator
-  calibration ["dark"] steps before the scan
+  calibration ["dark"] steps before the scan (none with the simulated camera, whose sensor is ideal)
   output      the data set folder
   origin_mm   [x, y] gantry coordinates of the grid centre
   travel_mm   [x, y] axis travel (every position, approach included, must lie inside [1, travel])
@@ -51,7 +51,7 @@ class ScanSpec:
     slide_output: int = 0
     controller: str = "sim"
     camera: str = "sim:"
-    calibration: tuple[str, ...] = ("dark",)
+    calibration: tuple[str, ...] = ()
     output: str = "scan-output"
     origin_mm: tuple[float, float] = (60.0, 60.0)
     travel_mm: tuple[float, float] = (120.0, 120.0)
@@ -199,6 +199,9 @@ def parse(text: str, origin: str = "plan") -> ScanPlan:
         raise InputError(f"plan: this version scans with a simulated controller ('sim', 'sim:realtime' or the "
                          f"filtercam-sim daemon 'socket:PATH') and the simulated camera ('sim:') only, got "
                          f"controller {scan.controller!r}, camera {scan.camera!r}")
+    if scan.calibration:
+        raise InputError(f"plan: scan.calibration {list(scan.calibration)!r}: the simulated camera has an ideal "
+                         "sensor and takes no calibration frames; use calibration = []")
     if scan.raw_frames:
         raise InputError("plan: scan.raw_frames = true needs a camera that delivers raw frames; the simulated "
                          "camera of this version records irradiance only")
