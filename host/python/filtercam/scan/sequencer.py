@@ -136,6 +136,7 @@ class Sequencer:
         self.elapsed_s = 0.0
         self.todo: list[Position] = []
         self._here: list[float] | None = None  # head position (gantry mm) after the last move
+        self._link: dict[str, int] = {}  # the controller link's counters at the last visit
 
     @classmethod
     def resume(cls, folder: Path, **kw: Any) -> "Sequencer":
@@ -276,6 +277,12 @@ class Sequencer:
                 else:
                     raise FrameMatchError(f"{pos.key}: no complete set of trigger events after "
                                           f"{TRIGGER_RETRIES + 1} attempts")
+                link = g.stats()
+                for counter in ("retransmissions", "events_lost"):
+                    grown = link[counter] - self._link.get(counter, link[counter])
+                    if grown > 0:
+                        self._warn(f"{pos.key}: link {counter.replace('_', ' ')} +{grown}")
+                self._link = link
                 um = done["position_um"]
                 x = um[AXIS_X] / 1000.0 - self.sp.scan.origin_mm[0]
                 y = um[AXIS_Y] / 1000.0 - self.sp.scan.origin_mm[1]
@@ -332,6 +339,9 @@ class Sequencer:
     def _write(self, journal: Journal, pos: Position, data: Any) -> None:
         cam, (x, y), exposures_us, stamps, mid = data
         image, variance = cam.read(pos, x, y)
+        full = int(np.count_nonzero(image * cam.gain > cam.noise.full_well_e))
+        if full:
+            self._warn(f"{pos.key}: {full} pixel(s) beyond the full well (a real sensor saturates there)")
         rel = dataset.position_file(pos.key)
         path = self.folder / rel
         path.parent.mkdir(parents=True, exist_ok=True)

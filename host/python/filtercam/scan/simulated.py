@@ -112,7 +112,7 @@ class SimulatedCamera:
         peak = max(float(np.max(np.abs(e))) for e in centre)
         if not peak > 0:
             raise InputError("the simulated source sends no light through the filter at the grid centre")
-        self.gain = self.noise.full_well_e / peak
+        self.gain = 0.5 * self.noise.full_well_e / peak  # headroom: other positions see more light
 
     def _render(self, flt: forward.Filter, x: float, y: float) -> npt.NDArray[np.float64]:
         head = forward.Head(h=self.h, d=self.d, x=x, y=y)
