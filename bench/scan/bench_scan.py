@@ -7,10 +7,12 @@
    approach moves, settle, exposures and readout, from the plan: filtercam.scan.plan.physical_minimum_s) and
    (b) a baseline run in the same process: the same moves and trigger bursts on the same simulated gantry with no
    capture, matching, writing or journaling. Best of N and interleaved (scan, baseline, scan, baseline, ...).
-2. Memory: peak RSS (ru_maxrss of the child, os.wait4) of `filtercam scan` and of `filtercam reconstruct` for two
-   grid sizes, the second with 4x the positions.
+2. Memory: peak RSS (ru_maxrss of a child process, os.wait4) of a scan and of the reconstruction of its data set
+   for two grid sizes, the second with 4x the positions. The camera is replaced by seeded noise images of the
+   sensor's size, so that the data path (sequencer, OpenEXR files, journal, reconstruction), not the forward
+   model, is what runs and what is measured.
 
-Run:  .venv/bin/python bench/scan/bench_scan.py [--repeat 3] [--grid 4] [--sensor 32x24]
+Run:  .venv/bin/python bench/scan/bench_scan.py [--repeat 3] [--grid 4] [--sensor 320x240] [--part overhead|memory]
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ from filtercam.scan.plan import parse, physical_minimum_s
 from filtercam.scan.sequencer import AXIS_X, AXIS_Y, Sequencer
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "python"))
-from scan_support import CLI, plan_text  # noqa: E402  (the tests' plan template)
+from scan_support import plan_text  # noqa: E402  (the tests' plan template)
 
 
 def bare_gantry_s(text: str) -> float:
@@ -52,8 +54,32 @@ def scan_s(text: str) -> float:
         return seq.elapsed_s
 
 
+def child(what: str, folder: Path, plan: str | None) -> None:
+    """In the measured child: scan with the noise camera, or reconstruct and write the light field."""
+    import numpy as np
+
+    from filtercam.scan import dataset, lightfield
+    from filtercam.scan.simulated import SimulatedCamera
+
+    if what == "scan":
+        assert plan is not None
+
+        def noise(self: SimulatedCamera, pos: object, x: float, y: float) -> tuple[np.ndarray, np.ndarray]:
+            rng = np.random.default_rng([getattr(pos, "m"), getattr(pos, "n")])
+            shape = (self.sensor.height, self.sensor.width)
+            return rng.random(shape, dtype=np.float32), np.full(shape, 1e-3, np.float32)
+
+        SimulatedCamera.clean = lambda self, p, x, y: np.ones(  # type: ignore[method-assign]
+            (self.sensor.height, self.sensor.width))
+        SimulatedCamera.read = noise  # type: ignore[method-assign]
+        Sequencer(parse(Path(plan).read_text()), folder).run()
+    else:
+        lf = lightfield.reconstruct_dataset(folder, "exact")
+        lightfield.write_lightfield(folder / "lightfield_exact.exr", lf, dataset.read_manifest(folder))
+
+
 def child_rss_mb(args: list[str]) -> float:
-    p = subprocess.Popen([*CLI, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    p = subprocess.Popen([sys.executable, __file__, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(p.pid, 0)
     if status != 0:
         raise SystemExit(f"{args} failed: {p.stderr.read().decode() if p.stderr else ''}")
@@ -64,9 +90,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--grid", type=int, default=4)
-    ap.add_argument("--sensor", default="32x24")
+    ap.add_argument("--sensor", default="320x240")
     ap.add_argument("--part", choices=("all", "overhead", "memory"), default="all")
+    ap.add_argument("--child", nargs=2, metavar=("WHAT", "DIR"), help=argparse.SUPPRESS)
+    ap.add_argument("--plan", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child:
+        return child(args.child[0], Path(args.child[1]), args.plan)
     w, h = (int(v) for v in args.sensor.split("x"))
 
     if args.part != "memory":
@@ -100,10 +130,10 @@ def memory(base: int, w: int, h: int) -> None:
             plan = Path(d) / f"plan{grid}.toml"
             plan.write_text(plan_text(width=w, height=h, pitch=150 * 8 / w, grid=grid))
             out = Path(d) / f"scan{grid}"
-            scan_mb = child_rss_mb(["scan", str(plan), "--out", str(out)])
-            rec_mb = child_rss_mb(["reconstruct", str(out)])
-            print(f"peak RSS, {grid} x {grid} positions x 2 passes, {w} x {h} px: scan {scan_mb:7.1f} MB, "
-                  f"reconstruct {rec_mb:7.1f} MB")
+            scan_mb = child_rss_mb(["--child", "scan", str(out), "--plan", str(plan)])
+            rec_mb = child_rss_mb(["--child", "reconstruct", str(out)])
+            print(f"peak RSS, {grid} x {grid} positions x 2 passes, {w} x {h} px (noise camera): scan "
+                  f"{scan_mb:7.1f} MB, reconstruct {rec_mb:7.1f} MB")
 
 
 if __name__ == "__main__":

@@ -50,9 +50,10 @@ void bind_journal(nb::module_ &m) {
             char err[1024] = "";
             fc_result rc;
             std::string copy(payload.c_str(), payload.size());
+            fc_journal *j = s.live();  // may raise: not while the GIL is released
             {
                 nb::gil_scoped_release unlocked;
-                rc = fc_journal_append(s.live(), copy.data(), copy.size(), err, sizeof err);
+                rc = fc_journal_append(j, copy.data(), copy.size(), err, sizeof err);
             }
             if (rc != FC_OK) fail(rc, err);
         }, nb::arg("payload"), "Append one record and make it durable before returning")
