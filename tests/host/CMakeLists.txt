@@ -30,7 +30,7 @@ set_tests_properties(host.gantry.inproc host.gantry.socket host.gantry.usb host.
                      PROPERTIES TIMEOUT 300)
 
 fc_host_test(test_exr exr/test_exr.c)
-add_test(NAME host.exr.roundtrip COMMAND test_exr)
+add_test(NAME host.exr.roundtrip COMMAND test_exr - ${CMAKE_CURRENT_SOURCE_DIR}/exr/incompressible_chunk.f32)
 add_test(NAME host.exr.external_readers COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/exr/external_readers.sh $<TARGET_FILE:test_exr>)
 fc_host_test(test_journal scan/test_journal.c)
 add_test(NAME host.scan.journal COMMAND test_journal)

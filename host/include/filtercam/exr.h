@@ -7,7 +7,9 @@
  * uint32_t for FC_EXR_UINT, float for FC_EXR_HALF and FC_EXR_FLOAT (half channels are converted on write and
  * read). A write goes to a temporary file in the destination's folder, is fsynced and renamed over the
  * destination, and the folder is fsynced: after a crash the destination holds the old file or the complete new one,
- * and after a failed write (full disk, I/O error) no partial file is left. Errors: fc_result, and a message
+ * and after a failed write (full disk, I/O error) no partial file is left. Before the rename the file is read back
+ * and compared with the buffers (OpenEXRCore 3.1 can damage a chunk that does not compress; such an image is
+ * written again uncompressed). Errors: fc_result, and a message
  * "FILE: reason" in the caller's err buffer (err may be NULL when errlen is 0).
  */
 #ifndef FILTERCAM_EXR_H

@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* Writing a scanline OpenEXR image with OpenEXRCore through an atomic file. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -191,7 +192,71 @@ static exr_result_t write_pixels(exr_context_t ctx, const fc_exr_image *img)
     return rc;
 }
 
+/* Decoded value `d` of a half channel from the source value `o`: round to nearest half (relative error 2^-11,
+ * absolute 2^-25 in the subnormal range), infinity beyond the largest half. */
+static bool half_matches(float o, float d)
+{
+    if (isnan(o))
+        return isnan(d);
+    if (fabsf(o) >= 65520.0f)
+        return isinf(d) && signbit(d) == signbit(o);
+    return fabsf(d - o) <= ldexpf(fabsf(o), -11) + 3.0e-8f;
+}
+
+/* Read the written file back and compare every channel with the caller's buffers. */
+static fc_result verify(const char *file, const char *path, const fc_exr_image *img, bool *same, char *err,
+                        size_t errlen)
+{
+    size_t n = (size_t)img->width * (size_t)img->height;
+    fc_exr_channel *back = calloc(img->channel_count, sizeof *back);
+    fc_result rc = back ? FC_OK : FC_ERR_NO_MEMORY;
+    for (size_t c = 0; rc == FC_OK && c < img->channel_count; c++) {
+        back[c] = img->channels[c];
+        back[c].data = malloc(n * 4);
+        if (!back[c].data)
+            rc = FC_ERR_NO_MEMORY;
+    }
+    fc_exr_reader *r = NULL;
+    char why[512] = "";
+    if (rc == FC_OK)
+        rc = fc_exr_open(file, &r, why, sizeof why);
+    if (rc == FC_OK)
+        rc = fc_exr_read(r, back, img->channel_count, why, sizeof why);
+    fc_exr_close(r);
+    if (rc != FC_OK)
+        fc_file_error(err, errlen, path, 0, "the file just written does not read back: %s", why);
+    *same = rc == FC_OK;
+    for (size_t c = 0; rc == FC_OK && *same && c < img->channel_count; c++) {
+        if (img->channels[c].type != FC_EXR_HALF) {
+            *same = memcmp(back[c].data, img->channels[c].data, n * 4) == 0;
+            continue;
+        }
+        const float *o = img->channels[c].data, *d = back[c].data;
+        for (size_t i = 0; *same && i < n; i++)
+            *same = half_matches(o[i], d[i]);
+    }
+    for (size_t c = 0; back && c < img->channel_count; c++)
+        free(back[c].data);
+    free(back);
+    return rc;
+}
+
+static fc_result write_once(const char *path, const fc_exr_image *img, bool *mismatch, char *err, size_t errlen);
+
 fc_result fc_exr_write(const char *path, const fc_exr_image *img, char *err, size_t errlen)
+{
+    bool mismatch = false;
+    fc_result rc = write_once(path, img, &mismatch, err, errlen);
+    if (rc == FC_OK || !mismatch || img->compression == FC_EXR_NONE)
+        return rc;
+    /* OpenEXRCore 3.1 can store a chunk that did not compress as its transformed bytes (the read-back shows the
+     * damage): write the image again uncompressed, which does not go through that path. */
+    fc_exr_image plain = *img;
+    plain.compression = FC_EXR_NONE;
+    return write_once(path, &plain, &mismatch, err, errlen);
+}
+
+static fc_result write_once(const char *path, const fc_exr_image *img, bool *mismatch, char *err, size_t errlen)
 {
     if (err && errlen)
         err[0] = '\0';
@@ -241,6 +306,16 @@ fc_result fc_exr_write(const char *path, const fc_exr_image *img, char *err, siz
             fc_file_error(err, errlen, path, 0, "%s", fc_exr_reason(&sink, rc));
         fc_atomic_discard(&file);
         return rc == EXR_ERR_OUT_OF_MEMORY ? FC_ERR_NO_MEMORY : FC_ERR_INVALID_ARGUMENT;
+    }
+    bool same = false;
+    fc_result vrc = verify(file.tmp_path, path, img, &same, err, errlen);
+    if (vrc != FC_OK || !same) {
+        if (vrc == FC_OK)
+            fc_file_error(err, errlen, path, 0, "the pixels read back differ from those written (%s compression)",
+                          img->compression == FC_EXR_NONE ? "no" : "lossless");
+        *mismatch = vrc == FC_OK;
+        fc_atomic_discard(&file);
+        return vrc != FC_OK ? vrc : FC_ERR_IO;
     }
     return fc_atomic_commit(&file, err, errlen);
 }

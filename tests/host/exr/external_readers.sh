@@ -5,7 +5,7 @@
 set -eu
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
-"$1" "$dir/sample.exr"
+"$1" "$dir/sample.exr" "$(dirname "$0")/incompressible_chunk.f32"
 exrheader "$dir/sample.exr" > "$dir/header.txt"
 for want in 'filtercam:position (type v2i): (4 -2)' 'filtercam:pass (type int): -3' \
             'filtercam:calibration (type string): "cal-2026-12-21"' 'filtercam:timestamps_ns (type int64Vector' \

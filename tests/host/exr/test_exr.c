@@ -284,6 +284,34 @@ static void test_tmpfs_enospc(void)
     rmdir(mnt);
 }
 
+/* A noisy 32 x 24 image pair (a simulated reading and its variance) whose first ZIP chunk OpenEXRCore 3.1 stores
+ * damaged: the read-back must catch it and the written file must still hold exactly these pixels. */
+static void test_incompressible_chunk(const char *fixture)
+{
+    static float pair[2][24 * 32];
+    FILE *f = fopen(fixture, "rb");
+    EXPECT(f != NULL);
+    if (!f)
+        return;
+    EXPECT_EQ(fread(pair, sizeof pair, 1, f), 1);
+    fclose(f);
+    fc_exr_channel ch[2] = {{"E", FC_EXR_FLOAT, pair[0]}, {"var", FC_EXR_FLOAT, pair[1]}};
+    fc_exr_image img = {.width = 32, .height = 24, .compression = FC_EXR_ZIP, .channels = ch, .channel_count = 2};
+    char path[320], err[512];
+    path_in(path, sizeof path, g_dir, "noisy.exr");
+    EXPECT_EQ(fc_exr_write(path, &img, err, sizeof err), FC_OK);
+    static float e[24 * 32], v[24 * 32];
+    fc_exr_channel back[2] = {{"E", FC_EXR_FLOAT, e}, {"var", FC_EXR_FLOAT, v}};
+    fc_exr_reader *r = NULL;
+    EXPECT_EQ(fc_exr_open(path, &r, err, sizeof err), FC_OK);
+    if (r) {
+        EXPECT_EQ(fc_exr_read(r, back, 2, err, sizeof err), FC_OK);
+        fc_exr_close(r);
+    }
+    EXPECT(memcmp(e, pair[0], sizeof e) == 0 && memcmp(v, pair[1], sizeof v) == 0);
+    unlink(path);
+}
+
 int main(int argc, char **argv)
 {
     fill();
@@ -302,8 +330,10 @@ int main(int argc, char **argv)
     test_bad_descriptions();
     test_injected_enospc();
     test_tmpfs_enospc();
-    /* with an argument: leave a sample file there for the external readers (exrheader, exrinfo, Python) */
-    if (argc > 1) {
+    test_incompressible_chunk(argc > 2 ? argv[2] : "incompressible_chunk.f32");
+    /* argv[1] (unless "-"): leave a sample file there for the external readers (exrheader, exrinfo, Python);
+     * argv[2]: the fixture of test_incompressible_chunk */
+    if (argc > 1 && strcmp(argv[1], "-") != 0) {
         fc_exr_channel ch[4];
         fc_exr_attr at[7];
         fc_exr_image img = sample_image(FC_EXR_ZIP, ch, at);
