@@ -17,6 +17,7 @@ nanobind_add_module(_core NB_STATIC
   bindings/calib_run.cpp
   bindings/camera.cpp
   bindings/exr.cpp
+  bindings/journal.cpp
 )
 target_link_libraries(_core PRIVATE filtercam filtercam_sim)
 target_link_libraries(_core PRIVATE filtercam_camera_sim)  # "sim:" cameras

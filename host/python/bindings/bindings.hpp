@@ -16,3 +16,4 @@ void bind_hdr(nb::module_ &m);              // hdr.cpp
 void bind_calib_run(nb::module_ &m);        // calib_run.cpp
 void bind_camera(nb::module_ &m);             // camera.cpp
 void bind_exr(nb::module_ &m);                // exr.cpp
+void bind_journal(nb::module_ &m);            // journal.cpp

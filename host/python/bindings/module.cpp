@@ -14,4 +14,5 @@ NB_MODULE(_core, m) {
     bind_calib_run(m);
     bind_camera(m);
     bind_exr(m);
+    bind_journal(m);
 }
