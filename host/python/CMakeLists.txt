@@ -12,6 +12,7 @@ nanobind_add_module(_core NB_STATIC
   bindings/optics_reconstruct.cpp
   bindings/optics_forward.cpp
   bindings/gantry.cpp
+  bindings/photometry.cpp
 )
 target_link_libraries(_core PRIVATE filtercam)
 # stubgen imports filtercam._core from the build tree, so the module must sit in a folder named filtercam

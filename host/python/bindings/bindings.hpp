@@ -11,3 +11,4 @@ void bind_optics_basis(nb::module_ &m);        // optics_basis.cpp
 void bind_optics_reconstruct(nb::module_ &m);  // optics_reconstruct.cpp
 void bind_optics_forward(nb::module_ &m);      // optics_forward.cpp
 void bind_gantry(nb::module_ &m);             // gantry.cpp
+void bind_photometry(nb::module_ &m);           // photometry.cpp

@@ -9,4 +9,5 @@ NB_MODULE(_core, m) {
     bind_optics_reconstruct(m);
     bind_optics_forward(m);
     bind_gantry(m);
+    bind_photometry(m);
 }

@@ -1,0 +1,129 @@
+/* Rays importance-sampled from a light field: a sample is picked with probability ∝ max(L, 0)·W_ij (its share
+ * of the flux), its position from φ_P(x)·φ_Q(y), its direction from φ_i(a)·φ_j(b)·cos⁴θ by rejection — an
+ * exact draw from the positive part of the interpolant's flux density (docs/photometry.md §5).
+ * SPDX-License-Identifier: MIT */
+#include <math.h>
+#include <stdlib.h>
+
+#include "filtercam/photometry.h"
+#include "optics/parallel.h"
+#include "photometry/lf_axis.h"
+#include "photometry/lf_internal.h"
+
+#define RAYS_PER_CHUNK 4096 /* the unit of work and of random streams: results do not depend on threads */
+
+typedef struct rng {
+    uint64_t s;
+} rng;
+
+/* splitmix64: one 64-bit state, full period, passes BigCrush; plenty for Monte-Carlo rays */
+static uint64_t rng_next(rng *r)
+{
+    uint64_t z = (r->s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+static double rng_uniform(rng *r)
+{
+    return (double)(rng_next(r) >> 11) * 0x1.0p-53;
+}
+
+typedef struct ray_job {
+    const fc_lf_view *lf;
+    const double *cdf; /* cumulative masses, cdf[s] = Σ_{<s}, length n + 1 */
+    int64_t n;
+    uint64_t count, seed;
+    double origin_z;
+    float flux;
+    float *rays;
+} ray_job;
+
+/* The slope of the support of φ_k nearest to 0 (for the rejection bound of cos⁴θ). */
+static double nearest_to_zero(int32_t k, int32_t n, double origin, double step)
+{
+    const double lo = origin + ((double)k - lf_axis_extent_left(k)) * step;
+    const double hi = origin + ((double)k + lf_axis_extent_right(k, n)) * step;
+    return lo > 0.0 ? lo : (hi < 0.0 ? hi : 0.0);
+}
+
+static void ray_chunk(void *ctx, int64_t chunk, int32_t worker)
+{
+    (void)worker;
+    const ray_job *job = ctx;
+    const fc_lf_view *lf = job->lf;
+    rng r = {job->seed ^ ((uint64_t)chunk * 0xD1B54A32D192ED03ull)};
+    const uint64_t first = (uint64_t)chunk * RAYS_PER_CHUNK;
+    const uint64_t last = first + RAYS_PER_CHUNK < job->count ? first + RAYS_PER_CHUNK : job->count;
+    const double total = job->cdf[job->n];
+    for (uint64_t k = first; k < last; ++k) {
+        const double target = rng_uniform(&r) * total;
+        int64_t lo = 0, hi = job->n - 1; /* the last s with cdf[s] ≤ target: then cdf[s + 1] > target, mass > 0 */
+        while (lo < hi) {
+            const int64_t mid = lo + (hi - lo + 1) / 2;
+            if (job->cdf[mid] <= target) lo = mid;
+            else hi = mid - 1;
+        }
+        const int32_t i = (int32_t)(lo % lf->na), j = (int32_t)((lo / lf->na) % lf->nb);
+        const int32_t Q = (int32_t)((lo / ((int64_t)lf->na * lf->nb)) % lf->ny);
+        const int32_t P = (int32_t)(lo / ((int64_t)lf->na * lf->nb * lf->ny));
+        const double x = lf->x0 + (P + lf_axis_sample(P, lf->nx, rng_uniform(&r), rng_uniform(&r))) * lf->dx;
+        const double y = lf->y0 + (Q + lf_axis_sample(Q, lf->ny, rng_uniform(&r), rng_uniform(&r))) * lf->dy;
+        const double an = nearest_to_zero(i, lf->na, lf->a0, lf->da), bn = nearest_to_zero(j, lf->nb, lf->b0, lf->db);
+        const double bound = lf_cos4(an, bn);
+        double a, b;
+        do {
+            a = lf->a0 + (i + lf_axis_sample(i, lf->na, rng_uniform(&r), rng_uniform(&r))) * lf->da;
+            b = lf->b0 + (j + lf_axis_sample(j, lf->nb, rng_uniform(&r), rng_uniform(&r))) * lf->db;
+        } while (rng_uniform(&r) * bound > lf_cos4(a, b));
+        const double norm = sqrt(1.0 + a * a + b * b);
+        float *out = &job->rays[7 * k];
+        out[0] = (float)(x - a * job->origin_z);
+        out[1] = (float)(y - b * job->origin_z);
+        out[2] = (float)job->origin_z;
+        out[3] = (float)(a / norm);
+        out[4] = (float)(b / norm);
+        out[5] = (float)(-1.0 / norm);
+        out[6] = job->flux;
+    }
+}
+
+fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed, double origin_z, int32_t threads,
+                            float *rays, double *total_flux, double *negative_flux)
+{
+    fc_result rc = fc_lf_validate(lf, NULL, 0);
+    if (rc != FC_OK) return rc;
+    if (!rays || !total_flux) return FC_ERR_NULL_ARGUMENT;
+    if (count == 0 || threads < 1 || !(isfinite(origin_z) && origin_z >= 0.0)) return FC_ERR_INVALID_ARGUMENT;
+    const int64_t n = lf_count(lf), ndir = (int64_t)lf->na * lf->nb;
+    double *w = malloc((size_t)ndir * sizeof *w);
+    double *cdf = malloc((size_t)(n + 1) * sizeof *cdf);
+    if (!w || !cdf) {
+        free(w);
+        free(cdf);
+        return FC_ERR_NO_MEMORY;
+    }
+    rc = lf_direction_weights(lf, w);
+    double signed_sum = 0.0, negative = 0.0;
+    cdf[0] = 0.0;
+    for (int64_t s = 0; s < n; ++s) {
+        const double m = (double)lf->values[s] * w[s % ndir];
+        signed_sum += m;
+        if (m < 0.0) negative += m;
+        cdf[s + 1] = cdf[s] + (m > 0.0 ? m : 0.0);
+    }
+    if (rc == FC_OK && !(cdf[n] > 0.0)) rc = FC_ERR_INVALID_ARGUMENT; /* no positive flux to sample */
+    if (rc == FC_OK) {
+        const double area = LF_MM2_TO_M2 * lf->dx * lf->dy;
+        *total_flux = area * signed_sum;
+        if (negative_flux) *negative_flux = area * negative;
+        ray_job job = {.lf = lf, .cdf = cdf, .n = n, .count = count, .seed = seed, .origin_z = origin_z,
+                       .flux = (float)(*total_flux / (double)count), .rays = rays};
+        const int64_t chunks = (int64_t)((count + RAYS_PER_CHUNK - 1) / RAYS_PER_CHUNK);
+        (void)parallel_for(threads, chunks, ray_chunk, &job);
+    }
+    free(w);
+    free(cdf);
+    return rc;
+}
