@@ -24,6 +24,7 @@ cli.add_command(importlib.import_module("filtercam.cli.devices").devices)  # fil
 cli.add_command(importlib.import_module("filtercam.cli.gantry").gantry)  # filtercam gantry info|status|home|...
 cli.add_command(importlib.import_module("filtercam.cli.sim").sim)  # filtercam sim (the simulator daemon)
 cli.add_command(importlib.import_module("filtercam.cli.firmware").firmware)  # filtercam firmware info|flash|detach
+cli.add_command(importlib.import_module("filtercam.cli.export").export)  # filtercam export far-field|rayfile|...
 
 
 def main() -> None:

@@ -31,22 +31,14 @@ def direct_ratios(ff: FarField) -> npt.NDArray[np.float64]:
     down = g <= 0.5 * np.pi + 1e-12
     t = np.tan(np.where(down, np.minimum(g, 0.5 * np.pi - 1e-9), 0.0))
     out = []
-    full = _solid_integral(ff, np.where(down[None, :], cd, 0.0))
+    full = ff.solid_integral(np.where(down[None, :], cd, 0.0))
     if not full > 0:
         raise InputError("the far field carries no downward light: direct ratios are undefined")
     for k in ROOM_INDICES:
         ax = np.clip(1.0 - np.abs(t[None, :] * np.cos(c)[:, None]) / (2 * k), 0.0, None)
         ay = np.clip(1.0 - np.abs(t[None, :] * np.sin(c)[:, None]) / (2 * k), 0.0, None)
-        out.append(_solid_integral(ff, np.where(down[None, :], cd * ax * ay, 0.0)) / full)
+        out.append(ff.solid_integral(np.where(down[None, :], cd * ax * ay, 0.0)) / full)
     return np.array(out)
-
-
-def _solid_integral(ff: FarField, f: npt.NDArray[np.float64]) -> float:
-    """∫ f dΩ on the (C, γ) grid (trapezoid; C closed over 360°)."""
-    g = np.radians(ff.gamma_deg)
-    per_c = np.trapz(f * np.sin(g)[None, :], g, axis=1)
-    c = np.radians(np.append(ff.c_deg, 360.0))
-    return float(np.trapz(np.append(per_c, per_c[:1]), c))
 
 
 def _stored_planes(ff: FarField, symmetry: Symmetry) -> npt.NDArray[np.float64]:

@@ -145,12 +145,21 @@ class FarField:
         """The intensities with the unmeasured directions as 0 (what the file formats must hold)."""
         return np.nan_to_num(self.intensity, nan=0.0)
 
-    def grid_flux(self) -> float:
-        """∫ I dΩ over the grid (trapezoid in γ and C; unmeasured directions as 0) — a check of the grid."""
+    def solid_integral(self, f: npt.NDArray[np.float64]) -> float:
+        """∫ f dΩ of values on the (C, γ) grid: trapezoid in γ and in C (closed over 360°)."""
         g = np.radians(self.gamma_deg)
-        per_c = np.trapz(self.filled() * np.sin(g)[None, :], g, axis=1)
+        per_c = _trapezoid(f * np.sin(g)[None, :], g)
         c = np.radians(np.append(self.c_deg, 360.0))
-        return float(np.trapz(np.append(per_c, per_c[:1]), c))
+        return float(_trapezoid(np.append(per_c, per_c[:1]), c))
+
+    def grid_flux(self) -> float:
+        """∫ I dΩ over the grid (unmeasured directions as 0) — a check of the grid against the flux."""
+        return self.solid_integral(self.filled())
+
+
+def _trapezoid(y: npt.NDArray[np.float64], x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Trapezoid rule along the last axis."""
+    return np.asarray(np.sum(0.5 * (y[..., 1:] + y[..., :-1]) * np.diff(x), axis=-1))
 
 
 def gamma_covered(lf: SampledLightField) -> float:
@@ -235,7 +244,7 @@ def beam_angles(lf: SampledLightField, integral: DirectionIntegral | None = None
 
 
 def check_distances(lf: SampledLightField, centre: npt.NDArray[np.float64], size_mm: float,
-                    integral: DirectionIntegral, factors: tuple[float, ...] = (1, 2, 3, 5, 10, 20),
+                    integral: DirectionIntegral, factors: tuple[float, ...] = (1, 2, 3, 5, 10, 20, 50, 100, 200),
                     threads: int | None = None) -> tuple[DistanceCheck, ...]:
     """E from the light field on the peak direction at D = factor·size from the centre, facing the centre,
     against I/D² (points that would lie above S are skipped)."""
