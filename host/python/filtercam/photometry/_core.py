@@ -30,9 +30,9 @@ def flux(lf: SampledLightField) -> tuple[float, float | None, npt.NDArray[np.flo
 
 
 def auto_oversample(lf: SampledLightField, height_mm: float) -> int:
-    """Sub-samples per position step so that the ray to a point `height_mm` below S moves by at most one
-    direction step between them (docs/photometry.md §4), within 1..16."""
-    q = max(lf.dx / (height_mm * lf.da), lf.dy / (height_mm * lf.db))
+    """Sub-samples per position step so that the ray to a point `height_mm` below S moves by at most a quarter
+    of a direction step between them (docs/photometry.md §4), within 1..16."""
+    q = 4.0 * max(lf.dx / (height_mm * lf.da), lf.dy / (height_mm * lf.db))
     return int(min(max(math.ceil(q), 1), 16))
 
 

@@ -44,25 +44,31 @@ class SampleGrid:
                 centred(self.nb, db, 0.0))
 
 
-def sample_source(source: forward.Source, grid: SampleGrid, variance: float | None = None, supersample: int = 1
-                  ) -> SampledLightField:
-    """The radiance of `source` at the grid's directions, averaged over each sample's position cell with
-    supersample² points (1: the sample point itself) — a box prefilter in position, so that sharp emitter edges
-    do not alias into the position integrals; `variance`: a constant per-sample variance to attach."""
-    if supersample < 1:
-        raise InputError(f"supersample must be at least 1, not {supersample}")
+def sample_source(source: forward.Source, grid: SampleGrid, variance: float | None = None, supersample: int = 1,
+                  supersample_directions: int = 1) -> SampledLightField:
+    """The radiance of `source` averaged over each sample's cell — supersample² points in position times
+    supersample_directions² in direction (1, 1: the sample point itself). A box prefilter, so that the sharp
+    edges of the emitters do not alias into integrals of the interpolant; `variance`: a constant per-sample
+    variance to attach (None: no variance channel)."""
+    if supersample < 1 or supersample_directions < 1:
+        raise InputError("supersampling counts must be at least 1")
     x, y, a, b = grid.axes()
-    dx, dy = float(x[1] - x[0]), float(y[1] - y[0])
+    dx, dy, da, db = (float(v[1] - v[0]) for v in (x, y, a, b))
     X, Y, B, A = np.meshgrid(x, y, b, a, indexing="ij")
-    offsets = (np.arange(supersample) + 0.5) / supersample - 0.5
+
+    def offsets(n: int) -> npt.NDArray[np.float64]:
+        return (np.arange(n) + 0.5) / n - 0.5
+
     acc = np.zeros(X.shape)
-    for ox in offsets:
-        for oy in offsets:
-            acc += source.radiance(X + ox * dx, Y + oy * dy, A, B)
-    values = np.ascontiguousarray(acc / supersample**2, dtype=np.float32)
+    for ox in offsets(supersample):
+        for oy in offsets(supersample):
+            for oa in offsets(supersample_directions):
+                for ob in offsets(supersample_directions):
+                    acc += source.radiance(X + ox * dx, Y + oy * dy, A + oa * da, B + ob * db)
+    values = np.ascontiguousarray(acc / (supersample * supersample_directions) ** 2, dtype=np.float32)
     var = None if variance is None else np.full(values.shape, variance, np.float32)
-    return SampledLightField(values, var, float(x[0]), float(y[0]), dx, dy,
-                             float(a[0]), float(b[0]), float(a[1] - a[0]), float(b[1] - b[0]), basis="point samples",
+    return SampledLightField(values, var, float(x[0]), float(y[0]), dx, dy, float(a[0]), float(b[0]), da, db,
+                             basis="cell averages",
                              mode="analytic")
 
 
