@@ -3,7 +3,8 @@
 
 Layout: the version line, keyword lines (the four required by LM-63-2019 first), TILT=NONE, then
 ``lamps lumens/lamp multiplier nV nH type units width length height``, ``ballast-factor file-generation-type
-input-watts``, the vertical angles (γ), the horizontal angles (C, by symmetry: 0 | 0–90 | 0–180 | 90–270 | 0–360)
+input-watts``, the vertical angles (γ), the horizontal angles (C, by symmetry: 0 | 0–90 | 0–180 | 0–360; the
+C90–C270 symmetry is written in full over 0–360, since not every reader takes a 90–270 range)
 and nH rows of nV candela values.
 """
 from __future__ import annotations
@@ -23,7 +24,11 @@ def lm63_text(ff: FarField, symmetry: Symmetry = "none", provenance: Provenance 
     """The file's text (CR LF line ends)."""
     candela(ff)  # checks the unit
     c_keep, table, _ = symmetrise(ff, symmetry)
-    if symmetry == "none":  # LM-63 closes the full circle: C = 360° repeats C = 0°
+    if symmetry == "c90-c270":  # a 90–270° range is not read by every reader: write the symmetric data in full
+        by_c = {round(float(c) % 360.0, 6): row for c, row in zip(c_keep, table)}
+        c_keep = ff.c_deg
+        table = [by_c.get(round(float(c), 6), by_c.get(round((180.0 - float(c)) % 360.0, 6))) for c in c_keep]
+    if symmetry in ("none", "c90-c270"):  # LM-63 closes the full circle: C = 360° repeats C = 0°
         c_keep = list(c_keep) + [360.0]
         table = list(table) + [table[0]]
     d_m = ff.luminous_size_mm / 1000.0  # a circular luminous opening: negative width and length = diameter
