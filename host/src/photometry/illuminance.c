@@ -101,10 +101,11 @@ static void illum_point(void *ctx, int64_t index, int32_t worker)
                     const axis_tap *b = &ty[Q * q + sy];
                     if (!b->inside) continue;
                     const double uy = b->c - pt[1];
-                    const double r2 = ux * ux + uy * uy + height * height, r = sqrt(r2);
-                    const double cos_r = (ux * job->n[0] + uy * job->n[1] + height * job->n[2]) / r;
-                    if (cos_r <= 0.0) continue; /* reaches the back of the surface */
-                    const double k = a->w * b->w * cos_r * (height / r) / r2;
+                    const double r2 = ux * ux + uy * uy + height * height;
+                    const double facing = ux * job->n[0] + uy * job->n[1] + height * job->n[2]; /* R·cosθ_r */
+                    if (facing <= 0.0) continue; /* reaches the back of the surface */
+                    /* cosθ_r·cosθ_S/R² = (R cosθ_r)(R cosθ_S)/R⁴ with R cosθ_S = H: no square root */
+                    const double k = a->w * b->w * facing * height / (r2 * r2);
                     const double w00 = k * (1.0 - a->t) * (1.0 - b->t), w10 = k * a->t * (1.0 - b->t);
                     const double w01 = k * (1.0 - a->t) * b->t, w11 = k * a->t * b->t;
                     const int64_t base = (int64_t)b->i0 * na + a->i0;

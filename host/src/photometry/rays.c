@@ -1,6 +1,7 @@
 /* Rays importance-sampled from a light field: a sample is picked with probability ∝ max(L, 0)·W_ij (its share
- * of the flux), its position from φ_P(x)·φ_Q(y), its direction from φ_i(a)·φ_j(b)·cos⁴θ by rejection — an
- * exact draw from the positive part of the interpolant's flux density (docs/photometry.md §5).
+ * of the flux; Walker's alias table, O(1) per ray), its position from φ_P(x)·φ_Q(y), its direction from
+ * φ_i(a)·φ_j(b)·cos⁴θ by rejection — an exact draw from the positive part of the interpolant's flux density
+ * (docs/photometry.md §5).
  * SPDX-License-Identifier: MIT */
 #include <math.h>
 #include <stdlib.h>
@@ -32,7 +33,8 @@ static double rng_uniform(rng *r)
 
 typedef struct ray_job {
     const fc_lf_view *lf;
-    const double *cdf; /* cumulative masses, cdf[s] = Σ_{<s}, length n + 1 */
+    const double *keep;  /* alias table: sample s is kept with probability keep[s], else alias[s] is taken */
+    const int64_t *alias;
     int64_t n;
     uint64_t count, seed;
     double origin_z;
@@ -56,15 +58,11 @@ static void ray_chunk(void *ctx, int64_t chunk, int32_t worker)
     rng r = {job->seed ^ ((uint64_t)chunk * 0xD1B54A32D192ED03ull)};
     const uint64_t first = (uint64_t)chunk * RAYS_PER_CHUNK;
     const uint64_t last = first + RAYS_PER_CHUNK < job->count ? first + RAYS_PER_CHUNK : job->count;
-    const double total = job->cdf[job->n];
     for (uint64_t k = first; k < last; ++k) {
-        const double target = rng_uniform(&r) * total;
-        int64_t lo = 0, hi = job->n - 1; /* the last s with cdf[s] ≤ target: then cdf[s + 1] > target, mass > 0 */
-        while (lo < hi) {
-            const int64_t mid = lo + (hi - lo + 1) / 2;
-            if (job->cdf[mid] <= target) lo = mid;
-            else hi = mid - 1;
-        }
+        const double u = rng_uniform(&r) * (double)job->n;
+        int64_t lo = (int64_t)u;
+        if (lo >= job->n) lo = job->n - 1;
+        if (rng_uniform(&r) >= job->keep[lo]) lo = job->alias[lo];
         const int32_t i = (int32_t)(lo % lf->na), j = (int32_t)((lo / lf->na) % lf->nb);
         const int32_t Q = (int32_t)((lo / ((int64_t)lf->na * lf->nb)) % lf->ny);
         const int32_t P = (int32_t)(lo / ((int64_t)lf->na * lf->nb * lf->ny));
@@ -89,6 +87,31 @@ static void ray_chunk(void *ctx, int64_t chunk, int32_t worker)
     }
 }
 
+/* Vose's construction of the alias table of the masses m[0..n) (Σ m > 0), in place of m: afterwards m[s] is the
+ * probability of keeping s and alias[s] the sample taken otherwise. work: 2n scratch indices. */
+static void build_alias(double *m, int64_t *alias, int64_t *work, int64_t n, double total)
+{
+    int64_t *small = work, *large = work + n;
+    int64_t ns = 0, nl = 0;
+    for (int64_t s = 0; s < n; ++s) {
+        m[s] *= (double)n / total;
+        alias[s] = s;
+        if (m[s] < 1.0) small[ns++] = s;
+        else large[nl++] = s;
+    }
+    while (ns > 0 && nl > 0) {
+        const int64_t lo = small[--ns], hi = large[nl - 1];
+        alias[lo] = hi; /* lo keeps m[lo]; the rest of its column goes to hi */
+        m[hi] -= 1.0 - m[lo];
+        if (m[hi] < 1.0) {
+            --nl;
+            small[ns++] = hi;
+        }
+    }
+    while (nl > 0) m[large[--nl]] = 1.0; /* rounding leaves these at 1 ± ε */
+    while (ns > 0) m[small[--ns]] = 1.0;
+}
+
 fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed, double origin_z, int32_t threads,
                             float *rays, double *total_flux, double *negative_flux)
 {
@@ -98,32 +121,39 @@ fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed,
     if (count == 0 || threads < 1 || !(isfinite(origin_z) && origin_z >= 0.0)) return FC_ERR_INVALID_ARGUMENT;
     const int64_t n = lf_count(lf), ndir = (int64_t)lf->na * lf->nb;
     double *w = malloc((size_t)ndir * sizeof *w);
-    double *cdf = malloc((size_t)(n + 1) * sizeof *cdf);
-    if (!w || !cdf) {
-        free(w);
-        free(cdf);
-        return FC_ERR_NO_MEMORY;
+    double *mass = malloc((size_t)n * sizeof *mass);
+    int64_t *alias = malloc((size_t)n * sizeof *alias);
+    int64_t *work = malloc(2 * (size_t)n * sizeof *work);
+    if (!w || !mass || !alias || !work) {
+        rc = FC_ERR_NO_MEMORY;
+        goto done;
     }
     rc = lf_direction_weights(lf, w);
-    double signed_sum = 0.0, negative = 0.0;
-    cdf[0] = 0.0;
+    if (rc != FC_OK) goto done;
+    double signed_sum = 0.0, negative = 0.0, positive = 0.0;
     for (int64_t s = 0; s < n; ++s) {
         const double m = (double)lf->values[s] * w[s % ndir];
         signed_sum += m;
         if (m < 0.0) negative += m;
-        cdf[s + 1] = cdf[s] + (m > 0.0 ? m : 0.0);
+        mass[s] = m > 0.0 ? m : 0.0;
+        positive += mass[s];
     }
-    if (rc == FC_OK && !(cdf[n] > 0.0)) rc = FC_ERR_INVALID_ARGUMENT; /* no positive flux to sample */
-    if (rc == FC_OK) {
-        const double area = LF_MM2_TO_M2 * lf->dx * lf->dy;
-        *total_flux = area * signed_sum;
-        if (negative_flux) *negative_flux = area * negative;
-        ray_job job = {.lf = lf, .cdf = cdf, .n = n, .count = count, .seed = seed, .origin_z = origin_z,
-                       .flux = (float)(*total_flux / (double)count), .rays = rays};
-        const int64_t chunks = (int64_t)((count + RAYS_PER_CHUNK - 1) / RAYS_PER_CHUNK);
-        (void)parallel_for(threads, chunks, ray_chunk, &job);
+    if (!(positive > 0.0)) {
+        rc = FC_ERR_INVALID_ARGUMENT; /* no positive flux to sample */
+        goto done;
     }
+    build_alias(mass, alias, work, n, positive);
+    const double area = LF_MM2_TO_M2 * lf->dx * lf->dy;
+    *total_flux = area * signed_sum;
+    if (negative_flux) *negative_flux = area * negative;
+    ray_job job = {.lf = lf, .keep = mass, .alias = alias, .n = n, .count = count, .seed = seed,
+                   .origin_z = origin_z, .flux = (float)(*total_flux / (double)count), .rays = rays};
+    const int64_t chunks = (int64_t)((count + RAYS_PER_CHUNK - 1) / RAYS_PER_CHUNK);
+    (void)parallel_for(threads, chunks, ray_chunk, &job);
+done:
     free(w);
-    free(cdf);
+    free(mass);
+    free(alias);
+    free(work);
     return rc;
 }
