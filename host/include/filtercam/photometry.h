@@ -52,7 +52,7 @@ fc_result fc_lf_illuminance(const fc_lf_view *lf, const double *points, size_t c
  *  direction of travel), flux (= *total_flux / count, so the rays carry exactly the light field's flux).
  *  *total_flux receives Φ (fc_lf_flux); *negative_flux the flux of the negative samples left out of the
  *  distribution (≤ 0; may be NULL). Deterministic for a given seed, whatever `threads`. FC_ERR_INVALID_ARGUMENT
- *  if count is 0 or the light field carries no positive flux. */
+ *  if count is 0, the light field carries no positive flux or has more than 2³² samples. */
 fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed, double origin_z, int32_t threads,
                             float *rays, double *total_flux, double *negative_flux);
 

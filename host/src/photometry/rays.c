@@ -31,10 +31,16 @@ static double rng_uniform(rng *r)
     return (double)(rng_next(r) >> 11) * 0x1.0p-53;
 }
 
+/* One column of the alias table, packed so that a draw costs one cache line: sample s is kept with probability
+ * keep, else `alias` is taken. */
+typedef struct alias_entry {
+    float keep;
+    uint32_t alias;
+} alias_entry;
+
 typedef struct ray_job {
     const fc_lf_view *lf;
-    const double *keep;  /* alias table: sample s is kept with probability keep[s], else alias[s] is taken */
-    const int64_t *alias;
+    const alias_entry *table;
     int64_t n;
     uint64_t count, seed;
     double origin_z;
@@ -62,7 +68,7 @@ static void ray_chunk(void *ctx, int64_t chunk, int32_t worker)
         const double u = rng_uniform(&r) * (double)job->n;
         int64_t lo = (int64_t)u;
         if (lo >= job->n) lo = job->n - 1;
-        if (rng_uniform(&r) >= job->keep[lo]) lo = job->alias[lo];
+        if ((float)rng_uniform(&r) >= job->table[lo].keep) lo = job->table[lo].alias;
         const int32_t i = (int32_t)(lo % lf->na), j = (int32_t)((lo / lf->na) % lf->nb);
         const int32_t Q = (int32_t)((lo / ((int64_t)lf->na * lf->nb)) % lf->ny);
         const int32_t P = (int32_t)(lo / ((int64_t)lf->na * lf->nb * lf->ny));
@@ -87,21 +93,21 @@ static void ray_chunk(void *ctx, int64_t chunk, int32_t worker)
     }
 }
 
-/* Vose's construction of the alias table of the masses m[0..n) (Σ m > 0), in place of m: afterwards m[s] is the
- * probability of keeping s and alias[s] the sample taken otherwise. work: 2n scratch indices. */
-static void build_alias(double *m, int64_t *alias, int64_t *work, int64_t n, double total)
+/* Vose's construction of the alias table of the masses m[0..n) (Σ m = total > 0; m is overwritten). work: 2n
+ * scratch indices. */
+static void build_alias(double *m, alias_entry *table, int64_t *work, int64_t n, double total)
 {
     int64_t *small = work, *large = work + n;
     int64_t ns = 0, nl = 0;
     for (int64_t s = 0; s < n; ++s) {
         m[s] *= (double)n / total;
-        alias[s] = s;
+        table[s].alias = (uint32_t)s;
         if (m[s] < 1.0) small[ns++] = s;
         else large[nl++] = s;
     }
     while (ns > 0 && nl > 0) {
         const int64_t lo = small[--ns], hi = large[nl - 1];
-        alias[lo] = hi; /* lo keeps m[lo]; the rest of its column goes to hi */
+        table[lo].alias = (uint32_t)hi; /* lo keeps m[lo]; the rest of its column goes to hi */
         m[hi] -= 1.0 - m[lo];
         if (m[hi] < 1.0) {
             --nl;
@@ -110,6 +116,7 @@ static void build_alias(double *m, int64_t *alias, int64_t *work, int64_t n, dou
     }
     while (nl > 0) m[large[--nl]] = 1.0; /* rounding leaves these at 1 ± ε */
     while (ns > 0) m[small[--ns]] = 1.0;
+    for (int64_t s = 0; s < n; ++s) table[s].keep = (float)m[s];
 }
 
 fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed, double origin_z, int32_t threads,
@@ -122,10 +129,10 @@ fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed,
     const int64_t n = lf_count(lf), ndir = (int64_t)lf->na * lf->nb;
     double *w = malloc((size_t)ndir * sizeof *w);
     double *mass = malloc((size_t)n * sizeof *mass);
-    int64_t *alias = malloc((size_t)n * sizeof *alias);
+    alias_entry *table = n <= (int64_t)UINT32_MAX ? malloc((size_t)n * sizeof *table) : NULL;
     int64_t *work = malloc(2 * (size_t)n * sizeof *work);
-    if (!w || !mass || !alias || !work) {
-        rc = FC_ERR_NO_MEMORY;
+    if (!w || !mass || !table || !work) {
+        rc = n > (int64_t)UINT32_MAX ? FC_ERR_INVALID_ARGUMENT : FC_ERR_NO_MEMORY;
         goto done;
     }
     rc = lf_direction_weights(lf, w);
@@ -142,18 +149,18 @@ fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed,
         rc = FC_ERR_INVALID_ARGUMENT; /* no positive flux to sample */
         goto done;
     }
-    build_alias(mass, alias, work, n, positive);
+    build_alias(mass, table, work, n, positive);
     const double area = LF_MM2_TO_M2 * lf->dx * lf->dy;
     *total_flux = area * signed_sum;
     if (negative_flux) *negative_flux = area * negative;
-    ray_job job = {.lf = lf, .keep = mass, .alias = alias, .n = n, .count = count, .seed = seed,
+    ray_job job = {.lf = lf, .table = table, .n = n, .count = count, .seed = seed,
                    .origin_z = origin_z, .flux = (float)(*total_flux / (double)count), .rays = rays};
     const int64_t chunks = (int64_t)((count + RAYS_PER_CHUNK - 1) / RAYS_PER_CHUNK);
     (void)parallel_for(threads, chunks, ray_chunk, &job);
 done:
     free(w);
     free(mass);
-    free(alias);
+    free(table);
     free(work);
     return rc;
 }

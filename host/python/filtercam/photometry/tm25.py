@@ -82,7 +82,7 @@ def write(path: str | Path, rays: npt.NDArray[np.float32], total_flux: float, ph
     data = bytearray(header_bytes(r.shape[0], total_flux, photometric, creation_method,
                                   texts or ("",) * TEXT_FIELDS))
     data += memoryview(r).cast("B")
-    return atomic_write_bytes(path, bytes(data))
+    return atomic_write_bytes(path, data)  # the bytearray itself: no third copy of the rays
 
 
 def read(path: str | Path) -> RayFile:
