@@ -120,7 +120,7 @@ def test_exr_and_png_outputs(tmp_path: Path) -> None:
         ch = f.channels()
         e = np.asarray(ch["illuminance"].pixels)
         s = np.asarray(ch["sigma"].pixels)
-        unit = f.header()["filtercamUnit"]  # read while the file is open
+        unit = f.header()["filtercam:unit"]  # read while the file is open
     np.testing.assert_allclose(e, img.values[::-1], rtol=1e-6)  # row 0 at the top (+v)
     assert img.sigma is not None
     np.testing.assert_allclose(s, img.sigma[::-1], rtol=1e-6)

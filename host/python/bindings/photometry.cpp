@@ -4,23 +4,17 @@
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
-#include <nanobind/stl/map.h>
-#include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
-#include <nanobind/stl/vector.h>
 
 #include <array>
 #include <cstdint>
 #include <optional>
-#include <map>
 #include <string>
-#include <vector>
 
 #include "bindings.hpp"
 #include "optics_common.hpp"
 
 extern "C" {
-#include "filtercam/exr.h"
 #include "filtercam/photometry.h"
 }
 
@@ -32,7 +26,6 @@ using Points = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::
 using Out1 = nb::ndarray<nb::numpy, double, nb::ndim<1>>;
 using Out2f = nb::ndarray<nb::numpy, float, nb::ndim<2>>;
 using Grid = std::array<double, 8>;  // x0, y0, a0, b0, dx, dy, da, db
-using Plane = nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
 fc_lf_view view_of(const LF4 &values, const std::optional<LF4> &variance, const Grid &g) {
     fc_lf_view v{};
@@ -123,48 +116,4 @@ void bind_photometry(nb::module_ &m) {
         },
         nb::arg("values"), nb::arg("grid"), nb::arg("count"), nb::arg("seed"), nb::arg("origin_z"), nb::arg("threads"),
         "Rays (count, 7) = x y z kx ky kz flux importance-sampled from the light field, its flux, negative flux.");
-
-    m.def(
-        "exr_write_float_image",
-        [](const std::string &path, const std::vector<std::string> &names, const std::vector<Plane> &planes,
-           const std::map<std::string, std::string> &strings, const std::map<std::string, std::vector<double>> &doubles) {
-            if (names.size() != planes.size() || planes.empty())
-                check(FC_ERR_INVALID_ARGUMENT, "one name per channel plane, at least one channel");
-            const size_t h = planes[0].shape(0), w = planes[0].shape(1);
-            std::vector<fc_exr_channel> channels;
-            for (size_t k = 0; k < planes.size(); ++k) {
-                if (planes[k].shape(0) != h || planes[k].shape(1) != w)
-                    check(FC_ERR_INVALID_ARGUMENT, "every channel plane must have the same shape");
-                channels.push_back({names[k].c_str(), FC_EXR_FLOAT, const_cast<float *>(planes[k].data())});
-            }
-            std::vector<fc_exr_attr> attrs;
-            for (const auto &kv : strings) {
-                fc_exr_attr a{};
-                a.name = kv.first.c_str();
-                a.type = FC_EXR_ATTR_STRING;
-                a.count = 1;
-                a.value.s = kv.second.c_str();
-                attrs.push_back(a);
-            }
-            for (const auto &kv : doubles) {
-                fc_exr_attr a{};
-                a.name = kv.first.c_str();
-                a.type = FC_EXR_ATTR_DOUBLES;
-                a.count = static_cast<int32_t>(kv.second.size());
-                a.value.doubles = kv.second.data();
-                attrs.push_back(a);
-            }
-            const fc_exr_image img{static_cast<int32_t>(w), static_cast<int32_t>(h), FC_EXR_ZIP, channels.data(),
-                                   channels.size(), attrs.data(), attrs.size()};
-            char err[512] = "";
-            fc_result rc;
-            {
-                nb::gil_scoped_release release;
-                rc = fc_exr_write(path.c_str(), &img, err, sizeof err);
-            }
-            if (rc != FC_OK) check(rc, err);
-        },
-        nb::arg("path"), nb::arg("names"), nb::arg("planes"), nb::arg("strings"), nb::arg("doubles"),
-        "Write float32 planes (height, width) as FLOAT channels of an OpenEXR file (atomically), with string and "
-        "double-vector attributes.");
 }

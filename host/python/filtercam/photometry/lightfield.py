@@ -138,12 +138,62 @@ class SampledLightField:
 
 
 def load(path: str | Path) -> SampledLightField:
-    """Read a light field written by ``filtercam demo`` (.npz: values, variance, positions, directions, meta)."""
+    """Read a light field: the OpenEXR file of `filtercam reconstruct` / `filtercam demo` (docs/dataset.md, light
+    field: channels L and var as a mosaic, the grid as attributes) or the demo's former .npz (values, variance,
+    positions, directions, meta)."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"light field not found: {p}")
-    if p.suffix != ".npz":
-        raise InputError(f"{p}: not a light-field file this version reads (.npz from `filtercam demo`)")
+    if p.suffix.lower() not in (".exr", ".npz"):
+        raise InputError(f"{p}: not a light-field file (.exr from `filtercam reconstruct`, or a demo .npz)")
+    lf = _read_exr(p) if p.suffix.lower() == ".exr" else _read_npz(p)
+    if lf.variance is not None and lf.variance.shape != lf.values.shape:
+        raise InputError(f"{p}: variance shape {lf.variance.shape} differs from values {lf.values.shape}")
+    try:
+        return SampledLightField.from_reconstruction(lf)
+    except InputError as e:
+        raise InputError(f"{p}: {e}") from e
+
+
+def _read_exr(p: Path) -> LightField:
+    """The light-field OpenEXR image: mosaic pixel (row Q·n_j + j, column P·n_i + i) = L(x_P, y_Q, a_i, b_j)."""
+    from filtercam import exr
+
+    try:
+        head = exr.header(p)
+        n_p, n_q = head.attr("filtercam:positions", "v2i")
+        n_i, n_j = head.attr("filtercam:directions", "v2i")
+        coords = {k: np.asarray(head.attr(f"filtercam:{k}", "doublevector"), dtype=np.float64)
+                  for k in ("positions_x_mm", "positions_y_mm", "directions_a", "directions_b")}
+        d_mm = float(head.attr("filtercam:d_mm", "double"))
+        names = {k: str(head.attr(f"filtercam:{k}", "string")) for k in ("mode", "basis", "sensor_basis")}
+    except exr.ExrError as e:
+        raise InputError(f"{p}: not a filtercam light field: {e}") from e
+    if (head.width, head.height) != (n_p * n_i, n_q * n_j):
+        raise InputError(f"{p}: a {head.width} x {head.height} image cannot hold {n_p} x {n_q} positions of "
+                         f"{n_i} x {n_j} directions: inconsistent geometry")
+    for key, n in (("positions_x_mm", n_p), ("positions_y_mm", n_q), ("directions_a", n_i), ("directions_b", n_j)):
+        if coords[key].shape != (n,):
+            raise InputError(f"{p}: filtercam:{key} has {coords[key].size} values for {n} samples: inconsistent "
+                             "geometry")
+    channels = [("L", "float")] + ([("var", "float")] if "var" in head.channels else [])
+    try:
+        planes = exr.read(p, channels)
+    except exr.ExrError as e:
+        raise InputError(f"{p}: {e}") from e
+
+    def unmosaic(m: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+        return np.ascontiguousarray(m.reshape(n_q, n_j, n_p, n_i).transpose(2, 0, 1, 3))
+
+    return LightField(values=unmosaic(planes[0]), variance=unmosaic(planes[1]) if len(planes) > 1 else None,
+                      positions_x=coords["positions_x_mm"], positions_y=coords["positions_y_mm"],
+                      directions_a=coords["directions_a"], directions_b=coords["directions_b"],
+                      mode=names["mode"], basis=names["basis"],  # type: ignore[arg-type]
+                      sensor_basis=names["sensor_basis"], d=d_mm)  # type: ignore[arg-type]
+
+
+def _read_npz(p: Path) -> LightField:
+    """The demo's former .npz light field."""
     try:
         with np.load(p, allow_pickle=False) as z:
             missing = [k for k in ("values", "positions_x", "positions_y", "directions_a", "directions_b")
@@ -155,14 +205,8 @@ def load(path: str | Path) -> SampledLightField:
         raise InputError(f"{p}: cannot read the light field: {e}") from e
     meta = json.loads(str(arrays["meta"])) if "meta" in arrays else {}
     var = arrays.get("variance")
-    lf = LightField(values=arrays["values"], variance=None if var is None or var.size == 0 else var,
-                    positions_x=arrays["positions_x"], positions_y=arrays["positions_y"],
-                    directions_a=arrays["directions_a"], directions_b=arrays["directions_b"],
-                    mode=meta.get("mode", "exact"), basis=meta.get("basis", "hat"),
-                    sensor_basis=meta.get("sensor_basis", "box"), d=float(meta.get("d_mm", float("nan"))))
-    if lf.variance is not None and lf.variance.shape != lf.values.shape:
-        raise InputError(f"{p}: variance shape {lf.variance.shape} differs from values {lf.values.shape}")
-    try:
-        return SampledLightField.from_reconstruction(lf, meta.get("quantity", "radiance"))
-    except InputError as e:
-        raise InputError(f"{p}: {e}") from e
+    return LightField(values=arrays["values"], variance=None if var is None or var.size == 0 else var,
+                      positions_x=arrays["positions_x"], positions_y=arrays["positions_y"],
+                      directions_a=arrays["directions_a"], directions_b=arrays["directions_b"],
+                      mode=meta.get("mode", "exact"), basis=meta.get("basis", "hat"),
+                      sensor_basis=meta.get("sensor_basis", "box"), d=float(meta.get("d_mm", float("nan"))))

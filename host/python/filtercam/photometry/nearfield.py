@@ -162,7 +162,7 @@ def _lookup(lf: SampledLightField, coords: list[npt.NDArray[np.float64]]
             w = w * (t if up else 1 - t)
         flat = ((idx[0] * ny + idx[1]) * nb + idx[3]) * na + idx[2]
         value += w * lf.values.ravel()[flat]
-        if var is not None and lf.variance is not None:
+        if var is not None and lf.variance is not None:  # (both or neither: mypy sees two optionals)
             var += w * w * lf.variance.ravel()[flat]
     value = np.where(inside, value, 0.0)
     return value, None if var is None else np.where(inside, var, 0.0)
@@ -182,8 +182,8 @@ def luminance_image(lf: SampledLightField, camera: PinholeCamera, efficacy: floa
     value, var = _lookup(lf, [x, y, a, b])
     value, var = np.where(up, value, 0.0), None if var is None else np.where(up, var, 0.0)
     k, unit = _conversion(lf, efficacy, "sample")
-    half = math.degrees(math.atan(math.tan(math.radians(camera.fov_deg) / 2)))
-    half_v = math.degrees(math.atan(math.tan(math.radians(camera.fov_deg) / 2) * camera.height / camera.width))
+    half = camera.fov_deg / 2
+    half_v = math.degrees(math.atan(math.tan(math.radians(half)) * camera.height / camera.width))
     return NearFieldImage(k * value, None if var is None else k * np.sqrt(var),
                           unit, "luminance" if unit == "cd/m^2" else "radiance", (-half, half, -half_v, half_v),
                           "deg")
