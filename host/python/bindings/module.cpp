@@ -10,4 +10,6 @@ NB_MODULE(_core, m) {
     bind_optics_forward(m);
     bind_gantry(m);
     bind_photometry(m);
+    bind_exr(m);
+    bind_journal(m);
 }
