@@ -85,3 +85,38 @@ def test_bad_input(lightfield: Path, tmp_path: Path) -> None:
     _expect_user_error(run("far-field", lightfield, "--ies", out / "x.ies"), "--luminous-efficacy", out)
     _expect_user_error(run("far-field", tmp_path / "missing.npz", "--ies", out / "x.ies"), "not found", out)
     _expect_user_error(run("far-field", lightfield), "nothing to write", out)
+
+
+def test_reads_the_light_field_openexr_file(tmp_path: Path) -> None:
+    """The OpenEXR light field of docs/dataset.md (written by filtercam.scan.lightfield) loads to the same samples;
+    a file without its variance channel or with a grid that does not fit the image is refused."""
+    from filtercam import exr
+    from filtercam.optics.reconstruct import LightField
+    from filtercam.photometry.lightfield import load
+    from filtercam.scan.lightfield import write_lightfield
+
+    src = led_lightfield()
+    lf = LightField(src.values, src.variance, src.axis("x"), src.axis("y"), src.axis("a"), src.axis("b"), "exact",
+                    "hat", "box", 10.0)
+    write_lightfield(tmp_path / "lf.exr", lf, {"plan_sha256": "0" * 64})
+    back = load(tmp_path / "lf.exr")
+    np.testing.assert_array_equal(back.values, src.values)
+    assert back.variance is not None and src.variance is not None
+    np.testing.assert_array_equal(back.variance, src.variance)
+    assert (back.x0, back.dx, back.a0, back.da) == pytest.approx((src.x0, src.dx, src.a0, src.da))
+    res = run("far-field", tmp_path / "lf.exr", "--json", tmp_path / "s.json")
+    assert res.returncode == 0, res.stderr
+    write_lightfield(tmp_path / "novar.exr", LightField(src.values, None, src.axis("x"), src.axis("y"),
+                                                        src.axis("a"), src.axis("b"), "approx", "hat", "box", 10.0),
+                     {"plan_sha256": "0" * 64})
+    out = tmp_path / "out"
+    out.mkdir()
+    _expect_user_error(run("illuminance", tmp_path / "novar.exr", "--centre", "0,0,-20", "--size", "4x4", "--png",
+                           out / "e.png"), "no variance channel", out)
+    head = exr.header(tmp_path / "lf.exr")
+    planes = exr.read(tmp_path / "lf.exr", [("L", "float"), ("var", "float")])
+    attrs = [(k, t, v) for k, (t, v) in head.attrs.items()]
+    attrs = [(k, t, v[:-1] if k == "filtercam:directions_a" else v) for k, t, v in attrs]
+    exr.write(tmp_path / "bad.exr", [("L", "float", planes[0]), ("var", "float", planes[1])], attrs)
+    _expect_user_error(run("far-field", tmp_path / "bad.exr", "--json", out / "s.json"), "inconsistent geometry",
+                       out)

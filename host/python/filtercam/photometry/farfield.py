@@ -227,7 +227,7 @@ def beam_angles(lf: SampledLightField, integral: DirectionIntegral | None = None
                 angles.append(None)
                 continue
             level = frac * i[peak]
-            edges = []
+            edges: list[float | None] = []
             for direction in (-1, 1):
                 k = peak
                 while 0 <= k + direction < len(i) and np.isfinite(i[k + direction]) and i[k + direction] >= level:
@@ -238,7 +238,8 @@ def beam_angles(lf: SampledLightField, integral: DirectionIntegral | None = None
                     break
                 t = (i[k] - level) / (i[k] - i[nxt])
                 edges.append(signed[k] + direction * t * step_deg)
-            angles.append(None if None in edges else float(edges[1] - edges[0]))  # type: ignore[operator]
+            lo, hi = (edges + [None, None])[:2]
+            angles.append(None if lo is None or hi is None else float(hi - lo))
         out.append(Beam(name, angles[0], angles[1]))
     return tuple(out)
 

@@ -176,7 +176,9 @@ def _read_exr(p: Path) -> LightField:
         if coords[key].shape != (n,):
             raise InputError(f"{p}: filtercam:{key} has {coords[key].size} values for {n} samples: inconsistent "
                              "geometry")
-    channels = [("L", "float")] + ([("var", "float")] if "var" in head.channels else [])
+    channels: list[tuple[str, exr.ChannelType]] = [("L", "float")]
+    if "var" in head.channels:
+        channels.append(("var", "float"))
     try:
         planes = exr.read(p, channels)
     except exr.ExrError as e:

@@ -23,14 +23,15 @@ FILE_GENERATION_UNDEFINED = "1.00001"  # LM-63-2019: provenance flags not claime
 def lm63_text(ff: FarField, symmetry: Symmetry = "none", provenance: Provenance = Provenance()) -> str:
     """The file's text (CR LF line ends)."""
     candela(ff)  # checks the unit
-    c_keep, table, _ = symmetrise(ff, symmetry)
+    kept, planes, _ = symmetrise(ff, symmetry)
+    c_keep, table = [float(c) for c in kept], list(planes)
     if symmetry == "c90-c270":  # a 90–270° range is not read by every reader: write the symmetric data in full
-        by_c = {round(float(c) % 360.0, 6): row for c, row in zip(c_keep, table)}
-        c_keep = ff.c_deg
-        table = [by_c.get(round(float(c), 6), by_c.get(round((180.0 - float(c)) % 360.0, 6))) for c in c_keep]
+        by_c = {round(c % 360.0, 6): row for c, row in zip(c_keep, table)}
+        c_keep = [float(c) for c in ff.c_deg]
+        table = [by_c[round(c, 6)] if round(c, 6) in by_c else by_c[round((180.0 - c) % 360.0, 6)] for c in c_keep]
     if symmetry in ("none", "c90-c270"):  # LM-63 closes the full circle: C = 360° repeats C = 0°
-        c_keep = list(c_keep) + [360.0]
-        table = list(table) + [table[0]]
+        c_keep.append(360.0)
+        table.append(table[0])
     d_m = ff.luminous_size_mm / 1000.0  # a circular luminous opening: negative width and length = diameter
     lines = [
         "IES:LM-63-2019",

@@ -8,12 +8,12 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from filtercam.demo import SensorNoise, add_sensor_noise
 from filtercam.errors import InputError
-from filtercam.optics import bases, forward
+from filtercam.optics import forward
 from filtercam.optics.bases import BasisName
 from filtercam.optics.reconstruct import ScanGeometry, reconstruct
 from filtercam.photometry.lightfield import SampledLightField
+from filtercam.scan.simulated import SensorNoise, add_sensor_noise, demo_filter
 
 
 @dataclass(frozen=True)
@@ -103,14 +103,14 @@ class ScannedLightField:
 
 def scan_source(source: forward.Source, setup: ScanSetup, noise: SensorNoise = SensorNoise(), seed: int = 1,
                 order: int = 4) -> ScannedLightField:
-    """Forward-model scan of `source` through the dual filters, shot and read noise, exact reconstruction (Eq. 7)
-    with propagated variance; the noise-free reconstruction is returned as the truth the noise is judged by."""
+    """Forward-model scan of `source` through the demo's compact dual filters, shot and read noise, exact
+    reconstruction (Eq. 7) with propagated variance; the noise-free reconstruction is returned as the truth the
+    noise is judged by."""
     if setup.grid < 2:
         raise InputError("a scan needs at least 2 positions per axis")
-    dual, _ = bases.dual(setup.basis, kind="compact", half_width=2.0, degree=1, refine=2)
     geom = setup.geometry()
     sensor = forward.Sensor(setup.width, setup.height, setup.pitch)
-    clean = forward.irradiance_scan(source, geom, setup.grid, setup.grid, forward.Filter.dual(dual), sensor,
+    clean = forward.irradiance_scan(source, geom, setup.grid, setup.grid, demo_filter(setup.basis), sensor,
                                     order=order, sub_order=2).astype(np.float32)
     noisy, var = add_sensor_noise(clean, noise, np.random.default_rng(seed))
     measured = reconstruct(noisy, geom, basis=setup.basis, mode="exact", variance=var)

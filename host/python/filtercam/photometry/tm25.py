@@ -79,10 +79,8 @@ def write(path: str | Path, rays: npt.NDArray[np.float32], total_flux: float, ph
     r = np.ascontiguousarray(rays, dtype="<f4")
     if r.ndim != 2 or r.shape[1] != 7 or r.shape[0] < 1:
         raise InputError(f"rays must have shape (n >= 1, 7), not {r.shape}")
-    data = bytearray(header_bytes(r.shape[0], total_flux, photometric, creation_method,
-                                  texts or ("",) * TEXT_FIELDS))
-    data += memoryview(r).cast("B")
-    return atomic_write_bytes(path, data)  # the bytearray itself: no third copy of the rays
+    head = header_bytes(r.shape[0], total_flux, photometric, creation_method, texts or ("",) * TEXT_FIELDS)
+    return atomic_write_bytes(path, b"".join((head, r.data)))  # one copy of the rays
 
 
 def read(path: str | Path) -> RayFile:
