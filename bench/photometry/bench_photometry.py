@@ -6,10 +6,12 @@ runs interleaved (the machine is shared and noisy):
 * rays: TM-25 rays sampled from a light field and written (filtercam.photometry.tm25.export: C sampling + the
   atomic write) against writing the same number of bytes through the same atomic write (temporary file, fsync,
   rename) — how close ray export comes to the write bandwidth;
-* illuminance: a megapixel illuminance map from a light field of 64 × 64 positions (libfiltercam, all threads)
-  against a numpy implementation of the same sum (oversample 1: one term per position, bilinear in direction).
+* illuminance: a megapixel illuminance map from a light field of 64 × 64 positions (libfiltercam, all threads),
+  and the same sum (oversample 1: one term per position, bilinear in direction) on a `--numpy-pixels`² map in C
+  and in numpy — the numpy baseline at a megapixel takes tens of minutes on a shared machine; the ratio is per term.
 
-Run:  .venv/bin/python bench/photometry/bench_photometry.py [--rays 2000000] [--pixels 1024] [--repeat 3]
+Run:  .venv/bin/python bench/photometry/bench_photometry.py [--rays 2000000] [--pixels 1024] [--numpy-pixels 256]
+      [--repeat 3]
 """
 from __future__ import annotations
 
@@ -90,6 +92,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rays", type=int, default=2_000_000)
     ap.add_argument("--pixels", type=int, default=1024, help="illuminance map side (1024: one megapixel)")
+    ap.add_argument("--numpy-pixels", type=int, default=256, help="map side of the C vs numpy comparison")
     ap.add_argument("--directions", type=int, default=32, help="slopes per axis of the light field")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
@@ -113,21 +116,26 @@ def main() -> None:
           f"the same bytes written alone {size / t_write / 1e6:.0f} MB/s; export / write time = "
           f"{t_export / t_write:.2f}")
 
-    n = args.pixels
-    s = (np.arange(n) + 0.5 - 0.5 * n) * 40.0 / n
-    pts = np.stack(np.broadcast_arrays(s[None, :], s[:, None], np.full((n, n), -60.0)), axis=-1).reshape(-1, 3)
-    e_c, _ = _core.illuminance(lf, pts, (0, 0, 1), 1, args.threads, with_variance=False)
-    e_np = illuminance_numpy(lf, pts)
-    err = float(np.max(np.abs(e_c - e_np)) / np.max(np.abs(e_np)))
-    t_c, t_np = interleaved_best([
-        lambda: _core.illuminance(lf, pts, (0, 0, 1), 1, args.threads, with_variance=False),
-        lambda: illuminance_numpy(lf, pts),
-    ], args.repeat)
-    terms = len(pts) * 64 * 64
-    print(f"illuminance: {n} x {n} points x 4096 positions = {terms / 1e9:.2f} G terms; C {t_c:.2f} s "
-          f"({terms / t_c / 1e9:.2f} G terms/s), numpy {t_np:.2f} s; numpy / C = {t_np / t_c:.1f}; "
-          f"max |C - numpy| / max E = {err:.1e}")
+    def plane(n: int) -> npt.NDArray[np.float64]:
+        s = (np.arange(n) + 0.5 - 0.5 * n) * 40.0 / n
+        return np.stack(np.broadcast_arrays(s[None, :], s[:, None], np.full((n, n), -60.0)), axis=-1).reshape(-1, 3)
 
+    def c_map(pts: npt.NDArray[np.float64]) -> object:
+        return _core.illuminance(lf, pts, (0, 0, 1), 1, args.threads, with_variance=False)
+
+    small = plane(args.numpy_pixels)
+    e_c, _ = _core.illuminance(lf, small, (0, 0, 1), 1, args.threads, with_variance=False)
+    e_np = illuminance_numpy(lf, small)
+    err = float(np.max(np.abs(e_c - e_np)) / np.max(np.abs(e_np)))
+    t_c, t_np = interleaved_best([lambda: c_map(small), lambda: illuminance_numpy(lf, small)], args.repeat)
+    terms = len(small) * 64 * 64
+    print(f"illuminance, same sum in C and numpy: {args.numpy_pixels}^2 points x 4096 positions = "
+          f"{terms / 1e9:.3f} G terms; C {t_c:.2f} s ({terms / t_c / 1e6:.0f} M terms/s), numpy {t_np:.2f} s "
+          f"({terms / t_np / 1e6:.0f} M terms/s); numpy / C = {t_np / t_c:.1f}; max |C - numpy| / max E = {err:.1e}")
+    big = plane(args.pixels)
+    (t_big,) = interleaved_best([lambda: c_map(big)], args.repeat)
+    terms = len(big) * 64 * 64
+    print(f"illuminance map {args.pixels} x {args.pixels} in C: {t_big:.2f} s ({terms / t_big / 1e6:.0f} M terms/s)")
 
 if __name__ == "__main__":
     main()
