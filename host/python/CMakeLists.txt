@@ -16,6 +16,7 @@ nanobind_add_module(_core NB_STATIC
   bindings/hdr.cpp
   bindings/calib_run.cpp
   bindings/camera.cpp
+  bindings/photometry.cpp
   bindings/exr.cpp
   bindings/journal.cpp
 )

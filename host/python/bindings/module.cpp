@@ -13,6 +13,7 @@ NB_MODULE(_core, m) {
     bind_hdr(m);
     bind_calib_run(m);
     bind_camera(m);
+    bind_photometry(m);
     bind_exr(m);
     bind_journal(m);
 }

@@ -27,6 +27,7 @@ cli.add_command(importlib.import_module("filtercam.cli.firmware").firmware)  # f
 cli.add_command(importlib.import_module("filtercam.cli.camera").camera)  # filtercam camera list|info|capture
 importlib.import_module("filtercam.cli.camera").camera.add_command(
     importlib.import_module("filtercam.cli.camera_calibrate").calibrate)  # filtercam camera calibrate
+cli.add_command(importlib.import_module("filtercam.cli.export").export)  # filtercam export far-field|rayfile|...
 cli.add_command(importlib.import_module("filtercam.cli.scan").scan)  # filtercam scan PLAN | --resume DIR
 cli.add_command(importlib.import_module("filtercam.cli.dataset").dataset)  # filtercam dataset info|check DIR
 cli.add_command(importlib.import_module("filtercam.cli.reconstruct").reconstruct)  # filtercam reconstruct DIR
