@@ -107,6 +107,23 @@ void bind_optics_basis(nb::module_ &m) {
             return v;
         }, nb::arg("other"), nb::arg("shift") = 0.0, "∫ self(x)·other(x − shift) dx, exact");
 
+    m.def("filter_from_pieces", [](double x0, double step, nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu> coef) {
+        fc_filter1d f;
+        std::memset(&f, 0, sizeof f);
+        if (coef.shape(0) < 1 || coef.shape(0) > FC_FILTER_MAX_PIECES || coef.shape(1) < 1 ||
+            coef.shape(1) > FC_FILTER_MAX_DEGREE + 1)
+            check(FC_ERR_INVALID_ARGUMENT, "filter_from_pieces: coefficients must have shape (npieces, degree + 1) "
+                                           "with 1 <= npieces <= FC_FILTER_MAX_PIECES, degree <= FC_FILTER_MAX_DEGREE");
+        f.x0 = x0;
+        f.step = step;
+        f.npieces = static_cast<int32_t>(coef.shape(0));
+        f.degree = static_cast<int32_t>(coef.shape(1)) - 1;
+        for (size_t p = 0; p < coef.shape(0); ++p)
+            for (size_t k = 0; k < coef.shape(1); ++k) f.coef[p][k] = coef(p, k);
+        check(fc_filter_validate(&f), "filter_from_pieces");
+        return f;
+    }, nb::arg("x0"), nb::arg("step"), nb::arg("coef"),
+       "A piecewise polynomial from its pieces: coef[p][k] multiplies u^k on [x0 + p·step, x0 + (p + 1)·step)");
     m.def("basis_names", []() {
         std::vector<std::string> names;
         for (int k = 0; k < static_cast<int>(FC_BASIS_COUNT_); ++k) names.emplace_back(fc_basis_name(static_cast<fc_basis_kind>(k)));

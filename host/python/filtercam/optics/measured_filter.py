@@ -1,0 +1,145 @@
+# SPDX-License-Identifier: MIT
+"""Reconstruction with a measured filter: the Gram matrix between the film Φ̃′ and the basis Φ replaces the
+identity of ideal biorthogonality (docs/calibration.md §2).
+
+With the film Φ̃′ at every position, exact-mode basis Ψ (Eq. 5) and the world sensor point w shared by all heads,
+
+    E_mn(w) = Σ_kl A[l, k] · I_{m+k, n+l}(w),   A[l, k] = ∫∫ Φ̃′(ζ, θ) Φ(ζ − k) Φ(θ − l) dζ dθ,
+
+where I_jk is the image the ideal head would have recorded. For a designed film A = δ; for a measured one the
+small banded (block-Toeplitz) system is solved at every world sensor point, giving the ideal images, which the
+unchanged reconstruction (:func:`filtercam.optics.reconstruct.reconstruct`) turns into the light field.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from filtercam.errors import InputError
+from filtercam.optics import bases
+from filtercam.optics.bases import BasisName
+from filtercam.optics.imperfect import Film
+from filtercam.optics.masks import MaskSet
+from filtercam.optics.reconstruct import LightField, ScanGeometry, reconstruct
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class GramKernel:
+    """kernel[l + K, k + K] = ∫∫Φ̃′_00 Φ_k Φ_l (k along x, l along y), |k|, |l| ≤ K; defect = max|A − δ|."""
+
+    kernel: FloatArray
+    half: int
+    basis: BasisName
+
+    @property
+    def defect(self) -> float:
+        """The biorthogonality defect max_kl |A[l, k] − δ_k0 δ_l0|."""
+        ideal = np.zeros_like(self.kernel)
+        ideal[self.half, self.half] = 1.0
+        return float(np.max(np.abs(self.kernel - ideal)))
+
+
+def _cell_integrals(basis: BasisName, n: int, step: float, half: int) -> FloatArray:
+    """C[k + K, i] = ∫ over film pixel i (unit spacing, centre (i + ½ − n/2)·step) of Φ(ζ − k) dζ."""
+    from filtercam import _core
+
+    phi = bases.basis(basis)
+    cell = _core.filter_from_pieces(-0.5 * step, step, np.ones((1, 1)))
+    centres = (np.arange(n) + 0.5 - 0.5 * n) * step
+    return np.array([[phi.integrate_product(cell, float(c - k)) for c in centres] for k in range(-half, half + 1)])
+
+
+def gram_kernel(film2d: FloatArray, pixel_mm: float, spacing_mm: float, basis: BasisName) -> GramKernel:
+    """The Gram kernel of a film (filter2d[j, i] in the units of MaskSet.filter2d) against basis Φ, exact for a
+    film that is constant on each pixel."""
+    f = np.asarray(film2d, dtype=np.float64)
+    if f.ndim != 2 or f.shape[0] != f.shape[1] or not np.all(np.isfinite(f)):
+        raise InputError(f"a film must be a finite square 2-D array, not shape {f.shape}")
+    step = pixel_mm / spacing_mm
+    lo, hi = bases.basis(basis).support()
+    half = int(math.ceil(0.5 * f.shape[0] * step + max(-lo, hi) - 1e-12))
+    c = _cell_integrals(basis, f.shape[0], step, half)
+    return GramKernel(c @ f @ c.T, half, basis)
+
+
+def film_gram(film: Film, basis: BasisName) -> GramKernel:
+    """gram_kernel() of a :class:`Film`."""
+    return gram_kernel(film.filter2d, film.pixel_mm, film.spacing_mm, basis)
+
+
+def pass_defects(ms: MaskSet, measured: dict[str, FloatArray], basis: BasisName) -> dict[str, float]:
+    """Per mask pass: max over shifts of |σ_p w_p ∫∫(T̃_p − T_p)Φ_kΦ_l| — that pass's share of the defect."""
+    out = {}
+    for p in ms.passes:
+        if p.name not in measured:
+            raise InputError(f"no measured transmission for pass {p.name!r}")
+        diff = p.sign * p.weight * (np.asarray(measured[p.name], dtype=np.float64) - p.transmission)
+        out[p.name] = float(np.max(np.abs(gram_kernel(diff, ms.pixel_mm, ms.spacing_mm, basis).kernel)))
+    return out
+
+
+def _steps(geometry: ScanGeometry) -> tuple[int, int]:
+    qs = []
+    for pitch, axis in ((geometry.pitch_x, "x"), (geometry.pitch_y, "y")):
+        q = geometry.h / pitch
+        if abs(q - round(q)) > 1e-9 * q or round(q) < 1:
+            raise InputError(f"h / pitch_{axis} = {q:g} is not a whole number of pixels: the heads' sensor grids do "
+                             "not share the world points the Gram correction is solved at (choose h = k·pitch)")
+        qs.append(int(round(q)))
+    return qs[0], qs[1]
+
+
+def _classes(n_world: int, size: int, q: int, n_heads: int) -> list[tuple[int, int, int, int]]:
+    """Contiguous runs [w0, w1) of world indices covered by the same head range [m0, m1]."""
+    runs: list[tuple[int, int, int, int]] = []
+    for w in range(n_world):
+        m0, m1 = max(0, -((size - 1 - w) // q)), min(n_heads - 1, w // q)
+        if runs and runs[-1][2:] == (m0, m1):
+            runs[-1] = (runs[-1][0], w + 1, m0, m1)
+        else:
+            runs.append((w, w + 1, m0, m1))
+    return runs
+
+
+def unmix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> FloatArray:
+    """The images (nx, ny, rows, cols) an ideal head would have recorded, from those taken with the film whose
+    Gram kernel is `gram`: at each world sensor point, solve E = A·I over the heads that see it (heads outside
+    the grid or whose sensor misses the point are taken as dark — docs/calibration.md §2.2)."""
+    e = np.asarray(images, dtype=np.float64)
+    if e.ndim != 4:
+        raise InputError(f"images must have 4 dimensions (m, n, rows, cols), not shape {e.shape}")
+    nx, ny, rows, cols = e.shape
+    qx, qy = _steps(geometry)
+    kk = gram.half
+    out = np.empty_like(e)
+    for i0, i1, m0, m1 in _classes(cols + (nx - 1) * qx, cols, qx, nx):
+        for j0, j1, n0, n1 in _classes(rows + (ny - 1) * qy, rows, qy, ny):
+            heads = [(m, n) for m in range(m0, m1 + 1) for n in range(n0, n1 + 1)]
+            a = np.zeros((len(heads), len(heads)))
+            for r, (m, n) in enumerate(heads):
+                for c, (mm, nn) in enumerate(heads):
+                    k, l = mm - m, nn - n
+                    if abs(k) <= kk and abs(l) <= kk:
+                        a[r, c] = gram.kernel[l + kk, k + kk]
+            rhs = np.stack([e[m, n, j0 - n * qy:j1 - n * qy, i0 - m * qx:i1 - m * qx].ravel() for m, n in heads])
+            sol = np.linalg.solve(a, rhs)
+            for r, (m, n) in enumerate(heads):
+                out[m, n, j0 - n * qy:j1 - n * qy, i0 - m * qx:i1 - m * qx] = sol[r].reshape(j1 - j0, i1 - i0)
+    return out
+
+
+def reconstruct_measured(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel,
+                         **options: Any) -> LightField:
+    """Reconstruct with the measured filter: unmix(), then the ordinary exact reconstruction with gram's basis
+    (options as for :func:`filtercam.optics.reconstruct.reconstruct`; variance propagation is not offered)."""
+    if options.get("mode", "exact") != "exact":
+        raise InputError("the Gram correction is derived for the exact reconstruction (mode='exact')")
+    if "variance" in options:
+        raise InputError("variance propagation through the Gram correction is not implemented")
+    return reconstruct(unmix(images, geometry, gram), geometry, basis=gram.basis, **options)
