@@ -180,7 +180,7 @@ def test_measured_filter_and_d_restore_the_ideal_accuracy() -> None:
     geom = ScanGeometry(h=H, d=D, pitch_x=pitch, pitch_y=pitch, x0=-2.0, y0=-2.0)
     sensor = forward.Sensor(12, 12, pitch)
     rng = np.random.default_rng(2026)
-    defects = [PrintDefects.random(rng, 1.5) for _ in ms.passes]
+    defects = [PrintDefects.random(rng, 3.0) for _ in ms.passes]  # a poor print: γ ± 30 %, ≤ 15 % dot gain
     rtol = 1e-3
     film = truncated(printed_filter(ms, defects), rtol)  # the truth the simulator renders
     true_d = D + 0.3
