@@ -195,7 +195,7 @@ def test_measured_filter_and_d_restore_the_ideal_accuracy() -> None:
     e_corrected = _lf_error(reconstruct_measured(real_images, true_geom, gram).values, src, true_geom, true_d,
                             keep, band)
     measured = {p.name: print_pass(p.transmission, ms.pixel_mm, dfx) for p, dfx in zip(ms.passes, defects)}
-    per_pass = pass_defects(ms, measured, "hat")
+    per_pass = pass_defects(ms.passes, measured, ms.pixel_mm, ms.spacing_mm, "hat")
     print(f"light-field error: ideal {e_ideal:.3e}, uncorrected {e_uncorrected:.3e} "
           f"({e_uncorrected / e_ideal:.1f}x), corrected {e_corrected:.3e} ({e_corrected / e_ideal:.2f}x); "
           f"Gram defect {gram.defect:.3e}, per pass {per_pass}")

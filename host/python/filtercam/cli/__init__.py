@@ -25,6 +25,7 @@ cli.add_command(importlib.import_module("filtercam.cli.gantry").gantry)  # filte
 cli.add_command(importlib.import_module("filtercam.cli.sim").sim)  # filtercam sim (the simulator daemon)
 cli.add_command(importlib.import_module("filtercam.cli.firmware").firmware)  # filtercam firmware info|flash|detach
 cli.add_command(importlib.import_module("filtercam.cli.camera").camera)  # filtercam camera list|info|capture
+cli.add_command(importlib.import_module("filtercam.cli.calibrate").calibrate)  # filtercam calibrate filter
 
 
 def main() -> None:

@@ -13,6 +13,7 @@ unchanged reconstruction (:func:`filtercam.optics.reconstruct.reconstruct`) turn
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +24,7 @@ from filtercam.errors import InputError
 from filtercam.optics import bases
 from filtercam.optics.bases import BasisName
 from filtercam.optics.imperfect import Film
-from filtercam.optics.masks import MaskSet
+from filtercam.optics.masks import MaskPass
 from filtercam.optics.reconstruct import LightField, ScanGeometry, reconstruct
 
 FloatArray = npt.NDArray[np.float64]
@@ -73,14 +74,15 @@ def film_gram(film: Film, basis: BasisName) -> GramKernel:
     return gram_kernel(film.filter2d, film.pixel_mm, film.spacing_mm, basis)
 
 
-def pass_defects(ms: MaskSet, measured: dict[str, FloatArray], basis: BasisName) -> dict[str, float]:
+def pass_defects(passes: Sequence[MaskPass], measured: dict[str, FloatArray], pixel_mm: float, spacing_mm: float,
+                 basis: BasisName) -> dict[str, float]:
     """Per mask pass: max over shifts of |σ_p w_p ∫∫(T̃_p − T_p)Φ_kΦ_l| — that pass's share of the defect."""
     out = {}
-    for p in ms.passes:
+    for p in passes:
         if p.name not in measured:
             raise InputError(f"no measured transmission for pass {p.name!r}")
         diff = p.sign * p.weight * (np.asarray(measured[p.name], dtype=np.float64) - p.transmission)
-        out[p.name] = float(np.max(np.abs(gram_kernel(diff, ms.pixel_mm, ms.spacing_mm, basis).kernel)))
+        out[p.name] = float(np.max(np.abs(gram_kernel(diff, pixel_mm, spacing_mm, basis).kernel)))
     return out
 
 

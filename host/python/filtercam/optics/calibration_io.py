@@ -1,0 +1,107 @@
+# SPDX-License-Identifier: MIT
+"""Filter calibration files (JSON, format "filtercam-calibration/1"): the measured transmission of every mask
+pass on its design grid with uncertainty, and the biorthogonality defect — docs/calibration.md §4.
+
+Written by `filtercam calibrate filter`; :func:`load_film` gives the measured :class:`Film` that
+:func:`filtercam.optics.measured_filter.film_gram` turns into the Gram kernel used by the reconstruction.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+import numpy.typing as npt
+from PIL import Image
+
+from filtercam.atomic import atomic_write_text
+from filtercam.errors import InputError
+from filtercam.optics.bases import BASES, BasisName
+from filtercam.optics.filter_scan import measure_transmission
+from filtercam.optics.imperfect import Film
+from filtercam.optics.masks import QUANT_LEVELS, MaskPass
+from filtercam.optics.measured_filter import film_gram, pass_defects
+
+FORMAT = "filtercam-calibration/1"
+MASKS_FORMAT = "filtercam-masks/1"
+FloatArray = npt.NDArray[np.float64]
+
+
+def read_transmission_png(path: Path) -> FloatArray:
+    """A greyscale image as transmission: float (TIFF) as is, 16-bit levels / 65535, 8-bit / 255. Integer scans
+    clip the noise at 0 and 1, which biases the mean of nearly opaque or clear pixels: prefer float."""
+    try:
+        with Image.open(path) as im:
+            mode = im.mode
+            arr = np.asarray(im)
+    except (OSError, ValueError) as e:
+        raise InputError(f"cannot read image {path}: {e}") from e
+    if arr.ndim != 2:
+        raise InputError(f"{path} is not a greyscale image (mode {mode}); scan in greyscale transmission")
+    if np.issubdtype(arr.dtype, np.floating):  # a flat-fielded scan (32-bit float TIFF): already transmission
+        return arr.astype(np.float64)
+    full = 255.0 if arr.dtype == np.uint8 else float(QUANT_LEVELS)
+    return arr.astype(np.float64) / full
+
+
+def _load_masks(manifest_path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(manifest_path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise InputError(f"cannot read the mask manifest {manifest_path}: {e}") from e
+    if not isinstance(data, dict) or data.get("format") != MASKS_FORMAT:
+        raise InputError(f"{manifest_path} is not a mask manifest ({MASKS_FORMAT}) written by `filtercam filters "
+                         "design`")
+    if data.get("basis") not in BASES:
+        raise InputError(f"{manifest_path}: unknown basis {data.get('basis')!r}")
+    return data
+
+
+def calibrate_filter(manifest_path: Path, scans: dict[str, Path], dpi: float) -> dict[str, Any]:
+    """The calibration record of the masks in `manifest_path` from one flatbed scan per pass."""
+    masks = _load_masks(manifest_path)
+    names = [p["name"] for p in masks["passes"]]
+    missing, unknown = [n for n in names if n not in scans], [n for n in scans if n not in names]
+    if missing or unknown:
+        raise InputError(f"the masks have passes {', '.join(names)}; "
+                         + (f"no scan given for {', '.join(missing)}" if missing else "")
+                         + ("; " if missing and unknown else "")
+                         + (f"no such pass: {', '.join(unknown)}" if unknown else ""))
+    n, pixel_mm, spacing = int(masks["pixels"]), float(masks["pixel_mm"]), float(masks["spacing_mm"])
+    basis = cast(BasisName, masks["basis"])
+    passes, measured, records = [], {}, []
+    for p in masks["passes"]:
+        design = read_transmission_png(manifest_path.parent / p["files"]["png"])
+        passes.append(MaskPass(p["name"], design, int(p["sign"]), float(p["weight"]), float(p["scale"])))
+        got = measure_transmission(read_transmission_png(scans[p["name"]]), dpi, n, pixel_mm)
+        measured[p["name"]] = got.transmission
+        records.append({"name": p["name"], "sign": int(p["sign"]), "weight": float(p["weight"]),
+                        "scan": str(scans[p["name"]]), "fiducial_rms_px": got.fiducial_rms_px,
+                        "transmission": got.transmission.tolist(), "sigma": got.sigma.tolist()})
+    shares = pass_defects(passes, measured, pixel_mm, spacing, basis)
+    for r in records:
+        r["biorth_defect"] = shares[r["name"]]
+    film = Film(sum(p.sign * p.weight * measured[p.name] for p in passes), pixel_mm, spacing)
+    gram = film_gram(film, basis)
+    return {"format": FORMAT, "kind": "filter", "masks": str(manifest_path), "basis": basis,
+            "spacing_mm": spacing, "pixel_mm": pixel_mm, "pixels": n, "scan_dpi": dpi,
+            "biorth_defect": gram.defect, "gram_half": gram.half, "gram_kernel": gram.kernel.tolist(),
+            "passes": records}
+
+
+def write_calibration(record: dict[str, Any], out: Path) -> Path:
+    """Write atomically (temporary file, fsync, rename)."""
+    return atomic_write_text(out, json.dumps(record, indent=1) + "\n")
+
+
+def load_film(path: Path) -> Film:
+    """The measured film Σ_p σ_p w_p T̃_p of a filter calibration file."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise InputError(f"cannot read the calibration file {path}: {e}") from e
+    if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("kind") != "filter":
+        raise InputError(f"{path} is not a filter calibration ({FORMAT}, kind 'filter')")
+    total = sum(p["sign"] * p["weight"] * np.asarray(p["transmission"], dtype=np.float64) for p in data["passes"])
+    return Film(np.asarray(total, dtype=np.float64), float(data["pixel_mm"]), float(data["spacing_mm"]))
