@@ -31,6 +31,7 @@ cli.add_command(importlib.import_module("filtercam.cli.export").export)  # filte
 cli.add_command(importlib.import_module("filtercam.cli.scan").scan)  # filtercam scan PLAN | --resume DIR
 cli.add_command(importlib.import_module("filtercam.cli.dataset").dataset)  # filtercam dataset info|check DIR
 cli.add_command(importlib.import_module("filtercam.cli.reconstruct").reconstruct)  # filtercam reconstruct DIR
+cli.add_command(importlib.import_module("filtercam.cli.calibrate").calibrate)  # filtercam calibrate filter
 
 
 def main() -> None:
