@@ -13,6 +13,7 @@ COMMAND's status. Must run under Debian's /usr/bin/python3 (python3-gi, gir1.2-u
 from __future__ import annotations
 
 import argparse
+import ctypes.util
 import os
 import shutil
 import signal
@@ -111,15 +112,29 @@ class Harness:
         shutil.rmtree(self.testbed.get_root_dir(), ignore_errors=True)
 
 
-def child_env(harness: Harness, sock: str) -> dict[str, str]:
+def preloaded_env(umockdev_dir: str) -> dict[str, str]:
+    """This process's environment with libumockdev-preload first in LD_PRELOAD, for a child under the testbed.
+
+    libcamera (linked into filtercam._core) brings liblttng-ust, whose constructor starts listener threads that call
+    socket(). Started while Python's dlopen holds the loader lock, they reach umockdev's socket() wrapper, which
+    resolves the real function with dlsym under that same lock: the import deadlocks. Preloaded, lttng-ust starts
+    its threads at process start, outside any dlopen."""
     env = dict(os.environ)
-    preload = env.get("LD_PRELOAD", "")
-    env["LD_PRELOAD"] = "libumockdev-preload.so" + (" " + preload if preload else "")
-    env["UMOCKDEV_DIR"] = harness.testbed.get_root_dir()  # set at C level only: pass it explicitly
-    env["FILTERCAM_SIM_SOCKET"] = sock
+    preload = ["libumockdev-preload.so"]
+    lttng = ctypes.util.find_library("lttng-ust")
+    if lttng:
+        preload.append(lttng)
+    env["LD_PRELOAD"] = " ".join(preload + env.get("LD_PRELOAD", "").split())
+    env["UMOCKDEV_DIR"] = umockdev_dir  # set at C level only: pass it explicitly
     # A sanitizer-instrumented child cannot have its runtime first in the library list under LD_PRELOAD.
     asan = env.get("ASAN_OPTIONS", "")
     env["ASAN_OPTIONS"] = "verify_asan_link_order=0" + (":" + asan if asan else "")
+    return env
+
+
+def child_env(harness: Harness, sock: str) -> dict[str, str]:
+    env = preloaded_env(harness.testbed.get_root_dir())
+    env["FILTERCAM_SIM_SOCKET"] = sock
     return env
 
 

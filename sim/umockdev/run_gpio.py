@@ -32,6 +32,7 @@ except (ImportError, ValueError) as e:
     sys.exit(77)
 
 import gpio_chip  # noqa: E402
+from run import preloaded_env  # noqa: E402
 
 
 def jig() -> list[gpio_chip.Chip]:
@@ -65,12 +66,7 @@ def main(argv: list[str]) -> int:
                                             args.verbose)
             testbed.attach_ioctl(node, handler)
             handlers.append((node, handler))
-        env = dict(os.environ)
-        preload = env.get("LD_PRELOAD", "")
-        env["LD_PRELOAD"] = "libumockdev-preload.so" + (" " + preload if preload else "")
-        env["UMOCKDEV_DIR"] = root  # set at C level only: pass it explicitly
-        asan = env.get("ASAN_OPTIONS", "")
-        env["ASAN_OPTIONS"] = "verify_asan_link_order=0" + (":" + asan if asan else "")
+        env = preloaded_env(root)
         loop = GLib.MainLoop()
         child = subprocess.Popen(cmd, env=env)
         status: list[int] = []
