@@ -20,8 +20,8 @@ import math
 import os
 
 import numpy as np
-
 from timing import interleaved  # the same folder (sys.path[0] when run as a script)
+
 from filtercam.optics import bases, forward
 
 

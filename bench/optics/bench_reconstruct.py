@@ -18,9 +18,9 @@ import os
 from collections.abc import Callable
 
 import numpy as np
+from timing import interleaved  # the same folder (sys.path[0] when run as a script)
 
 from filtercam.optics.reconstruct import ScanGeometry, reconstruct, reconstruct_numpy, stream
-from timing import interleaved  # the same folder (sys.path[0] when run as a script)
 
 
 def main() -> None:

@@ -114,7 +114,8 @@ def sec_config(t: fcpdefs.Tables) -> str:
 
 
 SECTIONS = {"summary": sec_summary, "layouts": sec_layouts, "acceptance": sec_acceptance, "states": sec_states,
-            "errors": sec_errors, "error_fields": sec_error_fields, "faults": sec_faults, "bits": sec_bits, "config": sec_config}
+            "errors": sec_errors, "error_fields": sec_error_fields, "faults": sec_faults, "bits": sec_bits,
+            "config": sec_config}
 
 
 def render_doc(t: fcpdefs.Tables, text: str) -> str:

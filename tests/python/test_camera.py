@@ -9,11 +9,11 @@ from typing import Iterator
 
 import numpy as np
 import pytest
+from gantry_support import configure
 
 from filtercam.camera import Camera, Frame, list_cameras
-from filtercam.camera_errors import (CameraInputError, CameraStateError, CameraUnsupportedError, NoCameraError)
+from filtercam.camera_errors import CameraInputError, CameraStateError, CameraUnsupportedError, NoCameraError
 from filtercam.gantry import Gantry
-from gantry_support import configure
 
 SMALL = "sim:?width=48&height=32&pitch_um=20&order=3"
 
@@ -120,4 +120,4 @@ def test_pulse_width_frames_from_the_controller(gantry: Gantry) -> None:
         times = [f.info.controller_us for f in got]
         assert None not in times
         assert [b - a for a, b in zip(times, times[1:])] == [20000, 20000]  # type: ignore[operator]
-        del got
+        got.clear()  # release the frames (and their buffers) before the camera closes

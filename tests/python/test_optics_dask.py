@@ -14,8 +14,8 @@ pytest.importorskip("filtercam._core")
 pytest.importorskip("dask.distributed")
 
 from dask.distributed import Client, LocalCluster  # noqa: E402
-
 from dask_support import KillOnce  # noqa: E402
+
 from filtercam.optics.distributed import Job, reconstruct_dask, reconstruct_rows, slabs  # noqa: E402
 from filtercam.optics.reconstruct import OutputGrid, ScanGeometry, reconstruct  # noqa: E402
 from filtercam.optics.store import RawHeadRows, RawLightFieldRows  # noqa: E402

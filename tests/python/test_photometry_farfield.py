@@ -10,10 +10,10 @@ import pytest
 
 pytest.importorskip("filtercam._core")
 
+from photometry_support import DISK_M, DISK_R, DISK_Z, LED_N, disk, disk_factor, disk_lightfield, led, led_lightfield  # noqa: E402
+
 from filtercam.optics import forward  # noqa: E402
 from filtercam.photometry import _core, farfield, synth  # noqa: E402
-from photometry_support import (DISK_M, DISK_R, DISK_Z, LED_N, disk, disk_factor, disk_lightfield,  # noqa: E402
-                                led, led_lightfield)
 
 MM2 = 1e-6
 

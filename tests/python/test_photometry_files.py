@@ -17,11 +17,12 @@ import pytest
 
 pytest.importorskip("filtercam._core")
 
+from photometry_support import led_lightfield  # noqa: E402
+
 from filtercam.errors import InputError  # noqa: E402
 from filtercam.photometry import eulumdat, farfield, lm63, tm25  # noqa: E402
 from filtercam.photometry.formats import Provenance  # noqa: E402
 from filtercam.photometry.lightfield import SampledLightField  # noqa: E402
-from photometry_support import led_lightfield  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 EFFICACY = 683.0

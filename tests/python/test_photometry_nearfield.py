@@ -11,10 +11,11 @@ import pytest
 
 pytest.importorskip("filtercam._core")
 
+from photometry_support import DISK_M, DISK_R, DISK_Z, disk, disk_factor, disk_lightfield  # noqa: E402
+
 from filtercam.errors import InputError  # noqa: E402
 from filtercam.optics import forward  # noqa: E402
 from filtercam.photometry import _core, images, nearfield, plots, synth  # noqa: E402
-from photometry_support import DISK_M, DISK_R, DISK_Z, disk, disk_factor, disk_lightfield  # noqa: E402
 
 
 def _plane(z: float, size: float = 8.0, n: int = 5) -> nearfield.Plane:

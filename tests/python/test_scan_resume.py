@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: MIT
 """20 seeded interruptions of a scan — SIGKILL of the host process at random moments, and Ctrl-C — each followed
-by `filtercam scan --resume`, and a controller unplugged and power-cycled mid-scan (the filtercam-sim daemon): every resumed data set is bit-identical (file contents) to the uninterrupted one,
+by `filtercam scan --resume`, and a controller unplugged and power-cycled mid-scan (the filtercam-sim daemon):
+every resumed data set is bit-identical (file contents) to the uninterrupted one,
 no position is lost and none is measured twice (the journal lists each exactly once)."""
 from __future__ import annotations
 
@@ -12,9 +13,8 @@ import time
 from pathlib import Path
 
 import pytest
-from scan_support import CLI, cli, dataset_bytes, plan_text
-
 from gantry_support import daemon
+from scan_support import CLI, cli, dataset_bytes, plan_text
 
 from filtercam.errors import FiltercamError
 from filtercam.scan import dataset
@@ -60,7 +60,7 @@ def test_twenty_interruptions_resume_bit_identical(tmp_path: Path) -> None:
         for _ in range(KILLS_PER_SCAN):
             sig = signal.SIGINT if rng.random() < 0.25 else signal.SIGKILL
             cmd = ["scan", "--resume", str(data)] if started else ["scan", str(plan), "--out", str(data)]
-            rc = _interrupt(cmd, rng.uniform(0.05, span), sig)
+            _interrupt(cmd, rng.uniform(0.05, span), sig)
             interruptions += 1
             started = started or (data / dataset.MANIFEST).exists()
         out = cli(*(["scan", "--resume", data] if started else ["scan", plan, "--out", data]))

@@ -126,7 +126,8 @@ class Camera:
             if f["name"] == format:
                 return int(f["fourcc"])
         names = ", ".join(sorted({str(f["name"]) for f in self.formats()})) or "none"
-        raise CameraUnsupportedError(f"camera {self.describe()['uri']}: format {format} is not offered; offered: {names}")
+        raise CameraUnsupportedError(
+            f"camera {self.describe()['uri']}: format {format} is not offered; offered: {names}")
 
     def set_exposure(self, exposure_us: float) -> None:
         self._h.set_exposure(exposure_us)

@@ -29,7 +29,8 @@ from filtercam.optics.reconstruct import ScanGeometry, reconstruct
 from filtercam.scan import dataset, lightfield
 from filtercam.scan.plan import parse
 from filtercam.scan.sequencer import Progress, Sequencer
-from filtercam.scan.simulated import RENDER, SensorNoise, SimulatedCamera, demo_filter, demo_scene
+from filtercam.scan.simulated import RENDER, SensorNoise, SimulatedCamera
+
 
 @dataclass(frozen=True)
 class DemoConfig:

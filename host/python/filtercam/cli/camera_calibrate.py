@@ -53,7 +53,8 @@ def _manual(on: bool) -> None:
 @click.option("--flat-frames", default=4, show_default=True, type=click.IntRange(2, 1000))
 @click.option("--overexposed", default=None, type=float, help="Exposure that saturates every pixel, s "
               "(default: 10 x the longest flat).")
-@click.option("--gain", default=1.0, show_default=True, type=float, help="Analogue gain (the calibration holds for it).")
+@click.option("--gain", default=1.0, show_default=True, type=float,
+              help="Analogue gain (the calibration holds for it).")
 @click.option("--size", default=None, help="WIDTHxHEIGHT (default: the largest).")
 @click.option("--timeout", default=10.0, show_default=True, type=float, help="Seconds to wait for each frame.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")

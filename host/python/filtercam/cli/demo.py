@@ -12,7 +12,8 @@ from tqdm import tqdm
 
 @click.command()
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("demo-output"),
-              show_default=True, help="Folder for the plan, the data set, the light fields and summary.json (created if missing).")
+              show_default=True,
+              help="Folder for the plan, the data set, the light fields and summary.json (created if missing).")
 @click.option("--grid", type=int, default=7, show_default=True, help="Head positions per axis.")
 @click.option("--seed", type=int, default=1, show_default=True, help="Seed of the sensor noise.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")

@@ -21,6 +21,10 @@ THREADS = click.option("--threads", type=int, default=None, help="Worker threads
 Path_ = click.Path(dir_okay=False, path_type=Path)
 
 
+
+def _angle(v: float | None) -> str:
+    return "beyond the measured cone" if v is None else f"{v:.2f}°"
+
 def _outputs(**paths: Path | None) -> dict[str, Path]:
     """The requested outputs; each folder must exist before anything is computed or written."""
     given = {k: p for k, p in paths.items() if p is not None}
@@ -115,8 +119,7 @@ def far_field_cmd(lightfield: Path, ies: Path | None, ldt: Path | None, polar: P
     click.echo(f"flux through S {ff.flux:.6g}{sig} {ff.flux_unit} (grid {summary['grid_flux']:.6g}); "
                f"measured for γ ≤ {ff.gamma_covered_deg:.2f}°")
     for b in ff.beams:
-        fmt = (lambda v: "beyond the measured cone" if v is None else f"{v:.2f}°")
-        click.echo(f"{b.plane}: beam angle {fmt(b.beam_deg)}, field angle {fmt(b.field_deg)}")
+        click.echo(f"{b.plane}: beam angle {_angle(b.beam_deg)}, field angle {_angle(b.field_deg)}")
     c = ff.centre_mm
     click.echo(f"luminous centre ({c[0]:.2f}, {c[1]:.2f}, {c[2]:.2f}) mm, size {ff.luminous_size_mm:.2f} mm; "
                f"photometric distance (5x rule) {ff.photometric_distance_mm:.0f} mm")

@@ -126,9 +126,9 @@ def unmix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> Fl
             a = np.zeros((len(heads), len(heads)))
             for r, (m, n) in enumerate(heads):
                 for c, (mm, nn) in enumerate(heads):
-                    k, l = mm - m, nn - n
-                    if abs(k) <= kk and abs(l) <= kk:
-                        a[r, c] = gram.kernel[l + kk, k + kk]
+                    dk, dl = mm - m, nn - n
+                    if abs(dk) <= kk and abs(dl) <= kk:
+                        a[r, c] = gram.kernel[dl + kk, dk + kk]
             rhs = np.stack([e[m, n, j0 - n * qy:j1 - n * qy, i0 - m * qx:i1 - m * qx].ravel() for m, n in heads])
             sol = np.linalg.solve(a, rhs)
             for r, (m, n) in enumerate(heads):

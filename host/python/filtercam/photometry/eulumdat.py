@@ -54,7 +54,6 @@ def _stored_planes(ff: FarField, symmetry: Symmetry) -> npt.NDArray[np.float64]:
 
 def eulumdat_text(ff: FarField, symmetry: Symmetry = "none", provenance: Provenance = Provenance()) -> str:
     """The file's text (CR LF line ends)."""
-    cd = candela(ff)
     if len(ff.c_deg) < 2:
         raise InputError("EULUMDAT needs at least two C-planes over 360°")
     lamp_klm = ff.flux / 1000.0

@@ -304,7 +304,8 @@ def symmetrise(ff: FarField, symmetry: Symmetry) -> tuple[npt.NDArray[np.float64
         raise InputError(f"symmetry must be one of {', '.join(SYMMETRIES)}, not {symmetry!r}")
     step = float(ff.c_deg[1] - ff.c_deg[0]) if len(ff.c_deg) > 1 else 360.0
     need = {"none": 360.0, "c0-c180": 180.0, "c90-c270": 180.0, "quadrant": 90.0, "rotational": 360.0}[symmetry]
-    if abs(need / step - round(need / step)) > 1e-9 or (symmetry == "c90-c270" and abs(90 / step - round(90 / step)) > 1e-9):
+    if abs(need / step - round(need / step)) > 1e-9 or (
+            symmetry == "c90-c270" and abs(90 / step - round(90 / step)) > 1e-9):
         raise InputError(f"a C step of {step:g}° does not fit {symmetry} symmetry (it must divide 90°)")
     data = ff.filled()
     index = {round(float(c), 6): n for n, c in enumerate(ff.c_deg)}

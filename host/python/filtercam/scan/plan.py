@@ -274,7 +274,8 @@ def check_lines(sp: ScanPlan, folder: str | None = None) -> list[str]:
         f"{change}",
         f"per position  settle {sp.plan.gantry.settle_ms:g} ms, bracket {', '.join(f'{t:g}' for t in e.times_us)} us"
         f" x {e.frames} frame(s), readout {e.readout_us:g} us",
-        f"devices       controller {sc.controller}, camera {sc.camera}, calibration {', '.join(sc.calibration) or 'none'}",
+        f"devices       controller {sc.controller}, camera {sc.camera}, "
+        f"calibration {', '.join(sc.calibration) or 'none'}",
         f"output        {folder or sc.output}: {len(visits)} OpenEXR files (E + variance, float, at most "
         f"{len(visits) * per_file / 1e6:.2f} MB before compression)"
         + (f" + raw frames {raw / 1e6:.2f} MB" if sc.raw_frames else ""),

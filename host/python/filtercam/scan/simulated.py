@@ -21,7 +21,6 @@ from filtercam.optics import bases, forward
 from filtercam.optics.bases import BasisName
 from filtercam.scan.plan import Position, ScanPlan
 
-
 RENDER: dict[str, Any] = {"pixel": "average", "order": 4, "sub_order": 2}  # forward-model accuracy ~1e-3
 
 
