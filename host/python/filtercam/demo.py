@@ -153,7 +153,7 @@ def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: Callable[[
     atomic_write_text(out_dir / "plan.toml", text)
     data = out_dir / f"dataset-{sp.sha256[:12]}"
     report: Callable[[Progress], None] | None = (
-        (lambda p: progress(p.done, p.total)) if progress is not None else None)  # type: ignore[misc]
+        (lambda p: progress(p.done, p.total)) if progress is not None else None)
     seq = (Sequencer.resume(data, progress=report) if (data / dataset.MANIFEST).exists()
            else Sequencer(sp, data, progress=report))
     seq.run()

@@ -82,7 +82,9 @@ def calibrate_filter(manifest_path: Path, scans: dict[str, Path], dpi: float) ->
     shares = pass_defects(passes, measured, pixel_mm, spacing, basis)
     for r in records:
         r["biorth_defect"] = shares[r["name"]]
-    film = Film(sum(p.sign * p.weight * measured[p.name] for p in passes), pixel_mm, spacing)
+    combined: npt.NDArray[np.float64] = np.asarray(
+        np.sum([p.sign * p.weight * measured[p.name] for p in passes], axis=0), dtype=np.float64)
+    film = Film(combined, pixel_mm, spacing)
     gram = film_gram(film, basis)
     return {"format": FORMAT, "kind": "filter", "masks": str(manifest_path), "basis": basis,
             "spacing_mm": spacing, "pixel_mm": pixel_mm, "pixels": n, "scan_dpi": dpi,

@@ -107,7 +107,7 @@ def _centroid(darkness: FloatArray, guess: FloatArray, radius_px: float, strict:
         w = darkness[r0:r1, c0:c1] * (np.hypot(xx - c[0], yy - c[1]) <= radius_px)
         if not w.sum() > 0:
             raise InputError("no fiducial mark found near its expected place: is this a scan of a filtercam mask?")
-        new = np.array([(w * xx).sum(), (w * yy).sum()]) / w.sum()
+        new: npt.NDArray[np.float64] = np.array([(w * xx).sum(), (w * yy).sum()]) / w.sum()
         if np.hypot(*(new - c)) < 1e-4:
             return new
         c = new

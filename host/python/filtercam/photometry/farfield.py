@@ -311,7 +311,8 @@ def symmetrise(ff: FarField, symmetry: Symmetry) -> tuple[npt.NDArray[np.float64
     index = {round(float(c), 6): n for n, c in enumerate(ff.c_deg)}
 
     def row(c: float) -> npt.NDArray[np.float64]:
-        return data[index[round(c % 360.0, 6)]]
+        values: npt.NDArray[np.float64] = data[index[round(c % 360.0, 6)]]
+        return values
 
     def mates(c: float) -> list[float]:
         return {"none": [c], "c0-c180": [c, -c], "c90-c270": [c, 180.0 - c],

@@ -135,7 +135,8 @@ class PinholeCamera:
         py = 1 - (np.arange(self.height) + 0.5) / self.height * 2
         aspect = self.height / self.width
         d = f + px[None, :, None] * half * right + py[:, None, None] * half * aspect * up
-        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+        unit: npt.NDArray[np.float64] = d / np.linalg.norm(d, axis=-1, keepdims=True)
+        return unit
 
 
 def _lookup(lf: SampledLightField, coords: list[npt.NDArray[np.float64]]

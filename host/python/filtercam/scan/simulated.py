@@ -11,7 +11,7 @@ a position measured again (after a resume) gives the same bits."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -20,6 +20,11 @@ from filtercam.errors import InputError
 from filtercam.optics import bases, forward
 from filtercam.optics.bases import BasisName
 from filtercam.scan.plan import Position, ScanPlan
+
+if TYPE_CHECKING:
+    from filtercam._core import Filter1D
+else:
+    Filter1D = Any
 
 RENDER: dict[str, Any] = {"pixel": "average", "order": 4, "sub_order": 2}  # forward-model accuracy ~1e-3
 
@@ -74,7 +79,7 @@ class PassInfo:
     scale: float  # κ of the film
 
 
-def offset_split(profile: forward.Filter1D) -> tuple[float, float]:
+def offset_split(profile: Filter1D) -> tuple[float, float]:
     """(c, κ) of the offset split of Φ′⊗Φ′ for a 1D dual profile (extremes on its knots and a dense sampling)."""
     knots = np.asarray(profile.breakpoints(), dtype=np.float64)
     xs = np.unique(np.concatenate([knots, np.linspace(knots[0], knots[-1], 64 * len(knots))]))
