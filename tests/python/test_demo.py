@@ -52,25 +52,6 @@ def test_demo_rejects_bad_input(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["mine.txt"]
 
 
-def test_demo_replaces_its_previous_set_and_an_interrupted_run_keeps_it(tmp_path: Path,
-                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
-    import filtercam.demo as demo_mod
-
-    out = tmp_path / "out"
-    run_demo(out, SMALL)
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert "lightfield_exact.npz" in before and "filtercam-outputs.txt" in before
-
-    def interrupted(*_: object, **__: object) -> None:
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(demo_mod, "_save_lightfield", interrupted)  # Ctrl-C while the new set is being written
-    with pytest.raises(KeyboardInterrupt):
-        run_demo(out, SMALL)
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # the previous complete set, untouched
-    assert [p.name for p in tmp_path.iterdir()] == ["out"]            # no temporary folder left
-
-
 def test_cli_demo_bad_grid_is_one_line_error(tmp_path: Path) -> None:
     exe = Path(sys.executable).with_name("filtercam")
     run = subprocess.run([str(exe), "demo", "--out", str(tmp_path), "--grid", "1"], capture_output=True, text=True,
@@ -112,4 +93,6 @@ def test_ctrl_c_in_the_ground_truth_phase_stops_within_a_second(tmp_path: Path) 
     reader.join(5)
     assert rc == 130 and stopped_s < 1.0, (rc, stopped_s)
     assert "Traceback" not in err.decode(errors="replace")
-    assert not out.exists() and not list(tmp_path.iterdir())  # no partial set, no temporary folder
+    # what is left is the demo's own resumable state: the plan and the data set (docs/scans.md), nothing else
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    assert all(p.name == "plan.toml" or p.name.startswith("dataset-") for p in out.iterdir())

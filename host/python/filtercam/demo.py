@@ -23,6 +23,7 @@ import numpy.typing as npt
 from filtercam import exr
 from filtercam.atomic import atomic_write_text
 from filtercam.errors import InputError
+from filtercam.interruptible import interruptible
 from filtercam.optics import forward
 from filtercam.optics.bases import BasisName
 from filtercam.optics.reconstruct import ScanGeometry, reconstruct
@@ -140,20 +141,40 @@ def check_config(cfg: DemoConfig) -> None:
         raise InputError(f"--seed must be 0 … 2^63-1, got {cfg.seed}")
 
 
-def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: Callable[[int, int], None] | None = None
-             ) -> DemoSummary:
+DemoProgress = Callable[[str, int, int], None]  # (phase, done, total)
+
+
+def _own_entry(name: str) -> bool:
+    """The entries a demo writes into its output folder (anything else belongs to someone else)."""
+    return name in ("plan.toml", "summary.json") or name.startswith("dataset-") or name.startswith(".")
+
+
+def prepare_output(out_dir: Path) -> None:
+    """Create the output folder, or check that an existing one holds only what earlier demos wrote."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"--out {out_dir} is a file, not a folder")
+    foreign = sorted(p.name for p in out_dir.iterdir() if not _own_entry(p.name)) if out_dir.is_dir() else []
+    if foreign:
+        raise InputError(f"the output folder {out_dir} holds files this command did not write ({', '.join(foreign[:3])}"
+                         f"{' …' if len(foreign) > 3 else ''}): choose another --out")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"cannot create the output folder {out_dir}: {e.strerror}") from e
+
+
+def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: DemoProgress | None = None) -> DemoSummary:
     """Plan, scan into a data set, reconstruct, compare. out_dir receives plan.toml, summary.json and the data set
     folder dataset-<plan hash> (an interrupted demo resumes it; a finished one is reused)."""
-    if not out_dir.is_dir():
-        raise InputError(f"output directory does not exist: {out_dir} (create it first)")
     check_config(cfg)
+    prepare_output(out_dir)
     t_start = time.monotonic()
     text = cfg.plan_text()
     sp = parse(text, "the demo plan")
     atomic_write_text(out_dir / "plan.toml", text)
     data = out_dir / f"dataset-{sp.sha256[:12]}"
     report: Callable[[Progress], None] | None = (
-        (lambda p: progress(p.done, p.total)) if progress is not None else None)
+        (lambda p: progress("scan", p.done, p.total)) if progress is not None else None)
     seq = (Sequencer.resume(data, progress=report) if (data / dataset.MANIFEST).exists()
            else Sequencer(sp, data, progress=report))
     seq.run()
@@ -170,8 +191,13 @@ def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: Callable[[
     cam = SimulatedCamera(sp)
     geom: ScanGeometry = lightfield.geometry_of(manifest)
     # L̃ from its true coefficients (docs/theory.md §5: for the exact Ψ the coefficients are the pixel samples)
-    coefficients = forward.ground_truth_scan(cam.scene, geom, cfg.grid, cfg.grid, cam.dual, cam.sensor,
-                                             order=RENDER["order"])
+    coefficients = np.zeros((cfg.grid, cfg.grid, cfg.height, cfg.width), np.float64)
+    for k, (m, n) in enumerate(np.ndindex(cfg.grid, cfg.grid)):  # head by head: progress, and Ctrl-C between heads
+        head = forward.Head(h=cfg.h, d=cfg.d, x=geom.x0 + m * cfg.h, y=geom.y0 + n * cfg.h)
+        coefficients[m, n] = interruptible(forward.ground_truth, cam.scene, head, cam.dual, cam.sensor,
+                                           order=RENDER["order"])
+        if progress is not None:
+            progress("ground truth", k + 1, cfg.grid * cfg.grid)
     truth = reconstruct(coefficients, geom, basis=cfg.basis, mode="exact").values.astype(np.float64)
     clean, pinhole = _clean_scans(data, manifest, cfg, cam)
     exact_clean = reconstruct(clean, geom, basis=cfg.basis, mode="exact")

@@ -29,12 +29,20 @@ def demo(out_dir: Path, grid: int, seed: int, as_json: bool) -> None:
     from filtercam.demo import DemoConfig, run_demo, summary_lines
 
     cfg = DemoConfig(grid=grid, seed=seed)
-    with tqdm(total=2 * grid * grid, unit="position", desc="scan", disable=as_json, leave=False) as bar:
-        def progress(done: int, total: int) -> None:
-            bar.total = total
-            bar.update(done - bar.n)
+    bars: dict[str, tqdm] = {}
 
+    def progress(phase: str, done: int, total: int) -> None:
+        bar = bars.get(phase)
+        if bar is None:
+            bar = bars[phase] = tqdm(total=total, unit="position", desc=phase, disable=as_json, leave=False)
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
         summary = run_demo(out_dir, cfg, progress=progress)
+    finally:
+        for bar in bars.values():
+            bar.close()
     if as_json:
         click.echo(json.dumps(dataclasses.asdict(summary), indent=2))
     else:
