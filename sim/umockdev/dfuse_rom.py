@@ -147,7 +147,7 @@ def ensure_preloaded() -> None:
     """Testbed.uevent() asks libudev *in this process* for the device, so this process must see the testbed's
     /sys as well: re-execute under libumockdev-preload (once; the children get it from run.child_env)."""
     if PRELOAD not in os.environ.get("LD_PRELOAD", "").split():
-        env = dict(os.environ, LD_PRELOAD=" ".join([PRELOAD] + os.environ.get("LD_PRELOAD", "").split()))
+        env = dict(os.environ, LD_PRELOAD=" ".join(run.preload_libraries() + os.environ.get("LD_PRELOAD", "").split()))
         os.execve(sys.executable, [sys.executable, os.path.abspath(__file__), *sys.argv[1:]], env)
 
 

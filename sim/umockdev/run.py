@@ -112,19 +112,21 @@ class Harness:
         shutil.rmtree(self.testbed.get_root_dir(), ignore_errors=True)
 
 
-def preloaded_env(umockdev_dir: str) -> dict[str, str]:
-    """This process's environment with libumockdev-preload first in LD_PRELOAD, for a child under the testbed.
+def preload_libraries() -> list[str]:
+    """What LD_PRELOAD must start with for a process under the testbed.
 
     libcamera (linked into filtercam._core) brings liblttng-ust, whose constructor starts listener threads that call
     socket(). Started while Python's dlopen holds the loader lock, they reach umockdev's socket() wrapper, which
     resolves the real function with dlsym under that same lock: the import deadlocks. Preloaded, lttng-ust starts
     its threads at process start, outside any dlopen."""
-    env = dict(os.environ)
-    preload = ["libumockdev-preload.so"]
     lttng = ctypes.util.find_library("lttng-ust")
-    if lttng:
-        preload.append(lttng)
-    env["LD_PRELOAD"] = " ".join(preload + env.get("LD_PRELOAD", "").split())
+    return ["libumockdev-preload.so"] + ([lttng] if lttng else [])
+
+
+def preloaded_env(umockdev_dir: str) -> dict[str, str]:
+    """This process's environment with preload_libraries() first in LD_PRELOAD, for a child under the testbed."""
+    env = dict(os.environ)
+    env["LD_PRELOAD"] = " ".join(preload_libraries() + env.get("LD_PRELOAD", "").split())
     env["UMOCKDEV_DIR"] = umockdev_dir  # set at C level only: pass it explicitly
     # A sanitizer-instrumented child cannot have its runtime first in the library list under LD_PRELOAD.
     asan = env.get("ASAN_OPTIONS", "")
