@@ -38,6 +38,7 @@ find_package(Threads REQUIRED)
 
 add_subdirectory(protocol)
 add_subdirectory(firmware/core)
+add_subdirectory(firmware/usb)
 add_subdirectory(host)
 add_subdirectory(sim)
 if(FILTERCAM_BUILD_TESTS)

@@ -14,4 +14,5 @@ set(CMAKE_POSITION_INDEPENDENT_CODE OFF)
 set_target_properties(fcproto PROPERTIES POSITION_INDEPENDENT_CODE OFF)
 
 add_subdirectory(core)
+add_subdirectory(usb)
 add_subdirectory(ports/stm32f411)

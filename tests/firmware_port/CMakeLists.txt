@@ -1,15 +1,12 @@
 # SPDX-License-Identifier: MIT
-# Host tests of the STM32F411 port's pure logic: the USB device stack against a fake controller, and the
+# Host tests of the firmware's USB device stack (firmware/usb) against a fake controller, and of the port's
 # image tools (header stamping, DfuSe writer, size budget).
 set(FC_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../..)
 set(FC_PORT ${FC_ROOT}/firmware/ports/stm32f411)
 
-add_library(fc_usbd_host STATIC
-  ${FC_PORT}/usb/usbd.c ${FC_PORT}/usb/usbd_dfu.c ${FC_PORT}/usb/usbd_vendor.c
-  ${CMAKE_CURRENT_SOURCE_DIR}/fake_dcd.c)
-target_include_directories(fc_usbd_host PUBLIC ${FC_PORT} ${CMAKE_CURRENT_SOURCE_DIR}
-  ${FC_ROOT}/tests/common)
-target_link_libraries(fc_usbd_host PUBLIC fcproto)
+add_library(fc_usbd_host STATIC ${CMAKE_CURRENT_SOURCE_DIR}/fake_dcd.c)
+target_include_directories(fc_usbd_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${FC_ROOT}/tests/common)
+target_link_libraries(fc_usbd_host PUBLIC fcusbd)
 filtercam_warnings(fc_usbd_host)
 
 foreach(name test_usbd_control test_usbd_bulk)

@@ -4,8 +4,6 @@
 
 #include <string.h>
 
-#include "usb/dcd.h"
-
 struct fake_ep fake_in[4], fake_out[4];
 uint8_t fake_address;
 
@@ -23,39 +21,31 @@ void fake_dcd_reset(void)
     fake_address = 0u;
 }
 
-bool dcd_init(struct usbd *dev)
+static void set_address(void *ctx, uint8_t addr)
 {
-    (void)dev;
-    fake_dcd_reset();
-    return true;
-}
-
-void dcd_connect(bool on)
-{
-    (void)on;
-}
-
-void dcd_set_address(uint8_t addr)
-{
+    (void)ctx;
     fake_address = addr;
 }
 
-void dcd_ep_open(uint8_t ep_addr, uint16_t mps)
+static void ep_open(void *ctx, uint8_t ep_addr, uint16_t mps)
 {
+    (void)ctx;
     struct fake_ep *e = ep_of(ep_addr);
     *e = (struct fake_ep){.open = true, .mps = mps};
 }
 
-void dcd_ep_close_all(void)
+static void ep_close_all(void *ctx)
 {
+    (void)ctx;
     for (unsigned n = 1; n < 4u; n++) {
         memset(&fake_in[n], 0, sizeof fake_in[n]);
         memset(&fake_out[n], 0, sizeof fake_out[n]);
     }
 }
 
-bool dcd_ep_xfer(uint8_t ep_addr, uint8_t *buf, uint16_t len)
+static bool ep_xfer(void *ctx, uint8_t ep_addr, uint8_t *buf, uint16_t len)
 {
+    (void)ctx;
     struct fake_ep *e = ep_of(ep_addr);
     if (e->busy || !e->open || (DCD_EP_IS_IN(ep_addr) && len > e->mps)) {
         return false;
@@ -67,8 +57,9 @@ bool dcd_ep_xfer(uint8_t ep_addr, uint8_t *buf, uint16_t len)
     return true;
 }
 
-void dcd_ep_stall(uint8_t ep_addr, bool stall)
+static void ep_stall(void *ctx, uint8_t ep_addr, bool stall)
 {
+    (void)ctx;
     struct fake_ep *e = ep_of(ep_addr);
     e->stalled = stall;
     if (stall) {
@@ -76,20 +67,34 @@ void dcd_ep_stall(uint8_t ep_addr, bool stall)
     }
 }
 
-bool dcd_ep_stalled(uint8_t ep_addr)
+static bool ep_stalled(void *ctx, uint8_t ep_addr)
 {
+    (void)ctx;
     return ep_of(ep_addr)->stalled;
 }
 
-uint32_t usbd_lock(void)
+static uint32_t lock(void *ctx)
 {
+    (void)ctx;
     return 0u;
 }
 
-void usbd_unlock(uint32_t state)
+static void unlock(void *ctx, uint32_t state)
 {
+    (void)ctx;
     (void)state;
 }
+
+const struct dcd_ops fake_dcd_ops = {
+    .set_address = set_address,
+    .ep_open = ep_open,
+    .ep_close_all = ep_close_all,
+    .ep_xfer = ep_xfer,
+    .ep_stall = ep_stall,
+    .ep_stalled = ep_stalled,
+    .lock = lock,
+    .unlock = unlock,
+};
 
 struct ctrl_result drain_ep0(struct usbd *dev)
 {

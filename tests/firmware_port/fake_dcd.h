@@ -22,6 +22,9 @@ struct fake_ep {
 extern struct fake_ep fake_in[4], fake_out[4];
 extern uint8_t fake_address;
 
+/* The fake controller's operations (for usbd_init). */
+extern const struct dcd_ops fake_dcd_ops;
+
 /* Resets the fake controller (all endpoints closed and idle). */
 void fake_dcd_reset(void);
 

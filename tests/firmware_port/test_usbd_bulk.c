@@ -27,7 +27,7 @@ static void fresh(struct usbd *dev)
     const struct usbd_app app = {NULL, rx, NULL, NULL};
     got_len = 0;
     accept_limit = (size_t)-1;
-    usbd_init(dev, uid, &app);
+    usbd_init(dev, uid, &app, &fake_dcd_ops, NULL);
     enumerate(dev);
 }
 

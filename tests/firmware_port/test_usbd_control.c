@@ -36,8 +36,8 @@ static void fresh(struct usbd *dev)
 {
     const struct usbd_app app = {NULL, take_all, on_detach, on_configured};
     detach_calls = config_on = config_off = 0;
-    usbd_init(dev, uid, &app);
-    EXPECT(dcd_init(dev));
+    usbd_init(dev, uid, &app, &fake_dcd_ops, NULL);
+    fake_dcd_reset();
     usbd_on_bus_reset(dev);
 }
 

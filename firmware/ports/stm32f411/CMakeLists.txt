@@ -1,13 +1,13 @@
 # SPDX-License-Identifier: MIT
-# The STM32F411 "Black Pill" port: startup, clocks, GPIO, timers, flash, watchdog, its own USB device stack,
+# The STM32F411 "Black Pill" port: startup, clocks, GPIO, timers, flash, watchdog, the OTG_FS driver of the USB stack,
 # the HAL glue, and the images built from them (the firmware and the QEMU smoke test).
 set(FC_PORT_LD ${CMAKE_CURRENT_SOURCE_DIR}/stm32f411ce.ld)
 
 add_library(fcport_stm32f411 OBJECT
   startup.c boot.c clock.c fault.c flash_cfg.c gpio.c image_header.c iwdg.c pins.c timer.c
-  usb/dcd_otgfs.c usb/usb_lock.c usb/usbd.c usb/usbd_dfu.c usb/usbd_vendor.c)
+  usb/dcd_otgfs.c usb/usb_lock.c)
 target_include_directories(fcport_stm32f411 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/firmware/hal)
-target_link_libraries(fcport_stm32f411 PUBLIC fcproto)
+target_link_libraries(fcport_stm32f411 PUBLIC fcproto fcusbd)
 target_compile_definitions(fcport_stm32f411 PRIVATE
   FC_FW_VERSION_MAJOR=${PROJECT_VERSION_MAJOR} FC_FW_VERSION_MINOR=${PROJECT_VERSION_MINOR}
   FC_FW_VERSION_PATCH=${PROJECT_VERSION_PATCH})

@@ -11,7 +11,7 @@
 #include "pins.h"
 #include "regs/uid.h"
 #include "timer.h"
-#include "usb/dcd.h"
+#include "usb/dcd_otgfs.h"
 
 #ifndef FC_BUILD_ID
 #define FC_BUILD_ID 0u
@@ -125,7 +125,7 @@ static void hal_watchdog_kick(void *ctx)
 /* Lets the host see the device leave before the reset, so it does not time out on a half-dead device. */
 static void hal_disconnect(void)
 {
-    dcd_connect(false);
+    dcd_otgfs_connect(false);
     timer_delay_us(HAL_DETACH_DELAY_US);
 }
 

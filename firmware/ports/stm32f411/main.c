@@ -9,7 +9,7 @@
 #include "iwdg.h"
 #include "pins.h"
 #include "timer.h"
-#include "usb/dcd.h"
+#include "usb/dcd_otgfs.h"
 #include "usb/usbd.h"
 
 _Static_assert(FC_FW_VERSION_MAJOR == FW_VERSION_MAJOR && FC_FW_VERSION_MINOR == FW_VERSION_MINOR &&
@@ -59,8 +59,8 @@ int main(void)
         fault_reset(FAULT_CORE_INIT);
     }
     const struct usbd_app app = {&core, on_rx, on_detach, on_configured};
-    usbd_init(&usb, ops.board_uid, &app);
-    bool usb_up = clk.usb_ok && dcd_init(&usb);
+    usbd_init(&usb, ops.board_uid, &app, &dcd_otgfs_ops, NULL);
+    bool usb_up = clk.usb_ok && dcd_otgfs_init(&usb);
 
     for (;;) {
         fw_core_poll(&core);

@@ -14,7 +14,7 @@
 #include "regs/tim.h"
 #include "semihost.h"
 #include "timer.h"
-#include "usb/dcd.h"
+#include "usb/dcd_otgfs.h"
 #include "usb/usbd.h"
 #include "vectors.h"
 
@@ -67,8 +67,8 @@ static void phase_boot(void)
     static struct fw_core core;
     const uint32_t uid[3] = {1u, 2u, 3u}; /* QEMU has no signature area: reading the real UID would fault */
     const struct usbd_app app = {0, no_rx, 0, 0};
-    usbd_init(&dev, uid, &app);
-    check(!dcd_init(&dev), 13, "dcd_init gives up on a controller that never reports idle");
+    usbd_init(&dev, uid, &app, &dcd_otgfs_ops, NULL);
+    check(!dcd_otgfs_init(&dev), 13, "dcd_otgfs_init gives up on a controller that never reports idle");
 
     /* The real HAL glue and core on the target CPU: init (config from the unprogrammed slots -> defaults), then
        the main loop a thousand times. */

@@ -1,6 +1,6 @@
 /* OTG_FS device controller driver, slave (FIFO) mode, full speed, EP0 + bulk EP1 (RM0383 §22.17 programming model). */
 /* SPDX-License-Identifier: MIT */
-#include "dcd.h"
+#include "dcd_otgfs.h"
 
 #include <stddef.h>
 
@@ -12,7 +12,7 @@
 #include "../timer.h"
 #include "../vectors.h"
 #include "../wait.h"
-#include "usbd.h"
+#include "usb/usbd.h"
 
 /* FIFO RAM split, in 32-bit words (total 320, RM0383 §22.11.3). RX: >= (5 x 1 control + 8) + (64/4 + 1) +
    2 x 2 OUT endpoints + 1 = 35 words; 128 gives room for back-to-back packets. TX0 holds one 64-byte packet
@@ -55,7 +55,7 @@ static void ep0_setup_arm(void)
     OTG_OUTEP(0)->TSIZ = OTG_DOEPTSIZ0_STUPCNT(3u) | OTG_DEPTSIZ_PKTCNT(1u) | OTG_DEPTSIZ_XFRSIZ(3u * 8u);
 }
 
-bool dcd_init(struct usbd *dev)
+bool dcd_otgfs_init(struct usbd *dev)
 {
     otg_global_t *g = OTG_GLOBAL;
     otg_device_t *d = OTG_DEVICE;
@@ -98,11 +98,11 @@ bool dcd_init(struct usbd *dev)
                  OTG_GINT_USBSUSP | OTG_GINT_WKUPINT;
     g->GAHBCFG = OTG_GAHBCFG_GINTMSK;
     nvic_enable(IRQ_OTG_FS, DCD_IRQ_PRIORITY);
-    dcd_connect(true);
+    dcd_otgfs_connect(true);
     return true;
 }
 
-void dcd_connect(bool on)
+void dcd_otgfs_connect(bool on)
 {
     if (on) {
         OTG_DEVICE->DCTL &= ~OTG_DCTL_SDIS;
@@ -111,13 +111,15 @@ void dcd_connect(bool on)
     }
 }
 
-void dcd_set_address(uint8_t addr)
+static void set_address(void *ctx, uint8_t addr)
 {
+    (void)ctx;
     OTG_DEVICE->DCFG = (OTG_DEVICE->DCFG & ~OTG_DCFG_DAD_MASK) | OTG_DCFG_DAD(addr & 0x7Fu);
 }
 
-void dcd_ep_open(uint8_t ep_addr, uint16_t mps)
+static void ep_open(void *ctx, uint8_t ep_addr, uint16_t mps)
 {
+    (void)ctx;
     uint8_t n = DCD_EP_NUM(ep_addr);
     if (n == 0u || n >= OTG_EP_COUNT) {
         return;
@@ -164,8 +166,9 @@ static void out_disable(uint8_t n)
     e->CTL = 0u;
 }
 
-void dcd_ep_close_all(void)
+static void ep_close_all(void *ctx)
 {
+    (void)ctx;
     for (uint8_t n = 1u; n < OTG_EP_COUNT; n++) {
         in_disable(n);
         out_disable(n);
@@ -202,8 +205,9 @@ static void fifo_read(uint8_t *dst, uint16_t cap, uint16_t len)
     }
 }
 
-bool dcd_ep_xfer(uint8_t ep_addr, uint8_t *buf, uint16_t len)
+static bool ep_xfer(void *ctx, uint8_t ep_addr, uint8_t *buf, uint16_t len)
 {
+    (void)ctx;
     uint8_t n = DCD_EP_NUM(ep_addr);
     if (n >= OTG_EP_COUNT) {
         return false;
@@ -237,8 +241,9 @@ bool dcd_ep_xfer(uint8_t ep_addr, uint8_t *buf, uint16_t len)
     return true;
 }
 
-void dcd_ep_stall(uint8_t ep_addr, bool stall)
+static void ep_stall(void *ctx, uint8_t ep_addr, bool stall)
 {
+    (void)ctx;
     uint8_t n = DCD_EP_NUM(ep_addr);
     if (n >= OTG_EP_COUNT) {
         return;
@@ -255,8 +260,9 @@ void dcd_ep_stall(uint8_t ep_addr, bool stall)
     }
 }
 
-bool dcd_ep_stalled(uint8_t ep_addr)
+static bool ep_stalled(void *ctx, uint8_t ep_addr)
 {
+    (void)ctx;
     uint8_t n = DCD_EP_NUM(ep_addr);
     if (n >= OTG_EP_COUNT) {
         return false;
@@ -275,7 +281,7 @@ static void bus_reset(void)
         OTG_OUTEP(n)->INT = 0xFFu;
     }
     OTG_DEVICE->DAINTMSK = (1u << 0) | (1u << 16);
-    dcd_set_address(0u);
+    set_address(NULL, 0u);
     ep_in[0] = (dcd_ep_t){0};
     ep_out[0] = (dcd_ep_t){0};
     ep0_setup_arm();
@@ -379,3 +385,14 @@ void otg_fs_irq_handler(void)
         in_ep_irq();
     }
 }
+
+const struct dcd_ops dcd_otgfs_ops = {
+    .set_address = set_address,
+    .ep_open = ep_open,
+    .ep_close_all = ep_close_all,
+    .ep_xfer = ep_xfer,
+    .ep_stall = ep_stall,
+    .ep_stalled = ep_stalled,
+    .lock = dcd_otgfs_lock,
+    .unlock = dcd_otgfs_unlock,
+};

@@ -2,10 +2,11 @@
    keeps its timing while the main loop touches the bulk queues. */
 /* SPDX-License-Identifier: MIT */
 #include "../regs/nvic.h"
-#include "usbd.h"
+#include "dcd_otgfs.h"
 
-uint32_t usbd_lock(void)
+uint32_t dcd_otgfs_lock(void *ctx)
 {
+    (void)ctx;
     uint32_t bit = 1u << (IRQ_OTG_FS & 31u);
     uint32_t was = NVIC_ISER[IRQ_OTG_FS >> 5] & bit;
     NVIC_ICER[IRQ_OTG_FS >> 5] = bit;
@@ -14,8 +15,9 @@ uint32_t usbd_lock(void)
     return was;
 }
 
-void usbd_unlock(uint32_t state)
+void dcd_otgfs_unlock(void *ctx, uint32_t state)
 {
+    (void)ctx;
     if (state != 0u) {
         NVIC_ISER[IRQ_OTG_FS >> 5] = state;
     }

@@ -5,7 +5,6 @@
 
 #include <string.h>
 
-#include "dcd.h"
 
 /* bmRequestType fields (USB 2.0 table 9-2). */
 #define RT_DIR_IN      0x80u
@@ -34,10 +33,13 @@ static uint16_t get16(const uint8_t *p)
     return (uint16_t)(p[0] | (p[1] << 8));
 }
 
-void usbd_init(struct usbd *dev, const uint32_t uid[3], const struct usbd_app *app)
+void usbd_init(struct usbd *dev, const uint32_t uid[3], const struct usbd_app *app, const struct dcd_ops *dcd,
+               void *dcd_ctx)
 {
     memset(dev, 0, sizeof *dev);
     dev->app = *app;
+    dev->dcd = dcd;
+    dev->dcd_ctx = dcd_ctx;
     dev->dfu_state = FCP_DFU_STATE_APP_IDLE;
     (void)fcp_usb_serial_desc(uid, dev->serial_desc, sizeof dev->serial_desc);
 }
@@ -45,7 +47,7 @@ void usbd_init(struct usbd *dev, const uint32_t uid[3], const struct usbd_app *a
 void usbd_on_bus_reset(struct usbd *dev)
 {
     bool was_configured = dev->configuration != 0u;
-    dcd_ep_close_all();
+    dev->dcd->ep_close_all(dev->dcd_ctx);
     usbd_vendor_close(dev);
     dev->address = 0u;
     dev->configuration = 0u;
@@ -65,14 +67,14 @@ void usbd_control_stall(struct usbd *dev)
 {
     dev->ep0 = USBD_EP0_STALLED;
     dev->after_status = USBD_AFTER_NONE;
-    dcd_ep_stall(0x00u, true);
-    dcd_ep_stall(DCD_EP_IN | 0x00u, true);
+    dev->dcd->ep_stall(dev->dcd_ctx, 0x00u, true);
+    dev->dcd->ep_stall(dev->dcd_ctx, DCD_EP_IN | 0x00u, true);
 }
 
 void usbd_control_ack(struct usbd *dev)
 {
     dev->ep0 = USBD_EP0_STATUS_IN;
-    if (!dcd_ep_xfer(DCD_EP_IN | 0x00u, NULL, 0u)) {
+    if (!dev->dcd->ep_xfer(dev->dcd_ctx, DCD_EP_IN | 0x00u, NULL, 0u)) {
         usbd_control_stall(dev);
     }
 }
@@ -84,7 +86,7 @@ static void ep0_send_next(struct usbd *dev)
     if (n == 0u && !dev->ep0_zlp) {
         /* Data stage done: expect the host's zero-length OUT status packet. */
         dev->ep0 = USBD_EP0_STATUS_OUT;
-        if (!dcd_ep_xfer(0x00u, dev->ep0_buf, sizeof dev->ep0_buf)) {
+        if (!dev->dcd->ep_xfer(dev->dcd_ctx, 0x00u, dev->ep0_buf, sizeof dev->ep0_buf)) {
             usbd_control_stall(dev);
         }
         return;
@@ -95,8 +97,8 @@ static void ep0_send_next(struct usbd *dev)
     const uint8_t *p = dev->ep0_data;
     dev->ep0_data += n;
     dev->ep0_left = (uint16_t)(dev->ep0_left - n);
-    /* dcd_ep_xfer takes a non-const buffer for both directions; IN transfers only read it. */
-    if (!dcd_ep_xfer(DCD_EP_IN | 0x00u, (uint8_t *)(uintptr_t)p, n)) {
+    /* ep_xfer takes a non-const buffer for both directions; IN transfers only read it. */
+    if (!dev->dcd->ep_xfer(dev->dcd_ctx, DCD_EP_IN | 0x00u, (uint8_t *)(uintptr_t)p, n)) {
         usbd_control_stall(dev);
     }
 }
@@ -134,13 +136,13 @@ static void set_configuration(struct usbd *dev, uint8_t value)
     if (value == dev->configuration) {
         /* Re-selecting the same configuration still resets the data toggles (USB 2.0 §9.1.1.5). */
         if (value != 0u) {
-            dcd_ep_stall(FCP_USB_EP_OUT, false);
-            dcd_ep_stall(FCP_USB_EP_IN, false);
+            dev->dcd->ep_stall(dev->dcd_ctx, FCP_USB_EP_OUT, false);
+            dev->dcd->ep_stall(dev->dcd_ctx, FCP_USB_EP_IN, false);
         }
         return;
     }
     if (dev->configuration != 0u) {
-        dcd_ep_close_all();
+        dev->dcd->ep_close_all(dev->dcd_ctx);
         usbd_vendor_close(dev);
     }
     dev->configuration = value;
@@ -175,7 +177,9 @@ static void standard_request(struct usbd *dev, const uint8_t s[8])
             break;
         }
         dev->address = (uint8_t)value;
-        dcd_set_address(dev->address);
+        if (dev->dcd->set_address != NULL) {
+            dev->dcd->set_address(dev->dcd_ctx, dev->address);
+        }
         usbd_control_ack(dev);
         return;
     case REQ_GET_CONFIGURATION:
@@ -185,7 +189,8 @@ static void standard_request(struct usbd *dev, const uint8_t s[8])
         send_small(dev, &dev->configuration, 1u, length);
         return;
     case REQ_SET_CONFIGURATION:
-        if (in || recipient != RT_DEVICE || value > CONFIG_VALUE || dev->address == 0u) {
+        if (in || recipient != RT_DEVICE || value > CONFIG_VALUE ||
+            (dev->address == 0u && dev->dcd->set_address != NULL)) {
             break;
         }
         set_configuration(dev, (uint8_t)value);
@@ -206,7 +211,7 @@ static void standard_request(struct usbd *dev, const uint8_t s[8])
             if (!endpoint_valid(dev, (uint8_t)index)) {
                 break;
             }
-            st[0] = dcd_ep_stalled((uint8_t)index) ? 1u : 0u;
+            st[0] = dev->dcd->ep_stalled(dev->dcd_ctx, (uint8_t)index) ? 1u : 0u;
         } else {
             break;
         }
@@ -220,7 +225,7 @@ static void standard_request(struct usbd *dev, const uint8_t s[8])
             !endpoint_valid(dev, (uint8_t)index) || DCD_EP_NUM(index) == 0u) {
             break;
         }
-        dcd_ep_stall((uint8_t)index, req == REQ_SET_FEATURE);
+        dev->dcd->ep_stall(dev->dcd_ctx, (uint8_t)index, req == REQ_SET_FEATURE);
         usbd_control_ack(dev);
         return;
     case REQ_GET_INTERFACE:

@@ -5,7 +5,6 @@
 
 #include <string.h>
 
-#include "dcd.h"
 
 _Static_assert((USBD_TX_RING & (USBD_TX_RING - 1u)) == 0u, "TX ring size must be a power of two");
 
@@ -14,7 +13,7 @@ static void rx_arm(struct usbd *dev)
 {
     dev->rx_len = 0u;
     dev->rx_off = 0u;
-    dev->rx_armed = dcd_ep_xfer(FCP_USB_EP_OUT, dev->rx_buf, FCP_USB_BULK_SIZE);
+    dev->rx_armed = dev->dcd->ep_xfer(dev->dcd_ctx, FCP_USB_EP_OUT, dev->rx_buf, FCP_USB_BULK_SIZE);
 }
 
 /* Offers the unread part of rx_buf to the application; re-arms when all of it was taken. */
@@ -47,7 +46,7 @@ static void tx_kick(struct usbd *dev)
     for (uint16_t i = 0; i < n; i++) {
         dev->tx_pkt[i] = dev->tx_ring[(tail + i) & (USBD_TX_RING - 1u)];
     }
-    if (!dcd_ep_xfer(FCP_USB_EP_IN, dev->tx_pkt, n)) {
+    if (!dev->dcd->ep_xfer(dev->dcd_ctx, FCP_USB_EP_IN, dev->tx_pkt, n)) {
         return;
     }
     dev->tx_busy = true;
@@ -57,8 +56,8 @@ static void tx_kick(struct usbd *dev)
 
 void usbd_vendor_open(struct usbd *dev)
 {
-    dcd_ep_open(FCP_USB_EP_OUT, FCP_USB_BULK_SIZE);
-    dcd_ep_open(FCP_USB_EP_IN, FCP_USB_BULK_SIZE);
+    dev->dcd->ep_open(dev->dcd_ctx, FCP_USB_EP_OUT, FCP_USB_BULK_SIZE);
+    dev->dcd->ep_open(dev->dcd_ctx, FCP_USB_EP_IN, FCP_USB_BULK_SIZE);
     dev->tx_busy = false;
     dev->tx_inflight = 0u;
     dev->tx_zlp_due = false;
@@ -97,7 +96,7 @@ void usbd_vendor_xfer_done(struct usbd *dev, uint8_t ep_addr, uint16_t len)
 
 size_t usbd_vendor_write(struct usbd *dev, const uint8_t *data, size_t n)
 {
-    uint32_t st = usbd_lock();
+    uint32_t st = dev->dcd->lock(dev->dcd_ctx);
     size_t took = 0u;
     if (dev->configuration != 0u) {
         uint32_t head = dev->tx_head;
@@ -109,15 +108,20 @@ size_t usbd_vendor_write(struct usbd *dev, const uint8_t *data, size_t n)
         dev->tx_head = head + (uint32_t)took;
         tx_kick(dev);
     }
-    usbd_unlock(st);
+    dev->dcd->unlock(dev->dcd_ctx, st);
     return took;
 }
 
 void usbd_vendor_resume(struct usbd *dev)
 {
-    uint32_t st = usbd_lock();
+    uint32_t st = dev->dcd->lock(dev->dcd_ctx);
     if (dev->configuration != 0u && !dev->rx_armed) {
         rx_deliver(dev);
     }
-    usbd_unlock(st);
+    dev->dcd->unlock(dev->dcd_ctx, st);
+}
+
+bool usbd_vendor_drained(const struct usbd *dev)
+{
+    return dev->tx_head == dev->tx_tail && !dev->tx_busy && !dev->tx_zlp_due;
 }

@@ -1,5 +1,6 @@
-/* The port's USB device stack: enumeration and EP0 control transfers over a dcd, serving the descriptor tables of
-   fcproto/usb.h, with the vendor bulk interface (usbd_vendor.c) and the DFU run-time interface (usbd_dfu.c). */
+/* The firmware's USB device stack (portable): enumeration and EP0 control transfers over a device controller
+   driver (dcd.h), serving the descriptor tables of fcproto/usb.h, with the vendor bulk interface (usbd_vendor.c),
+   the DFU run-time interface (usbd_dfu.c) and the Microsoft OS 2.0 descriptor set (fcp_usb_vendor_request). */
 /* SPDX-License-Identifier: MIT */
 #ifndef FC_USB_USBD_H
 #define FC_USB_USBD_H
@@ -9,6 +10,7 @@
 #include <stdint.h>
 
 #include "fcproto/usb.h"
+#include "usb/dcd.h"
 
 /* What the stack hands to the rest of the firmware. All three are called from the USB interrupt. */
 struct usbd_app {
@@ -40,6 +42,8 @@ enum usbd_after_status { USBD_AFTER_NONE = 0, USBD_AFTER_DFU_DETACH };
 /* One USB device. All fields are owned by the USB interrupt except where noted. */
 struct usbd {
     struct usbd_app app;
+    const struct dcd_ops *dcd;
+    void *dcd_ctx;
     uint8_t address;
     uint8_t configuration;           /* 0 = not configured */
     uint8_t dfu_state;               /* FCP_DFU_STATE_APP_IDLE / _APP_DETACH */
@@ -64,9 +68,10 @@ struct usbd {
     bool tx_zlp_due;                 /* last packet was full and the ring is empty: end with a ZLP */
 };
 
-/* Initialises dev for the MCU with unique id uid (serial number) and the application hooks. Does not touch
-   the controller: call dcd_init(dev) afterwards. */
-void usbd_init(struct usbd *dev, const uint32_t uid[3], const struct usbd_app *app);
+/* Initialises dev for the MCU with unique id uid (serial number), the application hooks and the controller
+   driver dcd (with its ctx). Does not touch the controller: start the controller afterwards. */
+void usbd_init(struct usbd *dev, const uint32_t uid[3], const struct usbd_app *app, const struct dcd_ops *dcd,
+               void *dcd_ctx);
 
 /* ---- events from the dcd (USB interrupt context) ---- */
 /* Bus reset: back to the default state, address 0, not configured. */
@@ -101,11 +106,7 @@ size_t usbd_vendor_write(struct usbd *dev, const uint8_t *data, size_t n);
 /* [main loop] Offers the not-yet-taken OUT bytes to the application again and re-arms the endpoint once all
    were taken. */
 void usbd_vendor_resume(struct usbd *dev);
-
-/* Critical section around the main-loop side of the bulk queues: masks the USB interrupt. The firmware binds it
-   to PRIMASK (usb_port.c); host tests bind it to no-ops. */
-uint32_t usbd_lock(void);
-/* Ends the critical section begun by usbd_lock(). */
-void usbd_unlock(uint32_t state);
+/* [main loop] True when the bulk IN queue is empty and nothing is on the wire (everything reached the host). */
+bool usbd_vendor_drained(const struct usbd *dev);
 
 #endif
