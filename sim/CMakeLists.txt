@@ -13,7 +13,7 @@ add_library(fcsim STATIC
   src/flash_file.c
   src/link_faults.c
   src/byte_fifo.c
-  src/usb_device.c
+  src/sim_dcd.c
   src/trigger_log.c
   src/fault_spec.c
   src/sim_prng.c
@@ -21,7 +21,7 @@ add_library(fcsim STATIC
   src/client.c
 )
 target_include_directories(fcsim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(fcsim PUBLIC fcproto Threads::Threads PRIVATE fwcore m)
+target_link_libraries(fcsim PUBLIC fcproto Threads::Threads PRIVATE fwcore fcusbd m)
 filtercam_warnings(fcsim)
 
 add_executable(filtercam-sim
@@ -49,3 +49,12 @@ filtercam_warnings(fcsim_client)
 install(TARGETS filtercam-sim RUNTIME DESTINATION filtercam/_sim)
 install(TARGETS fcsim_client LIBRARY DESTINATION filtercam/_sim)
 install(FILES umockdev/run.py umockdev/bridge.py umockdev/fcsim_client.py DESTINATION filtercam/_sim/umockdev)
+
+# The firmware's USB stack on Linux raw_gadget (a real host stack as peer: the VM tier, tests/vm).
+include(CheckIncludeFile)
+check_include_file(linux/usb/raw_gadget.h FC_HAVE_RAW_GADGET)
+if(FC_HAVE_RAW_GADGET)
+  add_executable(filtercam-sim-gadget gadget/main.c gadget/dcd_raw_gadget.c)
+  target_link_libraries(filtercam-sim-gadget PRIVATE fcsim fcusbd Threads::Threads)
+  filtercam_warnings(filtercam-sim-gadget)
+endif()

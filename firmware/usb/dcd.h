@@ -18,6 +18,9 @@ struct usbd;
 /* A controller's operations; every one gets the controller's ctx. Events go the other way, from the controller
    to the usbd_on_* functions of usb/usbd.h, in the controller's interrupt context. */
 struct dcd_ops {
+    /* Connect to the bus (D+ pull-up on: the host sees the device and enumerates it) or leave it. Called by the
+       firmware's main code (power-up, before a reset or bootloader jump), never by the stack itself. */
+    void (*connect)(void *ctx, bool on);
     /* Apply the device address of a SET_ADDRESS request. Called when the SETUP arrives, before the status stage
        (the OTG core answers the status stage at the old address by itself, RM0383 §22.17.5). NULL: the
        controller handles SET_ADDRESS itself and never passes it on (dummy_hcd, many UDCs); the device counts as

@@ -241,6 +241,12 @@ static void standard_request(struct usbd *dev, const uint8_t s[8])
             value != 0u) {
             break;
         }
+        /* Selecting a setting returns its endpoints to their defaults: halt cleared, toggle DATA0 (USB 2.0
+           §9.1.1.5). */
+        if (index == FCP_USB_IF_PROTOCOL) {
+            dev->dcd->ep_stall(dev->dcd_ctx, FCP_USB_EP_OUT, false);
+            dev->dcd->ep_stall(dev->dcd_ctx, FCP_USB_EP_IN, false);
+        }
         usbd_control_ack(dev);
         return;
     default: /* SET_DESCRIPTOR, SYNCH_FRAME and anything unknown */

@@ -106,6 +106,8 @@ size_t usbd_vendor_write(struct usbd *dev, const uint8_t *data, size_t n);
 /* [main loop] Offers the not-yet-taken OUT bytes to the application again and re-arms the endpoint once all
    were taken. */
 void usbd_vendor_resume(struct usbd *dev);
+/* [main loop] Bytes usbd_vendor_write() would take now. */
+size_t usbd_vendor_space(const struct usbd *dev);
 /* [main loop] True when the bulk IN queue is empty and nothing is on the wire (everything reached the host). */
 bool usbd_vendor_drained(const struct usbd *dev);
 

@@ -125,3 +125,8 @@ bool usbd_vendor_drained(const struct usbd *dev)
 {
     return dev->tx_head == dev->tx_tail && !dev->tx_busy && !dev->tx_zlp_due;
 }
+
+size_t usbd_vendor_space(const struct usbd *dev)
+{
+    return dev->configuration != 0u ? USBD_TX_RING - (size_t)(dev->tx_head - dev->tx_tail) : 0u;
+}

@@ -46,7 +46,7 @@ static void outputs_off(struct board *b) {
 /* The CPU stops: no timer, no main loop, no USB; then it starts again after BOARD_BOOT_NS. */
 static void restart(struct board *b) {
   (void)flash_file_persist(&b->flash);
-  usb_device_detach(&b->usb);
+  board_usb_connect(b, false);
   link_faults_reset(&b->link_out);
   link_faults_reset(&b->link_in);
   outputs_off(b);
@@ -59,6 +59,27 @@ static void restart(struct board *b) {
   vclock_disarm(&b->clock, VCLOCK_STEP);
   vclock_disarm(&b->clock, VCLOCK_LOOP);
   vclock_arm(&b->clock, VCLOCK_CPU, b->clock.now_ns + BOARD_BOOT_NS);
+}
+
+/* USB stack callbacks (the firmware's, as in the port's main.c). */
+static size_t usb_rx(void *ctx, const uint8_t *data, size_t n) {
+  struct board *b = ctx;
+  return b->halt == HALT_NONE ? fw_core_link_rx(&b->core, data, n) : 0;
+}
+
+static void usb_dfu_detach(void *ctx) { ((struct board *)ctx)->detach_requested = true; }
+
+/* The USB stack's RAM state as after reset; the host controller (sim_dcd) keeps its own. */
+static void usb_stack_init(struct board *b) {
+  const struct usbd_app app = {b, usb_rx, usb_dfu_detach, NULL};
+  usbd_init(&b->usb, b->cfg.uid, &app, b->dcd, b->dcd_ctx);
+}
+
+void board_usb_connect(struct board *b, bool on) {
+  if (b->usb_attached == on) return;
+  b->usb_attached = on;
+  if (on) b->usb_generation++;
+  b->dcd->connect(b->dcd_ctx, on);
 }
 
 static void init_fn(struct board *b) {
@@ -77,7 +98,8 @@ static void boot(struct board *b) {
     b->halt = HALT_BOOTLOADER; /* nothing runs; the device never enumerates */
     return;
   }
-  if (b->cable) usb_device_attach(&b->usb);
+  usb_stack_init(b);
+  if (b->cable) board_usb_connect(b, true);
   board_kick(b);
 }
 
@@ -114,7 +136,7 @@ void board_reset(struct board *b) { restart(b); }
 
 void board_unplug(struct board *b) {
   b->cable = false;
-  usb_device_detach(&b->usb);
+  board_usb_connect(b, false);
   link_faults_reset(&b->link_out);
   link_faults_reset(&b->link_in);
 }
@@ -123,7 +145,7 @@ void board_replug(struct board *b) {
   if (b->cable) return;
   b->cable = true;
   if (b->halt == HALT_NONE) {
-    usb_device_attach(&b->usb);
+    board_usb_connect(b, true);
     board_link_reset(b);
   }
 }
@@ -137,7 +159,7 @@ void board_detach_to_bootloader(struct board *b) {
 
 void board_check_halt(struct board *b) {
   if (!b->halt_action) return;
-  bool drained = b->usb.in.n == 0 && !b->usb.zlp_pending;
+  bool drained = usbd_vendor_drained(&b->usb);
   if (!drained && b->clock.now_ns < b->clock.at_ns[VCLOCK_CPU]) return;
   b->halt_action = false;
   vclock_disarm(&b->clock, VCLOCK_CPU);
@@ -147,7 +169,7 @@ void board_check_halt(struct board *b) {
   }
   /* The ROM bootloader: the application is gone until the next reset or power cycle. */
   (void)flash_file_persist(&b->flash);
-  usb_device_detach(&b->usb);
+  board_usb_connect(b, false);
   outputs_off(b);
   b->timer_armed = false;
   vclock_disarm(&b->clock, VCLOCK_STEP);
@@ -165,8 +187,10 @@ static int flash_status(int rc) {
   return FCSIM_ERR_IO;
 }
 
-int board_init(struct board *b, const struct fcsim_config *cfg) {
+int board_init(struct board *b, const struct fcsim_config *cfg, const struct dcd_ops *dcd, void *dcd_ctx) {
   memset(b, 0, sizeof *b);
+  b->dcd = dcd;
+  b->dcd_ctx = dcd_ctx;
   b->cfg = *cfg;
   b->cfg.flash_path = NULL;
   b->cfg.faults = NULL;
@@ -186,7 +210,15 @@ int board_init(struct board *b, const struct fcsim_config *cfg) {
     (void)flash_file_close(&b->flash);
     return FCSIM_ERR_NOMEM;
   }
-  usb_device_init(&b->usb, cfg->uid);
+  if (!b->dcd) { /* the in-process host, unless fcsim_create_on() gave a controller */
+    b->dcd = &sim_dcd_ops;
+    b->dcd_ctx = &b->host;
+  }
+  sim_dcd_init(&b->host, &b->usb);
+  usb_stack_init(b);
+  uint8_t desc[FCP_USB_SERIAL_DESC_LEN];
+  size_t n = fcp_usb_serial_desc(cfg->uid, desc, sizeof desc);
+  for (size_t i = 0; i < FCP_USB_SERIAL_DIGITS && 2 + 2 * i < n; i++) b->serial[i] = (char)desc[2 + 2 * i];
   hal_sim_setup(b);
   b->cable = true;
   restart(b);

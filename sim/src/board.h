@@ -1,4 +1,5 @@
-/* board: one simulated controller board — the firmware core, its simulated HAL, mechanics, flash and USB device.
+/* board: one simulated controller board — the firmware core, its simulated HAL, mechanics, flash, and the firmware's
+ * own USB device stack (firmware/usb) on the simulator's in-process host controller (sim_dcd).
  * SPDX-License-Identifier: MIT
  *
  * Internal to fcsim (the public, locked API is sim.c). Time is virtual nanoseconds (vclock.h). The firmware runs
@@ -22,7 +23,8 @@
 #include "motor.h"
 #include "limit_switch.h"
 #include "trigger_log.h"
-#include "usb_device.h"
+#include "sim_dcd.h"
+#include "usb/usbd.h"
 
 #define BOARD_MAX_SCHEDULED 64u
 /** Virtual time the CPU needs from power-on (or reset) to running fw_core_init, and to re-attaching USB. */
@@ -52,7 +54,14 @@ struct board {
   struct motor axis[FCSIM_MAX_AXES];
   struct limit_switch sw[FCSIM_MAX_AXES][2];
   struct flash_file flash;
-  struct usb_device usb;
+  struct usbd usb;                    /**< the firmware's USB stack */
+  struct sim_dcd host;                /**< the in-process host controller and bus (unused with an external dcd) */
+  const struct dcd_ops *dcd;          /**< the controller the stack runs on: &sim_dcd_ops or an external one */
+  void *dcd_ctx;
+  bool usb_attached;                  /**< connected to the bus (the host sees the device) */
+  uint32_t usb_generation;            /**< +1 per connection */
+  char serial[FCP_USB_SERIAL_DIGITS + 1];
+  bool detach_requested;              /**< DFU_DETACH completed: the board leaves for its bootloader */
   struct link_faults link_out, link_in;
   struct trigger_log triggers;
 
@@ -92,9 +101,14 @@ struct board {
 };
 
 /* board.c — lifetime, power, CPU state */
-/** Set up from cfg (validated by the caller) and power on; the firmware has booted and USB is attached when it
+/** Set up from cfg (validated by the caller) with the USB stack on controller dcd (NULL: the in-process host) and
+ *  power on; the firmware has booted and USB is attached when it
  *  returns FCSIM_OK. Errors: FCSIM_ERR_NOMEM, FCSIM_ERR_FLASH / FCSIM_ERR_IO (flash file), FCSIM_ERR_FIRMWARE. */
-int board_init(struct board *b, const struct fcsim_config *cfg);
+int board_init(struct board *b, const struct fcsim_config *cfg, const struct dcd_ops *dcd, void *dcd_ctx);
+/** Connect the USB device to the bus or leave it (cable, boot, reset, bootloader). */
+void board_usb_connect(struct board *b, bool on);
+/** True when the stack runs on the in-process host controller (the fcsim_bulk_* / fcsim_control path). */
+static inline bool board_inproc_usb(const struct board *b) { return b->dcd == &sim_dcd_ops; }
 /** Free resources (flash persisted). */
 void board_free(struct board *b);
 /** Power fails now and comes back: RAM and outputs lost, head stays, flash kept; boots after BOARD_BOOT_NS. */

@@ -28,13 +28,7 @@ void board_link_reset(struct board *b) {
 
 void board_deliver_out(struct board *b) {
   if (b->halt != HALT_NONE) return;
-  uint8_t buf[256];
-  while (b->usb.out.n > 0) {
-    size_t n = byte_fifo_peek(&b->usb.out, buf, sizeof buf);
-    size_t took = fw_core_link_rx(&b->core, buf, n);
-    byte_fifo_drop(&b->usb.out, took);
-    if (took < n) break;
-  }
+  if (board_inproc_usb(b)) sim_dcd_pump_out(&b->host);
 }
 
 void board_kick(struct board *b) {
@@ -136,7 +130,7 @@ bool board_run_busy(struct board *b, uint64_t limit_ns, bool stop_on_output) {
   uint64_t produced = b->in_produced;
   board_apply_due(b);
   while (board_busy(b)) {
-    if (stop_on_output && b->in_produced != produced && (b->usb.in.n > 0 || b->usb.zlp_pending)) return false;
+    if (stop_on_output && b->in_produced != produced && sim_dcd_in_pending(&b->host)) return false;
     enum vclock_timer t;
     uint64_t at;
     if (!vclock_next(&b->clock, &t, &at) || at > limit_ns) {

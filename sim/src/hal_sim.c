@@ -80,20 +80,22 @@ static uint64_t h_clock_us(void *ctx) { return board_device_us(M(ctx)); }
 
 static void to_fifo(void *arg, const uint8_t *data, size_t n) {
   struct board *m = arg;
-  (void)byte_fifo_put(&m->usb.in, data, n);
-  m->usb.zlp_pending = false;
-  m->in_produced += n;
+  size_t took = usbd_vendor_write(&m->usb, data, n); /* h_link_tx made sure all of it fits */
+  m->in_produced += took;
 }
 
 static size_t h_link_tx(void *ctx, const uint8_t *data, size_t n) {
   struct board *m = M(ctx);
-  if (!m->usb.attached || m->usb.configuration == 0) return n; /* nobody listens: the bytes are lost */
-  size_t space = byte_fifo_space(&m->usb.in);
+  if (!m->usb_attached || m->usb.configuration == 0) return n; /* nobody listens: the bytes are lost */
+  size_t space = usbd_vendor_space(&m->usb);
   space = space > m->link_in.n ? space - m->link_in.n : 0;
   if (n > space) n = space;
   link_faults_feed(&m->link_in, &m->prng, data, n, to_fifo, m);
   return n;
 }
+
+/* The firmware took bytes it had refused: the stack offers the rest of the packet again and re-arms bulk OUT. */
+static void h_link_rx_resume(void *ctx) { usbd_vendor_resume(&M(ctx)->usb); }
 
 /* A power cut inside firmware code: leave it at once, as the CPU would. */
 static void cut(struct board *m) {
@@ -194,7 +196,7 @@ void hal_sim_setup(struct board *m) {
       .timer_stop = h_timer_stop,
       .clock_us = h_clock_us,
       .link_tx = h_link_tx,
-      .link_rx_resume = NULL,
+      .link_rx_resume = h_link_rx_resume,
       .flash_erase = h_flash_erase,
       .flash_program = h_flash_program,
       .flash_read = h_flash_read,

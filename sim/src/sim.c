@@ -117,8 +117,10 @@ static int inject_all(struct board *b, const struct fcsim_fault *f, size_t n) {
   return FCSIM_OK;
 }
 
-int fcsim_create(const struct fcsim_config *cfg, struct fcsim **out) {
-  if (!cfg || !out) return FCSIM_ERR_INVAL;
+int fcsim_create(const struct fcsim_config *cfg, struct fcsim **out) { return fcsim_create_on(cfg, NULL, NULL, out); }
+
+int fcsim_create_on(const struct fcsim_config *cfg, const struct dcd_ops *dcd, void *dcd_ctx, struct fcsim **out) {
+  if (!cfg || !out || (dcd && cfg->clock != FCSIM_CLOCK_REALTIME)) return FCSIM_ERR_INVAL;
   *out = NULL;
   int rc = check_config(cfg);
   if (rc != FCSIM_OK) return rc;
@@ -127,16 +129,19 @@ int fcsim_create(const struct fcsim_config *cfg, struct fcsim **out) {
   if (fcsim_parse_faults(cfg->faults, faults, FAULTS_MAX, &nf, NULL, 0) != FCSIM_OK) return FCSIM_ERR_INVAL;
   struct fcsim *s = calloc(1, sizeof *s);
   if (!s) return FCSIM_ERR_NOMEM;
-  rc = board_init(&s->b, cfg);
+  pthread_mutex_init(&s->lock, NULL);
+  lock(s); /* an external controller's events may arrive as soon as the board connects */
+  rc = board_init(&s->b, cfg, dcd, dcd_ctx);
   if (rc == FCSIM_OK) {
     rc = inject_all(&s->b, faults, nf);
     if (rc != FCSIM_OK) board_free(&s->b);
   }
+  unlock(s);
   if (rc != FCSIM_OK) {
+    pthread_mutex_destroy(&s->lock);
     free(s);
     return rc;
   }
-  pthread_mutex_init(&s->lock, NULL);
   *out = s;
   return FCSIM_OK;
 }
@@ -155,19 +160,20 @@ static void catch_up(struct board *b) {
 
 static void to_out_fifo(void *arg, const uint8_t *data, size_t n) {
   struct board *b = arg;
-  (void)byte_fifo_put(&b->usb.out, data, n);
+  (void)byte_fifo_put(&b->host.out_pending, data, n);
 }
 
 int fcsim_bulk_out(struct fcsim *sim, const uint8_t *data, size_t len) {
   if (!sim || (!data && len)) return FCSIM_ERR_INVAL;
+  if (!board_inproc_usb(&sim->b)) return FCSIM_ERR_STATE;
   if (len > INT32_MAX) return FCSIM_ERR_INVAL;
   lock(sim);
   struct board *b = &sim->b;
   catch_up(b);
   int rc = (int)len;
-  size_t space = byte_fifo_space(&b->usb.out);
-  if (!b->usb.attached || b->usb.configuration == 0) rc = FCSIM_ERR_NODEV;
-  else if (b->usb.halt_out) rc = FCSIM_ERR_STALL;
+  size_t space = byte_fifo_space(&b->host.out_pending);
+  if (!b->host.attached || b->usb.configuration == 0) rc = FCSIM_ERR_NODEV;
+  else if (sim_dcd_out_halted(&b->host)) rc = FCSIM_ERR_STALL;
   else if (len > (space > b->link_out.n ? space - b->link_out.n : 0)) rc = FCSIM_ERR_AGAIN;
   if (rc >= 0) {
     link_faults_feed(&b->link_out, &b->prng, data, len, to_out_fifo, b);
@@ -180,13 +186,14 @@ int fcsim_bulk_out(struct fcsim *sim, const uint8_t *data, size_t len) {
 }
 
 static int bulk_in_locked(struct board *b, uint8_t *buf, size_t cap) {
-  int rc = usb_device_bulk_in(&b->usb, buf, cap);
+  int rc = sim_dcd_bulk_in(&b->host, buf, cap);
   if (rc >= 0) board_check_halt(b);
   return rc;
 }
 
 int fcsim_bulk_in(struct fcsim *sim, uint8_t *buf, size_t cap) {
   if (!sim || (!buf && cap)) return FCSIM_ERR_INVAL;
+  if (!board_inproc_usb(&sim->b)) return FCSIM_ERR_STATE;
   if (cap > INT32_MAX) cap = INT32_MAX;
   lock(sim);
   int rc = bulk_in_locked(&sim->b, buf, cap);
@@ -210,6 +217,7 @@ static void run_locked(struct board *b, uint64_t max_us) {
 
 int fcsim_bulk_in_run(struct fcsim *sim, uint8_t *buf, size_t cap) {
   if (!sim || (!buf && cap)) return FCSIM_ERR_INVAL;
+  if (!board_inproc_usb(&sim->b)) return FCSIM_ERR_STATE;
   if (cap > INT32_MAX) cap = INT32_MAX;
   lock(sim);
   int rc = bulk_in_locked(&sim->b, buf, cap);
@@ -223,17 +231,40 @@ int fcsim_bulk_in_run(struct fcsim *sim, uint8_t *buf, size_t cap) {
 
 int fcsim_control(struct fcsim *sim, const struct fcsim_setup *setup, uint8_t *data) {
   if (!sim || !setup || (!data && setup->wLength)) return FCSIM_ERR_INVAL;
+  if (!board_inproc_usb(&sim->b)) return FCSIM_ERR_STATE;
   lock(sim);
   struct board *b = &sim->b;
   catch_up(b);
   uint8_t config_before = b->usb.configuration;
-  int rc = usb_device_control(&b->usb, setup, data);
+  int rc = b->halt == HALT_NONE ? sim_dcd_control(&b->host, setup, data) : FCSIM_ERR_NODEV;
   if (rc >= 0 && b->usb.configuration != config_before) {
     board_link_reset(b); /* SET_CONFIGURATION resets the link: framing starts over */
   }
-  if (b->usb.detach_requested) {
-    b->usb.detach_requested = false;
+  if (b->detach_requested) {
+    b->detach_requested = false;
     board_detach_to_bootloader(b);
+  }
+  unlock(sim);
+  return rc;
+}
+
+int fcsim_usb_event(struct fcsim *sim, void (*fn)(struct usbd *usb, void *arg), void *arg) {
+  if (!sim || !fn) return FCSIM_ERR_INVAL;
+  lock(sim);
+  struct board *b = &sim->b;
+  catch_up(b);
+  int rc = FCSIM_ERR_NODEV;
+  if (b->halt == HALT_NONE && b->usb_attached) {
+    uint8_t config_before = b->usb.configuration;
+    fn(&b->usb, arg);
+    if (b->usb.configuration != config_before) board_link_reset(b);
+    if (b->detach_requested) {
+      b->detach_requested = false;
+      board_detach_to_bootloader(b);
+    }
+    board_kick(b);
+    board_run_to(b, b->clock.now_ns);
+    rc = FCSIM_OK;
   }
   unlock(sim);
   return rc;
@@ -241,14 +272,19 @@ int fcsim_control(struct fcsim *sim, const struct fcsim_setup *setup, uint8_t *d
 
 int fcsim_descriptors(struct fcsim *sim, uint8_t *buf, size_t cap) {
   if (!sim || (!buf && cap)) return FCSIM_ERR_INVAL;
-  return usb_device_descriptors(buf, cap);
+  size_t total = FCP_USB_DEVICE_DESC_LEN + FCP_USB_CONFIG_DESC_LEN;
+  uint8_t all[FCP_USB_DEVICE_DESC_LEN + FCP_USB_CONFIG_DESC_LEN];
+  memcpy(all, fcp_usb_device_desc, FCP_USB_DEVICE_DESC_LEN);
+  memcpy(all + FCP_USB_DEVICE_DESC_LEN, fcp_usb_config_desc, FCP_USB_CONFIG_DESC_LEN);
+  memcpy(buf, all, cap < total ? cap : total);
+  return (int)total;
 }
 
 int fcsim_serial(struct fcsim *sim, char *buf, size_t cap) {
   if (!sim || !buf) return FCSIM_ERR_INVAL;
-  size_t n = strlen(sim->b.usb.serial); /* fixed at creation: no lock needed */
+  size_t n = strlen(sim->b.serial); /* fixed at creation: no lock needed */
   if (cap <= n) return FCSIM_ERR_INVAL;
-  memcpy(buf, sim->b.usb.serial, n + 1);
+  memcpy(buf, sim->b.serial, n + 1);
   return (int)n;
 }
 
@@ -259,12 +295,12 @@ int fcsim_info(struct fcsim *sim, struct fcsim_info *info) {
   catch_up(b);
   *info = (struct fcsim_info){
       .now_us = b->clock.now_ns / 1000u,
-      .attached = b->usb.attached,
+      .attached = b->usb_attached,
       .powered = true,
       .bootloader = b->halt == HALT_BOOTLOADER && !b->halt_action,
       .configuration = b->usb.configuration,
       .boots = b->boots,
-      .usb_generation = b->usb.generation,
+      .usb_generation = b->usb_generation,
       .axes = b->cfg.axes,
       .dropped_out = b->link_out.dropped,
       .dropped_in = b->link_in.dropped,

@@ -21,6 +21,12 @@ void fake_dcd_reset(void)
     fake_address = 0u;
 }
 
+static void connect(void *ctx, bool on)
+{
+    (void)ctx;
+    (void)on;
+}
+
 static void set_address(void *ctx, uint8_t addr)
 {
     (void)ctx;
@@ -86,6 +92,7 @@ static void unlock(void *ctx, uint32_t state)
 }
 
 const struct dcd_ops fake_dcd_ops = {
+    .connect = connect,
     .set_address = set_address,
     .ep_open = ep_open,
     .ep_close_all = ep_close_all,

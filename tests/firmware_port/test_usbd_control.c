@@ -205,6 +205,11 @@ static void test_status_and_halt(void)
     EXPECT(control(&dev, 0x00, 3, 1, 0, 0).stalled);     /* DEVICE_REMOTE_WAKEUP unsupported */
     EXPECT(control(&dev, 0x81, 0, 0, 2, 2).stalled);     /* interface 2 does not exist */
     EXPECT_EQ(control(&dev, 0x81, 0, 0, 1, 2).len, 2);
+    /* SET_INTERFACE returns the interface's endpoints to their defaults, halt included (USB 2.0 §9.1.1.5). */
+    EXPECT(control(&dev, 0x02, 3, 0, FCP_USB_EP_OUT, 0).acked);
+    EXPECT(control(&dev, 0x02, 3, 0, FCP_USB_EP_IN, 0).acked);
+    EXPECT(control(&dev, 0x01, 11, 0, FCP_USB_IF_PROTOCOL, 0).acked);
+    EXPECT(!fake_out[1].stalled && !fake_in[1].stalled);
 }
 
 static void test_dfu_runtime(void)

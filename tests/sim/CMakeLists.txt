@@ -6,7 +6,7 @@ filtercam_warnings(simtest)
 
 foreach(t test_sim_parts test_sim_clock test_sim_motion test_sim_flash test_sim_faults test_sim_usb)
   add_executable(${t} ${t}.c)
-  target_link_libraries(${t} PRIVATE simtest m)
+  target_link_libraries(${t} PRIVATE simtest fcusbd m)
   target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/sim/src)
   filtercam_warnings(${t})
   add_test(NAME ${t} COMMAND ${t})

@@ -15,7 +15,7 @@
 #include "link_faults.h"
 #include "motor.h"
 #include "simtest.h"
-#include "usb_device.h"
+#include "sim_dcd.h"
 #include "vclock.h"
 
 static void test_vclock(void) {
@@ -213,37 +213,44 @@ static void test_flash(void) {
   CHECK(rmdir(dir) == 0, "no temp files left behind");
 }
 
+/* The firmware's USB stack on the simulator's host controller: bulk IN packet semantics, halt, detach. */
 static void test_usb_packets(void) {
-  struct usb_device u;
+  struct usbd u;
+  struct sim_dcd host;
   uint32_t uid[3] = {0x00360025, 0x12345678, 0x9ABCDEF0};
-  usb_device_init(&u, uid);
-  CHECK(strcmp(u.serial, "00360025123456789ABCDEF0") == 0, "serial %s", u.serial);
+  const struct usbd_app app = {NULL, NULL, NULL, NULL};
+  usbd_init(&u, uid, &app, &sim_dcd_ops, &host);
+  sim_dcd_init(&host, &u);
   uint8_t buf[256];
-  CHECK(usb_device_bulk_in(&u, buf, sizeof buf) == FCSIM_ERR_NODEV, "detached");
-  usb_device_attach(&u);
-  CHECK(usb_device_bulk_in(&u, buf, sizeof buf) == FCSIM_ERR_AGAIN, "empty");
+  CHECK(sim_dcd_bulk_in(&host, buf, sizeof buf) == FCSIM_ERR_NODEV, "detached");
+  sim_dcd_attach(&host);
+  CHECK(u.configuration == 1, "enumerated and configured");
+  CHECK(sim_dcd_bulk_in(&host, buf, sizeof buf) == FCSIM_ERR_AGAIN, "empty");
   uint8_t data[200];
   for (int i = 0; i < 200; i++) data[i] = (uint8_t)i;
-  byte_fifo_put(&u.in, data, 128);
-  CHECK(usb_device_bulk_in(&u, buf, 64) == 64, "buffer full ends the transfer");
-  CHECK(usb_device_bulk_in(&u, buf, 256) == 64 && buf[0] == 64, "last full packet: its ZLP ends the transfer");
-  CHECK(usb_device_bulk_in(&u, buf, 256) == FCSIM_ERR_AGAIN, "ZLP consumed with it");
-  byte_fifo_put(&u.in, data, 64);
-  CHECK(usb_device_bulk_in(&u, buf, 64) == 64, "exactly one packet into a 64-byte buffer");
-  CHECK(usb_device_bulk_in(&u, buf, 64) == 0, "then the zero-length packet");
-  byte_fifo_put(&u.in, data, 100);
-  CHECK(usb_device_bulk_in(&u, buf, 10) == FCSIM_ERR_OVERFLOW, "packet larger than the buffer");
-  CHECK(usb_device_bulk_in(&u, buf, 256) == 100, "64 + short 36 in one transfer");
+  CHECK(usbd_vendor_write(&u, data, 128) == 128, "queued");
+  CHECK(sim_dcd_bulk_in(&host, buf, 64) == 64, "buffer full ends the transfer");
+  CHECK(sim_dcd_bulk_in(&host, buf, 256) == 64 && buf[0] == 64, "last full packet: its ZLP ends the transfer");
+  CHECK(sim_dcd_bulk_in(&host, buf, 256) == FCSIM_ERR_AGAIN, "ZLP consumed with it");
+  CHECK(usbd_vendor_drained(&u), "drained");
+  usbd_vendor_write(&u, data, 64);
+  CHECK(sim_dcd_bulk_in(&host, buf, 64) == 64, "exactly one packet into a 64-byte buffer");
+  CHECK(sim_dcd_bulk_in(&host, buf, 64) == 0, "then the zero-length packet");
+  usbd_vendor_write(&u, data, 100);
+  CHECK(sim_dcd_bulk_in(&host, buf, 10) == FCSIM_ERR_OVERFLOW, "packet larger than the buffer");
+  CHECK(sim_dcd_bulk_in(&host, buf, 256) == 100, "64 + short 36 in one transfer");
   struct fcsim_setup halt = {0x02, 3, 0, FCP_USB_EP_IN, 0};
-  CHECK(usb_device_control(&u, &halt, NULL) == 0, "SET_FEATURE(HALT)");
-  byte_fifo_put(&u.in, data, 3);
-  CHECK(usb_device_bulk_in(&u, buf, 64) == FCSIM_ERR_STALL, "halted endpoint stalls");
+  CHECK(sim_dcd_control(&host, &halt, NULL) == 0, "SET_FEATURE(HALT)");
+  usbd_vendor_write(&u, data, 3);
+  CHECK(sim_dcd_bulk_in(&host, buf, 64) == FCSIM_ERR_STALL, "halted endpoint stalls");
   halt.bRequest = 1;
-  CHECK(usb_device_control(&u, &halt, NULL) == 0 && usb_device_bulk_in(&u, buf, 64) == 3, "CLEAR_FEATURE(HALT)");
+  CHECK(sim_dcd_control(&host, &halt, NULL) == 0 && sim_dcd_bulk_in(&host, buf, 64) == 3, "CLEAR_FEATURE(HALT)");
   struct fcsim_setup bad = {0x80, 0x06, 0x0700, 0, 10};
-  CHECK(usb_device_control(&u, &bad, buf) == FCSIM_ERR_STALL, "unknown descriptor stalls");
-  usb_device_detach(&u);
-  CHECK(u.in.n == 0 && usb_device_control(&u, &bad, buf) == FCSIM_ERR_NODEV, "detach loses buffers");
+  CHECK(sim_dcd_control(&host, &bad, buf) == FCSIM_ERR_STALL, "unknown descriptor stalls");
+  usbd_vendor_write(&u, data, 3);
+  sim_dcd_detach(&host);
+  CHECK(usbd_vendor_drained(&u) && u.configuration == 0 && sim_dcd_control(&host, &bad, buf) == FCSIM_ERR_NODEV,
+        "detach loses buffers");
 }
 
 static void test_fault_spec(void) {

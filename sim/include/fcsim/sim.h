@@ -216,6 +216,21 @@ struct fcsim_info {
 /** Fill `info` with the current state. */
 int fcsim_info(struct fcsim *sim, struct fcsim_info *info);
 
+/* ---------------------------------------------------------------- an external USB controller */
+
+struct dcd_ops;
+struct usbd;
+
+/** fcsim_create(), but the firmware's USB stack runs on the device controller driver `dcd` (firmware/usb/dcd.h,
+ *  e.g. Linux raw_gadget) instead of the in-process host: the host is then a real one, and fcsim_bulk_*() and
+ *  fcsim_control() return FCSIM_ERR_STATE. Needs FCSIM_CLOCK_REALTIME. The board calls dcd->connect() from inside
+ *  fcsim calls (with the handle locked); the controller reports its events with fcsim_usb_event(). */
+int fcsim_create_on(const struct fcsim_config *cfg, const struct dcd_ops *dcd, void *dcd_ctx, struct fcsim **out);
+
+/** Run fn(usb, arg) as the USB interrupt of the board (handle locked): fn calls the usbd_on_*() event functions.
+ *  Then the firmware's main loop runs. FCSIM_ERR_NODEV (fn not called) while the device is off the bus. */
+int fcsim_usb_event(struct fcsim *sim, void (*fn)(struct usbd *usb, void *arg), void *arg);
+
 /* ---------------------------------------------------------------- clock */
 
 /** Let the device run. Fast mode: process events until the machine is idle, or until the firmware has queued

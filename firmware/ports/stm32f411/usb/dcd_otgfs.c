@@ -386,7 +386,14 @@ void otg_fs_irq_handler(void)
     }
 }
 
+static void connect(void *ctx, bool on)
+{
+    (void)ctx;
+    dcd_otgfs_connect(on);
+}
+
 const struct dcd_ops dcd_otgfs_ops = {
+    .connect = connect,
     .set_address = set_address,
     .ep_open = ep_open,
     .ep_close_all = ep_close_all,

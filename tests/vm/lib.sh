@@ -1,0 +1,41 @@
+# SPDX-License-Identifier: MIT
+# Helpers for the scenarios (sourced inside the VM; $FILTERCAM_REPO and $FCVM_OUT are set by tests/vm/init.sh).
+OUT=${FCVM_OUT:-/tmp}
+BUILD=${FILTERCAM_BUILD:-$FILTERCAM_REPO/build/default}
+export PATH="$FILTERCAM_REPO/.venv/bin:$PATH"
+BG_PIDS=""
+
+step() { printf '\n=== %s (%s s)\n' "$1" "$(cut -d' ' -f1 /proc/uptime)"; }
+die() { echo "FAIL: $*"; exit 1; }
+expect_in() { grep -qF -- "$2" "$1" || die "$1 lacks: $2"; }
+
+# udevd, so that libusb (built with udev) receives hotplug events.
+start_udev() {
+  /lib/systemd/systemd-udevd --daemon
+  udevadm trigger --action=add >/dev/null 2>&1 || true
+  udevadm settle --timeout=30 || true
+}
+
+# filtercam-sim-gadget in the background, its log in $OUT/gadget.log.
+gadget() {
+  "$BUILD/sim/filtercam-sim-gadget" "$@" > "$OUT/gadget.log" 2>&1 &
+  GADGET_PID=$!
+  BG_PIDS="$BG_PIDS $GADGET_PID"
+}
+
+# wait_usb VID:PID present|absent: poll the kernel's device list (at most 60 s of guest time).
+wait_usb() {
+  i=0
+  while :; do
+    if lsusb -d "$1" >/dev/null 2>&1; then now=present; else now=absent; fi
+    [ "$now" = "$2" ] && return 0
+    i=$((i + 1))
+    [ $i -le 600 ] || die "USB device $1 not $2 after 60 s"
+    sleep 0.1
+  done
+}
+
+fc() { filtercam "$@"; }
+
+cleanup() { for p in $BG_PIDS; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
+trap cleanup EXIT
