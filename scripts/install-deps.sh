@@ -16,6 +16,8 @@ packages=(
   python3 python3-dev python3-venv python3-pip python3-gi
   # emulated USB devices for libusb and pyusb
   umockdev libumockdev-dev gir1.2-umockdev-1.0
+  # the VM tier (tests/vm): the emulator, the initramfs tools, and the host tools run inside the guest
+  qemu-system-x86 busybox-static cpio kmod usbutils udev
 )
 
 if [ "$(id -u)" -ne 0 ]; then sudo=sudo; else sudo=; fi

@@ -35,13 +35,19 @@ def main() -> int:
     msos = bytes(dev.ctrl_transfer(0xC0, vendor_code, 0, 7, total))
     assert len(msos) == total and msos[2:4] == b"\x00\x00", msos.hex()  # MS_OS_20_SET_HEADER_DESCRIPTOR
     assert b"WINUSB\x00\x00" in msos, "WinUSB compatible ID"
-    # A request the device does not know stalls (and the next one works).
-    try:
-        dev.ctrl_transfer(0x80, 6, 0x0700, 0, 10)
-        raise AssertionError("OTHER_SPEED_CONFIGURATION did not stall")
-    except usb.core.USBError as e:
-        assert e.errno == 32, e  # EPIPE: stall
-    assert bytes(dev.ctrl_transfer(0x80, 6, 0x0100, 0, 18))[:2] == b"\x12\x01"
+    # Requests the device does not know, or malformed ones, stall; the next request works.
+    malformed = [(0x80, 6, 0x0700, 0, 10),          # OTHER_SPEED_CONFIGURATION (full-speed only device)
+                 (0x80, 6, 0x0363, 0x0409, 255),    # string descriptor 99 does not exist
+                 (0x80, 6, 0x0000, 0, 64),          # descriptor type 0
+                 (0x00, 9, 1, 0, b"xx"),            # SET_CONFIGURATION with a data stage
+                 (0xC0, vendor_code, 0, 99, 16)]    # MS OS 2.0 vendor request with an unknown wIndex
+    for rt, req, value, index, arg in malformed:
+        try:
+            dev.ctrl_transfer(rt, req, value, index, arg)
+            raise AssertionError(f"request {rt:02x} {req} {value:04x} {index} did not stall")
+        except usb.core.USBError as e:
+            assert e.errno == 32, e  # EPIPE: stall
+        assert bytes(dev.ctrl_transfer(0x80, 6, 0x0100, 0, 18))[:2] == b"\x12\x01"
     print(f"pyusb: ok (BOS {len(bos)} bytes, MS OS 2.0 set {total} bytes, vendor code {vendor_code})")
     return 0
 

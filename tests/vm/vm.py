@@ -26,6 +26,7 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 SCENARIOS = HERE / "scenarios"
 SKIP = 77
+T0 = time.monotonic()
 QEMU = "qemu-system-x86_64"
 
 sys.path.insert(0, str(HERE))
@@ -106,6 +107,8 @@ def main() -> int:
     r.add_argument("--timeout", type=float, default=300.0, help="seconds per scenario (default 300)")
     a = sub.add_parser("all", help="run every scenario")
     a.add_argument("--timeout", type=float, default=300.0)
+    a.add_argument("--budget", type=float, default=600.0,
+                   help="seconds for the whole run, image build included (default 600); exceeding it fails")
     sub.add_parser("list", help="list the scenarios")
     sub.add_parser("image", help="build or find the cached image and print its folder")
     args = ap.parse_args()
@@ -121,9 +124,15 @@ def main() -> int:
         print(img)
         return 0
     names = scenario_names() if args.cmd == "all" else args.names
+    budget_end = T0 + getattr(args, "budget", float("inf"))
     failed = []
     for name in names:
-        rc, wall, guest = run_scenario(img, name, args.timeout)
+        left = budget_end - time.monotonic()
+        if left <= 0:
+            print(f"vm: {name}: not run, the budget of {args.budget:.0f} s is spent", file=sys.stderr)
+            failed.append(name)
+            continue
+        rc, wall, guest = run_scenario(img, name, min(args.timeout, left))
         report(name, rc, wall, guest)
         if rc != 0:
             failed.append(name)

@@ -53,6 +53,12 @@ add_executable(fc-qemu-smoke qemu/smoke_main.c qemu/semihost.c hal_stm32.c)
 target_link_libraries(fc-qemu-smoke PRIVATE fcport_stm32f411 fwcore)
 fc_firmware_image(fc-qemu-smoke)
 
+# Firmware in the loop: the core with the port's HAL, linked over USART1 for QEMU's netduinoplus2 (no USB model);
+# tests/firmware_port/qemu_fil.py drives it through the host's uart: transport.
+add_executable(fc-qemu-fil qemu/fil_main.c qemu/uart_link.c hal_stm32.c)
+target_link_libraries(fc-qemu-fil PRIVATE fcport_stm32f411 fwcore)
+fc_firmware_image(fc-qemu-fil)
+
 find_program(FC_QEMU_ARM qemu-system-arm)
 if(FC_QEMU_ARM)
   add_test(NAME firmware.qemu_smoke

@@ -21,7 +21,9 @@ extern "C" {
  * Backends, one folder each under host/src/transport/:
  *   usb     libusb-1.0, asynchronous bulk transfers serviced by an event thread, hotplug-assisted reconnection;
  *   socket  the filtercam-sim daemon's Unix socket (the same USB-level traffic, framed per transfer);
- *   sim     an in-process simulator (fcsim), for fast tests.
+ *   sim     an in-process simulator (fcsim), for fast tests;
+ *   uart    the same frames as one byte stream over a serial line: a tty, or an emulator's serial port on a
+ *           Unix socket (the cross-compiled firmware under QEMU, tests/firmware_port/qemu_fil.py).
  *
  * Thread-safety: fc_transport_write may be called from any number of threads (writes are serialised);
  * fc_transport_read and fc_transport_reopen must be called from one thread at a time (the reader);
@@ -35,6 +37,7 @@ typedef enum fc_transport_kind {
     FC_TRANSPORT_USB = 0,
     FC_TRANSPORT_SOCKET = 1,
     FC_TRANSPORT_SIM = 2,
+    FC_TRANSPORT_UART = 3,
 } fc_transport_kind;
 
 /**
@@ -65,7 +68,8 @@ int fc_transport_open_sim(struct fcsim *sim, fc_transport **out);
 struct fcsim *fc_transport_sim_handle(fc_transport *t);
 
 /**
- * Open a transport from a spec string: "usb" (or NULL/""), "socket:PATH", "sim" (a new in-process simulator
+ * Open a transport from a spec string: "usb" (or NULL/""), "socket:PATH", "uart:PATH" (a tty or a Unix socket
+ * carrying the byte stream; no serial-number match, no control transfers), "sim" (a new in-process simulator
  * owned by the transport, virtual clock faster than real time) or "sim:realtime" (the same, clock following
  * CLOCK_MONOTONIC). `serial` selects the controller for usb and socket (NULL: the first).
  * Errors: as the backend's open, FC_DEV_E_INVALID for an unknown spec.

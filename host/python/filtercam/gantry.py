@@ -116,11 +116,12 @@ class Gantry:
     @classmethod
     def open(cls, serial: str | None = None, transport: str = "usb", *, heartbeat_ms: int = 250,
              watchdog_ms: int | None = None, clock_sync_ms: int = 1000, queue_len: int = 256) -> "Gantry":
-        """Open a controller: ``transport`` is "usb", "socket:PATH" (the filtercam-sim daemon) or "sim"
-        (an in-process simulator); ``serial`` selects one controller (None: the first). ``watchdog_ms``
-        arms the device watchdog with every heartbeat (None: leave it as configured on the device)."""
-        if transport not in ("usb", "sim", "sim:realtime") and not transport.startswith("socket:"):
-            raise InputError(f"unknown transport {transport!r}: use usb, socket:PATH or sim")
+        """Open a controller: ``transport`` is "usb", "socket:PATH" (the filtercam-sim daemon), "uart:PATH" (a
+        serial line: a tty or an emulator's serial port on a Unix socket) or "sim" (an in-process simulator);
+        ``serial`` selects one controller (None: the first). ``watchdog_ms`` arms the device watchdog with every
+        heartbeat (None: leave it as configured on the device)."""
+        if transport not in ("usb", "sim", "sim:realtime") and not transport.startswith(("socket:", "uart:")):
+            raise InputError(f"unknown transport {transport!r}: use usb, socket:PATH, uart:PATH or sim")
         handle = _core().GantryHandle(transport, serial, heartbeat_ms, -1 if watchdog_ms is None else watchdog_ms,
                                       clock_sync_ms, queue_len)
         return cls(handle)

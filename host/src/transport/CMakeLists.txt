@@ -8,6 +8,7 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/libusb/usb_transport.c
   ${CMAKE_CURRENT_SOURCE_DIR}/socket/socket_transport.c
   ${CMAKE_CURRENT_SOURCE_DIR}/sim/sim_transport.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/uart/uart_transport.c
 )
 # fcsim (sim/) provides the in-process simulator and the filtercam-sim socket client.
 target_link_libraries(filtercam PUBLIC PkgConfig::LIBUSB fcsim)

@@ -29,6 +29,8 @@ int fc_transport_open_spec(const char *spec, const char *serial, fc_transport **
         return fc_transport_usb_open(serial, out);
     if (strncmp(spec, "socket:", 7) == 0 && spec[7])
         return fc_transport_socket_open(spec + 7, serial, out);
+    if (strncmp(spec, "uart:", 5) == 0 && spec[5])
+        return fc_transport_uart_open(spec + 5, out);
     if (strcmp(spec, "sim") == 0)
         return fc_transport_sim_open_owned(0, out);
     if (strcmp(spec, "sim:realtime") == 0)

@@ -29,5 +29,6 @@ struct fc_transport {
 int fc_transport_usb_open(const char *serial, fc_transport **out);
 int fc_transport_socket_open(const char *path, const char *serial, fc_transport **out);
 int fc_transport_sim_open_owned(int realtime, fc_transport **out);
+int fc_transport_uart_open(const char *path, fc_transport **out);
 
 #endif

@@ -81,7 +81,7 @@ def _axes(spec: str) -> list[int]:
 @click.group("gantry")
 @click.option("--device", metavar="SERIAL", default=None, help="Serial number of the controller (default: the first).")
 @click.option("--transport", default=lambda: os.environ.get("FILTERCAM_TRANSPORT", "usb"), show_default="usb",
-              help="usb, socket (the default simulator socket), socket:PATH, or sim (in-process).")
+              help="usb, socket (the default simulator socket), socket:PATH, uart:PATH (tty or serial socket), or sim (in-process).")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
 @click.pass_context
 def gantry(cc: click.Context, device: str | None, transport: str, as_json: bool) -> None:
