@@ -39,3 +39,22 @@ fc() { filtercam "$@"; }
 
 cleanup() { for p in $BG_PIDS; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
 trap cleanup EXIT
+
+# video_node NAME: the /dev/videoN whose driver card name starts with NAME.
+video_node() {
+  for d in /sys/class/video4linux/video*; do
+    case "$(cat "$d/name")" in "$1"*) echo "/dev/$(basename "$d")"; return 0 ;; esac
+  done
+  die "no video node named $1*"
+}
+
+# wait_for WHAT CMD...: poll CMD (at most 30 s of guest time).
+wait_for() {
+  what=$1; shift
+  i=0
+  until "$@"; do
+    i=$((i + 1))
+    [ $i -le 300 ] || die "$what not there after 30 s"
+    sleep 0.1
+  done
+}
