@@ -46,4 +46,9 @@ struct dcd_ops {
     void (*unlock)(void *ctx, uint32_t state);
 };
 
+/* lock / unlock for a controller whose events never run while the main loop is inside the stack (they are
+   delivered between main-loop steps, or under a lock the caller already holds). */
+uint32_t dcd_lock_none(void *ctx);
+void dcd_unlock_none(void *ctx, uint32_t state);
+
 #endif

@@ -44,6 +44,18 @@ void usbd_init(struct usbd *dev, const uint32_t uid[3], const struct usbd_app *a
     (void)fcp_usb_serial_desc(uid, dev->serial_desc, sizeof dev->serial_desc);
 }
 
+uint32_t dcd_lock_none(void *ctx)
+{
+    (void)ctx;
+    return 0u;
+}
+
+void dcd_unlock_none(void *ctx, uint32_t state)
+{
+    (void)ctx;
+    (void)state;
+}
+
 void usbd_on_bus_reset(struct usbd *dev)
 {
     bool was_configured = dev->configuration != 0u;

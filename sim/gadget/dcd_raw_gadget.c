@@ -163,17 +163,6 @@ static bool op_ep_stalled(void *ctx, uint8_t ep_addr) {
   return st;
 }
 
-/* Every stack call already runs under the simulator's lock (fcsim_usb_event or the board's main loop). */
-static uint32_t op_lock(void *ctx) {
-  (void)ctx;
-  return 0u;
-}
-
-static void op_unlock(void *ctx, uint32_t state) {
-  (void)ctx;
-  (void)state;
-}
-
 const struct dcd_ops raw_gadget_ops = {
     .connect = op_connect,
     .set_address = NULL, /* the UDC handles SET_ADDRESS */
@@ -182,8 +171,9 @@ const struct dcd_ops raw_gadget_ops = {
     .ep_xfer = op_ep_xfer,
     .ep_stall = op_ep_stall,
     .ep_stalled = op_ep_stalled,
-    .lock = op_lock,
-    .unlock = op_unlock,
+    /* Every stack call already runs under the simulator's lock (fcsim_usb_event or the board's main loop). */
+    .lock = dcd_lock_none,
+    .unlock = dcd_unlock_none,
 };
 
 /* ------------------------------------------------------------------ events into the stack */

@@ -51,17 +51,6 @@ static bool ep_stalled(void *ctx, uint8_t ep_addr) {
   return e && e->stalled;
 }
 
-/* The simulator runs the firmware only inside its own locked calls: no controller event can interrupt them. */
-static uint32_t lock(void *ctx) {
-  (void)ctx;
-  return 0u;
-}
-
-static void unlock(void *ctx, uint32_t state) {
-  (void)ctx;
-  (void)state;
-}
-
 static void connect(void *ctx, bool on) {
   if (on) sim_dcd_attach(ctx);
   else sim_dcd_detach(ctx);
@@ -75,8 +64,9 @@ const struct dcd_ops sim_dcd_ops = {
     .ep_xfer = ep_xfer,
     .ep_stall = ep_stall,
     .ep_stalled = ep_stalled,
-    .lock = lock,
-    .unlock = unlock,
+    /* The simulator runs the firmware only inside its own locked calls: no controller event interrupts them. */
+    .lock = dcd_lock_none,
+    .unlock = dcd_unlock_none,
 };
 
 void sim_dcd_init(struct sim_dcd *d, struct usbd *dev) {

@@ -79,18 +79,6 @@ static bool ep_stalled(void *ctx, uint8_t ep_addr)
     return ep_of(ep_addr)->stalled;
 }
 
-static uint32_t lock(void *ctx)
-{
-    (void)ctx;
-    return 0u;
-}
-
-static void unlock(void *ctx, uint32_t state)
-{
-    (void)ctx;
-    (void)state;
-}
-
 const struct dcd_ops fake_dcd_ops = {
     .connect = connect,
     .set_address = set_address,
@@ -99,8 +87,8 @@ const struct dcd_ops fake_dcd_ops = {
     .ep_xfer = ep_xfer,
     .ep_stall = ep_stall,
     .ep_stalled = ep_stalled,
-    .lock = lock,
-    .unlock = unlock,
+    .lock = dcd_lock_none,
+    .unlock = dcd_unlock_none,
 };
 
 struct ctrl_result drain_ep0(struct usbd *dev)

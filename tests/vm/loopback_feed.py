@@ -3,12 +3,15 @@
 
     loopback_feed.py make FILE W H N     N frames of the simulated sensor (sim: camera, 16-bit) into FILE, raw Y16
     loopback_feed.py check DEV FILE W H N   read frames from DEV with the host's V4L2 backend and check them
+    loopback_feed.py stop DEV PID W H       frames flow, then the producer PID is killed: a clear timeout error
 
 A frame's first row carries its index in the file (pixel 0), so the reader checks order and content against the
 file: v4l2-ctl streams FILE into the loopback's output side in a loop.
 """
 from __future__ import annotations
 
+import os
+import signal
 import sys
 import time
 
@@ -58,9 +61,27 @@ def check(dev: str, path: str, w: int, h: int, n: int) -> None:
           f"timestamps increasing (CLOCK_MONOTONIC)")
 
 
+def stop(dev: str, pid: int, w: int, h: int) -> None:
+    from filtercam.camera_errors import CameraTimeoutError
+
+    with Camera.open(f"v4l2:{dev}") as cam:
+        cam.configure(format="Y16", width=w, height=h, buffers=4)
+        cam.start()
+        assert len(list(cam.frames(2, timeout=10.0))) == 2
+        os.kill(pid, signal.SIGTERM)  # the source goes away mid-stream
+        try:
+            for _ in range(16):  # frames already queued may still arrive
+                next(iter(cam.frames(1, timeout=3.0)))
+            raise AssertionError("frames kept coming after the producer stopped")
+        except CameraTimeoutError as e:
+            print(f"stop: after the producer went away: {type(e).__name__}: {e}")
+
+
 if __name__ == "__main__":
     cmd = sys.argv[1]
-    if cmd == "make":
+    if cmd == "stop":
+        stop(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]))
+    elif cmd == "make":
         make(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]))
     else:
         check(sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5]), int(sys.argv[6]))

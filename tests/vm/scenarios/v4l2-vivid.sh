@@ -5,11 +5,12 @@ set -eu
 . "$FILTERCAM_REPO/tests/vm/lib.sh"
 modprobe vivid n_devs=1 node_types=0x1 num_inputs=1 input_types=0
 dev=$(video_node vivid)
-v4l2-ctl -d "$dev" --info --list-formats
+v4l2-ctl -d "$dev" --info --list-formats > "$OUT/formats.txt"
+step "filtercam camera list / info / capture"
+fc camera list
+fc camera info "v4l2:$dev"
+fc camera capture "v4l2:$dev" --format Y16 --frames 3 --out "$OUT/vivid.tif"
+ls -l "$OUT"/vivid-*.tif
 step "test_camera_v4l2 $dev"
 "$BUILD/tests/host/camera/test_camera_v4l2" "$dev"
-step "filtercam camera list / capture"
-fc camera list
-fc camera capture "v4l2:$dev" --frames 3 --out "$OUT/vivid.tif"
-ls -l "$OUT"/vivid-*.tif
 echo "v4l2-vivid: all checks passed"
