@@ -7,6 +7,10 @@
 
 A frame's first row carries its index in the file (pixel 0), so the reader checks order and content against the
 file: v4l2-ctl streams FILE into the loopback's output side in a loop.
+
+v4l2loopback has no exposure control, and the host's V4L2 backend refuses to configure a free-running camera whose
+exposure it cannot set; in pulse-width trigger mode the exposure is the trigger pulse and no control is used, so
+the reader configures that mode (the loopback delivers frames whatever the mode).
 """
 from __future__ import annotations
 
@@ -22,7 +26,7 @@ from filtercam.camera import Camera
 
 def make(path: str, w: int, h: int, n: int) -> None:
     frames = []
-    with Camera.open("sim:?seed=3") as cam:
+    with Camera.open(f"sim:?seed=3&width={w}&height={h}") as cam:
         cam.configure(width=w, height=h, exposure_us=20000)
         cam.start()
         for i, f in enumerate(cam.frames(n, timeout=10.0)):
@@ -41,7 +45,7 @@ def check(dev: str, path: str, w: int, h: int, n: int) -> None:
     with Camera.open(f"v4l2:{dev}") as cam:
         names = [f["name"] for f in cam.formats()]
         print("formats:", names)
-        applied = cam.configure(format="Y16", width=w, height=h, buffers=4)
+        applied = cam.configure(format="Y16", width=w, height=h, buffers=4, trigger="pulse-width")
         print("configured:", applied)
         cam.start()
         seqs, stamps, matched = [], [], 0
@@ -65,7 +69,7 @@ def stop(dev: str, pid: int, w: int, h: int) -> None:
     from filtercam.camera_errors import CameraTimeoutError
 
     with Camera.open(f"v4l2:{dev}") as cam:
-        cam.configure(format="Y16", width=w, height=h, buffers=4)
+        cam.configure(format="Y16", width=w, height=h, buffers=4, trigger="pulse-width")
         cam.start()
         assert len(list(cam.frames(2, timeout=10.0))) == 2
         os.kill(pid, signal.SIGTERM)  # the source goes away mid-stream

@@ -1,16 +1,25 @@
 # SPDX-License-Identifier: MIT
-# The host's V4L2 backend against a real driver: vivid (virtual capture). Format listing, exposure range errors,
-# streaming with mmap and buffer bookkeeping (test_camera_v4l2 DEVICE), then a capture through the CLI.
+# The host's V4L2 backend against a real driver, vivid (virtual capture): the raw formats it lists (8/10/12/16-bit
+# mono and Bayer, which v4l2loopback cannot offer), a free-run capture refused because vivid has no exposure
+# control, frames streamed with mmap through the CLI in pulse-width mode (the exposure is the trigger pulse, so no
+# control is needed), then the camera tests' own real-driver mode (test_camera_v4l2 DEVICE).
 set -eu
 . "$FILTERCAM_REPO/tests/vm/lib.sh"
 modprobe vivid n_devs=1 node_types=0x1 num_inputs=1 input_types=0
 dev=$(video_node vivid)
 v4l2-ctl -d "$dev" --info --list-formats > "$OUT/formats.txt"
-step "filtercam camera list / info / capture"
-fc camera list
-fc camera info "v4l2:$dev"
-fc camera capture "v4l2:$dev" --format Y16 --frames 3 --out "$OUT/vivid.tif"
+step "filtercam camera info: the raw formats"
+fc camera info "v4l2:$dev" > "$OUT/info.txt"
+for f in "Y16 " "Y10 " "Y12 " "BYR2" "RG10" "RG12" "BA81"; do expect_in "$OUT/info.txt" "  $f"; done
+step "free-run capture: refused, vivid's exposure cannot be set"
+if fc camera capture "v4l2:$dev" --format Y16 --frames 1 --out "$OUT/free.tif" > "$OUT/free.txt" 2>&1; then
+  die "a free-run capture without an exposure control succeeded"
+fi
+expect_in "$OUT/free.txt" "has no exposure control"
+step "pulse-width capture through the CLI (mmap streaming)"
+fc camera capture "v4l2:$dev" --format Y16 --size 640x480 --trigger pulse-width --gantry sim --exposure 2000 \
+  --frames 3 --out "$OUT/vivid.tif"
 ls -l "$OUT"/vivid-*.tif
-step "test_camera_v4l2 $dev"
+step "test_camera_v4l2 $dev (the camera tests' real-driver mode)"
 "$BUILD/tests/host/camera/test_camera_v4l2" "$dev"
 echo "v4l2-vivid: all checks passed"
