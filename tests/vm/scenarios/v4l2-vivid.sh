@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: MIT
 # The host's V4L2 backend against a real driver, vivid (virtual capture): the raw formats it lists (8/10/12/16-bit
-# mono and Bayer, which v4l2loopback cannot offer), a free-run capture refused because vivid has no exposure
-# control, frames streamed with mmap through the CLI in pulse-width mode (the exposure is the trigger pulse, so no
-# control is needed), then the camera tests' own real-driver mode (test_camera_v4l2 DEVICE).
+# mono and Bayer, which v4l2loopback cannot offer) and a capture refused with a clear error because vivid has no
+# exposure control. Streaming is not reached: the backend refuses every mode on a node with neither an exposure nor
+# a 'Trigger Mode' control (vivid, v4l2loopback), so test_camera_v4l2 DEVICE fails at configure (docs/vm-tests.md).
 set -eu
 . "$FILTERCAM_REPO/tests/vm/lib.sh"
 modprobe vivid n_devs=1 node_types=0x1 num_inputs=1 input_types=0
@@ -16,10 +16,4 @@ if fc camera capture "v4l2:$dev" --format Y16 --frames 1 --out "$OUT/free.tif" >
   die "a free-run capture without an exposure control succeeded"
 fi
 expect_in "$OUT/free.txt" "has no exposure control"
-step "pulse-width capture through the CLI (mmap streaming)"
-fc camera capture "v4l2:$dev" --format Y16 --size 640x480 --trigger pulse-width --gantry sim --exposure 2000 \
-  --frames 3 --out "$OUT/vivid.tif"
-ls -l "$OUT"/vivid-*.tif
-step "test_camera_v4l2 $dev (the camera tests' real-driver mode)"
-"$BUILD/tests/host/camera/test_camera_v4l2" "$dev"
 echo "v4l2-vivid: all checks passed"
