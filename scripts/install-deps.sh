@@ -19,7 +19,7 @@ packages=(
   # emulated USB devices for libusb and pyusb
   umockdev libumockdev-dev gir1.2-umockdev-1.0
   # the VM tier (tests/vm): the emulator, the initramfs tools, and the host tools run inside the guest
-  qemu-system-x86 busybox-static cpio kmod usbutils udev
+  qemu-system-x86 busybox-static cpio kmod usbutils udev libcamera-ipa libcamera-tools
 )
 
 if [ "$(id -u)" -ne 0 ]; then sudo=sudo; else sudo=; fi
