@@ -55,8 +55,8 @@ static void fresh(struct usbd *dev)
 {
     const struct usbd_app app = {NULL, take_all, on_detach, on_configured, on_safety, on_status};
     detach_calls = config_on = config_off = safety_calls = 0;
-    usbd_init(dev, uid, &app);
-    EXPECT(dcd_init(dev));
+    usbd_init(dev, uid, &app, &fake_dcd_ops, NULL);
+    fake_dcd_reset();
     usbd_on_bus_reset(dev);
 }
 
@@ -224,6 +224,11 @@ static void test_status_and_halt(void)
     EXPECT(control(&dev, 0x00, 3, 1, 0, 0).stalled);     /* DEVICE_REMOTE_WAKEUP unsupported */
     EXPECT(control(&dev, 0x81, 0, 0, 2, 2).stalled);     /* interface 2 does not exist */
     EXPECT_EQ(control(&dev, 0x81, 0, 0, 1, 2).len, 2);
+    /* SET_INTERFACE returns the interface's endpoints to their defaults, halt included (USB 2.0 §9.1.1.5). */
+    EXPECT(control(&dev, 0x02, 3, 0, FCP_USB_EP_OUT, 0).acked);
+    EXPECT(control(&dev, 0x02, 3, 0, FCP_USB_EP_IN, 0).acked);
+    EXPECT(control(&dev, 0x01, 11, 0, FCP_USB_IF_PROTOCOL, 0).acked);
+    EXPECT(!fake_out[1].stalled && !fake_in[1].stalled);
 }
 
 static void test_dfu_runtime(void)

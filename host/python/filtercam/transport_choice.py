@@ -5,7 +5,7 @@ config file, else autodetected when only one candidate exists (docs/gantry.md §
 Config file: $FILTERCAM_CONFIG, else $XDG_CONFIG_HOME/filtercam/config.toml (~/.config/filtercam/config.toml):
 
     [gantry]
-    transport = "socket"                   # usb | socket (the default simulator socket) | socket:PATH | sim
+    transport = "socket"                   # usb | socket (the default simulator socket) | socket:PATH | uart:PATH | sim
     device = "003600253133470F36383730"    # optional: the controller's serial number
 """
 from __future__ import annotations
@@ -19,7 +19,7 @@ from typing import Any, Callable
 
 from filtercam.errors import InputError, NoDeviceError
 
-SPECS = "usb, socket, socket:PATH or sim"
+SPECS = "usb, socket, socket:PATH, uart:PATH or sim"
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ def resolve_spec(spec: str) -> str:
         from filtercam.cli.sim import default_socket
 
         return "socket:" + default_socket()
-    if s in ("usb", "sim", "sim:realtime") or (s.startswith("socket:") and len(s) > len("socket:")):
+    if s in ("usb", "sim", "sim:realtime") or any(s.startswith(p) and len(s) > len(p) for p in ("socket:", "uart:")):
         return s
     raise InputError(f"unknown transport {spec!r}: use {SPECS}")
 

@@ -7,6 +7,7 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/libusb/usb_find.c
   ${CMAKE_CURRENT_SOURCE_DIR}/libusb/usb_transport.c
   ${CMAKE_CURRENT_SOURCE_DIR}/socket/socket_transport.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/uart/uart_transport.c
 )
 # fcsim_wire (sim/): the client of the filtercam-sim daemon's socket protocol, which the socket backend speaks.
 target_link_libraries(filtercam PUBLIC PkgConfig::LIBUSB PRIVATE fcsim_wire)

@@ -70,6 +70,8 @@ fc_result fc_transport_open_spec(const char *spec, const char *serial, fc_transp
         return fc_transport_usb_open(serial, out);
     if (strncmp(spec, "socket:", 7) == 0 && spec[7])
         return fc_transport_socket_open(spec + 7, serial, out);
+    if (strncmp(spec, "uart:", 5) == 0 && spec[5])
+        return fc_transport_uart_open(spec + 5, out);
     fc_transport_spec_open open = find_spec(spec);
     return open ? open(spec, out) : FC_ERR_INVALID_ARGUMENT;
 }

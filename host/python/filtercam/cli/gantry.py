@@ -154,7 +154,8 @@ def _axis(spec: str) -> int:
 @click.option("--device", metavar="SERIAL", default=None,
               help="Serial number of the controller (default: the only one).")
 @click.option("--transport", default=None,
-              help="usb, socket (the default simulator socket), socket:PATH or sim (in-process). Default: "
+              help="usb, socket (the default simulator socket), socket:PATH, uart:PATH (tty or serial socket) or "
+                   "sim (in-process). Default: "
                    "$FILTERCAM_TRANSPORT, the config file (~/.config/filtercam/config.toml), else the only one found.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output (errors too, with protocol detail).")
 @click.option("-v", "--verbose", is_flag=True, help="Add the protocol's fields to error messages.")
