@@ -12,7 +12,7 @@
 #include <string>
 
 #include "bindings.hpp"
-#include "optics_common.hpp"
+#include "result.hpp"
 
 extern "C" {
 #include "filtercam/photometry.h"
@@ -20,7 +20,7 @@ extern "C" {
 
 namespace {
 
-using fc_optics_bind::check;
+using fc_bind::check;
 using LF4 = nb::ndarray<const float, nb::ndim<4>, nb::c_contig, nb::device::cpu>;
 using Points = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using Out1 = nb::ndarray<nb::numpy, double, nb::ndim<1>>;
