@@ -86,6 +86,7 @@ static const uint8_t *usb_status(void *ctx, uint16_t *len) {
 /* The USB stack's RAM state as after reset; the host controller (sim_dcd) keeps its own. */
 static void usb_stack_init(struct board *b) {
   const struct usbd_app app = {b, usb_rx, usb_dfu_detach, NULL, usb_safety, usb_status};
+  b->detach_requested = false; /* the bus reset of the last detach (appDETACH) must not send the new boot away */
   usbd_init(&b->usb, b->cfg.uid, &app, b->dcd, b->dcd_ctx);
 }
 

@@ -61,6 +61,11 @@ static void test_descriptors(void) {
   CHECK(fcsim_inject_spec(s, "power-loss", NULL, 0) == FC_OK && fcsim_advance(s, 10000) == FC_OK, "power cycle");
   fcsim_info(s, &info);
   CHECK(!info.bootloader && info.attached && info.boots == 2, "back in the application");
+  CHECK(ctl(s, 0x21, FCP_DFU_REQ_DETACH, 1000, FCP_USB_IF_DFU, 0, d) == 0, "DFU_DETACH again");
+  CHECK(fcsim_inject_spec(s, "reset", NULL, 0) == FC_OK && fcsim_advance(s, 30000) == FC_OK, "reset (the ROM's jump)");
+  CHECK(ctl(s, 0x80, 6, 0x0100, 0, 18, d) == 18, "GET_DESCRIPTOR after the new boot");
+  fcsim_info(s, &info);
+  CHECK(!info.bootloader && info.attached, "the last detach does not send the new boot away");
   fcsim_destroy(s);
 }
 
