@@ -1,13 +1,13 @@
 # SPDX-License-Identifier: MIT
-# The STM32F411 "Black Pill" port: startup, clocks, GPIO, timers, flash, watchdog, its own USB device stack,
+# The STM32F411 "Black Pill" port: startup, clocks, GPIO, timers, flash, watchdog, the OTG_FS driver of the USB stack,
 # the HAL glue, and the images built from them (the firmware and the QEMU smoke test).
 set(FC_PORT_LD ${CMAKE_CURRENT_SOURCE_DIR}/stm32f411ce.ld)
 
 add_library(fcport_stm32f411 OBJECT
   startup.c boot.c clock.c fault.c flash_cfg.c gpio.c iwdg.c pins.c timer.c
-  usb/dcd_otgfs.c usb/usb_lock.c usb/usbd.c usb/usbd_dfu.c usb/usbd_vendor.c)
+  usb/dcd_otgfs.c usb/usb_lock.c)
 target_include_directories(fcport_stm32f411 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/firmware/hal)
-target_link_libraries(fcport_stm32f411 PUBLIC fcproto)
+target_link_libraries(fcport_stm32f411 PUBLIC fcproto fcusbd)
 filtercam_warnings(fcport_stm32f411)
 
 # Links `target` with the memory map, writes .bin/.hex, prints the memory use and fails the build if the image is
@@ -63,6 +63,12 @@ fc_firmware_image(filtercam-fw FLASHABLE)
 add_executable(fc-qemu-smoke qemu/smoke_main.c qemu/semihost.c hal_stm32.c)
 target_link_libraries(fc-qemu-smoke PRIVATE fcport_stm32f411 fwcore)
 fc_firmware_image(fc-qemu-smoke)
+
+# Firmware in the loop: the core with the port's HAL, linked over USART1 for QEMU's netduinoplus2 (no USB model);
+# tests/firmware_port/qemu_fil.py drives it through the host's uart: transport.
+add_executable(fc-qemu-fil qemu/fil_main.c qemu/uart_link.c hal_stm32.c)
+target_link_libraries(fc-qemu-fil PRIVATE fcport_stm32f411 fwcore)
+fc_firmware_image(fc-qemu-fil)
 
 find_program(FC_QEMU_ARM qemu-system-arm)
 if(FC_QEMU_ARM)

@@ -23,6 +23,8 @@ extern "C" {
  *   socket  the filtercam-sim daemon's Unix socket (the same USB-level traffic, framed per transfer);
  *   sim     an in-process simulator (fcsim), for fast tests: a separate library, filtercam_sim
  *           (filtercam/transport_sim.h), so that libfiltercam itself carries no simulator.
+ *   uart    the same frames as one byte stream over a serial line: a tty, or an emulator's serial port on a
+ *           Unix socket (the cross-compiled firmware under QEMU, tests/firmware_port/qemu_fil.py).
  *
  * Thread-safety: fc_transport_write may be called from any number of threads (writes are serialised);
  * fc_transport_read and fc_transport_reopen must be called from one thread at a time (the reader);
@@ -36,6 +38,7 @@ typedef enum fc_transport_kind {
     FC_TRANSPORT_USB = 0,
     FC_TRANSPORT_SOCKET = 1,
     FC_TRANSPORT_SIM = 2,
+    FC_TRANSPORT_UART = 3,
 } fc_transport_kind;
 
 /**
@@ -53,7 +56,8 @@ FC_API fc_result fc_transport_open_usb(const char *serial, fc_transport **out);
 FC_API fc_result fc_transport_open_socket(const char *path, fc_transport **out);
 
 /**
- * Open a transport from a spec string: "usb" (or NULL/""), "socket:PATH", or a spec added by a transport
+ * Open a transport from a spec string: "usb" (or NULL/""), "socket:PATH", "uart:PATH" (a tty or a Unix socket
+ * carrying the byte stream; no serial-number match, no control transfers), or a spec added by a transport
  * library linked in addition, such as "sim" and "sim:realtime" (filtercam/transport_sim.h, library filtercam_sim,
  * after fc_transport_sim_register()). `serial` selects the controller for usb and socket (NULL: the first).
  * Errors: as the backend's open, FC_ERR_INVALID_ARGUMENT for an unknown spec.

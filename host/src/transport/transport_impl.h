@@ -28,6 +28,7 @@ struct fc_transport {
 /* Backend constructors (transport.c dispatches the public opens to these). */
 fc_result fc_transport_usb_open(const char *serial, fc_transport **out);
 fc_result fc_transport_socket_open(const char *path, const char *serial, fc_transport **out);
+fc_result fc_transport_uart_open(const char *path, fc_transport **out);
 
 /* A transport library linked beside libfiltercam (filtercam_sim) adds the specs it opens: fc_transport_open_spec
  * calls `open` for a spec equal to `spec` (a static string). Idempotent for the same pair; FC_ERR_CAPACITY when
