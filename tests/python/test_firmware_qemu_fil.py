@@ -121,7 +121,8 @@ def test_moves(board: Path) -> None:
             done = g.move({0: target, 1: target / 2}, timeout=60)
             assert done["result"] == 0
             st = g.status()
-            assert abs(float(st.position_mm[0]) - target) < 1 / 80 and abs(float(st.position_mm[1]) - target / 2) < 1 / 80
+            assert abs(float(st.position_mm[0]) - target) < 1 / 80
+            assert abs(float(st.position_mm[1]) - target / 2) < 1 / 80
         with pytest.raises(FiltercamError):
             g.move({0: 400.0})  # out of travel
 

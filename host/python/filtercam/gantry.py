@@ -122,7 +122,8 @@ class Gantry:
         """Open a controller: ``transport`` is "usb", "socket:PATH" (the filtercam-sim daemon), "uart:PATH" (a
         serial line: a tty or an emulator's serial port on a Unix socket) or "sim" (an in-process simulator);
         ``serial`` selects one controller (None: the first). ``watchdog_ms`` arms the device watchdog with every
-        heartbeat (None: leave it as configured on the device); a clean :meth:`close` disarms it again (HEARTBEAT 0), so only a program that dies leaves it to expire."""
+        heartbeat (None: leave it as configured on the device); a clean :meth:`close` disarms it again
+        (HEARTBEAT 0), so only a program that dies leaves it to expire."""
         if transport not in ("usb", "sim", "sim:realtime") and not transport.startswith(("socket:", "uart:")):
             raise InputError(f"unknown transport {transport!r}: use usb, socket:PATH, uart:PATH or sim")
         handle = _core().GantryHandle(transport, serial, heartbeat_ms, -1 if watchdog_ms is None else watchdog_ms,
