@@ -257,7 +257,9 @@ static void test_second_client(fc_gantry *g)
         drain(g);
         double from = sim_mm(0), to = 290.0;
         fcp_move_msg_t m = move_to(id, to, 2.0, 2.0);
-        m.max_velocity_um_s = 5000; /* 5 mm/s: a move of a minute of device time */
+        /* 0.5 mm/s: ten minutes of device time, so that even the fast virtual clock of an idle machine is still
+         * moving when the poll below sees it (5 mm/s finished within one 5 ms poll interval in CI) */
+        m.max_velocity_um_s = 500;
         EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_OK);
         fcp_status_rsp_msg_t st = {0};
         for (int i = 0; i < 6000 && !(st.state == FCP_STATE_MOVING && fabs(st.position_um[0] / 1000.0 - from) > 5);
