@@ -20,7 +20,7 @@ from typing import Iterator
 
 import pytest
 
-from filtercam.device_errors import DeviceTimeoutError, NoDeviceError
+from filtercam.errors import DeviceTimeoutError, NoDeviceError
 from filtercam.errors import FiltercamError
 from filtercam.gantry import Gantry
 
