@@ -20,8 +20,7 @@ from typing import Iterator
 
 import pytest
 
-from filtercam.errors import DeviceTimeoutError, NoDeviceError
-from filtercam.errors import FiltercamError
+from filtercam.errors import DeviceTimeoutError, FiltercamError, NoDeviceError
 from filtercam.gantry import Gantry
 
 REPO = Path(__file__).resolve().parents[2]
