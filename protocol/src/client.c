@@ -30,6 +30,7 @@ fcp_err_t fcp_client_submit(fcp_client_t *c, fcp_msg_t *m, uint64_t now_us, unsi
     p->id = m->id;
     p->seq = m->seq;
     p->attempts = 1;
+    p->held = 0;
     p->timeout_us = (uint32_t)mi->timeout_ms * 1000u + c->link_margin_us;
     p->deadline_us = now_us + p->timeout_us;
     p->frame_len = (uint16_t)len;
@@ -37,6 +38,20 @@ fcp_err_t fcp_client_submit(fcp_client_t *c, fcp_msg_t *m, uint64_t now_us, unsi
     *frame = p->frame;
     *frame_len = len;
     return FCP_ERR_OK;
+}
+
+void fcp_client_hold(fcp_client_t *c, unsigned slot)
+{
+    if (slot < FCP_MAX_OUTSTANDING && c->slot[slot].in_use) c->slot[slot].held = 1;
+}
+
+void fcp_client_sent(fcp_client_t *c, unsigned slot, uint16_t seq, uint64_t now_us)
+{
+    if (slot >= FCP_MAX_OUTSTANDING) return;
+    fcp_pending_t *p = &c->slot[slot];
+    if (!p->in_use || p->seq != seq || !p->held) return;
+    p->held = 0;
+    p->deadline_us = now_us + p->timeout_us;
 }
 
 /* The request id a response names (ACK and ERROR carry it; other responses are implied by their id). */
@@ -69,7 +84,7 @@ fcp_err_t fcp_client_poll(fcp_client_t *c, uint64_t now_us, unsigned *slot, uint
 {
     for (unsigned i = 0; i < FCP_MAX_OUTSTANDING; i++) {
         fcp_pending_t *p = &c->slot[i];
-        if (!p->in_use || now_us < p->deadline_us) continue;
+        if (!p->in_use || p->held || now_us < p->deadline_us) continue;
         *slot = i;
         *seq = p->seq;
         if (p->attempts > FCP_MAX_RETRIES) {
@@ -100,6 +115,6 @@ uint64_t fcp_client_next_deadline(const fcp_client_t *c)
 {
     uint64_t t = UINT64_MAX;
     for (unsigned i = 0; i < FCP_MAX_OUTSTANDING; i++)
-        if (c->slot[i].in_use && c->slot[i].deadline_us < t) t = c->slot[i].deadline_us;
+        if (c->slot[i].in_use && !c->slot[i].held && c->slot[i].deadline_us < t) t = c->slot[i].deadline_us;
     return t;
 }

@@ -128,6 +128,34 @@ static void test_duplicates_and_retransmission(void)
     EXPECT_EQ(dev.executed[FCP_MSG_IDENTIFY], 2);
 }
 
+/* A held request (its submitter is still writing the first copy) is neither retransmitted nor timed out; its
+ * timeout runs from fcp_client_sent; a stale fcp_client_sent for a slot that moved on changes nothing. */
+static void test_hold_until_sent(void)
+{
+    fcp_client_t cli;
+    fcp_client_init(&cli, 100, FCP_LINK_MARGIN_US);
+    fcp_msg_t m;
+    fcp_msg_init(&m, FCP_MSG_GET_STATUS, 0);
+    unsigned slot, s2;
+    uint16_t seq;
+    const uint8_t *fr;
+    size_t fn;
+    EXPECT_ERR(fcp_client_submit(&cli, &m, 0, &slot, &fr, &fn, NULL), FCP_ERR_OK);
+    uint64_t per = fcp_client_next_deadline(&cli);
+    fcp_client_hold(&cli, slot);
+    EXPECT_EQ(fcp_client_next_deadline(&cli), UINT64_MAX);
+    EXPECT_ERR(fcp_client_poll(&cli, 100 * per, &s2, &seq, &fr, &fn), FCP_ERR_AGAIN); /* long overdue, still held */
+    fcp_client_sent(&cli, slot, (uint16_t)(m.seq + 1u), 5 * per);                     /* another seq: ignored */
+    EXPECT_EQ(fcp_client_next_deadline(&cli), UINT64_MAX);
+    fcp_client_sent(&cli, slot, m.seq, 5 * per);
+    EXPECT_EQ(fcp_client_next_deadline(&cli), 6 * per);
+    EXPECT_ERR(fcp_client_poll(&cli, 6 * per - 1, &s2, &seq, &fr, &fn), FCP_ERR_AGAIN);
+    EXPECT_ERR(fcp_client_poll(&cli, 6 * per, &s2, &seq, &fr, &fn), FCP_ERR_OK);
+    EXPECT_EQ(seq, m.seq);
+    fcp_client_sent(&cli, slot, m.seq, 0); /* no longer held: a late call does not restart the timer */
+    EXPECT_EQ(fcp_client_next_deadline(&cli), 7 * per);
+}
+
 static void test_timeout_and_window(void)
 {
     fcp_client_t cli;
@@ -266,6 +294,7 @@ static void test_events(void)
 int main(void)
 {
     test_duplicates_and_retransmission();
+    test_hold_until_sent();
     test_timeout_and_window();
     test_rejections();
     test_acceptance();

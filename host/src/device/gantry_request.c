@@ -155,10 +155,12 @@ int gantry_request(fc_gantry *g, fcp_msg_t *req, fcp_msg_t *rsp, int internal)
         return rc > 0 ? rc : gantry_fail(rc, NULL, NULL);
     }
     int64_t give_up = fc_mono_us() + 2 * budget_us(g, req->id); /* safety net; the I/O thread normally decides */
+    fcp_client_hold(&g->pc, slot); /* no retransmission may overtake this first copy (PROTOCOL.md §3) */
     pthread_mutex_unlock(&g->mu);
     int wrc = fc_transport_write(g->t, frame, len, WRITE_TIMEOUT_MS);
     (void)wrc; /* a lost write is retransmitted like a lost frame; a disconnect fails the waiter */
     pthread_mutex_lock(&g->mu);
+    fcp_client_sent(&g->pc, slot, req->seq, (uint64_t)fc_mono_us());
     while (!w.done)
         if (fc_cond_wait_until(&g->cv, &g->mu, give_up) && fc_mono_us() >= give_up)
             break;

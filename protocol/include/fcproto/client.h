@@ -22,6 +22,7 @@ typedef struct fcp_pending {
     uint8_t in_use;
     uint8_t id;
     uint8_t attempts;     /**< transmissions so far */
+    uint8_t held;         /**< its first transmission is still being written by its submitter (fcp_client_hold) */
     uint16_t seq;
     uint64_t deadline_us; /**< host monotonic time when the current attempt times out */
     uint32_t timeout_us;  /**< per-attempt timeout */
@@ -48,6 +49,16 @@ void fcp_client_init(fcp_client_t *c, uint16_t first_seq, uint32_t link_margin_u
  *  and the errors of fcp_msg_encode (BAD_VALUE with diag). */
 fcp_err_t fcp_client_submit(fcp_client_t *c, fcp_msg_t *m, uint64_t now_us, unsigned *slot,
                             const uint8_t **frame, size_t *frame_len, fcp_diag_t *diag);
+
+/** Multi-threaded hosts whose submitter writes the frame itself, outside the lock that guards the client: mark the
+ *  request as not yet on the link, so that fcp_client_poll neither retransmits nor times it out. A retransmission
+ *  overtaking the first transmission could be answered and the window moved on before that late first copy
+ *  arrives; once the device has forgotten the request it would execute it again (PROTOCOL.md §3). */
+void fcp_client_hold(fcp_client_t *c, unsigned slot);
+
+/** The held first transmission of request seq in slot left the host at now_us (or was lost): its timeout runs
+ *  from now. Does nothing if that slot no longer holds that request. */
+void fcp_client_sent(fcp_client_t *c, unsigned slot, uint16_t seq, uint64_t now_us);
 
 /** Match a received response to its request by seq: returns OK and frees the slot (*slot = index), or AGAIN if
  *  no request with that seq is pending (a late duplicate after a retransmission: ignore it), or

@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "common/monotime.h"
 #include "fcproto/fcproto.h"
@@ -24,6 +25,8 @@ struct fakedev {
     int plugged, woken, generation, seen_generation;
     uint8_t outputs, state;
     uint64_t triggers, aux, dropped;
+    int stall_id; /* message id whose next write is stalled, -1 for none */
+    uint32_t stall_ms;
     struct {
         size_t len;
         uint8_t data[FCP_MAX_FRAME];
@@ -130,6 +133,13 @@ static int fake_write(fc_transport *t, const uint8_t *data, size_t len, int time
 {
     fakedev *d = ((fake_t *)t)->d;
     pthread_mutex_lock(&d->mu);
+    if (d->stall_id >= 0 && len > 4 && data[4] == d->stall_id) { /* byte 4 of a frame is its message id */
+        struct timespec pause = {(time_t)(d->stall_ms / 1000u), (long)(d->stall_ms % 1000u) * 1000000L};
+        d->stall_id = -1;
+        pthread_mutex_unlock(&d->mu);
+        nanosleep(&pause, NULL);
+        pthread_mutex_lock(&d->mu);
+    }
     int rc = FC_OK;
     if (!live(d, (fake_t *)t)) {
         rc = FC_ERR_DISCONNECTED;
@@ -248,6 +258,7 @@ fakedev *fakedev_create(const fakedev_cfg *cfg, fc_transport **t)
     d->cfg = *cfg;
     d->rng = cfg->seed ? cfg->seed : 1;
     d->plugged = 1;
+    d->stall_id = -1;
     d->state = FCP_STATE_UNHOMED;
     fcp_server_init(&d->srv, handle, status, d);
     f->base.ops = &fake_ops;
@@ -285,5 +296,13 @@ void fakedev_set_plugged(fakedev *d, int plugged)
     if (!plugged)
         d->generation++; /* a replug is a new enumeration: the old connection stays dead */
     pthread_cond_broadcast(&d->cv);
+    pthread_mutex_unlock(&d->mu);
+}
+
+void fakedev_stall_next_write(fakedev *d, uint8_t msg_id, uint32_t stall_ms)
+{
+    pthread_mutex_lock(&d->mu);
+    d->stall_id = msg_id;
+    d->stall_ms = stall_ms;
     pthread_mutex_unlock(&d->mu);
 }

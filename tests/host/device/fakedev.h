@@ -31,6 +31,10 @@ uint64_t fakedev_triggers_executed(fakedev *d);
 uint64_t fakedev_aux_executed(fakedev *d);
 uint64_t fakedev_frames_dropped(fakedev *d);
 
+/* The next write of a frame carrying message msg_id waits stall_ms before it reaches the device: a writer
+ * descheduled between numbering its request and handing it to the link, or an endpoint that NAKs meanwhile. */
+void fakedev_stall_next_write(fakedev *d, uint8_t msg_id, uint32_t stall_ms);
+
 /* Unplug (reads and writes fail with FC_ERR_DISCONNECTED) or replug (reopen succeeds, a new session). */
 void fakedev_set_plugged(fakedev *d, int plugged);
 

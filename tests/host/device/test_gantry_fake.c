@@ -127,6 +127,46 @@ static void test_lossy(void)
     fakedev_destroy(d);
 }
 
+typedef struct slow_trigger {
+    fc_gantry *g;
+    int rc;
+    pthread_t th;
+} slow_trigger;
+
+static void *slow_trigger_main(void *arg)
+{
+    slow_trigger *s = arg;
+    s->rc = fc_gantry_trigger(s->g, 10, 1, 0, NULL);
+    return NULL;
+}
+
+/* The first copy of a request reaches the link long after it was numbered (its writer stalls for three of its
+ * timeouts) while another thread keeps the link busy. No retransmission may overtake that first copy: had one been
+ * answered, the window would have moved on, the device forgotten the request, and the late first copy executed it
+ * a second time (the bug this guards against: 2001 pulses for 2000 triggers on a loaded machine). */
+static void test_slow_first_write(void)
+{
+    fakedev *d;
+    fc_gantry *g = open_fake(&clean, &d);
+    if (!g)
+        return;
+    const fcp_msg_info_t *mi = fcp_msg_info(FCP_MSG_TRIGGER);
+    uint32_t stall_ms = 3u * (mi->timeout_ms + FCP_LINK_MARGIN_US / 1000u);
+    fakedev_stall_next_write(d, FCP_MSG_TRIGGER, stall_ms);
+    slow_trigger s = {.g = g};
+    int64_t t0 = fc_mono_us();
+    EXPECT_EQ(pthread_create(&s.th, NULL, slow_trigger_main, &s), 0);
+    int statuses = 0;
+    while (fc_mono_us() - t0 < (int64_t)stall_ms * 1000 && statuses < 200) /* more than the replay depth */
+        statuses += fc_gantry_get_status(g, NULL) == FC_OK;
+    pthread_join(s.th, NULL);
+    EXPECT_RC(s.rc, FC_OK);
+    EXPECT(fc_mono_us() - t0 >= (int64_t)stall_ms * 1000); /* answered only once its first copy was delivered */
+    EXPECT_EQ(fakedev_triggers_executed(d), 1);
+    fc_gantry_close(g);
+    fakedev_destroy(d);
+}
+
 static void test_unplug(void)
 {
     fakedev *d;
@@ -193,6 +233,7 @@ int main(void)
     test_options_size();
     test_basic();
     test_lossy();
+    test_slow_first_write();
     test_unplug();
     test_version();
     TEST_DONE();

@@ -502,16 +502,7 @@ static void test_lossy(fc_gantry *g)
     EXPECT(ok > 1900);
     EXPECT_EQ(timeouts, 0); /* 9 attempts each: ~3e-9 per command at this loss rate (PROTOCOL.md §3) */
     EXPECT(n1 - n0 >= (uint64_t)ok);                     /* no success without its execution */
-    if (P.kind == PATH_SOCKET && n1 - n0 > (uint64_t)ok + (uint64_t)timeouts) {
-        /* QUARANTINED, an open bug: over the daemon's lossy link a trigger is now and then executed twice (2001
-         * pulses for 2000 acknowledged, in about half the runs since the session-2 merges; never in-process or over
-         * USB). Reported loudly here and in the session note until it is found and fixed; the other paths keep the
-         * strict check. */
-        fprintf(stderr, "[socket] KNOWN BUG: %llu pulses for %d acknowledged triggers (executed twice)\n",
-                (unsigned long long)(n1 - n0), ok);
-    } else {
-        EXPECT(n1 - n0 <= (uint64_t)ok + (uint64_t)timeouts); /* nothing executed twice */
-    }
+    EXPECT(n1 - n0 <= (uint64_t)ok + (uint64_t)timeouts); /* nothing executed twice */
     EXPECT(info.dropped_out > 0 && info.dropped_in > 0 && info.corrupted_out > 0 && info.corrupted_in > 0);
 }
 
@@ -568,6 +559,8 @@ int main(int argc, char **argv)
             test_second_client(g);
         else if (only && strcmp(only, "estop") == 0)
             test_estop_input(g);
+        else if (only && strcmp(only, "lossy") == 0)
+            test_lossy(g);
         else if (only && strcmp(only, "limit+estop") == 0) {
             test_limit(g);
             test_estop_input(g);
