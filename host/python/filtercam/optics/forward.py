@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from filtercam.errors import InputError
+from filtercam.optics import separable
 
 if TYPE_CHECKING:
     from filtercam._core import Filter1D
@@ -336,6 +337,32 @@ def _call(source: Source, geometry: tuple[Any, ...], head: tuple[int, int] | Non
                                              flt.scaling, float(flt.kappa), options, what))
 
 
+def _fast_split(source: Source, flt: Filter, sensor: Sensor, tol: float, image_tol: float
+                ) -> tuple[list[tuple[float, Source]], list[tuple[float, Source]]]:
+    """(leaves for the separable model, the rest): interpolated images (image_tol > 0, no adaptive tol) of
+    panels and rectangles parallel to S behind a filter profile go the fast route (docs/forward-model.md §8)."""
+    if not isinstance(source, Source):
+        raise InputError(f"source must be a filtercam.optics.forward.Source, not {type(source).__name__}")
+    if not (image_tol > 0.0 and tol == 0.0 and flt.scaling != "pinhole" and sensor.width >= 1 and sensor.height >= 1):
+        return [], source.terms()
+    fast = [(w, s) for w, s in source.terms() if separable.supported(s)]
+    return fast, [(w, s) for w, s in source.terms() if not separable.supported(s)]
+
+
+def _image(source: Source, head: Head, flt: Filter, sensor: Sensor, options: tuple[Any, ...], tol: float,
+           what: str) -> npt.NDArray[np.float64]:
+    """One head's image: the separable leaves in numpy, the rest (if any) by the C library."""
+    fast, rest = _fast_split(source, flt, sensor, tol, options[6])
+    if fast:  # the C library validates the whole input on one pixel, so bad input fails the same way
+        _call(source, _head_geometry(head, Sensor(1, 1, sensor.pitch_x, sensor.pitch_y)), (0, 0), flt,
+              (*options[:6], 0.0), what)
+    out = _call(SourceSum(tuple(rest)), _head_geometry(head, sensor), (0, 0), flt, options, what) if rest \
+        else np.zeros((sensor.height, sensor.width))
+    for w, s in fast:
+        out += w * separable.image(s, head, flt, sensor, pixel=options[1], sub_order=options[2], what=what)
+    return out
+
+
 def _head_geometry(head: Head, sensor: Sensor) -> tuple[Any, ...]:
     return (float(head.h), float(head.d), float(head.x), float(head.y), 1, 1, float(sensor.pitch_x),
             float(sensor.pitch_t), int(sensor.width), int(sensor.height))
@@ -350,7 +377,7 @@ def irradiance(source: Source, head: Head, filter: Filter, sensor: Sensor, *, pi
     exactly computed pixels to that tolerance of the image's maximum, 0 = every pixel computed (§8). Accuracy:
     docs/forward-model.md §7."""
     opts = _options(pixel, order, sub_order, tol, max_depth, threads, image_tol)
-    return _call(source, _head_geometry(head, sensor), (0, 0), filter, opts, "irradiance")
+    return _image(source, head, filter, sensor, opts, tol, "irradiance")
 
 
 def irradiance_at(source: Source, head: Head, filter: Filter, s: float, t: float, *, order: int = 6) -> float:
@@ -370,7 +397,7 @@ def ground_truth(source: Source, head: Head, filter: Filter, sensor: Sensor, *, 
     if mode not in ("exact", "approx"):
         raise InputError(f"mode must be 'exact' or 'approx', not {mode!r}")
     opts = _options("average", order, 3, tol, 12, threads, image_tol)
-    return _call(source, _head_geometry(head, sensor), (0, 0), filter, opts, f"gt_{mode}")
+    return _image(source, head, filter, sensor, opts, tol, f"gt_{mode}")
 
 
 def _scan_geometry(geometry: ScanGeometry, nx: int, ny: int, sensor: Sensor) -> tuple[Any, ...]:
