@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 Array = npt.NDArray[np.float64]
 
 X_ORDER = 8         # Gauss–Legendre nodes per smooth piece of the 1D filter integrals
-GT_ORDER = 6        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
+GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
 LAGUERRE_TOL = 1e-13
 LAGUERRE_SIZES = (8, 12, 16, 20, 24, 32, 48, 64)
 
@@ -98,20 +98,24 @@ def _axis_integrals(q: Array, centre: float, kappa: float, d: float, half: float
     hi = np.minimum(moving[:, -1:], knots[-1])
     br = np.sort(np.concatenate([np.broadcast_to(knots, (q.size, knots.size)), moving], axis=1), axis=1)
     br = np.clip(br, lo, np.maximum(lo, hi))  # the emitter's and the filter's supports intersected
-    a, b = br[:, :-1], br[:, 1:]
+    keep = br[:, 1:] > br[:, :-1]  # the non-empty pieces only
+    k = np.broadcast_to(np.arange(q.size)[:, None], keep.shape)[keep]
+    a, b = br[:, :-1][keep], br[:, 1:][keep]
     gx, gw = np.polynomial.legendre.leggauss(X_ORDER)
-    x = 0.5 * (a + b)[..., None] + 0.5 * (b - a)[..., None] * gx          # (k, interval, node)
-    w = 0.5 * (b - a)[..., None] * gw * np.asarray(profile.eval(((x - head_c) / h).ravel())).reshape(x.shape)
-    alpha = np.clip(kappa * x - (kappa - 1.0) * q[:, None, None] - centre, -half, half)
+    x = 0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * gx          # (piece, node)
+    w = 0.5 * (b - a)[:, None] * gw * np.asarray(profile.eval(((x - head_c) / h).ravel())).reshape(x.shape)
+    qk = q[k][:, None]
+    alpha = np.clip(kappa * x - (kappa - 1.0) * qk - centre, -half, half)
     i0, i1, w0, w1 = _texel_weights(alpha, linear, ntex, half)
-    slope2 = ((q[:, None, None] - x) / d) ** 2
-    k = np.broadcast_to(np.arange(q.size)[:, None, None], x.shape)
+    slope2 = ((qk - x) / d) ** 2
+    kk = np.broadcast_to(k[:, None], x.shape)
+    j0, j1 = (kk * ntex + i0).ravel(), (kk * ntex + i1).ravel()
     out = np.empty((t.size, q.size, ntex))
     for r, tr in enumerate(t):
         g = w * np.exp(-tr * slope2)
-        acc = np.bincount((k * ntex + i0).ravel(), (g * w0).ravel(), q.size * ntex)
+        acc = np.bincount(j0, (g * w0).ravel(), q.size * ntex)
         if linear:
-            acc += np.bincount((k * ntex + i1).ravel(), (g * w1).ravel(), q.size * ntex)
+            acc += np.bincount(j1, (g * w1).ravel(), q.size * ntex)
         out[r] = acc.reshape(q.size, ntex)
     return out
 
@@ -181,8 +185,8 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
         a = _axis_integrals(q, centre, kappa, d, half, ntex, linear, prof, head.h, head_c, t)
         starts = np.searchsorted(pix, np.arange(n))  # nodes are in pixel order
         per_axis.append(np.add.reduceat(qw[None, :, None] * a, starts, axis=1))  # pixel averages
-    ax, ay = per_axis
-    out = np.zeros((sensor.height, sensor.width))
-    for r in range(t.size):
-        out += c[r] * (ay[r] @ tex @ ax[r].T)
-    return out * scale
+    ax, ay = per_axis  # (r, pixel, texel)
+    left = ((scale * c)[:, None, None] * ay) @ tex  # (r, row, texel column)
+    # Σ_r left_r·ax_rᵀ as one matrix product over the stacked (r, texel column) index
+    return np.asarray(left.transpose(1, 0, 2).reshape(sensor.height, -1)
+                      @ ax.transpose(0, 2, 1).reshape(-1, sensor.width))
