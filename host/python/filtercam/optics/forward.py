@@ -345,21 +345,25 @@ def _fast_split(source: Source, flt: Filter, sensor: Sensor, tol: float, image_t
         raise InputError(f"source must be a filtercam.optics.forward.Source, not {type(source).__name__}")
     if not (image_tol > 0.0 and tol == 0.0 and flt.scaling != "pinhole" and sensor.width >= 1 and sensor.height >= 1):
         return [], source.terms()
-    fast = [(w, s) for w, s in source.terms() if separable.supported(s)]
-    return fast, [(w, s) for w, s in source.terms() if not separable.supported(s)]
+    fast = [(w, s) for w, s in source.terms() if separable.supported(s, flt)]
+    return fast, [(w, s) for w, s in source.terms() if not separable.supported(s, flt)]
 
 
 def _image(source: Source, head: Head, flt: Filter, sensor: Sensor, options: tuple[Any, ...], tol: float,
            what: str) -> npt.NDArray[np.float64]:
     """One head's image: the separable leaves in numpy, the rest (if any) by the C library."""
     fast, rest = _fast_split(source, flt, sensor, tol, options[6])
-    if fast:  # the C library validates the whole input on one pixel, so bad input fails the same way
+    if fast:  # the C library validates the whole input on one pixel centre, so bad input fails the same way
         _call(source, _head_geometry(head, Sensor(1, 1, sensor.pitch_x, sensor.pitch_y)), (0, 0), flt,
-              (*options[:6], 0.0), what)
-    out = _call(SourceSum(tuple(rest)), _head_geometry(head, sensor), (0, 0), flt, options, what) if rest \
-        else np.zeros((sensor.height, sensor.width))
+              (2, "centre", *options[2:6], 0.0), "irradiance")
+    out = np.zeros((sensor.height, sensor.width))
     for w, s in fast:
-        out += w * separable.image(s, head, flt, sensor, pixel=options[1], sub_order=options[2], what=what)
+        try:
+            out += w * separable.image(s, head, flt, sensor, pixel=options[1], sub_order=options[2], what=what)
+        except separable.Unsupported:
+            rest.append((w, s))
+    if rest:
+        out += _call(SourceSum(tuple(rest)), _head_geometry(head, sensor), (0, 0), flt, options, what)
     return out
 
 

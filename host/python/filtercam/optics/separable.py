@@ -1,18 +1,19 @@
 # SPDX-License-Identifier: MIT
-"""Fast forward model and ground truth of planar emitters parallel to S with axis-aligned, separable radiance
-(textured panels, nearest or linear, and rectangles, unrotated and facing −z), behind a tensor-product filter.
+"""Fast forward model and ground truth of planar emitters parallel to S (facing −z) behind a tensor-product filter:
+textured panels (nearest or linear) and rectangles, unrotated — separable exactly — and Lambertian disks and LEDs,
+separable after one fixed quadrature across the disk (docs/forward-model.md §8).
 
-The derivation is docs/forward-model.md §8: a ray from the sensor point Q through the filter point x meets the
-emitter at p = κx − (κ−1)Q (κ = (z + d)/d), the radiance is Σ_ij tex[j, i]·u_i(p_x)·v_j(p_y) with 1D profiles
-u_i, v_j, and the geometric term is expanded into separable Gaussians by Gauss–Laguerre quadrature of
-(1 + s)^−2 = ∫ t e^−t e^−ts dt (s = a² + b²):
+A ray from the sensor point Q through the filter point x meets the emitter at p = κx − (κ−1)Q (κ = (z + d)/d).
+The geometric term (times an LED's cos^(n−1)θ′) is (1 + s)^−ν/d², s = a² + b², expanded into separable Gaussians by
+generalised Gauss–Laguerre quadrature of (1 + s)^−ν = Γ(ν)^−1 ∫ t^(ν−1) e^−t e^−ts dt. For a panel
 
     E(Q) = Σ_r c_r Σ_ij tex[j, i] · A_ri(Q_x) · B_rj(Q_y),
-    A_ri(Q_x) = ∫ Φ′(x) u_i(κx − (κ−1)Q_x − c_x) e^(−t_r ((Q_x − x)/d)²) dx    (and B alike in y).
+    A_ri(Q_x) = ∫ Φ′(x) u_i(κx − (κ−1)Q_x − c_x) e^(−t_r ((Q_x − x)/d)²) dx    (and B alike in y),
 
-Each 1D integral is split at the filter knots and at the texel edges' preimages and integrated by Gauss–Legendre;
+with 1D texel profiles u_i, v_j; for a disk the texels are the chords at fixed nodes p_x,k across the disk. Each 1D
+integral is split at the filter knots and at the preimages of the emitter's breaks and integrated by Gauss–Legendre;
 pixel averages are products of 1D averages. The exact C model (`forward.irradiance(..., image_tol=0)`) stays the
-reference and the tests compare against it.
+reference and tests/python/test_optics_separable.py compares against it.
 """
 from __future__ import annotations
 
@@ -26,41 +27,80 @@ if TYPE_CHECKING:
     from filtercam.optics.forward import Filter, Head, Sensor, Source
 
 Array = npt.NDArray[np.float64]
+Index = npt.NDArray[np.int64]
 
 X_ORDER = 8         # Gauss–Legendre nodes per smooth piece of the 1D filter integrals
+CHORD_ORDER = 4     # the same for the chords of a disk (short pieces)
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
+DISK_PANELS = 32    # panels (4 nodes each) across a disk (p_x = c_x + r sin θ) per filter piece it spans
 LAGUERRE_TOL = 1e-13
 LAGUERRE_SIZES = (8, 12, 16, 20, 24, 32, 48, 64)
+MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
 
 
-def supported(source: Source) -> bool:
-    """Whether `source` (a leaf) is a panel or rectangle parallel to S, unrotated and facing S."""
-    from filtercam.optics.forward import LambertianRect, TexturedPanel
-    if not isinstance(source, (TexturedPanel, LambertianRect)):
+class Unsupported(Exception):
+    """This image is outside the route's reach (slopes too steep for the expansion); use the exact model."""
+
+
+def _continuous(profile: Any) -> bool:
+    """Whether a filter profile is continuous (zero at the ends of its support, no jump at a knot)."""
+    knots = np.asarray(profile.breakpoints(), dtype=np.float64)
+    eps = 1e-9 * float(knots[-1] - knots[0])
+    left = np.asarray(profile.eval(knots - eps), dtype=np.float64)
+    right = np.asarray(profile.eval(knots + eps), dtype=np.float64)
+    scale = float(np.max(np.abs(profile.eval(np.linspace(knots[0], knots[-1], 64 * knots.size)))))
+    return bool(np.max(np.abs(left - right)) <= 1e-6 * scale)
+
+
+def _power(source: Source, what: str) -> float:
+    """ν of the angular factor (1 + s)^−ν: G (ν = 2, not in approximate mode) times an LED's cos^(n−1)θ′."""
+    from filtercam.optics.forward import LED
+    led = 0.5 * (source.exponent - 1.0) if isinstance(source, LED) else 0.0
+    return led + (0.0 if what == "gt_approx" else 2.0)
+
+
+def supported(source: Source, flt: Filter) -> bool:
+    """Whether the leaf `source` behind `flt` takes this route: a panel or rectangle parallel to S, unrotated and
+    facing it, behind any filter profile; a disk or LED parallel to S behind continuous profiles (a jump would put
+    a moving discontinuity into the fixed quadrature across the disk)."""
+    from filtercam.optics.forward import LED, LambertianDisk, LambertianRect, TexturedPanel
+    if flt.profile is None or not isinstance(source, (TexturedPanel, LambertianRect, LambertianDisk, LED)):
         return False
     p = source.pose
-    return tuple(p.normal) == (0.0, 0.0, -1.0) and p.rotation == 0.0 and p.centre[2] > 0.0
+    if tuple(p.normal) != (0.0, 0.0, -1.0) or not p.centre[2] > 0.0:
+        return False
+    if isinstance(source, (TexturedPanel, LambertianRect)):
+        return p.rotation == 0.0
+    prof_y = flt.profile_y if flt.profile_y is not None else flt.profile
+    return _continuous(flt.profile) and _continuous(prof_y)
 
 
 def _texture(source: Source) -> tuple[Array, bool]:
-    """(radiance texels [rows, cols], linear interpolation?) of a supported leaf."""
+    """(radiance texels [rows, cols], linear interpolation?) of a panel or rectangle."""
     from filtercam.optics.forward import TexturedPanel
     if isinstance(source, TexturedPanel):
         tex = np.asarray(source.texture, dtype=np.float64)
-        return source.scale * tex, source.interp == "linear" and tex.size > 1
+        return source.scale * tex, source.interp == "linear"
     return np.full((1, 1), source.exitance / math.pi), False  # type: ignore[attr-defined]
 
 
 def _geometric_expansion(s_max: float, power: float) -> tuple[Array, Array]:
-    """(c_r, t_r) with (1 + s)^−power ≈ Σ c_r e^(−t_r s) to LAGUERRE_TOL relative for 0 ≤ s ≤ s_max."""
+    """(c_r, t_r) with (1 + s)^−power ≈ Σ c_r e^(−t_r s) to LAGUERRE_TOL relative for 0 ≤ s ≤ s_max: generalised
+    Gauss–Laguerre nodes of weight t^(power−1) e^−t (Golub–Welsch), c_r = (first eigenvector component)²."""
+    if power == 0.0:
+        return np.ones(1), np.zeros(1)
     s = np.linspace(0.0, max(s_max, 1e-12), 257)
     exact = (1.0 + s) ** -power
+    alpha = power - 1.0
     for n in LAGUERRE_SIZES:
-        t, w = np.polynomial.laguerre.laggauss(n)
-        c = w * t ** (power - 1.0) / math.gamma(power)
+        k = np.arange(1, n)
+        jacobi = np.diag(2.0 * np.arange(n) + alpha + 1.0) + np.diag(np.sqrt(k * (k + alpha)), 1) \
+            + np.diag(np.sqrt(k * (k + alpha)), -1)
+        t, vec = np.linalg.eigh(jacobi)
+        c = vec[0] ** 2
         if float(np.max(np.abs(np.exp(-np.outer(s, t)) @ c / exact - 1.0))) <= LAGUERRE_TOL:
             return c, t
-    raise ValueError(f"the geometric term cannot be expanded for slopes² up to {s_max:.3g}")
+    raise Unsupported(f"the angular factor cannot be expanded for slopes² up to {s_max:.3g}")
 
 
 def _profile_pieces(linear: bool, n: int, half: float) -> Array:
@@ -69,9 +109,6 @@ def _profile_pieces(linear: bool, n: int, half: float) -> Array:
     if not linear:
         return edges
     return np.concatenate([[-half], 0.5 * (edges[:-1] + edges[1:]), [half]])
-
-
-Index = npt.NDArray[np.int64]
 
 
 def _texel_weights(alpha: Array, linear: bool, n: int, half: float) -> tuple[Index, Index, Array, Array]:
@@ -87,106 +124,150 @@ def _texel_weights(alpha: Array, linear: bool, n: int, half: float) -> tuple[Ind
     return i0, i0 + 1, 1.0 - w1, w1
 
 
-def _axis_integrals(q: Array, centre: float, kappa: float, d: float, half: float, ntex: int, linear: bool,
-                    profile: Any, h: float, head_c: float, t: Array) -> Array:
-    """A[r, k, i] = ∫ Φ′((x − head_c)/h) u_i(κx − (κ−1)q_k − centre) e^(−t_r ((q_k − x)/d)²) dx."""
-    knots = head_c + h * np.asarray(profile.breakpoints(), dtype=np.float64)
-    linear = linear and ntex > 1
-    pieces = _profile_pieces(linear, ntex, half)
-    moving = (pieces[None, :] + centre + (kappa - 1.0) * q[:, None]) / kappa  # texel breaks mapped onto S
-    lo = np.maximum(moving[:, :1], knots[0])
-    hi = np.minimum(moving[:, -1:], knots[-1])
-    br = np.sort(np.concatenate([np.broadcast_to(knots, (q.size, knots.size)), moving], axis=1), axis=1)
-    br = np.clip(br, lo, np.maximum(lo, hi))  # the emitter's and the filter's supports intersected
-    keep = br[:, 1:] > br[:, :-1]  # the non-empty pieces only
-    k = np.broadcast_to(np.arange(q.size)[:, None], keep.shape)[keep]
-    a, b = br[:, :-1][keep], br[:, 1:][keep]
-    gx, gw = np.polynomial.legendre.leggauss(X_ORDER)
-    x = 0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * gx          # (piece, node)
-    w = 0.5 * (b - a)[:, None] * gw * np.asarray(profile.eval(((x - head_c) / h).ravel())).reshape(x.shape)
-    qk = q[k][:, None]
-    alpha = np.clip(kappa * x - (kappa - 1.0) * qk - centre, -half, half)
-    i0, i1, w0, w1 = _texel_weights(alpha, linear, ntex, half)
-    slope2 = ((qk - x) / d) ** 2
-    kk = np.broadcast_to(k[:, None], x.shape)
-    j0, j1 = (kk * ntex + i0).ravel(), (kk * ntex + i1).ravel()
-    out = np.empty((t.size, q.size, ntex))
-    for r, tr in enumerate(t):
-        g = w * np.exp(-tr * slope2)
-        acc = np.bincount(j0, (g * w0).ravel(), q.size * ntex)
-        if linear:
-            acc += np.bincount(j1, (g * w1).ravel(), q.size * ntex)
-        out[r] = acc.reshape(q.size, ntex)
-    return out
+class _Axis:
+    """One sensor axis of one head: the filter profile and the quadrature nodes of the pixels."""
+
+    def __init__(self, n: int, pitch: float, head_c: float, h: float, profile: Any, kinks: Array | None,
+                 pixel: str, sub_order: int) -> None:
+        self.n, self.head_c, self.h, self.profile = n, head_c, h, profile
+        self.knots = head_c + h * np.asarray(profile.breakpoints(), dtype=np.float64)
+        edges = head_c + (np.arange(n + 1) - 0.5 * n) * pitch
+        if kinks is not None:  # ground truth: each pixel split exactly at the kinks of the 1D integrals
+            br = np.unique(np.concatenate([edges, kinks[(kinks > edges[0]) & (kinks < edges[-1])]]))
+            a, b = br[:-1], br[1:]
+            pix = np.minimum(np.searchsorted(edges, 0.5 * (a + b)) - 1, n - 1).astype(np.int64)
+            order = GT_ORDER
+        elif pixel == "average":
+            a, b, pix, order = edges[:-1], edges[1:], np.arange(n, dtype=np.int64), sub_order
+        else:
+            a, b, pix, order = edges[:-1], edges[1:], np.arange(n, dtype=np.int64), 0
+        if order:
+            gx, gw = np.polynomial.legendre.leggauss(order)
+            self.q = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * gx).ravel()
+            self.qw = ((0.5 * (b - a)[:, None] * gw) / pitch).ravel()
+            self.pix = np.repeat(pix, gx.size)
+        else:
+            self.q, self.qw, self.pix = 0.5 * (a + b), np.ones(n), pix
+        self.reach = float(np.max(np.abs(self.q - head_c))) + float(np.max(np.abs(self.knots - head_c)))
+
+    def kinks(self, kappa: float, emitter_breaks: Array) -> Array:
+        """Sensor positions where the preimage of an emitter break crosses a filter knot."""
+        return ((kappa * self.knots[:, None] - emitter_breaks[None, :]) / (kappa - 1.0)).ravel()
+
+    def weight(self, x: Array) -> Array:
+        return np.asarray(self.profile.eval(((x - self.head_c) / self.h).ravel()), dtype=np.float64).reshape(x.shape)
+
+    def pixel_average(self, values: Array) -> Array:
+        """values (r, node, k) averaged over each pixel: (r, pixel, k)."""
+        starts = np.searchsorted(self.pix, np.arange(self.n))  # nodes are in pixel order
+        return np.asarray(np.add.reduceat(self.qw[None, :, None] * values, starts, axis=1))
+
+    def integrals(self, lo: Array, hi: Array, kappa: float, d: float, t: Array,
+                  texels: tuple[bool, int, float, float] | None) -> Array:
+        """A[r, node, k] = ∫ Φ′ · e^(−t_r ((q − x)/d)²) dx over the x where κx − (κ−1)q lies in [lo_k, hi_k]
+        (emitter coordinates); with `texels` (linear, count, half-width, centre) k indexes the panel's texels
+        instead and the integrand carries the texel profile (lo, hi unused)."""
+        q = self.q
+        if texels is None:  # the interval's preimages on S, cut at the filter knots: (node, k, filter piece)
+            a = np.maximum(((lo[None, :] + (kappa - 1.0) * q[:, None]) / kappa)[..., None], self.knots[:-1])
+            b = np.minimum(((hi[None, :] + (kappa - 1.0) * q[:, None]) / kappa)[..., None], self.knots[1:])
+            nk = lo.size
+            slot = np.arange(q.size)[:, None, None] * nk + np.arange(nk)[None, :, None]
+        else:
+            linear, ntex, half, centre = texels
+            pieces = _profile_pieces(linear, ntex, half)
+            moving = (pieces[None, :] + centre + (kappa - 1.0) * q[:, None]) / kappa
+            br = np.sort(np.concatenate([np.broadcast_to(self.knots, (q.size, self.knots.size)), moving], axis=1),
+                         axis=1)
+            lo_x = np.maximum(moving[:, :1], self.knots[0])
+            br = np.clip(br, lo_x, np.maximum(lo_x, np.minimum(moving[:, -1:], self.knots[-1])))
+            a, b = br[:, None, :-1], br[:, None, 1:]
+            nk = ntex
+            slot = np.arange(q.size)[:, None, None] * nk
+        keep = b > a  # the non-empty pieces only
+        a, b = np.broadcast_to(a, keep.shape)[keep], np.broadcast_to(b, keep.shape)[keep]
+        slot = np.broadcast_to(slot, keep.shape)[keep]
+        node = slot // nk
+        gx, gw = np.polynomial.legendre.leggauss(CHORD_ORDER if texels is None else X_ORDER)
+        x = 0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * gx  # (piece, Gauss node)
+        w = 0.5 * (b - a)[:, None] * gw * self.weight(x)
+        qn = q[node][:, None]
+        slope2 = ((qn - x) / d) ** 2
+        j0 = j1 = np.broadcast_to(slot[:, None], x.shape)
+        two = texels is not None and texels[0]  # bilinear texels: two weights per node
+        w1 = w
+        if texels is not None:
+            linear, ntex, half, centre = texels
+            alpha = np.clip(kappa * x - (kappa - 1.0) * qn - centre, -half, half)
+            i0, i1, w0, w1 = _texel_weights(alpha, linear, ntex, half)
+            j0, j1 = j0 + i0, j1 + i1
+            w, w1 = w * w0, w * w1
+        out = np.empty((t.size, q.size, nk))
+        for r, tr in enumerate(t):
+            g = np.exp(-tr * slope2)
+            acc = np.bincount(j0.ravel(), (w * g).ravel(), q.size * nk)
+            if two:
+                acc += np.bincount(j1.ravel(), (w1 * g).ravel(), q.size * nk)
+            out[r] = acc.reshape(q.size, nk)
+        return out
 
 
-def _pixel_nodes(n: int, pitch: float, head_c: float, kinks: Array | None, sub_order: int
-                 ) -> tuple[Array, Array, Index]:
-    """World positions, weights (summing to 1 per pixel) and pixel index of the nodes of one sensor axis:
-    sub_order Gauss–Legendre nodes per pixel, or (kinks given) GT_ORDER nodes on each piece between kinks."""
-    edges = head_c + (np.arange(n + 1) - 0.5 * n) * pitch
-    if kinks is None:
-        gx, gw = np.polynomial.legendre.leggauss(sub_order)
-        a, b, pix = edges[:-1], edges[1:], np.arange(n, dtype=np.int64)
-    else:
-        inside = kinks[(kinks > edges[0]) & (kinks < edges[-1])]
-        br = np.unique(np.concatenate([edges, inside]))
-        a, b = br[:-1], br[1:]
-        pix = np.minimum(np.searchsorted(edges, 0.5 * (a + b)) - 1, n - 1)
-        gx, gw = np.polynomial.legendre.leggauss(GT_ORDER)
-    x = 0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * gx
-    w = (0.5 * (b - a)[:, None] * gw) / pitch
-    return x.ravel(), w.ravel(), np.repeat(pix, gx.size)
-
-
-def _kinks(profile: Any, h: float, head_c: float, centre: float, kappa: float, half: float, ntex: int,
-           linear: bool) -> Array:
-    """Sensor positions where a texel break's preimage crosses a filter knot (the 1D integrals' kinks)."""
-    knots = head_c + h * np.asarray(profile.breakpoints(), dtype=np.float64)
-    pieces = _profile_pieces(linear and ntex > 1, ntex, half)
-    return ((kappa * knots[:, None] - pieces[None, :] - centre) / (kappa - 1.0)).ravel()
+def _combine(left: Array, right: Array, weights: Array) -> Array:
+    """Σ_r Σ_k weights[r]·left[r, row, k]·right[r, col, k] as one matrix product over the stacked (r, k) index."""
+    lw = weights[:, None, None] * left
+    return np.asarray(lw.transpose(1, 0, 2).reshape(left.shape[1], -1)
+                      @ right.transpose(0, 2, 1).reshape(-1, right.shape[1]))
 
 
 def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str, sub_order: int,
           what: str) -> Array:
     """The image (height, width) of one supported leaf: 'irradiance', 'gt_exact' or 'gt_approx'."""
-    tex, linear = _texture(source)
-    w_mm, h_mm = float(source.width), float(source.height)  # type: ignore[attr-defined]
+    from filtercam.optics.forward import LED, LambertianDisk
+    disk = isinstance(source, (LambertianDisk, LED))
     cx, cy, cz = map(float, source.pose.centre)  # type: ignore[attr-defined]
     d = float(head.d)
     kappa = (cz + d) / d
     prof_x = flt.profile
     assert prof_x is not None  # pinhole filters never take this route
     prof_y = flt.profile_y if flt.profile_y is not None else prof_x
-    px, pt = float(sensor.pitch_x), float(sensor.pitch_t)
-    gt = what.startswith("gt_")
+    if disk:
+        radius = float(source.radius)  # type: ignore[attr-defined]
+        half_w = half_h = radius
+    else:
+        tex, linear = _texture(source)
+        half_w, half_h = 0.5 * float(source.width), 0.5 * float(source.height)  # type: ignore[attr-defined]
     axes = []
     for n, pitch, head_c, centre, half, ntex, prof in (
-            (sensor.width, px, head.x, cx, 0.5 * w_mm, tex.shape[1], prof_x),
-            (sensor.height, pt, head.y, cy, 0.5 * h_mm, tex.shape[0], prof_y)):
-        kinks = _kinks(prof, head.h, head_c, centre, kappa, half, ntex, linear) if gt else None
-        if gt or pixel == "average":
-            q, qw, pix = _pixel_nodes(n, pitch, head_c, kinks, sub_order)
-        else:
-            q = head_c + (np.arange(n) + 0.5 - 0.5 * n) * pitch
-            qw, pix = np.ones(n), np.arange(n, dtype=np.int64)
-        reach = float(np.max(np.abs(q - head_c))) + head.h * float(np.max(np.abs(prof.breakpoints())))
-        axes.append((q, qw, pix, centre, half, ntex, prof, head_c, n, reach))
-    if what == "gt_approx":
-        c, t = np.ones(1), np.zeros(1)
-        scale = 1.0
+            (sensor.width, sensor.pitch_x, head.x, cx, half_w, 1 if disk else tex.shape[1], prof_x),
+            (sensor.height, sensor.pitch_t, head.y, cy, half_h, 1 if disk else tex.shape[0], prof_y)):
+        kinks = None
+        if what.startswith("gt_"):
+            probe = _Axis(1, 1.0, head_c, head.h, prof, None, "centre", 1)
+            kinks = probe.kinks(kappa, centre + _profile_pieces(not disk and linear and ntex > 1, ntex, half))
+        axes.append(_Axis(n, float(pitch), float(head_c), float(head.h), prof, kinks, pixel, sub_order))
+    ax_x, ax_y = axes
+    c, t = _geometric_expansion((ax_x.reach / d) ** 2 + (ax_y.reach / d) ** 2, _power(source, what))
+    scale = (1.0 if what == "gt_approx" else 1.0 / (d * d)) * (1.0 / head.h**2 if flt.scaling == "dual" else flt.kappa)
+    if not disk:
+        lin_x, lin_y = linear and tex.shape[1] > 1, linear and tex.shape[0] > 1
+        none = np.empty(0)
+        a_x = ax_x.pixel_average(ax_x.integrals(none, none, kappa, d, t, (lin_x, tex.shape[1], half_w, cx)))
+        a_y = ax_y.pixel_average(ax_y.integrals(none, none, kappa, d, t, (lin_y, tex.shape[0], half_h, cy)))
+        return _combine(a_y @ tex, a_x, scale * c)
+    if isinstance(source, LED):
+        scale *= source.axial_intensity / (math.pi * radius**2) * MM2_PER_M2
     else:
-        s_max = (axes[0][9] / d) ** 2 + (axes[1][9] / d) ** 2
-        c, t = _geometric_expansion(s_max, 2.0)
-        scale = 1.0 / (d * d)
-    scale *= 1.0 / head.h**2 if flt.scaling == "dual" else flt.kappa
-    per_axis = []
-    for q, qw, pix, centre, half, ntex, prof, head_c, n, _ in axes:
-        a = _axis_integrals(q, centre, kappa, d, half, ntex, linear, prof, head.h, head_c, t)
-        starts = np.searchsorted(pix, np.arange(n))  # nodes are in pixel order
-        per_axis.append(np.add.reduceat(qw[None, :, None] * a, starts, axis=1))  # pixel averages
-    ax, ay = per_axis  # (r, pixel, texel)
-    left = ((scale * c)[:, None, None] * ay) @ tex  # (r, row, texel column)
-    # Σ_r left_r·ax_rᵀ as one matrix product over the stacked (r, texel column) index
-    return np.asarray(left.transpose(1, 0, 2).reshape(sensor.height, -1)
-                      @ ax.transpose(0, 2, 1).reshape(-1, sensor.width))
+        scale *= source.exitance / math.pi  # type: ignore[attr-defined]
+    # fixed nodes across the disk: p_x = c_x + r sin θ (the chord's square-root ends become smooth in θ)
+    gx, gw = np.polynomial.legendre.leggauss(4)
+    # a filter knot's image inside the disk is a kink there (error ∝ panels^−2): more panels the more pieces it spans
+    piece = float(np.min(np.diff(ax_x.knots))) * kappa
+    edges = np.linspace(-0.5 * math.pi, 0.5 * math.pi, DISK_PANELS * max(1, math.ceil(2.0 * radius / piece)) + 1)
+    theta = (0.5 * (edges[:-1] + edges[1:])[:, None] + 0.5 * np.diff(edges)[:, None] * gx).ravel()
+    p_x, chord = cx + radius * np.sin(theta), radius * np.cos(theta)
+    w_k = (0.5 * np.diff(edges)[:, None] * gw).ravel() * chord / kappa  # dp_x = r cos θ dθ, dx = dp/κ
+    x = (p_x[None, :] + (kappa - 1.0) * ax_x.q[:, None]) / kappa  # (node, k) on S
+    f_x = ax_x.weight(x) * w_k
+    a_x = ax_x.pixel_average(f_x[None] * np.exp(-t[:, None, None] * (((ax_x.q[:, None] - x) / d) ** 2)[None]))
+    a_y = ax_y.pixel_average(ax_y.integrals(cy - chord, cy + chord, kappa, d, t, None))
+    return _combine(a_y, a_x, scale * c)
