@@ -29,11 +29,11 @@ if TYPE_CHECKING:
 Array = npt.NDArray[np.float64]
 Index = npt.NDArray[np.int64]
 
-X_ORDER = 8         # Gauss–Legendre nodes per smooth piece of the 1D filter integrals
-CHORD_ORDER = 4     # the same for the chords of a disk (short pieces)
+X_ORDER = 4         # Gauss–Legendre nodes per smooth piece of the 1D filter integrals (polynomial × a Gaussian
+                    # that varies by a few % across a piece: 4 nodes reach rounding, see the tests)
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
 DISK_PANELS = 32    # panels (4 nodes each) across a disk (p_x = c_x + r sin θ) per filter piece it spans
-LAGUERRE_TOL = 1e-13
+LAGUERRE_TOL = 1e-10  # relative error of the expanded angular factor (the images' budget is 1e-5)
 LAGUERRE_SIZES = (8, 12, 16, 20, 24, 32, 48, 64)
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
 
@@ -188,7 +188,7 @@ class _Axis:
         a, b = np.broadcast_to(a, keep.shape)[keep], np.broadcast_to(b, keep.shape)[keep]
         slot = np.broadcast_to(slot, keep.shape)[keep]
         node = slot // nk
-        gx, gw = np.polynomial.legendre.leggauss(CHORD_ORDER if texels is None else X_ORDER)
+        gx, gw = np.polynomial.legendre.leggauss(X_ORDER)
         x = 0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * gx  # (piece, Gauss node)
         w = 0.5 * (b - a)[:, None] * gw * self.weight(x)
         qn = q[node][:, None]
@@ -269,5 +269,7 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     x = (p_x[None, :] + (kappa - 1.0) * ax_x.q[:, None]) / kappa  # (node, k) on S
     f_x = ax_x.weight(x) * w_k
     a_x = ax_x.pixel_average(f_x[None] * np.exp(-t[:, None, None] * (((ax_x.q[:, None] - x) / d) ** 2)[None]))
-    a_y = ax_y.pixel_average(ax_y.integrals(cy - chord, cy + chord, kappa, d, t, None))
+    half = chord[: chord.size // 2]  # the nodes are symmetric in θ: each chord occurs twice
+    a_y = ax_y.pixel_average(ax_y.integrals(cy - half, cy + half, kappa, d, t, None))
+    a_y = np.concatenate([a_y, a_y[..., ::-1]], axis=2)
     return _combine(a_y, a_x, scale * c)
