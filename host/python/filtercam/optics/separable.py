@@ -269,7 +269,7 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     x = (p_x[None, :] + (kappa - 1.0) * ax_x.q[:, None]) / kappa  # (node, k) on S
     f_x = ax_x.weight(x) * w_k
     a_x = ax_x.pixel_average(f_x[None] * np.exp(-t[:, None, None] * (((ax_x.q[:, None] - x) / d) ** 2)[None]))
-    half = chord[: chord.size // 2]  # the nodes are symmetric in θ: each chord occurs twice
-    a_y = ax_y.pixel_average(ax_y.integrals(cy - half, cy + half, kappa, d, t, None))
+    once = chord[: chord.size // 2]  # the nodes are symmetric in θ: each chord occurs twice
+    a_y = ax_y.pixel_average(ax_y.integrals(cy - once, cy + once, kappa, d, t, None))
     a_y = np.concatenate([a_y, a_y[..., ::-1]], axis=2)
     return _combine(a_y, a_x, scale * c)
