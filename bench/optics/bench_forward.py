@@ -6,6 +6,9 @@ closed form of a disk measured interleaved with it in the same run; and radiance
 
 Run:  .venv/bin/python bench/optics/bench_forward.py [--width 640] [--height 480] [--pitch 0.01] [--threads N]
 
+Planar emitters parallel to S (the untilted disk, the panel, the parallel LED) take the separable route
+(filtercam.optics.separable); the tilted rectangle and LED the interpolated C route (docs/forward-model.md §8).
+
 Baselines: for irradiance, the closed-form configuration factor of a Lambertian disk to a parallel element,
 E = M·F(r, z, ρ), vectorised over the same pixel centres (what the open-aperture case computes by integration);
 for radiance, a vectorised ray–disk intersection of the same rays. Every time is best-of-N with the cases of one
@@ -73,6 +76,8 @@ def main() -> None:
     led = forward.LED(forward.Pose((0.0, 0.0, 30.0), (0.1, 0.0, -1.0)), 2.0, 5.0, 0.5)
     demo = panel + 40.0 * led
     bell = forward.Filter.dual(bell_compact)
+    led_parallel = forward.LED(forward.Pose((2.0, -1.0, 35.0)), 0.5, 3.0, 0.02)
+    demo_scene = panel + led_parallel  # the demo's kind of scene: both leaves parallel to S (the separable route)
     cases: list[tuple[str, forward.Source, forward.Filter, str, int]] = [
         ("disk, open aperture", disk, open_ap, "centre", 6),
         ("disk, hat exact dual", disk, forward.Filter.dual(hat_exact), "centre", 6),
@@ -86,6 +91,9 @@ def main() -> None:
         ("GT exact: disk, bell", disk, bell, "gt_exact", 6),
         ("GT exact: panel+LED, bell", demo, bell, "gt_exact", 4),
         ("GT approx: LED, bell", led, bell, "gt_approx", 4),
+        ("panel + par. LED, avg", demo_scene, bell, "average", 4),
+        ("GT exact: panel+par. LED", demo_scene, bell, "gt_exact", 4),
+        ("GT approx: panel+par. LED", demo_scene, bell, "gt_approx", 4),
     ]
     print(f"{'case':27s} {'interp px/s':>12s} {'/numpy':>8s} {'exact px/s':>11s} {'/numpy':>8s} {'speed-up':>9s}"
           f" {'max diff':>9s}")

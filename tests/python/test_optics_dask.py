@@ -4,7 +4,10 @@ single-process call, and a worker killed in the middle of a slab is replaced by 
 the output."""
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +18,9 @@ pytest.importorskip("dask.distributed")
 
 from dask.distributed import Client, LocalCluster  # noqa: E402
 from dask_support import KillOnce  # noqa: E402
+from scan_support import cli, plan_text  # noqa: E402
 
+from filtercam import exr  # noqa: E402
 from filtercam.optics.distributed import Job, reconstruct_dask, reconstruct_rows, slabs  # noqa: E402
 from filtercam.optics.reconstruct import OutputGrid, ScanGeometry, reconstruct  # noqa: E402
 from filtercam.optics.store import RawHeadRows, RawLightFieldRows  # noqa: E402
@@ -43,17 +48,38 @@ def test_slabs_cover_rows() -> None:
         assert all(a[1] == b[0] and a[0] < a[1] for a, b in zip(parts, parts[1:]))
 
 
-# QUARANTINED: in a fresh clone (session 2's last check) the module's LocalCluster started no worker process and the
-# run hung for minutes; it passed in the scale engineer's tree. Skipped until the cause is found (see the session
-# note), so that a hang cannot eat CI's time budget.
-pytestmark = pytest.mark.skip(reason="quarantined: LocalCluster workers did not start in a fresh clone (hang)")
+DEADLINE_S = 240  # a cluster that does not start or a slab that never finishes fails the test, it cannot hang it
+
+
+@contextlib.contextmanager
+def deadline(what: str, seconds: int = DEADLINE_S) -> Iterator[None]:
+    """Raise TimeoutError in the main thread (SIGALRM interrupts dask's blocking waits) after `seconds`."""
+    def expire(signum: int, frame: object) -> None:
+        raise TimeoutError(f"{what} did not finish within {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 @pytest.fixture(scope="module")
-def client() -> object:
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-            Client(cluster) as c:
+def client() -> Iterator[Client]:
+    with deadline("starting a local cluster of 2 worker processes"):
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)  # type: ignore[no-untyped-call]
+        c = Client(cluster)  # type: ignore[no-untyped-call]
+        c.wait_for_workers(2, timeout=DEADLINE_S // 2)
+    with cluster, c:
         yield c
+
+
+@pytest.fixture(autouse=True)
+def test_deadline(request: pytest.FixtureRequest) -> Iterator[None]:
+    with deadline(request.node.name):
+        yield
 
 
 def test_dask_matches_single_process(tmp_path: Path, client: Client) -> None:
@@ -85,7 +111,24 @@ def test_worker_killed_mid_slab(tmp_path: Path, client: Client) -> None:
     assert marker.exists(), "the worker was not killed"
     killed = int(marker.read_text())
     assert killed != os.getpid()
-    client.wait_for_workers(2, timeout=60)
+    client.wait_for_workers(2, timeout=DEADLINE_S // 2)  # the nanny restarts the killed worker
     assert set(client.scheduler_info()["workers"]) != before  # the nanny replaced the dead worker
     assert (tmp_path / "dist.f32").read_bytes() == (tmp_path / "single.f32").read_bytes()
     assert (tmp_path / "dist_var.f32").read_bytes() == (tmp_path / "single_var.f32").read_bytes()
+
+
+def test_cli_workers_matches_single_process(tmp_path: Path) -> None:
+    data, plan = tmp_path / "scan", tmp_path / "plan.toml"
+    plan.write_text(plan_text(width=10, height=8, grid=4))
+    assert (run := cli("scan", plan, "--out", data)).returncode == 0, run.stderr
+    single, dist = tmp_path / "single.exr", tmp_path / "dist.exr"
+    assert (run := cli("reconstruct", data, "--out", single)).returncode == 0, run.stderr
+    assert (run := cli("reconstruct", data, "--out", dist, "--workers", "2")).returncode == 0, run.stderr
+    channels: list[tuple[str, exr.ChannelType]] = [("L", "float"), ("var", "float")]
+    for a, b in zip(exr.read(single, channels), exr.read(dist, channels)):
+        assert a.tobytes() == b.tobytes()
+    assert not any(p.name.startswith(".reconstruct-") for p in data.iterdir())  # the raw stores are gone
+    run = cli("reconstruct", data, "--out", dist, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1")
+    assert run.returncode != 0 and "not both" in run.stderr and "Traceback" not in run.stderr
+    run = cli("reconstruct", data, "--out", dist, "--scheduler", "tcp://127.0.0.1:1")
+    assert run.returncode != 0 and "cannot reach the dask scheduler" in run.stderr and "Traceback" not in run.stderr

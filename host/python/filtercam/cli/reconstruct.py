@@ -17,13 +17,21 @@ from filtercam.cli.plan import parse_numbers
               help="Light-field file (default: DIR/lightfield_MODE.exr).")
 @click.option("--viewpoint", default=None, help="Preview viewpoint X,Y,DIST in mm (DIST behind S; default: "
                                                  "the grid centre at the sensor distance d).")
-def reconstruct(folder: Path, mode: str, out_file: Path | None, viewpoint: str | None) -> None:
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Reconstruct over a running dask.distributed scheduler (tcp://host:8786); DIR must be on a file "
+                   "system every worker sees at the same path.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Reconstruct over a local dask cluster of this many worker processes.")
+def reconstruct(folder: Path, mode: str, out_file: Path | None, viewpoint: str | None, scheduler: str | None,
+                workers: int | None) -> None:
     """Combine the passes, reconstruct, write the light field (OpenEXR) and previews (PNG mosaic and a view)."""
     from filtercam.scan import dataset, lightfield
 
     manifest = dataset.read_manifest(folder)
     images, _ = lightfield.combined_images(folder, manifest)
-    lf = lightfield.reconstruct_dataset(folder, mode)  # type: ignore[arg-type]
+    if scheduler is not None and workers is not None:
+        raise click.UsageError("give --scheduler (a running cluster) or --workers (a local one), not both")
+    lf = lightfield.reconstruct_dataset(folder, mode, scheduler=scheduler, workers=workers)  # type: ignore[arg-type]
     out = out_file if out_file is not None else folder / f"lightfield_{mode}.exr"
     lightfield.write_lightfield(out, lf, manifest)
     vx, vy, dv = (parse_numbers(viewpoint, "--viewpoint", 3) if viewpoint is not None

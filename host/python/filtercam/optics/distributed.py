@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -20,8 +21,8 @@ import numpy as np
 
 from filtercam.errors import InputError
 from filtercam.optics.bases import BASES, BasisName
-from filtercam.optics.reconstruct import Edge, Mode, OutputGrid, ScanGeometry
-from filtercam.optics.store import HeadRows, LightFieldRows
+from filtercam.optics.reconstruct import Edge, LightField, Mode, OutputGrid, ScanGeometry, _directions
+from filtercam.optics.store import HeadRows, LightFieldRows, RawHeadRows, RawLightFieldRows
 
 
 @dataclass(frozen=True)
@@ -80,13 +81,23 @@ def slabs(out_nx: int, count: int) -> list[tuple[int, int]]:
     return [(b, min(b + size, out_nx)) for b in range(0, out_nx, size)]
 
 
+CONNECT_TIMEOUT_S = 30  # connecting to a given scheduler
+
+
 @contextlib.contextmanager
 def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
-    from dask.distributed import Client, LocalCluster
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as e:
+        raise InputError("distributed reconstruction needs dask: pip install 'filtercam[dask]'") from e
 
     # distributed's Client and LocalCluster carry no annotations (mypy --strict: no-untyped-call)
     if scheduler is not None:
-        with Client(scheduler) as client:  # type: ignore[no-untyped-call]
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)  # type: ignore[no-untyped-call]
+        except (OSError, TimeoutError) as e:
+            raise InputError(f"cannot reach the dask scheduler at {scheduler!r}: {e}") from e
+        with client:
             yield client
         return
     cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True,  # type: ignore[no-untyped-call]
@@ -115,3 +126,36 @@ def reconstruct_dask(source: HeadRows, sink: LightFieldRows, job: Job, *, schedu
         return run(client)
     with _client(scheduler, workers) as c:
         return run(c)
+
+
+def reconstruct_scan_dask(images: np.ndarray, geometry: ScanGeometry, workdir: str, *, basis: BasisName = "hat",
+                          mode: Mode = "exact", variance: np.ndarray | None = None, scheduler: str | None = None,
+                          workers: int | None = None) -> LightField:
+    """:func:`filtercam.optics.reconstruct.reconstruct` of the scan `images` (nx, ny, rows, cols) over a cluster,
+    bit-identical to it: the images go to raw stores in a temporary folder inside `workdir` (which every worker
+    must see at the same path: a shared file system), the workers write the output rows there, and the light field
+    is read back. scheduler / workers as in :func:`reconstruct_dask`."""
+    e = np.ascontiguousarray(images, dtype=np.float32)
+    if e.ndim != 4:
+        raise InputError(f"images must be 4-D (nx, ny, rows, cols), not shape {e.shape}")
+    nx, ny, height, width = e.shape
+    with tempfile.TemporaryDirectory(prefix=".reconstruct-", dir=workdir) as tmp:
+        e.tofile(os.path.join(tmp, "e.f32"))
+        var_path = None
+        if variance is not None:
+            var_path = os.path.join(tmp, "v.f32")
+            np.ascontiguousarray(variance, dtype=np.float32).tofile(var_path)
+        source = RawHeadRows(os.path.join(tmp, "e.f32"), nx, ny, height, width, var_path)
+        job = Job.of(source, geometry, basis=basis, mode=mode)
+        o = job.output
+        sink = RawLightFieldRows.create(os.path.join(tmp, "lf.f32"), o.nx, o.ny, height, width,
+                                        os.path.join(tmp, "lf_var.f32") if var_path else None)
+        reconstruct_dask(source, sink, job, scheduler=scheduler, workers=workers)
+        shape = (o.nx, o.ny, height, width)
+        values = np.fromfile(sink.path, np.float32).reshape(shape)
+        out_var = None if sink.variance_path is None else np.fromfile(sink.variance_path, np.float32).reshape(shape)
+    return LightField(values=values, variance=out_var, positions_x=o.x0 + np.arange(o.nx) * o.step_x,
+                      positions_y=o.y0 + np.arange(o.ny) * o.step_y,
+                      directions_a=_directions(width, geometry.pitch_x, geometry.d),
+                      directions_b=_directions(height, geometry.pitch_y, geometry.d), mode=mode, basis=basis,
+                      sensor_basis=job.sensor_basis, d=geometry.d)

@@ -53,9 +53,15 @@ def combined_images(folder: Path, manifest: dict[str, Any]
     return images.astype(np.float32), variance.astype(np.float32)
 
 
-def reconstruct_dataset(folder: Path, mode: Mode = "exact") -> LightField:
+def reconstruct_dataset(folder: Path, mode: Mode = "exact", *, scheduler: str | None = None,
+                        workers: int | None = None) -> LightField:
     manifest = dataset.read_manifest(folder)
     images, variance = combined_images(folder, manifest)
+    if scheduler is not None or workers is not None:  # over a dask.distributed cluster (docs/reconstruction.md)
+        from filtercam.optics.distributed import reconstruct_scan_dask
+        return reconstruct_scan_dask(images, geometry_of(manifest), str(folder), basis=manifest["filter"]["basis"],
+                                     mode=mode, variance=variance if mode == "exact" else None,
+                                     scheduler=scheduler, workers=workers)
     return reconstruct(images, geometry_of(manifest), basis=manifest["filter"]["basis"], mode=mode,
                        variance=variance if mode == "exact" else None)
 
