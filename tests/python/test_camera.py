@@ -49,6 +49,16 @@ def test_frames_zero_copy_and_seeded() -> None:
     assert not np.array_equal(a[0], a[1]) and not np.array_equal(a[0], c[0])
 
 
+def test_exposure_not_given_keeps_the_cameras_own() -> None:
+    with Camera.open(SMALL) as cam:
+        cam.configure(exposure_us=3000)
+        applied = cam.configure()  # no exposure asked for: the camera keeps its current one, read back
+        assert applied["exposure_us"] == 3000
+        cam.start()
+        f = cam.read()
+        assert f is not None and f.info.exposure_us == 3000
+
+
 def test_buffers_return_when_arrays_go() -> None:
     with Camera.open(SMALL) as cam:
         cam.configure(buffers=2)

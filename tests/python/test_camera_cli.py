@@ -76,6 +76,7 @@ def test_capture_bad_input_writes_nothing(tmp_path: Path) -> None:
         ((SMALL, "--exposure", "1e12"), 2, "outside the camera's range"),
         ((SMALL, "--format", "Y16"), 2, "Y16 is not offered"),
         ((SMALL, "--trigger", "external"), 2, "needs --gantry"),
+        ((SMALL, "--trigger", "pulse-width", "--gantry", "sim"), 2, "needs --exposure"),
         ((SMALL, "--size", "640x480"), 2, "640x480 is not offered"),
         (("sim:?bits=17",), 2, "adc_bits"),
     ]

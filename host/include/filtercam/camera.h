@@ -113,7 +113,7 @@ typedef enum fc_trigger_mode {
 
 /** What the camera's controls allow. */
 typedef struct fc_camera_ranges {
-    double exposure_min_us, exposure_max_us, exposure_step_us;
+    double exposure_min_us, exposure_max_us, exposure_step_us; /**< all 0: no exposure control */
     double gain_min, gain_max;  /**< linear analogue gain (1.0 unity); 0, 0: no gain control */
     uint32_t trigger_modes;     /**< FC_TRIGGER_BIT() of the supported modes (FREE_RUN always) */
     uint32_t max_buffers;       /**< largest queue depth accepted */
@@ -125,7 +125,9 @@ typedef struct fc_camera_config {
     uint32_t width, height;     /**< frame size (0, 0: the largest of that format) */
     uint32_t buffers;           /**< buffer-queue depth (default 4) */
     fc_trigger_mode trigger;    /**< default FREE_RUN */
-    double exposure_us;         /**< > 0 (default 10000); auto exposure is always off */
+    double exposure_us;         /**< > 0: set this exposure (FC_ERR_UNSUPPORTED on a camera without an exposure
+                                     control); 0 (default): keep the camera's current exposure, and a camera without
+                                     an exposure control free-runs at its own timing. Auto exposure is always off. */
     double gain;                /**< linear analogue gain (default 1.0); auto gain and white balance are off */
     uint32_t late_us;           /**< a frame delivered more than this after its exposure ended is late (default 200000) */
 } fc_camera_config;
@@ -144,6 +146,7 @@ typedef struct fc_camera_frame_info {
     uint32_t controller_time_valid; /**< 1: controller_us is set (a controller is attached and synchronised) */
     uint64_t controller_us;     /**< timestamp_ns on the controller's clock (µs since its boot) */
     double controller_bound_us; /**< stated error bound of controller_us (clock sync) */
+    uint32_t exposure_known;    /**< 0: the camera has no exposure control and reports none: exposure_us is NaN */
     double exposure_us;         /**< exposure actually applied (read back; pulse width in PULSE_WIDTH mode) */
     double gain;                /**< linear analogue gain actually applied */
     int64_t gain_raw;           /**< the driver's gain control value (driver units) */
@@ -216,9 +219,11 @@ fc_result fc_camera_formats(fc_camera *cam, fc_camera_format *out, size_t cap, s
 fc_result fc_camera_ranges_get(fc_camera *cam, fc_camera_ranges *out);
 
 /** Negotiate format and size, allocate the queue, set trigger mode, exposure and gain with auto modes off.
- *  Only while stopped. FC_ERR_UNSUPPORTED: format or size not offered, or trigger mode not available;
+ *  Only while stopped. FC_ERR_UNSUPPORTED: format or size not offered, trigger mode not available, or an exposure
+ *  requested from a camera without an exposure control (the message names the missing control);
  *  FC_ERR_INVALID_ARGUMENT: exposure or gain out of range (the message gives the range). *applied (may be NULL)
- *  gets what the driver accepted (its size, its rounding of exposure and gain). */
+ *  gets what the driver accepted (its size, its rounding of exposure and gain; exposure_us NaN when the camera has
+ *  no exposure control). */
 fc_result fc_camera_configure(fc_camera *cam, const fc_camera_config *cfg, fc_camera_config *applied);
 
 /** The negotiated wire format (after configure). */

@@ -8,6 +8,7 @@
 
 #include <Python.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -99,7 +100,7 @@ nb::dict info_dict(const fc_camera_frame &f) {
     d["timestamp_eof"] = i.timestamp_eof != 0;
     d["controller_us"] = i.controller_time_valid ? nb::object(nb::int_(i.controller_us)) : nb::none();
     d["controller_bound_us"] = i.controller_time_valid ? nb::object(nb::float_(i.controller_bound_us)) : nb::none();
-    d["exposure_us"] = i.exposure_us;
+    d["exposure_us"] = i.exposure_known ? nb::object(nb::float_(i.exposure_us)) : nb::none(); // no exposure control
     d["gain"] = i.gain;
     d["gain_raw"] = i.gain_raw;
     d["black_level"] = i.black_level;
@@ -221,7 +222,7 @@ class CameraHandle {
         d["height"] = got.height;
         d["buffers"] = got.buffers;
         d["trigger"] = fc_trigger_mode_name(got.trigger);
-        d["exposure_us"] = got.exposure_us;
+        d["exposure_us"] = std::isnan(got.exposure_us) ? nb::none() : nb::object(nb::float_(got.exposure_us));
         d["gain"] = got.gain;
         return d;
     }

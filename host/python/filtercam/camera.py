@@ -41,7 +41,7 @@ class FrameInfo:
     timestamp_eof: bool        # the timestamp marks the end of the frame, not the start of exposure
     controller_us: int | None  # the same instant on the attached controller's clock
     controller_bound_us: float | None
-    exposure_us: float
+    exposure_us: float | None  # None: the camera has no exposure control (it free-runs at its own timing)
     gain: float
     gain_raw: int
     black_level: float
@@ -110,12 +110,14 @@ class Camera:
         return dict(self._h.ranges())
 
     def configure(self, *, format: str | int | None = None, width: int = 0, height: int = 0, buffers: int = 4,
-                  trigger: str = "free-run", exposure_us: float = 10000.0, gain: float = 1.0,
+                  trigger: str = "free-run", exposure_us: float | None = None, gain: float = 1.0,
                   late_us: int = 200000) -> dict[str, Any]:
         """Negotiate format and size, set the trigger mode, exposure and gain (auto modes off), allocate the
-        queue. Returns what the camera applied."""
-        return dict(self._h.configure(self._fourcc(format), width, height, buffers, trigger, exposure_us, gain,
-                                      late_us))
+        queue. exposure_us None keeps the camera's current exposure (a camera without an exposure control then
+        free-runs; asking such a camera for an exposure raises CameraUnsupportedError). Returns what the camera
+        applied (its exposure_us None when the camera has no exposure control)."""
+        return dict(self._h.configure(self._fourcc(format), width, height, buffers, trigger,
+                                      0.0 if exposure_us is None else exposure_us, gain, late_us))
 
     def _fourcc(self, format: str | int | None) -> int:
         if format is None:

@@ -21,7 +21,7 @@ void fc_camera_config_init(fc_camera_config *cfg)
     memset(cfg, 0, sizeof *cfg);
     cfg->buffers = 4;
     cfg->trigger = FC_TRIGGER_FREE_RUN;
-    cfg->exposure_us = 10000.0;
+    cfg->exposure_us = 0.0; /* the camera's current exposure */
     cfg->gain = 1.0;
     cfg->late_us = 200000;
 }
@@ -72,6 +72,12 @@ fc_result fc_camera_fail(fc_camera *cam, fc_result rc, const char *fmt, ...)
     vsnprintf(cam->err + n, sizeof cam->err - (size_t)n, fmt, ap);
     va_end(ap);
     return rc;
+}
+
+fc_result fc_camera_fail_pulse_width_unknown(fc_camera *cam)
+{
+    return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "pulse-width trigger mode needs the exposure: the width of "
+                                                        "the trigger pulses the controller will fire");
 }
 
 fc_camera *fc_camera_new(const fc_camera_ops *ops, fc_camera_backend backend, const char *uri)
@@ -276,7 +282,8 @@ static fc_result configure_locked(fc_camera *cam, const fc_camera_config *cfg, f
     if (cam->held > 0)
         return fc_camera_fail(cam, FC_ERR_STATE, "%u frames are still held: release them before configuring",
                               cam->held);
-    fc_result rc = check_exposure_gain(cam, cfg->exposure_us, cfg->gain);
+    /* exposure 0: keep the camera's own (below: every other value must be a positive time). */
+    fc_result rc = check_exposure_gain(cam, cfg->exposure_us == 0.0 ? 1.0 : cfg->exposure_us, cfg->gain);
     if (rc != FC_OK) return rc;
     if (cfg->buffers < 1)
         return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "the buffer queue needs at least one buffer");
@@ -427,8 +434,9 @@ fc_result fc_camera_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out
     if (rc != FC_OK) return rc;
     pthread_mutex_lock(&cam->lock);
     if (!cam->backend_times_frames) {
-        const int64_t end_ns = out->info.timestamp_ns +
-                               (out->info.timestamp_eof ? 0 : (int64_t)llround(out->info.exposure_us * 1000.0));
+        /* An unknown exposure counts as none: such a frame is judged late from its timestamp. */
+        const int64_t exposure_ns = out->info.exposure_known ? (int64_t)llround(out->info.exposure_us * 1000.0) : 0;
+        const int64_t end_ns = out->info.timestamp_ns + (out->info.timestamp_eof ? 0 : exposure_ns);
         out->info.late = mono_ns() - end_ns > (int64_t)cam->config.late_us * 1000;
         if (cam->gantry)
             out->info.controller_time_valid = fc_camera_host_to_controller(cam->gantry, out->info.timestamp_ns,

@@ -19,7 +19,7 @@ typedef struct fc_camera_ops {
     fc_result (*formats)(fc_camera *cam, fc_camera_format *out, size_t cap, size_t *count);
     fc_result (*ranges)(fc_camera *cam, fc_camera_ranges *out);
     fc_result (*configure)(fc_camera *cam, const fc_camera_config *cfg, fc_camera_config *applied);
-    fc_result (*set_exposure)(fc_camera *cam, double exposure_us);
+    fc_result (*set_exposure)(fc_camera *cam, double exposure_us); /* > 0 (configure: 0 keeps the camera's own) */
     fc_result (*set_gain)(fc_camera *cam, double gain);
     fc_result (*set_trigger)(fc_camera *cam, fc_trigger_mode mode);
     fc_result (*start)(fc_camera *cam);
@@ -55,6 +55,10 @@ void fc_camera_free(fc_camera *cam);
 
 /* Set the handle's message: "camera URI: " followed by the formatted text. Returns rc for `return fc_camera_fail()`. */
 fc_result fc_camera_fail(fc_camera *cam, fc_result rc, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
+/* The FC_ERR_INVALID_ARGUMENT of a pulse-width configuration without an exposure, for backends that cannot measure
+ * the pulse themselves. */
+fc_result fc_camera_fail_pulse_width_unknown(fc_camera *cam);
 
 /* Copy a message into a caller's err buffer (NULL allowed). */
 void fc_camera_copy_err(char *err, size_t errlen, const char *msg);

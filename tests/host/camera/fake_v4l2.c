@@ -76,14 +76,14 @@ void fake_v4l2_reset(const fake_v4l2_config *cfg)
     g.sysfs_trigger = -1;
     g.sequence = 0;
     set_format(cfg->formats[0], cfg->width, cfg->height);
-    const int lines = cfg->exposure_in_lines;
+    const int exposure = !cfg->no_exposure, lines = exposure && cfg->exposure_in_lines;
     const fake_ctrl ctrls[] = {
         {V4L2_CID_EXPOSURE, "Exposure", V4L2_CTRL_TYPE_INTEGER, 1, 10000, 1, 100, 100, 0, lines},
-        {V4L2_CID_EXPOSURE_AUTO, "Auto Exposure", V4L2_CTRL_TYPE_MENU, 0, 3, 1, 3, 3, 0, 1},
+        {V4L2_CID_EXPOSURE_AUTO, "Auto Exposure", V4L2_CTRL_TYPE_MENU, 0, 3, 1, 3, 3, 0, exposure},
         {V4L2_CID_EXPOSURE_ABSOLUTE, "Exposure Time, Absolute", V4L2_CTRL_TYPE_INTEGER, 1, 10000, 1, 100, 100, 0,
-         !lines},
+         exposure && !lines},
         {V4L2_CID_HBLANK, "Horizontal Blanking", V4L2_CTRL_TYPE_INTEGER, 100, 100, 1, 100, 100, 0, lines},
-        {V4L2_CID_ANALOGUE_GAIN, "Analogue Gain", V4L2_CTRL_TYPE_INTEGER, 0, 480, 1, 0, 0, 0, 1},
+        {V4L2_CID_ANALOGUE_GAIN, "Analogue Gain", V4L2_CTRL_TYPE_INTEGER, 0, 480, 1, 0, 0, 0, !cfg->no_gain},
         {V4L2_CID_PIXEL_RATE, "Pixel Rate", V4L2_CTRL_TYPE_INTEGER64, 0, 0, 1, 0, 0, 100000000, lines},
         {FAKE_V4L2_CID_TRIGGER, "Trigger Mode", V4L2_CTRL_TYPE_MENU, 0, 2, 1, 0, 0, 0, cfg->trigger_menu},
     };

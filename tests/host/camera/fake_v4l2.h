@@ -25,6 +25,8 @@ typedef struct fake_v4l2_config {
     uint32_t stride_pad;      /* bytes added to each line */
     int exposure_in_lines;    /* 1: V4L2_CID_EXPOSURE (lines) + PIXEL_RATE + HBLANK, not EXPOSURE_ABSOLUTE */
     int trigger_menu;         /* 1: a "Trigger Mode" menu control (Off, Edge, Pulse Width) */
+    int no_exposure;          /* 1: no exposure controls at all, nor auto exposure (as vivid, v4l2loopback) */
+    int no_gain;              /* 1: no gain control (as v4l2loopback) */
     int no_streaming;         /* 1: QUERYCAP without V4L2_CAP_STREAMING */
     int open_errno;           /* non-zero: open fails with it */
 } fake_v4l2_config;

@@ -8,6 +8,7 @@
  */
 #define _GNU_SOURCE
 #include <errno.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
@@ -411,6 +412,8 @@ static void test_controls(void)
     fc_camera_close(cam);
     cam = open_uri("v4l2:" FAKE_V4L2_PATH "?trigger_param=" FAKE_V4L2_TRIGGER_PARAM "&pulse_offset_us=14.26");
     if (!cam) return;
+    EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_INVALID_ARGUMENT);
+    EXPECT_MSG(cam, "needs the exposure"); /* pulse-width mode: the pulse width must be known */
     cfg.exposure_us = 10000;
     EXPECT_OK(fc_camera_configure(cam, &cfg, &got));
     EXPECT_EQ(fake_v4l2_get().sysfs_trigger, 1);
@@ -436,6 +439,85 @@ static void test_controls(void)
     EXPECT_NEAR(got.exposure_us, 1640, 1e-9);
     EXPECT_OK(fc_camera_ranges_get(cam, &r));
     EXPECT_NEAR(r.exposure_max_us, 16400, 1e-9);
+    fc_camera_close(cam);
+}
+
+/* Without an exposure request the current exposure is kept and read back, not overwritten. */
+static void test_exposure_kept(void)
+{
+    fake_v4l2_config c = fake_config(V4L2_PIX_FMT_Y10);
+    fake_v4l2_reset(&c);
+    fc_camera *cam = open_uri(g_uri);
+    if (!cam) return;
+    fc_camera_config cfg, got;
+    fc_camera_config_init(&cfg);
+    EXPECT_OK(fc_camera_configure(cam, &cfg, &got));
+    const fake_v4l2_state st = fake_v4l2_get();
+    EXPECT_EQ(st.exposure, 100); /* the fake's current value, untouched */
+    EXPECT_EQ(st.auto_exposure, V4L2_EXPOSURE_MANUAL);
+    EXPECT_NEAR(got.exposure_us, 10000, 1e-9);
+    EXPECT_OK(fc_camera_start(cam));
+    produce(1);
+    fc_camera_frame f;
+    EXPECT_OK(fc_camera_dequeue(cam, 1000, &f));
+    EXPECT_EQ(f.info.exposure_known, 1);
+    EXPECT_NEAR(f.info.exposure_us, 10000, 1e-9);
+    EXPECT_OK(fc_camera_release(cam, &f));
+    fc_camera_close(cam);
+}
+
+/* A node with neither an exposure nor a trigger-mode control (vivid, v4l2loopback): it free-runs; asking it for an
+ * exposure or a trigger mode is a clear FC_ERR_UNSUPPORTED; its frames say that the exposure is unknown. */
+static void test_no_exposure_control(void)
+{
+    fake_v4l2_config c = fake_config(V4L2_PIX_FMT_GREY);
+    c.no_exposure = 1;
+    c.no_gain = 1;
+    fake_v4l2_reset(&c);
+    fc_camera *cam = open_uri(g_uri);
+    if (!cam) return;
+    fc_camera_ranges r;
+    EXPECT_OK(fc_camera_ranges_get(cam, &r));
+    EXPECT(r.exposure_min_us == 0 && r.exposure_max_us == 0 && r.exposure_step_us == 0);
+    EXPECT_EQ(r.trigger_modes, FC_TRIGGER_BIT(FC_TRIGGER_FREE_RUN));
+    EXPECT(r.gain_max == 0);
+    fc_camera_config cfg, got;
+    fc_camera_config_init(&cfg);
+    cfg.exposure_us = 5000;
+    EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_UNSUPPORTED);
+    EXPECT_MSG(cam, g_uri);
+    EXPECT_MSG(cam, "has no exposure control");
+    EXPECT_MSG(cam, "V4L2_CID_EXPOSURE_ABSOLUTE");
+    EXPECT_RESULT(fc_camera_start(cam), FC_ERR_STATE); /* nothing half-configured */
+    fc_camera_config_init(&cfg);
+    cfg.trigger = FC_TRIGGER_EXTERNAL;
+    EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_UNSUPPORTED);
+    EXPECT_MSG(cam, g_uri);
+    EXPECT_MSG(cam, "no 'Trigger Mode' control");
+    /* The defaults: free-run, the driver's own timing. */
+    fc_camera_config_init(&cfg);
+    EXPECT_OK(fc_camera_configure(cam, &cfg, &got));
+    EXPECT(isnan(got.exposure_us));
+    EXPECT_EQ(got.trigger, FC_TRIGGER_FREE_RUN);
+    EXPECT_RESULT(fc_camera_set_exposure(cam, 1000), FC_ERR_UNSUPPORTED);
+    EXPECT_MSG(cam, "has no exposure control");
+    EXPECT_RESULT(fc_camera_set_trigger(cam, FC_TRIGGER_PULSE_WIDTH), FC_ERR_UNSUPPORTED);
+    EXPECT_RESULT(fc_camera_set_gain(cam, 2.0), FC_ERR_UNSUPPORTED);
+    EXPECT_OK(fc_camera_start(cam));
+    for (uint32_t k = 0; k < 3; k++) {
+        produce(1);
+        fc_camera_frame f;
+        EXPECT_OK(fc_camera_dequeue(cam, 1000, &f));
+        EXPECT_EQ(f.info.sequence, k);
+        EXPECT_EQ(f.info.exposure_known, 0);
+        EXPECT(isnan(f.info.exposure_us));
+        EXPECT_EQ(f.info.late, 0); /* judged from the timestamp alone, not from a made-up exposure */
+        EXPECT_OK(fc_camera_release(cam, &f));
+    }
+    fc_camera_stats st;
+    EXPECT_OK(fc_camera_stats_get(cam, &st));
+    EXPECT_EQ(st.delivered, 3);
+    EXPECT_EQ(st.late, 0);
     fc_camera_close(cam);
 }
 
@@ -666,6 +748,8 @@ int main(int argc, char **argv)
     test_each_format();
     test_unpack_reference();
     test_controls();
+    test_exposure_kept();
+    test_no_exposure_control();
     test_drops_and_requeue();
     test_streamoff_mid_frame();
     test_removal_mid_stream();

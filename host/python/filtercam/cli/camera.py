@@ -59,7 +59,8 @@ def info_cmd(uri: str, as_json: bool) -> None:
         size = f"{w1}x{h1}" if (w0, h0) == (w1, h1) else f"{w0}..{w1} (step {ws}) x {h0}..{h1} (step {hs})"
         click.echo(f"  {f['name']:<6} {f['layout']:<5} {f['bits']:>2} bit  packing {f['packing']:<5} {size}")
     e0, e1, _ = r["exposure_us"]
-    click.echo(f"  exposure {e0:g} .. {e1:g} us, gain {r['gain'][0]:g} .. {r['gain'][1]:g}, "
+    exposure = f"exposure {e0:g} .. {e1:g} us" if e1 > 0 else "no exposure control (free-run)"
+    click.echo(f"  {exposure}, gain {r['gain'][0]:g} .. {r['gain'][1]:g}, "
                f"trigger {', '.join(r['trigger_modes'])}, up to {r['max_buffers']} buffers")
 
 
@@ -103,7 +104,8 @@ def _write_exr(out: Path, uri: str, frames: list[npt.NDArray[Any]], infos: list[
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="Output file: .png / .tif (16-bit raw) or .exr (float); a .json sidecar holds the metadata.")
 @click.option("--frames", "count", default=1, show_default=True, type=click.IntRange(1, 10000))
-@click.option("--exposure", "exposure_us", default=10000.0, show_default=True, type=float, help="Exposure, µs.")
+@click.option("--exposure", "exposure_us", default=None, type=float,
+              help="Exposure, µs (default: the camera's current one; a camera without an exposure control free-runs).")
 @click.option("--gain", default=1.0, show_default=True, type=float, help="Linear analogue gain.")
 @click.option("--format", "fmt", default=None, help="Raw format name (see `camera info`); default: the first.")
 @click.option("--size", default=None, help="WIDTHxHEIGHT (default: the largest).")
@@ -114,8 +116,8 @@ def _write_exr(out: Path, uri: str, frames: list[npt.NDArray[Any]], infos: list[
                    "mode it fires one pulse per frame (pulse width = exposure).")
 @click.option("--buffers", default=4, show_default=True, type=click.IntRange(1, 64))
 @click.option("--timeout", default=5.0, show_default=True, type=float, help="Seconds to wait for each frame.")
-def capture_cmd(uri: str, out: Path, count: int, exposure_us: float, gain: float, fmt: str | None, size: str | None,
-                trigger: str, gantry_transport: str | None, buffers: int, timeout: float) -> None:
+def capture_cmd(uri: str, out: Path, count: int, exposure_us: float | None, gain: float, fmt: str | None,
+                size: str | None, trigger: str, gantry_transport: str | None, buffers: int, timeout: float) -> None:
     """Capture raw frames; nothing is written unless every frame arrived."""
     from filtercam.atomic import atomic_write_files
     from filtercam.camera import Camera
@@ -128,6 +130,8 @@ def capture_cmd(uri: str, out: Path, count: int, exposure_us: float, gain: float
             raise InputError(f"--size {size}: write WIDTHxHEIGHT, e.g. 1456x1088") from None
     if trigger != "free-run" and gantry_transport is None:
         raise InputError(f"--trigger {trigger} needs --gantry: the controller fires the trigger")
+    if trigger != "free-run" and exposure_us is None:
+        raise InputError(f"--trigger {trigger} needs --exposure: the width of the pulses the controller fires")
     if not out.parent.is_dir():
         raise InputError(f"output directory does not exist: {out.parent}")
     if out.suffix.lower() not in RAW_SUFFIXES + (".exr",):
@@ -150,7 +154,7 @@ def capture_cmd(uri: str, out: Path, count: int, exposure_us: float, gain: float
             arrays: list[npt.NDArray[Any]] = []
             infos: list[dict[str, Any]] = []
             for k in range(count):
-                if gantry is not None and trigger != "free-run":
+                if gantry is not None and exposure_us is not None and trigger != "free-run":
                     gantry.trigger(width_us=int(round(exposure_us)), count=1)
                 frame = next(cam.frames(1, timeout))
                 arrays.append(frame.array.copy())

@@ -76,7 +76,7 @@ struct LcCam {
     std::vector<Slot> slots;
     fc_camera_format fmt{};
     uint32_t width = 0, height = 0, stride = 0;
-    double exposure_us = 10000, gain = 1;
+    double exposure_us = 0, gain = 1; // exposure 0: not requested, the camera keeps its own
     fc_trigger_mode trigger = FC_TRIGGER_FREE_RUN;
     std::string trigger_param;
     double pulse_offset_us = 0; // PULSE_WIDTH: exposure = pulse width + this (imx296: 14.26 µs)
@@ -191,12 +191,19 @@ fc_result lc_ranges(fc_camera *cam, fc_camera_ranges *out)
     return FC_OK;
 }
 
+// exposure_us 0: not requested (the camera keeps its own).
 fc_result check_controls(fc_camera *cam, double exposure_us, double gain)
 {
     fc_camera_ranges r;
     lc_ranges(cam, &r);
     LcCam *c = impl(cam);
-    if (c->trigger != FC_TRIGGER_PULSE_WIDTH && r.exposure_max_us > 0 &&
+    if (c->trigger == FC_TRIGGER_PULSE_WIDTH && exposure_us == 0) return fc_camera_fail_pulse_width_unknown(cam);
+    if (c->trigger != FC_TRIGGER_PULSE_WIDTH && exposure_us > 0 && r.exposure_max_us <= 0)
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "'%s' has no ExposureTime control, so an exposure of %g µs "
+                                                       "cannot be set; configure it without an exposure (CLI: omit "
+                                                       "--exposure) to let it run at its own timing",
+                              cam->desc.name, exposure_us);
+    if (c->trigger != FC_TRIGGER_PULSE_WIDTH && exposure_us > 0 &&
         (exposure_us < r.exposure_min_us || exposure_us > r.exposure_max_us))
         return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "exposure %g µs is outside the camera's range %g .. %g µs",
                               exposure_us, r.exposure_min_us, r.exposure_max_us);
@@ -212,7 +219,8 @@ void fill_controls(LcCam *c, lc::ControlList &list)
     const lc::ControlInfoMap &ctrls = c->camera->controls();
     if (ctrls.find(&lc::controls::AeEnable) != ctrls.end()) list.set(lc::controls::AeEnable, false);
     if (ctrls.find(&lc::controls::AwbEnable) != ctrls.end()) list.set(lc::controls::AwbEnable, false);
-    if (c->trigger != FC_TRIGGER_PULSE_WIDTH && ctrls.find(&lc::controls::ExposureTime) != ctrls.end())
+    if (c->trigger != FC_TRIGGER_PULSE_WIDTH && c->exposure_us > 0 &&
+        ctrls.find(&lc::controls::ExposureTime) != ctrls.end())
         list.set(lc::controls::ExposureTime, static_cast<int32_t>(std::lround(c->exposure_us)));
     if (ctrls.find(&lc::controls::AnalogueGain) != ctrls.end())
         list.set(lc::controls::AnalogueGain, static_cast<float>(c->gain));
@@ -421,8 +429,10 @@ fc_result lc_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
     auto ts = meta.get(lc::controls::SensorTimestamp);
     out->info.timestamp_ns = ts ? *ts : static_cast<int64_t>(md.timestamp);
     auto exp = meta.get(lc::controls::ExposureTime);
+    // Only what the pipeline reports (or the pulse the controller fires) is an applied exposure.
+    out->info.exposure_known = c->trigger == FC_TRIGGER_PULSE_WIDTH || exp;
     out->info.exposure_us = c->trigger == FC_TRIGGER_PULSE_WIDTH ? c->exposure_us + c->pulse_offset_us
-                                                                 : (exp ? *exp : c->exposure_us);
+                                                                 : (exp ? *exp : NAN);
     auto gain = meta.get(lc::controls::AnalogueGain);
     out->info.gain = gain ? *gain : c->gain;
     auto black = meta.get(lc::controls::SensorBlackLevels);

@@ -219,7 +219,8 @@ static fc_result sim_configure(fc_camera *cam, const fc_camera_config *in, fc_ca
         return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "size %ux%u is not offered; this simulated sensor has "
                                                        "%dx%d (its width and height options set it)",
                               in->width, in->height, m->width, m->height);
-    fc_result rc = check_range(cam, in->exposure_us, in->gain);
+    const double exposure_us = in->exposure_us > 0 ? in->exposure_us : s->exposure_us; /* 0: keep the current */
+    fc_result rc = check_range(cam, exposure_us, in->gain);
     if (rc == FC_OK) rc = check_trigger(cam, in->trigger);
     if (rc != FC_OK) return rc;
     free_slots(s);
@@ -237,8 +238,9 @@ static fc_result sim_configure(fc_camera *cam, const fc_camera_config *in, fc_ca
         }
     }
     s->trigger = in->trigger;
-    s->exposure_us = in->exposure_us;
+    s->exposure_us = exposure_us;
     s->gain = in->gain;
+    applied->exposure_us = exposure_us;
     applied->fourcc = s->fmt.fourcc;
     applied->width = (uint32_t)m->width;
     applied->height = (uint32_t)m->height;
@@ -340,6 +342,7 @@ static fc_result render(fc_camera *cam, uint32_t i, const double head_mm[4], dou
     info->sequence = s->frames++;
     info->dropped_before = s->dropped_pending;
     s->dropped_pending = 0;
+    info->exposure_known = 1;
     info->exposure_us = exposure_us;
     info->gain = s->gain;
     info->gain_raw = (int64_t)llround(s->gain * 1000);

@@ -228,24 +228,40 @@ fc_result v4l2_set_exposure(fc_camera *cam, double exposure_us)
     v4l2_cam *v = impl(cam);
     if (v->trigger == FC_TRIGGER_PULSE_WIDTH) {
         /* The pulse width is the exposure: the sensor's control is not used; record what the controller fires. */
+        if (exposure_us == 0.0) return fc_camera_fail_pulse_width_unknown(cam);
         v->exposure_applied_us = exposure_us + v->pulse_offset_us;
+        v->exposure_known = 1;
         return FC_OK;
     }
-    if (v->exposure_kind == V4L2_EXPOSURE_NONE)
-        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "has no exposure control (neither EXPOSURE_ABSOLUTE nor "
-                                                       "EXPOSURE): its exposure cannot be set");
-    fc_camera_ranges r;
-    v4l2_controls_ranges(cam, &r);
-    if (exposure_us < r.exposure_min_us || exposure_us > r.exposure_max_us)
-        return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "exposure %g µs is outside the camera's range %g .. %g µs",
-                              exposure_us, r.exposure_min_us, r.exposure_max_us);
+    if (v->exposure_kind == V4L2_EXPOSURE_NONE) {
+        /* Like other capture software: a node without the control (vivid, v4l2loopback, many webcams in their
+         * YUV modes) free-runs at its own timing, and no frame pretends to know its exposure. */
+        v->exposure_known = 0;
+        v->exposure_applied_us = NAN;
+        if (exposure_us == 0.0) return FC_OK;
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "'%s' has no exposure control (neither "
+                                                       "V4L2_CID_EXPOSURE_ABSOLUTE nor V4L2_CID_EXPOSURE), so an "
+                                                       "exposure of %g µs cannot be set; configure it without an "
+                                                       "exposure (CLI: omit --exposure) to let it free-run at its own "
+                                                       "timing, or use a camera with manual exposure",
+                              cam->desc.name, exposure_us);
+    }
     const uint32_t id = v->exposure_kind == V4L2_EXPOSURE_ABS_100US ? V4L2_CID_EXPOSURE_ABSOLUTE : V4L2_CID_EXPOSURE;
     const double unit = exposure_unit_us(v);
-    fc_result rc = set_ctrl(cam, id, (int32_t)lround(exposure_us / unit), "exposure");
-    if (rc != FC_OK) return rc;
+    if (exposure_us != 0.0) {
+        fc_camera_ranges r;
+        v4l2_controls_ranges(cam, &r);
+        if (exposure_us < r.exposure_min_us || exposure_us > r.exposure_max_us)
+            return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT,
+                                  "exposure %g µs is outside the camera's range %g .. %g µs", exposure_us,
+                                  r.exposure_min_us, r.exposure_max_us);
+        fc_result rc = set_ctrl(cam, id, (int32_t)lround(exposure_us / unit), "exposure");
+        if (rc != FC_OK) return rc;
+    } /* else: keep the current value, read back below */
     int32_t got = 0;
     if (get_ctrl(v, id, &got) < 0) return v4l2_fail_errno(cam, errno, "reading the exposure back");
     v->exposure_applied_us = got * unit;
+    v->exposure_known = 1;
     return FC_OK;
 }
 
@@ -299,7 +315,8 @@ fc_result v4l2_set_trigger(fc_camera *cam, fc_trigger_mode mode)
     if (v->streaming)
         return fc_camera_fail(cam, FC_ERR_STATE, "the trigger mode of a V4L2 camera changes only while stopped");
     if (v->trigger_value[mode] < 0)
-        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "offers no %s trigger mode%s", fc_trigger_mode_name(mode),
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "'%s' offers no %s trigger mode%s", cam->desc.name,
+                              fc_trigger_mode_name(mode),
                               v->trigger_kind == V4L2_TRIGGER_NONE
                                   ? " (no 'Trigger Mode' control; for a sensor switched by a module parameter add "
                                     "?trigger_param=/sys/module/<sensor>/parameters/trigger_mode)"

@@ -55,6 +55,7 @@ typedef struct v4l2_cam {
     uint32_t trigger_id;
     int32_t trigger_value[3]; /* control value of each fc_trigger_mode, −1 when not offered */
     double exposure_applied_us, gain_applied;
+    int exposure_known;       /* 0: no exposure control (free-run at the driver's timing); exposure_applied_us NaN */
     int64_t gain_raw;
     fc_trigger_mode trigger;
     /* streaming */

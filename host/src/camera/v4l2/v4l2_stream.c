@@ -161,6 +161,7 @@ static void fill_frame(fc_camera *cam, const struct v4l2_buffer *b, fc_camera_fr
         out->info.timestamp_ns = (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
         out->info.timestamp_eof = 1;
     }
+    out->info.exposure_known = (uint32_t)v->exposure_known;
     out->info.exposure_us = v->exposure_applied_us;
     out->info.gain = v->gain_applied;
     out->info.gain_raw = v->gain_raw;
