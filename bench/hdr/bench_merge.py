@@ -6,6 +6,7 @@ inverse-variance merge of the same frames with the same noise model, and OpenCV'
 it requires, with a linear response).
 
 Run:  .venv/bin/python bench/hdr/bench_merge.py [--width 4000] [--height 3000] [--repeat 5] [--threads N]
+      [--quick]  (--quick: only the C merge against memcpy, without the slow numpy and OpenCV baselines)
       (OpenCV: pip install '.[bench]'; without it that baseline is skipped and said so)
 
 Each figure is printed as best-of-N (the smallest time of N runs of each, then the ratio) and interleaved (the runs
@@ -81,6 +82,7 @@ def main() -> None:
     ap.add_argument("--height", type=int, default=3000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--quick", action="store_true", help="only the C merge against memcpy")
     args = ap.parse_args()
     w, h = args.width, args.height
     rng = np.random.default_rng(1)
@@ -111,12 +113,17 @@ def main() -> None:
     def memcpy() -> None:
         np.copyto(dst, stack)
 
-    def merge(threads: int) -> Callable[[], object]:
-        return lambda: _core.hdr_merge(cal, frames, times, threads=threads, out_irradiance=irr, out_variance=var)
+    def merge(threads: int, kernel: str = "auto") -> Callable[[], object]:
+        return lambda: _core.hdr_merge(cal, frames, times, threads=threads, out_irradiance=irr, out_variance=var,
+                                       kernel=kernel)
 
     compare("C merge, 1 thread / memcpy of the input", memcpy, merge(1), args.repeat)
     if args.threads > 1:
         compare(f"C merge, {args.threads} threads / memcpy of the input", memcpy, merge(args.threads), args.repeat)
+    compare("C merge, portable kernel (no AVX2), 1 thread / memcpy of the input", memcpy, merge(1, "portable"),
+            max(2, args.repeat // 2))
+    if args.quick:
+        return
     ref_irr, ref_var = numpy_merge(frames, times, black, dark, flat, gain, read * read, sat)
     merge(args.threads)()
     agree = np.nanmax(np.abs(irr - ref_irr) / np.sqrt(ref_var))

@@ -1,5 +1,6 @@
 /* The bracket merge against the truth of the tests' seeded sensor model (tests/common/sensor_model.h): normalised
- * residuals over 131072 pixels, saturated samples without influence, defects, threads, bad input.
+ * residuals over 131072 pixels, saturated samples without influence, defects, threads, bad input — for each merge
+ * kernel the machine has (portable, AVX2/FMA), and the two kernels against each other.
  * SPDX-License-Identifier: MIT */
 #include <math.h>
 #include <stdlib.h>
@@ -49,6 +50,17 @@ static void make_scene(scene *s, uint64_t seed)
     }
 }
 
+/* The kernel the tests run (main runs them for each). */
+static fc_hdr_kernel g_kernel = FC_HDR_KERNEL_PORTABLE;
+
+static fc_hdr_options options(void)
+{
+    fc_hdr_options opt;
+    fc_hdr_options_default(&opt);
+    opt.kernel = g_kernel;
+    return opt;
+}
+
 static void frames_of(const scene *s, fc_hdr_frame *f)
 {
     for (int i = 0; i < FRAMES; ++i) f[i] = (fc_hdr_frame){.data = s->raw[i], .stride = W, .exposure_s = s->t[i]};
@@ -75,8 +87,7 @@ static void test_residuals(scene *s, float *irr, float *var)
 {
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
-    fc_hdr_options opt;
-    fc_hdr_options_default(&opt);
+    fc_hdr_options opt = options();
     fc_hdr_stats st;
     char err[200] = "";
     EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, irr, var, W, &st, err, sizeof err));
@@ -94,8 +105,9 @@ static void test_residuals(scene *s, float *irr, float *var)
     }
     const double mean = sum / N, variance = sum2 / N - mean * mean;
     const double rmean = rsum / N, rvariance = rsum2 / N - rmean * rmean;
-    fprintf(stderr, "normalised residuals over %d pixels: mean %.4f, variance %.4f (σ at the truth); "
-            "mean %.4f, variance %.4f (reported σ)\n", N, mean, variance, rmean, rvariance);
+    fprintf(stderr, "%s kernel, normalised residuals over %d pixels: mean %.4f, variance %.4f (σ at the truth); "
+            "mean %.4f, variance %.4f (reported σ)\n", g_kernel == FC_HDR_KERNEL_AVX2 ? "AVX2" : "portable", N, mean,
+            variance, rmean, rvariance);
     EXPECT_NEAR(mean, 0.0, 0.01);
     EXPECT_NEAR(variance, 1.0, 0.05);
     EXPECT_NEAR(rmean, 0.0, 0.02);
@@ -117,7 +129,8 @@ static void test_saturated_no_leak(scene *s, const float *irr, const float *var)
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
     float *irr2 = malloc(N * sizeof *irr2), *var2 = malloc(N * sizeof *var2);
-    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr2, var2, W, NULL, NULL, 0));
+    const fc_hdr_options opt = options();
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, irr2, var2, W, NULL, NULL, 0));
     EXPECT(memcmp(irr, irr2, N * sizeof *irr) == 0);
     EXPECT(memcmp(var, var2, N * sizeof *var) == 0);
     free(irr2);
@@ -128,8 +141,7 @@ static void test_threads_identical(const scene *s, const float *irr)
 {
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
-    fc_hdr_options opt;
-    fc_hdr_options_default(&opt);
+    fc_hdr_options opt = options();
     opt.threads = 3;
     float *irr3 = malloc(N * sizeof *irr3);
     EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, irr3, NULL, W, NULL, NULL, 0));
@@ -145,7 +157,8 @@ static void test_defects_and_all_saturated(scene *s)
     frames_of(s, f);
     float *irr = malloc(N * sizeof *irr), *var = malloc(N * sizeof *var);
     fc_hdr_stats st;
-    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, var, W, &st, NULL, 0));
+    const fc_hdr_options opt = options();
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, irr, var, W, &st, NULL, 0));
     EXPECT(isnan(irr[7]) && isinf(var[7]));
     EXPECT(isnan(irr[11]) && isinf(var[11]));
     EXPECT_EQ(st.defective, 1);
@@ -160,8 +173,7 @@ static void test_underexposed(scene *s)
 {
     fc_hdr_frame f[1] = {{.data = s->raw[0], .stride = W, .exposure_s = s->t[0]}};
     float *irr = malloc(N * sizeof *irr);
-    fc_hdr_options opt;
-    fc_hdr_options_default(&opt);
+    fc_hdr_options opt = options();
     fc_hdr_stats st;
     EXPECT_OK(fc_hdr_merge(&s->cal, f, 1, &opt, irr, NULL, W, &st, NULL, 0));
     /* In the shortest frame alone, pixels below 0.02·range/(g·t) e-/s are underexposed. */
@@ -176,6 +188,54 @@ static void test_underexposed(scene *s)
     EXPECT_OK(fc_hdr_merge(&s->cal, f, 1, &opt, irr, NULL, W, &st, NULL, 0));
     EXPECT_EQ(st.underexposed, 0);
     free(irr);
+}
+
+/* The AVX2 kernel merges whole groups of 8 pixels and hands a row's rest to the portable kernel: on a width that is
+ * not a multiple of 8 every pixel must come out exactly as in a merge where it lies in a group of its kind, and the
+ * two kernels must agree far inside the noise (the same estimator). */
+static void test_kernels_agree(const scene *s, const float *irr_avx2, const float *irr_portable)
+{
+    double worst = 0;
+    size_t flipped = 0;
+    for (size_t j = 0; j < N; ++j) {
+        const double d = fabs((double)irr_avx2[j] - irr_portable[j]) / sqrt(predicted_var(s, j));
+        if (d > 1e-3) flipped++;
+        else worst = d > worst ? d : worst;
+    }
+    fprintf(stderr, "AVX2 and portable kernels differ by %.2g σ at most, except %zu pixels\n", worst, flipped);
+    EXPECT(worst < 1e-3);
+    /* A sample predicted right at the k-σ saturation threshold may be kept by one kernel and dropped by the other
+     * (their running estimates differ in the last bits): a handful of pixels, never a pattern. */
+    EXPECT(flipped <= N / 10000);
+
+    enum { CW = W - 3 }; /* 509 = 63 groups of 8 + 5 */
+    fc_calibration crop;
+    EXPECT_OK(fc_calibration_init(&crop, CW, H, 0.0));
+    crop.gain = s->cal.gain;
+    crop.read_noise = s->cal.read_noise;
+    crop.saturation = s->cal.saturation;
+    for (size_t y = 0; y < H; ++y)
+        for (size_t x = 0; x < CW; ++x) {
+            crop.black[y * CW + x] = s->cal.black[y * W + x];
+            crop.dark_rate[y * CW + x] = s->cal.dark_rate[y * W + x];
+            crop.flat[y * CW + x] = s->cal.flat[y * W + x];
+        }
+    fc_hdr_frame f[FRAMES];
+    frames_of(s, f); /* stride W: the crop reads the first CW columns */
+    fc_hdr_options opt;
+    fc_hdr_options_default(&opt);
+    opt.kernel = FC_HDR_KERNEL_AVX2;
+    float *irr = malloc(N * sizeof *irr);
+    EXPECT_OK(fc_hdr_merge(&crop, f, FRAMES, &opt, irr, NULL, W, NULL, NULL, 0));
+    size_t mismatched = 0;
+    for (size_t y = 0; y < H; ++y)
+        for (size_t x = 0; x < CW; ++x) {
+            const float want = x < (CW & ~7u) ? irr_avx2[y * W + x] : irr_portable[y * W + x];
+            mismatched += memcmp(&irr[y * W + x], &want, sizeof want) != 0;
+        }
+    EXPECT_EQ(mismatched, 0);
+    free(irr);
+    fc_calibration_free(&crop);
 }
 
 static void test_bad_input(scene *s)
@@ -215,16 +275,33 @@ int main(void)
 {
     scene *s = malloc(sizeof *s);
     float *irr = malloc(N * sizeof *irr), *var = malloc(N * sizeof *var);
+    float *irr_portable = malloc(N * sizeof *irr);
     make_scene(s, 12345);
-    test_residuals(s, irr, var);
-    test_threads_identical(s, irr);
-    test_saturated_no_leak(s, irr, var);
-    test_defects_and_all_saturated(s);
-    test_underexposed(s);
+    fc_hdr_options probe;
+    fc_hdr_options_default(&probe);
+    probe.kernel = FC_HDR_KERNEL_AVX2;
+    fc_hdr_frame f[FRAMES];
+    frames_of(s, f);
+    const int have_avx2 = fc_hdr_merge(&s->cal, f, FRAMES, &probe, irr, NULL, W, NULL, NULL, 0) == FC_OK;
+    if (!have_avx2) fprintf(stderr, "no AVX2/FMA on this CPU or build: the portable kernel only\n");
+    for (int k = 0; k < 1 + have_avx2; ++k) {
+        g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
+        test_residuals(s, irr, var);
+        test_threads_identical(s, irr);
+        if (k == 0) memcpy(irr_portable, irr, N * sizeof *irr);
+        if (k == 1) test_kernels_agree(s, irr, irr_portable);
+        test_saturated_no_leak(s, irr, var);
+        test_underexposed(s);
+    }
+    for (int k = 0; k < 1 + have_avx2; ++k) { /* last: it marks a defect and saturates a pixel */
+        g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
+        test_defects_and_all_saturated(s);
+    }
     test_bad_input(s);
     fc_calibration_free(&s->cal);
     free(s);
     free(irr);
+    free(irr_portable);
     free(var);
     TEST_DONE();
 }

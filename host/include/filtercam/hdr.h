@@ -32,6 +32,13 @@ typedef struct fc_hdr_frame {
     double exposure_s;   /**< exposure actually applied (> 0) */
 } fc_hdr_frame;
 
+/** Which implementation of the merge runs: the same estimator; their results differ in the last bits only. */
+typedef enum fc_hdr_kernel {
+    FC_HDR_KERNEL_AUTO = 0,     /**< AVX2/FMA where the CPU has it, else the portable one */
+    FC_HDR_KERNEL_PORTABLE = 1, /**< plain C (any CPU), exact divisions */
+    FC_HDR_KERNEL_AVX2 = 2      /**< x86-64 AVX2/FMA; FC_ERR_UNSUPPORTED on a CPU or build without it */
+} fc_hdr_kernel;
+
 /** Merge settings. */
 typedef struct fc_hdr_options {
     int32_t threads;            /**< worker threads, 1..256 */
@@ -44,6 +51,7 @@ typedef struct fc_hdr_options {
                                      counted as underexposed, ≥ 0 */
     const float *response;      /**< NULL (linear camera) or a table raw code → linear DN (fc_hdr_response_table) */
     uint32_t response_size;     /**< entries of response (every raw code must be < response_size) */
+    fc_hdr_kernel kernel;       /**< default FC_HDR_KERNEL_AUTO */
 } fc_hdr_options;
 
 /** Defaults: 1 thread, 1 refinement, 3 σ, well exposed from 2 % of the range, no background, linear camera. */

@@ -196,7 +196,7 @@ void bind_hdr(nb::module_ &m) {
         [](Calibration &cal, const std::vector<Frame> &frames, const std::vector<double> &exposures, int32_t threads,
            int32_t refinements, double saturation_sigmas, double well_exposed_low, double background,
            std::optional<Table> response, std::optional<nb::object> out_irradiance,
-           std::optional<nb::object> out_variance) {
+           std::optional<nb::object> out_variance, const std::string &kernel) {
             auto f = frames_of<fc_hdr_frame>(cal.c, frames, exposures);
             fc_hdr_options opt;
             fc_hdr_options_default(&opt);
@@ -205,6 +205,9 @@ void bind_hdr(nb::module_ &m) {
             opt.saturation_sigmas = saturation_sigmas;
             opt.well_exposed_low = well_exposed_low;
             opt.background = background;
+            if (kernel == "portable") opt.kernel = FC_HDR_KERNEL_PORTABLE;
+            else if (kernel == "avx2") opt.kernel = FC_HDR_KERNEL_AVX2;
+            else if (kernel != "auto") fail(FC_ERR_INVALID_ARGUMENT, "kernel '" + kernel + "': use auto, portable or avx2");
             if (response) {
                 opt.response = response->data();
                 opt.response_size = static_cast<uint32_t>(response->shape(0));
@@ -227,8 +230,8 @@ void bind_hdr(nb::module_ &m) {
         nb::arg("calibration"), nb::arg("frames"), nb::arg("exposures"), nb::arg("threads") = 1,
         nb::arg("refinements") = 1, nb::arg("saturation_sigmas") = 3.0, nb::arg("well_exposed_low") = 0.02,
         nb::arg("background") = 0.0, nb::arg("response") = nb::none(), nb::arg("out_irradiance") = nb::none(),
-        nb::arg("out_variance") = nb::none(),
-        "Inverse-variance merge of a bracket: (irradiance e-/s, variance, stats)");
+        nb::arg("out_variance") = nb::none(), nb::arg("kernel") = "auto",
+        "Inverse-variance merge of a bracket: (irradiance e-/s, variance, stats); kernel auto, portable or avx2");
 
     m.def(
         "bracket_plan",

@@ -1,5 +1,6 @@
-/* Inverse-variance merge of an exposure bracket (docs/hdr.md §2): blocks of pixels, frames in the inner loop over
- * a block so that the compiler vectorises across pixels; rows handed out to threads.
+/* Inverse-variance merge of an exposure bracket (docs/hdr.md §2): rows handed out to threads, each row merged in
+ * blocks of pixels by the kernel chosen for the CPU (hdr_merge_kernel.h): every frame read once per block, the
+ * refinements on the block's samples in L1.
  * SPDX-License-Identifier: MIT */
 #include "filtercam/hdr.h"
 
@@ -7,11 +8,12 @@
 #include <stdlib.h>
 
 #include "errmsg.h"
+#include "hdr_merge_kernel.h"
 #include "optics/parallel.h"
 
-/* Pixels per block: the block's per-pixel state stays in L1 while every frame is read once per pass. */
-#define BLOCK 256
 #define ROWS_PER_ITEM 8
+/* An output image larger than this (a typical last-level cache) is written with streaming stores. */
+#define STREAM_OUTPUT_BYTES ((size_t)32 << 20)
 
 void fc_hdr_options_default(fc_hdr_options *opt)
 {
@@ -19,88 +21,64 @@ void fc_hdr_options_default(fc_hdr_options *opt)
     *opt = (fc_hdr_options){.threads = 1, .refinements = 1, .saturation_sigmas = 3.0, .well_exposed_low = 0.02};
 }
 
-typedef struct merge_job {
-    const fc_calibration *cal;
-    const fc_hdr_frame *frames;
-    uint32_t n;
-    const fc_hdr_options *opt;
-    float *irr, *var;
-    size_t out_stride;
-    fc_hdr_stats *item_stats; /* one per item, reduced in order afterwards (deterministic) */
-    uint32_t order[FC_HDR_MAX_FRAMES]; /* frames by ascending exposure (the refinement keeps the shortest) */
-} merge_job;
-
 static inline float max_f(float a, float b) { return a > b ? a : b; } /* finite values: no libm call */
 
-/* One frame's row segment as linear values and 0/1 usability (below saturation): the arithmetic loops below then
- * run on plain float arrays, which the compiler vectorises. */
-static inline __attribute__((always_inline)) void load_frame(const merge_job *job, uint32_t i, uint32_t y, uint32_t x0, uint32_t len, float *v, float *ok)
+/* s_max for a pixel with room = saturation − black: a predicted signal s keeps k σ of headroom, room − s >
+ * k·sqrt(g·s + σ_R²), exactly when s < s_max (the left side falls with s). With u = room − s_max,
+ * u² + k²g·u − k²(g·room + σ_R²) = 0; no room: never (−1, as s ≥ 0). docs/hdr.md §2. */
+static inline float clear_limit(float room, const hdr_merge_job *job)
 {
-    const uint16_t *raw = job->frames[i].data + (size_t)y * job->frames[i].stride + x0;
-    const float sat = (float)job->cal->saturation;
-    const float *lut = job->opt->response;
-    if (lut) {
-        for (uint32_t k = 0; k < len; ++k) v[k] = lut[raw[k]];
-    } else {
-        for (uint32_t k = 0; k < len; ++k) v[k] = (float)raw[k];
-    }
-    for (uint32_t k = 0; k < len; ++k) ok[k] = (float)raw[k] < sat ? 1.0f : 0.0f;
+    const float kg = job->k2 * job->g;
+    const float u = 0.5f * (sqrtf(kg * kg + 4.0f * job->k2 * (job->g * room + job->r2)) - kg);
+    return room > 0 ? room - u : -1.0f; /* a select, so that the loop vectorises */
 }
 
-/* x86-64: an AVX2 clone besides the baseline SSE2 one, chosen at load time (ifunc), so the portable binary uses
- * 8-wide vectors where the CPU has them. */
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define FC_MERGE_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define FC_MERGE_CLONES
-#endif
-
-/* One frame's contribution to a refinement: weights t²/Var(v) at the running estimate; a sample predicted within
- * k σ of saturation is dropped unless no shorter sample was kept (den still 0). Arithmetic masks, not branches, and
- * restrict pointers, so that the loop vectorises. */
-FC_MERGE_CLONES __attribute__((noinline)) static void refine_frame(
-    uint32_t len, float t, const float *restrict v, const float *restrict ok, const float *restrict b,
-    const float *restrict d, const float *restrict ga, const float *restrict phi, float g, float r2, float sat,
-    float k2, float *restrict num, float *restrict den, float *restrict best)
+/* The portable kernel (any CPU; also the tail of the AVX2 kernel's rows), the same arithmetic as
+ * hdr_merge_avx2.c with exact divisions: masks, not branches, and restrict pointers, so that the compiler
+ * vectorises the loops for the baseline instruction set. */
+__attribute__((noinline)) static void refine_frame(uint32_t len, float t, float r2_over_t, const float *restrict ym, const float *restrict tm,
+                         const float *restrict grate, const float *restrict tmax, float *restrict num,
+                         float *restrict den)
 {
     for (uint32_t k = 0; k < len; ++k) {
-        const float yv = v[k] - b[k] - d[k] * t;
-        const float s = max_f(t * (ga[k] * phi[k] + d[k]), 0.0f); /* predicted signal, DN */
-        const float var = g * s + r2;
-        const float head = sat - b[k] - s;
-        const float keep = (float)(((head > 0) & (head * head > k2 * var)) | (den[k] == 0));
-        const float w = keep * ok[k] / var;
-        num[k] += t * yv * w;
-        den[k] += t * t * w;
-        best[k] = max_f(best[k], ok[k] * yv + (1.0f - ok[k]) * -1e30f);
+        const float keep = (float)((t < tmax[k]) | (den[k] == 0));
+        const float w = keep / (grate[k] + r2_over_t); /* t/Var */
+        num[k] += w * ym[k];
+        den[k] += w * tm[k];
     }
 }
 
-FC_MERGE_CLONES static void merge_block(const merge_job *job, uint32_t y, uint32_t x0, uint32_t len, fc_hdr_stats *st)
+void hdr_merge_block_portable(const hdr_merge_job *job, uint32_t y, uint32_t x0, uint32_t len, fc_hdr_stats *st)
 {
     const fc_calibration *cal = job->cal;
     const size_t j0 = (size_t)y * cal->width + x0;
     const float *b = cal->black + j0, *d = cal->dark_rate + j0, *a = cal->flat + j0;
     const uint8_t *defect = cal->defect + j0;
-    const float g = (float)cal->gain, r2 = (float)(cal->read_noise * cal->read_noise) + 1e-6f;
-    const float sat = (float)cal->saturation;
-    const float k2 = (float)(job->opt->saturation_sigmas * job->opt->saturation_sigmas);
-    float val[FC_HDR_MAX_FRAMES][BLOCK], use[FC_HDR_MAX_FRAMES][BLOCK];
-    float ga[BLOCK], phi[BLOCK], num[BLOCK], den[BLOCK], best[BLOCK];
+    const float g = job->g, sat = job->sat;
+    const float *lut = job->opt->response;
+    float ym[FC_HDR_MAX_FRAMES][HDR_BLOCK], tm[FC_HDR_MAX_FRAMES][HDR_BLOCK]; /* 0 where saturated */
+    float ga[HDR_BLOCK], phi[HDR_BLOCK], num[HDR_BLOCK], den[HDR_BLOCK], best[HDR_BLOCK];
+    float smax[HDR_BLOCK], grate[HDR_BLOCK], tmax[HDR_BLOCK];
 
     for (uint32_t k = 0; k < len; ++k) {
         ga[k] = g * a[k];
+        smax[k] = clear_limit(sat - b[k], job);
         num[k] = den[k] = 0.0f;
+        best[k] = -1e30f;
     }
     /* Pass 0: Σ y_i / (g·a·Σ t_i) over the unsaturated samples — the Poisson ML estimate, unbiased, weights free
-     * of the samples' noise. */
+     * of the samples' noise; and the best unsaturated sample for the statistics. */
     for (uint32_t i = 0; i < job->n; ++i) {
-        float *v = val[i], *ok = use[i];
-        load_frame(job, i, y, x0, len, v, ok);
-        const float t = (float)job->frames[i].exposure_s;
+        const uint16_t *raw = job->frames[i].data + (size_t)y * job->frames[i].stride + x0;
+        const float t = job->t[i];
         for (uint32_t k = 0; k < len; ++k) {
-            num[k] += ok[k] * (v[k] - b[k] - d[k] * t);
-            den[k] += ok[k] * t;
+            const float yk = (lut ? lut[raw[k]] : (float)raw[k]) - (b[k] + d[k] * t);
+            const float ok = (float)raw[k] < sat ? 1.0f : 0.0f;
+            ym[i][k] = ok * yk;
+            tm[i][k] = ok * t;
+            num[k] += ym[i][k];
+            den[k] += tm[i][k];
+            best[k] = max_f(best[k], ok * yk + (1.0f - ok) * -1e30f);
         }
     }
     /* Division by a safe denominator, then the select: branch-free (a pixel without samples gets 0). */
@@ -110,16 +88,16 @@ FC_MERGE_CLONES static void merge_block(const merge_job *job, uint32_t y, uint32
     }
 
     /* Refinements: Σ t·y/Var / (g·a·Σ t²/Var) over the frames in ascending exposure (refine_frame). */
-    const int32_t passes = job->opt->refinements;
-    for (int32_t p = 0; p < passes; ++p) {
+    for (int32_t p = 0; p < job->opt->refinements; ++p) {
         for (uint32_t k = 0; k < len; ++k) {
+            const float rate = max_f(ga[k] * phi[k] + d[k], 0.0f); /* DN/s */
+            grate[k] = g * rate;
+            tmax[k] = smax[k] / rate;
             num[k] = den[k] = 0.0f;
-            best[k] = -1e30f;
         }
         for (uint32_t o = 0; o < job->n; ++o) {
             const uint32_t i = job->order[o];
-            refine_frame(len, (float)job->frames[i].exposure_s, val[i], use[i], b, d, ga, phi, g, r2, sat, k2, num, den,
-                         best);
+            refine_frame(len, job->t[i], job->r2_over_t[i], ym[i], tm[i], grate, tmax, num, den);
         }
         for (uint32_t k = 0; k < len; ++k) {
             const float q = num[k] / (ga[k] * (den[k] > 0 ? den[k] : 1.0f));
@@ -129,7 +107,6 @@ FC_MERGE_CLONES static void merge_block(const merge_job *job, uint32_t y, uint32
 
     float *irr = job->irr + (size_t)y * job->out_stride + x0;
     float *var = job->var ? job->var + (size_t)y * job->out_stride + x0 : NULL;
-    const float low = (float)job->opt->well_exposed_low, background = (float)job->opt->background;
     for (uint32_t k = 0; k < len; ++k) irr[k] = (defect[k] == 0) & (den[k] > 0) ? phi[k] : NAN;
     if (var)
         for (uint32_t k = 0; k < len; ++k) {
@@ -140,26 +117,39 @@ FC_MERGE_CLONES static void merge_block(const merge_job *job, uint32_t y, uint32
     uint32_t n_def = 0, n_sat = 0, n_under = 0;
     for (uint32_t k = 0; k < len; ++k) {
         const uint32_t is_def = defect[k] != 0, resolved = (uint32_t)(is_def == 0) & (uint32_t)(den[k] > 0);
-        const uint32_t counted = (background <= 0) | (phi[k] >= background);
+        const uint32_t counted = (job->background <= 0) | (phi[k] >= job->background);
         n_def += is_def;
         n_sat += (is_def == 0) & (resolved == 0);
-        n_under += resolved & counted & (best[k] < low * (sat - b[k]));
+        n_under += resolved & counted & (best[k] < job->low * (sat - b[k]));
     }
     st->defective += n_def;
     st->saturated += n_sat;
     st->underexposed += n_under; /* background 0 = none: a noise-level (even negative) estimate is underexposed */
 }
 
+/* The kernel asked for; NULL when that is AVX2 and this CPU or build has none. */
+static hdr_block_fn block_kernel(fc_hdr_kernel which)
+{
+    static int avx2 = -1; /* the CPU's answer, asked once (benign race: every thread stores the same value) */
+    if (__atomic_load_n(&avx2, __ATOMIC_RELAXED) < 0)
+        __atomic_store_n(&avx2, hdr_merge_block_avx2 != NULL && hdr_cpu_has_avx2_fma(), __ATOMIC_RELAXED);
+    const int have = __atomic_load_n(&avx2, __ATOMIC_RELAXED);
+    if (which == FC_HDR_KERNEL_PORTABLE) return hdr_merge_block_portable;
+    if (which == FC_HDR_KERNEL_AVX2) return have ? hdr_merge_block_avx2 : NULL;
+    return have ? hdr_merge_block_avx2 : hdr_merge_block_portable;
+}
+
 static void merge_item(void *ctx, int64_t index, int32_t worker)
 {
-    const merge_job *job = ctx;
+    const hdr_merge_job *job = ctx;
+    const hdr_block_fn merge_block = job->kernel;
     fc_hdr_stats *st = &job->item_stats[index];
     *st = (fc_hdr_stats){0};
     const uint32_t y0 = (uint32_t)index * ROWS_PER_ITEM;
     const uint32_t y1 = y0 + ROWS_PER_ITEM < job->cal->height ? y0 + ROWS_PER_ITEM : job->cal->height;
     for (uint32_t y = y0; y < y1; ++y) {
-        for (uint32_t x = 0; x < job->cal->width; x += BLOCK) {
-            const uint32_t len = job->cal->width - x < BLOCK ? job->cal->width - x : BLOCK;
+        for (uint32_t x = 0; x < job->cal->width; x += HDR_BLOCK) {
+            const uint32_t len = job->cal->width - x < HDR_BLOCK ? job->cal->width - x : HDR_BLOCK;
             merge_block(job, y, x, len, st);
         }
         st->pixels += job->cal->width;
@@ -186,6 +176,11 @@ static fc_result check_inputs(const fc_calibration *cal, const fc_hdr_frame *fra
             return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "frame %u: exposure %g s must be positive", i,
                            frames[i].exposure_s);
     }
+    if (opt->kernel > FC_HDR_KERNEL_AVX2)
+        return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "unknown merge kernel %d", (int)opt->kernel);
+    if (!block_kernel(opt->kernel))
+        return fc_fail(err, errlen, FC_ERR_UNSUPPORTED, "the AVX2/FMA merge kernel needs an x86-64 CPU with AVX2 "
+                                                        "and FMA and a build for x86-64; use the portable or auto kernel");
     if (opt->threads < 1 || opt->threads > 256 || opt->refinements < 1 || opt->refinements > 8 ||
         !(opt->saturation_sigmas >= 0) || !(opt->background >= 0) ||
         !(opt->well_exposed_low > 0 && opt->well_exposed_low < 1))
@@ -220,8 +215,17 @@ fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, ui
     const int64_t items = (cal->height + ROWS_PER_ITEM - 1) / ROWS_PER_ITEM;
     fc_hdr_stats *item_stats = malloc((size_t)items * sizeof *item_stats);
     if (!item_stats) return fc_fail(err, errlen, FC_ERR_NO_MEMORY, "no memory for %lld row blocks", (long long)items);
-    merge_job job = {.cal = cal, .frames = frames, .n = n, .opt = opt, .irr = irradiance, .var = variance,
-                     .out_stride = out_stride, .item_stats = item_stats};
+    hdr_merge_job job = {.cal = cal, .frames = frames, .n = n, .opt = opt, .irr = irradiance, .var = variance,
+                         .out_stride = out_stride, .item_stats = item_stats, .kernel = block_kernel(opt->kernel),
+                         .g = (float)cal->gain, .r2 = (float)(cal->read_noise * cal->read_noise) + 1e-6f,
+                         .sat = (float)cal->saturation,
+                         .k2 = (float)(opt->saturation_sigmas * opt->saturation_sigmas),
+                         .low = (float)opt->well_exposed_low, .background = (float)opt->background,
+                         .stream_outputs = (size_t)cal->width * cal->height * sizeof(float) > STREAM_OUTPUT_BYTES};
+    for (uint32_t i = 0; i < n; ++i) {
+        job.t[i] = (float)frames[i].exposure_s;
+        job.r2_over_t[i] = job.r2 / job.t[i];
+    }
     for (uint32_t i = 0; i < n; ++i) { /* insertion sort by exposure: n ≤ 32 */
         uint32_t k = i;
         while (k > 0 && frames[job.order[k - 1]].exposure_s > frames[i].exposure_s) {

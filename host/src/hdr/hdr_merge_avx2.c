@@ -1,0 +1,197 @@
+/* The HDR merge's AVX2/FMA block kernel: the portable kernel's arithmetic, 8 pixels per instruction, with the
+ * per-sample weight 1/Var from the reciprocal estimate plus one Newton step instead of a division (the error
+ * budget is in docs/hdr.md §2). The pixels after the last whole group of 8 go through the portable kernel, so
+ * each pixel's result depends only on its position, never on the threads.
+ * SPDX-License-Identifier: MIT */
+#include "hdr_merge_kernel.h"
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+
+#define AVX2 __attribute__((target("avx2,fma")))
+
+/* Pixels ahead of the loads that the pass over the frames prefetches (a prefetch never faults, so past the end of
+ * a map is harmless). */
+#define PREFETCH 512
+
+int hdr_cpu_has_avx2_fma(void)
+{
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+
+/* 1/x for x > 0 to about float precision: rcp (12 bits) refined once by Newton's method. */
+AVX2 static inline __m256 recip(__m256 x)
+{
+    const __m256 r = _mm256_rcp_ps(x);
+    return _mm256_fmadd_ps(r, _mm256_fnmadd_ps(x, r, _mm256_set1_ps(1.0f)), r);
+}
+
+/* s_max of hdr_clear_limit() for eight pixels' room = saturation − black. */
+AVX2 static inline __m256 hdr_clear_limit_avx2(__m256 room, const hdr_merge_job *job)
+{
+    const __m256 kg = _mm256_set1_ps(job->k2 * job->g);
+    const __m256 disc =
+        _mm256_fmadd_ps(kg, kg,
+                        _mm256_mul_ps(_mm256_set1_ps(4.0f * job->k2),
+                                      _mm256_fmadd_ps(_mm256_set1_ps(job->g), room, _mm256_set1_ps(job->r2))));
+    const __m256 root = _mm256_mul_ps(disc, _mm256_rsqrt_ps(disc)); /* a threshold: 12 bits are plenty */
+    const __m256 u = _mm256_mul_ps(_mm256_set1_ps(0.5f), _mm256_sub_ps(root, kg));
+    return _mm256_blendv_ps(_mm256_set1_ps(-1.0f), _mm256_sub_ps(room, u),
+                            _mm256_cmp_ps(room, _mm256_setzero_ps(), _CMP_GT_OQ));
+}
+
+/* Eight raw codes as 32-bit integers. */
+AVX2 static inline __m256i load_codes(const uint16_t *raw)
+{
+    return _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)raw));
+}
+
+/* A running estimate num/(g·a·den), 0 without samples. It only sets the next weights, so the 12-bit reciprocal
+ * estimate serves (docs/hdr.md §2); the final estimate uses a true division. */
+AVX2 static inline __m256 estimate(__m256 num, __m256 ga, __m256 den)
+{
+    const __m256 den_pos = _mm256_cmp_ps(den, _mm256_setzero_ps(), _CMP_GT_OQ);
+    return _mm256_and_ps(_mm256_mul_ps(num, _mm256_rcp_ps(_mm256_mul_ps(ga, den))), den_pos);
+}
+
+AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, uint32_t len, fc_hdr_stats *st)
+{
+    const uint32_t nv = len & ~7u;
+    const fc_calibration *cal = job->cal;
+    const size_t j0 = (size_t)y * cal->width + x0;
+    const float *b = cal->black + j0, *d = cal->dark_rate + j0, *a = cal->flat + j0;
+    const uint8_t *defect = cal->defect + j0;
+    const float *lut = job->opt->response;
+    const __m256 g = _mm256_set1_ps(job->g), sat = _mm256_set1_ps(job->sat), zero = _mm256_setzero_ps();
+    const __m256 lowest = _mm256_set1_ps(-1e30f);
+    _Alignas(32) float ym[FC_HDR_MAX_FRAMES][HDR_BLOCK]; /* v − b − d·t, 0 where saturated */
+    _Alignas(32) float tm[FC_HDR_MAX_FRAMES][HDR_BLOCK]; /* t, 0 where saturated */
+    _Alignas(32) float phi[HDR_BLOCK], best[HDR_BLOCK], num[HDR_BLOCK], den[HDR_BLOCK], smax[HDR_BLOCK];
+
+    /* Pass 0, one read of every frame: Σ y_i / (g·a·Σ t_i) over the unsaturated samples; the best sample for the
+     * statistics. */
+    for (uint32_t k = 0; k < nv; k += 8) {
+        const __m256 bk = _mm256_loadu_ps(b + k), dk = _mm256_loadu_ps(d + k);
+        __m256 n0 = zero, d0 = zero, hi = lowest;
+        if ((k & 15) == 0) { /* a cache line of floats ahead in each map: more streams than the prefetchers track */
+            _mm_prefetch((const char *)(b + k + PREFETCH), _MM_HINT_T0);
+            _mm_prefetch((const char *)(d + k + PREFETCH), _MM_HINT_T0);
+            _mm_prefetch((const char *)(a + k + PREFETCH), _MM_HINT_T0);
+        }
+        for (uint32_t i = 0; i < job->n; ++i) {
+            const fc_hdr_frame *f = &job->frames[i];
+            const uint16_t *raw = f->data + (size_t)y * f->stride + x0 + k;
+            if ((k & 31) == 0) {
+                _mm_prefetch((const char *)(raw + PREFETCH), _MM_HINT_T0);
+            }
+            const __m256i c = load_codes(raw);
+            const __m256 code = _mm256_cvtepi32_ps(c);
+            const __m256 v = lut ? _mm256_i32gather_ps(lut, c, 4) : code;
+            const __m256 t = _mm256_set1_ps(job->t[i]);
+            const __m256 use = _mm256_cmp_ps(code, sat, _CMP_LT_OQ);
+            const __m256 yk = _mm256_sub_ps(v, _mm256_fmadd_ps(dk, t, bk));
+            const __m256 y_use = _mm256_and_ps(use, yk), t_use = _mm256_and_ps(use, t);
+            _mm256_store_ps(ym[i] + k, y_use);
+            _mm256_store_ps(tm[i] + k, t_use);
+            n0 = _mm256_add_ps(n0, y_use);
+            d0 = _mm256_add_ps(d0, t_use);
+            hi = _mm256_max_ps(hi, _mm256_blendv_ps(lowest, yk, use));
+        }
+        const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
+        _mm256_store_ps(phi + k, estimate(n0, ga, d0));
+        _mm256_store_ps(best + k, hi);
+        _mm256_store_ps(smax + k, hdr_clear_limit_avx2(_mm256_sub_ps(sat, bk), job));
+    }
+
+    /* Refinements: Σ t·y/Var / (g·a·Σ t²/Var), frames in ascending exposure, with the weight t/Var = 1/(g·rate +
+     * σ_R²/t); a sample predicted within k σ of saturation (t·rate ≥ s_max, i.e. t ≥ t_max) is dropped unless no
+     * shorter sample was kept. */
+    for (int32_t p = 0; p < job->opt->refinements; ++p) {
+        const int last = p + 1 == job->opt->refinements;
+        for (uint32_t k = 0; k < nv; k += 8) {
+            const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
+            const __m256 rate =
+                _mm256_max_ps(_mm256_fmadd_ps(ga, _mm256_load_ps(phi + k), _mm256_loadu_ps(d + k)), zero); /* DN/s */
+            const __m256 grate = _mm256_mul_ps(g, rate);
+            const __m256 tmax = _mm256_mul_ps(_mm256_load_ps(smax + k), _mm256_rcp_ps(rate)); /* rate 0: ±inf */
+            __m256 n1 = zero, d1 = zero;
+            for (uint32_t o = 0; o < job->n; ++o) {
+                const uint32_t i = job->order[o];
+                const __m256 keep = _mm256_or_ps(_mm256_cmp_ps(_mm256_set1_ps(job->t[i]), tmax, _CMP_LT_OQ),
+                                                 _mm256_cmp_ps(d1, zero, _CMP_EQ_OQ));
+                const __m256 w = _mm256_and_ps(keep, recip(_mm256_add_ps(grate, _mm256_set1_ps(job->r2_over_t[i]))));
+                n1 = _mm256_fmadd_ps(w, _mm256_load_ps(ym[i] + k), n1);
+                d1 = _mm256_fmadd_ps(w, _mm256_load_ps(tm[i] + k), d1);
+            }
+            if (last) {
+                _mm256_store_ps(num + k, n1);
+                _mm256_store_ps(den + k, d1);
+            } else {
+                _mm256_store_ps(phi + k, estimate(n1, ga, d1));
+            }
+        }
+    }
+
+    /* Outputs and counts. */
+    float *irr = job->irr + (size_t)y * job->out_stride + x0;
+    float *var = job->var ? job->var + (size_t)y * job->out_stride + x0 : NULL;
+    const __m256 nan = _mm256_set1_ps(__builtin_nanf("")), inf = _mm256_set1_ps(__builtin_inff());
+    const __m256 low = _mm256_set1_ps(job->low), background = _mm256_set1_ps(job->background);
+    const int all_counted = job->background <= 0;
+    /* Large outputs bypass the cache (no read of the lines about to be overwritten, and they would not stay cached
+     * anyway); needs 32-byte aligned rows. */
+    const int stream = job->stream_outputs && ((uintptr_t)irr & 31) == 0 && (!var || ((uintptr_t)var & 31) == 0);
+    uint32_t n_def = 0, n_sat = 0, n_under = 0;
+    for (uint32_t k = 0; k < nv; k += 8) {
+        const __m256i dm = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(defect + k)));
+        const __m256 good = _mm256_castsi256_ps(_mm256_cmpeq_epi32(dm, _mm256_setzero_si256()));
+        const __m256 den_k = _mm256_load_ps(den + k), den_pos = _mm256_cmp_ps(den_k, zero, _CMP_GT_OQ);
+        const __m256 resolved = _mm256_and_ps(good, den_pos);
+        /* One division gives both: q = 1/(g·a·Σ t²/Var), Φ̂ = num·q, Var Φ̂ = q²·Σ t²/Var = 1/((g·a)²·Σ t²/Var). */
+        const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
+        const __m256 safe = _mm256_blendv_ps(_mm256_set1_ps(1.0f), den_k, den_pos);
+        const __m256 q = _mm256_div_ps(_mm256_set1_ps(1.0f), _mm256_mul_ps(ga, safe));
+        const __m256 phi_k = _mm256_mul_ps(_mm256_load_ps(num + k), q);
+        const __m256 irr_k = _mm256_blendv_ps(nan, phi_k, resolved);
+        const __m256 var_k = _mm256_blendv_ps(inf, _mm256_mul_ps(_mm256_mul_ps(q, q), safe), resolved);
+        if (stream) {
+            _mm256_stream_ps(irr + k, irr_k);
+            if (var) {
+                _mm256_stream_ps(var + k, var_k);
+            }
+        } else {
+            _mm256_storeu_ps(irr + k, irr_k);
+            if (var) {
+                _mm256_storeu_ps(var + k, var_k);
+            }
+        }
+        const __m256 counted = all_counted ? resolved : _mm256_cmp_ps(phi_k, background, _CMP_GE_OQ);
+        const __m256 room = _mm256_sub_ps(sat, _mm256_loadu_ps(b + k));
+        const __m256 under = _mm256_cmp_ps(_mm256_load_ps(best + k), _mm256_mul_ps(low, room), _CMP_LT_OQ);
+        const int m_good = _mm256_movemask_ps(good), m_res = _mm256_movemask_ps(resolved);
+        n_def += 8u - (uint32_t)__builtin_popcount((unsigned)m_good);
+        n_sat += (uint32_t)__builtin_popcount((unsigned)(m_good & ~m_res));
+        n_under += (uint32_t)__builtin_popcount((unsigned)(m_res & _mm256_movemask_ps(_mm256_and_ps(counted, under))));
+    }
+    st->defective += n_def;
+    st->saturated += n_sat;
+    st->underexposed += n_under;
+    if (stream) {
+        _mm_sfence(); /* the streamed stores are weakly ordered: visible before the block counts as done */
+    }
+    if (nv < len) {
+        hdr_merge_block_portable(job, y, x0 + nv, len - nv, st);
+    }
+}
+
+const hdr_block_fn hdr_merge_block_avx2 = block_avx2;
+
+#else
+int hdr_cpu_has_avx2_fma(void)
+{
+    return 0;
+}
+
+const hdr_block_fn hdr_merge_block_avx2 = 0;
+#endif
