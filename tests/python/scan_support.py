@@ -6,44 +6,15 @@ import subprocess
 import sys
 from pathlib import Path
 
-PLAN = """\
-[sensor]
-width_px = {width}
-height_px = {height}
-pitch_um = {pitch}
-
-[filter]
-basis = "hat"
-dual = "compact"
-dual_support = [-2, 2]
-spacing_mm = 2
-distance_mm = 20
-
-[source]
-width_mm = 10
-height_mm = 6
-distance_mm = 60
-
-[gantry]
-speed_mm_s = 40
-accel_mm_s2 = 400
-settle_ms = 20
-
-[exposure]
-times_us = [1000]
-readout_us = 1000
-passes = 2
-
-[scan]
-grid = [{grid}, {grid}]
-seed = {seed}
-{extra}
-"""
+from filtercam.demo import DemoConfig
 
 
 def plan_text(width: int = 8, height: int = 6, pitch: float = 150, grid: int = 3, seed: int = 1,
               extra: str = "") -> str:
-    return PLAN.format(width=width, height=height, pitch=pitch, grid=grid, seed=seed, extra=extra)
+    """The demo's plan (filtercam.demo.DemoConfig.plan_text) on a small sensor; `extra`: [scan] lines
+    "key = value" that set or replace keys."""
+    scan = dict(line.split(" = ", 1) for line in extra.splitlines() if line.strip())
+    return DemoConfig(grid=grid, width=width, height=height, pitch=pitch * 1e-3, seed=seed).plan_text(scan)
 
 
 CLI = [sys.executable, "-c", "from filtercam.cli import main; main()"]

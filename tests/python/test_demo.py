@@ -42,7 +42,8 @@ def test_demo_reconstructs_exactly_and_pinholes_alias(tmp_path: Path) -> None:
 
 def test_demo_rejects_bad_input(tmp_path: Path) -> None:
     for cfg, message in ((DemoConfig(grid=2), "--grid must be 3 … 25"), (DemoConfig(grid=1000), "--grid must be 3"),
-                         (DemoConfig(seed=-1), "--seed must be 0")):
+                         (DemoConfig(seed=-1), "--seed must be 0"), (DemoConfig(width=1), "--sensor must be 2 …"),
+                         (DemoConfig(truth_heads=0), "--truth-heads must be 1 … 9")):
         with pytest.raises(InputError, match=message):
             run_demo(tmp_path / "new", cfg)
     assert not list(tmp_path.iterdir())  # refused before anything was written
@@ -68,7 +69,7 @@ def test_ctrl_c_in_the_ground_truth_phase_stops_within_a_second(tmp_path: Path) 
 
     exe = Path(sys.executable).with_name("filtercam")
     out = tmp_path / "out"
-    proc = subprocess.Popen([str(exe), "demo", "--out", str(out), "--grid", "3"], stderr=subprocess.PIPE,
+    proc = subprocess.Popen([str(exe), "demo", "--out", str(out), "--grid", "3", "--sensor", "64x48"], stderr=subprocess.PIPE,
                             stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONWARNINGS": "ignore"})
     assert proc.stderr is not None
     seen, err = threading.Event(), bytearray()

@@ -95,9 +95,8 @@ def test_plan_check_prints_volume_and_duration(tmp_path: Path) -> None:
     ('raw_frames = true', "records irradiance only"),
 ])
 def test_bad_plans_name_the_key(extra: str, message: str) -> None:
-    text = plan_text().replace("[scan]\ngrid = [3, 3]\n", "[scan]\n") if extra.startswith("grid") else plan_text()
     with pytest.raises(InputError) as e:
-        parse(text + extra + "\n")
+        parse(plan_text(extra=extra))
     assert message in str(e.value)
 
 

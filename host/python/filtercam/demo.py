@@ -12,10 +12,12 @@ a pinhole (point-sampled) scan and the noise-free measurement — with the groun
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -26,7 +28,7 @@ from filtercam.errors import InputError
 from filtercam.interruptible import interruptible
 from filtercam.optics import forward
 from filtercam.optics.bases import BasisName
-from filtercam.optics.reconstruct import ScanGeometry, reconstruct
+from filtercam.optics.reconstruct import LightField, ScanGeometry, reconstruct
 from filtercam.scan import dataset, lightfield
 from filtercam.scan.plan import parse
 from filtercam.scan.sequencer import Progress, Sequencer
@@ -35,23 +37,27 @@ from filtercam.scan.simulated import RENDER, SensorNoise, SimulatedCamera
 
 @dataclass(frozen=True)
 class DemoConfig:
-    """Geometry (mm) and choices of the demo scan (the simulated sensor is small until the fast forward model of the
-    scale work is merged)."""
+    """Geometry (mm) and choices of the demo scan."""
 
-    grid: int = 7                 # head positions per axis
+    grid: int = 9                 # head positions per axis
     h: float = 2.0                # position spacing on S
     d: float = 20.0               # filter-to-sensor distance
-    width: int = 32               # sensor columns
-    height: int = 24              # sensor rows
-    pitch: float = 0.15           # pixel pitch
+    width: int = 640              # sensor columns
+    height: int = 480             # sensor rows
+    pitch: float = 0.0075         # pixel pitch (a 4.8 x 3.6 mm sensor)
     basis: BasisName = "hat"      # measured through its compact dual of half-width 2h (piecewise linear on h/2)
     origin_mm: float = 50.0       # gantry coordinate of head (0, 0)
     source_z: float = 60.0        # height of the light source above S
+    truth_heads: int = 3          # heads per axis compared with the ground truth (evenly spread, ends included)
     noise: SensorNoise = field(default_factory=SensorNoise)
     seed: int = 1
 
-    def plan_text(self) -> str:
-        """The scan plan of the demo (docs/scans.md): its sensor, filter, source distance, grid and noise."""
+    def plan_text(self, scan: dict[str, str] | None = None) -> str:
+        """The scan plan of the demo (docs/scans.md): its sensor, filter, source distance, grid and noise. `scan`:
+        [scan] keys to set or replace (TOML values as text), e.g. {"order": '"raster"'}."""
+        table = {"grid": f"[{self.grid}, {self.grid}]", "origin_mm": f"[{self.origin_mm:g}, {self.origin_mm:g}]",
+                 "seed": str(self.seed), "full_well_e": f"{self.noise.full_well_e:g}",
+                 "read_noise_e": f"{self.noise.read_noise_e:g}", **(scan or {})}
         return f"""# filtercam demo: the simulated scan (filtercam demo writes this plan, then runs it)
 [sensor]
 width_px = {self.width}
@@ -81,25 +87,35 @@ readout_us = 1000
 passes = 2
 
 [scan]
-grid = [{self.grid}, {self.grid}]
-origin_mm = [{self.origin_mm:g}, {self.origin_mm:g}]
-seed = {self.seed}
-full_well_e = {self.noise.full_well_e:g}
-read_noise_e = {self.noise.read_noise_e:g}
-"""
+""" + "".join(f"{key} = {value}\n" for key, value in table.items())
 
 
-def relative_error(estimate: npt.NDArray[np.float32], truth: npt.NDArray[np.float64]) -> float:
-    """‖estimate − truth‖₂ / ‖truth‖₂ over the samples the reconstruction determined (not NaN)."""
-    ok = np.isfinite(estimate)
-    return float(np.linalg.norm(estimate[ok] - truth[ok]) / np.linalg.norm(truth[ok]))
+@dataclass
+class ErrorSums:
+    """‖estimate − truth‖₂ / ‖truth‖₂ accumulated over light-field blocks, on the samples the reconstruction
+    determined (not NaN)."""
+
+    diff2: float = 0.0
+    truth2: float = 0.0
+
+    def add(self, estimate: npt.NDArray[np.float32], truth: npt.NDArray[np.float64]) -> None:
+        ok = np.isfinite(estimate) & np.isfinite(truth)
+        self.diff2 += float(np.sum((estimate[ok] - truth[ok]) ** 2))
+        self.truth2 += float(np.sum(truth[ok] ** 2))
+
+    @property
+    def relative(self) -> float:
+        return math.sqrt(self.diff2 / self.truth2) if self.truth2 > 0 else math.nan
 
 
 @dataclass(frozen=True)
 class DemoSummary:
-    """What the demo measured; written as summary.json."""
+    """What the demo measured; written as summary.json. The errors are over the light field at the truth heads
+    (`truth_positions` of `positions`); times_s is the time split of this run (0 for a phase a reused data set
+    skipped)."""
 
     positions: int
+    truth_positions: int
     sensor: str
     basis: str
     exact_error: float
@@ -107,36 +123,41 @@ class DemoSummary:
     exact_error_noise_free: float
     pinhole_error: float
     median_relative_sigma: float
+    residual_mean: float          # (L − L̃)/σ of the exact reconstruction: mean 0 and variance 1 if σ is right
+    residual_variance: float
     scan_seconds: float
     total_seconds: float
+    times_s: dict[str, float]
     outputs: list[str]
 
 
-def _clean_scans(folder: Path, manifest: dict[str, object], cfg: DemoConfig, cam: SimulatedCamera
-                 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
-    """The noise-free dual-filter scan and the pinhole scan at the head positions the gantry reported."""
-    shape = (cfg.grid, cfg.grid, cfg.height, cfg.width)
-    clean = np.zeros(shape, np.float32)
-    pinhole = np.zeros(shape, np.float32)
-    first_pass = cam.pass_names[0]
-    for pos in manifest["positions"]:  # type: ignore[attr-defined]
-        if pos["pass"] != first_pass:
-            continue
-        x, y = exr.header(folder / pos["file"]).attr("filtercam:head_mm", "doublevector")
-        head = forward.Head(h=cfg.h, d=cfg.d, x=x, y=y)
-        clean[pos["m"], pos["n"]] = forward.irradiance(cam.scene, head, cam.dual, cam.sensor, **RENDER)
-        pinhole[pos["m"], pos["n"]] = forward.irradiance(cam.scene, head, forward.Filter.pinhole(), cam.sensor,
-                                                         **RENDER)
-    return clean, pinhole
+def truth_indices(grid: int, count: int) -> list[int]:
+    """`count` head indices per axis, evenly spread over 0 … grid−1, both ends included."""
+    return sorted({int(round(v)) for v in np.linspace(0, grid - 1, min(count, grid))})
 
 
 MAX_GRID = 25  # positions per axis: (MAX_GRID - 1)·h fits the simulated travel around origin_mm
+
+
+MAX_SENSOR_PX = 4096  # per axis
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """WIDTHxHEIGHT in pixels (InputError naming --sensor otherwise)."""
+    w, sep, h = text.lower().partition("x")
+    if not (sep and w.isdigit() and h.isdigit()):
+        raise InputError(f"--sensor must be WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}")
+    return int(w), int(h)
 
 
 def check_config(cfg: DemoConfig) -> None:
     """InputError for a configuration the demo cannot run (before anything is computed or written)."""
     if not 3 <= cfg.grid <= MAX_GRID:
         raise InputError(f"--grid must be 3 … {MAX_GRID} positions per axis, got {cfg.grid}")
+    if not (2 <= cfg.width <= MAX_SENSOR_PX and 2 <= cfg.height <= MAX_SENSOR_PX):
+        raise InputError(f"--sensor must be 2 … {MAX_SENSOR_PX} pixels per axis, got {cfg.width}x{cfg.height}")
+    if not 1 <= cfg.truth_heads <= cfg.grid:
+        raise InputError(f"--truth-heads must be 1 … {cfg.grid} (the grid), got {cfg.truth_heads}")
     if not 0 <= cfg.seed < 2**63:
         raise InputError(f"--seed must be 0 … 2^63-1, got {cfg.seed}")
 
@@ -163,6 +184,68 @@ def prepare_output(out_dir: Path) -> None:
         raise InputError(f"cannot create the output folder {out_dir}: {e.strerror}") from e
 
 
+TRUTH_IMAGE_TOL = 1e-4  # interpolation tolerance of the ground truth (docs/forward-model.md §8): 4× faster than
+#                         the default 1e-5, still 100× below the noise the comparison resolves
+
+
+def _single_head(geom: ScanGeometry, x: float, y: float) -> ScanGeometry:
+    """The geometry of a one-head scan at (x, y): with an interpolating basis (hat) the light field at a head is
+    reconstructed from that head's image alone, bit-identical to the same head in the whole scan."""
+    return ScanGeometry(h=geom.h, d=geom.d, pitch_x=geom.pitch_x, pitch_y=geom.pitch_y, x0=x, y0=y)
+
+
+def _compare(data: Path, manifest: dict[str, Any], cfg: DemoConfig, cam: SimulatedCamera, exact: LightField,
+             approx: LightField, progress: DemoProgress | None, times: dict[str, float]) -> dict[str, float]:
+    """Errors of the exact and approximate reconstructions, of the noise-free scan and of pinhole cameras against
+    the ground-truth L̃ at the truth heads, and the normalised residuals of the exact reconstruction."""
+    geom = lightfield.geometry_of(manifest)
+    first_pass = cam.pass_names[0]
+    files = {(p["m"], p["n"]): p["file"] for p in manifest["positions"] if p["pass"] == first_pass}
+    idx = truth_indices(cfg.grid, cfg.truth_heads)
+    heads = [(m, n) for m in idx for n in idx]
+    sums = {k: ErrorSums() for k in ("exact", "approx", "clean", "pinhole")}
+    r_sum = r_sq = 0.0
+    r_count = 0
+    sigmas = []
+    for k, (m, n) in enumerate(heads):  # head by head: progress, and Ctrl-C between heads
+        # the head where the gantry put it (whole motor steps), as recorded in the data set
+        x, y = exr.header(data / files[m, n]).attr("filtercam:head_mm", "doublevector")
+        head = forward.Head(h=cfg.h, d=cfg.d, x=x, y=y)
+        one = _single_head(geom, x, y)
+
+        def light_field(images: npt.NDArray[np.float64]) -> npt.NDArray[np.float32]:
+            lf = reconstruct(images[None, None], one, basis=cfg.basis, mode="exact", threads=1)
+            head_values: npt.NDArray[np.float32] = lf.values[0, 0]
+            return head_values
+
+        t0 = time.perf_counter()
+        # L̃ from its true coefficients (docs/theory.md §5: for the exact Ψ the coefficients are the pixel samples)
+        truth = light_field(interruptible(forward.ground_truth, cam.scene, head, cam.dual, cam.sensor,
+                                          order=RENDER["order"], image_tol=TRUTH_IMAGE_TOL)).astype(np.float64)
+        t1 = time.perf_counter()
+        clean = light_field(interruptible(forward.irradiance, cam.scene, head, cam.dual, cam.sensor, **RENDER))
+        pinhole = light_field(interruptible(forward.irradiance, cam.scene, head, forward.Filter.pinhole(),
+                                            cam.sensor, **RENDER))
+        times["ground truth"] += t1 - t0
+        times["comparison renders"] += time.perf_counter() - t1
+        sums["exact"].add(exact.values[m, n], truth)
+        sums["approx"].add(approx.values[m, n], truth)
+        sums["clean"].add(clean, truth)
+        sums["pinhole"].add(pinhole, truth)
+        assert exact.variance is not None
+        sd = np.sqrt(exact.variance[m, n].astype(np.float64))
+        ok = np.isfinite(exact.values[m, n]) & (sd > 0)
+        r = (exact.values[m, n][ok] - truth[ok]) / sd[ok]
+        r_sum, r_sq, r_count = r_sum + float(r.sum()), r_sq + float(np.sum(r * r)), r_count + r.size
+        sigmas.append(np.where(ok & (np.abs(truth) > 0), sd / np.abs(truth), np.nan).ravel())
+        if progress is not None:
+            progress("ground truth", k + 1, len(heads))
+    mean = r_sum / r_count
+    return {"exact": sums["exact"].relative, "approx": sums["approx"].relative, "clean": sums["clean"].relative,
+            "pinhole": sums["pinhole"].relative, "sigma": float(np.nanmedian(np.concatenate(sigmas))),
+            "r_mean": mean, "r_var": r_sq / r_count - mean * mean, "heads": len(heads)}
+
+
 def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: DemoProgress | None = None) -> DemoSummary:
     """Plan, scan into a data set, reconstruct, compare. out_dir receives plan.toml, summary.json and the data set
     folder dataset-<plan hash> (an interrupted demo resumes it; a finished one is reused)."""
@@ -179,41 +262,31 @@ def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: DemoProgre
            else Sequencer(sp, data, progress=report))
     seq.run()
     t_scan = time.monotonic() - t_start
+    cam = seq.camera if seq.camera is not None else SimulatedCamera(sp)
+    times = {"scan (wall)": t_scan, "forward model": cam.render_s, "noise": cam.noise_s,
+             "writing (EXR + journal)": seq.write_s, "reconstruction": 0.0, "ground truth": 0.0,
+             "comparison renders": 0.0}
     manifest = dataset.read_manifest(data)
-    exact = lightfield.reconstruct_dataset(data, "exact")
-    approx = lightfield.reconstruct_dataset(data, "approx")
+    g = manifest["geometry"]
+    t0 = time.perf_counter()
+    preview = lightfield.MosaicPreview(g["nx"], g["ny"], cfg.height, cfg.width)
+    exact = lightfield.reconstruct_dataset(data, "exact", manifest, preview)
     lightfield.write_lightfield(data / "lightfield_exact.exr", exact, manifest)
+    approx = lightfield.reconstruct_dataset(data, "approx", manifest)
     lightfield.write_lightfield(data / "lightfield_approx.exr", approx, manifest)
-    images, _ = lightfield.combined_images(data, manifest)
-    lightfield.write_mosaic_png(data / "preview_mosaic.png", images)
+    preview.write(data / "preview_mosaic.png")
     lightfield.write_view_png(data / "preview_view.png", lightfield.render_view(exact, 0.0, 0.0, cfg.d))
-
-    cam = SimulatedCamera(sp)
-    geom: ScanGeometry = lightfield.geometry_of(manifest)
-    # L̃ from its true coefficients (docs/theory.md §5: for the exact Ψ the coefficients are the pixel samples)
-    coefficients = np.zeros((cfg.grid, cfg.grid, cfg.height, cfg.width), np.float64)
-    for k, (m, n) in enumerate(np.ndindex(cfg.grid, cfg.grid)):  # head by head: progress, and Ctrl-C between heads
-        head = forward.Head(h=cfg.h, d=cfg.d, x=geom.x0 + m * cfg.h, y=geom.y0 + n * cfg.h)
-        coefficients[m, n] = interruptible(forward.ground_truth, cam.scene, head, cam.dual, cam.sensor,
-                                           order=RENDER["order"])
-        if progress is not None:
-            progress("ground truth", k + 1, cfg.grid * cfg.grid)
-    truth = reconstruct(coefficients, geom, basis=cfg.basis, mode="exact").values.astype(np.float64)
-    clean, pinhole = _clean_scans(data, manifest, cfg, cam)
-    exact_clean = reconstruct(clean, geom, basis=cfg.basis, mode="exact")
-    pin = reconstruct(pinhole, geom, basis=cfg.basis, mode="exact")
-
-    sigma = np.sqrt(exact.variance) / np.abs(truth) if exact.variance is not None else np.array([np.nan])
+    times["reconstruction"] = time.perf_counter() - t0
+    err = _compare(data, manifest, cfg, cam, exact, approx, progress, times)
     outputs = [f"{data.name}/lightfield_exact.exr", f"{data.name}/lightfield_approx.exr",
                f"{data.name}/preview_mosaic.png", f"{data.name}/preview_view.png", "summary.json"]
     summary = DemoSummary(
-        positions=cfg.grid * cfg.grid, sensor=f"{cfg.width}x{cfg.height} px, {cfg.pitch} mm, d = {cfg.d} mm",
-        basis=cfg.basis, exact_error=relative_error(exact.values, truth),
-        approx_error=relative_error(approx.values, truth),
-        exact_error_noise_free=relative_error(exact_clean.values, truth),
-        pinhole_error=relative_error(pin.values, truth),
-        median_relative_sigma=float(np.nanmedian(np.where(np.abs(truth) > 0, sigma, np.nan))),
-        scan_seconds=t_scan, total_seconds=time.monotonic() - t_start, outputs=outputs)
+        positions=cfg.grid * cfg.grid, truth_positions=int(err["heads"]),
+        sensor=f"{cfg.width}x{cfg.height} px, {cfg.pitch} mm, d = {cfg.d} mm", basis=cfg.basis,
+        exact_error=err["exact"], approx_error=err["approx"], exact_error_noise_free=err["clean"],
+        pinhole_error=err["pinhole"], median_relative_sigma=err["sigma"], residual_mean=err["r_mean"],
+        residual_variance=err["r_var"], scan_seconds=t_scan, total_seconds=time.monotonic() - t_start,
+        times_s={k: round(v, 2) for k, v in times.items()}, outputs=outputs)
     atomic_write_text(out_dir / "summary.json", json.dumps(asdict(summary), indent=2) + "\n")
     return summary
 
@@ -221,13 +294,17 @@ def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: DemoProgre
 def summary_lines(s: DemoSummary) -> list[str]:
     """The human-readable report of a demo run."""
     return [
-        f"scanned {s.positions} positions ({s.sensor}, basis {s.basis}) in {s.scan_seconds:.1f} s",
-        "relative L2 error against the ground-truth projection L~:",
+        f"scanned {s.positions} positions x 2 film passes ({s.sensor}, basis {s.basis}) in {s.scan_seconds:.1f} s",
+        f"relative L2 error against the ground-truth projection L~ (light field at {s.truth_positions} of the "
+        f"{s.positions} heads):",
         f"  exact reconstruction (Eq. 7), noise-free  {s.exact_error_noise_free:10.2e}",
         f"  exact reconstruction (Eq. 7), with noise  {s.exact_error:10.2e}"
         f"   (median propagated sigma {s.median_relative_sigma:.1e} of the signal)",
         f"  approximate (Eq. 11-12), with noise      {s.approx_error:10.2e}"
         "   (equal to the exact one at the nodes of an interpolating basis: docs/theory.md §6)",
         f"  pinhole cameras (point sampling)         {s.pinhole_error:10.2e}",
+        f"normalised residuals (L - L~)/sigma of the exact reconstruction: mean {s.residual_mean:+.3f}, "
+        f"variance {s.residual_variance:.3f}",
+        "time: " + ", ".join(f"{k} {v:.1f} s" for k, v in s.times_s.items()),
         f"wrote {', '.join(s.outputs)} in {s.total_seconds:.1f} s",
     ]

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import sys
 from pathlib import Path
 
 import click
@@ -14,10 +16,14 @@ from tqdm import tqdm
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("demo-output"),
               show_default=True,
               help="Folder for the plan, the data set, the light fields and summary.json (created if missing).")
-@click.option("--grid", type=int, default=7, show_default=True, help="Head positions per axis.")
+@click.option("--grid", type=int, default=9, show_default=True, help="Head positions per axis.")
+@click.option("--sensor", default="640x480", show_default=True,
+              help="Sensor size WIDTHxHEIGHT in pixels (7.5 um pixels: a larger sensor sees a wider field).")
+@click.option("--truth-heads", type=int, default=3, show_default=True,
+              help="Heads per axis at which the light field is compared with the ground truth (its cost).")
 @click.option("--seed", type=int, default=1, show_default=True, help="Seed of the sensor noise.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
-def demo(out_dir: Path, grid: int, seed: int, as_json: bool) -> None:
+def demo(out_dir: Path, grid: int, sensor: str, truth_heads: int, seed: int, as_json: bool) -> None:
     """Scan a simulated lamp with the simulated gantry and reconstruct its light field.
 
     The demo writes a scan plan and runs it like a real scan (docs/scans.md): the in-process simulator runs the
@@ -26,9 +32,10 @@ def demo(out_dir: Path, grid: int, seed: int, as_json: bool) -> None:
     set (OpenEXR) is reconstructed into a light field (OpenEXR) with previews. Prints the error of the exact,
     approximate and pinhole reconstructions against the ground truth.
     """
-    from filtercam.demo import DemoConfig, run_demo, summary_lines
+    from filtercam.demo import DemoConfig, parse_size, run_demo, summary_lines
 
-    cfg = DemoConfig(grid=grid, seed=seed)
+    width, height = parse_size(sensor)
+    cfg = DemoConfig(grid=grid, width=width, height=height, truth_heads=truth_heads, seed=seed)
     bars: dict[str, tqdm] = {}
 
     def progress(phase: str, done: int, total: int) -> None:
@@ -40,6 +47,16 @@ def demo(out_dir: Path, grid: int, seed: int, as_json: bool) -> None:
 
     try:
         summary = run_demo(out_dir, cfg, progress=progress)
+    except KeyboardInterrupt:
+        for bar in bars.values():
+            bar.close()
+        # a forward-model call that interruptible() abandoned still runs on its own thread, and interpreter shutdown
+        # would end that thread inside C++ (std::terminate, SIGABRT): leave at once. Nothing is lost: the data set is
+        # journaled and every file was written atomically.
+        click.echo("Aborted.", err=True)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
     finally:
         for bar in bars.values():
             bar.close()

@@ -22,13 +22,14 @@ def reconstruct(folder: Path, mode: str, out_file: Path | None, viewpoint: str |
     from filtercam.scan import dataset, lightfield
 
     manifest = dataset.read_manifest(folder)
-    images, _ = lightfield.combined_images(folder, manifest)
-    lf = lightfield.reconstruct_dataset(folder, mode)  # type: ignore[arg-type]
+    g, s = manifest["geometry"], manifest["sensor"]
+    preview = lightfield.MosaicPreview(g["nx"], g["ny"], s["height_px"], s["width_px"])
+    lf = lightfield.reconstruct_dataset(folder, mode, manifest, preview)  # type: ignore[arg-type]
     out = out_file if out_file is not None else folder / f"lightfield_{mode}.exr"
     lightfield.write_lightfield(out, lf, manifest)
     vx, vy, dv = (parse_numbers(viewpoint, "--viewpoint", 3) if viewpoint is not None
                   else (0.0, 0.0, float(manifest["geometry"]["d_mm"])))
-    lightfield.write_mosaic_png(folder / "preview_mosaic.png", images)
+    preview.write(folder / "preview_mosaic.png")
     lightfield.write_view_png(folder / "preview_view.png", lightfield.render_view(lf, vx, vy, dv))
     click.echo(f"wrote {out} ({lf.values.shape[0]} x {lf.values.shape[1]} positions x "
                f"{lf.values.shape[3]} x {lf.values.shape[2]} directions), preview_mosaic.png, preview_view.png")

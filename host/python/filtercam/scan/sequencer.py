@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from filtercam import exr
 from filtercam.errors import FiltercamError, InputError
@@ -134,6 +133,8 @@ class Sequencer:
         self.warnings: list[str] = []
         self.measured = 0
         self.elapsed_s = 0.0
+        self.write_s = 0.0  # writer thread: OpenEXR files and journal records (the demo reports it)
+        self.camera: SimulatedCamera | None = None  # the camera of the last run()
         self.todo: list[Position] = []
         self._here: list[float] | None = None  # head position (gantry mm) after the last move
         self._link: dict[str, int] = {}  # the controller link's counters at the last visit
@@ -159,7 +160,7 @@ class Sequencer:
     # -- the run ------------------------------------------------------------------------------------------------
     def run(self) -> None:
         _prepare_folder(self.sp, self.folder, self.resume_run)
-        cam = SimulatedCamera(self.sp)
+        cam = self.camera = SimulatedCamera(self.sp)
         with Gantry.open(transport=self.sp.scan.controller) as g:
             config = self._configure(g)
             manifest = new_manifest(self.sp, cam, g.identity(), config)
@@ -339,6 +340,7 @@ class Sequencer:
     def _write(self, journal: Journal, pos: Position, data: Any) -> None:
         cam, (x, y), exposures_us, stamps, mid = data
         image, variance = cam.read(pos, x, y)
+        t0 = time.perf_counter()
         full = int(np.count_nonzero(image * cam.gain > cam.noise.full_well_e))
         if full:
             self._warn(f"{pos.key}: {full} pixel(s) beyond the full well (a real sensor saturates there)")
@@ -359,8 +361,5 @@ class Sequencer:
         ])
         journal.append("position", key=pos.key, **{"pass": pos.pass_name}, m=pos.m, n=pos.n, file=rel,
                        sha256=dataset.sha256_file(path), move_id=mid, trigger_device_us=stamps)
+        self.write_s += time.perf_counter() - t0
 
-
-def read_position(folder: Path, rel: str) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
-    e, v = exr.read(folder / rel, dataset.CHANNELS)
-    return e, v

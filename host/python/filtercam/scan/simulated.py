@@ -10,6 +10,7 @@ and E_mn = (1/h²)·Σ_p σ_p w_p E_p. The noise of a reading is drawn from a ge
 a position measured again (after a resume) gives the same bits."""
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -37,10 +38,16 @@ class SensorNoise:
     read_noise_e: float = 5.0
 
 
+STRIPE_PERIOD_MM = 1.9  # finer than the demo's spacing h = 2 mm: pinhole cameras alias it
+
+
 def demo_scene(z: float) -> forward.Source:
-    """A lamp with detail finer than the position spacing: a striped emitting panel (period 1.9 mm) and an LED."""
-    stripes = np.tile(0.5 + 0.5 * np.sign(np.sin(np.arange(16) * 2 * np.pi / 3.0)), (2, 1))
-    panel = forward.TexturedPanel(forward.Pose((0.0, 0.0, z)), width=10.0, height=6.0, texture=stripes, scale=200.0)
+    """A lamp with detail finer than the position spacing: a panel of five emitting stripes 0.95 mm wide with period
+    1.9 mm, 6 mm long (Lambertian rectangles, which the fast forward model renders at 640 x 480 px in about a
+    second: bench/optics/bench_forward.py), and an LED in front of it."""
+    panel: forward.Source = forward.SourceSum(tuple(
+        (1.0, forward.LambertianRect(forward.Pose((k * STRIPE_PERIOD_MM, 0.0, z)), 0.5 * STRIPE_PERIOD_MM, 6.0,
+                                     200.0)) for k in range(-2, 3)))
     led = forward.LED.from_flux(forward.Pose((2.0, -1.0, z - 5.0)), radius=0.5, exponent=3.0, flux_w=0.05)
     return panel + led
 
@@ -117,6 +124,8 @@ class SimulatedCamera:
         if not peak > 0:
             raise InputError("the simulated source sends no light through the filter at the grid centre")
         self.gain = 0.5 * self.noise.full_well_e / peak  # headroom: other positions see more light
+        self.render_s = 0.0  # time spent in the forward model and in drawing the noise (the demo reports both)
+        self.noise_s = 0.0
 
     def _render(self, flt: forward.Filter, x: float, y: float) -> npt.NDArray[np.float64]:
         head = forward.Head(h=self.h, d=self.d, x=x, y=y)
@@ -136,6 +145,10 @@ class SimulatedCamera:
         """The noisy reading and its variance at the head position (x, y) the gantry reports for `pos`."""
         index = self.pass_names.index(pos.pass_name)
         rng = np.random.default_rng([self.seed, index, pos.m, pos.n])
+        t0 = time.perf_counter()
         clean = self.clean(pos.pass_name, x, y).astype(np.float32)
-        noisy, variance = add_sensor_noise(clean[None], self.noise, rng, gain=self.gain)
-        return noisy[0], variance[0]
+        t1 = time.perf_counter()
+        noisy, variance = add_sensor_noise(clean, self.noise, rng, gain=self.gain)
+        self.render_s += t1 - t0
+        self.noise_s += time.perf_counter() - t1
+        return noisy, variance
