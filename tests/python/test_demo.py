@@ -69,8 +69,9 @@ def test_ctrl_c_in_the_ground_truth_phase_stops_within_a_second(tmp_path: Path) 
 
     exe = Path(sys.executable).with_name("filtercam")
     out = tmp_path / "out"
-    proc = subprocess.Popen([str(exe), "demo", "--out", str(out), "--grid", "3", "--sensor", "64x48"], stderr=subprocess.PIPE,
-                            stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    proc = subprocess.Popen([str(exe), "demo", "--out", str(out), "--grid", "3", "--sensor", "64x48"],
+                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                            env={**os.environ, "PYTHONWARNINGS": "ignore"})
     assert proc.stderr is not None
     seen, err = threading.Event(), bytearray()
 
