@@ -74,8 +74,7 @@ def child(what: str, folder: Path, plan: str | None) -> None:
         SimulatedCamera.read = noise  # type: ignore[method-assign]
         Sequencer(parse(Path(plan).read_text()), folder).run()
     else:
-        lf = lightfield.reconstruct_dataset(folder, "exact")
-        lightfield.write_lightfield(folder / "lightfield_exact.exr", lf, dataset.read_manifest(folder))
+        lightfield.write_lightfield(folder / "lightfield_exact.exr", folder, dataset.read_manifest(folder))
 
 
 def child_rss_mb(args: list[str]) -> float:

@@ -106,3 +106,37 @@ def test_bad_description_is_input_error(tmp_path: Path) -> None:
     with pytest.raises(exr.InputError, match="unknown attribute type"):
         exr.write(tmp_path / "x.exr", [("E", "float", E)], [("a", "matrix", 1)])  # type: ignore[list-item]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_row_writer_equals_a_whole_image_write(tmp_path: Path) -> None:
+    whole, rows = tmp_path / "whole.exr", tmp_path / "rows.exr"
+    exr.write(whole, [("var", "float", VAR), ("E", "float", E), ("raw", "uint", RAW)], ATTRS, compression="none")
+    with exr.RowWriter(rows, 33, 19, [("var", "float"), ("E", "float"), ("raw", "uint")], ATTRS) as w:
+        for a, b in ((0, 1), (1, 8), (8, 8), (8, 19)):  # batches of any size, an empty one included
+            w.write(VAR[a:b], E[a:b], RAW[a:b])
+        assert not rows.exists()  # nothing at the destination before the commit
+    got = exr.read(rows, [("E", "float"), ("var", "float"), ("raw", "uint")])
+    assert all(np.array_equal(g, w) for g, w in zip(got, (E, VAR, RAW)))
+    assert exr.header(rows) == exr.header(whole)
+    assert OpenEXR.File(str(rows)).header()["compression"] == OpenEXR.NO_COMPRESSION
+    if shutil.which("exrcheck"):
+        subprocess.run(["exrcheck", str(rows)], check=True, capture_output=True)
+
+
+def test_row_writer_incomplete_or_failed_leaves_nothing(tmp_path: Path) -> None:
+    path = tmp_path / "lf.exr"
+    with pytest.raises(exr.ExrError, match="only 18 of 19 rows were written"):
+        with exr.RowWriter(path, 33, 19, [("E", "float")]) as w:
+            w.write(E[:18])
+    with pytest.raises(exr.ExrError, match="2 more rows do not fit"):
+        with exr.RowWriter(path, 33, 19, [("E", "float")]) as w:
+            w.write(E)
+            w.write(E[:2])
+    with pytest.raises(exr.InputError, match="needs 3 rows of 33 float32 values"):
+        with exr.RowWriter(path, 33, 19, [("E", "float"), ("var", "float")]) as w:
+            w.write(E[:3], VAR[:3, :5])
+    with pytest.raises(KeyboardInterrupt):
+        with exr.RowWriter(path, 33, 19, [("E", "float")]) as w:
+            w.write(E[:4])
+            raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []  # no file, no temporary file

@@ -68,9 +68,14 @@ def test_light_field_file_and_previews(tmp_path: Path) -> None:
     assert h.channels == {"L": "float", "var": "float"}
     assert tuple(h.attr("filtercam:positions", "v2i")) == (3, 3)
     assert h.attr("filtercam:positions_x_mm", "doublevector") == [-2.0, 0.0, 2.0]
+    # written row by row by a stream along y on transposed images; the in-memory reconstruction streams along x
     lf = lightfield.reconstruct_dataset(data, "exact")
-    (mosaic,) = exr.read(data / "lightfield_exact.exr", [("L", "float")])
-    assert np.array_equal(mosaic[6 * 2 + 1, 8 * 1 + 5], lf.values[1, 2, 1, 5], equal_nan=True)
+    assert lf.variance is not None
+    mosaic, var = exr.read(data / "lightfield_exact.exr", [("L", "float"), ("var", "float")])
+    assert mosaic[6 * 2 + 1, 8 * 1 + 5] == lf.values[1, 2, 1, 5]
+    for written, values in ((mosaic, lf.values), (var, lf.variance)):
+        assert np.allclose(written, values.transpose(1, 2, 0, 3).reshape(3 * 6, 3 * 8), rtol=1e-6, atol=0,
+                           equal_nan=True)
     for png in ("preview_mosaic.png", "preview_view.png"):
         assert (data / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if shutil.which("exrheader"):

@@ -189,9 +189,94 @@ nb::list exr_read(const std::string &path, const std::vector<std::tuple<std::str
     return out;
 }
 
+// An image written row by row (fc_exr_rows_*): uncompressed, atomic on commit; a writer dropped uncommitted
+// removes its temporary file.
+class RowWriter {
+public:
+    RowWriter(const std::string &path, int32_t width, int32_t height,
+              const std::vector<std::tuple<std::string, std::string>> &channels, const std::vector<Attr> &attrs)
+        : path_(path), width_(width) {
+        names_.reserve(channels.size());
+        std::vector<fc_exr_channel> ch(channels.size());
+        for (size_t i = 0; i < channels.size(); ++i) {
+            names_.push_back(std::get<0>(channels[i]));
+            ch[i].name = names_[i].c_str();
+            ch[i].type = static_cast<fc_exr_type>(index_of(kTypes, std::get<1>(channels[i]), "channel type"));
+            types_.push_back(ch[i].type);
+        }
+        std::vector<AttrStore> store(attrs.size());
+        std::vector<fc_exr_attr> at(attrs.size());
+        for (size_t i = 0; i < attrs.size(); ++i) fill_attr(store[i], attrs[i]), at[i] = store[i].attr;
+        fc_exr_image img{};
+        img.width = width, img.height = height, img.compression = FC_EXR_NONE;
+        img.channels = ch.data(), img.channel_count = ch.size(), img.attrs = at.data(), img.attr_count = at.size();
+        char err[1024] = "";
+        fc_result rc = fc_exr_rows_begin(path.c_str(), &img, &w_, err, sizeof err);
+        if (rc != FC_OK) fail(rc, err);
+    }
+    ~RowWriter() { fc_exr_rows_discard(w_); }
+    RowWriter(const RowWriter &) = delete;
+    RowWriter &operator=(const RowWriter &) = delete;
+
+    void write(const std::vector<Plane> &planes) {
+        if (!w_) fail(FC_ERR_STATE, path_ + ": the file was already committed or discarded");
+        if (planes.size() != names_.size())
+            fail(FC_ERR_INVALID_ARGUMENT, path_ + ": " + std::to_string(names_.size()) + " channels expected");
+        std::vector<const void *> rows(planes.size());
+        size_t count = planes.empty() ? 0 : planes[0].shape(0);
+        for (size_t i = 0; i < planes.size(); ++i) {
+            bool want_uint = types_[i] == FC_EXR_UINT;
+            if (planes[i].dtype() != (want_uint ? nb::dtype<uint32_t>() : nb::dtype<float>()) ||
+                planes[i].shape(0) != count || planes[i].shape(1) != static_cast<size_t>(width_))
+                fail(FC_ERR_INVALID_ARGUMENT, path_ + ": channel \"" + names_[i] + "\" needs " +
+                                                  std::to_string(count) + " rows of " + std::to_string(width_) + " " +
+                                                  (want_uint ? "uint32" : "float32") + " values");
+            rows[i] = planes[i].data();
+        }
+        char err[1024] = "";
+        fc_result rc;
+        {
+            nb::gil_scoped_release unlocked;
+            rc = fc_exr_rows_write(w_, rows.data(), static_cast<int32_t>(count), err, sizeof err);
+        }
+        if (rc != FC_OK) fail(rc, err);
+    }
+
+    void commit() {
+        if (!w_) fail(FC_ERR_STATE, path_ + ": the file was already committed or discarded");
+        char err[1024] = "";
+        fc_result rc;
+        {
+            nb::gil_scoped_release unlocked;
+            rc = fc_exr_rows_commit(w_, err, sizeof err);
+        }
+        w_ = nullptr;
+        if (rc != FC_OK) fail(rc, err);
+    }
+
+    void discard() {
+        fc_exr_rows_discard(w_);
+        w_ = nullptr;
+    }
+
+private:
+    std::string path_;
+    int32_t width_;
+    std::vector<std::string> names_;
+    std::vector<fc_exr_type> types_;
+    fc_exr_row_writer *w_ = nullptr;
+};
+
 }  // namespace
 
 void bind_exr(nb::module_ &m) {
+    nb::class_<RowWriter>(m, "ExrRowWriter", "An uncompressed OpenEXR image written row by row, atomic on commit.")
+        .def(nb::init<const std::string &, int32_t, int32_t, const std::vector<std::tuple<std::string, std::string>> &,
+                      const std::vector<Attr> &>(),
+             nb::arg("path"), nb::arg("width"), nb::arg("height"), nb::arg("channels"), nb::arg("attrs"))
+        .def("write", &RowWriter::write, nb::arg("planes"), "The next rows: one 2-D array per channel.")
+        .def("commit", &RowWriter::commit, "Finish, check and rename into place.")
+        .def("discard", &RowWriter::discard, "Abandon the file.");
     m.def("exr_write", &exr_write, nb::arg("path"), nb::arg("channels"), nb::arg("attrs"), nb::arg("compression"),
           "Write an OpenEXR image atomically: channels [(name, 'uint'|'half'|'float', 2-D array)], attributes "
           "[(name, type, value)].");

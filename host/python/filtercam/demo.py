@@ -28,7 +28,7 @@ from filtercam.errors import InputError
 from filtercam.interruptible import interruptible
 from filtercam.optics import forward
 from filtercam.optics.bases import BasisName
-from filtercam.optics.reconstruct import LightField, ScanGeometry, reconstruct
+from filtercam.optics.reconstruct import ScanGeometry, reconstruct
 from filtercam.scan import dataset, lightfield
 from filtercam.scan.plan import parse
 from filtercam.scan.sequencer import Progress, Sequencer
@@ -131,9 +131,10 @@ class DemoSummary:
     outputs: list[str]
 
 
-def truth_indices(grid: int, count: int) -> list[int]:
-    """`count` head indices per axis, evenly spread over 0 … grid−1, both ends included."""
-    return sorted({int(round(v)) for v in np.linspace(0, grid - 1, min(count, grid))})
+def truth_heads(cfg: DemoConfig) -> list[tuple[int, int]]:
+    """The heads (m, n) compared with the ground truth: truth_heads per axis, evenly spread, both ends included."""
+    idx = sorted({int(round(v)) for v in np.linspace(0, cfg.grid - 1, min(cfg.truth_heads, cfg.grid))})
+    return [(m, n) for m in idx for n in idx]
 
 
 MAX_GRID = 25  # positions per axis: (MAX_GRID - 1)·h fits the simulated travel around origin_mm
@@ -194,15 +195,14 @@ def _single_head(geom: ScanGeometry, x: float, y: float) -> ScanGeometry:
     return ScanGeometry(h=geom.h, d=geom.d, pitch_x=geom.pitch_x, pitch_y=geom.pitch_y, x0=x, y0=y)
 
 
-def _compare(data: Path, manifest: dict[str, Any], cfg: DemoConfig, cam: SimulatedCamera, exact: LightField,
-             approx: LightField, progress: DemoProgress | None, times: dict[str, float]) -> dict[str, float]:
+def _compare(data: Path, manifest: dict[str, Any], cfg: DemoConfig, cam: SimulatedCamera, exact: lightfield.Kept,
+             approx: lightfield.Kept, progress: DemoProgress | None, times: dict[str, float]) -> dict[str, float]:
     """Errors of the exact and approximate reconstructions, of the noise-free scan and of pinhole cameras against
     the ground-truth L̃ at the truth heads, and the normalised residuals of the exact reconstruction."""
     geom = lightfield.geometry_of(manifest)
     first_pass = cam.pass_names[0]
     files = {(p["m"], p["n"]): p["file"] for p in manifest["positions"] if p["pass"] == first_pass}
-    idx = truth_indices(cfg.grid, cfg.truth_heads)
-    heads = [(m, n) for m in idx for n in idx]
+    heads = truth_heads(cfg)
     sums = {k: ErrorSums() for k in ("exact", "approx", "clean", "pinhole")}
     r_sum = r_sq = 0.0
     r_count = 0
@@ -228,14 +228,15 @@ def _compare(data: Path, manifest: dict[str, Any], cfg: DemoConfig, cam: Simulat
                                             cam.sensor, **RENDER))
         times["ground truth"] += t1 - t0
         times["comparison renders"] += time.perf_counter() - t1
-        sums["exact"].add(exact.values[m, n], truth)
-        sums["approx"].add(approx.values[m, n], truth)
+        values, variance = exact[m, n]
+        sums["exact"].add(values, truth)
+        sums["approx"].add(approx[m, n][0], truth)
         sums["clean"].add(clean, truth)
         sums["pinhole"].add(pinhole, truth)
-        assert exact.variance is not None
-        sd = np.sqrt(exact.variance[m, n].astype(np.float64))
-        ok = np.isfinite(exact.values[m, n]) & (sd > 0)
-        r = (exact.values[m, n][ok] - truth[ok]) / sd[ok]
+        assert variance is not None
+        sd = np.sqrt(variance.astype(np.float64))
+        ok = np.isfinite(values) & (sd > 0)
+        r = (values[ok] - truth[ok]) / sd[ok]
         r_sum, r_sq, r_count = r_sum + float(r.sum()), r_sq + float(np.sum(r * r)), r_count + r.size
         sigmas.append(np.where(ok & (np.abs(truth) > 0), sd / np.abs(truth), np.nan).ravel())
         if progress is not None:
@@ -270,12 +271,13 @@ def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: DemoProgre
     g = manifest["geometry"]
     t0 = time.perf_counter()
     preview = lightfield.MosaicPreview(g["nx"], g["ny"], cfg.height, cfg.width)
-    exact = lightfield.reconstruct_dataset(data, "exact", manifest, preview)
-    lightfield.write_lightfield(data / "lightfield_exact.exr", exact, manifest)
-    approx = lightfield.reconstruct_dataset(data, "approx", manifest)
-    lightfield.write_lightfield(data / "lightfield_approx.exr", approx, manifest)
+    view = lightfield.ViewPreview(manifest, 0.0, 0.0, cfg.d)
+    keep = truth_heads(cfg)
+    exact = lightfield.write_lightfield(data / "lightfield_exact.exr", data, manifest, "exact", preview=preview,
+                                        view=view, keep=keep)
+    approx = lightfield.write_lightfield(data / "lightfield_approx.exr", data, manifest, "approx", keep=keep)
     preview.write(data / "preview_mosaic.png")
-    lightfield.write_view_png(data / "preview_view.png", lightfield.render_view(exact, 0.0, 0.0, cfg.d))
+    view.write(data / "preview_view.png")
     times["reconstruction"] = time.perf_counter() - t0
     err = _compare(data, manifest, cfg, cam, exact, approx, progress, times)
     outputs = [f"{data.name}/lightfield_exact.exr", f"{data.name}/lightfield_approx.exr",

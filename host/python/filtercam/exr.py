@@ -108,3 +108,40 @@ def read(path: str | os.PathLike[str], channels: Sequence[tuple[str, ChannelType
         return list(_core.exr_read(os.fspath(path), list(channels)))
     except RuntimeError as e:
         _raise(e)
+
+
+class RowWriter:
+    """An uncompressed image written row by row (exr.h fc_exr_rows_*: for images too large to hold): nothing
+    appears at `path` until the `with` block ends without an exception (then the file is committed atomically);
+    an exception discards it."""
+
+    def __init__(self, path: str | os.PathLike[str], width: int, height: int,
+                 channels: Sequence[tuple[str, ChannelType]], attrs: Sequence[Attr] = ()) -> None:
+        from filtercam import _core
+
+        self._kinds = [kind for _, kind in channels]
+        try:
+            self._w = _core.ExrRowWriter(os.fspath(path), int(width), int(height), list(channels), list(attrs))
+        except RuntimeError as e:
+            _raise(e)
+
+    def write(self, *planes: npt.ArrayLike) -> None:
+        """The next rows, one 2-D array [rows, width] per channel (in the order given to the constructor)."""
+        arrays = [np.ascontiguousarray(p, dtype=np.uint32 if kind == "uint" else np.float32)
+                  for p, kind in zip(planes, self._kinds)]
+        try:
+            self._w.write(arrays)
+        except RuntimeError as e:
+            _raise(e)
+
+    def __enter__(self) -> "RowWriter":
+        return self
+
+    def __exit__(self, kind: object, *exc: object) -> None:
+        if kind is not None:
+            self._w.discard()
+            return
+        try:
+            self._w.commit()
+        except RuntimeError as e:
+            _raise(e)

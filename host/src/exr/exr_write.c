@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* Writing a scanline OpenEXR image with OpenEXRCore through an atomic file. */
+#define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -30,7 +31,8 @@ static int64_t write_fn(exr_const_context_t ctxt, void *user, const void *buf, u
     return (int64_t)size;
 }
 
-static fc_result check_image(const char *path, const fc_exr_image *img, char *err, size_t errlen)
+/* need_data: the channels must carry their buffers (a whole-image write; the row writer takes them later). */
+static fc_result check_image(const char *path, const fc_exr_image *img, bool need_data, char *err, size_t errlen)
 {
     if (img->width <= 0 || img->height <= 0) {
         fc_file_error(err, errlen, path, 0, "image size %dx%d is not positive", (int)img->width, (int)img->height);
@@ -46,7 +48,7 @@ static fc_result check_image(const char *path, const fc_exr_image *img, char *er
     }
     for (size_t i = 0; i < img->channel_count; i++) {
         const fc_exr_channel *c = &img->channels[i];
-        if (!c->name || !c->name[0] || !c->data || (unsigned)c->type > FC_EXR_FLOAT) {
+        if (!c->name || !c->name[0] || (need_data && !c->data) || (unsigned)c->type > FC_EXR_FLOAT) {
             fc_file_error(err, errlen, path, 0, "channel %zu needs a name, a type and a buffer", i);
             return FC_ERR_INVALID_ARGUMENT;
         }
@@ -262,7 +264,7 @@ static fc_result write_once(const char *path, const fc_exr_image *img, bool *mis
         err[0] = '\0';
     if (!path || !img)
         return FC_ERR_NULL_ARGUMENT;
-    fc_result frc = check_image(path, img, err, errlen);
+    fc_result frc = check_image(path, img, true, err, errlen);
     if (frc != FC_OK)
         return frc;
 
@@ -318,4 +320,222 @@ static fc_result write_once(const char *path, const fc_exr_image *img, bool *mis
         return vrc != FC_OK ? vrc : FC_ERR_IO;
     }
     return fc_atomic_commit(&file, err, errlen);
+}
+
+/* -- row by row ------------------------------------------------------------------------------------------------ */
+
+struct fc_exr_row_writer {
+    fc_atomic_file file;
+    bool file_open;
+    write_state ws;
+    exr_context_t ctx;
+    exr_encode_pipeline_t enc;
+    bool started, failed;
+    int32_t width, height, next_y;
+    size_t channel_count;
+    char **names;       /* the caller's channel order */
+    size_t *source_of;  /* enc.channels[k] is the caller's channel source_of[k] (the file sorts them by name) */
+    char *path;
+};
+
+/* Free everything; a file not committed is removed (no write reaches it any more: write_fn sees io_rc). */
+static void rows_free(fc_exr_row_writer *w)
+{
+    if (w->started)
+        (void)exr_encoding_destroy(w->ctx, &w->enc);
+    if (w->ctx) {
+        if (w->ws.io_rc == FC_OK)
+            w->ws.io_rc = FC_ERR_IO;
+        (void)exr_finish(&w->ctx);
+    }
+    if (w->file_open)
+        fc_atomic_discard(&w->file);
+    for (size_t i = 0; w->names && i < w->channel_count; i++)
+        free(w->names[i]);
+    free(w->names);
+    free(w->source_of);
+    free(w->path);
+    free(w);
+}
+
+/* The message and result of a failed library call on w (an I/O failure of the file decides the code). */
+static fc_result rows_error(fc_exr_row_writer *w, exr_result_t rc, const fc_exr_errsink *sink, char *err,
+                            size_t errlen)
+{
+    w->failed = true;
+    if (w->ws.io_rc != FC_OK) {
+        if (err && errlen)
+            snprintf(err, errlen, "%s", w->ws.io_err);
+        return w->ws.io_rc;
+    }
+    fc_file_error(err, errlen, w->path, 0, "%s", fc_exr_reason(sink, rc));
+    return rc == EXR_ERR_OUT_OF_MEMORY ? FC_ERR_NO_MEMORY : FC_ERR_IO;
+}
+
+fc_result fc_exr_rows_begin(const char *path, const fc_exr_image *img, fc_exr_row_writer **out, char *err,
+                            size_t errlen)
+{
+    if (err && errlen)
+        err[0] = '\0';
+    if (!path || !img || !out)
+        return FC_ERR_NULL_ARGUMENT;
+    *out = NULL;
+    fc_result frc = check_image(path, img, false, err, errlen);
+    if (frc != FC_OK)
+        return frc;
+    if (img->compression != FC_EXR_NONE) {
+        fc_file_error(err, errlen, path, 0, "a file written row by row is uncompressed (FC_EXR_NONE)");
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    fc_exr_row_writer *w = calloc(1, sizeof *w);
+    if (!w)
+        return FC_ERR_NO_MEMORY;
+    w->width = img->width, w->height = img->height, w->channel_count = img->channel_count;
+    w->names = calloc(img->channel_count, sizeof *w->names);
+    w->source_of = calloc(img->channel_count, sizeof *w->source_of);
+    w->path = strdup(path);
+    bool ok = w->names && w->source_of && w->path;
+    for (size_t i = 0; ok && i < img->channel_count; i++)
+        ok = (w->names[i] = strdup(img->channels[i].name)) != NULL;
+    if (!ok) {
+        rows_free(w);
+        return FC_ERR_NO_MEMORY;
+    }
+    frc = fc_atomic_open(&w->file, path, err, errlen);
+    if (frc != FC_OK) {
+        rows_free(w);
+        return frc;
+    }
+    w->file_open = true;
+    w->ws = (write_state){.file = &w->file, .io_rc = FC_OK};
+    fc_exr_errsink sink;
+    fc_exr_capture_to(&sink);
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = fc_exr_capture_error;
+    init.user_data = &w->ws;
+    init.write_fn = write_fn;
+    const char *what = NULL;
+    exr_result_t rc = exr_start_write(&w->ctx, path, EXR_WRITE_FILE_DIRECTLY, &init);
+    if (rc == EXR_ERR_SUCCESS)
+        rc = define_part(w->ctx, img, &what);
+    if (rc == EXR_ERR_SUCCESS)
+        rc = exr_write_header(w->ctx);
+    fc_exr_capture_to(NULL);
+    if (rc != EXR_ERR_SUCCESS) {
+        fc_result r;
+        if (w->ws.io_rc == FC_OK && what) {
+            fc_file_error(err, errlen, path, 0, "\"%s\": %s", what, fc_exr_reason(&sink, rc));
+            r = FC_ERR_INVALID_ARGUMENT;
+        } else {
+            r = rows_error(w, rc, &sink, err, errlen);
+        }
+        rows_free(w);
+        return r;
+    }
+    *out = w;
+    return FC_OK;
+}
+
+/* Map the encoder's channels (the file's order) to the caller's. */
+static void map_channels(fc_exr_row_writer *w)
+{
+    for (int16_t c = 0; c < w->enc.channel_count; c++)
+        for (size_t i = 0; i < w->channel_count; i++)
+            if (strcmp(w->enc.channels[c].channel_name, w->names[i]) == 0)
+                w->source_of[c] = i;
+}
+
+fc_result fc_exr_rows_write(fc_exr_row_writer *w, const void *const *rows, int32_t count, char *err, size_t errlen)
+{
+    if (err && errlen)
+        err[0] = '\0';
+    if (!w || !rows)
+        return FC_ERR_NULL_ARGUMENT;
+    if (w->failed || count < 0 || count > w->height - w->next_y) {
+        if (w->failed)
+            fc_file_error(err, errlen, w->path, 0, "an earlier write failed");
+        else
+            fc_file_error(err, errlen, w->path, 0, "%d more rows do not fit (%d of %d written)", (int)count,
+                          (int)w->next_y, (int)w->height);
+        return FC_ERR_STATE;
+    }
+    fc_exr_errsink sink;
+    fc_exr_capture_to(&sink);
+    size_t row_bytes = (size_t)w->width * 4;
+    exr_result_t rc = EXR_ERR_SUCCESS;
+    for (int32_t r = 0; rc == EXR_ERR_SUCCESS && r < count; r++) {
+        exr_chunk_info_t cinfo;
+        rc = exr_write_scanline_chunk_info(w->ctx, 0, w->next_y, &cinfo); /* uncompressed: one line per chunk */
+        if (rc == EXR_ERR_SUCCESS)
+            rc = w->started ? exr_encoding_update(w->ctx, 0, &cinfo, &w->enc)
+                            : exr_encoding_initialize(w->ctx, 0, &cinfo, &w->enc);
+        if (rc != EXR_ERR_SUCCESS)
+            break;
+        if (!w->started)
+            map_channels(w);
+        for (int16_t c = 0; c < w->enc.channel_count; c++) {
+            exr_coding_channel_info_t *ch = &w->enc.channels[c];
+            ch->user_bytes_per_element = 4;
+            ch->user_data_type = ch->data_type == EXR_PIXEL_UINT ? EXR_PIXEL_UINT : EXR_PIXEL_FLOAT;
+            ch->user_pixel_stride = 4;
+            ch->user_line_stride = (int32_t)row_bytes;
+            ch->encode_from_ptr = (const uint8_t *)rows[w->source_of[c]] + (size_t)r * row_bytes;
+        }
+        if (!w->started) {
+            rc = exr_encoding_choose_default_routines(w->ctx, 0, &w->enc);
+            w->started = true;
+        }
+        if (rc == EXR_ERR_SUCCESS)
+            rc = exr_encoding_run(w->ctx, 0, &w->enc);
+        if (rc == EXR_ERR_SUCCESS)
+            w->next_y++;
+    }
+    fc_exr_capture_to(NULL);
+    return rc == EXR_ERR_SUCCESS ? FC_OK : rows_error(w, rc, &sink, err, errlen);
+}
+
+fc_result fc_exr_rows_commit(fc_exr_row_writer *w, char *err, size_t errlen)
+{
+    if (err && errlen)
+        err[0] = '\0';
+    if (!w)
+        return FC_ERR_NULL_ARGUMENT;
+    if (w->failed || w->next_y != w->height) {
+        if (w->failed)
+            fc_file_error(err, errlen, w->path, 0, "an earlier write failed");
+        else
+            fc_file_error(err, errlen, w->path, 0, "only %d of %d rows were written", (int)w->next_y,
+                          (int)w->height);
+        rows_free(w);
+        return FC_ERR_STATE;
+    }
+    fc_exr_errsink sink;
+    fc_exr_capture_to(&sink);
+    exr_result_t rc = w->started ? exr_encoding_destroy(w->ctx, &w->enc) : EXR_ERR_SUCCESS;
+    w->started = false;
+    exr_result_t frc = exr_finish(&w->ctx); /* writes the chunk offset table */
+    fc_exr_capture_to(NULL);
+    if (rc == EXR_ERR_SUCCESS)
+        rc = frc;
+    fc_result r = rc == EXR_ERR_SUCCESS && w->ws.io_rc == FC_OK ? FC_OK : rows_error(w, rc, &sink, err, errlen);
+    if (r == FC_OK) { /* the header and the offset table of every line parse */
+        fc_exr_reader *rd = NULL;
+        char why[512] = "";
+        r = fc_exr_open(w->file.tmp_path, &rd, why, sizeof why);
+        fc_exr_close(rd);
+        if (r != FC_OK)
+            fc_file_error(err, errlen, w->path, 0, "the file just written does not read back: %s", why);
+    }
+    if (r == FC_OK) {
+        r = fc_atomic_commit(&w->file, err, errlen);
+        w->file_open = false;
+    }
+    rows_free(w);
+    return r;
+}
+
+void fc_exr_rows_discard(fc_exr_row_writer *w)
+{
+    if (w)
+        rows_free(w);
 }

@@ -18,18 +18,20 @@ from filtercam.cli.plan import parse_numbers
 @click.option("--viewpoint", default=None, help="Preview viewpoint X,Y,DIST in mm (DIST behind S; default: "
                                                  "the grid centre at the sensor distance d).")
 def reconstruct(folder: Path, mode: str, out_file: Path | None, viewpoint: str | None) -> None:
-    """Combine the passes, reconstruct, write the light field (OpenEXR) and previews (PNG mosaic and a view)."""
+    """Combine the passes, reconstruct, write the light field (OpenEXR) and previews (PNG mosaic and a view).
+
+    The data set is read and the light field written row by row: the memory does not grow with the number of
+    positions (docs/dataset.md)."""
     from filtercam.scan import dataset, lightfield
 
     manifest = dataset.read_manifest(folder)
     g, s = manifest["geometry"], manifest["sensor"]
+    vx, vy, dv = (parse_numbers(viewpoint, "--viewpoint", 3) if viewpoint is not None else (0.0, 0.0, float(g["d_mm"])))
+    view = lightfield.ViewPreview(manifest, vx, vy, dv)
     preview = lightfield.MosaicPreview(g["nx"], g["ny"], s["height_px"], s["width_px"])
-    lf = lightfield.reconstruct_dataset(folder, mode, manifest, preview)  # type: ignore[arg-type]
     out = out_file if out_file is not None else folder / f"lightfield_{mode}.exr"
-    lightfield.write_lightfield(out, lf, manifest)
-    vx, vy, dv = (parse_numbers(viewpoint, "--viewpoint", 3) if viewpoint is not None
-                  else (0.0, 0.0, float(manifest["geometry"]["d_mm"])))
+    lightfield.write_lightfield(out, folder, manifest, mode, preview=preview, view=view)  # type: ignore[arg-type]
     preview.write(folder / "preview_mosaic.png")
-    lightfield.write_view_png(folder / "preview_view.png", lightfield.render_view(lf, vx, vy, dv))
-    click.echo(f"wrote {out} ({lf.values.shape[0]} x {lf.values.shape[1]} positions x "
-               f"{lf.values.shape[3]} x {lf.values.shape[2]} directions), preview_mosaic.png, preview_view.png")
+    view.write(folder / "preview_view.png")
+    click.echo(f"wrote {out} ({g['nx']} x {g['ny']} positions x {s['width_px']} x {s['height_px']} directions), "
+               "preview_mosaic.png, preview_view.png")

@@ -1,14 +1,15 @@
 # SPDX-License-Identifier: MIT
 """The light field of a data set (docs/dataset.md §light field): passes combined per position with their signs,
-weights and variances, reconstructed exactly (Eq. 7) or approximately (Eq. 11–12) with propagated variance, and
-written as one OpenEXR image with the geometry as attributes; previews as PNG."""
+weights and variances, reconstructed exactly (Eq. 7) or approximately (Eq. 11–12) with propagated variance by the
+streaming reconstruction, and written as one OpenEXR image with the geometry as attributes, row by row (memory
+independent of the number of positions); previews as PNG."""
 from __future__ import annotations
 
 import io
 import math
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -23,6 +24,9 @@ from filtercam.scan import dataset
 
 LIGHTFIELD_LAYOUT = ("mosaic: pixel (row = Q*nj + j, column = P*ni + i) holds L(x_P, y_Q, a_i, b_j); "
                      "x_P = filtercam:positions_x_mm[P], a_i = filtercam:directions_a[i] (slope s/d), W/(m^2 sr)")
+
+HeadRowPair = tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]
+Kept = dict[tuple[int, int], tuple[npt.NDArray[np.float32], "npt.NDArray[np.float32] | None"]]
 
 
 def geometry_of(manifest: dict[str, Any]) -> ScanGeometry:
@@ -42,41 +46,33 @@ def check_complete(folder: Path) -> None:
                          f"{rep.missing[0]}); finish the scan with `filtercam scan --resume {folder}`")
 
 
-HeadRowPair = tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]
-
-
-def head_rows(folder: Path, manifest: dict[str, Any]) -> Iterator[HeadRowPair]:
-    """The combined head rows m = 0, 1, … of a checked data set: E_m[n, t, s] and its variance, read one head row
-    (ny images × passes) at a time: E = (1/h²)·Σ_p σ_p w_p E_p, var = (1/h⁴)·Σ_p w_p² var_p (the passes are
-    independent exposures)."""
+def head_rows(folder: Path, manifest: dict[str, Any], along: Literal["x", "y"] = "x") -> Iterator[HeadRowPair]:
+    """The combined images of a checked data set with their variance, read one head row (ny images × passes) at a
+    time: along "x", row m holds E_mn[n, t, s]; along "y", row n holds E_mn[m, s, t] (transposed images).
+    E = (1/h²)·Σ_p σ_p w_p E_p, var = (1/h⁴)·Σ_p w_p² var_p (the passes are independent exposures)."""
     g, s = manifest["geometry"], manifest["sensor"]
     h = g["h_mm"]
     passes = {p["name"]: p for p in manifest["passes"]}
+    outer, inner = ("m", "n") if along == "x" else ("n", "m")
     files: dict[int, list[dict[str, Any]]] = {}
     for pos in manifest["positions"]:
-        files.setdefault(pos["m"], []).append(pos)
-    shape = (g["ny"], s["height_px"], s["width_px"])
-    for m in range(g["nx"]):
+        files.setdefault(pos[outer], []).append(pos)
+    image = (s["height_px"], s["width_px"]) if along == "x" else (s["width_px"], s["height_px"])
+    shape = (g["ny"] if along == "x" else g["nx"], *image)
+    for k in range(g["nx"] if along == "x" else g["ny"]):
         images, variance = np.zeros(shape, np.float64), np.zeros(shape, np.float64)
-        for pos in files.get(m, []):
+        for pos in files.get(k, []):
             p = passes[pos["pass"]]
             e, v = exr.read(folder / pos["file"], dataset.CHANNELS)
-            images[pos["n"]] += p["sign"] * p["weight"] / h**2 * e
-            variance[pos["n"]] += (p["weight"] / h**2) ** 2 * v
+            if along == "y":
+                e, v = e.T, v.T
+            images[pos[inner]] += p["sign"] * p["weight"] / h**2 * e
+            variance[pos[inner]] += (p["weight"] / h**2) ** 2 * v
         yield images.astype(np.float32), variance.astype(np.float32)
 
 
-def _mosaic_view(mosaic: npt.NDArray[np.float32], nx: int, ny: int) -> npt.NDArray[np.float32]:
-    """values[P, Q, j, i] as a view of the LIGHTFIELD_LAYOUT mosaic (row Q·nj + j, column P·ni + i)."""
-    rows, cols = mosaic.shape
-    return mosaic.reshape(ny, rows // ny, nx, cols // nx).transpose(2, 0, 1, 3)
-
-
-def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, Any] | None = None,
-                        preview: "MosaicPreview | None" = None) -> LightField:
-    """The light field of a complete data set, streamed (filtercam.optics.reconstruct.stream): the data set is read
-    one combined head row at a time and every finished output row goes straight into the light-field mosaic, so
-    the memory is the light field itself plus a few head rows. `preview` receives every combined head row."""
+def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, Any] | None = None) -> LightField:
+    """The light field of a complete (small) data set in memory, streamed head row by head row into one array."""
     if manifest is None:
         manifest = dataset.read_manifest(folder)
     check_complete(folder)
@@ -84,22 +80,14 @@ def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, 
     nx, ny, height, width = g["nx"], g["ny"], s["height_px"], s["width_px"]
     geometry = geometry_of(manifest)
     exact = mode == "exact"
-    values = np.empty((ny * height, nx * width), np.float32)
+    values = np.empty((nx, ny, height, width), np.float32)
     variance = np.empty_like(values) if exact else None
-
-    def rows() -> Iterator[Any]:
-        for m, (e, v) in enumerate(head_rows(folder, manifest)):
-            if preview is not None:
-                preview.add(m, e)
-            yield (e, v) if exact else e
-
-    out_values = _mosaic_view(values, nx, ny)
-    out_variance = None if variance is None else _mosaic_view(variance, nx, ny)
-    for row in stream(rows(), geometry, nx, basis=manifest["filter"]["basis"], mode=mode, with_variance=exact):
-        out_values[row.index] = row.values
-        if out_variance is not None and row.variance is not None:
-            out_variance[row.index] = row.variance
-    return LightField(values=out_values, variance=out_variance,
+    rows = ((e, v) if exact else e for e, v in head_rows(folder, manifest))
+    for row in stream(rows, geometry, nx, basis=manifest["filter"]["basis"], mode=mode, with_variance=exact):
+        values[row.index] = row.values
+        if variance is not None and row.variance is not None:
+            variance[row.index] = row.variance
+    return LightField(values=values, variance=variance,
                       positions_x=geometry.x0 + np.arange(nx) * geometry.h,
                       positions_y=geometry.y0 + np.arange(ny) * geometry.h,
                       directions_a=directions(width, geometry.pitch_x, geometry.d),
@@ -107,31 +95,65 @@ def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, 
                       mode=mode, basis=manifest["filter"]["basis"], sensor_basis="box", d=geometry.d)
 
 
-def write_lightfield(path: Path, lf: LightField, manifest: dict[str, Any]) -> None:
-    """One OpenEXR image: channels L (and var for the exact mode) as the mosaic LIGHTFIELD_LAYOUT."""
-    nP, nQ, nj, ni = lf.values.shape
+def write_lightfield(path: Path, folder: Path, manifest: dict[str, Any], mode: Mode = "exact", *,
+                     preview: MosaicPreview | None = None, view: ViewPreview | None = None,
+                     keep: Collection[tuple[int, int]] = ()) -> Kept:
+    """Reconstruct a complete data set and write its light field as one uncompressed OpenEXR image (channels L and,
+    exact mode, var; layout LIGHTFIELD_LAYOUT), in memory independent of the number of positions: the data set is
+    read one head column (fixed n) at a time and the streaming reconstruction runs along y on transposed images,
+    so each finished output row Q is the mosaic's scanlines Q·nj … Q·nj + nj − 1, written at once (exr.RowWriter;
+    the file appears atomically when complete). preview receives every combined image, view every output row;
+    returns the light field L[j, i] (and var) at the positions (P, Q) in `keep`."""
+    check_complete(folder)
+    g, s = manifest["geometry"], manifest["sensor"]
+    nx, ny, height, width = g["nx"], g["ny"], s["height_px"], s["width_px"]
+    geometry = geometry_of(manifest)
+    swapped = ScanGeometry(h=geometry.h, d=geometry.d, pitch_x=geometry.pitch_y, pitch_y=geometry.pitch_x,
+                           x0=geometry.y0, y0=geometry.x0)
+    exact = mode == "exact"
 
-    def mosaic(a: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
-        return np.ascontiguousarray(a.transpose(1, 2, 0, 3).reshape(nQ * nj, nP * ni))
+    def columns() -> Iterator[Any]:
+        for n, (e, v) in enumerate(head_rows(folder, manifest, along="y")):
+            if preview is not None:
+                for m in range(nx):
+                    preview.add(m, n, e[m].T)
+            yield (e, v) if exact else e
 
-    channels: list[tuple[str, exr.ChannelType, Any]] = [("L", "float", mosaic(lf.values))]
-    if lf.variance is not None:
-        channels.append(("var", "float", mosaic(lf.variance)))
-    exr.write(path, channels, [
+    attrs: list[exr.Attr] = [
         ("filtercam:layout", "string", LIGHTFIELD_LAYOUT),
-        ("filtercam:positions", "v2i", (nP, nQ)),
-        ("filtercam:directions", "v2i", (ni, nj)),
-        ("filtercam:positions_x_mm", "doublevector", [float(v) for v in lf.positions_x]),
-        ("filtercam:positions_y_mm", "doublevector", [float(v) for v in lf.positions_y]),
-        ("filtercam:directions_a", "doublevector", [float(v) for v in lf.directions_a]),
-        ("filtercam:directions_b", "doublevector", [float(v) for v in lf.directions_b]),
-        ("filtercam:d_mm", "double", float(lf.d)),
-        ("filtercam:mode", "string", lf.mode),
-        ("filtercam:basis", "string", lf.basis),
-        ("filtercam:sensor_basis", "string", lf.sensor_basis),
+        ("filtercam:positions", "v2i", (nx, ny)),
+        ("filtercam:directions", "v2i", (width, height)),
+        ("filtercam:positions_x_mm", "doublevector", [float(v) for v in geometry.x0 + np.arange(nx) * geometry.h]),
+        ("filtercam:positions_y_mm", "doublevector", [float(v) for v in geometry.y0 + np.arange(ny) * geometry.h]),
+        ("filtercam:directions_a", "doublevector", [float(v) for v in directions(width, geometry.pitch_x,
+                                                                                  geometry.d)]),
+        ("filtercam:directions_b", "doublevector", [float(v) for v in directions(height, geometry.pitch_y,
+                                                                                  geometry.d)]),
+        ("filtercam:d_mm", "double", float(geometry.d)),
+        ("filtercam:mode", "string", mode),
+        ("filtercam:basis", "string", manifest["filter"]["basis"]),
+        ("filtercam:sensor_basis", "string", "box"),
         ("filtercam:plan_sha256", "string", manifest["plan_sha256"]),
         ("filtercam:convention", "string", "docs/theory.md"),
-    ])
+    ]
+    channels: list[tuple[str, exr.ChannelType]] = [("L", "float"), ("var", "float")] if exact else [("L", "float")]
+    kept: Kept = {}
+    with exr.RowWriter(path, nx * width, ny * height, channels, attrs) as out:
+        rows = stream(columns(), swapped, ny, basis=manifest["filter"]["basis"], mode=mode, with_variance=exact)
+        for expected, row in enumerate(rows):
+            assert row.index == expected  # the stream hands out rows in order
+            # row.values[P, i, j] = L(x_P, y_Q, a_i, b_j): mosaic scanline Q·nj + j, column P·ni + i
+            planes = [row.values.transpose(2, 0, 1).reshape(height, nx * width)]
+            if row.variance is not None:
+                planes.append(row.variance.transpose(2, 0, 1).reshape(height, nx * width))
+            out.write(*planes)
+            if view is not None:
+                view.add(row.index, row.values)
+            for P, Q in keep:
+                if Q == row.index:
+                    kept[P, Q] = (row.values[P].T.copy(),
+                                  row.variance[P].T.copy() if row.variance is not None else None)
+    return kept
 
 
 def _png(gray: npt.NDArray[np.float64]) -> bytes:
@@ -148,7 +170,7 @@ PREVIEW_TILE_PX = 160  # the widest tile of the mosaic preview: a 9 x 9 scan of 
 
 class MosaicPreview:
     """The combined irradiance images E_mn side by side (column m, row n, one gap pixel between tiles), each tile
-    reduced by block means to at most PREVIEW_TILE_PX columns; filled head row by head row."""
+    reduced by block means to at most PREVIEW_TILE_PX columns."""
 
     def __init__(self, nx: int, ny: int, height: int, width: int) -> None:
         self.step = max(1, math.ceil(width / PREVIEW_TILE_PX))
@@ -156,34 +178,49 @@ class MosaicPreview:
         th, tw = self.tile
         self.canvas = np.zeros((ny * (th + 1) - 1, nx * (tw + 1) - 1))
 
-    def add(self, m: int, row: npt.NDArray[np.float32]) -> None:
+    def add(self, m: int, n: int, image: npt.NDArray[np.float32]) -> None:
         th, tw = self.tile
         k = self.step
-        tiles = row[:, :th * k, :tw * k].reshape(row.shape[0], th, k, tw, k).mean(axis=(2, 4))
-        for n, tile in enumerate(tiles):
-            self.canvas[n * (th + 1):n * (th + 1) + th, m * (tw + 1):m * (tw + 1) + tw] = tile
+        tile = image[:th * k, :tw * k].reshape(th, k, tw, k).mean(axis=(1, 3))
+        self.canvas[n * (th + 1):n * (th + 1) + th, m * (tw + 1):m * (tw + 1) + tw] = tile
 
     def write(self, path: Path) -> None:
         atomic_write_bytes(path, _png(self.canvas))
 
 
-def render_view(lf: LightField, vx: float, vy: float, dv: float) -> npt.NDArray[np.float64]:
+class ViewPreview:
     """What a pinhole at (vx, vy) a distance dv behind S (on the sensor side) sees through S: for each position
     (x_P, y_Q) the ray that reaches the pinhole has slopes a = (vx − x_P)/dv, b = (vy − y_Q)/dv; the light field
-    is sampled at the nearest direction (NaN where the ray lies outside the measured directions)."""
-    if not dv > 0:
-        raise InputError(f"the viewpoint distance must be positive, got {dv}")
-    out = np.full((lf.values.shape[1], lf.values.shape[0]), np.nan)
-    da = lf.directions_a[1] - lf.directions_a[0] if len(lf.directions_a) > 1 else 1.0
-    db = lf.directions_b[1] - lf.directions_b[0] if len(lf.directions_b) > 1 else 1.0
-    for P, x in enumerate(lf.positions_x):
-        i = int(round(((vx - x) / dv - lf.directions_a[0]) / da))
-        for Q, y in enumerate(lf.positions_y):
-            j = int(round(((vy - y) / dv - lf.directions_b[0]) / db))
-            if 0 <= i < len(lf.directions_a) and 0 <= j < len(lf.directions_b):
-                out[Q, P] = lf.values[P, Q, j, i]
-    return out
+    is sampled at the nearest direction (NaN where the ray lies outside the measured directions). Filled output
+    row by output row."""
 
+    def __init__(self, manifest: dict[str, Any], vx: float, vy: float, dv: float) -> None:
+        if not dv > 0:
+            raise InputError(f"the viewpoint distance must be positive, got {dv}")
+        g, s = manifest["geometry"], manifest["sensor"]
+        geometry = geometry_of(manifest)
 
-def write_view_png(path: Path, view: npt.NDArray[np.float64]) -> None:
-    atomic_write_bytes(path, _png(view))
+        def nearest(pos: npt.NDArray[np.float64], v: float, dirs: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+            step = dirs[1] - dirs[0] if len(dirs) > 1 else 1.0
+            index: npt.NDArray[np.int64] = np.rint(((v - pos) / dv - dirs[0]) / step).astype(np.int64)
+            return index
+
+        ni, nj = s["width_px"], s["height_px"]
+        self.i = nearest(geometry.x0 + np.arange(g["nx"]) * geometry.h, vx, directions(ni, geometry.pitch_x,
+                                                                                         geometry.d))
+        self.j = nearest(geometry.y0 + np.arange(g["ny"]) * geometry.h, vy, directions(nj, geometry.pitch_y,
+                                                                                         geometry.d))
+        self.ni, self.nj = ni, nj
+        self.image = np.full((g["ny"], g["nx"]), np.nan)
+
+    def add(self, Q: int, values: npt.NDArray[np.float32]) -> None:
+        """Output row Q: values[P, i, j] = L(x_P, y_Q, a_i, b_j)."""
+        j = int(self.j[Q])
+        if not 0 <= j < self.nj:
+            return
+        for P, i in enumerate(self.i):
+            if 0 <= i < self.ni:
+                self.image[Q, P] = values[P, i, j]
+
+    def write(self, path: Path) -> None:
+        atomic_write_bytes(path, _png(self.image))
