@@ -8,8 +8,9 @@
    (b) a baseline run in the same process: the same moves and trigger bursts on the same simulated gantry with no
    capture, matching, writing or journaling. Best of N and interleaved (scan, baseline, scan, baseline, ...).
 2. Memory: peak RSS (ru_maxrss of a child process, os.wait4) of a scan and of the reconstruction of its data set
-   for two grid sizes, the second with 4x the positions. The camera is replaced by seeded noise images of the
-   sensor's size, so that the data path (sequencer, OpenEXR files, journal, reconstruction), not the forward
+   for three grids: base x base, then 4x the positions as 2base x 2base and as base x 4base (the reconstruction
+   streams along y, so its memory follows nx — one head column — and not ny). The camera is replaced by seeded
+   noise images of the sensor's size, so that the data path (sequencer, OpenEXR files, journal, reconstruction), not the forward
    model, is what runs and what is measured.
 
 Run:  .venv/bin/python bench/scan/bench_scan.py [--repeat 3] [--grid 4] [--sensor 320x240] [--part overhead|memory]
@@ -125,13 +126,15 @@ def overhead(grid: int, repeat: int) -> None:
 
 def memory(base: int, w: int, h: int) -> None:
     with tempfile.TemporaryDirectory() as d:
-        for grid in (base, 2 * base):
-            plan = Path(d) / f"plan{grid}.toml"
-            plan.write_text(plan_text(width=w, height=h, pitch=150 * 8 / w, grid=grid))
-            out = Path(d) / f"scan{grid}"
+        # 4x the positions both ways: the reconstruction streams along y (head columns of nx images each), so its
+        # memory follows nx and not ny
+        for nx, ny in ((base, base), (2 * base, 2 * base), (base, 4 * base)):
+            plan = Path(d) / f"plan{nx}x{ny}.toml"
+            plan.write_text(plan_text(width=w, height=h, pitch=150 * 8 / w, extra=f"grid = [{nx}, {ny}]"))
+            out = Path(d) / f"scan{nx}x{ny}"
             scan_mb = child_rss_mb(["--child", "scan", str(out), "--plan", str(plan)])
             rec_mb = child_rss_mb(["--child", "reconstruct", str(out)])
-            print(f"peak RSS, {grid} x {grid} positions x 2 passes, {w} x {h} px (noise camera): scan "
+            print(f"peak RSS, {nx} x {ny} positions x 2 passes, {w} x {h} px (noise camera): scan "
                   f"{scan_mb:7.1f} MB, reconstruct {rec_mb:7.1f} MB")
 
 

@@ -54,21 +54,24 @@ def head_rows(folder: Path, manifest: dict[str, Any], along: Literal["x", "y"] =
     h = g["h_mm"]
     passes = {p["name"]: p for p in manifest["passes"]}
     outer, inner = ("m", "n") if along == "x" else ("n", "m")
-    files: dict[int, list[dict[str, Any]]] = {}
+    files: dict[tuple[int, int], list[dict[str, Any]]] = {}
     for pos in manifest["positions"]:
-        files.setdefault(pos[outer], []).append(pos)
+        files.setdefault((pos[outer], pos[inner]), []).append(pos)
     image = (s["height_px"], s["width_px"]) if along == "x" else (s["width_px"], s["height_px"])
-    shape = (g["ny"] if along == "x" else g["nx"], *image)
+    count = g["ny"] if along == "x" else g["nx"]
     for k in range(g["nx"] if along == "x" else g["ny"]):
-        images, variance = np.zeros(shape, np.float64), np.zeros(shape, np.float64)
-        for pos in files.get(k, []):
-            p = passes[pos["pass"]]
-            e, v = exr.read(folder / pos["file"], dataset.CHANNELS)
-            if along == "y":
-                e, v = e.T, v.T
-            images[pos[inner]] += p["sign"] * p["weight"] / h**2 * e
-            variance[pos[inner]] += (p["weight"] / h**2) ** 2 * v
-        yield images.astype(np.float32), variance.astype(np.float32)
+        images, variance = np.empty((count, *image), np.float32), np.empty((count, *image), np.float32)
+        for i in range(count):
+            e_sum, v_sum = np.zeros(image), np.zeros(image)  # float64 for the sum of the passes
+            for pos in files.get((k, i), []):
+                p = passes[pos["pass"]]
+                e, v = exr.read(folder / pos["file"], dataset.CHANNELS)
+                if along == "y":
+                    e, v = e.T, v.T
+                e_sum += p["sign"] * p["weight"] / h**2 * e
+                v_sum += (p["weight"] / h**2) ** 2 * v
+            images[i], variance[i] = e_sum, v_sum
+        yield images, variance
 
 
 def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, Any] | None = None) -> LightField:
