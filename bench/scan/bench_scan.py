@@ -10,8 +10,8 @@
 2. Memory: peak RSS (ru_maxrss of a child process, os.wait4) of a scan and of the reconstruction of its data set
    for three grids: base x base, then 4x the positions as 2base x 2base and as base x 4base (the reconstruction
    streams along y, so its memory follows nx — one head column — and not ny). The camera is replaced by seeded
-   noise images of the sensor's size, so that the data path (sequencer, OpenEXR files, journal, reconstruction), not the forward
-   model, is what runs and what is measured.
+   noise images of the sensor's size, so that the data path (sequencer, OpenEXR files, journal, reconstruction),
+   not the forward model, is what runs and what is measured.
 
 Run:  .venv/bin/python bench/scan/bench_scan.py [--repeat 3] [--grid 4] [--sensor 320x240] [--part overhead|memory]
 """
