@@ -5,6 +5,8 @@
 #define _GNU_SOURCE /* mount(2), umount2(2), mkdtemp */
 #include <dirent.h>
 #include <errno.h>
+#include <stdbool.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mount.h>
@@ -312,6 +314,69 @@ static void test_incompressible_chunk(const char *fixture)
     unlink(path);
 }
 
+static bool same_bytes(const char *a, const char *b)
+{
+    FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
+    bool same = fa && fb;
+    for (int ca = 0, cb = 0; same && ca != EOF;) {
+        ca = fgetc(fa), cb = fgetc(fb);
+        same = ca == cb;
+    }
+    if (fa)
+        fclose(fa);
+    if (fb)
+        fclose(fb);
+    return same;
+}
+
+/* Rows handed in batches (an empty one included) give the very file fc_exr_write() gives; a write failure, missing
+ * rows and a discard leave nothing behind. */
+static void test_row_writer(void)
+{
+    fc_exr_channel ch[4];
+    fc_exr_attr at[7];
+    fc_exr_image img = sample_image(FC_EXR_NONE, ch, at);
+    char whole[320], rows[320], err[512];
+    path_in(whole, sizeof whole, g_dir, "whole.exr");
+    path_in(rows, sizeof rows, g_dir, "rows.exr");
+    EXPECT_EQ(fc_exr_write(whole, &img, err, sizeof err), FC_OK);
+    fc_exr_row_writer *w = NULL;
+    EXPECT_EQ(fc_exr_rows_begin(rows, &img, &w, err, sizeof err), FC_OK);
+    const int32_t batches[][2] = {{0, 1}, {1, 1}, {1, 8}, {8, H}};
+    for (size_t b = 0; w && b < sizeof batches / sizeof batches[0]; b++) {
+        int32_t y = batches[b][0];
+        const void *planes[4] = {g_e + y * W, g_var + y * W, g_raw + y * W, g_half + y * W};
+        EXPECT_EQ(fc_exr_rows_write(w, planes, batches[b][1] - y, err, sizeof err), FC_OK);
+    }
+    EXPECT_EQ(entries(g_dir), 2); /* whole.exr and the temporary file: nothing at rows.exr yet */
+    EXPECT_EQ(fc_exr_rows_commit(w, err, sizeof err), FC_OK);
+    EXPECT(same_bytes(whole, rows));
+    EXPECT_EQ(open_and_read(rows, err, sizeof err), FC_OK);
+    unlink(rows);
+
+    img.compression = FC_EXR_ZIP;
+    EXPECT_EQ(fc_exr_rows_begin(rows, &img, &w, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    img.compression = FC_EXR_NONE;
+    const void *planes[4] = {g_e, g_var, g_raw, g_half};
+    EXPECT_EQ(fc_exr_rows_begin(rows, &img, &w, err, sizeof err), FC_OK); /* missing rows: refused */
+    EXPECT_EQ(fc_exr_rows_write(w, planes, H - 1, err, sizeof err), FC_OK);
+    EXPECT_EQ(fc_exr_rows_write(w, planes, 2, err, sizeof err), FC_ERR_STATE);
+    EXPECT_EQ(fc_exr_rows_commit(w, err, sizeof err), FC_ERR_STATE);
+    EXPECT(strstr(err, "only 22 of 23 rows") != NULL);
+    uint64_t budget = 3000; /* a full disk in the middle of the rows */
+    EXPECT_EQ(fc_exr_rows_begin(rows, &img, &w, err, sizeof err), FC_OK);
+    fc_exr_set_write_fault(enospc_after, &budget);
+    EXPECT_EQ(fc_exr_rows_write(w, planes, H, err, sizeof err), FC_ERR_NO_SPACE);
+    fc_exr_set_write_fault(NULL, NULL);
+    EXPECT(strstr(err, strerror(ENOSPC)) != NULL);
+    EXPECT_EQ(fc_exr_rows_write(w, planes, 1, err, sizeof err), FC_ERR_STATE);
+    fc_exr_rows_discard(w);
+    EXPECT_EQ(fc_exr_rows_begin(rows, &img, &w, err, sizeof err), FC_OK);
+    fc_exr_rows_discard(w);
+    EXPECT_EQ(entries(g_dir), 1); /* whole.exr only */
+    unlink(whole);
+}
+
 int main(int argc, char **argv)
 {
     fill();
@@ -329,6 +394,7 @@ int main(int argc, char **argv)
     test_damaged_files();
     test_bad_descriptions();
     test_injected_enospc();
+    test_row_writer();
     test_tmpfs_enospc();
     test_incompressible_chunk(argc > 2 ? argv[2] : "incompressible_chunk.f32");
     /* argv[1] (unless "-"): leave a sample file there for the external readers (exrheader, exrinfo, Python);
