@@ -3,6 +3,9 @@
 OUT=${FCVM_OUT:-/tmp}
 BUILD=${FILTERCAM_BUILD:-$FILTERCAM_REPO/build/default}
 export PATH="$FILTERCAM_REPO/.venv/bin:$PATH"
+# The guest's one emulated CPU stalls for hundreds of milliseconds when the host is loaded: a wider retransmission
+# margin than USB's 20 ms (PROTOCOL.md 3), as for the other emulated links.
+export FILTERCAM_LINK_MARGIN_MS=${FILTERCAM_LINK_MARGIN_MS:-500}
 BG_PIDS=""
 
 step() { printf '\n=== %s (%s s)\n' "$1" "$(cut -d' ' -f1 /proc/uptime)"; }
@@ -16,9 +19,10 @@ start_udev() {
   udevadm settle --timeout=30 || true
 }
 
-# filtercam-sim-gadget in the background, its log in $OUT/gadget.log.
+# filtercam-sim-gadget in the background, its log in $OUT/gadget.log. At a higher priority than the host programs:
+# a real controller has a CPU of its own, while here it shares the guest's one emulated CPU with them.
 gadget() {
-  "$BUILD/sim/filtercam-sim-gadget" "$@" > "$OUT/gadget.log" 2>&1 &
+  nice -n -10 "$BUILD/sim/filtercam-sim-gadget" "$@" > "$OUT/gadget.log" 2>&1 &
   GADGET_PID=$!
   BG_PIDS="$BG_PIDS $GADGET_PID"
 }

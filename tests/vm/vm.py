@@ -3,7 +3,7 @@
 read-only, run tests/vm/scenarios/NAME.sh inside, return its exit status and keep its logs.
 
     python3 tests/vm/vm.py run NAME [NAME ...]   one VM boot per scenario; exit 0 if all passed
-    python3 tests/vm/vm.py all                   every scenario in tests/vm/scenarios/
+    python3 tests/vm/vm.py all                   every scenario in tests/vm/scenarios/ (also: run all)
     python3 tests/vm/vm.py list
     python3 tests/vm/vm.py image                 build (or find) the cached image, print its folder
 
@@ -47,7 +47,9 @@ def qemu_command(img: Path, out: Path, memory_mb: int) -> list[str]:
         "-nodefaults", "-no-reboot", "-display", "none", "-monitor", "none",
         "-serial", f"file:{out / 'console.log'}",
         "-kernel", str(img / "vmlinux"), "-initrd", str(img / "initramfs.cpio"),
-        "-append", "console=ttyS0 panic=-1 rdinit=/init loglevel=4 mitigations=off",
+        # no_timer_check: under emulation on a loaded host the IO-APIC timer check's timing loop can miss its
+        # ticks, and the kernel panics ("IO-APIC + timer doesn't work!") before init; the check is for real boards.
+        "-append", "console=ttyS0 panic=-1 rdinit=/init loglevel=4 mitigations=off no_timer_check",
         # The host's root, read-only: the guest runs the project's build tree and Debian's tools from it.
         "-virtfs", "local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap",
         # Where the job comes from and the logs and exit status go.
@@ -120,10 +122,11 @@ def main() -> int:
         print(f"vm: {QEMU} not found (Debian package qemu-system-x86): VM tier skipped", file=sys.stderr)
         return SKIP
     img = image.ensure_image()
+    print(f"vm: image {img.name} ready after {time.monotonic() - T0:.1f} s", file=sys.stderr, flush=True)
     if args.cmd == "image":
         print(img)
         return 0
-    names = scenario_names() if args.cmd == "all" else args.names
+    names = scenario_names() if args.cmd == "all" or args.names == ["all"] else args.names
     budget_end = T0 + getattr(args, "budget", float("inf"))
     failed = []
     for name in names:
@@ -136,6 +139,8 @@ def main() -> int:
         report(name, rc, wall, guest)
         if rc != 0:
             failed.append(name)
+    print(f"vm: {len(names) - len(failed)} of {len(names)} scenarios passed; {time.monotonic() - T0:.1f} s in all",
+          flush=True)
     if failed:
         print(f"vm: failed: {' '.join(failed)}", file=sys.stderr)
         return 1
