@@ -84,6 +84,24 @@ def _gaussian_blur(t: FloatArray, sigma_px: float) -> FloatArray:
     return np.asarray(out[pad:-pad, pad:-pad], dtype=np.float64)
 
 
+def sample_film(t: FloatArray, pixel_mm: float, x: FloatArray, y: FloatArray) -> FloatArray:
+    """The film t[row, col] (pixel `pixel_mm`, centred on the origin) at the points (x, y) mm, bilinear between
+    pixel centres and falling to 0 half a pixel beyond the outermost centres (the film is opaque outside)."""
+    n_rows, n_cols = t.shape
+    # fractional pixel index, clipped to the zero border (index −1 and n of the film) beyond which all is 0
+    fi = np.clip(x / pixel_mm - 0.5 + 0.5 * n_cols, -1.0, float(n_cols))
+    fj = np.clip(y / pixel_mm - 0.5 + 0.5 * n_rows, -1.0, float(n_rows))
+    padded = np.pad(t, 1)
+    i0 = np.minimum(np.floor(fi).astype(np.int64), n_cols - 1)
+    j0 = np.minimum(np.floor(fj).astype(np.int64), n_rows - 1)
+    wi, wj = fi - i0, fj - j0
+    i0, j0 = i0 + 1, j0 + 1  # indices into the padded film
+    i1, j1 = i0 + 1, j0 + 1
+    out = ((1 - wj) * ((1 - wi) * padded[j0, i0] + wi * padded[j0, i1])
+           + wj * ((1 - wi) * padded[j1, i0] + wi * padded[j1, i1]))
+    return np.asarray(out, dtype=np.float64)
+
+
 def _place(t: FloatArray, pixel_mm: float, shift_mm: tuple[float, float], rotation: float) -> FloatArray:
     """T′(ξ) = T(R⁻¹(ξ − δ)) on the same pixel grid, bilinear between pixel centres, 0 outside the film."""
     if shift_mm == (0.0, 0.0) and rotation == 0.0:
@@ -93,18 +111,7 @@ def _place(t: FloatArray, pixel_mm: float, shift_mm: tuple[float, float], rotati
     eta = (np.arange(n_rows) + 0.5 - 0.5 * n_rows) * pixel_mm
     x, y = np.meshgrid(xi - shift_mm[0], eta - shift_mm[1])
     c, s = math.cos(rotation), math.sin(rotation)
-    u, v = c * x + s * y, -s * x + c * y  # R⁻¹ applied
-    fi = u / pixel_mm - 0.5 + 0.5 * n_cols
-    fj = v / pixel_mm - 0.5 + 0.5 * n_rows
-    padded = np.pad(t, 1)
-    i0, j0 = np.floor(fi).astype(np.int64), np.floor(fj).astype(np.int64)
-    wi, wj = fi - i0, fj - j0
-    i0 = np.clip(i0 + 1, 0, n_cols + 1)  # index into the padded film; beyond it reads the zero border
-    j0 = np.clip(j0 + 1, 0, n_rows + 1)
-    i1, j1 = np.clip(i0 + 1, 0, n_cols + 1), np.clip(j0 + 1, 0, n_rows + 1)
-    out = ((1 - wj) * ((1 - wi) * padded[j0, i0] + wi * padded[j0, i1])
-           + wj * ((1 - wi) * padded[j1, i0] + wi * padded[j1, i1]))
-    return np.asarray(out, dtype=np.float64)
+    return sample_film(t, pixel_mm, c * x + s * y, -s * x + c * y)  # R⁻¹ applied
 
 
 def print_pass(transmission: FloatArray, pixel_mm: float, defects: PrintDefects) -> FloatArray:
