@@ -56,7 +56,7 @@ class HeadGeometry:
                          g.skew])
 
     @classmethod
-    def from_vector(cls, v: Sequence[float]) -> HeadGeometry:
+    def from_vector(cls, v: Sequence[float] | FloatArray) -> HeadGeometry:
         """Inverse of vector()."""
         d, pitch, ox, oy, rot, sx, sy, skew = (float(x) for x in v)
         return cls(d, pitch, ox, oy, rot, Gantry(sx, sy, skew))
@@ -100,7 +100,8 @@ class PinholeScan:
             raise InputError(f"the gantry step h must be positive ({self.h}) and subsamples ≥ 1 ({self.subsamples})")
 
 
-def render_pinhole(film: Film, geometry: HeadGeometry, pinhole: Pinhole, intensity: Sequence[float], h: float,
+def render_pinhole(film: Film, geometry: HeadGeometry, pinhole: Pinhole, intensity: Sequence[float] | FloatArray,
+                   h: float,
                    dz: Sequence[float], shape: tuple[int, int, int, int], *, x0: float = 0.0, y0: float = 0.0,
                    subsamples: int = 2, falloff: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
     """The images (heights, nx, ny, rows, cols) of the pinhole through `film`, and the radiometric falloff
@@ -182,18 +183,18 @@ class _Problem:
         geometry = HeadGeometry.from_vector(theta[:8])
         pinhole = Pinhole(float(theta[8]), float(theta[9]), float(theta[10]))
         return render_pinhole(self.film, geometry, pinhole, theta[11:], self.scan.h, self.scan.dz,
-                              self.shape, x0=self.scan.x0, y0=self.scan.y0,  # type: ignore[arg-type]
+                              self.shape, x0=self.scan.x0, y0=self.scan.y0,
                               subsamples=self.scan.subsamples, falloff=falloff)
 
     def residual(self, theta: FloatArray) -> FloatArray:
-        return np.asarray(((self.scan.images - self.model(theta)[0]) * self.weight).ravel())
+        return np.asarray(((self.scan.images - self.model(theta)[0]) * self.weight).ravel(), dtype=np.float64)
 
     def steps(self, theta: FloatArray) -> FloatArray:
         """Central-difference steps: small against each parameter's natural scale."""
         p = abs(theta[1])
         scale = np.array([abs(theta[0]), p, p, p, 1.0, 1.0, 1.0, 1.0, p, p, abs(theta[10]),
                           *np.abs(theta[11:])])
-        return 1e-6 * np.maximum(scale, 1e-12)
+        return np.asarray(1e-6 * np.maximum(scale, 1e-12), dtype=np.float64)
 
     def jacobian(self, theta: FloatArray, falloff: FloatArray | None = None) -> FloatArray:
         """∂(weighted model)/∂θ by central differences, (pixels, parameters)."""
@@ -289,7 +290,7 @@ def fit_geometry(scan: PinholeScan, film: Film, nominal: HeadGeometry, source: P
                          f"geometry has rank {rank} of {len(problem.names)} (smallest relative singular value "
                          f"{rel[-1]:.1e}); {_why(names, scan)}")
     theta, jac, cost, iterations = _levenberg_marquardt(problem, theta, max_iterations)
-    covariance = np.linalg.inv(jac.T @ jac)
+    covariance = np.asarray(np.linalg.inv(jac.T @ jac), dtype=np.float64)
     sigma = np.sqrt(np.diag(covariance))
     return GeometryFit(HeadGeometry.from_vector(theta[:8]),
                        {n: float(sigma[i]) for i, n in enumerate(GEOMETRY_PARAMETERS)},
