@@ -1,13 +1,17 @@
 # SPDX-License-Identifier: MIT
-"""Filter calibration files (JSON, format "filtercam-calibration/1"): the measured transmission of every mask
-pass on its design grid with uncertainty, and the biorthogonality defect — docs/calibration.md §4.
+"""Calibration files (JSON, format "filtercam-calibration/1"). Kind "filter": the measured transmission of every
+mask pass on its design grid with uncertainty, and the biorthogonality defect — docs/calibration.md §4. Kind
+"geometry": the head's fitted geometry with its covariance — docs/calibration.md §5.5.
 
-Written by `filtercam calibrate filter`; :func:`load_film` gives the measured :class:`Film` that
-:func:`filtercam.optics.measured_filter.film_gram` turns into the Gram kernel used by the reconstruction.
+Written by `filtercam calibrate filter | geometry`; :func:`load_film` gives the measured :class:`Film` that
+:func:`filtercam.optics.measured_filter.film_gram` turns into the Gram kernel used by the reconstruction;
+:func:`load_geometry` the measured :class:`HeadGeometry` and the file's id (which a data set's manifest names).
 """
 from __future__ import annotations
 
+import hashlib
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, cast
 
@@ -19,6 +23,7 @@ from filtercam.atomic import atomic_write_text
 from filtercam.errors import InputError
 from filtercam.optics.bases import BASES, BasisName
 from filtercam.optics.filter_scan import measure_transmission
+from filtercam.optics.geometry_fit import GEOMETRY_PARAMETERS, GeometryFit, HeadGeometry, PinholeScan
 from filtercam.optics.imperfect import Film
 from filtercam.optics.masks import QUANT_LEVELS, MaskPass
 from filtercam.optics.measured_filter import film_gram, pass_defects
@@ -97,13 +102,81 @@ def write_calibration(record: dict[str, Any], out: Path) -> Path:
     return atomic_write_text(out, json.dumps(record, indent=1) + "\n")
 
 
-def load_film(path: Path) -> Film:
-    """The measured film Σ_p σ_p w_p T̃_p of a filter calibration file."""
+def _read(path: Path, kind: str) -> dict[str, Any]:
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, ValueError) as e:
         raise InputError(f"cannot read the calibration file {path}: {e}") from e
-    if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("kind") != "filter":
-        raise InputError(f"{path} is not a filter calibration ({FORMAT}, kind 'filter')")
+    if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("kind") != kind:
+        raise InputError(f"{path} is not a {kind} calibration ({FORMAT}, kind {kind!r})")
+    return data
+
+
+def load_film(path: Path) -> Film:
+    """The measured film Σ_p σ_p w_p T̃_p of a filter calibration file."""
+    data = _read(path, "filter")
     total = sum(p["sign"] * p["weight"] * np.asarray(p["transmission"], dtype=np.float64) for p in data["passes"])
     return Film(np.asarray(total, dtype=np.float64), float(data["pixel_mm"]), float(data["spacing_mm"]))
+
+
+def content_id(record: dict[str, Any]) -> str:
+    """"sha256:" + the SHA-256 of the record's canonical JSON without its id: the same measurement, the same id."""
+    body = {k: v for k, v in record.items() if k != "id"}
+    return "sha256:" + hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def geometry_record(fit: GeometryFit, film_file: Path, scans: Sequence[tuple[float, Path]]) -> dict[str, Any]:
+    """The geometry calibration record of a fit (`scans`: the height offset and data set of each height)."""
+    n = len(GEOMETRY_PARAMETERS)
+    record: dict[str, Any] = {
+        "format": FORMAT, "kind": "geometry", "film": str(film_file),
+        "scans": [{"dz_mm": dz, "dataset": str(folder)} for dz, folder in scans],
+        "parameters": list(GEOMETRY_PARAMETERS),
+        "units": "d, pitch, offset_x, offset_y: mm; rotation, skew: rad; scale_x, scale_y: 1",
+        "geometry": dict(zip(GEOMETRY_PARAMETERS, (float(v) for v in fit.geometry.vector()))),
+        "sigma": dict(fit.sigma), "covariance": fit.covariance[:n, :n].tolist(),
+        "source_mm": [fit.pinhole.x, fit.pinhole.y, fit.pinhole.z],
+        "chi2_per_dof": fit.chi2 / fit.dof, "dof": fit.dof}
+    record["id"] = content_id(record)
+    return record
+
+
+def scan_from_datasets(scans: Sequence[tuple[float, Path]]) -> tuple[PinholeScan, HeadGeometry]:
+    """The pinhole calibration scan of data sets (filtercam-dataset/1; one per source height offset, the first 0; passes
+    combined with their variance), and the nominal geometry their manifests state. All must share grid and sensor."""
+    from filtercam.scan import dataset, lightfield
+
+    images, variances, first = [], [], None
+    for dz, folder in scans:
+        manifest = dataset.read_manifest(folder)
+        g = manifest["geometry"]
+        shape = (g["h_mm"], g["d_mm"], g["nx"], g["ny"], g["x0_mm"], g["y0_mm"], g["pitch_x_mm"], g["pitch_y_mm"],
+                 manifest["sensor"]["width_px"], manifest["sensor"]["height_px"])
+        if first is None:
+            first = shape
+        elif shape != first:
+            raise InputError(f"{folder}: its grid or sensor differs from the first data set's (the heights of one "
+                             "calibration must be scanned with the same plan apart from the source height)")
+        if g["pitch_x_mm"] != g["pitch_y_mm"]:
+            raise InputError(f"{folder}: the geometry fit assumes square pixels, the manifest has pitch "
+                             f"{g['pitch_x_mm']} x {g['pitch_y_mm']} mm")
+        e, v = lightfield.combined_images(folder, manifest)
+        images.append(e.astype(np.float64))
+        variances.append(v.astype(np.float64))
+    assert first is not None
+    h, d, _, _, x0, y0, pitch = first[:7]
+    scan = PinholeScan(np.asarray(images), np.asarray(variances), float(h), tuple(dz for dz, _ in scans),
+                       float(x0), float(y0))
+    return scan, HeadGeometry(float(d), float(pitch))
+
+
+def load_geometry(path: Path) -> tuple[HeadGeometry, str]:
+    """The measured geometry of a geometry calibration file, and the file's id (verified against its content)."""
+    data = _read(path, "geometry")
+    try:
+        geometry = HeadGeometry.from_vector([float(data["geometry"][n]) for n in GEOMETRY_PARAMETERS])
+    except (KeyError, TypeError, ValueError) as e:
+        raise InputError(f"{path}: the geometry lacks a parameter or is not numeric ({e})") from e
+    if data.get("id") != content_id(data):
+        raise InputError(f"{path}: its id does not match its content (the file was edited after calibration)")
+    return geometry, str(data["id"])

@@ -1,0 +1,118 @@
+# SPDX-License-Identifier: MIT
+"""`filtercam calibrate geometry`: pinhole scans of a simulated imperfect head written as data sets
+(filtercam-dataset/1), fitted into a geometry calibration file whose values match the injected truth
+(docs/calibration.md §5.5)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+pytest.importorskip("filtercam._core")
+
+from scan_support import cli  # noqa: E402
+
+from filtercam import exr  # noqa: E402
+from filtercam.cli.calibrate import calibrate  # noqa: E402
+from filtercam.errors import InputError  # noqa: E402
+from filtercam.optics import masks  # noqa: E402
+from filtercam.optics.calibration_io import FORMAT, load_geometry  # noqa: E402
+from filtercam.optics.dual_filters import resolve_dual  # noqa: E402
+from filtercam.optics.geometry_fit import (  # noqa: E402
+    GEOMETRY_PARAMETERS,
+    HeadGeometry,
+    Pinhole,
+    simulate_pinhole_scan,
+)
+from filtercam.optics.imperfect import Film, Gantry  # noqa: E402
+from filtercam.scan import dataset  # noqa: E402
+from filtercam.scan.journal import Journal  # noqa: E402
+
+H, D, PITCH = 1.0, 20.0, 0.15
+TRUTH = HeadGeometry(d=20.25, pitch=0.1502, offset_x=0.02, offset_y=-0.015, rotation=2e-3,
+                     gantry=Gantry(1.003, 0.998, 1.5e-3))
+SOURCE = Pinhole(0.4, 0.6, 40.0)
+
+
+def _film_file(tmp_path: Path) -> tuple[Film, Path]:
+    """A filter calibration file holding the designed passes (the film the head carries in this test)."""
+    df = resolve_dual("hat", "compact", 3.5)
+    ms = masks.design_masks(df.phi, df.support, basis="hat", dual=df.label, spacing_mm=H, pixel_mm=H / 8,
+                            split="posneg", breakpoints=df.breakpoints)
+    path = tmp_path / "filter.json"
+    path.write_text(json.dumps({"format": FORMAT, "kind": "filter", "pixel_mm": ms.pixel_mm, "spacing_mm": H,
+                                "passes": [{"name": p.name, "sign": p.sign, "weight": p.weight,
+                                            "transmission": p.transmission.tolist()} for p in ms.passes]}))
+    return Film(ms.recombine(), ms.pixel_mm, H), path
+
+
+def _write_dataset(folder: Path, images: np.ndarray, variance: np.ndarray) -> None:
+    """A one-pass data set (sign 1, weight h²: the combined image is the pass's image) of a nx × ny pinhole scan."""
+    nx, ny, rows, cols = images.shape
+    (folder / "positions" / "open").mkdir(parents=True)
+    positions = [{"key": f"open/m{m:03d}_n{n:03d}", "pass": "open", "m": m, "n": n, "x_mm": m * H, "y_mm": n * H,
+                  "file": dataset.position_file(f"open/m{m:03d}_n{n:03d}")} for m in range(nx) for n in range(ny)]
+    dataset.write_manifest(folder, {
+        "format": dataset.FORMAT, "plan": "", "plan_sha256": "0" * 64,
+        "geometry": {"h_mm": H, "d_mm": D, "nx": nx, "ny": ny, "x0_mm": 0.0, "y0_mm": 0.0, "pitch_x_mm": PITCH,
+                     "pitch_y_mm": PITCH},
+        "sensor": {"width_px": cols, "height_px": rows, "pitch_x_um": PITCH * 1e3, "pitch_y_um": PITCH * 1e3},
+        "passes": [{"name": "open", "sign": 1, "weight": H**2, "film_scale": 1.0}],
+        "positions": positions, "calibration": {"id": "sim-ideal-v1", "steps": []}})
+    with Journal(folder / dataset.JOURNAL) as journal:
+        journal.append("start", plan_sha256="0" * 64, software="test")
+        for p in positions:
+            path = folder / p["file"]
+            exr.write(path, [("E", "float", images[p["m"], p["n"]].astype(np.float32)),
+                             ("var", "float", variance[p["m"], p["n"]].astype(np.float32))],
+                      [("filtercam:index", "v2i", (p["m"], p["n"])), ("filtercam:pass", "string", "open")])
+            journal.append("position", key=p["key"], m=p["m"], n=p["n"], file=p["file"], **{"pass": "open"},
+                           sha256=dataset.sha256_file(path))
+        journal.append("complete")
+
+
+def _scans(tmp_path: Path, film: Film, dz: tuple[float, ...]) -> list[str]:
+    scan = simulate_pinhole_scan(film, TRUTH, SOURCE, [1.0, 0.6][:len(dz)], H, dz, (3, 3, 24, 24), read_noise=0.01,
+                                 gain=1e-3, rng=np.random.default_rng(4))  # pixels averaged as the CLI assumes
+    args = []
+    for k, offset in enumerate(dz):
+        folder = tmp_path / f"pinhole-{k}"
+        _write_dataset(folder, scan.images[k], scan.variance[k])
+        args += ["--scan", f"{offset:g}={folder}"]
+    return args
+
+
+def test_calibrate_geometry_writes_the_fitted_geometry(tmp_path: Path) -> None:
+    film, film_path = _film_file(tmp_path)
+    out = tmp_path / "geometry.json"
+    res = CliRunner().invoke(calibrate, ["geometry", *_scans(tmp_path, film, (0.0, 30.0)), "--film", str(film_path),
+                                         "--source", "0.5,0.5,40", "--out", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    record = json.loads(out.read_text())
+    assert record["format"] == FORMAT and record["kind"] == "geometry"
+    assert json.loads(res.output)["id"] == record["id"]
+    geometry, cal_id = load_geometry(out)
+    assert cal_id == record["id"] and cal_id.startswith("sha256:")
+    z = (geometry.vector() - TRUTH.vector()) / np.array([record["sigma"][n] for n in GEOMETRY_PARAMETERS])
+    assert np.all(np.abs(z) < 4.0), dict(zip(GEOMETRY_PARAMETERS, z))
+    assert np.allclose(np.sqrt(np.diag(record["covariance"])), list(record["sigma"].values()))
+    edited = dict(record, geometry=dict(record["geometry"], d=21.0))
+    out.write_text(json.dumps(edited))
+    with pytest.raises(InputError, match="id does not match"):
+        load_geometry(out)
+
+
+def test_calibrate_geometry_refuses_one_height_and_leaves_no_file(tmp_path: Path) -> None:
+    film, film_path = _film_file(tmp_path)
+    out = tmp_path / "geometry.json"
+    args = [*_scans(tmp_path, film, (0.0,)), "--film", str(film_path), "--source", "0.5,0.5,40", "--out", str(out)]
+    res = CliRunner().invoke(calibrate, ["geometry", *args])
+    assert isinstance(res.exception, InputError)
+    assert "does not constrain d" in str(res.exception) and "second source height" in str(res.exception)
+    assert not out.exists()
+    proc = cli("calibrate", "geometry", "--scan", "x", "--film", film_path, "--source", "0,0,40", "--out", out)
+    assert proc.returncode == 2 and "DZ=DIR" in proc.stderr and "Traceback" not in proc.stderr
+    assert not out.exists()
