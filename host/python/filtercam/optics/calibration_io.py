@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, cast
 
@@ -27,6 +28,7 @@ from filtercam.optics.geometry_fit import GEOMETRY_PARAMETERS, GeometryFit, Head
 from filtercam.optics.imperfect import Film
 from filtercam.optics.masks import QUANT_LEVELS, MaskPass
 from filtercam.optics.measured_filter import film_gram, pass_defects
+from filtercam.optics.reconstruct import LightField, Mode, ScanGeometry, reconstruct
 
 FORMAT = "filtercam-calibration/1"
 MASKS_FORMAT = "filtercam-masks/1"
@@ -168,6 +170,22 @@ def scan_from_datasets(scans: Sequence[tuple[float, Path]]) -> tuple[PinholeScan
     scan = PinholeScan(np.asarray(images), np.asarray(variances), float(h), tuple(dz for dz, _ in scans),
                        float(x0), float(y0))
     return scan, HeadGeometry(float(d), float(pitch))
+
+
+def reconstruct_calibrated(images: npt.ArrayLike, variance: npt.ArrayLike | None, nominal: ScanGeometry,
+                           head: dict[str, str], basis: BasisName, mode: Mode) -> LightField:
+    """Reconstruct a data set whose manifest names a geometry calibration (`head` = {file, id}; the moves were
+    corrected for its gantry): its d and pitch replace the nominal ones, and its filter offset δ relabels the
+    output — positions x + δ (the filter centres), directions (s − δ)/d (docs/calibration.md §5.5)."""
+    geometry, cal_id = load_geometry(Path(head["file"]))
+    if cal_id != head["id"]:
+        raise InputError(f"the data set was scanned with head calibration {head['id']}, but {head['file']} now holds "
+                         f"{cal_id}: restore the file the scan used")
+    measured = replace(nominal, d=geometry.d, pitch_x=geometry.pitch, pitch_y=geometry.pitch)
+    lf = reconstruct(images, measured, basis=basis, mode=mode, variance=variance if mode == "exact" else None)
+    return replace(lf, positions_x=lf.positions_x + geometry.offset_x, positions_y=lf.positions_y + geometry.offset_y,
+                   directions_a=lf.directions_a - geometry.offset_x / geometry.d,
+                   directions_b=lf.directions_b - geometry.offset_y / geometry.d)
 
 
 def load_geometry(path: Path) -> tuple[HeadGeometry, str]:

@@ -55,6 +55,13 @@ class HeadGeometry:
         return np.array([self.d, self.pitch, self.offset_x, self.offset_y, self.rotation, g.scale_x, g.scale_y,
                          g.skew])
 
+    def commanded(self, x: float, y: float) -> tuple[float, float]:
+        """The gantry displacement to command so that the head really moves by (x, y) mm: G⁻¹·(x, y) with
+        G = [[scale_x, scale_y·sin skew], [0, scale_y·cos skew]] (docs/calibration.md §5.5)."""
+        g = self.gantry
+        n = y / (g.scale_y * math.cos(g.skew))
+        return (x - g.scale_y * math.sin(g.skew) * n) / g.scale_x, n
+
     @classmethod
     def from_vector(cls, v: Sequence[float] | FloatArray) -> HeadGeometry:
         """Inverse of vector()."""

@@ -56,8 +56,13 @@ def combined_images(folder: Path, manifest: dict[str, Any]
 def reconstruct_dataset(folder: Path, mode: Mode = "exact") -> LightField:
     manifest = dataset.read_manifest(folder)
     images, variance = combined_images(folder, manifest)
-    return reconstruct(images, geometry_of(manifest), basis=manifest["filter"]["basis"], mode=mode,
-                       variance=variance if mode == "exact" else None)
+    head = manifest["calibration"].get("head")
+    if head is None:
+        return reconstruct(images, geometry_of(manifest), basis=manifest["filter"]["basis"], mode=mode,
+                           variance=variance if mode == "exact" else None)
+    from filtercam.optics.calibration_io import reconstruct_calibrated
+
+    return reconstruct_calibrated(images, variance, geometry_of(manifest), head, manifest["filter"]["basis"], mode)
 
 
 def write_lightfield(path: Path, lf: LightField, manifest: dict[str, Any]) -> None:

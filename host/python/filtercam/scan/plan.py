@@ -11,6 +11,8 @@
   controller  "sim" (in-process simulator, virtual time) | "sim:realtime" | "usb" | "socket:PATH"
   camera      camera URI; "sim:" is the simulated camera of the in-process simulator
   calibration ["dark"] steps before the scan (none with the simulated camera, whose sensor is ideal)
+  head_calibration  a geometry calibration file (`filtercam calibrate geometry`): moves corrected for the measured
+              gantry, referenced by id in the manifest, its d, pitch and filter offset used by `reconstruct`
   output      the data set folder
   origin_mm   [x, y] gantry coordinates of the grid centre
   travel_mm   [x, y] axis travel (every position, approach included, must lie inside [1, travel])
@@ -20,25 +22,30 @@
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import tomllib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from filtercam.errors import InputError
 from filtercam.optics import planner, planner_io
 from filtercam.optics.planner import trapezoid_time
 from filtercam.optics.reconstruct import ScanGeometry
 
+if TYPE_CHECKING:
+    from filtercam.optics.geometry_fit import HeadGeometry
+
 ORDERS = ("serpentine", "raster")
 SPLITS = ("offset", "posneg")
 PASS_CHANGES = ("slide", "prompt")
 CALIBRATIONS = ("dark",)
 _SCAN_KEYS = {"grid", "order", "approach_mm", "split", "pass_change", "slide_output", "controller", "camera",
-              "calibration", "output", "origin_mm", "travel_mm", "raw_frames", "seed", "full_well_e", "read_noise_e"}
+              "calibration", "output", "origin_mm", "travel_mm", "raw_frames", "seed", "full_well_e", "read_noise_e",
+              "head_calibration"}
 
 
 @dataclass(frozen=True)
@@ -59,6 +66,7 @@ class ScanSpec:
     seed: int = 1
     full_well_e: float = 20000.0
     read_noise_e: float = 5.0
+    head_calibration: str = ""
 
 
 @dataclass(frozen=True)
@@ -99,6 +107,15 @@ class ScanPlan:
         if self.plan.filter.basis == "box":
             return ("positive",)
         return ("offset", "open") if self.scan.split == "offset" else ("positive", "negative")
+
+    @functools.cached_property
+    def head(self) -> tuple[HeadGeometry, str] | None:
+        """The measured head geometry and its calibration id (scan.head_calibration), or None."""
+        if not self.scan.head_calibration:
+            return None
+        from filtercam.optics.calibration_io import load_geometry
+
+        return load_geometry(Path(self.scan.head_calibration))
 
     def geometry(self) -> ScanGeometry:
         nx, ny = self.grid
@@ -183,7 +200,8 @@ def _table(doc: dict[str, Any]) -> ScanSpec:
         camera=string("camera", d.camera), calibration=tuple(cal), output=string("output", d.output),
         origin_mm=origin, travel_mm=travel, raw_frames=raw, seed=integer("seed", d.seed, 0, 2**31 - 1),
         full_well_e=number("full_well_e", d.full_well_e, 1.0, 1e9),
-        read_noise_e=number("read_noise_e", d.read_noise_e, 0.0, 1e6))
+        read_noise_e=number("read_noise_e", d.read_noise_e, 0.0, 1e6),
+        head_calibration=string("head_calibration", d.head_calibration) if "head_calibration" in t else "")
 
 
 def parse(text: str, origin: str = "plan") -> ScanPlan:
@@ -195,6 +213,7 @@ def parse(text: str, origin: str = "plan") -> ScanPlan:
     scan = _table(doc)
     base = planner_io.plan_from_dict({k: v for k, v in doc.items() if k != "scan"})
     sp = ScanPlan(base, scan, text)
+    _ = sp.head  # a bad head calibration file is refused before anything moves
     if scan.camera != "sim:" or scan.controller == "usb":
         raise InputError(f"plan: this version scans with a simulated controller ('sim', 'sim:realtime' or the "
                          f"filtercam-sim daemon 'socket:PATH') and the simulated camera ('sim:') only, got "

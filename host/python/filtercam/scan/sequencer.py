@@ -84,7 +84,8 @@ def new_manifest(sp: ScanPlan, cam: SimulatedCamera, identity: dict[str, Any], c
         "combine": "E_mn = (1/h^2) * sum_p sign_p * weight_p * E_p;  var = (1/h^4) * sum_p weight_p^2 * var_p",
         "positions": [{"key": p.key, "pass": p.pass_name, "m": p.m, "n": p.n, "x_mm": p.x_mm, "y_mm": p.y_mm,
                        "file": dataset.position_file(p.key)} for p in sp.positions()],
-        "calibration": {"id": CALIBRATION_ID, "steps": list(sp.scan.calibration)},
+        "calibration": {"id": CALIBRATION_ID, "steps": list(sp.scan.calibration),
+                        **({"head": {"file": sp.scan.head_calibration, "id": sp.head[1]}} if sp.head else {})},
         "camera": {"uri": sp.scan.camera, "gain_e_per_unit": cam.gain, "exposures_us": list(sp.plan.exposure.times_us),
                    "full_well_e": cam.noise.full_well_e, "read_noise_e": cam.noise.read_noise_e},
         "provenance": {"software": software_version(),
@@ -220,7 +221,9 @@ class Sequencer:
     def _move(self, g: Gantry, pos: Position, width_us: list[int]) -> tuple[dict[str, Any], int]:
         """Move to `pos` approaching from below, fire the bracket; returns MOVE_DONE and the move id."""
         ox, oy = self.sp.scan.origin_mm
-        target = {AXIS_X: ox + pos.x_mm, AXIS_Y: oy + pos.y_mm}
+        head = self.sp.head
+        dx, dy = head[0].commanded(pos.x_mm, pos.y_mm) if head else (pos.x_mm, pos.y_mm)
+        target = {AXIS_X: ox + dx, AXIS_Y: oy + dy}  # the measured gantry's error corrected (calibration.md §5.5)
         if self._here is None:
             self._here = [float(v) for v in g.status().position_mm]
         here = self._here
