@@ -108,9 +108,9 @@ class PinholeScan:
 
 
 def render_pinhole(film: Film, geometry: HeadGeometry, pinhole: Pinhole, intensity: Sequence[float] | FloatArray,
-                   h: float,
-                   dz: Sequence[float], shape: tuple[int, int, int, int], *, x0: float = 0.0, y0: float = 0.0,
-                   subsamples: int = 2, falloff: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+                   h: float, dz: Sequence[float], shape: tuple[int, int, int, int], *, x0: float = 0.0,
+                   y0: float = 0.0, subsamples: int = 2,
+                   falloff: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
     """The images (heights, nx, ny, rows, cols) of the pinhole through `film`, and the radiometric falloff
     (D/r)³ at the sub-sample points (docs/calibration.md §5.1). `falloff` given: use it instead (the shadow's
     geometry alone, for the identifiability test)."""
@@ -157,7 +157,7 @@ def simulate_pinhole_scan(film: Film, truth: HeadGeometry, pinhole: Pinhole, int
 @dataclass(frozen=True)
 class GeometryFit:
     """The fitted geometry with its standard deviations, the fitted source and intensities, the covariance of all
-    parameters (order: `names`), and the fit's χ² over its degrees of freedom (≈ 1 when the model and the
+    parameters (order: `names`), and the fit's χ² with its degrees of freedom (χ²/dof ≈ 1 when the model and the
     variance are right)."""
 
     geometry: HeadGeometry
