@@ -158,6 +158,8 @@ def test_a_data_set_references_its_head_calibration_and_is_reconstructed_with_it
     assert lf.d == 20.3
     np.testing.assert_allclose(lf.positions_x, direct.positions_x + 0.05)
     np.testing.assert_allclose(lf.directions_b, direct.directions_b + 0.02 / 20.3)
+    with pytest.raises(InputError, match="cannot read the calibration file"):  # refused before anything moves
+        parse(plan_text(extra=f'head_calibration = "{tmp_path / "missing.json"}"'))
     _geometry_file(cal, replace(measured, d=20.4))  # the file changed after the scan: refused, not used
     with pytest.raises(InputError, match="restore the file the scan used"):
         lightfield.reconstruct_dataset(folder, "exact")
