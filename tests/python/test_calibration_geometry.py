@@ -73,6 +73,7 @@ def _random_truth(rng: np.random.Generator) -> HeadGeometry:
                                       2e-3 * rng.standard_normal()))
 
 
+@pytest.mark.integration  # 60 seeded fits: about a minute
 def test_fitted_geometry_recovers_the_injected_one_within_its_sigma() -> None:
     """Over seeded trials (injected d, pitch, offset, rotation, step scales, skew and source position), the
     normalised errors (fitted − injected)/σ have mean 0 ± 0.1 and variance 1 ± 0.3."""
