@@ -17,6 +17,8 @@ from filtercam.optics.geometry_fit import (  # noqa: E402
     HeadGeometry,
     Pinhole,
     fit_geometry,
+    measure_pinhole_film,
+    pinhole_intensities,
     render_pinhole,
     simulate_pinhole_scan,
 )
@@ -132,3 +134,32 @@ def test_bad_calibration_scans_are_refused() -> None:
         PinholeScan(scan.images, scan.variance, H, (0.0,))
     with pytest.raises(InputError, match="misses every sensor"):
         fit_geometry(scan, film, NOMINAL, Pinhole(500.0, 0.0, 40.0))
+
+
+@pytest.mark.integration  # two passes of 784 film cells: about half a minute
+def test_film_measured_through_the_head_matches_the_printed_one_within_its_uncertainty() -> None:
+    """Every pass of a misprinted film seen by the pinhole through the head (the geometry known, the intensity from
+    film-removed exposures): normalised errors of the transmission mean 0 ± 0.1, variance 1 ± 0.3."""
+    from filtercam.optics.imperfect import PrintDefects, print_pass
+
+    df = resolve_dual("hat", "compact", 3.5)
+    ms = masks.design_masks(df.phi, df.support, basis="hat", dual=df.label, spacing_mm=H, pixel_mm=H / 8,
+                            split="posneg", breakpoints=df.breakpoints)
+    rng = np.random.default_rng(5)
+    truth = _random_truth(rng)
+    noise = {"read_noise": 0.003, "gain": 1e-4, "rng": rng}
+    clear = Film(np.ones((2, 2)), 1e6, H)  # film removed: transmission 1 everywhere
+    intensity = pinhole_intensities(simulate_pinhole_scan(clear, truth, SOURCE, [1.0, 0.6], H, DZ, SHAPE, **noise),
+                                    truth, SOURCE)
+    assert intensity == pytest.approx((1.0, 0.6), rel=1e-3)
+    for p in ms.passes:
+        printed = print_pass(p.transmission, ms.pixel_mm, PrintDefects.random(rng, 1.5))
+        scan = simulate_pinhole_scan(Film(printed, ms.pixel_mm, H), truth, SOURCE, [1.0, 0.6], H, DZ, SHAPE,
+                                     **noise)
+        got = measure_pinhole_film(scan, printed.shape, ms.pixel_mm, truth, SOURCE, intensity)
+        seen = np.isfinite(got.transmission)
+        z = (got.transmission - printed)[seen] / got.sigma[seen]
+        print(f"pass {p.name}: {seen.sum()} of {seen.size} cells seen, normalised errors mean {z.mean():+.3f}, "
+              f"variance {z.var():.3f}, median sigma {np.median(got.sigma[seen]):.2e}")
+        assert seen.sum() > 0.9 * seen.size
+        assert abs(z.mean()) < 0.1 and abs(z.var() - 1.0) < 0.3

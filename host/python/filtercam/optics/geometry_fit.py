@@ -26,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from filtercam.errors import InputError
-from filtercam.optics.imperfect import Film, Gantry, sample_film
+from filtercam.optics.imperfect import Film, Gantry, film_weights, sample_film
 from filtercam.optics.reconstruct import ScanGeometry
 
 FloatArray = npt.NDArray[np.float64]
@@ -107,6 +107,33 @@ class PinholeScan:
             raise InputError(f"the gantry step h must be positive ({self.h}) and subsamples ≥ 1 ({self.subsamples})")
 
 
+def _shadow(geometry: HeadGeometry, pinhole: Pinhole, h: float, dz: Sequence[float],
+            shape: tuple[int, int, int, int], x0: float, y0: float,
+            subsamples: int) -> list[tuple[FloatArray, FloatArray, FloatArray]]:
+    """Per source height: the film-frame point ζ = (ζx, ζy) each sub-sample point of every sensor sees the pinhole
+    through, and the falloff (D/r)³ there, each (nx, ny, rows·s, cols·s) (docs/calibration.md §5.1)."""
+    nx, ny, rows, cols = shape
+    s, g = subsamples, geometry
+    scan = ScanGeometry(h=h, d=g.d, pitch_x=g.pitch, pitch_y=g.pitch, x0=x0, y0=y0)
+    pos = np.array([[g.gantry.position(scan, m, n) for n in range(ny)] for m in range(nx)])  # (nx, ny, 2)
+    px, py = pos[:, :, 0, None, None], pos[:, :, 1, None, None]
+    u = (np.arange(cols * s) + 0.5) / s - 0.5 * cols  # sub-sample centres in pixels from the sensor centre
+    v = (np.arange(rows * s) + 0.5) / s - 0.5 * rows
+    wx = px + g.pitch * u[None, None, None, :]  # (nx, ny, 1, cols·s): world position of the sensor point
+    wy = py + g.pitch * v[None, None, :, None]  # (nx, ny, rows·s, 1)
+    c, sn = math.cos(g.rotation), math.sin(g.rotation)
+    out = []
+    for dzk in dz:
+        z = pinhole.z + dzk
+        depth = z + g.d
+        xi = pinhole.x + (wx - pinhole.x) * (z / depth) - px - g.offset_x  # the ray's crossing of S, film frame
+        eta = pinhole.y + (wy - pinhole.y) * (z / depth) - py - g.offset_y
+        fall = (depth / np.sqrt((wx - pinhole.x) ** 2 + (wy - pinhole.y) ** 2 + depth**2)) ** 3
+        zx, zy = np.broadcast_arrays(c * xi + sn * eta, -sn * xi + c * eta)  # R⁻¹ applied
+        out.append((zx, zy, np.broadcast_to(fall, zx.shape)))
+    return out
+
+
 def render_pinhole(film: Film, geometry: HeadGeometry, pinhole: Pinhole, intensity: Sequence[float] | FloatArray,
                    h: float, dz: Sequence[float], shape: tuple[int, int, int, int], *, x0: float = 0.0,
                    y0: float = 0.0, subsamples: int = 2,
@@ -116,27 +143,12 @@ def render_pinhole(film: Film, geometry: HeadGeometry, pinhole: Pinhole, intensi
     geometry alone, for the identifiability test)."""
     nx, ny, rows, cols = shape
     s = subsamples
-    g = geometry
-    scan = ScanGeometry(h=h, d=g.d, pitch_x=g.pitch, pitch_y=g.pitch, x0=x0, y0=y0)
-    pos = np.array([[g.gantry.position(scan, m, n) for n in range(ny)] for m in range(nx)])  # (nx, ny, 2)
-    px, py = pos[:, :, 0, None, None], pos[:, :, 1, None, None]
-    u = (np.arange(cols * s) + 0.5) / s - 0.5 * cols  # sub-sample centres in pixels from the sensor centre
-    v = (np.arange(rows * s) + 0.5) / s - 0.5 * rows
-    wx = px + g.pitch * u[None, None, None, :]  # (nx, ny, 1, cols·s): world position of the sensor point
-    wy = py + g.pitch * v[None, None, :, None]  # (nx, ny, rows·s, 1)
-    c, sn = math.cos(g.rotation), math.sin(g.rotation)
     images, falloffs = [], []
-    for k, dzk in enumerate(dz):
-        z = pinhole.z + dzk
-        depth = z + g.d
-        xi = pinhole.x + (wx - pinhole.x) * (z / depth) - px - g.offset_x  # the ray's crossing of S, film frame
-        eta = pinhole.y + (wy - pinhole.y) * (z / depth) - py - g.offset_y
-        f = sample_film(film.filter2d, film.pixel_mm, c * xi + sn * eta, -sn * xi + c * eta)  # R⁻¹ applied
-        if falloff is None:
-            fall = (depth / np.sqrt((wx - pinhole.x) ** 2 + (wy - pinhole.y) ** 2 + depth**2)) ** 3
-        else:
+    for k, (zx, zy, fall) in enumerate(_shadow(geometry, pinhole, h, dz, shape, x0, y0, s)):
+        f = sample_film(film.filter2d, film.pixel_mm, zx, zy)
+        if falloff is not None:
             fall = falloff[k]
-        falloffs.append(np.broadcast_to(fall, f.shape))
+        falloffs.append(fall)
         fine = intensity[k] * fall * f
         images.append(fine.reshape(nx, ny, rows, s, cols, s).mean(axis=(3, 5)))
     return np.asarray(images, dtype=np.float64), np.asarray(falloffs, dtype=np.float64)
@@ -305,3 +317,55 @@ def fit_geometry(scan: PinholeScan, film: Film, nominal: HeadGeometry, source: P
                        tuple(float(v) for v in theta[11:]), covariance, problem.names, cost,
                        jac.shape[0] - theta.size, iterations)
 
+
+
+@dataclass(frozen=True)
+class PinholeFilm:
+    """A film pass measured through the head: transmission[j, i] on the film's design grid and its standard
+    deviation (NaN where no sensor point saw the cell), from the pinhole images (docs/calibration.md §5.7)."""
+
+    transmission: FloatArray
+    sigma: FloatArray
+
+
+def pinhole_intensities(open_scan: PinholeScan, geometry: HeadGeometry, pinhole: Pinhole) -> tuple[float, ...]:
+    """The pinhole's intensity at each height from exposures with the film removed (E = I_k·(D/r)³)."""
+    n = open_scan.images.shape
+    s = open_scan.subsamples
+    w = 1.0 / open_scan.variance
+    out = []
+    for k, (_, _, fall) in enumerate(_shadow(geometry, pinhole, open_scan.h, open_scan.dz, n[1:],
+                                             open_scan.x0, open_scan.y0, s)):
+        unit = fall.reshape(n[1], n[2], n[3], s, n[4], s).mean(axis=(3, 5))
+        out.append(float(np.sum(w[k] * unit * open_scan.images[k]) / np.sum(w[k] * unit**2)))
+    return tuple(out)
+
+
+def measure_pinhole_film(scan: PinholeScan, shape: tuple[int, int], pixel_mm: float, geometry: HeadGeometry,
+                         pinhole: Pinhole, intensity: Sequence[float]) -> PinholeFilm:
+    """The transmission of the film pass seen in `scan`, on a grid of `shape` cells of `pixel_mm`: the images are
+    linear in the film's values, E = A·T (A[pixel, cell]: the pixel's mean of I_k·(D/r)³ times the cell's bilinear
+    weight at ζ, through the measured geometry), so T = (AᵀWA)⁻¹AᵀW·E with covariance (AᵀWA)⁻¹ over the cells the
+    scan sees (docs/calibration.md §5.7)."""
+    n = scan.images.shape
+    s = scan.subsamples
+    padded = (shape[0] + 2) * (shape[1] + 2)
+    # the pixel (flat index into the images) each sub-sample point belongs to, in the layout of _shadow
+    pixel = np.arange(int(np.prod(n[1:]))).reshape(n[1], n[2], n[3], 1, n[4], 1)
+    pixel = np.broadcast_to(pixel, (n[1], n[2], n[3], s, n[4], s)).reshape(n[1], n[2], n[3] * s, n[4] * s)
+    a = np.zeros((n[0], int(np.prod(n[1:])), padded))  # per height: pixels × padded film cells
+    for k, (zx, zy, fall) in enumerate(_shadow(geometry, pinhole, scan.h, scan.dz, n[1:],
+                                               scan.x0, scan.y0, s)):
+        for idx, weight in film_weights(shape, pixel_mm, zx, zy):
+            np.add.at(a[k], (pixel.ravel(), idx.ravel()), (intensity[k] * fall * weight).ravel() / (s * s))
+    interior = np.pad(np.ones(shape, dtype=bool), 1).ravel()  # the zero border is opaque, not unknown
+    w = 1.0 / np.sqrt(scan.variance.ravel())
+    design = a.reshape(-1, padded)[:, interior] * w[:, None]
+    normal = design.T @ design
+    seen = np.diag(normal) > 1e-6 * np.diag(normal).max()
+    cov = np.linalg.inv(normal[np.ix_(seen, seen)])
+    t = np.full(shape[0] * shape[1], np.nan)
+    sigma = np.full_like(t, np.nan)
+    t[seen] = cov @ (design[:, seen].T @ (scan.images.ravel() * w))
+    sigma[seen] = np.sqrt(np.diag(cov))
+    return PinholeFilm(t.reshape(shape), sigma.reshape(shape))

@@ -84,21 +84,27 @@ def _gaussian_blur(t: FloatArray, sigma_px: float) -> FloatArray:
     return np.asarray(out[pad:-pad, pad:-pad], dtype=np.float64)
 
 
-def sample_film(t: FloatArray, pixel_mm: float, x: FloatArray, y: FloatArray) -> FloatArray:
-    """The film t[row, col] (pixel `pixel_mm`, centred on the origin) at the points (x, y) mm, bilinear between
-    pixel centres and falling to 0 half a pixel beyond the outermost centres (the film is opaque outside)."""
-    n_rows, n_cols = t.shape
+def film_weights(shape: tuple[int, int], pixel_mm: float, x: FloatArray,
+                 y: FloatArray) -> list[tuple[npt.NDArray[np.int64], FloatArray]]:
+    """Bilinear interpolation of a film of `shape` (pixel `pixel_mm`, centred on the origin) at the points (x, y)
+    mm, as 4 (flat index into the film padded by one zero pixel each side, weight) pairs: the film is linear in its
+    values there, falling to 0 half a pixel beyond its edge (opaque outside)."""
+    n_rows, n_cols = shape
     # fractional pixel index, clipped to the zero border (index −1 and n of the film) beyond which all is 0
     fi = np.clip(x / pixel_mm - 0.5 + 0.5 * n_cols, -1.0, float(n_cols))
     fj = np.clip(y / pixel_mm - 0.5 + 0.5 * n_rows, -1.0, float(n_rows))
-    padded = np.pad(t, 1)
     i0 = np.minimum(np.floor(fi).astype(np.int64), n_cols - 1)
     j0 = np.minimum(np.floor(fj).astype(np.int64), n_rows - 1)
     wi, wj = fi - i0, fj - j0
-    i0, j0 = i0 + 1, j0 + 1  # indices into the padded film
-    i1, j1 = i0 + 1, j0 + 1
-    out = ((1 - wj) * ((1 - wi) * padded[j0, i0] + wi * padded[j0, i1])
-           + wj * ((1 - wi) * padded[j1, i0] + wi * padded[j1, i1]))
+    row0, row1 = (j0 + 1) * (n_cols + 2), (j0 + 2) * (n_cols + 2)  # indices into the padded film
+    return [(row0 + i0 + 1, (1 - wj) * (1 - wi)), (row0 + i0 + 2, (1 - wj) * wi),
+            (row1 + i0 + 1, wj * (1 - wi)), (row1 + i0 + 2, wj * wi)]
+
+
+def sample_film(t: FloatArray, pixel_mm: float, x: FloatArray, y: FloatArray) -> FloatArray:
+    """The film t[row, col] at the points (x, y) mm, bilinear between pixel centres (film_weights)."""
+    padded = np.pad(t, 1).ravel()
+    out = sum(w * padded[idx] for idx, w in film_weights((t.shape[0], t.shape[1]), pixel_mm, x, y))
     return np.asarray(out, dtype=np.float64)
 
 
