@@ -3,7 +3,9 @@
 (filtercam.optics.measured_filter), against injected truth — docs/calibration.md §1–2."""
 from __future__ import annotations
 
+import functools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -170,7 +172,24 @@ def _lf_error(lf_values: np.ndarray, src: forward.Source, geom: ScanGeometry, d:
     return float(np.sqrt(np.mean(diff**2)) / np.sqrt(np.mean(truth[keep, keep, band, band] ** 2)))
 
 
-def test_measured_filter_and_d_restore_the_ideal_accuracy() -> None:
+@dataclass(frozen=True)
+class _Restore:
+    """The scene of the restore tests: a poorly printed film and d off by 0.3 mm (docs/calibration.md §2.3)."""
+
+    ms: masks.MaskSet
+    defects: list[PrintDefects]
+    true_d: float
+    pitch: float
+    e_ideal: float
+    e_uncorrected: float
+    real_images: np.ndarray
+
+
+RESTORE_KEEP, RESTORE_BAND = slice(2, 3), slice(4, 8)  # heads with both neighbours each side; directions K·q in
+
+
+@functools.cache
+def _restore_scene() -> _Restore:
     df = resolve_dual("hat", "compact", 3.5)
     ms = masks.design_masks(df.phi, df.support, basis="hat", dual=df.label, spacing_mm=H, pixel_mm=H / 4,
                             split="posneg", breakpoints=df.breakpoints)  # a coarse film keeps the test fast
@@ -186,20 +205,73 @@ def test_measured_filter_and_d_restore_the_ideal_accuracy() -> None:
     true_d = D + 0.3
     ideal_images = simulate_scan(src, ImperfectHead(design_film(ms)), geom, nx, ny, sensor, order=1, rtol=rtol)
     real_images = simulate_scan(src, ImperfectHead(film, d=true_d), geom, nx, ny, sensor, order=1, rtol=rtol)
-    keep, band = slice(2, 3), slice(4, 8)  # heads with both neighbours each side; directions K·q from the edges
+    e_ideal = _lf_error(reconstruct(ideal_images, geom, basis="hat").values, src, geom, D, RESTORE_KEEP,
+                        RESTORE_BAND)
+    e_uncorrected = _lf_error(reconstruct(real_images, geom, basis="hat").values, src, geom, D, RESTORE_KEEP,
+                              RESTORE_BAND)
+    return _Restore(ms, defects, true_d, pitch, e_ideal, e_uncorrected, real_images)
 
-    e_ideal = _lf_error(reconstruct(ideal_images, geom, basis="hat").values, src, geom, D, keep, band)
-    e_uncorrected = _lf_error(reconstruct(real_images, geom, basis="hat").values, src, geom, D, keep, band)
-    true_geom = ScanGeometry(h=H, d=true_d, pitch_x=pitch, pitch_y=pitch, x0=-2.0, y0=-2.0)
+
+def _corrected_error(scene: _Restore, film: Film) -> float:
+    """The light-field error reconstructed with `film` (its Gram kernel) and the true d."""
+    true_geom = ScanGeometry(h=H, d=scene.true_d, pitch_x=scene.pitch, pitch_y=scene.pitch, x0=-2.0, y0=-2.0)
+    lf = reconstruct_measured(scene.real_images, true_geom, film_gram(film, "hat"))
+    return _lf_error(lf.values, _panel(), true_geom, scene.true_d, RESTORE_KEEP, RESTORE_BAND)
+
+
+@pytest.mark.integration
+def test_measured_filter_and_d_restore_the_ideal_accuracy() -> None:
+    scene = _restore_scene()
+    film = truncated(printed_filter(scene.ms, scene.defects), 1e-3)
+    e_ideal, e_uncorrected, e_corrected = scene.e_ideal, scene.e_uncorrected, _corrected_error(scene, film)
     gram = film_gram(film, "hat")
-    e_corrected = _lf_error(reconstruct_measured(real_images, true_geom, gram).values, src, true_geom, true_d,
-                            keep, band)
-    measured = {p.name: print_pass(p.transmission, ms.pixel_mm, dfx) for p, dfx in zip(ms.passes, defects)}
+    ms = scene.ms
+    measured = {p.name: print_pass(p.transmission, ms.pixel_mm, dfx) for p, dfx in zip(ms.passes, scene.defects)}
     per_pass = pass_defects(ms.passes, measured, ms.pixel_mm, ms.spacing_mm, "hat")
     print(f"light-field error: ideal {e_ideal:.3e}, uncorrected {e_uncorrected:.3e} "
           f"({e_uncorrected / e_ideal:.1f}x), corrected {e_corrected:.3e} ({e_corrected / e_ideal:.2f}x); "
           f"Gram defect {gram.defect:.3e}, per pass {per_pass}")
     assert e_corrected <= 2.0 * e_ideal
+    assert e_uncorrected >= 10.0 * e_ideal
+
+
+@pytest.mark.integration
+def test_film_measured_through_the_head_restores_the_ideal_accuracy() -> None:
+    """End to end with the MEASURED film: every pass seen through the head by a pinhole (geometry_fit §5.7), the
+    measured passes combined into the film whose Gram kernel corrects the reconstruction."""
+    from filtercam.optics.geometry_fit import (
+        HeadGeometry,
+        Pinhole,
+        measure_pinhole_film,
+        pinhole_intensities,
+        simulate_pinhole_scan,
+    )
+
+    scene = _restore_scene()
+    ms = scene.ms
+    head = HeadGeometry(scene.true_d, scene.pitch)  # the head's geometry (fitted by §5 in practice; tested there)
+    pinhole, dz, shape, step = Pinhole(0.05, 0.05, 40.0), (0.0, 30.0), (4, 4, 12, 12), 0.1  # fine steps: phases
+    rng = np.random.default_rng(1)
+    noise = {"read_noise": 1e-3, "gain": 1e-5, "rng": rng}
+    clear = Film(np.ones((2, 2)), 1e6, H)
+    intensity = pinhole_intensities(simulate_pinhole_scan(clear, head, pinhole, [1.0, 0.6], step, dz, shape, **noise),
+                                    head, pinhole)
+    measured = {}
+    for p, dfx in zip(ms.passes, scene.defects):
+        printed = print_pass(p.transmission, ms.pixel_mm, dfx)
+        scan = simulate_pinhole_scan(Film(printed, ms.pixel_mm, H), head, pinhole, [1.0, 0.6], step, dz, shape,
+                                     **noise)
+        got = measure_pinhole_film(scan, printed.shape, ms.pixel_mm, head, pinhole, intensity)
+        assert np.all(np.isfinite(got.transmission))
+        z = (got.transmission - printed) / got.sigma
+        assert abs(z.mean()) < 0.1 and abs(z.var() - 1.0) < 0.3
+        measured[p.name] = got.transmission
+    film = Film(sum(p.sign * p.weight * measured[p.name] for p in ms.passes), ms.pixel_mm, H)
+    e_ideal, e_uncorrected, e_measured = scene.e_ideal, scene.e_uncorrected, _corrected_error(scene, film)
+    print(f"light-field error with the film measured through the head: ideal {e_ideal:.3e}, uncorrected "
+          f"{e_uncorrected:.3e} ({e_uncorrected / e_ideal:.1f}x), measured film and d {e_measured:.3e} "
+          f"({e_measured / e_ideal:.2f}x)")
+    assert e_measured <= 2.0 * e_ideal
     assert e_uncorrected >= 10.0 * e_ideal
 
 
