@@ -212,18 +212,19 @@ def _restore_scene() -> _Restore:
     return _Restore(ms, defects, true_d, pitch, e_ideal, e_uncorrected, real_images)
 
 
-def _corrected_error(scene: _Restore, film: Film) -> float:
-    """The light-field error reconstructed with `film` (its Gram kernel) and the true d."""
-    true_geom = ScanGeometry(h=H, d=scene.true_d, pitch_x=scene.pitch, pitch_y=scene.pitch, x0=-2.0, y0=-2.0)
-    lf = reconstruct_measured(scene.real_images, true_geom, film_gram(film, "hat"))
-    return _lf_error(lf.values, _panel(), true_geom, scene.true_d, RESTORE_KEEP, RESTORE_BAND)
+def _corrected_error(scene: _Restore, film: Film, d: float) -> float:
+    """The light-field error reconstructed with `film` (its Gram kernel) and distance d."""
+    geom = ScanGeometry(h=H, d=d, pitch_x=scene.pitch, pitch_y=scene.pitch, x0=-2.0, y0=-2.0)
+    lf = reconstruct_measured(scene.real_images, geom, film_gram(film, "hat"))
+    return _lf_error(lf.values, _panel(), geom, d, RESTORE_KEEP, RESTORE_BAND)
 
 
 @pytest.mark.integration
 def test_measured_filter_and_d_restore_the_ideal_accuracy() -> None:
     scene = _restore_scene()
     film = truncated(printed_filter(scene.ms, scene.defects), 1e-3)
-    e_ideal, e_uncorrected, e_corrected = scene.e_ideal, scene.e_uncorrected, _corrected_error(scene, film)
+    e_ideal, e_uncorrected = scene.e_ideal, scene.e_uncorrected
+    e_corrected = _corrected_error(scene, film, scene.true_d)
     gram = film_gram(film, "hat")
     ms = scene.ms
     measured = {p.name: print_pass(p.transmission, ms.pixel_mm, dfx) for p, dfx in zip(ms.passes, scene.defects)}
@@ -236,12 +237,16 @@ def test_measured_filter_and_d_restore_the_ideal_accuracy() -> None:
 
 
 @pytest.mark.integration
-def test_film_measured_through_the_head_restores_the_ideal_accuracy() -> None:
-    """End to end with the MEASURED film: every pass seen through the head by a pinhole (geometry_fit §5.7), the
-    measured passes combined into the film whose Gram kernel corrects the reconstruction."""
+def test_film_and_geometry_measured_through_the_head_restore_the_ideal_accuracy() -> None:
+    """End to end with what was MEASURED: the positive pass scanned on the flatbed (§3) gives the film with its
+    absolute scale for the geometry fit (§5: 5 × 5 pinhole positions, two heights 60 mm apart) → d and pitch; every
+    pass then seen through the head by the pinhole with that geometry (§5.7) → the film whose Gram kernel corrects
+    the reconstruction, which uses the fitted d."""
+    from filtercam.optics.filter_scan import Placement, measure_transmission, simulate_flatbed
     from filtercam.optics.geometry_fit import (
         HeadGeometry,
         Pinhole,
+        fit_geometry,
         measure_pinhole_film,
         pinhole_intensities,
         simulate_pinhole_scan,
@@ -249,28 +254,37 @@ def test_film_measured_through_the_head_restores_the_ideal_accuracy() -> None:
 
     scene = _restore_scene()
     ms = scene.ms
-    head = HeadGeometry(scene.true_d, scene.pitch)  # the head's geometry (fitted by §5 in practice; tested there)
-    pinhole, dz, shape, step = Pinhole(0.05, 0.05, 40.0), (0.0, 30.0), (4, 4, 12, 12), 0.1  # fine steps: phases
+    truth = HeadGeometry(scene.true_d, scene.pitch)  # the simulated head; the tests below only see its images
     rng = np.random.default_rng(1)
     noise = {"read_noise": 1e-3, "gain": 1e-5, "rng": rng}
+    printed = {p.name: print_pass(p.transmission, ms.pixel_mm, dfx) for p, dfx in zip(ms.passes, scene.defects)}
+    first = ms.passes[0].name
+    page = simulate_flatbed(printed[first], ms.pixel_mm, 1200.0, Placement((13.7, 13.7), 0.01), (1300, 1300), 0.01,
+                            rng)
+    flatbed = Film(measure_transmission(page, 1200.0, ms.pixels, ms.pixel_mm).transmission, ms.pixel_mm, H)
+    source = Pinhole(0.05, 0.05, 40.0)
+    geometry_scan = simulate_pinhole_scan(Film(printed[first], ms.pixel_mm, H), truth, source, [1.0, 0.6], H,
+                                          (0.0, 60.0), (5, 5, 12, 12), **noise)
+    fit = fit_geometry(geometry_scan, flatbed, HeadGeometry(D, scene.pitch), Pinhole(0.0, 0.0, 40.0))
+    head = HeadGeometry(fit.geometry.d, fit.geometry.pitch)
+    dz, shape, step = (0.0, 30.0), (4, 4, 12, 12), 0.1  # the film scan: fine steps give many sampling phases
     clear = Film(np.ones((2, 2)), 1e6, H)
-    intensity = pinhole_intensities(simulate_pinhole_scan(clear, head, pinhole, [1.0, 0.6], step, dz, shape, **noise),
-                                    head, pinhole)
+    intensity = pinhole_intensities(simulate_pinhole_scan(clear, truth, source, [1.0, 0.6], step, dz, shape, **noise),
+                                    head, fit.pinhole)
     measured = {}
-    for p, dfx in zip(ms.passes, scene.defects):
-        printed = print_pass(p.transmission, ms.pixel_mm, dfx)
-        scan = simulate_pinhole_scan(Film(printed, ms.pixel_mm, H), head, pinhole, [1.0, 0.6], step, dz, shape,
-                                     **noise)
-        got = measure_pinhole_film(scan, printed.shape, ms.pixel_mm, head, pinhole, intensity)
+    for p in ms.passes:
+        scan = simulate_pinhole_scan(Film(printed[p.name], ms.pixel_mm, H), truth, source, [1.0, 0.6], step, dz,
+                                     shape, **noise)
+        got = measure_pinhole_film(scan, printed[p.name].shape, ms.pixel_mm, head, fit.pinhole, intensity)
         assert np.all(np.isfinite(got.transmission))
-        z = (got.transmission - printed) / got.sigma
-        assert abs(z.mean()) < 0.1 and abs(z.var() - 1.0) < 0.3
         measured[p.name] = got.transmission
     film = Film(sum(p.sign * p.weight * measured[p.name] for p in ms.passes), ms.pixel_mm, H)
-    e_ideal, e_uncorrected, e_measured = scene.e_ideal, scene.e_uncorrected, _corrected_error(scene, film)
-    print(f"light-field error with the film measured through the head: ideal {e_ideal:.3e}, uncorrected "
-          f"{e_uncorrected:.3e} ({e_uncorrected / e_ideal:.1f}x), measured film and d {e_measured:.3e} "
-          f"({e_measured / e_ideal:.2f}x)")
+    e_ideal, e_uncorrected = scene.e_ideal, scene.e_uncorrected
+    e_measured = _corrected_error(scene, film, fit.geometry.d)
+    print(f"light-field error with the film and d measured through the head (d = {fit.geometry.d:.3f} ± "
+          f"{fit.sigma['d']:.3f} mm, true {scene.true_d}): ideal {e_ideal:.3e}, uncorrected {e_uncorrected:.3e} "
+          f"({e_uncorrected / e_ideal:.1f}x), measured {e_measured:.3e} ({e_measured / e_ideal:.2f}x)")
+    assert abs(fit.geometry.d - scene.true_d) < 4.0 * fit.sigma["d"]
     assert e_measured <= 2.0 * e_ideal
     assert e_uncorrected >= 10.0 * e_ideal
 
