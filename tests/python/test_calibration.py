@@ -3,7 +3,9 @@
 (filtercam.optics.measured_filter), against injected truth — docs/calibration.md §1–2."""
 from __future__ import annotations
 
+import functools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -170,7 +172,24 @@ def _lf_error(lf_values: np.ndarray, src: forward.Source, geom: ScanGeometry, d:
     return float(np.sqrt(np.mean(diff**2)) / np.sqrt(np.mean(truth[keep, keep, band, band] ** 2)))
 
 
-def test_measured_filter_and_d_restore_the_ideal_accuracy() -> None:
+@dataclass(frozen=True)
+class _Restore:
+    """The scene of the restore tests: a poorly printed film and d off by 0.3 mm (docs/calibration.md §2.3)."""
+
+    ms: masks.MaskSet
+    defects: list[PrintDefects]
+    true_d: float
+    pitch: float
+    e_ideal: float
+    e_uncorrected: float
+    real_images: np.ndarray
+
+
+RESTORE_KEEP, RESTORE_BAND = slice(2, 3), slice(4, 8)  # heads with both neighbours each side; directions K·q in
+
+
+@functools.cache
+def _restore_scene() -> _Restore:
     df = resolve_dual("hat", "compact", 3.5)
     ms = masks.design_masks(df.phi, df.support, basis="hat", dual=df.label, spacing_mm=H, pixel_mm=H / 4,
                             split="posneg", breakpoints=df.breakpoints)  # a coarse film keeps the test fast
@@ -186,20 +205,87 @@ def test_measured_filter_and_d_restore_the_ideal_accuracy() -> None:
     true_d = D + 0.3
     ideal_images = simulate_scan(src, ImperfectHead(design_film(ms)), geom, nx, ny, sensor, order=1, rtol=rtol)
     real_images = simulate_scan(src, ImperfectHead(film, d=true_d), geom, nx, ny, sensor, order=1, rtol=rtol)
-    keep, band = slice(2, 3), slice(4, 8)  # heads with both neighbours each side; directions K·q from the edges
+    e_ideal = _lf_error(reconstruct(ideal_images, geom, basis="hat").values, src, geom, D, RESTORE_KEEP,
+                        RESTORE_BAND)
+    e_uncorrected = _lf_error(reconstruct(real_images, geom, basis="hat").values, src, geom, D, RESTORE_KEEP,
+                              RESTORE_BAND)
+    return _Restore(ms, defects, true_d, pitch, e_ideal, e_uncorrected, real_images)
 
-    e_ideal = _lf_error(reconstruct(ideal_images, geom, basis="hat").values, src, geom, D, keep, band)
-    e_uncorrected = _lf_error(reconstruct(real_images, geom, basis="hat").values, src, geom, D, keep, band)
-    true_geom = ScanGeometry(h=H, d=true_d, pitch_x=pitch, pitch_y=pitch, x0=-2.0, y0=-2.0)
+
+def _corrected_error(scene: _Restore, film: Film, d: float) -> float:
+    """The light-field error reconstructed with `film` (its Gram kernel) and distance d."""
+    geom = ScanGeometry(h=H, d=d, pitch_x=scene.pitch, pitch_y=scene.pitch, x0=-2.0, y0=-2.0)
+    lf = reconstruct_measured(scene.real_images, geom, film_gram(film, "hat"))
+    return _lf_error(lf.values, _panel(), geom, d, RESTORE_KEEP, RESTORE_BAND)
+
+
+@pytest.mark.integration
+def test_measured_filter_and_d_restore_the_ideal_accuracy() -> None:
+    scene = _restore_scene()
+    film = truncated(printed_filter(scene.ms, scene.defects), 1e-3)
+    e_ideal, e_uncorrected = scene.e_ideal, scene.e_uncorrected
+    e_corrected = _corrected_error(scene, film, scene.true_d)
     gram = film_gram(film, "hat")
-    e_corrected = _lf_error(reconstruct_measured(real_images, true_geom, gram).values, src, true_geom, true_d,
-                            keep, band)
-    measured = {p.name: print_pass(p.transmission, ms.pixel_mm, dfx) for p, dfx in zip(ms.passes, defects)}
+    ms = scene.ms
+    measured = {p.name: print_pass(p.transmission, ms.pixel_mm, dfx) for p, dfx in zip(ms.passes, scene.defects)}
     per_pass = pass_defects(ms.passes, measured, ms.pixel_mm, ms.spacing_mm, "hat")
     print(f"light-field error: ideal {e_ideal:.3e}, uncorrected {e_uncorrected:.3e} "
           f"({e_uncorrected / e_ideal:.1f}x), corrected {e_corrected:.3e} ({e_corrected / e_ideal:.2f}x); "
           f"Gram defect {gram.defect:.3e}, per pass {per_pass}")
     assert e_corrected <= 2.0 * e_ideal
+    assert e_uncorrected >= 10.0 * e_ideal
+
+
+@pytest.mark.integration
+def test_film_and_geometry_measured_through_the_head_restore_the_ideal_accuracy() -> None:
+    """End to end with what was MEASURED: the positive pass scanned on the flatbed (§3) gives the film with its
+    absolute scale for the geometry fit (§5: 5 × 5 pinhole positions, two heights 60 mm apart) → d and pitch; every
+    pass then seen through the head by the pinhole with that geometry (§5.7) → the film whose Gram kernel corrects
+    the reconstruction, which uses the fitted d."""
+    from filtercam.optics.filter_scan import Placement, measure_transmission, simulate_flatbed
+    from filtercam.optics.geometry_fit import (
+        HeadGeometry,
+        Pinhole,
+        fit_geometry,
+        measure_pinhole_film,
+        pinhole_intensities,
+        simulate_pinhole_scan,
+    )
+
+    scene = _restore_scene()
+    ms = scene.ms
+    truth = HeadGeometry(scene.true_d, scene.pitch)  # the simulated head; the tests below only see its images
+    rng = np.random.default_rng(1)
+    noise = {"read_noise": 1e-3, "gain": 1e-5, "rng": rng}
+    printed = {p.name: print_pass(p.transmission, ms.pixel_mm, dfx) for p, dfx in zip(ms.passes, scene.defects)}
+    first = ms.passes[0].name
+    page = simulate_flatbed(printed[first], ms.pixel_mm, 1200.0, Placement((13.7, 13.7), 0.01), (1300, 1300), 0.01,
+                            rng)
+    flatbed = Film(measure_transmission(page, 1200.0, ms.pixels, ms.pixel_mm).transmission, ms.pixel_mm, H)
+    source = Pinhole(0.05, 0.05, 40.0)
+    geometry_scan = simulate_pinhole_scan(Film(printed[first], ms.pixel_mm, H), truth, source, [1.0, 0.6], H,
+                                          (0.0, 60.0), (5, 5, 12, 12), **noise)
+    fit = fit_geometry(geometry_scan, flatbed, HeadGeometry(D, scene.pitch), Pinhole(0.0, 0.0, 40.0))
+    head = HeadGeometry(fit.geometry.d, fit.geometry.pitch)
+    dz, shape, step = (0.0, 30.0), (4, 4, 12, 12), 0.1  # the film scan: fine steps give many sampling phases
+    clear = Film(np.ones((2, 2)), 1e6, H)
+    intensity = pinhole_intensities(simulate_pinhole_scan(clear, truth, source, [1.0, 0.6], step, dz, shape, **noise),
+                                    head, fit.pinhole)
+    measured = {}
+    for p in ms.passes:
+        scan = simulate_pinhole_scan(Film(printed[p.name], ms.pixel_mm, H), truth, source, [1.0, 0.6], step, dz,
+                                     shape, **noise)
+        got = measure_pinhole_film(scan, printed[p.name].shape, ms.pixel_mm, head, fit.pinhole, intensity)
+        assert np.all(np.isfinite(got.transmission))
+        measured[p.name] = got.transmission
+    film = Film(sum(p.sign * p.weight * measured[p.name] for p in ms.passes), ms.pixel_mm, H)
+    e_ideal, e_uncorrected = scene.e_ideal, scene.e_uncorrected
+    e_measured = _corrected_error(scene, film, fit.geometry.d)
+    print(f"light-field error with the film and d measured through the head (d = {fit.geometry.d:.3f} ± "
+          f"{fit.sigma['d']:.3f} mm, true {scene.true_d}): ideal {e_ideal:.3e}, uncorrected {e_uncorrected:.3e} "
+          f"({e_uncorrected / e_ideal:.1f}x), measured {e_measured:.3e} ({e_measured / e_ideal:.2f}x)")
+    assert abs(fit.geometry.d - scene.true_d) < 4.0 * fit.sigma["d"]
+    assert e_measured <= 2.0 * e_ideal
     assert e_uncorrected >= 10.0 * e_ideal
 
 

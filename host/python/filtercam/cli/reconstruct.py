@@ -39,10 +39,16 @@ def reconstruct(folder: Path, mode: str, out_file: Path | None, viewpoint: str |
     view = lightfield.ViewPreview(manifest, vx, vy, dv)
     preview = lightfield.MosaicPreview(g["nx"], g["ny"], s["height_px"], s["width_px"])
     out = out_file if out_file is not None else folder / f"lightfield_{mode}.exr"
+    calibrated = manifest["calibration"].get("head") is not None
+    if calibrated and (scheduler is not None or workers is not None):
+        raise click.UsageError("a data set with a head calibration is reconstructed in one process: "
+                               "drop --scheduler / --workers")
     lf = None
     if scheduler is not None or workers is not None:
         lf = lightfield.reconstruct_dataset_dask(folder, mode, manifest, scheduler=scheduler,  # type: ignore[arg-type]
                                                  workers=workers, preview=preview)
+    elif calibrated:
+        lf = lightfield.reconstruct_dataset_calibrated(folder, mode, manifest, preview=preview)  # type: ignore[arg-type]
     lightfield.write_lightfield(out, folder, manifest, mode, preview=None if lf is not None else preview,  # type: ignore[arg-type]
                                 view=view, lightfield=lf)
     preview.write(folder / "preview_mosaic.png")

@@ -75,9 +75,12 @@ def head_rows(folder: Path, manifest: dict[str, Any], along: Literal["x", "y"] =
 
 
 def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, Any] | None = None) -> LightField:
-    """The light field of a complete (small) data set in memory, streamed head row by head row into one array."""
+    """The light field of a complete (small) data set in memory, streamed head row by head row into one array (or
+    with the head's measured filter and geometry when the manifest references a head calibration)."""
     if manifest is None:
         manifest = dataset.read_manifest(folder)
+    if manifest["calibration"].get("head") is not None:
+        return reconstruct_dataset_calibrated(folder, mode, manifest)
     check_complete(folder)
     g, s = manifest["geometry"], manifest["sensor"]
     nx, ny, height, width = g["nx"], g["ny"], s["height_px"], s["width_px"]
@@ -98,6 +101,30 @@ def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, 
                       mode=mode, basis=manifest["filter"]["basis"], sensor_basis="box", d=geometry.d)
 
 
+def _stacked(folder: Path, manifest: dict[str, Any],
+             preview: MosaicPreview | None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    """The combined images and variances of a checked, complete data set as (nx, ny, rows, cols) arrays."""
+    check_complete(folder)
+    rows = list(head_rows(folder, manifest))
+    if preview is not None:
+        for m, (e, _) in enumerate(rows):
+            for n in range(e.shape[0]):
+                preview.add(m, n, e[n])
+    return np.stack([e for e, _ in rows]), np.stack([v for _, v in rows])
+
+
+def reconstruct_dataset_calibrated(folder: Path, mode: Mode, manifest: dict[str, Any],
+                                   preview: MosaicPreview | None = None) -> LightField:
+    """The light field with the head calibration the manifest references (measured film: Gram system; measured
+    geometry: positions and pitch; docs/calibration.md). The Gram system couples neighbouring heads across the
+    whole scan, so this route holds the scan in memory once."""
+    from filtercam.optics.calibration_io import reconstruct_calibrated
+
+    images, variance = _stacked(folder, manifest, preview)
+    return reconstruct_calibrated(images, variance, geometry_of(manifest), manifest["calibration"]["head"],
+                                  manifest["filter"]["basis"], mode)
+
+
 def reconstruct_dataset_dask(folder: Path, mode: Mode, manifest: dict[str, Any], *, scheduler: str | None,
                              workers: int | None, preview: MosaicPreview | None = None) -> LightField:
     """The light field of a complete data set over a dask.distributed cluster (docs/reconstruction.md): the combined
@@ -105,14 +132,7 @@ def reconstruct_dataset_dask(folder: Path, mode: Mode, manifest: dict[str, Any],
     streaming route this holds the whole scan in memory once. preview receives every combined image."""
     from filtercam.optics.distributed import reconstruct_scan_dask
 
-    check_complete(folder)
-    rows = list(head_rows(folder, manifest))
-    if preview is not None:
-        for m, (e, _) in enumerate(rows):
-            for n in range(e.shape[0]):
-                preview.add(m, n, e[n])
-    images, variance = np.stack([e for e, _ in rows]), np.stack([v for _, v in rows])
-    del rows
+    images, variance = _stacked(folder, manifest, preview)
     return reconstruct_scan_dask(images, geometry_of(manifest), str(folder), basis=manifest["filter"]["basis"],
                                  mode=mode, variance=variance if mode == "exact" else None,
                                  scheduler=scheduler, workers=workers)
