@@ -101,8 +101,8 @@ def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, 
                       mode=mode, basis=manifest["filter"]["basis"], sensor_basis="box", d=geometry.d)
 
 
-def _stacked(folder: Path, manifest: dict[str, Any],
-             preview: MosaicPreview | None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+def combined_images(folder: Path, manifest: dict[str, Any],
+                    preview: MosaicPreview | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
     """The combined images and variances of a checked, complete data set as (nx, ny, rows, cols) arrays."""
     check_complete(folder)
     rows = list(head_rows(folder, manifest))
@@ -120,7 +120,7 @@ def reconstruct_dataset_calibrated(folder: Path, mode: Mode, manifest: dict[str,
     whole scan, so this route holds the scan in memory once."""
     from filtercam.optics.calibration_io import reconstruct_calibrated
 
-    images, variance = _stacked(folder, manifest, preview)
+    images, variance = combined_images(folder, manifest, preview)
     return reconstruct_calibrated(images, variance, geometry_of(manifest), manifest["calibration"]["head"],
                                   manifest["filter"]["basis"], mode)
 
@@ -132,7 +132,7 @@ def reconstruct_dataset_dask(folder: Path, mode: Mode, manifest: dict[str, Any],
     streaming route this holds the whole scan in memory once. preview receives every combined image."""
     from filtercam.optics.distributed import reconstruct_scan_dask
 
-    images, variance = _stacked(folder, manifest, preview)
+    images, variance = combined_images(folder, manifest, preview)
     return reconstruct_scan_dask(images, geometry_of(manifest), str(folder), basis=manifest["filter"]["basis"],
                                  mode=mode, variance=variance if mode == "exact" else None,
                                  scheduler=scheduler, workers=workers)
