@@ -168,6 +168,9 @@ def cmd_big(args: argparse.Namespace) -> None:
                     break
                 sink.write(index, values, None)
                 t_write += time.perf_counter() - t1
+            if (m + 1) % 8 == 0:  # what a run stopped under load reached
+                print(f"  head rows {m + 1}/{nx}: read {t_read:.1f} s, compute {t_comp:.1f} s, write {t_write:.1f} s",
+                      flush=True)
         t0 = time.perf_counter()
         sink.sync()
         t_write += time.perf_counter() - t0
