@@ -103,3 +103,16 @@ def test_discontinuous_filters_keep_disks_on_the_exact_route() -> None:
     assert not separable.supported(round_sources()[2], box)
     tilted = forward.LED(forward.Pose((0.2, 0.4, 30.0), (0.1, 0.0, -1.0)), 1.5, 5.0, 0.5)
     assert not separable.supported(tilted, filters()[0])
+
+
+@pytest.mark.parametrize("pixel", ["centre", "average"])
+def test_panels_behind_a_pinhole_match_exact_model(pixel: str) -> None:
+    pinhole = forward.Filter.pinhole()
+    for src in sources():
+        assert separable.supported(src, pinhole)
+        fast = forward.irradiance(src, HEAD, pinhole, SENSOR, pixel=pixel)  # type: ignore[arg-type]
+        ref = forward.irradiance(src, HEAD, pinhole, SENSOR, pixel=pixel, order=8, image_tol=0.0)  # type: ignore[arg-type]
+        assert close(fast, ref) <= 1e-12
+    assert not separable.supported(round_sources()[0], pinhole)
+    with pytest.raises(InputError):  # the C library refuses a pinhole ground truth; so does the fast route
+        forward.ground_truth(sources()[0], HEAD, pinhole, SENSOR)

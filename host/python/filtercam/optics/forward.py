@@ -337,13 +337,14 @@ def _call(source: Source, geometry: tuple[Any, ...], head: tuple[int, int] | Non
                                              flt.scaling, float(flt.kappa), options, what))
 
 
-def _fast_split(source: Source, flt: Filter, sensor: Sensor, tol: float, image_tol: float
+def _fast_split(source: Source, flt: Filter, sensor: Sensor, tol: float, image_tol: float, what: str
                 ) -> tuple[list[tuple[float, Source]], list[tuple[float, Source]]]:
     """(leaves for the separable model, the rest): interpolated images (image_tol > 0, no adaptive tol) of
     panels and rectangles parallel to S behind a filter profile go the fast route (docs/forward-model.md §8)."""
     if not isinstance(source, Source):
         raise InputError(f"source must be a filtercam.optics.forward.Source, not {type(source).__name__}")
-    if not (image_tol > 0.0 and tol == 0.0 and flt.scaling != "pinhole" and sensor.width >= 1 and sensor.height >= 1):
+    pinhole_gt = flt.scaling == "pinhole" and what != "irradiance"  # refused by the C library
+    if not (image_tol > 0.0 and tol == 0.0 and not pinhole_gt and sensor.width >= 1 and sensor.height >= 1):
         return [], source.terms()
     fast = [(w, s) for w, s in source.terms() if separable.supported(s, flt)]
     return fast, [(w, s) for w, s in source.terms() if not separable.supported(s, flt)]
@@ -352,7 +353,7 @@ def _fast_split(source: Source, flt: Filter, sensor: Sensor, tol: float, image_t
 def _image(source: Source, head: Head, flt: Filter, sensor: Sensor, options: tuple[Any, ...], tol: float,
            what: str) -> npt.NDArray[np.float64]:
     """One head's image: the separable leaves in numpy, the rest (if any) by the C library."""
-    fast, rest = _fast_split(source, flt, sensor, tol, options[6])
+    fast, rest = _fast_split(source, flt, sensor, tol, options[6], what)
     if fast:  # the C library validates the whole input on one pixel centre, so bad input fails the same way
         _call(source, _head_geometry(head, Sensor(1, 1, sensor.pitch_x, sensor.pitch_y)), (0, 0), flt,
               (2, "centre", *options[2:6], 0.0), "irradiance")

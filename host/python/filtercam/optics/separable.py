@@ -61,16 +61,18 @@ def _power(source: Source, what: str) -> float:
 
 def supported(source: Source, flt: Filter) -> bool:
     """Whether the leaf `source` behind `flt` takes this route: a panel or rectangle parallel to S, unrotated and
-    facing it, behind any filter profile; a disk or LED parallel to S behind continuous profiles (a jump would put
-    a moving discontinuity into the fixed quadrature across the disk)."""
+    facing it, behind any filter profile or a pinhole; a disk or LED parallel to S behind continuous profiles (a
+    jump would put a moving discontinuity into the fixed quadrature across the disk)."""
     from filtercam.optics.forward import LED, LambertianDisk, LambertianRect, TexturedPanel
-    if flt.profile is None or not isinstance(source, (TexturedPanel, LambertianRect, LambertianDisk, LED)):
+    if not isinstance(source, (TexturedPanel, LambertianRect, LambertianDisk, LED)):
         return False
     p = source.pose
     if tuple(p.normal) != (0.0, 0.0, -1.0) or not p.centre[2] > 0.0:
         return False
     if isinstance(source, (TexturedPanel, LambertianRect)):
-        return p.rotation == 0.0
+        return p.rotation == 0.0  # behind a profile or a pinhole
+    if flt.profile is None:
+        return False
     prof_y = flt.profile_y if flt.profile_y is not None else flt.profile
     return _continuous(flt.profile) and _continuous(prof_y)
 
@@ -219,10 +221,53 @@ def _combine(left: Array, right: Array, weights: Array) -> Array:
                       @ right.transpose(0, 2, 1).reshape(-1, right.shape[1]))
 
 
+def _pinhole_image(source: Source, head: Head, sensor: Sensor, pixel: str) -> Array:
+    """A panel behind a pinhole at (X, Y): E(Q) = G·L of the one ray, which meets the emitter at
+    p = X + (X − Q)·z/d; pixel averages split exactly where a texel break's ray crosses the pixel."""
+    tex, linear = _texture(source)
+    cx, cy, cz = map(float, source.pose.centre)  # type: ignore[attr-defined]
+    d = float(head.d)
+    per_axis, reach = [], []
+    for n, pitch, head_c, centre, half, ntex in (
+            (sensor.width, sensor.pitch_x, head.x, cx, 0.5 * float(source.width), tex.shape[1]),  # type: ignore[attr-defined]
+            (sensor.height, sensor.pitch_t, head.y, cy, 0.5 * float(source.height), tex.shape[0])):  # type: ignore[attr-defined]
+        lin = linear and ntex > 1
+        breaks = centre + _profile_pieces(lin, ntex, half)
+        edges = head_c + (np.arange(n + 1) - 0.5 * n) * pitch
+        kinks = head_c - (breaks - head_c) * d / cz  # where the ray through the pinhole crosses a texel break
+        if pixel == "average":
+            br = np.unique(np.concatenate([edges, kinks[(kinks > edges[0]) & (kinks < edges[-1])]]))
+            a, b = br[:-1], br[1:]
+            pix = np.minimum(np.searchsorted(edges, 0.5 * (a + b)) - 1, n - 1)
+            gx, gw = np.polynomial.legendre.leggauss(GT_ORDER)
+            q = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * gx).ravel()
+            qw, pix = ((0.5 * (b - a)[:, None] * gw) / pitch).ravel(), np.repeat(pix, gx.size)
+        else:
+            q, qw, pix = 0.5 * (edges[:-1] + edges[1:]), np.ones(n), np.arange(n)
+        alpha = head_c + (head_c - q) * cz / d - centre
+        inside = (alpha >= -half) & (alpha < half)
+        i0, i1, w0, w1 = _texel_weights(np.clip(alpha, -half, half), lin, ntex, half)
+        weights = np.zeros((q.size, ntex))
+        np.add.at(weights, (np.arange(q.size), i0), w0 * inside)
+        if lin:
+            np.add.at(weights, (np.arange(q.size), i1), w1 * inside)
+        per_axis.append((q, qw, pix, n, head_c, weights))
+        reach.append(float(np.max(np.abs(q - head_c))))
+    c, t = _geometric_expansion((reach[0] / d) ** 2 + (reach[1] / d) ** 2, 2.0)
+    sides = []
+    for q, qw, pix, n, head_c, weights in per_axis:
+        values = weights[None] * np.exp(-t[:, None, None] * (((q - head_c) / d) ** 2)[None, :, None])
+        starts = np.searchsorted(pix, np.arange(n))
+        sides.append(np.add.reduceat(qw[None, :, None] * values, starts, axis=1))
+    return _combine(sides[1] @ tex, sides[0], c / (d * d))
+
+
 def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str, sub_order: int,
           what: str) -> Array:
     """The image (height, width) of one supported leaf: 'irradiance', 'gt_exact' or 'gt_approx'."""
     from filtercam.optics.forward import LED, LambertianDisk
+    if flt.scaling == "pinhole":
+        return _pinhole_image(source, head, sensor, pixel)
     disk = isinstance(source, (LambertianDisk, LED))
     cx, cy, cz = map(float, source.pose.centre)  # type: ignore[attr-defined]
     d = float(head.d)
