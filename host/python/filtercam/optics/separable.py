@@ -247,10 +247,10 @@ def _pinhole_image(source: Source, head: Head, sensor: Sensor, pixel: str) -> Ar
         alpha = head_c + (head_c - q) * cz / d - centre
         inside = (alpha >= -half) & (alpha < half)
         i0, i1, w0, w1 = _texel_weights(np.clip(alpha, -half, half), lin, ntex, half)
-        weights = np.zeros((q.size, ntex))
-        np.add.at(weights, (np.arange(q.size), i0), w0 * inside)
-        if lin:
-            np.add.at(weights, (np.arange(q.size), i1), w1 * inside)
+        weights, rows = np.zeros((q.size, ntex)), np.arange(q.size)
+        weights[rows, i0] = w0 * inside
+        if lin:  # i1 = i0 + 1: a different column of the same row
+            weights[rows, i1] += w1 * inside
         per_axis.append((q, qw, pix, n, head_c, weights))
         reach.append(float(np.max(np.abs(q - head_c))))
     c, t = _geometric_expansion((reach[0] / d) ** 2 + (reach[1] / d) ** 2, 2.0)
