@@ -13,9 +13,10 @@ Example::
     img = forward.irradiance(disk, forward.Head(h=4.0, d=30.0), forward.Filter.dual(dual),
                              forward.Sensor(64, 48, 0.05), pixel="average")
 
-The work is done by the C library (GIL released, multithreaded); sensor images are float64 arrays of shape
-(height, width) — row index ↔ t, column index ↔ s — or (nx, ny, height, width) for a scan, the input layout of
-:func:`filtercam.optics.reconstruct.reconstruct`.
+The work is done by the C library (GIL released, multithreaded), except for emitters parallel to S, which take the
+separable route of :mod:`filtercam.optics.separable` (numpy; docs/forward-model.md §8); sensor images are float64
+arrays of shape (height, width) — row index ↔ t, column index ↔ s — or (nx, ny, height, width) for a scan, the
+input layout of :func:`filtercam.optics.reconstruct.reconstruct`.
 """
 from __future__ import annotations
 
