@@ -13,9 +13,10 @@ Example::
     img = forward.irradiance(disk, forward.Head(h=4.0, d=30.0), forward.Filter.dual(dual),
                              forward.Sensor(64, 48, 0.05), pixel="average")
 
-The work is done by the C library (GIL released, multithreaded); sensor images are float64 arrays of shape
-(height, width) — row index ↔ t, column index ↔ s — or (nx, ny, height, width) for a scan, the input layout of
-:func:`filtercam.optics.reconstruct.reconstruct`.
+The work is done by the C library (GIL released, multithreaded), except for emitters parallel to S, which take the
+separable route of :mod:`filtercam.optics.separable` (numpy; docs/forward-model.md §8); sensor images are float64
+arrays of shape (height, width) — row index ↔ t, column index ↔ s — or (nx, ny, height, width) for a scan, the
+input layout of :func:`filtercam.optics.reconstruct.reconstruct`.
 """
 from __future__ import annotations
 
@@ -337,13 +338,14 @@ def _call(source: Source, geometry: tuple[Any, ...], head: tuple[int, int] | Non
                                              flt.scaling, float(flt.kappa), options, what))
 
 
-def _fast_split(source: Source, flt: Filter, sensor: Sensor, tol: float, image_tol: float
+def _fast_split(source: Source, flt: Filter, sensor: Sensor, tol: float, image_tol: float, what: str
                 ) -> tuple[list[tuple[float, Source]], list[tuple[float, Source]]]:
     """(leaves for the separable model, the rest): interpolated images (image_tol > 0, no adaptive tol) of
     panels and rectangles parallel to S behind a filter profile go the fast route (docs/forward-model.md §8)."""
     if not isinstance(source, Source):
         raise InputError(f"source must be a filtercam.optics.forward.Source, not {type(source).__name__}")
-    if not (image_tol > 0.0 and tol == 0.0 and flt.scaling != "pinhole" and sensor.width >= 1 and sensor.height >= 1):
+    pinhole_gt = flt.scaling == "pinhole" and what != "irradiance"  # refused by the C library
+    if not (image_tol > 0.0 and tol == 0.0 and not pinhole_gt and sensor.width >= 1 and sensor.height >= 1):
         return [], source.terms()
     fast = [(w, s) for w, s in source.terms() if separable.supported(s, flt)]
     return fast, [(w, s) for w, s in source.terms() if not separable.supported(s, flt)]
@@ -352,7 +354,7 @@ def _fast_split(source: Source, flt: Filter, sensor: Sensor, tol: float, image_t
 def _image(source: Source, head: Head, flt: Filter, sensor: Sensor, options: tuple[Any, ...], tol: float,
            what: str) -> npt.NDArray[np.float64]:
     """One head's image: the separable leaves in numpy, the rest (if any) by the C library."""
-    fast, rest = _fast_split(source, flt, sensor, tol, options[6])
+    fast, rest = _fast_split(source, flt, sensor, tol, options[6], what)
     if fast:  # the C library validates the whole input on one pixel centre, so bad input fails the same way
         _call(source, _head_geometry(head, Sensor(1, 1, sensor.pitch_x, sensor.pitch_y)), (0, 0), flt,
               (2, "centre", *options[2:6], 0.0), "irradiance")
