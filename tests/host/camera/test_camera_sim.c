@@ -5,6 +5,7 @@
 #define _GNU_SOURCE
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "camera_check.h"
 #include "fcproto/fcproto.h"
@@ -202,15 +203,23 @@ static void wait_pulse_ended(fc_gantry *g, struct fcsim *sim, uint64_t index)
     EXPECT(p.end_us != 0);
 }
 
+/* A simulated controller with the head at (x, y) mm, and the camera `uri` following it; NULL on failure. */
+static fc_camera *open_following(const char *uri, double x, double y, struct fcsim **sim, fc_gantry **g)
+{
+    *g = open_gantry(sim);
+    if (!*g) return NULL;
+    home_and_move(*g, x, y);
+    fc_camera *cam = open_uri(uri);
+    if (cam) EXPECT_OK(fc_camera_attach_controller(cam, *g));
+    return cam;
+}
+
 static void test_triggered_by_controller(void)
 {
     struct fcsim *sim = NULL;
-    fc_gantry *g = open_gantry(&sim);
-    if (!g) return;
-    home_and_move(g, 12.5, 7.0);
-    fc_camera *cam = open_uri("sim:?" SMALL "&seed=3");
+    fc_gantry *g = NULL;
+    fc_camera *cam = open_following("sim:?" SMALL "&seed=3", 12.5, 7.0, &sim, &g);
     if (!cam) return;
-    EXPECT_OK(fc_camera_attach_controller(cam, g));
     start(cam, FC_TRIGGER_PULSE_WIDTH, 4, 10000);
     const uint64_t first = fcsim_trigger_count(sim);
     /* A bracket timed by the controller: 3 pulses of 2 ms, 20 ms apart; each pulse width is that frame's exposure. */
@@ -278,11 +287,67 @@ static void test_triggered_by_controller(void)
     fcsim_destroy(sim);
 }
 
+/* Frames are rendered when the pulse ends, not when dequeued: a consumer slower than late_us gets late frames; with
+ * a queue one deep, a second fast pulse finds it full and is dropped — both reported. */
+static void test_late_and_dropped(void)
+{
+    struct fcsim *sim = NULL;
+    fc_gantry *g = NULL;
+    fc_camera *cam = open_following("sim:?" SMALL "&seed=8", 5.0, 5.0, &sim, &g);
+    if (!cam) return;
+    fc_camera_config cfg;
+    fc_camera_config_init(&cfg);
+    cfg.trigger = FC_TRIGGER_EXTERNAL;
+    cfg.buffers = 1;
+    cfg.exposure_us = 500;
+    cfg.late_us = 5000;
+    EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
+    EXPECT_OK(fc_camera_start(cam));
+    const uint64_t base = fcsim_trigger_count(sim);
+    EXPECT_EQ(fc_gantry_trigger(g, 500, 2, 2000, NULL), 0); /* two pulses 2 ms apart */
+    wait_pulse_ended(g, sim, base + 1);
+    /* The slow consumer of this scenario: it comes 30 ms after the exposures, 6 times late_us. */
+    const struct timespec slow = {0, 30000000};
+    nanosleep(&slow, NULL);
+    fc_camera_frame a, b;
+    EXPECT_OK(fc_camera_dequeue(cam, 10000, &a));
+    EXPECT_EQ(a.info.trigger_index, (int64_t)base);
+    EXPECT_EQ(a.info.dropped_before, 0);
+    EXPECT_EQ(a.info.late, 1);
+    EXPECT_OK(fc_camera_release(cam, &a));
+    EXPECT_EQ(fc_gantry_trigger(g, 500, 1, 0, NULL), 0);
+    EXPECT_OK(fc_camera_dequeue(cam, 10000, &b));
+    EXPECT_EQ(b.info.trigger_index, (int64_t)(base + 2));
+    EXPECT_EQ(b.info.dropped_before, 1); /* the second pulse: the one buffer held frame a */
+    EXPECT_EQ(b.info.sequence, 1);
+    EXPECT_OK(fc_camera_release(cam, &b));
+    fc_camera_stats st;
+    EXPECT_OK(fc_camera_stats_get(cam, &st));
+    EXPECT_EQ(st.delivered, 2);
+    EXPECT_EQ(st.dropped, 1);
+    EXPECT(st.late >= 1);
+    /* Taken well within late_us: not late. */
+    EXPECT_OK(fc_camera_stop(cam));
+    cfg.late_us = 10000000;
+    EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
+    EXPECT_OK(fc_camera_start(cam));
+    EXPECT_EQ(fc_gantry_trigger(g, 500, 1, 0, NULL), 0);
+    EXPECT_OK(fc_camera_dequeue(cam, 10000, &a));
+    EXPECT_EQ(a.info.late, 0);
+    EXPECT_EQ(a.info.dropped_before, 0);
+    EXPECT_OK(fc_camera_release(cam, &a));
+    EXPECT_RESULT(fc_camera_attach_controller(cam, NULL), FC_ERR_STATE); /* the render thread follows it */
+    fc_camera_close(cam);
+    fc_gantry_close(g);
+    fcsim_destroy(sim);
+}
+
 int main(void)
 {
     test_uri_and_free_run();
     test_bit_identical();
     test_irradiance_output_and_bad_options();
     test_triggered_by_controller();
+    test_late_and_dropped();
     TEST_DONE();
 }

@@ -1,4 +1,10 @@
 /* The simulated camera: forward model + sensor model, frames made when the simulated controller fires its trigger.
+ *
+ * Triggered modes: a render thread watches the controller's trigger log. Each pulse that has ended claims a free
+ * buffer (the bounded queue: `buffers` deep) and is rendered there at once, or — every buffer claimed, ready or held
+ * by the caller — is dropped and reported on the next frame. The frame then waits for dequeue; one delivered more
+ * than late_us after its exposure ended is late. Free-run mode renders on demand at dequeue (the sensor's own
+ * timing has no event to follow).
  * SPDX-License-Identifier: MIT */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -18,14 +24,15 @@
 #include "filtercam/transport.h"
 #include "filtercam/transport_sim.h"
 
-enum slot_state { SLOT_FREE = 0, SLOT_READY, SLOT_HELD };
+enum slot_state { SLOT_FREE = 0, SLOT_CLAIMED, SLOT_READY, SLOT_HELD };
 
 typedef struct sim_slot {
-    enum slot_state state;
+    enum slot_state state;     /* FREE → CLAIMED (a pulse's frame, to render) → READY → HELD (by the caller) */
     void *pixels;              /* uint8, uint16 or float samples */
     double *irradiance;        /* the noise-free W/m² of this frame */
-    fc_camera_frame_info info;
-    uint64_t ready_order;
+    fc_camera_frame_info info; /* set when claimed; the render only adds pixels */
+    uint64_t order;            /* claim order: frames are rendered and handed out in it */
+    int64_t seen_ns;           /* CLOCK_MONOTONIC when the end of its exposure was seen (claimed) */
 } sim_slot;
 
 typedef struct sim_cam {
@@ -44,10 +51,17 @@ typedef struct sim_cam {
     uint64_t frames;           /* frames made since start (the sequence) */
     uint64_t next_pulse;       /* the next trigger pulse to serve */
     uint32_t dropped_pending;  /* pulses lost since the last frame made */
-    uint64_t ready_counter;
+    uint64_t order_counter;
+    uint32_t late_us;
     const double *last_irradiance;
     volatile int woken;
-    pthread_mutex_t lock;      /* slot states: release may run on another thread than dequeue */
+    pthread_mutex_t lock;      /* slot states, counters, controls: the render thread, dequeue and release share them */
+    pthread_cond_t changed;    /* a slot was claimed, rendered or released, or the render thread must stop */
+    pthread_mutex_t render_mu; /* one render at a time (the sensor model and the forward model's scratch) */
+    pthread_t render_thread;
+    int render_running, render_stop;
+    fc_result render_rc;       /* the render thread's first failure, reported by the next dequeue */
+    char render_err[FC_CAMERA_ERR_MAX];
 } sim_cam;
 
 static sim_cam *impl(fc_camera *cam)
@@ -150,12 +164,17 @@ static void free_slots(sim_cam *s)
     s->nslots = 0;
 }
 
+static void stop_render_thread(sim_cam *s);
+
 static void sim_destroy(fc_camera *cam)
 {
     sim_cam *s = impl(cam);
     if (!s) return;
+    stop_render_thread(s);
     free_slots(s);
     fc_sensor_destroy(s->sensor);
+    pthread_cond_destroy(&s->changed);
+    pthread_mutex_destroy(&s->render_mu);
     pthread_mutex_destroy(&s->lock);
     free(s);
     cam->impl = NULL;
@@ -240,6 +259,7 @@ static fc_result sim_configure(fc_camera *cam, const fc_camera_config *in, fc_ca
     s->trigger = in->trigger;
     s->exposure_us = exposure_us;
     s->gain = in->gain;
+    s->late_us = in->late_us;
     applied->exposure_us = exposure_us;
     applied->fourcc = s->fmt.fourcc;
     applied->width = (uint32_t)m->width;
@@ -249,15 +269,21 @@ static fc_result sim_configure(fc_camera *cam, const fc_camera_config *in, fc_ca
 
 static fc_result sim_set_exposure(fc_camera *cam, double exposure_us)
 {
-    fc_result rc = check_range(cam, exposure_us, impl(cam)->gain);
-    if (rc == FC_OK) impl(cam)->exposure_us = exposure_us;
+    sim_cam *s = impl(cam);
+    fc_result rc = check_range(cam, exposure_us, s->gain);
+    pthread_mutex_lock(&s->lock);
+    if (rc == FC_OK) s->exposure_us = exposure_us; /* pulses claimed from now on */
+    pthread_mutex_unlock(&s->lock);
     return rc;
 }
 
 static fc_result sim_set_gain(fc_camera *cam, double gain)
 {
-    fc_result rc = check_range(cam, impl(cam)->exposure_us, gain);
-    if (rc == FC_OK) impl(cam)->gain = gain;
+    sim_cam *s = impl(cam);
+    fc_result rc = check_range(cam, s->exposure_us, gain);
+    pthread_mutex_lock(&s->lock);
+    if (rc == FC_OK) s->gain = gain;
+    pthread_mutex_unlock(&s->lock);
     return rc;
 }
 
@@ -266,29 +292,11 @@ static fc_result sim_set_trigger(fc_camera *cam, fc_trigger_mode mode)
     fc_result rc = check_trigger(cam, mode);
     if (rc != FC_OK) return rc;
     sim_cam *s = impl(cam);
+    pthread_mutex_lock(&s->lock);
     if (s->trigger == FC_TRIGGER_FREE_RUN && mode != FC_TRIGGER_FREE_RUN && s->sim)
         s->next_pulse = fcsim_trigger_count(s->sim); /* serve only pulses fired from now on */
     s->trigger = mode;
-    return FC_OK;
-}
-
-static fc_result sim_start(fc_camera *cam)
-{
-    sim_cam *s = impl(cam);
-    s->frames = 0;
-    s->dropped_pending = 0;
-    s->woken = 0;
-    s->next_pulse = s->sim ? fcsim_trigger_count(s->sim) : 0;
-    for (uint32_t i = 0; i < s->nslots; i++)
-        if (s->slots[i].state == SLOT_READY) s->slots[i].state = SLOT_FREE;
-    return FC_OK;
-}
-
-static fc_result sim_stop(fc_camera *cam)
-{
-    sim_cam *s = impl(cam);
-    for (uint32_t i = 0; i < s->nslots; i++)
-        if (s->slots[i].state == SLOT_READY) s->slots[i].state = SLOT_FREE; /* made but not taken: discarded */
+    pthread_mutex_unlock(&s->lock);
     return FC_OK;
 }
 
@@ -299,14 +307,15 @@ static int64_t mono_ns(void)
     return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
 }
 
-/* Render the frame of one exposure into slot i. */
-static fc_result render(fc_camera *cam, uint32_t i, const double head_mm[4], double exposure_us)
+/* Render a claimed slot's frame (its info holds head, exposure, gain and sequence): FC_OK, or a failure described
+ * in err. Runs without s->lock, under s->render_mu. */
+static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
 {
-    sim_cam *s = impl(cam);
     const fc_sim_camera_config *c = &s->cfg;
     const fc_sensor_model *m = &c->sensor;
-    sim_slot *slot = &s->slots[i];
+    const fc_camera_frame_info *info = &slot->info;
     const size_t n = (size_t)m->width * (size_t)m->height;
+    const double *head_mm = info->head_mm;
     const fc_scan_geometry g = {
         .h = c->scene.filter_h_mm, .d = c->scene.d_mm,
         .x0 = c->scene.origin_mm[0] + c->scene.axis_sign[0] * head_mm[c->scene.axis_x],
@@ -315,28 +324,55 @@ static fc_result render(fc_camera *cam, uint32_t i, const double head_mm[4], dou
     const fc_source *src = c->scene.source ? c->scene.source : &s->default_source;
     const fc_head_filter *filter = c->scene.filter ? c->scene.filter : &s->default_filter;
     fc_result rc = fc_forward_image(src, &g, 0, 0, filter, &c->scene.forward, slot->irradiance, n);
-    if (rc != FC_OK)
-        return fc_camera_fail(cam, rc, "the forward model failed at head (%g, %g) mm: %s", g.x0, g.y0,
-                              fc_result_message(rc));
+    if (rc != FC_OK) {
+        snprintf(err, errlen, "the forward model failed at head (%g, %g) mm: %s", g.x0, g.y0, fc_result_message(rc));
+        return rc;
+    }
     if (c->scene.irradiance_scale != 1.0)
         for (size_t p = 0; p < n; p++) slot->irradiance[p] *= c->scene.irradiance_scale;
     if (c->output_irradiance) {
         float *out = slot->pixels;
         for (size_t p = 0; p < n; p++) out[p] = (float)slot->irradiance[p];
     } else if (s->fmt.sample == FC_SAMPLE_U16) {
-        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, exposure_us, s->gain, s->frames, slot->pixels, n);
+        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, info->sequence,
+                              slot->pixels, n);
     } else {
         /* 8-bit ADC: expose into 16 bits in place, then narrow (values are < 256). */
         uint16_t *wide = malloc(n * sizeof *wide);
-        if (!wide) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
-        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, exposure_us, s->gain, s->frames, wide, n);
+        if (!wide) {
+            snprintf(err, errlen, "out of memory");
+            return FC_ERR_NO_MEMORY;
+        }
+        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, info->sequence, wide, n);
         uint8_t *out = slot->pixels;
         for (size_t p = 0; p < n; p++) out[p] = (uint8_t)wide[p];
         free(wide);
     }
     if (rc != FC_OK)
-        return fc_camera_fail(cam, rc, "the sensor model rejected the frame (irradiance not finite and >= 0?): %s",
-                              fc_result_message(rc));
+        snprintf(err, errlen, "the sensor model rejected the frame (irradiance not finite and >= 0?): %s",
+                 fc_result_message(rc));
+    return rc;
+}
+
+static int slot_in(const sim_cam *s, enum slot_state state)
+{
+    int best = -1;
+    for (uint32_t i = 0; i < s->nslots; i++)
+        if (s->slots[i].state == state && (best < 0 || s->slots[i].order < s->slots[best].order)) best = (int)i;
+    return best; /* the oldest slot in that state, −1 none */
+}
+
+/* Under s->lock: a free slot for the next frame (its sequence, the drops before it, what it is exposed with), or
+ * −1 and one more drop when every buffer is claimed, ready or held. */
+static int claim(sim_cam *s, const double head_mm[4], double exposure_us)
+{
+    const int i = slot_in(s, SLOT_FREE);
+    if (i < 0) {
+        s->dropped_pending++;
+        return -1;
+    }
+    const fc_sensor_model *m = &s->cfg.sensor;
+    sim_slot *slot = &s->slots[i];
     fc_camera_frame_info *info = &slot->info;
     memset(info, 0, sizeof *info);
     info->sequence = s->frames++;
@@ -347,25 +383,18 @@ static fc_result render(fc_camera *cam, uint32_t i, const double head_mm[4], dou
     info->gain = s->gain;
     info->gain_raw = (int64_t)llround(s->gain * 1000);
     info->black_level = m->black_level_dn;
-    info->bits = c->output_irradiance ? 32 : (uint32_t)m->adc_bits;
-    info->white_level = c->output_irradiance ? 0 : (uint32_t)((1u << m->adc_bits) - 1u);
+    info->bits = s->cfg.output_irradiance ? 32 : (uint32_t)m->adc_bits;
+    info->white_level = s->cfg.output_irradiance ? 0 : (uint32_t)((1u << m->adc_bits) - 1u);
     info->trigger_index = -1;
     for (int a = 0; a < 4; a++) info->head_mm[a] = head_mm[a];
-    slot->state = SLOT_READY;
-    slot->ready_order = s->ready_counter++;
-    return FC_OK;
+    slot->state = SLOT_CLAIMED;
+    slot->order = s->order_counter++;
+    slot->seen_ns = mono_ns();
+    return i;
 }
 
-static int free_slot(const sim_cam *s)
+static void current_head(sim_cam *s, double head_mm[4])
 {
-    for (uint32_t i = 0; i < s->nslots; i++)
-        if (s->slots[i].state == SLOT_FREE) return (int)i;
-    return -1;
-}
-
-static void current_head(fc_camera *cam, double head_mm[4])
-{
-    sim_cam *s = impl(cam);
     memset(head_mm, 0, 4 * sizeof *head_mm);
     if (!s->sim) {
         head_mm[s->cfg.scene.axis_x] = s->cfg.head_mm[0];
@@ -378,59 +407,129 @@ static void current_head(fc_camera *cam, double head_mm[4])
     }
 }
 
-/* Turn every finished trigger pulse not yet served into a frame (or a drop when no buffer is free). */
-static fc_result serve_pulses(fc_camera *cam)
+/* Under s->lock: every trigger pulse that has ended and was not yet seen claims a buffer or is dropped. Called by
+ * the render thread, and by dequeue and release first, so that a pulse meets the queue as it was when it ended. */
+static void claim_pulses(sim_cam *s)
 {
-    sim_cam *s = impl(cam);
+    if (!s->sim || s->trigger == FC_TRIGGER_FREE_RUN) return;
     const uint64_t fired = fcsim_trigger_count(s->sim);
     while (s->next_pulse < fired) {
         struct fcsim_trigger_pulse p;
         int got = fcsim_trigger_log(s->sim, s->next_pulse, &p, 1);
-        if (got == FC_ERR_RANGE) {
-            /* Older than the simulator keeps: lost. */
+        if (got == FC_ERR_RANGE) { /* older than the simulator keeps: lost */
             s->dropped_pending++;
             s->next_pulse++;
             continue;
         }
         if (got != 1 || p.end_us == 0) break; /* still high: the exposure has not ended yet */
-        const int i = free_slot(s);
+        const double exposure = s->trigger == FC_TRIGGER_PULSE_WIDTH ? (double)(p.end_us - p.start_us) : s->exposure_us;
+        const int i = claim(s, p.start_mm, exposure);
+        if (i >= 0) {
+            fc_camera_frame_info *info = &s->slots[i].info;
+            info->trigger_index = (int64_t)s->next_pulse;
+            info->controller_time_valid = 1;
+            info->controller_us = p.device_start_us;
+            info->controller_bound_us = 0; /* the simulator knows the edge exactly */
+            int64_t host_us = 0;
+            if (s->gantry && fc_gantry_device_to_host(s->gantry, p.device_start_us, &host_us, NULL) == 0)
+                info->timestamp_ns = host_us * 1000;
+            else
+                info->timestamp_ns = mono_ns();
+            pthread_cond_broadcast(&s->changed);
+        }
+        s->next_pulse++;
+    }
+}
+
+/* The controller's trigger log has no notification: the render thread looks again this often. */
+#define POLL_NS 500000
+
+static struct timespec mono_after(int64_t ns)
+{
+    const int64_t t = mono_ns() + ns;
+    return (struct timespec){.tv_sec = t / 1000000000, .tv_nsec = t % 1000000000};
+}
+
+static void *render_main(void *arg)
+{
+    sim_cam *s = arg;
+    pthread_mutex_lock(&s->lock);
+    while (!s->render_stop) {
+        claim_pulses(s);
+        const int i = slot_in(s, SLOT_CLAIMED);
         if (i < 0) {
-            s->dropped_pending++;
-            s->next_pulse++;
+            const struct timespec until = mono_after(POLL_NS);
+            pthread_cond_timedwait(&s->changed, &s->lock, &until);
             continue;
         }
-        const double exposure = s->trigger == FC_TRIGGER_PULSE_WIDTH ? (double)(p.end_us - p.start_us) : s->exposure_us;
-        double head[4] = {0};
-        for (unsigned a = 0; a < 4; a++) head[a] = p.start_mm[a];
-        fc_result rc = render(cam, (uint32_t)i, head, exposure);
-        if (rc != FC_OK) return rc;
-        fc_camera_frame_info *info = &s->slots[i].info;
-        info->trigger_index = (int64_t)s->next_pulse;
-        info->controller_time_valid = 1;
-        info->controller_us = p.device_start_us;
-        info->controller_bound_us = 0; /* the simulator knows the edge exactly */
-        int64_t host_us = 0;
-        if (s->gantry && fc_gantry_device_to_host(s->gantry, p.device_start_us, &host_us, NULL) == 0)
-            info->timestamp_ns = host_us * 1000;
-        else
-            info->timestamp_ns = mono_ns();
-        s->next_pulse++;
+        pthread_mutex_unlock(&s->lock);
+        char err[FC_CAMERA_ERR_MAX] = "";
+        pthread_mutex_lock(&s->render_mu);
+        const fc_result rc = render(s, &s->slots[i], err, sizeof err);
+        pthread_mutex_unlock(&s->render_mu);
+        pthread_mutex_lock(&s->lock);
+        claim_pulses(s); /* pulses that ended meanwhile meet the queue before this frame can be taken */
+        if (rc == FC_OK) {
+            s->slots[i].state = SLOT_READY;
+        } else {
+            s->slots[i].state = SLOT_FREE;
+            if (s->render_rc == FC_OK) {
+                s->render_rc = rc;
+                snprintf(s->render_err, sizeof s->render_err, "%s", err);
+            }
+        }
+        pthread_cond_broadcast(&s->changed);
+    }
+    pthread_mutex_unlock(&s->lock);
+    return NULL;
+}
+
+static void stop_render_thread(sim_cam *s)
+{
+    if (!s->render_running) return;
+    pthread_mutex_lock(&s->lock);
+    s->render_stop = 1;
+    pthread_cond_broadcast(&s->changed);
+    pthread_mutex_unlock(&s->lock);
+    pthread_join(s->render_thread, NULL);
+    s->render_running = 0;
+}
+
+static fc_result sim_start(fc_camera *cam)
+{
+    sim_cam *s = impl(cam);
+    pthread_mutex_lock(&s->lock);
+    s->frames = 0;
+    s->dropped_pending = 0;
+    s->woken = 0;
+    s->render_rc = FC_OK;
+    s->next_pulse = s->sim ? fcsim_trigger_count(s->sim) : 0;
+    for (uint32_t i = 0; i < s->nslots; i++)
+        if (s->slots[i].state != SLOT_HELD) s->slots[i].state = SLOT_FREE;
+    s->render_stop = 0;
+    pthread_mutex_unlock(&s->lock);
+    if (s->sim) {
+        if (pthread_create(&s->render_thread, NULL, render_main, s) != 0)
+            return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "cannot start the render thread");
+        s->render_running = 1;
     }
     return FC_OK;
 }
 
-static int oldest_ready(const sim_cam *s)
-{
-    int best = -1;
-    for (uint32_t i = 0; i < s->nslots; i++)
-        if (s->slots[i].state == SLOT_READY && (best < 0 || s->slots[i].ready_order < s->slots[best].ready_order))
-            best = (int)i;
-    return best;
-}
-
-static void hand_out(fc_camera *cam, int i, fc_camera_frame *out)
+static fc_result sim_stop(fc_camera *cam)
 {
     sim_cam *s = impl(cam);
+    stop_render_thread(s);
+    pthread_mutex_lock(&s->lock);
+    for (uint32_t i = 0; i < s->nslots; i++)
+        if (s->slots[i].state != SLOT_HELD) s->slots[i].state = SLOT_FREE; /* made but not taken: discarded */
+    pthread_mutex_unlock(&s->lock);
+    return FC_OK;
+}
+
+/* Under s->lock: give the oldest ready frame to the caller, judged late against its exposure's end. */
+static void hand_out(sim_cam *s, int i, fc_camera_frame *out)
+{
     const fc_sensor_model *m = &s->cfg.sensor;
     sim_slot *slot = &s->slots[i];
     slot->state = SLOT_HELD;
@@ -444,88 +543,109 @@ static void hand_out(fc_camera *cam, int i, fc_camera_frame *out)
     out->slot = (uint32_t)i;
     out->format = s->fmt;
     out->info = slot->info;
+    /* The exposure ended at the mapped trigger edge plus the exposure, and no later than when that was seen (the
+     * simulated controller's clock need not keep pace with the host's). */
+    const int64_t mapped_end = slot->info.timestamp_ns + (int64_t)llround(slot->info.exposure_us * 1000.0);
+    const int64_t end_ns = mapped_end < slot->seen_ns ? mapped_end : slot->seen_ns;
+    out->info.late = mono_ns() - end_ns > (int64_t)s->late_us * 1000;
     s->last_irradiance = slot->irradiance;
 }
 
+/* Free run: a frame rendered now, at the head's current position. */
 static fc_result dequeue_free_run(fc_camera *cam, fc_camera_frame *out)
 {
     sim_cam *s = impl(cam);
-    int i = oldest_ready(s);
+    int i = slot_in(s, SLOT_READY);
     if (i < 0) {
-        i = free_slot(s);
-        if (i < 0)
+        double head[4];
+        current_head(s, head);
+        const uint32_t dropped = s->dropped_pending;
+        i = claim(s, head, s->exposure_us);
+        if (i < 0) {
+            s->dropped_pending = dropped; /* not a lost frame: the caller holds them all */
             return fc_camera_fail(cam, FC_ERR_STATE, "every buffer is held by the caller: release frames before "
                                                      "waiting for more");
-        double head[4];
-        current_head(cam, head);
-        fc_result rc = render(cam, (uint32_t)i, head, s->exposure_us);
-        if (rc != FC_OK) return rc;
+        }
         fc_camera_frame_info *info = &s->slots[i].info;
         info->timestamp_ns = mono_ns();
         if (s->gantry)
             info->controller_time_valid = fc_camera_host_to_controller(s->gantry, info->timestamp_ns,
                                                                        &info->controller_us,
                                                                        &info->controller_bound_us) == 0;
+        char err[FC_CAMERA_ERR_MAX] = "";
+        pthread_mutex_lock(&s->render_mu);
+        const fc_result rc = render(s, &s->slots[i], err, sizeof err);
+        pthread_mutex_unlock(&s->render_mu);
+        if (rc != FC_OK) {
+            s->slots[i].state = SLOT_FREE;
+            return fc_camera_fail(cam, rc, "%s", err);
+        }
+        s->slots[i].seen_ns = mono_ns(); /* made on demand: its exposure is the render */
     }
-    hand_out(cam, i, out);
+    hand_out(s, i, out);
     return FC_OK;
-}
-
-/* One look at the trigger log: FC_OK with a frame, FC_ERR_TIMEOUT when there is none yet, or a failure. */
-static fc_result dequeue_triggered_once(fc_camera *cam, fc_camera_frame *out)
-{
-    sim_cam *s = impl(cam);
-    fc_result rc = serve_pulses(cam);
-    if (rc != FC_OK) return rc;
-    const int i = oldest_ready(s);
-    if (i >= 0) {
-        hand_out(cam, i, out);
-        return FC_OK;
-    }
-    if (free_slot(s) < 0)
-        return fc_camera_fail(cam, FC_ERR_STATE, "every buffer is held by the caller: release frames before "
-                                                 "waiting for more");
-    return FC_ERR_TIMEOUT;
 }
 
 static fc_result sim_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
 {
     sim_cam *s = impl(cam);
     fc_result rc;
+    pthread_mutex_lock(&s->lock);
     if (s->trigger == FC_TRIGGER_FREE_RUN) {
-        pthread_mutex_lock(&s->lock);
         rc = dequeue_free_run(cam, out);
         pthread_mutex_unlock(&s->lock);
         return rc;
     }
     const int64_t deadline = timeout_ms < 0 ? INT64_MAX : mono_ns() + (int64_t)timeout_ms * 1000000;
     for (;;) {
-        pthread_mutex_lock(&s->lock);
-        rc = dequeue_triggered_once(cam, out);
-        pthread_mutex_unlock(&s->lock);
-        if (rc != FC_ERR_TIMEOUT) return rc;
+        claim_pulses(s);
+        if (s->render_rc != FC_OK) {
+            rc = fc_camera_fail(cam, s->render_rc, "%s", s->render_err);
+            s->render_rc = FC_OK;
+            break;
+        }
+        const int i = slot_in(s, SLOT_READY);
+        if (i >= 0) {
+            hand_out(s, i, out);
+            rc = FC_OK;
+            break;
+        }
+        if (slot_in(s, SLOT_FREE) < 0 && slot_in(s, SLOT_CLAIMED) < 0) {
+            rc = fc_camera_fail(cam, FC_ERR_STATE, "every buffer is held by the caller: release frames before "
+                                                   "waiting for more");
+            break;
+        }
         if (s->woken) {
             s->woken = 0;
-            return fc_camera_fail(cam, FC_ERR_INTERRUPTED, "interrupted while waiting for a trigger");
+            rc = fc_camera_fail(cam, FC_ERR_INTERRUPTED, "interrupted while waiting for a trigger");
+            break;
         }
-        if (mono_ns() >= deadline)
-            return fc_camera_fail(cam, FC_ERR_TIMEOUT, "no trigger pulse within %d ms: fire the controller's trigger "
-                                                       "(TRIGGER command, `filtercam gantry trigger`)", timeout_ms);
-        /* The controller runs on the gantry's I/O thread; look again shortly. */
-        const struct timespec pause = {0, 500000};
-        nanosleep(&pause, NULL);
+        const int64_t now = mono_ns();
+        if (now >= deadline) {
+            rc = fc_camera_fail(cam, FC_ERR_TIMEOUT, "no trigger pulse within %d ms: fire the controller's trigger "
+                                                     "(TRIGGER command, `filtercam gantry trigger`)", timeout_ms);
+            break;
+        }
+        /* Wake for the render thread's frames, and at least every millisecond for an interrupt (an async-safe flag). */
+        const struct timespec until = mono_after(deadline - now < 1000000 ? deadline - now : 1000000);
+        pthread_cond_timedwait(&s->changed, &s->lock, &until);
     }
+    pthread_mutex_unlock(&s->lock);
+    return rc;
 }
 
 static fc_result sim_release(fc_camera *cam, uint32_t slot)
 {
     sim_cam *s = impl(cam);
     pthread_mutex_lock(&s->lock);
+    claim_pulses(s); /* a pulse that ended while this buffer was held found the queue full */
     fc_result rc = FC_OK;
-    if (slot >= s->nslots || s->slots[slot].state != SLOT_HELD)
+    if (slot >= s->nslots || s->slots[slot].state != SLOT_HELD) {
         rc = fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "buffer %u is not held by the caller", slot);
-    else
+    } else {
         s->slots[slot].state = SLOT_FREE;
+        pthread_cond_broadcast(&s->changed);
+    }
     pthread_mutex_unlock(&s->lock);
     return rc;
 }
@@ -538,6 +658,8 @@ static void sim_interrupt(fc_camera *cam)
 static fc_result sim_attach(fc_camera *cam, struct fc_gantry *gantry)
 {
     sim_cam *s = impl(cam);
+    if (s->render_running)
+        return fc_camera_fail(cam, FC_ERR_STATE, "attach the controller before start (the render thread follows it)");
     if (!gantry) {
         s->gantry = NULL;
         return FC_OK;
@@ -583,10 +705,25 @@ static fc_result open_sim(fc_camera *cam, struct fcsim *sim, const fc_sim_camera
 {
     sim_cam *s = calloc(1, sizeof *s);
     if (!s) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
-    if (pthread_mutex_init(&s->lock, NULL) != 0) {
+    pthread_condattr_t ca;
+    int ok = pthread_condattr_init(&ca) == 0;
+    ok = ok && pthread_condattr_setclock(&ca, CLOCK_MONOTONIC) == 0;
+    if (!ok || pthread_mutex_init(&s->lock, NULL) != 0) {
         free(s);
         return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "cannot create a mutex");
     }
+    if (pthread_mutex_init(&s->render_mu, NULL) != 0) {
+        pthread_mutex_destroy(&s->lock);
+        free(s);
+        return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "cannot create a mutex");
+    }
+    if (pthread_cond_init(&s->changed, &ca) != 0) {
+        pthread_mutex_destroy(&s->render_mu);
+        pthread_mutex_destroy(&s->lock);
+        free(s);
+        return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "cannot create a condition variable");
+    }
+    pthread_condattr_destroy(&ca);
     cam->ops = &k_sim_ops;
     cam->impl = s;
     cam->backend_times_frames = 1;
