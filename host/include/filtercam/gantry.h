@@ -165,6 +165,10 @@ FC_API fc_clock_estimate fc_gantry_clock(fc_gantry *g);
 /** Map a device time to host CLOCK_MONOTONIC µs with its error bound; FC_ERR_AGAIN before any sample. */
 FC_API fc_result fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *host_us, double *bound_us);
 
+/** The inverse: a host CLOCK_MONOTONIC µs on the device clock with its error bound; FC_ERR_AGAIN before any sample
+ *  or for an instant before the device clock's zero. */
+FC_API fc_result fc_gantry_host_to_device(fc_gantry *g, int64_t host_us, uint64_t *device_us, double *bound_us);
+
 /** Change the keep-alive: interval_ms (0 stops heartbeats, so a device watchdog will expire), watchdog_ms as in
  *  fc_gantry_options. Sends one HEARTBEAT at once when watchdog_ms >= 0. */
 FC_API fc_result fc_gantry_set_heartbeat(fc_gantry *g, int interval_ms, int watchdog_ms);

@@ -9,7 +9,6 @@
 #include <time.h>
 
 #include "camera_impl.h"
-#include "fcproto/codes.h"
 #include "filtercam/gantry.h"
 
 /* The simulator lives in its own target; without it "sim:" URIs are unsupported. */
@@ -407,16 +406,9 @@ static int64_t mono_ns(void)
 
 int fc_camera_host_to_controller(struct fc_gantry *gantry, int64_t host_ns, uint64_t *dev_us, double *bound_us)
 {
-    fc_clock_estimate e = fc_gantry_clock(gantry);
-    if (!e.valid) return -1;
-    double host_us = (double)host_ns / 1000.0;
-    double dev = (double)e.dev_ref_us + (host_us - e.host_ref_us) / e.rate;
-    if (dev < 0) return -1;
-    *dev_us = (uint64_t)llround(dev);
-    double outside = *dev_us < e.dev_min_us ? (double)(e.dev_min_us - *dev_us)
-                     : *dev_us > e.dev_max_us ? (double)(*dev_us - e.dev_max_us) : 0.0;
-    *bound_us = e.bound_us + outside * FCP_CLOCK_DRIFT_PPM * 1e-6;
-    return 0;
+    /* The controller client's one clock estimator maps it; µs are the clocks' common resolution. */
+    const int64_t host_us = host_ns >= 0 ? (host_ns + 500) / 1000 : -((-host_ns + 500) / 1000);
+    return fc_gantry_host_to_device(gantry, host_us, dev_us, bound_us) == FC_OK ? 0 : -1;
 }
 
 fc_result fc_camera_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)

@@ -63,8 +63,8 @@ fc_result fc_camera_fail_pulse_width_unknown(fc_camera *cam);
 /* Copy a message into a caller's err buffer (NULL allowed). */
 void fc_camera_copy_err(char *err, size_t errlen, const char *msg);
 
-/* Map a host CLOCK_MONOTONIC time to the controller's clock with the gantry's clock sync (the inverse of
- * fc_gantry_device_to_host); 0 on success, -1 before the first clock sample. */
+/* A frame's host CLOCK_MONOTONIC ns on the controller's clock (fc_gantry_host_to_device, rounded to µs); 0 on
+ * success, -1 before the first clock sample. */
 int fc_camera_host_to_controller(struct fc_gantry *gantry, int64_t host_ns, uint64_t *dev_us, double *bound_us);
 
 /* Backend openers (uri's part after the scheme; the handle is created by the core). */

@@ -99,6 +99,14 @@ fc_clock_estimate fc_clocksync_estimate(const fc_clocksync *cs)
     return cs->est;
 }
 
+/* The stated bound of a mapped time at device time dev_us: the fit's, plus the drift allowance outside its span. */
+static double bound_at(const fc_clock_estimate *e, uint64_t dev_us)
+{
+    double outside = dev_us < e->dev_min_us ? (double)(e->dev_min_us - dev_us)
+                     : dev_us > e->dev_max_us ? (double)(dev_us - e->dev_max_us) : 0.0;
+    return e->bound_us + outside * FCP_CLOCK_DRIFT_PPM * 1e-6;
+}
+
 int fc_clocksync_to_host(const fc_clocksync *cs, uint64_t dev_us, int64_t *host_us, double *bound_us)
 {
     const fc_clock_estimate *e = &cs->est;
@@ -106,9 +114,21 @@ int fc_clocksync_to_host(const fc_clocksync *cs, uint64_t dev_us, int64_t *host_
         return -1;
     double x = (double)(int64_t)(dev_us - e->dev_ref_us);
     *host_us = (int64_t)llround(e->host_ref_us + e->rate * x);
-    double outside = dev_us < e->dev_min_us ? (double)(e->dev_min_us - dev_us)
-                     : dev_us > e->dev_max_us ? (double)(dev_us - e->dev_max_us) : 0.0;
     if (bound_us)
-        *bound_us = e->bound_us + outside * FCP_CLOCK_DRIFT_PPM * 1e-6;
+        *bound_us = bound_at(e, dev_us);
+    return 0;
+}
+
+int fc_clocksync_to_device(const fc_clocksync *cs, int64_t host_us, uint64_t *dev_us, double *bound_us)
+{
+    const fc_clock_estimate *e = &cs->est;
+    if (!e->valid)
+        return -1;
+    double dev = (double)e->dev_ref_us + ((double)host_us - e->host_ref_us) / e->rate;
+    if (dev < 0)
+        return -1;
+    *dev_us = (uint64_t)llround(dev);
+    if (bound_us)
+        *bound_us = bound_at(e, *dev_us);
     return 0;
 }

@@ -60,4 +60,8 @@ fc_clock_estimate fc_clocksync_estimate(const fc_clocksync *cs);
  */
 int fc_clocksync_to_host(const fc_clocksync *cs, uint64_t dev_us, int64_t *host_us, double *bound_us);
 
+/** The inverse: a host CLOCK_MONOTONIC µs on the device clock, with the same bound. Returns 0, or -1 when no
+ *  estimate exists yet or the instant lies before the device clock's zero. */
+int fc_clocksync_to_device(const fc_clocksync *cs, int64_t host_us, uint64_t *dev_us, double *bound_us);
+
 #endif

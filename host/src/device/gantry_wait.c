@@ -95,6 +95,16 @@ fc_result fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *ho
     return rc ? FC_ERR_AGAIN : FC_OK;
 }
 
+fc_result fc_gantry_host_to_device(fc_gantry *g, int64_t host_us, uint64_t *device_us, double *bound_us)
+{
+    if (!g || !device_us)
+        return FC_ERR_INVALID_ARGUMENT;
+    pthread_mutex_lock(&g->mu);
+    int rc = fc_clocksync_to_device(&g->cs, host_us, device_us, bound_us);
+    pthread_mutex_unlock(&g->mu);
+    return rc ? FC_ERR_AGAIN : FC_OK;
+}
+
 void fc_gantry_get_stats(fc_gantry *g, fc_gantry_stats *out)
 {
     pthread_mutex_lock(&g->mu);

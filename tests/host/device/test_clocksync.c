@@ -36,6 +36,8 @@ static void test_single_sample(void)
     fc_clocksync_reset(&cs);
     int64_t h;
     EXPECT(fc_clocksync_to_host(&cs, 0, &h, NULL) == -1);
+    uint64_t d;
+    EXPECT(fc_clocksync_to_device(&cs, 0, &d, NULL) == -1);
     fc_clock_sample s = sample_at(H0 + 1000.0, 150.0, 250.0);
     EXPECT_EQ(fc_clocksync_add(&cs, &s), 0);
     double bound;
@@ -80,6 +82,19 @@ static void test_drift_and_bound(void)
         EXPECT_EQ(fc_clocksync_to_host(&cs, dev, &h, &bound), 0);
         EXPECT(fabs((double)h - t) <= bound + 1.0);
     }
+    /* The inverse: host instants inside the window and ten minutes past it land within the bound on the device
+     * clock, and a round trip returns to within a microsecond. */
+    for (double t = host - 30.0e6; t < host + 600.0e6; t += 7654321.0) {
+        uint64_t dev = 0;
+        double bound;
+        EXPECT_EQ(fc_clocksync_to_device(&cs, (int64_t)t, &dev, &bound), 0);
+        EXPECT(fabs((double)dev - (t - H0) * RATE_DEV) <= bound * RATE_DEV + 1.0);
+        int64_t back;
+        EXPECT_EQ(fc_clocksync_to_host(&cs, dev, &back, NULL), 0);
+        EXPECT(fabs((double)back - t) <= 1.5);
+    }
+    uint64_t dev;
+    EXPECT_EQ(fc_clocksync_to_device(&cs, (int64_t)(H0 - 1e6), &dev, NULL), -1); /* before the device's zero */
 }
 
 /* A sample with a huge round trip does not move the estimate. */
