@@ -78,22 +78,20 @@ fc_result gpio_backend_request(const char *path, const char *name, const char *c
     if (!l->chip) {
         const int e = errno;
         free(l);
-        return fc_fail(err, errlen, gpio_errno_result(e), "cannot open GPIO chip %s: %s", path, strerror(e));
+        return gpio_fail_chip_open(path, e, err, errlen);
     }
     const int offset = gpiod_chip_get_line_offset_from_name(l->chip, name);
     if (offset < 0) {
         const int e = errno;
         gpio_backend_release(l);
-        return fc_fail(err, errlen, e == ENOENT || e == 0 ? FC_ERR_NO_DEVICE : gpio_errno_result(e),
-                       "GPIO chip %s has no line named \"%s\" (gpioinfo lists the names)", path, name);
+        return gpio_fail_line_name(path, name, e, err, errlen);
     }
     l->offset = (unsigned int)offset;
     l->req = request_line(l->chip, l->offset, consumer, mode, active_low);
     if (!l->req) {
         const int e = errno;
         gpio_backend_release(l);
-        return fc_fail(err, errlen, gpio_errno_result(e), "cannot request line \"%s\" of GPIO chip %s: %s%s", name,
-                       path, strerror(e), e == EBUSY ? " (another program holds it: see gpioinfo)" : "");
+        return gpio_fail_request(path, name, e, err, errlen);
     }
     if (mode == GPIO_MODE_EDGES) {
         /* Non-blocking reads, so that a wake-up without an event cannot block past the caller's timeout. */
