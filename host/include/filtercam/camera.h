@@ -138,7 +138,9 @@ void fc_camera_config_init(fc_camera_config *cfg);
 /** Per-frame metadata. */
 typedef struct fc_camera_frame_info {
     uint64_t sequence;          /**< frame counter of the stream (driver's, extended to 64 bits) */
-    uint32_t dropped_before;    /**< frames lost immediately before this one (sequence gap) */
+    uint32_t dropped_before;    /**< frames lost immediately before this one: sequence gaps, pulses that found no
+                                     buffer (simulator), and V4L2 frames in flight at an exposure or gain change
+                                     while streaming, discarded as exposed with the old value (docs/camera.md) */
     uint32_t late;              /**< 1: delivered more than late_us after its exposure ended */
     uint32_t error;             /**< 1: the driver flagged the buffer as corrupted (V4L2_BUF_FLAG_ERROR) */
     int64_t timestamp_ns;       /**< CLOCK_MONOTONIC ns: start of exposure where known (see timestamp_eof) */

@@ -392,12 +392,26 @@ static void test_controls(void)
     EXPECT_OK(fc_camera_set_trigger(cam, FC_TRIGGER_EXTERNAL));
     EXPECT_EQ(fake_v4l2_get().trigger, 1);
     EXPECT_OK(fc_camera_start(cam));
+    produce(1);
+    EXPECT_OK(fc_camera_dequeue(cam, 1000, &f));
+    EXPECT_OK(fc_camera_release(cam, &f));
     EXPECT_OK(fc_camera_set_exposure(cam, 500));
     EXPECT_EQ(fake_v4l2_get().exposure, 5);
+    /* The frames in flight at the change (every buffer the driver held) may be exposed with the old value: they
+     * are discarded and reported as dropped before the first frame of the new exposure. */
+    const uint32_t in_flight = fake_v4l2_get().queued;
+    EXPECT(in_flight >= 1);
+    produce(in_flight);
+    EXPECT_RESULT(fc_camera_dequeue(cam, 50, &f), FC_ERR_TIMEOUT); /* all of them discarded, none delivered */
     produce(1);
     EXPECT_OK(fc_camera_dequeue(cam, 1000, &f));
     EXPECT_NEAR(f.info.exposure_us, 500, 1e-9);
+    EXPECT_EQ(f.info.dropped_before, in_flight);
+    EXPECT_EQ(f.info.sequence, 1 + in_flight);
     EXPECT_OK(fc_camera_release(cam, &f));
+    fc_camera_stats counts;
+    EXPECT_OK(fc_camera_stats_get(cam, &counts));
+    EXPECT_EQ(counts.dropped, in_flight);
     fc_camera_close(cam);
 
     /* No trigger control: a clear error, unless a sysfs parameter is named. */

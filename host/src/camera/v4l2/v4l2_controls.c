@@ -262,6 +262,7 @@ fc_result v4l2_set_exposure(fc_camera *cam, double exposure_us)
     if (get_ctrl(v, id, &got) < 0) return v4l2_fail_errno(cam, errno, "reading the exposure back");
     v->exposure_applied_us = got * unit;
     v->exposure_known = 1;
+    if (v->streaming) v4l2_mark_in_flight_stale(cam);
     return FC_OK;
 }
 
@@ -288,6 +289,7 @@ fc_result v4l2_set_gain(fc_camera *cam, double gain)
     if (get_ctrl(v, v->gain_id, &got) < 0) return v4l2_fail_errno(cam, errno, "reading the gain back");
     v->gain_raw = got;
     v->gain_applied = gain_of_raw(v, got);
+    if (v->streaming) v4l2_mark_in_flight_stale(cam);
     return FC_OK;
 }
 

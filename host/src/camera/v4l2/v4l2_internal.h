@@ -31,6 +31,7 @@ typedef struct v4l2_slot {
     uint16_t *unpacked;       /* MIPI-packed formats: the delivered samples */
     int held;                 /* dequeued by the caller */
     int queued;               /* owned by the driver */
+    int stale;                /* queued before the last exposure or gain change: discarded when it comes back */
 } v4l2_slot;
 
 typedef struct v4l2_cam {
@@ -62,6 +63,7 @@ typedef struct v4l2_cam {
     pthread_mutex_t lock;     /* slot states, against release from another thread */
     int streaming, gone;
     int64_t last_seq;         /* −1 before the first frame of a stream */
+    uint32_t discarded;       /* stale frames discarded since the last delivered one */
 } v4l2_cam;
 
 /* ioctl with EINTR retried; returns 0 or −1 with errno. */
@@ -86,5 +88,7 @@ fc_result v4l2_stop(fc_camera *cam);
 fc_result v4l2_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out);
 fc_result v4l2_release(fc_camera *cam, uint32_t slot);
 void v4l2_interrupt(fc_camera *cam);
+/* After a control change while streaming: every buffer the driver holds may be exposed with the old values. */
+void v4l2_mark_in_flight_stale(fc_camera *cam);
 
 #endif

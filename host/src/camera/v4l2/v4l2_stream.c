@@ -90,7 +90,16 @@ static fc_result queue_slot(fc_camera *cam, uint32_t i)
         return v4l2_fail_errno(cam, errno, "VIDIOC_QBUF");
     }
     v->slots[i].queued = 1;
+    v->slots[i].stale = 0;
     return FC_OK;
+}
+
+void v4l2_mark_in_flight_stale(fc_camera *cam)
+{
+    v4l2_cam *v = impl(cam);
+    pthread_mutex_lock(&v->lock);
+    for (uint32_t i = 0; i < v->nslots; i++) v->slots[i].stale = v->slots[i].queued;
+    pthread_mutex_unlock(&v->lock);
 }
 
 fc_result v4l2_start(fc_camera *cam)
@@ -112,6 +121,7 @@ fc_result v4l2_start(fc_camera *cam)
         } else {
             v->streaming = 1;
             v->last_seq = -1; /* the driver restarts its sequence numbers with each STREAMON */
+            v->discarded = 0;
         }
     }
     pthread_mutex_unlock(&v->lock);
@@ -141,13 +151,23 @@ static int64_t extend_sequence(int64_t last, uint32_t seq)
     return last + 1 + (int64_t)(int32_t)(seq - (uint32_t)(last + 1));
 }
 
+/* The frames lost in the sequence gap before buffer b, and b's sequence extended to 64 bits (becomes the last). */
+static uint32_t sequence_gap(v4l2_cam *v, const struct v4l2_buffer *b, int64_t *seq_out)
+{
+    const int64_t seq = extend_sequence(v->last_seq, b->sequence);
+    const uint32_t gap = (v->last_seq >= 0 && seq > v->last_seq + 1) ? (uint32_t)(seq - v->last_seq - 1) : 0;
+    v->last_seq = seq > v->last_seq ? seq : v->last_seq;
+    *seq_out = seq;
+    return gap;
+}
+
 static void fill_frame(fc_camera *cam, const struct v4l2_buffer *b, fc_camera_frame *out)
 {
     v4l2_cam *v = impl(cam);
     v4l2_slot *s = &v->slots[b->index];
-    const int64_t seq = extend_sequence(v->last_seq, b->sequence);
-    out->info.dropped_before = (v->last_seq >= 0 && seq > v->last_seq + 1) ? (uint32_t)(seq - v->last_seq - 1) : 0;
-    v->last_seq = seq > v->last_seq ? seq : v->last_seq;
+    int64_t seq = 0;
+    out->info.dropped_before = sequence_gap(v, b, &seq) + v->discarded; /* lost, or discarded as stale */
+    v->discarded = 0;
     out->info.sequence = (uint64_t)seq;
     const size_t needed = (size_t)v->bytesperline * (v->height - 1) + fc_format_min_stride(&v->fmt, v->width);
     out->info.error = (b->flags & V4L2_BUF_FLAG_ERROR) || b->bytesused < needed;
@@ -207,6 +227,17 @@ fc_result v4l2_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
         pthread_mutex_lock(&v->lock);
         int r = v4l2_xioctl(v, VIDIOC_DQBUF, &b);
         int err = errno;
+        if (r == 0 && b.index < v->nslots && v->slots[b.index].stale) {
+            /* Exposed (in part) before the last control change: not this configuration's frame. Back to the
+             * driver, and reported with the next delivered frame. */
+            int64_t seq = 0;
+            v->discarded += sequence_gap(v, &b, &seq) + 1;
+            v->slots[b.index].queued = 0;
+            fc_result rc = queue_slot(cam, b.index);
+            pthread_mutex_unlock(&v->lock);
+            if (rc != FC_OK) return v->gone ? gone(cam) : rc;
+            continue;
+        }
         if (r == 0 && b.index < v->nslots) {
             v->slots[b.index].queued = 0;
             v->slots[b.index].held = 1;
