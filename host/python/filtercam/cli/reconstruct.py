@@ -17,12 +17,21 @@ from filtercam.cli.plan import parse_numbers
               help="Light-field file (default: DIR/lightfield_MODE.exr).")
 @click.option("--viewpoint", default=None, help="Preview viewpoint X,Y,DIST in mm (DIST behind S; default: "
                                                  "the grid centre at the sensor distance d).")
-def reconstruct(folder: Path, mode: str, out_file: Path | None, viewpoint: str | None) -> None:
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Reconstruct over a running dask.distributed scheduler (tcp://host:8786); DIR must be on a file "
+                   "system every worker sees at the same path.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Reconstruct over a local dask cluster of this many worker processes.")
+def reconstruct(folder: Path, mode: str, out_file: Path | None, viewpoint: str | None, scheduler: str | None,
+                workers: int | None) -> None:
     """Combine the passes, reconstruct, write the light field (OpenEXR) and previews (PNG mosaic and a view).
 
     The data set is read and the light field written row by row: the memory does not grow with the number of
-    positions (docs/dataset.md)."""
+    positions (docs/dataset.md); over a dask cluster (--scheduler, --workers) the scan is staged in memory once."""
     from filtercam.scan import dataset, lightfield
+
+    if scheduler is not None and workers is not None:
+        raise click.UsageError("give --scheduler (a running cluster) or --workers (a local one), not both")
 
     manifest = dataset.read_manifest(folder)
     g, s = manifest["geometry"], manifest["sensor"]
@@ -30,7 +39,12 @@ def reconstruct(folder: Path, mode: str, out_file: Path | None, viewpoint: str |
     view = lightfield.ViewPreview(manifest, vx, vy, dv)
     preview = lightfield.MosaicPreview(g["nx"], g["ny"], s["height_px"], s["width_px"])
     out = out_file if out_file is not None else folder / f"lightfield_{mode}.exr"
-    lightfield.write_lightfield(out, folder, manifest, mode, preview=preview, view=view)  # type: ignore[arg-type]
+    lf = None
+    if scheduler is not None or workers is not None:
+        lf = lightfield.reconstruct_dataset_dask(folder, mode, manifest, scheduler=scheduler,  # type: ignore[arg-type]
+                                                 workers=workers, preview=preview)
+    lightfield.write_lightfield(out, folder, manifest, mode, preview=None if lf is not None else preview,  # type: ignore[arg-type]
+                                view=view, lightfield=lf)
     preview.write(folder / "preview_mosaic.png")
     view.write(folder / "preview_view.png")
     click.echo(f"wrote {out} ({g['nx']} x {g['ny']} positions x {s['width_px']} x {s['height_px']} directions), "

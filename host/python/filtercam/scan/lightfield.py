@@ -18,7 +18,7 @@ from PIL import Image
 from filtercam import exr
 from filtercam.atomic import atomic_write_bytes
 from filtercam.errors import InputError
-from filtercam.optics.reconstruct import LightField, Mode, ScanGeometry, stream
+from filtercam.optics.reconstruct import LightField, LightFieldRow, Mode, ScanGeometry, stream
 from filtercam.optics.reconstruct import _directions as directions
 from filtercam.scan import dataset
 
@@ -98,15 +98,43 @@ def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, 
                       mode=mode, basis=manifest["filter"]["basis"], sensor_basis="box", d=geometry.d)
 
 
+def reconstruct_dataset_dask(folder: Path, mode: Mode, manifest: dict[str, Any], *, scheduler: str | None,
+                             workers: int | None, preview: MosaicPreview | None = None) -> LightField:
+    """The light field of a complete data set over a dask.distributed cluster (docs/reconstruction.md): the combined
+    images are staged in raw stores inside `folder`, which every worker must see at the same path. Unlike the
+    streaming route this holds the whole scan in memory once. preview receives every combined image."""
+    from filtercam.optics.distributed import reconstruct_scan_dask
+
+    check_complete(folder)
+    rows = list(head_rows(folder, manifest))
+    if preview is not None:
+        for m, (e, _) in enumerate(rows):
+            for n in range(e.shape[0]):
+                preview.add(m, n, e[n])
+    images, variance = np.stack([e for e, _ in rows]), np.stack([v for _, v in rows])
+    del rows
+    return reconstruct_scan_dask(images, geometry_of(manifest), str(folder), basis=manifest["filter"]["basis"],
+                                 mode=mode, variance=variance if mode == "exact" else None,
+                                 scheduler=scheduler, workers=workers)
+
+
+def _rows_along_y(lf: LightField) -> Iterator[LightFieldRow]:
+    """The output rows of an in-memory light field in the layout of the streaming route along y."""
+    for q in range(lf.values.shape[1]):
+        yield LightFieldRow(index=q, position_x=float(lf.positions_y[q]), values=lf.values[:, q].transpose(0, 2, 1),
+                            variance=None if lf.variance is None else lf.variance[:, q].transpose(0, 2, 1))
+
+
 def write_lightfield(path: Path, folder: Path, manifest: dict[str, Any], mode: Mode = "exact", *,
                      preview: MosaicPreview | None = None, view: ViewPreview | None = None,
-                     keep: Collection[tuple[int, int]] = ()) -> Kept:
+                     keep: Collection[tuple[int, int]] = (), lightfield: LightField | None = None) -> Kept:
     """Reconstruct a complete data set and write its light field as one uncompressed OpenEXR image (channels L and,
     exact mode, var; layout LIGHTFIELD_LAYOUT), in memory independent of the number of positions: the data set is
     read one head column (fixed n) at a time and the streaming reconstruction runs along y on transposed images,
     so each finished output row Q is the mosaic's scanlines Q·nj … Q·nj + nj − 1, written at once (exr.RowWriter;
     the file appears atomically when complete). preview receives every combined image, view every output row;
-    returns the light field L[j, i] (and var) at the positions (P, Q) in `keep`."""
+    returns the light field L[j, i] (and var) at the positions (P, Q) in `keep`. With `lightfield` (reconstructed
+    elsewhere, e.g. by reconstruct_dataset_dask) its rows are written instead and the data set is not read."""
     check_complete(folder)
     g, s = manifest["geometry"], manifest["sensor"]
     nx, ny, height, width = g["nx"], g["ny"], s["height_px"], s["width_px"]
@@ -142,7 +170,8 @@ def write_lightfield(path: Path, folder: Path, manifest: dict[str, Any], mode: M
     channels: list[tuple[str, exr.ChannelType]] = [("L", "float"), ("var", "float")] if exact else [("L", "float")]
     kept: Kept = {}
     with exr.RowWriter(path, nx * width, ny * height, channels, attrs) as out:
-        rows = stream(columns(), swapped, ny, basis=manifest["filter"]["basis"], mode=mode, with_variance=exact)
+        rows = (_rows_along_y(lightfield) if lightfield is not None else
+                stream(columns(), swapped, ny, basis=manifest["filter"]["basis"], mode=mode, with_variance=exact))
         for expected, row in enumerate(rows):
             assert row.index == expected  # the stream hands out rows in order
             # row.values[P, i, j] = L(x_P, y_Q, a_i, b_j): mosaic scanline Q·nj + j, column P·ni + i
