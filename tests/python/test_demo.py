@@ -43,7 +43,7 @@ def test_demo_reconstructs_exactly_and_pinholes_alias(tmp_path: Path) -> None:
 def test_demo_rejects_bad_input(tmp_path: Path) -> None:
     for cfg, message in ((DemoConfig(grid=2), "--grid must be 3 … 25"), (DemoConfig(grid=1000), "--grid must be 3"),
                          (DemoConfig(seed=-1), "--seed must be 0"), (DemoConfig(width=1), "--sensor must be 2 …"),
-                         (DemoConfig(truth_heads=0), "--truth-heads must be 1 … 9")):
+                         (DemoConfig(truth_heads=0), "--truth-heads must be 1 … 25")):
         with pytest.raises(InputError, match=message):
             run_demo(tmp_path / "new", cfg)
     assert not list(tmp_path.iterdir())  # refused before anything was written

@@ -48,7 +48,7 @@ class DemoConfig:
     basis: BasisName = "hat"      # measured through its compact dual of half-width 2h (piecewise linear on h/2)
     origin_mm: float = 50.0       # gantry coordinate of head (0, 0)
     source_z: float = 60.0        # height of the light source above S
-    truth_heads: int = 3          # heads per axis compared with the ground truth (evenly spread, ends included)
+    truth_heads: int = 9          # at most this many heads per axis (evenly spread) compared with the ground truth
     noise: SensorNoise = field(default_factory=SensorNoise)
     seed: int = 1
 
@@ -157,8 +157,8 @@ def check_config(cfg: DemoConfig) -> None:
         raise InputError(f"--grid must be 3 … {MAX_GRID} positions per axis, got {cfg.grid}")
     if not (2 <= cfg.width <= MAX_SENSOR_PX and 2 <= cfg.height <= MAX_SENSOR_PX):
         raise InputError(f"--sensor must be 2 … {MAX_SENSOR_PX} pixels per axis, got {cfg.width}x{cfg.height}")
-    if not 1 <= cfg.truth_heads <= cfg.grid:
-        raise InputError(f"--truth-heads must be 1 … {cfg.grid} (the grid), got {cfg.truth_heads}")
+    if not 1 <= cfg.truth_heads <= MAX_GRID:
+        raise InputError(f"--truth-heads must be 1 … {MAX_GRID}, got {cfg.truth_heads}")
     if not 0 <= cfg.seed < 2**63:
         raise InputError(f"--seed must be 0 … 2^63-1, got {cfg.seed}")
 
@@ -183,10 +183,6 @@ def prepare_output(out_dir: Path) -> None:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise InputError(f"cannot create the output folder {out_dir}: {e.strerror}") from e
-
-
-TRUTH_IMAGE_TOL = 1e-4  # interpolation tolerance of the ground truth (docs/forward-model.md §8): 4× faster than
-#                         the default 1e-5, still 100× below the noise the comparison resolves
 
 
 def _single_head(geom: ScanGeometry, x: float, y: float) -> ScanGeometry:
@@ -221,7 +217,7 @@ def _compare(data: Path, manifest: dict[str, Any], cfg: DemoConfig, cam: Simulat
         t0 = time.perf_counter()
         # L̃ from its true coefficients (docs/theory.md §5: for the exact Ψ the coefficients are the pixel samples)
         truth = light_field(interruptible(forward.ground_truth, cam.scene, head, cam.dual, cam.sensor,
-                                          order=RENDER["order"], image_tol=TRUTH_IMAGE_TOL)).astype(np.float64)
+                                          order=RENDER["order"])).astype(np.float64)
         t1 = time.perf_counter()
         clean = light_field(interruptible(forward.irradiance, cam.scene, head, cam.dual, cam.sensor, **RENDER))
         pinhole = light_field(interruptible(forward.irradiance, cam.scene, head, forward.Filter.pinhole(),

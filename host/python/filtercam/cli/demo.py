@@ -19,8 +19,9 @@ from tqdm import tqdm
 @click.option("--grid", type=int, default=9, show_default=True, help="Head positions per axis.")
 @click.option("--sensor", default="640x480", show_default=True,
               help="Sensor size WIDTHxHEIGHT in pixels (7.5 um pixels: a larger sensor sees a wider field).")
-@click.option("--truth-heads", type=int, default=3, show_default=True,
-              help="Heads per axis at which the light field is compared with the ground truth (its cost).")
+@click.option("--truth-heads", type=int, default=9, show_default=True,
+              help="Compare the light field with the ground truth at up to this many heads per axis, evenly spread "
+                   "(the comparison keeps their light field in memory).")
 @click.option("--seed", type=int, default=1, show_default=True, help="Seed of the sensor noise.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def demo(out_dir: Path, grid: int, sensor: str, truth_heads: int, seed: int, as_json: bool) -> None:
