@@ -202,7 +202,8 @@ def _compare(data: Path, manifest: dict[str, Any], cfg: DemoConfig, cam: Simulat
     sums = {k: ErrorSums() for k in ("exact", "approx", "clean", "pinhole")}
     r_sum = r_sq = 0.0
     r_count = 0
-    sigmas = []
+    # σ/|L̃| of every compared sample, float32: the median needs them all (one image per head)
+    sigmas = np.empty((len(heads), cfg.height, cfg.width), np.float32)
     for k, (m, n) in enumerate(heads):  # head by head: progress, and Ctrl-C between heads
         # the head where the gantry put it (whole motor steps), as recorded in the data set
         x, y = exr.header(data / files[m, n]).attr("filtercam:head_mm", "doublevector")
@@ -234,12 +235,12 @@ def _compare(data: Path, manifest: dict[str, Any], cfg: DemoConfig, cam: Simulat
         ok = np.isfinite(values) & (sd > 0)
         r = (values[ok] - truth[ok]) / sd[ok]
         r_sum, r_sq, r_count = r_sum + float(r.sum()), r_sq + float(np.sum(r * r)), r_count + r.size
-        sigmas.append(np.where(ok & (np.abs(truth) > 0), sd / np.abs(truth), np.nan).ravel())
+        sigmas[k] = np.where(ok & (np.abs(truth) > 0), sd / np.abs(truth), np.nan)
         if progress is not None:
             progress("ground truth", k + 1, len(heads))
     mean = r_sum / r_count
     return {"exact": sums["exact"].relative, "approx": sums["approx"].relative, "clean": sums["clean"].relative,
-            "pinhole": sums["pinhole"].relative, "sigma": float(np.nanmedian(np.concatenate(sigmas))),
+            "pinhole": sums["pinhole"].relative, "sigma": float(np.nanmedian(sigmas)),
             "r_mean": mean, "r_var": r_sq / r_count - mean * mean, "heads": len(heads)}
 
 
