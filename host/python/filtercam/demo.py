@@ -48,7 +48,7 @@ class DemoConfig:
     basis: BasisName = "hat"      # measured through its compact dual of half-width 2h (piecewise linear on h/2)
     origin_mm: float = 50.0       # gantry coordinate of head (0, 0)
     source_z: float = 60.0        # height of the light source above S
-    truth_heads: int = 3          # heads per axis compared with the ground truth (evenly spread, ends included)
+    truth_heads: int = 9          # at most this many heads per axis (evenly spread) compared with the ground truth
     noise: SensorNoise = field(default_factory=SensorNoise)
     seed: int = 1
 
@@ -157,8 +157,8 @@ def check_config(cfg: DemoConfig) -> None:
         raise InputError(f"--grid must be 3 … {MAX_GRID} positions per axis, got {cfg.grid}")
     if not (2 <= cfg.width <= MAX_SENSOR_PX and 2 <= cfg.height <= MAX_SENSOR_PX):
         raise InputError(f"--sensor must be 2 … {MAX_SENSOR_PX} pixels per axis, got {cfg.width}x{cfg.height}")
-    if not 1 <= cfg.truth_heads <= cfg.grid:
-        raise InputError(f"--truth-heads must be 1 … {cfg.grid} (the grid), got {cfg.truth_heads}")
+    if not 1 <= cfg.truth_heads <= MAX_GRID:
+        raise InputError(f"--truth-heads must be 1 … {MAX_GRID}, got {cfg.truth_heads}")
     if not 0 <= cfg.seed < 2**63:
         raise InputError(f"--seed must be 0 … 2^63-1, got {cfg.seed}")
 
@@ -185,10 +185,6 @@ def prepare_output(out_dir: Path) -> None:
         raise InputError(f"cannot create the output folder {out_dir}: {e.strerror}") from e
 
 
-TRUTH_IMAGE_TOL = 1e-4  # interpolation tolerance of the ground truth (docs/forward-model.md §8): 4× faster than
-#                         the default 1e-5, still 100× below the noise the comparison resolves
-
-
 def _single_head(geom: ScanGeometry, x: float, y: float) -> ScanGeometry:
     """The geometry of a one-head scan at (x, y): with an interpolating basis (hat) the light field at a head is
     reconstructed from that head's image alone, bit-identical to the same head in the whole scan."""
@@ -206,7 +202,8 @@ def _compare(data: Path, manifest: dict[str, Any], cfg: DemoConfig, cam: Simulat
     sums = {k: ErrorSums() for k in ("exact", "approx", "clean", "pinhole")}
     r_sum = r_sq = 0.0
     r_count = 0
-    sigmas = []
+    # σ/|L̃| of every compared sample, float32: the median needs them all (one image per head)
+    sigmas = np.empty((len(heads), cfg.height, cfg.width), np.float32)
     for k, (m, n) in enumerate(heads):  # head by head: progress, and Ctrl-C between heads
         # the head where the gantry put it (whole motor steps), as recorded in the data set
         x, y = exr.header(data / files[m, n]).attr("filtercam:head_mm", "doublevector")
@@ -221,7 +218,7 @@ def _compare(data: Path, manifest: dict[str, Any], cfg: DemoConfig, cam: Simulat
         t0 = time.perf_counter()
         # L̃ from its true coefficients (docs/theory.md §5: for the exact Ψ the coefficients are the pixel samples)
         truth = light_field(interruptible(forward.ground_truth, cam.scene, head, cam.dual, cam.sensor,
-                                          order=RENDER["order"], image_tol=TRUTH_IMAGE_TOL)).astype(np.float64)
+                                          order=RENDER["order"])).astype(np.float64)
         t1 = time.perf_counter()
         clean = light_field(interruptible(forward.irradiance, cam.scene, head, cam.dual, cam.sensor, **RENDER))
         pinhole = light_field(interruptible(forward.irradiance, cam.scene, head, forward.Filter.pinhole(),
@@ -238,12 +235,12 @@ def _compare(data: Path, manifest: dict[str, Any], cfg: DemoConfig, cam: Simulat
         ok = np.isfinite(values) & (sd > 0)
         r = (values[ok] - truth[ok]) / sd[ok]
         r_sum, r_sq, r_count = r_sum + float(r.sum()), r_sq + float(np.sum(r * r)), r_count + r.size
-        sigmas.append(np.where(ok & (np.abs(truth) > 0), sd / np.abs(truth), np.nan).ravel())
+        sigmas[k] = np.where(ok & (np.abs(truth) > 0), sd / np.abs(truth), np.nan)
         if progress is not None:
             progress("ground truth", k + 1, len(heads))
     mean = r_sum / r_count
     return {"exact": sums["exact"].relative, "approx": sums["approx"].relative, "clean": sums["clean"].relative,
-            "pinhole": sums["pinhole"].relative, "sigma": float(np.nanmedian(np.concatenate(sigmas))),
+            "pinhole": sums["pinhole"].relative, "sigma": float(np.nanmedian(sigmas)),
             "r_mean": mean, "r_var": r_sq / r_count - mean * mean, "heads": len(heads)}
 
 
