@@ -27,6 +27,15 @@ gadget() {
   BG_PIDS="$BG_PIDS $GADGET_PID"
 }
 
+# usb_board SERIAL: dummy_hcd + raw_gadget, udevd, and the simulated controller on them, enumerated.
+usb_board() {
+  modprobe dummy_hcd
+  modprobe raw_gadget
+  start_udev
+  gadget --serial "$1"
+  wait_usb 1209:0001 present
+}
+
 # wait_usb VID:PID present|absent: poll the kernel's device list (at most 60 s of guest time).
 wait_usb() {
   i=0

@@ -13,6 +13,12 @@ step "libcamera's own view (cam -l)"
 cam -l > "$OUT/cam-l.txt" 2>&1
 cat "$OUT/cam-l.txt"
 expect_in "$OUT/cam-l.txt" "platform/vimc.0 Sensor B"
+step "libcamera's own answer to a raw stream role (cam -s role=raw -I): what the vimc handler offers"
+cam -c 1 -s role=raw -I > "$OUT/cam-raw.txt" 2>&1 || true
+grep -E '^[0-9]+: |Pixelformat' "$OUT/cam-raw.txt"
+# measured with libcamera 0.0.3: "0: 1920x1080-BGR888", pixel formats BGR888 and RGB888 only
+grep 'Pixelformat' "$OUT/cam-raw.txt" | grep -Ev ' (BGR888|RGB888) ' && die "libcamera now offers another format for the raw role: revisit the shim"
+expect_in "$OUT/cam-raw.txt" "Pixelformat: BGR888"
 step "filtercam camera list / info"
 fc camera list | tee "$OUT/list.txt"
 expect_in "$OUT/list.txt" "libcamera:platform/vimc.0 Sensor B"

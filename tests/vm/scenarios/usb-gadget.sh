@@ -5,11 +5,7 @@
 set -eu
 . "$FILTERCAM_REPO/tests/vm/lib.sh"
 SERIAL=00000000000000000000CAFE
-modprobe dummy_hcd
-modprobe raw_gadget
-start_udev
-gadget --serial "$SERIAL"
-wait_usb 1209:0001 present
+usb_board "$SERIAL"
 
 step "lsusb -v: the descriptors the kernel read from the firmware's stack"
 lsusb -v -d 1209:0001 > "$OUT/lsusb.txt" 2>&1 || true
