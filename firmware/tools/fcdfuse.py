@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: MIT
-"""Make or check DfuSe (.dfu) files: a thin command line over filtercam.firmware.dfuse_file, the project's one
+"""Make or check DfuSe (.dfu) files: a thin command line over fcfiles.dfuse_file, the project's one
 reader and writer of the format (ST UM0391; layout documented there).
 
 One element per contiguous flash region, so the ROM bootloader erases only the sectors the image
@@ -15,11 +15,10 @@ from typing import Optional
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, _HERE)
-sys.path.insert(0, os.path.join(_HERE, "..", "..", "host", "python"))  # the filtercam package, standard library only
+sys.path.insert(0, os.path.join(_HERE, "..", "image"))  # fcfiles, the file formats (standard library only)
 import fcelf  # noqa: E402
 
-from filtercam.errors import FiltercamError  # noqa: E402
-from filtercam.firmware.dfuse_file import (  # noqa: E402,F401
+from fcfiles.dfuse_file import (  # noqa: E402,F401
     BCD_DFUSE,
     ELEMENT,
     PREFIX,
@@ -34,7 +33,7 @@ from filtercam.firmware.dfuse_file import (  # noqa: E402,F401
     flat_image,
     parse,
 )
-from filtercam.firmware.errors import DfuseError  # noqa: E402,F401
+from fcfiles.errors import DfuseError, FiltercamError  # noqa: E402,F401
 
 
 def from_elf(path: str, max_gap: int) -> DfuseFile:

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: MIT
 """Stamp the filtercam image header into a linked .elf (image_size and crc32) and read it back from a
-.bin, .elf or .dfu. The header's layout and CRC rule live in filtercam.firmware.image_header, the project's one
+.bin, .elf or .dfu. The header's layout and CRC rule live in fcfiles.image_header, the project's one Python
 implementation (documented there and in docs/firmware.md); this file adds only what needs the ELF.
 """
 from __future__ import annotations
@@ -16,14 +16,13 @@ from typing import Optional
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, _HERE)
-sys.path.insert(0, os.path.join(_HERE, "..", "..", "host", "python"))  # the filtercam package, standard library only
+sys.path.insert(0, os.path.join(_HERE, "..", "image"))  # fcfiles, the file formats (standard library only)
 import fcelf  # noqa: E402
 
-from filtercam.atomic import atomic_write_bytes  # noqa: E402
-from filtercam.errors import FiltercamError  # noqa: E402
-from filtercam.firmware.dfuse_file import DfuseFile, Target, flat_image, parse  # noqa: E402
-from filtercam.firmware.errors import ImageError  # noqa: E402,F401
-from filtercam.firmware.image_header import (  # noqa: E402,F401
+from fcfiles.atomic import atomic_write_bytes  # noqa: E402
+from fcfiles.dfuse_file import DfuseFile, Target, flat_image, parse  # noqa: E402
+from fcfiles.errors import FiltercamError, ImageError  # noqa: E402,F401
+from fcfiles.image_header import (  # noqa: E402,F401
     CRC_FIELD,
     HDR_FORMAT,
     HDR_OFFSET,

@@ -30,7 +30,7 @@ from typing import Any, Callable, Optional
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-sys.path.append(os.path.join(HERE, "..", "..", "host", "python"))  # only if filtercam is not installed
+sys.path.append(os.path.join(HERE, "..", "..", "firmware", "image"))  # fcfiles, if filtercam is not installed
 
 import fcsim_client as fc  # noqa: E402
 import run  # noqa: E402  (the simulator engineer's harness: gi / UMockdev imports, Harness, daemon helpers)

@@ -2,23 +2,25 @@
 """The filtercam application as the emulated STM32F411 board runs it after the ROM bootloader jumps to it: what
 the board's flash holds decides whether and as what it enumerates.
 
-If the flash at 0x08000000 holds an image whose header and CRC verify (filtercam.firmware.image_header), the
+If the flash at 0x08000000 holds an image whose header and CRC verify (fcfiles.image_header), the
 board enumerates with the controller's USB identity (the descriptor tables of protocol/src/usb_descriptors.c,
 read through filtercam.protocol) and answers, on the vendor interface, IDENTIFY with the board id and firmware
-version of that image header and DETACH with ACK then a detach; on the DFU run-time interface GETSTATUS,
+version of that image header, CLOCK_QUERY and GET_STATUS (which the host's client sends when it opens a session)
+and DETACH with ACK then a detach; on the DFU run-time interface GETSTATUS,
 GETSTATE and DETACH. Anything else gets ERROR NOT_SUPPORTED: the motion firmware itself runs in the simulator
 (filtercam-sim), which dfuse_rom.py --app sim pairs with the same emulated ROM.
 """
 from __future__ import annotations
 
 import errno
+import time
 from typing import Any
 
 from model_usb import ModelDevice
 from stm32_flash import BASE, Flash
 
-from filtercam.firmware.errors import ImageError
-from filtercam.firmware.image_header import Header, verify
+from fcfiles.errors import ImageError
+from fcfiles.image_header import Header, verify
 
 DFU_IF = 1
 DFU_DETACH, DFU_GETSTATUS, DFU_GETSTATE = 0, 3, 5
@@ -86,8 +88,13 @@ class FirmwareApp(ModelDevice):
                 self._reply(p.IdentifyRsp(proto_major=p.PROTO_MAJOR, proto_minor=p.PROTO_MINOR,
                                           fw_major=h.fw_version >> 16, fw_minor=(h.fw_version >> 8) & 0xFF,
                                           fw_patch=h.fw_version & 0xFF, axis_count=3, queue_capacity=16,
-                                          reserved=0, capabilities=0, build_id=0, board_uid=list(self.uid),
-                                          board_type=h.board_id), v.seq)
+                                          reserved=0, capabilities=int(p.Cap.DFU_DETACH), build_id=0,
+                                          board_uid=list(self.uid), board_type=h.board_id), v.seq)
+            elif isinstance(m, p.ClockQuery):  # the host's client seeds its clock estimate when it opens a session
+                self._reply(p.Clock(time_us=time.monotonic_ns() // 1000), v.seq)
+            elif isinstance(m, p.GetStatus):
+                self._reply(p.StatusRsp(state=int(p.State.UNHOMED), current_move_id=0xFFFF,
+                                        time_us=time.monotonic_ns() // 1000), v.seq)
             elif isinstance(m, p.Detach):
                 self._reply(p.Ack(request_id=int(p.MsgId.DETACH), state=int(p.State.UNHOMED)), v.seq)
                 self.detach_via = "protocol"

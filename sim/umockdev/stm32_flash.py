@@ -4,7 +4,7 @@
 Used by the emulated ROM bootloader (dfuse_rom_model.py) and the application model (fw_app_model.py)."""
 from __future__ import annotations
 
-from filtercam.atomic import atomic_write_bytes
+from fcfiles.atomic import atomic_write_bytes
 
 BASE = 0x08000000
 KIB = 1024

@@ -16,7 +16,7 @@ from typing import Any
 
 import pytest
 
-from filtercam.firmware import dfuse_file
+from fcfiles import dfuse_file
 
 REPO = Path(__file__).resolve().parents[2]
 HARNESS = REPO / "sim" / "umockdev" / "dfuse_rom.py"

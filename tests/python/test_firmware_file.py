@@ -27,8 +27,9 @@ from firmware_support import (
     restamp,
 )
 
+from fcfiles import dfuse_file, image_header
 from filtercam.cli.firmware import firmware
-from filtercam.firmware import dfuse_file, image_header, load_firmware, parse_firmware
+from filtercam.firmware import load_firmware, parse_firmware
 from filtercam.firmware.errors import BoardMismatchError, DfuseError, FirmwareFileError, ImageError
 
 

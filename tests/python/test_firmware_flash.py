@@ -24,7 +24,7 @@ from firmware_support import (
     run_world,
 )
 
-from filtercam.firmware import dfuse_file
+from fcfiles import dfuse_file
 
 pytestmark = [needs_umockdev, pytest.mark.integration]
 OLD = 0x000009  # version 0.0.9 of the image already on the board

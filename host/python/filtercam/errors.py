@@ -11,24 +11,9 @@ from __future__ import annotations
 
 from typing import Any, NoReturn
 
-
-class FiltercamError(Exception):
-    """A failure the user can act on; the CLI prints its message and exits with `exit_code`."""
-
-    exit_code: int = 1
-
-    def __init__(self, message: str = "", *, code: int = 0, name: str = "", remedy: str = "") -> None:
-        super().__init__(message if not remedy else f"{message}. {remedy}")
-        self.code = code
-        self.name = name
-        self.remedy = remedy
-        self.detail_message = message
-
-
-class InputError(FiltercamError):
-    """Malformed or out-of-range input (a file, a parameter); nothing was written."""
-
-    exit_code = 2
+# The root of the hierarchy is defined in fcfiles, the layer below, so that the firmware tools raise it too.
+from fcfiles.errors import FiltercamError as FiltercamError
+from fcfiles.errors import InputError as InputError
 
 
 class NoSolutionError(InputError):

@@ -13,6 +13,7 @@ blocking call releases the GIL; long waits run in short slices so Ctrl-C (Keyboa
 """
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import threading
 import time
@@ -24,10 +25,41 @@ import numpy.typing as npt
 
 from filtercam import gantry_input as gi
 from filtercam.errors import DeviceError, FiltercamError, InputError, fault_error
-from filtercam.protocol_table import ConfigureAxis, FieldSpec, Move, SetAux, Trigger
+from filtercam.protocol_table import (
+    PROTO_MAJOR,
+    PROTO_MINOR,
+    ClearFault,
+    ClockQuery,
+    ConfigKey,
+    ConfigRead,
+    ConfigSave,
+    ConfigureAxis,
+    ConfigWrite,
+    Detach,
+    Estop,
+    FaultCode,
+    FieldSpec,
+    GetAux,
+    GetStatus,
+    Heartbeat,
+    Home,
+    Identify,
+    Message,
+    Move,
+    MoveFlag,
+    MoveResult,
+    Reboot,
+    SetAux,
+    State,
+    Stop,
+    Trigger,
+    config_axis_key,
+)
 
 SLICE_MS = 100  # longest uninterruptible wait inside a blocking Python call
 MAX_AXES = 4
+NO_MOVE = 0xFFFF  # STATUS_RSP.current_move_id when no move runs (one above the largest MOVE.move_id)
+AXIS_FIELDS = range(1, len(ConfigureAxis.FIELDS))  # CONFIGURE_AXIS fields that are configuration keys (not `axis`)
 _T = TypeVar("_T")
 
 
@@ -38,7 +70,20 @@ def _core() -> Any:
 
 
 def _state_bits() -> dict[str, int]:
-    return {name: value for value, name, _doc in _core().protocol_states()}
+    return {s.name: int(s) for s in State}
+
+
+def _field_index(message: type[Message], name: str) -> int:
+    """Index of field `name` in `message`'s wire order (for CONFIGURE_AXIS: its configuration key's field part)."""
+    return next(i for i, f in enumerate(message.FIELDS) if f.name == name)
+
+
+def _name(enum_type: type[State] | type[FaultCode], value: int) -> str:
+    """The table name of a state or fault value (the number as text if the table does not know it)."""
+    try:
+        return enum_type(value).name
+    except ValueError:
+        return str(value)
 
 
 @dataclass(frozen=True)
@@ -85,11 +130,9 @@ class Status:
 
     @staticmethod
     def _from(d: Mapping[str, Any]) -> "Status":
-        states = {v: n for n, v in _state_bits().items()}
-        faults = {c: n for c, n, _m, _r in _core().protocol_faults()}
         return Status(
-            state=states.get(d["state"], str(d["state"])),
-            fault=faults.get(d["fault"], str(d["fault"])),
+            state=_name(State, d["state"]),
+            fault=_name(FaultCode, d["fault"]),
             homed=tuple(bool(d["homed_mask"] >> a & 1) for a in range(MAX_AXES)),
             moving=tuple(bool(d["moving_mask"] >> a & 1) for a in range(MAX_AXES)),
             limits=tuple((bool(d["limit_mask"] >> 2 * a & 1), bool(d["limit_mask"] >> (2 * a + 1) & 1))
@@ -97,7 +140,7 @@ class Status:
             position_mm=np.asarray(d["position_um"], dtype=np.float64) / 1000.0,
             inputs=int(d["inputs"]), outputs=int(d["outputs"]), queue_depth=int(d["queue_depth"]),
             watchdog_ms=int(d["watchdog_ms"]),
-            current_move_id=None if d["current_move_id"] == 0xFFFF else int(d["current_move_id"]),
+            current_move_id=None if d["current_move_id"] == NO_MOVE else int(d["current_move_id"]),
             device_us=int(d["time_us"]), raw=dict(d))
 
 
@@ -198,17 +241,18 @@ class Gantry:
         return self._slices(timeout, lambda ms: bool(self._h.wait_connected(ms)))
 
     # ------------------------------------------------------------------ commands (one per protocol request)
-    def _req(self, name: str, **fields: Any) -> dict[str, Any]:
-        return dict(self._h.request(name, fields))
+    def _req(self, request: Message) -> dict[str, Any]:
+        """Send one request (a generated message dataclass); the response's fields."""
+        return dict(self._h.request(request.NAME.lower(), dataclasses.asdict(request)))
 
     def identify(self) -> dict[str, Any]:
         """IDENTIFY again (new device session; re-checks the protocol version)."""
-        self._req("identify", host_major=_core().protocol_version()[0], host_minor=_core().protocol_version()[1])
+        self._req(Identify(host_major=PROTO_MAJOR, host_minor=PROTO_MINOR))
         return self.identity()
 
     def status(self) -> Status:
         """GET_STATUS."""
-        return Status._from(self._req("get_status"))
+        return Status._from(self._req(GetStatus()))
 
     def configure_axis(self, axis: int, *, steps_per_mm: float, travel_mm: tuple[float, float],
                        max_velocity_mm_s: float, max_accel_mm_s2: float, home_fast_mm_s: float,
@@ -216,18 +260,17 @@ class Gantry:
                        backlash_mm: float = 0.0, settle_us: int = 0, flags: int = 0) -> None:
         """CONFIGURE_AXIS: the mechanics of one axis (RAM; :meth:`config_save` persists). Every value is checked
         against its protocol range (name, range and unit in the error) before anything is sent."""
-        self._req("configure_axis", **axis_fields(axis, steps_per_mm=steps_per_mm, travel_mm=travel_mm,
+        self._req(ConfigureAxis(**axis_fields(axis, steps_per_mm=steps_per_mm, travel_mm=travel_mm,
                                                   max_velocity_mm_s=max_velocity_mm_s,
                                                   max_accel_mm_s2=max_accel_mm_s2, home_fast_mm_s=home_fast_mm_s,
                                                   home_slow_mm_s=home_slow_mm_s, home_backoff_mm=home_backoff_mm,
                                                   home_position_mm=home_position_mm, backlash_mm=backlash_mm,
-                                                  settle_us=settle_us, flags=flags))
+                                                  settle_us=settle_us, flags=flags)))
 
     def axis_config(self, axis: int) -> dict[str, Any] | None:
         """The axis's configuration as the device holds it (mm and mm/s), None if it was never configured."""
         gi.integer(axis, "axis", gi.spec(ConfigureAxis, "axis"))
-        raw = {f.name: self.config_read(0x1000 + 0x100 * axis + i) for i, f in enumerate(ConfigureAxis.FIELDS)
-               if i > 0}
+        raw = {ConfigureAxis.FIELDS[i].name: self.config_read(config_axis_key(axis, i)) for i in AXIS_FIELDS}
         if raw["steps_per_mm_milli"] == 0:
             return None
         out: dict[str, Any] = {"axis": axis, "flags": raw["flags"], "steps_per_mm": raw["steps_per_mm_milli"] / 1000,
@@ -241,14 +284,15 @@ class Gantry:
         """Every device key and the keys of the configured axes: name, value, unit, range, default."""
         core = _core()
         ident = self.identity()
-        keys = [k for k in range(1, 0x100) if core.config_key_info(k)]
+        keys: list[tuple[int | None, int]] = [(None, int(k)) for k in ConfigKey]
+        steps = _field_index(ConfigureAxis, "steps_per_mm_milli")
         for axis in range(int(ident["axis_count"])):
-            if self.config_read(0x1000 + 0x100 * axis + 2):  # steps_per_mm_milli is 0 until configured
-                keys += [0x1000 + 0x100 * axis + f for f in range(1, len(ConfigureAxis.FIELDS))]
+            if self.config_read(config_axis_key(axis, steps)):  # 0 until the axis is configured
+                keys += [(axis, config_axis_key(axis, f)) for f in AXIS_FIELDS]
         rows = []
-        for k in keys:
+        for owner, k in keys:
             info = dict(core.config_key_info(k))
-            name = info["name"] if k < 0x1000 else f"axis{(k >> 8) & 0xF}.{info['name']}"
+            name = info["name"] if owner is None else f"axis{owner}.{info['name']}"
             rows.append({"key": k, "name": name, "value": self.config_read(k), "unit": info["unit"],
                          "min": info["min"], "max": info["max"], "default": info["default"], "doc": info["doc"]})
         return rows
@@ -261,17 +305,17 @@ class Gantry:
         chosen = list(range(n) if axes is None else axes)
         for a in chosen:
             gi.integer(a, "axis", gi.spec(ConfigureAxis, "axis"), hi=MAX_AXES - 1)
-        self._req("home", axis_mask=sum(1 << a for a in set(chosen)))
+        self._req(Home(axis_mask=sum(1 << a for a in set(chosen))))
         if wait:
             deadline = None if timeout is None else time.monotonic() + timeout
-            while self.status().state == "HOMING":
+            while self.status().state == State.HOMING.name:
                 left = None if deadline is None else deadline - time.monotonic()
                 if left is not None and left <= 0:
                     raise DeviceError(f"homing did not finish within {timeout} s")
                 ev = self.next_event(min(0.25, left) if left is not None else 0.25)
                 if ev is not None and ev.name == "HOMED" and progress is not None:
                     progress(ev)
-            self._wait_not({"HOMING"}, 1.0)
+            self._wait_not({State.HOMING.name}, 1.0)
         return self.status()
 
     def move(self, target_mm: Mapping[int, float] | Sequence[float], *, move_id: int | None = None,
@@ -286,40 +330,40 @@ class Gantry:
                               for a in targets):
             raise InputError(f"axes must be 0..{MAX_AXES - 1}")
         with self._lock:
-            mid = next(self._move_ids) % 0xFFFF if move_id is None else move_id
+            mid = next(self._move_ids) % NO_MOVE if move_id is None else move_id
         gi.integer(mid, "move_id", gi.spec(Move, "move_id"))
         um = [0] * MAX_AXES
         for a, mm in targets.items():
             um[a] = gi.mm_to_um(mm, f"target {AXIS_NAMES[a]}", gi.spec(Move, "target_um"))
         fields = trigger_fields(trigger, trigger_width_us, trigger_count, trigger_interval_us)
-        q = self._req("move", move_id=mid, axis_mask=sum(1 << a for a in targets), flags=1 if trigger else 0,
-                      target_um=um,
-                      max_velocity_um_s=gi.mm_to_um(max_velocity_mm_s, "speed", gi.spec(Move, "max_velocity_um_s"),
-                                                    zero_means="the axis limit"),
-                      max_accel_um_s2=gi.mm_to_um(max_accel_mm_s2, "acceleration", gi.spec(Move, "max_accel_um_s2"),
-                                                  zero_means="the axis limit"),
-                      **fields)
+        q = self._req(Move(move_id=mid, axis_mask=sum(1 << a for a in targets),
+                           flags=int(MoveFlag.TRIGGER) if trigger else 0, target_um=um,
+                           max_velocity_um_s=gi.mm_to_um(max_velocity_mm_s, "speed", gi.spec(Move, "max_velocity_um_s"),
+                                                         zero_means="the axis limit"),
+                           max_accel_um_s2=gi.mm_to_um(max_accel_mm_s2, "acceleration",
+                                                       gi.spec(Move, "max_accel_um_s2"), zero_means="the axis limit"),
+                           **fields))
         if not wait:
             return {k: v for k, v in q.items() if k not in ("name", "seq")}
         done = self._slices(timeout, lambda ms: self._h.wait_move(mid, ms))
         if done is None:
             raise MoveTimeoutError(f"move {mid} did not finish within {timeout} s")
-        if done["result"] == 2:
+        if done["result"] == MoveResult.ABORTED:
             st = self.status()
             raise fault_error(int(st.raw["fault"]), st.state)
         return {k: v for k, v in done.items() if k not in ("name", "seq")}
 
     def stop(self) -> None:
         """STOP: decelerate, flush the queue (positions stay valid)."""
-        self._req("stop")
+        self._req(Stop())
 
     def estop(self) -> None:
         """ESTOP: stop at once, outputs off, positions lost."""
-        self._req("estop")
+        self._req(Estop())
 
     def clear_fault(self) -> None:
         """CLEAR_FAULT (raises CausePersistsError while the cause is present)."""
-        self._req("clear_fault")
+        self._req(ClearFault())
 
     def jog(self, delta_mm: Mapping[int, float], **move_args: Any) -> dict[str, Any]:
         """MOVE relative to the commanded position (mm per axis); the target is checked against the axis's
@@ -341,28 +385,28 @@ class Gantry:
 
     def trigger(self, width_us: int = 1000, count: int = 1, interval_us: int = 0) -> None:
         """TRIGGER: fire the camera trigger now (count pulses)."""
-        self._req("trigger", width_us=gi.integer(width_us, "width_us", gi.spec(Trigger, "width_us")),
-                  count=gi.integer(count, "count", gi.spec(Trigger, "count")),
-                  interval_us=gi.integer(interval_us, "interval_us", gi.spec(Trigger, "interval_us")))
+        self._req(Trigger(width_us=gi.integer(width_us, "width_us", gi.spec(Trigger, "width_us")),
+                          count=gi.integer(count, "count", gi.spec(Trigger, "count")),
+                          interval_us=gi.integer(interval_us, "interval_us", gi.spec(Trigger, "interval_us"))))
 
     def set_aux(self, mask: int, value: int) -> dict[str, int]:
         """SET_AUX: outputs = (outputs & ~mask) | (value & mask); returns outputs and inputs."""
-        r = self._req("set_aux", mask=gi.integer(mask, "mask", gi.spec(SetAux, "mask")),
-                      value=gi.integer(value, "value", gi.spec(SetAux, "value")))
+        r = self._req(SetAux(mask=gi.integer(mask, "mask", gi.spec(SetAux, "mask")),
+                             value=gi.integer(value, "value", gi.spec(SetAux, "value"))))
         return {"outputs": int(r["outputs"]), "inputs": int(r["inputs"])}
 
     def get_aux(self) -> dict[str, int]:
         """GET_AUX: auxiliary outputs and inputs."""
-        r = self._req("get_aux")
+        r = self._req(GetAux())
         return {"outputs": int(r["outputs"]), "inputs": int(r["inputs"])}
 
     def heartbeat(self, timeout_ms: int) -> None:
         """HEARTBEAT with a watchdog timeout (normally automatic; see set_heartbeat)."""
-        self._req("heartbeat", timeout_ms=timeout_ms)
+        self._req(Heartbeat(timeout_ms=timeout_ms))
 
     def config_read(self, key: int | str) -> int:
         """CONFIG_READ a key (number or name, e.g. "QUEUE_LOW_MARK" or "axis0.steps_per_mm_milli")."""
-        return int(self._req("config_read", key=config_key(key))["value"])
+        return int(self._req(ConfigRead(key=config_key(key)))["value"])
 
     def config_write(self, key: int | str, value: int) -> int:
         """CONFIG_WRITE (RAM); returns the value now in effect. The value is checked against the key's range (and
@@ -372,11 +416,11 @@ class Gantry:
         if info is None:
             raise InputError(f"unknown configuration key {key!r} (see `filtercam gantry config list`)")
         v = gi.config_value(str(key), value, dict(info))
-        return int(self._req("config_write", key=k, value=v)["value"])
+        return int(self._req(ConfigWrite(key=k, value=v))["value"])
 
     def config_save(self) -> None:
         """CONFIG_SAVE: persist the configuration to flash."""
-        self._req("config_save")
+        self._req(ConfigSave())
 
     def safety(self) -> SafetyChannel:
         """The safety channel of this session's in-process simulator (a second client in this process); for USB
@@ -385,15 +429,15 @@ class Gantry:
 
     def clock_query(self) -> int:
         """CLOCK_QUERY: the device clock in µs since boot."""
-        return int(self._req("clock_query")["time_us"])
+        return int(self._req(ClockQuery())["time_us"])
 
     def reboot(self) -> None:
         """REBOOT the controller (the session reconnects; positions are lost)."""
-        self._req("reboot", magic=0x54424F52)
+        self._req(Reboot())  # its one allowed magic value is the dataclass default
 
     def detach(self) -> None:
         """DETACH into the DFU bootloader (for firmware updates)."""
-        self._req("detach", magic=0x55464644)
+        self._req(Detach())  # its one allowed magic value is the dataclass default
 
     # ------------------------------------------------------------------ events
     def events(self, timeout: float | None = None) -> Iterator[Event]:
@@ -429,7 +473,7 @@ class Gantry:
         if not self.wait_state(others, timeout):
             raise DeviceError(f"controller still {'/'.join(sorted(states))} after {timeout} s")
         st = self.status()
-        if st.state in ("FAULT", "ESTOP"):
+        if st.state in (State.FAULT.name, State.ESTOP.name):
             raise fault_error(int(st.raw["fault"]), st.state)
 
     @staticmethod
@@ -538,15 +582,13 @@ def config_key(key: int | str) -> int:
     k = key.strip()
     if k.lower().startswith("axis") and "." in k:
         axis_part, fld = k[4:].split(".", 1)
-        for f in range(1, 13):
-            info = core.config_key_info(0x1000 + 0x100 * int(axis_part) + f)
+        for f in AXIS_FIELDS:
+            info = core.config_key_info(config_axis_key(int(axis_part), f))
             if info and info["name"] == fld:
                 return int(info["key"])
         raise InputError(f"unknown axis configuration field {fld!r}")
     if k.lower().startswith("0x") or k.isdigit():
         return int(k, 0)
-    for cand in range(1, 0x100):
-        info = core.config_key_info(cand)
-        if info and info["name"].upper() == k.upper():
-            return cand
+    if k.upper() in ConfigKey.__members__:
+        return int(ConfigKey[k.upper()])
     raise InputError(f"unknown configuration key {key!r}")

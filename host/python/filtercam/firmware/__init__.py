@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: MIT
-"""Firmware updates of the gantry controller: the .dfu file format and image header (standard library only,
-shared with the firmware build's tools), and a DFU 1.1 / DfuSe client on pyusb that updates a controller
-through its STM32 ROM bootloader.
+"""Firmware updates of the gantry controller: a checked .dfu file (its format and the image header are fcfiles,
+the standard-library layer the firmware build's tools share), the controller identified and detached through
+libfiltercam's client, and a DFU 1.1 / DfuSe client on pyusb that updates it through its STM32 ROM bootloader.
 
     from filtercam.firmware import load_firmware, Flasher
     fw = load_firmware("filtercam-fw.dfu")          # every check before any device is touched

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from filtercam.firmware.image_header import board_name
+from fcfiles.image_header import board_name
 from filtercam.protocol_table import BoardType
 
 ST_VID, ST_DFU_PID = 0x0483, 0xDF11

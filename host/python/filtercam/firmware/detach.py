@@ -38,7 +38,7 @@ def detach(serial: str | None = None, method: str = "dfu") -> DetachReport:
             raise discovery.denied_error(denied, "a filtercam controller")
         who = f"controller {serial}" if serial else "filtercam controller"
         raise NoDfuDeviceError(f"no {who} found on USB")
-    ident = identify(app.dev)
+    ident = identify(app.serial)
     spec = board(ident.board_id)
     if spec is None:
         raise FirmwareDeviceError(f"controller {app.serial} is board id {ident.board_id}, which this tool does not "

@@ -1,6 +1,9 @@
 # SPDX-License-Identifier: MIT
 """Finding the controller and its ROM bootloader on USB, and matching one to the other by serial number.
 
+Controllers are listed by the one C client (fc_device_list through filtercam._core); the ROM bootloaders, which
+speak DFU only, with pyusb.
+
 The controller's serial is its MCU's 96-bit unique id as 24 hex digits (fcproto/usb.h). The STM32 ROM
 bootloader derives a shorter serial from the same id: 8 hex digits of (uid0 + uid2) and the top 4 hex digits of
 uid1 (the rule ST's USB device library and ROM share), so the bootloader a controller detached into can be told
@@ -18,8 +21,8 @@ from filtercam.firmware import usb_io
 from filtercam.firmware.boards import Board
 from filtercam.firmware.errors import UDEV_REMEDY, FirmwareDeviceError, NoDfuDeviceError, UsbPermissionError
 
-# fcproto/usb.h: FCP_USB_VID, FCP_USB_PID, FCP_USB_STR_PRODUCT (tests compare them with the C tables).
-APP_VID, APP_PID = 0x1209, 0x0001
+# fcproto/usb.h: FCP_USB_STR_PRODUCT (tests compare it with the C tables); fc_device_list matches VID and PID,
+# which the controller shares with other pid.codes test devices, so the product string is checked too.
 APP_PRODUCT = "filtercam gantry controller"
 POLL_S = 0.05
 T = TypeVar("T")
@@ -27,11 +30,14 @@ T = TypeVar("T")
 
 @dataclass
 class Found:
-    """A USB device of interest: pyusb handle, serial (None if it has none) and where it is."""
+    """A USB device of interest: pyusb handle (None for a controller, which the C client opens by serial),
+    serial (None if it has none), where it is, and its libusb bus number and address."""
 
-    dev: usb.core.Device
+    dev: usb.core.Device | None
     serial: str | None
     location: str
+    bus: int = 0
+    address: int = 0
 
 
 def uid_from_serial(serial: str) -> tuple[int, int, int]:
@@ -58,13 +64,29 @@ def rom_matches(rom_serial: str | None, controller_serial: str) -> bool:
         return False
 
 
-def _scan(vid: int, pid: int, product: str | None) -> tuple[list[Found], list[str]]:
+def list_controllers() -> tuple[list[Found], list[str]]:
+    """Controllers running the application, and the locations of those that may not be opened."""
+    from filtercam import _core
+    from filtercam.errors import result_code
+
+    denied_code = result_code("FC_ERR_ACCESS")
     found, denied = [], []
-    for dev in usb_io.find(vid, pid):
+    for d in _core.device_list():
+        where = usb_io.location(int(d["bus"]), int(d["address"]))
+        if d["access"] == denied_code:
+            denied.append(where)
+        elif d["access"] == 0 and d["product"] == APP_PRODUCT:
+            found.append(Found(None, str(d["serial"]) or None, where, int(d["bus"]), int(d["address"])))
+        # anything else is gone, or not answering yet: the next scan sees it again
+    return found, denied
+
+
+def list_bootloaders(board: Board) -> tuple[list[Found], list[str]]:
+    """ROM bootloaders of `board`'s MCU, and the locations of those that may not be opened."""
+    found, denied = [], []
+    for dev in usb_io.find(board.rom_vid, board.rom_pid):
         where = usb_io.bus_location(dev)
         try:
-            if product is not None and usb_io.read_string(dev, dev.iProduct, "read product") != product:
-                continue
             serial = usb_io.read_string(dev, dev.iSerialNumber, "read serial number")
         except UsbPermissionError:
             denied.append(where)
@@ -73,18 +95,8 @@ def _scan(vid: int, pid: int, product: str | None) -> tuple[list[Found], list[st
             continue  # gone, or not answering yet: the next scan sees it again
         finally:
             usb_io.release(dev)
-        found.append(Found(dev, serial, where))
+        found.append(Found(dev, serial, where, dev.bus, dev.address))
     return found, denied
-
-
-def list_controllers() -> tuple[list[Found], list[str]]:
-    """Controllers running the application, and the locations of those that may not be opened."""
-    return _scan(APP_VID, APP_PID, APP_PRODUCT)
-
-
-def list_bootloaders(board: Board) -> tuple[list[Found], list[str]]:
-    """ROM bootloaders of `board`'s MCU, and the locations of those that may not be opened."""
-    return _scan(board.rom_vid, board.rom_pid, None)
 
 
 def pick_controller(found: list[Found], serial: str | None) -> Found | None:

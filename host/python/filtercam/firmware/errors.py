@@ -7,24 +7,16 @@ failure, 4 no device, 5 permission denied; an interrupted update exits 130 like 
 """
 from __future__ import annotations
 
-from filtercam.errors import DeviceError, DevicePermissionError, DisconnectedError, InputError, NoDeviceError
+# The file-format errors are defined in fcfiles, which the firmware build's tools share.
+from fcfiles.errors import DfuseError as DfuseError
+from fcfiles.errors import FirmwareFileError as FirmwareFileError
+from fcfiles.errors import ImageError as ImageError
+from filtercam.errors import DeviceError, DevicePermissionError, DisconnectedError, NoDeviceError
 
 UDEV_REMEDY = ("install the udev rules: sudo cp host/udev/70-filtercam.rules host/udev/71-stm32-dfu.rules "
                "/etc/udev/rules.d/ && sudo udevadm control --reload && sudo udevadm trigger, "
                "then add yourself to plugdev and replug the board")
 RERUN = "the board stays in its DFU bootloader: run `filtercam firmware flash FILE` again to finish"
-
-
-class FirmwareFileError(InputError, ValueError):
-    """A .dfu file or image that is malformed, has a bad CRC or does not fit the board; nothing was touched."""
-
-
-class DfuseError(FirmwareFileError):
-    """A malformed DfuSe file: bad signature, length, CRC or element layout."""
-
-
-class ImageError(FirmwareFileError):
-    """A malformed firmware image: missing or inconsistent header, or a CRC mismatch."""
 
 
 class BoardMismatchError(FirmwareFileError):

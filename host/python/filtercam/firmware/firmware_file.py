@@ -6,7 +6,7 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
-from filtercam.firmware import dfuse_file, image_header
+from fcfiles import dfuse_file, image_header
 from filtercam.firmware.boards import Board, board
 from filtercam.firmware.errors import FirmwareFileError
 

@@ -8,15 +8,15 @@ same command again finishes it: the tool then starts from the bootloader it find
 """
 from __future__ import annotations
 
-import contextlib
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Any, Callable, ContextManager, Iterator
+from typing import Any, Callable
 
-from filtercam.firmware import discovery, image_header
+from fcfiles import image_header
+from filtercam.firmware import discovery, usb_io
 from filtercam.firmware.dfu_defs import IF_PROTOCOL_RUNTIME
 from filtercam.firmware.dfu_device import DfuInterface
-from filtercam.firmware.dfuse import Advance, DfuseSession
+from filtercam.firmware.dfuse import DfuseSession
 from filtercam.firmware.discovery import Found
 from filtercam.firmware.errors import (
     RERUN,
@@ -31,17 +31,11 @@ from filtercam.firmware.errors import (
 from filtercam.firmware.firmware_file import FirmwareFile
 from filtercam.firmware.identify import Identity, identify, protocol_detach
 from filtercam.firmware.plan import FlashPlan, make_plan
+from filtercam.progress import Progress, no_progress
 
-Progress = Callable[[str, int], ContextManager[Advance]]
 Say = Callable[[str], None]
 BOOTLOADER_TIMEOUT_S = 10.0
 APPLICATION_TIMEOUT_S = 15.0
-
-
-@contextlib.contextmanager
-def no_progress(_label: str, _total: int) -> Iterator[Advance]:
-    """A progress sink that shows nothing."""
-    yield lambda _n: None
 
 
 def _quiet(_line: str) -> None:
@@ -73,14 +67,17 @@ def detach_controller(app: Found, method: str = "dfu") -> None:
     """Send the controller to its bootloader: DFU_DETACH on the run-time interface ("dfu") or the protocol's
     DETACH message ("protocol")."""
     if method == "protocol":
-        protocol_detach(app.dev)
+        protocol_detach(app.serial)
         return
-    _, rt = DfuInterface.find(app.dev, IF_PROTOCOL_RUNTIME)
+    dev = usb_io.find_at(app.bus, app.address)  # the DFU run-time interface is pyusb's, like all of DFU
+    if dev is None:
+        raise DfuDisconnectedError(f"the controller at {app.location} disconnected before the detach")
+    _, rt = DfuInterface.find(dev, IF_PROTOCOL_RUNTIME)
     rt.claim()
     rt.detach(rt.functional.detach_timeout_ms)
     if not rt.functional.will_detach:  # DFU 1.1 §5.1: the host then resets the bus within wDetachTimeout
         try:
-            app.dev.reset()
+            dev.reset()
         except Exception:  # noqa: BLE001 - the device may already be gone, which is the goal
             pass
 
@@ -123,7 +120,7 @@ class Flasher:
             report.started_in, report.bootloader_serial = "bootloader", rom.serial
             return rom
         assert app.serial is not None
-        ident = identify(app.dev)
+        ident = identify(app.serial)
         report.serial, report.previous_version = app.serial, ident.fw_version
         _check_identity(self.fw, ident, app)
         self.say(f"controller {app.serial}: {ident.board}, firmware {ident.fw_version} -> {self.fw.version}")
@@ -214,7 +211,7 @@ class Flasher:
             else:
                 hits = [a for a in apps if discovery.rom_matches(rom.serial, a.serial or "")] or \
                        [a for a in apps if a.location not in before]
-            return (hits[0], identify(hits[0].dev)) if len(hits) == 1 else None
+            return (hits[0], identify(hits[0].serial)) if len(hits) == 1 else None
 
         try:
             got = discovery.wait_for(probe, APPLICATION_TIMEOUT_S)

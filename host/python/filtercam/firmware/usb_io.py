@@ -75,7 +75,21 @@ def find(vid: int, pid: int) -> list[usb.core.Device]:
 
 def bus_location(dev: usb.core.Device) -> str:
     """'bus 001 device 004' for messages."""
-    return f"bus {dev.bus:03d} device {dev.address:03d}"
+    return location(dev.bus, dev.address)
+
+
+def location(bus: int, address: int) -> str:
+    """'bus 001 device 004' for a libusb bus number and device address."""
+    return f"bus {bus:03d} device {address:03d}"
+
+
+def find_at(bus: int, address: int) -> usb.core.Device | None:
+    """The device at this bus number and address, None if it is gone."""
+    try:
+        dev = usb.core.find(bus=bus, address=address)
+    except usb.core.NoBackendError as e:
+        raise FirmwareDeviceError("no libusb backend for pyusb: install libusb-1.0-0") from e
+    return dev if isinstance(dev, usb.core.Device) else None
 
 
 def release(dev: usb.core.Device) -> None:

@@ -138,6 +138,11 @@ static void drop_handle(usb_t *u)
     }
     while (u->in_flight > 0)
         pthread_cond_wait(&u->cv, &u->mu);
+    /* The transfers outlive the handle: libusb_free_transfer (and its debug log) reads transfer->dev_handle, which
+     * must not point at a closed handle. */
+    for (int i = 0; i < N_IN; i++)
+        u->in[i]->dev_handle = NULL;
+    u->out->dev_handle = NULL;
     libusb_device_handle *h = u->h;
     u->h = NULL;
     u->rx_count = 0;
@@ -398,10 +403,12 @@ static int usb_destroy_err(usb_t *u, int rc)
         drop_handle(u);
         pthread_mutex_unlock(&u->mu);
     }
-    ctx_stop(u);
+    /* Before libusb_exit: a transfer that was ever submitted holds a reference to its device, which freeing it
+     * drops, and a device's last reference is released into its context. */
     for (int i = 0; i < N_IN; i++)
         libusb_free_transfer(u->in[i]);
     libusb_free_transfer(u->out);
+    ctx_stop(u);
     pthread_mutex_destroy(&u->wmu);
     pthread_cond_destroy(&u->cv);
     pthread_mutex_destroy(&u->mu);

@@ -8,7 +8,8 @@
   suffix   16 B  bcdDevice, idProduct, idVendor, bcdDFU = 0x011A (u16 each), "UFD", bLength 16,
                  dwCRC u32 = CRC-32 of all preceding bytes without the final inversion (DFU 1.1 §B.1)
 
-Standard library only: the firmware build's tools (firmware/tools/fcdfuse.py) import this module.
+Standard library only: the firmware build (firmware/tools/fcdfuse.py) and the host package (filtercam.firmware)
+both import this module.
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ import zlib
 from dataclasses import dataclass, field
 from typing import List, Tuple
 
-from filtercam.firmware.errors import DfuseError
+from fcfiles.errors import DfuseError
 
 PREFIX = struct.Struct("<5sBIB")
 TARGET = struct.Struct("<6sBI255sII")

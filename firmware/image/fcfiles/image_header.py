@@ -19,9 +19,10 @@ image_size and crc32 after linking:
   0x20  4  crc32        CRC-32 (zlib/IEEE) of image bytes [0, image_size) in address order,
                         the hole skipped and these four CRC bytes taken as zero
 
-Standard library only (firmware/tools/fcimage.py imports it). The layout exists twice, the C struct the firmware
-links and the struct format here; tests/firmware_port/test_fwtools.py links the real image_header.c, stamps the
-image with this module and verifies it, so the two cannot drift apart unnoticed.
+Standard library only: the firmware build (firmware/tools/fcimage.py) and the host package (filtercam.firmware)
+both import this module, the one Python definition of the header. The firmware itself links the C struct of
+image_header.h; tests/firmware_port/test_fwtools.py links the real image_header.c, stamps the image with this
+module and verifies it, so the two cannot drift apart unnoticed.
 """
 from __future__ import annotations
 
@@ -29,8 +30,7 @@ import struct
 import zlib
 from dataclasses import asdict, dataclass
 
-from filtercam.firmware.errors import ImageError
-from filtercam.protocol_table import BoardType
+from fcfiles.errors import ImageError
 
 MAGIC = 0x4D494346
 HDR_VERSION = 1
@@ -38,8 +38,9 @@ HDR_FORMAT = "<IHHHHIIIIII"
 HDR_SIZE = struct.calcsize(HDR_FORMAT)
 HDR_OFFSET = 0x200
 CRC_FIELD = HDR_SIZE - 4
-BOARD_NAMES = {int(BoardType.STM32F411_BLACKPILL): "WeAct Black Pill STM32F411CE",
-               int(BoardType.SIMULATOR): "filtercam simulator"}
+# FCP_BOARD_* of protocol/include/fcproto/bits.def (tests/python/test_fwformat_layer.py compares them with the
+# generated table, which this layer cannot import).
+BOARD_NAMES = {1: "WeAct Black Pill STM32F411CE", 0xFFFE: "filtercam simulator"}
 assert HDR_SIZE == 36
 
 
