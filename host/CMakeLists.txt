@@ -26,7 +26,8 @@ add_subdirectory(src/camera)
 add_subdirectory(src/scan)
 
 # Public vs internal: only FC_API functions (filtercam/export.h) are visible outside the library.
-set_target_properties(filtercam fcresult PROPERTIES C_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+set_target_properties(filtercam fcresult PROPERTIES C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden
+                      VISIBILITY_INLINES_HIDDEN ON)
 
 # libfiltercam.so: the installed library (the static archives above, whole, with the protocol codec fcproto, whose
 # fcp_* functions are part of the API through gantry.h); built beside the static one, which the tree links.
@@ -39,6 +40,8 @@ target_link_libraries(filtercam_shared PRIVATE -Wl,--whole-archive $<TARGET_FILE
                       filtercam)  # again, normally: its own dependencies (libusb, libcamera, OpenEXR, …) and C++ linking
 add_dependencies(filtercam_shared filtercam fcresult fcproto fcsim_wire)
 target_link_options(filtercam_shared PRIVATE -Wl,--no-undefined)
+target_link_options(filtercam_shared PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/filtercam.map)
+set_property(TARGET filtercam_shared APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/filtercam.map)
 
 # Install rules (not in the Python wheel, which scikit-build installs from the same tree): the shared library, the
 # public headers (filtercam/ and the protocol's fcproto/, which gantry.h uses) and a pkg-config file.
@@ -46,7 +49,8 @@ if(NOT SKBUILD)
   include(GNUInstallDirs)
   install(TARGETS filtercam_shared LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT devel)
   install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/filtercam ${PROJECT_SOURCE_DIR}/protocol/include/fcproto
-          DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT devel)
+          DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT devel
+          PATTERN "*_sim.h" EXCLUDE)  # the simulator's API (filtercam_sim), which the installed library does not carry
   # relocatable: the prefix is found from the .pc file's own place, so `cmake --install --prefix DIR` works anywhere
   file(RELATIVE_PATH FILTERCAM_PC_TO_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
   configure_file(${CMAKE_CURRENT_SOURCE_DIR}/filtercam.pc.in ${CMAKE_CURRENT_BINARY_DIR}/filtercam.pc @ONLY)

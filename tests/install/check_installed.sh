@@ -16,6 +16,18 @@ libdir=$(pkg-config --variable=libdir filtercam)
 case "$cflags" in *"$src"*) echo "include path points into the source tree: $cflags" >&2; exit 1 ;; esac
 "$cc" -std=c11 -Wall -Wextra -Werror -pedantic $cflags "$src/tests/install/consumer.c" -o "$prefix/consumer_c" $libs
 "$cxx" -std=c++17 -Wall -Wextra -Werror $cflags "$src/tests/install/consumer.cpp" -o "$prefix/consumer_cpp" $libs
+# The library exports its API and nothing else: every function a public header declares at file scope, and no
+# symbol without the fc_/fcp_ prefix.
+exported=$(nm -D --defined-only "$libdir/libfiltercam.so" | awk '{print $3}')
+other=$(echo "$exported" | grep -v '^fc_\|^fcp_' || true)
+[ -z "$other" ] || { echo "exported without the fc_/fcp_ prefix: $other" >&2; exit 1; }
+declared=$(grep -h -E '^(FC_API )?[A-Za-z_][A-Za-z_0-9 ]*[ *](fc|fcp)_[a-z0-9_]+\(' "$prefix"/include/filtercam/*.h \
+           "$prefix"/include/fcproto/*.h | grep -v -E '^(static|typedef|extern|#)' |
+           sed -E 's/^[^(]*[ *]((fc|fcp)_[a-z0-9_]+)\(.*/\1/' | sort -u)
+for f in $declared; do
+  echo "$exported" | grep -qx "$f" || { echo "$f is declared in a public header but not exported (FC_API?)" >&2; exit 1; }
+done
+echo "exports: $(echo "$exported" | wc -l) symbols, all fc_/fcp_; $(echo "$declared" | wc -w) declared functions all exported"
 LD_LIBRARY_PATH="$libdir" "$prefix/consumer_c"
 LD_LIBRARY_PATH="$libdir" "$prefix/consumer_cpp"
 echo "installed headers and library: C and C++ consumers built and ran"

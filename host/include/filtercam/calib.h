@@ -45,17 +45,17 @@ typedef struct fc_calibration {
 
 /** Allocate the maps of a width × height calibration: black = black_level, dark = 0, flat = 1, no defects;
  *  gain 1, read noise 0, saturation 65535. FC_ERR_INVALID_ARGUMENT for an empty size, FC_ERR_NO_MEMORY. */
-fc_result fc_calibration_init(fc_calibration *cal, uint32_t width, uint32_t height, double black_level);
+FC_API fc_result fc_calibration_init(fc_calibration *cal, uint32_t width, uint32_t height, double black_level);
 
 /** Release the maps allocated by fc_calibration_init (the struct is zeroed; safe on a zeroed struct). */
-void fc_calibration_free(fc_calibration *cal);
+FC_API void fc_calibration_free(fc_calibration *cal);
 
 /** Check that the scalars are in range and the maps present; describe the first problem in err. */
-fc_result fc_calibration_check(const fc_calibration *cal, char *err, size_t errlen);
+FC_API fc_result fc_calibration_check(const fc_calibration *cal, char *err, size_t errlen);
 
 /** Apply the calibration to one raw frame: out_j = (v_j − b_j − d_j·t)/(g·a_j·t), the irradiance estimate in
  *  photo-electrons per second; NaN where the pixel is defective or the sample saturated. stride in elements. */
-fc_result fc_calibration_apply(const fc_calibration *cal, const uint16_t *raw, size_t raw_stride, double exposure_s,
+FC_API fc_result fc_calibration_apply(const fc_calibration *cal, const uint16_t *raw, size_t raw_stride, double exposure_s,
                                float *out, size_t out_stride);
 
 /** One raw frame of a calibration series (row-major, width × height of the calibration, stride in elements). */
@@ -69,7 +69,7 @@ typedef struct fc_calib_frame {
  *  squares of v = b_j + d_j·t. With ≥ 2 frames at one exposure, the read noise is the temporal noise of the
  *  pairs at the shortest exposure (var(v₁ − v₂)/2, averaged over pixels) and noisy pixels are marked.
  *  Hot pixels (d_j or b_j above median + hot_sigmas·robust σ) are marked FC_DEFECT_HOT. */
-fc_result fc_calibration_fit_dark(fc_calibration *cal, const fc_calib_frame *frames, uint32_t count,
+FC_API fc_result fc_calibration_fit_dark(fc_calibration *cal, const fc_calib_frame *frames, uint32_t count,
                                   double hot_sigmas, char *err, size_t errlen);
 
 /** Result of the photon-transfer and linearity analysis of flat frames. */
@@ -85,12 +85,12 @@ typedef struct fc_linearity {
  *  a_j outside [1 − dead_tolerance, 1 + dead_tolerance] are marked FC_DEFECT_DEAD. With ≥ 2 frames per level
  *  the gain comes from the photon transfer curve (and is stored in cal->gain), and the mean signal per level
  *  gives the linearity check (lin may be NULL). */
-fc_result fc_calibration_fit_flat(fc_calibration *cal, const fc_calib_frame *frames, uint32_t count,
+FC_API fc_result fc_calibration_fit_flat(fc_calibration *cal, const fc_calib_frame *frames, uint32_t count,
                                   double dead_tolerance, fc_linearity *lin, char *err, size_t errlen);
 
 /** Saturation level from an overexposed frame: the lowest clip level among good pixels (the 0.1 % quantile of
  *  the values of those that respond — above half the median; dead pixels do not clip) less `margin_dn`. */
-fc_result fc_calibration_fit_saturation(fc_calibration *cal, const fc_calib_frame *overexposed, double margin_dn,
+FC_API fc_result fc_calibration_fit_saturation(fc_calibration *cal, const fc_calib_frame *overexposed, double margin_dn,
                                         char *err, size_t errlen);
 
 /** Version of the calibration file format written by fc_calibration_save (stored in the file). */
@@ -98,20 +98,20 @@ fc_result fc_calibration_fit_saturation(fc_calibration *cal, const fc_calib_fram
 
 /** Set cal->id to "cal-" followed by 16 hex digits of a hash of the maps and scalars: a content id, so that a
  *  data set can record which calibration its frames were corrected with. */
-void fc_calibration_set_id(fc_calibration *cal);
+FC_API void fc_calibration_set_id(fc_calibration *cal);
 
 /** Store the calibration as an OpenEXR file (channels black, dark_rate, flat as FLOAT, defect as UINT; the scalars,
  *  id and format version as header attributes — the file alone is complete) and a JSON sidecar next to it (the
  *  path with ".json" for ".exr": id, format, size, scalars, and the members of `extra_json` — a JSON object's
  *  text or NULL — such as the linearity check and where the frames came from). Both are written atomically; the
  *  id is set first if empty. FC_ERR_INVALID_ARGUMENT if the path does not end in ".exr". */
-fc_result fc_calibration_save(fc_calibration *cal, const char *exr_path, const char *extra_json, char *err,
+FC_API fc_result fc_calibration_save(fc_calibration *cal, const char *exr_path, const char *extra_json, char *err,
                               size_t errlen);
 
 /** Load a calibration written by fc_calibration_save (allocates like fc_calibration_init; free with
  *  fc_calibration_free). FC_ERR_FORMAT (message naming the file and what is wrong) for another kind of file, a
  *  newer format version, or missing channels and attributes. */
-fc_result fc_calibration_load(fc_calibration *cal, const char *exr_path, char *err, size_t errlen);
+FC_API fc_result fc_calibration_load(fc_calibration *cal, const char *exr_path, char *err, size_t errlen);
 
 #ifdef __cplusplus
 }

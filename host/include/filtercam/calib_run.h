@@ -27,7 +27,7 @@ typedef struct fc_aux_light {
     struct fc_gantry *gantry;
     uint8_t mask; /**< the output bits that power the light */
 } fc_aux_light;
-fc_result fc_aux_light_set(void *user, int on);
+FC_API fc_result fc_aux_light_set(void *user, int on);
 
 /** What to capture. The flat frames need a uniform, stable source filling the sensor (a diffuser or an
  *  integrating sphere): the flat field holds everything that is not uniform. */
@@ -54,7 +54,7 @@ typedef struct fc_calib_plan {
  *  back from each frame's metadata) and fit *out (allocated; free with fc_calibration_free) and *lin (may be
  *  NULL). The light is switched off for the darks and on for the flats, and is off again when this returns, also
  *  on failure. Camera, light and fit errors are returned with a message naming the step. */
-fc_result fc_calibrate_camera(fc_camera *cam, const fc_calib_plan *plan, fc_light_fn light, void *light_user,
+FC_API fc_result fc_calibrate_camera(fc_camera *cam, const fc_calib_plan *plan, fc_light_fn light, void *light_user,
                               fc_calibration *out, fc_linearity *lin, char *err, size_t errlen);
 
 #ifdef __cplusplus

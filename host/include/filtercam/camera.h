@@ -131,7 +131,7 @@ typedef struct fc_camera_config {
 } fc_camera_config;
 
 /** Defaults as documented in fc_camera_config. */
-void fc_camera_config_init(fc_camera_config *cfg);
+FC_API void fc_camera_config_init(fc_camera_config *cfg);
 
 /** Per-frame metadata. */
 typedef struct fc_camera_frame_info {
@@ -192,71 +192,71 @@ struct fc_gantry;
  *  listed as "sim:"). Fills at most cap entries of out and stores the number found in *count (may exceed cap).
  *  A backend that cannot enumerate (e.g. libcamera without permission) is skipped and named in err (may be NULL);
  *  the call still succeeds with the others. */
-fc_result fc_camera_list(fc_camera_desc *out, size_t cap, size_t *count, char *err, size_t errlen);
+FC_API fc_result fc_camera_list(fc_camera_desc *out, size_t cap, size_t *count, char *err, size_t errlen);
 
 /** Open the camera named by uri. Errors: FC_ERR_INVALID_ARGUMENT (malformed URI or option), FC_ERR_NO_DEVICE
  *  (no such camera), FC_ERR_ACCESS, FC_ERR_BUSY, FC_ERR_UNSUPPORTED (not a capture device / no raw format),
  *  FC_ERR_IO, FC_ERR_NO_MEMORY; err (may be NULL) gets a message naming the camera and the remedy. */
-fc_result fc_camera_open(const char *uri, fc_camera **out, char *err, size_t errlen);
+FC_API fc_result fc_camera_open(const char *uri, fc_camera **out, char *err, size_t errlen);
 
 /** Stop (if streaming), unmap and close. All frames must have been released. NULL is ignored. */
-void fc_camera_close(fc_camera *cam);
+FC_API void fc_camera_close(fc_camera *cam);
 
 /** The message of this handle's last failed call ("" if none). Valid until the next call on the handle. */
-const char *fc_camera_last_error(const fc_camera *cam);
+FC_API const char *fc_camera_last_error(const fc_camera *cam);
 
 /** The description of the open camera (uri as opened). */
-fc_result fc_camera_describe(const fc_camera *cam, fc_camera_desc *out);
+FC_API fc_result fc_camera_describe(const fc_camera *cam, fc_camera_desc *out);
 
 /** The raw formats offered: one entry per format and discrete size, or per format with its stepwise size range;
  *  fills at most cap entries and stores the number offered in *count (may exceed cap). */
-fc_result fc_camera_formats(fc_camera *cam, fc_camera_format *out, size_t cap, size_t *count);
+FC_API fc_result fc_camera_formats(fc_camera *cam, fc_camera_format *out, size_t cap, size_t *count);
 
 /** Ranges of exposure, gain, trigger modes and queue depth (for the configured format once configured). */
-fc_result fc_camera_ranges_get(fc_camera *cam, fc_camera_ranges *out);
+FC_API fc_result fc_camera_ranges_get(fc_camera *cam, fc_camera_ranges *out);
 
 /** Negotiate format and size, allocate the queue, set trigger mode, exposure and gain with auto modes off.
  *  Only while stopped. FC_ERR_UNSUPPORTED: format or size not offered, or trigger mode not available;
  *  FC_ERR_INVALID_ARGUMENT: exposure or gain out of range (the message gives the range). *applied (may be NULL)
  *  gets what the driver accepted (its size, its rounding of exposure and gain). */
-fc_result fc_camera_configure(fc_camera *cam, const fc_camera_config *cfg, fc_camera_config *applied);
+FC_API fc_result fc_camera_configure(fc_camera *cam, const fc_camera_config *cfg, fc_camera_config *applied);
 
 /** The negotiated wire format (after configure). */
-fc_result fc_camera_current_format(fc_camera *cam, fc_camera_format *fmt, uint32_t *width, uint32_t *height);
+FC_API fc_result fc_camera_current_format(fc_camera *cam, fc_camera_format *fmt, uint32_t *width, uint32_t *height);
 
 /** Change exposure, gain or trigger mode (also while streaming: later frames' metadata show when it applied). */
-fc_result fc_camera_set_exposure(fc_camera *cam, double exposure_us);
-fc_result fc_camera_set_gain(fc_camera *cam, double gain);
-fc_result fc_camera_set_trigger(fc_camera *cam, fc_trigger_mode mode);
+FC_API fc_result fc_camera_set_exposure(fc_camera *cam, double exposure_us);
+FC_API fc_result fc_camera_set_gain(fc_camera *cam, double gain);
+FC_API fc_result fc_camera_set_trigger(fc_camera *cam, fc_trigger_mode mode);
 
 /** Queue every buffer and start streaming. FC_ERR_STATE unless configured and stopped. */
-fc_result fc_camera_start(fc_camera *cam);
+FC_API fc_result fc_camera_start(fc_camera *cam);
 
 /** Stop streaming; a frame being filled is discarded. Frames the caller holds stay valid until released. */
-fc_result fc_camera_stop(fc_camera *cam);
+FC_API fc_result fc_camera_stop(fc_camera *cam);
 
 /** Wait up to timeout_ms (< 0 forever) for the next frame. FC_ERR_TIMEOUT, FC_ERR_INTERRUPTED
  *  (fc_camera_interrupt), FC_ERR_DISCONNECTED (camera unplugged: close it), FC_ERR_STATE (not streaming). */
-fc_result fc_camera_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out);
+FC_API fc_result fc_camera_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out);
 
 /** Give a dequeued frame's buffer back to the driver (also after stop; then it is just marked free). */
-fc_result fc_camera_release(fc_camera *cam, const fc_camera_frame *frame);
+FC_API fc_result fc_camera_release(fc_camera *cam, const fc_camera_frame *frame);
 
 /** Make a dequeue blocked in another thread return FC_ERR_INTERRUPTED now. Async-safe. */
-void fc_camera_interrupt(fc_camera *cam);
+FC_API void fc_camera_interrupt(fc_camera *cam);
 
 /** The counters since the last start. */
-fc_result fc_camera_stats_get(fc_camera *cam, fc_camera_stats *out);
+FC_API fc_result fc_camera_stats_get(fc_camera *cam, fc_camera_stats *out);
 
 /** Map every later frame's timestamp to the clock of this controller (NULL: stop mapping). The gantry handle
  *  must outlive the camera or be detached first. The simulator's frames additionally know their trigger pulse. */
-fc_result fc_camera_attach_controller(fc_camera *cam, struct fc_gantry *gantry);
+FC_API fc_result fc_camera_attach_controller(fc_camera *cam, struct fc_gantry *gantry);
 
 /** Names for printing. */
-const char *fc_camera_backend_name(fc_camera_backend b);
-const char *fc_trigger_mode_name(fc_trigger_mode m);
+FC_API const char *fc_camera_backend_name(fc_camera_backend b);
+FC_API const char *fc_trigger_mode_name(fc_trigger_mode m);
 /** Parse "free-run" | "external" | "pulse-width"; FC_ERR_INVALID_ARGUMENT otherwise. */
-fc_result fc_trigger_mode_parse(const char *s, fc_trigger_mode *out);
+FC_API fc_result fc_trigger_mode_parse(const char *s, fc_trigger_mode *out);
 
 #ifdef __cplusplus
 }

@@ -64,22 +64,22 @@ typedef struct fc_sim_camera_config {
 } fc_sim_camera_config;
 
 /** Defaults (the URI defaults above). */
-fc_result fc_sim_camera_config_default(fc_sim_camera_config *cfg);
+FC_API fc_result fc_sim_camera_config_default(fc_sim_camera_config *cfg);
 
 /** Parse the options part of a "sim:" URI (after '?', may be NULL or "") onto *cfg. */
-fc_result fc_sim_camera_config_parse(const char *options, fc_sim_camera_config *cfg, char *err, size_t errlen);
+FC_API fc_result fc_sim_camera_config_parse(const char *options, fc_sim_camera_config *cfg, char *err, size_t errlen);
 
 /** Open a simulated camera; sim (may be NULL) is the simulated controller whose trigger and axes it follows
  *  (the caller's; it must outlive the camera). */
-fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_config *cfg, fc_camera **out, char *err,
+FC_API fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_config *cfg, fc_camera **out, char *err,
                              size_t errlen);
 
 /** The sensor of a simulated camera (its patterns are the calibration's ground truth); NULL for other cameras. */
-const fc_sensor *fc_camera_sim_sensor(const fc_camera *cam);
+FC_API const fc_sensor *fc_camera_sim_sensor(const fc_camera *cam);
 
 /** The noise-free irradiance (W/m², width·height) of the last frame dequeued; NULL for other cameras or before
  *  the first frame. Valid until the next dequeue. */
-const double *fc_camera_sim_last_irradiance(const fc_camera *cam);
+FC_API const double *fc_camera_sim_last_irradiance(const fc_camera *cam);
 
 #ifdef __cplusplus
 }

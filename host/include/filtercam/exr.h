@@ -92,42 +92,42 @@ typedef struct fc_exr_image {
 /** Write `img` to `path` atomically (see the top of this file). FC_ERR_NO_SPACE on a full disk,
  * FC_ERR_ACCESS when the folder is not writable, FC_ERR_IO for other write failures, FC_ERR_INVALID_ARGUMENT for
  * a malformed image description. */
-fc_result fc_exr_write(const char *path, const fc_exr_image *img, char *err, size_t errlen);
+FC_API fc_result fc_exr_write(const char *path, const fc_exr_image *img, char *err, size_t errlen);
 
 /** An open file being read. */
 typedef struct fc_exr_reader fc_exr_reader;
 
 /** Open `path` and parse its header. FC_ERR_FORMAT for a file that is not a complete single-part scanline
  * OpenEXR image (truncated, corrupt, tiled, deep, multi-part), FC_ERR_IO / FC_ERR_ACCESS when it cannot be read. */
-fc_result fc_exr_open(const char *path, fc_exr_reader **out, char *err, size_t errlen);
-void fc_exr_close(fc_exr_reader *r);
+FC_API fc_result fc_exr_open(const char *path, fc_exr_reader **out, char *err, size_t errlen);
+FC_API void fc_exr_close(fc_exr_reader *r);
 
-int32_t fc_exr_width(const fc_exr_reader *r);
-int32_t fc_exr_height(const fc_exr_reader *r);
-fc_exr_compression fc_exr_compression_of(const fc_exr_reader *r);
+FC_API int32_t fc_exr_width(const fc_exr_reader *r);
+FC_API int32_t fc_exr_height(const fc_exr_reader *r);
+FC_API fc_exr_compression fc_exr_compression_of(const fc_exr_reader *r);
 /** Channels in the file's (alphabetical) order: name and stored type; index < fc_exr_channel_count(). */
-size_t fc_exr_channel_count(const fc_exr_reader *r);
-fc_result fc_exr_channel_at(const fc_exr_reader *r, size_t index, const char **name, fc_exr_type *type);
+FC_API size_t fc_exr_channel_count(const fc_exr_reader *r);
+FC_API fc_result fc_exr_channel_at(const fc_exr_reader *r, size_t index, const char **name, fc_exr_type *type);
 
 /** The free attributes (not managed by the library) of the types above, in the file's order, and their count.
  * Attributes of other types (chromaticities, matrices, ...) are not listed. */
-size_t fc_exr_attr_count(const fc_exr_reader *r);
-fc_result fc_exr_attr_at(const fc_exr_reader *r, size_t index, fc_exr_attr *out);
+FC_API size_t fc_exr_attr_count(const fc_exr_reader *r);
+FC_API fc_result fc_exr_attr_at(const fc_exr_reader *r, size_t index, fc_exr_attr *out);
 /** The attribute `name`, which must have type `type`: FC_ERR_FORMAT (message naming the attribute) when it is
  * missing or of another type. */
-fc_result fc_exr_attr_get(const fc_exr_reader *r, const char *name, fc_exr_attr_type type, fc_exr_attr *out, char *err,
+FC_API fc_result fc_exr_attr_get(const fc_exr_reader *r, const char *name, fc_exr_attr_type type, fc_exr_attr *out, char *err,
                           size_t errlen);
 
 /** Read the named channels into the caller's buffers (width*height elements each, typed by channels[i].type,
  * which must equal the stored type). FC_ERR_FORMAT, with a message naming the channel, when a channel is missing
  * or has another type, and when the pixel data is truncated or corrupt. */
-fc_result fc_exr_read(const fc_exr_reader *r, const fc_exr_channel *channels, size_t channel_count, char *err,
+FC_API fc_result fc_exr_read(const fc_exr_reader *r, const fc_exr_channel *channels, size_t channel_count, char *err,
                       size_t errlen);
 
 /** Test hook: when set, called before every write to a temporary file with the bytes about to be written; a
  * non-zero return is taken as that errno (e.g. ENOSPC) and fails the write. NULL (the default) disables it. */
 typedef int (*fc_exr_write_fault_fn)(void *user, uint64_t offset, uint64_t size);
-void fc_exr_set_write_fault(fc_exr_write_fault_fn fn, void *user);
+FC_API void fc_exr_set_write_fault(fc_exr_write_fault_fn fn, void *user);
 
 #ifdef __cplusplus
 }

@@ -150,7 +150,7 @@ FC_API const char *fc_gantry_describe(fc_gantry *g);
 FC_API const char *fc_gantry_serial(fc_gantry *g);
 
 /** The transport of the session (owned by the handle; e.g. for fc_transport_sim_handle). */
-fc_transport *fc_gantry_transport(fc_gantry *g);
+FC_API fc_transport *fc_gantry_transport(fc_gantry *g);
 
 /** 1 while a session is established (not disconnected, re-identified after a replug). */
 FC_API int fc_gantry_connected(fc_gantry *g);

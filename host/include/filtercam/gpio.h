@@ -46,31 +46,31 @@ typedef struct fc_gpio_config {
 typedef struct fc_gpio fc_gpio;
 
 /** "libgpiod 1.6" (v1 API) or "libgpiod 2" (v2 API): the generation this library was built with. */
-const char *fc_gpio_backend(void);
+FC_API const char *fc_gpio_backend(void);
 
 /** Request every configured line: outputs start inactive (the relay off, the trigger idle). Errors name the role,
  *  chip and line: FC_ERR_NO_DEVICE (no such chip, or no line of that name on it), FC_ERR_ACCESS, FC_ERR_BUSY (the
  *  line is used by another program), FC_ERR_INVALID_ARGUMENT (no role configured). Nothing stays requested on
  *  failure. */
-fc_result fc_gpio_open(const fc_gpio_config *cfg, fc_gpio **out, char *err, size_t errlen);
+FC_API fc_result fc_gpio_open(const fc_gpio_config *cfg, fc_gpio **out, char *err, size_t errlen);
 
 /** Release the lines (outputs return to inactive first). NULL is ignored. */
-void fc_gpio_close(fc_gpio *g);
+FC_API void fc_gpio_close(fc_gpio *g);
 
 /** Set an output role (TRIGGER or RELAY) active (1) or inactive (0). FC_ERR_STATE if the role is not configured
  *  or is an input. */
-fc_result fc_gpio_set(fc_gpio *g, fc_gpio_role role, int active);
+FC_API fc_result fc_gpio_set(fc_gpio *g, fc_gpio_role role, int active);
 
 /** Read an input role's (STROBE or INTERLOCK) logical level into *active. */
-fc_result fc_gpio_get(fc_gpio *g, fc_gpio_role role, int *active);
+FC_API fc_result fc_gpio_get(fc_gpio *g, fc_gpio_role role, int *active);
 
 /** A trigger pulse of width_us microseconds, timed by the host (jitter of a few tens of µs: for exposures timed
  *  in hardware use the controller's trigger command). */
-fc_result fc_gpio_trigger_pulse(fc_gpio *g, uint32_t width_us);
+FC_API fc_result fc_gpio_trigger_pulse(fc_gpio *g, uint32_t width_us);
 
 /** The light-source relay, as a calibration light callback (user = the fc_gpio): refuses to switch the light on
  *  (FC_ERR_STATE) while a configured interlock reads open. */
-fc_result fc_gpio_light(void *user, int on);
+FC_API fc_result fc_gpio_light(void *user, int on);
 
 /** One edge of the strobe input. */
 typedef struct fc_gpio_edge {
@@ -81,13 +81,13 @@ typedef struct fc_gpio_edge {
 
 /** Read strobe edges: waits up to timeout_ms (0: do not wait, < 0: forever) for the first, then returns every
  *  edge already queued, at most cap, in *n. *n = 0 after the timeout. */
-fc_result fc_gpio_read_edges(fc_gpio *g, int32_t timeout_ms, fc_gpio_edge *edges, size_t cap, size_t *n);
+FC_API fc_result fc_gpio_read_edges(fc_gpio *g, int32_t timeout_ms, fc_gpio_edge *edges, size_t cap, size_t *n);
 
 /** Match frames to strobe edges: frame f (timestamp frame_ns[f], ascending) takes the unused rising edge e
  *  (ascending) nearest to frame_ns[f] − offset_ns within ±tolerance_ns; edge_of_frame[f] = e or −1. Returns the
  *  number of frames matched in *matched. Frames without an edge were not exposed by a strobe pulse (or the edge was
  *  lost); edges without a frame are frames the camera dropped. */
-fc_result fc_gpio_match_frames(const fc_gpio_edge *edges, size_t n_edges, const uint64_t *frame_ns, size_t n_frames,
+FC_API fc_result fc_gpio_match_frames(const fc_gpio_edge *edges, size_t n_edges, const uint64_t *frame_ns, size_t n_frames,
                                int64_t offset_ns, int64_t tolerance_ns, int64_t *edge_of_frame, size_t *matched);
 
 #ifdef __cplusplus

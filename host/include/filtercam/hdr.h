@@ -47,7 +47,7 @@ typedef struct fc_hdr_options {
 } fc_hdr_options;
 
 /** Defaults: 1 thread, 1 refinement, 3 σ, well exposed from 2 % of the range, no background, linear camera. */
-void fc_hdr_options_default(fc_hdr_options *opt);
+FC_API void fc_hdr_options_default(fc_hdr_options *opt);
 
 /** What a merge found, for the caller and the bracket adaptation. */
 typedef struct fc_hdr_stats {
@@ -62,7 +62,7 @@ typedef struct fc_hdr_stats {
  *  caller-owned float images (variance may be NULL). Pixels with no usable sample get NaN and +inf. stats may
  *  be NULL. Errors: FC_ERR_NULL_ARGUMENT, FC_ERR_INVALID_ARGUMENT (n, exposure, strides, options, calibration;
  *  err says which), FC_ERR_FORMAT (a raw code outside the response table). */
-fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, uint32_t n, const fc_hdr_options *opt,
+FC_API fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, uint32_t n, const fc_hdr_options *opt,
                        float *irradiance, float *variance, size_t out_stride, fc_hdr_stats *stats, char *err,
                        size_t errlen);
 
@@ -78,35 +78,35 @@ typedef struct fc_bracket_config {
 } fc_bracket_config;
 
 /** Defaults: 10 µs .. 10 s, 8 frames, low 0.02, high 0.8, no background, margin 2. */
-void fc_bracket_config_default(fc_bracket_config *cfg);
+FC_API void fc_bracket_config_default(fc_bracket_config *cfg);
 
 /** Exposure times (ascending) that expose every irradiance in [phi_lo, phi_hi] (e⁻/s) well in at least one
  *  frame: geometric steps of ratio ≤ high/low between the shortest (brightest pixel at `high`) and the longest
  *  (darkest pixel at `low`). *covered is 1 if the camera limits and max_frames allowed the whole range. */
-fc_result fc_bracket_plan(const fc_calibration *cal, const fc_bracket_config *cfg, double phi_lo, double phi_hi,
+FC_API fc_result fc_bracket_plan(const fc_calibration *cal, const fc_bracket_config *cfg, double phi_lo, double phi_hi,
                           double *times, uint32_t *n, int *covered);
 
 /** The irradiance range to plan the next position's bracket from: the q-th and (1−q)-th quantiles of the resolved
  *  pixels of the last merge (0 ≤ q < 0.5), the low end raised to cfg->background, widened by cfg->margin. FC_ERR_NO_SOLUTION if no pixel was resolved. */
-fc_result fc_bracket_predict(const fc_bracket_config *cfg, const float *irradiance, uint32_t width, uint32_t height,
+FC_API fc_result fc_bracket_predict(const fc_bracket_config *cfg, const float *irradiance, uint32_t width, uint32_t height,
                              size_t stride, double q, double *phi_lo, double *phi_hi);
 
 /** After a merge: the exposure to add so that every pixel is well exposed — shorter than the shortest if pixels
  *  saturated in every frame, longer than the longest if pixels were underexposed (ratio high/low, clamped to the
  *  camera). *add is 0 (and *time unchanged) if nothing is missing or the camera cannot go further. */
-fc_result fc_bracket_extend(const fc_bracket_config *cfg, const double *times, uint32_t n, const fc_hdr_stats *stats,
+FC_API fc_result fc_bracket_extend(const fc_bracket_config *cfg, const double *times, uint32_t n, const fc_hdr_stats *stats,
                             double *time, int *add);
 
 /** Debevec–Malik response recovery: ln-exposure curve g(z) = ln f⁻¹(z) for z in [0, levels) from `pixels`
  *  sample positions in n frames of a static scene at known exposures, by least squares with hat weights and
  *  second-difference smoothness λ; g(levels/2) = 0 fixes the scale. codes[i][k] is the raw code of sample k in
  *  frame i (< levels). curve receives `levels` values. */
-fc_result fc_hdr_response_recover(const uint16_t *const *codes, const double *exposures, uint32_t n, uint32_t pixels,
+FC_API fc_result fc_hdr_response_recover(const uint16_t *const *codes, const double *exposures, uint32_t n, uint32_t pixels,
                                   uint32_t levels, double lambda, double *curve, char *err, size_t errlen);
 
 /** Table raw code → linear DN for fc_hdr_options.response: exp(curve) scaled so that code `black` maps to black
  *  and code `white` to white (codes between them keep the recovered shape). */
-fc_result fc_hdr_response_table(const double *curve, uint32_t levels, uint32_t black, uint32_t white, float *table);
+FC_API fc_result fc_hdr_response_table(const double *curve, uint32_t levels, uint32_t black, uint32_t white, float *table);
 
 #ifdef __cplusplus
 }

@@ -27,18 +27,18 @@ typedef struct fc_journal fc_journal;
 
 /** Open (creating if missing, with its folder fsynced) and replay the journal at `path`. `*torn_bytes` (may be
  * NULL) receives the size of the damaged tail that was cut off (0 normally). */
-fc_result fc_journal_open(const char *path, fc_journal **out, uint64_t *torn_bytes, char *err, size_t errlen);
-void fc_journal_close(fc_journal *j);
+FC_API fc_result fc_journal_open(const char *path, fc_journal **out, uint64_t *torn_bytes, char *err, size_t errlen);
+FC_API void fc_journal_close(fc_journal *j);
 
 /** Records replayed at open plus those appended since. */
-size_t fc_journal_count(const fc_journal *j);
+FC_API size_t fc_journal_count(const fc_journal *j);
 /** Record `index`: its payload (valid until the next append or close) and length. NULL if out of range. */
-const uint8_t *fc_journal_record(const fc_journal *j, size_t index, size_t *len);
+FC_API const uint8_t *fc_journal_record(const fc_journal *j, size_t index, size_t *len);
 
 /** Append one record and make it durable (write, then fdatasync). On failure nothing of it counts: the file is cut
  * back to its previous length, and FC_ERR_NO_SPACE / FC_ERR_IO is returned. Appends from several threads are
  * serialised; fc_journal_count/fc_journal_record must not run concurrently with an append. */
-fc_result fc_journal_append(fc_journal *j, const void *payload, size_t len, char *err, size_t errlen);
+FC_API fc_result fc_journal_append(fc_journal *j, const void *payload, size_t len, char *err, size_t errlen);
 
 #ifdef __cplusplus
 }

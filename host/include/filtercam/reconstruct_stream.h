@@ -43,37 +43,37 @@ typedef struct fc_recon_stream fc_recon_stream;
 /** Prepare a stream for geometry g and parameters p (as for fc_reconstruct()); with_variance: pushes carry a
  *  variance row and pops produce one. All memory is allocated here (none per row). err (may be NULL) receives
  *  what was wrong. */
-fc_result fc_recon_stream_open(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
+FC_API fc_result fc_recon_stream_open(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
                                fc_recon_stream **out, char *err, size_t errlen);
 
 /** The same for output rows [row_begin, row_end) only (0 ≤ begin < end ≤ out_nx): a slab of the light field,
  *  bit-identical to those rows of the whole call; it takes the head rows fc_recon_stream_heads() reports. */
-fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
+FC_API fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
                                     int32_t row_begin, int32_t row_end, fc_recon_stream **out, char *err,
                                     size_t errlen);
 
 /** The head rows [*first, *end) the stream takes, in order (all nx for fc_recon_stream_open()). */
-fc_result fc_recon_stream_heads(const fc_recon_stream *s, int32_t *first, int32_t *end);
+FC_API fc_result fc_recon_stream_heads(const fc_recon_stream *s, int32_t *first, int32_t *end);
 
 /** Head rows the stream holds at most (its memory is this × ny·height·width floats, twice with variance). */
-int32_t fc_recon_stream_ring(const fc_recon_stream *s);
+FC_API int32_t fc_recon_stream_ring(const fc_recon_stream *s);
 
 /** Hand in the next head row (m = first + number pushed so far), shape (ny, height, width); var: its variance (required
  *  iff opened with variance). The data is copied (or deconvolved) into the ring: the caller's buffer is free on
  *  return. FC_ERR_STATE if all its head rows were pushed, or if a ready output row must be popped first (its head rows
  *  would be overwritten). */
-fc_result fc_recon_stream_push(fc_recon_stream *s, const fc_view3f *e, const fc_view3f *var);
+FC_API fc_result fc_recon_stream_push(fc_recon_stream *s, const fc_view3f *e, const fc_view3f *var);
 
 /** If the next output row is ready, write it into out (shape (out_ny, height, width), any strides; out_var too
  *  when opened with variance, else NULL) and set *row to its index P; otherwise write nothing and set *row = −1
  *  (more head rows are needed, or all rows were popped). */
-fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_mut *out_var, int32_t *row);
+FC_API fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_mut *out_var, int32_t *row);
 
 /** What the last failed push or pop of s found wrong ("" if none). */
-const char *fc_recon_stream_error(const fc_recon_stream *s);
+FC_API const char *fc_recon_stream_error(const fc_recon_stream *s);
 
 /** Free the stream (NULL is fine). */
-void fc_recon_stream_close(fc_recon_stream *s);
+FC_API void fc_recon_stream_close(fc_recon_stream *s);
 
 #ifdef __cplusplus
 }

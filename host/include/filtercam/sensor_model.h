@@ -48,34 +48,34 @@ typedef struct fc_sensor_model {
 } fc_sensor_model;
 
 /** The defaults listed above. */
-fc_result fc_sensor_model_default(fc_sensor_model *m);
+FC_API fc_result fc_sensor_model_default(fc_sensor_model *m);
 
 /** FC_OK or FC_ERR_INVALID_ARGUMENT (with the offending field named in err, may be NULL). */
-fc_result fc_sensor_model_validate(const fc_sensor_model *m, char *err, size_t errlen);
+FC_API fc_result fc_sensor_model_validate(const fc_sensor_model *m, char *err, size_t errlen);
 
 /** A sensor: the model and its fixed patterns. Immutable after creation (thread-safe to expose concurrently). */
 typedef struct fc_sensor fc_sensor;
 
 /** Validate the model and draw its fixed patterns. */
-fc_result fc_sensor_create(const fc_sensor_model *m, fc_sensor **out, char *err, size_t errlen);
-void fc_sensor_destroy(fc_sensor *s);
+FC_API fc_result fc_sensor_create(const fc_sensor_model *m, fc_sensor **out, char *err, size_t errlen);
+FC_API void fc_sensor_destroy(fc_sensor *s);
 
 /** The model the sensor was created with. */
-const fc_sensor_model *fc_sensor_get_model(const fc_sensor *s);
+FC_API const fc_sensor_model *fc_sensor_get_model(const fc_sensor *s);
 
 /** Expose the irradiance image (W/m², width·height, row-major; negative or non-finite values are invalid) for
  *  exposure_us at linear gain `gain` (> 0) as frame `frame_index`: raw DN into out[0 .. width·height). */
-fc_result fc_sensor_expose(const fc_sensor *s, const double *irradiance, size_t len, double exposure_us, double gain,
+FC_API fc_result fc_sensor_expose(const fc_sensor *s, const double *irradiance, size_t len, double exposure_us, double gain,
                            uint64_t frame_index, uint16_t *out, size_t out_len);
 
 /** The fixed patterns, width·height each: 1 + PRNU_ij (0 at dead pixels), and the dark current D_ij (e⁻/s). */
-const double *fc_sensor_response_map(const fc_sensor *s);
-const double *fc_sensor_dark_map(const fc_sensor *s);
+FC_API const double *fc_sensor_response_map(const fc_sensor *s);
+FC_API const double *fc_sensor_dark_map(const fc_sensor *s);
 
 /** Pixel kinds of the defect map. */
 enum { FC_PIXEL_OK = 0, FC_PIXEL_HOT = 1, FC_PIXEL_DEAD = 2 };
 /** width·height bytes of FC_PIXEL_* (the truth a defective-pixel calibration should find). */
-const uint8_t *fc_sensor_defect_map(const fc_sensor *s);
+FC_API const uint8_t *fc_sensor_defect_map(const fc_sensor *s);
 
 #ifdef __cplusplus
 }
