@@ -5,6 +5,7 @@
 add_library(fcsim STATIC
   src/sim.c
   src/board.c
+  src/board_io.c
   src/board_run.c
   src/board_faults.c
   src/hal_sim.c

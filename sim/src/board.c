@@ -5,29 +5,6 @@
 #include <errno.h>
 #include <string.h>
 
-void board_positions(const struct board *b, double mm[FCSIM_MAX_AXES]) {
-  for (unsigned a = 0; a < FCSIM_MAX_AXES; a++) mm[a] = a < b->cfg.axes ? motor_mm(&b->axis[a]) : 0.0;
-}
-
-uint64_t board_device_us(const struct board *b) { return (b->clock.now_ns - b->boot_ns) / 1000u; }
-
-uint32_t board_pins(const struct board *b) {
-  uint32_t pins = 0;
-  uint64_t now = b->clock.now_ns;
-  for (unsigned a = 0; a < b->cfg.axes; a++) {
-    if (limit_switch_level(&b->sw[a][FCSIM_END_MIN], now)) pins |= HAL_IN_LIMIT_MIN(a);
-    if (limit_switch_level(&b->sw[a][FCSIM_END_MAX], now)) pins |= HAL_IN_LIMIT_MAX(a);
-  }
-  /* Fixed polarities of hal.h: e-stop, interlock, aux and driver fault are active LOW, power good is HIGH. */
-  if (!(b->inputs & (1u << FCSIM_IN_ESTOP_PRESSED))) pins |= HAL_IN_ESTOP;
-  if (!(b->inputs & (1u << FCSIM_IN_INTERLOCK_CLOSED))) pins |= HAL_IN_INTERLOCK;
-  if (!(b->inputs & (1u << FCSIM_IN_AUX0))) pins |= HAL_IN_AUX(0);
-  if (!(b->inputs & (1u << FCSIM_IN_AUX1))) pins |= HAL_IN_AUX(1);
-  if (!(b->inputs & (1u << FCSIM_IN_DRIVER_FAULT))) pins |= HAL_IN_DRIVER_FAULT;
-  if (b->inputs & (1u << FCSIM_IN_POWER_GOOD)) pins |= HAL_IN_POWER_GOOD;
-  return pins;
-}
-
 /* Outputs as after reset: every pin an input, so the trigger is inactive, aux off, drivers disabled. */
 static void outputs_off(struct board *b) {
   double mm[FCSIM_MAX_AXES];
@@ -59,6 +36,24 @@ static void restart(struct board *b) {
   vclock_disarm(&b->clock, VCLOCK_STEP);
   vclock_disarm(&b->clock, VCLOCK_LOOP);
   vclock_arm(&b->clock, VCLOCK_CPU, b->clock.now_ns + BOARD_BOOT_NS);
+}
+
+void board_kick(struct board *b) {
+  b->loop_pending = true;
+  b->idle_passes = 0;
+  if (b->halt == HALT_NONE && (!b->clock.armed[VCLOCK_LOOP] || b->clock.at_ns[VCLOCK_LOOP] > b->clock.now_ns))
+    vclock_arm(&b->clock, VCLOCK_LOOP, b->clock.now_ns);
+}
+
+static void link_reset_fn(struct board *b) {
+  fw_core_link_reset(&b->core);
+  fw_core_poll(&b->core);
+}
+
+void board_link_reset(struct board *b) {
+  if (b->halt != HALT_NONE) return;
+  board_call(b, link_reset_fn); /* now, so the discard cannot reach bytes the host sends next */
+  board_kick(b);
 }
 
 /* USB stack callbacks (the firmware's, as in the port's main.c). */
@@ -238,11 +233,6 @@ int board_init(struct board *b, const struct fcsim_config *cfg, const struct dcd
   b->cable = true;
   restart(b);
   vclock_arm(&b->clock, VCLOCK_CPU, b->clock.now_ns); /* the first boot at virtual time 0 */
-  board_run_to(b, b->clock.now_ns);
-  if (b->init_rc != FW_CORE_INIT_OK) {
-    board_free(b);
-    return FC_ERR_DEVICE;
-  }
   return FC_OK;
 }
 

@@ -102,8 +102,9 @@ struct board {
 
 /* board.c — lifetime, power, CPU state */
 /** Set up from cfg (validated by the caller) with the USB stack on controller dcd (NULL: the in-process host) and
- *  power on; the firmware has booted and USB is attached when it
- *  returns FC_OK. Errors: FC_ERR_NO_MEMORY, FC_ERR_FORMAT / FC_ERR_IO (flash file), FC_ERR_DEVICE. */
+ *  power on: the first boot is due at the current instant; the caller runs the event loop to it (board_run_to) and
+ *  then finds the firmware's fw_core_init result in init_rc (board_free on failure).
+ *  Errors: FC_ERR_NO_MEMORY, FC_ERR_FORMAT / FC_ERR_IO (flash file). */
 int board_init(struct board *b, const struct fcsim_config *cfg, const struct dcd_ops *dcd, void *dcd_ctx);
 /** Connect the USB device to the bus or leave it (cable, boot, reset, bootloader). */
 void board_usb_connect(struct board *b, bool on);
@@ -126,14 +127,20 @@ void board_cpu_event(struct board *b);
 void board_check_halt(struct board *b);
 /** Call into the firmware: fn(b) with the power-cut escape set up; handles a cut or halt that happened inside. */
 void board_call(struct board *b, void (*fn)(struct board *b));
+/** An input or switch changed from outside: let the firmware see it (input interrupt, debounce time). */
+void board_input_changed(struct board *b);
+/** Something external happened (host bytes, input): the main loop runs at the current instant. */
+void board_kick(struct board *b);
+/** The USB link was reset (re-enumeration, SET_CONFIGURATION): fw_core_link_reset and a main-loop pass now. */
+void board_link_reset(struct board *b);
+
+/* board_io.c — readings of the pins and mechanics (a leaf) */
 /** Physical position of every axis in mm. */
 void board_positions(const struct board *b, double mm[FCSIM_MAX_AXES]);
 /** Device clock (µs since the last power-on). */
 uint64_t board_device_us(const struct board *b);
 /** Current raw input pin levels (HAL_IN_* bits). */
 uint32_t board_pins(const struct board *b);
-/** An input or switch changed from outside: let the firmware see it (input interrupt, debounce time). */
-void board_input_changed(struct board *b);
 
 /* board_run.c — the event loop */
 /** Process every event up to virtual time `until_ns` (inclusive), then set the clock to it. */
@@ -143,10 +150,6 @@ void board_run_to(struct board *b, uint64_t until_ns);
 bool board_run_busy(struct board *b, uint64_t limit_ns, bool stop_on_output);
 /** True while time must pass for something (stepping, settling, boot, debounce, a pending reset…). */
 bool board_busy(struct board *b);
-/** Something external happened (host bytes, input): the main loop runs at the current instant. */
-void board_kick(struct board *b);
-/** The USB link was reset (re-enumeration, SET_CONFIGURATION): fw_core_link_reset and a main-loop pass now. */
-void board_link_reset(struct board *b);
 /** Deliver bulk OUT bytes waiting in the endpoint buffer to the firmware (as far as it accepts them). */
 void board_deliver_out(struct board *b);
 

@@ -15,27 +15,9 @@ static void poll_fn(struct board *b) {
   fw_core_poll(&b->core);
 }
 
-static void link_reset_fn(struct board *b) {
-  fw_core_link_reset(&b->core);
-  fw_core_poll(&b->core);
-}
-
-void board_link_reset(struct board *b) {
-  if (b->halt != HALT_NONE) return;
-  board_call(b, link_reset_fn); /* now, so the discard cannot reach bytes the host sends next */
-  board_kick(b);
-}
-
 void board_deliver_out(struct board *b) {
   if (b->halt != HALT_NONE) return;
   if (board_inproc_usb(b)) sim_dcd_pump_out(&b->host);
-}
-
-void board_kick(struct board *b) {
-  b->loop_pending = true;
-  b->idle_passes = 0;
-  if (b->halt == HALT_NONE && (!b->clock.armed[VCLOCK_LOOP] || b->clock.at_ns[VCLOCK_LOOP] > b->clock.now_ns))
-    vclock_arm(&b->clock, VCLOCK_LOOP, b->clock.now_ns);
 }
 
 /* Device microseconds `us` (since boot) as virtual ns. */

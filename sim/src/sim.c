@@ -113,6 +113,13 @@ int fcsim_create_on(const struct fcsim_config *cfg, const struct dcd_ops *dcd, v
   lock(s); /* an external controller's events may arrive as soon as the board connects */
   rc = board_init(&s->b, cfg, dcd, dcd_ctx);
   if (rc == FC_OK) {
+    board_run_to(&s->b, s->b.clock.now_ns); /* the first boot */
+    if (s->b.init_rc != FW_CORE_INIT_OK) {
+      board_free(&s->b);
+      rc = FC_ERR_DEVICE;
+    }
+  }
+  if (rc == FC_OK) {
     rc = inject_all(&s->b, faults, nf);
     if (rc != FC_OK) board_free(&s->b);
   }

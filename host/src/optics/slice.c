@@ -1,4 +1,5 @@
-/* Slicer dispatch: per-family preparation, u-breaks, slices and radiance lookups over the source kinds.
+/* Slicer dispatch: per-family preparation, u-breaks and slices through the kind's table (fc_source_ops), and the
+ * radiance lookups of the textured kinds.
  * SPDX-License-Identifier: MIT */
 #include <math.h>
 
@@ -15,41 +16,29 @@ void slicer_init(fc_slicer *sl, const fc_source *src, const fc_fam *fam)
     sl->ulo = -INFINITY, sl->uhi = INFINITY;
     sl->vlo = -INFINITY, sl->vhi = INFINITY;
     sl->sqrt_ends = 0;
-    switch (src->kind) {
-    case FC_SOURCE_DISK:
-    case FC_SOURCE_LED: disk_slicer_init(sl); break;
-    case FC_SOURCE_RECT:
-    case FC_SOURCE_PANEL: rect_slicer_init(sl); break;
-    case FC_SOURCE_LIGHTFIELD: lf_slicer_init(sl); break;
-    default: sl->visible = 0; break; /* points and sums are handled by the callers */
-    }
+    const fc_source_ops *ops = source_ops(src);
+    if (ops)
+        ops->slicer_init(sl);
+    else
+        sl->visible = 0; /* points and sums are handled by the callers */
     if (sl->constant && sl->value == 0.0) sl->visible = 0;
 }
 
 size_t slicer_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
                       size_t cap)
 {
-    switch (sl->src->kind) {
-    case FC_SOURCE_DISK:
-    case FC_SOURCE_LED: return disk_ubreaks(sl, u0, u1, vk, nvk, u, cap);
-    case FC_SOURCE_RECT:
-    case FC_SOURCE_PANEL: return rect_ubreaks(sl, u0, u1, vk, nvk, u, cap);
-    case FC_SOURCE_LIGHTFIELD: return lf_ubreaks(sl, u0, u1, vk, nvk, u, cap);
-    default: return 0;
-    }
+    const fc_source_ops *ops = source_ops(sl->src);
+    return ops ? ops->ubreaks(sl, u0, u1, vk, nvk, u, cap) : 0;
 }
 
 void slicer_slice(const fc_slicer *sl, double u, fc_slice *out)
 {
     out->u = u;
-    switch (sl->src->kind) {
-    case FC_SOURCE_DISK:
-    case FC_SOURCE_LED: disk_slice(sl, u, out); break;
-    case FC_SOURCE_RECT:
-    case FC_SOURCE_PANEL: rect_slice(sl, u, out); break;
-    case FC_SOURCE_LIGHTFIELD: lf_slice(sl, u, out); break;
-    default: out->vlo = out->vhi = 0.0, out->nvlines = 0; break;
-    }
+    const fc_source_ops *ops = source_ops(sl->src);
+    if (ops)
+        ops->slice(sl, u, out);
+    else
+        out->vlo = out->vhi = 0.0, out->nvlines = 0;
 }
 
 double slicer_radiance(const fc_slicer *sl, const fc_slice *s, double v)

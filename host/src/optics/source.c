@@ -192,21 +192,13 @@ fc_result fc_source_validate(const fc_source *src) { return validate_depth(src, 
 
 static double radiance_of(const fc_source *s, double x, double y, double a, double b)
 {
-    switch (s->kind) {
-    case FC_SOURCE_DISK:
-    case FC_SOURCE_LED: return disk_radiance_ray(s, x, y, a, b);
-    case FC_SOURCE_RECT:
-    case FC_SOURCE_PANEL: return rect_radiance_ray(s, x, y, a, b);
-    case FC_SOURCE_LIGHTFIELD: return lf_radiance_ray(s, x, y, a, b);
-    case FC_SOURCE_SUM: {
-        double sum = 0.0;
-        for (size_t i = 0; i < s->u.sum.count; ++i)
-            sum += (s->u.sum.weights ? s->u.sum.weights[i] : 1.0) * radiance_of(s->u.sum.parts[i], x, y, a, b);
-        return sum;
-    }
-    case FC_SOURCE_POINT: break;
-    }
-    return 0.0;
+    const fc_source_ops *ops = source_ops(s);
+    if (ops) return ops->radiance_ray(s, x, y, a, b);
+    if (s->kind != FC_SOURCE_SUM) return 0.0; /* a point emits along single rays only */
+    double sum = 0.0;
+    for (size_t i = 0; i < s->u.sum.count; ++i)
+        sum += (s->u.sum.weights ? s->u.sum.weights[i] : 1.0) * radiance_of(s->u.sum.parts[i], x, y, a, b);
+    return sum;
 }
 
 fc_result fc_source_radiance(const fc_source *src, double x, double y, double a, double b, double *radiance)

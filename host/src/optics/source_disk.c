@@ -17,7 +17,7 @@ static const fc_frame *disk_frame(const fc_source *s, double *radius)
     return &s->u.disk.f;
 }
 
-double disk_radiance_ray(const fc_source *s, double x, double y, double a, double b)
+static double disk_radiance_ray(const fc_source *s, double x, double y, double a, double b)
 {
     double r, al, be, ce;
     const fc_frame *f = disk_frame(s, &r);
@@ -47,7 +47,7 @@ static void quadratic_range(double A, double B, double C, double *lo, double *hi
     *hi = fmax(w1, w2);
 }
 
-void disk_slicer_init(fc_slicer *sl)
+static void disk_slicer_init(fc_slicer *sl)
 {
     double r;
     const fc_frame *f = disk_frame(sl->src, &r);
@@ -73,7 +73,7 @@ void disk_slicer_init(fc_slicer *sl)
     sl->sqrt_ends = 1;
 }
 
-size_t disk_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
+static size_t disk_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
                     size_t cap)
 {
     size_t n = 0;
@@ -92,7 +92,7 @@ size_t disk_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk,
     return n;
 }
 
-void disk_slice(const fc_slicer *sl, double u, fc_slice *out)
+static void disk_slice(const fc_slicer *sl, double u, fc_slice *out)
 {
     const double *q = sl->q;
     const double B = q[1] * u + q[4], C = q[0] * u * u + 2.0 * q[3] * u + q[5];
@@ -135,3 +135,10 @@ double led_through_fraction(const fc_source *s)
     }
     return sum * (ex + 1.0) / (2.0 * pi); /* ∫cosⁿθ′ dω over the hemisphere = 2π/(n + 1) */
 }
+
+const fc_source_ops fc_source_disk_ops = {
+    .radiance_ray = disk_radiance_ray,
+    .slicer_init = disk_slicer_init,
+    .ubreaks = disk_ubreaks,
+    .slice = disk_slice,
+};

@@ -91,15 +91,13 @@ void slicer_slice(const fc_slicer *sl, double u, fc_slice *out);
 /** Radiance of the ray of T = (u, v) (must lie in the slice sl). */
 double slicer_radiance(const fc_slicer *sl, const fc_slice *s, double v);
 
-/* Per-kind parts (source_planar.c, source_disk.c, source_rect.c, source_lightfield.c, source_point.c). */
+/* Per-kind helpers shared between the kind files (source_planar.c, source_disk.c, source_rect.c,
+ * source_lightfield.c). */
 fc_result frame_from_pose(const fc_pose *pose, fc_frame *f);
 int frame_hit(const fc_frame *f, double x, double y, double a, double b, double *alpha, double *beta,
               double *cos_emit);
 void planar_forms(fc_slicer *sl, const fc_frame *f);
 void planar_corners(const fc_slicer *sl, const fc_frame *f, double hw, double hh, double u[4], double v[4]);
-double disk_radiance_ray(const fc_source *s, double x, double y, double a, double b);
-double rect_radiance_ray(const fc_source *s, double x, double y, double a, double b);
-double lf_radiance_ray(const fc_source *s, double x, double y, double a, double b);
 double lf_sample(const fc_source *s, double x, double y, double a, double b);
 double panel_texture(const fc_source *s, double alpha, double beta);
 /** Levels of a panel's texel lines along axis 0 (α) or 1 (β): boundaries (nearest) or centres (linear),
@@ -112,18 +110,38 @@ double panel_grid_level(const fc_source *s, int axis, int32_t k);
 #define PANEL_MAX_VERTICES 1024
 /** Levels of a light field's grid lines along axis k (0..3) as in panel_levels; *edge_lo, *edge_hi: the box. */
 void lf_levels(const fc_source *s, int k, double *g0, double *dg, int32_t *kmax, double *edge_lo, double *edge_hi);
-void disk_slicer_init(fc_slicer *sl);
-void rect_slicer_init(fc_slicer *sl);
-void lf_slicer_init(fc_slicer *sl);
-size_t disk_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
-                    size_t cap);
-size_t rect_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
-                    size_t cap);
-size_t lf_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
-                  size_t cap);
-void disk_slice(const fc_slicer *sl, double u, fc_slice *out);
-void rect_slice(const fc_slicer *sl, double u, fc_slice *out);
-void lf_slice(const fc_slicer *sl, double u, fc_slice *out);
+
+/** What differs between the kinds of extended source, one table per family of kinds: disks and LEDs
+ *  (source_disk.c), rectangles and panels (source_rect.c), light fields (source_lightfield.c). Points and sums have
+ *  none: their callers handle them. */
+typedef struct fc_source_ops {
+    /** Radiance of the ray (x, y, a, b), 0 if it misses the emitter or leaves its back. */
+    double (*radiance_ray)(const fc_source *s, double x, double y, double a, double b);
+    /** The kind's part of slicer_init (sl->src and sl->fam set, defaults filled). */
+    void (*slicer_init)(fc_slicer *sl);
+    /** The kind's slicer_ubreaks. */
+    size_t (*ubreaks)(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
+                      size_t cap);
+    /** The kind's slicer_slice (out->u set). */
+    void (*slice)(const fc_slicer *sl, double u, fc_slice *out);
+} fc_source_ops;
+
+extern const fc_source_ops fc_source_disk_ops, fc_source_rect_ops, fc_source_lightfield_ops;
+
+/** The table of an extended source's kind; NULL for a point or a sum. */
+static inline const fc_source_ops *source_ops(const fc_source *s)
+{
+    switch (s->kind) {
+    case FC_SOURCE_DISK:
+    case FC_SOURCE_LED: return &fc_source_disk_ops;
+    case FC_SOURCE_RECT:
+    case FC_SOURCE_PANEL: return &fc_source_rect_ops;
+    case FC_SOURCE_LIGHTFIELD: return &fc_source_lightfield_ops;
+    case FC_SOURCE_POINT:
+    case FC_SOURCE_SUM: break;
+    }
+    return NULL;
+}
 double disk_flux_through_s(const fc_source *s);
 double lf_flux(const fc_source *s);
 double led_through_fraction(const fc_source *s);

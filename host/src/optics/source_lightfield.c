@@ -52,7 +52,7 @@ double lf_sample(const fc_source *s, double x, double y, double a, double b)
     return sum;
 }
 
-double lf_radiance_ray(const fc_source *s, double x, double y, double a, double b)
+static double lf_radiance_ray(const fc_source *s, double x, double y, double a, double b)
 {
     if (!lf_inside(s, 0, x) || !lf_inside(s, 1, y) || !lf_inside(s, 2, a) || !lf_inside(s, 3, b)) return 0.0;
     return lf_sample(s, x, y, a, b);
@@ -93,7 +93,7 @@ static void lf_lines(const fc_source *s, int ax, double k, double c0, fc_lines *
     lf_levels(s, ax, &l->g0, &l->dg, &l->kmax, &lo, &hi);
 }
 
-void lf_slicer_init(fc_slicer *sl)
+static void lf_slicer_init(fc_slicer *sl)
 {
     const fc_fam *f = &sl->fam;
     double l1, h1, l2, h2;
@@ -110,13 +110,13 @@ void lf_slicer_init(fc_slicer *sl)
     if (f->ak != 0.0) lf_lines(sl->src, 2, f->ak, f->a0, &sl->ulines[sl->nulines++]);
 }
 
-size_t lf_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
+static size_t lf_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
                   size_t cap)
 {
     return 0; /* all breaks are grid lines (ulines); the range ends are ulo, uhi */
 }
 
-void lf_slice(const fc_slicer *sl, double u, fc_slice *out)
+static void lf_slice(const fc_slicer *sl, double u, fc_slice *out)
 {
     const fc_fam *f = &sl->fam;
     double l1, h1, l2, h2;
@@ -210,3 +210,10 @@ double lf_flux(const fc_source *s)
         }
     return total * s->u.lf.step[0] * s->u.lf.step[1] * FC_MM2_TO_M2;
 }
+
+const fc_source_ops fc_source_lightfield_ops = {
+    .radiance_ray = lf_radiance_ray,
+    .slicer_init = lf_slicer_init,
+    .ubreaks = lf_ubreaks,
+    .slice = lf_slice,
+};

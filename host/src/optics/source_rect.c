@@ -52,7 +52,7 @@ double panel_texture(const fc_source *s, double alpha, double beta)
     return s->u.panel.scale * ((1.0 - tj) * ((1.0 - ti) * v00 + ti * v10) + tj * ((1.0 - ti) * v01 + ti * v11));
 }
 
-double rect_radiance_ray(const fc_source *s, double x, double y, double a, double b)
+static double rect_radiance_ray(const fc_source *s, double x, double y, double a, double b)
 {
     double hw, hh, al, be;
     const fc_frame *f = rect_frame(s, &hw, &hh);
@@ -138,7 +138,7 @@ static size_t panel_vertex_breaks(const fc_slicer *sl, const fc_frame *f, double
     return n;
 }
 
-void rect_slicer_init(fc_slicer *sl)
+static void rect_slicer_init(fc_slicer *sl)
 {
     double hw, hh;
     const fc_frame *f = rect_frame(sl->src, &hw, &hh);
@@ -182,7 +182,7 @@ static int inside_except(const fc_slicer *sl, double u, double v, int skip)
     return 1;
 }
 
-size_t rect_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
+static size_t rect_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
                     size_t cap)
 {
     double hw, hh, cu[4], cv[4];
@@ -202,7 +202,7 @@ size_t rect_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk,
     return n;
 }
 
-void rect_slice(const fc_slicer *sl, double u, fc_slice *out)
+static void rect_slice(const fc_slicer *sl, double u, fc_slice *out)
 {
     double lo = -INFINITY, hi = INFINITY;
     for (int k = 0; k < 4; ++k) {
@@ -222,3 +222,10 @@ void rect_slice(const fc_slicer *sl, double u, fc_slice *out)
         ++out->nvlines;
     }
 }
+
+const fc_source_ops fc_source_rect_ops = {
+    .radiance_ray = rect_radiance_ray,
+    .slicer_init = rect_slicer_init,
+    .ubreaks = rect_ubreaks,
+    .slice = rect_slice,
+};
