@@ -25,10 +25,12 @@ using Input4 = nb::ndarray<const float, nb::ndim<4>, nb::device::cpu>;
 using Output4 = nb::ndarray<nb::numpy, float, nb::ndim<4>>;
 using Given4 = nb::ndarray<float, nb::ndim<4>, nb::device::cpu>;
 
-fc_view4f view_of(const Input4 &a) {
-    fc_view4f v;
+// The C view (fc_view3f, fc_view4f and their _mut forms) of an array of as many dimensions as the view has.
+template <typename V, typename A> V view_of(A &a) {
+    constexpr int n = sizeof V::shape / sizeof V::shape[0];
+    V v;
     v.data = a.data();
-    for (int k = 0; k < 4; ++k) {
+    for (int k = 0; k < n; ++k) {
         v.shape[k] = static_cast<int64_t>(a.shape(k));
         v.stride[k] = a.stride(k);
     }
@@ -113,16 +115,6 @@ void setup_of(int32_t nx, int32_t ny, int32_t height, int32_t width, double h, d
 using Input3 = nb::ndarray<const float, nb::ndim<3>, nb::device::cpu>;
 using Given3 = nb::ndarray<float, nb::ndim<3>, nb::device::cpu>;
 
-template <typename V, typename A> V view3(A &a) {
-    V v;
-    v.data = a.data();
-    for (int k = 0; k < 3; ++k) {
-        v.shape[k] = static_cast<int64_t>(a.shape(k));
-        v.stride[k] = a.stride(k);
-    }
-    return v;
-}
-
 // The streaming reconstruction (reconstruct_stream.h): one C stream, closed with the object.
 class ReconStream {
   public:
@@ -138,8 +130,8 @@ class ReconStream {
     ReconStream &operator=(const ReconStream &) = delete;
 
     void push(Input3 e, std::optional<Input3> var) {
-        fc_view3f ev = view3<fc_view3f>(e), vv;
-        if (var) vv = view3<fc_view3f>(*var);
+        fc_view3f ev = view_of<fc_view3f>(e), vv;
+        if (var) vv = view_of<fc_view3f>(*var);
         fc_result r;
         {
             nb::gil_scoped_release release;
@@ -149,8 +141,8 @@ class ReconStream {
     }
 
     int32_t pop(Given3 out, std::optional<Given3> out_var) {
-        fc_view3f_mut ov = view3<fc_view3f_mut>(out), ovv;
-        if (out_var) ovv = view3<fc_view3f_mut>(*out_var);
+        fc_view3f_mut ov = view_of<fc_view3f_mut>(out), ovv;
+        if (out_var) ovv = view_of<fc_view3f_mut>(*out_var);
         int32_t row = -1;
         fc_result r;
         {
@@ -192,14 +184,14 @@ void bind_optics_reconstruct(nb::module_ &m) {
             fc_lightfield_meta meta;
             check(fc_recon_meta(&g, &p, &meta), "reconstruct: parameters");
             const int64_t shape[4] = {out_nx, out_ny, g.height, g.width};
-            fc_view4f ev = view_of(e), vv;
+            fc_view4f ev = view_of<fc_view4f>(e), vv;
             fc_view4f_mut ov, ovv;
             std::optional<Output4> out, out_var;  // new arrays, unless the caller passed its own
             if (out_given) view_given(*out_given, shape, &ov, "reconstruct: `out` has the wrong shape or strides");
             else out = new_output(shape, &ov);
             if (out_var_given && !e_var) check(FC_ERR_INVALID_ARGUMENT, "reconstruct: `out_variance` needs `variance`");
             if (e_var) {
-                vv = view_of(*e_var);
+                vv = view_of<fc_view4f>(*e_var);
                 if (out_var_given)
                     view_given(*out_var_given, shape, &ovv, "reconstruct: `out_variance` has the wrong shape or strides");
                 else out_var = new_output(shape, &ovv);
