@@ -1,10 +1,13 @@
 # SPDX-License-Identifier: MIT
-"""The claims of docs/theory.md §6 about the error of the approximate coefficients, measured.
+"""The claims of docs/theory.md §5 (which projection the exact reconstruction is) and §6 (the error of the
+approximate coefficients), measured.
 
 The approximate coefficient divides by G at the filter centre, G0; with a non-negative filter Φ' and radiance
 L >= 0 over the filter, its relative error is  e[L] = ∫(G/G0 - 1) Φ' L dξ / ∫Φ' L dξ.
 """
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -81,3 +84,115 @@ def test_pixel_average_kernels_are_not_the_point_samples() -> None:
     hat = bases.basis("hat")
     assert np.array_equal(np.asarray(hat.eval(np.array([-1.0, 0.0, 1.0]))), [0.0, 1.0, 0.0])  # interpolating: δ
     assert np.allclose([box.integrate_product(box, float(t)) for t in (-1, 0, 1)], [0, 1, 0])  # box: both δ
+
+
+# theory.md §5 item 3 and bases.md §3: which projection the exact reconstruction is. In world coordinates (u on
+# the filter plane, s on the sensor plane, 1D) head m at x_m = m·h has pixels I_mk = [x_m + k·p, x_m + (k+1)·p);
+# W_mk = Φ_m(u)·1_{I_mk}(s) and the measured coefficient is ⟨χ'_mk, G·L⟩ with χ'_mk = Φ'_m(u)·1_{I_mk}(s)/p, so
+# G·L̃ = Σ W_mk ⟨χ'_mk, G·L⟩. The residual r = G·L − G·L̃ is measured against every W_jl near the centre.
+SPACING, DIST = 1.0, 4.0   # h and d in the same unit
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
+
+
+def _g_world(u: np.ndarray, s: np.ndarray) -> np.ndarray:
+    return 1.0 / (DIST**2 * (1.0 + ((s - u) / DIST) ** 2) ** 2)
+
+
+def _radiance(u: np.ndarray, s: np.ndarray) -> np.ndarray:
+    return np.exp(-u**2 / 8.0) * (1.0 + 0.4 * np.sin(1.3 * s + 0.7 * u))
+
+
+class _Basis:
+    """A position basis on unit knots: Φ_j, its Gram sequence a and its exact dual's coefficients c (Φ' = Σ c_i Φ_i)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        if name == "hat":
+            self.a = {0: 2.0 / 3.0, 1: 1.0 / 6.0, -1: 1.0 / 6.0}
+            z = np.sqrt(3.0) - 2.0  # c_k = √3 (√3 − 2)^|k| (bases.md §3), |c_30| < 1e-16
+            self.c = {k: float(np.sqrt(3.0) * z ** abs(k)) for k in range(-30, 31)}
+            self.pieces = ((-1.0, 0.0), (0.0, 1.0))
+        else:  # box: self-dual
+            self.a, self.c, self.pieces = {0: 1.0}, {0: 1.0}, ((-0.5, 0.5),)
+
+    def phi(self, j: int, u: np.ndarray) -> np.ndarray:
+        x = (u - j * SPACING) / SPACING
+        return np.maximum(0.0, 1.0 - np.abs(x)) if self.name == "hat" else ((x >= -0.5) & (x < 0.5)) * 1.0
+
+    def nodes(self, js: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """Quadrature nodes and weights in u over the pieces of Φ_j, j in js (exact for the polynomial pieces)."""
+        us, ws = [], []
+        for lo, hi in sorted({(j + lo, j + hi) for j in js for lo, hi in self.pieces}):  # each interval once
+            a, b = lo * SPACING, hi * SPACING
+            us.append(0.5 * (a + b) + 0.5 * (b - a) * _GL_X)
+            ws.append(0.5 * (b - a) * _GL_W)
+        return np.concatenate(us), np.concatenate(ws)
+
+
+def _s_nodes(lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    return 0.5 * (lo + hi) + 0.5 * (hi - lo) * _GL_X, 0.5 * (hi - lo) * _GL_W
+
+
+def _integral(basis: _Basis, j_weights: dict[int, float], lo: float, hi: float,
+              f: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> float:
+    """∫∫ (Σ_j w_j Φ_j(u)) · 1_[lo,hi)(s) · f(u, s) du ds."""
+    u, wu = basis.nodes(list(j_weights))
+    s, ws = _s_nodes(lo, hi)
+    uu, ss = np.meshgrid(u, s, indexing="ij")
+    phi = sum(w * basis.phi(j, u) for j, w in j_weights.items())
+    return float(np.einsum("i,j,i,ij->", wu, ws, phi, f(uu, ss)))
+
+
+def _pixel(m: int, k: int, p: float) -> tuple[float, float]:
+    return m * SPACING + k * p, m * SPACING + (k + 1) * p
+
+
+def _projection_residuals(basis: _Basis, p: float) -> tuple[float, float]:
+    """max over W_jl near the centre of |⟨W_jl, G·L − G·L̃⟩| (the G-weighted least-squares condition) and of
+    |⟨Ψ_jl, L − L̃⟩| (the unweighted one, Ψ = W/G), each relative to the largest ⟨W_jl, G·L⟩ / ⟨Ψ_jl, L⟩."""
+    def gl(u: np.ndarray, s: np.ndarray) -> np.ndarray:
+        return _g_world(u, s) * _radiance(u, s)
+
+    def coef(m: int, k: int) -> float:  # ⟨χ'_mk, G·L⟩
+        lo, hi = _pixel(m, k, p)
+        return _integral(basis, {m + i: ci for i, ci in basis.c.items()}, lo, hi, gl) / p
+
+    weighted, unweighted, scale_w, scale_u = [], [], 0.0, 0.0
+    for j in (-1, 0, 1):
+        for pix in range(-3, 3):
+            lo, hi = _pixel(j, pix, p)
+            target_w = _integral(basis, {j: 1.0}, lo, hi, gl)
+            target_u = _integral(basis, {j: 1.0}, lo, hi, lambda u, s: _radiance(u, s) / _g_world(u, s))
+            got_w = got_u = 0.0
+            for dm, a in basis.a.items():  # ⟨W_jl, W_mk⟩ = a_{j−m} · |I_jl ∩ I_mk|
+                m = j - dm
+                for k in range(int(np.floor((lo - m * SPACING) / p)) - 1, int(np.ceil((hi - m * SPACING) / p)) + 1):
+                    klo, khi = _pixel(m, k, p)
+                    olo, ohi = max(lo, klo), min(hi, khi)
+                    if ohi <= olo:
+                        continue
+                    ck = coef(m, k)
+                    got_w += a * (ohi - olo) * ck
+                    # ⟨Ψ_jl, Ψ_mk⟩ = ∫∫ Φ_j Φ_m 1_{I_jl ∩ I_mk} / G²
+                    got_u += ck * _integral(basis, {j: 1.0}, olo, ohi,
+                                            lambda u, s, m=m: basis.phi(m, u) / _g_world(u, s) ** 2)
+            weighted.append(abs(target_w - got_w))
+            unweighted.append(abs(target_u - got_u))
+            scale_w, scale_u = max(scale_w, abs(target_w)), max(scale_u, abs(target_u))
+    return max(weighted) / scale_w, max(unweighted) / scale_u
+
+
+def test_least_squares_for_g_times_l_only_when_h_over_p_is_an_integer() -> None:
+    hat = _Basis("hat")
+    on_grid, plain = _projection_residuals(hat, p=0.25)      # h/p = 4: the heads' pixel grids coincide
+    assert on_grid < 1e-10, "G·L̃ should be the least-squares fit of G·L when h/p is an integer"
+    assert plain > 1e-4, "L̃ is not the unweighted least-squares fit of L (G varies over a Ψ)"
+    off_grid, _ = _projection_residuals(hat, p=0.3)          # h/p = 3.33…: an oblique projection
+    assert off_grid > 1e-4, "with h/p not an integer the exact dual gives an oblique projection"
+
+
+def test_the_box_is_least_squares_for_any_pixel_pitch() -> None:
+    # Φ' = Φ: only head m's own pixels enter coefficient m, so no pixel grid has to line up with another.
+    off_grid, plain = _projection_residuals(_Basis("box"), p=0.3)
+    assert off_grid < 1e-10
+    assert plain > 1e-4  # and, as for every basis, not in the unweighted norm
