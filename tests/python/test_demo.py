@@ -62,37 +62,15 @@ def test_cli_demo_bad_grid_is_one_line_error(tmp_path: Path) -> None:
 
 
 def test_ctrl_c_in_the_ground_truth_phase_stops_within_a_second(tmp_path: Path) -> None:
-    import signal
-    import threading
-    import time
+    from interrupt_support import interrupt_at
 
     exe = Path(sys.executable).with_name("filtercam")
     out = tmp_path / "out"
     proc = subprocess.Popen([str(exe), "demo", "--out", str(out), "--grid", "3"], stderr=subprocess.PIPE,
                             stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONWARNINGS": "ignore"})
-    assert proc.stderr is not None
-    seen, err = threading.Event(), bytearray()
-
-    def read() -> None:
-        assert proc.stderr is not None
-        while chunk := proc.stderr.read1(4096):
-            err.extend(chunk)
-            if b"ground truth" in err:
-                seen.set()
-
-    reader = threading.Thread(target=read, daemon=True)
-    reader.start()
-    try:
-        assert seen.wait(120), err.decode(errors="replace")  # the progress bar names the phase
-        t0 = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        rc = proc.wait(timeout=10)
-        stopped_s = time.monotonic() - t0
-    finally:
-        proc.kill()
-    reader.join(5)
+    rc, stopped_s, err = interrupt_at(proc, b"ground truth")  # the progress bar names the phase
     assert rc == 130 and stopped_s < 1.0, (rc, stopped_s)
-    assert "Traceback" not in err.decode(errors="replace")
+    assert "Traceback" not in err
     # what is left is the demo's own resumable state: the plan and the data set (docs/scans.md), nothing else
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
     assert all(p.name == "plan.toml" or p.name.startswith("dataset-") for p in out.iterdir())

@@ -46,27 +46,33 @@ def _pass_rows(ms: Any) -> list[dict[str, Any]]:
 def design(basis: str, dual: str, support: float | None, degree: int | None, refine: int | None, objective: str,
            tolerance: float, spacing_mm: float, dpi: float | None, pixel_um: float | None, split: str, snap: bool,
            common_scale: bool, svg_mode: str, out_dir: Path, as_json: bool) -> None:
-    """Sample the 2D dual filter on the film grid, split it into non-negative passes and export them."""
+    """Sample the 2D dual filter on the film grid, split it into non-negative passes and export them.
+
+    Every phase longer than a second shows its progress on stderr; Ctrl-C stops within a fraction of a second and
+    leaves the previous output folder (or none): the files are written as a set."""
     from filtercam.atomic import OutputSet
     from filtercam.optics import masks, masks_export
     from filtercam.optics.dual_filters import resolve_dual
+    from filtercam.progress import tqdm_progress
 
+    progress = tqdm_progress(not as_json, delay_s=1.0, unit_scale=True)
     pixel_mm = masks.pixel_pitch_mm(dpi=2400.0 if dpi is None and pixel_um is None else dpi, pixel_um=pixel_um)
     with OutputSet(out_dir) as out:  # checked before the design; the whole set of files or the previous one
         split_t = cast(masks.Split, split)
         df = resolve_dual(basis, dual, support, degree=degree, refine=refine, objective=objective, tolerance=tolerance)
         ms = masks.design_masks(df.phi, df.support, basis=df.basis, dual=df.label, spacing_mm=spacing_mm,
                                 pixel_mm=pixel_mm, split=split_t, common_scale=common_scale,
-                                breakpoints=df.breakpoints, snap=snap)
+                                breakpoints=df.breakpoints, snap=snap, progress=progress)
         film_err = masks.film_biorth_error(ms.profile, ms.pixel_mm / ms.spacing_mm, df.basis_phi, df.basis_support,
                                            df.basis_breakpoints)
         checks: dict[str, object] = {"dual_label": df.label, "biorth_error_design": df.biorth_error,
                                      "biorth_error_film": film_err, "dual_l2_norm": df.l2_norm}
         written = masks_export.export_all(ms, out.path, stem=f"{df.basis}-{df.kind}-{split}",
-                                          svg_mode=cast(masks_export.SvgMode, svg_mode), extra=checks)
+                                          svg_mode=cast(masks_export.SvgMode, svg_mode), extra=checks,
+                                          progress=progress)
         manifest = out.commit() / written.name
     other_split: masks.Split = "offset" if split == "posneg" else "posneg"
-    other_passes, other_c = masks.split_mask(ms.filter2d, other_split)
+    other_passes, other_c = masks.split_mask(ms.filter2d, other_split, progress=progress)
     other = masks.MaskSet(basis=ms.basis, dual=ms.dual, split=other_split, spacing_mm=ms.spacing_mm,
                           support=ms.support, pixel_mm=ms.pixel_mm, filter2d=ms.filter2d, profile=ms.profile,
                           passes=other_passes,

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from filtercam.errors import InputError
+from filtercam.progress import Advance, Progress, no_progress
 
 Split = Literal["posneg", "offset"]
 SPLITS: tuple[Split, ...] = ("posneg", "offset")
@@ -38,6 +39,18 @@ MM_PER_INCH = 25.4
 QUANT_LEVELS = 65535  # 16-bit film levels: value / 65535 = transmission
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(6)
 _SUBINTERVALS = 4
+# Full-size arrays are computed in blocks of rows of about this many elements: each numpy call then takes well under
+# 0.1 s, so Ctrl-C (handled between calls) is honoured at once and progress can be shown.
+BLOCK_ELEMENTS = 1 << 21
+
+
+def row_blocks(rows: int, cols: int, advance: Advance | None = None) -> Iterator[slice]:
+    """Slices of consecutive rows, about BLOCK_ELEMENTS elements each; `advance(rows done)` after each."""
+    step = max(1, BLOCK_ELEMENTS // max(1, cols))
+    for r in range(0, rows, step):
+        yield slice(r, min(rows, r + step))
+        if advance is not None:
+            advance(min(rows, r + step) - r)
 
 
 @dataclass(frozen=True)
@@ -57,7 +70,11 @@ class MaskPass:
 
     def quantized(self) -> npt.NDArray[np.uint16]:
         """The 16-bit film levels round(T · 65535)."""
-        return np.round(self.transmission * QUANT_LEVELS).astype(np.uint16)
+        t = self.transmission
+        out = np.empty(t.shape, dtype=np.uint16)
+        for b in row_blocks(t.shape[0], t[0].size if t.ndim > 1 else 1):
+            out[b] = np.round(t[b] * QUANT_LEVELS)
+        return out
 
 
 @dataclass(frozen=True)
@@ -248,28 +265,47 @@ def film_biorth_error(profile: FloatArray, pixel_units: float, basis: DualFuncti
     return worst
 
 
-def split_mask(filter2d: FloatArray, split: Split, common_scale: bool = False) -> tuple[tuple[MaskPass, ...], float]:
+def _blockwise(filter2d: FloatArray, fill: Callable[[FloatArray], FloatArray], advance: Advance) -> FloatArray:
+    """fill(rows of filter2d) for every block of rows, into a new array."""
+    out = np.empty_like(filter2d)
+    for b in row_blocks(filter2d.shape[0], filter2d[0].size, advance):
+        out[b] = fill(filter2d[b])
+    return out
+
+
+def split_mask(filter2d: FloatArray, split: Split, common_scale: bool = False,
+               progress: Progress = no_progress) -> tuple[tuple[MaskPass, ...], float]:
     """Non-negative passes realising `filter2d` and the offset c (0 for posneg). Scaled to peak transmission 1
-    per pass (or, with `common_scale`, one κ for both posneg passes)."""
+    per pass (or, with `common_scale`, one κ for both posneg passes). Computed in blocks of rows (row_blocks) and
+    reported to `progress` in rows: phase "range" (the extremes), then "split …" (every film)."""
     if split not in SPLITS:
         raise InputError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
-    peak = float(np.max(np.abs(filter2d)))
+    rows = filter2d.shape[0]
+    hi, lo = -math.inf, math.inf
+    with progress("range", rows) as advance:
+        for b in row_blocks(rows, filter2d[0].size, advance):
+            hi, lo = max(hi, float(filter2d[b].max())), min(lo, float(filter2d[b].min()))
+    peak = max(hi, -lo)
     if not peak > 0.0:
         raise InputError("the dual filter is zero on the mask grid")
-    neg_peak = float(max(0.0, -filter2d.min()))
+    neg_peak = max(0.0, -lo)
     if neg_peak <= 1e-15 * peak:  # non-negative filter (box): one pass in either split
-        kappa = 1.0 / float(filter2d.max())
-        return (MaskPass("positive", np.clip(filter2d, 0.0, None) * kappa, +1, 1.0 / kappa, kappa),), 0.0
-    if split == "posneg":
-        pos, neg = np.clip(filter2d, 0.0, None), np.clip(-filter2d, 0.0, None)
-        k_pos, k_neg = (1.0 / peak, 1.0 / peak) if common_scale else (1.0 / float(pos.max()), 1.0 / neg_peak)
-        return (MaskPass("positive", pos * k_pos, +1, 1.0 / k_pos, k_pos),
-                MaskPass("negative", neg * k_neg, -1, 1.0 / k_neg, k_neg)), 0.0
-    c = neg_peak
-    shifted = filter2d + c
-    kappa = 1.0 / float(shifted.max())
-    return (MaskPass("offset", np.clip(shifted * kappa, 0.0, 1.0), +1, 1.0 / kappa, kappa),
-            MaskPass("open", np.ones_like(filter2d), -1, c, 1.0)), c
+        kappa = 1.0 / hi
+        with progress(f"split {split}", rows) as advance:
+            return (MaskPass("positive", _blockwise(filter2d, lambda f: np.clip(f, 0.0, None) * kappa, advance), +1,
+                             1.0 / kappa, kappa),), 0.0
+    with progress(f"split {split}", 2 * rows) as advance:
+        if split == "posneg":
+            k_pos, k_neg = (1.0 / peak, 1.0 / peak) if common_scale else (1.0 / max(hi, 0.0), 1.0 / neg_peak)
+            pos = _blockwise(filter2d, lambda f: np.clip(f, 0.0, None) * k_pos, advance)
+            neg = _blockwise(filter2d, lambda f: np.clip(-f, 0.0, None) * k_neg, advance)
+            return (MaskPass("positive", pos, +1, 1.0 / k_pos, k_pos),
+                    MaskPass("negative", neg, -1, 1.0 / k_neg, k_neg)), 0.0
+        c = neg_peak
+        kappa = 1.0 / (hi + c)  # the largest of filter2d + c (rounding is monotone)
+        offset = _blockwise(filter2d, lambda f: np.clip((f + c) * kappa, 0.0, 1.0), advance)
+        return (MaskPass("offset", offset, +1, 1.0 / kappa, kappa),
+                MaskPass("open", _blockwise(filter2d, np.ones_like, advance), -1, c, 1.0)), c
 
 
 def snapped_pixel_mm(support: tuple[float, float], spacing_mm: float, pixel_mm: float) -> float:
@@ -281,15 +317,20 @@ def snapped_pixel_mm(support: tuple[float, float], spacing_mm: float, pixel_mm: 
 
 def design_masks(phi_dual: DualFunction, support: tuple[float, float], *, basis: str, dual: str,
                  spacing_mm: float, pixel_mm: float, split: Split, common_scale: bool = False,
-                 breakpoints: npt.ArrayLike | None = None, snap: bool = False) -> MaskSet:
+                 breakpoints: npt.ArrayLike | None = None, snap: bool = False,
+                 progress: Progress = no_progress) -> MaskSet:
     """Sample the dual on the film grid (exactly, given its knots in units of h) and split it into passes;
-    `snap` first shrinks the pitch so that the support ends lie on pixel edges (snapped_pixel_mm)."""
+    `snap` first shrinks the pitch so that the support ends lie on pixel edges (snapped_pixel_mm). The film is
+    built in blocks of rows, reported to `progress` (phases "filter" and "split …", in rows)."""
     if snap:
         pixel_mm = snapped_pixel_mm(support, spacing_mm, pixel_mm)
     check_memory(film_pixels(support, spacing_mm, pixel_mm), pixel_mm)
     profile = sample_profile(phi_dual, support, spacing_mm, pixel_mm, breakpoints)
-    f2 = np.outer(profile, profile)
-    passes, c = split_mask(f2, split, common_scale)
+    f2 = np.empty((profile.size, profile.size))
+    with progress("filter", profile.size) as advance:
+        for b in row_blocks(profile.size, profile.size, advance):
+            f2[b] = np.multiply.outer(profile[b], profile)  # = np.outer(profile, profile), a block at a time
+    passes, c = split_mask(f2, split, common_scale, progress)
     notes: tuple[str, ...] = ()
     if len(passes) == 1:
         notes = ("the dual filter is non-negative: a single pass realises it",)

@@ -9,7 +9,7 @@ import io
 import json
 import re
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 from xml.sax.saxutils import escape
 
 import numpy as np
@@ -19,6 +19,10 @@ from PIL import Image
 from filtercam.atomic import atomic_write_bytes, atomic_write_text
 from filtercam.errors import InputError
 from filtercam.optics.masks import MM_PER_INCH, MaskPass, MaskSet
+from filtercam.progress import Advance, Progress, no_progress
+
+if TYPE_CHECKING:
+    from _typeshed import ReadableBuffer
 
 SvgMode = Literal["image", "rects"]
 MARGIN_MM = 12.0
@@ -30,15 +34,28 @@ FONT_MM = 2.2
 FIDUCIAL_IDS = ("fiducial-nw", "fiducial-ne", "fiducial-sw", "fiducial-se")
 
 
-def png_bytes(levels: npt.NDArray[np.uint16], pixel_mm: float) -> bytes:
-    """A 16-bit greyscale PNG (Pillow mode "I;16") with the resolution written as dpi."""
+class _CountingBuffer(io.BytesIO):
+    """A BytesIO that reports every write's size (Pillow writes a PNG in chunks, so this is its progress)."""
+
+    def __init__(self, advance: Advance) -> None:
+        super().__init__()
+        self._advance = advance
+
+    def write(self, data: ReadableBuffer, /) -> int:
+        self._advance(memoryview(data).nbytes)
+        return super().write(data)
+
+
+def png_bytes(levels: npt.NDArray[np.uint16], pixel_mm: float, advance: Advance | None = None) -> bytes:
+    """A 16-bit greyscale PNG (Pillow mode "I;16") with the resolution written as dpi; `advance(bytes)` as it is
+    encoded."""
     if levels.dtype != np.uint16 or levels.ndim != 2:
         raise InputError("mask levels must be a 2D uint16 array")
     img = Image.fromarray(np.ascontiguousarray(levels))
     if img.mode != "I;16":
         raise InputError(f"unexpected image mode {img.mode!r} for 16-bit levels")
     dpi = MM_PER_INCH / pixel_mm
-    buf = io.BytesIO()
+    buf = io.BytesIO() if advance is None else _CountingBuffer(advance)
     img.save(buf, format="PNG", dpi=(dpi, dpi), optimize=False, compress_level=6)
     return buf.getvalue()
 
@@ -126,8 +143,9 @@ def label_lines(masks: MaskSet, mask_pass: MaskPass) -> list[tuple[str, str]]:
     ]
 
 
-def svg_text(masks: MaskSet, mask_pass: MaskPass, mode: SvgMode = "image", max_cells: int = 256) -> str:
-    """The SVG document (mm units) of one pass."""
+def svg_text(masks: MaskSet, mask_pass: MaskPass, mode: SvgMode = "image", max_cells: int = 256,
+             png: bytes | None = None) -> str:
+    """The SVG document (mm units) of one pass; mode "image" embeds `png` (the pass's PNG, encoded here if None)."""
     if mode not in ("image", "rects"):
         raise InputError(f"SVG mode must be 'image' or 'rects', got {mode!r}")
     size = masks.size_mm
@@ -141,7 +159,8 @@ def svg_text(masks: MaskSet, mask_pass: MaskPass, mode: SvgMode = "image", max_c
         f'<rect x="0" y="0" width="{page_w:.4f}" height="{page_h:.4f}" fill="white"/>',
     ]
     if mode == "image":
-        data = base64.b64encode(png_bytes(mask_pass.quantized(), masks.pixel_mm)).decode("ascii")
+        png = png_bytes(mask_pass.quantized(), masks.pixel_mm) if png is None else png
+        data = base64.b64encode(png).decode("ascii")
         parts.append(f'<image id="mask" class="mask" x="{x0:.4f}" y="{y0:.4f}" width="{size:.4f}" '
                      f'height="{size:.4f}" preserveAspectRatio="none" style="image-rendering:pixelated" '
                      f'xlink:href="data:image/png;base64,{data}"/>')
@@ -187,8 +206,9 @@ def manifest(masks: MaskSet, files: dict[str, dict[str, str]],
 
 
 def export_all(masks: MaskSet, out_dir: str | Path, stem: str | None = None, svg_mode: SvgMode = "image",
-               extra: dict[str, object] | None = None) -> Path:
-    """Write <stem>-<pass>.png / .svg for every pass and <stem>.json (with `extra` merged in); returns its path."""
+               extra: dict[str, object] | None = None, progress: Progress = no_progress) -> Path:
+    """Write <stem>-<pass>.png / .svg for every pass and <stem>.json (with `extra` merged in); returns its path.
+    Each pass's PNG is encoded once (the SVG embeds the same bytes), reported to `progress` in bytes."""
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -197,7 +217,9 @@ def export_all(masks: MaskSet, out_dir: str | Path, stem: str | None = None, svg
     stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", stem or f"{masks.basis}-{masks.dual}-{masks.split}").strip("-.")
     files: dict[str, dict[str, str]] = {}
     for p in masks.passes:
-        png = write_png(p, masks.pixel_mm, out / f"{stem}-{p.name}.png")
-        svg = atomic_write_text(out / f"{stem}-{p.name}.svg", svg_text(masks, p, svg_mode))
+        with progress(f"encode {p.name}", None) as advance:
+            data = png_bytes(p.quantized(), masks.pixel_mm, advance)
+        png = atomic_write_bytes(out / f"{stem}-{p.name}.png", data)
+        svg = atomic_write_text(out / f"{stem}-{p.name}.svg", svg_text(masks, p, svg_mode, png=data))
         files[p.name] = {"png": png.name, "svg": svg.name}
     return atomic_write_text(out / f"{stem}.json", json.dumps(manifest(masks, files, extra), indent=2) + "\n")
