@@ -121,7 +121,9 @@ void fw_core_poll(struct fw_core *c)
     }
     inputs_poll(c);
     homing_poll(c);
-    link_poll(c);
+    if (link_poll(c)) {
+        machine_host_alive(c);
+    }
     if (machine_poll(c)) {
         (void)fw_core_init(c, h);
     }

@@ -1,5 +1,6 @@
 /* events.c — fill and queue the protocol's events (MOVE_DONE, HOMED, TRIGGER_FIRED, LIMIT_HIT, FAULT, ...).
- * SPDX-License-Identifier: MIT */
+ * SPDX-License-Identifier: MIT
+ * A leaf above the link: the callers hand in what the event reports, events.c only builds and queues it. */
 #include "fwcore/events.h"
 
 #include "fwcore/core.h"
@@ -30,27 +31,28 @@ void ev_fault(struct fw_core *c, uint8_t fault, uint8_t axis, int32_t detail)
     link_event(c, &m);
 }
 
-void ev_move_done(struct fw_core *c, uint16_t move_id, uint8_t result)
+void ev_move_done(struct fw_core *c, uint16_t move_id, uint8_t result, uint8_t queue_depth,
+                  const int32_t position_um[HAL_MAX_AXES])
 {
     fcp_msg_t m;
     fcp_msg_init(&m, FCP_MSG_MOVE_DONE, 0);
     m.u.move_done.move_id = move_id;
     m.u.move_done.result = result;
-    m.u.move_done.queue_depth = motion_queue_depth(c);
+    m.u.move_done.queue_depth = queue_depth;
     for (unsigned a = 0; a < HAL_MAX_AXES; a++) {
-        m.u.move_done.position_um[a] = motion_position_um(c, a);
+        m.u.move_done.position_um[a] = position_um[a];
     }
     m.u.move_done.time_us = now_us(c);
     link_event(c, &m);
 }
 
-void ev_homed(struct fw_core *c, uint8_t axis, uint8_t result)
+void ev_homed(struct fw_core *c, uint8_t axis, uint8_t result, int32_t position_um)
 {
     fcp_msg_t m;
     fcp_msg_init(&m, FCP_MSG_HOMED, 0);
     m.u.homed.axis = axis;
     m.u.homed.result = result;
-    m.u.homed.position_um = motion_position_um(c, axis);
+    m.u.homed.position_um = position_um;
     m.u.homed.time_us = now_us(c);
     link_event(c, &m);
 }
@@ -86,12 +88,12 @@ void ev_watchdog_expired(struct fw_core *c, uint16_t timeout_ms)
     link_event(c, &m);
 }
 
-void ev_queue_low(struct fw_core *c)
+void ev_queue_low(struct fw_core *c, uint8_t queue_depth, uint8_t queue_free)
 {
     fcp_msg_t m;
     fcp_msg_init(&m, FCP_MSG_QUEUE_LOW, 0);
-    m.u.queue_low.queue_depth = motion_queue_depth(c);
-    m.u.queue_low.queue_free = motion_queue_free(c);
+    m.u.queue_low.queue_depth = queue_depth;
+    m.u.queue_low.queue_free = queue_free;
     m.u.queue_low.time_us = now_us(c);
     link_event(c, &m);
 }

@@ -49,10 +49,16 @@ static uint64_t now_us(const struct fw_core *c)
     return c->hal->clock_us(c->hal->ctx);
 }
 
+/* HOMED for `axis` with its commanded position now. */
+static void homed_event(struct fw_core *c, uint8_t axis, uint8_t result)
+{
+    ev_homed(c, axis, result, motion_position_um(c, axis));
+}
+
 static void fail(struct fw_core *c, int32_t detail)
 {
     uint8_t a = c->ho.axis;
-    ev_homed(c, a, 1);
+    homed_event(c, a, 1);
     machine_fault(c, FCP_FAULT_HOMING_FAILED, a, detail, true);
 }
 
@@ -104,7 +110,7 @@ static void start_axis(struct fw_core *c)
     if (!(ax->flags & FCP_AXIS_FLAG_LIMITS_FITTED)) {
         c->st.pos[ho->axis] = config_um_to_steps(&c->cfg, ho->axis, ax->home_position_um);
         c->sm.homed |= (uint8_t)(1u << ho->axis);
-        ev_homed(c, ho->axis, 0);
+        homed_event(c, ho->axis, 0);
         next_axis(c);
         return;
     }
@@ -239,7 +245,7 @@ void homing_poll(struct fw_core *c)
             fail(c, HOMING_STUCK_RELEASE);
         } else {
             c->sm.homed |= (uint8_t)(1u << ho->axis);
-            ev_homed(c, ho->axis, 0);
+            homed_event(c, ho->axis, 0);
             next_axis(c);
         }
         break;

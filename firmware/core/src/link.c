@@ -110,31 +110,30 @@ static void flush_events(struct link *l)
     }
 }
 
-/* A request frame: server (replay or dispatch), watchdog feed, response, then the events it raised. */
-static void handle_frame(struct fw_core *c, const fcp_frame_t *f)
+/* A request frame: server (replay or dispatch), response, then the events it raised. Returns whether the request
+ * decoded (even one refused in this state): that shows the host is alive, which the caller of link_poll reports. */
+static bool handle_frame(struct fw_core *c, const fcp_frame_t *f)
 {
     struct link *l = &c->link;
     uint8_t out[FCP_MAX_FRAME];
     size_t out_len = 0;
     fcp_err_t verdict = fcp_server_process(&l->server, f, out, sizeof out, &out_len);
-    /* Any request that decoded (even one refused in this state) shows the host is alive. */
-    if (verdict != FCP_ERR_UNKNOWN_ID && verdict != FCP_ERR_BAD_LENGTH && verdict != FCP_ERR_BAD_VALUE &&
-        verdict != FCP_ERR_WRONG_DIRECTION) {
-        machine_host_alive(c);
-    }
     if (out_len != 0) {
         (void)tx_put(l, out, out_len); /* room was checked before decoding */
     }
     flush_events(l);
+    return verdict != FCP_ERR_UNKNOWN_ID && verdict != FCP_ERR_BAD_LENGTH && verdict != FCP_ERR_BAD_VALUE &&
+           verdict != FCP_ERR_WRONG_DIRECTION;
 }
 
 /* Feed received bytes to the stream decoder while there is room for responses. After any verdict the decoder
  * is called again even without new bytes: a rejected candidate is rescanned from its second byte, so complete
  * frames may already wait in its buffer. */
-static void rx_poll(struct fw_core *c)
+static bool rx_poll(struct fw_core *c)
 {
     struct link *l = &c->link;
     unsigned frames = 0;
+    bool alive = false;
     while (frames < LINK_FRAMES_PER_POLL && tx_free(l) >= FCP_MAX_FRAME) {
         uint32_t head = l->rx_head;
         atomic_signal_fence(memory_order_acquire);
@@ -156,12 +155,13 @@ static void rx_poll(struct fw_core *c)
         l->rx_tail = tail + (uint32_t)used;
         l->rx_more = e != FCP_ERR_AGAIN;
         if (e == FCP_ERR_OK) {
-            handle_frame(c, &f);
+            alive |= handle_frame(c, &f);
             frames++;
         } else if (e != FCP_ERR_AGAIN) {
             l->frames_bad++; /* damaged frames are dropped silently; the host retransmits */
         }
     }
+    return alive;
 }
 
 /* Offer the contiguous part of the transmit ring to the port. */
@@ -182,7 +182,7 @@ static void tx_poll(struct fw_core *c)
     }
 }
 
-void link_poll(struct fw_core *c)
+bool link_poll(struct fw_core *c)
 {
     struct link *l = &c->link;
     if (l->reset_req) {
@@ -192,7 +192,7 @@ void link_poll(struct fw_core *c)
         fcp_stream_init(&l->stream);
     }
     flush_events(l);
-    rx_poll(c);
+    bool alive = rx_poll(c);
     if (link_rx_times_out(c) && l->stream.n != 0 && link_rx_pending(l) == 0 &&
         c->hal->clock_us(c->hal->ctx) - l->rx_last_us >= LINK_RX_TIMEOUT_US) {
         (void)fcp_stream_flush(&l->stream); /* a stale partial frame: discard (TRUNCATED), resynchronise */
@@ -206,4 +206,5 @@ void link_poll(struct fw_core *c)
     }
     flush_events(l);
     tx_poll(c);
+    return alive;
 }

@@ -298,7 +298,11 @@ static void finish_move(struct fw_core *c, uint8_t result)
     if (result != FCP_MOVE_REACHED) {
         flush_queue(c);
     }
-    ev_move_done(c, mo->cur.move_id, result);
+    int32_t position_um[HAL_MAX_AXES];
+    for (unsigned a = 0; a < HAL_MAX_AXES; a++) {
+        position_um[a] = motion_position_um(c, a);
+    }
+    ev_move_done(c, mo->cur.move_id, result, motion_queue_depth(c), position_um);
     mo->stopping = false;
     if (c->sm.state != FCP_STATE_MOVING) {
         return; /* a fault or e-stop took over */
@@ -308,7 +312,7 @@ static void finish_move(struct fw_core *c, uint8_t result)
         mo->q_head = (uint8_t)((mo->q_head + 1u) % MOTION_QUEUE);
         mo->q_count--;
         if (mo->q_count == (uint8_t)c->cfg.dev[FW_DK_QUEUE_LOW_MARK]) {
-            ev_queue_low(c);
+            ev_queue_low(c, motion_queue_depth(c), motion_queue_free(c));
         }
         start_move(c, &next);
         return;

@@ -55,8 +55,9 @@ struct fw_core;
 
 /** Reset rings, decoder and server (init, and the server's handler/status callbacks). */
 void link_init(struct fw_core *c);
-/** Decode and dispatch received frames, then hand queued bytes to hal link_tx. [MAIN] */
-void link_poll(struct fw_core *c);
+/** Decode and dispatch received frames, then hand queued bytes to hal link_tx. Returns true if a request decoded
+ *  (even one refused): the host is alive, and the caller feeds the host watchdog (machine_host_alive). [MAIN] */
+bool link_poll(struct fw_core *c);
 /** Queue event `ev` (its seq is assigned from the event counter). [MAIN] */
 void link_event(struct fw_core *c, fcp_msg_t *ev);
 /** Bytes waiting in the transmit ring. */
