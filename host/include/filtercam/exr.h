@@ -102,16 +102,16 @@ FC_API fc_result fc_exr_write(const char *path, const fc_exr_image *img, char *e
  * above) only occur with compression; the commit reads the header and the line offset table back. */
 typedef struct fc_exr_row_writer fc_exr_row_writer;
 
-fc_result fc_exr_rows_begin(const char *path, const fc_exr_image *img, fc_exr_row_writer **out, char *err,
+FC_API fc_result fc_exr_rows_begin(const char *path, const fc_exr_image *img, fc_exr_row_writer **out, char *err,
                             size_t errlen);
 /** `count` more rows: rows[c] holds count × width elements of channel c (in the order of the image description),
  * row-major. FC_ERR_STATE when they do not fit or an earlier call failed; FC_ERR_NO_SPACE / FC_ERR_IO from the disk. */
-fc_result fc_exr_rows_write(fc_exr_row_writer *w, const void *const *rows, int32_t count, char *err, size_t errlen);
+FC_API fc_result fc_exr_rows_write(fc_exr_row_writer *w, const void *const *rows, int32_t count, char *err, size_t errlen);
 /** Finish (offset table), check, fsync and rename into place; frees w whatever the result. FC_ERR_STATE if rows are
  * missing (nothing is written then). */
-fc_result fc_exr_rows_commit(fc_exr_row_writer *w, char *err, size_t errlen);
+FC_API fc_result fc_exr_rows_commit(fc_exr_row_writer *w, char *err, size_t errlen);
 /** Abandon the file (NULL is fine). */
-void fc_exr_rows_discard(fc_exr_row_writer *w);
+FC_API void fc_exr_rows_discard(fc_exr_row_writer *w);
 
 /** An open file being read. */
 typedef struct fc_exr_reader fc_exr_reader;
