@@ -37,6 +37,14 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in SCENARIOS.glob("*.sh"))
 
 
+def held_back(name: str) -> str | None:
+    """Why `all` does not run a scenario: its line '# not in all: REASON' (it still runs by name)."""
+    for line in (SCENARIOS / f"{name}.sh").read_text().splitlines():
+        if line.startswith("# not in all:"):
+            return line.split(":", 1)[1].strip()
+    return None
+
+
 def out_root() -> Path:
     return Path(os.environ.get("FILTERCAM_VM_OUT", REPO / "build" / "vm"))
 
@@ -116,7 +124,9 @@ def main() -> int:
     args = ap.parse_args()
 
     if args.cmd == "list":
-        print("\n".join(scenario_names()))
+        for n in scenario_names():
+            why = held_back(n)
+            print(n if why is None else f"{n}  (not in all: {why})")
         return 0
     if shutil.which(QEMU) is None:
         print(f"vm: {QEMU} not found (Debian package qemu-system-x86): VM tier skipped", file=sys.stderr)
@@ -126,7 +136,12 @@ def main() -> int:
     if args.cmd == "image":
         print(img)
         return 0
-    names = scenario_names() if args.cmd == "all" or args.names == ["all"] else args.names
+    everything = args.cmd == "all" or args.names == ["all"]
+    names = scenario_names() if everything else args.names
+    if everything:
+        for n in [n for n in names if held_back(n)]:
+            print(f"vm: {n}: NOT RUN by all: {held_back(n)} (run it by name)", flush=True)
+        names = [n for n in names if not held_back(n)]
     budget_end = T0 + getattr(args, "budget", float("inf"))
     failed = []
     for name in names:
