@@ -118,7 +118,8 @@ def main() -> int:
     a = sub.add_parser("all", help="run every scenario")
     a.add_argument("--timeout", type=float, default=300.0)
     a.add_argument("--budget", type=float, default=600.0,
-                   help="seconds for the whole run, image build included (default 600); exceeding it fails")
+                   help="seconds for the scenarios once the image is ready (default 600); exceeding it fails. "
+                        "Building the image is setup, cached by package versions, and reported on its own")
     sub.add_parser("list", help="list the scenarios")
     sub.add_parser("image", help="build or find the cached image and print its folder")
     args = ap.parse_args()
@@ -142,7 +143,7 @@ def main() -> int:
         for n in [n for n in names if held_back(n)]:
             print(f"vm: {n}: NOT RUN by all: {held_back(n)} (run it by name)", flush=True)
         names = [n for n in names if not held_back(n)]
-    budget_end = T0 + getattr(args, "budget", float("inf"))
+    budget_end = time.monotonic() + getattr(args, "budget", float("inf"))
     failed = []
     for name in names:
         left = budget_end - time.monotonic()
