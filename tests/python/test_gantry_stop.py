@@ -110,6 +110,17 @@ def test_daemon_ctrl_c_sigterm_and_second_client(tmp_path: Path) -> None:
                 assert end == pytest.approx(float(safety.status().position_mm[0]), abs=0.001)  # what it says is true
                 assert 0 <= (end - at) * (1 if target > start else -1) <= BRAKE_MM + LATENCY_MM
                 assert safety.status().watchdog_ms == 0  # ... and disarms it when it ends
+            # the second terminal's STOP while the first CLI holds the controller: the mover says it was stopped short
+            start = float(safety.status().position_mm[0])
+            mover = subprocess.Popen(_cli(sock, "move", "-x", str(290.0 if start < 150 else 10.0)),
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            cruising(safety.status, start)
+            second = subprocess.run(_cli(sock, "stop"), capture_output=True, text=True, timeout=30)
+            assert second.returncode == 0, second.stderr
+            out, err = mover.communicate(timeout=30)
+            assert mover.returncode == 3 and "Traceback" not in err and "reached" not in out, (out, err)
+            m = re.search(r"stopped before its target .* at rest at x = ([-0-9.]+) mm", err)
+            assert m and float(m.group(1)) == pytest.approx(float(safety.status().position_mm[0]), abs=0.001), err
             # the second terminal's ESTOP while the first CLI holds the controller
             start = float(safety.status().position_mm[0])
             mover = subprocess.Popen(_cli(sock, "move", "-x", str(290.0 if start < 150 else 10.0)),

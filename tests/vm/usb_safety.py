@@ -149,8 +149,8 @@ def main() -> int:
               f"{s.missed} status reads missed", flush=True)
         assert 0 <= travelled <= BRAKE_MM + gap_mm + STEP_MM, travelled
         assert all(x == rest for _state, x, _us in s.samples[settled:]), "not at rest after the mover ended"
-        m = re.search(r"x = ([-0-9.]+) mm", out)  # the mover's own report (it says "reached": see docs/vm-tests.md)
-        assert rc == 0 and m and abs(float(m.group(1)) - rest) < 1e-3, "the mover did not report the rest position"
+        m = re.search(r"stopped before its target .* at rest at x = ([-0-9.]+) mm", err)  # the mover's own report
+        assert rc == 3 and m and abs(float(m.group(1)) - rest) < 1e-3, "the mover did not report the rest position"
 
         # ESTOP from the second client: the head holds where it was, the mover sees the fault
         s, r, rc, out, err, settled = against_a_mover(ch, serial, 10.0 if rest > 150 else 290.0, "estop")

@@ -15,6 +15,7 @@ import numpy as np
 
 from filtercam.errors import (
     DeviceBusyError,
+    DeviceError,
     DeviceFaultError,
     DeviceRejectedError,
     FiltercamError,
@@ -255,9 +256,17 @@ def home(ctx: Ctx, axes: str | None, timeout: float) -> None:
 
 
 def _report_done(ctx: Ctx, done: dict[str, Any], axes: list[int]) -> None:
+    """The move's end; one stopped short of its target (a STOP from another program or the safety channel) is an
+    error, so that a script never takes the head to be at the target."""
+    from filtercam.protocol_table import MoveResult
+
     pos = np.asarray(done["position_um"], dtype=float) / 1000.0
+    where = ", ".join(f"{AXES[a]} = {pos[a]:.3f} mm" for a in sorted(axes))
+    if done["result"] == MoveResult.STOPPED:
+        raise DeviceError(f"the move was stopped before its target (a STOP from another program or the safety "
+                          f"channel); the head is at rest at {where}", name="STOPPED")
     data = {"move_id": done["move_id"], "result": done["result"], "position_mm": pos}
-    ctx.emit(data, lambda: click.echo("reached " + ", ".join(f"{AXES[a]} = {pos[a]:.3f} mm" for a in sorted(axes))))
+    ctx.emit(data, lambda: click.echo("reached " + where))
 
 
 @gantry.command("move", context_settings={"ignore_unknown_options": False})
