@@ -13,6 +13,7 @@ from filtercam.errors import InputError
 
 if TYPE_CHECKING:
     from filtercam.optics.planner import Plan, PlanResult
+    from filtercam.optics.sensitivity import Prediction, Tolerances
 
 
 def parse_numbers(text: str, what: str, count: int | None = None, sep: str = ",") -> list[float]:
@@ -91,6 +92,27 @@ def human_report(plan: Plan, res: PlanResult) -> list[str]:
     ]
 
 
+def sensitivity_report(rows: list[Prediction]) -> list[str]:
+    """The tolerance table: tolerance given → predicted relative light-field error, and which one dominates."""
+    lines = ["tolerances    predicted light-field error on the reference scene (docs/calibration.md §7):"]
+    for r in rows:
+        lines.append(f"  {r.parameter:<16} {r.tolerance:>8g} {r.unit:<4} -> {100 * r.relative_error:.3g}%")
+    worst = max(rows, key=lambda r: r.relative_error)
+    lines.append(f"  dominant: {worst.parameter}")
+    return lines
+
+
+def predictions(the_plan: Plan, tol: Tolerances) -> list[Prediction]:
+    """The tolerances' predicted light-field errors for the plan's filter (validated first)."""
+    from filtercam.optics import sensitivity
+
+    f = the_plan.filter
+    sensitivity.check_tolerances(tol, f.spacing_mm, f.distance_mm)
+    scene = sensitivity.reference_scene(f.basis, f.dual, f.dual_support, f.spacing_mm,  # type: ignore[arg-type]
+                                        f.distance_mm)
+    return sensitivity.predict(scene, tol)
+
+
 def gantry_travel() -> dict[int, tuple[float, float]]:
     """Soft limits (mm) of axes 0 and 1 of the connected controller."""
     from filtercam.gantry import Gantry
@@ -132,6 +154,11 @@ def gantry_travel() -> dict[int, tuple[float, float]]:
               help="Check the positions against the travel of the connected controller (found like `filtercam "
                    "gantry`: $FILTERCAM_TRANSPORT, the config file, else the only one).")
 @click.option("--origin-mm", default=None, help="With --check-gantry: gantry coordinate X,Y of S's origin (mm).")
+@click.option("--tol-d", type=float, help="Tolerance of the filter-sensor distance d in mm (prints the sensitivity).")
+@click.option("--tol-offset", type=float, help="Tolerance of the filter's offset over the sensor in mm.")
+@click.option("--tol-rotation", type=float, help="Tolerance of the filter's rotation over the sensor in mrad.")
+@click.option("--tol-transmission", type=float,
+              help="Tolerance of the printed transmission: peak error as a fraction of full transmission.")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False, path_type=Path), help="Write the plan as TOML.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
 @click.option("--check", "check_file", type=click.Path(dir_okay=False, path_type=Path),
@@ -140,7 +167,8 @@ def plan(from_file: Path | None, sensor: str | None, pitch_um: str | None, basis
          support: float | None, spacing: float | None, distance: float | None, source_size: str | None,
          source_distance: float | None, source_depth: float, source_centre: str, speed: str, accel: str,
          settle_ms: float, exposures: str, frames: int, readout_us: float, passes: int | None, check_gantry: bool,
-         origin_mm: str | None, out_file: Path | None, as_json: bool, check_file: Path | None) -> None:
+         origin_mm: str | None, tol_d: float | None, tol_offset: float | None, tol_rotation: float | None,
+         tol_transmission: float | None, out_file: Path | None, as_json: bool, check_file: Path | None) -> None:
     """Plan a scan: FOV, theta_max, error bound, the positions covering the source, and the scan time."""
     from filtercam.optics import planner, planner_io
 
@@ -179,6 +207,10 @@ def plan(from_file: Path | None, sensor: str | None, pitch_um: str | None, basis
                          "passes": passes if passes is not None else planner.default_passes(basis)},
         }
         the_plan = planner_io.plan_from_dict(doc)
+    from filtercam.optics.sensitivity import Tolerances
+
+    tol = Tolerances(tol_d, tol_offset, None if tol_rotation is None else 1e-3 * tol_rotation, tol_transmission)
+    sensitivity = predictions(the_plan, tol) if tol.given() else None  # validated before anything is written
     xy = None if origin_mm is None else parse_numbers(origin_mm, "--origin-mm", 2)
     origin = None if xy is None else (xy[0], xy[1])
     if origin is not None and not check_gantry:
@@ -192,9 +224,12 @@ def plan(from_file: Path | None, sensor: str | None, pitch_um: str | None, basis
     if as_json:
         out = planner_io.plan_to_dict(the_plan, result)
         out["written"] = str(written) if written else None
+        if sensitivity is not None:
+            out["sensitivity"] = [{"parameter": r.parameter, "tolerance": r.tolerance, "unit": r.unit,
+                                   "relative_error": r.relative_error} for r in sensitivity]
         click.echo(json.dumps(out, indent=2))
         return
-    for line in human_report(the_plan, result):
+    for line in human_report(the_plan, result) + (sensitivity_report(sensitivity) if sensitivity else []):
         click.echo(line)
     if written is not None:
         click.echo(f"wrote {written}")

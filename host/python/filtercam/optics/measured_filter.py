@@ -13,7 +13,7 @@ unchanged reconstruction (:func:`filtercam.optics.reconstruct.reconstruct`) turn
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -44,6 +44,12 @@ class GramKernel:
         ideal = np.zeros_like(self.kernel)
         ideal[self.half, self.half] = 1.0
         return float(np.max(np.abs(self.kernel - ideal)))
+
+    @property
+    def reach(self) -> int:
+        """The largest |k| or |l| of a non-zero entry (the kernel array may be wider than the film's reach)."""
+        rows, cols = np.nonzero(np.abs(self.kernel) > 1e-12 * np.abs(self.kernel).max())
+        return int(max(np.abs(rows - self.half).max(), np.abs(cols - self.half).max()))
 
 
 def _cell_integrals(basis: BasisName, n: int, step: float, half: int) -> FloatArray:
@@ -109,10 +115,11 @@ def _classes(n_world: int, size: int, q: int, n_heads: int) -> list[tuple[int, i
     return runs
 
 
-def unmix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> FloatArray:
-    """The images (nx, ny, rows, cols) an ideal head would have recorded, from those taken with the film whose
-    Gram kernel is `gram`: at each world sensor point, solve E = A·I over the heads that see it (heads outside
-    the grid or whose sensor misses the point are taken as dark — docs/calibration.md §2.2)."""
+def _per_world_point(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel,
+                     apply: Callable[[FloatArray, FloatArray], FloatArray]) -> FloatArray:
+    """At each world sensor point, `apply`(A, E) over the heads that see it (A: the Gram matrix between those
+    heads, E: their images there, one row per head); heads outside the grid or whose sensor misses the point are
+    taken as dark (docs/calibration.md §2.2)."""
     e = np.asarray(images, dtype=np.float64)
     if e.ndim != 4:
         raise InputError(f"images must have 4 dimensions (m, n, rows, cols), not shape {e.shape}")
@@ -130,10 +137,23 @@ def unmix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> Fl
                     if abs(dk) <= kk and abs(dl) <= kk:
                         a[r, c] = gram.kernel[dl + kk, dk + kk]
             rhs = np.stack([e[m, n, j0 - n * qy:j1 - n * qy, i0 - m * qx:i1 - m * qx].ravel() for m, n in heads])
-            sol = np.linalg.solve(a, rhs)
+            sol = apply(a, rhs)
             for r, (m, n) in enumerate(heads):
                 out[m, n, j0 - n * qy:j1 - n * qy, i0 - m * qx:i1 - m * qx] = sol[r].reshape(j1 - j0, i1 - i0)
     return out
+
+
+def unmix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> FloatArray:
+    """The images (nx, ny, rows, cols) an ideal head would have recorded, from those taken with the film whose
+    Gram kernel is `gram`: at each world sensor point, solve E = A·I over the heads that see it (heads outside
+    the grid or whose sensor misses the point are taken as dark — docs/calibration.md §2.2)."""
+    return _per_world_point(images, geometry, gram, lambda a, rhs: np.asarray(np.linalg.solve(a, rhs)))
+
+
+def mix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> FloatArray:
+    """The inverse of unmix: the images E = A·I a head with the film of Gram kernel `gram` records where the ideal
+    head records `images` (same dark-outside convention; docs/calibration.md §7)."""
+    return _per_world_point(images, geometry, gram, lambda a, rhs: np.asarray(a @ rhs))
 
 
 def reconstruct_measured(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel,
