@@ -103,7 +103,7 @@ def test_plan_prints_the_sensitivity_and_is_unchanged_without_tolerances() -> No
     assert told.exit_code == 0, told.output
     assert told.output.startswith(plain.output)
     extra = told.output[len(plain.output):].splitlines()
-    assert [line.split()[0] for line in extra[1:5]] == ["distance", "filter", "filter", "transmission"]
+    assert [line.split()[0] for line in extra[1:6]] == ["distance", "filter", "filter", "transm.", "transm."]
     got = json.loads(runner.invoke(plan, [*PLAN, *tol, "--json"]).output)["sensitivity"]
     expected = {p.parameter: p.relative_error for p in predict(_scene(), TOLERANCES)}
     assert {r["parameter"]: r["relative_error"] for r in got} == pytest.approx(expected, rel=1e-9)

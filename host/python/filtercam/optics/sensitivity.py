@@ -2,11 +2,12 @@
 """The light-field error a head's build tolerances cause, to first order, for a plan's basis, dual, h and d
 (docs/calibration.md §7).
 
-Four tolerances: the filter–sensor distance d (the reconstruction labels a ray s/d that truly has slope s/(d+δd)
-and divides by the wrong geometric term G), the film's offset over the sensor and its rotation (the film Φ̃′ is the
+Four tolerances: the filter–sensor distance d (the reconstruction labels a ray s/d that truly has slope s/(d+δd) and
+divides by the wrong geometric term G), the film's offset over the sensor and its rotation (the film Φ̃′ is the
 design displaced, so its Gram kernel A (§2.1) is no longer δ), and the printed transmission (a dot gain whose peak
-transmission error is the tolerance: again a Gram defect). Each is evaluated on a small REFERENCE SCENE that scales
-with h and d (reference_scene): the figures are relative to that scene's light field, not to the user's source.
+transmission error is the tolerance, and a clear film transmitting 1 − tolerance: again Gram defects). Each is
+evaluated on a small REFERENCE SCENE that scales with h and d (reference_scene): the figures are relative to that
+scene's light field, not to the user's source.
 
 Example::
 
@@ -33,8 +34,10 @@ from filtercam.optics.reconstruct import ScanGeometry, reconstruct
 FloatArray = npt.NDArray[np.float64]
 
 PIXELS_PER_SPACING = 2  # the reference sensor: pitch h/2
-FILM_PIXELS_PER_SPACING = 4  # the reference film: design pixel h/4
+FILM_PIXELS_PER_SPACING = 4  # the reference film: design pixel h/4 ...
+FILM_PIXELS_MIN = 8  # ... or finer, so that the film has the 8 pixels design_masks needs (the box: h/8)
 BAND = 4  # evaluated directions: the BAND × BAND pixels of the centre head at least K·q from its sensor's edge
+REACH_LIMIT = 6  # the reference grid is (2K+1)² heads: wider duals (the exact ones) would take minutes
 SLOPE_STEP = 1e-4  # central-difference step of the reference radiance in slope (the texture is smooth on 1e-2)
 
 
@@ -118,11 +121,17 @@ def reference_scene(basis: BasisName, dual: str, dual_support: tuple[float, floa
                     d: float) -> ReferenceScene:
     """The reference scene of a plan's filter (basis, dual and its support in units of h, spacing h, distance d)."""
     width = dual_support[1] - dual_support[0]
+    if basis == "box":  # the box is its own dual (the compact design of it is the exact one)
+        dual = "exact"
     df = resolve_dual(basis, dual, width if dual == "compact" else None)
-    ms = masks.design_masks(df.phi, df.support, basis=basis, dual=df.label, spacing_mm=h,
-                            pixel_mm=h / FILM_PIXELS_PER_SPACING, split="posneg", breakpoints=df.breakpoints)
+    per_h = max(FILM_PIXELS_PER_SPACING, math.ceil(FILM_PIXELS_MIN / (df.support[1] - df.support[0])))
+    ms = masks.design_masks(df.phi, df.support, basis=basis, dual=df.label, spacing_mm=h, pixel_mm=h / per_h,
+                            split="posneg", breakpoints=df.breakpoints)
     film = design_film(ms)
     gram = film_gram(film, basis)
+    if gram.reach > REACH_LIMIT:
+        raise InputError(f"the sensitivity is evaluated for filters reaching at most {REACH_LIMIT} h beside the "
+                         f"basis; the {dual} dual of the {basis} reaches {gram.reach} h: plan it with --dual compact")
     heads = 2 * gram.reach + 1
     pitch = h / PIXELS_PER_SPACING
     pixels = 2 * gram.reach * PIXELS_PER_SPACING + BAND
@@ -182,15 +191,17 @@ def perturbed_film(scene: ReferenceScene, defects: PrintDefects) -> Film:
 
 
 def tolerance_defects(tol: Tolerances) -> list[tuple[str, float, str, PrintDefects]]:
-    """The film tolerances as print defects: offset along x, rotation counter-clockwise, transmission as the dot
-    gain whose peak transmission error (at 50 % tone) is the tolerance."""
+    """The film tolerances as print defects: offset along x, rotation counter-clockwise, transmission twice: as the
+    dot gain whose peak transmission error (at 50 % tone) is the tolerance, and as a clear film that transmits
+    1 − tolerance (every tone scaled)."""
     rows = []
     if tol.offset_mm is not None:
         rows.append(("filter offset", tol.offset_mm, "mm", PrintDefects(shift_mm=(tol.offset_mm, 0.0))))
     if tol.rotation_rad is not None:
         rows.append(("filter rotation", 1e3 * tol.rotation_rad, "mrad", PrintDefects(rotation=tol.rotation_rad)))
-    if tol.transmission is not None:
-        rows.append(("transmission", tol.transmission, "", PrintDefects(dot_gain=tol.transmission)))
+    if tol.transmission is not None:  # a mid-tone error (no effect on clear or opaque film) and a level error
+        rows.append(("transm. tone", tol.transmission, "", PrintDefects(dot_gain=tol.transmission)))
+        rows.append(("transm. level", tol.transmission, "", PrintDefects(t_clear=1.0 - tol.transmission)))
     return rows
 
 
