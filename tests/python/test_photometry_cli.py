@@ -93,12 +93,12 @@ def test_reads_the_light_field_openexr_file(tmp_path: Path) -> None:
     from filtercam import exr
     from filtercam.optics.reconstruct import LightField
     from filtercam.photometry.lightfield import load
-    from filtercam.scan.lightfield import write_lightfield
+    from filtercam.scan.lightfield import write_lightfield_array
 
     src = led_lightfield()
     lf = LightField(src.values, src.variance, src.axis("x"), src.axis("y"), src.axis("a"), src.axis("b"), "exact",
                     "hat", "box", 10.0)
-    write_lightfield(tmp_path / "lf.exr", lf, {"plan_sha256": "0" * 64})
+    write_lightfield_array(tmp_path / "lf.exr", lf, "0" * 64)
     back = load(tmp_path / "lf.exr")
     np.testing.assert_array_equal(back.values, src.values)
     assert back.variance is not None and src.variance is not None
@@ -106,9 +106,9 @@ def test_reads_the_light_field_openexr_file(tmp_path: Path) -> None:
     assert (back.x0, back.dx, back.a0, back.da) == pytest.approx((src.x0, src.dx, src.a0, src.da))
     res = run("far-field", tmp_path / "lf.exr", "--json", tmp_path / "s.json")
     assert res.returncode == 0, res.stderr
-    write_lightfield(tmp_path / "novar.exr", LightField(src.values, None, src.axis("x"), src.axis("y"),
-                                                        src.axis("a"), src.axis("b"), "approx", "hat", "box", 10.0),
-                     {"plan_sha256": "0" * 64})
+    write_lightfield_array(tmp_path / "novar.exr", LightField(src.values, None, src.axis("x"), src.axis("y"),
+                                                              src.axis("a"), src.axis("b"), "approx", "hat", "box",
+                                                              10.0), "0" * 64)
     out = tmp_path / "out"
     out.mkdir()
     _expect_user_error(run("illuminance", tmp_path / "novar.exr", "--centre", "0,0,-20", "--size", "4x4", "--png",

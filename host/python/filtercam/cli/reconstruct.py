@@ -49,8 +49,10 @@ def reconstruct(folder: Path, mode: str, out_file: Path | None, viewpoint: str |
                                                  workers=workers, preview=preview)
     elif calibrated:
         lf = lightfield.reconstruct_dataset_calibrated(folder, mode, manifest, preview=preview)  # type: ignore[arg-type]
-    lightfield.write_lightfield(out, folder, manifest, mode, preview=None if lf is not None else preview,  # type: ignore[arg-type]
-                                view=view, lightfield=lf)
+    if lf is None:
+        lightfield.write_lightfield(out, folder, manifest, mode, preview=preview, view=view)  # type: ignore[arg-type]
+    else:
+        lightfield.write_lightfield_array(out, lf, manifest["plan_sha256"], view=view)
     preview.write(folder / "preview_mosaic.png")
     view.write(folder / "preview_view.png")
     click.echo(f"wrote {out} ({g['nx']} x {g['ny']} positions x {s['width_px']} x {s['height_px']} directions), "

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import io
 import math
-from collections.abc import Collection, Iterator
+from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
 from typing import Any, Literal
 
@@ -145,16 +145,62 @@ def _rows_along_y(lf: LightField) -> Iterator[LightFieldRow]:
                             variance=None if lf.variance is None else lf.variance[:, q].transpose(0, 2, 1))
 
 
+def _attrs(positions_x: npt.ArrayLike, positions_y: npt.ArrayLike, directions_a: npt.ArrayLike,
+           directions_b: npt.ArrayLike, d: float, mode: str, basis: str, sensor_basis: str,
+           plan_sha256: str) -> list[exr.Attr]:
+    """The light-field file's attributes (docs/dataset.md §light field)."""
+    px, py, da, db = (np.asarray(a, float) for a in (positions_x, positions_y, directions_a, directions_b))
+    return [
+        ("filtercam:layout", "string", LIGHTFIELD_LAYOUT),
+        ("filtercam:positions", "v2i", (len(px), len(py))),
+        ("filtercam:directions", "v2i", (len(da), len(db))),
+        ("filtercam:positions_x_mm", "doublevector", [float(v) for v in px]),
+        ("filtercam:positions_y_mm", "doublevector", [float(v) for v in py]),
+        ("filtercam:directions_a", "doublevector", [float(v) for v in da]),
+        ("filtercam:directions_b", "doublevector", [float(v) for v in db]),
+        ("filtercam:d_mm", "double", float(d)),
+        ("filtercam:mode", "string", mode),
+        ("filtercam:basis", "string", basis),
+        ("filtercam:sensor_basis", "string", sensor_basis),
+        ("filtercam:plan_sha256", "string", plan_sha256),
+        ("filtercam:convention", "string", "docs/theory.md"),
+    ]
+
+
+def _write_rows(path: Path, rows: Iterable[LightFieldRow], shape: tuple[int, int, int, int], with_variance: bool,
+                attrs: list[exr.Attr], view: ViewPreview | None, keep: Collection[tuple[int, int]]) -> Kept:
+    """Write output rows Q (row.values[P, i, j] = L(x_P, y_Q, a_i, b_j), in order) as the mosaic's scanlines
+    Q·nj … Q·nj + nj − 1 (exr.RowWriter: the file appears atomically when complete)."""
+    nx, ny, height, width = shape
+    channels: list[tuple[str, exr.ChannelType]] = [("L", "float")]
+    if with_variance:
+        channels.append(("var", "float"))
+    kept: Kept = {}
+    with exr.RowWriter(path, nx * width, ny * height, channels, attrs) as out:
+        for expected, row in enumerate(rows):
+            assert row.index == expected  # rows are handed out in order
+            planes = [row.values.transpose(2, 0, 1).reshape(height, nx * width)]
+            if row.variance is not None:
+                planes.append(row.variance.transpose(2, 0, 1).reshape(height, nx * width))
+            out.write(*planes)
+            if view is not None:
+                view.add(row.index, row.values)
+            for P, Q in keep:
+                if Q == row.index:
+                    kept[P, Q] = (row.values[P].T.copy(),
+                                  row.variance[P].T.copy() if row.variance is not None else None)
+    return kept
+
+
 def write_lightfield(path: Path, folder: Path, manifest: dict[str, Any], mode: Mode = "exact", *,
                      preview: MosaicPreview | None = None, view: ViewPreview | None = None,
-                     keep: Collection[tuple[int, int]] = (), lightfield: LightField | None = None) -> Kept:
+                     keep: Collection[tuple[int, int]] = ()) -> Kept:
     """Reconstruct a complete data set and write its light field as one uncompressed OpenEXR image (channels L and,
     exact mode, var; layout LIGHTFIELD_LAYOUT), in memory independent of the number of positions: the data set is
     read one head column (fixed n) at a time and the streaming reconstruction runs along y on transposed images,
-    so each finished output row Q is the mosaic's scanlines Q·nj … Q·nj + nj − 1, written at once (exr.RowWriter;
-    the file appears atomically when complete). preview receives every combined image, view every output row;
-    returns the light field L[j, i] (and var) at the positions (P, Q) in `keep`. With `lightfield` (reconstructed
-    elsewhere, e.g. by reconstruct_dataset_dask) its rows are written instead and the data set is not read."""
+    so each finished output row Q is a block of the mosaic's scanlines, written at once. preview receives every
+    combined image, view every output row; returns the light field L[j, i] (and var) at the positions (P, Q) in
+    `keep`."""
     check_complete(folder)
     g, s = manifest["geometry"], manifest["sensor"]
     nx, ny, height, width = g["nx"], g["ny"], s["height_px"], s["width_px"]
@@ -170,42 +216,21 @@ def write_lightfield(path: Path, folder: Path, manifest: dict[str, Any], mode: M
                     preview.add(m, n, e[m].T)
             yield (e, v) if exact else e
 
-    attrs: list[exr.Attr] = [
-        ("filtercam:layout", "string", LIGHTFIELD_LAYOUT),
-        ("filtercam:positions", "v2i", (nx, ny)),
-        ("filtercam:directions", "v2i", (width, height)),
-        ("filtercam:positions_x_mm", "doublevector", [float(v) for v in geometry.x0 + np.arange(nx) * geometry.h]),
-        ("filtercam:positions_y_mm", "doublevector", [float(v) for v in geometry.y0 + np.arange(ny) * geometry.h]),
-        ("filtercam:directions_a", "doublevector", [float(v) for v in directions(width, geometry.pitch_x,
-                                                                                  geometry.d)]),
-        ("filtercam:directions_b", "doublevector", [float(v) for v in directions(height, geometry.pitch_y,
-                                                                                  geometry.d)]),
-        ("filtercam:d_mm", "double", float(geometry.d)),
-        ("filtercam:mode", "string", mode),
-        ("filtercam:basis", "string", manifest["filter"]["basis"]),
-        ("filtercam:sensor_basis", "string", "box"),
-        ("filtercam:plan_sha256", "string", manifest["plan_sha256"]),
-        ("filtercam:convention", "string", "docs/theory.md"),
-    ]
-    channels: list[tuple[str, exr.ChannelType]] = [("L", "float"), ("var", "float")] if exact else [("L", "float")]
-    kept: Kept = {}
-    with exr.RowWriter(path, nx * width, ny * height, channels, attrs) as out:
-        rows = (_rows_along_y(lightfield) if lightfield is not None else
-                stream(columns(), swapped, ny, basis=manifest["filter"]["basis"], mode=mode, with_variance=exact))
-        for expected, row in enumerate(rows):
-            assert row.index == expected  # the stream hands out rows in order
-            # row.values[P, i, j] = L(x_P, y_Q, a_i, b_j): mosaic scanline Q·nj + j, column P·ni + i
-            planes = [row.values.transpose(2, 0, 1).reshape(height, nx * width)]
-            if row.variance is not None:
-                planes.append(row.variance.transpose(2, 0, 1).reshape(height, nx * width))
-            out.write(*planes)
-            if view is not None:
-                view.add(row.index, row.values)
-            for P, Q in keep:
-                if Q == row.index:
-                    kept[P, Q] = (row.values[P].T.copy(),
-                                  row.variance[P].T.copy() if row.variance is not None else None)
-    return kept
+    attrs = _attrs(geometry.x0 + np.arange(nx) * geometry.h, geometry.y0 + np.arange(ny) * geometry.h,
+                   directions(width, geometry.pitch_x, geometry.d), directions(height, geometry.pitch_y, geometry.d),
+                   geometry.d, mode, manifest["filter"]["basis"], "box", manifest["plan_sha256"])
+    rows = stream(columns(), swapped, ny, basis=manifest["filter"]["basis"], mode=mode, with_variance=exact)
+    return _write_rows(path, rows, (nx, ny, height, width), exact, attrs, view, keep)
+
+
+def write_lightfield_array(path: Path, lf: LightField, plan_sha256: str, *, view: ViewPreview | None = None,
+                           keep: Collection[tuple[int, int]] = ()) -> Kept:
+    """Write a light field reconstructed in memory (the Dask and calibrated routes, or any LightField) in the same
+    file format, with its own axes as attributes (a calibrated head's relabelled positions and directions)."""
+    nx, ny, height, width = lf.values.shape
+    attrs = _attrs(lf.positions_x, lf.positions_y, lf.directions_a, lf.directions_b, lf.d, lf.mode, lf.basis,
+                   lf.sensor_basis, plan_sha256)
+    return _write_rows(path, _rows_along_y(lf), (nx, ny, height, width), lf.variance is not None, attrs, view, keep)
 
 
 def _png(gray: npt.NDArray[np.float64]) -> bytes:
