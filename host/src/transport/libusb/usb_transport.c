@@ -113,6 +113,30 @@ static void *event_thread(void *arg)
     return NULL;
 }
 
+/* Allocate the transfers of a new handle. A submitted transfer holds a reference to its device until it is freed,
+ * so transfers live exactly as long as their handle: freed after any later context's libusb_exit, they would
+ * release a device (and log through its context) whose context is gone. */
+static int alloc_transfers(usb_t *u)
+{
+    for (int i = 0; i < N_IN; i++)
+        if (!(u->in[i] = libusb_alloc_transfer(0)))
+            return FC_ERR_NO_MEMORY;
+    if (!(u->out = libusb_alloc_transfer(0)))
+        return FC_ERR_NO_MEMORY;
+    return FC_OK;
+}
+
+/* Free the transfers (none in flight); called before their handle is closed. */
+static void free_transfers(usb_t *u)
+{
+    for (int i = 0; i < N_IN; i++) {
+        libusb_free_transfer(u->in[i]);
+        u->in[i] = NULL;
+    }
+    libusb_free_transfer(u->out);
+    u->out = NULL;
+}
+
 /* Submit all IN transfers on the current handle; called with mu held. */
 static int submit_ins(usb_t *u)
 {
@@ -126,23 +150,20 @@ static int submit_ins(usb_t *u)
     return FC_OK;
 }
 
-/* Cancel every transfer, wait for their completions, close the handle; called with mu held (reader thread). */
+/* Cancel every transfer, wait for their completions, free them, close the handle; called with mu held (reader
+ * thread). */
 static void drop_handle(usb_t *u)
 {
     if (!u->h)
         return;
     u->connected = 0;
-    for (int i = 0; i < N_IN; i++) {
+    for (int i = 0; i < N_IN && u->in[i]; i++) {
         int rc = libusb_cancel_transfer(u->in[i]);
         (void)rc; /* NOT_FOUND for transfers already completed */
     }
     while (u->in_flight > 0)
         pthread_cond_wait(&u->cv, &u->mu);
-    /* The transfers outlive the handle: libusb_free_transfer (and its debug log) reads transfer->dev_handle, which
-     * must not point at a closed handle. */
-    for (int i = 0; i < N_IN; i++)
-        u->in[i]->dev_handle = NULL;
-    u->out->dev_handle = NULL;
+    free_transfers(u);
     libusb_device_handle *h = u->h;
     u->h = NULL;
     u->rx_count = 0;
@@ -172,7 +193,9 @@ static int attach(usb_t *u, const char *serial)
     u->connected = 1;
     u->rx_count = 0;
     set_identity(u, &info);
-    rc = submit_ins(u);
+    rc = alloc_transfers(u);
+    if (rc == FC_OK)
+        rc = submit_ins(u);
     if (rc != FC_OK)
         drop_handle(u);
     return rc;
@@ -403,11 +426,6 @@ static int usb_destroy_err(usb_t *u, int rc)
         drop_handle(u);
         pthread_mutex_unlock(&u->mu);
     }
-    /* Before libusb_exit: a transfer that was ever submitted holds a reference to its device, which freeing it
-     * drops, and a device's last reference is released into its context. */
-    for (int i = 0; i < N_IN; i++)
-        libusb_free_transfer(u->in[i]);
-    libusb_free_transfer(u->out);
     ctx_stop(u);
     pthread_mutex_destroy(&u->wmu);
     pthread_cond_destroy(&u->cv);
@@ -427,11 +445,6 @@ fc_result fc_transport_usb_open(const char *serial, fc_transport **out)
     pthread_mutex_init(&u->mu, NULL);
     pthread_mutex_init(&u->wmu, NULL);
     if (fc_cond_init_mono(&u->cv))
-        return usb_destroy_err(u, FC_ERR_NO_MEMORY);
-    for (int i = 0; i < N_IN; i++)
-        if (!(u->in[i] = libusb_alloc_transfer(0)))
-            return usb_destroy_err(u, FC_ERR_NO_MEMORY);
-    if (!(u->out = libusb_alloc_transfer(0)))
         return usb_destroy_err(u, FC_ERR_NO_MEMORY);
     int rc = ctx_start(u);
     if (rc != FC_OK)
