@@ -29,9 +29,12 @@ PYUSB_LIST = ["-c", "import json, usb.core, usb.util; print(json.dumps([[d.idVen
 
 
 @pytest.mark.parametrize("method", ["dfu", "protocol"])
-def test_detach_of_the_simulated_controller(tmp_path: Path, method: str) -> None:
+def test_detach_of_the_simulated_controller(tmp_path: Path, method: str, monkeypatch: pytest.MonkeyPatch) -> None:
     import sys
 
+    # glibc fills freed memory: a use of libusb state freed while the controller leaves the bus (a context exited
+    # by reopen, read again when the transfers are freed) then crashes the tool instead of passing by luck
+    monkeypatch.setenv("MALLOC_PERTURB_", "165")
     w = run_world(tmp_path, [cli("firmware", "detach", "--json", "--method", method), [sys.executable, *PYUSB_LIST]],
                   app="sim", extra=sim_args())
     assert w.statuses == [0, 0], w.err
