@@ -18,4 +18,12 @@ add_test(NAME host.camera.sim COMMAND test_camera_sim)
 set_tests_properties(host.camera.sim PROPERTIES TIMEOUT 300)
 fc_host_test(test_camera_libcamera test_camera_libcamera.c)
 target_include_directories(test_camera_libcamera PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
-add_test(NAME host.camera.libcamera COMMAND test_camera_libcamera)
+if(TARGET filtercam_libcamera)
+  add_test(NAME host.camera.libcamera COMMAND test_camera_libcamera)
+  set_tests_properties(host.camera.libcamera PROPERTIES
+                       ENVIRONMENT FILTERCAM_LIBCAMERA_MODULE=$<TARGET_FILE:filtercam_libcamera>)
+endif()
+# The module missing: a clear FC_ERR_UNSUPPORTED, the other backends unaffected.
+add_test(NAME host.camera.libcamera_module_missing COMMAND test_camera_libcamera --missing)
+set_tests_properties(host.camera.libcamera_module_missing PROPERTIES
+                     ENVIRONMENT FILTERCAM_LIBCAMERA_MODULE=${CMAKE_CURRENT_BINARY_DIR}/no-such-dir/libfiltercam-libcamera.so)

@@ -1,5 +1,8 @@
 /* The libcamera shim without a camera: zero cameras enumerated, clear errors for missing cameras and bad URIs,
  * and the raw-format mapping to V4L2 fourccs. (Configuration against a real pipeline: vimc, in a VM.)
+ * The shim is the module libfiltercam-libcamera.so (FILTERCAM_LIBCAMERA_MODULE names it here): libcamera must not
+ * be in the process before the first libcamera: use. With --missing (the variable naming a file that does not
+ * exist): libcamera: URIs fail with FC_ERR_UNSUPPORTED naming the module and the remedy, the other cameras list.
  * SPDX-License-Identifier: MIT */
 #define _GNU_SOURCE
 #include <stdlib.h>
@@ -8,6 +11,7 @@
 #include <linux/videodev2.h>
 
 #include "camera/libcamera/libcamera_formats.h"
+#include "camera/libcamera/libcamera_module.h"
 #include "check.h"
 #include "filtercam/camera.h"
 
@@ -22,6 +26,35 @@ static void expect_open(const char *uri, fc_result want, const char *needle)
         g_failures++;
         fprintf(stderr, "open %s: '%s' lacks '%s' or the URI\n", uri, err, needle);
     }
+}
+
+/* Whether libcamera's library is mapped into this process. */
+static int libcamera_loaded(void)
+{
+    FILE *f = fopen("/proc/self/maps", "r");
+    if (!f) return -1;
+    char line[1024];
+    int found = 0;
+    while (!found && fgets(line, sizeof line, f)) found = strstr(line, "/libcamera.so") != NULL;
+    fclose(f);
+    return found;
+}
+
+static void test_module_missing(void)
+{
+    const char *path = getenv(FC_LIBCAMERA_MODULE_ENV);
+    EXPECT(path != NULL);
+    expect_open("libcamera:0", FC_ERR_UNSUPPORTED, FC_LIBCAMERA_MODULE_ENV);
+    expect_open("libcamera:0", FC_ERR_UNSUPPORTED, path ? path : "?"); /* the second time from the remembered cause */
+    fc_camera_desc d[64];
+    size_t n = 0;
+    char err[FC_CAMERA_ERR_MAX] = "";
+    EXPECT_OK(fc_camera_list(d, 64, &n, err, sizeof err)); /* the other backends still list */
+    if (!strstr(err, "did not load") || !path || !strstr(err, path)) {
+        g_failures++;
+        fprintf(stderr, "list: '%s' does not say that the module did not load\n", err);
+    }
+    EXPECT_EQ(libcamera_loaded(), 0);
 }
 
 static size_t libcamera_cameras(void)
@@ -61,11 +94,17 @@ static void test_formats(void)
     EXPECT_EQ(fc_libcamera_fourcc(V4L2_PIX_FMT_SRGGB14P, &lc, &mod), -1); /* libcamera 0.0.3 has no 14-bit */
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     setenv("LIBCAMERA_LOG_LEVELS", "*:ERROR", 0);
     test_formats();
+    EXPECT_EQ(libcamera_loaded(), 0); /* libfiltercam alone does not bring libcamera */
+    if (argc > 1 && strcmp(argv[1], "--missing") == 0) {
+        test_module_missing();
+        TEST_DONE();
+    }
     const size_t n = libcamera_cameras();
+    EXPECT_EQ(libcamera_loaded(), 1); /* listing loaded the module and libcamera */
     if (n > 0) {
         fprintf(stderr, "SKIP: this machine has %zu libcamera camera(s); the zero-camera checks need none\n", n);
         TEST_DONE();

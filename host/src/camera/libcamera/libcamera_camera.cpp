@@ -25,6 +25,7 @@
 #include "../camera_impl.h"
 #include "../format.h"
 #include "libcamera_formats.h"
+#include "libcamera_module.h"
 
 namespace lc = libcamera;
 
@@ -511,7 +512,12 @@ fc_result parse_option(fc_camera *cam, const char *key, const char *value, void 
 
 } // namespace
 
-extern "C" fc_result fc_camera_libcamera_open(fc_camera *cam, const char *rest)
+extern "C" uint32_t fc_libcamera_module_abi(void)
+{
+    return FC_LIBCAMERA_MODULE_ABI;
+}
+
+extern "C" fc_result fc_libcamera_module_open(fc_camera *cam, const char *rest)
 {
     std::string spec(rest);
     std::string options;
@@ -556,8 +562,8 @@ extern "C" fc_result fc_camera_libcamera_open(fc_camera *cam, const char *rest)
     return FC_OK;
 }
 
-extern "C" fc_result fc_camera_libcamera_list(fc_camera_desc *out, size_t cap, size_t *count, char *err,
-                                              size_t errlen)
+extern "C" fc_result fc_libcamera_module_list(fc_camera_desc *out, size_t cap, size_t *count, char *err,
+                                           size_t errlen)
 {
     *count = 0;
     std::shared_ptr<lc::CameraManager> cm;
