@@ -28,6 +28,18 @@ for f in $declared; do
   echo "$exported" | grep -qx "$f" || { echo "$f is declared in a public header but not exported (FC_API?)" >&2; exit 1; }
 done
 echo "exports: $(echo "$exported" | wc -l) symbols, all fc_/fcp_; $(echo "$declared" | wc -w) declared functions all exported"
-LD_LIBRARY_PATH="$libdir" "$prefix/consumer_c"
+# libcamera is no dependency of libfiltercam.so: its backend is the module beside it, dlopen()ed on first use.
+if ldd "$libdir/libfiltercam.so" | grep -q 'libcamera\|lttng'; then
+  echo "libfiltercam.so links libcamera or lttng-ust: $(ldd "$libdir/libfiltercam.so")" >&2; exit 1
+fi
+if pkg-config --exists libcamera && [ ! -f "$libdir/libfiltercam-libcamera.so" ]; then
+  echo "libfiltercam-libcamera.so is not installed beside libfiltercam.so in $libdir" >&2; exit 1
+fi
+echo "libraries: $(cd "$libdir" && ls libfiltercam*.so | tr '\n' ' ')(libcamera only in the module)"
+want="module missing"
+if pkg-config --exists libcamera; then want="module loaded"; fi
+out=$(env -u FILTERCAM_LIBCAMERA_MODULE LD_LIBRARY_PATH="$libdir" "$prefix/consumer_c")
+echo "$out"
+case "$out" in *"libcamera backend: $want"*) ;; *) echo "expected 'libcamera backend: $want'" >&2; exit 1 ;; esac
 LD_LIBRARY_PATH="$libdir" "$prefix/consumer_cpp"
 echo "installed headers and library: C and C++ consumers built and ran"

@@ -2,6 +2,7 @@
  * a few calls from each area, linked against libfiltercam.so.
  * SPDX-License-Identifier: MIT */
 #include <filtercam/basis.h>
+#include <filtercam/camera.h>
 #include <filtercam/device.h>
 #include <filtercam/export.h>
 #include <filtercam/forward.h>
@@ -33,6 +34,18 @@ int main(void)
     }
     fc_transport *t = NULL;
     if (fc_transport_open_spec("no-such-transport", NULL, &t) != FC_ERR_INVALID_ARGUMENT || t) {
+        failures++;
+    }
+    /* "libcamera:" without an id is refused by the libcamera module (found beside libfiltercam.so), or reported
+     * unsupported when the module is not installed; check_installed.sh says which it must be. */
+    fc_camera *cam = NULL;
+    char err[FC_CAMERA_ERR_MAX] = "";
+    fc_result rc = fc_camera_open("libcamera:", &cam, err, sizeof err);
+    if (rc == FC_ERR_INVALID_ARGUMENT && !cam) {
+        printf("libcamera backend: module loaded\n");
+    } else if (rc == FC_ERR_UNSUPPORTED && !cam && strstr(err, "libfiltercam-libcamera.so")) {
+        printf("libcamera backend: module missing\n");
+    } else {
         failures++;
     }
     if (failures) {
