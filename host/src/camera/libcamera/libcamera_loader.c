@@ -33,7 +33,9 @@ static void *open_module(char *path, size_t pathlen)
         if (slash) {
             snprintf(path, pathlen, "%.*s/%s", (int)(slash - info.dli_fname), info.dli_fname, FC_LIBCAMERA_MODULE_NAME);
             void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-            if (h) return h;
+            if (h) {
+                return h;
+            }
         }
     }
     snprintf(path, pathlen, "%s", FC_LIBCAMERA_MODULE_NAME);
@@ -52,18 +54,20 @@ static void load_module(void)
     }
     uint32_t (*abi)(void) = (uint32_t (*)(void))dlsym(h, "fc_libcamera_module_abi");
     if (!abi || abi() != FC_LIBCAMERA_MODULE_ABI) {
-        snprintf(g_module.err, sizeof g_module.err, "the libcamera backend module %s was built from another filtercam "
-                 "(its camera layout differs): install the module of this build", path);
+        snprintf(g_module.err, sizeof g_module.err,
+                 "the libcamera backend module %s was built from another filtercam "
+                 "(its camera layout differs): install the module of this build",
+                 path);
         return; /* left loaded: unloading a module that started libcamera's threads is not safe */
     }
     g_module.open = (fc_result (*)(fc_camera *, const char *))dlsym(h, "fc_libcamera_module_open");
-    g_module.list = (fc_result (*)(fc_camera_desc *, size_t, size_t *, char *, size_t))dlsym(
-        h, "fc_libcamera_module_list");
+    g_module.list =
+        (fc_result (*)(fc_camera_desc *, size_t, size_t *, char *, size_t))dlsym(h, "fc_libcamera_module_list");
     if (!g_module.open || !g_module.list) {
         g_module.open = NULL;
         g_module.list = NULL;
-        snprintf(g_module.err, sizeof g_module.err, "the libcamera backend module %s lacks its entry points: %s",
-                 path, k_remedy);
+        snprintf(g_module.err, sizeof g_module.err, "the libcamera backend module %s lacks its entry points: %s", path,
+                 k_remedy);
     }
 }
 
@@ -75,7 +79,9 @@ static int module_ready(void)
 
 fc_result fc_camera_libcamera_open(fc_camera *cam, const char *rest)
 {
-    if (!module_ready()) return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "%s", g_module.err);
+    if (!module_ready()) {
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "%s", g_module.err);
+    }
     return g_module.open(cam, rest);
 }
 

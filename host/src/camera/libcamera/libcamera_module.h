@@ -15,7 +15,7 @@ extern "C" {
  * extension, a program linking the static library), then on the library search path. */
 #define FC_LIBCAMERA_MODULE_NAME "libfiltercam-libcamera.so"
 /* Environment variable naming the module's path instead (an unusual install; tests point it at a missing file). */
-#define FC_LIBCAMERA_MODULE_ENV "FILTERCAM_LIBCAMERA_MODULE"
+#define FC_LIBCAMERA_MODULE_ENV  "FILTERCAM_LIBCAMERA_MODULE"
 
 /* The layout the module was compiled against; the loader refuses a module built from another tree. */
 #define FC_LIBCAMERA_MODULE_ABI ((uint32_t)(sizeof(struct fc_camera) * 256u + sizeof(fc_camera_ops)))
