@@ -115,10 +115,14 @@ class Harness:
 def preload_libraries() -> list[str]:
     """What LD_PRELOAD must start with for a process under the testbed.
 
-    libcamera (linked into filtercam._core) brings liblttng-ust, whose constructor starts listener threads that call
-    socket(). Started while Python's dlopen holds the loader lock, they reach umockdev's socket() wrapper, which
-    resolves the real function with dlsym under that same lock: the import deadlocks. Preloaded, lttng-ust starts
-    its threads at process start, outside any dlopen."""
+    liblttng-ust (which libcamera brings) was preloaded first because, while libcamera was linked into
+    filtercam._core, its listener threads started inside Python's dlopen and met umockdev's socket() wrapper resolving
+    the real function under the same loader lock: the import deadlocked. libcamera is now the module
+    libfiltercam-libcamera.so, loaded only by a libcamera: URI or a camera list, so that deadlock is gone; a process
+    under the testbed that lists cameras would meet it again. The preload stays because without it
+    `filtercam firmware detach --method protocol` under the testbed crashes (SIGSEGV in fc_gantry_close after the
+    detach, tests/python/test_firmware_sim.py, 4 of 4 runs of the umockdev suites) while it passes with it: a bug in
+    the USB close path that the preload's different timing hides, to be fixed before the preload is dropped."""
     lttng = ctypes.util.find_library("lttng-ust")
     return ["libumockdev-preload.so"] + ([lttng] if lttng else [])
 
