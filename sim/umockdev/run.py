@@ -119,10 +119,10 @@ def preload_libraries() -> list[str]:
     filtercam._core, its listener threads started inside Python's dlopen and met umockdev's socket() wrapper resolving
     the real function under the same loader lock: the import deadlocked. libcamera is now the module
     libfiltercam-libcamera.so, loaded only by a libcamera: URI or a camera list, so that deadlock is gone; a process
-    under the testbed that lists cameras would meet it again. The preload stays because without it
-    `filtercam firmware detach --method protocol` under the testbed crashes (SIGSEGV in fc_gantry_close after the
-    detach, tests/python/test_firmware_sim.py, 4 of 4 runs of the umockdev suites) while it passes with it: a bug in
-    the USB close path that the preload's different timing hides, to be fixed before the preload is dropped."""
+    under the testbed that lists cameras would meet it again. The preload stays until its removal can be shown
+    safe: `filtercam firmware detach --method protocol` under the testbed (tests/python/test_firmware_sim.py)
+    crashes intermittently with SIGSEGV in Gantry.close -> fc_gantry_close after the detach since libcamera is no
+    longer loaded at import, more often without the preload than with it (issue 10's closing note has the counts)."""
     lttng = ctypes.util.find_library("lttng-ust")
     return ["libumockdev-preload.so"] + ([lttng] if lttng else [])
 
