@@ -115,10 +115,14 @@ class Harness:
 def preload_libraries() -> list[str]:
     """What LD_PRELOAD must start with for a process under the testbed.
 
-    libcamera (linked into filtercam._core) brings liblttng-ust, whose constructor starts listener threads that call
-    socket(). Started while Python's dlopen holds the loader lock, they reach umockdev's socket() wrapper, which
-    resolves the real function with dlsym under that same lock: the import deadlocks. Preloaded, lttng-ust starts
-    its threads at process start, outside any dlopen."""
+    liblttng-ust (which libcamera brings) was preloaded first because, while libcamera was linked into
+    filtercam._core, its listener threads started inside Python's dlopen and met umockdev's socket() wrapper resolving
+    the real function under the same loader lock: the import deadlocked. libcamera is now the module
+    libfiltercam-libcamera.so, loaded only by a libcamera: URI or a camera list, so that deadlock is gone; a process
+    under the testbed that lists cameras would meet it again. The preload stays until its removal can be shown
+    safe: `filtercam firmware detach --method protocol` under the testbed (tests/python/test_firmware_sim.py)
+    crashes intermittently with SIGSEGV in Gantry.close -> fc_gantry_close after the detach since libcamera is no
+    longer loaded at import, more often without the preload than with it (issue 10's closing note has the counts)."""
     lttng = ctypes.util.find_library("lttng-ust")
     return ["libumockdev-preload.so"] + ([lttng] if lttng else [])
 
