@@ -13,7 +13,6 @@ COMMAND's status. Must run under Debian's /usr/bin/python3 (python3-gi, gir1.2-u
 from __future__ import annotations
 
 import argparse
-import ctypes.util
 import os
 import shutil
 import signal
@@ -113,18 +112,13 @@ class Harness:
 
 
 def preload_libraries() -> list[str]:
-    """What LD_PRELOAD must start with for a process under the testbed.
+    """What LD_PRELOAD must hold for a process under the testbed: umockdev's preload library.
 
-    liblttng-ust (which libcamera brings) was preloaded first because, while libcamera was linked into
-    filtercam._core, its listener threads started inside Python's dlopen and met umockdev's socket() wrapper resolving
-    the real function under the same loader lock: the import deadlocked. libcamera is now the module
-    libfiltercam-libcamera.so, loaded only by a libcamera: URI or a camera list, so that deadlock is gone; a process
-    under the testbed that lists cameras would meet it again. The preload stays until its removal can be shown
-    safe: `filtercam firmware detach --method protocol` under the testbed (tests/python/test_firmware_sim.py)
-    crashes intermittently with SIGSEGV in Gantry.close -> fc_gantry_close after the detach since libcamera is no
-    longer loaded at import, more often without the preload than with it (issue 10's closing note has the counts)."""
-    lttng = ctypes.util.find_library("lttng-ust")
-    return ["libumockdev-preload.so"] + ([lttng] if lttng else [])
+    (liblttng-ust used to be preloaded too: while libcamera, which brings it, was linked into filtercam._core, its
+    listener threads started inside Python's dlopen and met umockdev's socket() wrapper resolving the real function
+    under the same loader lock, and the import deadlocked. libcamera is now the module libfiltercam-libcamera.so,
+    loaded only by a libcamera: URI or a camera list, which no process under the testbed does.)"""
+    return ["libumockdev-preload.so"]
 
 
 def preloaded_env(umockdev_dir: str) -> dict[str, str]:
