@@ -22,7 +22,9 @@ static inline int bench_cmp_double(const void *a, const void *b)
 static inline double bench_min(const double *v, int n)
 {
     double m = v[0];
-    for (int i = 1; i < n; i++) m = v[i] < m ? v[i] : m;
+    for (int i = 1; i < n; i++) {
+        m = v[i] < m ? v[i] : m;
+    }
     return m;
 }
 
@@ -30,8 +32,12 @@ static inline double bench_min(const double *v, int n)
 static inline double bench_interleaved_ratio(const double *a, const double *b, int n)
 {
     double *r = malloc((size_t)n * sizeof *r);
-    if (!r) return 0;
-    for (int i = 0; i < n; i++) r[i] = a[i] / b[i];
+    if (!r) {
+        return 0;
+    }
+    for (int i = 0; i < n; i++) {
+        r[i] = a[i] / b[i];
+    }
     qsort(r, (size_t)n, sizeof *r, bench_cmp_double);
     const double med = n % 2 ? r[n / 2] : 0.5 * (r[n / 2 - 1] + r[n / 2]);
     free(r);

@@ -41,24 +41,37 @@ int main(int argc, char **argv)
     fc_source led;
     const fc_pose pose = {.centre = {0, 0, 200}, .normal = {0, 0, -1}, .rotation = 0};
     fc_filter1d open;
-    if (fc_source_led(&led, &pose, 1.0, 2.0, 1e-3) != FC_OK || fc_filter_open(0.5, &open) != FC_OK) return 1;
+    if (fc_source_led(&led, &pose, 1.0, 2.0, 1e-3) != FC_OK || fc_filter_open(0.5, &open) != FC_OK) {
+        return 1;
+    }
     const fc_head_filter filter = {.fx = &open, .scaling = FC_FILTER_TRANSMISSION, .kappa = 1.0};
     const fc_sensor_model *m = &sc.sensor;
-    const fc_scan_geometry g = {.h = sc.scene.filter_h_mm, .d = sc.scene.d_mm, .nx = 1, .ny = 1,
-                                .pitch_x = m->pitch_x_mm, .pitch_y = m->pitch_y_mm, .width = m->width,
+    const fc_scan_geometry g = {.h = sc.scene.filter_h_mm,
+                                .d = sc.scene.d_mm,
+                                .nx = 1,
+                                .ny = 1,
+                                .pitch_x = m->pitch_x_mm,
+                                .pitch_y = m->pitch_y_mm,
+                                .width = m->width,
                                 .height = m->height};
     const size_t n = (size_t)m->width * (size_t)m->height;
     double *irr = malloc(n * sizeof *irr);
     uint16_t *raw = malloc(n * sizeof *raw);
     fc_sensor *sensor = NULL;
     sc.sensor.threads = threads;
-    if (!irr || !raw || fc_sensor_create(&sc.sensor, &sensor, err, sizeof err) != FC_OK) return 1;
+    if (!irr || !raw || fc_sensor_create(&sc.sensor, &sensor, err, sizeof err) != FC_OK) {
+        return 1;
+    }
     double *t_fwd = malloc((size_t)rounds * sizeof(double)), *t_cam = malloc((size_t)rounds * sizeof(double));
     double *t_sens = malloc((size_t)rounds * sizeof(double));
-    if (!t_fwd || !t_cam || !t_sens) return 1;
+    if (!t_fwd || !t_cam || !t_sens) {
+        return 1;
+    }
     for (int r = 0; r < rounds; r++) {
         double t0 = bench_seconds(CLOCK_PROCESS_CPUTIME_ID);
-        if (fc_forward_image(&led, &g, 0, 0, &filter, &sc.scene.forward, irr, n) != FC_OK) return 1;
+        if (fc_forward_image(&led, &g, 0, 0, &filter, &sc.scene.forward, irr, n) != FC_OK) {
+            return 1;
+        }
         double t1 = bench_seconds(CLOCK_PROCESS_CPUTIME_ID);
         fc_camera_frame f;
         if (fc_camera_dequeue(cam, -1, &f) != FC_OK) {
@@ -68,7 +81,9 @@ int main(int argc, char **argv)
         double t2 = bench_seconds(CLOCK_PROCESS_CPUTIME_ID);
         fc_camera_release(cam, &f);
         double t3 = bench_seconds(CLOCK_PROCESS_CPUTIME_ID);
-        if (fc_sensor_expose(sensor, irr, n, 10000, 1, (uint64_t)r, raw, n) != FC_OK) return 1;
+        if (fc_sensor_expose(sensor, irr, n, 10000, 1, (uint64_t)r, raw, n) != FC_OK) {
+            return 1;
+        }
         double t4 = bench_seconds(CLOCK_PROCESS_CPUTIME_ID);
         t_fwd[r] = t1 - t0;
         t_cam[r] = t2 - t1;

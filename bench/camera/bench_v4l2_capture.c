@@ -34,7 +34,9 @@ static int run(uint32_t fourcc, int rounds)
     const size_t bytes = fc_format_min_stride(&f, 1456) * 1088;
     uint8_t *src = malloc(bytes), *dst = malloc(bytes);
     double *t_deq = malloc((size_t)rounds * sizeof(double)), *t_cpy = malloc((size_t)rounds * sizeof(double));
-    if (!src || !dst || !t_deq || !t_cpy) return 1;
+    if (!src || !dst || !t_deq || !t_cpy) {
+        return 1;
+    }
     memset(src, 0x5a, bytes);
     uint64_t check = 0;
     for (int r = 0; r < rounds; r++) {
@@ -71,7 +73,9 @@ static int run(uint32_t fourcc, int rounds)
 int main(int argc, char **argv)
 {
     const int rounds = argc > 1 ? atoi(argv[1]) : 200;
-    if (rounds < 1) return 2;
+    if (rounds < 1) {
+        return 2;
+    }
     printf("V4L2 capture CPU time per dequeued 1456x1088 frame vs memcpy of the frame (fake device)\n");
     return run(V4L2_PIX_FMT_Y10, rounds) || run(V4L2_PIX_FMT_Y10P, rounds);
 }

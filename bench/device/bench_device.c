@@ -27,8 +27,8 @@ typedef struct stats {
 static stats summarize(int64_t *rtt, int n, int64_t total_us)
 {
     qsort(rtt, (size_t)n, sizeof *rtt, cmp_i64);
-    return (stats){.median_us = (double)rtt[n / 2], .p99_us = (double)rtt[(n * 99) / 100],
-                   .per_s = n / (total_us / 1e6)};
+    return (stats){
+        .median_us = (double)rtt[n / 2], .p99_us = (double)rtt[(n * 99) / 100], .per_s = n / (total_us / 1e6)};
 }
 
 /* Baseline: one CLOCK_QUERY frame written on the bare transport, read back until its response frame decodes. */
@@ -39,29 +39,33 @@ static int raw_echo(fc_transport *t, uint16_t seq)
     uint8_t frame[FCP_MAX_FRAME], buf[1024];
     size_t len;
     if (fcp_msg_encode(&m, frame, sizeof frame, &len, NULL) != FCP_ERR_OK ||
-        fc_transport_write(t, frame, len, 1000) != FC_OK)
+        fc_transport_write(t, frame, len, 1000) != FC_OK) {
         return -1;
+    }
     fcp_stream_t s;
     fcp_stream_init(&s);
     for (;;) {
         size_t got = 0;
-        if (fc_transport_read(t, buf, sizeof buf, &got, 1000) != FC_OK)
+        if (fc_transport_read(t, buf, sizeof buf, &got, 1000) != FC_OK) {
             return -1;
+        }
         for (size_t off = 0; off < got;) {
             size_t used;
             fcp_frame_t f;
             fcp_err_t e = fcp_stream_feed(&s, buf + off, got - off, &used, &f);
             off += used;
-            if (e == FCP_ERR_OK && f.seq == seq && f.id == FCP_MSG_CLOCK)
+            if (e == FCP_ERR_OK && f.seq == seq && f.id == FCP_MSG_CLOCK) {
                 return 0;
+            }
         }
     }
 }
 
 static int open_transport(simpath *p, fc_transport **t)
 {
-    if (p->kind == PATH_INPROC)
+    if (p->kind == PATH_INPROC) {
         return fc_transport_open_sim(p->sim, t);
+    }
     char spec[128];
     snprintf(spec, sizeof spec, "socket:%s", p->sock);
     return fc_transport_open_spec(p->kind == PATH_SOCKET ? spec : "usb", NULL, t);
@@ -76,8 +80,9 @@ typedef struct pipe_arg {
 static void *pipeline(void *arg)
 {
     pipe_arg *a = arg;
-    for (int i = 0; i < a->n; i++)
+    for (int i = 0; i < a->n; i++) {
         a->fails += fc_gantry_clock_query(a->g, NULL) != FC_OK;
+    }
     return NULL;
 }
 
@@ -94,13 +99,15 @@ int main(int argc, char **argv)
     }
     int64_t *rtt = calloc((size_t)n, sizeof *rtt);
     fc_transport *t = NULL;
-    if (!rtt || open_transport(&p, &t) != FC_OK)
+    if (!rtt || open_transport(&p, &t) != FC_OK) {
         return 1;
+    }
     int64_t t0 = fc_mono_us();
     for (int i = 0; i < n; i++) {
         int64_t a = fc_mono_us();
-        if (raw_echo(t, (uint16_t)(1000 + i)) != 0)
+        if (raw_echo(t, (uint16_t)(1000 + i)) != 0) {
             return 1;
+        }
         rtt[i] = fc_mono_us() - a;
     }
     stats raw = summarize(rtt, n, fc_mono_us() - t0);
@@ -111,13 +118,15 @@ int main(int argc, char **argv)
     o.heartbeat_ms = 0;
     o.clock_sync_ms = 0;
     fc_gantry *g = NULL;
-    if (open_transport(&p, &t) != FC_OK || fc_gantry_open_transport(t, &o, &g) != FC_OK)
+    if (open_transport(&p, &t) != FC_OK || fc_gantry_open_transport(t, &o, &g) != FC_OK) {
         return 1;
+    }
     t0 = fc_mono_us();
     for (int i = 0; i < n; i++) {
         int64_t a = fc_mono_us();
-        if (fc_gantry_clock_query(g, NULL) != FC_OK)
+        if (fc_gantry_clock_query(g, NULL) != FC_OK) {
             return 1;
+        }
         rtt[i] = fc_mono_us() - a;
     }
     stats cl = summarize(rtt, n, fc_mono_us() - t0);

@@ -18,17 +18,35 @@ static void h_step(void *ctx, uint32_t mask)
     b->pins ^= mask;
     b->steps += (uint64_t)((mask & 1u) + ((mask >> 1) & 1u) + ((mask >> 2) & 1u) + ((mask >> 3) & 1u));
 }
-static uint32_t h_read_inputs(void *ctx) { return B(ctx)->inputs; }
-static uint32_t h_timer_now(void *ctx) { return B(ctx)->now; }
+static uint32_t h_read_inputs(void *ctx)
+{
+    return B(ctx)->inputs;
+}
+static uint32_t h_timer_now(void *ctx)
+{
+    return B(ctx)->now;
+}
 static void h_timer_arm(void *ctx, uint32_t at)
 {
     B(ctx)->armed_at = at;
     B(ctx)->armed = true;
 }
-static void h_timer_stop(void *ctx) { B(ctx)->armed = false; }
-static uint64_t h_clock_us(void *ctx) { return B(ctx)->now / 96u; }
-static void h_set_dir(void *ctx, uint8_t axis, bool positive) { (void)ctx, (void)axis, (void)positive; }
-static void h_set_output(void *ctx, uint8_t out, bool on) { (void)ctx, (void)out, (void)on; }
+static void h_timer_stop(void *ctx)
+{
+    B(ctx)->armed = false;
+}
+static uint64_t h_clock_us(void *ctx)
+{
+    return B(ctx)->now / 96u;
+}
+static void h_set_dir(void *ctx, uint8_t axis, bool positive)
+{
+    (void)ctx, (void)axis, (void)positive;
+}
+static void h_set_output(void *ctx, uint8_t out, bool on)
+{
+    (void)ctx, (void)out, (void)on;
+}
 static size_t h_link_tx(void *ctx, const uint8_t *data, size_t n)
 {
     B(ctx)->tx_sink ^= n ? data[0] : 0u;
@@ -49,9 +67,18 @@ static int h_flash_read(void *ctx, uint8_t slot, uint32_t off, void *buf, uint32
     memcpy(buf, B(ctx)->flash[slot] + off, len);
     return HAL_FLASH_OK;
 }
-static uint32_t h_irq_save(void *ctx) { return (void)ctx, 0u; }
-static void h_irq_restore(void *ctx, uint32_t s) { (void)ctx, (void)s; }
-static void h_nothing(void *ctx) { (void)ctx; }
+static uint32_t h_irq_save(void *ctx)
+{
+    return (void)ctx, 0u;
+}
+static void h_irq_restore(void *ctx, uint32_t s)
+{
+    (void)ctx, (void)s;
+}
+static void h_nothing(void *ctx)
+{
+    (void)ctx;
+}
 
 /* Encode request m, hand it to the core and poll until it is answered (the bench ignores the answer's bytes
  * except for the acceptance check through the core's state). */

@@ -22,12 +22,12 @@ enum bench_scenario {
 struct bench {
     struct hal_ops ops;
     struct fw_core core;
-    uint32_t now;           /**< virtual timer ticks */
+    uint32_t now; /**< virtual timer ticks */
     uint32_t armed_at;
     bool armed;
-    uint32_t pins;          /**< step outputs, toggled like a GPIO output data register */
-    uint32_t inputs;        /**< input pin levels */
-    uint64_t steps;         /**< step pulses emitted */
+    uint32_t pins;   /**< step outputs, toggled like a GPIO output data register */
+    uint32_t inputs; /**< input pin levels */
+    uint64_t steps;  /**< step pulses emitted */
     uint64_t isr_calls;
     uint8_t flash[HAL_CONFIG_SLOTS][512];
     uint8_t tx_sink;

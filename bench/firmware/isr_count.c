@@ -7,8 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/ptrace.h>
-#include <sys/user.h>
 #include <sys/types.h>
+#include <sys/user.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -32,7 +32,9 @@ static inline void mark_close(void)
 static bool transition_next(const struct bench *b)
 {
     for (unsigned a = 0; a < HAL_MAX_AXES; a++) {
-        if ((b->core.st.running & (1u << a)) && b->core.st.gen[a].left <= 1) return true;
+        if ((b->core.st.running & (1u << a)) && b->core.st.gen[a].left <= 1) {
+            return true;
+        }
     }
     return !b->core.st.running;
 }
@@ -50,9 +52,13 @@ static void run(enum bench_scenario sc, uint32_t scale, unsigned stride)
     while (bench_running(b)) {
         bench_advance(b);
         bool traced = stride != 0 && (i < 300 || i % stride == 0 || transition_next(b));
-        if (traced) mark_open(i, b->now - prev);
+        if (traced) {
+            mark_open(i, b->now - prev);
+        }
         bench_isr(b);
-        if (traced) mark_close();
+        if (traced) {
+            mark_close();
+        }
         prev = b->now;
         i++;
     }
@@ -60,9 +66,13 @@ static void run(enum bench_scenario sc, uint32_t scale, unsigned stride)
     /* the baseline: as many calls of the irreducible interrupt */
     for (uint64_t k = 0; k < b->isr_calls; k++) {
         bool traced = stride != 0 && k < 1000;
-        if (traced) mark_open(UINT64_MAX, 0);
+        if (traced) {
+            mark_open(UINT64_MAX, 0);
+        }
         bench_isr_baseline(b);
-        if (traced) mark_close();
+        if (traced) {
+            mark_close();
+        }
     }
     printf("scenario=%s scale=%u isr_calls=%llu steps=%llu steps_per_call=%.3f\n",
            sc == BENCH_STAGGERED ? "staggered" : "coincident", scale, (unsigned long long)b->isr_calls,
@@ -86,7 +96,9 @@ static int trace(enum bench_scenario sc, uint32_t scale, unsigned stride)
 {
     fflush(stdout);
     pid_t pid = fork();
-    if (pid < 0) return perror("fork"), 1;
+    if (pid < 0) {
+        return perror("fork"), 1;
+    }
     if (pid == 0) {
         ptrace(PTRACE_TRACEME, 0, NULL, NULL);
         raise(SIGSTOP);
@@ -97,10 +109,14 @@ static int trace(enum bench_scenario sc, uint32_t scale, unsigned stride)
     size_t cap = 1 << 20, n = 0, nb = 0;
     struct traced *t = malloc(cap * sizeof *t);
     uint64_t base = 0;
-    if (t == NULL || waitpid(pid, &st, 0) < 0) return 1;
+    if (t == NULL || waitpid(pid, &st, 0) < 0) {
+        return 1;
+    }
     ptrace(PTRACE_CONT, pid, NULL, NULL);
     for (;;) {
-        if (waitpid(pid, &st, 0) < 0 || WIFEXITED(st)) break;
+        if (waitpid(pid, &st, 0) < 0 || WIFEXITED(st)) {
+            break;
+        }
         if (!WIFSTOPPED(st) || WSTOPSIG(st) != SIGTRAP) {
             ptrace(PTRACE_CONT, pid, NULL, (void *)(long)WSTOPSIG(st));
             continue;
@@ -110,10 +126,14 @@ static int trace(enum bench_scenario sc, uint32_t scale, unsigned stride)
         uint64_t k = 0;
         for (;;) {
             ptrace(PTRACE_SINGLESTEP, pid, NULL, NULL);
-            if (waitpid(pid, &st, 0) < 0 || !WIFSTOPPED(st)) break;
+            if (waitpid(pid, &st, 0) < 0 || !WIFSTOPPED(st)) {
+                break;
+            }
             siginfo_t si;
             ptrace(PTRACE_GETSIGINFO, pid, NULL, &si);
-            if (si.si_code != TRAP_TRACE) break; /* the closing int3 */
+            if (si.si_code != TRAP_TRACE) {
+                break; /* the closing int3 */
+            }
             k++;
         }
         if (regs.rax == UINT64_MAX) {
@@ -124,16 +144,23 @@ static int trace(enum bench_scenario sc, uint32_t scale, unsigned stride)
         }
         ptrace(PTRACE_CONT, pid, NULL, NULL);
     }
-    if (n == 0 || nb == 0) return fprintf(stderr, "fw_bench_isr: nothing traced\n"), 1;
+    if (n == 0 || nb == 0) {
+        return fprintf(stderr, "fw_bench_isr: nothing traced\n"), 1;
+    }
     struct traced worst = t[0], worst_fast = {0, 0, 0};
     uint64_t sum = 0;
     for (size_t i = 0; i < n; i++) {
         sum += t[i].count;
-        if (t[i].count > worst.count) worst = t[i];
-        if (t[i].spacing != 0 && t[i].spacing < 9600u && t[i].count > worst_fast.count) worst_fast = t[i];
+        if (t[i].count > worst.count) {
+            worst = t[i];
+        }
+        if (t[i].spacing != 0 && t[i].spacing < 9600u && t[i].count > worst_fast.count) {
+            worst_fast = t[i];
+        }
     }
     qsort(t, n, sizeof *t, cmp_count);
-    printf("traced_calls=%zu worst=%llu (call %llu, %llu ticks after the previous) worst_fast=%llu (call %llu, %llu ticks) "
+    printf("traced_calls=%zu worst=%llu (call %llu, %llu ticks after the previous) worst_fast=%llu (call %llu, %llu "
+           "ticks) "
            "p99=%llu median=%llu mean_traced=%.1f baseline=%.1f\n",
            n, (unsigned long long)worst.count, (unsigned long long)worst.index, (unsigned long long)worst.spacing,
            (unsigned long long)worst_fast.count, (unsigned long long)worst_fast.index,
@@ -148,7 +175,9 @@ static void probe(enum bench_scenario sc, uint32_t scale, uint64_t index)
 {
     static const char *phase[] = {"done", "accel", "cruise", "decel"};
     struct bench *b = &g_bench;
-    if (!bench_setup(b, sc, scale)) exit(2);
+    if (!bench_setup(b, sc, scale)) {
+        exit(2);
+    }
     for (uint64_t i = 0; i < index && bench_running(b); i++) {
         bench_advance(b);
         bench_isr(b);
@@ -170,12 +199,16 @@ int main(int argc, char **argv)
     enum bench_scenario sc = (argc > 2 && strcmp(argv[2], "coincident") == 0) ? BENCH_COINCIDENT : BENCH_STAGGERED;
     uint32_t scale = argc > 3 ? (uint32_t)strtoul(argv[3], NULL, 10) : 1u;
     unsigned stride = argc > 4 ? (unsigned)strtoul(argv[4], NULL, 10) : 25u;
-    if (scale == 0) scale = 1;
+    if (scale == 0) {
+        scale = 1;
+    }
     if (strcmp(mode, "run") == 0) {
         run(sc, scale, 0);
         return 0;
     }
-    if (strcmp(mode, "ptrace") == 0) return trace(sc, scale, stride ? stride : 1);
+    if (strcmp(mode, "ptrace") == 0) {
+        return trace(sc, scale, stride ? stride : 1);
+    }
     if (strcmp(mode, "probe") == 0) {
         probe(sc, scale, stride);
         return 0;

@@ -44,11 +44,11 @@ extern "C" {
 #define HAL_VERSION 1u
 
 /** Most step/dir axes a port can offer; the core supports 2..HAL_MAX_AXES. */
-#define HAL_MAX_AXES 4u
+#define HAL_MAX_AXES     4u
 /** Auxiliary outputs (aux 0 = light-source power relay, aux 1 = filter slide, others free). */
-#define HAL_MAX_AUX_OUT 4u
+#define HAL_MAX_AUX_OUT  4u
 /** Auxiliary inputs (general purpose; the interlock has its own input). */
-#define HAL_MAX_AUX_IN 2u
+#define HAL_MAX_AUX_IN   2u
 /** Configuration slots in flash. The core alternates between exactly two. */
 #define HAL_CONFIG_SLOTS 2u
 
@@ -87,17 +87,17 @@ extern "C" {
 /* ---- Output indices of set_output() and bits of hal_ops.outputs_present --------------------------------------- */
 /** The outputs a port can drive. The index is also the bit number in hal_ops.outputs_present. */
 enum hal_output {
-    HAL_OUT_TRIGGER = 0,        /**< camera trigger */
-    HAL_OUT_AUX0 = 1,           /**< aux output 0 (light-source power relay); aux n is HAL_OUT_AUX0 + n */
-    HAL_OUT_ENABLE0 = 8,        /**< stepper-driver enable of axis 0; axis a is HAL_OUT_ENABLE0 + a */
-    HAL_OUT_COUNT = 12          /**< number of output indices (not an output) */
+    HAL_OUT_TRIGGER = 0, /**< camera trigger */
+    HAL_OUT_AUX0 = 1,    /**< aux output 0 (light-source power relay); aux n is HAL_OUT_AUX0 + n */
+    HAL_OUT_ENABLE0 = 8, /**< stepper-driver enable of axis 0; axis a is HAL_OUT_ENABLE0 + a */
+    HAL_OUT_COUNT = 12   /**< number of output indices (not an output) */
 };
 
 /** Result of the flash members: 0 on success, negative on failure. */
 enum hal_flash_result {
     HAL_FLASH_OK = 0,
-    HAL_FLASH_EIO = -1,         /**< the flash controller reported an error (program/erase failed, verify failed) */
-    HAL_FLASH_EARG = -2         /**< slot, offset, length or alignment out of range */
+    HAL_FLASH_EIO = -1, /**< the flash controller reported an error (program/erase failed, verify failed) */
+    HAL_FLASH_EARG = -2 /**< slot, offset, length or alignment out of range */
 };
 
 /** The port's side of the contract: constants describing the board plus the operations. One instance per controller;

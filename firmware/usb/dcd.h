@@ -11,8 +11,8 @@
 struct usbd;
 
 /* Endpoint addresses follow USB 2.0 §9.6.6: bit 7 = IN, bits 3..0 = number. */
-#define DCD_EP_IN 0x80u
-#define DCD_EP_NUM(addr) ((uint8_t)((addr) & 0x0Fu))
+#define DCD_EP_IN          0x80u
+#define DCD_EP_NUM(addr)   ((uint8_t)((addr) & 0x0Fu))
 #define DCD_EP_IS_IN(addr) (((addr) & DCD_EP_IN) != 0u)
 
 /* A controller's operations; every one gets the controller's ctx. Events go the other way, from the controller

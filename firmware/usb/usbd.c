@@ -5,28 +5,34 @@
 
 #include <string.h>
 
-
 /* bmRequestType fields (USB 2.0 table 9-2). */
-#define RT_DIR_IN      0x80u
-#define RT_TYPE(rt)    ((rt) & 0x60u)
-#define RT_STANDARD    0x00u
-#define RT_CLASS       0x20u
-#define RT_VENDOR      0x40u
+#define RT_DIR_IN        0x80u
+#define RT_TYPE(rt)      ((rt) & 0x60u)
+#define RT_STANDARD      0x00u
+#define RT_CLASS         0x20u
+#define RT_VENDOR        0x40u
 #define RT_RECIPIENT(rt) ((rt) & 0x1Fu)
-#define RT_DEVICE      0u
-#define RT_INTERFACE   1u
-#define RT_ENDPOINT    2u
+#define RT_DEVICE        0u
+#define RT_INTERFACE     1u
+#define RT_ENDPOINT      2u
 
 /* Standard request codes (USB 2.0 table 9-4). */
 enum {
-    REQ_GET_STATUS = 0, REQ_CLEAR_FEATURE = 1, REQ_SET_FEATURE = 3, REQ_SET_ADDRESS = 5,
-    REQ_GET_DESCRIPTOR = 6, REQ_SET_DESCRIPTOR = 7, REQ_GET_CONFIGURATION = 8, REQ_SET_CONFIGURATION = 9,
-    REQ_GET_INTERFACE = 10, REQ_SET_INTERFACE = 11
+    REQ_GET_STATUS = 0,
+    REQ_CLEAR_FEATURE = 1,
+    REQ_SET_FEATURE = 3,
+    REQ_SET_ADDRESS = 5,
+    REQ_GET_DESCRIPTOR = 6,
+    REQ_SET_DESCRIPTOR = 7,
+    REQ_GET_CONFIGURATION = 8,
+    REQ_SET_CONFIGURATION = 9,
+    REQ_GET_INTERFACE = 10,
+    REQ_SET_INTERFACE = 11
 };
-#define FEATURE_ENDPOINT_HALT 0u
-#define CONFIG_VALUE 1u           /* bConfigurationValue of the one configuration */
+#define FEATURE_ENDPOINT_HALT    0u
+#define CONFIG_VALUE             1u /* bConfigurationValue of the one configuration */
 #define CONFIG_ATTR_SELF_POWERED 0x40u
-#define INTERFACE_COUNT 2u
+#define INTERFACE_COUNT          2u
 
 static uint16_t get16(const uint8_t *p)
 {
@@ -233,24 +239,22 @@ static void standard_request(struct usbd *dev, const uint8_t s[8])
     case REQ_CLEAR_FEATURE:
     case REQ_SET_FEATURE:
         /* Only ENDPOINT_HALT is supported (no remote wakeup, no test modes). */
-        if (in || recipient != RT_ENDPOINT || value != FEATURE_ENDPOINT_HALT ||
-            !endpoint_valid(dev, (uint8_t)index) || DCD_EP_NUM(index) == 0u) {
+        if (in || recipient != RT_ENDPOINT || value != FEATURE_ENDPOINT_HALT || !endpoint_valid(dev, (uint8_t)index) ||
+            DCD_EP_NUM(index) == 0u) {
             break;
         }
         dev->dcd->ep_stall(dev->dcd_ctx, (uint8_t)index, req == REQ_SET_FEATURE);
         usbd_control_ack(dev);
         return;
     case REQ_GET_INTERFACE:
-        if (!in || recipient != RT_INTERFACE || dev->configuration == 0u || index >= INTERFACE_COUNT ||
-            length == 0u) {
+        if (!in || recipient != RT_INTERFACE || dev->configuration == 0u || index >= INTERFACE_COUNT || length == 0u) {
             break;
         }
         send_small(dev, (const uint8_t[]){0u}, 1u, length);
         return;
     case REQ_SET_INTERFACE:
         /* Both interfaces have only alternate setting 0. */
-        if (in || recipient != RT_INTERFACE || dev->configuration == 0u || index >= INTERFACE_COUNT ||
-            value != 0u) {
+        if (in || recipient != RT_INTERFACE || dev->configuration == 0u || index >= INTERFACE_COUNT || value != 0u) {
             break;
         }
         /* Selecting a setting returns its endpoints to their defaults: halt cleared, toggle DATA0 (USB 2.0

@@ -32,11 +32,11 @@ struct usbd_app {
 
 /* The control pipe's phases (USB 2.0 §8.5.3). */
 enum usbd_ep0_state {
-    USBD_EP0_IDLE = 0,     /* waiting for SETUP */
-    USBD_EP0_DATA_IN,      /* sending the data stage */
-    USBD_EP0_STATUS_OUT,   /* data sent, waiting for the host's zero-length status packet */
-    USBD_EP0_STATUS_IN,    /* no data stage: our zero-length status packet is on its way */
-    USBD_EP0_STALLED       /* request refused; a new SETUP clears it */
+    USBD_EP0_IDLE = 0,   /* waiting for SETUP */
+    USBD_EP0_DATA_IN,    /* sending the data stage */
+    USBD_EP0_STATUS_OUT, /* data sent, waiting for the host's zero-length status packet */
+    USBD_EP0_STATUS_IN,  /* no data stage: our zero-length status packet is on its way */
+    USBD_EP0_STALLED     /* request refused; a new SETUP clears it */
 };
 
 /* Deferred action taken when the status stage completes. */
@@ -50,14 +50,14 @@ struct usbd {
     const struct dcd_ops *dcd;
     void *dcd_ctx;
     uint8_t address;
-    uint8_t configuration;           /* 0 = not configured */
-    uint8_t dfu_state;               /* FCP_DFU_STATE_APP_IDLE / _APP_DETACH */
+    uint8_t configuration; /* 0 = not configured */
+    uint8_t dfu_state;     /* FCP_DFU_STATE_APP_IDLE / _APP_DETACH */
     enum usbd_ep0_state ep0;
     enum usbd_after_status after_status;
-    const uint8_t *ep0_data;         /* remaining data-stage bytes */
+    const uint8_t *ep0_data; /* remaining data-stage bytes */
     uint16_t ep0_left;
-    bool ep0_zlp;                    /* a zero-length packet must end the data stage */
-    uint8_t ep0_buf[8];              /* small replies (status, configuration, DFU status) */
+    bool ep0_zlp;       /* a zero-length packet must end the data stage */
+    uint8_t ep0_buf[8]; /* small replies (status, configuration, DFU status) */
     uint8_t serial_desc[FCP_USB_SERIAL_DESC_LEN];
     /* bulk OUT: the last packet and how much of it the application has not taken yet */
     uint8_t rx_buf[FCP_USB_BULK_SIZE];
@@ -65,12 +65,12 @@ struct usbd {
     bool rx_armed;
     /* bulk IN: ring written by the main loop (tx_head), drained by the interrupt (tx_tail) */
     uint8_t tx_ring[USBD_TX_RING];
-    volatile uint32_t tx_head;       /* main loop writes, interrupt reads */
-    volatile uint32_t tx_tail;       /* interrupt writes, main loop reads */
+    volatile uint32_t tx_head; /* main loop writes, interrupt reads */
+    volatile uint32_t tx_tail; /* interrupt writes, main loop reads */
     uint8_t tx_pkt[FCP_USB_BULK_SIZE];
-    uint16_t tx_inflight;            /* bytes of the packet on the wire, 0 = idle */
+    uint16_t tx_inflight; /* bytes of the packet on the wire, 0 = idle */
     bool tx_busy;
-    bool tx_zlp_due;                 /* last packet was full and the ring is empty: end with a ZLP */
+    bool tx_zlp_due; /* last packet was full and the ring is empty: end with a ZLP */
 };
 
 /* Initialises dev for the MCU with unique id uid (serial number), the application hooks and the controller

@@ -4,7 +4,7 @@
 #include "usbd.h"
 
 #define DFU_STATUS_OK 0x00u
-#define RT_DIR_IN 0x80u
+#define RT_DIR_IN     0x80u
 
 void usbd_dfu_request(struct usbd *dev, const uint8_t s[8])
 {

@@ -5,7 +5,6 @@
 
 #include <string.h>
 
-
 _Static_assert((USBD_TX_RING & (USBD_TX_RING - 1u)) == 0u, "TX ring size must be a power of two");
 
 /* Arms bulk OUT for the next packet. Interrupt context (or with the USB interrupt masked). */

@@ -6,35 +6,35 @@
 
 #include "wire.h"
 
-#define FCP_TYPE_uint8_t FCP_T_U8
-#define FCP_TYPE_int8_t FCP_T_I8
+#define FCP_TYPE_uint8_t  FCP_T_U8
+#define FCP_TYPE_int8_t   FCP_T_I8
 #define FCP_TYPE_uint16_t FCP_T_U16
-#define FCP_TYPE_int16_t FCP_T_I16
+#define FCP_TYPE_int16_t  FCP_T_I16
 #define FCP_TYPE_uint32_t FCP_T_U32
-#define FCP_TYPE_int32_t FCP_T_I32
+#define FCP_TYPE_int32_t  FCP_T_I32
 #define FCP_TYPE_uint64_t FCP_T_U64
 
 /* ------------------------------------------------------------------ metadata */
 #define FCP_NOFIELDS
-#define FCP_F(t, n, unit, lo, hi, doc) {#n, #t, unit, doc, FCP_TYPE_##t, 1, sizeof(t), lo, hi},
+#define FCP_F(t, n, unit, lo, hi, doc)    {#n, #t, unit, doc, FCP_TYPE_##t, 1, sizeof(t), lo, hi},
 #define FCP_A(t, n, c, unit, lo, hi, doc) {#n, #t, unit, doc, FCP_TYPE_##t, c, sizeof(t), lo, hi},
-#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields) \
+#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                              \
     static const fcp_field_info_t k_fields_##name[] = {fields{NULL, NULL, NULL, NULL, 0, 0, 0, 0, 0}};
 #include "fcproto/messages.def"
 #undef FCP_MSG
 #undef FCP_F
 #undef FCP_A
 
-#define FCP_F(t, n, unit, lo, hi, doc) +sizeof(t)
-#define FCP_A(t, n, c, unit, lo, hi, doc) +(c) * sizeof(t)
+#define FCP_F(t, n, unit, lo, hi, doc)                                    +sizeof(t)
+#define FCP_A(t, n, c, unit, lo, hi, doc)                                 +(c) * sizeof(t)
 #define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields) enum { LEN_##name = 0 fields };
 #include "fcproto/messages.def"
 #undef FCP_MSG
 #undef FCP_F
 #undef FCP_A
 
-#define FCP_F(t, n, unit, lo, hi, doc) +1
-#define FCP_A(t, n, c, unit, lo, hi, doc) +1
+#define FCP_F(t, n, unit, lo, hi, doc)                                    +1
+#define FCP_A(t, n, c, unit, lo, hi, doc)                                 +1
 #define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields) enum { NF_##name = 0 fields };
 #include "fcproto/messages.def"
 #undef FCP_MSG
@@ -47,9 +47,9 @@ enum {
 };
 
 static const fcp_msg_info_t k_msgs[MSG_COUNT] = {
-#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                    \
-    {id, FCP_DIR_##dir, (uint8_t)(accept), FCP_MSG_##reply, timeout, LEN_##name, NF_##name, #NAME, #name, doc, \
-     k_fields_##name},
+#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                              \
+    {id,    FCP_DIR_##dir, (uint8_t)(accept), FCP_MSG_##reply, timeout, LEN_##name, NF_##name, #NAME,                  \
+     #name, doc,           k_fields_##name},
 #include "fcproto/messages.def"
 #undef FCP_MSG
 };
@@ -61,17 +61,25 @@ _Static_assert(MSG_COUNT < 255, "message table too large");
 const fcp_msg_info_t *fcp_msg_info(uint8_t id)
 {
     switch (id) {
-#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields) \
-    case id: return &k_msgs[IDX_##name];
+#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                              \
+    case id:                                                                                                           \
+        return &k_msgs[IDX_##name];
 #include "fcproto/messages.def"
 #undef FCP_MSG
-    default: return NULL;
+    default:
+        return NULL;
     }
 }
 
-size_t fcp_msg_info_count(void) { return MSG_COUNT; }
+size_t fcp_msg_info_count(void)
+{
+    return MSG_COUNT;
+}
 
-const fcp_msg_info_t *fcp_msg_info_at(size_t index) { return index < MSG_COUNT ? &k_msgs[index] : NULL; }
+const fcp_msg_info_t *fcp_msg_info_at(size_t index)
+{
+    return index < MSG_COUNT ? &k_msgs[index] : NULL;
+}
 
 void fcp_msg_init(fcp_msg_t *m, uint8_t id, uint16_t seq)
 {
@@ -82,15 +90,18 @@ void fcp_msg_init(fcp_msg_t *m, uint8_t id, uint16_t seq)
 
 /* ------------------------------------------------------------------ pack / unpack */
 #define FCP_F(t, n, unit, lo, hi, doc) o = fcp_wr_##t(p, o, b->n);
-#define FCP_A(t, n, c, unit, lo, hi, doc) \
-    for (k = 0; k < (c); k++) o = fcp_wr_##t(p, o, b->n[k]);
-#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)  \
-    static size_t pack_##name(const fcp_##name##_msg_t *b, uint8_t *p)   \
-    {                                                                      \
-        size_t o = 0;                                                      \
-        unsigned k = 0;                                                    \
-        (void)b; (void)p; (void)k;                                         \
-        fields return o;                                                   \
+#define FCP_A(t, n, c, unit, lo, hi, doc)                                                                              \
+    for (k = 0; k < (c); k++)                                                                                          \
+        o = fcp_wr_##t(p, o, b->n[k]);
+#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                              \
+    static size_t pack_##name(const fcp_##name##_msg_t *b, uint8_t *p)                                                 \
+    {                                                                                                                  \
+        size_t o = 0;                                                                                                  \
+        unsigned k = 0;                                                                                                \
+        (void)b;                                                                                                       \
+        (void)p;                                                                                                       \
+        (void)k;                                                                                                       \
+        fields return o;                                                                                               \
     }
 #include "fcproto/messages.def"
 #undef FCP_MSG
@@ -98,15 +109,18 @@ void fcp_msg_init(fcp_msg_t *m, uint8_t id, uint16_t seq)
 #undef FCP_A
 
 #define FCP_F(t, n, unit, lo, hi, doc) o = fcp_rd_##t(p, o, &b->n);
-#define FCP_A(t, n, c, unit, lo, hi, doc) \
-    for (k = 0; k < (c); k++) o = fcp_rd_##t(p, o, &b->n[k]);
-#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields) \
-    static void unpack_##name(fcp_##name##_msg_t *b, const uint8_t *p)    \
-    {                                                                     \
-        size_t o = 0;                                                     \
-        unsigned k = 0;                                                   \
-        (void)b; (void)p; (void)k;                                        \
-        fields (void)o;                                                   \
+#define FCP_A(t, n, c, unit, lo, hi, doc)                                                                              \
+    for (k = 0; k < (c); k++)                                                                                          \
+        o = fcp_rd_##t(p, o, &b->n[k]);
+#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                              \
+    static void unpack_##name(fcp_##name##_msg_t *b, const uint8_t *p)                                                 \
+    {                                                                                                                  \
+        size_t o = 0;                                                                                                  \
+        unsigned k = 0;                                                                                                \
+        (void)b;                                                                                                       \
+        (void)p;                                                                                                       \
+        (void)k;                                                                                                       \
+        fields(void) o;                                                                                                \
     }
 #include "fcproto/messages.def"
 #undef FCP_MSG
@@ -140,13 +154,13 @@ static bool out_s(int64_t v, int64_t lo, uint64_t hi, int32_t *limit)
     return false;
 }
 
-#define out_uint8_t(v, lo, hi, l) out_u((uint64_t)(v), lo, hi, l)
+#define out_uint8_t(v, lo, hi, l)  out_u((uint64_t)(v), lo, hi, l)
 #define out_uint16_t(v, lo, hi, l) out_u((uint64_t)(v), lo, hi, l)
 #define out_uint32_t(v, lo, hi, l) out_u((uint64_t)(v), lo, hi, l)
 #define out_uint64_t(v, lo, hi, l) out_u((uint64_t)(v), lo, hi, l)
-#define out_int8_t(v, lo, hi, l) out_s((int64_t)(v), lo, hi, l)
-#define out_int16_t(v, lo, hi, l) out_s((int64_t)(v), lo, hi, l)
-#define out_int32_t(v, lo, hi, l) out_s((int64_t)(v), lo, hi, l)
+#define out_int8_t(v, lo, hi, l)   out_s((int64_t)(v), lo, hi, l)
+#define out_int16_t(v, lo, hi, l)  out_s((int64_t)(v), lo, hi, l)
+#define out_int32_t(v, lo, hi, l)  out_s((int64_t)(v), lo, hi, l)
 
 static fcp_err_t bad(fcp_diag_t *diag, unsigned field, int32_t detail)
 {
@@ -157,20 +171,26 @@ static fcp_err_t bad(fcp_diag_t *diag, unsigned field, int32_t detail)
     return FCP_ERR_BAD_VALUE;
 }
 
-#define FCP_F(t, n, unit, lo, hi, doc)                                      \
-    if (out_##t(b->n, lo, hi, &limit)) return bad(diag, idx, limit);        \
+#define FCP_F(t, n, unit, lo, hi, doc)                                                                                 \
+    if (out_##t(b->n, lo, hi, &limit))                                                                                 \
+        return bad(diag, idx, limit);                                                                                  \
     idx++;
-#define FCP_A(t, n, c, unit, lo, hi, doc)                                   \
-    for (k = 0; k < (c); k++)                                               \
-        if (out_##t(b->n[k], lo, hi, &limit)) return bad(diag, idx, limit); \
+#define FCP_A(t, n, c, unit, lo, hi, doc)                                                                              \
+    for (k = 0; k < (c); k++)                                                                                          \
+        if (out_##t(b->n[k], lo, hi, &limit))                                                                          \
+            return bad(diag, idx, limit);                                                                              \
     idx++;
-#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)            \
-    static fcp_err_t range_##name(const fcp_##name##_msg_t *b, fcp_diag_t *diag)     \
-    {                                                                                \
-        unsigned idx = 0, k = 0;                                                     \
-        int32_t limit = 0;                                                           \
-        (void)b; (void)diag; (void)idx; (void)k; (void)limit;                        \
-        fields return FCP_ERR_OK;                                                    \
+#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                              \
+    static fcp_err_t range_##name(const fcp_##name##_msg_t *b, fcp_diag_t *diag)                                       \
+    {                                                                                                                  \
+        unsigned idx = 0, k = 0;                                                                                       \
+        int32_t limit = 0;                                                                                             \
+        (void)b;                                                                                                       \
+        (void)diag;                                                                                                    \
+        (void)idx;                                                                                                     \
+        (void)k;                                                                                                       \
+        (void)limit;                                                                                                   \
+        fields return FCP_ERR_OK;                                                                                      \
     }
 #include "fcproto/messages.def"
 #undef FCP_MSG
@@ -184,33 +204,53 @@ static fcp_err_t cross_check(const fcp_msg_t *m, fcp_diag_t *diag)
     switch (m->id) {
     case FCP_MSG_CONFIGURE_AXIS: {
         const fcp_configure_axis_msg_t *a = &m->u.configure_axis;
-        if (a->travel_max_um <= a->travel_min_um) return bad(diag, 4, a->travel_min_um);
-        if (a->home_slow_um_s > a->home_fast_um_s) return bad(diag, 8, (int32_t)a->home_fast_um_s);
+        if (a->travel_max_um <= a->travel_min_um) {
+            return bad(diag, 4, a->travel_min_um);
+        }
+        if (a->home_slow_um_s > a->home_fast_um_s) {
+            return bad(diag, 8, (int32_t)a->home_fast_um_s);
+        }
         return FCP_ERR_OK;
     }
     case FCP_MSG_MOVE: {
         const fcp_move_msg_t *v = &m->u.move;
         if (!(v->flags & FCP_MOVE_FLAG_TRIGGER)) {
-            if (v->trigger_width_us != 0) return bad(diag, 6, 0);
-            if (v->trigger_count != 0) return bad(diag, 7, 0);
-            if (v->trigger_interval_us != 0) return bad(diag, 8, 0);
+            if (v->trigger_width_us != 0) {
+                return bad(diag, 6, 0);
+            }
+            if (v->trigger_count != 0) {
+                return bad(diag, 7, 0);
+            }
+            if (v->trigger_interval_us != 0) {
+                return bad(diag, 8, 0);
+            }
             return FCP_ERR_OK;
         }
-        if (v->trigger_width_us < 1) return bad(diag, 6, 1);
-        if (v->trigger_count < 1) return bad(diag, 7, 1);
-        if (v->trigger_count > 1 && v->trigger_interval_us <= v->trigger_width_us)
+        if (v->trigger_width_us < 1) {
+            return bad(diag, 6, 1);
+        }
+        if (v->trigger_count < 1) {
+            return bad(diag, 7, 1);
+        }
+        if (v->trigger_count > 1 && v->trigger_interval_us <= v->trigger_width_us) {
             return bad(diag, 8, (int32_t)v->trigger_width_us);
+        }
         return FCP_ERR_OK;
     }
     case FCP_MSG_TRIGGER: {
         const fcp_trigger_msg_t *t = &m->u.trigger;
-        if (t->count > 1 && t->interval_us <= t->width_us) return bad(diag, 2, (int32_t)t->width_us);
+        if (t->count > 1 && t->interval_us <= t->width_us) {
+            return bad(diag, 2, (int32_t)t->width_us);
+        }
         return FCP_ERR_OK;
     }
     case FCP_MSG_TRIGGER_FIRED:
-        if (m->u.trigger_fired.index >= m->u.trigger_fired.count) return bad(diag, 1, m->u.trigger_fired.count);
+        if (m->u.trigger_fired.index >= m->u.trigger_fired.count) {
+            return bad(diag, 1, m->u.trigger_fired.count);
+        }
         return FCP_ERR_OK;
-    default: return FCP_ERR_OK;
+    default:
+        return FCP_ERR_OK;
     }
 }
 
@@ -222,11 +262,14 @@ fcp_err_t fcp_msg_check(const fcp_msg_t *m, fcp_diag_t *diag)
         diag->detail = 0;
     }
     switch (m->id) {
-#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields) \
-    case id: e = range_##name(&m->u.name, diag); break;
+#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                              \
+    case id:                                                                                                           \
+        e = range_##name(&m->u.name, diag);                                                                            \
+        break;
 #include "fcproto/messages.def"
 #undef FCP_MSG
-    default: return FCP_ERR_UNKNOWN_ID;
+    default:
+        return FCP_ERR_UNKNOWN_ID;
     }
     return e != FCP_ERR_OK ? e : cross_check(m, diag);
 }
@@ -234,15 +277,22 @@ fcp_err_t fcp_msg_check(const fcp_msg_t *m, fcp_diag_t *diag)
 fcp_err_t fcp_msg_pack(const fcp_msg_t *m, uint8_t *out, size_t cap, size_t *len, fcp_diag_t *diag)
 {
     fcp_err_t e = fcp_msg_check(m, diag);
-    if (e != FCP_ERR_OK) return e;
+    if (e != FCP_ERR_OK) {
+        return e;
+    }
     const fcp_msg_info_t *mi = fcp_msg_info(m->id);
-    if (cap < mi->payload_len) return FCP_ERR_NO_SPACE;
+    if (cap < mi->payload_len) {
+        return FCP_ERR_NO_SPACE;
+    }
     switch (m->id) {
-#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields) \
-    case id: *len = pack_##name(&m->u.name, out); break;
+#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                              \
+    case id:                                                                                                           \
+        *len = pack_##name(&m->u.name, out);                                                                           \
+        break;
 #include "fcproto/messages.def"
 #undef FCP_MSG
-    default: return FCP_ERR_UNKNOWN_ID;
+    default:
+        return FCP_ERR_UNKNOWN_ID;
     }
     return FCP_ERR_OK;
 }
@@ -254,19 +304,26 @@ fcp_err_t fcp_msg_unpack(uint8_t id, const uint8_t *payload, size_t len, fcp_msg
         diag->field = FCP_NONE_U8;
         diag->detail = 0;
     }
-    if (mi == NULL) return FCP_ERR_UNKNOWN_ID;
+    if (mi == NULL) {
+        return FCP_ERR_UNKNOWN_ID;
+    }
     if (len != mi->payload_len) {
-        if (diag) diag->detail = mi->payload_len;
+        if (diag) {
+            diag->detail = mi->payload_len;
+        }
         return FCP_ERR_BAD_LENGTH;
     }
     uint16_t seq = m->seq;
     fcp_msg_init(m, id, seq);
     switch (id) {
-#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields) \
-    case id: unpack_##name(&m->u.name, payload); break;
+#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                              \
+    case id:                                                                                                           \
+        unpack_##name(&m->u.name, payload);                                                                            \
+        break;
 #include "fcproto/messages.def"
 #undef FCP_MSG
-    default: return FCP_ERR_UNKNOWN_ID;
+    default:
+        return FCP_ERR_UNKNOWN_ID;
     }
     return fcp_msg_check(m, diag);
 }
@@ -276,7 +333,9 @@ fcp_err_t fcp_msg_encode(const fcp_msg_t *m, uint8_t *out, size_t cap, size_t *o
     uint8_t payload[FCP_MAX_PAYLOAD];
     size_t len = 0;
     fcp_err_t e = fcp_msg_pack(m, payload, sizeof payload, &len, diag);
-    if (e != FCP_ERR_OK) return e;
+    if (e != FCP_ERR_OK) {
+        return e;
+    }
     return fcp_frame_encode(m->id, m->seq, payload, len, out, cap, out_len);
 }
 
@@ -297,7 +356,9 @@ fcp_err_t fcp_msg_decode(const uint8_t *buf, size_t len, fcp_msg_t *m, size_t *c
         diag->detail = 0;
     }
     fcp_err_t e = fcp_frame_decode(buf, len, &f, consumed);
-    if (e != FCP_ERR_OK) return e;
+    if (e != FCP_ERR_OK) {
+        return e;
+    }
     return fcp_msg_from_frame(&f, m, diag);
 }
 
@@ -305,15 +366,22 @@ fcp_err_t fcp_msg_decode(const uint8_t *buf, size_t len, fcp_msg_t *m, size_t *c
 size_t fcp_field_offset(const fcp_msg_info_t *mi, unsigned field)
 {
     size_t o = 0;
-    for (unsigned i = 0; i < field && i < mi->field_count; i++) o += (size_t)mi->fields[i].size * mi->fields[i].count;
+    for (unsigned i = 0; i < field && i < mi->field_count; i++) {
+        o += (size_t)mi->fields[i].size * mi->fields[i].count;
+    }
     return o;
 }
 
-bool fcp_type_signed(uint8_t type) { return type == FCP_T_I8 || type == FCP_T_I16 || type == FCP_T_I32; }
+bool fcp_type_signed(uint8_t type)
+{
+    return type == FCP_T_I8 || type == FCP_T_I16 || type == FCP_T_I32;
+}
 
 uint64_t fcp_field_get(const uint8_t *payload, const fcp_msg_info_t *mi, unsigned field, unsigned elem)
 {
-    if (field >= mi->field_count || elem >= mi->fields[field].count) return 0;
+    if (field >= mi->field_count || elem >= mi->fields[field].count) {
+        return 0;
+    }
     const fcp_field_info_t *f = &mi->fields[field];
     uint64_t raw = fcp_rd_le(payload + fcp_field_offset(mi, field) + (size_t)elem * f->size, f->size);
     return fcp_type_signed(f->type) ? (uint64_t)fcp_sext(raw, f->size) : raw;
@@ -321,7 +389,9 @@ uint64_t fcp_field_get(const uint8_t *payload, const fcp_msg_info_t *mi, unsigne
 
 void fcp_field_set(uint8_t *payload, const fcp_msg_info_t *mi, unsigned field, unsigned elem, uint64_t value)
 {
-    if (field >= mi->field_count || elem >= mi->fields[field].count) return;
+    if (field >= mi->field_count || elem >= mi->fields[field].count) {
+        return;
+    }
     const fcp_field_info_t *f = &mi->fields[field];
     fcp_wr_le(payload + fcp_field_offset(mi, field) + (size_t)elem * f->size, f->size, value);
 }

@@ -28,7 +28,9 @@ bool fcp_replay_lookup(const fcp_replay_t *r, const fcp_frame_t *f, const uint8_
 
 void fcp_replay_store(fcp_replay_t *r, const fcp_frame_t *f, const uint8_t *rsp, size_t rsp_len)
 {
-    if (rsp_len > FCP_MAX_FRAME) return;
+    if (rsp_len > FCP_MAX_FRAME) {
+        return;
+    }
     unsigned slot = r->next;
     for (unsigned i = 0; i < FCP_REPLAY_DEPTH; i++) {
         if (r->e[i].valid && r->e[i].seq == f->seq) { /* a new request reusing a seq replaces the old one */
@@ -43,5 +45,7 @@ void fcp_replay_store(fcp_replay_t *r, const fcp_frame_t *f, const uint8_t *rsp,
     e->req_crc = f->crc;
     e->rsp_len = (uint16_t)rsp_len;
     memcpy(e->rsp, rsp, rsp_len);
-    if (slot == r->next) r->next = (uint8_t)((r->next + 1u) % FCP_REPLAY_DEPTH);
+    if (slot == r->next) {
+        r->next = (uint8_t)((r->next + 1u) % FCP_REPLAY_DEPTH);
+    }
 }

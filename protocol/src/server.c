@@ -33,7 +33,9 @@ static fcp_err_t execute(fcp_server_t *s, const fcp_frame_t *f, fcp_msg_t *rsp)
     s->status(s->ctx, &st);
     fcp_err_t e = fcp_msg_from_frame(f, &req, &d);
     const fcp_msg_info_t *mi = fcp_msg_info(f->id);
-    if (e == FCP_ERR_OK && mi->dir != FCP_DIR_REQUEST) e = FCP_ERR_WRONG_DIRECTION;
+    if (e == FCP_ERR_OK && mi->dir != FCP_DIR_REQUEST) {
+        e = FCP_ERR_WRONG_DIRECTION;
+    }
     if (e == FCP_ERR_OK && !fcp_state_accepts((fcp_state_t)st.state, f->id)) {
         e = FCP_ERR_BAD_STATE;
         d.detail = st.state;
@@ -64,9 +66,13 @@ fcp_err_t fcp_server_process(fcp_server_t *s, const fcp_frame_t *f, uint8_t *out
     const uint8_t *cached;
     size_t cached_len;
     *out_len = 0;
-    if (f->id == FCP_MSG_IDENTIFY) fcp_replay_init(&s->replay);
+    if (f->id == FCP_MSG_IDENTIFY) {
+        fcp_replay_init(&s->replay);
+    }
     if (fcp_replay_lookup(&s->replay, f, &cached, &cached_len)) {
-        if (cap < cached_len) return FCP_ERR_NO_SPACE;
+        if (cap < cached_len) {
+            return FCP_ERR_NO_SPACE;
+        }
         memcpy(out, cached, cached_len);
         *out_len = cached_len;
         s->replayed++;
@@ -86,7 +92,9 @@ fcp_err_t fcp_server_process(fcp_server_t *s, const fcp_frame_t *f, uint8_t *out
         verdict = FCP_ERR_INTERNAL;
         e = fcp_msg_encode(&rsp, out, cap, out_len, &d);
     }
-    if (e != FCP_ERR_OK) return e;
+    if (e != FCP_ERR_OK) {
+        return e;
+    }
     fcp_replay_store(&s->replay, f, out, *out_len);
     return verdict;
 }
@@ -94,11 +102,17 @@ fcp_err_t fcp_server_process(fcp_server_t *s, const fcp_frame_t *f, uint8_t *out
 fcp_err_t fcp_server_event(fcp_server_t *s, fcp_msg_t *ev, uint8_t *out, size_t cap, size_t *out_len)
 {
     const fcp_msg_info_t *mi = fcp_msg_info(ev->id);
-    if (mi == NULL) return FCP_ERR_UNKNOWN_ID;
-    if (mi->dir != FCP_DIR_EVENT) return FCP_ERR_WRONG_DIRECTION;
+    if (mi == NULL) {
+        return FCP_ERR_UNKNOWN_ID;
+    }
+    if (mi->dir != FCP_DIR_EVENT) {
+        return FCP_ERR_WRONG_DIRECTION;
+    }
     ev->seq = s->event_seq;
     fcp_diag_t d;
     fcp_err_t e = fcp_msg_encode(ev, out, cap, out_len, &d);
-    if (e == FCP_ERR_OK) s->event_seq++;
+    if (e == FCP_ERR_OK) {
+        s->event_seq++;
+    }
     return e;
 }

@@ -26,7 +26,9 @@ static void drop_front(fcp_stream_t *s, size_t k)
     s->garbage += (uint32_t)(k - prot);
     s->bytes_skipped += (uint32_t)k;
     s->n -= k;
-    if (s->n > 0) memmove(s->buf, s->buf + k, s->n);
+    if (s->n > 0) {
+        memmove(s->buf, s->buf + k, s->n);
+    }
 }
 
 /* Remove the frame returned by the previous call; the bytes behind it (the rest of a rejected candidate) stay. */
@@ -35,7 +37,9 @@ static void consume_frame(fcp_stream_t *s)
     size_t k = s->shift;
     s->protect = s->protect > k ? s->protect - k : 0;
     s->n -= k;
-    if (s->n > 0) memmove(s->buf, s->buf + k, s->n);
+    if (s->n > 0) {
+        memmove(s->buf, s->buf + k, s->n);
+    }
     s->shift = 0;
 }
 
@@ -52,8 +56,12 @@ static fcp_err_t reject(fcp_stream_t *s, fcp_err_t verdict)
 static void rescan(fcp_stream_t *s)
 {
     size_t k = 0;
-    while (k < s->n && s->buf[k] != FCP_SYNC0) k++;
-    if (k > 0) drop_front(s, k);
+    while (k < s->n && s->buf[k] != FCP_SYNC0) {
+        k++;
+    }
+    if (k > 0) {
+        drop_front(s, k);
+    }
 }
 
 /* Examine the buffer: OK (frame complete), AGAIN (*need = bytes wanted), or a verdict. */
@@ -83,8 +91,12 @@ static fcp_err_t examine(fcp_stream_t *s, fcp_frame_t *frame, size_t *need)
         }
         uint8_t plen = s->buf[2];
         uint8_t check = (uint8_t)(0xFFu - plen);
-        if (s->buf[3] != check) return reject(s, FCP_ERR_BAD_HEADER);
-        if (plen > FCP_MAX_PAYLOAD) return reject(s, FCP_ERR_OVERSIZE);
+        if (s->buf[3] != check) {
+            return reject(s, FCP_ERR_BAD_HEADER);
+        }
+        if (plen > FCP_MAX_PAYLOAD) {
+            return reject(s, FCP_ERR_OVERSIZE);
+        }
         size_t total = FCP_OVERHEAD + plen;
         if (s->n < total) {
             *need = total;
@@ -92,7 +104,9 @@ static fcp_err_t examine(fcp_stream_t *s, fcp_frame_t *frame, size_t *need)
         }
         uint32_t want;
         (void)fcp_rd_uint32_t(s->buf, FCP_HEADER_SIZE + plen, &want);
-        if (fcp_crc32(s->buf + 2, FCP_HEADER_SIZE - 2 + plen) != want) return reject(s, FCP_ERR_BAD_CRC);
+        if (fcp_crc32(s->buf + 2, FCP_HEADER_SIZE - 2 + plen) != want) {
+            return reject(s, FCP_ERR_BAD_CRC);
+        }
         frame->id = s->buf[4];
         frame->len = plen;
         (void)fcp_rd_uint16_t(s->buf, 5, &frame->seq);
@@ -129,7 +143,9 @@ fcp_err_t fcp_stream_feed(fcp_stream_t *s, const uint8_t *data, size_t len, size
             return FCP_ERR_AGAIN;
         }
         size_t take = need - s->n;
-        if (take > len - i) take = len - i;
+        if (take > len - i) {
+            take = len - i;
+        }
         memcpy(s->buf + s->n, data + i, take);
         s->n += take;
         i += take;
@@ -139,7 +155,9 @@ fcp_err_t fcp_stream_feed(fcp_stream_t *s, const uint8_t *data, size_t len, size
 fcp_err_t fcp_stream_flush(fcp_stream_t *s)
 {
     fcp_err_t v = FCP_ERR_AGAIN;
-    if (s->shift > 0) consume_frame(s);
+    if (s->shift > 0) {
+        consume_frame(s);
+    }
     if (s->n >= 2) {
         v = FCP_ERR_TRUNCATED; /* a sync pair and more: an incomplete frame */
         s->frames_bad++;

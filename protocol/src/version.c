@@ -10,9 +10,13 @@ typedef struct sbuf {
 static void put(sbuf_t *b, const char *s)
 {
     for (; *s; s++) {
-        if (b->n + 1 < b->cap) b->p[b->n++] = *s;
+        if (b->n + 1 < b->cap) {
+            b->p[b->n++] = *s;
+        }
     }
-    if (b->cap > 0) b->p[b->n] = '\0';
+    if (b->cap > 0) {
+        b->p[b->n] = '\0';
+    }
 }
 
 static void put_u(sbuf_t *b, unsigned v)
@@ -37,8 +41,12 @@ static void put_ver(sbuf_t *b, unsigned major, unsigned minor)
 fcp_err_t fcp_version_check(uint8_t dev_major, uint8_t dev_minor, char *msg, size_t cap)
 {
     sbuf_t b = {msg, msg ? cap : 0, 0};
-    if (b.cap > 0) msg[0] = '\0';
-    if (dev_major == FCP_PROTO_MAJOR) return FCP_ERR_OK;
+    if (b.cap > 0) {
+        msg[0] = '\0';
+    }
+    if (dev_major == FCP_PROTO_MAJOR) {
+        return FCP_ERR_OK;
+    }
     put(&b, "the controller speaks protocol ");
     put_ver(&b, dev_major, dev_minor);
     put(&b, " but this host software speaks ");

@@ -9,7 +9,9 @@
 static inline uint64_t fcp_rd_le(const uint8_t *p, unsigned n)
 {
     uint64_t v = 0;
-    for (unsigned i = n; i-- > 0;) v = (v << 8) | p[i];
+    for (unsigned i = n; i-- > 0;) {
+        v = (v << 8) | p[i];
+    }
     return v;
 }
 
@@ -24,22 +26,24 @@ static inline void fcp_wr_le(uint8_t *p, unsigned n, uint64_t v)
 /* Sign-extend the low n bytes of v. */
 static inline int64_t fcp_sext(uint64_t v, unsigned n)
 {
-    if (n >= 8) return (int64_t)v;
+    if (n >= 8) {
+        return (int64_t)v;
+    }
     uint64_t sign = (uint64_t)1 << (8u * n - 1u);
     v &= (sign << 1) - 1u;
     return (int64_t)(v ^ sign) - (int64_t)sign;
 }
 
-#define FCP_WIRE_RW(T, N, SIGNED)                                                   \
-    static inline size_t fcp_wr_##T(uint8_t *p, size_t o, T v)                      \
-    {                                                                               \
-        fcp_wr_le(p + o, N, (uint64_t)v);                                           \
-        return o + N;                                                               \
-    }                                                                               \
-    static inline size_t fcp_rd_##T(const uint8_t *p, size_t o, T *v)               \
-    {                                                                               \
-        *v = SIGNED ? (T)fcp_sext(fcp_rd_le(p + o, N), N) : (T)fcp_rd_le(p + o, N); \
-        return o + N;                                                               \
+#define FCP_WIRE_RW(T, N, SIGNED)                                                                                      \
+    static inline size_t fcp_wr_##T(uint8_t *p, size_t o, T v)                                                         \
+    {                                                                                                                  \
+        fcp_wr_le(p + o, N, (uint64_t)v);                                                                              \
+        return o + N;                                                                                                  \
+    }                                                                                                                  \
+    static inline size_t fcp_rd_##T(const uint8_t *p, size_t o, T *v)                                                  \
+    {                                                                                                                  \
+        *v = SIGNED ? (T)fcp_sext(fcp_rd_le(p + o, N), N) : (T)fcp_rd_le(p + o, N);                                    \
+        return o + N;                                                                                                  \
     }
 
 FCP_WIRE_RW(uint8_t, 1u, 0)

@@ -32,11 +32,15 @@ static size_t g_nseeds;
 
 static void add_seed(const char *dir, uint8_t first, const uint8_t *b, size_t n)
 {
-    if (g_nseeds == sizeof g_seeds / sizeof g_seeds[0] || n + 1 > sizeof g_seeds[0].b) return;
+    if (g_nseeds == sizeof g_seeds / sizeof g_seeds[0] || n + 1 > sizeof g_seeds[0].b) {
+        return;
+    }
     seed_t *s = &g_seeds[g_nseeds++];
     s->dir = dir;
     size_t o = 0;
-    if (strcmp(dir, "unpack") == 0) s->b[o++] = first;
+    if (strcmp(dir, "unpack") == 0) {
+        s->b[o++] = first;
+    }
     memcpy(s->b + o, b, n);
     s->n = o + n;
 }
@@ -48,23 +52,31 @@ __attribute__((format(printf, 2, 3))) static void tprintf(text_t *t, const char 
         va_start(ap, fmt);
         int k = vsnprintf(t->buf ? t->buf + t->n : NULL, t->buf ? t->cap - t->n : 0, fmt, ap);
         va_end(ap);
-        if (k < 0) exit(1);
+        if (k < 0) {
+            exit(1);
+        }
         if (t->buf && t->n + (size_t)k < t->cap) {
             t->n += (size_t)k;
             return;
         }
         t->cap = t->cap * 2 + (size_t)k + 4096;
         t->buf = realloc(t->buf, t->cap);
-        if (!t->buf) exit(1);
+        if (!t->buf) {
+            exit(1);
+        }
     }
 }
 
 static void put_hex(text_t *t, const uint8_t *b, size_t n)
 {
     tprintf(t, " hex=");
-    for (size_t i = 0; i < n; i++) tprintf(t, "%02X", b[i]);
+    for (size_t i = 0; i < n; i++) {
+        tprintf(t, "%02X", b[i]);
+    }
     add_seed("stream", 0, b, n);
-    if (n >= FCP_OVERHEAD && n == FCP_OVERHEAD + b[2]) add_seed("unpack", b[4], b + FCP_HEADER_SIZE, b[2]);
+    if (n >= FCP_OVERHEAD && n == FCP_OVERHEAD + b[2]) {
+        add_seed("unpack", b[4], b + FCP_HEADER_SIZE, b[2]);
+    }
 }
 
 static void put_fields(text_t *t, const fcp_msg_info_t *mi, const uint8_t *payload)
@@ -73,8 +85,11 @@ static void put_fields(text_t *t, const fcp_msg_info_t *mi, const uint8_t *paylo
         tprintf(t, " %s=", mi->fields[i].name);
         for (unsigned k = 0; k < mi->fields[i].count; k++) {
             uint64_t v = fcp_field_get(payload, mi, i, k);
-            if (fcp_type_signed(mi->fields[i].type)) tprintf(t, "%s%lld", k ? "," : "", (long long)(int64_t)v);
-            else tprintf(t, "%s%llu", k ? "," : "", (unsigned long long)v);
+            if (fcp_type_signed(mi->fields[i].type)) {
+                tprintf(t, "%s%lld", k ? "," : "", (long long)(int64_t)v);
+            } else {
+                tprintf(t, "%s%llu", k ? "," : "", (unsigned long long)v);
+            }
         }
     }
 }
@@ -85,8 +100,9 @@ static void valid_message(const fcp_msg_info_t *mi, const char *tag, const fcp_m
     size_t fn = 0, pn = 0;
     fcp_msg_t c = *m;
     c.seq = seq;
-    if (fcp_msg_encode(&c, frame, sizeof frame, &fn, NULL) || fcp_msg_pack(&c, payload, sizeof payload, &pn, NULL))
+    if (fcp_msg_encode(&c, frame, sizeof frame, &fn, NULL) || fcp_msg_pack(&c, payload, sizeof payload, &pn, NULL)) {
         exit(1);
+    }
     text_t *t = &g_text[F_MSG];
     tprintf(t, "msg name=%s.%s id=0x%02X seq=%u", mi->name, tag, mi->id, seq);
     put_hex(t, frame, fn);
@@ -105,10 +121,16 @@ static void gen_messages(void)
         const fcp_msg_info_t *mi = fcp_msg_info_at(i);
         uint8_t payload[FCP_MAX_PAYLOAD];
         fcp_msg_t m;
-        if (fcp_fill_payload(mi, FCP_FILL_MIN, &rng, payload, &m)) valid_message(mi, "min", &m, seq);
-        if (fcp_fill_payload(mi, FCP_FILL_MAX, &rng, payload, &m)) valid_message(mi, "max", &m, (uint16_t)(seq + 1));
+        if (fcp_fill_payload(mi, FCP_FILL_MIN, &rng, payload, &m)) {
+            valid_message(mi, "min", &m, seq);
+        }
+        if (fcp_fill_payload(mi, FCP_FILL_MAX, &rng, payload, &m)) {
+            valid_message(mi, "max", &m, (uint16_t)(seq + 1));
+        }
         for (int r = 1; r <= 2; r++) {
-            if (!fcp_fill_random_valid(mi, &rng, payload, &m)) exit(1);
+            if (!fcp_fill_random_valid(mi, &rng, payload, &m)) {
+                exit(1);
+            }
             char tag[8];
             snprintf(tag, sizeof tag, "r%d", r);
             valid_message(mi, tag, &m, (uint16_t)(seq * 769u + (unsigned)r * 40503u));
@@ -123,11 +145,17 @@ static void bad(const char *name, const uint8_t *b, size_t n)
     fcp_msg_t m;
     fcp_diag_t d;
     fcp_err_t e = fcp_msg_decode(b, n, &m, NULL, &d);
-    if (e == FCP_ERR_OK) exit(1);
+    if (e == FCP_ERR_OK) {
+        exit(1);
+    }
     text_t *t = &g_text[F_BAD];
     tprintf(t, "bad name=%s verdict=%s", name, fcp_err_name(e));
-    if (e == FCP_ERR_BAD_VALUE) tprintf(t, " field=%s detail=%ld", fcp_msg_info(b[4])->fields[d.field].name, (long)d.detail);
-    if (e == FCP_ERR_BAD_LENGTH) tprintf(t, " detail=%ld", (long)d.detail);
+    if (e == FCP_ERR_BAD_VALUE) {
+        tprintf(t, " field=%s detail=%ld", fcp_msg_info(b[4])->fields[d.field].name, (long)d.detail);
+    }
+    if (e == FCP_ERR_BAD_LENGTH) {
+        tprintf(t, " detail=%ld", (long)d.detail);
+    }
     put_hex(t, b, n);
     tprintf(t, "\n");
 }
@@ -135,14 +163,18 @@ static void bad(const char *name, const uint8_t *b, size_t n)
 static size_t enc(uint8_t *out, const fcp_msg_t *m)
 {
     size_t n = 0;
-    if (fcp_msg_encode(m, out, FCP_MAX_FRAME, &n, NULL)) exit(1);
+    if (fcp_msg_encode(m, out, FCP_MAX_FRAME, &n, NULL)) {
+        exit(1);
+    }
     return n;
 }
 
 static size_t raw(uint8_t *out, uint8_t id, uint16_t seq, const uint8_t *p, size_t len)
 {
     size_t n = 0;
-    if (fcp_frame_encode(id, seq, p, len, out, FCP_MAX_FRAME, &n)) exit(1);
+    if (fcp_frame_encode(id, seq, p, len, out, FCP_MAX_FRAME, &n)) {
+        exit(1);
+    }
     return n;
 }
 
@@ -153,9 +185,14 @@ static size_t with_field(uint8_t *out, uint8_t id, const char *name, uint64_t v)
     uint8_t p[FCP_MAX_PAYLOAD];
     fcp_msg_t m;
     uint64_t rng = id;
-    if (!fcp_fill_random_valid(mi, &rng, p, &m)) exit(1);
-    for (unsigned i = 0; i < mi->field_count; i++)
-        if (strcmp(mi->fields[i].name, name) == 0) fcp_field_set(p, mi, i, 0, v);
+    if (!fcp_fill_random_valid(mi, &rng, p, &m)) {
+        exit(1);
+    }
+    for (unsigned i = 0; i < mi->field_count; i++) {
+        if (strcmp(mi->fields[i].name, name) == 0) {
+            fcp_field_set(p, mi, i, 0, v);
+        }
+    }
     return raw(out, id, 0x0BAD, p, mi->payload_len);
 }
 
@@ -199,12 +236,16 @@ static void gen_malformed(fcp_msg_t *move, fcp_msg_t *ident)
     size_t pn = 0;
     fcp_msg_init(&c, FCP_MSG_CONFIGURE_AXIS, 10);
     c.u.configure_axis = (fcp_configure_axis_msg_t){0, 0, 80000, 5000, 300000, 1, 1, 10, 5, 0, 0, 0, 0};
-    if (fcp_msg_pack(&c, p, sizeof p, &pn, NULL)) exit(1);
+    if (fcp_msg_pack(&c, p, sizeof p, &pn, NULL)) {
+        exit(1);
+    }
     fcp_field_set(p, fcp_msg_info(FCP_MSG_CONFIGURE_AXIS), 4, 0, 4000); /* travel_max_um below travel_min_um */
     n = raw(g, FCP_MSG_CONFIGURE_AXIS, 10, p, pn), bad("bad_value.travel_order", g, n);
     fcp_msg_init(&c, FCP_MSG_TRIGGER, 11);
     c.u.trigger = (fcp_trigger_msg_t){1000, 2, 2000};
-    if (fcp_msg_pack(&c, p, sizeof p, &pn, NULL)) exit(1);
+    if (fcp_msg_pack(&c, p, sizeof p, &pn, NULL)) {
+        exit(1);
+    }
     fcp_field_set(p, fcp_msg_info(FCP_MSG_TRIGGER), 2, 0, 1000); /* burst interval not above the width */
     n = raw(g, FCP_MSG_TRIGGER, 11, p, pn), bad("bad_value.trigger_interval", g, n);
 }
@@ -224,14 +265,22 @@ static void stream(const char *name, const uint8_t *b, size_t n)
         fcp_frame_t f;
         e = fcp_stream_feed(&s, b + pos, n - pos, &used, &f);
         pos += used;
-        if (e == FCP_ERR_AGAIN) break;
+        if (e == FCP_ERR_AGAIN) {
+            break;
+        }
         tprintf(t, first ? "%s" : ",%s", fcp_err_name(e));
-        if (e == FCP_ERR_OK) tprintf(t, ":0x%02X:%u", f.id, f.seq);
+        if (e == FCP_ERR_OK) {
+            tprintf(t, ":0x%02X:%u", f.id, f.seq);
+        }
         first = 0;
     } while (1);
     e = fcp_stream_flush(&s);
-    if (e != FCP_ERR_AGAIN) tprintf(t, first ? "%s" : ",%s", fcp_err_name(e)), first = 0;
-    if (first) tprintf(t, "NONE");
+    if (e != FCP_ERR_AGAIN) {
+        tprintf(t, first ? "%s" : ",%s", fcp_err_name(e)), first = 0;
+    }
+    if (first) {
+        tprintf(t, "NONE");
+    }
     put_hex(t, b, n);
     tprintf(t, "\n");
 }
@@ -239,38 +288,54 @@ static void stream(const char *name, const uint8_t *b, size_t n)
 static void gen_stream(fcp_msg_t *move, fcp_msg_t *ident)
 {
     tprintf(&g_text[F_STREAM], "# SPDX-License-Identifier: MIT\n"
-                            "# filtercam protocol vectors: byte streams and the verdicts of the streaming decoder\n"
+                               "# filtercam protocol vectors: byte streams and the verdicts of the streaming decoder\n"
                                "# (feed everything, call until AGAIN, then flush). OK:<id>:<seq>. Do not edit.\n");
     uint8_t a[FCP_MAX_FRAME], b[FCP_MAX_FRAME], s[4 * FCP_MAX_FRAME + 64];
     size_t na = enc(a, ident), nb = enc(b, move), n;
-#define CAT(...)                                                             \
-    do {                                                                     \
-        const struct { const uint8_t *p; size_t n; } parts_[] = {__VA_ARGS__}; \
-        n = 0;                                                               \
-        for (size_t i_ = 0; i_ < sizeof parts_ / sizeof parts_[0]; i_++)     \
-            memcpy(s + n, parts_[i_].p, parts_[i_].n), n += parts_[i_].n;    \
+#define CAT(...)                                                                                                       \
+    do {                                                                                                               \
+        const struct {                                                                                                 \
+            const uint8_t *p;                                                                                          \
+            size_t n;                                                                                                  \
+        } parts_[] = {__VA_ARGS__};                                                                                    \
+        n = 0;                                                                                                         \
+        for (size_t i_ = 0; i_ < sizeof parts_ / sizeof parts_[0]; i_++)                                               \
+            memcpy(s + n, parts_[i_].p, parts_[i_].n), n += parts_[i_].n;                                              \
     } while (0)
     static const uint8_t junk[6] = {0x00, 0x5A, 0xFC, 0x13, 0xFC, 0xFC};
     static const uint8_t badhdr[4] = {0xFC, 0x5A, 0x02, 0x00};
     static const uint8_t over[4] = {0xFC, 0x5A, 0xF5, 0x0A};
     static const uint8_t fakesync[5] = {0xFC, 0x5A, 0x00, 0xFF, 0x01};
-    CAT({a, na}, {b, nb}); stream("two_frames", s, n);
-    CAT({junk, 6}, {a, na}); stream("garbage_then_frame", s, n);
-    CAT({a, na}, {junk, 6}); stream("frame_then_garbage", s, n);
-    CAT({b, nb - 5}, {a, na}); stream("truncated_then_frame", s, n);
-    CAT({badhdr, 4}, {a, na}); stream("bad_header_then_frame", s, n);
-    CAT({over, 4}, {a, na}); stream("oversize_then_frame", s, n);
-    CAT({fakesync, 5}, {a, na}); stream("false_sync_then_frame", s, n);
-    CAT({a, na}, {b, nb - 1}); stream("frame_then_partial", s, n);
-    CAT({junk, 6}); stream("only_garbage", s, n);
-    CAT({junk + 2, 1}); stream("lone_sync", s, n);
-    CAT({a, na}, {b, nb}, {a, na}); s[na + 20] ^= 0xFF; stream("corrupt_middle", s, n);
+    CAT({a, na}, {b, nb});
+    stream("two_frames", s, n);
+    CAT({junk, 6}, {a, na});
+    stream("garbage_then_frame", s, n);
+    CAT({a, na}, {junk, 6});
+    stream("frame_then_garbage", s, n);
+    CAT({b, nb - 5}, {a, na});
+    stream("truncated_then_frame", s, n);
+    CAT({badhdr, 4}, {a, na});
+    stream("bad_header_then_frame", s, n);
+    CAT({over, 4}, {a, na});
+    stream("oversize_then_frame", s, n);
+    CAT({fakesync, 5}, {a, na});
+    stream("false_sync_then_frame", s, n);
+    CAT({a, na}, {b, nb - 1});
+    stream("frame_then_partial", s, n);
+    CAT({junk, 6});
+    stream("only_garbage", s, n);
+    CAT({junk + 2, 1});
+    stream("lone_sync", s, n);
+    CAT({a, na}, {b, nb}, {a, na});
+    s[na + 20] ^= 0xFF;
+    stream("corrupt_middle", s, n);
     /* a MOVE header whose 49-byte candidate holds two whole frames: both are delivered after the BAD_CRC */
     CAT({b, FCP_HEADER_SIZE}, {a, na}, {a, na}, {b + FCP_HEADER_SIZE + 2 * na, nb - FCP_HEADER_SIZE - 2 * na});
     stream("two_frames_inside_rejected", s, n);
     uint8_t u[FCP_MAX_FRAME];
     size_t nu = raw(u, 0x3E, 77, NULL, 0);
-    CAT({u, nu}, {a, na}); stream("unknown_id_is_a_valid_frame", s, n);
+    CAT({u, nu}, {a, na});
+    stream("unknown_id_is_a_valid_frame", s, n);
     stream("empty", s, 0);
 #undef CAT
 }
@@ -278,9 +343,13 @@ static void gen_stream(fcp_msg_t *move, fcp_msg_t *ident)
 static int same_file(const text_t *t, const char *path)
 {
     FILE *f = fopen(path, "rb");
-    if (!f) return 0;
+    if (!f) {
+        return 0;
+    }
     int ok = 1;
-    for (size_t i = 0; i < t->n && ok; i++) ok = fgetc(f) == (unsigned char)t->buf[i];
+    for (size_t i = 0; i < t->n && ok; i++) {
+        ok = fgetc(f) == (unsigned char)t->buf[i];
+    }
     ok = ok && fgetc(f) == EOF;
     fclose(f);
     return ok;
@@ -289,7 +358,9 @@ static int same_file(const text_t *t, const char *path)
 static int write_file(const char *path, const void *b, size_t n)
 {
     FILE *f = fopen(path, "wb");
-    if (!f) return 0;
+    if (!f) {
+        return 0;
+    }
     int ok = fwrite(b, 1, n, f) == n;
     return fclose(f) == 0 && ok;
 }
@@ -311,21 +382,26 @@ int main(int argc, char **argv)
     int bad_files = 0;
     char path[4096];
     for (int k = 0; k < F_COUNT; k++) {
-        if (snprintf(path, sizeof path, "%s/%s", argv[2], k_files[k]) >= (int)sizeof path) return 2;
+        if (snprintf(path, sizeof path, "%s/%s", argv[2], k_files[k]) >= (int)sizeof path) {
+            return 2;
+        }
         if (strcmp(argv[1], "write") == 0 && !write_file(path, g_text[k].buf, g_text[k].n)) {
             fprintf(stderr, "cannot write %s\n", path);
             bad_files++;
         }
         if (strcmp(argv[1], "check") == 0 && !same_file(&g_text[k], path)) {
-            fprintf(stderr, "%s differs from what the codec generates: run `fcp_vectors write %s` and review\n",
-                    path, argv[2]);
+            fprintf(stderr, "%s differs from what the codec generates: run `fcp_vectors write %s` and review\n", path,
+                    argv[2]);
             bad_files++;
         }
     }
     for (size_t i = 0; strcmp(argv[1], "seeds") == 0 && i < g_nseeds; i++) {
-        if (snprintf(path, sizeof path, "%s/%s/vector-%03zu.bin", argv[2], g_seeds[i].dir, i) >= (int)sizeof path)
+        if (snprintf(path, sizeof path, "%s/%s/vector-%03zu.bin", argv[2], g_seeds[i].dir, i) >= (int)sizeof path) {
             return 2;
-        if (!write_file(path, g_seeds[i].b, g_seeds[i].n)) bad_files++;
+        }
+        if (!write_file(path, g_seeds[i].b, g_seeds[i].n)) {
+            bad_files++;
+        }
     }
     return bad_files ? 1 : 0;
 }

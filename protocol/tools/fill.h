@@ -13,8 +13,7 @@ uint64_t fcp_fill_rand(uint64_t *state);
 /** Fill payload (mi->payload_len bytes) field by field: RANDOM draws each element uniformly from its range,
  *  MIN / MAX take the range ends. Then unpack into *m (id set, seq 0). Returns true if the result passes
  *  fcp_msg_unpack (cross-field rules can reject a fill; RANDOM callers simply retry). */
-bool fcp_fill_payload(const fcp_msg_info_t *mi, fcp_fill_mode_t mode, uint64_t *rng, uint8_t *payload,
-                      fcp_msg_t *m);
+bool fcp_fill_payload(const fcp_msg_info_t *mi, fcp_fill_mode_t mode, uint64_t *rng, uint8_t *payload, fcp_msg_t *m);
 
 /** fcp_fill_payload(RANDOM) retried up to 10000 times; false if no valid fill was found. */
 bool fcp_fill_random_valid(const fcp_msg_info_t *mi, uint64_t *rng, uint8_t *payload, fcp_msg_t *m);

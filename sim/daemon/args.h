@@ -10,17 +10,17 @@
 
 /** Parsed options. */
 struct args {
-  char socket[108];
-  unsigned controllers;
-  unsigned axes;
-  const char *flash[ARGS_MAX_CONTROLLERS];
-  unsigned n_flash;
-  const char *serial[ARGS_MAX_CONTROLLERS];
-  unsigned n_serial;
-  bool realtime;
-  const char *faults;
-  uint64_t seed;
-  bool quiet;
+    char socket[108];
+    unsigned controllers;
+    unsigned axes;
+    const char *flash[ARGS_MAX_CONTROLLERS];
+    unsigned n_flash;
+    const char *serial[ARGS_MAX_CONTROLLERS];
+    unsigned n_serial;
+    bool realtime;
+    const char *faults;
+    uint64_t seed;
+    bool quiet;
 };
 
 /** What the command line asks for. */

@@ -8,10 +8,10 @@
 
 /** A listening socket and the identity of the file it created. */
 struct listener {
-  int fd;
-  char path[108];
-  dev_t dev;
-  ino_t ino;
+    int fd;
+    char path[108];
+    dev_t dev;
+    ino_t ino;
 };
 
 /** Create and listen on `path`. A stale socket (nobody accepts on it) is replaced; a live one, or any other kind of

@@ -34,110 +34,135 @@ static const char usage[] =
 static int wake_pipe[2] = {-1, -1};
 static volatile sig_atomic_t stop, cable_toggles;
 
-static void on_stop(int sig) {
-  (void)sig;
-  stop = 1;
-  const char c = 0;
-  if (write(wake_pipe[1], &c, 1) < 0) { /* the loop wakes at its next deadline anyway */
-  }
+static void on_stop(int sig)
+{
+    (void)sig;
+    stop = 1;
+    const char c = 0;
+    if (write(wake_pipe[1], &c, 1) < 0) { /* the loop wakes at its next deadline anyway */
+    }
 }
 
-static void on_cable(int sig) {
-  (void)sig;
-  cable_toggles++;
-  const char c = 0;
-  if (write(wake_pipe[1], &c, 1) < 0) { /* as above */
-  }
+static void on_cable(int sig)
+{
+    (void)sig;
+    cable_toggles++;
+    const char c = 0;
+    if (write(wake_pipe[1], &c, 1) < 0) { /* as above */
+    }
 }
 
-static int fail(const char *msg, const char *detail) {
-  fprintf(stderr, "filtercam-sim-gadget: error: %s%s%s\n", msg, detail ? ": " : "", detail ? detail : "");
-  return 2;
+static int fail(const char *msg, const char *detail)
+{
+    fprintf(stderr, "filtercam-sim-gadget: error: %s%s%s\n", msg, detail ? ": " : "", detail ? detail : "");
+    return 2;
 }
 
-int main(int argc, char **argv) {
-  struct fcsim_config cfg;
-  fcsim_config_default(&cfg, 0);
-  cfg.clock = FCSIM_CLOCK_REALTIME;
-  const char *driver = "dummy_udc", *device = "dummy_udc.0";
-  enum { O_SERIAL = 256, O_FLASH, O_FAULTS, O_DRIVER, O_DEVICE, O_HELP };
-  static const struct option opts[] = {{"serial", required_argument, NULL, O_SERIAL},
-                                       {"flash", required_argument, NULL, O_FLASH},
-                                       {"faults", required_argument, NULL, O_FAULTS},
-                                       {"udc-driver", required_argument, NULL, O_DRIVER},
-                                       {"udc-device", required_argument, NULL, O_DEVICE},
-                                       {"help", no_argument, NULL, O_HELP},
-                                       {NULL, 0, NULL, 0}};
-  int c;
-  while ((c = getopt_long(argc, argv, "", opts, NULL)) != -1) {
-    switch (c) {
-      case O_SERIAL:
-        if (fcsim_uid_from_serial(optarg, cfg.uid) != FC_OK) return fail("--serial wants 1..24 hex digits", optarg);
-        break;
-      case O_FLASH: cfg.flash_path = optarg; break;
-      case O_FAULTS: {
-        char err[160];
-        size_t n;
-        struct fcsim_fault f[64];
-        if (fcsim_parse_faults(optarg, f, 64, &n, err, sizeof err) != FC_OK) return fail("--faults", err);
-        cfg.faults = optarg;
-        break;
-      }
-      case O_DRIVER: driver = optarg; break;
-      case O_DEVICE: device = optarg; break;
-      case O_HELP: fputs(usage, stdout); return 0;
-      default: fputs(usage, stderr); return 2;
+int main(int argc, char **argv)
+{
+    struct fcsim_config cfg;
+    fcsim_config_default(&cfg, 0);
+    cfg.clock = FCSIM_CLOCK_REALTIME;
+    const char *driver = "dummy_udc", *device = "dummy_udc.0";
+    enum { O_SERIAL = 256, O_FLASH, O_FAULTS, O_DRIVER, O_DEVICE, O_HELP };
+    static const struct option opts[] = {{"serial", required_argument, NULL, O_SERIAL},
+                                         {"flash", required_argument, NULL, O_FLASH},
+                                         {"faults", required_argument, NULL, O_FAULTS},
+                                         {"udc-driver", required_argument, NULL, O_DRIVER},
+                                         {"udc-device", required_argument, NULL, O_DEVICE},
+                                         {"help", no_argument, NULL, O_HELP},
+                                         {NULL, 0, NULL, 0}};
+    int c;
+    while ((c = getopt_long(argc, argv, "", opts, NULL)) != -1) {
+        switch (c) {
+        case O_SERIAL:
+            if (fcsim_uid_from_serial(optarg, cfg.uid) != FC_OK) {
+                return fail("--serial wants 1..24 hex digits", optarg);
+            }
+            break;
+        case O_FLASH:
+            cfg.flash_path = optarg;
+            break;
+        case O_FAULTS: {
+            char err[160];
+            size_t n;
+            struct fcsim_fault f[64];
+            if (fcsim_parse_faults(optarg, f, 64, &n, err, sizeof err) != FC_OK) {
+                return fail("--faults", err);
+            }
+            cfg.faults = optarg;
+            break;
+        }
+        case O_DRIVER:
+            driver = optarg;
+            break;
+        case O_DEVICE:
+            device = optarg;
+            break;
+        case O_HELP:
+            fputs(usage, stdout);
+            return 0;
+        default:
+            fputs(usage, stderr);
+            return 2;
+        }
     }
-  }
-  if (optind < argc) return fail("unexpected argument", argv[optind]);
+    if (optind < argc) {
+        return fail("unexpected argument", argv[optind]);
+    }
 
-  if (pipe2(wake_pipe, O_NONBLOCK | O_CLOEXEC) != 0) return fail("pipe", strerror(errno));
-  struct sigaction sa = {.sa_handler = on_stop};
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, NULL);
-  sigaction(SIGTERM, &sa, NULL);
-  struct sigaction sc = {.sa_handler = on_cable};
-  sigemptyset(&sc.sa_mask);
-  sigaction(SIGUSR1, &sc, NULL);
+    if (pipe2(wake_pipe, O_NONBLOCK | O_CLOEXEC) != 0) {
+        return fail("pipe", strerror(errno));
+    }
+    struct sigaction sa = {.sa_handler = on_stop};
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    struct sigaction sc = {.sa_handler = on_cable};
+    sigemptyset(&sc.sa_mask);
+    sigaction(SIGUSR1, &sc, NULL);
 
-  struct raw_gadget *rg = raw_gadget_new(driver, device, wake_pipe[1]);
-  if (!rg) return fail("out of memory", NULL);
-  struct fcsim *sim = NULL;
-  int rc = fcsim_create_on(&cfg, &raw_gadget_ops, rg, &sim);
-  if (rc != FC_OK) {
-    raw_gadget_free(rg);
-    return fail("cannot create the simulated controller", fc_result_message(rc));
-  }
-  raw_gadget_bind(rg, sim);
-  printf("filtercam-sim-gadget: running\n");
-  fflush(stdout);
+    struct raw_gadget *rg = raw_gadget_new(driver, device, wake_pipe[1]);
+    if (!rg) {
+        return fail("out of memory", NULL);
+    }
+    struct fcsim *sim = NULL;
+    int rc = fcsim_create_on(&cfg, &raw_gadget_ops, rg, &sim);
+    if (rc != FC_OK) {
+        raw_gadget_free(rg);
+        return fail("cannot create the simulated controller", fc_result_message(rc));
+    }
+    raw_gadget_bind(rg, sim);
+    printf("filtercam-sim-gadget: running\n");
+    fflush(stdout);
 
-  bool plugged = true;
-  sig_atomic_t toggles_seen = 0;
-  while (!stop) {
-    for (; toggles_seen != cable_toggles; toggles_seen++) {
-      plugged = !plugged;
-      const struct fcsim_fault f = {.kind = plugged ? FCSIM_FAULT_REPLUG : FCSIM_FAULT_UNPLUG, .at_us = FCSIM_NOW};
-      (void)fcsim_inject(sim, &f);
+    bool plugged = true;
+    sig_atomic_t toggles_seen = 0;
+    while (!stop) {
+        for (; toggles_seen != cable_toggles; toggles_seen++) {
+            plugged = !plugged;
+            const struct fcsim_fault f = {.kind = plugged ? FCSIM_FAULT_REPLUG : FCSIM_FAULT_UNPLUG,
+                                          .at_us = FCSIM_NOW};
+            (void)fcsim_inject(sim, &f);
+        }
+        fcsim_run(sim, 0);
+        uint64_t due_ns = 0;
+        int timeout_ms = 1000;
+        if (fcsim_next_deadline(sim, &due_ns) == FC_OK) {
+            struct timespec ts;
+            clock_gettime(CLOCK_MONOTONIC, &ts);
+            uint64_t now = (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
+            uint64_t ms = due_ns > now ? (due_ns - now + 999999u) / 1000000u : 0u;
+            timeout_ms = ms < 1000u ? (int)ms : 1000;
+        }
+        struct pollfd p = {.fd = wake_pipe[0], .events = POLLIN};
+        if (poll(&p, 1, timeout_ms) > 0) {
+            char buf[64];
+            while (read(wake_pipe[0], buf, sizeof buf) > 0) {
+            }
+        }
     }
-    fcsim_run(sim, 0);
-    uint64_t due_ns = 0;
-    int timeout_ms = 1000;
-    if (fcsim_next_deadline(sim, &due_ns) == FC_OK) {
-      struct timespec ts;
-      clock_gettime(CLOCK_MONOTONIC, &ts);
-      uint64_t now = (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
-      uint64_t ms = due_ns > now ? (due_ns - now + 999999u) / 1000000u : 0u;
-      timeout_ms = ms < 1000u ? (int)ms : 1000;
-    }
-    struct pollfd p = {.fd = wake_pipe[0], .events = POLLIN};
-    if (poll(&p, 1, timeout_ms) > 0) {
-      char buf[64];
-      while (read(wake_pipe[0], buf, sizeof buf) > 0) {
-      }
-    }
-  }
-  raw_gadget_free(rg); /* leaves the bus before the board goes away */
-  fcsim_destroy(sim);
-  return 0;
+    raw_gadget_free(rg); /* leaves the bus before the board goes away */
+    fcsim_destroy(sim);
+    return 0;
 }

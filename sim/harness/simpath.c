@@ -21,11 +21,13 @@ const char *simpath_name(const simpath *p)
 static int start_daemon(simpath *p, const char *exe)
 {
     int fds[2];
-    if (pipe(fds))
+    if (pipe(fds)) {
         return -1;
+    }
     pid_t pid = fork();
-    if (pid < 0)
+    if (pid < 0) {
         return -1;
+    }
     if (pid == 0) {
         dup2(fds[1], 1);
         close(fds[0]);
@@ -37,8 +39,9 @@ static int start_daemon(simpath *p, const char *exe)
     FILE *f = fdopen(fds[0], "r");
     char line[256];
     int ok = f && fgets(line, sizeof line, f) && strstr(line, "listening on");
-    if (f)
+    if (f) {
         fclose(f);
+    }
     return ok ? 0 : -1;
 }
 
@@ -56,12 +59,14 @@ int simpath_start(simpath *p, simpath_kind kind, const char *daemon)
     }
     if (kind == PATH_SOCKET) {
         snprintf(p->sock, sizeof p->sock, "/tmp/fctest-%d.sock", (int)getpid());
-        if (!daemon || start_daemon(p, daemon))
+        if (!daemon || start_daemon(p, daemon)) {
             return -1;
+        }
     } else {
         const char *s = getenv("FILTERCAM_SIM_SOCKET");
-        if (!s)
+        if (!s) {
             return -1;
+        }
         snprintf(p->sock, sizeof p->sock, "%s", s);
     }
     return fcsim_client_connect(p->sock, 5000, &p->cli) == FC_OK ? 0 : -1;
@@ -110,8 +115,9 @@ int sp_inject(simpath *p, const char *spec)
     char err[160] = "";
     int rc = p->sim ? fcsim_inject_spec(p->sim, spec, err, sizeof err)
                     : fcsim_client_inject_spec(p->cli, 0, spec, err, sizeof err);
-    if (rc < 0)
+    if (rc < 0) {
         fprintf(stderr, "inject '%s': %s\n", spec, err);
+    }
     return rc;
 }
 

@@ -13,91 +13,91 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "vclock.h"
 #include "fcsim/sim.h"
 #include "flash_file.h"
 #include "fwcore/core.h"
 #include "hal.h"
-#include "link_faults.h"
-#include "sim_prng.h"
-#include "motor.h"
 #include "limit_switch.h"
-#include "trigger_log.h"
+#include "link_faults.h"
+#include "motor.h"
 #include "sim_dcd.h"
+#include "sim_prng.h"
+#include "trigger_log.h"
 #include "usb/usbd.h"
+#include "vclock.h"
 
-#define BOARD_MAX_SCHEDULED 64u
+#define BOARD_MAX_SCHEDULED   64u
 /** Virtual time the CPU needs from power-on (or reset) to running fw_core_init, and to re-attaching USB. */
-#define BOARD_BOOT_NS 2000000u
+#define BOARD_BOOT_NS         2000000u
 /** Longest the CPU waits for the host to read the last answer before a requested reset/detach happens anyway. */
-#define BOARD_DRAIN_NS 50000000u
+#define BOARD_DRAIN_NS        50000000u
 /** Typical STM32F411 flash timings (datasheet: 16 KiB sector erase, 32-bit word program). */
-#define BOARD_ERASE_NS 250000000u
+#define BOARD_ERASE_NS        250000000u
 #define BOARD_PROGRAM_WORD_NS 16000u
 /** After an input changes from outside, deadlines of the firmware within this time are waited for even in fast
  *  mode (its debounce), so an e-stop press or interlock opening takes effect without an explicit advance. */
-#define BOARD_SETTLE_NS 100000000u
+#define BOARD_SETTLE_NS       100000000u
 
 /** Why the CPU stopped running the firmware. */
 enum board_halt {
-  HALT_NONE = 0,      /**< running */
-  HALT_BOOTING,       /**< powered, starting up: fw_core_init runs at the VCLOCK_CPU event */
-  HALT_RESET,         /**< the firmware asked for a reset: happens once the host read the answer (or drain timeout) */
-  HALT_BOOTLOADER,    /**< the firmware asked for the bootloader (likewise), or it is running now */
+    HALT_NONE = 0,   /**< running */
+    HALT_BOOTING,    /**< powered, starting up: fw_core_init runs at the VCLOCK_CPU event */
+    HALT_RESET,      /**< the firmware asked for a reset: happens once the host read the answer (or drain timeout) */
+    HALT_BOOTLOADER, /**< the firmware asked for the bootloader (likewise), or it is running now */
 };
 
 /** One controller. */
 struct board {
-  struct fcsim_config cfg;            /**< copy (strings not kept) */
-  struct vclock clock;
-  struct sim_prng prng;
-  struct motor axis[FCSIM_MAX_AXES];
-  struct limit_switch sw[FCSIM_MAX_AXES][2];
-  struct flash_file flash;
-  struct usbd usb;                    /**< the firmware's USB stack */
-  struct sim_dcd host;                /**< the in-process host controller and bus (unused with an external dcd) */
-  const struct dcd_ops *dcd;          /**< the controller the stack runs on: &sim_dcd_ops or an external one */
-  void *dcd_ctx;
-  bool usb_attached;                  /**< connected to the bus (the host sees the device) */
-  uint32_t usb_generation;            /**< +1 per connection */
-  char serial[FCP_USB_SERIAL_DIGITS + 1];
-  bool detach_requested;              /**< DFU_DETACH completed: the board leaves for its bootloader */
-  struct link_faults link_out, link_in;
-  struct trigger_log triggers;
+    struct fcsim_config cfg; /**< copy (strings not kept) */
+    struct vclock clock;
+    struct sim_prng prng;
+    struct motor axis[FCSIM_MAX_AXES];
+    struct limit_switch sw[FCSIM_MAX_AXES][2];
+    struct flash_file flash;
+    struct usbd usb;           /**< the firmware's USB stack */
+    struct sim_dcd host;       /**< the in-process host controller and bus (unused with an external dcd) */
+    const struct dcd_ops *dcd; /**< the controller the stack runs on: &sim_dcd_ops or an external one */
+    void *dcd_ctx;
+    bool usb_attached;       /**< connected to the bus (the host sees the device) */
+    uint32_t usb_generation; /**< +1 per connection */
+    char serial[FCP_USB_SERIAL_DIGITS + 1];
+    bool detach_requested; /**< DFU_DETACH completed: the board leaves for its bootloader */
+    struct link_faults link_out, link_in;
+    struct trigger_log triggers;
 
-  /* board I/O */
-  uint32_t inputs;                    /**< FCSIM_IN_* bits that are true */
-  bool trigger_pin;
-  uint32_t aux_on, enabled, aux_changes;
+    /* board I/O */
+    uint32_t inputs; /**< FCSIM_IN_* bits that are true */
+    bool trigger_pin;
+    uint32_t aux_on, enabled, aux_changes;
 
-  /* CPU */
-  struct fw_core core;
-  struct hal_ops hal;
-  enum board_halt halt;
-  bool cable;                         /**< USB cable plugged in (unplug fault) */
-  uint64_t settle_until_ns;           /**< after an external input change: let the firmware's debounce run */
-  bool in_core;                       /**< executing firmware code (an abort is possible) */
-  jmp_buf abort_jb;                   /**< where a power cut inside firmware code returns to */
-  bool power_cut;                     /**< set by the flash when the armed cut point is reached */
-  uint64_t boot_ns;                   /**< virtual time of the last power-on / reset: device clock origin */
-  bool halt_action;                   /**< HALT_RESET / BOOTLOADER requested and not yet carried out */
-  uint32_t primask;                   /**< interrupts masked (irq_save) */
-  bool loop_pending;                  /**< something happened that the main loop must see (input, interrupt) */
-  uint32_t idle_passes;               /**< consecutive main-loop passes after which fw_core_idle() said idle */
-  uint32_t same_instant;              /**< interrupts taken at the current instant (runaway guard) */
-  uint64_t in_produced;               /**< bulk IN bytes the firmware queued since creation */
-  uint64_t watchdog_kicks;
-  uint64_t masked_isr;                /**< step interrupts that found interrupts masked (deferred) */
-  int init_rc;                        /**< result of the last fw_core_init */
-  bool input_isr;                     /**< an input changed: call fw_core_input_isr before the next poll */
-  uint64_t persist_errors;            /**< flash image writes that failed (disk full …) */
-  bool timer_armed;
-  uint64_t timer_at_tick;             /**< absolute tick (since boot) of the armed step interrupt */
-  uint32_t boots;
+    /* CPU */
+    struct fw_core core;
+    struct hal_ops hal;
+    enum board_halt halt;
+    bool cable;               /**< USB cable plugged in (unplug fault) */
+    uint64_t settle_until_ns; /**< after an external input change: let the firmware's debounce run */
+    bool in_core;             /**< executing firmware code (an abort is possible) */
+    jmp_buf abort_jb;         /**< where a power cut inside firmware code returns to */
+    bool power_cut;           /**< set by the flash when the armed cut point is reached */
+    uint64_t boot_ns;         /**< virtual time of the last power-on / reset: device clock origin */
+    bool halt_action;         /**< HALT_RESET / BOOTLOADER requested and not yet carried out */
+    uint32_t primask;         /**< interrupts masked (irq_save) */
+    bool loop_pending;        /**< something happened that the main loop must see (input, interrupt) */
+    uint32_t idle_passes;     /**< consecutive main-loop passes after which fw_core_idle() said idle */
+    uint32_t same_instant;    /**< interrupts taken at the current instant (runaway guard) */
+    uint64_t in_produced;     /**< bulk IN bytes the firmware queued since creation */
+    uint64_t watchdog_kicks;
+    uint64_t masked_isr;     /**< step interrupts that found interrupts masked (deferred) */
+    int init_rc;             /**< result of the last fw_core_init */
+    bool input_isr;          /**< an input changed: call fw_core_input_isr before the next poll */
+    uint64_t persist_errors; /**< flash image writes that failed (disk full …) */
+    bool timer_armed;
+    uint64_t timer_at_tick; /**< absolute tick (since boot) of the armed step interrupt */
+    uint32_t boots;
 
-  /* scheduled faults, sorted by time */
-  struct fcsim_fault sched[BOARD_MAX_SCHEDULED];
-  size_t n_sched;
+    /* scheduled faults, sorted by time */
+    struct fcsim_fault sched[BOARD_MAX_SCHEDULED];
+    size_t n_sched;
 };
 
 /* board.c — lifetime, power, CPU state */
@@ -109,7 +109,10 @@ int board_init(struct board *b, const struct fcsim_config *cfg, const struct dcd
 /** Connect the USB device to the bus or leave it (cable, boot, reset, bootloader). */
 void board_usb_connect(struct board *b, bool on);
 /** True when the stack runs on the in-process host controller (the fcsim_bulk_* / fcsim_control path). */
-static inline bool board_inproc_usb(const struct board *b) { return b->dcd == &sim_dcd_ops; }
+static inline bool board_inproc_usb(const struct board *b)
+{
+    return b->dcd == &sim_dcd_ops;
+}
 /** Free resources (flash persisted). */
 void board_free(struct board *b);
 /** Power fails now and comes back: RAM and outputs lost, head stays, flash kept; boots after BOARD_BOOT_NS. */

@@ -10,9 +10,9 @@
 
 /** Ring of at most BYTE_FIFO_CAP bytes. */
 struct byte_fifo {
-  uint8_t buf[BYTE_FIFO_CAP];
-  size_t head; /**< index of the oldest byte */
-  size_t n;    /**< bytes held */
+    uint8_t buf[BYTE_FIFO_CAP];
+    size_t head; /**< index of the oldest byte */
+    size_t n;    /**< bytes held */
 };
 
 /** Empty it. */

@@ -13,14 +13,14 @@ enum flash_file_rc { FLASH_FILE_OK = 0, FLASH_FILE_ERANGE = -1, FLASH_FILE_EIO =
 
 /** Flash of `slots` slots of `slot_size` bytes, optionally backed by a file. */
 struct flash_file {
-  uint8_t *mem;
-  uint32_t slot_size;
-  uint32_t slots;
-  char *path;                /**< NULL: RAM only */
-  bool dirty;                /**< changed since the last flash_persist */
-  int64_t cut_after_bytes;   /**< >= 0: power is cut when this many more bytes have been programmed */
-  int64_t cut_at_erase;      /**< >= 1: power is cut during the n-th erase from now (slot left half erased) */
-  uint64_t erases, programmed, overwrites; /**< statistics; overwrites = programs of non-erased bytes */
+    uint8_t *mem;
+    uint32_t slot_size;
+    uint32_t slots;
+    char *path;              /**< NULL: RAM only */
+    bool dirty;              /**< changed since the last flash_persist */
+    int64_t cut_after_bytes; /**< >= 0: power is cut when this many more bytes have been programmed */
+    int64_t cut_at_erase;    /**< >= 1: power is cut during the n-th erase from now (slot left half erased) */
+    uint64_t erases, programmed, overwrites; /**< statistics; overwrites = programs of non-erased bytes */
 };
 
 /** Allocate and load from `path` (NULL: RAM only). A missing file is created erased; an existing file must be exactly

@@ -19,15 +19,15 @@ typedef void (*link_faults_sink)(void *arg, const uint8_t *data, size_t n);
 
 /** One direction of the link. */
 struct link_faults {
-  double p_drop, p_corrupt;
-  uint8_t buf[FCP_MAX_FRAME];  /**< frame being collected */
-  size_t n;
-  uint64_t frames, dropped, corrupted;
+    double p_drop, p_corrupt;
+    uint8_t buf[FCP_MAX_FRAME]; /**< frame being collected */
+    size_t n;
+    uint64_t frames, dropped, corrupted;
 };
 
 /** Pass `n` bytes through direction `d` (faults applied), delivering survivors to sink(arg, …). */
 void link_faults_feed(struct link_faults *d, struct sim_prng *prng, const uint8_t *data, size_t n,
-                   link_faults_sink sink, void *arg);
+                      link_faults_sink sink, void *arg);
 
 /** Forget a partly collected frame (link reset: unplug, power loss). */
 void link_faults_reset(struct link_faults *d);

@@ -11,14 +11,14 @@
 
 /** One axis: driver inputs and the mechanics they move. */
 struct motor {
-  double steps_per_mm;
-  int64_t steps;            /**< head position, steps from the physical origin */
-  int64_t stop_min, stop_max; /**< hard stops, in steps */
-  bool dir;                 /**< direction input: true = toward +mm */
-  bool enabled;             /**< driver enabled */
-  bool step_level;          /**< step input level (a rising edge moves one step) */
-  double missed_fraction;   /**< injected: fraction of pulses the motor does not follow */
-  uint64_t pulses, missed, stalled;
+    double steps_per_mm;
+    int64_t steps;              /**< head position, steps from the physical origin */
+    int64_t stop_min, stop_max; /**< hard stops, in steps */
+    bool dir;                   /**< direction input: true = toward +mm */
+    bool enabled;               /**< driver enabled */
+    bool step_level;            /**< step input level (a rising edge moves one step) */
+    double missed_fraction;     /**< injected: fraction of pulses the motor does not follow */
+    uint64_t pulses, missed, stalled;
 };
 
 /** Set up from the axis configuration (position = start_mm rounded to a step). */

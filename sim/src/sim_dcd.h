@@ -15,17 +15,17 @@
 
 /** One endpoint as the host controller sees it. */
 struct sim_dcd_ep {
-  bool open, busy, stalled;
-  uint8_t *buf; /**< the transfer the device started (ep_xfer) */
-  uint16_t len;
+    bool open, busy, stalled;
+    uint8_t *buf; /**< the transfer the device started (ep_xfer) */
+    uint16_t len;
 };
 
 /** The host controller and the bus to one device. */
 struct sim_dcd {
-  struct usbd *dev;
-  bool attached;              /**< the host sees the device */
-  struct sim_dcd_ep in[2], out[2]; /**< endpoints 0 and 1 */
-  struct byte_fifo out_pending;    /**< bulk OUT bytes the host sent that the device has not received yet */
+    struct usbd *dev;
+    bool attached;                   /**< the host sees the device */
+    struct sim_dcd_ep in[2], out[2]; /**< endpoints 0 and 1 */
+    struct byte_fifo out_pending;    /**< bulk OUT bytes the host sent that the device has not received yet */
 };
 
 /** The operations for usbd_init (ctx: the struct sim_dcd). */

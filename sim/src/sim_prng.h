@@ -7,7 +7,7 @@
 
 /** Generator state; one per simulated controller so runs are reproducible. */
 struct sim_prng {
-  uint64_t s[4];
+    uint64_t s[4];
 };
 
 /** Seed the generator (any value, 0 included). */

@@ -10,49 +10,61 @@
 
 #include "fcsim/sim.h"
 
-#define WIRE_MAGIC 0x4D534346u /* "FCSM" */
-#define WIRE_MAJOR 1u
-#define WIRE_MINOR 0u
-#define WIRE_HEADER 12u
+#define WIRE_MAGIC       0x4D534346u /* "FCSM" */
+#define WIRE_MAJOR       1u
+#define WIRE_MINOR       0u
+#define WIRE_HEADER      12u
 #define WIRE_MAX_PAYLOAD 131072u
-#define WIRE_MAX_BULK 65536u
-#define WIRE_MAX_PULSES 256u
+#define WIRE_MAX_BULK    65536u
+#define WIRE_MAX_PULSES  256u
 #define WIRE_MAX_CONTROL 4096u
-#define WIRE_RESPONSE 0x8000u
-#define WIRE_PULSE_SIZE 88u
-#define WIRE_INFO_SIZE 56u       /* without the serial */
-#define WIRE_AXIS_SIZE 46u
-#define WIRE_IO_SIZE 21u
+#define WIRE_RESPONSE    0x8000u
+#define WIRE_PULSE_SIZE  88u
+#define WIRE_INFO_SIZE   56u /* without the serial */
+#define WIRE_AXIS_SIZE   46u
+#define WIRE_IO_SIZE     21u
 
 /** Operation codes. */
 enum sockwire_op {
-  WIRE_HELLO = 0x0001, WIRE_INFO = 0x0002, WIRE_CLAIM = 0x0003, WIRE_RELEASE = 0x0004,
-  WIRE_BULK_OUT = 0x0010, WIRE_BULK_IN = 0x0011, WIRE_CONTROL = 0x0012, WIRE_DESCRIPTORS = 0x0013,
-  WIRE_RUN = 0x0020, WIRE_ADVANCE = 0x0021, WIRE_RUN_IDLE = 0x0022,
-  WIRE_AXIS = 0x0030, WIRE_TRIGGER_COUNT = 0x0031, WIRE_TRIGGER_LOG = 0x0032, WIRE_IO = 0x0033,
-  WIRE_SET_INPUT = 0x0034, WIRE_FAULT = 0x0040,
+    WIRE_HELLO = 0x0001,
+    WIRE_INFO = 0x0002,
+    WIRE_CLAIM = 0x0003,
+    WIRE_RELEASE = 0x0004,
+    WIRE_BULK_OUT = 0x0010,
+    WIRE_BULK_IN = 0x0011,
+    WIRE_CONTROL = 0x0012,
+    WIRE_DESCRIPTORS = 0x0013,
+    WIRE_RUN = 0x0020,
+    WIRE_ADVANCE = 0x0021,
+    WIRE_RUN_IDLE = 0x0022,
+    WIRE_AXIS = 0x0030,
+    WIRE_TRIGGER_COUNT = 0x0031,
+    WIRE_TRIGGER_LOG = 0x0032,
+    WIRE_IO = 0x0033,
+    WIRE_SET_INPUT = 0x0034,
+    WIRE_FAULT = 0x0040,
 };
 
 /** A message header. */
 struct sockwire_header {
-  uint32_t len;
-  uint16_t op;
-  uint16_t ctrl;
-  uint32_t tag;
+    uint32_t len;
+    uint16_t op;
+    uint16_t ctrl;
+    uint32_t tag;
 };
 
 /** A bounds-checked writer over a caller's buffer; `ok` turns false on overflow (and stays false). */
 struct sockwire_w {
-  uint8_t *p;
-  size_t cap, n;
-  bool ok;
+    uint8_t *p;
+    size_t cap, n;
+    bool ok;
 };
 
 /** A bounds-checked reader; `ok` turns false when reading past the end (values then read as 0). */
 struct sockwire_r {
-  const uint8_t *p;
-  size_t len, n;
-  bool ok;
+    const uint8_t *p;
+    size_t len, n;
+    bool ok;
 };
 
 /** Start writing into buf[cap]. */

@@ -13,9 +13,9 @@
 
 /** The log: a ring of the last TRIGGER_LOG_KEEP pulses. */
 struct trigger_log {
-  struct fcsim_trigger_pulse *ring;  /**< TRIGGER_LOG_KEEP entries */
-  uint64_t count;                    /**< pulses started since creation */
-  bool high;                         /**< a pulse is in progress */
+    struct fcsim_trigger_pulse *ring; /**< TRIGGER_LOG_KEEP entries */
+    uint64_t count;                   /**< pulses started since creation */
+    bool high;                        /**< a pulse is in progress */
 };
 
 /** Allocate; returns false without memory. */

@@ -8,20 +8,20 @@
 
 /** Timer slots of one machine; each is armed at one absolute virtual time or disarmed. */
 enum vclock_timer {
-  VCLOCK_STEP = 0,   /**< the firmware's step timer (fires fw_core_step_isr) */
-  VCLOCK_LOOP,       /**< next run of the firmware main loop (fw_core_poll) */
-  VCLOCK_FAULT,      /**< the earliest scheduled fault */
-  VCLOCK_CPU,        /**< a CPU state change: boot completes, a requested reset / detach happens */
-  VCLOCK_COUNT
+    VCLOCK_STEP = 0, /**< the firmware's step timer (fires fw_core_step_isr) */
+    VCLOCK_LOOP,     /**< next run of the firmware main loop (fw_core_poll) */
+    VCLOCK_FAULT,    /**< the earliest scheduled fault */
+    VCLOCK_CPU,      /**< a CPU state change: boot completes, a requested reset / detach happens */
+    VCLOCK_COUNT
 };
 
 /** Virtual clock state. */
 struct vclock {
-  uint64_t now_ns;                    /**< virtual time */
-  bool realtime;                      /**< pace to CLOCK_MONOTONIC */
-  uint64_t wall_epoch_ns;             /**< CLOCK_MONOTONIC at virtual time 0 (realtime mode) */
-  bool armed[VCLOCK_COUNT];
-  uint64_t at_ns[VCLOCK_COUNT];
+    uint64_t now_ns;        /**< virtual time */
+    bool realtime;          /**< pace to CLOCK_MONOTONIC */
+    uint64_t wall_epoch_ns; /**< CLOCK_MONOTONIC at virtual time 0 (realtime mode) */
+    bool armed[VCLOCK_COUNT];
+    uint64_t at_ns[VCLOCK_COUNT];
 };
 
 /** Start the clock at virtual 0 (realtime: now on CLOCK_MONOTONIC). */

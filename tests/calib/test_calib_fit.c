@@ -10,13 +10,13 @@
 #include "filtercam/calib.h"
 #include "sensor_model.h"
 
-#define W 256
-#define H 256
-#define N (W * H)
-#define HOT 20
-#define DEAD 15
+#define W     256
+#define H     256
+#define N     (W * H)
+#define HOT   20
+#define DEAD  15
 #define NOISY 10
-#define MAXF 48
+#define MAXF  48
 
 static float black[N], dark_e[N], flat[N], phi_dark[N], phi_flat[N];
 static uint8_t is_hot[N], is_dead[N], is_noisy[N];
@@ -38,16 +38,28 @@ static void make_sensor(sm_sensor *sn, uint64_t *seed)
     }
     for (int k = 0; k < DEAD; ++k) {
         const size_t j = (size_t)(sm_next(seed) % N);
-        if (is_hot[j]) continue;
+        if (is_hot[j]) {
+            continue;
+        }
         is_dead[j] = 1;
         flat[j] = 0.2f;
     }
     for (int k = 0; k < NOISY; ++k) {
         const size_t j = (size_t)(sm_next(seed) % N);
-        if (!is_hot[j] && !is_dead[j]) is_noisy[j] = 1;
+        if (!is_hot[j] && !is_dead[j]) {
+            is_noisy[j] = 1;
+        }
     }
-    *sn = (sm_sensor){.width = W, .height = H, .gain = 2.0, .read_noise = 3.0, .full_well = 30000, .black = black,
-                      .dark_e = dark_e, .flat = flat, .noisy = is_noisy, .noisy_sigma = 40.0};
+    *sn = (sm_sensor){.width = W,
+                      .height = H,
+                      .gain = 2.0,
+                      .read_noise = 3.0,
+                      .full_well = 30000,
+                      .black = black,
+                      .dark_e = dark_e,
+                      .flat = flat,
+                      .noisy = is_noisy,
+                      .noisy_sigma = 40.0};
 }
 
 /* Least-squares slope of residual on (pattern − mean pattern) over good pixels: 0 once the pattern is removed. */
@@ -55,20 +67,22 @@ static double pattern_slope(const float *res, const float *pattern, const uint8_
 {
     double mp = 0, mr = 0;
     size_t n = 0;
-    for (size_t j = 0; j < N; ++j)
+    for (size_t j = 0; j < N; ++j) {
         if (!defect[j]) {
             mp += pattern[j];
             mr += res[j];
             n++;
         }
+    }
     mp /= (double)n;
     mr /= (double)n;
     double spr = 0, spp = 0;
-    for (size_t j = 0; j < N; ++j)
+    for (size_t j = 0; j < N; ++j) {
         if (!defect[j]) {
             spr += (pattern[j] - mp) * (res[j] - mr);
             spp += (pattern[j] - mp) * (pattern[j] - mp);
         }
+    }
     return spr / spp;
 }
 
@@ -85,12 +99,13 @@ int main(void)
     fc_calib_frame darks[20];
     uint32_t nd = 0;
     const double dark_t[4] = {1e-3, 0.1, 0.5, 1.0};
-    for (int l = 0; l < 4; ++l)
+    for (int l = 0; l < 4; ++l) {
         for (int k = 0; k < (l == 0 ? 8 : 4); ++k) {
             sm_frame(&sn, phi_dark, dark_t[l], &seed, frames[nd]);
             darks[nd] = (fc_calib_frame){.data = frames[nd], .stride = W, .exposure_s = dark_t[l]};
             nd++;
         }
+    }
     EXPECT_OK(fc_calibration_fit_dark(&cal, darks, nd, 8.0, err, sizeof err));
     EXPECT_NEAR(cal.read_noise, sqrt(9.0 + 1.0 / 12.0), 0.03 * 3.0);
 
@@ -98,12 +113,13 @@ int main(void)
     fc_calib_frame flats[20];
     uint32_t nf = 0;
     const double flat_t[5] = {0.01, 0.05, 0.1, 0.2, 0.4};
-    for (int l = 0; l < 5; ++l)
+    for (int l = 0; l < 5; ++l) {
         for (int k = 0; k < 4; ++k) {
             sm_frame(&sn, phi_flat, flat_t[l], &seed, frames[nd + nf]);
             flats[nf] = (fc_calib_frame){.data = frames[nd + nf], .stride = W, .exposure_s = flat_t[l]};
             nf++;
         }
+    }
     /* Saturation first (the flat fit needs it to skip saturated levels): an overexposed frame. */
     uint16_t *over = frames[nd + nf];
     sm_frame(&sn, phi_flat, 2.0, &seed, over);
@@ -121,10 +137,15 @@ int main(void)
     /* Defects: exactly the injected hot, dead and noisy pixels (8 frames at the shortest dark classify noise). */
     size_t hot_found = 0, dead_found = 0, noisy_found = 0, false_defects = 0;
     for (size_t j = 0; j < N; ++j) {
-        if (is_hot[j]) hot_found += (cal.defect[j] & FC_DEFECT_HOT) != 0;
-        else if (is_dead[j]) dead_found += (cal.defect[j] & FC_DEFECT_DEAD) != 0;
-        else if (is_noisy[j]) noisy_found += (cal.defect[j] & FC_DEFECT_NOISY) != 0;
-        else false_defects += cal.defect[j] != 0;
+        if (is_hot[j]) {
+            hot_found += (cal.defect[j] & FC_DEFECT_HOT) != 0;
+        } else if (is_dead[j]) {
+            dead_found += (cal.defect[j] & FC_DEFECT_DEAD) != 0;
+        } else if (is_noisy[j]) {
+            noisy_found += (cal.defect[j] & FC_DEFECT_NOISY) != 0;
+        } else {
+            false_defects += cal.defect[j] != 0;
+        }
     }
     size_t hot_n = 0, dead_n = 0, noisy_n = 0;
     for (size_t j = 0; j < N; ++j) {
@@ -162,7 +183,8 @@ int main(void)
     const double e_test = 1e5 * tt, e_flat = 4 * 1e5 * 0.2;
     const double rel_pred = (e_test + (9.0 + 1.0 / 12) / 4.0) / (e_test * e_test) + 1.0 / e_flat;
     fprintf(stderr, "flat residual: mean %.3g e-/s, variance / predicted %.3f, slope on PRNU %.4f (raw %.3f)\n", mean,
-            var / (rel_pred * 1e10), pattern_slope(res, flat, cal.defect) / 1e5, pattern_slope(raw_only, flat, cal.defect) / 1e5);
+            var / (rel_pred * 1e10), pattern_slope(res, flat, cal.defect) / 1e5,
+            pattern_slope(raw_only, flat, cal.defect) / 1e5);
     EXPECT(fabs(mean) < 0.015 * 1e5); /* the absolute scale is the photon-transfer gain (±1 %) */
     EXPECT_NEAR(var / (rel_pred * 1e10), 1.0, 0.1);
     EXPECT(fabs(pattern_slope(res, flat, cal.defect)) < 0.03 * 1e5);

@@ -14,7 +14,9 @@
 static char *slurp(const char *path)
 {
     FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
+    if (!f) {
+        return NULL;
+    }
     static char buf[8192];
     const size_t n = fread(buf, 1, sizeof buf - 1, f);
     buf[n] = 0;
@@ -22,7 +24,10 @@ static char *slurp(const char *path)
     return buf;
 }
 
-static int full_disk(void *user, uint64_t offset, uint64_t size) { return ENOSPC; }
+static int full_disk(void *user, uint64_t offset, uint64_t size)
+{
+    return ENOSPC;
+}
 
 int main(int argc, char **argv)
 {

@@ -16,14 +16,16 @@
 
 typedef struct lamp {
     fc_source *src;
-    double l0;   /* the LED's radiance when on */
+    double l0; /* the LED's radiance when on */
     int on, switches, broken;
 } lamp;
 
 static fc_result lamp_switch(void *user, int on)
 {
     lamp *l = user;
-    if (l->broken && on) return FC_ERR_DEVICE;
+    if (l->broken && on) {
+        return FC_ERR_DEVICE;
+    }
     l->src->u.led.l0 = on ? l->l0 : 0.0;
     l->on = on;
     l->switches++;
@@ -46,7 +48,9 @@ static fc_result count_frames(void *user, uint32_t done, uint32_t total)
 static double mean_of(const double *v, size_t n)
 {
     double s = 0;
-    for (size_t i = 0; i < n; ++i) s += v[i];
+    for (size_t i = 0; i < n; ++i) {
+        s += v[i];
+    }
     return s / (double)n;
 }
 
@@ -89,10 +93,18 @@ int main(void)
     const double rate = mean_of(fc_camera_sim_last_irradiance(cam), W * H) * epw; /* e-/s */
     const double flat_t[4] = {1000 / rate, 3000 / rate, 5000 / rate, 8000 / rate};
     const double dark_t[3] = {1e-3, 0.5, 1.0};
-    fc_calib_plan plan = {.dark_exposures_s = dark_t, .dark_count = 3, .dark_frames = 8,
-                          .flat_exposures_s = flat_t, .flat_count = 4, .flat_frames = 4,
-                          .overexposed_s = 30000 / rate, .gain = 1.0, .hot_sigmas = 8, .dead_tolerance = 0.5,
-                          .saturation_margin_dn = 4.0, .timeout_ms = 10000};
+    fc_calib_plan plan = {.dark_exposures_s = dark_t,
+                          .dark_count = 3,
+                          .dark_frames = 8,
+                          .flat_exposures_s = flat_t,
+                          .flat_count = 4,
+                          .flat_frames = 4,
+                          .overexposed_s = 30000 / rate,
+                          .gain = 1.0,
+                          .hot_sigmas = 8,
+                          .dead_tolerance = 0.5,
+                          .saturation_margin_dn = 4.0,
+                          .timeout_ms = 10000};
     counter cnt = {0};
     plan.progress = count_frames;
     plan.progress_user = &cnt;
@@ -106,9 +118,11 @@ int main(void)
     EXPECT(!lp.on && lp.switches == 3); /* off, on, off */
     EXPECT(cnt.frames == 3 * 8 + 4 * 4 + 1 && cnt.total == cnt.frames);
     const double read_truth = sqrt(pow(m->conversion_dn_per_e * m->read_noise_e, 2) + 1.0 / 12.0);
-    fprintf(stderr, "sim camera: gain %.4f (truth %.4f), read noise %.3f (truth %.3f), saturation %.0f, "
-            "linearity %.2g, id %s\n", cal.gain, m->conversion_dn_per_e, cal.read_noise, read_truth, cal.saturation,
-            lin.max_rel_deviation, cal.id);
+    fprintf(stderr,
+            "sim camera: gain %.4f (truth %.4f), read noise %.3f (truth %.3f), saturation %.0f, "
+            "linearity %.2g, id %s\n",
+            cal.gain, m->conversion_dn_per_e, cal.read_noise, read_truth, cal.saturation, lin.max_rel_deviation,
+            cal.id);
     EXPECT_NEAR(cal.gain, m->conversion_dn_per_e, 0.05 * m->conversion_dn_per_e); /* 6144 pixels per level */
     EXPECT_NEAR(cal.read_noise, read_truth, 0.05 * read_truth);
     EXPECT(lin.max_rel_deviation < 0.01);
@@ -119,16 +133,24 @@ int main(void)
     double norm = 0;
     size_t good = 0, missed = 0, false_def = 0;
     for (size_t j = 0; j < W * H; ++j) {
-        if (def[j] && !cal.defect[j]) missed++;
-        if (!def[j] && cal.defect[j]) false_def++;
-        if (def[j] || cal.defect[j]) continue;
+        if (def[j] && !cal.defect[j]) {
+            missed++;
+        }
+        if (!def[j] && cal.defect[j]) {
+            false_def++;
+        }
+        if (def[j] || cal.defect[j]) {
+            continue;
+        }
         norm += resp[j] * e[j];
         good++;
     }
     norm /= (double)good;
     double d2 = 0;
     for (size_t j = 0; j < W * H; ++j) {
-        if (def[j] || cal.defect[j]) continue;
+        if (def[j] || cal.defect[j]) {
+            continue;
+        }
         const double d = cal.flat[j] - resp[j] * e[j] / norm;
         d2 += d * d;
     }

@@ -17,7 +17,10 @@ static inline uint64_t sm_next(uint64_t *s)
     return z ^ (z >> 31);
 }
 
-static inline double sm_unit(uint64_t *s) { return (double)(sm_next(s) >> 11) * 0x1.0p-53; }
+static inline double sm_unit(uint64_t *s)
+{
+    return (double)(sm_next(s) >> 11) * 0x1.0p-53;
+}
 
 static inline double sm_gauss(uint64_t *s)
 {
@@ -27,7 +30,9 @@ static inline double sm_gauss(uint64_t *s)
 
 static inline double sm_poisson(uint64_t *s, double lambda)
 {
-    if (lambda <= 0) return 0;
+    if (lambda <= 0) {
+        return 0;
+    }
     if (lambda >= 64) {
         const double k = floor(lambda + sqrt(lambda) * sm_gauss(s) + 0.5);
         return k < 0 ? 0 : k;
@@ -50,7 +55,7 @@ typedef struct sm_sensor {
     const float *black, *dark_e, *flat; /* DN, e-/s, relative response */
     const uint8_t *stuck;               /* non-NULL: pixel reads stuck_value whatever the light (a dead pixel) */
     uint16_t stuck_value;
-    const uint8_t *noisy;               /* non-NULL: these pixels add noisy_sigma DN of temporal noise (RTS-like) */
+    const uint8_t *noisy; /* non-NULL: these pixels add noisy_sigma DN of temporal noise (RTS-like) */
     double noisy_sigma;
 } sm_sensor;
 
@@ -65,7 +70,9 @@ static inline void sm_frame(const sm_sensor *sn, const float *phi, double t, uin
         }
         double e = sm_poisson(seed, (sn->flat ? sn->flat[j] : 1.0) * phi[j] * t) +
                    sm_poisson(seed, (sn->dark_e ? sn->dark_e[j] : 0.0) * t);
-        if (e > sn->full_well) e = sn->full_well;
+        if (e > sn->full_well) {
+            e = sn->full_well;
+        }
         const double extra = sn->noisy && sn->noisy[j] ? sn->noisy_sigma * sm_gauss(seed) : 0.0;
         const double v = floor(sn->black[j] + sn->gain * e + sn->read_noise * sm_gauss(seed) + extra + 0.5);
         out[j] = (uint16_t)(v < 0 ? 0 : v > 65535 ? 65535 : v);

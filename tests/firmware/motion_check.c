@@ -26,10 +26,14 @@ void mc_line(struct mc_axis out[HAL_MAX_AXES], uint32_t hz, const uint32_t d[HAL
     uint64_t kappa[HAL_MAX_AXES] = {0};
     int j = -1;
     for (unsigned a = 0; a < HAL_MAX_AXES; a++) {
-        if (d[a] == 0) continue;
+        if (d[a] == 0) {
+            continue;
+        }
         uint64_t q = ceil_div128(f * 1000000u, (unsigned __int128)v_um_s[a] * spm_milli[a]);
         kappa[a] = ceil_div128(2 * f * f * 1000000u, (unsigned __int128)a_um_s2[a] * spm_milli[a]);
-        if ((unsigned __int128)q * d[a] > pi) pi = (unsigned __int128)q * d[a];
+        if ((unsigned __int128)q * d[a] > pi) {
+            pi = (unsigned __int128)q * d[a];
+        }
         sum_d += d[a];
         if ((unsigned __int128)kappa[a] * d[a] > kd) {
             kd = (unsigned __int128)kappa[a] * d[a];
@@ -37,11 +41,15 @@ void mc_line(struct mc_axis out[HAL_MAX_AXES], uint32_t hz, const uint32_t d[HAL
         }
     }
     unsigned __int128 pi_agg = (f * sum_d + FW_MAX_AGGREGATE_RATE - 1) / FW_MAX_AGGREGATE_RATE;
-    if (pi_agg > pi) pi = pi_agg; /* the axes together stay at or below FW_MAX_AGGREGATE_RATE */
+    if (pi_agg > pi) {
+        pi = pi_agg; /* the axes together stay at or below FW_MAX_AGGREGATE_RATE */
+    }
     for (unsigned a = 0; a < HAL_MAX_AXES; a++) {
         out[a].period = 0;
         out[a].v = out[a].a = 0;
-        if (d[a] == 0 || j < 0) continue;
+        if (d[a] == 0 || j < 0) {
+            continue;
+        }
         uint64_t k = ceil_div128((unsigned __int128)kappa[j] * d[j], d[a]);
         out[a].period = (uint64_t)(pi / d[a]);
         out[a].v = (long double)hz * d[a] / (long double)pi;
@@ -61,10 +69,14 @@ long double mc_line_deviation(const struct thal *t, size_t from, size_t to, cons
             stepped |= 1u << t->log[i].axis;
         }
         for (unsigned a = 0; a < HAL_MAX_AXES; a++) {
-            if (!(stepped & (1u << a)) || d[a] == 0) continue;
+            if (!(stepped & (1u << a)) || d[a] == 0) {
+                continue;
+            }
             long double ua = fabsl((long double)pos[a]) / d[a];
             for (unsigned b = 0; b < HAL_MAX_AXES; b++) {
-                if (b == a || d[b] == 0) continue;
+                if (b == a || d[b] == 0) {
+                    continue;
+                }
                 long double dev = fabsl(fabsl((long double)pos[b]) - ua * d[b]);
                 worst = dev > worst ? dev : worst;
             }
@@ -88,11 +100,17 @@ long double mc_time(const struct mc_axis *m, uint32_t hz, uint32_t D, uint32_t k
     long double f = hz, a = m->a, v = m->v, d = D, xa = v * v / (2 * a);
     if (xa <= d / 2) {
         long double ta = v / a * f;
-        if (k <= xa) return sqrtl(2 * k / a) * f;
-        if (d - k <= xa) return ta + d * f / v - sqrtl(2 * (d - k) / a) * f;
+        if (k <= xa) {
+            return sqrtl(2 * k / a) * f;
+        }
+        if (d - k <= xa) {
+            return ta + d * f / v - sqrtl(2 * (d - k) / a) * f;
+        }
         return ta / 2 + k * f / v;
     }
-    if (k <= d / 2) return sqrtl(2 * k / a) * f;
+    if (k <= d / 2) {
+        return sqrtl(2 * k / a) * f;
+    }
     return 2 * sqrtl(d / a) * f - sqrtl(2 * (d - k) / a) * f;
 }
 
@@ -110,7 +128,9 @@ struct mc_result mc_check(const struct thal *t, size_t from, size_t to, unsigned
     uint32_t k = 0;
     uint64_t prev = 0;
     for (size_t i = from; i < to; i++) {
-        if (t->log[i].axis != axis) continue;
+        if (t->log[i].axis != axis) {
+            continue;
+        }
         k++;
         uint64_t tick = t->log[i].tick;
         if (k == 1) {

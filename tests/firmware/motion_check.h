@@ -11,8 +11,8 @@
 /** Effective profile of an axis for speed v (um/s), acceleration a (um/s^2), steps/mm*1000 spm at timer hz,
  *  computed independently of the firmware (128-bit arithmetic): P = ceil(f/v), K = ceil(2f^2/a). */
 struct mc_axis {
-    uint64_t period;   /**< ticks per step at cruise */
-    long double v, a;  /**< effective steps/s, steps/s^2 */
+    uint64_t period;  /**< ticks per step at cruise */
+    long double v, a; /**< effective steps/s, steps/s^2 */
 };
 void mc_axis(struct mc_axis *m, uint32_t hz, uint64_t spm_milli, uint32_t v_um_s, uint32_t a_um_s2);
 

@@ -15,9 +15,9 @@ struct tdev {
     struct fw_core core;
     fcp_stream_t rx;
     uint16_t seq;
-    fcp_msg_t ev[TDEV_EVENTS];   /**< events received, in order */
+    fcp_msg_t ev[TDEV_EVENTS]; /**< events received, in order */
     size_t n_ev;
-    fcp_msg_t rsp;               /**< last response received */
+    fcp_msg_t rsp; /**< last response received */
     bool have_rsp;
     uint32_t bad_frames;
 };

@@ -30,9 +30,13 @@ static uint8_t cfg_read(struct tdev *d, uint16_t key, fcp_msg_t *rsp)
 
 static bool same_config(const struct fw_config *a, const struct fw_config *b)
 {
-    if (a->configured != b->configured || memcmp(a->dev, b->dev, sizeof a->dev) != 0) return false;
+    if (a->configured != b->configured || memcmp(a->dev, b->dev, sizeof a->dev) != 0) {
+        return false;
+    }
     for (unsigned i = 0; i < HAL_MAX_AXES; i++) {
-        if ((a->configured & (1u << i)) && memcmp(&a->axis[i], &b->axis[i], sizeof a->axis[i]) != 0) return false;
+        if ((a->configured & (1u << i)) && memcmp(&a->axis[i], &b->axis[i], sizeof a->axis[i]) != 0) {
+            return false;
+        }
     }
     return true;
 }
@@ -61,7 +65,8 @@ static void test_field_indices(void)
     EXPECT(strcmp(mv->fields[MV_MAX_VELOCITY].name, "max_velocity_um_s") == 0);
     EXPECT(strcmp(mv->fields[MV_MAX_ACCEL].name, "max_accel_um_s2") == 0);
     EXPECT(strcmp(mv->fields[MV_TRIGGER_INTERVAL].name, "trigger_interval_us") == 0);
-    EXPECT(strcmp(tr->fields[TR_WIDTH].name, "width_us") == 0 && strcmp(tr->fields[TR_INTERVAL].name, "interval_us") == 0);
+    EXPECT(strcmp(tr->fields[TR_WIDTH].name, "width_us") == 0 &&
+           strcmp(tr->fields[TR_INTERVAL].name, "interval_us") == 0);
 }
 
 static void test_defaults_and_keys(void)
@@ -72,8 +77,8 @@ static void test_defaults_and_keys(void)
     EXPECT_EQ(d->core.sm.fault, FCP_FAULT_NONE);
     EXPECT_EQ(d->core.cfg.configured, 0);
     /* every device key reads its config.def default */
-#define FCP_CFG(key, NAME, unit, lo, hi, def, doc)                  \
-    EXPECT_EQ(cfg_read(d, key, &rsp), FCP_MSG_CONFIG_VALUE);        \
+#define FCP_CFG(key, NAME, unit, lo, hi, def, doc)                                                                     \
+    EXPECT_EQ(cfg_read(d, key, &rsp), FCP_MSG_CONFIG_VALUE);                                                           \
     EXPECT_EQ(rsp.u.config_value.value, def);
 #include "fcproto/config.def"
 #undef FCP_CFG
@@ -82,7 +87,7 @@ static void test_defaults_and_keys(void)
     EXPECT_EQ(rsp.u.config_value.value, 0);
     EXPECT_EQ(cfg_read(d, 0x0999, &rsp), FCP_MSG_ERROR);
     EXPECT_EQ(rsp.u.error.error, FCP_ERR_UNKNOWN_KEY);
-    EXPECT_EQ(rsp.u.error.field, 0);          /* PROTOCOL.md 6.1: field key, detail the key */
+    EXPECT_EQ(rsp.u.error.field, 0); /* PROTOCOL.md 6.1: field key, detail the key */
     EXPECT_EQ(rsp.u.error.detail, 0x0999);
     EXPECT_EQ(cfg_write(d, 0x1400 + 1, 0, &rsp), FCP_MSG_ERROR); /* axis 4 does not exist */
     EXPECT_EQ(rsp.u.error.error, FCP_ERR_UNKNOWN_KEY);
@@ -143,7 +148,7 @@ static void test_save_reload(void)
     EXPECT_EQ(d->core.store.current, 1); /* second save went to the other slot */
     EXPECT_EQ(tdev_reboot(d), FW_CORE_INIT_OK);
     EXPECT(same_config(&d->core.cfg, &b));
-    EXPECT_EQ(d->core.sm.watchdog_ms, 1500);   /* WATCHDOG_DEFAULT_MS applied at boot */
+    EXPECT_EQ(d->core.sm.watchdog_ms, 1500);                          /* WATCHDOG_DEFAULT_MS applied at boot */
     EXPECT(d->hal.out[HAL_OUT_AUX0] && d->hal.out[HAL_OUT_AUX0 + 1]); /* OUTPUTS_AT_BOOT */
     EXPECT_EQ(fw_core_state(&d->core), FCP_STATE_UNHOMED);
     /* a third save goes back to slot 0 and still wins (larger seq) */
@@ -186,7 +191,9 @@ static void test_power_cut(void)
     int cuts = 0, olds = 0, news = 0;
     for (long n = 0; n <= (long)padded + 1; n++) {
         for (int phase = 0; phase < 2; phase++) { /* 0: cut while programming, 1: cut during the erase */
-            if (phase == 1 && (n % 8 != 0 || n > (long)THAL_SLOT_SIZE)) continue;
+            if (phase == 1 && (n % 8 != 0 || n > (long)THAL_SLOT_SIZE)) {
+                continue;
+            }
             memcpy(d->hal.flash, flash_before, sizeof flash_before);
             d->hal.power_off = false;
             EXPECT_EQ(tdev_reboot(d), FW_CORE_INIT_OK);
@@ -294,7 +301,9 @@ static void test_versions(void)
     /* an older firmware: knew only QUEUE_LOW_MARK and an axis; plus a key this firmware has never heard of */
     keys[n] = FCP_CFG_QUEUE_LOW_MARK, vals[n++] = 7;
     keys[n] = 0x0F00, vals[n++] = 1;
-    for (unsigned f = 1; f <= FW_AXIS_KEYS; f++) keys[n] = FCP_CFG_AXIS(0, f), vals[n++] = (int32_t)config_axis_field(&m, f);
+    for (unsigned f = 1; f <= FW_AXIS_KEYS; f++) {
+        keys[n] = FCP_CFG_AXIS(0, f), vals[n++] = (int32_t)config_axis_field(&m, f);
+    }
     put_record(d, STORE_LAYOUT, keys, vals, n);
     EXPECT_EQ(tdev_reboot(d), FW_CORE_INIT_OK);
     EXPECT_EQ(d->core.cfg.dev[FW_DK_QUEUE_LOW_MARK], 7);

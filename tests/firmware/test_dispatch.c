@@ -23,7 +23,9 @@ static bool token(const char *line, const char *key, char *out, size_t cap)
         if ((p == line || p[-1] == ' ') && p[kl] == '=') {
             const char *v = p + kl + 1;
             size_t n = strcspn(v, " \n");
-            if (n >= cap) return false;
+            if (n >= cap) {
+                return false;
+            }
             memcpy(out, v, n);
             out[n] = '\0';
             return true;
@@ -47,7 +49,9 @@ static size_t unhex(const char *h, uint8_t *out, size_t cap)
 static struct tdev *neutral(void)
 {
     struct tdev *d = tdev_new(3, HZ, 0);
-    for (uint8_t a = 0; a < 3; a++) EXPECT_EQ(tdev_configure(d, a, NULL), FCP_MSG_ACK);
+    for (uint8_t a = 0; a < 3; a++) {
+        EXPECT_EQ(tdev_configure(d, a, NULL), FCP_MSG_ACK);
+    }
     tdev_clear_events(d);
     return d;
 }
@@ -117,14 +121,16 @@ static void check_answer(const fcp_frame_t *f, const fcp_msg_t *r)
         return;
     }
     if (!fcp_state_accepts(FCP_STATE_UNHOMED, f->id)) {
-        EXPECT(r->id == FCP_MSG_ERROR && r->u.error.error == FCP_ERR_BAD_STATE && r->u.error.detail == FCP_STATE_UNHOMED);
+        EXPECT(r->id == FCP_MSG_ERROR && r->u.error.error == FCP_ERR_BAD_STATE &&
+               r->u.error.detail == FCP_STATE_UNHOMED);
         return;
     }
     uint8_t err = r->id == FCP_MSG_ERROR ? r->u.error.error : 0;
     fcp_cfg_info_t ci;
     switch (f->id) {
     case FCP_MSG_CONFIGURE_AXIS: /* axis 3 does not exist on this board; the rest is device limits */
-        EXPECT(m.u.configure_axis.axis < 3 ? (r->id == FCP_MSG_ACK || err == FCP_ERR_BAD_VALUE) : err == FCP_ERR_BAD_VALUE);
+        EXPECT(m.u.configure_axis.axis < 3 ? (r->id == FCP_MSG_ACK || err == FCP_ERR_BAD_VALUE)
+                                           : err == FCP_ERR_BAD_VALUE);
         break;
     case FCP_MSG_HOME:
         EXPECT((m.u.home.axis_mask & 8) ? err == FCP_ERR_AXIS_UNCONFIGURED : r->id == FCP_MSG_ACK);
@@ -136,13 +142,19 @@ static void check_answer(const fcp_frame_t *f, const fcp_msg_t *r)
         EXPECT(fcp_cfg_lookup(m.u.config_read.key, &ci) ? r->id == FCP_MSG_CONFIG_VALUE : err == FCP_ERR_UNKNOWN_KEY);
         break;
     case FCP_MSG_CONFIG_WRITE:
-        if (!fcp_cfg_lookup(m.u.config_write.key, &ci)) EXPECT(err == FCP_ERR_UNKNOWN_KEY);
-        else if (m.u.config_write.value < ci.min || m.u.config_write.value > ci.max) EXPECT(err == FCP_ERR_BAD_VALUE);
-        else EXPECT(r->id == FCP_MSG_CONFIG_VALUE || err == FCP_ERR_BAD_VALUE);
+        if (!fcp_cfg_lookup(m.u.config_write.key, &ci)) {
+            EXPECT(err == FCP_ERR_UNKNOWN_KEY);
+        } else if (m.u.config_write.value < ci.min || m.u.config_write.value > ci.max) {
+            EXPECT(err == FCP_ERR_BAD_VALUE);
+        } else {
+            EXPECT(r->id == FCP_MSG_CONFIG_VALUE || err == FCP_ERR_BAD_VALUE);
+        }
         break;
     default:
         EXPECT_EQ(r->id, mi->reply);
-        if (r->id == FCP_MSG_ACK) EXPECT_EQ(r->u.ack.request_id, f->id);
+        if (r->id == FCP_MSG_ACK) {
+            EXPECT_EQ(r->u.ack.request_id, f->id);
+        }
         break;
     }
 }
@@ -160,7 +172,9 @@ static void run_vector(const char *hex)
     struct tdev *d = neutral();
     size_t got = exchange(d, bytes, n, rsp, 32);
     EXPECT_EQ(got, want);
-    for (size_t i = 0; i < want && i < got; i++) check_answer(&frames[i], &rsp[i]);
+    for (size_t i = 0; i < want && i < got; i++) {
+        check_answer(&frames[i], &rsp[i]);
+    }
     g_answered += (unsigned)got;
     /* a partial frame must not block the link: a valid request afterwards is answered (it resynchronises) */
     if (d->hal.resets == 0 && d->hal.bootloaders == 0) {
@@ -168,7 +182,9 @@ static void run_vector(const char *hex)
         fcp_msg_init(&req, FCP_MSG_GET_STATUS, 0);
         uint8_t id = tdev_request_retry(d, &req, &r);
         EXPECT_EQ(id, FCP_MSG_STATUS_RSP);
-        if (id != FCP_MSG_STATUS_RSP) fprintf(stderr, "  after vector %.60s\n", hex);
+        if (id != FCP_MSG_STATUS_RSP) {
+            fprintf(stderr, "  after vector %.60s\n", hex);
+        }
     } else {
         EXPECT(d->hal.resets + d->hal.bootloaders == 1); /* REBOOT / DETACH ran, once */
     }
@@ -184,9 +200,13 @@ static void test_vectors(void)
         snprintf(path, sizeof path, "%s/%s", g_vectors, files[i]);
         FILE *fp = fopen(path, "r");
         EXPECT(fp != NULL);
-        if (fp == NULL) continue;
+        if (fp == NULL) {
+            continue;
+        }
         while (fgets(line, sizeof line, fp)) {
-            if (line[0] == '#' || !token(line, "hex", hex, sizeof hex)) continue;
+            if (line[0] == '#' || !token(line, "hex", hex, sizeof hex)) {
+                continue;
+            }
             run_vector(hex);
             lines++;
         }
@@ -209,12 +229,16 @@ static struct tdev *in_state(uint8_t state)
     for (uint8_t a = 0; a < 3; a++) {
         fcp_configure_axis_msg_t m;
         tdev_axis_defaults(&m, a);
-        if (state == FCP_STATE_HOMING && a == 0) m.flags = FCP_AXIS_FLAG_LIMITS_FITTED;
+        if (state == FCP_STATE_HOMING && a == 0) {
+            m.flags = FCP_AXIS_FLAG_LIMITS_FITTED;
+        }
         EXPECT_EQ(tdev_configure(d, a, &m), FCP_MSG_ACK);
     }
     if (state != FCP_STATE_UNHOMED) {
         EXPECT_EQ(tdev_home(d, 7), FCP_MSG_ACK);
-        if (state != FCP_STATE_HOMING) EXPECT(tdev_run_idle(d, 1000000));
+        if (state != FCP_STATE_HOMING) {
+            EXPECT(tdev_run_idle(d, 1000000));
+        }
     }
     if (state == FCP_STATE_MOVING) {
         int32_t tgt[4] = {300000, 300000, 0, 0};
@@ -242,17 +266,42 @@ static void sample_request(uint8_t id, fcp_msg_t *m)
 {
     fcp_msg_init(m, id, 0);
     switch (id) {
-    case FCP_MSG_IDENTIFY: m->u.identify.host_major = FCP_PROTO_MAJOR; break;
-    case FCP_MSG_CONFIGURE_AXIS: tdev_axis_defaults(&m->u.configure_axis, 1); break;
-    case FCP_MSG_HOME: m->u.home.axis_mask = 2; break;
-    case FCP_MSG_MOVE: m->u.move.axis_mask = 4; m->u.move.target_um[2] = 1000; break;
-    case FCP_MSG_TRIGGER: m->u.trigger.width_us = 10; m->u.trigger.count = 1; break;
-    case FCP_MSG_SET_AUX: m->u.set_aux.mask = 2; m->u.set_aux.value = 2; break;
-    case FCP_MSG_CONFIG_READ: m->u.config_read.key = FCP_CFG_QUEUE_LOW_MARK; break;
-    case FCP_MSG_CONFIG_WRITE: m->u.config_write.key = FCP_CFG_QUEUE_LOW_MARK; m->u.config_write.value = 3; break;
-    case FCP_MSG_REBOOT: m->u.reboot.magic = FCP_REBOOT_MAGIC; break;
-    case FCP_MSG_DETACH: m->u.detach.magic = FCP_DETACH_MAGIC; break;
-    default: break;
+    case FCP_MSG_IDENTIFY:
+        m->u.identify.host_major = FCP_PROTO_MAJOR;
+        break;
+    case FCP_MSG_CONFIGURE_AXIS:
+        tdev_axis_defaults(&m->u.configure_axis, 1);
+        break;
+    case FCP_MSG_HOME:
+        m->u.home.axis_mask = 2;
+        break;
+    case FCP_MSG_MOVE:
+        m->u.move.axis_mask = 4;
+        m->u.move.target_um[2] = 1000;
+        break;
+    case FCP_MSG_TRIGGER:
+        m->u.trigger.width_us = 10;
+        m->u.trigger.count = 1;
+        break;
+    case FCP_MSG_SET_AUX:
+        m->u.set_aux.mask = 2;
+        m->u.set_aux.value = 2;
+        break;
+    case FCP_MSG_CONFIG_READ:
+        m->u.config_read.key = FCP_CFG_QUEUE_LOW_MARK;
+        break;
+    case FCP_MSG_CONFIG_WRITE:
+        m->u.config_write.key = FCP_CFG_QUEUE_LOW_MARK;
+        m->u.config_write.value = 3;
+        break;
+    case FCP_MSG_REBOOT:
+        m->u.reboot.magic = FCP_REBOOT_MAGIC;
+        break;
+    case FCP_MSG_DETACH:
+        m->u.detach.magic = FCP_DETACH_MAGIC;
+        break;
+    default:
+        break;
     }
 }
 
@@ -260,25 +309,34 @@ static void sample_request(uint8_t id, fcp_msg_t *m)
 static uint8_t next_state(uint8_t s, uint8_t id)
 {
     switch (id) {
-    case FCP_MSG_CONFIGURE_AXIS: return s == FCP_STATE_IDLE ? FCP_STATE_UNHOMED : s;
-    case FCP_MSG_HOME: return s; /* axis 1 has no switches: homed within the request, HOMING and back */
-    case FCP_MSG_MOVE: return FCP_STATE_MOVING;
-    case FCP_MSG_STOP: return s == FCP_STATE_HOMING ? FCP_STATE_UNHOMED : s; /* MOVING: decelerating, then IDLE */
-    case FCP_MSG_ESTOP: return FCP_STATE_ESTOP;
-    case FCP_MSG_CLEAR_FAULT: return FCP_STATE_UNHOMED;
-    default: return s;
+    case FCP_MSG_CONFIGURE_AXIS:
+        return s == FCP_STATE_IDLE ? FCP_STATE_UNHOMED : s;
+    case FCP_MSG_HOME:
+        return s; /* axis 1 has no switches: homed within the request, HOMING and back */
+    case FCP_MSG_MOVE:
+        return FCP_STATE_MOVING;
+    case FCP_MSG_STOP:
+        return s == FCP_STATE_HOMING ? FCP_STATE_UNHOMED : s; /* MOVING: decelerating, then IDLE */
+    case FCP_MSG_ESTOP:
+        return FCP_STATE_ESTOP;
+    case FCP_MSG_CLEAR_FAULT:
+        return FCP_STATE_UNHOMED;
+    default:
+        return s;
     }
 }
 
 static void test_every_state(void)
 {
-    const uint8_t states[] = {FCP_STATE_UNHOMED, FCP_STATE_IDLE, FCP_STATE_MOVING, FCP_STATE_HOMING, FCP_STATE_FAULT,
-                              FCP_STATE_ESTOP};
+    const uint8_t states[] = {FCP_STATE_UNHOMED, FCP_STATE_IDLE,  FCP_STATE_MOVING,
+                              FCP_STATE_HOMING,  FCP_STATE_FAULT, FCP_STATE_ESTOP};
     unsigned pairs = 0;
     for (size_t si = 0; si < sizeof states; si++) {
         for (size_t k = 0; k < fcp_msg_info_count(); k++) {
             const fcp_msg_info_t *mi = fcp_msg_info_at(k);
-            if (mi->dir != FCP_DIR_REQUEST) continue;
+            if (mi->dir != FCP_DIR_REQUEST) {
+                continue;
+            }
             uint8_t s = states[si];
             struct tdev *d = in_state(s);
             fcp_msg_t req, rsp;
@@ -291,16 +349,28 @@ static void test_every_state(void)
                 EXPECT_EQ(rsp.u.error.state, s);
                 EXPECT_EQ(fw_core_state(&d->core), s);
                 EXPECT_EQ(d->hal.resets + d->hal.bootloaders, 0);
-                if (s != FCP_STATE_MOVING && s != FCP_STATE_HOMING) EXPECT_EQ(d->hal.steps_total, steps);
+                if (s != FCP_STATE_MOVING && s != FCP_STATE_HOMING) {
+                    EXPECT_EQ(d->hal.steps_total, steps);
+                }
             } else {
-                if (id != mi->reply) fprintf(stderr, "state %s request %s: got %s\n", fcp_state_name((fcp_state_t)s), mi->name,
-                                             id == FCP_MSG_ERROR ? fcp_err_name((fcp_err_t)rsp.u.error.error) : "?");
+                if (id != mi->reply) {
+                    fprintf(stderr, "state %s request %s: got %s\n", fcp_state_name((fcp_state_t)s), mi->name,
+                            id == FCP_MSG_ERROR ? fcp_err_name((fcp_err_t)rsp.u.error.error) : "?");
+                }
                 EXPECT_EQ(id, mi->reply);
                 uint8_t want = next_state(s, mi->id);
-                if (id == FCP_MSG_ACK) EXPECT_EQ(rsp.u.ack.state, want);
-                if (mi->id != FCP_MSG_REBOOT && mi->id != FCP_MSG_DETACH) EXPECT_EQ(fw_core_state(&d->core), want);
-                if (mi->id == FCP_MSG_REBOOT) EXPECT_EQ(d->hal.resets, 1);
-                if (mi->id == FCP_MSG_DETACH) EXPECT_EQ(d->hal.bootloaders, 1);
+                if (id == FCP_MSG_ACK) {
+                    EXPECT_EQ(rsp.u.ack.state, want);
+                }
+                if (mi->id != FCP_MSG_REBOOT && mi->id != FCP_MSG_DETACH) {
+                    EXPECT_EQ(fw_core_state(&d->core), want);
+                }
+                if (mi->id == FCP_MSG_REBOOT) {
+                    EXPECT_EQ(d->hal.resets, 1);
+                }
+                if (mi->id == FCP_MSG_DETACH) {
+                    EXPECT_EQ(d->hal.bootloaders, 1);
+                }
                 if (want != s || mi->id == FCP_MSG_HOME) { /* announced by STATE_CHANGED, after the response */
                     const fcp_msg_t *sc = tdev_event(d, FCP_MSG_STATE_CHANGED, 0);
                     uint8_t via = mi->id == FCP_MSG_HOME ? FCP_STATE_HOMING : want;
@@ -406,7 +476,9 @@ static void test_identify_and_events(void)
 static bool split_request_answered(bool uart, uint64_t pause_us)
 {
     struct tdev *d = tdev_new(3, HZ, 0);
-    if (uart) d->hal.ops.flags |= HAL_FLAG_UART_LINK;
+    if (uart) {
+        d->hal.ops.flags |= HAL_FLAG_UART_LINK;
+    }
     fcp_msg_t req;
     fcp_msg_init(&req, FCP_MSG_GET_STATUS, 77);
     uint8_t frame[FCP_MAX_FRAME];
@@ -432,7 +504,9 @@ static void test_split_frames(void)
 
 int main(int argc, char **argv)
 {
-    if (argc > 1) g_vectors = argv[1];
+    if (argc > 1) {
+        g_vectors = argv[1];
+    }
     test_vectors();
     test_every_state();
     test_duplicates();

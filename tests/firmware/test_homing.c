@@ -9,7 +9,7 @@
 #include "tdev.h"
 
 #define HZ 96000000u
-#define SW (-8000)   /* physical switch position (steps): 100 mm below the start at 80 steps/mm */
+#define SW (-8000) /* physical switch position (steps): 100 mm below the start at 80 steps/mm */
 
 /* Device with axis 0 (and 1) fitted with a min switch at SW, NO (active low) or NC (active high) wiring. */
 static struct tdev *setup(bool nc, uint64_t bounce_us, bool to_max)
@@ -36,7 +36,9 @@ static struct tdev *setup(bool nc, uint64_t bounce_us, bool to_max)
 static bool run_to_phase(struct tdev *d, uint8_t phase, uint64_t max_us)
 {
     for (uint64_t t = 0; t < max_us; t += 100) {
-        if (d->core.ho.phase == phase) return true;
+        if (d->core.ho.phase == phase) {
+            return true;
+        }
         tdev_run(d, 100);
     }
     return d->core.ho.phase == phase;
@@ -71,7 +73,8 @@ static void test_success(void)
             expect_success(d, 0, 0);
             EXPECT_EQ(fw_core_state(&d->core), FCP_STATE_IDLE);
             const fcp_msg_t *sc = tdev_event(d, FCP_MSG_STATE_CHANGED, tdev_count(d, FCP_MSG_STATE_CHANGED) - 1);
-            EXPECT(sc && sc->u.state_changed.old_state == FCP_STATE_HOMING && sc->u.state_changed.new_state == FCP_STATE_IDLE);
+            EXPECT(sc && sc->u.state_changed.old_state == FCP_STATE_HOMING &&
+                   sc->u.state_changed.new_state == FCP_STATE_IDLE);
             /* the slow touch ran at home_slow: 2 mm/s = 160 steps/s; the last 2 mm back-off at home_fast */
             uint64_t min_iv = UINT64_MAX;
             for (size_t k = 1; k < d->hal.log_len; k++) {
@@ -189,8 +192,12 @@ static void test_two_axes(void)
     /* axis 1 started only after axis 0 had finished */
     size_t last0 = 0, first1 = SIZE_MAX;
     for (size_t k = 0; k < d->hal.log_len; k++) {
-        if (d->hal.log[k].axis == 0) last0 = k;
-        if (d->hal.log[k].axis == 1 && first1 == SIZE_MAX) first1 = k;
+        if (d->hal.log[k].axis == 0) {
+            last0 = k;
+        }
+        if (d->hal.log[k].axis == 1 && first1 == SIZE_MAX) {
+            first1 = k;
+        }
     }
     EXPECT(first1 > last0);
     /* homing one of two configured axes ends UNHOMED */

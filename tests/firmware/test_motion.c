@@ -25,8 +25,8 @@ static struct tdev *setup(uint32_t hz, fcp_configure_axis_msg_t ax[3])
     struct tdev *d = tdev_new(3, hz, 4000000);
     for (uint8_t a = 0; a < 3; a++) {
         tdev_axis_defaults(&ax[a], a);
-        ax[a].steps_per_mm_milli = 80000u + 53125u * a;       /* 80, 133.125, 186.25 steps/mm */
-        ax[a].max_velocity_um_s = 100000u - 30000u * a;        /* 100, 70, 40 mm/s */
+        ax[a].steps_per_mm_milli = 80000u + 53125u * a; /* 80, 133.125, 186.25 steps/mm */
+        ax[a].max_velocity_um_s = 100000u - 30000u * a; /* 100, 70, 40 mm/s */
         ax[a].max_accel_um_s2 = 1000000u + 700000u * a;
         EXPECT_EQ(tdev_configure(d, a, &ax[a]), FCP_MSG_ACK);
     }
@@ -62,9 +62,15 @@ static void test_random_moves(uint32_t hz, int moves)
         memset(&m, 0, sizeof m);
         m.move_id = (uint16_t)i;
         m.axis_mask = (uint8_t)(1 + rnd(7));
-        for (unsigned a = 0; a < 3; a++) m.target_um[a] = (int32_t)rnd(300001);
-        if (rnd(3) == 0) m.max_velocity_um_s = (uint32_t)(1000 + rnd(100000));
-        if (rnd(3) == 0) m.max_accel_um_s2 = (uint32_t)(20000 + rnd(2000000));
+        for (unsigned a = 0; a < 3; a++) {
+            m.target_um[a] = (int32_t)rnd(300001);
+        }
+        if (rnd(3) == 0) {
+            m.max_velocity_um_s = (uint32_t)(1000 + rnd(100000));
+        }
+        if (rnd(3) == 0) {
+            m.max_accel_um_s2 = (uint32_t)(20000 + rnd(2000000));
+        }
         int64_t before[3];
         uint32_t dist[4] = {0}, lim_v[4] = {0}, lim_a[4] = {0};
         uint64_t spm[4] = {0};
@@ -74,8 +80,12 @@ static void test_random_moves(uint32_t hz, int moves)
             dist[a] = (uint32_t)(want > before[a] ? want - before[a] : before[a] - want);
             lim_v[a] = ax[a].max_velocity_um_s;
             lim_a[a] = ax[a].max_accel_um_s2;
-            if (m.max_velocity_um_s && m.max_velocity_um_s < lim_v[a]) lim_v[a] = m.max_velocity_um_s;
-            if (m.max_accel_um_s2 && m.max_accel_um_s2 < lim_a[a]) lim_a[a] = m.max_accel_um_s2;
+            if (m.max_velocity_um_s && m.max_velocity_um_s < lim_v[a]) {
+                lim_v[a] = m.max_velocity_um_s;
+            }
+            if (m.max_accel_um_s2 && m.max_accel_um_s2 < lim_a[a]) {
+                lim_a[a] = m.max_accel_um_s2;
+            }
             spm[a] = ax[a].steps_per_mm_milli;
         }
         struct mc_axis line[4];
@@ -89,14 +99,14 @@ static void test_random_moves(uint32_t hz, int moves)
         uint64_t first = 0, last = 0;
         for (unsigned a = 0; a < 3; a++) {
             int64_t want = (m.axis_mask & (1u << a)) ? steps_of(&ax[a], m.target_um[a]) : before[a];
-            EXPECT_EQ(d->hal.pos[a], want);                        /* exact step count */
+            EXPECT_EQ(d->hal.pos[a], want); /* exact step count */
             struct mc_result r = mc_check(&d->hal, from, d->hal.log_len, a, &line[a]);
             EXPECT_EQ(r.net, want - before[a]);
             EXPECT_EQ(r.steps, dist[a]); /* never a step back and forth */
             if (r.steps > 1) {
                 /* never faster than the axis limit or the move's cap: every interval >= f / v */
                 EXPECT((long double)r.min_interval * lim_v[a] * spm[a] >= (long double)hz * 1e6L);
-                EXPECT(r.worst <= 2.0L);                            /* within 2 ticks of the closed form */
+                EXPECT(r.worst <= 2.0L); /* within 2 ticks of the closed form */
                 worst = r.worst > worst ? r.worst : worst;
             }
             if (r.steps > 0) {
@@ -212,8 +222,12 @@ static void test_backlash(void)
             if (goal != start && reversing && clampable) {
                 int64_t over = from_max ? hi : lo;
                 int64_t expect = from_max ? goal + 80 : goal - 80; /* 1 mm at 80 steps/mm, clamped */
-                if (expect < 0) expect = 0;
-                if (expect > steps_of(&ax[0], 300000)) expect = steps_of(&ax[0], 300000);
+                if (expect < 0) {
+                    expect = 0;
+                }
+                if (expect > steps_of(&ax[0], 300000)) {
+                    expect = steps_of(&ax[0], 300000);
+                }
                 EXPECT_EQ(over, expect);
             }
             tdev_clear_events(d);
@@ -311,7 +325,9 @@ static void test_stop(void)
         /* after the STOP, intervals only grow (within a tick) */
         uint64_t prev = 0, last_iv = 0;
         for (size_t k = at; k < d->hal.log_len; k++) {
-            if (d->hal.log[k].axis != a) continue;
+            if (d->hal.log[k].axis != a) {
+                continue;
+            }
             if (prev != 0) {
                 uint64_t iv = d->hal.log[k].tick - prev;
                 EXPECT(last_iv == 0 || iv + 1 >= last_iv);
@@ -358,16 +374,24 @@ static void test_settle_trigger(void)
     unsigned nr = 0, nf = 0;
     for (size_t i = edges0; i < d->hal.edges_len; i++) {
         const struct thal_edge *e = &d->hal.edges[i];
-        if (e->out != HAL_OUT_TRIGGER) continue;
-        if (e->level && nr < 3) rise[nr++] = e->tick;
-        if (!e->level && nf < 3) fall[nf++] = e->tick;
+        if (e->out != HAL_OUT_TRIGGER) {
+            continue;
+        }
+        if (e->level && nr < 3) {
+            rise[nr++] = e->tick;
+        }
+        if (!e->level && nf < 3) {
+            fall[nf++] = e->tick;
+        }
     }
     EXPECT_EQ(nr, 3);
     EXPECT_EQ(nf, 3);
     EXPECT_EQ(rise[0] - last_step, thal_us(&d->hal, 7000)); /* the longest settle of the move's axes */
     for (unsigned i = 0; i < 3; i++) {
         EXPECT_EQ(fall[i] - rise[i], thal_us(&d->hal, 1500));
-        if (i) EXPECT_EQ(rise[i] - rise[i - 1], thal_us(&d->hal, 20000));
+        if (i) {
+            EXPECT_EQ(rise[i] - rise[i - 1], thal_us(&d->hal, 20000));
+        }
         const fcp_msg_t *tf = tdev_event(d, FCP_MSG_TRIGGER_FIRED, i);
         EXPECT(tf && tf->u.trigger_fired.move_id == 42 && tf->u.trigger_fired.index == i &&
                tf->u.trigger_fired.count == 3);

@@ -5,9 +5,9 @@
 #include <stdlib.h>
 
 #include "check.h"
-#include "motion_check.h"
 #include "fwcore/profile.h"
 #include "fwcore/wide.h"
+#include "motion_check.h"
 
 /* Analytic time (ticks) of step k of a D-step rest-to-rest trapezoid with acceleration a, cruise speed v. */
 static long double exact(long double f, long double a, long double v, uint32_t D, uint32_t k)
@@ -20,8 +20,12 @@ static long double exact(long double f, long double a, long double v, uint32_t D
 static long double wrapped_err(uint32_t t, long double ref)
 {
     long double e = (long double)t - fmodl(ref, 4294967296.0L);
-    if (e > 2147483648.0L) e -= 4294967296.0L;
-    if (e < -2147483648.0L) e += 4294967296.0L;
+    if (e > 2147483648.0L) {
+        e -= 4294967296.0L;
+    }
+    if (e < -2147483648.0L) {
+        e += 4294967296.0L;
+    }
     return e;
 }
 
@@ -46,7 +50,9 @@ static long double run_plan(uint32_t f, uint64_t pfx, uint64_t K, uint32_t D)
         n++;
         long double e = fabsl(wrapped_err(g.next, exact(f, ae, ve, D, n)));
         worst = e > worst ? e : worst;
-        if (n > 1) EXPECT((uint32_t)(g.next - prev) >= pmin);
+        if (n > 1) {
+            EXPECT((uint32_t)(g.next - prev) >= pmin);
+        }
         prev = g.next;
         profile_advance(&g, &p);
     }
@@ -60,9 +66,11 @@ static long double run_one(uint32_t f, uint64_t v, uint64_t a, uint32_t D)
 {
     uint32_t P;
     uint64_t K;
-    if (profile_params(f, v, 1, a, 1, &P, &K) != PROFILE_OK) return 0;
-    EXPECT(P * (uint64_t)v >= f);                /* cruise never faster than v */
-    EXPECT(K * (long double)a >= 2.0L * f * f);  /* acceleration never above a */
+    if (profile_params(f, v, 1, a, 1, &P, &K) != PROFILE_OK) {
+        return 0;
+    }
+    EXPECT(P * (uint64_t)v >= f);               /* cruise never faster than v */
+    EXPECT(K * (long double)a >= 2.0L * f * f); /* acceleration never above a */
     return run_plan(f, (uint64_t)P << 32, K, D);
 }
 
@@ -113,7 +121,7 @@ static void test_limits(void)
     uint64_t K;
     EXPECT_EQ(profile_params(96000000u, 0, 1, 1, 1, &P, &K), PROFILE_ERANGE);
     EXPECT_EQ(profile_params(999999u, 1, 1, 1, 1, &P, &K), PROFILE_ERANGE);
-    EXPECT_EQ(profile_params(96000000u, 1, 100, 1000, 1, &P, &K), PROFILE_ESLOW); /* 0.01 step/s */
+    EXPECT_EQ(profile_params(96000000u, 1, 100, 1000, 1, &P, &K), PROFILE_ESLOW);    /* 0.01 step/s */
     EXPECT_EQ(profile_params(96000000u, 50000, 1, 1, 1000, &P, &K), PROFILE_EACCEL); /* T_a far above 2^31 */
     struct profile p;
     EXPECT_EQ(profile_plan(&p, 0, 1000ull << 32, 1000000), PROFILE_ERANGE);
@@ -135,7 +143,9 @@ static void test_stop(void)
         struct profile_gen g;
         EXPECT_EQ(profile_plan(&p, D, (uint64_t)P << 32, K), PROFILE_OK);
         profile_start(&g, &p);
-        for (uint32_t k = 1; k < at; k++) profile_advance(&g, &p);
+        for (uint32_t k = 1; k < at; k++) {
+            profile_advance(&g, &p);
+        }
         uint32_t pending = g.next, prev = 0;
         uint32_t promised = profile_stop(&g, &p);
         EXPECT(g.next == pending);
@@ -144,7 +154,9 @@ static void test_stop(void)
             if (n > 0) {
                 uint32_t iv = g.next - prev;
                 EXPECT(iv >= P);
-                if (n > 1 && g.phase == PROFILE_DECEL) EXPECT(iv + 1 >= last_iv); /* slowing down */
+                if (n > 1 && g.phase == PROFILE_DECEL) {
+                    EXPECT(iv + 1 >= last_iv); /* slowing down */
+                }
                 last_iv = iv;
             }
             prev = g.next;
@@ -165,7 +177,9 @@ static void test_isqrt_and_muldiv(void)
         uint32_t r = profile_isqrt64(m);
         EXPECT((uint64_t)r * r <= m && ((uint64_t)r + 1) * ((uint64_t)r + 1) > m);
         uint32_t hint = r + (uint32_t)rnd(1000000);
-        if (hint < r) hint = r;
+        if (hint < r) {
+            hint = r;
+        }
         EXPECT_EQ(profile_isqrt_down(m, hint), r);
     }
     for (int i = 0; i < 100000; i++) {
@@ -174,11 +188,15 @@ static void test_isqrt_and_muldiv(void)
         bool ok;
         uint64_t fl = wide_muldiv(a, b, c, false, &ok);
         EXPECT(ok == (q <= UINT64_MAX));
-        if (ok) EXPECT(fl == (uint64_t)q);
+        if (ok) {
+            EXPECT(fl == (uint64_t)q);
+        }
         uint64_t ce = wide_muldiv(a, b, c, true, &ok);
         unsigned __int128 qc = q + (rem != 0);
         EXPECT(ok == (qc <= UINT64_MAX));
-        if (ok) EXPECT(ce == (uint64_t)qc);
+        if (ok) {
+            EXPECT(ce == (uint64_t)qc);
+        }
     }
     bool ok;
     (void)wide_muldiv(1, 1, 0, false, &ok);

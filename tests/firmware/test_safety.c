@@ -7,9 +7,9 @@
 #include "check.h"
 #include "tdev.h"
 
-#define HZ 96000000u
-#define SW_MIN (-8000)  /* physical min switch (home) */
-#define SW_MAX 20000    /* physical max switch: 350 mm above the min switch */
+#define HZ     96000000u
+#define SW_MIN (-8000) /* physical min switch (home) */
+#define SW_MAX 20000   /* physical max switch: 350 mm above the min switch */
 
 /* Axis 0 with min and max switches (NO, active low), homed so that the min switch is 0 mm; axis 1 plain. */
 static struct tdev *setup(void)
@@ -48,7 +48,9 @@ static void set_aux(struct tdev *d, uint8_t mask, uint8_t value)
 
 static void expect_aux_off(const struct tdev *d)
 {
-    for (unsigned n = 0; n < HAL_MAX_AUX_OUT; n++) EXPECT(!d->hal.out[HAL_OUT_AUX0 + n]);
+    for (unsigned n = 0; n < HAL_MAX_AUX_OUT; n++) {
+        EXPECT(!d->hal.out[HAL_OUT_AUX0 + n]);
+    }
     EXPECT(!d->hal.out[HAL_OUT_TRIGGER]);
 }
 
@@ -73,7 +75,9 @@ static uint64_t start_cruise(struct tdev *d, int32_t target_um)
 static size_t steps_after(const struct tdev *d, uint64_t tick)
 {
     size_t n = 0;
-    for (size_t k = 0; k < d->hal.log_len; k++) n += d->hal.log[k].tick >= tick;
+    for (size_t k = 0; k < d->hal.log_len; k++) {
+        n += d->hal.log[k].tick >= tick;
+    }
     return n;
 }
 
@@ -145,7 +149,9 @@ static void test_estop_command(void)
     EXPECT(d->hal.stop_tick - t_cmd <= period); /* stepping ceased within one step period (here: at once) */
     EXPECT(d->hal.log[d->hal.log_len - 1].tick + period >= t_cmd);
     expect_aux_off(d);
-    for (unsigned a = 0; a < 2; a++) EXPECT(!d->hal.out[HAL_OUT_ENABLE0 + a]); /* drivers off */
+    for (unsigned a = 0; a < 2; a++) {
+        EXPECT(!d->hal.out[HAL_OUT_ENABLE0 + a]); /* drivers off */
+    }
     const fcp_msg_t *done = tdev_event(d, FCP_MSG_MOVE_DONE, 0);
     EXPECT(done && done->u.move_done.result == FCP_MOVE_ABORTED);
     EXPECT_EQ(tdev_count(d, FCP_MSG_FAULT), 0); /* a commanded e-stop is not a fault */
@@ -169,13 +175,17 @@ static void test_estop_input(bool exti)
     thal_run(&d->hal, t_press - d->hal.now);
     d->hal.stops = 0;
     thal_pins(&d->hal, 0, HAL_IN_ESTOP); /* pressed = LOW */
-    if (exti) fw_core_input_isr(&d->core);
+    if (exti) {
+        fw_core_input_isr(&d->core);
+    }
     tdev_run(d, 100000);
     EXPECT_EQ(steps_after(d, t_press), 0);
     EXPECT(d->hal.stops >= 1);
     uint64_t latency = d->hal.stop_tick - t_press;
-    EXPECT(latency <= period);                  /* within one step period */
-    if (exti) EXPECT_EQ(latency, 0);            /* the EXTI hook halts immediately */
+    EXPECT(latency <= period); /* within one step period */
+    if (exti) {
+        EXPECT_EQ(latency, 0); /* the EXTI hook halts immediately */
+    }
     EXPECT_EQ(fw_core_state(&d->core), FCP_STATE_ESTOP);
     const fcp_msg_t *f = tdev_event(d, FCP_MSG_FAULT, 0);
     EXPECT(f && f->u.fault.fault == FCP_FAULT_ESTOP_INPUT);

@@ -241,8 +241,8 @@ void thal_init(struct thal *t, unsigned axes, uint32_t hz, struct thal_step *log
     o->board_uid[1] = 2;
     o->board_uid[2] = 3;
     o->flags = HAL_FLAG_DFU | HAL_FLAG_PERSISTENT;
-    o->inputs_present = HAL_IN_ESTOP | HAL_IN_INTERLOCK | HAL_IN_AUX(0) | HAL_IN_AUX(1) | HAL_IN_DRIVER_FAULT |
-                        HAL_IN_POWER_GOOD;
+    o->inputs_present =
+        HAL_IN_ESTOP | HAL_IN_INTERLOCK | HAL_IN_AUX(0) | HAL_IN_AUX(1) | HAL_IN_DRIVER_FAULT | HAL_IN_POWER_GOOD;
     o->outputs_present = (1u << HAL_OUT_TRIGGER);
     for (unsigned n = 0; n < HAL_MAX_AUX_OUT; n++) {
         o->outputs_present |= 1u << (HAL_OUT_AUX0 + n);

@@ -18,24 +18,24 @@
 #include "hal.h"
 
 #define THAL_SLOT_SIZE 1024u
-#define THAL_HOST_BUF 65536u
+#define THAL_HOST_BUF  65536u
 
 /** One logged step pulse. */
 struct thal_step {
-    uint64_t tick;   /**< virtual tick of the pulse */
+    uint64_t tick; /**< virtual tick of the pulse */
     uint8_t axis;
-    int8_t dir;      /**< +1 / -1 (direction pin when the pulse came) */
+    int8_t dir; /**< +1 / -1 (direction pin when the pulse came) */
 };
 
 /** One limit switch of the model. */
 struct thal_switch {
     bool present;
-    bool active_low;     /**< electrical level when pressed is LOW (configure LIMIT_ACTIVE_LOW accordingly) */
-    int64_t at;          /**< pressed when the axis position (steps) is <= at (min side) / >= at (max side) */
-    uint64_t bounce_ticks; /**< after each physical change the level chatters this long */
-    bool stuck;          /**< reads pressed whatever the position */
-    bool missing;        /**< never reads pressed */
-    bool pressed;        /**< physical state (updated on every step) */
+    bool active_low;        /**< electrical level when pressed is LOW (configure LIMIT_ACTIVE_LOW accordingly) */
+    int64_t at;             /**< pressed when the axis position (steps) is <= at (min side) / >= at (max side) */
+    uint64_t bounce_ticks;  /**< after each physical change the level chatters this long */
+    bool stuck;             /**< reads pressed whatever the position */
+    bool missing;           /**< never reads pressed */
+    bool pressed;           /**< physical state (updated on every step) */
     uint64_t chatter_until; /**< the level is random before this tick (set on each physical change) */
 };
 
@@ -50,14 +50,14 @@ struct thal_edge {
 struct thal {
     struct hal_ops ops;
     struct fw_core *core;
-    uint64_t now;                 /**< virtual time, ticks */
+    uint64_t now; /**< virtual time, ticks */
     uint32_t hz;
     bool armed;
     uint64_t armed_at;
-    uint64_t isr_latency;         /**< ticks added to timer_now() inside the interrupt (overrun tests) */
-    uint64_t poll_ticks;          /**< virtual main-loop period */
+    uint64_t isr_latency; /**< ticks added to timer_now() inside the interrupt (overrun tests) */
+    uint64_t poll_ticks;  /**< virtual main-loop period */
     uint64_t next_poll;
-    uint32_t max_arm_ahead;       /**< largest timer_arm delay seen (HAL contract: <= 2^30) */
+    uint32_t max_arm_ahead; /**< largest timer_arm delay seen (HAL contract: <= 2^30) */
     /* axes */
     int64_t pos[HAL_MAX_AXES];
     bool dir[HAL_MAX_AXES];
@@ -72,22 +72,22 @@ struct thal {
     struct thal_edge edges[4096];
     size_t edges_len;
     /* link */
-    uint8_t host[THAL_HOST_BUF];  /**< bytes the device sent, not yet taken by the test */
+    uint8_t host[THAL_HOST_BUF]; /**< bytes the device sent, not yet taken by the test */
     size_t host_len;
-    size_t tx_limit;              /**< max bytes link_tx accepts per call (0 = no limit) */
+    size_t tx_limit; /**< max bytes link_tx accepts per call (0 = no limit) */
     /* flash */
     uint8_t flash[HAL_CONFIG_SLOTS][THAL_SLOT_SIZE];
-    long cut_after_bytes;         /**< >= 0: power fails when this many more bytes were programmed */
-    long cut_erase;               /**< >= 0: the next erase is cut after this many bytes */
-    bool power_off;               /**< the cut happened: flash ops fail from now on */
+    long cut_after_bytes; /**< >= 0: power fails when this many more bytes were programmed */
+    long cut_erase;       /**< >= 0: the next erase is cut after this many bytes */
+    bool power_off;       /**< the cut happened: flash ops fail from now on */
     uint32_t rng;
     uint32_t erases, programs;
     /* system */
     int irq_depth;
     int resets, bootloaders;
     int kicks;
-    uint64_t stop_tick;           /**< virtual time of the first timer_stop() since stops was last set to 0 */
-    uint32_t stops;               /**< timer_stop() calls (the core halting the stepper) */
+    uint64_t stop_tick; /**< virtual time of the first timer_stop() since stops was last set to 0 */
+    uint32_t stops;     /**< timer_stop() calls (the core halting the stepper) */
 };
 
 /** Fill the HAL for `axes` axes at `hz` ticks/s, all inputs present at their inactive levels (limit switches

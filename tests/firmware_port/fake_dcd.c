@@ -134,11 +134,16 @@ void host_setup(struct usbd *dev, const uint8_t setup[8])
     usbd_on_setup(dev, setup);
 }
 
-struct ctrl_result control(struct usbd *dev, uint8_t rt, uint8_t req, uint16_t value, uint16_t index,
-                           uint16_t length)
+struct ctrl_result control(struct usbd *dev, uint8_t rt, uint8_t req, uint16_t value, uint16_t index, uint16_t length)
 {
-    const uint8_t setup[8] = {rt, req, (uint8_t)value, (uint8_t)(value >> 8), (uint8_t)index,
-                              (uint8_t)(index >> 8), (uint8_t)length, (uint8_t)(length >> 8)};
+    const uint8_t setup[8] = {rt,
+                              req,
+                              (uint8_t)value,
+                              (uint8_t)(value >> 8),
+                              (uint8_t)index,
+                              (uint8_t)(index >> 8),
+                              (uint8_t)length,
+                              (uint8_t)(length >> 8)};
     host_setup(dev, setup);
     return drain_ep0(dev);
 }

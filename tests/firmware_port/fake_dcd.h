@@ -30,20 +30,19 @@ void fake_dcd_reset(void);
 
 /* Outcome of one control transfer played by control(). */
 struct ctrl_result {
-    bool stalled;        /* the device refused the request */
-    bool acked;          /* no-data request answered with a zero-length status packet */
-    uint8_t data[1024];  /* data stage bytes */
+    bool stalled;       /* the device refused the request */
+    bool acked;         /* no-data request answered with a zero-length status packet */
+    uint8_t data[1024]; /* data stage bytes */
     size_t len;
-    unsigned packets;    /* data-stage packets, the terminating zero-length one included */
-    bool zlp;            /* the data stage ended with a zero-length packet */
+    unsigned packets; /* data-stage packets, the terminating zero-length one included */
+    bool zlp;         /* the data stage ended with a zero-length packet */
 };
 
 /* Delivers one SETUP packet as the controller would (EP0 stall and pending transfers cleared first). */
 void host_setup(struct usbd *dev, const uint8_t setup[8]);
 
 /* Plays a whole control transfer against dev: SETUP, every IN data packet, the host's status packet. */
-struct ctrl_result control(struct usbd *dev, uint8_t rt, uint8_t req, uint16_t value, uint16_t index,
-                           uint16_t length);
+struct ctrl_result control(struct usbd *dev, uint8_t rt, uint8_t req, uint16_t value, uint16_t index, uint16_t length);
 
 /* Completes the current EP0 IN transfer if one is pending (used after usbd_control_send in tests). */
 struct ctrl_result drain_ep0(struct usbd *dev);

@@ -16,7 +16,9 @@ static const uint8_t status_payload[36] = {3, 0, 1, 1, 0, 1, 0, 0, 0, 0, 7, 0, 0
 static bool on_safety(void *ctx, uint8_t request_id)
 {
     (void)ctx;
-    if (safety_calls < sizeof safety_ids) safety_ids[safety_calls] = request_id;
+    if (safety_calls < sizeof safety_ids) {
+        safety_ids[safety_calls] = request_id;
+    }
     safety_calls++;
     return request_id == FCP_MSG_STOP || request_id == FCP_MSG_ESTOP;
 }
@@ -219,10 +221,10 @@ static void test_status_and_halt(void)
     EXPECT(control(&dev, 0x02, 1, 0, FCP_USB_EP_IN, 0).acked); /* CLEAR_FEATURE */
     EXPECT(!fake_in[1].stalled);
     EXPECT_EQ(control(&dev, 0x82, 0, 0, FCP_USB_EP_IN, 2).data[0], 0);
-    EXPECT(control(&dev, 0x82, 0, 0, 0x82, 2).stalled);  /* no such endpoint */
+    EXPECT(control(&dev, 0x82, 0, 0, 0x82, 2).stalled); /* no such endpoint */
     EXPECT(control(&dev, 0x02, 3, 0, 0x02, 0).stalled);
-    EXPECT(control(&dev, 0x00, 3, 1, 0, 0).stalled);     /* DEVICE_REMOTE_WAKEUP unsupported */
-    EXPECT(control(&dev, 0x81, 0, 0, 2, 2).stalled);     /* interface 2 does not exist */
+    EXPECT(control(&dev, 0x00, 3, 1, 0, 0).stalled); /* DEVICE_REMOTE_WAKEUP unsupported */
+    EXPECT(control(&dev, 0x81, 0, 0, 2, 2).stalled); /* interface 2 does not exist */
     EXPECT_EQ(control(&dev, 0x81, 0, 0, 1, 2).len, 2);
     /* SET_INTERFACE returns the interface's endpoints to their defaults, halt included (USB 2.0 §9.1.1.5). */
     EXPECT(control(&dev, 0x02, 3, 0, FCP_USB_EP_OUT, 0).acked);

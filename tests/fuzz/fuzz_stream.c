@@ -17,7 +17,9 @@ static fcp_err_t handle(void *ctx, const fcp_msg_t *req, fcp_msg_t *rsp, fcp_dia
 {
     (void)diag;
     (*(unsigned *)ctx)++;
-    if (rsp->id == FCP_MSG_MOVE_QUEUED) rsp->u.move_queued.move_id = req->u.move.move_id;
+    if (rsp->id == FCP_MSG_MOVE_QUEUED) {
+        rsp->u.move_queued.move_id = req->u.move.move_id;
+    }
     return (*(unsigned *)ctx & 3u) == 0 ? FCP_ERR_QUEUE_FULL : FCP_ERR_OK; /* unfilled data responses: INTERNAL */
 }
 
@@ -28,14 +30,20 @@ static void check_frame(const fcp_frame_t *f, fcp_server_t *srv)
     uint8_t again[FCP_MAX_FRAME], rsp[FCP_MAX_FRAME];
     size_t n = 0;
     if (fcp_msg_from_frame(f, &m, &d) == FCP_ERR_OK) {
-        if (fcp_msg_encode(&m, again, sizeof again, &n, NULL) != FCP_ERR_OK) abort();
-        if (n != FCP_OVERHEAD + f->len || memcmp(again + FCP_HEADER_SIZE, f->payload, f->len) != 0) abort();
+        if (fcp_msg_encode(&m, again, sizeof again, &n, NULL) != FCP_ERR_OK) {
+            abort();
+        }
+        if (n != FCP_OVERHEAD + f->len || memcmp(again + FCP_HEADER_SIZE, f->payload, f->len) != 0) {
+            abort();
+        }
     } else if (d.field != FCP_NONE_U8 && (fcp_msg_info(f->id) == NULL || d.field >= fcp_msg_info(f->id)->field_count)) {
         abort();
     }
     if (fcp_server_process(srv, f, rsp, sizeof rsp, &n) != FCP_ERR_NO_SPACE) {
         fcp_msg_t r;
-        if (n == 0 || fcp_msg_decode(rsp, n, &r, NULL, NULL) != FCP_ERR_OK || r.seq != f->seq) abort();
+        if (n == 0 || fcp_msg_decode(rsp, n, &r, NULL, NULL) != FCP_ERR_OK || r.seq != f->seq) {
+            abort();
+        }
     }
 }
 
@@ -49,7 +57,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fcp_frame_t f;
     size_t used = 0;
     if (fcp_frame_decode(data, size, &f, &used) == FCP_ERR_OK) {
-        if (used > size) abort();
+        if (used > size) {
+            abort();
+        }
         check_frame(&f, &srv);
     }
     fcp_stream_t s;
@@ -60,9 +70,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fcp_err_t e;
         do {
             e = fcp_stream_feed(&s, data + pos, end - pos, &used, &f);
-            if (used > end - pos) abort();
+            if (used > end - pos) {
+                abort();
+            }
             pos += used;
-            if (e == FCP_ERR_OK) check_frame(&f, &srv);
+            if (e == FCP_ERR_OK) {
+                check_frame(&f, &srv);
+            }
         } while (e != FCP_ERR_AGAIN);
     }
     (void)fcp_stream_flush(&s);

@@ -127,7 +127,7 @@ static void test_errors(void)
     /* Nothing stays requested after a failed open: GPIO7 is free again. */
     m.lines[FC_GPIO_RELAY].line = NULL;
     EXPECT_OK(fc_gpio_open(&m, &h, err, sizeof err));
-    EXPECT_EQ(fc_gpio_set(h, FC_GPIO_RELAY, 1), FC_ERR_STATE);  /* not configured */
+    EXPECT_EQ(fc_gpio_set(h, FC_GPIO_RELAY, 1), FC_ERR_STATE); /* not configured */
     int v;
     EXPECT_EQ(fc_gpio_get(h, FC_GPIO_TRIGGER, &v), FC_ERR_STATE); /* an output */
     fc_gpio_close(h);
@@ -150,9 +150,13 @@ int main(void)
     fc_gpio *g = NULL, *jig = NULL;
     fc_gpio_config hc = head_config(), jc = jig_config();
     EXPECT_OK(fc_gpio_open(&jc, &jig, err, sizeof err));
-    if (!jig) fprintf(stderr, "jig: %s\n", err);
+    if (!jig) {
+        fprintf(stderr, "jig: %s\n", err);
+    }
     EXPECT_OK(fc_gpio_open(&hc, &g, err, sizeof err));
-    if (!g) fprintf(stderr, "head: %s\n", err);
+    if (!g) {
+        fprintf(stderr, "head: %s\n", err);
+    }
     if (g && jig) {
         test_trigger_strobe(g);
         test_relay_interlock(g, jig);

@@ -10,9 +10,9 @@
 #include "filtercam/hdr.h"
 #include "sensor_model.h"
 
-#define W 512
-#define H 256
-#define N (W * H)
+#define W      512
+#define H      256
+#define N      (W * H)
 #define FRAMES 5
 
 typedef struct scene {
@@ -33,8 +33,14 @@ static void make_scene(scene *s, uint64_t seed)
         s->dark_e[j] = (float)(20.0 * (0.5 + sm_unit(&seed)));
         s->flat[j] = (float)(1.0 + 0.01 * sm_gauss(&seed));
     }
-    s->sensor = (sm_sensor){.width = W, .height = H, .gain = 2.0, .read_noise = 3.0, .full_well = 30000,
-                            .black = s->black, .dark_e = s->dark_e, .flat = s->flat};
+    s->sensor = (sm_sensor){.width = W,
+                            .height = H,
+                            .gain = 2.0,
+                            .read_noise = 3.0,
+                            .full_well = 30000,
+                            .black = s->black,
+                            .dark_e = s->dark_e,
+                            .flat = s->flat};
     EXPECT_OK(fc_calibration_init(&s->cal, W, H, 0.0));
     s->cal.gain = 2.0;
     s->cal.read_noise = sqrt(9.0 + 1.0 / 12.0);
@@ -63,7 +69,9 @@ static fc_hdr_options options(void)
 
 static void frames_of(const scene *s, fc_hdr_frame *f)
 {
-    for (int i = 0; i < FRAMES; ++i) f[i] = (fc_hdr_frame){.data = s->raw[i], .stride = W, .exposure_s = s->t[i]};
+    for (int i = 0; i < FRAMES; ++i) {
+        f[i] = (fc_hdr_frame){.data = s->raw[i], .stride = W, .exposure_s = s->t[i]};
+    }
 }
 
 /* The noise model's variance of the merge at the true irradiance, over the samples the merge could use. */
@@ -75,7 +83,9 @@ static double predicted_var(const scene *s, size_t j)
     for (int i = 0; i < FRAMES; ++i) {
         const double sig = s->t[i] * (ga * s->phi[j] + c->dark_rate[j]), var = c->gain * sig + r2;
         const double head = c->saturation - c->black[j] - sig;
-        if (s->raw[i][j] < c->saturation && head > 3.0 * sqrt(var)) sum += (ga * s->t[i]) * (ga * s->t[i]) / var;
+        if (s->raw[i][j] < c->saturation && head > 3.0 * sqrt(var)) {
+            sum += (ga * s->t[i]) * (ga * s->t[i]) / var;
+        }
     }
     return 1.0 / sum;
 }
@@ -105,9 +115,10 @@ static void test_residuals(scene *s, float *irr, float *var)
     }
     const double mean = sum / N, variance = sum2 / N - mean * mean;
     const double rmean = rsum / N, rvariance = rsum2 / N - rmean * rmean;
-    fprintf(stderr, "%s kernel, normalised residuals over %d pixels: mean %.4f, variance %.4f (σ at the truth); "
-            "mean %.4f, variance %.4f (reported σ)\n", g_kernel == FC_HDR_KERNEL_AVX2 ? "AVX2" : "portable", N, mean,
-            variance, rmean, rvariance);
+    fprintf(stderr,
+            "%s kernel, normalised residuals over %d pixels: mean %.4f, variance %.4f (σ at the truth); "
+            "mean %.4f, variance %.4f (reported σ)\n",
+            g_kernel == FC_HDR_KERNEL_AVX2 ? "AVX2" : "portable", N, mean, variance, rmean, rvariance);
     EXPECT_NEAR(mean, 0.0, 0.01);
     EXPECT_NEAR(variance, 1.0, 0.05);
     EXPECT_NEAR(rmean, 0.0, 0.02);
@@ -119,12 +130,14 @@ static void test_saturated_no_leak(scene *s, const float *irr, const float *var)
 {
     size_t rewritten = 0;
     uint64_t seed = 99;
-    for (int i = 0; i < FRAMES; ++i)
-        for (size_t j = 0; j < N; ++j)
+    for (int i = 0; i < FRAMES; ++i) {
+        for (size_t j = 0; j < N; ++j) {
             if (s->raw[i][j] >= s->cal.saturation) {
                 s->raw[i][j] = (uint16_t)(s->cal.saturation + (65535 - s->cal.saturation) * sm_unit(&seed));
                 rewritten++;
             }
+        }
+    }
     EXPECT(rewritten > N / 2); /* the long frames are saturated over much of the image */
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
@@ -152,7 +165,9 @@ static void test_threads_identical(const scene *s, const float *irr)
 static void test_defects_and_all_saturated(scene *s)
 {
     s->cal.defect[7] = FC_DEFECT_HOT;
-    for (int i = 0; i < FRAMES; ++i) s->raw[i][11] = 65535;
+    for (int i = 0; i < FRAMES; ++i) {
+        s->raw[i][11] = 65535;
+    }
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
     float *irr = malloc(N * sizeof *irr), *var = malloc(N * sizeof *var);
@@ -199,8 +214,11 @@ static void test_kernels_agree(const scene *s, const float *irr_avx2, const floa
     size_t flipped = 0;
     for (size_t j = 0; j < N; ++j) {
         const double d = fabs((double)irr_avx2[j] - irr_portable[j]) / sqrt(predicted_var(s, j));
-        if (d > 1e-3) flipped++;
-        else worst = d > worst ? d : worst;
+        if (d > 1e-3) {
+            flipped++;
+        } else {
+            worst = d > worst ? d : worst;
+        }
     }
     fprintf(stderr, "AVX2 and portable kernels differ by %.2g σ at most, except %zu pixels\n", worst, flipped);
     EXPECT(worst < 1e-3);
@@ -214,12 +232,13 @@ static void test_kernels_agree(const scene *s, const float *irr_avx2, const floa
     crop.gain = s->cal.gain;
     crop.read_noise = s->cal.read_noise;
     crop.saturation = s->cal.saturation;
-    for (size_t y = 0; y < H; ++y)
+    for (size_t y = 0; y < H; ++y) {
         for (size_t x = 0; x < CW; ++x) {
             crop.black[y * CW + x] = s->cal.black[y * W + x];
             crop.dark_rate[y * CW + x] = s->cal.dark_rate[y * W + x];
             crop.flat[y * CW + x] = s->cal.flat[y * W + x];
         }
+    }
     fc_hdr_frame f[FRAMES];
     frames_of(s, f); /* stride W: the crop reads the first CW columns */
     fc_hdr_options opt;
@@ -228,11 +247,12 @@ static void test_kernels_agree(const scene *s, const float *irr_avx2, const floa
     float *irr = malloc(N * sizeof *irr);
     EXPECT_OK(fc_hdr_merge(&crop, f, FRAMES, &opt, irr, NULL, W, NULL, NULL, 0));
     size_t mismatched = 0;
-    for (size_t y = 0; y < H; ++y)
+    for (size_t y = 0; y < H; ++y) {
         for (size_t x = 0; x < CW; ++x) {
             const float want = x < (CW & ~7u) ? irr_avx2[y * W + x] : irr_portable[y * W + x];
             mismatched += memcmp(&irr[y * W + x], &want, sizeof want) != 0;
         }
+    }
     EXPECT_EQ(mismatched, 0);
     free(irr);
     fc_calibration_free(&crop);
@@ -253,12 +273,13 @@ static void test_bad_input(scene *s)
     f[1].stride = W - 1;
     EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, NULL, W, NULL, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
     frames_of(s, f);
-    EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, NULL, W - 1, NULL, err, sizeof err),
-              FC_ERR_INVALID_ARGUMENT);
+    EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, NULL, W - 1, NULL, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
     fc_hdr_options opt;
     fc_hdr_options_default(&opt);
     float table[1000];
-    for (int z = 0; z < 1000; ++z) table[z] = (float)z;
+    for (int z = 0; z < 1000; ++z) {
+        table[z] = (float)z;
+    }
     opt.response = table;
     opt.response_size = 1000;
     EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, &opt, irr, NULL, W, NULL, err, sizeof err), FC_ERR_FORMAT);
@@ -283,13 +304,19 @@ int main(void)
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
     const int have_avx2 = fc_hdr_merge(&s->cal, f, FRAMES, &probe, irr, NULL, W, NULL, NULL, 0) == FC_OK;
-    if (!have_avx2) fprintf(stderr, "no AVX2/FMA on this CPU or build: the portable kernel only\n");
+    if (!have_avx2) {
+        fprintf(stderr, "no AVX2/FMA on this CPU or build: the portable kernel only\n");
+    }
     for (int k = 0; k < 1 + have_avx2; ++k) {
         g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
         test_residuals(s, irr, var);
         test_threads_identical(s, irr);
-        if (k == 0) memcpy(irr_portable, irr, N * sizeof *irr);
-        if (k == 1) test_kernels_agree(s, irr, irr_portable);
+        if (k == 0) {
+            memcpy(irr_portable, irr, N * sizeof *irr);
+        }
+        if (k == 1) {
+            test_kernels_agree(s, irr, irr_portable);
+        }
         test_saturated_no_leak(s, irr, var);
         test_underexposed(s);
     }

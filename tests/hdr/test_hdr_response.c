@@ -8,8 +8,8 @@
 #include "filtercam/hdr.h"
 #include "sensor_model.h"
 
-#define P 300
-#define FR 8
+#define P      300
+#define FR     8
 #define LEVELS 256
 
 /* The camera: code = round(255·(X/X_s)^(1/2.2) + 0.3·noise), X = Φ·t, clipped to [0, 255]. */
@@ -25,10 +25,14 @@ int main(void)
     static uint16_t codes[FR][P];
     const uint16_t *rows[FR];
     double t[FR], phi[P];
-    for (int k = 0; k < P; ++k) phi[k] = pow(10.0, 1.0 + 2.0 * sm_unit(&seed));
+    for (int k = 0; k < P; ++k) {
+        phi[k] = pow(10.0, 1.0 + 2.0 * sm_unit(&seed));
+    }
     for (int i = 0; i < FR; ++i) {
         t[i] = 0.05 * pow(2.0, i);
-        for (int k = 0; k < P; ++k) codes[i][k] = code_of(phi[k] * t[i], &seed);
+        for (int k = 0; k < P; ++k) {
+            codes[i][k] = code_of(phi[k] * t[i], &seed);
+        }
         rows[i] = codes[i];
     }
     double curve[LEVELS];
@@ -52,7 +56,9 @@ int main(void)
     static uint16_t img[FR][128];
     fc_hdr_frame f[FR];
     for (int i = 0; i < FR; ++i) {
-        for (int j = 0; j < 128; ++j) img[i][j] = code_of((j < 64 ? 20.0 : 200.0) * t[i], &seed);
+        for (int j = 0; j < 128; ++j) {
+            img[i][j] = code_of((j < 64 ? 20.0 : 200.0) * t[i], &seed);
+        }
         f[i] = (fc_hdr_frame){.data = img[i], .stride = 64, .exposure_s = t[i]};
     }
     fc_hdr_options opt;

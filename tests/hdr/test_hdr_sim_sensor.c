@@ -11,11 +11,11 @@
 #include "filtercam/hdr.h"
 #include "filtercam/sensor_model.h"
 
-#define W 512
-#define H 256
-#define N (W * H)
-#define FRAMES 5
-#define PLANCK 6.62607015e-34
+#define W           512
+#define H           256
+#define N           (W * H)
+#define FRAMES      5
+#define PLANCK      6.62607015e-34
 #define LIGHT_SPEED 299792458.0
 
 static double irr_wm2[N], dark_field[N], flat_field[N];
@@ -53,8 +53,9 @@ static double predicted_var(const fc_calibration *c, size_t j)
     double sum = 0;
     for (int i = 0; i < FRAMES; ++i) {
         const double sig = times[i] * (ga * phi_true[j] + c->dark_rate[j]), var = c->gain * sig + r2;
-        if (raw[i][j] < c->saturation && c->saturation - c->black[j] - sig > 3.0 * sqrt(var))
+        if (raw[i][j] < c->saturation && c->saturation - c->black[j] - sig > 3.0 * sqrt(var)) {
             sum += (ga * times[i]) * (ga * times[i]) / var;
+        }
     }
     return 1.0 / sum;
 }
@@ -64,7 +65,9 @@ static void residuals(const fc_calibration *cal, const float *irr, double *mean,
     double s = 0, s2 = 0;
     *n = 0;
     for (size_t j = 0; j < N; ++j) {
-        if (cal->defect[j]) continue;
+        if (cal->defect[j]) {
+            continue;
+        }
         const double r = (irr[j] - phi_true[j]) / sqrt(predicted_var(cal, j));
         s += r;
         s2 += r * r;
@@ -104,9 +107,11 @@ static void fit_calibration(const fc_sensor *s, const fc_calibration *truth, fc_
     }
     fc_linearity lin;
     EXPECT_OK(fc_calibration_fit_flat(cal, flats, FLATS, 0.5, &lin, err, sizeof err));
-    fprintf(stderr, "fitted: gain %.4f (truth %.4f), read noise %.3f DN (truth %.3f), saturation %.0f, "
-            "linearity %.2g\n", cal->gain, m->conversion_dn_per_e, cal->read_noise, truth->read_noise,
-            cal->saturation, lin.max_rel_deviation);
+    fprintf(stderr,
+            "fitted: gain %.4f (truth %.4f), read noise %.3f DN (truth %.3f), saturation %.0f, "
+            "linearity %.2g\n",
+            cal->gain, m->conversion_dn_per_e, cal->read_noise, truth->read_noise, cal->saturation,
+            lin.max_rel_deviation);
     EXPECT_NEAR(cal->gain, m->conversion_dn_per_e, 0.02 * m->conversion_dn_per_e);
     EXPECT_NEAR(cal->read_noise, truth->read_noise, 0.05 * truth->read_noise);
     EXPECT(lin.max_rel_deviation < 0.01);
@@ -114,8 +119,12 @@ static void fit_calibration(const fc_sensor *s, const fc_calibration *truth, fc_
     double d2 = 0;
     size_t good = 0, missed = 0;
     for (size_t j = 0; j < N; ++j) {
-        if (truth->defect[j] && !cal->defect[j]) missed++;
-        if (cal->defect[j] || truth->defect[j]) continue;
+        if (truth->defect[j] && !cal->defect[j]) {
+            missed++;
+        }
+        if (cal->defect[j] || truth->defect[j]) {
+            continue;
+        }
         const double d = cal->flat[j] - truth->flat[j];
         d2 += d * d;
         good++;
@@ -161,7 +170,9 @@ int main(void)
         EXPECT_OK(fc_sensor_expose(s, irr_wm2, N, times[i] * 1e6, 1.0, (uint64_t)i, raw[i], N));
     }
     fc_hdr_frame f[FRAMES];
-    for (int i = 0; i < FRAMES; ++i) f[i] = (fc_hdr_frame){.data = raw[i], .stride = W, .exposure_s = times[i]};
+    for (int i = 0; i < FRAMES; ++i) {
+        f[i] = (fc_hdr_frame){.data = raw[i], .stride = W, .exposure_s = times[i]};
+    }
 
     fc_calibration truth, fitted;
     truth_calibration(s, &truth);
@@ -188,7 +199,9 @@ int main(void)
     double rel2 = 0;
     size_t cnt = 0;
     for (size_t j = 0; j < N; ++j) {
-        if (fitted.defect[j] || truth.defect[j]) continue;
+        if (fitted.defect[j] || truth.defect[j]) {
+            continue;
+        }
         const double d = (irr_fit[j] - irr[j]) / irr[j];
         rel2 += d * d;
         cnt++;

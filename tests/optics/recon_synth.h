@@ -16,9 +16,9 @@ typedef struct synth {
     fc_scan_geometry g;
     fc_basis_kind basis, sensor;
     fc_filter1d phi, dual, sphi;
-    int exact_psi;   /* 1: Ψ = Φ·Φ^M/G (exact mode's basis); 0: Ψ = Φ·Φ^M (approximate mode's basis) */
-    double *coef;    /* nx·ny·H·W */
-    float *e;        /* nx·ny·H·W measured images */
+    int exact_psi; /* 1: Ψ = Φ·Φ^M/G (exact mode's basis); 0: Ψ = Φ·Φ^M (approximate mode's basis) */
+    double *coef;  /* nx·ny·H·W */
+    float *e;      /* nx·ny·H·W measured images */
 } synth;
 
 static inline size_t synth_index(const fc_scan_geometry *g, int64_t m, int64_t n, int64_t r, int64_t c)
@@ -60,13 +60,21 @@ static inline int synth_init(synth *s, const fc_scan_geometry *g, fc_basis_kind 
     s->basis = basis;
     s->sensor = sensor;
     s->exact_psi = exact_psi;
-    if (fc_basis_filter(basis, &s->phi) || fc_basis_filter(sensor, &s->sphi)) return -1;
-    if (fc_dual_design(basis, dual, &s->dual, NULL)) return -1;
+    if (fc_basis_filter(basis, &s->phi) || fc_basis_filter(sensor, &s->sphi)) {
+        return -1;
+    }
+    if (fc_dual_design(basis, dual, &s->dual, NULL)) {
+        return -1;
+    }
     const size_t n = synth_index(g, g->nx, 0, 0, 0);
     s->coef = malloc(sizeof(double) * n);
     s->e = malloc(sizeof(float) * n);
-    if (!s->coef || !s->e) return -1;
-    for (size_t i = 0; i < n; ++i) s->coef[i] = 0.5 + synth_urand(&seed);
+    if (!s->coef || !s->e) {
+        return -1;
+    }
+    for (size_t i = 0; i < n; ++i) {
+        s->coef[i] = 0.5 + synth_urand(&seed);
+    }
     return 0;
 }
 
@@ -89,20 +97,32 @@ static inline double synth_truth(const synth *s, double x, double y, double a, d
     double sum = 0.0;
     for (int m = 0; m < g->nx; ++m) {
         const double wx = fc_filter_eval(&s->phi, (x - g->x0) / g->h - m);
-        if (wx == 0.0) continue;
+        if (wx == 0.0) {
+            continue;
+        }
         for (int n = 0; n < g->ny; ++n) {
             const double wy = fc_filter_eval(&s->phi, (y - g->y0) / g->h - n);
-            if (wy == 0.0) continue;
+            if (wy == 0.0) {
+                continue;
+            }
             const double sc = x - (g->x0 + m * g->h) + a * g->d, tc = y - (g->y0 + n * g->h) + b * g->d;
             const double uc = sc / g->pitch_x + 0.5 * g->width - 0.5, ur = tc / g->pitch_y + 0.5 * g->height - 0.5;
             for (int r = (int)floor(ur) - 4; r <= (int)floor(ur) + 4; ++r) { /* sensor bases reach ≤ 2 pixels */
-                if (r < 0 || r >= g->height) continue;
+                if (r < 0 || r >= g->height) {
+                    continue;
+                }
                 const double wr = synth_sensor(s, tc, r, g->height, g->pitch_y);
-                if (wr == 0.0) continue;
+                if (wr == 0.0) {
+                    continue;
+                }
                 for (int c = (int)floor(uc) - 4; c <= (int)floor(uc) + 4; ++c) {
-                    if (c < 0 || c >= g->width) continue;
+                    if (c < 0 || c >= g->width) {
+                        continue;
+                    }
                     const double wc = synth_sensor(s, sc, c, g->width, g->pitch_x);
-                    if (wc != 0.0) sum += wx * wy * wr * wc * s->coef[synth_index(g, m, n, r, c)];
+                    if (wc != 0.0) {
+                        sum += wx * wy * wr * wc * s->coef[synth_index(g, m, n, r, c)];
+                    }
                 }
             }
         }
@@ -114,15 +134,19 @@ static inline double synth_truth(const synth *s, double x, double y, double a, d
 static inline void synth_expected(const synth *s, const fc_recon_params *p, float *want)
 {
     const fc_scan_geometry *g = &s->g;
-    for (int pp = 0; pp < p->out_nx; ++pp)
-        for (int q = 0; q < p->out_ny; ++q)
-            for (int r = 0; r < g->height; ++r)
+    for (int pp = 0; pp < p->out_nx; ++pp) {
+        for (int q = 0; q < p->out_ny; ++q) {
+            for (int r = 0; r < g->height; ++r) {
                 for (int c = 0; c < g->width; ++c) {
                     const double a = (c + 0.5 - 0.5 * g->width) * g->pitch_x / g->d;
                     const double b = (r + 0.5 - 0.5 * g->height) * g->pitch_y / g->d;
                     const size_t i = (((size_t)pp * p->out_ny + q) * g->height + r) * g->width + c;
-                    want[i] = (float)synth_truth(s, p->out_x0 + pp * p->out_step_x, p->out_y0 + q * p->out_step_y, a, b);
+                    want[i] =
+                        (float)synth_truth(s, p->out_x0 + pp * p->out_step_x, p->out_y0 + q * p->out_step_y, a, b);
                 }
+            }
+        }
+    }
 }
 
 /** Views on contiguous (n0, n1, H, W) arrays. */
@@ -134,7 +158,8 @@ static inline fc_view4f synth_view(const float *data, const fc_scan_geometry *g,
 
 static inline fc_view4f_mut synth_view_mut(float *data, const fc_scan_geometry *g, int64_t n0, int64_t n1)
 {
-    fc_view4f_mut v = {data, {n0, n1, g->height, g->width}, {n1 * g->height * g->width, g->height * g->width, g->width, 1}};
+    fc_view4f_mut v = {
+        data, {n0, n1, g->height, g->width}, {n1 * g->height * g->width, g->height * g->width, g->width, 1}};
     return v;
 }
 

@@ -5,7 +5,11 @@
 #include "check.h"
 #include "filtercam/basis.h"
 
-static double urand(unsigned *s) { *s = *s * 1103515245u + 12345u; return (double)(*s >> 8) / 16777216.0; }
+static double urand(unsigned *s)
+{
+    *s = *s * 1103515245u + 12345u;
+    return (double)(*s >> 8) / 16777216.0;
+}
 
 static void test_closed_forms(void)
 {
@@ -46,20 +50,27 @@ static void test_properties(void)
         for (int i = 0; i < 2000; ++i) { /* partition of unity and symmetry */
             const double x = 8.0 * urand(&seed) - 4.0;
             double s = 0.0;
-            for (int k = -6; k <= 6; ++k) s += fc_filter_eval(&f, x - k);
+            for (int k = -6; k <= 6; ++k) {
+                s += fc_filter_eval(&f, x - k);
+            }
             EXPECT_NEAR(s, 1.0, 1e-14);
-            if (b != FC_BASIS_BOX) EXPECT_NEAR(fc_filter_eval(&f, x), fc_filter_eval(&f, -x), 1e-15);
+            if (b != FC_BASIS_BOX) {
+                EXPECT_NEAR(fc_filter_eval(&f, x), fc_filter_eval(&f, -x), 1e-15);
+            }
         }
         int interp = -1;
         EXPECT_OK(fc_basis_is_interpolating((fc_basis_kind)b, &interp));
         int at_integers = fabs(fc_filter_eval(&f, 0.0) - 1.0) < 1e-15;
-        for (int k = 1; k <= 3; ++k) at_integers &= fabs(fc_filter_eval(&f, k)) < 1e-15 && fabs(fc_filter_eval(&f, -k)) < 1e-15;
+        for (int k = 1; k <= 3; ++k) {
+            at_integers &= fabs(fc_filter_eval(&f, k)) < 1e-15 && fabs(fc_filter_eval(&f, -k)) < 1e-15;
+        }
         EXPECT(interp == at_integers);
-        if (f.degree >= 1) /* continuity at every knot */
+        if (f.degree >= 1) { /* continuity at every knot */
             for (int32_t p = 0; p <= f.npieces; ++p) {
                 const double x = f.x0 + p * f.step;
                 EXPECT_NEAR(fc_filter_eval(&f, x - 1e-12), fc_filter_eval(&f, x + 1e-12), 1e-10);
             }
+        }
         const char *name = fc_basis_name((fc_basis_kind)b);
         fc_basis_kind back;
         EXPECT(name != NULL);
@@ -73,7 +84,11 @@ static void test_properties(void)
 
 static void test_gram(void)
 {
-    static const struct { fc_basis_kind kind; int n; double a[4]; } want[] = {
+    static const struct {
+        fc_basis_kind kind;
+        int n;
+        double a[4];
+    } want[] = {
         {FC_BASIS_BOX, 1, {1.0}},
         {FC_BASIS_HAT, 2, {2.0 / 3.0, 1.0 / 6.0}},
         {FC_BASIS_BELL, 2, {23.0 / 30.0, 7.0 / 60.0}},
@@ -85,7 +100,9 @@ static void test_gram(void)
         size_t n = 0;
         EXPECT_OK(fc_basis_gram(want[i].kind, a, 8, &n));
         EXPECT(n == (size_t)want[i].n);
-        for (int k = 0; k < want[i].n; ++k) EXPECT_NEAR(a[k], want[i].a[k], 1e-15);
+        for (int k = 0; k < want[i].n; ++k) {
+            EXPECT_NEAR(a[k], want[i].a[k], 1e-15);
+        }
         EXPECT(fc_basis_gram(want[i].kind, a, 0, &n) == FC_ERR_CAPACITY);
     }
 }
@@ -97,10 +114,14 @@ static void test_quadrature(void)
         EXPECT_OK(fc_gauss_legendre(n, x, w));
         for (int deg = 0; deg <= 2 * n - 1; ++deg) {
             double s = 0.0;
-            for (int i = 0; i < n; ++i) s += w[i] * pow(x[i], deg);
+            for (int i = 0; i < n; ++i) {
+                s += w[i] * pow(x[i], deg);
+            }
             EXPECT_NEAR(s, deg % 2 ? 0.0 : 2.0 / (deg + 1), 1e-14);
         }
-        for (int i = 1; i < n; ++i) EXPECT(x[i] > x[i - 1]);
+        for (int i = 1; i < n; ++i) {
+            EXPECT(x[i] > x[i - 1]);
+        }
     }
     EXPECT(fc_gauss_legendre(0, x, w) == FC_ERR_INVALID_ARGUMENT);
     EXPECT(fc_gauss_legendre(65, x, w) == FC_ERR_INVALID_ARGUMENT);
@@ -110,7 +131,9 @@ static void test_quadrature(void)
     for (double s = -2.2; s <= 2.2; s += 0.05) {
         double v = 0.0, as = fabs(s);
         EXPECT_OK(fc_filter_integrate_product(&hat, &hat, s, &v));
-        const double want = as < 1 ? 2.0 / 3.0 - as * as + as * as * as / 2.0 : as < 2 ? (2 - as) * (2 - as) * (2 - as) / 6.0 : 0.0;
+        const double want = as < 1   ? 2.0 / 3.0 - as * as + as * as * as / 2.0
+                            : as < 2 ? (2 - as) * (2 - as) * (2 - as) / 6.0
+                                     : 0.0;
         EXPECT_NEAR(v, want, 1e-15);
     }
     double bp[8];

@@ -52,8 +52,9 @@ static void test_exact_duals(void)
             EXPECT(info.biorth_bound <= 1e-4);
             EXPECT(err > 1e-9);
             /* and the decay bound |c_k| ≤ Γ ρ^|k| holds coefficient by coefficient */
-            for (int k = 0; k < info.ncoef; ++k)
+            for (int k = 0; k < info.ncoef; ++k) {
                 EXPECT(fabs(info.coef[k]) <= info.gamma * pow(info.decay, abs(k - info.truncation)) * (1 + 1e-12));
+            }
         }
     }
     /* box: the dual is the box itself */
@@ -65,8 +66,9 @@ static void test_exact_duals(void)
     /* hat: c_k = √3·(√3 − 2)^|k| (inverse of the Gram sequence (1/6, 2/3, 1/6)) */
     EXPECT_OK(fc_dual_design(FC_BASIS_HAT, &s, &dual, &info));
     EXPECT_NEAR(info.decay, 2.0 - sqrt(3.0), 1e-14);
-    for (int k = 0; k < info.ncoef; ++k)
+    for (int k = 0; k < info.ncoef; ++k) {
         EXPECT_NEAR(info.coef[k], sqrt(3.0) * pow(sqrt(3.0) - 2.0, abs(k - info.truncation)), 1e-14);
+    }
     EXPECT_NEAR(fc_filter_eval(&dual, 0.0), sqrt(3.0) + 2.0 * sqrt(3.0) * 0.0, 1e-13);
     s.tolerance = 0.0;
     EXPECT(fc_dual_design(FC_BASIS_HAT, &s, &dual, &info) == FC_ERR_INVALID_ARGUMENT);
@@ -79,14 +81,17 @@ static void test_compact_table(void)
 {
     printf("compact duals: smallest half-width S of a dual on [-S, S] (spline degree r, knots 1/q), (L2 norm)\n");
     printf("%-9s", "basis");
-    for (int r = 0; r <= 3; ++r)
-        for (int q = 1; q <= 4; q *= 2) printf("  r=%d,q=%d (L2) ", r, q);
+    for (int r = 0; r <= 3; ++r) {
+        for (int q = 1; q <= 4; q *= 2) {
+            printf("  r=%d,q=%d (L2) ", r, q);
+        }
+    }
     printf("\n");
     for (int b = 0; b < (int)FC_BASIS_COUNT_; ++b) {
         fc_filter1d phi;
         EXPECT_OK(fc_basis_filter((fc_basis_kind)b, &phi));
         printf("%-9s", fc_basis_name((fc_basis_kind)b));
-        for (int r = 0; r <= 3; ++r)
+        for (int r = 0; r <= 3; ++r) {
             for (int q = 1; q <= 4; q *= 2) {
                 double found = 0.0, l2 = 0.0;
                 for (int knots = 1; knots <= 16 * q && found == 0.0; ++knots) {
@@ -95,18 +100,26 @@ static void test_compact_table(void)
                     fc_filter1d dual;
                     fc_dual_info info;
                     fc_result rc = fc_dual_design((fc_basis_kind)b, &s, &dual, &info);
-                    if (rc == FC_ERR_INVALID_ARGUMENT) continue; /* support too small for degree r */
+                    if (rc == FC_ERR_INVALID_ARGUMENT) {
+                        continue; /* support too small for degree r */
+                    }
                     EXPECT(rc == FC_OK || rc == FC_ERR_NO_SOLUTION);
-                    if (rc != FC_OK) continue;
+                    if (rc != FC_OK) {
+                        continue;
+                    }
                     double err = 1.0;
                     EXPECT_OK(fc_biorth_error(&phi, &dual, &err));
                     EXPECT(err < 1e-9);
                     found = half;
                     l2 = info.l2_norm;
                 }
-                if (found > 0.0) printf("  %5.3g (%5.2f)", found, l2);
-                else printf("  %13s", "-");
+                if (found > 0.0) {
+                    printf("  %5.3g (%5.2f)", found, l2);
+                } else {
+                    printf("  %13s", "-");
+                }
             }
+        }
         printf("\n");
     }
 }
@@ -150,8 +163,12 @@ static void test_compact_specifics(void)
         double c_l2 = 0, c_sm = 0;
         const double hstep = 1e-3;
         for (double x = -3.0 + hstep; x < 3.0 - hstep; x += hstep) {
-            double d2 = (fc_filter_eval(&dl2, x + hstep) - 2 * fc_filter_eval(&dl2, x) + fc_filter_eval(&dl2, x - hstep)) / (hstep * hstep);
-            double e2s = (fc_filter_eval(&dsm, x + hstep) - 2 * fc_filter_eval(&dsm, x) + fc_filter_eval(&dsm, x - hstep)) / (hstep * hstep);
+            double d2 =
+                (fc_filter_eval(&dl2, x + hstep) - 2 * fc_filter_eval(&dl2, x) + fc_filter_eval(&dl2, x - hstep)) /
+                (hstep * hstep);
+            double e2s =
+                (fc_filter_eval(&dsm, x + hstep) - 2 * fc_filter_eval(&dsm, x) + fc_filter_eval(&dsm, x - hstep)) /
+                (hstep * hstep);
             c_l2 += d2 * d2 * hstep;
             c_sm += e2s * e2s * hstep;
         }

@@ -11,24 +11,34 @@
 #include "filtercam/reconstruct.h"
 #include "forward_ref.h"
 
-#define NX 5
-#define NY 3
-#define W 7
-#define H 7
+#define NX   5
+#define NY   3
+#define W    7
+#define H    7
 #define NIMG (W * H)
 #define NALL (NX * NY * NIMG)
 
 /* d = 40 mm: a pixel's footprint on the panel (p·z/d = 0.08 mm) is well below the stripe period, so pinholes see
  * the stripes themselves */
-static const fc_scan_geometry geom = {.h = 1.0, .d = 40.0, .x0 = -2.0, .y0 = -1.0, .nx = NX, .ny = NY,
-                                      .pitch_x = 0.4, .pitch_y = 0.4, .width = W, .height = H};
+static const fc_scan_geometry geom = {.h = 1.0,
+                                      .d = 40.0,
+                                      .x0 = -2.0,
+                                      .y0 = -1.0,
+                                      .nx = NX,
+                                      .ny = NY,
+                                      .pitch_x = 0.4,
+                                      .pitch_y = 0.4,
+                                      .width = W,
+                                      .height = H};
 
 /* ‖a − b‖₂/‖b‖₂ over the entries where both are finite. */
 static double rel_l2(const double *a, const double *b, size_t n)
 {
     double num = 0.0, den = 0.0;
     for (size_t i = 0; i < n; ++i) {
-        if (!isfinite(a[i]) || !isfinite(b[i])) continue;
+        if (!isfinite(a[i]) || !isfinite(b[i])) {
+            continue;
+        }
         num += (a[i] - b[i]) * (a[i] - b[i]);
         den += b[i] * b[i];
     }
@@ -39,7 +49,9 @@ static double rel_l2(const double *a, const double *b, size_t n)
 static int reconstruct(fc_basis_kind basis, const fc_dual_spec *spec, const double *e, double *out)
 {
     static float ef[NALL], of[NALL];
-    for (size_t i = 0; i < NALL; ++i) ef[i] = (float)e[i];
+    for (size_t i = 0; i < NALL; ++i) {
+        ef[i] = (float)e[i];
+    }
     fc_recon_params p;
     EXPECT_OK(fc_recon_default_params(&geom, &p));
     p.basis = basis;
@@ -50,7 +62,9 @@ static int reconstruct(fc_basis_kind basis, const fc_dual_spec *spec, const doub
     const fc_result r = fc_reconstruct(&geom, &p, &ev, NULL, &ov, NULL);
     EXPECT_OK(r);
     int valid = 0;
-    for (size_t i = 0; i < NALL; ++i) out[i] = of[i], valid += isfinite(of[i]);
+    for (size_t i = 0; i < NALL; ++i) {
+        out[i] = of[i], valid += isfinite(of[i]);
+    }
     return valid;
 }
 
@@ -58,7 +72,9 @@ int main(void)
 {
     /* stripes of period 0.3 mm (= 0.3·h) on a panel 8 mm above S, facing it */
     static double stripes[80];
-    for (int i = 0; i < 80; ++i) stripes[i] = (i & 1) ? 0.0 : 1.0;
+    for (int i = 0; i < 80; ++i) {
+        stripes[i] = (i & 1) ? 0.0 : 1.0;
+    }
     const fc_pose pose = ref_pose_down(0.03, 0.0, 8.0, 0.0);
     fc_source panel;
     EXPECT_OK(fc_source_panel(&panel, &pose, 12.0, 9.0, stripes, 80, 1, FC_INTERP_NEAREST, 100.0));
@@ -73,14 +89,13 @@ int main(void)
     EXPECT_OK(fc_forward_scan(&panel, &geom, &pinhole, &o, e_pin, NALL));
     /* compact duals of linear splines on knots ½ (docs/bases.md §4): S = 0.5, 1, 1, 1.5, 2 */
     const double half[FC_BASIS_COUNT_] = {0.5, 1.0, 1.0, 1.5, 2.0};
-    printf("aliasing: stripes of period 0.3 h, %d×%d heads × %d×%d pixels (L2 errors relative to ‖L̃‖)\n", NX, NY,
-           W, H);
+    printf("aliasing: stripes of period 0.3 h, %d×%d heads × %d×%d pixels (L2 errors relative to ‖L̃‖)\n", NX, NY, W, H);
     printf("%-9s | coefficients: filtered   pinhole   ratio | reconstructed: filtered   pinhole   ratio  (samples)\n",
            "basis");
     for (int b = 0; b < FC_BASIS_COUNT_; ++b) {
         const fc_basis_kind kind = (fc_basis_kind)b;
-        fc_dual_spec spec = {.kind = FC_DUAL_COMPACT, .half_width = half[b], .gen_degree = 1, .refine = 2,
-                             .objective = FC_DUAL_MIN_L2};
+        fc_dual_spec spec = {
+            .kind = FC_DUAL_COMPACT, .half_width = half[b], .gen_degree = 1, .refine = 2, .objective = FC_DUAL_MIN_L2};
         static fc_filter1d dual;
         EXPECT_OK(fc_dual_design(kind, &spec, &dual, NULL));
         const fc_head_filter filt = {&dual, NULL, FC_FILTER_DUAL, 0.0};

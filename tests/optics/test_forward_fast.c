@@ -27,7 +27,9 @@ static double analytic_value(const void *ctx, int32_t i, int32_t j)
     atomic_fetch_add(&a->calls, 1);
     const double x = i / 300.0, y = j / 200.0;
     double v = exp(-((x - 0.4) * (x - 0.4) + (y - 0.6) * (y - 0.6)) * 3.0) + 0.2 * sin(2.0 * x + y);
-    if (a->kind == 1 && i + 0.3 * j > 250.0) v += 0.5;
+    if (a->kind == 1 && i + 0.3 * j > 250.0) {
+        v += 0.5;
+    }
     return v;
 }
 
@@ -37,30 +39,42 @@ static void test_interpolator(void)
     double *ref = malloc(sizeof(double) * (size_t)w * h), *img = malloc(sizeof(double) * (size_t)w * h);
     double *img2 = malloc(sizeof(double) * (size_t)w * h);
     EXPECT(ref && img && img2);
-    if (!ref || !img || !img2) return;
+    if (!ref || !img || !img2) {
+        return;
+    }
     for (int kind = 0; kind < 2; ++kind) {
         analytic a = {.kind = kind};
         atomic_init(&a.calls, 0);
-        for (int32_t j = 0; j < h; ++j)
-            for (int32_t i = 0; i < w; ++i) ref[j * w + i] = analytic_value(&a, i, j);
+        for (int32_t j = 0; j < h; ++j) {
+            for (int32_t i = 0; i < w; ++i) {
+                ref[j * w + i] = analytic_value(&a, i, j);
+            }
+        }
         atomic_store(&a.calls, 0);
         EXPECT_OK(image_interpolated(w, h, analytic_value, &a, 1e-7, 1000, 1, img));
         const long calls = atomic_load(&a.calls);
         double err = 0.0, scale = 0.0;
-        for (int64_t k = 0; k < (int64_t)w * h; ++k) err = fmax(err, fabs(img[k] - ref[k])), scale = fmax(scale, fabs(ref[k]));
+        for (int64_t k = 0; k < (int64_t)w * h; ++k) {
+            err = fmax(err, fabs(img[k] - ref[k])), scale = fmax(scale, fabs(ref[k]));
+        }
         fprintf(stderr, "interpolator, %s: %ld exact pixels of %d, max error %.2e of max\n",
                 kind ? "with a step" : "smooth", calls, w * h, err / scale);
         EXPECT(err <= 1e-6 * scale);
         EXPECT(calls < w * h / (kind ? 10 : 30));
         /* the step's pixels are computed, not interpolated: exact on both sides of the line */
-        if (kind == 1) EXPECT(img[100 * w + (int32_t)(250.0 - 30.0) + 1] == ref[100 * w + 221]);
+        if (kind == 1) {
+            EXPECT(img[100 * w + (int32_t)(250.0 - 30.0) + 1] == ref[100 * w + 221]);
+        }
         EXPECT_OK(image_interpolated(w, h, analytic_value, &a, 1e-7, 1000, 3, img2));
         EXPECT(memcmp(img, img2, sizeof(double) * (size_t)w * h) == 0);
     }
     /* tolerance 0 and a tiny image: every pixel exact */
     analytic a = {.kind = 0};
-    for (int32_t j = 0; j < h; ++j)
-        for (int32_t i = 0; i < w; ++i) ref[j * w + i] = analytic_value(&a, i, j);
+    for (int32_t j = 0; j < h; ++j) {
+        for (int32_t i = 0; i < w; ++i) {
+            ref[j * w + i] = analytic_value(&a, i, j);
+        }
+    }
     atomic_init(&a.calls, 0);
     EXPECT_OK(image_interpolated(w, h, analytic_value, &a, 0.0, 1000, 2, img));
     EXPECT_EQ(atomic_load(&a.calls), (long)w * h);
@@ -80,7 +94,9 @@ static fc_pose pose(double x, double y, double z, double nx, double ny, double r
 static double max_rel_diff(const double *a, const double *b, size_t n)
 {
     double err = 0.0, scale = 0.0;
-    for (size_t k = 0; k < n; ++k) err = fmax(err, fabs(a[k] - b[k])), scale = fmax(scale, fabs(b[k]));
+    for (size_t k = 0; k < n; ++k) {
+        err = fmax(err, fabs(a[k] - b[k])), scale = fmax(scale, fabs(b[k]));
+    }
     return scale > 0.0 ? err / scale : err;
 }
 
@@ -113,21 +129,41 @@ static void compare(const char *what, const scene *sc, const fc_head_filter *f, 
     }
     const double e = max_rel_diff(fast, ref, n);
     fprintf(stderr, "%-26s %-22s %-8s %.2e  (%.1f s CPU)\n", sc->name, what,
-            gt ? (gt == 1 ? "gt exact" : "gt appr") : pixel == FC_PIXEL_AVERAGE ? "average" : "centre", e,
-            (double)(clock() - c0) / CLOCKS_PER_SEC);
+            gt                          ? (gt == 1 ? "gt exact" : "gt appr")
+            : pixel == FC_PIXEL_AVERAGE ? "average"
+                                        : "centre",
+            e, (double)(clock() - c0) / CLOCKS_PER_SEC);
     EXPECT(e <= 1e-4);
 }
 
 static void test_forward(void)
 {
     /* a realistic pixel pitch (10 µm) so that the image is smooth on the scale of a cell */
-    const fc_scan_geometry g = {.h = 4.0, .d = 25.0, .x0 = -4.0, .y0 = -4.0, .nx = 3, .ny = 3, .pitch_x = 0.015,
-                                .pitch_y = 0.018, .width = 40, .height = 30};
-    const fc_scan_geometry gs = {.h = 4.0, .d = 25.0, .x0 = -4.0, .y0 = -4.0, .nx = 3, .ny = 3, .pitch_x = 0.02,
-                                 .pitch_y = 0.02, .width = 40, .height = 30};
+    const fc_scan_geometry g = {.h = 4.0,
+                                .d = 25.0,
+                                .x0 = -4.0,
+                                .y0 = -4.0,
+                                .nx = 3,
+                                .ny = 3,
+                                .pitch_x = 0.015,
+                                .pitch_y = 0.018,
+                                .width = 40,
+                                .height = 30};
+    const fc_scan_geometry gs = {.h = 4.0,
+                                 .d = 25.0,
+                                 .x0 = -4.0,
+                                 .y0 = -4.0,
+                                 .nx = 3,
+                                 .ny = 3,
+                                 .pitch_x = 0.02,
+                                 .pitch_y = 0.02,
+                                 .width = 40,
+                                 .height = 30};
     fc_source disk, rect, panel_n, panel_l, led, point, parts_sum;
     double tex[4 * 3];
-    for (int k = 0; k < 12; ++k) tex[k] = (k % 3 == 0) ? 1.0 : 0.25 + 0.05 * k;
+    for (int k = 0; k < 12; ++k) {
+        tex[k] = (k % 3 == 0) ? 1.0 : 0.25 + 0.05 * k;
+    }
     fc_pose p_disk = pose(1.0, -2.0, 60.0, 0.0, 0.0, 0.0), p_rect = pose(0.5, 0.0, 45.0, 0.2, 0.1, 0.3);
     fc_pose p_panel = pose(0.0, 0.5, 35.0, 0.0, 0.0, 0.4), p_led = pose(-1.0, 1.0, 30.0, 0.1, 0.0, 0.0);
     EXPECT_OK(fc_source_disk(&disk, &p_disk, 8.0, 1000.0));
@@ -140,13 +176,17 @@ static void test_forward(void)
     const fc_source *parts[2] = {&panel_n, &led};
     const double weights[2] = {1.0, 30.0};
     EXPECT_OK(fc_source_sum(&parts_sum, parts, weights, 2));
-    const scene scenes[] = {{"disk", &disk}, {"tilted rectangle", &rect}, {"panel 4x3 nearest, rot.", &panel_n},
-                            {"panel 4x3 linear, rot.", &panel_l}, {"LED n=5, tilted", &led},
-                            {"point", &point}, {"sum panel + LED", &parts_sum}};
+    const scene scenes[] = {{"disk", &disk},
+                            {"tilted rectangle", &rect},
+                            {"panel 4x3 nearest, rot.", &panel_n},
+                            {"panel 4x3 linear, rot.", &panel_l},
+                            {"LED n=5, tilted", &led},
+                            {"point", &point},
+                            {"sum panel + LED", &parts_sum}};
 
     fc_filter1d bell_compact, hat_exact, box, open;
-    fc_dual_spec spec = {.kind = FC_DUAL_COMPACT, .half_width = 1.0, .gen_degree = 1, .refine = 2,
-                         .objective = FC_DUAL_MIN_L2};
+    fc_dual_spec spec = {
+        .kind = FC_DUAL_COMPACT, .half_width = 1.0, .gen_degree = 1, .refine = 2, .objective = FC_DUAL_MIN_L2};
     EXPECT_OK(fc_dual_design(FC_BASIS_BELL, &spec, &bell_compact, NULL));
     fc_dual_spec es;
     EXPECT_OK(fc_dual_default_spec(FC_BASIS_HAT, &es));
@@ -161,10 +201,13 @@ static void test_forward(void)
     const size_t n = (size_t)g.width * (size_t)g.height;
     double *fast = malloc(sizeof(double) * n), *ref = malloc(sizeof(double) * n);
     EXPECT(fast && ref);
-    if (!fast || !ref) return;
-    for (size_t s = 0; s < sizeof scenes / sizeof scenes[0]; ++s)
+    if (!fast || !ref) {
+        return;
+    }
+    for (size_t s = 0; s < sizeof scenes / sizeof scenes[0]; ++s) {
         compare("bell compact dual", &scenes[s], &f_bell, &g, s == 1 || s == 5 ? FC_PIXEL_AVERAGE : FC_PIXEL_CENTRE, 0,
                 fast, ref);
+    }
     compare("hat exact dual", &scenes[0], &f_hat, &g, FC_PIXEL_CENTRE, 0, fast, ref);
     compare("hat exact dual", &scenes[4], &f_hat, &g, FC_PIXEL_AVERAGE, 0, fast, ref);
     compare("box film", &scenes[0], &f_box, &g, FC_PIXEL_AVERAGE, 0, fast, ref);

@@ -25,14 +25,24 @@ static double rect_solid_angle(double x0, double x1, double y0, double y1, const
 static double max_abs(const double *v, size_t n)
 {
     double m = 0.0;
-    for (size_t i = 0; i < n; ++i) m = fmax(m, fabs(v[i]));
+    for (size_t i = 0; i < n; ++i) {
+        m = fmax(m, fabs(v[i]));
+    }
     return m;
 }
 
 static void test_linearity(void)
 {
-    const fc_scan_geometry g = {.h = 3.0, .d = 20.0, .x0 = -3.0, .y0 = 0.0, .nx = 3, .ny = 1,
-                                .pitch_x = 0.5, .pitch_y = 0.5, .width = 12, .height = 10};
+    const fc_scan_geometry g = {.h = 3.0,
+                                .d = 20.0,
+                                .x0 = -3.0,
+                                .y0 = 0.0,
+                                .nx = 3,
+                                .ny = 1,
+                                .pitch_x = 0.5,
+                                .pitch_y = 0.5,
+                                .width = 12,
+                                .height = 10};
     static fc_filter1d dual;
     fc_dual_spec spec;
     EXPECT_OK(fc_dual_default_spec(FC_BASIS_BELL, &spec));
@@ -42,7 +52,9 @@ static void test_linearity(void)
     const fc_pose down = ref_pose_down(-1.0, 0.8, 25.0, 0.0);
     static const double tex[4] = {1.0, 3.0, 2.0, 0.5};
     static double lfd[2 * 2 * 3 * 3];
-    for (int k = 0; k < 36; ++k) lfd[k] = 10.0 + 5.0 * cos(0.9 * k);
+    for (int k = 0; k < 36; ++k) {
+        lfd[k] = 10.0 + 5.0 * cos(0.9 * k);
+    }
     const int32_t n[4] = {2, 2, 3, 3};
     const double origin[4] = {-1.0, -1.0, -0.1, -0.1}, step[4] = {2.0, 2.0, 0.1, 0.1};
     const double p[3] = {0.3, 0.2, 15.0};
@@ -71,7 +83,9 @@ static void test_linearity(void)
         fc_forward_options o;
         EXPECT_OK(fc_forward_options_default(&o));
         o.pixel = mode ? FC_PIXEL_AVERAGE : FC_PIXEL_CENTRE;
-        for (int k = 0; k < 4; ++k) EXPECT_OK(fc_forward_image(&s[k], &g, 1, 0, &f, &o, e[k], np));
+        for (int k = 0; k < 4; ++k) {
+            EXPECT_OK(fc_forward_image(&s[k], &g, 1, 0, &f, &o, e[k], np));
+        }
         EXPECT_OK(fc_forward_image(&sum, &g, 1, 0, &f, &o, es, np));
         EXPECT_OK(fc_forward_image(&nested, &g, 1, 0, &f, &o, en, np));
         EXPECT_OK(fc_forward_image(&scaled, &g, 1, 0, &f, &o, e3, np));
@@ -79,7 +93,9 @@ static void test_linearity(void)
         double lin = 0.0, nest = 0.0, sc = 0.0;
         for (size_t i = 0; i < np; ++i) {
             double want = 0.0;
-            for (int k = 0; k < 4; ++k) want += w[k] * e[k][i];
+            for (int k = 0; k < 4; ++k) {
+                want += w[k] * e[k][i];
+            }
             lin = fmax(lin, fabs(es[i] - want));
             nest = fmax(nest, fabs(en[i] - want));
             sc = fmax(sc, fmax(fabs(e3[i] - 3.0 * e[0][i]), fabs(ew[i] - 3.0 * e[0][i])));
@@ -99,7 +115,9 @@ static double collected(const fc_source *src, const fc_scan_geometry *g, int m, 
     const size_t np = (size_t)g->width * g->height;
     EXPECT_OK(fc_forward_image(src, g, m, n, f, o, img, np));
     double sum = 0.0;
-    for (size_t i = 0; i < np; ++i) sum += img[i];
+    for (size_t i = 0; i < np; ++i) {
+        sum += img[i];
+    }
     return sum * g->pitch_x * g->pitch_y * 1e-6;
 }
 
@@ -107,8 +125,16 @@ static void test_flux(void)
 {
     /* 3 × 3 heads with box films (T = 1 on their h × h square) tile the square [−6, 6]² of S; each sensor (20 mm)
      * catches every ray through its film */
-    const fc_scan_geometry g = {.h = 4.0, .d = 10.0, .x0 = -4.0, .y0 = -4.0, .nx = 3, .ny = 3,
-                                .pitch_x = 0.5, .pitch_y = 0.5, .width = 40, .height = 40};
+    const fc_scan_geometry g = {.h = 4.0,
+                                .d = 10.0,
+                                .x0 = -4.0,
+                                .y0 = -4.0,
+                                .nx = 3,
+                                .ny = 3,
+                                .pitch_x = 0.5,
+                                .pitch_y = 0.5,
+                                .width = 40,
+                                .height = 40};
     static fc_filter1d box;
     EXPECT_OK(fc_basis_filter(FC_BASIS_BOX, &box));
     const fc_head_filter film = {&box, NULL, FC_FILTER_TRANSMISSION, 1.0};
@@ -119,14 +145,19 @@ static void test_flux(void)
     o.threads = 2;
     double *img = malloc(sizeof(double) * 40 * 40);
     EXPECT(img != NULL);
-    if (!img) return;
+    if (!img) {
+        return;
+    }
     /* point source: the flux through the tiled square is I·Ω(square), exactly */
     const double p[3] = {1.0, -2.0, 30.0}, I = 0.5;
     fc_source pt;
     EXPECT_OK(fc_source_point(&pt, p, I));
     double total = 0.0;
-    for (int m = 0; m < 3; ++m)
-        for (int n = 0; n < 3; ++n) total += collected(&pt, &g, m, n, &film, &o, img);
+    for (int m = 0; m < 3; ++m) {
+        for (int n = 0; n < 3; ++n) {
+            total += collected(&pt, &g, m, n, &film, &o, img);
+        }
+    }
     const double want = I * rect_solid_angle(-6.0, 6.0, -6.0, 6.0, p);
     printf("flux, point source through 3×3 box films: collected %.12g W, I·Ω %.12g W, rel %.1e\n", total, want,
            fabs(total - want) / want);
@@ -139,16 +170,20 @@ static void test_flux(void)
     const double got = collected(&disk, &g, 1, 1, &film, &o, img);
     double xg[32], wg[32], ref = 0.0;
     EXPECT_OK(fc_gauss_legendre(32, xg, wg));
-    for (int i = 0; i < 32; ++i)
-        for (int j = 0; j < 32; ++j)
+    for (int i = 0; i < 32; ++i) {
+        for (int j = 0; j < 32; ++j) {
             ref += 4.0 * wg[i] * wg[j] * M * ref_disk_factor(r, cz, hypot(2.0 * xg[i] - 0.5, 2.0 * xg[j] - 1.0));
+        }
+    }
     ref *= 1e-6;
     printf("flux, disk through a 4 mm box film: collected %.12g W, ∫E_S dA %.12g W, rel %.1e\n", got, ref,
            fabs(got - ref) / ref);
     EXPECT(fabs(got - ref) <= 1e-5 * ref); /* plain pixel rule across the penumbra: docs/forward-model.md §7 */
     /* a light field whose (x, y) box lies inside an open aperture: all of its flux (the source model) arrives */
     static double lfd[3 * 3 * 4 * 4];
-    for (int k = 0; k < 144; ++k) lfd[k] = 20.0 + 10.0 * sin(0.37 * k);
+    for (int k = 0; k < 144; ++k) {
+        lfd[k] = 20.0 + 10.0 * sin(0.37 * k);
+    }
     const int32_t n[4] = {3, 3, 4, 4};
     const double origin[4] = {-2.0, -2.0, -0.3, -0.3}, step[4] = {2.0, 2.0, 0.2, 0.2};
     static fc_filter1d wide;

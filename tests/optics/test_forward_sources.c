@@ -9,12 +9,20 @@
 #include "check.h"
 #include "forward_ref.h"
 
-static const fc_scan_geometry geom = {.h = 4.0, .d = 30.0, .x0 = -4.0, .y0 = 0.0, .nx = 3, .ny = 1,
-                                      .pitch_x = 0.25, .pitch_y = 0.25, .width = 16, .height = 12};
+static const fc_scan_geometry geom = {.h = 4.0,
+                                      .d = 30.0,
+                                      .x0 = -4.0,
+                                      .y0 = 0.0,
+                                      .nx = 3,
+                                      .ny = 1,
+                                      .pitch_x = 0.25,
+                                      .pitch_y = 0.25,
+                                      .width = 16,
+                                      .height = 12};
 static fc_filter1d open_profile, box_profile, hat_profile;
 
 /* Documented bounds (docs/forward-model.md §7): relative error of one irradiance through an open aperture. */
-#define BOUND_ORDER6 1e-6
+#define BOUND_ORDER6  1e-6
 #define BOUND_ORDER10 1e-10
 
 static fc_forward_options opts(int order)
@@ -36,7 +44,10 @@ static double irr(const fc_source *src, const fc_head_filter *f, int order, doub
     return e;
 }
 
-static double rel(double a, double b) { return fabs(a - b) / fabs(b); }
+static double rel(double a, double b)
+{
+    return fabs(a - b) / fabs(b);
+}
 
 static void test_geometric_term(void)
 {
@@ -82,7 +93,7 @@ static void test_rect(void)
     double worst6 = 0.0, worst10 = 0.0;
     for (int k = 0; k < 25; ++k) {
         const double s = -30.0 + 2.7 * k, t = -20.0 + 1.9 * k;
-        const double dx = cx - s, dy = cy - t;                 /* centre relative to the element */
+        const double dx = cx - s, dy = cy - t; /* centre relative to the element */
         const double da = dx * cos(psi) + dy * sin(psi), db = -dx * sin(psi) + dy * cos(psi);
         const double ref = M * ref_rect_factor(da - w / 2, da + w / 2, db - hgt / 2, db + hgt / 2, z);
         worst6 = fmax(worst6, rel(irr(&rect, &open_filter, 6, s, t), ref));
@@ -196,7 +207,7 @@ static void test_point(void)
     double xg[20], wg[20];
     EXPECT_OK(fc_gauss_legendre(20, xg, wg));
     int straddle = 0;
-    for (int j = 0; j < 12; ++j)
+    for (int j = 0; j < 12; ++j) {
         for (int i = 0; i < 16; ++i) {
             double s0 = (i - 8) * 1.7, s1 = s0 + 1.7, t0 = (j - 6) * 1.7, t1 = t0 + 1.7;
             /* lit part: sensor images of the box edges x = ±2 (s = (x − p)·D/p_z + p) */
@@ -204,17 +215,20 @@ static void test_point(void)
             const double tl = (-2.0 - p[1]) * D / p[2] + p[1], th = (2.0 - p[1]) * D / p[2] + p[1];
             const double a0 = fmax(s0, sl), a1 = fmin(s1, sh), b0 = fmax(t0, tl), b1 = fmin(t1, th);
             double ref = 0.0;
-            if (a0 < a1 && b0 < b1)
-                for (int u = 0; u < 20; ++u)
+            if (a0 < a1 && b0 < b1) {
+                for (int u = 0; u < 20; ++u) {
                     for (int v = 0; v < 20; ++v) {
                         const double s = 0.5 * (a0 + a1 + (a1 - a0) * xg[u]), t = 0.5 * (b0 + b1 + (b1 - b0) * xg[v]);
                         const double dx = s - p[0], dy = t - p[1], r = sqrt(dx * dx + dy * dy + D * D);
                         ref += 0.25 * (a1 - a0) * (b1 - b0) * wg[u] * wg[v] * I * pow(D / r, 3) / (D * D) * 1e6 / 16.0;
                     }
+                }
+            }
             ref /= 1.7 * 1.7;
             straddle += ref > 0.0 && (a1 - a0) * (b1 - b0) < 1.7 * 1.7 * 0.99;
             EXPECT_NEAR(img[j * 16 + i], ref, 1e-12 * 1e6 * I / (D * D));
         }
+    }
     EXPECT(straddle > 4);
 }
 
@@ -240,14 +254,18 @@ static void test_flux_models(void)
     EXPECT_OK(fc_source_flux(&led, &f));
     double xg[64], wg[64], sum = 0.0;
     EXPECT_OK(fc_gauss_legendre(64, xg, wg));
-    for (int a = 0; a < 64; ++a)
-        for (int seg = 0; seg < 8; ++seg)
+    for (int a = 0; a < 64; ++a) {
+        for (int seg = 0; seg < 8; ++seg) {
             for (int b = 0; b < 64; ++b) {
                 const double th = 0.25 * REF_PI * (1.0 + xg[a]), ph = REF_PI / 4.0 * (seg + 0.5 * (1.0 + xg[b]));
                 const double d[3] = {sin(th) * cos(ph), sin(th) * sin(ph), -cos(th)};
                 const double c = d[0] * sin(REF_PI / 3) - d[2] * cos(REF_PI / 3);
-                if (c > 0.0) sum += 0.25 * REF_PI * REF_PI / 8.0 * wg[a] * wg[b] * pow(c, n) * sin(th);
+                if (c > 0.0) {
+                    sum += 0.25 * REF_PI * REF_PI / 8.0 * wg[a] * wg[b] * pow(c, n) * sin(th);
+                }
             }
+        }
+    }
     EXPECT(rel(f.through_s_w, sum) < 1e-4);
     EXPECT(f.through_s_w < f.total_w);
 }
@@ -303,7 +321,9 @@ static void test_bad_input(void)
     for (int k = 0; k <= FC_SOURCE_MAX_DEPTH; ++k) {
         const fc_source *parts[1] = {prev};
         last = fc_source_sum(&chain[k], parts, NULL, 1);
-        if (last != FC_OK) break;
+        if (last != FC_OK) {
+            break;
+        }
         prev = &chain[k];
     }
     EXPECT(last == FC_ERR_INVALID_ARGUMENT);
@@ -330,7 +350,9 @@ static void test_bad_input(void)
     EXPECT_OK(fc_forward_image(&pt, &geom, 1, 0, &pin, &o, img, 16 * 12));
     int lit = 0;
     double total = 0.0;
-    for (int k = 0; k < 16 * 12; ++k) lit += img[k] != 0.0, total += img[k];
+    for (int k = 0; k < 16 * 12; ++k) {
+        lit += img[k] != 0.0, total += img[k];
+    }
     const double r2 = 0.16 + 0.09 + 400.0;
     EXPECT(lit == 1);
     EXPECT(rel(total * 0.25 * 0.25, 20.0 / pow(r2, 1.5) * 1e6) < 1e-13); /* ∫E dA = E on S at the pinhole */

@@ -16,7 +16,8 @@ static float urand(unsigned *s)
 
 static fc_view4f_mut view4(float *p, const int64_t shape[4])
 {
-    fc_view4f_mut v = {p, {shape[0], shape[1], shape[2], shape[3]},
+    fc_view4f_mut v = {p,
+                       {shape[0], shape[1], shape[2], shape[3]},
                        {shape[1] * shape[2] * shape[3], shape[2] * shape[3], shape[3], 1}};
     return v;
 }
@@ -30,13 +31,16 @@ static void check_case(const fc_scan_geometry *g, const fc_recon_params *p, int 
     float *want = malloc(sizeof(float) * (size_t)out_n), *wantv = malloc(sizeof(float) * (size_t)out_n);
     float *got = malloc(sizeof(float) * (size_t)out_n), *gotv = malloc(sizeof(float) * (size_t)out_n);
     EXPECT(e && v && want && wantv && got && gotv);
-    if (!e || !v || !want || !wantv || !got || !gotv) return;
+    if (!e || !v || !want || !wantv || !got || !gotv) {
+        return;
+    }
     unsigned seed = 12345u;
-    for (int64_t k = 0; k < in_n; ++k) e[k] = 1.0f + urand(&seed), v[k] = 0.01f * urand(&seed);
+    for (int64_t k = 0; k < in_n; ++k) {
+        e[k] = 1.0f + urand(&seed), v[k] = 0.01f * urand(&seed);
+    }
     const int64_t in_shape[4] = {g->nx, g->ny, g->height, g->width};
     const int64_t out_shape[4] = {p->out_nx, p->out_ny, g->height, g->width};
-    fc_view4f ev = {e, {in_shape[0], in_shape[1], in_shape[2], in_shape[3]},
-                    {g->ny * img, img, g->width, 1}};
+    fc_view4f ev = {e, {in_shape[0], in_shape[1], in_shape[2], in_shape[3]}, {g->ny * img, img, g->width, 1}};
     fc_view4f vv = ev;
     vv.data = v;
     fc_view4f_mut ov = view4(want, out_shape), ovv = view4(wantv, out_shape);
@@ -45,7 +49,9 @@ static void check_case(const fc_scan_geometry *g, const fc_recon_params *p, int 
     fc_recon_stream *s = NULL;
     char err[160] = "";
     EXPECT_OK(fc_recon_stream_open(g, p, with_var, &s, err, sizeof err));
-    if (!s) return;
+    if (!s) {
+        return;
+    }
     EXPECT(fc_recon_stream_ring(s) <= 8);
     memset(got, 0xff, sizeof(float) * (size_t)out_n);
     int32_t popped = 0;
@@ -53,22 +59,25 @@ static void check_case(const fc_scan_geometry *g, const fc_recon_params *p, int 
     for (int32_t m = 0; m < g->nx; ++m) {
         fc_view3f row = {e + m * g->ny * img, {g->ny, g->height, g->width}, {img, g->width, 1}};
         if (transpose_cols && colmajor) { /* the same row stored column-major per image: strided input */
-            for (int32_t n = 0; n < g->ny; ++n)
-                for (int32_t r = 0; r < g->height; ++r)
-                    for (int32_t c = 0; c < g->width; ++c)
+            for (int32_t n = 0; n < g->ny; ++n) {
+                for (int32_t r = 0; r < g->height; ++r) {
+                    for (int32_t c = 0; c < g->width; ++c) {
                         colmajor[n * img + c * g->height + r] = row.data[n * img + r * g->width + c];
+                    }
+                }
+            }
             row = (fc_view3f){colmajor, {g->ny, g->height, g->width}, {img, 1, g->height}};
         }
         fc_view3f vrow = {v + m * g->ny * img, {g->ny, g->height, g->width}, {img, g->width, 1}};
         EXPECT_OK(fc_recon_stream_push(s, &row, with_var ? &vrow : NULL));
         for (;;) {
-            fc_view3f_mut o = {got + popped * p->out_ny * img, {p->out_ny, g->height, g->width},
-                               {img, g->width, 1}};
-            fc_view3f_mut ovr = {gotv + popped * p->out_ny * img, {p->out_ny, g->height, g->width},
-                                 {img, g->width, 1}};
+            fc_view3f_mut o = {got + popped * p->out_ny * img, {p->out_ny, g->height, g->width}, {img, g->width, 1}};
+            fc_view3f_mut ovr = {gotv + popped * p->out_ny * img, {p->out_ny, g->height, g->width}, {img, g->width, 1}};
             int32_t P = -2;
             EXPECT_OK(fc_recon_stream_pop(s, &o, with_var ? &ovr : NULL, &P));
-            if (P < 0) break;
+            if (P < 0) {
+                break;
+            }
             EXPECT_EQ(P, popped);
             ++popped;
         }
@@ -77,24 +86,34 @@ static void check_case(const fc_scan_geometry *g, const fc_recon_params *p, int 
     EXPECT_EQ(popped, p->out_nx);
     /* bit-identical, NaN patterns included */
     EXPECT(memcmp(want, got, sizeof(float) * (size_t)out_n) == 0);
-    if (with_var) EXPECT(memcmp(wantv, gotv, sizeof(float) * (size_t)out_n) == 0);
+    if (with_var) {
+        EXPECT(memcmp(wantv, gotv, sizeof(float) * (size_t)out_n) == 0);
+    }
     fc_recon_stream_close(s);
     free(e), free(v), free(want), free(wantv), free(got), free(gotv);
 }
 
 static fc_scan_geometry geometry(int32_t nx)
 {
-    fc_scan_geometry g = {.h = 2.0, .d = 12.0, .x0 = -3.0, .y0 = 1.0, .nx = nx, .ny = 5, .pitch_x = 0.37,
-                          .pitch_y = 0.41, .width = 13, .height = 9};
+    fc_scan_geometry g = {.h = 2.0,
+                          .d = 12.0,
+                          .x0 = -3.0,
+                          .y0 = 1.0,
+                          .nx = nx,
+                          .ny = 5,
+                          .pitch_x = 0.37,
+                          .pitch_y = 0.41,
+                          .width = 13,
+                          .height = 9};
     return g;
 }
 
 static void test_all_cases(void)
 {
     const fc_scan_geometry g = geometry(7);
-    for (int b = 0; b < FC_BASIS_COUNT_; ++b)
-        for (int mode = 0; mode < 2; ++mode)
-            for (int sensor = 0; sensor < 2; ++sensor)
+    for (int b = 0; b < FC_BASIS_COUNT_; ++b) {
+        for (int mode = 0; mode < 2; ++mode) {
+            for (int sensor = 0; sensor < 2; ++sensor) {
                 for (int edge = 0; edge < 2; ++edge) {
                     fc_recon_params p;
                     EXPECT_OK(fc_recon_default_params(&g, &p));
@@ -109,6 +128,9 @@ static void test_all_cases(void)
                     }
                     check_case(&g, &p, sensor == 0, b == FC_BASIS_BELL);
                 }
+            }
+        }
+    }
 }
 
 /* Slabs of output rows (fc_recon_stream_open_rows) from only the head rows they report: the same bits as those
@@ -119,7 +141,9 @@ static void test_slabs(void)
     const int64_t img = (int64_t)g.height * g.width, in_n = (int64_t)g.nx * g.ny * img;
     float *e = malloc(sizeof(float) * (size_t)in_n);
     unsigned seed = 99u;
-    for (int64_t k = 0; k < in_n; ++k) e[k] = urand(&seed);
+    for (int64_t k = 0; k < in_n; ++k) {
+        e[k] = urand(&seed);
+    }
     for (int b = 0; b < FC_BASIS_COUNT_; ++b) {
         fc_recon_params p;
         EXPECT_OK(fc_recon_default_params(&g, &p));
@@ -127,8 +151,8 @@ static void test_slabs(void)
         p.out_x0 = g.x0 + 0.3, p.out_step_x = 0.7 * g.h, p.out_nx = 11;
         const int64_t row_n = (int64_t)p.out_ny * img, out_n = p.out_nx * row_n;
         float *want = malloc(sizeof(float) * (size_t)out_n), *got = malloc(sizeof(float) * (size_t)out_n);
-        const int64_t in_shape[4] = {g.nx, g.ny, g.height, g.width}, out_shape[4] = {p.out_nx, p.out_ny, g.height,
-                                                                                    g.width};
+        const int64_t in_shape[4] = {g.nx, g.ny, g.height, g.width},
+                      out_shape[4] = {p.out_nx, p.out_ny, g.height, g.width};
         fc_view4f ev = {e, {in_shape[0], in_shape[1], in_shape[2], in_shape[3]}, {g.ny * img, img, g.width, 1}};
         fc_view4f_mut ov = view4(want, out_shape);
         EXPECT_OK(fc_reconstruct(&g, &p, &ev, NULL, &ov, NULL));
@@ -136,7 +160,9 @@ static void test_slabs(void)
         for (int k = 0; k < 3; ++k) {
             fc_recon_stream *s = NULL;
             EXPECT_OK(fc_recon_stream_open_rows(&g, &p, 0, cuts[k], cuts[k + 1], &s, NULL, 0));
-            if (!s) continue;
+            if (!s) {
+                continue;
+            }
             int32_t first = -1, end = -1;
             EXPECT_OK(fc_recon_stream_heads(s, &first, &end));
             EXPECT(first >= 0 && end <= g.nx && first < end);
@@ -148,7 +174,9 @@ static void test_slabs(void)
                 while (P >= 0) {
                     fc_view3f_mut o = {got, {p.out_ny, g.height, g.width}, {img, g.width, 1}};
                     EXPECT_OK(fc_recon_stream_pop(s, &o, NULL, &P));
-                    if (P < 0) break;
+                    if (P < 0) {
+                        break;
+                    }
                     EXPECT(P >= cuts[k] && P < cuts[k + 1]);
                     EXPECT(memcmp(got, want + P * row_n, sizeof(float) * (size_t)row_n) == 0);
                 }
@@ -207,7 +235,9 @@ static void test_misuse(void)
     EXPECT_EQ(fc_recon_stream_push(s, &row, &row), FC_ERR_INVALID_ARGUMENT); /* no variance in this stream */
     /* pushing without popping overruns the ring */
     fc_result r = FC_OK;
-    for (int32_t m = 0; m < g.nx && r == FC_OK; ++m) r = fc_recon_stream_push(s, &row, NULL);
+    for (int32_t m = 0; m < g.nx && r == FC_OK; ++m) {
+        r = fc_recon_stream_push(s, &row, NULL);
+    }
     EXPECT_EQ(r, FC_ERR_STATE);
     EXPECT(strstr(fc_recon_stream_error(s), "pop output row") != NULL);
     int32_t P = -2;

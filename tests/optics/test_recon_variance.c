@@ -24,8 +24,16 @@ static double gauss(uint64_t *s)
 
 static void run_mc(fc_recon_mode mode, fc_basis_kind basis, int refine)
 {
-    fc_scan_geometry g = {.h = 0.2, .d = 1.5, .x0 = 0.0, .y0 = 0.0, .nx = 4, .ny = 3,
-                          .pitch_x = 0.05, .pitch_y = 0.05, .width = 16, .height = 12};
+    fc_scan_geometry g = {.h = 0.2,
+                          .d = 1.5,
+                          .x0 = 0.0,
+                          .y0 = 0.0,
+                          .nx = 4,
+                          .ny = 3,
+                          .pitch_x = 0.05,
+                          .pitch_y = 0.05,
+                          .width = 16,
+                          .height = 12};
     const size_t nin = synth_index(&g, g.nx, 0, 0, 0);
     fc_recon_params p;
     EXPECT_OK(fc_recon_default_params(&g, &p));
@@ -51,15 +59,22 @@ static void run_mc(fc_recon_mode mode, fc_basis_kind basis, int refine)
     fc_view4f_mut ov = synth_view_mut(out, &g, p.out_nx, p.out_ny), pvv = synth_view_mut(pv, &g, p.out_nx, p.out_ny);
     EXPECT_OK(fc_reconstruct(&g, &p, &ev, &vv, &ov, &pvv));
     for (int t = 0; t < TRIALS; ++t) {
-        for (size_t i = 0; i < nin; ++i) noisy[i] = e[i] + (float)(sqrt((double)var[i]) * gauss(&seed));
+        for (size_t i = 0; i < nin; ++i) {
+            noisy[i] = e[i] + (float)(sqrt((double)var[i]) * gauss(&seed));
+        }
         EXPECT_OK(fc_reconstruct(&g, &p, &nv, NULL, &ov, NULL));
-        for (size_t k = 0; k < nout; ++k) { sum[k] += out[k]; sum2[k] += (double)out[k] * out[k]; }
+        for (size_t k = 0; k < nout; ++k) {
+            sum[k] += out[k];
+            sum2[k] += (double)out[k] * out[k];
+        }
     }
     const double se = sqrt(2.0 / (TRIALS - 1));
     double ratio_sum = 0.0, worst = 0.0;
     size_t n = 0;
     for (size_t k = 0; k < nout; ++k) {
-        if (!(pv[k] > 0)) continue;
+        if (!(pv[k] > 0)) {
+            continue;
+        }
         const double mean = sum[k] / TRIALS, sv = (sum2[k] - TRIALS * mean * mean) / (TRIALS - 1);
         const double ratio = sv / pv[k];
         EXPECT(fabs(ratio - 1.0) < 6.0 * se);
@@ -71,7 +86,13 @@ static void run_mc(fc_recon_mode mode, fc_basis_kind basis, int refine)
     EXPECT(fabs(ratio_sum / (double)n - 1.0) < 0.02);
     printf("variance %-6s %-9s out/h=%d: %zu samples, mean MC/propagated %.4f, worst %.2f standard errors\n",
            mode == FC_RECON_EXACT ? "exact" : "approx", fc_basis_name(basis), refine, n, ratio_sum / (double)n, worst);
-    free(e); free(noisy); free(var); free(out); free(pv); free(sum); free(sum2);
+    free(e);
+    free(noisy);
+    free(var);
+    free(out);
+    free(pv);
+    free(sum);
+    free(sum2);
 }
 
 int main(void)

@@ -16,10 +16,15 @@ static int overlap_list(const synth *s, double shift, int npix, int c, int *ks, 
     int n = 0;
     const int k0 = (int)floor(c + shift) - 6;
     for (int k = k0; k <= k0 + 12; ++k) {
-        if (k < 0 || k >= npix) continue;
+        if (k < 0 || k >= npix) {
+            continue;
+        }
         double o = 0.0;
         (void)fc_filter_integrate_product(&box, &s->sphi, k - c - shift, &o);
-        if (o != 0.0) { ks[n] = k; ws[n++] = o; }
+        if (o != 0.0) {
+            ks[n] = k;
+            ws[n++] = o;
+        }
     }
     return n;
 }
@@ -28,17 +33,24 @@ static int overlap_list(const synth *s, double shift, int npix, int c, int *ks, 
  * B_mi = ∫Φ′_mΦ_i (library quadrature of the dual against the basis) and O the pixel average of head i's sensor
  * basis function k over head m's pixel c — computed without any use of the reconstruction code. */
 #define OV_MAX 16
-typedef struct overlaps { int n; int k[OV_MAX]; double w[OV_MAX]; } overlaps;
+typedef struct overlaps {
+    int n;
+    int k[OV_MAX];
+    double w[OV_MAX];
+} overlaps;
 
 static overlaps *axis_overlaps(const synth *s, int nheads, double h, double pitch, int npix)
 {
     overlaps *o = calloc((size_t)(2 * nheads - 1) * (size_t)npix, sizeof *o);
-    if (!o) return NULL;
-    for (int dm = -(nheads - 1); dm <= nheads - 1; ++dm)
+    if (!o) {
+        return NULL;
+    }
+    for (int dm = -(nheads - 1); dm <= nheads - 1; ++dm) {
         for (int c = 0; c < npix; ++c) {
             overlaps *e = &o[(size_t)(dm + nheads - 1) * (size_t)npix + (size_t)c];
             e->n = overlap_list(s, dm * h / pitch, npix, c, e->k, e->w);
         }
+    }
     return o;
 }
 
@@ -46,32 +58,47 @@ static void measure_exact(synth *s)
 {
     const fc_scan_geometry *g = &s->g;
     double bx[16][16], by[16][16];
-    for (int m = 0; m < g->nx; ++m)
-        for (int i = 0; i < g->nx; ++i) (void)fc_filter_integrate_product(&s->dual, &s->phi, (double)(i - m), &bx[m][i]);
-    for (int n = 0; n < g->ny; ++n)
-        for (int j = 0; j < g->ny; ++j) (void)fc_filter_integrate_product(&s->dual, &s->phi, (double)(j - n), &by[n][j]);
+    for (int m = 0; m < g->nx; ++m) {
+        for (int i = 0; i < g->nx; ++i) {
+            (void)fc_filter_integrate_product(&s->dual, &s->phi, (double)(i - m), &bx[m][i]);
+        }
+    }
+    for (int n = 0; n < g->ny; ++n) {
+        for (int j = 0; j < g->ny; ++j) {
+            (void)fc_filter_integrate_product(&s->dual, &s->phi, (double)(j - n), &by[n][j]);
+        }
+    }
     overlaps *ox = axis_overlaps(s, g->nx, g->h, g->pitch_x, g->width);
     overlaps *oy = axis_overlaps(s, g->ny, g->h, g->pitch_y, g->height);
     EXPECT(ox && oy);
-    for (int m = 0; m < g->nx && ox && oy; ++m)
-        for (int n = 0; n < g->ny; ++n)
-            for (int r = 0; r < g->height; ++r)
+    for (int m = 0; m < g->nx && ox && oy; ++m) {
+        for (int n = 0; n < g->ny; ++n) {
+            for (int r = 0; r < g->height; ++r) {
                 for (int c = 0; c < g->width; ++c) {
                     double e = 0.0;
                     for (int i = 0; i < g->nx; ++i) {
-                        if (bx[m][i] == 0.0) continue;
+                        if (bx[m][i] == 0.0) {
+                            continue;
+                        }
                         const overlaps *wx = &ox[(size_t)(m - i + g->nx - 1) * (size_t)g->width + (size_t)c];
                         for (int j = 0; j < g->ny; ++j) {
-                            if (by[n][j] == 0.0) continue;
+                            if (by[n][j] == 0.0) {
+                                continue;
+                            }
                             const overlaps *wy = &oy[(size_t)(n - j + g->ny - 1) * (size_t)g->height + (size_t)r];
-                            for (int a = 0; a < wy->n; ++a)
-                                for (int b = 0; b < wx->n; ++b)
+                            for (int a = 0; a < wy->n; ++a) {
+                                for (int b = 0; b < wx->n; ++b) {
                                     e += bx[m][i] * by[n][j] * wy->w[a] * wx->w[b] *
                                          s->coef[synth_index(g, i, j, wy->k[a], wx->k[b])];
+                                }
+                            }
                         }
                     }
                     s->e[synth_index(g, m, n, r, c)] = (float)e;
                 }
+            }
+        }
+    }
     free(ox);
     free(oy);
 }
@@ -83,7 +110,9 @@ static double rel_error(const float *got, const float *want, size_t n, size_t *v
     *valid = 0;
     for (size_t i = 0; i < n; ++i) {
         den = fmax(den, fabs(want[i]));
-        if (isnan(got[i])) continue;
+        if (isnan(got[i])) {
+            continue;
+        }
         ++*valid;
         num = fmax(num, fabs((double)got[i] - want[i]));
     }
@@ -92,8 +121,16 @@ static double rel_error(const float *got, const float *want, size_t n, size_t *v
 
 static fc_scan_geometry small_geometry(double h)
 {
-    fc_scan_geometry g = {.h = h, .d = 2.0, .x0 = -0.8, .y0 = 0.3, .nx = 5, .ny = 4,
-                          .pitch_x = 0.05, .pitch_y = 0.05, .width = 32, .height = 28};
+    fc_scan_geometry g = {.h = h,
+                          .d = 2.0,
+                          .x0 = -0.8,
+                          .y0 = 0.3,
+                          .nx = 5,
+                          .ny = 4,
+                          .pitch_x = 0.05,
+                          .pitch_y = 0.05,
+                          .width = 32,
+                          .height = 28};
     return g;
 }
 
@@ -135,7 +172,9 @@ static void run_exact(fc_basis_kind basis, const fc_dual_spec *dual, fc_basis_ki
     int interp = 0;
     EXPECT_OK(fc_basis_is_interpolating(basis, &interp));
     EXPECT(valid > 0); /* the interior is determined ... */
-    if (!interp || refine_out > 1) EXPECT(valid < nout); /* ... the rim (sensor edge, grid edge) is not */
+    if (!interp || refine_out > 1) {
+        EXPECT(valid < nout); /* ... the rim (sensor edge, grid edge) is not */
+    }
     printf("exact %-9s %-22s h/p=%5.2f out/h=%d: rel err %.2e (zero edges), %.2e on %zu/%zu valid (NaN edges)\n",
            fc_basis_name(basis), label, h / g.pitch_x, refine_out, err_zero, err_nan, valid, nout);
     free(got);
@@ -165,7 +204,9 @@ static void test_threads_and_input(void)
     EXPECT_OK(fc_dual_default_spec(FC_BASIS_BSPLINE2, &dual));
     synth s;
     EXPECT_OK(synth_init(&s, &g, FC_BASIS_BSPLINE2, &dual, FC_BASIS_BOX, 1, 99u));
-    for (size_t i = 0; i < synth_index(&g, g.nx, 0, 0, 0); ++i) s.e[i] = (float)s.coef[i];
+    for (size_t i = 0; i < synth_index(&g, g.nx, 0, 0, 0); ++i) {
+        s.e[i] = (float)s.coef[i];
+    }
     fc_recon_params p;
     EXPECT_OK(fc_recon_default_params(&g, &p));
     p.basis = FC_BASIS_BSPLINE2;
@@ -194,10 +235,12 @@ static void test_threads_and_input(void)
     float *tr = malloc(sizeof(float) * synth_index(&g, g.nx, 0, 0, 0));
     EXPECT(tr != NULL);
     fc_view4f et = {tr, {g.nx, g.ny, g.height, g.width}, {g.height * g.width, g.nx * g.height * g.width, g.width, 1}};
-    for (int m = 0; m < g.nx; ++m)
-        for (int n = 0; n < g.ny; ++n)
+    for (int m = 0; m < g.nx; ++m) {
+        for (int n = 0; n < g.ny; ++n) {
             memcpy(tr + (size_t)(n * g.nx + m) * g.height * g.width, s.e + synth_index(&g, m, n, 0, 0),
                    sizeof(float) * g.height * g.width);
+        }
+    }
     p.threads = 2;
     EXPECT_OK(fc_reconstruct(&g, &p, &et, NULL, &o2, NULL));
     EXPECT(memcmp(ref, got, sizeof(float) * nout) == 0);

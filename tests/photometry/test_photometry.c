@@ -29,12 +29,13 @@ static double cos4_over_box(const fc_lf_view *v)
     const double b0 = v->b0 - 0.5 * v->db, b1 = v->b0 + (v->nb - 0.5) * v->db;
     const int n = 2000;
     double sum = 0.0;
-    for (int i = 0; i < n; ++i)
+    for (int i = 0; i < n; ++i) {
         for (int j = 0; j < n; ++j) {
             const double a = a0 + (i + 0.5) * (a1 - a0) / n, b = b0 + (j + 0.5) * (b1 - b0) / n;
             const double q = 1.0 + a * a + b * b;
             sum += 1.0 / (q * q);
         }
+    }
     return sum * (a1 - a0) * (b1 - b0) / ((double)n * n);
 }
 
@@ -59,13 +60,17 @@ static void test_validation(void)
 static void test_flux_of_a_uniform_field(void)
 {
     fc_lf_view v = field();
-    for (int s = 0; s < NX * NY * NB * NA; ++s) g_values[s] = 2.0f;
+    for (int s = 0; s < NX * NY * NB * NA; ++s) {
+        g_values[s] = 2.0f;
+    }
     double flux = 0.0, var = 0.0, w[NB * NA];
     EXPECT_OK(fc_lf_flux(&v, &flux, &var, w));
     const double area = 1e-6 * (NX * v.dx) * (NY * v.dy); /* m²: every φ has mass one step */
     EXPECT_NEAR(flux / (2.0 * area * cos4_over_box(&v)), 1.0, 1e-6);
     double w_sum = 0.0, w2 = 0.0;
-    for (int k = 0; k < NB * NA; ++k) w_sum += w[k], w2 += w[k] * w[k];
+    for (int k = 0; k < NB * NA; ++k) {
+        w_sum += w[k], w2 += w[k] * w[k];
+    }
     EXPECT_NEAR(w_sum / cos4_over_box(&v), 1.0, 1e-6);
     EXPECT_NEAR(var / (0.01 * pow(1e-6 * v.dx * v.dy, 2) * NX * NY * w2), 1.0, 1e-6);
     v.variance = NULL;
@@ -99,7 +104,9 @@ static void test_rays(void)
     float *r1 = malloc(sizeof(float) * 7 * N), *r2 = malloc(sizeof(float) * 7 * N);
     double total = 0.0, total2 = 0.0, negative = 1.0, flux = 0.0;
     EXPECT(r1 && r2);
-    if (!r1 || !r2) return;
+    if (!r1 || !r2) {
+        return;
+    }
     EXPECT_OK(fc_lf_sample_rays(&v, N, 42, 0.0, 1, r1, &total, &negative));
     EXPECT_OK(fc_lf_sample_rays(&v, N, 42, 0.0, 4, r2, &total2, NULL));
     EXPECT(memcmp(r1, r2, sizeof(float) * 7 * N) == 0); /* the same rays whatever the thread count */
@@ -118,12 +125,14 @@ static void test_rays(void)
                    b < v.b0 - 0.5 * v.db - 1e-6 || b > v.b0 + (NB - 0.5) * v.db + 1e-6;
     }
     EXPECT_EQ(outside, 0);
-    EXPECT_NEAR(sum / flux, 1.0, 1e-6); /* flux conserved */
+    EXPECT_NEAR(sum / flux, 1.0, 1e-6);                                 /* flux conserved */
     EXPECT_OK(fc_lf_sample_rays(&v, N, 42, 4.0, 2, r2, &total2, NULL)); /* moved back to z = 4 along the rays */
     EXPECT(r2[2] == 4.0f);
     EXPECT_NEAR(r2[0] - (r1[0] + 4.0 * r1[3] / r1[5]), 0.0, 1e-4);
     EXPECT_EQ(fc_lf_sample_rays(&v, 0, 1, 0.0, 1, r1, &total, NULL), FC_ERR_INVALID_ARGUMENT);
-    for (int s = 0; s < NX * NY * NB * NA; ++s) g_values[s] = -1.0f;
+    for (int s = 0; s < NX * NY * NB * NA; ++s) {
+        g_values[s] = -1.0f;
+    }
     EXPECT_EQ(fc_lf_sample_rays(&v, 10, 1, 0.0, 1, r1, &total, NULL), FC_ERR_INVALID_ARGUMENT);
     free(r1);
     free(r2);

@@ -15,7 +15,9 @@ int main(void)
     EXPECT(strcmp(fcp_err_name(FCP_ERR_BAD_CRC), "BAD_CRC") == 0);
     EXPECT(strcmp(fcp_err_name((fcp_err_t)200), "UNKNOWN") == 0);
     EXPECT(fcp_err_on_wire(FCP_ERR_QUEUE_FULL) && !fcp_err_on_wire(FCP_ERR_BAD_CRC));
-    for (int f = 1; f < FCP_FAULT_COUNT_; f++) EXPECT(strlen(fcp_fault_remedy((fcp_fault_t)f)) > 10);
+    for (int f = 1; f < FCP_FAULT_COUNT_; f++) {
+        EXPECT(strlen(fcp_fault_remedy((fcp_fault_t)f)) > 10);
+    }
     EXPECT(strcmp(fcp_fault_name(FCP_FAULT_WATCHDOG), "WATCHDOG") == 0);
     EXPECT(strcmp(fcp_fault_name((fcp_fault_t)77), "UNKNOWN") == 0);
     EXPECT(strcmp(fcp_state_name(FCP_STATE_ESTOP), "ESTOP") == 0);

@@ -11,7 +11,9 @@ static uint32_t crc_bitwise(const uint8_t *d, size_t n)
     uint32_t c = 0xFFFFFFFFu;
     for (size_t i = 0; i < n; i++) {
         c ^= d[i];
-        for (int b = 0; b < 8; b++) c = (c & 1u) ? (c >> 1) ^ 0xEDB88320u : c >> 1;
+        for (int b = 0; b < 8; b++) {
+            c = (c & 1u) ? (c >> 1) ^ 0xEDB88320u : c >> 1;
+        }
     }
     return c ^ 0xFFFFFFFFu;
 }
@@ -33,6 +35,8 @@ int main(void)
         x = x * 1103515245u + 12345u;
         buf[i] = (uint8_t)(x >> 24);
     }
-    for (size_t n = 0; n <= sizeof buf; n += 7) EXPECT_EQ(fcp_crc32(buf, n), crc_bitwise(buf, n));
+    for (size_t n = 0; n <= sizeof buf; n += 7) {
+        EXPECT_EQ(fcp_crc32(buf, n), crc_bitwise(buf, n));
+    }
     TEST_DONE();
 }

@@ -17,14 +17,20 @@ static size_t hand_frame(uint8_t *out, uint8_t id, uint16_t seq, const uint8_t *
     out[n++] = id;
     out[n++] = (uint8_t)(seq & 0xFF);
     out[n++] = (uint8_t)(seq >> 8);
-    for (uint8_t i = 0; i < len; i++) out[n++] = payload[i];
+    for (uint8_t i = 0; i < len; i++) {
+        out[n++] = payload[i];
+    }
     uint32_t c = 0xFFFFFFFFu;
     for (size_t i = 2; i < n; i++) {
         c ^= out[i];
-        for (int b = 0; b < 8; b++) c = (c & 1u) ? (c >> 1) ^ 0xEDB88320u : c >> 1;
+        for (int b = 0; b < 8; b++) {
+            c = (c & 1u) ? (c >> 1) ^ 0xEDB88320u : c >> 1;
+        }
     }
     c ^= 0xFFFFFFFFu;
-    for (int b = 0; b < 4; b++) out[n++] = (uint8_t)(c >> (8 * b));
+    for (int b = 0; b < 4; b++) {
+        out[n++] = (uint8_t)(c >> (8 * b));
+    }
     return n;
 }
 
@@ -54,8 +60,8 @@ static void test_hand_built(void)
     };
     wn = hand_frame(want, 0x05, 0xFFFF, payload, sizeof payload);
     fcp_msg_init(&m, FCP_MSG_MOVE, 0xFFFF);
-    m.u.move = (fcp_move_msg_t){0x1234, 3, FCP_MOVE_FLAG_TRIGGER, {-1000, 0x00010203, 0, 2000000}, 100000, 0,
-                                1000, 3, 500000};
+    m.u.move =
+        (fcp_move_msg_t){0x1234, 3, FCP_MOVE_FLAG_TRIGGER, {-1000, 0x00010203, 0, 2000000}, 100000, 0, 1000, 3, 500000};
     EXPECT_ERR(fcp_msg_encode(&m, got, sizeof got, &gn, NULL), FCP_ERR_OK);
     EXPECT_EQ(gn, wn);
     EXPECT(memcmp(got, want, wn) == 0);
@@ -84,7 +90,9 @@ static void test_malformed(void)
     fcp_msg_t m;
     fcp_diag_t d;
     EXPECT_ERR(fcp_frame_decode(f, n, &fr, NULL), FCP_ERR_OK);
-    for (size_t k = 0; k < n; k++) EXPECT_ERR(fcp_frame_decode(f, k, &fr, NULL), FCP_ERR_TRUNCATED);
+    for (size_t k = 0; k < n; k++) {
+        EXPECT_ERR(fcp_frame_decode(f, k, &fr, NULL), FCP_ERR_TRUNCATED);
+    }
 
     uint8_t g[sizeof f];
     for (size_t i = 2; i < n; i++) { /* any flipped bit after the sync breaks the header check or the CRC */

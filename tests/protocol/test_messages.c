@@ -19,7 +19,9 @@ static void test_metadata(void)
             EXPECT(fcp_field_offset(mi, k) == len);
             EXPECT(fcp_type_signed(f->type) ? f->min < 0 || f->min == 0 : f->min >= 0);
             len += (size_t)f->size * f->count;
-            for (unsigned j = 0; j < k; j++) EXPECT(strcmp(mi->fields[j].name, f->name) != 0);
+            for (unsigned j = 0; j < k; j++) {
+                EXPECT(strcmp(mi->fields[j].name, f->name) != 0);
+            }
         }
         EXPECT(mi->fields[mi->field_count].name == NULL);
         EXPECT_EQ(mi->payload_len, len);
@@ -59,7 +61,9 @@ static void test_round_trips(void)
             EXPECT_EQ(back.id, m.id);
             EXPECT_EQ(back.seq, m.seq);
             EXPECT(memcmp(&back.u, &m.u, sizeof m.u) == 0);
-            if (n > 0) EXPECT_ERR(fcp_msg_pack(&m, again, n - 1, &n, NULL), FCP_ERR_NO_SPACE);
+            if (n > 0) {
+                EXPECT_ERR(fcp_msg_pack(&m, again, n - 1, &n, NULL), FCP_ERR_NO_SPACE);
+            }
         }
     }
 }
@@ -77,9 +81,9 @@ static void test_ranges(void)
             const fcp_field_info_t *f = &mi->fields[k];
             unsigned bits = 8u * f->size;
             int64_t tmin = fcp_type_signed(f->type) ? -(int64_t)(((uint64_t)1 << (bits - 1))) : 0;
-            uint64_t tmax = bits == 64 ? UINT64_MAX
-                                       : (fcp_type_signed(f->type) ? ((uint64_t)1 << (bits - 1)) - 1u
-                                                                   : ((uint64_t)1 << bits) - 1u);
+            uint64_t tmax =
+                bits == 64 ? UINT64_MAX
+                           : (fcp_type_signed(f->type) ? ((uint64_t)1 << (bits - 1)) - 1u : ((uint64_t)1 << bits) - 1u);
             fcp_diag_t d;
             if (f->min > tmin) {
                 memcpy(p, base, mi->payload_len);

@@ -27,7 +27,9 @@ static fcp_err_t dev_handle(void *ctx, const fcp_msg_t *req, fcp_msg_t *rsp, fcp
     d->executed[req->id]++;
     switch (req->id) {
     case FCP_MSG_MOVE:
-        if (d->queue_depth == d->queue_cap) return FCP_ERR_QUEUE_FULL;
+        if (d->queue_depth == d->queue_cap) {
+            return FCP_ERR_QUEUE_FULL;
+        }
         d->queue_depth++;
         d->state = FCP_STATE_MOVING;
         rsp->u.move_queued.move_id = req->u.move.move_id;
@@ -44,7 +46,9 @@ static fcp_err_t dev_handle(void *ctx, const fcp_msg_t *req, fcp_msg_t *rsp, fcp
         rsp->id = FCP_MSG_ERROR; /* a handler that builds an invalid response: the server reports INTERNAL */
         rsp->u.error.error = 0;
         return FCP_ERR_OK;
-    default: (void)diag; return FCP_ERR_OK;
+    default:
+        (void)diag;
+        return FCP_ERR_OK;
     }
 }
 
@@ -178,8 +182,11 @@ static void test_timeout_and_window(void)
         now += 10000;
         fcp_err_t e;
         while ((e = fcp_client_poll(&cli, now, &slot, &seq, &fr, &fn)) != FCP_ERR_AGAIN) {
-            if (e == FCP_ERR_OK) retrans++;
-            else if (e == FCP_ERR_TIMEOUT) timeouts++;
+            if (e == FCP_ERR_OK) {
+                retrans++;
+            } else if (e == FCP_ERR_TIMEOUT) {
+                timeouts++;
+            }
         }
     }
     EXPECT_EQ(retrans, FCP_MAX_OUTSTANDING * FCP_MAX_RETRIES);
@@ -251,7 +258,9 @@ static void test_acceptance(void)
         EXPECT(!fcp_state_accepts((fcp_state_t)st, FCP_MSG_ACK));
         for (size_t i = 0; i < fcp_msg_info_count(); i++) { /* the server refuses exactly what the table refuses */
             const fcp_msg_info_t *mi = fcp_msg_info_at(i);
-            if (mi->dir != FCP_DIR_REQUEST) continue;
+            if (mi->dir != FCP_DIR_REQUEST) {
+                continue;
+            }
             device_t dev = {.state = (uint8_t)st, .queue_cap = 4};
             fcp_server_t srv;
             fcp_server_init(&srv, dev_handle, dev_status, &dev);
@@ -284,7 +293,9 @@ static void test_events(void)
         EXPECT_ERR(fcp_server_event(&srv, &ev, out, sizeof out, &n), FCP_ERR_OK);
         EXPECT_EQ(ev.seq, i);
         decode_rsp(out, n, &r);
-        if (i != 3) EXPECT_EQ(fcp_client_event(&cli, r.seq), i == 4 ? 1 : 0); /* event 3 is lost */
+        if (i != 3) {
+            EXPECT_EQ(fcp_client_event(&cli, r.seq), i == 4 ? 1 : 0); /* event 3 is lost */
+        }
     }
     EXPECT_EQ(cli.events_lost, 1);
     fcp_msg_init(&ev, FCP_MSG_ACK, 0);

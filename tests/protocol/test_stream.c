@@ -24,7 +24,9 @@ static void run(const uint8_t *data, size_t len, const size_t *chunks, size_t nc
     size_t pos = 0, ci = 0;
     while (pos < len) {
         size_t c = nchunks ? chunks[ci++ % nchunks] : len;
-        if (c > len - pos) c = len - pos;
+        if (c > len - pos) {
+            c = len - pos;
+        }
         const uint8_t *p = data + pos;
         size_t left = c;
         fcp_err_t e;
@@ -44,7 +46,9 @@ static void run(const uint8_t *data, size_t len, const size_t *chunks, size_t nc
         pos += c;
     }
     fcp_err_t e = fcp_stream_flush(&s);
-    if (e != FCP_ERR_AGAIN && out->n < MAXV) out->v[out->n++] = e;
+    if (e != FCP_ERR_AGAIN && out->n < MAXV) {
+        out->v[out->n++] = e;
+    }
 }
 
 static size_t frame(uint8_t *out, uint16_t seq)
@@ -65,7 +69,9 @@ static void expect_seq(const uint8_t *d, size_t n, const fcp_err_t *want, size_t
     run(d, n, ones, 1, &b);
     run(d, n, mixed, 4, &c);
     EXPECT_EQ(a.n, nwant);
-    for (size_t i = 0; i < nwant && i < a.n; i++) EXPECT_ERR(a.v[i], want[i]);
+    for (size_t i = 0; i < nwant && i < a.n; i++) {
+        EXPECT_ERR(a.v[i], want[i]);
+    }
     EXPECT_EQ(b.n, a.n);
     EXPECT_EQ(c.n, a.n);
     for (size_t i = 0; i < a.n && i < b.n && i < c.n; i++) {
@@ -133,7 +139,9 @@ static void test_random_mix(void)
     run(d, n, chunks, 5, &v);
     uint16_t next = 0;
     for (size_t i = 0; i < v.n; i++) {
-        if (v.v[i] != FCP_ERR_OK) continue;
+        if (v.v[i] != FCP_ERR_OK) {
+            continue;
+        }
         EXPECT_EQ(v.seq[i], next);
         next++;
     }

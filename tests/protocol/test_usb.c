@@ -5,14 +5,22 @@
 #include "check.h"
 #include "fcproto/usb.h"
 
-static unsigned le16(const uint8_t *p) { return (unsigned)p[0] | ((unsigned)p[1] << 8); }
+static unsigned le16(const uint8_t *p)
+{
+    return (unsigned)p[0] | ((unsigned)p[1] << 8);
+}
 
 /* Compare a UTF-16LE string of n bytes with an ASCII string. */
 static int utf16_eq(const uint8_t *p, size_t n, const char *ascii)
 {
-    if (n != 2 * strlen(ascii)) return 0;
-    for (size_t i = 0; i < n / 2; i++)
-        if (p[2 * i] != (uint8_t)ascii[i] || p[2 * i + 1] != 0) return 0;
+    if (n != 2 * strlen(ascii)) {
+        return 0;
+    }
+    for (size_t i = 0; i < n / 2; i++) {
+        if (p[2 * i] != (uint8_t)ascii[i] || p[2 * i + 1] != 0) {
+            return 0;
+        }
+    }
     return 1;
 }
 
@@ -41,9 +49,14 @@ static void test_configuration(void)
     while (off < sizeof fcp_usb_config_desc) {
         const uint8_t *p = c + off;
         EXPECT(p[0] >= 2 && off + p[0] <= sizeof fcp_usb_config_desc);
-        if (p[0] < 2) break;
+        if (p[0] < 2) {
+            break;
+        }
         switch (p[1]) {
-        case 2: EXPECT_EQ(off, 0); EXPECT_EQ(p[0], 9); break;
+        case 2:
+            EXPECT_EQ(off, 0);
+            EXPECT_EQ(p[0], 9);
+            break;
         case 4:
             EXPECT_EQ(p[0], 9);
             EXPECT_EQ(endpoints_seen, endpoints_expected);
@@ -77,7 +90,8 @@ static void test_configuration(void)
             EXPECT_EQ(le16(p + 7), 0x0110);
             dfu_functional++;
             break;
-        default: EXPECT(0);
+        default:
+            EXPECT(0);
         }
         off += p[0];
     }
@@ -179,7 +193,8 @@ static void test_strings(void)
     EXPECT(ser[0] == 50 && ser[1] == 3 && utf16_eq(ser + 2, 48, "003600253133470F36383730"));
 
     const uint8_t *data;
-    EXPECT(fcp_usb_get_descriptor(FCP_USB_DT_STRING, FCP_USB_STRI_SERIAL, ser, &data, &len) && data == ser && len == 50);
+    EXPECT(fcp_usb_get_descriptor(FCP_USB_DT_STRING, FCP_USB_STRI_SERIAL, ser, &data, &len) && data == ser &&
+           len == 50);
     EXPECT(!fcp_usb_get_descriptor(FCP_USB_DT_STRING, FCP_USB_STRI_SERIAL, NULL, &data, &len));
     EXPECT(fcp_usb_get_descriptor(FCP_USB_DT_DEVICE, 0, ser, &data, &len) && data == fcp_usb_device_desc && len == 18);
     EXPECT(fcp_usb_get_descriptor(FCP_USB_DT_CONFIGURATION, 0, ser, &data, &len) && len == 50);

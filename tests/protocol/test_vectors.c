@@ -17,8 +17,11 @@ typedef struct line {
 
 static const char *get(const line_t *l, const char *key)
 {
-    for (int i = 0; i < l->n; i++)
-        if (strcmp(l->key[i], key) == 0) return l->val[i];
+    for (int i = 0; i < l->n; i++) {
+        if (strcmp(l->key[i], key) == 0) {
+            return l->val[i];
+        }
+    }
     return NULL;
 }
 
@@ -26,11 +29,15 @@ static int split(char *s, line_t *l)
 {
     l->n = 0;
     char *tok = strtok(s, " \n");
-    if (!tok || tok[0] == '#') return 0;
+    if (!tok || tok[0] == '#') {
+        return 0;
+    }
     snprintf(l->kind, sizeof l->kind, "%s", tok);
     while ((tok = strtok(NULL, " \n")) && l->n < MAXTOK) {
         char *eq = strchr(tok, '=');
-        if (!eq) return -1;
+        if (!eq) {
+            return -1;
+        }
         *eq = '\0';
         l->key[l->n] = tok;
         l->val[l->n++] = eq + 1;
@@ -51,8 +58,11 @@ static size_t unhex(const char *h, uint8_t *out, size_t cap)
 
 static fcp_err_t err_by_name(const char *name)
 {
-    for (int e = 0; e < FCP_ERR_COUNT_; e++)
-        if (strcmp(fcp_err_name((fcp_err_t)e), name) == 0) return (fcp_err_t)e;
+    for (int e = 0; e < FCP_ERR_COUNT_; e++) {
+        if (strcmp(fcp_err_name((fcp_err_t)e), name) == 0) {
+            return (fcp_err_t)e;
+        }
+    }
     fprintf(stderr, "unknown verdict %s\n", name);
     g_failures++;
     return FCP_ERR_COUNT_;
@@ -70,19 +80,26 @@ static void check_msg(const line_t *l)
     EXPECT_EQ(m.id, strtoul(get(l, "id"), NULL, 16));
     EXPECT_EQ(m.seq, strtoul(get(l, "seq"), NULL, 10));
     const fcp_msg_info_t *mi = fcp_msg_info(m.id);
-    if (!mi) return;
+    if (!mi) {
+        return;
+    }
     g_per_id[m.id]++;
     memset(payload, 0, sizeof payload);
     for (unsigned i = 0; i < mi->field_count; i++) { /* the listed values, through the generic accessor */
         const char *v = get(l, mi->fields[i].name);
         EXPECT(v != NULL);
-        if (!v) return;
+        if (!v) {
+            return;
+        }
         char *end = (char *)v;
         for (unsigned k = 0; k < mi->fields[i].count; k++) {
-            uint64_t x = fcp_type_signed(mi->fields[i].type) ? (uint64_t)strtoll(end, &end, 10) : strtoull(end, &end, 10);
+            uint64_t x =
+                fcp_type_signed(mi->fields[i].type) ? (uint64_t)strtoll(end, &end, 10) : strtoull(end, &end, 10);
             EXPECT(fcp_field_get(frame + FCP_HEADER_SIZE, mi, i, k) == x);
             fcp_field_set(payload, mi, i, k, x);
-            if (*end == ',') end++;
+            if (*end == ',') {
+                end++;
+            }
         }
         EXPECT(*end == '\0');
     }
@@ -106,8 +123,12 @@ static void check_bad(const line_t *l)
     EXPECT_ERR(got, want);
     g_classes[want]++;
     const char *field = get(l, "field"), *detail = get(l, "detail");
-    if (field && got == FCP_ERR_BAD_VALUE) EXPECT(strcmp(fcp_msg_info(frame[4])->fields[d.field].name, field) == 0);
-    if (detail) EXPECT_EQ(d.detail, strtol(detail, NULL, 10));
+    if (field && got == FCP_ERR_BAD_VALUE) {
+        EXPECT(strcmp(fcp_msg_info(frame[4])->fields[d.field].name, field) == 0);
+    }
+    if (detail) {
+        EXPECT_EQ(d.detail, strtol(detail, NULL, 10));
+    }
 }
 
 /* Verdicts of feeding the bytes in chunks of `chunk` (0 = all at once), as text like the vector file's. */
@@ -125,14 +146,22 @@ static void stream_verdicts(const uint8_t *b, size_t n, size_t chunk, char *out,
             fcp_frame_t f;
             e = fcp_stream_feed(&s, b + pos, end - pos, &used, &f);
             pos += used;
-            if (e == FCP_ERR_AGAIN) break;
+            if (e == FCP_ERR_AGAIN) {
+                break;
+            }
             o += (size_t)snprintf(out + o, cap - o, "%s%s", o ? "," : "", fcp_err_name(e));
-            if (e == FCP_ERR_OK) o += (size_t)snprintf(out + o, cap - o, ":0x%02X:%u", f.id, f.seq);
+            if (e == FCP_ERR_OK) {
+                o += (size_t)snprintf(out + o, cap - o, ":0x%02X:%u", f.id, f.seq);
+            }
         } while (o < cap);
     } while (pos < n);
     fcp_err_t e = fcp_stream_flush(&s);
-    if (e != FCP_ERR_AGAIN) o += (size_t)snprintf(out + o, cap - o, "%s%s", o ? "," : "", fcp_err_name(e));
-    if (o == 0) snprintf(out, cap, "NONE");
+    if (e != FCP_ERR_AGAIN) {
+        o += (size_t)snprintf(out + o, cap - o, "%s%s", o ? "," : "", fcp_err_name(e));
+    }
+    if (o == 0) {
+        snprintf(out, cap, "NONE");
+    }
 }
 
 static void check_stream(const line_t *l)
@@ -157,14 +186,18 @@ static unsigned run_file(const char *dir, const char *name, void (*fn)(const lin
     snprintf(path, sizeof path, "%s/%s", dir, name);
     FILE *f = fopen(path, "r");
     EXPECT(f != NULL);
-    if (!f) return 0;
+    if (!f) {
+        return 0;
+    }
     static char buf[16384];
     unsigned count = 0;
     while (fgets(buf, sizeof buf, f)) {
         line_t l;
         int r = split(buf, &l);
         EXPECT(r >= 0);
-        if (r <= 0) continue;
+        if (r <= 0) {
+            continue;
+        }
         EXPECT(strcmp(l.kind, kind) == 0 && get(&l, "hex") && get(&l, "name"));
         fn(&l);
         count++;
@@ -182,9 +215,13 @@ int main(int argc, char **argv)
     EXPECT(run_file(argv[1], "messages.txt", check_msg, "msg") > 0);
     EXPECT(run_file(argv[1], "malformed.txt", check_bad, "bad") > 0);
     EXPECT(run_file(argv[1], "stream.txt", check_stream, "stream") > 0);
-    for (size_t i = 0; i < fcp_msg_info_count(); i++) EXPECT(g_per_id[fcp_msg_info_at(i)->id] >= 1);
-    static const fcp_err_t classes[] = {FCP_ERR_BAD_CRC, FCP_ERR_TRUNCATED, FCP_ERR_OVERSIZE, FCP_ERR_UNKNOWN_ID,
-                                        FCP_ERR_BAD_LENGTH, FCP_ERR_GARBAGE, FCP_ERR_BAD_HEADER, FCP_ERR_BAD_VALUE};
-    for (size_t i = 0; i < sizeof classes / sizeof classes[0]; i++) EXPECT(g_classes[classes[i]] >= 1);
+    for (size_t i = 0; i < fcp_msg_info_count(); i++) {
+        EXPECT(g_per_id[fcp_msg_info_at(i)->id] >= 1);
+    }
+    static const fcp_err_t classes[] = {FCP_ERR_BAD_CRC,    FCP_ERR_TRUNCATED, FCP_ERR_OVERSIZE,   FCP_ERR_UNKNOWN_ID,
+                                        FCP_ERR_BAD_LENGTH, FCP_ERR_GARBAGE,   FCP_ERR_BAD_HEADER, FCP_ERR_BAD_VALUE};
+    for (size_t i = 0; i < sizeof classes / sizeof classes[0]; i++) {
+        EXPECT(g_classes[classes[i]] >= 1);
+    }
     TEST_DONE();
 }

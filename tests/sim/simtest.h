@@ -14,29 +14,29 @@
 extern int simtest_failures;
 
 /** Check a condition; on failure print where and why, and count it. */
-#define CHECK(cond, ...)                                                        \
-  do {                                                                          \
-    if (!(cond)) {                                                              \
-      simtest_failures++;                                                       \
-      fprintf(stderr, "%s:%d: check failed: %s: ", __FILE__, __LINE__, #cond);  \
-      fprintf(stderr, __VA_ARGS__);                                             \
-      fputc('\n', stderr);                                                      \
-    }                                                                           \
-  } while (0)
+#define CHECK(cond, ...)                                                                                               \
+    do {                                                                                                               \
+        if (!(cond)) {                                                                                                 \
+            simtest_failures++;                                                                                        \
+            fprintf(stderr, "%s:%d: check failed: %s: ", __FILE__, __LINE__, #cond);                                   \
+            fprintf(stderr, __VA_ARGS__);                                                                              \
+            fputc('\n', stderr);                                                                                       \
+        }                                                                                                              \
+    } while (0)
 
 #define SH_EVENTS 512
 
 /** A host talking to one simulated controller. */
 struct simhost {
-  struct fcsim *sim;
-  fcp_stream_t rx;
-  uint16_t seq;
-  fcp_msg_t events[SH_EVENTS];  /**< events received, oldest first (those not yet taken) */
-  uint64_t event_at_us[SH_EVENTS];
-  size_t n_events;
-  fcp_msg_t last_rsp;           /**< the last response received */
-  bool have_rsp;
-  uint32_t bad_frames;          /**< frames the host's decoder rejected */
+    struct fcsim *sim;
+    fcp_stream_t rx;
+    uint16_t seq;
+    fcp_msg_t events[SH_EVENTS]; /**< events received, oldest first (those not yet taken) */
+    uint64_t event_at_us[SH_EVENTS];
+    size_t n_events;
+    fcp_msg_t last_rsp; /**< the last response received */
+    bool have_rsp;
+    uint32_t bad_frames; /**< frames the host's decoder rejected */
 };
 
 /** Create a controller from cfg and attach the host. Returns FC_OK or the fcsim_create error. */

@@ -44,7 +44,9 @@ static void put(const char *key, uint64_t v)
 {
     char buf[64];
     unsigned n = 0;
-    while (*key && n < 40) buf[n++] = *key++;
+    while (*key && n < 40) {
+        buf[n++] = *key++;
+    }
     buf[n++] = '=';
     char digits[21];
     unsigned k = 0;
@@ -52,7 +54,9 @@ static void put(const char *key, uint64_t v)
         digits[k++] = (char)('0' + v % 10u);
         v /= 10u;
     } while (v != 0 && k < 20);
-    while (k > 0) buf[n++] = digits[--k];
+    while (k > 0) {
+        buf[n++] = digits[--k];
+    }
     buf[n++] = ' ';
     buf[n] = '\0';
     semihost_puts(buf);
@@ -67,7 +71,9 @@ static void scenario(enum bench_scenario sc, uint32_t scale)
     }
     uint32_t overhead = empty(), prev = b->armed_at;
     uint64_t sum = 0, calls = 0;
-    for (unsigned i = 0; i < HIST; i++) g_hist[i] = 0;
+    for (unsigned i = 0; i < HIST; i++) {
+        g_hist[i] = 0;
+    }
     uint32_t worst = 0, worst_fast = 0;
     uint64_t worst_at = 0;
     while (bench_running(b)) {
@@ -84,7 +90,9 @@ static void scenario(enum bench_scenario sc, uint32_t scale)
             worst_at = calls - 1u;
         }
         g_hist[d < HIST ? d : HIST - 1u]++;
-        if (spacing != 0 && spacing < 9600u && d > worst_fast) worst_fast = d;
+        if (spacing != 0 && spacing < 9600u && d > worst_fast) {
+            worst_fast = d;
+        }
     }
     uint64_t steps = b->steps;
     uint64_t base = 0;
@@ -97,8 +105,12 @@ static void scenario(enum bench_scenario sc, uint32_t scale)
     uint32_t p99 = 0, median = 0;
     for (uint32_t i = 0; i < HIST; i++) {
         acc += g_hist[i];
-        if (median == 0 && acc * 2u >= calls) median = i;
-        if (p99 == 0 && acc * 100u >= calls * 99u) p99 = i;
+        if (median == 0 && acc * 2u >= calls) {
+            median = i;
+        }
+        if (p99 == 0 && acc * 100u >= calls * 99u) {
+            p99 = i;
+        }
     }
     semihost_puts(sc == BENCH_STAGGERED ? "scenario=staggered " : "scenario=coincident ");
     put("scale", scale);

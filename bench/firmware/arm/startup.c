@@ -13,10 +13,22 @@ void bench_fault(void)
     }
 }
 
-__attribute__((section(".vectors"), used)) static void *const vectors[16] = {
-    &_estack, (void *)bench_reset, (void *)bench_fault, (void *)bench_fault, (void *)bench_fault,
-    (void *)bench_fault, (void *)bench_fault, 0, 0, 0, 0, (void *)bench_fault, (void *)bench_fault, 0,
-    (void *)bench_fault, (void *)bench_fault};
+__attribute__((section(".vectors"), used)) static void *const vectors[16] = {&_estack,
+                                                                             (void *)bench_reset,
+                                                                             (void *)bench_fault,
+                                                                             (void *)bench_fault,
+                                                                             (void *)bench_fault,
+                                                                             (void *)bench_fault,
+                                                                             (void *)bench_fault,
+                                                                             0,
+                                                                             0,
+                                                                             0,
+                                                                             0,
+                                                                             (void *)bench_fault,
+                                                                             (void *)bench_fault,
+                                                                             0,
+                                                                             (void *)bench_fault,
+                                                                             (void *)bench_fault};
 
 void bench_reset(void)
 {

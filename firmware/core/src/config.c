@@ -77,8 +77,8 @@ static fcp_err_t check_speed(const struct hal_ops *hal, const fcp_configure_axis
     }
     uint32_t period;
     uint64_t k;
-    int r = profile_params(hal->step_timer_hz, (uint64_t)v_um_s * spm, UM_STEPS_DEN,
-                           (uint64_t)m->max_accel_um_s2 * spm, UM_STEPS_DEN, &period, &k);
+    int r = profile_params(hal->step_timer_hz, (uint64_t)v_um_s * spm, UM_STEPS_DEN, (uint64_t)m->max_accel_um_s2 * spm,
+                           UM_STEPS_DEN, &period, &k);
     if (r == PROFILE_ESLOW) {
         return bad(diag, field, (int64_t)((f * UM_STEPS_DEN) / ((uint64_t)PROFILE_MAX_PERIOD * spm) + 1u));
     }
@@ -104,7 +104,8 @@ fcp_err_t config_check_axis(const struct hal_ops *hal, const fcp_configure_axis_
         e = check_speed(hal, m, CA_HOME_SLOW, m->home_slow_um_s, diag);
     }
     if (e == FCP_ERR_OK && (m->flags & FCP_AXIS_FLAG_LIMITS_FITTED)) {
-        uint32_t home_bit = (m->flags & FCP_AXIS_FLAG_HOME_TO_MAX) ? HAL_IN_LIMIT_MAX(m->axis) : HAL_IN_LIMIT_MIN(m->axis);
+        uint32_t home_bit =
+            (m->flags & FCP_AXIS_FLAG_HOME_TO_MAX) ? HAL_IN_LIMIT_MAX(m->axis) : HAL_IN_LIMIT_MIN(m->axis);
         if ((hal->inputs_present & home_bit) == 0) {
             return bad(diag, CA_FLAGS, m->flags & ~FCP_AXIS_FLAG_LIMITS_FITTED);
         }
@@ -115,20 +116,34 @@ fcp_err_t config_check_axis(const struct hal_ops *hal, const fcp_configure_axis_
 int64_t config_axis_field(const fcp_configure_axis_msg_t *m, unsigned field)
 {
     switch (field) {
-    case CA_AXIS: return m->axis;
-    case CA_FLAGS: return m->flags;
-    case CA_STEPS_PER_MM: return m->steps_per_mm_milli;
-    case CA_TRAVEL_MIN: return m->travel_min_um;
-    case CA_TRAVEL_MAX: return m->travel_max_um;
-    case CA_MAX_VELOCITY: return m->max_velocity_um_s;
-    case CA_MAX_ACCEL: return m->max_accel_um_s2;
-    case CA_HOME_FAST: return m->home_fast_um_s;
-    case CA_HOME_SLOW: return m->home_slow_um_s;
-    case CA_HOME_BACKOFF: return m->home_backoff_um;
-    case CA_HOME_POSITION: return m->home_position_um;
-    case CA_BACKLASH: return m->backlash_um;
-    case CA_SETTLE: return m->settle_us;
-    default: return 0;
+    case CA_AXIS:
+        return m->axis;
+    case CA_FLAGS:
+        return m->flags;
+    case CA_STEPS_PER_MM:
+        return m->steps_per_mm_milli;
+    case CA_TRAVEL_MIN:
+        return m->travel_min_um;
+    case CA_TRAVEL_MAX:
+        return m->travel_max_um;
+    case CA_MAX_VELOCITY:
+        return m->max_velocity_um_s;
+    case CA_MAX_ACCEL:
+        return m->max_accel_um_s2;
+    case CA_HOME_FAST:
+        return m->home_fast_um_s;
+    case CA_HOME_SLOW:
+        return m->home_slow_um_s;
+    case CA_HOME_BACKOFF:
+        return m->home_backoff_um;
+    case CA_HOME_POSITION:
+        return m->home_position_um;
+    case CA_BACKLASH:
+        return m->backlash_um;
+    case CA_SETTLE:
+        return m->settle_us;
+    default:
+        return 0;
     }
 }
 
@@ -136,19 +151,44 @@ void config_axis_set_field(fcp_configure_axis_msg_t *m, unsigned field, int32_t 
 {
     /* The caller has checked v against the field's range (fcp_cfg_lookup), so the casts are exact. */
     switch (field) {
-    case CA_FLAGS: m->flags = (uint8_t)v; break;
-    case CA_STEPS_PER_MM: m->steps_per_mm_milli = (uint32_t)v; break;
-    case CA_TRAVEL_MIN: m->travel_min_um = v; break;
-    case CA_TRAVEL_MAX: m->travel_max_um = v; break;
-    case CA_MAX_VELOCITY: m->max_velocity_um_s = (uint32_t)v; break;
-    case CA_MAX_ACCEL: m->max_accel_um_s2 = (uint32_t)v; break;
-    case CA_HOME_FAST: m->home_fast_um_s = (uint32_t)v; break;
-    case CA_HOME_SLOW: m->home_slow_um_s = (uint32_t)v; break;
-    case CA_HOME_BACKOFF: m->home_backoff_um = (uint32_t)v; break;
-    case CA_HOME_POSITION: m->home_position_um = v; break;
-    case CA_BACKLASH: m->backlash_um = (uint32_t)v; break;
-    case CA_SETTLE: m->settle_us = (uint32_t)v; break;
-    default: break;
+    case CA_FLAGS:
+        m->flags = (uint8_t)v;
+        break;
+    case CA_STEPS_PER_MM:
+        m->steps_per_mm_milli = (uint32_t)v;
+        break;
+    case CA_TRAVEL_MIN:
+        m->travel_min_um = v;
+        break;
+    case CA_TRAVEL_MAX:
+        m->travel_max_um = v;
+        break;
+    case CA_MAX_VELOCITY:
+        m->max_velocity_um_s = (uint32_t)v;
+        break;
+    case CA_MAX_ACCEL:
+        m->max_accel_um_s2 = (uint32_t)v;
+        break;
+    case CA_HOME_FAST:
+        m->home_fast_um_s = (uint32_t)v;
+        break;
+    case CA_HOME_SLOW:
+        m->home_slow_um_s = (uint32_t)v;
+        break;
+    case CA_HOME_BACKOFF:
+        m->home_backoff_um = (uint32_t)v;
+        break;
+    case CA_HOME_POSITION:
+        m->home_position_um = v;
+        break;
+    case CA_BACKLASH:
+        m->backlash_um = (uint32_t)v;
+        break;
+    case CA_SETTLE:
+        m->settle_us = (uint32_t)v;
+        break;
+    default:
+        break;
     }
 }
 
@@ -176,8 +216,8 @@ fcp_err_t config_get(const struct fw_config *cfg, uint16_t key, int32_t *value)
     return FCP_ERR_OK;
 }
 
-fcp_err_t config_set(struct fw_config *cfg, const struct hal_ops *hal, uint16_t key, int32_t value,
-                     int *axis_changed, fcp_diag_t *diag)
+fcp_err_t config_set(struct fw_config *cfg, const struct hal_ops *hal, uint16_t key, int32_t value, int *axis_changed,
+                     fcp_diag_t *diag)
 {
     fcp_cfg_info_t info;
     unsigned a = 0, field = 0; /* set by axis_key() whenever they are read; zeroed for -O2's flow analysis */

@@ -182,5 +182,6 @@ bool fw_core_idle(const struct fw_core *c, uint64_t *next_us)
         *next_us = next;
     }
     return c->ready && !stepper_busy(&c->st) && c->st.head == c->st.tail && link_tx_pending(&c->link) == 0 &&
-           link_rx_pending(&c->link) == 0 && !c->link.rx_more && link_events_pending(&c->link) == 0 && sm->reboot == MACHINE_REBOOT_NONE && !waiting && c->halt_req == 0;
+           link_rx_pending(&c->link) == 0 && !c->link.rx_more && link_events_pending(&c->link) == 0 &&
+           sm->reboot == MACHINE_REBOOT_NONE && !waiting && c->halt_req == 0;
 }

@@ -141,7 +141,8 @@ static int32_t overshoot_point(const struct fw_core *c, unsigned a, int32_t targ
     const fcp_configure_axis_msg_t *ax = &c->cfg.axis[a];
     bool approach_up = !(ax->flags & FCP_AXIS_FLAG_APPROACH_FROM_MAX);
     int32_t bl = config_um_to_steps(&c->cfg, a, (int32_t)ax->backlash_um);
-    int32_t lo = config_um_to_steps(&c->cfg, a, ax->travel_min_um), hi = config_um_to_steps(&c->cfg, a, ax->travel_max_um);
+    int32_t lo = config_um_to_steps(&c->cfg, a, ax->travel_min_um),
+            hi = config_um_to_steps(&c->cfg, a, ax->travel_max_um);
     int64_t p = approach_up ? (int64_t)target - bl : (int64_t)target + bl;
     return (int32_t)(p < lo ? lo : (p > hi ? hi : p));
 }
@@ -337,7 +338,8 @@ void motion_on_done(struct fw_core *c, uint16_t flags)
         }
         break;
     case MOTION_FINAL:
-        finish_move(c, !cut ? FCP_MOVE_REACHED : (c->sm.state == FCP_STATE_MOVING ? FCP_MOVE_STOPPED : FCP_MOVE_ABORTED));
+        finish_move(c,
+                    !cut ? FCP_MOVE_REACHED : (c->sm.state == FCP_STATE_MOVING ? FCP_MOVE_STOPPED : FCP_MOVE_ABORTED));
         break;
     default:
         break; /* a job of the homing sequence, or a notice from a job already aborted */

@@ -44,8 +44,8 @@ uint32_t profile_isqrt64(uint64_t m)
     return profile_isqrt_down(m, s);
 }
 
-int profile_params(uint32_t timer_hz, uint64_t v_num, uint64_t v_den, uint64_t a_num, uint64_t a_den,
-                   uint32_t *period, uint64_t *k)
+int profile_params(uint32_t timer_hz, uint64_t v_num, uint64_t v_den, uint64_t a_num, uint64_t a_den, uint32_t *period,
+                   uint64_t *k)
 {
     if (timer_hz < 1000000u || timer_hz > 100000000u || v_num == 0 || v_den == 0 || a_num == 0 || a_den == 0) {
         return PROFILE_ERANGE;

@@ -120,8 +120,8 @@ static void decode_entries(struct store *s, const uint8_t *e, uint16_t n, const 
     }
 }
 
-bool store_decode(struct store *s, const uint8_t *buf, uint32_t len, const struct hal_ops *hal,
-                  struct fw_config *cfg, uint32_t *seq, bool *magic_ok)
+bool store_decode(struct store *s, const uint8_t *buf, uint32_t len, const struct hal_ops *hal, struct fw_config *cfg,
+                  uint32_t *seq, bool *magic_ok)
 {
     *magic_ok = len >= STORE_HEADER && get32(buf) == STORE_MAGIC;
     if (!*magic_ok) {
@@ -147,8 +147,8 @@ bool store_decode(struct store *s, const uint8_t *buf, uint32_t len, const struc
 }
 
 /* Read and decode slot `slot` into *cfg. */
-static bool load_slot(struct store *s, const struct hal_ops *hal, uint8_t slot, struct fw_config *cfg,
-                      uint32_t *seq, bool *magic_ok)
+static bool load_slot(struct store *s, const struct hal_ops *hal, uint8_t slot, struct fw_config *cfg, uint32_t *seq,
+                      bool *magic_ok)
 {
     *magic_ok = false;
     if (hal->flash_read(hal->ctx, slot, 0, s->buf, STORE_HEADER) != HAL_FLASH_OK) {

@@ -46,7 +46,9 @@ void boot_jump_rom(void)
     uint32_t pc = rom[1];
     __asm volatile("msr msp, %0\n\t"
                    "isb\n\t"
-                   "bx %1" ::"r"(sp), "r"(pc) : "memory");
+                   "bx %1" ::"r"(sp),
+                   "r"(pc)
+                   : "memory");
     for (;;) {
     }
 }

@@ -10,11 +10,11 @@
    M = 25 gives the 1 MHz VCO input (allowed 1..2 MHz), N = 192 a 192 MHz VCO (allowed 100..432 MHz),
    P = 2 the 96 MHz SYSCLK (max 100 MHz) and Q = 4 exactly 48 MHz for OTG_FS, which needs 48 MHz +-0.25 %.
    96 MHz is the fastest SYSCLK below 100 MHz that also divides to 48 MHz. */
-#define CLOCK_HSE_HZ   25000000u
-#define CLOCK_PLLM     25u
-#define CLOCK_PLLN     192u
-#define CLOCK_PLLP     2u
-#define CLOCK_PLLQ     4u
+#define CLOCK_HSE_HZ    25000000u
+#define CLOCK_PLLM      25u
+#define CLOCK_PLLN      192u
+#define CLOCK_PLLP      2u
+#define CLOCK_PLLQ      4u
 #define CLOCK_SYSCLK_HZ (CLOCK_HSE_HZ / CLOCK_PLLM * CLOCK_PLLN / CLOCK_PLLP)
 #define CLOCK_USB_HZ    (CLOCK_HSE_HZ / CLOCK_PLLM * CLOCK_PLLN / CLOCK_PLLQ)
 /* 3 wait states for 90 < HCLK <= 100 MHz at 2.7..3.6 V (RM0383 §3.4.1 table 5). */

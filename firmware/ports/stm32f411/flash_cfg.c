@@ -99,8 +99,7 @@ int flash_cfg_program(uint8_t slot, uint32_t offset, const void *data, uint32_t 
         uint32_t w;
         memcpy(&w, src + 4u * i, 4u);
         dst[i] = w;
-        ok = wait_bits(&FLASH_IF->SR, FLASH_SR_BSY, 0u, FLASH_PROGRAM_POLLS) &&
-             (FLASH_IF->SR & FLASH_SR_ERRORS) == 0u;
+        ok = wait_bits(&FLASH_IF->SR, FLASH_SR_BSY, 0u, FLASH_PROGRAM_POLLS) && (FLASH_IF->SR & FLASH_SR_ERRORS) == 0u;
     }
     finish();
     if (!ok || memcmp((const void *)(slot_addr(slot) + offset), data, len) != 0) {

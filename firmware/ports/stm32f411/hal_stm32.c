@@ -3,8 +3,8 @@
 #include "hal_stm32.h"
 
 #include "boot.h"
-#include "flash_cfg.h"
 #include "fcproto/codes.h"
+#include "flash_cfg.h"
 #include "irq.h"
 #include "iwdg.h"
 #include "memory_map.h"

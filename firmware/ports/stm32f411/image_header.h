@@ -15,7 +15,7 @@ struct fc_image_header {
     uint16_t hdr_size;
     uint16_t board_id;
     uint16_t reserved;
-    uint32_t fw_version;  /* major << 16 | minor << 8 | patch */
+    uint32_t fw_version; /* major << 16 | minor << 8 | patch */
     uint32_t load_addr;
     uint32_t image_size;
     uint32_t hole_offset;

@@ -14,7 +14,7 @@ _Static_assert(IWDG_RELOAD <= IWDG_RLR_MAX, "IWDG reload out of range");
 void iwdg_start(void)
 {
     DBGMCU_APB1_FZ |= DBGMCU_APB1_FZ_DBG_IWDG_STOP;
-    IWDG->KR = IWDG_KEY_START;   /* also starts the LSI */
+    IWDG->KR = IWDG_KEY_START; /* also starts the LSI */
     IWDG->KR = IWDG_KEY_UNLOCK;
     IWDG->PR = IWDG_PR_DIV64;
     IWDG->RLR = IWDG_RELOAD;

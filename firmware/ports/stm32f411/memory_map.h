@@ -24,21 +24,21 @@
  * .data and .bss. The linker script firmware/ports/stm32f411/stm32f411ce.ld states the same numbers and
  * the build checks them against these.
  */
-#define FC_FLASH_BASE        0x08000000u
+#define FC_FLASH_BASE              0x08000000u
 #define FC_FLASH_SECTOR_SIZE_SMALL 0x4000u
-#define FC_CFG_SLOT0_ADDR    0x08004000u
-#define FC_CFG_SLOT1_ADDR    0x08008000u
-#define FC_CFG_SLOT_SIZE     0x4000u
-#define FC_CFG_SLOT0_SECTOR  1u
-#define FC_CFG_SLOT1_SECTOR  2u
-#define FC_CFG_HOLE_OFFSET   (FC_CFG_SLOT0_ADDR - FC_FLASH_BASE)
-#define FC_CFG_HOLE_SIZE     (2u * FC_CFG_SLOT_SIZE)
-#define FC_IMAGE_HDR_OFFSET  0x200u
+#define FC_CFG_SLOT0_ADDR          0x08004000u
+#define FC_CFG_SLOT1_ADDR          0x08008000u
+#define FC_CFG_SLOT_SIZE           0x4000u
+#define FC_CFG_SLOT0_SECTOR        1u
+#define FC_CFG_SLOT1_SECTOR        2u
+#define FC_CFG_HOLE_OFFSET         (FC_CFG_SLOT0_ADDR - FC_FLASH_BASE)
+#define FC_CFG_HOLE_SIZE           (2u * FC_CFG_SLOT_SIZE)
+#define FC_IMAGE_HDR_OFFSET        0x200u
 
-#define FC_SRAM_BASE         0x20000000u
-#define FC_SRAM_SIZE         0x20000u
+#define FC_SRAM_BASE 0x20000000u
+#define FC_SRAM_SIZE 0x20000u
 
 /* ROM bootloader (system memory, RM0383 §2.4 and AN2606): initial SP and reset vector. */
-#define FC_SYSMEM_BASE       0x1FFF0000u
+#define FC_SYSMEM_BASE 0x1FFF0000u
 
 #endif

@@ -33,8 +33,8 @@ void pins_init(void)
     gpio_write(pin_trigger, 0);
     gpio_write(pin_led, 1);
     for (unsigned a = 0; a < PINS_AXES; a++) {
-        gpio_setup((gpio_pin_t){PINS_STEP_PORT, (uint8_t)(PINS_STEP_SHIFT + a)}, GPIO_MODE_OUTPUT,
-                   GPIO_PULL_NONE, GPIO_SPEED_HIGH, 0u);
+        gpio_setup((gpio_pin_t){PINS_STEP_PORT, (uint8_t)(PINS_STEP_SHIFT + a)}, GPIO_MODE_OUTPUT, GPIO_PULL_NONE,
+                   GPIO_SPEED_HIGH, 0u);
         gpio_setup(pin_dir[a], GPIO_MODE_OUTPUT, GPIO_PULL_NONE, GPIO_SPEED_HIGH, 0u);
         gpio_setup(pin_enable[a], GPIO_MODE_OUTPUT, GPIO_PULL_NONE, GPIO_SPEED_LOW, 0u);
     }

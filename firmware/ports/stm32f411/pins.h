@@ -33,30 +33,31 @@
 #define PINS_AXES 4u
 
 #define PINS_STEP_PORT  GPIO_B
-#define PINS_STEP_SHIFT 12u   /* STEP of axis a is PB(12 + a): one BSRR write pulses several axes together */
-#define PINS_DIR_INVERT 0x0u  /* bit a set: axis a's DIR pin is low for the positive direction */
+#define PINS_STEP_SHIFT 12u  /* STEP of axis a is PB(12 + a): one BSRR write pulses several axes together */
+#define PINS_DIR_INVERT 0x0u /* bit a set: axis a's DIR pin is low for the positive direction */
 
-#define PINS_DIR      {{GPIO_B, 5}, {GPIO_B, 6}, {GPIO_B, 7}, {GPIO_B, 8}}
-#define PINS_ENABLE   {{GPIO_A, 4}, {GPIO_A, 5}, {GPIO_A, 6}, {GPIO_A, 7}}
-#define PINS_TRIGGER  {GPIO_A, 8}
-#define PINS_AUX      {{GPIO_B, 2}, {GPIO_A, 9}}
+#define PINS_DIR       {{GPIO_B, 5}, {GPIO_B, 6}, {GPIO_B, 7}, {GPIO_B, 8}}
+#define PINS_ENABLE    {{GPIO_A, 4}, {GPIO_A, 5}, {GPIO_A, 6}, {GPIO_A, 7}}
+#define PINS_TRIGGER   {GPIO_A, 8}
+#define PINS_AUX       {{GPIO_B, 2}, {GPIO_A, 9}}
 #define PINS_AUX_COUNT 2u
-#define PINS_LED      {GPIO_C, 13}
-#define PINS_USB_DM   {GPIO_A, 11}
-#define PINS_USB_DP   {GPIO_A, 12}
-#define PINS_USB_AF   10u
+#define PINS_LED       {GPIO_C, 13}
+#define PINS_USB_DM    {GPIO_A, 11}
+#define PINS_USB_DP    {GPIO_A, 12}
+#define PINS_USB_AF    10u
 
 /* Inputs: HAL_IN_* bit number and pin. */
-#define PINS_INPUTS {                                  \
-        {0, {GPIO_B, 0}},  /* limit X min */           \
-        {1, {GPIO_B, 1}},  /* limit X max */           \
-        {2, {GPIO_B, 10}}, /* limit Y min */           \
-        {3, {GPIO_B, 4}},  /* limit Y max */           \
-        {4, {GPIO_A, 15}}, /* limit Z min */           \
-        {6, {GPIO_A, 2}},  /* limit A min */           \
-        {8, {GPIO_A, 1}},  /* e-stop */                \
-        {9, {GPIO_A, 0}},  /* interlock */             \
-        {12, {GPIO_B, 9}}, /* driver fault */          \
+#define PINS_INPUTS                                                                                                    \
+    {                                                                                                                  \
+        {0, {GPIO_B, 0}},  /* limit X min */                                                                           \
+        {1, {GPIO_B, 1}},  /* limit X max */                                                                           \
+        {2, {GPIO_B, 10}}, /* limit Y min */                                                                           \
+        {3, {GPIO_B, 4}},  /* limit Y max */                                                                           \
+        {4, {GPIO_A, 15}}, /* limit Z min */                                                                           \
+        {6, {GPIO_A, 2}},  /* limit A min */                                                                           \
+        {8, {GPIO_A, 1}},  /* e-stop */                                                                                \
+        {9, {GPIO_A, 0}},  /* interlock */                                                                             \
+        {12, {GPIO_B, 9}}, /* driver fault */                                                                          \
     }
 #define PINS_INPUT_COUNT 9u
 

@@ -23,8 +23,7 @@ typedef void (*vector_t)(void);
    interrupt is a firmware bug and must end in the safe state, not in a jump to address 0. */
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Woverride-init"
-__attribute__((section(".isr_vector"), used))
-const vector_t fc_vector_table[VECTOR_COUNT] = {
+__attribute__((section(".isr_vector"), used)) const vector_t fc_vector_table[VECTOR_COUNT] = {
     [2 ... VECTOR_COUNT - 1] = fault_handler,
     [0] = (vector_t)(uintptr_t)__stack_top,
     [1] = reset_handler,

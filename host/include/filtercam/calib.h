@@ -25,22 +25,22 @@ extern "C" {
 
 /** Defect classes in the defect map (bits; 0 = good). */
 enum {
-    FC_DEFECT_HOT = 1,   /**< dark current or black level far above the sensor's distribution */
-    FC_DEFECT_DEAD = 2,  /**< response far below (or above) the flat field's distribution */
-    FC_DEFECT_NOISY = 4  /**< temporal noise in the dark far above the read noise */
+    FC_DEFECT_HOT = 1,  /**< dark current or black level far above the sensor's distribution */
+    FC_DEFECT_DEAD = 2, /**< response far below (or above) the flat field's distribution */
+    FC_DEFECT_NOISY = 4 /**< temporal noise in the dark far above the read noise */
 };
 
 /** Calibration of one camera at one gain setting. */
 typedef struct fc_calibration {
     uint32_t width, height;
-    double gain;          /**< g: DN per photo-electron (> 0) */
-    double read_noise;    /**< σ_R: temporal noise in the dark at zero exposure, DN (≥ 0) */
-    double saturation;    /**< raw values ≥ this are treated as saturated, DN */
-    float *black;         /**< b_j, DN */
-    float *dark_rate;     /**< d_j = g·D_j, DN per second */
-    float *flat;          /**< a_j, dimensionless, mean 1 over good pixels */
-    uint8_t *defect;      /**< FC_DEFECT_* bits, 0 = good */
-    char id[64];          /**< identifier of this calibration (set by the caller or fc_calibration_set_id) */
+    double gain;       /**< g: DN per photo-electron (> 0) */
+    double read_noise; /**< σ_R: temporal noise in the dark at zero exposure, DN (≥ 0) */
+    double saturation; /**< raw values ≥ this are treated as saturated, DN */
+    float *black;      /**< b_j, DN */
+    float *dark_rate;  /**< d_j = g·D_j, DN per second */
+    float *flat;       /**< a_j, dimensionless, mean 1 over good pixels */
+    uint8_t *defect;   /**< FC_DEFECT_* bits, 0 = good */
+    char id[64];       /**< identifier of this calibration (set by the caller or fc_calibration_set_id) */
 } fc_calibration;
 
 /** Allocate the maps of a width × height calibration: black = black_level, dark = 0, flat = 1, no defects;
@@ -55,8 +55,8 @@ FC_API fc_result fc_calibration_check(const fc_calibration *cal, char *err, size
 
 /** Apply the calibration to one raw frame: out_j = (v_j − b_j − d_j·t)/(g·a_j·t), the irradiance estimate in
  *  photo-electrons per second; NaN where the pixel is defective or the sample saturated. stride in elements. */
-FC_API fc_result fc_calibration_apply(const fc_calibration *cal, const uint16_t *raw, size_t raw_stride, double exposure_s,
-                               float *out, size_t out_stride);
+FC_API fc_result fc_calibration_apply(const fc_calibration *cal, const uint16_t *raw, size_t raw_stride,
+                                      double exposure_s, float *out, size_t out_stride);
 
 /** One raw frame of a calibration series (row-major, width × height of the calibration, stride in elements). */
 typedef struct fc_calib_frame {
@@ -70,14 +70,14 @@ typedef struct fc_calib_frame {
  *  pairs at the shortest exposure (var(v₁ − v₂)/2, averaged over pixels) and noisy pixels are marked.
  *  Hot pixels (d_j or b_j above median + hot_sigmas·robust σ) are marked FC_DEFECT_HOT. */
 FC_API fc_result fc_calibration_fit_dark(fc_calibration *cal, const fc_calib_frame *frames, uint32_t count,
-                                  double hot_sigmas, char *err, size_t errlen);
+                                         double hot_sigmas, char *err, size_t errlen);
 
 /** Result of the photon-transfer and linearity analysis of flat frames. */
 typedef struct fc_linearity {
-    uint32_t levels;           /**< distinct exposure times analysed */
-    double slope_dn_per_s;     /**< mean dark-corrected signal per second (least-squares line through 0) */
-    double max_rel_deviation;  /**< max |signal − slope·t| / (slope·t) over the levels below saturation */
-    double gain;               /**< g from the photon transfer curve (variance of pair differences vs mean) */
+    uint32_t levels;          /**< distinct exposure times analysed */
+    double slope_dn_per_s;    /**< mean dark-corrected signal per second (least-squares line through 0) */
+    double max_rel_deviation; /**< max |signal − slope·t| / (slope·t) over the levels below saturation */
+    double gain;              /**< g from the photon transfer curve (variance of pair differences vs mean) */
 } fc_linearity;
 
 /** Flat field from frames of a uniform source (light on) at ≥ 1 exposure times, after fit_dark: a_j is the
@@ -86,12 +86,12 @@ typedef struct fc_linearity {
  *  the gain comes from the photon transfer curve (and is stored in cal->gain), and the mean signal per level
  *  gives the linearity check (lin may be NULL). */
 FC_API fc_result fc_calibration_fit_flat(fc_calibration *cal, const fc_calib_frame *frames, uint32_t count,
-                                  double dead_tolerance, fc_linearity *lin, char *err, size_t errlen);
+                                         double dead_tolerance, fc_linearity *lin, char *err, size_t errlen);
 
 /** Saturation level from an overexposed frame: the lowest clip level among good pixels (the 0.1 % quantile of
  *  the values of those that respond — above half the median; dead pixels do not clip) less `margin_dn`. */
 FC_API fc_result fc_calibration_fit_saturation(fc_calibration *cal, const fc_calib_frame *overexposed, double margin_dn,
-                                        char *err, size_t errlen);
+                                               char *err, size_t errlen);
 
 /** Version of the calibration file format written by fc_calibration_save (stored in the file). */
 #define FC_CALIBRATION_FORMAT 1
@@ -106,7 +106,7 @@ FC_API void fc_calibration_set_id(fc_calibration *cal);
  *  text or NULL — such as the linearity check and where the frames came from). Both are written atomically; the
  *  id is set first if empty. FC_ERR_INVALID_ARGUMENT if the path does not end in ".exr". */
 FC_API fc_result fc_calibration_save(fc_calibration *cal, const char *exr_path, const char *extra_json, char *err,
-                              size_t errlen);
+                                     size_t errlen);
 
 /** Load a calibration written by fc_calibration_save (allocates like fc_calibration_init; free with
  *  fc_calibration_free). FC_ERR_FORMAT (message naming the file and what is wrong) for another kind of file, a

@@ -54,16 +54,12 @@ extern "C" {
 #endif
 
 /** Longest URI, name and message the API stores (bytes, with the NUL). */
-#define FC_CAMERA_URI_MAX 256
+#define FC_CAMERA_URI_MAX  256
 #define FC_CAMERA_NAME_MAX 128
-#define FC_CAMERA_ERR_MAX 512
+#define FC_CAMERA_ERR_MAX  512
 
 /** Backends. */
-typedef enum fc_camera_backend {
-    FC_CAMERA_V4L2 = 0,
-    FC_CAMERA_LIBCAMERA = 1,
-    FC_CAMERA_SIM = 2
-} fc_camera_backend;
+typedef enum fc_camera_backend { FC_CAMERA_V4L2 = 0, FC_CAMERA_LIBCAMERA = 1, FC_CAMERA_SIM = 2 } fc_camera_backend;
 
 /** Colour filter layout of the sensor. */
 typedef enum fc_pixel_layout {
@@ -76,26 +72,26 @@ typedef enum fc_pixel_layout {
 
 /** How samples are stored on the wire. */
 typedef enum fc_pixel_packing {
-    FC_PACKING_NONE = 0,  /**< one sample per byte (8 bit) or per 16-bit little-endian word, LSB-aligned */
-    FC_PACKING_MIPI = 1,  /**< MIPI CSI-2 RAW10/RAW12/RAW14: 4 (10, 14) or 2 (12) samples' high bytes, then low bits */
-    FC_PACKING_FLOAT = 2  /**< 32-bit float per sample (simulated irradiance only) */
+    FC_PACKING_NONE = 0, /**< one sample per byte (8 bit) or per 16-bit little-endian word, LSB-aligned */
+    FC_PACKING_MIPI = 1, /**< MIPI CSI-2 RAW10/RAW12/RAW14: 4 (10, 14) or 2 (12) samples' high bytes, then low bits */
+    FC_PACKING_FLOAT = 2 /**< 32-bit float per sample (simulated irradiance only) */
 } fc_pixel_packing;
 
 /** What a delivered frame holds per sample. */
 typedef enum fc_sample_type {
-    FC_SAMPLE_U8 = 0,   /**< uint8_t */
-    FC_SAMPLE_U16 = 1,  /**< uint16_t, host byte order, value in [0, 2^bits − 1] */
-    FC_SAMPLE_F32 = 2   /**< float (the simulator's noise-free irradiance, W/m²) */
+    FC_SAMPLE_U8 = 0,  /**< uint8_t */
+    FC_SAMPLE_U16 = 1, /**< uint16_t, host byte order, value in [0, 2^bits − 1] */
+    FC_SAMPLE_F32 = 2  /**< float (the simulator's noise-free irradiance, W/m²) */
 } fc_sample_type;
 
 /** A raw format the camera offers, with its sizes. */
 typedef struct fc_camera_format {
-    uint32_t fourcc;            /**< V4L2 fourcc code of the wire format (also used for libcamera and sim) */
-    char name[16];              /**< "GREY", "Y10", "pRAA" …, printable */
+    uint32_t fourcc; /**< V4L2 fourcc code of the wire format (also used for libcamera and sim) */
+    char name[16];   /**< "GREY", "Y10", "pRAA" …, printable */
     fc_pixel_layout layout;
     fc_pixel_packing packing;
-    uint32_t bits;              /**< significant bits per sample, 8..16 (32 for float) */
-    fc_sample_type sample;      /**< what dequeued frames hold */
+    uint32_t bits;         /**< significant bits per sample, 8..16 (32 for float) */
+    fc_sample_type sample; /**< what dequeued frames hold */
     /* Frame sizes: discrete (min == max) or a stepwise range. */
     uint32_t width_min, width_max, width_step;
     uint32_t height_min, height_max, height_step;
@@ -103,9 +99,9 @@ typedef struct fc_camera_format {
 
 /** Trigger modes. */
 typedef enum fc_trigger_mode {
-    FC_TRIGGER_FREE_RUN = 0,    /**< the sensor's own frame timing */
-    FC_TRIGGER_EXTERNAL = 1,    /**< each trigger edge starts one exposure of the set exposure time */
-    FC_TRIGGER_PULSE_WIDTH = 2  /**< the exposure lasts exactly as long as the trigger pulse (e.g. Pi GS camera) */
+    FC_TRIGGER_FREE_RUN = 0,   /**< the sensor's own frame timing */
+    FC_TRIGGER_EXTERNAL = 1,   /**< each trigger edge starts one exposure of the set exposure time */
+    FC_TRIGGER_PULSE_WIDTH = 2 /**< the exposure lasts exactly as long as the trigger pulse (e.g. Pi GS camera) */
 } fc_trigger_mode;
 
 /** Bit of fc_camera_ranges.trigger_modes for a mode. */
@@ -114,22 +110,22 @@ typedef enum fc_trigger_mode {
 /** What the camera's controls allow. */
 typedef struct fc_camera_ranges {
     double exposure_min_us, exposure_max_us, exposure_step_us; /**< all 0: no exposure control */
-    double gain_min, gain_max;  /**< linear analogue gain (1.0 unity); 0, 0: no gain control */
-    uint32_t trigger_modes;     /**< FC_TRIGGER_BIT() of the supported modes (FREE_RUN always) */
-    uint32_t max_buffers;       /**< largest queue depth accepted */
+    double gain_min, gain_max; /**< linear analogue gain (1.0 unity); 0, 0: no gain control */
+    uint32_t trigger_modes;    /**< FC_TRIGGER_BIT() of the supported modes (FREE_RUN always) */
+    uint32_t max_buffers;      /**< largest queue depth accepted */
 } fc_camera_ranges;
 
 /** Capture configuration; fill with fc_camera_config_init() and change what you need. */
 typedef struct fc_camera_config {
-    uint32_t fourcc;            /**< wire format (0: the first raw format offered) */
-    uint32_t width, height;     /**< frame size (0, 0: the largest of that format) */
-    uint32_t buffers;           /**< buffer-queue depth (default 4) */
-    fc_trigger_mode trigger;    /**< default FREE_RUN */
-    double exposure_us;         /**< > 0: set this exposure (FC_ERR_UNSUPPORTED on a camera without an exposure
+    uint32_t fourcc;         /**< wire format (0: the first raw format offered) */
+    uint32_t width, height;  /**< frame size (0, 0: the largest of that format) */
+    uint32_t buffers;        /**< buffer-queue depth (default 4) */
+    fc_trigger_mode trigger; /**< default FREE_RUN */
+    double exposure_us;      /**< > 0: set this exposure (FC_ERR_UNSUPPORTED on a camera without an exposure
                                      control); 0 (default): keep the camera's current exposure, and a camera without
                                      an exposure control free-runs at its own timing. Auto exposure is always off. */
-    double gain;                /**< linear analogue gain (default 1.0); auto gain and white balance are off */
-    uint32_t late_us;           /**< a frame delivered more than this after its exposure ended is late (default 200000) */
+    double gain;             /**< linear analogue gain (default 1.0); auto gain and white balance are off */
+    uint32_t late_us;        /**< a frame delivered more than this after its exposure ended is late (default 200000) */
 } fc_camera_config;
 
 /** Defaults as documented in fc_camera_config. */
@@ -137,56 +133,56 @@ FC_API void fc_camera_config_init(fc_camera_config *cfg);
 
 /** Per-frame metadata. */
 typedef struct fc_camera_frame_info {
-    uint64_t sequence;          /**< frame counter of the stream (driver's, extended to 64 bits) */
-    uint32_t dropped_before;    /**< frames lost immediately before this one: sequence gaps, pulses that found no
+    uint64_t sequence;              /**< frame counter of the stream (driver's, extended to 64 bits) */
+    uint32_t dropped_before;        /**< frames lost immediately before this one: sequence gaps, pulses that found no
                                      buffer (simulator), and V4L2 frames in flight at an exposure or gain change
                                      while streaming, discarded as exposed with the old value (docs/camera.md) */
-    uint32_t late;              /**< 1: delivered more than late_us after its exposure ended */
-    uint32_t error;             /**< 1: the driver flagged the buffer as corrupted (V4L2_BUF_FLAG_ERROR) */
-    int64_t timestamp_ns;       /**< CLOCK_MONOTONIC ns: start of exposure where known (see timestamp_eof) */
-    uint32_t timestamp_eof;     /**< 1: the driver's timestamp marks the end of frame instead */
+    uint32_t late;                  /**< 1: delivered more than late_us after its exposure ended */
+    uint32_t error;                 /**< 1: the driver flagged the buffer as corrupted (V4L2_BUF_FLAG_ERROR) */
+    int64_t timestamp_ns;           /**< CLOCK_MONOTONIC ns: start of exposure where known (see timestamp_eof) */
+    uint32_t timestamp_eof;         /**< 1: the driver's timestamp marks the end of frame instead */
     uint32_t controller_time_valid; /**< 1: controller_us is set (a controller is attached and synchronised) */
-    uint64_t controller_us;     /**< timestamp_ns on the controller's clock (µs since its boot) */
-    double controller_bound_us; /**< stated error bound of controller_us (clock sync) */
-    uint32_t exposure_known;    /**< 0: the camera has no exposure control and reports none: exposure_us is NaN */
-    double exposure_us;         /**< exposure actually applied (read back; pulse width in PULSE_WIDTH mode) */
-    double gain;                /**< linear analogue gain actually applied */
-    int64_t gain_raw;           /**< the driver's gain control value (driver units) */
-    double black_level;         /**< black level in output DN */
-    uint32_t bits;              /**< significant bits of the samples */
-    uint32_t white_level;       /**< largest sample value (2^bits − 1 unless the sensor clips lower) */
-    int64_t trigger_index;      /**< simulator: the controller's trigger pulse this frame answered; −1 none */
-    double head_mm[4];          /**< simulator: head position (axes 0..3) during the exposure; 0 otherwise */
+    uint64_t controller_us;         /**< timestamp_ns on the controller's clock (µs since its boot) */
+    double controller_bound_us;     /**< stated error bound of controller_us (clock sync) */
+    uint32_t exposure_known;        /**< 0: the camera has no exposure control and reports none: exposure_us is NaN */
+    double exposure_us;             /**< exposure actually applied (read back; pulse width in PULSE_WIDTH mode) */
+    double gain;                    /**< linear analogue gain actually applied */
+    int64_t gain_raw;               /**< the driver's gain control value (driver units) */
+    double black_level;             /**< black level in output DN */
+    uint32_t bits;                  /**< significant bits of the samples */
+    uint32_t white_level;           /**< largest sample value (2^bits − 1 unless the sensor clips lower) */
+    int64_t trigger_index;          /**< simulator: the controller's trigger pulse this frame answered; −1 none */
+    double head_mm[4];              /**< simulator: head position (axes 0..3) during the exposure; 0 otherwise */
 } fc_camera_frame_info;
 
 /** A dequeued frame (see the file comment for ownership). */
 typedef struct fc_camera_frame {
-    const void *data;           /**< first sample of the top row */
-    size_t stride;              /**< bytes between rows */
-    size_t bytes;               /**< bytes from data to the end of the last row */
+    const void *data; /**< first sample of the top row */
+    size_t stride;    /**< bytes between rows */
+    size_t bytes;     /**< bytes from data to the end of the last row */
     uint32_t width, height;
     fc_sample_type sample;
-    uint32_t zero_copy;         /**< 1: data is the driver's own buffer (no copy was made) */
-    uint32_t slot;              /**< buffer slot (for fc_camera_release) */
-    fc_camera_format format;    /**< the wire format */
+    uint32_t zero_copy;      /**< 1: data is the driver's own buffer (no copy was made) */
+    uint32_t slot;           /**< buffer slot (for fc_camera_release) */
+    fc_camera_format format; /**< the wire format */
     fc_camera_frame_info info;
 } fc_camera_frame;
 
 /** Counters since start. */
 typedef struct fc_camera_stats {
-    uint64_t delivered;         /**< frames handed out by dequeue */
-    uint64_t dropped;           /**< frames lost (sum of dropped_before) */
-    uint64_t late;              /**< late frames delivered */
-    uint64_t errors;            /**< buffers flagged corrupted */
-    uint64_t requeued;          /**< buffers given back to the driver */
+    uint64_t delivered; /**< frames handed out by dequeue */
+    uint64_t dropped;   /**< frames lost (sum of dropped_before) */
+    uint64_t late;      /**< late frames delivered */
+    uint64_t errors;    /**< buffers flagged corrupted */
+    uint64_t requeued;  /**< buffers given back to the driver */
 } fc_camera_stats;
 
 /** One camera found by fc_camera_list(). */
 typedef struct fc_camera_desc {
-    char uri[FC_CAMERA_URI_MAX];  /**< opens this camera */
-    char name[FC_CAMERA_NAME_MAX];/**< card / model name */
-    char driver[64];              /**< kernel driver or pipeline handler ("uvcvideo", "unicam", "sim") */
-    char bus[64];                 /**< bus info or libcamera id */
+    char uri[FC_CAMERA_URI_MAX];   /**< opens this camera */
+    char name[FC_CAMERA_NAME_MAX]; /**< card / model name */
+    char driver[64];               /**< kernel driver or pipeline handler ("uvcvideo", "unicam", "sim") */
+    char bus[64];                  /**< bus info or libcamera id */
     fc_camera_backend backend;
 } fc_camera_desc;
 

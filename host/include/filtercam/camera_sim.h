@@ -44,23 +44,23 @@ struct fcsim;
 
 /** The scene and optics of a simulated camera (pointers are the caller's and must outlive the camera). */
 typedef struct fc_sim_scene {
-    const fc_source *source;     /**< NULL: the default LED */
-    const fc_head_filter *filter;/**< NULL: the default open aperture */
-    double filter_h_mm;          /**< the filter's spacing h (stretch of its unit profile) */
-    double d_mm;                 /**< filter to sensor distance */
+    const fc_source *source;      /**< NULL: the default LED */
+    const fc_head_filter *filter; /**< NULL: the default open aperture */
+    double filter_h_mm;           /**< the filter's spacing h (stretch of its unit profile) */
+    double d_mm;                  /**< filter to sensor distance */
     fc_forward_options forward;
-    double irradiance_scale;     /**< multiplies the forward model's E to give W/m² */
-    uint32_t axis_x, axis_y;     /**< simulated axes that carry the head along x and y */
-    double origin_mm[2];         /**< filter centre on S when both axes read 0 mm */
-    double axis_sign[2];         /**< +1 or −1: direction of each axis in the world frame */
+    double irradiance_scale; /**< multiplies the forward model's E to give W/m² */
+    uint32_t axis_x, axis_y; /**< simulated axes that carry the head along x and y */
+    double origin_mm[2];     /**< filter centre on S when both axes read 0 mm */
+    double axis_sign[2];     /**< +1 or −1: direction of each axis in the world frame */
 } fc_sim_scene;
 
 /** Configuration of a simulated camera. */
 typedef struct fc_sim_camera_config {
     fc_sensor_model sensor;
     fc_sim_scene scene;
-    double head_mm[2];           /**< head position when no controller is attached */
-    uint32_t output_irradiance;  /**< 1: deliver F32 noise-free irradiance instead of raw DN */
+    double head_mm[2];          /**< head position when no controller is attached */
+    uint32_t output_irradiance; /**< 1: deliver F32 noise-free irradiance instead of raw DN */
 } fc_sim_camera_config;
 
 /** Defaults (the URI defaults above). */
@@ -72,7 +72,7 @@ FC_API fc_result fc_sim_camera_config_parse(const char *options, fc_sim_camera_c
 /** Open a simulated camera; sim (may be NULL) is the simulated controller whose trigger and axes it follows
  *  (the caller's; it must outlive the camera). */
 FC_API fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_config *cfg, fc_camera **out, char *err,
-                             size_t errlen);
+                                    size_t errlen);
 
 /** The sensor of a simulated camera (its patterns are the calibration's ground truth); NULL for other cameras. */
 FC_API const fc_sensor *fc_camera_sim_sensor(const fc_camera *cam);

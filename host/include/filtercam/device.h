@@ -20,11 +20,11 @@ extern "C" {
 
 /** One controller found on the USB bus. */
 typedef struct fc_device_info {
-    uint16_t vid, pid;      /**< USB vendor / product id */
-    uint8_t bus, address;   /**< libusb bus number and device address */
-    char serial[64];        /**< iSerialNumber string; "" when it could not be read (see access) */
-    char product[64];       /**< iProduct string, "" when unreadable */
-    fc_result access;       /**< FC_OK if the device could be opened, else why not (e.g. FC_ERR_ACCESS) */
+    uint16_t vid, pid;    /**< USB vendor / product id */
+    uint8_t bus, address; /**< libusb bus number and device address */
+    char serial[64];      /**< iSerialNumber string; "" when it could not be read (see access) */
+    char product[64];     /**< iProduct string, "" when unreadable */
+    fc_result access;     /**< FC_OK if the device could be opened, else why not (e.g. FC_ERR_ACCESS) */
 } fc_device_info;
 
 /**

@@ -103,10 +103,11 @@ FC_API fc_result fc_exr_write(const char *path, const fc_exr_image *img, char *e
 typedef struct fc_exr_row_writer fc_exr_row_writer;
 
 FC_API fc_result fc_exr_rows_begin(const char *path, const fc_exr_image *img, fc_exr_row_writer **out, char *err,
-                            size_t errlen);
+                                   size_t errlen);
 /** `count` more rows: rows[c] holds count × width elements of channel c (in the order of the image description),
  * row-major. FC_ERR_STATE when they do not fit or an earlier call failed; FC_ERR_NO_SPACE / FC_ERR_IO from the disk. */
-FC_API fc_result fc_exr_rows_write(fc_exr_row_writer *w, const void *const *rows, int32_t count, char *err, size_t errlen);
+FC_API fc_result fc_exr_rows_write(fc_exr_row_writer *w, const void *const *rows, int32_t count, char *err,
+                                   size_t errlen);
 /** Finish (offset table), check, fsync and rename into place; frees w whatever the result. FC_ERR_STATE if rows are
  * missing (nothing is written then). */
 FC_API fc_result fc_exr_rows_commit(fc_exr_row_writer *w, char *err, size_t errlen);
@@ -134,14 +135,14 @@ FC_API size_t fc_exr_attr_count(const fc_exr_reader *r);
 FC_API fc_result fc_exr_attr_at(const fc_exr_reader *r, size_t index, fc_exr_attr *out);
 /** The attribute `name`, which must have type `type`: FC_ERR_FORMAT (message naming the attribute) when it is
  * missing or of another type. */
-FC_API fc_result fc_exr_attr_get(const fc_exr_reader *r, const char *name, fc_exr_attr_type type, fc_exr_attr *out, char *err,
-                          size_t errlen);
+FC_API fc_result fc_exr_attr_get(const fc_exr_reader *r, const char *name, fc_exr_attr_type type, fc_exr_attr *out,
+                                 char *err, size_t errlen);
 
 /** Read the named channels into the caller's buffers (width*height elements each, typed by channels[i].type,
  * which must equal the stored type). FC_ERR_FORMAT, with a message naming the channel, when a channel is missing
  * or has another type, and when the pixel data is truncated or corrupt. */
 FC_API fc_result fc_exr_read(const fc_exr_reader *r, const fc_exr_channel *channels, size_t channel_count, char *err,
-                      size_t errlen);
+                             size_t errlen);
 
 /** Test hook: when set, called before every write to a temporary file with the bytes about to be written; a
  * non-zero return is taken as that errno (e.g. ENOSPC) and fails the write. NULL (the default) disables it. */

@@ -49,35 +49,35 @@ typedef enum fc_filter_scaling {
 
 /** The filter of a head. */
 typedef struct fc_head_filter {
-    const fc_filter1d *fx;     /**< profile along ξ/h (unit spacing); ignored for PINHOLE */
-    const fc_filter1d *fy;     /**< profile along η/h; NULL: the same as fx */
+    const fc_filter1d *fx; /**< profile along ξ/h (unit spacing); ignored for PINHOLE */
+    const fc_filter1d *fy; /**< profile along η/h; NULL: the same as fx */
     fc_filter_scaling scaling;
-    double kappa;              /**< TRANSMISSION: peak factor κ (> 0); T must stay within [0, 1] */
+    double kappa; /**< TRANSMISSION: peak factor κ (> 0); T must stay within [0, 1] */
 } fc_head_filter;
 
 /** What a pixel value is. */
 typedef enum fc_pixel_mode {
-    FC_PIXEL_CENTRE = 0,  /**< irradiance at the pixel centre */
-    FC_PIXEL_AVERAGE = 1  /**< irradiance averaged over the pixel (box basis on M) */
+    FC_PIXEL_CENTRE = 0, /**< irradiance at the pixel centre */
+    FC_PIXEL_AVERAGE = 1 /**< irradiance averaged over the pixel (box basis on M) */
 } fc_pixel_mode;
 
 /** Accuracy and speed settings of the forward model and the ground truth. */
 typedef struct fc_forward_options {
-    int32_t order;      /**< Gauss–Legendre nodes per smooth piece on the filter (and emitter), per axis, 1..32 */
+    int32_t order; /**< Gauss–Legendre nodes per smooth piece on the filter (and emitter), per axis, 1..32 */
     fc_pixel_mode pixel;
-    int32_t sub_order;  /**< AVERAGE: Gauss–Legendre nodes per pixel axis, 1..32 */
-    double tol;         /**< relative tolerance of adaptive refinement (filter and pixel), ≥ 0; 0 = off */
-    int32_t max_depth;  /**< bisection depth limit of the refinement, 0..30 */
-    int32_t threads;    /**< worker threads for images, 1..256 */
-    double image_tol;   /**< images (not PINHOLE): relative tolerance, against the image's largest value, of
+    int32_t sub_order; /**< AVERAGE: Gauss–Legendre nodes per pixel axis, 1..32 */
+    double tol;        /**< relative tolerance of adaptive refinement (filter and pixel), ≥ 0; 0 = off */
+    int32_t max_depth; /**< bisection depth limit of the refinement, 0..30 */
+    int32_t threads;   /**< worker threads for images, 1..256 */
+    double image_tol;  /**< images (not PINHOLE): relative tolerance, against the image's largest value, of
                              interpolating between exactly computed pixels with every interpolated cell checked
                              against exact pixels (docs/forward-model.md §8), ≥ 0; 0 = every pixel computed */
 } fc_forward_options;
 
 /** Which basis {Ψ} the ground truth projects onto. */
 typedef enum fc_gt_mode {
-    FC_GT_EXACT = 0,  /**< Ψ = Φ_mn(x, y)·Φ_kl(s, t)/G (paper Eq. 5) */
-    FC_GT_APPROX = 1  /**< Ψ = Φ_mn(x, y)·Φ_kl(s, t) (paper Sec. 3.3) */
+    FC_GT_EXACT = 0, /**< Ψ = Φ_mn(x, y)·Φ_kl(s, t)/G (paper Eq. 5) */
+    FC_GT_APPROX = 1 /**< Ψ = Φ_mn(x, y)·Φ_kl(s, t) (paper Sec. 3.3) */
 } fc_gt_mode;
 
 /** Defaults: order 6, pixel centre, sub_order 3, tol 0, max_depth 12, threads 1, image_tol 1e-5. */
@@ -93,29 +93,30 @@ FC_API fc_result fc_head_filter_validate(const fc_head_filter *filter);
 /** E_mn at the sensor point (s, t) (mm, sensor-local) of head (m, n) into *irradiance (pixel mode ignored).
  *  FC_ERR_UNSUPPORTED for a point source seen through a PINHOLE (a delta on the sensor). */
 FC_API fc_result fc_forward_irradiance_at(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
-                                   const fc_head_filter *filter, const fc_forward_options *opt, double s, double t,
-                                   double *irradiance);
+                                          const fc_head_filter *filter, const fc_forward_options *opt, double s,
+                                          double t, double *irradiance);
 
 /** The sensor image of head (m, n) (0 ≤ m < nx, 0 ≤ n < ny) into out[0 .. width·height) (out_len ≥ that, else
  *  FC_ERR_CAPACITY). PINHOLE with a point source needs FC_PIXEL_AVERAGE (the delta lands in one pixel). */
 FC_API fc_result fc_forward_image(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
-                           const fc_head_filter *filter, const fc_forward_options *opt, double *out, size_t out_len);
+                                  const fc_head_filter *filter, const fc_forward_options *opt, double *out,
+                                  size_t out_len);
 
 /** Every head of the scan: out[((m·ny + n)·height + j)·width + i] — shape (nx, ny, height, width), the input
  *  layout of fc_reconstruct() — with out_len ≥ nx·ny·width·height. */
 FC_API fc_result fc_forward_scan(const fc_source *src, const fc_scan_geometry *geom, const fc_head_filter *filter,
-                          const fc_forward_options *opt, double *out, size_t out_len);
+                                 const fc_forward_options *opt, double *out, size_t out_len);
 
 /** Ground-truth coefficients L_mnkl of head (m, n) for every pixel (k, l) into out (layout of fc_forward_image).
  *  The filter must be DUAL (the paper's coefficients) or TRANSMISSION (the same, scaled by κh²); the pixel
  *  functional is always the box average; options: order, tol, max_depth, threads. */
 FC_API fc_result fc_ground_truth_image(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
-                                const fc_head_filter *filter, fc_gt_mode mode, const fc_forward_options *opt,
-                                double *out, size_t out_len);
+                                       const fc_head_filter *filter, fc_gt_mode mode, const fc_forward_options *opt,
+                                       double *out, size_t out_len);
 
 /** Ground truth of every head of the scan, layout of fc_forward_scan(). */
 FC_API fc_result fc_ground_truth_scan(const fc_source *src, const fc_scan_geometry *geom, const fc_head_filter *filter,
-                               fc_gt_mode mode, const fc_forward_options *opt, double *out, size_t out_len);
+                                      fc_gt_mode mode, const fc_forward_options *opt, double *out, size_t out_len);
 
 /** The geometric term two ways for the ray from sensor point q (z = −d) to filter point p (z = 0): *g_cos4 =
  *  cos⁴θ/d² and *g_two_cos = cosθ_S·cosθ_M/R² computed from the vectors (mm⁻²) — they agree for parallel planes. */

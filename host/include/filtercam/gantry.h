@@ -61,28 +61,28 @@ typedef enum fc_event_kind {
  *  PROTOCOL.md §7); valid == 0 until the first sample. */
 typedef struct fc_clock_estimate {
     int valid;
-    size_t samples_used;    /**< samples in the fit */
-    uint64_t dev_ref_us;    /**< device time the fit is centred on */
+    size_t samples_used;             /**< samples in the fit */
+    uint64_t dev_ref_us;             /**< device time the fit is centred on */
     uint64_t dev_min_us, dev_max_us; /**< span of the fitted samples' device times */
-    double host_ref_us;     /**< host time at dev_ref_us */
-    double rate;            /**< host µs per device µs (1 + drift) */
-    double best_rtt_us;     /**< shortest round trip among the fitted samples */
-    double residual_us;     /**< largest |residual| of the fitted samples */
-    double bound_us;        /**< best_rtt/2 + residual: stated error of a mapped time within the span */
+    double host_ref_us;              /**< host time at dev_ref_us */
+    double rate;                     /**< host µs per device µs (1 + drift) */
+    double best_rtt_us;              /**< shortest round trip among the fitted samples */
+    double residual_us;              /**< largest |residual| of the fitted samples */
+    double bound_us;                 /**< best_rtt/2 + residual: stated error of a mapped time within the span */
 } fc_clock_estimate;
 
 /** One event, as delivered by the queue and to callbacks. */
 typedef struct fc_gantry_event {
-    int kind;                /**< fc_event_kind */
-    fcp_msg_t msg;           /**< the event message (FC_EVENT_DEVICE) or STATUS_RSP (FC_EVENT_RECONNECTED) */
-    int64_t received_us;     /**< host CLOCK_MONOTONIC µs when the frame arrived */
-    int has_time;            /**< 1 if the message carries a device time_us */
-    uint64_t device_us;      /**< that device time */
-    int time_mapped;         /**< 1 if device_us could be mapped to host time */
-    int64_t host_us;         /**< device_us on host CLOCK_MONOTONIC µs (the clock estimate at receipt) */
-    double host_bound_us;    /**< stated error bound of host_us (see fc_clock_estimate) */
-    uint32_t lost;           /**< FC_EVENT_LOST: number of events missed */
-    int rc;                  /**< FC_EVENT_RESYNC_FAILED: the failure */
+    int kind;             /**< fc_event_kind */
+    fcp_msg_t msg;        /**< the event message (FC_EVENT_DEVICE) or STATUS_RSP (FC_EVENT_RECONNECTED) */
+    int64_t received_us;  /**< host CLOCK_MONOTONIC µs when the frame arrived */
+    int has_time;         /**< 1 if the message carries a device time_us */
+    uint64_t device_us;   /**< that device time */
+    int time_mapped;      /**< 1 if device_us could be mapped to host time */
+    int64_t host_us;      /**< device_us on host CLOCK_MONOTONIC µs (the clock estimate at receipt) */
+    double host_bound_us; /**< stated error bound of host_us (see fc_clock_estimate) */
+    uint32_t lost;        /**< FC_EVENT_LOST: number of events missed */
+    int rc;               /**< FC_EVENT_RESYNC_FAILED: the failure */
 } fc_gantry_event;
 
 /** Event callback; runs on the handle's worker thread (see above). */
@@ -91,19 +91,19 @@ typedef void (*fc_gantry_event_cb)(const fc_gantry_event *ev, void *user);
 /** Open parameters. Fill with fc_gantry_options_init, then change fields. New fields are only ever appended; a
  *  caller built against an older, smaller layout passes its own size and gets the defaults for the rest. */
 typedef struct fc_gantry_options {
-    size_t size;              /**< sizeof(fc_gantry_options) of the caller's headers, set by fc_gantry_options_init */
-    const char *transport;    /**< "usb" (default), "socket:PATH", "sim", "sim:realtime" (fc_transport_open_spec) */
-    const char *serial;       /**< open the controller with this serial (NULL/"": the first found) */
-    int heartbeat_ms;         /**< keep-alive interval; 0 = none (default 250) */
-    int watchdog_ms;          /**< device watchdog armed by each HEARTBEAT (0 = off); -1 (default) = send no
+    size_t size;            /**< sizeof(fc_gantry_options) of the caller's headers, set by fc_gantry_options_init */
+    const char *transport;  /**< "usb" (default), "socket:PATH", "sim", "sim:realtime" (fc_transport_open_spec) */
+    const char *serial;     /**< open the controller with this serial (NULL/"": the first found) */
+    int heartbeat_ms;       /**< keep-alive interval; 0 = none (default 250) */
+    int watchdog_ms;        /**< device watchdog armed by each HEARTBEAT (0 = off); -1 (default) = send no
                                    HEARTBEAT and leave the device's watchdog as configured (CLOCK_QUERY keeps it fed) */
-    int clock_sync_ms;        /**< interval of clock-sync queries (default 1000; 0 = only at open) */
-    size_t event_queue_len;   /**< capacity of the event queue (default 256); oldest dropped when full */
-    int link_margin_ms;       /**< added to each request's table timeout before a retransmission (PROTOCOL.md §3);
+    int clock_sync_ms;      /**< interval of clock-sync queries (default 1000; 0 = only at open) */
+    size_t event_queue_len; /**< capacity of the event queue (default 256); oldest dropped when full */
+    int link_margin_ms;     /**< added to each request's table timeout before a retransmission (PROTOCOL.md §3);
                                    -1 (default): $FILTERCAM_LINK_MARGIN_MS if set, else the protocol's 20 ms for
                                    USB. Raise it only for slow emulated links (the umockdev bridge). */
     fc_gantry_event_cb on_event; /**< optional callback for every event (in addition to the queue) */
-    void *user;               /**< passed to on_event */
+    void *user;                  /**< passed to on_event */
 } fc_gantry_options;
 
 /** The size of the first published layout of fc_gantry_options (through `user`): the smallest `size` accepted. */
@@ -129,12 +129,12 @@ FC_API void fc_gantry_close(fc_gantry *g);
 
 /** Details of the calling thread's most recent failed fc_gantry_* call (thread-local, never NULL). */
 typedef struct fc_gantry_error {
-    int rc;               /**< the result code returned */
-    uint8_t request_id;   /**< ERROR.request_id (rc > 0) */
-    uint8_t state;        /**< ERROR.state: device state when it refused */
-    uint8_t field;        /**< ERROR.field: index of the offending field, 255 = none */
-    int32_t detail;       /**< ERROR.detail: violated limit, version, key ... */
-    char message[320];    /**< one-line explanation (version mismatch: both versions and what to do) */
+    int rc;             /**< the result code returned */
+    uint8_t request_id; /**< ERROR.request_id (rc > 0) */
+    uint8_t state;      /**< ERROR.state: device state when it refused */
+    uint8_t field;      /**< ERROR.field: index of the offending field, 255 = none */
+    int32_t detail;     /**< ERROR.detail: violated limit, version, key ... */
+    char message[320];  /**< one-line explanation (version mismatch: both versions and what to do) */
 } fc_gantry_error;
 
 /** The calling thread's last failure (rc == 0 before any). */
@@ -208,7 +208,8 @@ FC_API fc_result fc_gantry_estop(fc_gantry *g, fcp_ack_msg_t *ack);
 /** CLEAR_FAULT: leave FAULT/ESTOP for UNHOMED once the cause is gone (else FCP_ERR_CAUSE_PERSISTS). */
 FC_API fc_result fc_gantry_clear_fault(fc_gantry *g, fcp_ack_msg_t *ack);
 /** TRIGGER: count pulses of width_us, interval_us apart; TRIGGER_FIRED events report each edge. */
-FC_API fc_result fc_gantry_trigger(fc_gantry *g, uint32_t width_us, uint16_t count, uint32_t interval_us, fcp_ack_msg_t *ack);
+FC_API fc_result fc_gantry_trigger(fc_gantry *g, uint32_t width_us, uint16_t count, uint32_t interval_us,
+                                   fcp_ack_msg_t *ack);
 /** SET_AUX: outputs = (outputs & ~mask) | (value & mask); *out (may be NULL) gets the levels now. */
 FC_API fc_result fc_gantry_set_aux(fc_gantry *g, uint8_t mask, uint8_t value, fcp_aux_state_msg_t *out);
 /** GET_AUX: auxiliary outputs and inputs. */

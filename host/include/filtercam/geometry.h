@@ -21,14 +21,14 @@ extern "C" {
 
 /** Geometry of a scan: the head grid on S and the sensor. */
 typedef struct fc_scan_geometry {
-    double h;          /**< grid spacing of filter positions on S, mm (> 0); the basis is Φ(x/h − m) */
-    double d;          /**< filter (S) to sensor (M) distance, mm (> 0) */
-    double x0, y0;     /**< filter centre of head (0, 0) on S, mm */
-    int32_t nx, ny;    /**< number of head positions along x (index m) and y (index n), ≥ 1 */
-    double pitch_x;    /**< pixel pitch along s (columns), mm (> 0) */
-    double pitch_y;    /**< pixel pitch along t (rows), mm (> 0) */
-    int32_t width;     /**< sensor columns (along s), ≥ 1 */
-    int32_t height;    /**< sensor rows (along t), ≥ 1 */
+    double h;       /**< grid spacing of filter positions on S, mm (> 0); the basis is Φ(x/h − m) */
+    double d;       /**< filter (S) to sensor (M) distance, mm (> 0) */
+    double x0, y0;  /**< filter centre of head (0, 0) on S, mm */
+    int32_t nx, ny; /**< number of head positions along x (index m) and y (index n), ≥ 1 */
+    double pitch_x; /**< pixel pitch along s (columns), mm (> 0) */
+    double pitch_y; /**< pixel pitch along t (rows), mm (> 0) */
+    int32_t width;  /**< sensor columns (along s), ≥ 1 */
+    int32_t height; /**< sensor rows (along t), ≥ 1 */
 } fc_scan_geometry;
 
 /** FC_OK if every field is finite and in range, else FC_ERR_INVALID_ARGUMENT (FC_ERR_NULL_ARGUMENT for NULL). */

@@ -31,9 +31,9 @@ typedef enum fc_gpio_role {
 
 /** Where one role's line is. A role with line == NULL is not used. */
 typedef struct fc_gpio_line_config {
-    const char *chip;   /**< path, chip name or chip label */
-    const char *line;   /**< line name */
-    int active_low;     /**< 1: the line's active level is low */
+    const char *chip; /**< path, chip name or chip label */
+    const char *line; /**< line name */
+    int active_low;   /**< 1: the line's active level is low */
 } fc_gpio_line_config;
 
 /** The head's lines, indexed by fc_gpio_role. */
@@ -87,8 +87,9 @@ FC_API fc_result fc_gpio_read_edges(fc_gpio *g, int32_t timeout_ms, fc_gpio_edge
  *  (ascending) nearest to frame_ns[f] − offset_ns within ±tolerance_ns; edge_of_frame[f] = e or −1. Returns the
  *  number of frames matched in *matched. Frames without an edge were not exposed by a strobe pulse (or the edge was
  *  lost); edges without a frame are frames the camera dropped. */
-FC_API fc_result fc_gpio_match_frames(const fc_gpio_edge *edges, size_t n_edges, const uint64_t *frame_ns, size_t n_frames,
-                               int64_t offset_ns, int64_t tolerance_ns, int64_t *edge_of_frame, size_t *matched);
+FC_API fc_result fc_gpio_match_frames(const fc_gpio_edge *edges, size_t n_edges, const uint64_t *frame_ns,
+                                      size_t n_frames, int64_t offset_ns, int64_t tolerance_ns, int64_t *edge_of_frame,
+                                      size_t *matched);
 
 #ifdef __cplusplus
 }

@@ -45,7 +45,7 @@ FC_API fc_result fc_lf_flux(const fc_lf_view *lf, double *flux, double *flux_var
  *  (1: the samples' own positions), exact in direction for the interpolant. e: count doubles; e_var: NULL or
  *  count doubles receiving Var E = Σ_s w_s²σ_s² (requires variance). threads ≥ 1; results do not depend on it. */
 FC_API fc_result fc_lf_illuminance(const fc_lf_view *lf, const double *points, size_t count, const double normal[3],
-                            int32_t oversample, int32_t threads, double *e, double *e_var);
+                                   int32_t oversample, int32_t threads, double *e, double *e_var);
 
 /** Draw `count` ≥ 1 rays importance-sampled from max(L, 0)·cos⁴θ (the flux density on S): rays[7·k ..] =
  *  x, y, z (mm: the crossing of S moved back along the ray to the plane z = origin_z ≥ 0), kx, ky, kz (unit
@@ -53,8 +53,8 @@ FC_API fc_result fc_lf_illuminance(const fc_lf_view *lf, const double *points, s
  *  *total_flux receives Φ (fc_lf_flux); *negative_flux the flux of the negative samples left out of the
  *  distribution (≤ 0; may be NULL). Deterministic for a given seed, whatever `threads`. FC_ERR_INVALID_ARGUMENT
  *  if count is 0, the light field carries no positive flux or has more than 2³² samples. */
-FC_API fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed, double origin_z, int32_t threads,
-                            float *rays, double *total_flux, double *negative_flux);
+FC_API fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed, double origin_z,
+                                   int32_t threads, float *rays, double *total_flux, double *negative_flux);
 
 #ifdef __cplusplus
 }

@@ -43,16 +43,13 @@ typedef struct fc_view4f_mut {
 } fc_view4f_mut;
 
 /** Exact (Eq. 7, basis Ψ with the 1/G factor) or approximate (Eq. 11–12, tensor-product Ψ) reconstruction. */
-typedef enum fc_recon_mode {
-    FC_RECON_EXACT = 0,
-    FC_RECON_APPROX = 1
-} fc_recon_mode;
+typedef enum fc_recon_mode { FC_RECON_EXACT = 0, FC_RECON_APPROX = 1 } fc_recon_mode;
 
 /** What to do with an output sample that needs a measurement the scan does not have (a head outside the grid,
  *  or a sensor point outside a head's sensor, with non-zero weight). */
 typedef enum fc_recon_edge {
-    FC_EDGE_NAN = 0,  /**< the sample (and its variance) is NaN: undetermined (default; docs/theory.md §5) */
-    FC_EDGE_ZERO = 1  /**< missing measurements count as 0 (correct only if no light arrives there) */
+    FC_EDGE_NAN = 0, /**< the sample (and its variance) is NaN: undetermined (default; docs/theory.md §5) */
+    FC_EDGE_ZERO = 1 /**< missing measurements count as 0 (correct only if no light arrives there) */
 } fc_recon_edge;
 
 /** Parameters of fc_reconstruct(); start from fc_recon_default_params(). */
@@ -65,9 +62,9 @@ typedef struct fc_recon_params {
                                      another basis (coefficients by deconvolution of the pixel averages) */
     int32_t threads;            /**< worker threads, ≥ 1; results do not depend on it */
     fc_recon_edge edge;
-    double out_x0, out_y0;      /**< first output position on S, mm */
+    double out_x0, out_y0;         /**< first output position on S, mm */
     double out_step_x, out_step_y; /**< output position spacing, mm (> 0) */
-    int32_t out_nx, out_ny;     /**< number of output positions (≥ 1) */
+    int32_t out_nx, out_ny;        /**< number of output positions (≥ 1) */
 } fc_recon_params;
 
 /** Metadata describing the output arrays of fc_reconstruct(). */
@@ -75,8 +72,8 @@ typedef struct fc_lightfield_meta {
     double pos_x0, pos_y0, pos_step_x, pos_step_y; /**< x_P = pos_x0 + P·pos_step_x, y_Q likewise (mm) */
     int32_t pos_nx, pos_ny;
     double dir_a0, dir_b0, dir_step_a, dir_step_b; /**< a_i = dir_a0 + i·dir_step_a = s_i/d; b_j likewise */
-    int32_t dir_na, dir_nb;                         /**< = sensor width, height */
-    double d;                                       /**< mm */
+    int32_t dir_na, dir_nb;                        /**< = sensor width, height */
+    double d;                                      /**< mm */
     fc_recon_mode mode;
     fc_basis_kind basis, sensor_basis;
 } fc_lightfield_meta;
@@ -93,7 +90,7 @@ FC_API fc_result fc_recon_meta(const fc_scan_geometry *g, const fc_recon_params 
  *  Var L̃ = Σ w²σ² (requires e_var; marginal variances only — covariances between output samples are not
  *  reported; a non-box sensor basis with variance is FC_ERR_UNSUPPORTED). Output memory must not overlap input. */
 FC_API fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, const fc_view4f *e,
-                         const fc_view4f *e_var, fc_view4f_mut *out, fc_view4f_mut *out_var);
+                                const fc_view4f *e_var, fc_view4f_mut *out, fc_view4f_mut *out_var);
 
 #ifdef __cplusplus
 }

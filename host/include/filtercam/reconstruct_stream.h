@@ -44,13 +44,13 @@ typedef struct fc_recon_stream fc_recon_stream;
  *  variance row and pops produce one. All memory is allocated here (none per row). err (may be NULL) receives
  *  what was wrong. */
 FC_API fc_result fc_recon_stream_open(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
-                               fc_recon_stream **out, char *err, size_t errlen);
+                                      fc_recon_stream **out, char *err, size_t errlen);
 
 /** The same for output rows [row_begin, row_end) only (0 ≤ begin < end ≤ out_nx): a slab of the light field,
  *  bit-identical to those rows of the whole call; it takes the head rows fc_recon_stream_heads() reports. */
 FC_API fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
-                                    int32_t row_begin, int32_t row_end, fc_recon_stream **out, char *err,
-                                    size_t errlen);
+                                           int32_t row_begin, int32_t row_end, fc_recon_stream **out, char *err,
+                                           size_t errlen);
 
 /** The head rows [*first, *end) the stream takes, in order (all nx for fc_recon_stream_open()). */
 FC_API fc_result fc_recon_stream_heads(const fc_recon_stream *s, int32_t *first, int32_t *end);

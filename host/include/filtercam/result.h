@@ -42,17 +42,17 @@ enum fc_result_code {
     FC_ERR_NO_DEVICE = -13,       /**< the device (camera, GPIO chip, controller) does not exist or is not connected */
     FC_ERR_ACCESS = -14,          /**< permission denied opening a device or file */
     FC_ERR_BUSY = -15,            /**< the device is in use by another program */
-    FC_ERR_DISCONNECTED = -16,    /**< the device went away (unplugged, driver removed, daemon stopped) during the call */
-    FC_ERR_INTERRUPTED = -17,     /**< the call was cancelled (a signal, an interrupt or wake call) */
-    FC_ERR_STATE = -18,           /**< the object is not in a state that allows this call (e.g. not streaming) */
-    FC_ERR_NO_SPACE = -19,        /**< no space left on the device being written */
-    FC_ERR_PROTOCOL = -20,        /**< the peer sent something its protocol does not allow */
-    FC_ERR_VERSION = -21,         /**< host and device speak different protocol major versions */
-    FC_ERR_CLOSED = -22,          /**< the handle is being closed */
-    FC_ERR_AGAIN = -23,           /**< nothing available yet (queue empty, endpoint not ready): try again later */
-    FC_ERR_STALL = -24,           /**< a USB endpoint stalled: request not supported or endpoint halted */
-    FC_ERR_RANGE = -25,           /**< an index is out of range (axis, input, controller, log entry) */
-    FC_ERR_LAST_ = FC_ERR_RANGE   /**< the most negative code (not a code) */
+    FC_ERR_DISCONNECTED = -16,  /**< the device went away (unplugged, driver removed, daemon stopped) during the call */
+    FC_ERR_INTERRUPTED = -17,   /**< the call was cancelled (a signal, an interrupt or wake call) */
+    FC_ERR_STATE = -18,         /**< the object is not in a state that allows this call (e.g. not streaming) */
+    FC_ERR_NO_SPACE = -19,      /**< no space left on the device being written */
+    FC_ERR_PROTOCOL = -20,      /**< the peer sent something its protocol does not allow */
+    FC_ERR_VERSION = -21,       /**< host and device speak different protocol major versions */
+    FC_ERR_CLOSED = -22,        /**< the handle is being closed */
+    FC_ERR_AGAIN = -23,         /**< nothing available yet (queue empty, endpoint not ready): try again later */
+    FC_ERR_STALL = -24,         /**< a USB endpoint stalled: request not supported or endpoint halted */
+    FC_ERR_RANGE = -25,         /**< an index is out of range (axis, input, controller, log entry) */
+    FC_ERR_LAST_ = FC_ERR_RANGE /**< the most negative code (not a code) */
 };
 
 /** Symbolic name of a result code ("FC_ERR_ACCESS", or the protocol's name such as "OUT_OF_TRAVEL"); never NULL. */

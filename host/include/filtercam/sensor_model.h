@@ -27,24 +27,24 @@ extern "C" {
 
 /** Parameters of the sensor model. Fill with fc_sensor_model_default() then change what you need. */
 typedef struct fc_sensor_model {
-    int32_t width, height;      /**< pixels (default 1456 × 1088, the Raspberry Pi Global Shutter camera) */
+    int32_t width, height;         /**< pixels (default 1456 × 1088, the Raspberry Pi Global Shutter camera) */
     double pitch_x_mm, pitch_y_mm; /**< pixel pitch (default 3.45 µm) */
-    double wavelength_nm;       /**< photon energy h·c/λ (default 550 nm) */
-    double quantum_efficiency;  /**< QE in (0, 1] (default 0.6) */
-    double full_well_e;         /**< full-well capacity, electrons (default 10000) */
-    double conversion_dn_per_e; /**< K: DN per electron at unity gain (default 0.4, 4095 DN ≈ full well at 12 bit) */
-    double read_noise_e;        /**< read noise σ, electrons rms (default 2.2) */
-    double dark_current_e_s;    /**< dark current D, electrons per second (default 5) */
-    double prnu;                /**< relative σ of the pixel response (default 0.01) */
-    double dsnu;                /**< relative σ of the dark current (default 0.2) */
-    double black_level_dn;      /**< offset added before quantisation (default 60) */
-    int32_t adc_bits;           /**< 8..16 (default 12) */
-    double gamma;               /**< response exponent γ > 0 (default 1: linear) */
-    double hot_fraction;        /**< fraction of hot pixels in [0, 1) (default 1e-5) */
-    double hot_dark_e_s;        /**< dark current of a hot pixel, e⁻/s (default 2e4) */
-    double dead_fraction;       /**< fraction of dead pixels in [0, 1) (default 1e-5) */
-    uint64_t seed;              /**< patterns and noise (default 1) */
-    int32_t threads;            /**< worker threads 1..256 (default 1) */
+    double wavelength_nm;          /**< photon energy h·c/λ (default 550 nm) */
+    double quantum_efficiency;     /**< QE in (0, 1] (default 0.6) */
+    double full_well_e;            /**< full-well capacity, electrons (default 10000) */
+    double conversion_dn_per_e;    /**< K: DN per electron at unity gain (default 0.4, 4095 DN ≈ full well at 12 bit) */
+    double read_noise_e;           /**< read noise σ, electrons rms (default 2.2) */
+    double dark_current_e_s;       /**< dark current D, electrons per second (default 5) */
+    double prnu;                   /**< relative σ of the pixel response (default 0.01) */
+    double dsnu;                   /**< relative σ of the dark current (default 0.2) */
+    double black_level_dn;         /**< offset added before quantisation (default 60) */
+    int32_t adc_bits;              /**< 8..16 (default 12) */
+    double gamma;                  /**< response exponent γ > 0 (default 1: linear) */
+    double hot_fraction;           /**< fraction of hot pixels in [0, 1) (default 1e-5) */
+    double hot_dark_e_s;           /**< dark current of a hot pixel, e⁻/s (default 2e4) */
+    double dead_fraction;          /**< fraction of dead pixels in [0, 1) (default 1e-5) */
+    uint64_t seed;                 /**< patterns and noise (default 1) */
+    int32_t threads;               /**< worker threads 1..256 (default 1) */
 } fc_sensor_model;
 
 /** The defaults listed above. */
@@ -65,8 +65,8 @@ FC_API const fc_sensor_model *fc_sensor_get_model(const fc_sensor *s);
 
 /** Expose the irradiance image (W/m², width·height, row-major; negative or non-finite values are invalid) for
  *  exposure_us at linear gain `gain` (> 0) as frame `frame_index`: raw DN into out[0 .. width·height). */
-FC_API fc_result fc_sensor_expose(const fc_sensor *s, const double *irradiance, size_t len, double exposure_us, double gain,
-                           uint64_t frame_index, uint16_t *out, size_t out_len);
+FC_API fc_result fc_sensor_expose(const fc_sensor *s, const double *irradiance, size_t len, double exposure_us,
+                                  double gain, uint64_t frame_index, uint16_t *out, size_t out_len);
 
 /** The fixed patterns, width·height each: 1 + PRNU_ij (0 at dead pixels), and the dark current D_ij (e⁻/s). */
 FC_API const double *fc_sensor_response_map(const fc_sensor *s);

@@ -67,9 +67,20 @@ typedef struct fc_frame {
 typedef struct fc_source {
     fc_source_kind kind;
     union {
-        struct { double p[3]; double intensity; } point;                      /**< FC_SOURCE_POINT */
-        struct { fc_frame f; double radius; double radiance; } disk;          /**< FC_SOURCE_DISK */
-        struct { fc_frame f; double half_w, half_h; double radiance; } rect;  /**< FC_SOURCE_RECT */
+        struct {
+            double p[3];
+            double intensity;
+        } point; /**< FC_SOURCE_POINT */
+        struct {
+            fc_frame f;
+            double radius;
+            double radiance;
+        } disk; /**< FC_SOURCE_DISK */
+        struct {
+            fc_frame f;
+            double half_w, half_h;
+            double radiance;
+        } rect; /**< FC_SOURCE_RECT */
         struct {
             fc_frame f;
             double half_w, half_h; /**< half extents along e1, e2, mm */
@@ -77,8 +88,13 @@ typedef struct fc_source {
             const double *texels;  /**< rows × cols, row-major: texel (col i, row j) at [j·cols + i], i ∥ e1 */
             int32_t cols, rows;
             fc_interp interp;
-        } panel;                                                              /**< FC_SOURCE_PANEL */
-        struct { fc_frame f; double radius; double exponent; double l0; } led; /**< FC_SOURCE_LED, l0 = I0/(πr²) */
+        } panel; /**< FC_SOURCE_PANEL */
+        struct {
+            fc_frame f;
+            double radius;
+            double exponent;
+            double l0;
+        } led; /**< FC_SOURCE_LED, l0 = I0/(πr²) */
         struct {
             const double *data; /**< samples [((ix·ny + iy)·nb + ib)·na + ia]: shape (nx, ny, nb, na), a fastest —
                                      the layout of fc_reconstruct()'s output (reconstruct.h) */
@@ -86,8 +102,12 @@ typedef struct fc_source {
             double origin[4];   /**< coordinate of sample 0 along x, y (mm), a, b (slopes) */
             double step[4];     /**< sample spacing along x, y, a, b (> 0) */
             fc_interp interp;
-        } lf;                                                                 /**< FC_SOURCE_LIGHTFIELD */
-        struct { const struct fc_source *const *parts; const double *weights; size_t count; } sum; /**< SUM */
+        } lf; /**< FC_SOURCE_LIGHTFIELD */
+        struct {
+            const struct fc_source *const *parts;
+            const double *weights;
+            size_t count;
+        } sum; /**< SUM */
     } u;
 } fc_source;
 
@@ -109,12 +129,13 @@ FC_API fc_result fc_source_rect(fc_source *out, const fc_pose *pose, double widt
 /** Textured emitting panel `width` × `height` mm at `pose`: radiance scale·tex(α, β) with tex the cols × rows
  *  array `texels` (finite, ≥ 0) covering the panel, texel (0, 0) at the (−α, −β) corner, interpolated by `interp`. */
 FC_API fc_result fc_source_panel(fc_source *out, const fc_pose *pose, double width, double height, const double *texels,
-                          int32_t cols, int32_t rows, fc_interp interp, double scale);
+                                 int32_t cols, int32_t rows, fc_interp interp, double scale);
 
 /** LED: disk of radius `radius` mm at `pose` with radiance L0·cos^(n−1)θ′ (θ′ from the normal), n = `exponent`
  *  ≥ 1, so that its intensity is I0·cosⁿθ′ — normalised by the AXIAL intensity I0 = `axial_intensity` W/sr (≥ 0),
  *  L0 = I0/(πr²). Its total flux is 2π·I0/(n + 1) (fc_led_axial_intensity converts from flux). */
-FC_API fc_result fc_source_led(fc_source *out, const fc_pose *pose, double radius, double exponent, double axial_intensity);
+FC_API fc_result fc_source_led(fc_source *out, const fc_pose *pose, double radius, double exponent,
+                               double axial_intensity);
 
 /** The axial intensity I0 (W/sr) of a cosⁿ LED of total flux `flux_w` W: I0 = flux·(n + 1)/(2π), into *i0. */
 FC_API fc_result fc_led_axial_intensity(double flux_w, double exponent, double *i0);
@@ -123,7 +144,7 @@ FC_API fc_result fc_led_axial_intensity(double flux_w, double exponent, double *
  *  (x, y, a, b) = origin + index·step, counts n[0..3] ≥ 1, interpolated by `interp`; zero outside the sampled
  *  box [origin − step/2, origin + (n − ½)·step] in every coordinate. */
 FC_API fc_result fc_source_lightfield(fc_source *out, const double *data, const int32_t n[4], const double origin[4],
-                               const double step[4], fc_interp interp);
+                                      const double step[4], fc_interp interp);
 
 /** Sum Σ weights[i]·parts[i] of `count` ≥ 1 valid sources (weights NULL = all 1; weights finite). */
 FC_API fc_result fc_source_sum(fc_source *out, const fc_source *const *parts, const double *weights, size_t count);

@@ -84,7 +84,7 @@ FC_API fc_result fc_transport_read(fc_transport *t, uint8_t *buf, size_t cap, si
  * Errors: FC_ERR_UNSUPPORTED (backend without control transfers), FC_ERR_DISCONNECTED, FC_ERR_IO.
  */
 FC_API fc_result fc_transport_control(fc_transport *t, uint8_t request_type, uint8_t request, uint16_t value,
-                         uint16_t index, uint8_t *data, uint16_t len, size_t *got, int timeout_ms);
+                                      uint16_t index, uint8_t *data, uint16_t len, size_t *got, int timeout_ms);
 
 /**
  * After FC_ERR_DISCONNECTED: drop the old connection and wait up to timeout_ms for the same controller

@@ -9,12 +9,14 @@ extern "C" {
 #include "filtercam/calib.h"
 }
 
-namespace fc_calib_bind {
+namespace fc_calib_bind
+{
 
 namespace nb = nanobind;
 
 // Raise the filtercam exception for rc with the C message: input errors are InputError, the rest FiltercamError.
-[[noreturn]] inline void fail(fc_result rc, const std::string &msg) {
+[[noreturn]] inline void fail(fc_result rc, const std::string &msg)
+{
     const bool input = rc == FC_ERR_NULL_ARGUMENT || rc == FC_ERR_INVALID_ARGUMENT || rc == FC_ERR_CAPACITY ||
                        rc == FC_ERR_FORMAT || rc == FC_ERR_NO_SOLUTION;
     nb::object errors = nb::module_::import_("filtercam.errors");
@@ -23,24 +25,32 @@ namespace nb = nanobind;
     throw nb::python_error();
 }
 
-inline void check(fc_result rc, const char *err) {
-    if (rc != FC_OK) fail(rc, err ? err : "");
+inline void check(fc_result rc, const char *err)
+{
+    if (rc != FC_OK) {
+        fail(rc, err ? err : "");
+    }
 }
 
 // The Python Calibration: owns the fc_calibration and its maps.
 struct Calibration {
     fc_calibration c{};
-    Calibration(uint32_t w, uint32_t h, double black) {
+    Calibration(uint32_t w, uint32_t h, double black)
+    {
         check(fc_calibration_init(&c, w, h, black), "calibration size must be positive");
     }
     Calibration() = default;
-    ~Calibration() { fc_calibration_free(&c); }
+    ~Calibration()
+    {
+        fc_calibration_free(&c);
+    }
     Calibration(const Calibration &) = delete;
     Calibration &operator=(const Calibration &) = delete;
 };
 
 // The linearity check as a dict (levels, slope_dn_per_s, max_rel_deviation, gain).
-inline nb::dict linearity_dict(const fc_linearity &lin) {
+inline nb::dict linearity_dict(const fc_linearity &lin)
+{
     nb::dict d;
     d["levels"] = lin.levels;
     d["slope_dn_per_s"] = lin.slope_dn_per_s;
@@ -49,4 +59,4 @@ inline nb::dict linearity_dict(const fc_linearity &lin) {
     return d;
 }
 
-}  // namespace fc_calib_bind
+} // namespace fc_calib_bind

@@ -24,9 +24,10 @@ extern "C" {
 #include "filtercam/gpio.h"
 }
 
-namespace {
+namespace
+{
 
-using LineSpec = std::tuple<std::string, std::string, bool>;  // chip, line name, active low
+using LineSpec = std::tuple<std::string, std::string, bool>; // chip, line name, active low
 
 // The simulated light source: the simulated camera's default LED (camera_sim.h), switchable.
 struct SimLamp {
@@ -34,7 +35,8 @@ struct SimLamp {
     double on_radiance = 0;
 };
 
-fc_result sim_lamp_switch(void *user, int on) {
+fc_result sim_lamp_switch(void *user, int on)
+{
     auto *l = static_cast<SimLamp *>(user);
     l->led.u.led.l0 = on ? l->on_radiance : 0.0;
     return FC_OK;
@@ -46,15 +48,20 @@ struct PyLamp {
     std::optional<nb::python_error> error;
 };
 
-fc_result py_lamp_switch(void *user, int on) {
+fc_result py_lamp_switch(void *user, int on)
+{
     auto *l = static_cast<PyLamp *>(user);
     nb::gil_scoped_acquire acquire;
     try {
-        if (PyErr_CheckSignals() != 0) throw nb::python_error();
+        if (PyErr_CheckSignals() != 0) {
+            throw nb::python_error();
+        }
         l->fn(on != 0);
         return FC_OK;
     } catch (nb::python_error &e) {
-        if (!l->error) l->error.emplace(std::move(e));
+        if (!l->error) {
+            l->error.emplace(std::move(e));
+        }
         return FC_ERR_INTERRUPTED;
     }
 }
@@ -64,26 +71,31 @@ struct Signals {
     std::optional<nb::python_error> error;
 };
 
-fc_result check_signals(void *user, uint32_t, uint32_t) {
+fc_result check_signals(void *user, uint32_t, uint32_t)
+{
     auto *s = static_cast<Signals *>(user);
     nb::gil_scoped_acquire acquire;
-    if (PyErr_CheckSignals() == 0) return FC_OK;
-    s->error.emplace();  // takes the pending exception
+    if (PyErr_CheckSignals() == 0) {
+        return FC_OK;
+    }
+    s->error.emplace(); // takes the pending exception
     return FC_ERR_INTERRUPTED;
 }
 
 // Open the camera: "sim:" with the switchable LED when asked, any URI otherwise.
-fc_camera *open_camera(const std::string &uri, SimLamp *lamp) {
+fc_camera *open_camera(const std::string &uri, SimLamp *lamp)
+{
     char err[512] = "";
     fc_camera *cam = nullptr;
     if (lamp) {
-        if (uri.rfind("sim:", 0) != 0) fc_calib_bind::fail(FC_ERR_INVALID_ARGUMENT, "the simulated light needs a sim: camera");
+        if (uri.rfind("sim:", 0) != 0) {
+            fc_calib_bind::fail(FC_ERR_INVALID_ARGUMENT, "the simulated light needs a sim: camera");
+        }
         fc_sim_camera_config cfg;
         fc_calib_bind::check(fc_sim_camera_config_default(&cfg), "sim camera defaults");
         const size_t q = uri.find('?');
-        fc_calib_bind::check(fc_sim_camera_config_parse(q == std::string::npos ? "" : uri.c_str() + q + 1, &cfg, err,
-                                                        sizeof err),
-                             err);
+        fc_calib_bind::check(
+            fc_sim_camera_config_parse(q == std::string::npos ? "" : uri.c_str() + q + 1, &cfg, err, sizeof err), err);
         const fc_pose pose = {.centre = {0, 0, 200}, .normal = {0, 0, -1}, .rotation = 0};
         fc_calib_bind::check(fc_source_led(&lamp->led, &pose, 1.0, 2.0, 1e-3), "simulated LED");
         lamp->on_radiance = lamp->led.u.led.l0;
@@ -95,9 +107,10 @@ fc_camera *open_camera(const std::string &uri, SimLamp *lamp) {
     return cam;
 }
 
-}  // namespace
+} // namespace
 
-void bind_calib_run(nb::module_ &m) {
+void bind_calib_run(nb::module_ &m)
+{
     m.def(
         "calibrate_camera",
         [](const std::string &uri, uint32_t fourcc, uint32_t width, uint32_t height, std::vector<double> dark_exposures,
@@ -106,10 +119,11 @@ void bind_calib_run(nb::module_ &m) {
            std::optional<nb::object> light, bool sim_light, std::optional<LineSpec> gpio_relay,
            std::optional<LineSpec> gpio_interlock, uintptr_t gantry_address, uint32_t aux_mask) {
             const int sources = (light ? 1 : 0) + (sim_light ? 1 : 0) + (gpio_relay ? 1 : 0) + (gantry_address ? 1 : 0);
-            if (sources != 1)
+            if (sources != 1) {
                 fc_calib_bind::fail(FC_ERR_INVALID_ARGUMENT,
                                     "give exactly one light switch: a callable, the simulated light, a GPIO relay or "
                                     "the controller's aux output");
+            }
             SimLamp sim_lamp;
             PyLamp py_lamp;
             fc_gpio *gpio = nullptr;
@@ -122,9 +136,10 @@ void bind_calib_run(nb::module_ &m) {
                 gc.consumer = "filtercam calibrate";
                 gc.lines[FC_GPIO_RELAY] = {std::get<0>(*gpio_relay).c_str(), std::get<1>(*gpio_relay).c_str(),
                                            std::get<2>(*gpio_relay)};
-                if (gpio_interlock)
+                if (gpio_interlock) {
                     gc.lines[FC_GPIO_INTERLOCK] = {std::get<0>(*gpio_interlock).c_str(),
                                                    std::get<1>(*gpio_interlock).c_str(), std::get<2>(*gpio_interlock)};
+                }
                 fc_calib_bind::check(fc_gpio_open(&gc, &gpio, err, sizeof err), err);
                 fn = fc_gpio_light;
                 user = gpio;
@@ -154,12 +169,24 @@ void bind_calib_run(nb::module_ &m) {
             cc.gain = gain;
             cc.exposure_us = dark_exposures.empty() ? 1000.0 : dark_exposures[0] * 1e6;
             fc_result rc = fc_camera_configure(cam, &cc, nullptr);
-            if (rc != FC_OK) std::snprintf(err, sizeof err, "%s", fc_camera_last_error(cam));
+            if (rc != FC_OK) {
+                std::snprintf(err, sizeof err, "%s", fc_camera_last_error(cam));
+            }
             Signals signals;
-            const fc_calib_plan plan = {dark_exposures.data(), static_cast<uint32_t>(dark_exposures.size()),
-                                        dark_frames, flat_exposures.data(), static_cast<uint32_t>(flat_exposures.size()),
-                                        flat_frames, overexposed, gain, hot_sigmas, dead_tolerance,
-                                        saturation_margin_dn, timeout_ms, check_signals, &signals};
+            const fc_calib_plan plan = {dark_exposures.data(),
+                                        static_cast<uint32_t>(dark_exposures.size()),
+                                        dark_frames,
+                                        flat_exposures.data(),
+                                        static_cast<uint32_t>(flat_exposures.size()),
+                                        flat_frames,
+                                        overexposed,
+                                        gain,
+                                        hot_sigmas,
+                                        dead_tolerance,
+                                        saturation_margin_dn,
+                                        timeout_ms,
+                                        check_signals,
+                                        &signals};
             auto *cal = new fc_calib_bind::Calibration();
             fc_linearity lin{};
             if (rc == FC_OK) {
@@ -170,8 +197,12 @@ void bind_calib_run(nb::module_ &m) {
             fc_gpio_close(gpio);
             if (rc != FC_OK) {
                 delete cal;
-                if (signals.error) throw *signals.error;
-                if (py_lamp.error) throw *py_lamp.error;
+                if (signals.error) {
+                    throw *signals.error;
+                }
+                if (py_lamp.error) {
+                    throw *py_lamp.error;
+                }
                 fc_calib_bind::fail(rc, std::string("calibrating ") + uri + ": " + err);
             }
             return std::make_tuple(cal, fc_calib_bind::linearity_dict(lin));

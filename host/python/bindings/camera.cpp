@@ -23,51 +23,75 @@ extern "C" {
 #include "filtercam/camera_sim.h"
 }
 
-namespace {
+namespace
+{
 
 // The exception class is chosen in Python (filtercam.camera_errors) by the result's name, never its number.
-const char *result_name(fc_result rc) {
+const char *result_name(fc_result rc)
+{
     switch (rc) {
-    case FC_ERR_INVALID_ARGUMENT: return "invalid_argument";
-    case FC_ERR_NO_DEVICE: return "no_device";
-    case FC_ERR_ACCESS: return "access";
-    case FC_ERR_BUSY: return "busy";
-    case FC_ERR_DISCONNECTED: return "disconnected";
-    case FC_ERR_TIMEOUT: return "timeout";
-    case FC_ERR_INTERRUPTED: return "interrupted";
-    case FC_ERR_STATE: return "state";
-    case FC_ERR_UNSUPPORTED: return "unsupported";
-    case FC_ERR_NO_MEMORY: return "no_memory";
-    default: return "other";
+    case FC_ERR_INVALID_ARGUMENT:
+        return "invalid_argument";
+    case FC_ERR_NO_DEVICE:
+        return "no_device";
+    case FC_ERR_ACCESS:
+        return "access";
+    case FC_ERR_BUSY:
+        return "busy";
+    case FC_ERR_DISCONNECTED:
+        return "disconnected";
+    case FC_ERR_TIMEOUT:
+        return "timeout";
+    case FC_ERR_INTERRUPTED:
+        return "interrupted";
+    case FC_ERR_STATE:
+        return "state";
+    case FC_ERR_UNSUPPORTED:
+        return "unsupported";
+    case FC_ERR_NO_MEMORY:
+        return "no_memory";
+    default:
+        return "other";
     }
 }
 
-[[noreturn]] void raise_camera(fc_result rc, const std::string &message) {
+[[noreturn]] void raise_camera(fc_result rc, const std::string &message)
+{
     nb::module_::import_("filtercam.camera_errors")
         .attr("raise_camera_error")(result_name(rc), message.empty() ? fc_result_message(rc) : message);
     throw nb::python_error();
 }
 
-std::string fourcc_name(uint32_t fourcc) {
+std::string fourcc_name(uint32_t fourcc)
+{
     char s[5] = {static_cast<char>(fourcc & 0xff), static_cast<char>((fourcc >> 8) & 0xff),
                  static_cast<char>((fourcc >> 16) & 0xff), static_cast<char>((fourcc >> 24) & 0xff), 0};
     std::string name(s);
-    while (!name.empty() && name.back() == ' ') name.pop_back();
+    while (!name.empty() && name.back() == ' ') {
+        name.pop_back();
+    }
     return name;
 }
 
-const char *layout_name(fc_pixel_layout l) {
+const char *layout_name(fc_pixel_layout l)
+{
     switch (l) {
-    case FC_LAYOUT_MONO: return "mono";
-    case FC_LAYOUT_BAYER_RGGB: return "RGGB";
-    case FC_LAYOUT_BAYER_BGGR: return "BGGR";
-    case FC_LAYOUT_BAYER_GRBG: return "GRBG";
-    case FC_LAYOUT_BAYER_GBRG: return "GBRG";
+    case FC_LAYOUT_MONO:
+        return "mono";
+    case FC_LAYOUT_BAYER_RGGB:
+        return "RGGB";
+    case FC_LAYOUT_BAYER_BGGR:
+        return "BGGR";
+    case FC_LAYOUT_BAYER_GRBG:
+        return "GRBG";
+    case FC_LAYOUT_BAYER_GBRG:
+        return "GBRG";
     }
     return "unknown";
 }
 
-nb::dict format_dict(const fc_camera_format &f) {
+nb::dict format_dict(const fc_camera_format &f)
+{
     nb::dict d;
     d["fourcc"] = f.fourcc;
     d["name"] = fourcc_name(f.fourcc);
@@ -79,7 +103,8 @@ nb::dict format_dict(const fc_camera_format &f) {
     return d;
 }
 
-nb::dict desc_dict(const fc_camera_desc &c) {
+nb::dict desc_dict(const fc_camera_desc &c)
+{
     nb::dict d;
     d["uri"] = std::string(c.uri);
     d["name"] = std::string(c.name);
@@ -89,7 +114,8 @@ nb::dict desc_dict(const fc_camera_desc &c) {
     return d;
 }
 
-nb::dict info_dict(const fc_camera_frame &f) {
+nb::dict info_dict(const fc_camera_frame &f)
+{
     const fc_camera_frame_info &i = f.info;
     nb::dict d;
     d["sequence"] = i.sequence;
@@ -117,23 +143,31 @@ nb::dict info_dict(const fc_camera_frame &f) {
 struct CamState {
     fc_camera *cam = nullptr;
     std::mutex mu; // frames are released from whichever thread drops the last array
-    ~CamState() { fc_camera_close(cam); }
+    ~CamState()
+    {
+        fc_camera_close(cam);
+    }
 };
 
 // One dequeued frame: the owner of its arrays. Destroying it gives the buffer back.
 struct FrameRef {
     std::shared_ptr<CamState> state;
     fc_camera_frame frame;
-    ~FrameRef() {
-        if (!state) return; // never filled
+    ~FrameRef()
+    {
+        if (!state) {
+            return; // never filled
+        }
         std::lock_guard<std::mutex> lock(state->mu);
         fc_camera_release(state->cam, &frame);
     }
 };
 
-class CameraHandle {
+class CameraHandle
+{
   public:
-    explicit CameraHandle(const std::string &uri) {
+    explicit CameraHandle(const std::string &uri)
+    {
         char err[FC_CAMERA_ERR_MAX] = "";
         fc_camera *cam = nullptr;
         fc_result rc;
@@ -141,23 +175,34 @@ class CameraHandle {
             nb::gil_scoped_release unlocked;
             rc = fc_camera_open(uri.c_str(), &cam, err, sizeof err);
         }
-        if (rc != FC_OK) raise_camera(rc, err);
+        if (rc != FC_OK) {
+            raise_camera(rc, err);
+        }
         state_ = std::make_shared<CamState>();
         state_->cam = cam;
     }
 
-    fc_camera *get() {
-        if (!state_) throw nb::value_error("the camera is closed");
+    fc_camera *get()
+    {
+        if (!state_) {
+            throw nb::value_error("the camera is closed");
+        }
         return state_->cam;
     }
 
-    void check(fc_result rc) {
-        if (rc != FC_OK) raise_camera(rc, fc_camera_last_error(get()));
+    void check(fc_result rc)
+    {
+        if (rc != FC_OK) {
+            raise_camera(rc, fc_camera_last_error(get()));
+        }
     }
 
     // Stop streaming and drop the handle's reference; the camera closes once every frame is gone too.
-    void close() {
-        if (!state_) return;
+    void close()
+    {
+        if (!state_) {
+            return;
+        }
         {
             std::lock_guard<std::mutex> lock(state_->mu);
             fc_camera_stop(state_->cam);
@@ -165,46 +210,56 @@ class CameraHandle {
         state_.reset();
     }
 
-    nb::dict describe() {
+    nb::dict describe()
+    {
         fc_camera_desc d;
         check(fc_camera_describe(get(), &d));
         return desc_dict(d);
     }
 
-    nb::list formats() {
+    nb::list formats()
+    {
         fc_camera_format f[128];
         size_t n = 0;
         check(fc_camera_formats(get(), f, 128, &n));
         nb::list l;
-        for (size_t i = 0; i < n && i < 128; i++) l.append(format_dict(f[i]));
+        for (size_t i = 0; i < n && i < 128; i++) {
+            l.append(format_dict(f[i]));
+        }
         return l;
     }
 
-    nb::dict ranges() {
+    nb::dict ranges()
+    {
         fc_camera_ranges r;
         check(fc_camera_ranges_get(get(), &r));
         nb::dict d;
         d["exposure_us"] = nb::make_tuple(r.exposure_min_us, r.exposure_max_us, r.exposure_step_us);
         d["gain"] = nb::make_tuple(r.gain_min, r.gain_max);
         nb::list modes;
-        for (int m = FC_TRIGGER_FREE_RUN; m <= FC_TRIGGER_PULSE_WIDTH; m++)
-            if (r.trigger_modes & FC_TRIGGER_BIT(m)) modes.append(fc_trigger_mode_name(static_cast<fc_trigger_mode>(m)));
+        for (int m = FC_TRIGGER_FREE_RUN; m <= FC_TRIGGER_PULSE_WIDTH; m++) {
+            if (r.trigger_modes & FC_TRIGGER_BIT(m)) {
+                modes.append(fc_trigger_mode_name(static_cast<fc_trigger_mode>(m)));
+            }
+        }
         d["trigger_modes"] = modes;
         d["max_buffers"] = r.max_buffers;
         return d;
     }
 
     nb::dict configure(uint32_t fourcc, uint32_t width, uint32_t height, uint32_t buffers, const std::string &trigger,
-                       double exposure_us, double gain, uint32_t late_us) {
+                       double exposure_us, double gain, uint32_t late_us)
+    {
         fc_camera_config cfg, got;
         fc_camera_config_init(&cfg);
         cfg.fourcc = fourcc;
         cfg.width = width;
         cfg.height = height;
         cfg.buffers = buffers;
-        if (fc_trigger_mode_parse(trigger.c_str(), &cfg.trigger) != FC_OK)
-            raise_camera(FC_ERR_INVALID_ARGUMENT, "unknown trigger mode '" + trigger +
-                                                      "': use free-run, external or pulse-width");
+        if (fc_trigger_mode_parse(trigger.c_str(), &cfg.trigger) != FC_OK) {
+            raise_camera(FC_ERR_INVALID_ARGUMENT,
+                         "unknown trigger mode '" + trigger + "': use free-run, external or pulse-width");
+        }
         cfg.exposure_us = exposure_us;
         cfg.gain = gain;
         cfg.late_us = late_us;
@@ -228,7 +283,8 @@ class CameraHandle {
     }
 
     // Wait for a frame in slices, so that Ctrl-C is seen; returns (array, info) or None on timeout.
-    std::optional<nb::tuple> dequeue(int timeout_ms) {
+    std::optional<nb::tuple> dequeue(int timeout_ms)
+    {
         fc_camera *cam = get();
         auto ref = std::make_unique<FrameRef>();
         ref->state = state_;
@@ -240,7 +296,9 @@ class CameraHandle {
                 nb::gil_scoped_release unlocked;
                 rc = fc_camera_dequeue(cam, slice, &ref->frame);
             }
-            if (rc == FC_OK) break;
+            if (rc == FC_OK) {
+                break;
+            }
             if (rc != FC_ERR_TIMEOUT) {
                 ref->state.reset(); // nothing to release
                 check(rc);
@@ -277,7 +335,8 @@ class CameraHandle {
         return nb::make_tuple(array, info);
     }
 
-    nb::dict stats() {
+    nb::dict stats()
+    {
         fc_camera_stats s;
         check(fc_camera_stats_get(get(), &s));
         nb::dict d;
@@ -290,10 +349,13 @@ class CameraHandle {
     }
 
     // The simulator's noise-free irradiance of the last frame (a copy), or None for other cameras.
-    nb::object sim_irradiance() {
+    nb::object sim_irradiance()
+    {
         const double *irr = fc_camera_sim_last_irradiance(get());
         const fc_sensor *s = fc_camera_sim_sensor(get());
-        if (!irr || !s) return nb::none();
+        if (!irr || !s) {
+            return nb::none();
+        }
         const fc_sensor_model *m = fc_sensor_get_model(s);
         const size_t n = static_cast<size_t>(m->width) * static_cast<size_t>(m->height);
         double *copy = new double[n];
@@ -309,21 +371,29 @@ class CameraHandle {
 
 } // namespace
 
-void bind_camera(nb::module_ &m) {
-    m.def("camera_list", [] {
-        fc_camera_desc d[64];
-        size_t n = 0;
-        char err[256] = "";
-        fc_result rc;
-        {
-            nb::gil_scoped_release unlocked;
-            rc = fc_camera_list(d, 64, &n, err, sizeof err);
-        }
-        if (rc != FC_OK) raise_camera(rc, err);
-        nb::list l;
-        for (size_t i = 0; i < n && i < 64; i++) l.append(desc_dict(d[i]));
-        return nb::make_tuple(l, std::string(err));
-    }, "Every camera of every backend (dicts) and a note on backends that could not enumerate.");
+void bind_camera(nb::module_ &m)
+{
+    m.def(
+        "camera_list",
+        [] {
+            fc_camera_desc d[64];
+            size_t n = 0;
+            char err[256] = "";
+            fc_result rc;
+            {
+                nb::gil_scoped_release unlocked;
+                rc = fc_camera_list(d, 64, &n, err, sizeof err);
+            }
+            if (rc != FC_OK) {
+                raise_camera(rc, err);
+            }
+            nb::list l;
+            for (size_t i = 0; i < n && i < 64; i++) {
+                l.append(desc_dict(d[i]));
+            }
+            return nb::make_tuple(l, std::string(err));
+        },
+        "Every camera of every backend (dicts) and a note on backends that could not enumerate.");
 
     nb::class_<CameraHandle>(m, "CameraHandle", "One open camera (use filtercam.Camera).")
         .def(nb::init<const std::string &>(), nb::arg("uri"))
@@ -335,20 +405,25 @@ void bind_camera(nb::module_ &m) {
              nb::arg("buffers"), nb::arg("trigger"), nb::arg("exposure_us"), nb::arg("gain"), nb::arg("late_us"))
         .def("set_exposure", [](CameraHandle &h, double us) { h.check(fc_camera_set_exposure(h.get(), us)); })
         .def("set_gain", [](CameraHandle &h, double g) { h.check(fc_camera_set_gain(h.get(), g)); })
-        .def("set_trigger", [](CameraHandle &h, const std::string &mode) {
-            fc_trigger_mode t;
-            if (fc_trigger_mode_parse(mode.c_str(), &t) != FC_OK)
-                raise_camera(FC_ERR_INVALID_ARGUMENT, "unknown trigger mode '" + mode + "'");
-            h.check(fc_camera_set_trigger(h.get(), t));
-        })
+        .def("set_trigger",
+             [](CameraHandle &h, const std::string &mode) {
+                 fc_trigger_mode t;
+                 if (fc_trigger_mode_parse(mode.c_str(), &t) != FC_OK) {
+                     raise_camera(FC_ERR_INVALID_ARGUMENT, "unknown trigger mode '" + mode + "'");
+                 }
+                 h.check(fc_camera_set_trigger(h.get(), t));
+             })
         .def("start", [](CameraHandle &h) { h.check(fc_camera_start(h.get())); })
         .def("stop", [](CameraHandle &h) { h.check(fc_camera_stop(h.get())); })
         .def("dequeue", &CameraHandle::dequeue, nb::arg("timeout_ms"),
              "Wait for a frame (GIL released): (read-only array viewing the driver's buffer, info dict), or None.")
         .def("interrupt", [](CameraHandle &h) { fc_camera_interrupt(h.get()); })
         .def("stats", &CameraHandle::stats)
-        .def("attach_controller", [](CameraHandle &h, uintptr_t gantry) {
-            h.check(fc_camera_attach_controller(h.get(), reinterpret_cast<struct fc_gantry *>(gantry)));
-        }, nb::arg("gantry_address"), "Map frame times to a controller's clock (a GantryHandle.address; 0 detaches).")
+        .def(
+            "attach_controller",
+            [](CameraHandle &h, uintptr_t gantry) {
+                h.check(fc_camera_attach_controller(h.get(), reinterpret_cast<struct fc_gantry *>(gantry)));
+            },
+            nb::arg("gantry_address"), "Map frame times to a controller's clock (a GantryHandle.address; 0 detaches).")
         .def("sim_irradiance", &CameraHandle::sim_irradiance);
 }

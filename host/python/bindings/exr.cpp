@@ -19,7 +19,8 @@ extern "C" {
 #include "filtercam/exr.h"
 }
 
-namespace {
+namespace
+{
 
 using Plane = nb::ndarray<nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using OutF = nb::ndarray<nb::numpy, float, nb::ndim<2>>;
@@ -31,13 +32,18 @@ const char *const kTypes[] = {"uint", "half", "float"};
 const char *const kAttrTypes[] = {"string", "int", "double", "v2i", "floatvector", "int64vector", "doublevector"};
 const char *const kCompressions[] = {"zip", "none", "rle", "zips", "piz"};
 
-[[noreturn]] void fail(fc_result rc, const std::string &msg) {
+[[noreturn]] void fail(fc_result rc, const std::string &msg)
+{
     throw std::runtime_error(std::to_string(static_cast<int>(rc)) + "\t" + msg);
 }
 
-template <size_t N> int index_of(const char *const (&names)[N], const std::string &s, const char *what) {
-    for (size_t i = 0; i < N; ++i)
-        if (s == names[i]) return static_cast<int>(i);
+template <size_t N> int index_of(const char *const (&names)[N], const std::string &s, const char *what)
+{
+    for (size_t i = 0; i < N; ++i) {
+        if (s == names[i]) {
+            return static_cast<int>(i);
+        }
+    }
     fail(FC_ERR_INVALID_ARGUMENT, std::string("unknown ") + what + " \"" + s + "\"");
 }
 
@@ -50,19 +56,29 @@ struct AttrStore {
     std::vector<double> doubles;
 };
 
-void fill_attr(AttrStore &st, const Attr &a) {
+void fill_attr(AttrStore &st, const Attr &a)
+{
     const auto &[name, type, value] = a;
     st.name = name;
     st.attr.name = st.name.c_str();
     st.attr.type = static_cast<fc_exr_attr_type>(index_of(kAttrTypes, type, "attribute type"));
     st.attr.count = 1;
     switch (st.attr.type) {
-    case FC_EXR_ATTR_STRING: st.text = nb::cast<std::string>(value); st.attr.value.s = st.text.c_str(); break;
-    case FC_EXR_ATTR_INT: st.attr.value.i = nb::cast<int32_t>(value); break;
-    case FC_EXR_ATTR_DOUBLE: st.attr.value.d = nb::cast<double>(value); break;
+    case FC_EXR_ATTR_STRING:
+        st.text = nb::cast<std::string>(value);
+        st.attr.value.s = st.text.c_str();
+        break;
+    case FC_EXR_ATTR_INT:
+        st.attr.value.i = nb::cast<int32_t>(value);
+        break;
+    case FC_EXR_ATTR_DOUBLE:
+        st.attr.value.d = nb::cast<double>(value);
+        break;
     case FC_EXR_ATTR_V2I: {
         auto v = nb::cast<std::vector<int32_t>>(value);
-        if (v.size() != 2) fail(FC_ERR_INVALID_ARGUMENT, "attribute \"" + name + "\": a v2i needs two integers");
+        if (v.size() != 2) {
+            fail(FC_ERR_INVALID_ARGUMENT, "attribute \"" + name + "\": a v2i needs two integers");
+        }
         st.attr.count = 2, st.attr.value.v2i[0] = v[0], st.attr.value.v2i[1] = v[1];
         break;
     }
@@ -82,8 +98,11 @@ void fill_attr(AttrStore &st, const Attr &a) {
 }
 
 void exr_write(const std::string &path, const std::vector<Channel> &channels, const std::vector<Attr> &attrs,
-               const std::string &compression) {
-    if (channels.empty()) fail(FC_ERR_INVALID_ARGUMENT, path + ": an image needs at least one channel");
+               const std::string &compression)
+{
+    if (channels.empty()) {
+        fail(FC_ERR_INVALID_ARGUMENT, path + ": an image needs at least one channel");
+    }
     std::vector<fc_exr_channel> ch(channels.size());
     std::vector<std::string> names(channels.size());
     size_t rows = std::get<2>(channels[0]).shape(0), cols = std::get<2>(channels[0]).shape(1);
@@ -94,15 +113,20 @@ void exr_write(const std::string &path, const std::vector<Channel> &channels, co
         ch[i].type = static_cast<fc_exr_type>(index_of(kTypes, type, "channel type"));
         bool want_uint = ch[i].type == FC_EXR_UINT;
         bool ok = plane.dtype() == (want_uint ? nb::dtype<uint32_t>() : nb::dtype<float>());
-        if (!ok) fail(FC_ERR_INVALID_ARGUMENT, path + ": channel \"" + name + "\" needs a " +
-                                                   (want_uint ? "uint32" : "float32") + " array");
-        if (plane.shape(0) != rows || plane.shape(1) != cols)
+        if (!ok) {
+            fail(FC_ERR_INVALID_ARGUMENT,
+                 path + ": channel \"" + name + "\" needs a " + (want_uint ? "uint32" : "float32") + " array");
+        }
+        if (plane.shape(0) != rows || plane.shape(1) != cols) {
             fail(FC_ERR_INVALID_ARGUMENT, path + ": channel \"" + name + "\" has another shape than the first");
+        }
         ch[i].data = const_cast<void *>(plane.data());
     }
     std::vector<AttrStore> store(attrs.size());
     std::vector<fc_exr_attr> at(attrs.size());
-    for (size_t i = 0; i < attrs.size(); ++i) fill_attr(store[i], attrs[i]), at[i] = store[i].attr;
+    for (size_t i = 0; i < attrs.size(); ++i) {
+        fill_attr(store[i], attrs[i]), at[i] = store[i].attr;
+    }
     fc_exr_image img{};
     img.width = static_cast<int32_t>(cols), img.height = static_cast<int32_t>(rows);
     img.compression = static_cast<fc_exr_compression>(index_of(kCompressions, compression, "compression"));
@@ -113,33 +137,49 @@ void exr_write(const std::string &path, const std::vector<Channel> &channels, co
         nb::gil_scoped_release unlocked;
         rc = fc_exr_write(path.c_str(), &img, err, sizeof err);
     }
-    if (rc != FC_OK) fail(rc, err);
+    if (rc != FC_OK) {
+        fail(rc, err);
+    }
 }
 
-nb::object attr_value(const fc_exr_attr &a) {
+nb::object attr_value(const fc_exr_attr &a)
+{
     switch (a.type) {
-    case FC_EXR_ATTR_STRING: return nb::str(a.value.s);
-    case FC_EXR_ATTR_INT: return nb::int_(a.value.i);
-    case FC_EXR_ATTR_DOUBLE: return nb::float_(a.value.d);
-    case FC_EXR_ATTR_V2I: return nb::make_tuple(a.value.v2i[0], a.value.v2i[1]);
-    case FC_EXR_ATTR_FLOATS: return nb::cast(std::vector<float>(a.value.floats, a.value.floats + a.count));
-    case FC_EXR_ATTR_INT64S: return nb::cast(std::vector<int64_t>(a.value.int64s, a.value.int64s + a.count));
-    case FC_EXR_ATTR_DOUBLES: return nb::cast(std::vector<double>(a.value.doubles, a.value.doubles + a.count));
+    case FC_EXR_ATTR_STRING:
+        return nb::str(a.value.s);
+    case FC_EXR_ATTR_INT:
+        return nb::int_(a.value.i);
+    case FC_EXR_ATTR_DOUBLE:
+        return nb::float_(a.value.d);
+    case FC_EXR_ATTR_V2I:
+        return nb::make_tuple(a.value.v2i[0], a.value.v2i[1]);
+    case FC_EXR_ATTR_FLOATS:
+        return nb::cast(std::vector<float>(a.value.floats, a.value.floats + a.count));
+    case FC_EXR_ATTR_INT64S:
+        return nb::cast(std::vector<int64_t>(a.value.int64s, a.value.int64s + a.count));
+    case FC_EXR_ATTR_DOUBLES:
+        return nb::cast(std::vector<double>(a.value.doubles, a.value.doubles + a.count));
     }
     return nb::none();
 }
 
 struct Reader {
     fc_exr_reader *r = nullptr;
-    ~Reader() { fc_exr_close(r); }
+    ~Reader()
+    {
+        fc_exr_close(r);
+    }
 };
 
 // (width, height, compression, [(name, type)], [(name, type, value)]) of the file's header.
-nb::tuple exr_header(const std::string &path) {
+nb::tuple exr_header(const std::string &path)
+{
     Reader rd;
     char err[1024] = "";
     fc_result rc = fc_exr_open(path.c_str(), &rd.r, err, sizeof err);
-    if (rc != FC_OK) fail(rc, err);
+    if (rc != FC_OK) {
+        fail(rc, err);
+    }
     nb::list chans, attrs;
     for (size_t i = 0; i < fc_exr_channel_count(rd.r); ++i) {
         const char *name;
@@ -157,11 +197,14 @@ nb::tuple exr_header(const std::string &path) {
 }
 
 // The named channels ((name, type) pairs that must match the file) as float32 / uint32 arrays [height, width].
-nb::list exr_read(const std::string &path, const std::vector<std::tuple<std::string, std::string>> &wanted) {
+nb::list exr_read(const std::string &path, const std::vector<std::tuple<std::string, std::string>> &wanted)
+{
     Reader rd;
     char err[1024] = "";
     fc_result rc = fc_exr_open(path.c_str(), &rd.r, err, sizeof err);
-    if (rc != FC_OK) fail(rc, err);
+    if (rc != FC_OK) {
+        fail(rc, err);
+    }
     size_t w = static_cast<size_t>(fc_exr_width(rd.r)), h = static_cast<size_t>(fc_exr_height(rd.r));
     std::vector<fc_exr_channel> ch(wanted.size());
     nb::list out;
@@ -185,17 +228,21 @@ nb::list exr_read(const std::string &path, const std::vector<std::tuple<std::str
         nb::gil_scoped_release unlocked;
         rc = fc_exr_read(rd.r, ch.data(), ch.size(), err, sizeof err);
     }
-    if (rc != FC_OK) fail(rc, err);
+    if (rc != FC_OK) {
+        fail(rc, err);
+    }
     return out;
 }
 
 // An image written row by row (fc_exr_rows_*): uncompressed, atomic on commit; a writer dropped uncommitted
 // removes its temporary file.
-class RowWriter {
-public:
+class RowWriter
+{
+  public:
     RowWriter(const std::string &path, int32_t width, int32_t height,
               const std::vector<std::tuple<std::string, std::string>> &channels, const std::vector<Attr> &attrs)
-        : path_(path), width_(width) {
+        : path_(path), width_(width)
+    {
         names_.reserve(channels.size());
         std::vector<fc_exr_channel> ch(channels.size());
         for (size_t i = 0; i < channels.size(); ++i) {
@@ -206,31 +253,43 @@ public:
         }
         std::vector<AttrStore> store(attrs.size());
         std::vector<fc_exr_attr> at(attrs.size());
-        for (size_t i = 0; i < attrs.size(); ++i) fill_attr(store[i], attrs[i]), at[i] = store[i].attr;
+        for (size_t i = 0; i < attrs.size(); ++i) {
+            fill_attr(store[i], attrs[i]), at[i] = store[i].attr;
+        }
         fc_exr_image img{};
         img.width = width, img.height = height, img.compression = FC_EXR_NONE;
         img.channels = ch.data(), img.channel_count = ch.size(), img.attrs = at.data(), img.attr_count = at.size();
         char err[1024] = "";
         fc_result rc = fc_exr_rows_begin(path.c_str(), &img, &w_, err, sizeof err);
-        if (rc != FC_OK) fail(rc, err);
+        if (rc != FC_OK) {
+            fail(rc, err);
+        }
     }
-    ~RowWriter() { fc_exr_rows_discard(w_); }
+    ~RowWriter()
+    {
+        fc_exr_rows_discard(w_);
+    }
     RowWriter(const RowWriter &) = delete;
     RowWriter &operator=(const RowWriter &) = delete;
 
-    void write(const std::vector<Plane> &planes) {
-        if (!w_) fail(FC_ERR_STATE, path_ + ": the file was already committed or discarded");
-        if (planes.size() != names_.size())
+    void write(const std::vector<Plane> &planes)
+    {
+        if (!w_) {
+            fail(FC_ERR_STATE, path_ + ": the file was already committed or discarded");
+        }
+        if (planes.size() != names_.size()) {
             fail(FC_ERR_INVALID_ARGUMENT, path_ + ": " + std::to_string(names_.size()) + " channels expected");
+        }
         std::vector<const void *> rows(planes.size());
         size_t count = planes.empty() ? 0 : planes[0].shape(0);
         for (size_t i = 0; i < planes.size(); ++i) {
             bool want_uint = types_[i] == FC_EXR_UINT;
             if (planes[i].dtype() != (want_uint ? nb::dtype<uint32_t>() : nb::dtype<float>()) ||
-                planes[i].shape(0) != count || planes[i].shape(1) != static_cast<size_t>(width_))
-                fail(FC_ERR_INVALID_ARGUMENT, path_ + ": channel \"" + names_[i] + "\" needs " +
-                                                  std::to_string(count) + " rows of " + std::to_string(width_) + " " +
+                planes[i].shape(0) != count || planes[i].shape(1) != static_cast<size_t>(width_)) {
+                fail(FC_ERR_INVALID_ARGUMENT, path_ + ": channel \"" + names_[i] + "\" needs " + std::to_string(count) +
+                                                  " rows of " + std::to_string(width_) + " " +
                                                   (want_uint ? "uint32" : "float32") + " values");
+            }
             rows[i] = planes[i].data();
         }
         char err[1024] = "";
@@ -239,11 +298,16 @@ public:
             nb::gil_scoped_release unlocked;
             rc = fc_exr_rows_write(w_, rows.data(), static_cast<int32_t>(count), err, sizeof err);
         }
-        if (rc != FC_OK) fail(rc, err);
+        if (rc != FC_OK) {
+            fail(rc, err);
+        }
     }
 
-    void commit() {
-        if (!w_) fail(FC_ERR_STATE, path_ + ": the file was already committed or discarded");
+    void commit()
+    {
+        if (!w_) {
+            fail(FC_ERR_STATE, path_ + ": the file was already committed or discarded");
+        }
         char err[1024] = "";
         fc_result rc;
         {
@@ -251,15 +315,18 @@ public:
             rc = fc_exr_rows_commit(w_, err, sizeof err);
         }
         w_ = nullptr;
-        if (rc != FC_OK) fail(rc, err);
+        if (rc != FC_OK) {
+            fail(rc, err);
+        }
     }
 
-    void discard() {
+    void discard()
+    {
         fc_exr_rows_discard(w_);
         w_ = nullptr;
     }
 
-private:
+  private:
     std::string path_;
     int32_t width_;
     std::vector<std::string> names_;
@@ -267,9 +334,10 @@ private:
     fc_exr_row_writer *w_ = nullptr;
 };
 
-}  // namespace
+} // namespace
 
-void bind_exr(nb::module_ &m) {
+void bind_exr(nb::module_ &m)
+{
     nb::class_<RowWriter>(m, "ExrRowWriter", "An uncompressed OpenEXR image written row by row, atomic on commit.")
         .def(nb::init<const std::string &, int32_t, int32_t, const std::vector<std::tuple<std::string, std::string>> &,
                       const std::vector<Attr> &>(),

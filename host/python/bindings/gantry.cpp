@@ -18,10 +18,12 @@ extern "C" {
 #include "filtercam/transport_sim.h"
 }
 
-namespace {
+namespace
+{
 
 // Raise the Python exception for a failed call, with the handle's last-error details.
-[[noreturn]] void raise_rc(int rc) {
+[[noreturn]] void raise_rc(int rc)
+{
     const fc_gantry_error *e = fc_gantry_last_error();
     nb::dict info;
     info["message"] = e->rc == rc && e->message[0] ? std::string(e->message) : std::string(fc_result_message(rc));
@@ -35,78 +37,88 @@ namespace {
     fc_bind::raise_result(rc, info);
 }
 
-void check(int rc) {
-    if (rc != FC_OK)
+void check(int rc)
+{
+    if (rc != FC_OK) {
         raise_rc(rc);
+    }
 }
 
 // A message as a dict of its fields (arrays as lists), by the table's metadata.
-nb::dict msg_to_dict(const fcp_msg_t &m) {
+nb::dict msg_to_dict(const fcp_msg_t &m)
+{
     nb::dict d;
     const fcp_msg_info_t *mi = fcp_msg_info(m.id);
-    if (!mi)
+    if (!mi) {
         return d;
+    }
     uint8_t payload[FCP_MAX_PAYLOAD];
     size_t len = 0;
-    if (fcp_msg_pack(&m, payload, sizeof payload, &len, nullptr) != FCP_ERR_OK)
+    if (fcp_msg_pack(&m, payload, sizeof payload, &len, nullptr) != FCP_ERR_OK) {
         return d;
+    }
     d["name"] = mi->name;
     d["seq"] = m.seq;
     for (unsigned f = 0; f < mi->field_count; f++) {
         const fcp_field_info_t &fi = mi->fields[f];
         auto value = [&](unsigned e) -> nb::object {
             uint64_t v = fcp_field_get(payload, mi, f, e);
-            if (fcp_type_signed(fi.type))
+            if (fcp_type_signed(fi.type)) {
                 return nb::int_(static_cast<int64_t>(v));
+            }
             return nb::int_(v);
         };
         if (fi.count == 1) {
             d[fi.name] = value(0);
         } else {
             nb::list l;
-            for (unsigned e = 0; e < fi.count; e++)
+            for (unsigned e = 0; e < fi.count; e++) {
                 l.append(value(e));
+            }
             d[fi.name] = l;
         }
     }
     return d;
 }
 
-const fcp_msg_info_t *request_info(const std::string &name) {
+const fcp_msg_info_t *request_info(const std::string &name)
+{
     for (size_t i = 0; i < fcp_msg_info_count(); i++) {
         const fcp_msg_info_t *mi = fcp_msg_info_at(i);
-        if (mi->dir == FCP_DIR_REQUEST && name == mi->lname)
+        if (mi->dir == FCP_DIR_REQUEST && name == mi->lname) {
             return mi;
+        }
     }
     return nullptr;
 }
 
 // Build a request from keyword fields; missing fields are 0, unknown ones are an error.
-fcp_msg_t dict_to_request(const fcp_msg_info_t *mi, const nb::dict &fields) {
+fcp_msg_t dict_to_request(const fcp_msg_info_t *mi, const nb::dict &fields)
+{
     uint8_t payload[FCP_MAX_PAYLOAD] = {0};
     for (auto [k, v] : fields) {
         std::string key = nb::cast<std::string>(k);
         unsigned f = 0;
-        while (f < mi->field_count && key != mi->fields[f].name)
+        while (f < mi->field_count && key != mi->fields[f].name) {
             f++;
-        if (f == mi->field_count)
+        }
+        if (f == mi->field_count) {
             throw nb::value_error(("unknown field '" + key + "' of " + mi->name).c_str());
+        }
         const fcp_field_info_t &fi = mi->fields[f];
         // Checked here, before the value is narrowed to the wire type: a float, a bool or an integer beyond the
         // field's range (4294967296 would wrap to 0 in a uint32 field) is refused with the range and the unit.
         auto put = [&](unsigned e, nb::handle x) {
             int overflow = 0;
-            long long iv = PyLong_Check(x.ptr()) && !PyBool_Check(x.ptr())
-                               ? PyLong_AsLongLongAndOverflow(x.ptr(), &overflow) : 0;
+            long long iv =
+                PyLong_Check(x.ptr()) && !PyBool_Check(x.ptr()) ? PyLong_AsLongLongAndOverflow(x.ptr(), &overflow) : 0;
             bool integer = PyLong_Check(x.ptr()) && !PyBool_Check(x.ptr());
-            bool in_range = integer && overflow == 0 && iv >= fi.min &&
-                            (iv < 0 || static_cast<uint64_t>(iv) <= fi.max);
+            bool in_range = integer && overflow == 0 && iv >= fi.min && (iv < 0 || static_cast<uint64_t>(iv) <= fi.max);
             if (!in_range) {
                 nb::dict info;
-                info["message"] = std::string(mi->name) + "." + key + " must be " +
-                                  (integer ? "" : "an integer ") + "in " + std::to_string(fi.min) + " … " +
-                                  std::to_string(fi.max) + " " + fi.unit + ", got " +
-                                  nb::cast<std::string>(nb::repr(x));
+                info["message"] = std::string(mi->name) + "." + key + " must be " + (integer ? "" : "an integer ") +
+                                  "in " + std::to_string(fi.min) + " … " + std::to_string(fi.max) + " " + fi.unit +
+                                  ", got " + nb::cast<std::string>(nb::repr(x));
                 fc_bind::raise_result(FC_ERR_INVALID_ARGUMENT, info);
             }
             fcp_field_set(payload, mi, f, e, static_cast<uint64_t>(iv));
@@ -116,15 +128,17 @@ fcp_msg_t dict_to_request(const fcp_msg_info_t *mi, const nb::dict &fields) {
         } else {
             if (!PySequence_Check(v.ptr()) || PyUnicode_Check(v.ptr())) {
                 nb::dict info;
-                info["message"] = std::string(mi->name) + "." + key + " needs a list of " +
-                                  std::to_string(fi.count) + " integers";
+                info["message"] =
+                    std::string(mi->name) + "." + key + " needs a list of " + std::to_string(fi.count) + " integers";
                 fc_bind::raise_result(FC_ERR_INVALID_ARGUMENT, info);
             }
             nb::sequence seq = nb::borrow<nb::sequence>(v);
-            if (nb::len(seq) != fi.count)
+            if (nb::len(seq) != fi.count) {
                 throw nb::value_error((key + " needs " + std::to_string(fi.count) + " values").c_str());
-            for (unsigned e = 0; e < fi.count; e++)
+            }
+            for (unsigned e = 0; e < fi.count; e++) {
                 put(e, seq[e]);
+            }
         }
     }
     fcp_msg_t m;
@@ -134,8 +148,8 @@ fcp_msg_t dict_to_request(const fcp_msg_info_t *mi, const nb::dict &fields) {
     if (e != FCP_ERR_OK) {
         std::string field = diag.field < mi->field_count ? mi->fields[diag.field].name : "?";
         nb::dict info;
-        info["message"] = std::string(mi->name) + ": field " + field + " out of range (limit " +
-                          std::to_string(diag.detail) + ")";
+        info["message"] =
+            std::string(mi->name) + ": field " + field + " out of range (limit " + std::to_string(diag.detail) + ")";
         info["request"] = mi->name;
         info["state"] = "";
         info["field"] = field;
@@ -146,10 +160,12 @@ fcp_msg_t dict_to_request(const fcp_msg_info_t *mi, const nb::dict &fields) {
 }
 
 // The safety channel's two calls, shared by SafetyHandle and the in-process GantryHandle.
-void safety_send(fc_safety *s, const std::string &what) {
+void safety_send(fc_safety *s, const std::string &what)
+{
     uint8_t id = what == "stop" ? FCP_MSG_STOP : what == "estop" ? FCP_MSG_ESTOP : 0;
-    if (!id)
+    if (!id) {
         throw nb::value_error("the safety channel sends 'stop' or 'estop'");
+    }
     fc_result rc;
     {
         nb::gil_scoped_release unlocked;
@@ -158,8 +174,8 @@ void safety_send(fc_safety *s, const std::string &what) {
     fc_bind::check(rc, what == "stop" ? "STOP over the safety channel" : "ESTOP over the safety channel");
 }
 
-
-nb::dict safety_status(fc_safety *s) {
+nb::dict safety_status(fc_safety *s)
+{
     fcp_msg_t m;
     fcp_msg_init(&m, FCP_MSG_STATUS_RSP, 0);
     fc_result rc;
@@ -172,9 +188,11 @@ nb::dict safety_status(fc_safety *s) {
 }
 
 // A safety channel of its own (usb, socket:PATH): no claim, so it works while another program holds the controller.
-class SafetyHandle {
+class SafetyHandle
+{
   public:
-    SafetyHandle(const std::string &spec, const std::optional<std::string> &serial) {
+    SafetyHandle(const std::string &spec, const std::optional<std::string> &serial)
+    {
         fc_result rc;
         {
             nb::gil_scoped_release unlocked;
@@ -182,14 +200,20 @@ class SafetyHandle {
         }
         fc_bind::check(rc, ("safety channel to " + spec).c_str());
     }
-    ~SafetyHandle() { close(); }
-    void close() {
+    ~SafetyHandle()
+    {
+        close();
+    }
+    void close()
+    {
         fc_safety_close(s_);
         s_ = nullptr;
     }
-    fc_safety *get() {
-        if (!s_)
+    fc_safety *get()
+    {
+        if (!s_) {
             throw nb::value_error("the safety channel is closed");
+        }
         return s_;
     }
 
@@ -197,21 +221,28 @@ class SafetyHandle {
     fc_safety *s_ = nullptr;
 };
 
-const char *kind_name(int kind) {
+const char *kind_name(int kind)
+{
     switch (kind) {
-    case FC_EVENT_DEVICE: return "device";
-    case FC_EVENT_DISCONNECTED: return "disconnected";
-    case FC_EVENT_RECONNECTED: return "reconnected";
-    case FC_EVENT_LOST: return "lost";
-    default: return "resync_failed";
+    case FC_EVENT_DEVICE:
+        return "device";
+    case FC_EVENT_DISCONNECTED:
+        return "disconnected";
+    case FC_EVENT_RECONNECTED:
+        return "reconnected";
+    case FC_EVENT_LOST:
+        return "lost";
+    default:
+        return "resync_failed";
     }
 }
 
-nb::dict event_to_dict(const fc_gantry_event &ev) {
+nb::dict event_to_dict(const fc_gantry_event &ev)
+{
     nb::dict d;
     d["kind"] = kind_name(ev.kind);
-    d["message"] = ev.kind == FC_EVENT_DEVICE || ev.kind == FC_EVENT_RECONNECTED ? nb::object(msg_to_dict(ev.msg))
-                                                                                  : nb::none();
+    d["message"] =
+        ev.kind == FC_EVENT_DEVICE || ev.kind == FC_EVENT_RECONNECTED ? nb::object(msg_to_dict(ev.msg)) : nb::none();
     d["received_us"] = ev.received_us;
     d["device_us"] = ev.has_time ? nb::object(nb::int_(ev.device_us)) : nb::none();
     d["host_us"] = ev.time_mapped ? nb::object(nb::int_(ev.host_us)) : nb::none();
@@ -222,10 +253,12 @@ nb::dict event_to_dict(const fc_gantry_event &ev) {
 }
 
 // One session; the Python class filtercam.Gantry wraps it.
-class GantryHandle {
+class GantryHandle
+{
   public:
     GantryHandle(const std::string &transport, const std::optional<std::string> &serial, int heartbeat_ms,
-                 int watchdog_ms, int clock_sync_ms, size_t queue_len) {
+                 int watchdog_ms, int clock_sync_ms, size_t queue_len)
+    {
         fc_gantry_options o;
         fc_gantry_options_init(&o);
         o.transport = transport.c_str();
@@ -247,23 +280,34 @@ class GantryHandle {
         }
         check(rc);
     }
-    ~GantryHandle() { close(); }
+    ~GantryHandle()
+    {
+        close();
+    }
 
     // The safety channel of an in-process simulator (the second client of a private simulator lives here).
-    bool has_sim() const { return sim_ != nullptr; }
+    bool has_sim() const
+    {
+        return sim_ != nullptr;
+    }
 
-    fc_safety *sim_safety() {
+    fc_safety *sim_safety()
+    {
         get();
-        if (!sim_)
+        if (!sim_) {
             throw nb::value_error("only an in-process simulator has its safety channel on the session handle");
-        if (!safety_)
+        }
+        if (!safety_) {
             check(fc_safety_open_sim(sim_, &safety_));
+        }
         return safety_;
     }
 
-    void close() {
-        if (!g_)
+    void close()
+    {
+        if (!g_) {
             return;
+        }
         fc_gantry *g = g_;
         g_ = nullptr;
         fc_safety_close(safety_); // before the simulator it talks to goes with the session
@@ -277,16 +321,20 @@ class GantryHandle {
         callback_ = nullptr;
     }
 
-    fc_gantry *get() {
-        if (!g_)
+    fc_gantry *get()
+    {
+        if (!g_) {
             throw nb::value_error("the gantry session is closed");
+        }
         return g_;
     }
 
-    nb::dict request(const std::string &name, const nb::dict &fields) {
+    nb::dict request(const std::string &name, const nb::dict &fields)
+    {
         const fcp_msg_info_t *mi = request_info(name);
-        if (!mi)
+        if (!mi) {
             throw nb::value_error(("unknown command '" + name + "'").c_str());
+        }
         fcp_msg_t req = dict_to_request(mi, fields), rsp;
         fc_gantry *g = get();
         int rc;
@@ -298,7 +346,8 @@ class GantryHandle {
         return msg_to_dict(rsp);
     }
 
-    std::optional<nb::dict> next_event(int timeout_ms) {
+    std::optional<nb::dict> next_event(int timeout_ms)
+    {
         fc_gantry *g = get();
         fc_gantry_event ev;
         int rc;
@@ -306,27 +355,31 @@ class GantryHandle {
             nb::gil_scoped_release unlocked;
             rc = fc_gantry_next_event(g, &ev, timeout_ms);
         }
-        if (rc == FC_ERR_AGAIN || rc == FC_ERR_INTERRUPTED)
+        if (rc == FC_ERR_AGAIN || rc == FC_ERR_INTERRUPTED) {
             return std::nullopt;
+        }
         check(rc);
         return event_to_dict(ev);
     }
 
     // True when reached; False on timeout (a slice of a longer wait).
-    bool wait_state(unsigned mask, int timeout_ms) {
+    bool wait_state(unsigned mask, int timeout_ms)
+    {
         fc_gantry *g = get();
         int rc;
         {
             nb::gil_scoped_release unlocked;
             rc = fc_gantry_wait_state(g, mask, timeout_ms, nullptr);
         }
-        if (rc == FC_ERR_AGAIN || rc == FC_ERR_INTERRUPTED)
+        if (rc == FC_ERR_AGAIN || rc == FC_ERR_INTERRUPTED) {
             return false;
+        }
         check(rc);
         return true;
     }
 
-    std::optional<nb::dict> wait_move(uint16_t move_id, int timeout_ms) {
+    std::optional<nb::dict> wait_move(uint16_t move_id, int timeout_ms)
+    {
         fc_gantry *g = get();
         fcp_move_done_msg_t d;
         int rc;
@@ -334,8 +387,9 @@ class GantryHandle {
             nb::gil_scoped_release unlocked;
             rc = fc_gantry_wait_move(g, move_id, timeout_ms, &d);
         }
-        if (rc == FC_ERR_AGAIN || rc == FC_ERR_INTERRUPTED)
+        if (rc == FC_ERR_AGAIN || rc == FC_ERR_INTERRUPTED) {
             return std::nullopt;
+        }
         check(rc);
         fcp_msg_t m;
         fcp_msg_init(&m, FCP_MSG_MOVE_DONE, 0);
@@ -343,38 +397,44 @@ class GantryHandle {
         return msg_to_dict(m);
     }
 
-    bool wait_connected(int timeout_ms) {
+    bool wait_connected(int timeout_ms)
+    {
         fc_gantry *g = get();
         int rc;
         {
             nb::gil_scoped_release unlocked;
             rc = fc_gantry_wait_connected(g, timeout_ms);
         }
-        if (rc == FC_ERR_TIMEOUT || rc == FC_ERR_INTERRUPTED)
+        if (rc == FC_ERR_TIMEOUT || rc == FC_ERR_INTERRUPTED) {
             return false;
+        }
         check(rc);
         return true;
     }
 
     // The C side always gets the same holder; which callable it holds changes under the GIL, so a worker that
     // already picked up the old pointer still finds a live object.
-    void set_callback(nb::object cb) {
+    void set_callback(nb::object cb)
+    {
         fc_gantry *g = get();
-        if (!callback_)
+        if (!callback_) {
             callback_ = new nb::object(nb::none());
+        }
         *callback_ = cb;
         nb::gil_scoped_release unlocked;
         fc_gantry_set_callback(g, cb.is_none() ? nullptr : &GantryHandle::trampoline, callback_);
     }
 
-    nb::dict identity() {
+    nb::dict identity()
+    {
         fcp_msg_t m;
         fcp_msg_init(&m, FCP_MSG_IDENTIFY_RSP, 0);
         check(fc_gantry_identity(get(), &m.u.identify_rsp));
         return msg_to_dict(m);
     }
 
-    nb::dict clock() {
+    nb::dict clock()
+    {
         fc_clock_estimate e = fc_gantry_clock(get());
         nb::dict d;
         d["valid"] = e.valid != 0;
@@ -388,7 +448,8 @@ class GantryHandle {
         return d;
     }
 
-    nb::dict stats() {
+    nb::dict stats()
+    {
         fc_gantry_stats s;
         fc_gantry_get_stats(get(), &s);
         nb::dict d;
@@ -409,11 +470,13 @@ class GantryHandle {
   private:
     struct fcsim *sim_ = nullptr;
     fc_safety *safety_ = nullptr;
-    static void trampoline(const fc_gantry_event *ev, void *user) {
+    static void trampoline(const fc_gantry_event *ev, void *user)
+    {
         nb::gil_scoped_acquire locked;
         nb::object cb = *static_cast<nb::object *>(user);
-        if (cb.is_none())
+        if (cb.is_none()) {
             return;
+        }
         try {
             cb(event_to_dict(*ev));
         } catch (nb::python_error &e) {
@@ -427,82 +490,104 @@ class GantryHandle {
 
 } // namespace
 
-void bind_gantry(nb::module_ &m) {
+void bind_gantry(nb::module_ &m)
+{
     // transport="sim" / "sim:realtime": the in-process simulator, which the extension links (filtercam_sim)
     fc_bind::check(fc_transport_sim_register(), "register the in-process simulator transport");
-    m.def("protocol_errors", [] {
-        nb::list l;
-        for (int c = 0; c < FCP_ERR_COUNT_; c++) {
-            fcp_err_t e = static_cast<fcp_err_t>(c);
-            l.append(nb::make_tuple(c, fcp_err_name(e), fcp_err_meaning(e), fcp_err_remedy(e), fcp_err_on_wire(e)));
-        }
-        return l;
-    }, "Protocol error table: (code, name, meaning, remedy, sent_on_wire) per code.");
-    m.def("protocol_faults", [] {
-        nb::list l;
-        for (int c = 0; c < FCP_FAULT_COUNT_; c++) {
-            fcp_fault_t f = static_cast<fcp_fault_t>(c);
-            l.append(nb::make_tuple(c, fcp_fault_name(f), fcp_fault_meaning(f), fcp_fault_remedy(f)));
-        }
-        return l;
-    }, "Protocol fault table: (code, name, meaning, remedy) per code.");
-    m.def("protocol_states", [] {
-        nb::list l;
-        for (int c = 0; c < FCP_STATE_COUNT_; c++)
-            l.append(nb::make_tuple(c, fcp_state_name(static_cast<fcp_state_t>(c)),
-                                    fcp_state_doc(static_cast<fcp_state_t>(c))));
-        return l;
-    }, "Device states: (value, name, description).");
-    m.def("capability_names", [] {
-        nb::list l;
-#define FCP_BIT(group, v, NAME, doc) \
-    if (std::strcmp(#group, "CAP") == 0) \
+    m.def(
+        "protocol_errors",
+        [] {
+            nb::list l;
+            for (int c = 0; c < FCP_ERR_COUNT_; c++) {
+                fcp_err_t e = static_cast<fcp_err_t>(c);
+                l.append(nb::make_tuple(c, fcp_err_name(e), fcp_err_meaning(e), fcp_err_remedy(e), fcp_err_on_wire(e)));
+            }
+            return l;
+        },
+        "Protocol error table: (code, name, meaning, remedy, sent_on_wire) per code.");
+    m.def(
+        "protocol_faults",
+        [] {
+            nb::list l;
+            for (int c = 0; c < FCP_FAULT_COUNT_; c++) {
+                fcp_fault_t f = static_cast<fcp_fault_t>(c);
+                l.append(nb::make_tuple(c, fcp_fault_name(f), fcp_fault_meaning(f), fcp_fault_remedy(f)));
+            }
+            return l;
+        },
+        "Protocol fault table: (code, name, meaning, remedy) per code.");
+    m.def(
+        "protocol_states",
+        [] {
+            nb::list l;
+            for (int c = 0; c < FCP_STATE_COUNT_; c++) {
+                l.append(nb::make_tuple(c, fcp_state_name(static_cast<fcp_state_t>(c)),
+                                        fcp_state_doc(static_cast<fcp_state_t>(c))));
+            }
+            return l;
+        },
+        "Device states: (value, name, description).");
+    m.def(
+        "capability_names",
+        [] {
+            nb::list l;
+#define FCP_BIT(group, v, NAME, doc)                                                                                   \
+    if (std::strcmp(#group, "CAP") == 0)                                                                               \
         l.append(nb::make_tuple(v, #NAME));
 #define FCP_ENUM(group, v, NAME, doc)
 #include "fcproto/bits.def"
 #undef FCP_BIT
 #undef FCP_ENUM
-        return l;
-    }, "Capability bits of IDENTIFY_RSP: (bit index, name).");
-    m.def("protocol_version", [] { return nb::make_tuple(FCP_PROTO_MAJOR, FCP_PROTO_MINOR); },
-          "The protocol version this library speaks (major, minor).");
-    m.def("config_key_info", [](unsigned key) -> std::optional<nb::dict> {
-        fcp_cfg_info_t ci;
-        if (key > 0xFFFF || !fcp_cfg_lookup(static_cast<uint16_t>(key), &ci))
-            return std::nullopt;
-        nb::dict d;
-        d["key"] = ci.key;
-        d["name"] = ci.name;
-        d["unit"] = ci.unit;
-        d["min"] = ci.min;
-        d["max"] = ci.max;
-        d["default"] = ci.def;
-        d["doc"] = ci.doc;
-        return d;
-    }, "Metadata of a configuration key (device keys and FCP_CFG_AXIS keys), or None.");
-    m.def("device_list", [] {
-        fc_device_info buf[32];
-        size_t n = 0;
-        int rc;
-        {
-            nb::gil_scoped_release unlocked;
-            rc = fc_device_list(buf, 32, &n);
-        }
-        check(rc);
-        nb::list l;
-        for (size_t i = 0; i < n && i < 32; i++) {
+            return l;
+        },
+        "Capability bits of IDENTIFY_RSP: (bit index, name).");
+    m.def(
+        "protocol_version", [] { return nb::make_tuple(FCP_PROTO_MAJOR, FCP_PROTO_MINOR); },
+        "The protocol version this library speaks (major, minor).");
+    m.def(
+        "config_key_info",
+        [](unsigned key) -> std::optional<nb::dict> {
+            fcp_cfg_info_t ci;
+            if (key > 0xFFFF || !fcp_cfg_lookup(static_cast<uint16_t>(key), &ci)) {
+                return std::nullopt;
+            }
             nb::dict d;
-            d["vid"] = buf[i].vid;
-            d["pid"] = buf[i].pid;
-            d["bus"] = buf[i].bus;
-            d["address"] = buf[i].address;
-            d["serial"] = buf[i].serial;
-            d["product"] = buf[i].product;
-            d["access"] = buf[i].access;
-            l.append(d);
-        }
-        return l;
-    }, "The filtercam controllers on the USB bus (dicts; access != 0 names why one cannot be opened).");
+            d["key"] = ci.key;
+            d["name"] = ci.name;
+            d["unit"] = ci.unit;
+            d["min"] = ci.min;
+            d["max"] = ci.max;
+            d["default"] = ci.def;
+            d["doc"] = ci.doc;
+            return d;
+        },
+        "Metadata of a configuration key (device keys and FCP_CFG_AXIS keys), or None.");
+    m.def(
+        "device_list",
+        [] {
+            fc_device_info buf[32];
+            size_t n = 0;
+            int rc;
+            {
+                nb::gil_scoped_release unlocked;
+                rc = fc_device_list(buf, 32, &n);
+            }
+            check(rc);
+            nb::list l;
+            for (size_t i = 0; i < n && i < 32; i++) {
+                nb::dict d;
+                d["vid"] = buf[i].vid;
+                d["pid"] = buf[i].pid;
+                d["bus"] = buf[i].bus;
+                d["address"] = buf[i].address;
+                d["serial"] = buf[i].serial;
+                d["product"] = buf[i].product;
+                d["access"] = buf[i].access;
+                l.append(d);
+            }
+            return l;
+        },
+        "The filtercam controllers on the USB bus (dicts; access != 0 names why one cannot be opened).");
 
     nb::class_<GantryHandle>(m, "GantryHandle", "One session with a gantry controller (use filtercam.Gantry).")
         .def(nb::init<const std::string &, const std::optional<std::string> &, int, int, int, size_t>(),
@@ -517,36 +602,51 @@ void bind_gantry(nb::module_ &m) {
         .def("wait_connected", &GantryHandle::wait_connected, nb::arg("timeout_ms"))
         .def("interrupt", [](GantryHandle &h) { fc_gantry_interrupt(h.get()); })
         .def("set_callback", &GantryHandle::set_callback, nb::arg("callback").none())
-        .def("set_heartbeat", [](GantryHandle &h, int interval_ms, int watchdog_ms) {
-            check(fc_gantry_set_heartbeat(h.get(), interval_ms, watchdog_ms));
-        }, nb::arg("interval_ms"), nb::arg("watchdog_ms"))
+        .def(
+            "set_heartbeat",
+            [](GantryHandle &h, int interval_ms, int watchdog_ms) {
+                check(fc_gantry_set_heartbeat(h.get(), interval_ms, watchdog_ms));
+            },
+            nb::arg("interval_ms"), nb::arg("watchdog_ms"))
         .def("identity", &GantryHandle::identity)
         .def("clock", &GantryHandle::clock)
         .def("stats", &GantryHandle::stats)
-        .def("device_to_host", [](GantryHandle &h, uint64_t dev) -> std::optional<nb::tuple> {
-            int64_t host;
-            double bound;
-            if (fc_gantry_device_to_host(h.get(), dev, &host, &bound) != FC_OK)
-                return std::nullopt;
-            return nb::make_tuple(host, bound);
-        }, nb::arg("device_us"))
+        .def(
+            "device_to_host",
+            [](GantryHandle &h, uint64_t dev) -> std::optional<nb::tuple> {
+                int64_t host;
+                double bound;
+                if (fc_gantry_device_to_host(h.get(), dev, &host, &bound) != FC_OK) {
+                    return std::nullopt;
+                }
+                return nb::make_tuple(host, bound);
+            },
+            nb::arg("device_us"))
         .def_prop_ro("connected", [](GantryHandle &h) { return fc_gantry_connected(h.get()) != 0; })
         .def_prop_ro("describe", [](GantryHandle &h) { return std::string(fc_gantry_describe(h.get())); })
         .def_prop_ro("serial", [](GantryHandle &h) { return std::string(fc_gantry_serial(h.get())); })
-        .def_prop_ro("in_process", [](GantryHandle &h) { h.get(); return h.has_sim(); })
-        .def_prop_ro("address", [](GantryHandle &h) { return reinterpret_cast<uintptr_t>(h.get()); },
-                     "The session's fc_gantry* (for CameraHandle.attach_controller).")
-        .def("safety_send", [](GantryHandle &h, const std::string &what) { safety_send(h.sim_safety(), what); },
-             nb::arg("what"), "In-process simulator: 'stop' or 'estop' over its safety channel.")
-        .def("safety_status", [](GantryHandle &h) { return safety_status(h.sim_safety()); },
-             "In-process simulator: the status over its safety channel.");
+        .def_prop_ro("in_process",
+                     [](GantryHandle &h) {
+                         h.get();
+                         return h.has_sim();
+                     })
+        .def_prop_ro(
+            "address", [](GantryHandle &h) { return reinterpret_cast<uintptr_t>(h.get()); },
+            "The session's fc_gantry* (for CameraHandle.attach_controller).")
+        .def(
+            "safety_send", [](GantryHandle &h, const std::string &what) { safety_send(h.sim_safety(), what); },
+            nb::arg("what"), "In-process simulator: 'stop' or 'estop' over its safety channel.")
+        .def(
+            "safety_status", [](GantryHandle &h) { return safety_status(h.sim_safety()); },
+            "In-process simulator: the status over its safety channel.");
 
     nb::class_<SafetyHandle>(m, "SafetyHandle",
                              "The safety channel to a controller (PROTOCOL.md 1.2): STOP, ESTOP, status; no claim.")
         .def(nb::init<const std::string &, const std::optional<std::string> &>(), nb::arg("spec"),
              nb::arg("serial").none())
         .def("close", &SafetyHandle::close)
-        .def("send", [](SafetyHandle &h, const std::string &what) { safety_send(h.get(), what); }, nb::arg("what"))
+        .def(
+            "send", [](SafetyHandle &h, const std::string &what) { safety_send(h.get(), what); }, nb::arg("what"))
         .def("status", [](SafetyHandle &h) { return safety_status(h.get()); })
         .def_prop_ro("serial", [](SafetyHandle &h) { return std::string(fc_safety_serial(h.get())); })
         .def_prop_ro("describe", [](SafetyHandle &h) { return std::string(fc_safety_describe(h.get())); });

@@ -24,7 +24,8 @@ extern "C" {
 #include "filtercam/hdr.h"
 }
 
-namespace {
+namespace
+{
 
 using Frame = nb::ndarray<const uint16_t, nb::ndim<2>, nb::device::cpu>;
 using OutF = nb::ndarray<float, nb::ndim<2>, nb::device::cpu>;
@@ -37,24 +38,30 @@ using fc_calib_bind::check;
 using fc_calib_bind::fail;
 
 // A map of the calibration as a numpy view owned by the Python Calibration object (zero copy, writable).
-template <typename T, T *fc_calibration::*Map> nb::ndarray<nb::numpy, T, nb::ndim<2>> map_prop(nb::handle h) {
+template <typename T, T *fc_calibration::*Map> nb::ndarray<nb::numpy, T, nb::ndim<2>> map_prop(nb::handle h)
+{
     Calibration &self = nb::cast<Calibration &>(h);
     const size_t shape[2] = {self.c.height, self.c.width};
     return nb::ndarray<nb::numpy, T, nb::ndim<2>>(self.c.*Map, 2, shape, h);
 }
 
 // Frames of the calibration's size as C views (the arrays stay referenced by the caller's list).
-template <typename F> std::vector<F> frames_of(const fc_calibration &c, const std::vector<Frame> &frames,
-                                              const std::vector<double> &exposures) {
-    if (frames.size() != exposures.size()) fail(FC_ERR_INVALID_ARGUMENT, "one exposure per frame is needed");
+template <typename F>
+std::vector<F> frames_of(const fc_calibration &c, const std::vector<Frame> &frames,
+                         const std::vector<double> &exposures)
+{
+    if (frames.size() != exposures.size()) {
+        fail(FC_ERR_INVALID_ARGUMENT, "one exposure per frame is needed");
+    }
     std::vector<F> out;
     for (size_t i = 0; i < frames.size(); ++i) {
         const Frame &f = frames[i];
-        if (f.shape(0) != c.height || f.shape(1) != c.width || f.stride(1) != 1)
+        if (f.shape(0) != c.height || f.shape(1) != c.width || f.stride(1) != 1) {
             fail(FC_ERR_INVALID_ARGUMENT, "frame " + std::to_string(i) + " is " + std::to_string(f.shape(1)) + "x" +
                                               std::to_string(f.shape(0)) + ", the calibration " +
                                               std::to_string(c.width) + "x" + std::to_string(c.height) +
                                               " (rows must be contiguous)");
+        }
         out.push_back(F{f.data(), static_cast<size_t>(f.stride(0)), exposures[i]});
     }
     return out;
@@ -67,12 +74,14 @@ struct Out {
     size_t stride;
 };
 
-Out output_or_new(const std::optional<nb::object> &given, const fc_calibration &c, const char *what) {
+Out output_or_new(const std::optional<nb::object> &given, const fc_calibration &c, const char *what)
+{
     if (given && !given->is_none()) {
         OutF a;
-        if (!nb::try_cast(*given, a) || a.shape(0) != c.height || a.shape(1) != c.width || a.stride(1) != 1)
+        if (!nb::try_cast(*given, a) || a.shape(0) != c.height || a.shape(1) != c.width || a.stride(1) != 1) {
             fail(FC_ERR_INVALID_ARGUMENT,
                  std::string(what) + ": the output must be a float32 array of height x width with contiguous rows");
+        }
         return Out{*given, a.data(), static_cast<size_t>(a.stride(0))};
     }
     float *p = new float[static_cast<size_t>(c.width) * c.height];
@@ -81,7 +90,8 @@ Out output_or_new(const std::optional<nb::object> &given, const fc_calibration &
     return Out{nb::cast(nb::ndarray<nb::numpy, float, nb::ndim<2>>(p, 2, shape, owner)), p, c.width};
 }
 
-nb::dict stats_dict(const fc_hdr_stats &s) {
+nb::dict stats_dict(const fc_hdr_stats &s)
+{
     nb::dict d;
     d["pixels"] = s.pixels;
     d["defective"] = s.defective;
@@ -90,10 +100,12 @@ nb::dict stats_dict(const fc_hdr_stats &s) {
     return d;
 }
 
-}  // namespace
+} // namespace
 
-void bind_hdr(nb::module_ &m) {
-    nb::class_<Calibration>(m, "Calibration", "A camera calibration (filtercam/calib.h): noise model and per-pixel maps")
+void bind_hdr(nb::module_ &m)
+{
+    nb::class_<Calibration>(m, "Calibration",
+                            "A camera calibration (filtercam/calib.h): noise model and per-pixel maps")
         .def(nb::init<uint32_t, uint32_t, double>(), nb::arg("width"), nb::arg("height"), nb::arg("black_level") = 0.0)
         .def_static(
             "load",
@@ -121,16 +133,20 @@ void bind_hdr(nb::module_ &m) {
         .def("set_id", [](Calibration &self) { fc_calibration_set_id(&self.c); })
         .def_prop_ro("width", [](const Calibration &self) { return self.c.width; })
         .def_prop_ro("height", [](const Calibration &self) { return self.c.height; })
-        .def_prop_rw("gain", [](const Calibration &self) { return self.c.gain; },
-                     [](Calibration &self, double v) { self.c.gain = v; })
-        .def_prop_rw("read_noise", [](const Calibration &self) { return self.c.read_noise; },
-                     [](Calibration &self, double v) { self.c.read_noise = v; })
-        .def_prop_rw("saturation", [](const Calibration &self) { return self.c.saturation; },
-                     [](Calibration &self, double v) { self.c.saturation = v; })
-        .def_prop_rw("id", [](const Calibration &self) { return std::string(self.c.id); },
-                     [](Calibration &self, const std::string &v) {
-                         std::snprintf(self.c.id, sizeof self.c.id, "%s", v.c_str());
-                     })
+        .def_prop_rw(
+            "gain", [](const Calibration &self) { return self.c.gain; },
+            [](Calibration &self, double v) { self.c.gain = v; })
+        .def_prop_rw(
+            "read_noise", [](const Calibration &self) { return self.c.read_noise; },
+            [](Calibration &self, double v) { self.c.read_noise = v; })
+        .def_prop_rw(
+            "saturation", [](const Calibration &self) { return self.c.saturation; },
+            [](Calibration &self, double v) { self.c.saturation = v; })
+        .def_prop_rw(
+            "id", [](const Calibration &self) { return std::string(self.c.id); },
+            [](Calibration &self, const std::string &v) {
+                std::snprintf(self.c.id, sizeof self.c.id, "%s", v.c_str());
+            })
         .def_prop_ro("black", &map_prop<float, &fc_calibration::black>)
         .def_prop_ro("dark_rate", &map_prop<float, &fc_calibration::dark_rate>)
         .def_prop_ro("flat", &map_prop<float, &fc_calibration::flat>)
@@ -205,24 +221,29 @@ void bind_hdr(nb::module_ &m) {
             opt.saturation_sigmas = saturation_sigmas;
             opt.well_exposed_low = well_exposed_low;
             opt.background = background;
-            if (kernel == "portable") opt.kernel = FC_HDR_KERNEL_PORTABLE;
-            else if (kernel == "avx2") opt.kernel = FC_HDR_KERNEL_AVX2;
-            else if (kernel != "auto") fail(FC_ERR_INVALID_ARGUMENT, "kernel '" + kernel + "': use auto, portable or avx2");
+            if (kernel == "portable") {
+                opt.kernel = FC_HDR_KERNEL_PORTABLE;
+            } else if (kernel == "avx2") {
+                opt.kernel = FC_HDR_KERNEL_AVX2;
+            } else if (kernel != "auto") {
+                fail(FC_ERR_INVALID_ARGUMENT, "kernel '" + kernel + "': use auto, portable or avx2");
+            }
             if (response) {
                 opt.response = response->data();
                 opt.response_size = static_cast<uint32_t>(response->shape(0));
             }
             Out irr = output_or_new(out_irradiance, cal.c, "irradiance");
             Out var = output_or_new(out_variance, cal.c, "variance");
-            if (irr.stride != var.stride)
+            if (irr.stride != var.stride) {
                 fail(FC_ERR_INVALID_ARGUMENT, "irradiance and variance outputs need the same row stride");
+            }
             fc_hdr_stats st{};
             char err[512] = "";
             fc_result rc;
             {
                 nb::gil_scoped_release release;
-                rc = fc_hdr_merge(&cal.c, f.data(), static_cast<uint32_t>(f.size()), &opt, irr.data, var.data, irr.stride,
-                                  &st, err, sizeof err);
+                rc = fc_hdr_merge(&cal.c, f.data(), static_cast<uint32_t>(f.size()), &opt, irr.data, var.data,
+                                  irr.stride, &st, err, sizeof err);
             }
             check(rc, err);
             return std::make_tuple(irr.array, var.array, stats_dict(st));
@@ -258,9 +279,13 @@ void bind_hdr(nb::module_ &m) {
     m.def(
         "response_recover",
         [](const Codes &codes, const std::vector<double> &exposures, uint32_t levels, double lambda) {
-            if (codes.shape(0) != exposures.size()) fail(FC_ERR_INVALID_ARGUMENT, "codes: one row per exposure");
+            if (codes.shape(0) != exposures.size()) {
+                fail(FC_ERR_INVALID_ARGUMENT, "codes: one row per exposure");
+            }
             std::vector<const uint16_t *> rows;
-            for (size_t i = 0; i < codes.shape(0); ++i) rows.push_back(codes.data() + i * codes.shape(1));
+            for (size_t i = 0; i < codes.shape(0); ++i) {
+                rows.push_back(codes.data() + i * codes.shape(1));
+            }
             std::vector<double> curve(levels);
             char err[512] = "";
             check(fc_hdr_response_recover(rows.data(), exposures.data(), static_cast<uint32_t>(rows.size()),
@@ -279,7 +304,9 @@ void bind_hdr(nb::module_ &m) {
             float *p = new float[n ? n : 1];
             nb::capsule owner(p, [](void *q) noexcept { delete[] static_cast<float *>(q); });
             const fc_result rc = fc_hdr_response_table(curve.data(), n, black, white, p);
-            if (rc != FC_OK) check(rc, "response table: black < white < levels and an increasing curve are needed");
+            if (rc != FC_OK) {
+                check(rc, "response table: black < white < levels and an increasing curve are needed");
+            }
             const size_t shape[1] = {n};
             return nb::ndarray<nb::numpy, float, nb::ndim<1>>(p, 1, shape, owner);
         },

@@ -2,7 +2,8 @@
 // filtercam._core: the one extension module; each area binds its part of the C API from its own file.
 #include "bindings.hpp"
 
-NB_MODULE(_core, m) {
+NB_MODULE(_core, m)
+{
     m.doc() = "Bindings of libfiltercam (protocol codec, optics, device layer)";
     bind_protocol(m);
     bind_optics_basis(m);

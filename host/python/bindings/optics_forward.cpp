@@ -23,7 +23,8 @@ extern "C" {
 #include "filtercam/forward.h"
 }
 
-namespace {
+namespace
+{
 
 using fc_bind::check;
 using Data = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
@@ -39,18 +40,25 @@ struct SourceSet {
     fc_source sum;
 };
 
-void need(const std::vector<double> &p, size_t n, const std::string &kind) {
-    if (p.size() != n) check(FC_ERR_INVALID_ARGUMENT, (kind + ": wrong number of parameters").c_str());
+void need(const std::vector<double> &p, size_t n, const std::string &kind)
+{
+    if (p.size() != n) {
+        check(FC_ERR_INVALID_ARGUMENT, (kind + ": wrong number of parameters").c_str());
+    }
 }
 
-fc_pose pose_of(const std::vector<double> &p) {
+fc_pose pose_of(const std::vector<double> &p)
+{
     fc_pose pose;
-    for (int k = 0; k < 3; ++k) pose.centre[k] = p[k], pose.normal[k] = p[3 + k];
+    for (int k = 0; k < 3; ++k) {
+        pose.centre[k] = p[k], pose.normal[k] = p[3 + k];
+    }
     pose.rotation = p[6];
     return pose;
 }
 
-fc_source make_leaf(const Leaf &leaf) {
+fc_source make_leaf(const Leaf &leaf)
+{
     const auto &[kind, p, data, interp] = leaf;
     fc_source s;
     fc_result r = FC_ERR_INVALID_ARGUMENT;
@@ -72,13 +80,17 @@ fc_source make_leaf(const Leaf &leaf) {
         r = fc_source_led(&s, &pose, p[7], p[8], p[9]);
     } else if (kind == "panel") {
         need(p, 10, kind);
-        if (!data || data->ndim() != 2) check(FC_ERR_INVALID_ARGUMENT, "panel: the texture must be a 2-D array");
+        if (!data || data->ndim() != 2) {
+            check(FC_ERR_INVALID_ARGUMENT, "panel: the texture must be a 2-D array");
+        }
         const fc_pose pose = pose_of(p);
         r = fc_source_panel(&s, &pose, p[7], p[8], data->data(), static_cast<int32_t>(data->shape(1)),
                             static_cast<int32_t>(data->shape(0)), ip, p[9]);
     } else if (kind == "lightfield") {
         need(p, 8, kind);
-        if (!data || data->ndim() != 4) check(FC_ERR_INVALID_ARGUMENT, "light field: the samples must be a 4-D array");
+        if (!data || data->ndim() != 4) {
+            check(FC_ERR_INVALID_ARGUMENT, "light field: the samples must be a 4-D array");
+        }
         const int32_t n[4] = {static_cast<int32_t>(data->shape(0)), static_cast<int32_t>(data->shape(1)),
                               static_cast<int32_t>(data->shape(3)), static_cast<int32_t>(data->shape(2))};
         r = fc_source_lightfield(&s, data->data(), n, p.data(), p.data() + 4, ip);
@@ -89,17 +101,24 @@ fc_source make_leaf(const Leaf &leaf) {
     return s;
 }
 
-void build(const std::vector<Leaf> &leaves, const std::vector<double> &weights, SourceSet *set) {
-    if (leaves.empty() || leaves.size() != weights.size())
+void build(const std::vector<Leaf> &leaves, const std::vector<double> &weights, SourceSet *set)
+{
+    if (leaves.empty() || leaves.size() != weights.size()) {
         check(FC_ERR_INVALID_ARGUMENT, "source: one weight per leaf, at least one leaf");
+    }
     set->parts.reserve(leaves.size()); // no reallocation: ptrs point into parts
-    for (const Leaf &l : leaves) set->parts.push_back(make_leaf(l));
-    for (const fc_source &s : set->parts) set->ptrs.push_back(&s);
+    for (const Leaf &l : leaves) {
+        set->parts.push_back(make_leaf(l));
+    }
+    for (const fc_source &s : set->parts) {
+        set->ptrs.push_back(&s);
+    }
     set->weights = weights;
     check(fc_source_sum(&set->sum, set->ptrs.data(), set->weights.data(), set->ptrs.size()), "source sum");
 }
 
-fc_scan_geometry geometry_of(const Geometry &t) {
+fc_scan_geometry geometry_of(const Geometry &t)
+{
     fc_scan_geometry g;
     std::memset(&g, 0, sizeof g);
     std::tie(g.h, g.d, g.x0, g.y0, g.nx, g.ny, g.pitch_x, g.pitch_y, g.width, g.height) = t;
@@ -107,40 +126,57 @@ fc_scan_geometry geometry_of(const Geometry &t) {
     return g;
 }
 
-fc_head_filter filter_of(const fc_filter1d *fx, const fc_filter1d *fy, const std::string &scaling, double kappa) {
+fc_head_filter filter_of(const fc_filter1d *fx, const fc_filter1d *fy, const std::string &scaling, double kappa)
+{
     fc_head_filter f = {fx, fy, FC_FILTER_DUAL, kappa};
-    if (scaling == "dual") f.scaling = FC_FILTER_DUAL;
-    else if (scaling == "transmission") f.scaling = FC_FILTER_TRANSMISSION;
-    else if (scaling == "pinhole") f.scaling = FC_FILTER_PINHOLE;
-    else check(FC_ERR_INVALID_ARGUMENT, ("unknown filter scaling '" + scaling + "'").c_str());
-    if (f.scaling != FC_FILTER_PINHOLE && !fx) check(FC_ERR_NULL_ARGUMENT, "filter: a profile is required");
+    if (scaling == "dual") {
+        f.scaling = FC_FILTER_DUAL;
+    } else if (scaling == "transmission") {
+        f.scaling = FC_FILTER_TRANSMISSION;
+    } else if (scaling == "pinhole") {
+        f.scaling = FC_FILTER_PINHOLE;
+    } else {
+        check(FC_ERR_INVALID_ARGUMENT, ("unknown filter scaling '" + scaling + "'").c_str());
+    }
+    if (f.scaling != FC_FILTER_PINHOLE && !fx) {
+        check(FC_ERR_NULL_ARGUMENT, "filter: a profile is required");
+    }
     return f;
 }
 
-fc_forward_options options_of(const Options &t) {
+fc_forward_options options_of(const Options &t)
+{
     fc_forward_options o;
     check(fc_forward_options_default(&o), "options");
     std::string pixel;
     std::tie(o.order, pixel, o.sub_order, o.tol, o.max_depth, o.threads, o.image_tol) = t;
-    if (pixel == "centre") o.pixel = FC_PIXEL_CENTRE;
-    else if (pixel == "average") o.pixel = FC_PIXEL_AVERAGE;
-    else check(FC_ERR_INVALID_ARGUMENT, ("unknown pixel mode '" + pixel + "'").c_str());
+    if (pixel == "centre") {
+        o.pixel = FC_PIXEL_CENTRE;
+    } else if (pixel == "average") {
+        o.pixel = FC_PIXEL_AVERAGE;
+    } else {
+        check(FC_ERR_INVALID_ARGUMENT, ("unknown pixel mode '" + pixel + "'").c_str());
+    }
     return o;
 }
 
 // A new C-contiguous float64 array of `shape` owning `n` values.
-nb::object new_array(std::vector<size_t> shape, double **data) {
+nb::object new_array(std::vector<size_t> shape, double **data)
+{
     size_t n = 1;
-    for (size_t s : shape) n *= s;
+    for (size_t s : shape) {
+        n *= s;
+    }
     double *p = new double[n ? n : 1];
     nb::capsule owner(p, [](void *q) noexcept { delete[] static_cast<double *>(q); });
     *data = p;
     return nb::cast(nb::ndarray<nb::numpy, double>(p, shape.size(), shape.data(), owner));
 }
 
-}  // namespace
+} // namespace
 
-void bind_optics_forward(nb::module_ &m) {
+void bind_optics_forward(nb::module_ &m)
+{
     m.def(
         "filter_open",
         [](double half_width) {
@@ -160,9 +196,13 @@ void bind_optics_forward(nb::module_ &m) {
             const fc_head_filter f = filter_of(fx, fy, scaling, kappa);
             const fc_forward_options o = options_of(opts);
             int gt = -1;
-            if (what == "gt_exact") gt = FC_GT_EXACT;
-            else if (what == "gt_approx") gt = FC_GT_APPROX;
-            else if (what != "irradiance") check(FC_ERR_INVALID_ARGUMENT, ("unknown quantity '" + what + "'").c_str());
+            if (what == "gt_exact") {
+                gt = FC_GT_EXACT;
+            } else if (what == "gt_approx") {
+                gt = FC_GT_APPROX;
+            } else if (what != "irradiance") {
+                check(FC_ERR_INVALID_ARGUMENT, ("unknown quantity '" + what + "'").c_str());
+            }
             const size_t img = static_cast<size_t>(g.width) * g.height;
             double *out = nullptr;
             nb::object arr = head ? new_array({size_t(g.height), size_t(g.width)}, &out)
@@ -207,7 +247,9 @@ void bind_optics_forward(nb::module_ &m) {
     m.def(
         "source_radiance",
         [](const std::vector<Leaf> &leaves, const std::vector<double> &weights, Data rays) {
-            if (rays.ndim() != 2 || rays.shape(1) != 4) check(FC_ERR_INVALID_ARGUMENT, "rays must have shape (n, 4)");
+            if (rays.ndim() != 2 || rays.shape(1) != 4) {
+                check(FC_ERR_INVALID_ARGUMENT, "rays must have shape (n, 4)");
+            }
             SourceSet set;
             build(leaves, weights, &set);
             const size_t n = rays.shape(0);
@@ -217,8 +259,9 @@ void bind_optics_forward(nb::module_ &m) {
             fc_result rc = FC_OK;
             {
                 nb::gil_scoped_release release;
-                for (size_t i = 0; i < n && rc == FC_OK; ++i)
+                for (size_t i = 0; i < n && rc == FC_OK; ++i) {
                     rc = fc_source_radiance(&set.sum, r[4 * i], r[4 * i + 1], r[4 * i + 2], r[4 * i + 3], &out[i]);
+                }
             }
             check(rc, "radiance");
             return arr;

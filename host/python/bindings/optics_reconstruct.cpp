@@ -18,7 +18,8 @@ extern "C" {
 #include "filtercam/reconstruct_stream.h"
 }
 
-namespace {
+namespace
+{
 
 using fc_bind::check;
 using Input4 = nb::ndarray<const float, nb::ndim<4>, nb::device::cpu>;
@@ -26,7 +27,8 @@ using Output4 = nb::ndarray<nb::numpy, float, nb::ndim<4>>;
 using Given4 = nb::ndarray<float, nb::ndim<4>, nb::device::cpu>;
 
 // The C view (fc_view3f, fc_view4f and their _mut forms) of an array of as many dimensions as the view has.
-template <typename V, typename A> V view_of(A &a) {
+template <typename V, typename A> V view_of(A &a)
+{
     constexpr int n = sizeof V::shape / sizeof V::shape[0];
     V v;
     v.data = a.data();
@@ -38,7 +40,8 @@ template <typename V, typename A> V view_of(A &a) {
 }
 
 // A new C-contiguous float32 array of the given shape, and its writable view.
-Output4 new_output(const int64_t shape[4], fc_view4f_mut *view) {
+Output4 new_output(const int64_t shape[4], fc_view4f_mut *view)
+{
     const size_t n = static_cast<size_t>(shape[0] * shape[1] * shape[2] * shape[3]);
     float *p = new float[n ? n : 1];
     nb::capsule owner(p, [](void *q) noexcept { delete[] static_cast<float *>(q); });
@@ -53,27 +56,34 @@ Output4 new_output(const int64_t shape[4], fc_view4f_mut *view) {
     return Output4(p, 4, s, owner);
 }
 
-template <typename T> T parse(const std::string &name, const char *const *names, int count, const char *what) {
-    for (int i = 0; i < count; ++i)
-        if (name == names[i]) return static_cast<T>(i);
+template <typename T> T parse(const std::string &name, const char *const *names, int count, const char *what)
+{
+    for (int i = 0; i < count; ++i) {
+        if (name == names[i]) {
+            return static_cast<T>(i);
+        }
+    }
     check(FC_ERR_INVALID_ARGUMENT, (std::string("unknown ") + what + " '" + name + "'").c_str());
     return static_cast<T>(0);
 }
 
-fc_basis_kind basis_kind(const std::string &name) {
+fc_basis_kind basis_kind(const std::string &name)
+{
     fc_basis_kind k;
     check(fc_basis_from_name(name.c_str(), &k), ("unknown basis '" + name + "'").c_str());
     return k;
 }
 
 // A caller-provided output array (any strides) as a writable view; its shape must be `shape`.
-void view_given(Given4 &a, const int64_t shape[4], fc_view4f_mut *view, const char *what) {
+void view_given(Given4 &a, const int64_t shape[4], fc_view4f_mut *view, const char *what)
+{
     view->data = a.data();
     for (int k = 0; k < 4; ++k) {
         view->shape[k] = static_cast<int64_t>(a.shape(k));
         view->stride[k] = a.stride(k);
-        if (view->shape[k] != shape[k] || (view->stride[k] == 0 && shape[k] > 1))
+        if (view->shape[k] != shape[k] || (view->stride[k] == 0 && shape[k] > 1)) {
             check(FC_ERR_INVALID_ARGUMENT, what);
+        }
     }
 }
 
@@ -82,7 +92,8 @@ void setup_of(int32_t nx, int32_t ny, int32_t height, int32_t width, double h, d
               double pitch_x, double pitch_y, const std::string &mode, const std::string &basis,
               const std::string &sensor_basis, int32_t threads, const std::string &edge, double out_x0, double out_y0,
               double out_step_x, double out_step_y, int32_t out_nx, int32_t out_ny, fc_scan_geometry *gp,
-              fc_recon_params *pp) {
+              fc_recon_params *pp)
+{
     static const char *const modes[] = {"exact", "approx"};
     static const char *const edges[] = {"nan", "zero"};
     fc_scan_geometry &g = *gp;
@@ -116,22 +127,33 @@ using Input3 = nb::ndarray<const float, nb::ndim<3>, nb::device::cpu>;
 using Given3 = nb::ndarray<float, nb::ndim<3>, nb::device::cpu>;
 
 // The streaming reconstruction (reconstruct_stream.h): one C stream, closed with the object.
-class ReconStream {
+class ReconStream
+{
   public:
     ReconStream(const fc_scan_geometry &g, const fc_recon_params &p, bool with_variance, int32_t row_begin,
-                int32_t row_end) {
+                int32_t row_end)
+    {
         char err[200] = "";
         const int v = with_variance ? 1 : 0;
-        if (row_begin == 0 && row_end == p.out_nx) check(fc_recon_stream_open(&g, &p, v, &s_, err, sizeof err), err);
-        else check(fc_recon_stream_open_rows(&g, &p, v, row_begin, row_end, &s_, err, sizeof err), err);
+        if (row_begin == 0 && row_end == p.out_nx) {
+            check(fc_recon_stream_open(&g, &p, v, &s_, err, sizeof err), err);
+        } else {
+            check(fc_recon_stream_open_rows(&g, &p, v, row_begin, row_end, &s_, err, sizeof err), err);
+        }
     }
-    ~ReconStream() { fc_recon_stream_close(s_); }
+    ~ReconStream()
+    {
+        fc_recon_stream_close(s_);
+    }
     ReconStream(const ReconStream &) = delete;
     ReconStream &operator=(const ReconStream &) = delete;
 
-    void push(Input3 e, std::optional<Input3> var) {
+    void push(Input3 e, std::optional<Input3> var)
+    {
         fc_view3f ev = view_of<fc_view3f>(e), vv;
-        if (var) vv = view_of<fc_view3f>(*var);
+        if (var) {
+            vv = view_of<fc_view3f>(*var);
+        }
         fc_result r;
         {
             nb::gil_scoped_release release;
@@ -140,9 +162,12 @@ class ReconStream {
         check(r, fc_recon_stream_error(s_));
     }
 
-    int32_t pop(Given3 out, std::optional<Given3> out_var) {
+    int32_t pop(Given3 out, std::optional<Given3> out_var)
+    {
         fc_view3f_mut ov = view_of<fc_view3f_mut>(out), ovv;
-        if (out_var) ovv = view_of<fc_view3f_mut>(*out_var);
+        if (out_var) {
+            ovv = view_of<fc_view3f_mut>(*out_var);
+        }
         int32_t row = -1;
         fc_result r;
         {
@@ -153,9 +178,13 @@ class ReconStream {
         return row;
     }
 
-    int32_t ring() const { return fc_recon_stream_ring(s_); }
+    int32_t ring() const
+    {
+        return fc_recon_stream_ring(s_);
+    }
 
-    std::tuple<int32_t, int32_t> heads() const {
+    std::tuple<int32_t, int32_t> heads() const
+    {
         int32_t first = 0, end = 0;
         check(fc_recon_stream_heads(s_, &first, &end), "reconstruction stream");
         return {first, end};
@@ -165,36 +194,44 @@ class ReconStream {
     fc_recon_stream *s_ = nullptr;
 };
 
-}  // namespace
+} // namespace
 
-void bind_optics_reconstruct(nb::module_ &m) {
+void bind_optics_reconstruct(nb::module_ &m)
+{
     m.def(
         "reconstruct",
         [](Input4 e, std::optional<Input4> e_var, double h, double d, double x0, double y0, double pitch_x,
            double pitch_y, const std::string &mode, const std::string &basis, const std::string &sensor_basis,
-           int32_t threads, const std::string &edge, double out_x0, double out_y0, double out_step_x,
-           double out_step_y, int32_t out_nx, int32_t out_ny, std::optional<Given4> out_given,
-           std::optional<Given4> out_var_given) {
+           int32_t threads, const std::string &edge, double out_x0, double out_y0, double out_step_x, double out_step_y,
+           int32_t out_nx, int32_t out_ny, std::optional<Given4> out_given, std::optional<Given4> out_var_given) {
             fc_scan_geometry g;
             fc_recon_params p;
             setup_of(static_cast<int32_t>(e.shape(0)), static_cast<int32_t>(e.shape(1)),
-                     static_cast<int32_t>(e.shape(2)), static_cast<int32_t>(e.shape(3)), h, d, x0, y0, pitch_x,
-                     pitch_y, mode, basis, sensor_basis, threads, edge, out_x0, out_y0, out_step_x, out_step_y, out_nx,
-                     out_ny, &g, &p);
+                     static_cast<int32_t>(e.shape(2)), static_cast<int32_t>(e.shape(3)), h, d, x0, y0, pitch_x, pitch_y,
+                     mode, basis, sensor_basis, threads, edge, out_x0, out_y0, out_step_x, out_step_y, out_nx, out_ny,
+                     &g, &p);
             fc_lightfield_meta meta;
             check(fc_recon_meta(&g, &p, &meta), "reconstruct: parameters");
             const int64_t shape[4] = {out_nx, out_ny, g.height, g.width};
             fc_view4f ev = view_of<fc_view4f>(e), vv;
             fc_view4f_mut ov, ovv;
-            std::optional<Output4> out, out_var;  // new arrays, unless the caller passed its own
-            if (out_given) view_given(*out_given, shape, &ov, "reconstruct: `out` has the wrong shape or strides");
-            else out = new_output(shape, &ov);
-            if (out_var_given && !e_var) check(FC_ERR_INVALID_ARGUMENT, "reconstruct: `out_variance` needs `variance`");
+            std::optional<Output4> out, out_var; // new arrays, unless the caller passed its own
+            if (out_given) {
+                view_given(*out_given, shape, &ov, "reconstruct: `out` has the wrong shape or strides");
+            } else {
+                out = new_output(shape, &ov);
+            }
+            if (out_var_given && !e_var) {
+                check(FC_ERR_INVALID_ARGUMENT, "reconstruct: `out_variance` needs `variance`");
+            }
             if (e_var) {
                 vv = view_of<fc_view4f>(*e_var);
-                if (out_var_given)
-                    view_given(*out_var_given, shape, &ovv, "reconstruct: `out_variance` has the wrong shape or strides");
-                else out_var = new_output(shape, &ovv);
+                if (out_var_given) {
+                    view_given(*out_var_given, shape, &ovv,
+                               "reconstruct: `out_variance` has the wrong shape or strides");
+                } else {
+                    out_var = new_output(shape, &ovv);
+                }
             }
             fc_result rc;
             {
@@ -204,7 +241,9 @@ void bind_optics_reconstruct(nb::module_ &m) {
             check(rc, "reconstruct");
             nb::object values = out ? nb::cast(*out) : nb::cast(*out_given);
             nb::object variance = nb::none();
-            if (e_var) variance = out_var ? nb::cast(*out_var) : nb::cast(*out_var_given);
+            if (e_var) {
+                variance = out_var ? nb::cast(*out_var) : nb::cast(*out_var_given);
+            }
             return std::make_tuple(values, variance);
         },
         nb::arg("e"), nb::arg("e_var").none(), nb::arg("h"), nb::arg("d"), nb::arg("x0"), nb::arg("y0"),
@@ -214,24 +253,24 @@ void bind_optics_reconstruct(nb::module_ &m) {
         nb::arg("out_var").none() = nb::none(),
         "Reconstruct the light field (values, variance or None); see filtercam.optics.reconstruct");
     nb::class_<ReconStream>(m, "ReconStream", "Streaming reconstruction; see filtercam.optics.reconstruct.stream")
-        .def("__init__",
-             [](ReconStream *self, int32_t nx, int32_t ny, int32_t height, int32_t width, double h, double d,
-                double x0, double y0, double pitch_x, double pitch_y, const std::string &mode,
-                const std::string &basis, const std::string &sensor_basis, int32_t threads, const std::string &edge,
-                double out_x0, double out_y0, double out_step_x, double out_step_y, int32_t out_nx, int32_t out_ny,
-                bool with_variance, std::optional<int32_t> row_begin, std::optional<int32_t> row_end) {
-                 fc_scan_geometry g;
-                 fc_recon_params p;
-                 setup_of(nx, ny, height, width, h, d, x0, y0, pitch_x, pitch_y, mode, basis, sensor_basis, threads,
-                          edge, out_x0, out_y0, out_step_x, out_step_y, out_nx, out_ny, &g, &p);
-                 new (self) ReconStream(g, p, with_variance, row_begin.value_or(0), row_end.value_or(out_nx));
-             },
-             nb::arg("nx"), nb::arg("ny"), nb::arg("height"), nb::arg("width"), nb::arg("h"), nb::arg("d"),
-             nb::arg("x0"), nb::arg("y0"), nb::arg("pitch_x"), nb::arg("pitch_y"), nb::arg("mode"), nb::arg("basis"),
-             nb::arg("sensor_basis"), nb::arg("threads"), nb::arg("edge"), nb::arg("out_x0"), nb::arg("out_y0"),
-             nb::arg("out_step_x"), nb::arg("out_step_y"), nb::arg("out_nx"), nb::arg("out_ny"),
-             nb::arg("with_variance"), nb::arg("row_begin").none() = nb::none(),
-             nb::arg("row_end").none() = nb::none())
+        .def(
+            "__init__",
+            [](ReconStream *self, int32_t nx, int32_t ny, int32_t height, int32_t width, double h, double d, double x0,
+               double y0, double pitch_x, double pitch_y, const std::string &mode, const std::string &basis,
+               const std::string &sensor_basis, int32_t threads, const std::string &edge, double out_x0, double out_y0,
+               double out_step_x, double out_step_y, int32_t out_nx, int32_t out_ny, bool with_variance,
+               std::optional<int32_t> row_begin, std::optional<int32_t> row_end) {
+                fc_scan_geometry g;
+                fc_recon_params p;
+                setup_of(nx, ny, height, width, h, d, x0, y0, pitch_x, pitch_y, mode, basis, sensor_basis, threads,
+                         edge, out_x0, out_y0, out_step_x, out_step_y, out_nx, out_ny, &g, &p);
+                new (self) ReconStream(g, p, with_variance, row_begin.value_or(0), row_end.value_or(out_nx));
+            },
+            nb::arg("nx"), nb::arg("ny"), nb::arg("height"), nb::arg("width"), nb::arg("h"), nb::arg("d"),
+            nb::arg("x0"), nb::arg("y0"), nb::arg("pitch_x"), nb::arg("pitch_y"), nb::arg("mode"), nb::arg("basis"),
+            nb::arg("sensor_basis"), nb::arg("threads"), nb::arg("edge"), nb::arg("out_x0"), nb::arg("out_y0"),
+            nb::arg("out_step_x"), nb::arg("out_step_y"), nb::arg("out_nx"), nb::arg("out_ny"),
+            nb::arg("with_variance"), nb::arg("row_begin").none() = nb::none(), nb::arg("row_end").none() = nb::none())
         .def("push", &ReconStream::push, nb::arg("e"), nb::arg("var").none() = nb::none(),
              "Hand in the next head row (ny, rows, cols) and its variance")
         .def("pop", &ReconStream::pop, nb::arg("out"), nb::arg("out_var").none() = nb::none(),

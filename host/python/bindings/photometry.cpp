@@ -18,16 +18,18 @@ extern "C" {
 #include "filtercam/photometry.h"
 }
 
-namespace {
+namespace
+{
 
 using fc_bind::check;
 using LF4 = nb::ndarray<const float, nb::ndim<4>, nb::c_contig, nb::device::cpu>;
 using Points = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using Out1 = nb::ndarray<nb::numpy, double, nb::ndim<1>>;
 using Out2f = nb::ndarray<nb::numpy, float, nb::ndim<2>>;
-using Grid = std::array<double, 8>;  // x0, y0, a0, b0, dx, dy, da, db
+using Grid = std::array<double, 8>; // x0, y0, a0, b0, dx, dy, da, db
 
-fc_lf_view view_of(const LF4 &values, const std::optional<LF4> &variance, const Grid &g) {
+fc_lf_view view_of(const LF4 &values, const std::optional<LF4> &variance, const Grid &g)
+{
     fc_lf_view v{};
     v.values = values.data();
     v.nx = static_cast<int32_t>(values.shape(0));
@@ -35,18 +37,24 @@ fc_lf_view view_of(const LF4 &values, const std::optional<LF4> &variance, const 
     v.nb = static_cast<int32_t>(values.shape(2));
     v.na = static_cast<int32_t>(values.shape(3));
     if (variance) {
-        for (size_t k = 0; k < 4; ++k)
-            if (variance->shape(k) != values.shape(k)) check(FC_ERR_INVALID_ARGUMENT, "variance shape differs from values");
+        for (size_t k = 0; k < 4; ++k) {
+            if (variance->shape(k) != values.shape(k)) {
+                check(FC_ERR_INVALID_ARGUMENT, "variance shape differs from values");
+            }
+        }
         v.variance = variance->data();
     }
     v.x0 = g[0], v.y0 = g[1], v.a0 = g[2], v.b0 = g[3];
     v.dx = g[4], v.dy = g[5], v.da = g[6], v.db = g[7];
     char err[160] = "";
-    if (fc_lf_validate(&v, err, sizeof err) != FC_OK) check(FC_ERR_INVALID_ARGUMENT, err);
+    if (fc_lf_validate(&v, err, sizeof err) != FC_OK) {
+        check(FC_ERR_INVALID_ARGUMENT, err);
+    }
     return v;
 }
 
-template <typename T> nb::ndarray<nb::numpy, T> owned(size_t n0, size_t n1, T **data) {
+template <typename T> nb::ndarray<nb::numpy, T> owned(size_t n0, size_t n1, T **data)
+{
     T *p = new T[n0 * n1 ? n0 * n1 : 1];
     nb::capsule owner(p, [](void *q) noexcept { delete[] static_cast<T *>(q); });
     *data = p;
@@ -54,9 +62,10 @@ template <typename T> nb::ndarray<nb::numpy, T> owned(size_t n0, size_t n1, T **
     return nb::ndarray<nb::numpy, T>(p, n1 == 1 ? 1 : 2, shape, owner);
 }
 
-}  // namespace
+} // namespace
 
-void bind_photometry(nb::module_ &m) {
+void bind_photometry(nb::module_ &m)
+{
     m.def(
         "lf_flux",
         [](const LF4 &values, const std::optional<LF4> &variance, const Grid &grid) {
@@ -80,12 +89,16 @@ void bind_photometry(nb::module_ &m) {
         [](const LF4 &values, const std::optional<LF4> &variance, const Grid &grid, const Points &points,
            const std::array<double, 3> &normal, int32_t oversample, int32_t threads) {
             const fc_lf_view v = view_of(values, variance, grid);
-            if (points.shape(1) != 3) check(FC_ERR_INVALID_ARGUMENT, "points must have shape (n, 3)");
+            if (points.shape(1) != 3) {
+                check(FC_ERR_INVALID_ARGUMENT, "points must have shape (n, 3)");
+            }
             const size_t n = points.shape(0);
             double *e = nullptr, *ev = nullptr;
             auto out = owned<double>(n, 1, &e);
             std::optional<nb::ndarray<nb::numpy, double>> out_var;
-            if (v.variance) out_var = owned<double>(n, 1, &ev);
+            if (v.variance) {
+                out_var = owned<double>(n, 1, &ev);
+            }
             fc_result rc;
             {
                 nb::gil_scoped_release release;
@@ -102,7 +115,9 @@ void bind_photometry(nb::module_ &m) {
         "lf_sample_rays",
         [](const LF4 &values, const Grid &grid, uint64_t count, uint64_t seed, double origin_z, int32_t threads) {
             const fc_lf_view v = view_of(values, std::nullopt, grid);
-            if (count == 0) check(FC_ERR_INVALID_ARGUMENT, "the number of rays must be at least 1");
+            if (count == 0) {
+                check(FC_ERR_INVALID_ARGUMENT, "the number of rays must be at least 1");
+            }
             float *r = nullptr;
             auto rays = owned<float>(static_cast<size_t>(count), 7, &r);
             double total = 0.0, negative = 0.0;

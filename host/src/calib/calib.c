@@ -10,9 +10,13 @@
 
 fc_result fc_calibration_init(fc_calibration *cal, uint32_t width, uint32_t height, double black_level)
 {
-    if (!cal) return FC_ERR_NULL_ARGUMENT;
+    if (!cal) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     memset(cal, 0, sizeof *cal);
-    if (width == 0 || height == 0 || !isfinite(black_level)) return FC_ERR_INVALID_ARGUMENT;
+    if (width == 0 || height == 0 || !isfinite(black_level)) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     const size_t n = (size_t)width * height;
     cal->black = malloc(n * sizeof *cal->black);
     cal->dark_rate = calloc(n, sizeof *cal->dark_rate);
@@ -36,7 +40,9 @@ fc_result fc_calibration_init(fc_calibration *cal, uint32_t width, uint32_t heig
 
 void fc_calibration_free(fc_calibration *cal)
 {
-    if (!cal) return;
+    if (!cal) {
+        return;
+    }
     free(cal->black);
     free(cal->dark_rate);
     free(cal->flat);
@@ -46,31 +52,43 @@ void fc_calibration_free(fc_calibration *cal)
 
 fc_result fc_calibration_check(const fc_calibration *cal, char *err, size_t errlen)
 {
-    if (!cal) return fc_fail(err, errlen, FC_ERR_NULL_ARGUMENT, "no calibration given");
-    if (cal->width == 0 || cal->height == 0)
+    if (!cal) {
+        return fc_fail(err, errlen, FC_ERR_NULL_ARGUMENT, "no calibration given");
+    }
+    if (cal->width == 0 || cal->height == 0) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "calibration has an empty size %ux%u", cal->width,
                        cal->height);
-    if (!cal->black || !cal->dark_rate || !cal->flat || !cal->defect)
+    }
+    if (!cal->black || !cal->dark_rate || !cal->flat || !cal->defect) {
         return fc_fail(err, errlen, FC_ERR_NULL_ARGUMENT, "calibration is missing a map (black, dark, flat, defect)");
-    if (!(cal->gain > 0) || !isfinite(cal->gain))
+    }
+    if (!(cal->gain > 0) || !isfinite(cal->gain)) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "calibration gain %g DN/e- must be positive", cal->gain);
-    if (!(cal->read_noise >= 0) || !isfinite(cal->read_noise))
+    }
+    if (!(cal->read_noise >= 0) || !isfinite(cal->read_noise)) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "calibration read noise %g DN must be >= 0",
                        cal->read_noise);
-    if (!(cal->saturation > 0) || !isfinite(cal->saturation))
+    }
+    if (!(cal->saturation > 0) || !isfinite(cal->saturation)) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "calibration saturation %g DN must be positive",
                        cal->saturation);
+    }
     return FC_OK;
 }
 
 fc_result fc_calibration_apply(const fc_calibration *cal, const uint16_t *raw, size_t raw_stride, double exposure_s,
                                float *out, size_t out_stride)
 {
-    if (!cal || !raw || !out) return FC_ERR_NULL_ARGUMENT;
+    if (!cal || !raw || !out) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     fc_result r = fc_calibration_check(cal, NULL, 0);
-    if (r != FC_OK) return r;
-    if (raw_stride < cal->width || out_stride < cal->width || !(exposure_s > 0) || !isfinite(exposure_s))
+    if (r != FC_OK) {
+        return r;
+    }
+    if (raw_stride < cal->width || out_stride < cal->width || !(exposure_s > 0) || !isfinite(exposure_s)) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     const float t = (float)exposure_s, g = (float)cal->gain, sat = (float)cal->saturation;
     for (uint32_t y = 0; y < cal->height; ++y) {
         const size_t row = (size_t)y * cal->width;
@@ -79,8 +97,9 @@ fc_result fc_calibration_apply(const fc_calibration *cal, const uint16_t *raw, s
         for (uint32_t x = 0; x < cal->width; ++x) {
             const size_t j = row + x;
             const float vf = (float)v[x];
-            o[x] = (cal->defect[j] || vf >= sat) ? NAN
-                                                 : (vf - cal->black[j] - cal->dark_rate[j] * t) / (g * cal->flat[j] * t);
+            o[x] = (cal->defect[j] || vf >= sat)
+                       ? NAN
+                       : (vf - cal->black[j] - cal->dark_rate[j] * t) / (g * cal->flat[j] * t);
         }
     }
     return FC_OK;

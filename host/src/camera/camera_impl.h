@@ -38,11 +38,11 @@ struct fc_camera {
     void *impl;
     fc_camera_desc desc;
     char err[FC_CAMERA_ERR_MAX];
-    pthread_mutex_t lock;       /* serialises every call except interrupt */
-    fc_camera_config config;    /* as applied by the last configure */
+    pthread_mutex_t lock;    /* serialises every call except interrupt */
+    fc_camera_config config; /* as applied by the last configure */
     int configured, streaming;
-    uint32_t held;              /* frames dequeued and not yet released */
-    int backend_times_frames;   /* 1: the backend sets late and controller time itself (simulator) */
+    uint32_t held;            /* frames dequeued and not yet released */
+    int backend_times_frames; /* 1: the backend sets late and controller time itself (simulator) */
     fc_camera_stats stats;
     struct fc_gantry *gantry;
 };

@@ -85,7 +85,9 @@ void fc_fourcc_name(uint32_t fourcc, char buf[8])
         buf[i] = (c >= 0x20 && c < 0x7f) ? c : '?';
     }
     buf[4] = '\0';
-    for (int i = 3; i > 0 && buf[i] == ' '; i--) buf[i] = '\0';
+    for (int i = 3; i > 0 && buf[i] == ' '; i--) {
+        buf[i] = '\0';
+    }
 }
 
 static void fill(const format_entry *e, fc_camera_format *out)
@@ -127,7 +129,9 @@ int fc_format_lookup_name(const char *name, fc_camera_format *out)
 
 int fc_format_at(size_t i, fc_camera_format *out)
 {
-    if (i >= sizeof k_formats / sizeof k_formats[0]) return -1;
+    if (i >= sizeof k_formats / sizeof k_formats[0]) {
+        return -1;
+    }
     fill(&k_formats[i], out);
     return 0;
 }
@@ -139,7 +143,9 @@ uint32_t fc_format_sample_bytes(const fc_camera_format *f)
 
 size_t fc_format_min_stride(const fc_camera_format *f, uint32_t width)
 {
-    if (f->packing == FC_PACKING_MIPI) return ((size_t)width * f->bits + 7) / 8;
+    if (f->packing == FC_PACKING_MIPI) {
+        return ((size_t)width * f->bits + 7) / 8;
+    }
     return (size_t)width * fc_format_sample_bytes(f);
 }
 
@@ -175,6 +181,8 @@ void fc_unpack_mipi_row(uint32_t bits, const uint8_t *src, uint16_t *dst, uint32
 
 uint32_t fc_format_group(const fc_camera_format *f)
 {
-    if (f->packing != FC_PACKING_MIPI) return 1;
+    if (f->packing != FC_PACKING_MIPI) {
+        return 1;
+    }
     return f->bits == 12 ? 2u : 4u;
 }

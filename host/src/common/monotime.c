@@ -20,8 +20,9 @@ int64_t fc_deadline_us(int timeout_ms)
 
 int fc_ms_left(int64_t deadline_us)
 {
-    if (deadline_us == INT64_MAX)
+    if (deadline_us == INT64_MAX) {
         return -1;
+    }
     int64_t left = deadline_us - fc_mono_us();
     return left <= 0 ? 0 : (int)((left + 999) / 1000);
 }
@@ -30,21 +31,25 @@ int fc_cond_init_mono(pthread_cond_t *cv)
 {
     pthread_condattr_t a;
     int rc = pthread_condattr_init(&a);
-    if (rc)
+    if (rc) {
         return rc;
+    }
     rc = pthread_condattr_setclock(&a, CLOCK_MONOTONIC);
-    if (!rc)
+    if (!rc) {
         rc = pthread_cond_init(cv, &a);
+    }
     pthread_condattr_destroy(&a);
     return rc;
 }
 
 int fc_cond_wait_until(pthread_cond_t *cv, pthread_mutex_t *mu, int64_t deadline_us)
 {
-    if (deadline_us == INT64_MAX)
+    if (deadline_us == INT64_MAX) {
         return pthread_cond_wait(cv, mu);
-    if (fc_mono_us() >= deadline_us)
+    }
+    if (fc_mono_us() >= deadline_us) {
         return ETIMEDOUT;
+    }
     struct timespec ts = {.tv_sec = (time_t)(deadline_us / 1000000), .tv_nsec = (long)(deadline_us % 1000000) * 1000};
     return pthread_cond_timedwait(cv, mu, &ts);
 }

@@ -30,9 +30,11 @@ static void refit(fc_clocksync *cs)
 {
     fc_clock_estimate *e = &cs->est;
     size_t best = 0;
-    for (size_t i = 1; i < cs->count; i++)
-        if (rtt(nth(cs, i)) < rtt(nth(cs, best)))
+    for (size_t i = 1; i < cs->count; i++) {
+        if (rtt(nth(cs, i)) < rtt(nth(cs, best))) {
             best = i;
+        }
+    }
     const fc_clock_sample *b = nth(cs, best);
     double limit = 2.0 * rtt(b) + 1.0; /* +1 µs so a zero-RTT best sample does not exclude equal ones */
     e->valid = 1;
@@ -42,8 +44,9 @@ static void refit(fc_clocksync *cs)
     double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, xmin = 0, xmax = 0;
     for (size_t i = 0; i < cs->count; i++) {
         const fc_clock_sample *s = nth(cs, i);
-        if (rtt(s) > limit)
+        if (rtt(s) > limit) {
             continue;
+        }
         double x = (double)(int64_t)(s->dev_us - b->dev_us), y = mid(s) - mid(b);
         n += 1;
         sx += x;
@@ -70,8 +73,9 @@ static void refit(fc_clocksync *cs)
     double res = 0;
     for (size_t i = 0; i < cs->count; i++) {
         const fc_clock_sample *s = nth(cs, i);
-        if (rtt(s) > limit)
+        if (rtt(s) > limit) {
             continue;
+        }
         double x = (double)(int64_t)(s->dev_us - b->dev_us);
         res = fmax(res, fabs(mid(s) - (e->host_ref_us + rate * x)));
     }
@@ -81,10 +85,12 @@ static void refit(fc_clocksync *cs)
 
 int fc_clocksync_add(fc_clocksync *cs, const fc_clock_sample *s)
 {
-    if (s->host_recv_us < s->host_send_us)
+    if (s->host_recv_us < s->host_send_us) {
         return -1;
-    if (cs->count && s->dev_us < nth(cs, cs->count - 1)->dev_us)
+    }
+    if (cs->count && s->dev_us < nth(cs, cs->count - 1)->dev_us) {
         fc_clocksync_reset(cs); /* the device clock went backwards: it was reset */
+    }
     if (cs->count == FC_CLOCKSYNC_WINDOW) {
         cs->head = (cs->head + 1) % FC_CLOCKSYNC_WINDOW;
         cs->count--;
@@ -102,33 +108,39 @@ fc_clock_estimate fc_clocksync_estimate(const fc_clocksync *cs)
 /* The stated bound of a mapped time at device time dev_us: the fit's, plus the drift allowance outside its span. */
 static double bound_at(const fc_clock_estimate *e, uint64_t dev_us)
 {
-    double outside = dev_us < e->dev_min_us ? (double)(e->dev_min_us - dev_us)
-                     : dev_us > e->dev_max_us ? (double)(dev_us - e->dev_max_us) : 0.0;
+    double outside = dev_us < e->dev_min_us   ? (double)(e->dev_min_us - dev_us)
+                     : dev_us > e->dev_max_us ? (double)(dev_us - e->dev_max_us)
+                                              : 0.0;
     return e->bound_us + outside * FCP_CLOCK_DRIFT_PPM * 1e-6;
 }
 
 int fc_clocksync_to_host(const fc_clocksync *cs, uint64_t dev_us, int64_t *host_us, double *bound_us)
 {
     const fc_clock_estimate *e = &cs->est;
-    if (!e->valid)
+    if (!e->valid) {
         return -1;
+    }
     double x = (double)(int64_t)(dev_us - e->dev_ref_us);
     *host_us = (int64_t)llround(e->host_ref_us + e->rate * x);
-    if (bound_us)
+    if (bound_us) {
         *bound_us = bound_at(e, dev_us);
+    }
     return 0;
 }
 
 int fc_clocksync_to_device(const fc_clocksync *cs, int64_t host_us, uint64_t *dev_us, double *bound_us)
 {
     const fc_clock_estimate *e = &cs->est;
-    if (!e->valid)
+    if (!e->valid) {
         return -1;
+    }
     double dev = (double)e->dev_ref_us + ((double)host_us - e->host_ref_us) / e->rate;
-    if (dev < 0)
+    if (dev < 0) {
         return -1;
+    }
     *dev_us = (uint64_t)llround(dev);
-    if (bound_us)
+    if (bound_us) {
         *bound_us = bound_at(e, *dev_us);
+    }
     return 0;
 }

@@ -27,9 +27,9 @@
  *
  * Thread-safety: none; the controller client guards its estimator with its own lock.
  */
-#define FC_CLOCKSYNC_WINDOW 32
+#define FC_CLOCKSYNC_WINDOW      32
 #define FC_CLOCKSYNC_MIN_SPAN_US 200000
-#define FC_CLOCKSYNC_MAX_DRIFT 1e-3
+#define FC_CLOCKSYNC_MAX_DRIFT   1e-3
 
 /** One round-trip sample (µs): host send time, host receive time, device clock in the response. */
 typedef struct fc_clock_sample {

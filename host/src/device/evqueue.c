@@ -12,11 +12,13 @@
 int fc_evq_init(fc_evq *q, size_t elem, size_t cap)
 {
     memset(q, 0, sizeof *q);
-    if (!elem || !cap)
+    if (!elem || !cap) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     q->buf = calloc(cap, elem);
-    if (!q->buf)
+    if (!q->buf) {
         return FC_ERR_NO_MEMORY;
+    }
     q->elem = elem;
     q->cap = cap;
     if (pthread_mutex_init(&q->mu, NULL) || fc_cond_init_mono(&q->cv)) {
@@ -29,8 +31,9 @@ int fc_evq_init(fc_evq *q, size_t elem, size_t cap)
 
 void fc_evq_destroy(fc_evq *q)
 {
-    if (!q->buf)
+    if (!q->buf) {
         return;
+    }
     pthread_cond_destroy(&q->cv);
     pthread_mutex_destroy(&q->mu);
     free(q->buf);
@@ -73,8 +76,9 @@ int fc_evq_pop(fc_evq *q, void *e, int timeout_ms)
             rc = FC_ERR_CLOSED;
             break;
         }
-        if (fc_cond_wait_until(&q->cv, &q->mu, deadline) == ETIMEDOUT)
+        if (fc_cond_wait_until(&q->cv, &q->mu, deadline) == ETIMEDOUT) {
             break;
+        }
     }
     pthread_mutex_unlock(&q->mu);
     return rc;

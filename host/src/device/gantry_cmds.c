@@ -10,11 +10,13 @@
 /* Send req; on success check that the reply has the expected id. */
 static int call(fc_gantry *g, fcp_msg_t *req, fcp_msg_t *rsp)
 {
-    if (!g)
+    if (!g) {
         return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
+    }
     int rc = gantry_request(g, req, rsp, 0);
-    if (rc == FC_OK && rsp->id != fcp_msg_info(req->id)->reply)
+    if (rc == FC_OK && rsp->id != fcp_msg_info(req->id)->reply) {
         return gantry_fail(FC_ERR_PROTOCOL, NULL, "the controller answered with an unexpected message");
+    }
     return rc;
 }
 
@@ -23,13 +25,14 @@ static int call_ack(fc_gantry *g, fcp_msg_t *req, fcp_ack_msg_t *ack)
 {
     fcp_msg_t rsp;
     int rc = call(g, req, &rsp);
-    if (rc == FC_OK && ack)
+    if (rc == FC_OK && ack) {
         *ack = rsp.u.ack;
+    }
     return rc;
 }
 
-#define REQ(var, ID) \
-    fcp_msg_t var;   \
+#define REQ(var, ID)                                                                                                   \
+    fcp_msg_t var;                                                                                                     \
     fcp_msg_init(&var, FCP_MSG_##ID, 0)
 
 fc_result fc_gantry_get_status(fc_gantry *g, fcp_status_rsp_msg_t *out)
@@ -37,15 +40,17 @@ fc_result fc_gantry_get_status(fc_gantry *g, fcp_status_rsp_msg_t *out)
     REQ(req, GET_STATUS);
     fcp_msg_t rsp;
     int rc = call(g, &req, &rsp);
-    if (rc == FC_OK && out)
+    if (rc == FC_OK && out) {
         *out = rsp.u.status_rsp;
+    }
     return rc;
 }
 
 fc_result fc_gantry_configure_axis(fc_gantry *g, const fcp_configure_axis_msg_t *cfg, fcp_ack_msg_t *ack)
 {
-    if (!cfg)
+    if (!cfg) {
         return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
+    }
     REQ(req, CONFIGURE_AXIS);
     req.u.configure_axis = *cfg;
     return call_ack(g, &req, ack);
@@ -60,14 +65,16 @@ fc_result fc_gantry_home(fc_gantry *g, uint8_t axis_mask, fcp_ack_msg_t *ack)
 
 fc_result fc_gantry_move(fc_gantry *g, const fcp_move_msg_t *move, fcp_move_queued_msg_t *out)
 {
-    if (!move)
+    if (!move) {
         return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
+    }
     REQ(req, MOVE);
     req.u.move = *move;
     fcp_msg_t rsp;
     int rc = call(g, &req, &rsp);
-    if (rc == FC_OK && out)
+    if (rc == FC_OK && out) {
         *out = rsp.u.move_queued;
+    }
     return rc;
 }
 
@@ -102,8 +109,9 @@ fc_result fc_gantry_set_aux(fc_gantry *g, uint8_t mask, uint8_t value, fcp_aux_s
     req.u.set_aux = (fcp_set_aux_msg_t){.mask = mask, .value = value};
     fcp_msg_t rsp;
     int rc = call(g, &req, &rsp);
-    if (rc == FC_OK && out)
+    if (rc == FC_OK && out) {
         *out = rsp.u.aux_state;
+    }
     return rc;
 }
 
@@ -112,8 +120,9 @@ fc_result fc_gantry_get_aux(fc_gantry *g, fcp_aux_state_msg_t *out)
     REQ(req, GET_AUX);
     fcp_msg_t rsp;
     int rc = call(g, &req, &rsp);
-    if (rc == FC_OK && out)
+    if (rc == FC_OK && out) {
         *out = rsp.u.aux_state;
+    }
     return rc;
 }
 
@@ -129,8 +138,9 @@ static int config_value(fc_gantry *g, fcp_msg_t *req, int32_t *value)
 {
     fcp_msg_t rsp;
     int rc = call(g, req, &rsp);
-    if (rc == FC_OK && value)
+    if (rc == FC_OK && value) {
         *value = rsp.u.config_value.value;
+    }
     return rc;
 }
 
@@ -159,8 +169,9 @@ fc_result fc_gantry_clock_query(fc_gantry *g, uint64_t *device_us)
     REQ(req, CLOCK_QUERY);
     fcp_msg_t rsp;
     int rc = call(g, &req, &rsp);
-    if (rc == FC_OK && device_us)
+    if (rc == FC_OK && device_us) {
         *device_us = rsp.u.clock.time_us;
+    }
     return rc;
 }
 
@@ -180,8 +191,9 @@ fc_result fc_gantry_detach(fc_gantry *g, fcp_ack_msg_t *ack)
 
 fc_result fc_gantry_set_heartbeat(fc_gantry *g, int interval_ms, int watchdog_ms)
 {
-    if (!g || interval_ms < 0 || watchdog_ms < -1 || watchdog_ms > 60000)
+    if (!g || interval_ms < 0 || watchdog_ms < -1 || watchdog_ms > 60000) {
         return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
+    }
     pthread_mutex_lock(&g->mu);
     g->heartbeat_ms = interval_ms;
     g->watchdog_ms = watchdog_ms;

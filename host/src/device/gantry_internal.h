@@ -29,20 +29,20 @@ typedef struct gantry_slot {
 
 struct fc_gantry {
     fc_transport *t;
-    pthread_mutex_t mu;      /* guards everything below except the evqs (own locks) and `stream` (I/O thread) */
-    pthread_cond_t cv;       /* broadcast on: completion, slot freed, state, move done, connection, interrupt */
+    pthread_mutex_t mu; /* guards everything below except the evqs (own locks) and `stream` (I/O thread) */
+    pthread_cond_t cv;  /* broadcast on: completion, slot freed, state, move done, connection, interrupt */
     fcp_client_t pc;
     gantry_slot slot[FCP_MAX_OUTSTANDING];
-    uint64_t submitted;      /* requests submitted in this session (ordinals) */
-    fcp_stream_t stream;     /* I/O thread only */
+    uint64_t submitted;  /* requests submitted in this session (ordinals) */
+    fcp_stream_t stream; /* I/O thread only */
     fc_clocksync cs;
-    fc_evq q;                /* user-visible events */
-    fc_evq cbq;              /* events for the callback, consumed by the worker */
+    fc_evq q;   /* user-visible events */
+    fc_evq cbq; /* events for the callback, consumed by the worker */
     pthread_t io, worker;
     int io_started, worker_started;
     atomic_int closing;
-    int link_up;             /* transport connected */
-    int connected;           /* session established (identified after the last (re)connect) */
+    int link_up;   /* transport connected */
+    int connected; /* session established (identified after the last (re)connect) */
     int resync_pending, status_pending, resync_rc;
     uint32_t interrupt_gen;
     fcp_identify_rsp_msg_t ident;

@@ -2,24 +2,45 @@
 /* The I/O thread: receive and match frames, queue events, retransmit, heartbeat, detect unplug and reopen. */
 #include <string.h>
 
-#include "device/gantry_internal.h"
 #include "common/monotime.h"
+#include "device/gantry_internal.h"
 
 /* Device time carried by a response or event, if any. */
 static int msg_time(const fcp_msg_t *m, uint64_t *t)
 {
     switch (m->id) {
-    case FCP_MSG_STATUS_RSP: *t = m->u.status_rsp.time_us; return 1;
-    case FCP_MSG_CLOCK: *t = m->u.clock.time_us; return 1;
-    case FCP_MSG_MOVE_DONE: *t = m->u.move_done.time_us; return 1;
-    case FCP_MSG_HOMED: *t = m->u.homed.time_us; return 1;
-    case FCP_MSG_TRIGGER_FIRED: *t = m->u.trigger_fired.time_us; return 1;
-    case FCP_MSG_LIMIT_HIT: *t = m->u.limit_hit.time_us; return 1;
-    case FCP_MSG_FAULT: *t = m->u.fault.time_us; return 1;
-    case FCP_MSG_WATCHDOG_EXPIRED: *t = m->u.watchdog_expired.time_us; return 1;
-    case FCP_MSG_QUEUE_LOW: *t = m->u.queue_low.time_us; return 1;
-    case FCP_MSG_STATE_CHANGED: *t = m->u.state_changed.time_us; return 1;
-    default: return 0;
+    case FCP_MSG_STATUS_RSP:
+        *t = m->u.status_rsp.time_us;
+        return 1;
+    case FCP_MSG_CLOCK:
+        *t = m->u.clock.time_us;
+        return 1;
+    case FCP_MSG_MOVE_DONE:
+        *t = m->u.move_done.time_us;
+        return 1;
+    case FCP_MSG_HOMED:
+        *t = m->u.homed.time_us;
+        return 1;
+    case FCP_MSG_TRIGGER_FIRED:
+        *t = m->u.trigger_fired.time_us;
+        return 1;
+    case FCP_MSG_LIMIT_HIT:
+        *t = m->u.limit_hit.time_us;
+        return 1;
+    case FCP_MSG_FAULT:
+        *t = m->u.fault.time_us;
+        return 1;
+    case FCP_MSG_WATCHDOG_EXPIRED:
+        *t = m->u.watchdog_expired.time_us;
+        return 1;
+    case FCP_MSG_QUEUE_LOW:
+        *t = m->u.queue_low.time_us;
+        return 1;
+    case FCP_MSG_STATE_CHANGED:
+        *t = m->u.state_changed.time_us;
+        return 1;
+    default:
+        return 0;
     }
 }
 
@@ -27,10 +48,17 @@ static int msg_time(const fcp_msg_t *m, uint64_t *t)
 static int rsp_state(const fcp_msg_t *m, uint8_t *s)
 {
     switch (m->id) {
-    case FCP_MSG_ACK: *s = m->u.ack.state; return 1;
-    case FCP_MSG_ERROR: *s = m->u.error.state; return 1;
-    case FCP_MSG_STATUS_RSP: *s = m->u.status_rsp.state; return 1;
-    default: return 0;
+    case FCP_MSG_ACK:
+        *s = m->u.ack.state;
+        return 1;
+    case FCP_MSG_ERROR:
+        *s = m->u.error.state;
+        return 1;
+    case FCP_MSG_STATUS_RSP:
+        *s = m->u.status_rsp.state;
+        return 1;
+    default:
+        return 0;
     }
 }
 
@@ -39,9 +67,11 @@ static void on_response(fc_gantry *g, const fcp_msg_t *m, int64_t now)
 {
     pthread_mutex_lock(&g->mu);
     unsigned s = FCP_MAX_OUTSTANDING;
-    for (unsigned i = 0; i < FCP_MAX_OUTSTANDING; i++)
-        if (g->pc.slot[i].in_use && g->pc.slot[i].seq == m->seq)
+    for (unsigned i = 0; i < FCP_MAX_OUTSTANDING; i++) {
+        if (g->pc.slot[i].in_use && g->pc.slot[i].seq == m->seq) {
             s = i;
+        }
+    }
     uint8_t attempts = s < FCP_MAX_OUTSTANDING ? g->pc.slot[s].attempts : 0;
     unsigned slot;
     if (fcp_client_match(&g->pc, m, &slot) != FCP_ERR_OK) {
@@ -51,11 +81,13 @@ static void on_response(fc_gantry *g, const fcp_msg_t *m, int64_t now)
     }
     gantry_slot *gs = &g->slot[slot];
     uint64_t dev;
-    if (attempts == 1 && msg_time(m, &dev)) /* a retransmitted request's round trip is ambiguous */
+    if (attempts == 1 && msg_time(m, &dev)) { /* a retransmitted request's round trip is ambiguous */
         fc_clocksync_add(&g->cs, &(fc_clock_sample){.host_send_us = gs->sent_us, .host_recv_us = now, .dev_us = dev});
+    }
     uint8_t st;
-    if (rsp_state(m, &st))
+    if (rsp_state(m, &st)) {
         gantry_note_state(g, st, gs->epoch);
+    }
     gantry_finish(g, slot, m->id == FCP_MSG_ERROR ? m->u.error.error : FC_OK, m);
     pthread_mutex_unlock(&g->mu);
 }
@@ -69,20 +101,23 @@ static void on_event(fc_gantry *g, const fcp_msg_t *m, int64_t now)
     g->st.events++;
     g->st.events_lost += lost;
     ev.has_time = msg_time(m, &ev.device_us);
-    if (ev.has_time)
+    if (ev.has_time) {
         ev.time_mapped = fc_clocksync_to_host(&g->cs, ev.device_us, &ev.host_us, &ev.host_bound_us) == 0;
+    }
     if (m->id == FCP_MSG_STATE_CHANGED) {
         g->state = m->u.state_changed.new_state;
         g->state_epoch++;
     } else if (m->id == FCP_MSG_MOVE_DONE) {
         g->done[(g->done_head + g->done_count) % DONE_RING] = m->u.move_done;
-        if (g->done_count < DONE_RING)
+        if (g->done_count < DONE_RING) {
             g->done_count++;
-        else
+        } else {
             g->done_head = (g->done_head + 1) % DONE_RING;
+        }
     }
-    if (lost)
+    if (lost) {
         g->status_pending = 1;
+    }
     pthread_cond_broadcast(&g->cv);
     pthread_mutex_unlock(&g->mu);
     if (lost) {
@@ -102,10 +137,11 @@ static void on_frame(fc_gantry *g, const fcp_frame_t *f, int64_t now)
         return;
     }
     const fcp_msg_info_t *mi = fcp_msg_info(m.id);
-    if (mi->dir == FCP_DIR_RESPONSE)
+    if (mi->dir == FCP_DIR_RESPONSE) {
         on_response(g, &m, now);
-    else if (mi->dir == FCP_DIR_EVENT)
+    } else if (mi->dir == FCP_DIR_EVENT) {
         on_event(g, &m, now);
+    }
 }
 
 /* Until AGAIN, not until the input is used up: a rejected candidate can leave whole frames in the decoder. */
@@ -115,9 +151,9 @@ static void feed(fc_gantry *g, const uint8_t *data, size_t len, int64_t now)
         size_t used = 0;
         fcp_frame_t f;
         e = fcp_stream_feed(&g->stream, data, len, &used, &f);
-        if (e == FCP_ERR_OK)
+        if (e == FCP_ERR_OK) {
             on_frame(g, &f, now);
-        else if (e != FCP_ERR_AGAIN && e != FCP_ERR_GARBAGE) {
+        } else if (e != FCP_ERR_AGAIN && e != FCP_ERR_GARBAGE) {
             pthread_mutex_lock(&g->mu);
             g->st.frames_bad++;
             pthread_mutex_unlock(&g->mu);
@@ -167,13 +203,16 @@ static void keepalive(fc_gantry *g, int64_t now)
         int every = wd > 0 && wd / 3 < g->heartbeat_ms ? wd / 3 : g->heartbeat_ms;
         g->next_heartbeat_us = now + (int64_t)(every > 0 ? every : 1) * 1000;
     }
-    if (ck)
+    if (ck) {
         g->next_clock_us = now + (int64_t)g->clock_sync_ms * 1000;
+    }
     pthread_mutex_unlock(&g->mu);
-    if (hb && wd >= 0)
+    if (hb && wd >= 0) {
         gantry_request_async(g, FCP_MSG_HEARTBEAT, (uint16_t)wd);
-    if (ck || (hb && wd < 0)) /* without HEARTBEAT a clock query keeps the device's watchdog fed */
+    }
+    if (ck || (hb && wd < 0)) { /* without HEARTBEAT a clock query keeps the device's watchdog fed */
         gantry_request_async(g, FCP_MSG_CLOCK_QUERY, 0);
+    }
 }
 
 /* How long the next read may block: until the next retransmission, keepalive or IO_POLL_MS. */
@@ -182,12 +221,15 @@ static int read_timeout_ms(fc_gantry *g, int64_t now)
     pthread_mutex_lock(&g->mu);
     int64_t t = now + IO_POLL_MS * 1000;
     uint64_t d = fcp_client_next_deadline(&g->pc);
-    if (d != UINT64_MAX && (int64_t)d < t)
+    if (d != UINT64_MAX && (int64_t)d < t) {
         t = (int64_t)d;
-    if (g->connected && g->heartbeat_ms > 0 && g->next_heartbeat_us < t)
+    }
+    if (g->connected && g->heartbeat_ms > 0 && g->next_heartbeat_us < t) {
         t = g->next_heartbeat_us;
-    if (g->connected && g->clock_sync_ms > 0 && g->next_clock_us < t)
+    }
+    if (g->connected && g->clock_sync_ms > 0 && g->next_clock_us < t) {
         t = g->next_clock_us;
+    }
     pthread_mutex_unlock(&g->mu);
     return t <= now ? 0 : (int)((t - now + 999) / 1000);
 }
@@ -202,8 +244,9 @@ static void on_disconnect(fc_gantry *g)
     gantry_fail_waiters(g, FC_ERR_DISCONNECTED);
     fcp_client_init(&g->pc, gantry_random_seq(), g->link_margin_us);
     fc_clocksync_reset(&g->cs);
-    if (was)
+    if (was) {
         g->st.disconnects++;
+    }
     pthread_mutex_unlock(&g->mu);
     if (was) {
         fc_gantry_event ev = {.kind = FC_EVENT_DISCONNECTED, .received_us = fc_mono_us()};
@@ -214,8 +257,9 @@ static void on_disconnect(fc_gantry *g)
 /* Reopen by serial; on success hand the re-identification to the worker. */
 static void try_reopen(fc_gantry *g)
 {
-    if (fc_transport_reopen(g->t, REOPEN_SLICE_MS) != FC_OK)
+    if (fc_transport_reopen(g->t, REOPEN_SLICE_MS) != FC_OK) {
         return;
+    }
     fcp_stream_init(&g->stream);
     pthread_mutex_lock(&g->mu);
     g->link_up = 1;
@@ -240,9 +284,9 @@ void *gantry_io_main(void *arg)
         int64_t now = fc_mono_us();
         size_t got = 0;
         int rc = fc_transport_read(g->t, buf, sizeof buf, &got, read_timeout_ms(g, now));
-        if (rc == FC_OK)
+        if (rc == FC_OK) {
             feed(g, buf, got, fc_mono_us());
-        else if (rc == FC_ERR_DISCONNECTED || rc == FC_ERR_IO) {
+        } else if (rc == FC_ERR_DISCONNECTED || rc == FC_ERR_IO) {
             on_disconnect(g);
             continue;
         }
@@ -250,8 +294,9 @@ void *gantry_io_main(void *arg)
         pthread_mutex_lock(&g->mu);
         int conn = g->connected;
         pthread_mutex_unlock(&g->mu);
-        if (conn)
+        if (conn) {
             keepalive(g, fc_mono_us());
+        }
     }
     return NULL;
 }

@@ -4,8 +4,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "device/gantry_internal.h"
 #include "common/monotime.h"
+#include "device/gantry_internal.h"
 
 void fc_gantry_options_init(fc_gantry_options *o)
 {
@@ -21,8 +21,9 @@ void fc_gantry_options_init(fc_gantry_options *o)
 /* The link margin: the option, else $FILTERCAM_LINK_MARGIN_MS, else the protocol's USB margin. */
 static uint32_t link_margin_us(const fc_gantry_options *o)
 {
-    if (o->link_margin_ms >= 0)
+    if (o->link_margin_ms >= 0) {
         return (uint32_t)o->link_margin_ms * 1000u;
+    }
     const char *env = getenv("FILTERCAM_LINK_MARGIN_MS");
     char *end;
     long ms = env ? strtol(env, &end, 10) : -1;
@@ -35,8 +36,9 @@ void gantry_emit(fc_gantry *g, const fc_gantry_event *ev)
     pthread_mutex_lock(&g->mu);
     int has_cb = g->cb != NULL;
     pthread_mutex_unlock(&g->mu);
-    if (has_cb)
+    if (has_cb) {
         fc_evq_push(&g->cbq, ev);
+    }
 }
 
 int gantry_setup_session(fc_gantry *g, fcp_status_rsp_msg_t *status)
@@ -45,20 +47,25 @@ int gantry_setup_session(fc_gantry *g, fcp_status_rsp_msg_t *status)
     fcp_msg_init(&req, FCP_MSG_IDENTIFY, 0);
     req.u.identify = (fcp_identify_msg_t){.host_major = FCP_PROTO_MAJOR, .host_minor = FCP_PROTO_MINOR};
     int rc = gantry_request(g, &req, &rsp, 1);
-    if (rc != FC_OK)
+    if (rc != FC_OK) {
         return rc;
-    if (rsp.id != FCP_MSG_IDENTIFY_RSP)
+    }
+    if (rsp.id != FCP_MSG_IDENTIFY_RSP) {
         return gantry_fail(FC_ERR_PROTOCOL, NULL, "IDENTIFY was not answered with IDENTIFY_RSP");
+    }
     char msg[256];
-    if (fcp_version_check(rsp.u.identify_rsp.proto_major, rsp.u.identify_rsp.proto_minor, msg, sizeof msg) != FCP_ERR_OK)
+    if (fcp_version_check(rsp.u.identify_rsp.proto_major, rsp.u.identify_rsp.proto_minor, msg, sizeof msg) !=
+        FCP_ERR_OK) {
         return gantry_fail(FC_ERR_VERSION, NULL, msg);
+    }
     pthread_mutex_lock(&g->mu);
     g->ident = rsp.u.identify_rsp;
     pthread_mutex_unlock(&g->mu);
     for (int i = 0; i < CLOCK_SEED_SAMPLES; i++) {
         fcp_msg_init(&req, FCP_MSG_CLOCK_QUERY, 0);
-        if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_OK)
+        if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_OK) {
             return rc;
+        }
     }
     pthread_mutex_lock(&g->mu);
     int wd = g->watchdog_ms;
@@ -66,12 +73,14 @@ int gantry_setup_session(fc_gantry *g, fcp_status_rsp_msg_t *status)
     if (wd >= 0) { /* arm the watchdog before the session is handed out (also after every reconnect) */
         fcp_msg_init(&req, FCP_MSG_HEARTBEAT, 0);
         req.u.heartbeat.timeout_ms = (uint16_t)wd;
-        if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_OK)
+        if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_OK) {
             return rc;
+        }
     }
     fcp_msg_init(&req, FCP_MSG_GET_STATUS, 0);
-    if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_OK)
+    if ((rc = gantry_request(g, &req, &rsp, 1)) != FC_OK) {
         return rc;
+    }
     int64_t now = fc_mono_us();
     pthread_mutex_lock(&g->mu);
     g->state = rsp.u.status_rsp.state;
@@ -82,8 +91,9 @@ int gantry_setup_session(fc_gantry *g, fcp_status_rsp_msg_t *status)
     g->next_clock_us = now + (int64_t)g->clock_sync_ms * 1000;
     pthread_cond_broadcast(&g->cv);
     pthread_mutex_unlock(&g->mu);
-    if (status)
+    if (status) {
         *status = rsp.u.status_rsp;
+    }
     return FC_OK;
 }
 
@@ -117,13 +127,15 @@ static void *worker_main(void *arg)
         pthread_mutex_lock(&g->mu);
         int rs = g->resync_pending, sp = g->status_pending && g->connected;
         g->resync_pending = 0;
-        if (sp)
+        if (sp) {
             g->status_pending = 0;
+        }
         fc_gantry_event_cb cb = g->cb;
         void *user = g->user;
         pthread_mutex_unlock(&g->mu);
-        if (rs)
+        if (rs) {
             resync(g);
+        }
         if (sp) {
             fcp_status_rsp_msg_t st;
             int rc = fc_gantry_get_status(g, &st); /* after an event gap: refresh the client's view of the state */
@@ -131,10 +143,12 @@ static void *worker_main(void *arg)
         }
         fc_gantry_event ev;
         int rc = fc_evq_pop(&g->cbq, &ev, IO_POLL_MS);
-        if (rc == FC_ERR_CLOSED)
+        if (rc == FC_ERR_CLOSED) {
             break;
-        if (rc == FC_OK && cb)
+        }
+        if (rc == FC_OK && cb) {
             cb(&ev, user);
+        }
     }
     return NULL;
 }
@@ -148,10 +162,12 @@ static void destroy(fc_gantry *g)
     fc_transport_wake(g->t);
     fc_evq_close(&g->cbq);
     fc_evq_close(&g->q);
-    if (g->io_started)
+    if (g->io_started) {
         pthread_join(g->io, NULL);
-    if (g->worker_started)
+    }
+    if (g->worker_started) {
         pthread_join(g->worker, NULL);
+    }
     fc_transport_close(g->t);
     fc_evq_destroy(&g->q);
     fc_evq_destroy(&g->cbq);
@@ -165,10 +181,12 @@ static void destroy(fc_gantry *g)
 static int options_from_caller(const fc_gantry_options *o, fc_gantry_options *full)
 {
     fc_gantry_options_init(full);
-    if (!o)
+    if (!o) {
         return 1;
-    if (o->size < FC_GANTRY_OPTIONS_SIZE_1_0 || o->size > sizeof *full)
+    }
+    if (o->size < FC_GANTRY_OPTIONS_SIZE_1_0 || o->size > sizeof *full) {
         return 0;
+    }
     memcpy(full, o, o->size);
     full->size = sizeof *full;
     return 1;
@@ -178,8 +196,9 @@ fc_result fc_gantry_open_transport(fc_transport *t, const fc_gantry_options *cal
 {
     fc_gantry_options full;
     const fc_gantry_options *o = &full;
-    if (!t || !out || !options_from_caller(caller, &full) || o->event_queue_len == 0 || o->heartbeat_ms < 0 || o->watchdog_ms < -1 ||
-        o->watchdog_ms > 60000 || o->clock_sync_ms < 0 || o->link_margin_ms < -1 || o->link_margin_ms > 60000) {
+    if (!t || !out || !options_from_caller(caller, &full) || o->event_queue_len == 0 || o->heartbeat_ms < 0 ||
+        o->watchdog_ms < -1 || o->watchdog_ms > 60000 || o->clock_sync_ms < 0 || o->link_margin_ms < -1 ||
+        o->link_margin_ms > 60000) {
         fc_transport_close(t);
         return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
     }
@@ -232,8 +251,9 @@ fc_result fc_gantry_open(const fc_gantry_options *caller, fc_gantry **out)
 {
     fc_gantry_options full;
     const fc_gantry_options *o = &full;
-    if (!out || !options_from_caller(caller, &full))
+    if (!out || !options_from_caller(caller, &full)) {
         return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
+    }
     fc_transport *t = NULL;
     int rc = fc_transport_open_spec(o->transport, o->serial, &t);
     if (rc != FC_OK) {
@@ -247,16 +267,19 @@ fc_result fc_gantry_open(const fc_gantry_options *caller, fc_gantry **out)
 
 fc_result fc_gantry_identify(fc_gantry *g, fcp_identify_rsp_msg_t *out)
 {
-    if (!g)
+    if (!g) {
         return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
+    }
     int rc = gantry_setup_session(g, NULL); /* a new IDENTIFY starts a new session on the device */
-    if (rc == FC_OK && out)
+    if (rc == FC_OK && out) {
         rc = fc_gantry_identity(g, out);
+    }
     return rc;
 }
 
 void fc_gantry_close(fc_gantry *g)
 {
-    if (g)
+    if (g) {
         destroy(g);
+    }
 }

@@ -2,13 +2,14 @@
 /* Session queries and waits: identity, connection, clock mapping, statistics, events, state and move completion. */
 #include <string.h>
 
-#include "device/gantry_internal.h"
 #include "common/monotime.h"
+#include "device/gantry_internal.h"
 
 fc_result fc_gantry_identity(fc_gantry *g, fcp_identify_rsp_msg_t *out)
 {
-    if (!g || !out)
+    if (!g || !out) {
         return gantry_fail(FC_ERR_INVALID_ARGUMENT, NULL, NULL);
+    }
     pthread_mutex_lock(&g->mu);
     *out = g->ident;
     pthread_mutex_unlock(&g->mu);
@@ -46,16 +47,21 @@ static int wait_for(fc_gantry *g, gantry_pred pred, const void *arg, int timeout
     int64_t deadline = fc_deadline_us(timeout_ms);
     uint32_t gen = g->interrupt_gen;
     for (;;) {
-        if (pred(g, arg))
+        if (pred(g, arg)) {
             return FC_OK;
-        if (g->interrupt_gen != gen)
+        }
+        if (g->interrupt_gen != gen) {
             return FC_ERR_INTERRUPTED;
-        if (atomic_load(&g->closing))
+        }
+        if (atomic_load(&g->closing)) {
             return FC_ERR_CLOSED;
-        if (fail_disconnected && !g->connected)
+        }
+        if (fail_disconnected && !g->connected) {
             return FC_ERR_DISCONNECTED;
-        if (fc_mono_us() >= deadline)
+        }
+        if (fc_mono_us() >= deadline) {
             return FC_ERR_AGAIN;
+        }
         fc_cond_wait_until(&g->cv, &g->mu, deadline);
     }
 }
@@ -69,11 +75,13 @@ fc_result fc_gantry_wait_connected(fc_gantry *g, int timeout_ms)
 {
     pthread_mutex_lock(&g->mu);
     int rc = wait_for(g, pred_connected, NULL, timeout_ms, 0);
-    if (rc == FC_OK && !g->connected)
+    if (rc == FC_OK && !g->connected) {
         rc = g->resync_rc;
+    }
     pthread_mutex_unlock(&g->mu);
-    if (rc == FC_ERR_AGAIN)
+    if (rc == FC_ERR_AGAIN) {
         rc = FC_ERR_TIMEOUT;
+    }
     return rc ? gantry_fail(rc, NULL, NULL) : FC_OK;
 }
 
@@ -87,8 +95,9 @@ fc_clock_estimate fc_gantry_clock(fc_gantry *g)
 
 fc_result fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *host_us, double *bound_us)
 {
-    if (!g || !host_us)
+    if (!g || !host_us) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     pthread_mutex_lock(&g->mu);
     int rc = fc_clocksync_to_host(&g->cs, device_us, host_us, bound_us);
     pthread_mutex_unlock(&g->mu);
@@ -97,8 +106,9 @@ fc_result fc_gantry_device_to_host(fc_gantry *g, uint64_t device_us, int64_t *ho
 
 fc_result fc_gantry_host_to_device(fc_gantry *g, int64_t host_us, uint64_t *device_us, double *bound_us)
 {
-    if (!g || !device_us)
+    if (!g || !device_us) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     pthread_mutex_lock(&g->mu);
     int rc = fc_clocksync_to_device(&g->cs, host_us, device_us, bound_us);
     pthread_mutex_unlock(&g->mu);
@@ -115,8 +125,9 @@ void fc_gantry_get_stats(fc_gantry *g, fc_gantry_stats *out)
 
 fc_result fc_gantry_next_event(fc_gantry *g, fc_gantry_event *ev, int timeout_ms)
 {
-    if (!g || !ev)
+    if (!g || !ev) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     return fc_evq_pop(&g->q, ev, timeout_ms);
 }
 
@@ -135,12 +146,14 @@ static int pred_state(fc_gantry *g, const void *arg)
 
 fc_result fc_gantry_wait_state(fc_gantry *g, unsigned state_mask, int timeout_ms, uint8_t *state)
 {
-    if (!g || !state_mask)
+    if (!g || !state_mask) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     pthread_mutex_lock(&g->mu);
     int rc = wait_for(g, pred_state, &state_mask, timeout_ms, 1);
-    if (state)
+    if (state) {
         *state = g->state;
+    }
     pthread_mutex_unlock(&g->mu);
     return rc;
 }
@@ -156,8 +169,9 @@ static int pred_move(fc_gantry *g, const void *arg)
     for (size_t i = g->done_count; i-- > 0;) { /* newest first */
         const fcp_move_done_msg_t *d = &g->done[(g->done_head + i) % DONE_RING];
         if (d->move_id == q->id) {
-            if (q->out)
+            if (q->out) {
                 *q->out = *d;
+            }
             return 1;
         }
     }
@@ -166,8 +180,9 @@ static int pred_move(fc_gantry *g, const void *arg)
 
 fc_result fc_gantry_wait_move(fc_gantry *g, uint16_t move_id, int timeout_ms, fcp_move_done_msg_t *out)
 {
-    if (!g)
+    if (!g) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     move_query q = {move_id, out};
     pthread_mutex_lock(&g->mu);
     int rc = wait_for(g, pred_move, &q, timeout_ms, 1);

@@ -4,10 +4,10 @@
 #include "exr/atomic_file.h"
 
 #include <errno.h>
-#include <stdatomic.h>
 #include <fcntl.h>
 #include <libgen.h>
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -46,25 +46,29 @@ fc_result fc_result_from_errno(int e)
 
 void fc_file_error(char *err, size_t errlen, const char *path, int e, const char *fmt, ...)
 {
-    if (!err || errlen == 0)
+    if (!err || errlen == 0) {
         return;
+    }
     int n = snprintf(err, errlen, "%s: ", path ? path : "(no file)");
-    if (n < 0 || (size_t)n >= errlen)
+    if (n < 0 || (size_t)n >= errlen) {
         return;
+    }
     va_list ap;
     va_start(ap, fmt);
     int m = vsnprintf(err + n, errlen - (size_t)n, fmt, ap);
     va_end(ap);
-    if (e != 0 && m >= 0 && (size_t)(n + m) < errlen)
+    if (e != 0 && m >= 0 && (size_t)(n + m) < errlen) {
         snprintf(err + n + m, errlen - (size_t)(n + m), ": %s", strerror(e));
+    }
 }
 
 /* The folder holding `path` ("." for a bare name), newly allocated. */
 static char *folder_of(const char *path)
 {
     char *copy = strdup(path);
-    if (!copy)
+    if (!copy) {
         return NULL;
+    }
     char *dir = strdup(dirname(copy));
     free(copy);
     return dir;
@@ -73,8 +77,9 @@ static char *folder_of(const char *path)
 static fc_result fsync_folder(const char *path, char *err, size_t errlen)
 {
     char *dir = folder_of(path);
-    if (!dir)
+    if (!dir) {
         return FC_ERR_NO_MEMORY;
+    }
     fc_result rc = FC_OK;
     int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     /* EINVAL: a file system that cannot sync folders (the rename is then as durable as it can be made). */
@@ -83,8 +88,9 @@ static fc_result fsync_folder(const char *path, char *err, size_t errlen)
         fc_file_error(err, errlen, dir, e, "cannot sync the folder");
         rc = fc_result_from_errno(e);
     }
-    if (fd >= 0)
+    if (fd >= 0) {
         close(fd);
+    }
     free(dir);
     return rc;
 }
@@ -121,8 +127,7 @@ fc_result fc_atomic_open(fc_atomic_file *f, const char *path, char *err, size_t 
     return FC_OK;
 }
 
-fc_result fc_atomic_pwrite(fc_atomic_file *f, const void *buf, uint64_t size, uint64_t offset, char *err,
-                           size_t errlen)
+fc_result fc_atomic_pwrite(fc_atomic_file *f, const void *buf, uint64_t size, uint64_t offset, char *err, size_t errlen)
 {
     const uint8_t *p = buf;
     while (size > 0) {
@@ -130,8 +135,9 @@ fc_result fc_atomic_pwrite(fc_atomic_file *f, const void *buf, uint64_t size, ui
         ssize_t n = injected ? -1 : pwrite(f->fd, p, size, (off_t)offset);
         if (n < 0) {
             int e = injected ? injected : errno;
-            if (e == EINTR)
+            if (e == EINTR) {
                 continue;
+            }
             fc_file_error(err, errlen, f->path, e, "write failed");
             return fc_result_from_errno(e);
         }
@@ -167,11 +173,13 @@ fc_result fc_atomic_commit(fc_atomic_file *f, char *err, size_t errlen)
 
 void fc_atomic_discard(fc_atomic_file *f)
 {
-    if (f->fd >= 0)
+    if (f->fd >= 0) {
         close(f->fd);
+    }
     f->fd = -1;
-    if (f->tmp_path)
+    if (f->tmp_path) {
         unlink(f->tmp_path);
+    }
     free(f->tmp_path);
     free(f->path);
     f->tmp_path = NULL;

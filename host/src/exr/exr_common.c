@@ -9,28 +9,40 @@ static _Thread_local fc_exr_errsink *tl_sink;
 
 void fc_exr_capture_to(fc_exr_errsink *sink)
 {
-    if (sink)
+    if (sink) {
         sink->msg[0] = '\0';
+    }
     tl_sink = sink;
 }
 
 void fc_exr_capture_error(exr_const_context_t ctxt, exr_result_t code, const char *msg)
 {
-    if (tl_sink && tl_sink->msg[0] == '\0')
+    if (tl_sink && tl_sink->msg[0] == '\0') {
         snprintf(tl_sink->msg, sizeof tl_sink->msg, "%s", msg ? msg : exr_get_default_error_message(code));
+    }
 }
 
 bool fc_exr_is_required_attr(const char *name)
 {
     /* the attributes every file must have, and the structural ones the library writes itself */
-    static const char *const reserved[] = {"channels",      "compression",        "dataWindow",
-                                           "displayWindow", "lineOrder",          "pixelAspectRatio",
-                                           "screenWindowCenter", "screenWindowWidth", "type",
-                                           "name",          "version",            "chunkCount",
+    static const char *const reserved[] = {"channels",
+                                           "compression",
+                                           "dataWindow",
+                                           "displayWindow",
+                                           "lineOrder",
+                                           "pixelAspectRatio",
+                                           "screenWindowCenter",
+                                           "screenWindowWidth",
+                                           "type",
+                                           "name",
+                                           "version",
+                                           "chunkCount",
                                            "tiles"};
-    for (size_t i = 0; i < sizeof reserved / sizeof reserved[0]; i++)
-        if (strcmp(name, reserved[i]) == 0)
+    for (size_t i = 0; i < sizeof reserved / sizeof reserved[0]; i++) {
+        if (strcmp(name, reserved[i]) == 0) {
             return true;
+        }
+    }
     return false;
 }
 

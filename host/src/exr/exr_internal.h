@@ -21,7 +21,7 @@ void fc_exr_capture_error(exr_const_context_t ctxt, exr_result_t code, const cha
 void fc_exr_capture_to(fc_exr_errsink *sink);
 
 /* The user type names of the two 64-bit vectors. */
-#define FC_EXR_INT64_VECTOR "int64Vector"
+#define FC_EXR_INT64_VECTOR  "int64Vector"
 #define FC_EXR_DOUBLE_VECTOR "doubleVector"
 
 /* A name the library manages: required attributes and the structural ones (type, name, version, ...). */

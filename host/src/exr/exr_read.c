@@ -21,8 +21,8 @@ struct fc_exr_reader {
     fc_exr_compression compression;
     const exr_attr_chlist_t *chlist;
     size_t attr_count;
-    fc_exr_attr *attrs;  /* the free attributes, decoded */
-    void **owned;        /* the decoded 64-bit vectors */
+    fc_exr_attr *attrs; /* the free attributes, decoded */
+    void **owned;       /* the decoded 64-bit vectors */
     size_t owned_count;
 };
 
@@ -34,14 +34,16 @@ static int64_t read_fn(exr_const_context_t ctxt, void *user, void *buf, uint64_t
     uint64_t done = 0;
     while (done < size) {
         ssize_t n = pread(r->fd, p + done, size - done, (off_t)(offset + done));
-        if (n < 0 && errno == EINTR)
+        if (n < 0 && errno == EINTR) {
             continue;
+        }
         if (n < 0) {
             error_cb(ctxt, EXR_ERR_READ_IO, "read failed: %s", strerror(errno));
             return -1;
         }
-        if (n == 0)
+        if (n == 0) {
             break; /* end of file: the library reports the short read */
+        }
         done += (uint64_t)n;
     }
     return (int64_t)done;
@@ -76,15 +78,17 @@ static fc_exr_compression from_core_compression(exr_compression_t c, bool *known
 static fc_result decode_vector64(fc_exr_reader *r, const exr_attribute_t *a, fc_exr_attr *out)
 {
     const exr_attr_opaquedata_t *o = a->opaque;
-    if (o->size % 8 != 0)
+    if (o->size % 8 != 0) {
         return FC_ERR_FORMAT;
+    }
     size_t n = (size_t)o->size / 8;
     uint64_t *vals = malloc(n * 8 + 8);
     void **owned = realloc(r->owned, (r->owned_count + 1) * sizeof *owned);
     if (!vals || !owned) {
         free(vals);
-        if (owned)
+        if (owned) {
             r->owned = owned;
+        }
         return FC_ERR_NO_MEMORY;
     }
     r->owned = owned;
@@ -92,8 +96,9 @@ static fc_result decode_vector64(fc_exr_reader *r, const exr_attribute_t *a, fc_
     const uint8_t *b = o->packed_data;
     for (size_t i = 0; i < n; i++) {
         uint64_t v = 0;
-        for (int k = 0; k < 8; k++)
+        for (int k = 0; k < 8; k++) {
             v |= (uint64_t)b[i * 8 + (size_t)k] << (8 * k);
+        }
         vals[i] = v;
     }
     out->count = (int32_t)n;
@@ -138,8 +143,9 @@ static fc_result decode_attr(fc_exr_reader *r, const exr_attribute_t *a, fc_exr_
         out->value.floats = a->floatvector->arr;
         return FC_OK;
     case EXR_ATTR_OPAQUE:
-        if (strcmp(a->type_name, FC_EXR_INT64_VECTOR) == 0 || strcmp(a->type_name, FC_EXR_DOUBLE_VECTOR) == 0)
+        if (strcmp(a->type_name, FC_EXR_INT64_VECTOR) == 0 || strcmp(a->type_name, FC_EXR_DOUBLE_VECTOR) == 0) {
             return decode_vector64(r, a, out);
+        }
         return FC_ERR_UNSUPPORTED;
     default:
         return FC_ERR_UNSUPPORTED;
@@ -160,7 +166,8 @@ static fc_result load_header(fc_exr_reader *r, char *err, size_t errlen)
     }
     if (exr_get_data_window(r->ctx, 0, &dw) != EXR_ERR_SUCCESS || exr_get_channels(r->ctx, 0, &r->chlist) ||
         exr_get_compression(r->ctx, 0, &comp) != EXR_ERR_SUCCESS) {
-        fc_file_error(err, errlen, r->path, 0, "incomplete header: %s", fc_exr_reason(&r->sink, EXR_ERR_MISSING_REQ_ATTR));
+        fc_file_error(err, errlen, r->path, 0, "incomplete header: %s",
+                      fc_exr_reason(&r->sink, EXR_ERR_MISSING_REQ_ATTR));
         return FC_ERR_FORMAT;
     }
     r->x0 = dw.min.x;
@@ -172,32 +179,40 @@ static fc_result load_header(fc_exr_reader *r, char *err, size_t errlen)
     for (int i = 0; i < r->chlist->num_channels; i++) {
         const exr_attr_chlist_entry_t *c = &r->chlist->entries[i];
         if (c->x_sampling != 1 || c->y_sampling != 1) {
-            fc_file_error(err, errlen, r->path, 0, "channel \"%s\" is subsampled (%dx%d); only full-resolution "
-                          "channels are read", c->name.str, (int)c->x_sampling, (int)c->y_sampling);
+            fc_file_error(err, errlen, r->path, 0,
+                          "channel \"%s\" is subsampled (%dx%d); only full-resolution "
+                          "channels are read",
+                          c->name.str, (int)c->x_sampling, (int)c->y_sampling);
             return FC_ERR_FORMAT;
         }
     }
     int32_t n = 0;
-    if (exr_get_attribute_count(r->ctx, 0, &n) != EXR_ERR_SUCCESS || n < 0)
+    if (exr_get_attribute_count(r->ctx, 0, &n) != EXR_ERR_SUCCESS || n < 0) {
         return FC_ERR_FORMAT;
+    }
     r->attrs = calloc((size_t)n + 1, sizeof *r->attrs);
-    if (!r->attrs)
+    if (!r->attrs) {
         return FC_ERR_NO_MEMORY;
+    }
     for (int32_t i = 0; i < n; i++) {
         const exr_attribute_t *a = NULL;
-        if (exr_get_attribute_by_index(r->ctx, 0, EXR_ATTR_LIST_FILE_ORDER, i, &a) != EXR_ERR_SUCCESS)
+        if (exr_get_attribute_by_index(r->ctx, 0, EXR_ATTR_LIST_FILE_ORDER, i, &a) != EXR_ERR_SUCCESS) {
             return FC_ERR_FORMAT;
-        if (fc_exr_is_required_attr(a->name))
+        }
+        if (fc_exr_is_required_attr(a->name)) {
             continue;
+        }
         fc_result rc = decode_attr(r, a, &r->attrs[r->attr_count]);
         if (rc == FC_ERR_FORMAT) {
             fc_file_error(err, errlen, r->path, 0, "attribute \"%s\" of type %s is malformed", a->name, a->type_name);
             return rc;
         }
-        if (rc == FC_ERR_NO_MEMORY)
+        if (rc == FC_ERR_NO_MEMORY) {
             return rc;
-        if (rc == FC_OK)
+        }
+        if (rc == FC_OK) {
             r->attr_count++;
+        }
         /* Attributes of other types stay in the file and are not listed: this interface cannot describe them. */
     }
     return FC_OK;
@@ -205,17 +220,19 @@ static fc_result load_header(fc_exr_reader *r, char *err, size_t errlen)
 
 fc_result fc_exr_open(const char *path, fc_exr_reader **out, char *err, size_t errlen)
 {
-    if (err && errlen)
+    if (err && errlen) {
         err[0] = '\0';
-    if (!path || !out)
+    }
+    if (!path || !out) {
         return FC_ERR_NULL_ARGUMENT;
+    }
     *out = NULL;
     fc_exr_reader *r = calloc(1, sizeof *r);
     if (!r || !(r->path = strdup(path))) {
         free(r);
         return FC_ERR_NO_MEMORY;
     }
-        r->fd = open(path, O_RDONLY | O_CLOEXEC);
+    r->fd = open(path, O_RDONLY | O_CLOEXEC);
     struct stat st;
     if (r->fd < 0 || fstat(r->fd, &st) != 0) {
         int e = errno;
@@ -253,24 +270,40 @@ fc_result fc_exr_open(const char *path, fc_exr_reader **out, char *err, size_t e
 
 void fc_exr_close(fc_exr_reader *r)
 {
-    if (!r)
+    if (!r) {
         return;
-    if (r->ctx)
+    }
+    if (r->ctx) {
         exr_finish(&r->ctx);
-    if (r->fd >= 0)
+    }
+    if (r->fd >= 0) {
         close(r->fd);
-    for (size_t i = 0; i < r->owned_count; i++)
+    }
+    for (size_t i = 0; i < r->owned_count; i++) {
         free(r->owned[i]);
+    }
     free(r->owned);
     free(r->attrs);
     free(r->path);
     free(r);
 }
 
-int32_t fc_exr_width(const fc_exr_reader *r) { return r->width; }
-int32_t fc_exr_height(const fc_exr_reader *r) { return r->height; }
-fc_exr_compression fc_exr_compression_of(const fc_exr_reader *r) { return r->compression; }
-size_t fc_exr_channel_count(const fc_exr_reader *r) { return (size_t)r->chlist->num_channels; }
+int32_t fc_exr_width(const fc_exr_reader *r)
+{
+    return r->width;
+}
+int32_t fc_exr_height(const fc_exr_reader *r)
+{
+    return r->height;
+}
+fc_exr_compression fc_exr_compression_of(const fc_exr_reader *r)
+{
+    return r->compression;
+}
+size_t fc_exr_channel_count(const fc_exr_reader *r)
+{
+    return (size_t)r->chlist->num_channels;
+}
 
 static fc_exr_type type_of(exr_pixel_type_t t)
 {
@@ -279,34 +312,41 @@ static fc_exr_type type_of(exr_pixel_type_t t)
 
 fc_result fc_exr_channel_at(const fc_exr_reader *r, size_t index, const char **name, fc_exr_type *type)
 {
-    if (index >= fc_exr_channel_count(r))
+    if (index >= fc_exr_channel_count(r)) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     *name = r->chlist->entries[index].name.str;
     *type = type_of(r->chlist->entries[index].pixel_type);
     return FC_OK;
 }
 
-size_t fc_exr_attr_count(const fc_exr_reader *r) { return r->attr_count; }
+size_t fc_exr_attr_count(const fc_exr_reader *r)
+{
+    return r->attr_count;
+}
 
 fc_result fc_exr_attr_at(const fc_exr_reader *r, size_t index, fc_exr_attr *out)
 {
-    if (index >= r->attr_count)
+    if (index >= r->attr_count) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     *out = r->attrs[index];
     return FC_OK;
 }
 
-static const char *const attr_type_names[] = {"string", "int", "double", "v2i", "floatvector", FC_EXR_INT64_VECTOR,
-                                              FC_EXR_DOUBLE_VECTOR};
+static const char *const attr_type_names[] = {
+    "string", "int", "double", "v2i", "floatvector", FC_EXR_INT64_VECTOR, FC_EXR_DOUBLE_VECTOR};
 
-fc_result fc_exr_attr_get(const fc_exr_reader *r, const char *name, fc_exr_attr_type type, fc_exr_attr *out,
-                          char *err, size_t errlen)
+fc_result fc_exr_attr_get(const fc_exr_reader *r, const char *name, fc_exr_attr_type type, fc_exr_attr *out, char *err,
+                          size_t errlen)
 {
-    if ((unsigned)type > FC_EXR_ATTR_DOUBLES)
+    if ((unsigned)type > FC_EXR_ATTR_DOUBLES) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     for (size_t i = 0; i < r->attr_count; i++) {
-        if (strcmp(r->attrs[i].name, name) != 0)
+        if (strcmp(r->attrs[i].name, name) != 0) {
             continue;
+        }
         if (r->attrs[i].type != type) {
             fc_file_error(err, errlen, r->path, 0, "attribute \"%s\" is a %s, expected a %s", name,
                           attr_type_names[r->attrs[i].type], attr_type_names[type]);
@@ -325,12 +365,15 @@ static fc_result check_request(const fc_exr_reader *r, const fc_exr_channel *cha
 {
     for (size_t i = 0; i < n; i++) {
         const fc_exr_channel *c = &channels[i];
-        if (!c->name || !c->data)
+        if (!c->name || !c->data) {
             return FC_ERR_NULL_ARGUMENT;
+        }
         int found = -1;
-        for (int k = 0; k < r->chlist->num_channels; k++)
-            if (strcmp(r->chlist->entries[k].name.str, c->name) == 0)
+        for (int k = 0; k < r->chlist->num_channels; k++) {
+            if (strcmp(r->chlist->entries[k].name.str, c->name) == 0) {
                 found = k;
+            }
+        }
         if (found < 0) {
             fc_file_error(err, errlen, r->path, 0, "channel \"%s\" is missing", c->name);
             return FC_ERR_FORMAT;
@@ -347,20 +390,24 @@ static fc_result check_request(const fc_exr_reader *r, const fc_exr_channel *cha
 
 static const fc_exr_channel *requested(const fc_exr_channel *channels, size_t n, const char *name)
 {
-    for (size_t i = 0; i < n; i++)
-        if (strcmp(channels[i].name, name) == 0)
+    for (size_t i = 0; i < n; i++) {
+        if (strcmp(channels[i].name, name) == 0) {
             return &channels[i];
+        }
+    }
     return NULL;
 }
 
 fc_result fc_exr_read(const fc_exr_reader *r, const fc_exr_channel *channels, size_t channel_count, char *err,
                       size_t errlen)
 {
-    if (err && errlen)
+    if (err && errlen) {
         err[0] = '\0';
+    }
     fc_result frc = check_request(r, channels, channel_count, err, errlen);
-    if (frc != FC_OK)
+    if (frc != FC_OK) {
         return frc;
+    }
     fc_exr_errsink sink;
     fc_exr_capture_to(&sink);
     int32_t lines = 0;
@@ -372,11 +419,13 @@ fc_result fc_exr_read(const fc_exr_reader *r, const fc_exr_channel *channels, si
     for (; rc == EXR_ERR_SUCCESS && y < r->height; y += lines) {
         exr_chunk_info_t cinfo;
         rc = exr_read_scanline_chunk_info(r->ctx, 0, r->y0 + y, &cinfo);
-        if (rc != EXR_ERR_SUCCESS)
+        if (rc != EXR_ERR_SUCCESS) {
             break;
+        }
         rc = started ? exr_decoding_update(r->ctx, 0, &cinfo, &dec) : exr_decoding_initialize(r->ctx, 0, &cinfo, &dec);
-        if (rc != EXR_ERR_SUCCESS)
+        if (rc != EXR_ERR_SUCCESS) {
             break;
+        }
         for (int16_t c = 0; c < dec.channel_count; c++) {
             exr_coding_channel_info_t *ch = &dec.channels[c];
             const fc_exr_channel *dst = requested(channels, channel_count, ch->channel_name);
@@ -394,11 +443,13 @@ fc_result fc_exr_read(const fc_exr_reader *r, const fc_exr_channel *channels, si
             rc = exr_decoding_choose_default_routines(r->ctx, 0, &dec);
             started = true;
         }
-        if (rc == EXR_ERR_SUCCESS)
+        if (rc == EXR_ERR_SUCCESS) {
             rc = exr_decoding_run(r->ctx, 0, &dec);
+        }
     }
-    if (started)
+    if (started) {
         exr_decoding_destroy(r->ctx, &dec);
+    }
     fc_exr_capture_to(NULL);
     if (rc != EXR_ERR_SUCCESS) {
         fc_file_error(err, errlen, r->path, 0, "pixel data unreadable at scanline %d (truncated or corrupt file): %s",

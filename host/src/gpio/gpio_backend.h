@@ -25,8 +25,8 @@ const char *gpio_backend_name(void);
 fc_result gpio_backend_chip_label(const char *path, char *label, size_t len);
 
 /** Open the chip at path, find the line called name, request it. err names chip and line. */
-fc_result gpio_backend_request(const char *path, const char *name, const char *consumer, gpio_mode mode,
-                               int active_low, gpio_line **out, char *err, size_t errlen);
+fc_result gpio_backend_request(const char *path, const char *name, const char *consumer, gpio_mode mode, int active_low,
+                               gpio_line **out, char *err, size_t errlen);
 
 fc_result gpio_backend_set(gpio_line *l, int active);
 fc_result gpio_backend_get(gpio_line *l, int *active);

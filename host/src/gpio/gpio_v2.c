@@ -21,12 +21,17 @@ struct gpio_line {
     unsigned int offset;
 };
 
-const char *gpio_backend_name(void) { return "libgpiod 2"; }
+const char *gpio_backend_name(void)
+{
+    return "libgpiod 2";
+}
 
 fc_result gpio_backend_chip_label(const char *path, char *label, size_t len)
 {
     struct gpiod_chip *chip = gpiod_chip_open(path);
-    if (!chip) return FC_ERR_NO_DEVICE;
+    if (!chip) {
+        return FC_ERR_NO_DEVICE;
+    }
     struct gpiod_chip_info *info = gpiod_chip_get_info(chip);
     fc_result r = FC_ERR_NO_DEVICE;
     if (info) {
@@ -48,16 +53,20 @@ static struct gpiod_line_request *request_line(struct gpiod_chip *chip, unsigned
     struct gpiod_line_request *req = NULL;
     if (s && lc && rc) {
         int ok = gpiod_line_settings_set_direction(s, mode == GPIO_MODE_OUTPUT ? GPIOD_LINE_DIRECTION_OUTPUT
-                                                                              : GPIOD_LINE_DIRECTION_INPUT) == 0;
+                                                                               : GPIOD_LINE_DIRECTION_INPUT) == 0;
         gpiod_line_settings_set_active_low(s, active_low != 0);
-        if (mode == GPIO_MODE_OUTPUT) ok = ok && gpiod_line_settings_set_output_value(s, GPIOD_LINE_VALUE_INACTIVE) == 0;
+        if (mode == GPIO_MODE_OUTPUT) {
+            ok = ok && gpiod_line_settings_set_output_value(s, GPIOD_LINE_VALUE_INACTIVE) == 0;
+        }
         if (mode == GPIO_MODE_EDGES) {
             ok = ok && gpiod_line_settings_set_edge_detection(s, GPIOD_LINE_EDGE_BOTH) == 0;
             ok = ok && gpiod_line_settings_set_event_clock(s, GPIOD_LINE_CLOCK_MONOTONIC) == 0;
         }
         ok = ok && gpiod_line_config_add_line_settings(lc, &offset, 1, s) == 0;
         gpiod_request_config_set_consumer(rc, consumer);
-        if (ok) req = gpiod_chip_request_lines(chip, rc, lc);
+        if (ok) {
+            req = gpiod_chip_request_lines(chip, rc, lc);
+        }
     } else {
         errno = ENOMEM;
     }
@@ -69,11 +78,13 @@ static struct gpiod_line_request *request_line(struct gpiod_chip *chip, unsigned
     return req;
 }
 
-fc_result gpio_backend_request(const char *path, const char *name, const char *consumer, gpio_mode mode,
-                               int active_low, gpio_line **out, char *err, size_t errlen)
+fc_result gpio_backend_request(const char *path, const char *name, const char *consumer, gpio_mode mode, int active_low,
+                               gpio_line **out, char *err, size_t errlen)
 {
     gpio_line *l = calloc(1, sizeof *l);
-    if (!l) return fc_fail(err, errlen, FC_ERR_NO_MEMORY, "no memory for a GPIO line");
+    if (!l) {
+        return fc_fail(err, errlen, FC_ERR_NO_MEMORY, "no memory for a GPIO line");
+    }
     l->chip = gpiod_chip_open(path);
     if (!l->chip) {
         const int e = errno;
@@ -117,7 +128,9 @@ fc_result gpio_backend_set(gpio_line *l, int active)
 fc_result gpio_backend_get(gpio_line *l, int *active)
 {
     const enum gpiod_line_value v = gpiod_line_request_get_value(l->req, l->offset);
-    if (v == GPIOD_LINE_VALUE_ERROR) return gpio_errno_result(errno);
+    if (v == GPIOD_LINE_VALUE_ERROR) {
+        return gpio_errno_result(errno);
+    }
     *active = v == GPIOD_LINE_VALUE_ACTIVE;
     return FC_OK;
 }
@@ -131,35 +144,51 @@ fc_result gpio_backend_read_edges(gpio_line *l, int32_t timeout_ms, fc_gpio_edge
         struct timespec ts;
         const int64_t wait_ns = gpio_deadline_left(&dl, &ts) ? (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec : -1;
         const int w = gpiod_line_request_wait_edge_events(l->req, wait_ns);
-        if (w < 0 && errno != EINTR) return gpio_errno_result(errno);
+        if (w < 0 && errno != EINTR) {
+            return gpio_errno_result(errno);
+        }
         if (w > 0) {
             while (*n < cap) {
                 const size_t want = cap - *n < EDGE_BATCH ? cap - *n : EDGE_BATCH;
                 const int got = gpiod_line_request_read_edge_events(l->req, l->events, want);
                 if (got < 0) {
-                    if (errno == EAGAIN) break; /* woken without an event */
+                    if (errno == EAGAIN) {
+                        break; /* woken without an event */
+                    }
                     return gpio_errno_result(errno);
                 }
                 for (int i = 0; i < got; ++i) {
                     struct gpiod_edge_event *ev = gpiod_edge_event_buffer_get_event(l->events, (unsigned long)i);
-                    edges[(*n)++] = (fc_gpio_edge){
-                        .timestamp_ns = gpiod_edge_event_get_timestamp_ns(ev),
-                        .rising = gpiod_edge_event_get_event_type(ev) == GPIOD_EDGE_EVENT_RISING_EDGE,
-                        .seqno = (uint32_t)gpiod_edge_event_get_line_seqno(ev)};
+                    edges[(*n)++] =
+                        (fc_gpio_edge){.timestamp_ns = gpiod_edge_event_get_timestamp_ns(ev),
+                                       .rising = gpiod_edge_event_get_event_type(ev) == GPIOD_EDGE_EVENT_RISING_EDGE,
+                                       .seqno = (uint32_t)gpiod_edge_event_get_line_seqno(ev)};
                 }
-                if ((size_t)got < want) break;
+                if ((size_t)got < want) {
+                    break;
+                }
             }
-            if (*n > 0) return FC_OK;
+            if (*n > 0) {
+                return FC_OK;
+            }
         }
-        if (gpio_deadline_passed(&dl)) return FC_OK;
+        if (gpio_deadline_passed(&dl)) {
+            return FC_OK;
+        }
     }
 }
 
 void gpio_backend_release(gpio_line *l)
 {
-    if (!l) return;
+    if (!l) {
+        return;
+    }
     gpiod_edge_event_buffer_free(l->events);
-    if (l->req) gpiod_line_request_release(l->req);
-    if (l->chip) gpiod_chip_close(l->chip);
+    if (l->req) {
+        gpiod_line_request_release(l->req);
+    }
+    if (l->chip) {
+        gpiod_chip_close(l->chip);
+    }
     free(l);
 }

@@ -18,12 +18,19 @@ void gpio_deadline_start(gpio_deadline *d, int32_t timeout_ms)
 
 int gpio_deadline_left(const gpio_deadline *d, struct timespec *ts)
 {
-    if (d->forever) return 0;
+    if (d->forever) {
+        return 0;
+    }
     int64_t left = d->end_ns - now_ns();
-    if (left < 0) left = 0;
+    if (left < 0) {
+        left = 0;
+    }
     ts->tv_sec = (time_t)(left / 1000000000);
     ts->tv_nsec = (long)(left % 1000000000);
     return 1;
 }
 
-int gpio_deadline_passed(const gpio_deadline *d) { return !d->forever && now_ns() >= d->end_ns; }
+int gpio_deadline_passed(const gpio_deadline *d)
+{
+    return !d->forever && now_ns() >= d->end_ns;
+}

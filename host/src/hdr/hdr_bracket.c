@@ -7,16 +7,23 @@
 #include <string.h>
 
 /* Quantiles from a histogram of log10 irradiance: 64 bins per decade over 1e-6 .. 1e14 e-/s (3.7 % per bin). */
-#define HIST_DECADE_LO (-6)
-#define HIST_DECADES 20
+#define HIST_DECADE_LO  (-6)
+#define HIST_DECADES    20
 #define HIST_PER_DECADE 64
-#define HIST_BINS (HIST_DECADES * HIST_PER_DECADE)
+#define HIST_BINS       (HIST_DECADES * HIST_PER_DECADE)
 
 void fc_bracket_config_default(fc_bracket_config *cfg)
 {
-    if (!cfg) return;
-    *cfg = (fc_bracket_config){.exposure_min_s = 1e-5, .exposure_max_s = 10.0, .max_frames = 8, .low = 0.02,
-                               .high = 0.8, .background = 0.0, .margin = 2.0};
+    if (!cfg) {
+        return;
+    }
+    *cfg = (fc_bracket_config){.exposure_min_s = 1e-5,
+                               .exposure_max_s = 10.0,
+                               .max_frames = 8,
+                               .low = 0.02,
+                               .high = 0.8,
+                               .background = 0.0,
+                               .margin = 2.0};
 }
 
 static int config_valid(const fc_bracket_config *cfg)
@@ -33,24 +40,37 @@ static double mean_black(const fc_calibration *cal)
     double sum = 0;
     size_t good = 0;
     for (size_t j = 0; j < n; ++j) {
-        if (cal->defect[j]) continue;
+        if (cal->defect[j]) {
+            continue;
+        }
         sum += cal->black[j];
         good++;
     }
     return good ? sum / (double)good : cal->black[0];
 }
 
-static double clamp(double v, double lo, double hi) { return v < lo ? lo : v > hi ? hi : v; }
+static double clamp(double v, double lo, double hi)
+{
+    return v < lo ? lo : v > hi ? hi : v;
+}
 
 fc_result fc_bracket_plan(const fc_calibration *cal, const fc_bracket_config *cfg, double phi_lo, double phi_hi,
                           double *times, uint32_t *n, int *covered)
 {
-    if (!cal || !cfg || !times || !n || !covered) return FC_ERR_NULL_ARGUMENT;
+    if (!cal || !cfg || !times || !n || !covered) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     fc_result r = fc_calibration_check(cal, NULL, 0);
-    if (r != FC_OK) return r;
-    if (!config_valid(cfg) || !(phi_lo > 0) || !(phi_hi >= phi_lo) || !isfinite(phi_hi)) return FC_ERR_INVALID_ARGUMENT;
+    if (r != FC_OK) {
+        return r;
+    }
+    if (!config_valid(cfg) || !(phi_lo > 0) || !(phi_hi >= phi_lo) || !isfinite(phi_hi)) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     const double range = cal->saturation - mean_black(cal);
-    if (!(range > 0)) return FC_ERR_INVALID_ARGUMENT;
+    if (!(range > 0)) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     /* Shortest: the brightest pixel's signal g·Φ·t at `high`; longest: the darkest at `low`. */
     double t_short = cfg->high * range / (cal->gain * phi_hi);
     double t_long = cfg->low * range / (cal->gain * phi_lo);
@@ -71,8 +91,9 @@ fc_result fc_bracket_plan(const fc_calibration *cal, const fc_bracket_config *cf
     if (frames == 1) {
         times[0] = t_short;
     } else {
-        for (uint32_t i = 0; i < frames; ++i)
+        for (uint32_t i = 0; i < frames; ++i) {
             times[i] = t_short * pow(t_long / t_short, (double)i / (double)(frames - 1));
+        }
     }
     *n = frames;
     return FC_OK;
@@ -81,9 +102,12 @@ fc_result fc_bracket_plan(const fc_calibration *cal, const fc_bracket_config *cf
 fc_result fc_bracket_predict(const fc_bracket_config *cfg, const float *irradiance, uint32_t width, uint32_t height,
                              size_t stride, double q, double *phi_lo, double *phi_hi)
 {
-    if (!cfg || !irradiance || !phi_lo || !phi_hi) return FC_ERR_NULL_ARGUMENT;
-    if (!config_valid(cfg) || width == 0 || height == 0 || stride < width || !(q >= 0 && q < 0.5))
+    if (!cfg || !irradiance || !phi_lo || !phi_hi) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (!config_valid(cfg) || width == 0 || height == 0 || stride < width || !(q >= 0 && q < 0.5)) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     static const double lowest = 1e-6; /* e-/s: a pixel at or below zero counts as this dim */
     uint64_t hist[HIST_BINS];
     memset(hist, 0, sizeof hist);
@@ -92,19 +116,25 @@ fc_result fc_bracket_predict(const fc_bracket_config *cfg, const float *irradian
         const float *row = irradiance + (size_t)y * stride;
         for (uint32_t x = 0; x < width; ++x) {
             const double v = row[x];
-            if (!isfinite(v)) continue;
+            if (!isfinite(v)) {
+                continue;
+            }
             const double l = (log10(fmax(v, lowest)) - HIST_DECADE_LO) * HIST_PER_DECADE;
             hist[(int)clamp(l, 0, HIST_BINS - 1)]++;
             count++;
         }
     }
-    if (count == 0) return FC_ERR_NO_SOLUTION;
+    if (count == 0) {
+        return FC_ERR_NO_SOLUTION;
+    }
     const uint64_t lo_rank = (uint64_t)(q * (double)count), hi_rank = count - 1 - lo_rank;
     uint64_t seen = 0;
     int lo_bin = -1, hi_bin = HIST_BINS - 1;
     for (int b = 0; b < HIST_BINS; ++b) {
         seen += hist[b];
-        if (lo_bin < 0 && seen > lo_rank) lo_bin = b;
+        if (lo_bin < 0 && seen > lo_rank) {
+            lo_bin = b;
+        }
         if (seen > hi_rank) {
             hi_bin = b;
             break;
@@ -121,10 +151,16 @@ fc_result fc_bracket_predict(const fc_bracket_config *cfg, const float *irradian
 fc_result fc_bracket_extend(const fc_bracket_config *cfg, const double *times, uint32_t n, const fc_hdr_stats *stats,
                             double *time, int *add)
 {
-    if (!cfg || !times || !stats || !time || !add) return FC_ERR_NULL_ARGUMENT;
-    if (!config_valid(cfg) || n == 0) return FC_ERR_INVALID_ARGUMENT;
+    if (!cfg || !times || !stats || !time || !add) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (!config_valid(cfg) || n == 0) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     *add = 0;
-    if (n >= cfg->max_frames) return FC_OK;
+    if (n >= cfg->max_frames) {
+        return FC_OK;
+    }
     double shortest = times[0], longest = times[0];
     for (uint32_t i = 1; i < n; ++i) {
         shortest = fmin(shortest, times[i]);

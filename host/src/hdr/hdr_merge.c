@@ -11,17 +11,22 @@
 #include "hdr_merge_kernel.h"
 #include "optics/parallel.h"
 
-#define ROWS_PER_ITEM 8
+#define ROWS_PER_ITEM       8
 /* An output image larger than this (a typical last-level cache) is written with streaming stores. */
 #define STREAM_OUTPUT_BYTES ((size_t)32 << 20)
 
 void fc_hdr_options_default(fc_hdr_options *opt)
 {
-    if (!opt) return;
+    if (!opt) {
+        return;
+    }
     *opt = (fc_hdr_options){.threads = 1, .refinements = 1, .saturation_sigmas = 3.0, .well_exposed_low = 0.02};
 }
 
-static inline float max_f(float a, float b) { return a > b ? a : b; } /* finite values: no libm call */
+static inline float max_f(float a, float b)
+{
+    return a > b ? a : b;
+} /* finite values: no libm call */
 
 /* s_max for a pixel with room = saturation − black: a predicted signal s keeps k σ of headroom, room − s >
  * k·sqrt(g·s + σ_R²), exactly when s < s_max (the left side falls with s). With u = room − s_max,
@@ -36,9 +41,9 @@ static inline float clear_limit(float room, const hdr_merge_job *job)
 /* The portable kernel (any CPU; also the tail of the AVX2 kernel's rows), the same arithmetic as
  * hdr_merge_avx2.c with exact divisions: masks, not branches, and restrict pointers, so that the compiler
  * vectorises the loops for the baseline instruction set. */
-__attribute__((noinline)) static void refine_frame(uint32_t len, float t, float r2_over_t, const float *restrict ym, const float *restrict tm,
-                         const float *restrict grate, const float *restrict tmax, float *restrict num,
-                         float *restrict den)
+__attribute__((noinline)) static void refine_frame(uint32_t len, float t, float r2_over_t, const float *restrict ym,
+                                                   const float *restrict tm, const float *restrict grate,
+                                                   const float *restrict tmax, float *restrict num, float *restrict den)
 {
     for (uint32_t k = 0; k < len; ++k) {
         const float keep = (float)((t < tmax[k]) | (den[k] == 0));
@@ -107,12 +112,15 @@ void hdr_merge_block_portable(const hdr_merge_job *job, uint32_t y, uint32_t x0,
 
     float *irr = job->irr + (size_t)y * job->out_stride + x0;
     float *var = job->var ? job->var + (size_t)y * job->out_stride + x0 : NULL;
-    for (uint32_t k = 0; k < len; ++k) irr[k] = (defect[k] == 0) & (den[k] > 0) ? phi[k] : NAN;
-    if (var)
+    for (uint32_t k = 0; k < len; ++k) {
+        irr[k] = (defect[k] == 0) & (den[k] > 0) ? phi[k] : NAN;
+    }
+    if (var) {
         for (uint32_t k = 0; k < len; ++k) {
             const float v_out = 1.0f / (ga[k] * ga[k] * (den[k] > 0 ? den[k] : 1.0f));
             var[k] = (defect[k] == 0) & (den[k] > 0) ? v_out : INFINITY;
         }
+    }
     /* Statistics as branch-free sums over the block (the loop vectorises), added once. */
     uint32_t n_def = 0, n_sat = 0, n_under = 0;
     for (uint32_t k = 0; k < len; ++k) {
@@ -131,11 +139,16 @@ void hdr_merge_block_portable(const hdr_merge_job *job, uint32_t y, uint32_t x0,
 static hdr_block_fn block_kernel(fc_hdr_kernel which)
 {
     static int avx2 = -1; /* the CPU's answer, asked once (benign race: every thread stores the same value) */
-    if (__atomic_load_n(&avx2, __ATOMIC_RELAXED) < 0)
+    if (__atomic_load_n(&avx2, __ATOMIC_RELAXED) < 0) {
         __atomic_store_n(&avx2, hdr_merge_block_avx2 != NULL && hdr_cpu_has_avx2_fma(), __ATOMIC_RELAXED);
+    }
     const int have = __atomic_load_n(&avx2, __ATOMIC_RELAXED);
-    if (which == FC_HDR_KERNEL_PORTABLE) return hdr_merge_block_portable;
-    if (which == FC_HDR_KERNEL_AVX2) return have ? hdr_merge_block_avx2 : NULL;
+    if (which == FC_HDR_KERNEL_PORTABLE) {
+        return hdr_merge_block_portable;
+    }
+    if (which == FC_HDR_KERNEL_AVX2) {
+        return have ? hdr_merge_block_avx2 : NULL;
+    }
     return have ? hdr_merge_block_avx2 : hdr_merge_block_portable;
 }
 
@@ -160,42 +173,58 @@ static fc_result check_inputs(const fc_calibration *cal, const fc_hdr_frame *fra
                               const fc_hdr_options *opt, size_t out_stride, char *err, size_t errlen)
 {
     fc_result r = fc_calibration_check(cal, err, errlen);
-    if (r != FC_OK) return r;
-    if (n == 0 || n > FC_HDR_MAX_FRAMES)
+    if (r != FC_OK) {
+        return r;
+    }
+    if (n == 0 || n > FC_HDR_MAX_FRAMES) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "%u frames given, a merge takes 1..%d", n,
                        FC_HDR_MAX_FRAMES);
-    if (out_stride < cal->width)
-        return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "output stride %zu is less than the width %u",
-                       out_stride, cal->width);
+    }
+    if (out_stride < cal->width) {
+        return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "output stride %zu is less than the width %u", out_stride,
+                       cal->width);
+    }
     for (uint32_t i = 0; i < n; ++i) {
-        if (!frames[i].data) return fc_fail(err, errlen, FC_ERR_NULL_ARGUMENT, "frame %u has no data", i);
-        if (frames[i].stride < cal->width)
+        if (!frames[i].data) {
+            return fc_fail(err, errlen, FC_ERR_NULL_ARGUMENT, "frame %u has no data", i);
+        }
+        if (frames[i].stride < cal->width) {
             return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "frame %u: stride %zu is less than the width %u", i,
                            frames[i].stride, cal->width);
-        if (!(frames[i].exposure_s > 0) || !isfinite(frames[i].exposure_s))
+        }
+        if (!(frames[i].exposure_s > 0) || !isfinite(frames[i].exposure_s)) {
             return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "frame %u: exposure %g s must be positive", i,
                            frames[i].exposure_s);
+        }
     }
-    if (opt->kernel > FC_HDR_KERNEL_AVX2)
+    if (opt->kernel > FC_HDR_KERNEL_AVX2) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "unknown merge kernel %d", (int)opt->kernel);
-    if (!block_kernel(opt->kernel))
-        return fc_fail(err, errlen, FC_ERR_UNSUPPORTED, "the AVX2/FMA merge kernel needs an x86-64 CPU with AVX2 "
-                                                        "and FMA and a build for x86-64; use the portable or auto kernel");
+    }
+    if (!block_kernel(opt->kernel)) {
+        return fc_fail(err, errlen, FC_ERR_UNSUPPORTED,
+                       "the AVX2/FMA merge kernel needs an x86-64 CPU with AVX2 "
+                       "and FMA and a build for x86-64; use the portable or auto kernel");
+    }
     if (opt->threads < 1 || opt->threads > 256 || opt->refinements < 1 || opt->refinements > 8 ||
         !(opt->saturation_sigmas >= 0) || !(opt->background >= 0) ||
-        !(opt->well_exposed_low > 0 && opt->well_exposed_low < 1))
+        !(opt->well_exposed_low > 0 && opt->well_exposed_low < 1)) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT,
                        "merge options out of range (threads 1..256, refinements 1..8, saturation_sigmas >= 0, "
                        "background >= 0, well_exposed_low in (0, 1))");
+    }
     if (opt->response) {
         /* Every code must index the table: check the frames once rather than in the inner loop. */
-        for (uint32_t i = 0; i < n; ++i)
-            for (uint32_t y = 0; y < cal->height; ++y)
-                for (uint32_t x = 0; x < cal->width; ++x)
-                    if (frames[i].data[(size_t)y * frames[i].stride + x] >= opt->response_size)
+        for (uint32_t i = 0; i < n; ++i) {
+            for (uint32_t y = 0; y < cal->height; ++y) {
+                for (uint32_t x = 0; x < cal->width; ++x) {
+                    if (frames[i].data[(size_t)y * frames[i].stride + x] >= opt->response_size) {
                         return fc_fail(err, errlen, FC_ERR_FORMAT,
-                                       "frame %u pixel (%u, %u): code %u is outside the response table (%u entries)",
-                                       i, x, y, frames[i].data[(size_t)y * frames[i].stride + x], opt->response_size);
+                                       "frame %u pixel (%u, %u): code %u is outside the response table (%u entries)", i,
+                                       x, y, frames[i].data[(size_t)y * frames[i].stride + x], opt->response_size);
+                    }
+                }
+            }
+        }
     }
     return FC_OK;
 }
@@ -204,23 +233,39 @@ fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, ui
                        float *irradiance, float *variance, size_t out_stride, fc_hdr_stats *stats, char *err,
                        size_t errlen)
 {
-    if (!cal || !frames || !irradiance)
+    if (!cal || !frames || !irradiance) {
         return fc_fail(err, errlen, FC_ERR_NULL_ARGUMENT, "calibration, frames and irradiance are required");
+    }
     fc_hdr_options defaults;
     fc_hdr_options_default(&defaults);
-    if (!opt) opt = &defaults;
+    if (!opt) {
+        opt = &defaults;
+    }
     fc_result r = check_inputs(cal, frames, n, opt, out_stride, err, errlen);
-    if (r != FC_OK) return r;
+    if (r != FC_OK) {
+        return r;
+    }
 
     const int64_t items = (cal->height + ROWS_PER_ITEM - 1) / ROWS_PER_ITEM;
     fc_hdr_stats *item_stats = malloc((size_t)items * sizeof *item_stats);
-    if (!item_stats) return fc_fail(err, errlen, FC_ERR_NO_MEMORY, "no memory for %lld row blocks", (long long)items);
-    hdr_merge_job job = {.cal = cal, .frames = frames, .n = n, .opt = opt, .irr = irradiance, .var = variance,
-                         .out_stride = out_stride, .item_stats = item_stats, .kernel = block_kernel(opt->kernel),
-                         .g = (float)cal->gain, .r2 = (float)(cal->read_noise * cal->read_noise) + 1e-6f,
+    if (!item_stats) {
+        return fc_fail(err, errlen, FC_ERR_NO_MEMORY, "no memory for %lld row blocks", (long long)items);
+    }
+    hdr_merge_job job = {.cal = cal,
+                         .frames = frames,
+                         .n = n,
+                         .opt = opt,
+                         .irr = irradiance,
+                         .var = variance,
+                         .out_stride = out_stride,
+                         .item_stats = item_stats,
+                         .kernel = block_kernel(opt->kernel),
+                         .g = (float)cal->gain,
+                         .r2 = (float)(cal->read_noise * cal->read_noise) + 1e-6f,
                          .sat = (float)cal->saturation,
                          .k2 = (float)(opt->saturation_sigmas * opt->saturation_sigmas),
-                         .low = (float)opt->well_exposed_low, .background = (float)opt->background,
+                         .low = (float)opt->well_exposed_low,
+                         .background = (float)opt->background,
                          .stream_outputs = (size_t)cal->width * cal->height * sizeof(float) > STREAM_OUTPUT_BYTES};
     for (uint32_t i = 0; i < n; ++i) {
         job.t[i] = (float)frames[i].exposure_s;
@@ -244,6 +289,8 @@ fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, ui
         total.underexposed += item_stats[i].underexposed;
     }
     free(item_stats);
-    if (stats) *stats = total;
+    if (stats) {
+        *stats = total;
+    }
     return FC_OK;
 }

@@ -23,18 +23,28 @@ static double hat(uint32_t z, uint32_t levels)
 fc_result fc_hdr_response_recover(const uint16_t *const *codes, const double *exposures, uint32_t n, uint32_t pixels,
                                   uint32_t levels, double lambda, double *curve, char *err, size_t errlen)
 {
-    if (!codes || !exposures || !curve) return fc_fail(err, errlen, FC_ERR_NULL_ARGUMENT, "codes, exposures, curve");
-    if (n < 2 || pixels == 0 || levels < 4 || levels > RESPONSE_MAX_LEVELS || !(lambda >= 0))
-        return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT,
-                       "response recovery needs >= 2 frames, >= 1 sample, 4..%d levels, lambda >= 0 (got %u, %u, %u, %g)",
-                       RESPONSE_MAX_LEVELS, n, pixels, levels, lambda);
+    if (!codes || !exposures || !curve) {
+        return fc_fail(err, errlen, FC_ERR_NULL_ARGUMENT, "codes, exposures, curve");
+    }
+    if (n < 2 || pixels == 0 || levels < 4 || levels > RESPONSE_MAX_LEVELS || !(lambda >= 0)) {
+        return fc_fail(
+            err, errlen, FC_ERR_INVALID_ARGUMENT,
+            "response recovery needs >= 2 frames, >= 1 sample, 4..%d levels, lambda >= 0 (got %u, %u, %u, %g)",
+            RESPONSE_MAX_LEVELS, n, pixels, levels, lambda);
+    }
     for (uint32_t i = 0; i < n; ++i) {
-        if (!codes[i]) return fc_fail(err, errlen, FC_ERR_NULL_ARGUMENT, "frame %u has no codes", i);
-        if (!(exposures[i] > 0)) return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "exposure %u must be > 0", i);
-        for (uint32_t k = 0; k < pixels; ++k)
-            if (codes[i][k] >= levels)
+        if (!codes[i]) {
+            return fc_fail(err, errlen, FC_ERR_NULL_ARGUMENT, "frame %u has no codes", i);
+        }
+        if (!(exposures[i] > 0)) {
+            return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "exposure %u must be > 0", i);
+        }
+        for (uint32_t k = 0; k < pixels; ++k) {
+            if (codes[i][k] >= levels) {
                 return fc_fail(err, errlen, FC_ERR_FORMAT, "frame %u sample %u: code %u >= %u levels", i, k,
                                codes[i][k], levels);
+            }
+        }
     }
     const size_t L = levels;
     double *gm = calloc(L * L, sizeof *gm);
@@ -55,7 +65,9 @@ fc_result fc_hdr_response_recover(const uint16_t *const *codes, const double *ex
             e += w2;
             rhs_e -= w2 * lt;
         }
-        if (e == 0) continue; /* every sample at the ends of the range: no information about E_k */
+        if (e == 0) {
+            continue; /* every sample at the ends of the range: no information about E_k */
+        }
         for (uint32_t i = 0; i < n; ++i) {
             const double wi = hat(codes[i][k], levels), wi2 = wi * wi;
             rhs[codes[i][k]] += wi2 * rhs_e / e;
@@ -69,8 +81,11 @@ fc_result fc_hdr_response_recover(const uint16_t *const *codes, const double *ex
     for (size_t z = 1; z + 1 < L; ++z) {
         const double s = lambda * hat((uint32_t)z, levels), s2 = s * s;
         const double c[3] = {1.0, -2.0, 1.0};
-        for (int p = 0; p < 3; ++p)
-            for (int q = 0; q < 3; ++q) gm[(z - 1 + (size_t)p) * L + (z - 1 + (size_t)q)] += s2 * c[p] * c[q];
+        for (int p = 0; p < 3; ++p) {
+            for (int q = 0; q < 3; ++q) {
+                gm[(z - 1 + (size_t)p) * L + (z - 1 + (size_t)q)] += s2 * c[p] * c[q];
+            }
+        }
     }
     gm[(L / 2) * L + L / 2] += 1.0;
     fc_result r = FC_OK;
@@ -80,7 +95,9 @@ fc_result fc_hdr_response_recover(const uint16_t *const *codes, const double *ex
     } else {
         linalg_forward(gm, (int)L, rhs);
         linalg_backward_t(gm, (int)L, rhs);
-        for (size_t z = 0; z < L; ++z) curve[z] = rhs[z];
+        for (size_t z = 0; z < L; ++z) {
+            curve[z] = rhs[z];
+        }
     }
     free(gm);
     free(rhs);
@@ -89,11 +106,18 @@ fc_result fc_hdr_response_recover(const uint16_t *const *codes, const double *ex
 
 fc_result fc_hdr_response_table(const double *curve, uint32_t levels, uint32_t black, uint32_t white, float *table)
 {
-    if (!curve || !table) return FC_ERR_NULL_ARGUMENT;
-    if (levels < 2 || black >= white || white >= levels) return FC_ERR_INVALID_ARGUMENT;
+    if (!curve || !table) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (levels < 2 || black >= white || white >= levels) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     const double e0 = exp(curve[black]), e1 = exp(curve[white]);
-    if (!(e1 > e0)) return FC_ERR_NUMERICAL; /* the curve must increase between black and white */
-    for (uint32_t z = 0; z < levels; ++z)
+    if (!(e1 > e0)) {
+        return FC_ERR_NUMERICAL; /* the curve must increase between black and white */
+    }
+    for (uint32_t z = 0; z < levels; ++z) {
         table[z] = (float)(black + (double)(white - black) * (exp(curve[z]) - e0) / (e1 - e0));
+    }
     return FC_OK;
 }

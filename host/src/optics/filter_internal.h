@@ -9,13 +9,22 @@
 #include "filtercam/basis.h"
 
 /** Zero every field (and every coefficient) of f. */
-static inline void filter_clear(fc_filter1d *f) { memset(f, 0, sizeof *f); }
+static inline void filter_clear(fc_filter1d *f)
+{
+    memset(f, 0, sizeof *f);
+}
 
 /** Knot p of f (p = 0..npieces). */
-static inline double filter_knot(const fc_filter1d *f, int32_t p) { return f->x0 + (double)p * f->step; }
+static inline double filter_knot(const fc_filter1d *f, int32_t p)
+{
+    return f->x0 + (double)p * f->step;
+}
 
 /** Right end of the support of f. */
-static inline double filter_end(const fc_filter1d *f) { return filter_knot(f, f->npieces); }
+static inline double filter_end(const fc_filter1d *f)
+{
+    return filter_knot(f, f->npieces);
+}
 
 /** ∫ f(x)·g(x − shift) dx by Gauss–Legendre on every interval between merged knots (exact up to rounding). */
 double filter_product_integral(const fc_filter1d *f, const fc_filter1d *g, double shift);

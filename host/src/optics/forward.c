@@ -38,9 +38,11 @@ static double pixel_rule(const fc_head_ctx *h, const fc_source *src, const doubl
     const double cs = 0.5 * (r[0] + r[1]), hs = 0.5 * (r[1] - r[0]);
     const double ct = 0.5 * (r[2] + r[3]), ht = 0.5 * (r[3] - r[2]);
     double sum = 0.0;
-    for (int32_t i = 0; i < q->n; ++i)
-        for (int32_t j = 0; j < q->n; ++j)
+    for (int32_t i = 0; i < q->n; ++i) {
+        for (int32_t j = 0; j < q->n; ++j) {
             sum += q->w[i] * q->w[j] * extended_irradiance(h, src, cs + hs * q->x[i], ct + ht * q->x[j]);
+        }
+    }
     return sum * hs * ht;
 }
 
@@ -51,10 +53,16 @@ static double pixel_adaptive(const fc_head_ctx *h, const fc_source *src, const d
     const double ms = 0.5 * (r[0] + r[1]), mt = 0.5 * (r[2] + r[3]);
     const double q[4][4] = {{r[0], ms, r[2], mt}, {ms, r[1], r[2], mt}, {r[0], ms, mt, r[3]}, {ms, r[1], mt, r[3]}};
     double part[4], sum = 0.0;
-    for (int k = 0; k < 4; ++k) sum += part[k] = pixel_rule(h, src, q[k]);
-    if (depth >= PIXEL_MAX_DEPTH || depth >= h->opt.max_depth || fabs(sum - whole) <= tol_abs) return sum;
+    for (int k = 0; k < 4; ++k) {
+        sum += part[k] = pixel_rule(h, src, q[k]);
+    }
+    if (depth >= PIXEL_MAX_DEPTH || depth >= h->opt.max_depth || fabs(sum - whole) <= tol_abs) {
+        return sum;
+    }
     sum = 0.0;
-    for (int k = 0; k < 4; ++k) sum += pixel_adaptive(h, src, q[k], part[k], 0.25 * tol_abs, depth + 1);
+    for (int k = 0; k < 4; ++k) {
+        sum += pixel_adaptive(h, src, q[k], part[k], 0.25 * tol_abs, depth + 1);
+    }
     return sum;
 }
 
@@ -64,18 +72,25 @@ static double leaf_pixel(const fc_head_ctx *h, const fc_source *src, const doubl
     const double area = (r[1] - r[0]) * (r[3] - r[2]);
     const double sc = 0.5 * (r[0] + r[1]), tc = 0.5 * (r[2] + r[3]);
     const int average = h->opt.pixel == FC_PIXEL_AVERAGE;
-    if (src->kind == FC_SOURCE_POINT)
+    if (src->kind == FC_SOURCE_POINT) {
         return average ? point_pixel_average(h, src, r) : point_irradiance(h, src, sc, tc);
+    }
     if (h->pinhole) {
-        if (average) return extended_pinhole_average(h, src, r);
+        if (average) {
+            return extended_pinhole_average(h, src, r);
+        }
         const double d = h->g.d, a = sc / d, b = tc / d, c2 = 1.0 / (1.0 + a * a + b * b);
         double l = 0.0;
         (void)fc_source_radiance(src, h->xm, h->yn, a, b, &l);
         return c2 * c2 / (d * d) * l;
     }
-    if (!average) return extended_irradiance(h, src, sc, tc);
+    if (!average) {
+        return extended_irradiance(h, src, sc, tc);
+    }
     const double whole = pixel_rule(h, src, r);
-    if (!(h->opt.tol > 0.0)) return whole / area;
+    if (!(h->opt.tol > 0.0)) {
+        return whole / area;
+    }
     return pixel_adaptive(h, src, r, whole, h->opt.tol * fabs(whole), 1) / area;
 }
 
@@ -83,7 +98,9 @@ static double pixel_value(const fc_head_ctx *h, const double r[4])
 {
     double sum = 0.0;
     for (size_t k = 0; k < h->nleaves; ++k) {
-        if (h->leaves[k].w == 0.0) continue;
+        if (h->leaves[k].w == 0.0) {
+            continue;
+        }
         sum += h->leaves[k].w * leaf_pixel(h, h->leaves[k].src, r);
     }
     return sum;
@@ -92,9 +109,14 @@ static double pixel_value(const fc_head_ctx *h, const double r[4])
 /* A point source behind a pinhole is a delta on the sensor: only pixel averages exist. */
 static fc_result check_pinhole_points(const fc_head_ctx *h, int centre)
 {
-    if (!h->pinhole || !centre) return FC_OK;
-    for (size_t k = 0; k < h->nleaves; ++k)
-        if (h->leaves[k].src->kind == FC_SOURCE_POINT) return FC_ERR_UNSUPPORTED;
+    if (!h->pinhole || !centre) {
+        return FC_OK;
+    }
+    for (size_t k = 0; k < h->nleaves; ++k) {
+        if (h->leaves[k].src->kind == FC_SOURCE_POINT) {
+            return FC_ERR_UNSUPPORTED;
+        }
+    }
     return FC_OK;
 }
 
@@ -102,12 +124,20 @@ fc_result fc_forward_irradiance_at(const fc_source *src, const fc_scan_geometry 
                                    const fc_head_filter *filter, const fc_forward_options *opt, double s, double t,
                                    double *irradiance)
 {
-    if (!irradiance) return FC_ERR_NULL_ARGUMENT;
+    if (!irradiance) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     fc_head_ctx h;
     fc_result r = head_ctx_init(&h, src, geom, m, n, filter, opt);
-    if (r == FC_OK) r = check_pinhole_points(&h, 1);
-    if (r != FC_OK) return r;
-    if (!isfinite(s) || !isfinite(t)) return FC_ERR_INVALID_ARGUMENT;
+    if (r == FC_OK) {
+        r = check_pinhole_points(&h, 1);
+    }
+    if (r != FC_OK) {
+        return r;
+    }
+    if (!isfinite(s) || !isfinite(t)) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     h.opt.pixel = FC_PIXEL_CENTRE;
     const double eps[4] = {s - 0.5, s + 0.5, t - 0.5, t + 0.5}; /* a unit rectangle centred on (s, t) */
     *irradiance = pixel_value(&h, eps);
@@ -124,18 +154,26 @@ static double image_pixel(const fc_head_ctx *h, const double r[4], const void *c
 static fc_result render(const fc_head_ctx *h, double *out)
 {
     fc_result r = check_pinhole_points(h, h->opt.pixel == FC_PIXEL_CENTRE);
-    if (r != FC_OK) return r;
+    if (r != FC_OK) {
+        return r;
+    }
     return head_render(h, image_pixel, NULL, out);
 }
 
 fc_result fc_forward_image(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,
                            const fc_head_filter *filter, const fc_forward_options *opt, double *out, size_t out_len)
 {
-    if (!out) return FC_ERR_NULL_ARGUMENT;
+    if (!out) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     fc_head_ctx h;
     fc_result r = head_ctx_init(&h, src, geom, m, n, filter, opt);
-    if (r != FC_OK) return r;
-    if (out_len < (size_t)geom->width * (size_t)geom->height) return FC_ERR_CAPACITY;
+    if (r != FC_OK) {
+        return r;
+    }
+    if (out_len < (size_t)geom->width * (size_t)geom->height) {
+        return FC_ERR_CAPACITY;
+    }
     return render(&h, out);
 }
 

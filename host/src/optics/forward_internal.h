@@ -18,12 +18,12 @@ typedef struct fc_leaf {
 /** One head of one scan, validated and prepared. */
 typedef struct fc_head_ctx {
     fc_scan_geometry g;
-    double xm, yn;           /**< filter centre on S */
-    fc_axis_w kx, ky;        /**< the filter as axis weights (not PINHOLE) */
+    double xm, yn;    /**< filter centre on S */
+    fc_axis_w kx, ky; /**< the filter as axis weights (not PINHOLE) */
     int pinhole;
-    fc_quad quad;            /**< rule on the filter / emitter pieces */
-    fc_quad sub;             /**< rule on the pixel (forward model) */
-    fc_quad pix;             /**< rule on the smooth pieces of a pixel (ground truth): min(order, 4) nodes */
+    fc_quad quad; /**< rule on the filter / emitter pieces */
+    fc_quad sub;  /**< rule on the pixel (forward model) */
+    fc_quad pix;  /**< rule on the smooth pieces of a pixel (ground truth): min(order, 4) nodes */
     fc_forward_options opt;
     fc_leaf leaves[FC_FORWARD_MAX_LEAVES];
     size_t nleaves;

@@ -13,7 +13,9 @@ static double gt_pixel(const fc_head_ctx *h, const double r[4], const void *ctx)
     double sum = 0.0;
     for (size_t k = 0; k < h->nleaves; ++k) {
         const fc_leaf *l = &h->leaves[k];
-        if (l->w == 0.0) continue;
+        if (l->w == 0.0) {
+            continue;
+        }
         const int on_filter = l->src->kind == FC_SOURCE_POINT || l->src->kind == FC_SOURCE_LIGHTFIELD;
         sum += l->w * (on_filter ? gt_filter_pixel(h, l->src, r, approx) : gt_emitter_pixel(h, l->src, r, approx));
     }
@@ -24,13 +26,20 @@ fc_result fc_ground_truth_image(const fc_source *src, const fc_scan_geometry *ge
                                 const fc_head_filter *filter, fc_gt_mode mode, const fc_forward_options *opt,
                                 double *out, size_t out_len)
 {
-    if (!out || !filter) return FC_ERR_NULL_ARGUMENT;
-    if (filter->scaling == FC_FILTER_PINHOLE || (mode != FC_GT_EXACT && mode != FC_GT_APPROX))
+    if (!out || !filter) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (filter->scaling == FC_FILTER_PINHOLE || (mode != FC_GT_EXACT && mode != FC_GT_APPROX)) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     fc_head_ctx h;
     fc_result r = head_ctx_init(&h, src, geom, m, n, filter, opt);
-    if (r != FC_OK) return r;
-    if (out_len < (size_t)geom->width * (size_t)geom->height) return FC_ERR_CAPACITY;
+    if (r != FC_OK) {
+        return r;
+    }
+    if (out_len < (size_t)geom->width * (size_t)geom->height) {
+        return FC_ERR_CAPACITY;
+    }
     const int approx = mode == FC_GT_APPROX;
     return head_render(&h, gt_pixel, &approx, out);
 }

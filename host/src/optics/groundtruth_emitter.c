@@ -6,24 +6,24 @@
 
 #include "optics/forward_internal.h"
 
-#define GT_MAX_KINKS 512   /* non-vertical kink lines kept for the inner splits */
+#define GT_MAX_KINKS   512 /* non-vertical kink lines kept for the inner splits */
 #define GT_MAX_PBREAKS 4096
-#define GT_MAX_PAIRS 64    /* pairwise vertices are added only up to this many oblique kink lines */
+#define GT_MAX_PAIRS   64 /* pairwise vertices are added only up to this many oblique kink lines */
 
 typedef struct gte {
     const fc_head_ctx *h;
     const fc_source *src;
-    const double *r;      /* pixel rectangle, sensor-local */
+    const double *r; /* pixel rectangle, sensor-local */
     int approx;
     const fc_frame *f;
-    double E1[3], E2[3];  /* P = c + p·E1 + q·E2 */
-    double rad;           /* disk: radius (else 0) */
-    fc_aff hp[4];         /* rectangle: hp(p, q) ≤ 0 */
+    double E1[3], E2[3]; /* P = c + p·E1 + q·E2 */
+    double rad;          /* disk: radius (else 0) */
+    fc_aff hp[4];        /* rectangle: hp(p, q) ≤ 0 */
     double plo, phi, qlo, qhi;
     fc_aff kink[GT_MAX_KINKS];
     size_t nk;
-    double tex[2][2];     /* panel: α = tex[0][0]·p + tex[0][1]·q, β likewise */
-    double lval;          /* constant radiance (disk, rectangle) */
+    double tex[2][2]; /* panel: α = tex[0][0]·p + tex[0][1]·q, β likewise */
+    double lval;      /* constant radiance (disk, rectangle) */
 } gte;
 
 /* The point being integrated: emitter coordinates p (and q), P, its radiance, and the sensor s. */
@@ -32,7 +32,10 @@ typedef struct gte_pt {
     double p, P[3], lval, s;
 } gte_pt;
 
-static double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+static double dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 
 static double integrand(const gte_pt *pt, double s, double t)
 {
@@ -42,9 +45,13 @@ static double integrand(const gte_pt *pt, double s, double t)
     const double v[3] = {h->xm + s - P[0], h->yn + t - P[1], -d - P[2]};
     const double r2 = dot3(v, v), rr = sqrt(r2);
     const double cos_p = dot3(c->f->n, v) / rr, cos_q = (P[2] + d) / rr;
-    if (!(cos_p > 0.0)) return 0.0;
+    if (!(cos_p > 0.0)) {
+        return 0.0;
+    }
     double l = pt->lval;
-    if (c->src->kind == FC_SOURCE_LED) l = c->src->u.led.l0 * pow(cos_p, c->src->u.led.exponent - 1.0);
+    if (c->src->kind == FC_SOURCE_LED) {
+        l = c->src->u.led.l0 * pow(cos_p, c->src->u.led.exponent - 1.0);
+    }
     const double k = P[2] / (P[2] + d); /* PQ crosses S at P + (Q − P)·k */
     const double x = P[0] + v[0] * k, y = P[1] + v[1] * k;
     double val = l * head_filter_value(h, x, y) * cos_p * cos_q / r2;
@@ -81,8 +88,8 @@ static double pix_s(const void *ctx, double s)
     pt.s = s;
     fc_lines l;
     knot_lines(&pt, 1, &l);
-    fc_walk w = {.q = &pt.c->h->pix, .lo = pt.c->r[2], .hi = pt.c->r[3], .lines = {&l}, .nlines = 1, .f = pix_t,
-                 .ctx = &pt};
+    fc_walk w = {
+        .q = &pt.c->h->pix, .lo = pt.c->r[2], .hi = pt.c->r[3], .lines = {&l}, .nlines = 1, .f = pix_t, .ctx = &pt};
     return walk_integrate(&w, 0.0);
 }
 
@@ -98,9 +105,13 @@ static void chord(const gte *c, double p, double *lo, double *hi)
     *lo = -INFINITY, *hi = INFINITY;
     for (int k = 0; k < 4; ++k) {
         const double cc = c->hp[k].u * p + c->hp[k].c;
-        if (c->hp[k].v > 0.0) *hi = fmin(*hi, -cc / c->hp[k].v);
-        else if (c->hp[k].v < 0.0) *lo = fmax(*lo, -cc / c->hp[k].v);
-        else if (cc > 0.0) *lo = INFINITY;
+        if (c->hp[k].v > 0.0) {
+            *hi = fmin(*hi, -cc / c->hp[k].v);
+        } else if (c->hp[k].v < 0.0) {
+            *lo = fmax(*lo, -cc / c->hp[k].v);
+        } else if (cc > 0.0) {
+            *lo = INFINITY;
+        }
     }
 }
 
@@ -108,9 +119,12 @@ static double emit_q(const void *ctx, double q)
 {
     gte_pt pt = *(const gte_pt *)ctx;
     const gte *c = pt.c;
-    for (int k = 0; k < 3; ++k) pt.P[k] = c->f->c[k] + pt.p * c->E1[k] + q * c->E2[k];
-    if (c->src->kind == FC_SOURCE_PANEL)
+    for (int k = 0; k < 3; ++k) {
+        pt.P[k] = c->f->c[k] + pt.p * c->E1[k] + q * c->E2[k];
+    }
+    if (c->src->kind == FC_SOURCE_PANEL) {
         pt.lval = panel_texture(c->src, c->tex[0][0] * pt.p + c->tex[0][1] * q, c->tex[1][0] * pt.p + c->tex[1][1] * q);
+    }
     fc_lines l;
     knot_lines(&pt, 0, &l);
     fc_walk w = {.q = &c->h->pix, .lo = c->r[0], .hi = c->r[1], .lines = {&l}, .nlines = 1, .f = pix_s, .ctx = &pt};
@@ -120,10 +134,14 @@ static double emit_q(const void *ctx, double q)
 /* A texel-line family of a panel axis over the coordinate q at fixed p (or over p when vertical). */
 static int texel_family(const gte *c, int ax, int over_p, double p, fc_lines *l)
 {
-    if (c->src->kind != FC_SOURCE_PANEL || !panel_levels(c->src, ax, &l->g0, &l->dg, &l->kmax)) return 0;
+    if (c->src->kind != FC_SOURCE_PANEL || !panel_levels(c->src, ax, &l->g0, &l->dg, &l->kmax)) {
+        return 0;
+    }
     const double cp = c->tex[ax][0], cq = c->tex[ax][1];
     const int vertical = fabs(cq) <= 1e-13 * (fabs(cp) + fabs(cq));
-    if (vertical != over_p) return 0;
+    if (vertical != over_p) {
+        return 0;
+    }
     l->pw = over_p ? cp : cq;
     l->p0 = over_p ? 0.0 : cp * p;
     l->qw = 0.0, l->q0 = 1.0;
@@ -137,18 +155,25 @@ static double emit_p(const void *ctx, double p)
     double lo, hi;
     chord(c, p, &lo, &hi);
     lo = fmax(lo, c->qlo), hi = fmin(hi, c->qhi);
-    if (!(lo < hi)) return 0.0;
+    if (!(lo < hi)) {
+        return 0.0;
+    }
     double br[GT_MAX_KINKS];
     size_t nb = 0;
     for (size_t i = 0; i < c->nk; ++i) {
         const double q = -(c->kink[i].u * p + c->kink[i].c) / c->kink[i].v;
-        if (q > lo && q < hi) br[nb++] = q;
+        if (q > lo && q < hi) {
+            br[nb++] = q;
+        }
     }
     brk_sort(br, nb);
     fc_lines tl[2];
     fc_walk w = {.q = &c->h->quad, .lo = lo, .hi = hi, .br = br, .nbr = nb, .f = emit_q, .ctx = &pt};
-    for (int ax = 0; ax < 2; ++ax)
-        if (texel_family(c, ax, 0, p, &tl[w.nlines])) w.lines[w.nlines] = &tl[w.nlines], ++w.nlines;
+    for (int ax = 0; ax < 2; ++ax) {
+        if (texel_family(c, ax, 0, p, &tl[w.nlines])) {
+            w.lines[w.nlines] = &tl[w.nlines], ++w.nlines;
+        }
+    }
     return walk_integrate(&w, 0.0);
 }
 
@@ -175,7 +200,9 @@ static void setup_region(gte *c)
     c->plo = c->qlo = -ext, c->phi = c->qhi = ext;
     c->tex[0][0] = dot3(c->f->e1, c->E1), c->tex[0][1] = dot3(c->f->e1, c->E2);
     c->tex[1][0] = dot3(c->f->e2, c->E1), c->tex[1][1] = dot3(c->f->e2, c->E2);
-    if (c->rad > 0.0) return;
+    if (c->rad > 0.0) {
+        return;
+    }
     const double half[2] = {hw, hh};
     for (int ax = 0; ax < 2; ++ax) { /* ±(coordinate) − half ≤ 0 */
         c->hp[2 * ax] = (fc_aff){c->tex[ax][0], c->tex[ax][1], -half[ax]};
@@ -201,7 +228,9 @@ static void clip_to_view(gte *c)
         const double f[3] = {(i & 4) ? h->kx.hi : h->kx.lo, (i & 8) ? h->ky.hi : h->ky.lo, 0.0};
         const double v[3] = {f[0] - q[0], f[1] - q[1], f[2] - q[2]}, w[3] = {cc[0] - q[0], cc[1] - q[1], cc[2] - q[2]};
         const double den = dot3(n, v), lam = dot3(n, w) / den;
-        if (!(den != 0.0) || !(lam > 1.0)) return; /* a corner ray misses the emitter plane: keep the full box */
+        if (!(den != 0.0) || !(lam > 1.0)) {
+            return; /* a corner ray misses the emitter plane: keep the full box */
+        }
         const double pr[3] = {q[0] + lam * v[0] - cc[0], q[1] + lam * v[1] - cc[1], q[2] + lam * v[2] - cc[2]};
         const double p = dot3(pr, c->E1), qq = dot3(pr, c->E2);
         plo = fmin(plo, p), phi = fmax(phi, p), qlo = fmin(qlo, qq), qhi = fmax(qhi, qq);
@@ -212,7 +241,9 @@ static void clip_to_view(gte *c)
 
 static void add_break(double *br, size_t *n, const gte *c, double p)
 {
-    if (p > c->plo && p < c->phi && *n < GT_MAX_PBREAKS) br[(*n)++] = p;
+    if (p > c->plo && p < c->phi && *n < GT_MAX_PBREAKS) {
+        br[(*n)++] = p;
+    }
 }
 
 /* Where the line F = 0 (F.v ≠ 0) meets the region boundary: p-breaks. */
@@ -221,13 +252,17 @@ static void boundary_crossings(const gte *c, fc_aff F, double *br, size_t *n)
     const double m = -F.u / F.v, k0 = -F.c / F.v; /* q = m·p + k0 */
     if (c->rad > 0.0) {
         const double A = 1.0 + m * m, B = m * k0, C = k0 * k0 - c->rad * c->rad, disc = B * B - A * C;
-        if (disc > 0.0) add_break(br, n, c, (-B - sqrt(disc)) / A), add_break(br, n, c, (-B + sqrt(disc)) / A);
+        if (disc > 0.0) {
+            add_break(br, n, c, (-B - sqrt(disc)) / A), add_break(br, n, c, (-B + sqrt(disc)) / A);
+        }
         return;
     }
     for (int k = 0; k < 4; ++k) {
         const fc_aff e = c->hp[k]; /* e.u p + e.v (m p + k0) + e.c = 0 */
         const double den = e.u + e.v * m;
-        if (den != 0.0) add_break(br, n, c, -(e.v * k0 + e.c) / den);
+        if (den != 0.0) {
+            add_break(br, n, c, -(e.v * k0 + e.c) / den);
+        }
     }
 }
 
@@ -236,10 +271,15 @@ static void panel_vertices(const gte *c, double *br, size_t *nb)
 {
     const int oblique = (c->tex[0][0] != 0.0 && c->tex[0][1] != 0.0) || (c->tex[1][0] != 0.0 && c->tex[1][1] != 0.0);
     const int32_t na = panel_grid_count(c->src, 0), nq = panel_grid_count(c->src, 1);
-    if (!oblique || (int64_t)na * nq > PANEL_MAX_VERTICES) return;
-    for (int32_t i = 0; i < na; ++i)
-        for (int32_t j = 0; j < nq; ++j)
-            add_break(br, nb, c, panel_grid_level(c->src, 0, i) * c->tex[0][0] + panel_grid_level(c->src, 1, j) * c->tex[1][0]);
+    if (!oblique || (int64_t)na * nq > PANEL_MAX_VERTICES) {
+        return;
+    }
+    for (int32_t i = 0; i < na; ++i) {
+        for (int32_t j = 0; j < nq; ++j) {
+            add_break(br, nb, c,
+                      panel_grid_level(c->src, 0, i) * c->tex[0][0] + panel_grid_level(c->src, 1, j) * c->tex[1][0]);
+        }
+    }
 }
 
 /* Kink lines of one filter axis: every knot seen through both pixel edges. */
@@ -260,7 +300,9 @@ static void kink_lines(gte *c, int axis, double *br, size_t *nb)
                 const double val = aff_eval(F, (i & 1) ? c->phi : c->plo, (i & 2) ? c->qhi : c->qlo);
                 lo = fmin(lo, val), hi = fmax(hi, val);
             }
-            if (!(lo < 0.0 && hi > 0.0)) continue;
+            if (!(lo < 0.0 && hi > 0.0)) {
+                continue;
+            }
             if (fabs(F.v) <= 1e-13 * (fabs(F.u) + fabs(F.v))) {
                 add_break(br, nb, c, -F.c / F.u);
             } else if (c->nk < GT_MAX_KINKS) {
@@ -276,31 +318,47 @@ double gt_emitter_pixel(const fc_head_ctx *h, const fc_source *src, const double
     gte c = {.h = h, .src = src, .r = r, .approx = approx, .nk = 0};
     setup_region(&c);
     clip_to_view(&c);
-    if (!(c.plo < c.phi) || !(c.qlo < c.qhi)) return 0.0;
-    c.lval = src->kind == FC_SOURCE_DISK ? src->u.disk.radiance : src->kind == FC_SOURCE_RECT ? src->u.rect.radiance : 0.0;
+    if (!(c.plo < c.phi) || !(c.qlo < c.qhi)) {
+        return 0.0;
+    }
+    c.lval = src->kind == FC_SOURCE_DISK   ? src->u.disk.radiance
+             : src->kind == FC_SOURCE_RECT ? src->u.rect.radiance
+                                           : 0.0;
     double br[GT_MAX_PBREAKS];
     size_t nb = 0;
-    if (c.rad == 0.0)
+    if (c.rad == 0.0) {
         for (int i = 0; i < 4; ++i) { /* rectangle corners */
             const double sa = (i & 1) ? 1.0 : -1.0, sb = (i & 2) ? 1.0 : -1.0;
             const double hw = -c.hp[1].c, hh = -c.hp[3].c;
             add_break(br, &nb, &c, sa * hw * c.tex[0][0] + sb * hh * c.tex[1][0]);
         }
-    if (src->kind == FC_SOURCE_PANEL) panel_vertices(&c, br, &nb);
+    }
+    if (src->kind == FC_SOURCE_PANEL) {
+        panel_vertices(&c, br, &nb);
+    }
     kink_lines(&c, 0, br, &nb);
     kink_lines(&c, 1, br, &nb);
-    if (c.nk <= GT_MAX_PAIRS)
-        for (size_t i = 0; i < c.nk; ++i)
+    if (c.nk <= GT_MAX_PAIRS) {
+        for (size_t i = 0; i < c.nk; ++i) {
             for (size_t j = i + 1; j < c.nk; ++j) { /* vertices of oblique kink lines */
                 const fc_aff a = c.kink[i], b = c.kink[j];
                 const double det = a.u * b.v - a.v * b.u;
-                if (det != 0.0) add_break(br, &nb, &c, (a.v * b.c - a.c * b.v) / det);
+                if (det != 0.0) {
+                    add_break(br, &nb, &c, (a.v * b.c - a.c * b.v) / det);
+                }
             }
+        }
+    }
     brk_sort(br, nb);
     fc_lines tl[2];
     fc_walk w = {.q = &h->quad, .lo = c.plo, .hi = c.phi, .br = br, .nbr = nb, .f = emit_p, .ctx = &c};
-    if (c.rad > 0.0) w.sing[0] = -c.rad, w.sing[1] = c.rad, w.nsing = 2; /* the chord vanishes like √ there */
-    for (int ax = 0; ax < 2; ++ax)
-        if (texel_family(&c, ax, 1, 0.0, &tl[w.nlines])) w.lines[w.nlines] = &tl[w.nlines], ++w.nlines;
+    if (c.rad > 0.0) {
+        w.sing[0] = -c.rad, w.sing[1] = c.rad, w.nsing = 2; /* the chord vanishes like √ there */
+    }
+    for (int ax = 0; ax < 2; ++ax) {
+        if (texel_family(&c, ax, 1, 0.0, &tl[w.nlines])) {
+            w.lines[w.nlines] = &tl[w.nlines], ++w.nlines;
+        }
+    }
     return walk_integrate(&w, h->quad.tol) / ((r[1] - r[0]) * (r[3] - r[2]));
 }

@@ -10,7 +10,7 @@ typedef struct gtf {
     const fc_source *src;
     const double *r; /* pixel rectangle, sensor-local */
     int approx;
-    double x, y, s;  /* the outer coordinates fixed so far */
+    double x, y, s; /* the outer coordinates fixed so far */
 } gtf;
 
 /* The geometric term G = 1/(d²(1 + a² + b²)²) of slopes (a, b). */
@@ -64,7 +64,9 @@ static double lf_y(const void *ctx, double y)
     gtf c = *(const gtf *)ctx;
     c.y = y;
     const double wy = axis_value(&c.h->ky, y);
-    if (wy == 0.0) return 0.0;
+    if (wy == 0.0) {
+        return 0.0;
+    }
     fc_lines l;
     fc_walk w = {0};
     lf_sensor_walk(&c, 2, c.h->xm, c.x, c.r[0], c.r[1], &l, &w);
@@ -92,8 +94,16 @@ static double lf_filter_walk(const gtf *c, int axis, fc_fn1 f)
         br[2 * e] = centre + edge[e] - alo * d, br[2 * e + 1] = centre + edge[e] - ahi * d;
     }
     brk_sort(br, 4);
-    fc_walk w = {.q = &h->quad, .lo = fmax(kw->lo, plo), .hi = fmin(kw->hi, phi), .knots = kw, .br = br, .nbr = 4,
-                 .lines = {&lp, &la[0], &la[1]}, .nlines = 3, .f = f, .ctx = c};
+    fc_walk w = {.q = &h->quad,
+                 .lo = fmax(kw->lo, plo),
+                 .hi = fmin(kw->hi, phi),
+                 .knots = kw,
+                 .br = br,
+                 .nbr = 4,
+                 .lines = {&lp, &la[0], &la[1]},
+                 .nlines = 3,
+                 .f = f,
+                 .ctx = c};
     return walk_integrate(&w, 0.0);
 }
 
@@ -131,11 +141,17 @@ static double pt_x(const void *ctx, double x)
     gtf c = *(const gtf *)ctx;
     c.x = x;
     const double wx = axis_value(&c.h->kx, x);
-    if (wx == 0.0) return 0.0;
+    if (wx == 0.0) {
+        return 0.0;
+    }
     double lo, hi;
     pt_preimage(&c, 1, c.r[2], c.r[3], &lo, &hi);
-    fc_walk w = {.q = &c.h->quad, .lo = fmax(lo, c.h->ky.lo), .hi = fmin(hi, c.h->ky.hi), .knots = &c.h->ky,
-                 .f = pt_y, .ctx = &c};
+    fc_walk w = {.q = &c.h->quad,
+                 .lo = fmax(lo, c.h->ky.lo),
+                 .hi = fmin(hi, c.h->ky.hi),
+                 .knots = &c.h->ky,
+                 .f = pt_y,
+                 .ctx = &c};
     return wx * walk_integrate(&w, 0.0);
 }
 
@@ -143,10 +159,12 @@ double gt_filter_pixel(const fc_head_ctx *h, const fc_source *src, const double 
 {
     const gtf c = {h, src, r, approx, 0.0, 0.0, 0.0};
     const double area = (r[1] - r[0]) * (r[3] - r[2]);
-    if (src->kind == FC_SOURCE_LIGHTFIELD) return lf_filter_walk(&c, 0, lf_x) / area;
+    if (src->kind == FC_SOURCE_LIGHTFIELD) {
+        return lf_filter_walk(&c, 0, lf_x) / area;
+    }
     double lo, hi;
     pt_preimage(&c, 0, r[0], r[1], &lo, &hi);
-    fc_walk w = {.q = &h->quad, .lo = fmax(lo, h->kx.lo), .hi = fmin(hi, h->kx.hi), .knots = &h->kx, .f = pt_x,
-                 .ctx = &c};
+    fc_walk w = {
+        .q = &h->quad, .lo = fmax(lo, h->kx.lo), .hi = fmin(hi, h->kx.hi), .knots = &h->kx, .f = pt_x, .ctx = &c};
     return walk_integrate(&w, 0.0) / area;
 }

@@ -13,8 +13,8 @@
 
 #include "optics/parallel.h"
 
-#define NODES 7                          /* lattice pixels per axis of a cell: degree-6 interpolation */
-#define CHECKS (2 * (NODES - 1) + 4)     /* exact pixels compared with the interpolant per cell */
+#define NODES      7                     /* lattice pixels per axis of a cell: degree-6 interpolation */
+#define CHECKS     (2 * (NODES - 1) + 4) /* exact pixels compared with the interpolant per cell */
 #define MIN_EXTENT (3 * (NODES - 1))     /* cells narrower than this (in pixels) are computed pixel by pixel */
 #define TOP_EXTENT 192                   /* extent of the top-level cells, before the max_span limit */
 
@@ -42,15 +42,20 @@ static int32_t node_pos(int32_t a0, int32_t a1, int k)
 
 static void cell_nodes(const cell *c, int32_t nx[NODES], int32_t ny[NODES])
 {
-    for (int k = 0; k < NODES; ++k) nx[k] = node_pos(c->i0, c->i1, k), ny[k] = node_pos(c->j0, c->j1, k);
+    for (int k = 0; k < NODES; ++k) {
+        nx[k] = node_pos(c->i0, c->i1, k), ny[k] = node_pos(c->j0, c->j1, k);
+    }
 }
 
 static void eval_lattice(const interp_job *job, const cell *c, double f[NODES][NODES])
 {
     int32_t nx[NODES], ny[NODES];
     cell_nodes(c, nx, ny);
-    for (int b = 0; b < NODES; ++b)
-        for (int a = 0; a < NODES; ++a) f[b][a] = job->fn(job->ctx, nx[a], ny[b]);
+    for (int b = 0; b < NODES; ++b) {
+        for (int a = 0; a < NODES; ++a) {
+            f[b][a] = job->fn(job->ctx, nx[a], ny[b]);
+        }
+    }
 }
 
 /* Lagrange weights l_k(x) of the nodes at x (exactly δ at a node). */
@@ -58,8 +63,11 @@ static void lagrange(const int32_t nodes[NODES], double x, double l[NODES])
 {
     for (int k = 0; k < NODES; ++k) {
         double v = 1.0;
-        for (int m = 0; m < NODES; ++m)
-            if (m != k) v *= (x - nodes[m]) / (double)(nodes[k] - nodes[m]);
+        for (int m = 0; m < NODES; ++m) {
+            if (m != k) {
+                v *= (x - nodes[m]) / (double)(nodes[k] - nodes[m]);
+            }
+        }
         l[k] = v;
     }
 }
@@ -72,7 +80,9 @@ static double interp_at(const int32_t nx[NODES], const int32_t ny[NODES], const 
     lagrange(ny, j, ly);
     for (int b = 0; b < NODES; ++b) {
         double row = 0.0;
-        for (int a = 0; a < NODES; ++a) row += lx[a] * f[b][a];
+        for (int a = 0; a < NODES; ++a) {
+            row += lx[a] * f[b][a];
+        }
         v += ly[b] * row;
     }
     return v;
@@ -80,8 +90,11 @@ static double interp_at(const int32_t nx[NODES], const int32_t ny[NODES], const 
 
 static void exact_cell(const interp_job *job, const cell *c)
 {
-    for (int32_t j = c->j0; j < c->je; ++j)
-        for (int32_t i = c->i0; i < c->ie; ++i) job->out[(int64_t)j * job->w + i] = job->fn(job->ctx, i, j);
+    for (int32_t j = c->j0; j < c->je; ++j) {
+        for (int32_t i = c->i0; i < c->ie; ++i) {
+            job->out[(int64_t)j * job->w + i] = job->fn(job->ctx, i, j);
+        }
+    }
 }
 
 /* The checks, by what they probe. Along x: pixel halfway between lattice columns k and k+1, on a lattice row
@@ -124,29 +137,43 @@ static void fill_lines(const interp_job *job, const cell *c, int along_y)
     const int32_t a0 = along_y ? c->j0 : c->i0, a1 = along_y ? c->j1 : c->i1, ae = along_y ? c->je : c->ie;
     const int32_t b0 = along_y ? c->i0 : c->j0, be = along_y ? c->ie : c->je;
     int32_t nodes[NODES];
-    for (int k = 0; k < NODES; ++k) nodes[k] = node_pos(a0, a1, k);
+    for (int k = 0; k < NODES; ++k) {
+        nodes[k] = node_pos(a0, a1, k);
+    }
     double l[TOP_EXTENT + 1][NODES];
-    for (int32_t a = a0; a < ae; ++a) lagrange(nodes, a, l[a - a0]);
+    for (int32_t a = a0; a < ae; ++a) {
+        lagrange(nodes, a, l[a - a0]);
+    }
     for (int32_t b = b0; b < be; ++b) {
         double f[NODES];
-        for (int k = 0; k < NODES; ++k) f[k] = line_value(job, along_y, b, nodes[k]);
+        for (int k = 0; k < NODES; ++k) {
+            f[k] = line_value(job, along_y, b, nodes[k]);
+        }
         int ok = 1;
         for (int k = 1; k < NODES - 1 && ok; k += 3) {
             const int32_t a = (nodes[k] + nodes[k + 1]) / 2;
             double v = 0.0;
-            for (int n = 0; n < NODES; ++n) v += l[a - a0][n] * f[n];
+            for (int n = 0; n < NODES; ++n) {
+                v += l[a - a0][n] * f[n];
+            }
             ok = fabs(line_value(job, along_y, b, a) - v) <= job->tol_abs;
         }
         for (int32_t a = a0; a < ae; ++a) {
             double v = 0.0;
-            if (ok)
-                for (int n = 0; n < NODES; ++n) v += l[a - a0][n] * f[n];
-            else
+            if (ok) {
+                for (int n = 0; n < NODES; ++n) {
+                    v += l[a - a0][n] * f[n];
+                }
+            } else {
                 v = line_value(job, along_y, b, a);
+            }
             *line_pixel(job, along_y, b, a) = v;
         }
-        for (int k = 0; k < NODES && ok; ++k)
-            if (nodes[k] < ae) *line_pixel(job, along_y, b, nodes[k]) = f[k];
+        for (int k = 0; k < NODES && ok; ++k) {
+            if (nodes[k] < ae) {
+                *line_pixel(job, along_y, b, nodes[k]) = f[k];
+            }
+        }
     }
 }
 
@@ -155,25 +182,35 @@ static void fill_cell(const interp_job *job, const cell *c, const int32_t nx[NOD
                       const double f[NODES][NODES])
 {
     double lx[TOP_EXTENT + 1][NODES];
-    for (int32_t i = c->i0; i < c->ie; ++i) lagrange(nx, i, lx[i - c->i0]);
+    for (int32_t i = c->i0; i < c->ie; ++i) {
+        lagrange(nx, i, lx[i - c->i0]);
+    }
     for (int32_t j = c->j0; j < c->je; ++j) {
         double ly[NODES], g[NODES];
         lagrange(ny, j, ly);
         for (int a = 0; a < NODES; ++a) {
             g[a] = 0.0;
-            for (int b = 0; b < NODES; ++b) g[a] += ly[b] * f[b][a];
+            for (int b = 0; b < NODES; ++b) {
+                g[a] += ly[b] * f[b][a];
+            }
         }
         double *row = job->out + (int64_t)j * job->w;
         for (int32_t i = c->i0; i < c->ie; ++i) {
             const double *l = lx[i - c->i0];
             double v = 0.0;
-            for (int a = 0; a < NODES; ++a) v += l[a] * g[a];
+            for (int a = 0; a < NODES; ++a) {
+                v += l[a] * g[a];
+            }
             row[i] = v;
         }
     }
-    for (int b = 0; b < NODES; ++b)
-        for (int a = 0; a < NODES; ++a)
-            if (nx[a] < c->ie && ny[b] < c->je) job->out[(int64_t)ny[b] * job->w + nx[a]] = f[b][a];
+    for (int b = 0; b < NODES; ++b) {
+        for (int a = 0; a < NODES; ++a) {
+            if (nx[a] < c->ie && ny[b] < c->je) {
+                job->out[(int64_t)ny[b] * job->w + nx[a]] = f[b][a];
+            }
+        }
+    }
 }
 
 static void process(const interp_job *job, const cell *c, const double f[NODES][NODES]);
@@ -200,7 +237,9 @@ static void process(const interp_job *job, const cell *c, const double f[NODES][
     for (int k = 0; k < CHECKS; ++k) {
         int32_t i, j;
         const check_kind kind = check_pixel(nx, ny, k, &i, &j);
-        if (bad[kind]) continue;
+        if (bad[kind]) {
+            continue;
+        }
         bad[kind] = fabs(job->fn(job->ctx, i, j) - interp_at(nx, ny, f, i, j)) > job->tol_abs;
     }
     if (!bad[CHECK_X] && !bad[CHECK_Y] && !bad[CHECK_XY]) {
@@ -215,13 +254,19 @@ static void process(const interp_job *job, const cell *c, const double f[NODES][
                            {im, c->i1, c->ie, c->j0, jm, jm},
                            {c->i0, im, im, jm, c->j1, c->je},
                            {im, c->i1, c->ie, jm, c->j1, c->je}};
-        for (int k = 0; k < 4; ++k) process_child(job, &q[k]);
+        for (int k = 0; k < 4; ++k) {
+            process_child(job, &q[k]);
+        }
     } else if (split_x && can_x) {
         const cell q[2] = {{c->i0, im, im, c->j0, c->j1, c->je}, {im, c->i1, c->ie, c->j0, c->j1, c->je}};
-        for (int k = 0; k < 2; ++k) process_child(job, &q[k]);
+        for (int k = 0; k < 2; ++k) {
+            process_child(job, &q[k]);
+        }
     } else if (split_y && can_y) {
         const cell q[2] = {{c->i0, c->i1, c->ie, c->j0, jm, jm}, {c->i0, c->i1, c->ie, jm, c->j1, c->je}};
-        for (int k = 0; k < 2; ++k) process_child(job, &q[k]);
+        for (int k = 0; k < 2; ++k) {
+            process_child(job, &q[k]);
+        }
     } else if (!split_y) {
         fill_lines(job, c, 1); /* narrow in x, smooth along y: columns */
     } else if (!split_x) {
@@ -235,8 +280,10 @@ static cell top_cell(const interp_job *job, int64_t index)
 {
     const int32_t cx = (int32_t)(index % job->ncx), cy = (int32_t)(index / job->ncx);
     cell c; /* equal shares of the lattice ranges [0, w − 1] and [0, h − 1] */
-    c.i0 = (int32_t)((int64_t)cx * (job->w - 1) / job->ncx), c.i1 = (int32_t)((int64_t)(cx + 1) * (job->w - 1) / job->ncx);
-    c.j0 = (int32_t)((int64_t)cy * (job->h - 1) / job->ncy), c.j1 = (int32_t)((int64_t)(cy + 1) * (job->h - 1) / job->ncy);
+    c.i0 = (int32_t)((int64_t)cx * (job->w - 1) / job->ncx),
+    c.i1 = (int32_t)((int64_t)(cx + 1) * (job->w - 1) / job->ncx);
+    c.j0 = (int32_t)((int64_t)cy * (job->h - 1) / job->ncy),
+    c.j1 = (int32_t)((int64_t)(cy + 1) * (job->h - 1) / job->ncy);
     c.ie = c.i1 == job->w - 1 ? job->w : c.i1;
     c.je = c.j1 == job->h - 1 ? job->h : c.j1;
     return c;
@@ -247,8 +294,10 @@ static void first_pass(void *ctx, int64_t index, int32_t worker)
     (void)worker;
     const interp_job *job = ctx;
     const cell c = top_cell(job, index);
-    if (c.i1 - c.i0 < MIN_EXTENT || c.j1 - c.j0 < MIN_EXTENT) return;
-    eval_lattice(job, &c, (double(*)[NODES])(job->lattice + index * NODES * NODES));
+    if (c.i1 - c.i0 < MIN_EXTENT || c.j1 - c.j0 < MIN_EXTENT) {
+        return;
+    }
+    eval_lattice(job, &c, (double (*)[NODES])(job->lattice + index * NODES * NODES));
 }
 
 static void second_pass(void *ctx, int64_t index, int32_t worker)
@@ -256,10 +305,11 @@ static void second_pass(void *ctx, int64_t index, int32_t worker)
     (void)worker;
     const interp_job *job = ctx;
     const cell c = top_cell(job, index);
-    if (c.i1 - c.i0 < MIN_EXTENT || c.j1 - c.j0 < MIN_EXTENT)
+    if (c.i1 - c.i0 < MIN_EXTENT || c.j1 - c.j0 < MIN_EXTENT) {
         exact_cell(job, &c);
-    else
-        process(job, &c, (const double(*)[NODES])(job->lattice + index * NODES * NODES));
+    } else {
+        process(job, &c, (const double (*)[NODES])(job->lattice + index * NODES * NODES));
+    }
 }
 
 static void exact_pixel(void *ctx, int64_t index, int32_t worker)
@@ -272,8 +322,12 @@ static void exact_pixel(void *ctx, int64_t index, int32_t worker)
 fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, const void *ctx, double tol_rel,
                              int32_t max_span, int32_t threads, double *out)
 {
-    if (!fn || !out) return FC_ERR_NULL_ARGUMENT;
-    if (width < 1 || height < 1 || !(tol_rel >= 0.0) || max_span < 1) return FC_ERR_INVALID_ARGUMENT;
+    if (!fn || !out) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (width < 1 || height < 1 || !(tol_rel >= 0.0) || max_span < 1) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     interp_job job = {.w = width, .h = height, .fn = fn, .ctx = ctx, .out = out};
     /* the widest lattice gap of a cell is a quarter of its extent */
     job.top = max_span < TOP_EXTENT / 4 ? 4 * max_span : TOP_EXTENT;
@@ -284,10 +338,14 @@ fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, c
     job.ncx = (width - 1 + job.top - 1) / job.top, job.ncy = (height - 1 + job.top - 1) / job.top;
     const int64_t ncells = (int64_t)job.ncx * job.ncy;
     job.lattice = calloc((size_t)ncells * NODES * NODES, sizeof *job.lattice);
-    if (!job.lattice) return FC_ERR_NO_MEMORY;
+    if (!job.lattice) {
+        return FC_ERR_NO_MEMORY;
+    }
     (void)parallel_for(threads, ncells, first_pass, &job);
     double scale = 0.0;
-    for (int64_t k = 0; k < ncells * NODES * NODES; ++k) scale = fmax(scale, fabs(job.lattice[k]));
+    for (int64_t k = 0; k < ncells * NODES * NODES; ++k) {
+        scale = fmax(scale, fabs(job.lattice[k]));
+    }
     job.tol_abs = tol_rel * scale;
     (void)parallel_for(threads, ncells, second_pass, &job);
     free(job.lattice);

@@ -23,7 +23,7 @@
 /** Highest Gauss–Legendre order per piece. */
 #define FC_QUAD_MAX_ORDER 32
 /** Most level-set families one walk merges. */
-#define WALK_MAX_LINES 4
+#define WALK_MAX_LINES    4
 
 /** Weight along one axis: scale·f((u − centre)/h) (scale alone if f is NULL), integrated over [lo, hi]. */
 typedef struct fc_axis_w {
@@ -36,8 +36,8 @@ typedef struct fc_axis_w {
 typedef struct fc_quad {
     int32_t n;
     double x[FC_QUAD_MAX_ORDER], w[FC_QUAD_MAX_ORDER]; /**< on [−1, 1] */
-    double tol;        /**< relative tolerance of adaptive bisection (0: off) */
-    int32_t max_depth; /**< bisection depth limit */
+    double tol;                                        /**< relative tolerance of adaptive bisection (0: off) */
+    int32_t max_depth;                                 /**< bisection depth limit */
 } fc_quad;
 
 /** A 1D integrand. */
@@ -47,10 +47,10 @@ typedef double (*fc_fn1)(const void *ctx, double u);
 typedef struct fc_walk {
     const fc_quad *q;
     double lo, hi;
-    const fc_axis_w *knots;        /**< breaks at this weight's knots (NULL: none) */
-    const double *br;              /**< explicit breaks, sorted ascending */
+    const fc_axis_w *knots; /**< breaks at this weight's knots (NULL: none) */
+    const double *br;       /**< explicit breaks, sorted ascending */
     size_t nbr;
-    double sing[2];                /**< points (anywhere) where the integrand behaves like a square root */
+    double sing[2]; /**< points (anywhere) where the integrand behaves like a square root */
     int nsing;
     const fc_lines *lines[WALK_MAX_LINES];
     int nlines;

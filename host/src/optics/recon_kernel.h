@@ -12,21 +12,21 @@
 typedef struct recon_ctx {
     const fc_scan_geometry *g;
     const fc_recon_params *p;
-    const float *c;          /* coefficient images (E itself for the box sensor basis, else scratch) */
+    const float *c; /* coefficient images (E itself for the box sensor basis, else scratch) */
     int64_t cs[4];
-    const float *v;          /* variance images or NULL */
+    const float *v; /* variance images or NULL */
     int64_t vs[4];
     fc_view4f_mut *out, *out_var;
     recon_axis ax, ay;
-    double *a2, *b2;         /* a_i², b_j² at the pixel centres */
-    int inline_g;            /* approximate mode with box sensor basis: divide by G0 of the source pixel */
-    double *scratch;         /* per worker: acc[W], accv[W] */
-    const float *e;          /* deconvolution input (non-box sensor basis) */
+    double *a2, *b2; /* a_i², b_j² at the pixel centres */
+    int inline_g;    /* approximate mode with box sensor basis: divide by G0 of the source pixel */
+    double *scratch; /* per worker: acc[W], accv[W] */
+    const float *e;  /* deconvolution input (non-box sensor basis) */
     int64_t es[4];
-    float *cbuf;             /* deconvolution output: nx·ny·H·W */
+    float *cbuf; /* deconvolution output: nx·ny·H·W */
     recon_band bx, by;
-    int32_t ring;            /* streaming: head row m of c and v sits in slot m % ring (0: the whole scan) */
-    int32_t p_begin, p_end;  /* output positions P of the parallel loop over sensor rows */
+    int32_t ring;           /* streaming: head row m of c and v sits in slot m % ring (0: the whole scan) */
+    int32_t p_begin, p_end; /* output positions P of the parallel loop over sensor rows */
 } recon_ctx;
 
 /** Check the parameters against the geometry. */

@@ -9,7 +9,7 @@
 #include "filtercam/basis.h"
 
 #define RECON_MAX_TERMS 8 /* heads contributing to one output position along one axis (basis support ≤ 7) */
-#define RECON_MAX_TAPS 8  /* sensor-basis taps along one axis (sensor basis support ≤ 7) */
+#define RECON_MAX_TAPS  8 /* sensor-basis taps along one axis (sensor basis support ≤ 7) */
 
 /** One head's contribution to an output position along one axis: weight Φ(u − m) and the sensor taps
  *  Ê(s_j + δ) = Σ_t tap_w[t]·C[j + tap_off[t]] (δ = x_P − x_m). */
@@ -41,8 +41,8 @@ void recon_axis_free(recon_axis *ax);
 
 /** The banded Cholesky factor of the n×n Toeplitz matrix of pixel averages of a sensor basis. */
 typedef struct recon_band {
-    int32_t n, w;  /* size, half bandwidth */
-    double *l;     /* n × (w+1): l[i·(w+1) + k] = L[i][i − k] */
+    int32_t n, w; /* size, half bandwidth */
+    double *l;    /* n × (w+1): l[i·(w+1) + k] = L[i][i − k] */
 } recon_band;
 
 /** Factor the matrix Q_jk = ∫_pixel j Φ^M(· − k) / p for an n-pixel axis. Returns 0, −1 (memory), −2 (not SPD). */

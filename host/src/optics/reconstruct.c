@@ -12,13 +12,17 @@
 #include "optics/recon_kernel.h"
 
 #define RECON_MAX_THREADS 256
-#define RECON_MAX_EXTENT ((int64_t)1 << 31)
+#define RECON_MAX_EXTENT  ((int64_t)1 << 31)
 
 fc_result fc_recon_default_params(const fc_scan_geometry *g, fc_recon_params *p)
 {
-    if (!p) return FC_ERR_NULL_ARGUMENT;
+    if (!p) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     fc_result r = fc_geometry_validate(g);
-    if (r != FC_OK) return r;
+    if (r != FC_OK) {
+        return r;
+    }
     memset(p, 0, sizeof *p);
     p->mode = FC_RECON_EXACT;
     p->basis = FC_BASIS_HAT;
@@ -36,26 +40,49 @@ fc_result fc_recon_default_params(const fc_scan_geometry *g, fc_recon_params *p)
 
 fc_result recon_check_params(const fc_scan_geometry *g, const fc_recon_params *p)
 {
-    if (!p) return FC_ERR_NULL_ARGUMENT;
+    if (!p) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     fc_result r = fc_geometry_validate(g);
-    if (r != FC_OK) return r;
-    if (p->mode != FC_RECON_EXACT && p->mode != FC_RECON_APPROX) return FC_ERR_INVALID_ARGUMENT;
-    if ((int)p->basis < 0 || p->basis >= FC_BASIS_COUNT_) return FC_ERR_INVALID_ARGUMENT;
-    if ((int)p->sensor_basis < 0 || p->sensor_basis >= FC_BASIS_COUNT_) return FC_ERR_INVALID_ARGUMENT;
-    if (p->edge != FC_EDGE_NAN && p->edge != FC_EDGE_ZERO) return FC_ERR_INVALID_ARGUMENT;
-    if (p->threads < 1 || p->threads > RECON_MAX_THREADS) return FC_ERR_INVALID_ARGUMENT;
-    if (p->out_nx < 1 || p->out_ny < 1) return FC_ERR_INVALID_ARGUMENT;
-    if (!isfinite(p->out_x0) || !isfinite(p->out_y0)) return FC_ERR_INVALID_ARGUMENT;
-    if (!(p->out_step_x > 0.0) || !(p->out_step_y > 0.0) || !isfinite(p->out_step_x) || !isfinite(p->out_step_y))
+    if (r != FC_OK) {
+        return r;
+    }
+    if (p->mode != FC_RECON_EXACT && p->mode != FC_RECON_APPROX) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
+    if ((int)p->basis < 0 || p->basis >= FC_BASIS_COUNT_) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    if ((int)p->sensor_basis < 0 || p->sensor_basis >= FC_BASIS_COUNT_) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    if (p->edge != FC_EDGE_NAN && p->edge != FC_EDGE_ZERO) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    if (p->threads < 1 || p->threads > RECON_MAX_THREADS) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    if (p->out_nx < 1 || p->out_ny < 1) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    if (!isfinite(p->out_x0) || !isfinite(p->out_y0)) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    if (!(p->out_step_x > 0.0) || !(p->out_step_y > 0.0) || !isfinite(p->out_step_x) || !isfinite(p->out_step_y)) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     return FC_OK;
 }
 
 fc_result fc_recon_meta(const fc_scan_geometry *g, const fc_recon_params *p, fc_lightfield_meta *meta)
 {
-    if (!meta) return FC_ERR_NULL_ARGUMENT;
+    if (!meta) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     fc_result r = recon_check_params(g, p);
-    if (r != FC_OK) return r;
+    if (r != FC_OK) {
+        return r;
+    }
     memset(meta, 0, sizeof *meta);
     meta->pos_x0 = p->out_x0;
     meta->pos_y0 = p->out_y0;
@@ -81,11 +108,19 @@ fc_result fc_recon_meta(const fc_scan_geometry *g, const fc_recon_params *p, fc_
 static fc_result check_view(const float *data, const int64_t *shape, const int64_t *stride, const int64_t *want,
                             int writable)
 {
-    if (!data) return FC_ERR_NULL_ARGUMENT;
+    if (!data) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     for (int k = 0; k < 4; ++k) {
-        if (shape[k] != want[k]) return FC_ERR_INVALID_ARGUMENT;
-        if (stride[k] > RECON_MAX_EXTENT || stride[k] < -RECON_MAX_EXTENT) return FC_ERR_INVALID_ARGUMENT;
-        if (writable && stride[k] == 0 && shape[k] > 1) return FC_ERR_INVALID_ARGUMENT;
+        if (shape[k] != want[k]) {
+            return FC_ERR_INVALID_ARGUMENT;
+        }
+        if (stride[k] > RECON_MAX_EXTENT || stride[k] < -RECON_MAX_EXTENT) {
+            return FC_ERR_INVALID_ARGUMENT;
+        }
+        if (writable && stride[k] == 0 && shape[k] > 1) {
+            return FC_ERR_INVALID_ARGUMENT;
+        }
     }
     return FC_OK;
 }
@@ -93,9 +128,8 @@ static fc_result check_view(const float *data, const int64_t *shape, const int64
 /* acc[j] += k·C[j + off] (·1/G0 of the source pixel in approximate box mode), accv[j] += k²·V[j + off] (·1/G0²),
  * for j in [jlo, jhi). Contiguous rows get a plain loop the compiler vectorises; other strides a generic one.
  * fac: 1/G0 of the pixels of this source row when already tabulated (NULL: computed here). */
-static void accumulate_row(const recon_ctx *x, const float *crow, const float *vrow, double k, int32_t off,
-                           int32_t jlo, int32_t jhi, double b2, const double *fac, double *restrict acc,
-                           double *restrict accv)
+static void accumulate_row(const recon_ctx *x, const float *crow, const float *vrow, double k, int32_t off, int32_t jlo,
+                           int32_t jhi, double b2, const double *fac, double *restrict acc, double *restrict accv)
 {
     const int64_t s3 = x->cs[3], v3 = x->vs[3];
     const double d2 = x->g->d * x->g->d, kk = k * k;
@@ -103,12 +137,18 @@ static void accumulate_row(const recon_ctx *x, const float *crow, const float *v
     if (x->inline_g && fac && s3 == 1) {
         const double *restrict gi = fac + off;
         const float *restrict c = crow + off;
-        for (int32_t j = jlo; j < jhi; ++j) acc[j] += k * gi[j] * (double)c[j];
+        for (int32_t j = jlo; j < jhi; ++j) {
+            acc[j] += k * gi[j] * (double)c[j];
+        }
         if (vrow && v3 == 1) {
             const float *restrict v = vrow + off;
-            for (int32_t j = jlo; j < jhi; ++j) accv[j] += kk * gi[j] * gi[j] * (double)v[j];
+            for (int32_t j = jlo; j < jhi; ++j) {
+                accv[j] += kk * gi[j] * gi[j] * (double)v[j];
+            }
         } else if (vrow) {
-            for (int32_t j = jlo; j < jhi; ++j) accv[j] += kk * gi[j] * gi[j] * (double)vrow[(int64_t)(j + off) * v3];
+            for (int32_t j = jlo; j < jhi; ++j) {
+                accv[j] += kk * gi[j] * gi[j] * (double)vrow[(int64_t)(j + off) * v3];
+            }
         }
         return;
     }
@@ -117,24 +157,33 @@ static void accumulate_row(const recon_ctx *x, const float *crow, const float *v
             const double q = 1.0 + a2[j] + b2, gi = d2 * q * q; /* 1/G0 of the source pixel */
             acc[j] += k * gi * (double)crow[(int64_t)(j + off) * s3];
         }
-        if (vrow)
+        if (vrow) {
             for (int32_t j = jlo; j < jhi; ++j) {
                 const double q = 1.0 + a2[j] + b2, gi = d2 * q * q;
                 accv[j] += kk * gi * gi * (double)vrow[(int64_t)(j + off) * v3];
             }
+        }
         return;
     }
     if (s3 == 1) {
         const float *restrict c = crow + off;
-        for (int32_t j = jlo; j < jhi; ++j) acc[j] += k * (double)c[j];
+        for (int32_t j = jlo; j < jhi; ++j) {
+            acc[j] += k * (double)c[j];
+        }
     } else {
-        for (int32_t j = jlo; j < jhi; ++j) acc[j] += k * (double)crow[(int64_t)(j + off) * s3];
+        for (int32_t j = jlo; j < jhi; ++j) {
+            acc[j] += k * (double)crow[(int64_t)(j + off) * s3];
+        }
     }
     if (vrow && v3 == 1) {
         const float *restrict v = vrow + off;
-        for (int32_t j = jlo; j < jhi; ++j) accv[j] += kk * (double)v[j];
+        for (int32_t j = jlo; j < jhi; ++j) {
+            accv[j] += kk * (double)v[j];
+        }
     } else if (vrow) {
-        for (int32_t j = jlo; j < jhi; ++j) accv[j] += kk * (double)vrow[(int64_t)(j + off) * v3];
+        for (int32_t j = jlo; j < jhi; ++j) {
+            accv[j] += kk * (double)vrow[(int64_t)(j + off) * v3];
+        }
     }
 }
 
@@ -143,21 +192,33 @@ static void accumulate_row(const recon_ctx *x, const float *crow, const float *v
 static void store_row(float *o, int64_t stride, const double *restrict acc, const double *restrict fac, int exact,
                       int power, int32_t jlo, int32_t jhi, int32_t w)
 {
-    for (int32_t j = 0; j < jlo; ++j) o[j * stride] = NAN;
-    for (int32_t j = jhi > jlo ? jhi : jlo; j < w; ++j) o[j * stride] = NAN;
+    for (int32_t j = 0; j < jlo; ++j) {
+        o[j * stride] = NAN;
+    }
+    for (int32_t j = jhi > jlo ? jhi : jlo; j < w; ++j) {
+        o[j * stride] = NAN;
+    }
     if (!exact) {
-        for (int32_t j = jlo; j < jhi; ++j) o[j * stride] = (float)acc[j];
+        for (int32_t j = jlo; j < jhi; ++j) {
+            o[j * stride] = (float)acc[j];
+        }
         return;
     }
     if (stride == 1 && power == 1) {
-        for (int32_t j = jlo; j < jhi; ++j) o[j] = (float)(fac[j] * acc[j]);
+        for (int32_t j = jlo; j < jhi; ++j) {
+            o[j] = (float)(fac[j] * acc[j]);
+        }
         return;
     }
     if (stride == 1) {
-        for (int32_t j = jlo; j < jhi; ++j) o[j] = (float)(fac[j] * fac[j] * acc[j]);
+        for (int32_t j = jlo; j < jhi; ++j) {
+            o[j] = (float)(fac[j] * fac[j] * acc[j]);
+        }
         return;
     }
-    for (int32_t j = jlo; j < jhi; ++j) o[j * stride] = (float)((power == 2 ? fac[j] * fac[j] : fac[j]) * acc[j]);
+    for (int32_t j = jlo; j < jhi; ++j) {
+        o[j * stride] = (float)((power == 2 ? fac[j] * fac[j] : fac[j]) * acc[j]);
+    }
 }
 
 /* Per-worker scratch: acc[W], accv[W], fac[W] (1/G of the current sensor row), or the deconvolution's buffer. */
@@ -183,7 +244,10 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, co
             for (int32_t iy = 0; iy < my->ntaps; ++iy) {
                 const int32_t r = row + my->tap_off[iy];
                 if (r < 0 || r >= H) {
-                    if (nan_edge) { all_bad = 1; break; }
+                    if (nan_edge) {
+                        all_bad = 1;
+                        break;
+                    }
                     continue;
                 }
                 const int64_t m = x->ring ? mx->head % x->ring : mx->head;
@@ -192,20 +256,29 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, co
                 for (int32_t ix = 0; ix < mx->ntaps; ++ix) {
                     const int32_t off = mx->tap_off[ix];
                     const int32_t lo = off < 0 ? -off : 0, hi = off > 0 ? W - off : W;
-                    if (nan_edge) { if (lo > jlo) jlo = lo; if (hi < jhi) jhi = hi; }
-                    accumulate_row(x, crow, vrow, mx->w * my->w * my->tap_w[iy] * mx->tap_w[ix], off,
-                                   lo, hi, x->b2[r], r == row ? fac : NULL, acc, accv);
+                    if (nan_edge) {
+                        if (lo > jlo) {
+                            jlo = lo;
+                        }
+                        if (hi < jhi) {
+                            jhi = hi;
+                        }
+                    }
+                    accumulate_row(x, crow, vrow, mx->w * my->w * my->tap_w[iy] * mx->tap_w[ix], off, lo, hi, x->b2[r],
+                                   r == row ? fac : NULL, acc, accv);
                 }
             }
         }
     }
-    if (all_bad) jlo = jhi = 0;
+    if (all_bad) {
+        jlo = jhi = 0;
+    }
     const int exact = x->p->mode == FC_RECON_EXACT;
     float *o = x->out->data + pp * x->out->stride[0] + q * x->out->stride[1] + row * x->out->stride[2];
     store_row(o, x->out->stride[3], acc, fac, exact, 1, jlo, jhi, W);
     if (x->out_var) {
-        float *ov = x->out_var->data + pp * x->out_var->stride[0] + q * x->out_var->stride[1] +
-                    row * x->out_var->stride[2];
+        float *ov =
+            x->out_var->data + pp * x->out_var->stride[0] + q * x->out_var->stride[1] + row * x->out_var->stride[2];
         store_row(ov, x->out_var->stride[3], accv, fac, exact, 2, jlo, jhi, W);
     }
 }
@@ -221,8 +294,11 @@ void recon_row(void *ctx, int64_t index, int32_t worker)
         const double q = 1.0 + x->a2[j] + b2;
         fac[j] = d2 * q * q;
     }
-    for (int32_t pp = x->p_begin; pp < x->p_end; ++pp)
-        for (int32_t q = 0; q < x->p->out_ny; ++q) recon_one(x, pp, q, row, fac, worker);
+    for (int32_t pp = x->p_begin; pp < x->p_end; ++pp) {
+        for (int32_t q = 0; q < x->p->out_ny; ++q) {
+            recon_one(x, pp, q, row, fac, worker);
+        }
+    }
 }
 
 /* Non-box sensor basis: coefficients of head `index` by separable deconvolution, then (approximate mode) the
@@ -235,17 +311,26 @@ void recon_deconvolve_head(void *ctx, int64_t index, int32_t worker)
     float *img = x->cbuf + (size_t)index * (size_t)W * (size_t)H;
     const float *src = x->e + m * x->es[0] + n * x->es[1];
     for (int32_t r = 0; r < H; ++r) {
-        for (int32_t j = 0; j < W; ++j) buf[j] = (double)src[r * x->es[2] + j * x->es[3]];
+        for (int32_t j = 0; j < W; ++j) {
+            buf[j] = (double)src[r * x->es[2] + j * x->es[3]];
+        }
         recon_band_solve(&x->bx, buf);
-        for (int32_t j = 0; j < W; ++j) img[(size_t)r * (size_t)W + (size_t)j] = (float)buf[j];
+        for (int32_t j = 0; j < W; ++j) {
+            img[(size_t)r * (size_t)W + (size_t)j] = (float)buf[j];
+        }
     }
     const double d2 = x->g->d * x->g->d;
     for (int32_t j = 0; j < W; ++j) {
-        for (int32_t r = 0; r < H; ++r) buf[r] = (double)img[(size_t)r * (size_t)W + (size_t)j];
+        for (int32_t r = 0; r < H; ++r) {
+            buf[r] = (double)img[(size_t)r * (size_t)W + (size_t)j];
+        }
         recon_band_solve(&x->by, buf);
         for (int32_t r = 0; r < H; ++r) {
             double v = buf[r];
-            if (x->p->mode == FC_RECON_APPROX) { const double qq = 1.0 + x->a2[j] + x->b2[r]; v *= d2 * qq * qq; }
+            if (x->p->mode == FC_RECON_APPROX) {
+                const double qq = 1.0 + x->a2[j] + x->b2[r];
+                v *= d2 * qq * qq;
+            }
             img[(size_t)r * (size_t)W + (size_t)j] = (float)v;
         }
     }
@@ -267,27 +352,51 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
 {
     fc_filter1d phi, sensor;
     fc_result r = fc_basis_filter(p->basis, &phi);
-    if (r == FC_OK) r = fc_basis_filter(p->sensor_basis, &sensor);
-    if (r != FC_OK) return r;
+    if (r == FC_OK) {
+        r = fc_basis_filter(p->sensor_basis, &sensor);
+    }
+    if (r != FC_OK) {
+        return r;
+    }
     const int drop = p->edge == FC_EDGE_ZERO;
     int rc = recon_axis_build(&x->ax, p->out_nx, p->out_x0, p->out_step_x, g->x0, g->h, g->nx, g->pitch_x, &phi,
                               &sensor, drop);
-    if (rc == 0) rc = recon_axis_build(&x->ay, p->out_ny, p->out_y0, p->out_step_y, g->y0, g->h, g->ny, g->pitch_y,
-                                       &phi, &sensor, drop);
-    if (rc == -2) return FC_ERR_UNSUPPORTED;
-    if (rc != 0) return FC_ERR_NO_MEMORY;
+    if (rc == 0) {
+        rc = recon_axis_build(&x->ay, p->out_ny, p->out_y0, p->out_step_y, g->y0, g->h, g->ny, g->pitch_y, &phi,
+                              &sensor, drop);
+    }
+    if (rc == -2) {
+        return FC_ERR_UNSUPPORTED;
+    }
+    if (rc != 0) {
+        return FC_ERR_NO_MEMORY;
+    }
     const int32_t W = g->width, H = g->height, nmax = W > H ? W : H;
     x->a2 = malloc(sizeof(double) * (size_t)W);
     x->b2 = malloc(sizeof(double) * (size_t)H);
     x->scratch = malloc(sizeof(double) * 3 * (size_t)nmax * (size_t)p->threads);
-    if (!x->a2 || !x->b2 || !x->scratch) return FC_ERR_NO_MEMORY;
-    for (int32_t i = 0; i < W; ++i) { const double a = (i + 0.5 - 0.5 * W) * g->pitch_x / g->d; x->a2[i] = a * a; }
-    for (int32_t j = 0; j < H; ++j) { const double b = (j + 0.5 - 0.5 * H) * g->pitch_y / g->d; x->b2[j] = b * b; }
+    if (!x->a2 || !x->b2 || !x->scratch) {
+        return FC_ERR_NO_MEMORY;
+    }
+    for (int32_t i = 0; i < W; ++i) {
+        const double a = (i + 0.5 - 0.5 * W) * g->pitch_x / g->d;
+        x->a2[i] = a * a;
+    }
+    for (int32_t j = 0; j < H; ++j) {
+        const double b = (j + 0.5 - 0.5 * H) * g->pitch_y / g->d;
+        x->b2[j] = b * b;
+    }
     if (p->sensor_basis != FC_BASIS_BOX) {
         rc = recon_band_factor(&x->bx, &sensor, W);
-        if (rc == 0) rc = recon_band_factor(&x->by, &sensor, H);
-        if (rc == -2) return FC_ERR_NUMERICAL;
-        if (rc != 0) return FC_ERR_NO_MEMORY;
+        if (rc == 0) {
+            rc = recon_band_factor(&x->by, &sensor, H);
+        }
+        if (rc == -2) {
+            return FC_ERR_NUMERICAL;
+        }
+        if (rc != 0) {
+            return FC_ERR_NO_MEMORY;
+        }
     }
     return FC_OK;
 }
@@ -295,17 +404,33 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
 fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, const fc_view4f *e,
                          const fc_view4f *e_var, fc_view4f_mut *out, fc_view4f_mut *out_var)
 {
-    if (!e || !out) return FC_ERR_NULL_ARGUMENT;
+    if (!e || !out) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     fc_result r = recon_check_params(g, p);
-    if (r != FC_OK) return r;
+    if (r != FC_OK) {
+        return r;
+    }
     const int64_t in_shape[4] = {g->nx, g->ny, g->height, g->width};
     const int64_t out_shape[4] = {p->out_nx, p->out_ny, g->height, g->width};
-    if ((r = check_view(e->data, e->shape, e->stride, in_shape, 0)) != FC_OK) return r;
-    if ((r = check_view(out->data, out->shape, out->stride, out_shape, 1)) != FC_OK) return r;
-    if (out_var && !e_var) return FC_ERR_INVALID_ARGUMENT;
-    if (e_var && (r = check_view(e_var->data, e_var->shape, e_var->stride, in_shape, 0)) != FC_OK) return r;
-    if (out_var && (r = check_view(out_var->data, out_var->shape, out_var->stride, out_shape, 1)) != FC_OK) return r;
-    if (out_var && p->sensor_basis != FC_BASIS_BOX) return FC_ERR_UNSUPPORTED;
+    if ((r = check_view(e->data, e->shape, e->stride, in_shape, 0)) != FC_OK) {
+        return r;
+    }
+    if ((r = check_view(out->data, out->shape, out->stride, out_shape, 1)) != FC_OK) {
+        return r;
+    }
+    if (out_var && !e_var) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    if (e_var && (r = check_view(e_var->data, e_var->shape, e_var->stride, in_shape, 0)) != FC_OK) {
+        return r;
+    }
+    if (out_var && (r = check_view(out_var->data, out_var->shape, out_var->stride, out_shape, 1)) != FC_OK) {
+        return r;
+    }
+    if (out_var && p->sensor_basis != FC_BASIS_BOX) {
+        return FC_ERR_UNSUPPORTED;
+    }
     recon_ctx x;
     memset(&x, 0, sizeof x);
     x.g = g;
@@ -316,8 +441,9 @@ fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, co
     if (r == FC_OK && p->sensor_basis != FC_BASIS_BOX) {
         const size_t img = (size_t)g->width * (size_t)g->height;
         x.cbuf = malloc(sizeof(float) * img * (size_t)g->nx * (size_t)g->ny);
-        if (!x.cbuf) r = FC_ERR_NO_MEMORY;
-        else {
+        if (!x.cbuf) {
+            r = FC_ERR_NO_MEMORY;
+        } else {
             x.e = e->data;
             memcpy(x.es, e->stride, sizeof x.es);
             (void)parallel_for(p->threads, (int64_t)g->nx * g->ny, recon_deconvolve_head, &x);
@@ -333,7 +459,10 @@ fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, co
         x.inline_g = p->mode == FC_RECON_APPROX;
     }
     if (r == FC_OK) {
-        if (out_var) { x.v = e_var->data; memcpy(x.vs, e_var->stride, sizeof x.vs); }
+        if (out_var) {
+            x.v = e_var->data;
+            memcpy(x.vs, e_var->stride, sizeof x.vs);
+        }
         x.p_begin = 0;
         x.p_end = p->out_nx;
         (void)parallel_for(p->threads, g->height, recon_row, &x);

@@ -20,20 +20,22 @@ struct fc_recon_stream {
     recon_ctx x;
     int with_var;
     int32_t ring;
-    float *slots, *vslots;  /* ring × ny × height × width each */
-    int32_t pushed;         /* index of the next head row to receive */
-    int32_t head_end;       /* one past the last head row taken */
-    int32_t head_first;     /* the first head row taken */
-    int32_t npushed;        /* head rows received */
-    int32_t next, row_end;  /* next output row to pop, one past the last */
-    int32_t *first, *last;  /* per output row: first and last head row it needs (last = −1: none) */
+    float *slots, *vslots; /* ring × ny × height × width each */
+    int32_t pushed;        /* index of the next head row to receive */
+    int32_t head_end;      /* one past the last head row taken */
+    int32_t head_first;    /* the first head row taken */
+    int32_t npushed;       /* head rows received */
+    int32_t next, row_end; /* next output row to pop, one past the last */
+    int32_t *first, *last; /* per output row: first and last head row it needs (last = −1: none) */
     fc_view4f_mut out4, outv4;
     char err[160];
 };
 
 static void set_error(char *buf, size_t len, const char *fmt, ...)
 {
-    if (!buf || !len) return;
+    if (!buf || !len) {
+        return;
+    }
     va_list ap;
     va_start(ap, fmt);
     (void)vsnprintf(buf, len, fmt, ap);
@@ -52,7 +54,9 @@ int32_t fc_recon_stream_ring(const fc_recon_stream *s)
 
 void fc_recon_stream_close(fc_recon_stream *s)
 {
-    if (!s) return;
+    if (!s) {
+        return;
+    }
     recon_ctx_free(&s->x);
     free(s->slots);
     free(s->vslots);
@@ -70,15 +74,27 @@ static int32_t plan_ranges(fc_recon_stream *s)
         int32_t lo = s->g.nx, hi = -1;
         for (int32_t k = 0; k < s->x.ax.nterms[P]; ++k) {
             const int32_t m = s->x.ax.terms[(size_t)P * RECON_MAX_TERMS + (size_t)k].head;
-            if (m < lo) lo = m;
-            if (m > hi) hi = m;
+            if (m < lo) {
+                lo = m;
+            }
+            if (m > hi) {
+                hi = m;
+            }
         }
         s->first[P] = hi < 0 ? s->g.nx : lo;
         s->last[P] = hi;
-        if (P < s->next || P >= s->row_end || hi < 0) continue;
-        if (hi - lo + 1 > ring) ring = hi - lo + 1;
-        if (lo < lo_all) lo_all = lo;
-        if (hi > hi_all) hi_all = hi;
+        if (P < s->next || P >= s->row_end || hi < 0) {
+            continue;
+        }
+        if (hi - lo + 1 > ring) {
+            ring = hi - lo + 1;
+        }
+        if (lo < lo_all) {
+            lo_all = lo;
+        }
+        if (hi > hi_all) {
+            hi_all = hi;
+        }
     }
     s->head_first = s->pushed = hi_all < 0 ? 0 : lo_all;
     s->head_end = hi_all + 1 > s->pushed ? hi_all + 1 : s->pushed;
@@ -87,7 +103,9 @@ static int32_t plan_ranges(fc_recon_stream *s)
 
 fc_result fc_recon_stream_heads(const fc_recon_stream *s, int32_t *first, int32_t *end)
 {
-    if (!s || !first || !end) return FC_ERR_NULL_ARGUMENT;
+    if (!s || !first || !end) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     *first = s->head_first;
     *end = s->head_end;
     return FC_OK;
@@ -96,7 +114,9 @@ fc_result fc_recon_stream_heads(const fc_recon_stream *s, int32_t *first, int32_
 fc_result fc_recon_stream_open(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
                                fc_recon_stream **out, char *err, size_t errlen)
 {
-    if (!p) return FC_ERR_NULL_ARGUMENT;
+    if (!p) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     fc_result r = fc_recon_stream_open_rows(g, p, with_variance, 0, p->out_nx, out, err, errlen);
     if (r == FC_OK) { /* the whole scan: every head row, in order */
         (*out)->head_first = (*out)->pushed = 0;
@@ -106,10 +126,11 @@ fc_result fc_recon_stream_open(const fc_scan_geometry *g, const fc_recon_params 
 }
 
 fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
-                                    int32_t row_begin, int32_t row_end, fc_recon_stream **out, char *err,
-                                    size_t errlen)
+                                    int32_t row_begin, int32_t row_end, fc_recon_stream **out, char *err, size_t errlen)
 {
-    if (!g || !p || !out) return FC_ERR_NULL_ARGUMENT;
+    if (!g || !p || !out) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     *out = NULL;
     fc_result r = recon_check_params(g, p);
     if (r != FC_OK) {
@@ -126,7 +147,9 @@ fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_pa
         return FC_ERR_UNSUPPORTED;
     }
     fc_recon_stream *s = calloc(1, sizeof *s);
-    if (!s) return FC_ERR_NO_MEMORY;
+    if (!s) {
+        return FC_ERR_NO_MEMORY;
+    }
     s->g = *g;
     s->p = *p;
     s->with_var = with_variance != 0;
@@ -137,13 +160,19 @@ fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_pa
     r = recon_ctx_init(&s->x, &s->g, &s->p);
     s->first = malloc(sizeof(int32_t) * (size_t)p->out_nx);
     s->last = malloc(sizeof(int32_t) * (size_t)p->out_nx);
-    if (r == FC_OK && (!s->first || !s->last)) r = FC_ERR_NO_MEMORY;
+    if (r == FC_OK && (!s->first || !s->last)) {
+        r = FC_ERR_NO_MEMORY;
+    }
     if (r == FC_OK) {
         s->ring = plan_ranges(s);
         const size_t slot = (size_t)g->ny * (size_t)g->height * (size_t)g->width;
         s->slots = malloc(sizeof(float) * slot * (size_t)s->ring);
-        if (s->with_var) s->vslots = malloc(sizeof(float) * slot * (size_t)s->ring);
-        if (!s->slots || (s->with_var && !s->vslots)) r = FC_ERR_NO_MEMORY;
+        if (s->with_var) {
+            s->vslots = malloc(sizeof(float) * slot * (size_t)s->ring);
+        }
+        if (!s->slots || (s->with_var && !s->vslots)) {
+            r = FC_ERR_NO_MEMORY;
+        }
         const int64_t cs[4] = {(int64_t)slot, (int64_t)g->height * g->width, g->width, 1};
         s->x.c = s->slots;
         memcpy(s->x.cs, cs, sizeof cs);
@@ -154,8 +183,8 @@ fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_pa
         s->x.cbuf = NULL;
     }
     if (r != FC_OK) {
-        set_error(err, errlen, "reconstruction stream: %s", r == FC_ERR_NO_MEMORY ? "out of memory"
-                                                            : "basis support too wide for the kernel");
+        set_error(err, errlen, "reconstruction stream: %s",
+                  r == FC_ERR_NO_MEMORY ? "out of memory" : "basis support too wide for the kernel");
         fc_recon_stream_close(s);
         return r;
     }
@@ -166,8 +195,12 @@ fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_pa
 static int view3_ok(const int64_t shape[3], const int64_t stride[3], const int64_t want[3], int writable)
 {
     for (int k = 0; k < 3; ++k) {
-        if (shape[k] != want[k]) return 0;
-        if (writable && stride[k] == 0 && shape[k] > 1) return 0;
+        if (shape[k] != want[k]) {
+            return 0;
+        }
+        if (writable && stride[k] == 0 && shape[k] > 1) {
+            return 0;
+        }
     }
     return 1;
 }
@@ -176,32 +209,42 @@ static int view3_ok(const int64_t shape[3], const int64_t stride[3], const int64
 static void copy_row(const fc_view3f *v, float *dst)
 {
     const int64_t ny = v->shape[0], h = v->shape[1], w = v->shape[2];
-    for (int64_t n = 0; n < ny; ++n)
+    for (int64_t n = 0; n < ny; ++n) {
         for (int64_t r = 0; r < h; ++r) {
             const float *src = v->data + n * v->stride[0] + r * v->stride[1];
             float *d = dst + (n * h + r) * w;
-            if (v->stride[2] == 1) memcpy(d, src, sizeof(float) * (size_t)w);
-            else for (int64_t c = 0; c < w; ++c) d[c] = src[c * v->stride[2]];
+            if (v->stride[2] == 1) {
+                memcpy(d, src, sizeof(float) * (size_t)w);
+            } else {
+                for (int64_t c = 0; c < w; ++c) {
+                    d[c] = src[c * v->stride[2]];
+                }
+            }
         }
+    }
 }
 
 fc_result fc_recon_stream_push(fc_recon_stream *s, const fc_view3f *e, const fc_view3f *var)
 {
-    if (!s || !e || !e->data) return FC_ERR_NULL_ARGUMENT;
+    if (!s || !e || !e->data) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     s->err[0] = 0;
     const int64_t want[3] = {s->g.ny, s->g.height, s->g.width};
     if (s->pushed >= s->head_end) {
         set_error(s->err, sizeof s->err, "all %d head rows were already pushed", (int)s->npushed);
         return FC_ERR_STATE;
     }
-    if (!view3_ok(e->shape, e->stride, want, 0) || (var && (!var->data || !view3_ok(var->shape, var->stride, want, 0)))) {
+    if (!view3_ok(e->shape, e->stride, want, 0) ||
+        (var && (!var->data || !view3_ok(var->shape, var->stride, want, 0)))) {
         set_error(s->err, sizeof s->err, "a head row must have shape (%d, %d, %d)", (int)want[0], (int)want[1],
                   (int)want[2]);
         return FC_ERR_INVALID_ARGUMENT;
     }
     if ((var != NULL) != s->with_var) {
-        set_error(s->err, sizeof s->err, s->with_var ? "this stream needs a variance row with every head row"
-                                                      : "this stream was opened without variance");
+        set_error(s->err, sizeof s->err,
+                  s->with_var ? "this stream needs a variance row with every head row"
+                              : "this stream was opened without variance");
         return FC_ERR_INVALID_ARGUMENT;
     }
     const int32_t m = s->pushed, evicted = m - s->ring;
@@ -221,7 +264,9 @@ fc_result fc_recon_stream_push(fc_recon_stream *s, const fc_view3f *e, const fc_
         (void)parallel_for(s->p.threads, s->g.ny, recon_deconvolve_head, &s->x);
         s->x.cbuf = NULL;
     }
-    if (var) copy_row(var, s->vslots + (size_t)(m % s->ring) * slot);
+    if (var) {
+        copy_row(var, s->vslots + (size_t)(m % s->ring) * slot);
+    }
     s->pushed = m + 1;
     s->npushed++;
     return FC_OK;
@@ -229,7 +274,9 @@ fc_result fc_recon_stream_push(fc_recon_stream *s, const fc_view3f *e, const fc_
 
 fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_mut *out_var, int32_t *row)
 {
-    if (!s || !out || !out->data || !row) return FC_ERR_NULL_ARGUMENT;
+    if (!s || !out || !out->data || !row) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     s->err[0] = 0;
     *row = -1;
     const int64_t want[3] = {s->p.out_ny, s->g.height, s->g.width};
@@ -240,19 +287,23 @@ fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_
         return FC_ERR_INVALID_ARGUMENT;
     }
     if ((out_var != NULL) != s->with_var) {
-        set_error(s->err, sizeof s->err, s->with_var ? "this stream produces a variance row: pass out_var"
-                                                      : "this stream was opened without variance");
+        set_error(s->err, sizeof s->err,
+                  s->with_var ? "this stream produces a variance row: pass out_var"
+                              : "this stream was opened without variance");
         return FC_ERR_INVALID_ARGUMENT;
     }
     const int32_t P = s->next;
-    if (P >= s->row_end || s->last[P] >= s->pushed) return FC_OK;
+    if (P >= s->row_end || s->last[P] >= s->pushed) {
+        return FC_OK;
+    }
     /* the kernel addresses out[P][Q][row]: a zero stride along P puts row P at the caller's buffer */
-    s->out4 = (fc_view4f_mut){out->data, {s->p.out_nx, want[0], want[1], want[2]},
-                              {0, out->stride[0], out->stride[1], out->stride[2]}};
+    s->out4 = (fc_view4f_mut){
+        out->data, {s->p.out_nx, want[0], want[1], want[2]}, {0, out->stride[0], out->stride[1], out->stride[2]}};
     s->x.out = &s->out4;
     s->x.out_var = NULL;
     if (out_var) {
-        s->outv4 = (fc_view4f_mut){out_var->data, {s->p.out_nx, want[0], want[1], want[2]},
+        s->outv4 = (fc_view4f_mut){out_var->data,
+                                   {s->p.out_nx, want[0], want[1], want[2]},
                                    {0, out_var->stride[0], out_var->stride[1], out_var->stride[2]}};
         s->x.out_var = &s->outv4;
     }

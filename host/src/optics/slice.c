@@ -17,15 +17,17 @@ void slicer_init(fc_slicer *sl, const fc_source *src, const fc_fam *fam)
     sl->vlo = -INFINITY, sl->vhi = INFINITY;
     sl->sqrt_ends = 0;
     const fc_source_ops *ops = source_ops(src);
-    if (ops)
+    if (ops) {
         ops->slicer_init(sl);
-    else
+    } else {
         sl->visible = 0; /* points and sums are handled by the callers */
-    if (sl->constant && sl->value == 0.0) sl->visible = 0;
+    }
+    if (sl->constant && sl->value == 0.0) {
+        sl->visible = 0;
+    }
 }
 
-size_t slicer_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
-                      size_t cap)
+size_t slicer_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u, size_t cap)
 {
     const fc_source_ops *ops = source_ops(sl->src);
     return ops ? ops->ubreaks(sl, u0, u1, vk, nvk, u, cap) : 0;
@@ -35,15 +37,18 @@ void slicer_slice(const fc_slicer *sl, double u, fc_slice *out)
 {
     out->u = u;
     const fc_source_ops *ops = source_ops(sl->src);
-    if (ops)
+    if (ops) {
         ops->slice(sl, u, out);
-    else
+    } else {
         out->vlo = out->vhi = 0.0, out->nvlines = 0;
+    }
 }
 
 double slicer_radiance(const fc_slicer *sl, const fc_slice *s, double v)
 {
-    if (sl->constant) return sl->value;
+    if (sl->constant) {
+        return sl->value;
+    }
     const double u = s->u;
     const fc_source *src = sl->src;
     switch (src->kind) {
@@ -61,6 +66,7 @@ double slicer_radiance(const fc_slicer *sl, const fc_slice *s, double v)
         const fc_fam *f = &sl->fam;
         return lf_sample(src, f->xk * u + f->x0, f->xk * v + f->y0, f->ak * u + f->a0, f->ak * v + f->b0);
     }
-    default: return 0.0;
+    default:
+        return 0.0;
     }
 }

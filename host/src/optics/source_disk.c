@@ -21,8 +21,12 @@ static double disk_radiance_ray(const fc_source *s, double x, double y, double a
 {
     double r, al, be, ce;
     const fc_frame *f = disk_frame(s, &r);
-    if (!frame_hit(f, x, y, a, b, &al, &be, &ce) || al * al + be * be > r * r) return 0.0;
-    if (s->kind == FC_SOURCE_DISK) return s->u.disk.radiance;
+    if (!frame_hit(f, x, y, a, b, &al, &be, &ce) || al * al + be * be > r * r) {
+        return 0.0;
+    }
+    if (s->kind == FC_SOURCE_DISK) {
+        return s->u.disk.radiance;
+    }
     return s->u.led.l0 * pow(ce, s->u.led.exponent - 1.0);
 }
 
@@ -52,7 +56,9 @@ static void disk_slicer_init(fc_slicer *sl)
     double r;
     const fc_frame *f = disk_frame(sl->src, &r);
     planar_forms(sl, f);
-    for (int k = 0; k < 6; ++k) sl->q[k] = 0.0;
+    for (int k = 0; k < 6; ++k) {
+        sl->q[k] = 0.0;
+    }
     conic_add(sl->q, sl->na, sl->na, 1.0);
     conic_add(sl->q, sl->nb, sl->nb, 1.0);
     conic_add(sl->q, sl->den, sl->den, -r * r);
@@ -74,7 +80,7 @@ static void disk_slicer_init(fc_slicer *sl)
 }
 
 static size_t disk_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
-                    size_t cap)
+                           size_t cap)
 {
     size_t n = 0;
     const double *q = sl->q;
@@ -83,11 +89,16 @@ static size_t disk_ubreaks(const fc_slicer *sl, double u0, double u1, const doub
         const double v = vk[j];
         const double A = q[0], B = q[1] * v + q[3], C = q[2] * v * v + 2.0 * q[4] * v + q[5];
         const double disc = B * B - A * C;
-        if (!(disc > 0.0) || A == 0.0) continue;
+        if (!(disc > 0.0) || A == 0.0) {
+            continue;
+        }
         const double t = -(B + copysign(sqrt(disc), B));
         const double r[2] = {t / A, t != 0.0 ? C / t : -B / A};
-        for (int i = 0; i < 2; ++i)
-            if (r[i] > u0 && r[i] < u1) u[n++] = r[i];
+        for (int i = 0; i < 2; ++i) {
+            if (r[i] > u0 && r[i] < u1) {
+                u[n++] = r[i];
+            }
+        }
     }
     return n;
 }
@@ -128,8 +139,11 @@ double led_through_fraction(const fc_source *s)
             const double th = c + h * xg[i];
             const double A = nz * cos(th), B = ez * sin(th);
             double m;
-            if (B <= fabs(A)) m = A < 0.0 ? 2.0 * pi : 0.0;
-            else m = 2.0 * acos(fmax(-1.0, fmin(1.0, A / B)));
+            if (B <= fabs(A)) {
+                m = A < 0.0 ? 2.0 * pi : 0.0;
+            } else {
+                m = 2.0 * acos(fmax(-1.0, fmin(1.0, A / B)));
+            }
             sum += h * wg[i] * pow(cos(th), ex) * sin(th) * m;
         }
     }

@@ -25,7 +25,10 @@ typedef struct fc_aff {
     double u, v, c;
 } fc_aff;
 
-static inline double aff_eval(fc_aff f, double u, double v) { return f.u * u + f.v * v + f.c; }
+static inline double aff_eval(fc_aff f, double u, double v)
+{
+    return f.u * u + f.v * v + f.c;
+}
 
 /** The rays through the point c and the points T = (u, v, zt) (zt ≠ c[2]). As (x, y, a, b) the ray of T is
  *  x = xk·u + x0, a = ak·u + a0, y = xk·v + y0, b = ak·v + b0. */
@@ -55,17 +58,17 @@ double lines_next(const fc_lines *l, double w);
 typedef struct fc_slicer {
     const fc_source *src;
     fc_fam fam;
-    int visible;            /**< 0: no ray of the family leaves the emitter's front (everything is 0) */
-    int constant;           /**< radiance is the constant `value` on the whole support */
+    int visible;  /**< 0: no ray of the family leaves the emitter's front (everything is 0) */
+    int constant; /**< radiance is the constant `value` on the whole support */
     double value;
-    fc_aff na, nb, den;     /**< planar: α = na/den, β = nb/den */
-    double sigma;           /**< planar: sign of den where rays hit the emitter */
-    double q[6];            /**< disk, LED: conic quu, quv, qvv, qu, qv, q0 (≤ 0 inside) */
-    fc_aff hp[4];           /**< rect, panel: half-planes hp ≤ 0 */
-    double ulo, uhi;        /**< u-range outside of which the slice is empty */
-    double vlo, vhi;        /**< v-range outside of which every slice is empty */
-    int sqrt_ends;          /**< the chord vanishes like a square root at ulo and uhi (curved emitters) */
-    fc_lines ulines[2];     /**< families of vertical lines (u-breaks) */
+    fc_aff na, nb, den; /**< planar: α = na/den, β = nb/den */
+    double sigma;       /**< planar: sign of den where rays hit the emitter */
+    double q[6];        /**< disk, LED: conic quu, quv, qvv, qu, qv, q0 (≤ 0 inside) */
+    fc_aff hp[4];       /**< rect, panel: half-planes hp ≤ 0 */
+    double ulo, uhi;    /**< u-range outside of which the slice is empty */
+    double vlo, vhi;    /**< v-range outside of which every slice is empty */
+    int sqrt_ends;      /**< the chord vanishes like a square root at ulo and uhi (curved emitters) */
+    fc_lines ulines[2]; /**< families of vertical lines (u-breaks) */
     int nulines;
 } fc_slicer;
 
@@ -82,8 +85,7 @@ void slicer_init(fc_slicer *sl, const fc_source *src, const fc_fam *fam);
 
 /** Boundary u-breaks in (u0, u1) — corners, and crossings of the boundary with the horizontal lines
  *  v = vk[0..nvk) — into u[0..cap); returns the count. (The extremes of curved emitters are ulo, uhi.) */
-size_t slicer_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
-                      size_t cap);
+size_t slicer_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u, size_t cap);
 
 /** Slice at u: support in v and the v-line families inside it. */
 void slicer_slice(const fc_slicer *sl, double u, fc_slice *out);
@@ -94,8 +96,7 @@ double slicer_radiance(const fc_slicer *sl, const fc_slice *s, double v);
 /* Per-kind helpers shared between the kind files (source_planar.c, source_disk.c, source_rect.c,
  * source_lightfield.c). */
 fc_result frame_from_pose(const fc_pose *pose, fc_frame *f);
-int frame_hit(const fc_frame *f, double x, double y, double a, double b, double *alpha, double *beta,
-              double *cos_emit);
+int frame_hit(const fc_frame *f, double x, double y, double a, double b, double *alpha, double *beta, double *cos_emit);
 void planar_forms(fc_slicer *sl, const fc_frame *f);
 void planar_corners(const fc_slicer *sl, const fc_frame *f, double hw, double hh, double u[4], double v[4]);
 double lf_sample(const fc_source *s, double x, double y, double a, double b);
@@ -120,8 +121,7 @@ typedef struct fc_source_ops {
     /** The kind's part of slicer_init (sl->src and sl->fam set, defaults filled). */
     void (*slicer_init)(fc_slicer *sl);
     /** The kind's slicer_ubreaks. */
-    size_t (*ubreaks)(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
-                      size_t cap);
+    size_t (*ubreaks)(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u, size_t cap);
     /** The kind's slicer_slice (out->u set). */
     void (*slice)(const fc_slicer *sl, double u, fc_slice *out);
 } fc_source_ops;
@@ -133,12 +133,16 @@ static inline const fc_source_ops *source_ops(const fc_source *s)
 {
     switch (s->kind) {
     case FC_SOURCE_DISK:
-    case FC_SOURCE_LED: return &fc_source_disk_ops;
+    case FC_SOURCE_LED:
+        return &fc_source_disk_ops;
     case FC_SOURCE_RECT:
-    case FC_SOURCE_PANEL: return &fc_source_rect_ops;
-    case FC_SOURCE_LIGHTFIELD: return &fc_source_lightfield_ops;
+    case FC_SOURCE_PANEL:
+        return &fc_source_rect_ops;
+    case FC_SOURCE_LIGHTFIELD:
+        return &fc_source_lightfield_ops;
     case FC_SOURCE_POINT:
-    case FC_SOURCE_SUM: break;
+    case FC_SOURCE_SUM:
+        break;
     }
     return NULL;
 }

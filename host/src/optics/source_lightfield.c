@@ -35,7 +35,9 @@ double lf_sample(const fc_source *s, double x, double y, double a, double b)
     const double c[4] = {x, y, a, b};
     int32_t i[4];
     double t[4];
-    for (int k = 0; k < 4; ++k) lf_axis(s, k, c[k], &i[k], &t[k]);
+    for (int k = 0; k < 4; ++k) {
+        lf_axis(s, k, c[k], &i[k], &t[k]);
+    }
     const int32_t *n = s->u.lf.n;
     double sum = 0.0;
     for (int corner = 0; corner < 16; ++corner) {
@@ -46,7 +48,9 @@ double lf_sample(const fc_source *s, double x, double y, double a, double b)
             w *= up ? t[k] : 1.0 - t[k];
             j[k] = i[k] + up;
         }
-        if (w == 0.0) continue;
+        if (w == 0.0) {
+            continue;
+        }
         sum += w * s->u.lf.data[(((int64_t)j[0] * n[1] + j[1]) * n[3] + j[3]) * n[2] + j[2]];
     }
     return sum;
@@ -54,7 +58,9 @@ double lf_sample(const fc_source *s, double x, double y, double a, double b)
 
 static double lf_radiance_ray(const fc_source *s, double x, double y, double a, double b)
 {
-    if (!lf_inside(s, 0, x) || !lf_inside(s, 1, y) || !lf_inside(s, 2, a) || !lf_inside(s, 3, b)) return 0.0;
+    if (!lf_inside(s, 0, x) || !lf_inside(s, 1, y) || !lf_inside(s, 2, a) || !lf_inside(s, 3, b)) {
+        return 0.0;
+    }
     return lf_sample(s, x, y, a, b);
 }
 
@@ -106,12 +112,15 @@ static void lf_slicer_init(fc_slicer *sl)
     sl->visible = sl->ulo < sl->uhi && sl->vlo < sl->vhi;
     sl->constant = 0;
     sl->nulines = 0;
-    if (f->xk != 0.0) lf_lines(sl->src, 0, f->xk, f->x0, &sl->ulines[sl->nulines++]);
-    if (f->ak != 0.0) lf_lines(sl->src, 2, f->ak, f->a0, &sl->ulines[sl->nulines++]);
+    if (f->xk != 0.0) {
+        lf_lines(sl->src, 0, f->xk, f->x0, &sl->ulines[sl->nulines++]);
+    }
+    if (f->ak != 0.0) {
+        lf_lines(sl->src, 2, f->ak, f->a0, &sl->ulines[sl->nulines++]);
+    }
 }
 
-static size_t lf_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
-                  size_t cap)
+static size_t lf_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u, size_t cap)
 {
     return 0; /* all breaks are grid lines (ulines); the range ends are ulo, uhi */
 }
@@ -124,8 +133,12 @@ static void lf_slice(const fc_slicer *sl, double u, fc_slice *out)
     lf_range(sl->src, 3, f->ak, f->b0, &l2, &h2);
     out->vlo = fmax(l1, l2), out->vhi = fmin(h1, h2);
     out->nvlines = 0;
-    if (f->xk != 0.0) lf_lines(sl->src, 1, f->xk, f->y0, &out->vlines[out->nvlines++]);
-    if (f->ak != 0.0) lf_lines(sl->src, 3, f->ak, f->b0, &out->vlines[out->nvlines++]);
+    if (f->xk != 0.0) {
+        lf_lines(sl->src, 1, f->xk, f->y0, &out->vlines[out->nvlines++]);
+    }
+    if (f->ak != 0.0) {
+        lf_lines(sl->src, 3, f->ak, f->b0, &out->vlines[out->nvlines++]);
+    }
 }
 
 static double lf_cell_weight(const fc_source *s, int32_t i, int32_t j, double a0, double a1, double b0, double b1,
@@ -155,17 +168,20 @@ static double lf_direction_weight(const fc_source *s, int32_t i, int32_t j, cons
     }
     /* cos⁴θ varies on the scale of one unit of slope: pieces of at most 1/8 keep the rule at rounding level */
     double sum = 0.0;
-    for (int32_t pa = 0; pa < np[0]; ++pa)
+    for (int32_t pa = 0; pa < np[0]; ++pa) {
         for (int32_t pb = 0; pb < np[1]; ++pb) {
             const int32_t na = (int32_t)ceil((lim[0][pa + 1] - lim[0][pa]) * 8.0);
             const int32_t nb = (int32_t)ceil((lim[1][pb + 1] - lim[1][pb]) * 8.0);
-            for (int32_t sa = 0; sa < na; ++sa)
-                for (int32_t sb = 0; sb < nb; ++sb)
+            for (int32_t sa = 0; sa < na; ++sa) {
+                for (int32_t sb = 0; sb < nb; ++sb) {
                     sum += lf_cell_weight(s, i, j, lim[0][pa] + (lim[0][pa + 1] - lim[0][pa]) * sa / na,
                                           lim[0][pa] + (lim[0][pa + 1] - lim[0][pa]) * (sa + 1) / na,
                                           lim[1][pb] + (lim[1][pb + 1] - lim[1][pb]) * sb / nb,
                                           lim[1][pb] + (lim[1][pb + 1] - lim[1][pb]) * (sb + 1) / nb, xg, wg, ng);
+                }
+            }
         }
+    }
     return sum;
 }
 
@@ -177,7 +193,7 @@ static double lf_cell_weight(const fc_source *s, int32_t i, int32_t j, double a0
     const double ca = 0.5 * (a0 + a1), ha = 0.5 * (a1 - a0), cb = 0.5 * (b0 + b1), hb = 0.5 * (b1 - b0);
     const double ai = s->u.lf.origin[2] + i * s->u.lf.step[2], bj = s->u.lf.origin[3] + j * s->u.lf.step[3];
     double sum = 0.0;
-    for (int32_t p = 0; p < ng; ++p)
+    for (int32_t p = 0; p < ng; ++p) {
         for (int32_t q = 0; q < ng; ++q) {
             const double a = ca + ha * xg[p], b = cb + hb * xg[q];
             double w = 1.0;
@@ -190,6 +206,7 @@ static double lf_cell_weight(const fc_source *s, int32_t i, int32_t j, double a0
             const double c2 = 1.0 / (1.0 + a * a + b * b);
             sum += ha * hb * wg[p] * wg[q] * w * c2 * c2;
         }
+    }
     return sum;
 }
 
@@ -200,14 +217,19 @@ double lf_flux(const fc_source *s)
     double xg[12], wg[12];
     (void)fc_gauss_legendre(12, xg, wg);
     double total = 0.0;
-    for (int32_t i = 0; i < n[2]; ++i)
+    for (int32_t i = 0; i < n[2]; ++i) {
         for (int32_t j = 0; j < n[3]; ++j) {
             double sum = 0.0;
-            for (int32_t iy = 0; iy < n[1]; ++iy)
-                for (int32_t ix = 0; ix < n[0]; ++ix)
+            for (int32_t iy = 0; iy < n[1]; ++iy) {
+                for (int32_t ix = 0; ix < n[0]; ++ix) {
                     sum += s->u.lf.data[(((int64_t)ix * n[1] + iy) * n[3] + j) * n[2] + i];
-            if (sum != 0.0) total += sum * lf_direction_weight(s, i, j, xg, wg, 12);
+                }
+            }
+            if (sum != 0.0) {
+                total += sum * lf_direction_weight(s, i, j, xg, wg, 12);
+            }
         }
+    }
     return total * s->u.lf.step[0] * s->u.lf.step[1] * FC_MM2_TO_M2;
 }
 

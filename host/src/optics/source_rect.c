@@ -56,7 +56,9 @@ static double rect_radiance_ray(const fc_source *s, double x, double y, double a
 {
     double hw, hh, al, be;
     const fc_frame *f = rect_frame(s, &hw, &hh);
-    if (!frame_hit(f, x, y, a, b, &al, &be, NULL) || fabs(al) > hw || fabs(be) > hh) return 0.0;
+    if (!frame_hit(f, x, y, a, b, &al, &be, NULL) || fabs(al) > hw || fabs(be) > hh) {
+        return 0.0;
+    }
     return s->kind == FC_SOURCE_RECT ? s->u.rect.radiance : panel_texture(s, al, be);
 }
 
@@ -87,8 +89,12 @@ double panel_grid_level(const fc_source *s, int axis, int32_t k)
     double g0, dg;
     int32_t kmax;
     (void)panel_levels(s, axis, &g0, &dg, &kmax);
-    if (k <= 0) return -half;
-    if (k > kmax + 1) return half;
+    if (k <= 0) {
+        return -half;
+    }
+    if (k > kmax + 1) {
+        return half;
+    }
     return g0 + (k - 1) * dg;
 }
 
@@ -125,16 +131,23 @@ static size_t panel_vertex_breaks(const fc_slicer *sl, const fc_frame *f, double
     const int oblique = (!vertical(sl->na, sl->den) && !horizontal(sl->na, sl->den)) ||
                         (!vertical(sl->nb, sl->den) && !horizontal(sl->nb, sl->den));
     const int32_t na = panel_grid_count(s, 0), nb = panel_grid_count(s, 1);
-    if (!oblique || (int64_t)na * nb > PANEL_MAX_VERTICES) return n;
+    if (!oblique || (int64_t)na * nb > PANEL_MAX_VERTICES) {
+        return n;
+    }
     const fc_fam *fam = &sl->fam;
-    for (int32_t i = 0; i < na; ++i)
+    for (int32_t i = 0; i < na; ++i) {
         for (int32_t j = 0; j < nb && n < cap; ++j) {
             const double al = panel_grid_level(s, 0, i), be = panel_grid_level(s, 1, j);
             double p[3];
-            for (int k = 0; k < 3; ++k) p[k] = f->c[k] + al * f->e1[k] + be * f->e2[k];
+            for (int k = 0; k < 3; ++k) {
+                p[k] = f->c[k] + al * f->e1[k] + be * f->e2[k];
+            }
             const double uv = fam->c[0] + (p[0] - fam->c[0]) * (fam->zt - fam->c[2]) / (p[2] - fam->c[2]);
-            if (uv > u0 && uv < u1) u[n++] = uv;
+            if (uv > u0 && uv < u1) {
+                u[n++] = uv;
+            }
         }
+    }
     return n;
 }
 
@@ -151,7 +164,9 @@ static void rect_slicer_init(fc_slicer *sl)
         {nb.u - hh * s * dn.u, nb.v - hh * s * dn.v, nb.c - hh * s * dn.c},
         {-nb.u - hh * s * dn.u, -nb.v - hh * s * dn.v, -nb.c - hh * s * dn.c},
     };
-    for (int k = 0; k < 4; ++k) sl->hp[k] = hp[k];
+    for (int k = 0; k < 4; ++k) {
+        sl->hp[k] = hp[k];
+    }
     double cu[4], cv[4];
     planar_corners(sl, f, hw, hh, cu, cv);
     sl->ulo = fmin(fmin(cu[0], cu[1]), fmin(cu[2], cu[3]));
@@ -161,11 +176,15 @@ static void rect_slicer_init(fc_slicer *sl)
     sl->constant = sl->src->kind == FC_SOURCE_RECT;
     sl->value = sl->constant ? sl->src->u.rect.radiance : 0.0;
     sl->nulines = 0;
-    if (sl->src->kind != FC_SOURCE_PANEL) return;
+    if (sl->src->kind != FC_SOURCE_PANEL) {
+        return;
+    }
     const fc_aff num[2] = {na, nb};
     for (int ax = 0; ax < 2; ++ax) {
         fc_lines *l = &sl->ulines[sl->nulines];
-        if (!vertical(num[ax], dn) || !panel_levels(sl->src, ax, &l->g0, &l->dg, &l->kmax)) continue;
+        if (!vertical(num[ax], dn) || !panel_levels(sl->src, ax, &l->g0, &l->dg, &l->kmax)) {
+            continue;
+        }
         lines_in_u(l, num[ax], dn);
         ++sl->nulines;
     }
@@ -175,30 +194,44 @@ static void rect_slicer_init(fc_slicer *sl)
 static int inside_except(const fc_slicer *sl, double u, double v, int skip)
 {
     for (int k = 0; k < 4; ++k) {
-        if (k == skip) continue;
+        if (k == skip) {
+            continue;
+        }
         const fc_aff h = sl->hp[k];
-        if (aff_eval(h, u, v) > 1e-9 * (fabs(h.u * u) + fabs(h.v * v) + fabs(h.c))) return 0;
+        if (aff_eval(h, u, v) > 1e-9 * (fabs(h.u * u) + fabs(h.v * v) + fabs(h.c))) {
+            return 0;
+        }
     }
     return 1;
 }
 
 static size_t rect_ubreaks(const fc_slicer *sl, double u0, double u1, const double *vk, size_t nvk, double *u,
-                    size_t cap)
+                           size_t cap)
 {
     double hw, hh, cu[4], cv[4];
     size_t n = 0;
     const fc_frame *f = rect_frame(sl->src, &hw, &hh);
     planar_corners(sl, f, hw, hh, cu, cv);
-    for (size_t i = 0; i < 4 && n < cap; ++i)
-        if (cu[i] > u0 && cu[i] < u1) u[n++] = cu[i];
-    for (size_t j = 0; j < nvk; ++j)
+    for (size_t i = 0; i < 4 && n < cap; ++i) {
+        if (cu[i] > u0 && cu[i] < u1) {
+            u[n++] = cu[i];
+        }
+    }
+    for (size_t j = 0; j < nvk; ++j) {
         for (int k = 0; k < 4 && n < cap; ++k) {
             const fc_aff h = sl->hp[k];
-            if (h.u == 0.0) continue;
+            if (h.u == 0.0) {
+                continue;
+            }
             const double uc = -(h.v * vk[j] + h.c) / h.u;
-            if (uc > u0 && uc < u1 && inside_except(sl, uc, vk[j], k)) u[n++] = uc;
+            if (uc > u0 && uc < u1 && inside_except(sl, uc, vk[j], k)) {
+                u[n++] = uc;
+            }
         }
-    if (sl->src->kind == FC_SOURCE_PANEL) n = panel_vertex_breaks(sl, f, u0, u1, u, n, cap);
+    }
+    if (sl->src->kind == FC_SOURCE_PANEL) {
+        n = panel_vertex_breaks(sl, f, u0, u1, u, n, cap);
+    }
     return n;
 }
 
@@ -208,16 +241,24 @@ static void rect_slice(const fc_slicer *sl, double u, fc_slice *out)
     for (int k = 0; k < 4; ++k) {
         const fc_aff h = sl->hp[k];
         const double c = h.u * u + h.c; /* h.v·v + c ≤ 0 */
-        if (h.v > 0.0) hi = fmin(hi, -c / h.v);
-        else if (h.v < 0.0) lo = fmax(lo, -c / h.v);
-        else if (c > 0.0) lo = INFINITY;
+        if (h.v > 0.0) {
+            hi = fmin(hi, -c / h.v);
+        } else if (h.v < 0.0) {
+            lo = fmax(lo, -c / h.v);
+        } else if (c > 0.0) {
+            lo = INFINITY;
+        }
     }
     out->vlo = lo, out->vhi = hi, out->nvlines = 0;
-    if (sl->src->kind != FC_SOURCE_PANEL || !(lo < hi)) return;
+    if (sl->src->kind != FC_SOURCE_PANEL || !(lo < hi)) {
+        return;
+    }
     const fc_aff num[2] = {sl->na, sl->nb};
     for (int ax = 0; ax < 2; ++ax) {
         fc_lines *l = &out->vlines[out->nvlines];
-        if (vertical(num[ax], sl->den) || !panel_levels(sl->src, ax, &l->g0, &l->dg, &l->kmax)) continue;
+        if (vertical(num[ax], sl->den) || !panel_levels(sl->src, ax, &l->g0, &l->dg, &l->kmax)) {
+            continue;
+        }
         lines_in_v(l, num[ax], sl->den, u);
         ++out->nvlines;
     }

@@ -36,7 +36,9 @@ enum { KIND_SINGLE, KIND_FIRST, KIND_INNER, KIND_LAST };
 
 static int node_kind(int32_t k, int32_t n)
 {
-    if (n == 1) return KIND_SINGLE;
+    if (n == 1) {
+        return KIND_SINGLE;
+    }
     return k == 0 ? KIND_FIRST : (k == n - 1 ? KIND_LAST : KIND_INNER);
 }
 
@@ -58,7 +60,9 @@ static void sub_rule(int kind, int32_t q, double *u, double *w)
         w[i] = lf_axis_phi(k, n, u[i]) * h;
         sum += w[i];
     }
-    for (int32_t i = 0; i < q; ++i) w[i] /= sum;
+    for (int32_t i = 0; i < q; ++i) {
+        w[i] /= sum;
+    }
 }
 
 /* The taps of one position axis for the point coordinate pc at height H below S. */
@@ -90,15 +94,21 @@ static void node_term(const illum_job *job, const double *pt, double height, con
     int32_t imin = na, imax = -1, jmin = nb, jmax = -1;
     for (int32_t sx = 0; sx < q; ++sx) {
         const axis_tap *a = &tx[P * q + sx];
-        if (!a->inside) continue;
+        if (!a->inside) {
+            continue;
+        }
         const double ux = a->c - pt[0];
         for (int32_t sy = 0; sy < q; ++sy) {
             const axis_tap *b = &ty[Q * q + sy];
-            if (!b->inside) continue;
+            if (!b->inside) {
+                continue;
+            }
             const double uy = b->c - pt[1];
             const double r2 = ux * ux + uy * uy + height * height;
             const double facing = ux * job->n[0] + uy * job->n[1] + height * job->n[2]; /* R·cosθ_r */
-            if (facing <= 0.0) continue; /* reaches the back of the surface */
+            if (facing <= 0.0) {
+                continue; /* reaches the back of the surface */
+            }
             /* cosθ_r·cosθ_S/R² = (R cosθ_r)(R cosθ_S)/R⁴ with R cosθ_S = H: no square root */
             const double k = a->w * b->w * facing * height / (r2 * r2);
             const double w00 = k * (1.0 - a->t) * (1.0 - b->t), w10 = k * a->t * (1.0 - b->t);
@@ -106,10 +116,14 @@ static void node_term(const illum_job *job, const double *pt, double height, con
             const int64_t base = (int64_t)b->i0 * na + a->i0;
             if (!patch) {
                 *e += w00 * L[base];
-                if (a->t > 0.0) *e += w10 * L[base + 1];
+                if (a->t > 0.0) {
+                    *e += w10 * L[base + 1];
+                }
                 if (b->t > 0.0) {
                     *e += w01 * L[base + na];
-                    if (a->t > 0.0) *e += w11 * L[base + na + 1];
+                    if (a->t > 0.0) {
+                        *e += w11 * L[base + na + 1];
+                    }
                 }
                 continue;
             }
@@ -118,27 +132,38 @@ static void node_term(const illum_job *job, const double *pt, double height, con
             const int32_t ni0 = a->i0 < imin ? a->i0 : imin, ni1 = i1 > imax ? i1 : imax;
             const int32_t nj0 = b->i0 < jmin ? b->i0 : jmin, nj1 = j1 > jmax ? j1 : jmax;
             if (ni0 != imin || ni1 != imax || nj0 != jmin || nj1 != jmax) {
-                for (int32_t jj = nj0; jj <= nj1; ++jj)
-                    for (int32_t ii = ni0; ii <= ni1; ++ii)
-                        if (jj < jmin || jj > jmax || ii < imin || ii > imax) patch[(int64_t)jj * na + ii] = 0.0;
+                for (int32_t jj = nj0; jj <= nj1; ++jj) {
+                    for (int32_t ii = ni0; ii <= ni1; ++ii) {
+                        if (jj < jmin || jj > jmax || ii < imin || ii > imax) {
+                            patch[(int64_t)jj * na + ii] = 0.0;
+                        }
+                    }
+                }
                 imin = ni0, imax = ni1, jmin = nj0, jmax = nj1;
             }
             patch[base] += w00;
-            if (a->t > 0.0) patch[base + 1] += w10;
+            if (a->t > 0.0) {
+                patch[base + 1] += w10;
+            }
             if (b->t > 0.0) {
                 patch[base + na] += w01;
-                if (a->t > 0.0) patch[base + na + 1] += w11;
+                if (a->t > 0.0) {
+                    patch[base + na + 1] += w11;
+                }
             }
         }
     }
-    if (!patch) return;
+    if (!patch) {
+        return;
+    }
     const float *V = &lf->variance[((int64_t)P * lf->ny + Q) * ndir];
-    for (int32_t j = jmin; j <= jmax; ++j)
+    for (int32_t j = jmin; j <= jmax; ++j) {
         for (int32_t i = imin; i <= imax; ++i) {
             const double w = patch[(int64_t)j * na + i];
             *e += w * L[(int64_t)j * na + i];
             *var += w * w * V[(int64_t)j * na + i];
         }
+    }
 }
 
 /* A tile of neighbouring points, position samples outermost: consecutive points read the same few direction
@@ -159,16 +184,20 @@ static void illum_tile(void *ctx, int64_t tile, int32_t worker)
         axis_taps(job, lf->nx, lf->x0, lf->dx, lf->na, lf->a0, lf->da, pt[0], -pt[2], tx);
         axis_taps(job, lf->ny, lf->y0, lf->dy, lf->nb, lf->b0, lf->db, pt[1], -pt[2], tx + (size_t)lf->nx * job->q);
     }
-    for (int32_t P = 0; P < lf->nx; ++P)
-        for (int32_t Q = 0; Q < lf->ny; ++Q)
+    for (int32_t P = 0; P < lf->nx; ++P) {
+        for (int32_t Q = 0; Q < lf->ny; ++Q) {
             for (int32_t t = 0; t < n; ++t) {
                 const axis_tap *tx = taps + (size_t)t * per_point;
                 node_term(job, &job->points[3 * (first + t)], -job->points[3 * (first + t) + 2], tx,
                           tx + (size_t)lf->nx * job->q, P, Q, patch, &e[t], &var[t]);
             }
+        }
+    }
     for (int32_t t = 0; t < n; ++t) {
         job->e[first + t] = e[t];
-        if (job->e_var) job->e_var[first + t] = var[t];
+        if (job->e_var) {
+            job->e_var[first + t] = var[t];
+        }
     }
 }
 
@@ -176,19 +205,37 @@ fc_result fc_lf_illuminance(const fc_lf_view *lf, const double *points, size_t c
                             int32_t oversample, int32_t threads, double *e, double *e_var)
 {
     fc_result rc = fc_lf_validate(lf, NULL, 0);
-    if (rc != FC_OK) return rc;
-    if (!points || !normal || !e) return FC_ERR_NULL_ARGUMENT;
-    if (e_var && !lf->variance) return FC_ERR_INVALID_ARGUMENT;
-    if (oversample < 1 || oversample > 64 || threads < 1) return FC_ERR_INVALID_ARGUMENT;
+    if (rc != FC_OK) {
+        return rc;
+    }
+    if (!points || !normal || !e) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (e_var && !lf->variance) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    if (oversample < 1 || oversample > 64 || threads < 1) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     const double nn = sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]);
-    if (!(isfinite(nn) && nn > 0.0)) return FC_ERR_INVALID_ARGUMENT;
-    for (size_t k = 0; k < count; ++k)
-        if (!(isfinite(points[3 * k]) && isfinite(points[3 * k + 1]) && points[3 * k + 2] < 0.0))
+    if (!(isfinite(nn) && nn > 0.0)) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    for (size_t k = 0; k < count; ++k) {
+        if (!(isfinite(points[3 * k]) && isfinite(points[3 * k + 1]) && points[3 * k + 2] < 0.0)) {
             return FC_ERR_INVALID_ARGUMENT; /* every point must lie downstream of S (z < 0) */
-    if (count == 0) return FC_OK;
-    if (threads > 256) threads = 256;
+        }
+    }
+    if (count == 0) {
+        return FC_OK;
+    }
+    if (threads > 256) {
+        threads = 256;
+    }
     illum_job job = {.lf = lf, .points = points, .count = (int64_t)count, .q = oversample, .e = e, .e_var = e_var};
-    for (int k = 0; k < 3; ++k) job.n[k] = normal[k] / nn;
+    for (int k = 0; k < 3; ++k) {
+        job.n[k] = normal[k] / nn;
+    }
     const size_t q = (size_t)oversample, ntaps = (size_t)(lf->nx + lf->ny) * q;
     job.sub_u = malloc(8 * q * sizeof(double));
     job.taps = malloc((size_t)threads * ILLUM_TILE * ntaps * sizeof(axis_tap));
@@ -197,7 +244,9 @@ fc_result fc_lf_illuminance(const fc_lf_view *lf, const double *points, size_t c
         rc = FC_ERR_NO_MEMORY;
     } else {
         job.sub_w = job.sub_u + 4 * q;
-        for (int kind = 0; kind < 4; ++kind) sub_rule(kind, oversample, &job.sub_u[kind * q], &job.sub_w[kind * q]);
+        for (int kind = 0; kind < 4; ++kind) {
+            sub_rule(kind, oversample, &job.sub_u[kind * q], &job.sub_w[kind * q]);
+        }
         (void)parallel_for(threads, ((int64_t)count + ILLUM_TILE - 1) / ILLUM_TILE, illum_tile, &job);
     }
     free(job.sub_u);

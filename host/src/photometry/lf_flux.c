@@ -13,27 +13,38 @@
 
 static fc_result fail(char *err, size_t errlen, const char *msg)
 {
-    if (err && errlen) snprintf(err, errlen, "%s", msg);
+    if (err && errlen) {
+        snprintf(err, errlen, "%s", msg);
+    }
     return FC_ERR_INVALID_ARGUMENT;
 }
 
 fc_result fc_lf_validate(const fc_lf_view *lf, char *err, size_t errlen)
 {
-    if (!lf || !lf->values) return FC_ERR_NULL_ARGUMENT;
-    if (lf->nx < 1 || lf->ny < 1 || lf->na < 1 || lf->nb < 1)
+    if (!lf || !lf->values) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (lf->nx < 1 || lf->ny < 1 || lf->na < 1 || lf->nb < 1) {
         return fail(err, errlen, "every light-field axis needs at least one sample");
+    }
     const double steps[4] = {lf->dx, lf->dy, lf->da, lf->db};
     const double origins[4] = {lf->x0, lf->y0, lf->a0, lf->b0};
     for (int k = 0; k < 4; ++k) {
-        if (!(isfinite(steps[k]) && steps[k] > 0.0))
+        if (!(isfinite(steps[k]) && steps[k] > 0.0)) {
             return fail(err, errlen, "light-field sample steps must be finite and positive");
-        if (!isfinite(origins[k])) return fail(err, errlen, "light-field origins must be finite");
+        }
+        if (!isfinite(origins[k])) {
+            return fail(err, errlen, "light-field origins must be finite");
+        }
     }
     const int64_t n = lf_count(lf);
     for (int64_t s = 0; s < n; ++s) {
-        if (!isfinite(lf->values[s])) return fail(err, errlen, "the light field has non-finite (NaN) samples");
-        if (lf->variance && !(isfinite(lf->variance[s]) && lf->variance[s] >= 0.0f))
+        if (!isfinite(lf->values[s])) {
+            return fail(err, errlen, "the light field has non-finite (NaN) samples");
+        }
+        if (lf->variance && !(isfinite(lf->variance[s]) && lf->variance[s] >= 0.0f)) {
             return fail(err, errlen, "the light field's variance has negative or non-finite samples");
+        }
     }
     return FC_OK;
 }
@@ -61,15 +72,20 @@ fc_result lf_direction_weights(const fc_lf_view *lf, double *w)
 {
     double gx[GL_NODES], gw[GL_NODES];
     fc_result rc = fc_gauss_legendre(GL_NODES, gx, gw);
-    if (rc != FC_OK) return rc;
+    if (rc != FC_OK) {
+        return rc;
+    }
     double an[2 * GL_NODES], aw[2 * GL_NODES], bn[2 * GL_NODES], bw[2 * GL_NODES];
     for (int32_t j = 0; j < lf->nb; ++j) {
         const int mb = axis_rule(j, lf->nb, lf->b0, lf->db, gx, gw, bn, bw);
         for (int32_t i = 0; i < lf->na; ++i) {
             const int ma = axis_rule(i, lf->na, lf->a0, lf->da, gx, gw, an, aw);
             double sum = 0.0;
-            for (int q = 0; q < mb; ++q)
-                for (int p = 0; p < ma; ++p) sum += aw[p] * bw[q] * lf_cos4(an[p], bn[q]);
+            for (int q = 0; q < mb; ++q) {
+                for (int p = 0; p < ma; ++p) {
+                    sum += aw[p] * bw[q] * lf_cos4(an[p], bn[q]);
+                }
+            }
             w[(int64_t)j * lf->na + i] = sum;
         }
     }
@@ -79,25 +95,40 @@ fc_result lf_direction_weights(const fc_lf_view *lf, double *w)
 fc_result fc_lf_flux(const fc_lf_view *lf, double *flux, double *flux_var, double *weights)
 {
     fc_result rc = fc_lf_validate(lf, NULL, 0);
-    if (rc != FC_OK) return rc;
-    if (!flux) return FC_ERR_NULL_ARGUMENT;
-    if (flux_var && !lf->variance) return FC_ERR_INVALID_ARGUMENT;
+    if (rc != FC_OK) {
+        return rc;
+    }
+    if (!flux) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (flux_var && !lf->variance) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     const int64_t ndir = (int64_t)lf->na * lf->nb;
     double *w = weights ? weights : malloc((size_t)ndir * sizeof *w);
-    if (!w) return FC_ERR_NO_MEMORY;
+    if (!w) {
+        return FC_ERR_NO_MEMORY;
+    }
     rc = lf_direction_weights(lf, w);
     if (rc == FC_OK) {
         const double area = LF_MM2_TO_M2 * lf->dx * lf->dy;
         double sum = 0.0, var = 0.0;
         const int64_t npos = (int64_t)lf->nx * lf->ny;
-        for (int64_t p = 0; p < npos; ++p)
+        for (int64_t p = 0; p < npos; ++p) {
             for (int64_t d = 0; d < ndir; ++d) {
                 sum += (double)lf->values[p * ndir + d] * w[d];
-                if (flux_var) var += (double)lf->variance[p * ndir + d] * w[d] * w[d];
+                if (flux_var) {
+                    var += (double)lf->variance[p * ndir + d] * w[d] * w[d];
+                }
             }
+        }
         *flux = area * sum;
-        if (flux_var) *flux_var = area * area * var;
+        if (flux_var) {
+            *flux_var = area * area * var;
+        }
     }
-    if (!weights) free(w);
+    if (!weights) {
+        free(w);
+    }
     return rc;
 }

@@ -67,8 +67,12 @@ static void ray_chunk(void *ctx, int64_t chunk, int32_t worker)
     for (uint64_t k = first; k < last; ++k) {
         const double u = rng_uniform(&r) * (double)job->n;
         int64_t lo = (int64_t)u;
-        if (lo >= job->n) lo = job->n - 1;
-        if ((float)rng_uniform(&r) >= job->table[lo].keep) lo = job->table[lo].alias;
+        if (lo >= job->n) {
+            lo = job->n - 1;
+        }
+        if ((float)rng_uniform(&r) >= job->table[lo].keep) {
+            lo = job->table[lo].alias;
+        }
         const int32_t i = (int32_t)(lo % lf->na), j = (int32_t)((lo / lf->na) % lf->nb);
         const int32_t Q = (int32_t)((lo / ((int64_t)lf->na * lf->nb)) % lf->ny);
         const int32_t P = (int32_t)(lo / ((int64_t)lf->na * lf->nb * lf->ny));
@@ -102,8 +106,11 @@ static void build_alias(double *m, alias_entry *table, int64_t *work, int64_t n,
     for (int64_t s = 0; s < n; ++s) {
         m[s] *= (double)n / total;
         table[s].alias = (uint32_t)s;
-        if (m[s] < 1.0) small[ns++] = s;
-        else large[nl++] = s;
+        if (m[s] < 1.0) {
+            small[ns++] = s;
+        } else {
+            large[nl++] = s;
+        }
     }
     while (ns > 0 && nl > 0) {
         const int64_t lo = small[--ns], hi = large[nl - 1];
@@ -114,18 +121,30 @@ static void build_alias(double *m, alias_entry *table, int64_t *work, int64_t n,
             small[ns++] = hi;
         }
     }
-    while (nl > 0) m[large[--nl]] = 1.0; /* rounding leaves these at 1 ± ε */
-    while (ns > 0) m[small[--ns]] = 1.0;
-    for (int64_t s = 0; s < n; ++s) table[s].keep = (float)m[s];
+    while (nl > 0) {
+        m[large[--nl]] = 1.0; /* rounding leaves these at 1 ± ε */
+    }
+    while (ns > 0) {
+        m[small[--ns]] = 1.0;
+    }
+    for (int64_t s = 0; s < n; ++s) {
+        table[s].keep = (float)m[s];
+    }
 }
 
 fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed, double origin_z, int32_t threads,
                             float *rays, double *total_flux, double *negative_flux)
 {
     fc_result rc = fc_lf_validate(lf, NULL, 0);
-    if (rc != FC_OK) return rc;
-    if (!rays || !total_flux) return FC_ERR_NULL_ARGUMENT;
-    if (count == 0 || threads < 1 || !(isfinite(origin_z) && origin_z >= 0.0)) return FC_ERR_INVALID_ARGUMENT;
+    if (rc != FC_OK) {
+        return rc;
+    }
+    if (!rays || !total_flux) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (count == 0 || threads < 1 || !(isfinite(origin_z) && origin_z >= 0.0)) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     const int64_t n = lf_count(lf), ndir = (int64_t)lf->na * lf->nb;
     double *w = malloc((size_t)ndir * sizeof *w);
     double *mass = malloc((size_t)n * sizeof *mass);
@@ -136,12 +155,16 @@ fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed,
         goto done;
     }
     rc = lf_direction_weights(lf, w);
-    if (rc != FC_OK) goto done;
+    if (rc != FC_OK) {
+        goto done;
+    }
     double signed_sum = 0.0, negative = 0.0, positive = 0.0;
     for (int64_t s = 0; s < n; ++s) {
         const double m = (double)lf->values[s] * w[s % ndir];
         signed_sum += m;
-        if (m < 0.0) negative += m;
+        if (m < 0.0) {
+            negative += m;
+        }
         mass[s] = m > 0.0 ? m : 0.0;
         positive += mass[s];
     }
@@ -152,9 +175,17 @@ fc_result fc_lf_sample_rays(const fc_lf_view *lf, uint64_t count, uint64_t seed,
     build_alias(mass, table, work, n, positive);
     const double area = LF_MM2_TO_M2 * lf->dx * lf->dy;
     *total_flux = area * signed_sum;
-    if (negative_flux) *negative_flux = area * negative;
-    ray_job job = {.lf = lf, .table = table, .n = n, .count = count, .seed = seed,
-                   .origin_z = origin_z, .flux = (float)(*total_flux / (double)count), .rays = rays};
+    if (negative_flux) {
+        *negative_flux = area * negative;
+    }
+    ray_job job = {.lf = lf,
+                   .table = table,
+                   .n = n,
+                   .count = count,
+                   .seed = seed,
+                   .origin_z = origin_z,
+                   .flux = (float)(*total_flux / (double)count),
+                   .rays = rays};
     const int64_t chunks = (int64_t)((count + RAYS_PER_CHUNK - 1) / RAYS_PER_CHUNK);
     (void)parallel_for(threads, chunks, ray_chunk, &job);
 done:

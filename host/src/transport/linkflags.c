@@ -8,11 +8,13 @@ int fc_linkflags_init(fc_linkflags *f)
 {
     f->connected = f->woken = f->kicked = 0;
     int rc = pthread_mutex_init(&f->mu, NULL);
-    if (rc)
+    if (rc) {
         return rc;
+    }
     rc = fc_cond_init_mono(&f->cv);
-    if (rc)
+    if (rc) {
         pthread_mutex_destroy(&f->mu);
+    }
     return rc;
 }
 

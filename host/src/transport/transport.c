@@ -19,13 +19,14 @@ fc_result fc_transport_add_spec(const char *spec, fc_transport_spec_open open)
     fc_result rc = FC_OK;
     pthread_mutex_lock(&g_specs.mu);
     size_t i = 0;
-    while (i < g_specs.count && strcmp(g_specs.spec[i], spec) != 0)
+    while (i < g_specs.count && strcmp(g_specs.spec[i], spec) != 0) {
         i++;
-    if (i < g_specs.count)
+    }
+    if (i < g_specs.count) {
         g_specs.open[i] = open;
-    else if (i == MAX_SPECS)
+    } else if (i == MAX_SPECS) {
         rc = FC_ERR_CAPACITY;
-    else {
+    } else {
         g_specs.spec[i] = spec;
         g_specs.open[i] = open;
         g_specs.count++;
@@ -38,81 +39,95 @@ static fc_transport_spec_open find_spec(const char *spec)
 {
     fc_transport_spec_open open = NULL;
     pthread_mutex_lock(&g_specs.mu);
-    for (size_t i = 0; i < g_specs.count && !open; i++)
-        if (strcmp(g_specs.spec[i], spec) == 0)
+    for (size_t i = 0; i < g_specs.count && !open; i++) {
+        if (strcmp(g_specs.spec[i], spec) == 0) {
             open = g_specs.open[i];
+        }
+    }
     pthread_mutex_unlock(&g_specs.mu);
     return open;
 }
 
 fc_result fc_transport_open_usb(const char *serial, fc_transport **out)
 {
-    if (!out)
+    if (!out) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     *out = NULL;
     return fc_transport_usb_open(serial, out);
 }
 
 fc_result fc_transport_open_socket(const char *path, fc_transport **out)
 {
-    if (!out || !path || !*path)
+    if (!out || !path || !*path) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     *out = NULL;
     return fc_transport_socket_open(path, NULL, out);
 }
 
 fc_result fc_transport_open_spec(const char *spec, const char *serial, fc_transport **out)
 {
-    if (!out)
+    if (!out) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     *out = NULL;
-    if (!spec || !*spec || strcmp(spec, "usb") == 0)
+    if (!spec || !*spec || strcmp(spec, "usb") == 0) {
         return fc_transport_usb_open(serial, out);
-    if (strncmp(spec, "socket:", 7) == 0 && spec[7])
+    }
+    if (strncmp(spec, "socket:", 7) == 0 && spec[7]) {
         return fc_transport_socket_open(spec + 7, serial, out);
-    if (strncmp(spec, "uart:", 5) == 0 && spec[5])
+    }
+    if (strncmp(spec, "uart:", 5) == 0 && spec[5]) {
         return fc_transport_uart_open(spec + 5, out);
+    }
     fc_transport_spec_open open = find_spec(spec);
     return open ? open(spec, out) : FC_ERR_INVALID_ARGUMENT;
 }
 
 fc_result fc_transport_write(fc_transport *t, const uint8_t *data, size_t len, int timeout_ms)
 {
-    if (!t || (!data && len))
+    if (!t || (!data && len)) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     return t->ops->write(t, data, len, timeout_ms);
 }
 
 fc_result fc_transport_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int timeout_ms)
 {
-    if (!t || !buf || !cap || !got)
+    if (!t || !buf || !cap || !got) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     *got = 0;
     return t->ops->read(t, buf, cap, got, timeout_ms);
 }
 
-fc_result fc_transport_control(fc_transport *t, uint8_t request_type, uint8_t request, uint16_t value,
-                         uint16_t index, uint8_t *data, uint16_t len, size_t *got, int timeout_ms)
+fc_result fc_transport_control(fc_transport *t, uint8_t request_type, uint8_t request, uint16_t value, uint16_t index,
+                               uint8_t *data, uint16_t len, size_t *got, int timeout_ms)
 {
-    if (!t || !got || (!data && len))
+    if (!t || !got || (!data && len)) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     *got = 0;
-    if (!t->ops->control)
+    if (!t->ops->control) {
         return FC_ERR_UNSUPPORTED;
+    }
     return t->ops->control(t, request_type, request, value, index, data, len, got, timeout_ms);
 }
 
 fc_result fc_transport_reopen(fc_transport *t, int timeout_ms)
 {
-    if (!t)
+    if (!t) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     return t->ops->reopen(t, timeout_ms);
 }
 
 void fc_transport_wake(fc_transport *t)
 {
-    if (t)
+    if (t) {
         t->ops->wake(t);
+    }
 }
 
 int fc_transport_connected(const fc_transport *t)
@@ -137,6 +152,7 @@ const char *fc_transport_describe(const fc_transport *t)
 
 void fc_transport_close(fc_transport *t)
 {
-    if (t)
+    if (t) {
         t->ops->destroy(t);
+    }
 }

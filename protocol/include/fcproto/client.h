@@ -13,16 +13,16 @@ extern "C" {
 #define FCP_MAX_OUTSTANDING 4u
 /** Retransmissions after the first attempt before the request fails with TIMEOUT. Nine attempts: on a link that
  *  loses 11.5 % of attempts (5 % drop + 1 % corruption each way) a request then fails with probability ~3e-9. */
-#define FCP_MAX_RETRIES 8u
+#define FCP_MAX_RETRIES     8u
 /** Default transport margin added to each request's timeout_ms (USB); UART hosts add the frame time too. */
-#define FCP_LINK_MARGIN_US 20000u
+#define FCP_LINK_MARGIN_US  20000u
 
 /** One outstanding request; frame holds the exact bytes for retransmission. */
 typedef struct fcp_pending {
     uint8_t in_use;
     uint8_t id;
-    uint8_t attempts;     /**< transmissions so far */
-    uint8_t held;         /**< its first transmission is still being written by its submitter (fcp_client_hold) */
+    uint8_t attempts; /**< transmissions so far */
+    uint8_t held;     /**< its first transmission is still being written by its submitter (fcp_client_hold) */
     uint16_t seq;
     uint64_t deadline_us; /**< host monotonic time when the current attempt times out */
     uint32_t timeout_us;  /**< per-attempt timeout */
@@ -47,8 +47,8 @@ void fcp_client_init(fcp_client_t *c, uint16_t first_seq, uint32_t link_margin_u
 /** Assign the next seq to request m, encode it into a free slot and return the frame to transmit.
  *  *slot = slot index. Errors: WRONG_DIRECTION (not a request), BUSY (FCP_MAX_OUTSTANDING in flight),
  *  and the errors of fcp_msg_encode (BAD_VALUE with diag). */
-fcp_err_t fcp_client_submit(fcp_client_t *c, fcp_msg_t *m, uint64_t now_us, unsigned *slot,
-                            const uint8_t **frame, size_t *frame_len, fcp_diag_t *diag);
+fcp_err_t fcp_client_submit(fcp_client_t *c, fcp_msg_t *m, uint64_t now_us, unsigned *slot, const uint8_t **frame,
+                            size_t *frame_len, fcp_diag_t *diag);
 
 /** Multi-threaded hosts whose submitter writes the frame itself, outside the lock that guards the client: mark the
  *  request as not yet on the link, so that fcp_client_poll neither retransmits nor times it out. A retransmission
@@ -68,8 +68,8 @@ fcp_err_t fcp_client_match(fcp_client_t *c, const fcp_msg_t *rsp, unsigned *slot
 /** Check timeouts at time now_us. Returns OK with a frame to retransmit (send it, then call again), TIMEOUT
  *  for a request that exhausted FCP_MAX_RETRIES (its slot is freed; *slot and *seq say which), or AGAIN if
  *  nothing is due. */
-fcp_err_t fcp_client_poll(fcp_client_t *c, uint64_t now_us, unsigned *slot, uint16_t *seq,
-                          const uint8_t **frame, size_t *frame_len);
+fcp_err_t fcp_client_poll(fcp_client_t *c, uint64_t now_us, unsigned *slot, uint16_t *seq, const uint8_t **frame,
+                          size_t *frame_len);
 
 /** Account an event's seq; returns how many events were lost since the previous one (0 normally). After a
  *  gap the host should send GET_STATUS to resynchronise its view of the device. */

@@ -20,14 +20,14 @@ extern "C" {
 #define FCP_CLOCK_DRIFT_PPM 100u
 
 /** Axes addressable by the protocol (arrays in messages have this many elements). */
-#define FCP_MAX_AXES 4
+#define FCP_MAX_AXES              4
 /** Value of a field index / axis meaning "none". */
-#define FCP_NONE_U8 0xFFu
+#define FCP_NONE_U8               0xFFu
 /** move_id used in TRIGGER_FIRED for a TRIGGER request, and STATUS_RSP.current_move_id when idle. */
-#define FCP_MOVE_ID_NONE 0xFFFFu
+#define FCP_MOVE_ID_NONE          0xFFFFu
 /** Magic values that REBOOT and DETACH must carry ('RBOT', 'DFFU' little-endian). */
-#define FCP_REBOOT_MAGIC 0x54424F52u
-#define FCP_DETACH_MAGIC 0x55464644u
+#define FCP_REBOOT_MAGIC          0x54424F52u
+#define FCP_DETACH_MAGIC          0x55464644u
 /** Configuration key of CONFIGURE_AXIS field `field` (1..12) of axis `axis` (0..3). */
 #define FCP_CFG_AXIS(axis, field) ((uint16_t)(0x1000u + 0x100u * (unsigned)(axis) + (unsigned)(field)))
 
@@ -66,7 +66,7 @@ typedef enum fcp_fault {
 /** Bit masks (FCP_CAP_*, FCP_AXIS_FLAG_*, FCP_MOVE_FLAG_*, FCP_AUX_OUT_*, FCP_AUX_IN_*) and enumerations
  *  (FCP_MOVE_* results of MOVE_DONE, FCP_BOARD_*) from bits.def. */
 enum {
-#define FCP_BIT(group, v, NAME, doc) FCP_##group##_##NAME = (1u << (v)),
+#define FCP_BIT(group, v, NAME, doc)  FCP_##group##_##NAME = (1u << (v)),
 #define FCP_ENUM(group, v, NAME, doc) FCP_##group##_##NAME = (v),
 #include "fcproto/bits.def"
 #undef FCP_BIT

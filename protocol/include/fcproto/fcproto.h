@@ -3,15 +3,15 @@
 #ifndef FCPROTO_FCPROTO_H
 #define FCPROTO_FCPROTO_H
 
+#include "fcproto/client.h"
 #include "fcproto/codes.h"
 #include "fcproto/crc.h"
 #include "fcproto/frame.h"
-#include "fcproto/stream.h"
 #include "fcproto/messages.h"
 #include "fcproto/replay.h"
 #include "fcproto/server.h"
-#include "fcproto/client.h"
-#include "fcproto/version.h"
+#include "fcproto/stream.h"
 #include "fcproto/usb.h"
+#include "fcproto/version.h"
 
 #endif

@@ -18,13 +18,13 @@ extern "C" {
  *   5  u16  seq   = sequence number
  *   7  len  payload
  *   7+len u32 crc = CRC-32/ISO-HDLC over bytes 2 .. 6+len (len, nlen, id, seq, payload) */
-#define FCP_SYNC0 0xFCu
-#define FCP_SYNC1 0x5Au
+#define FCP_SYNC0       0xFCu
+#define FCP_SYNC1       0x5Au
 #define FCP_HEADER_SIZE 7u
-#define FCP_CRC_SIZE 4u
-#define FCP_OVERHEAD (FCP_HEADER_SIZE + FCP_CRC_SIZE)
+#define FCP_CRC_SIZE    4u
+#define FCP_OVERHEAD    (FCP_HEADER_SIZE + FCP_CRC_SIZE)
 #define FCP_MAX_PAYLOAD 240u
-#define FCP_MAX_FRAME (FCP_MAX_PAYLOAD + FCP_OVERHEAD) /* 251 */
+#define FCP_MAX_FRAME   (FCP_MAX_PAYLOAD + FCP_OVERHEAD) /* 251 */
 
 /** A decoded frame; payload points into the decoded buffer (valid as long as that buffer). */
 typedef struct fcp_frame {
@@ -37,8 +37,8 @@ typedef struct fcp_frame {
 
 /** Build a frame around `len` payload bytes into out (cap bytes); *out_len = FCP_OVERHEAD + len.
  *  Errors: OVERSIZE (len > FCP_MAX_PAYLOAD), NO_SPACE (cap too small). No check of id or payload contents. */
-fcp_err_t fcp_frame_encode(uint8_t id, uint16_t seq, const uint8_t *payload, size_t len,
-                           uint8_t *out, size_t cap, size_t *out_len);
+fcp_err_t fcp_frame_encode(uint8_t id, uint16_t seq, const uint8_t *payload, size_t len, uint8_t *out, size_t cap,
+                           size_t *out_len);
 
 /** Decode exactly one frame starting at buf[0] (a whole datagram or a buffer); *consumed = frame size on success.
  *  Verdicts: OK; GARBAGE (buf[0..1] is not the sync); TRUNCATED (fewer bytes than the header or the declared

@@ -11,11 +11,13 @@ extern "C" {
 
 /* One struct per message: fcp_<name>_msg_t with the fields of messages.def in order (host byte order).
  * A message without fields has a single placeholder member `unused_`. */
-#define FCP_F(ctype, fname, unit, lo, hi, doc) ctype fname;
+#define FCP_F(ctype, fname, unit, lo, hi, doc)        ctype fname;
 #define FCP_A(ctype, fname, count, unit, lo, hi, doc) ctype fname[count];
-#define FCP_NOFIELDS uint8_t unused_;
-#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields) \
-    typedef struct fcp_##name##_msg { fields } fcp_##name##_msg_t;
+#define FCP_NOFIELDS                                  uint8_t unused_;
+#define FCP_MSG(id, NAME, name, dir, accept, reply, timeout, doc, fields)                                              \
+    typedef struct fcp_##name##_msg {                                                                                  \
+        fields                                                                                                         \
+    } fcp_##name##_msg_t;
 #include "fcproto/messages.def"
 #undef FCP_MSG
 
@@ -42,24 +44,24 @@ typedef struct fcp_field_info {
     const char *ctype; /**< "uint16_t" ... */
     const char *unit;
     const char *doc;
-    uint8_t type;      /**< fcp_type_t */
-    uint8_t count;     /**< 1 for scalars, else array length */
-    uint8_t size;      /**< bytes of one element (wire offset: fcp_field_offset) */
-    int64_t min;       /**< inclusive range of each element */
+    uint8_t type;  /**< fcp_type_t */
+    uint8_t count; /**< 1 for scalars, else array length */
+    uint8_t size;  /**< bytes of one element (wire offset: fcp_field_offset) */
+    int64_t min;   /**< inclusive range of each element */
     uint64_t max;
 } fcp_field_info_t;
 
 /** Message metadata (one per FCP_MSG row). */
 typedef struct fcp_msg_info {
     uint8_t id;
-    uint8_t dir;          /**< fcp_dir_t */
-    uint8_t accept;       /**< state bit mask (FCP_SB_*), requests only */
-    uint8_t reply;        /**< id of the success response, requests only (FCP_MSG_NONE otherwise) */
-    uint16_t timeout_ms;  /**< longest device processing time, requests only */
-    uint8_t payload_len;  /**< fixed payload length in bytes */
+    uint8_t dir;         /**< fcp_dir_t */
+    uint8_t accept;      /**< state bit mask (FCP_SB_*), requests only */
+    uint8_t reply;       /**< id of the success response, requests only (FCP_MSG_NONE otherwise) */
+    uint16_t timeout_ms; /**< longest device processing time, requests only */
+    uint8_t payload_len; /**< fixed payload length in bytes */
     uint8_t field_count;
-    const char *name;     /**< "CONFIGURE_AXIS" */
-    const char *lname;    /**< "configure_axis" */
+    const char *name;  /**< "CONFIGURE_AXIS" */
+    const char *lname; /**< "configure_axis" */
     const char *doc;
     const fcp_field_info_t *fields;
 } fcp_msg_info_t;

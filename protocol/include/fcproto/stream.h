@@ -12,13 +12,13 @@ extern "C" {
 /** Decoder state; no allocation, sizeof ~ 270 bytes. Not thread-safe: one owner (feed from one context only). */
 typedef struct fcp_stream {
     uint8_t buf[FCP_MAX_FRAME];
-    size_t n;              /**< bytes held in buf (a candidate frame starting with sync0, or empty) */
-    size_t shift;          /**< bytes of buf to drop before the next feed (the frame returned last) */
-    size_t protect;        /**< leading bytes of buf that belong to a candidate already reported as bad */
-    uint32_t garbage;      /**< garbage bytes skipped since the last verdict (reported as GARBAGE at the next sync) */
-    uint32_t frames_ok;    /**< statistics: valid frames returned */
-    uint32_t frames_bad;   /**< statistics: BAD_CRC / BAD_HEADER / OVERSIZE / TRUNCATED verdicts */
-    uint32_t bytes_skipped;/**< statistics: bytes discarded outside valid frames */
+    size_t n;               /**< bytes held in buf (a candidate frame starting with sync0, or empty) */
+    size_t shift;           /**< bytes of buf to drop before the next feed (the frame returned last) */
+    size_t protect;         /**< leading bytes of buf that belong to a candidate already reported as bad */
+    uint32_t garbage;       /**< garbage bytes skipped since the last verdict (reported as GARBAGE at the next sync) */
+    uint32_t frames_ok;     /**< statistics: valid frames returned */
+    uint32_t frames_bad;    /**< statistics: BAD_CRC / BAD_HEADER / OVERSIZE / TRUNCATED verdicts */
+    uint32_t bytes_skipped; /**< statistics: bytes discarded outside valid frames */
 } fcp_stream_t;
 
 /** Reset the decoder (start of a session, or after a transport error). */

@@ -79,8 +79,8 @@ int fcsim_client_axis(struct fcsim_client *c, unsigned idx, unsigned axis, struc
 int fcsim_client_trigger_count(struct fcsim_client *c, unsigned idx, uint64_t *count);
 
 /** fcsim_trigger_log() (at most 256 pulses per call). */
-int fcsim_client_trigger_log(struct fcsim_client *c, unsigned idx, uint64_t first,
-                             struct fcsim_trigger_pulse *out, size_t cap);
+int fcsim_client_trigger_log(struct fcsim_client *c, unsigned idx, uint64_t first, struct fcsim_trigger_pulse *out,
+                             size_t cap);
 
 /** fcsim_io(). */
 int fcsim_client_io(struct fcsim_client *c, unsigned idx, struct fcsim_io_state *out);

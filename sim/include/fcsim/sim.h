@@ -39,9 +39,9 @@
 extern "C" {
 #endif
 
-#define FCSIM_MAX_AXES 4u            /**< the firmware drives 2..4 axes */
+#define FCSIM_MAX_AXES    4u         /**< the firmware drives 2..4 axes */
 #define FCSIM_PACKET_SIZE 64u        /**< full-speed bulk max packet size */
-#define FCSIM_NOW UINT64_MAX         /**< fault time meaning "immediately" */
+#define FCSIM_NOW         UINT64_MAX /**< fault time meaning "immediately" */
 
 /** Clock modes (see the file comment). */
 enum fcsim_clock_mode { FCSIM_CLOCK_FAST = 0, FCSIM_CLOCK_REALTIME = 1 };
@@ -54,27 +54,27 @@ enum fcsim_end { FCSIM_END_MIN = 0, FCSIM_END_MAX = 1 };
 
 /** Injected switch condition. */
 enum fcsim_switch_fault {
-  FCSIM_SWITCH_WORKING = 0,  /**< follows the head position */
-  FCSIM_SWITCH_STUCK = 1,    /**< reads "pressed" whatever the head does */
-  FCSIM_SWITCH_MISSING = 2,  /**< never reads "pressed" (broken wire, switch knocked off) */
+    FCSIM_SWITCH_WORKING = 0, /**< follows the head position */
+    FCSIM_SWITCH_STUCK = 1,   /**< reads "pressed" whatever the head does */
+    FCSIM_SWITCH_MISSING = 2, /**< never reads "pressed" (broken wire, switch knocked off) */
 };
 
 /** One limit switch. Electrical level seen by the firmware: NO → high when pressed; NC → low when pressed (so the
  *  firmware's LIMIT_ACTIVE_LOW bit must be 1 for an NC switch). */
 struct fcsim_switch_cfg {
-  bool present;                  /**< false: no switch fitted at this end (input reads "not pressed") */
-  enum fcsim_switch_type type;   /**< NO or NC */
-  double position_mm;            /**< pressed while the head is at or beyond this (≤ for MIN, ≥ for MAX) */
-  uint32_t bounce_us;            /**< after each change the level chatters for this long (0: clean) */
+    bool present;                /**< false: no switch fitted at this end (input reads "not pressed") */
+    enum fcsim_switch_type type; /**< NO or NC */
+    double position_mm;          /**< pressed while the head is at or beyond this (≤ for MIN, ≥ for MAX) */
+    uint32_t bounce_us;          /**< after each change the level chatters for this long (0: clean) */
 };
 
 /** The mechanics of one axis, in the simulator's physical frame (mm). */
 struct fcsim_axis_cfg {
-  double steps_per_mm;           /**< true mechanical steps per mm (the firmware is configured separately) */
-  double start_mm;               /**< head position at creation (power-on) */
-  double stop_min_mm;            /**< hard mechanical stops: steps beyond them are lost (the head stalls) */
-  double stop_max_mm;
-  struct fcsim_switch_cfg limit[2]; /**< [FCSIM_END_MIN], [FCSIM_END_MAX] */
+    double steps_per_mm; /**< true mechanical steps per mm (the firmware is configured separately) */
+    double start_mm;     /**< head position at creation (power-on) */
+    double stop_min_mm;  /**< hard mechanical stops: steps beyond them are lost (the head stalls) */
+    double stop_max_mm;
+    struct fcsim_switch_cfg limit[2]; /**< [FCSIM_END_MIN], [FCSIM_END_MAX] */
 };
 
 /** Direction of link traffic a link fault applies to. */
@@ -82,45 +82,45 @@ enum fcsim_link_dir { FCSIM_DIR_OUT = 1, FCSIM_DIR_IN = 2, FCSIM_DIR_BOTH = 3 };
 
 /** Kinds of injectable fault (struct fcsim_fault). */
 enum fcsim_fault_kind {
-  FCSIM_FAULT_SEED = 0,          /**< reseed the fault PRNG: `value` */
-  FCSIM_FAULT_LINK_DROP,         /**< drop whole bulk transfers with `probability` in `dir` */
-  FCSIM_FAULT_LINK_CORRUPT,      /**< flip one random bit of a transfer with `probability` in `dir` */
-  FCSIM_FAULT_MISSED_STEPS,      /**< drop `probability` of step pulses on `axis` (0 restores) */
-  FCSIM_FAULT_SWITCH,            /**< set `axis`/`end` switch to `sw` */
-  FCSIM_FAULT_UNPLUG,            /**< USB cable pulled: host side sees no device; firmware keeps running */
-  FCSIM_FAULT_REPLUG,            /**< USB cable back: the device enumerates again */
-  FCSIM_FAULT_RESET,             /**< MCU reset: core restarts from init, RAM lost, flash kept, USB re-enumerates */
-  FCSIM_FAULT_POWER_LOSS,        /**< power cut then restored: like reset, outputs drop, the head stays put */
-  FCSIM_FAULT_POWER_LOSS_FLASH,  /**< arm: cut power when `value` more flash bytes have been programmed */
-  FCSIM_FAULT_POWER_LOSS_ERASE,  /**< arm: cut power during the `value`-th flash erase from now (1 = next) */
+    FCSIM_FAULT_SEED = 0,         /**< reseed the fault PRNG: `value` */
+    FCSIM_FAULT_LINK_DROP,        /**< drop whole bulk transfers with `probability` in `dir` */
+    FCSIM_FAULT_LINK_CORRUPT,     /**< flip one random bit of a transfer with `probability` in `dir` */
+    FCSIM_FAULT_MISSED_STEPS,     /**< drop `probability` of step pulses on `axis` (0 restores) */
+    FCSIM_FAULT_SWITCH,           /**< set `axis`/`end` switch to `sw` */
+    FCSIM_FAULT_UNPLUG,           /**< USB cable pulled: host side sees no device; firmware keeps running */
+    FCSIM_FAULT_REPLUG,           /**< USB cable back: the device enumerates again */
+    FCSIM_FAULT_RESET,            /**< MCU reset: core restarts from init, RAM lost, flash kept, USB re-enumerates */
+    FCSIM_FAULT_POWER_LOSS,       /**< power cut then restored: like reset, outputs drop, the head stays put */
+    FCSIM_FAULT_POWER_LOSS_FLASH, /**< arm: cut power when `value` more flash bytes have been programmed */
+    FCSIM_FAULT_POWER_LOSS_ERASE, /**< arm: cut power during the `value`-th flash erase from now (1 = next) */
 };
 
 /** One fault, applied at virtual time `at_us` (FCSIM_NOW: at once). Unused fields are ignored. */
 struct fcsim_fault {
-  enum fcsim_fault_kind kind;
-  uint64_t at_us;
-  enum fcsim_link_dir dir;       /**< LINK_* */
-  uint8_t axis;                  /**< MISSED_STEPS, SWITCH */
-  enum fcsim_end end;            /**< SWITCH */
-  enum fcsim_switch_fault sw;    /**< SWITCH */
-  double probability;            /**< LINK_*, MISSED_STEPS: 0..1 */
-  uint64_t value;                /**< SEED: seed; POWER_LOSS_FLASH: bytes; POWER_LOSS_ERASE: erase count */
+    enum fcsim_fault_kind kind;
+    uint64_t at_us;
+    enum fcsim_link_dir dir;    /**< LINK_* */
+    uint8_t axis;               /**< MISSED_STEPS, SWITCH */
+    enum fcsim_end end;         /**< SWITCH */
+    enum fcsim_switch_fault sw; /**< SWITCH */
+    double probability;         /**< LINK_*, MISSED_STEPS: 0..1 */
+    uint64_t value;             /**< SEED: seed; POWER_LOSS_FLASH: bytes; POWER_LOSS_ERASE: erase count */
 };
 
 /** Creation parameters; fill with fcsim_config_default() then change what you need. */
 struct fcsim_config {
-  uint32_t axes;                             /**< 2..4 (default 3) */
-  struct fcsim_axis_cfg axis[FCSIM_MAX_AXES];
-  const char *flash_path;                    /**< file holding the config flash; NULL: RAM only (lost on destroy) */
-  enum fcsim_clock_mode clock;               /**< default FCSIM_CLOCK_FAST */
-  uint32_t uid[3];                           /**< the MCU's 96-bit unique id; the USB serial is its 24 hex digits */
-  const char *faults;                        /**< fault plan in the text syntax of fcsim_inject_spec(); may be NULL */
-  uint64_t seed;                             /**< fault PRNG seed (default 1) */
-  uint32_t loop_period_us;                   /**< virtual period of the firmware main loop when busy (default 20) */
-  uint32_t inputs;                           /**< initial FCSIM_IN_* bits that are true (default interlock closed,
+    uint32_t axes; /**< 2..4 (default 3) */
+    struct fcsim_axis_cfg axis[FCSIM_MAX_AXES];
+    const char *flash_path;      /**< file holding the config flash; NULL: RAM only (lost on destroy) */
+    enum fcsim_clock_mode clock; /**< default FCSIM_CLOCK_FAST */
+    uint32_t uid[3];             /**< the MCU's 96-bit unique id; the USB serial is its 24 hex digits */
+    const char *faults;          /**< fault plan in the text syntax of fcsim_inject_spec(); may be NULL */
+    uint64_t seed;               /**< fault PRNG seed (default 1) */
+    uint32_t loop_period_us;     /**< virtual period of the firmware main loop when busy (default 20) */
+    uint32_t inputs;             /**< initial FCSIM_IN_* bits that are true (default interlock closed,
                                                   power good) */
-  uint32_t step_timer_hz;                    /**< step timer frequency (default 96 MHz, as the STM32F411 port) */
-  bool trigger_active_low;                   /**< camera wiring: a pulse is the pin LOW (default false; must match
+    uint32_t step_timer_hz;      /**< step timer frequency (default 96 MHz, as the STM32F411 port) */
+    bool trigger_active_low;     /**< camera wiring: a pulse is the pin LOW (default false; must match
                                                   the firmware's TRIGGER_ACTIVE_LOW) */
 };
 
@@ -161,11 +161,11 @@ int fcsim_bulk_in_run(struct fcsim *sim, uint8_t *buf, size_t cap);
 
 /** A USB SETUP packet (fields host-endian; put on the wire little-endian by the transports). */
 struct fcsim_setup {
-  uint8_t bmRequestType;
-  uint8_t bRequest;
-  uint16_t wValue;
-  uint16_t wIndex;
-  uint16_t wLength;
+    uint8_t bmRequestType;
+    uint8_t bRequest;
+    uint16_t wValue;
+    uint16_t wIndex;
+    uint16_t wLength;
 };
 
 /** A control transfer on endpoint 0: standard requests (GET_DESCRIPTOR device / configuration / string / BOS,
@@ -184,15 +184,15 @@ int fcsim_serial(struct fcsim *sim, char *buf, size_t cap);
 
 /** Overall state. */
 struct fcsim_info {
-  uint64_t now_us;           /**< virtual time */
-  bool attached;             /**< the host can see the USB device */
-  bool powered;              /**< false only transiently; always true between calls */
-  bool bootloader;           /**< DFU_DETACH or the reboot-to-bootloader command happened: app not running */
-  uint8_t configuration;     /**< bConfigurationValue (1 after enumeration, 0 after SET_CONFIGURATION 0) */
-  uint32_t boots;            /**< firmware starts (1 after create; +1 per reset / power cycle) */
-  uint32_t usb_generation;   /**< +1 each time the device (re)enumerates; a changed value = host must reopen */
-  uint32_t axes;
-  uint64_t dropped_out, dropped_in, corrupted_out, corrupted_in; /**< link fault counters */
+    uint64_t now_us;         /**< virtual time */
+    bool attached;           /**< the host can see the USB device */
+    bool powered;            /**< false only transiently; always true between calls */
+    bool bootloader;         /**< DFU_DETACH or the reboot-to-bootloader command happened: app not running */
+    uint8_t configuration;   /**< bConfigurationValue (1 after enumeration, 0 after SET_CONFIGURATION 0) */
+    uint32_t boots;          /**< firmware starts (1 after create; +1 per reset / power cycle) */
+    uint32_t usb_generation; /**< +1 each time the device (re)enumerates; a changed value = host must reopen */
+    uint32_t axes;
+    uint64_t dropped_out, dropped_in, corrupted_out, corrupted_in; /**< link fault counters */
 };
 
 /** Fill `info` with the current state. */
@@ -240,15 +240,15 @@ int fcsim_next_deadline(struct fcsim *sim, uint64_t *monotonic_ns);
 
 /** One axis as the physical world sees it. */
 struct fcsim_axis_state {
-  int64_t steps;             /**< head position in motor steps from the physical origin */
-  double mm;                 /**< steps / steps_per_mm */
-  bool pressed[2];           /**< limit switch physically pressed (after bounce), [FCSIM_END_MIN/MAX] */
-  bool level[2];             /**< electrical level the firmware reads now (includes faults, NO/NC and bounce) */
-  bool dir;                  /**< direction pin level */
-  bool enabled;              /**< driver enable as the firmware set it (steps ignored when disabled) */
-  uint64_t pulses;           /**< step pulses the firmware emitted */
-  uint64_t missed;           /**< pulses dropped by an injected missed-steps fault */
-  uint64_t stalled;          /**< pulses lost against a hard stop */
+    int64_t steps;    /**< head position in motor steps from the physical origin */
+    double mm;        /**< steps / steps_per_mm */
+    bool pressed[2];  /**< limit switch physically pressed (after bounce), [FCSIM_END_MIN/MAX] */
+    bool level[2];    /**< electrical level the firmware reads now (includes faults, NO/NC and bounce) */
+    bool dir;         /**< direction pin level */
+    bool enabled;     /**< driver enable as the firmware set it (steps ignored when disabled) */
+    uint64_t pulses;  /**< step pulses the firmware emitted */
+    uint64_t missed;  /**< pulses dropped by an injected missed-steps fault */
+    uint64_t stalled; /**< pulses lost against a hard stop */
 };
 
 /** Physical state of axis `axis` (0-based). FC_ERR_RANGE for a bad axis. */
@@ -256,10 +256,10 @@ int fcsim_axis(struct fcsim *sim, unsigned axis, struct fcsim_axis_state *out);
 
 /** One camera trigger pulse seen on the trigger output. */
 struct fcsim_trigger_pulse {
-  uint64_t start_us, end_us;            /**< virtual times of the rising and falling edge (end 0: still high) */
-  uint64_t device_start_us;             /**< the firmware's own clock at the rising edge */
-  double start_mm[FCSIM_MAX_AXES];      /**< head position at each edge */
-  double end_mm[FCSIM_MAX_AXES];
+    uint64_t start_us, end_us;       /**< virtual times of the rising and falling edge (end 0: still high) */
+    uint64_t device_start_us;        /**< the firmware's own clock at the rising edge */
+    double start_mm[FCSIM_MAX_AXES]; /**< head position at each edge */
+    double end_mm[FCSIM_MAX_AXES];
 };
 
 /** Number of trigger pulses since creation (kept across resets; the log holds the last 16384). */
@@ -271,23 +271,23 @@ int fcsim_trigger_log(struct fcsim *sim, uint64_t first, struct fcsim_trigger_pu
 
 /** Inputs other than the limit switches, by meaning (the simulator applies the HAL's fixed pin polarities). */
 enum fcsim_input {
-  FCSIM_IN_ESTOP_PRESSED = 0,    /**< e-stop button pressed */
-  FCSIM_IN_INTERLOCK_CLOSED = 1, /**< interlock loop closed (safe) */
-  FCSIM_IN_AUX0 = 2,             /**< auxiliary input 0 active */
-  FCSIM_IN_AUX1 = 3,             /**< auxiliary input 1 active */
-  FCSIM_IN_DRIVER_FAULT = 4,     /**< a stepper driver signals a fault */
-  FCSIM_IN_POWER_GOOD = 5,       /**< motor supply present */
-  FCSIM_IN_COUNT = 6
+    FCSIM_IN_ESTOP_PRESSED = 0,    /**< e-stop button pressed */
+    FCSIM_IN_INTERLOCK_CLOSED = 1, /**< interlock loop closed (safe) */
+    FCSIM_IN_AUX0 = 2,             /**< auxiliary input 0 active */
+    FCSIM_IN_AUX1 = 3,             /**< auxiliary input 1 active */
+    FCSIM_IN_DRIVER_FAULT = 4,     /**< a stepper driver signals a fault */
+    FCSIM_IN_POWER_GOOD = 5,       /**< motor supply present */
+    FCSIM_IN_COUNT = 6
 };
 
 /** Outputs and inputs now. */
 struct fcsim_io_state {
-  bool trigger;              /**< camera trigger pin level */
-  uint32_t aux_on;           /**< bit n: aux output n on (0 light-source power, 1 filter slide, 2, 3 spare) */
-  uint32_t enabled;          /**< bit a: driver of axis a enabled */
-  uint32_t aux_changes;      /**< aux output writes that changed a level, since creation */
-  uint32_t inputs;           /**< bit FCSIM_IN_*: that input is true */
-  uint32_t pins;             /**< raw input pin levels the firmware reads (HAL_IN_* layout of firmware/hal/hal.h) */
+    bool trigger;         /**< camera trigger pin level */
+    uint32_t aux_on;      /**< bit n: aux output n on (0 light-source power, 1 filter slide, 2, 3 spare) */
+    uint32_t enabled;     /**< bit a: driver of axis a enabled */
+    uint32_t aux_changes; /**< aux output writes that changed a level, since creation */
+    uint32_t inputs;      /**< bit FCSIM_IN_*: that input is true */
+    uint32_t pins;        /**< raw input pin levels the firmware reads (HAL_IN_* layout of firmware/hal/hal.h) */
 };
 
 /** Current I/O state. */

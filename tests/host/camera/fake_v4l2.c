@@ -15,9 +15,9 @@
 
 #include "camera/format.h"
 
-#define FAKE_FD 1000
-#define SYSFS_FD 1001
-#define MAX_BUFS 8
+#define FAKE_FD           1000
+#define SYSFS_FD          1001
+#define MAX_BUFS          8
 #define BUF_STRIDE_OFFSET 0x4000000u
 
 enum { BUF_USER = 0, BUF_QUEUED, BUF_FILLING, BUF_DONE };
@@ -51,7 +51,9 @@ static const char *k_trigger_menu[] = {"Off", "Edge", "Pulse Width"};
 
 static void free_buffers(void)
 {
-    for (uint32_t i = 0; i < g.nbufs; i++) free(g.mem[i]);
+    for (uint32_t i = 0; i < g.nbufs; i++) {
+        free(g.mem[i]);
+    }
     g.nbufs = 0;
 }
 
@@ -103,19 +105,24 @@ void fake_mipi_pack_row(uint32_t bits, const uint16_t *samples, uint32_t width, 
     const uint32_t n = bits == 12 ? 2 : 4, low = bits - 8, group_bytes = n * bits / 8;
     for (uint32_t x0 = 0; x0 < width; x0 += n, out += group_bytes) {
         memset(out, 0, group_bytes);
-        for (uint32_t k = 0; k < n; k++) out[k] = (uint8_t)(samples[x0 + k] >> low);
-        for (uint32_t k = 0; k < n; k++)
+        for (uint32_t k = 0; k < n; k++) {
+            out[k] = (uint8_t)(samples[x0 + k] >> low);
+        }
+        for (uint32_t k = 0; k < n; k++) {
             for (uint32_t b = 0; b < low; b++) {
                 const uint32_t pos = k * low + b;
-                if ((samples[x0 + k] >> b) & 1u) out[n + pos / 8] |= (uint8_t)(1u << (pos % 8));
+                if ((samples[x0 + k] >> b) & 1u) {
+                    out[n + pos / 8] |= (uint8_t)(1u << (pos % 8));
+                }
             }
+        }
     }
 }
 
 void fake_mipi_unpack_row(uint32_t bits, const uint8_t *in, uint32_t width, uint16_t *samples)
 {
     const uint32_t n = bits == 12 ? 2 : 4, low = bits - 8, group_bytes = n * bits / 8;
-    for (uint32_t x0 = 0; x0 < width; x0 += n, in += group_bytes)
+    for (uint32_t x0 = 0; x0 < width; x0 += n, in += group_bytes) {
         for (uint32_t k = 0; k < n; k++) {
             uint32_t v = (uint32_t)in[k] << low;
             for (uint32_t b = 0; b < low; b++) {
@@ -124,6 +131,7 @@ void fake_mipi_unpack_row(uint32_t bits, const uint8_t *in, uint32_t width, uint
             }
             samples[x0 + k] = (uint16_t)v;
         }
+    }
 }
 
 /* Write frame `seq` in the wire format into buffer i (rows up to `rows`). */
@@ -132,14 +140,20 @@ static void fill(uint32_t i, uint32_t seq, uint32_t rows)
     fc_camera_format f;
     fc_format_lookup(g.fmt.pixelformat, &f);
     uint16_t *row = malloc(g.fmt.width * sizeof *row);
-    if (!row) abort();
+    if (!row) {
+        abort();
+    }
     for (uint32_t y = 0; y < rows; y++) {
         uint8_t *dst = g.mem[i] + (size_t)y * g.fmt.bytesperline;
-        for (uint32_t x = 0; x < g.fmt.width; x++) row[x] = fake_v4l2_sample(seq, x, y, f.bits);
+        for (uint32_t x = 0; x < g.fmt.width; x++) {
+            row[x] = fake_v4l2_sample(seq, x, y, f.bits);
+        }
         if (f.packing == FC_PACKING_MIPI) {
             fake_mipi_pack_row(f.bits, row, g.fmt.width, dst);
         } else if (f.bits == 8) {
-            for (uint32_t x = 0; x < g.fmt.width; x++) dst[x] = (uint8_t)row[x];
+            for (uint32_t x = 0; x < g.fmt.width; x++) {
+                dst[x] = (uint8_t)row[x];
+            }
         } else {
             for (uint32_t x = 0; x < g.fmt.width; x++) {
                 dst[2 * x] = (uint8_t)(row[x] & 0xff);
@@ -153,8 +167,11 @@ static void fill(uint32_t i, uint32_t seq, uint32_t rows)
 static int oldest(int state)
 {
     int best = -1;
-    for (uint32_t i = 0; i < g.nbufs; i++)
-        if (g.state[i] == state && (best < 0 || g.order[i] < g.order[best])) best = (int)i;
+    for (uint32_t i = 0; i < g.nbufs; i++) {
+        if (g.state[i] == state && (best < 0 || g.order[i] < g.order[best])) {
+            best = (int)i;
+        }
+    }
     return best;
 }
 
@@ -171,8 +188,12 @@ void fake_v4l2_produce(uint32_t n)
     for (uint32_t k = 0; k < n && g.streaming && !g.removed; k++) {
         const uint32_t seq = g.sequence++;
         int i = oldest(BUF_FILLING);
-        if (i < 0) i = oldest(BUF_QUEUED);
-        if (i < 0) continue; /* no buffer: the frame is lost */
+        if (i < 0) {
+            i = oldest(BUF_QUEUED);
+        }
+        if (i < 0) {
+            continue; /* no buffer: the frame is lost */
+        }
         fill((uint32_t)i, seq, g.fmt.height);
         g.state[i] = BUF_DONE;
         g.seq_of[i] = seq;
@@ -210,18 +231,32 @@ void fake_v4l2_remove(void)
 fake_v4l2_state fake_v4l2_get(void)
 {
     pthread_mutex_lock(&g.mu);
-    fake_v4l2_state s = {.open_fds = g.open_fds, .streaming = g.streaming, .mapped = g.mapped, .buffers = g.nbufs,
-                         .sysfs_trigger = g.sysfs_trigger, .sequence = g.sequence};
+    fake_v4l2_state s = {.open_fds = g.open_fds,
+                         .streaming = g.streaming,
+                         .mapped = g.mapped,
+                         .buffers = g.nbufs,
+                         .sysfs_trigger = g.sysfs_trigger,
+                         .sequence = g.sequence};
     for (uint32_t i = 0; i < g.nbufs; i++) {
         s.queued += g.state[i] == BUF_QUEUED || g.state[i] == BUF_FILLING;
         s.done += g.state[i] == BUF_DONE;
     }
     for (size_t i = 0; i < g.nctrls; i++) {
-        if (g.ctrls[i].id == V4L2_CID_EXPOSURE_ABSOLUTE && g.ctrls[i].present) s.exposure = g.ctrls[i].value;
-        if (g.ctrls[i].id == V4L2_CID_EXPOSURE && g.ctrls[i].present) s.exposure = g.ctrls[i].value;
-        if (g.ctrls[i].id == V4L2_CID_ANALOGUE_GAIN) s.gain = g.ctrls[i].value;
-        if (g.ctrls[i].id == V4L2_CID_EXPOSURE_AUTO) s.auto_exposure = g.ctrls[i].value;
-        if (g.ctrls[i].id == FAKE_V4L2_CID_TRIGGER) s.trigger = g.ctrls[i].value;
+        if (g.ctrls[i].id == V4L2_CID_EXPOSURE_ABSOLUTE && g.ctrls[i].present) {
+            s.exposure = g.ctrls[i].value;
+        }
+        if (g.ctrls[i].id == V4L2_CID_EXPOSURE && g.ctrls[i].present) {
+            s.exposure = g.ctrls[i].value;
+        }
+        if (g.ctrls[i].id == V4L2_CID_ANALOGUE_GAIN) {
+            s.gain = g.ctrls[i].value;
+        }
+        if (g.ctrls[i].id == V4L2_CID_EXPOSURE_AUTO) {
+            s.auto_exposure = g.ctrls[i].value;
+        }
+        if (g.ctrls[i].id == FAKE_V4L2_CID_TRIGGER) {
+            s.trigger = g.ctrls[i].value;
+        }
     }
     pthread_mutex_unlock(&g.mu);
     return s;
@@ -276,8 +311,11 @@ static ssize_t f_write(int fd, const void *buf, size_t len)
 
 static fake_ctrl *find_ctrl(uint32_t id)
 {
-    for (size_t i = 0; i < g.nctrls; i++)
-        if (g.ctrls[i].present && g.ctrls[i].id == id) return &g.ctrls[i];
+    for (size_t i = 0; i < g.nctrls; i++) {
+        if (g.ctrls[i].present && g.ctrls[i].id == id) {
+            return &g.ctrls[i];
+        }
+    }
     return NULL;
 }
 
@@ -289,8 +327,11 @@ static int fail(int err)
 
 static int has_format(uint32_t fourcc)
 {
-    for (uint32_t i = 0; i < g.cfg.nformats; i++)
-        if (g.cfg.formats[i] == fourcc) return 1;
+    for (uint32_t i = 0; i < g.cfg.nformats; i++) {
+        if (g.cfg.formats[i] == fourcc) {
+            return 1;
+        }
+    }
     return 0;
 }
 
@@ -302,12 +343,17 @@ static int ioctl_ctrl(unsigned long req, void *arg)
         fake_ctrl *c = NULL;
         if (q->id & V4L2_CTRL_FLAG_NEXT_CTRL) {
             const uint32_t after = q->id & ~(V4L2_CTRL_FLAG_NEXT_CTRL | V4L2_CTRL_FLAG_NEXT_COMPOUND);
-            for (size_t i = 0; i < g.nctrls; i++)
-                if (g.ctrls[i].present && g.ctrls[i].id > after && (!c || g.ctrls[i].id < c->id)) c = &g.ctrls[i];
+            for (size_t i = 0; i < g.nctrls; i++) {
+                if (g.ctrls[i].present && g.ctrls[i].id > after && (!c || g.ctrls[i].id < c->id)) {
+                    c = &g.ctrls[i];
+                }
+            }
         } else {
             c = find_ctrl(q->id);
         }
-        if (!c) return fail(EINVAL);
+        if (!c) {
+            return fail(EINVAL);
+        }
         memset(q, 0, sizeof *q);
         q->id = c->id;
         q->type = c->type;
@@ -320,7 +366,9 @@ static int ioctl_ctrl(unsigned long req, void *arg)
     }
     case VIDIOC_QUERYMENU: {
         struct v4l2_querymenu *m = arg;
-        if (m->id != FAKE_V4L2_CID_TRIGGER || !find_ctrl(m->id) || m->index > 2) return fail(EINVAL);
+        if (m->id != FAKE_V4L2_CID_TRIGGER || !find_ctrl(m->id) || m->index > 2) {
+            return fail(EINVAL);
+        }
         strncpy((char *)m->name, k_trigger_menu[m->index], sizeof m->name - 1);
         return 0;
     }
@@ -328,14 +376,22 @@ static int ioctl_ctrl(unsigned long req, void *arg)
     case VIDIOC_S_CTRL: {
         struct v4l2_control *c = arg;
         fake_ctrl *fc = find_ctrl(c->id);
-        if (!fc || fc->type == V4L2_CTRL_TYPE_INTEGER64) return fail(EINVAL);
+        if (!fc || fc->type == V4L2_CTRL_TYPE_INTEGER64) {
+            return fail(EINVAL);
+        }
         if (req == VIDIOC_G_CTRL) {
             c->value = fc->value;
             return 0;
         }
-        if (fc->id == V4L2_CID_HBLANK) return fail(EACCES); /* read-only */
-        if (c->value < fc->min || c->value > fc->max) return fail(ERANGE);
-        if (fc->id == FAKE_V4L2_CID_TRIGGER && g.streaming) return fail(EBUSY);
+        if (fc->id == V4L2_CID_HBLANK) {
+            return fail(EACCES); /* read-only */
+        }
+        if (c->value < fc->min || c->value > fc->max) {
+            return fail(ERANGE);
+        }
+        if (fc->id == FAKE_V4L2_CID_TRIGGER && g.streaming) {
+            return fail(EBUSY);
+        }
         fc->value = c->value;
         return 0;
     }
@@ -343,9 +399,14 @@ static int ioctl_ctrl(unsigned long req, void *arg)
         struct v4l2_ext_controls *cs = arg;
         for (uint32_t i = 0; i < cs->count; i++) {
             fake_ctrl *fc = find_ctrl(cs->controls[i].id);
-            if (!fc) return fail(EINVAL);
-            if (fc->type == V4L2_CTRL_TYPE_INTEGER64) cs->controls[i].value64 = fc->value64;
-            else cs->controls[i].value = fc->value;
+            if (!fc) {
+                return fail(EINVAL);
+            }
+            if (fc->type == V4L2_CTRL_TYPE_INTEGER64) {
+                cs->controls[i].value64 = fc->value64;
+            } else {
+                cs->controls[i].value = fc->value;
+            }
         }
         return 0;
     }
@@ -358,13 +419,17 @@ static int ioctl_format(unsigned long req, void *arg)
     switch (req) {
     case VIDIOC_ENUM_FMT: {
         struct v4l2_fmtdesc *d = arg;
-        if (d->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || d->index >= g.cfg.nformats) return fail(EINVAL);
+        if (d->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || d->index >= g.cfg.nformats) {
+            return fail(EINVAL);
+        }
         d->pixelformat = g.cfg.formats[d->index];
         return 0;
     }
     case VIDIOC_ENUM_FRAMESIZES: {
         struct v4l2_frmsizeenum *fs = arg;
-        if (!has_format(fs->pixel_format) || fs->index > 1) return fail(EINVAL);
+        if (!has_format(fs->pixel_format) || fs->index > 1) {
+            return fail(EINVAL);
+        }
         fs->type = V4L2_FRMSIZE_TYPE_DISCRETE;
         fs->discrete.width = g.cfg.width >> fs->index;
         fs->discrete.height = g.cfg.height >> fs->index;
@@ -373,9 +438,13 @@ static int ioctl_format(unsigned long req, void *arg)
     case VIDIOC_G_FMT:
     case VIDIOC_S_FMT: {
         struct v4l2_format *f = arg;
-        if (f->type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return fail(EINVAL);
+        if (f->type != V4L2_BUF_TYPE_VIDEO_CAPTURE) {
+            return fail(EINVAL);
+        }
         if (req == VIDIOC_S_FMT) {
-            if (g.nbufs > 0) return fail(EBUSY);
+            if (g.nbufs > 0) {
+                return fail(EBUSY);
+            }
             /* Like a driver: an unknown format becomes the first one, an unknown size the full size. */
             const uint32_t fourcc = has_format(f->fmt.pix.pixelformat) ? f->fmt.pix.pixelformat : g.cfg.formats[0];
             const int half = f->fmt.pix.width == g.cfg.width / 2 && f->fmt.pix.height == g.cfg.height / 2;
@@ -393,14 +462,20 @@ static int ioctl_buffers(unsigned long req, void *arg)
     switch (req) {
     case VIDIOC_REQBUFS: {
         struct v4l2_requestbuffers *rb = arg;
-        if (rb->memory != V4L2_MEMORY_MMAP) return fail(EINVAL);
-        if (g.streaming || g.mapped) return fail(EBUSY);
+        if (rb->memory != V4L2_MEMORY_MMAP) {
+            return fail(EINVAL);
+        }
+        if (g.streaming || g.mapped) {
+            return fail(EBUSY);
+        }
         free_buffers();
         g.nbufs = rb->count > MAX_BUFS ? MAX_BUFS : rb->count;
         g.length = g.fmt.sizeimage;
         for (uint32_t i = 0; i < g.nbufs; i++) {
             g.mem[i] = calloc(1, g.length);
-            if (!g.mem[i]) abort();
+            if (!g.mem[i]) {
+                abort();
+            }
             g.state[i] = BUF_USER;
         }
         rb->count = g.nbufs;
@@ -409,9 +484,13 @@ static int ioctl_buffers(unsigned long req, void *arg)
     case VIDIOC_QUERYBUF:
     case VIDIOC_QBUF: {
         struct v4l2_buffer *b = arg;
-        if (b->index >= g.nbufs) return fail(EINVAL);
+        if (b->index >= g.nbufs) {
+            return fail(EINVAL);
+        }
         if (req == VIDIOC_QBUF) {
-            if (g.state[b->index] != BUF_USER) return fail(EINVAL);
+            if (g.state[b->index] != BUF_USER) {
+                return fail(EINVAL);
+            }
             g.state[b->index] = BUF_QUEUED;
             g.order[b->index] = g.order_counter++;
         }
@@ -421,9 +500,13 @@ static int ioctl_buffers(unsigned long req, void *arg)
     }
     case VIDIOC_DQBUF: {
         struct v4l2_buffer *b = arg;
-        if (!g.streaming) return fail(EINVAL);
+        if (!g.streaming) {
+            return fail(EINVAL);
+        }
         const int i = oldest(BUF_DONE);
-        if (i < 0) return fail(EAGAIN);
+        if (i < 0) {
+            return fail(EAGAIN);
+        }
         g.state[i] = BUF_USER;
         memset(b, 0, sizeof *b);
         b->index = (uint32_t)i;
@@ -438,13 +521,17 @@ static int ioctl_buffers(unsigned long req, void *arg)
         return 0;
     }
     case VIDIOC_STREAMON:
-        if (g.nbufs == 0) return fail(EINVAL);
+        if (g.nbufs == 0) {
+            return fail(EINVAL);
+        }
         g.streaming = 1;
         g.sequence = 0;
         return 0;
     case VIDIOC_STREAMOFF:
         g.streaming = 0;
-        for (uint32_t i = 0; i < g.nbufs; i++) g.state[i] = BUF_USER; /* a frame being filled is discarded */
+        for (uint32_t i = 0; i < g.nbufs; i++) {
+            g.state[i] = BUF_USER; /* a frame being filled is discarded */
+        }
         return 0;
     }
     return fail(ENOTTY);
@@ -452,7 +539,9 @@ static int ioctl_buffers(unsigned long req, void *arg)
 
 static int f_ioctl(int fd, unsigned long req, void *arg)
 {
-    if (fd != FAKE_FD) return fail(EBADF);
+    if (fd != FAKE_FD) {
+        return fail(EBADF);
+    }
     pthread_mutex_lock(&g.mu);
     int r;
     if (g.removed) {
@@ -484,9 +573,11 @@ static void *f_mmap(void *addr, size_t len, int prot, int flags, int fd, off_t o
     pthread_mutex_lock(&g.mu);
     void *p = MAP_FAILED;
     const uint32_t i = (uint32_t)((uint64_t)offset / BUF_STRIDE_OFFSET);
-    if (fd != FAKE_FD || g.removed) errno = ENODEV;
-    else if (i >= g.nbufs || len > g.length) errno = EINVAL;
-    else {
+    if (fd != FAKE_FD || g.removed) {
+        errno = ENODEV;
+    } else if (i >= g.nbufs || len > g.length) {
+        errno = EINVAL;
+    } else {
         p = g.mem[i];
         g.mapped++;
     }
@@ -514,17 +605,25 @@ static int f_poll(struct pollfd *fds, nfds_t nfds, int timeout_ms)
             fds[k].revents = 0;
             if (fds[k].fd == FAKE_FD) {
                 pthread_mutex_lock(&g.mu);
-                if (g.removed) fds[k].revents = POLLERR | POLLHUP;
-                else if (oldest(BUF_DONE) >= 0) fds[k].revents = POLLIN;
-                else if (g.streaming && oldest(BUF_QUEUED) < 0 && oldest(BUF_FILLING) < 0) fds[k].revents = POLLERR;
+                if (g.removed) {
+                    fds[k].revents = POLLERR | POLLHUP;
+                } else if (oldest(BUF_DONE) >= 0) {
+                    fds[k].revents = POLLIN;
+                } else if (g.streaming && oldest(BUF_QUEUED) < 0 && oldest(BUF_FILLING) < 0) {
+                    fds[k].revents = POLLERR;
+                }
                 pthread_mutex_unlock(&g.mu);
             } else {
                 struct pollfd one = fds[k];
-                if (poll(&one, 1, 0) > 0) fds[k].revents = one.revents;
+                if (poll(&one, 1, 0) > 0) {
+                    fds[k].revents = one.revents;
+                }
             }
             ready += fds[k].revents != 0;
         }
-        if (ready > 0 || now_ns() >= deadline) return ready;
+        if (ready > 0 || now_ns() >= deadline) {
+            return ready;
+        }
         const struct timespec pause = {0, 200000};
         nanosleep(&pause, NULL);
     }

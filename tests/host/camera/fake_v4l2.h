@@ -14,21 +14,21 @@
 
 #include "camera/v4l2/v4l2_sys.h"
 
-#define FAKE_V4L2_PATH "/dev/video7"
+#define FAKE_V4L2_PATH          "/dev/video7"
 #define FAKE_V4L2_TRIGGER_PARAM "/sys/fake/trigger_mode"
-#define FAKE_V4L2_CID_TRIGGER (V4L2_CID_USER_BASE + 0x1000)
+#define FAKE_V4L2_CID_TRIGGER   (V4L2_CID_USER_BASE + 0x1000)
 
 typedef struct fake_v4l2_config {
-    uint32_t formats[8];      /* fourccs offered, in order */
+    uint32_t formats[8]; /* fourccs offered, in order */
     uint32_t nformats;
-    uint32_t width, height;   /* the one discrete size (a second one, half of it, is listed too) */
-    uint32_t stride_pad;      /* bytes added to each line */
-    int exposure_in_lines;    /* 1: V4L2_CID_EXPOSURE (lines) + PIXEL_RATE + HBLANK, not EXPOSURE_ABSOLUTE */
-    int trigger_menu;         /* 1: a "Trigger Mode" menu control (Off, Edge, Pulse Width) */
-    int no_exposure;          /* 1: no exposure controls at all, nor auto exposure (as vivid, v4l2loopback) */
-    int no_gain;              /* 1: no gain control (as v4l2loopback) */
-    int no_streaming;         /* 1: QUERYCAP without V4L2_CAP_STREAMING */
-    int open_errno;           /* non-zero: open fails with it */
+    uint32_t width, height; /* the one discrete size (a second one, half of it, is listed too) */
+    uint32_t stride_pad;    /* bytes added to each line */
+    int exposure_in_lines;  /* 1: V4L2_CID_EXPOSURE (lines) + PIXEL_RATE + HBLANK, not EXPOSURE_ABSOLUTE */
+    int trigger_menu;       /* 1: a "Trigger Mode" menu control (Off, Edge, Pulse Width) */
+    int no_exposure;        /* 1: no exposure controls at all, nor auto exposure (as vivid, v4l2loopback) */
+    int no_gain;            /* 1: no gain control (as v4l2loopback) */
+    int no_streaming;       /* 1: QUERYCAP without V4L2_CAP_STREAMING */
+    int open_errno;         /* non-zero: open fails with it */
 } fake_v4l2_config;
 
 /* Install a fresh device with this configuration. */
@@ -51,8 +51,8 @@ typedef struct fake_v4l2_state {
     int open_fds, streaming, mapped;
     uint32_t buffers, queued, done;
     int32_t exposure, gain, auto_exposure, trigger;
-    int sysfs_trigger;        /* last value written to FAKE_V4L2_TRIGGER_PARAM (−1 none) */
-    uint32_t sequence;        /* next frame's sequence number */
+    int sysfs_trigger; /* last value written to FAKE_V4L2_TRIGGER_PARAM (−1 none) */
+    uint32_t sequence; /* next frame's sequence number */
 } fake_v4l2_state;
 fake_v4l2_state fake_v4l2_get(void);
 

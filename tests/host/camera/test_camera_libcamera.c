@@ -32,10 +32,14 @@ static void expect_open(const char *uri, fc_result want, const char *needle)
 static int libcamera_loaded(void)
 {
     FILE *f = fopen("/proc/self/maps", "r");
-    if (!f) return -1;
+    if (!f) {
+        return -1;
+    }
     char line[1024];
     int found = 0;
-    while (!found && fgets(line, sizeof line, f)) found = strstr(line, "/libcamera.so") != NULL;
+    while (!found && fgets(line, sizeof line, f)) {
+        found = strstr(line, "/libcamera.so") != NULL;
+    }
     fclose(f);
     return found;
 }
@@ -63,8 +67,12 @@ static size_t libcamera_cameras(void)
     size_t n = 0, found = 0;
     char err[256] = "";
     EXPECT_OK(fc_camera_list(d, 64, &n, err, sizeof err));
-    for (size_t i = 0; i < n && i < 64; i++) found += d[i].backend == FC_CAMERA_LIBCAMERA;
-    if (err[0]) fprintf(stderr, "list: %s\n", err);
+    for (size_t i = 0; i < n && i < 64; i++) {
+        found += d[i].backend == FC_CAMERA_LIBCAMERA;
+    }
+    if (err[0]) {
+        fprintf(stderr, "list: %s\n", err);
+    }
     return found;
 }
 
@@ -79,9 +87,9 @@ static void test_formats(void)
     EXPECT_EQ(f.bits, 16);
     EXPECT_EQ(fc_libcamera_format(0x56595559u /* 'YUYV' */, 0, &f), -1);
     /* Every mapped V4L2 format maps back to itself. */
-    static const uint32_t v4l2[] = {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_Y10, V4L2_PIX_FMT_Y12, V4L2_PIX_FMT_Y10P,
-                                    V4L2_PIX_FMT_SBGGR10P, V4L2_PIX_FMT_SGRBG12P, V4L2_PIX_FMT_SGBRG16,
-                                    V4L2_PIX_FMT_SRGGB8};
+    static const uint32_t v4l2[] = {V4L2_PIX_FMT_GREY,    V4L2_PIX_FMT_Y10,      V4L2_PIX_FMT_Y12,
+                                    V4L2_PIX_FMT_Y10P,    V4L2_PIX_FMT_SBGGR10P, V4L2_PIX_FMT_SGRBG12P,
+                                    V4L2_PIX_FMT_SGBRG16, V4L2_PIX_FMT_SRGGB8};
     for (size_t i = 0; i < sizeof v4l2 / sizeof v4l2[0]; i++) {
         uint32_t lc = 0;
         uint64_t mod = 0;

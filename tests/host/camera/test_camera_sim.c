@@ -49,8 +49,16 @@ static void forward_at(double x, double y, double *out)
     fc_filter1d open;
     EXPECT_OK(fc_filter_open(0.5, &open));
     const fc_head_filter filter = {.fx = &open, .scaling = FC_FILTER_TRANSMISSION, .kappa = 1.0};
-    const fc_scan_geometry g = {.h = 10, .d = 30, .x0 = x, .y0 = y, .nx = 1, .ny = 1, .pitch_x = 0.02,
-                                .pitch_y = 0.02, .width = W, .height = H};
+    const fc_scan_geometry g = {.h = 10,
+                                .d = 30,
+                                .x0 = x,
+                                .y0 = y,
+                                .nx = 1,
+                                .ny = 1,
+                                .pitch_x = 0.02,
+                                .pitch_y = 0.02,
+                                .width = W,
+                                .height = H};
     fc_forward_options opt;
     fc_forward_options_default(&opt);
     opt.order = 3;
@@ -60,7 +68,9 @@ static void forward_at(double x, double y, double *out)
 static void test_uri_and_free_run(void)
 {
     fc_camera *cam = open_uri("sim:?" SMALL "&seed=5&x_mm=3&y_mm=-2");
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_format f[4];
     size_t n = 0;
     EXPECT_OK(fc_camera_formats(cam, f, 4, &n));
@@ -87,7 +97,9 @@ static void test_uri_and_free_run(void)
     EXPECT_OK(fc_sensor_expose(fc_camera_sim_sensor(cam), want, W * H, 20000, 1.0, fr.info.sequence, raw, W * H));
     EXPECT(memcmp(raw, fr.data, sizeof raw) == 0);
     double signal = 0;
-    for (size_t i = 0; i < W * H; i++) signal += ((const uint16_t *)fr.data)[i] - 60.0;
+    for (size_t i = 0; i < W * H; i++) {
+        signal += ((const uint16_t *)fr.data)[i] - 60.0;
+    }
     EXPECT(signal / (W * H) > 10); /* the LED is visible through the aperture */
     EXPECT_OK(fc_camera_release(cam, &fr));
     fc_camera_close(cam);
@@ -96,7 +108,9 @@ static void test_uri_and_free_run(void)
 static void frames_of(const char *uri, uint16_t *out, int count)
 {
     fc_camera *cam = open_uri(uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     start(cam, FC_TRIGGER_FREE_RUN, 2, 5000);
     for (int k = 0; k < count; k++) {
         fc_camera_frame fr;
@@ -121,7 +135,9 @@ static void test_bit_identical(void)
 static void test_irradiance_output_and_bad_options(void)
 {
     fc_camera *cam = open_uri("sim:?" SMALL "&output=irradiance");
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     start(cam, FC_TRIGGER_FREE_RUN, 1, 1000);
     fc_camera_frame fr;
     EXPECT_OK(fc_camera_dequeue(cam, 1000, &fr));
@@ -129,7 +145,9 @@ static void test_irradiance_output_and_bad_options(void)
     double want[W * H];
     forward_at(0, 0, want);
     int same = 1;
-    for (size_t i = 0; i < W * H; i++) same &= ((const float *)fr.data)[i] == (float)want[i];
+    for (size_t i = 0; i < W * H; i++) {
+        same &= ((const float *)fr.data)[i] == (float)want[i];
+    }
     EXPECT(same);
     EXPECT_OK(fc_camera_release(cam, &fr));
     fc_camera_close(cam);
@@ -142,7 +160,9 @@ static void test_irradiance_output_and_bad_options(void)
     EXPECT_RESULT(fc_camera_open("sim:?width=ten", &cam, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
     EXPECT(strstr(err, "width=ten") != NULL);
     cam = open_uri("sim:?" SMALL);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_config cfg;
     fc_camera_config_init(&cfg);
     cfg.trigger = FC_TRIGGER_PULSE_WIDTH;
@@ -180,10 +200,18 @@ static fc_gantry *open_gantry(struct fcsim **sim_out)
 static void home_and_move(fc_gantry *g, double x, double y)
 {
     for (uint8_t a = 0; a < 3; a++) {
-        fcp_configure_axis_msg_t c = {.axis = a, .flags = FCP_AXIS_FLAG_LIMITS_FITTED, .steps_per_mm_milli = 80000,
-                                      .travel_min_um = 0, .travel_max_um = 299000, .max_velocity_um_s = 50000,
-                                      .max_accel_um_s2 = 500000, .home_fast_um_s = 20000, .home_slow_um_s = 2000,
-                                      .home_backoff_um = 2000, .home_position_um = 0, .backlash_um = 0,
+        fcp_configure_axis_msg_t c = {.axis = a,
+                                      .flags = FCP_AXIS_FLAG_LIMITS_FITTED,
+                                      .steps_per_mm_milli = 80000,
+                                      .travel_min_um = 0,
+                                      .travel_max_um = 299000,
+                                      .max_velocity_um_s = 50000,
+                                      .max_accel_um_s2 = 500000,
+                                      .home_fast_um_s = 20000,
+                                      .home_slow_um_s = 2000,
+                                      .home_backoff_um = 2000,
+                                      .home_position_um = 0,
+                                      .backlash_um = 0,
                                       .settle_us = 1000};
         EXPECT_EQ(fc_gantry_configure_axis(g, &c, NULL), 0);
     }
@@ -198,8 +226,9 @@ static void home_and_move(fc_gantry *g, double x, double y)
 static void wait_pulse_ended(fc_gantry *g, struct fcsim *sim, uint64_t index)
 {
     struct fcsim_trigger_pulse p = {0};
-    for (int i = 0; i < 10000 && !(fcsim_trigger_log(sim, index, &p, 1) == 1 && p.end_us != 0); i++)
+    for (int i = 0; i < 10000 && !(fcsim_trigger_log(sim, index, &p, 1) == 1 && p.end_us != 0); i++) {
         EXPECT_EQ(fc_gantry_get_status(g, NULL), 0);
+    }
     EXPECT(p.end_us != 0);
 }
 
@@ -207,10 +236,14 @@ static void wait_pulse_ended(fc_gantry *g, struct fcsim *sim, uint64_t index)
 static fc_camera *open_following(const char *uri, double x, double y, struct fcsim **sim, fc_gantry **g)
 {
     *g = open_gantry(sim);
-    if (!*g) return NULL;
+    if (!*g) {
+        return NULL;
+    }
     home_and_move(*g, x, y);
     fc_camera *cam = open_uri(uri);
-    if (cam) EXPECT_OK(fc_camera_attach_controller(cam, *g));
+    if (cam) {
+        EXPECT_OK(fc_camera_attach_controller(cam, *g));
+    }
     return cam;
 }
 
@@ -219,7 +252,9 @@ static void test_triggered_by_controller(void)
     struct fcsim *sim = NULL;
     fc_gantry *g = NULL;
     fc_camera *cam = open_following("sim:?" SMALL "&seed=3", 12.5, 7.0, &sim, &g);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     start(cam, FC_TRIGGER_PULSE_WIDTH, 4, 10000);
     const uint64_t first = fcsim_trigger_count(sim);
     /* A bracket timed by the controller: 3 pulses of 2 ms, 20 ms apart; each pulse width is that frame's exposure. */
@@ -294,7 +329,9 @@ static void test_late_and_dropped(void)
     struct fcsim *sim = NULL;
     fc_gantry *g = NULL;
     fc_camera *cam = open_following("sim:?" SMALL "&seed=8", 5.0, 5.0, &sim, &g);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_config cfg;
     fc_camera_config_init(&cfg);
     cfg.trigger = FC_TRIGGER_EXTERNAL;

@@ -21,18 +21,18 @@
 #include "camera_check.h"
 #include "fake_v4l2.h"
 #include "fcsim/sim.h"
-#include "filtercam/transport_sim.h"
 #include "filtercam/camera.h"
 #include "filtercam/gantry.h"
 #include "filtercam/transport.h"
+#include "filtercam/transport_sim.h"
 
-#define EXPECT_MSG(cam, needle)                                                                         \
-    do {                                                                                                \
-        if (!strstr(fc_camera_last_error(cam), (needle))) {                                              \
-            g_failures++;                                                                               \
-            fprintf(stderr, "%s:%d: message '%s' lacks '%s'\n", __FILE__, __LINE__,                     \
-                    fc_camera_last_error(cam), (needle));                                               \
-        }                                                                                               \
+#define EXPECT_MSG(cam, needle)                                                                                        \
+    do {                                                                                                               \
+        if (!strstr(fc_camera_last_error(cam), (needle))) {                                                            \
+            g_failures++;                                                                                              \
+            fprintf(stderr, "%s:%d: message '%s' lacks '%s'\n", __FILE__, __LINE__, fc_camera_last_error(cam),         \
+                    (needle));                                                                                         \
+        }                                                                                                              \
     } while (0)
 
 /* Where the tests run: the fake, or a real device whose driver makes frames by itself. */
@@ -42,7 +42,9 @@ static int g_fake = 1;
 
 static void produce(uint32_t n)
 {
-    if (g_fake) fake_v4l2_produce(n);
+    if (g_fake) {
+        fake_v4l2_produce(n);
+    }
 }
 
 static fake_v4l2_config fake_config(uint32_t fourcc)
@@ -71,16 +73,22 @@ static fc_result configure_default(fc_camera *cam, uint32_t buffers, fc_camera_c
     fc_camera_config_init(&cfg);
     cfg.buffers = buffers;
     fc_camera_ranges r;
-    if (fc_camera_ranges_get(cam, &r) == FC_OK && r.exposure_max_us > 0)
-        cfg.exposure_us = r.exposure_min_us > 1000 ? r.exposure_min_us : (r.exposure_max_us < 1000 ? r.exposure_max_us : 1000);
-    if (r.gain_max > 0) cfg.gain = r.gain_min > 1 ? r.gain_min : (r.gain_max < 1 ? r.gain_max : 1);
+    if (fc_camera_ranges_get(cam, &r) == FC_OK && r.exposure_max_us > 0) {
+        cfg.exposure_us =
+            r.exposure_min_us > 1000 ? r.exposure_min_us : (r.exposure_max_us < 1000 ? r.exposure_max_us : 1000);
+    }
+    if (r.gain_max > 0) {
+        cfg.gain = r.gain_min > 1 ? r.gain_min : (r.gain_max < 1 ? r.gain_max : 1);
+    }
     return fc_camera_configure(cam, &cfg, applied);
 }
 
 static void test_formats_listed(void)
 {
     fc_camera *cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_format f[64];
     size_t n = 0;
     EXPECT_OK(fc_camera_formats(cam, f, 64, &n));
@@ -99,7 +107,9 @@ static void test_formats_listed(void)
 static void test_exposure_out_of_range(void)
 {
     fc_camera *cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_ranges r;
     EXPECT_OK(fc_camera_ranges_get(cam, &r));
     if (r.exposure_max_us > 0) {
@@ -119,7 +129,9 @@ static void test_exposure_out_of_range(void)
 static void test_stream_bookkeeping(void)
 {
     fc_camera *cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_config applied;
     EXPECT_OK(configure_default(cam, 4, &applied));
     EXPECT(applied.buffers >= 2);
@@ -131,12 +143,16 @@ static void test_stream_bookkeeping(void)
         fc_camera_frame f;
         fc_result rc = fc_camera_dequeue(cam, 3000, &f);
         EXPECT_OK(rc);
-        if (rc != FC_OK) break;
+        if (rc != FC_OK) {
+            break;
+        }
         EXPECT(f.width == applied.width && f.height == applied.height);
         EXPECT(f.stride >= f.width * (f.sample == FC_SAMPLE_U8 ? 1u : 2u));
         EXPECT(f.data != NULL);
         EXPECT((int64_t)f.info.sequence > last);
-        if (last >= 0) EXPECT_EQ(f.info.dropped_before, (int64_t)f.info.sequence - last - 1);
+        if (last >= 0) {
+            EXPECT_EQ(f.info.dropped_before, (int64_t)f.info.sequence - last - 1);
+        }
         dropped += f.info.dropped_before;
         last = (int64_t)f.info.sequence;
         EXPECT(f.info.timestamp_ns > 0);
@@ -213,11 +229,15 @@ static void test_list(void)
 
 static void test_negotiation(void)
 {
-    fake_v4l2_config c = {.formats = {V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_SRGGB10P, V4L2_PIX_FMT_Y12}, .nformats = 3,
-                          .width = 64, .height = 8};
+    fake_v4l2_config c = {.formats = {V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_SRGGB10P, V4L2_PIX_FMT_Y12},
+                          .nformats = 3,
+                          .width = 64,
+                          .height = 8};
     fake_v4l2_reset(&c);
     fc_camera *cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_format f[8];
     size_t n = 0;
     EXPECT_OK(fc_camera_formats(cam, f, 8, &n));
@@ -254,11 +274,13 @@ static void test_negotiation(void)
     EXPECT_EQ(fake_v4l2_get().mapped, 0);
 
     /* A device with only non-raw formats. */
-    fake_v4l2_config webcam = {.formats = {V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_YUYV}, .nformats = 2, .width = 64,
-                               .height = 8};
+    fake_v4l2_config webcam = {
+        .formats = {V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_YUYV}, .nformats = 2, .width = 64, .height = 8};
     fake_v4l2_reset(&webcam);
     cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_config_init(&cfg);
     EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_UNSUPPORTED);
     EXPECT_MSG(cam, "MJPG, YUYV");
@@ -272,7 +294,9 @@ static int frame_matches(const fc_camera_frame *f)
         const uint8_t *row = (const uint8_t *)f->data + y * f->stride;
         for (uint32_t x = 0; x < f->width; x++) {
             const uint32_t v = f->sample == FC_SAMPLE_U8 ? row[x] : ((const uint16_t *)(const void *)row)[x];
-            if (v != fake_v4l2_sample((uint32_t)f->info.sequence, x, y, f->info.bits)) return 0;
+            if (v != fake_v4l2_sample((uint32_t)f->info.sequence, x, y, f->info.bits)) {
+                return 0;
+            }
         }
     }
     return 1;
@@ -281,15 +305,17 @@ static int frame_matches(const fc_camera_frame *f)
 static void test_each_format(void)
 {
     static const uint32_t fourccs[] = {
-        V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_Y10, V4L2_PIX_FMT_Y12, V4L2_PIX_FMT_Y16, V4L2_PIX_FMT_Y10P,
-        V4L2_PIX_FMT_SRGGB8, V4L2_PIX_FMT_SBGGR10, V4L2_PIX_FMT_SGRBG12, V4L2_PIX_FMT_SGBRG16,
-        V4L2_PIX_FMT_SRGGB10P, V4L2_PIX_FMT_SBGGR12P, V4L2_PIX_FMT_SGRBG14P, V4L2_PIX_FMT_SGBRG10P};
+        V4L2_PIX_FMT_GREY,     V4L2_PIX_FMT_Y10,      V4L2_PIX_FMT_Y12,     V4L2_PIX_FMT_Y16,     V4L2_PIX_FMT_Y10P,
+        V4L2_PIX_FMT_SRGGB8,   V4L2_PIX_FMT_SBGGR10,  V4L2_PIX_FMT_SGRBG12, V4L2_PIX_FMT_SGBRG16, V4L2_PIX_FMT_SRGGB10P,
+        V4L2_PIX_FMT_SBGGR12P, V4L2_PIX_FMT_SGRBG14P, V4L2_PIX_FMT_SGBRG10P};
     for (size_t k = 0; k < sizeof fourccs / sizeof fourccs[0]; k++) {
         fake_v4l2_config c = fake_config(fourccs[k]);
         c.stride_pad = 12; /* lines longer than the samples need */
         fake_v4l2_reset(&c);
         fc_camera *cam = open_uri(g_uri);
-        if (!cam) return;
+        if (!cam) {
+            return;
+        }
         fc_camera_config cfg;
         fc_camera_config_init(&cfg);
         EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
@@ -331,12 +357,16 @@ static void test_unpack_reference(void)
         /* Known patterns: all ones, a single set bit walking through each sample. */
         uint16_t in[W], out[W];
         for (uint32_t bit = 0; bit < bits; bit++) {
-            for (uint32_t x = 0; x < W; x++) in[x] = (uint16_t)((x % bits == bit) ? 1u << bit : 0u);
+            for (uint32_t x = 0; x < W; x++) {
+                in[x] = (uint16_t)((x % bits == bit) ? 1u << bit : 0u);
+            }
             fake_mipi_pack_row(bits, in, W, packed);
             fc_unpack_mipi_row(bits, packed, out, W);
             EXPECT(memcmp(in, out, sizeof in) == 0);
         }
-        for (uint32_t x = 0; x < W; x++) in[x] = (uint16_t)((1u << bits) - 1u);
+        for (uint32_t x = 0; x < W; x++) {
+            in[x] = (uint16_t)((1u << bits) - 1u);
+        }
         fake_mipi_pack_row(bits, in, W, packed);
         fc_unpack_mipi_row(bits, packed, out, W);
         EXPECT(memcmp(in, out, sizeof in) == 0);
@@ -349,7 +379,9 @@ static void test_controls(void)
     c.trigger_menu = 1;
     fake_v4l2_reset(&c);
     fc_camera *cam = open_uri("v4l2:" FAKE_V4L2_PATH "?gain_db=0.1&black=60");
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_ranges r;
     EXPECT_OK(fc_camera_ranges_get(cam, &r));
     EXPECT_NEAR(r.exposure_min_us, 100, 1e-9);
@@ -418,21 +450,25 @@ static void test_controls(void)
     c.trigger_menu = 0;
     fake_v4l2_reset(&c);
     cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_config_init(&cfg);
     cfg.trigger = FC_TRIGGER_PULSE_WIDTH;
     EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_UNSUPPORTED);
     EXPECT_MSG(cam, "trigger_param=");
     fc_camera_close(cam);
     cam = open_uri("v4l2:" FAKE_V4L2_PATH "?trigger_param=" FAKE_V4L2_TRIGGER_PARAM "&pulse_offset_us=14.26");
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_INVALID_ARGUMENT);
     EXPECT_MSG(cam, "needs the exposure"); /* pulse-width mode: the pulse width must be known */
     cfg.exposure_us = 10000;
     EXPECT_OK(fc_camera_configure(cam, &cfg, &got));
     EXPECT_EQ(fake_v4l2_get().sysfs_trigger, 1);
     EXPECT_NEAR(got.exposure_us, 10014.26, 1e-9); /* the imx296's exposure: low pulse width + 14.26 µs */
-    cfg.trigger = FC_TRIGGER_EXTERNAL; /* the imx296's parameter has no edge mode */
+    cfg.trigger = FC_TRIGGER_EXTERNAL;            /* the imx296's parameter has no edge mode */
     EXPECT_RESULT(fc_camera_configure(cam, &cfg, NULL), FC_ERR_UNSUPPORTED);
     cfg.trigger = FC_TRIGGER_FREE_RUN;
     EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
@@ -443,7 +479,9 @@ static void test_controls(void)
     c.exposure_in_lines = 1;
     fake_v4l2_reset(&c);
     cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     EXPECT_OK(fc_camera_ranges_get(cam, &r)); /* before configure: the current format's line */
     EXPECT_NEAR(r.exposure_min_us, 1.64, 1e-12);
     fc_camera_config_init(&cfg);
@@ -462,7 +500,9 @@ static void test_exposure_kept(void)
     fake_v4l2_config c = fake_config(V4L2_PIX_FMT_Y10);
     fake_v4l2_reset(&c);
     fc_camera *cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_config cfg, got;
     fc_camera_config_init(&cfg);
     EXPECT_OK(fc_camera_configure(cam, &cfg, &got));
@@ -489,7 +529,9 @@ static void test_no_exposure_control(void)
     c.no_gain = 1;
     fake_v4l2_reset(&c);
     fc_camera *cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_ranges r;
     EXPECT_OK(fc_camera_ranges_get(cam, &r));
     EXPECT(r.exposure_min_us == 0 && r.exposure_max_us == 0 && r.exposure_step_us == 0);
@@ -541,7 +583,9 @@ static fc_camera *streaming_fake(uint32_t fourcc, uint32_t buffers)
     fake_v4l2_config c = fake_config(fourcc);
     fake_v4l2_reset(&c);
     fc_camera *cam = open_uri(g_uri);
-    if (!cam) return NULL;
+    if (!cam) {
+        return NULL;
+    }
     fc_camera_config cfg;
     fc_camera_config_init(&cfg);
     cfg.buffers = buffers;
@@ -553,7 +597,9 @@ static fc_camera *streaming_fake(uint32_t fourcc, uint32_t buffers)
 static void test_drops_and_requeue(void)
 {
     fc_camera *cam = streaming_fake(V4L2_PIX_FMT_Y12, 4);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     EXPECT_EQ(fake_v4l2_get().buffers, 4);
     EXPECT_EQ(fake_v4l2_get().queued, 4);
     fc_camera_frame a, b, x, y, none;
@@ -604,7 +650,9 @@ static void test_drops_and_requeue(void)
 static void test_streamoff_mid_frame(void)
 {
     fc_camera *cam = streaming_fake(V4L2_PIX_FMT_Y10P, 3);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     produce(1);
     fc_camera_frame held;
     EXPECT_OK(fc_camera_dequeue(cam, 1000, &held));
@@ -630,7 +678,9 @@ static void test_streamoff_mid_frame(void)
 static void test_removal_mid_stream(void)
 {
     fc_camera *cam = streaming_fake(V4L2_PIX_FMT_Y16, 4);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_config cfg;
     fc_camera_config_init(&cfg);
     produce(1);
@@ -663,7 +713,9 @@ static void test_interrupt_and_late(void)
     fake_v4l2_config c = fake_config(V4L2_PIX_FMT_GREY);
     fake_v4l2_reset(&c);
     fc_camera *cam = open_uri(g_uri);
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_config cfg;
     fc_camera_config_init(&cfg);
     cfg.exposure_us = 100;
@@ -711,7 +763,9 @@ static void test_controller_clock(void)
     EXPECT_EQ(fc_transport_open_sim(sim, &t), 0);
     EXPECT_EQ(fc_gantry_open_transport(t, &o, &g), 0);
     fc_camera *cam = g ? streaming_fake(V4L2_PIX_FMT_Y10, 2) : NULL;
-    if (!cam) return;
+    if (!cam) {
+        return;
+    }
     fc_camera_frame f;
     produce(1);
     EXPECT_OK(fc_camera_dequeue(cam, 1000, &f));

@@ -11,7 +11,7 @@
 
 enum { W = 400, H = 300, N = W * H }; /* 1.2e5 pixels */
 
-#define PLANCK 6.62607015e-34
+#define PLANCK      6.62607015e-34
 #define LIGHT_SPEED 299792458.0
 
 /* A model without fixed patterns, defects or dark current (each test turns on what it checks). */
@@ -35,8 +35,8 @@ static fc_sensor_model plain(void)
 /* The irradiance (W/m²) that gives `electrons` mean photo-electrons per pixel in exposure_us. */
 static double irradiance_for(const fc_sensor_model *m, double electrons, double exposure_us)
 {
-    const double photons_per_w_m2 = m->pitch_x_mm * m->pitch_y_mm * 1e-6 * exposure_us * 1e-6 *
-                                    (m->wavelength_nm * 1e-9) / (PLANCK * LIGHT_SPEED);
+    const double photons_per_w_m2 =
+        m->pitch_x_mm * m->pitch_y_mm * 1e-6 * exposure_us * 1e-6 * (m->wavelength_nm * 1e-9) / (PLANCK * LIGHT_SPEED);
     return electrons / (m->quantum_efficiency * photons_per_w_m2);
 }
 
@@ -46,8 +46,12 @@ static uint16_t *expose(const fc_sensor_model *m, double e, double exposure_us, 
     EXPECT_OK(fc_sensor_create(m, &s, NULL, 0));
     double *irr = malloc(N * sizeof *irr);
     uint16_t *out = malloc(N * sizeof *out);
-    if (!s || !irr || !out) abort();
-    for (size_t i = 0; i < N; i++) irr[i] = e;
+    if (!s || !irr || !out) {
+        abort();
+    }
+    for (size_t i = 0; i < N; i++) {
+        irr[i] = e;
+    }
     EXPECT_OK(fc_sensor_expose(s, irr, N, exposure_us, gain, frame, out, N));
     free(irr);
     fc_sensor_destroy(s);
@@ -57,9 +61,13 @@ static uint16_t *expose(const fc_sensor_model *m, double e, double exposure_us, 
 static void moments(const uint16_t *v, double offset, double *mean, double *var)
 {
     double s = 0, s2 = 0;
-    for (size_t i = 0; i < N; i++) s += v[i] - offset;
+    for (size_t i = 0; i < N; i++) {
+        s += v[i] - offset;
+    }
     *mean = s / N;
-    for (size_t i = 0; i < N; i++) s2 += (v[i] - offset - *mean) * (v[i] - offset - *mean);
+    for (size_t i = 0; i < N; i++) {
+        s2 += (v[i] - offset - *mean) * (v[i] - offset - *mean);
+    }
     *var = s2 / (N - 1);
 }
 
@@ -138,13 +146,17 @@ static void test_saturation(void)
     m.full_well_e = 5000;
     uint16_t *v = expose(&m, irradiance_for(&m, 1e6, 1000), 1000, 1, 0);
     int all = 1;
-    for (size_t i = 0; i < N; i++) all &= v[i] == 5100; /* black + K·full well */
+    for (size_t i = 0; i < N; i++) {
+        all &= v[i] == 5100; /* black + K·full well */
+    }
     EXPECT(all);
     free(v);
     m.adc_bits = 12; /* now the ADC clips first: 4095 */
     v = expose(&m, irradiance_for(&m, 1e6, 1000), 1000, 1, 0);
     all = 1;
-    for (size_t i = 0; i < N; i++) all &= v[i] == 4095;
+    for (size_t i = 0; i < N; i++) {
+        all &= v[i] == 4095;
+    }
     EXPECT(all);
     free(v);
 }
@@ -152,9 +164,13 @@ static void test_saturation(void)
 static double stddev(const double *v, size_t n, double *mean_out)
 {
     double s = 0, s2 = 0;
-    for (size_t i = 0; i < n; i++) s += v[i];
+    for (size_t i = 0; i < n; i++) {
+        s += v[i];
+    }
     const double mean = s / (double)n;
-    for (size_t i = 0; i < n; i++) s2 += (v[i] - mean) * (v[i] - mean);
+    for (size_t i = 0; i < n; i++) {
+        s2 += (v[i] - mean) * (v[i] - mean);
+    }
     *mean_out = mean;
     return sqrt(s2 / (double)(n - 1));
 }
@@ -170,17 +186,25 @@ static void test_patterns_and_defects(void)
     m.hot_dark_e_s = 1e5;
     fc_sensor *s = NULL;
     EXPECT_OK(fc_sensor_create(&m, &s, NULL, 0));
-    if (!s) return;
+    if (!s) {
+        return;
+    }
     const double *resp = fc_sensor_response_map(s), *dark = fc_sensor_dark_map(s);
     const uint8_t *def = fc_sensor_defect_map(s);
     size_t hot = 0, dead = 0, ok = 0;
     double *r_ok = malloc(N * sizeof *r_ok), *d_ok = malloc(N * sizeof *d_ok);
-    if (!r_ok || !d_ok) abort();
+    if (!r_ok || !d_ok) {
+        abort();
+    }
     for (size_t i = 0; i < N; i++) {
         hot += def[i] == FC_PIXEL_HOT;
         dead += def[i] == FC_PIXEL_DEAD;
-        if (def[i] == FC_PIXEL_DEAD) EXPECT(resp[i] == 0);
-        if (def[i] == FC_PIXEL_HOT) EXPECT(dark[i] == 1e5);
+        if (def[i] == FC_PIXEL_DEAD) {
+            EXPECT(resp[i] == 0);
+        }
+        if (def[i] == FC_PIXEL_HOT) {
+            EXPECT(dark[i] == 1e5);
+        }
         if (def[i] == FC_PIXEL_OK) {
             r_ok[ok] = resp[i];
             d_ok[ok] = dark[i];
@@ -198,38 +222,54 @@ static void test_patterns_and_defects(void)
     /* Dead pixels read the black level whatever the light; hot ones fill up in the dark. */
     double *irr = malloc(N * sizeof *irr);
     uint16_t *out = malloc(N * sizeof *out);
-    if (!irr || !out) abort();
-    for (size_t i = 0; i < N; i++) irr[i] = irradiance_for(&m, 1000, 10000);
+    if (!irr || !out) {
+        abort();
+    }
+    for (size_t i = 0; i < N; i++) {
+        irr[i] = irradiance_for(&m, 1000, 10000);
+    }
     EXPECT_OK(fc_sensor_expose(s, irr, N, 10000, 1, 0, out, N));
     int dead_black = 1;
-    for (size_t i = 0; i < N; i++)
-        if (def[i] == FC_PIXEL_DEAD) dead_black &= out[i] == 100;
+    for (size_t i = 0; i < N; i++) {
+        if (def[i] == FC_PIXEL_DEAD) {
+            dead_black &= out[i] == 100;
+        }
+    }
     EXPECT(dead_black);
-    for (size_t i = 0; i < N; i++) irr[i] = 0;
+    for (size_t i = 0; i < N; i++) {
+        irr[i] = 0;
+    }
     EXPECT_OK(fc_sensor_expose(s, irr, N, 10000, 1, 0, out, N));
     double hot_sum = 0;
-    for (size_t i = 0; i < N; i++)
-        if (def[i] == FC_PIXEL_HOT) hot_sum += out[i] - 100;
+    for (size_t i = 0; i < N; i++) {
+        if (def[i] == FC_PIXEL_HOT) {
+            hot_sum += out[i] - 100;
+        }
+    }
     EXPECT_NEAR(hot_sum / (double)hot, 1e5 * 0.01, 5 * sqrt(1e3 / (double)hot)); /* D_hot·t */
     /* A fixed pattern: PRNU modulates the signal pixel by pixel (correlation with the response map). */
-    for (size_t i = 0; i < N; i++) irr[i] = irradiance_for(&m, 20000, 10000);
+    for (size_t i = 0; i < N; i++) {
+        irr[i] = irradiance_for(&m, 20000, 10000);
+    }
     EXPECT_OK(fc_sensor_expose(s, irr, N, 10000, 1, 0, out, N));
     double sxy = 0, sxx = 0, syy = 0, mx = 0, my = 0;
     size_t n = 0;
-    for (size_t i = 0; i < N; i++)
+    for (size_t i = 0; i < N; i++) {
         if (def[i] == FC_PIXEL_OK) {
             mx += resp[i];
             my += out[i];
             n++;
         }
+    }
     mx /= (double)n;
     my /= (double)n;
-    for (size_t i = 0; i < N; i++)
+    for (size_t i = 0; i < N; i++) {
         if (def[i] == FC_PIXEL_OK) {
             sxy += (resp[i] - mx) * (out[i] - my);
             sxx += (resp[i] - mx) * (resp[i] - mx);
             syy += (out[i] - my) * (out[i] - my);
         }
+    }
     /* Signal σ from PRNU 400 e⁻ vs shot noise 141 e⁻: correlation 400/√(400² + 141² + dark) ≈ 0.94. */
     EXPECT(sxy / sqrt(sxx * syy) > 0.9);
     free(irr);

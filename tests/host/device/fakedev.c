@@ -52,13 +52,15 @@ static void to_host(fakedev *d, const uint8_t *frame, size_t len)
         d->dropped++;
         return;
     }
-    if (d->rx_count == RX_SLOTS)
+    if (d->rx_count == RX_SLOTS) {
         return;
+    }
     size_t i = (d->rx_head + d->rx_count++) % RX_SLOTS;
     memcpy(d->rx[i].data, frame, len);
     d->rx[i].len = len;
-    if (rnd(d) < d->cfg.corrupt_in)
+    if (rnd(d) < d->cfg.corrupt_in) {
         d->rx[i].data[(size_t)(rnd(d) * (double)len)] ^= (uint8_t)(1u << (int)(rnd(d) * 8));
+    }
     pthread_cond_broadcast(&d->cv);
 }
 
@@ -71,8 +73,9 @@ static void emit(fakedev *d, fcp_msg_t *ev)
 {
     uint8_t out[FCP_MAX_FRAME];
     size_t len;
-    if (fcp_server_event(&d->srv, ev, out, sizeof out, &len) == FCP_ERR_OK)
+    if (fcp_server_event(&d->srv, ev, out, sizeof out, &len) == FCP_ERR_OK) {
         to_host(d, out, len);
+    }
 }
 
 static fcp_err_t handle(void *ctx, const fcp_msg_t *req, fcp_msg_t *rsp, fcp_diag_t *diag)
@@ -80,14 +83,20 @@ static fcp_err_t handle(void *ctx, const fcp_msg_t *req, fcp_msg_t *rsp, fcp_dia
     fakedev *d = ctx;
     switch (req->id) {
     case FCP_MSG_IDENTIFY:
-        rsp->u.identify_rsp = (fcp_identify_rsp_msg_t){
-            .proto_major = d->cfg.proto_major, .proto_minor = 0, .fw_major = 0, .fw_minor = 1, .axis_count = 3,
-            .queue_capacity = 8, .capabilities = FCP_CAP_CAMERA_TRIGGER | FCP_CAP_AUX_OUTPUTS | FCP_CAP_SIMULATED,
-            .board_uid = {1, 2, 3}, .board_type = FCP_BOARD_SIMULATOR};
+        rsp->u.identify_rsp =
+            (fcp_identify_rsp_msg_t){.proto_major = d->cfg.proto_major,
+                                     .proto_minor = 0,
+                                     .fw_major = 0,
+                                     .fw_minor = 1,
+                                     .axis_count = 3,
+                                     .queue_capacity = 8,
+                                     .capabilities = FCP_CAP_CAMERA_TRIGGER | FCP_CAP_AUX_OUTPUTS | FCP_CAP_SIMULATED,
+                                     .board_uid = {1, 2, 3},
+                                     .board_type = FCP_BOARD_SIMULATOR};
         return FCP_ERR_OK;
     case FCP_MSG_GET_STATUS:
-        rsp->u.status_rsp = (fcp_status_rsp_msg_t){.state = d->state, .outputs = d->outputs,
-                                                   .current_move_id = FCP_MOVE_ID_NONE, .time_us = dev_now(d)};
+        rsp->u.status_rsp = (fcp_status_rsp_msg_t){
+            .state = d->state, .outputs = d->outputs, .current_move_id = FCP_MOVE_ID_NONE, .time_us = dev_now(d)};
         return FCP_ERR_OK;
     case FCP_MSG_CLOCK_QUERY:
         rsp->u.clock.time_us = dev_now(d);
@@ -107,8 +116,8 @@ static fcp_err_t handle(void *ctx, const fcp_msg_t *req, fcp_msg_t *rsp, fcp_dia
         for (uint16_t i = 0; i < req->u.trigger.count; i++) {
             fcp_msg_t ev;
             fcp_msg_init(&ev, FCP_MSG_TRIGGER_FIRED, 0);
-            ev.u.trigger_fired = (fcp_trigger_fired_msg_t){.move_id = FCP_MOVE_ID_NONE, .index = i,
-                                                           .count = req->u.trigger.count, .time_us = dev_now(d)};
+            ev.u.trigger_fired = (fcp_trigger_fired_msg_t){
+                .move_id = FCP_MOVE_ID_NONE, .index = i, .count = req->u.trigger.count, .time_us = dev_now(d)};
             emit(d, &ev);
         }
         return FCP_ERR_OK;
@@ -149,15 +158,17 @@ static int fake_write(fc_transport *t, const uint8_t *data, size_t len, int time
         uint8_t buf[FCP_MAX_FRAME];
         size_t n = len < sizeof buf ? len : sizeof buf;
         memcpy(buf, data, n);
-        if (rnd(d) < d->cfg.corrupt_out)
+        if (rnd(d) < d->cfg.corrupt_out) {
             buf[(size_t)(rnd(d) * (double)n)] ^= (uint8_t)(1u << (int)(rnd(d) * 8));
+        }
         fcp_frame_t f;
         if (fcp_frame_decode(buf, n, &f, NULL) == FCP_ERR_OK) {
             uint8_t out[FCP_MAX_FRAME];
             size_t olen = 0;
             fcp_server_process(&d->srv, &f, out, sizeof out, &olen);
-            if (olen)
+            if (olen) {
                 to_host(d, out, olen);
+            }
         }
     }
     pthread_mutex_unlock(&d->mu);
@@ -189,8 +200,9 @@ static int fake_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int
             rc = FC_ERR_INTERRUPTED;
             break;
         }
-        if (fc_cond_wait_until(&d->cv, &d->mu, deadline) == ETIMEDOUT)
+        if (fc_cond_wait_until(&d->cv, &d->mu, deadline) == ETIMEDOUT) {
             break;
+        }
     }
     pthread_mutex_unlock(&d->mu);
     return rc;
@@ -240,8 +252,13 @@ static void fake_destroy(fc_transport *t)
 }
 
 static const fc_transport_ops fake_ops = {
-    .write = fake_write, .read = fake_read, .control = NULL, .reopen = fake_reopen,
-    .wake = fake_wake, .connected = fake_connected, .destroy = fake_destroy,
+    .write = fake_write,
+    .read = fake_read,
+    .control = NULL,
+    .reopen = fake_reopen,
+    .wake = fake_wake,
+    .connected = fake_connected,
+    .destroy = fake_destroy,
 };
 
 fakedev *fakedev_create(const fakedev_cfg *cfg, fc_transport **t)
@@ -277,13 +294,13 @@ void fakedev_destroy(fakedev *d)
     free(d);
 }
 
-#define GETTER(name, field)                     \
-    uint64_t name(fakedev *d)                   \
-    {                                           \
-        pthread_mutex_lock(&d->mu);             \
-        uint64_t v = d->field;                  \
-        pthread_mutex_unlock(&d->mu);           \
-        return v;                               \
+#define GETTER(name, field)                                                                                            \
+    uint64_t name(fakedev *d)                                                                                          \
+    {                                                                                                                  \
+        pthread_mutex_lock(&d->mu);                                                                                    \
+        uint64_t v = d->field;                                                                                         \
+        pthread_mutex_unlock(&d->mu);                                                                                  \
+        return v;                                                                                                      \
     }
 GETTER(fakedev_triggers_executed, triggers)
 GETTER(fakedev_aux_executed, aux)
@@ -293,8 +310,9 @@ void fakedev_set_plugged(fakedev *d, int plugged)
 {
     pthread_mutex_lock(&d->mu);
     d->plugged = plugged;
-    if (!plugged)
+    if (!plugged) {
         d->generation++; /* a replug is a new enumeration: the old connection stays dead */
+    }
     pthread_cond_broadcast(&d->cv);
     pthread_mutex_unlock(&d->mu);
 }

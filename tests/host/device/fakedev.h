@@ -14,7 +14,7 @@
  * probabilities (deterministic PRNG). Executions are counted by the handler, so a request executed twice shows.
  */
 typedef struct fakedev_cfg {
-    uint8_t proto_major;     /* reported in IDENTIFY_RSP */
+    uint8_t proto_major; /* reported in IDENTIFY_RSP */
     double drop_out, drop_in, corrupt_out, corrupt_in;
     int64_t clock_offset_us;
     uint32_t seed;

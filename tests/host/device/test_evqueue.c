@@ -3,15 +3,16 @@
 #include <pthread.h>
 
 #include "check.h"
-#include "device/evqueue.h"
 #include "common/monotime.h"
+#include "device/evqueue.h"
 
 static void test_order_and_overflow(void)
 {
     fc_evq q;
     EXPECT_RC(fc_evq_init(&q, sizeof(int), 4), FC_OK);
-    for (int i = 0; i < 6; i++)
+    for (int i = 0; i < 6; i++) {
         fc_evq_push(&q, &i);
+    }
     EXPECT_EQ(fc_evq_count(&q), 4);
     EXPECT_EQ(fc_evq_dropped(&q), 2);
     for (int want = 2; want < 6; want++) {
@@ -40,8 +41,9 @@ enum { N = 20000 };
 static void *producer(void *arg)
 {
     fc_evq *q = arg;
-    for (int i = 0; i < N; i++)
+    for (int i = 0; i < N; i++) {
         fc_evq_push(q, &i);
+    }
     fc_evq_close(q);
     return NULL;
 }

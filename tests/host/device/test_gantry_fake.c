@@ -28,8 +28,9 @@ static void test_basic(void)
 {
     fakedev *d;
     fc_gantry *g = open_fake(&clean, &d);
-    if (!g)
+    if (!g) {
         return;
+    }
     fcp_identify_rsp_msg_t id;
     EXPECT_RC(fc_gantry_identity(g, &id), FC_OK);
     EXPECT_EQ(id.proto_major, FCP_PROTO_MAJOR);
@@ -50,8 +51,9 @@ static void test_basic(void)
     int seen = 0;
     fc_gantry_event ev;
     while (seen < 3 && fc_gantry_next_event(g, &ev, 500) == FC_OK) {
-        if (ev.kind != FC_EVENT_DEVICE || ev.msg.id != FCP_MSG_TRIGGER_FIRED)
+        if (ev.kind != FC_EVENT_DEVICE || ev.msg.id != FCP_MSG_TRIGGER_FIRED) {
             continue;
+        }
         EXPECT_EQ(ev.msg.u.trigger_fired.index, seen);
         EXPECT(ev.time_mapped);
         /* The fake's clock is host + offset: the mapped time must fall inside the request's window. */
@@ -101,8 +103,9 @@ static void test_lossy(void)
     cfg.seed = 42;
     fakedev *d;
     fc_gantry *g = open_fake(&cfg, &d);
-    if (!g)
+    if (!g) {
         return;
+    }
     lossy_worker w[4];
     int ok = 0, timeouts = 0;
     for (int i = 0; i < 4; i++) {
@@ -115,7 +118,7 @@ static void test_lossy(void)
         timeouts += w[i].timeouts;
     }
     EXPECT_EQ(ok + timeouts, 2000); /* nothing fails any other way */
-    EXPECT_EQ(timeouts, 0); /* no command lost */
+    EXPECT_EQ(timeouts, 0);         /* no command lost */
     uint64_t executed = fakedev_triggers_executed(d) + fakedev_aux_executed(d);
     EXPECT(executed >= (uint64_t)ok);
     EXPECT(executed <= (uint64_t)(ok + timeouts)); /* none executed twice */
@@ -148,8 +151,9 @@ static void test_slow_first_write(void)
 {
     fakedev *d;
     fc_gantry *g = open_fake(&clean, &d);
-    if (!g)
+    if (!g) {
         return;
+    }
     const fcp_msg_info_t *mi = fcp_msg_info(FCP_MSG_TRIGGER);
     uint32_t stall_ms = 3u * (mi->timeout_ms + FCP_LINK_MARGIN_US / 1000u);
     fakedev_stall_next_write(d, FCP_MSG_TRIGGER, stall_ms);
@@ -157,8 +161,9 @@ static void test_slow_first_write(void)
     int64_t t0 = fc_mono_us();
     EXPECT_EQ(pthread_create(&s.th, NULL, slow_trigger_main, &s), 0);
     int statuses = 0;
-    while (fc_mono_us() - t0 < (int64_t)stall_ms * 1000 && statuses < 200) /* more than the replay depth */
+    while (fc_mono_us() - t0 < (int64_t)stall_ms * 1000 && statuses < 200) { /* more than the replay depth */
         statuses += fc_gantry_get_status(g, NULL) == FC_OK;
+    }
     pthread_join(s.th, NULL);
     EXPECT_RC(s.rc, FC_OK);
     EXPECT(fc_mono_us() - t0 >= (int64_t)stall_ms * 1000); /* answered only once its first copy was delivered */
@@ -171,8 +176,9 @@ static void test_unplug(void)
 {
     fakedev *d;
     fc_gantry *g = open_fake(&clean, &d);
-    if (!g)
+    if (!g) {
         return;
+    }
     fakedev_set_plugged(d, 0);
     fc_gantry_event ev;
     int rc;

@@ -25,9 +25,11 @@ static int wait_ev(fc_gantry *g, int kind, uint8_t id, int timeout_ms, fc_gantry
 {
     fc_gantry_event tmp;
     ev = ev ? ev : &tmp;
-    while (fc_gantry_next_event(g, ev, timeout_ms) == FC_OK)
-        if (ev->kind == kind && (kind != FC_EVENT_DEVICE || ev->msg.id == id))
+    while (fc_gantry_next_event(g, ev, timeout_ms) == FC_OK) {
+        if (ev->kind == kind && (kind != FC_EVENT_DEVICE || ev->msg.id == id)) {
             return 0;
+        }
+    }
     return -1;
 }
 
@@ -50,8 +52,9 @@ static void expect_positions_match(fc_gantry *g)
 {
     fcp_status_rsp_msg_t st;
     EXPECT_RC(fc_gantry_get_status(g, &st), FC_OK);
-    for (unsigned a = 0; a < AXES; a++)
+    for (unsigned a = 0; a < AXES; a++) {
         EXPECT_NEAR(st.position_um[a] / 1000.0, sim_mm(a), 0.05);
+    }
 }
 
 /* Drive the simulator (a status query lets the transport run it) until pulse `last` has ended. */
@@ -59,8 +62,9 @@ static struct fcsim_trigger_pulse pulse_done(fc_gantry *g, uint64_t last)
 {
     struct fcsim_trigger_pulse p = {0};
     for (int i = 0; i < 1000; i++) {
-        if (sp_trigger_log(&P, last, &p, 1) == 1 && p.end_us != 0)
+        if (sp_trigger_log(&P, last, &p, 1) == 1 && p.end_us != 0) {
             return p;
+        }
         EXPECT_RC(fc_gantry_get_status(g, NULL), FC_OK);
         EXPECT_RC(sp_advance(&P, 1000), 0);
     }
@@ -73,19 +77,27 @@ static struct fcsim_trigger_pulse pulse_done(fc_gantry *g, uint64_t last)
 static void let_it_boot(void)
 {
     struct fcsim_info info = {0};
-    for (int i = 0; i < 200 && (sp_info(&P, &info) != 0 || !info.attached); i++)
+    for (int i = 0; i < 200 && (sp_info(&P, &info) != 0 || !info.attached); i++) {
         EXPECT_RC(sp_advance(&P, 10000), 0);
+    }
     EXPECT(info.attached);
 }
 
 static void configure(fc_gantry *g)
 {
     for (uint8_t a = 0; a < AXES; a++) {
-        fcp_configure_axis_msg_t c = {.axis = a, .flags = FCP_AXIS_FLAG_LIMITS_FITTED,
-                                      .steps_per_mm_milli = STEPS_PER_MM * 1000, .travel_min_um = 1000,
-                                      .travel_max_um = 299000, .max_velocity_um_s = 50000,
-                                      .max_accel_um_s2 = 500000, .home_fast_um_s = 20000, .home_slow_um_s = 2000,
-                                      .home_backoff_um = 2000, .home_position_um = 0, .backlash_um = 0,
+        fcp_configure_axis_msg_t c = {.axis = a,
+                                      .flags = FCP_AXIS_FLAG_LIMITS_FITTED,
+                                      .steps_per_mm_milli = STEPS_PER_MM * 1000,
+                                      .travel_min_um = 1000,
+                                      .travel_max_um = 299000,
+                                      .max_velocity_um_s = 50000,
+                                      .max_accel_um_s2 = 500000,
+                                      .home_fast_um_s = 20000,
+                                      .home_slow_um_s = 2000,
+                                      .home_backoff_um = 2000,
+                                      .home_position_um = 0,
+                                      .backlash_um = 0,
                                       .settle_us = 1000};
         EXPECT_RC(fc_gantry_configure_axis(g, &c, NULL), FC_OK);
     }
@@ -107,15 +119,16 @@ static void home_all(fc_gantry *g)
     fcp_status_rsp_msg_t s;
     EXPECT_RC(fc_gantry_get_status(g, &s), FC_OK);
     EXPECT_EQ(s.homed_mask, (1u << AXES) - 1);
-    for (unsigned a = 0; a < AXES; a++)
+    for (unsigned a = 0; a < AXES; a++) {
         EXPECT_NEAR(sim_mm(a), 2.0, 0.05); /* switch at 0 mm, backed off 2 mm, coordinate 0 at the switch */
+    }
     expect_positions_match(g);
 }
 
 static fcp_move_msg_t move_to(uint16_t id, double x, double y, double z)
 {
-    fcp_move_msg_t m = {.move_id = id, .axis_mask = 7,
-                        .target_um = {(int32_t)(x * 1000), (int32_t)(y * 1000), (int32_t)(z * 1000), 0}};
+    fcp_move_msg_t m = {
+        .move_id = id, .axis_mask = 7, .target_um = {(int32_t)(x * 1000), (int32_t)(y * 1000), (int32_t)(z * 1000), 0}};
     return m;
 }
 
@@ -185,11 +198,12 @@ static void test_moves_and_trigger(fc_gantry *g)
     }
     /* QUEUE_LOW is due once the queue drains to the mark from above. With the fast clock the device may finish
      * each move before the next arrives (over the umockdev bridge it does): then the queue never filled. */
-    if (deepest > (unsigned)mark)
+    if (deepest > (unsigned)mark) {
         EXPECT_EQ(wait_ev(g, FC_EVENT_DEVICE, FCP_MSG_QUEUE_LOW, 20000, NULL), 0);
-    else
-        fprintf(stderr, "[%s] queue never deeper than the low mark (%u): QUEUE_LOW not expected\n",
-                simpath_name(&P), deepest);
+    } else {
+        fprintf(stderr, "[%s] queue never deeper than the low mark (%u): QUEUE_LOW not expected\n", simpath_name(&P),
+                deepest);
+    }
     EXPECT_RC(fc_gantry_wait_move(g, 14, 20000, &d), FC_OK);
     EXPECT_RC(fc_gantry_wait_state(g, FCP_SB_IDLE, 5000, NULL), FC_OK);
     EXPECT_NEAR(sim_mm(0), 190.0, 1.0 / STEPS_PER_MM);
@@ -245,11 +259,12 @@ static void test_second_client(fc_gantry *g)
     char spec[128];
     snprintf(spec, sizeof spec, "socket:%s", P.sock);
     fc_safety *s = NULL;
-    EXPECT_RC(P.kind == PATH_INPROC ? fc_safety_open_sim(P.sim, &s) : fc_safety_open(P.kind == PATH_USB ? "usb" : spec,
-                                                                                     NULL, &s),
+    EXPECT_RC(P.kind == PATH_INPROC ? fc_safety_open_sim(P.sim, &s)
+                                    : fc_safety_open(P.kind == PATH_USB ? "usb" : spec, NULL, &s),
               FC_OK);
-    if (!s)
+    if (!s) {
         return;
+    }
     fcp_move_msg_t far = move_to(39, 3000.0, 2.0, 2.0); /* beyond the protocol's range: refused, nothing sent */
     EXPECT_RC(fc_gantry_move(g, &far, NULL), FCP_ERR_BAD_VALUE);
     EXPECT(strstr(fc_gantry_last_error()->message, "MOVE.target_um must be -2000000") != NULL);
@@ -277,8 +292,9 @@ static void test_second_client(fc_gantry *g)
         EXPECT_RC(fc_safety_status(s, &after), FC_OK);
         EXPECT_EQ(after.state, id == 40 ? FCP_STATE_IDLE : FCP_STATE_ESTOP);
         EXPECT_EQ(after.position_um[0], d.position_um[0]);
-        if (id == 40)
+        if (id == 40) {
             expect_positions_match(g);
+        }
     }
     EXPECT_RC(fc_safety_send(s, FCP_MSG_MOVE), FC_ERR_INVALID_ARGUMENT);
     fc_safety_close(s);
@@ -450,8 +466,9 @@ static void *lossy_main(void *arg)
     lossy_worker *w = arg;
     for (int i = 0; i < 500; i++) {
         int rc, tries = 0;
-        while ((rc = fc_gantry_trigger(w->g, 10, 1, 0, NULL)) == FCP_ERR_BUSY && tries++ < 50)
+        while ((rc = fc_gantry_trigger(w->g, 10, 1, 0, NULL)) == FCP_ERR_BUSY && tries++ < 50) {
             fc_gantry_get_status(w->g, NULL); /* lets the other thread's pulse end */
+        }
         w->ok += rc == FC_OK;
         w->timeouts += rc == FC_ERR_TIMEOUT;
         w->busy += tries + (rc == FCP_ERR_BUSY); /* another thread's pulse still high: refused, not executed */
@@ -493,15 +510,17 @@ static void test_lossy(fc_gantry *g)
     EXPECT_RC(sp_info(&P, &info), 0);
     fc_gantry_stats st;
     fc_gantry_get_stats(g, &st);
-    fprintf(stderr, "[%s] lossy: %d triggers ok, %d busy, %d timeouts, %d other; %llu pulses; %llu retransmissions; "
-            "dropped %llu/%llu corrupted %llu/%llu (out/in)\n", simpath_name(&P), ok, busy, timeouts, other,
-            (unsigned long long)(n1 - n0), (unsigned long long)st.retransmissions,
-            (unsigned long long)info.dropped_out, (unsigned long long)info.dropped_in,
-            (unsigned long long)info.corrupted_out, (unsigned long long)info.corrupted_in);
+    fprintf(stderr,
+            "[%s] lossy: %d triggers ok, %d busy, %d timeouts, %d other; %llu pulses; %llu retransmissions; "
+            "dropped %llu/%llu corrupted %llu/%llu (out/in)\n",
+            simpath_name(&P), ok, busy, timeouts, other, (unsigned long long)(n1 - n0),
+            (unsigned long long)st.retransmissions, (unsigned long long)info.dropped_out,
+            (unsigned long long)info.dropped_in, (unsigned long long)info.corrupted_out,
+            (unsigned long long)info.corrupted_in);
     EXPECT_EQ(other, 0);
     EXPECT(ok > 1900);
-    EXPECT_EQ(timeouts, 0); /* 9 attempts each: ~3e-9 per command at this loss rate (PROTOCOL.md §3) */
-    EXPECT(n1 - n0 >= (uint64_t)ok);                     /* no success without its execution */
+    EXPECT_EQ(timeouts, 0);          /* 9 attempts each: ~3e-9 per command at this loss rate (PROTOCOL.md §3) */
+    EXPECT(n1 - n0 >= (uint64_t)ok); /* no success without its execution */
     EXPECT(n1 - n0 <= (uint64_t)ok + (uint64_t)timeouts); /* nothing executed twice */
     EXPECT(info.dropped_out > 0 && info.dropped_in > 0 && info.corrupted_out > 0 && info.corrupted_in > 0);
 }
@@ -534,8 +553,9 @@ int main(int argc, char **argv)
     const char *path = argc > 1 ? argv[1] : "inproc";
     simpath_kind kind = strcmp(path, "socket") == 0 ? PATH_SOCKET : strcmp(path, "usb") == 0 ? PATH_USB : PATH_INPROC;
     if (simpath_start(&P, kind, argc > 2 ? argv[2] : NULL) != 0) {
-        if (kind == PATH_USB)
+        if (kind == PATH_USB) {
             SKIP("not running under sim/umockdev/run.py (FILTERCAM_SIM_SOCKET unset)");
+        }
         fprintf(stderr, "cannot start the simulator for path %s\n", path);
         return 1;
     }
@@ -551,32 +571,31 @@ int main(int argc, char **argv)
         configure(g);
         home_all(g);
         const char *only = getenv("FCTEST_ONLY"); /* debugging: run one scenario after homing */
-        if (only && strcmp(only, "reset") == 0)
+        if (only && strcmp(only, "reset") == 0) {
             test_reset(g);
-        else if (only && strcmp(only, "unplug") == 0)
+        } else if (only && strcmp(only, "unplug") == 0) {
             test_unplug_mid_move(g);
-        else if (only && strcmp(only, "second") == 0)
+        } else if (only && strcmp(only, "second") == 0) {
             test_second_client(g);
-        else if (only && strcmp(only, "estop") == 0)
+        } else if (only && strcmp(only, "estop") == 0) {
             test_estop_input(g);
-        else if (only && strcmp(only, "lossy") == 0)
+        } else if (only && strcmp(only, "lossy") == 0) {
             test_lossy(g);
-        else if (only && strcmp(only, "limit+estop") == 0) {
+        } else if (only && strcmp(only, "limit+estop") == 0) {
             test_limit(g);
             test_estop_input(g);
-        }
-        else if (!only) {
-        test_moves_and_trigger(g);
-        test_stop_estop_clear(g);
-        test_second_client(g);
-        test_aux_config_clock(g);
-        test_limit(g);
-        test_estop_input(g);
-        test_unplug_mid_move(g);
-        test_reset(g);
-        test_watchdog(g);
-        test_lossy(g);
-        test_reboot_detach(g);
+        } else if (!only) {
+            test_moves_and_trigger(g);
+            test_stop_estop_clear(g);
+            test_second_client(g);
+            test_aux_config_clock(g);
+            test_limit(g);
+            test_estop_input(g);
+            test_unplug_mid_move(g);
+            test_reset(g);
+            test_watchdog(g);
+            test_lossy(g);
+            test_reboot_detach(g);
         }
         fc_gantry_close(g);
     }

@@ -41,18 +41,18 @@ static fc_exr_image sample_image(fc_exr_compression comp, fc_exr_channel *ch, fc
     ch[1] = (fc_exr_channel){"var", FC_EXR_FLOAT, g_var};
     ch[2] = (fc_exr_channel){"raw", FC_EXR_UINT, g_raw};
     ch[3] = (fc_exr_channel){"H", FC_EXR_HALF, g_half};
-    at[0] = (fc_exr_attr){.name = "filtercam:calibration", .type = FC_EXR_ATTR_STRING, .count = 1,
-                          .value.s = "cal-2026-12-21"};
+    at[0] = (fc_exr_attr){
+        .name = "filtercam:calibration", .type = FC_EXR_ATTR_STRING, .count = 1, .value.s = "cal-2026-12-21"};
     at[1] = (fc_exr_attr){.name = "filtercam:pass", .type = FC_EXR_ATTR_INT, .count = 1, .value.i = -3};
     at[2] = (fc_exr_attr){.name = "filtercam:gain", .type = FC_EXR_ATTR_DOUBLE, .count = 1, .value.d = 1.0 / 7.0};
     at[3] = (fc_exr_attr){.name = "filtercam:position", .type = FC_EXR_ATTR_V2I, .count = 2, .value.v2i = {4, -2}};
     at[4] = (fc_exr_attr){.name = "filtercam:floats", .type = FC_EXR_ATTR_FLOATS, .count = 2, .value.floats = g_floats};
-    at[5] = (fc_exr_attr){.name = "filtercam:timestamps_ns", .type = FC_EXR_ATTR_INT64S, .count = 3,
-                          .value.int64s = g_stamps};
-    at[6] = (fc_exr_attr){.name = "filtercam:exposures_s", .type = FC_EXR_ATTR_DOUBLES, .count = 3,
-                          .value.doubles = g_exposures};
-    return (fc_exr_image){.width = W, .height = H, .compression = comp, .channels = ch, .channel_count = 4,
-                          .attrs = at, .attr_count = 7};
+    at[5] = (fc_exr_attr){
+        .name = "filtercam:timestamps_ns", .type = FC_EXR_ATTR_INT64S, .count = 3, .value.int64s = g_stamps};
+    at[6] = (fc_exr_attr){
+        .name = "filtercam:exposures_s", .type = FC_EXR_ATTR_DOUBLES, .count = 3, .value.doubles = g_exposures};
+    return (fc_exr_image){
+        .width = W, .height = H, .compression = comp, .channels = ch, .channel_count = 4, .attrs = at, .attr_count = 7};
 }
 
 static void path_in(char *buf, size_t len, const char *dir, const char *name)
@@ -65,10 +65,12 @@ static int entries(const char *dir)
 {
     DIR *d = opendir(dir);
     int n = 0;
-    for (struct dirent *e; d && (e = readdir(d));)
+    for (struct dirent *e; d && (e = readdir(d));) {
         n += strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0;
-    if (d)
+    }
+    if (d) {
         closedir(d);
+    }
     return n;
 }
 
@@ -122,8 +124,8 @@ static void test_round_trip(fc_exr_compression comp)
 
     static float e[W * H], v[W * H], h[W * H];
     static uint32_t raw[W * H];
-    fc_exr_channel want[4] = {{"raw", FC_EXR_UINT, raw}, {"var", FC_EXR_FLOAT, v}, {"H", FC_EXR_HALF, h},
-                              {"E", FC_EXR_FLOAT, e}};
+    fc_exr_channel want[4] = {
+        {"raw", FC_EXR_UINT, raw}, {"var", FC_EXR_FLOAT, v}, {"H", FC_EXR_HALF, h}, {"E", FC_EXR_FLOAT, e}};
     EXPECT_EQ(fc_exr_read(r, want, 4, err, sizeof err), FC_OK);
     EXPECT(memcmp(e, g_e, sizeof e) == 0);
     EXPECT(memcmp(v, g_var, sizeof v) == 0);
@@ -147,12 +149,15 @@ static size_t copy_damaged(const char *src, const char *dst, long keep, long fli
     FILE *in = fopen(src, "rb"), *out = fopen(dst, "wb");
     size_t total = 0;
     int c;
-    for (long i = 0; in && out && (keep < 0 || i < keep) && (c = fgetc(in)) != EOF; i++, total++)
+    for (long i = 0; in && out && (keep < 0 || i < keep) && (c = fgetc(in)) != EOF; i++, total++) {
         fputc(i == flip ? c ^ 0x5a : c, out);
-    if (in)
+    }
+    if (in) {
         fclose(in);
-    if (out)
+    }
+    if (out) {
         fclose(out);
+    }
     return total;
 }
 
@@ -161,12 +166,13 @@ static fc_result open_and_read(const char *path, char *err, size_t errlen)
 {
     fc_exr_reader *r = NULL;
     fc_result rc = fc_exr_open(path, &r, err, errlen);
-    if (rc != FC_OK)
+    if (rc != FC_OK) {
         return rc;
+    }
     static float e[W * H], v[W * H], h[W * H];
     static uint32_t raw[W * H];
-    fc_exr_channel want[4] = {{"raw", FC_EXR_UINT, raw}, {"var", FC_EXR_FLOAT, v}, {"H", FC_EXR_HALF, h},
-                              {"E", FC_EXR_FLOAT, e}};
+    fc_exr_channel want[4] = {
+        {"raw", FC_EXR_UINT, raw}, {"var", FC_EXR_FLOAT, v}, {"H", FC_EXR_HALF, h}, {"E", FC_EXR_FLOAT, e}};
     rc = fc_exr_read(r, want, 4, err, errlen);
     fc_exr_close(r);
     return rc;
@@ -293,8 +299,9 @@ static void test_incompressible_chunk(const char *fixture)
     static float pair[2][24 * 32];
     FILE *f = fopen(fixture, "rb");
     EXPECT(f != NULL);
-    if (!f)
+    if (!f) {
         return;
+    }
     EXPECT_EQ(fread(pair, sizeof pair, 1, f), 1);
     fclose(f);
     fc_exr_channel ch[2] = {{"E", FC_EXR_FLOAT, pair[0]}, {"var", FC_EXR_FLOAT, pair[1]}};
@@ -322,10 +329,12 @@ static bool same_bytes(const char *a, const char *b)
         ca = fgetc(fa), cb = fgetc(fb);
         same = ca == cb;
     }
-    if (fa)
+    if (fa) {
         fclose(fa);
-    if (fb)
+    }
+    if (fb) {
         fclose(fb);
+    }
     return same;
 }
 
@@ -381,8 +390,9 @@ int main(int argc, char **argv)
 {
     fill();
     snprintf(g_dir, sizeof g_dir, "%s/fcexr.XXXXXX", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp");
-    if (!mkdtemp(g_dir))
+    if (!mkdtemp(g_dir)) {
         return 1;
+    }
     test_round_trip(FC_EXR_ZIP);
     test_round_trip(FC_EXR_NONE);
     test_round_trip(FC_EXR_RLE);

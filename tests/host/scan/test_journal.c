@@ -50,8 +50,9 @@ static void *appender(void *arg)
     char rec[48], err[256];
     for (int i = 0; i < PER_THREAD; i++) {
         int n = snprintf(rec, sizeof rec, "record %d of thread %p", i, (void *)&rec);
-        if (fc_journal_append(j, rec, (size_t)n, err, sizeof err) != FC_OK)
+        if (fc_journal_append(j, rec, (size_t)n, err, sizeof err) != FC_OK) {
             return &g_failed;
+        }
     }
     return NULL;
 }
@@ -64,8 +65,9 @@ static void test_concurrent_appends(const char *dir)
     fc_journal *j = NULL;
     EXPECT_EQ(fc_journal_open(path, &j, NULL, err, sizeof err), FC_OK);
     pthread_t t[THREADS];
-    for (int i = 0; i < THREADS; i++)
+    for (int i = 0; i < THREADS; i++) {
         EXPECT_EQ(pthread_create(&t[i], NULL, appender, j), 0);
+    }
     for (int i = 0; i < THREADS; i++) {
         void *failed = NULL;
         pthread_join(t[i], &failed);
@@ -83,8 +85,9 @@ static void test_concurrent_appends(const char *dir)
 int main(void)
 {
     char dir[] = "/tmp/fcjournal.XXXXXX", err[512];
-    if (!mkdtemp(dir))
+    if (!mkdtemp(dir)) {
         return 1;
+    }
     snprintf(g_path, sizeof g_path, "%s/journal.fcj", dir);
     fc_journal *j = NULL;
     uint64_t torn = 99;
@@ -119,7 +122,10 @@ int main(void)
     const uint8_t partial_header[3] = {5, 0, 0};
     const uint8_t short_payload[10] = {20, 0, 0, 0, 1, 2, 3, 4, 'x', 'y'};
     const uint8_t bad_crc[13] = {5, 0, 0, 0, 0xde, 0xad, 0xbe, 0xef, 'h', 'e', 'l', 'l', 'o'};
-    const struct { const uint8_t *p; size_t n; } tails[] = {{partial_header, 3}, {short_payload, 10}, {bad_crc, 13}};
+    const struct {
+        const uint8_t *p;
+        size_t n;
+    } tails[] = {{partial_header, 3}, {short_payload, 10}, {bad_crc, 13}};
     for (size_t i = 0; i < 3; i++) {
         long good = file_size();
         append_bytes(tails[i].p, tails[i].n);

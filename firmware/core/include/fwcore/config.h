@@ -17,7 +17,7 @@
 
 /** Highest step rate per axis the core plans (steps/s); CONFIGURE_AXIS refuses faster speeds (BAD_VALUE, detail =
  *  the highest allowed um/s). */
-#define FW_MAX_STEP_RATE 50000u
+#define FW_MAX_STEP_RATE      50000u
 /** Highest sum of the step rates of the axes of one move (steps/s); the straight-line planner slows a move down
  *  to stay below it. bench/firmware measures the step interrupt at about 300 Cortex-M4 instructions per call
  *  (one step each when the axes' steps do not coincide, the worst case): 100 kHz is then about half of a 96 MHz
@@ -58,8 +58,8 @@ fcp_err_t config_get(const struct fw_config *cfg, uint16_t key, int32_t *value);
  *  once its keys form a valid configuration. Errors: UNKNOWN_KEY (diag.detail = key), BAD_VALUE (diag.field = 1,
  *  the value field of CONFIG_WRITE; diag.detail = violated limit). *axis_changed = the axis whose (complete)
  *  configuration changed, or -1. */
-fcp_err_t config_set(struct fw_config *cfg, const struct hal_ops *hal, uint16_t key, int32_t value,
-                     int *axis_changed, fcp_diag_t *diag);
+fcp_err_t config_set(struct fw_config *cfg, const struct hal_ops *hal, uint16_t key, int32_t value, int *axis_changed,
+                     fcp_diag_t *diag);
 
 /** CONFIGURE_AXIS field `field` (enum config_axis_field) of m. */
 int64_t config_axis_field(const fcp_configure_axis_msg_t *m, unsigned field);

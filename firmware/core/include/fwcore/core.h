@@ -59,21 +59,21 @@ enum fw_core_init_result {
 /** One controller. Treat as opaque: the members are documented in their module headers, together with the rules
  *  for data shared between the interrupts and the main loop. */
 struct fw_core {
-    const struct hal_ops *hal;  /**< the port, fixed at init */
-    struct fw_config cfg;       /**< configuration in effect (main loop) */
-    struct store store;         /**< flash slot bookkeeping (main loop) */
-    struct link link;           /**< host link: rx ring (shared with the link interrupt), tx ring, codec server */
-    struct stepper st;          /**< the step interrupt's job and notices (shared with fw_core_step_isr) */
-    struct motion mo;           /**< motion queue and move sequencing (main loop) */
-    struct homing ho;           /**< homing sequence (main loop) */
-    struct inputs in;           /**< debounced inputs (main loop) */
-    struct machine sm;          /**< device state, fault latch, homed axes, host watchdog, aux outputs (main) */
-    volatile uint8_t halt_req;  /**< set by fw_core_input_isr (e-stop seen), consumed by fw_core_poll */
-    volatile uint8_t safety_req;/**< FW_SAFETY_* bits set by fw_core_safety_request, consumed by fw_core_poll */
+    const struct hal_ops *hal;   /**< the port, fixed at init */
+    struct fw_config cfg;        /**< configuration in effect (main loop) */
+    struct store store;          /**< flash slot bookkeeping (main loop) */
+    struct link link;            /**< host link: rx ring (shared with the link interrupt), tx ring, codec server */
+    struct stepper st;           /**< the step interrupt's job and notices (shared with fw_core_step_isr) */
+    struct motion mo;            /**< motion queue and move sequencing (main loop) */
+    struct homing ho;            /**< homing sequence (main loop) */
+    struct inputs in;            /**< debounced inputs (main loop) */
+    struct machine sm;           /**< device state, fault latch, homed axes, host watchdog, aux outputs (main) */
+    volatile uint8_t halt_req;   /**< set by fw_core_input_isr (e-stop seen), consumed by fw_core_poll */
+    volatile uint8_t safety_req; /**< FW_SAFETY_* bits set by fw_core_safety_request, consumed by fw_core_poll */
     uint8_t status_snap[2][FW_STATUS_PAYLOAD]; /**< STATUS_RSP payloads written by the main loop, alternately */
-    volatile uint8_t status_cur;/**< the snapshot readers use (the main loop writes the other, then flips) */
-    uint32_t lost_seen;         /**< st.lost already reported (main loop) */
-    bool ready;                 /**< fw_core_init succeeded */
+    volatile uint8_t status_cur; /**< the snapshot readers use (the main loop writes the other, then flips) */
+    uint32_t lost_seen;          /**< st.lost already reported (main loop) */
+    bool ready;                  /**< fw_core_init succeeded */
 };
 
 /** Initialise `core` for the port `ops` (which must outlive it): check the HAL, put outputs in their safe state,

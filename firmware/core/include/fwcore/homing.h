@@ -27,24 +27,32 @@
 
 #include "fcproto/codes.h"
 
-#define HOMING_MIN_BACKOFF_UM 500u   /**< back-off used when home_backoff_um is smaller */
-#define HOMING_MARGIN_UM 1000u       /**< extra search distance of the slow approach beyond 2 b */
-#define HOMING_DEBOUNCE_US 2000u     /**< a switch level counts once stable this long */
+#define HOMING_MIN_BACKOFF_UM 500u  /**< back-off used when home_backoff_um is smaller */
+#define HOMING_MARGIN_UM      1000u /**< extra search distance of the slow approach beyond 2 b */
+#define HOMING_DEBOUNCE_US    2000u /**< a switch level counts once stable this long */
 
 /** FAULT.detail of HOMING_FAILED. */
 enum homing_detail {
-    HOMING_STUCK_AT_START = 1,   /**< pressed before homing and still pressed after moving away */
-    HOMING_NOT_FOUND = 2,        /**< no switch within the travel span (seek) */
-    HOMING_STUCK_BACKOFF = 3,    /**< still pressed after backing off */
-    HOMING_NOT_FOUND_SLOW = 4,   /**< no switch during the slow approach */
-    HOMING_BOUNCE = 5,           /**< switch not pressed at rest after the slow touch */
-    HOMING_STUCK_RELEASE = 6     /**< still pressed after the final back-off */
+    HOMING_STUCK_AT_START = 1, /**< pressed before homing and still pressed after moving away */
+    HOMING_NOT_FOUND = 2,      /**< no switch within the travel span (seek) */
+    HOMING_STUCK_BACKOFF = 3,  /**< still pressed after backing off */
+    HOMING_NOT_FOUND_SLOW = 4, /**< no switch during the slow approach */
+    HOMING_BOUNCE = 5,         /**< switch not pressed at rest after the slow touch */
+    HOMING_STUCK_RELEASE = 6   /**< still pressed after the final back-off */
 };
 
 /** Phases of one axis. */
 enum homing_phase {
-    HOMING_IDLE = 0, HOMING_CLEAR, HOMING_SEEK, HOMING_BACKOFF, HOMING_BACKOFF_WAIT, HOMING_APPROACH,
-    HOMING_CONFIRM, HOMING_RELEASE, HOMING_RELEASE_WAIT, HOMING_CLEAR_WAIT
+    HOMING_IDLE = 0,
+    HOMING_CLEAR,
+    HOMING_SEEK,
+    HOMING_BACKOFF,
+    HOMING_BACKOFF_WAIT,
+    HOMING_APPROACH,
+    HOMING_CONFIRM,
+    HOMING_RELEASE,
+    HOMING_RELEASE_WAIT,
+    HOMING_CLEAR_WAIT
 };
 
 /** Homing state (main loop only). */

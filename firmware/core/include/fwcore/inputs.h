@@ -18,13 +18,13 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#define INPUTS_DEBOUNCE_US 2000u  /**< stable time before a level change counts (= HOMING_DEBOUNCE_US) */
-#define INPUTS_BITS 14u           /**< HAL_IN_* bits in use */
+#define INPUTS_DEBOUNCE_US 2000u /**< stable time before a level change counts (= HOMING_DEBOUNCE_US) */
+#define INPUTS_BITS        14u   /**< HAL_IN_* bits in use */
 
 /** Input state (main loop only). */
 struct inputs {
-    uint32_t raw;                  /**< asserted bits at the last sample */
-    uint32_t debounced;            /**< debounced asserted bits */
+    uint32_t raw;                     /**< asserted bits at the last sample */
+    uint32_t debounced;               /**< debounced asserted bits */
     uint64_t changed_us[INPUTS_BITS]; /**< time each raw bit last changed */
 };
 

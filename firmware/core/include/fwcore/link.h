@@ -24,12 +24,13 @@
 #include "fcproto/server.h"
 #include "fcproto/stream.h"
 
-#define LINK_RX_SIZE 512u          /**< receive ring, bytes (power of two, >= 8 full-speed packets) */
-#define LINK_TX_SIZE 2048u         /**< transmit ring, bytes (power of two) */
+#define LINK_RX_SIZE         512u  /**< receive ring, bytes (power of two, >= 8 full-speed packets) */
+#define LINK_TX_SIZE         2048u /**< transmit ring, bytes (power of two) */
 #define LINK_FRAMES_PER_POLL 8u    /**< requests handled per fw_core_poll at most */
-#define LINK_EVENTS 24u            /**< events queued while the transmit ring is full (protocol: >= 16) */
-#define LINK_EVENT_MAX 40u         /**< longest event frame (MOVE_DONE: 28 + 11 bytes) */
-#define LINK_RX_TIMEOUT_US 100000u /**< UART only: a partial frame with no new byte this long is discarded (PROTOCOL 2.3) */
+#define LINK_EVENTS          24u   /**< events queued while the transmit ring is full (protocol: >= 16) */
+#define LINK_EVENT_MAX       40u   /**< longest event frame (MOVE_DONE: 28 + 11 bytes) */
+#define LINK_RX_TIMEOUT_US                                                                                             \
+    100000u /**< UART only: a partial frame with no new byte this long is discarded (PROTOCOL 2.3) */
 
 /** Host link state. */
 struct link {
@@ -42,13 +43,13 @@ struct link {
     uint32_t tx_head, tx_tail;
     fcp_stream_t stream;
     fcp_server_t server;
-    uint8_t ev[LINK_EVENTS][LINK_EVENT_MAX];           /**< encoded event frames, oldest at ev_head */
+    uint8_t ev[LINK_EVENTS][LINK_EVENT_MAX]; /**< encoded event frames, oldest at ev_head */
     uint8_t ev_len[LINK_EVENTS];
     uint8_t ev_head, ev_count;
-    uint32_t events_dropped;                           /**< statistics: oldest events dropped on overflow */
-    uint32_t frames_bad;                               /**< statistics: stream verdicts other than OK/AGAIN */
-    uint64_t rx_last_us;                               /**< device time the last received byte was decoded */
-    bool rx_more;                                      /**< the decoder gave a verdict: it may hold more frames */
+    uint32_t events_dropped; /**< statistics: oldest events dropped on overflow */
+    uint32_t frames_bad;     /**< statistics: stream verdicts other than OK/AGAIN */
+    uint64_t rx_last_us;     /**< device time the last received byte was decoded */
+    bool rx_more;            /**< the decoder gave a verdict: it may hold more frames */
 };
 
 struct fw_core;

@@ -32,9 +32,9 @@ enum machine_reboot { MACHINE_REBOOT_NONE = 0, MACHINE_REBOOT_RESET = 1, MACHINE
 
 /** State machine data (main loop only). */
 struct machine {
-    uint8_t state;            /**< enum fcp_state */
-    uint8_t fault;            /**< latched fcp_fault (FCP_FAULT_NONE = 0 when none) */
-    uint8_t fault_axis;       /**< axis of the latched fault, FCP_NONE_U8 if none */
+    uint8_t state;      /**< enum fcp_state */
+    uint8_t fault;      /**< latched fcp_fault (FCP_FAULT_NONE = 0 when none) */
+    uint8_t fault_axis; /**< axis of the latched fault, FCP_NONE_U8 if none */
     int32_t fault_detail;
     uint8_t homed;            /**< bit a: axis a homed since the last fault/e-stop/reconfiguration */
     uint8_t aux_out;          /**< FCP_AUX_OUT_* levels now */

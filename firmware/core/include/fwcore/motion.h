@@ -30,22 +30,22 @@
 
 /** What the running job is. */
 enum motion_stage {
-    MOTION_NONE = 0,     /**< nothing runs */
-    MOTION_OVERSHOOT,    /**< a move's first segment (axes going past the target for the backlash approach) */
-    MOTION_FINAL,        /**< a move's last segment, settle and trigger */
-    MOTION_TRIGGER       /**< a TRIGGER request's pulses */
+    MOTION_NONE = 0,  /**< nothing runs */
+    MOTION_OVERSHOOT, /**< a move's first segment (axes going past the target for the backlash approach) */
+    MOTION_FINAL,     /**< a move's last segment, settle and trigger */
+    MOTION_TRIGGER    /**< a TRIGGER request's pulses */
 };
 
 /** Motion state (main loop only). */
 struct motion {
     fcp_move_msg_t queue[MOTION_QUEUE];
     uint8_t q_head, q_count;
-    fcp_move_msg_t cur;              /**< the running move */
-    uint8_t stage;                   /**< enum motion_stage */
-    uint8_t approach_mask;           /**< axes of cur that still need the approach segment */
-    bool stopping;                   /**< STOP received: finish with STOPPED, flush the queue */
-    uint16_t trig_count;             /**< pulses of the running job (for TRIGGER_FIRED.count) */
-    int32_t target[HAL_MAX_AXES];    /**< cur's targets in steps */
+    fcp_move_msg_t cur;           /**< the running move */
+    uint8_t stage;                /**< enum motion_stage */
+    uint8_t approach_mask;        /**< axes of cur that still need the approach segment */
+    bool stopping;                /**< STOP received: finish with STOPPED, flush the queue */
+    uint16_t trig_count;          /**< pulses of the running job (for TRIGGER_FIRED.count) */
+    int32_t target[HAL_MAX_AXES]; /**< cur's targets in steps */
 };
 
 struct fw_core;

@@ -34,23 +34,23 @@
 #include <stdint.h>
 
 /** Largest acceleration-phase duration in ticks accepted by profile_plan (the generator keeps times in 32 bits). */
-#define PROFILE_MAX_TA 0x7FFFFFFFu
+#define PROFILE_MAX_TA     0x7FFFFFFFu
 /** Largest integer minimum period profile_params returns (the HAL promises arming up to 2^30 ahead). */
 #define PROFILE_MAX_PERIOD (1u << 30)
 /** Largest K (ticks^2 per step) profile_params returns; keeps the first interval sqrt(K) <= 2^30. */
-#define PROFILE_MAX_K (1ull << 60)
+#define PROFILE_MAX_K      (1ull << 60)
 /** Largest K and cruise period (32.32) profile_plan accepts (coordinated moves scale slow axes up to these). */
 #define PROFILE_PLAN_MAX_K (1ull << 62)
 #define PROFILE_PLAN_MAX_P (0x7FFFFFFFull << 32)
 /** One tick in 32.32 fixed point. */
-#define PROFILE_ONE (1ull << 32)
+#define PROFILE_ONE        (1ull << 32)
 
 /** Result of profile_plan / profile_params. */
 enum profile_result {
     PROFILE_OK = 0,
-    PROFILE_ESLOW = -1,   /**< cruise period above PROFILE_MAX_PERIOD (speed too low for the timer) */
-    PROFILE_EACCEL = -2,  /**< K above PROFILE_MAX_K or T_a >= 2^31 (acceleration too low for this speed) */
-    PROFILE_ERANGE = -3   /**< zero speed/acceleration/steps, or D >= 2^31, or timer frequency out of range */
+    PROFILE_ESLOW = -1,  /**< cruise period above PROFILE_MAX_PERIOD (speed too low for the timer) */
+    PROFILE_EACCEL = -2, /**< K above PROFILE_MAX_K or T_a >= 2^31 (acceleration too low for this speed) */
+    PROFILE_ERANGE = -3  /**< zero speed/acceleration/steps, or D >= 2^31, or timer frequency out of range */
 };
 
 /** Phases of the generator. */
@@ -74,13 +74,13 @@ struct profile {
 
 /** Per-axis generator state while a move runs. Owned by the step ISR once the move has started (see stepper.h). */
 struct profile_gen {
-    uint32_t next;         /**< time of the next step, relative to the move start (ticks, modulo 2^32) */
-    uint32_t left;         /**< steps left in the current phase, including the next one */
-    uint32_t r;            /**< accel/decel: floor(sqrt(m)) of the next step */
-    uint32_t g;            /**< last interval between roots (upper-bound hint for the next root) */
-    uint32_t t_end;        /**< decel reference time (relative) */
-    uint64_t m;            /**< accel: k K of the next step; decel: m K; cruise: its time in 32.32 */
-    uint8_t phase;         /**< enum profile_phase */
+    uint32_t next;  /**< time of the next step, relative to the move start (ticks, modulo 2^32) */
+    uint32_t left;  /**< steps left in the current phase, including the next one */
+    uint32_t r;     /**< accel/decel: floor(sqrt(m)) of the next step */
+    uint32_t g;     /**< last interval between roots (upper-bound hint for the next root) */
+    uint32_t t_end; /**< decel reference time (relative) */
+    uint64_t m;     /**< accel: k K of the next step; decel: m K; cruise: its time in 32.32 */
+    uint8_t phase;  /**< enum profile_phase */
 };
 
 /** floor(sqrt(m)) given an upper bound `s` >= floor(sqrt(m)) (exact for any s; fast when s is close). */
@@ -92,8 +92,8 @@ uint32_t profile_isqrt64(uint64_t m);
 /** Integer minimum period and K of one axis for speed v and acceleration a given as rationals num/den steps/s
  *  (resp. steps/s^2): *period = ceil(f den_v / num_v) ticks, *k = ceil(2 f^2 den_a / num_a). Returns
  *  enum profile_result (f must be 1..100 MHz). */
-int profile_params(uint32_t timer_hz, uint64_t v_num, uint64_t v_den, uint64_t a_num, uint64_t a_den,
-                   uint32_t *period, uint64_t *k);
+int profile_params(uint32_t timer_hz, uint64_t v_num, uint64_t v_den, uint64_t a_num, uint64_t a_den, uint32_t *period,
+                   uint64_t *k);
 
 /** Plan D = steps (>= 1) with cruise period `period` (32.32) and K. Returns enum profile_result. */
 int profile_plan(struct profile *p, uint32_t steps, uint64_t period, uint64_t k);

@@ -29,11 +29,11 @@
 #include "hal.h"
 
 /** Notices the ring holds (power of two). A trigger burst posts one per pulse; the main loop drains each poll. */
-#define STEPPER_NOTICES 64u
+#define STEPPER_NOTICES    64u
 /** Longest single timer_arm delay the stepper uses for waits (the HAL allows up to 2^30). */
 #define STEPPER_WAIT_CHUNK (1u << 29)
 /** Lead time between stepper_start and the job's time origin, in microseconds (covers setting up the job). */
-#define STEPPER_LEAD_US 20u
+#define STEPPER_LEAD_US    20u
 
 /** Phases of the job. */
 enum stepper_phase { STEPPER_IDLE = 0, STEPPER_MOTION, STEPPER_SETTLE, STEPPER_PULSE_HIGH, STEPPER_PULSE_LOW };
@@ -61,19 +61,19 @@ struct stepper_notice {
 
 /** What to do: prepared by the main loop (see the sharing rules). */
 struct stepper_job {
-    uint8_t axis_mask;                      /**< axes that step (profile valid); 0 = no motion */
-    int8_t dir[HAL_MAX_AXES];               /**< +1 or -1 per moving axis (position counting direction) */
-    uint8_t invert_mask;                    /**< bit a: drive axis a's direction pin inverted (INVERT_DIR) */
-    struct profile prof[HAL_MAX_AXES];      /**< one planned profile per moving axis */
-    uint64_t settle_ticks;                  /**< wait after the last step */
-    uint64_t trig_interval_ticks;           /**< rising edge to rising edge */
-    uint32_t trig_width_ticks;              /**< pulse width */
-    uint16_t trig_count;                    /**< pulses after settling (0 = none) */
-    bool trig_level;                        /**< pin level of an active trigger */
-    uint32_t halt_mask;                     /**< asserted inputs that halt stepping at once (limits, e-stop...) */
-    uint32_t stop_mask;                     /**< asserted inputs that start a deceleration (homing switch) */
-    uint8_t touch_axis;                     /**< axis whose position NOTICE_TOUCH reports */
-    uint32_t overrun_ticks;                 /**< lateness above which the interrupt halts (NOTICE_OVERRUN) */
+    uint8_t axis_mask;                 /**< axes that step (profile valid); 0 = no motion */
+    int8_t dir[HAL_MAX_AXES];          /**< +1 or -1 per moving axis (position counting direction) */
+    uint8_t invert_mask;               /**< bit a: drive axis a's direction pin inverted (INVERT_DIR) */
+    struct profile prof[HAL_MAX_AXES]; /**< one planned profile per moving axis */
+    uint64_t settle_ticks;             /**< wait after the last step */
+    uint64_t trig_interval_ticks;      /**< rising edge to rising edge */
+    uint32_t trig_width_ticks;         /**< pulse width */
+    uint16_t trig_count;               /**< pulses after settling (0 = none) */
+    bool trig_level;                   /**< pin level of an active trigger */
+    uint32_t halt_mask;                /**< asserted inputs that halt stepping at once (limits, e-stop...) */
+    uint32_t stop_mask;                /**< asserted inputs that start a deceleration (homing switch) */
+    uint8_t touch_axis;                /**< axis whose position NOTICE_TOUCH reports */
+    uint32_t overrun_ticks;            /**< lateness above which the interrupt halts (NOTICE_OVERRUN) */
 };
 
 /** Stepper state; see the sharing rules in the file comment. */
@@ -87,8 +87,8 @@ struct stepper {
     uint64_t wait_left;
     uint16_t pulse;
     bool stopping;
-    uint32_t in_xor;                        /**< raw level ^ in_xor = asserted (main sets while idle) */
-    uint32_t in_present;                    /**< inputs that exist (main sets at init) */
+    uint32_t in_xor;     /**< raw level ^ in_xor = asserted (main sets while idle) */
+    uint32_t in_present; /**< inputs that exist (main sets at init) */
     volatile uint8_t phase;
     volatile uint8_t running;
     volatile uint8_t stop_req;

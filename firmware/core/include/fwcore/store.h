@@ -32,28 +32,28 @@
 #include "fwcore/config.h"
 #include "hal.h"
 
-#define STORE_MAGIC 0x47464346u /* "FCFG" little-endian */
-#define STORE_LAYOUT 1u
-#define STORE_HEADER 16u
-#define STORE_ENTRY 6u
+#define STORE_MAGIC       0x47464346u /* "FCFG" little-endian */
+#define STORE_LAYOUT      1u
+#define STORE_HEADER      16u
+#define STORE_ENTRY       6u
 /** Entries a record may hold; a record fits the smallest allowed slot (512 bytes). */
 #define STORE_MAX_ENTRIES ((512u - STORE_HEADER) / STORE_ENTRY)
 /** Size of the encode/decode buffer. */
-#define STORE_BUF (STORE_HEADER + STORE_MAX_ENTRIES * STORE_ENTRY + 8u)
+#define STORE_BUF         (STORE_HEADER + STORE_MAX_ENTRIES * STORE_ENTRY + 8u)
 
 /** Outcome of store_load. */
 enum store_load_result {
-    STORE_EMPTY = 0,   /**< no record in either slot: first boot, defaults in use */
-    STORE_LOADED = 1,  /**< a valid record was loaded */
-    STORE_CORRUPT = 2  /**< only invalid records (magic present): defaults in use, raise CONFIG_CORRUPT */
+    STORE_EMPTY = 0,  /**< no record in either slot: first boot, defaults in use */
+    STORE_LOADED = 1, /**< a valid record was loaded */
+    STORE_CORRUPT = 2 /**< only invalid records (magic present): defaults in use, raise CONFIG_CORRUPT */
 };
 
 /** Slot bookkeeping (main loop only). */
 struct store {
-    int8_t current;        /**< slot holding the newest valid record, -1 if none */
-    uint32_t seq;          /**< its seq */
-    bool migrated;         /**< the loaded record lacked keys or came from an older layout */
-    uint16_t skipped;      /**< entries of the loaded record that were not used (unknown or invalid keys) */
+    int8_t current;   /**< slot holding the newest valid record, -1 if none */
+    uint32_t seq;     /**< its seq */
+    bool migrated;    /**< the loaded record lacked keys or came from an older layout */
+    uint16_t skipped; /**< entries of the loaded record that were not used (unknown or invalid keys) */
     uint8_t buf[STORE_BUF];
 };
 
@@ -69,8 +69,8 @@ uint32_t store_encode(const struct fw_config *cfg, uint32_t seq, uint8_t *buf);
 
 /** Decode a record of `len` bytes: true (and *cfg, *seq filled) if magic, layout, count and CRC are valid.
  *  *magic_ok tells whether the magic was there at all. */
-bool store_decode(struct store *s, const uint8_t *buf, uint32_t len, const struct hal_ops *hal,
-                  struct fw_config *cfg, uint32_t *seq, bool *magic_ok);
+bool store_decode(struct store *s, const uint8_t *buf, uint32_t len, const struct hal_ops *hal, struct fw_config *cfg,
+                  uint32_t *seq, bool *magic_ok);
 
 /** Upgrade the entries of a record of an older layout in place (returns false if it cannot be upgraded). */
 bool store_migrate(uint16_t layout, uint8_t *entries, uint16_t *count);

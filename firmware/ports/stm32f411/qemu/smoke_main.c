@@ -18,9 +18,9 @@
 #include "usb/usbd.h"
 #include "vectors.h"
 
-#define SMOKE_MAGIC 0x5A0C0DE5u
+#define SMOKE_MAGIC     0x5A0C0DE5u
 #define CFSR_UNDEFINSTR (1u << 16)
-#define EXC_USAGEFAULT 6u
+#define EXC_USAGEFAULT  6u
 
 extern volatile uint32_t fault_record[4];
 

@@ -7,7 +7,7 @@
 #include "../wait.h"
 
 #define LINK_BAUD 115200u
-#define TX_POLLS 100000u /* a stuck transmitter drops the rest instead of hanging the main loop */
+#define TX_POLLS  100000u /* a stuck transmitter drops the rest instead of hanging the main loop */
 
 void uart_link_init(clock_info_t clk)
 {

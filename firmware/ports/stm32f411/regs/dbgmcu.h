@@ -5,7 +5,7 @@
 
 #include <stdint.h>
 
-#define DBGMCU_APB1_FZ (*(volatile uint32_t *)0xE0042008u)
+#define DBGMCU_APB1_FZ               (*(volatile uint32_t *)0xE0042008u)
 #define DBGMCU_APB1_FZ_DBG_IWDG_STOP (1u << 12)
 
 #endif

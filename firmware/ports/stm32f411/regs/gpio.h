@@ -7,15 +7,15 @@
 #include <stdint.h>
 
 typedef struct {
-    volatile uint32_t MODER;    /* 0x00 2 bits/pin: 00 in, 01 out, 10 AF, 11 analog (§8.4.1) */
-    volatile uint32_t OTYPER;   /* 0x04 1 bit/pin: 0 push-pull, 1 open drain */
-    volatile uint32_t OSPEEDR;  /* 0x08 2 bits/pin */
-    volatile uint32_t PUPDR;    /* 0x0C 2 bits/pin: 00 none, 01 pull-up, 10 pull-down */
-    volatile uint32_t IDR;      /* 0x10 input data */
-    volatile uint32_t ODR;      /* 0x14 output data */
-    volatile uint32_t BSRR;     /* 0x18 atomic set (low half) / reset (high half) (§8.4.7) */
-    volatile uint32_t LCKR;     /* 0x1C */
-    volatile uint32_t AFR[2];   /* 0x20 AFRL, 0x24 AFRH: 4 bits/pin */
+    volatile uint32_t MODER;   /* 0x00 2 bits/pin: 00 in, 01 out, 10 AF, 11 analog (§8.4.1) */
+    volatile uint32_t OTYPER;  /* 0x04 1 bit/pin: 0 push-pull, 1 open drain */
+    volatile uint32_t OSPEEDR; /* 0x08 2 bits/pin */
+    volatile uint32_t PUPDR;   /* 0x0C 2 bits/pin: 00 none, 01 pull-up, 10 pull-down */
+    volatile uint32_t IDR;     /* 0x10 input data */
+    volatile uint32_t ODR;     /* 0x14 output data */
+    volatile uint32_t BSRR;    /* 0x18 atomic set (low half) / reset (high half) (§8.4.7) */
+    volatile uint32_t LCKR;    /* 0x1C */
+    volatile uint32_t AFR[2];  /* 0x20 AFRL, 0x24 AFRH: 4 bits/pin */
 } gpio_regs_t;
 
 _Static_assert(offsetof(gpio_regs_t, BSRR) == 0x18, "GPIO_BSRR offset");
@@ -32,8 +32,8 @@ _Static_assert(offsetof(gpio_regs_t, AFR) == 0x20, "GPIO_AFRL offset");
 #define GPIO_PULL_UP   1u
 #define GPIO_PULL_DOWN 2u
 
-#define GPIO_SPEED_LOW  0u
-#define GPIO_SPEED_HIGH 2u
+#define GPIO_SPEED_LOW       0u
+#define GPIO_SPEED_HIGH      2u
 #define GPIO_SPEED_VERY_HIGH 3u
 
 #endif

@@ -12,15 +12,15 @@
 #define NVIC_IPR  ((volatile uint8_t *)0xE000E400u)  /* one priority byte per IRQ */
 
 /* The STM32F4 implements 4 priority bits: the upper nibble of each priority byte. */
-#define NVIC_PRIO_BITS 4u
+#define NVIC_PRIO_BITS   4u
 #define NVIC_PRIO(level) ((uint8_t)((level) << (8u - NVIC_PRIO_BITS)))
 
 /* Interrupt numbers (position in the vector table after the 16 system entries). */
-#define IRQ_FLASH   4
-#define IRQ_TIM2    28
-#define IRQ_TIM5    50
-#define IRQ_OTG_FS  67
-#define IRQ_COUNT   86   /* last is SPI5 = 85 */
+#define IRQ_FLASH  4
+#define IRQ_TIM2   28
+#define IRQ_TIM5   50
+#define IRQ_OTG_FS 67
+#define IRQ_COUNT  86 /* last is SPI5 = 85 */
 
 /* Enables interrupt irq at priority level (0 = most urgent .. 15). */
 static inline void nvic_enable(unsigned irq, unsigned level)

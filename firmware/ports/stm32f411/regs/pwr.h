@@ -6,8 +6,8 @@
 #include <stdint.h>
 
 typedef struct {
-    volatile uint32_t CR;   /* 0x00 (§5.4.1) */
-    volatile uint32_t CSR;  /* 0x04 (§5.4.2) */
+    volatile uint32_t CR;  /* 0x00 (§5.4.1) */
+    volatile uint32_t CSR; /* 0x04 (§5.4.2) */
 } pwr_regs_t;
 
 #define PWR ((pwr_regs_t *)0x40007000u)

@@ -13,7 +13,7 @@ typedef struct {
     volatile uint32_t AIRCR;   /* 0x0C application interrupt and reset control */
     volatile uint32_t SCR;     /* 0x10 */
     volatile uint32_t CCR;     /* 0x14 configuration and control */
-    volatile uint8_t  SHPR[12];/* 0x18 system handler priorities, handlers 4..15 */
+    volatile uint8_t SHPR[12]; /* 0x18 system handler priorities, handlers 4..15 */
     volatile uint32_t SHCSR;   /* 0x24 */
     volatile uint32_t CFSR;    /* 0x28 configurable fault status */
     volatile uint32_t HFSR;    /* 0x2C */
@@ -25,18 +25,18 @@ typedef struct {
 _Static_assert(offsetof(scb_regs_t, AIRCR) == 0x0C, "SCB_AIRCR offset");
 _Static_assert(offsetof(scb_regs_t, BFAR) == 0x38, "SCB_BFAR offset");
 
-#define SCB ((scb_regs_t *)0xE000ED00u)
+#define SCB       ((scb_regs_t *)0xE000ED00u)
 #define SCB_CPACR (*(volatile uint32_t *)0xE000ED88u)
 
-#define SCB_AIRCR_VECTKEY     (0x05FAu << 16)
+#define SCB_AIRCR_VECTKEY       (0x05FAu << 16)
 #define SCB_AIRCR_PRIGROUP_MASK (7u << 8)
-#define SCB_AIRCR_SYSRESETREQ (1u << 2)
-#define SCB_CCR_DIV_0_TRP     (1u << 4)
-#define SCB_SHCSR_MEMFAULTENA (1u << 16)
-#define SCB_SHCSR_BUSFAULTENA (1u << 17)
-#define SCB_SHCSR_USGFAULTENA (1u << 18)
+#define SCB_AIRCR_SYSRESETREQ   (1u << 2)
+#define SCB_CCR_DIV_0_TRP       (1u << 4)
+#define SCB_SHCSR_MEMFAULTENA   (1u << 16)
+#define SCB_SHCSR_BUSFAULTENA   (1u << 17)
+#define SCB_SHCSR_USGFAULTENA   (1u << 18)
 /* CP10 and CP11 (the FPU) full access. */
-#define SCB_CPACR_FPU_FULL    (0xFu << 20)
+#define SCB_CPACR_FPU_FULL      (0xFu << 20)
 
 /* System handler indices into SHPR: handler number minus 4. */
 #define SCB_SHPR_SVCALL  (11 - 4)

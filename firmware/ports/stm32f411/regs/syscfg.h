@@ -6,11 +6,11 @@
 #include <stdint.h>
 
 typedef struct {
-    volatile uint32_t MEMRMP;     /* 0x00 memory remap (§7.2.1) */
-    volatile uint32_t PMC;        /* 0x04 */
-    volatile uint32_t EXTICR[4];  /* 0x08..0x14 */
+    volatile uint32_t MEMRMP;    /* 0x00 memory remap (§7.2.1) */
+    volatile uint32_t PMC;       /* 0x04 */
+    volatile uint32_t EXTICR[4]; /* 0x08..0x14 */
     uint32_t reserved[2];
-    volatile uint32_t CMPCR;      /* 0x20 */
+    volatile uint32_t CMPCR; /* 0x20 */
 } syscfg_regs_t;
 
 #define SYSCFG ((syscfg_regs_t *)0x40013800u)

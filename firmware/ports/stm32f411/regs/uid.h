@@ -6,7 +6,7 @@
 #include <stdint.h>
 
 /* Three 32-bit words at 0x1FFF7A10, 0x1FFF7A14, 0x1FFF7A18 (read-only, factory programmed). */
-#define UID_BASE ((const volatile uint32_t *)0x1FFF7A10u)
+#define UID_BASE       ((const volatile uint32_t *)0x1FFF7A10u)
 /* Flash size in KiB, 16 bits at 0x1FFF7A22. */
 #define FLASH_SIZE_KIB (*(const volatile uint16_t *)0x1FFF7A22u)
 

@@ -23,14 +23,14 @@
 _Static_assert(FIFO_RX_WORDS + FIFO_TX0_WORDS + FIFO_TX1_WORDS <= OTG_FIFO_WORDS, "FIFO RAM overcommitted");
 
 /* TRDT = 6 for an AHB clock of 32 MHz or more (RM0383 §22.16.2, OTG_FS_GUSBCFG table). */
-#define USB_TRDT 6u
-#define DCD_POLLS 100000u
-#define DCD_IRQ_PRIORITY 2u   /* below the step timer (0) and the clock (1): hal.h priority rule 2 */
+#define USB_TRDT         6u
+#define DCD_POLLS        100000u
+#define DCD_IRQ_PRIORITY 2u /* below the step timer (0) and the clock (1): hal.h priority rule 2 */
 
 typedef struct {
     uint8_t *buf;
-    uint16_t len;     /* requested (OUT: buffer size) */
-    uint16_t count;   /* OUT: bytes received so far */
+    uint16_t len;   /* requested (OUT: buffer size) */
+    uint16_t count; /* OUT: bytes received so far */
     bool busy;
     bool open;
     uint16_t mps;
@@ -76,8 +76,8 @@ bool dcd_otgfs_init(struct usbd *dev)
         return false;
     }
     /* Forced device mode takes effect after 25 ms (RM0383 §22.16.2 FDMOD). */
-    g->GUSBCFG = (g->GUSBCFG & ~OTG_GUSBCFG_TRDT_MASK) | OTG_GUSBCFG_FDMOD | OTG_GUSBCFG_PHYSEL |
-                 OTG_GUSBCFG_TRDT(USB_TRDT);
+    g->GUSBCFG =
+        (g->GUSBCFG & ~OTG_GUSBCFG_TRDT_MASK) | OTG_GUSBCFG_FDMOD | OTG_GUSBCFG_PHYSEL | OTG_GUSBCFG_TRDT(USB_TRDT);
     timer_delay_us(25000u);
     /* Transceiver on; the Black Pill does not wire VBUS to PA9, so VBUS sensing is off (B-session valid). */
     g->GCCFG = OTG_GCCFG_PWRDWN | OTG_GCCFG_NOVBUSSENS;
@@ -124,8 +124,8 @@ static void ep_open(void *ctx, uint8_t ep_addr, uint16_t mps)
     if (n == 0u || n >= OTG_EP_COUNT) {
         return;
     }
-    uint32_t ctl = OTG_DEPCTL_MPSIZ(mps) | OTG_DEPCTL_EPTYP_BULK | OTG_DEPCTL_SD0PID | OTG_DEPCTL_USBAEP |
-                   OTG_DEPCTL_SNAK;
+    uint32_t ctl =
+        OTG_DEPCTL_MPSIZ(mps) | OTG_DEPCTL_EPTYP_BULK | OTG_DEPCTL_SD0PID | OTG_DEPCTL_USBAEP | OTG_DEPCTL_SNAK;
     if (DCD_EP_IS_IN(ep_addr)) {
         OTG_INEP(n)->CTL = ctl | OTG_DEPCTL_TXFNUM(n);
         ep_in[n] = (dcd_ep_t){.open = true, .mps = mps};
@@ -156,7 +156,7 @@ static void out_disable(uint8_t n)
 {
     otg_ep_t *e = OTG_OUTEP(n);
     if (e->CTL & OTG_DEPCTL_EPENA) {
-        OTG_DEVICE->DCTL |= (1u << 9); /* SGONAK */
+        OTG_DEVICE->DCTL |= (1u << 9);                                      /* SGONAK */
         (void)wait_bits(&OTG_GLOBAL->GINTSTS, 1u << 7, 1u << 7, DCD_POLLS); /* GONAKEFF */
         e->CTL |= OTG_DEPCTL_EPDIS | OTG_DEPCTL_SNAK;
         (void)wait_bits(&e->INT, OTG_DEPINT_EPDISD, OTG_DEPINT_EPDISD, DCD_POLLS);
@@ -215,8 +215,7 @@ static bool ep_xfer(void *ctx, uint8_t ep_addr, uint8_t *buf, uint16_t len)
     if (DCD_EP_IS_IN(ep_addr)) {
         dcd_ep_t *e = &ep_in[n];
         uint16_t mps = n == 0u ? FCP_USB_EP0_SIZE : e->mps;
-        if (e->busy || (n != 0u && !e->open) || len > mps ||
-            OTG_INEP(n)->TXFSTS < (uint32_t)((len + 3u) / 4u)) {
+        if (e->busy || (n != 0u && !e->open) || len > mps || OTG_INEP(n)->TXFSTS < (uint32_t)((len + 3u) / 4u)) {
             return false;
         }
         e->busy = true;

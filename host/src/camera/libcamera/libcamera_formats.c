@@ -11,7 +11,7 @@
 
 #define DRM(a, b, c, d) ((uint32_t)(a) | ((uint32_t)(b) << 8) | ((uint32_t)(c) << 16) | ((uint32_t)(d) << 24))
 /* fourcc_mod_code(MIPI, 1): MIPI CSI-2 packing. */
-#define MOD_CSI2P ((11ull << 56) | 1ull)
+#define MOD_CSI2P       ((11ull << 56) | 1ull)
 
 static const struct {
     uint32_t lc_fourcc;
@@ -51,9 +51,11 @@ static const struct {
 
 int fc_libcamera_format(uint32_t lc_fourcc, uint64_t modifier, fc_camera_format *out)
 {
-    for (size_t i = 0; i < sizeof k_map / sizeof k_map[0]; i++)
-        if (k_map[i].lc_fourcc == lc_fourcc && k_map[i].modifier == modifier)
+    for (size_t i = 0; i < sizeof k_map / sizeof k_map[0]; i++) {
+        if (k_map[i].lc_fourcc == lc_fourcc && k_map[i].modifier == modifier) {
             return fc_format_lookup(k_map[i].v4l2, out);
+        }
+    }
     return -1;
 }
 

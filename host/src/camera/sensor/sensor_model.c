@@ -9,8 +9,8 @@
 
 #include "filtercam/sensor_model.h"
 
-#define PLANCK 6.62607015e-34   /* J·s */
-#define LIGHT_SPEED 299792458.0 /* m/s */
+#define PLANCK      6.62607015e-34 /* J·s */
+#define LIGHT_SPEED 299792458.0    /* m/s */
 
 /* Marsaglia & Tsang's ziggurat for N(0, 1) ("The Ziggurat Method for Generating Random Variables", 2000), 128
  * layers; the layer index and the 32-bit abscissa come from disjoint bits of one 64-bit draw. */
@@ -30,28 +30,54 @@ struct fc_sensor {
 
 fc_result fc_sensor_model_default(fc_sensor_model *m)
 {
-    if (!m) return FC_ERR_NULL_ARGUMENT;
-    *m = (fc_sensor_model){
-        .width = 1456, .height = 1088, .pitch_x_mm = 3.45e-3, .pitch_y_mm = 3.45e-3, .wavelength_nm = 550.0,
-        .quantum_efficiency = 0.6, .full_well_e = 10000.0, .conversion_dn_per_e = 0.4, .read_noise_e = 2.2,
-        .dark_current_e_s = 5.0, .prnu = 0.01, .dsnu = 0.2, .black_level_dn = 60.0, .adc_bits = 12, .gamma = 1.0,
-        .hot_fraction = 1e-5, .hot_dark_e_s = 2e4, .dead_fraction = 1e-5, .seed = 1, .threads = 1};
+    if (!m) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    *m = (fc_sensor_model){.width = 1456,
+                           .height = 1088,
+                           .pitch_x_mm = 3.45e-3,
+                           .pitch_y_mm = 3.45e-3,
+                           .wavelength_nm = 550.0,
+                           .quantum_efficiency = 0.6,
+                           .full_well_e = 10000.0,
+                           .conversion_dn_per_e = 0.4,
+                           .read_noise_e = 2.2,
+                           .dark_current_e_s = 5.0,
+                           .prnu = 0.01,
+                           .dsnu = 0.2,
+                           .black_level_dn = 60.0,
+                           .adc_bits = 12,
+                           .gamma = 1.0,
+                           .hot_fraction = 1e-5,
+                           .hot_dark_e_s = 2e4,
+                           .dead_fraction = 1e-5,
+                           .seed = 1,
+                           .threads = 1};
     return FC_OK;
 }
 
 static fc_result bad(char *err, size_t errlen, const char *field, const char *rule)
 {
-    if (err && errlen) snprintf(err, errlen, "sensor model: %s must be %s", field, rule);
+    if (err && errlen) {
+        snprintf(err, errlen, "sensor model: %s must be %s", field, rule);
+    }
     return FC_ERR_INVALID_ARGUMENT;
 }
 
 fc_result fc_sensor_model_validate(const fc_sensor_model *m, char *err, size_t errlen)
 {
-    if (!m) return FC_ERR_NULL_ARGUMENT;
-#define POSITIVE(f) if (!(isfinite(m->f) && m->f > 0)) return bad(err, errlen, #f, "a positive number")
-#define NONNEG(f) if (!(isfinite(m->f) && m->f >= 0)) return bad(err, errlen, #f, "a number >= 0")
-    if (m->width < 1 || m->height < 1 || (int64_t)m->width * m->height > (int64_t)1 << 28)
+    if (!m) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+#define POSITIVE(f)                                                                                                    \
+    if (!(isfinite(m->f) && m->f > 0))                                                                                 \
+    return bad(err, errlen, #f, "a positive number")
+#define NONNEG(f)                                                                                                      \
+    if (!(isfinite(m->f) && m->f >= 0))                                                                                \
+    return bad(err, errlen, #f, "a number >= 0")
+    if (m->width < 1 || m->height < 1 || (int64_t)m->width * m->height > (int64_t)1 << 28) {
         return bad(err, errlen, "width x height", "at least 1 x 1 and at most 2^28 pixels");
+    }
     POSITIVE(pitch_x_mm);
     POSITIVE(pitch_y_mm);
     POSITIVE(wavelength_nm);
@@ -66,14 +92,24 @@ fc_result fc_sensor_model_validate(const fc_sensor_model *m, char *err, size_t e
     NONNEG(hot_dark_e_s);
 #undef POSITIVE
 #undef NONNEG
-    if (!(m->quantum_efficiency > 0 && m->quantum_efficiency <= 1))
+    if (!(m->quantum_efficiency > 0 && m->quantum_efficiency <= 1)) {
         return bad(err, errlen, "quantum_efficiency", "in (0, 1]");
-    if (m->adc_bits < 8 || m->adc_bits > 16) return bad(err, errlen, "adc_bits", "8..16");
-    if (!(m->black_level_dn < (double)((1u << m->adc_bits) - 1u)))
+    }
+    if (m->adc_bits < 8 || m->adc_bits > 16) {
+        return bad(err, errlen, "adc_bits", "8..16");
+    }
+    if (!(m->black_level_dn < (double)((1u << m->adc_bits) - 1u))) {
         return bad(err, errlen, "black_level_dn", "below the ADC's largest value");
-    if (!(m->hot_fraction >= 0 && m->hot_fraction < 1)) return bad(err, errlen, "hot_fraction", "in [0, 1)");
-    if (!(m->dead_fraction >= 0 && m->dead_fraction < 1)) return bad(err, errlen, "dead_fraction", "in [0, 1)");
-    if (m->threads < 1 || m->threads > 256) return bad(err, errlen, "threads", "1..256");
+    }
+    if (!(m->hot_fraction >= 0 && m->hot_fraction < 1)) {
+        return bad(err, errlen, "hot_fraction", "in [0, 1)");
+    }
+    if (!(m->dead_fraction >= 0 && m->dead_fraction < 1)) {
+        return bad(err, errlen, "dead_fraction", "in [0, 1)");
+    }
+    if (m->threads < 1 || m->threads > 256) {
+        return bad(err, errlen, "threads", "1..256");
+    }
     return FC_OK;
 }
 
@@ -140,7 +176,9 @@ static double normal(const ziggurat *z, rng *r)
         const uint32_t iz = (uint32_t)u & 127u;
         const uint32_t mag = hz < 0 ? (uint32_t)(-(int64_t)hz) : (uint32_t)hz;
         const double x = hz * z->w[iz];
-        if (mag < z->k[iz]) return x; /* inside the layer's rectangle: ~99 % of draws */
+        if (mag < z->k[iz]) {
+            return x; /* inside the layer's rectangle: ~99 % of draws */
+        }
         if (iz == 0) {
             /* The tail beyond R, by Marsaglia's exponential method. */
             double xt, yt;
@@ -150,14 +188,18 @@ static double normal(const ziggurat *z, rng *r)
             } while (yt + yt < xt * xt);
             return hz > 0 ? ZIG_R + xt : -ZIG_R - xt;
         }
-        if (z->f[iz] + uniform(r) * (z->f[iz - 1] - z->f[iz]) < exp(-0.5 * x * x)) return x;
+        if (z->f[iz] + uniform(r) * (z->f[iz - 1] - z->f[iz]) < exp(-0.5 * x * x)) {
+            return x;
+        }
     }
 }
 
 /* Poisson(mu): inversion for small mu, Hörmann's transformed rejection (PTRS, 1993) otherwise; both exact. */
 static double poisson(rng *r, double mu)
 {
-    if (mu <= 0) return 0;
+    if (mu <= 0) {
+        return 0;
+    }
     if (mu < 10) {
         double p = exp(-mu), f = p, u = uniform(r);
         double k = 0;
@@ -174,10 +216,16 @@ static double poisson(rng *r, double mu)
         const double u = uniform(r) - 0.5, v = uniform(r);
         const double us = 0.5 - fabs(u);
         const double k = floor((2.0 * a / us + b) * u + mu + 0.43);
-        if (us >= 0.07 && v <= vr) return k;
-        if (k < 0 || (us < 0.013 && v > us)) continue;
+        if (us >= 0.07 && v <= vr) {
+            return k;
+        }
+        if (k < 0 || (us < 0.013 && v > us)) {
+            continue;
+        }
         int sign;
-        if (log(v * inv_alpha / (a / (us * us) + b)) <= -mu + k * log(mu) - lgamma_r(k + 1.0, &sign)) return k;
+        if (log(v * inv_alpha / (a / (us * us) + b)) <= -mu + k * log(mu) - lgamma_r(k + 1.0, &sign)) {
+            return k;
+        }
     }
 }
 
@@ -186,12 +234,18 @@ enum { STREAM_PRNU = 1, STREAM_DSNU = 2, STREAM_DEFECT = 3, STREAM_FRAME0 = 16 }
 
 fc_result fc_sensor_create(const fc_sensor_model *m, fc_sensor **out, char *err, size_t errlen)
 {
-    if (!m || !out) return FC_ERR_NULL_ARGUMENT;
+    if (!m || !out) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     *out = NULL;
     fc_result rc = fc_sensor_model_validate(m, err, errlen);
-    if (rc != FC_OK) return rc;
+    if (rc != FC_OK) {
+        return rc;
+    }
     fc_sensor *s = calloc(1, sizeof *s);
-    if (!s) return FC_ERR_NO_MEMORY;
+    if (!s) {
+        return FC_ERR_NO_MEMORY;
+    }
     s->m = *m;
     ziggurat_init(&s->zig);
     s->n = (size_t)m->width * (size_t)m->height;
@@ -206,11 +260,13 @@ fc_result fc_sensor_create(const fc_sensor_model *m, fc_sensor **out, char *err,
         rng rp = rng_for(m->seed, STREAM_PRNU, i), rd = rng_for(m->seed, STREAM_DSNU, i);
         rng rx = rng_for(m->seed, STREAM_DEFECT, i);
         const double u = uniform(&rx);
-        s->defect[i] = u < m->dead_fraction ? FC_PIXEL_DEAD
-                       : u < m->dead_fraction + m->hot_fraction ? FC_PIXEL_HOT : FC_PIXEL_OK;
+        s->defect[i] = u < m->dead_fraction                     ? FC_PIXEL_DEAD
+                       : u < m->dead_fraction + m->hot_fraction ? FC_PIXEL_HOT
+                                                                : FC_PIXEL_OK;
         s->response[i] = s->defect[i] == FC_PIXEL_DEAD ? 0.0 : fmax(0.0, 1.0 + m->prnu * normal(&s->zig, &rp));
-        s->dark[i] = s->defect[i] == FC_PIXEL_HOT ? m->hot_dark_e_s
-                                                  : m->dark_current_e_s * fmax(0.0, 1.0 + m->dsnu * normal(&s->zig, &rd));
+        s->dark[i] = s->defect[i] == FC_PIXEL_HOT
+                         ? m->hot_dark_e_s
+                         : m->dark_current_e_s * fmax(0.0, 1.0 + m->dsnu * normal(&s->zig, &rd));
     }
     *out = s;
     return FC_OK;
@@ -218,7 +274,9 @@ fc_result fc_sensor_create(const fc_sensor_model *m, fc_sensor **out, char *err,
 
 void fc_sensor_destroy(fc_sensor *s)
 {
-    if (!s) return;
+    if (!s) {
+        return;
+    }
     free(s->response);
     free(s->dark);
     free(s->defect);
@@ -280,7 +338,9 @@ static void *expose_range(void *arg)
         const double shot = poisson(&r, mu);
         const double electrons = shot < m->full_well_e ? shot : m->full_well_e;
         double y = k * (m->read_noise_e > 0 ? electrons + m->read_noise_e * normal(&j->s->zig, &r) : electrons);
-        if (!linear && y > 0) y = range * pow(y / range, m->gamma);
+        if (!linear && y > 0) {
+            y = range * pow(y / range, m->gamma);
+        }
         /* Round to the nearest DN (halves up) and clip to the ADC's range. */
         const double v = black + y + 0.5;
         j->out[i] = (uint16_t)(v < 1.0 ? 0.0 : v >= top + 1.0 ? top : v);
@@ -291,27 +351,47 @@ static void *expose_range(void *arg)
 fc_result fc_sensor_expose(const fc_sensor *s, const double *irradiance, size_t len, double exposure_us, double gain,
                            uint64_t frame_index, uint16_t *out, size_t out_len)
 {
-    if (!s || !irradiance || !out) return FC_ERR_NULL_ARGUMENT;
-    if (len < s->n || out_len < s->n) return FC_ERR_CAPACITY;
-    if (!(isfinite(exposure_us) && exposure_us > 0) || !(isfinite(gain) && gain > 0)) return FC_ERR_INVALID_ARGUMENT;
+    if (!s || !irradiance || !out) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (len < s->n || out_len < s->n) {
+        return FC_ERR_CAPACITY;
+    }
+    if (!(isfinite(exposure_us) && exposure_us > 0) || !(isfinite(gain) && gain > 0)) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     const size_t nthreads = (size_t)s->m.threads < s->n ? (size_t)s->m.threads : 1;
     expose_job jobs[256];
     pthread_t tid[256];
     size_t started = 0;
     for (size_t t = 0; t < nthreads; t++) {
-        jobs[t] = (expose_job){.s = s, .irradiance = irradiance, .exposure_s = exposure_us * 1e-6, .gain = gain,
-                               .frame = frame_index, .out = out, .first = s->n * t / nthreads,
+        jobs[t] = (expose_job){.s = s,
+                               .irradiance = irradiance,
+                               .exposure_s = exposure_us * 1e-6,
+                               .gain = gain,
+                               .frame = frame_index,
+                               .out = out,
+                               .first = s->n * t / nthreads,
                                .last = s->n * (t + 1) / nthreads};
     }
     for (size_t t = 1; t < nthreads; t++) {
-        if (pthread_create(&tid[t], NULL, expose_range, &jobs[t]) != 0) break;
+        if (pthread_create(&tid[t], NULL, expose_range, &jobs[t]) != 0) {
+            break;
+        }
         started = t;
     }
     expose_range(&jobs[0]);
-    for (size_t t = 1; t <= started; t++) pthread_join(tid[t], NULL);
+    for (size_t t = 1; t <= started; t++) {
+        pthread_join(tid[t], NULL);
+    }
     /* Ranges whose thread could not start run here. */
-    for (size_t t = started + 1; t < nthreads; t++) expose_range(&jobs[t]);
-    for (size_t t = 0; t < nthreads; t++)
-        if (jobs[t].bad_input) return FC_ERR_INVALID_ARGUMENT;
+    for (size_t t = started + 1; t < nthreads; t++) {
+        expose_range(&jobs[t]);
+    }
+    for (size_t t = 0; t < nthreads; t++) {
+        if (jobs[t].bad_input) {
+            return FC_ERR_INVALID_ARGUMENT;
+        }
+    }
     return FC_OK;
 }

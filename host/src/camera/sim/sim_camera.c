@@ -42,15 +42,15 @@ typedef struct sim_cam {
     fc_head_filter default_filter;
     fc_sensor *sensor;
     fc_camera_format fmt;
-    struct fcsim *sim;         /* the controller it follows (not owned); NULL: none */
-    struct fc_gantry *gantry;  /* for mapping trigger times to host time; NULL: none */
+    struct fcsim *sim;        /* the controller it follows (not owned); NULL: none */
+    struct fc_gantry *gantry; /* for mapping trigger times to host time; NULL: none */
     sim_slot *slots;
     uint32_t nslots;
     fc_trigger_mode trigger;
     double exposure_us, gain;
-    uint64_t frames;           /* frames made since start (the sequence) */
-    uint64_t next_pulse;       /* the next trigger pulse to serve */
-    uint32_t dropped_pending;  /* pulses lost since the last frame made */
+    uint64_t frames;          /* frames made since start (the sequence) */
+    uint64_t next_pulse;      /* the next trigger pulse to serve */
+    uint32_t dropped_pending; /* pulses lost since the last frame made */
     uint64_t order_counter;
     uint32_t late_us;
     const double *last_irradiance;
@@ -60,7 +60,7 @@ typedef struct sim_cam {
     pthread_mutex_t render_mu; /* one render at a time (the sensor model and the forward model's scratch) */
     pthread_t render_thread;
     int render_running, render_stop;
-    fc_result render_rc;       /* the render thread's first failure, reported by the next dequeue */
+    fc_result render_rc; /* the render thread's first failure, reported by the next dequeue */
     char render_err[FC_CAMERA_ERR_MAX];
 } sim_cam;
 
@@ -71,7 +71,9 @@ static sim_cam *impl(fc_camera *cam)
 
 fc_result fc_sim_camera_config_default(fc_sim_camera_config *cfg)
 {
-    if (!cfg) return FC_ERR_NULL_ARGUMENT;
+    if (!cfg) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     memset(cfg, 0, sizeof *cfg);
     fc_sensor_model_default(&cfg->sensor);
     cfg->scene.filter_h_mm = 10.0;
@@ -96,56 +98,100 @@ static fc_result sim_option(fc_camera *cam, const char *key, const char *value, 
     fc_sensor_model *m = &c->sensor;
     uint32_t u = 0;
     fc_result rc;
-    struct { const char *key; double *field; double scale; } doubles[] = {
-        {"pitch_um", &m->pitch_x_mm, 1e-3}, {"d_mm", &c->scene.d_mm, 1}, {"qe", &m->quantum_efficiency, 1},
-        {"full_well", &m->full_well_e, 1}, {"k", &m->conversion_dn_per_e, 1}, {"read_noise", &m->read_noise_e, 1},
-        {"dark", &m->dark_current_e_s, 1}, {"prnu", &m->prnu, 1}, {"dsnu", &m->dsnu, 1},
-        {"black", &m->black_level_dn, 1}, {"gamma", &m->gamma, 1}, {"hot", &m->hot_fraction, 1},
-        {"hot_dark", &m->hot_dark_e_s, 1}, {"dead", &m->dead_fraction, 1}, {"x_mm", &c->head_mm[0], 1},
-        {"y_mm", &c->head_mm[1], 1}, {"wavelength_nm", &m->wavelength_nm, 1}};
+    struct {
+        const char *key;
+        double *field;
+        double scale;
+    } doubles[] = {{"pitch_um", &m->pitch_x_mm, 1e-3},
+                   {"d_mm", &c->scene.d_mm, 1},
+                   {"qe", &m->quantum_efficiency, 1},
+                   {"full_well", &m->full_well_e, 1},
+                   {"k", &m->conversion_dn_per_e, 1},
+                   {"read_noise", &m->read_noise_e, 1},
+                   {"dark", &m->dark_current_e_s, 1},
+                   {"prnu", &m->prnu, 1},
+                   {"dsnu", &m->dsnu, 1},
+                   {"black", &m->black_level_dn, 1},
+                   {"gamma", &m->gamma, 1},
+                   {"hot", &m->hot_fraction, 1},
+                   {"hot_dark", &m->hot_dark_e_s, 1},
+                   {"dead", &m->dead_fraction, 1},
+                   {"x_mm", &c->head_mm[0], 1},
+                   {"y_mm", &c->head_mm[1], 1},
+                   {"wavelength_nm", &m->wavelength_nm, 1}};
     for (size_t i = 0; i < sizeof doubles / sizeof doubles[0]; i++) {
-        if (strcmp(key, doubles[i].key) != 0) continue;
+        if (strcmp(key, doubles[i].key) != 0) {
+            continue;
+        }
         double v;
-        if ((rc = fc_camera_option_double(cam, key, value, &v)) != FC_OK) return rc;
+        if ((rc = fc_camera_option_double(cam, key, value, &v)) != FC_OK) {
+            return rc;
+        }
         *doubles[i].field = v * doubles[i].scale;
-        if (doubles[i].field == &m->pitch_x_mm) m->pitch_y_mm = m->pitch_x_mm;
+        if (doubles[i].field == &m->pitch_x_mm) {
+            m->pitch_y_mm = m->pitch_x_mm;
+        }
         return FC_OK;
     }
-    struct { const char *key; int32_t *field; } ints[] = {
-        {"width", &m->width}, {"height", &m->height}, {"bits", &m->adc_bits}, {"threads", &m->threads},
-        {"order", &c->scene.forward.order}};
+    struct {
+        const char *key;
+        int32_t *field;
+    } ints[] = {{"width", &m->width},
+                {"height", &m->height},
+                {"bits", &m->adc_bits},
+                {"threads", &m->threads},
+                {"order", &c->scene.forward.order}};
     for (size_t i = 0; i < sizeof ints / sizeof ints[0]; i++) {
-        if (strcmp(key, ints[i].key) != 0) continue;
-        if ((rc = fc_camera_option_u32(cam, key, value, &u)) != FC_OK) return rc;
-        if (u > INT32_MAX) return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "option %s=%s is too large", key, value);
+        if (strcmp(key, ints[i].key) != 0) {
+            continue;
+        }
+        if ((rc = fc_camera_option_u32(cam, key, value, &u)) != FC_OK) {
+            return rc;
+        }
+        if (u > INT32_MAX) {
+            return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "option %s=%s is too large", key, value);
+        }
         *ints[i].field = (int32_t)u;
-        if (ints[i].field == &m->threads) c->scene.forward.threads = (int32_t)u;
+        if (ints[i].field == &m->threads) {
+            c->scene.forward.threads = (int32_t)u;
+        }
         return FC_OK;
     }
     if (strcmp(key, "seed") == 0) {
         char *end = NULL;
         errno = 0;
         unsigned long long v = strtoull(value, &end, 10);
-        if (errno || end == value || *end || value[0] == '-')
+        if (errno || end == value || *end || value[0] == '-') {
             return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "option seed=%s is not a non-negative integer", value);
+        }
         m->seed = v;
         return FC_OK;
     }
     if (strcmp(key, "output") == 0) {
-        if (strcmp(value, "raw") == 0) c->output_irradiance = 0;
-        else if (strcmp(value, "irradiance") == 0) c->output_irradiance = 1;
-        else return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "option output=%s: use raw or irradiance", value);
+        if (strcmp(value, "raw") == 0) {
+            c->output_irradiance = 0;
+        } else if (strcmp(value, "irradiance") == 0) {
+            c->output_irradiance = 1;
+        } else {
+            return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "option output=%s: use raw or irradiance", value);
+        }
         return FC_OK;
     }
-    return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "unknown sim option '%s' (filtercam/camera_sim.h and "
-                                                        "docs/camera.md list them)", key);
+    return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT,
+                          "unknown sim option '%s' (filtercam/camera_sim.h and "
+                          "docs/camera.md list them)",
+                          key);
 }
 
 fc_result fc_sim_camera_config_parse(const char *options, fc_sim_camera_config *cfg, char *err, size_t errlen)
 {
-    if (!cfg) return FC_ERR_NULL_ARGUMENT;
+    if (!cfg) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     fc_camera *tmp = fc_camera_new(NULL, FC_CAMERA_SIM, "sim:");
-    if (!tmp) return FC_ERR_NO_MEMORY;
+    if (!tmp) {
+        return FC_ERR_NO_MEMORY;
+    }
     parse_ctx ctx = {cfg, tmp};
     fc_result rc = fc_camera_parse_options(tmp, options, sim_option, &ctx);
     fc_camera_copy_err(err, errlen, tmp->err);
@@ -169,7 +215,9 @@ static void stop_render_thread(sim_cam *s);
 static void sim_destroy(fc_camera *cam)
 {
     sim_cam *s = impl(cam);
-    if (!s) return;
+    if (!s) {
+        return;
+    }
     stop_render_thread(s);
     free_slots(s);
     fc_sensor_destroy(s->sensor);
@@ -183,7 +231,9 @@ static void sim_destroy(fc_camera *cam)
 static fc_result sim_formats(fc_camera *cam, fc_camera_format *out, size_t cap, size_t *count)
 {
     sim_cam *s = impl(cam);
-    if (cap > 0) out[0] = s->fmt;
+    if (cap > 0) {
+        out[0] = s->fmt;
+    }
     *count = 1;
     return FC_OK;
 }
@@ -206,21 +256,25 @@ static fc_result check_range(fc_camera *cam, double exposure_us, double gain)
 {
     fc_camera_ranges r;
     sim_ranges(cam, &r);
-    if (exposure_us < r.exposure_min_us || exposure_us > r.exposure_max_us)
+    if (exposure_us < r.exposure_min_us || exposure_us > r.exposure_max_us) {
         return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "exposure %g µs is outside the camera's range %g .. %g µs",
                               exposure_us, r.exposure_min_us, r.exposure_max_us);
-    if (gain < r.gain_min || gain > r.gain_max)
+    }
+    if (gain < r.gain_min || gain > r.gain_max) {
         return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "gain %g is outside the camera's range %g .. %g", gain,
                               r.gain_min, r.gain_max);
+    }
     return FC_OK;
 }
 
 static fc_result check_trigger(fc_camera *cam, fc_trigger_mode mode)
 {
-    if (mode != FC_TRIGGER_FREE_RUN && !impl(cam)->sim)
-        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "%s trigger mode needs a simulated controller: attach a gantry "
-                                                       "opened on the 'sim' transport first",
+    if (mode != FC_TRIGGER_FREE_RUN && !impl(cam)->sim) {
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED,
+                              "%s trigger mode needs a simulated controller: attach a gantry "
+                              "opened on the 'sim' transport first",
                               fc_trigger_mode_name(mode));
+    }
     return FC_OK;
 }
 
@@ -231,29 +285,39 @@ static fc_result sim_configure(fc_camera *cam, const fc_camera_config *in, fc_ca
     if (in->fourcc && in->fourcc != s->fmt.fourcc) {
         char name[8];
         fc_fourcc_name(in->fourcc, name);
-        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "format %s is not offered; this simulated sensor offers %s "
-                                                       "(its bits option chooses it)", name, s->fmt.name);
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED,
+                              "format %s is not offered; this simulated sensor offers %s "
+                              "(its bits option chooses it)",
+                              name, s->fmt.name);
     }
-    if ((in->width || in->height) && (in->width != (uint32_t)m->width || in->height != (uint32_t)m->height))
-        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "size %ux%u is not offered; this simulated sensor has "
-                                                       "%dx%d (its width and height options set it)",
+    if ((in->width || in->height) && (in->width != (uint32_t)m->width || in->height != (uint32_t)m->height)) {
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED,
+                              "size %ux%u is not offered; this simulated sensor has "
+                              "%dx%d (its width and height options set it)",
                               in->width, in->height, m->width, m->height);
+    }
     const double exposure_us = in->exposure_us > 0 ? in->exposure_us : s->exposure_us; /* 0: keep the current */
     fc_result rc = check_range(cam, exposure_us, in->gain);
-    if (rc == FC_OK) rc = check_trigger(cam, in->trigger);
-    if (rc != FC_OK) return rc;
+    if (rc == FC_OK) {
+        rc = check_trigger(cam, in->trigger);
+    }
+    if (rc != FC_OK) {
+        return rc;
+    }
     free_slots(s);
     const size_t n = (size_t)m->width * (size_t)m->height;
     s->slots = calloc(in->buffers, sizeof *s->slots);
-    if (!s->slots) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+    if (!s->slots) {
+        return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+    }
     s->nslots = in->buffers;
     for (uint32_t i = 0; i < s->nslots; i++) {
         s->slots[i].pixels = malloc(n * fc_format_sample_bytes(&s->fmt));
         s->slots[i].irradiance = malloc(n * sizeof(double));
         if (!s->slots[i].pixels || !s->slots[i].irradiance) {
             free_slots(s);
-            return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory for %u frames of %dx%d", in->buffers,
-                                  m->width, m->height);
+            return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory for %u frames of %dx%d", in->buffers, m->width,
+                                  m->height);
         }
     }
     s->trigger = in->trigger;
@@ -272,7 +336,9 @@ static fc_result sim_set_exposure(fc_camera *cam, double exposure_us)
     sim_cam *s = impl(cam);
     fc_result rc = check_range(cam, exposure_us, s->gain);
     pthread_mutex_lock(&s->lock);
-    if (rc == FC_OK) s->exposure_us = exposure_us; /* pulses claimed from now on */
+    if (rc == FC_OK) {
+        s->exposure_us = exposure_us; /* pulses claimed from now on */
+    }
     pthread_mutex_unlock(&s->lock);
     return rc;
 }
@@ -282,7 +348,9 @@ static fc_result sim_set_gain(fc_camera *cam, double gain)
     sim_cam *s = impl(cam);
     fc_result rc = check_range(cam, s->exposure_us, gain);
     pthread_mutex_lock(&s->lock);
-    if (rc == FC_OK) s->gain = gain;
+    if (rc == FC_OK) {
+        s->gain = gain;
+    }
     pthread_mutex_unlock(&s->lock);
     return rc;
 }
@@ -290,11 +358,14 @@ static fc_result sim_set_gain(fc_camera *cam, double gain)
 static fc_result sim_set_trigger(fc_camera *cam, fc_trigger_mode mode)
 {
     fc_result rc = check_trigger(cam, mode);
-    if (rc != FC_OK) return rc;
+    if (rc != FC_OK) {
+        return rc;
+    }
     sim_cam *s = impl(cam);
     pthread_mutex_lock(&s->lock);
-    if (s->trigger == FC_TRIGGER_FREE_RUN && mode != FC_TRIGGER_FREE_RUN && s->sim)
+    if (s->trigger == FC_TRIGGER_FREE_RUN && mode != FC_TRIGGER_FREE_RUN && s->sim) {
         s->next_pulse = fcsim_trigger_count(s->sim); /* serve only pulses fired from now on */
+    }
     s->trigger = mode;
     pthread_mutex_unlock(&s->lock);
     return FC_OK;
@@ -316,11 +387,16 @@ static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
     const fc_camera_frame_info *info = &slot->info;
     const size_t n = (size_t)m->width * (size_t)m->height;
     const double *head_mm = info->head_mm;
-    const fc_scan_geometry g = {
-        .h = c->scene.filter_h_mm, .d = c->scene.d_mm,
-        .x0 = c->scene.origin_mm[0] + c->scene.axis_sign[0] * head_mm[c->scene.axis_x],
-        .y0 = c->scene.origin_mm[1] + c->scene.axis_sign[1] * head_mm[c->scene.axis_y],
-        .nx = 1, .ny = 1, .pitch_x = m->pitch_x_mm, .pitch_y = m->pitch_y_mm, .width = m->width, .height = m->height};
+    const fc_scan_geometry g = {.h = c->scene.filter_h_mm,
+                                .d = c->scene.d_mm,
+                                .x0 = c->scene.origin_mm[0] + c->scene.axis_sign[0] * head_mm[c->scene.axis_x],
+                                .y0 = c->scene.origin_mm[1] + c->scene.axis_sign[1] * head_mm[c->scene.axis_y],
+                                .nx = 1,
+                                .ny = 1,
+                                .pitch_x = m->pitch_x_mm,
+                                .pitch_y = m->pitch_y_mm,
+                                .width = m->width,
+                                .height = m->height};
     const fc_source *src = c->scene.source ? c->scene.source : &s->default_source;
     const fc_head_filter *filter = c->scene.filter ? c->scene.filter : &s->default_filter;
     fc_result rc = fc_forward_image(src, &g, 0, 0, filter, &c->scene.forward, slot->irradiance, n);
@@ -328,11 +404,16 @@ static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
         snprintf(err, errlen, "the forward model failed at head (%g, %g) mm: %s", g.x0, g.y0, fc_result_message(rc));
         return rc;
     }
-    if (c->scene.irradiance_scale != 1.0)
-        for (size_t p = 0; p < n; p++) slot->irradiance[p] *= c->scene.irradiance_scale;
+    if (c->scene.irradiance_scale != 1.0) {
+        for (size_t p = 0; p < n; p++) {
+            slot->irradiance[p] *= c->scene.irradiance_scale;
+        }
+    }
     if (c->output_irradiance) {
         float *out = slot->pixels;
-        for (size_t p = 0; p < n; p++) out[p] = (float)slot->irradiance[p];
+        for (size_t p = 0; p < n; p++) {
+            out[p] = (float)slot->irradiance[p];
+        }
     } else if (s->fmt.sample == FC_SAMPLE_U16) {
         rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, info->sequence,
                               slot->pixels, n);
@@ -345,20 +426,26 @@ static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
         }
         rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, info->sequence, wide, n);
         uint8_t *out = slot->pixels;
-        for (size_t p = 0; p < n; p++) out[p] = (uint8_t)wide[p];
+        for (size_t p = 0; p < n; p++) {
+            out[p] = (uint8_t)wide[p];
+        }
         free(wide);
     }
-    if (rc != FC_OK)
+    if (rc != FC_OK) {
         snprintf(err, errlen, "the sensor model rejected the frame (irradiance not finite and >= 0?): %s",
                  fc_result_message(rc));
+    }
     return rc;
 }
 
 static int slot_in(const sim_cam *s, enum slot_state state)
 {
     int best = -1;
-    for (uint32_t i = 0; i < s->nslots; i++)
-        if (s->slots[i].state == state && (best < 0 || s->slots[i].order < s->slots[best].order)) best = (int)i;
+    for (uint32_t i = 0; i < s->nslots; i++) {
+        if (s->slots[i].state == state && (best < 0 || s->slots[i].order < s->slots[best].order)) {
+            best = (int)i;
+        }
+    }
     return best; /* the oldest slot in that state, −1 none */
 }
 
@@ -386,7 +473,9 @@ static int claim(sim_cam *s, const double head_mm[4], double exposure_us)
     info->bits = s->cfg.output_irradiance ? 32 : (uint32_t)m->adc_bits;
     info->white_level = s->cfg.output_irradiance ? 0 : (uint32_t)((1u << m->adc_bits) - 1u);
     info->trigger_index = -1;
-    for (int a = 0; a < 4; a++) info->head_mm[a] = head_mm[a];
+    for (int a = 0; a < 4; a++) {
+        info->head_mm[a] = head_mm[a];
+    }
     slot->state = SLOT_CLAIMED;
     slot->order = s->order_counter++;
     slot->seen_ns = mono_ns();
@@ -403,7 +492,9 @@ static void current_head(sim_cam *s, double head_mm[4])
     }
     for (unsigned a = 0; a < FCSIM_MAX_AXES; a++) {
         struct fcsim_axis_state st;
-        if (fcsim_axis(s->sim, a, &st) == FC_OK) head_mm[a] = st.mm;
+        if (fcsim_axis(s->sim, a, &st) == FC_OK) {
+            head_mm[a] = st.mm;
+        }
     }
 }
 
@@ -411,7 +502,9 @@ static void current_head(sim_cam *s, double head_mm[4])
  * the render thread, and by dequeue and release first, so that a pulse meets the queue as it was when it ended. */
 static void claim_pulses(sim_cam *s)
 {
-    if (!s->sim || s->trigger == FC_TRIGGER_FREE_RUN) return;
+    if (!s->sim || s->trigger == FC_TRIGGER_FREE_RUN) {
+        return;
+    }
     const uint64_t fired = fcsim_trigger_count(s->sim);
     while (s->next_pulse < fired) {
         struct fcsim_trigger_pulse p;
@@ -421,7 +514,9 @@ static void claim_pulses(sim_cam *s)
             s->next_pulse++;
             continue;
         }
-        if (got != 1 || p.end_us == 0) break; /* still high: the exposure has not ended yet */
+        if (got != 1 || p.end_us == 0) {
+            break; /* still high: the exposure has not ended yet */
+        }
         const double exposure = s->trigger == FC_TRIGGER_PULSE_WIDTH ? (double)(p.end_us - p.start_us) : s->exposure_us;
         const int i = claim(s, p.start_mm, exposure);
         if (i >= 0) {
@@ -431,10 +526,11 @@ static void claim_pulses(sim_cam *s)
             info->controller_us = p.device_start_us;
             info->controller_bound_us = 0; /* the simulator knows the edge exactly */
             int64_t host_us = 0;
-            if (s->gantry && fc_gantry_device_to_host(s->gantry, p.device_start_us, &host_us, NULL) == 0)
+            if (s->gantry && fc_gantry_device_to_host(s->gantry, p.device_start_us, &host_us, NULL) == 0) {
                 info->timestamp_ns = host_us * 1000;
-            else
+            } else {
                 info->timestamp_ns = mono_ns();
+            }
             pthread_cond_broadcast(&s->changed);
         }
         s->next_pulse++;
@@ -486,7 +582,9 @@ static void *render_main(void *arg)
 
 static void stop_render_thread(sim_cam *s)
 {
-    if (!s->render_running) return;
+    if (!s->render_running) {
+        return;
+    }
     pthread_mutex_lock(&s->lock);
     s->render_stop = 1;
     pthread_cond_broadcast(&s->changed);
@@ -504,13 +602,17 @@ static fc_result sim_start(fc_camera *cam)
     s->woken = 0;
     s->render_rc = FC_OK;
     s->next_pulse = s->sim ? fcsim_trigger_count(s->sim) : 0;
-    for (uint32_t i = 0; i < s->nslots; i++)
-        if (s->slots[i].state != SLOT_HELD) s->slots[i].state = SLOT_FREE;
+    for (uint32_t i = 0; i < s->nslots; i++) {
+        if (s->slots[i].state != SLOT_HELD) {
+            s->slots[i].state = SLOT_FREE;
+        }
+    }
     s->render_stop = 0;
     pthread_mutex_unlock(&s->lock);
     if (s->sim) {
-        if (pthread_create(&s->render_thread, NULL, render_main, s) != 0)
+        if (pthread_create(&s->render_thread, NULL, render_main, s) != 0) {
             return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "cannot start the render thread");
+        }
         s->render_running = 1;
     }
     return FC_OK;
@@ -521,8 +623,11 @@ static fc_result sim_stop(fc_camera *cam)
     sim_cam *s = impl(cam);
     stop_render_thread(s);
     pthread_mutex_lock(&s->lock);
-    for (uint32_t i = 0; i < s->nslots; i++)
-        if (s->slots[i].state != SLOT_HELD) s->slots[i].state = SLOT_FREE; /* made but not taken: discarded */
+    for (uint32_t i = 0; i < s->nslots; i++) {
+        if (s->slots[i].state != SLOT_HELD) {
+            s->slots[i].state = SLOT_FREE; /* made but not taken: discarded */
+        }
+    }
     pthread_mutex_unlock(&s->lock);
     return FC_OK;
 }
@@ -563,15 +668,17 @@ static fc_result dequeue_free_run(fc_camera *cam, fc_camera_frame *out)
         i = claim(s, head, s->exposure_us);
         if (i < 0) {
             s->dropped_pending = dropped; /* not a lost frame: the caller holds them all */
-            return fc_camera_fail(cam, FC_ERR_STATE, "every buffer is held by the caller: release frames before "
-                                                     "waiting for more");
+            return fc_camera_fail(cam, FC_ERR_STATE,
+                                  "every buffer is held by the caller: release frames before "
+                                  "waiting for more");
         }
         fc_camera_frame_info *info = &s->slots[i].info;
         info->timestamp_ns = mono_ns();
-        if (s->gantry)
-            info->controller_time_valid = fc_camera_host_to_controller(s->gantry, info->timestamp_ns,
-                                                                       &info->controller_us,
-                                                                       &info->controller_bound_us) == 0;
+        if (s->gantry) {
+            info->controller_time_valid =
+                fc_camera_host_to_controller(s->gantry, info->timestamp_ns, &info->controller_us,
+                                             &info->controller_bound_us) == 0;
+        }
         char err[FC_CAMERA_ERR_MAX] = "";
         pthread_mutex_lock(&s->render_mu);
         const fc_result rc = render(s, &s->slots[i], err, sizeof err);
@@ -611,8 +718,9 @@ static fc_result sim_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *ou
             break;
         }
         if (slot_in(s, SLOT_FREE) < 0 && slot_in(s, SLOT_CLAIMED) < 0) {
-            rc = fc_camera_fail(cam, FC_ERR_STATE, "every buffer is held by the caller: release frames before "
-                                                   "waiting for more");
+            rc = fc_camera_fail(cam, FC_ERR_STATE,
+                                "every buffer is held by the caller: release frames before "
+                                "waiting for more");
             break;
         }
         if (s->woken) {
@@ -622,8 +730,10 @@ static fc_result sim_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *ou
         }
         const int64_t now = mono_ns();
         if (now >= deadline) {
-            rc = fc_camera_fail(cam, FC_ERR_TIMEOUT, "no trigger pulse within %d ms: fire the controller's trigger "
-                                                     "(TRIGGER command, `filtercam gantry trigger`)", timeout_ms);
+            rc = fc_camera_fail(cam, FC_ERR_TIMEOUT,
+                                "no trigger pulse within %d ms: fire the controller's trigger "
+                                "(TRIGGER command, `filtercam gantry trigger`)",
+                                timeout_ms);
             break;
         }
         /* Wake for the render thread's frames, and at least every millisecond for an interrupt (an async-safe flag). */
@@ -658,16 +768,19 @@ static void sim_interrupt(fc_camera *cam)
 static fc_result sim_attach(fc_camera *cam, struct fc_gantry *gantry)
 {
     sim_cam *s = impl(cam);
-    if (s->render_running)
+    if (s->render_running) {
         return fc_camera_fail(cam, FC_ERR_STATE, "attach the controller before start (the render thread follows it)");
+    }
     if (!gantry) {
         s->gantry = NULL;
         return FC_OK;
     }
     struct fcsim *sim = fc_transport_sim_handle(fc_gantry_transport(gantry));
-    if (!sim)
-        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "the simulated camera follows only an in-process simulated "
-                                                       "controller: open the gantry with transport 'sim'");
+    if (!sim) {
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED,
+                              "the simulated camera follows only an in-process simulated "
+                              "controller: open the gantry with transport 'sim'");
+    }
     s->sim = sim;
     s->gantry = gantry;
     s->next_pulse = fcsim_trigger_count(sim);
@@ -695,16 +808,20 @@ static fc_result default_scene(sim_cam *s)
 {
     const fc_pose pose = {.centre = {0, 0, 200}, .normal = {0, 0, -1}, .rotation = 0};
     fc_result rc = fc_source_led(&s->default_source, &pose, 1.0, 2.0, 1e-3);
-    if (rc == FC_OK) rc = fc_filter_open(0.5, &s->default_profile);
-    s->default_filter = (fc_head_filter){.fx = &s->default_profile, .fy = NULL, .scaling = FC_FILTER_TRANSMISSION,
-                                         .kappa = 1.0};
+    if (rc == FC_OK) {
+        rc = fc_filter_open(0.5, &s->default_profile);
+    }
+    s->default_filter =
+        (fc_head_filter){.fx = &s->default_profile, .fy = NULL, .scaling = FC_FILTER_TRANSMISSION, .kappa = 1.0};
     return rc;
 }
 
 static fc_result open_sim(fc_camera *cam, struct fcsim *sim, const fc_sim_camera_config *cfg)
 {
     sim_cam *s = calloc(1, sizeof *s);
-    if (!s) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+    if (!s) {
+        return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+    }
     pthread_condattr_t ca;
     int ok = pthread_condattr_init(&ca) == 0;
     ok = ok && pthread_condattr_setclock(&ca, CLOCK_MONOTONIC) == 0;
@@ -731,20 +848,30 @@ static fc_result open_sim(fc_camera *cam, struct fcsim *sim, const fc_sim_camera
     s->sim = sim;
     s->exposure_us = 10000;
     s->gain = 1;
-    if (default_scene(s) != FC_OK) return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "default scene is invalid");
-    if (cfg->scene.axis_x >= FCSIM_MAX_AXES || cfg->scene.axis_y >= FCSIM_MAX_AXES)
+    if (default_scene(s) != FC_OK) {
+        return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "default scene is invalid");
+    }
+    if (cfg->scene.axis_x >= FCSIM_MAX_AXES || cfg->scene.axis_y >= FCSIM_MAX_AXES) {
         return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "scene axes must be 0..%u", FCSIM_MAX_AXES - 1);
+    }
     if (!(cfg->scene.filter_h_mm > 0) || !(cfg->scene.d_mm > 0) || !isfinite(cfg->scene.irradiance_scale) ||
-        cfg->scene.irradiance_scale <= 0)
-        return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "scene: filter_h_mm, d_mm and irradiance_scale must be "
-                                                            "positive");
+        cfg->scene.irradiance_scale <= 0) {
+        return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT,
+                              "scene: filter_h_mm, d_mm and irradiance_scale must be "
+                              "positive");
+    }
     char err[160] = "";
     fc_result rc = fc_sensor_create(&cfg->sensor, &s->sensor, err, sizeof err);
-    if (rc != FC_OK) return fc_camera_fail(cam, rc, "%s", err[0] ? err : fc_result_message(rc));
+    if (rc != FC_OK) {
+        return fc_camera_fail(cam, rc, "%s", err[0] ? err : fc_result_message(rc));
+    }
     const int bits = cfg->sensor.adc_bits;
     const uint32_t fourcc = cfg->output_irradiance ? v4l2_fourcc('F', 'C', 'F', '1')
-                            : bits == 8 ? V4L2_PIX_FMT_GREY : bits == 10 ? V4L2_PIX_FMT_Y10
-                            : bits == 12 ? V4L2_PIX_FMT_Y12 : bits == 14 ? V4L2_PIX_FMT_Y14 : V4L2_PIX_FMT_Y16;
+                            : bits == 8            ? V4L2_PIX_FMT_GREY
+                            : bits == 10           ? V4L2_PIX_FMT_Y10
+                            : bits == 12           ? V4L2_PIX_FMT_Y12
+                            : bits == 14           ? V4L2_PIX_FMT_Y14
+                                                   : V4L2_PIX_FMT_Y16;
     fc_format_lookup(fourcc, &s->fmt);
     s->fmt.width_min = s->fmt.width_max = (uint32_t)cfg->sensor.width;
     s->fmt.height_min = s->fmt.height_max = (uint32_t)cfg->sensor.height;
@@ -761,21 +888,29 @@ fc_result fc_camera_sim_open_uri(fc_camera *cam, const char *options)
     fc_sim_camera_config_default(&cfg);
     parse_ctx ctx = {&cfg, cam};
     fc_result rc = fc_camera_parse_options(cam, options, sim_option, &ctx);
-    if (rc != FC_OK) return rc;
+    if (rc != FC_OK) {
+        return rc;
+    }
     return open_sim(cam, NULL, &cfg);
 }
 
 fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_config *cfg, fc_camera **out, char *err,
                              size_t errlen)
 {
-    if (!cfg || !out) return FC_ERR_NULL_ARGUMENT;
+    if (!cfg || !out) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     *out = NULL;
     fc_camera *cam = fc_camera_new(NULL, FC_CAMERA_SIM, "sim:");
-    if (!cam) return FC_ERR_NO_MEMORY;
+    if (!cam) {
+        return FC_ERR_NO_MEMORY;
+    }
     fc_result rc = open_sim(cam, sim, cfg);
     if (rc != FC_OK) {
         fc_camera_copy_err(err, errlen, cam->err);
-        if (cam->impl) sim_destroy(cam);
+        if (cam->impl) {
+            sim_destroy(cam);
+        }
         fc_camera_free(cam);
         return rc;
     }

@@ -25,19 +25,27 @@ fc_result v4l2_fail_errno(fc_camera *cam, int err, const char *what)
 {
     switch (err) {
     case ENOENT:
-        return fc_camera_fail(cam, FC_ERR_NO_DEVICE, "%s: no such device; is the camera connected and its driver "
-                                                     "loaded? `filtercam camera list` shows the cameras present", what);
+        return fc_camera_fail(cam, FC_ERR_NO_DEVICE,
+                              "%s: no such device; is the camera connected and its driver "
+                              "loaded? `filtercam camera list` shows the cameras present",
+                              what);
     case EACCES:
     case EPERM:
-        return fc_camera_fail(cam, FC_ERR_ACCESS, "%s: permission denied; add your user to the 'video' group "
-                                                  "(sudo usermod -aG video $USER) and log in again", what);
+        return fc_camera_fail(cam, FC_ERR_ACCESS,
+                              "%s: permission denied; add your user to the 'video' group "
+                              "(sudo usermod -aG video $USER) and log in again",
+                              what);
     case EBUSY:
-        return fc_camera_fail(cam, FC_ERR_BUSY, "%s: the camera is in use by another program; close it (`fuser "
-                                                "-v /dev/videoN` names it) and try again", what);
+        return fc_camera_fail(cam, FC_ERR_BUSY,
+                              "%s: the camera is in use by another program; close it (`fuser "
+                              "-v /dev/videoN` names it) and try again",
+                              what);
     case ENODEV:
     case ENXIO:
-        return fc_camera_fail(cam, FC_ERR_DISCONNECTED, "%s: the camera is gone (unplugged or its driver removed); "
-                                                        "reconnect it and open it again", what);
+        return fc_camera_fail(cam, FC_ERR_DISCONNECTED,
+                              "%s: the camera is gone (unplugged or its driver removed); "
+                              "reconnect it and open it again",
+                              what);
     case ENOMEM:
         return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "%s: out of memory; use fewer or smaller buffers", what);
     default:
@@ -53,10 +61,16 @@ static v4l2_cam *impl(fc_camera *cam)
 static void v4l2_destroy(fc_camera *cam)
 {
     v4l2_cam *v = impl(cam);
-    if (!v) return;
+    if (!v) {
+        return;
+    }
     v4l2_buffers_free(cam);
-    if (v->fd >= 0) v->sys->close(v->fd);
-    if (v->wake_fd >= 0) close(v->wake_fd);
+    if (v->fd >= 0) {
+        v->sys->close(v->fd);
+    }
+    if (v->wake_fd >= 0) {
+        close(v->wake_fd);
+    }
     pthread_mutex_destroy(&v->lock);
     free(v);
     cam->impl = NULL;
@@ -71,7 +85,9 @@ static void add_sizes(v4l2_cam *v, const fc_camera_format *base, fc_camera_forma
         fs.index = i;
         fs.pixel_format = base->fourcc;
         if (v4l2_xioctl(v, VIDIOC_ENUM_FRAMESIZES, &fs) < 0) {
-            if (i > 0) return;
+            if (i > 0) {
+                return;
+            }
             break; /* no size enumeration: fall back to the current format's size below */
         }
         fc_camera_format f = *base;
@@ -86,18 +102,26 @@ static void add_sizes(v4l2_cam *v, const fc_camera_format *base, fc_camera_forma
             f.height_max = fs.stepwise.max_height;
             f.height_step = fs.type == V4L2_FRMSIZE_TYPE_CONTINUOUS ? 1 : fs.stepwise.step_height;
         }
-        if (*n < cap) out[*n] = f;
+        if (*n < cap) {
+            out[*n] = f;
+        }
         (*n)++;
-        if (fs.type != V4L2_FRMSIZE_TYPE_DISCRETE) return;
+        if (fs.type != V4L2_FRMSIZE_TYPE_DISCRETE) {
+            return;
+        }
     }
     struct v4l2_format cur;
     memset(&cur, 0, sizeof cur);
     cur.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    if (v4l2_xioctl(v, VIDIOC_G_FMT, &cur) < 0) return;
+    if (v4l2_xioctl(v, VIDIOC_G_FMT, &cur) < 0) {
+        return;
+    }
     fc_camera_format f = *base;
     f.width_min = f.width_max = cur.fmt.pix.width;
     f.height_min = f.height_max = cur.fmt.pix.height;
-    if (*n < cap) out[*n] = f;
+    if (*n < cap) {
+        out[*n] = f;
+    }
     (*n)++;
 }
 
@@ -111,11 +135,15 @@ static fc_result v4l2_formats(fc_camera *cam, fc_camera_format *out, size_t cap,
         d.index = i;
         d.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
         if (v4l2_xioctl(v, VIDIOC_ENUM_FMT, &d) < 0) {
-            if (errno == EINVAL) break;
+            if (errno == EINVAL) {
+                break;
+            }
             return v4l2_fail_errno(cam, errno, "VIDIOC_ENUM_FMT");
         }
         fc_camera_format base;
-        if (fc_format_lookup(d.pixelformat, &base) != 0 || base.packing == FC_PACKING_FLOAT) continue;
+        if (fc_format_lookup(d.pixelformat, &base) != 0 || base.packing == FC_PACKING_FLOAT) {
+            continue;
+        }
         add_sizes(v, &base, out, cap, &n);
     }
     *count = n;
@@ -133,21 +161,33 @@ static void offered_names(fc_camera *cam, char *buf, size_t len)
         memset(&d, 0, sizeof d);
         d.index = i;
         d.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-        if (v4l2_xioctl(v, VIDIOC_ENUM_FMT, &d) < 0) break;
+        if (v4l2_xioctl(v, VIDIOC_ENUM_FMT, &d) < 0) {
+            break;
+        }
         char name[8];
         fc_fourcc_name(d.pixelformat, name);
         int w = snprintf(buf + used, len - used, "%s%s", used ? ", " : "", name);
-        if (w < 0) break;
+        if (w < 0) {
+            break;
+        }
         used += (size_t)w;
     }
-    if (!buf[0]) snprintf(buf, len, "none");
+    if (!buf[0]) {
+        snprintf(buf, len, "none");
+    }
 }
 
 static int size_fits(const fc_camera_format *f, uint32_t w, uint32_t h)
 {
-    if (w < f->width_min || w > f->width_max || h < f->height_min || h > f->height_max) return 0;
-    if (f->width_step > 1 && (w - f->width_min) % f->width_step) return 0;
-    if (f->height_step > 1 && (h - f->height_min) % f->height_step) return 0;
+    if (w < f->width_min || w > f->width_max || h < f->height_min || h > f->height_max) {
+        return 0;
+    }
+    if (f->width_step > 1 && (w - f->width_min) % f->width_step) {
+        return 0;
+    }
+    if (f->height_step > 1 && (h - f->height_min) % f->height_step) {
+        return 0;
+    }
     return 1;
 }
 
@@ -158,20 +198,28 @@ static fc_result choose_format(fc_camera *cam, const fc_camera_config *cfg, fc_c
     fc_camera_format all[128];
     size_t n = 0;
     fc_result rc = v4l2_formats(cam, all, 128, &n);
-    if (rc != FC_OK) return rc;
-    if (n > 128) n = 128;
+    if (rc != FC_OK) {
+        return rc;
+    }
+    if (n > 128) {
+        n = 128;
+    }
     char offered[256];
     if (n == 0) {
         offered_names(cam, offered, sizeof offered);
-        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "offers no raw format (it offers: %s); a measurement needs raw "
-                                                       "sensor data: use a camera or driver mode with GREY/Y10/Y12/Y16 "
-                                                       "or Bayer output", offered);
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED,
+                              "offers no raw format (it offers: %s); a measurement needs raw "
+                              "sensor data: use a camera or driver mode with GREY/Y10/Y12/Y16 "
+                              "or Bayer output",
+                              offered);
     }
     const uint32_t fourcc = cfg->fourcc ? cfg->fourcc : all[0].fourcc;
     int found = 0;
     uint64_t best_area = 0;
     for (size_t i = 0; i < n; i++) {
-        if (all[i].fourcc != fourcc) continue;
+        if (all[i].fourcc != fourcc) {
+            continue;
+        }
         found = 1;
         if (cfg->width || cfg->height) {
             if (size_fits(&all[i], cfg->width, cfg->height)) {
@@ -193,30 +241,42 @@ static fc_result choose_format(fc_camera *cam, const fc_camera_config *cfg, fc_c
         size_t used = 0;
         offered[0] = '\0';
         for (size_t i = 0; i < n && used + 12 < sizeof offered; i++) {
-            if (i > 0 && all[i].fourcc == all[i - 1].fourcc) continue;
+            if (i > 0 && all[i].fourcc == all[i - 1].fourcc) {
+                continue;
+            }
             int wr = snprintf(offered + used, sizeof offered - used, "%s%s", used ? ", " : "", all[i].name);
-            if (wr > 0) used += (size_t)wr;
+            if (wr > 0) {
+                used += (size_t)wr;
+            }
         }
         return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "format %s is not offered; raw formats offered: %s", name,
                               offered);
     }
-    if (cfg->width || cfg->height)
-        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "size %ux%u is not offered in %s; `filtercam camera info %s` "
-                                                       "lists the sizes", cfg->width, cfg->height, name, cam->desc.uri);
+    if (cfg->width || cfg->height) {
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED,
+                              "size %ux%u is not offered in %s; `filtercam camera info %s` "
+                              "lists the sizes",
+                              cfg->width, cfg->height, name, cam->desc.uri);
+    }
     return FC_OK;
 }
 
 static fc_result v4l2_configure(fc_camera *cam, const fc_camera_config *cfg, fc_camera_config *applied)
 {
     v4l2_cam *v = impl(cam);
-    if (v->gone) return v4l2_fail_errno(cam, ENODEV, "configure");
+    if (v->gone) {
+        return v4l2_fail_errno(cam, ENODEV, "configure");
+    }
     fc_camera_format fmt;
     uint32_t w = 0, h = 0;
     fc_result rc = choose_format(cam, cfg, &fmt, &w, &h);
-    if (rc != FC_OK) return rc;
-    if (w % fc_format_group(&fmt) != 0)
+    if (rc != FC_OK) {
+        return rc;
+    }
+    if (w % fc_format_group(&fmt) != 0) {
         return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "width %u is not a multiple of %u, as %s packing needs", w,
                               fc_format_group(&fmt), fmt.name);
+    }
     v4l2_buffers_free(cam);
     struct v4l2_format f;
     memset(&f, 0, sizeof f);
@@ -225,30 +285,48 @@ static fc_result v4l2_configure(fc_camera *cam, const fc_camera_config *cfg, fc_
     f.fmt.pix.height = h;
     f.fmt.pix.pixelformat = fmt.fourcc;
     f.fmt.pix.field = V4L2_FIELD_NONE;
-    if (v4l2_xioctl(v, VIDIOC_S_FMT, &f) < 0) return v4l2_fail_errno(cam, errno, "VIDIOC_S_FMT");
+    if (v4l2_xioctl(v, VIDIOC_S_FMT, &f) < 0) {
+        return v4l2_fail_errno(cam, errno, "VIDIOC_S_FMT");
+    }
     if (f.fmt.pix.pixelformat != fmt.fourcc || f.fmt.pix.width != w || f.fmt.pix.height != h) {
         char got[8];
         fc_fourcc_name(f.fmt.pix.pixelformat, got);
-        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "the driver changed %s %ux%u into %s %ux%u: choose a format "
-                                                       "and size from `filtercam camera info`", fmt.name, w, h, got,
-                              f.fmt.pix.width, f.fmt.pix.height);
+        return fc_camera_fail(cam, FC_ERR_UNSUPPORTED,
+                              "the driver changed %s %ux%u into %s %ux%u: choose a format "
+                              "and size from `filtercam camera info`",
+                              fmt.name, w, h, got, f.fmt.pix.width, f.fmt.pix.height);
     }
     const size_t min_stride = fc_format_min_stride(&fmt, w);
     v->bytesperline = f.fmt.pix.bytesperline ? f.fmt.pix.bytesperline : (uint32_t)min_stride;
-    if (v->bytesperline < min_stride || f.fmt.pix.sizeimage < (size_t)v->bytesperline * h)
-        return fc_camera_fail(cam, FC_ERR_DEVICE, "the driver reports %u bytes per line and %u per image, too few "
-                                                  "for %s %ux%u", v->bytesperline, f.fmt.pix.sizeimage, fmt.name, w, h);
+    if (v->bytesperline < min_stride || f.fmt.pix.sizeimage < (size_t)v->bytesperline * h) {
+        return fc_camera_fail(cam, FC_ERR_DEVICE,
+                              "the driver reports %u bytes per line and %u per image, too few "
+                              "for %s %ux%u",
+                              v->bytesperline, f.fmt.pix.sizeimage, fmt.name, w, h);
+    }
     v->fmt = fmt;
     v->width = w;
     v->height = h;
 
-    if ((rc = v4l2_controls_discover(cam)) != FC_OK) return rc;
-    if ((rc = v4l2_auto_off(cam)) != FC_OK) return rc;
-    if ((rc = v4l2_set_trigger(cam, cfg->trigger)) != FC_OK) return rc;
-    if ((rc = v4l2_set_exposure(cam, cfg->exposure_us)) != FC_OK) return rc;
-    if ((rc = v4l2_set_gain(cam, cfg->gain)) != FC_OK) return rc;
+    if ((rc = v4l2_controls_discover(cam)) != FC_OK) {
+        return rc;
+    }
+    if ((rc = v4l2_auto_off(cam)) != FC_OK) {
+        return rc;
+    }
+    if ((rc = v4l2_set_trigger(cam, cfg->trigger)) != FC_OK) {
+        return rc;
+    }
+    if ((rc = v4l2_set_exposure(cam, cfg->exposure_us)) != FC_OK) {
+        return rc;
+    }
+    if ((rc = v4l2_set_gain(cam, cfg->gain)) != FC_OK) {
+        return rc;
+    }
     uint32_t got = 0;
-    if ((rc = v4l2_buffers_alloc(cam, cfg->buffers, &got)) != FC_OK) return rc;
+    if ((rc = v4l2_buffers_alloc(cam, cfg->buffers, &got)) != FC_OK) {
+        return rc;
+    }
     applied->fourcc = fmt.fourcc;
     applied->width = w;
     applied->height = h;
@@ -262,7 +340,9 @@ static fc_result v4l2_ranges(fc_camera *cam, fc_camera_ranges *out)
 {
     if (impl(cam)->exposure_kind == V4L2_EXPOSURE_NONE) {
         fc_result rc = v4l2_controls_discover(cam);
-        if (rc != FC_OK) return rc;
+        if (rc != FC_OK) {
+            return rc;
+        }
     }
     return v4l2_controls_ranges(cam, out);
 }
@@ -286,25 +366,40 @@ static const fc_camera_ops k_v4l2_ops = {
 static fc_result parse_option(fc_camera *cam, const char *key, const char *value, void *ctx)
 {
     v4l2_cam *v = ctx;
-    if (strcmp(key, "line_us") == 0) return fc_camera_option_double(cam, key, value, &v->line_us_option);
-    if (strcmp(key, "gain_unity") == 0) return fc_camera_option_double(cam, key, value, &v->gain_unity);
-    if (strcmp(key, "gain_db") == 0) return fc_camera_option_double(cam, key, value, &v->gain_db_step);
-    if (strcmp(key, "black") == 0) return fc_camera_option_double(cam, key, value, &v->black_level);
-    if (strcmp(key, "pulse_offset_us") == 0) return fc_camera_option_double(cam, key, value, &v->pulse_offset_us);
+    if (strcmp(key, "line_us") == 0) {
+        return fc_camera_option_double(cam, key, value, &v->line_us_option);
+    }
+    if (strcmp(key, "gain_unity") == 0) {
+        return fc_camera_option_double(cam, key, value, &v->gain_unity);
+    }
+    if (strcmp(key, "gain_db") == 0) {
+        return fc_camera_option_double(cam, key, value, &v->gain_db_step);
+    }
+    if (strcmp(key, "black") == 0) {
+        return fc_camera_option_double(cam, key, value, &v->black_level);
+    }
+    if (strcmp(key, "pulse_offset_us") == 0) {
+        return fc_camera_option_double(cam, key, value, &v->pulse_offset_us);
+    }
     if (strcmp(key, "trigger_param") == 0) {
-        if (strlen(value) >= sizeof v->trigger_param)
+        if (strlen(value) >= sizeof v->trigger_param) {
             return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "trigger_param path is too long");
+        }
         snprintf(v->trigger_param, sizeof v->trigger_param, "%s", value);
         return FC_OK;
     }
-    return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "unknown v4l2 option '%s' (known: line_us, gain_unity, "
-                                                        "gain_db, black, trigger_param, pulse_offset_us)", key);
+    return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT,
+                          "unknown v4l2 option '%s' (known: line_us, gain_unity, "
+                          "gain_db, black, trigger_param, pulse_offset_us)",
+                          key);
 }
 
 static fc_result open_with(fc_camera *cam, const char *rest, const fc_v4l2_sys *sys)
 {
     v4l2_cam *v = calloc(1, sizeof *v);
-    if (!v) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+    if (!v) {
+        return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+    }
     v->sys = sys;
     v->fd = v->wake_fd = -1;
     v->last_seq = -1;
@@ -317,21 +412,29 @@ static fc_result open_with(fc_camera *cam, const char *rest, const fc_v4l2_sys *
     cam->impl = v;
     const char *q = strchr(rest, '?');
     size_t plen = q ? (size_t)(q - rest) : strlen(rest);
-    if (plen == 0 || plen >= sizeof v->path || rest[0] != '/')
+    if (plen == 0 || plen >= sizeof v->path || rest[0] != '/') {
         return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "write the device path after v4l2:, e.g. v4l2:/dev/video0");
+    }
     memcpy(v->path, rest, plen);
     v->path[plen] = '\0';
     fc_result rc = fc_camera_parse_options(cam, q ? q + 1 : NULL, parse_option, v);
-    if (rc != FC_OK) return rc;
+    if (rc != FC_OK) {
+        return rc;
+    }
     v->wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-    if (v->wake_fd < 0) return v4l2_fail_errno(cam, errno, "eventfd");
+    if (v->wake_fd < 0) {
+        return v4l2_fail_errno(cam, errno, "eventfd");
+    }
     v->fd = sys->open(v->path, O_RDWR | O_NONBLOCK);
-    if (v->fd < 0) return v4l2_fail_errno(cam, errno, v->path);
+    if (v->fd < 0) {
+        return v4l2_fail_errno(cam, errno, v->path);
+    }
     struct v4l2_capability cap;
     memset(&cap, 0, sizeof cap);
     if (v4l2_xioctl(v, VIDIOC_QUERYCAP, &cap) < 0) {
-        if (errno == ENOTTY)
+        if (errno == ENOTTY) {
             return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "%s is not a V4L2 device", v->path);
+        }
         return v4l2_fail_errno(cam, errno, "VIDIOC_QUERYCAP");
     }
     const uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
@@ -342,8 +445,9 @@ static fc_result open_with(fc_camera *cam, const char *rest, const fc_v4l2_sys *
                                : "it is not a video capture node (a metadata or output node?); try another /dev/videoN";
         return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "%s: %s", v->path, hint);
     }
-    if (!(caps & V4L2_CAP_STREAMING))
+    if (!(caps & V4L2_CAP_STREAMING)) {
         return fc_camera_fail(cam, FC_ERR_UNSUPPORTED, "%s does not support streaming I/O (mmap)", v->path);
+    }
     snprintf(cam->desc.name, sizeof cam->desc.name, "%.*s", (int)sizeof cap.card, (const char *)cap.card);
     snprintf(cam->desc.driver, sizeof cam->desc.driver, "%.*s", (int)sizeof cap.driver, (const char *)cap.driver);
     snprintf(cam->desc.bus, sizeof cam->desc.bus, "%.*s", (int)sizeof cap.bus_info, (const char *)cap.bus_info);
@@ -355,21 +459,26 @@ fc_result fc_camera_v4l2_open(fc_camera *cam, const char *rest)
     return open_with(cam, rest, &fc_v4l2_sys_kernel);
 }
 
-fc_result fc_camera_open_v4l2_sys(const char *uri, const fc_v4l2_sys *sys, fc_camera **out, char *err,
-                                  size_t errlen)
+fc_result fc_camera_open_v4l2_sys(const char *uri, const fc_v4l2_sys *sys, fc_camera **out, char *err, size_t errlen)
 {
-    if (!uri || !sys || !out) return FC_ERR_NULL_ARGUMENT;
+    if (!uri || !sys || !out) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
     *out = NULL;
     if (strncmp(uri, "v4l2:", 5) != 0 || strlen(uri) >= FC_CAMERA_URI_MAX) {
         fc_camera_copy_err(err, errlen, "not a v4l2: URI");
         return FC_ERR_INVALID_ARGUMENT;
     }
     fc_camera *cam = fc_camera_new(NULL, FC_CAMERA_V4L2, uri);
-    if (!cam) return FC_ERR_NO_MEMORY;
+    if (!cam) {
+        return FC_ERR_NO_MEMORY;
+    }
     fc_result rc = open_with(cam, uri + 5, sys);
     if (rc != FC_OK) {
         fc_camera_copy_err(err, errlen, cam->err);
-        if (cam->impl) v4l2_destroy(cam);
+        if (cam->impl) {
+            v4l2_destroy(cam);
+        }
         fc_camera_free(cam);
         return rc;
     }
@@ -385,8 +494,12 @@ fc_result fc_camera_v4l2_list_sys(const fc_v4l2_sys *sys, fc_camera_desc *out, s
         char uri[32];
         snprintf(uri, sizeof uri, "v4l2:/dev/video%d", i);
         fc_camera *cam = NULL;
-        if (fc_camera_open_v4l2_sys(uri, sys, &cam, NULL, 0) != FC_OK) continue;
-        if (n < cap) out[n] = cam->desc;
+        if (fc_camera_open_v4l2_sys(uri, sys, &cam, NULL, 0) != FC_OK) {
+            continue;
+        }
+        if (n < cap) {
+            out[n] = cam->desc;
+        }
         n++;
         fc_camera_close(cam);
     }

@@ -13,25 +13,25 @@
 
 /* How the exposure control counts. */
 typedef enum v4l2_exposure_kind {
-    V4L2_EXPOSURE_NONE = 0,   /* no exposure control */
-    V4L2_EXPOSURE_ABS_100US,  /* V4L2_CID_EXPOSURE_ABSOLUTE: units of 100 µs */
-    V4L2_EXPOSURE_LINES       /* V4L2_CID_EXPOSURE: sensor lines of line_us each */
+    V4L2_EXPOSURE_NONE = 0,  /* no exposure control */
+    V4L2_EXPOSURE_ABS_100US, /* V4L2_CID_EXPOSURE_ABSOLUTE: units of 100 µs */
+    V4L2_EXPOSURE_LINES      /* V4L2_CID_EXPOSURE: sensor lines of line_us each */
 } v4l2_exposure_kind;
 
 /* How the trigger mode is switched. */
 typedef enum v4l2_trigger_kind {
-    V4L2_TRIGGER_NONE = 0,    /* free-run only */
-    V4L2_TRIGGER_CONTROL,     /* a driver control named "Trigger Mode" (menu or integer) */
-    V4L2_TRIGGER_SYSFS        /* a sysfs parameter (0 free-run, 1 pulse width), e.g. the imx296's trigger_mode */
+    V4L2_TRIGGER_NONE = 0, /* free-run only */
+    V4L2_TRIGGER_CONTROL,  /* a driver control named "Trigger Mode" (menu or integer) */
+    V4L2_TRIGGER_SYSFS     /* a sysfs parameter (0 free-run, 1 pulse width), e.g. the imx296's trigger_mode */
 } v4l2_trigger_kind;
 
 typedef struct v4l2_slot {
     uint8_t *map;
     size_t length;
-    uint16_t *unpacked;       /* MIPI-packed formats: the delivered samples */
-    int held;                 /* dequeued by the caller */
-    int queued;               /* owned by the driver */
-    int stale;                /* queued before the last exposure or gain change: discarded when it comes back */
+    uint16_t *unpacked; /* MIPI-packed formats: the delivered samples */
+    int held;           /* dequeued by the caller */
+    int queued;         /* owned by the driver */
+    int stale;          /* queued before the last exposure or gain change: discarded when it comes back */
 } v4l2_slot;
 
 typedef struct v4l2_cam {
@@ -40,7 +40,7 @@ typedef struct v4l2_cam {
     char path[128];
     /* URI options */
     double line_us_option, gain_unity, gain_db_step, black_level;
-    double pulse_offset_us;   /* PULSE_WIDTH: exposure = pulse width + this (imx296: 14.26 µs) */
+    double pulse_offset_us; /* PULSE_WIDTH: exposure = pulse width + this (imx296: 14.26 µs) */
     char trigger_param[160];
     /* negotiated */
     fc_camera_format fmt;
@@ -50,20 +50,20 @@ typedef struct v4l2_cam {
     /* controls */
     v4l2_exposure_kind exposure_kind;
     double line_us;
-    uint32_t gain_id;         /* 0: no gain control */
+    uint32_t gain_id; /* 0: no gain control */
     int32_t gain_min, gain_max;
     v4l2_trigger_kind trigger_kind;
     uint32_t trigger_id;
     int32_t trigger_value[3]; /* control value of each fc_trigger_mode, −1 when not offered */
     double exposure_applied_us, gain_applied;
-    int exposure_known;       /* 0: no exposure control (free-run at the driver's timing); exposure_applied_us NaN */
+    int exposure_known; /* 0: no exposure control (free-run at the driver's timing); exposure_applied_us NaN */
     int64_t gain_raw;
     fc_trigger_mode trigger;
     /* streaming */
-    pthread_mutex_t lock;     /* slot states, against release from another thread */
+    pthread_mutex_t lock; /* slot states, against release from another thread */
     int streaming, gone;
-    int64_t last_seq;         /* −1 before the first frame of a stream */
-    uint32_t discarded;       /* stale frames discarded since the last delivered one */
+    int64_t last_seq;   /* −1 before the first frame of a stream */
+    uint32_t discarded; /* stale frames discarded since the last delivered one */
 } v4l2_cam;
 
 /* ioctl with EINTR retried; returns 0 or −1 with errno. */

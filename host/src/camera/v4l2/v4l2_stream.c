@@ -31,7 +31,9 @@ void v4l2_buffers_free(fc_camera *cam)
 {
     v4l2_cam *v = impl(cam);
     for (uint32_t i = 0; i < v->nslots; i++) {
-        if (v->slots[i].map) v->sys->munmap(v->slots[i].map, v->slots[i].length);
+        if (v->slots[i].map) {
+            v->sys->munmap(v->slots[i].map, v->slots[i].length);
+        }
         free(v->slots[i].unpacked);
     }
     free(v->slots);
@@ -46,12 +48,17 @@ void v4l2_buffers_free(fc_camera *cam)
 fc_result v4l2_buffers_alloc(fc_camera *cam, uint32_t count, uint32_t *got)
 {
     v4l2_cam *v = impl(cam);
-    struct v4l2_requestbuffers rb = {.count = count, .type = V4L2_BUF_TYPE_VIDEO_CAPTURE,
-                                     .memory = V4L2_MEMORY_MMAP};
-    if (v4l2_xioctl(v, VIDIOC_REQBUFS, &rb) < 0) return v4l2_fail_errno(cam, errno, "VIDIOC_REQBUFS");
-    if (rb.count < 1) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "the driver granted no buffers");
+    struct v4l2_requestbuffers rb = {.count = count, .type = V4L2_BUF_TYPE_VIDEO_CAPTURE, .memory = V4L2_MEMORY_MMAP};
+    if (v4l2_xioctl(v, VIDIOC_REQBUFS, &rb) < 0) {
+        return v4l2_fail_errno(cam, errno, "VIDIOC_REQBUFS");
+    }
+    if (rb.count < 1) {
+        return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "the driver granted no buffers");
+    }
     v->slots = calloc(rb.count, sizeof *v->slots);
-    if (!v->slots) return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+    if (!v->slots) {
+        return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "out of memory");
+    }
     v->nslots = rb.count;
     const int packed = v->fmt.packing == FC_PACKING_MIPI;
     for (uint32_t i = 0; i < rb.count; i++) {
@@ -64,9 +71,13 @@ fc_result v4l2_buffers_alloc(fc_camera *cam, uint32_t count, uint32_t *got)
         void *p = v->sys->mmap(NULL, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, v->fd, b.m.offset);
         if (p == MAP_FAILED || b.length < (size_t)v->bytesperline * v->height) {
             fc_result rc = p == MAP_FAILED ? v4l2_fail_errno(cam, errno, "mmap of a capture buffer")
-                                           : fc_camera_fail(cam, FC_ERR_DEVICE, "buffer %u holds %u bytes, less than "
-                                                                                "one frame", i, b.length);
-            if (p != MAP_FAILED) v->sys->munmap(p, b.length);
+                                           : fc_camera_fail(cam, FC_ERR_DEVICE,
+                                                            "buffer %u holds %u bytes, less than "
+                                                            "one frame",
+                                                            i, b.length);
+            if (p != MAP_FAILED) {
+                v->sys->munmap(p, b.length);
+            }
             v4l2_buffers_free(cam);
             return rc;
         }
@@ -86,7 +97,9 @@ static fc_result queue_slot(fc_camera *cam, uint32_t i)
     v4l2_cam *v = impl(cam);
     struct v4l2_buffer b = buffer_of(i);
     if (v4l2_xioctl(v, VIDIOC_QBUF, &b) < 0) {
-        if (errno == ENODEV) v->gone = 1;
+        if (errno == ENODEV) {
+            v->gone = 1;
+        }
         return v4l2_fail_errno(cam, errno, "VIDIOC_QBUF");
     }
     v->slots[i].queued = 1;
@@ -98,22 +111,29 @@ void v4l2_mark_in_flight_stale(fc_camera *cam)
 {
     v4l2_cam *v = impl(cam);
     pthread_mutex_lock(&v->lock);
-    for (uint32_t i = 0; i < v->nslots; i++) v->slots[i].stale = v->slots[i].queued;
+    for (uint32_t i = 0; i < v->nslots; i++) {
+        v->slots[i].stale = v->slots[i].queued;
+    }
     pthread_mutex_unlock(&v->lock);
 }
 
 fc_result v4l2_start(fc_camera *cam)
 {
     v4l2_cam *v = impl(cam);
-    if (v->gone) return v4l2_fail_errno(cam, ENODEV, "start");
+    if (v->gone) {
+        return v4l2_fail_errno(cam, ENODEV, "start");
+    }
     /* Drain a stale wake-up. */
     uint64_t junk;
     while (read(v->wake_fd, &junk, sizeof junk) > 0) {
     }
     pthread_mutex_lock(&v->lock);
     fc_result rc = FC_OK;
-    for (uint32_t i = 0; i < v->nslots && rc == FC_OK; i++)
-        if (!v->slots[i].held && !v->slots[i].queued) rc = queue_slot(cam, i);
+    for (uint32_t i = 0; i < v->nslots && rc == FC_OK; i++) {
+        if (!v->slots[i].held && !v->slots[i].queued) {
+            rc = queue_slot(cam, i);
+        }
+    }
     if (rc == FC_OK) {
         int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
         if (v4l2_xioctl(v, VIDIOC_STREAMON, &type) < 0) {
@@ -135,10 +155,14 @@ fc_result v4l2_stop(fc_camera *cam)
     fc_result rc = FC_OK;
     if (v->streaming && !v->gone) {
         int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-        if (v4l2_xioctl(v, VIDIOC_STREAMOFF, &type) < 0) rc = v4l2_fail_errno(cam, errno, "VIDIOC_STREAMOFF");
+        if (v4l2_xioctl(v, VIDIOC_STREAMOFF, &type) < 0) {
+            rc = v4l2_fail_errno(cam, errno, "VIDIOC_STREAMOFF");
+        }
     }
     /* STREAMOFF returns every queued buffer (a frame being filled is discarded); held ones stay the caller's. */
-    for (uint32_t i = 0; i < v->nslots; i++) v->slots[i].queued = 0;
+    for (uint32_t i = 0; i < v->nslots; i++) {
+        v->slots[i].queued = 0;
+    }
     v->streaming = 0;
     pthread_mutex_unlock(&v->lock);
     return rc;
@@ -147,7 +171,9 @@ fc_result v4l2_stop(fc_camera *cam)
 /* Extend the driver's 32-bit sequence to 64 bits relative to the last one seen. */
 static int64_t extend_sequence(int64_t last, uint32_t seq)
 {
-    if (last < 0) return seq;
+    if (last < 0) {
+        return seq;
+    }
     return last + 1 + (int64_t)(int32_t)(seq - (uint32_t)(last + 1));
 }
 
@@ -196,9 +222,10 @@ static void fill_frame(fc_camera *cam, const struct v4l2_buffer *b, fc_camera_fr
     out->format.height_min = out->format.height_max = v->height;
     out->slot = b->index;
     if (v->fmt.packing == FC_PACKING_MIPI) {
-        for (uint32_t y = 0; y < v->height; y++)
+        for (uint32_t y = 0; y < v->height; y++) {
             fc_unpack_mipi_row(v->fmt.bits, s->map + (size_t)y * v->bytesperline, s->unpacked + (size_t)y * v->width,
                                v->width);
+        }
         out->data = s->unpacked;
         out->stride = (size_t)v->width * sizeof(uint16_t);
         out->zero_copy = 0;
@@ -219,7 +246,9 @@ static fc_result gone(fc_camera *cam)
 fc_result v4l2_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
 {
     v4l2_cam *v = impl(cam);
-    if (v->gone) return gone(cam);
+    if (v->gone) {
+        return gone(cam);
+    }
     struct timespec t0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     for (;;) {
@@ -235,7 +264,9 @@ fc_result v4l2_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
             v->slots[b.index].queued = 0;
             fc_result rc = queue_slot(cam, b.index);
             pthread_mutex_unlock(&v->lock);
-            if (rc != FC_OK) return v->gone ? gone(cam) : rc;
+            if (rc != FC_OK) {
+                return v->gone ? gone(cam) : rc;
+            }
             continue;
         }
         if (r == 0 && b.index < v->nslots) {
@@ -246,24 +277,34 @@ fc_result v4l2_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
             return FC_OK;
         }
         pthread_mutex_unlock(&v->lock);
-        if (r == 0) return fc_camera_fail(cam, FC_ERR_DEVICE, "the driver returned buffer %u of %u", b.index, v->nslots);
-        if (err == ENODEV || err == ENXIO) return gone(cam);
-        if (err == EINVAL && !v->streaming)
+        if (r == 0) {
+            return fc_camera_fail(cam, FC_ERR_DEVICE, "the driver returned buffer %u of %u", b.index, v->nslots);
+        }
+        if (err == ENODEV || err == ENXIO) {
+            return gone(cam);
+        }
+        if (err == EINVAL && !v->streaming) {
             return fc_camera_fail(cam, FC_ERR_STATE, "stopped while waiting for a frame");
-        if (err != EAGAIN) return v4l2_fail_errno(cam, err, "VIDIOC_DQBUF");
+        }
+        if (err != EAGAIN) {
+            return v4l2_fail_errno(cam, err, "VIDIOC_DQBUF");
+        }
         int wait_ms = -1;
         if (timeout_ms >= 0) {
             struct timespec now;
             clock_gettime(CLOCK_MONOTONIC, &now);
             const int64_t spent = (now.tv_sec - t0.tv_sec) * 1000 + (now.tv_nsec - t0.tv_nsec) / 1000000;
-            if (spent >= timeout_ms)
+            if (spent >= timeout_ms) {
                 return fc_camera_fail(cam, FC_ERR_TIMEOUT, "no frame within %d ms%s", timeout_ms,
                                       v->trigger != FC_TRIGGER_FREE_RUN ? " (is the trigger being fired?)" : "");
+            }
             wait_ms = timeout_ms - (int)spent;
         }
         struct pollfd p[2] = {{.fd = v->fd, .events = POLLIN | POLLPRI}, {.fd = v->wake_fd, .events = POLLIN}};
         int n = v->sys->poll(p, 2, wait_ms);
-        if (n < 0 && errno != EINTR) return v4l2_fail_errno(cam, errno, "poll");
+        if (n < 0 && errno != EINTR) {
+            return v4l2_fail_errno(cam, errno, "poll");
+        }
         if (n > 0 && (p[1].revents & POLLIN)) {
             uint64_t count;
             while (read(v->wake_fd, &count, sizeof count) > 0) {
@@ -274,13 +315,19 @@ fc_result v4l2_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
         if (n > 0 && (p[0].revents & (POLLERR | POLLHUP)) && !(p[0].revents & POLLIN)) {
             pthread_mutex_lock(&v->lock);
             int queued = 0;
-            for (uint32_t i = 0; i < v->nslots; i++) queued += v->slots[i].queued;
+            for (uint32_t i = 0; i < v->nslots; i++) {
+                queued += v->slots[i].queued;
+            }
             pthread_mutex_unlock(&v->lock);
-            if (queued == 0)
-                return fc_camera_fail(cam, FC_ERR_STATE, "every buffer is held by the caller: release frames "
-                                                         "before waiting for more");
+            if (queued == 0) {
+                return fc_camera_fail(cam, FC_ERR_STATE,
+                                      "every buffer is held by the caller: release frames "
+                                      "before waiting for more");
+            }
             struct v4l2_buffer probe = buffer_of(0);
-            if (v4l2_xioctl(v, VIDIOC_QUERYBUF, &probe) < 0 && (errno == ENODEV || errno == ENXIO)) return gone(cam);
+            if (v4l2_xioctl(v, VIDIOC_QUERYBUF, &probe) < 0 && (errno == ENODEV || errno == ENXIO)) {
+                return gone(cam);
+            }
         }
     }
 }
@@ -295,7 +342,9 @@ fc_result v4l2_release(fc_camera *cam, uint32_t slot)
     } else {
         v->slots[slot].held = 0;
         /* A camera that went away just gets its buffer back. */
-        if (v->streaming && !v->gone && queue_slot(cam, slot) != FC_OK && !v->gone) rc = FC_ERR_IO;
+        if (v->streaming && !v->gone && queue_slot(cam, slot) != FC_OK && !v->gone) {
+            rc = FC_ERR_IO;
+        }
     }
     pthread_mutex_unlock(&v->lock);
     return rc;

@@ -30,8 +30,7 @@ typedef struct fc_v4l2_sys {
 extern const fc_v4l2_sys fc_v4l2_sys_kernel;
 
 /* fc_camera_open() for a "v4l2:" uri, through the given system-call table (which must outlive the camera). */
-fc_result fc_camera_open_v4l2_sys(const char *uri, const fc_v4l2_sys *sys, fc_camera **out, char *err,
-                                  size_t errlen);
+fc_result fc_camera_open_v4l2_sys(const char *uri, const fc_v4l2_sys *sys, fc_camera **out, char *err, size_t errlen);
 
 /* fc_camera_list()'s V4L2 part through the given table: probes /dev/video0 … /dev/video63. */
 fc_result fc_camera_v4l2_list_sys(const fc_v4l2_sys *sys, fc_camera_desc *out, size_t cap, size_t *count);

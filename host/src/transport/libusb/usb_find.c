@@ -8,16 +8,25 @@
 int fc_usb_map_err(int e)
 {
     switch (e) {
-    case LIBUSB_SUCCESS: return FC_OK;
-    case LIBUSB_ERROR_ACCESS: return FC_ERR_ACCESS;
+    case LIBUSB_SUCCESS:
+        return FC_OK;
+    case LIBUSB_ERROR_ACCESS:
+        return FC_ERR_ACCESS;
     case LIBUSB_ERROR_NO_DEVICE:
-    case LIBUSB_ERROR_NOT_FOUND: return FC_ERR_DISCONNECTED;
-    case LIBUSB_ERROR_BUSY: return FC_ERR_BUSY;
-    case LIBUSB_ERROR_TIMEOUT: return FC_ERR_TIMEOUT;
-    case LIBUSB_ERROR_NO_MEM: return FC_ERR_NO_MEMORY;
-    case LIBUSB_ERROR_INTERRUPTED: return FC_ERR_INTERRUPTED;
-    case LIBUSB_ERROR_NOT_SUPPORTED: return FC_ERR_UNSUPPORTED;
-    default: return FC_ERR_IO;
+    case LIBUSB_ERROR_NOT_FOUND:
+        return FC_ERR_DISCONNECTED;
+    case LIBUSB_ERROR_BUSY:
+        return FC_ERR_BUSY;
+    case LIBUSB_ERROR_TIMEOUT:
+        return FC_ERR_TIMEOUT;
+    case LIBUSB_ERROR_NO_MEM:
+        return FC_ERR_NO_MEMORY;
+    case LIBUSB_ERROR_INTERRUPTED:
+        return FC_ERR_INTERRUPTED;
+    case LIBUSB_ERROR_NOT_SUPPORTED:
+        return FC_ERR_UNSUPPORTED;
+    default:
+        return FC_ERR_IO;
     }
 }
 
@@ -25,8 +34,9 @@ int fc_usb_map_err(int e)
 static void read_string(libusb_device_handle *h, uint8_t idx, char *buf, size_t cap)
 {
     buf[0] = 0;
-    if (!idx)
+    if (!idx) {
         return;
+    }
     int n = libusb_get_string_descriptor_ascii(h, idx, (unsigned char *)buf, (int)cap);
     buf[n > 0 && (size_t)n < cap ? n : 0] = 0;
 }
@@ -49,10 +59,11 @@ static int probe(libusb_device *dev, const struct libusb_device_descriptor *d, f
     read_string(h, d->iSerialNumber, info->serial, sizeof info->serial);
     read_string(h, d->iProduct, info->product, sizeof info->product);
     info->access = FC_OK;
-    if (hout)
+    if (hout) {
         *hout = h;
-    else
+    } else {
         libusb_close(h);
+    }
     return FC_OK;
 }
 
@@ -66,22 +77,26 @@ static int find_open(libusb_context *ctx, const char *serial, int claim, libusb_
 {
     libusb_device **list = NULL;
     ssize_t n = libusb_get_device_list(ctx, &list);
-    if (n < 0)
+    if (n < 0) {
         return fc_usb_map_err((int)n);
+    }
     int result = FC_ERR_NO_DEVICE;
     for (ssize_t i = 0; i < n; i++) {
         struct libusb_device_descriptor d;
-        if (libusb_get_device_descriptor(list[i], &d) != LIBUSB_SUCCESS || !is_controller(&d))
+        if (libusb_get_device_descriptor(list[i], &d) != LIBUSB_SUCCESS || !is_controller(&d)) {
             continue;
+        }
         libusb_device_handle *h = NULL;
         int rc = probe(list[i], &d, info, &h);
         if (rc != FC_OK) {
-            if (rc == FC_ERR_ACCESS || (rc != FC_ERR_DISCONNECTED && result == FC_ERR_NO_DEVICE))
+            if (rc == FC_ERR_ACCESS || (rc != FC_ERR_DISCONNECTED && result == FC_ERR_NO_DEVICE)) {
                 result = rc;
+            }
             continue;
         }
         /* The PID is pid.codes' shared test PID: the product string tells our controller from others. */
-        if (strcmp(info->product, FCP_USB_STR_PRODUCT) != 0 || (serial && *serial && strcmp(serial, info->serial) != 0)) {
+        if (strcmp(info->product, FCP_USB_STR_PRODUCT) != 0 ||
+            (serial && *serial && strcmp(serial, info->serial) != 0)) {
             libusb_close(h);
             continue;
         }
@@ -114,8 +129,9 @@ int fc_usb_find_open_unclaimed(libusb_context *ctx, const char *serial, libusb_d
 
 void fc_usb_release_close(libusb_device_handle *h)
 {
-    if (!h)
+    if (!h) {
         return;
+    }
     int rc = libusb_release_interface(h, FCP_USB_IF_PROTOCOL);
     (void)rc; /* fails harmlessly when the device is already gone */
     libusb_close(h);
@@ -123,13 +139,15 @@ void fc_usb_release_close(libusb_device_handle *h)
 
 fc_result fc_device_list(fc_device_info *out, size_t cap, size_t *count)
 {
-    if (!count || (!out && cap))
+    if (!count || (!out && cap)) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     *count = 0;
     libusb_context *ctx = NULL;
     int rc = libusb_init(&ctx);
-    if (rc != LIBUSB_SUCCESS)
+    if (rc != LIBUSB_SUCCESS) {
         return fc_usb_map_err(rc);
+    }
     libusb_device **list = NULL;
     ssize_t n = libusb_get_device_list(ctx, &list);
     if (n < 0) {
@@ -138,14 +156,17 @@ fc_result fc_device_list(fc_device_info *out, size_t cap, size_t *count)
     }
     for (ssize_t i = 0; i < n; i++) {
         struct libusb_device_descriptor d;
-        if (libusb_get_device_descriptor(list[i], &d) != LIBUSB_SUCCESS || !is_controller(&d))
+        if (libusb_get_device_descriptor(list[i], &d) != LIBUSB_SUCCESS || !is_controller(&d)) {
             continue;
+        }
         fc_device_info info;
         int prc = probe(list[i], &d, &info, NULL);
-        if (prc == FC_ERR_DISCONNECTED || (prc == FC_OK && strcmp(info.product, FCP_USB_STR_PRODUCT) != 0))
+        if (prc == FC_ERR_DISCONNECTED || (prc == FC_OK && strcmp(info.product, FCP_USB_STR_PRODUCT) != 0)) {
             continue; /* gone, or another project's device on the shared test PID */
-        if (*count < cap)
+        }
+        if (*count < cap) {
             out[*count] = info;
+        }
         (*count)++;
     }
     libusb_free_device_list(list, 1);

@@ -19,8 +19,7 @@ int fc_usb_find_open(libusb_context *ctx, const char *serial, libusb_device_hand
 
 /* As fc_usb_find_open, but claim nothing: for the safety channel's vendor requests to the device on EP0, which
  * usbfs passes without a claim (PROTOCOL.md 1.2), so they work while another program holds the interface. */
-int fc_usb_find_open_unclaimed(libusb_context *ctx, const char *serial, libusb_device_handle **h,
-                               fc_device_info *info);
+int fc_usb_find_open_unclaimed(libusb_context *ctx, const char *serial, libusb_device_handle **h, fc_device_info *info);
 
 /* Release the interface and close the handle. */
 void fc_usb_release_close(libusb_device_handle *h);

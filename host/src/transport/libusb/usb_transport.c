@@ -23,20 +23,20 @@ typedef struct rx_slot {
 typedef struct usb_t {
     fc_transport base;
     libusb_context *ctx;
-    libusb_device_handle *h;  /* NULL while disconnected; changed only by the reader thread under mu */
+    libusb_device_handle *h; /* NULL while disconnected; changed only by the reader thread under mu */
     pthread_t ev_thread;
     int ev_started;
     atomic_int ev_stop;
-    pthread_mutex_t mu;       /* guards everything below */
-    pthread_cond_t cv;        /* any state change: rx data, completion, unplug, arrival, wake */
-    pthread_mutex_t wmu;      /* serialises writers */
+    pthread_mutex_t mu;  /* guards everything below */
+    pthread_cond_t cv;   /* any state change: rx data, completion, unplug, arrival, wake */
+    pthread_mutex_t wmu; /* serialises writers */
     struct libusb_transfer *in[N_IN];
     uint8_t inbuf[N_IN][XFER_MAX];
     struct libusb_transfer *out;
     uint8_t *outbuf;
     size_t outcap;
     int out_done, out_status, out_actual;
-    int in_flight;            /* submitted transfers not yet completed */
+    int in_flight; /* submitted transfers not yet completed */
     int connected, woken, arrived, overflow;
     rx_slot rx[RX_SLOTS];
     size_t rx_head, rx_count;
@@ -62,10 +62,11 @@ static void LIBUSB_CALL in_cb(struct libusb_transfer *x)
                 memcpy(s->data, x->buffer, s->len);
             }
         }
-        if (u->connected && libusb_submit_transfer(x) == LIBUSB_SUCCESS)
+        if (u->connected && libusb_submit_transfer(x) == LIBUSB_SUCCESS) {
             u->in_flight++;
-        else
+        } else {
             u->connected = 0;
+        }
     } else if (x->status != LIBUSB_TRANSFER_CANCELLED) {
         u->connected = 0; /* NO_DEVICE, ERROR, STALL, OVERFLOW: treat as gone, reopen recovers */
     }
@@ -82,8 +83,9 @@ static void LIBUSB_CALL out_cb(struct libusb_transfer *x)
     u->out_done = 1;
     u->out_status = x->status;
     u->out_actual = x->actual_length;
-    if (x->status == LIBUSB_TRANSFER_NO_DEVICE)
+    if (x->status == LIBUSB_TRANSFER_NO_DEVICE) {
         u->connected = 0;
+    }
     pthread_cond_broadcast(&u->cv);
     pthread_mutex_unlock(&u->mu);
 }
@@ -93,10 +95,11 @@ static int LIBUSB_CALL hotplug_cb(libusb_context *ctx, libusb_device *dev, libus
 {
     usb_t *u = user;
     pthread_mutex_lock(&u->mu);
-    if (ev == LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED)
+    if (ev == LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED) {
         u->arrived = 1;
-    else if (u->h && libusb_get_device(u->h) == dev)
+    } else if (u->h && libusb_get_device(u->h) == dev) {
         u->connected = 0;
+    }
     pthread_cond_broadcast(&u->cv);
     pthread_mutex_unlock(&u->mu);
     return 0;
@@ -118,11 +121,14 @@ static void *event_thread(void *arg)
  * release a device (and log through its context) whose context is gone. */
 static int alloc_transfers(usb_t *u)
 {
-    for (int i = 0; i < N_IN; i++)
-        if (!(u->in[i] = libusb_alloc_transfer(0)))
+    for (int i = 0; i < N_IN; i++) {
+        if (!(u->in[i] = libusb_alloc_transfer(0))) {
             return FC_ERR_NO_MEMORY;
-    if (!(u->out = libusb_alloc_transfer(0)))
+        }
+    }
+    if (!(u->out = libusb_alloc_transfer(0))) {
         return FC_ERR_NO_MEMORY;
+    }
     return FC_OK;
 }
 
@@ -143,8 +149,9 @@ static int submit_ins(usb_t *u)
     for (int i = 0; i < N_IN; i++) {
         libusb_fill_bulk_transfer(u->in[i], u->h, FCP_USB_EP_IN, u->inbuf[i], XFER_MAX, in_cb, u, 0);
         int rc = libusb_submit_transfer(u->in[i]);
-        if (rc != LIBUSB_SUCCESS)
+        if (rc != LIBUSB_SUCCESS) {
             return fc_usb_map_err(rc);
+        }
         u->in_flight++;
     }
     return FC_OK;
@@ -154,15 +161,17 @@ static int submit_ins(usb_t *u)
  * thread). */
 static void drop_handle(usb_t *u)
 {
-    if (!u->h)
+    if (!u->h) {
         return;
+    }
     u->connected = 0;
     for (int i = 0; i < N_IN && u->in[i]; i++) {
         int rc = libusb_cancel_transfer(u->in[i]);
         (void)rc; /* NOT_FOUND for transfers already completed */
     }
-    while (u->in_flight > 0)
+    while (u->in_flight > 0) {
         pthread_cond_wait(&u->cv, &u->mu);
+    }
     free_transfers(u);
     libusb_device_handle *h = u->h;
     u->h = NULL;
@@ -187,17 +196,20 @@ static int attach(usb_t *u, const char *serial)
     pthread_mutex_unlock(&u->mu);
     int rc = fc_usb_find_open(u->ctx, serial, &h, &info);
     pthread_mutex_lock(&u->mu);
-    if (rc != FC_OK)
+    if (rc != FC_OK) {
         return rc;
+    }
     u->h = h;
     u->connected = 1;
     u->rx_count = 0;
     set_identity(u, &info);
     rc = alloc_transfers(u);
-    if (rc == FC_OK)
+    if (rc == FC_OK) {
         rc = submit_ins(u);
-    if (rc != FC_OK)
+    }
+    if (rc != FC_OK) {
         drop_handle(u);
+    }
     return rc;
 }
 
@@ -210,15 +222,17 @@ static int ctx_start(usb_t *u)
         return fc_usb_map_err(rc);
     }
     u->has_hotplug = 0;
-    if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG))
-        u->has_hotplug = libusb_hotplug_register_callback(
-                             u->ctx, LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED | LIBUSB_HOTPLUG_EVENT_DEVICE_LEFT, 0,
-                             FCP_USB_VID, FCP_USB_PID, LIBUSB_HOTPLUG_MATCH_ANY, hotplug_cb, u,
-                             &u->hotplug) == LIBUSB_SUCCESS;
+    if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG)) {
+        u->has_hotplug =
+            libusb_hotplug_register_callback(
+                u->ctx, LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED | LIBUSB_HOTPLUG_EVENT_DEVICE_LEFT, 0, FCP_USB_VID,
+                FCP_USB_PID, LIBUSB_HOTPLUG_MATCH_ANY, hotplug_cb, u, &u->hotplug) == LIBUSB_SUCCESS;
+    }
     atomic_store(&u->ev_stop, 0);
     if (pthread_create(&u->ev_thread, NULL, event_thread, u)) {
-        if (u->has_hotplug)
+        if (u->has_hotplug) {
             libusb_hotplug_deregister_callback(u->ctx, u->hotplug);
+        }
         libusb_exit(u->ctx);
         u->ctx = NULL;
         return FC_ERR_NO_MEMORY;
@@ -231,23 +245,26 @@ static int ctx_start(usb_t *u)
 static void ctx_stop(usb_t *u)
 {
     if (u->ev_started) {
-        if (u->has_hotplug)
+        if (u->has_hotplug) {
             libusb_hotplug_deregister_callback(u->ctx, u->hotplug);
+        }
         atomic_store(&u->ev_stop, 1);
         libusb_interrupt_event_handler(u->ctx);
         pthread_join(u->ev_thread, NULL);
         u->ev_started = 0;
     }
-    if (u->ctx)
+    if (u->ctx) {
         libusb_exit(u->ctx);
+    }
     u->ctx = NULL;
 }
 
 static int usb_write(fc_transport *t, const uint8_t *data, size_t len, int timeout_ms)
 {
     usb_t *u = (usb_t *)t;
-    if (len > (size_t)INT32_MAX)
+    if (len > (size_t)INT32_MAX) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     pthread_mutex_lock(&u->wmu);
     pthread_mutex_lock(&u->mu);
     int rc = FC_OK;
@@ -264,28 +281,37 @@ static int usb_write(fc_transport *t, const uint8_t *data, size_t len, int timeo
         u->outbuf = nb;
         u->outcap = len;
     }
-    if (len)
+    if (len) {
         memcpy(u->outbuf, data, len);
+    }
     libusb_fill_bulk_transfer(u->out, u->h, FCP_USB_EP_OUT, u->outbuf, (int)len, out_cb, u,
                               timeout_ms < 0 ? 0 : (unsigned)(timeout_ms ? timeout_ms : 1));
     u->out_done = 0;
     int e = libusb_submit_transfer(u->out);
     if (e != LIBUSB_SUCCESS) {
         rc = e == LIBUSB_ERROR_NO_DEVICE ? FC_ERR_DISCONNECTED : fc_usb_map_err(e);
-        if (rc == FC_ERR_DISCONNECTED)
+        if (rc == FC_ERR_DISCONNECTED) {
             u->connected = 0;
+        }
         goto out;
     }
     u->in_flight++;
-    while (!u->out_done) /* libusb's own timeout cancels the transfer, so completion always arrives */
+    while (!u->out_done) { /* libusb's own timeout cancels the transfer, so completion always arrives */
         pthread_cond_wait(&u->cv, &u->mu);
+    }
     switch (u->out_status) {
     case LIBUSB_TRANSFER_COMPLETED:
         rc = (size_t)u->out_actual == len ? FC_OK : FC_ERR_IO;
         break;
-    case LIBUSB_TRANSFER_TIMED_OUT: rc = FC_ERR_TIMEOUT; break;
-    case LIBUSB_TRANSFER_NO_DEVICE: rc = FC_ERR_DISCONNECTED; break;
-    default: rc = FC_ERR_IO; break;
+    case LIBUSB_TRANSFER_TIMED_OUT:
+        rc = FC_ERR_TIMEOUT;
+        break;
+    case LIBUSB_TRANSFER_NO_DEVICE:
+        rc = FC_ERR_DISCONNECTED;
+        break;
+    default:
+        rc = FC_ERR_IO;
+        break;
     }
 out:
     pthread_mutex_unlock(&u->mu);
@@ -322,8 +348,9 @@ static int usb_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int 
             rc = FC_ERR_DISCONNECTED;
             break;
         }
-        if (fc_cond_wait_until(&u->cv, &u->mu, deadline) == ETIMEDOUT)
+        if (fc_cond_wait_until(&u->cv, &u->mu, deadline) == ETIMEDOUT) {
             break;
+        }
     }
     pthread_mutex_unlock(&u->mu);
     return rc;
@@ -336,12 +363,14 @@ static int usb_control(fc_transport *t, uint8_t rt, uint8_t req, uint16_t value,
     pthread_mutex_lock(&u->mu);
     libusb_device_handle *h = u->connected ? u->h : NULL;
     pthread_mutex_unlock(&u->mu);
-    if (!h)
+    if (!h) {
         return FC_ERR_DISCONNECTED;
+    }
     /* The handle cannot be closed under us: only the reader thread (reopen/close) closes it. */
     int n = libusb_control_transfer(h, rt, req, value, index, data, len, timeout_ms < 0 ? 0 : (unsigned)timeout_ms);
-    if (n < 0)
+    if (n < 0) {
         return fc_usb_map_err(n);
+    }
     *got = (size_t)n;
     return FC_OK;
 }
@@ -363,10 +392,12 @@ static int usb_reopen(fc_transport *t, int timeout_ms)
         rc = ctx_start(u);
         pthread_mutex_lock(&u->mu);
         u->arrived = 0;
-        if (rc == FC_OK)
+        if (rc == FC_OK) {
             rc = attach(u, serial);
-        if (rc == FC_OK)
+        }
+        if (rc == FC_OK) {
             break;
+        }
         if (u->woken) {
             u->woken = 0;
             rc = FC_ERR_INTERRUPTED;
@@ -378,8 +409,9 @@ static int usb_reopen(fc_transport *t, int timeout_ms)
         }
         /* Hotplug (where libusb has it) wakes us on arrival; the poll covers systems without it. */
         int64_t next = fc_mono_us() + (u->has_hotplug ? 4 : 1) * POLL_MS * 1000;
-        while (!u->arrived && !u->woken && fc_mono_us() < next && fc_mono_us() < deadline)
+        while (!u->arrived && !u->woken && fc_mono_us() < next && fc_mono_us() < deadline) {
             fc_cond_wait_until(&u->cv, &u->mu, next < deadline ? next : deadline);
+        }
     }
     pthread_mutex_unlock(&u->mu);
     return rc;
@@ -438,22 +470,26 @@ static int usb_destroy_err(usb_t *u, int rc)
 fc_result fc_transport_usb_open(const char *serial, fc_transport **out)
 {
     usb_t *u = calloc(1, sizeof *u);
-    if (!u)
+    if (!u) {
         return FC_ERR_NO_MEMORY;
+    }
     u->base.ops = &usb_ops;
     u->base.kind = FC_TRANSPORT_USB;
     pthread_mutex_init(&u->mu, NULL);
     pthread_mutex_init(&u->wmu, NULL);
-    if (fc_cond_init_mono(&u->cv))
+    if (fc_cond_init_mono(&u->cv)) {
         return usb_destroy_err(u, FC_ERR_NO_MEMORY);
+    }
     int rc = ctx_start(u);
-    if (rc != FC_OK)
+    if (rc != FC_OK) {
         return usb_destroy_err(u, rc);
+    }
     pthread_mutex_lock(&u->mu);
     rc = attach(u, serial);
     pthread_mutex_unlock(&u->mu);
-    if (rc != FC_OK)
+    if (rc != FC_OK) {
         return usb_destroy_err(u, rc == FC_ERR_DISCONNECTED ? FC_ERR_NO_DEVICE : rc);
+    }
     *out = &u->base;
     return FC_OK;
 }

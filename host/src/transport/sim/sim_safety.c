@@ -13,7 +13,8 @@ static fc_result sim_control(void *ctx, uint8_t rt, uint8_t req, uint16_t value,
 
 fc_result fc_safety_open_sim(struct fcsim *sim, fc_safety **out)
 {
-    if (!sim)
+    if (!sim) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     return fc_safety_open_backend(sim_control, sim, "in-process simulator (safety channel)", out);
 }

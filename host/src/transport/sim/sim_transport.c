@@ -26,8 +26,9 @@ typedef struct simt {
 static int still_attached(simt *s)
 {
     struct fcsim_info info;
-    if (fcsim_info(s->sim, &info) != FC_OK)
+    if (fcsim_info(s->sim, &info) != FC_OK) {
         return 0;
+    }
     return info.attached && !info.bootloader && info.usb_generation == s->generation;
 }
 
@@ -49,29 +50,36 @@ static int sim_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int 
     int64_t deadline = fc_deadline_us(timeout_ms), until = INT64_MAX;
     int idle = 0;
     for (;;) {
-        if (!still_attached(s))
+        if (!still_attached(s)) {
             return mark_gone(s);
+        }
         int n = fcsim_bulk_in(s->sim, buf, cap);
         if (n > 0) {
             *got = (size_t)n;
             return FC_OK;
         }
-        if (n == FC_ERR_NO_DEVICE)
+        if (n == FC_ERR_NO_DEVICE) {
             return mark_gone(s);
-        if (n < 0 && n != FC_ERR_AGAIN)
+        }
+        if (n < 0 && n != FC_ERR_AGAIN) {
             return FC_ERR_IO; /* OVERFLOW: cap smaller than a packet */
-        if (fc_linkflags_take_wake(&s->fl))
+        }
+        if (fc_linkflags_take_wake(&s->fl)) {
             return FC_ERR_INTERRUPTED;
-        if (n == 0)
+        }
+        if (n == 0) {
             continue; /* a zero-length packet carries no bytes */
+        }
         if (idle) {
-            if (fc_mono_us() >= deadline)
+            if (fc_mono_us() >= deadline) {
                 return FC_ERR_AGAIN;
+            }
             idle_wait(s, until, deadline); /* only new input (or, real time, the next event) changes anything */
         }
         uint64_t before = fcsim_now_us(s->sim);
-        if (fcsim_run(s->sim, RUN_SLICE_US) != FC_OK)
+        if (fcsim_run(s->sim, RUN_SLICE_US) != FC_OK) {
             return FC_ERR_IO;
+        }
         if (s->realtime) {
             uint64_t ns;
             until = fcsim_next_deadline(s->sim, &ns) == FC_OK ? (int64_t)(ns / 1000) : INT64_MAX;
@@ -87,19 +95,25 @@ static int sim_write(fc_transport *t, const uint8_t *data, size_t len, int timeo
     simt *s = (simt *)t;
     int64_t deadline = fc_deadline_us(timeout_ms);
     for (;;) {
-        if (!still_attached(s))
+        if (!still_attached(s)) {
             return mark_gone(s);
+        }
         int n = fcsim_bulk_out(s->sim, data, len);
-        if (n >= 0)
+        if (n >= 0) {
             break;
-        if (n == FC_ERR_NO_DEVICE)
+        }
+        if (n == FC_ERR_NO_DEVICE) {
             return mark_gone(s);
-        if (n != FC_ERR_AGAIN)
+        }
+        if (n != FC_ERR_AGAIN) {
             return FC_ERR_IO;
-        if (fc_mono_us() >= deadline)
+        }
+        if (fc_mono_us() >= deadline) {
             return FC_ERR_TIMEOUT;
-        if (fcsim_run(s->sim, RUN_SLICE_US) != FC_OK) /* endpoint NAKs: let the firmware drain it */
+        }
+        if (fcsim_run(s->sim, RUN_SLICE_US) != FC_OK) { /* endpoint NAKs: let the firmware drain it */
             return FC_ERR_IO;
+        }
     }
     fc_linkflags_kick(&s->fl);
     return FC_OK;
@@ -109,15 +123,18 @@ static int sim_control(fc_transport *t, uint8_t rt, uint8_t req, uint16_t value,
                        uint16_t len, size_t *got, int timeout_ms)
 {
     simt *s = (simt *)t;
-    if (!still_attached(s))
+    if (!still_attached(s)) {
         return mark_gone(s);
+    }
     struct fcsim_setup setup = {.bmRequestType = rt, .bRequest = req, .wValue = value, .wIndex = index, .wLength = len};
     uint8_t scratch[1];
     int n = fcsim_control(s->sim, &setup, data ? data : scratch);
-    if (n == FC_ERR_NO_DEVICE)
+    if (n == FC_ERR_NO_DEVICE) {
         return mark_gone(s);
-    if (n < 0)
+    }
+    if (n < 0) {
         return FC_ERR_IO;
+    }
     *got = (size_t)n;
     return FC_OK;
 }
@@ -126,10 +143,12 @@ static int sim_control(fc_transport *t, uint8_t rt, uint8_t req, uint16_t value,
 static void identify_sim(simt *s)
 {
     struct fcsim_info info;
-    if (fcsim_info(s->sim, &info) == FC_OK)
+    if (fcsim_info(s->sim, &info) == FC_OK) {
         s->generation = info.usb_generation;
-    if (fcsim_serial(s->sim, s->base.serial, sizeof s->base.serial) < 0)
+    }
+    if (fcsim_serial(s->sim, s->base.serial, sizeof s->base.serial) < 0) {
         s->base.serial[0] = 0;
+    }
     snprintf(s->base.describe, sizeof s->base.describe, "sim (in-process%s) serial %s",
              s->realtime ? ", real time" : "", s->base.serial);
 }
@@ -140,8 +159,9 @@ static int sim_reopen(fc_transport *t, int timeout_ms)
     int64_t deadline = fc_deadline_us(timeout_ms);
     for (;;) {
         struct fcsim_info info;
-        if (fcsim_info(s->sim, &info) != FC_OK)
+        if (fcsim_info(s->sim, &info) != FC_OK) {
             return FC_ERR_IO;
+        }
         if (info.attached && !info.bootloader) {
             identify_sim(s);
             while (fcsim_bulk_in(s->sim, (uint8_t[FCSIM_PACKET_SIZE]){0}, FCSIM_PACKET_SIZE) >= 0) {
@@ -149,12 +169,15 @@ static int sim_reopen(fc_transport *t, int timeout_ms)
             fc_linkflags_set_connected(&s->fl, 1);
             return FC_OK;
         }
-        if (fc_linkflags_take_wake(&s->fl))
+        if (fc_linkflags_take_wake(&s->fl)) {
             return FC_ERR_INTERRUPTED;
-        if (fc_mono_us() >= deadline)
+        }
+        if (fc_mono_us() >= deadline) {
             return FC_ERR_NO_DEVICE;
-        if (fcsim_run(s->sim, RUN_SLICE_US) != FC_OK) /* a scheduled replug happens in virtual time */
+        }
+        if (fcsim_run(s->sim, RUN_SLICE_US) != FC_OK) { /* a scheduled replug happens in virtual time */
             return FC_ERR_IO;
+        }
         idle_wait(s, fc_mono_us() + REOPEN_POLL_MS * 1000, deadline);
     }
 }
@@ -173,8 +196,9 @@ static int sim_connected(const fc_transport *t)
 static void sim_destroy(fc_transport *t)
 {
     simt *s = (simt *)t;
-    if (s->owned)
+    if (s->owned) {
         fcsim_destroy(s->sim);
+    }
     fc_linkflags_destroy(&s->fl);
     free(s);
 }
@@ -195,8 +219,9 @@ static int wrap(struct fcsim *sim, int owned, fc_transport **out)
     simt *s = calloc(1, sizeof *s);
     if (!s || fc_linkflags_init(&s->fl)) {
         free(s);
-        if (owned)
+        if (owned) {
             fcsim_destroy(sim);
+        }
         return FC_ERR_NO_MEMORY;
     }
     s->base.ops = &sim_ops;
@@ -217,8 +242,9 @@ static int wrap(struct fcsim *sim, int owned, fc_transport **out)
 
 fc_result fc_transport_open_sim(struct fcsim *sim, fc_transport **out)
 {
-    if (!sim || !out)
+    if (!sim || !out) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     *out = NULL;
     return wrap(sim, 0, out);
 }
@@ -231,8 +257,9 @@ static fc_result open_owned(const char *spec, fc_transport **out)
     cfg.clock = strcmp(spec, "sim:realtime") == 0 ? FCSIM_CLOCK_REALTIME : FCSIM_CLOCK_FAST;
     struct fcsim *sim = NULL;
     int rc = fcsim_create(&cfg, &sim);
-    if (rc != FC_OK)
+    if (rc != FC_OK) {
         return rc == FC_ERR_NO_MEMORY ? FC_ERR_NO_MEMORY : FC_ERR_IO;
+    }
     return wrap(sim, 1, out);
 }
 

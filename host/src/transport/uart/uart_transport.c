@@ -24,8 +24,8 @@ enum { REOPEN_POLL_MS = 20 };
 typedef struct uartt {
     fc_transport base;
     char path[108];
-    int fd;             /* -1 while disconnected; replaced only by the reader (reopen) */
-    int wake[2];        /* fc_transport_wake writes [1]; read and reopen poll [0] */
+    int fd;              /* -1 while disconnected; replaced only by the reader (reopen) */
+    int wake[2];         /* fc_transport_wake writes [1]; read and reopen poll [0] */
     pthread_mutex_t wmu; /* serialises writers; guards fd against reopen */
     volatile int connected;
 } uartt;
@@ -33,15 +33,17 @@ typedef struct uartt {
 static int open_line(const char *path, int *fd_out)
 {
     struct stat st;
-    if (stat(path, &st) != 0)
+    if (stat(path, &st) != 0) {
         return errno == EACCES ? FC_ERR_ACCESS : FC_ERR_NO_DEVICE;
+    }
     int fd;
     if (S_ISSOCK(st.st_mode)) {
         struct sockaddr_un a = {.sun_family = AF_UNIX};
         snprintf(a.sun_path, sizeof a.sun_path, "%s", path);
         fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
-        if (fd < 0)
+        if (fd < 0) {
             return FC_ERR_IO;
+        }
         if (connect(fd, (struct sockaddr *)&a, sizeof a) != 0) {
             int e = errno;
             close(fd);
@@ -49,8 +51,9 @@ static int open_line(const char *path, int *fd_out)
         }
     } else {
         fd = open(path, O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-        if (fd < 0)
+        if (fd < 0) {
             return errno == EACCES ? FC_ERR_ACCESS : FC_ERR_NO_DEVICE;
+        }
         struct termios tio;
         if (tcgetattr(fd, &tio) == 0) { /* raw 8N1; the speed is the line's (a pty or emulator ignores it) */
             cfmakeraw(&tio);
@@ -80,8 +83,9 @@ static int uart_write(fc_transport *t, const uint8_t *data, size_t len, int time
             break;
         }
         ssize_t n = send(u->fd, data + done, len - done, MSG_NOSIGNAL);
-        if (n < 0 && errno == ENOTSOCK)
+        if (n < 0 && errno == ENOTSOCK) {
             n = write(u->fd, data + done, len - done);
+        }
         if (n > 0) {
             done += (size_t)n;
             continue;
@@ -107,28 +111,32 @@ static int wait_readable(uartt *u, int fd, int64_t deadline)
 {
     for (;;) {
         int64_t left = deadline - fc_mono_us();
-        if (left <= 0)
+        if (left <= 0) {
             return 0;
+        }
         struct pollfd p[2] = {{.fd = fd, .events = POLLIN}, {.fd = u->wake[0], .events = POLLIN}};
         int n = poll(p, fd >= 0 ? 2 : 1, left > INT32_MAX / 1000 ? INT32_MAX : (int)(left / 1000 + 1));
-        if (n < 0 && errno != EINTR)
+        if (n < 0 && errno != EINTR) {
             return 0;
+        }
         if (n > 0 && (p[1].revents & POLLIN)) {
             char buf[16];
             while (read(u->wake[0], buf, sizeof buf) > 0) {
             }
             return FC_ERR_INTERRUPTED;
         }
-        if (n > 0 && p[0].revents)
+        if (n > 0 && p[0].revents) {
             return 1;
+        }
     }
 }
 
 static int uart_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int timeout_ms)
 {
     uartt *u = (uartt *)t;
-    if (u->fd < 0 || !u->connected)
+    if (u->fd < 0 || !u->connected) {
         return FC_ERR_DISCONNECTED;
+    }
     int64_t deadline = fc_deadline_us(timeout_ms);
     for (;;) {
         ssize_t n = read(u->fd, buf, cap);
@@ -136,13 +144,16 @@ static int uart_read(fc_transport *t, uint8_t *buf, size_t cap, size_t *got, int
             *got = (size_t)n;
             return FC_OK;
         }
-        if (n == 0 || (errno != EAGAIN && errno != EINTR))
+        if (n == 0 || (errno != EAGAIN && errno != EINTR)) {
             return gone(u); /* end of file: the emulator or adapter went away */
+        }
         int w = wait_readable(u, u->fd, deadline);
-        if (w == 0)
+        if (w == 0) {
             return FC_ERR_AGAIN;
-        if (w < 0)
+        }
+        if (w < 0) {
             return w;
+        }
     }
 }
 
@@ -151,8 +162,9 @@ static int uart_reopen(fc_transport *t, int timeout_ms)
     uartt *u = (uartt *)t;
     int64_t deadline = fc_deadline_us(timeout_ms);
     pthread_mutex_lock(&u->wmu);
-    if (u->fd >= 0)
+    if (u->fd >= 0) {
         close(u->fd);
+    }
     u->fd = -1;
     u->connected = 0;
     pthread_mutex_unlock(&u->wmu);
@@ -166,13 +178,16 @@ static int uart_reopen(fc_transport *t, int timeout_ms)
             pthread_mutex_unlock(&u->wmu);
             return FC_OK;
         }
-        if (rc == FC_ERR_ACCESS)
+        if (rc == FC_ERR_ACCESS) {
             return rc;
+        }
         int64_t next = fc_mono_us() + REOPEN_POLL_MS * 1000;
-        if (wait_readable(u, -1, next < deadline ? next : deadline) == FC_ERR_INTERRUPTED)
+        if (wait_readable(u, -1, next < deadline ? next : deadline) == FC_ERR_INTERRUPTED) {
             return FC_ERR_INTERRUPTED;
-        if (fc_mono_us() >= deadline)
+        }
+        if (fc_mono_us() >= deadline) {
             return FC_ERR_NO_DEVICE;
+        }
     }
 }
 
@@ -192,8 +207,9 @@ static int uart_connected(const fc_transport *t)
 static void uart_destroy(fc_transport *t)
 {
     uartt *u = (uartt *)t;
-    if (u->fd >= 0)
+    if (u->fd >= 0) {
         close(u->fd);
+    }
     close(u->wake[0]);
     close(u->wake[1]);
     pthread_mutex_destroy(&u->wmu);
@@ -212,11 +228,13 @@ static const fc_transport_ops uart_ops = {
 
 fc_result fc_transport_uart_open(const char *path, fc_transport **out)
 {
-    if (strlen(path) >= sizeof ((uartt *)0)->path)
+    if (strlen(path) >= sizeof((uartt *)0)->path) {
         return FC_ERR_INVALID_ARGUMENT;
+    }
     uartt *u = calloc(1, sizeof *u);
-    if (!u)
+    if (!u) {
         return FC_ERR_NO_MEMORY;
+    }
     if (pipe2(u->wake, O_NONBLOCK | O_CLOEXEC) != 0) {
         free(u);
         return FC_ERR_NO_MEMORY;
