@@ -12,7 +12,7 @@ while read -r m; do insmod "$m" || echo "fcvm: insmod $m failed"; done < /boot-m
 
 die() { echo "fcvm: $*"; poweroff -f; }
 mount -t 9p -o trans=virtio,version=9p2000.L,ro,cache=loose,msize=262144 hostroot /lower || die "no host root"
-mount -t tmpfs -o size=256m tmpfs /upper
+mount -t tmpfs -o size=768m tmpfs /upper
 mkdir -p /upper/u /upper/w
 mount -t overlay overlay -o lowerdir=/lower,upperdir=/upper/u,workdir=/upper/w /newroot || die "no overlay"
 r=/newroot
@@ -24,7 +24,8 @@ mount -t devtmpfs dev $r/dev
 mkdir -p $r/dev/pts $r/dev/shm
 mount -t devpts devpts $r/dev/pts
 mount -t tmpfs tmpfs $r/dev/shm
-mount -t tmpfs tmpfs $r/tmp
+# /tmp stays the overlay's: the host's /tmp shows through (a checkout there, e.g. a CI clone, keeps its path), writes
+# land in the upper tmpfs
 mount -t tmpfs tmpfs $r/run
 mount -t configfs configfs $r/sys/kernel/config
 mount -t debugfs debugfs $r/sys/kernel/debug
