@@ -263,16 +263,26 @@ static int bulk_in_locked(struct board *b, uint8_t *buf, size_t cap)
     return rc;
 }
 
-int fcsim_bulk_in(struct fcsim *sim, uint8_t *buf, size_t cap)
+/* The checks both bulk IN calls make; clamps *cap to what the int result can count. */
+static int bulk_in_args(struct fcsim *sim, const uint8_t *buf, size_t *cap)
 {
-    if (!sim || (!buf && cap)) {
+    if (!sim || (!buf && *cap)) {
         return FC_ERR_INVALID_ARGUMENT;
     }
     if (!board_inproc_usb(&sim->b)) {
         return FC_ERR_STATE;
     }
-    if (cap > INT32_MAX) {
-        cap = INT32_MAX;
+    if (*cap > INT32_MAX) {
+        *cap = INT32_MAX;
+    }
+    return FC_OK;
+}
+
+int fcsim_bulk_in(struct fcsim *sim, uint8_t *buf, size_t cap)
+{
+    int arg = bulk_in_args(sim, buf, &cap);
+    if (arg != FC_OK) {
+        return arg;
     }
     lock(sim);
     int rc = bulk_in_locked(&sim->b, buf, cap);
@@ -300,14 +310,9 @@ static void run_locked(struct board *b, uint64_t max_us)
 
 int fcsim_bulk_in_run(struct fcsim *sim, uint8_t *buf, size_t cap)
 {
-    if (!sim || (!buf && cap)) {
-        return FC_ERR_INVALID_ARGUMENT;
-    }
-    if (!board_inproc_usb(&sim->b)) {
-        return FC_ERR_STATE;
-    }
-    if (cap > INT32_MAX) {
-        cap = INT32_MAX;
+    int arg = bulk_in_args(sim, buf, &cap);
+    if (arg != FC_OK) {
+        return arg;
     }
     lock(sim);
     int rc = bulk_in_locked(&sim->b, buf, cap);
