@@ -71,23 +71,28 @@ class Harness:
         self.testbed = UMockdev.Testbed.new()
         self.devices: dict[int, tuple[bridge.DeviceState, bridge.UsbHandler]] = {}
         self.next_devnum = 2
+        self.retired: list[str] = []
 
     def _add(self, idx: int, generation: int, serial: str) -> None:
         st = bridge.DeviceState(idx, generation, BUSNUM, self.next_devnum, serial)
         self.next_devnum += 1
-        if not self.testbed.add_from_string(bridge.device_record(st, self.client.descriptors(idx))):
-            raise RuntimeError("umockdev refused the device record")
         st.syspath = f"/sys/devices/pci0000:00/0000:00:14.0/usb{BUSNUM}/{BUSNUM}-{idx + 1}"
         st.devnode = f"/dev/bus/usb/{BUSNUM:03d}/{st.devnum:03d}"
         handler = bridge.UsbHandler(self.client, st, self.log)
+        # The ioctl socket first: a program that enumerates the new device at once must find it answering.
         self.testbed.attach_ioctl(st.devnode, handler)
+        if not self.testbed.add_from_string(bridge.device_record(st, self.client.descriptors(idx))):
+            raise RuntimeError("umockdev refused the device record")
         self.devices[idx] = (st, handler)
 
     def _remove(self, idx: int) -> None:
         st, handler = self.devices.pop(idx)
         handler.fail_all()
-        self.testbed.detach_ioctl(st.devnode)
         self.testbed.remove_device(st.syspath)
+        # The socket stays until close(): a program that enumerated the device just before it went can still open
+        # the node and must get ENODEV from the gone handler, not a refused connection (which umockdev's preload
+        # turns into an exit). Device numbers are never reused, so a kept socket cannot meet a new device.
+        self.retired.append(st.devnode)
 
     def sync(self) -> None:
         """Add devices that (re)appeared, remove those that vanished or re-enumerated. No uevent is sent: umockdev
@@ -107,7 +112,9 @@ class Harness:
     def close(self) -> None:
         for idx in list(self.devices):
             st, _ = self.devices.pop(idx)
-            self.testbed.detach_ioctl(st.devnode)
+            self.retired.append(st.devnode)
+        for devnode in self.retired:
+            self.testbed.detach_ioctl(devnode)
         shutil.rmtree(self.testbed.get_root_dir(), ignore_errors=True)
 
 
