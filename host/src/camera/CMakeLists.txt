@@ -7,6 +7,7 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/format.c
   ${CMAKE_CURRENT_SOURCE_DIR}/sensor/sensor_model.c
   ${CMAKE_CURRENT_SOURCE_DIR}/v4l2/v4l2_sys.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/v4l2/v4l2_io.c
   ${CMAKE_CURRENT_SOURCE_DIR}/v4l2/v4l2_camera.c
   ${CMAKE_CURRENT_SOURCE_DIR}/v4l2/v4l2_controls.c
   ${CMAKE_CURRENT_SOURCE_DIR}/v4l2/v4l2_stream.c

@@ -27,47 +27,6 @@ const char *fc_gpio_backend(void)
     return gpio_backend_name();
 }
 
-fc_result gpio_errno_result(int e)
-{
-    switch (e) {
-    case ENOENT:
-    case ENODEV:
-    case ENXIO:
-    case ENOTTY:
-        return FC_ERR_NO_DEVICE;
-    case EACCES:
-    case EPERM:
-        return FC_ERR_ACCESS;
-    case EBUSY:
-        return FC_ERR_BUSY;
-    case EINVAL:
-        return FC_ERR_INVALID_ARGUMENT;
-    case ENOMEM:
-        return FC_ERR_NO_MEMORY;
-    case EINTR:
-        return FC_ERR_INTERRUPTED;
-    default:
-        return FC_ERR_IO;
-    }
-}
-
-fc_result gpio_fail_chip_open(const char *path, int e, char *err, size_t errlen)
-{
-    return fc_fail(err, errlen, gpio_errno_result(e), "cannot open GPIO chip %s: %s", path, strerror(e));
-}
-
-fc_result gpio_fail_line_name(const char *path, const char *name, int e, char *err, size_t errlen)
-{
-    return fc_fail(err, errlen, e == ENOENT || e == 0 ? FC_ERR_NO_DEVICE : gpio_errno_result(e),
-                   "GPIO chip %s has no line named \"%s\" (gpioinfo lists the names)", path, name);
-}
-
-fc_result gpio_fail_request(const char *path, const char *name, int e, char *err, size_t errlen)
-{
-    return fc_fail(err, errlen, gpio_errno_result(e), "cannot request line \"%s\" of GPIO chip %s: %s%s", name, path,
-                   strerror(e), e == EBUSY ? " (another program holds it: see gpioinfo)" : "");
-}
-
 /* The device path of a chip given as a path, a chip name (gpiochipN) or a label (searched among /dev/gpiochip*). */
 static fc_result resolve_chip(const char *chip, char *path, size_t len)
 {

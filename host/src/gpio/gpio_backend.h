@@ -8,6 +8,7 @@
 #include <stdint.h>
 
 #include "filtercam/gpio.h"
+#include "gpio/gpio_errors.h"
 
 /** How a line is requested. */
 typedef enum gpio_mode {
@@ -37,15 +38,5 @@ fc_result gpio_backend_read_edges(gpio_line *l, int32_t timeout_ms, fc_gpio_edge
 
 /** Release the line and close its chip. */
 void gpio_backend_release(gpio_line *l);
-
-/** errno of a failed libgpiod call → result code. */
-fc_result gpio_errno_result(int e);
-
-/** The failures of gpio_backend_request's chip lookup, shared by both generations: opening the chip at path failed
- *  with errno e; or the chip has no line called name (e: errno after the lookup). err names chip and line. */
-fc_result gpio_fail_chip_open(const char *path, int e, char *err, size_t errlen);
-fc_result gpio_fail_line_name(const char *path, const char *name, int e, char *err, size_t errlen);
-/** Requesting the line failed with errno e. */
-fc_result gpio_fail_request(const char *path, const char *name, int e, char *err, size_t errlen);
 
 #endif

@@ -66,7 +66,7 @@ typedef struct v4l2_cam {
     uint32_t discarded; /* stale frames discarded since the last delivered one */
 } v4l2_cam;
 
-/* ioctl with EINTR retried; returns 0 or −1 with errno. */
+/* The leaf (v4l2_io.c). ioctl with EINTR retried; returns 0 or −1 with errno. */
 int v4l2_xioctl(v4l2_cam *v, unsigned long request, void *arg);
 
 /* Map an errno from the device to a result and message naming the camera and the remedy. */
