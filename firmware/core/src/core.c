@@ -47,7 +47,7 @@ int fw_core_init(struct fw_core *c, const struct hal_ops *ops)
     }
     c->hal = ops;
     stepper_init(&c->st);
-    link_init(c);
+    link_init(c, dispatch_request, dispatch_status);
     motion_init(c);
     homing_init(c);
     enum store_load_result loaded = store_load(&c->store, ops, &c->cfg);
@@ -71,17 +71,13 @@ static void on_notice(struct fw_core *c, const struct stepper_notice *n)
                          c->mo.trig_count, n->time_us);
         break;
     case NOTICE_DONE:
-        if (homing_active(c)) {
-            homing_on_done(c, n->index);
-        } else {
-            motion_on_done(c, n->index);
-        }
+        machine_report(c, homing_active(c) ? homing_on_done(c, n->index) : motion_on_done(c, n->index));
         break;
     case NOTICE_TOUCH:
         homing_on_touch(c, n->pos);
         break;
     case NOTICE_HALT:
-        inputs_on_halt(c, n->inputs, n->time_us);
+        machine_on_halt(c, n->inputs, n->time_us);
         break;
     case NOTICE_OVERRUN:
         machine_fault(c, FCP_FAULT_OVERRUN, FCP_NONE_U8, (int32_t)n->inputs, true);
@@ -119,8 +115,8 @@ void fw_core_poll(struct fw_core *c)
         c->lost_seen = c->st.lost; /* the main loop stalled for a whole ring of notices */
         machine_fault(c, FCP_FAULT_INTERNAL, FCP_NONE_U8, (int32_t)c->lost_seen, true);
     }
-    inputs_poll(c);
-    homing_poll(c);
+    machine_poll_inputs(c);
+    machine_report(c, homing_poll(c));
     if (link_poll(c)) {
         machine_host_alive(c);
     }

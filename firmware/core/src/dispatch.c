@@ -112,20 +112,12 @@ static fcp_err_t configure_axis(struct fw_core *c, const fcp_configure_axis_msg_
     return FCP_ERR_OK;
 }
 
-static void stop(struct fw_core *c)
-{
-    if (homing_active(c)) {
-        homing_abort(c, true);
-    }
-    motion_stop(c);
-}
-
 void dispatch_safety(struct fw_core *c, uint8_t bits)
 {
     if (bits & FW_SAFETY_ESTOP) {
         machine_estop(c, false);
     } else if ((bits & FW_SAFETY_STOP) && fcp_state_accepts((fcp_state_t)c->sm.state, FCP_MSG_STOP)) {
-        stop(c);
+        machine_stop(c);
     }
 }
 
@@ -201,11 +193,11 @@ fcp_err_t dispatch_request(void *ctx, const fcp_msg_t *req, fcp_msg_t *rsp, fcp_
     case FCP_MSG_CONFIGURE_AXIS:
         return configure_axis(c, &req->u.configure_axis, diag);
     case FCP_MSG_HOME:
-        return homing_start(c, req->u.home.axis_mask, diag);
+        return machine_home(c, req->u.home.axis_mask, diag);
     case FCP_MSG_MOVE:
-        return motion_submit(c, &req->u.move, &rsp->u.move_queued, diag);
+        return machine_move(c, &req->u.move, &rsp->u.move_queued, diag);
     case FCP_MSG_STOP:
-        stop(c);
+        machine_stop(c);
         return FCP_ERR_OK;
     case FCP_MSG_ESTOP:
         machine_estop(c, false);

@@ -1,5 +1,7 @@
 /* homing.c — the homing sequence of homing.h: seek fast, back off, approach slowly, confirm, set, release.
- * SPDX-License-Identifier: MIT */
+ * SPDX-License-Identifier: MIT
+ * Calls down only (motion's planner, inputs, stepper, events): the end of the sequence and its failures are
+ * returned to the machine as a struct fw_report. */
 #include "fwcore/homing.h"
 
 #include <string.h>
@@ -55,11 +57,12 @@ static void homed_event(struct fw_core *c, uint8_t axis, uint8_t result)
     ev_homed(c, axis, result, motion_position_um(c, axis));
 }
 
-static void fail(struct fw_core *c, int32_t detail)
+/* HOMED(result 1), and the fault for the machine. */
+static struct fw_report fail(struct fw_core *c, int32_t detail)
 {
     uint8_t a = c->ho.axis;
     homed_event(c, a, 1);
-    machine_fault(c, FCP_FAULT_HOMING_FAILED, a, detail, true);
+    return fw_report_fault(FCP_FAULT_HOMING_FAILED, a, detail, true);
 }
 
 /* Steps from `from` by `dist_um` toward the home switch (negative: away), clamped to int32. */
@@ -71,7 +74,7 @@ static int32_t toward_switch(const struct fw_core *c, int32_t from, int64_t dist
 }
 
 /* Move to `to` (steps) at `speed`; `watch`: decelerate at the first sample with the home switch pressed. */
-static void move_to(struct fw_core *c, uint8_t phase, int32_t to, uint32_t speed, bool watch)
+static struct fw_report move_to(struct fw_core *c, uint8_t phase, int32_t to, uint32_t speed, bool watch)
 {
     struct homing *ho = &c->ho;
     const fcp_configure_axis_msg_t *ax = axis_cfg(c);
@@ -82,16 +85,16 @@ static void move_to(struct fw_core *c, uint8_t phase, int32_t to, uint32_t speed
     ho->phase = phase;
     ho->touched = false;
     if (!motion_plan_axis(c, ho->axis, to, speed, ax->max_accel_um_s2)) {
-        machine_fault(c, FCP_FAULT_INTERNAL, ho->axis, to, true);
-        return;
+        return fw_report_fault(FCP_FAULT_INTERNAL, ho->axis, to, true);
     }
     stepper_start(c);
+    return fw_report_none();
 }
 
 /* Move `dist_um` toward the home switch (negative: away) from where the axis is. */
-static void move(struct fw_core *c, uint8_t phase, int64_t dist_um, uint32_t speed, bool watch)
+static struct fw_report move(struct fw_core *c, uint8_t phase, int64_t dist_um, uint32_t speed, bool watch)
 {
-    move_to(c, phase, toward_switch(c, c->st.pos[c->ho.axis], dist_um), speed, watch);
+    return move_to(c, phase, toward_switch(c, c->st.pos[c->ho.axis], dist_um), speed, watch);
 }
 
 /* Wait at rest until the switch has been stable HOMING_DEBOUNCE_US, then judge it in `phase`'s poll step. */
@@ -101,9 +104,9 @@ static void wait_rest(struct fw_core *c, uint8_t phase)
     c->ho.wait_until = now_us(c) + HOMING_DEBOUNCE_US;
 }
 
-static void next_axis(struct fw_core *c);
+static struct fw_report next_axis(struct fw_core *c);
 
-static void start_axis(struct fw_core *c)
+static struct fw_report start_axis(struct fw_core *c)
 {
     struct homing *ho = &c->ho;
     const fcp_configure_axis_msg_t *ax = axis_cfg(c);
@@ -111,18 +114,17 @@ static void start_axis(struct fw_core *c)
         c->st.pos[ho->axis] = config_um_to_steps(&c->cfg, ho->axis, ax->home_position_um);
         c->sm.homed |= (uint8_t)(1u << ho->axis);
         homed_event(c, ho->axis, 0);
-        next_axis(c);
-        return;
+        return next_axis(c);
     }
     if (inputs_asserted(c) & home_bit(c)) {
-        move(c, HOMING_CLEAR, -(int64_t)backoff_um(c), ax->home_fast_um_s, false);
-    } else {
-        int64_t span = (int64_t)ax->travel_max_um - ax->travel_min_um;
-        move(c, HOMING_SEEK, span + span / 10, ax->home_fast_um_s, true); /* PROTOCOL.md 4.4: travel + 10 % */
+        return move(c, HOMING_CLEAR, -(int64_t)backoff_um(c), ax->home_fast_um_s, false);
     }
+    int64_t span = (int64_t)ax->travel_max_um - ax->travel_min_um;
+    return move(c, HOMING_SEEK, span + span / 10, ax->home_fast_um_s, true); /* PROTOCOL.md 4.4: travel + 10 % */
 }
 
-static void next_axis(struct fw_core *c)
+/* Start the lowest pending axis, or end the sequence: the machine then settles UNHOMED/IDLE. */
+static struct fw_report next_axis(struct fw_core *c)
 {
     struct homing *ho = &c->ho;
     while (ho->pending != 0) {
@@ -132,11 +134,10 @@ static void next_axis(struct fw_core *c)
         }
         ho->pending &= (uint8_t)~(1u << a);
         ho->axis = a;
-        start_axis(c);
-        return;
+        return start_axis(c);
     }
     ho->phase = HOMING_IDLE;
-    machine_settle_state(c);
+    return fw_report_settle();
 }
 
 fcp_err_t homing_start(struct fw_core *c, uint8_t mask, fcp_diag_t *diag)
@@ -153,9 +154,12 @@ fcp_err_t homing_start(struct fw_core *c, uint8_t mask, fcp_diag_t *diag)
     }
     c->sm.homed &= (uint8_t)~mask;
     c->ho.pending = mask;
-    machine_set_state(c, FCP_STATE_HOMING);
-    next_axis(c);
     return FCP_ERR_OK;
+}
+
+struct fw_report homing_begin(struct fw_core *c)
+{
+    return next_axis(c);
 }
 
 void homing_on_touch(struct fw_core *c, int32_t pos)
@@ -167,7 +171,7 @@ void homing_on_touch(struct fw_core *c, int32_t pos)
     }
 }
 
-void homing_on_done(struct fw_core *c, uint16_t flags)
+struct fw_report homing_on_done(struct fw_core *c, uint16_t flags)
 {
     struct homing *ho = &c->ho;
     const fcp_configure_axis_msg_t *ax = axis_cfg(c);
@@ -178,20 +182,17 @@ void homing_on_done(struct fw_core *c, uint16_t flags)
         break;
     case HOMING_SEEK:
         if (!ho->touched) {
-            fail(c, HOMING_NOT_FOUND);
-        } else {
-            move(c, HOMING_BACKOFF, -(int64_t)backoff_um(c), ax->home_fast_um_s, false);
+            return fail(c, HOMING_NOT_FOUND);
         }
-        break;
+        return move(c, HOMING_BACKOFF, -(int64_t)backoff_um(c), ax->home_fast_um_s, false);
     case HOMING_BACKOFF:
         wait_rest(c, HOMING_BACKOFF_WAIT);
         break;
     case HOMING_APPROACH:
         if (!ho->touched) {
-            fail(c, HOMING_NOT_FOUND_SLOW);
-        } else {
-            wait_rest(c, HOMING_CONFIRM);
+            return fail(c, HOMING_NOT_FOUND_SLOW);
         }
+        wait_rest(c, HOMING_CONFIRM);
         break;
     case HOMING_RELEASE:
         wait_rest(c, HOMING_RELEASE_WAIT);
@@ -199,60 +200,51 @@ void homing_on_done(struct fw_core *c, uint16_t flags)
     default:
         break;
     }
+    return fw_report_none();
 }
 
-void homing_poll(struct fw_core *c)
+struct fw_report homing_poll(struct fw_core *c)
 {
     struct homing *ho = &c->ho;
     if (ho->phase != HOMING_CLEAR_WAIT && ho->phase != HOMING_BACKOFF_WAIT && ho->phase != HOMING_CONFIRM &&
         ho->phase != HOMING_RELEASE_WAIT) {
-        return;
+        return fw_report_none();
     }
     uint64_t now = now_us(c);
     if (now < ho->wait_until ||
         (!inputs_stable(c, home_bit(c), HOMING_DEBOUNCE_US) && now < ho->wait_until + HOMING_SETTLE_TIMEOUT_US)) {
-        return;
+        return fw_report_none();
     }
     bool pressed = (inputs_debounced(c) & home_bit(c)) != 0;
     const fcp_configure_axis_msg_t *ax = axis_cfg(c);
     switch (ho->phase) {
     case HOMING_CLEAR_WAIT:
-        if (pressed) {
-            fail(c, HOMING_STUCK_AT_START);
-        } else {
-            start_axis(c);
-        }
-        break;
+        return pressed ? fail(c, HOMING_STUCK_AT_START) : start_axis(c);
     case HOMING_BACKOFF_WAIT:
         if (pressed) {
-            fail(c, HOMING_STUCK_BACKOFF);
-        } else {
-            move(c, HOMING_APPROACH, 2 * (int64_t)backoff_um(c) + HOMING_MARGIN_UM, ax->home_slow_um_s, true);
+            return fail(c, HOMING_STUCK_BACKOFF);
         }
-        break;
-    case HOMING_CONFIRM:
+        return move(c, HOMING_APPROACH, 2 * (int64_t)backoff_um(c) + HOMING_MARGIN_UM, ax->home_slow_um_s, true);
+    case HOMING_CONFIRM: {
         if (!pressed) {
-            fail(c, HOMING_BOUNCE);
-        } else {
-            /* The stepper is idle: the position may be rewritten. */
-            int32_t home = config_um_to_steps(&c->cfg, ho->axis, ax->home_position_um);
-            c->st.pos[ho->axis] = home + (c->st.pos[ho->axis] - ho->latch);
-            move_to(c, HOMING_RELEASE, toward_switch(c, home, -(int64_t)backoff_um(c)), ax->home_fast_um_s, false);
+            return fail(c, HOMING_BOUNCE);
         }
-        break;
+        /* The stepper is idle: the position may be rewritten. */
+        int32_t home = config_um_to_steps(&c->cfg, ho->axis, ax->home_position_um);
+        c->st.pos[ho->axis] = home + (c->st.pos[ho->axis] - ho->latch);
+        return move_to(c, HOMING_RELEASE, toward_switch(c, home, -(int64_t)backoff_um(c)), ax->home_fast_um_s, false);
+    }
     default: /* HOMING_RELEASE_WAIT */
         if (pressed) {
-            fail(c, HOMING_STUCK_RELEASE);
-        } else {
-            c->sm.homed |= (uint8_t)(1u << ho->axis);
-            homed_event(c, ho->axis, 0);
-            next_axis(c);
+            return fail(c, HOMING_STUCK_RELEASE);
         }
-        break;
+        c->sm.homed |= (uint8_t)(1u << ho->axis);
+        homed_event(c, ho->axis, 0);
+        return next_axis(c);
     }
 }
 
-void homing_abort(struct fw_core *c, bool to_unhomed)
+void homing_abort(struct fw_core *c)
 {
     struct homing *ho = &c->ho;
     if (ho->phase == HOMING_IDLE) {
@@ -262,8 +254,5 @@ void homing_abort(struct fw_core *c, bool to_unhomed)
     ho->pending = 0;
     if (stepper_busy(&c->st)) {
         stepper_stop_request(&c->st);
-    }
-    if (to_unhomed) {
-        machine_set_state(c, FCP_STATE_UNHOMED);
     }
 }

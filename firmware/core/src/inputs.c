@@ -1,9 +1,9 @@
-/* inputs.c — input polarity, debouncing and the main loop's reactions to e-stop, interlock, driver, power, limits.
+/* inputs.c — input polarity, debouncing and the masks of the limit and halt inputs (a leaf: the reactions to
+ * e-stop, interlock, driver, power and limits are the machine's, machine_poll_inputs).
  * SPDX-License-Identifier: MIT */
 #include "fwcore/inputs.h"
 
 #include "fwcore/core.h"
-#include "fwcore/events.h"
 
 /* Pins that are asserted when LOW whatever the configuration (hal.h): e-stop, aux inputs, driver fault, power. */
 #define FIXED_ACTIVE_LOW (HAL_IN_ESTOP | HAL_IN_AUX(0) | HAL_IN_AUX(1) | HAL_IN_DRIVER_FAULT | HAL_IN_POWER_GOOD)
@@ -53,32 +53,23 @@ bool inputs_stable(const struct fw_core *c, uint32_t mask, uint32_t us)
     return true;
 }
 
-/* LIMIT_HIT and FAULT LIMIT for the lowest pressed fitted switch in `bits`. */
-static void limit_fault(struct fw_core *c, uint32_t bits, uint64_t time_us)
+uint32_t inputs_limit_mask(const struct fw_core *c)
 {
-    unsigned b = 0;
-    while (!(bits & (1u << b))) {
-        b++;
+    uint32_t m = 0;
+    for (unsigned a = 0; a < c->hal->axis_count; a++) {
+        if ((c->cfg.configured & (1u << a)) && (c->cfg.axis[a].flags & FCP_AXIS_FLAG_LIMITS_FITTED)) {
+            m |= HAL_IN_LIMIT_MIN(a) | HAL_IN_LIMIT_MAX(a);
+        }
     }
-    uint8_t axis = (uint8_t)(b / 2u), side = (uint8_t)(b & 1u);
-    ev_limit_hit(c, axis, side, c->st.pos[axis], time_us);
-    machine_fault(c, FCP_FAULT_LIMIT, axis, side, true);
+    return m & c->hal->inputs_present;
 }
 
-void inputs_on_halt(struct fw_core *c, uint32_t bits, uint64_t time_us)
+uint32_t inputs_halt_mask(const struct fw_core *c)
 {
-    if (bits & HAL_IN_ESTOP) {
-        machine_estop(c, true);
-    } else if (bits & HAL_IN_POWER_GOOD) {
-        machine_fault(c, FCP_FAULT_POWER, FCP_NONE_U8, 0, true);
-    } else if (bits & HAL_IN_DRIVER_FAULT) {
-        machine_fault(c, FCP_FAULT_DRIVER, FCP_NONE_U8, 0, true);
-    } else if (bits & HAL_IN_LIMITS_ALL) {
-        limit_fault(c, bits & HAL_IN_LIMITS_ALL, time_us);
-    }
+    return (inputs_limit_mask(c) | HAL_IN_ESTOP | HAL_IN_DRIVER_FAULT | HAL_IN_POWER_GOOD) & c->hal->inputs_present;
 }
 
-void inputs_poll(struct fw_core *c)
+uint64_t inputs_poll(struct fw_core *c)
 {
     struct inputs *in = &c->in;
     uint64_t now = c->hal->clock_us(c->hal->ctx);
@@ -93,25 +84,5 @@ void inputs_poll(struct fw_core *c)
         }
     }
     in->raw = raw;
-    uint8_t state = c->sm.state;
-    if ((raw & HAL_IN_ESTOP) && state != FCP_STATE_ESTOP) {
-        machine_estop(c, true);
-        return;
-    }
-    uint32_t d = in->debounced;
-    if (d & (HAL_IN_POWER_GOOD | HAL_IN_DRIVER_FAULT)) {
-        inputs_on_halt(c, d & (HAL_IN_POWER_GOOD | HAL_IN_DRIVER_FAULT), now);
-    }
-    if ((d & HAL_IN_INTERLOCK) && c->cfg.dev[FW_DK_INTERLOCK_REQUIRED] != 0) {
-        machine_fault(c, FCP_FAULT_INTERLOCK, FCP_NONE_U8, 0, false);
-    }
-    uint32_t limits = d & machine_limit_inputs(c);
-    if (state == FCP_STATE_HOMING) {
-        limits &= ~homing_switch(c);
-    }
-    bool watched = c->st.phase == STEPPER_MOTION; /* the interrupt checks limits itself while stepping */
-    if (limits != 0 && !watched &&
-        (state == FCP_STATE_IDLE || state == FCP_STATE_MOVING || state == FCP_STATE_HOMING)) {
-        limit_fault(c, limits, now);
-    }
+    return now;
 }

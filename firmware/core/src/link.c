@@ -6,14 +6,13 @@
 #include <string.h>
 
 #include "fwcore/core.h"
-#include "fwcore/dispatch.h"
 
-void link_init(struct fw_core *c)
+void link_init(struct fw_core *c, fcp_handler_fn handler, fcp_status_fn status)
 {
     struct link *l = &c->link;
     memset(l, 0, sizeof *l);
     fcp_stream_init(&l->stream);
-    fcp_server_init(&l->server, dispatch_request, dispatch_status, c);
+    fcp_server_init(&l->server, handler, status, c);
 }
 
 uint32_t link_tx_pending(const struct link *l)

@@ -1,5 +1,7 @@
 /* machine.c — device state, fault latch and recovery, e-stop, outputs, host watchdog, reboot (rules in machine.h).
- * SPDX-License-Identifier: MIT */
+ * SPDX-License-Identifier: MIT
+ * The supervisor: the only writer of the state, it calls down into homing, motion and inputs and acts on what they
+ * report (struct fw_report); none of them calls it. */
 #include "fwcore/machine.h"
 
 #include "fwcore/core.h"
@@ -83,22 +85,6 @@ void machine_settle_state(struct fw_core *c)
     machine_set_state(c, (cfgd != 0 && (c->sm.homed & cfgd) == cfgd) ? FCP_STATE_IDLE : FCP_STATE_UNHOMED);
 }
 
-uint32_t machine_limit_inputs(const struct fw_core *c)
-{
-    uint32_t m = 0;
-    for (unsigned a = 0; a < c->hal->axis_count; a++) {
-        if ((c->cfg.configured & (1u << a)) && (c->cfg.axis[a].flags & FCP_AXIS_FLAG_LIMITS_FITTED)) {
-            m |= HAL_IN_LIMIT_MIN(a) | HAL_IN_LIMIT_MAX(a);
-        }
-    }
-    return m & c->hal->inputs_present;
-}
-
-uint32_t machine_halt_inputs(const struct fw_core *c)
-{
-    return (machine_limit_inputs(c) | HAL_IN_ESTOP | HAL_IN_DRIVER_FAULT | HAL_IN_POWER_GOOD) & c->hal->inputs_present;
-}
-
 void machine_fault(struct fw_core *c, uint8_t code, uint8_t axis, int32_t detail, bool halt)
 {
     struct machine *sm = &c->sm;
@@ -114,10 +100,49 @@ void machine_fault(struct fw_core *c, uint8_t code, uint8_t axis, int32_t detail
     sm->fault_detail = detail;
     sm->homed = 0;
     ev_fault(c, code, axis, detail);
-    homing_abort(c, false);
+    homing_abort(c);
     machine_set_state(c, FCP_STATE_FAULT);
     motion_abort(c);
     machine_outputs_safe(c, false);
+}
+
+void machine_report(struct fw_core *c, struct fw_report r)
+{
+    if (r.kind == FW_REPORT_SETTLE) {
+        machine_settle_state(c);
+    } else if (r.kind == FW_REPORT_FAULT) {
+        machine_fault(c, r.fault, r.axis, r.detail, r.halt);
+    }
+}
+
+fcp_err_t machine_home(struct fw_core *c, uint8_t mask, fcp_diag_t *diag)
+{
+    fcp_err_t e = homing_start(c, mask, diag);
+    if (e == FCP_ERR_OK) {
+        machine_set_state(c, FCP_STATE_HOMING);
+        machine_report(c, homing_begin(c));
+    }
+    return e;
+}
+
+fcp_err_t machine_move(struct fw_core *c, const fcp_move_msg_t *m, fcp_move_queued_msg_t *rsp, fcp_diag_t *diag)
+{
+    bool start;
+    fcp_err_t e = motion_submit(c, m, rsp, diag, &start);
+    if (e == FCP_ERR_OK && start) {
+        machine_set_state(c, FCP_STATE_MOVING);
+        machine_report(c, motion_start(c, m));
+    }
+    return e;
+}
+
+void machine_stop(struct fw_core *c)
+{
+    if (homing_active(c)) {
+        homing_abort(c);
+        machine_set_state(c, FCP_STATE_UNHOMED);
+    }
+    motion_stop(c);
 }
 
 void machine_estop(struct fw_core *c, bool from_input)
@@ -134,7 +159,7 @@ void machine_estop(struct fw_core *c, bool from_input)
         ev_fault(c, FCP_FAULT_ESTOP_INPUT, FCP_NONE_U8, 0);
     }
     sm->homed = 0;
-    homing_abort(c, false);
+    homing_abort(c);
     machine_set_state(c, FCP_STATE_ESTOP);
     motion_abort(c);
     machine_outputs_safe(c, true);
@@ -150,7 +175,7 @@ uint32_t machine_fault_cause(const struct fw_core *c, uint8_t fault)
         cause |= d & HAL_IN_INTERLOCK;
     }
     if (fault == FCP_FAULT_LIMIT) {
-        cause |= d & machine_limit_inputs(c);
+        cause |= d & inputs_limit_mask(c);
     }
     return cause;
 }
@@ -208,4 +233,55 @@ bool machine_poll(struct fw_core *c)
         return true; /* only a simulator's reset returns: the caller boots the core again */
     }
     return false;
+}
+
+/* LIMIT_HIT and FAULT LIMIT for the lowest pressed fitted switch in `bits`. */
+static void limit_fault(struct fw_core *c, uint32_t bits, uint64_t time_us)
+{
+    unsigned b = 0;
+    while (!(bits & (1u << b))) {
+        b++;
+    }
+    uint8_t axis = (uint8_t)(b / 2u), side = (uint8_t)(b & 1u);
+    ev_limit_hit(c, axis, side, c->st.pos[axis], time_us);
+    machine_fault(c, FCP_FAULT_LIMIT, axis, side, true);
+}
+
+void machine_on_halt(struct fw_core *c, uint32_t bits, uint64_t time_us)
+{
+    if (bits & HAL_IN_ESTOP) {
+        machine_estop(c, true);
+    } else if (bits & HAL_IN_POWER_GOOD) {
+        machine_fault(c, FCP_FAULT_POWER, FCP_NONE_U8, 0, true);
+    } else if (bits & HAL_IN_DRIVER_FAULT) {
+        machine_fault(c, FCP_FAULT_DRIVER, FCP_NONE_U8, 0, true);
+    } else if (bits & HAL_IN_LIMITS_ALL) {
+        limit_fault(c, bits & HAL_IN_LIMITS_ALL, time_us);
+    }
+}
+
+void machine_poll_inputs(struct fw_core *c)
+{
+    uint64_t now = inputs_poll(c);
+    uint32_t raw = inputs_asserted(c), d = inputs_debounced(c);
+    uint8_t state = c->sm.state;
+    if ((raw & HAL_IN_ESTOP) && state != FCP_STATE_ESTOP) {
+        machine_estop(c, true);
+        return;
+    }
+    if (d & (HAL_IN_POWER_GOOD | HAL_IN_DRIVER_FAULT)) {
+        machine_on_halt(c, d & (HAL_IN_POWER_GOOD | HAL_IN_DRIVER_FAULT), now);
+    }
+    if ((d & HAL_IN_INTERLOCK) && c->cfg.dev[FW_DK_INTERLOCK_REQUIRED] != 0) {
+        machine_fault(c, FCP_FAULT_INTERLOCK, FCP_NONE_U8, 0, false);
+    }
+    uint32_t limits = d & inputs_limit_mask(c);
+    if (state == FCP_STATE_HOMING) {
+        limits &= ~homing_switch(c);
+    }
+    bool watched = c->st.phase == STEPPER_MOTION; /* the interrupt checks limits itself while stepping */
+    if (limits != 0 && !watched &&
+        (state == FCP_STATE_IDLE || state == FCP_STATE_MOVING || state == FCP_STATE_HOMING)) {
+        limit_fault(c, limits, now);
+    }
 }

@@ -1,5 +1,7 @@
 /* motion.c — MOVE/TRIGGER execution: checks, bounded queue, backlash overshoot + approach, settle, trigger, STOP.
- * SPDX-License-Identifier: MIT */
+ * SPDX-License-Identifier: MIT
+ * Calls down only (stepper, profile, inputs, events): the end of the moves and an internal planning failure are
+ * returned to the machine as a struct fw_report; the device state is read (c->sm.state), written only there. */
 #include "fwcore/motion.h"
 
 #include <string.h>
@@ -48,7 +50,7 @@ void motion_job_defaults(struct fw_core *c)
 {
     struct stepper_job *job = &c->st.job;
     memset(job, 0, sizeof *job);
-    job->halt_mask = machine_halt_inputs(c);
+    job->halt_mask = inputs_halt_mask(c);
     job->overrun_ticks = 0x7FFFFFFFu;
     job->trig_level = c->cfg.dev[FW_DK_TRIGGER_ACTIVE_LOW] == 0;
     for (unsigned a = 0; a < HAL_MAX_AXES; a++) {
@@ -147,8 +149,10 @@ static int32_t overshoot_point(const struct fw_core *c, unsigned a, int32_t targ
     return (int32_t)(p < lo ? lo : (p > hi ? hi : p));
 }
 
+static struct fw_report finish_move(struct fw_core *c, uint8_t result);
+
 /* Plan and start the current stage of the running move. */
-static void begin_segment(struct fw_core *c)
+static struct fw_report begin_segment(struct fw_core *c)
 {
     struct motion *mo = &c->mo;
     struct stepper_job *job = &c->st.job;
@@ -169,8 +173,7 @@ static void begin_segment(struct fw_core *c)
         }
     }
     if (!motion_plan_line(c, mo->cur.axis_mask, to, v, acc)) {
-        machine_fault(c, FCP_FAULT_INTERNAL, FCP_NONE_U8, 0, true); /* checked at submit: cannot happen */
-        return;
+        return fw_report_fault(FCP_FAULT_INTERNAL, FCP_NONE_U8, 0, true); /* checked at submit: cannot happen */
     }
     if (mo->stage == MOTION_FINAL) {
         job->settle_ticks = stepper_us_to_ticks(c, settle_us);
@@ -182,13 +185,13 @@ static void begin_segment(struct fw_core *c)
     }
     mo->trig_count = job->trig_count;
     if (job->axis_mask == 0 && job->settle_ticks == 0 && job->trig_count == 0) {
-        motion_on_done(c, 0); /* nothing to wait for */
-        return;
+        return motion_on_done(c, 0); /* nothing to wait for */
     }
     stepper_start(c);
+    return fw_report_none();
 }
 
-static void start_move(struct fw_core *c, const fcp_move_msg_t *m)
+static struct fw_report start_move(struct fw_core *c, const fcp_move_msg_t *m)
 {
     struct motion *mo = &c->mo;
     mo->cur = *m;
@@ -208,11 +211,18 @@ static void start_move(struct fw_core *c, const fcp_move_msg_t *m)
         }
     }
     mo->stage = mo->approach_mask ? MOTION_OVERSHOOT : MOTION_FINAL;
-    begin_segment(c);
+    return begin_segment(c);
 }
 
-fcp_err_t motion_submit(struct fw_core *c, const fcp_move_msg_t *m, fcp_move_queued_msg_t *rsp, fcp_diag_t *diag)
+struct fw_report motion_start(struct fw_core *c, const fcp_move_msg_t *m)
 {
+    return start_move(c, m);
+}
+
+fcp_err_t motion_submit(struct fw_core *c, const fcp_move_msg_t *m, fcp_move_queued_msg_t *rsp, fcp_diag_t *diag,
+                        bool *start)
+{
+    *start = false;
     struct motion *mo = &c->mo;
     for (unsigned a = 0; a < HAL_MAX_AXES; a++) {
         if (!(m->axis_mask & (1u << a))) {
@@ -256,8 +266,7 @@ fcp_err_t motion_submit(struct fw_core *c, const fcp_move_msg_t *m, fcp_move_que
         mo->queue[(mo->q_head + mo->q_count) % MOTION_QUEUE] = *m;
         mo->q_count++;
     } else {
-        machine_set_state(c, FCP_STATE_MOVING);
-        start_move(c, m);
+        *start = true; /* the machine enters MOVING, then calls motion_start */
     }
     rsp->move_id = m->move_id;
     rsp->queue_depth = mo->q_count;
@@ -291,8 +300,8 @@ static void flush_queue(struct fw_core *c)
     c->mo.q_count = 0;
 }
 
-/* The running move is over: report it, then start the next queued one or go idle. */
-static void finish_move(struct fw_core *c, uint8_t result)
+/* The running move is over: report it, then start the next queued one or hand SETTLE to the machine. */
+static struct fw_report finish_move(struct fw_core *c, uint8_t result)
 {
     struct motion *mo = &c->mo;
     mo->stage = MOTION_NONE;
@@ -306,7 +315,7 @@ static void finish_move(struct fw_core *c, uint8_t result)
     ev_move_done(c, mo->cur.move_id, result, motion_queue_depth(c), position_um);
     mo->stopping = false;
     if (c->sm.state != FCP_STATE_MOVING) {
-        return; /* a fault or e-stop took over */
+        return fw_report_none(); /* a fault or e-stop took over */
     }
     if (mo->q_count != 0) {
         fcp_move_msg_t next = mo->queue[mo->q_head];
@@ -315,13 +324,12 @@ static void finish_move(struct fw_core *c, uint8_t result)
         if (mo->q_count == (uint8_t)c->cfg.dev[FW_DK_QUEUE_LOW_MARK]) {
             ev_queue_low(c, motion_queue_depth(c), motion_queue_free(c));
         }
-        start_move(c, &next);
-        return;
+        return start_move(c, &next);
     }
-    machine_settle_state(c);
+    return fw_report_settle();
 }
 
-void motion_on_done(struct fw_core *c, uint16_t flags)
+struct fw_report motion_on_done(struct fw_core *c, uint16_t flags)
 {
     struct motion *mo = &c->mo;
     bool cut = mo->stopping || (flags & STEPPER_DONE_STOPPED);
@@ -331,19 +339,17 @@ void motion_on_done(struct fw_core *c, uint16_t flags)
         break;
     case MOTION_OVERSHOOT:
         if (cut) {
-            finish_move(c, c->sm.state == FCP_STATE_MOVING ? FCP_MOVE_STOPPED : FCP_MOVE_ABORTED);
-        } else {
-            mo->stage = MOTION_FINAL;
-            begin_segment(c);
+            return finish_move(c, c->sm.state == FCP_STATE_MOVING ? FCP_MOVE_STOPPED : FCP_MOVE_ABORTED);
         }
-        break;
+        mo->stage = MOTION_FINAL;
+        return begin_segment(c);
     case MOTION_FINAL:
-        finish_move(c,
-                    !cut ? FCP_MOVE_REACHED : (c->sm.state == FCP_STATE_MOVING ? FCP_MOVE_STOPPED : FCP_MOVE_ABORTED));
-        break;
+        return finish_move(c, !cut ? FCP_MOVE_REACHED
+                                   : (c->sm.state == FCP_STATE_MOVING ? FCP_MOVE_STOPPED : FCP_MOVE_ABORTED));
     default:
         break; /* a job of the homing sequence, or a notice from a job already aborted */
     }
+    return fw_report_none();
 }
 
 void motion_stop(struct fw_core *c)
@@ -374,5 +380,5 @@ void motion_abort(struct fw_core *c)
         mo->stage = MOTION_NONE;
         return;
     }
-    finish_move(c, FCP_MOVE_ABORTED);
+    (void)finish_move(c, FCP_MOVE_ABORTED); /* the state is FAULT or ESTOP already: nothing to report */
 }

@@ -26,6 +26,7 @@
 #include <stdint.h>
 
 #include "fcproto/codes.h"
+#include "fwcore/report.h"
 
 #define HOMING_MIN_BACKOFF_UM 500u  /**< back-off used when home_backoff_um is smaller */
 #define HOMING_MARGIN_UM      1000u /**< extra search distance of the slow approach beyond 2 b */
@@ -69,19 +70,22 @@ struct fw_core;
 
 /** Reset to idle. */
 void homing_init(struct fw_core *c);
-/** HOME request for `mask` (checked: configured axes); enters HOMING. Errors: AXIS_UNCONFIGURED, BUSY. */
+/** HOME request for `mask`: check it (configured axes, nothing moving) and arm the sequence; the machine then
+ *  enters HOMING and calls homing_begin. Errors: AXIS_UNCONFIGURED, BUSY. */
 fcp_err_t homing_start(struct fw_core *c, uint8_t mask, fcp_diag_t *diag);
+/** Start the armed sequence (first axis). Reports SETTLE if it is over at once (no axis with limit switches). */
+struct fw_report homing_begin(struct fw_core *c);
 /** True while a homing sequence runs. */
 bool homing_active(const struct fw_core *c);
-/** Stepper job finished. */
-void homing_on_done(struct fw_core *c, uint16_t flags);
+/** Stepper job finished. Reports the sequence's failure (HOMED result 1 is already sent) or its end. */
+struct fw_report homing_on_done(struct fw_core *c, uint16_t flags);
 /** The homing switch was seen pressed at position `pos`. */
 void homing_on_touch(struct fw_core *c, int32_t pos);
 /** The home switch input of the axis being homed (0 when not homing). */
 uint32_t homing_switch(const struct fw_core *c);
-/** Debounce waits. */
-void homing_poll(struct fw_core *c);
-/** STOP (`to_unhomed`: leave HOMING for UNHOMED) or fault/e-stop (state already changed): end the sequence. */
-void homing_abort(struct fw_core *c, bool to_unhomed);
+/** Debounce waits, and what follows them. Reports as homing_on_done. */
+struct fw_report homing_poll(struct fw_core *c);
+/** STOP (the caller then leaves HOMING for UNHOMED) or fault/e-stop (state already changed): end the sequence. */
+void homing_abort(struct fw_core *c);
 
 #endif /* FWCORE_HOMING_H */

@@ -1,16 +1,13 @@
-/* inputs.h — input levels to meanings (asserted = pressed / open / fault), debouncing, and the main loop's
- * reactions to the safety inputs while no motion interrupt samples them.
+/* inputs.h — input levels to meanings (asserted = pressed / open / fault), debouncing, and which inputs are limits
+ * and which halt stepping.
  * SPDX-License-Identifier: MIT
  *
  * "Asserted" per input: limit switch pressed (polarity from config LIMIT_ACTIVE_LOW), e-stop pressed, interlock
  * OPEN, aux input active, driver fault, motor power LOST (fixed polarities of hal.h). Absent inputs are never
  * asserted. A bit's debounced value follows its raw value once that has been stable for INPUTS_DEBOUNCE_US.
- * Reactions in inputs_poll (main loop): e-stop pressed -> ESTOP at once (raw, not debounced: the safe side);
- * driver fault / power lost (debounced) -> FAULT, halt; interlock open with INTERLOCK_REQUIRED (debounced) ->
- * FAULT, decelerate; a fitted limit switch pressed (debounced) in IDLE or MOVING while the step interrupt is not
- * sampling (between moves, settling) -> LIMIT_HIT + FAULT LIMIT. During stepping the interrupt samples every step
- * and halts at once on any halt input (stepper.h). Main loop only; the polarity is also copied to stepper.in_xor
- * (one aligned word, read by the interrupt), changed only by CONFIG_WRITE of LIMIT_ACTIVE_LOW.
+ * What the main loop does about them is the machine's (machine_poll_inputs, machine.h); this module calls
+ * nothing above it. Main loop only; the polarity is also copied to stepper.in_xor (one aligned word, read by the
+ * interrupt), changed only by CONFIG_WRITE of LIMIT_ACTIVE_LOW.
  */
 #ifndef FWCORE_INPUTS_H
 #define FWCORE_INPUTS_H
@@ -34,8 +31,8 @@ struct fw_core;
 void inputs_init(struct fw_core *c);
 /** Recompute the level->asserted polarity after LIMIT_ACTIVE_LOW changed. */
 void inputs_update_polarity(struct fw_core *c);
-/** Sample, debounce, react (see the file comment). */
-void inputs_poll(struct fw_core *c);
+/** Sample and debounce. Returns the device time of the sample. */
+uint64_t inputs_poll(struct fw_core *c);
 /** Asserted bits now (raw, undebounced, from the last sample). */
 uint32_t inputs_asserted(const struct fw_core *c);
 /** Debounced asserted bits. */
@@ -44,7 +41,9 @@ uint32_t inputs_debounced(const struct fw_core *c);
 bool inputs_stable(const struct fw_core *c, uint32_t mask, uint32_t us);
 /** Sample the inputs now (raw asserted bits, does not update the debouncer). [ANY] */
 uint32_t inputs_sample(const struct fw_core *c);
-/** React to inputs that halted the step interrupt (NOTICE_HALT bits): e-stop, power, driver, then limits. */
-void inputs_on_halt(struct fw_core *c, uint32_t bits, uint64_t time_us);
+/** Mask of fitted limit-switch inputs (present, on configured axes with LIMITS_FITTED). */
+uint32_t inputs_limit_mask(const struct fw_core *c);
+/** Inputs that halt stepping at once during any motion: fitted limits, e-stop, driver fault, power loss. */
+uint32_t inputs_halt_mask(const struct fw_core *c);
 
 #endif /* FWCORE_INPUTS_H */

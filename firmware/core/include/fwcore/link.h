@@ -54,8 +54,9 @@ struct link {
 
 struct fw_core;
 
-/** Reset rings, decoder and server (init, and the server's handler/status callbacks). */
-void link_init(struct fw_core *c);
+/** Reset rings, decoder and server; the server executes requests with `handler` and `status` (dispatch.h's, which
+ *  fw_core_init passes in: the link calls nothing above it). */
+void link_init(struct fw_core *c, fcp_handler_fn handler, fcp_status_fn status);
 /** Decode and dispatch received frames, then hand queued bytes to hal link_tx. Returns true if a request decoded
  *  (even one refused): the host is alive, and the caller feeds the host watchdog (machine_host_alive). [MAIN] */
 bool link_poll(struct fw_core *c);

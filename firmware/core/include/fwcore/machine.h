@@ -23,6 +23,8 @@
 #include <stdint.h>
 
 #include "fcproto/codes.h"
+#include "fcproto/messages.h"
+#include "fwcore/report.h"
 
 /** What to do after the reboot request's ACK has left. */
 enum machine_reboot { MACHINE_REBOOT_NONE = 0, MACHINE_REBOOT_RESET = 1, MACHINE_REBOOT_BOOTLOADER = 2 };
@@ -71,9 +73,22 @@ void machine_host_alive(struct fw_core *c);
 bool machine_poll(struct fw_core *c);
 /** Asserted input bits (HAL_IN_*, raw or debounced) that keep fault `fault` from being cleared. */
 uint32_t machine_fault_cause(const struct fw_core *c, uint8_t fault);
-/** Mask of fitted limit-switch inputs (present, on configured axes with LIMITS_FITTED). */
-uint32_t machine_limit_inputs(const struct fw_core *c);
-/** Inputs that halt stepping at once during any motion: fitted limits, e-stop, driver fault, power loss. */
-uint32_t machine_halt_inputs(const struct fw_core *c);
+/** Act on what homing or motion reported: SETTLE -> machine_settle_state, FAULT -> machine_fault. */
+void machine_report(struct fw_core *c, struct fw_report r);
+/** HOME request: homing_start, then HOMING and the first axis. Errors as homing_start. */
+fcp_err_t machine_home(struct fw_core *c, uint8_t mask, fcp_diag_t *diag);
+/** MOVE request: motion_submit; when nothing ran, MOVING and the move starts. Errors as motion_submit. */
+fcp_err_t machine_move(struct fw_core *c, const fcp_move_msg_t *m, fcp_move_queued_msg_t *rsp, fcp_diag_t *diag);
+/** STOP: end homing (-> UNHOMED) and decelerate the running move (motion_stop). */
+void machine_stop(struct fw_core *c);
+/** Sample and debounce the inputs (inputs_poll), then react while no motion interrupt samples them: e-stop
+ *  pressed -> ESTOP at once (raw, not debounced: the safe side); driver fault / power lost (debounced) -> FAULT,
+ *  halt; interlock open with INTERLOCK_REQUIRED (debounced) -> FAULT, decelerate; a fitted limit switch pressed
+ *  (debounced) in IDLE, MOVING or HOMING (not the switch being homed) while the step interrupt is not sampling
+ *  (between moves, settling) -> LIMIT_HIT + FAULT LIMIT. During stepping the interrupt samples every step and
+ *  halts at once on any halt input (stepper.h). */
+void machine_poll_inputs(struct fw_core *c);
+/** React to inputs that halted the step interrupt (NOTICE_HALT bits): e-stop, power, driver, then limits. */
+void machine_on_halt(struct fw_core *c, uint32_t bits, uint64_t time_us);
 
 #endif /* FWCORE_MACHINE_H */

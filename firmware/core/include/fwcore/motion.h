@@ -23,6 +23,7 @@
 #include <stdint.h>
 
 #include "fcproto/messages.h"
+#include "fwcore/report.h"
 #include "hal.h"
 
 /** Motion queue slots (moves waiting behind the running one). */
@@ -52,12 +53,17 @@ struct fw_core;
 
 /** Empty queue, nothing running. */
 void motion_init(struct fw_core *c);
-/** MOVE request: check, start or queue. rsp = MOVE_QUEUED. Errors per PROTOCOL.md (diag names the field). */
-fcp_err_t motion_submit(struct fw_core *c, const fcp_move_msg_t *m, fcp_move_queued_msg_t *rsp, fcp_diag_t *diag);
+/** MOVE request: check, then queue it behind the running move, or set *start when nothing runs (the machine
+ *  then enters MOVING and calls motion_start with the same move). rsp = MOVE_QUEUED. Errors per PROTOCOL.md
+ *  (diag names the field). */
+fcp_err_t motion_submit(struct fw_core *c, const fcp_move_msg_t *m, fcp_move_queued_msg_t *rsp, fcp_diag_t *diag,
+                        bool *start);
+/** Start move `m` (accepted by motion_submit) now. Reports SETTLE if it is over at once, FAULT if unplannable. */
+struct fw_report motion_start(struct fw_core *c, const fcp_move_msg_t *m);
 /** TRIGGER request (no motion): start the pulses. Errors: NOT_SUPPORTED (no trigger output), BUSY. */
 fcp_err_t motion_trigger(struct fw_core *c, const fcp_trigger_msg_t *t);
-/** The stepper's job finished (notice flags). */
-void motion_on_done(struct fw_core *c, uint16_t flags);
+/** The stepper's job finished (notice flags). Reports SETTLE when the last move is over (MOVE_DONE sent). */
+struct fw_report motion_on_done(struct fw_core *c, uint16_t flags);
 /** STOP: empty the queue, decelerate the running move, then MOVE_DONE STOPPED for it. */
 void motion_stop(struct fw_core *c);
 /** Fault or e-stop (stepping already halted or decelerating): empty the queue, MOVE_DONE ABORTED for the running
