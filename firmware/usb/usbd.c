@@ -81,59 +81,6 @@ void usbd_on_bus_reset(struct usbd *dev)
     }
 }
 
-void usbd_control_stall(struct usbd *dev)
-{
-    dev->ep0 = USBD_EP0_STALLED;
-    dev->after_status = USBD_AFTER_NONE;
-    dev->dcd->ep_stall(dev->dcd_ctx, 0x00u, true);
-    dev->dcd->ep_stall(dev->dcd_ctx, DCD_EP_IN | 0x00u, true);
-}
-
-void usbd_control_ack(struct usbd *dev)
-{
-    dev->ep0 = USBD_EP0_STATUS_IN;
-    if (!dev->dcd->ep_xfer(dev->dcd_ctx, DCD_EP_IN | 0x00u, NULL, 0u)) {
-        usbd_control_stall(dev);
-    }
-}
-
-/* Sends the next data-stage packet (or the terminating zero-length one). */
-static void ep0_send_next(struct usbd *dev)
-{
-    uint16_t n = dev->ep0_left > FCP_USB_EP0_SIZE ? (uint16_t)FCP_USB_EP0_SIZE : dev->ep0_left;
-    if (n == 0u && !dev->ep0_zlp) {
-        /* Data stage done: expect the host's zero-length OUT status packet. */
-        dev->ep0 = USBD_EP0_STATUS_OUT;
-        if (!dev->dcd->ep_xfer(dev->dcd_ctx, 0x00u, dev->ep0_buf, sizeof dev->ep0_buf)) {
-            usbd_control_stall(dev);
-        }
-        return;
-    }
-    if (n == 0u) {
-        dev->ep0_zlp = false;
-    }
-    const uint8_t *p = dev->ep0_data;
-    dev->ep0_data += n;
-    dev->ep0_left = (uint16_t)(dev->ep0_left - n);
-    /* ep_xfer takes a non-const buffer for both directions; IN transfers only read it. */
-    if (!dev->dcd->ep_xfer(dev->dcd_ctx, DCD_EP_IN | 0x00u, (uint8_t *)(uintptr_t)p, n)) {
-        usbd_control_stall(dev);
-    }
-}
-
-void usbd_control_send(struct usbd *dev, const uint8_t *data, uint16_t len, uint16_t w_length)
-{
-    if (len > w_length) {
-        len = w_length;
-    }
-    dev->ep0 = USBD_EP0_DATA_IN;
-    dev->ep0_data = data;
-    dev->ep0_left = len;
-    /* A short reply whose last packet is full would leave the host waiting for more (USB 2.0 §5.5.3). */
-    dev->ep0_zlp = len < w_length && (len % FCP_USB_EP0_SIZE) == 0u;
-    ep0_send_next(dev);
-}
-
 static void send_small(struct usbd *dev, const uint8_t *bytes, uint16_t len, uint16_t w_length)
 {
     memcpy(dev->ep0_buf, bytes, len);
@@ -333,7 +280,7 @@ void usbd_on_xfer_done(struct usbd *dev, uint8_t ep_addr, uint16_t len)
     }
     if (ep_addr == (DCD_EP_IN | 0x00u)) {
         if (dev->ep0 == USBD_EP0_DATA_IN) {
-            ep0_send_next(dev);
+            usbd_control_send_next(dev);
         } else if (dev->ep0 == USBD_EP0_STATUS_IN) {
             enum usbd_after_status after = dev->after_status;
             dev->ep0 = USBD_EP0_IDLE;

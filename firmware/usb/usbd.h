@@ -86,7 +86,7 @@ void usbd_on_setup(struct usbd *dev, const uint8_t setup[8]);
 /* A transfer started with dcd_ep_xfer() completed with len bytes. */
 void usbd_on_xfer_done(struct usbd *dev, uint8_t ep_addr, uint16_t len);
 
-/* ---- for the class handlers ---- */
+/* ---- EP0 stages, for the core and the class handlers (usbd_control.c) ---- */
 /* Starts the data stage of a device-to-host control request: min(len, w_length) bytes from data, ending
    with a zero-length packet when that is shorter than w_length and a multiple of the packet size. */
 void usbd_control_send(struct usbd *dev, const uint8_t *data, uint16_t len, uint16_t w_length);
@@ -94,6 +94,8 @@ void usbd_control_send(struct usbd *dev, const uint8_t *data, uint16_t len, uint
 void usbd_control_ack(struct usbd *dev);
 /* Refuses the current request (STALL on both EP0 directions). */
 void usbd_control_stall(struct usbd *dev);
+/* Sends the next data-stage packet (or the terminating zero-length one) after the previous one went. */
+void usbd_control_send_next(struct usbd *dev);
 
 /* ---- DFU run-time interface (usbd_dfu.c) ---- */
 /* Handles a class request addressed to the DFU interface; answers or stalls it. */

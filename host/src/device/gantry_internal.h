@@ -86,7 +86,7 @@ int gantry_setup_session(fc_gantry *g, fcp_status_rsp_msg_t *status);
 /* Apply a state reported by a response submitted at `epoch` (ignored if an event changed it since); mu held. */
 void gantry_note_state(fc_gantry *g, uint8_t state, uint32_t epoch);
 
-/* Deliver an event to the queue and (if set) the callback. */
+/* Deliver an event to the queue and (if set) the callback (gantry_emit.c, a leaf). */
 void gantry_emit(fc_gantry *g, const fc_gantry_event *ev);
 
 /* The I/O thread's body (gantry_io.c). */

@@ -30,17 +30,6 @@ static uint32_t link_margin_us(const fc_gantry_options *o)
     return env && *env && !*end && ms >= 0 && ms <= 60000 ? (uint32_t)ms * 1000u : FCP_LINK_MARGIN_US;
 }
 
-void gantry_emit(fc_gantry *g, const fc_gantry_event *ev)
-{
-    fc_evq_push(&g->q, ev);
-    pthread_mutex_lock(&g->mu);
-    int has_cb = g->cb != NULL;
-    pthread_mutex_unlock(&g->mu);
-    if (has_cb) {
-        fc_evq_push(&g->cbq, ev);
-    }
-}
-
 int gantry_setup_session(fc_gantry *g, fcp_status_rsp_msg_t *status)
 {
     fcp_msg_t req, rsp;
