@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: MIT
 # Style checks: ruff (lint + import order) on all Python, mypy --strict on the filtercam package (both configured in
 # pyproject.toml), and clang-format (.clang-format) on the C/C++ files that scripts/clang-format.files selects.
+# Also scripts/circles.py (standard library only): no circle between the C files of one folder.
 #   bash scripts/style.sh             check; non-zero exit on any finding
 #   bash scripts/style.sh --apply-c   reformat every tracked C/C++ file once and select them all for the check
 # Needs the lint extra: .venv/bin/pip install -e '.[lint]' (or pip install ruff mypy clang-format).
@@ -27,4 +28,5 @@ echo "mypy";         "$bin/mypy" || status=1
 files=$(selected_c)
 echo "clang-format ($(echo "$files" | grep -c . || true) files selected by $list)"
 [ -z "$files" ] || echo "$files" | xargs "$bin/clang-format" --dry-run --Werror || status=1
+echo "circles";      python3 scripts/circles.py || status=1
 exit $status
