@@ -17,6 +17,7 @@
 #include <string>
 
 #include "bindings.hpp"
+#include "record.hpp"
 
 extern "C" {
 #include "filtercam/camera.h"
@@ -92,51 +93,46 @@ const char *layout_name(fc_pixel_layout l)
 
 nb::dict format_dict(const fc_camera_format &f)
 {
-    nb::dict d;
-    d["fourcc"] = f.fourcc;
-    d["name"] = fourcc_name(f.fourcc);
-    d["layout"] = layout_name(f.layout);
-    d["packing"] = f.packing == FC_PACKING_MIPI ? "mipi" : f.packing == FC_PACKING_FLOAT ? "float" : "none";
-    d["bits"] = f.bits;
-    d["width"] = nb::make_tuple(f.width_min, f.width_max, f.width_step);
-    d["height"] = nb::make_tuple(f.height_min, f.height_max, f.height_step);
-    return d;
+    const char *packing = f.packing == FC_PACKING_MIPI ? "mipi" : f.packing == FC_PACKING_FLOAT ? "float" : "none";
+    return fc_bind::record({{"fourcc", f.fourcc},
+                            {"name", fourcc_name(f.fourcc)},
+                            {"layout", layout_name(f.layout)},
+                            {"packing", packing},
+                            {"bits", f.bits},
+                            {"width", nb::make_tuple(f.width_min, f.width_max, f.width_step)},
+                            {"height", nb::make_tuple(f.height_min, f.height_max, f.height_step)}});
 }
 
 nb::dict desc_dict(const fc_camera_desc &c)
 {
-    nb::dict d;
-    d["uri"] = std::string(c.uri);
-    d["name"] = std::string(c.name);
-    d["driver"] = std::string(c.driver);
-    d["bus"] = std::string(c.bus);
-    d["backend"] = fc_camera_backend_name(c.backend);
-    return d;
+    return fc_bind::record({{"uri", std::string(c.uri)},
+                            {"name", std::string(c.name)},
+                            {"driver", std::string(c.driver)},
+                            {"bus", std::string(c.bus)},
+                            {"backend", fc_camera_backend_name(c.backend)}});
 }
 
 nb::dict info_dict(const fc_camera_frame &f)
 {
     const fc_camera_frame_info &i = f.info;
-    nb::dict d;
-    d["sequence"] = i.sequence;
-    d["dropped_before"] = i.dropped_before;
-    d["late"] = i.late != 0;
-    d["error"] = i.error != 0;
-    d["timestamp_ns"] = i.timestamp_ns;
-    d["timestamp_eof"] = i.timestamp_eof != 0;
-    d["controller_us"] = i.controller_time_valid ? nb::object(nb::int_(i.controller_us)) : nb::none();
-    d["controller_bound_us"] = i.controller_time_valid ? nb::object(nb::float_(i.controller_bound_us)) : nb::none();
-    d["exposure_us"] = i.exposure_known ? nb::object(nb::float_(i.exposure_us)) : nb::none(); // no exposure control
-    d["gain"] = i.gain;
-    d["gain_raw"] = i.gain_raw;
-    d["black_level"] = i.black_level;
-    d["bits"] = i.bits;
-    d["white_level"] = i.white_level;
-    d["trigger_index"] = i.trigger_index >= 0 ? nb::object(nb::int_(i.trigger_index)) : nb::none();
-    d["head_mm"] = nb::make_tuple(i.head_mm[0], i.head_mm[1], i.head_mm[2], i.head_mm[3]);
-    d["format"] = fourcc_name(f.format.fourcc);
-    d["zero_copy"] = f.zero_copy != 0;
-    return d;
+    return fc_bind::record({{"sequence", i.sequence},
+                            {"dropped_before", i.dropped_before},
+                            {"late", i.late != 0},
+                            {"error", i.error != 0},
+                            {"timestamp_ns", i.timestamp_ns},
+                            {"timestamp_eof", i.timestamp_eof != 0},
+                            {"controller_us", fc_bind::known(i.controller_time_valid, i.controller_us)},
+                            {"controller_bound_us", fc_bind::known(i.controller_time_valid, i.controller_bound_us)},
+                            {"exposure_us", fc_bind::known(i.exposure_known, i.exposure_us)}, // no exposure control
+                            {"gain", i.gain},
+                            {"gain_raw", i.gain_raw},
+                            {"black_level", i.black_level},
+                            {"bits", i.bits},
+                            {"white_level", i.white_level},
+                            {"trigger_index", fc_bind::known(i.trigger_index >= 0, i.trigger_index)},
+                            {"head_mm", nb::make_tuple(i.head_mm[0], i.head_mm[1], i.head_mm[2], i.head_mm[3])},
+                            {"format", fourcc_name(f.format.fourcc)},
+                            {"zero_copy", f.zero_copy != 0}});
 }
 
 // The camera; outlives the Python handle while frames are still out (they hold a reference).
@@ -233,18 +229,17 @@ class CameraHandle
     {
         fc_camera_ranges r;
         check(fc_camera_ranges_get(get(), &r));
-        nb::dict d;
-        d["exposure_us"] = nb::make_tuple(r.exposure_min_us, r.exposure_max_us, r.exposure_step_us);
-        d["gain"] = nb::make_tuple(r.gain_min, r.gain_max);
         nb::list modes;
         for (int m = FC_TRIGGER_FREE_RUN; m <= FC_TRIGGER_PULSE_WIDTH; m++) {
             if (r.trigger_modes & FC_TRIGGER_BIT(m)) {
                 modes.append(fc_trigger_mode_name(static_cast<fc_trigger_mode>(m)));
             }
         }
-        d["trigger_modes"] = modes;
-        d["max_buffers"] = r.max_buffers;
-        return d;
+        return fc_bind::record(
+            {{"exposure_us", nb::make_tuple(r.exposure_min_us, r.exposure_max_us, r.exposure_step_us)},
+             {"gain", nb::make_tuple(r.gain_min, r.gain_max)},
+             {"trigger_modes", modes},
+             {"max_buffers", r.max_buffers}});
     }
 
     nb::dict configure(uint32_t fourcc, uint32_t width, uint32_t height, uint32_t buffers, const std::string &trigger,
@@ -270,16 +265,14 @@ class CameraHandle
             rc = fc_camera_configure(cam, &cfg, &got);
         }
         check(rc);
-        nb::dict d;
-        d["format"] = fourcc_name(got.fourcc);
-        d["fourcc"] = got.fourcc;
-        d["width"] = got.width;
-        d["height"] = got.height;
-        d["buffers"] = got.buffers;
-        d["trigger"] = fc_trigger_mode_name(got.trigger);
-        d["exposure_us"] = std::isnan(got.exposure_us) ? nb::none() : nb::object(nb::float_(got.exposure_us));
-        d["gain"] = got.gain;
-        return d;
+        return fc_bind::record({{"format", fourcc_name(got.fourcc)},
+                                {"fourcc", got.fourcc},
+                                {"width", got.width},
+                                {"height", got.height},
+                                {"buffers", got.buffers},
+                                {"trigger", fc_trigger_mode_name(got.trigger)},
+                                {"exposure_us", fc_bind::known(!std::isnan(got.exposure_us), got.exposure_us)},
+                                {"gain", got.gain}});
     }
 
     // Wait for a frame in slices, so that Ctrl-C is seen; returns (array, info) or None on timeout.
@@ -339,13 +332,11 @@ class CameraHandle
     {
         fc_camera_stats s;
         check(fc_camera_stats_get(get(), &s));
-        nb::dict d;
-        d["delivered"] = s.delivered;
-        d["dropped"] = s.dropped;
-        d["late"] = s.late;
-        d["errors"] = s.errors;
-        d["requeued"] = s.requeued;
-        return d;
+        return fc_bind::record({{"delivered", s.delivered},
+                                {"dropped", s.dropped},
+                                {"late", s.late},
+                                {"errors", s.errors},
+                                {"requeued", s.requeued}});
     }
 
     // The simulator's noise-free irradiance of the last frame (a copy), or None for other cameras.

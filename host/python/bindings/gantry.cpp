@@ -9,6 +9,7 @@
 #include <string>
 
 #include "bindings.hpp"
+#include "record.hpp"
 #include "result.hpp"
 
 extern "C" {
@@ -239,17 +240,15 @@ const char *kind_name(int kind)
 
 nb::dict event_to_dict(const fc_gantry_event &ev)
 {
-    nb::dict d;
-    d["kind"] = kind_name(ev.kind);
-    d["message"] =
-        ev.kind == FC_EVENT_DEVICE || ev.kind == FC_EVENT_RECONNECTED ? nb::object(msg_to_dict(ev.msg)) : nb::none();
-    d["received_us"] = ev.received_us;
-    d["device_us"] = ev.has_time ? nb::object(nb::int_(ev.device_us)) : nb::none();
-    d["host_us"] = ev.time_mapped ? nb::object(nb::int_(ev.host_us)) : nb::none();
-    d["host_bound_us"] = ev.time_mapped ? nb::object(nb::float_(ev.host_bound_us)) : nb::none();
-    d["lost"] = ev.lost;
-    d["rc"] = ev.rc;
-    return d;
+    bool has_message = ev.kind == FC_EVENT_DEVICE || ev.kind == FC_EVENT_RECONNECTED;
+    return fc_bind::record({{"kind", kind_name(ev.kind)},
+                            {"message", has_message ? nb::object(msg_to_dict(ev.msg)) : nb::none()},
+                            {"received_us", ev.received_us},
+                            {"device_us", fc_bind::known(ev.has_time, ev.device_us)},
+                            {"host_us", fc_bind::known(ev.time_mapped, ev.host_us)},
+                            {"host_bound_us", fc_bind::known(ev.time_mapped, ev.host_bound_us)},
+                            {"lost", ev.lost},
+                            {"rc", ev.rc}});
 }
 
 // One session; the Python class filtercam.Gantry wraps it.
@@ -436,35 +435,31 @@ class GantryHandle
     nb::dict clock()
     {
         fc_clock_estimate e = fc_gantry_clock(get());
-        nb::dict d;
-        d["valid"] = e.valid != 0;
-        d["samples_used"] = e.samples_used;
-        d["dev_ref_us"] = e.dev_ref_us;
-        d["host_ref_us"] = e.host_ref_us;
-        d["rate"] = e.rate;
-        d["best_rtt_us"] = e.best_rtt_us;
-        d["residual_us"] = e.residual_us;
-        d["bound_us"] = e.bound_us;
-        return d;
+        return fc_bind::record({{"valid", e.valid != 0},
+                                {"samples_used", e.samples_used},
+                                {"dev_ref_us", e.dev_ref_us},
+                                {"host_ref_us", e.host_ref_us},
+                                {"rate", e.rate},
+                                {"best_rtt_us", e.best_rtt_us},
+                                {"residual_us", e.residual_us},
+                                {"bound_us", e.bound_us}});
     }
 
     nb::dict stats()
     {
         fc_gantry_stats s;
         fc_gantry_get_stats(get(), &s);
-        nb::dict d;
-        d["requests"] = s.requests;
-        d["retransmissions"] = s.retransmissions;
-        d["timeouts"] = s.timeouts;
-        d["responses_dup"] = s.responses_dup;
-        d["frames_bad"] = s.frames_bad;
-        d["events"] = s.events;
-        d["events_lost"] = s.events_lost;
-        d["events_dropped"] = s.events_dropped;
-        d["disconnects"] = s.disconnects;
-        d["reconnects"] = s.reconnects;
-        d["heartbeats"] = s.heartbeats;
-        return d;
+        return fc_bind::record({{"requests", s.requests},
+                                {"retransmissions", s.retransmissions},
+                                {"timeouts", s.timeouts},
+                                {"responses_dup", s.responses_dup},
+                                {"frames_bad", s.frames_bad},
+                                {"events", s.events},
+                                {"events_lost", s.events_lost},
+                                {"events_dropped", s.events_dropped},
+                                {"disconnects", s.disconnects},
+                                {"reconnects", s.reconnects},
+                                {"heartbeats", s.heartbeats}});
     }
 
   private:
