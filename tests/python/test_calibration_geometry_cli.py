@@ -14,6 +14,7 @@ from click.testing import CliRunner
 
 pytest.importorskip("filtercam._core")
 
+from calib_support import write_dataset  # noqa: E402
 from scan_support import cli, plan_text  # noqa: E402
 
 from filtercam import exr  # noqa: E402
@@ -32,7 +33,6 @@ from filtercam.optics.geometry_fit import (  # noqa: E402
 from filtercam.optics.imperfect import Film, Gantry  # noqa: E402
 from filtercam.optics.reconstruct import ScanGeometry, reconstruct  # noqa: E402
 from filtercam.scan import dataset, lightfield  # noqa: E402
-from filtercam.scan.journal import Journal  # noqa: E402
 from filtercam.scan.plan import parse  # noqa: E402
 from filtercam.scan.sequencer import STEPS_PER_MM, Sequencer  # noqa: E402
 
@@ -55,28 +55,7 @@ def _film_file(tmp_path: Path) -> tuple[Film, Path]:
 
 
 def _write_dataset(folder: Path, images: np.ndarray, variance: np.ndarray) -> None:
-    """A one-pass data set (sign 1, weight h²: the combined image is the pass's image) of a nx × ny pinhole scan."""
-    nx, ny, rows, cols = images.shape
-    (folder / "positions" / "open").mkdir(parents=True)
-    positions = [{"key": f"open/m{m:03d}_n{n:03d}", "pass": "open", "m": m, "n": n, "x_mm": m * H, "y_mm": n * H,
-                  "file": dataset.position_file(f"open/m{m:03d}_n{n:03d}")} for m in range(nx) for n in range(ny)]
-    dataset.write_manifest(folder, {
-        "format": dataset.FORMAT, "plan": "", "plan_sha256": "0" * 64,
-        "geometry": {"h_mm": H, "d_mm": D, "nx": nx, "ny": ny, "x0_mm": 0.0, "y0_mm": 0.0, "pitch_x_mm": PITCH,
-                     "pitch_y_mm": PITCH},
-        "sensor": {"width_px": cols, "height_px": rows, "pitch_x_um": PITCH * 1e3, "pitch_y_um": PITCH * 1e3},
-        "passes": [{"name": "open", "sign": 1, "weight": H**2, "film_scale": 1.0}],
-        "positions": positions, "calibration": {"id": "sim-ideal-v1", "steps": []}})
-    with Journal(folder / dataset.JOURNAL) as journal:
-        journal.append("start", plan_sha256="0" * 64, software="test")
-        for p in positions:
-            path = folder / p["file"]
-            exr.write(path, [("E", "float", images[p["m"], p["n"]].astype(np.float32)),
-                             ("var", "float", variance[p["m"], p["n"]].astype(np.float32))],
-                      [("filtercam:index", "v2i", (p["m"], p["n"])), ("filtercam:pass", "string", "open")])
-            journal.append("position", key=p["key"], m=p["m"], n=p["n"], file=p["file"], **{"pass": "open"},
-                           sha256=dataset.sha256_file(path))
-        journal.append("complete")
+    write_dataset(folder, images, variance, h=H, d=D, pitch=PITCH)
 
 
 def _scans(tmp_path: Path, film: Film, dz: tuple[float, ...]) -> list[str]:

@@ -80,6 +80,35 @@ def film_gram(film: Film, basis: BasisName) -> GramKernel:
     return gram_kernel(film.filter2d, film.pixel_mm, film.spacing_mm, basis)
 
 
+def rotated_gram(film: Film, rotation: float, basis: BasisName, *, subdivisions: int = 4,
+                 order: int = 3) -> GramKernel:
+    """The Gram kernel of `film` rotated by `rotation` (rad, counter-clockwise x → y) about its centre over the
+    sensor: A[l, k] = ∫∫ Φ̃′(u, v) Φ((Ru)_x − k) Φ((Ru)_y − l) du dv in the film's own frame
+    (docs/calibration.md §5.8). Gauss–Legendre of `order` points on subdivisions × subdivisions sub-cells of every
+    film pixel: Φ's knots cross the rotated pixels, so the rule is not exact (its error falls with the sub-cell
+    size); rotation 0 is gram_kernel (exact)."""
+    if rotation == 0.0:
+        return film_gram(film, basis)
+    f = np.asarray(film.filter2d, dtype=np.float64)
+    n, step = f.shape[0], film.pixel_mm / film.spacing_mm
+    nodes, weights = np.polynomial.legendre.leggauss(order)
+    sub = step / subdivisions
+    within = ((np.arange(subdivisions)[:, None] + 0.5 + 0.5 * nodes[None, :]) * sub).ravel() - 0.5 * step
+    u = ((np.arange(n) + 0.5 - 0.5 * n)[:, None] * step + within[None, :]).ravel()  # pixel i's points, in order
+    w = np.tile(np.tile(0.5 * sub * weights, subdivisions), n)
+    values = np.repeat(np.repeat(f, within.size, axis=0), within.size, axis=1) * np.outer(w, w)  # [v, u]
+    c, s = math.cos(rotation), math.sin(rotation)
+    x = c * u[None, :] - s * u[:, None]
+    y = s * u[None, :] + c * u[:, None]
+    phi = bases.basis(basis)
+    lo, hi = phi.support()
+    half = int(math.ceil(0.5 * n * step * (abs(c) + abs(s)) + max(-lo, hi) - 1e-12))
+    shifts = range(-half, half + 1)
+    px = np.stack([np.asarray(phi.eval((x - k).ravel())) for k in shifts])
+    py = np.stack([np.asarray(phi.eval((y - k).ravel())) for k in shifts])
+    return GramKernel((py * values.ravel()) @ px.T, half, basis)
+
+
 def pass_defects(passes: Sequence[MaskPass], measured: dict[str, FloatArray], pixel_mm: float, spacing_mm: float,
                  basis: BasisName) -> dict[str, float]:
     """Per mask pass: max over shifts of |σ_p w_p ∫∫(T̃_p − T_p)Φ_kΦ_l| — that pass's share of the defect."""
@@ -130,6 +159,8 @@ def _per_world_point(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKe
     for i0, i1, m0, m1 in _classes(cols + (nx - 1) * qx, cols, qx, nx):
         for j0, j1, n0, n1 in _classes(rows + (ny - 1) * qy, rows, qy, ny):
             heads = [(m, n) for m in range(m0, m1 + 1) for n in range(n0, n1 + 1)]
+            if not heads:  # a gap between sensors narrower than h: no image holds these world points
+                continue
             a = np.zeros((len(heads), len(heads)))
             for r, (m, n) in enumerate(heads):
                 for c, (mm, nn) in enumerate(heads):

@@ -115,14 +115,14 @@ def combined_images(folder: Path, manifest: dict[str, Any],
 
 def reconstruct_dataset_calibrated(folder: Path, mode: Mode, manifest: dict[str, Any],
                                    preview: MosaicPreview | None = None) -> LightField:
-    """The light field with the head calibration the manifest references (measured film: Gram system; measured
-    geometry: positions and pitch; docs/calibration.md). The Gram system couples neighbouring heads across the
-    whole scan, so this route holds the scan in memory once."""
+    """The light field with the head calibration the manifest references (measured film: Gram system, no variance;
+    measured geometry: d, pitch and positions; docs/calibration.md). The Gram system couples neighbouring heads
+    across the whole scan, so this route holds the scan in memory once."""
     from filtercam.optics.calibration_io import reconstruct_calibrated
 
     images, variance = combined_images(folder, manifest, preview)
     return reconstruct_calibrated(images, variance, geometry_of(manifest), manifest["calibration"]["head"],
-                                  manifest["filter"]["basis"], mode)
+                                  manifest["filter"], mode)
 
 
 def reconstruct_dataset_dask(folder: Path, mode: Mode, manifest: dict[str, Any], *, scheduler: str | None,

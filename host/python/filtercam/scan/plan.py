@@ -12,7 +12,9 @@
   camera      camera URI; "sim:" is the simulated camera of the in-process simulator
   calibration ["dark"] steps before the scan (none with the simulated camera, whose sensor is ideal)
   head_calibration  a geometry calibration file (`filtercam calibrate geometry`): moves corrected for the measured
-              gantry, referenced by id in the manifest, its d, pitch and filter offset used by `reconstruct`
+              gantry, referenced by id in the manifest, its d, pitch and filter offset used by `reconstruct`; or a
+              filter calibration (`filtercam calibrate filter`, which names the geometry file it was measured with):
+              its film also corrects the reconstruction (Gram system, docs/calibration.md §2)
   output      the data set folder
   origin_mm   [x, y] gantry coordinates of the grid centre
   travel_mm   [x, y] axis travel (every position, approach included, must lie inside [1, travel])
@@ -110,12 +112,20 @@ class ScanPlan:
 
     @functools.cached_property
     def head(self) -> tuple[HeadGeometry, str] | None:
-        """The measured head geometry and its calibration id (scan.head_calibration), or None."""
+        """The head geometry the moves are corrected for and the id of the head calibration (scan.head_calibration:
+        a geometry calibration, or a filter calibration with or without the geometry it refers to — without, the
+        nominal geometry), or None. A measured film of another filter than the plan's is refused."""
         if not self.scan.head_calibration:
             return None
-        from filtercam.optics.calibration_io import load_geometry
+        from filtercam.optics import geometry_fit
+        from filtercam.optics.calibration_io import load_head
 
-        return load_geometry(Path(self.scan.head_calibration))
+        path = Path(self.scan.head_calibration)
+        cal = load_head(path)
+        f = self.plan.filter
+        cal.check_filter(path, f.basis, f.dual_support, f.spacing_mm)
+        nominal = geometry_fit.HeadGeometry(f.distance_mm, self.plan.sensor.pitch_x_um * 1e-3)
+        return cal.geometry or nominal, cal.id
 
     def geometry(self) -> ScanGeometry:
         nx, ny = self.grid
