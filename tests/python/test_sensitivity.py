@@ -14,11 +14,15 @@ pytest.importorskip("filtercam._core")
 from click.testing import CliRunner  # noqa: E402
 
 from filtercam.cli.plan import plan  # noqa: E402
-from filtercam.optics.imperfect import Film, ImperfectHead, simulate_scan  # noqa: E402
+from filtercam.optics.imperfect import Film, ImperfectHead, PrintDefects, simulate_scan  # noqa: E402
 from filtercam.optics.reconstruct import reconstruct  # noqa: E402
 from filtercam.optics.sensitivity import (  # noqa: E402
+    COMBINED,
     ReferenceScene,
     Tolerances,
+    d_error,
+    film_error,
+    ideal_images,
     perturbed_film,
     predict,
     reference_scene,
@@ -49,7 +53,7 @@ def test_prediction_agrees_with_simulated_perturbed_heads() -> None:
     (designed film, designed d), against the ideal head's reconstruction. A film tolerance is rendered as the scan
     of the film difference (the images are linear in the film: the same difference, without cancellation)."""
     scene = _scene()
-    predicted = {p.parameter: p.relative_error for p in predict(scene, TOLERANCES)}
+    predicted = {p.parameter: p.relative_error for p in predict(scene, TOLERANCES) if p.parameter not in COMBINED}
     ideal = _lf(scene, _render(scene, ImperfectHead(scene.film)))
     assert TOLERANCES.d_mm is not None
     wrong_d = _lf(scene, _render(scene, ImperfectHead(scene.film, d=scene.geometry.d + TOLERANCES.d_mm)))
@@ -62,6 +66,33 @@ def test_prediction_agrees_with_simulated_perturbed_heads() -> None:
         print(f"{name}: predicted {value:.3e}, simulated {simulated[name]:.3e}, ratio {value / simulated[name]:.3f}")
     for name, value in predicted.items():
         assert 1.0 / FACTOR <= value / simulated[name] <= FACTOR, name
+
+
+@pytest.mark.integration
+def test_combined_prediction_agrees_with_a_head_perturbed_in_everything_at_once() -> None:
+    """All four tolerances at once, each at +its value (d, offset along +x, rotation, dot gain): the simulated head's
+    error against the first-order sum of the single fields (docs/calibration.md §7.5), which lies between the
+    quadrature figure's neighbourhood and the worst case that predict() reports."""
+    scene = _scene()
+    assert TOLERANCES.d_mm is not None and TOLERANCES.offset_mm is not None
+    assert TOLERANCES.rotation_rad is not None and TOLERANCES.transmission is not None
+    rows = {p.parameter: p.relative_error for p in predict(scene, TOLERANCES)}
+    images = ideal_images(scene)
+    films = (PrintDefects(shift_mm=(TOLERANCES.offset_mm, 0.0)), PrintDefects(rotation=TOLERANCES.rotation_rad),
+             PrintDefects(dot_gain=TOLERANCES.transmission))
+    single = [d_error(scene, TOLERANCES.d_mm)] + [film_error(scene, perturbed_film(scene, f), images) for f in films]
+    first_order = scene.relative(sum(single))
+    ideal = _lf(scene, _render(scene, ImperfectHead(scene.film)))
+    everything = PrintDefects(shift_mm=(TOLERANCES.offset_mm, 0.0), rotation=TOLERANCES.rotation_rad,
+                              dot_gain=TOLERANCES.transmission)
+    head = ImperfectHead(perturbed_film(scene, everything), d=scene.geometry.d + TOLERANCES.d_mm)
+    simulated = scene.relative(_lf(scene, _render(scene, head)) - ideal)
+    print(f"all tolerances at once: simulated {simulated:.3e}, first-order sum {first_order:.3e} (ratio "
+          f"{first_order / simulated:.3f}); predicted independent {rows['combined indep.']:.3e}, worst case "
+          f"{rows['combined worst']:.3e}")
+    assert 1.0 / FACTOR <= first_order / simulated <= FACTOR
+    assert simulated <= FACTOR * rows["combined worst"]
+    assert rows["combined indep."] <= rows["combined worst"]
 
 
 def test_film_gram_defects_have_the_derived_moments() -> None:
@@ -107,7 +138,8 @@ def test_plan_prints_the_sensitivity_and_is_unchanged_without_tolerances() -> No
     got = json.loads(runner.invoke(plan, [*PLAN, *tol, "--json"]).output)["sensitivity"]
     expected = {p.parameter: p.relative_error for p in predict(_scene(), TOLERANCES)}
     assert {r["parameter"]: r["relative_error"] for r in got} == pytest.approx(expected, rel=1e-9)
-    dominant = max(expected, key=lambda name: expected[name])
+    dominant = max((name for name in expected if name not in COMBINED), key=lambda name: expected[name])
+    assert [line.split()[0] for line in extra[6:8]] == ["combined", "combined"]
     assert extra[-1] == f"  dominant: {dominant}"
     only_d = json.loads(runner.invoke(plan, [*PLAN, "--tol-d", "0.1", "--json"]).output)["sensitivity"]
     assert [r["parameter"] for r in only_d] == ["distance d"]

@@ -94,10 +94,12 @@ def human_report(plan: Plan, res: PlanResult) -> list[str]:
 
 def sensitivity_report(rows: list[Prediction]) -> list[str]:
     """The tolerance table: tolerance given → predicted relative light-field error, and which one dominates."""
+    from filtercam.optics.sensitivity import COMBINED
+
     lines = ["tolerances    predicted light-field error on the reference scene (docs/calibration.md §7):"]
     for r in rows:
         lines.append(f"  {r.parameter:<16} {r.tolerance:>8g} {r.unit:<4} -> {100 * r.relative_error:.3g}%")
-    worst = max(rows, key=lambda r: r.relative_error)
+    worst = max((r for r in rows if r.parameter not in COMBINED), key=lambda r: r.relative_error)
     lines.append(f"  dominant: {worst.parameter}")
     return lines
 

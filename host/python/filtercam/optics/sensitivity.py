@@ -17,6 +17,7 @@ Example::
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -205,15 +206,41 @@ def tolerance_defects(tol: Tolerances) -> list[tuple[str, float, str, PrintDefec
     return rows
 
 
+COMBINED = ("combined indep.", "combined worst")
+
+
+def _combined(parameters: dict[str, tuple[float, FloatArray]], scene: ReferenceScene) -> list[Prediction]:
+    """Several tolerances at once (docs/calibration.md §7.5): the first-order errors δL_i add, so for independent
+    zero-mean errors whose standard deviations are the tolerances the expected rms is the quadrature sum √Σ e_i²
+    (the cross terms ⟨δL_i, δL_j⟩ average out), and the worst case with every |error| ≤ its tolerance is the
+    largest ‖Σ s_i δL_i‖ over the signs s_i = ±1 (a convex function peaks at a vertex of the box)."""
+    if len(parameters) < 2:
+        return []
+    errors = [e for e, _ in parameters.values()]
+    fields = [f for _, f in parameters.values()]
+    worst = max(scene.relative(fields[0] + sum(s * f for s, f in zip(signs, fields[1:])))
+                for signs in itertools.product((1.0, -1.0), repeat=len(fields) - 1))
+    return [Prediction(COMBINED[0], float(len(parameters)), "tol", math.sqrt(sum(e**2 for e in errors))),
+            Prediction(COMBINED[1], float(len(parameters)), "tol", worst)]
+
+
 def predict(scene: ReferenceScene, tol: Tolerances) -> list[Prediction]:
-    """The predicted relative light-field error of each given tolerance on the reference scene."""
+    """The predicted relative light-field error of each given tolerance on the reference scene and, when several
+    are given, of all of them together (independent and worst case; the transmission enters with the worse of its
+    two models)."""
     rows = []
+    parameters: dict[str, tuple[float, FloatArray]] = {}  # per tolerance: its error and its field δL
     if tol.d_mm is not None:
-        rows.append(Prediction("distance d", tol.d_mm, "mm", scene.relative(d_error(scene, tol.d_mm))))
+        delta = d_error(scene, tol.d_mm)
+        rows.append(Prediction("distance d", tol.d_mm, "mm", scene.relative(delta)))
+        parameters["d"] = (rows[-1].relative_error, delta)
     film_rows = tolerance_defects(tol)
     if film_rows:
         images = ideal_images(scene)
         for name, value, unit, defects in film_rows:
             delta = film_error(scene, perturbed_film(scene, defects), images)
             rows.append(Prediction(name, value, unit, scene.relative(delta)))
-    return rows
+            key = "transmission" if name.startswith("transm.") else name
+            if key not in parameters or parameters[key][0] < rows[-1].relative_error:
+                parameters[key] = (rows[-1].relative_error, delta)
+    return rows + _combined(parameters, scene)
