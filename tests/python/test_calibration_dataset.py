@@ -240,16 +240,25 @@ def test_reconstruct_applies_the_measured_film_and_geometry_end_to_end(tmp_path:
     _calibrate("filter", str(manifest), *flatbed, "--dpi", str(DPI), "--geometry", str(geometry_file),
                "--out", str(head_flatbed))
     dz, shape, step = (0.0, 30.0), (4, 4, 12, 12), 0.1  # the film scans: fine steps, many sampling phases
-    film_args = []
+    open_args: list[str] = []
+    pass_args: list[str] = []
     clear = Film(np.ones((2, 2)), 1e6, 1.0)
     for name, f in [("open", clear)] + [(p.name, Film(printed[p.name], ms.pixel_mm, 1.0)) for p in ms.passes]:
         scan = simulate_pinhole_scan(f, truth, source, [1.0, 0.6], step, dz, shape, **noise)
         for k, z in enumerate(dz):
             folder = tmp_path / f"film-{name}-{k}"
             write_dataset(folder, scan.images[k], scan.variance[k], h=step, d=20.0, pitch=scene.pitch)
-            film_args += ["--open", f"{z:g}={folder}"] if name == "open" else ["--pinhole", f"{name}:{z:g}={folder}"]
+            if name == "open":
+                open_args += ["--open", f"{z:g}={folder}"]
+            else:
+                pass_args += ["--pinhole", f"{name}:{z:g}={folder}"]
     head_pinhole = tmp_path / "head-pinhole.json"
-    _calibrate("filter", str(manifest), *film_args, "--geometry", str(geometry_file), "--out", str(head_pinhole))
+    res = CliRunner().invoke(calibrate, ["filter", str(manifest), *pass_args, *open_args[:2], "--geometry",
+                                         str(geometry_file), "--out", str(head_pinhole)])  # no open exposure at 30
+    assert isinstance(res.exception, InputError) and not head_pinhole.exists()
+    assert "no --open data set at source height offset 30" in str(res.exception)
+    _calibrate("filter", str(manifest), *pass_args, *open_args, "--geometry", str(geometry_file),
+               "--out", str(head_pinhole))
     record = json.loads(head_pinhole.read_text())
     for p in record["passes"]:  # the film through the head: its σ is the noise's alone, the fitted geometry's error
         rms = float(np.sqrt(np.mean((np.asarray(p["transmission"]) - printed[p["name"]]) ** 2)))  # adds to it
