@@ -16,7 +16,7 @@ from PIL import Image
 
 pytest.importorskip("filtercam._core")
 
-from calib_support import write_dataset  # noqa: E402
+from calib_support import write_dataset, write_passes  # noqa: E402
 from scan_support import cli, plan_text  # noqa: E402
 
 from filtercam import exr  # noqa: E402
@@ -179,6 +179,22 @@ def test_calibrate_filter_refuses_mixed_or_incomplete_methods(tmp_path: Path, de
         proc = cli("calibrate", "filter", manifest, *args, "--out", out)
         assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert not out.exists()
+
+
+def test_a_pinhole_data_set_gives_the_named_passs_own_images(tmp_path: Path) -> None:
+    from filtercam.optics.calibration_io import scan_from_datasets
+
+    rng = np.random.default_rng(8)
+    pos, neg = rng.uniform(size=(2, 2, 2, 4, 4))  # (pass, m, n, rows, cols)
+    write_passes(tmp_path / "two", {"positive": (pos, 0.1 * pos), "negative": (neg, 0.1 * neg)}, h=0.5, d=20.0,
+                 pitch=0.25)
+    scan, _ = scan_from_datasets([(0.0, tmp_path / "two")], film_pass="negative")
+    np.testing.assert_allclose(scan.images[0], neg, rtol=1e-6)
+    np.testing.assert_allclose(scan.variance[0], 0.1 * neg, rtol=1e-6)
+    opened, _ = scan_from_datasets([(0.0, tmp_path / "two")], film_pass="")  # film removed: its first pass
+    np.testing.assert_allclose(opened.images[0], pos, rtol=1e-6)
+    with pytest.raises(InputError, match="none of them 'open'"):
+        scan_from_datasets([(0.0, tmp_path / "two")], film_pass="open")
 
 
 # --- end to end: a misprinted film and a wrong d, measured and corrected through the CLI ----------------------------

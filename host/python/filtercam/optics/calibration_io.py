@@ -134,19 +134,20 @@ def calibrate_filter(manifest_path: Path, scans: dict[str, Path], dpi: float,
 def calibrate_filter_pinhole(manifest_path: Path, scans: dict[str, list[tuple[float, Path]]],
                              open_scans: list[tuple[float, Path]], geometry_file: Path) -> dict[str, Any]:
     """The calibration record of the masks from pinhole scans through the head (docs/calibration.md §5.7): per
-    pass the data sets of its source heights, the film-removed (open) data sets for the pinhole's intensity at
-    every height, and the geometry calibration (its geometry registers the film to the sensor, its fitted source
-    is the pinhole's position: the pinhole must not have moved since the geometry scans)."""
+    pass the data sets of its source heights (that pass's images, or a one-pass data set's), the film-removed
+    (open) data sets for the pinhole's intensity at every height (their first pass), and the geometry calibration
+    (its geometry registers the film to the sensor, its fitted source is the pinhole's position: the pinhole must
+    not have moved since the geometry scans)."""
     masks = _load_masks(manifest_path)
     _check_passes([p["name"] for p in masks["passes"]], scans, "pinhole scan")
     n, pixel_mm = int(masks["pixels"]), float(masks["pixel_mm"])
     geometry, _ = load_geometry(geometry_file)
     source = Pinhole(*(float(v) for v in _read(geometry_file, "geometry")["source_mm"]))
-    open_scan, _ = scan_from_datasets(open_scans)
+    open_scan, _ = scan_from_datasets(open_scans, film_pass="")
     intensity = dict(zip(open_scan.dz, pinhole_intensities(open_scan, geometry, source)))
     measured, per_pass = {}, {}
     for name, heights in scans.items():
-        scan, _ = scan_from_datasets(heights)
+        scan, _ = scan_from_datasets(heights, film_pass=name)
         missing = [dz for dz in scan.dz if dz not in intensity]
         if missing:
             raise InputError(f"pass {name}: no --open data set at source height offset {missing[0]:g} mm (the "
@@ -211,9 +212,22 @@ def geometry_record(fit: GeometryFit, film_file: Path, scans: Sequence[tuple[flo
     return record
 
 
-def scan_from_datasets(scans: Sequence[tuple[float, Path]]) -> tuple[PinholeScan, HeadGeometry]:
-    """The pinhole calibration scan of data sets (filtercam-dataset/1; one per source height offset, the first 0; passes
-    combined with their variance), and the nominal geometry their manifests state. All must share grid and sensor."""
+def _film_pass(folder: Path, manifest: dict[str, Any], wanted: str) -> str:
+    """The pass of a pinhole data set that shows film pass `wanted` ("": the film removed — any pass shows it)."""
+    names = [str(p["name"]) for p in manifest["passes"]]
+    if wanted in names or (not wanted and names):
+        return wanted or names[0]
+    if len(names) == 1:
+        return names[0]
+    raise InputError(f"{folder}: the data set has passes {', '.join(names)}, none of them {wanted!r}: name a data set "
+                     f"scanned with pass {wanted} in the head, or one with a single pass")
+
+
+def scan_from_datasets(scans: Sequence[tuple[float, Path]],
+                       film_pass: str | None = None) -> tuple[PinholeScan, HeadGeometry]:
+    """The pinhole calibration scan of data sets (filtercam-dataset/1; one per source height offset; passes
+    combined with their variance, or with `film_pass` the images of that film pass alone, _film_pass), and the
+    nominal geometry their manifests state. All must share grid and sensor."""
     from filtercam.scan import dataset, lightfield
 
     images, variances, first = [], [], None
@@ -230,7 +244,8 @@ def scan_from_datasets(scans: Sequence[tuple[float, Path]]) -> tuple[PinholeScan
         if g["pitch_x_mm"] != g["pitch_y_mm"]:
             raise InputError(f"{folder}: the geometry fit assumes square pixels, the manifest has pitch "
                              f"{g['pitch_x_mm']} x {g['pitch_y_mm']} mm")
-        e, v = lightfield.combined_images(folder, manifest)
+        only = None if film_pass is None else _film_pass(folder, manifest, film_pass)
+        e, v = lightfield.combined_images(folder, manifest, only=only)
         images.append(e.astype(np.float64))
         variances.append(v.astype(np.float64))
     assert first is not None

@@ -46,10 +46,12 @@ def check_complete(folder: Path) -> None:
                          f"{rep.missing[0]}); finish the scan with `filtercam scan --resume {folder}`")
 
 
-def head_rows(folder: Path, manifest: dict[str, Any], along: Literal["x", "y"] = "x") -> Iterator[HeadRowPair]:
+def head_rows(folder: Path, manifest: dict[str, Any], along: Literal["x", "y"] = "x",
+              only: str | None = None) -> Iterator[HeadRowPair]:
     """The combined images of a checked data set with their variance, read one head row (ny images × passes) at a
     time: along "x", row m holds E_mn[n, t, s]; along "y", row n holds E_mn[m, s, t] (transposed images).
-    E = (1/h²)·Σ_p σ_p w_p E_p, var = (1/h⁴)·Σ_p w_p² var_p (the passes are independent exposures)."""
+    E = (1/h²)·Σ_p σ_p w_p E_p, var = (1/h⁴)·Σ_p w_p² var_p (the passes are independent exposures); `only`: the
+    images E_p of that one pass as recorded instead (no sign, weight or 1/h²)."""
     g, s = manifest["geometry"], manifest["sensor"]
     h = g["h_mm"]
     passes = {p["name"]: p for p in manifest["passes"]}
@@ -64,12 +66,15 @@ def head_rows(folder: Path, manifest: dict[str, Any], along: Literal["x", "y"] =
         for i in range(count):
             e_sum, v_sum = np.zeros(image), np.zeros(image)  # float64 for the sum of the passes
             for pos in files.get((k, i), []):
+                if only is not None and pos["pass"] != only:
+                    continue
                 p = passes[pos["pass"]]
                 e, v = exr.read(folder / pos["file"], dataset.CHANNELS)
                 if along == "y":
                     e, v = e.T, v.T
-                e_sum += p["sign"] * p["weight"] / h**2 * e
-                v_sum += (p["weight"] / h**2) ** 2 * v
+                scale = 1.0 if only is not None else p["sign"] * p["weight"] / h**2
+                e_sum += scale * e
+                v_sum += scale**2 * v
             images[i], variance[i] = e_sum, v_sum
         yield images, variance
 
@@ -101,11 +106,12 @@ def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, 
                       mode=mode, basis=manifest["filter"]["basis"], sensor_basis="box", d=geometry.d)
 
 
-def combined_images(folder: Path, manifest: dict[str, Any],
-                    preview: MosaicPreview | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
-    """The combined images and variances of a checked, complete data set as (nx, ny, rows, cols) arrays."""
+def combined_images(folder: Path, manifest: dict[str, Any], preview: MosaicPreview | None = None,
+                    only: str | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    """The combined images and variances of a checked, complete data set as (nx, ny, rows, cols) arrays (`only`:
+    one pass's own images, head_rows)."""
     check_complete(folder)
-    rows = list(head_rows(folder, manifest))
+    rows = list(head_rows(folder, manifest, only=only))
     if preview is not None:
         for m, (e, _) in enumerate(rows):
             for n in range(e.shape[0]):
