@@ -272,9 +272,9 @@ class HeadCalibration:
         if self.film is None:
             return
         stated = (float(support_h[0]), float(support_h[1]))
-        support_differs = (self.support_h is not None and all(map(math.isfinite, stated))
-                           and self.support_h != stated)  # a plan may leave the support to the planner
-        if self.basis != basis or self.film.spacing_mm != spacing_mm or support_differs:
+        support_differs = (self.support_h is not None and all(map(math.isfinite, stated))  # a plan may leave
+                           and not np.allclose(self.support_h, stated, rtol=1e-9))  # the support to the planner
+        if self.basis != basis or not math.isclose(self.film.spacing_mm, spacing_mm, rel_tol=1e-9) or support_differs:
             raise InputError(f"{path} measured the film of basis {self.basis}, dual support "
                              f"{list(self.support_h or ())} h, spacing {self.film.spacing_mm:g} mm; the plan's "
                              f"filter is basis {basis}, support {list(support_h)} h, spacing {spacing_mm:g} mm: "
