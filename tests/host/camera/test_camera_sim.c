@@ -186,8 +186,9 @@ static fc_gantry *open_gantry(struct fcsim **sim_out)
     struct fcsim_config sc;
     fcsim_config_default(&sc, 0);
     /* The head starts 10 mm from its home switches, not 100: homing is only this test's setup, and the simulator
-     * computes every main-loop pass of it (the fast clock skips only idle time), so homing from 100 mm costs
-     * 15 s of virtual motion — under ASan on a loaded machine more than the 20 s wall-clock wait below. */
+     * computes every main-loop pass of it (the fast clock skips only idle time). From 100 mm it is more than 15 s
+     * of virtual motion (three axes in turn, 100 mm each at 20 mm/s), which under ASan on a loaded machine took
+     * longer than the 20 s wall-clock wait below. */
     for (unsigned a = 0; a < sc.axes; a++) {
         sc.axis[a].start_mm = 10.0;
     }
