@@ -10,42 +10,17 @@
 #include "check.h"
 #include "filtercam/hdr.h"
 #include "filtercam/sensor_model.h"
+#include "sensor_truth.h"
 
-#define W           512
-#define H           256
-#define N           (W * H)
-#define FRAMES      5
-#define PLANCK      6.62607015e-34
-#define LIGHT_SPEED 299792458.0
+#define W      512
+#define H      256
+#define N      (W * H)
+#define FRAMES 5
 
 static double irr_wm2[N], dark_field[N], flat_field[N];
 static float phi_true[N];
 static uint16_t raw[FRAMES][N];
 static double times[FRAMES];
-
-/* Photo-electrons per second of a unit-response pixel for 1 W/m² (QE·A·λ/(h·c)). */
-static double electrons_per_wm2(const fc_sensor_model *m)
-{
-    return m->quantum_efficiency * m->pitch_x_mm * m->pitch_y_mm * 1e-6 * m->wavelength_nm * 1e-9 /
-           (PLANCK * LIGHT_SPEED);
-}
-
-/* The calibration that IS the model: g = K·G, σ_R² = (g·σ_e)² + 1/12 (rounding), b, d_j = g·D_j, a_j = 1 + PRNU_j. */
-static void truth_calibration(const fc_sensor *s, fc_calibration *cal)
-{
-    const fc_sensor_model *m = fc_sensor_get_model(s);
-    EXPECT_OK(fc_calibration_init(cal, W, H, m->black_level_dn));
-    cal->gain = m->conversion_dn_per_e;
-    cal->read_noise = sqrt(pow(cal->gain * m->read_noise_e, 2) + 1.0 / 12.0);
-    cal->saturation = m->black_level_dn + cal->gain * m->full_well_e - 4.0 * cal->read_noise;
-    const double *resp = fc_sensor_response_map(s), *dark = fc_sensor_dark_map(s);
-    const uint8_t *def = fc_sensor_defect_map(s);
-    for (size_t j = 0; j < N; ++j) {
-        cal->dark_rate[j] = (float)(cal->gain * dark[j]);
-        cal->flat[j] = def[j] ? 1.0f : (float)resp[j];
-        cal->defect[j] = def[j] ? (uint8_t)(def[j] == FC_PIXEL_HOT ? FC_DEFECT_HOT : FC_DEFECT_DEAD) : 0;
-    }
-}
 
 static double predicted_var(const fc_calibration *c, size_t j)
 {
@@ -154,7 +129,7 @@ int main(void)
         fprintf(stderr, "%s\n", err);
         return 1;
     }
-    const double epw = electrons_per_wm2(&m);
+    const double epw = truth_electrons_per_wm2(&m);
     uint64_t seed = 5;
     for (size_t j = 0; j < N; ++j) {
         seed = seed * 6364136223846793005ull + 1442695040888963407ull;

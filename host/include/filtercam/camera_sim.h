@@ -77,6 +77,10 @@ FC_API fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_confi
 /** The sensor of a simulated camera (its patterns are the calibration's ground truth); NULL for other cameras. */
 FC_API const fc_sensor *fc_camera_sim_sensor(const fc_camera *cam);
 
+/** Fault injection: the next `count` trigger pulses that end are lost as if every buffer were held (reported as
+ *  drops on the next frame, like a driver's). FC_ERR_INVALID_ARGUMENT for other cameras. */
+FC_API fc_result fc_camera_sim_drop_pulses(fc_camera *cam, uint32_t count);
+
 /** The noise-free irradiance (W/m², width·height) of the last frame dequeued; NULL for other cameras or before
  *  the first frame. Valid until the next dequeue. */
 FC_API const double *fc_camera_sim_last_irradiance(const fc_camera *cam);

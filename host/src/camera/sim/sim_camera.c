@@ -51,6 +51,7 @@ typedef struct sim_cam {
     uint64_t frames;          /* frames made since start (the sequence) */
     uint64_t next_pulse;      /* the next trigger pulse to serve */
     uint32_t dropped_pending; /* pulses lost since the last frame made */
+    uint32_t drop_injected;   /* pulses still to lose on purpose (fc_camera_sim_drop_pulses) */
     uint64_t order_counter;
     uint32_t late_us;
     const double *last_irradiance;
@@ -517,6 +518,12 @@ static void claim_pulses(sim_cam *s)
         if (got != 1 || p.end_us == 0) {
             break; /* still high: the exposure has not ended yet */
         }
+        if (s->drop_injected > 0) { /* an injected fault: this pulse finds no buffer */
+            s->drop_injected--;
+            s->dropped_pending++;
+            s->next_pulse++;
+            continue;
+        }
         const double exposure = s->trigger == FC_TRIGGER_PULSE_WIDTH ? (double)(p.end_us - p.start_us) : s->exposure_us;
         const int i = claim(s, p.start_mm, exposure);
         if (i >= 0) {
@@ -921,6 +928,18 @@ fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_config *cfg,
 const fc_sensor *fc_camera_sim_sensor(const fc_camera *cam)
 {
     return cam && cam->ops == &k_sim_ops ? ((const sim_cam *)cam->impl)->sensor : NULL;
+}
+
+fc_result fc_camera_sim_drop_pulses(fc_camera *cam, uint32_t count)
+{
+    if (!cam || cam->ops != &k_sim_ops) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    sim_cam *s = impl(cam);
+    pthread_mutex_lock(&s->lock);
+    s->drop_injected += count;
+    pthread_mutex_unlock(&s->lock);
+    return FC_OK;
 }
 
 const double *fc_camera_sim_last_irradiance(const fc_camera *cam)

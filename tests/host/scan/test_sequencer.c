@@ -1,0 +1,473 @@
+/* The sequencer core against the in-process simulated controller and the simulated camera (32 × 24 px): every
+ * position measured once, through triggered brackets, matched frames, the calibration and the HDR merge — the merged
+ * irradiance agrees with the forward model's truth within the merge's own variance; injected dropped frames are
+ * caught and the bracket fired again; the film passes change with the queue drained; abort leaves a written prefix
+ * and a second run over the rest completes the scan; pause holds; bad setups fail with a message naming the cause.
+ * SPDX-License-Identifier: MIT */
+#define _GNU_SOURCE
+#include <math.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "check.h"
+#include "fcproto/fcproto.h"
+#include "fcsim/sim.h"
+#include "filtercam/camera_sim.h"
+#include "filtercam/forward.h"
+#include "filtercam/gantry.h"
+#include "filtercam/sequencer.h"
+#include "filtercam/transport_sim.h"
+#include "sensor_truth.h"
+
+enum { W = 32, H = 24, NPIX = W * H, MAXPOS = 32 };
+#define ORIGIN_MM 11.0 /* gantry coordinate of the head at x = y = 0 on S */
+
+typedef struct rig {
+    struct fcsim *sim;
+    fc_gantry *gantry;
+    fc_camera *camera;
+    fc_sim_camera_config cam_cfg;
+    fc_calibration cal;
+} rig;
+
+static void configure_and_home(fc_gantry *g)
+{
+    for (uint8_t a = 0; a < 2; a++) {
+        fcp_configure_axis_msg_t c = {.axis = a,
+                                      .flags = FCP_AXIS_FLAG_LIMITS_FITTED,
+                                      .steps_per_mm_milli = 80000,
+                                      .travel_min_um = 0,
+                                      .travel_max_um = 299000,
+                                      .max_velocity_um_s = 50000,
+                                      .max_accel_um_s2 = 500000,
+                                      .home_fast_um_s = 20000,
+                                      .home_slow_um_s = 2000,
+                                      .home_backoff_um = 2000,
+                                      .settle_us = 1000};
+        EXPECT_EQ(fc_gantry_configure_axis(g, &c, NULL), 0);
+    }
+    EXPECT_EQ(fc_gantry_home(g, 3, NULL), 0);
+    EXPECT_EQ(fc_gantry_wait_state(g, FCP_SB_IDLE, 20000, NULL), 0);
+}
+
+/* Controller, camera following it (raw 12-bit unless `irradiance`), and the sensor's true calibration. */
+static int rig_open(rig *r, int irradiance)
+{
+    memset(r, 0, sizeof *r);
+    struct fcsim_config sc;
+    fcsim_config_default(&sc, 0);
+    EXPECT_EQ(fcsim_create(&sc, &r->sim), FC_OK);
+    fc_transport *t = NULL;
+    EXPECT_EQ(fc_transport_open_sim(r->sim, &t), 0);
+    fc_gantry_options o;
+    fc_gantry_options_init(&o);
+    EXPECT_EQ(fc_gantry_open_transport(t, &o, &r->gantry), 0);
+    if (!r->gantry) {
+        return 0;
+    }
+    configure_and_home(r->gantry);
+    fc_sim_camera_config *c = &r->cam_cfg;
+    EXPECT_OK(fc_sim_camera_config_default(c));
+    c->sensor.width = W;
+    c->sensor.height = H;
+    c->sensor.pitch_x_mm = c->sensor.pitch_y_mm = 0.02;
+    c->sensor.seed = 21;
+    c->scene.forward.order = 3;
+    c->scene.origin_mm[0] = c->scene.origin_mm[1] = -ORIGIN_MM;
+    c->output_irradiance = (uint32_t)irradiance;
+    char err[FC_CAMERA_ERR_MAX] = "";
+    EXPECT_OK(fc_camera_open_sim(r->sim, c, &r->camera, err, sizeof err));
+    if (!r->camera) {
+        fprintf(stderr, "camera: %s\n", err);
+        return 0;
+    }
+    truth_calibration(fc_camera_sim_sensor(r->camera), &r->cal);
+    snprintf(r->cal.id, sizeof r->cal.id, "sim-truth");
+    return 1;
+}
+
+static void rig_close(rig *r)
+{
+    fc_camera_close(r->camera);
+    fc_gantry_close(r->gantry);
+    fcsim_destroy(r->sim);
+    fc_calibration_free(&r->cal);
+}
+
+/* What the writer saw, per position index. */
+typedef struct record {
+    rig *rig;
+    fc_sequencer *seq; /* for abort/pause from the writer */
+    int writes[MAXPOS];
+    uint32_t attempts[MAXPOS];
+    size_t order[MAXPOS], count;
+    size_t written_at_pass[4]; /* positions written when the film of pass p was put in */
+    int passes_seen;
+    size_t abort_after, pause_after, drop_after; /* index; SIZE_MAX: never */
+    double sum, sum2;
+    size_t pixels;
+    double max_head_err_mm;
+} record;
+
+/* The noise-free irradiance at a head position, in e⁻/s of a unit-response pixel (the merge's unit). */
+static void truth_phi(const rig *r, const double head_mm[2], double *out)
+{
+    const fc_sim_camera_config *c = &r->cam_cfg;
+    fc_source led;
+    const fc_pose pose = {.centre = {0, 0, 200}, .normal = {0, 0, -1}, .rotation = 0};
+    EXPECT_OK(fc_source_led(&led, &pose, 1.0, 2.0, 1e-3));
+    fc_filter1d open;
+    EXPECT_OK(fc_filter_open(0.5, &open));
+    const fc_head_filter filter = {.fx = &open, .scaling = FC_FILTER_TRANSMISSION, .kappa = 1.0};
+    const fc_scan_geometry g = {.h = c->scene.filter_h_mm,
+                                .d = c->scene.d_mm,
+                                .x0 = head_mm[0] - ORIGIN_MM,
+                                .y0 = head_mm[1] - ORIGIN_MM,
+                                .nx = 1,
+                                .ny = 1,
+                                .pitch_x = 0.02,
+                                .pitch_y = 0.02,
+                                .width = W,
+                                .height = H};
+    EXPECT_OK(fc_forward_image(&led, &g, 0, 0, &filter, &c->scene.forward, out, NPIX));
+    const double epw = truth_electrons_per_wm2(&c->sensor);
+    for (size_t j = 0; j < NPIX; j++) {
+        out[j] *= epw;
+    }
+}
+
+static fc_result writer(void *user, const fc_seq_result *res, char *err, size_t errlen)
+{
+    record *rec = user;
+    (void)err;
+    (void)errlen;
+    EXPECT(res->index < MAXPOS);
+    EXPECT_EQ(res->width, W);
+    EXPECT_EQ(res->height, H);
+    rec->writes[res->index]++;
+    rec->attempts[res->index] = res->attempts;
+    rec->order[rec->count++] = res->index;
+    for (int k = 0; k < 2; k++) {
+        const double e = fabs(res->head_mm[k] - res->position->target_mm[k]);
+        rec->max_head_err_mm = e > rec->max_head_err_mm ? e : rec->max_head_err_mm;
+    }
+    for (uint32_t k = 1; k < res->frames; k++) {
+        EXPECT(res->trigger_device_us[k] > res->trigger_device_us[k - 1]);
+        EXPECT_EQ(res->sequence[k], res->sequence[k - 1] + 1);
+    }
+    static double phi[NPIX];
+    truth_phi(rec->rig, res->head_mm, phi);
+    for (size_t j = 0; j < NPIX; j++) {
+        if (rec->rig->cal.defect[j]) {
+            continue;
+        }
+        const double z = (res->irradiance[j] - phi[j]) / sqrt(res->variance[j]);
+        rec->sum += z;
+        rec->sum2 += z * z;
+        rec->pixels++;
+    }
+    if (res->index == rec->drop_after) {
+        EXPECT_OK(fc_camera_sim_drop_pulses(rec->rig->camera, 1)); /* lands in a later bracket */
+    }
+    if (res->index == rec->abort_after) {
+        fc_seq_abort(rec->seq);
+    }
+    if (res->index == rec->pause_after) {
+        fc_seq_pause(rec->seq);
+    }
+    return FC_OK;
+}
+
+static fc_result film(void *user, uint32_t pass, char *err, size_t errlen)
+{
+    record *rec = user;
+    (void)err;
+    (void)errlen;
+    EXPECT(pass < 4);
+    rec->written_at_pass[pass] = rec->count; /* the queue is drained: everything before is written */
+    rec->passes_seen++;
+    return FC_OK;
+}
+
+static void record_init(record *rec, rig *r)
+{
+    memset(rec, 0, sizeof *rec);
+    rec->rig = r;
+    rec->abort_after = rec->pause_after = rec->drop_after = SIZE_MAX;
+}
+
+/* A serpentine nx × ny grid around the head origin, `passes` times. */
+static size_t grid(fc_seq_position *out, int nx, int ny, int passes)
+{
+    size_t k = 0;
+    for (int p = 0; p < passes; p++) {
+        for (int n = 0; n < ny; n++) {
+            for (int i = 0; i < nx; i++) {
+                const int m = n % 2 ? nx - 1 - i : i;
+                out[k++] =
+                    (fc_seq_position){.m = m,
+                                      .n = n,
+                                      .pass = (uint32_t)p,
+                                      .target_mm = {ORIGIN_MM + 0.75 * (m - nx / 2), ORIGIN_MM + 0.75 * (n - ny / 2)}};
+            }
+        }
+    }
+    return k;
+}
+
+static void base_config(fc_seq_config *c, rig *r, record *rec, const fc_seq_position *pos, size_t n,
+                        const double *exposures, uint32_t ne)
+{
+    fc_seq_config_init(c);
+    c->gantry = r->gantry;
+    c->camera = r->camera;
+    c->calibration = &r->cal;
+    c->positions = pos;
+    c->position_count = n;
+    c->exposures_us = exposures;
+    c->exposure_count = ne;
+    c->write = writer;
+    c->write_user = rec;
+    c->frame_timeout_ms = 2000;
+}
+
+static int drained_warnings(fc_sequencer *s, const char *needle)
+{
+    char w[FC_SEQ_MSG_MAX];
+    int found = 0;
+    while (fc_seq_next_warning(s, w, sizeof w)) {
+        fprintf(stderr, "warning: %s\n", w);
+        found += strstr(w, needle) != NULL;
+    }
+    return found;
+}
+
+/* Two passes of a 3 × 3 grid, a bracket of two exposures, two injected drops (one before the first bracket, one
+ * during the scan). */
+static void test_scan_through_the_chain(void)
+{
+    rig r;
+    if (!rig_open(&r, 0)) {
+        return;
+    }
+    record rec;
+    record_init(&rec, &r);
+    rec.drop_after = 4;
+    fc_seq_position pos[MAXPOS];
+    const size_t n = grid(pos, 3, 3, 2);
+    const double exposures[2] = {100, 400}; /* the LED gives about 1.7e7 e⁻/s per pixel */
+    fc_seq_config c;
+    base_config(&c, &r, &rec, pos, n, exposures, 2);
+    c.change_pass = film;
+    c.pass_user = &rec;
+    c.slide_output = 1;
+    fc_sequencer *s = NULL;
+    char err[FC_SEQ_MSG_MAX] = "";
+    EXPECT_OK(fc_seq_create(&c, &s, err, sizeof err));
+    if (!s) {
+        fprintf(stderr, "%s\n", err);
+        rig_close(&r);
+        return;
+    }
+    rec.seq = s;
+    EXPECT_OK(fc_camera_sim_drop_pulses(r.camera, 1)); /* pulse 0 of the first bracket */
+    const fc_result rc = fc_seq_run(s);
+    EXPECT_OK(rc);
+    if (rc != FC_OK) {
+        fprintf(stderr, "run: %s\n", fc_seq_last_error(s));
+    }
+    fc_seq_progress p;
+    fc_seq_get_progress(s, &p);
+    EXPECT_EQ(p.state, FC_SEQ_DONE);
+    EXPECT_EQ(p.measured, n);
+    EXPECT_EQ(p.written, n);
+    EXPECT_EQ(p.retries, 2);
+    EXPECT_EQ(rec.count, n);
+    uint32_t extra = 0;
+    for (size_t i = 0; i < n; i++) {
+        EXPECT_EQ(rec.writes[i], 1);
+        EXPECT_EQ(rec.order[i], i); /* in plan order */
+        extra += rec.attempts[i] - 1;
+    }
+    EXPECT_EQ(rec.attempts[0], 2);
+    EXPECT_EQ(extra, 2);
+    EXPECT_EQ(drained_warnings(s, "bracket fired again"), 2);
+    EXPECT_EQ(rec.passes_seen, 2);
+    EXPECT_EQ(rec.written_at_pass[0], 0);
+    EXPECT_EQ(rec.written_at_pass[1], 9);
+    fcp_aux_state_msg_t aux;
+    EXPECT_EQ(fc_gantry_get_aux(r.gantry, &aux), 0);
+    EXPECT_EQ(aux.outputs & 2u, 2u); /* pass 1: the slide's output set */
+    EXPECT(rec.max_head_err_mm < 1e-9);
+    const double mean = rec.sum / (double)rec.pixels, var = rec.sum2 / (double)rec.pixels - mean * mean;
+    fprintf(stderr, "normalised residuals over %zu pixels: mean %+.4f, variance %.4f\n", rec.pixels, mean, var);
+    EXPECT(fabs(mean) < 0.03);
+    EXPECT(fabs(var - 1.0) < 0.08);
+    fc_seq_destroy(s);
+    rig_close(&r);
+}
+
+typedef struct runner {
+    fc_sequencer *seq;
+    fc_result rc;
+} runner;
+
+static void *run_thread(void *arg)
+{
+    runner *t = arg;
+    t->rc = fc_seq_run(t->seq);
+    return NULL;
+}
+
+/* Abort from the writer: a prefix is written and nothing after it; a second sequencer over the rest (with a pause
+ * on the way, and a burst of equal exposures) completes the scan, each position written once. */
+static void test_abort_pause_resume(void)
+{
+    rig r;
+    if (!rig_open(&r, 0)) {
+        return;
+    }
+    record rec;
+    record_init(&rec, &r);
+    rec.abort_after = 2;
+    fc_seq_position pos[MAXPOS];
+    const size_t n = grid(pos, 4, 2, 1);
+    const double exposures[2] = {300, 300};
+    fc_seq_config c;
+    base_config(&c, &r, &rec, pos, n, exposures, 2);
+    fc_sequencer *s = NULL;
+    EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
+    if (!s) {
+        rig_close(&r);
+        return;
+    }
+    rec.seq = s;
+    EXPECT_RC(fc_seq_run(s), FC_ERR_INTERRUPTED);
+    EXPECT(strstr(fc_seq_last_error(s), "aborted after") != NULL);
+    fc_seq_progress p;
+    fc_seq_get_progress(s, &p);
+    EXPECT_EQ(p.written, rec.count);
+    EXPECT_EQ(p.measured, rec.count); /* nothing measured is lost */
+    EXPECT(rec.count >= 3 && rec.count <= 5);
+    for (size_t i = 0; i < rec.count; i++) {
+        EXPECT_EQ(rec.order[i], i);
+    }
+    EXPECT_RC(fc_seq_run(s), FC_ERR_STATE);
+    fc_seq_destroy(s);
+
+    const size_t done = rec.count;
+    rec.abort_after = SIZE_MAX;
+    base_config(&c, &r, &rec, pos + done, n - done, exposures, 2);
+    EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
+    rec.seq = s;
+    rec.pause_after = 0; /* the first of the rest: index 0 of this run */
+    runner t = {s, FC_ERR_STATE};
+    pthread_t th;
+    EXPECT_EQ(pthread_create(&th, NULL, run_thread, &t), 0);
+    /* Wait (bounded) until the run holds; while held, nothing is measured. */
+    fc_seq_get_progress(s, &p);
+    for (int i = 0; i < 20000 && p.state != FC_SEQ_PAUSED; i++) {
+        const struct timespec tick = {0, 1000000};
+        nanosleep(&tick, NULL);
+        fc_seq_get_progress(s, &p);
+    }
+    EXPECT_EQ(p.state, FC_SEQ_PAUSED);
+    EXPECT(p.measured < n - done);
+    fc_seq_resume(s);
+    EXPECT_EQ(pthread_join(th, NULL), 0);
+    EXPECT_OK(t.rc);
+    fc_seq_get_progress(s, &p);
+    EXPECT_EQ(p.written, n - done);
+    fc_seq_destroy(s);
+    /* this run's indices are relative to its own positions */
+    EXPECT_EQ(rec.count, n);
+    for (size_t i = 0; i < n - done; i++) {
+        EXPECT_EQ(rec.order[done + i], i);
+    }
+    rig_close(&r);
+}
+
+static fc_result failing_writer(void *user, const fc_seq_result *res, char *err, size_t errlen)
+{
+    (void)user;
+    snprintf(err, errlen, "disk full writing position (%d, %d)", res->position->m, res->position->n);
+    return FC_ERR_NO_SPACE;
+}
+
+static void test_failures(void)
+{
+    rig r;
+    if (!rig_open(&r, 0)) {
+        return;
+    }
+    record rec;
+    record_init(&rec, &r);
+    fc_seq_position pos[MAXPOS];
+    const size_t n = grid(pos, 2, 2, 1);
+    const double exposures[1] = {300};
+    fc_seq_config c;
+    char err[FC_SEQ_MSG_MAX] = "";
+    fc_sequencer *s = NULL;
+
+    base_config(&c, &r, &rec, pos, n, exposures, 1);
+    c.write = NULL;
+    EXPECT_RC(fc_seq_create(&c, &s, err, sizeof err), FC_ERR_NULL_ARGUMENT);
+    EXPECT(strstr(err, "write") != NULL);
+    base_config(&c, &r, &rec, pos, n, exposures, 1);
+    c.queue_depth = 0;
+    EXPECT_RC(fc_seq_create(&c, &s, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(err, "queue_depth") != NULL);
+
+    /* Frames that never match: every bracket loses a pulse; after 1 + retries brackets the run fails, nothing
+     * written. */
+    base_config(&c, &r, &rec, pos, n, exposures, 1);
+    c.retries = 1;
+    c.frame_timeout_ms = 300;
+    EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
+    EXPECT_OK(fc_camera_sim_drop_pulses(r.camera, 2));
+    EXPECT_RC(fc_seq_run(s), FC_ERR_IO);
+    EXPECT(strstr(fc_seq_last_error(s), "did not match in 2 brackets") != NULL);
+    EXPECT_EQ(rec.count, 0);
+    fc_seq_destroy(s);
+
+    /* The writer's failure ends the run with its message. */
+    base_config(&c, &r, &rec, pos, n, exposures, 1);
+    c.write = failing_writer;
+    EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
+    EXPECT_RC(fc_seq_run(s), FC_ERR_NO_SPACE);
+    EXPECT(strstr(fc_seq_last_error(s), "disk full writing position (0, 0)") != NULL);
+    fc_seq_destroy(s);
+
+    /* A calibration of another size. */
+    fc_calibration small;
+    EXPECT_OK(fc_calibration_init(&small, 16, 12, 60));
+    base_config(&c, &r, &rec, pos, n, exposures, 1);
+    c.calibration = &small;
+    EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
+    EXPECT_RC(fc_seq_run(s), FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(fc_seq_last_error(s), "32x24") != NULL);
+    fc_seq_destroy(s);
+    fc_calibration_free(&small);
+    rig_close(&r);
+
+    /* A camera that delivers no raw samples. */
+    if (!rig_open(&r, 1)) {
+        return;
+    }
+    base_config(&c, &r, &rec, pos, n, exposures, 1);
+    EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
+    EXPECT_RC(fc_seq_run(s), FC_ERR_UNSUPPORTED);
+    EXPECT(strstr(fc_seq_last_error(s), "raw") != NULL);
+    fc_seq_destroy(s);
+    rig_close(&r);
+}
+
+int main(void)
+{
+    test_scan_through_the_chain();
+    test_abort_pause_resume();
+    test_failures();
+    TEST_DONE();
+}
