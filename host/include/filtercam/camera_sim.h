@@ -42,6 +42,15 @@ extern "C" {
 
 struct fcsim;
 
+/** A scene rendered by the caller instead of the forward model: the noise-free irradiance (W/m², width·height,
+ *  row-major, finite and ≥ 0) seen with the filter centre at (x_mm, y_mm) on S, for a frame of exposure_us.
+ *  *noise_index comes in as the frame's sequence number, the sensor's temporal-noise index; the hook may replace it
+ *  (e.g. by a key of the scan position, so that a frame measured again in a resumed scan gets the same noise).
+ *  Runs on the camera's render thread (triggered modes) or in dequeue (free run); a non-zero return fails that
+ *  frame's dequeue. */
+typedef fc_result (*fc_sim_render_fn)(void *user, double x_mm, double y_mm, double exposure_us, double *irradiance,
+                                      size_t n, uint64_t *noise_index);
+
 /** The scene and optics of a simulated camera (pointers are the caller's and must outlive the camera). */
 typedef struct fc_sim_scene {
     const fc_source *source;      /**< NULL: the default LED */
@@ -53,6 +62,9 @@ typedef struct fc_sim_scene {
     uint32_t axis_x, axis_y; /**< simulated axes that carry the head along x and y */
     double origin_mm[2];     /**< filter centre on S when both axes read 0 mm */
     double axis_sign[2];     /**< +1 or −1: direction of each axis in the world frame */
+    fc_sim_render_fn render; /**< NULL: the forward model renders source through filter; else this hook (times
+                                  irradiance_scale) */
+    void *render_user;
 } fc_sim_scene;
 
 /** Configuration of a simulated camera. */
@@ -76,6 +88,10 @@ FC_API fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_confi
 
 /** The sensor of a simulated camera (its patterns are the calibration's ground truth); NULL for other cameras. */
 FC_API const fc_sensor *fc_camera_sim_sensor(const fc_camera *cam);
+
+/** Set (or clear, NULL) the render hook of a simulated camera opened by URI or fc_camera_open_sim; only while it
+ *  is stopped (FC_ERR_STATE otherwise), FC_ERR_INVALID_ARGUMENT for other cameras. */
+FC_API fc_result fc_camera_sim_set_render(fc_camera *cam, fc_sim_render_fn fn, void *user);
 
 /** Fault injection: the next `count` trigger pulses that end are lost as if every buffer were held (reported as
  *  drops on the next frame, like a driver's). FC_ERR_INVALID_ARGUMENT for other cameras. */

@@ -179,6 +179,53 @@ static void test_irradiance_output_and_bad_options(void)
     fc_camera_close(cam);
 }
 
+/* A caller's render hook: a uniform 0.01 W/m² scene; the noise index it returns makes frames reproducible. */
+static fc_result uniform_scene(void *user, double x_mm, double y_mm, double exposure_us, double *irradiance, size_t n,
+                               uint64_t *noise_index)
+{
+    int *calls = user;
+    (*calls)++;
+    EXPECT_NEAR(x_mm, 3, 0);
+    EXPECT_NEAR(y_mm, -2, 0);
+    EXPECT_NEAR(exposure_us, 5000, 0);
+    for (size_t i = 0; i < n; i++) {
+        irradiance[i] = 0.01;
+    }
+    *noise_index = 7;
+    return FC_OK;
+}
+
+static void test_render_hook(void)
+{
+    fc_camera *cam = open_uri("sim:?" SMALL "&seed=4&x_mm=3&y_mm=-2");
+    if (!cam) {
+        return;
+    }
+    int calls = 0;
+    EXPECT_OK(fc_camera_sim_set_render(cam, uniform_scene, &calls));
+    start(cam, FC_TRIGGER_FREE_RUN, 2, 5000);
+    EXPECT_RESULT(fc_camera_sim_set_render(cam, NULL, NULL), FC_ERR_STATE); /* not while streaming */
+    static uint16_t first[W * H];
+    for (int k = 0; k < 2; k++) {
+        fc_camera_frame fr;
+        EXPECT_OK(fc_camera_dequeue(cam, 1000, &fr));
+        EXPECT_EQ(fr.info.sequence, (uint64_t)k);
+        const double *irr = fc_camera_sim_last_irradiance(cam);
+        EXPECT(irr && irr[0] == 0.01 && irr[W * H - 1] == 0.01);
+        uint16_t raw[W * H];
+        EXPECT_OK(fc_sensor_expose(fc_camera_sim_sensor(cam), irr, W * H, 5000, 1.0, 7, raw, W * H));
+        EXPECT(memcmp(raw, fr.data, sizeof raw) == 0); /* noise index 7, not the sequence */
+        if (k == 0) {
+            memcpy(first, fr.data, sizeof first);
+        } else {
+            EXPECT(memcmp(first, fr.data, sizeof first) == 0);
+        }
+        EXPECT_OK(fc_camera_release(cam, &fr));
+    }
+    EXPECT_EQ(calls, 2);
+    fc_camera_close(cam);
+}
+
 /* ---------------------------------------------------------------- with the simulated controller */
 
 static fc_gantry *open_gantry(struct fcsim **sim_out)
@@ -384,6 +431,7 @@ int main(void)
     test_uri_and_free_run();
     test_bit_identical();
     test_irradiance_output_and_bad_options();
+    test_render_hook();
     test_triggered_by_controller();
     test_late_and_dropped();
     TEST_DONE();

@@ -400,9 +400,13 @@ static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
                                 .height = m->height};
     const fc_source *src = c->scene.source ? c->scene.source : &s->default_source;
     const fc_head_filter *filter = c->scene.filter ? c->scene.filter : &s->default_filter;
-    fc_result rc = fc_forward_image(src, &g, 0, 0, filter, &c->scene.forward, slot->irradiance, n);
+    uint64_t noise_index = info->sequence;
+    fc_result rc = c->scene.render ? c->scene.render(c->scene.render_user, g.x0, g.y0, info->exposure_us,
+                                                     slot->irradiance, n, &noise_index)
+                                   : fc_forward_image(src, &g, 0, 0, filter, &c->scene.forward, slot->irradiance, n);
     if (rc != FC_OK) {
-        snprintf(err, errlen, "the forward model failed at head (%g, %g) mm: %s", g.x0, g.y0, fc_result_message(rc));
+        snprintf(err, errlen, "the %s failed at head (%g, %g) mm: %s",
+                 c->scene.render ? "render hook" : "forward model", g.x0, g.y0, fc_result_message(rc));
         return rc;
     }
     if (c->scene.irradiance_scale != 1.0) {
@@ -416,8 +420,8 @@ static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
             out[p] = (float)slot->irradiance[p];
         }
     } else if (s->fmt.sample == FC_SAMPLE_U16) {
-        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, info->sequence,
-                              slot->pixels, n);
+        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, noise_index, slot->pixels,
+                              n);
     } else {
         /* 8-bit ADC: expose into 16 bits in place, then narrow (values are < 256). */
         uint16_t *wide = malloc(n * sizeof *wide);
@@ -425,7 +429,7 @@ static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
             snprintf(err, errlen, "out of memory");
             return FC_ERR_NO_MEMORY;
         }
-        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, info->sequence, wide, n);
+        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, noise_index, wide, n);
         uint8_t *out = slot->pixels;
         for (size_t p = 0; p < n; p++) {
             out[p] = (uint8_t)wide[p];
@@ -928,6 +932,20 @@ fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_config *cfg,
 const fc_sensor *fc_camera_sim_sensor(const fc_camera *cam)
 {
     return cam && cam->ops == &k_sim_ops ? ((const sim_cam *)cam->impl)->sensor : NULL;
+}
+
+fc_result fc_camera_sim_set_render(fc_camera *cam, fc_sim_render_fn fn, void *user)
+{
+    if (!cam || cam->ops != &k_sim_ops) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    sim_cam *s = impl(cam);
+    if (cam->streaming) {
+        return fc_camera_fail(cam, FC_ERR_STATE, "set the render hook while the camera is stopped");
+    }
+    s->cfg.scene.render = fn;
+    s->cfg.scene.render_user = user;
+    return FC_OK;
 }
 
 fc_result fc_camera_sim_drop_pulses(fc_camera *cam, uint32_t count)
