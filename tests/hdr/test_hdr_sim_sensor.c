@@ -10,7 +10,6 @@
 #include "check.h"
 #include "filtercam/hdr.h"
 #include "filtercam/sensor_model.h"
-#include "sensor_truth.h"
 
 #define W      512
 #define H      256
@@ -129,7 +128,7 @@ int main(void)
         fprintf(stderr, "%s\n", err);
         return 1;
     }
-    const double epw = truth_electrons_per_wm2(&m);
+    const double epw = fc_sensor_electrons_per_wm2(&m);
     uint64_t seed = 5;
     for (size_t j = 0; j < N; ++j) {
         seed = seed * 6364136223846793005ull + 1442695040888963407ull;
@@ -150,7 +149,7 @@ int main(void)
     }
 
     fc_calibration truth, fitted;
-    truth_calibration(s, &truth);
+    EXPECT_OK(fc_sensor_calibration(s, 1.0, &truth));
     static float irr[N], var[N];
     fc_hdr_options opt;
     fc_hdr_options_default(&opt);

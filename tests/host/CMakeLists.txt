@@ -39,7 +39,6 @@ add_test(NAME host.exr.external_readers COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/e
 fc_host_test(test_journal scan/test_journal.c)
 add_test(NAME host.scan.journal COMMAND test_journal)
 fc_host_test(test_sequencer scan/test_sequencer.c)
-target_include_directories(test_sequencer PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
 target_link_libraries(test_sequencer PRIVATE filtercam_camera_sim)
 add_test(NAME host.scan.sequencer COMMAND test_sequencer)
 set_tests_properties(host.scan.sequencer PROPERTIES TIMEOUT 300)

@@ -19,6 +19,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "filtercam/calib.h"
 #include "filtercam/result.h"
 
 #ifdef __cplusplus
@@ -76,6 +77,16 @@ FC_API const double *fc_sensor_dark_map(const fc_sensor *s);
 enum { FC_PIXEL_OK = 0, FC_PIXEL_HOT = 1, FC_PIXEL_DEAD = 2 };
 /** width·height bytes of FC_PIXEL_* (the truth a defective-pixel calibration should find). */
 FC_API const uint8_t *fc_sensor_defect_map(const fc_sensor *s);
+
+/** Photo-electrons per second of a unit-response pixel for 1 W/m² (QE·A·λ/(h·c)): converts the model's W/m² to
+ *  the unit of a merged irradiance (calib.h, hdr.h). */
+FC_API double fc_sensor_electrons_per_wm2(const fc_sensor_model *m);
+
+/** The calibration that IS this sensor at linear gain `gain` (what a perfect calibration would measure; allocated
+ *  like fc_calibration_init): g = K·gain, σ_R² = (g·σ_e)² + 1/12 (rounding), black level b, d_j = g·D_j,
+ *  a_j = 1 + PRNU_j, hot and dead pixels as defects, saturation 4 σ_R below the full well. Needs a linear sensor
+ *  (gamma 1: FC_ERR_UNSUPPORTED otherwise). */
+FC_API fc_result fc_sensor_calibration(const fc_sensor *s, double gain, fc_calibration *cal);
 
 #ifdef __cplusplus
 }

@@ -19,7 +19,6 @@
 #include "filtercam/gantry.h"
 #include "filtercam/sequencer.h"
 #include "filtercam/transport_sim.h"
-#include "sensor_truth.h"
 
 enum { W = 32, H = 24, NPIX = W * H, MAXPOS = 32 };
 #define ORIGIN_MM 11.0 /* gantry coordinate of the head at x = y = 0 on S */
@@ -83,7 +82,7 @@ static int rig_open(rig *r, int irradiance)
         fprintf(stderr, "camera: %s\n", err);
         return 0;
     }
-    truth_calibration(fc_camera_sim_sensor(r->camera), &r->cal);
+    EXPECT_OK(fc_sensor_calibration(fc_camera_sim_sensor(r->camera), 1.0, &r->cal));
     snprintf(r->cal.id, sizeof r->cal.id, "sim-truth");
     return 1;
 }
@@ -132,7 +131,7 @@ static void truth_phi(const rig *r, const double head_mm[2], double *out)
                                 .width = W,
                                 .height = H};
     EXPECT_OK(fc_forward_image(&led, &g, 0, 0, &filter, &c->scene.forward, out, NPIX));
-    const double epw = truth_electrons_per_wm2(&c->sensor);
+    const double epw = fc_sensor_electrons_per_wm2(&c->sensor);
     for (size_t j = 0; j < NPIX; j++) {
         out[j] *= epw;
     }

@@ -395,3 +395,35 @@ fc_result fc_sensor_expose(const fc_sensor *s, const double *irradiance, size_t 
     }
     return FC_OK;
 }
+
+double fc_sensor_electrons_per_wm2(const fc_sensor_model *m)
+{
+    return m->quantum_efficiency * m->pitch_x_mm * m->pitch_y_mm * 1e-6 * m->wavelength_nm * 1e-9 /
+           (PLANCK * LIGHT_SPEED);
+}
+
+fc_result fc_sensor_calibration(const fc_sensor *s, double gain, fc_calibration *cal)
+{
+    if (!s || !cal) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    const fc_sensor_model *m = &s->m;
+    if (m->gamma != 1.0 || !(gain > 0)) {
+        return m->gamma != 1.0 ? FC_ERR_UNSUPPORTED : FC_ERR_INVALID_ARGUMENT;
+    }
+    fc_result rc = fc_calibration_init(cal, (uint32_t)m->width, (uint32_t)m->height, m->black_level_dn);
+    if (rc != FC_OK) {
+        return rc;
+    }
+    cal->gain = m->conversion_dn_per_e * gain;
+    cal->read_noise = sqrt(pow(cal->gain * m->read_noise_e, 2) + 1.0 / 12.0);
+    cal->saturation = m->black_level_dn + cal->gain * m->full_well_e - 4.0 * cal->read_noise;
+    for (size_t j = 0; j < s->n; ++j) {
+        cal->dark_rate[j] = (float)(cal->gain * s->dark[j]);
+        cal->flat[j] = s->defect[j] ? 1.0f : (float)s->response[j];
+        cal->defect[j] = s->defect[j] == FC_PIXEL_HOT    ? FC_DEFECT_HOT
+                         : s->defect[j] == FC_PIXEL_DEAD ? FC_DEFECT_DEAD
+                                                         : 0;
+    }
+    return FC_OK;
+}
