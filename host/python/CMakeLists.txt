@@ -19,6 +19,7 @@ nanobind_add_module(_core NB_STATIC
   bindings/photometry.cpp
   bindings/exr.cpp
   bindings/journal.cpp
+  bindings/seq.cpp
 )
 target_link_libraries(_core PRIVATE filtercam filtercam_sim)
 target_link_libraries(_core PRIVATE filtercam_camera_sim)  # "sim:" cameras

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 """20 seeded interruptions of a scan — SIGKILL of the host process at random moments, and Ctrl-C — each followed
-by `filtercam scan --resume`, and a controller unplugged and power-cycled mid-scan (the filtercam-sim daemon):
+by `filtercam scan --resume`, and a controller unplugged and power-cycled mid-scan (the in-process simulator):
 every resumed data set is bit-identical (file contents) to the uninterrupted one,
 no position is lost and none is measured twice (the journal lists each exactly once)."""
 from __future__ import annotations
@@ -10,10 +10,10 @@ import random
 import signal
 import subprocess
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from gantry_support import daemon
 from scan_support import CLI, cli, dataset_bytes, plan_text
 
 from filtercam.errors import FiltercamError
@@ -75,37 +75,31 @@ def test_twenty_interruptions_resume_bit_identical(tmp_path: Path) -> None:
 
 
 def test_unplugged_and_power_cycled_controller_resume_bit_identical(tmp_path: Path) -> None:
-    """The filtercam-sim daemon's USB cable pulled mid-scan, then its power cut mid-scan: each stops the run with
-    an error, and a resume after the controller is back completes a data set equal to an uninterrupted one."""
-    sock_dir = tmp_path / "sim"
-    sock_dir.mkdir()
-    text = plan_text(extra=f'controller = "socket:{sock_dir / "sim.sock"}"')
-    with daemon(sock_dir):
-        Sequencer(parse(text), tmp_path / "ref").run()
+    """The in-process simulator's USB cable pulled mid-scan, then (in the resumed run) its power cut mid-scan: each
+    stops the run with an error, and a resume completes a data set equal to an uninterrupted one. (The simulated
+    camera follows only an in-process simulator, so the daemon is not used here.)"""
+    text = plan_text()
+    Sequencer(parse(text), tmp_path / "ref").run()
     want = dataset_bytes(tmp_path / "ref")
     data = tmp_path / "data"
-    with daemon(sock_dir) as (_, sim):
-        def unplug_after_4(p: Progress) -> None:
-            if p.done == 4:
-                sim.inject(0, "unplug")
+    seq: Sequencer
 
-        with pytest.raises(FiltercamError):
-            Sequencer(parse(text), data, progress=unplug_after_4).run()
-        assert 3 <= dataset.check(data).positions_done < 18  # consistent and partial
-        sim.inject(0, "replug")
+    def inject_at(done: int, spec: str) -> Callable[[Progress], None]:
+        def on_progress(p: Progress) -> None:
+            if p.done == done:
+                assert seq.gantry is not None
+                seq.gantry.sim_inject(spec)
+        return on_progress
 
-        def power_cut_after_5(p: Progress) -> None:
-            if p.done == 5:
-                sim.inject(0, "power-loss")
-
-        with pytest.raises(FiltercamError):
-            Sequencer.resume(data, progress=power_cut_after_5).run()
-        assert 7 <= dataset.check(data).positions_done < 18
-        for _ in range(200):  # fast clock: let the firmware boot and the device enumerate again
-            if sim.info(0)[0].attached:
-                break
-            sim.advance(0, 10000)
-        Sequencer.resume(data).run()
+    seq = Sequencer(parse(text), data, progress=inject_at(4, "unplug"))
+    with pytest.raises(FiltercamError):
+        seq.run()
+    assert 3 <= dataset.check(data).positions_done < 18  # consistent and partial
+    seq = Sequencer.resume(data, progress=inject_at(5, "power-loss"))
+    with pytest.raises(FiltercamError):
+        seq.run()
+    assert 7 <= dataset.check(data).positions_done < 18
+    Sequencer.resume(data).run()
     assert dataset_bytes(data) == want
     positions = [r["key"] for r in _records(data) if r["event"] == "position"]
     assert len(positions) == len(set(positions)) == 18

@@ -80,6 +80,10 @@ typedef struct fc_seq_result {
 
 /** The writer: store the result durably; a non-zero return (with err filled) fails the run. */
 typedef fc_result (*fc_seq_write_fn)(void *user, const fc_seq_result *result, char *err, size_t errlen);
+/** Progress: position `index` was measured (its bracket matched) and queued for the writer; `written` positions are
+ *  stored so far. Runs on the run's thread, so fc_seq_abort/fc_seq_pause called here take effect before the next
+ *  position. */
+typedef void (*fc_seq_measured_fn)(void *user, size_t index, size_t written);
 /** Put the film of `pass` in place (e.g. ask the operator); a non-zero return fails the run. */
 typedef fc_result (*fc_seq_pass_fn)(void *user, uint32_t pass, char *err, size_t errlen);
 
@@ -95,6 +99,8 @@ typedef struct fc_seq_config {
     uint32_t exposure_count;
     fc_seq_write_fn write; /**< required */
     void *write_user;
+    fc_seq_measured_fn measured; /**< NULL: none */
+    void *measured_user;
     fc_seq_pass_fn change_pass; /**< NULL: none */
     void *pass_user;
     int32_t slide_output;      /**< aux output 0..3 carrying the filter slide, −1 (default): none */

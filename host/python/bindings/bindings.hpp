@@ -18,3 +18,4 @@ void bind_camera(nb::module_ &m);             // camera.cpp
 void bind_photometry(nb::module_ &m);         // photometry.cpp
 void bind_exr(nb::module_ &m);                // exr.cpp
 void bind_journal(nb::module_ &m);            // journal.cpp
+void bind_sequencer(nb::module_ &m);          // seq.cpp

@@ -17,6 +17,7 @@
 #include <string>
 
 #include "bindings.hpp"
+#include "calib_common.hpp"
 
 extern "C" {
 #include "filtercam/camera.h"
@@ -142,12 +143,40 @@ nb::dict info_dict(const fc_camera_frame &f)
 // The camera; outlives the Python handle while frames are still out (they hold a reference).
 struct CamState {
     fc_camera *cam = nullptr;
-    std::mutex mu; // frames are released from whichever thread drops the last array
+    std::mutex mu;     // frames are released from whichever thread drops the last array
+    nb::object render; // a simulated camera's render hook (CameraHandle.sim_set_render); None: the forward model
     ~CamState()
     {
         fc_camera_close(cam);
     }
 };
+
+// The sim camera's render hook in Python: render(x_mm, y_mm, exposure_us) -> (irradiance W/m² float64 of
+// height × width, noise_index or None). Runs on the camera's render thread, so it takes the GIL.
+fc_result render_trampoline(void *user, double x_mm, double y_mm, double exposure_us, double *irradiance, size_t n,
+                            uint64_t *noise_index)
+{
+    auto *st = static_cast<CamState *>(user);
+    nb::gil_scoped_acquire locked;
+    try {
+        nb::tuple r = nb::cast<nb::tuple>(st->render(x_mm, y_mm, exposure_us));
+        auto a = nb::cast<nb::ndarray<const double, nb::c_contig, nb::device::cpu>>(r[0]);
+        if (a.size() != n) {
+            throw nb::value_error("the render hook returned an image of the wrong size");
+        }
+        std::memcpy(irradiance, a.data(), n * sizeof *irradiance);
+        if (!r[1].is_none()) {
+            *noise_index = nb::cast<uint64_t>(r[1]);
+        }
+        return FC_OK;
+    } catch (nb::python_error &e) {
+        e.discard_as_unraisable("filtercam simulated camera render hook");
+    } catch (const std::exception &e) {
+        PyErr_SetString(PyExc_ValueError, e.what());
+        PyErr_WriteUnraisable(nullptr);
+    }
+    return FC_ERR_INVALID_ARGUMENT;
+}
 
 // One dequeued frame: the owner of its arrays. Destroying it gives the buffer back.
 struct FrameRef {
@@ -204,6 +233,7 @@ class CameraHandle
             return;
         }
         {
+            nb::gil_scoped_release unlocked; // a render thread may be waiting for the GIL in the render hook
             std::lock_guard<std::mutex> lock(state_->mu);
             fc_camera_stop(state_->cam);
         }
@@ -349,6 +379,39 @@ class CameraHandle
     }
 
     // The simulator's noise-free irradiance of the last frame (a copy), or None for other cameras.
+    void sim_set_render(nb::object fn)
+    {
+        fc_camera *cam = get();
+        check(fc_camera_sim_set_render(cam, fn.is_none() ? nullptr : render_trampoline, state_.get()));
+        state_->render = fn;
+    }
+
+    fc_calib_bind::Calibration *sim_calibration()
+    {
+        const fc_sensor *sensor = fc_camera_sim_sensor(get());
+        if (!sensor) {
+            raise_camera(FC_ERR_UNSUPPORTED, "only a simulated camera knows its sensor's calibration");
+        }
+        auto cal = std::make_unique<fc_calib_bind::Calibration>();
+        fc_calib_bind::check(fc_sensor_calibration(sensor, 1.0, &cal->c), "the simulated sensor is not linear");
+        fc_calibration_set_id(&cal->c);
+        return cal.release();
+    }
+
+    double sim_electrons_per_wm2()
+    {
+        const fc_sensor *sensor = fc_camera_sim_sensor(get());
+        if (!sensor) {
+            raise_camera(FC_ERR_UNSUPPORTED, "only a simulated camera knows its sensor");
+        }
+        return fc_sensor_electrons_per_wm2(fc_sensor_get_model(sensor));
+    }
+
+    uintptr_t address()
+    {
+        return reinterpret_cast<uintptr_t>(get());
+    }
+
     nb::object sim_irradiance()
     {
         const double *irr = fc_camera_sim_last_irradiance(get());
@@ -414,7 +477,15 @@ void bind_camera(nb::module_ &m)
                  h.check(fc_camera_set_trigger(h.get(), t));
              })
         .def("start", [](CameraHandle &h) { h.check(fc_camera_start(h.get())); })
-        .def("stop", [](CameraHandle &h) { h.check(fc_camera_stop(h.get())); })
+        .def("stop",
+             [](CameraHandle &h) {
+                 fc_result rc;
+                 {
+                     nb::gil_scoped_release unlocked; // the render hook may be waiting for the GIL
+                     rc = fc_camera_stop(h.get());
+                 }
+                 h.check(rc);
+             })
         .def("dequeue", &CameraHandle::dequeue, nb::arg("timeout_ms"),
              "Wait for a frame (GIL released): (read-only array viewing the driver's buffer, info dict), or None.")
         .def("interrupt", [](CameraHandle &h) { fc_camera_interrupt(h.get()); })
@@ -425,5 +496,13 @@ void bind_camera(nb::module_ &m)
                 h.check(fc_camera_attach_controller(h.get(), reinterpret_cast<struct fc_gantry *>(gantry)));
             },
             nb::arg("gantry_address"), "Map frame times to a controller's clock (a GantryHandle.address; 0 detaches).")
-        .def("sim_irradiance", &CameraHandle::sim_irradiance);
+        .def("sim_irradiance", &CameraHandle::sim_irradiance)
+        .def("sim_set_render", &CameraHandle::sim_set_render, nb::arg("render").none(),
+             "Simulated camera: render(x_mm, y_mm, exposure_us) -> (irradiance W/m², noise_index or None) replaces "
+             "the forward model (None restores it); only while stopped.")
+        .def("sim_calibration", &CameraHandle::sim_calibration, nb::rv_policy::take_ownership,
+             "Simulated camera: the calibration that is its sensor (fc_sensor_calibration) at gain 1.")
+        .def("sim_electrons_per_wm2", &CameraHandle::sim_electrons_per_wm2,
+             "Simulated camera: photo-electrons per second of a unit-response pixel per W/m².")
+        .def_prop_ro("address", &CameraHandle::address, "The fc_camera pointer (for the sequencer).");
 }

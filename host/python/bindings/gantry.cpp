@@ -13,6 +13,7 @@
 
 extern "C" {
 #include "fcproto/fcproto.h"
+#include "fcsim/sim.h"
 #include "filtercam/gantry.h"
 #include "filtercam/safety.h"
 #include "filtercam/transport_sim.h"
@@ -289,6 +290,19 @@ class GantryHandle
     bool has_sim() const
     {
         return sim_ != nullptr;
+    }
+
+    // In-process simulator: a fault plan in fcsim_inject_spec's syntax ("unplug", "power-loss", ...), applied now.
+    void sim_inject(const std::string &spec)
+    {
+        get();
+        if (!sim_) {
+            throw nb::value_error("faults are injected here only into an in-process simulator (transport 'sim')");
+        }
+        char err[160] = "";
+        if (fcsim_inject_spec(sim_, spec.c_str(), err, sizeof err) != FC_OK) {
+            throw nb::value_error(err);
+        }
     }
 
     fc_safety *sim_safety()
@@ -633,6 +647,8 @@ void bind_gantry(nb::module_ &m)
         .def_prop_ro(
             "address", [](GantryHandle &h) { return reinterpret_cast<uintptr_t>(h.get()); },
             "The session's fc_gantry* (for CameraHandle.attach_controller).")
+        .def("sim_inject", &GantryHandle::sim_inject, nb::arg("spec"),
+             "In-process simulator: apply a fault plan now (fcsim_inject_spec: 'unplug', 'power-loss', ...).")
         .def(
             "safety_send", [](GantryHandle &h, const std::string &what) { safety_send(h.sim_safety(), what); },
             nb::arg("what"), "In-process simulator: 'stop' or 'estop' over its safety channel.")

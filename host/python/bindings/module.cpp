@@ -17,4 +17,5 @@ NB_MODULE(_core, m)
     bind_photometry(m);
     bind_exr(m);
     bind_journal(m);
+    bind_sequencer(m);
 }

@@ -261,7 +261,7 @@ def run_demo(out_dir: Path, cfg: DemoConfig = DemoConfig(), progress: DemoProgre
     seq.run()
     t_scan = time.monotonic() - t_start
     cam = seq.camera if seq.camera is not None else SimulatedCamera(sp)
-    times = {"scan (wall)": t_scan, "forward model": cam.render_s, "noise": cam.noise_s,
+    times = {"scan (wall)": t_scan, "forward model": cam.render_s, "HDR merge": seq.merge_s,
              "writing (EXR + journal)": seq.write_s, "reconstruction": 0.0, "ground truth": 0.0,
              "comparison renders": 0.0}
     manifest = dataset.read_manifest(data)

@@ -427,6 +427,11 @@ class Gantry:
         and the daemon open one with :meth:`SafetyChannel.open` (any process)."""
         return SafetyChannel(self._h.safety_send, self._h.safety_status, "in-process simulator (safety channel)")
 
+    def sim_inject(self, spec: str) -> None:
+        """In-process simulator only: apply a fault plan at once ("unplug", "power-loss", "drop=0.1", …; the syntax
+        of fcsim_inject_spec, sim/include/fcsim/sim.h)."""
+        self._h.sim_inject(spec)
+
     def clock_query(self) -> int:
         """CLOCK_QUERY: the device clock in µs since boot."""
         return int(self._req(ClockQuery())["time_us"])

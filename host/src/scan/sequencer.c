@@ -644,6 +644,12 @@ static fc_result measure(fc_sequencer *s, size_t index)
     s->link = st;
     slot->index = index;
     publish_slot(s);
+    if (c->measured) {
+        pthread_mutex_lock(&s->mu);
+        const size_t written = s->progress.written;
+        pthread_mutex_unlock(&s->mu);
+        c->measured(c->measured_user, index, written);
+    }
     return FC_OK;
 }
 

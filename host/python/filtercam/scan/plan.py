@@ -214,10 +214,11 @@ def parse(text: str, origin: str = "plan") -> ScanPlan:
     base = planner_io.plan_from_dict({k: v for k, v in doc.items() if k != "scan"})
     sp = ScanPlan(base, scan, text)
     _ = sp.head  # a bad head calibration file is refused before anything moves
-    if scan.camera != "sim:" or scan.controller == "usb":
-        raise InputError(f"plan: this version scans with a simulated controller ('sim', 'sim:realtime' or the "
-                         f"filtercam-sim daemon 'socket:PATH') and the simulated camera ('sim:') only, got "
-                         f"controller {scan.controller!r}, camera {scan.camera!r}")
+    if scan.camera != "sim:" or scan.controller not in ("sim", "sim:realtime"):
+        raise InputError(f"plan: this version scans with the in-process simulated controller ('sim' or "
+                         f"'sim:realtime') and the simulated camera ('sim:') only — the simulated camera follows "
+                         f"that simulator's trigger and head — got controller {scan.controller!r}, camera "
+                         f"{scan.camera!r}")
     if scan.calibration:
         raise InputError(f"plan: scan.calibration {list(scan.calibration)!r}: the simulated camera has an ideal "
                          "sensor and takes no calibration frames; use calibration = []")

@@ -1,18 +1,19 @@
 # SPDX-License-Identifier: MIT
 """The sequencer: runs a scan plan into a data set (docs/scans.md).
 
-Per position: move (every axis approaching from below over scan.approach_mm), settle (the controller's settle
-time), fire the exposure bracket through the controller's trigger, capture, match every frame to its trigger event
-(move id and pulse index; a missing or repeated pulse is retried, never accepted), write the OpenEXR file
-(atomically) and journal it (fsynced). Writing runs on a second thread and overlaps the next move. abort() (or
-Ctrl-C in the CLI) stops after the current position with a consistent data set; pause()/resume() hold between
-positions. `resume=True` continues a data set: what the journal lists is kept, a file written but not yet
-journaled when the host died is validated and adopted; nothing is measured twice.
+The thin driver of the C sequencer core (filtercam/sequencer.h, bound as _core.SequencerHandle): per position it
+moves (every axis approaching from below over scan.approach_mm), settles, fires the exposure bracket through the
+controller's trigger, captures through the camera API, matches every frame to its trigger pulse (controller time
+and sequence; a mismatch or a missing frame is fired again, never accepted), merges the bracket (HDR, with the
+camera's calibration) and hands it to this module's writer on its worker thread, which writes the OpenEXR file
+(atomically) and journals it (fsynced) while the next move runs. abort() (or Ctrl-C in the CLI) stops after the
+current position with a consistent data set; pause()/unpause() hold between positions. `resume=True` continues a
+data set: what the journal lists is kept, a file written but not yet journaled when the host died is validated and
+adopted; nothing is measured twice.
 """
 from __future__ import annotations
 
 import math
-import queue
 import threading
 import time
 from collections.abc import Callable
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from filtercam import exr
+from filtercam.camera import Camera
 from filtercam.errors import FiltercamError, InputError
 from filtercam.gantry import Gantry
 from filtercam.scan import dataset
@@ -34,17 +36,18 @@ from filtercam.scan.simulated import SimulatedCamera
 AXIS_X, AXIS_Y = 0, 1
 STEPS_PER_MM = 80  # the simulated mechanics (fcsim_config_default): 1.8° motor, 16 microsteps, GT2, 20 teeth
 TRIGGER_RETRIES = 3
-CALIBRATION_ID = "sim-ideal-v1"  # the simulated sensor needs no correction: black 0, gain and PRNU exact
+
+
+def _core() -> Any:
+    from filtercam import _core
+
+    return _core
 
 
 class ScanAborted(FiltercamError):
     """The scan stopped before its end (abort, Ctrl-C); the data set is consistent and resumable."""
 
     exit_code = 130
-
-
-class FrameMatchError(FiltercamError):
-    """Frames and trigger events did not match after every retry."""
 
 
 @dataclass
@@ -63,8 +66,8 @@ def software_version() -> str:
         return "unknown"
 
 
-def new_manifest(sp: ScanPlan, cam: SimulatedCamera, identity: dict[str, Any], config: dict[str, Any]
-                 ) -> dict[str, Any]:
+def new_manifest(sp: ScanPlan, cam: SimulatedCamera, identity: dict[str, Any], config: dict[str, Any],
+                 calibration_id: str) -> dict[str, Any]:
     g = sp.geometry()
     nx, ny = sp.grid
     f = sp.plan.filter
@@ -83,9 +86,10 @@ def new_manifest(sp: ScanPlan, cam: SimulatedCamera, identity: dict[str, Any], c
         "combine": "E_mn = (1/h^2) * sum_p sign_p * weight_p * E_p;  var = (1/h^4) * sum_p weight_p^2 * var_p",
         "positions": [{"key": p.key, "pass": p.pass_name, "m": p.m, "n": p.n, "x_mm": p.x_mm, "y_mm": p.y_mm,
                        "file": dataset.position_file(p.key)} for p in sp.positions()],
-        "calibration": {"id": CALIBRATION_ID, "steps": list(sp.scan.calibration),
+        "calibration": {"id": calibration_id, "steps": list(sp.scan.calibration),
                         **({"head": {"file": sp.scan.head_calibration, "id": sp.head[1]}} if sp.head else {})},
-        "camera": {"uri": sp.scan.camera, "gain_e_per_unit": cam.gain, "exposures_us": list(sp.plan.exposure.times_us),
+        "camera": {"uri": sp.scan.camera, "sensor": cam.sensor_uri, "gain_e_per_unit": cam.gain,
+                   "exposures_us": list(sp.plan.exposure.times_us),
                    "full_well_e": cam.noise.full_well_e, "read_noise_e": cam.noise.read_noise_e},
         "provenance": {"software": software_version(),
                        "firmware": f"{identity['fw_major']}.{identity['fw_minor']}.{identity['fw_patch']} "
@@ -135,10 +139,12 @@ class Sequencer:
         self.measured = 0
         self.elapsed_s = 0.0
         self.write_s = 0.0  # writer thread: OpenEXR files and journal records (the demo reports it)
-        self.camera: SimulatedCamera | None = None  # the camera of the last run()
+        self.merge_s = 0.0  # the C core's worker: HDR merges
+        self.camera: SimulatedCamera | None = None  # the simulated scene of the last run()
+        self.calibration_id = ""
         self.todo: list[Position] = []
-        self._here: list[float] | None = None  # head position (gantry mm) after the last move
-        self._link: dict[str, int] = {}  # the controller link's counters at the last visit
+        self._handle: Any = None  # the C core while it runs
+        self.gantry: Gantry | None = None  # the controller session while run() runs (e.g. for fault injection)
 
     @classmethod
     def resume(cls, folder: Path, **kw: Any) -> "Sequencer":
@@ -148,12 +154,18 @@ class Sequencer:
     def abort(self) -> None:
         self._abort.set()
         self._running.set()
+        if self._handle is not None:
+            self._handle.abort()
 
     def pause(self) -> None:
         self._running.clear()
+        if self._handle is not None:
+            self._handle.pause()
 
     def unpause(self) -> None:
         self._running.set()
+        if self._handle is not None:
+            self._handle.resume()
 
     def resume_command(self) -> str:
         return f"filtercam scan --resume {self.folder}"
@@ -162,9 +174,12 @@ class Sequencer:
     def run(self) -> None:
         _prepare_folder(self.sp, self.folder, self.resume_run)
         cam = self.camera = SimulatedCamera(self.sp)
-        with Gantry.open(transport=self.sp.scan.controller) as g:
+        with Gantry.open(transport=self.sp.scan.controller) as g, Camera.open(cam.sensor_uri) as camera:
+            self.gantry = g
             config = self._configure(g)
-            manifest = new_manifest(self.sp, cam, g.identity(), config)
+            calibration = camera._h.sim_calibration()  # the simulated sensor's own (its content id)
+            self.calibration_id = str(calibration.id)
+            manifest = new_manifest(self.sp, cam, g.identity(), config, self.calibration_id)
             if self.resume_run and dataset.read_manifest(self.folder) != manifest:
                 raise InputError(f"{self.folder}: the manifest does not match this run's setup (another "
                                  "software version or controller); resume with the same setup")
@@ -173,16 +188,17 @@ class Sequencer:
             with Journal(self.folder / dataset.JOURNAL) as journal:
                 journal.append("resume" if self.resume_run else "start", plan_sha256=self.sp.sha256,
                                software=manifest["provenance"]["software"])
-                self._run_journaled(g, cam, journal)
+                self._run_journaled(g, cam, camera, calibration, journal)
 
-    def _run_journaled(self, g: Gantry, cam: SimulatedCamera, journal: Journal) -> None:
+    def _run_journaled(self, g: Gantry, cam: SimulatedCamera, camera: Camera, calibration: Any,
+                       journal: Journal) -> None:
         state = dataset.replay(journal)
         if state.complete:
             return
         self._adopt_orphans(journal, state)
         self.todo = [p for p in self.sp.positions() if p.key not in state.done]
         g.home(axes=(AXIS_X, AXIS_Y))
-        self._scan(g, cam, journal)
+        self._scan(g, cam, camera, calibration, journal)
 
     def _configure(self, g: Gantry) -> dict[str, Any]:
         gs = self.sp.plan.gantry
@@ -219,150 +235,103 @@ class Sequencer:
             journal.append("position", **rec)
             state.done[p.key] = rec
 
-    def _move(self, g: Gantry, pos: Position, width_us: list[int]) -> tuple[dict[str, Any], int]:
-        """Move to `pos` approaching from below, fire the bracket; returns MOVE_DONE and the move id."""
-        ox, oy = self.sp.scan.origin_mm
-        head = self.sp.head
-        dx, dy = head[0].commanded(pos.x_mm, pos.y_mm) if head else (pos.x_mm, pos.y_mm)
-        target = {AXIS_X: ox + dx, AXIS_Y: oy + dy}  # the measured gantry's error corrected (calibration.md §5.5)
-        if self._here is None:
-            self._here = [float(v) for v in g.status().position_mm]
-        here = self._here
-        a = self.sp.scan.approach_mm
-        if a > 0 and any(target[ax] < here[ax] for ax in target):
-            g.move({ax: t - a if t < here[ax] else t for ax, t in target.items()})
-        count = len(width_us)
-        interval = max(width_us) + int(self.sp.plan.exposure.readout_us) if count > 1 else 0
-        done = g.move(target, trigger=True, trigger_width_us=width_us[0], trigger_count=count,
-                      trigger_interval_us=interval)
-        self._here = [um / 1000.0 for um in done["position_um"]]
-        return done, int(done["move_id"])
-
-    def _triggers(self, g: Gantry, mid: int, count: int) -> list[int] | None:
-        """The controller timestamps (µs) of pulses 0..count-1 of move `mid`; None if one is missing or repeated."""
-        seen: dict[int, int] = {}
-        deadline = time.monotonic() + 5.0
-        while len(seen) < count and time.monotonic() < deadline:
-            for ev in g.events(timeout=max(0.01, deadline - time.monotonic())):
-                if ev.name == "FAULT":
-                    raise FiltercamError(f"the controller faulted during the scan: {ev.fields}")
-                if ev.name != "TRIGGER_FIRED" or int(ev.fields.get("move_id", -1)) != mid:
-                    continue
-                index = int(ev.fields["index"])
-                if index in seen:
-                    return None
-                seen[index] = int(ev.device_us or 0)
-                break
-        return [seen[i] for i in range(count)] if sorted(seen) == list(range(count)) else None
-
-    def _scan(self, g: Gantry, cam: SimulatedCamera, journal: Journal) -> None:
-        exposures_us = [int(round(t)) for t in self.sp.plan.exposure.times_us]
-        writes: queue.Queue[tuple[Position, Any] | None] = queue.Queue(maxsize=2)
-        failure: list[BaseException] = []
-        writer = threading.Thread(target=self._writer, args=(writes, journal, failure), daemon=True)
-        writer.start()
+    def _scan(self, g: Gantry, cam: SimulatedCamera, camera: Camera, calibration: Any, journal: Journal) -> None:
+        """Hand the visits to the C sequencer core (filtercam/sequencer.h) and run it on a thread, so that this
+        thread stays responsive (Ctrl-C); its callbacks store, journal and report."""
+        sp = self.sp
+        ox, oy = sp.scan.origin_mm
+        head = sp.head
+        targets = []
+        for p in self.todo:
+            dx, dy = head[0].commanded(p.x_mm, p.y_mm) if head else (p.x_mm, p.y_mm)  # calibration.md §5.5
+            targets.append((p.m, p.n, sp.passes.index(p.pass_name), ox + dx, oy + dy))
+        camera._h.sim_set_render(cam.render_hook((ox, oy), camera._h.sim_electrons_per_wm2()))
         t0 = time.monotonic()
-        current_pass = None
-        try:
-            for i, pos in enumerate(self.todo):
-                self._running.wait()
-                if self._abort.is_set() or failure:
-                    break
-                if pos.pass_name != current_pass:
-                    self._change_film(g, pos.pass_name, journal, writes)
-                    current_pass = pos.pass_name
-                for attempt in range(TRIGGER_RETRIES + 1):
-                    done, mid = self._move(g, pos, exposures_us)
-                    stamps = self._triggers(g, mid, len(exposures_us))
-                    if stamps is not None:
-                        break
-                    self._warn(f"{pos.key}: trigger events did not match the frames (attempt {attempt + 1}); "
-                               "measuring the position again")
-                else:
-                    raise FrameMatchError(f"{pos.key}: no complete set of trigger events after "
-                                          f"{TRIGGER_RETRIES + 1} attempts")
-                link = g.stats()
-                for counter in ("retransmissions", "events_lost"):
-                    grown = link[counter] - self._link.get(counter, link[counter])
-                    if grown > 0:
-                        self._warn(f"{pos.key}: link {counter.replace('_', ' ')} +{grown}")
-                self._link = link
-                um = done["position_um"]
-                x = um[AXIS_X] / 1000.0 - self.sp.scan.origin_mm[0]
-                y = um[AXIS_Y] / 1000.0 - self.sp.scan.origin_mm[1]
-                # the simulated camera's frame is rendered on the pipeline thread, like a camera delivering it
-                # while the gantry already moves on
-                writes.put((pos, (cam, (x, y), exposures_us, stamps, mid)))
-                self.measured += 1
-                if self.progress is not None:
-                    el = time.monotonic() - t0
-                    rate = (i + 1) / el if el > 0 else 0.0
-                    left = len(self.todo) - i - 1
-                    self.progress(Progress(i + 1, len(self.todo), rate, left / rate if rate else math.inf,
-                                           list(self.warnings)))
-        finally:
-            writes.put(None)
-            writer.join()
-            self.elapsed_s = time.monotonic() - t0
-        if failure:
-            raise failure[0]
+
+        def store(r: dict[str, Any]) -> None:
+            self._write(journal, cam, self.todo[r["index"]], r)
+
+        def measured(index: int, written: int) -> None:
+            self.measured += 1
+            self.warnings.extend(self._handle.warnings() if self._handle is not None else [])
+            if self.progress is not None:
+                el = time.monotonic() - t0
+                rate = self.measured / el if el > 0 else 0.0
+                left = len(self.todo) - self.measured
+                self.progress(Progress(self.measured, len(self.todo), rate, left / rate if rate else math.inf,
+                                       list(self.warnings)))
+
+        def film(index: int) -> None:
+            name = cam.film = sp.passes[index]  # the simulated scene renders this film from now on
+            if sp.scan.pass_change == "prompt" and self.change_film is not None:
+                self.change_film(name)  # the C core drained the writer first: the last film's files are on disk
+            journal.append("pass", name=name)
+
+        handle = self._handle = _core().SequencerHandle(
+            g._h.address, camera._h.address, calibration, targets,
+            [float(round(t)) for t in sp.plan.exposure.times_us], store, film, measured,
+            slide_output=sp.scan.slide_output if sp.scan.pass_change == "slide" else -1,
+            approach_mm=sp.scan.approach_mm, trigger="external",
+            readout_us=int(round(sp.plan.exposure.readout_us)), retries=TRIGGER_RETRIES)
         if self._abort.is_set():
+            handle.abort()
+        if not self._running.is_set():
+            handle.pause()
+        outcome: dict[str, Any] = {}
+
+        def work() -> None:
+            try:
+                outcome["complete"] = handle.run()
+            except BaseException as e:  # noqa: BLE001 - raised on this thread below
+                outcome["error"] = e
+
+        worker = threading.Thread(target=work, name="filtercam-sequencer", daemon=True)
+        worker.start()
+        try:
+            while worker.is_alive():
+                worker.join(0.1)  # short slices: a signal handler (Ctrl-C → abort) runs between them
+        except BaseException:
+            handle.abort()  # a second Ctrl-C or another exception here: stop after the current position
+            worker.join()
+            raise
+        finally:
+            progress = handle.progress()
+            self.write_s = float(progress["write_s"])
+            self.merge_s = float(progress["merge_s"])
+            self.elapsed_s = time.monotonic() - t0
+            self.warnings.extend(handle.warnings())
+            self._handle = None
+        if "error" in outcome:
+            raise outcome["error"]
+        if not outcome["complete"]:
             journal.append("abort", measured=self.measured)
             raise ScanAborted(f"scan stopped after {self.measured} position(s) of this run; the data set is "
                               f"consistent. Resume with: {self.resume_command()}")
         journal.append("complete")
 
-    def _change_film(self, g: Gantry, name: str, journal: Journal, writes: queue.Queue[Any]) -> None:
-        index = self.sp.passes.index(name)
-        if self.sp.scan.pass_change == "slide":
-            bit = 1 << self.sp.scan.slide_output
-            g.set_aux(bit, bit if index % 2 else 0)
-        elif self.change_film is not None:
-            writes.join()  # everything of the last film is on disk before the operator touches the head
-            self.change_film(name)
-        journal.append("pass", name=name)
-
-    def _warn(self, text: str) -> None:
-        self.warnings.append(text)
-
-    def _writer(self, writes: queue.Queue[tuple[Position, Any] | None], journal: Journal,
-                failure: list[BaseException]) -> None:
-        while True:
-            item = writes.get()
-            try:
-                if item is None:
-                    return
-                if not failure:
-                    self._write(journal, *item)
-            except BaseException as e:  # reported by the scanning thread, which stops
-                failure.append(e)
-                self._abort.set()
-            finally:
-                writes.task_done()
-
-    def _write(self, journal: Journal, pos: Position, data: Any) -> None:
-        cam, (x, y), exposures_us, stamps, mid = data
-        image, variance = cam.read(pos, x, y)
-        t0 = time.perf_counter()
-        full = int(np.count_nonzero(image * cam.gain > cam.noise.full_well_e))
-        if full:
-            self._warn(f"{pos.key}: {full} pixel(s) beyond the full well (a real sensor saturates there)")
+    def _write(self, journal: Journal, cam: SimulatedCamera, pos: Position, r: dict[str, Any]) -> None:
+        """Store one merged position (on the C core's worker thread, with the GIL): irradiance behind the film in
+        W/m² and its variance, atomically, then its journal record (fsynced)."""
+        scale = cam.merged_to_wm2
+        image = (np.asarray(r["irradiance"], dtype=np.float64) * scale).astype(np.float32)
+        variance = (np.asarray(r["variance"], dtype=np.float64) * scale**2).astype(np.float32)
+        x = float(r["head_mm"][0]) - self.sp.scan.origin_mm[0]
+        y = float(r["head_mm"][1]) - self.sp.scan.origin_mm[1]
+        stamps = [int(s) for s in r["trigger_device_us"]]
         rel = dataset.position_file(pos.key)
         path = self.folder / rel
         path.parent.mkdir(parents=True, exist_ok=True)
-        first = stamps[0]
         exr.write(path, [("E", "float", image), ("var", "float", variance)], [
             ("filtercam:index", "v2i", (pos.m, pos.n)),
             ("filtercam:pass", "string", pos.pass_name),
             ("filtercam:pass_index", "int", self.sp.passes.index(pos.pass_name)),
             ("filtercam:head_mm", "doublevector", [x, y]),
-            ("filtercam:exposures_s", "doublevector", [t * 1e-6 for t in exposures_us]),
-            ("filtercam:trigger_offsets_us", "int64vector", [s - first for s in stamps]),
+            ("filtercam:exposures_s", "doublevector", [t * 1e-6 for t in r["exposures_us"]]),
+            ("filtercam:trigger_offsets_us", "int64vector", [s - stamps[0] for s in stamps]),
             ("filtercam:camera", "string", self.sp.scan.camera),
-            ("filtercam:calibration", "string", CALIBRATION_ID),
+            ("filtercam:calibration", "string", self.calibration_id),
             ("filtercam:units", "string", "E: W/m^2 behind this film; var: (W/m^2)^2"),
         ])
         journal.append("position", key=pos.key, **{"pass": pos.pass_name}, m=pos.m, n=pos.n, file=rel,
-                       sha256=dataset.sha256_file(path), move_id=mid, trigger_device_us=stamps)
-        self.write_s += time.perf_counter() - t0
-
+                       sha256=dataset.sha256_file(path), move_id=int(r["move_id"]), trigger_device_us=stamps,
+                       attempts=int(r["attempts"]))

@@ -10,7 +10,10 @@ and E_mn = (1/h²)·Σ_p σ_p w_p E_p. The noise of a reading is drawn from a ge
 a position measured again (after a resume) gives the same bits."""
 from __future__ import annotations
 
+import hashlib
+import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -20,7 +23,7 @@ import numpy.typing as npt
 from filtercam.errors import InputError
 from filtercam.optics import bases, forward
 from filtercam.optics.bases import BasisName
-from filtercam.scan.plan import Position, ScanPlan
+from filtercam.scan.plan import ScanPlan
 
 if TYPE_CHECKING:
     from filtercam._core import Filter1D
@@ -98,7 +101,10 @@ def offset_split(profile: Filter1D) -> tuple[float, float]:
 
 
 class SimulatedCamera:
-    """Renders one reading per (pass, position); `gain` (electrons per W/m²) is fixed for the whole scan."""
+    """The simulated scene and sensor of a scan: `sensor_uri` opens the C simulated camera (an ideal linear sensor:
+    no PRNU, dark current or defects; shot and read noise, 16-bit ADC), whose frames `render_hook` renders
+    (noise-free, the separable forward model) for the film in place. `gain` (electrons per W/m² at the bracket's
+    longest exposure) is fixed for the whole scan; `merged_to_wm2` turns a merged irradiance (e⁻/s) back into W/m²."""
 
     def __init__(self, sp: ScanPlan) -> None:
         f, s = sp.plan.filter, sp.plan.sensor
@@ -124,8 +130,16 @@ class SimulatedCamera:
         if not peak > 0:
             raise InputError("the simulated source sends no light through the filter at the grid centre")
         self.gain = 0.5 * self.noise.full_well_e / peak  # headroom: other positions see more light
-        self.render_s = 0.0  # time spent in the forward model and in drawing the noise (the demo reports both)
-        self.noise_s = 0.0
+        self.t_ref_s = max(sp.plan.exposure.times_us) * 1e-6
+        self.merged_to_wm2 = self.t_ref_s / self.gain
+        pitch_um = math.sqrt(s.pitch_x_um * s.pitch_y_um)  # the C sensor's pixels are square: the same area
+        dn_per_e = min(1.0, 60000.0 / self.noise.full_well_e)  # the full well inside the 16-bit ADC
+        self.sensor_uri = (f"sim:?width={s.width_px}&height={s.height_px}&pitch_um={pitch_um:.17g}&qe=1"
+                           f"&full_well={self.noise.full_well_e:.17g}&read_noise={self.noise.read_noise_e:.17g}"
+                           f"&k={dn_per_e:.17g}&bits=16&prnu=0&dsnu=0&dark=0&hot=0&dead=0&seed={self.seed}")
+        self.film = self.pass_names[0]  # the film in the head (the sequencer's film change sets it)
+        self.render_s = 0.0  # time spent in the forward model (the demo reports it)
+        self._cache: tuple[tuple[str, float, float], npt.NDArray[np.float64]] | None = None
 
     def _render(self, flt: forward.Filter, x: float, y: float) -> npt.NDArray[np.float64]:
         head = forward.Head(h=self.h, d=self.d, x=x, y=y)
@@ -140,15 +154,23 @@ class SimulatedCamera:
             return dual
         return self.kappa * (dual + self.c * self._render(self.open, x, y))
 
-    def read(self, pos: Position, x: float, y: float
-             ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
-        """The noisy reading and its variance at the head position (x, y) the gantry reports for `pos`."""
-        index = self.pass_names.index(pos.pass_name)
-        rng = np.random.default_rng([self.seed, index, pos.m, pos.n])
-        t0 = time.perf_counter()
-        clean = self.clean(pos.pass_name, x, y).astype(np.float32)
-        t1 = time.perf_counter()
-        noisy, variance = add_sensor_noise(clean, self.noise, rng, gain=self.gain)
-        self.render_s += t1 - t0
-        self.noise_s += time.perf_counter() - t1
-        return noisy, variance
+    def render_hook(self, origin_mm: tuple[float, float], electrons_per_wm2: float
+                    ) -> Callable[[float, float, float], tuple[npt.NDArray[np.float64], int]]:
+        """The C camera's render hook: (gantry x, y in mm, exposure µs) → (the film's noise-free irradiance, scaled
+        so that the sensor collects `gain` electrons per W/m² at the longest exposure; the noise index). The image
+        is rendered once per head position and film (a bracket reuses it); the noise index is a key of (seed,
+        film, head position in µm, exposure), so a frame measured again after a resume gets the same noise."""
+        to_sensor = self.gain / (electrons_per_wm2 * self.t_ref_s)
+
+        def render(x_mm: float, y_mm: float, exposure_us: float) -> tuple[npt.NDArray[np.float64], int]:
+            x, y = x_mm - origin_mm[0], y_mm - origin_mm[1]
+            where = (self.film, x, y)
+            if self._cache is None or self._cache[0] != where:
+                t0 = time.perf_counter()
+                self._cache = (where, self.clean(self.film, x, y) * to_sensor)
+                self.render_s += time.perf_counter() - t0
+            key = hashlib.blake2b(repr((self.seed, self.film, round(x * 1000), round(y * 1000),
+                                        round(exposure_us))).encode(), digest_size=7).digest()
+            return self._cache[1], int.from_bytes(key, "little")
+
+        return render
