@@ -38,7 +38,7 @@ add_test(NAME host.exr.roundtrip COMMAND test_exr - ${CMAKE_CURRENT_SOURCE_DIR}/
 add_test(NAME host.exr.external_readers COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/exr/external_readers.sh $<TARGET_FILE:test_exr>)
 fc_host_test(test_journal scan/test_journal.c)
 add_test(NAME host.scan.journal COMMAND test_journal)
-fc_host_test(test_sequencer scan/test_sequencer.c)
+fc_host_test(test_sequencer scan/test_sequencer.c camera/fake_v4l2.c)
 target_link_libraries(test_sequencer PRIVATE filtercam_camera_sim)
 add_test(NAME host.scan.sequencer COMMAND test_sequencer)
 set_tests_properties(host.scan.sequencer PROPERTIES TIMEOUT 300)

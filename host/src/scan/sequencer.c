@@ -39,7 +39,8 @@ struct fc_sequencer {
     int equal_exposures; /* one burst per bracket */
     uint16_t next_move_id;
     double here_mm[2];
-    fc_gantry_stats link; /* at the last position, for the retransmission warnings */
+    double exposure_set_us; /* the camera's exposure now (EXTERNAL mode) */
+    fc_gantry_stats link;   /* at the last position, for the retransmission warnings */
 
     pthread_mutex_t mu;
     pthread_cond_t cv; /* slots, pause, abort, state */
@@ -561,14 +562,30 @@ static fc_result take_frame(fc_sequencer *s, seq_slot *slot, uint32_t k, char *w
     return rc;
 }
 
+/* EXTERNAL mode: the camera's exposure for the next pulse. Set only when it changes: a V4L2 camera discards the
+ * frames in flight at a change (docs/camera.md). */
+static fc_result set_exposure(fc_sequencer *s, double exposure_us)
+{
+    const fc_seq_config *c = &s->cfg;
+    if (c->trigger != FC_TRIGGER_EXTERNAL || exposure_us == s->exposure_set_us) {
+        return FC_OK;
+    }
+    const fc_result rc = fc_camera_set_exposure(c->camera, exposure_us);
+    if (rc != FC_OK) {
+        return fc_fail(s->err, sizeof s->err, rc, "camera: %s", fc_camera_last_error(c->camera));
+    }
+    s->exposure_set_us = exposure_us;
+    return FC_OK;
+}
+
 /* One bracket at position p: fire, collect the pulses' events, take and match the frames. FC_ERR_AGAIN: rejected. */
 static fc_result bracket(fc_sequencer *s, const fc_seq_position *p, seq_slot *slot, char *why, size_t len)
 {
     const fc_seq_config *c = &s->cfg;
     const uint32_t n = c->exposure_count;
     fc_result rc;
-    if (c->trigger == FC_TRIGGER_EXTERNAL && (rc = fc_camera_set_exposure(c->camera, s->exposures_us[0])) != FC_OK) {
-        return fc_fail(s->err, sizeof s->err, rc, "camera: %s", fc_camera_last_error(c->camera));
+    if ((rc = set_exposure(s, s->exposures_us[0])) != FC_OK) {
+        return rc;
     }
     const uint32_t width0 = (uint32_t)llround(s->exposures_us[0]);
     const uint16_t burst = s->equal_exposures ? (uint16_t)n : 1;
@@ -583,9 +600,8 @@ static fc_result bracket(fc_sequencer *s, const fc_seq_position *p, seq_slot *sl
     }
     for (uint32_t k = 0; k < n; k++) {
         if (k >= burst) { /* a further exposure: one TRIGGER request, after the previous frame arrived */
-            if (c->trigger == FC_TRIGGER_EXTERNAL &&
-                (rc = fc_camera_set_exposure(c->camera, s->exposures_us[k])) != FC_OK) {
-                return fc_fail(s->err, sizeof s->err, rc, "camera: %s", fc_camera_last_error(c->camera));
+            if ((rc = set_exposure(s, s->exposures_us[k])) != FC_OK) {
+                return rc;
             }
             if ((rc = fc_gantry_trigger(c->gantry, (uint32_t)llround(s->exposures_us[k]), 1, 0, NULL)) != FC_OK) {
                 return gantry_fail(s, rc, "TRIGGER");
@@ -726,6 +742,7 @@ static fc_result camera_setup(fc_sequencer *s)
                        "camera: frames of %ux%u but the calibration '%s' is for %ux%u", w, h, c->calibration->id,
                        c->calibration->width, c->calibration->height);
     }
+    s->exposure_set_us = cc.exposure_us;
     s->width = w;
     s->height = h;
     s->pixels = (size_t)w * h;

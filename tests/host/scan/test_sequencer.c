@@ -11,6 +11,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "camera/fake_v4l2.h"
 #include "check.h"
 #include "fcproto/fcproto.h"
 #include "fcsim/sim.h"
@@ -19,6 +20,7 @@
 #include "filtercam/gantry.h"
 #include "filtercam/sequencer.h"
 #include "filtercam/transport_sim.h"
+#include <linux/videodev2.h>
 
 enum { W = 32, H = 24, NPIX = W * H, MAXPOS = 32 };
 #define ORIGIN_MM 11.0 /* gantry coordinate of the head at x = y = 0 on S */
@@ -463,10 +465,139 @@ static void test_failures(void)
     rig_close(&r);
 }
 
+/* ---------------------------------------------------------------- a V4L2 camera (the ioctl fake) */
+
+/* The fake's "sensor": one frame per trigger pulse of the simulated controller, made when the pulse has ended (so
+ * its start-of-exposure timestamp trails the pulse edge by the pulse width and this thread's latency); pulse
+ * `lose` (absolute index) is lost by the driver instead (a sequence gap). */
+typedef struct feeder {
+    struct fcsim *sim;
+    uint64_t next, lose;
+    int stop;
+    pthread_mutex_t mu;
+} feeder;
+
+static void *feed(void *arg)
+{
+    feeder *f = arg;
+    for (;;) {
+        pthread_mutex_lock(&f->mu);
+        const int stop = f->stop;
+        pthread_mutex_unlock(&f->mu);
+        if (stop) {
+            return NULL;
+        }
+        struct fcsim_trigger_pulse p;
+        if (fcsim_trigger_log(f->sim, f->next, &p, 1) == 1 && p.end_us != 0) {
+            if (f->next == f->lose) {
+                fake_v4l2_skip(1);
+            } else {
+                fake_v4l2_produce(1);
+            }
+            f->next++;
+            continue;
+        }
+        const struct timespec tick = {0, 100000};
+        nanosleep(&tick, NULL);
+    }
+}
+
+static fc_result count_writes(void *user, const fc_seq_result *res, char *err, size_t errlen)
+{
+    record *rec = user;
+    (void)err;
+    (void)errlen;
+    rec->order[rec->count++] = res->index;
+    rec->attempts[res->index] = res->attempts;
+    EXPECT_EQ(res->frames, 2);
+    EXPECT_EQ(res->sequence[1], res->sequence[0] + 1);
+    EXPECT_NEAR(res->exposure_us[0], 200, 0);
+    EXPECT_EQ(res->hdr.pixels, 64 * 8);
+    return FC_OK;
+}
+
+/* The same core over the V4L2 backend (at its ioctl boundary) and a real-time simulated controller: frames are
+ * matched by their kernel timestamps mapped to the controller's clock; a frame the driver loses is caught (a
+ * timeout: the bracket is fired again). */
+static void test_v4l2_camera(void)
+{
+    struct fcsim_config sc;
+    fcsim_config_default(&sc, 0);
+    sc.clock = FCSIM_CLOCK_REALTIME;
+    struct fcsim *sim = NULL;
+    fc_transport *t = NULL;
+    fc_gantry *g = NULL;
+    fc_gantry_options o;
+    fc_gantry_options_init(&o);
+    EXPECT_EQ(fcsim_create(&sc, &sim), FC_OK);
+    EXPECT_EQ(fc_transport_open_sim(sim, &t), 0);
+    EXPECT_EQ(fc_gantry_open_transport(t, &o, &g), 0);
+    if (!g) {
+        return;
+    }
+    configure_and_home(g);
+    fake_v4l2_config fc = {.formats = {V4L2_PIX_FMT_Y16}, .nformats = 1, .width = 64, .height = 8, .trigger_menu = 1};
+    fake_v4l2_reset(&fc);
+    fc_camera *cam = NULL;
+    char err[FC_CAMERA_ERR_MAX] = "";
+    EXPECT_OK(fc_camera_open_v4l2_sys("v4l2:" FAKE_V4L2_PATH, &fake_v4l2_sys, &cam, err, sizeof err));
+    if (!cam) {
+        fprintf(stderr, "v4l2: %s\n", err);
+        return;
+    }
+    fc_calibration cal;
+    EXPECT_OK(fc_calibration_init(&cal, 64, 8, 0));
+    snprintf(cal.id, sizeof cal.id, "fake-v4l2");
+    feeder f = {.sim = sim, .next = fcsim_trigger_count(sim), .lose = fcsim_trigger_count(sim) + 3};
+    pthread_mutex_init(&f.mu, NULL);
+    pthread_t th;
+    EXPECT_EQ(pthread_create(&th, NULL, feed, &f), 0);
+    rig r = {.sim = sim, .gantry = g, .camera = cam};
+    record rec;
+    record_init(&rec, &r);
+    fc_seq_position pos[MAXPOS];
+    const size_t n = grid(pos, 2, 2, 1);
+    const double exposures[2] = {200, 200};
+    fc_seq_config c;
+    base_config(&c, &r, &rec, pos, n, exposures, 2);
+    c.calibration = &cal;
+    c.write = count_writes;
+    c.trigger = FC_TRIGGER_EXTERNAL;
+    c.readout_us = 100000;        /* pulses 100 ms apart: far more than the frames' timestamp lag */
+    c.match_tolerance_us = 20000; /* the lag: the pulse width, this feeder's latency on a loaded machine */
+    c.frame_timeout_ms = 1000;
+    fc_sequencer *s = NULL;
+    EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
+    const fc_result rc = s ? fc_seq_run(s) : FC_ERR_STATE;
+    EXPECT_OK(rc);
+    if (rc != FC_OK && s) {
+        fprintf(stderr, "run: %s\n", fc_seq_last_error(s));
+    }
+    EXPECT_EQ(rec.count, n);
+    fc_seq_progress p;
+    if (s) {
+        fc_seq_get_progress(s, &p);
+        EXPECT_EQ(p.retries, 1); /* pulse 3 (position 1's second frame) was lost */
+    }
+    EXPECT_EQ(rec.attempts[1], 2);
+    EXPECT_EQ(drained_warnings(s, "bracket fired again"), 1);
+    fc_seq_destroy(s);
+    pthread_mutex_lock(&f.mu);
+    f.stop = 1;
+    pthread_mutex_unlock(&f.mu);
+    EXPECT_EQ(pthread_join(th, NULL), 0);
+    pthread_mutex_destroy(&f.mu);
+    fc_calibration_free(&cal);
+    fc_camera_close(cam);
+    fc_gantry_close(g);
+    fcsim_destroy(sim);
+}
+
 int main(void)
 {
     test_scan_through_the_chain();
     test_abort_pause_resume();
     test_failures();
+    test_v4l2_camera();
     TEST_DONE();
 }
