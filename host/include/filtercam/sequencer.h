@@ -106,7 +106,11 @@ typedef struct fc_seq_config {
     int32_t slide_output;      /**< aux output 0..3 carrying the filter slide, −1 (default): none */
     uint32_t axis_x, axis_y;   /**< controller axes of the head (default 0, 1) */
     double approach_mm;        /**< one-sided approach distance (default 0.5; 0: off) */
-    fc_trigger_mode trigger;   /**< PULSE_WIDTH (default: the pulse is the exposure) or EXTERNAL */
+    fc_trigger_mode trigger;   /**< PULSE_WIDTH (default: the pulse is the exposure), EXTERNAL (each edge starts
+                                     an exposure of the set length), or FREE_RUN: the camera is not told of the
+                                     trigger (a sensor hard-wired to the trigger line, a v4l2loopback fed per
+                                     pulse); its frames are matched to the pulses all the same, and a frame that
+                                     reports no exposure is taken to have the pulse's */
     uint32_t readout_us;       /**< gap between the pulses of a burst (default 1000) */
     uint32_t retries;          /**< brackets fired again after a mismatch (default 3) */
     uint32_t queue_depth;      /**< positions waiting for the worker, 1..16 (default 2) */

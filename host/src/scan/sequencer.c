@@ -92,9 +92,10 @@ static fc_result check_config(const fc_seq_config *c, char *err, size_t errlen)
                            c->exposures_us[i]);
         }
     }
-    if (c->trigger != FC_TRIGGER_PULSE_WIDTH && c->trigger != FC_TRIGGER_EXTERNAL) {
+    if (c->trigger != FC_TRIGGER_PULSE_WIDTH && c->trigger != FC_TRIGGER_EXTERNAL &&
+        c->trigger != FC_TRIGGER_FREE_RUN) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT,
-                       "sequencer: trigger must be pulse-width or external (frames are matched to pulses)");
+                       "sequencer: trigger must be pulse-width, external or free-run");
     }
     if (c->axis_x > 3 || c->axis_y > 3 || c->axis_x == c->axis_y) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "sequencer: axis_x %u and axis_y %u must differ, 0 .. 3",
@@ -538,7 +539,7 @@ static fc_result take_frame(fc_sequencer *s, seq_slot *slot, uint32_t k, char *w
     } else if (k > 0 && (in->dropped_before > 0 || in->sequence != slot->sequence[k - 1] + 1)) {
         rc = reject(why, len, "frame %llu follows frame %llu with %u dropped", (unsigned long long)in->sequence,
                     (unsigned long long)slot->sequence[k - 1], in->dropped_before);
-    } else if (!in->exposure_known || !(in->exposure_us > 0)) {
+    } else if (c->trigger != FC_TRIGGER_FREE_RUN && (!in->exposure_known || !(in->exposure_us > 0))) {
         rc = fc_fail(s->err, sizeof s->err, FC_ERR_UNSUPPORTED, "camera: frames do not report their exposure");
     } else {
         uint16_t *dst = slot->raw + (size_t)k * s->pixels;
@@ -552,7 +553,8 @@ static fc_result take_frame(fc_sequencer *s, seq_slot *slot, uint32_t k, char *w
                 }
             }
         }
-        slot->exposure_us[k] = in->exposure_us;
+        /* free run: the camera is not told of the trigger; its exposure is the pulse's unless it reports one */
+        slot->exposure_us[k] = in->exposure_known && in->exposure_us > 0 ? in->exposure_us : s->exposures_us[k];
         slot->sequence[k] = in->sequence;
     }
     const fc_result rel = fc_camera_release(c->camera, &f);
@@ -719,7 +721,7 @@ static fc_result camera_setup(fc_sequencer *s)
     fc_camera_config_init(&cc);
     cc.trigger = c->trigger;
     cc.buffers = c->camera_buffers;
-    cc.exposure_us = s->exposures_us[0];
+    cc.exposure_us = c->trigger == FC_TRIGGER_FREE_RUN ? 0 : s->exposures_us[0]; /* free run: the pulse is it */
     if (rc == FC_OK) {
         rc = fc_camera_configure(c->camera, &cc, &applied);
     }

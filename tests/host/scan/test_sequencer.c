@@ -518,8 +518,9 @@ static fc_result count_writes(void *user, const fc_seq_result *res, char *err, s
 
 /* The same core over the V4L2 backend (at its ioctl boundary) and a real-time simulated controller: frames are
  * matched by their kernel timestamps mapped to the controller's clock; a frame the driver loses is caught (a
- * timeout: the bracket is fired again). */
-static void test_v4l2_camera(void)
+ * timeout: the bracket is fired again). `loopback`: a device without trigger and exposure controls (as
+ * v4l2loopback), run in free-run mode — its frames are matched all the same, exposed for the pulse's width. */
+static void test_v4l2_camera(int loopback)
 {
     struct fcsim_config sc;
     fcsim_config_default(&sc, 0);
@@ -536,7 +537,13 @@ static void test_v4l2_camera(void)
         return;
     }
     configure_and_home(g);
-    fake_v4l2_config fc = {.formats = {V4L2_PIX_FMT_Y16}, .nformats = 1, .width = 64, .height = 8, .trigger_menu = 1};
+    fake_v4l2_config fc = {.formats = {V4L2_PIX_FMT_Y16},
+                           .nformats = 1,
+                           .width = 64,
+                           .height = 8,
+                           .trigger_menu = !loopback,
+                           .no_exposure = loopback,
+                           .no_gain = loopback};
     fake_v4l2_reset(&fc);
     fc_camera *cam = NULL;
     char err[FC_CAMERA_ERR_MAX] = "";
@@ -562,7 +569,7 @@ static void test_v4l2_camera(void)
     base_config(&c, &r, &rec, pos, n, exposures, 2);
     c.calibration = &cal;
     c.write = count_writes;
-    c.trigger = FC_TRIGGER_EXTERNAL;
+    c.trigger = loopback ? FC_TRIGGER_FREE_RUN : FC_TRIGGER_EXTERNAL;
     c.readout_us = 100000;        /* pulses 100 ms apart: far more than the frames' timestamp lag */
     c.match_tolerance_us = 20000; /* the lag: the pulse width, this feeder's latency on a loaded machine */
     c.frame_timeout_ms = 1000;
@@ -598,6 +605,7 @@ int main(void)
     test_scan_through_the_chain();
     test_abort_pause_resume();
     test_failures();
-    test_v4l2_camera();
+    test_v4l2_camera(0);
+    test_v4l2_camera(1);
     TEST_DONE();
 }
