@@ -94,7 +94,11 @@ def test_plan_check_prints_volume_and_duration(tmp_path: Path) -> None:
     ('grid = [1, 5]', "scan.grid must be [nx, ny] with integers in [2, 1000]"),
     ('origin_mm = [3, 60]', "outside its travel 1 .. 120 mm"),
     ('travel_mm = [40, 120]', "outside its travel 1 .. 40 mm"),
-    ('camera = "v4l2:/dev/video0"', "and the simulated camera ('sim:') only"),
+    ('camera = "v4l2:/dev/video0"', 'needs scan.camera_calibration = "FILE.exr"'),
+    ('camera = "usb:0"', "must be 'sim:' or a 'v4l2:…' / 'libcamera:…' URI"),
+    ('controller = "usb"', "follows only the in-process simulated controller"),
+    ('camera_calibration = "cal.exr"', "is for a real camera"),
+    ('camera_trigger = "sometimes"', "scan.camera_trigger must be one of 'external', 'pulse-width', 'free-run'"),
     ('split = "posneg"', "cannot be simulated yet"),
     ('calibration = ["dark"]', "takes no calibration frames"),
     ('raw_frames = true', "records irradiance only"),
@@ -128,6 +132,22 @@ def test_bad_input_on_the_command_line(tmp_path: Path) -> None:
     assert out.returncode == 2 and "not empty and holds no scan" in out.stderr
     out = cli("dataset", "info", junk)
     assert out.returncode == 2 and "not a filtercam data set" in out.stderr
+
+
+def test_a_v4l2_camera_that_is_not_there_is_a_clear_error(tmp_path: Path) -> None:
+    """The real-camera path of `filtercam scan`: the plan names a V4L2 node and its calibration; with no such node
+    the scan stops before anything is written, naming the camera (the core itself is tested over the V4L2 backend's
+    ioctl fake in ctest host.scan.sequencer)."""
+    from filtercam import _core
+
+    cal = _core.Calibration(8, 6, 60.0)
+    cal.save(str(tmp_path / "cal.exr"))
+    plan = tmp_path / "plan.toml"
+    plan.write_text(plan_text(extra=f'camera = "v4l2:/dev/video-none"\ncamera_calibration = "{tmp_path / "cal.exr"}"'))
+    data = tmp_path / "scan"
+    out = cli("scan", plan, "--out", data)
+    assert out.returncode == 4 and "/dev/video-none" in out.stderr and "Traceback" not in out.stderr, out.stderr
+    assert not (data / dataset.MANIFEST).exists()
 
 
 def test_damaged_file_is_found_by_check(tmp_path: Path) -> None:

@@ -9,7 +9,12 @@
   pass_change "slide" (a filter slide on the controller's aux output) | "prompt" (the operator changes the film)
   slide_output aux output index of the slide, 0..3
   controller  "sim" (in-process simulator, virtual time) | "sim:realtime" | "usb" | "socket:PATH"
-  camera      camera URI; "sim:" is the simulated camera of the in-process simulator
+  camera      camera URI; "sim:" is the simulated camera of the in-process simulator ("sim" controllers only);
+              "v4l2:…" / "libcamera:…" need camera_calibration
+  camera_calibration  a camera calibration file (`filtercam camera calibrate`, docs/hdr.md) of a real camera
+  camera_trigger      how a real camera follows the controller's trigger: "external" (each edge starts an exposure
+              of the set length), "pulse-width" (the pulse is the exposure) or "free-run" (the camera is not told:
+              a sensor hard-wired to the trigger line, a v4l2loopback fed per pulse)
   calibration ["dark"] steps before the scan (none with the simulated camera, whose sensor is ideal)
   head_calibration  a geometry calibration file (`filtercam calibrate geometry`): moves corrected for the measured
               gantry, referenced by id in the manifest, its d, pitch and filter offset used by `reconstruct`
@@ -43,9 +48,10 @@ ORDERS = ("serpentine", "raster")
 SPLITS = ("offset", "posneg")
 PASS_CHANGES = ("slide", "prompt")
 CALIBRATIONS = ("dark",)
+CAMERA_TRIGGERS = ("external", "pulse-width", "free-run")
 _SCAN_KEYS = {"grid", "order", "approach_mm", "split", "pass_change", "slide_output", "controller", "camera",
               "calibration", "output", "origin_mm", "travel_mm", "raw_frames", "seed", "full_well_e", "read_noise_e",
-              "head_calibration"}
+              "head_calibration", "camera_calibration", "camera_trigger"}
 
 
 @dataclass(frozen=True)
@@ -67,6 +73,8 @@ class ScanSpec:
     full_well_e: float = 20000.0
     read_noise_e: float = 5.0
     head_calibration: str = ""
+    camera_calibration: str = ""
+    camera_trigger: str = "external"
 
 
 @dataclass(frozen=True)
@@ -201,7 +209,9 @@ def _table(doc: dict[str, Any]) -> ScanSpec:
         origin_mm=origin, travel_mm=travel, raw_frames=raw, seed=integer("seed", d.seed, 0, 2**31 - 1),
         full_well_e=number("full_well_e", d.full_well_e, 1.0, 1e9),
         read_noise_e=number("read_noise_e", d.read_noise_e, 0.0, 1e6),
-        head_calibration=string("head_calibration", d.head_calibration) if "head_calibration" in t else "")
+        head_calibration=string("head_calibration", d.head_calibration) if "head_calibration" in t else "",
+        camera_calibration=string("camera_calibration", "") if "camera_calibration" in t else "",
+        camera_trigger=choice("camera_trigger", CAMERA_TRIGGERS, d.camera_trigger))
 
 
 def parse(text: str, origin: str = "plan") -> ScanPlan:
@@ -214,11 +224,19 @@ def parse(text: str, origin: str = "plan") -> ScanPlan:
     base = planner_io.plan_from_dict({k: v for k, v in doc.items() if k != "scan"})
     sp = ScanPlan(base, scan, text)
     _ = sp.head  # a bad head calibration file is refused before anything moves
-    if scan.camera != "sim:" or scan.controller not in ("sim", "sim:realtime"):
-        raise InputError(f"plan: this version scans with the in-process simulated controller ('sim' or "
-                         f"'sim:realtime') and the simulated camera ('sim:') only — the simulated camera follows "
-                         f"that simulator's trigger and head — got controller {scan.controller!r}, camera "
-                         f"{scan.camera!r}")
+    if scan.camera == "sim:":
+        if scan.controller not in ("sim", "sim:realtime"):
+            raise InputError(f"plan: the simulated camera ('sim:') follows only the in-process simulated controller "
+                             f"('sim' or 'sim:realtime'), got controller {scan.controller!r}")
+        if scan.camera_calibration:
+            raise InputError("plan: scan.camera_calibration is for a real camera; the simulated camera is "
+                             "calibrated by its own sensor model — remove the key")
+    elif not scan.camera.startswith(("v4l2:", "libcamera:")):
+        raise InputError(f"plan: scan.camera must be 'sim:' or a 'v4l2:…' / 'libcamera:…' URI, got {scan.camera!r}")
+    elif not scan.camera_calibration:
+        raise InputError(f"plan: scan.camera {scan.camera!r} needs scan.camera_calibration = \"FILE.exr\" (a "
+                         "calibration written by `filtercam camera calibrate`, docs/hdr.md): the scan merges raw "
+                         "brackets with it")
     if scan.calibration:
         raise InputError(f"plan: scan.calibration {list(scan.calibration)!r}: the simulated camera has an ideal "
                          "sensor and takes no calibration frames; use calibration = []")

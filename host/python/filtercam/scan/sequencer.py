@@ -31,7 +31,7 @@ from filtercam.gantry import Gantry
 from filtercam.scan import dataset
 from filtercam.scan.journal import Journal
 from filtercam.scan.plan import Position, ScanPlan, parse
-from filtercam.scan.simulated import SimulatedCamera
+from filtercam.scan.simulated import SimulatedCamera, film_passes
 
 AXIS_X, AXIS_Y = 0, 1
 STEPS_PER_MM = 80  # the simulated mechanics (fcsim_config_default): 1.8° motor, 16 microsteps, GT2, 20 teeth
@@ -66,11 +66,20 @@ def software_version() -> str:
         return "unknown"
 
 
-def new_manifest(sp: ScanPlan, cam: SimulatedCamera, identity: dict[str, Any], config: dict[str, Any],
+def new_manifest(sp: ScanPlan, cam: SimulatedCamera | None, identity: dict[str, Any], config: dict[str, Any],
                  calibration_id: str) -> dict[str, Any]:
+    """The data set's manifest; `cam` is the simulated scene and sensor (None: a real camera)."""
     g = sp.geometry()
     nx, ny = sp.grid
     f = sp.plan.filter
+    films = film_passes(f.basis)
+    camera: dict[str, Any] = {"uri": sp.scan.camera, "exposures_us": list(sp.plan.exposure.times_us),
+                              "trigger": "external" if cam is not None else sp.scan.camera_trigger}
+    if cam is not None:
+        camera.update(sensor=cam.sensor_uri, gain_e_per_unit=cam.gain, full_well_e=cam.noise.full_well_e,
+                      read_noise_e=cam.noise.read_noise_e)
+    else:
+        camera.update(calibration_file=sp.scan.camera_calibration)
     return {
         "format": dataset.FORMAT,
         "plan_sha256": sp.sha256,
@@ -81,16 +90,14 @@ def new_manifest(sp: ScanPlan, cam: SimulatedCamera, identity: dict[str, Any], c
         "filter": {"basis": f.basis, "dual": f.dual, "support_h": list(f.dual_support)},
         "sensor": {"width_px": sp.plan.sensor.width_px, "height_px": sp.plan.sensor.height_px,
                    "pitch_x_um": sp.plan.sensor.pitch_x_um, "pitch_y_um": sp.plan.sensor.pitch_y_um},
-        "passes": [{"name": p, "sign": cam.passes[p].sign, "weight": cam.passes[p].weight,
-                    "film_scale": cam.passes[p].scale} for p in sp.passes],
+        "passes": [{"name": p, "sign": films[p].sign, "weight": films[p].weight,
+                    "film_scale": films[p].scale} for p in sp.passes],
         "combine": "E_mn = (1/h^2) * sum_p sign_p * weight_p * E_p;  var = (1/h^4) * sum_p weight_p^2 * var_p",
         "positions": [{"key": p.key, "pass": p.pass_name, "m": p.m, "n": p.n, "x_mm": p.x_mm, "y_mm": p.y_mm,
                        "file": dataset.position_file(p.key)} for p in sp.positions()],
         "calibration": {"id": calibration_id, "steps": list(sp.scan.calibration),
                         **({"head": {"file": sp.scan.head_calibration, "id": sp.head[1]}} if sp.head else {})},
-        "camera": {"uri": sp.scan.camera, "sensor": cam.sensor_uri, "gain_e_per_unit": cam.gain,
-                   "exposures_us": list(sp.plan.exposure.times_us),
-                   "full_well_e": cam.noise.full_well_e, "read_noise_e": cam.noise.read_noise_e},
+        "camera": camera,
         "provenance": {"software": software_version(),
                        "firmware": f"{identity['fw_major']}.{identity['fw_minor']}.{identity['fw_patch']} "
                                    f"(build {identity['build_id']:08x})",
@@ -173,11 +180,15 @@ class Sequencer:
     # -- the run ------------------------------------------------------------------------------------------------
     def run(self) -> None:
         _prepare_folder(self.sp, self.folder, self.resume_run)
-        cam = self.camera = SimulatedCamera(self.sp)
-        with Gantry.open(transport=self.sp.scan.controller) as g, Camera.open(cam.sensor_uri) as camera:
+        sc = self.sp.scan
+        cam = self.camera = SimulatedCamera(self.sp) if sc.camera == "sim:" else None
+        with (Gantry.open(transport=sc.controller) as g,
+              Camera.open(cam.sensor_uri if cam is not None else sc.camera) as camera):
             self.gantry = g
             config = self._configure(g)
-            calibration = camera._h.sim_calibration()  # the simulated sensor's own (its content id)
+            # the simulated sensor's own calibration, or the real camera's file (its content id either way)
+            calibration = (camera._h.sim_calibration() if cam is not None
+                           else _core().Calibration.load(sc.camera_calibration))
             self.calibration_id = str(calibration.id)
             manifest = new_manifest(self.sp, cam, g.identity(), config, self.calibration_id)
             if self.resume_run and dataset.read_manifest(self.folder) != manifest:
@@ -190,7 +201,7 @@ class Sequencer:
                                software=manifest["provenance"]["software"])
                 self._run_journaled(g, cam, camera, calibration, journal)
 
-    def _run_journaled(self, g: Gantry, cam: SimulatedCamera, camera: Camera, calibration: Any,
+    def _run_journaled(self, g: Gantry, cam: SimulatedCamera | None, camera: Camera, calibration: Any,
                        journal: Journal) -> None:
         state = dataset.replay(journal)
         if state.complete:
@@ -235,7 +246,8 @@ class Sequencer:
             journal.append("position", **rec)
             state.done[p.key] = rec
 
-    def _scan(self, g: Gantry, cam: SimulatedCamera, camera: Camera, calibration: Any, journal: Journal) -> None:
+    def _scan(self, g: Gantry, cam: SimulatedCamera | None, camera: Camera, calibration: Any, journal: Journal
+              ) -> None:
         """Hand the visits to the C sequencer core (filtercam/sequencer.h) and run it on a thread, so that this
         thread stays responsive (Ctrl-C); its callbacks store, journal and report."""
         sp = self.sp
@@ -245,7 +257,8 @@ class Sequencer:
         for p in self.todo:
             dx, dy = head[0].commanded(p.x_mm, p.y_mm) if head else (p.x_mm, p.y_mm)  # calibration.md §5.5
             targets.append((p.m, p.n, sp.passes.index(p.pass_name), ox + dx, oy + dy))
-        camera._h.sim_set_render(cam.render_hook((ox, oy), camera._h.sim_electrons_per_wm2()))
+        if cam is not None:  # the simulated camera's frames: the scene rendered for the film in the head
+            camera._h.sim_set_render(cam.render_hook((ox, oy), camera._h.sim_electrons_per_wm2()))
         t0 = time.monotonic()
 
         def store(r: dict[str, Any]) -> None:
@@ -262,7 +275,9 @@ class Sequencer:
                                        list(self.warnings)))
 
         def film(index: int) -> None:
-            name = cam.film = sp.passes[index]  # the simulated scene renders this film from now on
+            name = sp.passes[index]
+            if cam is not None:
+                cam.film = name  # the simulated scene renders this film from now on
             if sp.scan.pass_change == "prompt" and self.change_film is not None:
                 self.change_film(name)  # the C core drained the writer first: the last film's files are on disk
             journal.append("pass", name=name)
@@ -271,7 +286,7 @@ class Sequencer:
             g._h.address, camera._h.address, calibration, targets,
             [float(round(t)) for t in sp.plan.exposure.times_us], store, film, measured,
             slide_output=sp.scan.slide_output if sp.scan.pass_change == "slide" else -1,
-            approach_mm=sp.scan.approach_mm, trigger="external",
+            approach_mm=sp.scan.approach_mm, trigger="external" if cam is not None else sp.scan.camera_trigger,
             readout_us=int(round(sp.plan.exposure.readout_us)), retries=TRIGGER_RETRIES)
         if self._abort.is_set():
             handle.abort()
@@ -309,10 +324,11 @@ class Sequencer:
                               f"consistent. Resume with: {self.resume_command()}")
         journal.append("complete")
 
-    def _write(self, journal: Journal, cam: SimulatedCamera, pos: Position, r: dict[str, Any]) -> None:
-        """Store one merged position (on the C core's worker thread, with the GIL): irradiance behind the film in
-        W/m² and its variance, atomically, then its journal record (fsynced)."""
-        scale = cam.merged_to_wm2
+    def _write(self, journal: Journal, cam: SimulatedCamera | None, pos: Position, r: dict[str, Any]) -> None:
+        """Store one merged position (on the C core's worker thread, with the GIL): irradiance behind the film (W/m²
+        for the simulated camera; a real camera's merged e⁻/s of a unit-response pixel) and its variance,
+        atomically, then its journal record (fsynced)."""
+        scale = cam.merged_to_wm2 if cam is not None else 1.0
         image = (np.asarray(r["irradiance"], dtype=np.float64) * scale).astype(np.float32)
         variance = (np.asarray(r["variance"], dtype=np.float64) * scale**2).astype(np.float32)
         x = float(r["head_mm"][0]) - self.sp.scan.origin_mm[0]
@@ -330,7 +346,8 @@ class Sequencer:
             ("filtercam:trigger_offsets_us", "int64vector", [s - stamps[0] for s in stamps]),
             ("filtercam:camera", "string", self.sp.scan.camera),
             ("filtercam:calibration", "string", self.calibration_id),
-            ("filtercam:units", "string", "E: W/m^2 behind this film; var: (W/m^2)^2"),
+            ("filtercam:units", "string", "E: W/m^2 behind this film; var: (W/m^2)^2" if cam is not None
+             else "E: e-/s of a unit-response pixel behind this film (the camera calibration's unit); var: its square"),
         ])
         journal.append("position", key=pos.key, **{"pass": pos.pass_name}, m=pos.m, n=pos.n, file=rel,
                        sha256=dataset.sha256_file(path), move_id=int(r["move_id"]), trigger_device_us=stamps,

@@ -100,6 +100,16 @@ def offset_split(profile: Filter1D) -> tuple[float, float]:
     return c, kappa
 
 
+def film_passes(basis: str) -> dict[str, PassInfo]:
+    """The films of the basis's compact dual (the offset split; "positive" for a non-negative dual): their signs,
+    combination weights and transmission scales — what `filtercam filters design` prints for that basis."""
+    profile = demo_filter(basis).profile  # type: ignore[arg-type]
+    assert profile is not None
+    c, kappa = offset_split(profile)
+    return {"offset": PassInfo("offset", +1, 1.0 / kappa, kappa), "open": PassInfo("open", -1, c, 1.0),
+            "positive": PassInfo("positive", +1, 1.0, 1.0)}
+
+
 class SimulatedCamera:
     """The simulated scene and sensor of a scan: `sensor_uri` opens the C simulated camera (an ideal linear sensor:
     no PRNU, dark current or defects; shot and read noise, 16-bit ADC), whose frames `render_hook` renders
@@ -122,9 +132,7 @@ class SimulatedCamera:
         self.noise = SensorNoise(sp.scan.full_well_e, sp.scan.read_noise_e)
         self.seed = sp.scan.seed
         self.pass_names = sp.passes
-        self.passes = {"offset": PassInfo("offset", +1, 1.0 / self.kappa, self.kappa),
-                       "open": PassInfo("open", -1, self.c, 1.0),
-                       "positive": PassInfo("positive", +1, 1.0, 1.0)}
+        self.passes = film_passes(f.basis)
         centre = [self.clean(p, 0.0, 0.0) for p in sp.passes]
         peak = max(float(np.max(np.abs(e))) for e in centre)
         if not peak > 0:
