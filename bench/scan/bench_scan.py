@@ -9,8 +9,8 @@
    capture, matching, writing or journaling. Best of N and interleaved (scan, baseline, scan, baseline, ...).
 2. Memory: peak RSS (ru_maxrss of a child process, os.wait4) of a scan and of the reconstruction of its data set
    for three grids: base x base, then 4x the positions as 2base x 2base and as base x 4base (the reconstruction
-   streams along y, so its memory follows nx — one head column — and not ny). The camera is replaced by seeded
-   noise images of the sensor's size, so that the data path (sequencer, OpenEXR files, journal, reconstruction),
+   streams along y, so its memory follows nx — one head column — and not ny). The simulated scene is replaced by a
+   uniform one, so that the camera chain and the data path (sequencer, OpenEXR files, journal, reconstruction),
    not the forward model, is what runs and what is measured.
 
 Run:  .venv/bin/python bench/scan/bench_scan.py [--repeat 3] [--grid 4] [--sensor 320x240] [--part overhead|memory]
@@ -34,17 +34,32 @@ from scan_support import plan_text  # noqa: E402  (the tests' plan template)
 
 
 def bare_gantry_s(text: str) -> float:
-    """The baseline: the scan's moves and trigger bursts, nothing else (timed like Sequencer.elapsed_s)."""
+    """The baseline: the scan's moves (same-side approach included) and trigger bursts, each burst's
+    TRIGGER_FIRED events awaited, nothing else (timed like Sequencer.elapsed_s)."""
     sp = parse(text)
     seq = Sequencer(sp, Path("/nonexistent"))
     ox, oy = sp.scan.origin_mm
+    a = sp.scan.approach_mm
+    exposures = [int(round(t)) for t in sp.plan.exposure.times_us]
     with Gantry.open(transport=sp.scan.controller) as g:
         seq._configure(g)
         g.home(axes=(AXIS_X, AXIS_Y))
+        here = list(g.status().position_mm)
         t0 = time.monotonic()
         for pos in sp.positions():
-            done, mid = seq._move(g, pos, [int(t) for t in sp.plan.exposure.times_us])
-            assert seq._triggers(g, mid, len(sp.plan.exposure.times_us)) is not None
+            target = {AXIS_X: ox + pos.x_mm, AXIS_Y: oy + pos.y_mm}
+            if a > 0 and any(target[ax] < here[ax] for ax in target):
+                g.move({ax: t - a if t < here[ax] else t for ax, t in target.items()})
+            interval = exposures[0] + int(sp.plan.exposure.readout_us) if len(exposures) > 1 else 0
+            done = g.move(target, trigger=True, trigger_width_us=exposures[0], trigger_count=len(exposures),
+                          trigger_interval_us=interval)
+            here = [um / 1000.0 for um in done["position_um"]]
+            fired = 0
+            while fired < len(exposures):
+                ev = g.next_event(timeout=5.0)
+                if ev is None:
+                    raise SystemExit("the baseline's trigger events did not arrive")
+                fired += ev.name == "TRIGGER_FIRED" and int(ev.fields.get("move_id", -1)) == int(done["move_id"])
         return time.monotonic() - t0
 
 
@@ -65,14 +80,10 @@ def child(what: str, folder: Path, plan: str | None) -> None:
     if what == "scan":
         assert plan is not None
 
-        def noise(self: SimulatedCamera, pos: object, x: float, y: float) -> tuple[np.ndarray, np.ndarray]:
-            rng = np.random.default_rng([getattr(pos, "m"), getattr(pos, "n")])
-            shape = (self.sensor.height, self.sensor.width)
-            return rng.random(shape, dtype=np.float32), np.full(shape, 1e-3, np.float32)
-
+        # a uniform scene: the C camera chain (sensor noise, matching, merge) and the data path run, not the
+        # forward model
         SimulatedCamera.clean = lambda self, p, x, y: np.ones(  # type: ignore[method-assign]
             (self.sensor.height, self.sensor.width))
-        SimulatedCamera.read = noise  # type: ignore[method-assign]
         Sequencer(parse(Path(plan).read_text()), folder).run()
     else:
         lightfield.write_lightfield(folder / "lightfield_exact.exr", folder, dataset.read_manifest(folder))
