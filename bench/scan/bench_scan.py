@@ -71,7 +71,7 @@ def scan_s(text: str) -> float:
 
 
 def child(what: str, folder: Path, plan: str | None) -> None:
-    """In the measured child: scan with the noise camera, or reconstruct and write the light field."""
+    """In the measured child: scan with a uniform scene, or reconstruct and write the light field."""
     import numpy as np
 
     from filtercam.scan import dataset, lightfield
@@ -145,7 +145,7 @@ def memory(base: int, w: int, h: int) -> None:
             out = Path(d) / f"scan{nx}x{ny}"
             scan_mb = child_rss_mb(["--child", "scan", str(out), "--plan", str(plan)])
             rec_mb = child_rss_mb(["--child", "reconstruct", str(out)])
-            print(f"peak RSS, {nx} x {ny} positions x 2 passes, {w} x {h} px (noise camera): scan "
+            print(f"peak RSS, {nx} x {ny} positions x 2 passes, {w} x {h} px (uniform scene): scan "
                   f"{scan_mb:7.1f} MB, reconstruct {rec_mb:7.1f} MB")
 
 
