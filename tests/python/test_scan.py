@@ -17,6 +17,7 @@ from filtercam import exr
 from filtercam.errors import InputError
 from filtercam.optics.reconstruct import reconstruct
 from filtercam.scan import dataset, lightfield
+from filtercam.scan.journal import Journal
 from filtercam.scan.plan import check_lines, parse
 from filtercam.scan.sequencer import Progress, ScanAborted, Sequencer
 from filtercam.scan.simulated import SimulatedCamera
@@ -198,6 +199,22 @@ def test_full_disk_stops_cleanly_and_resumes(tmp_path: Path) -> None:
         assert dataset_bytes(data) == dataset_bytes(ref)
     finally:
         subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def test_film_change_by_prompt_comes_after_the_last_film_is_written(tmp_path: Path) -> None:
+    """pass_change = "prompt": the operator is asked for each film; when asked for the second, every file of the
+    first is already on disk (the core drained its writer), and the journal records each pass before its files."""
+    asked: list[tuple[str, int]] = []
+
+    def change_film(name: str) -> None:
+        asked.append((name, len(list((tmp_path / "positions").rglob("*.exr")))))
+
+    Sequencer(parse(plan_text(extra='pass_change = "prompt"')), tmp_path, change_film=change_film).run()
+    assert asked == [("offset", 0), ("open", 9)]
+    with Journal(tmp_path / dataset.JOURNAL) as j:
+        events = [(r["event"], r.get("name", r.get("pass"))) for r in j.records()]
+    assert events.index(("pass", "open")) == events.index(("position", "offset")) + 9
+    assert dataset.check(tmp_path).complete
 
 
 def test_pause_holds_between_positions(tmp_path: Path) -> None:
