@@ -176,6 +176,33 @@ def test_abort_leaves_a_resumable_data_set(tmp_path: Path) -> None:
     assert dataset_bytes(data) == dataset_bytes(ref)
 
 
+def test_a_writer_failure_ends_the_scan_with_that_error_and_resumes(tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """The writer runs on the C core's worker thread: its exception (here a full disk at the sixth file) ends the
+    run, reaches the caller as itself, and leaves the five positions before it journaled; a resume completes the
+    data set bit-identical to an uninterrupted one."""
+    ref = tmp_path / "ref"
+    _scan(ref, plan_text())
+    data = tmp_path / "data"
+    real = exr.write
+    calls: list[Path] = []
+
+    def full_at_sixth(path: Path, *args: object, **kwargs: object) -> None:
+        calls.append(path)
+        if len(calls) == 6:
+            raise exr.DiskFullError(f"{path}: No space left on device")
+        real(path, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(exr, "write", full_at_sixth)
+    with pytest.raises(exr.DiskFullError, match="No space left on device"):
+        Sequencer(parse(plan_text()), data).run()
+    monkeypatch.setattr(exr, "write", real)
+    rep = dataset.check(data)
+    assert not rep.problems and rep.positions_done == 5 and not rep.complete
+    Sequencer.resume(data).run()
+    assert dataset_bytes(data) == dataset_bytes(ref)
+
+
 @pytest.mark.skipif(os.geteuid() != 0, reason="mounting a small tmpfs needs root")
 def test_full_disk_stops_cleanly_and_resumes(tmp_path: Path) -> None:
     ref = tmp_path / "ref"
