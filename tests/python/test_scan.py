@@ -17,6 +17,7 @@ from filtercam import exr
 from filtercam.errors import InputError
 from filtercam.optics.reconstruct import reconstruct
 from filtercam.scan import dataset, lightfield
+from filtercam.scan.journal import Journal
 from filtercam.scan.plan import check_lines, parse
 from filtercam.scan.sequencer import Progress, ScanAborted, Sequencer
 from filtercam.scan.simulated import SimulatedCamera
@@ -94,7 +95,11 @@ def test_plan_check_prints_volume_and_duration(tmp_path: Path) -> None:
     ('grid = [1, 5]', "scan.grid must be [nx, ny] with integers in [2, 1000]"),
     ('origin_mm = [3, 60]', "outside its travel 1 .. 120 mm"),
     ('travel_mm = [40, 120]', "outside its travel 1 .. 40 mm"),
-    ('camera = "v4l2:/dev/video0"', "and the simulated camera ('sim:') only"),
+    ('camera = "v4l2:/dev/video0"', 'needs scan.camera_calibration = "FILE.exr"'),
+    ('camera = "usb:0"', "must be 'sim:' or a 'v4l2:…' / 'libcamera:…' URI"),
+    ('controller = "usb"', "follows only the in-process simulated controller"),
+    ('camera_calibration = "cal.exr"', "is for a real camera"),
+    ('camera_trigger = "sometimes"', "scan.camera_trigger must be one of 'external', 'pulse-width', 'free-run'"),
     ('split = "posneg"', "cannot be simulated yet"),
     ('calibration = ["dark"]', "takes no calibration frames"),
     ('raw_frames = true', "records irradiance only"),
@@ -130,6 +135,22 @@ def test_bad_input_on_the_command_line(tmp_path: Path) -> None:
     assert out.returncode == 2 and "not a filtercam data set" in out.stderr
 
 
+def test_a_v4l2_camera_that_is_not_there_is_a_clear_error(tmp_path: Path) -> None:
+    """The real-camera path of `filtercam scan`: the plan names a V4L2 node and its calibration; with no such node
+    the scan stops before anything is written, naming the camera (the core itself is tested over the V4L2 backend's
+    ioctl fake in ctest host.scan.sequencer)."""
+    from filtercam import _core
+
+    cal = _core.Calibration(8, 6, 60.0)
+    cal.save(str(tmp_path / "cal.exr"))
+    plan = tmp_path / "plan.toml"
+    plan.write_text(plan_text(extra=f'camera = "v4l2:/dev/video-none"\ncamera_calibration = "{tmp_path / "cal.exr"}"'))
+    data = tmp_path / "scan"
+    out = cli("scan", plan, "--out", data)
+    assert out.returncode == 4 and "/dev/video-none" in out.stderr and "Traceback" not in out.stderr, out.stderr
+    assert not (data / dataset.MANIFEST).exists()
+
+
 def test_damaged_file_is_found_by_check(tmp_path: Path) -> None:
     _scan(tmp_path, plan_text())
     victim = tmp_path / "positions" / "open" / "m001_n001.exr"
@@ -149,6 +170,33 @@ def test_abort_leaves_a_resumable_data_set(tmp_path: Path) -> None:
     seq = Sequencer(parse(plan_text()), data, progress=lambda p: seq.abort() if p.done == 5 else None)
     with pytest.raises(ScanAborted, match=f"filtercam scan --resume {data}"):
         seq.run()
+    rep = dataset.check(data)
+    assert not rep.problems and rep.positions_done == 5 and not rep.complete
+    Sequencer.resume(data).run()
+    assert dataset_bytes(data) == dataset_bytes(ref)
+
+
+def test_a_writer_failure_ends_the_scan_with_that_error_and_resumes(tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """The writer runs on the C core's worker thread: its exception (here a full disk at the sixth file) ends the
+    run, reaches the caller as itself, and leaves the five positions before it journaled; a resume completes the
+    data set bit-identical to an uninterrupted one."""
+    ref = tmp_path / "ref"
+    _scan(ref, plan_text())
+    data = tmp_path / "data"
+    real = exr.write
+    calls: list[Path] = []
+
+    def full_at_sixth(path: Path, *args: object, **kwargs: object) -> None:
+        calls.append(path)
+        if len(calls) == 6:
+            raise exr.DiskFullError(f"{path}: No space left on device")
+        real(path, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(exr, "write", full_at_sixth)
+    with pytest.raises(exr.DiskFullError, match="No space left on device"):
+        Sequencer(parse(plan_text()), data).run()
+    monkeypatch.setattr(exr, "write", real)
     rep = dataset.check(data)
     assert not rep.problems and rep.positions_done == 5 and not rep.complete
     Sequencer.resume(data).run()
@@ -178,6 +226,22 @@ def test_full_disk_stops_cleanly_and_resumes(tmp_path: Path) -> None:
         assert dataset_bytes(data) == dataset_bytes(ref)
     finally:
         subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def test_film_change_by_prompt_comes_after_the_last_film_is_written(tmp_path: Path) -> None:
+    """pass_change = "prompt": the operator is asked for each film; when asked for the second, every file of the
+    first is already on disk (the core drained its writer), and the journal records each pass before its files."""
+    asked: list[tuple[str, int]] = []
+
+    def change_film(name: str) -> None:
+        asked.append((name, len(list((tmp_path / "positions").rglob("*.exr")))))
+
+    Sequencer(parse(plan_text(extra='pass_change = "prompt"')), tmp_path, change_film=change_film).run()
+    assert asked == [("offset", 0), ("open", 9)]
+    with Journal(tmp_path / dataset.JOURNAL) as j:
+        events = [(r["event"], r.get("name", r.get("pass"))) for r in j.records()]
+    assert events.index(("pass", "open")) == events.index(("position", "offset")) + 9
+    assert dataset.check(tmp_path).complete
 
 
 def test_pause_holds_between_positions(tmp_path: Path) -> None:

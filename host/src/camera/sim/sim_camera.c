@@ -51,6 +51,7 @@ typedef struct sim_cam {
     uint64_t frames;          /* frames made since start (the sequence) */
     uint64_t next_pulse;      /* the next trigger pulse to serve */
     uint32_t dropped_pending; /* pulses lost since the last frame made */
+    uint32_t drop_injected;   /* pulses still to lose on purpose (fc_camera_sim_drop_pulses) */
     uint64_t order_counter;
     uint32_t late_us;
     const double *last_irradiance;
@@ -399,9 +400,13 @@ static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
                                 .height = m->height};
     const fc_source *src = c->scene.source ? c->scene.source : &s->default_source;
     const fc_head_filter *filter = c->scene.filter ? c->scene.filter : &s->default_filter;
-    fc_result rc = fc_forward_image(src, &g, 0, 0, filter, &c->scene.forward, slot->irradiance, n);
+    uint64_t noise_index = info->sequence;
+    fc_result rc = c->scene.render ? c->scene.render(c->scene.render_user, g.x0, g.y0, info->exposure_us,
+                                                     slot->irradiance, n, &noise_index)
+                                   : fc_forward_image(src, &g, 0, 0, filter, &c->scene.forward, slot->irradiance, n);
     if (rc != FC_OK) {
-        snprintf(err, errlen, "the forward model failed at head (%g, %g) mm: %s", g.x0, g.y0, fc_result_message(rc));
+        snprintf(err, errlen, "the %s failed at head (%g, %g) mm: %s",
+                 c->scene.render ? "render hook" : "forward model", g.x0, g.y0, fc_result_message(rc));
         return rc;
     }
     if (c->scene.irradiance_scale != 1.0) {
@@ -415,8 +420,8 @@ static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
             out[p] = (float)slot->irradiance[p];
         }
     } else if (s->fmt.sample == FC_SAMPLE_U16) {
-        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, info->sequence,
-                              slot->pixels, n);
+        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, noise_index, slot->pixels,
+                              n);
     } else {
         /* 8-bit ADC: expose into 16 bits in place, then narrow (values are < 256). */
         uint16_t *wide = malloc(n * sizeof *wide);
@@ -424,7 +429,7 @@ static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
             snprintf(err, errlen, "out of memory");
             return FC_ERR_NO_MEMORY;
         }
-        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, info->sequence, wide, n);
+        rc = fc_sensor_expose(s->sensor, slot->irradiance, n, info->exposure_us, info->gain, noise_index, wide, n);
         uint8_t *out = slot->pixels;
         for (size_t p = 0; p < n; p++) {
             out[p] = (uint8_t)wide[p];
@@ -516,6 +521,12 @@ static void claim_pulses(sim_cam *s)
         }
         if (got != 1 || p.end_us == 0) {
             break; /* still high: the exposure has not ended yet */
+        }
+        if (s->drop_injected > 0) { /* an injected fault: this pulse finds no buffer */
+            s->drop_injected--;
+            s->dropped_pending++;
+            s->next_pulse++;
+            continue;
         }
         const double exposure = s->trigger == FC_TRIGGER_PULSE_WIDTH ? (double)(p.end_us - p.start_us) : s->exposure_us;
         const int i = claim(s, p.start_mm, exposure);
@@ -921,6 +932,32 @@ fc_result fc_camera_open_sim(struct fcsim *sim, const fc_sim_camera_config *cfg,
 const fc_sensor *fc_camera_sim_sensor(const fc_camera *cam)
 {
     return cam && cam->ops == &k_sim_ops ? ((const sim_cam *)cam->impl)->sensor : NULL;
+}
+
+fc_result fc_camera_sim_set_render(fc_camera *cam, fc_sim_render_fn fn, void *user)
+{
+    if (!cam || cam->ops != &k_sim_ops) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    sim_cam *s = impl(cam);
+    if (cam->streaming) {
+        return fc_camera_fail(cam, FC_ERR_STATE, "set the render hook while the camera is stopped");
+    }
+    s->cfg.scene.render = fn;
+    s->cfg.scene.render_user = user;
+    return FC_OK;
+}
+
+fc_result fc_camera_sim_drop_pulses(fc_camera *cam, uint32_t count)
+{
+    if (!cam || cam->ops != &k_sim_ops) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    sim_cam *s = impl(cam);
+    pthread_mutex_lock(&s->lock);
+    s->drop_injected += count;
+    pthread_mutex_unlock(&s->lock);
+    return FC_OK;
 }
 
 const double *fc_camera_sim_last_irradiance(const fc_camera *cam)
