@@ -137,6 +137,8 @@ typedef struct fc_camera_frame_info {
     uint32_t dropped_before;        /**< frames lost immediately before this one: sequence gaps, pulses that found no
                                      buffer (simulator), and V4L2 frames in flight at an exposure or gain change
                                      while streaming, discarded as exposed with the old value (docs/camera.md) */
+    uint32_t renumbered;            /**< 1: the driver numbered this frame not after the previous one (a driver
+                                     fault, e.g. vivid under slow frame generation); sequence is the previous + 1 */
     uint32_t late;                  /**< 1: delivered more than late_us after its exposure ended */
     uint32_t error;                 /**< 1: the driver flagged the buffer as corrupted (V4L2_BUF_FLAG_ERROR) */
     int64_t timestamp_ns;           /**< CLOCK_MONOTONIC ns: start of exposure where known (see timestamp_eof) */
@@ -170,11 +172,12 @@ typedef struct fc_camera_frame {
 
 /** Counters since start. */
 typedef struct fc_camera_stats {
-    uint64_t delivered; /**< frames handed out by dequeue */
-    uint64_t dropped;   /**< frames lost (sum of dropped_before) */
-    uint64_t late;      /**< late frames delivered */
-    uint64_t errors;    /**< buffers flagged corrupted */
-    uint64_t requeued;  /**< buffers given back to the driver */
+    uint64_t delivered;  /**< frames handed out by dequeue */
+    uint64_t dropped;    /**< frames lost (sum of dropped_before) */
+    uint64_t renumbered; /**< frames the driver numbered not after the previous one (sum of renumbered) */
+    uint64_t late;       /**< late frames delivered */
+    uint64_t errors;     /**< buffers flagged corrupted */
+    uint64_t requeued;   /**< buffers given back to the driver */
 } fc_camera_stats;
 
 /** One camera found by fc_camera_list(). */

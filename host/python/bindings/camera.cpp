@@ -120,6 +120,7 @@ nb::dict info_dict(const fc_camera_frame &f)
     nb::dict d;
     d["sequence"] = i.sequence;
     d["dropped_before"] = i.dropped_before;
+    d["renumbered"] = i.renumbered != 0;
     d["late"] = i.late != 0;
     d["error"] = i.error != 0;
     d["timestamp_ns"] = i.timestamp_ns;
@@ -342,6 +343,7 @@ class CameraHandle
         nb::dict d;
         d["delivered"] = s.delivered;
         d["dropped"] = s.dropped;
+        d["renumbered"] = s.renumbered;
         d["late"] = s.late;
         d["errors"] = s.errors;
         d["requeued"] = s.requeued;

@@ -35,6 +35,7 @@ class FrameInfo:
 
     sequence: int
     dropped_before: int        # frames lost immediately before this one
+    renumbered: bool           # the driver numbered it not after the previous frame: sequence is the previous + 1
     late: bool                 # delivered later than late_us after its exposure ended
     error: bool                # the driver flagged the buffer as corrupted
     timestamp_ns: int
@@ -165,7 +166,7 @@ class Camera:
             yield frame
 
     def stats(self) -> dict[str, int]:
-        """Delivered, dropped, late, errors and requeued frames since the last start."""
+        """Delivered, dropped, renumbered, late, errors and requeued frames since the last start."""
         return dict(self._h.stats())
 
     def sim_irradiance(self) -> npt.NDArray[np.float64] | None:

@@ -466,6 +466,7 @@ fc_result fc_camera_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out
     cam->held++;
     cam->stats.delivered++;
     cam->stats.dropped += out->info.dropped_before;
+    cam->stats.renumbered += out->info.renumbered;
     cam->stats.late += out->info.late;
     cam->stats.errors += out->info.error;
     pthread_mutex_unlock(&cam->lock);

@@ -210,6 +210,13 @@ void fake_v4l2_skip(uint32_t n)
     pthread_mutex_unlock(&g.mu);
 }
 
+void fake_v4l2_repeat(uint32_t n)
+{
+    pthread_mutex_lock(&g.mu);
+    g.sequence -= n < g.sequence ? n : g.sequence;
+    pthread_mutex_unlock(&g.mu);
+}
+
 void fake_v4l2_begin_frame(void)
 {
     pthread_mutex_lock(&g.mu);

@@ -41,6 +41,9 @@ extern const fc_v4l2_sys fake_v4l2_sys;
 void fake_v4l2_produce(uint32_t n);
 /* The driver loses `n` frames (its sequence counter advances without a buffer). */
 void fake_v4l2_skip(uint32_t n);
+/* The driver's counter steps back `n` (as vivid's does when a frame took it more than half a period): the next
+ * frame gets a number already given out. */
+void fake_v4l2_repeat(uint32_t n);
 /* Take the oldest queued buffer and fill half of it (a frame in progress), not completing it. */
 void fake_v4l2_begin_frame(void);
 /* The device disappears (unplug). */

@@ -137,7 +137,7 @@ static void test_stream_bookkeeping(void)
     EXPECT(applied.buffers >= 2);
     EXPECT_OK(fc_camera_start(cam));
     int64_t last = -1;
-    uint64_t dropped = 0;
+    uint64_t dropped = 0, renumbered = 0;
     for (int k = 0; k < 8; k++) {
         produce(1);
         fc_camera_frame f;
@@ -154,6 +154,7 @@ static void test_stream_bookkeeping(void)
             EXPECT_EQ(f.info.dropped_before, (int64_t)f.info.sequence - last - 1);
         }
         dropped += f.info.dropped_before;
+        renumbered += f.info.renumbered;
         last = (int64_t)f.info.sequence;
         EXPECT(f.info.timestamp_ns > 0);
         EXPECT_OK(fc_camera_release(cam, &f));
@@ -162,6 +163,11 @@ static void test_stream_bookkeeping(void)
     EXPECT_OK(fc_camera_stats_get(cam, &st));
     EXPECT_EQ(st.delivered, 8);
     EXPECT_EQ(st.dropped, dropped);
+    EXPECT_EQ(st.renumbered, renumbered);
+    if (renumbered) {
+        printf("the driver numbered %llu of 8 frames not after the previous one (renumbered)\n",
+               (unsigned long long)renumbered);
+    }
     EXPECT_EQ(st.requeued, 8);
     EXPECT_OK(fc_camera_stop(cam));
     EXPECT_OK(fc_camera_start(cam));
@@ -647,6 +653,46 @@ static void test_drops_and_requeue(void)
     EXPECT_EQ(fake_v4l2_get().mapped, 0);
 }
 
+/* A driver that gives a frame a number it already gave out (vivid under slow frame generation): the frame is
+ * delivered, numbered after the previous one and flagged; later frames keep their numbers and gaps. */
+static void test_repeated_sequence(void)
+{
+    fc_camera *cam = streaming_fake(V4L2_PIX_FMT_Y16, 4);
+    if (!cam) {
+        return;
+    }
+    fc_camera_frame f;
+    const struct {
+        uint32_t repeat, skip;
+        uint64_t sequence;
+        uint32_t renumbered, dropped_before;
+    } want[] = {
+        {0, 0, 0, 0, 0},                  /* frames 0 and 1 */
+        {0, 0, 1, 0, 0}, {1, 0, 2, 1, 0}, /* numbered 1 again */
+        {1, 0, 3, 1, 0},                  /* numbered 1 again: still after the last delivered */
+        {0, 0, 4, 1, 0},                  /* numbered 2: behind the delivered 3 */
+        {0, 1, 5, 1, 0},                  /* numbered 4 after a lost 3: the gap is hidden in the driver's own lag */
+        {0, 1, 6, 0, 0},                  /* numbered 6 after a lost 5: the driver has caught up */
+        {0, 2, 9, 0, 2},                  /* numbered 9 after two lost: a gap */
+    };
+    for (size_t k = 0; k < sizeof want / sizeof want[0]; k++) {
+        fake_v4l2_repeat(want[k].repeat);
+        fake_v4l2_skip(want[k].skip);
+        produce(1);
+        EXPECT_OK(fc_camera_dequeue(cam, 1000, &f));
+        EXPECT_EQ(f.info.sequence, want[k].sequence);
+        EXPECT_EQ(f.info.renumbered, want[k].renumbered);
+        EXPECT_EQ(f.info.dropped_before, want[k].dropped_before);
+        EXPECT_OK(fc_camera_release(cam, &f));
+    }
+    fc_camera_stats st;
+    EXPECT_OK(fc_camera_stats_get(cam, &st));
+    EXPECT_EQ(st.renumbered, 4);
+    EXPECT_EQ(st.dropped, 2);
+    EXPECT_EQ(st.delivered, 8);
+    fc_camera_close(cam);
+}
+
 static void test_streamoff_mid_frame(void)
 {
     fc_camera *cam = streaming_fake(V4L2_PIX_FMT_Y10P, 3);
@@ -819,6 +865,7 @@ int main(int argc, char **argv)
     test_exposure_kept();
     test_no_exposure_control();
     test_drops_and_requeue();
+    test_repeated_sequence();
     test_streamoff_mid_frame();
     test_removal_mid_stream();
     test_interrupt_and_late();

@@ -178,6 +178,13 @@ def capture_cmd(uri: str, out: Path, count: int, exposure_us: float | None, gain
             out.unlink(missing_ok=True)
         raise
     lost = sum(int(i["dropped_before"]) for i in infos)
+    renumbered = sum(bool(i["renumbered"]) for i in infos)
     click.echo(f"{count} frame(s) {applied['width']}x{applied['height']} {applied['format']} -> "
                f"{', '.join(sidecar['files'])} (+ metadata {sidecar_path.name})"
-               + (f"; {lost} frame(s) dropped by the camera, listed in the metadata" if lost else ""))
+               + (f"; {lost} frame(s) dropped by the camera, listed in the metadata" if lost else "")
+               + (f"; {renumbered} frame(s) renumbered: the driver repeated a sequence number" if renumbered else ""))
+
+
+from filtercam.cli.camera_calibrate import calibrate  # noqa: E402  (it extends this group)
+
+camera.add_command(calibrate)  # filtercam camera calibrate

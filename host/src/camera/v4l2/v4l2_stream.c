@@ -177,12 +177,19 @@ static int64_t extend_sequence(int64_t last, uint32_t seq)
     return last + 1 + (int64_t)(int32_t)(seq - (uint32_t)(last + 1));
 }
 
-/* The frames lost in the sequence gap before buffer b, and b's sequence extended to 64 bits (becomes the last). */
-static uint32_t sequence_gap(v4l2_cam *v, const struct v4l2_buffer *b, int64_t *seq_out)
+/* The frames lost in the sequence gap before buffer b, and b's sequence extended to 64 bits (becomes the last).
+ * A driver that numbers a frame not after the previous one (vivid does when its frame generation takes more than
+ * half a frame period: docs/vm-tests.md) still delivered one more frame: it is numbered the previous + 1, so that
+ * the sequence stays strictly increasing, and *renumbered says so. */
+static uint32_t sequence_gap(v4l2_cam *v, const struct v4l2_buffer *b, int64_t *seq_out, uint32_t *renumbered)
 {
-    const int64_t seq = extend_sequence(v->last_seq, b->sequence);
+    int64_t seq = extend_sequence(v->last_seq, b->sequence);
+    *renumbered = v->last_seq >= 0 && seq <= v->last_seq;
+    if (*renumbered) {
+        seq = v->last_seq + 1;
+    }
     const uint32_t gap = (v->last_seq >= 0 && seq > v->last_seq + 1) ? (uint32_t)(seq - v->last_seq - 1) : 0;
-    v->last_seq = seq > v->last_seq ? seq : v->last_seq;
+    v->last_seq = seq;
     *seq_out = seq;
     return gap;
 }
@@ -192,7 +199,7 @@ static void fill_frame(fc_camera *cam, const struct v4l2_buffer *b, fc_camera_fr
     v4l2_cam *v = impl(cam);
     v4l2_slot *s = &v->slots[b->index];
     int64_t seq = 0;
-    out->info.dropped_before = sequence_gap(v, b, &seq) + v->discarded; /* lost, or discarded as stale */
+    out->info.dropped_before = sequence_gap(v, b, &seq, &out->info.renumbered) + v->discarded; /* lost, or stale */
     v->discarded = 0;
     out->info.sequence = (uint64_t)seq;
     const size_t needed = (size_t)v->bytesperline * (v->height - 1) + fc_format_min_stride(&v->fmt, v->width);
@@ -260,7 +267,8 @@ fc_result v4l2_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
             /* Exposed (in part) before the last control change: not this configuration's frame. Back to the
              * driver, and reported with the next delivered frame. */
             int64_t seq = 0;
-            v->discarded += sequence_gap(v, &b, &seq) + 1;
+            uint32_t renumbered = 0;
+            v->discarded += sequence_gap(v, &b, &seq, &renumbered) + 1;
             v->slots[b.index].queued = 0;
             fc_result rc = queue_slot(cam, b.index);
             pthread_mutex_unlock(&v->lock);
