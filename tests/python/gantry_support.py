@@ -9,8 +9,6 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any, Iterator
 
-import pytest
-
 
 def sim_dir() -> Path:
     """filtercam/_sim of the installed package: filtercam-sim, libfcsimclient.so, umockdev/."""
@@ -18,6 +16,8 @@ def sim_dir() -> Path:
 
     d = Path(filtercam.__file__).resolve().parent / "_sim"
     if not (d / "filtercam-sim").exists():
+        import pytest  # here: the VM tier's scripts use configure() and must not pay pytest's start (11 s there)
+
         pytest.fail(f"{d}/filtercam-sim missing: the package was installed without the simulator")
     return d
 

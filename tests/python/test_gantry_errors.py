@@ -54,3 +54,10 @@ def test_fault_error_carries_the_table_remedy() -> None:
     code, name, meaning, remedy = next(f for f in _core.protocol_faults() if f[1] == "WATCHDOG")
     e = fault_error(code, "FAULT")
     assert isinstance(e, DeviceError) and e.fault == "WATCHDOG" and e.remedy == remedy and meaning in str(e)
+
+
+def test_an_estop_without_a_fault_says_what_to_do() -> None:
+    # a software ESTOP latches fault NONE: not "NONE — No fault. None needed", but the way out
+    e = fault_error(0, "ESTOP")
+    assert e.fault == "NONE" and "emergency stop" in str(e) and "gantry clear" in e.remedy
+    assert "None needed" not in str(e)

@@ -1,18 +1,21 @@
 # SPDX-License-Identifier: MIT
-"""Inside the VM: a second client stops a long move over libusb (issue 9). One process (`filtercam gantry move`)
-holds the controller on the raw_gadget stack and drives a long move; a second process (`filtercam gantry stop`, then
-`estop`) cannot claim the interface and reaches the controller through the EP0 safety channel (PROTOCOL.md 1.2).
-A sampler on a third safety channel records (state, x, device time) throughout, so the checks use the device's
-own clock: STOP brings the head to rest within the deceleration distance v^2/2a of where it stopped cruising, ESTOP
-holds it where it was at once, and each command reports the position the controller has."""
+"""Inside the VM: a long move over libusb stopped three ways (issue 9). One process (`filtercam gantry move`) holds
+the controller on the raw_gadget stack and drives a long move; it is stopped by Ctrl-C (SIGINT to it: its guard
+sends STOP), then by a second process (`filtercam gantry stop`, then `estop`), which cannot claim the interface and
+reaches the controller through the EP0 safety channel (PROTOCOL.md 1.2). A sampler on a third safety channel records
+(state, x, device time) throughout, so the checks use the device's own clock: Ctrl-C and STOP bring the head to rest
+within the deceleration distance v^2/2a of where it stopped cruising, ESTOP holds it where it was at once, and the
+mover reports the position the controller has."""
 from __future__ import annotations
 
 import re
+import signal
 import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
+from typing import Callable
 
 from filtercam.errors import DeviceTimeoutError, UnsupportedError
 from filtercam.gantry import Gantry, SafetyChannel
@@ -33,12 +36,12 @@ class Sampler:
     """The controller's status every 500 ms, through its own safety channel (each read is a control transfer:
     more would crowd the emulated EP0)."""
 
-    def __init__(self, serial: str) -> None:
+    def __init__(self, ch: SafetyChannel) -> None:
         self.samples: list[Sample] = []
         # Status reads the loaded guest did not answer within the channel's 1 s, and the request after such a late
         # one, which the kernel stalls while raw_gadget still holds the late one (docs/vm-tests.md): samples missed.
         self.missed = 0
-        self._ch = SafetyChannel.open("usb", serial)
+        self._ch = ch  # opened once for the whole run: an open reads the serial, which a late request can stall
         self._done = threading.Event()
         self._t = threading.Thread(target=self._run)
 
@@ -67,7 +70,6 @@ class Sampler:
     def __exit__(self, *exc: object) -> None:
         self._done.set()
         self._t.join()
-        self._ch.close()
 
 
 def cli(serial: str, *args: str) -> list[str]:
@@ -108,21 +110,51 @@ def second_client(serial: str, verb: str) -> subprocess.CompletedProcess[str]:
     return r
 
 
-def against_a_mover(ch: SafetyChannel, serial: str, target: float, verb: str
-                    ) -> tuple[Sampler, subprocess.CompletedProcess[str], int, str, str, int]:
-    """A `filtercam gantry move` to `target` holds the controller; once it cruises, a second `filtercam gantry VERB`
-    acts. Returns the samples, the second client's result, the mover's exit status and output, and the index of
+def against_a_mover(ch: SafetyChannel, sampler_ch: SafetyChannel, serial: str, target: float,
+                    act: Callable[[subprocess.Popen[str], Sampler], object]) -> tuple[Sampler, int, str, str, int]:
+    """A `filtercam gantry move` to `target` holds the controller; once it cruises, `act` stops it (a second
+    client, or a signal to the mover). Returns the samples, the mover's exit status and output, and the index of
     the first sample taken after the mover ended."""
     start = float(ch.status().position_mm[0])
     mover = subprocess.Popen(cli(serial, "move", "-x", str(target), "--speed", str(V)), stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
     cruising(ch, start)
-    with Sampler(serial) as s:
-        r = second_client(serial, verb)
+    with Sampler(sampler_ch) as s:
+        act(mover, s)
         out, err = mover.communicate(timeout=120)
         settled = s.settle()
     print(f"--- mover (exit {mover.returncode}):\n{out}{err}", flush=True)
-    return s, r, mover.returncode, out, err, settled
+    return s, mover.returncode, out, err, settled
+
+
+def controlled_stop(ch: SafetyChannel, s: Sampler, settled: int, what: str) -> float:
+    """The head came to rest, homed, within v^2/2a of the last sample still at speed (plus one sample interval at
+    full speed, as the stop may have come anywhere in it, and one step); returns the rest position."""
+    st = ch.status()
+    rest = float(st.position_mm[0])
+    assert st.state == "IDLE" and st.homed[0], st
+    cruise = [i for i in range(1, len(s.samples)) if speed(s.samples, i) > 0.8 * V]
+    assert cruise and cruise[-1] + 1 < len(s.samples), "no sample at speed followed by one slower"
+    last = s.samples[cruise[-1]]
+    gap_mm = V * (s.samples[cruise[-1] + 1][2] - last[2]) * 1e-6
+    travelled = abs(rest - last[1])
+    print(f"{what}: cruising at x = {last[1]:.3f} mm, rest at {rest:.3f} mm: {travelled:.3f} mm "
+          f"(v^2/2a = {BRAKE_MM} mm, sample gap {gap_mm:.3f} mm), {len(s.samples)} samples, "
+          f"{s.missed} status reads missed", flush=True)
+    assert travelled <= BRAKE_MM + gap_mm + STEP_MM, travelled
+    assert all(x == rest for _state, x, _us in s.samples[settled:]), "not at rest after the mover ended"
+    return rest
+
+
+def ctrl_c(mover: subprocess.Popen[str], s: Sampler) -> None:
+    """SIGINT to the mover once the sampler has seen it at speed (a second client needs seconds to start; this
+    comes at once)."""
+    s.settle()
+    mover.send_signal(signal.SIGINT)
+
+
+def far_end(x: float) -> float:
+    return 10.0 if x > 150 else 290.0
 
 
 def main() -> int:
@@ -130,31 +162,26 @@ def main() -> int:
     with Gantry.open(serial, "usb") as g:
         configure(g)
         g.home(timeout=120)
-    with SafetyChannel.open("usb", serial) as ch:
-        # STOP from the second client: controlled deceleration, positions kept
-        s, r, rc, out, err, settled = against_a_mover(ch, serial, 290.0, "stop")
-        st = ch.status()
-        rest = float(st.position_mm[0])
-        assert st.state == "IDLE" and st.homed[0], st
-        assert rest < 289.0, f"the move was not stopped: at {rest} mm"
-        cruise = [i for i in range(1, len(s.samples)) if speed(s.samples, i) > 0.8 * V]
-        assert cruise and cruise[-1] + 1 < len(s.samples), "no sample at speed followed by one slower"
-        last = s.samples[cruise[-1]]
-        # From the last sample still at speed to rest: at most v^2/2a, plus one sample interval at full speed (the
-        # stop may have arrived anywhere in it) and one step.
-        gap_mm = V * (s.samples[cruise[-1] + 1][2] - last[2]) * 1e-6
-        travelled = rest - last[1]
-        print(f"STOP: cruising at x = {last[1]:.3f} mm, rest at {rest:.3f} mm: {travelled:.3f} mm "
-              f"(v^2/2a = {BRAKE_MM} mm, sample gap {gap_mm:.3f} mm), {len(s.samples)} samples, "
-              f"{s.missed} status reads missed", flush=True)
-        assert 0 <= travelled <= BRAKE_MM + gap_mm + STEP_MM, travelled
-        assert all(x == rest for _state, x, _us in s.samples[settled:]), "not at rest after the mover ended"
+    with SafetyChannel.open("usb", serial) as ch, SafetyChannel.open("usb", serial) as sampler_ch:
+        # Ctrl-C to the mover: its guard sends STOP (controlled deceleration, positions kept) and reports where
+        s, rc, out, err, settled = against_a_mover(ch, sampler_ch, serial, 290.0, ctrl_c)
+        rest = controlled_stop(ch, s, settled, "Ctrl-C")
+        m = re.search(r"Ctrl-C: stopped \(controlled deceleration\) in state IDLE at x = ([-0-9.]+) mm", err)
+        assert rc == 130 and m and abs(float(m.group(1)) - rest) < 1e-3 and "Traceback" not in err, \
+            "the mover did not report the rest position"
+
+        # STOP from the second client: the same deceleration; the mover says it was stopped short of its target
+        s, rc, out, err, settled = against_a_mover(ch, sampler_ch, serial, far_end(rest),
+                                                   lambda _m, _s: second_client(serial, "stop"))
+        rest = controlled_stop(ch, s, settled, "STOP")
         m = re.search(r"stopped before its target .* at rest at x = ([-0-9.]+) mm", err)  # the mover's own report
         assert rc == 3 and m and abs(float(m.group(1)) - rest) < 1e-3, "the mover did not report the rest position"
 
         # ESTOP from the second client: the head holds where it was, the mover sees the fault
-        s, r, rc, out, err, settled = against_a_mover(ch, serial, 10.0 if rest > 150 else 290.0, "estop")
-        assert "state ESTOP" in r.stdout, r.stdout
+        estop: list[subprocess.CompletedProcess[str]] = []
+        s, rc, out, err, settled = against_a_mover(ch, sampler_ch, serial, far_end(rest),
+                                                   lambda _m, _s: estop.append(second_client(serial, "estop")))
+        assert "state ESTOP" in estop[0].stdout, estop[0].stdout
         assert rc == 3 and "ESTOP" in err and "Traceback" not in err, err
         first = next(i for i, (state, _x, _us) in enumerate(s.samples) if state == "ESTOP")
         before, at = s.samples[first - 1], s.samples[first]
@@ -166,7 +193,7 @@ def main() -> int:
         assert abs(at[1] - before[1]) <= gap_mm + 1e-3 and len(held) == 1, (before, at, held)
         m = re.search(r"stopped in state ESTOP at x = ([-0-9.]+) mm", err)
         assert m and abs(float(m.group(1)) - at[1]) < 1e-3, err
-    print("usb-safety: STOP and ESTOP from a second client over libusb: ok")
+    print("usb-safety: Ctrl-C to the mover, STOP and ESTOP from a second client over libusb: ok")
     return 0
 
 

@@ -233,6 +233,9 @@ def fault_error(fault_code: int, state: str) -> DeviceFaultError:
     """A DeviceFaultError for a latched fault code, with the protocol's meaning and remedy."""
     from filtercam import _core
 
+    if fault_code == 0:  # an ESTOP command (this or another program) latches no fault
+        return DeviceFaultError(f"controller in {state} (an emergency stop; no fault latched)", fault="NONE",
+                                remedy="run `filtercam gantry clear` and `home` when safe", code=0)
     for code, name, meaning, remedy in _core.protocol_faults():
         if code == fault_code:
             return DeviceFaultError(f"controller in {state}: {name} — {meaning}", fault=name, remedy=remedy,

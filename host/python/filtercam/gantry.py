@@ -18,10 +18,11 @@ import itertools
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Mapping, Sequence, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, TypeVar
 
-import numpy as np
-import numpy.typing as npt
+if TYPE_CHECKING:  # numpy is imported where an array is made: a CLI that only moves need not load it
+    import numpy as np
+    import numpy.typing as npt
 
 from filtercam import gantry_input as gi
 from filtercam.errors import DeviceError, FiltercamError, InputError, fault_error
@@ -119,7 +120,7 @@ class Status:
     homed: tuple[bool, ...]
     moving: tuple[bool, ...]
     limits: tuple[tuple[bool, bool], ...]
-    position_mm: npt.NDArray[np.float64]
+    position_um: tuple[int, ...]  # exact, in the controller's units
     inputs: int
     outputs: int
     queue_depth: int
@@ -137,11 +138,18 @@ class Status:
             moving=tuple(bool(d["moving_mask"] >> a & 1) for a in range(MAX_AXES)),
             limits=tuple((bool(d["limit_mask"] >> 2 * a & 1), bool(d["limit_mask"] >> (2 * a + 1) & 1))
                          for a in range(MAX_AXES)),
-            position_mm=np.asarray(d["position_um"], dtype=np.float64) / 1000.0,
+            position_um=tuple(int(v) for v in d["position_um"]),
             inputs=int(d["inputs"]), outputs=int(d["outputs"]), queue_depth=int(d["queue_depth"]),
             watchdog_ms=int(d["watchdog_ms"]),
             current_move_id=None if d["current_move_id"] == NO_MOVE else int(d["current_move_id"]),
             device_us=int(d["time_us"]), raw=dict(d))
+
+    @property
+    def position_mm(self) -> npt.NDArray[np.float64]:
+        """The position per axis in mm (an array)."""
+        import numpy as np
+
+        return np.asarray(self.position_um, dtype=np.float64) / 1000.0
 
 
 class Gantry:
@@ -375,10 +383,10 @@ class Gantry:
             cfg = self.axis_config(a)
             if cfg is None:
                 raise InputError(f"axis {AXIS_NAMES[a]} is not configured: `filtercam gantry axis configure` first")
-            t = float(st.position_mm[a]) + gi.number(d, f"jog {AXIS_NAMES[a]}")
+            t = st.position_um[a] / 1000 + gi.number(d, f"jog {AXIS_NAMES[a]}")
             lo, hi = cfg["travel_min_mm"], cfg["travel_max_mm"]
             if not lo <= t <= hi:
-                raise InputError(f"jog {AXIS_NAMES[a]} {d:+g} mm from {st.position_mm[a]:.3f} mm would end at "
+                raise InputError(f"jog {AXIS_NAMES[a]} {d:+g} mm from {st.position_um[a] / 1000:.3f} mm would end at "
                                  f"{t:.3f} mm, outside the travel {lo:g} … {hi:g} mm")
             target[a] = t
         return self.move(target, **move_args)

@@ -47,8 +47,8 @@ class _Signalled(BaseException):
 
 def position_text(status: Any, axes: str = "xyz") -> str:
     """ "x = 12.345 mm, y = …" of a Status."""
-    return ", ".join(f"{name} = {status.position_mm[a]:.3f} mm" for a, name in enumerate(axes)
-                     if a < len(status.position_mm))
+    return ", ".join(f"{name} = {status.position_um[a] / 1000:.3f} mm" for a, name in enumerate(axes)
+                     if a < len(status.position_um))
 
 
 class MotionGuard:

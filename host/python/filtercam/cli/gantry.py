@@ -8,10 +8,10 @@ deceleration and reports where it stopped (MotionGuard); a --timeout that runs o
 from __future__ import annotations
 
 import json
+import sys
 from typing import Any, Callable
 
 import click
-import numpy as np
 
 from filtercam.errors import (
     DeviceBusyError,
@@ -66,7 +66,8 @@ class Ctx:
 
 
 def _jsonable(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
+    np = sys.modules.get("numpy")  # not imported: no array to convert (the gantry commands load numpy only for one)
+    if np is not None and isinstance(o, np.ndarray):
         return o.tolist()
     raise TypeError(type(o).__name__)
 
@@ -187,9 +188,9 @@ def info(ctx: Ctx) -> None:
 
 def _print_status(st: Any) -> None:
     click.echo(f"state {st.state}" + (f", fault {st.fault}" if st.fault != "NONE" else ""))
-    for a, pos in enumerate(st.position_mm[:3]):
+    for a, pos_um in enumerate(st.position_um[:3]):
         lim = st.limits[a]
-        click.echo(f"  {AXES[a]}: {pos:10.3f} mm  {'homed' if st.homed[a] else 'not homed'}"
+        click.echo(f"  {AXES[a]}: {pos_um / 1000:10.3f} mm  {'homed' if st.homed[a] else 'not homed'}"
                    f"{'  moving' if st.moving[a] else ''}{'  MIN switch' if lim[0] else ''}"
                    f"{'  MAX switch' if lim[1] else ''}")
     click.echo(f"  queue {st.queue_depth}, watchdog {st.watchdog_ms or 'off'}"
@@ -198,7 +199,7 @@ def _print_status(st: Any) -> None:
 
 def _status_dict(st: Any) -> dict[str, Any]:
     return {"state": st.state, "fault": st.fault, "homed": st.homed, "moving": st.moving,
-            "position_mm": st.position_mm, "limits": st.limits, "queue_depth": st.queue_depth,
+            "position_mm": [v / 1000 for v in st.position_um], "limits": st.limits, "queue_depth": st.queue_depth,
             "watchdog_ms": st.watchdog_ms, "outputs": st.outputs, "inputs": st.inputs, "device_us": st.device_us}
 
 
@@ -260,7 +261,7 @@ def _report_done(ctx: Ctx, done: dict[str, Any], axes: list[int]) -> None:
     error, so that a script never takes the head to be at the target."""
     from filtercam.protocol_table import MoveResult
 
-    pos = np.asarray(done["position_um"], dtype=float) / 1000.0
+    pos = [v / 1000 for v in done["position_um"]]
     where = ", ".join(f"{AXES[a]} = {pos[a]:.3f} mm" for a in sorted(axes))
     if done["result"] == MoveResult.STOPPED:
         raise DeviceError(f"the move was stopped before its target (a STOP from another program or the safety "

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 from pathlib import Path
 
 import click
@@ -33,6 +32,8 @@ def find_daemon() -> str:
     for c in candidates:
         if c.is_file() and os.access(c, os.X_OK):
             return str(c)
+    import shutil  # here: with bz2 and lzma it costs every gantry command's start a quarter second under emulation
+
     found = shutil.which("filtercam-sim")
     if found:
         return found
