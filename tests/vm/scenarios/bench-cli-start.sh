@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: MIT
 # bench/device/bench_cli_start.py inside the guest, where a CLI start is slowest (emulation): this tree's package
 # against the baseline package in build/bench-cli-baseline (pip install --no-deps --target of an earlier commit).
-# not in all: a benchmark, run by name (python3 tests/vm/vm.py run bench-cli-start)
+# not in all: a benchmark
 set -eu
 . "$FILTERCAM_REPO/tests/vm/lib.sh"
 [ -d "$FILTERCAM_REPO/build/bench-cli-baseline/filtercam" ] || die "no baseline package in build/bench-cli-baseline"
