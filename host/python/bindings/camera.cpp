@@ -118,6 +118,7 @@ nb::dict info_dict(const fc_camera_frame &f)
     const fc_camera_frame_info &i = f.info;
     return fc_bind::record({{"sequence", i.sequence},
                             {"dropped_before", i.dropped_before},
+                            {"renumbered", i.renumbered != 0},
                             {"late", i.late != 0},
                             {"error", i.error != 0},
                             {"timestamp_ns", i.timestamp_ns},
@@ -364,6 +365,7 @@ class CameraHandle
         check(fc_camera_stats_get(get(), &s));
         return fc_bind::record({{"delivered", s.delivered},
                                 {"dropped", s.dropped},
+                                {"renumbered", s.renumbered},
                                 {"late", s.late},
                                 {"errors", s.errors},
                                 {"requeued", s.requeued}});
