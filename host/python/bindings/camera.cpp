@@ -17,8 +17,8 @@
 #include <string>
 
 #include "bindings.hpp"
-#include "record.hpp"
 #include "calib_common.hpp"
+#include "record.hpp"
 
 extern "C" {
 #include "filtercam/camera.h"
