@@ -14,4 +14,8 @@ fc_result fc_fail(char *err, size_t errlen, fc_result r, const char *fmt, ...)
 #endif
     ;
 
+/** The fc_result of an errno value that says nothing about a device (files, memory, signals, permissions); a
+ * caller that talks to a device maps the device-absent errnos (ENOENT, ENODEV, …) itself first. */
+fc_result fc_result_from_errno(int e);
+
 #endif

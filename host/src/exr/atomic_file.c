@@ -2,6 +2,7 @@
 /* Atomic file replacement (temporary file, fsync, rename, folder fsync) for every file the data set writes. */
 #define _POSIX_C_SOURCE 200809L
 #include "exr/atomic_file.h"
+#include "errmsg.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -23,25 +24,6 @@ void fc_exr_set_write_fault(fc_exr_write_fault_fn fn, void *user)
 {
     g_fault_fn = fn;
     g_fault_user = user;
-}
-
-fc_result fc_result_from_errno(int e)
-{
-    switch (e) {
-    case ENOSPC:
-    case EDQUOT:
-        return FC_ERR_NO_SPACE;
-    case EACCES:
-    case EPERM:
-    case EROFS:
-        return FC_ERR_ACCESS;
-    case ENOMEM:
-        return FC_ERR_NO_MEMORY;
-    case EINTR:
-        return FC_ERR_INTERRUPTED;
-    default:
-        return FC_ERR_IO;
-    }
 }
 
 void fc_file_error(char *err, size_t errlen, const char *path, int e, const char *fmt, ...)

@@ -25,9 +25,6 @@ fc_result fc_atomic_commit(fc_atomic_file *f, char *err, size_t errlen);
 /** Close and remove the temporary file (after a failure; harmless after a commit). */
 void fc_atomic_discard(fc_atomic_file *f);
 
-/** The fc_result for an errno value of a file operation. */
-fc_result fc_result_from_errno(int e);
-
 /** snprintf into err (if errlen > 0) "PATH: what: strerror(e)" or, with e == 0, "PATH: what". */
 void fc_file_error(char *err, size_t errlen, const char *path, int e, const char *fmt, ...)
     __attribute__((format(printf, 5, 6)));

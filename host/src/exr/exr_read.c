@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "errmsg.h"
 #include "exr/atomic_file.h"
 #include "exr/exr_internal.h"
 

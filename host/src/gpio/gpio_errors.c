@@ -17,19 +17,8 @@ fc_result gpio_errno_result(int e)
     case ENXIO:
     case ENOTTY:
         return FC_ERR_NO_DEVICE;
-    case EACCES:
-    case EPERM:
-        return FC_ERR_ACCESS;
-    case EBUSY:
-        return FC_ERR_BUSY;
-    case EINVAL:
-        return FC_ERR_INVALID_ARGUMENT;
-    case ENOMEM:
-        return FC_ERR_NO_MEMORY;
-    case EINTR:
-        return FC_ERR_INTERRUPTED;
     default:
-        return FC_ERR_IO;
+        return fc_result_from_errno(e);
     }
 }
 

@@ -14,6 +14,7 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include "errmsg.h"
 #include "exr/atomic_file.h"
 
 static const char MAGIC[8] = {'F', 'C', 'J', 'R', 'N', 'L', '1', '\n'};
