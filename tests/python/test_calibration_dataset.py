@@ -134,7 +134,9 @@ def test_a_plan_names_a_filter_calibration_and_the_manifest_records_its_id(tmp_p
     proc = cli("reconstruct", folder)
     assert proc.returncode == 0, proc.stderr
     header = exr.header(folder / "lightfield_exact.exr")
-    assert list(header.channels) == ["L"]  # no variance through the Gram correction (docs §2.2)
+    assert list(header.channels) == ["L", "var"]  # the variance through the Gram correction (docs §2.4)
+    values, variance = exr.read(folder / "lightfield_exact.exr", [("L", "float"), ("var", "float")])
+    assert np.array_equal(np.isfinite(values), np.isfinite(variance)) and np.all(variance[np.isfinite(variance)] > 0)
     record = json.loads(demo_filter_file.read_text())
     edited = tmp_path / "edited.json"
     edited.write_text(json.dumps(dict(record, biorth_defect=0.0)))

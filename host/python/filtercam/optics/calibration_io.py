@@ -36,7 +36,7 @@ from filtercam.optics.geometry_fit import (
 )
 from filtercam.optics.imperfect import Film
 from filtercam.optics.masks import QUANT_LEVELS, MaskPass
-from filtercam.optics.measured_filter import film_gram, pass_defects, rotated_gram, unmix
+from filtercam.optics.measured_filter import film_gram, pass_defects, rotated_gram, unmix, unmix_variance
 from filtercam.optics.reconstruct import LightField, Mode, ScanGeometry, reconstruct
 
 FORMAT = "filtercam-calibration/1"
@@ -324,7 +324,7 @@ def reconstruct_calibrated(images: npt.ArrayLike, variance: npt.ArrayLike | None
     manifest's filter). A measured geometry (the moves were corrected for its gantry): its d and pitch replace the
     nominal ones, and its filter offset δ relabels the output — positions x + δ (the filter centres), directions
     (s − δ)/d (docs/calibration.md §5.5). A measured film: the Gram system (§2), with the film rotated by the
-    measured rotation (§5.8); exact mode only, and the light field's variance is not propagated through it."""
+    measured rotation (§5.8), the variance through it (§2.4); exact mode only."""
     path = Path(head["file"])
     cal = load_head(path)
     if cal.id != head["id"]:
@@ -341,8 +341,9 @@ def reconstruct_calibrated(images: npt.ArrayLike, variance: npt.ArrayLike | None
             raise InputError(f"{path} is a measured film: its Gram correction is derived for the exact "
                              "reconstruction (docs/calibration.md §2); use --mode exact")
         gram = rotated_gram(cal.film, 0.0 if g is None else g.rotation, basis)
-        lf = reconstruct(unmix(images, _pixel_grid(nominal, measured, np.shape(images)), gram), measured,
-                         basis=basis)
+        grid = _pixel_grid(nominal, measured, np.shape(images))
+        lf = reconstruct(unmix(images, grid, gram), measured, basis=basis,
+                         variance=None if variance is None else unmix_variance(variance, grid, gram))
     if g is None:
         return lf
     return replace(lf, positions_x=lf.positions_x + g.offset_x, positions_y=lf.positions_y + g.offset_y,

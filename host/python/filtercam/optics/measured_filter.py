@@ -8,7 +8,8 @@ With the film Φ̃′ at every position, exact-mode basis Ψ (Eq. 5) and the wor
 
 where I_jk is the image the ideal head would have recorded. For a designed film A = δ; for a measured one the
 small banded (block-Toeplitz) system is solved at every world sensor point, giving the ideal images, which the
-unchanged reconstruction (:func:`filtercam.optics.reconstruct.reconstruct`) turns into the light field.
+unchanged reconstruction (:func:`filtercam.optics.reconstruct.reconstruct`) turns into the light field. The images'
+variance goes through the same solve: var I = (A⁻¹)∘² var E per world point (docs/calibration.md §2.4).
 """
 from __future__ import annotations
 
@@ -181,6 +182,14 @@ def unmix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> Fl
     return _per_world_point(images, geometry, gram, lambda a, rhs: np.asarray(np.linalg.solve(a, rhs)))
 
 
+def unmix_variance(variance: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> FloatArray:
+    """The variance of unmix()'s images from the per-pixel variance of the recorded ones (every head position an
+    independent exposure): at each world sensor point var I_r = Σ_c (A⁻¹)_rc² var E_c — exact, the solve is
+    linear and dense per point; the covariance between heads at one point is not returned (docs/calibration.md
+    §2.4)."""
+    return _per_world_point(variance, geometry, gram, lambda a, rhs: np.asarray(np.linalg.inv(a) ** 2 @ rhs))
+
+
 def mix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> FloatArray:
     """The inverse of unmix: the images E = A·I a head with the film of Gram kernel `gram` records where the ideal
     head records `images` (same dark-outside convention; docs/calibration.md §7)."""
@@ -190,9 +199,10 @@ def mix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> Floa
 def reconstruct_measured(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel,
                          **options: Any) -> LightField:
     """Reconstruct with the measured filter: unmix(), then the ordinary exact reconstruction with gram's basis
-    (options as for :func:`filtercam.optics.reconstruct.reconstruct`; variance propagation is not offered)."""
+    (options as for :func:`filtercam.optics.reconstruct.reconstruct`; a `variance` of the images goes through
+    unmix_variance() into the light field's)."""
     if options.get("mode", "exact") != "exact":
         raise InputError("the Gram correction is derived for the exact reconstruction (mode='exact')")
-    if "variance" in options:
-        raise InputError("variance propagation through the Gram correction is not implemented")
-    return reconstruct(unmix(images, geometry, gram), geometry, basis=gram.basis, **options)
+    variance = options.pop("variance", None)
+    return reconstruct(unmix(images, geometry, gram), geometry, basis=gram.basis,
+                       variance=None if variance is None else unmix_variance(variance, geometry, gram), **options)

@@ -121,9 +121,9 @@ def combined_images(folder: Path, manifest: dict[str, Any], preview: MosaicPrevi
 
 def reconstruct_dataset_calibrated(folder: Path, mode: Mode, manifest: dict[str, Any],
                                    preview: MosaicPreview | None = None) -> LightField:
-    """The light field with the head calibration the manifest references (measured film: Gram system, no variance;
-    measured geometry: d, pitch and positions; docs/calibration.md). The Gram system couples neighbouring heads
-    across the whole scan, so this route holds the scan in memory once."""
+    """The light field with the head calibration the manifest references (measured film: Gram system, the variance
+    through it; measured geometry: d, pitch and positions; docs/calibration.md). The Gram system couples
+    neighbouring heads across the whole scan, so this route holds the scan in memory once."""
     from filtercam.optics.calibration_io import reconstruct_calibrated
 
     images, variance = combined_images(folder, manifest, preview)

@@ -1,0 +1,110 @@
+# SPDX-License-Identifier: MIT
+"""The variance through the Gram correction (docs/calibration.md §2.4): against a dense inverse of the whole mixing
+on a small case, and against the empirical variance of seeded noise on the simulator's misprinted head."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("filtercam._core")
+
+from test_calibration import D, H, _panel  # noqa: E402
+
+from filtercam.optics import forward, masks  # noqa: E402
+from filtercam.optics.dual_filters import resolve_dual  # noqa: E402
+from filtercam.optics.imperfect import (  # noqa: E402
+    ImperfectHead,
+    PrintDefects,
+    printed_filter,
+    simulate_scan,
+    truncated,
+)
+from filtercam.optics.measured_filter import (  # noqa: E402
+    GramKernel,
+    film_gram,
+    reconstruct_measured,
+    unmix,
+    unmix_variance,
+)
+from filtercam.optics.reconstruct import ScanGeometry  # noqa: E402
+
+
+def _dense_mixing(kernel: np.ndarray, shape: tuple[int, int, int, int], qx: int, qy: int) -> np.ndarray:
+    """M with E = M·I over all pixels of all heads, flattened (m, n, j, i): E_mn(w) = Σ A[l, k] I_{m+k, n+l}(w) at
+    the world point w = (j + n·qy, i + m·qx); a head outside the grid or whose sensor misses w is dark."""
+    nx, ny, rows, cols = shape
+    half = kernel.shape[0] // 2
+    mat = np.zeros((nx * ny * rows * cols,) * 2)
+    index = np.arange(mat.shape[0]).reshape(shape)
+    for m, n, j, i in np.ndindex(*shape):
+        for dl, dk in np.ndindex(*kernel.shape):  # kernel[l + K, k + K]
+            k, lo = dk - half, dl - half
+            mm, nn, jj, ii = m + k, n + lo, j - lo * qy, i - k * qx
+            if 0 <= mm < nx and 0 <= nn < ny and 0 <= jj < rows and 0 <= ii < cols:
+                mat[index[m, n, j, i], index[mm, nn, jj, ii]] = kernel[dl, dk]
+    return mat
+
+
+def test_unmix_variance_is_the_squared_dense_inverse_applied_to_the_variance() -> None:
+    rng = np.random.default_rng(11)
+    qx, qy = 2, 3
+    geom = ScanGeometry(h=H, d=D, pitch_x=H / qx, pitch_y=H / qy)
+    shape = (4, 3, 5, 6)
+    kernel = np.eye(1, 25, 12).reshape(5, 5) + 0.08 * rng.standard_normal((5, 5))
+    gram = GramKernel(kernel, 2, "hat")
+    inverse = np.linalg.inv(_dense_mixing(kernel, shape, qx, qy))
+    images = rng.uniform(0.0, 1.0, size=shape)
+    variance = rng.uniform(0.1, 2.0, size=shape)
+    np.testing.assert_allclose(unmix(images, geom, gram).ravel(), inverse @ images.ravel(), rtol=1e-10, atol=1e-12)
+    expected = (inverse**2 @ variance.ravel()).reshape(shape)
+    np.testing.assert_allclose(unmix_variance(variance, geom, gram), expected, rtol=1e-10)
+    assert np.max(np.abs(expected / variance - 1.0)) > 0.1  # the correction changes the variance visibly here
+
+
+REALISATIONS = 400
+
+
+def test_propagated_variance_matches_seeded_noise_on_a_misprinted_head() -> None:
+    """The simulator's head with a severity-3 misprint (Gram defect 0.17), images with shot and read noise of a
+    known per-pixel variance: over REALISATIONS seeded draws the empirical variance of every light-field sample
+    matches the propagated one, and one draw's normalised residuals (L − L₀)/σ are standard (L₀: the corrected
+    reconstruction of the noise-free images — the reconstruction's discretisation bias, §2.3, is no noise)."""
+    df = resolve_dual("hat", "compact", 3.5)
+    ms = masks.design_masks(df.phi, df.support, basis="hat", dual=df.label, spacing_mm=H, pixel_mm=H / 4,
+                            split="posneg", breakpoints=df.breakpoints)
+    rng = np.random.default_rng(2027)
+    film = truncated(printed_filter(ms, [PrintDefects.random(rng, 3.0) for _ in ms.passes]), 1e-3)
+    geom = ScanGeometry(h=H, d=D, pitch_x=0.5, pitch_y=0.5, x0=-2.0, y0=-2.0)
+    clean = simulate_scan(_panel(), ImperfectHead(film), geom, 5, 5, forward.Sensor(8, 8, 0.5), order=1, rtol=1e-3)
+    variance = 1e-6 + 4e-4 * np.abs(clean) * rng.uniform(0.2, 3.0, size=clean.shape)  # uneven, as a real scan's
+    gram = film_gram(film, "hat")
+    lf = reconstruct_measured(clean, geom, gram, variance=variance)
+    assert lf.variance is not None
+    mean, sigma2 = lf.values.astype(np.float64), lf.variance.astype(np.float64)
+    seen = np.isfinite(mean) & np.isfinite(sigma2)
+    assert seen.sum() > 1000 and np.all(sigma2[seen] > 0)
+    draws = np.stack([reconstruct_measured(clean + np.sqrt(variance) * rng.standard_normal(clean.shape), geom,
+                                           gram).values[seen] for _ in range(REALISATIONS)])
+    empirical = np.var(draws, axis=0, ddof=1)
+    ratio = empirical / sigma2[seen]
+    identity = GramKernel(np.eye(1, gram.kernel.size, gram.kernel.size // 2).reshape(gram.kernel.shape), gram.half,
+                          "hat")
+    uncorrected = reconstruct_measured(clean, geom, identity, variance=variance).variance  # var E, not through A⁻¹
+    assert uncorrected is not None
+    naive = empirical / uncorrected.astype(np.float64)[seen]
+    z = (draws[0] - mean[seen]) / np.sqrt(sigma2[seen])
+    spread = math.sqrt(2.0 / (REALISATIONS - 1))  # the standard deviation of one sample's variance ratio
+    print(f"Gram defect {gram.defect:.3f}; {seen.sum()} samples, {REALISATIONS} draws: empirical/propagated variance "
+          f"mean {ratio.mean():.4f}, range [{ratio.min():.3f}, {ratio.max():.3f}] (one sample's sd {spread:.3f}); "
+          f"without the correction's propagation {naive.mean():.4f}; one draw's (L − L₀)/σ mean {z.mean():+.4f}, "
+          f"variance {z.var():.4f}")
+    # bounds: the mean ratio of ~1600 samples (nearly independent) has sd ≈ spread/40 ≈ 0.002, 0.02 is ≥ 8 sd
+    # even if the samples at one world point were fully correlated; each sample within 6 sd of χ²'s spread
+    assert ratio.mean() == pytest.approx(1.0, abs=0.02)
+    assert np.all(np.abs(ratio - 1.0) < 6.0 * spread)
+    assert abs(naive.mean() - 1.0) > 0.1  # the test tells the propagation through A⁻¹ from none
+    # one draw: mean sd 1/√N ≈ 0.025, variance sd √(2/N) ≈ 0.035; bounds ≥ 4 sd
+    assert abs(z.mean()) < 0.1
+    assert z.var() == pytest.approx(1.0, abs=0.15)
