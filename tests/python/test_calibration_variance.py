@@ -3,6 +3,7 @@
 on a small case, and against the empirical variance of seeded noise on the simulator's misprinted head."""
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -13,6 +14,7 @@ pytest.importorskip("filtercam._core")
 from test_calibration import D, H, _panel  # noqa: E402
 
 from filtercam.optics import forward, masks  # noqa: E402
+from filtercam.optics.bases import BasisName  # noqa: E402
 from filtercam.optics.dual_filters import resolve_dual  # noqa: E402
 from filtercam.optics.imperfect import (  # noqa: E402
     ImperfectHead,
@@ -23,12 +25,12 @@ from filtercam.optics.imperfect import (  # noqa: E402
 )
 from filtercam.optics.measured_filter import (  # noqa: E402
     GramKernel,
+    combined_variance,
     film_gram,
     reconstruct_measured,
     unmix,
-    unmix_variance,
 )
-from filtercam.optics.reconstruct import ScanGeometry  # noqa: E402
+from filtercam.optics.reconstruct import ScanGeometry, phi_numpy  # noqa: E402
 
 
 def _dense_mixing(kernel: np.ndarray, shape: tuple[int, int, int, int], qx: int, qy: int) -> np.ndarray:
@@ -47,20 +49,60 @@ def _dense_mixing(kernel: np.ndarray, shape: tuple[int, int, int, int], qx: int,
     return mat
 
 
-def test_unmix_variance_is_the_squared_dense_inverse_applied_to_the_variance() -> None:
+def _dense_weights(basis: BasisName, shape: tuple[int, int, int, int], qx: int, qy: int) -> np.ndarray:
+    """W with the exact reconstruction's samples (head grid, before 1/G) = W·I: the sample at head (m, n), pixel
+    (j, i) is Σ Φ(k)Φ(l)·I_{m+k, n+l} at the same world point; a row needing an unseen pixel is NaN."""
+    nx, ny, rows, cols = shape
+    w = np.zeros((nx * ny * rows * cols,) * 2)
+    index = np.arange(w.shape[0]).reshape(shape)
+    shifts = (-2, -1, 0, 1, 2)
+    for m, n, j, i in np.ndindex(*shape):
+        for k, lo in itertools.product(shifts, shifts):
+            weight = float(phi_numpy(basis, k) * phi_numpy(basis, lo))
+            if weight == 0.0:
+                continue
+            mm, nn, jj, ii = m + k, n + lo, j - lo * qy, i - k * qx
+            if 0 <= mm < nx and 0 <= nn < ny and 0 <= jj < rows and 0 <= ii < cols:
+                w[index[m, n, j, i], index[mm, nn, jj, ii]] = weight
+            else:
+                w[index[m, n, j, i]] = np.nan
+                break
+    return w
+
+
+@pytest.mark.parametrize("basis", ["hat", "bspline3"])
+def test_combined_variance_is_the_squared_dense_inverse_applied_to_the_variance(basis: BasisName) -> None:
+    """On a small scan the whole mixing E = M·I is a dense matrix: the unmixed images are M⁻¹E and the
+    reconstruction's samples W·M⁻¹E, so their variance is (W·M⁻¹)∘²·var E — for an interpolating basis (W = 1) the
+    squared inverse itself; for the cubic B-spline W couples neighbouring heads and the covariance of their unmixed
+    images counts."""
     rng = np.random.default_rng(11)
     qx, qy = 2, 3
     geom = ScanGeometry(h=H, d=D, pitch_x=H / qx, pitch_y=H / qy)
-    shape = (4, 3, 5, 6)
+    shape = (4, 3, 8, 6)
     kernel = np.eye(1, 25, 12).reshape(5, 5) + 0.08 * rng.standard_normal((5, 5))
-    gram = GramKernel(kernel, 2, "hat")
+    gram = GramKernel(kernel, 2, basis)
     inverse = np.linalg.inv(_dense_mixing(kernel, shape, qx, qy))
     images = rng.uniform(0.0, 1.0, size=shape)
     variance = rng.uniform(0.1, 2.0, size=shape)
     np.testing.assert_allclose(unmix(images, geom, gram).ravel(), inverse @ images.ravel(), rtol=1e-10, atol=1e-12)
-    expected = (inverse**2 @ variance.ravel()).reshape(shape)
-    np.testing.assert_allclose(unmix_variance(variance, geom, gram), expected, rtol=1e-10)
-    assert np.max(np.abs(expected / variance - 1.0)) > 0.1  # the correction changes the variance visibly here
+    got = combined_variance(variance, geom, gram)
+    expected = ((_dense_weights(basis, shape, qx, qy) @ inverse) ** 2 @ variance.ravel()).reshape(shape)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(expected))
+    seen = ~np.isnan(expected)
+    assert seen.sum() >= 8
+    np.testing.assert_allclose(got[seen], expected[seen], rtol=1e-10)
+    marginal = (inverse**2 @ variance.ravel()).reshape(shape)  # each unmixed image's own variance
+    if basis == "hat":
+        np.testing.assert_allclose(got, marginal, rtol=1e-10)
+        assert np.max(np.abs(got / variance - 1.0)) > 0.1  # the correction changes the variance visibly here
+    else:
+        w = phi_numpy(basis, np.array([-1.0, 0.0, 1.0]))
+        without_covariance = sum(float(a * b) ** 2 * np.roll(marginal, (-k, -lo, lo * qy, k * qx), (0, 1, 2, 3))
+                                 for k, a in zip((-1, 0, 1), w) for lo, b in zip((-1, 0, 1), w))  # no wrap where seen
+        print(f"{basis}: without the covariance the variance is off by up to "
+              f"{np.max(np.abs(without_covariance[seen] / got[seen] - 1.0)):.1%}")
+        assert np.max(np.abs(without_covariance[seen] / got[seen] - 1.0)) > 0.01  # the covariance matters
 
 
 REALISATIONS = 400

@@ -36,7 +36,7 @@ from filtercam.optics.geometry_fit import (
 )
 from filtercam.optics.imperfect import Film
 from filtercam.optics.masks import QUANT_LEVELS, MaskPass
-from filtercam.optics.measured_filter import film_gram, pass_defects, rotated_gram, unmix, unmix_variance
+from filtercam.optics.measured_filter import film_gram, pass_defects, reconstruct_measured, rotated_gram
 from filtercam.optics.reconstruct import LightField, Mode, ScanGeometry, reconstruct
 
 FORMAT = "filtercam-calibration/1"
@@ -341,9 +341,8 @@ def reconstruct_calibrated(images: npt.ArrayLike, variance: npt.ArrayLike | None
             raise InputError(f"{path} is a measured film: its Gram correction is derived for the exact "
                              "reconstruction (docs/calibration.md §2); use --mode exact")
         gram = rotated_gram(cal.film, 0.0 if g is None else g.rotation, basis)
-        grid = _pixel_grid(nominal, measured, np.shape(images))
-        lf = reconstruct(unmix(images, grid, gram), measured, basis=basis,
-                         variance=None if variance is None else unmix_variance(variance, grid, gram))
+        lf = reconstruct_measured(images, measured, gram, variance=variance,
+                                  pixel_grid=_pixel_grid(nominal, measured, np.shape(images)))
     if g is None:
         return lf
     return replace(lf, positions_x=lf.positions_x + g.offset_x, positions_y=lf.positions_y + g.offset_y,

@@ -9,13 +9,14 @@ With the film Φ̃′ at every position, exact-mode basis Ψ (Eq. 5) and the wor
 where I_jk is the image the ideal head would have recorded. For a designed film A = δ; for a measured one the
 small banded (block-Toeplitz) system is solved at every world sensor point, giving the ideal images, which the
 unchanged reconstruction (:func:`filtercam.optics.reconstruct.reconstruct`) turns into the light field. The images'
-variance goes through the same solve: var I = (A⁻¹)∘² var E per world point (docs/calibration.md §2.4).
+variance goes through the same solve and the reconstruction's weights w: var L = (1/G²)·((wᵀA⁻¹)∘²)·var E per world
+point (docs/calibration.md §2.4).
 """
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -26,7 +27,7 @@ from filtercam.optics import bases
 from filtercam.optics.bases import BasisName
 from filtercam.optics.imperfect import Film
 from filtercam.optics.masks import MaskPass
-from filtercam.optics.reconstruct import LightField, ScanGeometry, reconstruct
+from filtercam.optics.reconstruct import LightField, ScanGeometry, inverse_g, reconstruct
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -145,11 +146,14 @@ def _classes(n_world: int, size: int, q: int, n_heads: int) -> list[tuple[int, i
     return runs
 
 
+Heads = list[tuple[int, int]]
+
+
 def _per_world_point(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel,
-                     apply: Callable[[FloatArray, FloatArray], FloatArray]) -> FloatArray:
-    """At each world sensor point, `apply`(A, E) over the heads that see it (A: the Gram matrix between those
-    heads, E: their images there, one row per head); heads outside the grid or whose sensor misses the point are
-    taken as dark (docs/calibration.md §2.2)."""
+                     apply: Callable[[FloatArray, FloatArray, Heads], FloatArray]) -> FloatArray:
+    """At each world sensor point, `apply`(A, E, heads) over the heads (m, n) that see it (A: the Gram matrix
+    between those heads, E: their images there, one row per head); heads outside the grid or whose sensor misses
+    the point are taken as dark (docs/calibration.md §2.2)."""
     e = np.asarray(images, dtype=np.float64)
     if e.ndim != 4:
         raise InputError(f"images must have 4 dimensions (m, n, rows, cols), not shape {e.shape}")
@@ -169,7 +173,7 @@ def _per_world_point(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKe
                     if abs(dk) <= kk and abs(dl) <= kk:
                         a[r, c] = gram.kernel[dl + kk, dk + kk]
             rhs = np.stack([e[m, n, j0 - n * qy:j1 - n * qy, i0 - m * qx:i1 - m * qx].ravel() for m, n in heads])
-            sol = apply(a, rhs)
+            sol = apply(a, rhs, heads)
             for r, (m, n) in enumerate(heads):
                 out[m, n, j0 - n * qy:j1 - n * qy, i0 - m * qx:i1 - m * qx] = sol[r].reshape(j1 - j0, i1 - i0)
     return out
@@ -179,30 +183,63 @@ def unmix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> Fl
     """The images (nx, ny, rows, cols) an ideal head would have recorded, from those taken with the film whose
     Gram kernel is `gram`: at each world sensor point, solve E = A·I over the heads that see it (heads outside
     the grid or whose sensor misses the point are taken as dark — docs/calibration.md §2.2)."""
-    return _per_world_point(images, geometry, gram, lambda a, rhs: np.asarray(np.linalg.solve(a, rhs)))
+    return _per_world_point(images, geometry, gram, lambda a, rhs, _: np.asarray(np.linalg.solve(a, rhs)))
 
 
-def unmix_variance(variance: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> FloatArray:
-    """The variance of unmix()'s images from the per-pixel variance of the recorded ones (every head position an
-    independent exposure): at each world sensor point var I_r = Σ_c (A⁻¹)_rc² var E_c — exact, the solve is
-    linear and dense per point; the covariance between heads at one point is not returned (docs/calibration.md
-    §2.4)."""
-    return _per_world_point(variance, geometry, gram, lambda a, rhs: np.asarray(np.linalg.inv(a) ** 2 @ rhs))
+def _sample_weights(basis: BasisName, heads: Heads) -> FloatArray:
+    """W[r, c] = Φ(m_r − m_c)·Φ(n_r − n_c): the weight of head c's image in the exact reconstruction's sample at
+    head r's position (head grid), all at one world point; a row is NaN when a head it needs is not among `heads`
+    (the reconstruction marks that sample undetermined)."""
+    phi = bases.basis(basis)
+
+    def at(x: FloatArray) -> FloatArray:
+        return np.asarray(phi.eval(x.ravel()), dtype=np.float64).reshape(x.shape)
+
+    m, n = (np.array([h[i] for h in heads], dtype=np.float64) for i in (0, 1))
+    w = at(m[:, None] - m[None, :]) * at(n[:, None] - n[None, :])
+    shifts = np.arange(-3.0, 4.0)  # beyond every basis's support
+    reach = [int(k) for k in shifts[at(shifts) != 0.0]]
+    present = set(heads)
+    for r, (hm, hn) in enumerate(heads):
+        if any((hm + k, hn + lo) not in present for k in reach for lo in reach):
+            w[r] = np.nan
+    return w
+
+
+def combined_variance(variance: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> FloatArray:
+    """The variance of Σ_c W[r, c]·I_c — the exact reconstruction's sample at head r's position before its factor
+    1/G — from the per-pixel variance of the recorded images (every head position an independent exposure): at
+    each world sensor point, var = ((W·A⁻¹)∘²)·var E, exact (the solve is linear and dense per point;
+    docs/calibration.md §2.4); NaN where the reconstruction's sample is undetermined."""
+    def apply(a: FloatArray, rhs: FloatArray, heads: Heads) -> FloatArray:
+        return np.asarray((_sample_weights(gram.basis, heads) @ np.linalg.inv(a)) ** 2 @ rhs)
+
+    return _per_world_point(variance, geometry, gram, apply)
 
 
 def mix(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel) -> FloatArray:
     """The inverse of unmix: the images E = A·I a head with the film of Gram kernel `gram` records where the ideal
     head records `images` (same dark-outside convention; docs/calibration.md §7)."""
-    return _per_world_point(images, geometry, gram, lambda a, rhs: np.asarray(a @ rhs))
+    return _per_world_point(images, geometry, gram, lambda a, rhs, _: np.asarray(a @ rhs))
 
 
-def reconstruct_measured(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel,
+def reconstruct_measured(images: npt.ArrayLike, geometry: ScanGeometry, gram: GramKernel, *,
+                         variance: npt.ArrayLike | None = None, pixel_grid: ScanGeometry | None = None,
                          **options: Any) -> LightField:
-    """Reconstruct with the measured filter: unmix(), then the ordinary exact reconstruction with gram's basis
-    (options as for :func:`filtercam.optics.reconstruct.reconstruct`; a `variance` of the images goes through
-    unmix_variance() into the light field's)."""
+    """Reconstruct with the measured filter: unmix() on `pixel_grid` (default `geometry`; a measured pitch keeps
+    the nominal grid, calibration_io), then the ordinary exact reconstruction with gram's basis (options as for
+    :func:`filtercam.optics.reconstruct.reconstruct`); `variance` of the images → the light field's through the
+    correction (combined_variance, on the head grid with the box sensor basis)."""
     if options.get("mode", "exact") != "exact":
         raise InputError("the Gram correction is derived for the exact reconstruction (mode='exact')")
-    variance = options.pop("variance", None)
-    return reconstruct(unmix(images, geometry, gram), geometry, basis=gram.basis,
-                       variance=None if variance is None else unmix_variance(variance, geometry, gram), **options)
+    grid = geometry if pixel_grid is None else pixel_grid
+    lf = reconstruct(unmix(images, grid, gram), geometry, basis=gram.basis, **options)
+    if variance is None:
+        return lf
+    if options.get("output") is not None or options.get("sensor_basis", "box") != "box" or \
+            options.get("edge", "nan") != "nan":
+        raise InputError("the variance through the Gram correction is derived for the head grid, the box sensor "
+                         "basis and edge='nan' (docs/calibration.md §2.4)")
+    rows, cols = lf.values.shape[2:]
+    var = inverse_g(geometry, rows, cols) ** 2 * combined_variance(variance, grid, gram)
+    return replace(lf, variance=np.where(np.isnan(lf.values), np.nan, var).astype(np.float32))

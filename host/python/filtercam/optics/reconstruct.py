@@ -96,6 +96,13 @@ def _directions(n: int, pitch: float, d: float) -> npt.NDArray[np.float64]:
     return (np.arange(n) + 0.5 - 0.5 * n) * pitch / d
 
 
+def inverse_g(geometry: ScanGeometry, rows: int, cols: int) -> npt.NDArray[np.float64]:
+    """1/G = d²(1 + a² + b²)² at the pixel centres [row, col]: the exact reconstruction's factor (Eq. 7)."""
+    a = _directions(cols, geometry.pitch_x, geometry.d)
+    b = _directions(rows, geometry.pitch_y, geometry.d)
+    return np.asarray(geometry.d**2 * (1.0 + a[None, :] ** 2 + b[:, None] ** 2) ** 2)
+
+
 def reconstruct(
     images: npt.ArrayLike,
     geometry: ScanGeometry,
@@ -302,9 +309,7 @@ def reconstruct_numpy(
     var = None if variance is None else np.asarray(variance, dtype=np.float64)
     nx, ny, height, width = e.shape
     grid = output or OutputGrid.heads(geometry, nx, ny)
-    a = _directions(width, geometry.pitch_x, geometry.d)
-    b = _directions(height, geometry.pitch_y, geometry.d)
-    inv_g = geometry.d**2 * (1.0 + a[None, :] ** 2 + b[:, None] ** 2) ** 2  # 1/G at the pixel centres
+    inv_g = inverse_g(geometry, height, width)
     if mode == "approx":
         e = e * inv_g
         var = None if var is None else var * inv_g**2
