@@ -13,6 +13,7 @@ pytest.importorskip("filtercam._core")
 
 from test_calibration import D, H, _panel  # noqa: E402
 
+from filtercam.errors import InputError  # noqa: E402
 from filtercam.optics import forward, masks  # noqa: E402
 from filtercam.optics.bases import BasisName  # noqa: E402
 from filtercam.optics.dual_filters import resolve_dual  # noqa: E402
@@ -150,3 +151,14 @@ def test_propagated_variance_matches_seeded_noise_on_a_misprinted_head() -> None
     # one draw: mean sd 1/√N ≈ 0.025, variance sd √(2/N) ≈ 0.035; bounds ≥ 4 sd
     assert abs(z.mean()) < 0.1
     assert z.var() == pytest.approx(1.0, abs=0.15)
+
+
+def test_a_variance_the_formula_does_not_cover_is_refused() -> None:
+    geom = ScanGeometry(h=H, d=D, pitch_x=H / 2, pitch_y=H / 2)
+    gram = GramKernel(np.eye(1, 9, 4).reshape(3, 3), 1, "hat")
+    images = np.ones((3, 3, 4, 4))
+    with pytest.raises(InputError, match="differs from images shape"):
+        reconstruct_measured(images, geom, gram, variance=np.ones((3, 3, 4, 5)))
+    with pytest.raises(InputError, match="head grid, the box sensor basis"):
+        reconstruct_measured(images, geom, gram, variance=images, edge="zero")
+    assert reconstruct_measured(images, geom, gram, edge="zero").variance is None

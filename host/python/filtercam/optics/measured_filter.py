@@ -232,14 +232,17 @@ def reconstruct_measured(images: npt.ArrayLike, geometry: ScanGeometry, gram: Gr
     correction (combined_variance, on the head grid with the box sensor basis)."""
     if options.get("mode", "exact") != "exact":
         raise InputError("the Gram correction is derived for the exact reconstruction (mode='exact')")
+    if variance is not None:
+        if np.shape(variance) != np.shape(images):
+            raise InputError(f"variance shape {np.shape(variance)} differs from images shape {np.shape(images)}")
+        if options.get("output") is not None or options.get("sensor_basis", "box") != "box" or \
+                options.get("edge", "nan") != "nan":
+            raise InputError("the variance through the Gram correction is derived for the head grid, the box "
+                             "sensor basis and edge='nan' (docs/calibration.md §2.4)")
     grid = geometry if pixel_grid is None else pixel_grid
     lf = reconstruct(unmix(images, grid, gram), geometry, basis=gram.basis, **options)
     if variance is None:
         return lf
-    if options.get("output") is not None or options.get("sensor_basis", "box") != "box" or \
-            options.get("edge", "nan") != "nan":
-        raise InputError("the variance through the Gram correction is derived for the head grid, the box sensor "
-                         "basis and edge='nan' (docs/calibration.md §2.4)")
     rows, cols = lf.values.shape[2:]
     var = inverse_g(geometry, rows, cols) ** 2 * combined_variance(variance, grid, gram)
     return replace(lf, variance=np.where(np.isnan(lf.values), np.nan, var).astype(np.float32))
