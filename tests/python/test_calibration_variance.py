@@ -3,6 +3,7 @@
 on a small case, and against the empirical variance of seeded noise on the simulator's misprinted head."""
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 
@@ -18,6 +19,7 @@ from filtercam.optics import forward, masks  # noqa: E402
 from filtercam.optics.bases import BasisName  # noqa: E402
 from filtercam.optics.dual_filters import resolve_dual  # noqa: E402
 from filtercam.optics.imperfect import (  # noqa: E402
+    Film,
     ImperfectHead,
     PrintDefects,
     printed_filter,
@@ -31,7 +33,7 @@ from filtercam.optics.measured_filter import (  # noqa: E402
     reconstruct_measured,
     unmix,
 )
-from filtercam.optics.reconstruct import ScanGeometry, phi_numpy  # noqa: E402
+from filtercam.optics.reconstruct import ScanGeometry, phi_numpy, reconstruct  # noqa: E402
 
 
 def _dense_mixing(kernel: np.ndarray, shape: tuple[int, int, int, int], qx: int, qy: int) -> np.ndarray:
@@ -109,11 +111,10 @@ def test_combined_variance_is_the_squared_dense_inverse_applied_to_the_variance(
 REALISATIONS = 400
 
 
-def test_propagated_variance_matches_seeded_noise_on_a_misprinted_head() -> None:
-    """The simulator's head with a severity-3 misprint (Gram defect 0.17), images with shot and read noise of a
-    known per-pixel variance: over REALISATIONS seeded draws the empirical variance of every light-field sample
-    matches the propagated one, and one draw's normalised residuals (L − L₀)/σ are standard (L₀: the corrected
-    reconstruction of the noise-free images — the reconstruction's discretisation bias, §2.3, is no noise)."""
+@functools.cache
+def _misprinted_scan() -> tuple[Film, ScanGeometry, np.ndarray, np.ndarray]:
+    """A 5 × 5 scan (8 × 8 pixels, h/pitch = 2) of the textured panel through a severity-3 misprinted film: the film,
+    the geometry, the noise-free images and an uneven per-pixel variance (shot and read noise, as a real scan's)."""
     df = resolve_dual("hat", "compact", 3.5)
     ms = masks.design_masks(df.phi, df.support, basis="hat", dual=df.label, spacing_mm=H, pixel_mm=H / 4,
                             split="posneg", breakpoints=df.breakpoints)
@@ -121,36 +122,59 @@ def test_propagated_variance_matches_seeded_noise_on_a_misprinted_head() -> None
     film = truncated(printed_filter(ms, [PrintDefects.random(rng, 3.0) for _ in ms.passes]), 1e-3)
     geom = ScanGeometry(h=H, d=D, pitch_x=0.5, pitch_y=0.5, x0=-2.0, y0=-2.0)
     clean = simulate_scan(_panel(), ImperfectHead(film), geom, 5, 5, forward.Sensor(8, 8, 0.5), order=1, rtol=1e-3)
-    variance = 1e-6 + 4e-4 * np.abs(clean) * rng.uniform(0.2, 3.0, size=clean.shape)  # uneven, as a real scan's
-    gram = film_gram(film, "hat")
+    variance = 1e-6 + 4e-4 * np.abs(clean) * rng.uniform(0.2, 3.0, size=clean.shape)
+    return film, geom, clean, variance
+
+
+@pytest.mark.parametrize("basis", ["hat", "bspline3"])
+def test_propagated_variance_matches_seeded_noise_on_a_misprinted_head(basis: BasisName) -> None:
+    """The simulator's head with a severity-3 misprint (Gram defect 0.17), images with noise of a known per-pixel
+    variance: over REALISATIONS seeded draws the empirical variance of every light-field sample matches the
+    propagated one, and one draw's normalised residuals (L − L₀)/σ are standard (L₀: the corrected reconstruction
+    of the noise-free images — the reconstruction's discretisation bias, §2.3, is no noise). The cubic B-spline
+    (the same film's Gram kernel against it) checks the covariance through the reconstruction's weights against the
+    C reconstruction's own weights and undetermined samples."""
+    film, geom, clean, variance = _misprinted_scan()
+    rng = np.random.default_rng(7)
+    gram = film_gram(film, basis)
     lf = reconstruct_measured(clean, geom, gram, variance=variance)
     assert lf.variance is not None
     mean, sigma2 = lf.values.astype(np.float64), lf.variance.astype(np.float64)
-    seen = np.isfinite(mean) & np.isfinite(sigma2)
-    assert seen.sum() > 1000 and np.all(sigma2[seen] > 0)
+    seen = np.isfinite(mean)
+    assert np.array_equal(seen, np.isfinite(sigma2)) and np.all(sigma2[seen] > 0)
+    count = int(seen.sum())
+    assert count >= 144  # bspline3: the 3 × 3 interior heads' 4 × 4 central pixels
     draws = np.stack([reconstruct_measured(clean + np.sqrt(variance) * rng.standard_normal(clean.shape), geom,
                                            gram).values[seen] for _ in range(REALISATIONS)])
     empirical = np.var(draws, axis=0, ddof=1)
     ratio = empirical / sigma2[seen]
     identity = GramKernel(np.eye(1, gram.kernel.size, gram.kernel.size // 2).reshape(gram.kernel.shape), gram.half,
-                          "hat")
+                          basis)
     uncorrected = reconstruct_measured(clean, geom, identity, variance=variance).variance  # var E, not through A⁻¹
     assert uncorrected is not None
     naive = empirical / uncorrected.astype(np.float64)[seen]
+    marginal = combined_variance(variance, geom, GramKernel(gram.kernel, gram.half, "hat"))  # hat: W = 1, var I
+    without_covariance = reconstruct(unmix(clean, geom, gram), geom, basis=basis, variance=marginal).variance
+    assert without_covariance is not None
+    dropped = empirical / without_covariance.astype(np.float64)[seen]
     z = (draws[0] - mean[seen]) / np.sqrt(sigma2[seen])
     spread = math.sqrt(2.0 / (REALISATIONS - 1))  # the standard deviation of one sample's variance ratio
-    print(f"Gram defect {gram.defect:.3f}; {seen.sum()} samples, {REALISATIONS} draws: empirical/propagated variance "
-          f"mean {ratio.mean():.4f}, range [{ratio.min():.3f}, {ratio.max():.3f}] (one sample's sd {spread:.3f}); "
-          f"without the correction's propagation {naive.mean():.4f}; one draw's (L − L₀)/σ mean {z.mean():+.4f}, "
-          f"variance {z.var():.4f}")
-    # bounds: the mean ratio of ~1600 samples (nearly independent) has sd ≈ spread/40 ≈ 0.002, 0.02 is ≥ 8 sd
-    # even if the samples at one world point were fully correlated; each sample within 6 sd of χ²'s spread
-    assert ratio.mean() == pytest.approx(1.0, abs=0.02)
+    print(f"{basis}: Gram defect {gram.defect:.3f}; {count} samples, {REALISATIONS} draws: empirical/propagated "
+          f"variance mean {ratio.mean():.4f}, range [{ratio.min():.3f}, {ratio.max():.3f}] (one sample's sd "
+          f"{spread:.3f}); without the correction's propagation {naive.mean():.4f}, without the covariance "
+          f"{dropped.mean():.4f}; one draw's (L − L₀)/σ mean "
+          f"{z.mean():+.4f}, variance {z.var():.4f}")
+    # bounds: 8 sd of the mean of `count` independent ratios (neighbouring samples share recorded pixels, so fewer
+    # are independent); each sample within 6 sd of χ²'s spread; one draw's z: 4 sd of mean and variance
+    assert ratio.mean() == pytest.approx(1.0, abs=8.0 * spread / math.sqrt(count))
     assert np.all(np.abs(ratio - 1.0) < 6.0 * spread)
     assert abs(naive.mean() - 1.0) > 0.1  # the test tells the propagation through A⁻¹ from none
-    # one draw: mean sd 1/√N ≈ 0.025, variance sd √(2/N) ≈ 0.035; bounds ≥ 4 sd
-    assert abs(z.mean()) < 0.1
-    assert z.var() == pytest.approx(1.0, abs=0.15)
+    if basis == "bspline3":  # and the full W·A⁻¹ from the unmixed images' variance alone
+        assert abs(dropped.mean() - 1.0) > 0.1
+    else:
+        np.testing.assert_allclose(dropped, ratio, rtol=1e-5)
+    assert abs(z.mean()) < 4.0 / math.sqrt(count)
+    assert z.var() == pytest.approx(1.0, abs=4.0 * math.sqrt(2.0 / count))
 
 
 def test_a_variance_the_formula_does_not_cover_is_refused() -> None:
