@@ -29,12 +29,13 @@ def _scan(folder: Path, text: str) -> Sequencer:
     return seq
 
 
-def test_full_scan_matches_the_noise_free_truth_within_the_propagated_variance(tmp_path: Path) -> None:
+@pytest.mark.parametrize("mode", ["exact", "approx"])
+def test_full_scan_matches_the_noise_free_truth_within_the_propagated_variance(tmp_path: Path, mode: str) -> None:
     text = plan_text(width=32, height=24, grid=5, seed=3)
     _scan(tmp_path, text, )
     rep = dataset.check(tmp_path)
     assert rep.complete and not rep.problems and rep.positions_done == 50
-    lf = lightfield.reconstruct_dataset(tmp_path, "exact")
+    lf = lightfield.reconstruct_dataset(tmp_path, mode)  # type: ignore[arg-type]
     # the truth: the same simulated camera without noise, combined and reconstructed the same way
     sp = parse(text)
     cam = SimulatedCamera(sp)
@@ -45,7 +46,8 @@ def test_full_scan_matches_the_noise_free_truth_within_the_propagated_variance(t
         sign, w = weights[pos["pass"]]
         x, y = exr.header(tmp_path / pos["file"]).attr("filtercam:head_mm", "doublevector")
         clean[pos["m"], pos["n"]] += sign * w / 4.0 * cam.clean(pos["pass"], x, y)  # h = 2 mm
-    truth = reconstruct(clean.astype(np.float32), lightfield.geometry_of(manifest), basis="hat").values
+    truth = reconstruct(clean.astype(np.float32), lightfield.geometry_of(manifest), basis="hat",
+                        mode=mode).values  # type: ignore[arg-type]
     assert lf.variance is not None
     ok = np.isfinite(lf.values) & np.isfinite(truth)
     r = (lf.values[ok].astype(np.float64) - truth[ok]) / np.sqrt(lf.variance[ok].astype(np.float64))
@@ -77,6 +79,9 @@ def test_light_field_file_and_previews(tmp_path: Path) -> None:
     assert mosaic[6 * 2 + 1, 8 * 1 + 5] == lf.values[1, 2, 1, 5]
     for written, values in ((mosaic, lf.values), (var, lf.variance)):
         assert np.array_equal(written, values.transpose(1, 2, 0, 3).reshape(3 * 6, 3 * 8), equal_nan=True)
+    out = cli("reconstruct", data, "--mode", "approx")
+    assert out.returncode == 0, out.stderr
+    assert exr.header(data / "lightfield_approx.exr").channels == {"L": "float", "var": "float"}
     for png in ("preview_mosaic.png", "preview_view.png"):
         assert (data / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if shutil.which("exrheader"):

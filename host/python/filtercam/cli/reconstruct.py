@@ -12,7 +12,7 @@ from filtercam.cli.plan import parse_numbers
 @click.command("reconstruct")
 @click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--mode", type=click.Choice(["exact", "approx"]), default="exact", show_default=True,
-              help="Exact (Eq. 7, with propagated variance) or approximate (Eq. 11-12) reconstruction.")
+              help="Exact (Eq. 7) or approximate (Eq. 11-12) reconstruction, both with propagated variance.")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False, path_type=Path),
               help="Light-field file (default: DIR/lightfield_MODE.exr).")
 @click.option("--viewpoint", default=None, help="Preview viewpoint X,Y,DIST in mm (DIST behind S; default: "

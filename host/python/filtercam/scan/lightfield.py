@@ -90,11 +90,10 @@ def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, 
     g, s = manifest["geometry"], manifest["sensor"]
     nx, ny, height, width = g["nx"], g["ny"], s["height_px"], s["width_px"]
     geometry = geometry_of(manifest)
-    exact = mode == "exact"
     values = np.empty((nx, ny, height, width), np.float32)
-    variance = np.empty_like(values) if exact else None
-    rows = ((e, v) if exact else e for e, v in head_rows(folder, manifest))
-    for row in stream(rows, geometry, nx, basis=manifest["filter"]["basis"], mode=mode, with_variance=exact):
+    variance = np.empty_like(values)
+    for row in stream(head_rows(folder, manifest), geometry, nx, basis=manifest["filter"]["basis"], mode=mode,
+                      with_variance=True):
         values[row.index] = row.values
         if variance is not None and row.variance is not None:
             variance[row.index] = row.variance
@@ -140,7 +139,7 @@ def reconstruct_dataset_dask(folder: Path, mode: Mode, manifest: dict[str, Any],
 
     images, variance = combined_images(folder, manifest, preview)
     return reconstruct_scan_dask(images, geometry_of(manifest), str(folder), basis=manifest["filter"]["basis"],
-                                 mode=mode, variance=variance if mode == "exact" else None,
+                                 mode=mode, variance=variance,
                                  scheduler=scheduler, workers=workers)
 
 
@@ -201,8 +200,8 @@ def _write_rows(path: Path, rows: Iterable[LightFieldRow], shape: tuple[int, int
 def write_lightfield(path: Path, folder: Path, manifest: dict[str, Any], mode: Mode = "exact", *,
                      preview: MosaicPreview | None = None, view: ViewPreview | None = None,
                      keep: Collection[tuple[int, int]] = ()) -> Kept:
-    """Reconstruct a complete data set and write its light field as one uncompressed OpenEXR image (channels L and,
-    exact mode, var; layout LIGHTFIELD_LAYOUT), in memory independent of the number of positions: the data set is
+    """Reconstruct a complete data set and write its light field as one uncompressed OpenEXR image (channels L and var;
+    layout LIGHTFIELD_LAYOUT), in memory independent of the number of positions: the data set is
     read one head column (fixed n) at a time and the streaming reconstruction runs along y on transposed images,
     so each finished output row Q is a block of the mosaic's scanlines, written at once. preview receives every
     combined image, view every output row; returns the light field L[j, i] (and var) at the positions (P, Q) in
@@ -213,20 +212,19 @@ def write_lightfield(path: Path, folder: Path, manifest: dict[str, Any], mode: M
     geometry = geometry_of(manifest)
     swapped = ScanGeometry(h=geometry.h, d=geometry.d, pitch_x=geometry.pitch_y, pitch_y=geometry.pitch_x,
                            x0=geometry.y0, y0=geometry.x0)
-    exact = mode == "exact"
 
     def columns() -> Iterator[Any]:
         for n, (e, v) in enumerate(head_rows(folder, manifest, along="y")):
             if preview is not None:
                 for m in range(nx):
                     preview.add(m, n, e[m].T)
-            yield (e, v) if exact else e
+            yield e, v
 
     attrs = _attrs(geometry.x0 + np.arange(nx) * geometry.h, geometry.y0 + np.arange(ny) * geometry.h,
                    directions(width, geometry.pitch_x, geometry.d), directions(height, geometry.pitch_y, geometry.d),
                    geometry.d, mode, manifest["filter"]["basis"], "box", manifest["plan_sha256"])
-    rows = stream(columns(), swapped, ny, basis=manifest["filter"]["basis"], mode=mode, with_variance=exact)
-    return _write_rows(path, rows, (nx, ny, height, width), exact, attrs, view, keep)
+    rows = stream(columns(), swapped, ny, basis=manifest["filter"]["basis"], mode=mode, with_variance=True)
+    return _write_rows(path, rows, (nx, ny, height, width), True, attrs, view, keep)
 
 
 def write_lightfield_array(path: Path, lf: LightField, plan_sha256: str, *, view: ViewPreview | None = None,
