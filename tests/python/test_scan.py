@@ -102,7 +102,6 @@ def test_plan_check_prints_volume_and_duration(tmp_path: Path) -> None:
     ('camera_trigger = "sometimes"', "scan.camera_trigger must be one of 'external', 'pulse-width', 'free-run'"),
     ('split = "posneg"', "cannot be simulated yet"),
     ('calibration = ["dark"]', "takes no calibration frames"),
-    ('raw_frames = true', "records irradiance only"),
 ])
 def test_bad_plans_name_the_key(extra: str, message: str) -> None:
     with pytest.raises(InputError) as e:
@@ -149,6 +148,32 @@ def test_a_v4l2_camera_that_is_not_there_is_a_clear_error(tmp_path: Path) -> Non
     out = cli("scan", plan, "--out", data)
     assert out.returncode == 4 and "/dev/video-none" in out.stderr and "Traceback" not in out.stderr, out.stderr
     assert not (data / dataset.MANIFEST).exists()
+
+
+def test_raw_frames_are_kept_and_checked(tmp_path: Path) -> None:
+    """raw_frames = true: each position's bracket as raw DN beside its image (a two-exposure bracket here); the
+    merged irradiance is the frames' calibrated mean (no pixel saturates); check verifies them, a flipped bit is
+    found."""
+    extra = "raw_frames = true"
+    text = plan_text(extra=extra).replace("times_us = [1000]", "times_us = [250, 1000]")
+    _scan(tmp_path, text)
+    with Journal(tmp_path / dataset.JOURNAL) as j:
+        rec = [r for r in j.records() if r["event"] == "position"][0]
+    raw0, raw1 = exr.read(tmp_path / rec["raw_file"], [("raw0", "uint"), ("raw1", "uint")])
+    h = exr.header(tmp_path / rec["raw_file"])
+    assert h.attr("filtercam:exposures_s", "doublevector") == [250e-6, 1000e-6]
+    assert raw0.shape == (6, 8) and 60 <= raw0.min() and raw1.max() < 65535
+    # 4x the exposure: 4x the signal above the black level (60 DN), to within the shot noise
+    s0, s1 = raw0.astype(np.float64) - 60, raw1.astype(np.float64) - 60
+    bright = s1 > 1000
+    assert bright.any() and np.allclose(s1[bright] / s0[bright], 4.0, rtol=0.2)
+    assert dataset.check(tmp_path).problems == []
+    victim = tmp_path / rec["raw_file"]
+    data = bytearray(victim.read_bytes())
+    data[-3] ^= 1
+    victim.write_bytes(bytes(data))
+    assert dataset.check(tmp_path).problems == [f"{rec['raw_file']}: contents differ from what was written "
+                                                "(SHA-256 mismatch)"]
 
 
 def test_damaged_file_is_found_by_check(tmp_path: Path) -> None:

@@ -17,6 +17,7 @@ from filtercam.scan.journal import Journal
 MANIFEST = "manifest.json"
 JOURNAL = "journal.fcj"
 POSITIONS = "positions"
+RAW = "raw"
 FORMAT = "filtercam-dataset/1"
 CHANNELS: list[tuple[str, exr.ChannelType]] = [("E", "float"), ("var", "float")]
 
@@ -24,6 +25,11 @@ CHANNELS: list[tuple[str, exr.ChannelType]] = [("E", "float"), ("var", "float")]
 def position_file(key: str) -> str:
     """The data set's relative path of a position's image ("offset/m003_n004" → positions/offset/m003_n004.exr)."""
     return f"{POSITIONS}/{key}.exr"
+
+
+def raw_file(key: str) -> str:
+    """The relative path of a position's raw bracket (scan.raw_frames): raw/<pass>/mMMM_nNNN.exr."""
+    return f"{RAW}/{key}.exr"
 
 
 def sha256_file(path: Path) -> str:
@@ -119,6 +125,12 @@ def check(folder: Path, *, verify_pixels: bool = True) -> CheckReport:
                 exr.read(path, CHANNELS)
         except exr.ExrError as e:
             problems.append(str(e))
+        if "raw_file" in rec:
+            raw = folder / rec["raw_file"]
+            if not raw.is_file():
+                problems.append(f"{rec['raw_file']}: missing (journaled as written)")
+            elif sha256_file(raw) != rec["raw_sha256"]:
+                problems.append(f"{rec['raw_file']}: contents differ from what was written (SHA-256 mismatch)")
     missing = [k for k in expected if k not in st.done]
     return CheckReport(len(expected), len(expected) - len(missing), st.complete and not missing, problems, missing)
 

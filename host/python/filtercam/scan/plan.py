@@ -21,7 +21,7 @@
   output      the data set folder
   origin_mm   [x, y] gantry coordinates of the grid centre
   travel_mm   [x, y] axis travel (every position, approach included, must lie inside [1, travel])
-  raw_frames  true: also keep every raw frame in the data set (not with the simulated camera)
+  raw_frames  true: also keep every raw frame of each bracket in the data set (raw/<pass>/mMMM_nNNN.exr)
   seed        the simulator's noise seed
   full_well_e, read_noise_e  the simulated sensor's noise
 """
@@ -240,9 +240,6 @@ def parse(text: str, origin: str = "plan") -> ScanPlan:
     if scan.calibration:
         raise InputError(f"plan: scan.calibration {list(scan.calibration)!r}: the simulated camera has an ideal "
                          "sensor and takes no calibration frames; use calibration = []")
-    if scan.raw_frames:
-        raise InputError("plan: scan.raw_frames = true needs a camera that delivers raw frames; the simulated "
-                         "camera of this version records irradiance only")
     if scan.split == "posneg" and len(sp.passes) > 1:
         raise InputError("plan: scan.split = 'posneg' cannot be simulated yet (the forward model has no clipped "
                          "filter profile); use 'offset'")

@@ -225,7 +225,8 @@ class Sequencer:
     def _adopt_orphans(self, journal: Journal, state: dataset.JournalState) -> None:
         """A file renamed into place but not journaled (the host died in between) is complete by construction
         (atomic rename): validate it fully and journal it instead of measuring the position again."""
-        for stale in (self.folder / dataset.POSITIONS).glob("*/.*.tmp"):
+        for stale in [*(self.folder / dataset.POSITIONS).glob("*/.*.tmp"),
+                      *(self.folder / dataset.RAW).glob("*/.*.tmp")]:
             stale.unlink()  # an atomic write the host did not finish: never renamed, never counted
         for p in self.sp.positions():
             path = self.folder / dataset.position_file(p.key)
@@ -241,8 +242,14 @@ class Sequencer:
             if not ok:
                 path.unlink()  # not one of ours: measure again
                 continue
+            raw_path = self.folder / dataset.raw_file(p.key)
+            if self.sp.scan.raw_frames and not raw_path.is_file():
+                path.unlink()  # written before its image, so not ours: measure again
+                continue
+            raw = ({"raw_file": dataset.raw_file(p.key), "raw_sha256": dataset.sha256_file(raw_path)}
+                   if self.sp.scan.raw_frames else {})
             rec = {"key": p.key, "pass": p.pass_name, "m": p.m, "n": p.n, "file": dataset.position_file(p.key),
-                   "sha256": dataset.sha256_file(path), "adopted": True}
+                   "sha256": dataset.sha256_file(path), "adopted": True, **raw}
             journal.append("position", **rec)
             state.done[p.key] = rec
 
@@ -284,7 +291,7 @@ class Sequencer:
 
         handle = self._handle = _core().SequencerHandle(
             g._h.address, camera._h.address, calibration, targets,
-            [float(round(t)) for t in sp.plan.exposure.times_us], store, film, measured,
+            [float(round(t)) for t in sp.plan.exposure.times_us], store, film, measured, raw=sp.scan.raw_frames,
             slide_output=sp.scan.slide_output if sp.scan.pass_change == "slide" else -1,
             approach_mm=sp.scan.approach_mm, trigger="external" if cam is not None else sp.scan.camera_trigger,
             readout_us=int(round(sp.plan.exposure.readout_us)), retries=TRIGGER_RETRIES)
@@ -337,18 +344,29 @@ class Sequencer:
         rel = dataset.position_file(pos.key)
         path = self.folder / rel
         path.parent.mkdir(parents=True, exist_ok=True)
-        exr.write(path, [("E", "float", image), ("var", "float", variance)], [
+        attrs: list[tuple[str, exr.AttrType, Any]] = [
             ("filtercam:index", "v2i", (pos.m, pos.n)),
             ("filtercam:pass", "string", pos.pass_name),
+            ("filtercam:exposures_s", "doublevector", [t * 1e-6 for t in r["exposures_us"]]),
+            ("filtercam:camera", "string", self.sp.scan.camera)]
+        raw: dict[str, Any] = {}
+        if r["raw"] is not None:  # before the image: an image on disk implies its raw frames are
+            raw_rel = dataset.raw_file(pos.key)
+            raw_path = self.folder / raw_rel
+            raw_path.parent.mkdir(parents=True, exist_ok=True)
+            exr.write(raw_path, [(f"raw{k}", "uint", np.asarray(f, dtype=np.uint32))
+                                 for k, f in enumerate(r["raw"])],
+                      [*attrs, ("filtercam:units", "string", "rawK: raw DN of frame K of the bracket")])
+            raw = {"raw_file": raw_rel, "raw_sha256": dataset.sha256_file(raw_path)}
+        exr.write(path, [("E", "float", image), ("var", "float", variance)], [
+            *attrs,
             ("filtercam:pass_index", "int", self.sp.passes.index(pos.pass_name)),
             ("filtercam:head_mm", "doublevector", [x, y]),
-            ("filtercam:exposures_s", "doublevector", [t * 1e-6 for t in r["exposures_us"]]),
             ("filtercam:trigger_offsets_us", "int64vector", [s - stamps[0] for s in stamps]),
-            ("filtercam:camera", "string", self.sp.scan.camera),
             ("filtercam:calibration", "string", self.calibration_id),
             ("filtercam:units", "string", "E: W/m^2 behind this film; var: (W/m^2)^2" if cam is not None
              else "E: e-/s of a unit-response pixel behind this film (the camera calibration's unit); var: its square"),
         ])
         journal.append("position", key=pos.key, **{"pass": pos.pass_name}, m=pos.m, n=pos.n, file=rel,
                        sha256=dataset.sha256_file(path), move_id=int(r["move_id"]), trigger_device_us=stamps,
-                       attempts=int(r["attempts"]))
+                       attempts=int(r["attempts"]), **raw)
