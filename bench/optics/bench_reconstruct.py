@@ -1,24 +1,30 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: MIT
 """Reconstruction time per basis, mode and variance against the memcpy time of its input bytes and against the
-plain-numpy transcription, all measured interleaved (best-of-N) in the same run; plus the streaming path.
+plain-numpy transcription, all measured interleaved in the same run; plus the allocating and the streaming path.
 
-Run:  .venv/bin/python bench/optics/bench_reconstruct.py [--heads 8] [--width 640] [--height 480] [--threads N]
+Run:  .venv/bin/python bench/optics/bench_reconstruct.py [--heads 8] [--width 640] [--height 480] [--threads 1]
+      [--repeat 9] [--clock cpu|wall] [--bases box,hat,...] [--no-numpy]
 
-Columns: "C" writes into preallocated arrays (out=, as a pipeline would); "fresh" lets the call allocate them (page
-faults of a new array per call); "stream" is filtercam.optics.reconstruct.stream over the same head rows (rows
-copied into its ring, output rows written into one reused buffer); "memcpy" copies the input bytes (images, +
-variance) once with numpy.copyto; "/memcpy" = C time / memcpy time (the goal: ≤ 2); "numpy/C" = numpy time / C
-time. Every case is the best of --repeat rounds in which memcpy, C, fresh, stream and numpy run in turn.
+Every case runs once per round, in turn with memcpy ("memcpy" copies the input bytes — images, + variance — once
+with numpy.copyto), for --repeat rounds. Columns: "C" writes into preallocated arrays (out=, as a pipeline would);
+"/memcpy" = best C time / best memcpy time, and "median" the median over the rounds of the per-round ratio C /
+memcpy (the goal: ≤ 2); "fresh" lets the call allocate its outputs (page faults of new arrays per call); "stream"
+is filtercam.optics.reconstruct.stream over the same head rows (rows copied into its ring, output rows written into
+one reused buffer); "numpy/C" = numpy time / C time. Times are the CPU time of the process (--clock cpu, the
+default: on a machine shared far beyond its cores a run is preempted often, which inflates wall times; with
+--threads N it is the CPU time of all threads) or wall time (--clock wall).
 """
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
+import time
 from collections.abc import Callable
 
 import numpy as np
-from timing import interleaved  # the same folder (sys.path[0] when run as a script)
+from timing import rounds  # the same folder (sys.path[0] when run as a script)
 
 from filtercam.optics.reconstruct import ScanGeometry, reconstruct, reconstruct_numpy, stream
 
@@ -28,11 +34,13 @@ def main() -> None:
     ap.add_argument("--heads", type=int, default=8)
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=480)
-    ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=9)
+    ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu")
     ap.add_argument("--bases", default="box,hat,bell,bspline2,bspline3")
     ap.add_argument("--no-numpy", action="store_true", help="skip the (slow) numpy baseline")
     args = ap.parse_args()
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
     rng = np.random.default_rng(0)
     shape = (args.heads, args.heads, args.height, args.width)
     e = rng.uniform(0.5, 1.5, size=shape).astype(np.float32)
@@ -43,8 +51,9 @@ def main() -> None:
     dst_v.fill(0)
     out, out_v = np.zeros_like(e), np.zeros_like(e)
     print(f"data: {shape} float32 = {e.nbytes / 1e6:.1f} MB per array; threads = {args.threads} of "
-          f"{os.cpu_count()} CPUs; best of {args.repeat}, interleaved")
-    print(f"{'case':20s} {'memcpy':>7s} {'C [ms]':>8s} {'/memcpy':>8s} {'1 thr':>7s} {'fresh':>7s} {'stream':>7s}"
+          f"{os.cpu_count()} CPUs; {args.clock} time, {args.repeat} interleaved rounds; load average "
+          f"{os.getloadavg()[0]:.1f}")
+    print(f"{'case':20s} {'memcpy':>7s} {'C [ms]':>8s} {'/memcpy':>8s} {'median':>7s} {'fresh':>7s} {'stream':>7s}"
           f" {'numpy':>8s} {'numpy/C':>8s}")
     for basis in args.bases.split(","):
         for mode in ("exact", "approx"):
@@ -57,10 +66,6 @@ def main() -> None:
                     if with_var:
                         np.copyto(dst_v, var)
 
-                def run_c(threads: int) -> None:
-                    reconstruct(e, geom, basis=basis, mode=mode, variance=v, threads=threads, out=out,  # type: ignore[arg-type]
-                                out_variance=ov)
-
                 def run_stream() -> None:
                     rows = zip(e, var) if with_var else iter(e)
                     for row in stream(rows, geom, args.heads, basis=basis, mode=mode,  # type: ignore[arg-type]
@@ -69,20 +74,22 @@ def main() -> None:
 
                 cases: dict[str, Callable[[], object]] = {
                     "memcpy": memcpy,
-                    "C": lambda: run_c(args.threads),
-                    "1 thr": lambda: run_c(1),
+                    "C": lambda: reconstruct(e, geom, basis=basis, mode=mode, variance=v,  # type: ignore[arg-type]
+                                             threads=args.threads, out=out, out_variance=ov),
                     "fresh": lambda: reconstruct(e, geom, basis=basis, mode=mode, variance=v,  # type: ignore[arg-type]
                                                  threads=args.threads),
                     "stream": run_stream,
                 }
                 if not args.no_numpy:
                     cases["numpy"] = lambda: reconstruct_numpy(e, geom, basis=basis, mode=mode, variance=v)  # type: ignore[arg-type]
-                t = interleaved(cases, args.repeat)
-                t_np = t.get("numpy", float("nan"))
+                t = rounds(cases, args.repeat, clock)
+                best = {k: min(x) for k, x in t.items()}
+                median = statistics.median(c / max(m, 1e-9) for c, m in zip(t["C"], t["memcpy"]))
+                t_np = best.get("numpy", float("nan"))
                 label = f"{basis} {mode}{' +var' if with_var else ''}"
-                print(f"{label:20s} {t['memcpy'] * 1e3:7.1f} {t['C'] * 1e3:8.1f} {t['C'] / t['memcpy']:7.2f}x"
-                      f" {t['1 thr'] * 1e3:7.1f} {t['fresh'] * 1e3:7.1f} {t['stream'] * 1e3:7.1f}"
-                      f" {t_np * 1e3:8.1f} {t_np / t['C']:7.1f}x", flush=True)
+                print(f"{label:20s} {best['memcpy'] * 1e3:7.1f} {best['C'] * 1e3:8.1f} "
+                      f"{best['C'] / best['memcpy']:7.2f}x {median:6.2f}x {best['fresh'] * 1e3:7.1f} "
+                      f"{best['stream'] * 1e3:7.1f} {t_np * 1e3:8.1f} {t_np / best['C']:7.1f}x", flush=True)
 
 
 if __name__ == "__main__":

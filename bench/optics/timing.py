@@ -17,12 +17,19 @@ def best_of(fn: Callable[[], object], repeat: int) -> float:
     return best
 
 
-def interleaved(cases: Mapping[str, Callable[[], object]], repeat: int) -> dict[str, float]:
-    """Best wall time of each case over `repeat` rounds, each round running every case once in turn."""
-    best = {k: float("inf") for k in cases}
+def rounds(cases: Mapping[str, Callable[[], object]], repeat: int,
+           clock: Callable[[], float] = time.perf_counter) -> dict[str, list[float]]:
+    """Times of each case in each of `repeat` rounds, each round running every case once in turn (by `clock`:
+    time.perf_counter for wall time, time.process_time for the CPU time of the process)."""
+    times: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(repeat):
         for name, fn in cases.items():
-            t0 = time.perf_counter()
+            t0 = clock()
             fn()
-            best[name] = min(best[name], time.perf_counter() - t0)
-    return best
+            times[name].append(clock() - t0)
+    return times
+
+
+def interleaved(cases: Mapping[str, Callable[[], object]], repeat: int) -> dict[str, float]:
+    """Best wall time of each case over `repeat` rounds, each round running every case once in turn."""
+    return {k: min(v) for k, v in rounds(cases, repeat).items()}

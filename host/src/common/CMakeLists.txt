@@ -2,4 +2,5 @@
 # Helpers shared by the transports and the device layer (below both).
 target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/monotime.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/cpu_features.c
 )

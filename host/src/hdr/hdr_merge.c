@@ -7,6 +7,7 @@
 #include <math.h>
 #include <stdlib.h>
 
+#include "common/cpu_features.h"
 #include "errmsg.h"
 #include "hdr_merge_kernel.h"
 #include "optics/parallel.h"
@@ -140,7 +141,7 @@ static hdr_block_fn block_kernel(fc_hdr_kernel which)
 {
     static int avx2 = -1; /* the CPU's answer, asked once (benign race: every thread stores the same value) */
     if (__atomic_load_n(&avx2, __ATOMIC_RELAXED) < 0) {
-        __atomic_store_n(&avx2, hdr_merge_block_avx2 != NULL && hdr_cpu_has_avx2_fma(), __ATOMIC_RELAXED);
+        __atomic_store_n(&avx2, hdr_merge_block_avx2 != NULL && cpu_has_avx2_fma(), __ATOMIC_RELAXED);
     }
     const int have = __atomic_load_n(&avx2, __ATOMIC_RELAXED);
     if (which == FC_HDR_KERNEL_PORTABLE) {

@@ -14,12 +14,6 @@
  * a map is harmless). */
 #define PREFETCH 512
 
-int hdr_cpu_has_avx2_fma(void)
-{
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-}
-
 /* 1/x for x > 0 to about float precision: rcp (12 bits) refined once by Newton's method. */
 AVX2 static inline __m256 recip(__m256 x)
 {
@@ -188,10 +182,5 @@ AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, u
 const hdr_block_fn hdr_merge_block_avx2 = block_avx2;
 
 #else
-int hdr_cpu_has_avx2_fma(void)
-{
-    return 0;
-}
-
 const hdr_block_fn hdr_merge_block_avx2 = 0;
 #endif

@@ -38,8 +38,7 @@ struct hdr_merge_job {
 
 void hdr_merge_block_portable(const hdr_merge_job *job, uint32_t y, uint32_t x0, uint32_t len, fc_hdr_stats *st);
 
-/* NULL where the compiler cannot build it (not x86-64 GCC/Clang). Call only when hdr_cpu_has_avx2_fma(). */
+/* NULL where the compiler cannot build it (not x86-64 GCC/Clang). Call only when cpu_has_avx2_fma(). */
 extern const hdr_block_fn hdr_merge_block_avx2;
-int hdr_cpu_has_avx2_fma(void);
 
 #endif

@@ -9,6 +9,8 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/geometry.c
   ${CMAKE_CURRENT_SOURCE_DIR}/parallel.c
   ${CMAKE_CURRENT_SOURCE_DIR}/recon_plan.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/recon_sum.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/recon_sum_avx2.c
   ${CMAKE_CURRENT_SOURCE_DIR}/reconstruct.c
   ${CMAKE_CURRENT_SOURCE_DIR}/reconstruct_stream.c
   ${CMAKE_CURRENT_SOURCE_DIR}/source.c
@@ -29,6 +31,7 @@ target_sources(filtercam PRIVATE
 # The reconstruction and image-interpolation kernels are loops over pixel rows; GCC vectorises loops at -O2 only
 # under its "very cheap" cost model, which leaves them scalar (about 2× slower).
 if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/reconstruct.c ${CMAKE_CURRENT_SOURCE_DIR}/image_interp.c
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/reconstruct.c ${CMAKE_CURRENT_SOURCE_DIR}/recon_sum.c
+    ${CMAKE_CURRENT_SOURCE_DIR}/image_interp.c TARGET_DIRECTORY filtercam
     PROPERTIES COMPILE_OPTIONS "-ftree-loop-vectorize;-fvect-cost-model=dynamic")
 endif()

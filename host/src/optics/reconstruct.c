@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "common/cpu_features.h"
 #include "optics/parallel.h"
 #include "optics/recon_kernel.h"
 
@@ -125,72 +126,8 @@ static fc_result check_view(const float *data, const int64_t *shape, const int64
     return FC_OK;
 }
 
-/* acc[j] += k·C[j + off] (·1/G0 of the source pixel in approximate box mode), accv[j] += k²·V[j + off] (·1/G0²),
- * for j in [jlo, jhi). Contiguous rows get a plain loop the compiler vectorises; other strides a generic one.
- * fac: 1/G0 of the pixels of this source row when already tabulated (NULL: computed here). */
-static void accumulate_row(const recon_ctx *x, const float *crow, const float *vrow, double k, int32_t off, int32_t jlo,
-                           int32_t jhi, double b2, const double *fac, double *restrict acc, double *restrict accv)
-{
-    const int64_t s3 = x->cs[3], v3 = x->vs[3];
-    const double d2 = x->g->d * x->g->d, kk = k * k;
-    const double *restrict a2 = x->a2 + off;
-    if (x->inline_g && fac && s3 == 1) {
-        const double *restrict gi = fac + off;
-        const float *restrict c = crow + off;
-        for (int32_t j = jlo; j < jhi; ++j) {
-            acc[j] += k * gi[j] * (double)c[j];
-        }
-        if (vrow && v3 == 1) {
-            const float *restrict v = vrow + off;
-            for (int32_t j = jlo; j < jhi; ++j) {
-                accv[j] += kk * gi[j] * gi[j] * (double)v[j];
-            }
-        } else if (vrow) {
-            for (int32_t j = jlo; j < jhi; ++j) {
-                accv[j] += kk * gi[j] * gi[j] * (double)vrow[(int64_t)(j + off) * v3];
-            }
-        }
-        return;
-    }
-    if (x->inline_g) {
-        for (int32_t j = jlo; j < jhi; ++j) {
-            const double q = 1.0 + a2[j] + b2, gi = d2 * q * q; /* 1/G0 of the source pixel */
-            acc[j] += k * gi * (double)crow[(int64_t)(j + off) * s3];
-        }
-        if (vrow) {
-            for (int32_t j = jlo; j < jhi; ++j) {
-                const double q = 1.0 + a2[j] + b2, gi = d2 * q * q;
-                accv[j] += kk * gi * gi * (double)vrow[(int64_t)(j + off) * v3];
-            }
-        }
-        return;
-    }
-    if (s3 == 1) {
-        const float *restrict c = crow + off;
-        for (int32_t j = jlo; j < jhi; ++j) {
-            acc[j] += k * (double)c[j];
-        }
-    } else {
-        for (int32_t j = jlo; j < jhi; ++j) {
-            acc[j] += k * (double)crow[(int64_t)(j + off) * s3];
-        }
-    }
-    if (vrow && v3 == 1) {
-        const float *restrict v = vrow + off;
-        for (int32_t j = jlo; j < jhi; ++j) {
-            accv[j] += kk * (double)v[j];
-        }
-    } else if (vrow) {
-        for (int32_t j = jlo; j < jhi; ++j) {
-            accv[j] += kk * (double)vrow[(int64_t)(j + off) * v3];
-        }
-    }
-}
-
-/* Write one output row: out[j] = f_j·acc[j] for j in [jlo, jhi) (f_j = fac[j] = 1/G(a_j, b) in exact mode, else
- * 1) and NaN outside; `power` 2 for the variance (f_j²). */
-static void store_row(float *o, int64_t stride, const double *restrict acc, const double *restrict fac, int exact,
-                      int power, int32_t jlo, int32_t jhi, int32_t w)
+/* NaN into elements [0, jlo) and [jhi, w) of an output row (samples that need unmeasured data). */
+static void fill_nan(float *o, int64_t stride, int32_t jlo, int32_t jhi, int32_t w)
 {
     for (int32_t j = 0; j < jlo; ++j) {
         o[j * stride] = NAN;
@@ -198,42 +135,31 @@ static void store_row(float *o, int64_t stride, const double *restrict acc, cons
     for (int32_t j = jhi > jlo ? jhi : jlo; j < w; ++j) {
         o[j * stride] = NAN;
     }
-    if (!exact) {
-        for (int32_t j = jlo; j < jhi; ++j) {
-            o[j * stride] = (float)acc[j];
-        }
-        return;
-    }
-    if (stride == 1 && power == 1) {
-        for (int32_t j = jlo; j < jhi; ++j) {
-            o[j] = (float)(fac[j] * acc[j]);
-        }
-        return;
-    }
-    if (stride == 1) {
-        for (int32_t j = jlo; j < jhi; ++j) {
-            o[j] = (float)(fac[j] * fac[j] * acc[j]);
-        }
-        return;
-    }
-    for (int32_t j = jlo; j < jhi; ++j) {
-        o[j * stride] = (float)((power == 2 ? fac[j] * fac[j] : fac[j]) * acc[j]);
-    }
 }
 
-/* Per-worker scratch: acc[W], accv[W], fac[W] (1/G of the current sensor row), or the deconvolution's buffer. */
-static double *worker_scratch(const recon_ctx *x, int32_t worker)
+/* 1/G0 = d²·(1 + a_i² + b_r²)² along sensor row r, from the worker's cache of recently used rows. */
+static const float *ginv_row(const recon_ctx *x, int32_t worker, int32_t r)
 {
-    const int32_t W = x->g->width, H = x->g->height;
-    return x->scratch + (size_t)worker * 3 * (size_t)(W > H ? W : H);
+    const int32_t W = x->g->width;
+    const size_t slot = (size_t)worker * RECON_GINV_SLOTS + (size_t)(r % RECON_GINV_SLOTS);
+    float *row = x->ginv + slot * (size_t)W;
+    if (x->ginv_row[slot] != r) {
+        const double d2 = x->g->d * x->g->d, b2 = x->b2[r];
+        for (int32_t i = 0; i < W; ++i) {
+            const double q = 1.0 + x->a2[i] + b2;
+            row[i] = (float)(d2 * q * q);
+        }
+        x->ginv_row[slot] = r;
+    }
+    return row;
 }
 
-/* Output row (pp, q, row); fac: 1/G0 of sensor row `row`. */
-static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, const double *fac, int32_t worker)
+/* Output row (pp, q, row): its source rows in plan order (x terms, y terms, y taps, x taps), then the sum. */
+static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, int32_t worker)
 {
     const int32_t W = x->g->width, H = x->g->height;
-    double *acc = worker_scratch(x, worker), *accv = acc + W;
-    memset(acc, 0, sizeof(double) * 2 * (size_t)W);
+    recon_src *src = x->srcs + (size_t)worker * (size_t)x->max_srcs;
+    int32_t n = 0;
     const int nan_edge = x->p->edge == FC_EDGE_NAN;
     int all_bad = nan_edge && (x->ax.missing[pp] || x->ay.missing[q]);
     int32_t jlo = 0, jhi = W;
@@ -257,46 +183,61 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, co
                     const int32_t off = mx->tap_off[ix];
                     const int32_t lo = off < 0 ? -off : 0, hi = off > 0 ? W - off : W;
                     if (nan_edge) {
-                        if (lo > jlo) {
-                            jlo = lo;
-                        }
-                        if (hi < jhi) {
-                            jhi = hi;
-                        }
+                        jlo = lo > jlo ? lo : jlo;
+                        jhi = hi < jhi ? hi : jhi;
                     }
-                    accumulate_row(x, crow, vrow, mx->w * my->w * my->tap_w[iy] * mx->tap_w[ix], off, lo, hi, x->b2[r],
-                                   r == row ? fac : NULL, acc, accv);
+                    const double k = mx->w * my->w * my->tap_w[iy] * mx->tap_w[ix];
+                    src[n++] = (recon_src){.c = crow + off * x->cs[3],
+                                           .v = vrow ? vrow + off * x->vs[3] : NULL,
+                                           .g = x->inline_g ? ginv_row(x, worker, r) + off : NULL,
+                                           .cstride = x->cs[3],
+                                           .vstride = x->vs[3],
+                                           .w = (float)k,
+                                           .ww = (float)(k * k),
+                                           .lo = lo,
+                                           .hi = hi};
                 }
             }
         }
     }
-    if (all_bad) {
+    if (all_bad || jlo > jhi) {
         jlo = jhi = 0;
     }
     const int exact = x->p->mode == FC_RECON_EXACT;
     float *o = x->out->data + pp * x->out->stride[0] + q * x->out->stride[1] + row * x->out->stride[2];
-    store_row(o, x->out->stride[3], acc, fac, exact, 1, jlo, jhi, W);
-    if (x->out_var) {
-        float *ov =
-            x->out_var->data + pp * x->out_var->stride[0] + q * x->out_var->stride[1] + row * x->out_var->stride[2];
-        store_row(ov, x->out_var->stride[3], accv, fac, exact, 2, jlo, jhi, W);
+    float *ov = x->out_var ? x->out_var->data + pp * x->out_var->stride[0] + q * x->out_var->stride[1] +
+                                 row * x->out_var->stride[2]
+                           : NULL;
+    const recon_dst dst = {.o = o,
+                           .ov = ov,
+                           .os = x->out->stride[3],
+                           .ovs = ov ? x->out_var->stride[3] : 1,
+                           .f = exact ? ginv_row(x, worker, row) : NULL};
+    fill_nan(o, dst.os, jlo, jhi, W);
+    if (ov) {
+        fill_nan(ov, dst.ovs, jlo, jhi, W);
     }
+    x->sum(src, n, jlo, jhi, &dst);
+}
+
+int64_t recon_row_blocks(const recon_ctx *x)
+{
+    return (x->g->height + RECON_ROWS_PER_ITEM - 1) / RECON_ROWS_PER_ITEM;
 }
 
 void recon_row(void *ctx, int64_t index, int32_t worker)
 {
     const recon_ctx *x = ctx;
-    /* all output rows of one sensor row together: the heads' sensor rows they read stay in cache across P, Q */
-    const int32_t W = x->g->width, row = (int32_t)index;
-    double *fac = worker_scratch(x, worker) + 2 * (size_t)W;
-    const double d2 = x->g->d * x->g->d, b2 = x->b2[row];
-    for (int32_t j = 0; j < W; ++j) {
-        const double q = 1.0 + x->a2[j] + b2;
-        fac[j] = d2 * q * q;
-    }
+    const int32_t r0 = (int32_t)index * RECON_ROWS_PER_ITEM;
+    const int32_t r1 = r0 + RECON_ROWS_PER_ITEM < x->g->height ? r0 + RECON_ROWS_PER_ITEM : x->g->height;
+    /* A few sensor rows of every output image together: each output image is written, and each source read, in
+     * runs of several rows (few streams at a time, as a copy would), while the heads' rows the neighbouring
+     * positions share stay in cache. */
     for (int32_t pp = x->p_begin; pp < x->p_end; ++pp) {
         for (int32_t q = 0; q < x->p->out_ny; ++q) {
-            recon_one(x, pp, q, row, fac, worker);
+            for (int32_t row = r0; row < r1; ++row) {
+                recon_one(x, pp, q, row, worker);
+            }
         }
     }
 }
@@ -307,7 +248,7 @@ void recon_deconvolve_head(void *ctx, int64_t index, int32_t worker)
 {
     const recon_ctx *x = ctx;
     const int32_t W = x->g->width, H = x->g->height, n = (int32_t)(index % x->g->ny), m = (int32_t)(index / x->g->ny);
-    double *buf = worker_scratch(x, worker);
+    double *buf = x->scratch + (size_t)worker * (size_t)(W > H ? W : H);
     float *img = x->cbuf + (size_t)index * (size_t)W * (size_t)H;
     const float *src = x->e + m * x->es[0] + n * x->es[1];
     for (int32_t r = 0; r < H; ++r) {
@@ -345,7 +286,24 @@ void recon_ctx_free(recon_ctx *x)
     free(x->a2);
     free(x->b2);
     free(x->scratch);
+    free(x->srcs);
+    free(x->ginv);
+    free(x->ginv_row);
     free(x->cbuf);
+}
+
+/* Source rows one output row can have along an axis: the most taps over all its positions' terms. */
+static int32_t axis_max_sources(const recon_axis *ax)
+{
+    int32_t most = 0;
+    for (int32_t P = 0; P < ax->npos; ++P) {
+        int32_t n = 0;
+        for (int32_t t = 0; t < ax->nterms[P]; ++t) {
+            n += ax->terms[(size_t)P * RECON_MAX_TERMS + (size_t)t].ntaps;
+        }
+        most = n > most ? n : most;
+    }
+    return most;
 }
 
 fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon_params *p)
@@ -374,8 +332,12 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
     const int32_t W = g->width, H = g->height, nmax = W > H ? W : H;
     x->a2 = malloc(sizeof(double) * (size_t)W);
     x->b2 = malloc(sizeof(double) * (size_t)H);
-    x->scratch = malloc(sizeof(double) * 3 * (size_t)nmax * (size_t)p->threads);
-    if (!x->a2 || !x->b2 || !x->scratch) {
+    x->scratch = malloc(sizeof(double) * (size_t)nmax * (size_t)p->threads);
+    x->max_srcs = axis_max_sources(&x->ax) * axis_max_sources(&x->ay);
+    x->srcs = malloc(sizeof(recon_src) * (size_t)(x->max_srcs > 0 ? x->max_srcs : 1) * (size_t)p->threads);
+    x->ginv = malloc(sizeof(float) * RECON_GINV_SLOTS * (size_t)W * (size_t)p->threads);
+    x->ginv_row = malloc(sizeof(int32_t) * RECON_GINV_SLOTS * (size_t)p->threads);
+    if (!x->a2 || !x->b2 || !x->scratch || !x->srcs || !x->ginv || !x->ginv_row) {
         return FC_ERR_NO_MEMORY;
     }
     for (int32_t i = 0; i < W; ++i) {
@@ -386,6 +348,10 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
         const double b = (j + 0.5 - 0.5 * H) * g->pitch_y / g->d;
         x->b2[j] = b * b;
     }
+    for (size_t k = 0; k < RECON_GINV_SLOTS * (size_t)p->threads; ++k) {
+        x->ginv_row[k] = -1; /* empty */
+    }
+    x->sum = recon_sum_avx2 && cpu_has_avx2_fma() ? recon_sum_avx2 : recon_sum_portable;
     if (p->sensor_basis != FC_BASIS_BOX) {
         rc = recon_band_factor(&x->bx, &sensor, W);
         if (rc == 0) {
@@ -465,7 +431,7 @@ fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, co
         }
         x.p_begin = 0;
         x.p_end = p->out_nx;
-        (void)parallel_for(p->threads, g->height, recon_row, &x);
+        (void)parallel_for(p->threads, recon_row_blocks(&x), recon_row, &x);
     }
     recon_ctx_free(&x);
     return r;

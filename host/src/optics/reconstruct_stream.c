@@ -309,7 +309,7 @@ fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_
     }
     s->x.p_begin = P;
     s->x.p_end = P + 1;
-    (void)parallel_for(s->p.threads, s->g.height, recon_row, &s->x);
+    (void)parallel_for(s->p.threads, recon_row_blocks(&s->x), recon_row, &s->x);
     s->next = P + 1;
     *row = P;
     return FC_OK;
