@@ -19,6 +19,7 @@ fc_optics_test(test_recon_forward)
 fc_optics_test(test_forward_linearity)
 fc_optics_test(test_forward_aliasing)
 fc_optics_test(test_recon_stream)
+fc_optics_test(test_recon_sum)
 fc_optics_test(test_forward_fast)
 # The long sweeps against ground truth: the integration tier (`ctest -LE integration` leaves them out).
 set_tests_properties(optics.test_reconstruct optics.test_forward_groundtruth optics.test_recon_forward
