@@ -26,8 +26,10 @@ typedef struct recon_ctx {
     double *scratch;   /* per worker: the deconvolution's line, max(W, H) */
     recon_src *srcs;   /* per worker: the source rows of one output row, max_srcs */
     int32_t max_srcs;
-    recon_sum_fn sum; /* the inner sum for this CPU */
-    const float *e;   /* deconvolution input (non-box sensor basis) */
+    recon_sum_fn sum;         /* the inner sum for this CPU */
+    int32_t *row_shift;       /* per output position Q: output row = t + row_shift[Q] (recon_row) */
+    int32_t t_first, t_count; /* the range of t that covers every output row */
+    const float *e;           /* deconvolution input (non-box sensor basis) */
     int64_t es[4];
     float *cbuf; /* deconvolution output: nx·ny·H·W */
     recon_band bx, by;
@@ -50,10 +52,10 @@ void recon_ctx_free(recon_ctx *x);
 /* Sensor rows per item of the parallel loop over rows (recon_row). */
 #define RECON_ROWS_PER_ITEM 2
 
-/** Items of the parallel loop over sensor rows: blocks of RECON_ROWS_PER_ITEM rows. */
+/** Items of the parallel loop over sensor rows: blocks of RECON_ROWS_PER_ITEM values of t. */
 int64_t recon_row_blocks(const recon_ctx *x);
 
-/** parallel_fn: sensor rows of block `index` of every output image (P, Q) with P in [p_begin, p_end). */
+/** parallel_fn: block `index` of t: output row t + row_shift[Q] of every output image (P, Q), P in [p_begin, p_end). */
 void recon_row(void *ctx, int64_t index, int32_t worker);
 
 /** parallel_fn: sensor-basis coefficients of head index = m·ny + n from x->e (strides x->es) into

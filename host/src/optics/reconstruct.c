@@ -129,10 +129,20 @@ static fc_result check_view(const float *data, const int64_t *shape, const int64
 /* NaN into elements [0, jlo) and [jhi, w) of an output row (samples that need unmeasured data). */
 static void fill_nan(float *o, int64_t stride, int32_t jlo, int32_t jhi, int32_t w)
 {
+    const int32_t j1 = jhi > jlo ? jhi : jlo;
+    if (stride == 1) { /* loops the compiler vectorises: whole rows are NaN at the rim of B-spline scans */
+        for (int32_t j = 0; j < jlo; ++j) {
+            o[j] = NAN;
+        }
+        for (int32_t j = j1; j < w; ++j) {
+            o[j] = NAN;
+        }
+        return;
+    }
     for (int32_t j = 0; j < jlo; ++j) {
         o[j * stride] = NAN;
     }
-    for (int32_t j = jhi > jlo ? jhi : jlo; j < w; ++j) {
+    for (int32_t j = j1; j < w; ++j) {
         o[j * stride] = NAN;
     }
 }
@@ -222,21 +232,23 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
 
 int64_t recon_row_blocks(const recon_ctx *x)
 {
-    return (x->g->height + RECON_ROWS_PER_ITEM - 1) / RECON_ROWS_PER_ITEM;
+    return (x->t_count + RECON_ROWS_PER_ITEM - 1) / RECON_ROWS_PER_ITEM;
 }
 
 void recon_row(void *ctx, int64_t index, int32_t worker)
 {
     const recon_ctx *x = ctx;
-    const int32_t r0 = (int32_t)index * RECON_ROWS_PER_ITEM;
-    const int32_t r1 = r0 + RECON_ROWS_PER_ITEM < x->g->height ? r0 + RECON_ROWS_PER_ITEM : x->g->height;
-    /* A few sensor rows of every output image together: each output image is written, and each source read, in
-     * runs of several rows (few streams at a time, as a copy would), while the heads' rows the neighbouring
-     * positions share stay in cache. */
+    const int32_t t0 = x->t_first + (int32_t)index * RECON_ROWS_PER_ITEM, H = x->g->height;
+    /* Output row `row` of position Q is visited at t = row − shift[Q]: at one t every position reads the same
+     * sensor rows of each head (docs/bases.md §5), so a block of t reads each head row it needs once, for all the
+     * positions that share it, from cache. */
     for (int32_t pp = x->p_begin; pp < x->p_end; ++pp) {
         for (int32_t q = 0; q < x->p->out_ny; ++q) {
-            for (int32_t row = r0; row < r1; ++row) {
-                recon_one(x, pp, q, row, worker);
+            for (int32_t t = t0; t < t0 + RECON_ROWS_PER_ITEM; ++t) {
+                const int32_t row = t + x->row_shift[q];
+                if (row >= 0 && row < H) {
+                    recon_one(x, pp, q, row, worker);
+                }
             }
         }
     }
@@ -289,6 +301,7 @@ void recon_ctx_free(recon_ctx *x)
     free(x->srcs);
     free(x->ginv);
     free(x->ginv_row);
+    free(x->row_shift);
     free(x->cbuf);
 }
 
@@ -348,6 +361,21 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
         const double b = (j + 0.5 - 0.5 * H) * g->pitch_y / g->d;
         x->b2[j] = b * b;
     }
+    /* Output position Q reads head n's sensor rows near row + (y_Q − y_n)/pitch: visited sheared by
+     * −(y_Q − y_0)/pitch, all positions read the same rows of head n at the same t. */
+    x->row_shift = malloc(sizeof(int32_t) * (size_t)p->out_ny);
+    if (!x->row_shift) {
+        return FC_ERR_NO_MEMORY;
+    }
+    int32_t lo = 0, hi = 0;
+    for (int32_t q = 0; q < p->out_ny; ++q) {
+        const double shift = -(p->out_y0 + q * p->out_step_y - g->y0) / g->pitch_y;
+        x->row_shift[q] = fabs(shift) < (double)H ? (int32_t)lround(shift) : 0; /* beyond the sensor: no sharing */
+        lo = x->row_shift[q] < lo ? x->row_shift[q] : lo;
+        hi = x->row_shift[q] > hi ? x->row_shift[q] : hi;
+    }
+    x->t_first = -hi; /* t = row − shift over all rows [0, H) of all positions */
+    x->t_count = H - lo + hi;
     for (size_t k = 0; k < RECON_GINV_SLOTS * (size_t)p->threads; ++k) {
         x->ginv_row[k] = -1; /* empty */
     }
