@@ -3,3 +3,4 @@
 add_subdirectory(firmware)
 add_subdirectory(device)
 add_subdirectory(camera)
+add_subdirectory(hdr)
