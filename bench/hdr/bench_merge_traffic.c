@@ -1,7 +1,7 @@
 /* Where the HDR merge's time goes: the merge of 5 frames of 4000 × 3000 16-bit (1 thread, the kernel chosen for this
  * CPU) against (a) memcpy of its input bytes (the issue's baseline) and (b) a pass with the merge's own memory
  * traffic and no arithmetic — every frame, the three float maps and the defect map read once, both float outputs
- * written once with streaming stores, as the merge does — all interleaved in one process, thread CPU time.
+ * written once with ordinary stores, as the merge does — all interleaved in one process, thread CPU time.
  * (b) ÷ (a) is the floor any merge reading these inputs has on this machine; merge ÷ (b) is what its arithmetic adds.
  *
  * Run:  build/default/bench/hdr/bench_merge_traffic [rounds (default 9)] [width height]
@@ -24,7 +24,7 @@
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #include <immintrin.h>
 
-/* The merge's traffic: 8 pixels per step, every input read once, both outputs streamed. */
+/* The merge's traffic: 8 pixels per step, every input read once, both outputs written once. */
 __attribute__((target("avx2"))) static void traffic_pass(const fc_calibration *cal, const fc_hdr_frame *fr, float *irr,
                                                          float *var, size_t n)
 {
@@ -37,10 +37,9 @@ __attribute__((target("avx2"))) static void traffic_pass(const fc_calibration *c
             const __m128i c = _mm_loadu_si128((const __m128i *)(fr[i].data + k));
             x = _mm256_add_ps(x, _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(c)));
         }
-        _mm256_stream_ps(irr + k, x);
-        _mm256_stream_ps(var + k, x);
+        _mm256_storeu_ps(irr + k, x);
+        _mm256_storeu_ps(var + k, x);
     }
-    _mm_sfence();
 }
 #define HAVE_TRAFFIC_PASS 1
 #else
@@ -79,13 +78,19 @@ int main(int argc, char **argv)
     cal.gain = 2.0;
     cal.read_noise = 3.0;
     cal.saturation = 60000.0;
-    uint16_t *data = malloc(FRAMES * n * sizeof *data), *copy = malloc(FRAMES * n * sizeof *copy);
-    /* 64-byte aligned outputs, as the merge needs for its streaming stores (and the traffic pass for its own) */
-    const size_t out_bytes = (n * sizeof(float) + 63) / 64 * 64;
+    /* each frame its own buffer, as a camera's or numpy's are */
+    uint16_t *data[FRAMES], *copy[FRAMES];
+    int alloc_ok = 1;
+    for (int i = 0; i < FRAMES; ++i) {
+        data[i] = malloc(n * sizeof *data[i]);
+        copy[i] = malloc(n * sizeof *copy[i]);
+        alloc_ok &= data[i] && copy[i];
+    }
+    const size_t out_bytes = (n * sizeof(float) + 63) / 64 * 64; /* aligned_alloc: a multiple of 64 */
     float *phi = malloc(n * sizeof *phi), *irr = aligned_alloc(64, out_bytes), *var = aligned_alloc(64, out_bytes);
     double *t_copy = malloc(3 * (size_t)rounds * sizeof(double)), *t_merge = t_copy + rounds,
            *t_pass = t_merge + rounds;
-    if (!data || !copy || !phi || !irr || !var || !t_copy) {
+    if (!alloc_ok || !phi || !irr || !var || !t_copy) {
         fprintf(stderr, "out of memory\n");
         return 1;
     }
@@ -99,7 +104,7 @@ int main(int argc, char **argv)
     fc_hdr_frame frames[FRAMES];
     for (int i = 0; i < FRAMES; ++i) {
         const double t = 1e-4 * pow(8.0, i);
-        uint16_t *f = data + (size_t)i * n;
+        uint16_t *f = data[i];
         for (size_t j = 0; j < n; ++j) {
             const double mean = cal.flat[j] * phi[j] * t + cal.dark_rate[j] / cal.gain * t;
             const double e = fmin(mean + sqrt(mean) * normal(), 30000.0);
@@ -108,7 +113,9 @@ int main(int argc, char **argv)
         }
         frames[i] = (fc_hdr_frame){f, w, t};
     }
-    memset(copy, 0, FRAMES * n * sizeof *copy);
+    for (int i = 0; i < FRAMES; ++i) {
+        memset(copy[i], 0, n * sizeof *copy[i]);
+    }
     memset(irr, 0, n * sizeof *irr);
     memset(var, 0, n * sizeof *var);
     fc_hdr_options opt;
@@ -116,7 +123,9 @@ int main(int argc, char **argv)
     char err[256];
     for (int r = 0; r < rounds; ++r) {
         double t0 = bench_seconds(CLOCK_THREAD_CPUTIME_ID);
-        memcpy(copy, data, FRAMES * n * sizeof *copy);
+        for (int i = 0; i < FRAMES; ++i) {
+            memcpy(copy[i], data[i], n * sizeof *copy[i]);
+        }
         double t1 = bench_seconds(CLOCK_THREAD_CPUTIME_ID);
         if (fc_hdr_merge(&cal, frames, FRAMES, &opt, irr, var, w, NULL, err, sizeof err) != FC_OK) {
             fprintf(stderr, "merge: %s\n", err);
@@ -145,8 +154,10 @@ int main(int argc, char **argv)
         printf("  the merge's traffic alone: not built (x86-64 GCC/Clang only)\n");
     }
     fc_calibration_free(&cal);
-    free(data);
-    free(copy);
+    for (int i = 0; i < FRAMES; ++i) {
+        free(data[i]);
+        free(copy[i]);
+    }
     free(phi);
     free(irr);
     free(var);

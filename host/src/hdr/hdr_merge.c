@@ -12,9 +12,7 @@
 #include "hdr_merge_kernel.h"
 #include "optics/parallel.h"
 
-#define ROWS_PER_ITEM       8
-/* An output image larger than this (a typical last-level cache) is written with streaming stores. */
-#define STREAM_OUTPUT_BYTES ((size_t)32 << 20)
+#define ROWS_PER_ITEM 8
 
 void fc_hdr_options_default(fc_hdr_options *opt)
 {
@@ -266,8 +264,7 @@ fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, ui
                          .sat = (float)cal->saturation,
                          .k2 = (float)(opt->saturation_sigmas * opt->saturation_sigmas),
                          .low = (float)opt->well_exposed_low,
-                         .background = (float)opt->background,
-                         .stream_outputs = (size_t)cal->width * cal->height * sizeof(float) > STREAM_OUTPUT_BYTES};
+                         .background = (float)opt->background};
     for (uint32_t i = 0; i < n; ++i) {
         job.t[i] = (float)frames[i].exposure_s;
         job.r2_over_t[i] = job.r2 / job.t[i];

@@ -133,9 +133,6 @@ AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, u
     const __m256 nan = _mm256_set1_ps(__builtin_nanf("")), inf = _mm256_set1_ps(__builtin_inff());
     const __m256 low = _mm256_set1_ps(job->low), background = _mm256_set1_ps(job->background);
     const int all_counted = job->background <= 0;
-    /* Large outputs bypass the cache (no read of the lines about to be overwritten, and they would not stay cached
-     * anyway); needs 32-byte aligned rows. */
-    const int stream = job->stream_outputs && ((uintptr_t)irr & 31) == 0 && (!var || ((uintptr_t)var & 31) == 0);
     uint32_t n_def = 0, n_sat = 0, n_under = 0;
     for (uint32_t k = 0; k < nv; k += 8) {
         const __m256i dm = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(defect + k)));
@@ -149,16 +146,9 @@ AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, u
         const __m256 phi_k = _mm256_mul_ps(_mm256_load_ps(num + k), q);
         const __m256 irr_k = _mm256_blendv_ps(nan, phi_k, resolved);
         const __m256 var_k = _mm256_blendv_ps(inf, _mm256_mul_ps(_mm256_mul_ps(q, q), safe), resolved);
-        if (stream) {
-            _mm256_stream_ps(irr + k, irr_k);
-            if (var) {
-                _mm256_stream_ps(var + k, var_k);
-            }
-        } else {
-            _mm256_storeu_ps(irr + k, irr_k);
-            if (var) {
-                _mm256_storeu_ps(var + k, var_k);
-            }
+        _mm256_storeu_ps(irr + k, irr_k);
+        if (var) {
+            _mm256_storeu_ps(var + k, var_k);
         }
         const __m256 counted = all_counted ? resolved : _mm256_cmp_ps(phi_k, background, _CMP_GE_OQ);
         const __m256 room = _mm256_sub_ps(sat, _mm256_loadu_ps(b + k));
@@ -171,9 +161,6 @@ AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, u
     st->defective += n_def;
     st->saturated += n_sat;
     st->underexposed += n_under;
-    if (stream) {
-        _mm_sfence(); /* the streamed stores are weakly ordered: visible before the block counts as done */
-    }
     if (nv < len) {
         hdr_merge_block_portable(job, y, x0 + nv, len - nv, st);
     }
