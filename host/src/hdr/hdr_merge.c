@@ -7,13 +7,12 @@
 #include <math.h>
 #include <stdlib.h>
 
+#include "common/cpu_features.h"
 #include "errmsg.h"
 #include "hdr_merge_kernel.h"
 #include "optics/parallel.h"
 
-#define ROWS_PER_ITEM       8
-/* An output image larger than this (a typical last-level cache) is written with streaming stores. */
-#define STREAM_OUTPUT_BYTES ((size_t)32 << 20)
+#define ROWS_PER_ITEM 8
 
 void fc_hdr_options_default(fc_hdr_options *opt)
 {
@@ -140,7 +139,7 @@ static hdr_block_fn block_kernel(fc_hdr_kernel which)
 {
     static int avx2 = -1; /* the CPU's answer, asked once (benign race: every thread stores the same value) */
     if (__atomic_load_n(&avx2, __ATOMIC_RELAXED) < 0) {
-        __atomic_store_n(&avx2, hdr_merge_block_avx2 != NULL && hdr_cpu_has_avx2_fma(), __ATOMIC_RELAXED);
+        __atomic_store_n(&avx2, hdr_merge_block_avx2 != NULL && cpu_has_avx2_fma(), __ATOMIC_RELAXED);
     }
     const int have = __atomic_load_n(&avx2, __ATOMIC_RELAXED);
     if (which == FC_HDR_KERNEL_PORTABLE) {
@@ -265,8 +264,7 @@ fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, ui
                          .sat = (float)cal->saturation,
                          .k2 = (float)(opt->saturation_sigmas * opt->saturation_sigmas),
                          .low = (float)opt->well_exposed_low,
-                         .background = (float)opt->background,
-                         .stream_outputs = (size_t)cal->width * cal->height * sizeof(float) > STREAM_OUTPUT_BYTES};
+                         .background = (float)opt->background};
     for (uint32_t i = 0; i < n; ++i) {
         job.t[i] = (float)frames[i].exposure_s;
         job.r2_over_t[i] = job.r2 / job.t[i];
