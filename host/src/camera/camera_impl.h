@@ -83,6 +83,23 @@ fc_result fc_camera_parse_options(fc_camera *cam, const char *options,
 fc_result fc_camera_option_double(fc_camera *cam, const char *key, const char *value, double *out);
 fc_result fc_camera_option_u32(fc_camera *cam, const char *key, const char *value, uint32_t *out);
 
+/* A delivered frame's place in its stream, from the driver's sequence number `seq` and the last one delivered (*last,
+ * -1 after start): returns the frames lost before it. A number not after the last one — a driver fault; vivid does
+ * it when generating a frame takes more than half a frame period (docs/vm-tests.md) — is still one more frame: it is
+ * delivered as *last + 1 and *renumbered says so, so that sequences stay strictly increasing. *delivered and *last
+ * become the delivered sequence. Shared by the V4L2 and libcamera backends. */
+static inline uint32_t fc_camera_sequence_step(int64_t *last, int64_t seq, int64_t *delivered, uint32_t *renumbered)
+{
+    *renumbered = (uint32_t)(*last >= 0 && seq <= *last);
+    if (*renumbered) {
+        seq = *last + 1;
+    }
+    const uint32_t gap = (*last >= 0 && seq > *last + 1) ? (uint32_t)(seq - *last - 1) : 0;
+    *last = seq;
+    *delivered = seq;
+    return gap;
+}
+
 #ifdef __cplusplus
 }
 #endif

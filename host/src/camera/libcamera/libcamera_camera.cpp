@@ -506,10 +506,9 @@ fc_result lc_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out)
     Slot &s = c->slots[r->cookie()];
     s.held = true;
     const lc::FrameMetadata &md = s.buffer->metadata();
-    const int64_t seq = md.sequence;
+    int64_t seq = 0;
     out->info.dropped_before =
-        (c->last_seq >= 0 && seq > c->last_seq + 1) ? static_cast<uint32_t>(seq - c->last_seq - 1) : 0;
-    c->last_seq = std::max(c->last_seq, seq);
+        fc_camera_sequence_step(&c->last_seq, static_cast<int64_t>(md.sequence), &seq, &out->info.renumbered);
     out->info.sequence = static_cast<uint64_t>(seq);
     out->info.error = md.status != lc::FrameMetadata::FrameSuccess;
     const lc::ControlList &meta = r->metadata();

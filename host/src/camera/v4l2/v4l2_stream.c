@@ -177,21 +177,11 @@ static int64_t extend_sequence(int64_t last, uint32_t seq)
     return last + 1 + (int64_t)(int32_t)(seq - (uint32_t)(last + 1));
 }
 
-/* The frames lost in the sequence gap before buffer b, and b's sequence extended to 64 bits (becomes the last).
- * A driver that numbers a frame not after the previous one (vivid does when its frame generation takes more than
- * half a frame period: docs/vm-tests.md) still delivered one more frame: it is numbered the previous + 1, so that
- * the sequence stays strictly increasing, and *renumbered says so. */
+/* The frames lost in the sequence gap before buffer b; its sequence (extended to 64 bits, renumbered if the driver
+ * did not advance it: fc_camera_sequence_step) becomes the last. */
 static uint32_t sequence_gap(v4l2_cam *v, const struct v4l2_buffer *b, int64_t *seq_out, uint32_t *renumbered)
 {
-    int64_t seq = extend_sequence(v->last_seq, b->sequence);
-    *renumbered = v->last_seq >= 0 && seq <= v->last_seq;
-    if (*renumbered) {
-        seq = v->last_seq + 1;
-    }
-    const uint32_t gap = (v->last_seq >= 0 && seq > v->last_seq + 1) ? (uint32_t)(seq - v->last_seq - 1) : 0;
-    v->last_seq = seq;
-    *seq_out = seq;
-    return gap;
+    return fc_camera_sequence_step(&v->last_seq, extend_sequence(v->last_seq, b->sequence), seq_out, renumbered);
 }
 
 static void fill_frame(fc_camera *cam, const struct v4l2_buffer *b, fc_camera_frame *out)
