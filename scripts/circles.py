@@ -24,11 +24,7 @@ from collections import defaultdict
 from pathlib import Path
 
 # Circles not broken yet: folder -> its files. Remove an entry when its circle is gone (the check then insists).
-KNOWN_OPEN: dict[str, frozenset[str]] = {
-    # The portable kernel (hdr_merge.c) is also the AVX2 kernel's tail; moving it to its own file is the
-    # performance work's (host/src/hdr), which changes these kernels in the same session.
-    "host/src/hdr": frozenset({"hdr_merge.c", "hdr_merge_avx2.c"}),
-}
+KNOWN_OPEN: dict[str, frozenset[str]] = {}
 
 _LEXEME = re.compile(
     r"""/\*.*?\*/|//[^\n]*|"(?:\\.|[^"\\\n])*"|'(?:\\.|[^'\\\n])*'|^[ \t]*\#(?:[^\n]*\\\n)*[^\n]*""",
@@ -53,7 +49,8 @@ def tokens(source: str) -> list[str]:
 
 
 def scan(source: str) -> tuple[set[str], set[str]]:
-    """Return (functions with external linkage this file defines, identifiers it names inside function bodies)."""
+    """Return (functions and initialised objects with external linkage this file defines, identifiers it names
+    inside function bodies and initialisers)."""
     defined: set[str] = set()
     named: set[str] = set()
     depth = 0
@@ -80,6 +77,10 @@ def scan(source: str) -> tuple[set[str], set[str]]:
             initialiser = False
         elif tok == "=":
             initialiser = True
+            # `T name = …;` at file scope defines an object with external linkage (e.g. a kernel's function pointer)
+            if paren == 0 and declaration and declaration[-1].isidentifier() and not {"static", "extern", "typedef"} \
+                    & set(declaration):
+                defined.add(declaration[-1])
         elif initialiser:
             if tok.isidentifier():
                 named.add(tok)

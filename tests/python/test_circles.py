@@ -54,6 +54,21 @@ def test_a_function_pointer_in_an_initialiser_is_a_dependency(tmp_path: Path) ->
     assert graph["ops.c"] == {"impl.c"}
 
 
+def test_a_file_scope_object_is_a_dependency_of_its_readers(tmp_path: Path) -> None:
+    # a kernel exported as a function-pointer object: choosing it from another file depends on the defining file
+    graph = _graph(
+        tmp_path,
+        {
+            "choose.c": "typedef int (*fn)(void);\nextern const fn fast;\nint tail(void)\n{\n    return 0;\n}\n"
+                        "fn pick(void)\n{\n    return fast ? fast : tail;\n}\n",
+            "fast.c": "typedef int (*fn)(void);\nstatic int run(void)\n{\n    return tail();\n}\n"
+                      "const fn fast = run;\nstatic int hidden = 1;\n",
+        },
+    )
+    assert graph == {"choose.c": {"fast.c"}, "fast.c": {"choose.c"}}
+    assert circles.components(graph) == [["choose.c", "fast.c"]]
+
+
 def test_members_statics_comments_and_strings_are_not_calls(tmp_path: Path) -> None:
     graph = _graph(
         tmp_path,
