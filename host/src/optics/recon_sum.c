@@ -26,27 +26,9 @@ static inline float madd(float w, float x, float acc)
     return acc + w * x;
 }
 
-/* Element j from the sources that cover it. */
-static void sum_one(const recon_src *src, int32_t n, int32_t j, const recon_dst *dst)
-{
-    float acc = 0.0f, accv = 0.0f;
-    for (int32_t t = 0; t < n; ++t) {
-        const recon_src *s = &src[t];
-        if (j < s->lo || j >= s->hi) {
-            continue;
-        }
-        const float gj = s->g ? s->g[j] : 1.0f;
-        acc = madd(s->w, s->g ? gj * s->c[j * s->cstride] : s->c[j * s->cstride], acc);
-        if (dst->ov) {
-            accv = madd(s->ww, s->g ? gj * (gj * s->v[j * s->vstride]) : s->v[j * s->vstride], accv);
-        }
-    }
-    const float f = dst->f ? dst->f[j] : 1.0f;
-    dst->o[j * dst->os] = dst->f ? f * acc : acc;
-    if (dst->ov) {
-        dst->ov[j * dst->ovs] = dst->f ? (f * f) * accv : accv;
-    }
-}
+#define RECON_TARGET
+#define RECON_MADD madd
+#include "optics/recon_sum_one.h"
 
 /* Elements [j0, j0 + len) (len ≤ CHUNK), every source covering them with unit strides. */
 static void sum_chunk(const recon_src *src, int32_t n, int32_t j0, int32_t len, const recon_dst *dst)

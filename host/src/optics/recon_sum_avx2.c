@@ -10,27 +10,9 @@
 
 #define AVX2 __attribute__((target("avx2,fma")))
 
-/* Element j from the sources that cover it. */
-AVX2 static void sum_one(const recon_src *src, int32_t n, int32_t j, const recon_dst *dst)
-{
-    float acc = 0.0f, accv = 0.0f;
-    for (int32_t t = 0; t < n; ++t) {
-        const recon_src *s = &src[t];
-        if (j < s->lo || j >= s->hi) {
-            continue;
-        }
-        const float gj = s->g ? s->g[j] : 1.0f;
-        acc = __builtin_fmaf(s->w, s->g ? gj * s->c[j * s->cstride] : s->c[j * s->cstride], acc);
-        if (dst->ov) {
-            accv = __builtin_fmaf(s->ww, s->g ? gj * (gj * s->v[j * s->vstride]) : s->v[j * s->vstride], accv);
-        }
-    }
-    const float f = dst->f ? dst->f[j] : 1.0f;
-    dst->o[j * dst->os] = dst->f ? f * acc : acc;
-    if (dst->ov) {
-        dst->ov[j * dst->ovs] = dst->f ? (f * f) * accv : accv;
-    }
-}
+#define RECON_TARGET AVX2
+#define RECON_MADD   __builtin_fmaf
+#include "optics/recon_sum_one.h"
 
 /* Elements [j, j + 8·K) (K ≤ 4), every source covering them with unit strides; outputs contiguous. */
 AVX2 __attribute__((always_inline)) static inline void sum_vec(const recon_src *src, int32_t n, int32_t j, int K,
