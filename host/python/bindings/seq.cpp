@@ -17,6 +17,7 @@
 
 #include "bindings.hpp"
 #include "calib_common.hpp"
+#include "record.hpp"
 #include "result.hpp"
 
 extern "C" {
@@ -28,24 +29,15 @@ namespace
 
 using PositionTuple = std::tuple<int32_t, int32_t, uint32_t, double, double>; // m, n, pass, x_mm, y_mm
 
-nb::ndarray<nb::numpy, float, nb::ndim<2>> image_copy(const float *src, uint32_t w, uint32_t h)
+// A numpy copy of an h × w image the core owns only for the duration of a callback.
+template <typename T> nb::ndarray<nb::numpy, T, nb::ndim<2>> image_copy(const T *src, uint32_t w, uint32_t h)
 {
     const size_t n = static_cast<size_t>(w) * h;
-    float *copy = new float[n];
+    T *copy = new T[n];
     std::memcpy(copy, src, n * sizeof *copy);
-    nb::capsule owner(copy, [](void *p) noexcept { delete[] static_cast<float *>(p); });
+    nb::capsule owner(copy, [](void *p) noexcept { delete[] static_cast<T *>(p); });
     size_t shape[2] = {h, w};
-    return nb::ndarray<nb::numpy, float, nb::ndim<2>>(copy, 2, shape, owner);
-}
-
-nb::ndarray<nb::numpy, uint16_t, nb::ndim<2>> raw_copy(const uint16_t *src, uint32_t w, uint32_t h)
-{
-    const size_t n = static_cast<size_t>(w) * h;
-    uint16_t *copy = new uint16_t[n];
-    std::memcpy(copy, src, n * sizeof *copy);
-    nb::capsule owner(copy, [](void *p) noexcept { delete[] static_cast<uint16_t *>(p); });
-    size_t shape[2] = {h, w};
-    return nb::ndarray<nb::numpy, uint16_t, nb::ndim<2>>(copy, 2, shape, owner);
+    return nb::ndarray<nb::numpy, T, nb::ndim<2>>(copy, 2, shape, owner);
 }
 
 nb::dict result_dict(const fc_seq_result &r, bool raw)
@@ -63,7 +55,7 @@ nb::dict result_dict(const fc_seq_result &r, bool raw)
         triggers.append(r.trigger_device_us[k]);
         sequence.append(r.sequence[k]);
         if (raw) {
-            frames.append(raw_copy(r.raw[k], r.width, r.height));
+            frames.append(image_copy(r.raw[k], r.width, r.height));
         }
     }
     d["exposures_us"] = exposures;
@@ -184,16 +176,14 @@ class SequencerHandle
         fc_seq_progress p;
         fc_seq_get_progress(seq_, &p);
         static const char *const names[] = {"idle", "running", "paused", "draining", "done"};
-        nb::dict d;
-        d["state"] = names[p.state];
-        d["measured"] = p.measured;
-        d["written"] = p.written;
-        d["total"] = p.total;
-        d["retries"] = p.retries;
-        d["warnings"] = p.warnings;
-        d["merge_s"] = p.merge_s;
-        d["write_s"] = p.write_s;
-        return d;
+        return fc_bind::record({{"state", names[p.state]},
+                                {"measured", p.measured},
+                                {"written", p.written},
+                                {"total", p.total},
+                                {"retries", p.retries},
+                                {"warnings", p.warnings},
+                                {"merge_s", p.merge_s},
+                                {"write_s", p.write_s}});
     }
 
     std::vector<std::string> warnings()
