@@ -196,7 +196,9 @@ def test_abort_leaves_a_resumable_data_set(tmp_path: Path) -> None:
     with pytest.raises(ScanAborted, match=f"filtercam scan --resume {data}"):
         seq.run()
     rep = dataset.check(data)
-    assert not rep.problems and rep.positions_done == 5 and not rep.complete
+    # the fifth position is reported while the sixth's move runs (its frames are matched meanwhile): the sixth is
+    # the current position, and an abort lets it finish
+    assert not rep.problems and rep.positions_done == 6 and not rep.complete
     Sequencer.resume(data).run()
     assert dataset_bytes(data) == dataset_bytes(ref)
 
@@ -270,19 +272,25 @@ def test_film_change_by_prompt_comes_after_the_last_film_is_written(tmp_path: Pa
 
 
 def test_pause_holds_between_positions(tmp_path: Path) -> None:
-    seen: list[int] = []
+    seen: list[tuple[str, int]] = []
     seq: Sequencer
+    held = threading.Event()
 
     def unpause() -> None:
-        seen.append(seq.measured)  # still the count at the pause: the loop is holding
+        for _ in range(3000):  # bounded: until the core holds
+            if seq.state() == "paused":
+                break
+            held.wait(0.01)
+        # the count at the hold: the third position, under way when the second was reported, and no other
+        seen.append((seq.state(), seq.measured))
         seq.unpause()
 
     def on_progress(p: Progress) -> None:
         if p.done == 2 and not seen:
             seq.pause()
-            threading.Timer(0.3, unpause).start()
+            threading.Thread(target=unpause).start()
 
     seq = Sequencer(parse(plan_text()), tmp_path, progress=on_progress)
     seq.run()
-    assert seen == [2]
+    assert seen == [("paused", 3)]
     assert dataset.check(tmp_path).complete

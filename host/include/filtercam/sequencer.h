@@ -16,10 +16,16 @@
  *      match_tolerance_us + the frame's stated bound of the pulse's rising edge, consecutive sequence numbers and no
  *      drop inside the bracket, no corrupt buffer. Anything else — a missing frame (timeout), a missing or repeated
  *      event, a frame of another pulse — rejects the whole bracket, which is fired again (up to `retries` times,
- *      each a warning); after the last retry the run fails with FC_ERR_IO. Nothing unmatched is ever merged;
+ *      each a warning); after the last retry the run fails with FC_ERR_IO. Nothing unmatched is ever merged.
+ *      Pipelining: MOVE_DONE of the move that fired a burst comes after its last pulse ended (the exposure is
+ *      over), so the head leaves at once: the burst's frames are taken and matched while the next position's first
+ *      move runs. A burst rejected then is fired again at its own position: the running move is waited for, the
+ *      head goes back (one-sided) and fires there, then the next position starts afresh. An unequal bracket's
+ *      frames are taken before the head leaves (each further TRIGGER waits for the previous frame);
  *   4. the raw frames are copied out of the camera's buffers (released at once) into a slot of a bounded queue
- *      (queue_depth); the worker merges them (fc_hdr_merge with `calibration`) into the slot's irradiance and
- *      variance and calls `write`, then frees the slot. The sequencer thread meanwhile moves on.
+ *      (queue_depth, plus the slot of the position matched during the next move); the worker merges them
+ *      (fc_hdr_merge with `calibration`) into the slot's irradiance and variance and calls `write`, then frees the
+ *      slot. The sequencer thread meanwhile moves on.
  * Film passes: before the first position of a new pass the queue is drained (everything of the last film is
  * written), then the filter slide aux output is set (slide_output ≥ 0: level = pass index odd) and/or change_pass
  * is called (an operator prompt).
@@ -81,8 +87,8 @@ typedef struct fc_seq_result {
 /** The writer: store the result durably; a non-zero return (with err filled) fails the run. */
 typedef fc_result (*fc_seq_write_fn)(void *user, const fc_seq_result *result, char *err, size_t errlen);
 /** Progress: position `index` was measured (its bracket matched) and queued for the writer; `written` positions are
- *  stored so far. Runs on the run's thread, so fc_seq_abort/fc_seq_pause called here take effect before the next
- *  position. */
+ *  stored so far. Runs on the run's thread — for a burst while the next position's first move runs, so that one is
+ *  the current position: fc_seq_abort/fc_seq_pause called here take effect after it. */
 typedef void (*fc_seq_measured_fn)(void *user, size_t index, size_t written);
 /** Put the film of `pass` in place (e.g. ask the operator); a non-zero return fails the run. */
 typedef fc_result (*fc_seq_pass_fn)(void *user, uint32_t pass, char *err, size_t errlen);

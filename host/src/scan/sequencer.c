@@ -21,6 +21,7 @@
 typedef struct seq_slot {
     size_t index;
     uint32_t attempts;
+    uint32_t taken; /* frames of the bracket taken from the camera so far */
     uint16_t move_id;
     double head_mm[2];
     double exposure_us[FC_HDR_MAX_FRAMES];
@@ -343,14 +344,15 @@ static void *worker_main(void *arg)
     return NULL;
 }
 
-/* A free slot for the producer, or NULL when the worker failed (its error then is the run's). */
-static seq_slot *claim_slot(fc_sequencer *s)
+/* A free slot for the producer, `ahead` slots after the head (1: the head holds a position whose frames are still
+ * being taken), or NULL when the worker failed (its error then is the run's). */
+static seq_slot *claim_slot(fc_sequencer *s, uint32_t ahead)
 {
     pthread_mutex_lock(&s->mu);
-    while (s->count == s->nslots && s->worker_rc == FC_OK) {
+    while (s->count + ahead >= s->nslots && s->worker_rc == FC_OK) {
         pthread_cond_wait(&s->cv, &s->mu);
     }
-    seq_slot *slot = s->worker_rc == FC_OK ? &s->slots[s->head] : NULL;
+    seq_slot *slot = s->worker_rc == FC_OK ? &s->slots[(s->head + ahead) % s->nslots] : NULL;
     pthread_mutex_unlock(&s->mu);
     return slot;
 }
@@ -393,10 +395,9 @@ static uint16_t take_move_id(fc_sequencer *s)
     return id;
 }
 
-/* MOVE to target (µm on axis_x, axis_y), optionally firing `count` pulses of `width_us` after settling; waits for its
- * MOVE_DONE. */
-static fc_result move_to(fc_sequencer *s, const double target_mm[2], uint32_t width_us, uint16_t count,
-                         uint16_t *move_id, fcp_move_done_msg_t *done)
+/* Start a MOVE to target (µm on axis_x, axis_y), optionally firing `count` pulses of `width_us` after settling. */
+static fc_result move_start(fc_sequencer *s, const double target_mm[2], uint32_t width_us, uint16_t count,
+                            uint16_t *move_id)
 {
     const fc_seq_config *c = &s->cfg;
     fcp_move_msg_t m = {.move_id = take_move_id(s), .axis_mask = (uint8_t)((1u << c->axis_x) | (1u << c->axis_y))};
@@ -408,41 +409,44 @@ static fc_result move_to(fc_sequencer *s, const double target_mm[2], uint32_t wi
         m.trigger_count = count;
         m.trigger_interval_us = count > 1 ? width_us + c->readout_us : 0;
     }
-    fc_result rc = fc_gantry_move(c->gantry, &m, NULL);
+    const fc_result rc = fc_gantry_move(c->gantry, &m, NULL);
     if (rc != FC_OK) {
         return gantry_fail(s, rc, "MOVE");
     }
-    rc = fc_gantry_wait_move(c->gantry, m.move_id, c->move_timeout_ms, done);
-    if (rc != FC_OK) {
-        return gantry_fail(s, rc == FC_ERR_AGAIN ? FC_ERR_TIMEOUT : rc, "waiting for MOVE_DONE");
-    }
-    if (done->result != FCP_MOVE_REACHED) {
-        return fc_fail(s->err, sizeof s->err, FC_ERR_DEVICE, "controller: move %u ended %s, not at its target",
-                       m.move_id, done->result == FCP_MOVE_STOPPED ? "stopped (STOP)" : "aborted (fault or e-stop)");
-    }
-    s->here_mm[0] = done->position_um[c->axis_x] / 1000.0;
-    s->here_mm[1] = done->position_um[c->axis_y] / 1000.0;
     *move_id = m.move_id;
     return FC_OK;
 }
 
-/* The one-sided approach: an axis that would arrive moving towards − goes approach_mm below its target first. */
-static fc_result approach(fc_sequencer *s, const fc_seq_position *p)
+/* Wait for the MOVE_DONE of `move_id`: the head is at its target, settled, and its trigger pulses have ended. */
+static fc_result move_wait(fc_sequencer *s, uint16_t move_id)
+{
+    const fc_seq_config *c = &s->cfg;
+    fcp_move_done_msg_t done;
+    const fc_result rc = fc_gantry_wait_move(c->gantry, move_id, c->move_timeout_ms, &done);
+    if (rc != FC_OK) {
+        return gantry_fail(s, rc == FC_ERR_AGAIN ? FC_ERR_TIMEOUT : rc, "waiting for MOVE_DONE");
+    }
+    if (done.result != FCP_MOVE_REACHED) {
+        return fc_fail(s->err, sizeof s->err, FC_ERR_DEVICE, "controller: move %u ended %s, not at its target", move_id,
+                       done.result == FCP_MOVE_STOPPED ? "stopped (STOP)" : "aborted (fault or e-stop)");
+    }
+    s->here_mm[0] = done.position_um[c->axis_x] / 1000.0;
+    s->here_mm[1] = done.position_um[c->axis_y] / 1000.0;
+    return FC_OK;
+}
+
+/* The one-sided approach: an axis that would arrive moving towards − goes approach_mm below its target first.
+ * 1 (and the point in pre) if position p needs that point. */
+static int approach_point(const fc_sequencer *s, const fc_seq_position *p, double pre[2])
 {
     const double a = s->cfg.approach_mm;
-    double pre[2];
     int needed = 0;
     for (int k = 0; k < 2; k++) {
         const int from_above = p->target_mm[k] < s->here_mm[k];
         pre[k] = from_above ? p->target_mm[k] - a : p->target_mm[k];
         needed |= from_above;
     }
-    if (a <= 0 || !needed) {
-        return FC_OK;
-    }
-    uint16_t id;
-    fcp_move_done_msg_t done;
-    return move_to(s, pre, 0, 0, &id, &done);
+    return a > 0 && needed;
 }
 
 /* Rejections are FC_ERR_AGAIN with the reason in why (the bracket is fired again); anything else ends the run. */
@@ -580,24 +584,62 @@ static fc_result set_exposure(fc_sequencer *s, double exposure_us)
     return FC_OK;
 }
 
-/* One bracket at position p: fire, collect the pulses' events, take and match the frames. FC_ERR_AGAIN: rejected. */
-static fc_result bracket(fc_sequencer *s, const fc_seq_position *p, seq_slot *slot, char *why, size_t len)
+/* The first move towards p: to its approach point, or (none needed) to p itself, firing the bracket's burst. */
+typedef struct seq_move {
+    uint16_t id;
+    int fires; /* the move to p, carrying the trigger */
+} seq_move;
+
+static fc_result first_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
+{
+    double pre[2];
+    if (approach_point(s, p, pre)) {
+        mv->fires = 0;
+        return move_start(s, pre, 0, 0, &mv->id);
+    }
+    mv->fires = 1;
+    const fc_result rc = set_exposure(s, s->exposures_us[0]);
+    if (rc != FC_OK) {
+        return rc;
+    }
+    return move_start(s, p->target_mm, (uint32_t)llround(s->exposures_us[0]),
+                      s->equal_exposures ? (uint16_t)s->cfg.exposure_count : 1, &mv->id);
+}
+
+/* Take the frames of the slot's bracket not taken yet and match them to their pulses. FC_ERR_AGAIN: rejected. */
+static fc_result take_frames(fc_sequencer *s, seq_slot *slot, char *why, size_t len)
+{
+    for (uint32_t k = slot->taken; k < s->cfg.exposure_count; k++) {
+        const fc_result rc = take_frame(s, slot, k, why, len);
+        if (rc != FC_OK) {
+            return rc;
+        }
+        slot->taken = k + 1;
+    }
+    return FC_OK;
+}
+
+/* Fire position p's bracket, its first move `mv` started: wait for the moves (MOVE_DONE comes after the burst's
+ * last pulse has ended, so the exposure is over), collect the pulses' events. A burst's frames stay in the camera
+ * (take_frames); the further exposures of an unequal bracket are one TRIGGER request each, sent after the previous
+ * frame was taken, so their frames are all taken here. FC_ERR_AGAIN: rejected. */
+static fc_result fire(fc_sequencer *s, const fc_seq_position *p, seq_slot *slot, seq_move mv, char *why, size_t len)
 {
     const fc_seq_config *c = &s->cfg;
     const uint32_t n = c->exposure_count;
-    fc_result rc;
-    if ((rc = set_exposure(s, s->exposures_us[0])) != FC_OK) {
+    fc_result rc = move_wait(s, mv.id);
+    if (rc == FC_OK && !mv.fires && (rc = first_move(s, p, &mv)) == FC_OK) { /* from the approach point */
+        rc = move_wait(s, mv.id);
+    }
+    if (rc != FC_OK) {
         return rc;
     }
-    const uint32_t width0 = (uint32_t)llround(s->exposures_us[0]);
-    const uint16_t burst = s->equal_exposures ? (uint16_t)n : 1;
-    fcp_move_done_msg_t done;
-    if ((rc = move_to(s, p->target_mm, width0, burst, &slot->move_id, &done)) != FC_OK) {
-        return rc;
-    }
+    slot->move_id = mv.id;
     slot->head_mm[0] = s->here_mm[0];
     slot->head_mm[1] = s->here_mm[1];
-    if ((rc = collect_pulses(s, slot->move_id, burst, slot->trigger_us, why, len)) != FC_OK) {
+    slot->taken = 0;
+    const uint32_t burst = s->equal_exposures ? n : 1;
+    if ((rc = collect_pulses(s, slot->move_id, burst, slot->trigger_us, why, len)) != FC_OK || burst == n) {
         return rc;
     }
     for (uint32_t k = 0; k < n; k++) {
@@ -615,43 +657,64 @@ static fc_result bracket(fc_sequencer *s, const fc_seq_position *p, seq_slot *sl
         if ((rc = take_frame(s, slot, k, why, len)) != FC_OK) {
             return rc;
         }
+        slot->taken = k + 1;
     }
     return FC_OK;
 }
 
-static fc_result measure(fc_sequencer *s, size_t index)
+/* After the rejected bracket number `attempt` (0-based) of p: flush its strays and warn, or fail after the last. */
+static fc_result rejected(fc_sequencer *s, const fc_seq_position *p, uint32_t attempt, const char *why)
 {
     const fc_seq_config *c = &s->cfg;
-    const fc_seq_position *p = &s->positions[index];
-    seq_slot *slot = claim_slot(s);
-    if (!slot) {
-        return FC_ERR_STATE; /* the worker failed: its error is reported */
+    flush_stray(s);
+    if (attempt >= c->retries) {
+        return fc_fail(
+            s->err, sizeof s->err, FC_ERR_IO,
+            "position (%d, %d) pass %u: frames and trigger pulses did not match in %u brackets; the last: %s", p->m,
+            p->n, p->pass, attempt + 1, why);
     }
-    fc_result rc = approach(s, p);
-    for (uint32_t attempt = 0; rc == FC_OK; attempt++) {
+    warn(s, "position (%d, %d) pass %u: %s; bracket fired again (attempt %u of %u)", p->m, p->n, p->pass, why,
+         attempt + 2, c->retries + 1);
+    pthread_mutex_lock(&s->mu);
+    s->progress.retries++;
+    pthread_mutex_unlock(&s->mu);
+    return FC_OK;
+}
+
+/* Fire the slot's bracket until it is accepted (bounded), `started` its first move if already under way. With
+ * `defer` a burst's frames are left for take_frames (matched while the next move runs); otherwise all are taken. */
+static fc_result measure_at(fc_sequencer *s, seq_slot *slot, const seq_move *started, int defer)
+{
+    const fc_seq_position *p = &s->positions[slot->index];
+    for (uint32_t attempt = slot->attempts;; attempt++) {
         char why[200] = "";
-        rc = bracket(s, p, slot, why, sizeof why);
+        seq_move mv;
+        fc_result rc = started ? FC_OK : first_move(s, p, &mv);
+        if (started) {
+            mv = *started;
+            started = NULL;
+        }
+        if (rc == FC_OK) {
+            rc = fire(s, p, slot, mv, why, sizeof why);
+        }
+        if (rc == FC_OK && !defer) {
+            rc = take_frames(s, slot, why, sizeof why);
+        }
         if (rc != FC_ERR_AGAIN) {
             slot->attempts = attempt + 1;
-            break;
+            return rc;
         }
-        flush_stray(s);
-        if (attempt >= c->retries) {
-            return fc_fail(s->err, sizeof s->err, FC_ERR_IO,
-                           "position (%d, %d) pass %u: frames and trigger pulses did not match in %u brackets; the "
-                           "last: %s",
-                           p->m, p->n, p->pass, attempt + 1, why);
+        if ((rc = rejected(s, p, attempt, why)) != FC_OK) {
+            return rc;
         }
-        warn(s, "position (%d, %d) pass %u: %s; bracket fired again (attempt %u of %u)", p->m, p->n, p->pass, why,
-             attempt + 2, c->retries + 1);
-        pthread_mutex_lock(&s->mu);
-        s->progress.retries++;
-        pthread_mutex_unlock(&s->mu);
-        rc = FC_OK;
     }
-    if (rc != FC_OK) {
-        return rc;
-    }
+}
+
+/* A position whose frames all matched: link warnings, then to the worker, then the progress callback. */
+static void queue_measured(fc_sequencer *s, seq_slot *slot)
+{
+    const fc_seq_config *c = &s->cfg;
+    const fc_seq_position *p = &s->positions[slot->index];
     fc_gantry_stats st;
     fc_gantry_get_stats(c->gantry, &st);
     if (st.retransmissions > s->link.retransmissions || st.events_lost > s->link.events_lost) {
@@ -660,13 +723,77 @@ static fc_result measure(fc_sequencer *s, size_t index)
              (unsigned long long)(st.events_lost - s->link.events_lost));
     }
     s->link = st;
-    slot->index = index;
+    const size_t index = slot->index;
     publish_slot(s);
     if (c->measured) {
         pthread_mutex_lock(&s->mu);
         const size_t written = s->progress.written;
         pthread_mutex_unlock(&s->mu);
         c->measured(c->measured_user, index, written);
+    }
+}
+
+/* Take and match the frames of the pending position (its bracket fired; `mv`, if not NULL, the next position's
+ * first move, running meanwhile) and queue it. A rejected bracket is fired again at its own position: wait for the
+ * running move, go back (one-sided) and measure it there; *moved_back then says the head left the next move's
+ * target. */
+static fc_result complete_pending(fc_sequencer *s, seq_slot **pending, const seq_move *mv, int *moved_back)
+{
+    seq_slot *slot = *pending;
+    if (!slot) {
+        return FC_OK;
+    }
+    char why[200] = "";
+    fc_result rc = take_frames(s, slot, why, sizeof why);
+    if (rc == FC_ERR_AGAIN) {
+        if (mv && (rc = move_wait(s, mv->id)) != FC_OK) {
+            return rc;
+        }
+        if ((rc = rejected(s, &s->positions[slot->index], slot->attempts - 1, why)) == FC_OK) {
+            rc = measure_at(s, slot, NULL, 0);
+        }
+        if (moved_back) {
+            *moved_back = 1;
+        }
+    }
+    if (rc != FC_OK) {
+        return rc;
+    }
+    queue_measured(s, slot);
+    *pending = NULL;
+    return FC_OK;
+}
+
+/* Measure position `index`: its first move starts, the pending position's frames are matched while it runs, then
+ * its bracket is fired; a burst's frames become the new pending position, others are queued at once. */
+static fc_result measure(fc_sequencer *s, size_t index, seq_slot **pending)
+{
+    const fc_seq_position *p = &s->positions[index];
+    seq_slot *slot = claim_slot(s, *pending ? 1 : 0);
+    if (!slot) {
+        return FC_ERR_STATE; /* the worker failed: its error is reported */
+    }
+    slot->index = index;
+    slot->attempts = 0;
+    seq_move mv;
+    fc_result rc = first_move(s, p, &mv);
+    if (rc == FC_OK && *pending) {
+        int moved_back = 0;
+        rc = complete_pending(s, pending, &mv, &moved_back);
+        if (rc == FC_OK && moved_back) {
+            rc = first_move(s, p, &mv); /* from where the retry left the head */
+        }
+    }
+    if (rc == FC_OK) {
+        rc = measure_at(s, slot, &mv, 1);
+    }
+    if (rc != FC_OK) {
+        return rc;
+    }
+    if (slot->taken == s->cfg.exposure_count) {
+        queue_measured(s, slot);
+    } else {
+        *pending = slot;
     }
     return FC_OK;
 }
@@ -693,6 +820,15 @@ static fc_result change_pass(fc_sequencer *s, uint32_t pass)
         }
     }
     return FC_OK;
+}
+
+/* Whether a pause or an abort was asked for. */
+static int hold_requested(fc_sequencer *s)
+{
+    pthread_mutex_lock(&s->mu);
+    const int asked = s->paused || s->aborted;
+    pthread_mutex_unlock(&s->mu);
+    return asked;
 }
 
 /* Hold while paused; 1 if the run must stop (abort). */
@@ -757,11 +893,12 @@ static fc_result camera_setup(fc_sequencer *s)
 static fc_result alloc_slots(fc_sequencer *s)
 {
     const fc_seq_config *c = &s->cfg;
-    s->slots = calloc(c->queue_depth, sizeof *s->slots);
+    const uint32_t nslots = c->queue_depth + 1; /* and the position whose frames are matched during the next move */
+    s->slots = calloc(nslots, sizeof *s->slots);
     if (!s->slots) {
         return fc_fail(s->err, sizeof s->err, FC_ERR_NO_MEMORY, "sequencer: out of memory");
     }
-    s->nslots = c->queue_depth;
+    s->nslots = nslots;
     for (uint32_t i = 0; i < s->nslots; i++) {
         seq_slot *slot = &s->slots[i];
         slot->raw = malloc(s->pixels * c->exposure_count * sizeof *slot->raw);
@@ -788,22 +925,29 @@ static fc_result measure_all(fc_sequencer *s)
     s->here_mm[1] = st.position_um[c->axis_y] / 1000.0;
     fc_gantry_get_stats(c->gantry, &s->link);
     int64_t pass = -1;
+    seq_slot *pending = NULL; /* the last position: its bracket fired, its frames not yet matched */
     for (size_t i = 0; i < c->position_count; i++) {
-        if (hold(s)) {
-            return FC_ERR_INTERRUPTED;
-        }
         const fc_seq_position *p = &s->positions[i];
+        /* a pause, an abort or a film change comes after the current position is complete */
+        if ((hold_requested(s) || (int64_t)p->pass != pass) &&
+            (rc = complete_pending(s, &pending, NULL, NULL)) != FC_OK) {
+            return rc;
+        }
+        if (hold(s)) {
+            rc = complete_pending(s, &pending, NULL, NULL);
+            return rc != FC_OK ? rc : FC_ERR_INTERRUPTED;
+        }
         if ((int64_t)p->pass != pass) {
             if ((rc = change_pass(s, p->pass)) != FC_OK) {
                 return rc;
             }
             pass = p->pass;
         }
-        if ((rc = measure(s, i)) != FC_OK) {
+        if ((rc = measure(s, i, &pending)) != FC_OK) {
             return rc;
         }
     }
-    return FC_OK;
+    return complete_pending(s, &pending, NULL, NULL);
 }
 
 fc_result fc_seq_run(fc_sequencer *s)

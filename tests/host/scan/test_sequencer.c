@@ -110,6 +110,7 @@ typedef struct record {
     double sum, sum2;
     size_t pixels;
     double max_head_err_mm;
+    uint64_t first_pulse_us[MAXPOS]; /* controller time of each written bracket's pulse 0 */
 } record;
 
 /* The noise-free irradiance at a head position, in e⁻/s of a unit-response pixel (the merge's unit). */
@@ -150,6 +151,7 @@ static fc_result writer(void *user, const fc_seq_result *res, char *err, size_t 
     rec->writes[res->index]++;
     rec->attempts[res->index] = res->attempts;
     rec->order[rec->count++] = res->index;
+    rec->first_pulse_us[res->index] = res->trigger_device_us[0];
     for (int k = 0; k < 2; k++) {
         const double e = fabs(res->head_mm[k] - res->position->target_mm[k]);
         rec->max_head_err_mm = e > rec->max_head_err_mm ? e : rec->max_head_err_mm;
@@ -310,6 +312,57 @@ static void test_scan_through_the_chain(void)
     rig_close(&r);
 }
 
+/* A burst's frames are matched while the next move runs: a rejected burst is found with the head on its way to the
+ * next position, and must be fired again at its own position. Pulse 0 of the first bracket is lost; position 1's
+ * first bracket (fired meanwhile) is discarded, the head goes back (one-sided, from below) to position 0 and fires
+ * again there, then position 1 is measured afresh. */
+static void test_deferred_match_moves_back(void)
+{
+    rig r;
+    if (!rig_open(&r, 0)) {
+        return;
+    }
+    record rec;
+    record_init(&rec, &r);
+    fc_seq_position pos[MAXPOS];
+    const size_t n = grid(pos, 3, 2, 1);
+    const double exposures[2] = {300, 300}; /* one burst: its frames are matched during the next move */
+    fc_seq_config c;
+    base_config(&c, &r, &rec, pos, n, exposures, 2);
+    fc_sequencer *s = NULL;
+    EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
+    if (!s) {
+        rig_close(&r);
+        return;
+    }
+    EXPECT_OK(fc_camera_sim_drop_pulses(r.camera, 1));
+    const fc_result rc = fc_seq_run(s);
+    EXPECT_OK(rc);
+    if (rc != FC_OK) {
+        fprintf(stderr, "run: %s\n", fc_seq_last_error(s));
+    }
+    fc_seq_progress p;
+    fc_seq_get_progress(s, &p);
+    EXPECT_EQ(p.written, n);
+    EXPECT_EQ(p.retries, 1);
+    EXPECT_EQ(rec.count, n);
+    for (size_t i = 0; i < n; i++) {
+        EXPECT_EQ(rec.writes[i], 1);
+        EXPECT_EQ(rec.order[i], i);
+        EXPECT_EQ(rec.attempts[i], i == 0 ? 2u : 1u);
+        if (i > 0) { /* position 1 fired only after position 0's retry */
+            EXPECT(rec.first_pulse_us[i] > rec.first_pulse_us[i - 1]);
+        }
+    }
+    EXPECT(rec.max_head_err_mm < 1e-9); /* every bracket, the retried one too, fired at its own position */
+    EXPECT_EQ(drained_warnings(s, "position (0, 0) pass 0"), 1);
+    const double mean = rec.sum / (double)rec.pixels, var = rec.sum2 / (double)rec.pixels - mean * mean;
+    EXPECT(fabs(mean) < 0.05);
+    EXPECT(fabs(var - 1.0) < 0.1);
+    fc_seq_destroy(s);
+    rig_close(&r);
+}
+
 typedef struct runner {
     fc_sequencer *seq;
     fc_result rc;
@@ -421,13 +474,14 @@ static void test_failures(void)
     EXPECT_RC(fc_seq_create(&c, &s, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
     EXPECT(strstr(err, "queue_depth") != NULL);
 
-    /* Frames that never match: every bracket loses a pulse; after 1 + retries brackets the run fails, nothing
+    /* Frames that never match: every bracket loses a pulse — position 0's first, position 1's (fired while
+     * position 0's frames are matched) and position 0's retry; after 1 + retries brackets the run fails, nothing
      * written. */
     base_config(&c, &r, &rec, pos, n, exposures, 1);
     c.retries = 1;
     c.frame_timeout_ms = 300;
     EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
-    EXPECT_OK(fc_camera_sim_drop_pulses(r.camera, 2));
+    EXPECT_OK(fc_camera_sim_drop_pulses(r.camera, 3));
     EXPECT_RC(fc_seq_run(s), FC_ERR_IO);
     EXPECT(strstr(fc_seq_last_error(s), "did not match in 2 brackets") != NULL);
     EXPECT_EQ(rec.count, 0);
@@ -604,6 +658,7 @@ int main(void)
 {
     test_scan_through_the_chain();
     test_abort_pause_resume();
+    test_deferred_match_moves_back();
     test_failures();
     test_v4l2_camera(0);
     test_v4l2_camera(1);

@@ -174,6 +174,11 @@ class Sequencer:
         if self._handle is not None:
             self._handle.resume()
 
+    def state(self) -> str:
+        """The C core's state: "idle" (not running), "running", "paused", "draining" or "done"."""
+        handle = self._handle
+        return "idle" if handle is None else str(handle.progress()["state"])
+
     def resume_command(self) -> str:
         return f"filtercam scan --resume {self.folder}"
 
