@@ -67,6 +67,8 @@ def scan_s(text: str) -> float:
     with tempfile.TemporaryDirectory() as d:
         seq = Sequencer(parse(text), Path(d) / "scan")
         seq.run()
+        for w in seq.warnings:  # a retried bracket costs its frame timeout: say so beside the figure
+            print(f"  scan warning: {w}")
         return seq.elapsed_s
 
 
