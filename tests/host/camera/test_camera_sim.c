@@ -14,6 +14,7 @@
 #include "filtercam/gantry.h"
 #include "filtercam/transport.h"
 #include "filtercam/transport_sim.h"
+#include "sim_rig.h"
 
 enum { W = 48, H = 32 };
 #define SMALL "width=48&height=32&pitch_um=20&order=3"
@@ -235,42 +236,16 @@ static fc_gantry *open_gantry(struct fcsim **sim_out)
     /* The head starts 10 mm from its home switches, not 100: homing is only this test's setup, and the simulator
      * computes every main-loop pass of it (the fast clock skips only idle time). From 100 mm it is more than 15 s
      * of virtual motion (three axes in turn, 100 mm each at 20 mm/s), which under ASan on a loaded machine took
-     * longer than the 20 s wall-clock wait below. */
+     * longer than the 20 s wall-clock wait of sim_rig_configure_and_home. */
     for (unsigned a = 0; a < sc.axes; a++) {
         sc.axis[a].start_mm = 10.0;
     }
-    struct fcsim *sim = NULL;
-    EXPECT_EQ(fcsim_create(&sc, &sim), FC_OK);
-    fc_transport *t = NULL;
-    EXPECT_EQ(fc_transport_open_sim(sim, &t), 0);
-    fc_gantry_options o;
-    fc_gantry_options_init(&o);
-    fc_gantry *g = NULL;
-    EXPECT_EQ(fc_gantry_open_transport(t, &o, &g), 0);
-    *sim_out = sim;
-    return g;
+    return sim_rig_open(&sc, sim_out);
 }
 
 static void home_and_move(fc_gantry *g, double x, double y)
 {
-    for (uint8_t a = 0; a < 3; a++) {
-        fcp_configure_axis_msg_t c = {.axis = a,
-                                      .flags = FCP_AXIS_FLAG_LIMITS_FITTED,
-                                      .steps_per_mm_milli = 80000,
-                                      .travel_min_um = 0,
-                                      .travel_max_um = 299000,
-                                      .max_velocity_um_s = 50000,
-                                      .max_accel_um_s2 = 500000,
-                                      .home_fast_um_s = 20000,
-                                      .home_slow_um_s = 2000,
-                                      .home_backoff_um = 2000,
-                                      .home_position_um = 0,
-                                      .backlash_um = 0,
-                                      .settle_us = 1000};
-        EXPECT_EQ(fc_gantry_configure_axis(g, &c, NULL), 0);
-    }
-    EXPECT_EQ(fc_gantry_home(g, 7, NULL), 0);
-    EXPECT_EQ(fc_gantry_wait_state(g, FCP_SB_IDLE, 20000, NULL), 0);
+    sim_rig_configure_and_home(g, 3);
     fcp_move_msg_t m = {.move_id = 1, .axis_mask = 3, .target_um = {(int32_t)(x * 1000), (int32_t)(y * 1000), 0, 0}};
     EXPECT_EQ(fc_gantry_move(g, &m, NULL), 0);
     EXPECT_EQ(fc_gantry_wait_move(g, 1, 20000, NULL), 0);

@@ -25,6 +25,7 @@
 #include "filtercam/gantry.h"
 #include "filtercam/transport.h"
 #include "filtercam/transport_sim.h"
+#include "sim_rig.h"
 
 #define EXPECT_MSG(cam, needle)                                                                                        \
     do {                                                                                                               \
@@ -801,13 +802,7 @@ static void test_controller_clock(void)
     struct fcsim_config sc;
     fcsim_config_default(&sc, 0);
     struct fcsim *sim = NULL;
-    fc_transport *t = NULL;
-    fc_gantry *g = NULL;
-    fc_gantry_options o;
-    fc_gantry_options_init(&o);
-    EXPECT_EQ(fcsim_create(&sc, &sim), FC_OK);
-    EXPECT_EQ(fc_transport_open_sim(sim, &t), 0);
-    EXPECT_EQ(fc_gantry_open_transport(t, &o, &g), 0);
+    fc_gantry *g = sim_rig_open(&sc, &sim);
     fc_camera *cam = g ? streaming_fake(V4L2_PIX_FMT_Y10, 2) : NULL;
     if (!cam) {
         return;

@@ -20,6 +20,7 @@
 #include "filtercam/gantry.h"
 #include "filtercam/sequencer.h"
 #include "filtercam/transport_sim.h"
+#include "sim_rig.h"
 #include <linux/videodev2.h>
 
 enum { W = 32, H = 24, NPIX = W * H, MAXPOS = 32 };
@@ -33,42 +34,17 @@ typedef struct rig {
     fc_calibration cal;
 } rig;
 
-static void configure_and_home(fc_gantry *g)
-{
-    for (uint8_t a = 0; a < 2; a++) {
-        fcp_configure_axis_msg_t c = {.axis = a,
-                                      .flags = FCP_AXIS_FLAG_LIMITS_FITTED,
-                                      .steps_per_mm_milli = 80000,
-                                      .travel_min_um = 0,
-                                      .travel_max_um = 299000,
-                                      .max_velocity_um_s = 50000,
-                                      .max_accel_um_s2 = 500000,
-                                      .home_fast_um_s = 20000,
-                                      .home_slow_um_s = 2000,
-                                      .home_backoff_um = 2000,
-                                      .settle_us = 1000};
-        EXPECT_EQ(fc_gantry_configure_axis(g, &c, NULL), 0);
-    }
-    EXPECT_EQ(fc_gantry_home(g, 3, NULL), 0);
-    EXPECT_EQ(fc_gantry_wait_state(g, FCP_SB_IDLE, 20000, NULL), 0);
-}
-
 /* Controller, camera following it (raw 12-bit unless `irradiance`), and the sensor's true calibration. */
 static int rig_open(rig *r, int irradiance)
 {
     memset(r, 0, sizeof *r);
     struct fcsim_config sc;
     fcsim_config_default(&sc, 0);
-    EXPECT_EQ(fcsim_create(&sc, &r->sim), FC_OK);
-    fc_transport *t = NULL;
-    EXPECT_EQ(fc_transport_open_sim(r->sim, &t), 0);
-    fc_gantry_options o;
-    fc_gantry_options_init(&o);
-    EXPECT_EQ(fc_gantry_open_transport(t, &o, &r->gantry), 0);
+    r->gantry = sim_rig_open(&sc, &r->sim);
     if (!r->gantry) {
         return 0;
     }
-    configure_and_home(r->gantry);
+    sim_rig_configure_and_home(r->gantry, 2);
     fc_sim_camera_config *c = &r->cam_cfg;
     EXPECT_OK(fc_sim_camera_config_default(c));
     c->sensor.width = W;
@@ -580,17 +556,11 @@ static void test_v4l2_camera(int loopback)
     fcsim_config_default(&sc, 0);
     sc.clock = FCSIM_CLOCK_REALTIME;
     struct fcsim *sim = NULL;
-    fc_transport *t = NULL;
-    fc_gantry *g = NULL;
-    fc_gantry_options o;
-    fc_gantry_options_init(&o);
-    EXPECT_EQ(fcsim_create(&sc, &sim), FC_OK);
-    EXPECT_EQ(fc_transport_open_sim(sim, &t), 0);
-    EXPECT_EQ(fc_gantry_open_transport(t, &o, &g), 0);
+    fc_gantry *g = sim_rig_open(&sc, &sim);
     if (!g) {
         return;
     }
-    configure_and_home(g);
+    sim_rig_configure_and_home(g, 2);
     fake_v4l2_config fc = {.formats = {V4L2_PIX_FMT_Y16},
                            .nformats = 1,
                            .width = 64,

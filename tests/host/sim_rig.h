@@ -1,0 +1,49 @@
+/* The host tests' simulated controller: an in-process fcsim with a gantry client on it, and its axes configured
+ * with the simulator's mechanics (80 steps/mm, 0–299 mm travel, limit switches) and homed.
+ * SPDX-License-Identifier: MIT */
+#ifndef FILTERCAM_TESTS_HOST_SIM_RIG_H
+#define FILTERCAM_TESTS_HOST_SIM_RIG_H
+
+#include <stdint.h>
+
+#include "check.h"
+#include "fcsim/sim.h"
+#include "filtercam/gantry.h"
+#include "filtercam/transport_sim.h"
+
+/* The gantry client on a new simulator made from `sc` (*sim set, NULL on failure). */
+static inline fc_gantry *sim_rig_open(const struct fcsim_config *sc, struct fcsim **sim)
+{
+    *sim = NULL;
+    EXPECT_EQ(fcsim_create(sc, sim), FC_OK);
+    fc_transport *t = NULL;
+    EXPECT_EQ(fc_transport_open_sim(*sim, &t), 0);
+    fc_gantry_options o;
+    fc_gantry_options_init(&o);
+    fc_gantry *g = NULL;
+    EXPECT_EQ(fc_gantry_open_transport(t, &o, &g), 0);
+    return g;
+}
+
+/* Configure axes 0 … naxes−1 and home them all. */
+static inline void sim_rig_configure_and_home(fc_gantry *g, uint8_t naxes)
+{
+    for (uint8_t a = 0; a < naxes; a++) {
+        fcp_configure_axis_msg_t c = {.axis = a,
+                                      .flags = FCP_AXIS_FLAG_LIMITS_FITTED,
+                                      .steps_per_mm_milli = 80000,
+                                      .travel_min_um = 0,
+                                      .travel_max_um = 299000,
+                                      .max_velocity_um_s = 50000,
+                                      .max_accel_um_s2 = 500000,
+                                      .home_fast_um_s = 20000,
+                                      .home_slow_um_s = 2000,
+                                      .home_backoff_um = 2000,
+                                      .settle_us = 1000};
+        EXPECT_EQ(fc_gantry_configure_axis(g, &c, NULL), 0);
+    }
+    EXPECT_EQ(fc_gantry_home(g, (uint8_t)((1u << naxes) - 1u), NULL), 0);
+    EXPECT_EQ(fc_gantry_wait_state(g, FCP_SB_IDLE, 20000, NULL), 0);
+}
+
+#endif
