@@ -182,24 +182,40 @@ static int64_t now_ns(void)
     return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
 }
 
+/* One frame stamped ts_ns; call with g.mu held. */
+static void produce_one(int64_t ts_ns)
+{
+    if (!g.streaming || g.removed) {
+        return;
+    }
+    const uint32_t seq = g.sequence++;
+    int i = oldest(BUF_FILLING);
+    if (i < 0) {
+        i = oldest(BUF_QUEUED);
+    }
+    if (i < 0) {
+        return; /* no buffer: the frame is lost */
+    }
+    fill((uint32_t)i, seq, g.fmt.height);
+    g.state[i] = BUF_DONE;
+    g.seq_of[i] = seq;
+    g.ts_ns[i] = ts_ns;
+    g.order[i] = g.order_counter++;
+}
+
 void fake_v4l2_produce(uint32_t n)
 {
     pthread_mutex_lock(&g.mu);
-    for (uint32_t k = 0; k < n && g.streaming && !g.removed; k++) {
-        const uint32_t seq = g.sequence++;
-        int i = oldest(BUF_FILLING);
-        if (i < 0) {
-            i = oldest(BUF_QUEUED);
-        }
-        if (i < 0) {
-            continue; /* no buffer: the frame is lost */
-        }
-        fill((uint32_t)i, seq, g.fmt.height);
-        g.state[i] = BUF_DONE;
-        g.seq_of[i] = seq;
-        g.ts_ns[i] = now_ns();
-        g.order[i] = g.order_counter++;
+    for (uint32_t k = 0; k < n; k++) {
+        produce_one(now_ns());
     }
+    pthread_mutex_unlock(&g.mu);
+}
+
+void fake_v4l2_produce_at(int64_t timestamp_ns)
+{
+    pthread_mutex_lock(&g.mu);
+    produce_one(timestamp_ns);
     pthread_mutex_unlock(&g.mu);
 }
 

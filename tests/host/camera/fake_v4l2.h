@@ -39,6 +39,9 @@ extern const fc_v4l2_sys fake_v4l2_sys;
 
 /* The sensor produces `n` frames: each fills the oldest queued buffer, or is lost when none is queued. */
 void fake_v4l2_produce(uint32_t n);
+/* One frame with the given CLOCK_MONOTONIC timestamp: the time the sensor delivered it, which a driver records
+ * however late its reader comes (a feeder thread that follows trigger pulses stamps the pulse's end). */
+void fake_v4l2_produce_at(int64_t timestamp_ns);
 /* The driver loses `n` frames (its sequence counter advances without a buffer). */
 void fake_v4l2_skip(uint32_t n);
 /* The driver's counter steps back `n` (as vivid's does when a frame took it more than half a period): the next

@@ -153,10 +153,18 @@ static fc_result writer(void *user, const fc_seq_result *res, char *err, size_t 
     if (res->index == rec->abort_after) {
         fc_seq_abort(rec->seq);
     }
-    if (res->index == rec->pause_after) {
+    return FC_OK;
+}
+
+/* The measured callback: on the run's own thread, so a pause asked for here is seen before the next position (from
+ * the writer, which runs behind, it could come after the last one). */
+static void measured(void *user, size_t index, size_t written)
+{
+    record *rec = user;
+    (void)written;
+    if (index == rec->pause_after) {
         fc_seq_pause(rec->seq);
     }
-    return FC_OK;
 }
 
 static fc_result film(void *user, uint32_t pass, char *err, size_t errlen)
@@ -209,6 +217,8 @@ static void base_config(fc_seq_config *c, rig *r, record *rec, const fc_seq_posi
     c->exposure_count = ne;
     c->write = writer;
     c->write_user = rec;
+    c->measured = measured;
+    c->measured_user = rec;
     c->frame_timeout_ms = 2000;
 }
 
@@ -497,11 +507,13 @@ static void test_failures(void)
 
 /* ---------------------------------------------------------------- a V4L2 camera (the ioctl fake) */
 
-/* The fake's "sensor": one frame per trigger pulse of the simulated controller, made when the pulse has ended (so
- * its start-of-exposure timestamp trails the pulse edge by the pulse width and this thread's latency); pulse
- * `lose` (absolute index) is lost by the driver instead (a sequence gap). */
+/* The fake's "sensor": one frame per trigger pulse of the simulated controller, made when the pulse has ended and
+ * stamped, like the fake's other frames, with its start of exposure: the pulse's rising edge mapped to the host
+ * clock, however late this thread comes round (as a driver's timestamp is); pulse `lose` (absolute index) is lost by
+ * the driver instead (a sequence gap). */
 typedef struct feeder {
     struct fcsim *sim;
+    fc_gantry *gantry; /* maps a pulse's edge to the host clock */
     uint64_t next, lose;
     int stop;
     pthread_mutex_t mu;
@@ -522,7 +534,13 @@ static void *feed(void *arg)
             if (f->next == f->lose) {
                 fake_v4l2_skip(1);
             } else {
-                fake_v4l2_produce(1);
+                int64_t host_us = 0;
+                double bound = 0;
+                if (fc_gantry_device_to_host(f->gantry, p.device_start_us, &host_us, &bound) == FC_OK) {
+                    fake_v4l2_produce_at(host_us * 1000);
+                } else {
+                    fake_v4l2_produce(1);
+                }
             }
             f->next++;
             continue;
@@ -579,7 +597,7 @@ static void test_v4l2_camera(int loopback)
     fc_calibration cal;
     EXPECT_OK(fc_calibration_init(&cal, 64, 8, 0));
     snprintf(cal.id, sizeof cal.id, "fake-v4l2");
-    feeder f = {.sim = sim, .next = fcsim_trigger_count(sim), .lose = fcsim_trigger_count(sim) + 3};
+    feeder f = {.sim = sim, .gantry = g, .next = fcsim_trigger_count(sim), .lose = fcsim_trigger_count(sim) + 3};
     pthread_mutex_init(&f.mu, NULL);
     pthread_t th;
     EXPECT_EQ(pthread_create(&th, NULL, feed, &f), 0);
@@ -595,7 +613,8 @@ static void test_v4l2_camera(int loopback)
     c.write = count_writes;
     c.trigger = loopback ? FC_TRIGGER_FREE_RUN : FC_TRIGGER_EXTERNAL;
     c.readout_us = 100000;        /* pulses 100 ms apart: far more than the frames' timestamp lag */
-    c.match_tolerance_us = 20000; /* the lag: the pulse width, this feeder's latency on a loaded machine */
+    c.match_tolerance_us = 20000; /* the clock estimate's bound (the feeder's own lag does not count: it stamps
+                                   * each frame at its pulse's edge, as a driver would) */
     c.frame_timeout_ms = 1000;
     fc_sequencer *s = NULL;
     EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
