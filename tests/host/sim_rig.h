@@ -1,13 +1,16 @@
 /* The host tests' simulated controller: an in-process fcsim with a gantry client on it, and its axes configured
- * with the simulator's mechanics (80 steps/mm, 0–299 mm travel, limit switches) and homed.
+ * with the simulator's mechanics (80 steps/mm, 0–299 mm travel, limit switches) and homed; and the truth of the
+ * simulated camera's default scene.
  * SPDX-License-Identifier: MIT */
 #ifndef FILTERCAM_TESTS_HOST_SIM_RIG_H
 #define FILTERCAM_TESTS_HOST_SIM_RIG_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #include "check.h"
 #include "fcsim/sim.h"
+#include "filtercam/forward.h"
 #include "filtercam/gantry.h"
 #include "filtercam/transport_sim.h"
 
@@ -44,6 +47,20 @@ static inline void sim_rig_configure_and_home(fc_gantry *g, uint8_t naxes)
     }
     EXPECT_EQ(fc_gantry_home(g, (uint8_t)((1u << naxes) - 1u), NULL), 0);
     EXPECT_EQ(fc_gantry_wait_state(g, FCP_SB_IDLE, 20000, NULL), 0);
+}
+
+/* The simulated camera's default scene (filtercam/camera_sim.h: the LED 200 mm in front of S behind the open
+ * aperture) through the forward model: the noise-free image of head (0, 0) of `g` (n pixels). */
+static inline void sim_rig_default_scene(const fc_scan_geometry *g, const fc_forward_options *opt, double *out,
+                                         size_t n)
+{
+    fc_source led;
+    const fc_pose pose = {.centre = {0, 0, 200}, .normal = {0, 0, -1}, .rotation = 0};
+    EXPECT_OK(fc_source_led(&led, &pose, 1.0, 2.0, 1e-3));
+    fc_filter1d open;
+    EXPECT_OK(fc_filter_open(0.5, &open));
+    const fc_head_filter filter = {.fx = &open, .scaling = FC_FILTER_TRANSMISSION, .kappa = 1.0};
+    EXPECT_OK(fc_forward_image(&led, g, 0, 0, &filter, opt, out, n));
 }
 
 #endif

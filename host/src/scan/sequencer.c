@@ -40,8 +40,9 @@ struct fc_sequencer {
     int equal_exposures; /* one burst per bracket */
     uint16_t next_move_id;
     double here_mm[2];
-    double exposure_set_us; /* the camera's exposure now (EXTERNAL mode) */
-    fc_gantry_stats link;   /* at the last position, for the retransmission warnings */
+    int64_t commanded_um[2]; /* the last target sent per axis (the head's reported position is rounded to steps) */
+    double exposure_set_us;  /* the camera's exposure now (EXTERNAL mode) */
+    fc_gantry_stats link;    /* at the last position, for the retransmission warnings */
 
     pthread_mutex_t mu;
     pthread_cond_t cv; /* slots, pause, abort, state */
@@ -403,6 +404,8 @@ static fc_result move_start(fc_sequencer *s, const double target_mm[2], uint32_t
     fcp_move_msg_t m = {.move_id = take_move_id(s), .axis_mask = (uint8_t)((1u << c->axis_x) | (1u << c->axis_y))};
     m.target_um[c->axis_x] = (int32_t)llround(target_mm[0] * 1000.0);
     m.target_um[c->axis_y] = (int32_t)llround(target_mm[1] * 1000.0);
+    s->commanded_um[0] = m.target_um[c->axis_x];
+    s->commanded_um[1] = m.target_um[c->axis_y];
     if (count > 0) {
         m.flags = FCP_MOVE_FLAG_TRIGGER;
         m.trigger_width_us = width_us;
@@ -436,13 +439,14 @@ static fc_result move_wait(fc_sequencer *s, uint16_t move_id)
 }
 
 /* The one-sided approach: an axis that would arrive moving towards − goes approach_mm below its target first.
- * 1 (and the point in pre) if position p needs that point. */
+ * 1 (and the point in pre) if position p needs that point. Decided against the last commanded target, not the
+ * reported position: that is rounded to whole steps and can lie just above a target the head is already at. */
 static int approach_point(const fc_sequencer *s, const fc_seq_position *p, double pre[2])
 {
     const double a = s->cfg.approach_mm;
     int needed = 0;
     for (int k = 0; k < 2; k++) {
-        const int from_above = p->target_mm[k] < s->here_mm[k];
+        const int from_above = llround(p->target_mm[k] * 1000.0) < s->commanded_um[k];
         pre[k] = from_above ? p->target_mm[k] - a : p->target_mm[k];
         needed |= from_above;
     }
@@ -584,19 +588,15 @@ static fc_result set_exposure(fc_sequencer *s, double exposure_us)
     return FC_OK;
 }
 
-/* The first move towards p: to its approach point, or (none needed) to p itself, firing the bracket's burst. */
+/* A started move towards a position. */
 typedef struct seq_move {
     uint16_t id;
     int fires; /* the move to p, carrying the trigger */
 } seq_move;
 
-static fc_result first_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
+/* The move to p itself, firing the bracket's burst. */
+static fc_result final_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
 {
-    double pre[2];
-    if (approach_point(s, p, pre)) {
-        mv->fires = 0;
-        return move_start(s, pre, 0, 0, &mv->id);
-    }
     mv->fires = 1;
     const fc_result rc = set_exposure(s, s->exposures_us[0]);
     if (rc != FC_OK) {
@@ -604,6 +604,17 @@ static fc_result first_move(fc_sequencer *s, const fc_seq_position *p, seq_move 
     }
     return move_start(s, p->target_mm, (uint32_t)llround(s->exposures_us[0]),
                       s->equal_exposures ? (uint16_t)s->cfg.exposure_count : 1, &mv->id);
+}
+
+/* The first move towards p: to its approach point, or (none needed) to p itself, firing the bracket's burst. */
+static fc_result first_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
+{
+    double pre[2];
+    if (approach_point(s, p, pre)) {
+        mv->fires = 0;
+        return move_start(s, pre, 0, 0, &mv->id);
+    }
+    return final_move(s, p, mv);
 }
 
 /* Take the frames of the slot's bracket not taken yet and match them to their pulses. FC_ERR_AGAIN: rejected. */
@@ -628,7 +639,7 @@ static fc_result fire(fc_sequencer *s, const fc_seq_position *p, seq_slot *slot,
     const fc_seq_config *c = &s->cfg;
     const uint32_t n = c->exposure_count;
     fc_result rc = move_wait(s, mv.id);
-    if (rc == FC_OK && !mv.fires && (rc = first_move(s, p, &mv)) == FC_OK) { /* from the approach point */
+    if (rc == FC_OK && !mv.fires && (rc = final_move(s, p, &mv)) == FC_OK) { /* from the approach point */
         rc = move_wait(s, mv.id);
     }
     if (rc != FC_OK) {
@@ -923,6 +934,8 @@ static fc_result measure_all(fc_sequencer *s)
     }
     s->here_mm[0] = st.position_um[c->axis_x] / 1000.0;
     s->here_mm[1] = st.position_um[c->axis_y] / 1000.0;
+    s->commanded_um[0] = st.position_um[c->axis_x];
+    s->commanded_um[1] = st.position_um[c->axis_y];
     fc_gantry_get_stats(c->gantry, &s->link);
     int64_t pass = -1;
     seq_slot *pending = NULL; /* the last position: its bracket fired, its frames not yet matched */

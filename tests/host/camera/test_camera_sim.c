@@ -44,12 +44,6 @@ static void start(fc_camera *cam, fc_trigger_mode mode, uint32_t buffers, double
 /* The forward model's image at head position (x, y) for the URI's geometry and the default scene. */
 static void forward_at(double x, double y, double *out)
 {
-    fc_source led;
-    const fc_pose pose = {.centre = {0, 0, 200}, .normal = {0, 0, -1}, .rotation = 0};
-    EXPECT_OK(fc_source_led(&led, &pose, 1.0, 2.0, 1e-3));
-    fc_filter1d open;
-    EXPECT_OK(fc_filter_open(0.5, &open));
-    const fc_head_filter filter = {.fx = &open, .scaling = FC_FILTER_TRANSMISSION, .kappa = 1.0};
     const fc_scan_geometry g = {.h = 10,
                                 .d = 30,
                                 .x0 = x,
@@ -63,7 +57,7 @@ static void forward_at(double x, double y, double *out)
     fc_forward_options opt;
     fc_forward_options_default(&opt);
     opt.order = 3;
-    EXPECT_OK(fc_forward_image(&led, &g, 0, 0, &filter, &opt, out, (size_t)W * H));
+    sim_rig_default_scene(&g, &opt, out, (size_t)W * H);
 }
 
 static void test_uri_and_free_run(void)

@@ -93,12 +93,6 @@ typedef struct record {
 static void truth_phi(const rig *r, const double head_mm[2], double *out)
 {
     const fc_sim_camera_config *c = &r->cam_cfg;
-    fc_source led;
-    const fc_pose pose = {.centre = {0, 0, 200}, .normal = {0, 0, -1}, .rotation = 0};
-    EXPECT_OK(fc_source_led(&led, &pose, 1.0, 2.0, 1e-3));
-    fc_filter1d open;
-    EXPECT_OK(fc_filter_open(0.5, &open));
-    const fc_head_filter filter = {.fx = &open, .scaling = FC_FILTER_TRANSMISSION, .kappa = 1.0};
     const fc_scan_geometry g = {.h = c->scene.filter_h_mm,
                                 .d = c->scene.d_mm,
                                 .x0 = head_mm[0] - ORIGIN_MM,
@@ -109,7 +103,7 @@ static void truth_phi(const rig *r, const double head_mm[2], double *out)
                                 .pitch_y = 0.02,
                                 .width = W,
                                 .height = H};
-    EXPECT_OK(fc_forward_image(&led, &g, 0, 0, &filter, &c->scene.forward, out, NPIX));
+    sim_rig_default_scene(&g, &c->scene.forward, out, NPIX);
     const double epw = fc_sensor_electrons_per_wm2(&c->sensor);
     for (size_t j = 0; j < NPIX; j++) {
         out[j] *= epw;
