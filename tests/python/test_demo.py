@@ -76,3 +76,20 @@ def test_ctrl_c_in_the_ground_truth_phase_stops_within_a_second(tmp_path: Path) 
     # what is left is the demo's own resumable state: the plan and the data set (docs/scans.md), nothing else
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
     assert all(p.name == "plan.toml" or p.name.startswith("dataset-") for p in out.iterdir())
+
+
+def test_ctrl_c_in_the_scan_phase_aborts_cleanly_and_resumes(tmp_path: Path) -> None:
+    """SIGINT while the C core scans: the core stops after the position under way and the command exits 130; the
+    gantry and the camera are closed only after the core has returned (closing them under it crashed the process)."""
+    from interrupt_support import interrupt_at
+
+    exe = Path(sys.executable).with_name("filtercam")
+    out = tmp_path / "out"
+    args = [str(exe), "demo", "--out", str(out), "--truth-heads", "3"]  # the default 640 × 480: writes take time
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    proc = subprocess.Popen(args, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, env=env)
+    rc, stopped_s, err = interrupt_at(proc, b" 20/162 [")  # mid-scan, the writer busy behind the core
+    assert rc == 130 and stopped_s < 1.0, (rc, stopped_s, err[-2000:])
+    assert "Traceback" not in err
+    done = subprocess.run(args, capture_output=True, text=True, env=env, timeout=300)  # resumes the data set
+    assert done.returncode == 0, done.stderr[-2000:]

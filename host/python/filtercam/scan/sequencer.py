@@ -306,21 +306,37 @@ class Sequencer:
             handle.pause()
         outcome: dict[str, Any] = {}
 
+        finished = threading.Event()
+
         def work() -> None:
             try:
                 outcome["complete"] = handle.run()
             except BaseException as e:  # noqa: BLE001 - raised on this thread below
                 outcome["error"] = e
+            finally:
+                finished.set()
 
-        worker = threading.Thread(target=work, name="filtercam-sequencer", daemon=True)
-        worker.start()
+        def wait_for_core() -> None:
+            """Until the core's run has returned, whatever Ctrl-C comes meanwhile: the gantry and the camera must not
+            be closed under it. An Event, not Thread.join: a join interrupted by KeyboardInterrupt can return early
+            on a later call while the thread still runs (CPython 3.11), which freed the gantry under the core."""
+            while True:
+                try:
+                    if finished.wait(0.1):  # short slices: a signal handler (Ctrl-C) runs between them
+                        return
+                except KeyboardInterrupt:
+                    handle.abort()  # stop after the current position (its write included)
+
+        threading.Thread(target=work, name="filtercam-sequencer", daemon=True).start()
+        interrupted: BaseException | None = None
         try:
-            while worker.is_alive():
-                worker.join(0.1)  # short slices: a signal handler (Ctrl-C → abort) runs between them
-        except BaseException:
-            handle.abort()  # a second Ctrl-C or another exception here: stop after the current position
-            worker.join()
-            raise
+            try:
+                while not finished.wait(0.1):
+                    pass
+            except BaseException as e:  # Ctrl-C (or another exception here): stop after the current position
+                interrupted = e
+                handle.abort()
+                wait_for_core()
         finally:
             progress = handle.progress()
             self.write_s = float(progress["write_s"])
@@ -328,6 +344,8 @@ class Sequencer:
             self.elapsed_s = time.monotonic() - t0
             self.warnings.extend(handle.warnings())
             self._handle = None
+        if interrupted is not None:
+            raise interrupted
         if "error" in outcome:
             raise outcome["error"]
         if not outcome["complete"]:
