@@ -7,9 +7,11 @@ character-device ioctls and reads), so that the real libgpiod — 1.6 or 2 — r
 
 The test jig (line names as a device tree would give them):
   gpiochip0 "fake-soc":      GPIO0, CAM_TRIGGER, CAM_STROBE, LIGHT_RELAY, INTERLOCK, JIG_INTERLOCK, GPIO6, GPIO7
-  gpiochip1 "fake-expander": EXP_RELAY, EXP_SENSE
+  gpiochip1 "fake-expander": EXP_RELAY, EXP_SENSE, SIMCAM_TRIGGER
   wiring: CAM_TRIGGER → CAM_STROBE (the camera's strobe follows its trigger), JIG_INTERLOCK → INTERLOCK (the jig
-  opens and closes the enclosure), EXP_RELAY → EXP_SENSE, LIGHT_RELAY → GPIO6 (the relay's state can be read back).
+  opens and closes the enclosure), EXP_RELAY → EXP_SENSE, LIGHT_RELAY → GPIO6 (the relay's state can be read back),
+  CAM_TRIGGER → SIMCAM_TRIGGER (the simulated camera's trigger input, filtercam/camera_sim.h gpio_line; on the other
+  chip, because the fake's poll readiness is per chip and the host's strobe request is on gpiochip0).
 Exits with COMMAND's status, 77 if umockdev is not available. Must run under Debian's /usr/bin/python3.
 """
 from __future__ import annotations
@@ -38,11 +40,12 @@ from run import preloaded_env  # noqa: E402
 def jig() -> list[gpio_chip.Chip]:
     soc = gpio_chip.Chip(0, "fake-soc", ["GPIO0", "CAM_TRIGGER", "CAM_STROBE", "LIGHT_RELAY", "INTERLOCK",
                                          "JIG_INTERLOCK", "GPIO6", "GPIO7"])
-    exp = gpio_chip.Chip(1, "fake-expander", ["EXP_RELAY", "EXP_SENSE"])
+    exp = gpio_chip.Chip(1, "fake-expander", ["EXP_RELAY", "EXP_SENSE", "SIMCAM_TRIGGER"])
     gpio_chip.wire(soc.line("CAM_TRIGGER"), soc.line("CAM_STROBE"))
     gpio_chip.wire(soc.line("JIG_INTERLOCK"), soc.line("INTERLOCK"))
     gpio_chip.wire(soc.line("LIGHT_RELAY"), soc.line("GPIO6"))
     gpio_chip.wire(exp.line("EXP_RELAY"), exp.line("EXP_SENSE"))
+    gpio_chip.wire(soc.line("CAM_TRIGGER"), exp.line("SIMCAM_TRIGGER"))
     return [soc, exp]
 
 

@@ -42,5 +42,8 @@ fc_host_test(test_sequencer scan/test_sequencer.c camera/fake_v4l2.c)
 target_link_libraries(test_sequencer PRIVATE filtercam_camera_sim)
 add_test(NAME host.scan.sequencer COMMAND test_sequencer)
 set_tests_properties(host.scan.sequencer PROPERTIES TIMEOUT 300)
+add_test(NAME host.scan.sequencer_gpio
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/sim/umockdev/run_gpio.py -- $<TARGET_FILE:test_sequencer> gpio)
+set_tests_properties(host.scan.sequencer_gpio PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 # Whole sessions against the simulator over each path: the integration tier.
 set_tests_properties(host.gantry.inproc host.gantry.socket host.gantry.usb PROPERTIES LABELS integration)

@@ -15,6 +15,11 @@
  * transport, or fc_camera_open_sim with the fcsim): every trigger pulse the controller fires becomes one frame,
  * exposed for the set exposure (EXTERNAL) or for the pulse width (PULSE_WIDTH), at the head position of its rising
  * edge. A pulse that finds every buffer held by the caller is dropped and reported, as a driver would.
+ * With a trigger input line (gpio_chip, gpio_line) the camera follows that GPIO line instead of the controller's
+ * trigger: a camera wired to a host's trigger output (filtercam/gpio.h). Each pulse on it — a rising edge and the
+ * falling edge after it, read through fc_gpio with their kernel timestamps — becomes one frame, stamped with the
+ * rising edge's CLOCK_MONOTONIC time and exposed (as above) at the head position the attached simulated controller's
+ * axes are at when the edge is read (head_mm without one).
  *
  * URI options of "sim:?k=v&k=v" (all optional):
  *   width, height, pitch_um, d_mm                  sensor size, pixel pitch, filter-to-sensor distance
@@ -22,6 +27,7 @@
  *   threads                                        the sensor model's fields
  *   x_mm, y_mm                                     head position without a controller (default 0, 0)
  *   output=raw|irradiance                          U16 raw DN (default) or F32 noise-free irradiance (W/m²)
+ *   gpio_chip, gpio_line                           the trigger input line (chip path, name or label; line name)
  *   order                                          forward-model quadrature order (default 4)
  * The default scene is a cos-law LED of 1 mm radius, 200 mm in front of S, axial intensity 1 mW/sr, seen through an
  * open 10 mm aperture (TRANSMISSION, κ = 1) 30 mm in front of the sensor.
@@ -73,6 +79,8 @@ typedef struct fc_sim_camera_config {
     fc_sim_scene scene;
     double head_mm[2];          /**< head position when no controller is attached */
     uint32_t output_irradiance; /**< 1: deliver F32 noise-free irradiance instead of raw DN */
+    char gpio_chip[64];         /**< with gpio_line: the chip of the trigger input line ("" none) */
+    char gpio_line[64];         /**< the trigger input line's name ("": follow the controller's trigger) */
 } fc_sim_camera_config;
 
 /** Defaults (the URI defaults above). */

@@ -26,6 +26,12 @@
  *      (queue_depth, plus the slot of the position matched during the next move); the worker merges them
  *      (fc_hdr_merge with `calibration`) into the slot's irradiance and variance and calls `write`, then frees the
  *      slot. The sequencer thread meanwhile moves on.
+ * Host GPIO trigger (fc_seq_config.gpio set): the final move to a position carries no trigger flag; once it is done
+ * (MOVE_DONE: reached and settled) the core fires each exposure itself with fc_gpio_trigger_pulse (width = the
+ * exposure) and takes its frame before the next pulse. A frame matches its pulse by host CLOCK_MONOTONIC time: its
+ * start of exposure within match_tolerance_us of the strobe's rising edge (the kernel's edge timestamp, when the
+ * handle has a STROBE line) or, without a strobe, of the interval in which the host set the trigger line active;
+ * sequence, drop and retry rules as for the controller's trigger. docs/scans.md, "Host GPIO trigger".
  * Film passes: before the first position of a new pass the queue is drained (everything of the last film is
  * written), then the filter slide aux output is set (slide_output ≥ 0: level = pass index odd) and/or change_pass
  * is called (an operator prompt).
@@ -49,6 +55,7 @@
 #include "filtercam/calib.h"
 #include "filtercam/camera.h"
 #include "filtercam/gantry.h"
+#include "filtercam/gpio.h"
 #include "filtercam/hdr.h"
 #include "filtercam/result.h"
 
@@ -76,7 +83,11 @@ typedef struct fc_seq_result {
     const uint16_t *const *raw; /**< the bracket's raw frames (width × height each), in bracket order */
     uint32_t frames;            /**< frames of the bracket */
     double exposure_us[FC_HDR_MAX_FRAMES];         /**< exposure each frame was taken with (its metadata) */
-    uint64_t trigger_device_us[FC_HDR_MAX_FRAMES]; /**< rising edge of each frame's pulse, controller clock */
+    uint64_t trigger_device_us[FC_HDR_MAX_FRAMES]; /**< rising edge of each frame's pulse, controller clock (0 with
+                                                        the host GPIO trigger) */
+    uint64_t trigger_host_ns[FC_HDR_MAX_FRAMES];   /**< host GPIO trigger: each pulse's rising edge, CLOCK_MONOTONIC
+                                                        ns (the strobe's edge, else when the host set the line);
+                                                        0 with the controller's trigger */
     uint64_t sequence[FC_HDR_MAX_FRAMES];          /**< the camera's frame sequence numbers */
     double head_mm[2]; /**< position the controller reported at the end of the move (whole steps) */
     uint16_t move_id;  /**< the MOVE that fired pulse 0 */
@@ -125,6 +136,9 @@ typedef struct fc_seq_config {
     int32_t move_timeout_ms;   /**< a move longer than this fails the run (default 120000) */
     double match_tolerance_us; /**< frame time vs pulse edge (default 1000) */
     fc_hdr_options hdr;        /**< merge options (default fc_hdr_options_default) */
+    fc_gpio *gpio; /**< NULL (default): the controller fires the brackets. Else the host fires them on this handle's
+                        TRIGGER line (required) and, if it has a STROBE line, matches frames by its edges (the
+                        caller's handle, opened and closed by the caller; not used by anything else during the run) */
 } fc_seq_config;
 
 /** Defaults as listed in fc_seq_config; required fields NULL / 0. */

@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "common/monotime.h"
 #include "errmsg.h"
@@ -27,7 +28,8 @@ typedef struct seq_slot {
     double exposure_us[FC_HDR_MAX_FRAMES];
     uint64_t trigger_us[FC_HDR_MAX_FRAMES];
     uint64_t sequence[FC_HDR_MAX_FRAMES];
-    uint16_t *raw; /* frames × pixels */
+    int64_t edge_ns[FC_HDR_MAX_FRAMES][2]; /* host GPIO trigger: each pulse's rising edge lies in [0] .. [1] */
+    uint16_t *raw;                         /* frames × pixels */
     float *irradiance, *variance;
 } seq_slot;
 
@@ -43,6 +45,7 @@ struct fc_sequencer {
     int64_t commanded_um[2]; /* the last target sent per axis (the head's reported position is rounded to steps) */
     double exposure_set_us;  /* the camera's exposure now (EXTERNAL mode) */
     fc_gantry_stats link;    /* at the last position, for the retransmission warnings */
+    int has_strobe;          /* host GPIO trigger: the handle has a STROBE line, whose edges time the pulses */
 
     pthread_mutex_t mu;
     pthread_cond_t cv; /* slots, pause, abort, state */
@@ -304,6 +307,7 @@ static void *worker_main(void *arg)
                 frames[k] = (fc_hdr_frame){raw[k], s->width, slot->exposure_us[k] * 1e-6};
                 r.exposure_us[k] = slot->exposure_us[k];
                 r.trigger_device_us[k] = slot->trigger_us[k];
+                r.trigger_host_ns[k] = c->gpio ? (uint64_t)slot->edge_ns[k][0] : 0;
                 r.sequence[k] = slot->sequence[k];
             }
             r.raw = raw;
@@ -507,7 +511,16 @@ static fc_result collect_pulses(fc_sequencer *s, uint16_t move_id, uint32_t coun
     return FC_OK;
 }
 
-/* Empty the camera of frames of a rejected bracket and the event queue of its events. */
+/* Host GPIO trigger with a strobe line: drop its queued edges (of a rejected bracket, or from before the run). */
+static void flush_strobe(fc_sequencer *s)
+{
+    fc_gpio_edge e[16];
+    size_t n = 0;
+    while (s->has_strobe && fc_gpio_read_edges(s->cfg.gpio, 0, e, 16, &n) == FC_OK && n > 0) {
+    }
+}
+
+/* Empty the camera of frames of a rejected bracket, the event queue of its events and the strobe of its edges. */
 static void flush_stray(fc_sequencer *s)
 {
     fc_camera_frame f;
@@ -519,6 +532,31 @@ static void flush_stray(fc_sequencer *s)
     fc_gantry_event ev;
     while (fc_gantry_next_event(s->cfg.gantry, &ev, 0) == FC_OK) {
     }
+    flush_strobe(s);
+}
+
+/* Controller trigger: how far frame k's start (its controller time) lies from its pulse's TRIGGER_FIRED edge, and
+ * the tolerance; 0 if the frame has no controller time. */
+static int frame_offset_controller(const fc_sequencer *s, const seq_slot *slot, uint32_t k,
+                                   const fc_camera_frame_info *in, double *off_us, double *tol_us)
+{
+    const double edge_us = in->timestamp_eof ? (double)in->controller_us - in->exposure_us : (double)in->controller_us;
+    *off_us = edge_us - (double)slot->trigger_us[k];
+    *tol_us = s->cfg.match_tolerance_us + in->controller_bound_us;
+    return in->controller_time_valid != 0;
+}
+
+/* Host GPIO trigger: how far frame k's start (its CLOCK_MONOTONIC timestamp) lies outside the interval that holds
+ * its pulse's rising edge (the strobe's edge: one instant), and the tolerance. */
+static int frame_offset_host(const fc_sequencer *s, const seq_slot *slot, uint32_t k, const fc_camera_frame_info *in,
+                             double *off_us, double *tol_us)
+{
+    const double start_ns =
+        in->timestamp_eof ? (double)in->timestamp_ns - in->exposure_us * 1e3 : (double)in->timestamp_ns;
+    const double lo = (double)slot->edge_ns[k][0], hi = (double)slot->edge_ns[k][1];
+    *off_us = (start_ns < lo ? start_ns - lo : start_ns > hi ? start_ns - hi : 0) * 1e-3;
+    *tol_us = s->cfg.match_tolerance_us;
+    return 1;
 }
 
 /* Take frame k of the bracket and check it against its pulse; copy its pixels into the slot. */
@@ -534,15 +572,16 @@ static fc_result take_frame(fc_sequencer *s, seq_slot *slot, uint32_t k, char *w
         return fc_fail(s->err, sizeof s->err, rc, "camera: %s", fc_camera_last_error(c->camera));
     }
     const fc_camera_frame_info *in = &f.info;
-    const double edge_us = in->timestamp_eof ? (double)in->controller_us - in->exposure_us : (double)in->controller_us;
-    const double off_us = edge_us - (double)slot->trigger_us[k];
+    double off_us = 0, tol_us = 0;
+    const int timed = c->gpio ? frame_offset_host(s, slot, k, in, &off_us, &tol_us)
+                              : frame_offset_controller(s, slot, k, in, &off_us, &tol_us);
     if (in->error) {
         rc = reject(why, len, "frame %llu is flagged corrupt", (unsigned long long)in->sequence);
-    } else if (!in->controller_time_valid) {
+    } else if (!timed) {
         rc = reject(why, len, "frame %llu has no controller time (clock sync)", (unsigned long long)in->sequence);
-    } else if (fabs(off_us) > c->match_tolerance_us + in->controller_bound_us) {
+    } else if (fabs(off_us) > tol_us) {
         rc = reject(why, len, "frame %llu is %.0f µs from the edge of pulse %u (tolerance %.0f µs)%s",
-                    (unsigned long long)in->sequence, off_us, k, c->match_tolerance_us + in->controller_bound_us,
+                    (unsigned long long)in->sequence, off_us, k, tol_us,
                     in->dropped_before ? ", frames were dropped before it" : "");
     } else if (k > 0 && (in->dropped_before > 0 || in->sequence != slot->sequence[k - 1] + 1)) {
         rc = reject(why, len, "frame %llu follows frame %llu with %u dropped", (unsigned long long)in->sequence,
@@ -594,7 +633,7 @@ typedef struct seq_move {
     int fires; /* the move to p, carrying the trigger */
 } seq_move;
 
-/* The move to p itself, firing the bracket's burst. */
+/* The move to p itself, firing the bracket's burst (the controller's trigger). */
 static fc_result final_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
 {
     mv->fires = 1;
@@ -602,11 +641,12 @@ static fc_result final_move(fc_sequencer *s, const fc_seq_position *p, seq_move 
     if (rc != FC_OK) {
         return rc;
     }
-    return move_start(s, p->target_mm, (uint32_t)llround(s->exposures_us[0]),
-                      s->equal_exposures ? (uint16_t)s->cfg.exposure_count : 1, &mv->id);
+    const uint16_t pulses = s->cfg.gpio ? 0 : s->equal_exposures ? (uint16_t)s->cfg.exposure_count : 1;
+    return move_start(s, p->target_mm, (uint32_t)llround(s->exposures_us[0]), pulses, &mv->id);
 }
 
-/* The first move towards p: to its approach point, or (none needed) to p itself, firing the bracket's burst. */
+/* The first move towards p: to its approach point, or (none needed) to p itself, firing the bracket's burst (with
+ * the host GPIO trigger the move to p fires nothing). */
 static fc_result first_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
 {
     double pre[2];
@@ -623,6 +663,78 @@ static fc_result take_frames(fc_sequencer *s, seq_slot *slot, char *why, size_t 
     for (uint32_t k = slot->taken; k < s->cfg.exposure_count; k++) {
         const fc_result rc = take_frame(s, slot, k, why, len);
         if (rc != FC_OK) {
+            return rc;
+        }
+        slot->taken = k + 1;
+    }
+    return FC_OK;
+}
+
+static int64_t mono_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+/* Host GPIO trigger: the rising edge of the next strobe pulse, at most frame_timeout_ms after `fired_ns` (when the
+ * host set the trigger line); falling edges are skipped. A rising edge from before is a stray: rejected. */
+static fc_result strobe_edge(fc_sequencer *s, uint32_t k, int64_t fired_ns, int64_t *edge_ns, char *why, size_t len)
+{
+    const int64_t deadline = fc_deadline_us(s->cfg.frame_timeout_ms);
+    for (;;) {
+        fc_gpio_edge e;
+        size_t n = 0;
+        const fc_result rc = fc_gpio_read_edges(s->cfg.gpio, fc_ms_left(deadline), &e, 1, &n);
+        if (rc != FC_OK) {
+            return fc_fail(s->err, sizeof s->err, rc, "GPIO strobe line: reading its edges: %s", fc_result_message(rc));
+        }
+        if (n == 0) {
+            if (fc_ms_left(deadline) > 0) {
+                continue; /* woken without an edge */
+            }
+            return reject(why, len, "no strobe edge within %d ms of trigger pulse %u", s->cfg.frame_timeout_ms, k);
+        }
+        if (!e.rising) {
+            continue;
+        }
+        if ((int64_t)e.timestamp_ns < fired_ns) {
+            return reject(why, len, "a strobe edge %.0f µs before trigger pulse %u (a stray pulse)",
+                          (double)(fired_ns - (int64_t)e.timestamp_ns) * 1e-3, k);
+        }
+        *edge_ns = (int64_t)e.timestamp_ns;
+        return FC_OK;
+    }
+}
+
+/* Host GPIO trigger, the head at p and settled: each exposure one fc_gpio_trigger_pulse of its width, its rising edge
+ * timed by the strobe line or bracketed by the host's clock around the call, and its frame taken before the next
+ * pulse (so a camera in EXTERNAL mode can be given the next exposure). FC_ERR_AGAIN: rejected. */
+static fc_result fire_gpio(fc_sequencer *s, seq_slot *slot, char *why, size_t len)
+{
+    const fc_seq_config *c = &s->cfg;
+    for (uint32_t k = 0; k < c->exposure_count; k++) {
+        fc_result rc = set_exposure(s, s->exposures_us[k]);
+        if (rc != FC_OK) {
+            return rc;
+        }
+        const uint32_t width_us = (uint32_t)llround(s->exposures_us[k]);
+        const int64_t before_ns = mono_ns();
+        if ((rc = fc_gpio_trigger_pulse(c->gpio, width_us)) != FC_OK) {
+            return fc_fail(s->err, sizeof s->err, rc, "GPIO trigger line: pulse %u of %u µs: %s", k, width_us,
+                           fc_result_message(rc));
+        }
+        /* the line went active after before_ns and at least width_us before the call returned */
+        slot->edge_ns[k][0] = before_ns;
+        slot->edge_ns[k][1] = mono_ns() - (int64_t)width_us * 1000;
+        slot->trigger_us[k] = 0;
+        if (s->has_strobe) {
+            if ((rc = strobe_edge(s, k, before_ns, &slot->edge_ns[k][0], why, len)) != FC_OK) {
+                return rc;
+            }
+            slot->edge_ns[k][1] = slot->edge_ns[k][0];
+        }
+        if ((rc = take_frame(s, slot, k, why, len)) != FC_OK) {
             return rc;
         }
         slot->taken = k + 1;
@@ -649,6 +761,9 @@ static fc_result fire(fc_sequencer *s, const fc_seq_position *p, seq_slot *slot,
     slot->head_mm[0] = s->here_mm[0];
     slot->head_mm[1] = s->here_mm[1];
     slot->taken = 0;
+    if (c->gpio) {
+        return fire_gpio(s, slot, why, len);
+    }
     const uint32_t burst = s->equal_exposures ? n : 1;
     if ((rc = collect_pulses(s, slot->move_id, burst, slot->trigger_us, why, len)) != FC_OK || burst == n) {
         return rc;
@@ -901,6 +1016,31 @@ static fc_result camera_setup(fc_sequencer *s)
     return FC_OK;
 }
 
+/* Host GPIO trigger: the trigger line idle (which checks that the handle has one), the strobe line found (its
+ * stale edges dropped). */
+static fc_result gpio_setup(fc_sequencer *s)
+{
+    fc_gpio *g = s->cfg.gpio;
+    if (!g) {
+        return FC_OK;
+    }
+    fc_result rc = fc_gpio_set(g, FC_GPIO_TRIGGER, 0);
+    if (rc != FC_OK) {
+        return fc_fail(s->err, sizeof s->err, rc == FC_ERR_STATE ? FC_ERR_INVALID_ARGUMENT : rc,
+                       "sequencer: the GPIO handle %s",
+                       rc == FC_ERR_STATE ? "has no trigger line (TRIGGER role)" : "cannot set its trigger line idle");
+    }
+    fc_gpio_edge e;
+    size_t n = 0;
+    rc = fc_gpio_read_edges(g, 0, &e, 1, &n);
+    s->has_strobe = rc == FC_OK;
+    if (rc != FC_OK && rc != FC_ERR_STATE) {
+        return fc_fail(s->err, sizeof s->err, rc, "GPIO strobe line: reading its edges: %s", fc_result_message(rc));
+    }
+    flush_strobe(s);
+    return FC_OK;
+}
+
 static fc_result alloc_slots(fc_sequencer *s)
 {
     const fc_seq_config *c = &s->cfg;
@@ -979,7 +1119,10 @@ fc_result fc_seq_run(fc_sequencer *s)
         /* events from before the run belong to no bracket */
     }
     set_state(s, FC_SEQ_RUNNING);
-    fc_result rc = camera_setup(s);
+    fc_result rc = gpio_setup(s);
+    if (rc == FC_OK) {
+        rc = camera_setup(s);
+    }
     pthread_t worker;
     int worker_running = 0;
     if (rc == FC_OK && (rc = alloc_slots(s)) == FC_OK) {

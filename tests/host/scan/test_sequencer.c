@@ -3,6 +3,8 @@
  * irradiance agrees with the forward model's truth within the merge's own variance; injected dropped frames are
  * caught and the bracket fired again; the film passes change with the queue drained; abort leaves a written prefix
  * and a second run over the rest completes the scan; pause holds; bad setups fail with a message naming the cause.
+ * `test_sequencer gpio` (under sim/umockdev/run_gpio.py): the host GPIO trigger, the simulated camera following the
+ * fake chip's line that CAM_TRIGGER drives.
  * SPDX-License-Identifier: MIT */
 #define _GNU_SOURCE
 #include <math.h>
@@ -34,8 +36,9 @@ typedef struct rig {
     fc_calibration cal;
 } rig;
 
-/* Controller, camera following it (raw 12-bit unless `irradiance`), and the sensor's true calibration. */
-static int rig_open(rig *r, int irradiance)
+/* Controller, camera following its trigger or (trigger_line, on the fake's gpiochip1) a GPIO line — raw 12-bit
+ * unless `irradiance`, the scene's light times `light` —, and the sensor's true calibration. */
+static int rig_open_on(rig *r, int irradiance, const char *trigger_line, double light)
 {
     memset(r, 0, sizeof *r);
     struct fcsim_config sc;
@@ -54,6 +57,11 @@ static int rig_open(rig *r, int irradiance)
     c->scene.forward.order = 3;
     c->scene.origin_mm[0] = c->scene.origin_mm[1] = -ORIGIN_MM;
     c->output_irradiance = (uint32_t)irradiance;
+    c->scene.irradiance_scale = light;
+    if (trigger_line) {
+        snprintf(c->gpio_chip, sizeof c->gpio_chip, "gpiochip1");
+        snprintf(c->gpio_line, sizeof c->gpio_line, "%s", trigger_line);
+    }
     char err[FC_CAMERA_ERR_MAX] = "";
     EXPECT_OK(fc_camera_open_sim(r->sim, c, &r->camera, err, sizeof err));
     if (!r->camera) {
@@ -63,6 +71,11 @@ static int rig_open(rig *r, int irradiance)
     EXPECT_OK(fc_sensor_calibration(fc_camera_sim_sensor(r->camera), 1.0, &r->cal));
     snprintf(r->cal.id, sizeof r->cal.id, "sim-truth");
     return 1;
+}
+
+static int rig_open(rig *r, int irradiance)
+{
+    return rig_open_on(r, irradiance, NULL, 1.0);
 }
 
 static void rig_close(rig *r)
@@ -87,6 +100,10 @@ typedef struct record {
     size_t pixels;
     double max_head_err_mm;
     uint64_t first_pulse_us[MAXPOS]; /* controller time of each written bracket's pulse 0 */
+    int host_trigger;                /* the host GPIO trigger: pulses timed on CLOCK_MONOTONIC */
+    double min_gap_us;               /* host trigger: the shortest time from a pulse's edge to the next's */
+    fc_gpio *stray_gpio;             /* host trigger: its line pulsed once more after position stray_after */
+    size_t stray_after;
 } record;
 
 /* The noise-free irradiance at a head position, in e⁻/s of a unit-response pixel (the merge's unit). */
@@ -104,7 +121,7 @@ static void truth_phi(const rig *r, const double head_mm[2], double *out)
                                 .width = W,
                                 .height = H};
     sim_rig_default_scene(&g, &c->scene.forward, out, NPIX);
-    const double epw = fc_sensor_electrons_per_wm2(&c->sensor);
+    const double epw = fc_sensor_electrons_per_wm2(&c->sensor) * c->scene.irradiance_scale;
     for (size_t j = 0; j < NPIX; j++) {
         out[j] *= epw;
     }
@@ -127,7 +144,13 @@ static fc_result writer(void *user, const fc_seq_result *res, char *err, size_t 
         rec->max_head_err_mm = e > rec->max_head_err_mm ? e : rec->max_head_err_mm;
     }
     for (uint32_t k = 1; k < res->frames; k++) {
-        EXPECT(res->trigger_device_us[k] > res->trigger_device_us[k - 1]);
+        if (rec->host_trigger) {
+            EXPECT_EQ(res->trigger_device_us[k], 0);
+            const double gap_us = ((double)res->trigger_host_ns[k] - (double)res->trigger_host_ns[k - 1]) * 1e-3;
+            rec->min_gap_us = rec->min_gap_us > 0 && rec->min_gap_us < gap_us ? rec->min_gap_us : gap_us;
+        } else {
+            EXPECT(res->trigger_device_us[k] > res->trigger_device_us[k - 1]);
+        }
         EXPECT_EQ(res->sequence[k], res->sequence[k - 1] + 1);
     }
     static double phi[NPIX];
@@ -159,6 +182,9 @@ static void measured(void *user, size_t index, size_t written)
     if (index == rec->pause_after) {
         fc_seq_pause(rec->seq);
     }
+    if (index == rec->stray_after) { /* a pulse of no bracket: its frame must not be taken for the next one's */
+        EXPECT_OK(fc_gpio_trigger_pulse(rec->stray_gpio, 3000)); /* its edge > 3 ms before the next pulse's */
+    }
 }
 
 static fc_result film(void *user, uint32_t pass, char *err, size_t errlen)
@@ -176,7 +202,7 @@ static void record_init(record *rec, rig *r)
 {
     memset(rec, 0, sizeof *rec);
     rec->rig = r;
-    rec->abort_after = rec->pause_after = rec->drop_after = SIZE_MAX;
+    rec->abort_after = rec->pause_after = rec->drop_after = rec->stray_after = SIZE_MAX;
 }
 
 /* A serpentine nx × ny grid around the head origin, `passes` times. */
@@ -637,8 +663,130 @@ static void test_v4l2_camera(int loopback)
     fcsim_destroy(sim);
 }
 
-int main(void)
+/* The host GPIO trigger: the sequencer pulses CAM_TRIGGER of the fake chip after each settled move; the simulated
+ * camera makes a frame of each pulse it reads on SIMCAM_TRIGGER (wired to CAM_TRIGGER), at the head position of the
+ * simulated steppers. Timed by the host's own pulse times (camera in EXTERNAL mode), or (`strobe`) by CAM_STROBE's
+ * edges with the camera in PULSE_WIDTH mode: the fake chip's edges come from a Python handler, so the widths
+ * the camera sees are the requested ones plus up to milliseconds — each frame reports its own, the merge uses it, and
+ * the light is dimmed (and the exposures long) so that none saturates. Pulse 0 of the first bracket is lost (caught
+ * by its frame's timeout, fired again); a stray pulse between positions 2 and 3 is caught by time (the stray frame
+ * lies before pulse 0's edge; with the strobe, its edge comes before the pulse) and position 3 fired again; the
+ * controller fires no pulse; every frame is rendered where its bracket was measured (the merged irradiance agrees
+ * with the truth there). */
+static void test_gpio_trigger(int strobe)
 {
+    rig r;
+    if (!rig_open_on(&r, 0, "SIMCAM_TRIGGER", strobe ? 0.05 : 1.0)) {
+        return;
+    }
+    fc_gpio_config gc = {.consumer = "filtercam-test"};
+    gc.lines[FC_GPIO_TRIGGER] = (fc_gpio_line_config){.chip = "gpiochip0", .line = "CAM_TRIGGER"};
+    if (strobe) {
+        gc.lines[FC_GPIO_STROBE] = (fc_gpio_line_config){.chip = "fake-soc", .line = "CAM_STROBE"};
+    }
+    fc_gpio *gpio = NULL;
+    char err[FC_SEQ_MSG_MAX] = "";
+    EXPECT_OK(fc_gpio_open(&gc, &gpio, err, sizeof err));
+    record rec;
+    record_init(&rec, &r);
+    rec.host_trigger = 1;
+    rec.stray_gpio = gpio;
+    rec.stray_after = 2;
+    fc_seq_position pos[MAXPOS];
+    const size_t n = grid(pos, 3, 2, 1);
+    const double exposures[2] = {strobe ? 1000 : 100, strobe ? 4000 : 400};
+    fc_seq_config c;
+    base_config(&c, &r, &rec, pos, n, exposures, 2);
+    c.gpio = gpio;
+    c.trigger = strobe ? FC_TRIGGER_PULSE_WIDTH : FC_TRIGGER_EXTERNAL;
+    c.frame_timeout_ms = 1000;
+    fc_sequencer *s = NULL;
+    EXPECT_OK(fc_seq_create(&c, &s, err, sizeof err));
+    if (!s || !gpio) {
+        fprintf(stderr, "%s\n", err);
+        fc_gpio_close(gpio);
+        rig_close(&r);
+        return;
+    }
+    rec.seq = s;
+    const uint64_t controller_pulses = fcsim_trigger_count(r.sim);
+    EXPECT_OK(fc_camera_sim_drop_pulses(r.camera, 1));
+    const fc_result rc = fc_seq_run(s);
+    EXPECT_OK(rc);
+    if (rc != FC_OK) {
+        fprintf(stderr, "run: %s\n", fc_seq_last_error(s));
+    }
+    EXPECT_EQ(fcsim_trigger_count(r.sim), controller_pulses); /* the host fired every pulse */
+    fc_seq_progress p;
+    fc_seq_get_progress(s, &p);
+    EXPECT_EQ(p.written, n);
+    EXPECT_EQ(p.retries, 2);
+    EXPECT_EQ(rec.count, n);
+    for (size_t i = 0; i < n; i++) {
+        EXPECT_EQ(rec.writes[i], 1);
+        EXPECT_EQ(rec.order[i], i);
+        EXPECT_EQ(rec.attempts[i], i == 0 || i == 3 ? 2u : 1u);
+    }
+    EXPECT(rec.max_head_err_mm < 1e-9);
+    EXPECT(rec.min_gap_us >= exposures[0]); /* pulse 1 began after pulse 0 had ended */
+    char w[FC_SEQ_MSG_MAX];
+    int lost = 0, stray = 0;
+    while (fc_seq_next_warning(s, w, sizeof w)) {
+        fprintf(stderr, "warning: %s\n", w);
+        lost += strstr(w, "(0, 0) pass 0: frame 0 of the bracket did not arrive") != NULL;
+        stray += strstr(w, strobe ? "(2, 1) pass 0: a strobe edge" : "(2, 1) pass 0: frame 6 is -") != NULL;
+    }
+    EXPECT_EQ(lost, 1);
+    EXPECT_EQ(stray, 1);
+    const double mean = rec.sum / (double)rec.pixels, var = rec.sum2 / (double)rec.pixels - mean * mean;
+    fprintf(stderr, "GPIO trigger (%s): normalised residuals over %zu pixels: mean %+.4f, variance %.4f\n",
+            strobe ? "strobe edges" : "host pulse times", rec.pixels, mean, var);
+    EXPECT(fabs(mean) < 0.05);
+    EXPECT(fabs(var - 1.0) < 0.1);
+    fc_seq_destroy(s);
+    fc_gpio_close(gpio);
+    rig_close(&r);
+}
+
+/* A GPIO handle without a trigger line is refused, naming the role. */
+static void test_gpio_without_trigger_line(void)
+{
+    rig r;
+    if (!rig_open_on(&r, 0, "SIMCAM_TRIGGER", 1.0)) {
+        return;
+    }
+    fc_gpio_config gc = {0};
+    gc.lines[FC_GPIO_STROBE] = (fc_gpio_line_config){.chip = "gpiochip0", .line = "CAM_STROBE"};
+    fc_gpio *gpio = NULL;
+    EXPECT_OK(fc_gpio_open(&gc, &gpio, NULL, 0));
+    record rec;
+    record_init(&rec, &r);
+    fc_seq_position pos[MAXPOS];
+    const size_t n = grid(pos, 2, 2, 1);
+    const double exposures[1] = {100};
+    fc_seq_config c;
+    base_config(&c, &r, &rec, pos, n, exposures, 1);
+    c.gpio = gpio;
+    fc_sequencer *s = NULL;
+    EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
+    if (s) {
+        EXPECT_EQ(fc_seq_run(s), FC_ERR_INVALID_ARGUMENT);
+        EXPECT(strstr(fc_seq_last_error(s), "no trigger line (TRIGGER role)") != NULL);
+        EXPECT_EQ(rec.count, 0);
+    }
+    fc_seq_destroy(s);
+    fc_gpio_close(gpio);
+    rig_close(&r);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc > 1 && strcmp(argv[1], "gpio") == 0) { /* under sim/umockdev/run_gpio.py */
+        test_gpio_trigger(0);
+        test_gpio_trigger(1);
+        test_gpio_without_trigger_line();
+        TEST_DONE();
+    }
     test_scan_through_the_chain();
     test_abort_pause_resume();
     test_deferred_match_moves_back();

@@ -4,7 +4,8 @@
  * buffer (the bounded queue: `buffers` deep) and is rendered there at once, or — every buffer claimed, ready or held
  * by the caller — is dropped and reported on the next frame. The frame then waits for dequeue; one delivered more
  * than late_us after its exposure ended is late. Free-run mode renders on demand at dequeue (the sensor's own
- * timing has no event to follow).
+ * timing has no event to follow). With a trigger input GPIO line the render thread reads its edges instead of the
+ * controller's trigger log (gpio_pulses).
  * SPDX-License-Identifier: MIT */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -21,6 +22,7 @@
 #include "fcsim/sim.h"
 #include "filtercam/camera_sim.h"
 #include "filtercam/gantry.h"
+#include "filtercam/gpio.h"
 #include "filtercam/transport.h"
 #include "filtercam/transport_sim.h"
 
@@ -44,6 +46,11 @@ typedef struct sim_cam {
     fc_camera_format fmt;
     struct fcsim *sim;        /* the controller it follows (not owned); NULL: none */
     struct fc_gantry *gantry; /* for mapping trigger times to host time; NULL: none */
+    fc_gpio *gpio;            /* the trigger input line (its STROBE role: an input with edges); NULL: none */
+    uint64_t gpio_pulses;     /* pulses seen on it since open */
+    int gpio_high;            /* a rising edge was read, its falling edge not yet */
+    int64_t gpio_rise_ns;     /* that rising edge */
+    double gpio_rise_head[4]; /* the head then */
     sim_slot *slots;
     uint32_t nslots;
     fc_trigger_mode trigger;
@@ -168,6 +175,20 @@ static fc_result sim_option(fc_camera *cam, const char *key, const char *value, 
         m->seed = v;
         return FC_OK;
     }
+    struct {
+        const char *key;
+        char *field;
+    } strings[] = {{"gpio_chip", c->gpio_chip}, {"gpio_line", c->gpio_line}};
+    for (size_t i = 0; i < sizeof strings / sizeof strings[0]; i++) {
+        if (strcmp(key, strings[i].key) == 0) {
+            if (!value[0] || strlen(value) >= sizeof c->gpio_chip) {
+                return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "option %s=%s: give 1 .. %zu characters", key,
+                                      value, sizeof c->gpio_chip - 1);
+            }
+            snprintf(strings[i].field, sizeof c->gpio_chip, "%s", value);
+            return FC_OK;
+        }
+    }
     if (strcmp(key, "output") == 0) {
         if (strcmp(value, "raw") == 0) {
             c->output_irradiance = 0;
@@ -221,6 +242,7 @@ static void sim_destroy(fc_camera *cam)
     }
     stop_render_thread(s);
     free_slots(s);
+    fc_gpio_close(s->gpio);
     fc_sensor_destroy(s->sensor);
     pthread_cond_destroy(&s->changed);
     pthread_mutex_destroy(&s->render_mu);
@@ -270,10 +292,10 @@ static fc_result check_range(fc_camera *cam, double exposure_us, double gain)
 
 static fc_result check_trigger(fc_camera *cam, fc_trigger_mode mode)
 {
-    if (mode != FC_TRIGGER_FREE_RUN && !impl(cam)->sim) {
+    if (mode != FC_TRIGGER_FREE_RUN && !impl(cam)->sim && !impl(cam)->gpio) {
         return fc_camera_fail(cam, FC_ERR_UNSUPPORTED,
-                              "%s trigger mode needs a simulated controller: attach a gantry "
-                              "opened on the 'sim' transport first",
+                              "%s trigger mode needs a simulated controller (attach a gantry "
+                              "opened on the 'sim' transport first) or a trigger input line (gpio_line)",
                               fc_trigger_mode_name(mode));
     }
     return FC_OK;
@@ -507,7 +529,7 @@ static void current_head(sim_cam *s, double head_mm[4])
  * the render thread, and by dequeue and release first, so that a pulse meets the queue as it was when it ended. */
 static void claim_pulses(sim_cam *s)
 {
-    if (!s->sim || s->trigger == FC_TRIGGER_FREE_RUN) {
+    if (!s->sim || s->gpio || s->trigger == FC_TRIGGER_FREE_RUN) {
         return;
     }
     const uint64_t fired = fcsim_trigger_count(s->sim);
@@ -550,11 +572,80 @@ static void claim_pulses(sim_cam *s)
 
 /* The controller's trigger log has no notification: the render thread looks again this often. */
 #define POLL_NS 500000
-
 static struct timespec mono_after(int64_t ns)
 {
     const int64_t t = mono_ns() + ns;
     return (struct timespec){.tv_sec = t / 1000000000, .tv_nsec = t % 1000000000};
+}
+
+/* The longest wait for a trigger input edge: how soon the render thread sees that it must stop. */
+#define GPIO_POLL_MS 20
+
+/* Under s->lock: edges read from the trigger input line. A rising edge notes the head; the falling edge after it
+ * ends the pulse, which claims a buffer (or is dropped) as a controller's pulse does in claim_pulses. */
+static void gpio_pulses(sim_cam *s, const fc_gpio_edge *e, size_t n)
+{
+    for (size_t k = 0; k < n; k++) {
+        if (e[k].rising) {
+            s->gpio_high = 1;
+            s->gpio_rise_ns = (int64_t)e[k].timestamp_ns;
+            current_head(s, s->gpio_rise_head);
+            continue;
+        }
+        if (!s->gpio_high) {
+            continue; /* the end of a pulse that began before the camera looked */
+        }
+        s->gpio_high = 0;
+        const uint64_t pulse = s->gpio_pulses++;
+        if (s->trigger == FC_TRIGGER_FREE_RUN) {
+            continue;
+        }
+        if (s->drop_injected > 0) { /* an injected fault: this pulse finds no buffer */
+            s->drop_injected--;
+            s->dropped_pending++;
+            continue;
+        }
+        const double width_us = (double)((int64_t)e[k].timestamp_ns - s->gpio_rise_ns) * 1e-3;
+        const int i = claim(s, s->gpio_rise_head, s->trigger == FC_TRIGGER_PULSE_WIDTH ? width_us : s->exposure_us);
+        if (i < 0) {
+            continue;
+        }
+        fc_camera_frame_info *info = &s->slots[i].info;
+        info->trigger_index = (int64_t)pulse;
+        info->timestamp_ns = s->gpio_rise_ns;
+        if (s->gantry) {
+            info->controller_time_valid =
+                fc_camera_host_to_controller(s->gantry, info->timestamp_ns, &info->controller_us,
+                                             &info->controller_bound_us) == 0;
+        }
+        pthread_cond_broadcast(&s->changed);
+    }
+}
+
+/* Under s->lock (released while waiting): the render thread's wait for the next trigger pulse. */
+static void wait_for_pulses(sim_cam *s)
+{
+    if (!s->gpio) {
+        const struct timespec until = mono_after(POLL_NS);
+        pthread_cond_timedwait(&s->changed, &s->lock, &until);
+        return;
+    }
+    pthread_mutex_unlock(&s->lock);
+    fc_gpio_edge e[16];
+    size_t n = 0;
+    const fc_result rc = fc_gpio_read_edges(s->gpio, GPIO_POLL_MS, e, 16, &n);
+    pthread_mutex_lock(&s->lock);
+    if (rc == FC_OK) {
+        gpio_pulses(s, e, n);
+        return;
+    }
+    if (s->render_rc == FC_OK) {
+        s->render_rc = rc;
+        snprintf(s->render_err, sizeof s->render_err, "reading the trigger input line %s: %s", s->cfg.gpio_line,
+                 fc_result_message(rc));
+    }
+    const struct timespec until = mono_after(POLL_NS);
+    pthread_cond_timedwait(&s->changed, &s->lock, &until);
 }
 
 static void *render_main(void *arg)
@@ -565,8 +656,7 @@ static void *render_main(void *arg)
         claim_pulses(s);
         const int i = slot_in(s, SLOT_CLAIMED);
         if (i < 0) {
-            const struct timespec until = mono_after(POLL_NS);
-            pthread_cond_timedwait(&s->changed, &s->lock, &until);
+            wait_for_pulses(s);
             continue;
         }
         pthread_mutex_unlock(&s->lock);
@@ -619,8 +709,14 @@ static fc_result sim_start(fc_camera *cam)
         }
     }
     s->render_stop = 0;
+    s->gpio_high = 0;
     pthread_mutex_unlock(&s->lock);
-    if (s->sim) {
+    fc_gpio_edge stale[16];
+    size_t n = 0;
+    while (s->gpio && fc_gpio_read_edges(s->gpio, 0, stale, 16, &n) == FC_OK && n > 0) {
+        /* pulses from before the start are not frames */
+    }
+    if (s->sim || s->gpio) {
         if (pthread_create(&s->render_thread, NULL, render_main, s) != 0) {
             return fc_camera_fail(cam, FC_ERR_NO_MEMORY, "cannot start the render thread");
         }
@@ -871,10 +967,17 @@ static fc_result open_sim(fc_camera *cam, struct fcsim *sim, const fc_sim_camera
                               "scene: filter_h_mm, d_mm and irradiance_scale must be "
                               "positive");
     }
-    char err[160] = "";
+    char err[FC_CAMERA_ERR_MAX] = "";
     fc_result rc = fc_sensor_create(&cfg->sensor, &s->sensor, err, sizeof err);
     if (rc != FC_OK) {
         return fc_camera_fail(cam, rc, "%s", err[0] ? err : fc_result_message(rc));
+    }
+    if (cfg->gpio_line[0]) { /* the trigger input: an input line with edges, fc_gpio's STROBE role */
+        fc_gpio_config gc = {.consumer = "filtercam-sim-camera"};
+        gc.lines[FC_GPIO_STROBE] = (fc_gpio_line_config){.chip = cfg->gpio_chip, .line = cfg->gpio_line};
+        if ((rc = fc_gpio_open(&gc, &s->gpio, err, sizeof err)) != FC_OK) {
+            return fc_camera_fail(cam, rc, "trigger input line: %s", err);
+        }
     }
     const int bits = cfg->sensor.adc_bits;
     const uint32_t fourcc = cfg->output_irradiance ? v4l2_fourcc('F', 'C', 'F', '1')
