@@ -4,6 +4,7 @@
 // warnings are polled (filtercam.scan.sequencer drives it).
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
@@ -28,6 +29,7 @@ namespace
 {
 
 using PositionTuple = std::tuple<int32_t, int32_t, uint32_t, double, double>; // m, n, pass, x_mm, y_mm
+using LineSpec = std::tuple<std::string, std::string, bool>;                  // chip, line name, active low
 
 // A numpy copy of an h × w image the core owns only for the duration of a callback.
 template <typename T> nb::ndarray<nb::numpy, T, nb::ndim<2>> image_copy(const T *src, uint32_t w, uint32_t h)
@@ -49,10 +51,11 @@ nb::dict result_dict(const fc_seq_result &r, bool raw)
     d["pass"] = r.position->pass;
     d["irradiance"] = image_copy(r.irradiance, r.width, r.height);
     d["variance"] = image_copy(r.variance, r.width, r.height);
-    nb::list exposures, triggers, sequence, frames;
+    nb::list exposures, triggers, host_triggers, sequence, frames;
     for (uint32_t k = 0; k < r.frames; k++) {
         exposures.append(r.exposure_us[k]);
         triggers.append(r.trigger_device_us[k]);
+        host_triggers.append(r.trigger_host_ns[k]);
         sequence.append(r.sequence[k]);
         if (raw) {
             frames.append(image_copy(r.raw[k], r.width, r.height));
@@ -60,6 +63,7 @@ nb::dict result_dict(const fc_seq_result &r, bool raw)
     }
     d["exposures_us"] = exposures;
     d["trigger_device_us"] = triggers;
+    d["trigger_host_ns"] = host_triggers;
     d["sequence"] = sequence;
     d["raw"] = raw ? nb::object(frames) : nb::none();
     d["head_mm"] = nb::make_tuple(r.head_mm[0], r.head_mm[1]);
@@ -74,6 +78,25 @@ nb::dict result_dict(const fc_seq_result &r, bool raw)
     return d;
 }
 
+// The host's trigger (and optional strobe) line opened as fc_gpio; raises the error naming the role, chip and line.
+fc_gpio *open_trigger_lines(const LineSpec &trigger, const std::optional<LineSpec> &strobe)
+{
+    fc_gpio_config gc{};
+    gc.lines[FC_GPIO_TRIGGER] = {std::get<0>(trigger).c_str(), std::get<1>(trigger).c_str(), std::get<2>(trigger)};
+    if (strobe) {
+        gc.lines[FC_GPIO_STROBE] = {std::get<0>(*strobe).c_str(), std::get<1>(*strobe).c_str(), std::get<2>(*strobe)};
+    }
+    char err[FC_SEQ_MSG_MAX] = "";
+    fc_gpio *g = nullptr;
+    const fc_result rc = fc_gpio_open(&gc, &g, err, sizeof err);
+    if (rc != FC_OK) {
+        nb::dict info;
+        info["message"] = std::string(err);
+        fc_bind::raise_result(rc, info);
+    }
+    return g;
+}
+
 class SequencerHandle
 {
   public:
@@ -81,7 +104,8 @@ class SequencerHandle
                     const std::vector<double> &exposures_us, nb::object write, nb::object change_pass,
                     nb::object measured, bool raw, int32_t slide_output, double approach_mm, const std::string &trigger,
                     uint32_t readout_us, uint32_t retries, uint32_t queue_depth, int32_t frame_timeout_ms,
-                    double match_tolerance_us)
+                    double match_tolerance_us, const std::optional<LineSpec> &gpio_trigger,
+                    const std::optional<LineSpec> &gpio_strobe)
         : calibration_(calibration), write_(write), change_pass_(change_pass), measured_(measured), raw_(raw)
     {
         fc_seq_config c;
@@ -118,8 +142,12 @@ class SequencerHandle
         c.frame_timeout_ms = frame_timeout_ms;
         c.match_tolerance_us = match_tolerance_us;
         char err[FC_SEQ_MSG_MAX] = "";
+        if (gpio_trigger) { // the host fires the brackets on its GPIO trigger line
+            c.gpio = gpio_ = open_trigger_lines(*gpio_trigger, gpio_strobe);
+        }
         const fc_result rc = fc_seq_create(&c, &seq_, err, sizeof err);
         if (rc != FC_OK) {
+            fc_gpio_close(gpio_);
             nb::dict info;
             info["message"] = std::string(err);
             fc_bind::raise_result(rc, info);
@@ -129,6 +157,7 @@ class SequencerHandle
     ~SequencerHandle()
     {
         fc_seq_destroy(seq_);
+        fc_gpio_close(gpio_);
     }
     SequencerHandle(const SequencerHandle &) = delete;
     SequencerHandle &operator=(const SequencerHandle &) = delete;
@@ -246,6 +275,7 @@ class SequencerHandle
     }
 
     fc_sequencer *seq_ = nullptr;
+    fc_gpio *gpio_ = nullptr;
     nb::object calibration_, write_, change_pass_, measured_;
     bool raw_;
     std::optional<nb::python_error> callback_error_;
@@ -257,14 +287,16 @@ void bind_sequencer(nb::module_ &m)
 {
     nb::class_<SequencerHandle>(m, "SequencerHandle",
                                 "The C sequencer core over an open gantry and camera (use filtercam.scan.sequencer).")
-        .def(nb::init<uintptr_t, uintptr_t, nb::object, const std::vector<PositionTuple> &, const std::vector<double> &,
-                      nb::object, nb::object, nb::object, bool, int32_t, double, const std::string &, uint32_t,
-                      uint32_t, uint32_t, int32_t, double>(),
-             nb::arg("gantry_address"), nb::arg("camera_address"), nb::arg("calibration"), nb::arg("positions"),
-             nb::arg("exposures_us"), nb::arg("write"), nb::arg("change_pass").none(), nb::arg("measured").none(),
-             nb::arg("raw") = false, nb::arg("slide_output") = -1, nb::arg("approach_mm") = 0.5,
-             nb::arg("trigger") = "pulse-width", nb::arg("readout_us") = 1000, nb::arg("retries") = 3,
-             nb::arg("queue_depth") = 2, nb::arg("frame_timeout_ms") = 5000, nb::arg("match_tolerance_us") = 1000.0)
+        .def(
+            nb::init<uintptr_t, uintptr_t, nb::object, const std::vector<PositionTuple> &, const std::vector<double> &,
+                     nb::object, nb::object, nb::object, bool, int32_t, double, const std::string &, uint32_t, uint32_t,
+                     uint32_t, int32_t, double, const std::optional<LineSpec> &, const std::optional<LineSpec> &>(),
+            nb::arg("gantry_address"), nb::arg("camera_address"), nb::arg("calibration"), nb::arg("positions"),
+            nb::arg("exposures_us"), nb::arg("write"), nb::arg("change_pass").none(), nb::arg("measured").none(),
+            nb::arg("raw") = false, nb::arg("slide_output") = -1, nb::arg("approach_mm") = 0.5,
+            nb::arg("trigger") = "pulse-width", nb::arg("readout_us") = 1000, nb::arg("retries") = 3,
+            nb::arg("queue_depth") = 2, nb::arg("frame_timeout_ms") = 5000, nb::arg("match_tolerance_us") = 1000.0,
+            nb::arg("gpio_trigger") = nb::none(), nb::arg("gpio_strobe") = nb::none())
         .def("run", &SequencerHandle::run,
              "Measure every position (GIL released): True when all are written, False when aborted.")
         .def("pause", &SequencerHandle::pause)
@@ -272,4 +304,11 @@ void bind_sequencer(nb::module_ &m)
         .def("abort", &SequencerHandle::abort, "Stop after the current position (its write included).")
         .def("progress", &SequencerHandle::progress)
         .def("warnings", &SequencerHandle::warnings, "Take the queued warnings.");
+    m.def(
+        "check_trigger_lines",
+        [](const LineSpec &trigger, const std::optional<LineSpec> &strobe) {
+            fc_gpio_close(open_trigger_lines(trigger, strobe));
+        },
+        nb::arg("trigger"), nb::arg("strobe").none(),
+        "Open and release the host's GPIO trigger (and strobe) line: raises the error naming a missing or busy one.");
 }

@@ -15,6 +15,15 @@
   camera_trigger      how a real camera follows the controller's trigger: "external" (each edge starts an exposure
               of the set length), "pulse-width" (the pulse is the exposure) or "free-run" (the camera is not told:
               a sensor hard-wired to the trigger line, a v4l2loopback fed per pulse)
+  trigger     who fires the exposure brackets: "controller" (its trigger output, after each settled move) or
+              "gpio" (the host, on the GPIO line gpio_trigger, after each settled move)
+  gpio_trigger  {chip = "gpiochip0", line = "CAM_TRIGGER", active_low = false}: the host's trigger output line
+              (filtercam/gpio.h TRIGGER role; chip a path, gpiochipN name or label, line its name); required with
+              trigger = "gpio"
+  gpio_strobe the camera's strobe input line, same form (optional): frames are then matched to its edges' kernel
+              timestamps instead of the host's own pulse times
+  sim_trigger_input  the line the simulated camera follows with trigger = "gpio" (same form; a test jig's line
+              wired to gpio_trigger, sim/umockdev/run_gpio.py)
   calibration ["dark"] steps before the scan (none with the simulated camera, whose sensor is ideal)
   head_calibration  a geometry calibration file (`filtercam calibrate geometry`): moves corrected for the measured
               gantry, referenced by id in the manifest, its d, pitch and filter offset used by `reconstruct`; or a
@@ -51,9 +60,30 @@ SPLITS = ("offset", "posneg")
 PASS_CHANGES = ("slide", "prompt")
 CALIBRATIONS = ("dark",)
 CAMERA_TRIGGERS = ("external", "pulse-width", "free-run")
+TRIGGER_SOURCES = ("controller", "gpio")
 _SCAN_KEYS = {"grid", "order", "approach_mm", "split", "pass_change", "slide_output", "controller", "camera",
               "calibration", "output", "origin_mm", "travel_mm", "raw_frames", "seed", "full_well_e", "read_noise_e",
-              "head_calibration", "camera_calibration", "camera_trigger"}
+              "head_calibration", "camera_calibration", "camera_trigger", "trigger", "gpio_trigger", "gpio_strobe",
+              "sim_trigger_input"}
+_LINE_KEYS = {"chip", "line", "active_low"}
+
+
+@dataclass(frozen=True)
+class GpioLine:
+    """A GPIO line by chip (path, gpiochipN name or label) and line name (filtercam/gpio.h)."""
+
+    chip: str
+    line: str
+    active_low: bool = False
+
+    def spec(self) -> tuple[str, str, bool]:
+        return self.chip, self.line, self.active_low
+
+    def describe(self) -> str:
+        return f"{self.line} on {self.chip}" + (" (active low)" if self.active_low else "")
+
+    def record(self) -> dict[str, Any]:
+        return {"chip": self.chip, "line": self.line, "active_low": self.active_low}
 
 
 @dataclass(frozen=True)
@@ -77,6 +107,19 @@ class ScanSpec:
     head_calibration: str = ""
     camera_calibration: str = ""
     camera_trigger: str = "external"
+    trigger: str = "controller"
+    gpio_trigger: GpioLine | None = None
+    gpio_strobe: GpioLine | None = None
+    sim_trigger_input: GpioLine | None = None
+
+    def trigger_record(self) -> dict[str, Any]:
+        """Where the brackets' trigger pulses come from (the manifest's camera.trigger_source)."""
+        if self.trigger == "controller":
+            return {"kind": "controller"}
+        assert self.gpio_trigger is not None
+        return {"kind": "gpio", "line": self.gpio_trigger.record(),
+                "strobe": self.gpio_strobe.record() if self.gpio_strobe else None,
+                "matched_by": "strobe edges" if self.gpio_strobe else "host pulse times"}
 
 
 @dataclass(frozen=True)
@@ -198,6 +241,30 @@ def _table(doc: dict[str, Any]) -> ScanSpec:
             raise InputError(f"plan: scan.{key} must be [x, y] in mm, got {v!r}")
         return float(v[0]), float(v[1])
 
+    def line(key: str) -> GpioLine | None:
+        v = t.get(key)
+        if v is None:
+            return None
+        if not isinstance(v, dict) or set(v) - _LINE_KEYS or not {"chip", "line"} <= set(v):
+            raise InputError(f"plan: scan.{key} must be a table {{chip = \"gpiochip0\", line = \"NAME\"}} "
+                             f"(optional active_low = true), got {v!r}")
+        chip, name, low = v["chip"], v["line"], v.get("active_low", False)
+        if not (isinstance(chip, str) and chip and isinstance(name, str) and name and isinstance(low, bool)):
+            raise InputError(f"plan: scan.{key}: chip and line must be non-empty strings (the chip's path, "
+                             f"gpiochipN name or label; the line's name, as gpioinfo shows it), active_low true or "
+                             f"false, got {v!r}")
+        return GpioLine(chip, name, low)
+
+    trigger = choice("trigger", TRIGGER_SOURCES, d.trigger)
+    lines = {k: line(k) for k in ("gpio_trigger", "gpio_strobe", "sim_trigger_input")}
+    if trigger == "gpio" and lines["gpio_trigger"] is None:
+        raise InputError("plan: scan.trigger = 'gpio' needs scan.gpio_trigger = {chip = \"…\", line = \"…\"}: the "
+                         "host's trigger output line")
+    if trigger == "controller":
+        given = [k for k, v in lines.items() if v is not None]
+        if given:
+            raise InputError(f"plan: scan.{given[0]} is for the host GPIO trigger; set scan.trigger = 'gpio' "
+                             "or remove the key")
     origin, travel = pair("origin_mm", d.origin_mm), pair("travel_mm", d.travel_mm)
     cal = t.get("calibration", list(d.calibration))
     if not isinstance(cal, list) or any(c not in CALIBRATIONS for c in cal):
@@ -221,7 +288,9 @@ def _table(doc: dict[str, Any]) -> ScanSpec:
         read_noise_e=number("read_noise_e", d.read_noise_e, 0.0, 1e6),
         head_calibration=string("head_calibration", d.head_calibration) if "head_calibration" in t else "",
         camera_calibration=string("camera_calibration", "") if "camera_calibration" in t else "",
-        camera_trigger=choice("camera_trigger", CAMERA_TRIGGERS, d.camera_trigger))
+        camera_trigger=choice("camera_trigger", CAMERA_TRIGGERS, d.camera_trigger), trigger=trigger,
+        gpio_trigger=lines["gpio_trigger"], gpio_strobe=lines["gpio_strobe"],
+        sim_trigger_input=lines["sim_trigger_input"])
 
 
 def parse(text: str, origin: str = "plan") -> ScanPlan:
@@ -241,6 +310,12 @@ def parse(text: str, origin: str = "plan") -> ScanPlan:
         if scan.camera_calibration:
             raise InputError("plan: scan.camera_calibration is for a real camera; the simulated camera is "
                              "calibrated by its own sensor model — remove the key")
+        if scan.trigger == "gpio" and scan.sim_trigger_input is None:
+            raise InputError("plan: with scan.trigger = 'gpio' the simulated camera needs scan.sim_trigger_input = "
+                             "{chip = \"…\", line = \"…\"}: the line wired to scan.gpio_trigger that it follows")
+    elif scan.sim_trigger_input is not None:
+        raise InputError("plan: scan.sim_trigger_input is the simulated camera's input; a real camera is wired to "
+                         "scan.gpio_trigger — remove the key")
     elif not scan.camera.startswith(("v4l2:", "libcamera:")):
         raise InputError(f"plan: scan.camera must be 'sim:' or a 'v4l2:…' / 'libcamera:…' URI, got {scan.camera!r}")
     elif not scan.camera_calibration:
@@ -312,6 +387,14 @@ def check_lines(sp: ScanPlan, folder: str | None = None) -> list[str]:
     minimum = physical_minimum_s(sp, visits)
     change = (f"filter slide on aux output {sc.slide_output}" if sc.pass_change == "slide"
               else "operator prompt (the scan waits)")
+    if sc.gpio_trigger is None:
+        trigger = "the controller's trigger output, fired after each settled move; frames matched by controller time"
+    else:
+        trigger = (f"host GPIO line {sc.gpio_trigger.describe()}, pulsed after each settled move; frames matched by "
+                   + (f"the strobe edges of {sc.gpio_strobe.describe()}" if sc.gpio_strobe
+                      else "the host's pulse times")
+                   + (f"; the simulated camera follows {sc.sim_trigger_input.describe()}"
+                      if sc.sim_trigger_input else ""))
     return [
         f"grid          {nx} x {ny} positions, h = {sp.plan.filter.spacing_mm:g} mm, {sc.order} rows along x, "
         f"each move ends approaching from -x/-y over {sc.approach_mm:g} mm",
@@ -321,6 +404,7 @@ def check_lines(sp: ScanPlan, folder: str | None = None) -> list[str]:
         f" x {e.frames} frame(s), readout {e.readout_us:g} us",
         f"devices       controller {sc.controller}, camera {sc.camera}, "
         f"calibration {', '.join(sc.calibration) or 'none'}",
+        f"trigger       {trigger}",
         f"output        {folder or sc.output}: {len(visits)} OpenEXR files (E + variance, float, at most "
         f"{len(visits) * per_file / 1e6:.2f} MB before compression)"
         + (f" + raw frames {raw / 1e6:.2f} MB" if sc.raw_frames else ""),

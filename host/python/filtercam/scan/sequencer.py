@@ -3,13 +3,13 @@
 
 The thin driver of the C sequencer core (filtercam/sequencer.h, bound as _core.SequencerHandle): per position it
 moves (every axis approaching from below over scan.approach_mm), settles, fires the exposure bracket through the
-controller's trigger, captures through the camera API, matches every frame to its trigger pulse (controller time
-and sequence; a mismatch or a missing frame is fired again, never accepted), merges the bracket (HDR, with the
-camera's calibration) and hands it to this module's writer on its worker thread, which writes the OpenEXR file
-(atomically) and journals it (fsynced) while the next move runs. abort() (or Ctrl-C in the CLI) stops after the
-current position with a consistent data set; pause()/unpause() hold between positions. `resume=True` continues a
-data set: what the journal lists is kept, a file written but not yet journaled when the host died is validated and
-adopted; nothing is measured twice.
+controller's trigger (or, scan.trigger = "gpio", the host's GPIO trigger line), captures through the camera API,
+matches every frame to its trigger pulse (controller or host time, and sequence; a mismatch or a missing frame is
+fired again, never accepted), merges the bracket (HDR, with the camera's calibration) and hands it to this module's
+writer on its worker thread, which writes the OpenEXR file (atomically) and journals it (fsynced) while the next
+move runs. abort() (or Ctrl-C in the CLI) stops after the current position with a consistent data set;
+pause()/unpause() hold between positions. `resume=True` continues a data set: what the journal lists is kept, a file
+written but not yet journaled when the host died is validated and adopted; nothing is measured twice.
 """
 from __future__ import annotations
 
@@ -74,7 +74,8 @@ def new_manifest(sp: ScanPlan, cam: SimulatedCamera | None, identity: dict[str, 
     f = sp.plan.filter
     films = film_passes(f.basis)
     camera: dict[str, Any] = {"uri": sp.scan.camera, "exposures_us": list(sp.plan.exposure.times_us),
-                              "trigger": "external" if cam is not None else sp.scan.camera_trigger}
+                              "trigger": "external" if cam is not None else sp.scan.camera_trigger,
+                              "trigger_source": sp.scan.trigger_record()}
     if cam is not None:
         camera.update(sensor=cam.sensor_uri, gain_e_per_unit=cam.gain, full_well_e=cam.noise.full_well_e,
                       read_noise_e=cam.noise.read_noise_e)
@@ -187,9 +188,14 @@ class Sequencer:
         _prepare_folder(self.sp, self.folder, self.resume_run)
         sc = self.sp.scan
         cam = self.camera = SimulatedCamera(self.sp) if sc.camera == "sim:" else None
+        line = sc.sim_trigger_input  # the simulated camera follows this GPIO line instead of the controller
+        sim_uri = "" if cam is None else cam.sensor_uri + (f"&gpio_chip={line.chip}&gpio_line={line.line}"
+                                                           if line else "")
         with (Gantry.open(transport=sc.controller) as g,
-              Camera.open(cam.sensor_uri if cam is not None else sc.camera) as camera):
+              Camera.open(sim_uri or sc.camera) as camera):
             self.gantry = g
+            if sc.gpio_trigger is not None:  # a missing or busy line is refused before the data set is begun
+                _core().check_trigger_lines(sc.gpio_trigger.spec(), sc.gpio_strobe.spec() if sc.gpio_strobe else None)
             config = self._configure(g)
             # the simulated sensor's own calibration, or the real camera's file (its content id either way)
             calibration = (camera._h.sim_calibration() if cam is not None
@@ -299,7 +305,9 @@ class Sequencer:
             [float(round(t)) for t in sp.plan.exposure.times_us], store, film, measured, raw=sp.scan.raw_frames,
             slide_output=sp.scan.slide_output if sp.scan.pass_change == "slide" else -1,
             approach_mm=sp.scan.approach_mm, trigger="external" if cam is not None else sp.scan.camera_trigger,
-            readout_us=int(round(sp.plan.exposure.readout_us)), retries=TRIGGER_RETRIES)
+            readout_us=int(round(sp.plan.exposure.readout_us)), retries=TRIGGER_RETRIES,
+            gpio_trigger=sp.scan.gpio_trigger.spec() if sp.scan.gpio_trigger else None,
+            gpio_strobe=sp.scan.gpio_strobe.spec() if sp.scan.gpio_strobe else None)
         if self._abort.is_set():
             handle.abort()
         if not self._running.is_set():
@@ -364,6 +372,9 @@ class Sequencer:
         x = float(r["head_mm"][0]) - self.sp.scan.origin_mm[0]
         y = float(r["head_mm"][1]) - self.sp.scan.origin_mm[1]
         stamps = [int(s) for s in r["trigger_device_us"]]
+        host_stamps = [int(s) for s in r["trigger_host_ns"]] if self.sp.scan.trigger == "gpio" else []
+        offsets = ([(s - host_stamps[0]) // 1000 for s in host_stamps] if host_stamps
+                   else [s - stamps[0] for s in stamps])
         rel = dataset.position_file(pos.key)
         path = self.folder / rel
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -385,11 +396,11 @@ class Sequencer:
             *attrs,
             ("filtercam:pass_index", "int", self.sp.passes.index(pos.pass_name)),
             ("filtercam:head_mm", "doublevector", [x, y]),
-            ("filtercam:trigger_offsets_us", "int64vector", [s - stamps[0] for s in stamps]),
+            ("filtercam:trigger_offsets_us", "int64vector", offsets),
             ("filtercam:calibration", "string", self.calibration_id),
             ("filtercam:units", "string", "E: W/m^2 behind this film; var: (W/m^2)^2" if cam is not None
              else "E: e-/s of a unit-response pixel behind this film (the camera calibration's unit); var: its square"),
         ])
         journal.append("position", key=pos.key, **{"pass": pos.pass_name}, m=pos.m, n=pos.n, file=rel,
                        sha256=dataset.sha256_file(path), move_id=int(r["move_id"]), trigger_device_us=stamps,
-                       attempts=int(r["attempts"]), **raw)
+                       **({"trigger_host_ns": host_stamps} if host_stamps else {}), attempts=int(r["attempts"]), **raw)
