@@ -86,7 +86,7 @@ typedef struct fc_seq_result {
     uint64_t trigger_device_us[FC_HDR_MAX_FRAMES]; /**< rising edge of each frame's pulse, controller clock (0 with
                                                         the host GPIO trigger) */
     uint64_t trigger_host_ns[FC_HDR_MAX_FRAMES];   /**< host GPIO trigger: each pulse's rising edge, CLOCK_MONOTONIC
-                                                        ns (the strobe's edge, else when the host set the line);
+                                                        ns (the strobe's edge, else just before the host set the line);
                                                         0 with the controller's trigger */
     uint64_t sequence[FC_HDR_MAX_FRAMES];          /**< the camera's frame sequence numbers */
     double head_mm[2]; /**< position the controller reported at the end of the move (whole steps) */
