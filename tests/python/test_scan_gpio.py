@@ -39,6 +39,8 @@ def gpio_plan(*lines: str) -> str:
      "scan.gpio_trigger: chip and line must be non-empty strings"),
     ((TRIGGER, LINE, 'gpio_strobe = { chip = "x", line = "y", pull = "up" }', SIM_INPUT),
      "scan.gpio_strobe must be a table"),
+    ((TRIGGER, LINE, SIM_INPUT, 'camera = "v4l2:/dev/video9"', 'camera_calibration = "cal.exr"'),
+     "scan.sim_trigger_input is the simulated camera's input; a real camera is wired to scan.gpio_trigger"),
 ])
 def test_bad_trigger_keys_are_refused_naming_the_key(lines: tuple[str, ...], message: str) -> None:
     with pytest.raises(InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
