@@ -102,6 +102,8 @@ typedef struct record {
     uint64_t first_pulse_us[MAXPOS]; /* controller time of each written bracket's pulse 0 */
     int host_trigger;                /* the host GPIO trigger: pulses timed on CLOCK_MONOTONIC */
     double min_gap_us;               /* host trigger: the shortest time from a pulse's edge to the next's */
+    const double *requested_us;      /* host trigger: the bracket's exposures (pulse widths) */
+    double min_excess_us;            /* host trigger: the least a frame's exposure exceeds its pulse's width */
     fc_gpio *stray_gpio;             /* host trigger: its line pulsed once more after position stray_after */
     size_t stray_after;
 } record;
@@ -142,6 +144,10 @@ static fc_result writer(void *user, const fc_seq_result *res, char *err, size_t 
     for (int k = 0; k < 2; k++) {
         const double e = fabs(res->head_mm[k] - res->position->target_mm[k]);
         rec->max_head_err_mm = e > rec->max_head_err_mm ? e : rec->max_head_err_mm;
+    }
+    for (uint32_t k = 0; rec->host_trigger && k < res->frames; k++) {
+        const double excess_us = res->exposure_us[k] - rec->requested_us[k];
+        rec->min_excess_us = rec->count == 1 && k == 0 ? excess_us : fmin(rec->min_excess_us, excess_us);
     }
     for (uint32_t k = 1; k < res->frames; k++) {
         if (rec->host_trigger) {
@@ -699,6 +705,7 @@ static void test_gpio_trigger(int strobe)
     base_config(&c, &r, &rec, pos, n, exposures, 2);
     c.gpio = gpio;
     c.trigger = strobe ? FC_TRIGGER_PULSE_WIDTH : FC_TRIGGER_EXTERNAL;
+    rec.requested_us = exposures;
     c.frame_timeout_ms = 1000;
     fc_sequencer *s = NULL;
     EXPECT_OK(fc_seq_create(&c, &s, err, sizeof err));
@@ -729,6 +736,9 @@ static void test_gpio_trigger(int strobe)
     }
     EXPECT(rec.max_head_err_mm < 1e-9);
     EXPECT(rec.min_gap_us >= exposures[0]); /* pulse 1 began after pulse 0 had ended */
+    /* the camera saw each pulse at least as long as the host held the line (PULSE_WIDTH: its exposure) */
+    EXPECT(rec.min_excess_us >= 0);
+    fprintf(stderr, "least exposure beyond the pulse width: %.1f µs\n", rec.min_excess_us);
     char w[FC_SEQ_MSG_MAX];
     int lost = 0, stray = 0;
     while (fc_seq_next_warning(s, w, sizeof w)) {
