@@ -37,6 +37,7 @@ struct fc_sequencer {
     fc_seq_config cfg;
     fc_seq_position *positions;
     double exposures_us[FC_HDR_MAX_FRAMES];
+    int has_strobe; /* host GPIO trigger: the handle has a STROBE line, whose edges time the pulses */
     uint32_t width, height;
     size_t pixels;
     int equal_exposures; /* one burst per bracket */
@@ -45,7 +46,6 @@ struct fc_sequencer {
     int64_t commanded_um[2]; /* the last target sent per axis (the head's reported position is rounded to steps) */
     double exposure_set_us;  /* the camera's exposure now (EXTERNAL mode) */
     fc_gantry_stats link;    /* at the last position, for the retransmission warnings */
-    int has_strobe;          /* host GPIO trigger: the handle has a STROBE line, whose edges time the pulses */
 
     pthread_mutex_t mu;
     pthread_cond_t cv; /* slots, pause, abort, state */
@@ -611,64 +611,7 @@ static fc_result take_frame(fc_sequencer *s, seq_slot *slot, uint32_t k, char *w
     return rc;
 }
 
-/* EXTERNAL mode: the camera's exposure for the next pulse. Set only when it changes: a V4L2 camera discards the
- * frames in flight at a change (docs/camera.md). */
-static fc_result set_exposure(fc_sequencer *s, double exposure_us)
-{
-    const fc_seq_config *c = &s->cfg;
-    if (c->trigger != FC_TRIGGER_EXTERNAL || exposure_us == s->exposure_set_us) {
-        return FC_OK;
-    }
-    const fc_result rc = fc_camera_set_exposure(c->camera, exposure_us);
-    if (rc != FC_OK) {
-        return fc_fail(s->err, sizeof s->err, rc, "camera: %s", fc_camera_last_error(c->camera));
-    }
-    s->exposure_set_us = exposure_us;
-    return FC_OK;
-}
-
-/* A started move towards a position. */
-typedef struct seq_move {
-    uint16_t id;
-    int fires; /* the move to p, carrying the trigger */
-} seq_move;
-
-/* The move to p itself, firing the bracket's burst (the controller's trigger). */
-static fc_result final_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
-{
-    mv->fires = 1;
-    const fc_result rc = set_exposure(s, s->exposures_us[0]);
-    if (rc != FC_OK) {
-        return rc;
-    }
-    const uint16_t pulses = s->cfg.gpio ? 0 : s->equal_exposures ? (uint16_t)s->cfg.exposure_count : 1;
-    return move_start(s, p->target_mm, (uint32_t)llround(s->exposures_us[0]), pulses, &mv->id);
-}
-
-/* The first move towards p: to its approach point, or (none needed) to p itself, firing the bracket's burst (with
- * the host GPIO trigger the move to p fires nothing). */
-static fc_result first_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
-{
-    double pre[2];
-    if (approach_point(s, p, pre)) {
-        mv->fires = 0;
-        return move_start(s, pre, 0, 0, &mv->id);
-    }
-    return final_move(s, p, mv);
-}
-
-/* Take the frames of the slot's bracket not taken yet and match them to their pulses. FC_ERR_AGAIN: rejected. */
-static fc_result take_frames(fc_sequencer *s, seq_slot *slot, char *why, size_t len)
-{
-    for (uint32_t k = slot->taken; k < s->cfg.exposure_count; k++) {
-        const fc_result rc = take_frame(s, slot, k, why, len);
-        if (rc != FC_OK) {
-            return rc;
-        }
-        slot->taken = k + 1;
-    }
-    return FC_OK;
-}
+static fc_result set_exposure(fc_sequencer *s, double exposure_us);
 
 static int64_t mono_ns(void)
 {
@@ -735,6 +678,64 @@ static fc_result fire_gpio(fc_sequencer *s, seq_slot *slot, char *why, size_t le
             slot->edge_ns[k][1] = slot->edge_ns[k][0];
         }
         if ((rc = take_frame(s, slot, k, why, len)) != FC_OK) {
+            return rc;
+        }
+        slot->taken = k + 1;
+    }
+    return FC_OK;
+}
+
+/* EXTERNAL mode: the camera's exposure for the next pulse. Set only when it changes: a V4L2 camera discards the
+ * frames in flight at a change (docs/camera.md). */
+static fc_result set_exposure(fc_sequencer *s, double exposure_us)
+{
+    const fc_seq_config *c = &s->cfg;
+    if (c->trigger != FC_TRIGGER_EXTERNAL || exposure_us == s->exposure_set_us) {
+        return FC_OK;
+    }
+    const fc_result rc = fc_camera_set_exposure(c->camera, exposure_us);
+    if (rc != FC_OK) {
+        return fc_fail(s->err, sizeof s->err, rc, "camera: %s", fc_camera_last_error(c->camera));
+    }
+    s->exposure_set_us = exposure_us;
+    return FC_OK;
+}
+
+/* A started move towards a position. */
+typedef struct seq_move {
+    uint16_t id;
+    int fires; /* the move to p, carrying the trigger */
+} seq_move;
+
+/* The move to p itself, firing the bracket's burst. */
+static fc_result final_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
+{
+    mv->fires = 1;
+    const fc_result rc = set_exposure(s, s->exposures_us[0]);
+    if (rc != FC_OK) {
+        return rc;
+    }
+    const uint16_t pulses = s->cfg.gpio ? 0 : s->equal_exposures ? (uint16_t)s->cfg.exposure_count : 1;
+    return move_start(s, p->target_mm, (uint32_t)llround(s->exposures_us[0]), pulses, &mv->id);
+}
+
+/* The first move towards p: to its approach point, or (none needed) to p itself, firing the bracket's burst. */
+static fc_result first_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
+{
+    double pre[2];
+    if (approach_point(s, p, pre)) {
+        mv->fires = 0;
+        return move_start(s, pre, 0, 0, &mv->id);
+    }
+    return final_move(s, p, mv);
+}
+
+/* Take the frames of the slot's bracket not taken yet and match them to their pulses. FC_ERR_AGAIN: rejected. */
+static fc_result take_frames(fc_sequencer *s, seq_slot *slot, char *why, size_t len)
+{
+    for (uint32_t k = slot->taken; k < s->cfg.exposure_count; k++) {
+        const fc_result rc = take_frame(s, slot, k, why, len);
+        if (rc != FC_OK) {
             return rc;
         }
         slot->taken = k + 1;

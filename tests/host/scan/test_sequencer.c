@@ -99,13 +99,13 @@ typedef struct record {
     double sum, sum2;
     size_t pixels;
     double max_head_err_mm;
-    uint64_t first_pulse_us[MAXPOS]; /* controller time of each written bracket's pulse 0 */
-    int host_trigger;                /* the host GPIO trigger: pulses timed on CLOCK_MONOTONIC */
-    double min_gap_us;               /* host trigger: the shortest time from a pulse's edge to the next's */
-    const double *requested_us;      /* host trigger: the bracket's exposures (pulse widths) */
-    double min_excess_us;            /* host trigger: the least a frame's exposure exceeds its pulse's width */
-    fc_gpio *stray_gpio;             /* host trigger: its line pulsed once more after position stray_after */
+    int host_trigger;           /* the host GPIO trigger: pulses timed on CLOCK_MONOTONIC */
+    double min_gap_us;          /* host trigger: the shortest time from a pulse's edge to the next's */
+    const double *requested_us; /* host trigger: the bracket's exposures (pulse widths) */
+    double min_excess_us;       /* host trigger: the least a frame's exposure exceeds its pulse's width */
+    fc_gpio *stray_gpio;        /* host trigger: its line pulsed once more after position stray_after */
     size_t stray_after;
+    uint64_t first_pulse_us[MAXPOS]; /* controller time of each written bracket's pulse 0 */
 } record;
 
 /* The noise-free irradiance at a head position, in e⁻/s of a unit-response pixel (the merge's unit). */

@@ -3,13 +3,13 @@
 
 The thin driver of the C sequencer core (filtercam/sequencer.h, bound as _core.SequencerHandle): per position it
 moves (every axis approaching from below over scan.approach_mm), settles, fires the exposure bracket through the
-controller's trigger (or, scan.trigger = "gpio", the host's GPIO trigger line), captures through the camera API,
-matches every frame to its trigger pulse (controller or host time, and sequence; a mismatch or a missing frame is
-fired again, never accepted), merges the bracket (HDR, with the camera's calibration) and hands it to this module's
-writer on its worker thread, which writes the OpenEXR file (atomically) and journals it (fsynced) while the next
-move runs. abort() (or Ctrl-C in the CLI) stops after the current position with a consistent data set;
-pause()/unpause() hold between positions. `resume=True` continues a data set: what the journal lists is kept, a file
-written but not yet journaled when the host died is validated and adopted; nothing is measured twice.
+controller's trigger, captures through the camera API, matches every frame to its trigger pulse (controller time
+and sequence; a mismatch or a missing frame is fired again, never accepted), merges the bracket (HDR, with the
+camera's calibration) and hands it to this module's writer on its worker thread, which writes the OpenEXR file
+(atomically) and journals it (fsynced) while the next move runs. abort() (or Ctrl-C in the CLI) stops after the
+current position with a consistent data set; pause()/unpause() hold between positions. `resume=True` continues a
+data set: what the journal lists is kept, a file written but not yet journaled when the host died is validated and
+adopted; nothing is measured twice.
 """
 from __future__ import annotations
 
@@ -188,14 +188,11 @@ class Sequencer:
         _prepare_folder(self.sp, self.folder, self.resume_run)
         sc = self.sp.scan
         cam = self.camera = SimulatedCamera(self.sp) if sc.camera == "sim:" else None
-        line = sc.sim_trigger_input  # the simulated camera follows this GPIO line instead of the controller
-        sim_uri = "" if cam is None else cam.sensor_uri + (f"&gpio_chip={line.chip}&gpio_line={line.line}"
-                                                           if line else "")
+        if sc.gpio_trigger is not None:  # a missing or busy line is refused before the data set is begun
+            _core().check_trigger_lines(sc.gpio_trigger.spec(), sc.gpio_strobe.spec() if sc.gpio_strobe else None)
         with (Gantry.open(transport=sc.controller) as g,
-              Camera.open(sim_uri or sc.camera) as camera):
+              Camera.open(cam.sensor_uri if cam is not None else sc.camera) as camera):
             self.gantry = g
-            if sc.gpio_trigger is not None:  # a missing or busy line is refused before the data set is begun
-                _core().check_trigger_lines(sc.gpio_trigger.spec(), sc.gpio_strobe.spec() if sc.gpio_strobe else None)
             config = self._configure(g)
             # the simulated sensor's own calibration, or the real camera's file (its content id either way)
             calibration = (camera._h.sim_calibration() if cam is not None
@@ -303,11 +300,11 @@ class Sequencer:
         handle = self._handle = _core().SequencerHandle(
             g._h.address, camera._h.address, calibration, targets,
             [float(round(t)) for t in sp.plan.exposure.times_us], store, film, measured, raw=sp.scan.raw_frames,
+            gpio_trigger=sp.scan.gpio_trigger.spec() if sp.scan.gpio_trigger else None,
+            gpio_strobe=sp.scan.gpio_strobe.spec() if sp.scan.gpio_strobe else None,
             slide_output=sp.scan.slide_output if sp.scan.pass_change == "slide" else -1,
             approach_mm=sp.scan.approach_mm, trigger="external" if cam is not None else sp.scan.camera_trigger,
-            readout_us=int(round(sp.plan.exposure.readout_us)), retries=TRIGGER_RETRIES,
-            gpio_trigger=sp.scan.gpio_trigger.spec() if sp.scan.gpio_trigger else None,
-            gpio_strobe=sp.scan.gpio_strobe.spec() if sp.scan.gpio_strobe else None)
+            readout_us=int(round(sp.plan.exposure.readout_us)), retries=TRIGGER_RETRIES)
         if self._abort.is_set():
             handle.abort()
         if not self._running.is_set():

@@ -145,6 +145,9 @@ class SimulatedCamera:
         self.sensor_uri = (f"sim:?width={s.width_px}&height={s.height_px}&pitch_um={pitch_um:.17g}&qe=1"
                            f"&full_well={self.noise.full_well_e:.17g}&read_noise={self.noise.read_noise_e:.17g}"
                            f"&k={dn_per_e:.17g}&bits=16&prnu=0&dsnu=0&dark=0&hot=0&dead=0&seed={self.seed}")
+        line = sp.scan.sim_trigger_input  # with the host GPIO trigger: the line the camera follows (docs/camera.md)
+        if line is not None:
+            self.sensor_uri += f"&gpio_chip={line.chip}&gpio_line={line.line}"
         self.film = self.pass_names[0]  # the film in the head (the sequencer's film change sets it)
         self.render_s = 0.0  # time spent in the forward model (the demo reports it)
         self._cache: tuple[tuple[str, float, float], npt.NDArray[np.float64]] | None = None
