@@ -19,16 +19,16 @@ typedef struct recon_ctx {
     int64_t vs[4];
     fc_view4f_mut *out, *out_var;
     recon_axis ax, ay;
-    double *a2, *b2;   /* a_i², b_j² at the pixel centres */
-    float *ginv;       /* per worker: RECON_GINV_SLOTS sensor rows of 1/G0 = d²·(1 + a_i² + b_j²)², W each */
-    int32_t *ginv_row; /* per worker and slot: the sensor row it holds (−1: none) */
-    int inline_g;      /* approximate mode with box sensor basis: divide by G0 of the source pixel */
-    double *scratch;   /* per worker: the deconvolution's line, max(W, H) */
-    recon_src *srcs;   /* per worker: the source rows of one output row, max_srcs */
+    double *a2, *b2; /* a_i², b_j² at the pixel centres */
+    float *ginv;     /* 1/G0 = d²·(1 + a_i² + b_j²)² of every pixel, H × W */
+    int inline_g;    /* approximate mode with box sensor basis: divide by G0 of the source pixel */
+    double *scratch; /* per worker: the deconvolution's line, max(W, H) */
+    recon_src *srcs; /* per worker: the source rows of one output row, max_srcs */
     int32_t max_srcs;
     recon_sum_fn sum;         /* the inner sum for this CPU */
     int32_t *row_shift;       /* per output position Q: output row = t + row_shift[Q] (recon_row) */
     int32_t t_first, t_count; /* the range of t that covers every output row */
+    int32_t x_heads;          /* the most heads along x that one output position sums */
     const float *e;           /* deconvolution input (non-box sensor basis) */
     int64_t es[4];
     float *cbuf; /* deconvolution output: nx·ny·H·W */
@@ -46,13 +46,7 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
 /** Free what recon_ctx_init() allocated (safe on a zeroed or partly initialised context). */
 void recon_ctx_free(recon_ctx *x);
 
-/* Rows of 1/G0 each worker keeps (sensor row r in slot r mod this): more than one row block's source rows. */
-#define RECON_GINV_SLOTS 32
-
-/* Sensor rows per item of the parallel loop over rows (recon_row). */
-#define RECON_ROWS_PER_ITEM 2
-
-/** Items of the parallel loop over sensor rows: blocks of RECON_ROWS_PER_ITEM values of t. */
+/** Items of the parallel loop over sensor rows: blocks of consecutive values of t (recon_row). */
 int64_t recon_row_blocks(const recon_ctx *x);
 
 /** parallel_fn: block `index` of t: output row t + row_shift[Q] of every output image (P, Q), P in [p_begin, p_end). */

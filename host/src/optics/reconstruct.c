@@ -147,21 +147,10 @@ static void fill_nan(float *o, int64_t stride, int32_t jlo, int32_t jhi, int32_t
     }
 }
 
-/* 1/G0 = d²·(1 + a_i² + b_r²)² along sensor row r, from the worker's cache of recently used rows. */
-static const float *ginv_row(const recon_ctx *x, int32_t worker, int32_t r)
+/* 1/G0 = d²·(1 + a_i² + b_r²)² along sensor row r. */
+static const float *ginv_row(const recon_ctx *x, int32_t r)
 {
-    const int32_t W = x->g->width;
-    const size_t slot = (size_t)worker * RECON_GINV_SLOTS + (size_t)(r % RECON_GINV_SLOTS);
-    float *row = x->ginv + slot * (size_t)W;
-    if (x->ginv_row[slot] != r) {
-        const double d2 = x->g->d * x->g->d, b2 = x->b2[r];
-        for (int32_t i = 0; i < W; ++i) {
-            const double q = 1.0 + x->a2[i] + b2;
-            row[i] = (float)(d2 * q * q);
-        }
-        x->ginv_row[slot] = r;
-    }
-    return row;
+    return x->ginv + (size_t)r * (size_t)x->g->width;
 }
 
 /* Output row (pp, q, row): its source rows in plan order (x terms, y terms, y taps, x taps), then the sum. */
@@ -199,7 +188,7 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
                     const double k = mx->w * my->w * my->tap_w[iy] * mx->tap_w[ix];
                     src[n++] = (recon_src){.c = crow + off * x->cs[3],
                                            .v = vrow ? vrow + off * x->vs[3] : NULL,
-                                           .g = x->inline_g ? ginv_row(x, worker, r) + off : NULL,
+                                           .g = x->inline_g ? ginv_row(x, r) + off : NULL,
                                            .cstride = x->cs[3],
                                            .vstride = x->vs[3],
                                            .w = (float)k,
@@ -222,7 +211,7 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
                            .ov = ov,
                            .os = x->out->stride[3],
                            .ovs = ov ? x->out_var->stride[3] : 1,
-                           .f = exact ? ginv_row(x, worker, row) : NULL};
+                           .f = exact ? ginv_row(x, row) : NULL};
     fill_nan(o, dst.os, jlo, jhi, W);
     if (ov) {
         fill_nan(ov, dst.ovs, jlo, jhi, W);
@@ -230,21 +219,34 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
     x->sum(src, n, jlo, jhi, &dst);
 }
 
+/* Values of t per item of the parallel loop over rows. Each head image and output image is visited in runs of
+ * this many consecutive rows: memory streams well only in long runs (2-row runs cost about 1.5× at 64 images,
+ * docs/bases.md §5). The runs of a block must stay cached while the positions that share a head row pass: the rows
+ * of x_heads + 1 head columns, at most RECON_BLOCK_BYTES. */
+#define RECON_BLOCK_BYTES ((int64_t)8 << 20)
+static int32_t rows_per_item(const recon_ctx *x)
+{
+    const int64_t per_t = (int64_t)(x->x_heads + 1) * x->g->ny * x->g->width * (int64_t)sizeof(float) * (x->v ? 2 : 1);
+    const int64_t r = RECON_BLOCK_BYTES / per_t;
+    return r < 2 ? 2 : r > 32 ? 32 : (int32_t)r;
+}
+
 int64_t recon_row_blocks(const recon_ctx *x)
 {
-    return (x->t_count + RECON_ROWS_PER_ITEM - 1) / RECON_ROWS_PER_ITEM;
+    const int32_t R = rows_per_item(x);
+    return (x->t_count + R - 1) / R;
 }
 
 void recon_row(void *ctx, int64_t index, int32_t worker)
 {
     const recon_ctx *x = ctx;
-    const int32_t t0 = x->t_first + (int32_t)index * RECON_ROWS_PER_ITEM, H = x->g->height;
+    const int32_t R = rows_per_item(x), t0 = x->t_first + (int32_t)index * R, H = x->g->height;
     /* Output row `row` of position Q is visited at t = row − shift[Q]: at one t every position reads the same
      * sensor rows of each head (docs/bases.md §5), so a block of t reads each head row it needs once, for all the
      * positions that share it, from cache. */
     for (int32_t pp = x->p_begin; pp < x->p_end; ++pp) {
         for (int32_t q = 0; q < x->p->out_ny; ++q) {
-            for (int32_t t = t0; t < t0 + RECON_ROWS_PER_ITEM; ++t) {
+            for (int32_t t = t0; t < t0 + R; ++t) {
                 const int32_t row = t + x->row_shift[q];
                 if (row >= 0 && row < H) {
                     recon_one(x, pp, q, row, worker);
@@ -300,7 +302,6 @@ void recon_ctx_free(recon_ctx *x)
     free(x->scratch);
     free(x->srcs);
     free(x->ginv);
-    free(x->ginv_row);
     free(x->row_shift);
     free(x->cbuf);
 }
@@ -348,9 +349,8 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
     x->scratch = malloc(sizeof(double) * (size_t)nmax * (size_t)p->threads);
     x->max_srcs = axis_max_sources(&x->ax) * axis_max_sources(&x->ay);
     x->srcs = malloc(sizeof(recon_src) * (size_t)(x->max_srcs > 0 ? x->max_srcs : 1) * (size_t)p->threads);
-    x->ginv = malloc(sizeof(float) * RECON_GINV_SLOTS * (size_t)W * (size_t)p->threads);
-    x->ginv_row = malloc(sizeof(int32_t) * RECON_GINV_SLOTS * (size_t)p->threads);
-    if (!x->a2 || !x->b2 || !x->scratch || !x->srcs || !x->ginv || !x->ginv_row) {
+    x->ginv = malloc(sizeof(float) * (size_t)W * (size_t)H);
+    if (!x->a2 || !x->b2 || !x->scratch || !x->srcs || !x->ginv) {
         return FC_ERR_NO_MEMORY;
     }
     for (int32_t i = 0; i < W; ++i) {
@@ -360,6 +360,13 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
     for (int32_t j = 0; j < H; ++j) {
         const double b = (j + 0.5 - 0.5 * H) * g->pitch_y / g->d;
         x->b2[j] = b * b;
+    }
+    const double d2 = g->d * g->d;
+    for (int32_t j = 0; j < H; ++j) {
+        for (int32_t i = 0; i < W; ++i) {
+            const double q = 1.0 + x->a2[i] + x->b2[j];
+            x->ginv[(size_t)j * (size_t)W + (size_t)i] = (float)(d2 * q * q);
+        }
     }
     /* Output position Q reads head n's sensor rows near row + (y_Q − y_n)/pitch: visited sheared by
      * −(y_Q − y_0)/pitch, all positions read the same rows of head n at the same t. */
@@ -376,8 +383,8 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
     }
     x->t_first = -hi; /* t = row − shift over all rows [0, H) of all positions */
     x->t_count = H - lo + hi;
-    for (size_t k = 0; k < RECON_GINV_SLOTS * (size_t)p->threads; ++k) {
-        x->ginv_row[k] = -1; /* empty */
+    for (int32_t P = 0; P < x->ax.npos; ++P) {
+        x->x_heads = x->ax.nterms[P] > x->x_heads ? x->ax.nterms[P] : x->x_heads;
     }
     x->sum = recon_sum_avx2 && cpu_has_avx2_fma() ? recon_sum_avx2 : recon_sum_portable;
     if (p->sensor_basis != FC_BASIS_BOX) {
