@@ -153,15 +153,18 @@ static const float *ginv_row(const recon_ctx *x, int32_t r)
     return x->ginv + (size_t)r * (size_t)x->g->width;
 }
 
-/* Output row (pp, q, row): its source rows in plan order (x terms, y terms, y taps, x taps), then the sum. */
-static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, int32_t worker)
+/* The source rows of output row (pp, q, row) into src, in plan order (x terms, y terms, y taps, x taps); returns
+ * their number, *jlo and *jhi the elements they all cover (empty when the row is NaN), *on_sensor 0 if a tap fell
+ * off the sensor's rows. */
+static int32_t row_sources(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, recon_src *src, int32_t *jlo_out,
+                           int32_t *jhi_out, int *on_sensor)
 {
     const int32_t W = x->g->width, H = x->g->height;
-    recon_src *src = x->srcs + (size_t)worker * (size_t)x->max_srcs;
     int32_t n = 0;
     const int nan_edge = x->p->edge == FC_EDGE_NAN;
     int all_bad = nan_edge && (x->ax.missing[pp] || x->ay.missing[q]);
     int32_t jlo = 0, jhi = W;
+    *on_sensor = 1;
     for (int32_t tx = 0; tx < x->ax.nterms[pp] && !all_bad; ++tx) {
         const recon_term *mx = &x->ax.terms[(size_t)pp * RECON_MAX_TERMS + (size_t)tx];
         for (int32_t ty = 0; ty < x->ay.nterms[q] && !all_bad; ++ty) {
@@ -169,6 +172,7 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
             for (int32_t iy = 0; iy < my->ntaps; ++iy) {
                 const int32_t r = row + my->tap_off[iy];
                 if (r < 0 || r >= H) {
+                    *on_sensor = 0;
                     if (nan_edge) {
                         all_bad = 1;
                         break;
@@ -202,6 +206,15 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
     if (all_bad || jlo > jhi) {
         jlo = jhi = 0;
     }
+    *jlo_out = jlo;
+    *jhi_out = jhi;
+    return n;
+}
+
+/* Output row (pp, q, row) from its n sources: NaN outside [jlo, jhi), the sum inside. */
+static void row_sum(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, const recon_src *src, int32_t n,
+                    int32_t jlo, int32_t jhi)
+{
     const int exact = x->p->mode == FC_RECON_EXACT;
     float *o = x->out->data + pp * x->out->stride[0] + q * x->out->stride[1] + row * x->out->stride[2];
     float *ov = x->out_var ? x->out_var->data + pp * x->out_var->stride[0] + q * x->out_var->stride[1] +
@@ -212,11 +225,43 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
                            .os = x->out->stride[3],
                            .ovs = ov ? x->out_var->stride[3] : 1,
                            .f = exact ? ginv_row(x, row) : NULL};
-    fill_nan(o, dst.os, jlo, jhi, W);
+    fill_nan(o, dst.os, jlo, jhi, x->g->width);
     if (ov) {
-        fill_nan(ov, dst.ovs, jlo, jhi, W);
+        fill_nan(ov, dst.ovs, jlo, jhi, x->g->width);
     }
     x->sum(src, n, jlo, jhi, &dst);
+}
+
+/* Output rows [ra, rb) of position (pp, q). While every tap stays on the sensor the sources of one row are those of
+ * the row above moved down one sensor row (the same pointers row_sources() would give), so they are planned once
+ * per run. */
+static void recon_run(const recon_ctx *x, int32_t pp, int32_t q, int32_t ra, int32_t rb, int32_t worker)
+{
+    recon_src *src = x->srcs + (size_t)worker * (size_t)x->max_srcs;
+    int32_t jlo, jhi, tap_max = 0;
+    int on_sensor;
+    int32_t n = row_sources(x, pp, q, ra, src, &jlo, &jhi, &on_sensor);
+    for (int32_t ty = 0; ty < x->ay.nterms[q]; ++ty) {
+        const recon_term *my = &x->ay.terms[(size_t)q * RECON_MAX_TERMS + (size_t)ty];
+        for (int32_t iy = 0; iy < my->ntaps; ++iy) {
+            tap_max = my->tap_off[iy] > tap_max ? my->tap_off[iy] : tap_max;
+        }
+    }
+    if (!on_sensor || rb - 1 + tap_max >= x->g->height) { /* a tap leaves the sensor within the run: row by row */
+        for (int32_t row = ra; row < rb; ++row) {
+            n = row_sources(x, pp, q, row, src, &jlo, &jhi, &on_sensor);
+            row_sum(x, pp, q, row, src, n, jlo, jhi);
+        }
+        return;
+    }
+    for (int32_t row = ra; row < rb; ++row) {
+        row_sum(x, pp, q, row, src, n, jlo, jhi);
+        for (int32_t k = 0; k < n; ++k) {
+            src[k].c += x->cs[2];
+            src[k].v = src[k].v ? src[k].v + x->vs[2] : NULL;
+            src[k].g = src[k].g ? src[k].g + x->g->width : NULL;
+        }
+    }
 }
 
 /* Values of t per item of the parallel loop over rows. Each head image and output image is visited in runs of
@@ -246,11 +291,9 @@ void recon_row(void *ctx, int64_t index, int32_t worker)
      * positions that share it, from cache. */
     for (int32_t pp = x->p_begin; pp < x->p_end; ++pp) {
         for (int32_t q = 0; q < x->p->out_ny; ++q) {
-            for (int32_t t = t0; t < t0 + R; ++t) {
-                const int32_t row = t + x->row_shift[q];
-                if (row >= 0 && row < H) {
-                    recon_one(x, pp, q, row, worker);
-                }
+            const int32_t ra = t0 + x->row_shift[q], rb = ra + R;
+            if (rb > 0 && ra < H) {
+                recon_run(x, pp, q, ra > 0 ? ra : 0, rb < H ? rb : H, worker);
             }
         }
     }
