@@ -1,9 +1,9 @@
 /* The reconstruction's inner sum with AVX2/FMA (recon_sum.h): 32 output elements at a time in registers across
  * all sources (four independent chains hide the FMA latency), acc = fma(w, x, acc) with one rounding; a row's
  * values first, then its variance, so that only one array's source rows stream at a time (with both at once a
- * B-spline row read 18 rows together, and was 1.3–1.8× slower); the edges, the rest of a row and strided data
- * element by element with the same fused operation, so every element gets the same value however the row is cut.
- * (Streaming stores were tried twice, the second time with aligned rows: 1.3× slower for box and hat.)
+ * B-spline row read 18 rows together, measurably slower); the edges, the rest of a row and strided data element by
+ * element with the same fused operation, so every element gets the same value however the row is cut. (Streaming
+ * stores were tried twice, the second time with aligned rows: slower for box and hat.)
  * SPDX-License-Identifier: MIT */
 #include "optics/recon_sum.h"
 

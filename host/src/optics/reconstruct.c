@@ -265,9 +265,9 @@ static void recon_run(const recon_ctx *x, int32_t pp, int32_t q, int32_t ra, int
 }
 
 /* Values of t per item of the parallel loop over rows. Each head image and output image is visited in runs of
- * this many consecutive rows: memory streams well only in long runs (2-row runs cost about 1.5× at 64 images,
- * docs/bases.md §5). The runs of a block must stay cached while the positions that share a head row pass: the rows
- * of x_heads + 1 head columns, at most RECON_BLOCK_BYTES. */
+ * this many consecutive rows: memory streams well only in long runs (docs/bases.md §5). The runs of a block must
+ * stay cached while the positions that share a head row pass: the rows of x_heads + 1 head columns, at most
+ * RECON_BLOCK_BYTES. */
 #define RECON_BLOCK_BYTES ((int64_t)8 << 20)
 static int32_t rows_per_item(const recon_ctx *x)
 {
