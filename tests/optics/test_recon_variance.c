@@ -4,6 +4,7 @@
  * SPDX-License-Identifier: MIT */
 #include <stdint.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "check.h"
 #include "recon_synth.h"
@@ -95,8 +96,60 @@ static void run_mc(fc_recon_mode mode, fc_basis_kind basis, int refine)
     free(sum2);
 }
 
+/* The values do not depend on whether the variance is asked for: the same bits. The sensor is wide enough that
+ * the two calls block their rows differently (reconstruct.c sizes a block by the bytes it keeps cached: 16 rows
+ * without the variance here, 8 with it), and the AVX2 sum does the values and the variance in separate passes. */
+static void values_without_variance(fc_recon_mode mode, fc_basis_kind basis)
+{
+    fc_scan_geometry g = {.h = 0.03,
+                          .d = 20.0,
+                          .x0 = 0.0,
+                          .y0 = 0.0,
+                          .nx = 4,
+                          .ny = 4,
+                          .pitch_x = 0.01,
+                          .pitch_y = 0.01,
+                          .width = 8192,
+                          .height = 24};
+    const size_t n = synth_index(&g, g.nx, 0, 0, 0);
+    fc_recon_params p;
+    EXPECT_OK(fc_recon_default_params(&g, &p));
+    p.mode = mode;
+    p.basis = basis;
+    float *e = malloc(sizeof(float) * n), *var = malloc(sizeof(float) * n), *out = malloc(sizeof(float) * n);
+    float *out_var = malloc(sizeof(float) * n), *alone = malloc(sizeof(float) * n);
+    EXPECT(e && var && out && out_var && alone);
+    uint64_t seed = 0x2545F4914F6CDD1Dull + (uint64_t)basis;
+    for (size_t i = 0; i < n; ++i) {
+        e[i] = (float)(1.0 + 0.25 * gauss(&seed));
+        var[i] = (float)(1e-4 * (1.0 + (double)(i % 7)));
+    }
+    fc_view4f ev = synth_view(e, &g, g.nx, g.ny), vv = synth_view(var, &g, g.nx, g.ny);
+    fc_view4f_mut ov = synth_view_mut(out, &g, g.nx, g.ny), ovv = synth_view_mut(out_var, &g, g.nx, g.ny);
+    fc_view4f_mut av = synth_view_mut(alone, &g, g.nx, g.ny);
+    EXPECT_OK(fc_reconstruct(&g, &p, &ev, &vv, &ov, &ovv));
+    EXPECT_OK(fc_reconstruct(&g, &p, &ev, NULL, &av, NULL));
+    size_t differ = 0, finite = 0;
+    for (size_t i = 0; i < n; ++i) {
+        differ += memcmp(&out[i], &alone[i], sizeof(float)) != 0;
+        finite += isfinite(out[i]) && out_var[i] > 0;
+    }
+    EXPECT(differ == 0);
+    EXPECT(finite > n / 8); /* the comparison covers computed samples, not only the NaN rim */
+    printf("values with and without variance, %-6s %-9s: %zu of %zu differ (%zu computed)\n",
+           mode == FC_RECON_EXACT ? "exact" : "approx", fc_basis_name(basis), differ, n, finite);
+    free(e);
+    free(var);
+    free(out);
+    free(out_var);
+    free(alone);
+}
+
 int main(void)
 {
+    values_without_variance(FC_RECON_EXACT, FC_BASIS_BSPLINE3);
+    values_without_variance(FC_RECON_APPROX, FC_BASIS_BSPLINE3);
+    values_without_variance(FC_RECON_APPROX, FC_BASIS_HAT);
     run_mc(FC_RECON_EXACT, FC_BASIS_HAT, 1);
     run_mc(FC_RECON_EXACT, FC_BASIS_BSPLINE3, 3);
     run_mc(FC_RECON_APPROX, FC_BASIS_BELL, 2);
