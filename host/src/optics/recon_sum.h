@@ -15,8 +15,10 @@ typedef struct recon_src {
     const float *v; /* their variance, or NULL (then for every source of the row) */
     const float *g; /* 1/G0 of the source pixels (approximate mode, box sensor basis; contiguous), or NULL */
     int64_t cstride, vstride;
-    float w, ww;    /* weight and its square */
-    int32_t lo, hi; /* the output elements it covers: [lo, hi) */
+    int64_t cdown, vdown; /* from c (v) to the same pixel one sensor row down (not used by the sum: for stepping
+                             a run of rows) */
+    float w, ww;          /* weight and its square */
+    int32_t lo, hi;       /* the output elements it covers: [lo, hi) */
 } recon_src;
 
 /** Where one output row goes: o[j·os] (and ov[j·ovs] for the variance, or NULL); f: the factor f_j (1/G at the

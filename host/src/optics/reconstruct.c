@@ -195,6 +195,8 @@ static int32_t row_sources(const recon_ctx *x, int32_t pp, int32_t q, int32_t ro
                                            .g = x->inline_g ? ginv_row(x, r) + off : NULL,
                                            .cstride = x->cs[3],
                                            .vstride = x->vs[3],
+                                           .cdown = x->cs[2],
+                                           .vdown = x->vs[2],
                                            .w = (float)k,
                                            .ww = (float)(k * k),
                                            .lo = lo,
@@ -257,8 +259,8 @@ static void recon_run(const recon_ctx *x, int32_t pp, int32_t q, int32_t ra, int
     for (int32_t row = ra; row < rb; ++row) {
         row_sum(x, pp, q, row, src, n, jlo, jhi);
         for (int32_t k = 0; k < n; ++k) {
-            src[k].c += x->cs[2];
-            src[k].v = src[k].v ? src[k].v + x->vs[2] : NULL;
+            src[k].c += src[k].cdown;
+            src[k].v = src[k].v ? src[k].v + src[k].vdown : NULL;
             src[k].g = src[k].g ? src[k].g + x->g->width : NULL;
         }
     }
