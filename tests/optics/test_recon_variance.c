@@ -97,8 +97,9 @@ static void run_mc(fc_recon_mode mode, fc_basis_kind basis, int refine)
 }
 
 /* The values do not depend on whether the variance is asked for: the same bits. The sensor is wide enough that
- * the two calls block their rows differently (reconstruct.c sizes a block by the bytes it keeps cached: 16 rows
- * without the variance here, 8 with it), and the AVX2 sum does the values and the variance in separate passes. */
+ * the two calls block a B-spline's rows differently (reconstruct.c sizes a block by the bytes it keeps cached: 16
+ * rows without the variance here, 8 with it; the hat's 32 either way), and the AVX2 sum does the values and the
+ * variance in separate passes. */
 static void values_without_variance(fc_recon_mode mode, fc_basis_kind basis)
 {
     fc_scan_geometry g = {.h = 0.03,
