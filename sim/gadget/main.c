@@ -14,6 +14,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "camera_feed.h"
 #include "dcd_raw_gadget.h"
 #include "fcsim/sim.h"
 
@@ -26,6 +27,10 @@ static const char usage[] =
     "  --faults SPEC      fault plan, e.g. 'unplug@2s,replug@3s' (see docs/simulator.md)\n"
     "  --udc-driver NAME  UDC driver name (default dummy_udc)\n"
     "  --udc-device NAME  UDC device name (default dummy_udc.0)\n"
+    "  --camera NODE      a camera on the trigger line: each pulse becomes a frame of the simulated sensor, written\n"
+    "                     to this V4L2 output node (v4l2loopback) as Y16, stamped with the pulse's end\n"
+    "  --camera-options O the simulated camera's options (as in sim:?O; bits=16 required), e.g. width=64&height=48\n"
+    "  --camera-centre X,Y  gantry position (mm) at which the filter centre is on the scene's axis (default 0,0)\n"
     "  --help\n"
     "\n"
     "Prints 'filtercam-sim-gadget: running' once started. SIGUSR1 pulls the USB cable out, the next puts it back\n"
@@ -64,12 +69,17 @@ int main(int argc, char **argv)
     fcsim_config_default(&cfg, 0);
     cfg.clock = FCSIM_CLOCK_REALTIME;
     const char *driver = "dummy_udc", *device = "dummy_udc.0";
-    enum { O_SERIAL = 256, O_FLASH, O_FAULTS, O_DRIVER, O_DEVICE, O_HELP };
+    const char *camera_node = NULL, *camera_options = "bits=16";
+    double camera_centre[2] = {0, 0};
+    enum { O_SERIAL = 256, O_FLASH, O_FAULTS, O_DRIVER, O_DEVICE, O_CAMERA, O_CAMERA_OPTIONS, O_CAMERA_CENTRE, O_HELP };
     static const struct option opts[] = {{"serial", required_argument, NULL, O_SERIAL},
                                          {"flash", required_argument, NULL, O_FLASH},
                                          {"faults", required_argument, NULL, O_FAULTS},
                                          {"udc-driver", required_argument, NULL, O_DRIVER},
                                          {"udc-device", required_argument, NULL, O_DEVICE},
+                                         {"camera", required_argument, NULL, O_CAMERA},
+                                         {"camera-options", required_argument, NULL, O_CAMERA_OPTIONS},
+                                         {"camera-centre", required_argument, NULL, O_CAMERA_CENTRE},
                                          {"help", no_argument, NULL, O_HELP},
                                          {NULL, 0, NULL, 0}};
     int c;
@@ -99,6 +109,22 @@ int main(int argc, char **argv)
         case O_DEVICE:
             device = optarg;
             break;
+        case O_CAMERA:
+            camera_node = optarg;
+            break;
+        case O_CAMERA_OPTIONS:
+            camera_options = optarg;
+            break;
+        case O_CAMERA_CENTRE: {
+            char *end = NULL;
+            camera_centre[0] = strtod(optarg, &end);
+            const bool comma = end != optarg && *end == ',';
+            camera_centre[1] = comma ? strtod(end + 1, &end) : 0;
+            if (!comma || *end != '\0') {
+                return fail("--camera-centre wants X,Y in mm", optarg);
+            }
+            break;
+        }
         case O_HELP:
             fputs(usage, stdout);
             return 0;
@@ -133,6 +159,15 @@ int main(int argc, char **argv)
         return fail("cannot create the simulated controller", fc_result_message(rc));
     }
     raw_gadget_bind(rg, sim);
+    struct camera_feed *feed = NULL;
+    if (camera_node) {
+        char err[256];
+        if (camera_feed_start(sim, camera_node, camera_options, camera_centre, &feed, err, sizeof err) != FC_OK) {
+            raw_gadget_free(rg);
+            fcsim_destroy(sim);
+            return fail("--camera", err);
+        }
+    }
     printf("filtercam-sim-gadget: running\n");
     fflush(stdout);
 
@@ -162,7 +197,12 @@ int main(int argc, char **argv)
             }
         }
     }
+    char err[256];
+    const bool fed = camera_feed_stop(feed, err, sizeof err) == FC_OK;
     raw_gadget_free(rg); /* leaves the bus before the board goes away */
     fcsim_destroy(sim);
+    if (!fed) {
+        return fail("the camera feed failed", err);
+    }
     return 0;
 }

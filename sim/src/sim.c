@@ -493,6 +493,21 @@ uint64_t fcsim_now_us(struct fcsim *sim)
     return t;
 }
 
+int fcsim_monotonic_ns(struct fcsim *sim, uint64_t virtual_us, uint64_t *monotonic_ns)
+{
+    if (!sim || !monotonic_ns) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    lock(sim);
+    const struct vclock *c = &sim->b.clock;
+    const int rc = c->realtime ? FC_OK : FC_ERR_STATE;
+    if (c->realtime) {
+        *monotonic_ns = c->wall_epoch_ns + virtual_us * 1000u;
+    }
+    unlock(sim);
+    return rc;
+}
+
 int fcsim_next_deadline(struct fcsim *sim, uint64_t *monotonic_ns)
 {
     if (!sim || !monotonic_ns) {

@@ -534,13 +534,16 @@ static fc_result take_frame(fc_sequencer *s, seq_slot *slot, uint32_t k, char *w
         return fc_fail(s->err, sizeof s->err, rc, "camera: %s", fc_camera_last_error(c->camera));
     }
     const fc_camera_frame_info *in = &f.info;
-    const double edge_us = in->timestamp_eof ? (double)in->controller_us - in->exposure_us : (double)in->controller_us;
+    /* free run: the camera is not told of the trigger; its exposure is the pulse's unless it reports one (so an
+     * end-of-frame timestamp of a camera without an exposure report is taken back by the pulse's width, not NaN) */
+    const double exposure_us = in->exposure_known && in->exposure_us > 0 ? in->exposure_us : s->exposures_us[k];
+    const double edge_us = in->timestamp_eof ? (double)in->controller_us - exposure_us : (double)in->controller_us;
     const double off_us = edge_us - (double)slot->trigger_us[k];
     if (in->error) {
         rc = reject(why, len, "frame %llu is flagged corrupt", (unsigned long long)in->sequence);
     } else if (!in->controller_time_valid) {
         rc = reject(why, len, "frame %llu has no controller time (clock sync)", (unsigned long long)in->sequence);
-    } else if (fabs(off_us) > c->match_tolerance_us + in->controller_bound_us) {
+    } else if (!(fabs(off_us) <= c->match_tolerance_us + in->controller_bound_us)) { /* NaN fails too */
         rc = reject(why, len, "frame %llu is %.0f µs from the edge of pulse %u (tolerance %.0f µs)%s",
                     (unsigned long long)in->sequence, off_us, k, c->match_tolerance_us + in->controller_bound_us,
                     in->dropped_before ? ", frames were dropped before it" : "");
@@ -561,8 +564,7 @@ static fc_result take_frame(fc_sequencer *s, seq_slot *slot, uint32_t k, char *w
                 }
             }
         }
-        /* free run: the camera is not told of the trigger; its exposure is the pulse's unless it reports one */
-        slot->exposure_us[k] = in->exposure_known && in->exposure_us > 0 ? in->exposure_us : s->exposures_us[k];
+        slot->exposure_us[k] = exposure_us;
         slot->sequence[k] = in->sequence;
     }
     const fc_result rel = fc_camera_release(c->camera, &f);

@@ -231,6 +231,10 @@ int fcsim_run_until_idle(struct fcsim *sim, uint64_t max_us, uint64_t *ran_us);
 /** Virtual time now, µs. */
 uint64_t fcsim_now_us(struct fcsim *sim);
 
+/** Real-time mode: the CLOCK_MONOTONIC time (ns) of virtual time `virtual_us` (e.g. a trigger pulse's edge, for a
+ *  camera that stamps its frames in that clock). FC_ERR_STATE in fast mode. */
+int fcsim_monotonic_ns(struct fcsim *sim, uint64_t virtual_us, uint64_t *monotonic_ns);
+
 /** Real-time mode: the CLOCK_MONOTONIC time (ns) at which the next event is due, so a caller can sleep until
  *  then and call fcsim_run(). Returns FC_OK, FC_ERR_AGAIN when nothing is scheduled (sleep until input),
  *  or FC_ERR_STATE in fast mode (time there is not the wall's). */

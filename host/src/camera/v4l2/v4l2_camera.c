@@ -340,6 +340,14 @@ static fc_result parse_option(fc_camera *cam, const char *key, const char *value
     if (strcmp(key, "pulse_offset_us") == 0) {
         return fc_camera_option_double(cam, key, value, &v->pulse_offset_us);
     }
+    if (strcmp(key, "clock") == 0) {
+        if (strcmp(value, "monotonic") != 0) {
+            return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "v4l2 option clock must be 'monotonic', got '%s'",
+                                  value);
+        }
+        v->clock_monotonic = 1;
+        return FC_OK;
+    }
     if (strcmp(key, "trigger_param") == 0) {
         if (strlen(value) >= sizeof v->trigger_param) {
             return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT, "trigger_param path is too long");
@@ -349,7 +357,7 @@ static fc_result parse_option(fc_camera *cam, const char *key, const char *value
     }
     return fc_camera_fail(cam, FC_ERR_INVALID_ARGUMENT,
                           "unknown v4l2 option '%s' (known: line_us, gain_unity, "
-                          "gain_db, black, trigger_param, pulse_offset_us)",
+                          "gain_db, black, trigger_param, pulse_offset_us, clock)",
                           key);
 }
 

@@ -41,6 +41,7 @@ typedef struct v4l2_cam {
     /* URI options */
     double line_us_option, gain_unity, gain_db_step, black_level;
     double pulse_offset_us; /* PULSE_WIDTH: exposure = pulse width + this (imx296: 14.26 µs) */
+    int clock_monotonic;    /* option clock=monotonic: the driver stamps in CLOCK_MONOTONIC without saying so */
     char trigger_param[160];
     /* negotiated */
     fc_camera_format fmt;

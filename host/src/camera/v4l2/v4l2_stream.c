@@ -194,11 +194,14 @@ static void fill_frame(fc_camera *cam, const struct v4l2_buffer *b, fc_camera_fr
     out->info.sequence = (uint64_t)seq;
     const size_t needed = (size_t)v->bytesperline * (v->height - 1) + fc_format_min_stride(&v->fmt, v->width);
     out->info.error = (b->flags & V4L2_BUF_FLAG_ERROR) || b->bytesused < needed;
-    if ((b->flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
+    const uint32_t ts_type = b->flags & V4L2_BUF_FLAG_TIMESTAMP_MASK;
+    if (ts_type == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC ||
+        (v->clock_monotonic && ts_type == V4L2_BUF_FLAG_TIMESTAMP_UNKNOWN)) {
         out->info.timestamp_ns = (int64_t)b->timestamp.tv_sec * 1000000000 + (int64_t)b->timestamp.tv_usec * 1000;
         out->info.timestamp_eof = (b->flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) == V4L2_BUF_FLAG_TSTAMP_SRC_EOF;
     } else {
-        /* The driver's clock is not CLOCK_MONOTONIC: the dequeue time is the best bound there is. */
+        /* The driver does not say its clock is CLOCK_MONOTONIC (and no clock= option does): the dequeue time is the
+         * best bound there is. */
         struct timespec ts;
         clock_gettime(CLOCK_MONOTONIC, &ts);
         out->info.timestamp_ns = (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
