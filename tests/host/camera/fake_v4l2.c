@@ -536,7 +536,7 @@ static int ioctl_buffers(unsigned long req, void *arg)
         b->type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
         b->memory = V4L2_MEMORY_MMAP;
         b->bytesused = g.fmt.sizeimage;
-        b->flags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC | V4L2_BUF_FLAG_TSTAMP_SRC_SOE;
+        b->flags = g.cfg.untyped_stamps ? 0 : V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC | V4L2_BUF_FLAG_TSTAMP_SRC_SOE;
         b->sequence = g.seq_of[i];
         b->timestamp.tv_sec = g.ts_ns[i] / 1000000000;
         b->timestamp.tv_usec = (g.ts_ns[i] % 1000000000) / 1000;

@@ -29,6 +29,8 @@ typedef struct fake_v4l2_config {
     int no_gain;            /* 1: no gain control (as v4l2loopback) */
     int no_streaming;       /* 1: QUERYCAP without V4L2_CAP_STREAMING */
     int open_errno;         /* non-zero: open fails with it */
+    int untyped_stamps;     /* 1: buffer flags name neither the clock nor the source of the timestamp (both 0:
+                             * type unknown, end of frame), as v4l2loopback 0.12.7's */
 } fake_v4l2_config;
 
 /* Install a fresh device with this configuration. */

@@ -504,11 +504,13 @@ static void test_failures(void)
 /* The fake's "sensor": one frame per trigger pulse of the simulated controller, made when the pulse has ended and
  * stamped, like the fake's other frames, with its start of exposure: the pulse's rising edge mapped to the host
  * clock, however late this thread comes round (as a driver's timestamp is); pulse `lose` (absolute index) is lost by
- * the driver instead (a sequence gap). */
+ * the driver instead (a sequence gap). `loopback`: stamped with the pulse's falling edge (an end-of-frame stamp, as
+ * the VM's gadget writes into v4l2loopback), and pulse `lose` is delivered but stamped 50 ms late instead. */
 typedef struct feeder {
     struct fcsim *sim;
     fc_gantry *gantry; /* maps a pulse's edge to the host clock */
     uint64_t next, lose;
+    int loopback;
     int stop;
     pthread_mutex_t mu;
 } feeder;
@@ -525,13 +527,15 @@ static void *feed(void *arg)
         }
         struct fcsim_trigger_pulse p;
         if (fcsim_trigger_log(f->sim, f->next, &p, 1) == 1 && p.end_us != 0) {
-            if (f->next == f->lose) {
+            const uint64_t edge_us = p.device_start_us + (f->loopback ? p.end_us - p.start_us : 0);
+            const int64_t late_us = f->loopback && f->next == f->lose ? 50000 : 0;
+            if (f->next == f->lose && !f->loopback) {
                 fake_v4l2_skip(1);
             } else {
                 int64_t host_us = 0;
                 double bound = 0;
-                if (fc_gantry_device_to_host(f->gantry, p.device_start_us, &host_us, &bound) == FC_OK) {
-                    fake_v4l2_produce_at(host_us * 1000);
+                if (fc_gantry_device_to_host(f->gantry, edge_us, &host_us, &bound) == FC_OK) {
+                    fake_v4l2_produce_at((host_us + late_us) * 1000);
                 } else {
                     fake_v4l2_produce(1);
                 }
@@ -561,7 +565,9 @@ static fc_result count_writes(void *user, const fc_seq_result *res, char *err, s
 /* The same core over the V4L2 backend (at its ioctl boundary) and a real-time simulated controller: frames are
  * matched by their kernel timestamps mapped to the controller's clock; a frame the driver loses is caught (a
  * timeout: the bracket is fired again). `loopback`: a device without trigger and exposure controls (as
- * v4l2loopback), run in free-run mode — its frames are matched all the same, exposed for the pulse's width. */
+ * v4l2loopback), run in free-run mode — its frames are matched all the same, exposed for the pulse's width; its
+ * buffers leave the timestamp untyped, as v4l2loopback 0.12.7's (end of frame; opened with clock=monotonic), and a
+ * frame stamped 50 ms from its pulse's end is rejected and fired again. */
 static void test_v4l2_camera(int loopback)
 {
     struct fcsim_config sc;
@@ -579,11 +585,13 @@ static void test_v4l2_camera(int loopback)
                            .height = 8,
                            .trigger_menu = !loopback,
                            .no_exposure = loopback,
-                           .no_gain = loopback};
+                           .no_gain = loopback,
+                           .untyped_stamps = loopback};
     fake_v4l2_reset(&fc);
     fc_camera *cam = NULL;
     char err[FC_CAMERA_ERR_MAX] = "";
-    EXPECT_OK(fc_camera_open_v4l2_sys("v4l2:" FAKE_V4L2_PATH, &fake_v4l2_sys, &cam, err, sizeof err));
+    EXPECT_OK(fc_camera_open_v4l2_sys(loopback ? "v4l2:" FAKE_V4L2_PATH "?clock=monotonic" : "v4l2:" FAKE_V4L2_PATH,
+                                      &fake_v4l2_sys, &cam, err, sizeof err));
     if (!cam) {
         fprintf(stderr, "v4l2: %s\n", err);
         return;
@@ -591,7 +599,11 @@ static void test_v4l2_camera(int loopback)
     fc_calibration cal;
     EXPECT_OK(fc_calibration_init(&cal, 64, 8, 0));
     snprintf(cal.id, sizeof cal.id, "fake-v4l2");
-    feeder f = {.sim = sim, .gantry = g, .next = fcsim_trigger_count(sim), .lose = fcsim_trigger_count(sim) + 3};
+    feeder f = {.sim = sim,
+                .gantry = g,
+                .next = fcsim_trigger_count(sim),
+                .lose = fcsim_trigger_count(sim) + 3,
+                .loopback = loopback};
     pthread_mutex_init(&f.mu, NULL);
     pthread_t th;
     EXPECT_EQ(pthread_create(&th, NULL, feed, &f), 0);
@@ -621,7 +633,7 @@ static void test_v4l2_camera(int loopback)
     fc_seq_progress p;
     if (s) {
         fc_seq_get_progress(s, &p);
-        EXPECT_EQ(p.retries, 1); /* pulse 3 (position 1's second frame) was lost */
+        EXPECT_EQ(p.retries, 1); /* pulse 3 (position 1's second frame) was lost, or (loopback) stamped late */
     }
     EXPECT_EQ(rec.attempts[1], 2);
     EXPECT_EQ(drained_warnings(s, "bracket fired again"), 1);
