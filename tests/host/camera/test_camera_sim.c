@@ -402,6 +402,43 @@ static void test_late_and_dropped(void)
     fcsim_destroy(sim);
 }
 
+/* Head (0, −10) mm, 0.2 mm pixels: pixels in the shadow of the aperture's edge come out of the forward model a few
+ * ulps below zero; the camera exposes them as no light (the sensor model refuses negative irradiance). */
+static void test_shadow_edge_round_off(void)
+{
+    enum { EW = 64, EH = 48 };
+    const fc_scan_geometry g = {.h = 10,
+                                .d = 30,
+                                .x0 = 0,
+                                .y0 = -10,
+                                .nx = 1,
+                                .ny = 1,
+                                .pitch_x = 0.2,
+                                .pitch_y = 0.2,
+                                .width = EW,
+                                .height = EH};
+    fc_forward_options opt;
+    fc_forward_options_default(&opt);
+    opt.order = 4;
+    static double e[EW * EH];
+    sim_rig_default_scene(&g, &opt, e, EW * EH);
+    double lo = 0, peak = 0;
+    for (size_t i = 0; i < EW * EH; i++) {
+        lo = e[i] < lo ? e[i] : lo;
+        peak = e[i] > peak ? e[i] : peak;
+    }
+    EXPECT(lo < 0 && lo > -1e-12 * peak); /* the case exists, and it is round-off */
+    fc_camera *cam = open_uri("sim:?width=64&height=48&pitch_um=200&x_mm=0&y_mm=-10");
+    if (!cam) {
+        return;
+    }
+    start(cam, FC_TRIGGER_FREE_RUN, 1, 100);
+    fc_camera_frame fr;
+    EXPECT_OK(fc_camera_dequeue(cam, 1000, &fr));
+    EXPECT_OK(fc_camera_release(cam, &fr));
+    fc_camera_close(cam);
+}
+
 int main(void)
 {
     test_uri_and_free_run();
@@ -410,5 +447,6 @@ int main(void)
     test_render_hook();
     test_triggered_by_controller();
     test_late_and_dropped();
+    test_shadow_edge_round_off();
     TEST_DONE();
 }

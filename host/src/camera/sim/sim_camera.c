@@ -381,6 +381,22 @@ static int64_t mono_ns(void)
 
 /* Render a claimed slot's frame (its info holds head, exposure, gain and sequence): FC_OK, or a failure described
  * in err. Runs without s->lock, under s->render_mu. */
+/* A pixel in the shadow of the aperture's edge can come out of the forward model's quadrature a few ulps below
+ * zero (the default scene at head (0, ±10) mm: −4e-11 e⁻/s against a peak of 1.3e9); a sensor receives no negative
+ * light, so such round-off is zero. Anything larger stays, and the sensor model rejects it. */
+static void zero_round_off(double *irradiance, size_t n)
+{
+    double peak = 0;
+    for (size_t p = 0; p < n; p++) {
+        peak = fabs(irradiance[p]) > peak ? fabs(irradiance[p]) : peak;
+    }
+    for (size_t p = 0; p < n; p++) {
+        if (irradiance[p] < 0 && irradiance[p] >= -1e-12 * peak) {
+            irradiance[p] = 0;
+        }
+    }
+}
+
 static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
 {
     const fc_sim_camera_config *c = &s->cfg;
@@ -414,6 +430,7 @@ static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
             slot->irradiance[p] *= c->scene.irradiance_scale;
         }
     }
+    zero_round_off(slot->irradiance, n);
     if (c->output_irradiance) {
         float *out = slot->pixels;
         for (size_t p = 0; p < n; p++) {
