@@ -27,12 +27,13 @@ gadget() {
   BG_PIDS="$BG_PIDS $GADGET_PID"
 }
 
-# usb_board SERIAL: dummy_hcd + raw_gadget, udevd, and the simulated controller on them, enumerated.
+# usb_board SERIAL [GADGET-OPTIONS...]: dummy_hcd + raw_gadget, udevd, and the simulated controller on them, enumerated.
 usb_board() {
+  serial=$1; shift
   modprobe dummy_hcd
   modprobe raw_gadget
   start_udev
-  gadget --serial "$1"
+  gadget --serial "$serial" "$@"
   wait_usb 1209:0001 present
 }
 
