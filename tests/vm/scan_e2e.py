@@ -18,15 +18,11 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-import numpy.typing as npt
-
-from filtercam import exr
-from filtercam.camera import Camera
-from filtercam.optics.reconstruct import stream
-from filtercam.scan import dataset
-from filtercam.scan.lightfield import geometry_of
+if TYPE_CHECKING:  # numpy and filtercam load where used: `gadget-args` runs before the scan, in the guest's one CPU
+    import numpy as np
+    import numpy.typing as npt
 
 W, H, PITCH_UM = 64, 48, 200
 # A 16-bit sensor (the loopback carries Y16) with a deep well: the default scene is bright (about 1.3e9 e⁻/s at the
@@ -79,6 +75,10 @@ camera_calibration = "{{cal}}"
 def truth(x_mm: float, y_mm: float) -> npt.NDArray[np.float64]:
     """The noise-free irradiance at head (x_mm, y_mm) on S, in e⁻/s of a unit-response pixel (the merge's unit):
     the same simulated camera the gadget renders with, without controller, at that head position."""
+    import numpy as np
+
+    from filtercam.camera import Camera
+
     with Camera.open(f"sim:?{SENSOR}&output=irradiance&x_mm={x_mm:.6f}&y_mm={y_mm:.6f}") as cam:
         cam.configure()
         cam.start()
@@ -88,11 +88,15 @@ def truth(x_mm: float, y_mm: float) -> npt.NDArray[np.float64]:
 
 
 def z_stats(z: npt.NDArray[np.float64]) -> tuple[float, float, int]:
+    import numpy as np
+
     z = z[np.isfinite(z)]
     return float(np.mean(z)), float(np.var(z)), int(z.size)
 
 
 def prepare(out: Path, node: str) -> int:
+    from filtercam.camera import Camera
+
     with Camera.open(f"sim:?{SENSOR}") as cam:
         cal = cam._h.sim_calibration()  # the calibration that IS this sensor (fc_sensor_calibration)
     cal.save(str(out / "cal.exr"), json.dumps({"camera": f"sim:?{SENSOR}", "source": "the sensor model's truth"}))
@@ -102,6 +106,13 @@ def prepare(out: Path, node: str) -> int:
 
 
 def check(folder: Path) -> int:
+    import numpy as np
+
+    from filtercam import exr
+    from filtercam.optics.reconstruct import stream
+    from filtercam.scan import dataset
+    from filtercam.scan.lightfield import geometry_of
+
     manifest = dataset.read_manifest(folder)
     g = manifest["geometry"]
     nx, ny, h = g["nx"], g["ny"], g["h_mm"]

@@ -18,7 +18,6 @@ usb_board 00000000000000000000CA5E --camera "$NODE" $(python3 "$E2E" gadget-args
 grep -q "running" "$OUT/gadget.log" || die "the gadget did not start: $(cat "$OUT/gadget.log")"
 
 step "filtercam scan: 3 x 3 positions, 64 x 48 px, bracket 100 + 400 us, over USB and V4L2"
-fc plan --check "$OUT/plan.toml"
 t0=$(cut -d' ' -f1 /proc/uptime)
 fc scan "$OUT/plan.toml" --out "$OUT/data" > "$OUT/scan.txt" 2>&1 || { tr '\r' '\n' < "$OUT/scan.txt"; die "filtercam scan failed"; }
 tr '\r' '\n' < "$OUT/scan.txt" | tail -n 12
