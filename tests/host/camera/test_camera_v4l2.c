@@ -210,6 +210,9 @@ static void test_open_errors(void)
     EXPECT_RESULT(fc_camera_open_v4l2_sys("v4l2:" FAKE_V4L2_PATH "?nonsense=1", g_sys, &cam, msg, sizeof msg),
                   FC_ERR_INVALID_ARGUMENT);
     EXPECT(strstr(msg, "nonsense") != NULL);
+    EXPECT_RESULT(fc_camera_open_v4l2_sys("v4l2:" FAKE_V4L2_PATH "?clock=realtime", g_sys, &cam, msg, sizeof msg),
+                  FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(msg, "clock must be 'monotonic'") != NULL);
     EXPECT_RESULT(fc_camera_open("webcam0", &cam, msg, sizeof msg), FC_ERR_INVALID_ARGUMENT);
     EXPECT(strstr(msg, "v4l2:/dev/videoN") != NULL);
     expect_open_fails(EACCES, FC_ERR_ACCESS, "video' group");
@@ -830,6 +833,38 @@ static void test_controller_clock(void)
     fcsim_destroy(sim);
 }
 
+/* Buffers that leave the timestamp's clock unknown (flags 0, as v4l2loopback 0.12.7's): without clock=monotonic the
+ * dequeue time stands in, with it the driver's stamp is taken — in both cases as an end-of-frame time. */
+static void test_untyped_timestamps(void)
+{
+    const int64_t stamp_ns = 1000000000; /* 1 s after boot: long before any dequeue */
+    for (int monotonic = 0; monotonic < 2; monotonic++) {
+        fake_v4l2_config c = fake_config(V4L2_PIX_FMT_Y16);
+        c.untyped_stamps = 1;
+        fake_v4l2_reset(&c);
+        fc_camera *cam = open_uri(monotonic ? "v4l2:" FAKE_V4L2_PATH "?clock=monotonic" : "v4l2:" FAKE_V4L2_PATH);
+        if (!cam) {
+            return;
+        }
+        fc_camera_config cfg;
+        fc_camera_config_init(&cfg);
+        cfg.buffers = 2;
+        EXPECT_OK(fc_camera_configure(cam, &cfg, NULL));
+        EXPECT_OK(fc_camera_start(cam));
+        fake_v4l2_produce_at(stamp_ns);
+        fc_camera_frame f;
+        EXPECT_OK(fc_camera_dequeue(cam, 1000, &f));
+        EXPECT_EQ(f.info.timestamp_eof, 1);
+        if (monotonic) {
+            EXPECT_EQ(f.info.timestamp_ns, stamp_ns);
+        } else {
+            EXPECT(f.info.timestamp_ns > stamp_ns);
+        }
+        EXPECT_OK(fc_camera_release(cam, &f));
+        fc_camera_close(cam);
+    }
+}
+
 int main(int argc, char **argv)
 {
     if (argc > 1) {
@@ -865,5 +900,6 @@ int main(int argc, char **argv)
     test_removal_mid_stream();
     test_interrupt_and_late();
     test_controller_clock();
+    test_untyped_timestamps();
     TEST_DONE();
 }
