@@ -537,10 +537,18 @@ static void flush_stray(fc_sequencer *s)
 
 /* Controller trigger: how far frame k's start (its controller time) lies from its pulse's TRIGGER_FIRED edge, and
  * the tolerance; 0 if the frame has no controller time. */
+/* Frame k's exposure: the camera's report, or the pulse's width when it reports none (a free-running camera is not
+ * told of the trigger; an end-of-frame timestamp is then taken back by the pulse's width, not by NaN). */
+static double frame_exposure_us(const fc_sequencer *s, uint32_t k, const fc_camera_frame_info *in)
+{
+    return in->exposure_known && in->exposure_us > 0 ? in->exposure_us : s->exposures_us[k];
+}
+
 static int frame_offset_controller(const fc_sequencer *s, const seq_slot *slot, uint32_t k,
                                    const fc_camera_frame_info *in, double *off_us, double *tol_us)
 {
-    const double edge_us = in->timestamp_eof ? (double)in->controller_us - in->exposure_us : (double)in->controller_us;
+    const double edge_us =
+        in->timestamp_eof ? (double)in->controller_us - frame_exposure_us(s, k, in) : (double)in->controller_us;
     *off_us = edge_us - (double)slot->trigger_us[k];
     *tol_us = s->cfg.match_tolerance_us + in->controller_bound_us;
     return in->controller_time_valid != 0;
@@ -552,7 +560,7 @@ static int frame_offset_host(const fc_sequencer *s, const seq_slot *slot, uint32
                              double *off_us, double *tol_us)
 {
     const double start_ns =
-        in->timestamp_eof ? (double)in->timestamp_ns - in->exposure_us * 1e3 : (double)in->timestamp_ns;
+        in->timestamp_eof ? (double)in->timestamp_ns - frame_exposure_us(s, k, in) * 1e3 : (double)in->timestamp_ns;
     const double lo = (double)slot->edge_ns[k][0], hi = (double)slot->edge_ns[k][1];
     *off_us = (start_ns < lo ? start_ns - lo : start_ns > hi ? start_ns - hi : 0) * 1e-3;
     *tol_us = s->cfg.match_tolerance_us;
@@ -579,7 +587,7 @@ static fc_result take_frame(fc_sequencer *s, seq_slot *slot, uint32_t k, char *w
         rc = reject(why, len, "frame %llu is flagged corrupt", (unsigned long long)in->sequence);
     } else if (!timed) {
         rc = reject(why, len, "frame %llu has no controller time (clock sync)", (unsigned long long)in->sequence);
-    } else if (fabs(off_us) > tol_us) {
+    } else if (!(fabs(off_us) <= tol_us)) { /* NaN fails too */
         rc = reject(why, len, "frame %llu is %.0f µs from the edge of pulse %u (tolerance %.0f µs)%s",
                     (unsigned long long)in->sequence, off_us, k, tol_us,
                     in->dropped_before ? ", frames were dropped before it" : "");
@@ -600,8 +608,7 @@ static fc_result take_frame(fc_sequencer *s, seq_slot *slot, uint32_t k, char *w
                 }
             }
         }
-        /* free run: the camera is not told of the trigger; its exposure is the pulse's unless it reports one */
-        slot->exposure_us[k] = in->exposure_known && in->exposure_us > 0 ? in->exposure_us : s->exposures_us[k];
+        slot->exposure_us[k] = frame_exposure_us(s, k, in);
         slot->sequence[k] = in->sequence;
     }
     const fc_result rel = fc_camera_release(c->camera, &f);
