@@ -1,6 +1,6 @@
 /* The HDR merge's AVX2/FMA block kernel: the portable kernel's arithmetic, 8 pixels per instruction, with the
- * per-sample weight 1/Var from the reciprocal estimate plus one Newton step instead of a division (the error
- * budget is in docs/hdr.md §2). The pixels after the last whole group of 8 go through the portable kernel, so
+ * per-sample weight 1/Var and the final 1/(g·a·Σ t²/Var) from the reciprocal estimate plus one Newton step instead
+ * of a division (the error budget is in docs/hdr.md §2). The pixels after the last whole group of 8 go through the portable kernel, so
  * each pixel's result depends only on its position, never on the threads.
  * SPDX-License-Identifier: MIT */
 #include "hdr_merge_kernel.h"
@@ -42,65 +42,80 @@ AVX2 static inline __m256i load_codes(const uint16_t *raw)
 }
 
 /* A running estimate num/(g·a·den), 0 without samples. It only sets the next weights, so the 12-bit reciprocal
- * estimate serves (docs/hdr.md §2); the final estimate uses a true division. */
+ * estimate serves (docs/hdr.md §2); the final estimate refines it by a Newton step (recip). */
 AVX2 static inline __m256 estimate(__m256 num, __m256 ga, __m256 den)
 {
     const __m256 den_pos = _mm256_cmp_ps(den, _mm256_setzero_ps(), _CMP_GT_OQ);
     return _mm256_and_ps(_mm256_mul_ps(num, _mm256_rcp_ps(_mm256_mul_ps(ga, den))), den_pos);
 }
 
-AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, uint32_t len, fc_hdr_stats *st)
+/* The frames of one block in ascending exposure: where each frame's row segment starts and its constants. */
+typedef struct {
+    const uint16_t *raw[FC_HDR_MAX_FRAMES];
+    float t[FC_HDR_MAX_FRAMES], r2_over_t[FC_HDR_MAX_FRAMES];
+} sorted_frames;
+
+/* The block's nv pixels (a multiple of 8) in three passes over the block, each a loop whose iterations (8 pixels)
+ * are independent, so that the processor overlaps their chains of latency. Inlined with n a constant for the common
+ * bracket sizes, so that the frame loops unroll. */
+AVX2 static inline __attribute__((always_inline)) void merge_groups(const hdr_merge_job *job, const sorted_frames *sf,
+                                                                    const uint32_t n, uint32_t y, uint32_t x0,
+                                                                    uint32_t nv, fc_hdr_stats *st)
 {
-    const uint32_t nv = len & ~7u;
     const fc_calibration *cal = job->cal;
     const size_t j0 = (size_t)y * cal->width + x0;
     const float *b = cal->black + j0, *d = cal->dark_rate + j0, *a = cal->flat + j0;
     const uint8_t *defect = cal->defect + j0;
     const float *lut = job->opt->response;
     const __m256 g = _mm256_set1_ps(job->g), sat = _mm256_set1_ps(job->sat), zero = _mm256_setzero_ps();
-    const __m256 lowest = _mm256_set1_ps(-1e30f);
+    const __m256 lowest = _mm256_set1_ps(-1e30f), inf = _mm256_set1_ps(__builtin_inff());
     _Alignas(32) float ym[FC_HDR_MAX_FRAMES][HDR_BLOCK]; /* v − b − d·t, 0 where saturated */
     _Alignas(32) float tm[FC_HDR_MAX_FRAMES][HDR_BLOCK]; /* t, 0 where saturated */
     _Alignas(32) float phi[HDR_BLOCK], best[HDR_BLOCK], num[HDR_BLOCK], den[HDR_BLOCK], smax[HDR_BLOCK];
+    _Alignas(32) float after_first[HDR_BLOCK];
 
-    /* Pass 0, one read of every frame: Σ y_i / (g·a·Σ t_i) over the unsaturated samples; the best sample for the
-     * statistics. */
+    /* Pass 0, one read of every frame: Σ y_i / (g·a·Σ t_i) over the unsaturated samples; the shortest unsaturated
+     * exposure t_first; the best sample for the statistics. */
     for (uint32_t k = 0; k < nv; k += 8) {
         const __m256 bk = _mm256_loadu_ps(b + k), dk = _mm256_loadu_ps(d + k);
-        __m256 n0 = zero, d0 = zero, hi = lowest;
+        __m256 n0 = zero, d0 = zero, hi = lowest, t_first = inf;
         if ((k & 15) == 0) { /* a cache line of floats ahead in each map: more streams than the prefetchers track */
             _mm_prefetch((const char *)(b + k + PREFETCH), _MM_HINT_T0);
             _mm_prefetch((const char *)(d + k + PREFETCH), _MM_HINT_T0);
             _mm_prefetch((const char *)(a + k + PREFETCH), _MM_HINT_T0);
         }
-        for (uint32_t i = 0; i < job->n; ++i) {
-            const fc_hdr_frame *f = &job->frames[i];
-            const uint16_t *raw = f->data + (size_t)y * f->stride + x0 + k;
+        for (uint32_t o = 0; o < n; ++o) {
             if ((k & 31) == 0) {
-                _mm_prefetch((const char *)(raw + PREFETCH), _MM_HINT_T0);
+                _mm_prefetch((const char *)(sf->raw[o] + k + PREFETCH), _MM_HINT_T0);
             }
-            const __m256i c = load_codes(raw);
+            const __m256i c = load_codes(sf->raw[o] + k);
             const __m256 code = _mm256_cvtepi32_ps(c);
             const __m256 v = lut ? _mm256_i32gather_ps(lut, c, 4) : code;
-            const __m256 t = _mm256_set1_ps(job->t[i]);
-            const __m256 use = _mm256_cmp_ps(code, sat, _CMP_LT_OQ);
+            const __m256 t = _mm256_set1_ps(sf->t[o]);
+            const __m256 clipped = _mm256_cmp_ps(code, sat, _CMP_NLT_UQ);
             const __m256 yk = _mm256_sub_ps(v, _mm256_fmadd_ps(dk, t, bk));
-            const __m256 y_use = _mm256_and_ps(use, yk), t_use = _mm256_and_ps(use, t);
-            _mm256_store_ps(ym[i] + k, y_use);
-            _mm256_store_ps(tm[i] + k, t_use);
+            const __m256 y_use = _mm256_andnot_ps(clipped, yk), t_use = _mm256_andnot_ps(clipped, t);
+            _mm256_store_ps(ym[o] + k, y_use);
+            _mm256_store_ps(tm[o] + k, t_use);
             n0 = _mm256_add_ps(n0, y_use);
             d0 = _mm256_add_ps(d0, t_use);
-            hi = _mm256_max_ps(hi, _mm256_blendv_ps(lowest, yk, use));
+            t_first = _mm256_min_ps(_mm256_or_ps(clipped, t), t_first); /* clipped: NaN, and min keeps t_first */
+            hi = _mm256_max_ps(hi, _mm256_blendv_ps(yk, lowest, clipped));
         }
         const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
         _mm256_store_ps(phi + k, estimate(n0, ga, d0));
         _mm256_store_ps(best + k, hi);
         _mm256_store_ps(smax + k, hdr_clear_limit_avx2(_mm256_sub_ps(sat, bk), job));
+        /* t ≤ t_first exactly when t < the next float after t_first (NaN where every sample is saturated). */
+        _mm256_store_ps(after_first + k,
+                        _mm256_castsi256_ps(_mm256_add_epi32(_mm256_castps_si256(t_first), _mm256_set1_epi32(1))));
     }
 
     /* Refinements: Σ t·y/Var / (g·a·Σ t²/Var), frames in ascending exposure, with the weight t/Var = 1/(g·rate +
-     * σ_R²/t); a sample predicted within k σ of saturation (t·rate ≥ s_max, i.e. t ≥ t_max) is dropped unless no
-     * shorter sample was kept. */
+     * σ_R²/t); a sample predicted within k σ of saturation (t·rate ≥ s_max, i.e. t ≥ t_max) is dropped unless its
+     * exposure is the shortest unsaturated one: kept exactly when t < max(t_max, next float after t_first). (max
+     * returns its second operand when one is NaN: t_max NaN for s_max = 0 and rate = 0 keeps the shortest; NaN
+     * after t_first keeps nothing, and there is nothing.) */
     for (int32_t p = 0; p < job->opt->refinements; ++p) {
         const int last = p + 1 == job->opt->refinements;
         for (uint32_t k = 0; k < nv; k += 8) {
@@ -109,14 +124,13 @@ AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, u
                 _mm256_max_ps(_mm256_fmadd_ps(ga, _mm256_load_ps(phi + k), _mm256_loadu_ps(d + k)), zero); /* DN/s */
             const __m256 grate = _mm256_mul_ps(g, rate);
             const __m256 tmax = _mm256_mul_ps(_mm256_load_ps(smax + k), _mm256_rcp_ps(rate)); /* rate 0: ±inf */
+            const __m256 t_keep = _mm256_max_ps(tmax, _mm256_load_ps(after_first + k));
             __m256 n1 = zero, d1 = zero;
-            for (uint32_t o = 0; o < job->n; ++o) {
-                const uint32_t i = job->order[o];
-                const __m256 keep = _mm256_or_ps(_mm256_cmp_ps(_mm256_set1_ps(job->t[i]), tmax, _CMP_LT_OQ),
-                                                 _mm256_cmp_ps(d1, zero, _CMP_EQ_OQ));
-                const __m256 w = _mm256_and_ps(keep, recip(_mm256_add_ps(grate, _mm256_set1_ps(job->r2_over_t[i]))));
-                n1 = _mm256_fmadd_ps(w, _mm256_load_ps(ym[i] + k), n1);
-                d1 = _mm256_fmadd_ps(w, _mm256_load_ps(tm[i] + k), d1);
+            for (uint32_t o = 0; o < n; ++o) {
+                const __m256 keep = _mm256_cmp_ps(_mm256_set1_ps(sf->t[o]), t_keep, _CMP_LT_OQ);
+                const __m256 w = _mm256_and_ps(keep, recip(_mm256_add_ps(grate, _mm256_set1_ps(sf->r2_over_t[o]))));
+                n1 = _mm256_fmadd_ps(w, _mm256_load_ps(ym[o] + k), n1);
+                d1 = _mm256_fmadd_ps(w, _mm256_load_ps(tm[o] + k), d1);
             }
             if (last) {
                 _mm256_store_ps(num + k, n1);
@@ -130,7 +144,7 @@ AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, u
     /* Outputs and counts. */
     float *irr = job->irr + (size_t)y * job->out_stride + x0;
     float *var = job->var ? job->var + (size_t)y * job->out_stride + x0 : NULL;
-    const __m256 nan = _mm256_set1_ps(__builtin_nanf("")), inf = _mm256_set1_ps(__builtin_inff());
+    const __m256 nan = _mm256_set1_ps(__builtin_nanf(""));
     const __m256 low = _mm256_set1_ps(job->low), background = _mm256_set1_ps(job->background);
     const int all_counted = job->background <= 0;
     uint32_t n_def = 0, n_sat = 0, n_under = 0;
@@ -139,10 +153,10 @@ AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, u
         const __m256 good = _mm256_castsi256_ps(_mm256_cmpeq_epi32(dm, _mm256_setzero_si256()));
         const __m256 den_k = _mm256_load_ps(den + k), den_pos = _mm256_cmp_ps(den_k, zero, _CMP_GT_OQ);
         const __m256 resolved = _mm256_and_ps(good, den_pos);
-        /* One division gives both: q = 1/(g·a·Σ t²/Var), Φ̂ = num·q, Var Φ̂ = q²·Σ t²/Var = 1/((g·a)²·Σ t²/Var). */
+        /* One reciprocal gives both: q = 1/(g·a·Σ t²/Var), Φ̂ = num·q, Var Φ̂ = q²·Σ t²/Var = 1/((g·a)²·Σ t²/Var). */
         const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
         const __m256 safe = _mm256_blendv_ps(_mm256_set1_ps(1.0f), den_k, den_pos);
-        const __m256 q = _mm256_div_ps(_mm256_set1_ps(1.0f), _mm256_mul_ps(ga, safe));
+        const __m256 q = recip(_mm256_mul_ps(ga, safe));
         const __m256 phi_k = _mm256_mul_ps(_mm256_load_ps(num + k), q);
         const __m256 irr_k = _mm256_blendv_ps(nan, phi_k, resolved);
         const __m256 var_k = _mm256_blendv_ps(inf, _mm256_mul_ps(_mm256_mul_ps(q, q), safe), resolved);
@@ -161,6 +175,47 @@ AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, u
     st->defective += n_def;
     st->saturated += n_sat;
     st->underexposed += n_under;
+}
+
+AVX2 static void block_avx2(const hdr_merge_job *job, uint32_t y, uint32_t x0, uint32_t len, fc_hdr_stats *st)
+{
+    const uint32_t nv = len & ~7u;
+    sorted_frames sf;
+    for (uint32_t o = 0; o < job->n; ++o) {
+        const uint32_t i = job->order[o];
+        sf.raw[o] = job->frames[i].data + (size_t)y * job->frames[i].stride + x0;
+        sf.t[o] = job->t[i];
+        sf.r2_over_t[o] = job->r2_over_t[i];
+    }
+    switch (job->n) { /* brackets of up to 8 frames with the frame loops unrolled */
+    case 1:
+        merge_groups(job, &sf, 1, y, x0, nv, st);
+        break;
+    case 2:
+        merge_groups(job, &sf, 2, y, x0, nv, st);
+        break;
+    case 3:
+        merge_groups(job, &sf, 3, y, x0, nv, st);
+        break;
+    case 4:
+        merge_groups(job, &sf, 4, y, x0, nv, st);
+        break;
+    case 5:
+        merge_groups(job, &sf, 5, y, x0, nv, st);
+        break;
+    case 6:
+        merge_groups(job, &sf, 6, y, x0, nv, st);
+        break;
+    case 7:
+        merge_groups(job, &sf, 7, y, x0, nv, st);
+        break;
+    case 8:
+        merge_groups(job, &sf, 8, y, x0, nv, st);
+        break;
+    default:
+        merge_groups(job, &sf, job->n, y, x0, nv, st);
+        break;
+    }
     if (nv < len) {
         hdr_merge_block_portable(job, y, x0 + nv, len - nv, st);
     }

@@ -23,13 +23,16 @@ static inline float clear_limit(float room, const hdr_merge_job *job)
     return room > 0 ? room - u : -1.0f; /* a select, so that the loop vectorises */
 }
 
-/* One frame's refinement step over the block (kept out of line so that its loop vectorises on its own). */
+/* One frame's refinement step over the block (kept out of line so that its loop vectorises on its own): a sample
+ * predicted within k σ of saturation (t ≥ t_max) is dropped unless its exposure is the pixel's shortest unsaturated
+ * one (docs/hdr.md §2.4). */
 __attribute__((noinline)) static void refine_frame(uint32_t len, float t, float r2_over_t, const float *restrict ym,
                                                    const float *restrict tm, const float *restrict grate,
-                                                   const float *restrict tmax, float *restrict num, float *restrict den)
+                                                   const float *restrict tmax, const float *restrict t_first,
+                                                   float *restrict num, float *restrict den)
 {
     for (uint32_t k = 0; k < len; ++k) {
-        const float keep = (float)((t < tmax[k]) | (den[k] == 0));
+        const float keep = (float)((t < tmax[k]) | (t <= t_first[k]));
         const float w = keep / (grate[k] + r2_over_t); /* t/Var */
         num[k] += w * ym[k];
         den[k] += w * tm[k];
@@ -46,16 +49,17 @@ void hdr_merge_block_portable(const hdr_merge_job *job, uint32_t y, uint32_t x0,
     const float *lut = job->opt->response;
     float ym[FC_HDR_MAX_FRAMES][HDR_BLOCK], tm[FC_HDR_MAX_FRAMES][HDR_BLOCK]; /* 0 where saturated */
     float ga[HDR_BLOCK], phi[HDR_BLOCK], num[HDR_BLOCK], den[HDR_BLOCK], best[HDR_BLOCK];
-    float smax[HDR_BLOCK], grate[HDR_BLOCK], tmax[HDR_BLOCK];
+    float smax[HDR_BLOCK], grate[HDR_BLOCK], tmax[HDR_BLOCK], t_first[HDR_BLOCK];
 
     for (uint32_t k = 0; k < len; ++k) {
         ga[k] = g * a[k];
         smax[k] = clear_limit(sat - b[k], job);
         num[k] = den[k] = 0.0f;
         best[k] = -1e30f;
+        t_first[k] = INFINITY;
     }
     /* Pass 0: Σ y_i / (g·a·Σ t_i) over the unsaturated samples — the Poisson ML estimate, unbiased, weights free
-     * of the samples' noise; and the best unsaturated sample for the statistics. */
+     * of the samples' noise; the shortest unsaturated exposure; the best unsaturated sample for the statistics. */
     for (uint32_t i = 0; i < job->n; ++i) {
         const uint16_t *raw = job->frames[i].data + (size_t)y * job->frames[i].stride + x0;
         const float t = job->t[i];
@@ -67,6 +71,7 @@ void hdr_merge_block_portable(const hdr_merge_job *job, uint32_t y, uint32_t x0,
             num[k] += ym[i][k];
             den[k] += tm[i][k];
             best[k] = max_f(best[k], ok * yk + (1.0f - ok) * -1e30f);
+            t_first[k] = (float)raw[k] < sat && t < t_first[k] ? t : t_first[k];
         }
     }
     /* Division by a safe denominator, then the select: branch-free (a pixel without samples gets 0). */
@@ -85,7 +90,7 @@ void hdr_merge_block_portable(const hdr_merge_job *job, uint32_t y, uint32_t x0,
         }
         for (uint32_t o = 0; o < job->n; ++o) {
             const uint32_t i = job->order[o];
-            refine_frame(len, job->t[i], job->r2_over_t[i], ym[i], tm[i], grate, tmax, num, den);
+            refine_frame(len, job->t[i], job->r2_over_t[i], ym[i], tm[i], grate, tmax, t_first, num, den);
         }
         for (uint32_t k = 0; k < len; ++k) {
             const float q = num[k] / (ga[k] * (den[k] > 0 ? den[k] : 1.0f));
