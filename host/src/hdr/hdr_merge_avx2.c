@@ -41,23 +41,30 @@ AVX2 static inline __m256i load_codes(const uint16_t *raw)
     return _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)raw));
 }
 
-/* A running estimate num/(g·a·den), 0 without samples. It only sets the next weights, so the 12-bit reciprocal
- * estimate serves (docs/hdr.md §2); the final estimate refines it by a Newton step (recip). */
-AVX2 static inline __m256 estimate(__m256 num, __m256 ga, __m256 den)
-{
-    const __m256 den_pos = _mm256_cmp_ps(den, _mm256_setzero_ps(), _CMP_GT_OQ);
-    return _mm256_and_ps(_mm256_mul_ps(num, _mm256_rcp_ps(_mm256_mul_ps(ga, den))), den_pos);
-}
-
 /* The frames of one block in ascending exposure: where each frame's row segment starts and its constants. */
 typedef struct {
     const uint16_t *raw[FC_HDR_MAX_FRAMES];
     float t[FC_HDR_MAX_FRAMES], r2_over_t[FC_HDR_MAX_FRAMES];
 } sorted_frames;
 
-/* The block's nv pixels (a multiple of 8) in three passes over the block, each a loop whose iterations (8 pixels)
- * are independent, so that the processor overlaps their chains of latency. Inlined with n a constant for the common
- * bracket sizes, so that the frame loops unroll. */
+/* From a running estimate given by its sums, the next weights' g·rate (rate = g·a·Φ̂ + d = num/den + d, DN/s, the
+ * estimate 0 without samples: it only sets weights, so the 12-bit reciprocal serves) and the saturation rule's
+ * threshold on t: a sample is kept exactly when t < max(t_max, next float after t_first), t_max = s_max/rate (§2.5).
+ * max returns its second operand where one is NaN: t_max is NaN for s_max = 0 at rate 0, and then the shortest
+ * unsaturated sample is kept; the next float after t_first is NaN where every sample is saturated, and nothing is. */
+AVX2 static inline void next_weights(__m256 num, __m256 den, __m256 dk, __m256 smax, __m256 after_first, __m256 g,
+                                     float *grate, float *t_keep)
+{
+    const __m256 zero = _mm256_setzero_ps();
+    const __m256 ratio = _mm256_and_ps(_mm256_mul_ps(num, _mm256_rcp_ps(den)), _mm256_cmp_ps(den, zero, _CMP_GT_OQ));
+    const __m256 rate = _mm256_max_ps(_mm256_add_ps(ratio, dk), zero);
+    _mm256_store_ps(grate, _mm256_mul_ps(g, rate));
+    _mm256_store_ps(t_keep, _mm256_max_ps(_mm256_mul_ps(smax, _mm256_rcp_ps(rate)), after_first)); /* rate 0: ±inf */
+}
+
+/* The block's nv pixels (a multiple of 8) in passes over the block, each a loop whose iterations (8 pixels) are
+ * independent, so that the processor overlaps their chains of latency; the last refinement writes the outputs.
+ * Inlined with n a constant for the common bracket sizes, so that the frame loops unroll. */
 AVX2 static inline __attribute__((always_inline)) void merge_groups(const hdr_merge_job *job, const sorted_frames *sf,
                                                                     const uint32_t n, uint32_t y, uint32_t x0,
                                                                     uint32_t nv, fc_hdr_stats *st)
@@ -69,13 +76,14 @@ AVX2 static inline __attribute__((always_inline)) void merge_groups(const hdr_me
     const float *lut = job->opt->response;
     const __m256 g = _mm256_set1_ps(job->g), sat = _mm256_set1_ps(job->sat), zero = _mm256_setzero_ps();
     const __m256 lowest = _mm256_set1_ps(-1e30f), inf = _mm256_set1_ps(__builtin_inff());
+    const __m256 low = _mm256_set1_ps(job->low);
     _Alignas(32) float ym[FC_HDR_MAX_FRAMES][HDR_BLOCK]; /* v − b − d·t, 0 where saturated */
     _Alignas(32) float tm[FC_HDR_MAX_FRAMES][HDR_BLOCK]; /* t, 0 where saturated */
-    _Alignas(32) float phi[HDR_BLOCK], best[HDR_BLOCK], num[HDR_BLOCK], den[HDR_BLOCK], smax[HDR_BLOCK];
-    _Alignas(32) float after_first[HDR_BLOCK];
+    _Alignas(32) float grate[HDR_BLOCK], t_keep[HDR_BLOCK], smax[HDR_BLOCK], after_first[HDR_BLOCK];
+    _Alignas(32) float under[HDR_BLOCK]; /* a mask: the best sample is below the well-exposed range */
 
     /* Pass 0, one read of every frame: Σ y_i / (g·a·Σ t_i) over the unsaturated samples; the shortest unsaturated
-     * exposure t_first; the best sample for the statistics. */
+     * exposure t_first; whether the best sample is well exposed. */
     for (uint32_t k = 0; k < nv; k += 8) {
         const __m256 bk = _mm256_loadu_ps(b + k), dk = _mm256_loadu_ps(d + k);
         __m256 n0 = zero, d0 = zero, hi = lowest, t_first = inf;
@@ -102,75 +110,61 @@ AVX2 static inline __attribute__((always_inline)) void merge_groups(const hdr_me
             t_first = _mm256_min_ps(_mm256_or_ps(clipped, t), t_first); /* clipped: NaN, and min keeps t_first */
             hi = _mm256_max_ps(hi, _mm256_blendv_ps(yk, lowest, clipped));
         }
-        const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
-        _mm256_store_ps(phi + k, estimate(n0, ga, d0));
-        _mm256_store_ps(best + k, hi);
-        _mm256_store_ps(smax + k, hdr_clear_limit_avx2(_mm256_sub_ps(sat, bk), job));
-        /* t ≤ t_first exactly when t < the next float after t_first (NaN where every sample is saturated). */
-        _mm256_store_ps(after_first + k,
-                        _mm256_castsi256_ps(_mm256_add_epi32(_mm256_castps_si256(t_first), _mm256_set1_epi32(1))));
+        const __m256 room = _mm256_sub_ps(sat, bk);
+        const __m256 smax_k = hdr_clear_limit_avx2(room, job);
+        /* t ≤ t_first exactly when t < the next float after t_first. */
+        const __m256 after_k =
+            _mm256_castsi256_ps(_mm256_add_epi32(_mm256_castps_si256(t_first), _mm256_set1_epi32(1)));
+        _mm256_store_ps(smax + k, smax_k);
+        _mm256_store_ps(after_first + k, after_k);
+        _mm256_store_ps(under + k, _mm256_cmp_ps(hi, _mm256_mul_ps(low, room), _CMP_LT_OQ));
+        next_weights(n0, d0, dk, smax_k, after_k, g, grate + k, t_keep + k);
     }
 
     /* Refinements: Σ t·y/Var / (g·a·Σ t²/Var), frames in ascending exposure, with the weight t/Var = 1/(g·rate +
-     * σ_R²/t); a sample predicted within k σ of saturation (t·rate ≥ s_max, i.e. t ≥ t_max) is dropped unless its
-     * exposure is the shortest unsaturated one: kept exactly when t < max(t_max, next float after t_first). (max
-     * returns its second operand when one is NaN: t_max NaN for s_max = 0 and rate = 0 keeps the shortest; NaN
-     * after t_first keeps nothing, and there is nothing.) */
+     * σ_R²/t) and a sample kept exactly when t < t_keep (next_weights). */
+    float *irr = job->irr + (size_t)y * job->out_stride + x0;
+    float *var = job->var ? job->var + (size_t)y * job->out_stride + x0 : NULL;
+    const __m256 nan = _mm256_set1_ps(__builtin_nanf("")), background = _mm256_set1_ps(job->background);
+    const int all_counted = job->background <= 0;
+    uint32_t n_def = 0, n_sat = 0, n_under = 0;
     for (int32_t p = 0; p < job->opt->refinements; ++p) {
         const int last = p + 1 == job->opt->refinements;
         for (uint32_t k = 0; k < nv; k += 8) {
-            const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
-            const __m256 rate =
-                _mm256_max_ps(_mm256_fmadd_ps(ga, _mm256_load_ps(phi + k), _mm256_loadu_ps(d + k)), zero); /* DN/s */
-            const __m256 grate = _mm256_mul_ps(g, rate);
-            const __m256 tmax = _mm256_mul_ps(_mm256_load_ps(smax + k), _mm256_rcp_ps(rate)); /* rate 0: ±inf */
-            const __m256 t_keep = _mm256_max_ps(tmax, _mm256_load_ps(after_first + k));
-            __m256 n1 = zero, d1 = zero;
+            const __m256 grate_k = _mm256_load_ps(grate + k), t_keep_k = _mm256_load_ps(t_keep + k);
+            __m256 num = zero, den = zero;
             for (uint32_t o = 0; o < n; ++o) {
-                const __m256 keep = _mm256_cmp_ps(_mm256_set1_ps(sf->t[o]), t_keep, _CMP_LT_OQ);
-                const __m256 w = _mm256_and_ps(keep, recip(_mm256_add_ps(grate, _mm256_set1_ps(sf->r2_over_t[o]))));
-                n1 = _mm256_fmadd_ps(w, _mm256_load_ps(ym[o] + k), n1);
-                d1 = _mm256_fmadd_ps(w, _mm256_load_ps(tm[o] + k), d1);
+                const __m256 keep = _mm256_cmp_ps(_mm256_set1_ps(sf->t[o]), t_keep_k, _CMP_LT_OQ);
+                const __m256 w = _mm256_and_ps(keep, recip(_mm256_add_ps(grate_k, _mm256_set1_ps(sf->r2_over_t[o]))));
+                num = _mm256_fmadd_ps(w, _mm256_load_ps(ym[o] + k), num);
+                den = _mm256_fmadd_ps(w, _mm256_load_ps(tm[o] + k), den);
             }
-            if (last) {
-                _mm256_store_ps(num + k, n1);
-                _mm256_store_ps(den + k, d1);
-            } else {
-                _mm256_store_ps(phi + k, estimate(n1, ga, d1));
+            if (!last) {
+                next_weights(num, den, _mm256_loadu_ps(d + k), _mm256_load_ps(smax + k),
+                             _mm256_load_ps(after_first + k), g, grate + k, t_keep + k);
+                continue;
             }
+            /* Outputs and counts. One reciprocal gives both: q = 1/(g·a·Σ t²/Var), Φ̂ = num·q, Var Φ̂ = q²·Σ t²/Var
+             * = 1/((g·a)²·Σ t²/Var). */
+            const __m256i dm = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(defect + k)));
+            const __m256 good = _mm256_castsi256_ps(_mm256_cmpeq_epi32(dm, _mm256_setzero_si256()));
+            const __m256 den_pos = _mm256_cmp_ps(den, zero, _CMP_GT_OQ);
+            const __m256 resolved = _mm256_and_ps(good, den_pos);
+            const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
+            const __m256 safe = _mm256_blendv_ps(_mm256_set1_ps(1.0f), den, den_pos);
+            const __m256 q = recip(_mm256_mul_ps(ga, safe));
+            const __m256 phi_k = _mm256_mul_ps(num, q);
+            _mm256_storeu_ps(irr + k, _mm256_blendv_ps(nan, phi_k, resolved));
+            if (var) {
+                _mm256_storeu_ps(var + k, _mm256_blendv_ps(inf, _mm256_mul_ps(_mm256_mul_ps(q, q), safe), resolved));
+            }
+            const __m256 counted = all_counted ? resolved : _mm256_cmp_ps(phi_k, background, _CMP_GE_OQ);
+            const int m_good = _mm256_movemask_ps(good), m_res = _mm256_movemask_ps(resolved);
+            const int m_under = _mm256_movemask_ps(_mm256_and_ps(counted, _mm256_load_ps(under + k)));
+            n_def += 8u - (uint32_t)__builtin_popcount((unsigned)m_good);
+            n_sat += (uint32_t)__builtin_popcount((unsigned)(m_good & ~m_res));
+            n_under += (uint32_t)__builtin_popcount((unsigned)(m_res & m_under));
         }
-    }
-
-    /* Outputs and counts. */
-    float *irr = job->irr + (size_t)y * job->out_stride + x0;
-    float *var = job->var ? job->var + (size_t)y * job->out_stride + x0 : NULL;
-    const __m256 nan = _mm256_set1_ps(__builtin_nanf(""));
-    const __m256 low = _mm256_set1_ps(job->low), background = _mm256_set1_ps(job->background);
-    const int all_counted = job->background <= 0;
-    uint32_t n_def = 0, n_sat = 0, n_under = 0;
-    for (uint32_t k = 0; k < nv; k += 8) {
-        const __m256i dm = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(defect + k)));
-        const __m256 good = _mm256_castsi256_ps(_mm256_cmpeq_epi32(dm, _mm256_setzero_si256()));
-        const __m256 den_k = _mm256_load_ps(den + k), den_pos = _mm256_cmp_ps(den_k, zero, _CMP_GT_OQ);
-        const __m256 resolved = _mm256_and_ps(good, den_pos);
-        /* One reciprocal gives both: q = 1/(g·a·Σ t²/Var), Φ̂ = num·q, Var Φ̂ = q²·Σ t²/Var = 1/((g·a)²·Σ t²/Var). */
-        const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
-        const __m256 safe = _mm256_blendv_ps(_mm256_set1_ps(1.0f), den_k, den_pos);
-        const __m256 q = recip(_mm256_mul_ps(ga, safe));
-        const __m256 phi_k = _mm256_mul_ps(_mm256_load_ps(num + k), q);
-        const __m256 irr_k = _mm256_blendv_ps(nan, phi_k, resolved);
-        const __m256 var_k = _mm256_blendv_ps(inf, _mm256_mul_ps(_mm256_mul_ps(q, q), safe), resolved);
-        _mm256_storeu_ps(irr + k, irr_k);
-        if (var) {
-            _mm256_storeu_ps(var + k, var_k);
-        }
-        const __m256 counted = all_counted ? resolved : _mm256_cmp_ps(phi_k, background, _CMP_GE_OQ);
-        const __m256 room = _mm256_sub_ps(sat, _mm256_loadu_ps(b + k));
-        const __m256 under = _mm256_cmp_ps(_mm256_load_ps(best + k), _mm256_mul_ps(low, room), _CMP_LT_OQ);
-        const int m_good = _mm256_movemask_ps(good), m_res = _mm256_movemask_ps(resolved);
-        n_def += 8u - (uint32_t)__builtin_popcount((unsigned)m_good);
-        n_sat += (uint32_t)__builtin_popcount((unsigned)(m_good & ~m_res));
-        n_under += (uint32_t)__builtin_popcount((unsigned)(m_res & _mm256_movemask_ps(_mm256_and_ps(counted, under))));
     }
     st->defective += n_def;
     st->saturated += n_sat;
