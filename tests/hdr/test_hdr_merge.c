@@ -56,14 +56,16 @@ static void make_scene(scene *s, uint64_t seed)
     }
 }
 
-/* The kernel the tests run (main runs them for each). */
+/* The kernel and the number of refinements the tests run (main runs them for each). */
 static fc_hdr_kernel g_kernel = FC_HDR_KERNEL_PORTABLE;
+static int32_t g_refinements = 1;
 
 static fc_hdr_options options(void)
 {
     fc_hdr_options opt;
     fc_hdr_options_default(&opt);
     opt.kernel = g_kernel;
+    opt.refinements = g_refinements;
     return opt;
 }
 
@@ -241,8 +243,7 @@ static void test_kernels_agree(const scene *s, const float *irr_avx2, const floa
     }
     fc_hdr_frame f[FRAMES];
     frames_of(s, f); /* stride W: the crop reads the first CW columns */
-    fc_hdr_options opt;
-    fc_hdr_options_default(&opt);
+    fc_hdr_options opt = options();
     opt.kernel = FC_HDR_KERNEL_AVX2;
     float *irr = malloc(N * sizeof *irr);
     EXPECT_OK(fc_hdr_merge(&crop, f, FRAMES, &opt, irr, NULL, W, NULL, NULL, 0));
@@ -256,6 +257,35 @@ static void test_kernels_agree(const scene *s, const float *irr_avx2, const floa
     EXPECT_EQ(mismatched, 0);
     free(irr);
     fc_calibration_free(&crop);
+}
+
+/* Two frames of one exposure whose samples lie within k σ of saturation (predicted 985 ± 31 DN: s_max ≈ 909 DN
+ * for 1000): the rule of docs/hdr.md §2.4 keeps a pixel's samples at its shortest unsaturated exposure, both of them
+ * here, so the estimate is their mean, exactly, and its variance that of two samples of g·s + σ_R² at s = 985 DN
+ * (AVX2: pass 0's estimate, which sets the weights, from the 12-bit reciprocal, docs/hdr.md §2.5). 8 pixels: one
+ * AVX2 group. */
+static void test_equal_exposures_kept(void)
+{
+    enum { PW = 8 };
+    fc_calibration cal;
+    EXPECT_OK(fc_calibration_init(&cal, PW, 1, 0.0));
+    cal.gain = 1.0;
+    cal.read_noise = 1.0;
+    cal.saturation = 1000.0;
+    uint16_t a[PW], b[PW];
+    for (int x = 0; x < PW; ++x) {
+        a[x] = 990;
+        b[x] = 980;
+    }
+    const fc_hdr_frame f[2] = {{a, PW, 1.0}, {b, PW, 1.0}};
+    const fc_hdr_options opt = options();
+    float irr[PW], var[PW];
+    EXPECT_OK(fc_hdr_merge(&cal, f, 2, &opt, irr, var, PW, NULL, NULL, 0));
+    for (int x = 0; x < PW; ++x) {
+        EXPECT_NEAR(irr[x], 985.0, 985.0 * 1e-6);
+        EXPECT_NEAR(var[x], 986.0 / 2.0, 986.0 / 2.0 * 1e-3);
+    }
+    fc_calibration_free(&cal);
 }
 
 static void test_bad_input(scene *s)
@@ -319,6 +349,21 @@ int main(void)
         }
         test_saturated_no_leak(s, irr, var);
         test_underexposed(s);
+    }
+    g_refinements = 3; /* the running estimates between refinements */
+    for (int k = 0; k < 1 + have_avx2; ++k) {
+        g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
+        test_residuals(s, irr, var);
+        if (k == 0) {
+            memcpy(irr_portable, irr, N * sizeof *irr);
+        } else {
+            test_kernels_agree(s, irr, irr_portable);
+        }
+    }
+    g_refinements = 1;
+    for (int k = 0; k < 1 + have_avx2; ++k) {
+        g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
+        test_equal_exposures_kept();
     }
     for (int k = 0; k < 1 + have_avx2; ++k) { /* last: it marks a defect and saturates a pixel */
         g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;

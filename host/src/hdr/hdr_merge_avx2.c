@@ -21,17 +21,15 @@ AVX2 static inline __m256 recip(__m256 x)
     return _mm256_fmadd_ps(r, _mm256_fnmadd_ps(x, r, _mm256_set1_ps(1.0f)), r);
 }
 
-/* s_max of hdr_clear_limit() for eight pixels' room = saturation − black. */
+/* s_max of hdr_clear_limit() for eight pixels' room = saturation − black: with u = room − s_max the positive root of
+ * u² + k²g·u − k²(g·room + σ_R²) = 0, s_max = room + k²g/2 − √(k²g·k²g/4 + k²(g·room + σ_R²)); no room: −1. */
 AVX2 static inline __m256 hdr_clear_limit_avx2(__m256 room, const hdr_merge_job *job)
 {
-    const __m256 kg = _mm256_set1_ps(job->k2 * job->g);
+    const float half_kg = 0.5f * job->k2 * job->g;
     const __m256 disc =
-        _mm256_fmadd_ps(kg, kg,
-                        _mm256_mul_ps(_mm256_set1_ps(4.0f * job->k2),
-                                      _mm256_fmadd_ps(_mm256_set1_ps(job->g), room, _mm256_set1_ps(job->r2))));
+        _mm256_fmadd_ps(_mm256_set1_ps(job->k2 * job->g), room, _mm256_set1_ps(half_kg * half_kg + job->k2 * job->r2));
     const __m256 root = _mm256_mul_ps(disc, _mm256_rsqrt_ps(disc)); /* a threshold: 12 bits are plenty */
-    const __m256 u = _mm256_mul_ps(_mm256_set1_ps(0.5f), _mm256_sub_ps(root, kg));
-    return _mm256_blendv_ps(_mm256_set1_ps(-1.0f), _mm256_sub_ps(room, u),
+    return _mm256_blendv_ps(_mm256_set1_ps(-1.0f), _mm256_sub_ps(_mm256_add_ps(room, _mm256_set1_ps(half_kg)), root),
                             _mm256_cmp_ps(room, _mm256_setzero_ps(), _CMP_GT_OQ));
 }
 
@@ -47,17 +45,17 @@ typedef struct {
     float t[FC_HDR_MAX_FRAMES], r2_over_t[FC_HDR_MAX_FRAMES];
 } sorted_frames;
 
-/* From a running estimate given by its sums, the next weights' g·rate (rate = g·a·Φ̂ + d = num/den + d, DN/s, the
- * estimate 0 without samples: it only sets weights, so the 12-bit reciprocal serves) and the saturation rule's
- * threshold on t: a sample is kept exactly when t < max(t_max, next float after t_first), t_max = s_max/rate (§2.5).
- * max returns its second operand where one is NaN: t_max is NaN for s_max = 0 at rate 0, and then the shortest
- * unsaturated sample is kept; the next float after t_first is NaN where every sample is saturated, and nothing is. */
+/* From a running estimate given by its sums, the next weights' g·rate (rate = g·a·Φ̂ + d = num/den + d, DN/s: it
+ * only sets weights, so the 12-bit reciprocal serves; without samples 0·∞ makes it NaN, and max gives 0: such a pixel
+ * has nothing to weigh) and the saturation rule's threshold on t: a sample is kept exactly when t < max(t_max, next
+ * float after t_first), t_max = s_max/rate (§2.5). max returns its second operand where one is NaN: t_max is NaN for
+ * s_max = 0 at rate 0, and then the shortest unsaturated sample is kept; the next float after t_first is NaN where
+ * every sample is saturated, and nothing is. */
 AVX2 static inline void next_weights(__m256 num, __m256 den, __m256 dk, __m256 smax, __m256 after_first, __m256 g,
                                      float *grate, float *t_keep)
 {
     const __m256 zero = _mm256_setzero_ps();
-    const __m256 ratio = _mm256_and_ps(_mm256_mul_ps(num, _mm256_rcp_ps(den)), _mm256_cmp_ps(den, zero, _CMP_GT_OQ));
-    const __m256 rate = _mm256_max_ps(_mm256_add_ps(ratio, dk), zero);
+    const __m256 rate = _mm256_max_ps(_mm256_fmadd_ps(num, _mm256_rcp_ps(den), dk), zero);
     _mm256_store_ps(grate, _mm256_mul_ps(g, rate));
     _mm256_store_ps(t_keep, _mm256_max_ps(_mm256_mul_ps(smax, _mm256_rcp_ps(rate)), after_first)); /* rate 0: ±inf */
 }
@@ -82,6 +80,7 @@ AVX2 static inline __attribute__((always_inline)) void merge_groups(const hdr_me
     _Alignas(32) float grate[HDR_BLOCK], t_keep[HDR_BLOCK], smax[HDR_BLOCK], after_first[HDR_BLOCK];
     _Alignas(32) float under[HDR_BLOCK]; /* a mask: the best sample is below the well-exposed range */
 
+    const int more = job->opt->refinements > 1;
     /* Pass 0, one read of every frame: Σ y_i / (g·a·Σ t_i) over the unsaturated samples; the shortest unsaturated
      * exposure t_first; whether the best sample is well exposed. */
     for (uint32_t k = 0; k < nv; k += 8) {
@@ -115,8 +114,10 @@ AVX2 static inline __attribute__((always_inline)) void merge_groups(const hdr_me
         /* t ≤ t_first exactly when t < the next float after t_first. */
         const __m256 after_k =
             _mm256_castsi256_ps(_mm256_add_epi32(_mm256_castps_si256(t_first), _mm256_set1_epi32(1)));
-        _mm256_store_ps(smax + k, smax_k);
-        _mm256_store_ps(after_first + k, after_k);
+        if (more) { /* what the refinements after the first need */
+            _mm256_store_ps(smax + k, smax_k);
+            _mm256_store_ps(after_first + k, after_k);
+        }
         _mm256_store_ps(under + k, _mm256_cmp_ps(hi, _mm256_mul_ps(low, room), _CMP_LT_OQ));
         next_weights(n0, d0, dk, smax_k, after_k, g, grate + k, t_keep + k);
     }
@@ -151,12 +152,11 @@ AVX2 static inline __attribute__((always_inline)) void merge_groups(const hdr_me
             const __m256 den_pos = _mm256_cmp_ps(den, zero, _CMP_GT_OQ);
             const __m256 resolved = _mm256_and_ps(good, den_pos);
             const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
-            const __m256 safe = _mm256_blendv_ps(_mm256_set1_ps(1.0f), den, den_pos);
-            const __m256 q = recip(_mm256_mul_ps(ga, safe));
+            const __m256 q = recip(_mm256_mul_ps(ga, den)); /* NaN without samples: replaced below */
             const __m256 phi_k = _mm256_mul_ps(num, q);
             _mm256_storeu_ps(irr + k, _mm256_blendv_ps(nan, phi_k, resolved));
             if (var) {
-                _mm256_storeu_ps(var + k, _mm256_blendv_ps(inf, _mm256_mul_ps(_mm256_mul_ps(q, q), safe), resolved));
+                _mm256_storeu_ps(var + k, _mm256_blendv_ps(inf, _mm256_mul_ps(_mm256_mul_ps(q, q), den), resolved));
             }
             const __m256 counted = all_counted ? resolved : _mm256_cmp_ps(phi_k, background, _CMP_GE_OQ);
             const int m_good = _mm256_movemask_ps(good), m_res = _mm256_movemask_ps(resolved);
