@@ -3,6 +3,7 @@
  * kernel the machine has (portable, AVX2/FMA), and the two kernels against each other.
  * SPDX-License-Identifier: MIT */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -314,6 +315,14 @@ static void test_bad_input(scene *s)
     opt.response_size = 1000;
     EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, &opt, irr, NULL, W, NULL, err, sizeof err), FC_ERR_FORMAT);
     EXPECT(strstr(err, "response table") != NULL);
+    size_t first = 0; /* the message names the first code out of range, frame by frame, row by row */
+    while (s->raw[first / N][first % N] < 1000) {
+        first++;
+    }
+    char where[80];
+    snprintf(where, sizeof where, "frame %zu pixel (%zu, %zu): code %u ", first / N, first % N % W, first % N / W,
+             (unsigned)s->raw[first / N][first % N]);
+    EXPECT(strstr(err, where) != NULL);
     const double g = s->cal.gain;
     s->cal.gain = 0;
     EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, NULL, W, NULL, err, sizeof err), FC_ERR_INVALID_ARGUMENT);

@@ -100,14 +100,21 @@ static fc_result check_inputs(const fc_calibration *cal, const fc_hdr_frame *fra
                        "background >= 0, well_exposed_low in (0, 1))");
     }
     if (opt->response) {
-        /* Every code must index the table: check the frames once rather than in the inner loop. */
+        /* Every code must index the table: check the frames once rather than in the inner loop, by the largest code
+         * of each row (a loop without a branch, which the compiler vectorises), and only in a row where that is out
+         * of range for the pixel to name. */
         for (uint32_t i = 0; i < n; ++i) {
             for (uint32_t y = 0; y < cal->height; ++y) {
+                const uint16_t *row = frames[i].data + (size_t)y * frames[i].stride;
+                uint16_t top = 0;
                 for (uint32_t x = 0; x < cal->width; ++x) {
-                    if (frames[i].data[(size_t)y * frames[i].stride + x] >= opt->response_size) {
+                    top = row[x] > top ? row[x] : top;
+                }
+                for (uint32_t x = 0; top >= opt->response_size && x < cal->width; ++x) {
+                    if (row[x] >= opt->response_size) {
                         return fc_fail(err, errlen, FC_ERR_FORMAT,
                                        "frame %u pixel (%u, %u): code %u is outside the response table (%u entries)", i,
-                                       x, y, frames[i].data[(size_t)y * frames[i].stride + x], opt->response_size);
+                                       x, y, row[x], opt->response_size);
                     }
                 }
             }
