@@ -25,6 +25,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from filtercam import _core
+from filtercam.errors import UnsupportedError
 
 FRAMES = 5
 
@@ -118,6 +119,13 @@ def main() -> None:
                                        kernel=kernel)
 
     compare("C merge, 1 thread / memcpy of the input", memcpy, merge(1), args.repeat)
+    for kernel in ("avx512", "avx2"):  # each x86-64 kernel this CPU has (auto is the first of them)
+        try:
+            merge(1, kernel)()
+        except UnsupportedError:
+            print(f"  (no {kernel} kernel on this CPU or build)")
+            continue
+        compare(f"C merge, {kernel} kernel, 1 thread / memcpy of the input", memcpy, merge(1, kernel), args.repeat)
     if args.threads > 1:
         compare(f"C merge, {args.threads} threads / memcpy of the input", memcpy, merge(args.threads), args.repeat)
     compare("C merge, portable kernel (no AVX2), 1 thread / memcpy of the input", memcpy, merge(1, "portable"),

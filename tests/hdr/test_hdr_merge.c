@@ -61,6 +61,11 @@ static void make_scene(scene *s, uint64_t seed)
 static fc_hdr_kernel g_kernel = FC_HDR_KERNEL_PORTABLE;
 static int32_t g_refinements = 1;
 
+static const char *kernel_name(fc_hdr_kernel k)
+{
+    return k == FC_HDR_KERNEL_AVX512 ? "AVX-512VL" : k == FC_HDR_KERNEL_AVX2 ? "AVX2" : "portable";
+}
+
 static fc_hdr_options options(void)
 {
     fc_hdr_options opt;
@@ -121,7 +126,7 @@ static void test_residuals(scene *s, float *irr, float *var)
     fprintf(stderr,
             "%s kernel, normalised residuals over %d pixels: mean %.4f, variance %.4f (σ at the truth); "
             "mean %.4f, variance %.4f (reported σ)\n",
-            g_kernel == FC_HDR_KERNEL_AVX2 ? "AVX2" : "portable", N, mean, variance, rmean, rvariance);
+            kernel_name(g_kernel), N, mean, variance, rmean, rvariance);
     EXPECT_NEAR(mean, 0.0, 0.01);
     EXPECT_NEAR(variance, 1.0, 0.05);
     EXPECT_NEAR(rmean, 0.0, 0.02);
@@ -208,9 +213,9 @@ static void test_underexposed(scene *s)
     free(irr);
 }
 
-/* The AVX2 kernel merges whole groups of 8 pixels and hands a row's rest to the portable kernel: on a width that is
- * not a multiple of 8 every pixel must come out exactly as in a merge where it lies in a group of its kind, and the
- * two kernels must agree far inside the noise (the same estimator). */
+/* An x86-64 kernel (g_kernel) merges whole groups of 8 pixels and hands a row's rest to the portable kernel: on a width
+ * that is not a multiple of 8 every pixel must come out exactly as in a merge where it lies in a group of its kind,
+ * and the two kernels must agree far inside the noise (the same estimator). */
 static void test_kernels_agree(const scene *s, const float *irr_avx2, const float *irr_portable)
 {
     double worst = 0;
@@ -223,7 +228,8 @@ static void test_kernels_agree(const scene *s, const float *irr_avx2, const floa
             worst = d > worst ? d : worst;
         }
     }
-    fprintf(stderr, "AVX2 and portable kernels differ by %.2g σ at most, except %zu pixels\n", worst, flipped);
+    fprintf(stderr, "%s and portable kernels differ by %.2g σ at most, except %zu pixels\n", kernel_name(g_kernel),
+            worst, flipped);
     EXPECT(worst < 1e-3);
     /* A sample predicted right at the k-σ saturation threshold may be kept by one kernel and dropped by the other
      * (their running estimates differ in the last bits): a handful of pixels, never a pattern. */
@@ -244,8 +250,7 @@ static void test_kernels_agree(const scene *s, const float *irr_avx2, const floa
     }
     fc_hdr_frame f[FRAMES];
     frames_of(s, f); /* stride W: the crop reads the first CW columns */
-    fc_hdr_options opt = options();
-    opt.kernel = FC_HDR_KERNEL_AVX2;
+    const fc_hdr_options opt = options();
     float *irr = malloc(N * sizeof *irr);
     EXPECT_OK(fc_hdr_merge(&crop, f, FRAMES, &opt, irr, NULL, W, NULL, NULL, 0));
     size_t mismatched = 0;
@@ -337,31 +342,36 @@ int main(void)
     float *irr = malloc(N * sizeof *irr), *var = malloc(N * sizeof *var);
     float *irr_portable = malloc(N * sizeof *irr);
     make_scene(s, 12345);
-    fc_hdr_options probe;
-    fc_hdr_options_default(&probe);
-    probe.kernel = FC_HDR_KERNEL_AVX2;
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
-    const int have_avx2 = fc_hdr_merge(&s->cal, f, FRAMES, &probe, irr, NULL, W, NULL, NULL, 0) == FC_OK;
-    if (!have_avx2) {
-        fprintf(stderr, "no AVX2/FMA on this CPU or build: the portable kernel only\n");
+    /* The kernels this CPU and build have: the portable one first, the reference of the others. */
+    fc_hdr_kernel kernels[3] = {FC_HDR_KERNEL_PORTABLE};
+    int n_kernels = 1;
+    for (int k = FC_HDR_KERNEL_AVX2; k <= FC_HDR_KERNEL_AVX512; ++k) {
+        fc_hdr_options probe;
+        fc_hdr_options_default(&probe);
+        probe.kernel = (fc_hdr_kernel)k;
+        if (fc_hdr_merge(&s->cal, f, FRAMES, &probe, irr, NULL, W, NULL, NULL, 0) == FC_OK) {
+            kernels[n_kernels++] = (fc_hdr_kernel)k;
+        } else {
+            fprintf(stderr, "no %s kernel on this CPU or build\n", kernel_name((fc_hdr_kernel)k));
+        }
     }
-    for (int k = 0; k < 1 + have_avx2; ++k) {
-        g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
+    for (int k = 0; k < n_kernels; ++k) {
+        g_kernel = kernels[k];
         test_residuals(s, irr, var);
         test_threads_identical(s, irr);
         if (k == 0) {
             memcpy(irr_portable, irr, N * sizeof *irr);
-        }
-        if (k == 1) {
+        } else {
             test_kernels_agree(s, irr, irr_portable);
         }
         test_saturated_no_leak(s, irr, var);
         test_underexposed(s);
     }
     g_refinements = 3; /* the running estimates between refinements */
-    for (int k = 0; k < 1 + have_avx2; ++k) {
-        g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
+    for (int k = 0; k < n_kernels; ++k) {
+        g_kernel = kernels[k];
         test_residuals(s, irr, var);
         if (k == 0) {
             memcpy(irr_portable, irr, N * sizeof *irr);
@@ -370,12 +380,12 @@ int main(void)
         }
     }
     g_refinements = 1;
-    for (int k = 0; k < 1 + have_avx2; ++k) {
-        g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
+    for (int k = 0; k < n_kernels; ++k) {
+        g_kernel = kernels[k];
         test_equal_exposures_kept();
     }
-    for (int k = 0; k < 1 + have_avx2; ++k) { /* last: it marks a defect and saturates a pixel */
-        g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
+    for (int k = 0; k < n_kernels; ++k) { /* last: it marks a defect and saturates a pixel */
+        g_kernel = kernels[k];
         test_defects_and_all_saturated(s);
     }
     test_bad_input(s);

@@ -34,9 +34,10 @@ typedef struct fc_hdr_frame {
 
 /** Which implementation of the merge runs: the same estimator; their results differ in the last bits only. */
 typedef enum fc_hdr_kernel {
-    FC_HDR_KERNEL_AUTO = 0,     /**< AVX2/FMA where the CPU has it, else the portable one */
+    FC_HDR_KERNEL_AUTO = 0,     /**< AVX-512VL, else AVX2/FMA where the CPU has it, else the portable one */
     FC_HDR_KERNEL_PORTABLE = 1, /**< plain C (any CPU), exact divisions */
-    FC_HDR_KERNEL_AVX2 = 2      /**< x86-64 AVX2/FMA; FC_ERR_UNSUPPORTED on a CPU or build without it */
+    FC_HDR_KERNEL_AVX2 = 2,     /**< x86-64 AVX2/FMA; FC_ERR_UNSUPPORTED on a CPU or build without it */
+    FC_HDR_KERNEL_AVX512 = 3    /**< x86-64 AVX-512VL (with AVX2/FMA); FC_ERR_UNSUPPORTED without it */
 } fc_hdr_kernel;
 
 /** Merge settings. */

@@ -225,8 +225,10 @@ void bind_hdr(nb::module_ &m)
                 opt.kernel = FC_HDR_KERNEL_PORTABLE;
             } else if (kernel == "avx2") {
                 opt.kernel = FC_HDR_KERNEL_AVX2;
+            } else if (kernel == "avx512") {
+                opt.kernel = FC_HDR_KERNEL_AVX512;
             } else if (kernel != "auto") {
-                fail(FC_ERR_INVALID_ARGUMENT, "kernel '" + kernel + "': use auto, portable or avx2");
+                fail(FC_ERR_INVALID_ARGUMENT, "kernel '" + kernel + "': use auto, portable, avx2 or avx512");
             }
             if (response) {
                 opt.response = response->data();
@@ -252,7 +254,8 @@ void bind_hdr(nb::module_ &m)
         nb::arg("refinements") = 1, nb::arg("saturation_sigmas") = 3.0, nb::arg("well_exposed_low") = 0.02,
         nb::arg("background") = 0.0, nb::arg("response") = nb::none(), nb::arg("out_irradiance") = nb::none(),
         nb::arg("out_variance") = nb::none(), nb::arg("kernel") = "auto",
-        "Inverse-variance merge of a bracket: (irradiance e-/s, variance, stats); kernel auto, portable or avx2");
+        "Inverse-variance merge of a bracket: (irradiance e-/s, variance, stats); kernel auto, portable, avx2 or "
+        "avx512");
 
     m.def(
         "bracket_plan",

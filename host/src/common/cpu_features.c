@@ -11,3 +11,12 @@ int cpu_has_avx2_fma(void)
     return 0;
 #endif
 }
+
+int cpu_has_avx512vl(void)
+{
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+    return cpu_has_avx2_fma() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl");
+#else
+    return 0;
+#endif
+}

@@ -22,21 +22,26 @@ void fc_hdr_options_default(fc_hdr_options *opt)
     *opt = (fc_hdr_options){.threads = 1, .refinements = 1, .saturation_sigmas = 3.0, .well_exposed_low = 0.02};
 }
 
-/* The kernel asked for; NULL when that is AVX2 and this CPU or build has none. */
+/* The kernel asked for; NULL when that is AVX2 or AVX-512 and this CPU or build has none. */
 static hdr_block_fn block_kernel(fc_hdr_kernel which)
 {
-    static int avx2 = -1; /* the CPU's answer, asked once (benign race: every thread stores the same value) */
+    /* the CPU's answers, asked once (benign race: every thread stores the same values) */
+    static int avx2 = -1, avx512 = -1;
     if (__atomic_load_n(&avx2, __ATOMIC_RELAXED) < 0) {
+        __atomic_store_n(&avx512, hdr_merge_block_avx512 != NULL && cpu_has_avx512vl(), __ATOMIC_RELAXED);
         __atomic_store_n(&avx2, hdr_merge_block_avx2 != NULL && cpu_has_avx2_fma(), __ATOMIC_RELAXED);
     }
-    const int have = __atomic_load_n(&avx2, __ATOMIC_RELAXED);
-    if (which == FC_HDR_KERNEL_PORTABLE) {
+    const int have2 = __atomic_load_n(&avx2, __ATOMIC_RELAXED), have512 = __atomic_load_n(&avx512, __ATOMIC_RELAXED);
+    switch (which) {
+    case FC_HDR_KERNEL_PORTABLE:
         return hdr_merge_block_portable;
+    case FC_HDR_KERNEL_AVX2:
+        return have2 ? hdr_merge_block_avx2 : NULL;
+    case FC_HDR_KERNEL_AVX512:
+        return have512 ? hdr_merge_block_avx512 : NULL;
+    default:
+        return have512 ? hdr_merge_block_avx512 : have2 ? hdr_merge_block_avx2 : hdr_merge_block_portable;
     }
-    if (which == FC_HDR_KERNEL_AVX2) {
-        return have ? hdr_merge_block_avx2 : NULL;
-    }
-    return have ? hdr_merge_block_avx2 : hdr_merge_block_portable;
 }
 
 static void merge_item(void *ctx, int64_t index, int32_t worker)
@@ -84,13 +89,15 @@ static fc_result check_inputs(const fc_calibration *cal, const fc_hdr_frame *fra
                            frames[i].exposure_s);
         }
     }
-    if (opt->kernel > FC_HDR_KERNEL_AVX2) {
+    if (opt->kernel > FC_HDR_KERNEL_AVX512) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "unknown merge kernel %d", (int)opt->kernel);
     }
     if (!block_kernel(opt->kernel)) {
         return fc_fail(err, errlen, FC_ERR_UNSUPPORTED,
-                       "the AVX2/FMA merge kernel needs an x86-64 CPU with AVX2 "
-                       "and FMA and a build for x86-64; use the portable or auto kernel");
+                       "the %s merge kernel needs an x86-64 CPU with %s and a build for x86-64; use the portable or "
+                       "auto kernel",
+                       opt->kernel == FC_HDR_KERNEL_AVX2 ? "AVX2/FMA" : "AVX-512VL",
+                       opt->kernel == FC_HDR_KERNEL_AVX2 ? "AVX2 and FMA" : "AVX2, FMA, AVX-512F and AVX-512VL");
     }
     if (opt->threads < 1 || opt->threads > 256 || opt->refinements < 1 || opt->refinements > 8 ||
         !(opt->saturation_sigmas >= 0) || !(opt->background >= 0) ||

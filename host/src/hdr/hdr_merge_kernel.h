@@ -40,4 +40,7 @@ void hdr_merge_block_portable(const hdr_merge_job *job, uint32_t y, uint32_t x0,
 /* NULL where the compiler cannot build it (not x86-64 GCC/Clang). Call only when cpu_has_avx2_fma(). */
 extern const hdr_block_fn hdr_merge_block_avx2;
 
+/* The same with AVX-512VL's mask registers; NULL likewise. Call only when cpu_has_avx512vl(). */
+extern const hdr_block_fn hdr_merge_block_avx512;
+
 #endif
