@@ -3,6 +3,7 @@
  * kernel the machine has (portable, AVX2/FMA), and the two kernels against each other.
  * SPDX-License-Identifier: MIT */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -56,14 +57,21 @@ static void make_scene(scene *s, uint64_t seed)
     }
 }
 
-/* The kernel the tests run (main runs them for each). */
+/* The kernel and the number of refinements the tests run (main runs them for each). */
 static fc_hdr_kernel g_kernel = FC_HDR_KERNEL_PORTABLE;
+static int32_t g_refinements = 1;
+
+static const char *kernel_name(fc_hdr_kernel k)
+{
+    return k == FC_HDR_KERNEL_AVX512 ? "AVX-512VL" : k == FC_HDR_KERNEL_AVX2 ? "AVX2" : "portable";
+}
 
 static fc_hdr_options options(void)
 {
     fc_hdr_options opt;
     fc_hdr_options_default(&opt);
     opt.kernel = g_kernel;
+    opt.refinements = g_refinements;
     return opt;
 }
 
@@ -118,7 +126,7 @@ static void test_residuals(scene *s, float *irr, float *var)
     fprintf(stderr,
             "%s kernel, normalised residuals over %d pixels: mean %.4f, variance %.4f (σ at the truth); "
             "mean %.4f, variance %.4f (reported σ)\n",
-            g_kernel == FC_HDR_KERNEL_AVX2 ? "AVX2" : "portable", N, mean, variance, rmean, rvariance);
+            kernel_name(g_kernel), N, mean, variance, rmean, rvariance);
     EXPECT_NEAR(mean, 0.0, 0.01);
     EXPECT_NEAR(variance, 1.0, 0.05);
     EXPECT_NEAR(rmean, 0.0, 0.02);
@@ -205,9 +213,9 @@ static void test_underexposed(scene *s)
     free(irr);
 }
 
-/* The AVX2 kernel merges whole groups of 8 pixels and hands a row's rest to the portable kernel: on a width that is
- * not a multiple of 8 every pixel must come out exactly as in a merge where it lies in a group of its kind, and the
- * two kernels must agree far inside the noise (the same estimator). */
+/* An x86-64 kernel (g_kernel) merges whole groups of 8 pixels and hands a row's rest to the portable kernel: on a width
+ * that is not a multiple of 8 every pixel must come out exactly as in a merge where it lies in a group of its kind,
+ * and the two kernels must agree far inside the noise (the same estimator). */
 static void test_kernels_agree(const scene *s, const float *irr_avx2, const float *irr_portable)
 {
     double worst = 0;
@@ -220,7 +228,8 @@ static void test_kernels_agree(const scene *s, const float *irr_avx2, const floa
             worst = d > worst ? d : worst;
         }
     }
-    fprintf(stderr, "AVX2 and portable kernels differ by %.2g σ at most, except %zu pixels\n", worst, flipped);
+    fprintf(stderr, "%s and portable kernels differ by %.2g σ at most, except %zu pixels\n", kernel_name(g_kernel),
+            worst, flipped);
     EXPECT(worst < 1e-3);
     /* A sample predicted right at the k-σ saturation threshold may be kept by one kernel and dropped by the other
      * (their running estimates differ in the last bits): a handful of pixels, never a pattern. */
@@ -241,9 +250,7 @@ static void test_kernels_agree(const scene *s, const float *irr_avx2, const floa
     }
     fc_hdr_frame f[FRAMES];
     frames_of(s, f); /* stride W: the crop reads the first CW columns */
-    fc_hdr_options opt;
-    fc_hdr_options_default(&opt);
-    opt.kernel = FC_HDR_KERNEL_AVX2;
+    const fc_hdr_options opt = options();
     float *irr = malloc(N * sizeof *irr);
     EXPECT_OK(fc_hdr_merge(&crop, f, FRAMES, &opt, irr, NULL, W, NULL, NULL, 0));
     size_t mismatched = 0;
@@ -256,6 +263,35 @@ static void test_kernels_agree(const scene *s, const float *irr_avx2, const floa
     EXPECT_EQ(mismatched, 0);
     free(irr);
     fc_calibration_free(&crop);
+}
+
+/* Two frames of one exposure whose samples lie within k σ of saturation (predicted 985 ± 31 DN: s_max ≈ 909 DN
+ * for 1000): the rule of docs/hdr.md §2.4 keeps a pixel's samples at its shortest unsaturated exposure, both of them
+ * here, so the estimate is their mean, exactly, and its variance that of two samples of g·s + σ_R² at s = 985 DN
+ * (AVX2: pass 0's estimate, which sets the weights, from the 12-bit reciprocal, docs/hdr.md §2.5). 8 pixels: one
+ * AVX2 group. */
+static void test_equal_exposures_kept(void)
+{
+    enum { PW = 8 };
+    fc_calibration cal;
+    EXPECT_OK(fc_calibration_init(&cal, PW, 1, 0.0));
+    cal.gain = 1.0;
+    cal.read_noise = 1.0;
+    cal.saturation = 1000.0;
+    uint16_t a[PW], b[PW];
+    for (int x = 0; x < PW; ++x) {
+        a[x] = 990;
+        b[x] = 980;
+    }
+    const fc_hdr_frame f[2] = {{a, PW, 1.0}, {b, PW, 1.0}};
+    const fc_hdr_options opt = options();
+    float irr[PW], var[PW];
+    EXPECT_OK(fc_hdr_merge(&cal, f, 2, &opt, irr, var, PW, NULL, NULL, 0));
+    for (int x = 0; x < PW; ++x) {
+        EXPECT_NEAR(irr[x], 985.0, 985.0 * 1e-6);
+        EXPECT_NEAR(var[x], 986.0 / 2.0, 986.0 / 2.0 * 1e-3);
+    }
+    fc_calibration_free(&cal);
 }
 
 static void test_bad_input(scene *s)
@@ -284,6 +320,14 @@ static void test_bad_input(scene *s)
     opt.response_size = 1000;
     EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, &opt, irr, NULL, W, NULL, err, sizeof err), FC_ERR_FORMAT);
     EXPECT(strstr(err, "response table") != NULL);
+    size_t first = 0; /* the message names the first code out of range, frame by frame, row by row */
+    while (s->raw[first / N][first % N] < 1000) {
+        first++;
+    }
+    char where[80];
+    snprintf(where, sizeof where, "frame %zu pixel (%zu, %zu): code %u ", first / N, first % N % W, first % N / W,
+             (unsigned)s->raw[first / N][first % N]);
+    EXPECT(strstr(err, where) != NULL);
     const double g = s->cal.gain;
     s->cal.gain = 0;
     EXPECT_EQ(fc_hdr_merge(&s->cal, f, FRAMES, NULL, irr, NULL, W, NULL, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
@@ -298,30 +342,50 @@ int main(void)
     float *irr = malloc(N * sizeof *irr), *var = malloc(N * sizeof *var);
     float *irr_portable = malloc(N * sizeof *irr);
     make_scene(s, 12345);
-    fc_hdr_options probe;
-    fc_hdr_options_default(&probe);
-    probe.kernel = FC_HDR_KERNEL_AVX2;
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
-    const int have_avx2 = fc_hdr_merge(&s->cal, f, FRAMES, &probe, irr, NULL, W, NULL, NULL, 0) == FC_OK;
-    if (!have_avx2) {
-        fprintf(stderr, "no AVX2/FMA on this CPU or build: the portable kernel only\n");
+    /* The kernels this CPU and build have: the portable one first, the reference of the others. */
+    fc_hdr_kernel kernels[3] = {FC_HDR_KERNEL_PORTABLE};
+    int n_kernels = 1;
+    for (int k = FC_HDR_KERNEL_AVX2; k <= FC_HDR_KERNEL_AVX512; ++k) {
+        fc_hdr_options probe;
+        fc_hdr_options_default(&probe);
+        probe.kernel = (fc_hdr_kernel)k;
+        if (fc_hdr_merge(&s->cal, f, FRAMES, &probe, irr, NULL, W, NULL, NULL, 0) == FC_OK) {
+            kernels[n_kernels++] = (fc_hdr_kernel)k;
+        } else {
+            fprintf(stderr, "no %s kernel on this CPU or build\n", kernel_name((fc_hdr_kernel)k));
+        }
     }
-    for (int k = 0; k < 1 + have_avx2; ++k) {
-        g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
+    for (int k = 0; k < n_kernels; ++k) {
+        g_kernel = kernels[k];
         test_residuals(s, irr, var);
         test_threads_identical(s, irr);
         if (k == 0) {
             memcpy(irr_portable, irr, N * sizeof *irr);
-        }
-        if (k == 1) {
+        } else {
             test_kernels_agree(s, irr, irr_portable);
         }
         test_saturated_no_leak(s, irr, var);
         test_underexposed(s);
     }
-    for (int k = 0; k < 1 + have_avx2; ++k) { /* last: it marks a defect and saturates a pixel */
-        g_kernel = k == 0 ? FC_HDR_KERNEL_PORTABLE : FC_HDR_KERNEL_AVX2;
+    g_refinements = 3; /* the running estimates between refinements */
+    for (int k = 0; k < n_kernels; ++k) {
+        g_kernel = kernels[k];
+        test_residuals(s, irr, var);
+        if (k == 0) {
+            memcpy(irr_portable, irr, N * sizeof *irr);
+        } else {
+            test_kernels_agree(s, irr, irr_portable);
+        }
+    }
+    g_refinements = 1;
+    for (int k = 0; k < n_kernels; ++k) {
+        g_kernel = kernels[k];
+        test_equal_exposures_kept();
+    }
+    for (int k = 0; k < n_kernels; ++k) { /* last: it marks a defect and saturates a pixel */
+        g_kernel = kernels[k];
         test_defects_and_all_saturated(s);
     }
     test_bad_input(s);
