@@ -1,6 +1,8 @@
 /* Streaming reconstruction (reconstruct_stream.h) against the whole-array fc_reconstruct(): bit-identical rows for
  * every basis, both modes, with and without variance, box and hat sensor bases, both edge policies, a finer output
- * grid and strided input; the ring stays within the basis support independently of nx; misuse gives clear errors.
+ * grid and strided input; tiles (output rows × output columns) from only the head rows and columns they need, pushed
+ * with and without a copy; the ring stays within the basis support independently of nx, a tile's head columns
+ * independently of ny; misuse gives clear errors.
  * SPDX-License-Identifier: MIT */
 #include <stdlib.h>
 #include <string.h>
@@ -196,6 +198,129 @@ static void test_slabs(void)
     free(e);
 }
 
+/* Tiles of the light field (fc_recon_stream_open_tile): each popped tile row equals L[P][c0..c1) of the whole call
+ * bit for bit, with the head rows copied or borrowed in place (contiguous or strided), with variance. */
+static void test_tiles(void)
+{
+    fc_scan_geometry g = geometry(8);
+    g.ny = 10;
+    const int64_t img = (int64_t)g.height * g.width, in_n = (int64_t)g.nx * g.ny * img;
+    float *e = malloc(sizeof(float) * (size_t)in_n), *v = malloc(sizeof(float) * (size_t)in_n);
+    float *et = malloc(sizeof(float) * (size_t)in_n); /* e with every image stored column-major */
+    EXPECT(e && v && et);
+    if (!e || !v || !et) {
+        return;
+    }
+    unsigned seed = 7u;
+    for (int64_t k = 0; k < in_n; ++k) {
+        e[k] = 1.0f + urand(&seed), v[k] = 0.01f * urand(&seed);
+    }
+    for (int64_t i = 0; i < (int64_t)g.nx * g.ny; ++i) {
+        for (int32_t r = 0; r < g.height; ++r) {
+            for (int32_t c = 0; c < g.width; ++c) {
+                et[i * img + c * g.height + r] = e[i * img + r * g.width + c];
+            }
+        }
+    }
+    for (int b = 0; b < FC_BASIS_COUNT_; ++b) {
+        for (int mode = 0; mode < 2; ++mode) {
+            fc_recon_params p;
+            EXPECT_OK(fc_recon_default_params(&g, &p));
+            p.basis = (fc_basis_kind)b;
+            p.mode = (fc_recon_mode)mode;
+            p.threads = 1 + mode;
+            p.edge = (fc_recon_edge)(b % 2);
+            p.out_y0 = g.y0 - 0.5, p.out_step_y = 0.6 * g.h, p.out_ny = 16;
+            const int64_t out_shape[4] = {p.out_nx, p.out_ny, g.height, g.width};
+            const int64_t out_n = out_shape[0] * out_shape[1] * img;
+            float *want = malloc(sizeof(float) * (size_t)out_n), *wantv = malloc(sizeof(float) * (size_t)out_n);
+            float *got = malloc(sizeof(float) * (size_t)(p.out_ny * img)),
+                  *gotv = malloc(sizeof(float) * (size_t)(p.out_ny * img));
+            fc_view4f ev = {e, {g.nx, g.ny, g.height, g.width}, {g.ny * img, img, g.width, 1}}, vv = ev;
+            vv.data = v;
+            fc_view4f_mut ov = view4(want, out_shape), ovv = view4(wantv, out_shape);
+            EXPECT_OK(fc_reconstruct(&g, &p, &ev, &vv, &ov, &ovv));
+            const int32_t rcut[3] = {0, 3, p.out_nx}, ccut[4] = {0, 5, 6, p.out_ny};
+            for (int tr = 0; tr < 2; ++tr) {
+                for (int tc = 0; tc < 3; ++tc) {
+                    const int32_t c0 = ccut[tc], c1 = ccut[tc + 1],
+                                  kind = (tr * 3 + tc) % 3; /* copy, borrow, strided */
+                    fc_recon_stream *s = NULL;
+                    char err[160] = "";
+                    EXPECT_OK(
+                        fc_recon_stream_open_tile(&g, &p, 1, rcut[tr], rcut[tr + 1], c0, c1, &s, err, sizeof err));
+                    if (!s) {
+                        continue;
+                    }
+                    int32_t first = -1, end = -1, n0 = -1, n1 = -1;
+                    EXPECT_OK(fc_recon_stream_heads(s, &first, &end));
+                    EXPECT_OK(fc_recon_stream_head_columns(s, &n0, &n1));
+                    EXPECT(n0 >= 0 && n0 < n1 && n1 <= g.ny);
+                    EXPECT(tc != 1 || n1 - n0 <= 5); /* one output column needs at most the support's heads */
+                    int32_t popped = rcut[tr];
+                    for (int32_t m = first; m < end; ++m) {
+                        const int64_t at = (m * g.ny + n0) * img;
+                        fc_view3f row = {e + at, {n1 - n0, g.height, g.width}, {img, g.width, 1}};
+                        if (kind == 2) {
+                            row = (fc_view3f){et + at, {n1 - n0, g.height, g.width}, {img, 1, g.height}};
+                        }
+                        fc_view3f vrow = {v + at, {n1 - n0, g.height, g.width}, {img, g.width, 1}};
+                        EXPECT_OK(kind == 0 ? fc_recon_stream_push(s, &row, &vrow)
+                                            : fc_recon_stream_push_borrowed(s, &row, &vrow));
+                        for (int32_t P = 0; P >= 0;) {
+                            const int64_t w = c1 - c0;
+                            fc_view3f_mut o = {got, {w, g.height, g.width}, {img, g.width, 1}};
+                            fc_view3f_mut ovr = {gotv, {w, g.height, g.width}, {img, g.width, 1}};
+                            EXPECT_OK(fc_recon_stream_pop(s, &o, &ovr, &P));
+                            if (P < 0) {
+                                break;
+                            }
+                            EXPECT_EQ(P, popped);
+                            ++popped;
+                            const int64_t off = ((int64_t)P * p.out_ny + c0) * img;
+                            EXPECT(memcmp(got, want + off, sizeof(float) * (size_t)(w * img)) == 0);
+                            EXPECT(memcmp(gotv, wantv + off, sizeof(float) * (size_t)(w * img)) == 0);
+                        }
+                    }
+                    EXPECT_EQ(popped, rcut[tr + 1]);
+                    fc_recon_stream_close(s);
+                }
+            }
+            free(want), free(wantv), free(got), free(gotv);
+        }
+    }
+    fc_recon_params p;
+    EXPECT_OK(fc_recon_default_params(&g, &p));
+    fc_recon_stream *s = NULL;
+    char err[160] = "";
+    EXPECT_EQ(fc_recon_stream_open_tile(&g, &p, 0, 0, 2, 4, 11, &s, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    EXPECT(strstr(err, "output columns") != NULL);
+    free(e), free(v), free(et);
+}
+
+/* A tile's head columns, like the ring, depend on the basis and the tile, not on the size of the grid. */
+static void test_tile_columns_independent_of_ny(void)
+{
+    for (int b = 0; b < FC_BASIS_COUNT_; ++b) {
+        int32_t cols[2];
+        for (int k = 0; k < 2; ++k) {
+            fc_scan_geometry g = geometry(6);
+            g.ny = k ? 400 : 20;
+            fc_recon_params p;
+            EXPECT_OK(fc_recon_default_params(&g, &p));
+            p.basis = (fc_basis_kind)b;
+            fc_recon_stream *s = NULL;
+            EXPECT_OK(fc_recon_stream_open_tile(&g, &p, 1, 0, g.nx, 8, 12, &s, NULL, 0));
+            int32_t n0 = 0, n1 = 0;
+            EXPECT_OK(fc_recon_stream_head_columns(s, &n0, &n1));
+            cols[k] = n1 - n0;
+            fc_recon_stream_close(s);
+        }
+        EXPECT_EQ(cols[0], cols[1]);
+        EXPECT(cols[0] >= 4 && cols[0] <= 8);
+    }
+}
+
 /* The ring is set by the basis support and output grid, not by the number of head rows. */
 static void test_ring_independent_of_nx(void)
 {
@@ -259,7 +384,9 @@ int main(void)
 {
     test_all_cases();
     test_slabs();
+    test_tiles();
     test_ring_independent_of_nx();
+    test_tile_columns_independent_of_ny();
     test_misuse();
     TEST_DONE();
 }

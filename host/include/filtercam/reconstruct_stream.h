@@ -11,6 +11,12 @@
  *     for m in 0 .. nx−1:  fc_recon_stream_push(s, &row_m, with_variance ? &var_m : NULL);
  *                          while (fc_recon_stream_pop(s, &out, &out_var, &P) == FC_OK && P >= 0) use(P, out);
  *     fc_recon_stream_close(s);
+ *
+ * Memory independent of the grid in both directions: a TILE of the light field (output rows [row_begin, row_end) ×
+ * output columns [col_begin, col_end), fc_recon_stream_open_tile()) takes only the head columns its basis support
+ * needs, so its ring holds (support + 1) × (its head columns) images whatever nx and ny are; tiles of a fixed size
+ * cover any grid, each bit-identical to its part of the whole call (docs/reconstruction.md §2).
+ * No copy: fc_recon_stream_push_borrowed() reads the caller's row in place instead of copying it into the ring.
  */
 #ifndef FILTERCAM_RECONSTRUCT_STREAM_H
 #define FILTERCAM_RECONSTRUCT_STREAM_H
@@ -52,19 +58,41 @@ FC_API fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_r
                                            int32_t row_begin, int32_t row_end, fc_recon_stream **out, char *err,
                                            size_t errlen);
 
+/** A tile: output rows [row_begin, row_end) × output columns [col_begin, col_end) (0 ≤ col_begin < col_end ≤
+ *  out_ny). It takes the head rows fc_recon_stream_heads() reports, each with only the head columns
+ *  fc_recon_stream_head_columns() reports (a pushed row has shape (n_end − n_first, height, width): images
+ *  E[m][n_first..n_end)); a popped row has shape (col_end − col_begin, height, width): L[P][col_begin..col_end).
+ *  Bit-identical to those elements of the whole call. */
+FC_API fc_result fc_recon_stream_open_tile(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
+                                           int32_t row_begin, int32_t row_end, int32_t col_begin, int32_t col_end,
+                                           fc_recon_stream **out, char *err, size_t errlen);
+
 /** The head rows [*first, *end) the stream takes, in order (all nx for fc_recon_stream_open()). */
 FC_API fc_result fc_recon_stream_heads(const fc_recon_stream *s, int32_t *first, int32_t *end);
 
-/** Head rows the stream holds at most (its memory is this × ny·height·width floats, twice with variance). */
+/** The head columns [*first, *end) every pushed row holds: [0, ny) for fc_recon_stream_open() and _open_rows(),
+ *  those the tile's output columns need (at least one) for fc_recon_stream_open_tile(). */
+FC_API fc_result fc_recon_stream_head_columns(const fc_recon_stream *s, int32_t *first, int32_t *end);
+
+/** Head rows the stream holds at most: its copies take this × (head columns)·height·width floats (twice with
+ *  variance), allocated at the first fc_recon_stream_push(); a stream fed only by fc_recon_stream_push_borrowed()
+ *  with the box sensor basis holds none. */
 FC_API int32_t fc_recon_stream_ring(const fc_recon_stream *s);
 
-/** Hand in the next head row (m = first + number pushed so far), shape (ny, height, width); var: its variance (required
- *  iff opened with variance). The data is copied (or deconvolved) into the ring: the caller's buffer is free on
- *  return. FC_ERR_STATE if all its head rows were pushed, or if a ready output row must be popped first (its head rows
- *  would be overwritten). */
+/** Hand in the next head row (m = first + number pushed so far), shape (head columns, height, width) — (ny, height,
+ *  width) unless a tile; var: its variance (required iff opened with variance). The data is copied (or deconvolved)
+ *  into the ring: the caller's buffer is free on return. FC_ERR_STATE if all its head rows were pushed, or if a ready
+ *  output row must be popped first (its head rows would be overwritten). */
 FC_API fc_result fc_recon_stream_push(fc_recon_stream *s, const fc_view3f *e, const fc_view3f *var);
 
-/** If the next output row is ready, write it into out (shape (out_ny, height, width), any strides; out_var too
+/** The same without the copy: the stream keeps the views and reads e and var in place until head row m + ring has
+ *  been pushed or the stream is closed — keep them allocated and unchanged until then (the last
+ *  fc_recon_stream_ring() rows pushed). A non-box sensor basis deconvolves into the ring as fc_recon_stream_push()
+ *  does. */
+FC_API fc_result fc_recon_stream_push_borrowed(fc_recon_stream *s, const fc_view3f *e, const fc_view3f *var);
+
+/** If the next output row is ready, write it into out (shape (out_ny, height, width), or (col_end − col_begin, …) for a
+ *  tile, any strides; out_var too
  *  when opened with variance, else NULL) and set *row to its index P; otherwise write nothing and set *row = −1
  *  (more head rows are needed, or all rows were popped). */
 FC_API fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_mut *out_var, int32_t *row);

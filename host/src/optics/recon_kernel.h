@@ -6,6 +6,7 @@
 #include <stdint.h>
 
 #include "filtercam/reconstruct.h"
+#include "filtercam/reconstruct_stream.h"
 #include "optics/recon_plan.h"
 #include "optics/recon_sum.h"
 
@@ -33,8 +34,11 @@ typedef struct recon_ctx {
     int64_t es[4];
     float *cbuf; /* deconvolution output: nx·ny·H·W */
     recon_band bx, by;
-    int32_t ring;           /* streaming: head row m of c and v sits in slot m % ring (0: the whole scan) */
-    int32_t p_begin, p_end; /* output positions P of the parallel loop over sensor rows */
+    int32_t ring;                  /* streaming: head row m is rows[m % ring] (0: the whole scan, in c and v) */
+    const fc_view3f *rows, *vrows; /* streaming: per ring slot, images [n − n_first][row][col] and variances */
+    int32_t n_first;               /* streaming: the head column at index 0 of rows[] */
+    int32_t p_begin, p_end;        /* output positions P of the parallel loop over sensor rows */
+    int32_t q_begin, q_end;        /* output positions Q of that loop; out[·][Q − q_begin] receives Q */
 } recon_ctx;
 
 /** Check the parameters against the geometry. */

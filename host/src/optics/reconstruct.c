@@ -186,9 +186,25 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
                     }
                     continue;
                 }
-                const int64_t m = x->ring ? mx->head % x->ring : mx->head;
-                const float *crow = x->c + m * x->cs[0] + my->head * x->cs[1] + r * x->cs[2];
-                const float *vrow = x->v ? x->v + m * x->vs[0] + my->head * x->vs[1] + r * x->vs[2] : NULL;
+                const float *crow, *vrow = NULL;
+                int64_t cstride, vstride = 1;
+                if (x->ring) { /* streaming: the head row's own view (ring slot or the caller's borrowed row) */
+                    const fc_view3f *cv = &x->rows[mx->head % x->ring];
+                    crow = cv->data + (my->head - x->n_first) * cv->stride[0] + r * cv->stride[1];
+                    cstride = cv->stride[2];
+                    if (x->vrows) {
+                        const fc_view3f *vv = &x->vrows[mx->head % x->ring];
+                        vrow = vv->data + (my->head - x->n_first) * vv->stride[0] + r * vv->stride[1];
+                        vstride = vv->stride[2];
+                    }
+                } else {
+                    crow = x->c + mx->head * x->cs[0] + my->head * x->cs[1] + r * x->cs[2];
+                    cstride = x->cs[3];
+                    if (x->v) {
+                        vrow = x->v + mx->head * x->vs[0] + my->head * x->vs[1] + r * x->vs[2];
+                        vstride = x->vs[3];
+                    }
+                }
                 for (int32_t ix = 0; ix < mx->ntaps; ++ix) {
                     const int32_t off = mx->tap_off[ix];
                     const int32_t lo = off < 0 ? -off : 0, hi = off > 0 ? W - off : W;
@@ -197,11 +213,11 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
                         jhi = hi < jhi ? hi : jhi;
                     }
                     const double k = mx->w * my->w * my->tap_w[iy] * mx->tap_w[ix];
-                    src[n++] = (recon_src){.c = crow + off * x->cs[3],
-                                           .v = vrow ? vrow + off * x->vs[3] : NULL,
+                    src[n++] = (recon_src){.c = crow + off * cstride,
+                                           .v = vrow ? vrow + off * vstride : NULL,
                                            .g = x->inline_g ? ginv_row(x, worker, r) + off : NULL,
-                                           .cstride = x->cs[3],
-                                           .vstride = x->vs[3],
+                                           .cstride = cstride,
+                                           .vstride = vstride,
                                            .w = (float)k,
                                            .ww = (float)(k * k),
                                            .lo = lo,
@@ -214,8 +230,9 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
         jlo = jhi = 0;
     }
     const int exact = x->p->mode == FC_RECON_EXACT;
-    float *o = x->out->data + pp * x->out->stride[0] + q * x->out->stride[1] + row * x->out->stride[2];
-    float *ov = x->out_var ? x->out_var->data + pp * x->out_var->stride[0] + q * x->out_var->stride[1] +
+    const int64_t qo = q - x->q_begin;
+    float *o = x->out->data + pp * x->out->stride[0] + qo * x->out->stride[1] + row * x->out->stride[2];
+    float *ov = x->out_var ? x->out_var->data + pp * x->out_var->stride[0] + qo * x->out_var->stride[1] +
                                  row * x->out_var->stride[2]
                            : NULL;
     const recon_dst dst = {.o = o,
@@ -243,7 +260,7 @@ void recon_row(void *ctx, int64_t index, int32_t worker)
      * sensor rows of each head (docs/bases.md §5), so a block of t reads each head row it needs once, for all the
      * positions that share it, from cache. */
     for (int32_t pp = x->p_begin; pp < x->p_end; ++pp) {
-        for (int32_t q = 0; q < x->p->out_ny; ++q) {
+        for (int32_t q = x->q_begin; q < x->q_end; ++q) {
             for (int32_t t = t0; t < t0 + RECON_ROWS_PER_ITEM; ++t) {
                 const int32_t row = t + x->row_shift[q];
                 if (row >= 0 && row < H) {
@@ -459,6 +476,8 @@ fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, co
         }
         x.p_begin = 0;
         x.p_end = p->out_nx;
+        x.q_begin = 0;
+        x.q_end = p->out_ny;
         (void)parallel_for(p->threads, recon_row_blocks(&x), recon_row, &x);
     }
     recon_ctx_free(&x);

@@ -1,8 +1,10 @@
 /* Streaming reconstruction: a ring of head rows feeding the row kernel of fc_reconstruct() (docs/reconstruction.md).
  * SPDX-License-Identifier: MIT
  *
- * The ring holds head row m in slot m % ring, laid out [slot][n][row][col]; the kernel (recon_row) reads it through
- * the same plan and in the same order as the whole-array call, so every output element is bit-identical.
+ * Head row m is the view rows[m % ring]: the ring's own copy (slot m % ring, laid out [n][row][col]) or, pushed
+ * borrowed, the caller's array itself. The kernel (recon_row) reads it through the same plan and in the same order
+ * as the whole-array call, so every output element is bit-identical; a tile (output columns [col_begin, col_end))
+ * takes only the head columns [n_first, n_end) those need, stored from index 0.
  */
 #include "filtercam/reconstruct_stream.h"
 
@@ -20,13 +22,16 @@ struct fc_recon_stream {
     recon_ctx x;
     int with_var;
     int32_t ring;
-    float *slots, *vslots; /* ring × ny × height × width each */
-    int32_t pushed;        /* index of the next head row to receive */
-    int32_t head_end;      /* one past the last head row taken */
-    int32_t head_first;    /* the first head row taken */
-    int32_t npushed;       /* head rows received */
-    int32_t next, row_end; /* next output row to pop, one past the last */
-    int32_t *first, *last; /* per output row: first and last head row it needs (last = −1: none) */
+    float *slots, *vslots;      /* the ring's own copies: ring × ncols × height × width each (at the first copy) */
+    fc_view3f *rows, *vrows;    /* per slot: the head row the kernel reads (a slot above, or the caller's row) */
+    int32_t pushed;             /* index of the next head row to receive */
+    int32_t head_end;           /* one past the last head row taken */
+    int32_t head_first;         /* the first head row taken */
+    int32_t npushed;            /* head rows received */
+    int32_t next, row_end;      /* next output row to pop, one past the last */
+    int32_t col_begin, col_end; /* the output columns Q of every popped row */
+    int32_t n_first, n_end;     /* the head columns n of every pushed row */
+    int32_t *first, *last;      /* per output row: first and last head row it needs (last = −1: none) */
     fc_view4f_mut out4, outv4;
     char err[160];
 };
@@ -60,6 +65,8 @@ void fc_recon_stream_close(fc_recon_stream *s)
     recon_ctx_free(&s->x);
     free(s->slots);
     free(s->vslots);
+    free(s->rows);
+    free(s->vrows);
     free(s->first);
     free(s->last);
     free(s);
@@ -101,6 +108,22 @@ static int32_t plan_ranges(fc_recon_stream *s)
     return ring;
 }
 
+/* The head columns [n_first, n_end) the output columns [col_begin, col_end) need, from the y-axis plan (at least
+ * one column, so that a pushed row is never empty). */
+static void plan_columns(fc_recon_stream *s)
+{
+    int32_t lo = s->g.ny, hi = -1;
+    for (int32_t Q = s->col_begin; Q < s->col_end; ++Q) {
+        for (int32_t k = 0; k < s->x.ay.nterms[Q]; ++k) {
+            const int32_t n = s->x.ay.terms[(size_t)Q * RECON_MAX_TERMS + (size_t)k].head;
+            lo = n < lo ? n : lo;
+            hi = n > hi ? n : hi;
+        }
+    }
+    s->n_first = hi < 0 ? 0 : lo;
+    s->n_end = hi < 0 ? 1 : hi + 1;
+}
+
 fc_result fc_recon_stream_heads(const fc_recon_stream *s, int32_t *first, int32_t *end)
 {
     if (!s || !first || !end) {
@@ -108,6 +131,16 @@ fc_result fc_recon_stream_heads(const fc_recon_stream *s, int32_t *first, int32_
     }
     *first = s->head_first;
     *end = s->head_end;
+    return FC_OK;
+}
+
+fc_result fc_recon_stream_head_columns(const fc_recon_stream *s, int32_t *first, int32_t *end)
+{
+    if (!s || !first || !end) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    *first = s->n_first;
+    *end = s->n_end;
     return FC_OK;
 }
 
@@ -125,8 +158,30 @@ fc_result fc_recon_stream_open(const fc_scan_geometry *g, const fc_recon_params 
     return r;
 }
 
+static fc_result open_tile(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance, int32_t row_begin,
+                           int32_t row_end, int32_t col_begin, int32_t col_end, int all_columns, fc_recon_stream **out,
+                           char *err, size_t errlen);
+
 fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
                                     int32_t row_begin, int32_t row_end, fc_recon_stream **out, char *err, size_t errlen)
+{
+    if (!p) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    return open_tile(g, p, with_variance, row_begin, row_end, 0, p->out_ny, 1, out, err, errlen);
+}
+
+fc_result fc_recon_stream_open_tile(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance,
+                                    int32_t row_begin, int32_t row_end, int32_t col_begin, int32_t col_end,
+                                    fc_recon_stream **out, char *err, size_t errlen)
+{
+    return open_tile(g, p, with_variance, row_begin, row_end, col_begin, col_end, 0, out, err, errlen);
+}
+
+/* all_columns: the pushed rows hold every head column (fc_recon_stream_open_rows), not only those the tile needs. */
+static fc_result open_tile(const fc_scan_geometry *g, const fc_recon_params *p, int with_variance, int32_t row_begin,
+                           int32_t row_end, int32_t col_begin, int32_t col_end, int all_columns, fc_recon_stream **out,
+                           char *err, size_t errlen)
 {
     if (!g || !p || !out) {
         return FC_ERR_NULL_ARGUMENT;
@@ -142,6 +197,11 @@ fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_pa
                   (int)row_end, (int)p->out_nx);
         return FC_ERR_INVALID_ARGUMENT;
     }
+    if (col_begin < 0 || col_end <= col_begin || col_end > p->out_ny) {
+        set_error(err, errlen, "reconstruction stream: output columns [%d, %d) are not within [0, %d)", (int)col_begin,
+                  (int)col_end, (int)p->out_ny);
+        return FC_ERR_INVALID_ARGUMENT;
+    }
     if (with_variance && p->sensor_basis != FC_BASIS_BOX) {
         set_error(err, errlen, "reconstruction stream: variance needs the box sensor basis");
         return FC_ERR_UNSUPPORTED;
@@ -155,6 +215,8 @@ fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_pa
     s->with_var = with_variance != 0;
     s->next = row_begin;
     s->row_end = row_end;
+    s->col_begin = col_begin;
+    s->col_end = col_end;
     s->x.g = &s->g;
     s->x.p = &s->p;
     r = recon_ctx_init(&s->x, &s->g, &s->p);
@@ -165,20 +227,22 @@ fc_result fc_recon_stream_open_rows(const fc_scan_geometry *g, const fc_recon_pa
     }
     if (r == FC_OK) {
         s->ring = plan_ranges(s);
-        const size_t slot = (size_t)g->ny * (size_t)g->height * (size_t)g->width;
-        s->slots = malloc(sizeof(float) * slot * (size_t)s->ring);
-        if (s->with_var) {
-            s->vslots = malloc(sizeof(float) * slot * (size_t)s->ring);
+        plan_columns(s);
+        if (all_columns) {
+            s->n_first = 0;
+            s->n_end = g->ny;
         }
-        if (!s->slots || (s->with_var && !s->vslots)) {
+        s->rows = calloc((size_t)s->ring, sizeof *s->rows);
+        s->vrows = s->with_var ? calloc((size_t)s->ring, sizeof *s->vrows) : NULL;
+        if (!s->rows || (s->with_var && !s->vrows)) {
             r = FC_ERR_NO_MEMORY;
         }
-        const int64_t cs[4] = {(int64_t)slot, (int64_t)g->height * g->width, g->width, 1};
-        s->x.c = s->slots;
-        memcpy(s->x.cs, cs, sizeof cs);
-        s->x.v = s->vslots;
-        memcpy(s->x.vs, cs, sizeof cs);
         s->x.ring = s->ring;
+        s->x.rows = s->rows;
+        s->x.vrows = s->vrows;
+        s->x.n_first = s->n_first;
+        s->x.q_begin = col_begin;
+        s->x.q_end = col_end;
         s->x.inline_g = p->mode == FC_RECON_APPROX && p->sensor_basis == FC_BASIS_BOX;
         s->x.cbuf = NULL;
     }
@@ -224,13 +288,31 @@ static void copy_row(const fc_view3f *v, float *dst)
     }
 }
 
-fc_result fc_recon_stream_push(fc_recon_stream *s, const fc_view3f *e, const fc_view3f *var)
+/* The ring's own slots (both arrays at once), allocated at the first push that copies. */
+static fc_result ensure_slots(fc_recon_stream *s, size_t slot)
+{
+    if (!s->slots) {
+        s->slots = malloc(sizeof(float) * slot * (size_t)s->ring);
+    }
+    if (s->with_var && !s->vslots) {
+        s->vslots = malloc(sizeof(float) * slot * (size_t)s->ring);
+    }
+    if (!s->slots || (s->with_var && !s->vslots)) {
+        set_error(s->err, sizeof s->err, "out of memory for the ring of %d head rows", (int)s->ring);
+        return FC_ERR_NO_MEMORY;
+    }
+    return FC_OK;
+}
+
+/* Push head row `pushed`: copied into its ring slot (copy = 1 or a non-box sensor basis, which deconvolves into
+ * it) or read in place from the caller's views later. */
+static fc_result push_row(fc_recon_stream *s, const fc_view3f *e, const fc_view3f *var, int copy)
 {
     if (!s || !e || !e->data) {
         return FC_ERR_NULL_ARGUMENT;
     }
     s->err[0] = 0;
-    const int64_t want[3] = {s->g.ny, s->g.height, s->g.width};
+    const int64_t want[3] = {s->n_end - s->n_first, s->g.height, s->g.width};
     if (s->pushed >= s->head_end) {
         set_error(s->err, sizeof s->err, "all %d head rows were already pushed", (int)s->npushed);
         return FC_ERR_STATE;
@@ -252,24 +334,50 @@ fc_result fc_recon_stream_push(fc_recon_stream *s, const fc_view3f *e, const fc_
         set_error(s->err, sizeof s->err, "pop output row %d before pushing head row %d", (int)s->next, (int)m);
         return FC_ERR_STATE;
     }
-    const size_t slot = (size_t)s->g.ny * (size_t)s->g.height * (size_t)s->g.width;
-    float *dst = s->slots + (size_t)(m % s->ring) * slot;
-    if (s->p.sensor_basis == FC_BASIS_BOX) {
-        copy_row(e, dst);
+    const size_t slot = (size_t)want[0] * (size_t)s->g.height * (size_t)s->g.width;
+    const int32_t k = m % s->ring;
+    const fc_view3f own = {NULL, {want[0], want[1], want[2]}, {(int64_t)s->g.height * s->g.width, s->g.width, 1}};
+    copy = copy || s->p.sensor_basis != FC_BASIS_BOX;
+    fc_result r = copy ? ensure_slots(s, slot) : FC_OK;
+    if (r != FC_OK) {
+        return r;
+    }
+    if (!copy) {
+        s->rows[k] = *e;
+    } else if (s->p.sensor_basis == FC_BASIS_BOX) {
+        s->rows[k] = own;
+        s->rows[k].data = s->slots + (size_t)k * slot;
+        copy_row(e, s->slots + (size_t)k * slot);
     } else { /* deconvolve each head of the row into its slot, as fc_reconstruct() does into its buffer */
+        s->rows[k] = own;
+        s->rows[k].data = s->slots + (size_t)k * slot;
         s->x.e = e->data;
         const int64_t es[4] = {0, e->stride[0], e->stride[1], e->stride[2]};
         memcpy(s->x.es, es, sizeof es);
-        s->x.cbuf = dst;
-        (void)parallel_for(s->p.threads, s->g.ny, recon_deconvolve_head, &s->x);
+        s->x.cbuf = s->slots + (size_t)k * slot;
+        (void)parallel_for(s->p.threads, want[0], recon_deconvolve_head, &s->x);
         s->x.cbuf = NULL;
     }
-    if (var) {
-        copy_row(var, s->vslots + (size_t)(m % s->ring) * slot);
+    if (var && copy) {
+        s->vrows[k] = own;
+        s->vrows[k].data = s->vslots + (size_t)k * slot;
+        copy_row(var, s->vslots + (size_t)k * slot);
+    } else if (var) {
+        s->vrows[k] = *var;
     }
     s->pushed = m + 1;
     s->npushed++;
     return FC_OK;
+}
+
+fc_result fc_recon_stream_push(fc_recon_stream *s, const fc_view3f *e, const fc_view3f *var)
+{
+    return push_row(s, e, var, 1);
+}
+
+fc_result fc_recon_stream_push_borrowed(fc_recon_stream *s, const fc_view3f *e, const fc_view3f *var)
+{
+    return push_row(s, e, var, 0);
 }
 
 fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_mut *out_var, int32_t *row)
@@ -279,7 +387,7 @@ fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_
     }
     s->err[0] = 0;
     *row = -1;
-    const int64_t want[3] = {s->p.out_ny, s->g.height, s->g.width};
+    const int64_t want[3] = {s->col_end - s->col_begin, s->g.height, s->g.width};
     if (!view3_ok(out->shape, out->stride, want, 1) ||
         (out_var && (!out_var->data || !view3_ok(out_var->shape, out_var->stride, want, 1)))) {
         set_error(s->err, sizeof s->err, "an output row must have shape (%d, %d, %d)", (int)want[0], (int)want[1],
@@ -299,6 +407,7 @@ fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_
     /* the kernel addresses out[P][Q][row]: a zero stride along P puts row P at the caller's buffer */
     s->out4 = (fc_view4f_mut){
         out->data, {s->p.out_nx, want[0], want[1], want[2]}, {0, out->stride[0], out->stride[1], out->stride[2]}};
+    /* and the kernel's Q − col_begin puts column Q at the caller's index Q − col_begin */
     s->x.out = &s->out4;
     s->x.out_var = NULL;
     if (out_var) {
