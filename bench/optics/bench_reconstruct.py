@@ -10,10 +10,12 @@ Every case runs once per round, in turn with memcpy ("memcpy" copies the input b
 with numpy.copyto), for --repeat rounds. Columns: "C" writes into preallocated arrays (out=, as a pipeline would);
 "/memcpy" = best C time / best memcpy time, and "median" the median over the rounds of the per-round ratio C /
 memcpy (the goal: ≤ 2); "fresh" lets the call allocate its outputs (page faults of new arrays per call); "stream"
-is filtercam.optics.reconstruct.stream over the same head rows (rows copied into its ring, output rows written into
-one reused buffer); "numpy/C" = numpy time / C time. Times are the CPU time of the process (--clock cpu, the
-default: on a machine shared far beyond its cores a run is preempted often, which inflates wall times; with
---threads N it is the CPU time of all threads) or wall time (--clock wall).
+is filtercam.optics.reconstruct.stream over the same head rows (read in place, output rows written into one
+reused buffer), "/C" its best time ÷ the best C time and "med" the median of the per-round ratios stream / C;
+"copy" the same stream with copy=True (each head row copied into its ring); "numpy/C" = numpy time / C time.
+Times are the CPU time of the process (--clock cpu, the default: on a machine shared far beyond its cores a run is
+preempted often, which inflates wall times; with --threads N it is the CPU time of all threads) or wall time
+(--clock wall).
 """
 from __future__ import annotations
 
@@ -54,7 +56,7 @@ def main() -> None:
           f"{os.cpu_count()} CPUs; {args.clock} time, {args.repeat} interleaved rounds; load average "
           f"{os.getloadavg()[0]:.1f}")
     print(f"{'case':20s} {'memcpy':>7s} {'C [ms]':>8s} {'/memcpy':>8s} {'median':>7s} {'fresh':>7s} {'stream':>7s}"
-          f" {'numpy':>8s} {'numpy/C':>8s}")
+          f" {'/C':>6s} {'med':>6s} {'copy':>7s} {'numpy':>8s} {'numpy/C':>8s}")
     for basis in args.bases.split(","):
         for mode in ("exact", "approx"):
             for with_var in (False, True):
@@ -66,10 +68,10 @@ def main() -> None:
                     if with_var:
                         np.copyto(dst_v, var)
 
-                def run_stream() -> None:
+                def run_stream(copy: bool) -> None:
                     rows = zip(e, var) if with_var else iter(e)
                     for row in stream(rows, geom, args.heads, basis=basis, mode=mode,  # type: ignore[arg-type]
-                                      with_variance=with_var, threads=args.threads):
+                                      with_variance=with_var, threads=args.threads, copy=copy):
                         pass
 
                 cases: dict[str, Callable[[], object]] = {
@@ -78,18 +80,21 @@ def main() -> None:
                                              threads=args.threads, out=out, out_variance=ov),
                     "fresh": lambda: reconstruct(e, geom, basis=basis, mode=mode, variance=v,  # type: ignore[arg-type]
                                                  threads=args.threads),
-                    "stream": run_stream,
+                    "stream": lambda: run_stream(False),
+                    "copy": lambda: run_stream(True),
                 }
                 if not args.no_numpy:
                     cases["numpy"] = lambda: reconstruct_numpy(e, geom, basis=basis, mode=mode, variance=v)  # type: ignore[arg-type]
                 t = rounds(cases, args.repeat, clock)
                 best = {k: min(x) for k, x in t.items()}
                 median = statistics.median(c / max(m, 1e-9) for c, m in zip(t["C"], t["memcpy"]))
+                stream_med = statistics.median(s / max(c, 1e-9) for s, c in zip(t["stream"], t["C"]))
                 t_np = best.get("numpy", float("nan"))
                 label = f"{basis} {mode}{' +var' if with_var else ''}"
                 print(f"{label:20s} {best['memcpy'] * 1e3:7.1f} {best['C'] * 1e3:8.1f} "
                       f"{best['C'] / best['memcpy']:7.2f}x {median:6.2f}x {best['fresh'] * 1e3:7.1f} "
-                      f"{best['stream'] * 1e3:7.1f} {t_np * 1e3:8.1f} {t_np / best['C']:7.1f}x", flush=True)
+                      f"{best['stream'] * 1e3:7.1f} {best['stream'] / best['C']:5.2f}x {stream_med:5.2f}x "
+                      f"{best['copy'] * 1e3:7.1f} {t_np * 1e3:8.1f} {t_np / best['C']:7.1f}x", flush=True)
 
 
 if __name__ == "__main__":

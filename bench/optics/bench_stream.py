@@ -2,13 +2,15 @@
 # SPDX-License-Identifier: MIT
 """Streaming reconstruction at scale: peak memory for two scan sizes, and a big data set end to end on disk.
 
-Run:  .venv/bin/python bench/optics/bench_stream.py rss [--nx 16] [--ny 8] [--width 640] [--height 480]
+Run:  .venv/bin/python bench/optics/bench_stream.py rss [--nx 8] [--ny 8] [--width 320] [--height 240] [--tile 8]
       .venv/bin/python bench/optics/bench_stream.py big --dir DIR [--nx 64] [--ny 64] [--width 1456] [--height 1088]
 
-rss: a store-to-store streaming reconstruction (raw float32 files, filtercam.optics.distributed.reconstruct_rows)
-of nx and of 4·nx head rows, each in a fresh process; prints each process's peak RSS (getrusage of the child)
-against its data-set size, and the peak RSS of the whole-array call on the smaller scan (images loaded, output
-allocated) for comparison. The data sets are written to --dir (default: a temporary folder) and deleted.
+rss: store-to-store reconstructions (raw float32 files) of nx × ny, 4nx × ny, nx × 4ny and 4nx × 4ny positions, each
+in a fresh process, by rows (filtercam.optics.distributed.reconstruct_rows: whole head rows, memory grows with ny)
+and by tiles of --tile × --tile output positions (reconstruct_tiled: memory independent of both); prints each
+process's peak RSS (getrusage of the child) against its data-set size, and the peak RSS of the whole-array call on
+the smallest scan (images loaded, output allocated) for comparison. The data sets are written to --dir (default: a
+temporary folder) and deleted.
 
 big: writes a synthetic data set of nx·ny images to DIR (timed: the disk's sequential write bandwidth), reads a
 1 GiB stretch of it back uncached (posix_fadvise DONTNEED first; the disk's sequential read bandwidth), then
@@ -52,24 +54,28 @@ CHILD = """
 import resource, sys, numpy as np
 sys.path.insert(0, {bench!r})
 from bench_stream import GEOM, Job, RawHeadRows, RawLightFieldRows
-from filtercam.optics.distributed import reconstruct_rows
+from filtercam.optics.distributed import reconstruct_rows, reconstruct_tiled
 from filtercam.optics.reconstruct import reconstruct
-path, nx, ny, h, w, whole = sys.argv[1], *map(int, sys.argv[2:7])
+path, nx, ny, h, w, tile = sys.argv[1], *map(int, sys.argv[2:7])
+how = sys.argv[7]
 src = RawHeadRows(path, nx, ny, h, w)
 job = Job.of(src, GEOM, basis="bspline3")
-if whole:
+if how == "whole":
     e = np.fromfile(path, np.float32).reshape(nx, ny, h, w)
     reconstruct(e, GEOM, basis="bspline3", output=job.output)
 else:
     sink = RawLightFieldRows.create(path + ".out", job.output.nx, job.output.ny, h, w)
-    reconstruct_rows(src, sink, job, 0, job.output.nx)
+    if how == "rows":
+        reconstruct_rows(src, sink, job, 0, job.output.nx)
+    else:
+        reconstruct_tiled(src, sink, job, (tile, tile))
 """
 
 
-def peak_rss(path: str, nx: int, ny: int, h: int, w: int, whole: bool) -> int:
-    """Peak RSS (bytes) of a child process reconstructing the data set."""
+def peak_rss(path: str, nx: int, ny: int, h: int, w: int, tile: int, how: str) -> int:
+    """Peak RSS (bytes) of a child process reconstructing the data set (how: rows, tiles or whole)."""
     code = CHILD.format(bench=os.path.dirname(os.path.abspath(__file__)))
-    p = subprocess.Popen([sys.executable, "-c", code, path, str(nx), str(ny), str(h), str(w), str(int(whole))])
+    p = subprocess.Popen([sys.executable, "-c", code, path, str(nx), str(ny), str(h), str(w), str(tile), how])
     _, status, usage = os.wait4(p.pid, 0)
     if status != 0:
         raise SystemExit(f"child failed with status {status}")
@@ -79,18 +85,20 @@ def peak_rss(path: str, nx: int, ny: int, h: int, w: int, whole: bool) -> int:
 def cmd_rss(args: argparse.Namespace) -> None:
     d = args.dir or tempfile.mkdtemp(prefix="fc-rss-")
     try:
-        row = args.ny * args.height * args.width * 4
-        print(f"head row: {args.ny}×{args.height}×{args.width} float32 = {row / 1e6:.1f} MB; basis bspline3 "
-              f"(ring of 3 head rows); peak RSS of a fresh process per run")
-        for nx in (args.nx, 4 * args.nx):
-            path = os.path.join(d, f"e{nx}.f32")
-            write_dataset(path, nx, args.ny, args.height, args.width)
-            rss = peak_rss(path, nx, args.ny, args.height, args.width, False)
-            print(f"stream, nx = {nx:4d}: data set {nx * row / 1e6:8.1f} MB, peak RSS {rss / 1e6:7.1f} MB "
-                  f"({rss / (nx * row):.3f} × the data set)", flush=True)
-            if nx == args.nx:
-                rss_w = peak_rss(path, nx, args.ny, args.height, args.width, True)
-                print(f"whole-array call, nx = {nx:4d}: peak RSS {rss_w / 1e6:7.1f} MB", flush=True)
+        image = args.height * args.width * 4
+        print(f"images {args.height}×{args.width} float32 = {image / 1e6:.2f} MB; basis bspline3; tiles of "
+              f"{args.tile}×{args.tile} output positions; peak RSS of a fresh process per run")
+        for nx, ny in ((args.nx, args.ny), (4 * args.nx, args.ny), (args.nx, 4 * args.ny), (4 * args.nx, 4 * args.ny)):
+            path = os.path.join(d, f"e{nx}x{ny}.f32")
+            write_dataset(path, nx, ny, args.height, args.width)
+            size = nx * ny * image
+            for how in ("rows", "tiles"):
+                rss = peak_rss(path, nx, ny, args.height, args.width, args.tile, how)
+                print(f"{how:5s} {nx:3d} × {ny:3d} positions: data set {size / 1e6:8.1f} MB, peak RSS "
+                      f"{rss / 1e6:7.1f} MB", flush=True)
+            if (nx, ny) == (args.nx, args.ny):
+                rss_w = peak_rss(path, nx, ny, args.height, args.width, args.tile, "whole")
+                print(f"whole-array call, {nx} × {ny}: peak RSS {rss_w / 1e6:7.1f} MB", flush=True)
             os.remove(path)
             if os.path.exists(path + ".out"):
                 os.remove(path + ".out")
@@ -156,7 +164,7 @@ def cmd_big(args: argparse.Namespace) -> None:
             t0 = time.perf_counter()
             e, _ = src.read(m)
             t1 = time.perf_counter()
-            core.push(e, None)
+            core.push_borrowed(e, None)
             t_read += t1 - t0
             t_comp += time.perf_counter() - t1
             while True:
@@ -193,10 +201,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("rss")
-    r.add_argument("--nx", type=int, default=16)
+    r.add_argument("--nx", type=int, default=8)
     r.add_argument("--ny", type=int, default=8)
-    r.add_argument("--width", type=int, default=640)
-    r.add_argument("--height", type=int, default=480)
+    r.add_argument("--width", type=int, default=320)
+    r.add_argument("--height", type=int, default=240)
+    r.add_argument("--tile", type=int, default=8)
     r.add_argument("--dir", default=None)
     b = sub.add_parser("big")
     b.add_argument("--dir", required=True)

@@ -19,7 +19,8 @@ class KillOnce(RawHeadRows):
     kill_at: int = 0
     marker: str = ""
 
-    def read(self, m: int) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32] | None]:
+    def read(self, m: int, columns: tuple[int, int] | None = None
+             ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32] | None]:
         if m == self.kill_at and self.marker:
             try:
                 fd = os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
@@ -29,4 +30,4 @@ class KillOnce(RawHeadRows):
                 os.write(fd, str(os.getpid()).encode())
                 os.close(fd)
                 os.kill(os.getpid(), signal.SIGKILL)
-        return super().read(m)
+        return super().read(m, columns)

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "bindings.hpp"
 #include "result.hpp"
@@ -126,20 +127,26 @@ void setup_of(int32_t nx, int32_t ny, int32_t height, int32_t width, double h, d
 using Input3 = nb::ndarray<const float, nb::ndim<3>, nb::device::cpu>;
 using Given3 = nb::ndarray<float, nb::ndim<3>, nb::device::cpu>;
 
-// The streaming reconstruction (reconstruct_stream.h): one C stream, closed with the object.
+// The streaming reconstruction (reconstruct_stream.h): one C stream, closed with the object. Rows pushed borrowed
+// are kept referenced here until the C stream no longer reads them (ring more pushes).
 class ReconStream
 {
   public:
     ReconStream(const fc_scan_geometry &g, const fc_recon_params &p, bool with_variance, int32_t row_begin,
-                int32_t row_end)
+                int32_t row_end, std::optional<std::tuple<int32_t, int32_t>> columns)
     {
         char err[200] = "";
         const int v = with_variance ? 1 : 0;
-        if (row_begin == 0 && row_end == p.out_nx) {
+        if (columns) {
+            check(fc_recon_stream_open_tile(&g, &p, v, row_begin, row_end, std::get<0>(*columns), std::get<1>(*columns),
+                                            &s_, err, sizeof err),
+                  err);
+        } else if (row_begin == 0 && row_end == p.out_nx) {
             check(fc_recon_stream_open(&g, &p, v, &s_, err, sizeof err), err);
         } else {
             check(fc_recon_stream_open_rows(&g, &p, v, row_begin, row_end, &s_, err, sizeof err), err);
         }
+        kept_.resize(static_cast<size_t>(fc_recon_stream_ring(s_)));
     }
     ~ReconStream()
     {
@@ -160,6 +167,25 @@ class ReconStream
             r = fc_recon_stream_push(s_, &ev, var ? &vv : nullptr);
         }
         check(r, fc_recon_stream_error(s_));
+    }
+
+    // Without a copy: the arrays must already be float32 (no conversion, which would hand in a temporary).
+    void push_borrowed(nb::object e, nb::object var)
+    {
+        Input3 ea = nb::cast<Input3>(e, false);
+        fc_view3f ev = view_of<fc_view3f>(ea), vv;
+        const bool has_var = !var.is_none();
+        if (has_var) {
+            Input3 va = nb::cast<Input3>(var, false);
+            vv = view_of<fc_view3f>(va);
+        }
+        fc_result r;
+        {
+            nb::gil_scoped_release release;
+            r = fc_recon_stream_push_borrowed(s_, &ev, has_var ? &vv : nullptr);
+        }
+        check(r, fc_recon_stream_error(s_));
+        kept_[pushed_++ % kept_.size()] = nb::make_tuple(e, var); // releases the row pushed ring rows ago
     }
 
     int32_t pop(Given3 out, std::optional<Given3> out_var)
@@ -190,8 +216,17 @@ class ReconStream
         return {first, end};
     }
 
+    std::tuple<int32_t, int32_t> head_columns() const
+    {
+        int32_t first = 0, end = 0;
+        check(fc_recon_stream_head_columns(s_, &first, &end), "reconstruction stream");
+        return {first, end};
+    }
+
   private:
     fc_recon_stream *s_ = nullptr;
+    std::vector<nb::object> kept_; // per ring slot: the borrowed (images, variance) the C stream may still read
+    size_t pushed_ = 0;
 };
 
 } // namespace
@@ -259,22 +294,29 @@ void bind_optics_reconstruct(nb::module_ &m)
                double y0, double pitch_x, double pitch_y, const std::string &mode, const std::string &basis,
                const std::string &sensor_basis, int32_t threads, const std::string &edge, double out_x0, double out_y0,
                double out_step_x, double out_step_y, int32_t out_nx, int32_t out_ny, bool with_variance,
-               std::optional<int32_t> row_begin, std::optional<int32_t> row_end) {
+               std::optional<int32_t> row_begin, std::optional<int32_t> row_end,
+               std::optional<std::tuple<int32_t, int32_t>> columns) {
                 fc_scan_geometry g;
                 fc_recon_params p;
                 setup_of(nx, ny, height, width, h, d, x0, y0, pitch_x, pitch_y, mode, basis, sensor_basis, threads,
                          edge, out_x0, out_y0, out_step_x, out_step_y, out_nx, out_ny, &g, &p);
-                new (self) ReconStream(g, p, with_variance, row_begin.value_or(0), row_end.value_or(out_nx));
+                new (self) ReconStream(g, p, with_variance, row_begin.value_or(0), row_end.value_or(out_nx), columns);
             },
             nb::arg("nx"), nb::arg("ny"), nb::arg("height"), nb::arg("width"), nb::arg("h"), nb::arg("d"),
             nb::arg("x0"), nb::arg("y0"), nb::arg("pitch_x"), nb::arg("pitch_y"), nb::arg("mode"), nb::arg("basis"),
             nb::arg("sensor_basis"), nb::arg("threads"), nb::arg("edge"), nb::arg("out_x0"), nb::arg("out_y0"),
             nb::arg("out_step_x"), nb::arg("out_step_y"), nb::arg("out_nx"), nb::arg("out_ny"),
-            nb::arg("with_variance"), nb::arg("row_begin").none() = nb::none(), nb::arg("row_end").none() = nb::none())
+            nb::arg("with_variance"), nb::arg("row_begin").none() = nb::none(), nb::arg("row_end").none() = nb::none(),
+            nb::arg("columns").none() = nb::none())
         .def("push", &ReconStream::push, nb::arg("e"), nb::arg("var").none() = nb::none(),
              "Hand in the next head row (ny, rows, cols) and its variance")
+        .def("push_borrowed", &ReconStream::push_borrowed, nb::arg("e"), nb::arg("var").none() = nb::none(),
+             "The same without a copy: the stream reads the float32 arrays in place (kept referenced) until ring "
+             "more rows have been pushed; do not modify them meanwhile")
         .def("pop", &ReconStream::pop, nb::arg("out"), nb::arg("out_var").none() = nb::none(),
              "Write the next finished output row into out (out_ny, rows, cols); its index, or -1 if none is ready")
         .def_prop_ro("ring", &ReconStream::ring, "head rows held at most")
-        .def_prop_ro("heads", &ReconStream::heads, "the head rows [first, end) the stream takes");
+        .def_prop_ro("heads", &ReconStream::heads, "the head rows [first, end) the stream takes")
+        .def_prop_ro("head_columns", &ReconStream::head_columns,
+                     "the head columns [first, end) every pushed row holds");
 }

@@ -22,7 +22,7 @@ import numpy as np
 from filtercam.errors import InputError
 from filtercam.optics.bases import BASES, BasisName
 from filtercam.optics.reconstruct import Edge, LightField, Mode, OutputGrid, ScanGeometry, _directions
-from filtercam.optics.store import HeadRows, LightFieldRows, RawHeadRows, RawLightFieldRows
+from filtercam.optics.store import Columns, HeadRows, LightFieldRows, RawHeadRows, RawLightFieldRows
 
 
 @dataclass(frozen=True)
@@ -53,26 +53,52 @@ class Job:
                    edge, bool(source.has_variance), int(threads or os.cpu_count() or 1))
 
 
-def reconstruct_rows(source: HeadRows, sink: LightFieldRows, job: Job, row_begin: int, row_end: int) -> int:
-    """Reconstruct output rows [row_begin, row_end) of `job` from `source` into `sink` here; the rows written."""
+def reconstruct_tile(source: HeadRows, sink: LightFieldRows, job: Job, rows: Columns, columns: Columns) -> int:
+    """Reconstruct the tile output rows [rows) × output columns [columns) of `job` from `source` into `sink` here,
+    reading only the head rows and head columns it needs (fc_recon_stream_open_tile); the output rows written.
+    The stream reads each head row in place (no copy): memory is about (basis support + 1) head rows of the tile's
+    head columns, whatever the grid's size."""
     from filtercam import _core
 
     g, o = job.geometry, job.output
     core = _core.ReconStream(
         job.nx, job.ny, job.height, job.width, g.h, g.d, g.x0, g.y0, g.pitch_x, g.pitch_y, job.mode, job.basis,
         job.sensor_basis, job.threads, job.edge, o.x0, o.y0, o.step_x, o.step_y, o.nx, o.ny, job.with_variance,
-        row_begin, row_end)
-    values = np.empty((o.ny, job.height, job.width), np.float32)
+        rows[0], rows[1], columns)
+    values = np.empty((columns[1] - columns[0], job.height, job.width), np.float32)
     variance = np.empty_like(values) if job.with_variance else None
     first, end = core.heads
+    head_columns = core.head_columns
     written = 0
     for m in range(first, end):
-        e, v = source.read(m)
-        core.push(e, v if job.with_variance else None)
+        e, v = source.read(m, head_columns)
+        core.push_borrowed(e, v if job.with_variance else None)
         while (index := core.pop(values, variance)) >= 0:
-            sink.write(index, values, variance)
+            sink.write(index, values, variance, columns[0])
             written += 1
     return written
+
+
+def reconstruct_rows(source: HeadRows, sink: LightFieldRows, job: Job, row_begin: int, row_end: int) -> int:
+    """Reconstruct output rows [row_begin, row_end) of `job` from `source` into `sink` here; the rows written."""
+    return reconstruct_tile(source, sink, job, (row_begin, row_end), (0, job.output.ny))
+
+
+def tiles(out_nx: int, out_ny: int, tile: Columns) -> list[tuple[Columns, Columns]]:
+    """Cut the output positions [0, out_nx) × [0, out_ny) into tiles of at most tile = (rows, columns)."""
+    if tile[0] < 1 or tile[1] < 1:
+        raise InputError(f"a tile needs at least one output row and column, not {tile}")
+    return [((r, min(r + tile[0], out_nx)), (c, min(c + tile[1], out_ny)))
+            for r in range(0, out_nx, tile[0]) for c in range(0, out_ny, tile[1])]
+
+
+def reconstruct_tiled(source: HeadRows, sink: LightFieldRows, job: Job, tile: Columns = (16, 16)) -> int:
+    """Reconstruct every output position of `job` here, tile by tile (:func:`reconstruct_tile`): peak memory set by
+    the tile and the basis, independent of the number of positions in both directions; bit-identical to the
+    whole-array call. Head images in the overlap of neighbouring tiles' supports are read once per tile. Returns
+    the (partial) output rows written."""
+    return sum(reconstruct_tile(source, sink, job, rows, columns)
+               for rows, columns in tiles(job.output.nx, job.output.ny, tile))
 
 
 def slabs(out_nx: int, count: int) -> list[tuple[int, int]]:

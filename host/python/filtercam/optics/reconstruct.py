@@ -194,13 +194,17 @@ def stream(
     edge: Edge = "nan",
     output: OutputGrid | None = None,
     threads: int | None = None,
+    copy: bool = False,
 ) -> Iterator[LightFieldRow]:
     """Reconstruct a scan head row by head row (docs/reconstruction.md): bit-identical to :func:`reconstruct`.
 
     rows: the nx head rows m = 0, 1, … in order, each images[m] of shape (ny, rows, cols) — or (images[m],
     variance[m]) when with_variance — e.g. as a scan produces them or as read from disk. Yields each output row as
     soon as the head rows its basis support needs have arrived; only those are held (memory independent of nx).
-    The yielded arrays are reused for the next row. Other arguments as for :func:`reconstruct`.
+    A float32 head row is read in place, not copied: do not modify it until `ring` (the basis support + 1) more
+    rows have been handed in — or pass copy=True (the rows are then copied into the stream's ring). The yielded
+    arrays are reused for the next row. Other arguments as for :func:`reconstruct`. For memory independent of ny
+    too, reconstruct tiles: :func:`filtercam.optics.distributed.reconstruct_tiled`.
     """
     if basis not in BASES or sensor_basis not in BASES:
         raise InputError(f"unknown basis {basis!r} / {sensor_basis!r}; choose from {', '.join(BASES)}")
@@ -229,7 +233,10 @@ def stream(
             variance = np.empty_like(values) if with_variance else None
         if count >= nx:
             raise InputError(f"more than nx = {nx} head rows")
-        core.push(e, var)
+        if copy:
+            core.push(e, var)
+        else:
+            core.push_borrowed(e, var)
         count += 1
         while (index := core.pop(values, variance)) >= 0:
             assert grid is not None and values is not None

@@ -2,8 +2,9 @@
 """Where a reconstruction reads head rows from and writes light-field rows to (docs/reconstruction.md §3).
 
 Two small protocols keep the reconstruction independent of the data-set format: :class:`HeadRows` gives the
-images of one head row m (shape (ny, rows, cols)) on request, :class:`LightFieldRows` takes one finished output row
-P. Both must be picklable (they travel to Dask workers) and safe to use from several processes at once on
+images of one head row m (shape (ny, rows, cols)), or of a range of its head columns, on request;
+:class:`LightFieldRows` takes one finished output row P, or a range of its output columns (a tile's part of it).
+Both must be picklable (they travel to Dask workers) and safe to use from several processes at once on
 different rows. :class:`RawHeadRows` / :class:`RawLightFieldRows` implement them on raw little-endian float32
 files in C order (nx, ny, rows, cols) — a synthetic store for tests and benchmarks; the scan data set (OpenEXR per
 position) plugs in by implementing the same two methods.
@@ -20,6 +21,7 @@ import numpy.typing as npt
 from filtercam.errors import InputError
 
 F32 = np.dtype("<f4")
+Columns = tuple[int, int]  # a range [first, end) of head or output columns
 
 
 class HeadRows(Protocol):
@@ -40,16 +42,20 @@ class HeadRows(Protocol):
     @property
     def has_variance(self) -> bool: ...
 
-    def read(self, m: int) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32] | None]:
-        """Images (ny, rows, cols) of head row m and their variance (None without)."""
+    def read(self, m: int, columns: Columns | None = None
+             ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32] | None]:
+        """Images (ny, rows, cols) of head row m — or only its head columns n in [first, end) = `columns` — and their
+        variance (None without)."""
         ...
 
 
 class LightFieldRows(Protocol):
     """Receives finished light-field rows; writing the same row twice must leave the same result."""
 
-    def write(self, index: int, values: npt.NDArray[np.float32], variance: npt.NDArray[np.float32] | None) -> None:
-        """Store output row `index` (values and variance of shape (out_ny, rows, cols))."""
+    def write(self, index: int, values: npt.NDArray[np.float32], variance: npt.NDArray[np.float32] | None,
+              first_column: int = 0) -> None:
+        """Store output row `index` (values and variance of shape (out_ny, rows, cols)), or the part of it from output
+        column `first_column` on that `values` holds."""
         ...
 
 
@@ -101,13 +107,16 @@ class RawHeadRows:
     def has_variance(self) -> bool:
         return self.variance_path is not None
 
-    def read(self, m: int) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32] | None]:
-        if not 0 <= m < self.nx:
-            raise InputError(f"head row {m} is outside [0, {self.nx})")
-        n = self.ny * self.height * self.width
-        shape = (self.ny, self.height, self.width)
-        e = _read_block(self.path, m * n * 4, n).reshape(shape)
-        v = None if self.variance_path is None else _read_block(self.variance_path, m * n * 4, n).reshape(shape)
+    def read(self, m: int, columns: Columns | None = None
+             ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32] | None]:
+        first, end = columns or (0, self.ny)
+        if not 0 <= m < self.nx or not 0 <= first < end <= self.ny:
+            raise InputError(f"head row {m}, columns [{first}, {end}) are outside [0, {self.nx}) × [0, {self.ny})")
+        image = self.height * self.width
+        at, n = (m * self.ny + first) * image * 4, (end - first) * image
+        shape = (end - first, self.height, self.width)
+        e = _read_block(self.path, at, n).reshape(shape)
+        v = None if self.variance_path is None else _read_block(self.variance_path, at, n).reshape(shape)
         return e, v
 
 
@@ -133,13 +142,17 @@ class RawLightFieldRows:
                     f.truncate(size)
         return cls(path, out_nx, out_ny, height, width, variance_path)
 
-    def write(self, index: int, values: npt.NDArray[np.float32], variance: npt.NDArray[np.float32] | None) -> None:
-        if not 0 <= index < self.out_nx:
-            raise InputError(f"output row {index} is outside [0, {self.out_nx})")
-        n = self.out_ny * self.height * self.width
-        _write_block(self.path, index * n * 4, values)
+    def write(self, index: int, values: npt.NDArray[np.float32], variance: npt.NDArray[np.float32] | None,
+              first_column: int = 0) -> None:
+        image = self.height * self.width
+        if not 0 <= index < self.out_nx or not 0 <= first_column < self.out_ny or values.size % image \
+                or first_column + values.size // image > self.out_ny:
+            raise InputError(f"output row {index}, {values.size // image} columns from {first_column}: outside "
+                             f"[0, {self.out_nx}) × [0, {self.out_ny})")
+        at = (index * self.out_ny + first_column) * image * 4
+        _write_block(self.path, at, values)
         if self.variance_path is not None and variance is not None:
-            _write_block(self.variance_path, index * n * 4, variance)
+            _write_block(self.variance_path, at, variance)
 
     def sync(self) -> None:
         """fsync the files (the data is on disk when this returns)."""
