@@ -12,7 +12,9 @@ with numpy.copyto), for --repeat rounds. Columns: "C" writes into preallocated a
 memcpy (the goal: ≤ 2); "fresh" lets the call allocate its outputs (page faults of new arrays per call); "stream"
 is filtercam.optics.reconstruct.stream over the same head rows (read in place, output rows written into one
 reused buffer), "/C" its best time ÷ the best C time and "med" the median of the per-round ratios stream / C;
-"copy" the same stream with copy=True (each head row copied into its ring); "numpy/C" = numpy time / C time.
+"batch" the stream computing --batch output rows per block (and "/C" likewise); "copy" the first stream with
+copy=True (each head row copied into its ring). The streams write into output blocks allocated once, as "C" writes
+into `out`. "numpy/C" = numpy time / C time.
 Times are the CPU time of the process (--clock cpu, the default: on a machine shared far beyond its cores a run is
 preempted often, which inflates wall times; with --threads N it is the CPU time of all threads) or wall time
 (--clock wall).
@@ -41,6 +43,7 @@ def main() -> None:
     ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu")
     ap.add_argument("--bases", default="box,hat,bell,bspline2,bspline3")
     ap.add_argument("--no-numpy", action="store_true", help="skip the (slow) numpy baseline")
+    ap.add_argument("--batch", type=int, default=4, help="output rows per block of the \"batch\" stream")
     args = ap.parse_args()
     clock = time.process_time if args.clock == "cpu" else time.perf_counter
     rng = np.random.default_rng(0)
@@ -52,11 +55,14 @@ def main() -> None:
     dst.fill(0)
     dst_v.fill(0)
     out, out_v = np.zeros_like(e), np.zeros_like(e)
+    # the streams' output blocks, allocated once like `out` (rows of `out` itself would do as well)
+    blocks = {b: np.zeros((b, *shape[1:]), np.float32) for b in (1, args.batch)}
+    var_blocks = {b: np.zeros((b, *shape[1:]), np.float32) for b in (1, args.batch)}
     print(f"data: {shape} float32 = {e.nbytes / 1e6:.1f} MB per array; threads = {args.threads} of "
           f"{os.cpu_count()} CPUs; {args.clock} time, {args.repeat} interleaved rounds; load average "
           f"{os.getloadavg()[0]:.1f}")
     print(f"{'case':20s} {'memcpy':>7s} {'C [ms]':>8s} {'/memcpy':>8s} {'median':>7s} {'fresh':>7s} {'stream':>7s}"
-          f" {'/C':>6s} {'med':>6s} {'copy':>7s} {'numpy':>8s} {'numpy/C':>8s}")
+          f" {'/C':>6s} {'med':>6s} {'batch':>7s} {'/C':>6s} {'copy':>7s} {'numpy':>8s} {'numpy/C':>8s}")
     for basis in args.bases.split(","):
         for mode in ("exact", "approx"):
             for with_var in (False, True):
@@ -68,10 +74,11 @@ def main() -> None:
                     if with_var:
                         np.copyto(dst_v, var)
 
-                def run_stream(copy: bool) -> None:
+                def run_stream(copy: bool = False, batch: int = 1) -> None:
                     rows = zip(e, var) if with_var else iter(e)
                     for row in stream(rows, geom, args.heads, basis=basis, mode=mode,  # type: ignore[arg-type]
-                                      with_variance=with_var, threads=args.threads, copy=copy):
+                                      with_variance=with_var, threads=args.threads, copy=copy, batch=batch,
+                                      out=blocks[batch], out_variance=var_blocks[batch] if with_var else None):
                         pass
 
                 cases: dict[str, Callable[[], object]] = {
@@ -80,8 +87,9 @@ def main() -> None:
                                              threads=args.threads, out=out, out_variance=ov),
                     "fresh": lambda: reconstruct(e, geom, basis=basis, mode=mode, variance=v,  # type: ignore[arg-type]
                                                  threads=args.threads),
-                    "stream": lambda: run_stream(False),
-                    "copy": lambda: run_stream(True),
+                    "stream": run_stream,
+                    "batch": lambda: run_stream(batch=args.batch),
+                    "copy": lambda: run_stream(copy=True),
                 }
                 if not args.no_numpy:
                     cases["numpy"] = lambda: reconstruct_numpy(e, geom, basis=basis, mode=mode, variance=v)  # type: ignore[arg-type]
@@ -94,6 +102,7 @@ def main() -> None:
                 print(f"{label:20s} {best['memcpy'] * 1e3:7.1f} {best['C'] * 1e3:8.1f} "
                       f"{best['C'] / best['memcpy']:7.2f}x {median:6.2f}x {best['fresh'] * 1e3:7.1f} "
                       f"{best['stream'] * 1e3:7.1f} {best['stream'] / best['C']:5.2f}x {stream_med:5.2f}x "
+                      f"{best['batch'] * 1e3:7.1f} {best['batch'] / best['C']:5.2f}x "
                       f"{best['copy'] * 1e3:7.1f} {t_np * 1e3:8.1f} {t_np / best['C']:7.1f}x", flush=True)
 
 

@@ -321,6 +321,88 @@ static void test_tile_columns_independent_of_ny(void)
     }
 }
 
+/* Blocks of output rows (fc_recon_stream_set_batch, fc_recon_stream_pop_block): the same bits as the whole call,
+ * for batches that divide the rows and that do not; the ring grows by the batch; misuse is refused. */
+static void test_blocks(void)
+{
+    const fc_scan_geometry g = geometry(9);
+    const int64_t img = (int64_t)g.height * g.width, in_n = (int64_t)g.nx * g.ny * img;
+    float *e = malloc(sizeof(float) * (size_t)in_n), *v = malloc(sizeof(float) * (size_t)in_n);
+    EXPECT(e && v);
+    if (!e || !v) {
+        return;
+    }
+    unsigned seed = 31u;
+    for (int64_t k = 0; k < in_n; ++k) {
+        e[k] = 1.0f + urand(&seed), v[k] = 0.01f * urand(&seed);
+    }
+    for (int b = 0; b < FC_BASIS_COUNT_; ++b) {
+        fc_recon_params p;
+        EXPECT_OK(fc_recon_default_params(&g, &p));
+        p.basis = (fc_basis_kind)b;
+        p.mode = (fc_recon_mode)(b % 2);
+        p.threads = 2;
+        p.out_x0 = g.x0 - 0.4, p.out_step_x = 0.5 * g.h, p.out_nx = 17;
+        const int64_t out_shape[4] = {p.out_nx, p.out_ny, g.height, g.width}, row_n = (int64_t)p.out_ny * img;
+        float *want = malloc(sizeof(float) * (size_t)(p.out_nx * row_n)),
+              *wantv = malloc(sizeof(float) * (size_t)(p.out_nx * row_n));
+        fc_view4f ev = {e, {g.nx, g.ny, g.height, g.width}, {g.ny * img, img, g.width, 1}}, vv = ev;
+        vv.data = v;
+        fc_view4f_mut ov = view4(want, out_shape), ovv = view4(wantv, out_shape);
+        EXPECT_OK(fc_reconstruct(&g, &p, &ev, &vv, &ov, &ovv));
+        const int32_t batches[3] = {1, 4, 5};
+        for (int k = 0; k < 3; ++k) {
+            const int32_t B = batches[k];
+            fc_recon_stream *s = NULL;
+            EXPECT_OK(fc_recon_stream_open(&g, &p, 1, &s, NULL, 0));
+            if (!s) {
+                continue;
+            }
+            const int32_t ring1 = fc_recon_stream_ring(s);
+            EXPECT_OK(fc_recon_stream_set_batch(s, B));
+            EXPECT(fc_recon_stream_ring(s) >= ring1 && fc_recon_stream_ring(s) <= ring1 + B);
+            const int64_t block_shape[4] = {B, p.out_ny, g.height, g.width};
+            float *got = malloc(sizeof(float) * (size_t)(B * row_n)),
+                  *gotv = malloc(sizeof(float) * (size_t)(B * row_n));
+            fc_view4f_mut o = view4(got, block_shape), ovr = view4(gotv, block_shape);
+            int32_t done = 0;
+            for (int32_t m = 0; m < g.nx; ++m) {
+                fc_view3f row = {e + m * g.ny * img, {g.ny, g.height, g.width}, {img, g.width, 1}};
+                fc_view3f vrow = {v + m * g.ny * img, {g.ny, g.height, g.width}, {img, g.width, 1}};
+                EXPECT_OK(fc_recon_stream_push_borrowed(s, &row, &vrow));
+                for (int32_t count = 1; count > 0;) {
+                    int32_t first = -1;
+                    EXPECT_OK(fc_recon_stream_pop_block(s, &o, &ovr, &first, &count));
+                    if (count == 0) {
+                        break;
+                    }
+                    EXPECT_EQ(first, done);
+                    EXPECT(count == B || first + count == p.out_nx);
+                    EXPECT(memcmp(got, want + first * row_n, sizeof(float) * (size_t)(count * row_n)) == 0);
+                    EXPECT(memcmp(gotv, wantv + first * row_n, sizeof(float) * (size_t)(count * row_n)) == 0);
+                    done += count;
+                }
+            }
+            EXPECT_EQ(done, p.out_nx);
+            EXPECT_EQ(fc_recon_stream_set_batch(s, 2), FC_ERR_STATE); /* after the first push */
+            fc_recon_stream_close(s);
+            free(got), free(gotv);
+        }
+        fc_recon_stream *s = NULL;
+        EXPECT_OK(fc_recon_stream_open(&g, &p, 0, &s, NULL, 0));
+        EXPECT_EQ(fc_recon_stream_set_batch(s, 0), FC_ERR_INVALID_ARGUMENT);
+        EXPECT_EQ(fc_recon_stream_set_batch(s, p.out_nx + 1), FC_ERR_INVALID_ARGUMENT);
+        EXPECT_OK(fc_recon_stream_set_batch(s, 3));
+        fc_view4f_mut wrong = view4(want, out_shape); /* shape[0] is not the batch */
+        int32_t first = 0, count = 0;
+        EXPECT_EQ(fc_recon_stream_pop_block(s, &wrong, NULL, &first, &count), FC_ERR_INVALID_ARGUMENT);
+        EXPECT(strstr(fc_recon_stream_error(s), "block") != NULL);
+        fc_recon_stream_close(s);
+        free(want), free(wantv);
+    }
+    free(e), free(v);
+}
+
 /* The ring is set by the basis support and output grid, not by the number of head rows. */
 static void test_ring_independent_of_nx(void)
 {
@@ -385,6 +467,7 @@ int main(void)
     test_all_cases();
     test_slabs();
     test_tiles();
+    test_blocks();
     test_ring_independent_of_nx();
     test_tile_columns_independent_of_ny();
     test_misuse();

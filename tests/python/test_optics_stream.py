@@ -54,6 +54,21 @@ def test_stream_is_bit_identical(basis: str, mode: str, copy: bool) -> None:
     assert got_var.tobytes() == whole.variance.tobytes()
 
 
+@pytest.mark.parametrize("batch", [1, 3, 100])
+def test_stream_batches_are_bit_identical(batch: int) -> None:
+    """Output rows computed in blocks of `batch` (the last block shorter, or one block for all): the same bits."""
+    e, var = _scan(nx=8)
+    grid = OutputGrid.heads(GEOM, 8, 4, refine=2)
+    whole = reconstruct(e, GEOM, basis="bspline3", variance=var, output=grid, threads=2)
+    assert whole.variance is not None
+    rows = [(row.index, row.values.copy(), None if row.variance is None else row.variance.copy())
+            for row in stream(zip(e, var), GEOM, 8, basis="bspline3", with_variance=True, output=grid, threads=2,
+                              batch=batch)]
+    assert [i for i, _, _ in rows] == list(range(grid.nx))
+    assert np.stack([v for _, v, _ in rows]).tobytes() == whole.values.tobytes()
+    assert np.stack([v for _, _, v in rows]).tobytes() == whole.variance.tobytes()  # type: ignore[misc]
+
+
 def test_stream_keeps_borrowed_rows_alive() -> None:
     """Rows read in place stay valid while the stream needs them, though the caller drops its references (each
     row is a fresh array nobody else holds, and fresh garbage is allocated between rows)."""

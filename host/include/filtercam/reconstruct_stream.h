@@ -97,6 +97,18 @@ FC_API fc_result fc_recon_stream_push_borrowed(fc_recon_stream *s, const fc_view
  *  (more head rows are needed, or all rows were popped). */
 FC_API fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_mut *out_var, int32_t *row);
 
+/** Compute `rows` output rows together in fc_recon_stream_pop_block() (1 ≤ rows ≤ the rows the stream makes; before
+ *  the first push): each head row is then read once per block instead of once per output row that needs it — the
+ *  whole-array call's memory traffic — for a ring of that many more head rows (fc_recon_stream_ring() grows by
+ *  about rows − 1). */
+FC_API fc_result fc_recon_stream_set_batch(fc_recon_stream *s, int32_t rows);
+
+/** If the next block of output rows (the batch, fewer at the end) is ready, write it into out (shape (batch, out_ny or
+ *  the tile's columns, height, width), any strides; out_var likewise when opened with variance, else NULL): row
+ *  *first + k into out[k], k < *count. Otherwise write nothing and set *count = 0. */
+FC_API fc_result fc_recon_stream_pop_block(fc_recon_stream *s, fc_view4f_mut *out, fc_view4f_mut *out_var,
+                                           int32_t *first, int32_t *count);
+
 /** What the last failed push or pop of s found wrong ("" if none). */
 FC_API const char *fc_recon_stream_error(const fc_recon_stream *s);
 

@@ -216,6 +216,28 @@ class ReconStream
         return {first, end};
     }
 
+    void set_batch(int32_t rows)
+    {
+        check(fc_recon_stream_set_batch(s_, rows), fc_recon_stream_error(s_));
+        kept_.resize(static_cast<size_t>(fc_recon_stream_ring(s_)));
+    }
+
+    std::tuple<int32_t, int32_t> pop_block(Given4 out, std::optional<Given4> out_var)
+    {
+        fc_view4f_mut ov = view_of<fc_view4f_mut>(out), ovv;
+        if (out_var) {
+            ovv = view_of<fc_view4f_mut>(*out_var);
+        }
+        int32_t first = 0, count = 0;
+        fc_result r;
+        {
+            nb::gil_scoped_release release;
+            r = fc_recon_stream_pop_block(s_, &ov, out_var ? &ovv : nullptr, &first, &count);
+        }
+        check(r, fc_recon_stream_error(s_));
+        return {first, count};
+    }
+
     std::tuple<int32_t, int32_t> head_columns() const
     {
         int32_t first = 0, end = 0;
@@ -315,6 +337,11 @@ void bind_optics_reconstruct(nb::module_ &m)
              "more rows have been pushed; do not modify them meanwhile")
         .def("pop", &ReconStream::pop, nb::arg("out"), nb::arg("out_var").none() = nb::none(),
              "Write the next finished output row into out (out_ny, rows, cols); its index, or -1 if none is ready")
+        .def("set_batch", &ReconStream::set_batch, nb::arg("rows"),
+             "Compute this many output rows together in pop_block (before the first push)")
+        .def("pop_block", &ReconStream::pop_block, nb::arg("out"), nb::arg("out_var").none() = nb::none(),
+             "Write the next block of output rows into out (batch, out_ny, rows, cols) once all are ready: (first, "
+             "count), count = 0 if not ready")
         .def_prop_ro("ring", &ReconStream::ring, "head rows held at most")
         .def_prop_ro("heads", &ReconStream::heads, "the head rows [first, end) the stream takes")
         .def_prop_ro("head_columns", &ReconStream::head_columns,

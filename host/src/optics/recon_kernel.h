@@ -37,7 +37,7 @@ typedef struct recon_ctx {
     int32_t ring;                  /* streaming: head row m is rows[m % ring] (0: the whole scan, in c and v) */
     const fc_view3f *rows, *vrows; /* streaming: per ring slot, images [n − n_first][row][col] and variances */
     int32_t n_first;               /* streaming: the head column at index 0 of rows[] */
-    int32_t p_begin, p_end;        /* output positions P of the parallel loop over sensor rows */
+    int32_t p_begin, p_end;        /* output positions P of the parallel loop; out[P − p_begin] receives P */
     int32_t q_begin, q_end;        /* output positions Q of that loop; out[·][Q − q_begin] receives Q */
 } recon_ctx;
 

@@ -230,9 +230,9 @@ static void recon_one(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, in
         jlo = jhi = 0;
     }
     const int exact = x->p->mode == FC_RECON_EXACT;
-    const int64_t qo = q - x->q_begin;
-    float *o = x->out->data + pp * x->out->stride[0] + qo * x->out->stride[1] + row * x->out->stride[2];
-    float *ov = x->out_var ? x->out_var->data + pp * x->out_var->stride[0] + qo * x->out_var->stride[1] +
+    const int64_t po = pp - x->p_begin, qo = q - x->q_begin;
+    float *o = x->out->data + po * x->out->stride[0] + qo * x->out->stride[1] + row * x->out->stride[2];
+    float *ov = x->out_var ? x->out_var->data + po * x->out_var->stride[0] + qo * x->out_var->stride[1] +
                                  row * x->out_var->stride[2]
                            : NULL;
     const recon_dst dst = {.o = o,

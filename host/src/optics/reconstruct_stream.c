@@ -29,6 +29,7 @@ struct fc_recon_stream {
     int32_t head_first;         /* the first head row taken */
     int32_t npushed;            /* head rows received */
     int32_t next, row_end;      /* next output row to pop, one past the last */
+    int32_t batch;              /* output rows fc_recon_stream_pop_block() computes together */
     int32_t col_begin, col_end; /* the output columns Q of every popped row */
     int32_t n_first, n_end;     /* the head columns n of every pushed row */
     int32_t *first, *last;      /* per output row: first and last head row it needs (last = −1: none) */
@@ -105,6 +106,29 @@ static int32_t plan_ranges(fc_recon_stream *s)
     }
     s->head_first = s->pushed = hi_all < 0 ? 0 : lo_all;
     s->head_end = hi_all + 1 > s->pushed ? hi_all + 1 : s->pushed;
+    return ring;
+}
+
+/* The last head row output rows [P, P + n) need (−1: none). */
+static int32_t last_of(const fc_recon_stream *s, int32_t P, int32_t n)
+{
+    int32_t hi = -1;
+    for (int32_t k = P; k < P + n && k < s->row_end; ++k) {
+        hi = s->last[k] > hi ? s->last[k] : hi;
+    }
+    return hi;
+}
+
+/* The ring that holds every head row of any `batch` consecutive output rows at once. */
+static int32_t ring_for(const fc_recon_stream *s, int32_t batch)
+{
+    int32_t ring = 1;
+    for (int32_t P = s->next; P < s->row_end; ++P) {
+        const int32_t hi = last_of(s, P, batch);
+        if (s->last[P] >= 0 && hi - s->first[P] + 1 > ring) {
+            ring = hi - s->first[P] + 1;
+        }
+    }
     return ring;
 }
 
@@ -227,6 +251,7 @@ static fc_result open_tile(const fc_scan_geometry *g, const fc_recon_params *p, 
     }
     if (r == FC_OK) {
         s->ring = plan_ranges(s);
+        s->batch = 1;
         plan_columns(s);
         if (all_columns) {
             s->n_first = 0;
@@ -404,10 +429,9 @@ fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_
     if (P >= s->row_end || s->last[P] >= s->pushed) {
         return FC_OK;
     }
-    /* the kernel addresses out[P][Q][row]: a zero stride along P puts row P at the caller's buffer */
+    /* the kernel addresses out[P − p_begin][Q − col_begin][row]: row P at the caller's buffer */
     s->out4 = (fc_view4f_mut){
         out->data, {s->p.out_nx, want[0], want[1], want[2]}, {0, out->stride[0], out->stride[1], out->stride[2]}};
-    /* and the kernel's Q − col_begin puts column Q at the caller's index Q − col_begin */
     s->x.out = &s->out4;
     s->x.out_var = NULL;
     if (out_var) {
@@ -421,5 +445,84 @@ fc_result fc_recon_stream_pop(fc_recon_stream *s, fc_view3f_mut *out, fc_view3f_
     (void)parallel_for(s->p.threads, recon_row_blocks(&s->x), recon_row, &s->x);
     s->next = P + 1;
     *row = P;
+    return FC_OK;
+}
+
+fc_result fc_recon_stream_set_batch(fc_recon_stream *s, int32_t rows)
+{
+    if (!s) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (s->npushed > 0) {
+        set_error(s->err, sizeof s->err, "the batch is set before the first push");
+        return FC_ERR_STATE;
+    }
+    if (rows < 1 || rows > s->row_end - s->next) {
+        set_error(s->err, sizeof s->err, "a batch of %d output rows is not within [1, %d]", (int)rows,
+                  (int)(s->row_end - s->next));
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    const int32_t ring = ring_for(s, rows);
+    fc_view3f *r = calloc((size_t)ring, sizeof *r), *v = s->with_var ? calloc((size_t)ring, sizeof *v) : NULL;
+    if (!r || (s->with_var && !v)) {
+        free(r);
+        free(v);
+        set_error(s->err, sizeof s->err, "out of memory");
+        return FC_ERR_NO_MEMORY;
+    }
+    free(s->rows);
+    free(s->vrows);
+    s->x.rows = s->rows = r;
+    s->x.vrows = s->vrows = v;
+    s->x.ring = s->ring = ring;
+    s->batch = rows;
+    return FC_OK;
+}
+
+static int view4_ok(const fc_view4f_mut *v, const int64_t want[4])
+{
+    if (!v->data) {
+        return 0;
+    }
+    for (int k = 0; k < 4; ++k) {
+        if (v->shape[k] != want[k] || (v->stride[k] == 0 && want[k] > 1)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+fc_result fc_recon_stream_pop_block(fc_recon_stream *s, fc_view4f_mut *out, fc_view4f_mut *out_var, int32_t *first,
+                                    int32_t *count)
+{
+    if (!s || !out || !first || !count) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    s->err[0] = 0;
+    *first = s->next;
+    *count = 0;
+    const int64_t want[4] = {s->batch, s->col_end - s->col_begin, s->g.height, s->g.width};
+    if (!view4_ok(out, want) || (out_var && !view4_ok(out_var, want))) {
+        set_error(s->err, sizeof s->err, "an output block must have shape (%d, %d, %d, %d)", (int)want[0], (int)want[1],
+                  (int)want[2], (int)want[3]);
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    if ((out_var != NULL) != s->with_var) {
+        set_error(s->err, sizeof s->err,
+                  s->with_var ? "this stream produces variance: pass out_var"
+                              : "this stream was opened without variance");
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    const int32_t P = s->next, n = s->row_end - P < s->batch ? s->row_end - P : s->batch;
+    if (n <= 0 || last_of(s, P, n) >= s->pushed) {
+        return FC_OK;
+    }
+    s->x.out = out; /* the kernel writes output row P + k into out[k] */
+    s->x.out_var = out_var;
+    s->x.p_begin = P;
+    s->x.p_end = P + n;
+    (void)parallel_for(s->p.threads, recon_row_blocks(&s->x), recon_row, &s->x);
+    s->next = P + n;
+    *count = n;
     return FC_OK;
 }

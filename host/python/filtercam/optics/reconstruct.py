@@ -175,6 +175,17 @@ class LightFieldRow:
     variance: npt.NDArray[np.float32] | None
 
 
+def _block_buffer(given: npt.NDArray[np.float32] | None, name: str,
+                  shape: tuple[int, ...]) -> npt.NDArray[np.float32]:
+    """The caller's output block buffer after checking it, or a new one."""
+    if given is None:
+        return np.empty(shape, np.float32)
+    if not isinstance(given, np.ndarray) or given.dtype != np.float32 or not given.flags.writeable \
+            or given.shape != shape:
+        raise InputError(f"{name} must be a writable float32 array of shape {shape}")
+    return given
+
+
 def _as_row(a: Any, name: str) -> npt.NDArray[np.float32]:
     arr = np.asarray(a)
     if arr.ndim != 3:
@@ -195,6 +206,9 @@ def stream(
     output: OutputGrid | None = None,
     threads: int | None = None,
     copy: bool = False,
+    batch: int = 1,
+    out: npt.NDArray[np.float32] | None = None,
+    out_variance: npt.NDArray[np.float32] | None = None,
 ) -> Iterator[LightFieldRow]:
     """Reconstruct a scan head row by head row (docs/reconstruction.md): bit-identical to :func:`reconstruct`.
 
@@ -202,9 +216,13 @@ def stream(
     variance[m]) when with_variance — e.g. as a scan produces them or as read from disk. Yields each output row as
     soon as the head rows its basis support needs have arrived; only those are held (memory independent of nx).
     A float32 head row is read in place, not copied: do not modify it until `ring` (the basis support + 1) more
-    rows have been handed in — or pass copy=True (the rows are then copied into the stream's ring). The yielded
-    arrays are reused for the next row. Other arguments as for :func:`reconstruct`. For memory independent of ny
-    too, reconstruct tiles: :func:`filtercam.optics.distributed.reconstruct_tiled`.
+    rows have been handed in — or pass copy=True (the rows are then copied into the stream's ring). batch: output
+    rows computed together (each head row is read once per batch, as in the whole-array call, for `batch` − 1 more
+    head rows held and a buffer of `batch` output rows); the rows are yielded when their batch is complete. The
+    yielded arrays are views of that buffer, reused for the next batch: out / out_variance, float32 arrays of shape
+    (batch, out_ny, rows, cols), are used instead of new ones (no page faults of fresh arrays on repeated calls).
+    Other arguments as for :func:`reconstruct`. For memory independent of ny too, reconstruct tiles:
+    :func:`filtercam.optics.distributed.reconstruct_tiled`.
     """
     if basis not in BASES or sensor_basis not in BASES:
         raise InputError(f"unknown basis {basis!r} / {sensor_basis!r}; choose from {', '.join(BASES)}")
@@ -229,8 +247,10 @@ def stream(
                 int(nx), int(ny), int(height), int(width), geometry.h, geometry.d, geometry.x0, geometry.y0,
                 geometry.pitch_x, geometry.pitch_y, mode, basis, sensor_basis, int(nthreads), edge, grid.x0, grid.y0,
                 grid.step_x, grid.step_y, int(grid.nx), int(grid.ny), with_variance)
-            values = np.empty((grid.ny, height, width), np.float32)
-            variance = np.empty_like(values) if with_variance else None
+            batch = max(1, min(batch, grid.nx))
+            core.set_batch(batch)
+            values = _block_buffer(out, "out", (batch, grid.ny, height, width))
+            variance = _block_buffer(out_variance, "out_variance", values.shape) if with_variance else None
         if count >= nx:
             raise InputError(f"more than nx = {nx} head rows")
         if copy:
@@ -238,9 +258,14 @@ def stream(
         else:
             core.push_borrowed(e, var)
         count += 1
-        while (index := core.pop(values, variance)) >= 0:
+        while True:
+            first, ready = core.pop_block(values, variance)
+            if ready == 0:
+                break
             assert grid is not None and values is not None
-            yield LightFieldRow(index, grid.x0 + index * grid.step_x, values, variance)
+            for k in range(ready):
+                yield LightFieldRow(first + k, grid.x0 + (first + k) * grid.step_x, values[k],
+                                    None if variance is None else variance[k])
     if count != nx:
         raise InputError(f"the scan has nx = {nx} head rows but {count} arrived")
 

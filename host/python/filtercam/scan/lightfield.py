@@ -223,7 +223,8 @@ def write_lightfield(path: Path, folder: Path, manifest: dict[str, Any], mode: M
     attrs = _attrs(geometry.x0 + np.arange(nx) * geometry.h, geometry.y0 + np.arange(ny) * geometry.h,
                    directions(width, geometry.pitch_x, geometry.d), directions(height, geometry.pitch_y, geometry.d),
                    geometry.d, mode, manifest["filter"]["basis"], "box", manifest["plan_sha256"])
-    rows = stream(columns(), swapped, ny, basis=manifest["filter"]["basis"], mode=mode, with_variance=True)
+    rows = stream(columns(), swapped, ny, basis=manifest["filter"]["basis"], mode=mode, with_variance=True,
+                  batch=1)  # the fewest head columns held: memory over speed (reading the files dominates)
     return _write_rows(path, rows, (nx, ny, height, width), True, attrs, view, keep)
 
 
