@@ -8,7 +8,7 @@ Run:  .venv/bin/python bench/optics/bench_stream.py rss [--nx 8] [--ny 8] [--wid
 rss: store-to-store reconstructions (raw float32 files) of nx × ny, 4nx × ny, nx × 4ny and 4nx × 4ny positions, each
 in a fresh process, by rows (filtercam.optics.distributed.reconstruct_rows: whole head rows, memory grows with ny)
 and by tiles of --tile × --tile output positions (reconstruct_tiled: memory independent of both); prints each
-process's peak RSS (getrusage of the child) against its data-set size, and the peak RSS of the whole-array call on
+process's peak RSS (the child's own VmHWM) against its data-set size, and the peak RSS of the whole-array call on
 the smallest scan (images loaded, output allocated) for comparison. The data sets are written to --dir (default: a
 temporary folder) and deleted.
 
@@ -69,17 +69,20 @@ else:
         reconstruct_rows(src, sink, job, 0, job.output.nx)
     else:
         reconstruct_tiled(src, sink, job, (tile, tile))
+print(next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM:")))
 """
 
 
 def peak_rss(path: str, nx: int, ny: int, h: int, w: int, tile: int, how: str) -> int:
-    """Peak RSS (bytes) of a child process reconstructing the data set (how: rows, tiles or whole)."""
+    """Peak RSS (bytes) of a child process reconstructing the data set (how: rows, tiles or whole): its own VmHWM,
+    which starts afresh at exec (getrusage's ru_maxrss of a child also counts the RSS of this process at the
+    fork, which grows with the data sets this process writes)."""
     code = CHILD.format(bench=os.path.dirname(os.path.abspath(__file__)))
-    p = subprocess.Popen([sys.executable, "-c", code, path, str(nx), str(ny), str(h), str(w), str(tile), how])
-    _, status, usage = os.wait4(p.pid, 0)
-    if status != 0:
-        raise SystemExit(f"child failed with status {status}")
-    return usage.ru_maxrss * 1024
+    r = subprocess.run([sys.executable, "-c", code, path, str(nx), str(ny), str(h), str(w), str(tile), how],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"child failed with status {r.returncode}: {r.stderr}")
+    return int(r.stdout.split()[-1]) * 1024
 
 
 def cmd_rss(args: argparse.Namespace) -> None:

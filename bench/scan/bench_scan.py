@@ -7,7 +7,7 @@
    approach moves, settle, exposures and readout, from the plan: filtercam.scan.plan.physical_minimum_s) and
    (b) a baseline run in the same process: the same moves and trigger bursts on the same simulated gantry with no
    capture, matching, writing or journaling. Best of N and interleaved (scan, baseline, scan, baseline, ...).
-2. Memory: peak RSS (ru_maxrss of a child process, os.wait4) of a scan and of the reconstruction of its data set
+2. Memory: peak RSS (the VmHWM of a child process) of a scan and of the reconstruction of its data set
    for three grids: base x base, then 4x the positions as 2base x 2base and as base x 4base (the reconstruction
    streams along y, so its memory follows nx — one head column — and not ny). The simulated scene is replaced by a
    uniform one, so that the camera chain and the data path (sequencer, OpenEXR files, journal, reconstruction),
@@ -18,7 +18,6 @@ Run:  .venv/bin/python bench/scan/bench_scan.py [--repeat 3] [--grid 4] [--senso
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -92,11 +91,12 @@ def child(what: str, folder: Path, plan: str | None) -> None:
 
 
 def child_rss_mb(args: list[str]) -> float:
-    p = subprocess.Popen([sys.executable, __file__, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(p.pid, 0)
-    if status != 0:
-        raise SystemExit(f"{args} failed: {p.stderr.read().decode() if p.stderr else ''}")
-    return usage.ru_maxrss / 1024.0
+    """The child's peak RSS: its own VmHWM, printed last (getrusage's ru_maxrss of a child also counts this
+    process's RSS at the fork)."""
+    p = subprocess.run([sys.executable, __file__, *args], capture_output=True, text=True)
+    if p.returncode != 0:
+        raise SystemExit(f"{args} failed: {p.stderr}")
+    return int(p.stdout.split()[-1]) / 1024.0
 
 
 def main() -> None:
@@ -109,7 +109,9 @@ def main() -> None:
     ap.add_argument("--plan", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        return child(args.child[0], Path(args.child[1]), args.plan)
+        child(args.child[0], Path(args.child[1]), args.plan)
+        print(next(int(ln.split()[1]) for ln in open("/proc/self/status") if ln.startswith("VmHWM:")))  # kB
+        return
     w, h = (int(v) for v in args.sensor.split("x"))
 
     if args.part != "memory":

@@ -97,6 +97,21 @@ def test_dask_matches_single_process(tmp_path: Path, client: Client) -> None:
     assert (tmp_path / "dist.f32").read_bytes() == whole.values.tobytes()
 
 
+def test_dask_tiles_match_single_process(tmp_path: Path, client: Client) -> None:
+    """Tiles of output rows × columns over the cluster: the same bytes as the whole-array call."""
+    src = _store(tmp_path)
+    job = Job.of(src, GEOM, basis="bell", mode="approx", threads=1)
+    dist = _sink(tmp_path, "dist", job)
+    o = job.output
+    assert reconstruct_dask(src, dist, job, client=client, tile=(3, 2)) == o.nx * len(range(0, o.ny, 2))
+    e = np.fromfile(tmp_path / "e.f32", np.float32).reshape(SHAPE)
+    v = np.fromfile(tmp_path / "v.f32", np.float32).reshape(SHAPE)
+    whole = reconstruct(e, GEOM, basis="bell", mode="approx", variance=v, output=o)
+    assert whole.variance is not None
+    assert (tmp_path / "dist.f32").read_bytes() == whole.values.tobytes()
+    assert (tmp_path / "dist_var.f32").read_bytes() == whole.variance.tobytes()
+
+
 def test_worker_killed_mid_slab(tmp_path: Path, client: Client) -> None:
     base = _store(tmp_path)
     marker = tmp_path / "killed"

@@ -133,19 +133,25 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
 
 
 def reconstruct_dask(source: HeadRows, sink: LightFieldRows, job: Job, *, scheduler: str | None = None,
-                     workers: int | None = None, slab_count: int | None = None, client: Any = None) -> int:
-    """Reconstruct every output row of `job` over a dask.distributed cluster; the number of rows written.
+                     workers: int | None = None, slab_count: int | None = None, client: Any = None,
+                     tile: Columns | None = None) -> int:
+    """Reconstruct every output row of `job` over a dask.distributed cluster; the number of rows written (with
+    `tile`: of partial rows, one per output row and column tile).
 
     scheduler: the address of a running scheduler ("tcp://host:8786"); without it a local cluster of `workers`
     processes (default 1) is started and stopped. client: an existing dask Client (overrides both). slab_count:
     how many slabs to cut (default 4 per worker). Each worker process runs the C kernel on `job.threads` threads;
-    source and sink must be reachable from every worker (a shared file system for the raw stores).
+    source and sink must be reachable from every worker (a shared file system for the raw stores). tile: cut
+    tiles of (rows, columns) output positions instead of slabs of whole rows (slab_count is then unused), so that a
+    worker's memory does not grow with ny either (:func:`reconstruct_tile`).
     """
     def run(c: Any) -> int:
         nworkers = max(1, len(c.scheduler_info().get("workers", {})) or (workers or 1))
-        parts = slabs(job.output.nx, slab_count or 4 * nworkers)
-        futures = c.map(reconstruct_rows, [source] * len(parts), [sink] * len(parts), [job] * len(parts),
-                        [b for b, _ in parts], [e for _, e in parts], pure=False)
+        o = job.output
+        parts = (tiles(o.nx, o.ny, tile) if tile is not None
+                 else [(rows, (0, o.ny)) for rows in slabs(o.nx, slab_count or 4 * nworkers)])
+        futures = c.map(reconstruct_tile, [source] * len(parts), [sink] * len(parts), [job] * len(parts),
+                        [rows for rows, _ in parts], [cols for _, cols in parts], pure=False)
         return int(sum(c.gather(futures)))
 
     if client is not None:
