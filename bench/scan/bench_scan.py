@@ -8,8 +8,9 @@
    (b) a baseline run in the same process: the same moves and trigger bursts on the same simulated gantry with no
    capture, matching, writing or journaling. Best of N and interleaved (scan, baseline, scan, baseline, ...).
 2. Memory: peak RSS (the VmHWM of a child process) of a scan and of the reconstruction of its data set
-   for three grids: base x base, then 4x the positions as 2base x 2base and as base x 4base (the reconstruction
-   streams along y, so its memory follows nx — one head column — and not ny). The simulated scene is replaced by a
+   for four grids: base x base, then 4x the positions as 2base x 2base, as base x 4base and as 4base x base (the
+   light field is written tile by tile from sweeps of tiles, so its memory follows neither nx nor ny). The
+   simulated scene is replaced by a
    uniform one, so that the camera chain and the data path (sequencer, OpenEXR files, journal, reconstruction),
    not the forward model, is what runs and what is measured.
 
@@ -141,9 +142,9 @@ def overhead(grid: int, repeat: int) -> None:
 
 def memory(base: int, w: int, h: int) -> None:
     with tempfile.TemporaryDirectory() as d:
-        # 4x the positions both ways: the reconstruction streams along y (head columns of nx images each), so its
-        # memory follows nx and not ny
-        for nx, ny in ((base, base), (2 * base, 2 * base), (base, 4 * base)):
+        # 4x the positions in each direction and in both: the reconstruction sweeps tiles of positions, so its
+        # memory follows neither nx nor ny
+        for nx, ny in ((base, base), (2 * base, 2 * base), (base, 4 * base), (4 * base, base)):
             plan = Path(d) / f"plan{nx}x{ny}.toml"
             plan.write_text(plan_text(width=w, height=h, pitch=150 * 8 / w, extra=f"grid = [{nx}, {ny}]"))
             out = Path(d) / f"scan{nx}x{ny}"

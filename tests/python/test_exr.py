@@ -140,3 +140,73 @@ def test_row_writer_incomplete_or_failed_leaves_nothing(tmp_path: Path) -> None:
             w.write(E[:4])
             raise KeyboardInterrupt
     assert list(tmp_path.iterdir()) == []  # no file, no temporary file
+
+
+def _write_tiles(path: Path, order: list[tuple[int, int]]) -> None:
+    """E, VAR, RAW (33 × 19) as tiles of 8 × 5 (cut at the right and bottom edges) in the given order."""
+    with exr.TileWriter(path, 33, 19, [("var", "float"), ("E", "float"), ("raw", "uint")], (8, 5), ATTRS) as w:
+        for tx, ty in order:
+            rows, cols = slice(5 * ty, 5 * ty + 5), slice(8 * tx, 8 * tx + 8)
+            w.write(tx, ty, VAR[rows, cols], E[rows, cols], RAW[rows, cols])
+        assert not path.exists()  # nothing at the destination before the commit
+
+
+def test_tile_writer_round_trip_in_any_order(tmp_path: Path) -> None:
+    path = tmp_path / "tiles.exr"
+    order = [(tx, ty) for ty in range(4) for tx in range(5)]
+    _write_tiles(path, order[::-1][3:] + order[::-1][:3])  # neither row-major nor its reverse
+    h = exr.header(path)
+    assert h.tile == (8, 5) and (h.width, h.height) == (33, 19) and h.compression == "none"
+    _write(tmp_path / "lines.exr")
+    assert h.attrs == exr.header(tmp_path / "lines.exr").attrs and exr.header(tmp_path / "lines.exr").tile is None
+    assert h.attr("filtercam:timestamps_ns", "int64vector") == [2**62 + 1, 5, -7]
+    got = exr.read(path, [("E", "float"), ("var", "float"), ("raw", "uint")])
+    assert all(np.array_equal(g, w) for g, w in zip(got, (E, VAR, RAW)))
+    for x, y, w, hh in ((3, 2, 20, 11), (8, 5, 8, 5), (32, 18, 1, 1)):  # across tiles, one tile, the last pixel
+        e, raw = exr.read(path, [("E", "float"), ("raw", "uint")], (x, y, w, hh))
+        assert np.array_equal(e, E[y:y + hh, x:x + w]) and np.array_equal(raw, RAW[y:y + hh, x:x + w])
+    with pytest.raises(exr.InputError, match="not inside the 33x19 image"):
+        exr.read(path, [("E", "float")], (30, 0, 4, 1))
+    # the OpenEXR package (the C++ library) reads the pixels; exrheader lists the tile description
+    f = OpenEXR.File(str(path))
+    assert np.array_equal(f.channels()["E"].pixels, E) and np.array_equal(f.channels()["raw"].pixels, RAW)
+    assert f.header()["lineOrder"] == OpenEXR.RANDOM_Y
+    if shutil.which("exrheader"):
+        out = subprocess.run(["exrheader", str(path)], check=True, capture_output=True, text=True).stdout
+        assert "tile size 8 by 5 pixels" in out and "single level" in out
+    if shutil.which("exrcheck"):
+        subprocess.run(["exrcheck", str(path)], check=True, capture_output=True)
+
+
+def test_tile_writer_refuses_and_leaves_nothing(tmp_path: Path) -> None:
+    path = tmp_path / "tiles.exr"
+    with pytest.raises(exr.ExrError, match="1 of 20 tiles are not written"):
+        _write_tiles(path, [(tx, ty) for ty in range(4) for tx in range(5)][1:])
+    with pytest.raises(exr.ExrError, match=r"tile \(1, 0\) is already written"):
+        _write_tiles(path, [(1, 0), (1, 0)])
+    with pytest.raises(exr.InputError, match=r"tile \(5, 0\) is outside"):
+        _write_tiles(path, [(5, 0)])
+    with pytest.raises(exr.InputError, match="needs 5 rows of 1 float32 values"):  # the right edge tile is 1 wide
+        with exr.TileWriter(path, 33, 19, [("E", "float")], (8, 5)) as w:
+            w.write(4, 0, E[:5, :8])
+    with pytest.raises(KeyboardInterrupt):
+        with exr.TileWriter(path, 33, 19, [("E", "float")], (8, 5)) as w:
+            w.write(0, 0, E[:5, :8])
+            raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []  # no file, no temporary file
+
+
+@pytest.mark.parametrize("cut", [0.5, 0.99])
+def test_truncated_or_damaged_tiled_file_is_format_error(tmp_path: Path, cut: float) -> None:
+    path, bad = tmp_path / "tiles.exr", tmp_path / "bad.exr"
+    _write_tiles(path, [(tx, ty) for ty in range(4) for tx in range(5)])
+    data = path.read_bytes()
+    bad.write_bytes(data[:int(len(data) * cut)])
+    with pytest.raises(exr.ExrFormatError, match="bad.exr"):
+        exr.read(bad, [("E", "float")])
+    # the first chunk's tile coordinates (right after the 20 offsets) point outside the image
+    start = len(data) - sum(20 + min(8, 33 - 8 * tx) * min(5, 19 - 5 * ty) * 12
+                            for ty in range(4) for tx in range(5))
+    bad.write_bytes(data[:start] + b"\x7f\x7f\x7f\x7f" + data[start + 4:])
+    with pytest.raises(exr.ExrFormatError, match="truncated or corrupt"):
+        exr.read(bad, [("E", "float")])

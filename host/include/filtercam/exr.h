@@ -1,8 +1,9 @@
-/* OpenEXR images for the data set, raw frames and light fields: scanline files with any number of named channels
- * from caller-owned planar buffers, typed header attributes, atomic writes and validated reads.
+/* OpenEXR images for the data set, raw frames and light fields: scanline or tiled files with any number of named
+ * channels from caller-owned planar buffers, typed header attributes, atomic writes and validated reads.
  * SPDX-License-Identifier: MIT
  *
- * Built on the OpenEXR C library (OpenEXRCore, openexr.h). Files are single-part scanline images whose data window
+ * Built on the OpenEXR C library (OpenEXRCore, openexr.h). Files are single-part images (scanline; or tiled, one
+ * level, from fc_exr_tiles_*) whose data window
  * and display window are (0,0)-(width-1,height-1). Every buffer is planar, row-major, width*height elements:
  * uint32_t for FC_EXR_UINT, float for FC_EXR_HALF and FC_EXR_FLOAT (half channels are converted on write and
  * read). A write goes to a temporary file in the destination's folder, is fsynced and renamed over the
@@ -114,11 +115,32 @@ FC_API fc_result fc_exr_rows_commit(fc_exr_row_writer *w, char *err, size_t errl
 /** Abandon the file (NULL is fine). */
 FC_API void fc_exr_rows_discard(fc_exr_row_writer *w);
 
+/** An image written tile by tile, for images too large to hold even one full row of (the light field of a scan with
+ * many positions: one tile per sensor image). A tiled OpenEXR part of one level (ONE_LEVEL, ROUND_DOWN) whose
+ * tiles are tile_width × tile_height pixels (those of the last column / row cut at the image's edge); line order
+ * RANDOM_Y, so the tiles may be handed in in any order, each exactly once. Begin, write, commit, discard and the
+ * atomic file as for the row writer; always uncompressed (FC_EXR_NONE required). */
+typedef struct fc_exr_tile_writer fc_exr_tile_writer;
+
+FC_API fc_result fc_exr_tiles_begin(const char *path, const fc_exr_image *img, int32_t tile_width, int32_t tile_height,
+                                    fc_exr_tile_writer **out, char *err, size_t errlen);
+/** Tile (tx, ty) — pixels x in [tx·tile_width, …), y in [ty·tile_height, …) — from planes[c] (channel c of the
+ * image description), row-major, as many columns per row as the tile has (tile_width, less at the right edge).
+ * FC_ERR_INVALID_ARGUMENT for a tile outside the image, FC_ERR_STATE for one already written or after an earlier
+ * failure; FC_ERR_NO_SPACE / FC_ERR_IO from the disk. */
+FC_API fc_result fc_exr_tiles_write(fc_exr_tile_writer *w, int32_t tx, int32_t ty, const void *const *planes, char *err,
+                                    size_t errlen);
+/** Finish, check, fsync and rename into place; frees w whatever the result. FC_ERR_STATE if tiles are missing. */
+FC_API fc_result fc_exr_tiles_commit(fc_exr_tile_writer *w, char *err, size_t errlen);
+/** Abandon the file (NULL is fine). */
+FC_API void fc_exr_tiles_discard(fc_exr_tile_writer *w);
+
 /** An open file being read. */
 typedef struct fc_exr_reader fc_exr_reader;
 
-/** Open `path` and parse its header. FC_ERR_FORMAT for a file that is not a complete single-part scanline
- * OpenEXR image (truncated, corrupt, tiled, deep, multi-part), FC_ERR_IO / FC_ERR_ACCESS when it cannot be read. */
+/** Open `path` and parse its header. FC_ERR_FORMAT for a file that is not a complete single-part scanline or
+ * one-level tiled OpenEXR image (truncated, corrupt, mipmapped, deep, multi-part), FC_ERR_IO / FC_ERR_ACCESS when
+ * it cannot be read. */
 FC_API fc_result fc_exr_open(const char *path, fc_exr_reader **out, char *err, size_t errlen);
 FC_API void fc_exr_close(fc_exr_reader *r);
 
@@ -143,6 +165,16 @@ FC_API fc_result fc_exr_attr_get(const fc_exr_reader *r, const char *name, fc_ex
  * or has another type, and when the pixel data is truncated or corrupt. */
 FC_API fc_result fc_exr_read(const fc_exr_reader *r, const fc_exr_channel *channels, size_t channel_count, char *err,
                              size_t errlen);
+
+/** The tile size of a tiled file (0 × 0 for a scanline file). */
+FC_API void fc_exr_tile_size(const fc_exr_reader *r, int32_t *tile_width, int32_t *tile_height);
+
+/** Read the region x in [x, x + width), y in [y, y + height) of the named channels into the caller's buffers
+ * (width*height elements each, row-major; types as for fc_exr_read, which reads the whole image this way). Only
+ * the chunks (tiles or scanline blocks) that overlap the region are decoded. FC_ERR_INVALID_ARGUMENT for a region
+ * not inside the image. */
+FC_API fc_result fc_exr_read_region(const fc_exr_reader *r, int32_t x, int32_t y, int32_t width, int32_t height,
+                                    const fc_exr_channel *channels, size_t channel_count, char *err, size_t errlen);
 
 /** Test hook: when set, called before every write to a temporary file with the bytes about to be written; a
  * non-zero return is taken as that errno (e.g. ENOSPC) and fails the write. NULL (the default) disables it. */

@@ -4,13 +4,17 @@
 // with CODE the fc_result value, which filtercam.exr maps through exr_result_codes (no numbers in Python).
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include <algorithm>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "bindings.hpp"
@@ -171,7 +175,8 @@ struct Reader {
     }
 };
 
-// (width, height, compression, [(name, type)], [(name, type, value)]) of the file's header.
+// (width, height, compression, [(name, type)], [(name, type, value)], (tile width, tile height) or (0, 0)) of the
+// file's header.
 nb::tuple exr_header(const std::string &path)
 {
     Reader rd;
@@ -192,12 +197,16 @@ nb::tuple exr_header(const std::string &path)
         fc_exr_attr_at(rd.r, i, &a);
         attrs.append(nb::make_tuple(nb::str(a.name), nb::str(kAttrTypes[a.type]), attr_value(a)));
     }
+    int32_t tw = 0, th = 0;
+    fc_exr_tile_size(rd.r, &tw, &th);
     return nb::make_tuple(fc_exr_width(rd.r), fc_exr_height(rd.r), nb::str(kCompressions[fc_exr_compression_of(rd.r)]),
-                          chans, attrs);
+                          chans, attrs, nb::make_tuple(tw, th));
 }
 
-// The named channels ((name, type) pairs that must match the file) as float32 / uint32 arrays [height, width].
-nb::list exr_read(const std::string &path, const std::vector<std::tuple<std::string, std::string>> &wanted)
+// The named channels ((name, type) pairs that must match the file) as float32 / uint32 arrays [height, width]: the
+// whole image, or the region (x, y, width, height).
+nb::list exr_read(const std::string &path, const std::vector<std::tuple<std::string, std::string>> &wanted,
+                  const std::optional<std::tuple<int32_t, int32_t, int32_t, int32_t>> &region)
 {
     Reader rd;
     char err[1024] = "";
@@ -205,7 +214,11 @@ nb::list exr_read(const std::string &path, const std::vector<std::tuple<std::str
     if (rc != FC_OK) {
         fail(rc, err);
     }
-    size_t w = static_cast<size_t>(fc_exr_width(rd.r)), h = static_cast<size_t>(fc_exr_height(rd.r));
+    auto [x, y, rw, rh] = region.value_or(std::make_tuple(0, 0, fc_exr_width(rd.r), fc_exr_height(rd.r)));
+    if (rw <= 0 || rh <= 0) {
+        fail(FC_ERR_INVALID_ARGUMENT, path + ": a region needs a positive width and height");
+    }
+    size_t w = static_cast<size_t>(rw), h = static_cast<size_t>(rh);
     std::vector<fc_exr_channel> ch(wanted.size());
     nb::list out;
     for (size_t i = 0; i < wanted.size(); ++i) {
@@ -226,7 +239,7 @@ nb::list exr_read(const std::string &path, const std::vector<std::tuple<std::str
     }
     {
         nb::gil_scoped_release unlocked;
-        rc = fc_exr_read(rd.r, ch.data(), ch.size(), err, sizeof err);
+        rc = fc_exr_read_region(rd.r, x, y, rw, rh, ch.data(), ch.size(), err, sizeof err);
     }
     if (rc != FC_OK) {
         fail(rc, err);
@@ -234,124 +247,172 @@ nb::list exr_read(const std::string &path, const std::vector<std::tuple<std::str
     return out;
 }
 
-// An image written row by row (fc_exr_rows_*): uncompressed, atomic on commit; a writer dropped uncommitted
-// removes its temporary file.
-class RowWriter
-{
-  public:
-    RowWriter(const std::string &path, int32_t width, int32_t height,
-              const std::vector<std::tuple<std::string, std::string>> &channels, const std::vector<Attr> &attrs)
-        : path_(path), width_(width)
+// The description of an image written piece by piece (uncompressed; channel buffers unused), owning its strings.
+struct Description {
+    std::vector<std::string> names;
+    std::vector<fc_exr_type> types;
+    std::vector<fc_exr_channel> ch;
+    std::vector<AttrStore> store;
+    std::vector<fc_exr_attr> at;
+    fc_exr_image img{};
+
+    Description(int32_t width, int32_t height, const std::vector<std::tuple<std::string, std::string>> &channels,
+                const std::vector<Attr> &attrs)
+        : ch(channels.size()), store(attrs.size()), at(attrs.size())
     {
-        names_.reserve(channels.size());
-        std::vector<fc_exr_channel> ch(channels.size());
+        names.reserve(channels.size());
         for (size_t i = 0; i < channels.size(); ++i) {
-            names_.push_back(std::get<0>(channels[i]));
-            ch[i].name = names_[i].c_str();
+            names.push_back(std::get<0>(channels[i]));
+            ch[i].name = names[i].c_str();
             ch[i].type = static_cast<fc_exr_type>(index_of(kTypes, std::get<1>(channels[i]), "channel type"));
-            types_.push_back(ch[i].type);
+            types.push_back(ch[i].type);
         }
-        std::vector<AttrStore> store(attrs.size());
-        std::vector<fc_exr_attr> at(attrs.size());
         for (size_t i = 0; i < attrs.size(); ++i) {
             fill_attr(store[i], attrs[i]), at[i] = store[i].attr;
         }
-        fc_exr_image img{};
         img.width = width, img.height = height, img.compression = FC_EXR_NONE;
         img.channels = ch.data(), img.channel_count = ch.size(), img.attrs = at.data(), img.attr_count = at.size();
+    }
+
+    // The planes' data after checking that each is `rows` × `cols` of its channel's type (rows 0: any).
+    std::vector<const void *> data_of(const std::string &path, const std::vector<Plane> &planes, size_t rows,
+                                      size_t cols) const
+    {
+        if (planes.size() != names.size()) {
+            fail(FC_ERR_INVALID_ARGUMENT, path + ": " + std::to_string(names.size()) + " channels expected");
+        }
+        std::vector<const void *> data(planes.size());
+        for (size_t i = 0; i < planes.size(); ++i) {
+            bool want_uint = types[i] == FC_EXR_UINT;
+            if (planes[i].dtype() != (want_uint ? nb::dtype<uint32_t>() : nb::dtype<float>()) ||
+                (rows && planes[i].shape(0) != rows) || planes[i].shape(0) != planes[0].shape(0) ||
+                planes[i].shape(1) != cols) {
+                fail(FC_ERR_INVALID_ARGUMENT,
+                     path + ": channel \"" + names[i] + "\" needs " + std::to_string(rows ? rows : planes[0].shape(0)) +
+                         " rows of " + std::to_string(cols) + " " + (want_uint ? "uint32" : "float32") + " values");
+            }
+            data[i] = planes[i].data();
+        }
+        return data;
+    }
+};
+
+// An image written piece by piece: rows top to bottom (fc_exr_rows_*) or tiles in any order (fc_exr_tiles_*);
+// uncompressed, atomic on commit; a writer dropped uncommitted removes its temporary file.
+class PieceWriter
+{
+  public:
+    PieceWriter(const std::string &path, int32_t width, int32_t height,
+                const std::vector<std::tuple<std::string, std::string>> &channels, const std::vector<Attr> &attrs,
+                int32_t tile_width, int32_t tile_height)
+        : path_(path), desc_(width, height, channels, attrs), tile_w_(tile_width), tile_h_(tile_height)
+    {
         char err[1024] = "";
-        fc_result rc = fc_exr_rows_begin(path.c_str(), &img, &w_, err, sizeof err);
+        fc_result rc = tile_w_
+                           ? fc_exr_tiles_begin(path.c_str(), &desc_.img, tile_w_, tile_h_, &tiles_, err, sizeof err)
+                           : fc_exr_rows_begin(path.c_str(), &desc_.img, &rows_, err, sizeof err);
         if (rc != FC_OK) {
             fail(rc, err);
         }
     }
-    ~RowWriter()
+    ~PieceWriter()
     {
-        fc_exr_rows_discard(w_);
+        discard();
     }
-    RowWriter(const RowWriter &) = delete;
-    RowWriter &operator=(const RowWriter &) = delete;
+    PieceWriter(const PieceWriter &) = delete;
+    PieceWriter &operator=(const PieceWriter &) = delete;
 
     void write(const std::vector<Plane> &planes)
     {
-        if (!w_) {
-            fail(FC_ERR_STATE, path_ + ": the file was already committed or discarded");
+        if (!rows_) {
+            fail(FC_ERR_STATE, path_ + ": not a row writer, or the file was already committed or discarded");
         }
-        if (planes.size() != names_.size()) {
-            fail(FC_ERR_INVALID_ARGUMENT, path_ + ": " + std::to_string(names_.size()) + " channels expected");
-        }
-        std::vector<const void *> rows(planes.size());
+        auto data = desc_.data_of(path_, planes, 0, static_cast<size_t>(desc_.img.width));
         size_t count = planes.empty() ? 0 : planes[0].shape(0);
-        for (size_t i = 0; i < planes.size(); ++i) {
-            bool want_uint = types_[i] == FC_EXR_UINT;
-            if (planes[i].dtype() != (want_uint ? nb::dtype<uint32_t>() : nb::dtype<float>()) ||
-                planes[i].shape(0) != count || planes[i].shape(1) != static_cast<size_t>(width_)) {
-                fail(FC_ERR_INVALID_ARGUMENT, path_ + ": channel \"" + names_[i] + "\" needs " + std::to_string(count) +
-                                                  " rows of " + std::to_string(width_) + " " +
-                                                  (want_uint ? "uint32" : "float32") + " values");
-            }
-            rows[i] = planes[i].data();
+        call([&](char *err, size_t n) {
+            return fc_exr_rows_write(rows_, data.data(), static_cast<int32_t>(count), err, n);
+        });
+    }
+
+    void write_tile(int32_t tx, int32_t ty, const std::vector<Plane> &planes)
+    {
+        if (!tiles_) {
+            fail(FC_ERR_STATE, path_ + ": not a tile writer, or the file was already committed or discarded");
         }
-        char err[1024] = "";
-        fc_result rc;
-        {
-            nb::gil_scoped_release unlocked;
-            rc = fc_exr_rows_write(w_, rows.data(), static_cast<int32_t>(count), err, sizeof err);
-        }
-        if (rc != FC_OK) {
-            fail(rc, err);
-        }
+        // the tile's size: its columns and rows inside the image (none for a tile outside, which the C call refuses
+        // before it reads any plane)
+        int64_t w = std::min<int64_t>(tile_w_, desc_.img.width - int64_t{tx} * tile_w_),
+                h = std::min<int64_t>(tile_h_, desc_.img.height - int64_t{ty} * tile_h_);
+        bool inside = tx >= 0 && ty >= 0 && w > 0 && h > 0;
+        auto data = inside ? desc_.data_of(path_, planes, static_cast<size_t>(h), static_cast<size_t>(w))
+                           : std::vector<const void *>(desc_.names.size(), nullptr);
+        call([&](char *err, size_t n) { return fc_exr_tiles_write(tiles_, tx, ty, data.data(), err, n); });
     }
 
     void commit()
     {
-        if (!w_) {
+        if (!rows_ && !tiles_) {
             fail(FC_ERR_STATE, path_ + ": the file was already committed or discarded");
         }
+        fc_exr_row_writer *rows = std::exchange(rows_, nullptr);
+        fc_exr_tile_writer *tiles = std::exchange(tiles_, nullptr);
+        call([&](char *err, size_t n) {
+            return tiles ? fc_exr_tiles_commit(tiles, err, n) : fc_exr_rows_commit(rows, err, n);
+        });
+    }
+
+    void discard()
+    {
+        fc_exr_rows_discard(std::exchange(rows_, nullptr));
+        fc_exr_tiles_discard(std::exchange(tiles_, nullptr));
+    }
+
+  private:
+    // Run a C call without the GIL and raise its error.
+    template <typename F> void call(F &&f)
+    {
         char err[1024] = "";
         fc_result rc;
         {
             nb::gil_scoped_release unlocked;
-            rc = fc_exr_rows_commit(w_, err, sizeof err);
+            rc = f(err, sizeof err);
         }
-        w_ = nullptr;
         if (rc != FC_OK) {
             fail(rc, err);
         }
     }
 
-    void discard()
-    {
-        fc_exr_rows_discard(w_);
-        w_ = nullptr;
-    }
-
-  private:
     std::string path_;
-    int32_t width_;
-    std::vector<std::string> names_;
-    std::vector<fc_exr_type> types_;
-    fc_exr_row_writer *w_ = nullptr;
+    Description desc_;
+    int32_t tile_w_, tile_h_;
+    fc_exr_row_writer *rows_ = nullptr;
+    fc_exr_tile_writer *tiles_ = nullptr;
 };
 
 } // namespace
 
 void bind_exr(nb::module_ &m)
 {
-    nb::class_<RowWriter>(m, "ExrRowWriter", "An uncompressed OpenEXR image written row by row, atomic on commit.")
+    nb::class_<PieceWriter>(m, "ExrPieceWriter",
+                            "An uncompressed OpenEXR image written row by row (tile size 0) or tile by tile, atomic "
+                            "on commit.")
         .def(nb::init<const std::string &, int32_t, int32_t, const std::vector<std::tuple<std::string, std::string>> &,
-                      const std::vector<Attr> &>(),
-             nb::arg("path"), nb::arg("width"), nb::arg("height"), nb::arg("channels"), nb::arg("attrs"))
-        .def("write", &RowWriter::write, nb::arg("planes"), "The next rows: one 2-D array per channel.")
-        .def("commit", &RowWriter::commit, "Finish, check and rename into place.")
-        .def("discard", &RowWriter::discard, "Abandon the file.");
+                      const std::vector<Attr> &, int32_t, int32_t>(),
+             nb::arg("path"), nb::arg("width"), nb::arg("height"), nb::arg("channels"), nb::arg("attrs"),
+             nb::arg("tile_width") = 0, nb::arg("tile_height") = 0)
+        .def("write", &PieceWriter::write, nb::arg("planes"), "The next rows: one 2-D array per channel.")
+        .def("write_tile", &PieceWriter::write_tile, nb::arg("tx"), nb::arg("ty"), nb::arg("planes"),
+             "Tile (tx, ty): one 2-D array per channel.")
+        .def("commit", &PieceWriter::commit, "Finish, check and rename into place.")
+        .def("discard", &PieceWriter::discard, "Abandon the file.");
     m.def("exr_write", &exr_write, nb::arg("path"), nb::arg("channels"), nb::arg("attrs"), nb::arg("compression"),
           "Write an OpenEXR image atomically: channels [(name, 'uint'|'half'|'float', 2-D array)], attributes "
           "[(name, type, value)].");
     m.def("exr_header", &exr_header, nb::arg("path"),
           "(width, height, compression, [(channel, type)], [(attribute, type, value)]) of an OpenEXR image.");
-    m.def("exr_read", &exr_read, nb::arg("path"), nb::arg("channels"),
-          "The named channels [(name, type)] of an OpenEXR image as 2-D arrays.");
+    m.def("exr_read", &exr_read, nb::arg("path"), nb::arg("channels"), nb::arg("region") = nb::none(),
+          "The named channels [(name, type)] of an OpenEXR image (or of its region (x, y, width, height)) as 2-D "
+          "arrays.");
     nb::dict codes;
     codes["FC_ERR_NULL_ARGUMENT"] = static_cast<int>(FC_ERR_NULL_ARGUMENT);
     codes["FC_ERR_INVALID_ARGUMENT"] = static_cast<int>(FC_ERR_INVALID_ARGUMENT);

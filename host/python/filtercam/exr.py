@@ -41,6 +41,7 @@ class ExrHeader:
     compression: str
     channels: dict[str, str]        # name → "uint" | "half" | "float", in the file's order
     attrs: dict[str, tuple[str, Any]]  # name → (type, value)
+    tile: tuple[int, int] | None = None  # (width, height) of a tiled file's tiles; None for a scanline file
 
     def attr(self, name: str, kind: AttrType) -> Any:
         """The value of attribute `name`, which must be of type `kind`; ExrFormatError otherwise."""
@@ -92,49 +93,45 @@ def header(path: str | os.PathLike[str]) -> ExrHeader:
     from filtercam import _core
 
     try:
-        w, h, comp, chans, attrs = _core.exr_header(os.fspath(path))
+        w, h, comp, chans, attrs, (tw, th) = _core.exr_header(os.fspath(path))
     except RuntimeError as e:
         _raise(e)
-    return ExrHeader(w, h, comp, dict(chans), {n: (t, v) for n, t, v in attrs})
+    return ExrHeader(w, h, comp, dict(chans), {n: (t, v) for n, t, v in attrs}, (tw, th) if tw else None)
 
 
-def read(path: str | os.PathLike[str], channels: Sequence[tuple[str, ChannelType]]
-         ) -> list[npt.NDArray[Any]]:
-    """The named channels (their types must match the file's) as arrays [height, width]; decodes every pixel, so a
-    truncated or corrupt file raises ExrFormatError."""
+def read(path: str | os.PathLike[str], channels: Sequence[tuple[str, ChannelType]],
+         region: tuple[int, int, int, int] | None = None) -> list[npt.NDArray[Any]]:
+    """The named channels (their types must match the file's) as arrays [height, width] — or only the region
+    (x, y, width, height), decoding only the tiles or scanline blocks it overlaps; decodes every pixel it returns,
+    so a truncated or corrupt file raises ExrFormatError. Scanline and tiled files alike."""
     from filtercam import _core
 
     try:
-        return list(_core.exr_read(os.fspath(path), list(channels)))
+        return list(_core.exr_read(os.fspath(path), list(channels), region))
     except RuntimeError as e:
         _raise(e)
 
 
-class RowWriter:
-    """An uncompressed image written row by row (exr.h fc_exr_rows_*: for images too large to hold): nothing
-    appears at `path` until the `with` block ends without an exception (then the file is committed atomically);
-    an exception discards it."""
+class _PieceWriter:
+    """What RowWriter and TileWriter share: the C writer, and its commit when the `with` block ends without an
+    exception (an exception discards the file)."""
 
     def __init__(self, path: str | os.PathLike[str], width: int, height: int,
-                 channels: Sequence[tuple[str, ChannelType]], attrs: Sequence[Attr] = ()) -> None:
+                 channels: Sequence[tuple[str, ChannelType]], attrs: Sequence[Attr], tile: tuple[int, int]) -> None:
         from filtercam import _core
 
         self._kinds = [kind for _, kind in channels]
         try:
-            self._w = _core.ExrRowWriter(os.fspath(path), int(width), int(height), list(channels), list(attrs))
+            self._w = _core.ExrPieceWriter(os.fspath(path), int(width), int(height), list(channels), list(attrs),
+                                           int(tile[0]), int(tile[1]))
         except RuntimeError as e:
             _raise(e)
 
-    def write(self, *planes: npt.ArrayLike) -> None:
-        """The next rows, one 2-D array [rows, width] per channel (in the order given to the constructor)."""
-        arrays = [np.ascontiguousarray(p, dtype=np.uint32 if kind == "uint" else np.float32)
-                  for p, kind in zip(planes, self._kinds)]
-        try:
-            self._w.write(arrays)
-        except RuntimeError as e:
-            _raise(e)
+    def _planes(self, planes: Sequence[npt.ArrayLike]) -> list[npt.NDArray[Any]]:
+        return [np.ascontiguousarray(p, dtype=np.uint32 if kind == "uint" else np.float32)
+                for p, kind in zip(planes, self._kinds)]
 
-    def __enter__(self) -> "RowWriter":
+    def __enter__(self) -> "_PieceWriter":
         return self
 
     def __exit__(self, kind: object, *exc: object) -> None:
@@ -145,3 +142,46 @@ class RowWriter:
             self._w.commit()
         except RuntimeError as e:
             _raise(e)
+
+
+class RowWriter(_PieceWriter):
+    """An uncompressed image written row by row (exr.h fc_exr_rows_*: for images too large to hold): nothing
+    appears at `path` until the `with` block ends without an exception (then the file is committed atomically);
+    an exception discards it."""
+
+    def __init__(self, path: str | os.PathLike[str], width: int, height: int,
+                 channels: Sequence[tuple[str, ChannelType]], attrs: Sequence[Attr] = ()) -> None:
+        super().__init__(path, width, height, channels, attrs, (0, 0))
+
+    def write(self, *planes: npt.ArrayLike) -> None:
+        """The next rows, one 2-D array [rows, width] per channel (in the order given to the constructor)."""
+        try:
+            self._w.write(self._planes(planes))
+        except RuntimeError as e:
+            _raise(e)
+
+    def __enter__(self) -> "RowWriter":
+        return self
+
+
+class TileWriter(_PieceWriter):
+    """An uncompressed tiled image (exr.h fc_exr_tiles_*: one level, tiles of tile = (width, height) pixels, cut at
+    the right and bottom edges; line order RANDOM_Y) written tile by tile in any order, each tile once: for images
+    of which not even one row of tiles can be held. Atomic like RowWriter."""
+
+    def __init__(self, path: str | os.PathLike[str], width: int, height: int,
+                 channels: Sequence[tuple[str, ChannelType]], tile: tuple[int, int], attrs: Sequence[Attr] = ()
+                 ) -> None:
+        if tile[0] < 1 or tile[1] < 1:
+            raise InputError(f"{os.fspath(path)}: tile size {tile} is not positive")
+        super().__init__(path, width, height, channels, attrs, tile)
+
+    def write(self, tx: int, ty: int, *planes: npt.ArrayLike) -> None:
+        """Tile (tx, ty) — pixels [ty·tile_h, …) × [tx·tile_w, …) — one 2-D array [rows, columns] per channel."""
+        try:
+            self._w.write_tile(int(tx), int(ty), self._planes(planes))
+        except RuntimeError as e:
+            _raise(e)
+
+    def __enter__(self) -> "TileWriter":
+        return self

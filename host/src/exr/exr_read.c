@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: MIT */
-/* Reading a scanline OpenEXR image with OpenEXRCore: header validation, typed attributes, channel decoding. */
+/* Reading a scanline or one-level tiled OpenEXR image with OpenEXRCore: header validation, typed attributes,
+ * channel decoding of the whole image or a region. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <fcntl.h>
@@ -19,6 +20,7 @@ struct fc_exr_reader {
     char *path;
     exr_context_t ctx;
     int32_t width, height, x0, y0;
+    int32_t tile_w, tile_h; /* 0 for a scanline file */
     fc_exr_compression compression;
     const exr_attr_chlist_t *chlist;
     size_t attr_count;
@@ -153,7 +155,7 @@ static fc_result decode_attr(fc_exr_reader *r, const exr_attribute_t *a, fc_exr_
     }
 }
 
-/* The header checks: one scanline part, full-resolution channels; then the free attributes. */
+/* The header checks: one scanline or one-level tiled part, full-resolution channels; then the free attributes. */
 static fc_result load_header(fc_exr_reader *r, char *err, size_t errlen)
 {
     int parts = 0;
@@ -161,9 +163,21 @@ static fc_result load_header(fc_exr_reader *r, char *err, size_t errlen)
     exr_attr_box2i_t dw;
     exr_compression_t comp;
     if (exr_get_count(r->ctx, &parts) != EXR_ERR_SUCCESS || parts != 1 ||
-        exr_get_storage(r->ctx, 0, &storage) != EXR_ERR_SUCCESS || storage != EXR_STORAGE_SCANLINE) {
-        fc_file_error(err, errlen, r->path, 0, "not a single-part scanline OpenEXR image (%d parts)", parts);
+        exr_get_storage(r->ctx, 0, &storage) != EXR_ERR_SUCCESS ||
+        (storage != EXR_STORAGE_SCANLINE && storage != EXR_STORAGE_TILED)) {
+        fc_file_error(err, errlen, r->path, 0, "not a single-part scanline or tiled OpenEXR image (%d parts)", parts);
         return FC_ERR_FORMAT;
+    }
+    if (storage == EXR_STORAGE_TILED) {
+        uint32_t tw = 0, th = 0;
+        exr_tile_level_mode_t level;
+        exr_tile_round_mode_t round;
+        if (exr_get_tile_descriptor(r->ctx, 0, &tw, &th, &level, &round) != EXR_ERR_SUCCESS ||
+            level != EXR_TILE_ONE_LEVEL || tw == 0 || th == 0 || tw > INT32_MAX || th > INT32_MAX) {
+            fc_file_error(err, errlen, r->path, 0, "a tiled image of more than one level (mipmap, ripmap) is not read");
+            return FC_ERR_FORMAT;
+        }
+        r->tile_w = (int32_t)tw, r->tile_h = (int32_t)th;
     }
     if (exr_get_data_window(r->ctx, 0, &dw) != EXR_ERR_SUCCESS || exr_get_channels(r->ctx, 0, &r->chlist) ||
         exr_get_compression(r->ctx, 0, &comp) != EXR_ERR_SUCCESS) {
@@ -399,63 +413,144 @@ static const fc_exr_channel *requested(const fc_exr_channel *channels, size_t n,
     return NULL;
 }
 
-fc_result fc_exr_read(const fc_exr_reader *r, const fc_exr_channel *channels, size_t channel_count, char *err,
-                      size_t errlen)
+void fc_exr_tile_size(const fc_exr_reader *r, int32_t *tile_width, int32_t *tile_height)
+{
+    *tile_width = r->tile_w;
+    *tile_height = r->tile_h;
+}
+
+/* A rectangle of pixels, relative to the data window's origin. */
+typedef struct box {
+    int32_t x, y, w, h;
+} box;
+
+/* Decoding the chunks that overlap a region into the caller's buffers: a chunk inside the region is decoded in
+ * place (the buffers' line stride is the region's width); one that sticks out goes through `scratch` (a chunk's
+ * worth per requested channel) and its overlap is copied. */
+typedef struct region_read {
+    const fc_exr_reader *r;
+    const fc_exr_channel *channels;
+    size_t channel_count;
+    box region;
+    exr_decode_pipeline_t dec;
+    bool started;
+    uint8_t *scratch; /* channel_count × chunk_pixels × 4 bytes */
+    size_t chunk_pixels;
+} region_read;
+
+static exr_result_t decode_chunk(region_read *rr, const exr_chunk_info_t *cinfo, box chunk)
+{
+    const fc_exr_reader *r = rr->r;
+    exr_result_t rc = rr->started ? exr_decoding_update(r->ctx, 0, cinfo, &rr->dec)
+                                  : exr_decoding_initialize(r->ctx, 0, cinfo, &rr->dec);
+    if (rc != EXR_ERR_SUCCESS) {
+        return rc;
+    }
+    box g = rr->region;
+    bool inside = chunk.x >= g.x && chunk.y >= g.y && chunk.x + chunk.w <= g.x + g.w && chunk.y + chunk.h <= g.y + g.h;
+    for (int16_t c = 0; c < rr->dec.channel_count; c++) {
+        exr_coding_channel_info_t *ch = &rr->dec.channels[c];
+        const fc_exr_channel *dst = requested(rr->channels, rr->channel_count, ch->channel_name);
+        if (!dst) {
+            ch->decode_to_ptr = NULL; /* not requested: skipped */
+            continue;
+        }
+        ch->user_bytes_per_element = 4;
+        ch->user_data_type = (uint16_t)(dst->type == FC_EXR_UINT ? EXR_PIXEL_UINT : EXR_PIXEL_FLOAT);
+        ch->user_pixel_stride = 4;
+        if (inside) {
+            ch->user_line_stride = (int32_t)((size_t)g.w * 4);
+            ch->decode_to_ptr =
+                (uint8_t *)dst->data + ((size_t)(chunk.y - g.y) * (size_t)g.w + (size_t)(chunk.x - g.x)) * 4;
+        } else {
+            ch->user_line_stride = (int32_t)((size_t)chunk.w * 4);
+            ch->decode_to_ptr = rr->scratch + (size_t)(dst - rr->channels) * rr->chunk_pixels * 4;
+        }
+    }
+    if (!rr->started) {
+        rc = exr_decoding_choose_default_routines(r->ctx, 0, &rr->dec);
+        rr->started = true;
+    }
+    if (rc == EXR_ERR_SUCCESS) {
+        rc = exr_decoding_run(r->ctx, 0, &rr->dec);
+    }
+    if (rc != EXR_ERR_SUCCESS || inside) {
+        return rc;
+    }
+    int32_t x0 = chunk.x > g.x ? chunk.x : g.x, x1 = chunk.x + chunk.w < g.x + g.w ? chunk.x + chunk.w : g.x + g.w;
+    int32_t y0 = chunk.y > g.y ? chunk.y : g.y, y1 = chunk.y + chunk.h < g.y + g.h ? chunk.y + chunk.h : g.y + g.h;
+    for (size_t c = 0; c < rr->channel_count; c++) {
+        const uint8_t *src = rr->scratch + c * rr->chunk_pixels * 4;
+        for (int32_t y = y0; y < y1; y++) {
+            memcpy((uint8_t *)rr->channels[c].data + ((size_t)(y - g.y) * (size_t)g.w + (size_t)(x0 - g.x)) * 4,
+                   src + ((size_t)(y - chunk.y) * (size_t)chunk.w + (size_t)(x0 - chunk.x)) * 4, (size_t)(x1 - x0) * 4);
+        }
+    }
+    return EXR_ERR_SUCCESS;
+}
+
+fc_result fc_exr_read_region(const fc_exr_reader *r, int32_t x, int32_t y, int32_t width, int32_t height,
+                             const fc_exr_channel *channels, size_t channel_count, char *err, size_t errlen)
 {
     if (err && errlen) {
         err[0] = '\0';
+    }
+    if (!r || (!channels && channel_count)) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    if (x < 0 || y < 0 || width <= 0 || height <= 0 || width > r->width - x || height > r->height - y) {
+        fc_file_error(err, errlen, r->path, 0, "region %dx%d at (%d, %d) is not inside the %dx%d image", (int)width,
+                      (int)height, (int)x, (int)y, (int)r->width, (int)r->height);
+        return FC_ERR_INVALID_ARGUMENT;
     }
     fc_result frc = check_request(r, channels, channel_count, err, errlen);
     if (frc != FC_OK) {
         return frc;
     }
+    region_read rr = {.r = r,
+                      .channels = channels,
+                      .channel_count = channel_count,
+                      .region = {x, y, width, height},
+                      .dec = EXR_DECODE_PIPELINE_INITIALIZER};
     fc_exr_errsink sink;
     fc_exr_capture_to(&sink);
     int32_t lines = 0;
-    exr_result_t rc = exr_get_scanlines_per_chunk(r->ctx, 0, &lines);
-    exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
-    bool started = false;
-    size_t row_bytes = (size_t)r->width * 4;
-    int32_t y = 0;
-    for (; rc == EXR_ERR_SUCCESS && y < r->height; y += lines) {
-        exr_chunk_info_t cinfo;
-        rc = exr_read_scanline_chunk_info(r->ctx, 0, r->y0 + y, &cinfo);
-        if (rc != EXR_ERR_SUCCESS) {
-            break;
-        }
-        rc = started ? exr_decoding_update(r->ctx, 0, &cinfo, &dec) : exr_decoding_initialize(r->ctx, 0, &cinfo, &dec);
-        if (rc != EXR_ERR_SUCCESS) {
-            break;
-        }
-        for (int16_t c = 0; c < dec.channel_count; c++) {
-            exr_coding_channel_info_t *ch = &dec.channels[c];
-            const fc_exr_channel *dst = requested(channels, channel_count, ch->channel_name);
-            if (!dst) {
-                ch->decode_to_ptr = NULL; /* not requested: skipped */
-                continue;
+    exr_result_t rc = r->tile_w ? EXR_ERR_SUCCESS : exr_get_scanlines_per_chunk(r->ctx, 0, &lines);
+    int32_t step_x = r->tile_w ? r->tile_w : r->width, step_y = r->tile_w ? r->tile_h : lines;
+    rr.chunk_pixels = (size_t)step_x * (size_t)(step_y > 0 ? step_y : 1);
+    rr.scratch = malloc(channel_count * rr.chunk_pixels * 4 + 4);
+    if (!rr.scratch) {
+        fc_exr_capture_to(NULL);
+        return FC_ERR_NO_MEMORY;
+    }
+    int32_t cx = x / step_x, cy = y / (step_y > 0 ? step_y : 1), fail_y = y;
+    for (int32_t ty = cy; rc == EXR_ERR_SUCCESS && ty * step_y < y + height; ty++) {
+        for (int32_t tx = r->tile_w ? cx : 0; rc == EXR_ERR_SUCCESS && tx * step_x < x + width; tx++) {
+            exr_chunk_info_t cinfo;
+            fail_y = ty * step_y;
+            rc = r->tile_w ? exr_read_tile_chunk_info(r->ctx, 0, tx, ty, 0, 0, &cinfo)
+                           : exr_read_scanline_chunk_info(r->ctx, 0, r->y0 + ty * step_y, &cinfo);
+            if (rc == EXR_ERR_SUCCESS) {
+                box chunk = {tx * step_x, ty * step_y, cinfo.width, cinfo.height};
+                rc = decode_chunk(&rr, &cinfo, chunk);
             }
-            ch->user_bytes_per_element = 4;
-            ch->user_data_type = (uint16_t)(dst->type == FC_EXR_UINT ? EXR_PIXEL_UINT : EXR_PIXEL_FLOAT);
-            ch->user_pixel_stride = 4;
-            ch->user_line_stride = (int32_t)row_bytes;
-            ch->decode_to_ptr = (uint8_t *)dst->data + (size_t)(cinfo.start_y - r->y0) * row_bytes;
-        }
-        if (!started) {
-            rc = exr_decoding_choose_default_routines(r->ctx, 0, &dec);
-            started = true;
-        }
-        if (rc == EXR_ERR_SUCCESS) {
-            rc = exr_decoding_run(r->ctx, 0, &dec);
         }
     }
-    if (started) {
-        exr_decoding_destroy(r->ctx, &dec);
+    if (rr.started) {
+        exr_decoding_destroy(r->ctx, &rr.dec);
     }
+    free(rr.scratch);
     fc_exr_capture_to(NULL);
     if (rc != EXR_ERR_SUCCESS) {
         fc_file_error(err, errlen, r->path, 0, "pixel data unreadable at scanline %d (truncated or corrupt file): %s",
-                      (int)y, fc_exr_reason(&sink, rc));
+                      (int)fail_y, fc_exr_reason(&sink, rc));
         return rc == EXR_ERR_OUT_OF_MEMORY ? FC_ERR_NO_MEMORY : FC_ERR_FORMAT;
     }
     return FC_OK;
+}
+
+fc_result fc_exr_read(const fc_exr_reader *r, const fc_exr_channel *channels, size_t channel_count, char *err,
+                      size_t errlen)
+{
+    return fc_exr_read_region(r, 0, 0, r->width, r->height, channels, channel_count, err, errlen);
 }

@@ -131,14 +131,23 @@ static exr_result_t set_attr(exr_context_t ctx, int part, const fc_exr_attr *a)
     return EXR_ERR_INVALID_ARGUMENT;
 }
 
-/* Header: the part, its required attributes, the channels and the caller's attributes. */
-static exr_result_t define_part(exr_context_t ctx, const fc_exr_image *img, const char **what)
+/* Header: the part, its required attributes, the channels and the caller's attributes; tile_w > 0 makes it a tiled
+ * part of one level with tiles tile_w × tile_h written in any order (line order RANDOM_Y). */
+static exr_result_t define_part(exr_context_t ctx, const fc_exr_image *img, int32_t tile_w, int32_t tile_h,
+                                const char **what)
 {
     int part = 0;
-    exr_result_t rc = exr_add_part(ctx, NULL, EXR_STORAGE_SCANLINE, &part);
+    exr_result_t rc = exr_add_part(ctx, NULL, tile_w > 0 ? EXR_STORAGE_TILED : EXR_STORAGE_SCANLINE, &part);
     if (rc == EXR_ERR_SUCCESS) {
         rc = exr_initialize_required_attr_simple(ctx, part, img->width, img->height,
                                                  fc_exr_core_compression(img->compression));
+    }
+    if (rc == EXR_ERR_SUCCESS && tile_w > 0) {
+        rc = exr_set_tile_descriptor(ctx, part, (uint32_t)tile_w, (uint32_t)tile_h, EXR_TILE_ONE_LEVEL,
+                                     EXR_TILE_ROUND_DOWN);
+        if (rc == EXR_ERR_SUCCESS) {
+            rc = exr_set_lineorder(ctx, part, EXR_LINEORDER_RANDOM_Y);
+        }
     }
     for (size_t i = 0; rc == EXR_ERR_SUCCESS && i < img->channel_count; i++) {
         *what = img->channels[i].name;
@@ -312,7 +321,7 @@ static fc_result write_once(const char *path, const fc_exr_image *img, bool *mis
     const char *what = NULL;
     exr_result_t rc = exr_start_write(&ctx, path, EXR_WRITE_FILE_DIRECTLY, &init);
     if (rc == EXR_ERR_SUCCESS) {
-        rc = define_part(ctx, img, &what);
+        rc = define_part(ctx, img, 0, 0, &what);
     }
     if (rc == EXR_ERR_SUCCESS) {
         rc = exr_write_header(ctx);
@@ -357,58 +366,203 @@ static fc_result write_once(const char *path, const fc_exr_image *img, bool *mis
     return fc_atomic_commit(&file, err, errlen);
 }
 
-/* -- row by row ------------------------------------------------------------------------------------------------ */
+/* -- piece by piece: rows top to bottom, or tiles in any order ------------------------------------------------ */
 
-struct fc_exr_row_writer {
+/* What the row writer and the tile writer share: the file, the context, the encoder and the caller's channels. */
+typedef struct piece_writer {
     fc_atomic_file file;
     bool file_open;
     write_state ws;
     exr_context_t ctx;
     exr_encode_pipeline_t enc;
     bool started, failed;
-    int32_t width, height, next_y;
+    int32_t width, height;
     size_t channel_count;
     char **names;      /* the caller's channel order */
     size_t *source_of; /* enc.channels[k] is the caller's channel source_of[k] (the file sorts them by name) */
+    const void **rows; /* the row writer's per-channel pointers into the caller's rows */
     char *path;
+} piece_writer;
+
+struct fc_exr_row_writer {
+    piece_writer p;
+    int32_t next_y;
 };
 
-/* Free everything; a file not committed is removed (no write reaches it any more: write_fn sees io_rc). */
-static void rows_free(fc_exr_row_writer *w)
+struct fc_exr_tile_writer {
+    piece_writer p;
+    int32_t tile_w, tile_h, tiles_x, tiles_y;
+    size_t remaining; /* tiles not yet written */
+    uint8_t *written; /* one flag per tile, row-major */
+};
+
+/* Free what the piece writer holds (not p itself); a file not committed is removed (no write reaches it any more:
+ * write_fn sees io_rc). */
+static void piece_free(piece_writer *p)
 {
-    if (w->started) {
-        (void)exr_encoding_destroy(w->ctx, &w->enc);
+    if (p->started) {
+        (void)exr_encoding_destroy(p->ctx, &p->enc);
     }
-    if (w->ctx) {
-        if (w->ws.io_rc == FC_OK) {
-            w->ws.io_rc = FC_ERR_IO;
+    if (p->ctx) {
+        if (p->ws.io_rc == FC_OK) {
+            p->ws.io_rc = FC_ERR_IO;
         }
-        (void)exr_finish(&w->ctx);
+        (void)exr_finish(&p->ctx);
     }
-    if (w->file_open) {
-        fc_atomic_discard(&w->file);
+    if (p->file_open) {
+        fc_atomic_discard(&p->file);
     }
-    for (size_t i = 0; w->names && i < w->channel_count; i++) {
-        free(w->names[i]);
+    for (size_t i = 0; p->names && i < p->channel_count; i++) {
+        free(p->names[i]);
     }
-    free(w->names);
-    free(w->source_of);
-    free(w->path);
-    free(w);
+    free(p->names);
+    free(p->source_of);
+    free(p->rows);
+    free(p->path);
 }
 
-/* The message and result of a failed library call on w (an I/O failure of the file decides the code). */
-static fc_result rows_error(fc_exr_row_writer *w, exr_result_t rc, const fc_exr_errsink *sink, char *err, size_t errlen)
+/* The message and result of a failed library call on p (an I/O failure of the file decides the code). */
+static fc_result piece_error(piece_writer *p, exr_result_t rc, const fc_exr_errsink *sink, char *err, size_t errlen)
 {
-    w->failed = true;
-    if (w->ws.io_rc != FC_OK) {
+    p->failed = true;
+    if (p->ws.io_rc != FC_OK) {
         if (err && errlen) {
-            snprintf(err, errlen, "%s", w->ws.io_err);
+            snprintf(err, errlen, "%s", p->ws.io_err);
         }
-        return w->ws.io_rc;
+        return p->ws.io_rc;
     }
-    fc_file_error(err, errlen, w->path, 0, "%s", fc_exr_reason(sink, rc));
+    fc_file_error(err, errlen, p->path, 0, "%s", fc_exr_reason(sink, rc));
     return rc == EXR_ERR_OUT_OF_MEMORY ? FC_ERR_NO_MEMORY : FC_ERR_IO;
+}
+
+/* Check the description, create the temporary file and write the header (tile_w > 0: tiled). On failure p holds
+ * what piece_free releases. */
+static fc_result piece_begin(piece_writer *p, const char *path, const fc_exr_image *img, int32_t tile_w, int32_t tile_h,
+                             char *err, size_t errlen)
+{
+    fc_result frc = check_image(path, img, false, err, errlen);
+    if (frc != FC_OK) {
+        return frc;
+    }
+    if (img->compression != FC_EXR_NONE) {
+        fc_file_error(err, errlen, path, 0, "a file written piece by piece is uncompressed (FC_EXR_NONE)");
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    p->width = img->width, p->height = img->height, p->channel_count = img->channel_count;
+    p->names = calloc(img->channel_count, sizeof *p->names);
+    p->source_of = calloc(img->channel_count, sizeof *p->source_of);
+    p->rows = calloc(img->channel_count, sizeof *p->rows);
+    p->path = strdup(path);
+    bool ok = p->names && p->source_of && p->rows && p->path;
+    for (size_t i = 0; ok && i < img->channel_count; i++) {
+        ok = (p->names[i] = strdup(img->channels[i].name)) != NULL;
+    }
+    if (!ok) {
+        return FC_ERR_NO_MEMORY;
+    }
+    frc = fc_atomic_open(&p->file, path, err, errlen);
+    if (frc != FC_OK) {
+        return frc;
+    }
+    p->file_open = true;
+    p->ws = (write_state){.file = &p->file, .io_rc = FC_OK};
+    fc_exr_errsink sink;
+    fc_exr_capture_to(&sink);
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = fc_exr_capture_error;
+    init.user_data = &p->ws;
+    init.write_fn = write_fn;
+    const char *what = NULL;
+    exr_result_t rc = exr_start_write(&p->ctx, path, EXR_WRITE_FILE_DIRECTLY, &init);
+    if (rc == EXR_ERR_SUCCESS) {
+        rc = define_part(p->ctx, img, tile_w, tile_h, &what);
+    }
+    if (rc == EXR_ERR_SUCCESS) {
+        rc = exr_write_header(p->ctx);
+    }
+    fc_exr_capture_to(NULL);
+    if (rc == EXR_ERR_SUCCESS) {
+        return FC_OK;
+    }
+    if (p->ws.io_rc == FC_OK && what) {
+        fc_file_error(err, errlen, path, 0, "\"%s\": %s", what, fc_exr_reason(&sink, rc));
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    return piece_error(p, rc, &sink, err, errlen);
+}
+
+/* Encode one chunk (cinfo) from planes[c] (the caller's channel order), rows of `line` elements. */
+static exr_result_t piece_encode(piece_writer *p, exr_chunk_info_t *cinfo, const void *const *planes, size_t line)
+{
+    exr_result_t rc = p->started ? exr_encoding_update(p->ctx, 0, cinfo, &p->enc)
+                                 : exr_encoding_initialize(p->ctx, 0, cinfo, &p->enc);
+    if (rc != EXR_ERR_SUCCESS) {
+        return rc;
+    }
+    if (!p->started) { /* map the encoder's channels (the file's order) to the caller's */
+        for (int16_t c = 0; c < p->enc.channel_count; c++) {
+            for (size_t i = 0; i < p->channel_count; i++) {
+                if (strcmp(p->enc.channels[c].channel_name, p->names[i]) == 0) {
+                    p->source_of[c] = i;
+                }
+            }
+        }
+    }
+    for (int16_t c = 0; c < p->enc.channel_count; c++) {
+        exr_coding_channel_info_t *ch = &p->enc.channels[c];
+        ch->user_bytes_per_element = 4;
+        ch->user_data_type = ch->data_type == EXR_PIXEL_UINT ? EXR_PIXEL_UINT : EXR_PIXEL_FLOAT;
+        ch->user_pixel_stride = 4;
+        ch->user_line_stride = (int32_t)(line * 4);
+        ch->encode_from_ptr = planes[p->source_of[c]];
+    }
+    if (!p->started) {
+        rc = exr_encoding_choose_default_routines(p->ctx, 0, &p->enc);
+        p->started = true;
+    }
+    return rc == EXR_ERR_SUCCESS ? exr_encoding_run(p->ctx, 0, &p->enc) : rc;
+}
+
+/* Finish (offset table), check that the header and every chunk's offset parse, fsync and rename into place. */
+static fc_result piece_commit(piece_writer *p, char *err, size_t errlen)
+{
+    fc_exr_errsink sink;
+    fc_exr_capture_to(&sink);
+    exr_result_t rc = p->started ? exr_encoding_destroy(p->ctx, &p->enc) : EXR_ERR_SUCCESS;
+    p->started = false;
+    exr_result_t frc = exr_finish(&p->ctx); /* writes the chunk offset table */
+    fc_exr_capture_to(NULL);
+    if (rc == EXR_ERR_SUCCESS) {
+        rc = frc;
+    }
+    fc_result r = rc == EXR_ERR_SUCCESS && p->ws.io_rc == FC_OK ? FC_OK : piece_error(p, rc, &sink, err, errlen);
+    if (r == FC_OK) {
+        fc_exr_reader *rd = NULL;
+        char why[512] = "";
+        r = fc_exr_open(p->file.tmp_path, &rd, why, sizeof why);
+        fc_exr_close(rd);
+        if (r != FC_OK) {
+            fc_file_error(err, errlen, p->path, 0, "the file just written does not read back: %s", why);
+        }
+    }
+    if (r == FC_OK) {
+        r = fc_atomic_commit(&p->file, err, errlen);
+        p->file_open = false;
+    }
+    return r;
+}
+
+/* FC_ERR_STATE with a message when an earlier call failed. */
+static fc_result piece_usable(const piece_writer *p, char *err, size_t errlen)
+{
+    if (err && errlen) {
+        err[0] = '\0';
+    }
+    if (p->failed) {
+        fc_file_error(err, errlen, p->path, 0, "an earlier write failed");
+        return FC_ERR_STATE;
+    }
+    return FC_OK;
 }
 
 fc_result fc_exr_rows_begin(const char *path, const fc_exr_image *img, fc_exr_row_writer **out, char *err,
@@ -421,183 +575,173 @@ fc_result fc_exr_rows_begin(const char *path, const fc_exr_image *img, fc_exr_ro
         return FC_ERR_NULL_ARGUMENT;
     }
     *out = NULL;
-    fc_result frc = check_image(path, img, false, err, errlen);
-    if (frc != FC_OK) {
-        return frc;
-    }
-    if (img->compression != FC_EXR_NONE) {
-        fc_file_error(err, errlen, path, 0, "a file written row by row is uncompressed (FC_EXR_NONE)");
-        return FC_ERR_INVALID_ARGUMENT;
-    }
     fc_exr_row_writer *w = calloc(1, sizeof *w);
     if (!w) {
         return FC_ERR_NO_MEMORY;
     }
-    w->width = img->width, w->height = img->height, w->channel_count = img->channel_count;
-    w->names = calloc(img->channel_count, sizeof *w->names);
-    w->source_of = calloc(img->channel_count, sizeof *w->source_of);
-    w->path = strdup(path);
-    bool ok = w->names && w->source_of && w->path;
-    for (size_t i = 0; ok && i < img->channel_count; i++) {
-        ok = (w->names[i] = strdup(img->channels[i].name)) != NULL;
-    }
-    if (!ok) {
-        rows_free(w);
-        return FC_ERR_NO_MEMORY;
-    }
-    frc = fc_atomic_open(&w->file, path, err, errlen);
-    if (frc != FC_OK) {
-        rows_free(w);
-        return frc;
-    }
-    w->file_open = true;
-    w->ws = (write_state){.file = &w->file, .io_rc = FC_OK};
-    fc_exr_errsink sink;
-    fc_exr_capture_to(&sink);
-    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
-    init.error_handler_fn = fc_exr_capture_error;
-    init.user_data = &w->ws;
-    init.write_fn = write_fn;
-    const char *what = NULL;
-    exr_result_t rc = exr_start_write(&w->ctx, path, EXR_WRITE_FILE_DIRECTLY, &init);
-    if (rc == EXR_ERR_SUCCESS) {
-        rc = define_part(w->ctx, img, &what);
-    }
-    if (rc == EXR_ERR_SUCCESS) {
-        rc = exr_write_header(w->ctx);
-    }
-    fc_exr_capture_to(NULL);
-    if (rc != EXR_ERR_SUCCESS) {
-        fc_result r;
-        if (w->ws.io_rc == FC_OK && what) {
-            fc_file_error(err, errlen, path, 0, "\"%s\": %s", what, fc_exr_reason(&sink, rc));
-            r = FC_ERR_INVALID_ARGUMENT;
-        } else {
-            r = rows_error(w, rc, &sink, err, errlen);
-        }
-        rows_free(w);
-        return r;
+    fc_result rc = piece_begin(&w->p, path, img, 0, 0, err, errlen);
+    if (rc != FC_OK) {
+        fc_exr_rows_discard(w);
+        return rc;
     }
     *out = w;
     return FC_OK;
 }
 
-/* Map the encoder's channels (the file's order) to the caller's. */
-static void map_channels(fc_exr_row_writer *w)
-{
-    for (int16_t c = 0; c < w->enc.channel_count; c++) {
-        for (size_t i = 0; i < w->channel_count; i++) {
-            if (strcmp(w->enc.channels[c].channel_name, w->names[i]) == 0) {
-                w->source_of[c] = i;
-            }
-        }
-    }
-}
-
 fc_result fc_exr_rows_write(fc_exr_row_writer *w, const void *const *rows, int32_t count, char *err, size_t errlen)
 {
-    if (err && errlen) {
-        err[0] = '\0';
-    }
     if (!w || !rows) {
         return FC_ERR_NULL_ARGUMENT;
     }
-    if (w->failed || count < 0 || count > w->height - w->next_y) {
-        if (w->failed) {
-            fc_file_error(err, errlen, w->path, 0, "an earlier write failed");
-        } else {
-            fc_file_error(err, errlen, w->path, 0, "%d more rows do not fit (%d of %d written)", (int)count,
-                          (int)w->next_y, (int)w->height);
-        }
+    fc_result frc = piece_usable(&w->p, err, errlen);
+    if (frc != FC_OK) {
+        return frc;
+    }
+    if (count < 0 || count > w->p.height - w->next_y) {
+        fc_file_error(err, errlen, w->p.path, 0, "%d more rows do not fit (%d of %d written)", (int)count,
+                      (int)w->next_y, (int)w->p.height);
         return FC_ERR_STATE;
     }
     fc_exr_errsink sink;
     fc_exr_capture_to(&sink);
-    size_t row_bytes = (size_t)w->width * 4;
+    size_t row_bytes = (size_t)w->p.width * 4;
     exr_result_t rc = EXR_ERR_SUCCESS;
     for (int32_t r = 0; rc == EXR_ERR_SUCCESS && r < count; r++) {
         exr_chunk_info_t cinfo;
-        rc = exr_write_scanline_chunk_info(w->ctx, 0, w->next_y, &cinfo); /* uncompressed: one line per chunk */
-        if (rc == EXR_ERR_SUCCESS) {
-            rc = w->started ? exr_encoding_update(w->ctx, 0, &cinfo, &w->enc)
-                            : exr_encoding_initialize(w->ctx, 0, &cinfo, &w->enc);
-        }
-        if (rc != EXR_ERR_SUCCESS) {
-            break;
-        }
-        if (!w->started) {
-            map_channels(w);
-        }
-        for (int16_t c = 0; c < w->enc.channel_count; c++) {
-            exr_coding_channel_info_t *ch = &w->enc.channels[c];
-            ch->user_bytes_per_element = 4;
-            ch->user_data_type = ch->data_type == EXR_PIXEL_UINT ? EXR_PIXEL_UINT : EXR_PIXEL_FLOAT;
-            ch->user_pixel_stride = 4;
-            ch->user_line_stride = (int32_t)row_bytes;
-            ch->encode_from_ptr = (const uint8_t *)rows[w->source_of[c]] + (size_t)r * row_bytes;
-        }
-        if (!w->started) {
-            rc = exr_encoding_choose_default_routines(w->ctx, 0, &w->enc);
-            w->started = true;
+        rc = exr_write_scanline_chunk_info(w->p.ctx, 0, w->next_y, &cinfo); /* uncompressed: one line per chunk */
+        for (size_t c = 0; c < w->p.channel_count; c++) {
+            w->p.rows[c] = (const uint8_t *)rows[c] + (size_t)r * row_bytes;
         }
         if (rc == EXR_ERR_SUCCESS) {
-            rc = exr_encoding_run(w->ctx, 0, &w->enc);
+            rc = piece_encode(&w->p, &cinfo, w->p.rows, (size_t)w->p.width);
         }
         if (rc == EXR_ERR_SUCCESS) {
             w->next_y++;
         }
     }
     fc_exr_capture_to(NULL);
-    return rc == EXR_ERR_SUCCESS ? FC_OK : rows_error(w, rc, &sink, err, errlen);
+    return rc == EXR_ERR_SUCCESS ? FC_OK : piece_error(&w->p, rc, &sink, err, errlen);
 }
 
 fc_result fc_exr_rows_commit(fc_exr_row_writer *w, char *err, size_t errlen)
 {
-    if (err && errlen) {
-        err[0] = '\0';
-    }
     if (!w) {
         return FC_ERR_NULL_ARGUMENT;
     }
-    if (w->failed || w->next_y != w->height) {
-        if (w->failed) {
-            fc_file_error(err, errlen, w->path, 0, "an earlier write failed");
-        } else {
-            fc_file_error(err, errlen, w->path, 0, "only %d of %d rows were written", (int)w->next_y, (int)w->height);
-        }
-        rows_free(w);
-        return FC_ERR_STATE;
-    }
-    fc_exr_errsink sink;
-    fc_exr_capture_to(&sink);
-    exr_result_t rc = w->started ? exr_encoding_destroy(w->ctx, &w->enc) : EXR_ERR_SUCCESS;
-    w->started = false;
-    exr_result_t frc = exr_finish(&w->ctx); /* writes the chunk offset table */
-    fc_exr_capture_to(NULL);
-    if (rc == EXR_ERR_SUCCESS) {
-        rc = frc;
-    }
-    fc_result r = rc == EXR_ERR_SUCCESS && w->ws.io_rc == FC_OK ? FC_OK : rows_error(w, rc, &sink, err, errlen);
-    if (r == FC_OK) { /* the header and the offset table of every line parse */
-        fc_exr_reader *rd = NULL;
-        char why[512] = "";
-        r = fc_exr_open(w->file.tmp_path, &rd, why, sizeof why);
-        fc_exr_close(rd);
-        if (r != FC_OK) {
-            fc_file_error(err, errlen, w->path, 0, "the file just written does not read back: %s", why);
-        }
+    fc_result r = piece_usable(&w->p, err, errlen);
+    if (r == FC_OK && w->next_y != w->p.height) {
+        fc_file_error(err, errlen, w->p.path, 0, "only %d of %d rows were written", (int)w->next_y, (int)w->p.height);
+        r = FC_ERR_STATE;
     }
     if (r == FC_OK) {
-        r = fc_atomic_commit(&w->file, err, errlen);
-        w->file_open = false;
+        r = piece_commit(&w->p, err, errlen);
     }
-    rows_free(w);
+    fc_exr_rows_discard(w);
     return r;
 }
 
 void fc_exr_rows_discard(fc_exr_row_writer *w)
 {
     if (w) {
-        rows_free(w);
+        piece_free(&w->p);
+        free(w);
+    }
+}
+
+fc_result fc_exr_tiles_begin(const char *path, const fc_exr_image *img, int32_t tile_width, int32_t tile_height,
+                             fc_exr_tile_writer **out, char *err, size_t errlen)
+{
+    if (err && errlen) {
+        err[0] = '\0';
+    }
+    if (!path || !img || !out) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    *out = NULL;
+    if (tile_width <= 0 || tile_height <= 0) {
+        fc_file_error(err, errlen, path, 0, "tile size %dx%d is not positive", (int)tile_width, (int)tile_height);
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    fc_exr_tile_writer *w = calloc(1, sizeof *w);
+    if (!w) {
+        return FC_ERR_NO_MEMORY;
+    }
+    fc_result rc = piece_begin(&w->p, path, img, tile_width, tile_height, err, errlen);
+    if (rc == FC_OK) {
+        w->tile_w = tile_width, w->tile_h = tile_height;
+        w->tiles_x = (img->width + tile_width - 1) / tile_width;
+        w->tiles_y = (img->height + tile_height - 1) / tile_height;
+        w->remaining = (size_t)w->tiles_x * (size_t)w->tiles_y;
+        w->written = calloc(w->remaining, 1);
+        rc = w->written ? FC_OK : FC_ERR_NO_MEMORY;
+    }
+    if (rc != FC_OK) {
+        fc_exr_tiles_discard(w);
+        return rc;
+    }
+    *out = w;
+    return FC_OK;
+}
+
+fc_result fc_exr_tiles_write(fc_exr_tile_writer *w, int32_t tx, int32_t ty, const void *const *planes, char *err,
+                             size_t errlen)
+{
+    if (!w || !planes) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    fc_result frc = piece_usable(&w->p, err, errlen);
+    if (frc != FC_OK) {
+        return frc;
+    }
+    if (tx < 0 || ty < 0 || tx >= w->tiles_x || ty >= w->tiles_y) {
+        fc_file_error(err, errlen, w->p.path, 0, "tile (%d, %d) is outside the %dx%d tiles", (int)tx, (int)ty,
+                      (int)w->tiles_x, (int)w->tiles_y);
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    uint8_t *done = &w->written[(size_t)ty * (size_t)w->tiles_x + (size_t)tx];
+    if (*done) {
+        fc_file_error(err, errlen, w->p.path, 0, "tile (%d, %d) is already written", (int)tx, (int)ty);
+        return FC_ERR_STATE;
+    }
+    fc_exr_errsink sink;
+    fc_exr_capture_to(&sink);
+    exr_chunk_info_t cinfo;
+    exr_result_t rc = exr_write_tile_chunk_info(w->p.ctx, 0, tx, ty, 0, 0, &cinfo);
+    if (rc == EXR_ERR_SUCCESS) {
+        rc = piece_encode(&w->p, &cinfo, planes, (size_t)cinfo.width);
+    }
+    fc_exr_capture_to(NULL);
+    if (rc != EXR_ERR_SUCCESS) {
+        return piece_error(&w->p, rc, &sink, err, errlen);
+    }
+    *done = 1;
+    w->remaining--;
+    return FC_OK;
+}
+
+fc_result fc_exr_tiles_commit(fc_exr_tile_writer *w, char *err, size_t errlen)
+{
+    if (!w) {
+        return FC_ERR_NULL_ARGUMENT;
+    }
+    fc_result r = piece_usable(&w->p, err, errlen);
+    if (r == FC_OK && w->remaining != 0) {
+        fc_file_error(err, errlen, w->p.path, 0, "%zu of %d tiles are not written", w->remaining,
+                      (int)(w->tiles_x * w->tiles_y));
+        r = FC_ERR_STATE;
+    }
+    if (r == FC_OK) {
+        r = piece_commit(&w->p, err, errlen);
+    }
+    fc_exr_tiles_discard(w);
+    return r;
+}
+
+void fc_exr_tiles_discard(fc_exr_tile_writer *w)
+{
+    if (w) {
+        piece_free(&w->p);
+        free(w->written);
+        free(w);
     }
 }

@@ -1,6 +1,6 @@
 #!/bin/sh
 # SPDX-License-Identifier: MIT
-# The OpenEXR tools read what fc_exr_write writes: exrheader lists every attribute with its type, exrinfo (also on
+# The OpenEXR tools read what fc_exr_write and the tile writer write: exrheader lists every attribute with its type, exrinfo (also on
 # OpenEXRCore, strict) accepts the file. Usage: external_readers.sh TEST_EXR_BINARY
 set -eu
 dir=$(mktemp -d)
@@ -16,4 +16,10 @@ for want in 'filtercam:position (type v2i): (4 -2)' 'filtercam:pass (type int): 
 done
 exrinfo -v "$dir/sample.exr" > "$dir/info.txt"
 grep -q "filtercam:position" "$dir/info.txt" || { cat "$dir/info.txt"; exit 1; }
-echo "exrheader and exrinfo read the file"
+exrheader "$dir/sample.exr.tiled.exr" > "$dir/tiled.txt"
+for want in 'tiles (type tiledesc)' 'single level' 'tile size 10 by 7 pixels' 'lineOrder (type lineOrder): random y' \
+            'filtercam:position (type v2i): (4 -2)' 'type (type string): "tiledimage"'; do
+  grep -qF "$want" "$dir/tiled.txt" || { echo "exrheader output of the tiled file lacks: $want"; cat "$dir/tiled.txt"; exit 1; }
+done
+exrinfo -v "$dir/sample.exr.tiled.exr" | grep -q "tiledimage" || { echo "exrinfo refuses the tiled file"; exit 1; }
+echo "exrheader and exrinfo read the files (scanline and tiled)"

@@ -1,6 +1,6 @@
 /* OpenEXR module: round trip of every channel and attribute type under every compression, refusal of missing or
  * mistyped channels, truncated and corrupt files, and a full disk (injected ENOSPC, and a real small tmpfs when
- * run as root) that leaves no partial file and keeps the previous one.
+ * run as root) that leaves no partial file and keeps the previous one; the row and tile writers, region reads.
  * SPDX-License-Identifier: MIT */
 #define _GNU_SOURCE /* mount(2), umount2(2), mkdtemp */
 #include <dirent.h>
@@ -386,6 +386,143 @@ static void test_row_writer(void)
     unlink(whole);
 }
 
+enum { TW = 10, TH = 7 }; /* tiles cut at the right and bottom edges */
+
+/* Write every tile of the sample image with a tile writer, last tile first (line order RANDOM_Y). */
+static fc_result write_tiled(const char *path, char *err, size_t errlen)
+{
+    fc_exr_channel ch[4];
+    fc_exr_attr at[7];
+    fc_exr_image img = sample_image(FC_EXR_NONE, ch, at);
+    fc_exr_tile_writer *w = NULL;
+    fc_result rc = fc_exr_tiles_begin(path, &img, TW, TH, &w, err, errlen);
+    static float e[TW * TH], v[TW * TH], h[TW * TH];
+    static uint32_t raw[TW * TH];
+    const void *planes[4] = {e, v, raw, h};
+    for (int32_t ty = (H + TH - 1) / TH - 1; rc == FC_OK && ty >= 0; ty--) {
+        for (int32_t tx = (W + TW - 1) / TW - 1; rc == FC_OK && tx >= 0; tx--) {
+            int32_t tw = W - tx * TW < TW ? W - tx * TW : TW, th = H - ty * TH < TH ? H - ty * TH : TH;
+            for (int32_t y = 0; y < th; y++) {
+                size_t from = (size_t)(ty * TH + y) * W + (size_t)(tx * TW), to = (size_t)(y * tw);
+                memcpy(e + to, g_e + from, (size_t)tw * 4);
+                memcpy(v + to, g_var + from, (size_t)tw * 4);
+                memcpy(raw + to, g_raw + from, (size_t)tw * 4);
+                memcpy(h + to, g_half + from, (size_t)tw * 4);
+            }
+            rc = fc_exr_tiles_write(w, tx, ty, planes, err, errlen);
+        }
+    }
+    if (rc != FC_OK) {
+        fc_exr_tiles_discard(w);
+        return rc;
+    }
+    return fc_exr_tiles_commit(w, err, errlen);
+}
+
+/* The region (x, y, w, h) of `path` equals the sample image's pixels there (channels E, raw, H). */
+static bool region_matches(const char *path, int32_t x, int32_t y, int32_t w, int32_t h)
+{
+    fc_exr_reader *r = NULL;
+    char err[512];
+    static float e[W * H], hf[W * H];
+    static uint32_t raw[W * H];
+    fc_exr_channel want[3] = {{"H", FC_EXR_HALF, hf}, {"E", FC_EXR_FLOAT, e}, {"raw", FC_EXR_UINT, raw}};
+    bool same = fc_exr_open(path, &r, err, sizeof err) == FC_OK &&
+                fc_exr_read_region(r, x, y, w, h, want, 3, err, sizeof err) == FC_OK;
+    for (int32_t j = 0; same && j < h; j++) {
+        size_t from = (size_t)(y + j) * W + (size_t)x, to = (size_t)j * (size_t)w;
+        same = memcmp(e + to, g_e + from, (size_t)w * 4) == 0 && memcmp(hf + to, g_half + from, (size_t)w * 4) == 0 &&
+               memcmp(raw + to, g_raw + from, (size_t)w * 4) == 0;
+    }
+    fc_exr_close(r);
+    return same;
+}
+
+/* Tiles handed in last first give the sample's pixels and attributes back, whole and by region (for tiled and
+ * scanline files alike); a truncated or damaged tiled file is FC_ERR_FORMAT; a tile twice, outside, or missing
+ * is refused and leaves nothing behind. */
+static void test_tile_writer(void)
+{
+    char tiled[320], lines[320], bad[320], err[512];
+    path_in(tiled, sizeof tiled, g_dir, "tiled.exr");
+    path_in(lines, sizeof lines, g_dir, "lines.exr");
+    path_in(bad, sizeof bad, g_dir, "bad.exr");
+    EXPECT_EQ(write_tiled(tiled, err, sizeof err), FC_OK);
+    fc_exr_channel ch[4];
+    fc_exr_attr at[7];
+    fc_exr_image img = sample_image(FC_EXR_PIZ, ch, at);
+    EXPECT_EQ(fc_exr_write(lines, &img, err, sizeof err), FC_OK);
+    fc_exr_reader *r = NULL;
+    EXPECT_EQ(fc_exr_open(tiled, &r, err, sizeof err), FC_OK);
+    int32_t tw = 0, th = 0;
+    fc_exr_attr a;
+    if (r) {
+        fc_exr_tile_size(r, &tw, &th);
+        EXPECT_EQ(fc_exr_width(r), W);
+        EXPECT_EQ(fc_exr_height(r), H);
+        EXPECT_EQ(fc_exr_attr_get(r, "filtercam:timestamps_ns", FC_EXR_ATTR_INT64S, &a, err, sizeof err), FC_OK);
+        EXPECT(a.count == 3 && a.value.int64s[0] == g_stamps[0]);
+        static float region[W * H];
+        fc_exr_channel one = {"E", FC_EXR_FLOAT, region};
+        EXPECT_EQ(fc_exr_read_region(r, 30, 20, 8, 3, &one, 1, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+        EXPECT_EQ(fc_exr_read_region(r, 0, 0, 0, 3, &one, 1, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    }
+    fc_exr_close(r);
+    EXPECT(tw == TW && th == TH);
+    EXPECT(region_matches(tiled, 0, 0, W, H));
+    EXPECT(region_matches(tiled, 3, 5, 20, 11)); /* across tiles, none whole */
+    EXPECT(region_matches(tiled, 10, 7, 10, 7)); /* exactly one tile */
+    EXPECT(region_matches(tiled, 36, 22, 1, 1)); /* the last pixel */
+    EXPECT(region_matches(lines, 3, 5, 20, 11)); /* a scanline file by region */
+    EXPECT(region_matches(lines, 0, 0, W, H));
+
+    /* truncated: in the header, the offset table, the pixel data; a damaged offset */
+    size_t size = copy_damaged(tiled, bad, -1, -1);
+    long cuts[] = {3, 200, (long)size / 2, (long)size - 1};
+    for (size_t i = 0; i < sizeof cuts / sizeof cuts[0]; i++) {
+        copy_damaged(tiled, bad, cuts[i], -1);
+        EXPECT_EQ(open_and_read(bad, err, sizeof err), FC_ERR_FORMAT);
+    }
+    size_t chunks = 0, tiles = 0; /* bytes after the offset table: per tile 20 header bytes and 4+4+4+2 per pixel */
+    for (int32_t y = 0; y < H; y += TH) {
+        for (int32_t x = 0; x < W; x += TW) {
+            chunks += 20 + (size_t)((W - x < TW ? W - x : TW) * (H - y < TH ? H - y : TH)) * 14;
+            tiles++;
+        }
+    }
+    copy_damaged(tiled, bad, -1, (long)(size - chunks - 8 * tiles + 7)); /* the first offset's top byte */
+    EXPECT_EQ(open_and_read(bad, err, sizeof err), FC_ERR_FORMAT);
+    unlink(bad);
+
+    img.compression = FC_EXR_NONE;
+    fc_exr_tile_writer *w = NULL;
+    const void *planes[4] = {g_e, g_var, g_raw, g_half};
+    unlink(tiled);
+    EXPECT_EQ(fc_exr_tiles_begin(tiled, &img, 0, TH, &w, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    img.compression = FC_EXR_ZIP;
+    EXPECT_EQ(fc_exr_tiles_begin(tiled, &img, TW, TH, &w, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    img.compression = FC_EXR_NONE;
+    EXPECT_EQ(fc_exr_tiles_begin(tiled, &img, TW, TH, &w, err, sizeof err), FC_OK);
+    EXPECT_EQ(fc_exr_tiles_write(w, 1, 0, planes, err, sizeof err), FC_OK);
+    EXPECT_EQ(fc_exr_tiles_write(w, 1, 0, planes, err, sizeof err), FC_ERR_STATE);
+    EXPECT_EQ(fc_exr_tiles_write(w, 4, 0, planes, err, sizeof err), FC_ERR_INVALID_ARGUMENT);
+    EXPECT_EQ(fc_exr_tiles_commit(w, err, sizeof err), FC_ERR_STATE);
+    EXPECT(strstr(err, "15 of 16 tiles") != NULL);
+    uint64_t budget = 3000; /* a full disk among the tiles */
+    EXPECT_EQ(fc_exr_tiles_begin(tiled, &img, TW, TH, &w, err, sizeof err), FC_OK);
+    fc_exr_set_write_fault(enospc_after, &budget);
+    fc_result rc = FC_OK;
+    for (int32_t t = 0; rc == FC_OK && t < 16; t++) {
+        rc = fc_exr_tiles_write(w, t % 4, t / 4, planes, err, sizeof err);
+    }
+    fc_exr_set_write_fault(NULL, NULL);
+    EXPECT_EQ(rc, FC_ERR_NO_SPACE);
+    EXPECT_EQ(fc_exr_tiles_write(w, 0, 3, planes, err, sizeof err), FC_ERR_STATE);
+    fc_exr_tiles_discard(w);
+    EXPECT_EQ(entries(g_dir), 1); /* lines.exr only */
+    unlink(lines);
+}
+
 int main(int argc, char **argv)
 {
     fill();
@@ -405,6 +542,7 @@ int main(int argc, char **argv)
     test_bad_descriptions();
     test_injected_enospc();
     test_row_writer();
+    test_tile_writer();
     test_tmpfs_enospc();
     test_incompressible_chunk(argc > 2 ? argv[2] : "incompressible_chunk.f32");
     /* argv[1] (unless "-"): leave a sample file there for the external readers (exrheader, exrinfo, Python);
@@ -415,6 +553,9 @@ int main(int argc, char **argv)
         fc_exr_image img = sample_image(FC_EXR_ZIP, ch, at);
         char err[512];
         EXPECT_EQ(fc_exr_write(argv[1], &img, err, sizeof err), FC_OK);
+        char tiled[512];
+        snprintf(tiled, sizeof tiled, "%s.tiled.exr", argv[1]);
+        EXPECT_EQ(write_tiled(tiled, err, sizeof err), FC_OK);
     }
     rmdir(g_dir);
     TEST_DONE();

@@ -1,13 +1,13 @@
 # SPDX-License-Identifier: MIT
 """The light field of a data set (docs/dataset.md §light field): passes combined per position with their signs,
 weights and variances, reconstructed exactly (Eq. 7) or approximately (Eq. 11–12) with propagated variance by the
-streaming reconstruction, and written as one OpenEXR image with the geometry as attributes, row by row (memory
-independent of the number of positions); previews as PNG."""
+streaming reconstruction, and written as one tiled OpenEXR image (one tile per position) with the geometry as
+attributes, tile by tile (memory independent of the number of positions in both directions); previews as PNG."""
 from __future__ import annotations
 
 import io
 import math
-from collections.abc import Collection, Iterable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from pathlib import Path
 from typing import Any, Literal
 
@@ -18,12 +18,18 @@ from PIL import Image
 from filtercam import exr
 from filtercam.atomic import atomic_write_bytes
 from filtercam.errors import InputError
+from filtercam.optics.distributed import Job, reconstruct_tile
 from filtercam.optics.reconstruct import LightField, LightFieldRow, Mode, ScanGeometry, stream
 from filtercam.optics.reconstruct import _directions as directions
+from filtercam.optics.store import Columns, LightFieldRows
 from filtercam.scan import dataset
 
 LIGHTFIELD_LAYOUT = ("mosaic: pixel (row = Q*nj + j, column = P*ni + i) holds L(x_P, y_Q, a_i, b_j); "
-                     "x_P = filtercam:positions_x_mm[P], a_i = filtercam:directions_a[i] (slope s/d), W/(m^2 sr)")
+                     "x_P = filtercam:positions_x_mm[P], a_i = filtercam:directions_a[i] (slope s/d), W/(m^2 sr); "
+                     "tiled: tile (P, Q) of ni x nj pixels holds position (P, Q)")
+# Output positions P reconstructed per sweep over the data set's head columns: each sweep also reads the head
+# columns its basis support needs beyond them (for the hat, one on each side: 10 read per 8 written).
+SWEEP_POSITIONS = 8
 
 HeadRowPair = tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]
 Kept = dict[tuple[int, int], tuple[npt.NDArray[np.float32], "npt.NDArray[np.float32] | None"]]
@@ -46,37 +52,73 @@ def check_complete(folder: Path) -> None:
                          f"{rep.missing[0]}); finish the scan with `filtercam scan --resume {folder}`")
 
 
+class _Combiner:
+    """E = (1/h²)·Σ_p σ_p w_p E_p, var = (1/h⁴)·Σ_p w_p² var_p of one position (the passes are independent
+    exposures), from its files; `only`: the images E_p of that one pass as recorded instead (no sign, weight or
+    1/h²); transposed: images [s, t] instead of [t, s]."""
+
+    def __init__(self, folder: Path, manifest: dict[str, Any], only: str | None, transposed: bool) -> None:
+        s = manifest["sensor"]
+        self.folder, self.only, self.transposed, self.h = folder, only, transposed, manifest["geometry"]["h_mm"]
+        self.passes = {p["name"]: p for p in manifest["passes"]}
+        self.files: dict[tuple[int, int], list[dict[str, Any]]] = {}
+        for pos in manifest["positions"]:
+            self.files.setdefault((pos["m"], pos["n"]), []).append(pos)
+        self.image = (s["width_px"], s["height_px"]) if transposed else (s["height_px"], s["width_px"])
+
+    def __call__(self, m: int, n: int, e_out: npt.NDArray[np.float32], v_out: npt.NDArray[np.float32]) -> None:
+        e_sum, v_sum = np.zeros(self.image), np.zeros(self.image)  # float64 for the sum of the passes
+        for pos in self.files.get((m, n), []):
+            if self.only is not None and pos["pass"] != self.only:
+                continue
+            p = self.passes[pos["pass"]]
+            e, v = exr.read(self.folder / pos["file"], dataset.CHANNELS)
+            if self.transposed:
+                e, v = e.T, v.T
+            scale = 1.0 if self.only is not None else p["sign"] * p["weight"] / self.h**2
+            e_sum += scale * e
+            v_sum += scale**2 * v
+        e_out[...], v_out[...] = e_sum, v_sum
+
+
 def head_rows(folder: Path, manifest: dict[str, Any], along: Literal["x", "y"] = "x",
               only: str | None = None) -> Iterator[HeadRowPair]:
-    """The combined images of a checked data set with their variance, read one head row (ny images × passes) at a
-    time: along "x", row m holds E_mn[n, t, s]; along "y", row n holds E_mn[m, s, t] (transposed images).
-    E = (1/h²)·Σ_p σ_p w_p E_p, var = (1/h⁴)·Σ_p w_p² var_p (the passes are independent exposures); `only`: the
-    images E_p of that one pass as recorded instead (no sign, weight or 1/h²)."""
-    g, s = manifest["geometry"], manifest["sensor"]
-    h = g["h_mm"]
-    passes = {p["name"]: p for p in manifest["passes"]}
-    outer, inner = ("m", "n") if along == "x" else ("n", "m")
-    files: dict[tuple[int, int], list[dict[str, Any]]] = {}
-    for pos in manifest["positions"]:
-        files.setdefault((pos[outer], pos[inner]), []).append(pos)
-    image = (s["height_px"], s["width_px"]) if along == "x" else (s["width_px"], s["height_px"])
+    """The combined images of a checked data set with their variance (_Combiner), read one head row (ny images ×
+    passes) at a time: along "x", row m holds E_mn[n, t, s]; along "y", row n holds E_mn[m, s, t] (transposed
+    images)."""
+    g = manifest["geometry"]
+    combine = _Combiner(folder, manifest, only, transposed=along == "y")
     count = g["ny"] if along == "x" else g["nx"]
     for k in range(g["nx"] if along == "x" else g["ny"]):
-        images, variance = np.empty((count, *image), np.float32), np.empty((count, *image), np.float32)
+        images = np.empty((count, *combine.image), np.float32)
+        variance = np.empty_like(images)
         for i in range(count):
-            e_sum, v_sum = np.zeros(image), np.zeros(image)  # float64 for the sum of the passes
-            for pos in files.get((k, i), []):
-                if only is not None and pos["pass"] != only:
-                    continue
-                p = passes[pos["pass"]]
-                e, v = exr.read(folder / pos["file"], dataset.CHANNELS)
-                if along == "y":
-                    e, v = e.T, v.T
-                scale = 1.0 if only is not None else p["sign"] * p["weight"] / h**2
-                e_sum += scale * e
-                v_sum += scale**2 * v
-            images[i], variance[i] = e_sum, v_sum
+            combine(*((k, i) if along == "x" else (i, k)), images[i], variance[i])
         yield images, variance
+
+
+class _DatasetColumns:
+    """A checked data set as the scan the light field is streamed over (filtercam.optics.store.HeadRows): head row n
+    holds the combined, transposed images E_mn[m, s, t]; read(n, (m0, m1)) reads only the position files of head
+    columns m in [m0, m1). preview receives every combined image read."""
+
+    def __init__(self, folder: Path, manifest: dict[str, Any], preview: MosaicPreview | None) -> None:
+        g, s = manifest["geometry"], manifest["sensor"]
+        self.nx, self.ny, self.height, self.width = g["ny"], g["nx"], s["width_px"], s["height_px"]
+        self.has_variance = True
+        self._combine = _Combiner(folder, manifest, None, transposed=True)
+        self._preview = preview
+
+    def read(self, m: int, columns: Columns | None = None
+             ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32] | None]:
+        first, end = columns or (0, self.ny)
+        images = np.empty((end - first, self.height, self.width), np.float32)
+        variance = np.empty_like(images)
+        for k in range(end - first):
+            self._combine(first + k, m, images[k], variance[k])
+            if self._preview is not None:
+                self._preview.add(first + k, m, images[k].T)
+        return images, variance
 
 
 def reconstruct_dataset(folder: Path, mode: Mode = "exact", manifest: dict[str, Any] | None = None) -> LightField:
@@ -172,60 +214,69 @@ def _attrs(positions_x: npt.ArrayLike, positions_y: npt.ArrayLike, directions_a:
     ]
 
 
-def _write_rows(path: Path, rows: Iterable[LightFieldRow], shape: tuple[int, int, int, int], with_variance: bool,
-                attrs: list[exr.Attr], view: ViewPreview | None, keep: Collection[tuple[int, int]]) -> Kept:
-    """Write output rows Q (row.values[P, i, j] = L(x_P, y_Q, a_i, b_j), in order) as the mosaic's scanlines
-    Q·nj … Q·nj + nj − 1 (exr.RowWriter: the file appears atomically when complete)."""
+class _TileSink:
+    """Receives output rows Q of the light field along y (values[k, i, j] = L(x_P, y_Q, a_i, b_j) for P = first + k,
+    filtercam.optics.store.LightFieldRows) and writes position (P, Q) as the tile (P, Q) of the mosaic."""
+
+    def __init__(self, out: exr.TileWriter, view: ViewPreview | None, keep: Collection[tuple[int, int]]) -> None:
+        self.out, self.view, self.keep = out, view, set(keep)
+        self.kept: Kept = {}
+
+    def write(self, index: int, values: npt.NDArray[np.float32], variance: npt.NDArray[np.float32] | None,
+              first_column: int = 0) -> None:
+        for k in range(values.shape[0]):
+            P = first_column + k
+            tile = (values[k].T, variance[k].T if variance is not None else None)
+            self.out.write(P, index, *(t for t in tile if t is not None))
+            if (P, index) in self.keep:
+                self.kept[P, index] = (tile[0].copy(), tile[1].copy() if tile[1] is not None else None)
+        if self.view is not None:
+            self.view.add(index, values, first_column)
+
+
+def _write_tiles(path: Path, shape: tuple[int, int, int, int], with_variance: bool, attrs: list[exr.Attr],
+                 view: ViewPreview | None, keep: Collection[tuple[int, int]],
+                 produce: Callable[[LightFieldRows], None]) -> Kept:
+    """Write the light field that `produce` hands to its sink as the tiles of the mosaic, one tile of width × height
+    per position (exr.TileWriter: the file appears atomically when every tile is written)."""
     nx, ny, height, width = shape
     channels: list[tuple[str, exr.ChannelType]] = [("L", "float")]
     if with_variance:
         channels.append(("var", "float"))
-    kept: Kept = {}
-    with exr.RowWriter(path, nx * width, ny * height, channels, attrs) as out:
-        for expected, row in enumerate(rows):
-            assert row.index == expected  # rows are handed out in order
-            planes = [row.values.transpose(2, 0, 1).reshape(height, nx * width)]
-            if row.variance is not None:
-                planes.append(row.variance.transpose(2, 0, 1).reshape(height, nx * width))
-            out.write(*planes)
-            if view is not None:
-                view.add(row.index, row.values)
-            for P, Q in keep:
-                if Q == row.index:
-                    kept[P, Q] = (row.values[P].T.copy(),
-                                  row.variance[P].T.copy() if row.variance is not None else None)
-    return kept
+    with exr.TileWriter(path, nx * width, ny * height, channels, (width, height), attrs) as out:
+        sink = _TileSink(out, view, keep)
+        produce(sink)
+    return sink.kept
 
 
 def write_lightfield(path: Path, folder: Path, manifest: dict[str, Any], mode: Mode = "exact", *,
                      preview: MosaicPreview | None = None, view: ViewPreview | None = None,
                      keep: Collection[tuple[int, int]] = ()) -> Kept:
-    """Reconstruct a complete data set and write its light field as one uncompressed OpenEXR image (channels L and var;
-    layout LIGHTFIELD_LAYOUT), in memory independent of the number of positions: the data set is
-    read one head column (fixed n) at a time and the streaming reconstruction runs along y on transposed images,
-    so each finished output row Q is a block of the mosaic's scanlines, written at once. preview receives every
-    combined image, view every output row; returns the light field L[j, i] (and var) at the positions (P, Q) in
-    `keep`."""
+    """Reconstruct a complete data set and write its light field as one uncompressed tiled OpenEXR image (channels L
+    and var; layout LIGHTFIELD_LAYOUT), in memory independent of the number of positions in both directions: the
+    output positions are swept SWEEP_POSITIONS columns P at a time; each sweep streams the data set head column
+    (fixed n) by head column, reading only the position files of the head columns m its tile needs, through the
+    tiled streaming reconstruction along y on transposed images (reconstruct_tile), and writes each finished
+    position as its tile. preview receives every combined image, view every output row's positions; returns the
+    light field L[j, i] (and var) at the positions (P, Q) in `keep`."""
     check_complete(folder)
     g, s = manifest["geometry"], manifest["sensor"]
     nx, ny, height, width = g["nx"], g["ny"], s["height_px"], s["width_px"]
     geometry = geometry_of(manifest)
     swapped = ScanGeometry(h=geometry.h, d=geometry.d, pitch_x=geometry.pitch_y, pitch_y=geometry.pitch_x,
                            x0=geometry.y0, y0=geometry.x0)
-
-    def columns() -> Iterator[Any]:
-        for n, (e, v) in enumerate(head_rows(folder, manifest, along="y")):
-            if preview is not None:
-                for m in range(nx):
-                    preview.add(m, n, e[m].T)
-            yield e, v
-
+    source = _DatasetColumns(folder, manifest, preview)
+    job = Job.of(source, swapped, basis=manifest["filter"]["basis"], mode=mode)
     attrs = _attrs(geometry.x0 + np.arange(nx) * geometry.h, geometry.y0 + np.arange(ny) * geometry.h,
                    directions(width, geometry.pitch_x, geometry.d), directions(height, geometry.pitch_y, geometry.d),
                    geometry.d, mode, manifest["filter"]["basis"], "box", manifest["plan_sha256"])
-    rows = stream(columns(), swapped, ny, basis=manifest["filter"]["basis"], mode=mode, with_variance=True,
-                  batch=1)  # the fewest head columns held: memory over speed (reading the files dominates)
-    return _write_rows(path, rows, (nx, ny, height, width), True, attrs, view, keep)
+
+    def produce(sink: LightFieldRows) -> None:
+        out_rows, out_columns = job.output.nx, job.output.ny  # Q and P: the stream runs along y
+        for first in range(0, out_columns, SWEEP_POSITIONS):
+            reconstruct_tile(source, sink, job, (0, out_rows), (first, min(first + SWEEP_POSITIONS, out_columns)))
+
+    return _write_tiles(path, (nx, ny, height, width), True, attrs, view, keep, produce)
 
 
 def write_lightfield_array(path: Path, lf: LightField, plan_sha256: str, *, view: ViewPreview | None = None,
@@ -235,7 +286,12 @@ def write_lightfield_array(path: Path, lf: LightField, plan_sha256: str, *, view
     nx, ny, height, width = lf.values.shape
     attrs = _attrs(lf.positions_x, lf.positions_y, lf.directions_a, lf.directions_b, lf.d, lf.mode, lf.basis,
                    lf.sensor_basis, plan_sha256)
-    return _write_rows(path, _rows_along_y(lf), (nx, ny, height, width), lf.variance is not None, attrs, view, keep)
+
+    def produce(sink: LightFieldRows) -> None:
+        for row in _rows_along_y(lf):
+            sink.write(row.index, row.values, row.variance)
+
+    return _write_tiles(path, (nx, ny, height, width), lf.variance is not None, attrs, view, keep, produce)
 
 
 def _png(gray: npt.NDArray[np.float64]) -> bytes:
@@ -295,14 +351,15 @@ class ViewPreview:
         self.ni, self.nj = ni, nj
         self.image = np.full((g["ny"], g["nx"]), np.nan)
 
-    def add(self, Q: int, values: npt.NDArray[np.float32]) -> None:
-        """Output row Q: values[P, i, j] = L(x_P, y_Q, a_i, b_j)."""
+    def add(self, Q: int, values: npt.NDArray[np.float32], first: int = 0) -> None:
+        """Output row Q, or its positions from P = first on: values[P − first, i, j] = L(x_P, y_Q, a_i, b_j)."""
         j = int(self.j[Q])
         if not 0 <= j < self.nj:
             return
-        for P, i in enumerate(self.i):
+        for k in range(values.shape[0]):
+            i = int(self.i[first + k])
             if 0 <= i < self.ni:
-                self.image[Q, P] = values[P, i, j]
+                self.image[Q, first + k] = values[k, i, j]
 
     def write(self, path: Path) -> None:
         atomic_write_bytes(path, _png(self.image))
