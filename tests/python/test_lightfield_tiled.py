@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: MIT
 """The data set's light field as a tiled OpenEXR image (filtercam.scan.lightfield.write_lightfield): swept in
 blocks of output positions, bit-identical to the in-memory reconstruction, read back by the photometry reader and
-the previews; written under an address-space limit smaller than the data set."""
+the previews; written under an address-space limit smaller than the data set, in which the former route (whole head
+columns of nx images) cannot run."""
 from __future__ import annotations
 
 import os
@@ -76,21 +77,32 @@ def test_sweeps_of_positions_are_bit_identical_to_the_in_memory_light_field(
 CHILD = textwrap.dedent("""
     import resource, sys
     from pathlib import Path
+    from filtercam.errors import FiltercamError
+    from filtercam.optics.reconstruct import ScanGeometry, stream
     from filtercam.scan import dataset, lightfield
     folder, margin = Path(sys.argv[1]), int(sys.argv[2])
     manifest = dataset.read_manifest(folder)
     vm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmSize:")) * 1024
     resource.setrlimit(resource.RLIMIT_AS, (vm + margin, vm + margin))
-    kept = lightfield.write_lightfield(folder / "lf.exr", folder, manifest, keep=[(21, 2)])
-    kept[21, 2][0].tofile(str(folder / "kept.f32"))
+    g = lightfield.geometry_of(manifest)
+    swapped = ScanGeometry(h=g.h, d=g.d, pitch_x=g.pitch_y, pitch_y=g.pitch_x, x0=g.y0, y0=g.x0)
+    try:  # the former route: whole head columns of nx images, whole output rows
+        for _ in stream(lightfield.head_rows(folder, manifest, along="y"), swapped, manifest["geometry"]["ny"],
+                        with_variance=True):
+            pass
+        print("whole head columns fit under the limit"); sys.exit(3)
+    except (MemoryError, FiltercamError):
+        pass
+    kept = lightfield.write_lightfield(folder / "lf.exr", folder, manifest, keep=[(41, 2)])
+    kept[41, 2][0].tofile(str(folder / "kept.f32"))
     print(vm + margin)
 """)
 
 
 def test_data_set_light_field_under_a_memory_limit_smaller_than_the_data_set(tmp_path: Path) -> None:
-    # 24 x 24 positions of 192 x 256 px, one pass: 226 MB of combined images and variances; the sweep holds 3 head
-    # columns of 10 positions (12 MB) and one block of 8 tiles
-    nx, ny, rows, cols = 24, 24, 192, 256
+    # 48 x 12 positions of 192 x 256 px, one pass: 226 MB of combined images and variances; the sweep holds 3 head
+    # columns of 10 positions (12 MB) and one block of 8 tiles, a stream of whole head columns 3 of 48 (57 MB)
+    nx, ny, rows, cols = 48, 12, 192, 256
     folder = tmp_path / "scan"
     rng = np.random.default_rng(5)
     images = rng.uniform(0.5, 1.5, (nx, ny, rows, cols)).astype(np.float32)
@@ -106,6 +118,6 @@ def test_data_set_light_field_under_a_memory_limit_smaller_than_the_data_set(tmp
     assert limit < nx * ny * rows * cols * 4 * 2  # the combined images and variances do not fit
     h = exr.header(folder / "lf.exr")
     assert h.tile == (cols, rows) and (h.width, h.height) == (nx * cols, ny * rows)
-    tile, var = exr.read(folder / "lf.exr", [("L", "float"), ("var", "float")], (21 * cols, 2 * rows, cols, rows))
+    tile, var = exr.read(folder / "lf.exr", [("L", "float"), ("var", "float")], (41 * cols, 2 * rows, cols, rows))
     assert np.array_equal(tile, np.fromfile(folder / "kept.f32", np.float32).reshape(rows, cols))
     assert np.isfinite(tile).all() and np.isfinite(var).all()
