@@ -7,9 +7,10 @@
    approach moves, settle, exposures and readout, from the plan: filtercam.scan.plan.physical_minimum_s) and
    (b) a baseline run in the same process: the same moves and trigger bursts on the same simulated gantry with no
    capture, matching, writing or journaling. Best of N and interleaved (scan, baseline, scan, baseline, ...).
-2. Memory: peak RSS (ru_maxrss of a child process, os.wait4) of a scan and of the reconstruction of its data set
-   for three grids: base x base, then 4x the positions as 2base x 2base and as base x 4base (the reconstruction
-   streams along y, so its memory follows nx — one head column — and not ny). The simulated scene is replaced by a
+2. Memory: peak RSS (the VmHWM of a child process) of a scan and of the reconstruction of its data set
+   for four grids: base x base, then 4x the positions as 2base x 2base, as base x 4base and as 4base x base (the
+   light field is written tile by tile from sweeps of tiles, so its memory follows neither nx nor ny). The
+   simulated scene is replaced by a
    uniform one, so that the camera chain and the data path (sequencer, OpenEXR files, journal, reconstruction),
    not the forward model, is what runs and what is measured.
 
@@ -18,7 +19,6 @@ Run:  .venv/bin/python bench/scan/bench_scan.py [--repeat 3] [--grid 4] [--senso
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -92,11 +92,12 @@ def child(what: str, folder: Path, plan: str | None) -> None:
 
 
 def child_rss_mb(args: list[str]) -> float:
-    p = subprocess.Popen([sys.executable, __file__, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(p.pid, 0)
-    if status != 0:
-        raise SystemExit(f"{args} failed: {p.stderr.read().decode() if p.stderr else ''}")
-    return usage.ru_maxrss / 1024.0
+    """The child's peak RSS: its own VmHWM, printed last (getrusage's ru_maxrss of a child also counts this
+    process's RSS at the fork)."""
+    p = subprocess.run([sys.executable, __file__, *args], capture_output=True, text=True)
+    if p.returncode != 0:
+        raise SystemExit(f"{args} failed: {p.stderr}")
+    return int(p.stdout.split()[-1]) / 1024.0
 
 
 def main() -> None:
@@ -109,7 +110,9 @@ def main() -> None:
     ap.add_argument("--plan", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        return child(args.child[0], Path(args.child[1]), args.plan)
+        child(args.child[0], Path(args.child[1]), args.plan)
+        print(next(int(ln.split()[1]) for ln in open("/proc/self/status") if ln.startswith("VmHWM:")))  # kB
+        return
     w, h = (int(v) for v in args.sensor.split("x"))
 
     if args.part != "memory":
@@ -139,9 +142,9 @@ def overhead(grid: int, repeat: int) -> None:
 
 def memory(base: int, w: int, h: int) -> None:
     with tempfile.TemporaryDirectory() as d:
-        # 4x the positions both ways: the reconstruction streams along y (head columns of nx images each), so its
-        # memory follows nx and not ny
-        for nx, ny in ((base, base), (2 * base, 2 * base), (base, 4 * base)):
+        # 4x the positions in each direction and in both: the reconstruction sweeps tiles of positions, so its
+        # memory follows neither nx nor ny
+        for nx, ny in ((base, base), (2 * base, 2 * base), (base, 4 * base), (4 * base, base)):
             plan = Path(d) / f"plan{nx}x{ny}.toml"
             plan.write_text(plan_text(width=w, height=h, pitch=150 * 8 / w, extra=f"grid = [{nx}, {ny}]"))
             out = Path(d) / f"scan{nx}x{ny}"
