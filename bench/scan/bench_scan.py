@@ -34,26 +34,22 @@ from scan_support import plan_text  # noqa: E402  (the tests' plan template)
 
 
 def bare_gantry_s(text: str) -> float:
-    """The baseline: the scan's moves (same-side approach included) and trigger bursts, each burst's
-    TRIGGER_FIRED events awaited, nothing else (timed like Sequencer.elapsed_s)."""
+    """The baseline: the scan's moves (one MOVE per position; the axes configured as the scan configures them, so
+    the controller makes the same one-sided approach) and trigger bursts, each burst's TRIGGER_FIRED events awaited,
+    nothing else (timed like Sequencer.elapsed_s)."""
     sp = parse(text)
     seq = Sequencer(sp, Path("/nonexistent"))
     ox, oy = sp.scan.origin_mm
-    a = sp.scan.approach_mm
     exposures = [int(round(t)) for t in sp.plan.exposure.times_us]
     with Gantry.open(transport=sp.scan.controller) as g:
         seq._configure(g)
         g.home(axes=(AXIS_X, AXIS_Y))
-        here = list(g.status().position_mm)
         t0 = time.monotonic()
         for pos in sp.positions():
             target = {AXIS_X: ox + pos.x_mm, AXIS_Y: oy + pos.y_mm}
-            if a > 0 and any(target[ax] < here[ax] for ax in target):
-                g.move({ax: t - a if t < here[ax] else t for ax, t in target.items()})
             interval = exposures[0] + int(sp.plan.exposure.readout_us) if len(exposures) > 1 else 0
             done = g.move(target, trigger=True, trigger_width_us=exposures[0], trigger_count=len(exposures),
                           trigger_interval_us=interval)
-            here = [um / 1000.0 for um in done["position_um"]]
             fired = 0
             while fired < len(exposures):
                 ev = g.next_event(timeout=5.0)

@@ -28,8 +28,9 @@ static inline fc_gantry *sim_rig_open(const struct fcsim_config *sc, struct fcsi
     return g;
 }
 
-/* Configure axes 0 … naxes−1 and home them all. */
-static inline void sim_rig_configure_and_home(fc_gantry *g, uint8_t naxes)
+/* Configure axes 0 … naxes−1, with the one-sided approach from below over backlash_um (CONFIGURE_AXIS; 0: none), as
+ * a scan configures them, and home them all. */
+static inline void sim_rig_configure_approach_and_home(fc_gantry *g, uint8_t naxes, uint32_t backlash_um)
 {
     for (uint8_t a = 0; a < naxes; a++) {
         fcp_configure_axis_msg_t c = {.axis = a,
@@ -42,11 +43,18 @@ static inline void sim_rig_configure_and_home(fc_gantry *g, uint8_t naxes)
                                       .home_fast_um_s = 20000,
                                       .home_slow_um_s = 2000,
                                       .home_backoff_um = 2000,
+                                      .backlash_um = backlash_um,
                                       .settle_us = 1000};
         EXPECT_EQ(fc_gantry_configure_axis(g, &c, NULL), 0);
     }
     EXPECT_EQ(fc_gantry_home(g, (uint8_t)((1u << naxes) - 1u), NULL), 0);
     EXPECT_EQ(fc_gantry_wait_state(g, FCP_SB_IDLE, 20000, NULL), 0);
+}
+
+/* The same without the one-sided approach. */
+static inline void sim_rig_configure_and_home(fc_gantry *g, uint8_t naxes)
+{
+    sim_rig_configure_approach_and_home(g, naxes, 0);
 }
 
 /* The simulated camera's default scene (filtercam/camera_sim.h: the LED 200 mm in front of S behind the open

@@ -6,9 +6,10 @@
  * docs/scans.md describes the state machine, the frame matching rule, the pipelining and what an abort leaves.
  *
  * Per position (in the order given):
- *   1. move: if an axis would arrive moving towards −x/−y, first to approach_mm beyond the target on that axis, so
- *      every axis reaches the target moving in +x/+y (one-sided approach, backlash);
- *   2. the final move carries the trigger flag: the controller settles (its settle_us) and fires pulse 0 of the
+ *   1. move: one MOVE to the target; the one-sided approach (backlash) is the controller's: the caller configures
+ *      the axes' backlash_um (CONFIGURE_AXIS), and an axis that would arrive from the wrong side overshoots and comes
+ *      back within the same MOVE, without settling at the overshoot point;
+ *   2. the move carries the trigger flag: the controller settles (its settle_us) and fires pulse 0 of the
  *      bracket; a bracket of equal exposures is one burst of that move, otherwise each further exposure is one TRIGGER
  *      request sent after the previous frame arrived (the camera in EXTERNAL mode gets its exposure set first);
  *   3. each pulse's TRIGGER_FIRED event gives its device time; each frame must match its pulse: its controller time
@@ -111,7 +112,6 @@ typedef struct fc_seq_config {
     void *pass_user;
     int32_t slide_output;      /**< aux output 0..3 carrying the filter slide, −1 (default): none */
     uint32_t axis_x, axis_y;   /**< controller axes of the head (default 0, 1) */
-    double approach_mm;        /**< one-sided approach distance (default 0.5; 0: off) */
     fc_trigger_mode trigger;   /**< PULSE_WIDTH (default: the pulse is the exposure), EXTERNAL (each edge starts
                                      an exposure of the set length), or FREE_RUN: the camera is not told of the
                                      trigger (a sensor hard-wired to the trigger line, a v4l2loopback fed per

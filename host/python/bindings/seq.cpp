@@ -79,7 +79,7 @@ class SequencerHandle
   public:
     SequencerHandle(uintptr_t gantry, uintptr_t camera, nb::object calibration, const std::vector<PositionTuple> &pos,
                     const std::vector<double> &exposures_us, nb::object write, nb::object change_pass,
-                    nb::object measured, bool raw, int32_t slide_output, double approach_mm, const std::string &trigger,
+                    nb::object measured, bool raw, int32_t slide_output, const std::string &trigger,
                     uint32_t readout_us, uint32_t retries, uint32_t queue_depth, int32_t frame_timeout_ms,
                     double match_tolerance_us)
         : calibration_(calibration), write_(write), change_pass_(change_pass), measured_(measured), raw_(raw)
@@ -108,7 +108,6 @@ class SequencerHandle
             c.measured_user = this;
         }
         c.slide_output = slide_output;
-        c.approach_mm = approach_mm;
         if (fc_trigger_mode_parse(trigger.c_str(), &c.trigger) != FC_OK) {
             throw nb::value_error("trigger must be 'pulse-width' or 'external'");
         }
@@ -258,13 +257,13 @@ void bind_sequencer(nb::module_ &m)
     nb::class_<SequencerHandle>(m, "SequencerHandle",
                                 "The C sequencer core over an open gantry and camera (use filtercam.scan.sequencer).")
         .def(nb::init<uintptr_t, uintptr_t, nb::object, const std::vector<PositionTuple> &, const std::vector<double> &,
-                      nb::object, nb::object, nb::object, bool, int32_t, double, const std::string &, uint32_t,
-                      uint32_t, uint32_t, int32_t, double>(),
+                      nb::object, nb::object, nb::object, bool, int32_t, const std::string &, uint32_t, uint32_t,
+                      uint32_t, int32_t, double>(),
              nb::arg("gantry_address"), nb::arg("camera_address"), nb::arg("calibration"), nb::arg("positions"),
              nb::arg("exposures_us"), nb::arg("write"), nb::arg("change_pass").none(), nb::arg("measured").none(),
-             nb::arg("raw") = false, nb::arg("slide_output") = -1, nb::arg("approach_mm") = 0.5,
-             nb::arg("trigger") = "pulse-width", nb::arg("readout_us") = 1000, nb::arg("retries") = 3,
-             nb::arg("queue_depth") = 2, nb::arg("frame_timeout_ms") = 5000, nb::arg("match_tolerance_us") = 1000.0)
+             nb::arg("raw") = false, nb::arg("slide_output") = -1, nb::arg("trigger") = "pulse-width",
+             nb::arg("readout_us") = 1000, nb::arg("retries") = 3, nb::arg("queue_depth") = 2,
+             nb::arg("frame_timeout_ms") = 5000, nb::arg("match_tolerance_us") = 1000.0)
         .def("run", &SequencerHandle::run,
              "Measure every position (GIL released): True when all are written, False when aborted.")
         .def("pause", &SequencerHandle::pause)

@@ -40,9 +40,8 @@ struct fc_sequencer {
     int equal_exposures; /* one burst per bracket */
     uint16_t next_move_id;
     double here_mm[2];
-    int64_t commanded_um[2]; /* the last target sent per axis (the head's reported position is rounded to steps) */
-    double exposure_set_us;  /* the camera's exposure now (EXTERNAL mode) */
-    fc_gantry_stats link;    /* at the last position, for the retransmission warnings */
+    double exposure_set_us; /* the camera's exposure now (EXTERNAL mode) */
+    fc_gantry_stats link;   /* at the last position, for the retransmission warnings */
 
     pthread_mutex_t mu;
     pthread_cond_t cv; /* slots, pause, abort, state */
@@ -63,7 +62,6 @@ void fc_seq_config_init(fc_seq_config *c)
     c->slide_output = -1;
     c->axis_x = 0;
     c->axis_y = 1;
-    c->approach_mm = 0.5;
     c->trigger = FC_TRIGGER_PULSE_WIDTH;
     c->readout_us = 1000;
     c->retries = 3;
@@ -111,10 +109,9 @@ static fc_result check_config(const fc_seq_config *c, char *err, size_t errlen)
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "sequencer: queue_depth %u is outside 1 .. 16",
                        c->queue_depth);
     }
-    if (!(c->approach_mm >= 0) || !(c->match_tolerance_us >= 0) || c->frame_timeout_ms <= 0 ||
-        c->move_timeout_ms <= 0) {
+    if (!(c->match_tolerance_us >= 0) || c->frame_timeout_ms <= 0 || c->move_timeout_ms <= 0) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT,
-                       "sequencer: approach_mm and match_tolerance_us must be >= 0, the timeouts > 0");
+                       "sequencer: match_tolerance_us must be >= 0, the timeouts > 0");
     }
     char cerr[160] = "";
     fc_result rc = fc_calibration_check(c->calibration, cerr, sizeof cerr);
@@ -404,8 +401,6 @@ static fc_result move_start(fc_sequencer *s, const double target_mm[2], uint32_t
     fcp_move_msg_t m = {.move_id = take_move_id(s), .axis_mask = (uint8_t)((1u << c->axis_x) | (1u << c->axis_y))};
     m.target_um[c->axis_x] = (int32_t)llround(target_mm[0] * 1000.0);
     m.target_um[c->axis_y] = (int32_t)llround(target_mm[1] * 1000.0);
-    s->commanded_um[0] = m.target_um[c->axis_x];
-    s->commanded_um[1] = m.target_um[c->axis_y];
     if (count > 0) {
         m.flags = FCP_MOVE_FLAG_TRIGGER;
         m.trigger_width_us = width_us;
@@ -436,21 +431,6 @@ static fc_result move_wait(fc_sequencer *s, uint16_t move_id)
     s->here_mm[0] = done.position_um[c->axis_x] / 1000.0;
     s->here_mm[1] = done.position_um[c->axis_y] / 1000.0;
     return FC_OK;
-}
-
-/* The one-sided approach: an axis that would arrive moving towards − goes approach_mm below its target first.
- * 1 (and the point in pre) if position p needs that point. Decided against the last commanded target, not the
- * reported position: that is rounded to whole steps and can lie just above a target the head is already at. */
-static int approach_point(const fc_sequencer *s, const fc_seq_position *p, double pre[2])
-{
-    const double a = s->cfg.approach_mm;
-    int needed = 0;
-    for (int k = 0; k < 2; k++) {
-        const int from_above = llround(p->target_mm[k] * 1000.0) < s->commanded_um[k];
-        pre[k] = from_above ? p->target_mm[k] - a : p->target_mm[k];
-        needed |= from_above;
-    }
-    return a > 0 && needed;
 }
 
 /* Rejections are FC_ERR_AGAIN with the reason in why (the bracket is fired again); anything else ends the run. */
@@ -588,33 +568,22 @@ static fc_result set_exposure(fc_sequencer *s, double exposure_us)
     return FC_OK;
 }
 
-/* A started move towards a position. */
+/* A started move to a position. */
 typedef struct seq_move {
     uint16_t id;
-    int fires; /* the move to p, carrying the trigger */
 } seq_move;
 
-/* The move to p itself, firing the bracket's burst. */
-static fc_result final_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
+/* The move to p, firing the bracket's burst. One MOVE: the controller makes the one-sided approach itself
+ * (CONFIGURE_AXIS backlash_um, configured by the caller), overshooting without settling; a separate MOVE to an
+ * approach point would settle there too (settle_us), for no exposure. */
+static fc_result first_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
 {
-    mv->fires = 1;
     const fc_result rc = set_exposure(s, s->exposures_us[0]);
     if (rc != FC_OK) {
         return rc;
     }
     return move_start(s, p->target_mm, (uint32_t)llround(s->exposures_us[0]),
                       s->equal_exposures ? (uint16_t)s->cfg.exposure_count : 1, &mv->id);
-}
-
-/* The first move towards p: to its approach point, or (none needed) to p itself, firing the bracket's burst. */
-static fc_result first_move(fc_sequencer *s, const fc_seq_position *p, seq_move *mv)
-{
-    double pre[2];
-    if (approach_point(s, p, pre)) {
-        mv->fires = 0;
-        return move_start(s, pre, 0, 0, &mv->id);
-    }
-    return final_move(s, p, mv);
 }
 
 /* Take the frames of the slot's bracket not taken yet and match them to their pulses. FC_ERR_AGAIN: rejected. */
@@ -630,18 +599,15 @@ static fc_result take_frames(fc_sequencer *s, seq_slot *slot, char *why, size_t 
     return FC_OK;
 }
 
-/* Fire position p's bracket, its first move `mv` started: wait for the moves (MOVE_DONE comes after the burst's
- * last pulse has ended, so the exposure is over), collect the pulses' events. A burst's frames stay in the camera
+/* Fire the slot's bracket, its move `mv` started: wait for it (MOVE_DONE comes after the burst's last pulse has
+ * ended, so the exposure is over), collect the pulses' events. A burst's frames stay in the camera
  * (take_frames); the further exposures of an unequal bracket are one TRIGGER request each, sent after the previous
  * frame was taken, so their frames are all taken here. FC_ERR_AGAIN: rejected. */
-static fc_result fire(fc_sequencer *s, const fc_seq_position *p, seq_slot *slot, seq_move mv, char *why, size_t len)
+static fc_result fire(fc_sequencer *s, seq_slot *slot, seq_move mv, char *why, size_t len)
 {
     const fc_seq_config *c = &s->cfg;
     const uint32_t n = c->exposure_count;
     fc_result rc = move_wait(s, mv.id);
-    if (rc == FC_OK && !mv.fires && (rc = final_move(s, p, &mv)) == FC_OK) { /* from the approach point */
-        rc = move_wait(s, mv.id);
-    }
     if (rc != FC_OK) {
         return rc;
     }
@@ -706,7 +672,7 @@ static fc_result measure_at(fc_sequencer *s, seq_slot *slot, const seq_move *sta
             started = NULL;
         }
         if (rc == FC_OK) {
-            rc = fire(s, p, slot, mv, why, sizeof why);
+            rc = fire(s, slot, mv, why, sizeof why);
         }
         if (rc == FC_OK && !defer) {
             rc = take_frames(s, slot, why, sizeof why);
@@ -934,8 +900,6 @@ static fc_result measure_all(fc_sequencer *s)
     }
     s->here_mm[0] = st.position_um[c->axis_x] / 1000.0;
     s->here_mm[1] = st.position_um[c->axis_y] / 1000.0;
-    s->commanded_um[0] = st.position_um[c->axis_x];
-    s->commanded_um[1] = st.position_um[c->axis_y];
     fc_gantry_get_stats(c->gantry, &s->link);
     int64_t pass = -1;
     seq_slot *pending = NULL; /* the last position: its bracket fired, its frames not yet matched */

@@ -24,7 +24,8 @@
 #include <linux/videodev2.h>
 
 enum { W = 32, H = 24, NPIX = W * H, MAXPOS = 32 };
-#define ORIGIN_MM 11.0 /* gantry coordinate of the head at x = y = 0 on S */
+enum { APPROACH_UM = 500 }; /* the one-sided approach the axes are configured with (CONFIGURE_AXIS backlash_um) */
+#define ORIGIN_MM 11.0      /* gantry coordinate of the head at x = y = 0 on S */
 
 typedef struct rig {
     struct fcsim *sim;
@@ -44,7 +45,7 @@ static int rig_open(rig *r, int irradiance)
     if (!r->gantry) {
         return 0;
     }
-    sim_rig_configure_and_home(r->gantry, 2);
+    sim_rig_configure_approach_and_home(r->gantry, 2, APPROACH_UM);
     fc_sim_camera_config *c = &r->cam_cfg;
     EXPECT_OK(fc_sim_camera_config_default(c));
     c->sensor.width = W;
@@ -87,6 +88,8 @@ typedef struct record {
     size_t pixels;
     double max_head_err_mm;
     uint64_t first_pulse_us[MAXPOS]; /* controller time of each written bracket's pulse 0 */
+    int check_side;                  /* count the axes not last stepped in + when a position is measured */
+    unsigned wrong_side;
 } record;
 
 /* The noise-free irradiance at a head position, in e⁻/s of a unit-response pixel (the merge's unit). */
@@ -156,6 +159,11 @@ static void measured(void *user, size_t index, size_t written)
 {
     record *rec = user;
     (void)written;
+    for (unsigned a = 0; rec->check_side && a < 2; a++) { /* an unequal bracket: the head is still at the position */
+        struct fcsim_axis_state st;
+        EXPECT_EQ(fcsim_axis(rec->rig->sim, a, &st), FC_OK);
+        rec->wrong_side += !st.dir;
+    }
     if (index == rec->pause_after) {
         fc_seq_pause(rec->seq);
     }
@@ -228,7 +236,8 @@ static int drained_warnings(fc_sequencer *s, const char *needle)
 }
 
 /* Two passes of a 3 × 3 grid, a bracket of two exposures, two injected drops (one before the first bracket, one
- * during the scan). */
+ * during the scan). Every position is reached moving in +x and +y (the serpentine's rows in −x included): the
+ * controller's one-sided approach, within the one MOVE of the position. */
 static void test_scan_through_the_chain(void)
 {
     rig r;
@@ -238,6 +247,7 @@ static void test_scan_through_the_chain(void)
     record rec;
     record_init(&rec, &r);
     rec.drop_after = 4;
+    rec.check_side = 1;
     fc_seq_position pos[MAXPOS];
     const size_t n = grid(pos, 3, 3, 2);
     const double exposures[2] = {100, 400}; /* the LED gives about 1.7e7 e⁻/s per pixel */
@@ -284,6 +294,7 @@ static void test_scan_through_the_chain(void)
     EXPECT_EQ(fc_gantry_get_aux(r.gantry, &aux), 0);
     EXPECT_EQ(aux.outputs & 2u, 2u); /* pass 1: the slide's output set */
     EXPECT(rec.max_head_err_mm < 1e-9);
+    EXPECT_EQ(rec.wrong_side, 0);
     const double mean = rec.sum / (double)rec.pixels, var = rec.sum2 / (double)rec.pixels - mean * mean;
     fprintf(stderr, "normalised residuals over %zu pixels: mean %+.4f, variance %.4f\n", rec.pixels, mean, var);
     EXPECT(fabs(mean) < 0.03);
@@ -507,8 +518,8 @@ static void test_failures(void)
  * the driver instead (a sequence gap). */
 typedef struct feeder {
     struct fcsim *sim;
-    fc_gantry *gantry; /* maps a pulse's edge to the host clock */
-    uint64_t next, lose;
+    fc_gantry *gantry;           /* maps a pulse's edge to the host clock */
+    uint64_t next, lose, unplug; /* the pulse whose frame is lost; the pulse at which the node disappears */
     int stop;
     pthread_mutex_t mu;
 } feeder;
@@ -525,7 +536,9 @@ static void *feed(void *arg)
         }
         struct fcsim_trigger_pulse p;
         if (fcsim_trigger_log(f->sim, f->next, &p, 1) == 1 && p.end_us != 0) {
-            if (f->next == f->lose) {
+            if (f->next == f->unplug) {
+                fake_v4l2_remove(); /* the camera unplugged: every later call fails with ENODEV */
+            } else if (f->next == f->lose) {
                 fake_v4l2_skip(1);
             } else {
                 int64_t host_us = 0;
@@ -562,7 +575,11 @@ static fc_result count_writes(void *user, const fc_seq_result *res, char *err, s
  * matched by their kernel timestamps mapped to the controller's clock; a frame the driver loses is caught (a
  * timeout: the bracket is fired again). `loopback`: a device without trigger and exposure controls (as
  * v4l2loopback), run in free-run mode — its frames are matched all the same, exposed for the pulse's width. */
-static void test_v4l2_camera(int loopback)
+/* The V4L2 backend over its ioctl fake, the real-time simulated controller triggering: 2 × 2 positions of a bracket
+ * of two, pulse 3 (position 1's second frame) lost and that bracket fired again. With `unplug` the node disappears
+ * at pulse 4 (position 2's first) instead: the run ends with FC_ERR_DISCONNECTED naming the camera, positions 0 and 1
+ * written, nothing after them. */
+static void test_v4l2_camera(int loopback, int unplug)
 {
     struct fcsim_config sc;
     fcsim_config_default(&sc, 0);
@@ -572,7 +589,7 @@ static void test_v4l2_camera(int loopback)
     if (!g) {
         return;
     }
-    sim_rig_configure_and_home(g, 2);
+    sim_rig_configure_approach_and_home(g, 2, APPROACH_UM);
     fake_v4l2_config fc = {.formats = {V4L2_PIX_FMT_Y16},
                            .nformats = 1,
                            .width = 64,
@@ -591,7 +608,12 @@ static void test_v4l2_camera(int loopback)
     fc_calibration cal;
     EXPECT_OK(fc_calibration_init(&cal, 64, 8, 0));
     snprintf(cal.id, sizeof cal.id, "fake-v4l2");
-    feeder f = {.sim = sim, .gantry = g, .next = fcsim_trigger_count(sim), .lose = fcsim_trigger_count(sim) + 3};
+    const uint64_t first = fcsim_trigger_count(sim);
+    feeder f = {.sim = sim,
+                .gantry = g,
+                .next = first,
+                .lose = unplug ? UINT64_MAX : first + 3,
+                .unplug = unplug ? first + 4 : UINT64_MAX};
     pthread_mutex_init(&f.mu, NULL);
     pthread_t th;
     EXPECT_EQ(pthread_create(&th, NULL, feed, &f), 0);
@@ -613,18 +635,27 @@ static void test_v4l2_camera(int loopback)
     fc_sequencer *s = NULL;
     EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
     const fc_result rc = s ? fc_seq_run(s) : FC_ERR_STATE;
-    EXPECT_OK(rc);
+    if (unplug) {
+        EXPECT_EQ(rc, FC_ERR_DISCONNECTED);
+        EXPECT(s && strstr(fc_seq_last_error(s), "camera: ") && strstr(fc_seq_last_error(s), "the camera is gone"));
+        EXPECT_EQ(rec.count, 2); /* the positions before the unplug, complete and in order */
+        EXPECT_EQ(rec.order[0], 0);
+        EXPECT_EQ(rec.order[1], 1);
+    } else {
+        EXPECT_OK(rc);
+        EXPECT_EQ(rec.count, n);
+        EXPECT_EQ(rec.attempts[1], 2);
+        EXPECT_EQ(drained_warnings(s, "bracket fired again"), 1);
+    }
     if (rc != FC_OK && s) {
         fprintf(stderr, "run: %s\n", fc_seq_last_error(s));
     }
-    EXPECT_EQ(rec.count, n);
     fc_seq_progress p;
     if (s) {
         fc_seq_get_progress(s, &p);
-        EXPECT_EQ(p.retries, 1); /* pulse 3 (position 1's second frame) was lost */
+        EXPECT_EQ(p.retries, unplug ? 0u : 1u);
+        EXPECT_EQ(p.written, rec.count);
     }
-    EXPECT_EQ(rec.attempts[1], 2);
-    EXPECT_EQ(drained_warnings(s, "bracket fired again"), 1);
     fc_seq_destroy(s);
     pthread_mutex_lock(&f.mu);
     f.stop = 1;
@@ -643,7 +674,8 @@ int main(void)
     test_abort_pause_resume();
     test_deferred_match_moves_back();
     test_failures();
-    test_v4l2_camera(0);
-    test_v4l2_camera(1);
+    test_v4l2_camera(0, 0);
+    test_v4l2_camera(1, 0);
+    test_v4l2_camera(0, 1);
     TEST_DONE();
 }

@@ -4,7 +4,8 @@
 [scan] keys (all optional):
   grid        [nx, ny] positions, centred on the source (default: the planner's covering grid)
   order       "serpentine" | "raster"
-  approach_mm every move ends in +x and +y over this distance (backlash-free positioning); 0 disables
+  approach_mm every move ends in +x and +y over this distance (backlash-free positioning; the controller's
+              one-sided approach, CONFIGURE_AXIS backlash_um, at most 10 mm); 0 disables
   split       "offset" | "posneg": the film passes realising the signed dual (docs/masks.md)
   pass_change "slide" (a filter slide on the controller's aux output) | "prompt" (the operator changes the film)
   slide_output aux output index of the slide, 0..3
@@ -212,7 +213,7 @@ def _table(doc: dict[str, Any]) -> ScanSpec:
                          f"got {controller!r}")
     return ScanSpec(
         grid=(grid[0], grid[1]) if grid is not None else None, order=choice("order", ORDERS, d.order),
-        approach_mm=number("approach_mm", d.approach_mm, 0.0, 50.0), split=choice("split", SPLITS, d.split),
+        approach_mm=number("approach_mm", d.approach_mm, 0.0, 10.0), split=choice("split", SPLITS, d.split),
         pass_change=choice("pass_change", PASS_CHANGES, d.pass_change),
         slide_output=integer("slide_output", d.slide_output, 0, 3), controller=controller,
         camera=string("camera", d.camera), calibration=tuple(cal), output=string("output", d.output),
@@ -279,8 +280,11 @@ def load(path: str | Path) -> ScanPlan:
 
 def physical_minimum_s(sp: ScanPlan, todo: list[Position], start: tuple[float, float] | None = None) -> float:
     """Moves + settle + exposures + readout for the visits `todo`, starting at `start` (grid coordinates, mm; None:
-    at the first visit): the time no sequencer can beat on this gantry. Both axes move at once (a move lasts as
-    long as its slower axis); a visit that arrives moving in −x or −y first goes approach_mm beyond the target."""
+    at the first visit): the time no sequencer can beat on this gantry (homing and film changes excluded). Both axes
+    move at once (a move lasts as long as its slower axis); a visit that arrives moving in −x or −y first goes
+    approach_mm beyond the target (the reversing axis stops there; nothing settles). A frame's readout comes before
+    the next exposure; the last frame's overlaps the next move (its exposure is over when its pulse ends, and the
+    head may leave then), and the scan's very last readout ends the scan."""
     g, e = sp.plan.gantry, sp.plan.exposure
     a = sp.scan.approach_mm
 
@@ -298,8 +302,9 @@ def physical_minimum_s(sp: ScanPlan, todo: list[Position], start: tuple[float, f
             else:
                 total += move_s(here, target)
         here = target
-        total += g.settle_ms * 1e-3 + e.frames * sum(t * 1e-6 + e.readout_us * 1e-6 for t in e.times_us)
-    return total
+        total += (g.settle_ms * 1e-3 + e.frames * sum(e.times_us) * 1e-6
+                  + (e.frames * len(e.times_us) - 1) * e.readout_us * 1e-6)
+    return total + (e.readout_us * 1e-6 if todo else 0.0)
 
 
 def check_lines(sp: ScanPlan, folder: str | None = None) -> list[str]:

@@ -2,18 +2,19 @@
 """The sequencer: runs a scan plan into a data set (docs/scans.md).
 
 The thin driver of the C sequencer core (filtercam/sequencer.h, bound as _core.SequencerHandle): per position it
-moves (every axis approaching from below over scan.approach_mm), settles, fires the exposure bracket through the
-controller's trigger, captures through the camera API, matches every frame to its trigger pulse (controller time
-and sequence; a mismatch or a missing frame is fired again, never accepted), merges the bracket (HDR, with the
-camera's calibration) and hands it to this module's writer on its worker thread, which writes the OpenEXR file
-(atomically) and journals it (fsynced) while the next move runs. abort() (or Ctrl-C in the CLI) stops after the
-current position with a consistent data set; pause()/unpause() hold between positions. `resume=True` continues a
-data set: what the journal lists is kept, a file written but not yet journaled when the host died is validated and
-adopted; nothing is measured twice.
+moves (every axis approaching from below over scan.approach_mm: the controller's one-sided approach), settles,
+fires the exposure bracket through the controller's trigger, captures through the camera API, matches every frame
+to its trigger pulse (controller time and sequence; a mismatch or a missing frame is fired again, never accepted),
+merges the bracket (HDR, with the camera's calibration) and hands it to this module's writer on its worker thread,
+which writes the OpenEXR file (atomically) and journals it (fsynced) while the next move runs. abort() (or Ctrl-C
+in the CLI) stops after the current position with a consistent data set; pause()/unpause() hold between
+positions. `resume=True` continues a data set: what the journal lists is kept, a file written but not yet
+journaled when the host died is validated and adopted; nothing is measured twice.
 """
 from __future__ import annotations
 
 import math
+import shlex
 import threading
 import time
 from collections.abc import Callable
@@ -152,6 +153,7 @@ class Sequencer:
         self.todo: list[Position] = []
         self._handle: Any = None  # the C core while it runs
         self.gantry: Gantry | None = None  # the controller session while run() runs (e.g. for fault injection)
+        self.camera_device: Camera | None = None  # the camera while run() runs (e.g. for fault injection)
 
     @classmethod
     def resume(cls, folder: Path, **kw: Any) -> "Sequencer":
@@ -180,7 +182,7 @@ class Sequencer:
         return "idle" if handle is None else str(handle.progress()["state"])
 
     def resume_command(self) -> str:
-        return f"filtercam scan --resume {self.folder}"
+        return f"filtercam scan --resume {shlex.quote(str(self.folder))}"
 
     # -- the run ------------------------------------------------------------------------------------------------
     def run(self) -> None:
@@ -189,7 +191,7 @@ class Sequencer:
         cam = self.camera = SimulatedCamera(self.sp) if sc.camera == "sim:" else None
         with (Gantry.open(transport=sc.controller) as g,
               Camera.open(cam.sensor_uri if cam is not None else sc.camera) as camera):
-            self.gantry = g
+            self.gantry, self.camera_device = g, camera
             config = self._configure(g)
             # the simulated sensor's own calibration, or the real camera's file (its content id either way)
             calibration = (camera._h.sim_calibration() if cam is not None
@@ -223,6 +225,9 @@ class Sequencer:
             cfg["xy"[axis]] = dict(steps_per_mm=STEPS_PER_MM, travel_mm=(1.0, self.sp.scan.travel_mm[axis]),
                                    max_velocity_mm_s=gs.speed_mm_s[axis], max_accel_mm_s2=gs.accel_mm_s2[axis],
                                    home_fast_mm_s=20.0, home_slow_mm_s=2.0, home_backoff_mm=1.0,
+                                   # the one-sided approach is the controller's: one MOVE per position that
+                                   # overshoots without settling (a MOVE to an approach point would settle there)
+                                   backlash_mm=self.sp.scan.approach_mm,
                                    settle_us=int(round(gs.settle_ms * 1000)), flags=8)  # 8: limit switches
             g.configure_axis(axis, **cfg["xy"[axis]])  # type: ignore[arg-type]
         return {k: {n: list(v) if isinstance(v, tuple) else v for n, v in c.items()} for k, c in cfg.items()}
@@ -298,7 +303,7 @@ class Sequencer:
             g._h.address, camera._h.address, calibration, targets,
             [float(round(t)) for t in sp.plan.exposure.times_us], store, film, measured, raw=sp.scan.raw_frames,
             slide_output=sp.scan.slide_output if sp.scan.pass_change == "slide" else -1,
-            approach_mm=sp.scan.approach_mm, trigger="external" if cam is not None else sp.scan.camera_trigger,
+            trigger="external" if cam is not None else sp.scan.camera_trigger,
             readout_us=int(round(sp.plan.exposure.readout_us)), retries=TRIGGER_RETRIES)
         if self._abort.is_set():
             handle.abort()
@@ -347,7 +352,11 @@ class Sequencer:
         if interrupted is not None:
             raise interrupted
         if "error" in outcome:
-            raise outcome["error"]
+            error = outcome["error"]
+            if isinstance(error, FiltercamError):  # a device gone, a disk full: the run stopped, the data set did not
+                error.args = (f"{error}. The scan stopped; the data set is consistent (every journaled position "
+                              f"is complete). Resume with: {self.resume_command()}",)
+            raise error
         if not outcome["complete"]:
             journal.append("abort", measured=self.measured)
             raise ScanAborted(f"scan stopped after {self.measured} position(s) of this run; the data set is "
