@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: MIT
 """20 seeded interruptions of a scan — SIGKILL of the host process at random moments, and Ctrl-C — each followed
-by `filtercam scan --resume`, and a controller unplugged and power-cycled mid-scan (the in-process simulator):
+by `filtercam scan --resume`, a controller unplugged and power-cycled mid-scan (the in-process simulator), and the
+simulated camera unplugged mid-scan (`filtercam scan` itself):
 every resumed data set is bit-identical (file contents) to the uninterrupted one,
 no position is lost and none is measured twice (the journal lists each exactly once)."""
 from __future__ import annotations
@@ -9,6 +10,7 @@ import json
 import random
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -16,7 +18,7 @@ from pathlib import Path
 import pytest
 from scan_support import CLI, cli, dataset_bytes, plan_text
 
-from filtercam.errors import FiltercamError
+from filtercam.errors import DisconnectedError, FiltercamError
 from filtercam.scan import dataset
 from filtercam.scan.journal import Journal
 from filtercam.scan.plan import parse
@@ -101,5 +103,41 @@ def test_unplugged_and_power_cycled_controller_resume_bit_identical(tmp_path: Pa
     assert 7 <= dataset.check(data).positions_done < 18
     Sequencer.resume(data).run()
     assert dataset_bytes(data) == want
+    positions = [r["key"] for r in _records(data) if r["event"] == "position"]
+    assert len(positions) == len(set(positions)) == 18
+
+
+# `filtercam scan` with the simulated camera unplugged after UNPLUG_AFTER frames (the C camera's injected fault,
+# fc_camera_sim_unplug_after: every later dequeue fails with FC_ERR_DISCONNECTED, as V4L2 does on ENODEV)
+UNPLUG_AFTER = 7
+UNPLUGGING_CLI = f"""
+from filtercam.scan import sequencer
+scan = sequencer.Sequencer._scan
+def unplugging(self, g, cam, camera, calibration, journal):
+    camera._h.sim_unplug_after({UNPLUG_AFTER})
+    return scan(self, g, cam, camera, calibration, journal)
+sequencer.Sequencer._scan = unplugging
+from filtercam.cli import main
+main()
+"""
+
+
+def test_camera_unplugged_mid_scan_stops_cleanly_and_resumes_bit_identical(tmp_path: Path) -> None:
+    plan = tmp_path / "plan.toml"
+    plan.write_text(plan_text())
+    ref = tmp_path / "ref"
+    assert cli("scan", plan, "--out", ref).returncode == 0
+    data = tmp_path / "data set"  # a space: the resume command printed must be exact, quoted
+    out = subprocess.run([sys.executable, "-c", UNPLUGGING_CLI, "scan", str(plan), "--out", str(data)],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == DisconnectedError.exit_code, out.stderr
+    assert "camera: " in out.stderr and "the camera is gone" in out.stderr and "Traceback" not in out.stderr
+    assert f"Resume with: filtercam scan --resume '{data}'" in out.stderr
+    state = dataset.check(data)
+    assert state.positions_done == UNPLUG_AFTER  # the positions whose frames came, every one complete
+    assert not state.complete
+    resumed = cli("scan", "--resume", data)  # the camera back: a new run opens it again
+    assert resumed.returncode == 0, resumed.stderr
+    assert dataset_bytes(data) == dataset_bytes(ref)
     positions = [r["key"] for r in _records(data) if r["event"] == "position"]
     assert len(positions) == len(set(positions)) == 18

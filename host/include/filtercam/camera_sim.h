@@ -97,6 +97,11 @@ FC_API fc_result fc_camera_sim_set_render(fc_camera *cam, fc_sim_render_fn fn, v
  *  drops on the next frame, like a driver's). FC_ERR_INVALID_ARGUMENT for other cameras. */
 FC_API fc_result fc_camera_sim_drop_pulses(fc_camera *cam, uint32_t count);
 
+/** Fault injection: the camera is unplugged after `frames` more frames are handed out (0: now). From then on every
+ *  dequeue and start fails with FC_ERR_DISCONNECTED and a message saying the camera is gone, as the V4L2 backend's
+ *  do on ENODEV; only a camera opened again works. FC_ERR_INVALID_ARGUMENT for other cameras. */
+FC_API fc_result fc_camera_sim_unplug_after(fc_camera *cam, uint32_t frames);
+
 /** The noise-free irradiance (W/m², width·height) of the last frame dequeued; NULL for other cameras or before
  *  the first frame. Valid until the next dequeue. */
 FC_API const double *fc_camera_sim_last_irradiance(const fc_camera *cam);

@@ -493,6 +493,12 @@ void bind_camera(nb::module_ &m)
         .def("sim_set_render", &CameraHandle::sim_set_render, nb::arg("render").none(),
              "Simulated camera: render(x_mm, y_mm, exposure_us) -> (irradiance W/m², noise_index or None) replaces "
              "the forward model (None restores it); only while stopped.")
+        .def(
+            "sim_unplug_after",
+            [](CameraHandle &h, uint32_t frames) { h.check(fc_camera_sim_unplug_after(h.get(), frames)); },
+            nb::arg("frames"),
+            "Simulated camera, fault injection: unplugged after `frames` more frames (0: now); every later dequeue "
+            "fails with FC_ERR_DISCONNECTED.")
         .def("sim_calibration", &CameraHandle::sim_calibration, nb::rv_policy::take_ownership,
              "Simulated camera: the calibration that is its sensor (fc_sensor_calibration) at gain 1.")
         .def("sim_electrons_per_wm2", &CameraHandle::sim_electrons_per_wm2,

@@ -402,6 +402,37 @@ static void test_late_and_dropped(void)
     fcsim_destroy(sim);
 }
 
+/* The injected unplug: two more frames, then every dequeue and a restart fail with FC_ERR_DISCONNECTED saying the
+ * camera is gone, as the V4L2 backend on ENODEV; a camera opened again works. */
+static void test_unplug(void)
+{
+    fc_camera *cam = open_uri("sim:?" SMALL);
+    if (!cam) {
+        return;
+    }
+    start(cam, FC_TRIGGER_FREE_RUN, 2, 1000);
+    EXPECT_OK(fc_camera_sim_unplug_after(cam, 2));
+    fc_camera_frame fr;
+    for (int k = 0; k < 2; k++) {
+        EXPECT_OK(fc_camera_dequeue(cam, 1000, &fr));
+        EXPECT_OK(fc_camera_release(cam, &fr));
+    }
+    EXPECT_RESULT(fc_camera_dequeue(cam, 1000, &fr), FC_ERR_DISCONNECTED);
+    EXPECT(strstr(fc_camera_last_error(cam), "the camera is gone") != NULL);
+    EXPECT_OK(fc_camera_stop(cam));
+    EXPECT_RESULT(fc_camera_start(cam), FC_ERR_DISCONNECTED);
+    EXPECT_RESULT(fc_camera_sim_unplug_after(NULL, 0), FC_ERR_INVALID_ARGUMENT);
+    fc_camera_close(cam);
+    cam = open_uri("sim:?" SMALL);
+    if (!cam) {
+        return;
+    }
+    start(cam, FC_TRIGGER_FREE_RUN, 2, 1000);
+    EXPECT_OK(fc_camera_dequeue(cam, 1000, &fr));
+    EXPECT_OK(fc_camera_release(cam, &fr));
+    fc_camera_close(cam);
+}
+
 int main(void)
 {
     test_uri_and_free_run();
@@ -410,5 +441,6 @@ int main(void)
     test_render_hook();
     test_triggered_by_controller();
     test_late_and_dropped();
+    test_unplug();
     TEST_DONE();
 }

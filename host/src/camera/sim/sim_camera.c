@@ -52,6 +52,8 @@ typedef struct sim_cam {
     uint64_t next_pulse;      /* the next trigger pulse to serve */
     uint32_t dropped_pending; /* pulses lost since the last frame made */
     uint32_t drop_injected;   /* pulses still to lose on purpose (fc_camera_sim_drop_pulses) */
+    uint32_t unplug_left;     /* frames still handed out before the injected unplug; 0: none armed */
+    int gone;                 /* unplugged: every dequeue and start fails with FC_ERR_DISCONNECTED */
     uint64_t order_counter;
     uint32_t late_us;
     const double *last_irradiance;
@@ -604,9 +606,21 @@ static void stop_render_thread(sim_cam *s)
     s->render_running = 0;
 }
 
+/* Under s->lock, or before a thread shares the camera: the injected unplug, in the V4L2 backend's words for ENODEV. */
+static fc_result fail_gone(fc_camera *cam, const char *what)
+{
+    return fc_camera_fail(cam, FC_ERR_DISCONNECTED,
+                          "%s: the camera is gone (unplugged, an injected fault of the simulated camera); "
+                          "reconnect it and open it again",
+                          what);
+}
+
 static fc_result sim_start(fc_camera *cam)
 {
     sim_cam *s = impl(cam);
+    if (s->gone) {
+        return fail_gone(cam, "start");
+    }
     pthread_mutex_lock(&s->lock);
     s->frames = 0;
     s->dropped_pending = 0;
@@ -665,6 +679,9 @@ static void hand_out(sim_cam *s, int i, fc_camera_frame *out)
     const int64_t end_ns = mapped_end < slot->seen_ns ? mapped_end : slot->seen_ns;
     out->info.late = mono_ns() - end_ns > (int64_t)s->late_us * 1000;
     s->last_irradiance = slot->irradiance;
+    if (s->unplug_left > 0 && --s->unplug_left == 0) {
+        s->gone = 1; /* this was the last frame: the next dequeue finds the camera gone */
+    }
 }
 
 /* Free run: a frame rendered now, at the head's current position. */
@@ -709,6 +726,11 @@ static fc_result sim_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *ou
     sim_cam *s = impl(cam);
     fc_result rc;
     pthread_mutex_lock(&s->lock);
+    if (s->gone) {
+        rc = fail_gone(cam, "while streaming");
+        pthread_mutex_unlock(&s->lock);
+        return rc;
+    }
     if (s->trigger == FC_TRIGGER_FREE_RUN) {
         rc = dequeue_free_run(cam, out);
         pthread_mutex_unlock(&s->lock);
@@ -956,6 +978,19 @@ fc_result fc_camera_sim_drop_pulses(fc_camera *cam, uint32_t count)
     sim_cam *s = impl(cam);
     pthread_mutex_lock(&s->lock);
     s->drop_injected += count;
+    pthread_mutex_unlock(&s->lock);
+    return FC_OK;
+}
+
+fc_result fc_camera_sim_unplug_after(fc_camera *cam, uint32_t frames)
+{
+    if (!cam || cam->ops != &k_sim_ops) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    sim_cam *s = impl(cam);
+    pthread_mutex_lock(&s->lock);
+    s->unplug_left = frames;
+    s->gone = frames == 0;
     pthread_mutex_unlock(&s->lock);
     return FC_OK;
 }
