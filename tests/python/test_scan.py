@@ -106,7 +106,10 @@ def test_plan_check_prints_volume_and_duration(tmp_path: Path) -> None:
     ('camera_calibration = "cal.exr"', "is for a real camera"),
     ('camera_trigger = "sometimes"', "scan.camera_trigger must be one of 'external', 'pulse-width', 'free-run'"),
     ('split = "posneg"', "cannot be simulated yet"),
-    ('calibration = ["dark"]', "takes no calibration frames"),
+    ('calibration = ["flat"]', "scan.calibration must be a list of steps from 'dark', got ['flat']"),
+    ('light_off = "candle"', "scan.light_off must be one of 'prompt', 'aux', got 'candle'"),
+    ('dark_frames = 1', "scan.dark_frames must be an integer in [2, 10000], got 1"),
+    ('calibration = ["dark"]\nlight_off = "aux"\nlight_output = 0', "is the filter slide's aux output"),
 ])
 def test_bad_plans_name_the_key(extra: str, message: str) -> None:
     with pytest.raises(InputError) as e:

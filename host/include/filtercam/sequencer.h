@@ -88,7 +88,7 @@ typedef struct fc_seq_result {
 /** The writer: store the result durably; a non-zero return (with err filled) fails the run. */
 typedef fc_result (*fc_seq_write_fn)(void *user, const fc_seq_result *result, char *err, size_t errlen);
 /** Progress: position `index` was measured (its bracket matched) and queued for the writer; `written` positions are
- *  stored so far. Runs on the run's thread — for a burst while the next position's first move runs, so that one is
+ *  stored so far. Runs on the run's thread — for a burst while the next position's move runs, so that one is
  *  the current position: fc_seq_abort/fc_seq_pause called here take effect after it. */
 typedef void (*fc_seq_measured_fn)(void *user, size_t index, size_t written);
 /** Put the film of `pass` in place (e.g. ask the operator); a non-zero return fails the run. */

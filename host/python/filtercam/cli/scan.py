@@ -51,8 +51,12 @@ def scan(plan_file: Path | None, out_dir: Path | None, resume_dir: Path | None) 
     def film(name: str) -> None:
         click.confirm(f"put the '{name}' film into the head, then continue", abort=True, default=True)
 
-    seq = (Sequencer.resume(resume_dir, progress=on_progress, change_film=film) if resume_dir is not None
-           else Sequencer(sp, folder, progress=on_progress, change_film=film))
+    def operator(message: str) -> None:
+        click.confirm(message, abort=True, default=True)
+
+    seq = (Sequencer.resume(resume_dir, progress=on_progress, change_film=film, operator=operator)
+           if resume_dir is not None else Sequencer(sp, folder, progress=on_progress, change_film=film,
+                                                    operator=operator))
 
     def on_sigint(signum: int, frame: FrameType | None) -> None:
         tqdm.write("stopping after this position (Ctrl-C again to force) ...")

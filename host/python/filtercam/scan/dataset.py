@@ -18,6 +18,7 @@ MANIFEST = "manifest.json"
 JOURNAL = "journal.fcj"
 POSITIONS = "positions"
 RAW = "raw"
+DARK_MAP = "calibration/dark.exr"  # the dark step's map (docs/dataset.md)
 FORMAT = "filtercam-dataset/1"
 CHANNELS: list[tuple[str, exr.ChannelType]] = [("E", "float"), ("var", "float")]
 
@@ -62,6 +63,7 @@ class JournalState:
     """What the journal says: the positions written (key → record) and how the scan ended."""
 
     done: dict[str, dict[str, Any]] = field(default_factory=dict)
+    dark: dict[str, Any] | None = None  # the dark step's record: its map is on disk, not to be taken again
     complete: bool = False
     aborts: int = 0
     resumes: int = 0
@@ -74,6 +76,8 @@ def replay(journal: Journal) -> JournalState:
         ev = rec["event"]
         if ev == "position":
             st.done[rec["key"]] = rec
+        elif ev == "dark":
+            st.dark = rec
         elif ev == "complete":
             st.complete = True
         elif ev == "abort":
@@ -131,6 +135,12 @@ def check(folder: Path, *, verify_pixels: bool = True) -> CheckReport:
                 problems.append(f"{rec['raw_file']}: missing (journaled as written)")
             elif sha256_file(raw) != rec["raw_sha256"]:
                 problems.append(f"{rec['raw_file']}: contents differ from what was written (SHA-256 mismatch)")
+    if st.dark is not None:
+        dark = folder / st.dark["file"]
+        if not dark.is_file():
+            problems.append(f"{st.dark['file']}: missing (journaled as written)")
+        elif sha256_file(dark) != st.dark["sha256"]:
+            problems.append(f"{st.dark['file']}: contents differ from what was written (SHA-256 mismatch)")
     missing = [k for k in expected if k not in st.done]
     return CheckReport(len(expected), len(expected) - len(missing), st.complete and not missing, problems, missing)
 

@@ -10,6 +10,11 @@
   pass_change "slide" (a filter slide on the controller's aux output) | "prompt" (the operator changes the film)
   slide_output aux output index of the slide, 0..3
   controller  "sim" (in-process simulator, virtual time) | "sim:realtime" | "usb" | "socket:PATH"
+  calibration ["dark"]: before the first position, dark_frames brackets (default 16) with the light source off
+              (light_off = "prompt": the operator switches it; "aux": a relay on aux output light_output, 1 = on),
+              averaged into a dark map with its variance that sets the camera calibration's dark current for the
+              merge (docs/scans.md, "Dark frames"); a bracket of one exposure
+  dark_current_e_s  the simulated sensor's dark current (e-/s per pixel, default 0)
   camera      camera URI; "sim:" is the simulated camera of the in-process simulator ("sim" controllers only);
               "v4l2:…" / "libcamera:…" need camera_calibration
   camera_calibration  a camera calibration file (`filtercam camera calibrate`, docs/hdr.md) of a real camera
@@ -52,9 +57,11 @@ SPLITS = ("offset", "posneg")
 PASS_CHANGES = ("slide", "prompt")
 CALIBRATIONS = ("dark",)
 CAMERA_TRIGGERS = ("external", "pulse-width", "free-run")
+LIGHT_OFF = ("prompt", "aux")
 _SCAN_KEYS = {"grid", "order", "approach_mm", "split", "pass_change", "slide_output", "controller", "camera",
               "calibration", "output", "origin_mm", "travel_mm", "raw_frames", "seed", "full_well_e", "read_noise_e",
-              "head_calibration", "camera_calibration", "camera_trigger"}
+              "head_calibration", "camera_calibration", "camera_trigger", "dark_frames", "light_off", "light_output",
+              "dark_current_e_s"}
 
 
 @dataclass(frozen=True)
@@ -78,6 +85,10 @@ class ScanSpec:
     head_calibration: str = ""
     camera_calibration: str = ""
     camera_trigger: str = "external"
+    dark_frames: int = 16
+    light_off: str = "prompt"
+    light_output: int = 1
+    dark_current_e_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -222,7 +233,11 @@ def _table(doc: dict[str, Any]) -> ScanSpec:
         read_noise_e=number("read_noise_e", d.read_noise_e, 0.0, 1e6),
         head_calibration=string("head_calibration", d.head_calibration) if "head_calibration" in t else "",
         camera_calibration=string("camera_calibration", "") if "camera_calibration" in t else "",
-        camera_trigger=choice("camera_trigger", CAMERA_TRIGGERS, d.camera_trigger))
+        camera_trigger=choice("camera_trigger", CAMERA_TRIGGERS, d.camera_trigger),
+        dark_frames=integer("dark_frames", d.dark_frames, 2, 10000),
+        light_off=choice("light_off", LIGHT_OFF, d.light_off),
+        light_output=integer("light_output", d.light_output, 0, 3),
+        dark_current_e_s=number("dark_current_e_s", d.dark_current_e_s, 0.0, 1e9))
 
 
 def parse(text: str, origin: str = "plan") -> ScanPlan:
@@ -248,9 +263,18 @@ def parse(text: str, origin: str = "plan") -> ScanPlan:
         raise InputError(f"plan: scan.camera {scan.camera!r} needs scan.camera_calibration = \"FILE.exr\" (a "
                          "calibration written by `filtercam camera calibrate`, docs/hdr.md): the scan merges raw "
                          "brackets with it")
-    if scan.calibration:
-        raise InputError(f"plan: scan.calibration {list(scan.calibration)!r}: the simulated camera has an ideal "
-                         "sensor and takes no calibration frames; use calibration = []")
+    if scan.dark_current_e_s and scan.camera != "sim:":
+        raise InputError("plan: scan.dark_current_e_s is the simulated sensor's; a real camera has its own — remove "
+                         "the key")
+    if "dark" in scan.calibration:
+        if len(base.exposure.times_us) * base.exposure.frames != 1:
+            raise InputError(f"plan: scan.calibration = ['dark'] needs a bracket of one exposure (exposure.times_us "
+                             f"has {len(base.exposure.times_us)} x {base.exposure.frames} frame(s)): the dark map's "
+                             "variance is propagated through a one-frame merge only")
+        if scan.light_off == "aux" and scan.pass_change == "slide" and scan.light_output == scan.slide_output \
+                and len(sp.passes) > 1:
+            raise InputError(f"plan: scan.light_output {scan.light_output} is the filter slide's aux output "
+                             "(scan.slide_output); give the light's relay another output 0..3")
     if scan.split == "posneg" and len(sp.passes) > 1:
         raise InputError("plan: scan.split = 'posneg' cannot be simulated yet (the forward model has no clipped "
                          "filter profile); use 'offset'")

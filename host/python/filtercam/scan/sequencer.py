@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from filtercam import exr
 from filtercam.camera import Camera
@@ -97,6 +98,11 @@ def new_manifest(sp: ScanPlan, cam: SimulatedCamera | None, identity: dict[str, 
         "positions": [{"key": p.key, "pass": p.pass_name, "m": p.m, "n": p.n, "x_mm": p.x_mm, "y_mm": p.y_mm,
                        "file": dataset.position_file(p.key)} for p in sp.positions()],
         "calibration": {"id": calibration_id, "steps": list(sp.scan.calibration),
+                        **({"dark": {"file": dataset.DARK_MAP, "frames": sp.scan.dark_frames,
+                                     "light_off": sp.scan.light_off,
+                                     "use": "dark_rate := (mean - black) / t at the bracket's one exposure t; "
+                                            "var += (var / frames) / (gain flat t)^2"}}
+                           if "dark" in sp.scan.calibration else {}),
                         **({"head": {"file": sp.scan.head_calibration, "id": sp.head[1]}} if sp.head else {})},
         "camera": camera,
         "provenance": {"software": software_version(),
@@ -137,9 +143,12 @@ class Sequencer:
 
     def __init__(self, sp: ScanPlan, folder: Path, *, resume: bool = False,
                  progress: Callable[[Progress], None] | None = None,
-                 change_film: Callable[[str], None] | None = None) -> None:
+                 change_film: Callable[[str], None] | None = None,
+                 operator: Callable[[str], None] | None = None) -> None:
+        """`change_film(name)` asks for a film change (pass_change = "prompt"); `operator(message)` for anything
+        else the operator must do (the light source off and on again for dark frames, light_off = "prompt")."""
         self.sp, self.folder, self.resume_run = sp, folder, resume
-        self.progress, self.change_film = progress, change_film
+        self.progress, self.change_film, self.operator = progress, change_film, operator
         self._abort = threading.Event()
         self._running = threading.Event()
         self._running.set()
@@ -150,6 +159,7 @@ class Sequencer:
         self.merge_s = 0.0  # the C core's worker: HDR merges
         self.camera: SimulatedCamera | None = None  # the simulated scene of the last run()
         self.calibration_id = ""
+        self._dark_variance: npt.NDArray[np.float64] | None = None  # the dark map's share of a merged variance
         self.todo: list[Position] = []
         self._handle: Any = None  # the C core while it runs
         self.gantry: Gantry | None = None  # the controller session while run() runs (e.g. for fault injection)
@@ -216,6 +226,8 @@ class Sequencer:
         self._adopt_orphans(journal, state)
         self.todo = [p for p in self.sp.positions() if p.key not in state.done]
         g.home(axes=(AXIS_X, AXIS_Y))
+        if "dark" in self.sp.scan.calibration and self.todo:
+            self._dark_step(g, cam, camera, calibration, journal, state)
         self._scan(g, cam, camera, calibration, journal)
 
     def _configure(self, g: Gantry) -> dict[str, Any]:
@@ -269,11 +281,7 @@ class Sequencer:
         thread stays responsive (Ctrl-C); its callbacks store, journal and report."""
         sp = self.sp
         ox, oy = sp.scan.origin_mm
-        head = sp.head
-        targets = []
-        for p in self.todo:
-            dx, dy = head[0].commanded(p.x_mm, p.y_mm) if head else (p.x_mm, p.y_mm)  # calibration.md §5.5
-            targets.append((p.m, p.n, sp.passes.index(p.pass_name), ox + dx, oy + dy))
+        targets = [self._target(p) for p in self.todo]
         if cam is not None:  # the simulated camera's frames: the scene rendered for the film in the head
             camera._h.sim_set_render(cam.render_hook((ox, oy), camera._h.sim_electrons_per_wm2()))
         t0 = time.monotonic()
@@ -299,12 +307,101 @@ class Sequencer:
                 self.change_film(name)  # the C core drained the writer first: the last film's files are on disk
             journal.append("pass", name=name)
 
-        handle = self._handle = _core().SequencerHandle(
+        handle = self._handle_for(g, camera, calibration, targets, store, film, measured, raw=sp.scan.raw_frames,
+                                  slide=True)
+        if not self._run_core(handle, t0):
+            journal.append("abort", measured=self.measured)
+            raise ScanAborted(f"scan stopped after {self.measured} position(s) of this run; the data set is "
+                              f"consistent. Resume with: {self.resume_command()}")
+        journal.append("complete")
+
+    def _target(self, p: Position) -> tuple[int, int, int, float, float]:
+        """The core's visit of p: (m, n, pass index, gantry x, y in mm), corrected by the head calibration."""
+        sp, head = self.sp, self.sp.head
+        dx, dy = head[0].commanded(p.x_mm, p.y_mm) if head else (p.x_mm, p.y_mm)  # calibration.md §5.5
+        return p.m, p.n, sp.passes.index(p.pass_name), sp.scan.origin_mm[0] + dx, sp.scan.origin_mm[1] + dy
+
+    def _light(self, g: Gantry, on: bool) -> None:
+        """The light source on or off: the relay on aux output light_output (1 = on), or the operator."""
+        sc = self.sp.scan
+        if sc.light_off == "aux":
+            g.set_aux(1 << sc.light_output, (1 << sc.light_output) if on else 0)
+        elif self.operator is not None:
+            self.operator("switch the light source on again, then continue" if on else
+                          "switch the light source off (dark frames follow), then continue")
+
+    def _dark_step(self, g: Gantry, cam: SimulatedCamera | None, camera: Camera, calibration: Any,
+                   journal: Journal, state: dataset.JournalState) -> None:
+        """calibration = ["dark"] (docs/scans.md, "Dark frames"): dark_frames brackets with the light source off, at
+        the first visit, through the C core (trigger, matching) with raw frames; their per-pixel mean D̂ and sample
+        variance s² form the dark map, written atomically and journaled (a resume reads it back instead of taking
+        it again). The camera calibration keeps its black level b and takes the dark current measured now at the
+        bracket's one exposure t, d := (D̂ − b)/t, so that the merge subtracts b + d·t = D̂ and its noise model holds
+        the dark current's shot noise; `_write` adds the error of D̂ itself, s²/N in DN²."""
+        sc, e = self.sp.scan, self.sp.plan.exposure
+        path = self.folder / dataset.DARK_MAP
+        if state.dark is None:
+            n = sc.dark_frames
+            total = np.zeros((calibration.height, calibration.width))
+            squares = np.zeros_like(total)
+
+            def store(r: dict[str, Any]) -> None:
+                frame = np.asarray(r["raw"][0], dtype=np.float64)
+                total[...] += frame
+                squares[...] += frame * frame
+
+            self._light(g, on=False)
+            if cam is not None:  # the simulated source is off: no light reaches the sensor
+                camera._h.sim_set_render(cam.dark_hook())
+            handle = self._handle_for(g, camera, calibration, [self._target(self.todo[0])] * n, store, None, None,
+                                      raw=True, slide=False)
+            if not self._run_core(handle, time.monotonic()):
+                journal.append("abort", measured=0)
+                raise ScanAborted(f"scan stopped during the dark frames; nothing was measured yet. Resume with: "
+                                  f"{self.resume_command()}")
+            mean = total / n
+            frame_var = np.maximum(squares - total * mean, 0.0) / (n - 1)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            exr.write(path, [("mean", "float", mean.astype(np.float32)),
+                             ("var", "float", frame_var.astype(np.float32))],
+                      [("filtercam:exposures_s", "doublevector", [t * 1e-6 for t in e.times_us]),
+                       ("filtercam:frames", "int", n), ("filtercam:light_off", "string", sc.light_off),
+                       ("filtercam:units", "string", "mean: raw DN of a dark frame; var: a dark frame's variance, "
+                                                     "DN^2")])
+            journal.append("dark", file=dataset.DARK_MAP, sha256=dataset.sha256_file(path), frames=n)
+        elif not path.is_file() or dataset.sha256_file(path) != state.dark["sha256"]:
+            raise InputError(f"{path}: the dark map differs from the one journaled; the data set was changed")
+        if state.dark is None or sc.light_off == "aux":  # a relay may have been reset with the controller
+            self._light(g, on=True)
+        mean, frame_var = (np.asarray(a, dtype=np.float64) for a in exr.read(path, [("mean", "float"),
+                                                                                   ("var", "float")]))
+        frames = int(state.dark["frames"]) if state.dark is not None else sc.dark_frames
+        t_s = round(e.times_us[0]) * 1e-6  # as the core fires it
+        calibration.dark_rate[...] = (mean - np.asarray(calibration.black, dtype=np.float64)) / t_s
+        calibration.set_id()  # the content id of the calibration the positions are merged with
+        self.calibration_id = str(calibration.id)
+        unit = (calibration.gain * np.asarray(calibration.flat, dtype=np.float64) * t_s) ** 2  # DN² per (e⁻/s)²
+        self._dark_variance = frame_var / frames / unit
+
+    def _handle_for(self, g: Gantry, camera: Camera, calibration: Any,
+                    targets: list[tuple[int, int, int, float, float]], store: Callable[[dict[str, Any]], None],
+                    film: Callable[[int], None] | None, measured: Callable[[int, int], None] | None, *, raw: bool,
+                    slide: bool) -> Any:
+        """The C core over these visits with the plan's bracket and trigger; `slide`: the film change on the filter
+        slide's aux output (False: none)."""
+        sp = self.sp
+        return _core().SequencerHandle(
             g._h.address, camera._h.address, calibration, targets,
-            [float(round(t)) for t in sp.plan.exposure.times_us], store, film, measured, raw=sp.scan.raw_frames,
-            slide_output=sp.scan.slide_output if sp.scan.pass_change == "slide" else -1,
-            trigger="external" if cam is not None else sp.scan.camera_trigger,
+            [float(round(t)) for t in sp.plan.exposure.times_us], store, film, measured, raw=raw,
+            slide_output=sp.scan.slide_output if slide and sp.scan.pass_change == "slide" else -1,
+            trigger="external" if self.camera is not None else sp.scan.camera_trigger,
             readout_us=int(round(sp.plan.exposure.readout_us)), retries=TRIGGER_RETRIES)
+
+    def _run_core(self, handle: Any, t0: float) -> bool:
+        """Run the C core on a thread of its own, so that this thread stays responsive (Ctrl-C aborts after the
+        current position). True when every visit was measured, False when aborted; its error is raised with the
+        command that resumes."""
+        self._handle = handle
         if self._abort.is_set():
             handle.abort()
         if not self._running.is_set():
@@ -357,11 +454,7 @@ class Sequencer:
                 error.args = (f"{error}. The scan stopped; the data set is consistent (every journaled position "
                               f"is complete). Resume with: {self.resume_command()}",)
             raise error
-        if not outcome["complete"]:
-            journal.append("abort", measured=self.measured)
-            raise ScanAborted(f"scan stopped after {self.measured} position(s) of this run; the data set is "
-                              f"consistent. Resume with: {self.resume_command()}")
-        journal.append("complete")
+        return bool(outcome["complete"])
 
     def _write(self, journal: Journal, cam: SimulatedCamera | None, pos: Position, r: dict[str, Any]) -> None:
         """Store one merged position (on the C core's worker thread, with the GIL): irradiance behind the film (W/m²
@@ -369,7 +462,10 @@ class Sequencer:
         atomically, then its journal record (fsynced)."""
         scale = cam.merged_to_wm2 if cam is not None else 1.0
         image = (np.asarray(r["irradiance"], dtype=np.float64) * scale).astype(np.float32)
-        variance = (np.asarray(r["variance"], dtype=np.float64) * scale**2).astype(np.float32)
+        variance = np.asarray(r["variance"], dtype=np.float64)
+        if self._dark_variance is not None:
+            variance = variance + self._dark_variance
+        variance = (variance * scale**2).astype(np.float32)
         x = float(r["head_mm"][0]) - self.sp.scan.origin_mm[0]
         y = float(r["head_mm"][1]) - self.sp.scan.origin_mm[1]
         stamps = [int(s) for s in r["trigger_device_us"]]

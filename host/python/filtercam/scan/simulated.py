@@ -11,6 +11,7 @@ a position measured again (after a resume) gives the same bits."""
 from __future__ import annotations
 
 import hashlib
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -112,9 +113,10 @@ def film_passes(basis: str) -> dict[str, PassInfo]:
 
 class SimulatedCamera:
     """The simulated scene and sensor of a scan: `sensor_uri` opens the C simulated camera (an ideal linear sensor:
-    no PRNU, dark current or defects; shot and read noise, 16-bit ADC), whose frames `render_hook` renders
-    (noise-free, the separable forward model) for the film in place. `gain` (electrons per W/m² at the bracket's
-    longest exposure) is fixed for the whole scan; `merged_to_wm2` turns a merged irradiance (e⁻/s) back into W/m²."""
+    no PRNU or defects, dark current scan.dark_current_e_s (default none); shot and read noise, 16-bit ADC), whose
+    frames `render_hook` renders (noise-free, the separable forward model) for the film in place. `gain` (electrons
+    per W/m² at the bracket's longest exposure) is fixed for the whole scan; `merged_to_wm2` turns a merged
+    irradiance (e⁻/s) back into W/m²."""
 
     def __init__(self, sp: ScanPlan) -> None:
         f, s = sp.plan.filter, sp.plan.sensor
@@ -144,7 +146,8 @@ class SimulatedCamera:
         dn_per_e = min(1.0, 60000.0 / self.noise.full_well_e)  # the full well inside the 16-bit ADC
         self.sensor_uri = (f"sim:?width={s.width_px}&height={s.height_px}&pitch_um={pitch_um:.17g}&qe=1"
                            f"&full_well={self.noise.full_well_e:.17g}&read_noise={self.noise.read_noise_e:.17g}"
-                           f"&k={dn_per_e:.17g}&bits=16&prnu=0&dsnu=0&dark=0&hot=0&dead=0&seed={self.seed}")
+                           f"&k={dn_per_e:.17g}&bits=16&prnu=0&dsnu=0&dark={sp.scan.dark_current_e_s:.17g}&hot=0&dead=0"
+                           f"&seed={self.seed}")
         self.film = self.pass_names[0]  # the film in the head (the sequencer's film change sets it)
         self.render_s = 0.0  # time spent in the forward model (the demo reports it)
         self._cache: tuple[tuple[str, float, float], npt.NDArray[np.float64]] | None = None
@@ -180,5 +183,17 @@ class SimulatedCamera:
             key = hashlib.blake2b(repr((self.seed, self.film, round(x * 1000), round(y * 1000),
                                         round(exposure_us))).encode(), digest_size=7).digest()
             return self._cache[1], int.from_bytes(key, "little")
+
+        return render
+
+    def dark_hook(self) -> Callable[[float, float, float], tuple[npt.NDArray[np.float64], int]]:
+        """The render hook while the light source is off: no light; the noise index is a key of (seed, the frame's
+        number in the dark step), so dark frames taken again after an interruption are the same."""
+        dark = np.zeros((self.sensor.height, self.sensor.width))
+        frames = itertools.count()
+
+        def render(x_mm: float, y_mm: float, exposure_us: float) -> tuple[npt.NDArray[np.float64], int]:
+            key = hashlib.blake2b(repr((self.seed, "dark", next(frames))).encode(), digest_size=7).digest()
+            return dark, int.from_bytes(key, "little")
 
         return render
