@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import itertools
 import json
+import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
-from scan_support import dataset_bytes, plan_text
+from scan_support import CLI, dataset_bytes, plan_text
 
 from filtercam import exr
 from filtercam.camera import Camera
@@ -105,3 +106,20 @@ def test_dark_frames_are_journaled_once_and_a_resume_is_bit_identical(tmp_path: 
     assert dataset_bytes(data) == dataset_bytes(ref)
     assert (data / dataset.DARK_MAP).read_bytes() == (ref / dataset.DARK_MAP).read_bytes()
     assert not dataset.check(data).problems
+
+
+def test_the_operator_is_asked_on_the_command_line(tmp_path: Path) -> None:
+    """`filtercam scan` asks to switch the light off and on again; declining stops before anything is measured,
+    with the data set resumable; the resume asks again and completes."""
+    plan = tmp_path / "plan.toml"
+    plan.write_text(plan_text(extra=DARK))
+    data = tmp_path / "data"
+    out = subprocess.run([*CLI, "scan", str(plan), "--out", str(data)], input="n\n", capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode != 0 and "switch the light source off" in out.stdout and "Traceback" not in out.stderr
+    assert dataset.check(data).positions_done == 0 and not _records(data, "dark")
+    out = subprocess.run([*CLI, "scan", "--resume", str(data)], input="y\ny\n", capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "switch the light source off" in out.stdout and "switch the light source on again" in out.stdout
+    assert dataset.check(data).complete and len(_records(data, "dark")) == 1
