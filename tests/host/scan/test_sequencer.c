@@ -26,7 +26,8 @@
 #include <linux/videodev2.h>
 
 enum { W = 32, H = 24, NPIX = W * H, MAXPOS = 32 };
-#define ORIGIN_MM 11.0 /* gantry coordinate of the head at x = y = 0 on S */
+enum { APPROACH_UM = 500 }; /* the one-sided approach the axes are configured with (CONFIGURE_AXIS backlash_um) */
+#define ORIGIN_MM 11.0      /* gantry coordinate of the head at x = y = 0 on S */
 
 typedef struct rig {
     struct fcsim *sim;
@@ -47,7 +48,7 @@ static int rig_open_on(rig *r, int irradiance, const char *trigger_line, double 
     if (!r->gantry) {
         return 0;
     }
-    sim_rig_configure_and_home(r->gantry, 2);
+    sim_rig_configure_approach_and_home(r->gantry, 2, APPROACH_UM);
     fc_sim_camera_config *c = &r->cam_cfg;
     EXPECT_OK(fc_sim_camera_config_default(c));
     c->sensor.width = W;
@@ -106,6 +107,8 @@ typedef struct record {
     fc_gpio *stray_gpio;        /* host trigger: its line pulsed once more after position stray_after */
     size_t stray_after;
     uint64_t first_pulse_us[MAXPOS]; /* controller time of each written bracket's pulse 0 */
+    int check_side;                  /* count the axes not last stepped in + when a position is measured */
+    unsigned wrong_side;
 } record;
 
 /* The noise-free irradiance at a head position, in e⁻/s of a unit-response pixel (the merge's unit). */
@@ -185,6 +188,11 @@ static void measured(void *user, size_t index, size_t written)
 {
     record *rec = user;
     (void)written;
+    for (unsigned a = 0; rec->check_side && a < 2; a++) { /* an unequal bracket: the head is still at the position */
+        struct fcsim_axis_state st;
+        EXPECT_EQ(fcsim_axis(rec->rig->sim, a, &st), FC_OK);
+        rec->wrong_side += !st.dir;
+    }
     if (index == rec->pause_after) {
         fc_seq_pause(rec->seq);
     }
@@ -260,7 +268,8 @@ static int drained_warnings(fc_sequencer *s, const char *needle)
 }
 
 /* Two passes of a 3 × 3 grid, a bracket of two exposures, two injected drops (one before the first bracket, one
- * during the scan). */
+ * during the scan). Every position is reached moving in +x and +y (the serpentine's rows in −x included): the
+ * controller's one-sided approach, within the one MOVE of the position. */
 static void test_scan_through_the_chain(void)
 {
     rig r;
@@ -270,6 +279,7 @@ static void test_scan_through_the_chain(void)
     record rec;
     record_init(&rec, &r);
     rec.drop_after = 4;
+    rec.check_side = 1;
     fc_seq_position pos[MAXPOS];
     const size_t n = grid(pos, 3, 3, 2);
     const double exposures[2] = {100, 400}; /* the LED gives about 1.7e7 e⁻/s per pixel */
@@ -316,6 +326,7 @@ static void test_scan_through_the_chain(void)
     EXPECT_EQ(fc_gantry_get_aux(r.gantry, &aux), 0);
     EXPECT_EQ(aux.outputs & 2u, 2u); /* pass 1: the slide's output set */
     EXPECT(rec.max_head_err_mm < 1e-9);
+    EXPECT_EQ(rec.wrong_side, 0);
     const double mean = rec.sum / (double)rec.pixels, var = rec.sum2 / (double)rec.pixels - mean * mean;
     fprintf(stderr, "normalised residuals over %zu pixels: mean %+.4f, variance %.4f\n", rec.pixels, mean, var);
     EXPECT(fabs(mean) < 0.03);
@@ -540,8 +551,8 @@ static void test_failures(void)
  * the VM's gadget writes into v4l2loopback), and pulse `lose` is delivered but stamped 50 ms late instead. */
 typedef struct feeder {
     struct fcsim *sim;
-    fc_gantry *gantry; /* maps a pulse's edge to the host clock */
-    uint64_t next, lose;
+    fc_gantry *gantry;           /* maps a pulse's edge to the host clock */
+    uint64_t next, lose, unplug; /* the pulse whose frame is lost; the pulse at which the node disappears */
     int loopback;
     int stop;
     pthread_mutex_t mu;
@@ -561,7 +572,9 @@ static void *feed(void *arg)
         if (fcsim_trigger_log(f->sim, f->next, &p, 1) == 1 && p.end_us != 0) {
             const uint64_t edge_us = p.device_start_us + (f->loopback ? p.end_us - p.start_us : 0);
             const int64_t late_us = f->loopback && f->next == f->lose ? 50000 : 0;
-            if (f->next == f->lose && !f->loopback) {
+            if (f->next == f->unplug) {
+                fake_v4l2_remove(); /* the camera unplugged: every later call fails with ENODEV */
+            } else if (f->next == f->lose && !f->loopback) {
                 fake_v4l2_skip(1);
             } else {
                 int64_t host_us = 0;
@@ -599,8 +612,11 @@ static fc_result count_writes(void *user, const fc_seq_result *res, char *err, s
  * timeout: the bracket is fired again). `loopback`: a device without trigger and exposure controls (as
  * v4l2loopback), run in free-run mode — its frames are matched all the same, exposed for the pulse's width; its
  * buffers leave the timestamp untyped, as v4l2loopback 0.12.7's (end of frame; opened with clock=monotonic), and a
- * frame stamped 50 ms from its pulse's end is rejected and fired again. */
-static void test_v4l2_camera(int loopback)
+ * frame stamped 50 ms from its pulse's end is rejected and fired again. 2 × 2 positions of a bracket of two, pulse 3
+ * (position 1's second frame) lost and that bracket fired again. With `unplug` the node disappears at pulse 4
+ * (position 2's first) instead: the run ends with FC_ERR_DISCONNECTED naming the camera, positions 0 and 1 written,
+ * nothing after them. */
+static void test_v4l2_camera(int loopback, int unplug)
 {
     struct fcsim_config sc;
     fcsim_config_default(&sc, 0);
@@ -610,7 +626,7 @@ static void test_v4l2_camera(int loopback)
     if (!g) {
         return;
     }
-    sim_rig_configure_and_home(g, 2);
+    sim_rig_configure_approach_and_home(g, 2, APPROACH_UM);
     fake_v4l2_config fc = {.formats = {V4L2_PIX_FMT_Y16},
                            .nformats = 1,
                            .width = 64,
@@ -631,10 +647,12 @@ static void test_v4l2_camera(int loopback)
     fc_calibration cal;
     EXPECT_OK(fc_calibration_init(&cal, 64, 8, 0));
     snprintf(cal.id, sizeof cal.id, "fake-v4l2");
+    const uint64_t first = fcsim_trigger_count(sim);
     feeder f = {.sim = sim,
                 .gantry = g,
-                .next = fcsim_trigger_count(sim),
-                .lose = fcsim_trigger_count(sim) + 3,
+                .next = first,
+                .lose = unplug ? UINT64_MAX : first + 3,
+                .unplug = unplug ? first + 4 : UINT64_MAX,
                 .loopback = loopback};
     pthread_mutex_init(&f.mu, NULL);
     pthread_t th;
@@ -657,18 +675,27 @@ static void test_v4l2_camera(int loopback)
     fc_sequencer *s = NULL;
     EXPECT_OK(fc_seq_create(&c, &s, NULL, 0));
     const fc_result rc = s ? fc_seq_run(s) : FC_ERR_STATE;
-    EXPECT_OK(rc);
+    if (unplug) {
+        EXPECT_EQ(rc, FC_ERR_DISCONNECTED);
+        EXPECT(s && strstr(fc_seq_last_error(s), "camera: ") && strstr(fc_seq_last_error(s), "the camera is gone"));
+        EXPECT_EQ(rec.count, 2); /* the positions before the unplug, complete and in order */
+        EXPECT_EQ(rec.order[0], 0);
+        EXPECT_EQ(rec.order[1], 1);
+    } else {
+        EXPECT_OK(rc);
+        EXPECT_EQ(rec.count, n);
+        EXPECT_EQ(rec.attempts[1], 2);
+        EXPECT_EQ(drained_warnings(s, "bracket fired again"), 1);
+    }
     if (rc != FC_OK && s) {
         fprintf(stderr, "run: %s\n", fc_seq_last_error(s));
     }
-    EXPECT_EQ(rec.count, n);
     fc_seq_progress p;
     if (s) {
         fc_seq_get_progress(s, &p);
-        EXPECT_EQ(p.retries, 1); /* pulse 3 (position 1's second frame) was lost, or (loopback) stamped late */
+        EXPECT_EQ(p.retries, unplug ? 0u : 1u); /* pulse 3 was lost, or (loopback) stamped late */
+        EXPECT_EQ(p.written, rec.count);
     }
-    EXPECT_EQ(rec.attempts[1], 2);
-    EXPECT_EQ(drained_warnings(s, "bracket fired again"), 1);
     fc_seq_destroy(s);
     pthread_mutex_lock(&f.mu);
     f.stop = 1;
@@ -813,7 +840,8 @@ int main(int argc, char **argv)
     test_abort_pause_resume();
     test_deferred_match_moves_back();
     test_failures();
-    test_v4l2_camera(0);
-    test_v4l2_camera(1);
+    test_v4l2_camera(0, 0);
+    test_v4l2_camera(1, 0);
+    test_v4l2_camera(0, 1);
     TEST_DONE();
 }

@@ -4,11 +4,17 @@
 [scan] keys (all optional):
   grid        [nx, ny] positions, centred on the source (default: the planner's covering grid)
   order       "serpentine" | "raster"
-  approach_mm every move ends in +x and +y over this distance (backlash-free positioning); 0 disables
+  approach_mm every move ends in +x and +y over this distance (backlash-free positioning; the controller's
+              one-sided approach, CONFIGURE_AXIS backlash_um, at most 10 mm); 0 disables
   split       "offset" | "posneg": the film passes realising the signed dual (docs/masks.md)
   pass_change "slide" (a filter slide on the controller's aux output) | "prompt" (the operator changes the film)
   slide_output aux output index of the slide, 0..3
   controller  "sim" (in-process simulator, virtual time) | "sim:realtime" | "usb" | "socket:PATH"
+  calibration ["dark"]: before the first position, dark_frames brackets (default 16) with the light source off
+              (light_off = "prompt": the operator switches it; "aux": a relay on aux output light_output, 1 = on),
+              averaged into a dark map with its variance that sets the camera calibration's dark current for the
+              merge (docs/scans.md, "Dark frames"); a bracket of one exposure
+  dark_current_e_s  the simulated sensor's dark current (e-/s per pixel, default 0)
   camera      camera URI; "sim:" is the simulated camera of the in-process simulator ("sim" controllers only);
               "v4l2:…" / "libcamera:…" need camera_calibration
   camera_calibration  a camera calibration file (`filtercam camera calibrate`, docs/hdr.md) of a real camera
@@ -61,10 +67,11 @@ PASS_CHANGES = ("slide", "prompt")
 CALIBRATIONS = ("dark",)
 CAMERA_TRIGGERS = ("external", "pulse-width", "free-run")
 TRIGGER_SOURCES = ("controller", "gpio")
+LIGHT_OFF = ("prompt", "aux")
 _SCAN_KEYS = {"grid", "order", "approach_mm", "split", "pass_change", "slide_output", "controller", "camera",
               "calibration", "output", "origin_mm", "travel_mm", "raw_frames", "seed", "full_well_e", "read_noise_e",
               "head_calibration", "camera_calibration", "camera_trigger", "trigger", "gpio_trigger", "gpio_strobe",
-              "sim_trigger_input"}
+              "sim_trigger_input", "dark_frames", "light_off", "light_output", "dark_current_e_s"}
 _LINE_KEYS = {"chip", "line", "active_low"}
 
 
@@ -111,6 +118,11 @@ class ScanSpec:
     gpio_trigger: GpioLine | None = None
     gpio_strobe: GpioLine | None = None
     sim_trigger_input: GpioLine | None = None
+
+    dark_frames: int = 16
+    light_off: str = "prompt"
+    light_output: int = 1
+    dark_current_e_s: float = 0.0
 
     def trigger_record(self) -> dict[str, Any]:
         """Where the brackets' trigger pulses come from (the manifest's camera.trigger_source)."""
@@ -279,7 +291,7 @@ def _table(doc: dict[str, Any]) -> ScanSpec:
                          f"got {controller!r}")
     return ScanSpec(
         grid=(grid[0], grid[1]) if grid is not None else None, order=choice("order", ORDERS, d.order),
-        approach_mm=number("approach_mm", d.approach_mm, 0.0, 50.0), split=choice("split", SPLITS, d.split),
+        approach_mm=number("approach_mm", d.approach_mm, 0.0, 10.0), split=choice("split", SPLITS, d.split),
         pass_change=choice("pass_change", PASS_CHANGES, d.pass_change),
         slide_output=integer("slide_output", d.slide_output, 0, 3), controller=controller,
         camera=string("camera", d.camera), calibration=tuple(cal), output=string("output", d.output),
@@ -290,7 +302,11 @@ def _table(doc: dict[str, Any]) -> ScanSpec:
         camera_calibration=string("camera_calibration", "") if "camera_calibration" in t else "",
         camera_trigger=choice("camera_trigger", CAMERA_TRIGGERS, d.camera_trigger), trigger=trigger,
         gpio_trigger=lines["gpio_trigger"], gpio_strobe=lines["gpio_strobe"],
-        sim_trigger_input=lines["sim_trigger_input"])
+        sim_trigger_input=lines["sim_trigger_input"],
+        dark_frames=integer("dark_frames", d.dark_frames, 2, 10000),
+        light_off=choice("light_off", LIGHT_OFF, d.light_off),
+        light_output=integer("light_output", d.light_output, 0, 3),
+        dark_current_e_s=number("dark_current_e_s", d.dark_current_e_s, 0.0, 1e9))
 
 
 def parse(text: str, origin: str = "plan") -> ScanPlan:
@@ -322,9 +338,18 @@ def parse(text: str, origin: str = "plan") -> ScanPlan:
         raise InputError(f"plan: scan.camera {scan.camera!r} needs scan.camera_calibration = \"FILE.exr\" (a "
                          "calibration written by `filtercam camera calibrate`, docs/hdr.md): the scan merges raw "
                          "brackets with it")
-    if scan.calibration:
-        raise InputError(f"plan: scan.calibration {list(scan.calibration)!r}: the simulated camera has an ideal "
-                         "sensor and takes no calibration frames; use calibration = []")
+    if scan.dark_current_e_s and scan.camera != "sim:":
+        raise InputError("plan: scan.dark_current_e_s is the simulated sensor's; a real camera has its own — remove "
+                         "the key")
+    if "dark" in scan.calibration:
+        if len(base.exposure.times_us) * base.exposure.frames != 1:
+            raise InputError(f"plan: scan.calibration = ['dark'] needs a bracket of one exposure (exposure.times_us "
+                             f"has {len(base.exposure.times_us)} x {base.exposure.frames} frame(s)): the dark map's "
+                             "variance is propagated through a one-frame merge only")
+        if scan.light_off == "aux" and scan.pass_change == "slide" and scan.light_output == scan.slide_output \
+                and len(sp.passes) > 1:
+            raise InputError(f"plan: scan.light_output {scan.light_output} is the filter slide's aux output "
+                             "(scan.slide_output); give the light's relay another output 0..3")
     if scan.split == "posneg" and len(sp.passes) > 1:
         raise InputError("plan: scan.split = 'posneg' cannot be simulated yet (the forward model has no clipped "
                          "filter profile); use 'offset'")
@@ -354,8 +379,11 @@ def load(path: str | Path) -> ScanPlan:
 
 def physical_minimum_s(sp: ScanPlan, todo: list[Position], start: tuple[float, float] | None = None) -> float:
     """Moves + settle + exposures + readout for the visits `todo`, starting at `start` (grid coordinates, mm; None:
-    at the first visit): the time no sequencer can beat on this gantry. Both axes move at once (a move lasts as
-    long as its slower axis); a visit that arrives moving in −x or −y first goes approach_mm beyond the target."""
+    at the first visit): the time no sequencer can beat on this gantry (homing and film changes excluded). Both axes
+    move at once (a move lasts as long as its slower axis); a visit that arrives moving in −x or −y first goes
+    approach_mm beyond the target (the reversing axis stops there; nothing settles). A frame's readout comes before
+    the next exposure; the last frame's overlaps the next move (its exposure is over when its pulse ends, and the
+    head may leave then), and the scan's very last readout ends the scan."""
     g, e = sp.plan.gantry, sp.plan.exposure
     a = sp.scan.approach_mm
 
@@ -373,8 +401,9 @@ def physical_minimum_s(sp: ScanPlan, todo: list[Position], start: tuple[float, f
             else:
                 total += move_s(here, target)
         here = target
-        total += g.settle_ms * 1e-3 + e.frames * sum(t * 1e-6 + e.readout_us * 1e-6 for t in e.times_us)
-    return total
+        total += (g.settle_ms * 1e-3 + e.frames * sum(e.times_us) * 1e-6
+                  + (e.frames * len(e.times_us) - 1) * e.readout_us * 1e-6)
+    return total + (e.readout_us * 1e-6 if todo else 0.0)
 
 
 def check_lines(sp: ScanPlan, folder: str | None = None) -> list[str]:
