@@ -116,3 +116,79 @@ def test_panels_behind_a_pinhole_match_exact_model(pixel: str) -> None:
     assert not separable.supported(round_sources()[0], pinhole)
     with pytest.raises(InputError):  # the C library refuses a pinhole ground truth; so does the fast route
         forward.ground_truth(sources()[0], HEAD, pinhole, SENSOR)
+
+
+def axis_nodes(pixels: int, pitch: float, per_pixel: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gauss–Legendre nodes of `pixels` pixels (q, weights summing to 1 per pixel, pixel index)."""
+    gx, gw = np.polynomial.legendre.leggauss(per_pixel)
+    left = (np.arange(pixels) - 0.5 * pixels) * pitch
+    q = (left[:, None] + 0.5 * pitch * (1.0 + gx)).ravel()
+    return q, np.tile(0.5 * gw, pixels), np.repeat(np.arange(pixels, dtype=np.int64), per_pixel)
+
+
+def test_chord_factor_matches_a_fine_quadrature() -> None:
+    """C[pix, r, k] against 8-point Gauss on 200 cells of every filter piece the interval's preimage covers:
+    intervals inside, across the support's edge, outside it, covering it and empty, behind a dual and behind a
+    wide open aperture (whose one piece the C library cuts into many table cells)."""
+    from filtercam import _core
+    kappa, d, centre, h = 2.5, 20.0, 0.3, 2.0
+    t = np.array([0.0, 0.7, 4.0, 19.0])
+    lo, hi = np.array([-1.0, -9.0, 30.0, -60.0, 0.5]), np.array([2.0, -2.0, 40.0, 60.0, 0.5])
+    q, qw, pix = axis_nodes(5, 0.4, 3)
+    gx, gw = np.polynomial.legendre.leggauss(8)
+    for dual, profile in ((True, filters()[0].profile), (False, forward.Filter.open(40.0, h).profile)):
+        assert profile is not None
+        got = _core.sep_chord_factor(profile, centre, h, q, qw, pix, 5, kappa, d, t, lo, hi, 2)
+        knots = centre + h * np.asarray(profile.breakpoints())
+        ref = np.zeros_like(got)
+        for i in range(q.size):
+            for k in range(lo.size):
+                x_lo, x_hi = (lo[k] + (kappa - 1.0) * q[i]) / kappa, (hi[k] + (kappa - 1.0) * q[i]) / kappa
+                for a, b in zip(knots[:-1], knots[1:]):
+                    if min(b, x_hi) > max(a, x_lo):
+                        cells = np.linspace(max(a, x_lo), min(b, x_hi), 201)
+                        x = (0.5 * (cells[:-1] + cells[1:])[:, None] + 0.5 * np.diff(cells)[:, None] * gx).ravel()
+                        wx = (0.5 * np.diff(cells)[:, None] * gw).ravel() * profile.eval((x - centre) / h)
+                        ref[pix[i], :, k] += qw[i] * (np.exp(-t[:, None] * ((q[i] - x) / d) ** 2) @ wx)
+        assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max()
+        assert np.all(got[:, :, 4] == 0.0) and (not dual or np.all(got[:, :, 2] == 0.0))  # empty; outside the dual
+
+
+def test_point_factor_is_the_pixel_average_of_the_integrand() -> None:
+    from filtercam import _core
+    profile = filters()[0].profile
+    assert profile is not None
+    kappa, d, centre, h = 1.8, 25.0, -0.2, 2.0
+    t = np.array([0.0, 3.0, 11.0])
+    p, w = np.linspace(-6.0, 6.0, 13), np.linspace(0.5, 1.5, 13)
+    q, qw, pix = axis_nodes(4, 0.5, 2)
+    got = _core.sep_point_factor(profile, centre, h, q, qw, pix, 4, kappa, d, t, p, w, 1)
+    x = (p[None, :] + (kappa - 1.0) * q[:, None]) / kappa
+    each = w * profile.eval((x - centre) / h) * np.exp(-t[:, None, None] * ((q[:, None] - x) / d) ** 2)  # (r, q, k)
+    ref = np.stack([np.bincount(pix, qw * each[r, :, k], 4) for r in range(t.size) for k in range(p.size)], axis=1)
+    assert np.allclose(got, ref.reshape(4, t.size, p.size), rtol=0.0, atol=1e-14 * np.abs(ref).max())
+
+
+def test_disk_factors_do_not_depend_on_the_thread_count() -> None:
+    from filtercam import _core
+    profile = filters()[0].profile
+    q, qw, pix = axis_nodes(37, 0.1, 3)
+    args = (profile, 0.1, 2.0, q, qw, pix, 37, 2.0, 20.0, np.array([0.5, 2.0]), np.linspace(-3, 1, 9),
+            np.linspace(-1, 3, 9))
+    for call in (_core.sep_point_factor, _core.sep_chord_factor):
+        assert np.array_equal(call(*args, 1), call(*args, 3))
+
+
+def test_disk_factors_refuse_bad_input() -> None:
+    from filtercam import _core
+    profile = filters()[0].profile
+    q, qw, pix = axis_nodes(3, 0.1, 2)
+    t, lo, hi = np.array([1.0]), np.array([0.0]), np.array([1.0])
+    with pytest.raises(InputError):  # κ ≤ 1: the emitter would not lie above S
+        _core.sep_chord_factor(profile, 0.0, 2.0, q, qw, pix, 3, 1.0, 20.0, t, lo, hi, 1)
+    with pytest.raises(InputError):  # an interval with its ends swapped
+        _core.sep_chord_factor(profile, 0.0, 2.0, q, qw, pix, 3, 2.0, 20.0, t, hi, lo, 1)
+    with pytest.raises(InputError):  # a node outside the pixels
+        _core.sep_point_factor(profile, 0.0, 2.0, q, qw, pix + 1, 3, 2.0, 20.0, t, lo, hi, 1)
+    with pytest.raises(InputError):  # arrays of different lengths
+        _core.sep_point_factor(profile, 0.0, 2.0, q, qw[:-1], pix, 3, 2.0, 20.0, t, lo, hi, 1)

@@ -21,6 +21,7 @@
 
 extern "C" {
 #include "filtercam/forward.h"
+#include "filtercam/separable.h"
 }
 
 namespace
@@ -31,6 +32,8 @@ using Data = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
 using Leaf = std::tuple<std::string, std::vector<double>, std::optional<Data>, int>;
 using Geometry = std::tuple<double, double, double, double, int32_t, int32_t, double, double, int32_t, int32_t>;
 using Options = std::tuple<int32_t, std::string, int32_t, double, int32_t, int32_t, double>;
+using Nodes = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Vector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
 // The C sources of a leaf list and their weighted sum; the leaves' arrays stay referenced by `leaves`.
 struct SourceSet {
@@ -173,6 +176,28 @@ nb::object new_array(std::vector<size_t> shape, double **data)
     return nb::cast(nb::ndarray<nb::numpy, double>(p, shape.size(), shape.data(), owner));
 }
 
+// One factor of the separable disk model (filtercam/separable.h): (npix, nt, nk).
+nb::object sep_factor(bool chord, const fc_filter1d *profile, double centre, double h, Vector q, Vector qw, Nodes pix,
+                      size_t npix, double kappa, double d, Vector t, Vector a, Vector b, int32_t threads)
+{
+    if (qw.shape(0) != q.shape(0) || pix.shape(0) != q.shape(0) || b.shape(0) != a.shape(0)) {
+        check(FC_ERR_INVALID_ARGUMENT, "separable factor: q, qw, pix (and the two emitter arrays) differ in length");
+    }
+    const fc_sep_axis axis = {profile, centre, h, q.data(), qw.data(), pix.data(), q.shape(0), npix};
+    const fc_sep_terms terms = {kappa, d, t.data(), t.shape(0), threads};
+    const size_t nk = a.shape(0), len = npix * terms.nt * nk;
+    double *out = nullptr;
+    nb::object arr = new_array({npix, terms.nt, nk}, &out);
+    fc_result r;
+    {
+        nb::gil_scoped_release release;
+        r = chord ? fc_sep_chord_factor(&axis, &terms, a.data(), b.data(), nk, out, len)
+                  : fc_sep_point_factor(&axis, &terms, a.data(), b.data(), nk, out, len);
+    }
+    check(r, chord ? "separable chord factor" : "separable point factor");
+    return arr;
+}
+
 } // namespace
 
 void bind_optics_forward(nb::module_ &m)
@@ -277,4 +302,17 @@ void bind_optics_forward(nb::module_ &m)
             return std::make_tuple(f.total_w, f.through_s_w);
         },
         nb::arg("leaves"), nb::arg("weights"), "(total flux, flux through S) in W");
+    for (const bool chord : {false, true}) {
+        m.def(
+            chord ? "sep_chord_factor" : "sep_point_factor",
+            [chord](const fc_filter1d *profile, double centre, double h, Vector q, Vector qw, Nodes pix, size_t npix,
+                    double kappa, double d, Vector t, Vector a, Vector b, int32_t threads) {
+                return sep_factor(chord, profile, centre, h, q, qw, pix, npix, kappa, d, t, a, b, threads);
+            },
+            nb::arg("profile"), nb::arg("centre"), nb::arg("h"), nb::arg("q"), nb::arg("qw"), nb::arg("pix"),
+            nb::arg("npix"), nb::arg("kappa"), nb::arg("d"), nb::arg("t"), nb::arg(chord ? "lo" : "p"),
+            nb::arg(chord ? "hi" : "w"), nb::arg("threads"),
+            chord ? "The chord factor C[pix, r, k] of the separable disk model (filtercam/separable.h)"
+                  : "The point factor A[pix, r, k] of the separable disk model (filtercam/separable.h)");
+    }
 }

@@ -361,7 +361,8 @@ def _image(source: Source, head: Head, flt: Filter, sensor: Sensor, options: tup
     out = np.zeros((sensor.height, sensor.width))
     for w, s in fast:
         try:
-            out += w * separable.image(s, head, flt, sensor, pixel=options[1], sub_order=options[2], what=what)
+            out += w * separable.image(s, head, flt, sensor, pixel=options[1], sub_order=options[2], what=what,
+                                       threads=options[5])
         except separable.Unsupported:
             rest.append((w, s))
     if rest:

@@ -33,8 +33,8 @@ X_ORDER = 4         # Gauss–Legendre nodes per smooth piece of the 1D filter i
                     # that varies by a few % across a piece: 4 nodes reach rounding, see the tests)
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
 DISK_PANELS = 32    # panels (4 nodes each) across a disk (p_x = c_x + r sin θ) per filter piece it spans
-LAGUERRE_TOL = 1e-10  # relative error of the expanded angular factor (the images' budget is 1e-5)
-LAGUERRE_SIZES = (8, 12, 16, 20, 24, 32, 48, 64)
+LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
+LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reaches LAGUERRE_TOL is taken
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
 
 
@@ -151,6 +151,7 @@ class _Axis:
         else:
             self.q, self.qw, self.pix = 0.5 * (a + b), np.ones(n), pix
         self.reach = float(np.max(np.abs(self.q - head_c))) + float(np.max(np.abs(self.knots - head_c)))
+        self.regular = kinks is None  # every pixel has the same number of nodes (pixel_average reshapes)
 
     def kinks(self, kappa: float, emitter_breaks: Array) -> Array:
         """Sensor positions where the preimage of an emitter break crosses a filter knot."""
@@ -160,32 +161,45 @@ class _Axis:
         return np.asarray(self.profile.eval(((x - self.head_c) / self.h).ravel()), dtype=np.float64).reshape(x.shape)
 
     def pixel_average(self, values: Array) -> Array:
-        """values (r, node, k) averaged over each pixel: (r, pixel, k)."""
+        """values (node, r, k) averaged over each pixel: (pixel, r, k)."""
+        if self.q.size == self.n:  # one node per pixel (its centre): nothing to average
+            return values
+        weighted = self.qw[:, None, None] * values
+        if self.regular:
+            return np.asarray(weighted.reshape(self.n, -1, *values.shape[1:]).sum(axis=1))
         starts = np.searchsorted(self.pix, np.arange(self.n))  # nodes are in pixel order
-        return np.asarray(np.add.reduceat(self.qw[None, :, None] * values, starts, axis=1))
+        return np.asarray(np.add.reduceat(weighted, starts, axis=0))
 
-    def integrals(self, lo: Array, hi: Array, kappa: float, d: float, t: Array,
-                  texels: tuple[bool, int, float, float] | None) -> Array:
-        """A[r, node, k] = ∫ Φ′ · e^(−t_r ((q − x)/d)²) dx over the x where κx − (κ−1)q lies in [lo_k, hi_k]
-        (emitter coordinates); with `texels` (linear, count, half-width, centre) k indexes the panel's texels
-        instead and the integrand carries the texel profile (lo, hi unused)."""
+    def factor(self, chord: bool, kappa: float, d: float, t: Array, a: Array, b: Array, threads: int) -> Array:
+        """A disk factor averaged over each pixel, (pixel, r, k), by the C library (filtercam/separable.h): the point
+        factor (a, b = emitter positions p_k, weights w_k) or the chord factor (a, b = the intervals' ends)."""
+        from filtercam import _core
+        call = _core.sep_chord_factor if chord else _core.sep_point_factor
+        return np.asarray(call(self.profile, self.head_c, self.h, self.q, self.qw, self.pix, self.n, kappa, d, t,
+                               np.ascontiguousarray(a), np.ascontiguousarray(b), threads))
+
+    def texel_factor(self, linear: bool, ntex: int, half: float, centre: float, kappa: float, d: float, t: Array,
+                     threads: int) -> Array:
+        """A[pixel, r, i] of a panel's texel profiles u_i: nearest texels are intervals (the chord factor of their
+        edges); bilinear ones are hat functions, integrated here."""
+        if not linear:
+            edges = centre + np.linspace(-half, half, ntex + 1)
+            return self.factor(True, kappa, d, t, edges[:-1], edges[1:], threads)
+        return self.pixel_average(self.hat_integrals(ntex, half, centre, kappa, d, t))
+
+    def hat_integrals(self, ntex: int, half: float, centre: float, kappa: float, d: float, t: Array) -> Array:
+        """A[node, r, i] = ∫ Φ′ · u_i(κx − (κ−1)q − centre) · e^(−t_r ((q − x)/d)²) dx for the bilinear texel
+        profiles u_i (hats between texel centres, clamped in the outer half texels), cut at the filter knots and
+        the preimages of the texel centres."""
         q = self.q
-        if texels is None:  # the interval's preimages on S, cut at the filter knots: (node, k, filter piece)
-            a = np.maximum(((lo[None, :] + (kappa - 1.0) * q[:, None]) / kappa)[..., None], self.knots[:-1])
-            b = np.minimum(((hi[None, :] + (kappa - 1.0) * q[:, None]) / kappa)[..., None], self.knots[1:])
-            nk = lo.size
-            slot = np.arange(q.size)[:, None, None] * nk + np.arange(nk)[None, :, None]
-        else:
-            linear, ntex, half, centre = texels
-            pieces = _profile_pieces(linear, ntex, half)
-            moving = (pieces[None, :] + centre + (kappa - 1.0) * q[:, None]) / kappa
-            br = np.sort(np.concatenate([np.broadcast_to(self.knots, (q.size, self.knots.size)), moving], axis=1),
-                         axis=1)
-            lo_x = np.maximum(moving[:, :1], self.knots[0])
-            br = np.clip(br, lo_x, np.maximum(lo_x, np.minimum(moving[:, -1:], self.knots[-1])))
-            a, b = br[:, None, :-1], br[:, None, 1:]
-            nk = ntex
-            slot = np.arange(q.size)[:, None, None] * nk
+        pieces = _profile_pieces(True, ntex, half)
+        moving = (pieces[None, :] + centre + (kappa - 1.0) * q[:, None]) / kappa
+        br = np.sort(np.concatenate([np.broadcast_to(self.knots, (q.size, self.knots.size)), moving], axis=1), axis=1)
+        lo_x = np.maximum(moving[:, :1], self.knots[0])
+        br = np.clip(br, lo_x, np.maximum(lo_x, np.minimum(moving[:, -1:], self.knots[-1])))
+        a, b = br[:, None, :-1], br[:, None, 1:]
+        nk = ntex
+        slot = np.arange(q.size)[:, None, None] * nk
         keep = b > a  # the non-empty pieces only
         a, b = np.broadcast_to(a, keep.shape)[keep], np.broadcast_to(b, keep.shape)[keep]
         slot = np.broadcast_to(slot, keep.shape)[keep]
@@ -196,29 +210,23 @@ class _Axis:
         qn = q[node][:, None]
         slope2 = ((qn - x) / d) ** 2
         j0 = j1 = np.broadcast_to(slot[:, None], x.shape)
-        two = texels is not None and texels[0]  # bilinear texels: two weights per node
-        w1 = w
-        if texels is not None:
-            linear, ntex, half, centre = texels
-            alpha = np.clip(kappa * x - (kappa - 1.0) * qn - centre, -half, half)
-            i0, i1, w0, w1 = _texel_weights(alpha, linear, ntex, half)
-            j0, j1 = j0 + i0, j1 + i1
-            w, w1 = w * w0, w * w1
-        out = np.empty((t.size, q.size, nk))
+        alpha = np.clip(kappa * x - (kappa - 1.0) * qn - centre, -half, half)
+        i0, i1, w0, w1 = _texel_weights(alpha, True, ntex, half)
+        j0, j1 = j0 + i0, j1 + i1
+        w, w1 = w * w0, w * w1
+        out = np.empty((q.size, t.size, nk))
         for r, tr in enumerate(t):
             g = np.exp(-tr * slope2)
             acc = np.bincount(j0.ravel(), (w * g).ravel(), q.size * nk)
-            if two:
-                acc += np.bincount(j1.ravel(), (w1 * g).ravel(), q.size * nk)
-            out[r] = acc.reshape(q.size, nk)
+            acc += np.bincount(j1.ravel(), (w1 * g).ravel(), q.size * nk)
+            out[:, r] = acc.reshape(q.size, nk)
         return out
 
 
 def _combine(left: Array, right: Array, weights: Array) -> Array:
-    """Σ_r Σ_k weights[r]·left[r, row, k]·right[r, col, k] as one matrix product over the stacked (r, k) index."""
-    lw = weights[:, None, None] * left
-    return np.asarray(lw.transpose(1, 0, 2).reshape(left.shape[1], -1)
-                      @ right.transpose(0, 2, 1).reshape(-1, right.shape[1]))
+    """Σ_r Σ_k weights[r]·left[row, r, k]·right[col, r, k] as one matrix product over the stacked (r, k) index."""
+    lw = left * weights[None, :, None]
+    return np.asarray(lw.reshape(left.shape[0], -1) @ right.reshape(right.shape[0], -1).T)
 
 
 def _pinhole_image(source: Source, head: Head, sensor: Sensor, pixel: str) -> Array:
@@ -256,14 +264,14 @@ def _pinhole_image(source: Source, head: Head, sensor: Sensor, pixel: str) -> Ar
     c, t = _geometric_expansion((reach[0] / d) ** 2 + (reach[1] / d) ** 2, 2.0)
     sides = []
     for q, qw, pix, n, head_c, weights in per_axis:
-        values = weights[None] * np.exp(-t[:, None, None] * (((q - head_c) / d) ** 2)[None, :, None])
+        values = weights[:, None, :] * np.exp(-t[None, :, None] * (((q - head_c) / d) ** 2)[:, None, None])
         starts = np.searchsorted(pix, np.arange(n))
-        sides.append(np.add.reduceat(qw[None, :, None] * values, starts, axis=1))
+        sides.append(np.add.reduceat(qw[:, None, None] * values, starts, axis=0))
     return _combine(sides[1] @ tex, sides[0], c / (d * d))
 
 
 def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str, sub_order: int,
-          what: str) -> Array:
+          what: str, threads: int = 1) -> Array:
     """The image (height, width) of one supported leaf: 'irradiance', 'gt_exact' or 'gt_approx'."""
     from filtercam.optics.forward import LED, LambertianDisk
     if flt.scaling == "pinhole":
@@ -294,10 +302,8 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     c, t = _geometric_expansion((ax_x.reach / d) ** 2 + (ax_y.reach / d) ** 2, _power(source, what))
     scale = (1.0 if what == "gt_approx" else 1.0 / (d * d)) * (1.0 / head.h**2 if flt.scaling == "dual" else flt.kappa)
     if not disk:
-        lin_x, lin_y = linear and tex.shape[1] > 1, linear and tex.shape[0] > 1
-        none = np.empty(0)
-        a_x = ax_x.pixel_average(ax_x.integrals(none, none, kappa, d, t, (lin_x, tex.shape[1], half_w, cx)))
-        a_y = ax_y.pixel_average(ax_y.integrals(none, none, kappa, d, t, (lin_y, tex.shape[0], half_h, cy)))
+        a_x, a_y = (ax.texel_factor(linear and ntex > 1, ntex, half, centre, kappa, d, t, threads)
+                    for ax, ntex, half, centre in ((ax_x, tex.shape[1], half_w, cx), (ax_y, tex.shape[0], half_h, cy)))
         return _combine(a_y @ tex, a_x, scale * c)
     if isinstance(source, LED):
         scale *= source.axial_intensity / (math.pi * radius**2) * MM2_PER_M2
@@ -311,10 +317,8 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     theta = (0.5 * (edges[:-1] + edges[1:])[:, None] + 0.5 * np.diff(edges)[:, None] * gx).ravel()
     p_x, chord = cx + radius * np.sin(theta), radius * np.cos(theta)
     w_k = (0.5 * np.diff(edges)[:, None] * gw).ravel() * chord / kappa  # dp_x = r cos θ dθ, dx = dp/κ
-    x = (p_x[None, :] + (kappa - 1.0) * ax_x.q[:, None]) / kappa  # (node, k) on S
-    f_x = ax_x.weight(x) * w_k
-    a_x = ax_x.pixel_average(f_x[None] * np.exp(-t[:, None, None] * (((ax_x.q[:, None] - x) / d) ** 2)[None]))
+    a_x = ax_x.factor(False, kappa, d, t, p_x, w_k, threads)
     once = chord[: chord.size // 2]  # the nodes are symmetric in θ: each chord occurs twice
-    a_y = ax_y.pixel_average(ax_y.integrals(cy - once, cy + once, kappa, d, t, None))
+    a_y = ax_y.factor(True, kappa, d, t, cy - once, cy + once, threads)
     a_y = np.concatenate([a_y, a_y[..., ::-1]], axis=2)
     return _combine(a_y, a_x, scale * c)

@@ -1,0 +1,63 @@
+/* The 1D factors of the separable forward model of disks and LEDs parallel to S (docs/forward-model.md §8).
+ * SPDX-License-Identifier: MIT
+ *
+ * filtercam.optics.separable writes the image of a disk behind a tensor-product filter as
+ *   E(Q) = Σ_r c_r Σ_k A_rk(Q_x) · C_rk(Q_y)
+ * (r: the terms of the Gaussian expansion e^(−t_r s) of the angular factor, k: fixed nodes p_k across the disk).
+ * These functions compute the two factors, averaged over each pixel by the given quadrature nodes:
+ *   point  A[pix][r][k] = Σ_i qw_i · w_k · Φ′(x_ik) · e^(−t_r ((q_i − x_ik)/d)²),   x_ik = (p_k + (κ−1)·q_i)/κ
+ *   chord  C[pix][r][k] = Σ_i qw_i · ∫ Φ′(x) · e^(−t_r ((q_i − x)/d)²) dx  over x ∈ [X_i(lo_k), X_i(hi_k)],
+ *          X_i(p) = (p + (κ−1)·q_i)/κ  (the emitter interval's preimage on S through the sensor point q_i),
+ * with Φ′(x) = profile((x − centre)/h) and the sum over the nodes i of that pixel. The chord integral is the
+ * difference of the antiderivative at the interval's ends: its value at the knot below (whole pieces, cumulative)
+ * plus the partial piece, each by 4-point Gauss–Legendre (a polynomial times a Gaussian that varies by a few
+ * per cent across a piece: rounding). Outputs are caller-owned, npix × nt × nk doubles, row-major.
+ */
+#ifndef FILTERCAM_SEPARABLE_H
+#define FILTERCAM_SEPARABLE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "filtercam/basis.h"
+#include "filtercam/result.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** One sensor axis: a filter profile placed on S and the pixels' quadrature nodes. */
+typedef struct fc_sep_axis {
+    const fc_filter1d *profile; /**< Φ′ on unit spacing */
+    double centre;              /**< the head's centre on this axis, mm */
+    double h;                   /**< the head spacing (the profile's stretch), mm */
+    const double *q;            /**< nq node positions on the sensor axis, mm (world), in pixel order */
+    const double *qw;           /**< their weights (each pixel's sum to 1 for an average) */
+    const int64_t *pix;         /**< the pixel of each node, non-decreasing, in [0, npix) */
+    size_t nq;
+    size_t npix;
+} fc_sep_axis;
+
+/** The geometry shared by both factors. */
+typedef struct fc_sep_terms {
+    double kappa;    /**< (z + d)/d of the emitter plane, > 1 */
+    double d;        /**< sensor-to-filter distance, mm */
+    const double *t; /**< nt exponents t_r ≥ 0 */
+    size_t nt;
+    int32_t threads; /**< worker threads (≥ 1); the result does not depend on it */
+} fc_sep_terms;
+
+/** The point factor A (see above) at nk emitter positions p with weights w. FC_ERR_INVALID_ARGUMENT for a bad
+ *  profile, null or inconsistent arrays, or out of size npix·nt·nk. */
+FC_API fc_result fc_sep_point_factor(const fc_sep_axis *axis, const fc_sep_terms *terms, const double *p,
+                                     const double *w, size_t nk, double *out, size_t out_len);
+
+/** The chord factor C (see above) of the nk emitter intervals [lo_k, hi_k] (lo_k ≤ hi_k). Errors as above. */
+FC_API fc_result fc_sep_chord_factor(const fc_sep_axis *axis, const fc_sep_terms *terms, const double *lo,
+                                     const double *hi, size_t nk, double *out, size_t out_len);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

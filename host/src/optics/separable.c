@@ -1,0 +1,279 @@
+/* The 1D factors of the separable forward model of disks and LEDs parallel to S (filtercam/separable.h).
+ * SPDX-License-Identifier: MIT
+ *
+ * One work item per pixel: its nodes' contributions are summed into its own output row, so the result does not
+ * depend on the thread count. The filter's Gauss nodes on whole pieces and their weights are shared.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "filtercam/separable.h"
+#include "optics/parallel.h"
+
+#define SEP_ORDER     4         /* Gauss–Legendre nodes per (partial) table cell, as X_ORDER in separable.py */
+#define SEP_VARIATION 0.05      /* largest change of the Gaussian's exponent across a table cell */
+#define SEP_MAX_SUB   (1 << 12) /* most table cells per filter piece */
+
+typedef struct sep_job {
+    const fc_sep_axis *axis;
+    const fc_sep_terms *terms;
+    const double *a, *b; /* point: p, w; chord: lo, hi */
+    size_t nk;
+    size_t *start;        /* first node of each pixel, npix + 1 */
+    double x0, step;      /* the profile's first knot and knot spacing on S */
+    double gu[SEP_ORDER]; /* Gauss nodes on [0, 1] and weights (sum 1) */
+    double gw[SEP_ORDER];
+    /* chord: the table of the antiderivative covers [tab_lo, tab_lo + ncell·cell] with cells of nsub per piece,
+     * the first one cell c_first of the support */
+    double tab_lo, cell;
+    size_t ncell, c_first;
+    int32_t nsub;
+    double *cell_x, *cell_w; /* Gauss nodes of every table cell and weight × Φ′ × cell length */
+    double *scratch;         /* per worker, nt × (ncell + 2) */
+    double *out;
+} sep_job;
+
+/* Φ′ on piece j at its local coordinate u ∈ [0, 1] (one Horner chain). */
+static double piece_value(const fc_filter1d *f, int32_t j, double u)
+{
+    double v = f->coef[j][f->degree];
+    for (int32_t k = f->degree - 1; k >= 0; --k) {
+        v = v * u + f->coef[j][k];
+    }
+    return v;
+}
+
+/* Φ′ at x on S, zero outside the support. */
+static double weight_at(const sep_job *job, double x)
+{
+    const double f = (x - job->x0) / job->step;
+    const double j = floor(f);
+    if (!(j >= 0.0 && j < job->axis->profile->npieces)) {
+        return 0.0;
+    }
+    return piece_value(job->axis->profile, (int32_t)j, f - j);
+}
+
+static void point_pixel(void *ctx, int64_t pix, int32_t worker)
+{
+    (void)worker;
+    const sep_job *job = ctx;
+    const fc_sep_axis *ax = job->axis;
+    const fc_sep_terms *tm = job->terms;
+    const double kappa = tm->kappa, inv_d2 = 1.0 / (tm->d * tm->d);
+    double *row = job->out + (size_t)pix * tm->nt * job->nk;
+    memset(row, 0, tm->nt * job->nk * sizeof *row);
+    for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
+        const double q = ax->q[i], qw = ax->qw[i];
+        for (size_t k = 0; k < job->nk; ++k) {
+            const double x = (job->a[k] + (kappa - 1.0) * q) / kappa;
+            const double v = qw * job->b[k] * weight_at(job, x);
+            if (v == 0.0) {
+                continue;
+            }
+            const double s = (q - x) * (q - x) * inv_d2;
+            for (size_t r = 0; r < tm->nt; ++r) {
+                row[r * job->nk + k] += v * exp(-tm->t[r] * s);
+            }
+        }
+    }
+}
+
+static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
+{
+    const sep_job *job = ctx;
+    const fc_sep_axis *ax = job->axis;
+    const fc_sep_terms *tm = job->terms;
+    const size_t nt = tm->nt, nk = job->nk, ncum = job->ncell + 1;
+    const double kappa = tm->kappa, inv_d2 = 1.0 / (tm->d * tm->d);
+    const double tab_hi = job->tab_lo + (double)job->ncell * job->cell;
+    double *row = job->out + (size_t)pix * nt * nk;
+    memset(row, 0, nt * nk * sizeof *row);
+    if (job->ncell == 0) { /* no interval reaches the filter's support */
+        return;
+    }
+    double *cum = job->scratch + (size_t)worker * nt * (ncum + 1); /* J_r at the cell edges */
+    double *at_lo = cum + nt * ncum;                               /* J_r at the interval's lower end */
+    for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
+        const double q = ax->q[i], qw = ax->qw[i];
+        for (size_t r = 0; r < nt; ++r) {
+            cum[r * ncum] = 0.0;
+        }
+        for (size_t c = 0; c < job->ncell; ++c) {
+            double s[SEP_ORDER];
+            for (int g = 0; g < SEP_ORDER; ++g) {
+                const double dx = q - job->cell_x[c * SEP_ORDER + g];
+                s[g] = dx * dx * inv_d2;
+            }
+            for (size_t r = 0; r < nt; ++r) {
+                double acc = 0.0;
+                for (int g = 0; g < SEP_ORDER; ++g) {
+                    acc += job->cell_w[c * SEP_ORDER + g] * exp(-tm->t[r] * s[g]);
+                }
+                cum[r * ncum + c + 1] = cum[r * ncum + c] + acc;
+            }
+        }
+        for (size_t k = 0; k < nk; ++k) {
+            for (int end = 0; end < 2; ++end) {
+                const double p = end ? job->b[k] : job->a[k];
+                double x = (p + (kappa - 1.0) * q) / kappa;
+                x = x < job->tab_lo ? job->tab_lo : (x > tab_hi ? tab_hi : x);
+                size_t c = (size_t)((x - job->tab_lo) / job->cell);
+                c = c >= job->ncell ? job->ncell - 1 : c;
+                const double from = job->tab_lo + (double)c * job->cell, len = x - from;
+                const int32_t j = (int32_t)((job->c_first + c) / (size_t)job->nsub); /* the filter piece */
+                const double knot = job->x0 + j * job->step;
+                double wv[SEP_ORDER], s[SEP_ORDER];
+                for (int g = 0; g < SEP_ORDER; ++g) {
+                    const double y = from + len * job->gu[g], dx = q - y;
+                    wv[g] = len * job->gw[g] * piece_value(ax->profile, j, (y - knot) / job->step);
+                    s[g] = dx * dx * inv_d2;
+                }
+                for (size_t r = 0; r < nt; ++r) {
+                    double acc = cum[r * ncum + c];
+                    for (int g = 0; g < SEP_ORDER; ++g) {
+                        acc += wv[g] * exp(-tm->t[r] * s[g]);
+                    }
+                    if (end) {
+                        row[r * nk + k] += qw * (acc - at_lo[r]);
+                    } else {
+                        at_lo[r] = acc;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/* The antiderivative's table for the chord factor: cells that cover the ends' range within the support, each so
+ * narrow that the Gaussian's exponent varies by at most SEP_VARIATION across it (4 Gauss nodes then integrate a
+ * polynomial times it to rounding). */
+static fc_result chord_table(sep_job *job)
+{
+    const fc_sep_axis *ax = job->axis;
+    const fc_sep_terms *tm = job->terms;
+    const int32_t np = ax->profile->npieces;
+    const double kappa = tm->kappa, x_end = job->x0 + np * job->step;
+    double q_min = INFINITY, q_max = -INFINITY, p_min = INFINITY, p_max = -INFINITY, t_max = 0.0;
+    for (size_t i = 0; i < ax->nq; ++i) {
+        q_min = fmin(q_min, ax->q[i]), q_max = fmax(q_max, ax->q[i]);
+    }
+    for (size_t k = 0; k < job->nk; ++k) {
+        p_min = fmin(p_min, job->a[k]), p_max = fmax(p_max, job->b[k]);
+    }
+    for (size_t r = 0; r < tm->nt; ++r) {
+        t_max = fmax(t_max, tm->t[r]);
+    }
+    /* the preimages X(p) = (p + (κ−1)q)/κ grow with q and p */
+    const double lo = fmax(job->x0, (p_min + (kappa - 1.0) * q_min) / kappa);
+    const double hi = fmin(x_end, (p_max + (kappa - 1.0) * q_max) / kappa);
+    job->nsub = 1;
+    job->ncell = 0;
+    if (!(hi > lo)) {
+        return FC_OK;
+    }
+    const double reach = fmax(fabs(q_max - lo), fabs(hi - q_min));
+    while (job->nsub < SEP_MAX_SUB) {
+        const double cell = job->step / job->nsub;
+        if (t_max * cell * (2.0 * reach + cell) / (tm->d * tm->d) <= SEP_VARIATION) {
+            break;
+        }
+        job->nsub *= 2;
+    }
+    job->cell = job->step / job->nsub;
+    const double first = floor((lo - job->x0) / job->cell), last = ceil((hi - job->x0) / job->cell);
+    job->c_first = (size_t)first;
+    job->ncell = (size_t)(last - first);
+    job->tab_lo = job->x0 + first * job->cell;
+    job->cell_x = malloc(job->ncell * SEP_ORDER * sizeof *job->cell_x);
+    job->cell_w = malloc(job->ncell * SEP_ORDER * sizeof *job->cell_w);
+    if (!job->cell_x || !job->cell_w) {
+        return FC_ERR_NO_SPACE;
+    }
+    for (size_t c = 0; c < job->ncell; ++c) {
+        const int32_t j = (int32_t)((job->c_first + c) / (size_t)job->nsub);
+        for (int g = 0; g < SEP_ORDER; ++g) {
+            const double y = job->tab_lo + ((double)c + job->gu[g]) * job->cell;
+            job->cell_x[c * SEP_ORDER + g] = y;
+            job->cell_w[c * SEP_ORDER + g] =
+                job->cell * job->gw[g] * piece_value(ax->profile, j, (y - job->x0 - j * job->step) / job->step);
+        }
+    }
+    return FC_OK;
+}
+
+static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double *a, const double *b, size_t nk,
+                     double *out, size_t out_len, int chord)
+{
+    if (!ax || !tm || !out || (nk && (!a || !b)) || !ax->q || !ax->qw || !ax->pix || !tm->t) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    fc_result r = fc_filter_validate(ax->profile);
+    if (r != FC_OK) {
+        return r;
+    }
+    if (!(ax->h > 0.0) || !(tm->kappa > 1.0) || !(tm->d > 0.0) || tm->threads < 1 || ax->npix == 0 ||
+        out_len != ax->npix * tm->nt * nk) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    for (size_t k = 0; k < tm->nt; ++k) {
+        if (!(tm->t[k] >= 0.0 && tm->t[k] < INFINITY)) {
+            return FC_ERR_INVALID_ARGUMENT;
+        }
+    }
+    for (size_t i = 0; i < ax->nq; ++i) {
+        if (ax->pix[i] < 0 || (size_t)ax->pix[i] >= ax->npix || (i && ax->pix[i] < ax->pix[i - 1])) {
+            return FC_ERR_INVALID_ARGUMENT;
+        }
+    }
+    sep_job job = {.axis = ax, .terms = tm, .a = a, .b = b, .nk = nk, .out = out};
+    job.x0 = ax->centre + ax->h * ax->profile->x0;
+    job.step = ax->h * ax->profile->step;
+    double gx[SEP_ORDER], gw[SEP_ORDER];
+    r = fc_gauss_legendre(SEP_ORDER, gx, gw);
+    if (r != FC_OK) {
+        return r;
+    }
+    for (int g = 0; g < SEP_ORDER; ++g) {
+        job.gu[g] = 0.5 * (1.0 + gx[g]);
+        job.gw[g] = 0.5 * gw[g];
+    }
+    job.start = calloc(ax->npix + 1, sizeof *job.start);
+    r = job.start ? (chord ? chord_table(&job) : FC_OK) : FC_ERR_NO_SPACE;
+    if (r == FC_OK && chord) {
+        job.scratch = malloc((size_t)tm->threads * tm->nt * (job.ncell + 3) * sizeof *job.scratch);
+        r = job.scratch ? FC_OK : FC_ERR_NO_SPACE;
+    }
+    if (r == FC_OK) {
+        for (size_t i = 0; i < ax->nq; ++i) {
+            ++job.start[ax->pix[i] + 1];
+        }
+        for (size_t p = 0; p < ax->npix; ++p) {
+            job.start[p + 1] += job.start[p];
+        }
+        (void)parallel_for(tm->threads, (int64_t)ax->npix, chord ? chord_pixel : point_pixel, &job);
+    }
+    free(job.scratch);
+    free(job.start);
+    free(job.cell_x);
+    free(job.cell_w);
+    return r;
+}
+
+fc_result fc_sep_point_factor(const fc_sep_axis *axis, const fc_sep_terms *terms, const double *p, const double *w,
+                              size_t nk, double *out, size_t out_len)
+{
+    return run(axis, terms, p, w, nk, out, out_len, 0);
+}
+
+fc_result fc_sep_chord_factor(const fc_sep_axis *axis, const fc_sep_terms *terms, const double *lo, const double *hi,
+                              size_t nk, double *out, size_t out_len)
+{
+    for (size_t k = 0; k < nk && lo && hi; ++k) {
+        if (!(lo[k] <= hi[k])) {
+            return FC_ERR_INVALID_ARGUMENT;
+        }
+    }
+    return run(axis, terms, lo, hi, nk, out, out_len, 1);
+}
