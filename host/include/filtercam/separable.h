@@ -9,9 +9,9 @@
  *   chord  C[pix][r][k] = Σ_i qw_i · ∫ Φ′(x) · e^(−t_r ((q_i − x)/d)²) dx  over x ∈ [X_i(lo_k), X_i(hi_k)],
  *          X_i(p) = (p + (κ−1)·q_i)/κ  (the emitter interval's preimage on S through the sensor point q_i),
  * with Φ′(x) = profile((x − centre)/h) and the sum over the nodes i of that pixel. The chord integral is the
- * difference of the antiderivative at the interval's ends: its value at the knot below (whole pieces, cumulative)
- * plus the partial piece, each by 4-point Gauss–Legendre (a polynomial times a Gaussian that varies by a few
- * per cent across a piece: rounding). Outputs are caller-owned, npix × nt × nk doubles, row-major.
+ * difference of the antiderivative at the interval's ends: its value at the table cell below (cumulative over
+ * cells so narrow that the Gaussian's exponent changes by ≤ 0.05 across one) plus the partial cell, each by 4-point
+ * Gauss–Legendre with the Gaussian as a Taylor series about the cell's start (docs/forward-model.md §8). Outputs are caller-owned, npix × nt × nk doubles, row-major.
  */
 #ifndef FILTERCAM_SEPARABLE_H
 #define FILTERCAM_SEPARABLE_H
@@ -25,6 +25,9 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/** Most terms t_r of the expansion. */
+#define FC_SEP_MAX_TERMS 64
 
 /** One sensor axis: a filter profile placed on S and the pixels' quadrature nodes. */
 typedef struct fc_sep_axis {
@@ -42,7 +45,7 @@ typedef struct fc_sep_axis {
 typedef struct fc_sep_terms {
     double kappa;    /**< (z + d)/d of the emitter plane, > 1 */
     double d;        /**< sensor-to-filter distance, mm */
-    const double *t; /**< nt exponents t_r ≥ 0 */
+    const double *t; /**< nt ≤ FC_SEP_MAX_TERMS exponents t_r ≥ 0 */
     size_t nt;
     int32_t threads; /**< worker threads (≥ 1); the result does not depend on it */
 } fc_sep_terms;

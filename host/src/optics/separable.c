@@ -13,7 +13,8 @@
 
 #define SEP_ORDER     4         /* Gauss–Legendre nodes per (partial) table cell, as X_ORDER in separable.py */
 #define SEP_VARIATION 0.05      /* largest change of the Gaussian's exponent across a table cell */
-#define SEP_MAX_SUB   (1 << 12) /* most table cells per filter piece */
+#define SEP_MAX_CELLS (1 << 22) /* most cells of the antiderivative's table (memory: nt × 2 doubles each) */
+#define SEP_TAYLOR    8         /* terms of e^(t·u) on a cell, |t·u| ≤ SEP_VARIATION */
 
 typedef struct sep_job {
     const fc_sep_axis *axis;
@@ -29,8 +30,7 @@ typedef struct sep_job {
     double tab_lo, cell;
     size_t ncell, c_first;
     int32_t nsub;
-    double *cell_x, *cell_w; /* Gauss nodes of every table cell and weight × Φ′ × cell length */
-    double *scratch;         /* per worker, nt × (ncell + 2) */
+    double *scratch; /* per worker, nt × (2·ncell + 3) */
     double *out;
 } sep_job;
 
@@ -80,6 +80,35 @@ static void point_pixel(void *ctx, int64_t pix, int32_t worker)
     }
 }
 
+/* ∫ Φ′(y)·e^(−t_r (q − y)²/d²) dy over [from, from + len] ⊂ one filter piece j (len ≤ one table cell), for every
+ * r, added to acc[r]. With δ = y − from the Gaussian is e^(−t_r (q − from)²/d²) · e^(t_r u(δ)),
+ * u = (2(q − from)δ − δ²)/d², and |t_r u| ≤ SEP_VARIATION on a cell, so e^(t_r u) is its Taylor polynomial of
+ * SEP_TAYLOR terms (error ≤ 0.05⁸/8! ≈ 1e-15): the 4-node Gauss rule of the whole integrand then needs the moments
+ * Σ_g w_g Φ′(y_g) u_g^n once for all r and one exponential per r — the one at `from`, given in start[r]. */
+static void cell_integral(const sep_job *job, int32_t j, double q, double from, double len, const double *start,
+                          double *acc)
+{
+    const double inv_d2 = 1.0 / (job->terms->d * job->terms->d), knot = job->x0 + j * job->step;
+    double moment[SEP_TAYLOR] = {0.0};
+    for (int g = 0; g < SEP_ORDER; ++g) {
+        const double delta = len * job->gu[g], y = from + delta;
+        const double u = (2.0 * (q - from) - delta) * delta * inv_d2;
+        double m = len * job->gw[g] * piece_value(job->axis->profile, j, (y - knot) / job->step);
+        for (int n = 0; n < SEP_TAYLOR; ++n) {
+            moment[n] += m;
+            m *= u;
+        }
+    }
+    for (size_t r = 0; r < job->terms->nt; ++r) {
+        const double t = job->terms->t[r];
+        double series = moment[SEP_TAYLOR - 1];
+        for (int n = SEP_TAYLOR - 1; n > 0; --n) {
+            series = moment[n - 1] + series * t / n; /* Σ_n moment[n]·tⁿ/n!, Horner */
+        }
+        acc[r] += start[r] * series;
+    }
+}
+
 static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
 {
     const sep_job *job = ctx;
@@ -93,26 +122,26 @@ static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
     if (job->ncell == 0) { /* no interval reaches the filter's support */
         return;
     }
-    double *cum = job->scratch + (size_t)worker * nt * (ncum + 1); /* J_r at the cell edges */
-    double *at_lo = cum + nt * ncum;                               /* J_r at the interval's lower end */
+    /* per worker: J_r at the cell edges (ncum × nt), the Gaussian at the cell starts (ncell × nt), J_r at an
+     * interval's lower end (nt) */
+    double *cum = job->scratch + (size_t)worker * nt * (2 * ncum + 1);
+    double *gauss = cum + nt * ncum, *at_lo = gauss + nt * job->ncell;
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
         const double q = ax->q[i], qw = ax->qw[i];
+        for (size_t c = 0; c < job->ncell; ++c) {
+            const double from = job->tab_lo + (double)c * job->cell, s = (q - from) * (q - from) * inv_d2;
+            for (size_t r = 0; r < nt; ++r) {
+                gauss[c * nt + r] = exp(-tm->t[r] * s);
+            }
+        }
         for (size_t r = 0; r < nt; ++r) {
-            cum[r * ncum] = 0.0;
+            cum[r] = 0.0;
         }
         for (size_t c = 0; c < job->ncell; ++c) {
-            double s[SEP_ORDER];
-            for (int g = 0; g < SEP_ORDER; ++g) {
-                const double dx = q - job->cell_x[c * SEP_ORDER + g];
-                s[g] = dx * dx * inv_d2;
-            }
-            for (size_t r = 0; r < nt; ++r) {
-                double acc = 0.0;
-                for (int g = 0; g < SEP_ORDER; ++g) {
-                    acc += job->cell_w[c * SEP_ORDER + g] * exp(-tm->t[r] * s[g]);
-                }
-                cum[r * ncum + c + 1] = cum[r * ncum + c] + acc;
-            }
+            double *next = cum + (c + 1) * nt;
+            memcpy(next, cum + c * nt, nt * sizeof *next);
+            cell_integral(job, (int32_t)((job->c_first + c) / (size_t)job->nsub), q,
+                          job->tab_lo + (double)c * job->cell, job->cell, gauss + c * nt, next);
         }
         for (size_t k = 0; k < nk; ++k) {
             for (int end = 0; end < 2; ++end) {
@@ -121,24 +150,17 @@ static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
                 x = x < job->tab_lo ? job->tab_lo : (x > tab_hi ? tab_hi : x);
                 size_t c = (size_t)((x - job->tab_lo) / job->cell);
                 c = c >= job->ncell ? job->ncell - 1 : c;
-                const double from = job->tab_lo + (double)c * job->cell, len = x - from;
-                const int32_t j = (int32_t)((job->c_first + c) / (size_t)job->nsub); /* the filter piece */
-                const double knot = job->x0 + j * job->step;
-                double wv[SEP_ORDER], s[SEP_ORDER];
-                for (int g = 0; g < SEP_ORDER; ++g) {
-                    const double y = from + len * job->gu[g], dx = q - y;
-                    wv[g] = len * job->gw[g] * piece_value(ax->profile, j, (y - knot) / job->step);
-                    s[g] = dx * dx * inv_d2;
-                }
+                const double from = job->tab_lo + (double)c * job->cell;
+                double *acc = end ? row + k : at_lo; /* row: stride nk per r; at_lo: contiguous */
+                double j_end[FC_SEP_MAX_TERMS];
+                memcpy(j_end, cum + c * nt, nt * sizeof *j_end);
+                cell_integral(job, (int32_t)((job->c_first + c) / (size_t)job->nsub), q, from, x - from, gauss + c * nt,
+                              j_end);
                 for (size_t r = 0; r < nt; ++r) {
-                    double acc = cum[r * ncum + c];
-                    for (int g = 0; g < SEP_ORDER; ++g) {
-                        acc += wv[g] * exp(-tm->t[r] * s[g]);
-                    }
                     if (end) {
-                        row[r * nk + k] += qw * (acc - at_lo[r]);
+                        acc[r * nk] += qw * (j_end[r] - at_lo[r]);
                     } else {
-                        at_lo[r] = acc;
+                        acc[r] = j_end[r];
                     }
                 }
             }
@@ -173,33 +195,21 @@ static fc_result chord_table(sep_job *job)
     if (!(hi > lo)) {
         return FC_OK;
     }
+    /* the widest cell c with t_max·c·(2·reach + c)/d² ≤ SEP_VARIATION, reach = the largest |q − y| */
     const double reach = fmax(fabs(q_max - lo), fabs(hi - q_min));
-    while (job->nsub < SEP_MAX_SUB) {
-        const double cell = job->step / job->nsub;
-        if (t_max * cell * (2.0 * reach + cell) / (tm->d * tm->d) <= SEP_VARIATION) {
-            break;
+    if (t_max > 0.0) {
+        const double c_max = sqrt(reach * reach + SEP_VARIATION * tm->d * tm->d / t_max) - reach;
+        const double nsub = ceil(job->step / c_max);
+        if (!(nsub * (hi - lo) / job->step < SEP_MAX_CELLS && nsub < INT32_MAX)) {
+            return FC_ERR_UNSUPPORTED;
         }
-        job->nsub *= 2;
+        job->nsub = nsub > 1.0 ? (int32_t)nsub : 1;
     }
     job->cell = job->step / job->nsub;
     const double first = floor((lo - job->x0) / job->cell), last = ceil((hi - job->x0) / job->cell);
     job->c_first = (size_t)first;
     job->ncell = (size_t)(last - first);
     job->tab_lo = job->x0 + first * job->cell;
-    job->cell_x = malloc(job->ncell * SEP_ORDER * sizeof *job->cell_x);
-    job->cell_w = malloc(job->ncell * SEP_ORDER * sizeof *job->cell_w);
-    if (!job->cell_x || !job->cell_w) {
-        return FC_ERR_NO_SPACE;
-    }
-    for (size_t c = 0; c < job->ncell; ++c) {
-        const int32_t j = (int32_t)((job->c_first + c) / (size_t)job->nsub);
-        for (int g = 0; g < SEP_ORDER; ++g) {
-            const double y = job->tab_lo + ((double)c + job->gu[g]) * job->cell;
-            job->cell_x[c * SEP_ORDER + g] = y;
-            job->cell_w[c * SEP_ORDER + g] =
-                job->cell * job->gw[g] * piece_value(ax->profile, j, (y - job->x0 - j * job->step) / job->step);
-        }
-    }
     return FC_OK;
 }
 
@@ -215,6 +225,9 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double
     }
     if (!(ax->h > 0.0) || !(tm->kappa > 1.0) || !(tm->d > 0.0) || tm->threads < 1 || ax->npix == 0 ||
         out_len != ax->npix * tm->nt * nk) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    if (tm->nt > FC_SEP_MAX_TERMS) {
         return FC_ERR_INVALID_ARGUMENT;
     }
     for (size_t k = 0; k < tm->nt; ++k) {
@@ -242,7 +255,7 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double
     job.start = calloc(ax->npix + 1, sizeof *job.start);
     r = job.start ? (chord ? chord_table(&job) : FC_OK) : FC_ERR_NO_SPACE;
     if (r == FC_OK && chord) {
-        job.scratch = malloc((size_t)tm->threads * tm->nt * (job.ncell + 3) * sizeof *job.scratch);
+        job.scratch = malloc((size_t)tm->threads * tm->nt * (2 * job.ncell + 3) * sizeof *job.scratch);
         r = job.scratch ? FC_OK : FC_ERR_NO_SPACE;
     }
     if (r == FC_OK) {
@@ -256,8 +269,6 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double
     }
     free(job.scratch);
     free(job.start);
-    free(job.cell_x);
-    free(job.cell_w);
     return r;
 }
 

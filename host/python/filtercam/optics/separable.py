@@ -174,9 +174,13 @@ class _Axis:
         """A disk factor averaged over each pixel, (pixel, r, k), by the C library (filtercam/separable.h): the point
         factor (a, b = emitter positions p_k, weights w_k) or the chord factor (a, b = the intervals' ends)."""
         from filtercam import _core
+        from filtercam.errors import UnsupportedError
         call = _core.sep_chord_factor if chord else _core.sep_point_factor
-        return np.asarray(call(self.profile, self.head_c, self.h, self.q, self.qw, self.pix, self.n, kappa, d, t,
-                               np.ascontiguousarray(a), np.ascontiguousarray(b), threads))
+        try:
+            return np.asarray(call(self.profile, self.head_c, self.h, self.q, self.qw, self.pix, self.n, kappa, d,
+                                   t, np.ascontiguousarray(a), np.ascontiguousarray(b), threads))
+        except UnsupportedError as e:  # a filter piece far wider than the Gaussian's scale: too many table cells
+            raise Unsupported(str(e)) from e
 
     def texel_factor(self, linear: bool, ntex: int, half: float, centre: float, kappa: float, d: float, t: Array,
                      threads: int) -> Array:
