@@ -29,6 +29,7 @@ typedef struct sep_job {
      * the first one cell c_first of the support */
     double tab_lo, cell;
     size_t ncell, c_first;
+    double p_min, p_max; /* the emitter intervals' extent */
     int32_t nsub;
     double *scratch; /* per worker, nt × (2·ncell + 3) */
     double *out;
@@ -109,6 +110,13 @@ static void cell_integral(const sep_job *job, int32_t j, double q, double from, 
     }
 }
 
+/* The table cell that holds x (clamped to the table). */
+static size_t cell_of(const sep_job *job, double x)
+{
+    const double c = floor((x - job->tab_lo) / job->cell);
+    return c < 0.0 ? 0 : (c >= (double)job->ncell ? job->ncell - 1 : (size_t)c);
+}
+
 static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
 {
     const sep_job *job = ctx;
@@ -128,16 +136,19 @@ static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
     double *gauss = cum + nt * ncum, *at_lo = gauss + nt * job->ncell;
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
         const double q = ax->q[i], qw = ax->qw[i];
-        for (size_t c = 0; c < job->ncell; ++c) {
+        /* this node's ends lie in the cells [c0, c1]: the table starts at c0 (J relative to there) */
+        const size_t c0 = cell_of(job, (job->p_min + (kappa - 1.0) * q) / kappa);
+        const size_t c1 = cell_of(job, (job->p_max + (kappa - 1.0) * q) / kappa);
+        for (size_t c = c0; c <= c1; ++c) {
             const double from = job->tab_lo + (double)c * job->cell, s = (q - from) * (q - from) * inv_d2;
             for (size_t r = 0; r < nt; ++r) {
                 gauss[c * nt + r] = exp(-tm->t[r] * s);
             }
         }
         for (size_t r = 0; r < nt; ++r) {
-            cum[r] = 0.0;
+            cum[c0 * nt + r] = 0.0;
         }
-        for (size_t c = 0; c < job->ncell; ++c) {
+        for (size_t c = c0; c < c1; ++c) {
             double *next = cum + (c + 1) * nt;
             memcpy(next, cum + c * nt, nt * sizeof *next);
             cell_integral(job, (int32_t)((job->c_first + c) / (size_t)job->nsub), q,
@@ -148,8 +159,7 @@ static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
                 const double p = end ? job->b[k] : job->a[k];
                 double x = (p + (kappa - 1.0) * q) / kappa;
                 x = x < job->tab_lo ? job->tab_lo : (x > tab_hi ? tab_hi : x);
-                size_t c = (size_t)((x - job->tab_lo) / job->cell);
-                c = c >= job->ncell ? job->ncell - 1 : c;
+                const size_t c = cell_of(job, x);
                 const double from = job->tab_lo + (double)c * job->cell;
                 double *acc = end ? row + k : at_lo; /* row: stride nk per r; at_lo: contiguous */
                 double j_end[FC_SEP_MAX_TERMS];
@@ -187,6 +197,7 @@ static fc_result chord_table(sep_job *job)
     for (size_t r = 0; r < tm->nt; ++r) {
         t_max = fmax(t_max, tm->t[r]);
     }
+    job->p_min = p_min, job->p_max = p_max;
     /* the preimages X(p) = (p + (κ−1)q)/κ grow with q and p */
     const double lo = fmax(job->x0, (p_min + (kappa - 1.0) * q_min) / kappa);
     const double hi = fmin(x_end, (p_max + (kappa - 1.0) * q_max) / kappa);

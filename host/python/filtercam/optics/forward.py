@@ -359,12 +359,15 @@ def _image(source: Source, head: Head, flt: Filter, sensor: Sensor, options: tup
         _call(source, _head_geometry(head, Sensor(1, 1, sensor.pitch_x, sensor.pitch_y)), (0, 0), flt,
               (2, "centre", *options[2:6], 0.0), "irradiance")
     out = np.zeros((sensor.height, sensor.width))
+    parts = []
     for w, s in fast:
         try:
-            out += w * separable.image(s, head, flt, sensor, pixel=options[1], sub_order=options[2], what=what,
-                                       threads=options[5])
+            parts.append((w, separable.image(s, head, flt, sensor, pixel=options[1], sub_order=options[2], what=what,
+                                             threads=options[5])))
         except separable.Unsupported:
             rest.append((w, s))
+    if parts:
+        out += separable.product(parts)
     if rest:
         out += _call(SourceSum(tuple(rest)), _head_geometry(head, sensor), (0, 0), flt, options, what)
     return out

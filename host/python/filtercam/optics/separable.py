@@ -32,7 +32,8 @@ Index = npt.NDArray[np.int64]
 X_ORDER = 4         # Gauss–Legendre nodes per smooth piece of the 1D filter integrals (polynomial × a Gaussian
                     # that varies by a few % across a piece: 4 nodes reach rounding, see the tests)
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
-DISK_PANELS = 32    # panels (4 nodes each) across a disk (p_x = c_x + r sin θ) per filter piece it spans
+DISK_PANELS = 32    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans
+DISK_NODES = 4      # Gauss–Legendre nodes per panel
 LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
 LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reaches LAGUERRE_TOL is taken
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
@@ -227,13 +228,23 @@ class _Axis:
         return out
 
 
-def _combine(left: Array, right: Array, weights: Array) -> Array:
-    """Σ_r Σ_k weights[r]·left[row, r, k]·right[col, r, k] as one matrix product over the stacked (r, k) index."""
+Factors = tuple[Array, Array]  # (left (height, m), right (width, m)): the image is left @ right.T
+
+
+def _combine(left: Array, right: Array, weights: Array) -> Factors:
+    """The factors of Σ_r Σ_k weights[r]·left[row, r, k]·right[col, r, k], stacked over the (r, k) index."""
     lw = left * weights[None, :, None]
-    return np.asarray(lw.reshape(left.shape[0], -1) @ right.reshape(right.shape[0], -1).T)
+    return lw.reshape(left.shape[0], -1), right.reshape(right.shape[0], -1)
 
 
-def _pinhole_image(source: Source, head: Head, sensor: Sensor, pixel: str) -> Array:
+def product(parts: list[tuple[float, Factors]]) -> Array:
+    """Σ w·left @ right.T over the weighted factors of several leaves, as one matrix product (one BLAS call for
+    a whole scene: small products are dominated by the call's own cost)."""
+    left = np.concatenate([w * f[0] for w, f in parts], axis=1)
+    return np.asarray(left @ np.concatenate([f[1] for _, f in parts], axis=1).T)
+
+
+def _pinhole_image(source: Source, head: Head, sensor: Sensor, pixel: str) -> Factors:
     """A panel behind a pinhole at (X, Y): E(Q) = G·L of the one ray, which meets the emitter at
     p = X + (X − Q)·z/d; pixel averages split exactly where a texel break's ray crosses the pixel."""
     tex, linear = _texture(source)
@@ -275,8 +286,9 @@ def _pinhole_image(source: Source, head: Head, sensor: Sensor, pixel: str) -> Ar
 
 
 def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str, sub_order: int,
-          what: str, threads: int = 1) -> Array:
-    """The image (height, width) of one supported leaf: 'irradiance', 'gt_exact' or 'gt_approx'."""
+          what: str, threads: int = 1) -> Factors:
+    """The image (height, width) of one supported leaf — 'irradiance', 'gt_exact' or 'gt_approx' — as its factors
+    (see `product`)."""
     from filtercam.optics.forward import LED, LambertianDisk
     if flt.scaling == "pinhole":
         return _pinhole_image(source, head, sensor, pixel)
@@ -314,7 +326,7 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     else:
         scale *= source.exitance / math.pi  # type: ignore[attr-defined]
     # fixed nodes across the disk: p_x = c_x + r sin θ (the chord's square-root ends become smooth in θ)
-    gx, gw = np.polynomial.legendre.leggauss(4)
+    gx, gw = np.polynomial.legendre.leggauss(DISK_NODES)
     # a filter knot's image inside the disk is a kink there (error ∝ panels^−2): more panels the more pieces it spans
     piece = float(np.min(np.diff(ax_x.knots))) * kappa
     edges = np.linspace(-0.5 * math.pi, 0.5 * math.pi, DISK_PANELS * max(1, math.ceil(2.0 * radius / piece)) + 1)
