@@ -192,3 +192,23 @@ def test_disk_factors_refuse_bad_input() -> None:
         _core.sep_point_factor(profile, 0.0, 2.0, q, qw, pix + 1, 3, 2.0, 20.0, t, lo, hi, 1)
     with pytest.raises(InputError):  # arrays of different lengths
         _core.sep_point_factor(profile, 0.0, 2.0, q, qw[:-1], pix, 3, 2.0, 20.0, t, lo, hi, 1)
+
+
+@pytest.mark.parametrize("what", ["irradiance", "gt_exact", "gt_approx"])
+def test_a_scene_of_every_separable_leaf_matches_the_exact_model(what: str) -> None:
+    """A nearest panel, a rectangle and an LED in one sum (for the irradiance also a bilinear panel and a disk,
+    whose exact ground truths take tens of seconds at order 8): their factors go into one matrix product
+    (separable.product); pixel averages, against the exact C model at order 8."""
+    flt = filters()[0]
+    scene = sources()[0] + sources()[2] + 2.0 * round_sources()[0]
+    if what == "irradiance":
+        scene = scene + 0.5 * sources()[1] + round_sources()[2]
+    assert all(separable.supported(s, flt) for _, s in scene.terms())
+    if what == "irradiance":
+        fast = forward.irradiance(scene, HEAD, flt, SENSOR, pixel="average", sub_order=2)
+        ref = forward.irradiance(scene, HEAD, flt, SENSOR, pixel="average", sub_order=2, order=8, image_tol=0.0)
+    else:
+        mode = "exact" if what == "gt_exact" else "approx"
+        fast = forward.ground_truth(scene, HEAD, flt, SENSOR, mode=mode)
+        ref = forward.ground_truth(scene, HEAD, flt, SENSOR, mode=mode, order=8, image_tol=0.0)
+    assert close(fast, ref) <= 1e-4
