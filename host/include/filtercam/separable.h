@@ -11,7 +11,8 @@
  * with Φ′(x) = profile((x − centre)/h) and the sum over the nodes i of that pixel. The chord integral is the
  * difference of the antiderivative at the interval's ends: its value at the table cell below (cumulative over
  * cells so narrow that the Gaussian's exponent changes by ≤ 0.05 across one) plus the partial cell, each by 4-point
- * Gauss–Legendre with the Gaussian as a Taylor series about the cell's start (docs/forward-model.md §8). Outputs are caller-owned, npix × nt × nk doubles, row-major.
+ * Gauss–Legendre with the Gaussian as a Taylor series about the cell's start; the point factor carries the Gaussian
+ * from anchors across the p_k the same way (docs/forward-model.md §8). Outputs are caller-owned, npix × nt × nk doubles, row-major.
  */
 #ifndef FILTERCAM_SEPARABLE_H
 #define FILTERCAM_SEPARABLE_H

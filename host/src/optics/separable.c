@@ -56,29 +56,90 @@ static double weight_at(const sep_job *job, double x)
     return piece_value(job->axis->profile, (int32_t)j, f - j);
 }
 
+/* The table cell that holds x (clamped to the table). */
+static size_t cell_of(const sep_job *job, double x)
+{
+    const double c = floor((x - job->tab_lo) / job->cell);
+    return c < 0.0 ? 0 : (c >= (double)job->ncell ? job->ncell - 1 : (size_t)c);
+}
+
+/* e^(z) for |z| ≤ SEP_VARIATION: its Taylor polynomial of SEP_TAYLOR terms (Horner). */
+static double exp_small(double z)
+{
+    double e = 1.0;
+    for (int n = SEP_TAYLOR - 1; n > 0; --n) {
+        e = 1.0 + e * z / n;
+    }
+    return e;
+}
+
+/* The point factor. q − x = (q − p)/κ, so the Gaussian is e^(−t_r (q − p)²/(κd)²); it is evaluated at anchors
+ * p_a spaced so that |t_r u| ≤ SEP_VARIATION below and carried to each p_k = p_a + δ by
+ * e^(−t_r (q − p)²/D²) = e^(−t_r (q − p_a)²/D²) · e^(t_r u), u = (2(q − p_a) − δ)δ/D², D = κd. */
 static void point_pixel(void *ctx, int64_t pix, int32_t worker)
 {
-    (void)worker;
     const sep_job *job = ctx;
     const fc_sep_axis *ax = job->axis;
     const fc_sep_terms *tm = job->terms;
-    const double kappa = tm->kappa, inv_d2 = 1.0 / (tm->d * tm->d);
-    double *row = job->out + (size_t)pix * tm->nt * job->nk;
-    memset(row, 0, tm->nt * job->nk * sizeof *row);
+    const size_t nt = tm->nt, nk = job->nk;
+    const double kappa = tm->kappa, inv_D2 = 1.0 / (kappa * kappa * tm->d * tm->d);
+    double *row = job->out + (size_t)pix * nt * nk;
+    memset(row, 0, nt * nk * sizeof *row);
+    double *gauss = job->scratch + (size_t)worker * nt * (job->ncell + 1); /* at the anchors, per node */
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
         const double q = ax->q[i], qw = ax->qw[i];
-        for (size_t k = 0; k < job->nk; ++k) {
-            const double x = (job->a[k] + (kappa - 1.0) * q) / kappa;
+        for (size_t c = 0; c <= job->ncell; ++c) {
+            const double d = q - (job->tab_lo + (double)c * job->cell), s = d * d * inv_D2;
+            for (size_t r = 0; r < nt; ++r) {
+                gauss[c * nt + r] = exp(-tm->t[r] * s);
+            }
+        }
+        for (size_t k = 0; k < nk; ++k) {
+            const double p = job->a[k], x = (p + (kappa - 1.0) * q) / kappa;
             const double v = qw * job->b[k] * weight_at(job, x);
             if (v == 0.0) {
                 continue;
             }
-            const double s = (q - x) * (q - x) * inv_d2;
-            for (size_t r = 0; r < tm->nt; ++r) {
-                row[r * job->nk + k] += v * exp(-tm->t[r] * s);
+            const size_t c = cell_of(job, p);
+            const double anchor = job->tab_lo + (double)c * job->cell, delta = p - anchor;
+            const double u = (2.0 * (q - anchor) - delta) * delta * inv_D2;
+            for (size_t r = 0; r < nt; ++r) {
+                row[r * nk + k] += v * gauss[c * nt + r] * exp_small(tm->t[r] * u);
             }
         }
     }
+}
+
+/* The anchors of the point factor: cells on [p_min, p_max] so narrow that t_max·c·(2R + c)/(κd)² ≤ SEP_VARIATION,
+ * R the largest |q − p|. */
+static fc_result point_table(sep_job *job)
+{
+    const fc_sep_axis *ax = job->axis;
+    const fc_sep_terms *tm = job->terms;
+    double q_min = INFINITY, q_max = -INFINITY, p_min = INFINITY, p_max = -INFINITY, t_max = 0.0;
+    for (size_t i = 0; i < ax->nq; ++i) {
+        q_min = fmin(q_min, ax->q[i]), q_max = fmax(q_max, ax->q[i]);
+    }
+    for (size_t k = 0; k < job->nk; ++k) {
+        p_min = fmin(p_min, job->a[k]), p_max = fmax(p_max, job->a[k]);
+    }
+    for (size_t r = 0; r < tm->nt; ++r) {
+        t_max = fmax(t_max, tm->t[r]);
+    }
+    job->tab_lo = job->nk ? p_min : 0.0;
+    job->ncell = 1;
+    job->cell = job->nk && p_max > p_min ? p_max - p_min : 1.0;
+    if (t_max > 0.0 && job->nk && ax->nq) {
+        const double reach = fmax(fabs(q_max - p_min), fabs(p_max - q_min)), big_d = tm->kappa * tm->d;
+        const double c_max = sqrt(reach * reach + SEP_VARIATION * big_d * big_d / t_max) - reach;
+        const double n = ceil(job->cell / c_max);
+        if (!(n < SEP_MAX_CELLS)) {
+            return FC_ERR_UNSUPPORTED;
+        }
+        job->ncell = n > 1.0 ? (size_t)n : 1;
+        job->cell /= (double)job->ncell;
+    }
+    return FC_OK;
 }
 
 /* ∫ Φ′(y)·e^(−t_r (q − y)²/d²) dy over [from, from + len] ⊂ one filter piece j (len ≤ one table cell), for every
@@ -108,13 +169,6 @@ static void cell_integral(const sep_job *job, int32_t j, double q, double from, 
         }
         acc[r] += start[r] * series;
     }
-}
-
-/* The table cell that holds x (clamped to the table). */
-static size_t cell_of(const sep_job *job, double x)
-{
-    const double c = floor((x - job->tab_lo) / job->cell);
-    return c < 0.0 ? 0 : (c >= (double)job->ncell ? job->ncell - 1 : (size_t)c);
 }
 
 static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
@@ -264,8 +318,8 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double
         job.gw[g] = 0.5 * gw[g];
     }
     job.start = calloc(ax->npix + 1, sizeof *job.start);
-    r = job.start ? (chord ? chord_table(&job) : FC_OK) : FC_ERR_NO_SPACE;
-    if (r == FC_OK && chord) {
+    r = job.start ? (chord ? chord_table(&job) : point_table(&job)) : FC_ERR_NO_SPACE;
+    if (r == FC_OK) { /* chord: table and Gaussians at the cells' starts; point: the anchors' Gaussians */
         job.scratch = malloc((size_t)tm->threads * tm->nt * (2 * job.ncell + 3) * sizeof *job.scratch);
         r = job.scratch ? FC_OK : FC_ERR_NO_SPACE;
     }
