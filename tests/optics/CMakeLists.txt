@@ -21,6 +21,7 @@ fc_optics_test(test_forward_aliasing)
 fc_optics_test(test_recon_stream)
 fc_optics_test(test_recon_sum)
 fc_optics_test(test_forward_fast)
+fc_optics_test(test_separable)
 # The long sweeps against ground truth: the integration tier (`ctest -LE integration` leaves them out).
 set_tests_properties(optics.test_reconstruct optics.test_forward_groundtruth optics.test_recon_forward
                      optics.test_forward_linearity optics.test_forward_aliasing optics.test_forward_fast
