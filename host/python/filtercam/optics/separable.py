@@ -334,7 +334,6 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     p_x, chord = cx + radius * np.sin(theta), radius * np.cos(theta)
     w_k = (0.5 * np.diff(edges)[:, None] * gw).ravel() * chord / kappa  # dp_x = r cos θ dθ, dx = dp/κ
     a_x = ax_x.factor(False, kappa, d, t, p_x, w_k, threads)
-    once = chord[: chord.size // 2]  # the nodes are symmetric in θ: each chord occurs twice
-    a_y = ax_y.factor(True, kappa, d, t, cy - once, cy + once, threads)
-    a_y = np.concatenate([a_y, a_y[..., ::-1]], axis=2)
-    return _combine(a_y, a_x, scale * c)
+    half = chord.size // 2  # the nodes are symmetric in θ: node k and node K−1−k have the same chord
+    a_y = ax_y.factor(True, kappa, d, t, cy - chord[:half], cy + chord[:half], threads)
+    return _combine(a_y, a_x[..., :half] + a_x[..., : half - 1 : -1], scale * c)
