@@ -10,9 +10,11 @@ generalised Gauss–Laguerre quadrature of (1 + s)^−ν = Γ(ν)^−1 ∫ t^(ν
     E(Q) = Σ_r c_r Σ_ij tex[j, i] · A_ri(Q_x) · B_rj(Q_y),
     A_ri(Q_x) = ∫ Φ′(x) u_i(κx − (κ−1)Q_x − c_x) e^(−t_r ((Q_x − x)/d)²) dx    (and B alike in y),
 
-with 1D texel profiles u_i, v_j; for a disk the texels are the chords at fixed nodes p_x,k across the disk. Each 1D
-integral is split at the filter knots and at the preimages of the emitter's breaks and integrated by Gauss–Legendre;
-pixel averages are products of 1D averages. The exact C model (`forward.irradiance(..., image_tol=0)`) stays the
+with 1D texel profiles u_i, v_j; for a disk the texels are the chords at fixed nodes p_x,k across the disk. The
+factors of disks, LEDs, rectangles and nearest-texel panels come from the C library (filtercam/separable.h: a point
+factor and a chord factor, each averaged over the pixels); bilinear texels are integrated here, split at the filter
+knots and at the preimages of the texel centres. Pixel averages are products of 1D averages; all leaves of a scene
+meet in one matrix product (`product`). The exact C model (`forward.irradiance(..., image_tol=0)`) stays the
 reference and tests/python/test_optics_separable.py compares against it.
 """
 from __future__ import annotations
