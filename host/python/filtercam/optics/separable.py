@@ -19,6 +19,7 @@ reference and tests/python/test_optics_separable.py compares against it.
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING, Any
 
@@ -89,11 +90,18 @@ def _texture(source: Source) -> tuple[Array, bool]:
     return np.full((1, 1), source.exitance / math.pi), False  # type: ignore[attr-defined]
 
 
+def _frozen(a: Array) -> Array:
+    a.setflags(write=False)
+    return a
+
+
+@functools.lru_cache(maxsize=256)  # the same for every head of a scan (the slopes are relative to the head)
 def _geometric_expansion(s_max: float, power: float) -> tuple[Array, Array]:
     """(c_r, t_r) with (1 + s)^−power ≈ Σ c_r e^(−t_r s) to LAGUERRE_TOL relative for 0 ≤ s ≤ s_max: generalised
-    Gauss–Laguerre nodes of weight t^(power−1) e^−t (Golub–Welsch), c_r = (first eigenvector component)²."""
+    Gauss–Laguerre nodes of weight t^(power−1) e^−t (Golub–Welsch), c_r = (first eigenvector component)²; read-only
+    (cached)."""
     if power == 0.0:
-        return np.ones(1), np.zeros(1)
+        return _frozen(np.ones(1)), _frozen(np.zeros(1))
     s = np.linspace(0.0, max(s_max, 1e-12), 257)
     exact = (1.0 + s) ** -power
     alpha = power - 1.0
@@ -104,7 +112,7 @@ def _geometric_expansion(s_max: float, power: float) -> tuple[Array, Array]:
         t, vec = np.linalg.eigh(jacobi)
         c = vec[0] ** 2
         if float(np.max(np.abs(np.exp(-np.outer(s, t)) @ c / exact - 1.0))) <= LAGUERRE_TOL:
-            return c, t
+            return _frozen(c), _frozen(t)
     raise Unsupported(f"the angular factor cannot be expanded for slopes² up to {s_max:.3g}")
 
 
