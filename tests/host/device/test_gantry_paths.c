@@ -273,8 +273,10 @@ static void test_second_client(fc_gantry *g)
         double from = sim_mm(0), to = 290.0;
         fcp_move_msg_t m = move_to(id, to, 2.0, 2.0);
         /* 0.5 mm/s: ten minutes of device time, so that even the fast virtual clock of an idle machine is still
-         * moving when the poll below sees it (5 mm/s finished within one 5 ms poll interval in CI) */
-        m.max_velocity_um_s = 500;
+         * moving when the poll below sees it (5 mm/s finished within one 5 ms poll interval in CI); in process,
+         * where the fast clock runs the whole move as fast as the CPU allows, 0.05 mm/s (0.5 mm/s finished between
+         * the poll and the STOP in 3 of 15 runs on a quiet machine) */
+        m.max_velocity_um_s = P.kind == PATH_INPROC ? 50 : 500;
         EXPECT_RC(fc_gantry_move(g, &m, NULL), FC_OK);
         fcp_status_rsp_msg_t st = {0};
         for (int i = 0; i < 6000 && !(st.state == FCP_STATE_MOVING && fabs(st.position_um[0] / 1000.0 - from) > 5);
