@@ -6,9 +6,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "camera_impl.h"
+#include "common/monotime.h"
 #include "filtercam/gantry.h"
 
 /* The simulator lives in its own target; without it "sim:" URIs are unsupported. */
@@ -418,13 +418,6 @@ fc_result fc_camera_stop(fc_camera *cam)
     LOCKED(cam, stop_locked(cam));
 }
 
-static int64_t mono_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
-
 int fc_camera_host_to_controller(struct fc_gantry *gantry, int64_t host_ns, uint64_t *dev_us, double *bound_us)
 {
     /* The controller client's one clock estimator maps it; µs are the clocks' common resolution. */
@@ -456,7 +449,7 @@ fc_result fc_camera_dequeue(fc_camera *cam, int timeout_ms, fc_camera_frame *out
         /* An unknown exposure counts as none: such a frame is judged late from its timestamp. */
         const int64_t exposure_ns = out->info.exposure_known ? (int64_t)llround(out->info.exposure_us * 1000.0) : 0;
         const int64_t end_ns = out->info.timestamp_ns + (out->info.timestamp_eof ? 0 : exposure_ns);
-        out->info.late = mono_ns() - end_ns > (int64_t)cam->config.late_us * 1000;
+        out->info.late = fc_mono_ns() - end_ns > (int64_t)cam->config.late_us * 1000;
         if (cam->gantry) {
             out->info.controller_time_valid =
                 fc_camera_host_to_controller(cam->gantry, out->info.timestamp_ns, &out->info.controller_us,

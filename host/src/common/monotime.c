@@ -13,6 +13,13 @@ int64_t fc_mono_us(void)
     return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
 }
 
+int64_t fc_mono_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
 int64_t fc_deadline_us(int timeout_ms)
 {
     return timeout_ms < 0 ? INT64_MAX : fc_mono_us() + (int64_t)timeout_ms * 1000;

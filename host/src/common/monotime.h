@@ -9,6 +9,9 @@
 /* Host CLOCK_MONOTONIC now, in microseconds. */
 int64_t fc_mono_us(void);
 
+/* Host CLOCK_MONOTONIC now, in nanoseconds (the clock of V4L2 and GPIO edge timestamps). */
+int64_t fc_mono_ns(void);
+
 /* Deadline timeout_ms from now; timeout_ms < 0 gives INT64_MAX (forever). */
 int64_t fc_deadline_us(int timeout_ms);
 

@@ -110,22 +110,32 @@ static void point_pixel(void *ctx, int64_t pix, int32_t worker)
     }
 }
 
+/* The smallest (largest) of v[0..n) and `from`. */
+static double min_of(const double *v, size_t n, double from)
+{
+    for (size_t i = 0; i < n; ++i) {
+        from = fmin(from, v[i]);
+    }
+    return from;
+}
+
+static double max_of(const double *v, size_t n, double from)
+{
+    for (size_t i = 0; i < n; ++i) {
+        from = fmax(from, v[i]);
+    }
+    return from;
+}
+
 /* The anchors of the point factor: cells on [p_min, p_max] so narrow that t_max·c·(2R + c)/(κd)² ≤ SEP_VARIATION,
  * R the largest |q − p|. */
 static fc_result point_table(sep_job *job)
 {
     const fc_sep_axis *ax = job->axis;
     const fc_sep_terms *tm = job->terms;
-    double q_min = INFINITY, q_max = -INFINITY, p_min = INFINITY, p_max = -INFINITY, t_max = 0.0;
-    for (size_t i = 0; i < ax->nq; ++i) {
-        q_min = fmin(q_min, ax->q[i]), q_max = fmax(q_max, ax->q[i]);
-    }
-    for (size_t k = 0; k < job->nk; ++k) {
-        p_min = fmin(p_min, job->a[k]), p_max = fmax(p_max, job->a[k]);
-    }
-    for (size_t r = 0; r < tm->nt; ++r) {
-        t_max = fmax(t_max, tm->t[r]);
-    }
+    const double q_min = min_of(ax->q, ax->nq, INFINITY), q_max = max_of(ax->q, ax->nq, -INFINITY);
+    const double p_min = min_of(job->a, job->nk, INFINITY), p_max = max_of(job->a, job->nk, -INFINITY);
+    const double t_max = max_of(tm->t, tm->nt, 0.0);
     job->tab_lo = job->nk ? p_min : 0.0;
     job->ncell = 1;
     job->cell = job->nk && p_max > p_min ? p_max - p_min : 1.0;
@@ -241,16 +251,9 @@ static fc_result chord_table(sep_job *job)
     const fc_sep_terms *tm = job->terms;
     const int32_t np = ax->profile->npieces;
     const double kappa = tm->kappa, x_end = job->x0 + np * job->step;
-    double q_min = INFINITY, q_max = -INFINITY, p_min = INFINITY, p_max = -INFINITY, t_max = 0.0;
-    for (size_t i = 0; i < ax->nq; ++i) {
-        q_min = fmin(q_min, ax->q[i]), q_max = fmax(q_max, ax->q[i]);
-    }
-    for (size_t k = 0; k < job->nk; ++k) {
-        p_min = fmin(p_min, job->a[k]), p_max = fmax(p_max, job->b[k]);
-    }
-    for (size_t r = 0; r < tm->nt; ++r) {
-        t_max = fmax(t_max, tm->t[r]);
-    }
+    const double q_min = min_of(ax->q, ax->nq, INFINITY), q_max = max_of(ax->q, ax->nq, -INFINITY);
+    const double p_min = min_of(job->a, job->nk, INFINITY), p_max = max_of(job->b, job->nk, -INFINITY);
+    const double t_max = max_of(tm->t, tm->nt, 0.0);
     job->p_min = p_min, job->p_max = p_max;
     /* the preimages X(p) = (p + (κ−1)q)/κ grow with q and p */
     const double lo = fmax(job->x0, (p_min + (kappa - 1.0) * q_min) / kappa);

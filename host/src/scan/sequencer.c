@@ -10,7 +10,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "common/monotime.h"
 #include "errmsg.h"
@@ -515,8 +514,6 @@ static void flush_stray(fc_sequencer *s)
     flush_strobe(s);
 }
 
-/* Controller trigger: how far frame k's start (its controller time) lies from its pulse's TRIGGER_FIRED edge, and
- * the tolerance; 0 if the frame has no controller time. */
 /* Frame k's exposure: the camera's report, or the pulse's width when it reports none (a free-running camera is not
  * told of the trigger; an end-of-frame timestamp is then taken back by the pulse's width, not by NaN). */
 static double frame_exposure_us(const fc_sequencer *s, uint32_t k, const fc_camera_frame_info *in)
@@ -524,6 +521,8 @@ static double frame_exposure_us(const fc_sequencer *s, uint32_t k, const fc_came
     return in->exposure_known && in->exposure_us > 0 ? in->exposure_us : s->exposures_us[k];
 }
 
+/* Controller trigger: how far frame k's start (its controller time) lies from its pulse's TRIGGER_FIRED edge, and
+ * the tolerance; 0 if the frame has no controller time. */
 static int frame_offset_controller(const fc_sequencer *s, const seq_slot *slot, uint32_t k,
                                    const fc_camera_frame_info *in, double *off_us, double *tol_us)
 {
@@ -600,13 +599,6 @@ static fc_result take_frame(fc_sequencer *s, seq_slot *slot, uint32_t k, char *w
 
 static fc_result set_exposure(fc_sequencer *s, double exposure_us);
 
-static int64_t mono_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
-
 /* Host GPIO trigger: the rising edge of the next strobe pulse, at most frame_timeout_ms after `fired_ns` (when the
  * host set the trigger line); falling edges are skipped. A rising edge from before is a stray: rejected. */
 static fc_result strobe_edge(fc_sequencer *s, uint32_t k, int64_t fired_ns, int64_t *edge_ns, char *why, size_t len)
@@ -649,14 +641,14 @@ static fc_result fire_gpio(fc_sequencer *s, seq_slot *slot, char *why, size_t le
             return rc;
         }
         const uint32_t width_us = (uint32_t)llround(s->exposures_us[k]);
-        const int64_t before_ns = mono_ns();
+        const int64_t before_ns = fc_mono_ns();
         if ((rc = fc_gpio_trigger_pulse(c->gpio, width_us)) != FC_OK) {
             return fc_fail(s->err, sizeof s->err, rc, "GPIO trigger line: pulse %u of %u µs: %s", k, width_us,
                            fc_result_message(rc));
         }
         /* the line went active after before_ns and at least width_us before the call returned */
         slot->edge_ns[k][0] = before_ns;
-        slot->edge_ns[k][1] = mono_ns() - (int64_t)width_us * 1000;
+        slot->edge_ns[k][1] = fc_mono_ns() - (int64_t)width_us * 1000;
         slot->trigger_us[k] = 0;
         if (s->has_strobe) {
             if ((rc = strobe_edge(s, k, before_ns, &slot->edge_ns[k][0], why, len)) != FC_OK) {

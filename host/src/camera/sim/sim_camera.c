@@ -403,8 +403,6 @@ static int64_t mono_ns(void)
     return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
 }
 
-/* Render a claimed slot's frame (its info holds head, exposure, gain and sequence): FC_OK, or a failure described
- * in err. Runs without s->lock, under s->render_mu. */
 /* A pixel in the shadow of the aperture's edge can come out of the forward model's quadrature a few ulps below
  * zero (the default scene at head (0, ±10) mm: −4e-11 e⁻/s against a peak of 1.3e9); a sensor receives no negative
  * light, so such round-off is zero. Anything larger stays, and the sensor model rejects it. */
@@ -421,6 +419,8 @@ static void zero_round_off(double *irradiance, size_t n)
     }
 }
 
+/* Render a claimed slot's frame (its info holds head, exposure, gain and sequence): FC_OK, or a failure described
+ * in err. Runs without s->lock, under s->render_mu. */
 static fc_result render(sim_cam *s, sim_slot *slot, char *err, size_t errlen)
 {
     const fc_sim_camera_config *c = &s->cfg;
