@@ -26,7 +26,7 @@ def reconstruct(folder: Path, mode: str, out_file: Path | None, viewpoint: str |
                 workers: int | None) -> None:
     """Combine the passes, reconstruct, write the light field (OpenEXR) and previews (PNG mosaic and a view).
 
-    The data set is read and the light field written row by row: the memory does not grow with the number of
+    The data set is read and the light field written tile by tile: the memory does not grow with the number of
     positions (docs/dataset.md); over a dask cluster (--scheduler, --workers) the scan is staged in memory once."""
     from filtercam.scan import dataset, lightfield
 
