@@ -51,7 +51,7 @@ static void test_interpolator(void)
             }
         }
         atomic_store(&a.calls, 0);
-        EXPECT_OK(image_interpolated(w, h, analytic_value, &a, 1e-7, 1000, 1, img));
+        EXPECT_OK(image_interpolated(w, h, analytic_value, NULL, &a, 1e-7, 1000, 1, img));
         const long calls = atomic_load(&a.calls);
         double err = 0.0, scale = 0.0;
         for (int64_t k = 0; k < (int64_t)w * h; ++k) {
@@ -65,7 +65,7 @@ static void test_interpolator(void)
         if (kind == 1) {
             EXPECT(img[100 * w + (int32_t)(250.0 - 30.0) + 1] == ref[100 * w + 221]);
         }
-        EXPECT_OK(image_interpolated(w, h, analytic_value, &a, 1e-7, 1000, 3, img2));
+        EXPECT_OK(image_interpolated(w, h, analytic_value, NULL, &a, 1e-7, 1000, 3, img2));
         EXPECT(memcmp(img, img2, sizeof(double) * (size_t)w * h) == 0);
     }
     /* tolerance 0 and a tiny image: every pixel exact */
@@ -76,11 +76,56 @@ static void test_interpolator(void)
         }
     }
     atomic_init(&a.calls, 0);
-    EXPECT_OK(image_interpolated(w, h, analytic_value, &a, 0.0, 1000, 2, img));
+    EXPECT_OK(image_interpolated(w, h, analytic_value, NULL, &a, 0.0, 1000, 2, img));
     EXPECT_EQ(atomic_load(&a.calls), (long)w * h);
     EXPECT(memcmp(img, ref, sizeof(double) * (size_t)w * h) == 0);
-    EXPECT_EQ(image_interpolated(w, h, analytic_value, &a, -1.0, 1000, 1, img), FC_ERR_INVALID_ARGUMENT);
+    EXPECT_EQ(image_interpolated(w, h, analytic_value, NULL, &a, -1.0, 1000, 1, img), FC_ERR_INVALID_ARGUMENT);
     free(ref), free(img), free(img2);
+}
+
+/* The exact average of the smooth analytic image over pixel (i, j) (the pixel spans i ± ½, j ± ½). */
+static double analytic_average(const void *ctx, int32_t i, int32_t j)
+{
+    analytic *a = (analytic *)(uintptr_t)ctx;
+    atomic_fetch_add(&a->calls, 1);
+    const double k = sqrt(3.0), dx = 0.5 / 300.0, dy = 0.5 / 200.0, x = i / 300.0, y = j / 200.0;
+    const double pi = 3.14159265358979323846;
+    const double gx = (erf(k * (x + dx - 0.4)) - erf(k * (x - dx - 0.4))) * sqrt(pi) / (2.0 * k) / (2.0 * dx);
+    const double gy = (erf(k * (y + dy - 0.6)) - erf(k * (y - dy - 0.6))) * sqrt(pi) / (2.0 * k) / (2.0 * dy);
+    return gx * gy + 0.2 * sin(2.0 * x + y) * (sin(2.0 * dx) / (2.0 * dx)) * (sin(dy) / dy);
+}
+
+/* Pixel averages through their density: the interpolant's averages match the exact ones, few evaluations. */
+static void test_interpolated_averages(void)
+{
+    const int32_t w = 640, h = 480;
+    double *img = malloc(sizeof(double) * (size_t)w * h), *img2 = malloc(sizeof(double) * (size_t)w * h);
+    EXPECT(img && img2);
+    if (!img || !img2) {
+        return;
+    }
+    analytic a = {.kind = 0};
+    atomic_init(&a.calls, 0);
+    EXPECT_OK(image_interpolated(w, h, analytic_average, analytic_value, &a, 1e-7, 1000, 1, img));
+    const long calls = atomic_load(&a.calls);
+    double err = 0.0, scale = 0.0, shift = 0.0;
+    for (int32_t j = 0; j < h; ++j) {
+        for (int32_t i = 0; i < w; ++i) {
+            const double ref = analytic_average(&a, i, j);
+            err = fmax(err, fabs(img[j * w + i] - ref)), scale = fmax(scale, fabs(ref));
+            shift = fmax(shift, fabs(analytic_value(&a, i, j) - ref)); /* what a centre sample would miss */
+        }
+    }
+    fprintf(stderr,
+            "interpolated pixel averages: %ld evaluations of %d pixels, max error %.2e of max (centre "
+            "samples: %.2e)\n",
+            calls, w * h, err / scale, shift / scale);
+    EXPECT(err <= 1e-6 * scale);
+    EXPECT(shift > 1e-6 * scale); /* centre samples would fail the same bound */
+    EXPECT(calls < w * h / 30);
+    EXPECT_OK(image_interpolated(w, h, analytic_average, analytic_value, &a, 1e-7, 1000, 3, img2));
+    EXPECT(memcmp(img, img2, sizeof(double) * (size_t)w * h) == 0);
+    free(img), free(img2);
 }
 
 /* ---- the forward model and ground truth against every pixel computed ---- */
@@ -231,6 +276,7 @@ static void test_forward(void)
 int main(void)
 {
     test_interpolator();
+    test_interpolated_averages();
     test_forward();
     TEST_DONE();
 }

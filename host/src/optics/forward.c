@@ -66,6 +66,13 @@ static double pixel_adaptive(const fc_head_ctx *h, const fc_source *src, const d
     return sum;
 }
 
+/* One leaf's irradiance at the centre of the sensor rectangle r (behind a filter, not a pinhole). */
+static double leaf_centre(const fc_head_ctx *h, const fc_source *src, const double r[4])
+{
+    const double sc = 0.5 * (r[0] + r[1]), tc = 0.5 * (r[2] + r[3]);
+    return src->kind == FC_SOURCE_POINT ? point_irradiance(h, src, sc, tc) : extended_irradiance(h, src, sc, tc);
+}
+
 /* One leaf's pixel value (centre sample or area average) for the sensor rectangle r. */
 static double leaf_pixel(const fc_head_ctx *h, const fc_source *src, const double r[4])
 {
@@ -73,7 +80,7 @@ static double leaf_pixel(const fc_head_ctx *h, const fc_source *src, const doubl
     const double sc = 0.5 * (r[0] + r[1]), tc = 0.5 * (r[2] + r[3]);
     const int average = h->opt.pixel == FC_PIXEL_AVERAGE;
     if (src->kind == FC_SOURCE_POINT) {
-        return average ? point_pixel_average(h, src, r) : point_irradiance(h, src, sc, tc);
+        return average ? point_pixel_average(h, src, r) : leaf_centre(h, src, r);
     }
     if (h->pinhole) {
         if (average) {
@@ -85,7 +92,7 @@ static double leaf_pixel(const fc_head_ctx *h, const fc_source *src, const doubl
         return c2 * c2 / (d * d) * l;
     }
     if (!average) {
-        return extended_irradiance(h, src, sc, tc);
+        return leaf_centre(h, src, r);
     }
     const double whole = pixel_rule(h, src, r);
     if (!(h->opt.tol > 0.0)) {
@@ -94,16 +101,24 @@ static double leaf_pixel(const fc_head_ctx *h, const fc_source *src, const doubl
     return pixel_adaptive(h, src, r, whole, h->opt.tol * fabs(whole), 1) / area;
 }
 
-static double pixel_value(const fc_head_ctx *h, const double r[4])
+typedef double (*leaf_fn)(const fc_head_ctx *h, const fc_source *src, const double r[4]);
+
+/* Σ w·leaf(r) over the leaves of the source. */
+static double leaves_sum(const fc_head_ctx *h, const double r[4], leaf_fn leaf)
 {
     double sum = 0.0;
     for (size_t k = 0; k < h->nleaves; ++k) {
         if (h->leaves[k].w == 0.0) {
             continue;
         }
-        sum += h->leaves[k].w * leaf_pixel(h, h->leaves[k].src, r);
+        sum += h->leaves[k].w * leaf(h, h->leaves[k].src, r);
     }
     return sum;
+}
+
+static double pixel_value(const fc_head_ctx *h, const double r[4])
+{
+    return leaves_sum(h, r, leaf_pixel);
 }
 
 /* A point source behind a pinhole is a delta on the sensor: only pixel averages exist. */
@@ -150,6 +165,13 @@ static double image_pixel(const fc_head_ctx *h, const double r[4], const void *c
     return pixel_value(h, r);
 }
 
+/* The density of a pixel average: the irradiance at the pixel's centre. */
+static double image_density(const fc_head_ctx *h, const double r[4], const void *ctx)
+{
+    (void)ctx;
+    return leaves_sum(h, r, leaf_centre);
+}
+
 /* The image of a prepared head into out (width·height values). */
 static fc_result render(const fc_head_ctx *h, double *out)
 {
@@ -157,7 +179,9 @@ static fc_result render(const fc_head_ctx *h, double *out)
     if (r != FC_OK) {
         return r;
     }
-    return head_render(h, image_pixel, NULL, out);
+    /* plain pixel averages (no adaptive refinement) of a filtered image interpolate the irradiance itself */
+    const int density = h->opt.pixel == FC_PIXEL_AVERAGE && !h->pinhole && !(h->opt.tol > 0.0);
+    return head_render(h, image_pixel, density ? image_density : NULL, NULL, out);
 }
 
 fc_result fc_forward_image(const fc_source *src, const fc_scan_geometry *geom, int32_t m, int32_t n,

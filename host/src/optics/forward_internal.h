@@ -46,13 +46,15 @@ typedef double (*head_pixel_fn)(const fc_head_ctx *h, const double r[4], const v
 /** A head's image with its pixel function (the context of head_render()). */
 typedef struct head_image {
     const fc_head_ctx *h;
-    head_pixel_fn fn;
+    head_pixel_fn fn, density;
     const void *ctx;
 } head_image;
 
 /** The width × height image of fn into out: every pixel, or (h->opt.image_tol > 0, not a pinhole) adaptive
- *  interpolation between exact pixels (image_interp.h), on h->opt.threads threads. */
-fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, const void *ctx, double *out);
+ *  interpolation between exact pixels (image_interp.h), on h->opt.threads threads. density (may be NULL): the
+ *  function at the centre of r whose average over r fn is; interpolated cells then take the pixel averages of its
+ *  interpolant (docs/forward-model.md §8). */
+fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, head_pixel_fn density, const void *ctx, double *out);
 
 /** Filter value Φ′ (or T) at the filter-plane point (x, y). */
 double head_filter_value(const fc_head_ctx *h, double x, double y);
@@ -74,6 +76,8 @@ double extended_pinhole_average(const fc_head_ctx *h, const fc_source *src, cons
 
 /** Ground truth of one leaf for the sensor rectangle r (sensor-local), exact or approximate mode. */
 double gt_emitter_pixel(const fc_head_ctx *h, const fc_source *src, const double r[4], int approx);
+/** The density of gt_emitter_pixel at the sensor point (s, t): its pixel average is the ground truth. */
+double gt_emitter_point(const fc_head_ctx *h, const fc_source *src, double s, double t, int approx);
 double gt_filter_pixel(const fc_head_ctx *h, const fc_source *src, const double r[4], int approx);
 
 #endif

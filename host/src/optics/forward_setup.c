@@ -227,7 +227,15 @@ static double pixel_value_at(const void *ctx, int32_t i, int32_t j)
     return im->fn(im->h, r, im->ctx);
 }
 
-fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, const void *ctx, double *out)
+static double density_at(const void *ctx, int32_t i, int32_t j)
+{
+    const head_image *im = ctx;
+    double r[4];
+    head_pixel_rect(im->h, i, j, r);
+    return im->density(im->h, r, im->ctx);
+}
+
+fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, head_pixel_fn density, const void *ctx, double *out)
 {
     /* lattice pixels at most one filter piece apart: the pieces' shadows are the scale of the image's kinks */
     double span = INFINITY;
@@ -235,8 +243,8 @@ fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, const void *ctx, d
         span = fmin(h->kx.f->step * h->g.h / h->g.pitch_x, h->ky.f->step * h->g.h / h->g.pitch_y);
     }
     const double tol = h->pinhole ? 0.0 : h->opt.image_tol; /* a pinhole image is as sharp as the source */
-    const head_image im = {h, fn, ctx};
-    return image_interpolated(h->g.width, h->g.height, pixel_value_at, &im, tol,
+    const head_image im = {h, fn, density, ctx};
+    return image_interpolated(h->g.width, h->g.height, pixel_value_at, density ? density_at : NULL, &im, tol,
                               span >= 1e6   ? 1000000
                               : span >= 1.0 ? (int32_t)span
                                             : 1,

@@ -7,6 +7,12 @@
  */
 #include "optics/forward_internal.h"
 
+/* Integrated over the filter (groundtruth_filter.c), not over an emitter surface. */
+static int on_filter(const fc_source *src)
+{
+    return src->kind == FC_SOURCE_POINT || src->kind == FC_SOURCE_LIGHTFIELD;
+}
+
 static double gt_pixel(const fc_head_ctx *h, const double r[4], const void *ctx)
 {
     const int approx = *(const int *)ctx;
@@ -16,8 +22,22 @@ static double gt_pixel(const fc_head_ctx *h, const double r[4], const void *ctx)
         if (l->w == 0.0) {
             continue;
         }
-        const int on_filter = l->src->kind == FC_SOURCE_POINT || l->src->kind == FC_SOURCE_LIGHTFIELD;
-        sum += l->w * (on_filter ? gt_filter_pixel(h, l->src, r, approx) : gt_emitter_pixel(h, l->src, r, approx));
+        sum +=
+            l->w * (on_filter(l->src) ? gt_filter_pixel(h, l->src, r, approx) : gt_emitter_pixel(h, l->src, r, approx));
+    }
+    return sum;
+}
+
+/* The density of gt_pixel at the centre of r (emitters only: their inner integral over the pixel is smooth). */
+static double gt_density(const fc_head_ctx *h, const double r[4], const void *ctx)
+{
+    const int approx = *(const int *)ctx;
+    const double s = 0.5 * (r[0] + r[1]), t = 0.5 * (r[2] + r[3]);
+    double sum = 0.0;
+    for (size_t k = 0; k < h->nleaves; ++k) {
+        if (h->leaves[k].w != 0.0) {
+            sum += h->leaves[k].w * gt_emitter_point(h, h->leaves[k].src, s, t, approx);
+        }
     }
     return sum;
 }
@@ -41,7 +61,11 @@ fc_result fc_ground_truth_image(const fc_source *src, const fc_scan_geometry *ge
         return FC_ERR_CAPACITY;
     }
     const int approx = mode == FC_GT_APPROX;
-    return head_render(&h, gt_pixel, &approx, out);
+    int emitters = !(h.opt.tol > 0.0); /* plain emitter sums interpolate the density (docs/forward-model.md §8) */
+    for (size_t k = 0; k < h.nleaves; ++k) {
+        emitters = emitters && !on_filter(h.leaves[k].src);
+    }
+    return head_render(&h, gt_pixel, emitters ? gt_density : NULL, &approx, out);
 }
 
 typedef struct gt_scan_job {

@@ -15,6 +15,7 @@ typedef struct gte {
     const fc_source *src;
     const double *r; /* pixel rectangle, sensor-local */
     int approx;
+    int point; /* the density at the sensor point (r[0], r[2]) instead of the pixel average */
     const fc_frame *f;
     double E1[3], E2[3]; /* P = c + p·E1 + q·E2 */
     double rad;          /* disk: radius (else 0) */
@@ -124,6 +125,9 @@ static double emit_q(const void *ctx, double q)
     }
     if (c->src->kind == FC_SOURCE_PANEL) {
         pt.lval = panel_texture(c->src, c->tex[0][0] * pt.p + c->tex[0][1] * q, c->tex[1][0] * pt.p + c->tex[1][1] * q);
+    }
+    if (c->point) {
+        return integrand(&pt, c->r[0], c->r[2]);
     }
     fc_lines l;
     knot_lines(&pt, 0, &l);
@@ -291,7 +295,8 @@ static void kink_lines(gte *c, int axis, double *br, size_t *nb)
     const double edge[2] = {centre + (axis ? c->r[2] : c->r[0]), centre + (axis ? c->r[3] : c->r[1])};
     for (int32_t p = 0; p <= kw->f->npieces; ++p) {
         const double xk = kw->lo + p * kw->h * kw->f->step;
-        for (int e = 0; e < 2; ++e) { /* P_axis·d + (edge − x_k)·P_z − x_k·d = 0 */
+        for (int e = 0; e < 2 - c->point;
+             ++e) { /* a point's two "edges" coincide */ /* P_axis·d + (edge − x_k)·P_z − x_k·d = 0 */
             const double w = edge[e] - xk;
             const fc_aff F = {c->E1[axis] * d + w * c->E1[2], c->E2[axis] * d + w * c->E2[2],
                               cc[axis] * d + w * cc[2] - xk * d};
@@ -313,9 +318,10 @@ static void kink_lines(gte *c, int axis, double *br, size_t *nb)
     }
 }
 
-double gt_emitter_pixel(const fc_head_ctx *h, const fc_source *src, const double r[4], int approx)
+/* The integral over the emitter of the pixel average over r (point: of the density at the sensor point r[0], r[2]). */
+static double gt_emitter(const fc_head_ctx *h, const fc_source *src, const double r[4], int approx, int point)
 {
-    gte c = {.h = h, .src = src, .r = r, .approx = approx, .nk = 0};
+    gte c = {.h = h, .src = src, .r = r, .approx = approx, .point = point, .nk = 0};
     setup_region(&c);
     clip_to_view(&c);
     if (!(c.plo < c.phi) || !(c.qlo < c.qhi)) {
@@ -360,5 +366,17 @@ double gt_emitter_pixel(const fc_head_ctx *h, const fc_source *src, const double
             w.lines[w.nlines] = &tl[w.nlines], ++w.nlines;
         }
     }
-    return walk_integrate(&w, h->quad.tol) / ((r[1] - r[0]) * (r[3] - r[2]));
+    const double v = walk_integrate(&w, h->quad.tol);
+    return point ? v : v / ((r[1] - r[0]) * (r[3] - r[2]));
+}
+
+double gt_emitter_pixel(const fc_head_ctx *h, const fc_source *src, const double r[4], int approx)
+{
+    return gt_emitter(h, src, r, approx, 0);
+}
+
+double gt_emitter_point(const fc_head_ctx *h, const fc_source *src, double s, double t, int approx)
+{
+    const double r[4] = {s, s, t, t};
+    return gt_emitter(h, src, r, approx, 1);
 }

@@ -5,6 +5,8 @@
  * edge lattice lines) and owns the pixels [i0, ie) × [j0, je). Its NODES × NODES lattice pixels sit at rounded
  * Chebyshev–Lobatto positions; the tensor Lagrange interpolant through them is accepted when it matches the exact
  * value at CHECKS pixels halfway between lattice lines, else the cell is split across the axes that failed.
+ * With a density (pixel averages), lattice and checks are its point values at pixel centres and each pixel of an
+ * accepted cell gets the interpolant's exact average over the pixel; fallbacks compute fn itself.
  */
 #include "optics/image_interp.h"
 
@@ -25,6 +27,8 @@ typedef struct cell {
 typedef struct interp_job {
     int32_t w, h;
     pixel_value_fn fn;
+    pixel_value_fn point; /* what the lattice and the checks evaluate: the density, or fn itself */
+    int average;          /* the interpolant is averaged over each pixel (a density was given) */
     const void *ctx;
     double tol_abs;
     int32_t top, ncx, ncy;
@@ -53,7 +57,7 @@ static void eval_lattice(const interp_job *job, const cell *c, double f[NODES][N
     cell_nodes(c, nx, ny);
     for (int b = 0; b < NODES; ++b) {
         for (int a = 0; a < NODES; ++a) {
-            f[b][a] = job->fn(job->ctx, nx[a], ny[b]);
+            f[b][a] = job->point(job->ctx, nx[a], ny[b]);
         }
     }
 }
@@ -69,6 +73,33 @@ static void lagrange(const int32_t nodes[NODES], double x, double l[NODES])
             }
         }
         l[k] = v;
+    }
+}
+
+/* The average of each l_k over the pixel [x − ½, x + ½]: 4-point Gauss–Legendre, exact for degree NODES − 1. */
+static void lagrange_average(const int32_t nodes[NODES], double x, double l[NODES])
+{
+    static const double gx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526};
+    static const double gw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538};
+    for (int k = 0; k < NODES; ++k) {
+        l[k] = 0.0;
+    }
+    for (int g = 0; g < 4; ++g) {
+        double lg[NODES];
+        lagrange(nodes, x + 0.5 * gx[g], lg);
+        for (int k = 0; k < NODES; ++k) {
+            l[k] += 0.5 * gw[g] * lg[k];
+        }
+    }
+}
+
+/* The weights that give pixel x's output from the lattice values: point values, or pixel averages. */
+static void output_weights(const interp_job *job, const int32_t nodes[NODES], double x, double l[NODES])
+{
+    if (job->average) {
+        lagrange_average(nodes, x, l);
+    } else {
+        lagrange(nodes, x, l);
     }
 }
 
@@ -177,17 +208,18 @@ static void fill_lines(const interp_job *job, const cell *c, int along_y)
     }
 }
 
-/* Write the accepted interpolant over the owned pixels, then the exact lattice values. */
+/* Write the accepted interpolant (or its pixel averages) over the owned pixels, then the exact lattice values
+ * (unless they are densities). */
 static void fill_cell(const interp_job *job, const cell *c, const int32_t nx[NODES], const int32_t ny[NODES],
                       const double f[NODES][NODES])
 {
     double lx[TOP_EXTENT + 1][NODES];
     for (int32_t i = c->i0; i < c->ie; ++i) {
-        lagrange(nx, i, lx[i - c->i0]);
+        output_weights(job, nx, i, lx[i - c->i0]);
     }
     for (int32_t j = c->j0; j < c->je; ++j) {
         double ly[NODES], g[NODES];
-        lagrange(ny, j, ly);
+        output_weights(job, ny, j, ly);
         for (int a = 0; a < NODES; ++a) {
             g[a] = 0.0;
             for (int b = 0; b < NODES; ++b) {
@@ -203,6 +235,9 @@ static void fill_cell(const interp_job *job, const cell *c, const int32_t nx[NOD
             }
             row[i] = v;
         }
+    }
+    if (job->average) {
+        return;
     }
     for (int b = 0; b < NODES; ++b) {
         for (int a = 0; a < NODES; ++a) {
@@ -240,7 +275,7 @@ static void process(const interp_job *job, const cell *c, const double f[NODES][
         if (bad[kind]) {
             continue;
         }
-        bad[kind] = fabs(job->fn(job->ctx, i, j) - interp_at(nx, ny, f, i, j)) > job->tol_abs;
+        bad[kind] = fabs(job->point(job->ctx, i, j) - interp_at(nx, ny, f, i, j)) > job->tol_abs;
     }
     if (!bad[CHECK_X] && !bad[CHECK_Y] && !bad[CHECK_XY]) {
         fill_cell(job, c, nx, ny, f);
@@ -319,8 +354,8 @@ static void exact_pixel(void *ctx, int64_t index, int32_t worker)
     job->out[index] = job->fn(job->ctx, (int32_t)(index % job->w), (int32_t)(index / job->w));
 }
 
-fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, const void *ctx, double tol_rel,
-                             int32_t max_span, int32_t threads, double *out)
+fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, pixel_value_fn density, const void *ctx,
+                             double tol_rel, int32_t max_span, int32_t threads, double *out)
 {
     if (!fn || !out) {
         return FC_ERR_NULL_ARGUMENT;
@@ -328,7 +363,13 @@ fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, c
     if (width < 1 || height < 1 || !(tol_rel >= 0.0) || max_span < 1) {
         return FC_ERR_INVALID_ARGUMENT;
     }
-    interp_job job = {.w = width, .h = height, .fn = fn, .ctx = ctx, .out = out};
+    interp_job job = {.w = width,
+                      .h = height,
+                      .fn = fn,
+                      .point = density ? density : fn,
+                      .average = density != NULL,
+                      .ctx = ctx,
+                      .out = out};
     /* the widest lattice gap of a cell is a quarter of its extent */
     job.top = max_span < TOP_EXTENT / 4 ? 4 * max_span : TOP_EXTENT;
     if (tol_rel == 0.0 || job.top < MIN_EXTENT || width - 1 < MIN_EXTENT || height - 1 < MIN_EXTENT) {

@@ -15,8 +15,11 @@ typedef double (*pixel_value_fn)(const void *ctx, int32_t i, int32_t j);
  *  pixels per cell, degree-6 interpolation in between, accepted per cell only when 16 further exact pixels agree
  *  with the interpolant to tol_rel·max|lattice values|, else the cell is split, down to cells computed pixel by
  *  pixel. max_span: largest allowed distance between lattice pixels (≥ 1; the scale of the function's pieces).
- *  tol_rel = 0 computes every pixel. Deterministic for any thread count. FC_ERR_NO_MEMORY if scratch fails. */
-fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, const void *ctx, double tol_rel,
-                             int32_t max_span, int32_t threads, double *out);
+ *  tol_rel = 0 computes every pixel. Deterministic for any thread count. FC_ERR_NO_MEMORY if scratch fails.
+ *  density (may be NULL): when fn(i, j) is the average over pixel (i, j) of a function whose value at the pixel's
+ *  centre is density(i, j), cells interpolate the density instead (lattice and checks) and output the exact
+ *  average of the interpolant over each pixel; cells that fail down to the fallbacks still compute fn. */
+fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, pixel_value_fn density, const void *ctx,
+                             double tol_rel, int32_t max_span, int32_t threads, double *out);
 
 #endif
