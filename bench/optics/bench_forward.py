@@ -43,6 +43,8 @@ def main() -> None:
     ap.add_argument("--rays", type=int, default=1_000_000)
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--only", action="append", default=[], metavar="TEXT",
+                    help="run only the cases whose name contains TEXT (repeatable)")
     args = ap.parse_args()
     w, h, thr, pitch = args.width, args.height, args.threads, args.pitch
     head = forward.Head(h=4.0, d=30.0)
@@ -97,6 +99,8 @@ def main() -> None:
     ]
     print(f"{'case':27s} {'interp px/s':>12s} {'/numpy':>8s} {'exact px/s':>11s} {'/numpy':>8s} {'speed-up':>9s}"
           f" {'max diff':>9s}")
+    if args.only:
+        cases = [c for c in cases if any(t in c[0] for t in args.only)]
     for name, src, flt, what, order in cases:
         def run(sens: forward.Sensor, tol: float) -> np.ndarray:
             if what.startswith("gt_"):

@@ -51,7 +51,7 @@ static double integrand(const gte_pt *pt, double s, double t)
     }
     double l = pt->lval;
     if (c->src->kind == FC_SOURCE_LED) {
-        l = c->src->u.led.l0 * pow(cos_p, c->src->u.led.exponent - 1.0);
+        l = led_radiance(c->src, cos_p);
     }
     const double k = P[2] / (P[2] + d); /* PQ crosses S at P + (Q − P)·k */
     const double x = P[0] + v[0] * k, y = P[1] + v[1] * k;

@@ -60,7 +60,7 @@ double slicer_radiance(const fc_slicer *sl, const fc_slice *s, double v)
         const fc_fam *f = &sl->fam;
         const double wx = u - f->c[0], wy = v - f->c[1], wz = f->zt - f->c[2];
         const double ce = sl->sigma * aff_eval(sl->den, u, v) / sqrt(wx * wx + wy * wy + wz * wz);
-        return ce > 0.0 ? src->u.led.l0 * pow(ce, src->u.led.exponent - 1.0) : 0.0;
+        return ce > 0.0 ? led_radiance(src, ce) : 0.0;
     }
     case FC_SOURCE_LIGHTFIELD: {
         const fc_fam *f = &sl->fam;

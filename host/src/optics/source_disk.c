@@ -17,6 +17,21 @@ static const fc_frame *disk_frame(const fc_source *s, double *radius)
     return &s->u.disk.f;
 }
 
+double led_radiance(const fc_source *s, double ce)
+{
+    const double e = s->u.led.exponent - 1.0;
+    if (!(e == floor(e) && e <= 32.0)) {
+        return s->u.led.l0 * pow(ce, e);
+    }
+    double v = 1.0, b = ce; /* integer exponents (the common case) by squaring: pow dominated the integrals */
+    for (int32_t k = (int32_t)e; k > 0; k >>= 1, b *= b) {
+        if (k & 1) {
+            v *= b;
+        }
+    }
+    return s->u.led.l0 * v;
+}
+
 static double disk_radiance_ray(const fc_source *s, double x, double y, double a, double b)
 {
     double r, al, be, ce;
@@ -27,7 +42,7 @@ static double disk_radiance_ray(const fc_source *s, double x, double y, double a
     if (s->kind == FC_SOURCE_DISK) {
         return s->u.disk.radiance;
     }
-    return s->u.led.l0 * pow(ce, s->u.led.exponent - 1.0);
+    return led_radiance(s, ce);
 }
 
 /* Add c·f·g to the conic coefficients (quu, quv, qvv, qu, qv, q0) with q = Σ c·f·g. */

@@ -149,5 +149,7 @@ static inline const fc_source_ops *source_ops(const fc_source *s)
 double disk_flux_through_s(const fc_source *s);
 double lf_flux(const fc_source *s);
 double led_through_fraction(const fc_source *s);
+/** An LED's radiance L0·cos^(n−1)θ′ of a ray leaving it at cos θ′ = ce > 0. */
+double led_radiance(const fc_source *s, double ce);
 
 #endif
