@@ -5,6 +5,7 @@ image_tol 1e-5) and of every pixel computed exactly (image_tol 0), each as a rat
 closed form of a disk measured interleaved with it in the same run; and radiance lookups (rays) per second.
 
 Run:  .venv/bin/python bench/optics/bench_forward.py [--width 640] [--height 480] [--pitch 0.01] [--threads N]
+      [--only TEXT]
 
 Planar emitters parallel to S (the untilted disk, the panel, the parallel LED) take the separable route
 (filtercam.optics.separable); the tilted rectangle and LED the interpolated C route (docs/forward-model.md §8).
@@ -43,6 +44,7 @@ def main() -> None:
     ap.add_argument("--rays", type=int, default=1_000_000)
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--only", default="", help="run only the cases whose name contains this text")
     args = ap.parse_args()
     w, h, thr, pitch = args.width, args.height, args.threads, args.pitch
     head = forward.Head(h=4.0, d=30.0)
@@ -77,13 +79,18 @@ def main() -> None:
     demo = panel + 40.0 * led
     bell = forward.Filter.dual(bell_compact)
     led_parallel = forward.LED(forward.Pose((2.0, -1.0, 35.0)), 0.5, 3.0, 0.02)
+    box_film = forward.Filter.transmission(box)
     demo_scene = panel + led_parallel  # the demo's kind of scene: both leaves parallel to S (the separable route)
     cases: list[tuple[str, forward.Source, forward.Filter, str, int]] = [
         ("disk, open aperture", disk, open_ap, "centre", 6),
         ("disk, hat exact dual", disk, forward.Filter.dual(hat_exact), "centre", 6),
         ("disk, bell compact dual", disk, bell, "centre", 6),
         ("disk, bell compact, avg", disk, bell, "average", 6),
-        ("disk, box film, average", disk, forward.Filter.transmission(box), "average", 6),
+        ("disk, box film, average", disk, box_film, "average", 6),
+        ("disk, box film, centre", disk, box_film, "centre", 6),
+        ("par. LED, box film, avg", led_parallel, box_film, "average", 4),
+        ("GT exact: disk, box film", disk, box_film, "gt_exact", 6),
+        ("GT approx: par. LED, box", led_parallel, box_film, "gt_approx", 4),
         ("tilted rect, bell", rect, bell, "centre", 6),
         ("panel 32×12, bell", panel, bell, "centre", 6),
         ("LED n=5, bell, order 4", led, bell, "centre", 4),
@@ -97,7 +104,7 @@ def main() -> None:
     ]
     print(f"{'case':27s} {'interp px/s':>12s} {'/numpy':>8s} {'exact px/s':>11s} {'/numpy':>8s} {'speed-up':>9s}"
           f" {'max diff':>9s}")
-    for name, src, flt, what, order in cases:
+    for name, src, flt, what, order in (c for c in cases if args.only in c[0]):
         def run(sens: forward.Sensor, tol: float) -> np.ndarray:
             if what.startswith("gt_"):
                 return forward.ground_truth(src, head, flt, sens, mode=what[3:], order=order,  # type: ignore[arg-type]

@@ -80,8 +80,13 @@ def test_scan_layout_and_reconstruction() -> None:
     flt = forward.Filter.dual(box)
     scan = forward.irradiance_scan(led, geom, 3, 2, flt, sensor)
     assert scan.shape == (3, 2, 5, 6)
+    # head (2, 1) alone: a one-head scan there (the same C route) to rounding; the single-head call, whose LED
+    # takes the separable route (docs/forward-model.md §8), to that route's accuracy
+    alone = forward.irradiance_scan(led, ScanGeometry(h=2.0, d=20.0, pitch_x=0.4, pitch_y=0.4, x0=2.0, y0=2.0), 1, 1,
+                                    flt, sensor)
+    np.testing.assert_allclose(scan[2, 1], alone[0, 0], rtol=1e-14)
     one = forward.irradiance(led, forward.Head(2.0, 20.0, x=-2.0 + 2.0 * 2, y=2.0), flt, sensor, pixel="average")
-    np.testing.assert_allclose(scan[2, 1], one, rtol=1e-14)
+    assert np.abs(scan[2, 1] - one).max() <= 1e-4 * np.abs(one).max()
     gt = forward.ground_truth_scan(led, geom, 3, 2, flt, sensor)
     lf = reconstruct(scan.astype(np.float32), geom, basis="box", threads=2)
     lf_gt = reconstruct(gt.astype(np.float32), geom, basis="box", threads=2)

@@ -98,9 +98,67 @@ def test_disk_ground_truth_matches_independent_route(mode: str) -> None:
         assert close(fast, ref) <= 1e-4
 
 
-def test_discontinuous_filters_keep_disks_on_the_exact_route() -> None:
-    box = filters()[1]
-    assert not separable.supported(round_sources()[2], box)
+def jump_filters() -> list[forward.Filter]:
+    """Profiles with jumps: the box film (at both ends of its support), a film of three linear pieces with jumps
+    between them and at both ends, and the box across x with the (continuous) hat along y."""
+    from filtercam import _core
+    steps = _core.filter_from_pieces(-0.75, 0.5, np.array([[0.3, 0.4], [1.0, -0.3], [0.2, 0.5]]))
+    return [filters()[1], forward.Filter.transmission(steps, kappa=0.9),
+            forward.Filter.transmission(bases.basis("box"), profile_y=bases.basis("hat"))]
+
+
+def jump_sources() -> list[forward.Source]:
+    """The round sources, and a disk so large and close that its image is cut by the filter's edges inside the
+    sensor on every side (the disk partly outside the filter's preimage)."""
+    return [*round_sources(), forward.LambertianDisk(forward.Pose((1.1, -0.6, 12.0)), 2.5, 800.0)]
+
+
+def test_profile_jumps_are_found_from_the_coefficients() -> None:
+    box, steps, _ = (f.profile for f in jump_filters())
+    assert np.array_equal(separable._jumps(box), [-0.5, 0.5])
+    assert np.array_equal(separable._jumps(steps), [-0.75, -0.25, 0.25, 0.75])
+    assert separable._jumps(filters()[0].profile).size == 0  # the compact hat dual is continuous
+
+
+@pytest.mark.parametrize("pixel", ["centre", "average"])
+def test_disks_and_leds_behind_jumps_match_exact_model(pixel: str) -> None:
+    """The fixed θ rule with the jump panels corrected (docs/forward-model.md §8) against the exact C model; the
+    uncorrected rule errs by about 1e-2 here (the jump's preimage moves across the fixed nodes with Q_x)."""
+    for flt in jump_filters():
+        for src in jump_sources():
+            assert separable.supported(src, flt)
+            fast = forward.irradiance(src, HEAD, flt, SENSOR, pixel=pixel, sub_order=2)  # type: ignore[arg-type]
+            ref = forward.irradiance(src, HEAD, flt, SENSOR, pixel=pixel, sub_order=2, order=8,  # type: ignore[arg-type]
+                                     image_tol=0.0)
+            assert close(fast, ref) <= 1e-4
+
+
+def test_disk_behind_a_box_film_across_poses_and_pixel_sizes() -> None:
+    """Off-axis heads, a head whose film's edge images cross the disk at the sensor's centre, and pixels of 20 µm
+    to 0.5 mm (from far below to above the penumbra's width)."""
+    box = jump_filters()[0]
+    disk = forward.LambertianDisk(forward.Pose((0.4, -0.3, 35.0)), 1.2, 1000.0)
+    for head, sensor in ((forward.Head(h=2.0, d=20.0, x=-1.3, y=0.8), forward.Sensor(12, 9, 0.5)),
+                         (forward.Head(h=3.0, d=25.0, x=2.1, y=-1.7), forward.Sensor(16, 12, 0.02, 0.03)),
+                         (forward.Head(h=1.5, d=15.0, x=0.9, y=0.6), forward.Sensor(10, 10, 0.12))):
+        for pixel in ("centre", "average"):
+            fast = forward.irradiance(disk, head, box, sensor, pixel=pixel, sub_order=2)  # type: ignore[arg-type]
+            ref = forward.irradiance(disk, head, box, sensor, pixel=pixel, sub_order=2, order=8,  # type: ignore[arg-type]
+                                     image_tol=0.0)
+            assert close(fast, ref) <= 1e-4
+
+
+@pytest.mark.parametrize("mode", ["exact", "approx"])
+def test_disk_ground_truth_behind_jumps_matches_independent_route(mode: str) -> None:
+    """Pixels cut exactly at the kinks, the pieces that end at one graded (docs/forward-model.md §8)."""
+    for flt in jump_filters()[:2]:
+        for src in round_sources()[:2]:
+            fast = forward.ground_truth(src, HEAD, flt, SENSOR, mode=mode)  # type: ignore[arg-type]
+            ref = forward.ground_truth(src, HEAD, flt, SENSOR, mode=mode, order=8, image_tol=0.0)  # type: ignore[arg-type]
+            assert close(fast, ref) <= 1e-4
+
+
+def test_tilted_leds_keep_the_exact_route() -> None:
     tilted = forward.LED(forward.Pose((0.2, 0.4, 30.0), (0.1, 0.0, -1.0)), 1.5, 5.0, 0.5)
     assert not separable.supported(tilted, filters()[0])
 

@@ -25,6 +25,8 @@ typedef struct sep_job {
     double x0, step;      /* the profile's first knot and knot spacing on S */
     double gu[SEP_ORDER]; /* Gauss nodes on [0, 1] and weights (sum 1) */
     double gw[SEP_ORDER];
+    /* t_r^n / n!: e^(t_r u) = Σ_n taylor[n][r]·uⁿ, a polynomial in u shared by all r (vectorised over r) */
+    double taylor[SEP_TAYLOR][FC_SEP_MAX_TERMS];
     /* chord: the table of the antiderivative covers [tab_lo, tab_lo + ncell·cell] with cells of nsub per piece,
      * the first one cell c_first of the support */
     double tab_lo, cell;
@@ -63,14 +65,19 @@ static size_t cell_of(const sep_job *job, double x)
     return c < 0.0 ? 0 : (c >= (double)job->ncell ? job->ncell - 1 : (size_t)c);
 }
 
-/* e^(z) for |z| ≤ SEP_VARIATION: its Taylor polynomial of SEP_TAYLOR terms (Horner). */
-static double exp_small(double z)
+/* e[r] = e^(t_r u) for |t_r u| ≤ SEP_VARIATION: the Taylor polynomial of SEP_TAYLOR terms in u (Horner), for
+ * every r at once. */
+static void exp_small(const sep_job *job, double u, double *e)
 {
-    double e = 1.0;
-    for (int n = SEP_TAYLOR - 1; n > 0; --n) {
-        e = 1.0 + e * z / n;
+    const size_t nt = job->terms->nt;
+    for (size_t r = 0; r < nt; ++r) {
+        e[r] = job->taylor[SEP_TAYLOR - 1][r];
     }
-    return e;
+    for (int n = SEP_TAYLOR - 2; n >= 0; --n) {
+        for (size_t r = 0; r < nt; ++r) {
+            e[r] = e[r] * u + job->taylor[n][r];
+        }
+    }
 }
 
 /* The point factor. q − x = (q − p)/κ, so the Gaussian is e^(−t_r (q − p)²/(κd)²); it is evaluated at anchors
@@ -103,8 +110,10 @@ static void point_pixel(void *ctx, int64_t pix, int32_t worker)
             const size_t c = cell_of(job, p);
             const double anchor = job->tab_lo + (double)c * job->cell, delta = p - anchor;
             const double u = (2.0 * (q - anchor) - delta) * delta * inv_D2;
+            double carry[FC_SEP_MAX_TERMS];
+            exp_small(job, u, carry);
             for (size_t r = 0; r < nt; ++r) {
-                row[r * nk + k] += v * gauss[c * nt + r] * exp_small(tm->t[r] * u);
+                row[r * nk + k] += v * gauss[c * nt + r] * carry[r];
             }
         }
     }
@@ -171,13 +180,15 @@ static void cell_integral(const sep_job *job, int32_t j, double q, double from, 
             m *= u;
         }
     }
-    for (size_t r = 0; r < job->terms->nt; ++r) {
-        const double t = job->terms->t[r];
-        double series = moment[SEP_TAYLOR - 1];
-        for (int n = SEP_TAYLOR - 1; n > 0; --n) {
-            series = moment[n - 1] + series * t / n; /* Σ_n moment[n]·tⁿ/n!, Horner */
+    const size_t nt = job->terms->nt;
+    double series[FC_SEP_MAX_TERMS] = {0.0}; /* Σ_n moment[n]·t_rⁿ/n! */
+    for (int n = 0; n < SEP_TAYLOR; ++n) {
+        for (size_t r = 0; r < nt; ++r) {
+            series[r] += moment[n] * job->taylor[n][r];
         }
-        acc[r] += start[r] * series;
+    }
+    for (size_t r = 0; r < nt; ++r) {
+        acc[r] += start[r] * series[r];
     }
 }
 
@@ -319,6 +330,12 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double
     for (int g = 0; g < SEP_ORDER; ++g) {
         job.gu[g] = 0.5 * (1.0 + gx[g]);
         job.gw[g] = 0.5 * gw[g];
+    }
+    for (size_t k = 0; k < tm->nt; ++k) {
+        job.taylor[0][k] = 1.0;
+        for (int n = 1; n < SEP_TAYLOR; ++n) {
+            job.taylor[n][k] = job.taylor[n - 1][k] * tm->t[k] / n;
+        }
     }
     job.start = calloc(ax->npix + 1, sizeof *job.start);
     r = job.start ? (chord ? chord_table(&job) : point_table(&job)) : FC_ERR_NO_SPACE;

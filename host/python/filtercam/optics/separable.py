@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: MIT
 """Fast forward model and ground truth of planar emitters parallel to S (facing −z) behind a tensor-product filter:
 textured panels (nearest or linear) and rectangles, unrotated — separable exactly — and Lambertian disks and LEDs,
-separable after one fixed quadrature across the disk (docs/forward-model.md §8).
+separable after one fixed quadrature across the disk, whose panels that hold the image of a filter profile's jump
+get product-integration weights per sensor node (docs/forward-model.md §8).
 
 A ray from the sensor point Q through the filter point x meets the emitter at p = κx − (κ−1)Q (κ = (z + d)/d).
 The geometric term (times an LED's cos^(n−1)θ′) is (1 + s)^−ν/d², s = a² + b², expanded into separable Gaussians by
@@ -35,25 +36,28 @@ Index = npt.NDArray[np.int64]
 X_ORDER = 4         # Gauss–Legendre nodes per smooth piece of the 1D filter integrals (polynomial × a Gaussian
                     # that varies by a few % across a piece: 4 nodes reach rounding, see the tests)
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
+GT_GRADED_ORDER = 8  # nodes of the graded rule on a piece that ends at a kink (`_piece_nodes`)
 DISK_PANELS = 32    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans
 DISK_NODES = 4      # Gauss–Legendre nodes per panel
 LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
 LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reaches LAGUERRE_TOL is taken
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
+JUMP_TOL = 1e-12    # a profile's jump smaller than this × its largest coefficient is rounding, not a jump
+JUMP_NODES = 6      # Gauss–Legendre nodes on each side of a jump inside a panel across the disk
 
 
 class Unsupported(Exception):
     """This image is outside the route's reach (slopes too steep for the expansion); use the exact model."""
 
 
-def _continuous(profile: Any) -> bool:
-    """Whether a filter profile is continuous (zero at the ends of its support, no jump at a knot)."""
+def _jumps(profile: Any) -> Array:
+    """The knots (unit spacing) where the profile jumps — between pieces, or at an end of its support where it is
+    not zero — from its power coefficients (a piece's value at u = 0 is its first coefficient, at u = 1 their sum)."""
+    coef = np.asarray(profile.coefficients(), dtype=np.float64).reshape(profile.npieces, profile.degree + 1)
+    left = np.concatenate([[0.0], coef.sum(axis=1)])  # the value just below each knot
+    right = np.concatenate([coef[:, 0], [0.0]])       # and just above it
     knots = np.asarray(profile.breakpoints(), dtype=np.float64)
-    eps = 1e-9 * float(knots[-1] - knots[0])
-    left = np.asarray(profile.eval(knots - eps), dtype=np.float64)
-    right = np.asarray(profile.eval(knots + eps), dtype=np.float64)
-    scale = float(np.max(np.abs(profile.eval(np.linspace(knots[0], knots[-1], 64 * knots.size)))))
-    return bool(np.max(np.abs(left - right)) <= 1e-6 * scale)
+    return np.asarray(knots[np.abs(right - left) > JUMP_TOL * float(np.max(np.abs(coef)))], dtype=np.float64)
 
 
 def _power(source: Source, what: str) -> float:
@@ -65,8 +69,8 @@ def _power(source: Source, what: str) -> float:
 
 def supported(source: Source, flt: Filter) -> bool:
     """Whether the leaf `source` behind `flt` takes this route: a panel or rectangle parallel to S, unrotated and
-    facing it, behind any filter profile or a pinhole; a disk or LED parallel to S behind continuous profiles (a
-    jump would put a moving discontinuity into the fixed quadrature across the disk)."""
+    facing it, behind any filter profile or a pinhole; a disk or LED parallel to S behind any filter profile (the
+    panels across the disk that hold a jump's image are corrected per sensor node, `_Axis.correct_jumps`)."""
     from filtercam.optics.forward import LED, LambertianDisk, LambertianRect, TexturedPanel
     if not isinstance(source, (TexturedPanel, LambertianRect, LambertianDisk, LED)):
         return False
@@ -75,10 +79,7 @@ def supported(source: Source, flt: Filter) -> bool:
         return False
     if isinstance(source, (TexturedPanel, LambertianRect)):
         return p.rotation == 0.0  # behind a profile or a pinhole
-    if flt.profile is None:
-        return False
-    prof_y = flt.profile_y if flt.profile_y is not None else flt.profile
-    return _continuous(flt.profile) and _continuous(prof_y)
+    return flt.profile is not None
 
 
 def _texture(source: Source) -> tuple[Array, bool]:
@@ -95,11 +96,20 @@ def _frozen(a: Array) -> Array:
     return a
 
 
-@functools.lru_cache(maxsize=256)  # the same for every head of a scan (the slopes are relative to the head)
 def _geometric_expansion(s_max: float, power: float) -> tuple[Array, Array]:
-    """(c_r, t_r) with (1 + s)^−power ≈ Σ c_r e^(−t_r s) to LAGUERRE_TOL relative for 0 ≤ s ≤ s_max: generalised
-    Gauss–Laguerre nodes of weight t^(power−1) e^−t (Golub–Welsch), c_r = (first eigenvector component)²; read-only
-    (cached)."""
+    """(c_r, t_r) with (1 + s)^−power ≈ Σ c_r e^(−t_r s) to LAGUERRE_TOL relative for 0 ≤ s ≤ s_max (read-only);
+    Unsupported where no size in LAGUERRE_SIZES reaches it."""
+    found = _expansion(s_max, power)
+    if found is None:
+        raise Unsupported(f"the angular factor cannot be expanded for slopes² up to {s_max:.3g}")
+    return found
+
+
+@functools.lru_cache(maxsize=256)  # the same for every head of a scan (the slopes are relative to the head)
+def _expansion(s_max: float, power: float) -> tuple[Array, Array] | None:
+    """Generalised Gauss–Laguerre nodes t_r of weight t^(power−1) e^−t (Golub–Welsch), c_r = (first eigenvector
+    component)², of the smallest size that reaches LAGUERRE_TOL, or None (cached too: an open aperture's reach
+    fails the same way at every head)."""
     if power == 0.0:
         return _frozen(np.ones(1)), _frozen(np.zeros(1))
     s = np.linspace(0.0, max(s_max, 1e-12), 257)
@@ -113,7 +123,7 @@ def _geometric_expansion(s_max: float, power: float) -> tuple[Array, Array]:
         c = vec[0] ** 2
         if float(np.max(np.abs(np.exp(-np.outer(s, t)) @ c / exact - 1.0))) <= LAGUERRE_TOL:
             return _frozen(c), _frozen(t)
-    raise Unsupported(f"the angular factor cannot be expanded for slopes² up to {s_max:.3g}")
+    return None
 
 
 def _profile_pieces(linear: bool, n: int, half: float) -> Array:
@@ -137,6 +147,26 @@ def _texel_weights(alpha: Array, linear: bool, n: int, half: float) -> tuple[Ind
     return i0, i0 + 1, 1.0 - w1, w1
 
 
+def _piece_nodes(a: Array, b: Array, graded: npt.NDArray[np.bool_], order: int) -> tuple[Array, Array, Index]:
+    """Nodes, weights and piece index (ascending) of a rule on the pieces [a, b]: `order`-point Gauss–Legendre, and
+    on the `graded` pieces (those ending at a kink of the ground truth's 1D integrals, where a profile's jump makes
+    the image behave like δ^(3/2)) GT_GRADED_ORDER points in τ with x = a + (b − a)(3τ² − 2τ³), whose vanishing
+    derivative at both ends turns such an end into a smooth integrand (docs/forward-model.md §8)."""
+    xs, ws, pieces = [], [], []
+    for n, mapped in ((order, False), (GT_GRADED_ORDER, True)):
+        which = np.flatnonzero(graded == mapped)
+        gx, gw = np.polynomial.legendre.leggauss(n)
+        u, du = 0.5 * (1.0 + gx), 0.5 * gw
+        if mapped:
+            u, du = 3.0 * u**2 - 2.0 * u**3, 6.0 * u * (1.0 - u) * du
+        xs.append((a[which, None] + (b - a)[which, None] * u).ravel())
+        ws.append(((b - a)[which, None] * du).ravel())
+        pieces.append(np.repeat(which, n))
+    piece = np.concatenate(pieces)
+    by_piece = np.argsort(piece, kind="stable")
+    return np.concatenate(xs)[by_piece], np.concatenate(ws)[by_piece], piece[by_piece]
+
+
 class _Axis:
     """One sensor axis of one head: the filter profile and the quadrature nodes of the pixels."""
 
@@ -155,10 +185,9 @@ class _Axis:
         else:
             a, b, pix, order = edges[:-1], edges[1:], np.arange(n, dtype=np.int64), 0
         if order:
-            gx, gw = np.polynomial.legendre.leggauss(order)
-            self.q = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * gx).ravel()
-            self.qw = ((0.5 * (b - a)[:, None] * gw) / pitch).ravel()
-            self.pix = np.repeat(pix, gx.size)
+            graded = np.isin(a, kinks) | np.isin(b, kinks) if kinks is not None else np.zeros(a.size, dtype=bool)
+            x, w, piece = _piece_nodes(a, b, graded, order)
+            self.q, self.qw, self.pix = x, w / pitch, pix[piece]
         else:
             self.q, self.qw, self.pix = 0.5 * (a + b), np.ones(n), pix
         self.reach = float(np.max(np.abs(self.q - head_c))) + float(np.max(np.abs(self.knots - head_c)))
@@ -192,6 +221,62 @@ class _Axis:
                                    t, np.ascontiguousarray(a), np.ascontiguousarray(b), threads))
         except UnsupportedError as e:  # a filter piece far wider than the Gaussian's scale: too many table cells
             raise Unsupported(str(e)) from e
+
+    def correct_jumps(self, factor: Array, kappa: float, d: float, t: Array, cx: float, radius: float,
+                      edges: Array, w_k: Array) -> None:
+        """Adds to the point factor (pixel, r, k) of the fixed θ rule across a disk (panels `edges`, DISK_NODES
+        Gauss nodes each, weights w_k) what it lacks where a jump of the profile falls inside a panel. A jump at x_J is
+        seen from the sensor node q at θ_J = asin((κx_J − (κ−1)q − c_x)/r), a position that moves with q. The panel
+        P holding it gets product-integration weights: the chord factor C, smooth in θ across P, is replaced by its
+        interpolant through P's nodes (Lagrange basis ℓ_k), ∫_P F·C dθ ≈ Σ_k C(θ_k) ∫_P F·ℓ_k dθ, with F the point
+        factor's integrand (Φ′ · Gaussian · dx/dθ), which jumps at θ_J; ∫_P F·ℓ_k is integrated by JUMP_NODES
+        Gauss nodes on each side of every jump in P, so C is needed only where the factor has it
+        (docs/forward-model.md §8)."""
+        nk = DISK_NODES
+        jumps = self.head_c + self.h * _jumps(self.profile)
+        if jumps.size == 0:
+            return
+        q = self.q
+        sine = (kappa * jumps[None, :] - (kappa - 1.0) * q[:, None] - cx) / radius  # (node, jump)
+        theta = np.arcsin(np.clip(sine, -1.0, 1.0))
+        panel = np.clip(np.searchsorted(edges, theta) - 1, 0, edges.size - 2)
+        # each (node, panel) once: the first of the jumps inside the disk that fall in that panel
+        inside = np.abs(sine) < 1.0
+        earlier = np.arange(jumps.size)[None, :] < np.arange(jumps.size)[:, None]  # [j, j′]: j′ before j
+        first = inside & ~np.any(inside[:, None, :] & (panel[:, None, :] == panel[:, :, None]) & earlier, axis=2)
+        node, jump = np.nonzero(first)
+        if node.size == 0:
+            return
+        pan = panel[node, jump]
+        lo, hi = edges[pan], edges[pan + 1]
+        cuts = np.sort(np.clip(theta[node], lo[:, None], hi[:, None]), axis=1)  # every jump of the node, in P
+        br = np.concatenate([lo[:, None], cuts, hi[:, None]], axis=1)
+        gx, gw = np.polynomial.legendre.leggauss(JUMP_NODES)
+        a, b = br[:, :-1, None], br[:, 1:, None]
+        th = (0.5 * (a + b) + 0.5 * (b - a) * gx).reshape(node.size, -1)  # (sel, sub-node)
+        wt = (0.5 * (b - a) * gw).reshape(node.size, -1)
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        tau = (th - mid[:, None]) / half[:, None]
+        px, _ = np.polynomial.legendre.leggauss(nk)  # the panels' nodes, as `image` places them
+        lagrange = np.stack([np.prod([(tau - px[m]) / (px[k] - px[m]) for m in range(nk) if m != k], axis=0)
+                             for k in range(nk)], axis=-1)  # (sel, sub-node, k)
+        qn = q[node][:, None]
+
+        def integrand(angle: Array, weight: Array) -> Array:
+            """weight·Φ′(x)·e^(−t_r((q − x)/d)²) at p_x = c_x + r sin(angle): (sel, r, node)."""
+            x = (cx + radius * np.sin(angle) + (kappa - 1.0) * qn) / kappa
+            return (weight * self.weight(x))[:, None, :] * np.exp(-t[None, :, None] * (((qn - x) / d) ** 2)[:, None, :])
+
+        jac = radius * np.cos(th) / kappa  # dp_x/dθ · dx/dp
+        exact = integrand(th, wt * jac) @ lagrange  # (sel, r, k)
+        fixed = integrand(mid[:, None] + half[:, None] * px, w_k.reshape(-1, nk)[pan])  # what the factor holds
+        delta = self.qw[node][:, None, None] * (exact - fixed)
+        slot = self.pix[node] * (edges.size - 1) + pan  # (pixel, panel): summed over the pixel's nodes first
+        by_slot = np.argsort(slot, kind="stable")
+        slots, starts = np.unique(slot[by_slot], return_index=True)
+        per_panel = factor.view()
+        per_panel.shape = (self.n, t.size, edges.size - 1, nk)  # a view (raises rather than copy)
+        per_panel[slots // (edges.size - 1), :, slots % (edges.size - 1)] += np.add.reduceat(delta[by_slot], starts)
 
     def texel_factor(self, linear: bool, ntex: int, half: float, centre: float, kappa: float, d: float, t: Array,
                      threads: int) -> Array:
@@ -344,6 +429,7 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     p_x, chord = cx + radius * np.sin(theta), radius * np.cos(theta)
     w_k = (0.5 * np.diff(edges)[:, None] * gw).ravel() * chord / kappa  # dp_x = r cos θ dθ, dx = dp/κ
     a_x = ax_x.factor(False, kappa, d, t, p_x, w_k, threads)
+    ax_x.correct_jumps(a_x, kappa, d, t, cx, radius, edges, w_k)
     half = chord.size // 2  # the nodes are symmetric in θ: node k and node K−1−k have the same chord
     a_y = ax_y.factor(True, kappa, d, t, cy - chord[:half], cy + chord[:half], threads)
     return _combine(a_y, a_x[..., :half] + a_x[..., : half - 1 : -1], scale * c)
