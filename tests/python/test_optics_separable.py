@@ -270,3 +270,40 @@ def test_a_scene_of_every_separable_leaf_matches_the_exact_model(what: str) -> N
         fast = forward.ground_truth(scene, HEAD, flt, SENSOR, mode=mode)
         ref = forward.ground_truth(scene, HEAD, flt, SENSOR, mode=mode, order=8, image_tol=0.0)
     assert close(fast, ref) <= 1e-4
+
+
+def test_small_pixels_are_averaged_from_centre_values() -> None:
+    """The stencil (STENCIL, exact for degree ≤ 5) gives each pixel's average from five centre values; the pixels
+    within 2.5 pitches of a kink keep their split nodes. Against the closed-form averages of exp(0.7q) plus a kink
+    |q − k| at k: pixels of 10 µm, the kink inside one pixel."""
+    dual, _ = bases.dual("hat", kind="compact", half_width=2.0, degree=1, refine=2)
+    kink = 0.10337
+    ax = separable._Axis(200, 0.01, 0.1, 2.0, dual, np.array([kink, 50.0]), "average", 3)
+    ax.centre_stencil(scale=0.01 * separable.STENCIL_REACH)
+    assert ax.near is not None
+    centres = 0.1 + (np.arange(200) - 99.5) * 0.01
+    assert np.array_equal(ax.near, np.flatnonzero(np.abs(centres - kink) < 0.025))
+    assert ax.q.size < 2 * 200  # one evaluation per pixel, and the split nodes of five pixels
+
+    def antiderivative(q: np.ndarray) -> np.ndarray:
+        return np.exp(0.7 * q) / 0.7 + 0.5 * (q - kink) * np.abs(q - kink)
+
+    edges = centres[0] - 0.005 + 0.01 * np.arange(201)
+    exact = (antiderivative(edges[1:]) - antiderivative(edges[:-1])) / 0.01
+    values = (np.exp(0.7 * ax.q) + np.abs(ax.q - kink))[:, None, None]
+    assert np.abs(ax.pixel_average(values)[:, 0, 0] - exact).max() <= 1e-13 * np.abs(exact).max()
+    wide = separable._Axis(200, 0.01, 0.1, 2.0, dual, np.array([kink]), "average", 3)
+    wide.centre_stencil(scale=0.01 * separable.STENCIL_REACH * 0.99)  # pixels not small enough: split nodes
+    assert wide.near is None
+
+
+@pytest.mark.parametrize("mode", ["exact", "approx"])
+def test_ground_truth_of_small_pixels_matches_independent_route(mode: str) -> None:
+    """10 µm pixels (the centre stencil): panels, a rectangle, an LED and a disk against the exact C model."""
+    head, sensor = forward.Head(h=4.0, d=30.0, x=0.7, y=-0.4), forward.Sensor(20, 12, 0.01)
+    flt = forward.Filter.dual(bases.dual("bell", kind="compact", half_width=1.0, degree=1, refine=2)[0])
+    for src, bound in ((sources()[0], 1e-9), (sources()[1], 1e-9), (sources()[2], 1e-9),
+                       (round_sources()[0], 1e-4), (round_sources()[2], 1e-4)):
+        fast = forward.ground_truth(src, head, flt, sensor, mode=mode)  # type: ignore[arg-type]
+        ref = forward.ground_truth(src, head, flt, sensor, mode=mode, order=8, image_tol=0.0)  # type: ignore[arg-type]
+        assert close(fast, ref) <= bound

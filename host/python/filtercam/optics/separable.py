@@ -44,6 +44,11 @@ LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reache
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
 JUMP_TOL = 1e-12    # a profile's jump smaller than this × its largest coefficient is rounding, not a jump
 JUMP_NODES = 6      # Gauss–Legendre nodes on each side of a jump inside a panel across the disk
+STENCIL_REACH = 128  # ground-truth pixels this many times narrower than the 1D integrals' scale: averaged from
+                     # five centre values (`_Axis.centre_stencil`)
+# the average over [−½, ½] of f from f(−2), …, f(2), exact for polynomials of degree ≤ 5
+STENCIL = np.array([-17.0 / 5760.0, 1.0 / 24.0 + 17.0 / 1440.0, 1.0 - 1.0 / 12.0 - 17.0 / 960.0,
+                    1.0 / 24.0 + 17.0 / 1440.0, -17.0 / 5760.0])
 
 
 class Unsupported(Exception):
@@ -175,6 +180,9 @@ class _Axis:
         self.n, self.head_c, self.h, self.profile = n, head_c, h, profile
         self.knots = head_c + h * np.asarray(profile.breakpoints(), dtype=np.float64)
         edges = head_c + (np.arange(n + 1) - 0.5 * n) * pitch
+        self.pitch, self.edges, self.kink_pos = pitch, edges, kinks
+        self.near: Index | None = None  # pixels kept on their own nodes when the stencil is used
+        self.n_sums = n  # rows the factors sum nodes into: the pixels, or (stencil) centres and near pixels
         if kinks is not None:  # ground truth: each pixel split exactly at the kinks of the 1D integrals
             br = np.unique(np.concatenate([edges, kinks[(kinks > edges[0]) & (kinks < edges[-1])]]))
             a, b = br[:-1], br[1:]
@@ -190,8 +198,38 @@ class _Axis:
             self.q, self.qw, self.pix = x, w / pitch, pix[piece]
         else:
             self.q, self.qw, self.pix = 0.5 * (a + b), np.ones(n), pix
-        self.reach = float(np.max(np.abs(self.q - head_c))) + float(np.max(np.abs(self.knots - head_c)))
+        margin = 2.5 * pitch if kinks is not None else 0.0  # the stencil's centres reach 2 pixels further out
+        self.reach = float(np.max(np.abs(self.q - head_c))) + float(np.max(np.abs(self.knots - head_c))) + margin
         self.regular = kinks is None  # every pixel has the same number of nodes (pixel_average reshapes)
+
+    def centre_stencil(self, scale: float) -> None:
+        """Ground truth on pixels at most scale/STENCIL_REACH wide, `scale` the shortest length over which the 1D
+        integrals change (a filter piece seen from the sensor, the Gaussians' width): each pixel's average is
+        Σ STENCIL[j]·f(centre + (j − 2)·pitch), 1 evaluation per pixel instead of GT_ORDER or more; pixels within
+        2.5 pitches of a kink, and every pixel behind a profile with jumps, keep their split nodes
+        (docs/forward-model.md §8)."""
+        if self.kink_pos is None or self.pitch * STENCIL_REACH > scale or _jumps(self.profile).size:
+            return
+        n, p = self.n, self.pitch
+        centres = self.edges[:-1] + 0.5 * p
+        kinks = np.sort(self.kink_pos)
+        nearest = np.minimum(np.abs(centres - kinks[np.clip(np.searchsorted(kinks, centres), 0, kinks.size - 1)]),
+                             np.abs(centres - kinks[np.clip(np.searchsorted(kinks, centres) - 1, 0, kinks.size - 1)]))
+        near = np.flatnonzero(nearest < 2.5 * p)
+        keep = np.isin(self.pix, near)
+        self.q = np.concatenate([self.edges[0] + (np.arange(-2, n + 2) + 0.5) * p, self.q[keep]])
+        self.qw = np.concatenate([np.ones(n + 4), self.qw[keep]])
+        self.pix = np.concatenate([np.arange(n + 4), n + 4 + np.searchsorted(near, self.pix[keep])]).astype(np.int64)
+        self.near, self.n_sums, self.regular = near, n + 4 + near.size, False
+
+    def finish(self, sums: Array) -> Array:
+        """The pixel averages (pixel, r, k) from the node sums (n_sums, r, k)."""
+        if self.near is None:
+            return sums
+        n, f = self.n, sums
+        out = STENCIL[2] * f[2:n + 2] + STENCIL[1] * (f[1:n + 1] + f[3:n + 3]) + STENCIL[0] * (f[:n] + f[4:n + 4])
+        out[self.near] = f[n + 4:]
+        return np.asarray(out)
 
     def kinks(self, kappa: float, emitter_breaks: Array) -> Array:
         """Sensor positions where the preimage of an emitter break crosses a filter knot."""
@@ -207,8 +245,8 @@ class _Axis:
         weighted = self.qw[:, None, None] * values
         if self.regular:
             return np.asarray(weighted.reshape(self.n, -1, *values.shape[1:]).sum(axis=1))
-        starts = np.searchsorted(self.pix, np.arange(self.n))  # nodes are in pixel order
-        return np.asarray(np.add.reduceat(weighted, starts, axis=0))
+        starts = np.searchsorted(self.pix, np.arange(self.n_sums))  # nodes are in pixel order
+        return self.finish(np.asarray(np.add.reduceat(weighted, starts, axis=0)))
 
     def factor(self, chord: bool, kappa: float, d: float, t: Array, a: Array, b: Array, threads: int) -> Array:
         """A disk factor averaged over each pixel, (pixel, r, k), by the C library (filtercam/separable.h): the point
@@ -217,8 +255,9 @@ class _Axis:
         from filtercam.errors import UnsupportedError
         call = _core.sep_chord_factor if chord else _core.sep_point_factor
         try:
-            return np.asarray(call(self.profile, self.head_c, self.h, self.q, self.qw, self.pix, self.n, kappa, d,
-                                   t, np.ascontiguousarray(a), np.ascontiguousarray(b), threads))
+            return self.finish(np.asarray(call(self.profile, self.head_c, self.h, self.q, self.qw, self.pix,
+                                               self.n_sums, kappa, d, t, np.ascontiguousarray(a),
+                                               np.ascontiguousarray(b), threads)))
         except UnsupportedError as e:  # a filter piece far wider than the Gaussian's scale: too many table cells
             raise Unsupported(str(e)) from e
 
@@ -411,6 +450,9 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
         axes.append(_Axis(n, float(pitch), float(head_c), float(head.h), prof, kinks, pixel, sub_order))
     ax_x, ax_y = axes
     c, t = _geometric_expansion((ax_x.reach / d) ** 2 + (ax_y.reach / d) ** 2, _power(source, what))
+    gauss_width = kappa * d / math.sqrt(float(np.max(t))) if float(np.max(t)) > 0.0 else math.inf
+    for ax in axes:  # ground truth: the scale of the 1D integrals in the sensor position (a filter piece's image)
+        ax.centre_stencil(min(gauss_width, float(np.min(np.diff(ax.knots))) * kappa / (kappa - 1.0)))
     scale = (1.0 if what == "gt_approx" else 1.0 / (d * d)) * (1.0 / head.h**2 if flt.scaling == "dual" else flt.kappa)
     if not disk:
         a_x, a_y = (ax.texel_factor(linear and ntex > 1, ntex, half, centre, kappa, d, t, threads)
