@@ -12,6 +12,7 @@
 
 #include "check.h"
 #include "filtercam/forward.h"
+#include "optics/forward_internal.h"
 #include "optics/image_interp.h"
 
 /* ---- the interpolator on analytic images ---- */
@@ -51,7 +52,7 @@ static void test_interpolator(void)
             }
         }
         atomic_store(&a.calls, 0);
-        EXPECT_OK(image_interpolated(w, h, analytic_value, NULL, &a, 1e-7, 1000, 1, img));
+        EXPECT_OK(image_interpolated(w, h, analytic_value, NULL, &a, 1e-7, 1000, 1, NULL, img));
         const long calls = atomic_load(&a.calls);
         double err = 0.0, scale = 0.0;
         for (int64_t k = 0; k < (int64_t)w * h; ++k) {
@@ -65,7 +66,7 @@ static void test_interpolator(void)
         if (kind == 1) {
             EXPECT(img[100 * w + (int32_t)(250.0 - 30.0) + 1] == ref[100 * w + 221]);
         }
-        EXPECT_OK(image_interpolated(w, h, analytic_value, NULL, &a, 1e-7, 1000, 3, img2));
+        EXPECT_OK(image_interpolated(w, h, analytic_value, NULL, &a, 1e-7, 1000, 3, NULL, img2));
         EXPECT(memcmp(img, img2, sizeof(double) * (size_t)w * h) == 0);
     }
     /* tolerance 0 and a tiny image: every pixel exact */
@@ -76,10 +77,10 @@ static void test_interpolator(void)
         }
     }
     atomic_init(&a.calls, 0);
-    EXPECT_OK(image_interpolated(w, h, analytic_value, NULL, &a, 0.0, 1000, 2, img));
+    EXPECT_OK(image_interpolated(w, h, analytic_value, NULL, &a, 0.0, 1000, 2, NULL, img));
     EXPECT_EQ(atomic_load(&a.calls), (long)w * h);
     EXPECT(memcmp(img, ref, sizeof(double) * (size_t)w * h) == 0);
-    EXPECT_EQ(image_interpolated(w, h, analytic_value, NULL, &a, -1.0, 1000, 1, img), FC_ERR_INVALID_ARGUMENT);
+    EXPECT_EQ(image_interpolated(w, h, analytic_value, NULL, &a, -1.0, 1000, 1, NULL, img), FC_ERR_INVALID_ARGUMENT);
     free(ref), free(img), free(img2);
 }
 
@@ -106,7 +107,7 @@ static void test_interpolated_averages(void)
     }
     analytic a = {.kind = 0};
     atomic_init(&a.calls, 0);
-    EXPECT_OK(image_interpolated(w, h, analytic_average, analytic_value, &a, 1e-7, 1000, 1, img));
+    EXPECT_OK(image_interpolated(w, h, analytic_average, analytic_value, &a, 1e-7, 1000, 1, NULL, img));
     const long calls = atomic_load(&a.calls);
     double err = 0.0, scale = 0.0, shift = 0.0;
     for (int32_t j = 0; j < h; ++j) {
@@ -123,7 +124,7 @@ static void test_interpolated_averages(void)
     EXPECT(err <= 1e-6 * scale);
     EXPECT(shift > 1e-6 * scale); /* centre samples would fail the same bound */
     EXPECT(calls < w * h / 30);
-    EXPECT_OK(image_interpolated(w, h, analytic_average, analytic_value, &a, 1e-7, 1000, 3, img2));
+    EXPECT_OK(image_interpolated(w, h, analytic_average, analytic_value, &a, 1e-7, 1000, 3, NULL, img2));
     EXPECT(memcmp(img, img2, sizeof(double) * (size_t)w * h) == 0);
     free(img), free(img2);
 }
@@ -273,10 +274,133 @@ static void test_forward(void)
     EXPECT_EQ(fc_forward_image(&disk, &g, 0, 0, &f_bell, &bad, one, n), FC_ERR_INVALID_ARGUMENT);
 }
 
+/* ---- real sensor size: shadow lines as cell cuts, interpolated averages against exact pixels ---- */
+
+/* Q along x of the ray from the LED's outline point at φ through the knot x_k. */
+static double outline_shadow(const fc_source *led, double phi, double xk, double d)
+{
+    const fc_frame *f = &led->u.led.f;
+    const double r = led->u.led.radius;
+    const double px = f->c[0] + r * (cos(phi) * f->e1[0] + sin(phi) * f->e2[0]);
+    const double pz = f->c[2] + r * (cos(phi) * f->e1[2] + sin(phi) * f->e2[2]);
+    return xk - (px - xk) * d / pz;
+}
+
+static void test_real_size(void)
+{
+    fc_pose p = {{0.3, -0.2, 30.0}, {0.1, 0.05, -1.0}, 0.2};
+    fc_source led;
+    EXPECT_OK(fc_source_led(&led, &p, 2.0, 5.0, 0.5));
+    fc_filter1d bell;
+    fc_dual_spec spec = {
+        .kind = FC_DUAL_COMPACT, .half_width = 1.0, .gen_degree = 1, .refine = 2, .objective = FC_DUAL_MIN_L2};
+    EXPECT_OK(fc_dual_design(FC_BASIS_BELL, &spec, &bell, NULL));
+    const fc_head_filter f = {&bell, NULL, FC_FILTER_DUAL, 1.0};
+    const fc_scan_geometry g = {
+        .h = 4.0, .d = 30.0, .nx = 1, .ny = 1, .pitch_x = 0.01, .pitch_y = 0.01, .width = 640, .height = 480};
+    fc_forward_options o, r;
+    EXPECT_OK(fc_forward_options_default(&o));
+    o.pixel = FC_PIXEL_AVERAGE, o.threads = 2;
+    r = o, r.order = 8, r.image_tol = 0.0;
+    fc_head_ctx h;
+    EXPECT_OK(head_ctx_init(&h, &led, &g, 0, 0, &f, &r));
+
+    /* the columns are the extremes over the outline of the shadow through each knot (brute force over φ) */
+    double cols[64];
+    const size_t ncols = shadow_lines(&h, 0, cols, 64);
+    size_t found = 0;
+    for (int32_t k = 0; k <= h.kx.f->npieces; ++k) {
+        const double xk = h.kx.lo + k * h.kx.h * h.kx.f->step;
+        double lo = INFINITY, hi = -INFINITY;
+        for (int i = 0; i < 200000; ++i) {
+            const double q = outline_shadow(&led, 2.0 * 3.14159265358979323846 * i / 200000, xk, g.d);
+            lo = fmin(lo, q), hi = fmax(hi, q);
+        }
+        const double ext[2] = {lo, hi};
+        for (int e = 0; e < 2; ++e) {
+            const double u = (ext[e] - h.xm) / g.pitch_x + 0.5 * g.width - 0.5;
+            if (u <= 0.0 || u >= g.width - 1) {
+                continue;
+            }
+            int match = 0;
+            for (size_t c = 0; c < ncols; ++c) {
+                match |= fabs(cols[c] - u) < 1e-3;
+            }
+            EXPECT(match);
+            found += (size_t)match;
+        }
+    }
+    EXPECT(found == ncols && ncols >= 2); /* all of them, and this image has some */
+
+    /* images at 640 × 480 against the exact model at order 8 on sampled pixels and those next to every line */
+    double rows[64];
+    const size_t nrows = shadow_lines(&h, 1, rows, 64);
+    const size_t n = (size_t)g.width * g.height;
+    double *img = malloc(sizeof(double) * n);
+    EXPECT(img != NULL);
+    if (!img) {
+        return;
+    }
+    for (int what = 0; what < 3; ++what) {
+        if (what == 0) {
+            EXPECT_OK(fc_forward_image(&led, &g, 0, 0, &f, &o, img, n));
+        } else {
+            EXPECT_OK(fc_ground_truth_image(&led, &g, 0, 0, &f, what == 1 ? FC_GT_EXACT : FC_GT_APPROX, &o, img, n));
+        }
+        double scale = 0.0, err = 0.0;
+        for (size_t k = 0; k < n; ++k) {
+            scale = fmax(scale, fabs(img[k]));
+        }
+        int samples = 0;
+        for (int32_t j = 0; j < g.height; ++j) {
+            for (int32_t i = 0; i < g.width; ++i) {
+                int pick = (i * 7 + j * 13) % 997 == 0;
+                for (size_t c = 0; c < ncols; ++c) {
+                    pick |= fabs(i - cols[c]) < 1.6 && j % 24 == 0;
+                }
+                for (size_t c = 0; c < nrows; ++c) {
+                    pick |= fabs(j - rows[c]) < 1.6 && i % 32 == 0;
+                }
+                if (!pick) {
+                    continue;
+                }
+                double px[4], ref = 0.0;
+                head_pixel_rect(&h, i, j, px);
+                if (what) {
+                    ref = gt_emitter_pixel(&h, &led, px, what == 2);
+                } else { /* the exact model's pixel rule: 4 × 4 Gauss nodes of the irradiance */
+                    const double gx[2] = {0.3399810435848563, 0.8611363115940526};
+                    const double gw[2] = {0.6521451548625461, 0.3478548451374538};
+                    for (int a = 0; a < 4; ++a) {
+                        for (int b = 0; b < 4; ++b) {
+                            const double xa = (a < 2 ? -1.0 : 1.0) * gx[a % 2], xb = (b < 2 ? -1.0 : 1.0) * gx[b % 2];
+                            double e = 0.0;
+                            EXPECT_OK(fc_forward_irradiance_at(&led, &g, 0, 0, &f, &r,
+                                                               0.5 * (px[0] + px[1]) + 0.5 * (px[1] - px[0]) * xa,
+                                                               0.5 * (px[2] + px[3]) + 0.5 * (px[3] - px[2]) * xb, &e));
+                            ref += 0.25 * gw[a % 2] * gw[b % 2] * e;
+                        }
+                    }
+                }
+                err = fmax(err, fabs(img[(int64_t)j * g.width + i] - ref));
+                ++samples;
+            }
+        }
+        fprintf(stderr, "640x480, tilted LED, %s: %zu + %zu shadow lines, %d exact pixels, max diff %.2e of max\n",
+                what == 0   ? "average"
+                : what == 1 ? "gt exact"
+                            : "gt approx",
+                ncols, nrows, samples, err / scale);
+        EXPECT(err <= 1e-4 * scale);
+    }
+    free(img);
+}
+
 int main(void)
 {
     test_interpolator();
     test_interpolated_averages();
+    test_real_size();
     test_forward();
     TEST_DONE();
 }

@@ -21,6 +21,7 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/slice.c
   ${CMAKE_CURRENT_SOURCE_DIR}/integrate.c
   ${CMAKE_CURRENT_SOURCE_DIR}/image_interp.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/shadow_lines.c
   ${CMAKE_CURRENT_SOURCE_DIR}/separable.c
   ${CMAKE_CURRENT_SOURCE_DIR}/forward_setup.c
   ${CMAKE_CURRENT_SOURCE_DIR}/forward_point.c

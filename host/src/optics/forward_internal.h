@@ -56,6 +56,10 @@ typedef struct head_image {
  *  interpolant (docs/forward-model.md §8). */
 fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, head_pixel_fn density, const void *ctx, double *out);
 
+/** Up to cap shadow lines of the head's leaves along axis (0: columns, 1: rows) into out, in pixel-index units
+ *  (shadow_lines.c); returns how many. None behind a pinhole. */
+size_t shadow_lines(const fc_head_ctx *h, int axis, double *out, size_t cap);
+
 /** Filter value Φ′ (or T) at the filter-plane point (x, y). */
 double head_filter_value(const fc_head_ctx *h, double x, double y);
 

@@ -6,6 +6,8 @@
 #include "optics/forward_internal.h"
 #include "optics/image_interp.h"
 
+#define SHADOW_LINES_MAX 256 /* per axis: the cells' cuts (more only refine less) */
+
 fc_result fc_forward_options_default(fc_forward_options *opt)
 {
     if (!opt) {
@@ -244,11 +246,14 @@ fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, head_pixel_fn dens
     }
     const double tol = h->pinhole ? 0.0 : h->opt.image_tol; /* a pinhole image is as sharp as the source */
     const head_image im = {h, fn, density, ctx};
+    double lx[SHADOW_LINES_MAX], ly[SHADOW_LINES_MAX];
+    const interp_cuts cuts = {lx, ly, tol > 0.0 ? shadow_lines(h, 0, lx, SHADOW_LINES_MAX) : 0,
+                              tol > 0.0 ? shadow_lines(h, 1, ly, SHADOW_LINES_MAX) : 0};
     return image_interpolated(h->g.width, h->g.height, pixel_value_at, density ? density_at : NULL, &im, tol,
                               span >= 1e6   ? 1000000
                               : span >= 1.0 ? (int32_t)span
                                             : 1,
-                              h->opt.threads, out);
+                              h->opt.threads, &cuts, out);
 }
 
 fc_result fc_geometric_term(const double p[3], const double q[3], double *g_cos4, double *g_two_cos)

@@ -32,7 +32,8 @@ typedef struct interp_job {
     const void *ctx;
     double tol_abs;
     int32_t top, ncx, ncy;
-    double *lattice; /* NODES² values per top-level cell, from the first pass */
+    int32_t *bx, *by; /* top-level lattice boundaries: cell k spans [b[k], b[k + 1]] */
+    double *lattice;  /* NODES² values per top-level cell, from the first pass */
     double *out;
 } interp_job;
 
@@ -314,14 +315,51 @@ static void process(const interp_job *job, const cell *c, const double f[NODES][
 static cell top_cell(const interp_job *job, int64_t index)
 {
     const int32_t cx = (int32_t)(index % job->ncx), cy = (int32_t)(index / job->ncx);
-    cell c; /* equal shares of the lattice ranges [0, w − 1] and [0, h − 1] */
-    c.i0 = (int32_t)((int64_t)cx * (job->w - 1) / job->ncx),
-    c.i1 = (int32_t)((int64_t)(cx + 1) * (job->w - 1) / job->ncx);
-    c.j0 = (int32_t)((int64_t)cy * (job->h - 1) / job->ncy),
-    c.j1 = (int32_t)((int64_t)(cy + 1) * (job->h - 1) / job->ncy);
+    cell c;
+    c.i0 = job->bx[cx], c.i1 = job->bx[cx + 1], c.j0 = job->by[cy], c.j1 = job->by[cy + 1];
     c.ie = c.i1 == job->w - 1 ? job->w : c.i1;
     c.je = c.j1 == job->h - 1 ? job->h : c.j1;
     return c;
+}
+
+static int cmp_i32(const void *a, const void *b)
+{
+    const int32_t x = *(const int32_t *)a, y = *(const int32_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* The top-level boundaries of the lattice range [0, n − 1] into b (capacity ncuts + (n − 1)/top + 2): the cuts
+ * (rounded; kept only at least MIN_EXTENT from the ends and from the previous one kept, so that every segment is a
+ * cell the interpolation accepts), each segment between them split into equal cells of at most top pixels.
+ * Returns the number of cells, −1 if scratch fails. */
+static int32_t axis_bounds(int32_t n, int32_t top, const double *cuts, size_t ncuts, int32_t *b)
+{
+    int32_t *c = malloc(sizeof *c * (ncuts + 1));
+    if (!c) {
+        return -1;
+    }
+    size_t nc = 0;
+    for (size_t k = 0; k < ncuts; ++k) {
+        if (cuts[k] >= MIN_EXTENT && cuts[k] <= n - 1 - MIN_EXTENT) {
+            c[nc++] = (int32_t)lround(cuts[k]);
+        }
+    }
+    qsort(c, nc, sizeof *c, cmp_i32);
+    c[nc++] = n - 1;
+    int32_t cells = 0, start = 0;
+    b[0] = 0;
+    for (size_t k = 0; k < nc; ++k) {
+        if (c[k] - start < MIN_EXTENT) {
+            continue; /* never the last: the kept cuts lie at least MIN_EXTENT below n − 1 */
+        }
+        const int32_t parts = (c[k] - start + top - 1) / top;
+        for (int32_t p = 1; p <= parts; ++p) {
+            b[++cells] = start + (int32_t)((int64_t)p * (c[k] - start) / parts);
+        }
+        start = c[k];
+    }
+    free(c);
+    return cells;
 }
 
 static void first_pass(void *ctx, int64_t index, int32_t worker)
@@ -355,7 +393,7 @@ static void exact_pixel(void *ctx, int64_t index, int32_t worker)
 }
 
 fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, pixel_value_fn density, const void *ctx,
-                             double tol_rel, int32_t max_span, int32_t threads, double *out)
+                             double tol_rel, int32_t max_span, int32_t threads, const interp_cuts *cuts, double *out)
 {
     if (!fn || !out) {
         return FC_ERR_NULL_ARGUMENT;
@@ -376,10 +414,19 @@ fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, p
         (void)parallel_for(threads, (int64_t)width * height, exact_pixel, &job);
         return FC_OK;
     }
-    job.ncx = (width - 1 + job.top - 1) / job.top, job.ncy = (height - 1 + job.top - 1) / job.top;
+    const interp_cuts none = {NULL, NULL, 0, 0}, *cu = cuts ? cuts : &none;
+    job.bx = malloc(sizeof *job.bx * (cu->nx + (size_t)(width - 1) / (size_t)job.top + 2));
+    job.by = malloc(sizeof *job.by * (cu->ny + (size_t)(height - 1) / (size_t)job.top + 2));
+    if (!job.bx || !job.by) {
+        free(job.bx), free(job.by);
+        return FC_ERR_NO_MEMORY;
+    }
+    job.ncx = axis_bounds(width, job.top, cu->x, cu->nx, job.bx);
+    job.ncy = axis_bounds(height, job.top, cu->y, cu->ny, job.by);
     const int64_t ncells = (int64_t)job.ncx * job.ncy;
-    job.lattice = calloc((size_t)ncells * NODES * NODES, sizeof *job.lattice);
+    job.lattice = job.ncx > 0 && job.ncy > 0 ? calloc((size_t)ncells * NODES * NODES, sizeof *job.lattice) : NULL;
     if (!job.lattice) {
+        free(job.bx), free(job.by);
         return FC_ERR_NO_MEMORY;
     }
     (void)parallel_for(threads, ncells, first_pass, &job);
@@ -389,6 +436,6 @@ fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, p
     }
     job.tol_abs = tol_rel * scale;
     (void)parallel_for(threads, ncells, second_pass, &job);
-    free(job.lattice);
+    free(job.lattice), free(job.bx), free(job.by);
     return FC_OK;
 }
