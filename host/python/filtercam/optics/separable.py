@@ -227,9 +227,15 @@ class _Axis:
         if self.near is None:
             return sums
         n, f = self.n, sums
-        out = STENCIL[2] * f[2:n + 2] + STENCIL[1] * (f[1:n + 1] + f[3:n + 3]) + STENCIL[0] * (f[:n] + f[4:n + 4])
+        out = np.multiply(f[2:n + 2], STENCIL[2])  # in place from here: fresh arrays of this size cost page faults
+        tmp = np.add(f[1:n + 1], f[3:n + 3])
+        tmp *= STENCIL[1]
+        out += tmp
+        np.add(f[:n], f[4:n + 4], out=tmp)
+        tmp *= STENCIL[0]
+        out += tmp
         out[self.near] = f[n + 4:]
-        return np.asarray(out)
+        return out
 
     def kinks(self, kappa: float, emitter_breaks: Array) -> Array:
         """Sensor positions where the preimage of an emitter break crosses a filter knot."""
