@@ -235,7 +235,7 @@ class _Axis:
         tmp *= STENCIL[0]
         out += tmp
         out[self.near] = f[n + 4:]
-        return out
+        return np.asarray(out)
 
     def kinks(self, kappa: float, emitter_breaks: Array) -> Array:
         """Sensor positions where the preimage of an emitter break crosses a filter knot."""
