@@ -26,4 +26,4 @@ fc_optics_test(test_separable)
 set_tests_properties(optics.test_reconstruct optics.test_forward_groundtruth optics.test_recon_forward
                      optics.test_forward_linearity optics.test_forward_aliasing optics.test_forward_fast
                      PROPERTIES LABELS integration)
-fc_optics_test(test_recon_two_pass)
+fc_optics_test(test_recon_bound)

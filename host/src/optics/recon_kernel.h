@@ -39,13 +39,7 @@ typedef struct recon_ctx {
     int32_t n_first;               /* streaming: the head column at index 0 of rows[] */
     int32_t p_begin, p_end;        /* output positions P of the parallel loop; out[P − p_begin] receives P */
     int32_t q_begin, q_end;        /* output positions Q of that loop; out[·][Q − q_begin] receives Q */
-    int two_pass;                  /* sum the x taps into cached rows per head column, then the y taps */
-    struct recon_slot *slots;      /* two-pass, per worker: which rows of which head column each slot holds */
-    int32_t nslots, slot_rows;     /* slots per worker (the most heads along y of one position), rows per slot */
-    float *tbuf;                   /* two-pass, per worker: nslots × 2 (values, variance) × slot_rows × W */
 } recon_ctx;
-
-#define RECON_MAX_RUN 32 /* the most consecutive rows of one image a block visits */
 
 /** Check the parameters against the geometry. */
 fc_result recon_check_params(const fc_scan_geometry *g, const fc_recon_params *p);

@@ -5,7 +5,6 @@
 #include "filtercam/reconstruct.h"
 
 #include <math.h>
-#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -15,6 +14,7 @@
 
 #define RECON_MAX_THREADS 256
 #define RECON_MAX_EXTENT  ((int64_t)1 << 31)
+#define RECON_MAX_SHEAR   64 /* sensor heights: the largest row shift of an output position kept (recon_row) */
 
 fc_result fc_recon_default_params(const fc_scan_geometry *g, fc_recon_params *p)
 {
@@ -154,91 +154,17 @@ static const float *ginv_row(const recon_ctx *x, int32_t r)
     return x->ginv + (size_t)r * (size_t)x->g->width;
 }
 
-/* Sensor row r of head (m, n)'s coefficients (and variance): its first element, the stride along the row and the
- * step to the same pixel one sensor row down; whole scan or, streaming, the head row's own view (ring slot or the
- * caller's borrowed row). */
-typedef struct head_row {
-    const float *c, *v;
-    int64_t cstride, vstride, cdown, vdown;
-} head_row;
-
-static head_row head_row_at(const recon_ctx *x, int32_t m, int32_t n, int32_t r)
-{
-    head_row h = {.vstride = 1};
-    if (x->ring) {
-        const fc_view3f *cv = &x->rows[m % x->ring];
-        h.c = cv->data + (n - x->n_first) * cv->stride[0] + r * cv->stride[1];
-        h.cstride = cv->stride[2];
-        h.cdown = cv->stride[1];
-        if (x->vrows) {
-            const fc_view3f *vv = &x->vrows[m % x->ring];
-            h.v = vv->data + (n - x->n_first) * vv->stride[0] + r * vv->stride[1];
-            h.vstride = vv->stride[2];
-            h.vdown = vv->stride[1];
-        }
-    } else {
-        h.c = x->c + m * x->cs[0] + n * x->cs[1] + r * x->cs[2];
-        h.cstride = x->cs[3];
-        h.cdown = x->cs[2];
-        if (x->v) {
-            h.v = x->v + m * x->vs[0] + n * x->vs[1] + r * x->vs[2];
-            h.vstride = x->vs[3];
-            h.vdown = x->vs[2];
-        }
-    }
-    return h;
-}
-
-/* The x tap `off` of head row h with weight k (converted to float once, its square likewise). */
-static recon_src tap_source(const recon_ctx *x, const head_row *h, int32_t r, int32_t off, double k)
-{
-    const int32_t W = x->g->width;
-    return (recon_src){.c = h->c + off * h->cstride,
-                       .v = h->v ? h->v + off * h->vstride : NULL,
-                       .g = x->inline_g ? ginv_row(x, r) + off : NULL,
-                       .cstride = h->cstride,
-                       .vstride = h->vstride,
-                       .cdown = h->cdown,
-                       .vdown = h->vdown,
-                       .w = (float)k,
-                       .ww = (float)(k * k),
-                       .lo = off < 0 ? -off : 0,
-                       .hi = off > 0 ? W - off : W};
-}
-
-/* The output elements [*jlo, *jhi) every x tap of position pp covers (the whole row with zero edges: there each
- * source covers its own range). */
-static void x_columns(const recon_ctx *x, int32_t pp, int32_t *jlo, int32_t *jhi)
-{
-    const int32_t W = x->g->width;
-    *jlo = 0;
-    *jhi = W;
-    if (x->p->edge != FC_EDGE_NAN) {
-        return;
-    }
-    for (int32_t tx = 0; tx < x->ax.nterms[pp]; ++tx) {
-        const recon_term *mx = &x->ax.terms[(size_t)pp * RECON_MAX_TERMS + (size_t)tx];
-        for (int32_t ix = 0; ix < mx->ntaps; ++ix) {
-            const int32_t off = mx->tap_off[ix], lo = off < 0 ? -off : 0, hi = off > 0 ? W - off : W;
-            *jlo = lo > *jlo ? lo : *jlo;
-            *jhi = hi < *jhi ? hi : *jhi;
-        }
-    }
-    if (*jlo > *jhi) {
-        *jlo = *jhi = 0;
-    }
-}
-
 /* The source rows of output row (pp, q, row) into src, in plan order (x terms, y terms, y taps, x taps); returns
  * their number, *jlo and *jhi the elements they all cover (empty when the row is NaN), *on_sensor 0 if a tap fell
  * off the sensor's rows. */
 static int32_t row_sources(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, recon_src *src, int32_t *jlo_out,
                            int32_t *jhi_out, int *on_sensor)
 {
-    const int32_t H = x->g->height;
+    const int32_t W = x->g->width, H = x->g->height;
     int32_t n = 0;
     const int nan_edge = x->p->edge == FC_EDGE_NAN;
     int all_bad = nan_edge && (x->ax.missing[pp] || x->ay.missing[q]);
+    int32_t jlo = 0, jhi = W;
     *on_sensor = 1;
     for (int32_t tx = 0; tx < x->ax.nterms[pp] && !all_bad; ++tx) {
         const recon_term *mx = &x->ax.terms[(size_t)pp * RECON_MAX_TERMS + (size_t)tx];
@@ -254,17 +180,57 @@ static int32_t row_sources(const recon_ctx *x, int32_t pp, int32_t q, int32_t ro
                     }
                     continue;
                 }
-                const head_row h = head_row_at(x, mx->head, my->head, r);
+                const float *crow, *vrow = NULL;
+                int64_t cstride, vstride = 1, cdown, vdown = 0;
+                if (x->ring) { /* streaming: the head row's own view (ring slot or the caller's borrowed row) */
+                    const fc_view3f *cv = &x->rows[mx->head % x->ring];
+                    crow = cv->data + (my->head - x->n_first) * cv->stride[0] + r * cv->stride[1];
+                    cstride = cv->stride[2];
+                    cdown = cv->stride[1];
+                    if (x->vrows) {
+                        const fc_view3f *vv = &x->vrows[mx->head % x->ring];
+                        vrow = vv->data + (my->head - x->n_first) * vv->stride[0] + r * vv->stride[1];
+                        vstride = vv->stride[2];
+                        vdown = vv->stride[1];
+                    }
+                } else {
+                    crow = x->c + mx->head * x->cs[0] + my->head * x->cs[1] + r * x->cs[2];
+                    cstride = x->cs[3];
+                    cdown = x->cs[2];
+                    if (x->v) {
+                        vrow = x->v + mx->head * x->vs[0] + my->head * x->vs[1] + r * x->vs[2];
+                        vstride = x->vs[3];
+                        vdown = x->vs[2];
+                    }
+                }
                 for (int32_t ix = 0; ix < mx->ntaps; ++ix) {
-                    src[n++] = tap_source(x, &h, r, mx->tap_off[ix], mx->w * my->w * my->tap_w[iy] * mx->tap_w[ix]);
+                    const int32_t off = mx->tap_off[ix];
+                    const int32_t lo = off < 0 ? -off : 0, hi = off > 0 ? W - off : W;
+                    if (nan_edge) {
+                        jlo = lo > jlo ? lo : jlo;
+                        jhi = hi < jhi ? hi : jhi;
+                    }
+                    const double k = mx->w * my->w * my->tap_w[iy] * mx->tap_w[ix];
+                    src[n++] = (recon_src){.c = crow + off * cstride,
+                                           .v = vrow ? vrow + off * vstride : NULL,
+                                           .g = x->inline_g ? ginv_row(x, r) + off : NULL,
+                                           .cstride = cstride,
+                                           .vstride = vstride,
+                                           .cdown = cdown,
+                                           .vdown = vdown,
+                                           .w = (float)k,
+                                           .ww = (float)(k * k),
+                                           .lo = lo,
+                                           .hi = hi};
                 }
             }
         }
     }
-    x_columns(x, pp, jlo_out, jhi_out);
-    if (all_bad) {
-        *jlo_out = *jhi_out = 0;
+    if (all_bad || jlo > jhi) {
+        jlo = jhi = 0;
     }
+    *jlo_out = jlo;
+    *jhi_out = jhi;
     return n;
 }
 
@@ -322,107 +288,6 @@ static void recon_run(const recon_ctx *x, int32_t pp, int32_t q, int32_t ra, int
     }
 }
 
-/* The two-pass sum (docs/bases.md §5), for outputs with many sources: pass 1 sums the x taps of position pp into a
- * row of head column n, T[r] = Σ w_x·(g·)c_{m,n}[r] (a "slot", cached per worker while the positions Q that share
- * head n pass); pass 2 sums the y taps of those rows, out = f·Σ w_y·T[row + tap]. */
-typedef struct recon_slot {
-    int32_t head, a, b; /* the rows [a, b) of head column `head` it holds (head −1: none) */
-} recon_slot;
-
-static float *slot_row(const recon_ctx *x, int32_t worker, int32_t k, int32_t var, int32_t i)
-{
-    const size_t rows = (size_t)x->slot_rows * (size_t)x->g->width;
-    return x->tbuf + (((size_t)worker * (size_t)x->nslots + (size_t)k) * 2 + (size_t)var) * rows +
-           (size_t)i * (size_t)x->g->width;
-}
-
-/* Slot k of the worker: rows [a, b) of T for head column n and position pp, on output elements [jlo, jhi). The
- * sources of one row are those of the row above moved down one sensor row (all rows are on the sensor). */
-static void fill_slot(const recon_ctx *x, int32_t pp, int32_t n, int32_t a, int32_t b, int32_t jlo, int32_t jhi,
-                      int32_t k, int32_t worker)
-{
-    recon_src *src = x->srcs + (size_t)worker * (size_t)x->max_srcs;
-    int32_t ns = 0;
-    for (int32_t tx = 0; tx < x->ax.nterms[pp]; ++tx) {
-        const recon_term *mx = &x->ax.terms[(size_t)pp * RECON_MAX_TERMS + (size_t)tx];
-        const head_row h = head_row_at(x, mx->head, n, a);
-        for (int32_t ix = 0; ix < mx->ntaps; ++ix) {
-            src[ns++] = tap_source(x, &h, a, mx->tap_off[ix], mx->w * mx->tap_w[ix]);
-        }
-    }
-    const int var = x->out_var != NULL;
-    for (int32_t r = a; r < b; ++r) {
-        const recon_dst dst = {.o = slot_row(x, worker, k, 0, r - a),
-                               .ov = var ? slot_row(x, worker, k, 1, r - a) : NULL,
-                               .os = 1,
-                               .ovs = 1};
-        x->sum(src, ns, jlo, jhi, &dst);
-        for (int32_t t = 0; t < ns; ++t) {
-            src[t].c += src[t].cdown;
-            src[t].v = src[t].v ? src[t].v + src[t].vdown : NULL;
-            src[t].g = src[t].g ? src[t].g + x->g->width : NULL;
-        }
-    }
-}
-
-/* Output rows [ra, rb) of position (pp, q) by the two-pass sum; rows [ta, tb) are the block's rows of q before
- * clipping to the sensor (they fix which rows a slot holds, the same for every position sharing a head row). */
-static void two_pass_run(const recon_ctx *x, int32_t pp, int32_t q, int32_t ta, int32_t tb, int32_t ra, int32_t rb,
-                         recon_slot *slots, int32_t worker)
-{
-    const int32_t H = x->g->height;
-    const int nan_edge = x->p->edge == FC_EDGE_NAN;
-    recon_src *src = x->srcs + (size_t)worker * (size_t)x->max_srcs; /* after the slots' fills */
-    int32_t jlo, jhi;
-    x_columns(x, pp, &jlo, &jhi);
-    if (nan_edge && (x->ax.missing[pp] || x->ay.missing[q])) {
-        jlo = jhi = 0;
-    }
-    const recon_term *terms = &x->ay.terms[(size_t)q * RECON_MAX_TERMS];
-    for (int32_t ty = 0; ty < x->ay.nterms[q] && jlo < jhi; ++ty) {
-        const recon_term *my = &terms[ty];
-        int32_t a = H, b = 0;
-        for (int32_t iy = 0; iy < my->ntaps; ++iy) {
-            a = ta + my->tap_off[iy] < a ? ta + my->tap_off[iy] : a;
-            b = tb + my->tap_off[iy] > b ? tb + my->tap_off[iy] : b;
-        }
-        a = a > 0 ? a : 0;
-        b = b < H ? b : H;
-        recon_slot *sl = &slots[my->head % x->nslots];
-        if (a < b && (sl->head != my->head || a < sl->a || b > sl->b)) {
-            fill_slot(x, pp, my->head, a, b, jlo, jhi, my->head % x->nslots, worker);
-            *sl = (recon_slot){my->head, a, b};
-        }
-    }
-    for (int32_t row = ra; row < rb; ++row) {
-        int32_t ns = 0, bad = jlo >= jhi;
-        for (int32_t ty = 0; ty < x->ay.nterms[q] && !bad; ++ty) {
-            const recon_term *my = &terms[ty];
-            const recon_slot *sl = &slots[my->head % x->nslots];
-            for (int32_t iy = 0; iy < my->ntaps; ++iy) {
-                const int32_t r = row + my->tap_off[iy];
-                if (r < 0 || r >= H) {
-                    bad |= nan_edge;
-                    continue;
-                }
-                const double k = my->w * my->tap_w[iy];
-                const int32_t k_slot = my->head % x->nslots;
-                src[ns++] = (recon_src){
-                    .c = slot_row(x, worker, k_slot, 0, r - sl->a),
-                    .v = x->out_var ? slot_row(x, worker, k_slot, 1, r - sl->a) : NULL,
-                    .cstride = 1,
-                    .vstride = 1,
-                    .w = (float)k,
-                    .ww = (float)(k * k),
-                    .lo = 0,
-                    .hi = x->g->width,
-                };
-            }
-        }
-        row_sum(x, pp, q, row, src, bad ? 0 : ns, bad ? 0 : jlo, bad ? 0 : jhi);
-    }
-}
-
 /* Values of t per item of the parallel loop over rows. Each head image and output image is visited in runs of
  * this many consecutive rows: memory streams well only in long runs (docs/bases.md §5). The runs of a block must
  * stay cached while the positions that share a head row pass: the rows of x_heads + 1 head columns, at most
@@ -432,7 +297,7 @@ static int32_t rows_per_item(const recon_ctx *x)
 {
     const int64_t per_t = (int64_t)(x->x_heads + 1) * x->g->ny * x->g->width * (int64_t)sizeof(float) * (x->v ? 2 : 1);
     const int64_t r = RECON_BLOCK_BYTES / per_t;
-    return r < 2 ? 2 : r > RECON_MAX_RUN ? RECON_MAX_RUN : (int32_t)r;
+    return r < 2 ? 2 : r > 32 ? 32 : (int32_t)r;
 }
 
 int64_t recon_row_blocks(const recon_ctx *x)
@@ -448,20 +313,11 @@ void recon_row(void *ctx, int64_t index, int32_t worker)
     /* Output row `row` of position Q is visited at t = row − shift[Q]: at one t every position reads the same
      * sensor rows of each head (docs/bases.md §5), so a block of t reads each head row it needs once, for all the
      * positions that share it, from cache. */
-    recon_slot *slots = x->two_pass ? x->slots + (size_t)worker * (size_t)x->nslots : NULL;
     for (int32_t pp = x->p_begin; pp < x->p_end; ++pp) {
-        for (int32_t k = 0; slots && k < x->nslots; ++k) {
-            slots[k].head = -1;
-        }
         for (int32_t q = x->q_begin; q < x->q_end; ++q) {
-            const int32_t ta = t0 + x->row_shift[q], tb = ta + R, ra = ta > 0 ? ta : 0, rb = tb < H ? tb : H;
-            if (ra >= rb) {
-                continue;
-            }
-            if (slots) {
-                two_pass_run(x, pp, q, ta, tb, ra, rb, slots, worker);
-            } else {
-                recon_run(x, pp, q, ra, rb, worker);
+            const int32_t ra = t0 + x->row_shift[q], rb = ra + R;
+            if (rb > 0 && ra < H) {
+                recon_run(x, pp, q, ra > 0 ? ra : 0, rb < H ? rb : H, worker);
             }
         }
     }
@@ -515,8 +371,6 @@ void recon_ctx_free(recon_ctx *x)
     free(x->ginv);
     free(x->row_shift);
     free(x->cbuf);
-    free(x->slots);
-    free(x->tbuf);
 }
 
 /* Source rows one output row can have along an axis: the most taps over all its positions' terms. */
@@ -531,28 +385,6 @@ static int32_t axis_max_sources(const recon_axis *ax)
         most = n > most ? n : most;
     }
     return most;
-}
-
-/* The most consecutive heads one output position spans along an axis (*heads) and the widest range of its sensor
- * taps (*span: last offset − first offset). */
-static void axis_extent(const recon_axis *ax, int32_t *heads, int32_t *span)
-{
-    *heads = 1;
-    *span = 0;
-    for (int32_t P = 0; P < ax->npos; ++P) {
-        int32_t hlo = INT32_MAX, hhi = INT32_MIN, tlo = INT32_MAX, thi = INT32_MIN;
-        for (int32_t t = 0; t < ax->nterms[P]; ++t) {
-            const recon_term *m = &ax->terms[(size_t)P * RECON_MAX_TERMS + (size_t)t];
-            hlo = m->head < hlo ? m->head : hlo;
-            hhi = m->head > hhi ? m->head : hhi;
-            for (int32_t k = 0; k < m->ntaps; ++k) {
-                tlo = m->tap_off[k] < tlo ? m->tap_off[k] : tlo;
-                thi = m->tap_off[k] > thi ? m->tap_off[k] : thi;
-            }
-        }
-        *heads = hlo <= hhi && hhi - hlo + 1 > *heads ? hhi - hlo + 1 : *heads;
-        *span = tlo <= thi && thi - tlo > *span ? thi - tlo : *span;
-    }
 }
 
 fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon_params *p)
@@ -582,8 +414,7 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
     x->a2 = malloc(sizeof(double) * (size_t)W);
     x->b2 = malloc(sizeof(double) * (size_t)H);
     x->scratch = malloc(sizeof(double) * (size_t)nmax * (size_t)p->threads);
-    const int32_t sx = axis_max_sources(&x->ax), sy = axis_max_sources(&x->ay);
-    x->max_srcs = sx * sy;
+    x->max_srcs = axis_max_sources(&x->ax) * axis_max_sources(&x->ay);
     x->srcs = malloc(sizeof(recon_src) * (size_t)(x->max_srcs > 0 ? x->max_srcs : 1) * (size_t)p->threads);
     x->ginv = malloc(sizeof(float) * (size_t)W * (size_t)H);
     if (!x->a2 || !x->b2 || !x->scratch || !x->srcs || !x->ginv) {
@@ -613,7 +444,10 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
     int32_t lo = 0, hi = 0;
     for (int32_t q = 0; q < p->out_ny; ++q) {
         const double shift = -(p->out_y0 + q * p->out_step_y - g->y0) / g->pitch_y;
-        x->row_shift[q] = fabs(shift) < (double)H ? (int32_t)lround(shift) : 0; /* beyond the sensor: no sharing */
+        /* neighbouring positions share head rows however far apart the first and the last are (a scan wider
+         * than the sensor); the bound only keeps the loop over t (H + the spread of the shifts) finite for
+         * positions far off the scan */
+        x->row_shift[q] = fabs(shift) < RECON_MAX_SHEAR * (double)H ? (int32_t)lround(shift) : 0;
         lo = x->row_shift[q] < lo ? x->row_shift[q] : lo;
         hi = x->row_shift[q] > hi ? x->row_shift[q] : hi;
     }
@@ -623,18 +457,6 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
         x->x_heads = x->ax.nterms[P] > x->x_heads ? x->ax.nterms[P] : x->x_heads;
     }
     x->sum = recon_sum_avx2 && cpu_has_avx2_fma() ? recon_sum_avx2 : recon_sum_portable;
-    /* sx·sy source rows per output in one pass, sx + sy (and a cached row) in two */
-    x->two_pass = sx * sy > sx + sy;
-    if (x->two_pass) {
-        int32_t span = 0;
-        axis_extent(&x->ay, &x->nslots, &span);
-        x->slot_rows = RECON_MAX_RUN + span;
-        x->slots = malloc(sizeof(recon_slot) * (size_t)x->nslots * (size_t)p->threads);
-        x->tbuf = malloc(sizeof(float) * 2 * (size_t)x->slot_rows * (size_t)W * (size_t)x->nslots * (size_t)p->threads);
-        if (!x->slots || !x->tbuf) {
-            return FC_ERR_NO_MEMORY;
-        }
-    }
     if (p->sensor_basis != FC_BASIS_BOX) {
         rc = recon_band_factor(&x->bx, &sensor, W);
         if (rc == 0) {

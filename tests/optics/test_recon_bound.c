@@ -1,8 +1,9 @@
-/* The two-pass B-spline sum of the reconstruction (docs/bases.md §5) against a double-precision evaluation of the
- * same plan: every value within γ(n_x + n_y + 4)·f·Σ|w·g·c| and every variance within γ(n_x + n_y + 6)·f²·Σw²g²v
- * (n_x, n_y: the output's source rows along x and y, γ(k) = k·u/(1 − k·u), u = 2^-24), for each inner-sum kernel the
- * CPU has (portable, AVX2/FMA), both modes, both edge policies, outputs on and between the nodes; the two kernels
- * agree within the sum of their bounds.
+/* The float error bound of the reconstruction's sum (docs/bases.md §5) over whole reconstructions: every value
+ * within γ(n + 3)·f·Σ|w·g·c| and every variance within γ(n + 5)·f²·Σw²g²v of a double-precision evaluation of the same
+ * plan (n = n_x·n_y source rows of the output, γ(k) = k·u/(1 − k·u), u = 2^-24), for each inner-sum kernel the CPU
+ * has (portable, AVX2/FMA), the B-splines and the hat, both modes, both edge policies, outputs on and between the
+ * nodes; the two kernels agree within the sum of their bounds. (tests/optics/test_recon_sum.c checks the inner sum
+ * alone, with float weights.)
  * SPDX-License-Identifier: MIT */
 #include <math.h>
 #include <stdlib.h>
@@ -56,7 +57,7 @@ static double check_bound(const recon_ctx *x, const float *e, const float *v, co
     double worst = 0.0;
     for (int32_t P = 0; P < x->p->out_nx; ++P) {
         for (int32_t Q = 0; Q < x->p->out_ny; ++Q) {
-            const int k = axis_sources(&x->ax, P) + axis_sources(&x->ay, Q);
+            const int k = axis_sources(&x->ax, P) * axis_sources(&x->ay, Q);
             for (int32_t row = 0; row < H; ++row) {
                 for (int32_t j = 0; j < W; ++j) {
                     const int64_t at = ((int64_t)P * x->p->out_ny + Q) * img + (int64_t)row * W + j;
@@ -88,7 +89,7 @@ static double check_bound(const recon_ctx *x, const float *e, const float *v, co
                         }
                     }
                     const double f = exact ? (double)x->ginv[(size_t)row * (size_t)W + (size_t)j] : 1.0;
-                    const double bound = gamma_k(k + 4) * f * sa, bound_v = gamma_k(k + 6) * f * f * sv;
+                    const double bound = gamma_k(k + 3) * f * sa, bound_v = gamma_k(k + 5) * f * f * sv;
                     const double err = fabs((double)got->o[at] - f * s), err_v = fabs((double)got->ov[at] - f * f * sv);
                     EXPECT(err <= bound);
                     EXPECT(err_v <= bound_v);
@@ -117,7 +118,7 @@ static void run_case(fc_basis_kind basis, fc_recon_mode mode, fc_recon_edge edge
     EXPECT_OK(fc_dual_default_spec(basis, &p.dual));
     p.mode = mode;
     p.edge = edge;
-    if (between_nodes) { /* a finer, shifted output grid: 3 or 4 heads per axis */
+    if (between_nodes) { /* a finer, shifted output grid: 2 to 4 heads per axis */
         p.out_step_x = p.out_step_y = g.h / 2;
         p.out_x0 = g.x0 + g.h / 4;
         p.out_y0 = g.y0 + g.h / 3;
@@ -130,7 +131,6 @@ static void run_case(fc_basis_kind basis, fc_recon_mode mode, fc_recon_edge edge
     x.p = &p;
     EXPECT_OK(recon_ctx_init(&x, &g, &p));
     x.inline_g = mode == FC_RECON_APPROX; /* as fc_reconstruct sets it for the box sensor basis */
-    EXPECT(x.two_pass);                   /* the B-splines take the two-pass sum */
 
     const int64_t img = (int64_t)g.height * g.width, in_n = (int64_t)g.nx * g.ny * img;
     const int64_t out_n = (int64_t)p.out_nx * p.out_ny * img;
@@ -163,16 +163,16 @@ static void run_case(fc_basis_kind basis, fc_recon_mode mode, fc_recon_edge edge
             int32_t kmax = 0;
             for (int32_t P = 0; P < p.out_nx; ++P) {
                 for (int32_t Q = 0; Q < p.out_ny; ++Q) {
-                    const int32_t k = axis_sources(&x.ax, P) + axis_sources(&x.ay, Q);
+                    const int32_t k = axis_sources(&x.ax, P) * axis_sources(&x.ay, Q);
                     kmax = k > kmax ? k : kmax;
                 }
             }
             int differ = 0;
             for (int64_t k = 0; k < out_n; ++k) {
                 const double a = res[0].o[k], b = res[1].o[k], av = res[0].ov[k], bv = res[1].ov[k];
-                differ += !(isnan(a) && isnan(b)) && !(fabs(a - b) <= 2.0 * gamma_k(kmax + 4) * fabs(a) * (1 + 1e-6));
+                differ += !(isnan(a) && isnan(b)) && !(fabs(a - b) <= 2.0 * gamma_k(kmax + 3) * fabs(a) * (1 + 1e-6));
                 differ +=
-                    !(isnan(av) && isnan(bv)) && !(fabs(av - bv) <= 2.0 * gamma_k(kmax + 6) * fabs(av) * (1 + 1e-6));
+                    !(isnan(av) && isnan(bv)) && !(fabs(av - bv) <= 2.0 * gamma_k(kmax + 5) * fabs(av) * (1 + 1e-6));
             }
             EXPECT(differ == 0);
         }
@@ -188,8 +188,8 @@ static void run_case(fc_basis_kind basis, fc_recon_mode mode, fc_recon_edge edge
 
 int main(void)
 {
-    const fc_basis_kind bases[2] = {FC_BASIS_BSPLINE2, FC_BASIS_BSPLINE3};
-    for (int b = 0; b < 2; ++b) {
+    const fc_basis_kind bases[3] = {FC_BASIS_HAT, FC_BASIS_BSPLINE2, FC_BASIS_BSPLINE3};
+    for (int b = 0; b < 3; ++b) {
         for (int mode = 0; mode < 2; ++mode) {
             for (int edge = 0; edge < 2; ++edge) {
                 for (int between = 0; between < 2; ++between) {
