@@ -7,6 +7,9 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include "common/cpu_features.h"
 #include "optics/parallel.h"
@@ -127,11 +130,43 @@ static fc_result check_view(const float *data, const int64_t *shape, const int64
     return FC_OK;
 }
 
+/* NaN into a whole output row with unit stride. Streaming (non-temporal) stores on x86-64: nothing reads the row
+ * again, and a plain store first reads every cache line it fills — at the rim of a B-spline scan most rows are
+ * whole NaN rows (docs/bases.md §5, "Memory access"). The same NaN as the plain loops below. */
+static void nan_row(float *o, int32_t w)
+{
+    int32_t j = 0;
+#if defined(__x86_64__)
+    for (; j < w && ((uintptr_t)(o + j) & 15u) != 0; ++j) {
+        o[j] = NAN;
+    }
+    const __m128 nan4 = _mm_set1_ps(NAN);
+    for (; j + 4 <= w; j += 4) {
+        _mm_stream_ps(o + j, nan4);
+    }
+#endif
+    for (; j < w; ++j) {
+        o[j] = NAN;
+    }
+}
+
+/* Order the streaming stores of nan_row() before the block's end is signalled to other threads. */
+static void nan_rows_done(void)
+{
+#if defined(__x86_64__)
+    _mm_sfence();
+#endif
+}
+
 /* NaN into elements [0, jlo) and [jhi, w) of an output row (samples that need unmeasured data). */
 static void fill_nan(float *o, int64_t stride, int32_t jlo, int32_t jhi, int32_t w)
 {
     const int32_t j1 = jhi > jlo ? jhi : jlo;
-    if (stride == 1) { /* loops the compiler vectorises: whole rows are NaN at the rim of B-spline scans */
+    if (stride == 1 && jhi <= jlo) { /* the whole row */
+        nan_row(o, w);
+        return;
+    }
+    if (stride == 1) { /* loops the compiler vectorises */
         for (int32_t j = 0; j < jlo; ++j) {
             o[j] = NAN;
         }
@@ -321,6 +356,7 @@ void recon_row(void *ctx, int64_t index, int32_t worker)
             }
         }
     }
+    nan_rows_done();
 }
 
 /* Non-box sensor basis: coefficients of head `index` by separable deconvolution, then (approximate mode) the
