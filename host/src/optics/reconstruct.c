@@ -130,27 +130,30 @@ static fc_result check_view(const float *data, const int64_t *shape, const int64
     return FC_OK;
 }
 
-/* NaN into a whole output row with unit stride. Streaming (non-temporal) stores on x86-64: nothing reads the row
- * again, and a plain store first reads every cache line it fills — at the rim of a B-spline scan most rows are
- * whole NaN rows (docs/bases.md §5, "Memory access"). The same NaN as the plain loops below. */
-static void nan_row(float *o, int32_t w)
+/* NaN into o[a, b) (unit stride). The cache lines it covers whole get streaming (non-temporal) stores on x86-64:
+ * nothing reads them again, and a plain store first reads every line it fills — at the rim of a B-spline scan most
+ * output rows are NaN (docs/bases.md §5, "Memory access"); the partial lines at its ends, which the sum's plain
+ * stores may share, get plain stores. The same NaN either way. */
+static void nan_span(float *o, int32_t a, int32_t b)
 {
-    int32_t j = 0;
+    int32_t j = a;
 #if defined(__x86_64__)
-    for (; j < w && ((uintptr_t)(o + j) & 15u) != 0; ++j) {
+    for (; j < b && ((uintptr_t)(o + j) & 63u) != 0; ++j) {
         o[j] = NAN;
     }
     const __m128 nan4 = _mm_set1_ps(NAN);
-    for (; j + 4 <= w; j += 4) {
-        _mm_stream_ps(o + j, nan4);
+    for (; j + 16 <= b; j += 16) {
+        for (int k = 0; k < 16; k += 4) {
+            _mm_stream_ps(o + j + k, nan4);
+        }
     }
 #endif
-    for (; j < w; ++j) {
+    for (; j < b; ++j) {
         o[j] = NAN;
     }
 }
 
-/* Order the streaming stores of nan_row() before the block's end is signalled to other threads. */
+/* Order the streaming stores of nan_span() before the block's end is signalled to other threads. */
 static void nan_rows_done(void)
 {
 #if defined(__x86_64__)
@@ -162,17 +165,9 @@ static void nan_rows_done(void)
 static void fill_nan(float *o, int64_t stride, int32_t jlo, int32_t jhi, int32_t w)
 {
     const int32_t j1 = jhi > jlo ? jhi : jlo;
-    if (stride == 1 && jhi <= jlo) { /* the whole row */
-        nan_row(o, w);
-        return;
-    }
-    if (stride == 1) { /* loops the compiler vectorises */
-        for (int32_t j = 0; j < jlo; ++j) {
-            o[j] = NAN;
-        }
-        for (int32_t j = j1; j < w; ++j) {
-            o[j] = NAN;
-        }
+    if (stride == 1) {
+        nan_span(o, 0, jlo);
+        nan_span(o, j1, w);
         return;
     }
     for (int32_t j = 0; j < jlo; ++j) {
