@@ -27,3 +27,4 @@ set_tests_properties(optics.test_reconstruct optics.test_forward_groundtruth opt
                      optics.test_forward_linearity optics.test_forward_aliasing optics.test_forward_fast
                      PROPERTIES LABELS integration)
 fc_optics_test(test_recon_bound)
+fc_optics_test(test_recon_nan_rows)
