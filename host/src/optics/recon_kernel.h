@@ -50,6 +50,10 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
 /** Free what recon_ctx_init() allocated (safe on a zeroed or partly initialised context). */
 void recon_ctx_free(recon_ctx *x);
 
+/** fc_reconstruct() with the inner sum `sum` (NULL: the one for this CPU; tests run each kernel the CPU has). */
+fc_result recon_whole(const fc_scan_geometry *g, const fc_recon_params *p, const fc_view4f *e, const fc_view4f *e_var,
+                      fc_view4f_mut *out, fc_view4f_mut *out_var, recon_sum_fn sum);
+
 /** Items of the parallel loop over sensor rows: blocks of consecutive values of t (recon_row). */
 int64_t recon_row_blocks(const recon_ctx *x);
 

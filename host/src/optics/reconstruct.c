@@ -7,6 +7,9 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include "common/cpu_features.h"
 #include "optics/parallel.h"
@@ -14,6 +17,7 @@
 
 #define RECON_MAX_THREADS 256
 #define RECON_MAX_EXTENT  ((int64_t)1 << 31)
+#define RECON_MAX_SHEAR   64 /* sensor heights: the largest row shift of an output position kept (recon_row) */
 
 fc_result fc_recon_default_params(const fc_scan_geometry *g, fc_recon_params *p)
 {
@@ -126,17 +130,44 @@ static fc_result check_view(const float *data, const int64_t *shape, const int64
     return FC_OK;
 }
 
+/* NaN into o[a, b) (unit stride). The cache lines it covers whole get streaming (non-temporal) stores on x86-64:
+ * nothing reads them again, and a plain store first reads every line it fills — at the rim of a B-spline scan most
+ * output rows are NaN (docs/bases.md §5, "Memory access"); the partial lines at its ends, which the sum's plain
+ * stores may share, get plain stores. The same NaN either way. */
+static void nan_span(float *o, int32_t a, int32_t b)
+{
+    int32_t j = a;
+#if defined(__x86_64__)
+    for (; j < b && ((uintptr_t)(o + j) & 63u) != 0; ++j) {
+        o[j] = NAN;
+    }
+    const __m128 nan4 = _mm_set1_ps(NAN);
+    for (; j + 16 <= b; j += 16) {
+        for (int k = 0; k < 16; k += 4) {
+            _mm_stream_ps(o + j + k, nan4);
+        }
+    }
+#endif
+    for (; j < b; ++j) {
+        o[j] = NAN;
+    }
+}
+
+/* Order the streaming stores of nan_span() before the block's end is signalled to other threads. */
+static void nan_rows_done(void)
+{
+#if defined(__x86_64__)
+    _mm_sfence();
+#endif
+}
+
 /* NaN into elements [0, jlo) and [jhi, w) of an output row (samples that need unmeasured data). */
 static void fill_nan(float *o, int64_t stride, int32_t jlo, int32_t jhi, int32_t w)
 {
     const int32_t j1 = jhi > jlo ? jhi : jlo;
-    if (stride == 1) { /* loops the compiler vectorises: whole rows are NaN at the rim of B-spline scans */
-        for (int32_t j = 0; j < jlo; ++j) {
-            o[j] = NAN;
-        }
-        for (int32_t j = j1; j < w; ++j) {
-            o[j] = NAN;
-        }
+    if (stride == 1) {
+        nan_span(o, 0, jlo);
+        nan_span(o, j1, w);
         return;
     }
     for (int32_t j = 0; j < jlo; ++j) {
@@ -320,6 +351,7 @@ void recon_row(void *ctx, int64_t index, int32_t worker)
             }
         }
     }
+    nan_rows_done();
 }
 
 /* Non-box sensor basis: coefficients of head `index` by separable deconvolution, then (approximate mode) the
@@ -443,7 +475,10 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
     int32_t lo = 0, hi = 0;
     for (int32_t q = 0; q < p->out_ny; ++q) {
         const double shift = -(p->out_y0 + q * p->out_step_y - g->y0) / g->pitch_y;
-        x->row_shift[q] = fabs(shift) < (double)H ? (int32_t)lround(shift) : 0; /* beyond the sensor: no sharing */
+        /* neighbouring positions share head rows however far apart the first and the last are (a scan wider
+         * than the sensor); the bound only keeps the loop over t (H + the spread of the shifts) finite for
+         * positions far off the scan */
+        x->row_shift[q] = fabs(shift) < RECON_MAX_SHEAR * (double)H ? (int32_t)lround(shift) : 0;
         lo = x->row_shift[q] < lo ? x->row_shift[q] : lo;
         hi = x->row_shift[q] > hi ? x->row_shift[q] : hi;
     }
@@ -470,6 +505,12 @@ fc_result recon_ctx_init(recon_ctx *x, const fc_scan_geometry *g, const fc_recon
 
 fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, const fc_view4f *e,
                          const fc_view4f *e_var, fc_view4f_mut *out, fc_view4f_mut *out_var)
+{
+    return recon_whole(g, p, e, e_var, out, out_var, NULL);
+}
+
+fc_result recon_whole(const fc_scan_geometry *g, const fc_recon_params *p, const fc_view4f *e, const fc_view4f *e_var,
+                      fc_view4f_mut *out, fc_view4f_mut *out_var, recon_sum_fn sum)
 {
     if (!e || !out) {
         return FC_ERR_NULL_ARGUMENT;
@@ -505,6 +546,7 @@ fc_result fc_reconstruct(const fc_scan_geometry *g, const fc_recon_params *p, co
     x.out = out;
     x.out_var = out_var;
     r = recon_ctx_init(&x, g, p);
+    x.sum = sum ? sum : x.sum;
     if (r == FC_OK && p->sensor_basis != FC_BASIS_BOX) {
         const size_t img = (size_t)g->width * (size_t)g->height;
         x.cbuf = malloc(sizeof(float) * img * (size_t)g->nx * (size_t)g->ny);
