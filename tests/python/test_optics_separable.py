@@ -158,6 +158,24 @@ def test_disk_ground_truth_behind_jumps_matches_independent_route(mode: str) -> 
             assert close(fast, ref) <= 1e-4
 
 
+def test_ground_truth_of_fine_pixels_across_a_kink() -> None:
+    """10 µm pixels over 3 mm with the kink where the film's edge image leaves the LED at the sensor's centre: the
+    pixel pieces take all three rules (graded at the kink, 2 nodes far from it, 4 between) and agree with the
+    independent route far inside the route's 1e-4 (measured 1.1e-8)."""
+    led, box = round_sources()[1], jump_filters()[0]
+    head, sensor = forward.Head(h=2.0, d=20.0, x=1.2, y=0.1), forward.Sensor(300, 2, 0.01)
+    assert box.profile is not None
+    probe = separable._Axis(1, 1.0, head.x, head.h, box.profile, None, "centre", 1)
+    edges = head.x + (np.arange(301) - 150) * 0.01
+    kinks = probe.kinks(2.5, np.array([0.2 - 1.5, 0.2 + 1.5]))
+    br = np.unique(np.concatenate([edges, kinks[(kinks > edges[0]) & (kinks < edges[-1])]]))
+    assert set(separable._ground_truth_rules(br[:-1], br[1:], kinks)) == {0, 1, 2}
+    for mode in ("exact", "approx"):
+        fast = forward.ground_truth(led, head, box, sensor, mode=mode)  # type: ignore[arg-type]
+        ref = forward.ground_truth(led, head, box, sensor, mode=mode, order=8, image_tol=0.0)  # type: ignore[arg-type]
+        assert close(fast, ref) <= 1e-6
+
+
 def test_tilted_leds_keep_the_exact_route() -> None:
     tilted = forward.LED(forward.Pose((0.2, 0.4, 30.0), (0.1, 0.0, -1.0)), 1.5, 5.0, 0.5)
     assert not separable.supported(tilted, filters()[0])

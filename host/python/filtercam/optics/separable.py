@@ -36,7 +36,8 @@ Index = npt.NDArray[np.int64]
 X_ORDER = 4         # Gauss–Legendre nodes per smooth piece of the 1D filter integrals (polynomial × a Gaussian
                     # that varies by a few % across a piece: 4 nodes reach rounding, see the tests)
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
-GT_GRADED_ORDER = 8  # nodes of the graded rule on a piece that ends at a kink (`_piece_nodes`)
+GT_SHORT = 0.02     # a piece this short against its distance to the nearest kink takes 2 nodes
+GT_RULES = ((GT_ORDER, False), (8, True), (2, False))  # plain, graded (ends at a kink), short (_ground_truth_rules)
 DISK_PANELS = 32    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans
 DISK_NODES = 4      # Gauss–Legendre nodes per panel
 LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
@@ -147,17 +148,17 @@ def _texel_weights(alpha: Array, linear: bool, n: int, half: float) -> tuple[Ind
     return i0, i0 + 1, 1.0 - w1, w1
 
 
-def _piece_nodes(a: Array, b: Array, graded: npt.NDArray[np.bool_], order: int) -> tuple[Array, Array, Index]:
-    """Nodes, weights and piece index (ascending) of a rule on the pieces [a, b]: `order`-point Gauss–Legendre, and
-    on the `graded` pieces (those ending at a kink of the ground truth's 1D integrals, where a profile's jump makes
-    the image behave like δ^(3/2)) GT_GRADED_ORDER points in τ with x = a + (b − a)(3τ² − 2τ³), whose vanishing
-    derivative at both ends turns such an end into a smooth integrand (docs/forward-model.md §8)."""
+def _piece_nodes(a: Array, b: Array, rule: Index, rules: tuple[tuple[int, bool], ...]) -> tuple[Array, Array, Index]:
+    """Nodes, weights and piece index (ascending) on the pieces [a, b], piece i by rules[rule[i]] = (n, graded):
+    n-point Gauss–Legendre, graded: in τ with x = a + (b − a)(3τ² − 2τ³), whose vanishing derivative at both ends
+    turns an end where the integrand behaves like δ^(3/2) (a profile's jump meeting the disk's edge) into a smooth
+    integrand (docs/forward-model.md §8)."""
     xs, ws, pieces = [], [], []
-    for n, mapped in ((order, False), (GT_GRADED_ORDER, True)):
-        which = np.flatnonzero(graded == mapped)
+    for index, (n, graded) in enumerate(rules):
+        which = np.flatnonzero(rule == index)
         gx, gw = np.polynomial.legendre.leggauss(n)
         u, du = 0.5 * (1.0 + gx), 0.5 * gw
-        if mapped:
+        if graded:
             u, du = 3.0 * u**2 - 2.0 * u**3, 6.0 * u * (1.0 - u) * du
         xs.append((a[which, None] + (b - a)[which, None] * u).ravel())
         ws.append(((b - a)[which, None] * du).ravel())
@@ -165,6 +166,22 @@ def _piece_nodes(a: Array, b: Array, graded: npt.NDArray[np.bool_], order: int) 
     piece = np.concatenate(pieces)
     by_piece = np.argsort(piece, kind="stable")
     return np.concatenate(xs)[by_piece], np.concatenate(ws)[by_piece], piece[by_piece]
+
+
+def _ground_truth_rules(a: Array, b: Array, kinks: Array) -> Index:
+    """The rule of each pixel piece of the ground truth (an index into GT_RULES): graded where it ends at a kink;
+    2 nodes where it is shorter than GT_SHORT × its distance to the nearest kink (the image is analytic across a
+    disk of that radius, so 2-point Gauss errs by ≲ 1e-4·(length/distance)⁴, ≤ 2e-11 here); GT_ORDER otherwise."""
+    ends_at_kink = np.isin(a, kinks) | np.isin(b, kinks)
+    k = np.sort(kinks)
+    if k.size == 0:
+        distance = np.full(a.size, np.inf)
+    else:
+        at = np.clip(np.searchsorted(k, a), 1, k.size) - 1  # the kink below a (or the first), and the one above b
+        above = np.clip(np.searchsorted(k, b), 0, k.size - 1)
+        distance = np.minimum(np.abs(a - k[at]), np.abs(k[above] - b))
+    short = (b - a) <= GT_SHORT * distance
+    return np.where(ends_at_kink, 1, np.where(short, 2, 0)).astype(np.int64)
 
 
 class _Axis:
@@ -185,8 +202,10 @@ class _Axis:
         else:
             a, b, pix, order = edges[:-1], edges[1:], np.arange(n, dtype=np.int64), 0
         if order:
-            graded = np.isin(a, kinks) | np.isin(b, kinks) if kinks is not None else np.zeros(a.size, dtype=bool)
-            x, w, piece = _piece_nodes(a, b, graded, order)
+            if kinks is not None:
+                x, w, piece = _piece_nodes(a, b, _ground_truth_rules(a, b, kinks), GT_RULES)
+            else:
+                x, w, piece = _piece_nodes(a, b, np.zeros(a.size, dtype=np.int64), ((order, False),))
             self.q, self.qw, self.pix = x, w / pitch, pix[piece]
         else:
             self.q, self.qw, self.pix = 0.5 * (a + b), np.ones(n), pix
