@@ -40,6 +40,7 @@ GT_SHORT = 0.02     # a piece this short against its distance to the nearest kin
 GT_RULES = ((GT_ORDER, False), (8, True), (2, False))  # plain, graded (ends at a kink), short (_ground_truth_rules)
 DISK_PANELS = 32    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans
 DISK_NODES = 4      # Gauss–Legendre nodes per panel
+DISK_PANELS_SMOOTH = 8  # panels across a disk that no filter knot's image meets (an analytic integrand in θ)
 LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
 LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reaches LAGUERRE_TOL is taken
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
@@ -241,6 +242,13 @@ class _Axis:
         except UnsupportedError as e:  # a filter piece far wider than the Gaussian's scale: too many table cells
             raise Unsupported(str(e)) from e
 
+    def meets_knot(self, kappa: float, centre: float, radius: float) -> bool:
+        """Whether the image κx_k − (κ−1)q of a filter knot falls inside the disk's extent (centre ± radius) from
+        one of this axis's nodes q (it moves linearly with q, so the ends of the nodes' range bound it)."""
+        q = np.array([np.min(self.q), np.max(self.q)])
+        image = kappa * self.knots[:, None] - (kappa - 1.0) * q[None, :]
+        return bool(np.any((np.max(image, axis=1) > centre - radius) & (np.min(image, axis=1) < centre + radius)))
+
     def correct_jumps(self, factor: Array, kappa: float, d: float, t: Array, cx: float, radius: float,
                       edges: Array, w_k: Array) -> None:
         """Adds to the point factor (pixel, r, k) of the fixed θ rule across a disk (panels `edges`, DISK_NODES
@@ -441,9 +449,12 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
         scale *= source.exitance / math.pi  # type: ignore[attr-defined]
     # fixed nodes across the disk: p_x = c_x + r sin θ (the chord's square-root ends become smooth in θ)
     gx, gw = np.polynomial.legendre.leggauss(DISK_NODES)
-    # a filter knot's image inside the disk is a kink there (error ∝ panels^−2): more panels the more pieces it spans
+    # a filter knot's image inside the disk is a kink there (error ∝ panels^−2): more panels the more pieces it spans;
+    # where no knot's image meets the disk from any node, the integrand is analytic in θ and few panels suffice
     piece = float(np.min(np.diff(ax_x.knots))) * kappa
-    edges = np.linspace(-0.5 * math.pi, 0.5 * math.pi, DISK_PANELS * max(1, math.ceil(2.0 * radius / piece)) + 1)
+    kinked = ax_x.meets_knot(kappa, cx, radius) or ax_y.meets_knot(kappa, cy, radius)
+    panels = DISK_PANELS * max(1, math.ceil(2.0 * radius / piece)) if kinked else DISK_PANELS_SMOOTH
+    edges = np.linspace(-0.5 * math.pi, 0.5 * math.pi, panels + 1)
     theta = (0.5 * (edges[:-1] + edges[1:])[:, None] + 0.5 * np.diff(edges)[:, None] * gx).ravel()
     p_x, chord = cx + radius * np.sin(theta), radius * np.cos(theta)
     w_k = (0.5 * np.diff(edges)[:, None] * gw).ravel() * chord / kappa  # dp_x = r cos θ dθ, dx = dp/κ
