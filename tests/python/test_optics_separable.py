@@ -197,10 +197,28 @@ def test_a_disk_no_knot_image_meets_takes_few_panels() -> None:
     assert aperture.profile is not None
     for centre, axis in ((2.0, separable._Axis(64, 0.075, 1.0, 2.0, aperture.profile, None, "average", 2)),
                          (-1.0, separable._Axis(48, 0.075, -1.0, 2.0, aperture.profile, None, "average", 2))):
-        assert not axis.meets_knot(2.75, centre, 0.5)
+        assert not axis.meets_knot(2.75, centre, 0.5, False)
     fast = forward.irradiance(led, head, aperture, sensor, pixel="average", sub_order=2)
     ref = forward.irradiance(led, head, aperture, sensor, pixel="average", sub_order=2, order=8, image_tol=0.0)
     assert close(fast, ref) <= 1e-8
+
+
+def test_a_disk_only_jump_images_meet_takes_few_panels() -> None:
+    """The bench's LED behind a box film: only the film's x edges (jumps) have images on it, so the θ integrand
+    is analytic outside the corrected jump panels and DISK_PANELS_SMOOTH panels reach the exact model (measured
+    at 1e-7 of the maximum on the full 640×480 sensor)."""
+    led = forward.LED(forward.Pose((2.0, -1.0, 35.0)), 0.5, 3.0, 0.02)
+    box = forward.Filter.transmission(bases.basis("box"))
+    head, sensor = forward.Head(h=4.0, d=30.0), forward.Sensor(32, 24, 0.2)
+    assert box.profile is not None
+    ax_x = separable._Axis(32, 0.2, 0.0, 4.0, box.profile, None, "average", 2)
+    ax_y = separable._Axis(24, 0.2, 0.0, 4.0, box.profile, None, "average", 2)
+    kappa = 65.0 / 30.0
+    assert ax_x.meets_knot(kappa, 2.0, 0.5, False) and not ax_x.meets_knot(kappa, 2.0, 0.5, True)
+    assert not ax_y.meets_knot(kappa, -1.0, 0.5, False)
+    fast = forward.irradiance(led, head, box, sensor, pixel="average", sub_order=2)
+    ref = forward.irradiance(led, head, box, sensor, pixel="average", sub_order=2, order=8, image_tol=0.0)
+    assert close(fast, ref) <= 1e-6
 
 
 def test_tilted_leds_keep_the_exact_route() -> None:

@@ -38,9 +38,11 @@ X_ORDER = 4         # Gauss–Legendre nodes per smooth piece of the 1D filter i
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
 GT_SHORT = 0.02     # a piece this short against its distance to the nearest kink takes 2 nodes
 GT_RULES = ((GT_ORDER, False), (8, True), (2, False))  # plain, graded (ends at a kink), short (_ground_truth_rules)
-DISK_PANELS = 32    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans
-DISK_NODES = 4      # Gauss–Legendre nodes per panel
+DISK_PANELS = 64    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans, where a knot's image
+DISK_NODES = 2      # meets it, and Gauss–Legendre nodes per panel: a kink holds any rule to O(panel²), so the
+                    # cheapest is the 2-node rule (64 × 2 errs less than the 32 × 4 it replaced, docs §8)
 DISK_PANELS_SMOOTH = 8  # panels across a disk that no filter knot's image meets (an analytic integrand in θ)
+DISK_NODES_SMOOTH = 4   # and their nodes
 LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
 LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reaches LAGUERRE_TOL is taken
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
@@ -242,24 +244,28 @@ class _Axis:
         except UnsupportedError as e:  # a filter piece far wider than the Gaussian's scale: too many table cells
             raise Unsupported(str(e)) from e
 
-    def meets_knot(self, kappa: float, centre: float, radius: float) -> bool:
+    def meets_knot(self, kappa: float, centre: float, radius: float, corrected: bool) -> bool:
         """Whether the image κx_k − (κ−1)q of a filter knot falls inside the disk's extent (centre ± radius) from
-        one of this axis's nodes q (it moves linearly with q, so the ends of the nodes' range bound it)."""
+        one of this axis's nodes q (it moves linearly with q, so the ends of the nodes' range bound it). corrected:
+        only the knots where the profile is continuous count (the panels that hold a jump's image are integrated
+        exactly by `correct_jumps`, so a jump leaves the θ integrand of the other panels analytic)."""
+        knots = self.knots
+        if corrected:
+            knots = knots[~np.isin(np.asarray(self.profile.breakpoints(), dtype=np.float64), _jumps(self.profile))]
         q = np.array([np.min(self.q), np.max(self.q)])
-        image = kappa * self.knots[:, None] - (kappa - 1.0) * q[None, :]
+        image = kappa * knots[:, None] - (kappa - 1.0) * q[None, :]
         return bool(np.any((np.max(image, axis=1) > centre - radius) & (np.min(image, axis=1) < centre + radius)))
 
     def correct_jumps(self, factor: Array, kappa: float, d: float, t: Array, cx: float, radius: float,
-                      edges: Array, w_k: Array) -> None:
-        """Adds to the point factor (pixel, r, k) of the fixed θ rule across a disk (panels `edges`, DISK_NODES
-        Gauss nodes each, weights w_k) what it lacks where a jump of the profile falls inside a panel. A jump at x_J is
+                      edges: Array, nk: int, w_k: Array) -> None:
+        """Adds to the point factor (pixel, r, k) of the fixed θ rule across a disk (panels `edges`, `nk` Gauss
+        nodes each, weights w_k) what it lacks where a jump of the profile falls inside a panel. A jump at x_J is
         seen from the sensor node q at θ_J = asin((κx_J − (κ−1)q − c_x)/r), a position that moves with q. The panel
         P holding it gets product-integration weights: the chord factor C, smooth in θ across P, is replaced by its
         interpolant through P's nodes (Lagrange basis ℓ_k), ∫_P F·C dθ ≈ Σ_k C(θ_k) ∫_P F·ℓ_k dθ, with F the point
         factor's integrand (Φ′ · Gaussian · dx/dθ), which jumps at θ_J; ∫_P F·ℓ_k is integrated by JUMP_NODES
         Gauss nodes on each side of every jump in P, so C is needed only where the factor has it
         (docs/forward-model.md §8)."""
-        nk = DISK_NODES
         jumps = self.head_c + self.h * _jumps(self.profile)
         if jumps.size == 0:
             return
@@ -448,18 +454,21 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     else:
         scale *= source.exitance / math.pi  # type: ignore[attr-defined]
     # fixed nodes across the disk: p_x = c_x + r sin θ (the chord's square-root ends become smooth in θ)
-    gx, gw = np.polynomial.legendre.leggauss(DISK_NODES)
     # a filter knot's image inside the disk is a kink there (error ∝ panels^−2): more panels the more pieces it spans;
-    # where no knot's image meets the disk from any node, the integrand is analytic in θ and few panels suffice
+    # where no knot's image meets the disk from any node, the integrand is analytic in θ and few panels suffice (in x
+    # only knots where the profile is continuous count: the chord factor integrates y's jumps into kinks, x's are
+    # corrected per node)
     piece = float(np.min(np.diff(ax_x.knots))) * kappa
-    kinked = ax_x.meets_knot(kappa, cx, radius) or ax_y.meets_knot(kappa, cy, radius)
+    kinked = ax_x.meets_knot(kappa, cx, radius, True) or ax_y.meets_knot(kappa, cy, radius, False)
     panels = DISK_PANELS * max(1, math.ceil(2.0 * radius / piece)) if kinked else DISK_PANELS_SMOOTH
+    nodes = DISK_NODES if kinked else DISK_NODES_SMOOTH
+    gx, gw = np.polynomial.legendre.leggauss(nodes)
     edges = np.linspace(-0.5 * math.pi, 0.5 * math.pi, panels + 1)
     theta = (0.5 * (edges[:-1] + edges[1:])[:, None] + 0.5 * np.diff(edges)[:, None] * gx).ravel()
     p_x, chord = cx + radius * np.sin(theta), radius * np.cos(theta)
     w_k = (0.5 * np.diff(edges)[:, None] * gw).ravel() * chord / kappa  # dp_x = r cos θ dθ, dx = dp/κ
     a_x = ax_x.factor(False, kappa, d, t, p_x, w_k, threads)
-    ax_x.correct_jumps(a_x, kappa, d, t, cx, radius, edges, w_k)
+    ax_x.correct_jumps(a_x, kappa, d, t, cx, radius, edges, nodes, w_k)
     half = chord.size // 2  # the nodes are symmetric in θ: node k and node K−1−k have the same chord
     a_y = ax_y.factor(True, kappa, d, t, cy - chord[:half], cy + chord[:half], threads)
     return _combine(a_y, a_x[..., :half] + a_x[..., : half - 1 : -1], scale * c)
