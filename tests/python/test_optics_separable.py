@@ -290,6 +290,85 @@ def test_point_factor_is_the_pixel_average_of_the_integrand() -> None:
     assert np.allclose(got, ref.reshape(4, t.size, p.size), rtol=0.0, atol=1e-14 * np.abs(ref).max())
 
 
+def numpy_jump_correction(axis: separable._Axis, factor: np.ndarray, kappa: float, d: float, t: np.ndarray,
+                          cx: float, radius: float, edges: np.ndarray, nk: int, w_k: np.ndarray) -> None:
+    """The jump correction as numpy computed it before fc_sep_jump_correction (the reference of the C library)."""
+    jumps = axis.head_c + axis.h * separable._jumps(axis.profile)
+    q = axis.q
+    sine = (kappa * jumps[None, :] - (kappa - 1.0) * q[:, None] - cx) / radius  # (node, jump)
+    theta = np.arcsin(np.clip(sine, -1.0, 1.0))
+    panel = np.clip(np.searchsorted(edges, theta) - 1, 0, edges.size - 2)
+    inside = np.abs(sine) < 1.0
+    earlier = np.arange(jumps.size)[None, :] < np.arange(jumps.size)[:, None]
+    first = inside & ~np.any(inside[:, None, :] & (panel[:, None, :] == panel[:, :, None]) & earlier, axis=2)
+    node, jump = np.nonzero(first)
+    pan = panel[node, jump]
+    lo, hi = edges[pan], edges[pan + 1]
+    br = np.concatenate([lo[:, None], np.sort(np.clip(theta[node], lo[:, None], hi[:, None]), axis=1), hi[:, None]],
+                        axis=1)
+    gx, gw = np.polynomial.legendre.leggauss(6)
+    a, b = br[:, :-1, None], br[:, 1:, None]
+    th = (0.5 * (a + b) + 0.5 * (b - a) * gx).reshape(node.size, -1)
+    wt = (0.5 * (b - a) * gw).reshape(node.size, -1)
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    tau = (th - mid[:, None]) / half[:, None]
+    px, _ = np.polynomial.legendre.leggauss(nk)
+    lagrange = np.stack([np.prod([(tau - px[m]) / (px[k] - px[m]) for m in range(nk) if m != k], axis=0)
+                         for k in range(nk)], axis=-1)
+    qn = q[node][:, None]
+
+    def integrand(angle: np.ndarray, weight: np.ndarray) -> np.ndarray:
+        x = (cx + radius * np.sin(angle) + (kappa - 1.0) * qn) / kappa
+        return (weight * axis.weight(x))[:, None, :] * np.exp(-t[None, :, None] * (((qn - x) / d) ** 2)[:, None, :])
+
+    exact = integrand(th, wt * radius * np.cos(th) / kappa) @ lagrange
+    fixed = integrand(mid[:, None] + half[:, None] * px, w_k.reshape(-1, nk)[pan])
+    delta = axis.qw[node][:, None, None] * (exact - fixed)
+    per_panel = factor.reshape(axis.n, t.size, edges.size - 1, nk)
+    np.add.at(per_panel, (axis.pix[node], slice(None), pan), delta)
+
+
+def test_jump_correction_matches_numpy() -> None:
+    """fc_sep_jump_correction against the numpy it replaces: a box film (two jumps) and a staircase (four, two of
+    them in one panel from some nodes), 2 and 4 nodes per panel, pixel averages, one thread and three."""
+    from filtercam import _core
+    steps = _core.filter_from_pieces(-1.0, 0.5, np.array([[1.0], [0.4], [0.9], [0.2]]))
+    kappa, d, cx, radius = 2.2, 25.0, 0.4, 3.0
+    t = np.array([0.0, 1.5, 7.0])
+    for profile in (bases.basis("box"), steps):
+        axis = separable._Axis(23, 0.15, 0.2, 2.0, profile, None, "average", 3)
+        for nk, panels in ((2, 16), (4, 8)):
+            edges = np.linspace(-0.5 * np.pi, 0.5 * np.pi, panels + 1)
+            gx, gw = np.polynomial.legendre.leggauss(nk)
+            theta = (0.5 * (edges[:-1] + edges[1:])[:, None] + 0.5 * np.diff(edges)[:, None] * gx).ravel()
+            w_k = (0.5 * np.diff(edges)[:, None] * gw).ravel() * radius * np.cos(theta) / kappa
+            plain = axis.factor(False, kappa, d, t, cx + radius * np.sin(theta), w_k, 1)
+            ref = plain.copy()
+            numpy_jump_correction(axis, ref, kappa, d, t, cx, radius, edges, nk, w_k)
+            assert np.abs(ref - plain).max() > 1e-3 * np.abs(plain).max()  # the correction is not negligible
+            for threads in (1, 3):
+                got = plain.copy()
+                axis.correct_jumps(got, kappa, d, t, cx, radius, edges, nk, w_k, threads)
+                assert np.abs(got - ref).max() <= 1e-13 * np.abs(ref).max()
+
+
+def test_jump_correction_refuses_bad_input() -> None:
+    from filtercam import _core
+    profile = bases.basis("box")
+    q, qw, pix = axis_nodes(3, 0.1, 2)
+    t, edges, jumps = np.array([1.0]), np.linspace(-1.5, 1.5, 3), np.array([-1.0, 1.0])
+    factor = np.zeros((3, 1, 4))
+    args = (profile, 0.0, 2.0, q, qw, pix, 2.0, 20.0, t, 0.0, 1.0)
+    with pytest.raises(InputError):  # panel edges not ascending
+        _core.sep_jump_correction(*args, edges[::-1].copy(), 2, np.ones(4), jumps, factor, 1)
+    with pytest.raises(InputError):  # more nodes per panel than FC_SEP_MAX_PANEL_NODES
+        _core.sep_jump_correction(*args, edges, 9, np.ones(18), jumps, np.zeros((3, 1, 18)), 1)
+    with pytest.raises(InputError):  # weights not (panels × nodes)
+        _core.sep_jump_correction(*args, edges, 2, np.ones(3), jumps, factor, 1)
+    with pytest.raises(InputError):  # a factor of another size
+        _core.sep_jump_correction(*args, edges, 2, np.ones(4), jumps, np.zeros((3, 2, 4)), 1)
+
+
 def test_disk_factors_do_not_depend_on_the_thread_count() -> None:
     from filtercam import _core
     profile = filters()[0].profile

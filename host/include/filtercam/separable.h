@@ -60,6 +60,30 @@ FC_API fc_result fc_sep_point_factor(const fc_sep_axis *axis, const fc_sep_terms
 FC_API fc_result fc_sep_chord_factor(const fc_sep_axis *axis, const fc_sep_terms *terms, const double *lo,
                                      const double *hi, size_t nk, double *out, size_t out_len);
 
+/** Most Gauss nodes per panel, and most jumps, of the jump correction; its Gauss nodes on each side of a jump. */
+#define FC_SEP_MAX_PANEL_NODES 8
+#define FC_SEP_MAX_JUMPS       64
+#define FC_SEP_JUMP_NODES      6
+
+/** A disk's fixed θ rule (p_x = cx + radius·sin θ) and the jumps of the x profile. */
+typedef struct fc_sep_disk {
+    double cx, radius;   /**< the disk's centre on this axis and radius, mm */
+    const double *edges; /**< npanels + 1 ascending panel edges in θ */
+    size_t npanels;
+    size_t nk;           /**< Gauss–Legendre nodes per panel, ≤ FC_SEP_MAX_PANEL_NODES */
+    const double *w;     /**< the point factor's weights of the npanels·nk nodes */
+    const double *jumps; /**< njumps ≤ FC_SEP_MAX_JUMPS positions on S where Φ′ jumps, mm */
+    size_t njumps;
+} fc_sep_disk;
+
+/** Adds to the point factor `factor` (npix × nt × npanels·nk, computed at the rule's nodes with weights w) what it
+ *  lacks where a jump's image falls inside a panel (docs/forward-model.md §8): for every node q_i and every panel P
+ *  that holds one (sin θ_j = (κx_j − (κ−1)q_i − cx)/radius), qw_i·(∫_P F·ℓ_k dθ − w_k·F(θ_k)) at [pix_i][r][P·nk + k],
+ *  with F the point factor's integrand in θ, ℓ_k P's Lagrange basis through its nodes and the integral by
+ *  FC_SEP_JUMP_NODES Gauss nodes on each side of every jump in P. Errors as above (and for a bad rule). */
+FC_API fc_result fc_sep_jump_correction(const fc_sep_axis *axis, const fc_sep_terms *terms, const fc_sep_disk *disk,
+                                        double *factor, size_t len);
+
 #ifdef __cplusplus
 }
 #endif

@@ -34,6 +34,7 @@ using Geometry = std::tuple<double, double, double, double, int32_t, int32_t, do
 using Options = std::tuple<int32_t, std::string, int32_t, double, int32_t, int32_t, double>;
 using Nodes = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Vector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Factor = nb::ndarray<double, nb::ndim<3>, nb::c_contig, nb::device::cpu>; // written in place
 
 // The C sources of a leaf list and their weighted sum; the leaves' arrays stay referenced by `leaves`.
 struct SourceSet {
@@ -302,6 +303,31 @@ void bind_optics_forward(nb::module_ &m)
             return std::make_tuple(f.total_w, f.through_s_w);
         },
         nb::arg("leaves"), nb::arg("weights"), "(total flux, flux through S) in W");
+    m.def(
+        "sep_jump_correction",
+        [](const fc_filter1d *profile, double centre, double h, Vector q, Vector qw, Nodes pix, double kappa, double d,
+           Vector t, double cx, double radius, Vector edges, size_t nk, Vector w, Vector jumps, Factor factor,
+           int32_t threads) {
+            if (qw.shape(0) != q.shape(0) || pix.shape(0) != q.shape(0) || edges.shape(0) < 2 ||
+                w.shape(0) != (edges.shape(0) - 1) * nk) {
+                check(FC_ERR_INVALID_ARGUMENT, "separable jump correction: q, qw, pix differ in length, or the "
+                                               "weights are not (panels × nodes)");
+            }
+            const fc_sep_axis axis = {profile, centre, h, q.data(), qw.data(), pix.data(), q.shape(0), factor.shape(0)};
+            const fc_sep_terms terms = {kappa, d, t.data(), t.shape(0), threads};
+            const fc_sep_disk disk = {cx, radius,   edges.data(), edges.shape(0) - 1,
+                                      nk, w.data(), jumps.data(), jumps.shape(0)};
+            fc_result r;
+            {
+                nb::gil_scoped_release release;
+                r = fc_sep_jump_correction(&axis, &terms, &disk, factor.data(), factor.size());
+            }
+            check(r, "separable jump correction");
+        },
+        nb::arg("profile"), nb::arg("centre"), nb::arg("h"), nb::arg("q"), nb::arg("qw"), nb::arg("pix"),
+        nb::arg("kappa"), nb::arg("d"), nb::arg("t"), nb::arg("cx"), nb::arg("radius"), nb::arg("edges"), nb::arg("nk"),
+        nb::arg("w"), nb::arg("jumps"), nb::arg("factor").noconvert(), nb::arg("threads"),
+        "Adds the jump correction to the point factor[pix, r, k] in place (filtercam/separable.h)");
     for (const bool chord : {false, true}) {
         m.def(
             chord ? "sep_chord_factor" : "sep_point_factor",

@@ -16,15 +16,20 @@
 #define SEP_MAX_CELLS (1 << 22) /* most cells of the antiderivative's table (memory: nt × 2 doubles each) */
 #define SEP_TAYLOR    8         /* terms of e^(t·u) on a cell, |t·u| ≤ SEP_VARIATION */
 
+enum sep_kind { SEP_POINT, SEP_CHORD, SEP_JUMP };
+
 typedef struct sep_job {
     const fc_sep_axis *axis;
     const fc_sep_terms *terms;
-    const double *a, *b; /* point: p, w; chord: lo, hi */
+    const fc_sep_disk *disk; /* jump correction only */
+    const double *a, *b;     /* point: p, w; chord: lo, hi */
     size_t nk;
     size_t *start;        /* first node of each pixel, npix + 1 */
     double x0, step;      /* the profile's first knot and knot spacing on S */
     double gu[SEP_ORDER]; /* Gauss nodes on [0, 1] and weights (sum 1) */
     double gw[SEP_ORDER];
+    /* jump correction: Gauss nodes and weights on [−1, 1] of each piece and of a panel's fixed rule */
+    double jx[FC_SEP_JUMP_NODES], jw[FC_SEP_JUMP_NODES], px[FC_SEP_MAX_PANEL_NODES];
     /* t_r^n / n!: e^(t_r u) = Σ_n taylor[n][r]·uⁿ, a polynomial in u shared by all r (vectorised over r) */
     double taylor[SEP_TAYLOR][FC_SEP_MAX_TERMS];
     /* chord: the table of the antiderivative covers [tab_lo, tab_lo + ncell·cell] with cells of nsub per piece,
@@ -33,7 +38,8 @@ typedef struct sep_job {
     size_t ncell, c_first;
     double p_min, p_max; /* the emitter intervals' extent */
     int32_t nsub;
-    double *scratch; /* per worker, nt × (2·ncell + 3) */
+    double *scratch; /* per worker: nt × (2·ncell + 3); jump correction: njumps */
+    size_t per_worker;
     double *out;
 } sep_job;
 
@@ -92,7 +98,7 @@ static void point_pixel(void *ctx, int64_t pix, int32_t worker)
     const double kappa = tm->kappa, inv_D2 = 1.0 / (kappa * kappa * tm->d * tm->d);
     double *row = job->out + (size_t)pix * nt * nk;
     memset(row, 0, nt * nk * sizeof *row);
-    double *gauss = job->scratch + (size_t)worker * nt * (job->ncell + 1); /* at the anchors, per node */
+    double *gauss = job->scratch + (size_t)worker * job->per_worker; /* at the anchors, per node */
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
         const double q = ax->q[i], qw = ax->qw[i];
         for (size_t c = 0; c <= job->ncell; ++c) {
@@ -207,7 +213,7 @@ static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
     }
     /* per worker: J_r at the cell edges (ncum × nt), the Gaussian at the cell starts (ncell × nt), J_r at an
      * interval's lower end (nt) */
-    double *cum = job->scratch + (size_t)worker * nt * (2 * ncum + 1);
+    double *cum = job->scratch + (size_t)worker * job->per_worker;
     double *gauss = cum + nt * ncum, *at_lo = gauss + nt * job->ncell;
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
         const double q = ax->q[i], qw = ax->qw[i];
@@ -292,8 +298,123 @@ static fc_result chord_table(sep_job *job)
     return FC_OK;
 }
 
-static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double *a, const double *b, size_t nk,
-                     double *out, size_t out_len, int chord)
+/* Φ′(x)·e^(−t_r ((q − x)/d)²)·weight at the disk point p_x = c_x + r sin θ seen from q, added to acc[r·stride]
+ * times basis[0..nb) (acc[r·stride + k] += value·basis[k]). */
+static void jump_integrand(const sep_job *job, double q, double theta, double weight, const double *basis, size_t nb,
+                           double *acc, size_t stride)
+{
+    const fc_sep_disk *disk = job->disk;
+    const fc_sep_terms *tm = job->terms;
+    const double x = (disk->cx + disk->radius * sin(theta) + (tm->kappa - 1.0) * q) / tm->kappa;
+    const double v = weight * weight_at(job, x);
+    if (v == 0.0) {
+        return;
+    }
+    const double s = (q - x) * (q - x) / (tm->d * tm->d);
+    for (size_t r = 0; r < tm->nt; ++r) {
+        const double g = v * exp(-tm->t[r] * s);
+        for (size_t k = 0; k < nb; ++k) {
+            acc[r * stride + k] += g * basis[k];
+        }
+    }
+}
+
+/* The jump correction of one pixel (fc_sep_jump_correction): per node, each panel that holds a jump's image once. */
+static void jump_pixel(void *ctx, int64_t pix, int32_t worker)
+{
+    const sep_job *job = ctx;
+    const fc_sep_disk *disk = job->disk;
+    const fc_sep_terms *tm = job->terms;
+    const size_t nt = tm->nt, nk = disk->nk, nj = disk->njumps, stride = disk->npanels * nk;
+    const double kappa = tm->kappa;
+    double *theta = job->scratch + (size_t)worker * job->per_worker; /* per jump: θ, or NAN outside the disk */
+    double *row = job->out + (size_t)pix * nt * stride;
+    for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
+        const double q = job->axis->q[i], qw = job->axis->qw[i];
+        for (size_t j = 0; j < nj; ++j) {
+            const double sine = (kappa * disk->jumps[j] - (kappa - 1.0) * q - disk->cx) / disk->radius;
+            theta[j] = fabs(sine) < 1.0 ? asin(sine) : NAN;
+        }
+        for (size_t j = 0; j < nj; ++j) {
+            if (isnan(theta[j])) {
+                continue;
+            }
+            size_t panel = 0; /* the last edge below θ (as numpy's searchsorted − 1), clamped */
+            while (panel + 2 < disk->npanels + 1 && disk->edges[panel + 1] < theta[j]) {
+                ++panel;
+            }
+            const double lo = disk->edges[panel], hi = disk->edges[panel + 1];
+            int seen = 0; /* an earlier jump in the same panel has done it */
+            for (size_t e = 0; e < j && !seen; ++e) {
+                seen = !isnan(theta[e]) && theta[e] > lo && theta[e] <= hi;
+            }
+            if (seen) {
+                continue;
+            }
+            /* the breaks of P: its ends and every jump of this node inside it, ascending */
+            double br[FC_SEP_MAX_JUMPS + 2];
+            size_t nbr = 0;
+            br[nbr++] = lo;
+            for (size_t e = 0; e < nj; ++e) {
+                if (!isnan(theta[e]) && theta[e] > lo && theta[e] < hi) {
+                    size_t at = nbr++;
+                    for (; at > 1 && br[at - 1] > theta[e]; --at) {
+                        br[at] = br[at - 1];
+                    }
+                    br[at] = theta[e];
+                }
+            }
+            br[nbr++] = hi;
+            const double mid = 0.5 * (lo + hi), half = 0.5 * (hi - lo);
+            double delta[FC_SEP_MAX_TERMS * FC_SEP_MAX_PANEL_NODES] = {0.0}; /* (r, k) */
+            for (size_t m = 0; m + 1 < nbr; ++m) { /* ∫_P F·ℓ_k dθ, JUMP_NODES Gauss nodes per piece */
+                for (int g = 0; g < FC_SEP_JUMP_NODES; ++g) {
+                    const double th = 0.5 * (br[m] + br[m + 1]) + 0.5 * (br[m + 1] - br[m]) * job->jx[g];
+                    const double w = 0.5 * (br[m + 1] - br[m]) * job->jw[g] * disk->radius * cos(th) / kappa;
+                    const double tau = (th - mid) / half;
+                    double basis[FC_SEP_MAX_PANEL_NODES];
+                    for (size_t k = 0; k < nk; ++k) {
+                        basis[k] = 1.0;
+                        for (size_t o = 0; o < nk; ++o) {
+                            basis[k] *= o == k ? 1.0 : (tau - job->px[o]) / (job->px[k] - job->px[o]);
+                        }
+                    }
+                    jump_integrand(job, q, th, w, basis, nk, delta, nk);
+                }
+            }
+            for (size_t k = 0; k < nk; ++k) { /* minus what the fixed rule holds */
+                const double one = -1.0;
+                jump_integrand(job, q, mid + half * job->px[k], disk->w[panel * nk + k], &one, 1, delta + k, nk);
+            }
+            for (size_t r = 0; r < nt; ++r) {
+                for (size_t k = 0; k < nk; ++k) {
+                    row[r * stride + panel * nk + k] += qw * delta[r * nk + k];
+                }
+            }
+        }
+    }
+}
+
+/* The jump correction's rule: its validation, the pieces' Gauss nodes and the panels' fixed nodes. */
+static fc_result jump_rule(sep_job *job)
+{
+    const fc_sep_disk *disk = job->disk;
+    if (!disk->edges || !disk->w || (disk->njumps && !disk->jumps) || disk->npanels == 0 || disk->nk == 0 ||
+        disk->nk > FC_SEP_MAX_PANEL_NODES || disk->njumps > FC_SEP_MAX_JUMPS || !(disk->radius > 0.0)) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    for (size_t p = 0; p < disk->npanels; ++p) {
+        if (!(disk->edges[p] < disk->edges[p + 1])) {
+            return FC_ERR_INVALID_ARGUMENT;
+        }
+    }
+    double unused[FC_SEP_MAX_PANEL_NODES];
+    fc_result r = fc_gauss_legendre(FC_SEP_JUMP_NODES, job->jx, job->jw);
+    return r == FC_OK ? fc_gauss_legendre((int32_t)disk->nk, job->px, unused) : r;
+}
+
+static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const fc_sep_disk *disk, const double *a,
+                     const double *b, size_t nk, double *out, size_t out_len, enum sep_kind kind)
 {
     if (!ax || !tm || !out || (nk && (!a || !b)) || !ax->q || !ax->qw || !ax->pix || !tm->t) {
         return FC_ERR_INVALID_ARGUMENT;
@@ -319,7 +440,7 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double
             return FC_ERR_INVALID_ARGUMENT;
         }
     }
-    sep_job job = {.axis = ax, .terms = tm, .a = a, .b = b, .nk = nk, .out = out};
+    sep_job job = {.axis = ax, .terms = tm, .disk = disk, .a = a, .b = b, .nk = nk, .out = out};
     job.x0 = ax->centre + ax->h * ax->profile->x0;
     job.step = ax->h * ax->profile->step;
     double gx[SEP_ORDER], gw[SEP_ORDER];
@@ -338,9 +459,13 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double
         }
     }
     job.start = calloc(ax->npix + 1, sizeof *job.start);
-    r = job.start ? (chord ? chord_table(&job) : point_table(&job)) : FC_ERR_NO_SPACE;
+    r = !job.start ? FC_ERR_NO_SPACE
+                   : (kind == SEP_CHORD   ? chord_table(&job)
+                      : kind == SEP_POINT ? point_table(&job)
+                                          : jump_rule(&job));
     if (r == FC_OK) { /* chord: table and Gaussians at the cells' starts; point: the anchors' Gaussians */
-        job.scratch = malloc((size_t)tm->threads * tm->nt * (2 * job.ncell + 3) * sizeof *job.scratch);
+        job.per_worker = kind == SEP_JUMP ? disk->njumps + 1 : tm->nt * (2 * job.ncell + 3);
+        job.scratch = malloc((size_t)tm->threads * job.per_worker * sizeof *job.scratch);
         r = job.scratch ? FC_OK : FC_ERR_NO_SPACE;
     }
     if (r == FC_OK) {
@@ -350,7 +475,8 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double
         for (size_t p = 0; p < ax->npix; ++p) {
             job.start[p + 1] += job.start[p];
         }
-        (void)parallel_for(tm->threads, (int64_t)ax->npix, chord ? chord_pixel : point_pixel, &job);
+        (void)parallel_for(tm->threads, (int64_t)ax->npix,
+                           kind == SEP_CHORD ? chord_pixel : (kind == SEP_POINT ? point_pixel : jump_pixel), &job);
     }
     free(job.scratch);
     free(job.start);
@@ -360,7 +486,7 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const double
 fc_result fc_sep_point_factor(const fc_sep_axis *axis, const fc_sep_terms *terms, const double *p, const double *w,
                               size_t nk, double *out, size_t out_len)
 {
-    return run(axis, terms, p, w, nk, out, out_len, 0);
+    return run(axis, terms, NULL, p, w, nk, out, out_len, SEP_POINT);
 }
 
 fc_result fc_sep_chord_factor(const fc_sep_axis *axis, const fc_sep_terms *terms, const double *lo, const double *hi,
@@ -371,5 +497,14 @@ fc_result fc_sep_chord_factor(const fc_sep_axis *axis, const fc_sep_terms *terms
             return FC_ERR_INVALID_ARGUMENT;
         }
     }
-    return run(axis, terms, lo, hi, nk, out, out_len, 1);
+    return run(axis, terms, NULL, lo, hi, nk, out, out_len, SEP_CHORD);
+}
+
+fc_result fc_sep_jump_correction(const fc_sep_axis *axis, const fc_sep_terms *terms, const fc_sep_disk *disk,
+                                 double *factor, size_t len)
+{
+    if (!disk) {
+        return FC_ERR_INVALID_ARGUMENT;
+    }
+    return run(axis, terms, disk, disk->edges, disk->w, disk->npanels * disk->nk, factor, len, SEP_JUMP);
 }

@@ -47,7 +47,6 @@ LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels st
 LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reaches LAGUERRE_TOL is taken
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
 JUMP_TOL = 1e-12    # a profile's jump smaller than this × its largest coefficient is rounding, not a jump
-JUMP_NODES = 6      # Gauss–Legendre nodes on each side of a jump inside a panel across the disk
 
 
 class Unsupported(Exception):
@@ -257,59 +256,20 @@ class _Axis:
         return bool(np.any((np.max(image, axis=1) > centre - radius) & (np.min(image, axis=1) < centre + radius)))
 
     def correct_jumps(self, factor: Array, kappa: float, d: float, t: Array, cx: float, radius: float,
-                      edges: Array, nk: int, w_k: Array) -> None:
+                      edges: Array, nk: int, w_k: Array, threads: int) -> None:
         """Adds to the point factor (pixel, r, k) of the fixed θ rule across a disk (panels `edges`, `nk` Gauss
-        nodes each, weights w_k) what it lacks where a jump of the profile falls inside a panel. A jump at x_J is
-        seen from the sensor node q at θ_J = asin((κx_J − (κ−1)q − c_x)/r), a position that moves with q. The panel
-        P holding it gets product-integration weights: the chord factor C, smooth in θ across P, is replaced by its
-        interpolant through P's nodes (Lagrange basis ℓ_k), ∫_P F·C dθ ≈ Σ_k C(θ_k) ∫_P F·ℓ_k dθ, with F the point
-        factor's integrand (Φ′ · Gaussian · dx/dθ), which jumps at θ_J; ∫_P F·ℓ_k is integrated by JUMP_NODES
-        Gauss nodes on each side of every jump in P, so C is needed only where the factor has it
-        (docs/forward-model.md §8)."""
+        nodes each, weights w_k) what it lacks where a jump of the profile falls inside a panel, by the C library
+        (fc_sep_jump_correction). A jump at x_J is seen from the sensor node q at θ_J = asin((κx_J − (κ−1)q −
+        c_x)/r), a position that moves with q. The panel P holding it gets product-integration weights: the chord
+        factor C, smooth in θ across P, is replaced by its interpolant through P's nodes (Lagrange basis ℓ_k),
+        ∫_P F·C dθ ≈ Σ_k C(θ_k) ∫_P F·ℓ_k dθ, with F the point factor's integrand (Φ′ · Gaussian · dx/dθ), which
+        jumps at θ_J; ∫_P F·ℓ_k is integrated by FC_SEP_JUMP_NODES Gauss nodes on each side of every jump in P, so
+        C is needed only where the factor has it (docs/forward-model.md §8)."""
+        from filtercam import _core
         jumps = self.head_c + self.h * _jumps(self.profile)
-        if jumps.size == 0:
-            return
-        q = self.q
-        sine = (kappa * jumps[None, :] - (kappa - 1.0) * q[:, None] - cx) / radius  # (node, jump)
-        theta = np.arcsin(np.clip(sine, -1.0, 1.0))
-        panel = np.clip(np.searchsorted(edges, theta) - 1, 0, edges.size - 2)
-        # each (node, panel) once: the first of the jumps inside the disk that fall in that panel
-        inside = np.abs(sine) < 1.0
-        earlier = np.arange(jumps.size)[None, :] < np.arange(jumps.size)[:, None]  # [j, j′]: j′ before j
-        first = inside & ~np.any(inside[:, None, :] & (panel[:, None, :] == panel[:, :, None]) & earlier, axis=2)
-        node, jump = np.nonzero(first)
-        if node.size == 0:
-            return
-        pan = panel[node, jump]
-        lo, hi = edges[pan], edges[pan + 1]
-        cuts = np.sort(np.clip(theta[node], lo[:, None], hi[:, None]), axis=1)  # every jump of the node, in P
-        br = np.concatenate([lo[:, None], cuts, hi[:, None]], axis=1)
-        gx, gw = np.polynomial.legendre.leggauss(JUMP_NODES)
-        a, b = br[:, :-1, None], br[:, 1:, None]
-        th = (0.5 * (a + b) + 0.5 * (b - a) * gx).reshape(node.size, -1)  # (sel, sub-node)
-        wt = (0.5 * (b - a) * gw).reshape(node.size, -1)
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        tau = (th - mid[:, None]) / half[:, None]
-        px, _ = np.polynomial.legendre.leggauss(nk)  # the panels' nodes, as `image` places them
-        lagrange = np.stack([np.prod([(tau - px[m]) / (px[k] - px[m]) for m in range(nk) if m != k], axis=0)
-                             for k in range(nk)], axis=-1)  # (sel, sub-node, k)
-        qn = q[node][:, None]
-
-        def integrand(angle: Array, weight: Array) -> Array:
-            """weight·Φ′(x)·e^(−t_r((q − x)/d)²) at p_x = c_x + r sin(angle): (sel, r, node)."""
-            x = (cx + radius * np.sin(angle) + (kappa - 1.0) * qn) / kappa
-            return (weight * self.weight(x))[:, None, :] * np.exp(-t[None, :, None] * (((qn - x) / d) ** 2)[:, None, :])
-
-        jac = radius * np.cos(th) / kappa  # dp_x/dθ · dx/dp
-        exact = integrand(th, wt * jac) @ lagrange  # (sel, r, k)
-        fixed = integrand(mid[:, None] + half[:, None] * px, w_k.reshape(-1, nk)[pan])  # what the factor holds
-        delta = self.qw[node][:, None, None] * (exact - fixed)
-        slot = self.pix[node] * (edges.size - 1) + pan  # (pixel, panel): summed over the pixel's nodes first
-        by_slot = np.argsort(slot, kind="stable")
-        slots, starts = np.unique(slot[by_slot], return_index=True)
-        per_panel = factor.view()
-        per_panel.shape = (self.n, t.size, edges.size - 1, nk)  # a view (raises rather than copy)
-        per_panel[slots // (edges.size - 1), :, slots % (edges.size - 1)] += np.add.reduceat(delta[by_slot], starts)
+        if jumps.size:
+            _core.sep_jump_correction(self.profile, self.head_c, self.h, self.q, self.qw, self.pix, kappa, d, t, cx,
+                                      radius, edges, nk, np.ascontiguousarray(w_k), jumps, factor, threads)
 
     def texel_factor(self, linear: bool, ntex: int, half: float, centre: float, kappa: float, d: float, t: Array,
                      threads: int) -> Array:
@@ -468,7 +428,7 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     p_x, chord = cx + radius * np.sin(theta), radius * np.cos(theta)
     w_k = (0.5 * np.diff(edges)[:, None] * gw).ravel() * chord / kappa  # dp_x = r cos θ dθ, dx = dp/κ
     a_x = ax_x.factor(False, kappa, d, t, p_x, w_k, threads)
-    ax_x.correct_jumps(a_x, kappa, d, t, cx, radius, edges, nodes, w_k)
+    ax_x.correct_jumps(a_x, kappa, d, t, cx, radius, edges, nodes, w_k, threads)
     half = chord.size // 2  # the nodes are symmetric in θ: node k and node K−1−k have the same chord
     a_y = ax_y.factor(True, kappa, d, t, cy - chord[:half], cy + chord[:half], threads)
     return _combine(a_y, a_x[..., :half] + a_x[..., : half - 1 : -1], scale * c)
