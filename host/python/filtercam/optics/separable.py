@@ -38,9 +38,9 @@ X_ORDER = 4         # Gauss–Legendre nodes per smooth piece of the 1D filter i
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
 GT_SHORT = 0.02     # a piece this short against its distance to the nearest kink takes 2 nodes
 GT_RULES = ((GT_ORDER, False), (8, True), (2, False))  # plain, graded (ends at a kink), short (_ground_truth_rules)
-DISK_PANELS = 64    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans, where a knot's image
+DISK_PANELS = 56    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans, where a knot's image
 DISK_NODES = 2      # meets it, and Gauss–Legendre nodes per panel: a kink holds any rule to O(panel²), so the
-                    # cheapest is the 2-node rule (64 × 2 errs less than the 32 × 4 it replaced, docs §8)
+                    # cheapest is the 2-node rule (56 × 2 errs as the 32 × 4 it replaced, with 1/8 fewer nodes, §8)
 DISK_PANELS_SMOOTH = 8  # panels across a disk that no filter knot's image meets (an analytic integrand in θ)
 DISK_NODES_SMOOTH = 4   # and their nodes
 LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
