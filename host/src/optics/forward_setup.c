@@ -6,6 +6,8 @@
 #include "optics/forward_internal.h"
 #include "optics/image_interp.h"
 
+#define SHADOW_LINES_MAX 256 /* per axis: the cells' cuts (more only refine less) */
+
 fc_result fc_forward_options_default(fc_forward_options *opt)
 {
     if (!opt) {
@@ -227,7 +229,15 @@ static double pixel_value_at(const void *ctx, int32_t i, int32_t j)
     return im->fn(im->h, r, im->ctx);
 }
 
-fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, const void *ctx, double *out)
+static double density_at(const void *ctx, int32_t i, int32_t j)
+{
+    const head_image *im = ctx;
+    double r[4];
+    head_pixel_rect(im->h, i, j, r);
+    return im->density(im->h, r, im->ctx);
+}
+
+fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, head_pixel_fn density, const void *ctx, double *out)
 {
     /* lattice pixels at most one filter piece apart: the pieces' shadows are the scale of the image's kinks */
     double span = INFINITY;
@@ -235,12 +245,15 @@ fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, const void *ctx, d
         span = fmin(h->kx.f->step * h->g.h / h->g.pitch_x, h->ky.f->step * h->g.h / h->g.pitch_y);
     }
     const double tol = h->pinhole ? 0.0 : h->opt.image_tol; /* a pinhole image is as sharp as the source */
-    const head_image im = {h, fn, ctx};
-    return image_interpolated(h->g.width, h->g.height, pixel_value_at, &im, tol,
+    const head_image im = {h, fn, density, ctx};
+    double lx[SHADOW_LINES_MAX], ly[SHADOW_LINES_MAX];
+    const interp_cuts cuts = {lx, ly, tol > 0.0 ? shadow_lines(h, 0, lx, SHADOW_LINES_MAX) : 0,
+                              tol > 0.0 ? shadow_lines(h, 1, ly, SHADOW_LINES_MAX) : 0};
+    return image_interpolated(h->g.width, h->g.height, pixel_value_at, density ? density_at : NULL, &im, tol,
                               span >= 1e6   ? 1000000
                               : span >= 1.0 ? (int32_t)span
                                             : 1,
-                              h->opt.threads, out);
+                              h->opt.threads, &cuts, out);
 }
 
 fc_result fc_geometric_term(const double p[3], const double q[3], double *g_cos4, double *g_two_cos)

@@ -5,6 +5,8 @@
  * edge lattice lines) and owns the pixels [i0, ie) × [j0, je). Its NODES × NODES lattice pixels sit at rounded
  * Chebyshev–Lobatto positions; the tensor Lagrange interpolant through them is accepted when it matches the exact
  * value at CHECKS pixels halfway between lattice lines, else the cell is split across the axes that failed.
+ * With a density (pixel averages), lattice and checks are its point values at pixel centres and each pixel of an
+ * accepted cell gets the interpolant's exact average over the pixel; fallbacks compute fn itself.
  */
 #include "optics/image_interp.h"
 
@@ -25,10 +27,13 @@ typedef struct cell {
 typedef struct interp_job {
     int32_t w, h;
     pixel_value_fn fn;
+    pixel_value_fn point; /* what the lattice and the checks evaluate: the density, or fn itself */
+    int average;          /* the interpolant is averaged over each pixel (a density was given) */
     const void *ctx;
     double tol_abs;
     int32_t top, ncx, ncy;
-    double *lattice; /* NODES² values per top-level cell, from the first pass */
+    int32_t *bx, *by; /* top-level lattice boundaries: cell k spans [b[k], b[k + 1]] */
+    double *lattice;  /* NODES² values per top-level cell, from the first pass */
     double *out;
 } interp_job;
 
@@ -53,7 +58,7 @@ static void eval_lattice(const interp_job *job, const cell *c, double f[NODES][N
     cell_nodes(c, nx, ny);
     for (int b = 0; b < NODES; ++b) {
         for (int a = 0; a < NODES; ++a) {
-            f[b][a] = job->fn(job->ctx, nx[a], ny[b]);
+            f[b][a] = job->point(job->ctx, nx[a], ny[b]);
         }
     }
 }
@@ -69,6 +74,33 @@ static void lagrange(const int32_t nodes[NODES], double x, double l[NODES])
             }
         }
         l[k] = v;
+    }
+}
+
+/* The average of each l_k over the pixel [x − ½, x + ½]: 4-point Gauss–Legendre, exact for degree NODES − 1. */
+static void lagrange_average(const int32_t nodes[NODES], double x, double l[NODES])
+{
+    static const double gx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526};
+    static const double gw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538};
+    for (int k = 0; k < NODES; ++k) {
+        l[k] = 0.0;
+    }
+    for (int g = 0; g < 4; ++g) {
+        double lg[NODES];
+        lagrange(nodes, x + 0.5 * gx[g], lg);
+        for (int k = 0; k < NODES; ++k) {
+            l[k] += 0.5 * gw[g] * lg[k];
+        }
+    }
+}
+
+/* The weights that give pixel x's output from the lattice values: point values, or pixel averages. */
+static void output_weights(const interp_job *job, const int32_t nodes[NODES], double x, double l[NODES])
+{
+    if (job->average) {
+        lagrange_average(nodes, x, l);
+    } else {
+        lagrange(nodes, x, l);
     }
 }
 
@@ -177,17 +209,18 @@ static void fill_lines(const interp_job *job, const cell *c, int along_y)
     }
 }
 
-/* Write the accepted interpolant over the owned pixels, then the exact lattice values. */
+/* Write the accepted interpolant (or its pixel averages) over the owned pixels, then the exact lattice values
+ * (unless they are densities). */
 static void fill_cell(const interp_job *job, const cell *c, const int32_t nx[NODES], const int32_t ny[NODES],
                       const double f[NODES][NODES])
 {
     double lx[TOP_EXTENT + 1][NODES];
     for (int32_t i = c->i0; i < c->ie; ++i) {
-        lagrange(nx, i, lx[i - c->i0]);
+        output_weights(job, nx, i, lx[i - c->i0]);
     }
     for (int32_t j = c->j0; j < c->je; ++j) {
         double ly[NODES], g[NODES];
-        lagrange(ny, j, ly);
+        output_weights(job, ny, j, ly);
         for (int a = 0; a < NODES; ++a) {
             g[a] = 0.0;
             for (int b = 0; b < NODES; ++b) {
@@ -203,6 +236,9 @@ static void fill_cell(const interp_job *job, const cell *c, const int32_t nx[NOD
             }
             row[i] = v;
         }
+    }
+    if (job->average) {
+        return;
     }
     for (int b = 0; b < NODES; ++b) {
         for (int a = 0; a < NODES; ++a) {
@@ -240,7 +276,7 @@ static void process(const interp_job *job, const cell *c, const double f[NODES][
         if (bad[kind]) {
             continue;
         }
-        bad[kind] = fabs(job->fn(job->ctx, i, j) - interp_at(nx, ny, f, i, j)) > job->tol_abs;
+        bad[kind] = fabs(job->point(job->ctx, i, j) - interp_at(nx, ny, f, i, j)) > job->tol_abs;
     }
     if (!bad[CHECK_X] && !bad[CHECK_Y] && !bad[CHECK_XY]) {
         fill_cell(job, c, nx, ny, f);
@@ -279,14 +315,51 @@ static void process(const interp_job *job, const cell *c, const double f[NODES][
 static cell top_cell(const interp_job *job, int64_t index)
 {
     const int32_t cx = (int32_t)(index % job->ncx), cy = (int32_t)(index / job->ncx);
-    cell c; /* equal shares of the lattice ranges [0, w − 1] and [0, h − 1] */
-    c.i0 = (int32_t)((int64_t)cx * (job->w - 1) / job->ncx),
-    c.i1 = (int32_t)((int64_t)(cx + 1) * (job->w - 1) / job->ncx);
-    c.j0 = (int32_t)((int64_t)cy * (job->h - 1) / job->ncy),
-    c.j1 = (int32_t)((int64_t)(cy + 1) * (job->h - 1) / job->ncy);
+    cell c;
+    c.i0 = job->bx[cx], c.i1 = job->bx[cx + 1], c.j0 = job->by[cy], c.j1 = job->by[cy + 1];
     c.ie = c.i1 == job->w - 1 ? job->w : c.i1;
     c.je = c.j1 == job->h - 1 ? job->h : c.j1;
     return c;
+}
+
+static int cmp_i32(const void *a, const void *b)
+{
+    const int32_t x = *(const int32_t *)a, y = *(const int32_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* The top-level boundaries of the lattice range [0, n − 1] into b (capacity ncuts + (n − 1)/top + 2): the cuts
+ * (rounded; kept only at least MIN_EXTENT from the ends and from the previous one kept, so that every segment is a
+ * cell the interpolation accepts), each segment between them split into equal cells of at most top pixels.
+ * Returns the number of cells, −1 if scratch fails. */
+static int32_t axis_bounds(int32_t n, int32_t top, const double *cuts, size_t ncuts, int32_t *b)
+{
+    int32_t *c = malloc(sizeof *c * (ncuts + 1));
+    if (!c) {
+        return -1;
+    }
+    size_t nc = 0;
+    for (size_t k = 0; k < ncuts; ++k) {
+        if (cuts[k] >= MIN_EXTENT && cuts[k] <= n - 1 - MIN_EXTENT) {
+            c[nc++] = (int32_t)lround(cuts[k]);
+        }
+    }
+    qsort(c, nc, sizeof *c, cmp_i32);
+    c[nc++] = n - 1;
+    int32_t cells = 0, start = 0;
+    b[0] = 0;
+    for (size_t k = 0; k < nc; ++k) {
+        if (c[k] - start < MIN_EXTENT) {
+            continue; /* never the last: the kept cuts lie at least MIN_EXTENT below n − 1 */
+        }
+        const int32_t parts = (c[k] - start + top - 1) / top;
+        for (int32_t p = 1; p <= parts; ++p) {
+            b[++cells] = start + (int32_t)((int64_t)p * (c[k] - start) / parts);
+        }
+        start = c[k];
+    }
+    free(c);
+    return cells;
 }
 
 static void first_pass(void *ctx, int64_t index, int32_t worker)
@@ -319,8 +392,8 @@ static void exact_pixel(void *ctx, int64_t index, int32_t worker)
     job->out[index] = job->fn(job->ctx, (int32_t)(index % job->w), (int32_t)(index / job->w));
 }
 
-fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, const void *ctx, double tol_rel,
-                             int32_t max_span, int32_t threads, double *out)
+fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, pixel_value_fn density, const void *ctx,
+                             double tol_rel, int32_t max_span, int32_t threads, const interp_cuts *cuts, double *out)
 {
     if (!fn || !out) {
         return FC_ERR_NULL_ARGUMENT;
@@ -328,17 +401,32 @@ fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, c
     if (width < 1 || height < 1 || !(tol_rel >= 0.0) || max_span < 1) {
         return FC_ERR_INVALID_ARGUMENT;
     }
-    interp_job job = {.w = width, .h = height, .fn = fn, .ctx = ctx, .out = out};
+    interp_job job = {.w = width,
+                      .h = height,
+                      .fn = fn,
+                      .point = density ? density : fn,
+                      .average = density != NULL,
+                      .ctx = ctx,
+                      .out = out};
     /* the widest lattice gap of a cell is a quarter of its extent */
     job.top = max_span < TOP_EXTENT / 4 ? 4 * max_span : TOP_EXTENT;
     if (tol_rel == 0.0 || job.top < MIN_EXTENT || width - 1 < MIN_EXTENT || height - 1 < MIN_EXTENT) {
         (void)parallel_for(threads, (int64_t)width * height, exact_pixel, &job);
         return FC_OK;
     }
-    job.ncx = (width - 1 + job.top - 1) / job.top, job.ncy = (height - 1 + job.top - 1) / job.top;
+    const interp_cuts none = {NULL, NULL, 0, 0}, *cu = cuts ? cuts : &none;
+    job.bx = malloc(sizeof *job.bx * (cu->nx + (size_t)(width - 1) / (size_t)job.top + 2));
+    job.by = malloc(sizeof *job.by * (cu->ny + (size_t)(height - 1) / (size_t)job.top + 2));
+    if (!job.bx || !job.by) {
+        free(job.bx), free(job.by);
+        return FC_ERR_NO_MEMORY;
+    }
+    job.ncx = axis_bounds(width, job.top, cu->x, cu->nx, job.bx);
+    job.ncy = axis_bounds(height, job.top, cu->y, cu->ny, job.by);
     const int64_t ncells = (int64_t)job.ncx * job.ncy;
-    job.lattice = calloc((size_t)ncells * NODES * NODES, sizeof *job.lattice);
+    job.lattice = job.ncx > 0 && job.ncy > 0 ? calloc((size_t)ncells * NODES * NODES, sizeof *job.lattice) : NULL;
     if (!job.lattice) {
+        free(job.bx), free(job.by);
         return FC_ERR_NO_MEMORY;
     }
     (void)parallel_for(threads, ncells, first_pass, &job);
@@ -348,6 +436,6 @@ fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, c
     }
     job.tol_abs = tol_rel * scale;
     (void)parallel_for(threads, ncells, second_pass, &job);
-    free(job.lattice);
+    free(job.lattice), free(job.bx), free(job.by);
     return FC_OK;
 }
