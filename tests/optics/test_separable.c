@@ -4,6 +4,7 @@
  * the aperture's one piece into many cells and the point factor carry the Gaussian over many anchors.
  * SPDX-License-Identifier: MIT */
 #include <math.h>
+#include <string.h>
 
 #include "check.h"
 #include "filtercam/forward.h"
@@ -94,10 +95,65 @@ static void test_bad_input(void)
     EXPECT(fc_sep_point_factor(&shuffled, &terms, lo, hi, 1, out, NQ * NT) == FC_ERR_INVALID_ARGUMENT);
 }
 
+/* The jump correction behind the open aperture (jumps at its two edges): with a chord factor ≡ 1 the corrected
+ * point factor summed over a disk's θ nodes is ∫ F dθ, the Gaussian integral over the disk's preimage ∩ support
+ * (the Lagrange basis sums to 1), which the plain rule misses by up to a panel's share of the jump. */
+static void test_jump_correction(void)
+{
+    enum { PANELS = 32, NODES = 4, NTH = PANELS * NODES };
+    fc_filter1d open;
+    EXPECT_OK(fc_filter_open(3.0, &open));
+    const double cx = 12.0, radius = 3.0, jumps[2] = {CENTRE - 3.0 * H, CENTRE + 3.0 * H}, pi = acos(-1.0);
+    double gx[NODES], gw[NODES], edges[PANELS + 1], p[NTH], w[NTH];
+    EXPECT_OK(fc_gauss_legendre(NODES, gx, gw));
+    for (int e = 0; e <= PANELS; ++e) {
+        edges[e] = -0.5 * pi + pi * e / PANELS;
+    }
+    for (int e = 0; e < PANELS; ++e) {
+        for (int k = 0; k < NODES; ++k) {
+            const double half = 0.5 * (edges[e + 1] - edges[e]), theta = edges[e] + half * (1.0 + gx[k]);
+            p[e * NODES + k] = cx + radius * sin(theta);
+            w[e * NODES + k] = half * gw[k] * radius * cos(theta) / KAPPA;
+        }
+    }
+    const fc_sep_axis axis = {&open, CENTRE, H, Q, QW, PIX, NQ, NQ};
+    static double plain[NQ * NT * NTH], fixed[NQ * NT * NTH];
+    const fc_sep_disk disk = {cx, radius, edges, PANELS, NODES, w, jumps, 2};
+    double worst_plain = 0.0;
+    for (int32_t threads = 1; threads <= 3; threads += 2) {
+        const fc_sep_terms terms = {KAPPA, D, T, NT, threads};
+        EXPECT_OK(fc_sep_point_factor(&axis, &terms, p, w, NTH, plain, NQ * NT * NTH));
+        memcpy(fixed, plain, sizeof fixed);
+        EXPECT_OK(fc_sep_jump_correction(&axis, &terms, &disk, fixed, NQ * NT * NTH));
+        for (int i = 0; i < NQ; ++i) {
+            const double a = fmax(jumps[0], (cx - radius + (KAPPA - 1.0) * Q[i]) / KAPPA);
+            const double b = fmin(jumps[1], (cx + radius + (KAPPA - 1.0) * Q[i]) / KAPPA);
+            for (int r = 0; r < NT; ++r) {
+                double sum = 0.0, sum_plain = 0.0;
+                for (int k = 0; k < NTH; ++k) {
+                    sum += fixed[(i * NT + r) * NTH + k];
+                    sum_plain += plain[(i * NT + r) * NTH + k];
+                }
+                const double want = gauss_integral(T[r], Q[i], a, b);
+                EXPECT_NEAR(sum, want, 1e-12 * 2.0 * radius / KAPPA);
+                worst_plain = fmax(worst_plain, fabs(sum_plain - want));
+            }
+        }
+    }
+    EXPECT(worst_plain > 1e-3 * 2.0 * radius / KAPPA); /* some node sees a jump inside the disk */
+    const fc_sep_terms terms = {KAPPA, D, T, NT, 1};
+    const fc_sep_disk too_many = {cx, radius, edges, PANELS / 4, FC_SEP_MAX_PANEL_NODES + 1, w, jumps, 2};
+    EXPECT(fc_sep_jump_correction(&axis, &terms, &too_many, fixed,
+                                  NQ * NT * (PANELS / 4) * (FC_SEP_MAX_PANEL_NODES + 1)) == FC_ERR_INVALID_ARGUMENT);
+    EXPECT(fc_sep_jump_correction(&axis, &terms, NULL, fixed, NQ * NT * NTH) == FC_ERR_INVALID_ARGUMENT);
+    EXPECT(fc_sep_jump_correction(&axis, &terms, &disk, fixed, NQ * NT * NTH - 1) == FC_ERR_INVALID_ARGUMENT);
+}
+
 int main(void)
 {
     test_chord_factor();
     test_point_factor();
     test_bad_input();
+    test_jump_correction();
     TEST_DONE();
 }
