@@ -158,6 +158,69 @@ def test_disk_ground_truth_behind_jumps_matches_independent_route(mode: str) -> 
             assert close(fast, ref) <= 1e-4
 
 
+def test_ground_truth_of_fine_pixels_across_a_kink() -> None:
+    """10 µm pixels over 3 mm with the kink where the film's edge image leaves the LED at the sensor's centre: the
+    pixel pieces take all three rules (graded at the kink, 2 nodes far from it, 4 between) and agree with the
+    independent route far inside the route's 1e-4 (measured 1.1e-8)."""
+    led, box = round_sources()[1], jump_filters()[0]
+    head, sensor = forward.Head(h=2.0, d=20.0, x=1.2, y=0.1), forward.Sensor(300, 2, 0.01)
+    assert box.profile is not None
+    probe = separable._Axis(1, 1.0, head.x, head.h, box.profile, None, "centre", 1)
+    edges = head.x + (np.arange(301) - 150) * 0.01
+    kinks = probe.kinks(2.5, np.array([0.2 - 1.5, 0.2 + 1.5]))
+    br = np.unique(np.concatenate([edges, kinks[(kinks > edges[0]) & (kinks < edges[-1])]]))
+    assert set(separable._ground_truth_rules(br[:-1], br[1:], kinks)) == {0, 1, 2}
+    for mode in ("exact", "approx"):
+        fast = forward.ground_truth(led, head, box, sensor, mode=mode)  # type: ignore[arg-type]
+        ref = forward.ground_truth(led, head, box, sensor, mode=mode, order=8, image_tol=0.0)  # type: ignore[arg-type]
+        assert close(fast, ref) <= 1e-6
+
+
+def test_panel_ground_truth_of_fine_pixels() -> None:
+    """Panels and rectangles behind the dual and the box film, 10 µm pixels (most pieces far from every kink take
+    the 2-node rule): still exact to rounding against the independent route (measured ≤ 9e-14)."""
+    head, sensor = forward.Head(h=2.0, d=20.0, x=1.2, y=0.1), forward.Sensor(300, 2, 0.01)
+    for src in sources()[::2]:
+        for flt in filters():
+            fast = forward.ground_truth(src, head, flt, sensor)
+            ref = forward.ground_truth(src, head, flt, sensor, order=8, image_tol=0.0)
+            assert close(fast, ref) <= 1e-9
+
+
+def test_a_disk_no_knot_image_meets_takes_few_panels() -> None:
+    """An LED behind an 8 mm open aperture (the demo's open film), seen from sensor points none of whose aperture
+    edges' images reach it: the integrand in θ is analytic and DISK_PANELS_SMOOTH panels reach the exact model to
+    rounding of its order-8 quadrature (measured 2e-10)."""
+    led = forward.LED.from_flux(forward.Pose((2.0, -1.0, 35.0)), radius=0.5, exponent=3.0, flux_w=0.05)
+    aperture = forward.Filter.open(8.0, 2.0)
+    head, sensor = forward.Head(h=2.0, d=20.0, x=1.0, y=-1.0), forward.Sensor(64, 48, 0.075)
+    assert aperture.profile is not None
+    for centre, axis in ((2.0, separable._Axis(64, 0.075, 1.0, 2.0, aperture.profile, None, "average", 2)),
+                         (-1.0, separable._Axis(48, 0.075, -1.0, 2.0, aperture.profile, None, "average", 2))):
+        assert not axis.meets_knot(2.75, centre, 0.5, False)
+    fast = forward.irradiance(led, head, aperture, sensor, pixel="average", sub_order=2)
+    ref = forward.irradiance(led, head, aperture, sensor, pixel="average", sub_order=2, order=8, image_tol=0.0)
+    assert close(fast, ref) <= 1e-8
+
+
+def test_a_disk_only_jump_images_meet_takes_few_panels() -> None:
+    """The bench's LED behind a box film: only the film's x edges (jumps) have images on it, so the θ integrand
+    is analytic outside the corrected jump panels and DISK_PANELS_SMOOTH panels reach the exact model (measured
+    at 1e-7 of the maximum on the full 640×480 sensor)."""
+    led = forward.LED(forward.Pose((2.0, -1.0, 35.0)), 0.5, 3.0, 0.02)
+    box = forward.Filter.transmission(bases.basis("box"))
+    head, sensor = forward.Head(h=4.0, d=30.0), forward.Sensor(32, 24, 0.2)
+    assert box.profile is not None
+    ax_x = separable._Axis(32, 0.2, 0.0, 4.0, box.profile, None, "average", 2)
+    ax_y = separable._Axis(24, 0.2, 0.0, 4.0, box.profile, None, "average", 2)
+    kappa = 65.0 / 30.0
+    assert ax_x.meets_knot(kappa, 2.0, 0.5, False) and not ax_x.meets_knot(kappa, 2.0, 0.5, True)
+    assert not ax_y.meets_knot(kappa, -1.0, 0.5, False)
+    fast = forward.irradiance(led, head, box, sensor, pixel="average", sub_order=2)
+    ref = forward.irradiance(led, head, box, sensor, pixel="average", sub_order=2, order=8, image_tol=0.0)
+    assert close(fast, ref) <= 1e-6
+
+
 def test_tilted_leds_keep_the_exact_route() -> None:
     tilted = forward.LED(forward.Pose((0.2, 0.4, 30.0), (0.1, 0.0, -1.0)), 1.5, 5.0, 0.5)
     assert not separable.supported(tilted, filters()[0])
@@ -225,6 +288,85 @@ def test_point_factor_is_the_pixel_average_of_the_integrand() -> None:
     each = w * profile.eval((x - centre) / h) * np.exp(-t[:, None, None] * ((q[:, None] - x) / d) ** 2)  # (r, q, k)
     ref = np.stack([np.bincount(pix, qw * each[r, :, k], 4) for r in range(t.size) for k in range(p.size)], axis=1)
     assert np.allclose(got, ref.reshape(4, t.size, p.size), rtol=0.0, atol=1e-14 * np.abs(ref).max())
+
+
+def numpy_jump_correction(axis: separable._Axis, factor: np.ndarray, kappa: float, d: float, t: np.ndarray,
+                          cx: float, radius: float, edges: np.ndarray, nk: int, w_k: np.ndarray) -> None:
+    """The jump correction as numpy computed it before fc_sep_jump_correction (the reference of the C library)."""
+    jumps = axis.head_c + axis.h * separable._jumps(axis.profile)
+    q = axis.q
+    sine = (kappa * jumps[None, :] - (kappa - 1.0) * q[:, None] - cx) / radius  # (node, jump)
+    theta = np.arcsin(np.clip(sine, -1.0, 1.0))
+    panel = np.clip(np.searchsorted(edges, theta) - 1, 0, edges.size - 2)
+    inside = np.abs(sine) < 1.0
+    earlier = np.arange(jumps.size)[None, :] < np.arange(jumps.size)[:, None]
+    first = inside & ~np.any(inside[:, None, :] & (panel[:, None, :] == panel[:, :, None]) & earlier, axis=2)
+    node, jump = np.nonzero(first)
+    pan = panel[node, jump]
+    lo, hi = edges[pan], edges[pan + 1]
+    br = np.concatenate([lo[:, None], np.sort(np.clip(theta[node], lo[:, None], hi[:, None]), axis=1), hi[:, None]],
+                        axis=1)
+    gx, gw = np.polynomial.legendre.leggauss(6)
+    a, b = br[:, :-1, None], br[:, 1:, None]
+    th = (0.5 * (a + b) + 0.5 * (b - a) * gx).reshape(node.size, -1)
+    wt = (0.5 * (b - a) * gw).reshape(node.size, -1)
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    tau = (th - mid[:, None]) / half[:, None]
+    px, _ = np.polynomial.legendre.leggauss(nk)
+    lagrange = np.stack([np.prod([(tau - px[m]) / (px[k] - px[m]) for m in range(nk) if m != k], axis=0)
+                         for k in range(nk)], axis=-1)
+    qn = q[node][:, None]
+
+    def integrand(angle: np.ndarray, weight: np.ndarray) -> np.ndarray:
+        x = (cx + radius * np.sin(angle) + (kappa - 1.0) * qn) / kappa
+        return (weight * axis.weight(x))[:, None, :] * np.exp(-t[None, :, None] * (((qn - x) / d) ** 2)[:, None, :])
+
+    exact = integrand(th, wt * radius * np.cos(th) / kappa) @ lagrange
+    fixed = integrand(mid[:, None] + half[:, None] * px, w_k.reshape(-1, nk)[pan])
+    delta = axis.qw[node][:, None, None] * (exact - fixed)
+    per_panel = factor.reshape(axis.n, t.size, edges.size - 1, nk)
+    np.add.at(per_panel, (axis.pix[node], slice(None), pan), delta)
+
+
+def test_jump_correction_matches_numpy() -> None:
+    """fc_sep_jump_correction against the numpy it replaces: a box film (two jumps) and a staircase (four, two of
+    them in one panel from some nodes), 2 and 4 nodes per panel, pixel averages, one thread and three."""
+    from filtercam import _core
+    steps = _core.filter_from_pieces(-1.0, 0.5, np.array([[1.0], [0.4], [0.9], [0.2]]))
+    kappa, d, cx, radius = 2.2, 25.0, 0.4, 3.0
+    t = np.array([0.0, 1.5, 7.0])
+    for profile in (bases.basis("box"), steps):
+        axis = separable._Axis(23, 0.15, 0.2, 2.0, profile, None, "average", 3)
+        for nk, panels in ((2, 16), (4, 8)):
+            edges = np.linspace(-0.5 * np.pi, 0.5 * np.pi, panels + 1)
+            gx, gw = np.polynomial.legendre.leggauss(nk)
+            theta = (0.5 * (edges[:-1] + edges[1:])[:, None] + 0.5 * np.diff(edges)[:, None] * gx).ravel()
+            w_k = (0.5 * np.diff(edges)[:, None] * gw).ravel() * radius * np.cos(theta) / kappa
+            plain = axis.factor(False, kappa, d, t, cx + radius * np.sin(theta), w_k, 1)
+            ref = plain.copy()
+            numpy_jump_correction(axis, ref, kappa, d, t, cx, radius, edges, nk, w_k)
+            assert np.abs(ref - plain).max() > 1e-3 * np.abs(plain).max()  # the correction is not negligible
+            for threads in (1, 3):
+                got = plain.copy()
+                axis.correct_jumps(got, kappa, d, t, cx, radius, edges, nk, w_k, threads)
+                assert np.abs(got - ref).max() <= 1e-13 * np.abs(ref).max()
+
+
+def test_jump_correction_refuses_bad_input() -> None:
+    from filtercam import _core
+    profile = bases.basis("box")
+    q, qw, pix = axis_nodes(3, 0.1, 2)
+    t, edges, jumps = np.array([1.0]), np.linspace(-1.5, 1.5, 3), np.array([-1.0, 1.0])
+    factor = np.zeros((3, 1, 4))
+    args = (profile, 0.0, 2.0, q, qw, pix, 2.0, 20.0, t, 0.0, 1.0)
+    with pytest.raises(InputError):  # panel edges not ascending
+        _core.sep_jump_correction(*args, edges[::-1].copy(), 2, np.ones(4), jumps, factor, 1)
+    with pytest.raises(InputError):  # more nodes per panel than FC_SEP_MAX_PANEL_NODES
+        _core.sep_jump_correction(*args, edges, 9, np.ones(18), jumps, np.zeros((3, 1, 18)), 1)
+    with pytest.raises(InputError):  # weights not (panels × nodes)
+        _core.sep_jump_correction(*args, edges, 2, np.ones(3), jumps, factor, 1)
+    with pytest.raises(InputError):  # a factor of another size
+        _core.sep_jump_correction(*args, edges, 2, np.ones(4), jumps, np.zeros((3, 2, 4)), 1)
 
 
 def test_disk_factors_do_not_depend_on_the_thread_count() -> None:

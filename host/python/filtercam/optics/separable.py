@@ -36,14 +36,17 @@ Index = npt.NDArray[np.int64]
 X_ORDER = 4         # Gauss–Legendre nodes per smooth piece of the 1D filter integrals (polynomial × a Gaussian
                     # that varies by a few % across a piece: 4 nodes reach rounding, see the tests)
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
-GT_GRADED_ORDER = 8  # nodes of the graded rule on a piece that ends at a kink (`_piece_nodes`)
-DISK_PANELS = 32    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans
-DISK_NODES = 4      # Gauss–Legendre nodes per panel
+GT_SHORT = 0.02     # a piece this short against its distance to the nearest kink takes 2 nodes
+GT_RULES = ((GT_ORDER, False), (8, True), (2, False))  # plain, graded (ends at a kink), short (_ground_truth_rules)
+DISK_PANELS = 56    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans, where a knot's image
+DISK_NODES = 2      # meets it, and Gauss–Legendre nodes per panel: a kink holds any rule to O(panel²), so the
+                    # cheapest is the 2-node rule (56 × 2 errs as the 32 × 4 it replaced, with 1/8 fewer nodes, §8)
+DISK_PANELS_SMOOTH = 8  # panels across a disk that no filter knot's image meets (an analytic integrand in θ)
+DISK_NODES_SMOOTH = 4   # and their nodes
 LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
 LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reaches LAGUERRE_TOL is taken
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
 JUMP_TOL = 1e-12    # a profile's jump smaller than this × its largest coefficient is rounding, not a jump
-JUMP_NODES = 6      # Gauss–Legendre nodes on each side of a jump inside a panel across the disk
 STENCIL_REACH = 128  # ground-truth pixels this many times narrower than the 1D integrals' scale: averaged from
                      # five centre values (`_Axis.centre_stencil`)
 # the average over [−½, ½] of f from f(−2), …, f(2), exact for polynomials of degree ≤ 5
@@ -152,17 +155,17 @@ def _texel_weights(alpha: Array, linear: bool, n: int, half: float) -> tuple[Ind
     return i0, i0 + 1, 1.0 - w1, w1
 
 
-def _piece_nodes(a: Array, b: Array, graded: npt.NDArray[np.bool_], order: int) -> tuple[Array, Array, Index]:
-    """Nodes, weights and piece index (ascending) of a rule on the pieces [a, b]: `order`-point Gauss–Legendre, and
-    on the `graded` pieces (those ending at a kink of the ground truth's 1D integrals, where a profile's jump makes
-    the image behave like δ^(3/2)) GT_GRADED_ORDER points in τ with x = a + (b − a)(3τ² − 2τ³), whose vanishing
-    derivative at both ends turns such an end into a smooth integrand (docs/forward-model.md §8)."""
+def _piece_nodes(a: Array, b: Array, rule: Index, rules: tuple[tuple[int, bool], ...]) -> tuple[Array, Array, Index]:
+    """Nodes, weights and piece index (ascending) on the pieces [a, b], piece i by rules[rule[i]] = (n, graded):
+    n-point Gauss–Legendre, graded: in τ with x = a + (b − a)(3τ² − 2τ³), whose vanishing derivative at both ends
+    turns an end where the integrand behaves like δ^(3/2) (a profile's jump meeting the disk's edge) into a smooth
+    integrand (docs/forward-model.md §8)."""
     xs, ws, pieces = [], [], []
-    for n, mapped in ((order, False), (GT_GRADED_ORDER, True)):
-        which = np.flatnonzero(graded == mapped)
+    for index, (n, graded) in enumerate(rules):
+        which = np.flatnonzero(rule == index)
         gx, gw = np.polynomial.legendre.leggauss(n)
         u, du = 0.5 * (1.0 + gx), 0.5 * gw
-        if mapped:
+        if graded:
             u, du = 3.0 * u**2 - 2.0 * u**3, 6.0 * u * (1.0 - u) * du
         xs.append((a[which, None] + (b - a)[which, None] * u).ravel())
         ws.append(((b - a)[which, None] * du).ravel())
@@ -170,6 +173,22 @@ def _piece_nodes(a: Array, b: Array, graded: npt.NDArray[np.bool_], order: int) 
     piece = np.concatenate(pieces)
     by_piece = np.argsort(piece, kind="stable")
     return np.concatenate(xs)[by_piece], np.concatenate(ws)[by_piece], piece[by_piece]
+
+
+def _ground_truth_rules(a: Array, b: Array, kinks: Array) -> Index:
+    """The rule of each pixel piece of the ground truth (an index into GT_RULES): graded where it ends at a kink;
+    2 nodes where it is shorter than GT_SHORT × its distance to the nearest kink (the image is analytic across a
+    disk of that radius, so 2-point Gauss errs by ≲ 1e-4·(length/distance)⁴, ≤ 2e-11 here); GT_ORDER otherwise."""
+    ends_at_kink = np.isin(a, kinks) | np.isin(b, kinks)
+    k = np.sort(kinks)
+    if k.size == 0:
+        distance = np.full(a.size, np.inf)
+    else:
+        at = np.clip(np.searchsorted(k, a), 1, k.size) - 1  # the kink below a (or the first), and the one above b
+        above = np.clip(np.searchsorted(k, b), 0, k.size - 1)
+        distance = np.minimum(np.abs(a - k[at]), np.abs(k[above] - b))
+    short = (b - a) <= GT_SHORT * distance
+    return np.where(ends_at_kink, 1, np.where(short, 2, 0)).astype(np.int64)
 
 
 class _Axis:
@@ -193,8 +212,10 @@ class _Axis:
         else:
             a, b, pix, order = edges[:-1], edges[1:], np.arange(n, dtype=np.int64), 0
         if order:
-            graded = np.isin(a, kinks) | np.isin(b, kinks) if kinks is not None else np.zeros(a.size, dtype=bool)
-            x, w, piece = _piece_nodes(a, b, graded, order)
+            if kinks is not None:
+                x, w, piece = _piece_nodes(a, b, _ground_truth_rules(a, b, kinks), GT_RULES)
+            else:
+                x, w, piece = _piece_nodes(a, b, np.zeros(a.size, dtype=np.int64), ((order, False),))
             self.q, self.qw, self.pix = x, w / pitch, pix[piece]
         else:
             self.q, self.qw, self.pix = 0.5 * (a + b), np.ones(n), pix
@@ -267,61 +288,33 @@ class _Axis:
         except UnsupportedError as e:  # a filter piece far wider than the Gaussian's scale: too many table cells
             raise Unsupported(str(e)) from e
 
+    def meets_knot(self, kappa: float, centre: float, radius: float, corrected: bool) -> bool:
+        """Whether the image κx_k − (κ−1)q of a filter knot falls inside the disk's extent (centre ± radius) from
+        one of this axis's nodes q (it moves linearly with q, so the ends of the nodes' range bound it). corrected:
+        only the knots where the profile is continuous count (the panels that hold a jump's image are integrated
+        exactly by `correct_jumps`, so a jump leaves the θ integrand of the other panels analytic)."""
+        knots = self.knots
+        if corrected:
+            knots = knots[~np.isin(np.asarray(self.profile.breakpoints(), dtype=np.float64), _jumps(self.profile))]
+        q = np.array([np.min(self.q), np.max(self.q)])
+        image = kappa * knots[:, None] - (kappa - 1.0) * q[None, :]
+        return bool(np.any((np.max(image, axis=1) > centre - radius) & (np.min(image, axis=1) < centre + radius)))
+
     def correct_jumps(self, factor: Array, kappa: float, d: float, t: Array, cx: float, radius: float,
-                      edges: Array, w_k: Array) -> None:
-        """Adds to the point factor (pixel, r, k) of the fixed θ rule across a disk (panels `edges`, DISK_NODES
-        Gauss nodes each, weights w_k) what it lacks where a jump of the profile falls inside a panel. A jump at x_J is
-        seen from the sensor node q at θ_J = asin((κx_J − (κ−1)q − c_x)/r), a position that moves with q. The panel
-        P holding it gets product-integration weights: the chord factor C, smooth in θ across P, is replaced by its
-        interpolant through P's nodes (Lagrange basis ℓ_k), ∫_P F·C dθ ≈ Σ_k C(θ_k) ∫_P F·ℓ_k dθ, with F the point
-        factor's integrand (Φ′ · Gaussian · dx/dθ), which jumps at θ_J; ∫_P F·ℓ_k is integrated by JUMP_NODES
-        Gauss nodes on each side of every jump in P, so C is needed only where the factor has it
-        (docs/forward-model.md §8)."""
-        nk = DISK_NODES
+                      edges: Array, nk: int, w_k: Array, threads: int) -> None:
+        """Adds to the point factor (pixel, r, k) of the fixed θ rule across a disk (panels `edges`, `nk` Gauss
+        nodes each, weights w_k) what it lacks where a jump of the profile falls inside a panel, by the C library
+        (fc_sep_jump_correction). A jump at x_J is seen from the sensor node q at θ_J = asin((κx_J − (κ−1)q −
+        c_x)/r), a position that moves with q. The panel P holding it gets product-integration weights: the chord
+        factor C, smooth in θ across P, is replaced by its interpolant through P's nodes (Lagrange basis ℓ_k),
+        ∫_P F·C dθ ≈ Σ_k C(θ_k) ∫_P F·ℓ_k dθ, with F the point factor's integrand (Φ′ · Gaussian · dx/dθ), which
+        jumps at θ_J; ∫_P F·ℓ_k is integrated by FC_SEP_JUMP_NODES Gauss nodes on each side of every jump in P, so
+        C is needed only where the factor has it (docs/forward-model.md §8)."""
+        from filtercam import _core
         jumps = self.head_c + self.h * _jumps(self.profile)
-        if jumps.size == 0:
-            return
-        q = self.q
-        sine = (kappa * jumps[None, :] - (kappa - 1.0) * q[:, None] - cx) / radius  # (node, jump)
-        theta = np.arcsin(np.clip(sine, -1.0, 1.0))
-        panel = np.clip(np.searchsorted(edges, theta) - 1, 0, edges.size - 2)
-        # each (node, panel) once: the first of the jumps inside the disk that fall in that panel
-        inside = np.abs(sine) < 1.0
-        earlier = np.arange(jumps.size)[None, :] < np.arange(jumps.size)[:, None]  # [j, j′]: j′ before j
-        first = inside & ~np.any(inside[:, None, :] & (panel[:, None, :] == panel[:, :, None]) & earlier, axis=2)
-        node, jump = np.nonzero(first)
-        if node.size == 0:
-            return
-        pan = panel[node, jump]
-        lo, hi = edges[pan], edges[pan + 1]
-        cuts = np.sort(np.clip(theta[node], lo[:, None], hi[:, None]), axis=1)  # every jump of the node, in P
-        br = np.concatenate([lo[:, None], cuts, hi[:, None]], axis=1)
-        gx, gw = np.polynomial.legendre.leggauss(JUMP_NODES)
-        a, b = br[:, :-1, None], br[:, 1:, None]
-        th = (0.5 * (a + b) + 0.5 * (b - a) * gx).reshape(node.size, -1)  # (sel, sub-node)
-        wt = (0.5 * (b - a) * gw).reshape(node.size, -1)
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        tau = (th - mid[:, None]) / half[:, None]
-        px, _ = np.polynomial.legendre.leggauss(nk)  # the panels' nodes, as `image` places them
-        lagrange = np.stack([np.prod([(tau - px[m]) / (px[k] - px[m]) for m in range(nk) if m != k], axis=0)
-                             for k in range(nk)], axis=-1)  # (sel, sub-node, k)
-        qn = q[node][:, None]
-
-        def integrand(angle: Array, weight: Array) -> Array:
-            """weight·Φ′(x)·e^(−t_r((q − x)/d)²) at p_x = c_x + r sin(angle): (sel, r, node)."""
-            x = (cx + radius * np.sin(angle) + (kappa - 1.0) * qn) / kappa
-            return (weight * self.weight(x))[:, None, :] * np.exp(-t[None, :, None] * (((qn - x) / d) ** 2)[:, None, :])
-
-        jac = radius * np.cos(th) / kappa  # dp_x/dθ · dx/dp
-        exact = integrand(th, wt * jac) @ lagrange  # (sel, r, k)
-        fixed = integrand(mid[:, None] + half[:, None] * px, w_k.reshape(-1, nk)[pan])  # what the factor holds
-        delta = self.qw[node][:, None, None] * (exact - fixed)
-        slot = self.pix[node] * (edges.size - 1) + pan  # (pixel, panel): summed over the pixel's nodes first
-        by_slot = np.argsort(slot, kind="stable")
-        slots, starts = np.unique(slot[by_slot], return_index=True)
-        per_panel = factor.view()
-        per_panel.shape = (self.n, t.size, edges.size - 1, nk)  # a view (raises rather than copy)
-        per_panel[slots // (edges.size - 1), :, slots % (edges.size - 1)] += np.add.reduceat(delta[by_slot], starts)
+        if jumps.size:
+            _core.sep_jump_correction(self.profile, self.head_c, self.h, self.q, self.qw, self.pix, kappa, d, t, cx,
+                                      radius, edges, nk, np.ascontiguousarray(w_k), jumps, factor, threads)
 
     def texel_factor(self, linear: bool, ntex: int, half: float, centre: float, kappa: float, d: float, t: Array,
                      threads: int) -> Array:
@@ -469,15 +462,21 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     else:
         scale *= source.exitance / math.pi  # type: ignore[attr-defined]
     # fixed nodes across the disk: p_x = c_x + r sin θ (the chord's square-root ends become smooth in θ)
-    gx, gw = np.polynomial.legendre.leggauss(DISK_NODES)
-    # a filter knot's image inside the disk is a kink there (error ∝ panels^−2): more panels the more pieces it spans
+    # a filter knot's image inside the disk is a kink there (error ∝ panels^−2): more panels the more pieces it spans;
+    # where no knot's image meets the disk from any node, the integrand is analytic in θ and few panels suffice (in x
+    # only knots where the profile is continuous count: the chord factor integrates y's jumps into kinks, x's are
+    # corrected per node)
     piece = float(np.min(np.diff(ax_x.knots))) * kappa
-    edges = np.linspace(-0.5 * math.pi, 0.5 * math.pi, DISK_PANELS * max(1, math.ceil(2.0 * radius / piece)) + 1)
+    kinked = ax_x.meets_knot(kappa, cx, radius, True) or ax_y.meets_knot(kappa, cy, radius, False)
+    panels = DISK_PANELS * max(1, math.ceil(2.0 * radius / piece)) if kinked else DISK_PANELS_SMOOTH
+    nodes = DISK_NODES if kinked else DISK_NODES_SMOOTH
+    gx, gw = np.polynomial.legendre.leggauss(nodes)
+    edges = np.linspace(-0.5 * math.pi, 0.5 * math.pi, panels + 1)
     theta = (0.5 * (edges[:-1] + edges[1:])[:, None] + 0.5 * np.diff(edges)[:, None] * gx).ravel()
     p_x, chord = cx + radius * np.sin(theta), radius * np.cos(theta)
     w_k = (0.5 * np.diff(edges)[:, None] * gw).ravel() * chord / kappa  # dp_x = r cos θ dθ, dx = dp/κ
     a_x = ax_x.factor(False, kappa, d, t, p_x, w_k, threads)
-    ax_x.correct_jumps(a_x, kappa, d, t, cx, radius, edges, w_k)
+    ax_x.correct_jumps(a_x, kappa, d, t, cx, radius, edges, nodes, w_k, threads)
     half = chord.size // 2  # the nodes are symmetric in θ: node k and node K−1−k have the same chord
     a_y = ax_y.factor(True, kappa, d, t, cy - chord[:half], cy + chord[:half], threads)
     return _combine(a_y, a_x[..., :half] + a_x[..., : half - 1 : -1], scale * c)
