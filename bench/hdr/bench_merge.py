@@ -13,6 +13,14 @@ Each figure is printed as best-of-N (the smallest time of N runs of each, then t
 alternate baseline, merge, baseline, merge ..., and the median of the per-round ratios is printed), in wall time
 and in CPU time of the process: on a shared machine (load far above the core count) a long run is preempted far
 more often than a short one, which inflates wall-time ratios; for one thread the CPU-time ratio is the measure.
+
+Why the ratio to memcpy swings from run to run (2.4–4.5x on an idle machine in session 5): the memcpy is bound by
+memory bandwidth and the merge by the vector pipes, and this machine's bandwidth is shared with other machines on
+its host — the same memcpy took 7.6–26.6 ms in one afternoon while the merge moved far less. What the bench can
+make equal, it does: every buffer either side touches is written once before the first timed round (no page faults
+or first-touch zeroing inside a timing), and all of them are on the same kind of pages (numpy asks for transparent
+huge pages for large arrays, and the calibration's maps are allocated on them too — on 4 KiB pages the same memcpy
+runs about 20 % slower). The load average is printed with the results; compare ratios from one run, interleaved.
 """
 from __future__ import annotations
 
@@ -105,11 +113,12 @@ def main() -> None:
     cal.flat[:] = flat
     cal.gain, cal.read_noise, cal.saturation = gain, read, sat
     stack = np.stack(frames)
-    dst = np.empty_like(stack)
-    irr = np.empty((h, w), np.float32)
-    var = np.empty((h, w), np.float32)
+    dst = np.full_like(stack, 0)  # written, not np.empty/zeros: the pages fault in here, not in a timed round
+    irr = np.full((h, w), 0, np.float32)
+    var = np.full((h, w), 0, np.float32)
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"HDR merge of {FRAMES} frames of {w} x {h} 16-bit ({stack.nbytes / 1e6:.0f} MB in), "
-          f"machine with {os.cpu_count()} cores")
+          f"machine with {os.cpu_count()} cores, load average {load}")
 
     def memcpy() -> None:
         np.copyto(dst, stack)

@@ -3,10 +3,12 @@
  * traffic and no arithmetic — every frame, the three float maps and the defect map read once, both float outputs
  * written once with ordinary stores, as the merge does — all interleaved in one process, thread CPU time.
  * (b) ÷ (a) is the floor any merge reading these inputs has on this machine; merge ÷ (b) is what its arithmetic adds.
+ * Every buffer — frames, their copies, the calibration's maps and the outputs — is allocated the same way (2 MiB
+ * aligned, advised as transparent huge pages, zeroed, so faulted in before the first round): memcpy on huge pages
+ * runs about 20 % faster than on 4 KiB pages here, and a baseline on other pages than the merge's is not a ratio.
  *
  * Run:  build/default/bench/hdr/bench_merge_traffic [rounds (default 9)] [width height]
  * SPDX-License-Identifier: MIT */
-#define _ISOC11_SOURCE
 #define _POSIX_C_SOURCE 200809L /* clock_gettime, CLOCK_THREAD_CPUTIME_ID */
 
 #include <math.h>
@@ -16,6 +18,7 @@
 #include <string.h>
 
 #include "bench_camera.h"
+#include "common/big_alloc.h"
 #include "filtercam/calib.h"
 #include "filtercam/hdr.h"
 
@@ -82,12 +85,12 @@ int main(int argc, char **argv)
     uint16_t *data[FRAMES], *copy[FRAMES];
     int alloc_ok = 1;
     for (int i = 0; i < FRAMES; ++i) {
-        data[i] = malloc(n * sizeof *data[i]);
-        copy[i] = malloc(n * sizeof *copy[i]);
+        data[i] = big_alloc_zeroed(n * sizeof *data[i]);
+        copy[i] = big_alloc_zeroed(n * sizeof *copy[i]);
         alloc_ok &= data[i] && copy[i];
     }
-    const size_t out_bytes = (n * sizeof(float) + 63) / 64 * 64; /* aligned_alloc: a multiple of 64 */
-    float *phi = malloc(n * sizeof *phi), *irr = aligned_alloc(64, out_bytes), *var = aligned_alloc(64, out_bytes);
+    float *phi = malloc(n * sizeof *phi), *irr = big_alloc_zeroed(n * sizeof *irr),
+          *var = big_alloc_zeroed(n * sizeof *var);
     double *t_copy = malloc(3 * (size_t)rounds * sizeof(double)), *t_merge = t_copy + rounds,
            *t_pass = t_merge + rounds;
     if (!alloc_ok || !phi || !irr || !var || !t_copy) {
@@ -113,11 +116,6 @@ int main(int argc, char **argv)
         }
         frames[i] = (fc_hdr_frame){f, w, t};
     }
-    for (int i = 0; i < FRAMES; ++i) {
-        memset(copy[i], 0, n * sizeof *copy[i]);
-    }
-    memset(irr, 0, n * sizeof *irr);
-    memset(var, 0, n * sizeof *var);
     fc_hdr_options opt;
     fc_hdr_options_default(&opt);
     char err[256];

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "common/big_alloc.h"
 #include "errmsg.h"
 
 fc_result fc_calibration_init(fc_calibration *cal, uint32_t width, uint32_t height, double black_level)
@@ -18,10 +19,11 @@ fc_result fc_calibration_init(fc_calibration *cal, uint32_t width, uint32_t heig
         return FC_ERR_INVALID_ARGUMENT;
     }
     const size_t n = (size_t)width * height;
-    cal->black = malloc(n * sizeof *cal->black);
-    cal->dark_rate = calloc(n, sizeof *cal->dark_rate);
-    cal->flat = malloc(n * sizeof *cal->flat);
-    cal->defect = calloc(n, sizeof *cal->defect);
+    /* huge pages: the merge streams all four maps at once (common/big_alloc.h) */
+    cal->black = big_alloc_zeroed(n * sizeof *cal->black);
+    cal->dark_rate = big_alloc_zeroed(n * sizeof *cal->dark_rate);
+    cal->flat = big_alloc_zeroed(n * sizeof *cal->flat);
+    cal->defect = big_alloc_zeroed(n * sizeof *cal->defect);
     if (!cal->black || !cal->dark_rate || !cal->flat || !cal->defect) {
         fc_calibration_free(cal);
         return FC_ERR_NO_MEMORY;

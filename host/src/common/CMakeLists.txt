@@ -3,4 +3,5 @@
 target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/monotime.c
   ${CMAKE_CURRENT_SOURCE_DIR}/cpu_features.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/big_alloc.c
 )

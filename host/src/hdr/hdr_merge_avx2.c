@@ -1,6 +1,5 @@
 /* The HDR merge's AVX2/FMA block kernel (hdr_merge_simd.h), with the masks as vector registers: a sample's mask is
- * set where it is saturated. The per-sample weight 1/Var and the final 1/(g·a·Σ t²/Var) come from the 12-bit
- * reciprocal estimate plus one Newton step instead of a division (the error budget is in docs/hdr.md §2.5).
+ * set where it is saturated (the error budget is in docs/hdr.md §2.5).
  * SPDX-License-Identifier: MIT */
 #include "hdr_merge_kernel.h"
 
@@ -42,12 +41,6 @@ SIMD static inline void add_kept(__m256 t, __m256 t_keep, __m256 w, __m256 y, __
     const __m256 w_kept = _mm256_and_ps(_mm256_cmp_ps(t, t_keep, _CMP_LT_OQ), w);
     *num = _mm256_fmadd_ps(w_kept, y, *num);
     *den = _mm256_fmadd_ps(w_kept, tt, *den);
-}
-
-/* The reciprocal estimate, 12 bits. */
-SIMD static inline __m256 rcp_estimate(__m256 x)
-{
-    return _mm256_rcp_ps(x);
 }
 
 #include "hdr_merge_simd.h"

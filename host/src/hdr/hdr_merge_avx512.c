@@ -1,7 +1,6 @@
 /* The HDR merge's AVX-512VL block kernel (hdr_merge_simd.h): AVX2's 256-bit vectors with AVX-512's mask registers,
- * so that a saturated or dropped sample is left out by a masked operation instead of a blend or an and. The
- * per-sample weight 1/Var and the final 1/(g·a·Σ t²/Var) come from the 14-bit reciprocal estimate plus one Newton
- * step instead of a division (the error budget is in docs/hdr.md §2.5).
+ * so that a saturated or dropped sample is left out by a masked operation instead of a blend or an and (the error
+ * budget is in docs/hdr.md §2.5).
  * SPDX-License-Identifier: MIT */
 #include "hdr_merge_kernel.h"
 
@@ -43,12 +42,6 @@ SIMD static inline void add_kept(__m256 t, __m256 t_keep, __m256 w, __m256 y, __
     const __mmask8 kept = _mm256_cmp_ps_mask(t, t_keep, _CMP_LT_OQ);
     *num = _mm256_mask3_fmadd_ps(w, y, *num, kept);
     *den = _mm256_mask3_fmadd_ps(w, tt, *den, kept);
-}
-
-/* The reciprocal estimate, 14 bits. */
-SIMD static inline __m256 rcp_estimate(__m256 x)
-{
-    return _mm256_rcp14_ps(x);
 }
 
 #include "hdr_merge_simd.h"
