@@ -336,11 +336,35 @@ static void test_bad_input(scene *s)
     free(irr);
 }
 
+/* The outputs of the kernels run before, for the ones after (the portable kernel runs first). */
+typedef struct {
+    float *irr_portable, *irr_avx2, *var_avx2;
+} references;
+
+/* The portable kernel's outputs are the reference of the others. The AVX2 and AVX-512VL kernels do the same
+ * arithmetic (divisions for the weights and the outputs, the same 12-bit estimates for the running ones) and differ
+ * only in how they hold masks: their outputs are the same bits. */
+static void against_references(const scene *s, const float *irr, const float *var, references *ref)
+{
+    if (g_kernel == FC_HDR_KERNEL_PORTABLE) {
+        memcpy(ref->irr_portable, irr, N * sizeof *irr);
+        return;
+    }
+    test_kernels_agree(s, irr, ref->irr_portable);
+    if (g_kernel == FC_HDR_KERNEL_AVX2) {
+        memcpy(ref->irr_avx2, irr, N * sizeof *irr);
+        memcpy(ref->var_avx2, var, N * sizeof *var);
+    } else {
+        EXPECT(memcmp(irr, ref->irr_avx2, N * sizeof *irr) == 0);
+        EXPECT(memcmp(var, ref->var_avx2, N * sizeof *var) == 0);
+    }
+}
+
 int main(void)
 {
     scene *s = malloc(sizeof *s);
     float *irr = malloc(N * sizeof *irr), *var = malloc(N * sizeof *var);
-    float *irr_portable = malloc(N * sizeof *irr);
+    references ref = {malloc(N * sizeof *irr), malloc(N * sizeof *irr), malloc(N * sizeof *var)};
     make_scene(s, 12345);
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
@@ -361,11 +385,7 @@ int main(void)
         g_kernel = kernels[k];
         test_residuals(s, irr, var);
         test_threads_identical(s, irr);
-        if (k == 0) {
-            memcpy(irr_portable, irr, N * sizeof *irr);
-        } else {
-            test_kernels_agree(s, irr, irr_portable);
-        }
+        against_references(s, irr, var, &ref);
         test_saturated_no_leak(s, irr, var);
         test_underexposed(s);
     }
@@ -373,11 +393,7 @@ int main(void)
     for (int k = 0; k < n_kernels; ++k) {
         g_kernel = kernels[k];
         test_residuals(s, irr, var);
-        if (k == 0) {
-            memcpy(irr_portable, irr, N * sizeof *irr);
-        } else {
-            test_kernels_agree(s, irr, irr_portable);
-        }
+        against_references(s, irr, var, &ref);
     }
     g_refinements = 1;
     for (int k = 0; k < n_kernels; ++k) {
@@ -392,7 +408,9 @@ int main(void)
     fc_calibration_free(&s->cal);
     free(s);
     free(irr);
-    free(irr_portable);
+    free(ref.irr_portable);
+    free(ref.irr_avx2);
+    free(ref.var_avx2);
     free(var);
     TEST_DONE();
 }
