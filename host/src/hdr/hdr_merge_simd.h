@@ -23,8 +23,8 @@
  * a map is harmless): half a block, measured 3 % faster than two blocks at 12 MP. */
 #define PREFETCH 128
 
-/* 1/x, correctly rounded. A division, not the reciprocal estimate plus a Newton step: the divider works beside the
- * four vector pipes that bound this kernel, and the estimate's three operations occupy them (§2.5). */
+/* 1/x, correctly rounded. A division, not the reciprocal estimate plus a Newton step: one operation for the vector
+ * pipes, with the divider working beside them, where the estimate and its step are three (docs/hdr.md §2.5). */
 SIMD static inline __m256 recip(__m256 x)
 {
     return _mm256_div_ps(_mm256_set1_ps(1.0f), x);
