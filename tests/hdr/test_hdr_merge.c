@@ -170,9 +170,36 @@ static void test_threads_identical(const scene *s, const float *irr)
     free(irr3);
 }
 
+/* The x86-64 kernels' layout of the maps is cached in the calibration (docs/hdr.md §2.5) and follows what the
+ * merge depends on: after a merge, a merge with another saturation and k gives the bits a freshly derived layout
+ * gives, and other bits than the first (so that a stale layout would show). */
+static void test_cached_maps_follow(scene *s)
+{
+    fc_hdr_frame f[FRAMES];
+    frames_of(s, f);
+    float *first = malloc(N * sizeof *first), *cached = malloc(N * sizeof *cached), *fresh = malloc(N * sizeof *fresh);
+    fc_hdr_options opt = options();
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, first, NULL, W, NULL, NULL, 0));
+    const double saturation = s->cal.saturation;
+    s->cal.saturation = 0.5 * saturation;
+    opt.saturation_sigmas = 1.0;
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, cached, NULL, W, NULL, NULL, 0));
+    fc_calibration_changed(&s->cal); /* the next merge derives the layout afresh */
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, fresh, NULL, W, NULL, NULL, 0));
+    EXPECT(memcmp(cached, fresh, N * sizeof *fresh) == 0);
+    EXPECT(memcmp(cached, first, N * sizeof *first) != 0);
+    s->cal.saturation = saturation;
+    free(first);
+    free(cached);
+    free(fresh);
+}
+
+/* After earlier merges of the same calibration (its maps in the merge's layout are cached): a map written in place
+ * and announced by fc_calibration_changed is seen. */
 static void test_defects_and_all_saturated(scene *s)
 {
     s->cal.defect[7] = FC_DEFECT_HOT;
+    fc_calibration_changed(&s->cal);
     for (int i = 0; i < FRAMES; ++i) {
         s->raw[i][11] = 65535;
     }
@@ -187,6 +214,7 @@ static void test_defects_and_all_saturated(scene *s)
     EXPECT_EQ(st.defective, 1);
     EXPECT_EQ(st.saturated, 1);
     s->cal.defect[7] = 0;
+    fc_calibration_changed(&s->cal);
     free(irr);
     free(var);
 }
@@ -388,6 +416,7 @@ int main(void)
         against_references(s, irr, var, &ref);
         test_saturated_no_leak(s, irr, var);
         test_underexposed(s);
+        test_cached_maps_follow(s);
     }
     g_refinements = 3; /* the running estimates between refinements */
     for (int k = 0; k < n_kernels; ++k) {

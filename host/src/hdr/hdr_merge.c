@@ -10,6 +10,7 @@
 #include "common/cpu_features.h"
 #include "errmsg.h"
 #include "hdr_merge_kernel.h"
+#include "hdr_merge_maps.h"
 #include "optics/parallel.h"
 
 #define ROWS_PER_ITEM 8
@@ -179,7 +180,18 @@ fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, ui
         }
         job.order[k] = i;
     }
+    hdr_merge_maps *held = NULL;
+    if (job.kernel != hdr_merge_block_portable && cal->width >= HDR_GROUP) {
+        job.maps = hdr_merge_maps_acquire(cal, job.g, job.k2, job.r2, &held);
+        job.maps_plane = hdr_merge_maps_plane(cal);
+        if (!job.maps) {
+            free(item_stats);
+            return fc_fail(err, errlen, FC_ERR_NO_MEMORY, "no memory for the merge's layout of the %ux%u calibration",
+                           cal->width, cal->height);
+        }
+    }
     (void)parallel_for(opt->threads, items, merge_item, &job);
+    hdr_merge_maps_release(held);
 
     fc_hdr_stats total = {0};
     for (int64_t i = 0; i < items; ++i) {
