@@ -170,25 +170,24 @@ static void test_threads_identical(const scene *s, const float *irr)
     free(irr3);
 }
 
-/* The x86-64 kernels' layout of the maps is cached in the calibration (docs/hdr.md §2.5) and follows what the
- * merge depends on: after a merge, a merge with another saturation and k gives the bits a freshly derived layout
- * gives, and other bits than the first (so that a stale layout would show). */
+/* The x86-64 kernels' layout of the maps is cached in the calibration (docs/hdr.md §2.5) and follows what it is
+ * derived from: after a merge, a merge with another gain gives the bits a freshly derived layout gives, and other
+ * bits than the first (so that a stale layout would show). */
 static void test_cached_maps_follow(scene *s)
 {
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
     float *first = malloc(N * sizeof *first), *cached = malloc(N * sizeof *cached), *fresh = malloc(N * sizeof *fresh);
-    fc_hdr_options opt = options();
+    const fc_hdr_options opt = options();
     EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, first, NULL, W, NULL, NULL, 0));
-    const double saturation = s->cal.saturation;
-    s->cal.saturation = 0.5 * saturation;
-    opt.saturation_sigmas = 1.0;
+    const double gain = s->cal.gain;
+    s->cal.gain = 1.5 * gain;
     EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, cached, NULL, W, NULL, NULL, 0));
     fc_calibration_changed(&s->cal); /* the next merge derives the layout afresh */
     EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, fresh, NULL, W, NULL, NULL, 0));
     EXPECT(memcmp(cached, fresh, N * sizeof *fresh) == 0);
     EXPECT(memcmp(cached, first, N * sizeof *first) != 0);
-    s->cal.saturation = saturation;
+    s->cal.gain = gain;
     free(first);
     free(cached);
     free(fresh);

@@ -182,7 +182,7 @@ fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, ui
     }
     hdr_merge_maps *held = NULL;
     if (job.kernel != hdr_merge_block_portable && cal->width >= HDR_GROUP) {
-        job.maps = hdr_merge_maps_acquire(cal, job.g, job.k2, job.r2, &held);
+        job.maps = hdr_merge_maps_acquire(cal, job.g, &held);
         job.maps_plane = hdr_merge_maps_plane(cal);
         if (!job.maps) {
             free(item_stats);

@@ -5,7 +5,6 @@
 #ifndef FILTERCAM_HDR_MERGE_KERNEL_H
 #define FILTERCAM_HDR_MERGE_KERNEL_H
 
-#include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -16,16 +15,6 @@
 #define HDR_BLOCK 256
 
 typedef struct hdr_merge_job hdr_merge_job;
-
-/* s_max for a pixel with room = saturation − black: a predicted signal s keeps k σ of headroom, room − s >
- * k·sqrt(g·s + σ_R²), exactly when s < s_max (the left side falls with s). With u = room − s_max,
- * u² + k²g·u − k²(g·room + σ_R²) = 0; no room: never (−1, as s ≥ 0). docs/hdr.md §2. */
-static inline float hdr_clear_limit(float room, float g, float k2, float r2)
-{
-    const float kg = k2 * g;
-    const float u = 0.5f * (sqrtf(kg * kg + 4.0f * k2 * (g * room + r2)) - kg);
-    return room > 0 ? room - u : -1.0f; /* a select, so that the loop vectorises */
-}
 
 /* Merge pixels x0 .. x0+len−1 of row y (len ≤ HDR_BLOCK) into the outputs and add the block's counts to *st. */
 typedef void (*hdr_block_fn)(const hdr_merge_job *job, uint32_t y, uint32_t x0, uint32_t len, fc_hdr_stats *st);

@@ -7,15 +7,13 @@
 #include <stdlib.h>
 
 #include "common/big_alloc.h"
-#include "hdr_merge_kernel.h"
 
 /* The header before the planes: what they were derived from, and who uses them. */
 struct hdr_merge_maps {
     const float *black, *dark_rate, *flat;
     const uint8_t *defect;
     uint32_t width, height, revision;
-    double gain, read_noise, saturation;
-    float k2;
+    double gain;
     uint32_t users; /* merges using the cached planes now; under cache_lock */
     int cached;     /* 0: this merge's own, freed at release */
 };
@@ -31,15 +29,14 @@ static float *planes(hdr_merge_maps *m)
     return (float *)((char *)m + HEADER_BYTES);
 }
 
-static int derived_from(const hdr_merge_maps *m, const fc_calibration *cal, float k2)
+static int derived_from(const hdr_merge_maps *m, const fc_calibration *cal)
 {
     return m->black == cal->black && m->dark_rate == cal->dark_rate && m->flat == cal->flat &&
            m->defect == cal->defect && m->width == cal->width && m->height == cal->height &&
-           m->revision == __atomic_load_n(&cal->revision, __ATOMIC_ACQUIRE) && m->gain == cal->gain &&
-           m->read_noise == cal->read_noise && m->saturation == cal->saturation && m->k2 == k2;
+           m->revision == __atomic_load_n(&cal->revision, __ATOMIC_ACQUIRE) && m->gain == cal->gain;
 }
 
-static hdr_merge_maps *derive(const fc_calibration *cal, float g, float k2, float r2)
+static hdr_merge_maps *derive(const fc_calibration *cal, float g)
 {
     const uint32_t cols = cal->width / HDR_GROUP * HDR_GROUP;
     const size_t plane = hdr_merge_maps_plane(cal);
@@ -55,11 +52,7 @@ static hdr_merge_maps *derive(const fc_calibration *cal, float g, float k2, floa
                           .width = cal->width,
                           .height = cal->height,
                           .revision = __atomic_load_n(&cal->revision, __ATOMIC_ACQUIRE),
-                          .gain = cal->gain,
-                          .read_noise = cal->read_noise,
-                          .saturation = cal->saturation,
-                          .k2 = k2};
-    const float sat = (float)cal->saturation;
+                          .gain = cal->gain};
     float *p = planes(m);
     for (uint32_t y = 0; y < cal->height; ++y) {
         for (uint32_t x = 0; x < cols; ++x) {
@@ -67,22 +60,21 @@ static hdr_merge_maps *derive(const fc_calibration *cal, float g, float k2, floa
             p[HDR_PLANE_BLACK * plane + i] = cal->black[j];
             p[HDR_PLANE_DARK * plane + i] = cal->dark_rate[j];
             p[HDR_PLANE_GA * plane + i] = cal->defect[j] ? NAN : g * cal->flat[j];
-            p[HDR_PLANE_SMAX * plane + i] = hdr_clear_limit(sat - cal->black[j], g, k2, r2);
         }
     }
     return m;
 }
 
-const float *hdr_merge_maps_acquire(const fc_calibration *cal, float g, float k2, float r2, hdr_merge_maps **held)
+const float *hdr_merge_maps_acquire(const fc_calibration *cal, float g, hdr_merge_maps **held)
 {
     fc_calibration *owner = (fc_calibration *)cal; /* the cache is the library's part of the calibration */
     pthread_mutex_lock(&cache_lock);
     hdr_merge_maps *m = owner->merge_maps;
-    if (m && derived_from(m, cal, k2)) {
+    if (m && derived_from(m, cal)) {
         m->users++;
     } else if (!m || m->users == 0) { /* stale and unused: replace it */
         free(m);
-        m = owner->merge_maps = derive(cal, g, k2, r2);
+        m = owner->merge_maps = derive(cal, g);
         if (m) {
             m->cached = 1;
             m->users = 1;
@@ -92,7 +84,7 @@ const float *hdr_merge_maps_acquire(const fc_calibration *cal, float g, float k2
     }
     pthread_mutex_unlock(&cache_lock);
     if (!m) {
-        m = derive(cal, g, k2, r2);
+        m = derive(cal, g);
     }
     *held = m;
     return m ? planes(m) : NULL;

@@ -13,6 +13,16 @@ static inline float max_f(float a, float b)
     return a > b ? a : b;
 } /* finite values: no libm call */
 
+/* s_max for a pixel with room = saturation − black: a predicted signal s keeps k σ of headroom, room − s >
+ * k·sqrt(g·s + σ_R²), exactly when s < s_max (the left side falls with s). With u = room − s_max,
+ * u² + k²g·u − k²(g·room + σ_R²) = 0; no room: never (−1, as s ≥ 0). docs/hdr.md §2. */
+static inline float clear_limit(float room, const hdr_merge_job *job)
+{
+    const float kg = job->k2 * job->g;
+    const float u = 0.5f * (sqrtf(kg * kg + 4.0f * job->k2 * (job->g * room + job->r2)) - kg);
+    return room > 0 ? room - u : -1.0f; /* a select, so that the loop vectorises */
+}
+
 /* One frame's refinement step over the block (kept out of line so that its loop vectorises on its own): a sample
  * predicted within k σ of saturation (t ≥ t_max) is dropped unless its exposure is the pixel's shortest unsaturated
  * one (docs/hdr.md §2.4). */
@@ -43,7 +53,7 @@ void hdr_merge_block_portable(const hdr_merge_job *job, uint32_t y, uint32_t x0,
 
     for (uint32_t k = 0; k < len; ++k) {
         ga[k] = g * a[k];
-        smax[k] = hdr_clear_limit(sat - b[k], g, job->k2, job->r2);
+        smax[k] = clear_limit(sat - b[k], job);
         num[k] = den[k] = 0.0f;
         best[k] = -1e30f;
         t_first[k] = INFINITY;

@@ -31,6 +31,18 @@ SIMD static inline __m256 recip(__m256 x)
     return _mm256_div_ps(_mm256_set1_ps(1.0f), x);
 }
 
+/* s_max of hdr_clear_limit() for eight pixels' room = saturation − black: with u = room − s_max the positive root of
+ * u² + k²g·u − k²(g·room + σ_R²) = 0, s_max = room + k²g/2 − √(k²g·k²g/4 + k²(g·room + σ_R²)); no room: −1. */
+SIMD static inline __m256 clear_limit(__m256 room, const hdr_merge_job *job)
+{
+    const float half_kg = 0.5f * job->k2 * job->g;
+    const __m256 disc =
+        _mm256_fmadd_ps(_mm256_set1_ps(job->k2 * job->g), room, _mm256_set1_ps(half_kg * half_kg + job->k2 * job->r2));
+    const __m256 root = _mm256_mul_ps(disc, _mm256_rsqrt_ps(disc)); /* a threshold: 12 bits are plenty */
+    return _mm256_blendv_ps(_mm256_set1_ps(-1.0f), _mm256_sub_ps(_mm256_add_ps(room, _mm256_set1_ps(half_kg)), root),
+                            _mm256_cmp_ps(room, _mm256_setzero_ps(), _CMP_GT_OQ));
+}
+
 /* Eight raw codes as 32-bit integers. */
 SIMD static inline __m256i load_codes(const uint16_t *raw)
 {
@@ -68,14 +80,14 @@ SIMD static inline __attribute__((always_inline)) void merge_groups(const hdr_me
     /* this block in the planes of the calibration (hdr_merge_maps.h) */
     const float *m0 = job->maps + (size_t)y * (job->cal->width / HDR_GROUP * HDR_GROUP) + x0;
     const float *b = m0 + HDR_PLANE_BLACK * job->maps_plane, *d = m0 + HDR_PLANE_DARK * job->maps_plane;
-    const float *ga_map = m0 + HDR_PLANE_GA * job->maps_plane, *smax_map = m0 + HDR_PLANE_SMAX * job->maps_plane;
+    const float *ga_map = m0 + HDR_PLANE_GA * job->maps_plane;
     const float *lut = job->opt->response;
     const __m256 g = _mm256_set1_ps(job->g), sat = _mm256_set1_ps(job->sat), zero = _mm256_setzero_ps();
     const __m256 lowest = _mm256_set1_ps(-1e30f), inf = _mm256_set1_ps(__builtin_inff());
     const __m256 low = _mm256_set1_ps(job->low);
     _Alignas(32) float ym[FC_HDR_MAX_FRAMES][HDR_BLOCK]; /* v − b − d·t, 0 where saturated */
     _Alignas(32) float tm[FC_HDR_MAX_FRAMES][HDR_BLOCK]; /* t, 0 where saturated */
-    _Alignas(32) float grate[HDR_BLOCK], t_keep[HDR_BLOCK], after_first[HDR_BLOCK];
+    _Alignas(32) float grate[HDR_BLOCK], t_keep[HDR_BLOCK], smax[HDR_BLOCK], after_first[HDR_BLOCK];
     _Alignas(32) float under[HDR_BLOCK]; /* a mask: the best sample is below the well-exposed range */
 
     const int more = job->opt->refinements > 1;
@@ -88,7 +100,6 @@ SIMD static inline __attribute__((always_inline)) void merge_groups(const hdr_me
             _mm_prefetch((const char *)(b + k + PREFETCH), _MM_HINT_T0);
             _mm_prefetch((const char *)(d + k + PREFETCH), _MM_HINT_T0);
             _mm_prefetch((const char *)(ga_map + k + PREFETCH), _MM_HINT_T0);
-            _mm_prefetch((const char *)(smax_map + k + PREFETCH), _MM_HINT_T0);
         }
         for (uint32_t o = 0; o < n; ++o) {
             if ((k & 31) == 0) {
@@ -107,11 +118,13 @@ SIMD static inline __attribute__((always_inline)) void merge_groups(const hdr_me
             t_first = min_where(ok, t_first, t);
             hi = max_where(ok, hi, y_use);
         }
-        const __m256 room = _mm256_sub_ps(sat, bk), smax_k = _mm256_loadu_ps(smax_map + k);
+        const __m256 room = _mm256_sub_ps(sat, bk);
+        const __m256 smax_k = clear_limit(room, job);
         /* t ≤ t_first exactly when t < the next float after t_first. */
         const __m256 after_k =
             _mm256_castsi256_ps(_mm256_add_epi32(_mm256_castps_si256(t_first), _mm256_set1_epi32(1)));
         if (more) { /* what the refinements after the first need */
+            _mm256_store_ps(smax + k, smax_k);
             _mm256_store_ps(after_first + k, after_k);
         }
         _mm256_store_ps(under + k, _mm256_cmp_ps(hi, _mm256_mul_ps(low, room), _CMP_LT_OQ));
@@ -136,7 +149,7 @@ SIMD static inline __attribute__((always_inline)) void merge_groups(const hdr_me
                          _mm256_load_ps(tm[o] + k), &num, &den);
             }
             if (!last) {
-                next_weights(num, den, _mm256_loadu_ps(d + k), _mm256_loadu_ps(smax_map + k),
+                next_weights(num, den, _mm256_loadu_ps(d + k), _mm256_load_ps(smax + k),
                              _mm256_load_ps(after_first + k), g, grate + k, t_keep + k);
                 continue;
             }
