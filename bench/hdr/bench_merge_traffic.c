@@ -1,9 +1,9 @@
 /* Where the HDR merge's time goes: the merge of 5 frames of 4000 × 3000 16-bit (1 thread, the kernel chosen for this
  * CPU) against (a) memcpy of its input bytes (the issue's baseline) and (b) a pass with the merge's own memory
- * traffic and no arithmetic — every frame and three float maps read once (the merge reads its layout of the
- * calibration: black, dark rate, g·a with the defects folded in), both float outputs written once with ordinary
- * stores, as the merge does — all interleaved in one process, thread CPU time. The first merge, which derives that
- * layout, is timed on its own before the rounds.
+ * traffic and no arithmetic — every frame and three float maps read once (black, dark rate, and the merge's g·a
+ * map with the defects folded in), both float outputs written once with ordinary stores, as the merge does — all
+ * interleaved in one process, thread CPU time. The first merge, which derives the g·a map, is timed on its own
+ * before the rounds.
  * (b) ÷ (a) is the floor any merge reading these inputs has on this machine; merge ÷ (b) is what its arithmetic adds.
  * Every buffer — frames, their copies, the calibration's maps and the outputs — is allocated the same way (2 MiB
  * aligned, advised as transparent huge pages, zeroed, so faulted in before the first round): memcpy on huge pages
@@ -148,7 +148,7 @@ int main(int argc, char **argv)
     printf("HDR merge of %d frames of %u x %u 16-bit (%.0f MB in), 1 thread, thread CPU time, best of %d "
            "interleaved rounds (and the median of the per-round ratios)\n",
            FRAMES, w, h, FRAMES * n * 2 / 1e6, rounds);
-    printf("  first merge of the calibration (derives the kernels' layout of its maps) %.1f ms\n", first * 1e3);
+    printf("  first merge of the calibration (derives the kernels' g·a map) %.1f ms\n", first * 1e3);
     printf("  memcpy of the input        %7.1f ms\n", mc * 1e3);
     printf("  merge                      %7.1f ms = %5.2fx memcpy (median %5.2fx)\n", mm * 1e3, mm / mc,
            bench_interleaved_ratio(t_merge, t_copy, rounds));

@@ -170,9 +170,9 @@ static void test_threads_identical(const scene *s, const float *irr)
     free(irr3);
 }
 
-/* The x86-64 kernels' layout of the maps is cached in the calibration (docs/hdr.md §2.5) and follows what it is
- * derived from: after a merge, a merge with another gain gives the bits a freshly derived layout gives, and other
- * bits than the first (so that a stale layout would show). */
+/* The x86-64 kernels' g·a map is cached in the calibration (docs/hdr.md §2.5) and follows what it is derived from:
+ * after a merge, a merge with another gain gives the bits a freshly derived map gives, and other bits than the first
+ * (so that a stale map would show). */
 static void test_cached_maps_follow(scene *s)
 {
     fc_hdr_frame f[FRAMES];
@@ -183,7 +183,7 @@ static void test_cached_maps_follow(scene *s)
     const double gain = s->cal.gain;
     s->cal.gain = 1.5 * gain;
     EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, cached, NULL, W, NULL, NULL, 0));
-    fc_calibration_changed(&s->cal); /* the next merge derives the layout afresh */
+    fc_calibration_changed(&s->cal); /* the next merge derives the map afresh */
     EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, fresh, NULL, W, NULL, NULL, 0));
     EXPECT(memcmp(cached, fresh, N * sizeof *fresh) == 0);
     EXPECT(memcmp(cached, first, N * sizeof *first) != 0);
@@ -193,8 +193,8 @@ static void test_cached_maps_follow(scene *s)
     free(fresh);
 }
 
-/* After earlier merges of the same calibration (its maps in the merge's layout are cached): a map written in place
- * and announced by fc_calibration_changed is seen. */
+/* After earlier merges of the same calibration (its g·a map is cached): a defect map written in place and announced
+ * by fc_calibration_changed is seen. */
 static void test_defects_and_all_saturated(scene *s)
 {
     s->cal.defect[7] = FC_DEFECT_HOT;

@@ -41,9 +41,9 @@ typedef struct fc_calibration {
     float *flat;       /**< a_j, dimensionless, mean 1 over good pixels */
     uint8_t *defect;   /**< FC_DEFECT_* bits, 0 = good */
     char id[64];       /**< identifier of this calibration (set by the caller or fc_calibration_set_id) */
-    /** The library's own: the maps in the HDR merge's layout, derived at the first merge and kept until a scalar, a
-     *  map pointer or the revision changes (docs/hdr.md §2.5). Zero-initialise the struct (fc_calibration_init
-     *  does); fc_calibration_free releases it. */
+    /** The library's own: the HDR merge's map g·a_j (NaN where defective), derived at the first merge and kept until
+     *  the gain, the size, the flat or defect map pointer or the revision changes (docs/hdr.md §2.5).
+     *  Zero-initialise the struct (fc_calibration_init does); fc_calibration_free releases it. */
     void *merge_maps;
     uint32_t revision; /**< counts changes of the maps' contents: fc_calibration_changed */
 } fc_calibration;
@@ -56,7 +56,7 @@ FC_API fc_result fc_calibration_init(fc_calibration *cal, uint32_t width, uint32
 FC_API void fc_calibration_free(fc_calibration *cal);
 
 /** Say that the contents of the maps changed (written in place since the last merge), so that the next merge derives
- *  its layout of them afresh; the library's own writers (fits, load) call it. Safe while a merge runs elsewhere. */
+ *  what it keeps of them afresh; the library's own fits call it. Safe while a merge runs elsewhere. */
 FC_API void fc_calibration_changed(fc_calibration *cal);
 
 /** Check that the scalars are in range and the maps present; describe the first problem in err. */

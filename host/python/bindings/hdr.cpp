@@ -39,7 +39,7 @@ using fc_calib_bind::fail;
 
 // A map of the calibration as a numpy view owned by the Python Calibration object (zero copy, writable). Handing
 // out a writable view counts as a change of the maps (fc_calibration_changed), so that the next merge derives its
-// layout of them afresh; a view kept across a merge and written later needs Calibration.changed().
+// g·a map afresh (docs/hdr.md §2.5); a view kept across a merge and written later needs Calibration.changed().
 template <typename T, T *fc_calibration::*Map> nb::ndarray<nb::numpy, T, nb::ndim<2>> map_prop(nb::handle h)
 {
     Calibration &self = nb::cast<Calibration &>(h);

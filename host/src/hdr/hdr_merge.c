@@ -181,12 +181,11 @@ fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, ui
         job.order[k] = i;
     }
     hdr_merge_maps *held = NULL;
-    if (job.kernel != hdr_merge_block_portable && cal->width >= HDR_GROUP) {
-        job.maps = hdr_merge_maps_acquire(cal, job.g, &held);
-        job.maps_plane = hdr_merge_maps_plane(cal);
-        if (!job.maps) {
+    if (job.kernel != hdr_merge_block_portable) {
+        job.ga = hdr_merge_maps_acquire(cal, job.g, &held);
+        if (!job.ga) {
             free(item_stats);
-            return fc_fail(err, errlen, FC_ERR_NO_MEMORY, "no memory for the merge's layout of the %ux%u calibration",
+            return fc_fail(err, errlen, FC_ERR_NO_MEMORY, "no memory for the merge's g·a map of the %ux%u calibration",
                            cal->width, cal->height);
         }
     }

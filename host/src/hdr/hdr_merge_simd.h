@@ -18,7 +18,6 @@
 #include <immintrin.h>
 
 #include "hdr_merge_kernel.h"
-#include "hdr_merge_maps.h"
 
 /* Pixels ahead of the loads that the pass over the frames prefetches (a prefetch never faults, so past the end of
  * a map is harmless): half a block, measured 3 % faster than two blocks at 12 MP. */
@@ -77,10 +76,9 @@ SIMD static inline __attribute__((always_inline)) void merge_groups(const hdr_me
                                                                     const uint32_t n, uint32_t y, uint32_t x0,
                                                                     uint32_t nv, fc_hdr_stats *st)
 {
-    /* this block in the planes of the calibration (hdr_merge_maps.h) */
-    const float *m0 = job->maps + (size_t)y * (job->cal->width / HDR_GROUP * HDR_GROUP) + x0;
-    const float *b = m0 + HDR_PLANE_BLACK * job->maps_plane, *d = m0 + HDR_PLANE_DARK * job->maps_plane;
-    const float *ga_map = m0 + HDR_PLANE_GA * job->maps_plane;
+    const fc_calibration *cal = job->cal;
+    const size_t j0 = (size_t)y * cal->width + x0;
+    const float *b = cal->black + j0, *d = cal->dark_rate + j0, *ga_map = job->ga + j0;
     const float *lut = job->opt->response;
     const __m256 g = _mm256_set1_ps(job->g), sat = _mm256_set1_ps(job->sat), zero = _mm256_setzero_ps();
     const __m256 lowest = _mm256_set1_ps(-1e30f), inf = _mm256_set1_ps(__builtin_inff());
