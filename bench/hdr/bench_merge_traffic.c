@@ -1,12 +1,16 @@
 /* Where the HDR merge's time goes: the merge of 5 frames of 4000 × 3000 16-bit (1 thread, the kernel chosen for this
  * CPU) against (a) memcpy of its input bytes (the issue's baseline) and (b) a pass with the merge's own memory
- * traffic and no arithmetic — every frame, the three float maps and the defect map read once, both float outputs
- * written once with ordinary stores, as the merge does — all interleaved in one process, thread CPU time.
+ * traffic and no arithmetic — every frame and three float maps read once (black, dark rate, and the merge's g·a
+ * map with the defects folded in), both float outputs written once with ordinary stores, as the merge does — all
+ * interleaved in one process, thread CPU time. The first merge, which derives the g·a map, is timed on its own
+ * before the rounds.
  * (b) ÷ (a) is the floor any merge reading these inputs has on this machine; merge ÷ (b) is what its arithmetic adds.
+ * Every buffer — frames, their copies, the calibration's maps and the outputs — is allocated the same way (2 MiB
+ * aligned, advised as transparent huge pages, zeroed, so faulted in before the first round): memcpy on huge pages
+ * runs about 20 % faster than on 4 KiB pages here, and a baseline on other pages than the merge's is not a ratio.
  *
  * Run:  build/default/bench/hdr/bench_merge_traffic [rounds (default 9)] [width height]
  * SPDX-License-Identifier: MIT */
-#define _ISOC11_SOURCE
 #define _POSIX_C_SOURCE 200809L /* clock_gettime, CLOCK_THREAD_CPUTIME_ID */
 
 #include <math.h>
@@ -16,6 +20,7 @@
 #include <string.h>
 
 #include "bench_camera.h"
+#include "common/big_alloc.h"
 #include "filtercam/calib.h"
 #include "filtercam/hdr.h"
 
@@ -31,8 +36,6 @@ __attribute__((target("avx2"))) static void traffic_pass(const fc_calibration *c
     for (size_t k = 0; k + 8 <= n; k += 8) {
         __m256 x = _mm256_add_ps(_mm256_loadu_ps(cal->black + k), _mm256_loadu_ps(cal->dark_rate + k));
         x = _mm256_add_ps(x, _mm256_loadu_ps(cal->flat + k));
-        x = _mm256_add_ps(
-            x, _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(cal->defect + k)))));
         for (int i = 0; i < FRAMES; ++i) {
             const __m128i c = _mm_loadu_si128((const __m128i *)(fr[i].data + k));
             x = _mm256_add_ps(x, _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(c)));
@@ -82,12 +85,12 @@ int main(int argc, char **argv)
     uint16_t *data[FRAMES], *copy[FRAMES];
     int alloc_ok = 1;
     for (int i = 0; i < FRAMES; ++i) {
-        data[i] = malloc(n * sizeof *data[i]);
-        copy[i] = malloc(n * sizeof *copy[i]);
+        data[i] = big_alloc_zeroed(n * sizeof *data[i]);
+        copy[i] = big_alloc_zeroed(n * sizeof *copy[i]);
         alloc_ok &= data[i] && copy[i];
     }
-    const size_t out_bytes = (n * sizeof(float) + 63) / 64 * 64; /* aligned_alloc: a multiple of 64 */
-    float *phi = malloc(n * sizeof *phi), *irr = aligned_alloc(64, out_bytes), *var = aligned_alloc(64, out_bytes);
+    float *phi = malloc(n * sizeof *phi), *irr = big_alloc_zeroed(n * sizeof *irr),
+          *var = big_alloc_zeroed(n * sizeof *var);
     double *t_copy = malloc(3 * (size_t)rounds * sizeof(double)), *t_merge = t_copy + rounds,
            *t_pass = t_merge + rounds;
     if (!alloc_ok || !phi || !irr || !var || !t_copy) {
@@ -113,14 +116,15 @@ int main(int argc, char **argv)
         }
         frames[i] = (fc_hdr_frame){f, w, t};
     }
-    for (int i = 0; i < FRAMES; ++i) {
-        memset(copy[i], 0, n * sizeof *copy[i]);
-    }
-    memset(irr, 0, n * sizeof *irr);
-    memset(var, 0, n * sizeof *var);
     fc_hdr_options opt;
     fc_hdr_options_default(&opt);
     char err[256];
+    const double first0 = bench_seconds(CLOCK_THREAD_CPUTIME_ID);
+    if (fc_hdr_merge(&cal, frames, FRAMES, &opt, irr, var, w, NULL, err, sizeof err) != FC_OK) {
+        fprintf(stderr, "merge: %s\n", err);
+        return 1;
+    }
+    const double first = bench_seconds(CLOCK_THREAD_CPUTIME_ID) - first0;
     for (int r = 0; r < rounds; ++r) {
         double t0 = bench_seconds(CLOCK_THREAD_CPUTIME_ID);
         for (int i = 0; i < FRAMES; ++i) {
@@ -144,6 +148,7 @@ int main(int argc, char **argv)
     printf("HDR merge of %d frames of %u x %u 16-bit (%.0f MB in), 1 thread, thread CPU time, best of %d "
            "interleaved rounds (and the median of the per-round ratios)\n",
            FRAMES, w, h, FRAMES * n * 2 / 1e6, rounds);
+    printf("  first merge of the calibration (derives the kernels' g·a map) %.1f ms\n", first * 1e3);
     printf("  memcpy of the input        %7.1f ms\n", mc * 1e3);
     printf("  merge                      %7.1f ms = %5.2fx memcpy (median %5.2fx)\n", mm * 1e3, mm / mc,
            bench_interleaved_ratio(t_merge, t_copy, rounds));

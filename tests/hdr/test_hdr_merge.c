@@ -170,9 +170,35 @@ static void test_threads_identical(const scene *s, const float *irr)
     free(irr3);
 }
 
+/* The x86-64 kernels' g·a map is cached in the calibration (docs/hdr.md §2.5) and follows what it is derived from:
+ * after a merge, a merge with another gain gives the bits a freshly derived map gives, and other bits than the first
+ * (so that a stale map would show). */
+static void test_cached_maps_follow(scene *s)
+{
+    fc_hdr_frame f[FRAMES];
+    frames_of(s, f);
+    float *first = malloc(N * sizeof *first), *cached = malloc(N * sizeof *cached), *fresh = malloc(N * sizeof *fresh);
+    const fc_hdr_options opt = options();
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, first, NULL, W, NULL, NULL, 0));
+    const double gain = s->cal.gain;
+    s->cal.gain = 1.5 * gain;
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, cached, NULL, W, NULL, NULL, 0));
+    fc_calibration_changed(&s->cal); /* the next merge derives the map afresh */
+    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, fresh, NULL, W, NULL, NULL, 0));
+    EXPECT(memcmp(cached, fresh, N * sizeof *fresh) == 0);
+    EXPECT(memcmp(cached, first, N * sizeof *first) != 0);
+    s->cal.gain = gain;
+    free(first);
+    free(cached);
+    free(fresh);
+}
+
+/* After earlier merges of the same calibration (its g·a map is cached): a defect map written in place and announced
+ * by fc_calibration_changed is seen. */
 static void test_defects_and_all_saturated(scene *s)
 {
     s->cal.defect[7] = FC_DEFECT_HOT;
+    fc_calibration_changed(&s->cal);
     for (int i = 0; i < FRAMES; ++i) {
         s->raw[i][11] = 65535;
     }
@@ -187,6 +213,7 @@ static void test_defects_and_all_saturated(scene *s)
     EXPECT_EQ(st.defective, 1);
     EXPECT_EQ(st.saturated, 1);
     s->cal.defect[7] = 0;
+    fc_calibration_changed(&s->cal);
     free(irr);
     free(var);
 }
@@ -336,11 +363,35 @@ static void test_bad_input(scene *s)
     free(irr);
 }
 
+/* The outputs of the kernels run before, for the ones after (the portable kernel runs first). */
+typedef struct {
+    float *irr_portable, *irr_avx2, *var_avx2;
+} references;
+
+/* The portable kernel's outputs are the reference of the others. The AVX2 and AVX-512VL kernels do the same
+ * arithmetic (divisions for the weights and the outputs, the same 12-bit estimates for the running ones) and differ
+ * only in how they hold masks: their outputs are the same bits. */
+static void against_references(const scene *s, const float *irr, const float *var, references *ref)
+{
+    if (g_kernel == FC_HDR_KERNEL_PORTABLE) {
+        memcpy(ref->irr_portable, irr, N * sizeof *irr);
+        return;
+    }
+    test_kernels_agree(s, irr, ref->irr_portable);
+    if (g_kernel == FC_HDR_KERNEL_AVX2) {
+        memcpy(ref->irr_avx2, irr, N * sizeof *irr);
+        memcpy(ref->var_avx2, var, N * sizeof *var);
+    } else {
+        EXPECT(memcmp(irr, ref->irr_avx2, N * sizeof *irr) == 0);
+        EXPECT(memcmp(var, ref->var_avx2, N * sizeof *var) == 0);
+    }
+}
+
 int main(void)
 {
     scene *s = malloc(sizeof *s);
     float *irr = malloc(N * sizeof *irr), *var = malloc(N * sizeof *var);
-    float *irr_portable = malloc(N * sizeof *irr);
+    references ref = {malloc(N * sizeof *irr), malloc(N * sizeof *irr), malloc(N * sizeof *var)};
     make_scene(s, 12345);
     fc_hdr_frame f[FRAMES];
     frames_of(s, f);
@@ -361,23 +412,16 @@ int main(void)
         g_kernel = kernels[k];
         test_residuals(s, irr, var);
         test_threads_identical(s, irr);
-        if (k == 0) {
-            memcpy(irr_portable, irr, N * sizeof *irr);
-        } else {
-            test_kernels_agree(s, irr, irr_portable);
-        }
+        against_references(s, irr, var, &ref);
         test_saturated_no_leak(s, irr, var);
         test_underexposed(s);
+        test_cached_maps_follow(s);
     }
     g_refinements = 3; /* the running estimates between refinements */
     for (int k = 0; k < n_kernels; ++k) {
         g_kernel = kernels[k];
         test_residuals(s, irr, var);
-        if (k == 0) {
-            memcpy(irr_portable, irr, N * sizeof *irr);
-        } else {
-            test_kernels_agree(s, irr, irr_portable);
-        }
+        against_references(s, irr, var, &ref);
     }
     g_refinements = 1;
     for (int k = 0; k < n_kernels; ++k) {
@@ -392,7 +436,9 @@ int main(void)
     fc_calibration_free(&s->cal);
     free(s);
     free(irr);
-    free(irr_portable);
+    free(ref.irr_portable);
+    free(ref.irr_avx2);
+    free(ref.var_avx2);
     free(var);
     TEST_DONE();
 }

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "common/big_alloc.h"
 #include "errmsg.h"
 
 fc_result fc_calibration_init(fc_calibration *cal, uint32_t width, uint32_t height, double black_level)
@@ -18,10 +19,11 @@ fc_result fc_calibration_init(fc_calibration *cal, uint32_t width, uint32_t heig
         return FC_ERR_INVALID_ARGUMENT;
     }
     const size_t n = (size_t)width * height;
-    cal->black = malloc(n * sizeof *cal->black);
-    cal->dark_rate = calloc(n, sizeof *cal->dark_rate);
-    cal->flat = malloc(n * sizeof *cal->flat);
-    cal->defect = calloc(n, sizeof *cal->defect);
+    /* huge pages: the merge streams all four maps at once (common/big_alloc.h) */
+    cal->black = big_alloc_zeroed(n * sizeof *cal->black);
+    cal->dark_rate = big_alloc_zeroed(n * sizeof *cal->dark_rate);
+    cal->flat = big_alloc_zeroed(n * sizeof *cal->flat);
+    cal->defect = big_alloc_zeroed(n * sizeof *cal->defect);
     if (!cal->black || !cal->dark_rate || !cal->flat || !cal->defect) {
         fc_calibration_free(cal);
         return FC_ERR_NO_MEMORY;
@@ -47,7 +49,15 @@ void fc_calibration_free(fc_calibration *cal)
     free(cal->dark_rate);
     free(cal->flat);
     free(cal->defect);
+    free(cal->merge_maps);
     memset(cal, 0, sizeof *cal);
+}
+
+void fc_calibration_changed(fc_calibration *cal)
+{
+    if (cal) {
+        __atomic_add_fetch(&cal->revision, 1u, __ATOMIC_RELEASE);
+    }
 }
 
 fc_result fc_calibration_check(const fc_calibration *cal, char *err, size_t errlen)
