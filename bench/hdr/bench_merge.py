@@ -127,8 +127,6 @@ def main() -> None:
         return lambda: _core.hdr_merge(cal, frames, times, threads=threads, out_irradiance=irr, out_variance=var,
                                        kernel=kernel)
 
-    cpu_first = timed(merge(1))[1]
-    print(f"  first merge of the calibration (derives the kernels' g·a map): {cpu_first * 1e3:.1f} ms CPU")
     compare("C merge, 1 thread / memcpy of the input", memcpy, merge(1), args.repeat)
     for kernel in ("avx512", "avx2"):  # each x86-64 kernel this CPU has (auto is the first of them)
         try:

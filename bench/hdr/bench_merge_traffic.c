@@ -1,9 +1,7 @@
 /* Where the HDR merge's time goes: the merge of 5 frames of 4000 × 3000 16-bit (1 thread, the kernel chosen for this
  * CPU) against (a) memcpy of its input bytes (the issue's baseline) and (b) a pass with the merge's own memory
- * traffic and no arithmetic — every frame and three float maps read once (black, dark rate, and the merge's g·a
- * map with the defects folded in), both float outputs written once with ordinary stores, as the merge does — all
- * interleaved in one process, thread CPU time. The first merge, which derives the g·a map, is timed on its own
- * before the rounds.
+ * traffic and no arithmetic — every frame, the three float maps and the defect map read once, both float outputs
+ * written once with ordinary stores, as the merge does — all interleaved in one process, thread CPU time.
  * (b) ÷ (a) is the floor any merge reading these inputs has on this machine; merge ÷ (b) is what its arithmetic adds.
  * Every buffer — frames, their copies, the calibration's maps and the outputs — is allocated the same way (2 MiB
  * aligned, advised as transparent huge pages, zeroed, so faulted in before the first round): memcpy on huge pages
@@ -36,6 +34,8 @@ __attribute__((target("avx2"))) static void traffic_pass(const fc_calibration *c
     for (size_t k = 0; k + 8 <= n; k += 8) {
         __m256 x = _mm256_add_ps(_mm256_loadu_ps(cal->black + k), _mm256_loadu_ps(cal->dark_rate + k));
         x = _mm256_add_ps(x, _mm256_loadu_ps(cal->flat + k));
+        x = _mm256_add_ps(
+            x, _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(cal->defect + k)))));
         for (int i = 0; i < FRAMES; ++i) {
             const __m128i c = _mm_loadu_si128((const __m128i *)(fr[i].data + k));
             x = _mm256_add_ps(x, _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(c)));
@@ -119,12 +119,6 @@ int main(int argc, char **argv)
     fc_hdr_options opt;
     fc_hdr_options_default(&opt);
     char err[256];
-    const double first0 = bench_seconds(CLOCK_THREAD_CPUTIME_ID);
-    if (fc_hdr_merge(&cal, frames, FRAMES, &opt, irr, var, w, NULL, err, sizeof err) != FC_OK) {
-        fprintf(stderr, "merge: %s\n", err);
-        return 1;
-    }
-    const double first = bench_seconds(CLOCK_THREAD_CPUTIME_ID) - first0;
     for (int r = 0; r < rounds; ++r) {
         double t0 = bench_seconds(CLOCK_THREAD_CPUTIME_ID);
         for (int i = 0; i < FRAMES; ++i) {
@@ -148,7 +142,6 @@ int main(int argc, char **argv)
     printf("HDR merge of %d frames of %u x %u 16-bit (%.0f MB in), 1 thread, thread CPU time, best of %d "
            "interleaved rounds (and the median of the per-round ratios)\n",
            FRAMES, w, h, FRAMES * n * 2 / 1e6, rounds);
-    printf("  first merge of the calibration (derives the kernels' g·a map) %.1f ms\n", first * 1e3);
     printf("  memcpy of the input        %7.1f ms\n", mc * 1e3);
     printf("  merge                      %7.1f ms = %5.2fx memcpy (median %5.2fx)\n", mm * 1e3, mm / mc,
            bench_interleaved_ratio(t_merge, t_copy, rounds));

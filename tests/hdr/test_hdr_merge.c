@@ -170,35 +170,9 @@ static void test_threads_identical(const scene *s, const float *irr)
     free(irr3);
 }
 
-/* The x86-64 kernels' g·a map is cached in the calibration (docs/hdr.md §2.5) and follows what it is derived from:
- * after a merge, a merge with another gain gives the bits a freshly derived map gives, and other bits than the first
- * (so that a stale map would show). */
-static void test_cached_maps_follow(scene *s)
-{
-    fc_hdr_frame f[FRAMES];
-    frames_of(s, f);
-    float *first = malloc(N * sizeof *first), *cached = malloc(N * sizeof *cached), *fresh = malloc(N * sizeof *fresh);
-    const fc_hdr_options opt = options();
-    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, first, NULL, W, NULL, NULL, 0));
-    const double gain = s->cal.gain;
-    s->cal.gain = 1.5 * gain;
-    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, cached, NULL, W, NULL, NULL, 0));
-    fc_calibration_changed(&s->cal); /* the next merge derives the map afresh */
-    EXPECT_OK(fc_hdr_merge(&s->cal, f, FRAMES, &opt, fresh, NULL, W, NULL, NULL, 0));
-    EXPECT(memcmp(cached, fresh, N * sizeof *fresh) == 0);
-    EXPECT(memcmp(cached, first, N * sizeof *first) != 0);
-    s->cal.gain = gain;
-    free(first);
-    free(cached);
-    free(fresh);
-}
-
-/* After earlier merges of the same calibration (its g·a map is cached): a defect map written in place and announced
- * by fc_calibration_changed is seen. */
 static void test_defects_and_all_saturated(scene *s)
 {
     s->cal.defect[7] = FC_DEFECT_HOT;
-    fc_calibration_changed(&s->cal);
     for (int i = 0; i < FRAMES; ++i) {
         s->raw[i][11] = 65535;
     }
@@ -213,7 +187,6 @@ static void test_defects_and_all_saturated(scene *s)
     EXPECT_EQ(st.defective, 1);
     EXPECT_EQ(st.saturated, 1);
     s->cal.defect[7] = 0;
-    fc_calibration_changed(&s->cal);
     free(irr);
     free(var);
 }
@@ -415,7 +388,6 @@ int main(void)
         against_references(s, irr, var, &ref);
         test_saturated_no_leak(s, irr, var);
         test_underexposed(s);
-        test_cached_maps_follow(s);
     }
     g_refinements = 3; /* the running estimates between refinements */
     for (int k = 0; k < n_kernels; ++k) {

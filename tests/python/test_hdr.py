@@ -51,25 +51,6 @@ def test_merge_writes_caller_arrays_and_matches_truth() -> None:
     assert abs(float(z.mean())) < 0.1 and 0.8 < float(z.var()) < 1.2
 
 
-def test_merge_sees_maps_written_after_a_merge() -> None:
-    """The x86-64 kernels merge with a g·a map cached in the calibration (docs/hdr.md §2.5): a map written
-    through its property after a merge, or through a view kept from before it and then changed(), is seen."""
-    cal = make_calibration()
-    frames = [np.full((H, W), 1100, np.uint16)]
-    times = [1e-3]
-    first, _, _ = _core.hdr_merge(cal, frames, times)  # 1000 DN / (2 DN/e · 1 ms) = 5e5 e/s
-    assert np.allclose(first, 5e5)
-    cal.flat[:] = 2.0  # the property hands out a view: the next merge derives its g·a map afresh
-    halved, _, _ = _core.hdr_merge(cal, frames, times)
-    assert np.allclose(halved, 2.5e5)
-    defect = cal.defect
-    _core.hdr_merge(cal, frames, times)
-    defect[1, 2] = 1  # written through a view kept across a merge: changed() says so
-    cal.changed()
-    marked, _, stats = _core.hdr_merge(cal, frames, times)
-    assert np.isnan(marked[1, 2]) and stats["defective"] == 1
-
-
 def test_merge_bad_input_is_input_error() -> None:
     cal = make_calibration()
     with pytest.raises(InputError, match="frame 0"):

@@ -41,11 +41,6 @@ typedef struct fc_calibration {
     float *flat;       /**< a_j, dimensionless, mean 1 over good pixels */
     uint8_t *defect;   /**< FC_DEFECT_* bits, 0 = good */
     char id[64];       /**< identifier of this calibration (set by the caller or fc_calibration_set_id) */
-    /** The library's own: the HDR merge's map g·a_j (NaN where defective), derived at the first merge and kept until
-     *  the gain, the size, the flat or defect map pointer or the revision changes (docs/hdr.md §2.5).
-     *  Zero-initialise the struct (fc_calibration_init does); fc_calibration_free releases it. */
-    void *merge_maps;
-    uint32_t revision; /**< counts changes of the maps' contents: fc_calibration_changed */
 } fc_calibration;
 
 /** Allocate the maps of a width × height calibration: black = black_level, dark = 0, flat = 1, no defects;
@@ -54,10 +49,6 @@ FC_API fc_result fc_calibration_init(fc_calibration *cal, uint32_t width, uint32
 
 /** Release the maps allocated by fc_calibration_init (the struct is zeroed; safe on a zeroed struct). */
 FC_API void fc_calibration_free(fc_calibration *cal);
-
-/** Say that the contents of the maps changed (written in place since the last merge), so that the next merge derives
- *  what it keeps of them afresh; the library's own fits call it. Safe while a merge runs elsewhere. */
-FC_API void fc_calibration_changed(fc_calibration *cal);
 
 /** Check that the scalars are in range and the maps present; describe the first problem in err. */
 FC_API fc_result fc_calibration_check(const fc_calibration *cal, char *err, size_t errlen);

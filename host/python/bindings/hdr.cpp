@@ -37,13 +37,10 @@ using fc_calib_bind::Calibration;
 using fc_calib_bind::check;
 using fc_calib_bind::fail;
 
-// A map of the calibration as a numpy view owned by the Python Calibration object (zero copy, writable). Handing
-// out a writable view counts as a change of the maps (fc_calibration_changed), so that the next merge derives its
-// g·a map afresh (docs/hdr.md §2.5); a view kept across a merge and written later needs Calibration.changed().
+// A map of the calibration as a numpy view owned by the Python Calibration object (zero copy, writable).
 template <typename T, T *fc_calibration::*Map> nb::ndarray<nb::numpy, T, nb::ndim<2>> map_prop(nb::handle h)
 {
     Calibration &self = nb::cast<Calibration &>(h);
-    fc_calibration_changed(&self.c);
     const size_t shape[2] = {self.c.height, self.c.width};
     return nb::ndarray<nb::numpy, T, nb::ndim<2>>(self.c.*Map, 2, shape, h);
 }
@@ -134,9 +131,6 @@ void bind_hdr(nb::module_ &m)
             nb::arg("path"), nb::arg("extra_json") = nb::none(),
             "Write PATH.exr and its PATH.json sidecar atomically (extra_json: a JSON object's members to add)")
         .def("set_id", [](Calibration &self) { fc_calibration_set_id(&self.c); })
-        .def(
-            "changed", [](Calibration &self) { fc_calibration_changed(&self.c); },
-            "Say that the maps were written through a view kept from before the last merge (docs/hdr.md §2.5)")
         .def_prop_ro("width", [](const Calibration &self) { return self.c.width; })
         .def_prop_ro("height", [](const Calibration &self) { return self.c.height; })
         .def_prop_rw(

@@ -49,15 +49,7 @@ void fc_calibration_free(fc_calibration *cal)
     free(cal->dark_rate);
     free(cal->flat);
     free(cal->defect);
-    free(cal->merge_maps);
     memset(cal, 0, sizeof *cal);
-}
-
-void fc_calibration_changed(fc_calibration *cal)
-{
-    if (cal) {
-        __atomic_add_fetch(&cal->revision, 1u, __ATOMIC_RELEASE);
-    }
 }
 
 fc_result fc_calibration_check(const fc_calibration *cal, char *err, size_t errlen)

@@ -176,7 +176,6 @@ fc_result fc_calibration_fit_dark(fc_calibration *cal, const fc_calib_frame *fra
     if (!(hot_sigmas > 0)) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "hot_sigmas must be > 0");
     }
-    fc_calibration_changed(cal); /* black, dark and defect maps are rewritten below */
     double t_mean = 0;
     for (uint32_t i = 0; i < count; ++i) {
         t_mean += frames[i].exposure_s / count;
@@ -308,7 +307,6 @@ fc_result fc_calibration_fit_flat(fc_calibration *cal, const fc_calib_frame *fra
     if (!(dead_tolerance > 0 && dead_tolerance < 1)) {
         return fc_fail(err, errlen, FC_ERR_INVALID_ARGUMENT, "dead_tolerance must be in (0, 1)");
     }
-    fc_calibration_changed(cal); /* flat and defect maps are rewritten below */
     const size_t n = (size_t)cal->width * cal->height;
     float *m = malloc(n * sizeof *m), *best = malloc(n * sizeof *best);
     flat_level *levels = malloc(count * sizeof *levels);

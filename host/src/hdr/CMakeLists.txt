@@ -5,7 +5,6 @@ target_sources(filtercam PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge_portable.c
   ${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge_avx2.c
   ${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge_avx512.c
-  ${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge_maps.c
   ${CMAKE_CURRENT_SOURCE_DIR}/hdr_bracket.c
   ${CMAKE_CURRENT_SOURCE_DIR}/hdr_response.c
 )
@@ -13,6 +12,5 @@ target_sources(filtercam PRIVATE
 # guarded divisions only without -ftrapping-math (the code never relies on floating-point traps).
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge.c ${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge_portable.c
                             ${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge_avx2.c ${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge_avx512.c
-                            ${CMAKE_CURRENT_SOURCE_DIR}/hdr_merge_maps.c
                             TARGET_DIRECTORY filtercam
                             PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math;-fno-math-errno")

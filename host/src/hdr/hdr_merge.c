@@ -10,7 +10,6 @@
 #include "common/cpu_features.h"
 #include "errmsg.h"
 #include "hdr_merge_kernel.h"
-#include "hdr_merge_maps.h"
 #include "optics/parallel.h"
 
 #define ROWS_PER_ITEM 8
@@ -180,17 +179,7 @@ fc_result fc_hdr_merge(const fc_calibration *cal, const fc_hdr_frame *frames, ui
         }
         job.order[k] = i;
     }
-    hdr_merge_maps *held = NULL;
-    if (job.kernel != hdr_merge_block_portable) {
-        job.ga = hdr_merge_maps_acquire(cal, job.g, &held);
-        if (!job.ga) {
-            free(item_stats);
-            return fc_fail(err, errlen, FC_ERR_NO_MEMORY, "no memory for the merge's g·a map of the %ux%u calibration",
-                           cal->width, cal->height);
-        }
-    }
     (void)parallel_for(opt->threads, items, merge_item, &job);
-    hdr_merge_maps_release(held);
 
     fc_hdr_stats total = {0};
     for (int64_t i = 0; i < items; ++i) {

@@ -33,7 +33,6 @@ struct hdr_merge_job {
     /* Per-merge constants of the noise model and the thresholds. */
     float g, r2, sat, k2, low, background;
     hdr_block_fn kernel; /* the block kernel for this CPU */
-    const float *ga; /* g·a_j, NaN where defective, for the SIMD kernels (hdr_merge_maps.h); NULL for the portable */
 };
 
 void hdr_merge_block_portable(const hdr_merge_job *job, uint32_t y, uint32_t x0, uint32_t len, fc_hdr_stats *st);

@@ -78,7 +78,8 @@ SIMD static inline __attribute__((always_inline)) void merge_groups(const hdr_me
 {
     const fc_calibration *cal = job->cal;
     const size_t j0 = (size_t)y * cal->width + x0;
-    const float *b = cal->black + j0, *d = cal->dark_rate + j0, *ga_map = job->ga + j0;
+    const float *b = cal->black + j0, *d = cal->dark_rate + j0, *a = cal->flat + j0;
+    const uint8_t *defect = cal->defect + j0;
     const float *lut = job->opt->response;
     const __m256 g = _mm256_set1_ps(job->g), sat = _mm256_set1_ps(job->sat), zero = _mm256_setzero_ps();
     const __m256 lowest = _mm256_set1_ps(-1e30f), inf = _mm256_set1_ps(__builtin_inff());
@@ -97,7 +98,7 @@ SIMD static inline __attribute__((always_inline)) void merge_groups(const hdr_me
         if ((k & 15) == 0) { /* a cache line of floats ahead in each map: more streams than the prefetchers track */
             _mm_prefetch((const char *)(b + k + PREFETCH), _MM_HINT_T0);
             _mm_prefetch((const char *)(d + k + PREFETCH), _MM_HINT_T0);
-            _mm_prefetch((const char *)(ga_map + k + PREFETCH), _MM_HINT_T0);
+            _mm_prefetch((const char *)(a + k + PREFETCH), _MM_HINT_T0);
         }
         for (uint32_t o = 0; o < n; ++o) {
             if ((k & 31) == 0) {
@@ -153,9 +154,11 @@ SIMD static inline __attribute__((always_inline)) void merge_groups(const hdr_me
             }
             /* Outputs and counts. One reciprocal gives both: q = 1/(g·a·Σ t²/Var), Φ̂ = num·q, Var Φ̂ = q²·Σ t²/Var
              * = 1/((g·a)²·Σ t²/Var). */
-            const __m256 ga = _mm256_loadu_ps(ga_map + k);
-            const __m256 good = _mm256_cmp_ps(ga, ga, _CMP_ORD_Q); /* a defective pixel's g·a is NaN */
-            const __m256 resolved = _mm256_and_ps(good, _mm256_cmp_ps(den, zero, _CMP_GT_OQ));
+            const __m256i dm = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(defect + k)));
+            const __m256 good = _mm256_castsi256_ps(_mm256_cmpeq_epi32(dm, _mm256_setzero_si256()));
+            const __m256 den_pos = _mm256_cmp_ps(den, zero, _CMP_GT_OQ);
+            const __m256 resolved = _mm256_and_ps(good, den_pos);
+            const __m256 ga = _mm256_mul_ps(g, _mm256_loadu_ps(a + k));
             const __m256 q = recip(_mm256_mul_ps(ga, den)); /* NaN without samples: replaced below */
             const __m256 phi_k = _mm256_mul_ps(num, q);
             _mm256_storeu_ps(irr + k, _mm256_blendv_ps(nan, phi_k, resolved));
