@@ -175,19 +175,23 @@ def _piece_nodes(a: Array, b: Array, rule: Index, rules: tuple[tuple[int, bool],
     return np.concatenate(xs)[by_piece], np.concatenate(ws)[by_piece], piece[by_piece]
 
 
+def _nearest_kink_distance(sorted_kinks: Array, lo: Array, hi: Array) -> Array:
+    """Distance from each interval [lo, hi] (a point where lo = hi) to the nearest of `sorted_kinks` outside it:
+    the kink below lo or the one above hi, each clipped to the ends of the list (inf without kinks)."""
+    k = sorted_kinks
+    if k.size == 0:
+        return np.full(np.shape(lo), np.inf)
+    below = k[np.clip(np.searchsorted(k, lo), 1, k.size) - 1]
+    above = k[np.clip(np.searchsorted(k, hi), 0, k.size - 1)]
+    return np.asarray(np.minimum(np.abs(lo - below), np.abs(above - hi)))
+
+
 def _ground_truth_rules(a: Array, b: Array, kinks: Array) -> Index:
     """The rule of each pixel piece of the ground truth (an index into GT_RULES): graded where it ends at a kink;
     2 nodes where it is shorter than GT_SHORT × its distance to the nearest kink (the image is analytic across a
     disk of that radius, so 2-point Gauss errs by ≲ 1e-4·(length/distance)⁴, ≤ 2e-11 here); GT_ORDER otherwise."""
     ends_at_kink = np.isin(a, kinks) | np.isin(b, kinks)
-    k = np.sort(kinks)
-    if k.size == 0:
-        distance = np.full(a.size, np.inf)
-    else:
-        at = np.clip(np.searchsorted(k, a), 1, k.size) - 1  # the kink below a (or the first), and the one above b
-        above = np.clip(np.searchsorted(k, b), 0, k.size - 1)
-        distance = np.minimum(np.abs(a - k[at]), np.abs(k[above] - b))
-    short = (b - a) <= GT_SHORT * distance
+    short = (b - a) <= GT_SHORT * _nearest_kink_distance(np.sort(kinks), a, b)
     return np.where(ends_at_kink, 1, np.where(short, 2, 0)).astype(np.int64)
 
 
@@ -198,6 +202,7 @@ class _Axis:
                  pixel: str, sub_order: int) -> None:
         self.n, self.head_c, self.h, self.profile = n, head_c, h, profile
         self.knots = head_c + h * np.asarray(profile.breakpoints(), dtype=np.float64)
+        self.jumps = _jumps(profile)  # unit spacing, as the profile's breakpoints
         edges = head_c + (np.arange(n + 1) - 0.5 * n) * pitch
         self.pitch, self.edges, self.kink_pos = pitch, edges, kinks
         self.near: Index | None = None  # pixels kept on their own nodes when the stencil is used
@@ -229,14 +234,11 @@ class _Axis:
         Σ STENCIL[j]·f(centre + (j − 2)·pitch), 1 evaluation per pixel instead of GT_ORDER or more; pixels within
         2.5 pitches of a kink, and every pixel behind a profile with jumps, keep their split nodes
         (docs/forward-model.md §8)."""
-        if self.kink_pos is None or self.pitch * STENCIL_REACH > scale or _jumps(self.profile).size:
+        if self.kink_pos is None or self.pitch * STENCIL_REACH > scale or self.jumps.size:
             return
         n, p = self.n, self.pitch
         centres = self.edges[:-1] + 0.5 * p
-        kinks = np.sort(self.kink_pos)
-        nearest = np.minimum(np.abs(centres - kinks[np.clip(np.searchsorted(kinks, centres), 0, kinks.size - 1)]),
-                             np.abs(centres - kinks[np.clip(np.searchsorted(kinks, centres) - 1, 0, kinks.size - 1)]))
-        near = np.flatnonzero(nearest < 2.5 * p)
+        near = np.flatnonzero(_nearest_kink_distance(np.sort(self.kink_pos), centres, centres) < 2.5 * p)
         keep = np.isin(self.pix, near)
         self.q = np.concatenate([self.edges[0] + (np.arange(-2, n + 2) + 0.5) * p, self.q[keep]])
         self.qw = np.concatenate([np.ones(n + 4), self.qw[keep]])
@@ -295,7 +297,7 @@ class _Axis:
         exactly by `correct_jumps`, so a jump leaves the θ integrand of the other panels analytic)."""
         knots = self.knots
         if corrected:
-            knots = knots[~np.isin(np.asarray(self.profile.breakpoints(), dtype=np.float64), _jumps(self.profile))]
+            knots = knots[~np.isin(np.asarray(self.profile.breakpoints(), dtype=np.float64), self.jumps)]
         q = np.array([np.min(self.q), np.max(self.q)])
         image = kappa * knots[:, None] - (kappa - 1.0) * q[None, :]
         return bool(np.any((np.max(image, axis=1) > centre - radius) & (np.min(image, axis=1) < centre + radius)))
@@ -311,7 +313,7 @@ class _Axis:
         jumps at θ_J; ∫_P F·ℓ_k is integrated by FC_SEP_JUMP_NODES Gauss nodes on each side of every jump in P, so
         C is needed only where the factor has it (docs/forward-model.md §8)."""
         from filtercam import _core
-        jumps = self.head_c + self.h * _jumps(self.profile)
+        jumps = self.head_c + self.h * self.jumps
         if jumps.size:
             _core.sep_jump_correction(self.profile, self.head_c, self.h, self.q, self.qw, self.pix, kappa, d, t, cx,
                                       radius, edges, nk, np.ascontiguousarray(w_k), jumps, factor, threads)
