@@ -102,9 +102,12 @@ def main() -> None:
         ("GT exact: panel+par. LED", demo_scene, bell, "gt_exact", 4),
         ("GT approx: panel+par. LED", demo_scene, bell, "gt_approx", 4),
     ]
+    chosen = [c for c in cases if args.only in c[0]]
+    if not chosen:
+        ap.error(f"--only {args.only!r} matches no case; the cases: " + "; ".join(c[0] for c in cases))
     print(f"{'case':27s} {'interp px/s':>12s} {'/numpy':>8s} {'exact px/s':>11s} {'/numpy':>8s} {'speed-up':>9s}"
           f" {'max diff':>9s}")
-    for name, src, flt, what, order in (c for c in cases if args.only in c[0]):
+    for name, src, flt, what, order in chosen:
         def run(sens: forward.Sensor, tol: float) -> np.ndarray:
             if what.startswith("gt_"):
                 return forward.ground_truth(src, head, flt, sens, mode=what[3:], order=order,  # type: ignore[arg-type]
