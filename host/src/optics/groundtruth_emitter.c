@@ -44,20 +44,22 @@ static double integrand(const gte_pt *pt, double s, double t)
     const fc_head_ctx *h = c->h;
     const double d = h->g.d, *P = pt->P;
     const double v[3] = {h->xm + s - P[0], h->yn + t - P[1], -d - P[2]};
-    const double r2 = dot3(v, v), rr = sqrt(r2);
-    const double cos_p = dot3(c->f->n, v) / rr, cos_q = (P[2] + d) / rr;
-    if (!(cos_p > 0.0)) {
+    const double nv = dot3(c->f->n, v); /* |PQ|·cosθ_P */
+    if (!(nv > 0.0)) {
         return 0.0;
     }
+    const double r2 = dot3(v, v), pd = P[2] + d; /* pd = |PQ|·cosθ_Q */
+    const double inv = 1.0 / (r2 * pd);          /* the one division: 1/r² = pd·inv, 1/pd = r²·inv */
+    const double inv_r2 = pd * inv, inv_pd = r2 * inv;
     double l = pt->lval;
     if (c->src->kind == FC_SOURCE_LED) {
-        l = led_radiance(c->src, cos_p);
+        l = led_radiance(c->src, nv * sqrt(inv_r2));
     }
-    const double k = P[2] / (P[2] + d); /* PQ crosses S at P + (Q − P)·k */
+    const double k = P[2] * inv_pd; /* PQ crosses S at P + (Q − P)·k */
     const double x = P[0] + v[0] * k, y = P[1] + v[1] * k;
-    double val = l * head_filter_value(h, x, y) * cos_p * cos_q / r2;
+    double val = l * head_filter_value(h, x, y) * nv * pd * inv_r2 * inv_r2; /* L·Φ′·cosθ_P·cosθ_Q/|PQ|² */
     if (c->approx) { /* dx dy = dω·cosθ_Q/G: divide by G of the ray's slopes */
-        const double a = v[0] / (P[2] + d), b = v[1] / (P[2] + d), g = 1.0 + a * a + b * b;
+        const double a = v[0] * inv_pd, b = v[1] * inv_pd, g = 1.0 + a * a + b * b;
         val *= d * d * g * g;
     }
     return val;
@@ -321,7 +323,8 @@ static void kink_lines(gte *c, int axis, double *br, size_t *nb)
 /* The integral over the emitter of the pixel average over r (point: of the density at the sensor point r[0], r[2]). */
 static double gt_emitter(const fc_head_ctx *h, const fc_source *src, const double r[4], int approx, int point)
 {
-    gte c = {.h = h, .src = src, .r = r, .approx = approx, .point = point, .nk = 0};
+    gte c; /* not zero-initialised: its kink table is 12 KB, and this runs once per point of an image */
+    c.h = h, c.src = src, c.r = r, c.approx = approx, c.point = point, c.nk = 0;
     setup_region(&c);
     clip_to_view(&c);
     if (!(c.plo < c.phi) || !(c.qlo < c.qhi)) {

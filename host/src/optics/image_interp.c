@@ -33,7 +33,8 @@ typedef struct interp_job {
     double tol_abs;
     int32_t top, ncx, ncy;
     int32_t *bx, *by; /* top-level lattice boundaries: cell k spans [b[k], b[k + 1]] */
-    double *lattice;  /* NODES² values per top-level cell, from the first pass */
+    int32_t gw, gh;   /* the top-level grid: (NODES − 1)·ncx + 1 columns × (NODES − 1)·ncy + 1 rows */
+    double *grid;     /* its values from the first pass (0 where no top-level cell uses them) */
     double *out;
 } interp_job;
 
@@ -63,17 +64,24 @@ static void eval_lattice(const interp_job *job, const cell *c, double f[NODES][N
     }
 }
 
-/* Lagrange weights l_k(x) of the nodes at x (exactly δ at a node). */
+/* Lagrange weights l_k(x) of the nodes at x (exactly δ at a node): the products of x − nodes[m] over m ≠ k from
+ * prefix and suffix products, each divided by its denominator, an integer product below 2^53 and so exact. */
 static void lagrange(const int32_t nodes[NODES], double x, double l[NODES])
 {
-    for (int k = 0; k < NODES; ++k) {
-        double v = 1.0;
+    double before[NODES], after = 1.0;
+    before[0] = 1.0;
+    for (int k = 1; k < NODES; ++k) {
+        before[k] = before[k - 1] * (x - nodes[k - 1]);
+    }
+    for (int k = NODES - 1; k >= 0; --k) {
+        double den = 1.0;
         for (int m = 0; m < NODES; ++m) {
             if (m != k) {
-                v *= (x - nodes[m]) / (double)(nodes[k] - nodes[m]);
+                den *= (double)(nodes[k] - nodes[m]);
             }
         }
-        l[k] = v;
+        l[k] = before[k] * after / den;
+        after *= x - nodes[k];
     }
 }
 
@@ -362,15 +370,40 @@ static int32_t axis_bounds(int32_t n, int32_t top, const double *cuts, size_t nc
     return cells;
 }
 
+/* Whether top-level cell (cx, cy) is interpolated (else computed pixel by pixel). */
+static int top_cell_interpolated(const interp_job *job, int32_t cx, int32_t cy)
+{
+    return cx >= 0 && cx < job->ncx && cy >= 0 && cy < job->ncy && job->bx[cx + 1] - job->bx[cx] >= MIN_EXTENT &&
+           job->by[cy + 1] - job->by[cy] >= MIN_EXTENT;
+}
+
+/* Lattice pixel a of the top-level grid along one axis (boundaries b): node a mod (NODES − 1) of cell a/(NODES − 1),
+ * which for a multiple of NODES − 1 is the boundary both neighbours share. */
+static int32_t grid_pos(const int32_t *b, int32_t ncells, int32_t a)
+{
+    const int32_t k = a / (NODES - 1);
+    return k >= ncells ? b[ncells] : node_pos(b[k], b[k + 1], a % (NODES - 1));
+}
+
+/* One value of the top-level grid: the lattices of neighbouring cells share their edge lines, so each of those
+ * pixels is evaluated once. */
 static void first_pass(void *ctx, int64_t index, int32_t worker)
 {
     (void)worker;
     const interp_job *job = ctx;
-    const cell c = top_cell(job, index);
-    if (c.i1 - c.i0 < MIN_EXTENT || c.j1 - c.j0 < MIN_EXTENT) {
-        return;
+    const int32_t a = (int32_t)(index % job->gw), b = (int32_t)(index / job->gw);
+    const int32_t cx = a / (NODES - 1), cy = b / (NODES - 1); /* the cell right/above; the one before shares edges */
+    int used = 0;
+    for (int32_t dy = 0; dy < 2; ++dy) {
+        for (int32_t dx = 0; dx < 2; ++dx) {
+            const int on_edge_x = a % (NODES - 1) == 0, on_edge_y = b % (NODES - 1) == 0;
+            if ((dx == 0 || on_edge_x) && (dy == 0 || on_edge_y)) {
+                used |= top_cell_interpolated(job, cx - dx, cy - dy);
+            }
+        }
     }
-    eval_lattice(job, &c, (double (*)[NODES])(job->lattice + index * NODES * NODES));
+    job->grid[index] =
+        used ? job->point(job->ctx, grid_pos(job->bx, job->ncx, a), grid_pos(job->by, job->ncy, b)) : 0.0;
 }
 
 static void second_pass(void *ctx, int64_t index, int32_t worker)
@@ -380,9 +413,16 @@ static void second_pass(void *ctx, int64_t index, int32_t worker)
     const cell c = top_cell(job, index);
     if (c.i1 - c.i0 < MIN_EXTENT || c.j1 - c.j0 < MIN_EXTENT) {
         exact_cell(job, &c);
-    } else {
-        process(job, &c, (const double (*)[NODES])(job->lattice + index * NODES * NODES));
+        return;
     }
+    const int64_t cx = index % job->ncx, cy = index / job->ncx;
+    double f[NODES][NODES];
+    for (int b = 0; b < NODES; ++b) {
+        for (int a = 0; a < NODES; ++a) {
+            f[b][a] = job->grid[((NODES - 1) * cy + b) * job->gw + (NODES - 1) * cx + a];
+        }
+    }
+    process(job, &c, f);
 }
 
 static void exact_pixel(void *ctx, int64_t index, int32_t worker)
@@ -424,18 +464,20 @@ fc_result image_interpolated(int32_t width, int32_t height, pixel_value_fn fn, p
     job.ncx = axis_bounds(width, job.top, cu->x, cu->nx, job.bx);
     job.ncy = axis_bounds(height, job.top, cu->y, cu->ny, job.by);
     const int64_t ncells = (int64_t)job.ncx * job.ncy;
-    job.lattice = job.ncx > 0 && job.ncy > 0 ? calloc((size_t)ncells * NODES * NODES, sizeof *job.lattice) : NULL;
-    if (!job.lattice) {
+    job.gw = (NODES - 1) * job.ncx + 1, job.gh = (NODES - 1) * job.ncy + 1;
+    const int64_t npoints = (int64_t)job.gw * job.gh;
+    job.grid = job.ncx > 0 && job.ncy > 0 ? malloc((size_t)npoints * sizeof *job.grid) : NULL;
+    if (!job.grid) {
         free(job.bx), free(job.by);
         return FC_ERR_NO_MEMORY;
     }
-    (void)parallel_for(threads, ncells, first_pass, &job);
+    (void)parallel_for(threads, npoints, first_pass, &job);
     double scale = 0.0;
-    for (int64_t k = 0; k < ncells * NODES * NODES; ++k) {
-        scale = fmax(scale, fabs(job.lattice[k]));
+    for (int64_t k = 0; k < npoints; ++k) {
+        scale = fmax(scale, fabs(job.grid[k]));
     }
     job.tol_abs = tol_rel * scale;
     (void)parallel_for(threads, ncells, second_pass, &job);
-    free(job.lattice), free(job.bx), free(job.by);
+    free(job.grid), free(job.bx), free(job.by);
     return FC_OK;
 }

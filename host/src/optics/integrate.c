@@ -27,6 +27,7 @@ void axis_filter(fc_axis_w *a, const fc_filter1d *f, double centre, double h, do
     a->scale = scale;
     a->lo = centre + h * f->x0;
     a->hi = centre + h * (f->x0 + f->npieces * f->step);
+    a->inv_span = 1.0 / (h * f->step);
 }
 
 void axis_box(fc_axis_w *a, double lo, double hi, double scale)
@@ -37,11 +38,36 @@ void axis_box(fc_axis_w *a, double lo, double hi, double scale)
     a->scale = scale;
     a->lo = lo;
     a->hi = hi;
+    a->inv_span = 0.0;
 }
 
+/* Piece `piece` of f at its local variable t ∈ [0, 1] (Horner). */
+static double piece_poly(const fc_filter1d *f, int32_t piece, double t)
+{
+    const double *c = f->coef[piece];
+    double v = c[f->degree];
+    for (int32_t k = f->degree - 1; k >= 0; --k) {
+        v = v * t + c[k];
+    }
+    return v;
+}
+
+/* The piece index and local variable from one multiplication (no division: this runs at every integrand node). */
 double axis_value(const fc_axis_w *a, double u)
 {
-    return a->f ? a->scale * fc_filter_eval(a->f, (u - a->centre) / a->h) : a->scale;
+    if (!a->f) {
+        return a->scale;
+    }
+    const fc_filter1d *f = a->f;
+    const double t = (u - a->lo) * a->inv_span;
+    if (!(t >= 0.0)) {
+        return 0.0; /* also NaN */
+    }
+    const double fp = floor(t);
+    if (fp >= (double)f->npieces) {
+        return 0.0;
+    }
+    return a->scale * piece_poly(f, (int32_t)fp, t - fp);
 }
 
 int32_t axis_piece(const fc_axis_w *a, double u)
@@ -49,7 +75,7 @@ int32_t axis_piece(const fc_axis_w *a, double u)
     if (!a->f) {
         return 0;
     }
-    const int32_t p = (int32_t)floor((u - a->lo) / (a->h * a->f->step));
+    const int32_t p = (int32_t)floor((u - a->lo) * a->inv_span);
     return p < 0 ? -1 : (p >= a->f->npieces ? -1 : p);
 }
 
@@ -61,14 +87,8 @@ double axis_piece_value(const fc_axis_w *a, int32_t piece, double u)
     if (piece < 0) {
         return 0.0;
     }
-    const fc_filter1d *f = a->f;
-    const double t = (u - a->lo) / (a->h * f->step) - piece; /* local variable of the piece, ∈ [0, 1] */
-    const double *c = f->coef[piece];
-    double v = c[f->degree];
-    for (int32_t k = f->degree - 1; k >= 0; --k) {
-        v = v * t + c[k];
-    }
-    return a->scale * v;
+    const double t = (u - a->lo) * a->inv_span - piece; /* local variable of the piece, ∈ [0, 1] */
+    return a->scale * piece_poly(a->f, piece, t);
 }
 
 double axis_next_knot(const fc_axis_w *a, double u)
@@ -78,11 +98,11 @@ double axis_next_knot(const fc_axis_w *a, double u)
     }
     const fc_filter1d *f = a->f;
     const double span = a->h * f->step;
-    double p = floor((u - a->lo) / span) + 1.0;
+    double p = floor((u - a->lo) * a->inv_span); /* within one of the last knot ≤ u: the loop takes the first > u */
     if (p < 0.0) {
         p = 0.0;
     }
-    for (int k = 0; k < 2; ++k, p += 1.0) {
+    for (int k = 0; k < 3; ++k, p += 1.0) {
         if (p > f->npieces) {
             return INFINITY;
         }

@@ -30,6 +30,7 @@ typedef struct fc_axis_w {
     const fc_filter1d *f;
     double centre, h, scale;
     double lo, hi;
+    double inv_span; /**< 1/(h·step): u − lo times this is the piece index plus the local variable (box: 0) */
 } fc_axis_w;
 
 /** A Gauss–Legendre rule and the adaptive-refinement settings. */
