@@ -129,6 +129,58 @@ static void test_interpolated_averages(void)
     free(img), free(img2);
 }
 
+/* A polynomial of degree ≤ 6 per axis, counting the evaluations of each pixel. */
+typedef struct counted {
+    int32_t w;
+    atomic_int *count;
+} counted;
+
+static double polynomial_value(const void *ctx, int32_t i, int32_t j)
+{
+    const counted *c = ctx;
+    atomic_fetch_add(&c->count[(int64_t)j * c->w + i], 1);
+    const double x = i / 640.0, y = j / 480.0;
+    return 1.0 + x * x * x - 0.5 * x * y * y + 0.25 * y * y * y * y * x * x;
+}
+
+/* Degree-6 interpolation reproduces such a polynomial, so every top-level cell is accepted, and then no pixel is
+ * evaluated twice: neighbouring cells share the pixels of their common lattice line (one grid of values), and the
+ * checks lie strictly inside their cells. Evaluating each cell's lattice on its own computed those lines twice. */
+static void test_shared_lattice(void)
+{
+    const int32_t w = 640, h = 480;
+    double *img = malloc(sizeof(double) * (size_t)w * h);
+    atomic_int *count = malloc(sizeof(atomic_int) * (size_t)w * h);
+    EXPECT(img && count);
+    if (!img || !count) {
+        free(img), free(count);
+        return;
+    }
+    for (int threads = 1; threads <= 2; ++threads) {
+        for (int64_t k = 0; k < (int64_t)w * h; ++k) {
+            atomic_init(&count[k], 0);
+        }
+        counted c = {w, count};
+        EXPECT_OK(image_interpolated(w, h, polynomial_value, NULL, &c, 1e-9, 1000, threads, NULL, img));
+        int most = 0;
+        long evaluated = 0;
+        double err = 0.0;
+        for (int32_t j = 0; j < h; ++j) {
+            for (int32_t i = 0; i < w; ++i) {
+                const int n = atomic_load(&count[(int64_t)j * w + i]);
+                most = n > most ? n : most, evaluated += n > 0;
+                err = fmax(err, fabs(img[(int64_t)j * w + i] - polynomial_value(&c, i, j)));
+            }
+        }
+        fprintf(stderr, "shared lattice, %d thread(s): %ld pixels evaluated, at most %d times, max error %.1e\n",
+                threads, evaluated, most, err);
+        EXPECT(most == 1);
+        EXPECT(evaluated > 0 && evaluated < w * h / 100);
+        EXPECT(err <= 1e-12);
+    }
+    free(img), free(count);
+}
+
 /* ---- the forward model and ground truth against every pixel computed ---- */
 
 static fc_pose pose(double x, double y, double z, double nx, double ny, double rot)
@@ -400,6 +452,7 @@ int main(void)
 {
     test_interpolator();
     test_interpolated_averages();
+    test_shared_lattice();
     test_real_size();
     test_forward();
     TEST_DONE();

@@ -61,7 +61,10 @@ fc_result head_render(const fc_head_ctx *h, head_pixel_fn fn, head_pixel_fn dens
 size_t shadow_lines(const fc_head_ctx *h, int axis, double *out, size_t cap);
 
 /** Filter value Φ′ (or T) at the filter-plane point (x, y). */
-double head_filter_value(const fc_head_ctx *h, double x, double y);
+static inline double head_filter_value(const fc_head_ctx *h, double x, double y)
+{
+    return axis_value(&h->kx, x) * axis_value(&h->ky, y);
+}
 
 /** Sensor-local pixel rectangle [s0, s1] × [t0, t1] of pixel (i, j). */
 void head_pixel_rect(const fc_head_ctx *h, int32_t i, int32_t j, double r[4]);

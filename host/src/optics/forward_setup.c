@@ -207,11 +207,6 @@ fc_result scan_heads(const fc_scan_geometry *g, double *out, size_t out_len, fc_
     return r;
 }
 
-double head_filter_value(const fc_head_ctx *h, double x, double y)
-{
-    return axis_value(&h->kx, x) * axis_value(&h->ky, y);
-}
-
 void head_pixel_rect(const fc_head_ctx *h, int32_t i, int32_t j, double r[4])
 {
     const double px = h->g.pitch_x, py = h->g.pitch_y;

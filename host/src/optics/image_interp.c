@@ -153,8 +153,10 @@ static check_kind check_pixel(const int32_t nx[NODES], const int32_t ny[NODES], 
         *i = nx[(3 * k + 1) % NODES], *j = (ny[k] + ny[k + 1]) / 2;
         return CHECK_Y;
     }
-    k -= 2 * n; /* across, four of them */
-    const int kx = (2 * k + 1) % n, ky = n - 1 - kx;
+    k -= 2 * n; /* across, four distinct gaps: three on the anti-diagonal and one off it */
+    static const int gap_x[4] = {1, 3, 5, 2}, gap_y[4] = {4, 2, 0, 2};
+    _Static_assert(NODES == 7, "the across checks are chosen for 6 gaps per axis");
+    const int kx = gap_x[k], ky = gap_y[k];
     *i = (nx[kx] + nx[kx + 1]) / 2, *j = (ny[ky] + ny[ky + 1]) / 2;
     return CHECK_XY;
 }

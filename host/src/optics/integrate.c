@@ -41,35 +41,6 @@ void axis_box(fc_axis_w *a, double lo, double hi, double scale)
     a->inv_span = 0.0;
 }
 
-/* Piece `piece` of f at its local variable t ∈ [0, 1] (Horner). */
-static double piece_poly(const fc_filter1d *f, int32_t piece, double t)
-{
-    const double *c = f->coef[piece];
-    double v = c[f->degree];
-    for (int32_t k = f->degree - 1; k >= 0; --k) {
-        v = v * t + c[k];
-    }
-    return v;
-}
-
-/* The piece index and local variable from one multiplication (no division: this runs at every integrand node). */
-double axis_value(const fc_axis_w *a, double u)
-{
-    if (!a->f) {
-        return a->scale;
-    }
-    const fc_filter1d *f = a->f;
-    const double t = (u - a->lo) * a->inv_span;
-    if (!(t >= 0.0)) {
-        return 0.0; /* also NaN */
-    }
-    const double fp = floor(t);
-    if (fp >= (double)f->npieces) {
-        return 0.0;
-    }
-    return a->scale * piece_poly(f, (int32_t)fp, t - fp);
-}
-
 int32_t axis_piece(const fc_axis_w *a, double u)
 {
     if (!a->f) {

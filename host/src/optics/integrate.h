@@ -14,6 +14,7 @@
 #ifndef FILTERCAM_OPTICS_INTEGRATE_H
 #define FILTERCAM_OPTICS_INTEGRATE_H
 
+#include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -75,8 +76,35 @@ void axis_filter(fc_axis_w *a, const fc_filter1d *f, double centre, double h, do
 /** An axis weight `scale` on [lo, hi]. */
 void axis_box(fc_axis_w *a, double lo, double hi, double scale);
 
-/** Value of an axis weight at u. */
-double axis_value(const fc_axis_w *a, double u);
+/** Piece `piece` of f at its local variable t ∈ [0, 1] (Horner). */
+static inline double piece_poly(const fc_filter1d *f, int32_t piece, double t)
+{
+    const double *c = f->coef[piece];
+    double v = c[f->degree];
+    for (int32_t k = f->degree - 1; k >= 0; --k) {
+        v = v * t + c[k];
+    }
+    return v;
+}
+
+/** Value of an axis weight at u: the piece index and local variable from one multiplication (inline and without
+ *  a division: it runs at every integrand node). */
+static inline double axis_value(const fc_axis_w *a, double u)
+{
+    if (!a->f) {
+        return a->scale;
+    }
+    const fc_filter1d *f = a->f;
+    const double t = (u - a->lo) * a->inv_span;
+    if (!(t >= 0.0)) {
+        return 0.0; /* also NaN */
+    }
+    const double fp = floor(t);
+    if (fp >= (double)f->npieces) {
+        return 0.0;
+    }
+    return a->scale * piece_poly(f, (int32_t)fp, t - fp);
+}
 
 /** The polynomial piece of the axis weight containing u (−1 outside; 0 for a box weight). */
 int32_t axis_piece(const fc_axis_w *a, double u);
