@@ -53,7 +53,7 @@ static double integrand(const gte_pt *pt, double s, double t)
     const double inv_r2 = pd * inv, inv_pd = r2 * inv;
     double l = pt->lval;
     if (c->src->kind == FC_SOURCE_LED) {
-        l = led_radiance(c->src, nv * sqrt(inv_r2));
+        l = led_radiance_sq(c->src, nv * nv * inv_r2);
     }
     const double k = P[2] * inv_pd; /* PQ crosses S at P + (Q − P)·k */
     const double x = P[0] + v[0] * k, y = P[1] + v[1] * k;

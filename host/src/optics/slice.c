@@ -59,8 +59,8 @@ double slicer_radiance(const fc_slicer *sl, const fc_slice *s, double v)
     case FC_SOURCE_LED: {
         const fc_fam *f = &sl->fam;
         const double wx = u - f->c[0], wy = v - f->c[1], wz = f->zt - f->c[2];
-        const double ce = sl->sigma * aff_eval(sl->den, u, v) / sqrt(wx * wx + wy * wy + wz * wz);
-        return ce > 0.0 ? led_radiance(src, ce) : 0.0;
+        const double den = sl->sigma * aff_eval(sl->den, u, v); /* cos θ′ times the ray's length */
+        return den > 0.0 ? led_radiance_sq(src, den * den / (wx * wx + wy * wy + wz * wz)) : 0.0;
     }
     case FC_SOURCE_LIGHTFIELD: {
         const fc_fam *f = &sl->fam;

@@ -17,19 +17,34 @@ static const fc_frame *disk_frame(const fc_source *s, double *radius)
     return &s->u.disk.f;
 }
 
+/* b^k (k ≥ 0) by squaring: pow dominated the integrals. */
+static double power_by_squaring(double b, int32_t k)
+{
+    double v = 1.0;
+    for (; k > 0; k >>= 1, b *= b) {
+        if (k & 1) {
+            v *= b;
+        }
+    }
+    return v;
+}
+
 double led_radiance(const fc_source *s, double ce)
 {
     const double e = s->u.led.exponent - 1.0;
     if (!(e == floor(e) && e <= 32.0)) {
         return s->u.led.l0 * pow(ce, e);
     }
-    double v = 1.0, b = ce; /* integer exponents (the common case) by squaring: pow dominated the integrals */
-    for (int32_t k = (int32_t)e; k > 0; k >>= 1, b *= b) {
-        if (k & 1) {
-            v *= b;
-        }
+    return s->u.led.l0 * power_by_squaring(ce, (int32_t)e); /* integer exponents, the common case */
+}
+
+double led_radiance_sq(const fc_source *s, double ce2)
+{
+    const double half = 0.5 * (s->u.led.exponent - 1.0);
+    if (half == floor(half) && half <= 16.0) { /* n − 1 even: cos^(n−1) = (cos²)^((n−1)/2), no square root */
+        return s->u.led.l0 * power_by_squaring(ce2, (int32_t)half);
     }
-    return s->u.led.l0 * v;
+    return led_radiance(s, sqrt(ce2));
 }
 
 static double disk_radiance_ray(const fc_source *s, double x, double y, double a, double b)

@@ -151,5 +151,7 @@ double lf_flux(const fc_source *s);
 double led_through_fraction(const fc_source *s);
 /** An LED's radiance L0·cos^(n−1)θ′ of a ray leaving it at cos θ′ = ce > 0. */
 double led_radiance(const fc_source *s, double ce);
+/** The same from cos²θ′ = ce2 > 0 (no square root when n − 1 is even). */
+double led_radiance_sq(const fc_source *s, double ce2);
 
 #endif
