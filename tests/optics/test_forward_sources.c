@@ -8,6 +8,7 @@
 
 #include "check.h"
 #include "forward_ref.h"
+#include "optics/source_internal.h"
 
 static const fc_scan_geometry geom = {.h = 4.0,
                                       .d = 30.0,
@@ -119,6 +120,24 @@ static void test_led(void)
     double i0b;
     EXPECT_OK(fc_led_axial_intensity(fl.total_w, n, &i0b));
     EXPECT(rel(i0b, i0) < 1e-14);
+}
+
+/* The LED's radiance from cos θ′ and from cos²θ′ (the integrands' form: no square root when n − 1 is even) against
+ * L0·pow(cos θ′, n − 1): even, odd, non-integer and large exponents (pow beyond 32). */
+static void test_led_radiance_forms(void)
+{
+    const fc_pose pose = ref_pose_down(0.0, 0.0, 30.0, 0.0);
+    const double exps[] = {1.0, 2.0, 3.0, 4.5, 5.0, 6.0, 17.0, 33.0, 34.0, 40.0};
+    const double cosines[] = {1.0, 0.93, 0.5, 0.17};
+    for (size_t a = 0; a < sizeof exps / sizeof exps[0]; ++a) {
+        fc_source led;
+        EXPECT_OK(fc_source_led(&led, &pose, 1.0, exps[a], 1.0));
+        for (size_t b = 0; b < sizeof cosines / sizeof cosines[0]; ++b) {
+            const double c = cosines[b], ref = led.u.led.l0 * pow(c, exps[a] - 1.0);
+            EXPECT(rel(led_radiance(&led, c), ref) < 1e-14);
+            EXPECT(rel(led_radiance_sq(&led, c * c), ref) < 1e-14);
+        }
+    }
 }
 
 static void test_panels(void)
@@ -367,6 +386,7 @@ int main(void)
     test_disk();
     test_rect();
     test_led();
+    test_led_radiance_forms();
     test_panels();
     test_lightfield();
     test_point();
