@@ -44,6 +44,8 @@ DISK_NODES = 2      # meets it, and Gauss–Legendre nodes per panel: a kink hol
 DISK_PANELS_SMOOTH = 8  # panels across a disk that no filter knot's image meets (an analytic integrand in θ)
 DISK_NODES_SMOOTH = 4   # and their nodes
 LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
+LAGUERRE_TOL_DISK = 1e-8  # and of disks and LEDs, whose fixed θ rule errs by 1e-7 … 3e-5 of the maximum: fewer
+                          # terms (3–4 instead of 5–6 here), each a share of every factor and of the product (§8)
 LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reaches LAGUERRE_TOL is taken
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
 JUMP_TOL = 1e-12    # a profile's jump smaller than this × its largest coefficient is rounding, not a jump
@@ -104,19 +106,19 @@ def _frozen(a: Array) -> Array:
     return a
 
 
-def _geometric_expansion(s_max: float, power: float) -> tuple[Array, Array]:
-    """(c_r, t_r) with (1 + s)^−power ≈ Σ c_r e^(−t_r s) to LAGUERRE_TOL relative for 0 ≤ s ≤ s_max (read-only);
+def _geometric_expansion(s_max: float, power: float, tol: float = LAGUERRE_TOL) -> tuple[Array, Array]:
+    """(c_r, t_r) with (1 + s)^−power ≈ Σ c_r e^(−t_r s) to `tol` relative for 0 ≤ s ≤ s_max (read-only);
     Unsupported where no size in LAGUERRE_SIZES reaches it."""
-    found = _expansion(s_max, power)
+    found = _expansion(s_max, power, tol)
     if found is None:
         raise Unsupported(f"the angular factor cannot be expanded for slopes² up to {s_max:.3g}")
     return found
 
 
 @functools.lru_cache(maxsize=256)  # the same for every head of a scan (the slopes are relative to the head)
-def _expansion(s_max: float, power: float) -> tuple[Array, Array] | None:
+def _expansion(s_max: float, power: float, tol: float) -> tuple[Array, Array] | None:
     """Generalised Gauss–Laguerre nodes t_r of weight t^(power−1) e^−t (Golub–Welsch), c_r = (first eigenvector
-    component)², of the smallest size that reaches LAGUERRE_TOL, or None (cached too: an open aperture's reach
+    component)², of the smallest size that reaches `tol`, or None (cached too: an open aperture's reach
     fails the same way at every head)."""
     if power == 0.0:
         return _frozen(np.ones(1)), _frozen(np.zeros(1))
@@ -129,7 +131,7 @@ def _expansion(s_max: float, power: float) -> tuple[Array, Array] | None:
             + np.diag(np.sqrt(k * (k + alpha)), -1)
         t, vec = np.linalg.eigh(jacobi)
         c = vec[0] ** 2
-        if float(np.max(np.abs(np.exp(-np.outer(s, t)) @ c / exact - 1.0))) <= LAGUERRE_TOL:
+        if float(np.max(np.abs(np.exp(-np.outer(s, t)) @ c / exact - 1.0))) <= tol:
             return _frozen(c), _frozen(t)
     return None
 
@@ -450,7 +452,8 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
             kinks = probe.kinks(kappa, centre + _profile_pieces(not disk and linear and ntex > 1, ntex, half))
         axes.append(_Axis(n, float(pitch), float(head_c), float(head.h), prof, kinks, pixel, sub_order))
     ax_x, ax_y = axes
-    c, t = _geometric_expansion((ax_x.reach / d) ** 2 + (ax_y.reach / d) ** 2, _power(source, what))
+    c, t = _geometric_expansion((ax_x.reach / d) ** 2 + (ax_y.reach / d) ** 2, _power(source, what),
+                                LAGUERRE_TOL_DISK if disk else LAGUERRE_TOL)
     gauss_width = kappa * d / math.sqrt(float(np.max(t))) if float(np.max(t)) > 0.0 else math.inf
     for ax in axes:  # ground truth: the scale of the 1D integrals in the sensor position (a filter piece's image)
         ax.centre_stencil(min(gauss_width, float(np.min(np.diff(ax.knots))) * kappa / (kappa - 1.0)))
