@@ -18,15 +18,24 @@
 
 enum sep_kind { SEP_POINT, SEP_CHORD, SEP_JUMP };
 
+/* The point and chord kernels work on SEP_LANES emitter positions (interval ends) at once, in GCC's generic
+ * vectors; they are compiled for AVX2/FMA and for the baseline and picked at load time (target_clones). */
+#define SEP_LANES 4
+typedef double sep_vec __attribute__((vector_size(SEP_LANES * sizeof(double))));
+#define SEP_KERNEL __attribute__((target_clones("avx2,fma", "default")))
+
 typedef struct sep_job {
     const fc_sep_axis *axis;
     const fc_sep_terms *terms;
     const fc_sep_disk *disk; /* jump correction only */
     const double *a, *b;     /* point: p, w; chord: lo, hi */
     size_t nk;
-    size_t *start;        /* first node of each pixel, npix + 1 */
-    double x0, step;      /* the profile's first knot and knot spacing on S */
-    double gu[SEP_ORDER]; /* Gauss nodes on [0, 1] and weights (sum 1) */
+    size_t nk_pad;         /* nk rounded up to SEP_LANES: the point and chord kernels' lanes */
+    double *a_pad, *b_pad; /* a and b padded to nk_pad (the last position again, weight 0: adds nothing) */
+    int32_t *cell_piece;   /* chord: the filter piece of each table cell */
+    size_t *start;         /* first node of each pixel, npix + 1 */
+    double x0, step;       /* the profile's first knot and knot spacing on S */
+    double gu[SEP_ORDER];  /* Gauss nodes on [0, 1] and weights (sum 1) */
     double gw[SEP_ORDER];
     /* jump correction: Gauss nodes and weights on [−1, 1] of each piece and of a panel's fixed rule */
     double jx[FC_SEP_JUMP_NODES], jw[FC_SEP_JUMP_NODES], px[FC_SEP_MAX_PANEL_NODES];
@@ -38,7 +47,7 @@ typedef struct sep_job {
     size_t ncell, c_first;
     double p_min, p_max; /* the emitter intervals' extent */
     int32_t nsub;
-    double *scratch; /* per worker: nt × (2·ncell + 3); jump correction: njumps */
+    double *scratch; /* per worker: nt × (2·ncell + 2 + nk_pad); jump correction: njumps + 1 */
     size_t per_worker;
     double *out;
 } sep_job;
@@ -71,34 +80,66 @@ static size_t cell_of(const sep_job *job, double x)
     return c < 0.0 ? 0 : (c >= (double)job->ncell ? job->ncell - 1 : (size_t)c);
 }
 
-/* e[r] = e^(t_r u) for |t_r u| ≤ SEP_VARIATION: the Taylor polynomial of SEP_TAYLOR terms in u (Horner), for
- * every r at once. */
-static void exp_small(const sep_job *job, double u, double *e)
+/* Φ′ at the lanes' x on S (zero outside the support): the piece by floor, its polynomial by Horner. */
+static inline __attribute__((always_inline)) void weight_at_lanes(const sep_job *job, const sep_vec *x, sep_vec *out)
 {
-    const size_t nt = job->terms->nt;
-    for (size_t r = 0; r < nt; ++r) {
-        e[r] = job->taylor[SEP_TAYLOR - 1][r];
+    const fc_filter1d *prof = job->axis->profile;
+    const sep_vec f = (*x - job->x0) / job->step;
+    int32_t j[SEP_LANES];
+    sep_vec u = {0.0}, inside = {0.0};
+    for (int l = 0; l < SEP_LANES; ++l) {
+        const double jf = floor(f[l]);
+        const int ok = jf >= 0.0 && jf < prof->npieces;
+        j[l] = ok ? (int32_t)jf : 0;
+        u[l] = f[l] - jf;
+        inside[l] = ok ? 1.0 : 0.0;
     }
-    for (int n = SEP_TAYLOR - 2; n >= 0; --n) {
-        for (size_t r = 0; r < nt; ++r) {
-            e[r] = e[r] * u + job->taylor[n][r];
+    sep_vec v = {0.0};
+    for (int l = 0; l < SEP_LANES; ++l) {
+        v[l] = prof->coef[j[l]][prof->degree];
+    }
+    for (int32_t k = prof->degree - 1; k >= 0; --k) {
+        sep_vec c = {0.0};
+        for (int l = 0; l < SEP_LANES; ++l) {
+            c[l] = prof->coef[j[l]][k];
         }
+        v = v * u + c;
+    }
+    *out = v * inside;
+}
+
+/* e^(t_r u) for |t_r u| ≤ SEP_VARIATION: the Taylor polynomial of SEP_TAYLOR terms in u (Horner). */
+static inline __attribute__((always_inline)) void exp_small(const sep_job *job, size_t r, const sep_vec *u, sep_vec *e)
+{
+    *e = (sep_vec){0.0} + job->taylor[SEP_TAYLOR - 1][r];
+    for (int n = SEP_TAYLOR - 2; n >= 0; --n) {
+        *e = *e * *u + job->taylor[n][r];
+    }
+}
+
+/* The table cell of each lane's x (clamped to the table). */
+static inline __attribute__((always_inline)) void cells_of(const sep_job *job, const sep_vec *x, size_t *c)
+{
+    const sep_vec f = (*x - job->tab_lo) / job->cell;
+    for (int l = 0; l < SEP_LANES; ++l) {
+        const double fl = floor(f[l]);
+        c[l] = fl < 0.0 ? 0 : (fl >= (double)job->ncell ? job->ncell - 1 : (size_t)fl);
     }
 }
 
 /* The point factor. q − x = (q − p)/κ, so the Gaussian is e^(−t_r (q − p)²/(κd)²); it is evaluated at anchors
  * p_a spaced so that |t_r u| ≤ SEP_VARIATION below and carried to each p_k = p_a + δ by
  * e^(−t_r (q − p)²/D²) = e^(−t_r (q − p_a)²/D²) · e^(t_r u), u = (2(q − p_a) − δ)δ/D², D = κd. */
-static void point_pixel(void *ctx, int64_t pix, int32_t worker)
+SEP_KERNEL static void point_pixel(void *ctx, int64_t pix, int32_t worker)
 {
     const sep_job *job = ctx;
     const fc_sep_axis *ax = job->axis;
     const fc_sep_terms *tm = job->terms;
-    const size_t nt = tm->nt, nk = job->nk;
+    const size_t nt = tm->nt, nk = job->nk, nkp = job->nk_pad;
     const double kappa = tm->kappa, inv_D2 = 1.0 / (kappa * kappa * tm->d * tm->d);
-    double *row = job->out + (size_t)pix * nt * nk;
-    memset(row, 0, nt * nk * sizeof *row);
     double *gauss = job->scratch + (size_t)worker * job->per_worker; /* at the anchors, per node */
+    double *acc = gauss + nt * (job->ncell + 1);                     /* nt × nk_pad */
+    memset(acc, 0, nt * nkp * sizeof *acc);
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
         const double q = ax->q[i], qw = ax->qw[i];
         for (size_t c = 0; c <= job->ncell; ++c) {
@@ -107,21 +148,36 @@ static void point_pixel(void *ctx, int64_t pix, int32_t worker)
                 gauss[c * nt + r] = exp(-tm->t[r] * s);
             }
         }
-        for (size_t k = 0; k < nk; ++k) {
-            const double p = job->a[k], x = (p + (kappa - 1.0) * q) / kappa;
-            const double v = qw * job->b[k] * weight_at(job, x);
-            if (v == 0.0) {
-                continue;
+        for (size_t k = 0; k < nkp; k += SEP_LANES) {
+            sep_vec p, w;
+            memcpy(&p, job->a_pad + k, sizeof p);
+            memcpy(&w, job->b_pad + k, sizeof w);
+            const sep_vec x = (p + (kappa - 1.0) * q) / kappa;
+            sep_vec phi;
+            weight_at_lanes(job, &x, &phi);
+            const sep_vec v = qw * w * phi;
+            size_t c[SEP_LANES];
+            cells_of(job, &p, c);
+            sep_vec anchor = {0.0};
+            for (int l = 0; l < SEP_LANES; ++l) {
+                anchor[l] = job->tab_lo + (double)c[l] * job->cell;
             }
-            const size_t c = cell_of(job, p);
-            const double anchor = job->tab_lo + (double)c * job->cell, delta = p - anchor;
-            const double u = (2.0 * (q - anchor) - delta) * delta * inv_D2;
-            double carry[FC_SEP_MAX_TERMS];
-            exp_small(job, u, carry);
+            const sep_vec delta = p - anchor, u = (2.0 * (q - anchor) - delta) * delta * inv_D2;
             for (size_t r = 0; r < nt; ++r) {
-                row[r * nk + k] += v * gauss[c * nt + r] * carry[r];
+                sep_vec g = {0.0}, sum, carry;
+                for (int l = 0; l < SEP_LANES; ++l) {
+                    g[l] = gauss[c[l] * nt + r];
+                }
+                memcpy(&sum, acc + r * nkp + k, sizeof sum);
+                exp_small(job, r, &u, &carry);
+                sum += v * g * carry;
+                memcpy(acc + r * nkp + k, &sum, sizeof sum);
             }
         }
+    }
+    double *row = job->out + (size_t)pix * nt * nk;
+    for (size_t r = 0; r < nt; ++r) {
+        memcpy(row + r * nk, acc + r * nkp, nk * sizeof *row);
     }
 }
 
@@ -167,54 +223,100 @@ static fc_result point_table(sep_job *job)
     return FC_OK;
 }
 
-/* ∫ Φ′(y)·e^(−t_r (q − y)²/d²) dy over [from, from + len] ⊂ one filter piece j (len ≤ one table cell), for every
- * r, added to acc[r]. With δ = y − from the Gaussian is e^(−t_r (q − from)²/d²) · e^(t_r u(δ)),
- * u = (2(q − from)δ − δ²)/d², and |t_r u| ≤ SEP_VARIATION on a cell, so e^(t_r u) is its Taylor polynomial of
- * SEP_TAYLOR terms (error ≤ 0.05⁸/8! ≈ 1e-15): the 4-node Gauss rule of the whole integrand then needs the moments
- * Σ_g w_g Φ′(y_g) u_g^n once for all r and one exponential per r — the one at `from`, given in start[r]. */
-static void cell_integral(const sep_job *job, int32_t j, double q, double from, double len, const double *start,
-                          double *acc)
+/* ∫ Φ′(y)·e^(−t_r (q − y)²/d²) dy over [from, from + len] ⊂ one filter piece (len ≤ one table cell: the lane's cell
+ * c starts at `from`), for every r, added to acc[r] (a lane each). With δ = y − from the Gaussian is
+ * e^(−t_r (q − from)²/d²) · e^(t_r u(δ)), u = (2(q − from)δ − δ²)/d², and |t_r u| ≤ SEP_VARIATION on a cell, so
+ * e^(t_r u) is its Taylor polynomial of SEP_TAYLOR terms (error ≤ 0.05⁸/8! ≈ 1e-15): the 4-node Gauss rule of the
+ * whole integrand then needs the moments Σ_g w_g Φ′(y_g) u_g^n once for all r and one exponential per r — the one
+ * at the cell's start, gauss[c·nt + r]. */
+static inline __attribute__((always_inline)) void cell_integrals(const sep_job *job, const size_t *c, double q,
+                                                                 const sep_vec *len, const double *gauss, sep_vec *acc)
 {
-    const double inv_d2 = 1.0 / (job->terms->d * job->terms->d), knot = job->x0 + j * job->step;
-    double moment[SEP_TAYLOR] = {0.0};
+    const fc_filter1d *prof = job->axis->profile;
+    const double inv_d2 = 1.0 / (job->terms->d * job->terms->d);
+    sep_vec from = {0.0}, knot = {0.0};
+    const double *coef[SEP_LANES];
+    for (int l = 0; l < SEP_LANES; ++l) {
+        const int32_t j = job->cell_piece[c[l]];
+        from[l] = job->tab_lo + (double)c[l] * job->cell;
+        knot[l] = job->x0 + j * job->step;
+        coef[l] = prof->coef[j];
+    }
+    sep_vec moment[SEP_TAYLOR] = {{0.0}};
     for (int g = 0; g < SEP_ORDER; ++g) {
-        const double delta = len * job->gu[g], y = from + delta;
-        const double u = (2.0 * (q - from) - delta) * delta * inv_d2;
-        double m = len * job->gw[g] * piece_value(job->axis->profile, j, (y - knot) / job->step);
+        const sep_vec delta = *len * job->gu[g], y = from + delta;
+        const sep_vec u = (2.0 * (q - from) - delta) * delta * inv_d2, pos = (y - knot) / job->step;
+        sep_vec phi = {0.0}, cf = {0.0};
+        for (int l = 0; l < SEP_LANES; ++l) {
+            phi[l] = coef[l][prof->degree];
+        }
+        for (int32_t k = prof->degree - 1; k >= 0; --k) {
+            for (int l = 0; l < SEP_LANES; ++l) {
+                cf[l] = coef[l][k];
+            }
+            phi = phi * pos + cf;
+        }
+        sep_vec m = *len * job->gw[g] * phi;
         for (int n = 0; n < SEP_TAYLOR; ++n) {
             moment[n] += m;
             m *= u;
         }
     }
     const size_t nt = job->terms->nt;
-    double series[FC_SEP_MAX_TERMS] = {0.0}; /* Σ_n moment[n]·t_rⁿ/n! */
-    for (int n = 0; n < SEP_TAYLOR; ++n) {
-        for (size_t r = 0; r < nt; ++r) {
-            series[r] += moment[n] * job->taylor[n][r];
-        }
-    }
     for (size_t r = 0; r < nt; ++r) {
-        acc[r] += start[r] * series[r];
+        sep_vec series = moment[0] * job->taylor[0][r], start = {0.0}; /* Σ_n moment[n]·t_rⁿ/n! */
+        for (int n = 1; n < SEP_TAYLOR; ++n) {
+            series += moment[n] * job->taylor[n][r];
+        }
+        for (int l = 0; l < SEP_LANES; ++l) {
+            start[l] = gauss[c[l] * nt + r];
+        }
+        acc[r] += start * series;
     }
 }
 
-static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
+/* The antiderivative J_r(x) = ∫_{table's start}^x at each lane's x (clamped to the table), into j[r]: the
+ * cumulative table at the cell below plus the partial cell. */
+static inline __attribute__((always_inline)) void antiderivative(const sep_job *job, sep_vec *x, double q,
+                                                                 const double *cum, const double *gauss, sep_vec *j)
+{
+    const size_t nt = job->terms->nt;
+    const double tab_hi = job->tab_lo + (double)job->ncell * job->cell;
+    size_t c[SEP_LANES];
+    sep_vec len = {0.0};
+    for (int l = 0; l < SEP_LANES; ++l) {
+        (*x)[l] = (*x)[l] < job->tab_lo ? job->tab_lo : ((*x)[l] > tab_hi ? tab_hi : (*x)[l]);
+    }
+    cells_of(job, x, c);
+    for (int l = 0; l < SEP_LANES; ++l) {
+        len[l] = (*x)[l] - (job->tab_lo + (double)c[l] * job->cell);
+    }
+    for (size_t r = 0; r < nt; ++r) {
+        for (int l = 0; l < SEP_LANES; ++l) {
+            j[r][l] = cum[c[l] * nt + r];
+        }
+    }
+    cell_integrals(job, c, q, &len, gauss, j);
+}
+
+SEP_KERNEL static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
 {
     const sep_job *job = ctx;
     const fc_sep_axis *ax = job->axis;
     const fc_sep_terms *tm = job->terms;
-    const size_t nt = tm->nt, nk = job->nk, ncum = job->ncell + 1;
+    const size_t nt = tm->nt, nk = job->nk, nkp = job->nk_pad, ncum = job->ncell + 1;
     const double kappa = tm->kappa, inv_d2 = 1.0 / (tm->d * tm->d);
-    const double tab_hi = job->tab_lo + (double)job->ncell * job->cell;
     double *row = job->out + (size_t)pix * nt * nk;
     memset(row, 0, nt * nk * sizeof *row);
     if (job->ncell == 0) { /* no interval reaches the filter's support */
         return;
     }
-    /* per worker: J_r at the cell edges (ncum × nt), the Gaussian at the cell starts (ncell × nt), J_r at an
-     * interval's lower end (nt) */
+    /* per worker: J_r at the cell edges (ncum × nt), the Gaussian at the cell starts (ncell × nt), the sums
+     * (nt × nk_pad) */
     double *cum = job->scratch + (size_t)worker * job->per_worker;
-    double *gauss = cum + nt * ncum, *at_lo = gauss + nt * job->ncell;
+    double *gauss = cum + nt * ncum, *acc = gauss + nt * job->ncell;
+    memset(acc, 0, nt * nkp * sizeof *acc);
+    sep_vec j_lo[FC_SEP_MAX_TERMS], j_hi[FC_SEP_MAX_TERMS];
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
         const double q = ax->q[i], qw = ax->qw[i];
         /* this node's ends lie in the cells [c0, c1]: the table starts at c0 (J relative to there) */
@@ -229,33 +331,39 @@ static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
         for (size_t r = 0; r < nt; ++r) {
             cum[c0 * nt + r] = 0.0;
         }
-        for (size_t c = c0; c < c1; ++c) {
-            double *next = cum + (c + 1) * nt;
-            memcpy(next, cum + c * nt, nt * sizeof *next);
-            cell_integral(job, (int32_t)((job->c_first + c) / (size_t)job->nsub), q,
-                          job->tab_lo + (double)c * job->cell, job->cell, gauss + c * nt, next);
-        }
-        for (size_t k = 0; k < nk; ++k) {
-            for (int end = 0; end < 2; ++end) {
-                const double p = end ? job->b[k] : job->a[k];
-                double x = (p + (kappa - 1.0) * q) / kappa;
-                x = x < job->tab_lo ? job->tab_lo : (x > tab_hi ? tab_hi : x);
-                const size_t c = cell_of(job, x);
-                const double from = job->tab_lo + (double)c * job->cell;
-                double *acc = end ? row + k : at_lo; /* row: stride nk per r; at_lo: contiguous */
-                double j_end[FC_SEP_MAX_TERMS];
-                memcpy(j_end, cum + c * nt, nt * sizeof *j_end);
-                cell_integral(job, (int32_t)((job->c_first + c) / (size_t)job->nsub), q, from, x - from, gauss + c * nt,
-                              j_end);
+        for (size_t c = c0; c < c1; c += SEP_LANES) { /* whole cells, SEP_LANES at once (the last lanes repeated) */
+            size_t cl[SEP_LANES];
+            for (int l = 0; l < SEP_LANES; ++l) {
+                cl[l] = c + (size_t)l < c1 ? c + (size_t)l : c1 - 1;
+            }
+            for (size_t r = 0; r < nt; ++r) {
+                j_lo[r] = (sep_vec){0.0};
+            }
+            const sep_vec whole = (sep_vec){0.0} + job->cell;
+            cell_integrals(job, cl, q, &whole, gauss, j_lo);
+            for (int l = 0; l < SEP_LANES && c + (size_t)l < c1; ++l) {
                 for (size_t r = 0; r < nt; ++r) {
-                    if (end) {
-                        acc[r * nk] += qw * (j_end[r] - at_lo[r]);
-                    } else {
-                        acc[r] = j_end[r];
-                    }
+                    cum[(c + (size_t)l + 1) * nt + r] = cum[(c + (size_t)l) * nt + r] + j_lo[r][l];
                 }
             }
         }
+        for (size_t k = 0; k < nkp; k += SEP_LANES) {
+            sep_vec lo, hi;
+            memcpy(&lo, job->a_pad + k, sizeof lo);
+            memcpy(&hi, job->b_pad + k, sizeof hi);
+            sep_vec x_lo = (lo + (kappa - 1.0) * q) / kappa, x_hi = (hi + (kappa - 1.0) * q) / kappa;
+            antiderivative(job, &x_lo, q, cum, gauss, j_lo);
+            antiderivative(job, &x_hi, q, cum, gauss, j_hi);
+            for (size_t r = 0; r < nt; ++r) {
+                sep_vec sum;
+                memcpy(&sum, acc + r * nkp + k, sizeof sum);
+                sum += qw * (j_hi[r] - j_lo[r]);
+                memcpy(acc + r * nkp + k, &sum, sizeof sum);
+            }
+        }
+    }
+    for (size_t r = 0; r < nt; ++r) {
+        memcpy(row + r * nk, acc + r * nkp, nk * sizeof *row);
     }
 }
 
@@ -413,6 +521,26 @@ static fc_result jump_rule(sep_job *job)
     return r == FC_OK ? fc_gauss_legendre((int32_t)disk->nk, job->px, unused) : r;
 }
 
+/* The point and chord kernels' inputs: a and b padded to whole lanes, and (chord) each table cell's filter piece. */
+static fc_result pad_inputs(sep_job *job, enum sep_kind kind)
+{
+    job->a_pad = malloc((job->nk_pad ? job->nk_pad : 1) * sizeof *job->a_pad);
+    job->b_pad = malloc((job->nk_pad ? job->nk_pad : 1) * sizeof *job->b_pad);
+    job->cell_piece = malloc((job->ncell ? job->ncell : 1) * sizeof *job->cell_piece);
+    if (!job->a_pad || !job->b_pad || !job->cell_piece) {
+        return FC_ERR_NO_SPACE;
+    }
+    for (size_t k = 0; k < job->nk_pad; ++k) {
+        const size_t from = k < job->nk ? k : job->nk - 1;
+        job->a_pad[k] = job->a[from];
+        job->b_pad[k] = k < job->nk ? job->b[from] : (kind == SEP_POINT ? 0.0 : job->a[from]);
+    }
+    for (size_t c = 0; c < job->ncell && kind == SEP_CHORD; ++c) {
+        job->cell_piece[c] = (int32_t)((job->c_first + c) / (size_t)job->nsub);
+    }
+    return FC_OK;
+}
+
 static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const fc_sep_disk *disk, const double *a,
                      const double *b, size_t nk, double *out, size_t out_len, enum sep_kind kind)
 {
@@ -463,10 +591,14 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const fc_sep
                    : (kind == SEP_CHORD   ? chord_table(&job)
                       : kind == SEP_POINT ? point_table(&job)
                                           : jump_rule(&job));
-    if (r == FC_OK) { /* chord: table and Gaussians at the cells' starts; point: the anchors' Gaussians */
-        job.per_worker = kind == SEP_JUMP ? disk->njumps + 1 : tm->nt * (2 * job.ncell + 3);
+    if (r == FC_OK) { /* chord: table, Gaussians at the cells' starts, sums; point: the anchors' Gaussians, sums */
+        job.nk_pad = (nk + SEP_LANES - 1) / SEP_LANES * SEP_LANES;
+        job.per_worker = kind == SEP_JUMP ? disk->njumps + 1 : tm->nt * (2 * job.ncell + 2 + job.nk_pad);
         job.scratch = malloc((size_t)tm->threads * job.per_worker * sizeof *job.scratch);
         r = job.scratch ? FC_OK : FC_ERR_NO_SPACE;
+    }
+    if (r == FC_OK && kind != SEP_JUMP) {
+        r = pad_inputs(&job, kind);
     }
     if (r == FC_OK) {
         for (size_t i = 0; i < ax->nq; ++i) {
@@ -478,6 +610,9 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const fc_sep
         (void)parallel_for(tm->threads, (int64_t)ax->npix,
                            kind == SEP_CHORD ? chord_pixel : (kind == SEP_POINT ? point_pixel : jump_pixel), &job);
     }
+    free(job.cell_piece);
+    free(job.b_pad);
+    free(job.a_pad);
     free(job.scratch);
     free(job.start);
     return r;
