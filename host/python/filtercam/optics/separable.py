@@ -44,8 +44,8 @@ DISK_NODES = 2      # meets it, and Gauss–Legendre nodes per panel: a kink hol
 DISK_PANELS_SMOOTH = 8  # panels across a disk that no filter knot's image meets (an analytic integrand in θ)
 DISK_NODES_SMOOTH = 4   # and their nodes
 LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
-LAGUERRE_TOL_DISK = 1e-8  # and of disks and LEDs, whose fixed θ rule errs by 1e-7 … 3e-5 of the maximum: fewer
-                          # terms (3–4 instead of 5–6 here), each a share of every factor and of the product (§8)
+LAGUERRE_TOL_DISK = 1e-9  # and of disks and LEDs, whose fixed θ rule errs by 1e-7 … 3e-5 of the maximum: fewer
+                          # terms (3 instead of 5–6 on the bench), each a share of every factor and of the product (§8)
 LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reaches LAGUERRE_TOL is taken
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
 JUMP_TOL = 1e-12    # a profile's jump smaller than this × its largest coefficient is rounding, not a jump
@@ -226,9 +226,16 @@ class _Axis:
             self.q, self.qw, self.pix = x, w / pitch, pix[piece]
         else:
             self.q, self.qw, self.pix = 0.5 * (a + b), np.ones(n), pix
-        margin = 2.5 * pitch if kinks is not None else 0.0  # the stencil's centres reach 2 pixels further out
-        self.reach = float(np.max(np.abs(self.q - head_c))) + float(np.max(np.abs(self.knots - head_c))) + margin
+        self.margin = 2.5 * pitch if kinks is not None else 0.0  # the stencil's centres reach 2 pixels further out
         self.regular = kinks is None  # every pixel has the same number of nodes (pixel_average reshapes)
+
+    def reach(self, kappa: float, centre: float, half: float) -> float:
+        """The largest |q − x| the expansion must cover: over the nodes q (and the stencil's centres) and the points
+        x on S inside the filter's support that see the emitter's extent centre ± half. x = (p + (κ−1)q)/κ, so
+        |q − x| = |p − q|/κ is bounded by the emitter's extent as well as by the support's."""
+        q = np.array([np.min(self.q) - self.margin, np.max(self.q) + self.margin])
+        support = float(np.max(np.abs(q - self.head_c))) + float(np.max(np.abs(self.knots - self.head_c)))
+        return min(support, (float(np.max(np.abs(centre - q))) + half) / kappa)
 
     def centre_stencil(self, scale: float) -> None:
         """Ground truth on pixels at most scale/STENCIL_REACH wide, `scale` the shortest length over which the 1D
@@ -452,7 +459,8 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
             kinks = probe.kinks(kappa, centre + _profile_pieces(not disk and linear and ntex > 1, ntex, half))
         axes.append(_Axis(n, float(pitch), float(head_c), float(head.h), prof, kinks, pixel, sub_order))
     ax_x, ax_y = axes
-    c, t = _geometric_expansion((ax_x.reach / d) ** 2 + (ax_y.reach / d) ** 2, _power(source, what),
+    slope2 = (ax_x.reach(kappa, cx, half_w) / d) ** 2 + (ax_y.reach(kappa, cy, half_h) / d) ** 2
+    c, t = _geometric_expansion(slope2, _power(source, what),
                                 LAGUERRE_TOL_DISK if disk else LAGUERRE_TOL)
     gauss_width = kappa * d / math.sqrt(float(np.max(t))) if float(np.max(t)) > 0.0 else math.inf
     for ax in axes:  # ground truth: the scale of the 1D integrals in the sensor position (a filter piece's image)
