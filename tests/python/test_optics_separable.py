@@ -379,6 +379,44 @@ def test_disk_factors_do_not_depend_on_the_thread_count() -> None:
         assert np.array_equal(call(*args, 1), call(*args, 3))
 
 
+def test_disk_factors_of_every_lane_count_agree() -> None:
+    """The point and chord kernels take 4 positions (interval ends) at once, the last lanes padded: every count
+    1…9 of a set that spans several table cells and filter pieces gives the same columns as the whole set (up to
+    the rounding of tables that start elsewhere)."""
+    from filtercam import _core
+    profile = filters()[0].profile
+    q, qw, pix = axis_nodes(7, 0.3, 3)
+    t = np.array([0.0, 2.0, 15.0])
+    p, w = np.linspace(-5.0, 4.0, 9), np.linspace(0.5, 1.3, 9)
+    lo, hi = np.linspace(-6.0, 1.0, 9), np.linspace(-2.0, 5.0, 9)
+    for call, a, b in ((_core.sep_point_factor, p, w), (_core.sep_chord_factor, lo, hi)):
+        whole = call(profile, 0.1, 2.0, q, qw, pix, 7, 2.0, 20.0, t, a, b, 2)
+        assert np.abs(whole).max() > 0.0
+        for n in range(1, 10):
+            part = call(profile, 0.1, 2.0, q, qw, pix, 7, 2.0, 20.0, t, a[-n:].copy(), b[-n:].copy(), 2)
+            assert np.abs(part - whole[:, :, -n:]).max() <= 1e-13 * np.abs(whole).max()
+
+
+def test_the_expansion_covers_every_ray_that_counts() -> None:
+    """_Axis.reach bounds |q − x| over the nodes q and the points x inside the filter's support whose ray meets the
+    emitter (brute force on a grid of 1 µm), and for the bench's 8 mm disk, where the emitter's bound is the
+    smaller, it is tight: 3.7 mm, where the support-only bound of main is 5.2 mm behind the box film (7.2 mm behind
+    the bench's bell dual), which took 5–6 terms of the expansion instead of 3."""
+    box = bases.basis("box")
+    for n, pitch, head_c, h, centre, half, kappa, tight in ((640, 0.01, 0.0, 4.0, 1.0, 8.0, 100.0 / 30.0, True),
+                                                             (40, 0.05, 0.5, 2.0, -0.3, 0.5, 2.2, False),
+                                                             (30, 0.2, -1.0, 1.0, 4.0, 20.0, 1.5, False)):
+        axis = separable._Axis(n, pitch, head_c, h, box, None, "centre", 1)
+        x = np.arange(axis.knots[0], axis.knots[-1] + 5e-4, 1e-3)
+        q = axis.q[:: max(1, n // 64), None]
+        seen = np.abs(kappa * x[None, :] - (kappa - 1.0) * q - centre) <= half  # p = κx − (κ−1)q on the emitter
+        brute = float(np.max(np.where(seen, np.abs(q - x[None, :]), 0.0)))
+        reach = axis.reach(kappa, centre, half)
+        support = float(np.max(np.abs(axis.q - head_c)) + np.max(np.abs(axis.knots - head_c)))
+        assert brute <= reach <= support
+        assert not tight or (reach <= brute + 2e-3 and reach < 0.75 * support)
+
+
 def test_disk_factors_refuse_bad_input() -> None:
     from filtercam import _core
     profile = filters()[0].profile

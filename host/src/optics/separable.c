@@ -30,12 +30,13 @@ typedef struct sep_job {
     const fc_sep_disk *disk; /* jump correction only */
     const double *a, *b;     /* point: p, w; chord: lo, hi */
     size_t nk;
-    size_t nk_pad;         /* nk rounded up to SEP_LANES: the point and chord kernels' lanes */
-    double *a_pad, *b_pad; /* a and b padded to nk_pad (the last position again, weight 0: adds nothing) */
-    int32_t *cell_piece;   /* chord: the filter piece of each table cell */
-    size_t *start;         /* first node of each pixel, npix + 1 */
-    double x0, step;       /* the profile's first knot and knot spacing on S */
-    double gu[SEP_ORDER];  /* Gauss nodes on [0, 1] and weights (sum 1) */
+    size_t nk_pad;             /* nk rounded up to SEP_LANES: the point and chord kernels' lanes */
+    double *a_pad, *b_pad;     /* a and b padded to nk_pad (the last position again, weight 0: adds nothing) */
+    int32_t *cell_piece;       /* chord: the filter piece of each table cell */
+    size_t *start;             /* first node of each pixel, npix + 1 */
+    double x0, step;           /* the profile's first knot and knot spacing on S */
+    double inv_step, inv_cell; /* 1/step, 1/cell: the vector kernels multiply */
+    double gu[SEP_ORDER];      /* Gauss nodes on [0, 1] and weights (sum 1) */
     double gw[SEP_ORDER];
     /* jump correction: Gauss nodes and weights on [−1, 1] of each piece and of a panel's fixed rule */
     double jx[FC_SEP_JUMP_NODES], jw[FC_SEP_JUMP_NODES], px[FC_SEP_MAX_PANEL_NODES];
@@ -84,7 +85,7 @@ static size_t cell_of(const sep_job *job, double x)
 static inline __attribute__((always_inline)) void weight_at_lanes(const sep_job *job, const sep_vec *x, sep_vec *out)
 {
     const fc_filter1d *prof = job->axis->profile;
-    const sep_vec f = (*x - job->x0) / job->step;
+    const sep_vec f = (*x - job->x0) * job->inv_step;
     int32_t j[SEP_LANES];
     sep_vec u = {0.0}, inside = {0.0};
     for (int l = 0; l < SEP_LANES; ++l) {
@@ -120,7 +121,7 @@ static inline __attribute__((always_inline)) void exp_small(const sep_job *job, 
 /* The table cell of each lane's x (clamped to the table). */
 static inline __attribute__((always_inline)) void cells_of(const sep_job *job, const sep_vec *x, size_t *c)
 {
-    const sep_vec f = (*x - job->tab_lo) / job->cell;
+    const sep_vec f = (*x - job->tab_lo) * job->inv_cell;
     for (int l = 0; l < SEP_LANES; ++l) {
         const double fl = floor(f[l]);
         c[l] = fl < 0.0 ? 0 : (fl >= (double)job->ncell ? job->ncell - 1 : (size_t)fl);
@@ -141,7 +142,7 @@ SEP_KERNEL static void point_pixel(void *ctx, int64_t pix, int32_t worker)
     double *acc = gauss + nt * (job->ncell + 1);                     /* nt × nk_pad */
     memset(acc, 0, nt * nkp * sizeof *acc);
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
-        const double q = ax->q[i], qw = ax->qw[i];
+        const double q = ax->q[i], qw = ax->qw[i], shift = (kappa - 1.0) * q / kappa;
         for (size_t c = 0; c <= job->ncell; ++c) {
             const double d = q - (job->tab_lo + (double)c * job->cell), s = d * d * inv_D2;
             for (size_t r = 0; r < nt; ++r) {
@@ -152,7 +153,7 @@ SEP_KERNEL static void point_pixel(void *ctx, int64_t pix, int32_t worker)
             sep_vec p, w;
             memcpy(&p, job->a_pad + k, sizeof p);
             memcpy(&w, job->b_pad + k, sizeof w);
-            const sep_vec x = (p + (kappa - 1.0) * q) / kappa;
+            const sep_vec x = p * (1.0 / kappa) + shift;
             sep_vec phi;
             weight_at_lanes(job, &x, &phi);
             const sep_vec v = qw * w * phi;
@@ -245,7 +246,7 @@ static inline __attribute__((always_inline)) void cell_integrals(const sep_job *
     sep_vec moment[SEP_TAYLOR] = {{0.0}};
     for (int g = 0; g < SEP_ORDER; ++g) {
         const sep_vec delta = *len * job->gu[g], y = from + delta;
-        const sep_vec u = (2.0 * (q - from) - delta) * delta * inv_d2, pos = (y - knot) / job->step;
+        const sep_vec u = (2.0 * (q - from) - delta) * delta * inv_d2, pos = (y - knot) * job->inv_step;
         sep_vec phi = {0.0}, cf = {0.0};
         for (int l = 0; l < SEP_LANES; ++l) {
             phi[l] = coef[l][prof->degree];
@@ -318,7 +319,7 @@ SEP_KERNEL static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
     memset(acc, 0, nt * nkp * sizeof *acc);
     sep_vec j_lo[FC_SEP_MAX_TERMS], j_hi[FC_SEP_MAX_TERMS];
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
-        const double q = ax->q[i], qw = ax->qw[i];
+        const double q = ax->q[i], qw = ax->qw[i], shift = (kappa - 1.0) * q / kappa;
         /* this node's ends lie in the cells [c0, c1]: the table starts at c0 (J relative to there) */
         const size_t c0 = cell_of(job, (job->p_min + (kappa - 1.0) * q) / kappa);
         const size_t c1 = cell_of(job, (job->p_max + (kappa - 1.0) * q) / kappa);
@@ -351,7 +352,7 @@ SEP_KERNEL static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
             sep_vec lo, hi;
             memcpy(&lo, job->a_pad + k, sizeof lo);
             memcpy(&hi, job->b_pad + k, sizeof hi);
-            sep_vec x_lo = (lo + (kappa - 1.0) * q) / kappa, x_hi = (hi + (kappa - 1.0) * q) / kappa;
+            sep_vec x_lo = lo * (1.0 / kappa) + shift, x_hi = hi * (1.0 / kappa) + shift;
             antiderivative(job, &x_lo, q, cum, gauss, j_lo);
             antiderivative(job, &x_hi, q, cum, gauss, j_hi);
             for (size_t r = 0; r < nt; ++r) {
@@ -598,6 +599,8 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const fc_sep
         r = job.scratch ? FC_OK : FC_ERR_NO_SPACE;
     }
     if (r == FC_OK && kind != SEP_JUMP) {
+        job.inv_step = 1.0 / job.step;
+        job.inv_cell = 1.0 / job.cell;
         r = pad_inputs(&job, kind);
     }
     if (r == FC_OK) {
