@@ -412,9 +412,24 @@ def test_the_expansion_covers_every_ray_that_counts() -> None:
         seen = np.abs(kappa * x[None, :] - (kappa - 1.0) * q - centre) <= half  # p = κx − (κ−1)q on the emitter
         brute = float(np.max(np.where(seen, np.abs(q - x[None, :]), 0.0)))
         reach = axis.reach(kappa, centre, half)
-        support = float(np.max(np.abs(axis.q - head_c)) + np.max(np.abs(axis.knots - head_c)))
+        support = axis.support_reach()
         assert brute <= reach <= support
         assert not tight or (reach <= brute + 2e-3 and reach < 0.75 * support)
+
+
+def test_filters_far_wider_than_the_emitters_view_keep_the_c_route() -> None:
+    """The bench's open aperture and the hat's exact dual: the route is decided on the support's slopes (as before
+    _Axis.reach), so these stay on the interpolated C route, which is faster for them (docs/forward-model.md §8)."""
+    hat_exact, _ = bases.dual("hat")
+    head, sensor = forward.Head(h=4.0, d=30.0), forward.Sensor(64, 48, 0.1)
+    disk = forward.LambertianDisk(forward.Pose((1.0, -2.0, 70.0)), 8.0, 1000.0)
+    for flt in (forward.Filter.open(4000.0, head.h), forward.Filter.dual(hat_exact)):
+        with pytest.raises(separable.Unsupported):
+            separable.image(disk, head, flt, sensor, pixel="centre", sub_order=1, what="irradiance")
+    bell, _ = bases.dual("bell", kind="compact", half_width=1.0, degree=1, refine=2)
+    left, right = separable.image(disk, head, forward.Filter.dual(bell), sensor, pixel="centre", sub_order=1,
+                                  what="irradiance")
+    assert left.shape[1] == right.shape[1] == 3 * 168  # 3 terms of the expansion × 168 folded θ nodes
 
 
 def test_disk_factors_refuse_bad_input() -> None:

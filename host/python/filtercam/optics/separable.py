@@ -229,13 +229,18 @@ class _Axis:
         self.margin = 2.5 * pitch if kinks is not None else 0.0  # the stencil's centres reach 2 pixels further out
         self.regular = kinks is None  # every pixel has the same number of nodes (pixel_average reshapes)
 
+    def support_reach(self) -> float:
+        """The largest |q − x| over the nodes q (and the stencil's centres) and the points x of the filter's
+        support."""
+        q = np.array([np.min(self.q) - self.margin, np.max(self.q) + self.margin])
+        return float(np.max(np.abs(q - self.head_c))) + float(np.max(np.abs(self.knots - self.head_c)))
+
     def reach(self, kappa: float, centre: float, half: float) -> float:
         """The largest |q − x| the expansion must cover: over the nodes q (and the stencil's centres) and the points
-        x on S inside the filter's support that see the emitter's extent centre ± half. x = (p + (κ−1)q)/κ, so
+        x inside the filter's support that see the emitter's extent centre ± half. x = (p + (κ−1)q)/κ, so
         |q − x| = |p − q|/κ is bounded by the emitter's extent as well as by the support's."""
         q = np.array([np.min(self.q) - self.margin, np.max(self.q) + self.margin])
-        support = float(np.max(np.abs(q - self.head_c))) + float(np.max(np.abs(self.knots - self.head_c)))
-        return min(support, (float(np.max(np.abs(centre - q))) + half) / kappa)
+        return min(self.support_reach(), (float(np.max(np.abs(centre - q))) + half) / kappa)
 
     def centre_stencil(self, scale: float) -> None:
         """Ground truth on pixels at most scale/STENCIL_REACH wide, `scale` the shortest length over which the 1D
@@ -459,9 +464,11 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
             kinks = probe.kinks(kappa, centre + _profile_pieces(not disk and linear and ntex > 1, ntex, half))
         axes.append(_Axis(n, float(pitch), float(head_c), float(head.h), prof, kinks, pixel, sub_order))
     ax_x, ax_y = axes
+    # which leaves take the route is decided on the support's slopes, at LAGUERRE_TOL: filters far wider than the
+    # emitter's view (open apertures, exact duals) are faster on the interpolated C route (§8)
+    _geometric_expansion((ax_x.support_reach() / d) ** 2 + (ax_y.support_reach() / d) ** 2, _power(source, what))
     slope2 = (ax_x.reach(kappa, cx, half_w) / d) ** 2 + (ax_y.reach(kappa, cy, half_h) / d) ** 2
-    c, t = _geometric_expansion(slope2, _power(source, what),
-                                LAGUERRE_TOL_DISK if disk else LAGUERRE_TOL)
+    c, t = _geometric_expansion(slope2, _power(source, what), LAGUERRE_TOL_DISK if disk else LAGUERRE_TOL)
     gauss_width = kappa * d / math.sqrt(float(np.max(t))) if float(np.max(t)) > 0.0 else math.inf
     for ax in axes:  # ground truth: the scale of the 1D integrals in the sensor position (a filter piece's image)
         ax.centre_stencil(min(gauss_width, float(np.min(np.diff(ax.knots))) * kappa / (kappa - 1.0)))
