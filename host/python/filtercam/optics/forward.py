@@ -358,7 +358,6 @@ def _image(source: Source, head: Head, flt: Filter, sensor: Sensor, options: tup
     if fast:  # the C library validates the whole input on one pixel centre, so bad input fails the same way
         _call(source, _head_geometry(head, Sensor(1, 1, sensor.pitch_x, sensor.pitch_y)), (0, 0), flt,
               (2, "centre", *options[2:6], 0.0), "irradiance")
-    out = np.zeros((sensor.height, sensor.width))
     parts = []
     for w, s in fast:
         try:
@@ -366,8 +365,7 @@ def _image(source: Source, head: Head, flt: Filter, sensor: Sensor, options: tup
                                              threads=options[5])))
         except separable.Unsupported:
             rest.append((w, s))
-    if parts:
-        out += separable.product(parts)
+    out = separable.product(parts) if parts else np.zeros((sensor.height, sensor.width))  # no fresh zeros to add to
     if rest:
         out += _call(SourceSum(tuple(rest)), _head_geometry(head, sensor), (0, 0), flt, options, what)
     return out

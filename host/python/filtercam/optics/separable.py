@@ -389,6 +389,12 @@ def _combine(left: Array, right: Array, weights: Array) -> Factors:
 def product(parts: list[tuple[float, Factors]]) -> Array:
     """Σ w·left @ right.T over the weighted factors of several leaves, as one matrix product (one BLAS call for
     a whole scene: small products are dominated by the call's own cost)."""
+    if len(parts) == 1:  # one leaf: its factors as they are, without the copies of the concatenation
+        (w, (left, right)), = parts
+        out = np.asarray(left @ right.T)
+        if w != 1.0:
+            out *= w
+        return out
     left = np.concatenate([w * f[0] for w, f in parts], axis=1)
     return np.asarray(left @ np.concatenate([f[1] for _, f in parts], axis=1).T)
 
