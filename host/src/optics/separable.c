@@ -19,10 +19,10 @@
 enum sep_kind { SEP_POINT, SEP_CHORD, SEP_JUMP };
 
 /* The point and chord kernels work on SEP_LANES emitter positions (interval ends) at once, in GCC's generic
- * vectors; they are compiled for AVX2/FMA and for the baseline and picked at load time (target_clones). */
+ * vectors; they are compiled for AVX2 and for the baseline and picked at load time (target_clones). */
 #define SEP_LANES 4
 typedef double sep_vec __attribute__((vector_size(SEP_LANES * sizeof(double))));
-#define SEP_KERNEL __attribute__((target_clones("avx2,fma", "default")))
+#define SEP_KERNEL __attribute__((target_clones("avx2", "default")))
 
 typedef struct sep_job {
     const fc_sep_axis *axis;
