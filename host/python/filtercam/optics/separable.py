@@ -36,7 +36,7 @@ Index = npt.NDArray[np.int64]
 X_ORDER = 4         # Gauss–Legendre nodes per smooth piece of the 1D filter integrals (polynomial × a Gaussian
                     # that varies by a few % across a piece: 4 nodes reach rounding, see the tests)
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
-GT_SHORT = 0.02     # a piece this short against its distance to the nearest kink takes 2 nodes
+GT_SHORT = 0.1      # a piece this short against its distance to the nearest kink takes 2 nodes
 GT_RULES = ((GT_ORDER, False), (8, True), (2, False))  # plain, graded (ends at a kink), short (_ground_truth_rules)
 DISK_PANELS = 56    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans, where a knot's image
 DISK_NODES = 2      # meets it, and Gauss–Legendre nodes per panel: a kink holds any rule to O(panel²), so the
@@ -191,7 +191,8 @@ def _nearest_kink_distance(sorted_kinks: Array, lo: Array, hi: Array) -> Array:
 def _ground_truth_rules(a: Array, b: Array, kinks: Array) -> Index:
     """The rule of each pixel piece of the ground truth (an index into GT_RULES): graded where it ends at a kink;
     2 nodes where it is shorter than GT_SHORT × its distance to the nearest kink (the image is analytic across a
-    disk of that radius, so 2-point Gauss errs by ≲ 1e-4·(length/distance)⁴, ≤ 2e-11 here); GT_ORDER otherwise."""
+    disk of that radius; measured on the bench's disk behind the box film: 8.5e-7 of the maximum against 8-node
+    pieces everywhere, 3.7e-7 with GT_ORDER everywhere, docs/forward-model.md §8); GT_ORDER otherwise."""
     ends_at_kink = np.isin(a, kinks) | np.isin(b, kinks)
     short = (b - a) <= GT_SHORT * _nearest_kink_distance(np.sort(kinks), a, b)
     return np.where(ends_at_kink, 1, np.where(short, 2, 0)).astype(np.int64)
