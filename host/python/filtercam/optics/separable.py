@@ -36,7 +36,7 @@ Index = npt.NDArray[np.int64]
 X_ORDER = 4         # Gauss–Legendre nodes per smooth piece of the 1D filter integrals (polynomial × a Gaussian
                     # that varies by a few % across a piece: 4 nodes reach rounding, see the tests)
 GT_ORDER = 4        # Gauss–Legendre nodes per smooth piece of a pixel (ground truth: pixels split at the kinks)
-GT_SHORT = 0.02     # a piece this short against its distance to the nearest kink takes 2 nodes
+GT_SHORT = 0.1      # a piece this short against its distance to the nearest kink takes 2 nodes
 GT_RULES = ((GT_ORDER, False), (8, True), (2, False))  # plain, graded (ends at a kink), short (_ground_truth_rules)
 DISK_PANELS = 56    # panels across a disk (p_x = c_x + r sin θ) per filter piece it spans, where a knot's image
 DISK_NODES = 2      # meets it, and Gauss–Legendre nodes per panel: a kink holds any rule to O(panel²), so the
@@ -44,6 +44,8 @@ DISK_NODES = 2      # meets it, and Gauss–Legendre nodes per panel: a kink hol
 DISK_PANELS_SMOOTH = 8  # panels across a disk that no filter knot's image meets (an analytic integrand in θ)
 DISK_NODES_SMOOTH = 4   # and their nodes
 LAGUERRE_TOL = 1e-13  # relative error of the expanded angular factor (panels stay exact to rounding)
+LAGUERRE_TOL_DISK = 1e-9  # and of disks and LEDs, whose fixed θ rule errs by 1e-7 … 3e-5 of the maximum: fewer
+                          # terms (3 instead of 5–6 on the bench), each a share of every factor and of the product (§8)
 LAGUERRE_SIZES = (*range(1, 17), 20, 24, 32, 48, 64)  # the smallest that reaches LAGUERRE_TOL is taken
 MM2_PER_M2 = 1e6    # an LED's I0/A is per mm² of emitter, radiance per m²
 JUMP_TOL = 1e-12    # a profile's jump smaller than this × its largest coefficient is rounding, not a jump
@@ -104,19 +106,19 @@ def _frozen(a: Array) -> Array:
     return a
 
 
-def _geometric_expansion(s_max: float, power: float) -> tuple[Array, Array]:
-    """(c_r, t_r) with (1 + s)^−power ≈ Σ c_r e^(−t_r s) to LAGUERRE_TOL relative for 0 ≤ s ≤ s_max (read-only);
+def _geometric_expansion(s_max: float, power: float, tol: float = LAGUERRE_TOL) -> tuple[Array, Array]:
+    """(c_r, t_r) with (1 + s)^−power ≈ Σ c_r e^(−t_r s) to `tol` relative for 0 ≤ s ≤ s_max (read-only);
     Unsupported where no size in LAGUERRE_SIZES reaches it."""
-    found = _expansion(s_max, power)
+    found = _expansion(s_max, power, tol)
     if found is None:
         raise Unsupported(f"the angular factor cannot be expanded for slopes² up to {s_max:.3g}")
     return found
 
 
 @functools.lru_cache(maxsize=256)  # the same for every head of a scan (the slopes are relative to the head)
-def _expansion(s_max: float, power: float) -> tuple[Array, Array] | None:
+def _expansion(s_max: float, power: float, tol: float) -> tuple[Array, Array] | None:
     """Generalised Gauss–Laguerre nodes t_r of weight t^(power−1) e^−t (Golub–Welsch), c_r = (first eigenvector
-    component)², of the smallest size that reaches LAGUERRE_TOL, or None (cached too: an open aperture's reach
+    component)², of the smallest size that reaches `tol`, or None (cached too: an open aperture's reach
     fails the same way at every head)."""
     if power == 0.0:
         return _frozen(np.ones(1)), _frozen(np.zeros(1))
@@ -129,7 +131,7 @@ def _expansion(s_max: float, power: float) -> tuple[Array, Array] | None:
             + np.diag(np.sqrt(k * (k + alpha)), -1)
         t, vec = np.linalg.eigh(jacobi)
         c = vec[0] ** 2
-        if float(np.max(np.abs(np.exp(-np.outer(s, t)) @ c / exact - 1.0))) <= LAGUERRE_TOL:
+        if float(np.max(np.abs(np.exp(-np.outer(s, t)) @ c / exact - 1.0))) <= tol:
             return _frozen(c), _frozen(t)
     return None
 
@@ -189,7 +191,8 @@ def _nearest_kink_distance(sorted_kinks: Array, lo: Array, hi: Array) -> Array:
 def _ground_truth_rules(a: Array, b: Array, kinks: Array) -> Index:
     """The rule of each pixel piece of the ground truth (an index into GT_RULES): graded where it ends at a kink;
     2 nodes where it is shorter than GT_SHORT × its distance to the nearest kink (the image is analytic across a
-    disk of that radius, so 2-point Gauss errs by ≲ 1e-4·(length/distance)⁴, ≤ 2e-11 here); GT_ORDER otherwise."""
+    disk of that radius; measured on the bench's disk behind the box film: 8.5e-7 of the maximum against 8-node
+    pieces everywhere, 3.7e-7 with GT_ORDER everywhere, docs/forward-model.md §8); GT_ORDER otherwise."""
     ends_at_kink = np.isin(a, kinks) | np.isin(b, kinks)
     short = (b - a) <= GT_SHORT * _nearest_kink_distance(np.sort(kinks), a, b)
     return np.where(ends_at_kink, 1, np.where(short, 2, 0)).astype(np.int64)
@@ -224,9 +227,21 @@ class _Axis:
             self.q, self.qw, self.pix = x, w / pitch, pix[piece]
         else:
             self.q, self.qw, self.pix = 0.5 * (a + b), np.ones(n), pix
-        margin = 2.5 * pitch if kinks is not None else 0.0  # the stencil's centres reach 2 pixels further out
-        self.reach = float(np.max(np.abs(self.q - head_c))) + float(np.max(np.abs(self.knots - head_c))) + margin
+        self.margin = 2.5 * pitch if kinks is not None else 0.0  # the stencil's centres reach 2 pixels further out
         self.regular = kinks is None  # every pixel has the same number of nodes (pixel_average reshapes)
+
+    def support_reach(self) -> float:
+        """The largest |q − x| over the nodes q (and the stencil's centres) and the points x of the filter's
+        support."""
+        q = np.array([np.min(self.q) - self.margin, np.max(self.q) + self.margin])
+        return float(np.max(np.abs(q - self.head_c))) + float(np.max(np.abs(self.knots - self.head_c)))
+
+    def reach(self, kappa: float, centre: float, half: float) -> float:
+        """The largest |q − x| the expansion must cover: over the nodes q (and the stencil's centres) and the points
+        x inside the filter's support that see the emitter's extent centre ± half. x = (p + (κ−1)q)/κ, so
+        |q − x| = |p − q|/κ is bounded by the emitter's extent as well as by the support's."""
+        q = np.array([np.min(self.q) - self.margin, np.max(self.q) + self.margin])
+        return min(self.support_reach(), (float(np.max(np.abs(centre - q))) + half) / kappa)
 
     def centre_stencil(self, scale: float) -> None:
         """Ground truth on pixels at most scale/STENCIL_REACH wide, `scale` the shortest length over which the 1D
@@ -375,6 +390,12 @@ def _combine(left: Array, right: Array, weights: Array) -> Factors:
 def product(parts: list[tuple[float, Factors]]) -> Array:
     """Σ w·left @ right.T over the weighted factors of several leaves, as one matrix product (one BLAS call for
     a whole scene: small products are dominated by the call's own cost)."""
+    if len(parts) == 1:  # one leaf: its factors as they are, without the copies of the concatenation
+        (w, (left, right)), = parts
+        out = np.asarray(left @ right.T)
+        if w != 1.0:
+            out *= w
+        return out
     left = np.concatenate([w * f[0] for w, f in parts], axis=1)
     return np.asarray(left @ np.concatenate([f[1] for _, f in parts], axis=1).T)
 
@@ -450,7 +471,11 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
             kinks = probe.kinks(kappa, centre + _profile_pieces(not disk and linear and ntex > 1, ntex, half))
         axes.append(_Axis(n, float(pitch), float(head_c), float(head.h), prof, kinks, pixel, sub_order))
     ax_x, ax_y = axes
-    c, t = _geometric_expansion((ax_x.reach / d) ** 2 + (ax_y.reach / d) ** 2, _power(source, what))
+    # which leaves take the route is decided on the support's slopes, at LAGUERRE_TOL: filters far wider than the
+    # emitter's view (open apertures, exact duals) are faster on the interpolated C route (§8)
+    _geometric_expansion((ax_x.support_reach() / d) ** 2 + (ax_y.support_reach() / d) ** 2, _power(source, what))
+    slope2 = (ax_x.reach(kappa, cx, half_w) / d) ** 2 + (ax_y.reach(kappa, cy, half_h) / d) ** 2
+    c, t = _geometric_expansion(slope2, _power(source, what), LAGUERRE_TOL_DISK if disk else LAGUERRE_TOL)
     gauss_width = kappa * d / math.sqrt(float(np.max(t))) if float(np.max(t)) > 0.0 else math.inf
     for ax in axes:  # ground truth: the scale of the 1D integrals in the sensor position (a filter piece's image)
         ax.centre_stencil(min(gauss_width, float(np.min(np.diff(ax.knots))) * kappa / (kappa - 1.0)))
