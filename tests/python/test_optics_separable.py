@@ -239,6 +239,31 @@ def test_panels_behind_a_pinhole_match_exact_model(pixel: str) -> None:
         forward.ground_truth(sources()[0], HEAD, pinhole, SENSOR)
 
 
+def test_a_texture_meets_the_product_in_its_rank() -> None:
+    """The panel's factors go to the product through the texture's rank factorisation (separable._low_rank): it
+    reproduces the texture to rounding with rank columns (1 for stripes, none for a blank texture), and the image
+    of a stripe panel (rank 1) takes half the columns of a random one of the same shape (rank 2), each against the
+    exact model, behind a profile and behind a pinhole."""
+    rng = np.random.default_rng(4)
+    stripes = sources()[0].texture  # type: ignore[attr-defined]
+    for tex, rank in ((stripes, 1), (rng.uniform(0, 1, (3, 4)), 3), (rng.uniform(0, 1, (7, 2)), 2),
+                      (np.zeros((2, 5)), 0)):
+        left, right = separable._low_rank(np.asarray(tex, dtype=np.float64))
+        assert left.shape == (tex.shape[0], rank) and right.shape == (tex.shape[1], rank)
+        assert np.abs(left @ right.T - tex).max() <= 1e-14 * max(1.0, float(np.abs(tex).max()))
+    striped = sources()[0]
+    noisy = forward.TexturedPanel(striped.pose, 10.0, 6.0, rng.uniform(0, 1, stripes.shape), scale=200.0)
+    for flt in (filters()[0], forward.Filter.pinhole()):
+        widths = []
+        for src in (striped, noisy):
+            left, right = separable.image(src, HEAD, flt, SENSOR, pixel="average", sub_order=3, what="irradiance")
+            widths.append(left.shape[1])
+            fast = forward.irradiance(src, HEAD, flt, SENSOR, pixel="average")
+            ref = forward.irradiance(src, HEAD, flt, SENSOR, pixel="average", order=8, image_tol=0.0)
+            assert close(fast, ref) <= 1e-12
+        assert 2 * widths[0] == widths[1]
+
+
 def axis_nodes(pixels: int, pitch: float, per_pixel: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gauss–Legendre nodes of `pixels` pixels (q, weights summing to 1 per pixel, pixel index)."""
     gx, gw = np.polynomial.legendre.leggauss(per_pixel)

@@ -101,6 +101,16 @@ def _texture(source: Source) -> tuple[Array, bool]:
     return np.full((1, 1), source.exitance / math.pi), False  # type: ignore[attr-defined]
 
 
+def _low_rank(tex: Array) -> tuple[Array, Array]:
+    """(U·Σ, V) of the texture's singular value decomposition tex = U·Σ·Vᵀ, cut to its numerical rank (singular
+    values above max(shape)·ε of the largest, so tex is reproduced to rounding). The panel's image
+    Σ_r c_r A_y,r · tex · A_x,rᵀ then meets the other factors in r × rank columns instead of r × (texel columns):
+    1 per term for stripes, min(rows, columns) at most (docs/forward-model.md §8)."""
+    u, s, vt = np.linalg.svd(tex, full_matrices=False)
+    rank = int(np.count_nonzero(s > s[0] * max(tex.shape) * np.finfo(np.float64).eps))
+    return u[:, :rank] * s[:rank], vt[:rank].T
+
+
 def _frozen(a: Array) -> Array:
     a.setflags(write=False)
     return a
@@ -438,7 +448,8 @@ def _pinhole_image(source: Source, head: Head, sensor: Sensor, pixel: str) -> Fa
         values = weights[:, None, :] * np.exp(-t[None, :, None] * (((q - head_c) / d) ** 2)[:, None, None])
         starts = np.searchsorted(pix, np.arange(n))
         sides.append(np.add.reduceat(qw[:, None, None] * values, starts, axis=0))
-    return _combine(sides[1] @ tex, sides[0], c / (d * d))
+    left, right = _low_rank(tex)
+    return _combine(sides[1] @ left, sides[0] @ right, c / (d * d))
 
 
 def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str, sub_order: int,
@@ -483,7 +494,8 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     if not disk:
         a_x, a_y = (ax.texel_factor(linear and ntex > 1, ntex, half, centre, kappa, d, t, threads)
                     for ax, ntex, half, centre in ((ax_x, tex.shape[1], half_w, cx), (ax_y, tex.shape[0], half_h, cy)))
-        return _combine(a_y @ tex, a_x, scale * c)
+        left, right = _low_rank(tex)
+        return _combine(a_y @ left, a_x @ right, scale * c)
     if isinstance(source, LED):
         scale *= source.axial_intensity / (math.pi * radius**2) * MM2_PER_M2
     else:
