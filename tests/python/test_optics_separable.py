@@ -499,7 +499,7 @@ def test_small_pixels_are_averaged_from_centre_values() -> None:
     dual, _ = bases.dual("hat", kind="compact", half_width=2.0, degree=1, refine=2)
     kink = 0.10337
     ax = separable._Axis(200, 0.01, 0.1, 2.0, dual, np.array([kink, 50.0]), "average", 3)
-    ax.centre_stencil(scale=0.01 * separable.STENCIL_REACH)
+    ax.centre_stencil(scale=0.01 * separable.STENCIL_REACH, entire=False)
     assert ax.near is not None
     centres = 0.1 + (np.arange(200) - 99.5) * 0.01
     assert np.array_equal(ax.near, np.flatnonzero(np.abs(centres - kink) < 0.025))
@@ -513,8 +513,35 @@ def test_small_pixels_are_averaged_from_centre_values() -> None:
     values = (np.exp(0.7 * ax.q) + np.abs(ax.q - kink))[:, None, None]
     assert np.abs(ax.pixel_average(values)[:, 0, 0] - exact).max() <= 1e-13 * np.abs(exact).max()
     wide = separable._Axis(200, 0.01, 0.1, 2.0, dual, np.array([kink]), "average", 3)
-    wide.centre_stencil(scale=0.01 * separable.STENCIL_REACH * 0.99)  # pixels not small enough: split nodes
+    wide.centre_stencil(scale=0.01 * separable.STENCIL_REACH * 0.99, entire=False)  # pixels too wide: split nodes
     assert wide.near is None
+
+
+def test_pixels_near_a_kink_of_an_entire_integral_take_two_nodes_a_piece() -> None:
+    """Between kinks a panel's 1D integrals are entire: with the stencil on, the pixels near a kink keep their
+    pieces (split at the kink) but take the 2-node rule on each, one piece per pixel and two for the pixel that
+    holds the kink; against the closed-form averages of exp(0.7q) plus the kink (q − k)·|q − k| (each side a
+    polynomial) and against the split nodes of GT_RULES."""
+    dual, _ = bases.dual("hat", kind="compact", half_width=2.0, degree=1, refine=2)
+    kink = 0.10337
+    axes = [separable._Axis(200, 0.01, 0.1, 2.0, dual, np.array([kink, 50.0]), "average", 3) for _ in range(2)]
+    for ax, entire in zip(axes, (True, False)):
+        ax.centre_stencil(scale=0.01 * separable.STENCIL_REACH, entire=entire)
+    two, rules = axes
+    assert two.near is not None and rules.near is not None and np.array_equal(two.near, rules.near)
+    assert two.q.size == 200 + 4 + 2 * (two.near.size + 1)
+    assert two.q.size < rules.q.size
+
+    def antiderivative(q: np.ndarray) -> np.ndarray:
+        return np.exp(0.7 * q) / 0.7 + (q - kink) ** 3 / 3.0 * np.sign(q - kink)
+
+    centres = 0.1 + (np.arange(200) - 99.5) * 0.01
+    edges = centres[0] - 0.005 + 0.01 * np.arange(201)
+    exact = (antiderivative(edges[1:]) - antiderivative(edges[:-1])) / 0.01
+    # the 2-node rule errs by (0.7·pitch)⁴/4320 ≈ 5.6e-13 of exp(0.7q) (measured 6.4e-13 of the maximum)
+    for ax, bound in zip(axes, (1e-12, 1e-13)):
+        values = (np.exp(0.7 * ax.q) + (ax.q - kink) * np.abs(ax.q - kink))[:, None, None]
+        assert np.abs(ax.pixel_average(values)[:, 0, 0] - exact).max() <= bound * np.abs(exact).max()
 
 
 @pytest.mark.parametrize("mode", ["exact", "approx"])

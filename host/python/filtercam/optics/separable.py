@@ -229,6 +229,7 @@ class _Axis:
             a, b, pix, order = edges[:-1], edges[1:], np.arange(n, dtype=np.int64), sub_order
         else:
             a, b, pix, order = edges[:-1], edges[1:], np.arange(n, dtype=np.int64), 0
+        self.pieces = (a, b, pix)  # the pixels' pieces (ground truth: split at the kinks)
         if order:
             if kinks is not None:
                 x, w, piece = _piece_nodes(a, b, _ground_truth_rules(a, b, kinks), GT_RULES)
@@ -253,21 +254,31 @@ class _Axis:
         q = np.array([np.min(self.q) - self.margin, np.max(self.q) + self.margin])
         return min(self.support_reach(), (float(np.max(np.abs(centre - q))) + half) / kappa)
 
-    def centre_stencil(self, scale: float) -> None:
+    def centre_stencil(self, scale: float, entire: bool) -> None:
         """Ground truth on pixels at most scale/STENCIL_REACH wide, `scale` the shortest length over which the 1D
         integrals change (a filter piece seen from the sensor, the Gaussians' width): each pixel's average is
         Σ STENCIL[j]·f(centre + (j − 2)·pitch), 1 evaluation per pixel instead of GT_ORDER or more; pixels within
         2.5 pitches of a kink, and every pixel behind a profile with jumps, keep their split nodes
-        (docs/forward-model.md §8)."""
+        (docs/forward-model.md §8). entire: the 1D integrals are entire functions between kinks (a panel's or a
+        rectangle's: polynomial pieces times a Gaussian between limits linear in q), so those split pieces, at
+        most scale/STENCIL_REACH long, take the 2-node rule (error ~ (1/STENCIL_REACH)⁴/4320 of the scale's
+        fourth derivative) instead of GT_RULES, whose graded rule is for a disk's δ^(3/2) ends."""
         if self.kink_pos is None or self.pitch * STENCIL_REACH > scale or self.jumps.size:
             return
         n, p = self.n, self.pitch
         centres = self.edges[:-1] + 0.5 * p
         near = np.flatnonzero(_nearest_kink_distance(np.sort(self.kink_pos), centres, centres) < 2.5 * p)
-        keep = np.isin(self.pix, near)
-        self.q = np.concatenate([self.edges[0] + (np.arange(-2, n + 2) + 0.5) * p, self.q[keep]])
-        self.qw = np.concatenate([np.ones(n + 4), self.qw[keep]])
-        self.pix = np.concatenate([np.arange(n + 4), n + 4 + np.searchsorted(near, self.pix[keep])]).astype(np.int64)
+        if entire:
+            a, b, pix = self.pieces
+            split = np.flatnonzero(np.isin(pix, near))
+            q, qw, piece = _piece_nodes(a[split], b[split], np.zeros(split.size, dtype=np.int64), ((2, False),))
+            q_near, qw_near, pix_near = q, qw / p, pix[split][piece]
+        else:
+            keep = np.isin(self.pix, near)
+            q_near, qw_near, pix_near = self.q[keep], self.qw[keep], self.pix[keep]
+        self.q = np.concatenate([self.edges[0] + (np.arange(-2, n + 2) + 0.5) * p, q_near])
+        self.qw = np.concatenate([np.ones(n + 4), qw_near])
+        self.pix = np.concatenate([np.arange(n + 4), n + 4 + np.searchsorted(near, pix_near)]).astype(np.int64)
         self.near, self.n_sums, self.regular = near, n + 4 + near.size, False
 
     def finish(self, sums: Array) -> Array:
@@ -489,7 +500,7 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     c, t = _geometric_expansion(slope2, _power(source, what), LAGUERRE_TOL_DISK if disk else LAGUERRE_TOL)
     gauss_width = kappa * d / math.sqrt(float(np.max(t))) if float(np.max(t)) > 0.0 else math.inf
     for ax in axes:  # ground truth: the scale of the 1D integrals in the sensor position (a filter piece's image)
-        ax.centre_stencil(min(gauss_width, float(np.min(np.diff(ax.knots))) * kappa / (kappa - 1.0)))
+        ax.centre_stencil(min(gauss_width, float(np.min(np.diff(ax.knots))) * kappa / (kappa - 1.0)), not disk)
     scale = (1.0 if what == "gt_approx" else 1.0 / (d * d)) * (1.0 / head.h**2 if flt.scaling == "dual" else flt.kappa)
     if not disk:
         a_x, a_y = (ax.texel_factor(linear and ntex > 1, ntex, half, centre, kappa, d, t, threads)
