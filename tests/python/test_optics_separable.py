@@ -422,6 +422,27 @@ def test_disk_factors_of_every_lane_count_agree() -> None:
             assert np.abs(part - whole[:, :, -n:]).max() <= 1e-13 * np.abs(whole).max()
 
 
+def test_contiguous_intervals_share_their_ends() -> None:
+    """The chord kernel evaluates the antiderivative once at each shared end of contiguous intervals (a panel's
+    texels, b[k] = a[k + 1]): the same bits as the same intervals in reverse order (not contiguous: both ends
+    each), for 2…10 intervals (every lane padding), an empty one among them, one thread and two."""
+    from filtercam import _core
+    profile = filters()[0].profile
+    q, qw, pix = axis_nodes(7, 0.3, 3)
+    t = np.array([0.0, 2.0, 15.0])
+    for n in range(2, 11):
+        edges = np.linspace(-6.0, 5.0, n + 1)
+        if n == 6:
+            edges[3] = edges[2]  # an empty texel
+        for threads in (1, 2):
+            shared = _core.sep_chord_factor(profile, 0.1, 2.0, q, qw, pix, 7, 2.0, 20.0, t, edges[:-1].copy(),
+                                            edges[1:].copy(), threads)
+            apart = _core.sep_chord_factor(profile, 0.1, 2.0, q, qw, pix, 7, 2.0, 20.0, t, edges[-2::-1].copy(),
+                                           edges[:0:-1].copy(), threads)
+            assert np.abs(shared).max() > 0.0
+            assert np.array_equal(shared, apart[:, :, ::-1])
+
+
 def test_the_expansion_covers_every_ray_that_counts() -> None:
     """_Axis.reach bounds |q − x| over the nodes q and the points x inside the filter's support whose ray meets the
     emitter (brute force on a grid of 1 µm), and for the bench's 8 mm disk, where the emitter's bound is the

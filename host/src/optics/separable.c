@@ -5,6 +5,7 @@
  * depend on the thread count. The filter's Gauss nodes on whole pieces and their weights are shared.
  */
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -32,6 +33,8 @@ typedef struct sep_job {
     size_t nk;
     size_t nk_pad;             /* nk rounded up to SEP_LANES: the point and chord kernels' lanes */
     double *a_pad, *b_pad;     /* a and b padded to nk_pad (the last position again, weight 0: adds nothing) */
+    double *e_pad;             /* chord of contiguous intervals (b[k] = a[k + 1], a panel's texels): the nk + 1
+                                * shared ends padded to nk_pad + SEP_LANES (the last end again); NULL otherwise */
     int32_t *cell_piece;       /* chord: the filter piece of each table cell */
     size_t *start;             /* first node of each pixel, npix + 1 */
     double x0, step;           /* the profile's first knot and knot spacing on S */
@@ -48,7 +51,7 @@ typedef struct sep_job {
     size_t ncell, c_first;
     double p_min, p_max; /* the emitter intervals' extent */
     int32_t nsub;
-    double *scratch; /* per worker: nt × (2·ncell + 2 + nk_pad); jump correction: njumps + 1 */
+    double *scratch; /* per worker: nt × (2·ncell + 2 + 2·nk_pad + SEP_LANES); jump correction: njumps + 1 */
     size_t per_worker;
     double *out;
 } sep_job;
@@ -315,7 +318,7 @@ SEP_KERNEL static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
     /* per worker: J_r at the cell edges (ncum × nt), the Gaussian at the cell starts (ncell × nt), the sums
      * (nt × nk_pad) */
     double *cum = job->scratch + (size_t)worker * job->per_worker;
-    double *gauss = cum + nt * ncum, *acc = gauss + nt * job->ncell;
+    double *gauss = cum + nt * ncum, *acc = gauss + nt * job->ncell, *ends = acc + nt * nkp;
     memset(acc, 0, nt * nkp * sizeof *acc);
     sep_vec j_lo[FC_SEP_MAX_TERMS], j_hi[FC_SEP_MAX_TERMS];
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
@@ -347,6 +350,29 @@ SEP_KERNEL static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
                     cum[(c + (size_t)l + 1) * nt + r] = cum[(c + (size_t)l) * nt + r] + j_lo[r][l];
                 }
             }
+        }
+        if (job->e_pad) { /* contiguous intervals: J once at each shared end, then differences */
+            for (size_t k = 0; k < nkp + SEP_LANES; k += SEP_LANES) {
+                sep_vec e;
+                memcpy(&e, job->e_pad + k, sizeof e);
+                sep_vec x = e * (1.0 / kappa) + shift;
+                antiderivative(job, &x, q, cum, gauss, j_lo);
+                for (size_t r = 0; r < nt; ++r) {
+                    memcpy(ends + r * (nkp + SEP_LANES) + k, &j_lo[r], sizeof j_lo[r]);
+                }
+            }
+            for (size_t r = 0; r < nt; ++r) {
+                const double *j_end = ends + r * (nkp + SEP_LANES);
+                for (size_t k = 0; k < nkp; k += SEP_LANES) {
+                    sep_vec sum, lo, hi;
+                    memcpy(&sum, acc + r * nkp + k, sizeof sum);
+                    memcpy(&lo, j_end + k, sizeof lo);
+                    memcpy(&hi, j_end + k + 1, sizeof hi);
+                    sum += qw * (hi - lo);
+                    memcpy(acc + r * nkp + k, &sum, sizeof sum);
+                }
+            }
+            continue;
         }
         for (size_t k = 0; k < nkp; k += SEP_LANES) {
             sep_vec lo, hi;
@@ -539,6 +565,19 @@ static fc_result pad_inputs(sep_job *job, enum sep_kind kind)
     for (size_t c = 0; c < job->ncell && kind == SEP_CHORD; ++c) {
         job->cell_piece[c] = (int32_t)((job->c_first + c) / (size_t)job->nsub);
     }
+    bool contiguous = kind == SEP_CHORD && job->nk > 1;
+    for (size_t k = 0; contiguous && k + 1 < job->nk; ++k) {
+        contiguous = job->b[k] == job->a[k + 1];
+    }
+    if (contiguous) {
+        job->e_pad = malloc((job->nk_pad + SEP_LANES) * sizeof *job->e_pad);
+        if (!job->e_pad) {
+            return FC_ERR_NO_SPACE;
+        }
+        for (size_t k = 0; k < job->nk_pad + SEP_LANES; ++k) {
+            job->e_pad[k] = k < job->nk ? job->a[k] : job->b[job->nk - 1];
+        }
+    }
     return FC_OK;
 }
 
@@ -594,7 +633,8 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const fc_sep
                                           : jump_rule(&job));
     if (r == FC_OK) { /* chord: table, Gaussians at the cells' starts, sums; point: the anchors' Gaussians, sums */
         job.nk_pad = (nk + SEP_LANES - 1) / SEP_LANES * SEP_LANES;
-        job.per_worker = kind == SEP_JUMP ? disk->njumps + 1 : tm->nt * (2 * job.ncell + 2 + job.nk_pad);
+        job.per_worker =
+            kind == SEP_JUMP ? disk->njumps + 1 : tm->nt * (2 * job.ncell + 2 + 2 * job.nk_pad + SEP_LANES);
         job.scratch = malloc((size_t)tm->threads * job.per_worker * sizeof *job.scratch);
         r = job.scratch ? FC_OK : FC_ERR_NO_SPACE;
     }
@@ -614,6 +654,7 @@ static fc_result run(const fc_sep_axis *ax, const fc_sep_terms *tm, const fc_sep
                            kind == SEP_CHORD ? chord_pixel : (kind == SEP_POINT ? point_pixel : jump_pixel), &job);
     }
     free(job.cell_piece);
+    free(job.e_pad);
     free(job.b_pad);
     free(job.a_pad);
     free(job.scratch);
