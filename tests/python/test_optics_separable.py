@@ -422,6 +422,17 @@ def test_disk_factors_of_every_lane_count_agree() -> None:
             assert np.abs(part - whole[:, :, -n:]).max() <= 1e-13 * np.abs(whole).max()
 
 
+def test_gauss_legendre_rules_are_cached_read_only() -> None:
+    """The cached rules are numpy's, shared between calls, and cannot be changed by a caller."""
+    for n in (2, 4, 8):
+        x, w = separable._gauss_legendre(n)
+        ref_x, ref_w = np.polynomial.legendre.leggauss(n)
+        assert np.array_equal(x, ref_x) and np.array_equal(w, ref_w)
+        assert separable._gauss_legendre(n)[0] is x
+        with pytest.raises(ValueError):
+            x[0] = 0.0
+
+
 def test_contiguous_intervals_share_their_ends() -> None:
     """The chord kernel evaluates the antiderivative once at each shared end of contiguous intervals (a panel's
     texels, b[k] = a[k + 1]): the same bits as the same intervals in reverse order (not contiguous: both ends

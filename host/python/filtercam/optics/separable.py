@@ -116,6 +116,14 @@ def _frozen(a: Array) -> Array:
     return a
 
 
+@functools.lru_cache(maxsize=32)
+def _gauss_legendre(n: int) -> tuple[Array, Array]:
+    """The n-point Gauss–Legendre nodes and weights on [−1, 1] (read-only), cached: numpy computes them by an
+    eigenvalue problem, 0.1 ms a call, several calls per image."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    return _frozen(x), _frozen(w)
+
+
 def _geometric_expansion(s_max: float, power: float, tol: float = LAGUERRE_TOL) -> tuple[Array, Array]:
     """(c_r, t_r) with (1 + s)^−power ≈ Σ c_r e^(−t_r s) to `tol` relative for 0 ≤ s ≤ s_max (read-only);
     Unsupported where no size in LAGUERRE_SIZES reaches it."""
@@ -175,7 +183,7 @@ def _piece_nodes(a: Array, b: Array, rule: Index, rules: tuple[tuple[int, bool],
     xs, ws, pieces = [], [], []
     for index, (n, graded) in enumerate(rules):
         which = np.flatnonzero(rule == index)
-        gx, gw = np.polynomial.legendre.leggauss(n)
+        gx, gw = _gauss_legendre(n)
         u, du = 0.5 * (1.0 + gx), 0.5 * gw
         if graded:
             u, du = 3.0 * u**2 - 2.0 * u**3, 6.0 * u * (1.0 - u) * du
@@ -380,7 +388,7 @@ class _Axis:
         a, b = np.broadcast_to(a, keep.shape)[keep], np.broadcast_to(b, keep.shape)[keep]
         slot = np.broadcast_to(slot, keep.shape)[keep]
         node = slot // nk
-        gx, gw = np.polynomial.legendre.leggauss(X_ORDER)
+        gx, gw = _gauss_legendre(X_ORDER)
         x = 0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * gx  # (piece, Gauss node)
         w = 0.5 * (b - a)[:, None] * gw * self.weight(x)
         qn = q[node][:, None]
@@ -439,7 +447,7 @@ def _pinhole_image(source: Source, head: Head, sensor: Sensor, pixel: str) -> Fa
             br = np.unique(np.concatenate([edges, kinks[(kinks > edges[0]) & (kinks < edges[-1])]]))
             a, b = br[:-1], br[1:]
             pix = np.minimum(np.searchsorted(edges, 0.5 * (a + b)) - 1, n - 1)
-            gx, gw = np.polynomial.legendre.leggauss(GT_ORDER)
+            gx, gw = _gauss_legendre(GT_ORDER)
             q = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * gx).ravel()
             qw, pix = ((0.5 * (b - a)[:, None] * gw) / pitch).ravel(), np.repeat(pix, gx.size)
         else:
@@ -520,7 +528,7 @@ def image(source: Source, head: Head, flt: Filter, sensor: Sensor, *, pixel: str
     kinked = ax_x.meets_knot(kappa, cx, radius, True) or ax_y.meets_knot(kappa, cy, radius, False)
     panels = DISK_PANELS * max(1, math.ceil(2.0 * radius / piece)) if kinked else DISK_PANELS_SMOOTH
     nodes = DISK_NODES if kinked else DISK_NODES_SMOOTH
-    gx, gw = np.polynomial.legendre.leggauss(nodes)
+    gx, gw = _gauss_legendre(nodes)
     edges = np.linspace(-0.5 * math.pi, 0.5 * math.pi, panels + 1)
     theta = (0.5 * (edges[:-1] + edges[1:])[:, None] + 0.5 * np.diff(edges)[:, None] * gx).ravel()
     p_x, chord = cx + radius * np.sin(theta), radius * np.cos(theta)
