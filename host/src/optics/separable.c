@@ -77,7 +77,7 @@ static double weight_at(const sep_job *job, double x)
 /* The table cell that holds x (clamped to the table). */
 static size_t cell_of(const sep_job *job, double x)
 {
-    const double c = floor((x - job->tab_lo) / job->cell);
+    const double c = floor((x - job->tab_lo) * job->inv_cell); /* as cells_of, lane by lane */
     return c < 0.0 ? 0 : (c >= (double)job->ncell ? job->ncell - 1 : (size_t)c);
 }
 
@@ -320,9 +320,10 @@ SEP_KERNEL static void chord_pixel(void *ctx, int64_t pix, int32_t worker)
     sep_vec j_lo[FC_SEP_MAX_TERMS], j_hi[FC_SEP_MAX_TERMS];
     for (size_t i = job->start[pix]; i < job->start[pix + 1]; ++i) {
         const double q = ax->q[i], qw = ax->qw[i], shift = (kappa - 1.0) * q / kappa;
-        /* this node's ends lie in the cells [c0, c1]: the table starts at c0 (J relative to there) */
-        const size_t c0 = cell_of(job, (job->p_min + (kappa - 1.0) * q) / kappa);
-        const size_t c1 = cell_of(job, (job->p_max + (kappa - 1.0) * q) / kappa);
+        /* this node's ends lie in the cells [c0, c1]: the table starts at c0 (J relative to there); c0 and c1 take
+         * the arithmetic of the lanes' ends below, which is monotone in p, so no end falls outside */
+        const size_t c0 = cell_of(job, job->p_min * (1.0 / kappa) + shift);
+        const size_t c1 = cell_of(job, job->p_max * (1.0 / kappa) + shift);
         for (size_t c = c0; c <= c1; ++c) {
             const double from = job->tab_lo + (double)c * job->cell, s = (q - from) * (q - from) * inv_d2;
             for (size_t r = 0; r < nt; ++r) {
