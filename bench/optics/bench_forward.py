@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+from collections.abc import Callable
 
 import numpy as np
 from timing import interleaved  # the same folder (sys.path[0] when run as a script)
@@ -35,40 +36,13 @@ def disk_closed_form(m: float, r: float, z: float, rho: np.ndarray) -> np.ndarra
     return 0.5 * m * (1.0 - (z * z + rho * rho - r * r) / np.sqrt(a * a - 4.0 * r * r * rho * rho))
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--width", type=int, default=640)
-    ap.add_argument("--height", type=int, default=480)
-    ap.add_argument("--pitch", type=float, default=0.01, help="pixel pitch, mm")
-    ap.add_argument("--crop", type=int, default=48, help="pixels per axis of the exact per-pixel timing")
-    ap.add_argument("--rays", type=int, default=1_000_000)
-    ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--only", default="", help="run only the cases whose name contains this text")
-    args = ap.parse_args()
-    w, h, thr, pitch = args.width, args.height, args.threads, args.pitch
-    head = forward.Head(h=4.0, d=30.0)
-    sensor = forward.Sensor(w, h, pitch)
-    crop = forward.Sensor(min(args.crop, w), min(args.crop, h), pitch)
-    m, r, cz = 1000.0, 8.0, 70.0
-    disk = forward.LambertianDisk(forward.Pose((1.0, -2.0, cz)), r, m)
-    npx, ncrop = w * h, crop.width * crop.height
-    print(f"sensor {w}×{h} = {npx} pixels, pitch {pitch} mm, h = 4 mm, d = 30 mm; exact model on a "
-          f"{crop.width}×{crop.height} crop; threads = {thr} of {os.cpu_count()} CPUs; best of {args.repeat}, "
-          f"interleaved")
+HEAD = forward.Head(h=4.0, d=30.0)
+M, R, CZ = 1000.0, 8.0, 70.0  # the disk's exitance, radius and height of every disk case and of the baseline
+DISK = forward.LambertianDisk(forward.Pose((1.0, -2.0, CZ)), R, M)
+Case = tuple[str, forward.Source, forward.Filter, str, int]  # name, source, filter, pixel mode or gt_*, order
 
-    s = (np.arange(w) + 0.5 - 0.5 * w) * pitch
-    t = (np.arange(h) + 0.5 - 0.5 * h) * pitch
-    rho = np.hypot(s[None, :] - 1.0, t[:, None] + 2.0)
 
-    def numpy_disk() -> np.ndarray:
-        return disk_closed_form(m, r, cz + head.d, rho)
-
-    open_ap = forward.Filter.open(4000.0, head.h)
-    check = forward.irradiance(disk, head, open_ap, sensor, threads=thr)
-    err = float(np.abs(check / numpy_disk() - 1.0).max())
-    print(f"(open aperture, interpolated, vs closed form: max relative difference {err:.1e} at order 6)")
-
+def cases() -> list[Case]:
     hat_exact, _ = bases.dual("hat")
     bell_compact, _ = bases.dual("bell", kind="compact", half_width=1.0, degree=1, refine=2)
     box = bases.basis("box")
@@ -81,7 +55,8 @@ def main() -> None:
     led_parallel = forward.LED(forward.Pose((2.0, -1.0, 35.0)), 0.5, 3.0, 0.02)
     box_film = forward.Filter.transmission(box)
     demo_scene = panel + led_parallel  # the demo's kind of scene: both leaves parallel to S (the separable route)
-    cases: list[tuple[str, forward.Source, forward.Filter, str, int]] = [
+    disk, open_ap = DISK, forward.Filter.open(4000.0, HEAD.h)
+    return [
         ("disk, open aperture", disk, open_ap, "centre", 6),
         ("disk, hat exact dual", disk, forward.Filter.dual(hat_exact), "centre", 6),
         ("disk, bell compact dual", disk, bell, "centre", 6),
@@ -102,30 +77,70 @@ def main() -> None:
         ("GT exact: panel+par. LED", demo_scene, bell, "gt_exact", 4),
         ("GT approx: panel+par. LED", demo_scene, bell, "gt_approx", 4),
     ]
-    chosen = [c for c in cases if args.only in c[0]]
+
+
+def render(case: Case, sensor: forward.Sensor, tol: float, threads: int) -> np.ndarray:
+    """The case's image: irradiance or ground truth, interpolated to `tol` (0: every pixel exact)."""
+    _, src, flt, what, order = case
+    if what.startswith("gt_"):
+        return forward.ground_truth(src, HEAD, flt, sensor, mode=what[3:], order=order,  # type: ignore[arg-type]
+                                    threads=threads, image_tol=tol)
+    return forward.irradiance(src, HEAD, flt, sensor, pixel=what, order=order, threads=threads,  # type: ignore[arg-type]
+                              image_tol=tol)
+
+
+def numpy_disk_of(sensor: forward.Sensor) -> Callable[[], np.ndarray]:
+    """The baseline: the closed form of DISK over the sensor's pixel centres."""
+    s = (np.arange(sensor.width) + 0.5 - 0.5 * sensor.width) * sensor.pitch_x
+    t = (np.arange(sensor.height) + 0.5 - 0.5 * sensor.height) * sensor.pitch_t
+    rho = np.hypot(s[None, :] - 1.0, t[:, None] + 2.0)
+    return lambda: disk_closed_form(M, R, CZ + HEAD.d, rho)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=480)
+    ap.add_argument("--pitch", type=float, default=0.01, help="pixel pitch, mm")
+    ap.add_argument("--crop", type=int, default=48, help="pixels per axis of the exact per-pixel timing")
+    ap.add_argument("--rays", type=int, default=1_000_000)
+    ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--only", default="", help="run only the cases whose name contains this text")
+    args = ap.parse_args()
+    w, h, thr, pitch = args.width, args.height, args.threads, args.pitch
+    head, disk, m, r, cz = HEAD, DISK, M, R, CZ
+    sensor = forward.Sensor(w, h, pitch)
+    crop = forward.Sensor(min(args.crop, w), min(args.crop, h), pitch)
+    npx, ncrop = w * h, crop.width * crop.height
+    print(f"sensor {w}×{h} = {npx} pixels, pitch {pitch} mm, h = 4 mm, d = 30 mm; exact model on a "
+          f"{crop.width}×{crop.height} crop; threads = {thr} of {os.cpu_count()} CPUs; best of {args.repeat}, "
+          f"interleaved")
+
+    numpy_disk = numpy_disk_of(sensor)
+    open_ap = forward.Filter.open(4000.0, head.h)
+    check = forward.irradiance(disk, head, open_ap, sensor, threads=thr)
+    err = float(np.abs(check / numpy_disk() - 1.0).max())
+    print(f"(open aperture, interpolated, vs closed form: max relative difference {err:.1e} at order 6)")
+
+    chosen = [c for c in cases() if args.only in c[0]]
     if not chosen:
-        ap.error(f"--only {args.only!r} matches no case; the cases: " + "; ".join(c[0] for c in cases))
+        ap.error(f"--only {args.only!r} matches no case; the cases: " + "; ".join(c[0] for c in cases()))
     print(f"{'case':27s} {'interp px/s':>12s} {'/numpy':>8s} {'exact px/s':>11s} {'/numpy':>8s} {'speed-up':>9s}"
           f" {'max diff':>9s}")
-    for name, src, flt, what, order in chosen:
-        def run(sens: forward.Sensor, tol: float) -> np.ndarray:
-            if what.startswith("gt_"):
-                return forward.ground_truth(src, head, flt, sens, mode=what[3:], order=order,  # type: ignore[arg-type]
-                                            threads=thr, image_tol=tol)
-            return forward.irradiance(src, head, flt, sens, pixel=what, order=order, threads=thr,  # type: ignore[arg-type]
-                                      image_tol=tol)
-
-        best = interleaved({"numpy": numpy_disk, "interp": lambda: run(sensor, forward.IMAGE_TOL),
-                            "exact": lambda: run(crop, 0.0)}, args.repeat)
+    for case in chosen:
+        best = interleaved({"numpy": numpy_disk, "interp": lambda: render(case, sensor, forward.IMAGE_TOL, thr),
+                            "exact": lambda: render(case, crop, 0.0, thr)}, args.repeat)
         rate_np = npx / best["numpy"]
         rate_i, rate_e = npx / best["interp"], ncrop / best["exact"]
-        ref = run(crop, 0.0)
-        diff = float(np.abs(run(crop, forward.IMAGE_TOL) - ref).max() / np.abs(ref).max())
-        print(f"{name:27s} {rate_i:12.3g} {rate_i / rate_np:8.3f} {rate_e:11.3g} {rate_e / rate_np:8.4f}"
+        ref = render(case, crop, 0.0, thr)
+        diff = float(np.abs(render(case, crop, forward.IMAGE_TOL, thr) - ref).max() / np.abs(ref).max())
+        print(f"{case[0]:27s} {rate_i:12.3g} {rate_i / rate_np:8.3f} {rate_e:11.3g} {rate_e / rate_np:8.4f}"
               f" {rate_i / rate_e:8.0f}x {diff:9.1e}")
     print(f"(numpy closed form of the disk: {rate_np / 1e6:.1f} M pixels/s in the last row's run)")
 
     # radiance lookups: C per ray against numpy's vectorised ray–disk intersection on the same rays
+    panel = next(c[1] for c in cases() if c[0] == "panel 32×12, bell")
     rng = np.random.default_rng(0)
     n = args.rays
     x, y = rng.uniform(-10, 10, n), rng.uniform(-10, 10, n)
