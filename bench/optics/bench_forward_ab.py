@@ -7,9 +7,9 @@ Run:  .venv/bin/python bench/optics/bench_forward_ab.py --before DIR [--only TEX
 
 One Python process cannot import two builds of the extension, so each build runs in a worker process (DIR first on
 its sys.path, or nothing for the installed build). This script asks the workers for one image at a time,
-alternating which goes first in each round, and times the numpy closed-form disk of bench_forward after each
-image. Every image is therefore exposed to the same background load. Printed per case: best and median time of
-each build, the speed-ups, and the best's ratio to the numpy disk's best px/s.
+alternating which goes first in each round, so both builds see the same background load. Printed per case: best
+and median time of each build and the speed-ups. The ratios to the numpy disk are bench_forward's: timed here, the
+numpy disk ran 4× slower than there, beside the workers' idle BLAS threads (OpenBLAS's threads spin after a call).
 """
 from __future__ import annotations
 
@@ -49,13 +49,10 @@ def main() -> None:
         return
     if not args.before or not os.path.isdir(os.path.join(args.before, "filtercam")):
         ap.error("--before must name a directory that holds a filtercam package (pip install --target DIR)")
-    from bench_forward import cases, numpy_disk_of
-
-    from filtercam.optics import forward
+    from bench_forward import cases
     chosen = [c[0] for c in cases() if args.only in c[0]]
     if not chosen:
         ap.error(f"--only {args.only!r} matches no case; the cases: " + "; ".join(c[0] for c in cases()))
-    numpy_disk = numpy_disk_of(forward.Sensor(640, 480, 0.01))
     workers = {side: subprocess.Popen([sys.executable, __file__, "--worker", path, "--threads", str(args.threads)],
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
                for side, path in (("before", args.before), ("after", "-"))}
@@ -70,18 +67,14 @@ def main() -> None:
     print(f"640×480 pixels of 10 µm, threads = {args.threads}; best / median of {args.repeat}, ms; "
           f"load {os.getloadavg()[0]:.2f}")
     for name in chosen:
-        times: dict[str, list[float]] = {"before": [], "after": [], "numpy": []}
+        times: dict[str, list[float]] = {"before": [], "after": []}
         image("before", name), image("after", name)  # warm-up: caches, the expansion's lru_cache
         for i in range(args.repeat):
             for side in ("before", "after") if i % 2 == 0 else ("after", "before"):
                 times[side].append(image(side, name))
-                t0 = time.perf_counter()
-                numpy_disk()
-                times["numpy"].append(time.perf_counter() - t0)
         (b, mb), (a, ma) = ((min(times[k]), statistics.median(times[k])) for k in ("before", "after"))
-        n = min(times["numpy"])
         print(f"{name:26s} before {1e3 * b:6.1f} / {1e3 * mb:6.1f}  after {1e3 * a:6.1f} / {1e3 * ma:6.1f}  "
-              f"speed-up {b / a:4.2f} / {mb / ma:4.2f}  numpy {1e3 * n:5.2f} ms: before {n / b:.3f} after {n / a:.3f}")
+              f"speed-up {b / a:4.2f} / {mb / ma:4.2f}")
     for proc in workers.values():
         assert proc.stdin is not None
         proc.stdin.close()
