@@ -54,6 +54,30 @@ static void test_chord_factor(void)
     }
 }
 
+/* Contiguous intervals (a panel's texels: hi[k] = lo[k + 1]) take the kernel's shared ends: the same closed form,
+ * texels outside the support, across both of its edges, inside, and an empty one. */
+static void test_chord_factor_of_contiguous_intervals(void)
+{
+    enum { NTEX = 7 };
+    fc_filter1d open;
+    EXPECT_OK(fc_filter_open(3.0, &open));
+    const double lo_s = CENTRE - 3.0 * H, hi_s = CENTRE + 3.0 * H;
+    const double edge[NTEX + 1] = {-40.0, -30.0, -3.0, 0.5, 0.5, 4.0, 20.0, 45.0};
+    const fc_sep_axis axis = {&open, CENTRE, H, Q, QW, PIX, NQ, NQ};
+    const fc_sep_terms terms = {KAPPA, D, T, NT, 2};
+    double out[NQ * NT * NTEX];
+    EXPECT_OK(fc_sep_chord_factor(&axis, &terms, edge, edge + 1, NTEX, out, NQ * NT * NTEX));
+    for (int i = 0; i < NQ; ++i) {
+        for (int r = 0; r < NT; ++r) {
+            for (int k = 0; k < NTEX; ++k) {
+                const double a = fmax(lo_s, (edge[k] + (KAPPA - 1.0) * Q[i]) / KAPPA);
+                const double b = fmin(hi_s, (edge[k + 1] + (KAPPA - 1.0) * Q[i]) / KAPPA);
+                EXPECT_NEAR(out[(i * NT + r) * NTEX + k], gauss_integral(T[r], Q[i], a, b), 1e-13 * (hi_s - lo_s));
+            }
+        }
+    }
+}
+
 static void test_point_factor(void)
 {
     fc_filter1d open;
@@ -152,6 +176,7 @@ static void test_jump_correction(void)
 int main(void)
 {
     test_chord_factor();
+    test_chord_factor_of_contiguous_intervals();
     test_point_factor();
     test_bad_input();
     test_jump_correction();
