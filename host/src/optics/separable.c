@@ -20,10 +20,15 @@
 enum sep_kind { SEP_POINT, SEP_CHORD, SEP_JUMP };
 
 /* The point and chord kernels work on SEP_LANES emitter positions (interval ends) at once, in GCC's generic
- * vectors; they are compiled for AVX2 and for the baseline and picked at load time (target_clones). */
+ * vectors; on x86-64 they are compiled for AVX2 and for the baseline and picked at load time (target_clones),
+ * elsewhere (a Raspberry Pi's AArch64) for the target alone: "avx2" is no target there. */
 #define SEP_LANES 4
 typedef double sep_vec __attribute__((vector_size(SEP_LANES * sizeof(double))));
+#if defined(__x86_64__)
 #define SEP_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define SEP_KERNEL
+#endif
 
 typedef struct sep_job {
     const fc_sep_axis *axis;
