@@ -2,24 +2,26 @@
  * all sources (four independent chains hide the FMA latency), acc = fma(w, x, acc) with one rounding; a row's
  * values first, then its variance, so that only one array's source rows stream at a time (with both at once a
  * B-spline row read 18 rows together, measurably slower); the edges, the rest of a row and strided data element by
- * element with the same fused operation, so every element gets the same value however the row is cut. (Streaming
- * stores were tried twice, the second time with aligned rows: slower for box and hat.)
+ * element with the same fused operation, so every element gets the same value however the row is cut. Whole cache
+ * lines of the outputs get streaming stores (sum_range); the caller orders them (sfence) before it hands the rows
+ * to another thread.
  * SPDX-License-Identifier: MIT */
 #include "optics/recon_sum.h"
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #include <immintrin.h>
 
-#define AVX2 __attribute__((target("avx2,fma")))
+#define AVX2       __attribute__((target("avx2,fma")))
+#define STREAM_MIN 128 /* elements of a range from which on its whole cache lines get streaming stores */
 
 #define RECON_TARGET AVX2
 #define RECON_MADD   __builtin_fmaf
 #include "optics/recon_sum_one.h"
 
 /* Elements [j, j + 8·K) (K ≤ 4) of the values (var = 0) or of the variance (var = 1), every source covering them
- * with unit strides; outputs contiguous. */
+ * with unit strides; outputs contiguous; `stream`: store them with streaming stores (o + j 32-byte aligned). */
 AVX2 __attribute__((always_inline)) static inline void sum_vec(const recon_src *src, int32_t n, int32_t j, int K,
-                                                               int var, const recon_dst *dst)
+                                                               int var, const recon_dst *dst, int stream)
 {
     __m256 acc[4];
 #pragma GCC unroll 4
@@ -47,20 +49,37 @@ AVX2 __attribute__((always_inline)) static inline void sum_vec(const recon_src *
             const __m256 f = _mm256_loadu_ps(dst->f + j + 8 * k);
             acc[k] = _mm256_mul_ps(var ? _mm256_mul_ps(f, f) : f, acc[k]);
         }
-        _mm256_storeu_ps(o + 8 * k, acc[k]);
+        if (stream) {
+            _mm256_stream_ps(o + 8 * k, acc[k]);
+        } else {
+            _mm256_storeu_ps(o + 8 * k, acc[k]);
+        }
     }
 }
 
 /* The vector range [J0, J1) of the values or the variance, 32 and then 8 elements at a time; returns where it
- * stopped (the scalar rest follows). */
+ * stopped (the scalar rest follows). A range of a few cache lines or more is written from its first whole cache
+ * line on with streaming stores, 32 elements (two lines) at a time: nothing reads an output again, and a plain
+ * store first reads the line it fills. The elements before that line get plain 8-element vectors, the last of
+ * which may reach into it (those elements are computed twice, with the same bits). */
 AVX2 static int32_t sum_range(const recon_src *src, int32_t n, int32_t J0, int32_t J1, int var, const recon_dst *dst)
 {
     int32_t j = J0;
+    const float *o = var ? dst->ov : dst->o;
+    if (J1 - J0 >= STREAM_MIN && ((uintptr_t)o & 3u) == 0) {
+        const int32_t line = J0 + (int32_t)(((64u - ((uintptr_t)(o + J0) & 63u)) & 63u) / sizeof(float));
+        for (; j < line; j += 8) {
+            sum_vec(src, n, j, 1, var, dst, 0);
+        }
+        for (j = line; j + 32 <= J1; j += 32) {
+            sum_vec(src, n, j, 4, var, dst, 1);
+        }
+    }
     for (; j + 32 <= J1; j += 32) {
-        sum_vec(src, n, j, 4, var, dst);
+        sum_vec(src, n, j, 4, var, dst, 0);
     }
     for (; j + 8 <= J1; j += 8) {
-        sum_vec(src, n, j, 1, var, dst);
+        sum_vec(src, n, j, 1, var, dst, 0);
     }
     return j;
 }

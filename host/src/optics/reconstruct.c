@@ -286,11 +286,33 @@ static void row_sum(const recon_ctx *x, int32_t pp, int32_t q, int32_t row, cons
     x->sum(src, n, jlo, jhi, &dst);
 }
 
+/* Rows [ra, rb) of output image (pp, q) of o all NaN (the position needs a head off the scan): one span when the
+ * rows are contiguous. */
+static void nan_rows(const recon_ctx *x, const fc_view4f_mut *o, int32_t pp, int32_t q, int32_t ra, int32_t rb)
+{
+    const int32_t W = x->g->width;
+    float *row = o->data + (pp - x->p_begin) * o->stride[0] + (q - x->q_begin) * o->stride[1] + ra * o->stride[2];
+    if (o->stride[3] == 1 && o->stride[2] == W) {
+        nan_span(row, 0, (rb - ra) * W);
+        return;
+    }
+    for (int32_t r = ra; r < rb; ++r) {
+        fill_nan(row + (r - ra) * o->stride[2], o->stride[3], 0, 0, W);
+    }
+}
+
 /* Output rows [ra, rb) of position (pp, q). While every tap stays on the sensor the sources of one row are those of
  * the row above moved down one sensor row (the same pointers row_sources() would give), so they are planned once
  * per run. */
 static void recon_run(const recon_ctx *x, int32_t pp, int32_t q, int32_t ra, int32_t rb, int32_t worker)
 {
+    if (x->p->edge == FC_EDGE_NAN && (x->ax.missing[pp] || x->ay.missing[q])) {
+        nan_rows(x, x->out, pp, q, ra, rb);
+        if (x->out_var) {
+            nan_rows(x, x->out_var, pp, q, ra, rb);
+        }
+        return;
+    }
     recon_src *src = x->srcs + (size_t)worker * (size_t)x->max_srcs;
     int32_t jlo, jhi, tap_max = 0;
     int on_sensor;
@@ -319,14 +341,17 @@ static void recon_run(const recon_ctx *x, int32_t pp, int32_t q, int32_t ra, int
 }
 
 /* Values of t per item of the parallel loop over rows. Each head image and output image is visited in runs of
- * this many consecutive rows: memory streams well only in long runs (docs/bases.md §5). The runs of a block must
- * stay cached while the positions that share a head row pass: the rows of x_heads + 1 head columns, at most
- * RECON_BLOCK_BYTES. */
-#define RECON_BLOCK_BYTES ((int64_t)8 << 20)
+ * this many consecutive rows: memory streams well only in long runs (docs/bases.md §5). Where positions share head
+ * columns (x_heads > 1: the B-splines), the runs of a block must stay cached while the positions that share a head
+ * row pass: the rows of x_heads + 1 head columns, at most RECON_SHARED_BLOCK_BYTES, one core's L2 (blocks of up
+ * to 8 MiB, for the L3, took 3–10 % longer). Where none is shared (one head along x: an interpolating basis at the
+ * nodes) nothing is read twice and the longest runs win: RECON_BLOCK_BYTES (1 MiB cost 2–20 %). */
+#define RECON_BLOCK_BYTES        ((int64_t)8 << 20)
+#define RECON_SHARED_BLOCK_BYTES ((int64_t)1 << 20)
 static int32_t rows_per_item(const recon_ctx *x)
 {
     const int64_t per_t = (int64_t)(x->x_heads + 1) * x->g->ny * x->g->width * (int64_t)sizeof(float) * (x->v ? 2 : 1);
-    const int64_t r = RECON_BLOCK_BYTES / per_t;
+    const int64_t r = (x->x_heads > 1 ? RECON_SHARED_BLOCK_BYTES : RECON_BLOCK_BYTES) / per_t;
     return r < 2 ? 2 : r > 32 ? 32 : (int32_t)r;
 }
 
