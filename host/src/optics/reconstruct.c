@@ -134,9 +134,9 @@ static fc_result check_view(const float *data, const int64_t *shape, const int64
  * nothing reads them again, and a plain store first reads every line it fills — at the rim of a B-spline scan most
  * output rows are NaN (docs/bases.md §5, "Memory access"); the partial lines at its ends, which the sum's plain
  * stores may share, get plain stores. The same NaN either way. */
-static void nan_span(float *o, int32_t a, int32_t b)
+static void nan_span(float *o, int64_t a, int64_t b)
 {
-    int32_t j = a;
+    int64_t j = a;
 #if defined(__x86_64__)
     for (; j < b && ((uintptr_t)(o + j) & 63u) != 0; ++j) {
         o[j] = NAN;
@@ -293,7 +293,7 @@ static void nan_rows(const recon_ctx *x, const fc_view4f_mut *o, int32_t pp, int
     const int32_t W = x->g->width;
     float *row = o->data + (pp - x->p_begin) * o->stride[0] + (q - x->q_begin) * o->stride[1] + ra * o->stride[2];
     if (o->stride[3] == 1 && o->stride[2] == W) {
-        nan_span(row, 0, (rb - ra) * W);
+        nan_span(row, 0, (int64_t)(rb - ra) * W);
         return;
     }
     for (int32_t r = ra; r < rb; ++r) {
