@@ -61,15 +61,23 @@ AVX2 __attribute__((always_inline)) static inline void sum_vec(const recon_src *
  * stopped (the scalar rest follows). A range of a few cache lines or more is written from its first whole cache
  * line on with streaming stores, 32 elements (two lines) at a time: nothing reads an output again, and a plain
  * store first reads the line it fills. The elements before that line get plain 8-element vectors, the last of
- * which may reach into it (those elements are computed twice, with the same bits). */
+ * which may overlap the one before it (those elements are computed twice, with the same bits) but never a
+ * streamed line. Only rows that start on a cache line stream: where a row's last line is also the next row's first
+ * (numpy's large arrays start 16 bytes past a line), streaming the lines between made box and hat 15–35 % slower
+ * (docs/bases.md §5). */
 AVX2 static int32_t sum_range(const recon_src *src, int32_t n, int32_t J0, int32_t J1, int var, const recon_dst *dst)
 {
     int32_t j = J0;
     const float *o = var ? dst->ov : dst->o;
-    if (J1 - J0 >= STREAM_MIN && ((uintptr_t)o & 3u) == 0) {
-        const int32_t line = J0 + (int32_t)(((64u - ((uintptr_t)(o + J0) & 63u)) & 63u) / sizeof(float));
-        for (; j < line; j += 8) {
+    if (J1 - J0 >= STREAM_MIN && ((uintptr_t)o & 63u) == 0) {
+        const int32_t past = (int32_t)(((uintptr_t)(o + J0) & 63u) / sizeof(float)); /* elements past a line start */
+        int32_t line = past ? J0 + 16 - past : J0;
+        line += line - J0 > 0 && line - J0 < 8 ? 16 : 0; /* room for one whole plain vector before it */
+        for (; j + 8 <= line; j += 8) {
             sum_vec(src, n, j, 1, var, dst, 0);
+        }
+        if (j < line) {
+            sum_vec(src, n, line - 8, 1, var, dst, 0);
         }
         for (j = line; j + 32 <= J1; j += 32) {
             sum_vec(src, n, j, 4, var, dst, 1);
