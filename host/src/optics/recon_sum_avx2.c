@@ -3,7 +3,7 @@
  * values first, then its variance, so that only one array's source rows stream at a time (with both at once a
  * B-spline row read 18 rows together, measurably slower); the edges, the rest of a row and strided data element by
  * element with the same fused operation, so every element gets the same value however the row is cut. Whole cache
- * lines of the outputs get streaming stores (sum_range); the caller orders them (sfence) before it hands the rows
+ * lines of the outputs of a row that starts on a cache line get streaming stores (sum_range); the caller orders them (sfence) before it hands the rows
  * to another thread.
  * SPDX-License-Identifier: MIT */
 #include "optics/recon_sum.h"
@@ -63,7 +63,7 @@ AVX2 __attribute__((always_inline)) static inline void sum_vec(const recon_src *
  * store first reads the line it fills. The elements before that line get plain 8-element vectors, the last of
  * which may overlap the one before it (those elements are computed twice, with the same bits) but never a
  * streamed line. Only rows that start on a cache line stream: where a row's last line is also the next row's first
- * (numpy's large arrays start 16 bytes past a line), streaming the lines between made box and hat 15–35 % slower
+ * (numpy's large arrays start 16 bytes past a line), streaming the lines between made box and hat 8–42 % slower
  * (docs/bases.md §5). */
 AVX2 static int32_t sum_range(const recon_src *src, int32_t n, int32_t J0, int32_t J1, int var, const recon_dst *dst)
 {

@@ -344,8 +344,8 @@ static void recon_run(const recon_ctx *x, int32_t pp, int32_t q, int32_t ra, int
  * this many consecutive rows: memory streams well only in long runs (docs/bases.md §5). Where positions share head
  * columns (x_heads > 1: the B-splines), the runs of a block must stay cached while the positions that share a head
  * row pass: the rows of x_heads + 1 head columns, at most RECON_SHARED_BLOCK_BYTES, one core's L2 (blocks of up
- * to 8 MiB, for the L3, took 3–10 % longer). Where none is shared (one head along x: an interpolating basis at the
- * nodes) nothing is read twice and the longest runs win: RECON_BLOCK_BYTES (1 MiB cost 2–20 %). */
+ * to 8 MiB, for the L3, took 5–12 % longer). Where none is shared (one head along x: an interpolating basis at the
+ * nodes) nothing is read twice and the longest runs win: RECON_BLOCK_BYTES (1 MiB cost 1–22 %). */
 #define RECON_BLOCK_BYTES        ((int64_t)8 << 20)
 #define RECON_SHARED_BLOCK_BYTES ((int64_t)1 << 20)
 static int32_t rows_per_item(const recon_ctx *x)
