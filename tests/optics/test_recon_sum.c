@@ -1,6 +1,8 @@
 /* The reconstruction's inner sum (host/src/optics/recon_sum.h), each implementation the CPU can run: every element
- * gets the same bits however the row is cut (one call or two), whatever the strides of the sources and outputs, and
- * the result is within the float error bound of docs/reconstruction.md §5 of a double-precision sum.
+ * gets the same bits however the row is cut (one call or two, or starting at any element of a row that starts on a
+ * cache line, where the AVX2 sum streams whole lines), whatever the strides of the sources and outputs, nothing
+ * outside the range is written, and the result is within the float error bound of docs/reconstruction.md §5 of a
+ * double-precision sum.
  * SPDX-License-Identifier: MIT */
 #include <math.h>
 #include <stdlib.h>
@@ -10,7 +12,7 @@
 #include "common/cpu_features.h"
 #include "optics/recon_sum.h"
 
-#define W     203 /* not a multiple of the vector widths */
+#define W     331 /* not a multiple of the vector widths; the covered range (W − PAD) spans many cache lines */
 #define NSRC  9
 #define PAD   64           /* room for the sources' shifts */
 #define EPS_F 5.9604645e-8 /* 2^-24 */
@@ -97,6 +99,29 @@ static void check_kernel(const char *name, recon_sum_fn sum, float *ref_o, float
                 "%s, variant %d: bit-identical when cut and strided (%d differ); worst error %.2f of the "
                 "bound\n",
                 name, variant, differ, worst);
+        /* rows that start on a cache line, the range starting at each of the 16 elements of a line: the same bits
+         * as the strided (element by element) call, nothing written before the range */
+        _Alignas(64) static float oa[W], ova[W];
+        make_sources(src, with_g, 1, 0);
+        int streamed_differ = 0, outside = 0;
+        for (int32_t k = 0; k < 16; ++k) {
+            const int32_t a = PAD / 2 + k;
+            for (int j = 0; j < W; ++j) {
+                oa[j] = ova[j] = -1.0f;
+            }
+            recon_dst dsta = {.o = oa, .ov = ova, .os = 1, .ovs = 1, .f = dst.f};
+            sum(src, NSRC, a, W, &dsta);
+            for (int j = 0; j < W; ++j) {
+                if (j < a) {
+                    outside += oa[j] != -1.0f || ova[j] != -1.0f;
+                } else {
+                    streamed_differ += memcmp(&oa[j], &o2[3 * j], sizeof(float)) != 0 ||
+                                       memcmp(&ova[j], &ov2[3 * j], sizeof(float)) != 0;
+                }
+            }
+        }
+        EXPECT(streamed_differ == 0);
+        EXPECT(outside == 0);
     }
 }
 
