@@ -3,8 +3,8 @@
  * values first, then its variance, so that only one array's source rows stream at a time (with both at once a
  * B-spline row read 18 rows together, measurably slower); the edges, the rest of a row and strided data element by
  * element with the same fused operation, so every element gets the same value however the row is cut. Whole cache
- * lines of the outputs of a row that starts on a cache line get streaming stores (sum_range); the caller orders them (sfence) before it hands the rows
- * to another thread.
+ * lines of the outputs of a row that starts on a cache line get streaming stores (sum_range); the caller orders
+ * them (sfence) before it hands the rows to another thread.
  * SPDX-License-Identifier: MIT */
 #include "optics/recon_sum.h"
 
