@@ -15,6 +15,9 @@ reused buffer), "/C" its best time ÷ the best C time and "med" the median of th
 "batch" the stream computing --batch output rows per block (and "/C" likewise); "copy" the first stream with
 copy=True (each head row copied into its ring). The streams write into output blocks allocated once, as "C" writes
 into `out`. "numpy/C" = numpy time / C time.
+Every output array and memcpy's destination is allocated as the package allocates its own outputs
+(filtercam.optics.aligned.empty: data on a 64-byte cache line, so the sum streams whole output lines), so "C"
+measures what a caller of the package's allocation gets and memcpy's destination is neither favoured nor handicapped.
 Times are the CPU time of the process (--clock cpu, the default: on a machine shared far beyond its cores a run is
 preempted often, which inflates wall times; with --threads N it is the CPU time of all threads) or wall time
 (--clock wall).
@@ -30,6 +33,7 @@ from collections.abc import Callable
 import numpy as np
 from timing import rounds  # the same folder (sys.path[0] when run as a script)
 
+from filtercam.optics import aligned
 from filtercam.optics.reconstruct import ScanGeometry, reconstruct, reconstruct_numpy, stream
 
 
@@ -51,13 +55,17 @@ def main() -> None:
     e = rng.uniform(0.5, 1.5, size=shape).astype(np.float32)
     var = rng.uniform(1e-4, 2e-4, size=shape).astype(np.float32)
     geom = ScanGeometry(h=0.3, d=20.0, pitch_x=0.003, pitch_y=0.003)  # h/p = 100 pixels
-    dst, dst_v = np.empty_like(e), np.empty_like(e)
-    dst.fill(0)
-    dst_v.fill(0)
-    out, out_v = np.zeros_like(e), np.zeros_like(e)
+    def zeros(shape: tuple[int, ...]) -> np.ndarray:
+        """Allocated as the package allocates its outputs (on a cache line), and faulted in."""
+        a = aligned.empty(shape, np.float32)
+        a.fill(0)
+        return a
+
+    dst, dst_v = zeros(shape), zeros(shape)
+    out, out_v = zeros(shape), zeros(shape)
     # the streams' output blocks, allocated once like `out` (rows of `out` itself would do as well)
-    blocks = {b: np.zeros((b, *shape[1:]), np.float32) for b in (1, args.batch)}
-    var_blocks = {b: np.zeros((b, *shape[1:]), np.float32) for b in (1, args.batch)}
+    blocks = {b: zeros((b, *shape[1:])) for b in (1, args.batch)}
+    var_blocks = {b: zeros((b, *shape[1:])) for b in (1, args.batch)}
     print(f"data: {shape} float32 = {e.nbytes / 1e6:.1f} MB per array; threads = {args.threads} of "
           f"{os.cpu_count()} CPUs; {args.clock} time, {args.repeat} interleaved rounds; load average "
           f"{os.getloadavg()[0]:.1f}")

@@ -7,6 +7,7 @@
 #include <nanobind/stl/tuple.h>
 
 #include <cstring>
+#include <new>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,12 +41,16 @@ template <typename V, typename A> V view_of(A &a)
     return v;
 }
 
+// Where new outputs start: on a cache line, so that rows of a width of whole lines do too and the AVX2 sum streams
+// them (filtercam.optics.aligned does the same for the arrays Python allocates).
+constexpr std::align_val_t output_alignment{64};
+
 // A new C-contiguous float32 array of the given shape, and its writable view.
 Output4 new_output(const int64_t shape[4], fc_view4f_mut *view)
 {
     const size_t n = static_cast<size_t>(shape[0] * shape[1] * shape[2] * shape[3]);
-    float *p = new float[n ? n : 1];
-    nb::capsule owner(p, [](void *q) noexcept { delete[] static_cast<float *>(q); });
+    float *p = new (output_alignment) float[n ? n : 1];
+    nb::capsule owner(p, [](void *q) noexcept { ::operator delete[](q, output_alignment); });
     view->data = p;
     std::memcpy(view->shape, shape, sizeof view->shape);
     view->stride[3] = 1;

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from filtercam.errors import InputError
+from filtercam.optics import aligned
 from filtercam.optics.bases import BASES, BasisName
 from filtercam.optics.reconstruct import Edge, LightField, Mode, OutputGrid, ScanGeometry, _directions
 from filtercam.optics.store import Columns, HeadRows, LightFieldRows, RawHeadRows, RawLightFieldRows
@@ -65,8 +66,8 @@ def reconstruct_tile(source: HeadRows, sink: LightFieldRows, job: Job, rows: Col
         job.nx, job.ny, job.height, job.width, g.h, g.d, g.x0, g.y0, g.pitch_x, g.pitch_y, job.mode, job.basis,
         job.sensor_basis, job.threads, job.edge, o.x0, o.y0, o.step_x, o.step_y, o.nx, o.ny, job.with_variance,
         rows[0], rows[1], columns)
-    values = np.empty((columns[1] - columns[0], job.height, job.width), np.float32)
-    variance = np.empty_like(values) if job.with_variance else None
+    values = aligned.empty((columns[1] - columns[0], job.height, job.width), np.float32)
+    variance = aligned.empty(values.shape, np.float32) if job.with_variance else None
     first, end = core.heads
     head_columns = core.head_columns
     written = 0

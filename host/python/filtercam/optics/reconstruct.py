@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from filtercam.errors import InputError
+from filtercam.optics import aligned
 from filtercam.optics.bases import BASES, BasisName
 
 Mode = Literal["exact", "approx"]
@@ -125,7 +126,8 @@ def reconstruct(
     edge: "nan" marks samples needing unmeasured data, "zero" treats missing data as 0; output: the positions
     (default: the head grid); threads: worker threads (default: all CPUs; the result does not depend on it);
     out, out_variance: optional float32 arrays of shape (P, Q, rows, cols) (any strides) to write into instead of
-    allocating — saves the page faults of a fresh array on repeated calls.
+    allocating — saves the page faults of a fresh array on repeated calls; with rows that start on a cache line
+    (:func:`filtercam.optics.aligned.empty`, as the arrays this call allocates) the sum streams its stores.
     """
     e = _as_images(images, "images")
     var = None if variance is None else _as_images(variance, "variance")
@@ -177,9 +179,9 @@ class LightFieldRow:
 
 def _block_buffer(given: npt.NDArray[np.float32] | None, name: str,
                   shape: tuple[int, ...]) -> npt.NDArray[np.float32]:
-    """The caller's output block buffer after checking it, or a new one."""
+    """The caller's output block buffer after checking it, or a new one (rows on cache lines: aligned.empty)."""
     if given is None:
-        return np.empty(shape, np.float32)
+        return aligned.empty(shape, np.float32)
     if not isinstance(given, np.ndarray) or given.dtype != np.float32 or not given.flags.writeable \
             or given.shape != shape:
         raise InputError(f"{name} must be a writable float32 array of shape {shape}")
@@ -220,7 +222,8 @@ def stream(
     rows computed together (each head row is read once per batch, as in the whole-array call, for `batch` − 1 more
     head rows held and a buffer of `batch` output rows); the rows are yielded when their batch is complete. The
     yielded arrays are views of that buffer, reused for the next batch: out / out_variance, float32 arrays of shape
-    (batch, out_ny, rows, cols), are used instead of new ones (no page faults of fresh arrays on repeated calls).
+    (batch, out_ny, rows, cols), are used instead of new ones (no page faults of fresh arrays on repeated calls;
+    rows on cache lines, as in the buffer the stream allocates, get the streaming stores — see :func:`reconstruct`).
     Other arguments as for :func:`reconstruct`. For memory independent of ny too, reconstruct tiles:
     :func:`filtercam.optics.distributed.reconstruct_tiled`.
     """
