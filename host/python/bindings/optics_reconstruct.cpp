@@ -7,7 +7,6 @@
 #include <nanobind/stl/tuple.h>
 
 #include <cstring>
-#include <new>
 #include <optional>
 #include <string>
 #include <vector>
@@ -25,7 +24,6 @@ namespace
 
 using fc_bind::check;
 using Input4 = nb::ndarray<const float, nb::ndim<4>, nb::device::cpu>;
-using Output4 = nb::ndarray<nb::numpy, float, nb::ndim<4>>;
 using Given4 = nb::ndarray<float, nb::ndim<4>, nb::device::cpu>;
 
 // The C view (fc_view3f, fc_view4f and their _mut forms) of an array of as many dimensions as the view has.
@@ -39,27 +37,6 @@ template <typename V, typename A> V view_of(A &a)
         v.stride[k] = a.stride(k);
     }
     return v;
-}
-
-// Where new outputs start: on a cache line, so that rows of a width of whole lines do too and the AVX2 sum streams
-// them (filtercam.optics.aligned does the same for the arrays Python allocates).
-constexpr std::align_val_t output_alignment{64};
-
-// A new C-contiguous float32 array of the given shape, and its writable view.
-Output4 new_output(const int64_t shape[4], fc_view4f_mut *view)
-{
-    const size_t n = static_cast<size_t>(shape[0] * shape[1] * shape[2] * shape[3]);
-    float *p = new (output_alignment) float[n ? n : 1];
-    nb::capsule owner(p, [](void *q) noexcept { ::operator delete[](q, output_alignment); });
-    view->data = p;
-    std::memcpy(view->shape, shape, sizeof view->shape);
-    view->stride[3] = 1;
-    view->stride[2] = shape[3];
-    view->stride[1] = shape[2] * shape[3];
-    view->stride[0] = shape[1] * shape[2] * shape[3];
-    const size_t s[4] = {static_cast<size_t>(shape[0]), static_cast<size_t>(shape[1]), static_cast<size_t>(shape[2]),
-                         static_cast<size_t>(shape[3])};
-    return Output4(p, 4, s, owner);
 }
 
 template <typename T> T parse(const std::string &name, const char *const *names, int count, const char *what)
@@ -265,7 +242,7 @@ void bind_optics_reconstruct(nb::module_ &m)
         [](Input4 e, std::optional<Input4> e_var, double h, double d, double x0, double y0, double pitch_x,
            double pitch_y, const std::string &mode, const std::string &basis, const std::string &sensor_basis,
            int32_t threads, const std::string &edge, double out_x0, double out_y0, double out_step_x, double out_step_y,
-           int32_t out_nx, int32_t out_ny, std::optional<Given4> out_given, std::optional<Given4> out_var_given) {
+           int32_t out_nx, int32_t out_ny, Given4 out, std::optional<Given4> out_var) {
             fc_scan_geometry g;
             fc_recon_params p;
             setup_of(static_cast<int32_t>(e.shape(0)), static_cast<int32_t>(e.shape(1)),
@@ -277,23 +254,13 @@ void bind_optics_reconstruct(nb::module_ &m)
             const int64_t shape[4] = {out_nx, out_ny, g.height, g.width};
             fc_view4f ev = view_of<fc_view4f>(e), vv;
             fc_view4f_mut ov, ovv;
-            std::optional<Output4> out, out_var; // new arrays, unless the caller passed its own
-            if (out_given) {
-                view_given(*out_given, shape, &ov, "reconstruct: `out` has the wrong shape or strides");
-            } else {
-                out = new_output(shape, &ov);
-            }
-            if (out_var_given && !e_var) {
-                check(FC_ERR_INVALID_ARGUMENT, "reconstruct: `out_variance` needs `variance`");
+            view_given(out, shape, &ov, "reconstruct: `out` has the wrong shape or strides");
+            if (e_var.has_value() != out_var.has_value()) {
+                check(FC_ERR_INVALID_ARGUMENT, "reconstruct: `out_variance` is given exactly when `variance` is");
             }
             if (e_var) {
                 vv = view_of<fc_view4f>(*e_var);
-                if (out_var_given) {
-                    view_given(*out_var_given, shape, &ovv,
-                               "reconstruct: `out_variance` has the wrong shape or strides");
-                } else {
-                    out_var = new_output(shape, &ovv);
-                }
+                view_given(*out_var, shape, &ovv, "reconstruct: `out_variance` has the wrong shape or strides");
             }
             fc_result rc;
             {
@@ -301,19 +268,16 @@ void bind_optics_reconstruct(nb::module_ &m)
                 rc = fc_reconstruct(&g, &p, &ev, e_var ? &vv : nullptr, &ov, e_var ? &ovv : nullptr);
             }
             check(rc, "reconstruct");
-            nb::object values = out ? nb::cast(*out) : nb::cast(*out_given);
-            nb::object variance = nb::none();
-            if (e_var) {
-                variance = out_var ? nb::cast(*out_var) : nb::cast(*out_var_given);
-            }
+            nb::object values = nb::cast(out);
+            nb::object variance = out_var ? nb::cast(*out_var) : nb::none();
             return std::make_tuple(values, variance);
         },
         nb::arg("e"), nb::arg("e_var").none(), nb::arg("h"), nb::arg("d"), nb::arg("x0"), nb::arg("y0"),
         nb::arg("pitch_x"), nb::arg("pitch_y"), nb::arg("mode"), nb::arg("basis"), nb::arg("sensor_basis"),
         nb::arg("threads"), nb::arg("edge"), nb::arg("out_x0"), nb::arg("out_y0"), nb::arg("out_step_x"),
-        nb::arg("out_step_y"), nb::arg("out_nx"), nb::arg("out_ny"), nb::arg("out").none() = nb::none(),
-        nb::arg("out_var").none() = nb::none(),
-        "Reconstruct the light field (values, variance or None); see filtercam.optics.reconstruct");
+        nb::arg("out_step_y"), nb::arg("out_nx"), nb::arg("out_ny"), nb::arg("out"), nb::arg("out_var").none(),
+        "Reconstruct the light field into out (and out_var with e_var): (values, variance or None); see "
+        "filtercam.optics.reconstruct (which allocates both with filtercam.optics.aligned)");
     nb::class_<ReconStream>(m, "ReconStream", "Streaming reconstruction; see filtercam.optics.reconstruct.stream")
         .def(
             "__init__",

@@ -141,6 +141,11 @@ def reconstruct(
     for name, arr in (("out", out), ("out_variance", out_variance)):
         if arr is not None and (not isinstance(arr, np.ndarray) or arr.dtype != np.float32 or not arr.flags.writeable):
             raise InputError(f"{name} must be a writable float32 numpy array")
+    shape = (grid.nx, grid.ny, height, width)
+    if out is None:
+        out = aligned.empty(shape, np.float32)
+    if out_variance is None and var is not None:
+        out_variance = aligned.empty(shape, np.float32)
     from filtercam import _core
 
     values, out_var = _core.reconstruct(
