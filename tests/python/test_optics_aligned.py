@@ -26,9 +26,10 @@ pytest.importorskip("filtercam._core")
 from filtercam.optics.reconstruct import ScanGeometry, reconstruct, stream  # noqa: E402
 
 # 160 columns of float32: every row is ten whole cache lines when the array starts on one, and its range of
-# columns that all head images cover is long enough (recon_sum_avx2.c STREAM_MIN) to be streamed
+# columns that all head images cover is long enough (recon_sum_avx2.c STREAM_MIN) to be streamed; 40 rows: the
+# B-splines' rows reach neighbouring heads 7.5 rows up and down, so not all of their outputs are NaN
 GEOM = ScanGeometry(h=0.3, d=2.0, pitch_x=0.05, pitch_y=0.04, x0=-1.0, y0=0.5)
-SHAPE = (5, 4, 6, 160)
+SHAPE = (5, 4, 40, 160)
 
 
 def _scan() -> tuple[np.ndarray, np.ndarray]:
@@ -55,6 +56,7 @@ def test_aligned_and_unaligned_outputs_are_bit_identical(basis: str, mode: str) 
     e, var = _scan()
     on = reconstruct(e, GEOM, basis=basis, mode=mode, variance=var, threads=2)  # type: ignore[arg-type]
     assert on.values.ctypes.data % 64 == 0 and on.variance is not None and on.variance.ctypes.data % 64 == 0
+    assert np.isfinite(on.values).mean() > 0.1  # sums to compare, not only the NaN fill
     off, off_v = _off_line(SHAPE), _off_line(SHAPE)
     assert off.ctypes.data % 64 == 16
     reconstruct(e, GEOM, basis=basis, mode=mode, variance=var, threads=1, out=off, out_variance=off_v)  # type: ignore[arg-type]
