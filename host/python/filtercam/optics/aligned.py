@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-"""Arrays whose data start on a 64-byte cache line (docs/reconstruction.md §5).
+"""Arrays whose data start on a 64-byte cache line (docs/reconstruction.md §2 "Outputs on cache lines", figures §5).
 
 numpy's large arrays start 16 bytes past a cache line (the allocator's header), so an image row never starts on
 one and the reconstruction's AVX2 sum cannot stream whole output lines with non-temporal stores. The package
