@@ -89,6 +89,22 @@ static size_t cell_of(const sep_job *job, double x)
     return c < 0.0 ? 0 : (c >= (double)job->ncell ? job->ncell - 1 : (size_t)c);
 }
 
+/* Each lane's polynomial piece (coefficients coef[l][0..degree]) at its u, by Horner, into *v. */
+static inline __attribute__((always_inline)) void piece_lanes(int32_t degree, const double *const *coef,
+                                                              const sep_vec *u, sep_vec *v)
+{
+    for (int l = 0; l < SEP_LANES; ++l) {
+        (*v)[l] = coef[l][degree];
+    }
+    for (int32_t k = degree - 1; k >= 0; --k) {
+        sep_vec c = {0.0};
+        for (int l = 0; l < SEP_LANES; ++l) {
+            c[l] = coef[l][k];
+        }
+        *v = *v * *u + c;
+    }
+}
+
 /* Φ′ at the lanes' x on S (zero outside the support): the piece by floor, its polynomial by Horner. */
 static inline __attribute__((always_inline)) void weight_at_lanes(const sep_job *job, const sep_vec *x, sep_vec *out)
 {
@@ -103,17 +119,12 @@ static inline __attribute__((always_inline)) void weight_at_lanes(const sep_job 
         u[l] = f[l] - jf;
         inside[l] = ok ? 1.0 : 0.0;
     }
-    sep_vec v = {0.0};
+    const double *coef[SEP_LANES];
     for (int l = 0; l < SEP_LANES; ++l) {
-        v[l] = prof->coef[j[l]][prof->degree];
+        coef[l] = prof->coef[j[l]];
     }
-    for (int32_t k = prof->degree - 1; k >= 0; --k) {
-        sep_vec c = {0.0};
-        for (int l = 0; l < SEP_LANES; ++l) {
-            c[l] = prof->coef[j[l]][k];
-        }
-        v = v * u + c;
-    }
+    sep_vec v;
+    piece_lanes(prof->degree, coef, &u, &v);
     *out = v * inside;
 }
 
@@ -255,16 +266,8 @@ static inline __attribute__((always_inline)) void cell_integrals(const sep_job *
     for (int g = 0; g < SEP_ORDER; ++g) {
         const sep_vec delta = *len * job->gu[g], y = from + delta;
         const sep_vec u = (2.0 * (q - from) - delta) * delta * inv_d2, pos = (y - knot) * job->inv_step;
-        sep_vec phi = {0.0}, cf = {0.0};
-        for (int l = 0; l < SEP_LANES; ++l) {
-            phi[l] = coef[l][prof->degree];
-        }
-        for (int32_t k = prof->degree - 1; k >= 0; --k) {
-            for (int l = 0; l < SEP_LANES; ++l) {
-                cf[l] = coef[l][k];
-            }
-            phi = phi * pos + cf;
-        }
+        sep_vec phi;
+        piece_lanes(prof->degree, coef, &pos, &phi);
         sep_vec m = *len * job->gw[g] * phi;
         for (int n = 0; n < SEP_TAYLOR; ++n) {
             moment[n] += m;

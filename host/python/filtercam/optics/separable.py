@@ -249,18 +249,20 @@ class _Axis:
         self.margin = 2.5 * pitch if kinks is not None else 0.0  # the stencil's centres reach 2 pixels further out
         self.regular = kinks is None  # every pixel has the same number of nodes (pixel_average reshapes)
 
+    def _node_span(self) -> Array:
+        """The lowest and highest node q, widened by the stencil's reach."""
+        return np.array([np.min(self.q) - self.margin, np.max(self.q) + self.margin])
+
     def support_reach(self) -> float:
         """The largest |q − x| over the nodes q (and the stencil's centres) and the points x of the filter's
         support."""
-        q = np.array([np.min(self.q) - self.margin, np.max(self.q) + self.margin])
-        return float(np.max(np.abs(q - self.head_c))) + float(np.max(np.abs(self.knots - self.head_c)))
+        return float(np.max(np.abs(self._node_span() - self.head_c))) + float(np.max(np.abs(self.knots - self.head_c)))
 
     def reach(self, kappa: float, centre: float, half: float) -> float:
         """The largest |q − x| the expansion must cover: over the nodes q (and the stencil's centres) and the points
         x inside the filter's support that see the emitter's extent centre ± half. x = (p + (κ−1)q)/κ, so
         |q − x| = |p − q|/κ is bounded by the emitter's extent as well as by the support's."""
-        q = np.array([np.min(self.q) - self.margin, np.max(self.q) + self.margin])
-        return min(self.support_reach(), (float(np.max(np.abs(centre - q))) + half) / kappa)
+        return min(self.support_reach(), (float(np.max(np.abs(centre - self._node_span()))) + half) / kappa)
 
     def centre_stencil(self, scale: float, entire: bool) -> None:
         """Ground truth on pixels at most scale/STENCIL_REACH wide, `scale` the shortest length over which the 1D
